@@ -1,0 +1,23 @@
+//! `plan`: a quadrotor trajectory planner (2D double integrator, softplus obstacle penalty)
+//! solved with Ipopt. The binary is a thin layer over this library.
+//!
+//! Where things live: the dynamics in `dynamics`, the cost and its derivatives in `cost`, the NLP
+//! (variables, constraints, sparsity) in `nlp`, the Ipopt boundary (all `unsafe`) in `ipopt`,
+//! configuration in `config` and `overrides`, files in `output` and `compare`, the command line in
+//! `app`.
+
+pub mod app;
+pub mod clearance;
+pub mod compare;
+pub mod config;
+pub mod cost;
+pub mod dynamics;
+pub mod ipopt;
+pub mod nlp;
+pub mod output;
+pub mod overrides;
+pub mod planner;
+pub mod problem;
+pub mod status;
+pub mod summary;
+pub mod trajectory;

@@ -1,0 +1,170 @@
+//! The nonlinear program handed to Ipopt: multiple shooting over the stage-major variables.
+//!
+//! Variables z = [x_0, u_0, …, u_{N-1}, x_N] (see `trajectory`); constraints
+//! g_0 = x_0 − start = 0 and g_{k+1} = x_{k+1} − A x_k − B u_k = 0 (k = 0..N−1), all linear;
+//! bounds |a_x| ≤ a_max_x, |a_y| ≤ a_max_y; objective J from `cost`.
+
+use crate::cost;
+use crate::dynamics::Dynamics;
+use crate::problem::Problem;
+use crate::trajectory::{STATE_DIM, Stages, control_index, state_index, variable_count};
+
+/// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
+pub const INFINITE_BOUND: f64 = 1e19;
+
+/// A smooth NLP with exact first and second derivatives, evaluated in place.
+///
+/// Implementations are called from Ipopt's callbacks: they must not allocate, print or block.
+pub trait Nlp {
+    fn variables(&self) -> usize;
+    fn constraints(&self) -> usize;
+    fn jacobian_nonzeros(&self) -> usize;
+    fn hessian_nonzeros(&self) -> usize;
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    fn objective(&self, x: &[f64]) -> f64;
+    fn gradient(&self, x: &[f64], grad: &mut [f64]);
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]);
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]);
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]);
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]);
+    /// `obj_factor`·∇²f + Σ λ_i ∇²g_i, lower triangle, in `hessian_structure`'s order.
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]);
+}
+
+/// The seed's multiple-shooting transcription of a `Problem`.
+pub struct MultipleShooting<'p> {
+    problem: &'p Problem,
+    dynamics: Dynamics,
+    /// (row, column, value) of the constant constraint Jacobian.
+    jacobian: Vec<(i32, i32, f64)>,
+}
+
+impl<'p> MultipleShooting<'p> {
+    pub fn new(problem: &'p Problem) -> MultipleShooting<'p> {
+        let dynamics = Dynamics::new(problem.dt);
+        let mut jacobian = Vec::with_capacity(STATE_DIM + 14 * problem.steps);
+        for i in 0..STATE_DIM {
+            jacobian.push((i as i32, i as i32, 1.0));
+        }
+        for k in 0..problem.steps {
+            let row0 = STATE_DIM * (k + 1);
+            for i in 0..STATE_DIM {
+                let row = (row0 + i) as i32;
+                for j in 0..STATE_DIM {
+                    let a = dynamics.a[(i, j)];
+                    if a != 0.0 {
+                        jacobian.push((row, (state_index(k) + j) as i32, -a));
+                    }
+                }
+                for j in 0..2 {
+                    let b = dynamics.b[(i, j)];
+                    if b != 0.0 {
+                        jacobian.push((row, (control_index(k) + j) as i32, -b));
+                    }
+                }
+                jacobian.push((row, (state_index(k + 1) + i) as i32, 1.0));
+            }
+        }
+        MultipleShooting { problem, dynamics, jacobian }
+    }
+
+    /// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
+    pub fn initial_guess(&self) -> Vec<f64> {
+        let n = self.problem.steps;
+        let mut z = vec![0.0; variable_count(n)];
+        let g = self.problem.guess_accel;
+        for k in 0..n {
+            let sign = if k < n / 2 { 1.0 } else { -1.0 };
+            let i = control_index(k);
+            z[i] = sign * g[0];
+            z[i + 1] = sign * g[1];
+        }
+        z
+    }
+
+    fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x> {
+        Stages::new(self.problem.steps, x)
+    }
+}
+
+impl Nlp for MultipleShooting<'_> {
+    fn variables(&self) -> usize {
+        variable_count(self.problem.steps)
+    }
+
+    fn constraints(&self) -> usize {
+        STATE_DIM * (self.problem.steps + 1)
+    }
+
+    fn jacobian_nonzeros(&self) -> usize {
+        self.jacobian.len()
+    }
+
+    fn hessian_nonzeros(&self) -> usize {
+        cost::hessian_nonzeros(self.problem.steps)
+    }
+
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(-INFINITE_BOUND);
+        upper.fill(INFINITE_BOUND);
+        for k in 0..self.problem.steps {
+            let i = control_index(k);
+            for c in 0..2 {
+                lower[i + c] = -self.problem.max_accel[c];
+                upper[i + c] = self.problem.max_accel[c];
+            }
+        }
+    }
+
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(0.0);
+        upper.fill(0.0);
+    }
+
+    fn objective(&self, x: &[f64]) -> f64 {
+        cost::cost_terms(self.problem, self.stages(x)).total()
+    }
+
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) {
+        cost::gradient(self.problem, self.stages(x), grad);
+    }
+
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
+        let z = self.stages(x);
+        let x0 = z.state(0);
+        for i in 0..STATE_DIM {
+            g[i] = x0[i] - self.problem.start[i];
+        }
+        for k in 0..self.problem.steps {
+            let predicted = self.dynamics.step(&z.state(k), &z.control(k));
+            let next = z.state(k + 1);
+            let row = STATE_DIM * (k + 1);
+            for i in 0..STATE_DIM {
+                g[row + i] = next[i] - predicted[i];
+            }
+        }
+    }
+
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        for (e, &(r, c, _)) in self.jacobian.iter().enumerate() {
+            rows[e] = r;
+            cols[e] = c;
+        }
+    }
+
+    fn jacobian_values(&self, _x: &[f64], values: &mut [f64]) {
+        for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
+            *v = value;
+        }
+    }
+
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        cost::hessian_structure(self.problem.steps, rows, cols);
+    }
+
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, _lambda: &[f64], values: &mut [f64]) {
+        // The constraints are linear: only the objective has curvature.
+        cost::hessian_values(self.problem, self.stages(x), obj_factor, values);
+    }
+}

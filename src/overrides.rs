@@ -1,0 +1,208 @@
+//! `--set KEY=VALUE`: one config key overridden from the command line before validation.
+//!
+//! KEY is a dotted path (`weights.obstacle`, `obstacles.0.min`, `goal.position.1`); numeric parts
+//! index arrays. VALUE is TOML (`250`, `[9, 7]`, `[{min=[2,3],max=[4,7]}]`, `"text"`); a bare
+//! word such as `multi-start` is taken as a string.
+
+use std::str::FromStr;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum OverrideError {
+    #[error("--set {argument}: expected KEY=VALUE, e.g. --set weights.obstacle=250")]
+    MissingEquals { argument: String },
+    #[error("--set {argument}: the key is empty or has an empty part; write it as section.key, e.g. horizon.steps")]
+    BadKey { argument: String },
+    #[error("--set {argument}: VALUE is not TOML ({message}); numbers as 250 or 1e-6, arrays as [9, 7], strings as \"text\"")]
+    BadValue { argument: String, message: String },
+    #[error("--set {argument}: {at} is not a table or an array, so it has no key `{part}`")]
+    NotContainer { argument: String, at: String, part: String },
+    #[error("--set {argument}: index {index} is out of range; {at} has {len} entries (use {at}=[...] to replace the list)")]
+    IndexOutOfRange { argument: String, at: String, index: usize, len: usize },
+}
+
+/// One parsed `--set` argument.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    argument: String,
+    path: Vec<String>,
+    value: toml::Value,
+}
+
+impl FromStr for Override {
+    type Err = OverrideError;
+
+    fn from_str(argument: &str) -> Result<Override, OverrideError> {
+        let owned = || argument.to_string();
+        let (key, raw_value) =
+            argument.split_once('=').ok_or_else(|| OverrideError::MissingEquals { argument: owned() })?;
+        let path: Vec<String> = key.trim().split('.').map(|p| p.trim().to_string()).collect();
+        if path.iter().any(|p| p.is_empty()) {
+            return Err(OverrideError::BadKey { argument: owned() });
+        }
+        let value = parse_value(raw_value.trim())
+            .map_err(|message| OverrideError::BadValue { argument: owned(), message })?;
+        Ok(Override { argument: owned(), path, value })
+    }
+}
+
+/// Parses VALUE as a TOML value; a bare word of letters, digits, `-`, `_`, `.`, `/` is a string.
+fn parse_value(text: &str) -> Result<toml::Value, String> {
+    let document = format!("value = {text}");
+    match document.parse::<toml::Table>() {
+        Ok(mut table) => table.remove("value").ok_or_else(|| "no value".to_string()),
+        Err(e) => {
+            let bare = !text.is_empty()
+                && text.chars().all(|c| c.is_ascii_alphanumeric() || "-_./".contains(c));
+            if bare { Ok(toml::Value::String(text.to_string())) } else { Err(e.message().trim().to_string()) }
+        }
+    }
+}
+
+impl Override {
+    /// The argument as the user wrote it.
+    pub fn argument(&self) -> &str {
+        &self.argument
+    }
+
+    /// The dotted key.
+    pub fn key(&self) -> String {
+        self.path.join(".")
+    }
+
+    /// Whether this override set `key`, one of its parents or one of its children.
+    pub fn touches(&self, key: &str) -> bool {
+        let mine = self.key();
+        key == mine || key.starts_with(&format!("{mine}.")) || mine.starts_with(&format!("{key}."))
+    }
+
+    /// Writes the value into the document, creating missing tables on the way.
+    pub fn apply(&self, root: &mut toml::Table) -> Result<(), OverrideError> {
+        // Walk a Value that owns the table, then hand the table back.
+        let mut document = toml::Value::Table(std::mem::take(root));
+        let result = self.apply_to(&mut document);
+        if let toml::Value::Table(table) = document {
+            *root = table;
+        }
+        result
+    }
+
+    fn apply_to(&self, document: &mut toml::Value) -> Result<(), OverrideError> {
+        let (last, parents) = self.path.split_last().expect("a key has at least one part");
+        let mut node = document;
+        let mut at = String::new();
+        for part in parents {
+            node = self.child(node, part, &at, true)?;
+            at = if at.is_empty() { part.clone() } else { format!("{at}.{part}") };
+        }
+        match node {
+            toml::Value::Table(t) => {
+                t.insert(last.clone(), self.value.clone());
+            }
+            toml::Value::Array(_) => {
+                *self.child(node, last, &at, false)? = self.value.clone();
+            }
+            _ => return Err(self.not_container(&at, last)),
+        }
+        Ok(())
+    }
+
+    fn not_container(&self, at: &str, part: &str) -> OverrideError {
+        OverrideError::NotContainer {
+            argument: self.argument.clone(),
+            at: if at.is_empty() { "the config".into() } else { at.to_string() },
+            part: part.to_string(),
+        }
+    }
+
+    fn child<'v>(
+        &self,
+        node: &'v mut toml::Value,
+        part: &str,
+        at: &str,
+        create: bool,
+    ) -> Result<&'v mut toml::Value, OverrideError> {
+        match node {
+            toml::Value::Table(t) => {
+                if create && !t.contains_key(part) {
+                    t.insert(part.to_string(), toml::Value::Table(toml::Table::new()));
+                }
+                t.get_mut(part).ok_or_else(|| self.not_container(at, part))
+            }
+            toml::Value::Array(items) => {
+                let index: usize = part.parse().map_err(|_| self.not_container(at, part))?;
+                let len = items.len();
+                items.get_mut(index).ok_or_else(|| OverrideError::IndexOutOfRange {
+                    argument: self.argument.clone(),
+                    at: at.to_string(),
+                    index,
+                    len,
+                })
+            }
+            _ => Err(self.not_container(at, part)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn applied(text: &str, args: &[&str]) -> Result<toml::Table, OverrideError> {
+        let mut table: toml::Table = text.parse().unwrap();
+        for a in args {
+            a.parse::<Override>()?.apply(&mut table)?;
+        }
+        Ok(table)
+    }
+
+    #[test]
+    fn sets_scalars_arrays_and_elements() {
+        let t = applied(
+            "[weights]\nobstacle = 500.0\n[goal]\nposition = [10.0, 8.0]\n[[obstacles]]\nmin = [1, 1]\nmax = [2, 2]\n",
+            &["weights.obstacle=250", "goal.position=[9,7]", "obstacles.0.min=[0.5, 0.5]", "goal.position.1=6.5"],
+        )
+        .unwrap();
+        assert_eq!(t["weights"]["obstacle"].as_integer(), Some(250));
+        assert_eq!(t["goal"]["position"][0].as_integer(), Some(9));
+        assert_eq!(t["goal"]["position"][1].as_float(), Some(6.5));
+        assert_eq!(t["obstacles"][0]["min"][0].as_float(), Some(0.5));
+    }
+
+    #[test]
+    fn creates_missing_tables_and_replaces_lists() {
+        let t = applied("", &["penalty.alpha=5", "obstacles=[{min=[2,3],max=[4,7]}]"]).unwrap();
+        assert_eq!(t["penalty"]["alpha"].as_integer(), Some(5));
+        assert_eq!(t["obstacles"].as_array().unwrap().len(), 1);
+        assert_eq!(t["obstacles"][0]["max"][1].as_integer(), Some(7));
+    }
+
+    #[test]
+    fn bare_words_are_strings_but_broken_toml_is_an_error() {
+        let t = applied("", &["initial_guess.strategy=multi-start"]).unwrap();
+        assert_eq!(t["initial_guess"]["strategy"].as_str(), Some("multi-start"));
+        assert!(matches!(applied("", &["goal.position=[9,7"]), Err(OverrideError::BadValue { .. })));
+    }
+
+    #[test]
+    fn malformed_arguments_are_typed_errors() {
+        assert!(matches!("weights.obstacle".parse::<Override>(), Err(OverrideError::MissingEquals { .. })));
+        assert!(matches!("weights..obstacle=1".parse::<Override>(), Err(OverrideError::BadKey { .. })));
+        assert!(matches!(
+            applied("[[obstacles]]\nmin=[1,1]\nmax=[2,2]\n", &["obstacles.3.min=[0,0]"]),
+            Err(OverrideError::IndexOutOfRange { index: 3, len: 1, .. })
+        ));
+        assert!(matches!(
+            applied("[horizon]\nsteps = 20\n", &["horizon.steps.x=1"]),
+            Err(OverrideError::NotContainer { .. })
+        ));
+    }
+
+    #[test]
+    fn touches_matches_parents_and_children() {
+        let o: Override = "obstacles.0.min=[1,2]".parse().unwrap();
+        assert!(o.touches("obstacles.0.min"));
+        assert!(o.touches("obstacles"));
+        assert!(o.touches("obstacles.0.min.1"));
+        assert!(!o.touches("obstacles.1.min"));
+    }
+}

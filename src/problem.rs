@@ -1,0 +1,71 @@
+//! The validated planning problem: the domain type every other module works from.
+//!
+//! A `Problem` is only ever built by `config::load` (or directly in tests), after every check
+//! has passed; nothing downstream re-validates.
+
+use crate::clearance::Rect;
+
+/// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
+pub const MAX_STEPS: usize = 100_000;
+/// Largest number of obstacles accepted.
+pub const MAX_OBSTACLES: usize = 10_000;
+/// Largest `steps × obstacles`: every objective evaluation costs that many penalty terms.
+pub const MAX_PENALTY_TERMS: usize = 10_000_000;
+
+/// State x = (px, py, vx, vy).
+pub type State = [f64; 4];
+
+/// The cost weights w_u, w_s, w_t, w_o.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    pub control: f64,
+    pub smoothness: f64,
+    pub terminal: f64,
+    pub obstacle: f64,
+}
+
+/// Ipopt settings that plan sets itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    pub max_iter: u32,
+    pub tol: f64,
+    pub print_level: u8,
+}
+
+/// A fully validated planning problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// N, the number of control intervals.
+    pub steps: usize,
+    /// Interval length in seconds.
+    pub dt: f64,
+    pub start: State,
+    pub goal: State,
+    /// Box bound on |a_x| and |a_y|.
+    pub max_accel: [f64; 2],
+    pub weights: Weights,
+    pub obstacles: Vec<Rect>,
+    /// Softplus sharpness α.
+    pub alpha: f64,
+    /// The bang-bang guess: +accel for k < N/2, −accel after.
+    pub guess_accel: [f64; 2],
+    pub solver: SolverSettings,
+}
+
+impl Problem {
+    /// The seed setup (`configs/default.toml`), for tests and benchmarks.
+    pub fn seed() -> Problem {
+        Problem {
+            steps: 20,
+            dt: 0.25,
+            start: [0.0; 4],
+            goal: [10.0, 8.0, 0.0, 0.0],
+            max_accel: [3.0, 3.0],
+            weights: Weights { control: 0.1, smoothness: 0.5, terminal: 600.0, obstacle: 500.0 },
+            obstacles: vec![Rect { min: [3.5, 2.5], max: [6.2, 5.5] }],
+            alpha: 10.0,
+            guess_accel: [1.5, 1.5],
+            solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0 },
+        }
+    }
+}
