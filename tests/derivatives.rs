@@ -1,0 +1,252 @@
+//! Derivative checks: the analytic gradient and Hessian of J against central finite differences
+//! at seeded random points (inside, outside, on the edges of and far from obstacles), and
+//! Ipopt's own second-order derivative checker.
+
+use plan::clearance::Rect;
+use plan::cost::{self, penalty, softplus};
+use plan::nlp::{MultipleShooting, Nlp};
+use plan::problem::Problem;
+use plan::trajectory::{Stages, control_index, state_index, variable_count};
+
+/// SplitMix64: a tiny seeded generator, so failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn two_obstacles() -> Problem {
+    let mut p = Problem::seed();
+    p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
+    p.weights.obstacle = 50.0; // keeps penalty curvature and quadratic terms on similar scales
+    p
+}
+
+/// Where the positions p_1..p_N are placed relative to the first obstacle.
+#[derive(Clone, Copy, Debug)]
+enum Place {
+    Inside,
+    Outside,
+    OnEdge,
+    FarAway,
+}
+
+fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> Vec<f64> {
+    let n = problem.steps;
+    let mut z = vec![0.0; variable_count(n)];
+    let r = problem.obstacles[0];
+    for v in z.iter_mut() {
+        *v = rng.uniform(-2.0, 2.0);
+    }
+    for k in 0..=n {
+        let i = state_index(k);
+        let (px, py) = match place {
+            Place::Inside => (rng.uniform(r.min[0] + 0.05, r.max[0] - 0.05), rng.uniform(r.min[1] + 0.05, r.max[1] - 0.05)),
+            Place::Outside => (rng.uniform(-1.0, 12.0), rng.uniform(-1.0, 10.0)),
+            Place::OnEdge => {
+                // Alternate between the four edges and the corners, exactly on the boundary.
+                let t = rng.uniform(r.min[1], r.max[1]);
+                match k % 5 {
+                    0 => (r.min[0], t),
+                    1 => (r.max[0], t),
+                    2 => (rng.uniform(r.min[0], r.max[0]), r.min[1]),
+                    3 => (rng.uniform(r.min[0], r.max[0]), r.max[1]),
+                    _ => (r.max[0], r.max[1]),
+                }
+            }
+            // |α z| > 700 for every softplus term: e^{αz} would overflow a naive formula.
+            Place::FarAway => (rng.uniform(1000.0, 1100.0), rng.uniform(-1100.0, -1000.0)),
+        };
+        z[i] = px;
+        z[i + 1] = py;
+    }
+    z
+}
+
+fn objective(problem: &Problem, z: &[f64]) -> f64 {
+    cost::cost_terms(problem, Stages::new(problem.steps, z)).total()
+}
+
+fn gradient(problem: &Problem, z: &[f64]) -> Vec<f64> {
+    let mut g = vec![0.0; z.len()];
+    cost::gradient(problem, Stages::new(problem.steps, z), &mut g);
+    g
+}
+
+fn dense_hessian(nlp: &MultipleShooting<'_>, z: &[f64]) -> Vec<Vec<f64>> {
+    let nnz = nlp.hessian_nonzeros();
+    let (mut rows, mut cols, mut values) = (vec![0; nnz], vec![0; nnz], vec![0.0; nnz]);
+    nlp.hessian_structure(&mut rows, &mut cols);
+    nlp.hessian_values(z, 1.0, &vec![0.0; nlp.constraints()], &mut values);
+    let n = z.len();
+    let mut h = vec![vec![0.0; n]; n];
+    for e in 0..nnz {
+        let (r, c) = (rows[e] as usize, cols[e] as usize);
+        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
+        h[r][c] += values[e];
+        if r != c {
+            h[c][r] += values[e];
+        }
+    }
+    h
+}
+
+fn step(x: f64) -> f64 {
+    1e-6 * x.abs().max(1.0)
+}
+
+fn check_point(problem: &Problem, z: &[f64], what: &str) {
+    let nlp = MultipleShooting::new(problem);
+    let g = gradient(problem, z);
+    let f = objective(problem, z);
+    assert!(f.is_finite(), "{what}: objective not finite");
+    let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in 0..z.len() {
+        let h = step(z[i]);
+        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+        zp[i] += h;
+        zm[i] -= h;
+        let fd = (objective(problem, &zp) - objective(problem, &zm)) / (2.0 * h);
+        // Central differences: truncation O(h²), rounding about eps·|f|/h.
+        let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
+        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
+        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
+    }
+    let hess = dense_hessian(&nlp, z);
+    for j in 0..z.len() {
+        let h = step(z[j]);
+        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+        zp[j] += h;
+        zm[j] -= h;
+        let (gp, gm) = (gradient(problem, &zp), gradient(problem, &zm));
+        for i in 0..z.len() {
+            let fd = (gp[i] - gm[i]) / (2.0 * h);
+            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
+            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
+            assert!(
+                (fd - hess[i][j]).abs() <= allowed,
+                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
+                hess[i][j],
+                fd
+            );
+        }
+    }
+}
+
+#[test]
+fn gradient_and_hessian_match_finite_differences() {
+    let mut rng = Rng(20261213);
+    for problem in [Problem::seed(), two_obstacles()] {
+        for place in [Place::Inside, Place::Outside, Place::OnEdge, Place::FarAway] {
+            for trial in 0..3 {
+                let z = random_point(&mut rng, &problem, place);
+                check_point(&problem, &z, &format!("{place:?} #{trial}, {} obstacles", problem.obstacles.len()));
+            }
+        }
+    }
+}
+
+#[test]
+fn derivatives_hold_for_short_horizons() {
+    // N = 1 has no smoothness term; N = 2 has one pair.
+    let mut rng = Rng(7);
+    for steps in [1, 2, 3] {
+        let mut problem = Problem::seed();
+        problem.steps = steps;
+        let z = random_point(&mut rng, &problem, Place::Inside);
+        check_point(&problem, &z, &format!("steps = {steps}"));
+    }
+}
+
+#[test]
+fn softplus_is_exact_and_finite_for_any_argument() {
+    for alpha in [0.1, 10.0, 1e3] {
+        for z in [-1e300, -1e6, -800.0, -71.0, -1e-3, 0.0, 1e-3, 71.0, 800.0, 1e6, 1e300] {
+            let s = softplus(alpha, z);
+            assert!(s.value.is_finite() && s.slope.is_finite() && s.curvature.is_finite(), "α={alpha} z={z}: {s:?}");
+            assert!(s.value >= 0.0 && (0.0..=1.0).contains(&s.slope) && s.curvature >= 0.0);
+        }
+        // Far on the positive side σ(z) = z exactly; far on the negative side it underflows to 0.
+        assert_eq!(softplus(alpha, 1e6).value, 1e6);
+        assert_eq!(softplus(alpha, -1e6).value, 0.0);
+        assert_eq!(softplus(alpha, 0.0).value, std::f64::consts::LN_2 / alpha);
+        assert_eq!(softplus(alpha, 0.0).slope, 0.5);
+    }
+    // Moderate arguments against the textbook formula.
+    for z in [-3.0f64, -0.2, 0.0, 0.4, 2.5] {
+        let alpha: f64 = 10.0;
+        let naive = (1.0 + (alpha * z).exp()).ln() / alpha;
+        assert!((softplus(alpha, z).value - naive).abs() < 1e-14, "z = {z}");
+    }
+}
+
+#[test]
+fn penalty_is_large_inside_and_vanishes_outside() {
+    let r = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
+    let centre = penalty(10.0, &r, [4.85, 4.0]);
+    assert!((centre.value - 1.35 * 1.35 * 1.5 * 1.5).abs() < 1e-5, "{centre:?}");
+    let far = penalty(10.0, &r, [1000.0, -1000.0]);
+    assert_eq!(far.value, 0.0);
+    assert!(far.gradient.iter().all(|g| g.is_finite()));
+    let outside = penalty(10.0, &r, [2.0, 4.0]);
+    assert!(outside.value < 1e-5, "{outside:?}");
+}
+
+#[test]
+fn hessian_pattern_has_no_duplicates_and_covers_every_stage() {
+    let problem = Problem::seed();
+    let nlp = MultipleShooting::new(&problem);
+    let nnz = nlp.hessian_nonzeros();
+    let (mut rows, mut cols) = (vec![-1; nnz], vec![-1; nnz]);
+    nlp.hessian_structure(&mut rows, &mut cols);
+    let mut seen = std::collections::HashSet::new();
+    for e in 0..nnz {
+        assert!(rows[e] >= 0 && cols[e] >= 0, "entry {e} not written");
+        assert!(seen.insert((rows[e], cols[e])), "duplicate entry ({}, {})", rows[e], cols[e]);
+    }
+    for k in 0..problem.steps {
+        let i = control_index(k) as i32;
+        assert!(seen.contains(&(i, i)) && seen.contains(&(i + 1, i + 1)), "u_{k} diagonal missing");
+    }
+}
+
+/// Ipopt's own checker (`derivative_test=second-order`) on the seed problem reports no errors.
+#[test]
+fn ipopt_derivative_checker_reports_no_errors() {
+    use plan::ipopt::OptionValue;
+    use plan::planner::{SolveRequest, solve};
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("ipopt.log");
+    // The starting point has every knot at the origin: put the origin inside one obstacle, close
+    // to two of its edges (where the softplus curvature is largest), and next to a second one,
+    // with the goal near, so the penalty dominates the checked derivatives.
+    let mut problem = Problem::seed();
+    problem.goal = [1.0, 0.5, 0.0, 0.0];
+    problem.obstacles = vec![
+        Rect { min: [-0.08, -0.05], max: [0.9, 0.7] },
+        Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] },
+    ];
+    // Ipopt's checker uses one-sided differences with a 1e-8 step: keep |f| and f'' moderate
+    // so its own truncation and rounding stay below its 1e-4 relative tolerance.
+    problem.weights.obstacle = 5.0;
+    problem.weights.terminal = 6.0;
+    problem.solver.max_iter = 0; // only the check at the starting point is needed
+    let extra = vec![
+        ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
+        ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
+        ("file_print_level".to_string(), OptionValue::Int(5)),
+    ];
+    let request = SolveRequest { extra_options: &extra, ..SolveRequest::default() };
+    solve(&problem, &request).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
+    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+}
