@@ -1,6 +1,7 @@
 /* ipopt_shim.c: thin C shim over Ipopt's C interface: create, set options, solve, free. */
 #include "ipopt_shim.h"
 
+#include <fcntl.h>
 #include <stdio.h>
 #include <unistd.h>
 
@@ -23,10 +24,56 @@ static int set_option(IpoptProblem problem, const plan_option *option) {
     char *name = (char *)option->name;
     switch (option->kind) {
     case PLAN_OPTION_STR: return AddIpoptStrOption(problem, name, (char *)option->str_value);
-    case PLAN_OPTION_INT: return AddIpoptIntOption(problem, name, option->int_value);
+    case PLAN_OPTION_INT:
+        /* A TOML integer may be meant for a Number option (mu_init = 1): try both. */
+        return AddIpoptIntOption(problem, name, option->int_value) ||
+               AddIpoptNumOption(problem, name, (Number)option->int_value);
     case PLAN_OPTION_NUM: return AddIpoptNumOption(problem, name, option->num_value);
     default: return FALSE;
     }
+}
+
+/* Points file descriptor 1 at `target` and returns a duplicate of the old one (or -1). */
+static int redirect_stdout(int target, int *redirected) {
+    fflush(stdout);
+    int saved = dup(STDOUT_FILENO);
+    *redirected = target >= 0 && dup2(target, STDOUT_FILENO) >= 0;
+    return saved;
+}
+
+/* Undoes redirect_stdout; returns 0 when standard output could not be put back. */
+static int restore_stdout(int saved, int redirected) {
+    fflush(stdout);
+    int ok = 1;
+    if (saved >= 0) {
+        ok = !redirected || dup2(saved, STDOUT_FILENO) >= 0;
+        close(saved);
+    } else if (redirected) {
+        close(STDOUT_FILENO);
+    }
+    return ok;
+}
+
+static int set_options(IpoptProblem problem, const plan_option *options, int n_options,
+                       int *rejected_option) {
+    /* Never let ./ipopt.opt override what plan set, and never print the banner. */
+    const plan_option fixed[2] = {
+        {"option_file_name", PLAN_OPTION_STR, "", 0, 0.0},
+        {"sb", PLAN_OPTION_STR, "yes", 0, 0.0},
+    };
+    for (int i = 0; i < 2; ++i) {
+        if (!set_option(problem, &fixed[i])) {
+            *rejected_option = -1 - i;
+            return 0;
+        }
+    }
+    for (int i = 0; i < n_options; ++i) {
+        if (!set_option(problem, &options[i])) {
+            *rejected_option = i;
+            return 0;
+        }
+    }
+    return 1;
 }
 
 int plan_solve(const plan_nlp *nlp, const plan_option *options, int n_options,
@@ -39,46 +86,31 @@ int plan_solve(const plan_nlp *nlp, const plan_option *options, int n_options,
     if (problem == NULL) {
         return PLAN_SHIM_CREATE_FAILED;
     }
-    /* Never let ./ipopt.opt override what plan set, and never print the banner. */
-    const plan_option fixed[2] = {
-        {"option_file_name", PLAN_OPTION_STR, "", 0, 0.0},
-        {"sb", PLAN_OPTION_STR, "yes", 0, 0.0},
-    };
-    for (int i = 0; i < 2; ++i) {
-        if (!set_option(problem, &fixed[i])) {
-            FreeIpoptProblem(problem);
-            *rejected_option = -1 - i;
-            return PLAN_SHIM_OPTION_REJECTED;
-        }
-    }
-    for (int i = 0; i < n_options; ++i) {
-        if (!set_option(problem, &options[i])) {
-            FreeIpoptProblem(problem);
-            *rejected_option = i;
-            return PLAN_SHIM_OPTION_REJECTED;
-        }
+
+    /* Ipopt reports a rejected option on standard output; plan reports it itself, so Ipopt's
+     * message goes to /dev/null. */
+    int null_fd = open("/dev/null", O_WRONLY);
+    int redirected;
+    int saved = redirect_stdout(null_fd, &redirected);
+    int options_ok = set_options(problem, options, n_options, rejected_option);
+    int restored = restore_stdout(saved, redirected);
+    if (null_fd >= 0) close(null_fd);
+    if (!options_ok || !restored) {
+        FreeIpoptProblem(problem);
+        return !restored ? PLAN_SHIM_RESTORE_FAILED : PLAN_SHIM_OPTION_REJECTED;
     }
     if (!SetIntermediateCallback(problem, record_iteration)) {
         FreeIpoptProblem(problem);
         return PLAN_SHIM_CREATE_FAILED;
     }
 
-    /* Ipopt's journal (and any Fortran output of MUMPS) goes to file descriptor 1; point it at
-     * standard error for the duration of the solve, then restore it. Best effort: with a closed
-     * descriptor the output is simply dropped, which never changes the result. */
-    fflush(stdout);
-    int saved_stdout = dup(STDOUT_FILENO);
-    int redirected = dup2(STDERR_FILENO, STDOUT_FILENO) >= 0;
+    /* Ipopt's journal (and any Fortran output of MUMPS) goes to file descriptor 1: point it at
+     * standard error for the solve, so it can never mix with a CSV on standard output. Best
+     * effort: with a closed descriptor the output is dropped, which never changes the result. */
+    saved = redirect_stdout(STDERR_FILENO, &redirected);
     context->iterations = 0;
     *status = IpoptSolve(problem, x, NULL, objective, NULL, NULL, NULL, context);
-    fflush(stdout);
-    int restored = 1;
-    if (saved_stdout >= 0) {
-        restored = dup2(saved_stdout, STDOUT_FILENO) >= 0;
-        close(saved_stdout);
-    } else if (redirected) {
-        close(STDOUT_FILENO);
-    }
+    restored = restore_stdout(saved, redirected);
     FreeIpoptProblem(problem);
     return restored ? PLAN_SHIM_SOLVED : PLAN_SHIM_RESTORE_FAILED;
 }

@@ -39,8 +39,8 @@ enum plan_shim_result {
     PLAN_SHIM_CREATE_FAILED = -1,  /* CreateIpoptProblem returned NULL */
     PLAN_SHIM_OPTION_REJECTED = -2, /* *rejected_option: index of the option Ipopt refused
                                       (-1, -2: the fixed option_file_name, sb) */
-    PLAN_SHIM_RESTORE_FAILED = -3  /* solved (*status is valid), but standard output could not be
-                                      restored after the solve */
+    PLAN_SHIM_RESTORE_FAILED = -3  /* standard output could not be restored after a redirection;
+                                      *status is valid only if the solve ran */
 };
 
 /* Create the problem, set sb=yes, option_file_name="" and the given options, install the

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::clearance::{Rect, signed_distance};
+use crate::ipopt::OptionValue;
 use crate::overrides::{Override, OverrideError};
 use crate::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_STEPS, Problem, SolverSettings, Weights};
 
@@ -86,6 +87,47 @@ pub struct RawSolver {
     pub max_iter: Option<u32>,
     pub tol: Option<f64>,
     pub print_level: Option<u32>,
+    /// Any Ipopt option, passed through: `[solver.ipopt]` `mu_strategy = "adaptive"`.
+    pub ipopt: Option<toml::Table>,
+}
+
+/// Options plan sets itself and that `[solver.ipopt]` therefore may not name.
+const RESERVED_IPOPT_OPTIONS: [(&str, &str); 5] = [
+    ("tol", "use solver.tol"),
+    ("max_iter", "use solver.max_iter"),
+    ("print_level", "use solver.print_level"),
+    ("sb", "plan always sets sb = yes"),
+    ("option_file_name", "plan always disables option files so ./ipopt.opt cannot change a result"),
+];
+
+fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Vec<(String, OptionValue)>, ConfigError> {
+    let mut options = Vec::with_capacity(table.len());
+    for (name, value) in table {
+        let key = format!("solver.ipopt.{name}");
+        if let Some((_, why)) = RESERVED_IPOPT_OPTIONS.iter().find(|(n, _)| n == name) {
+            return Err(loc.invalid(&key, format!("cannot be set here: {why}")));
+        }
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(loc.invalid(&key, "is not an Ipopt option name (letters, digits and _)"));
+        }
+        let value = match value {
+            toml::Value::String(s) if !s.contains('\0') => OptionValue::Str(s.clone()),
+            toml::Value::Boolean(b) => OptionValue::Str(if *b { "yes" } else { "no" }.to_string()),
+            toml::Value::Integer(i) => match i32::try_from(*i) {
+                Ok(i) => OptionValue::Int(i),
+                Err(_) => return Err(loc.invalid(&key, format!("{i} does not fit Ipopt's 32-bit integers"))),
+            },
+            toml::Value::Float(f) if f.is_finite() => OptionValue::Num(*f),
+            other => {
+                return Err(loc.invalid(
+                    &key,
+                    format!("is {}; Ipopt options take a string, an integer or a finite number", other.type_str()),
+                ));
+            }
+        };
+        options.push((name.clone(), value));
+    }
+    Ok(options)
 }
 
 /// Where in the input a key's value came from, for error messages.
@@ -354,7 +396,11 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     if print_level > 12 {
         return Err(loc.invalid("solver.print_level", format!("{print_level} is out of range; it must be 0..12")));
     }
-    let solver = SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8 };
+    let ipopt = match &raw.solver.ipopt {
+        Some(table) => ipopt_options(loc, table)?,
+        None => Vec::new(),
+    };
+    let solver = SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
 
     let mut warnings = Vec::new();
     for (name, s) in [("start", &start), ("goal", &goal)] {

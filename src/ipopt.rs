@@ -54,7 +54,7 @@ pub struct SolveOutcome {
 
 #[derive(Debug, thiserror::Error)]
 pub enum IpoptError {
-    #[error("Ipopt rejected the option {name} = {value}; check its name and type in Ipopt's option list")]
+    #[error("Ipopt rejected the option {name} = {value} (unknown name, wrong type or value out of range); check solver.ipopt.{name} against Ipopt's option list")]
     OptionRejected { name: String, value: OptionValue },
     #[error("the Ipopt option {name} contains a NUL byte")]
     OptionNul { name: String },

@@ -93,18 +93,38 @@ impl Destination {
 /// An output whose temporary file already exists in the target directory, so that an unwritable
 /// destination is reported before any solving. Dropping it without `commit` removes the
 /// temporary file and leaves the target untouched.
+///
+/// Targets that exist but are not regular files (`/dev/null`, a FIFO, a terminal) are opened
+/// and written directly at commit: renaming a temporary file over them would replace the device
+/// node itself.
 #[derive(Debug)]
 pub enum PendingOutput {
     Stdout { what: &'static str },
     File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
+    Special { what: &'static str, target: PathBuf },
 }
 
 impl PendingOutput {
     pub fn prepare(what: &'static str, destination: &Destination) -> Result<PendingOutput, OutputError> {
-        let target = match destination {
+        let mut target = match destination {
             Destination::Stdout => return Ok(PendingOutput::Stdout { what }),
             Destination::File(path) => path.clone(),
         };
+        if let Ok(meta) = std::fs::metadata(&target) {
+            if !meta.is_file() && !meta.is_dir() {
+                // Fail now, not after solving, when the device cannot be opened for writing.
+                std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&target)
+                    .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
+                return Ok(PendingOutput::Special { what, target });
+            }
+            // Through a symbolic link: replace the file it points to, not the link.
+            if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink()) {
+                target = std::fs::canonicalize(&target)
+                    .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
+            }
+        }
         let dir = match target.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
@@ -132,6 +152,13 @@ impl PendingOutput {
                 let stdout = io::stdout();
                 let mut lock = stdout.lock();
                 write(&mut lock).and_then(|()| lock.flush()).map_err(|source| OutputError::Stdout { what, source })
+            }
+            PendingOutput::Special { what, target } => {
+                let fail = |source| OutputError::Write { what, path: target.clone(), source };
+                let file = std::fs::OpenOptions::new().write(true).open(&target).map_err(fail)?;
+                let mut w = BufWriter::new(file);
+                write(&mut w).map_err(fail)?;
+                w.flush().map_err(fail)
             }
             PendingOutput::File { what, target, temp } => {
                 let fail = |source| OutputError::Write { what, path: target.clone(), source };
@@ -205,6 +232,33 @@ mod tests {
         pending.commit(|w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn device_targets_are_written_in_place_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let pending = PendingOutput::prepare("the trajectory", &Destination::File("/dev/null".into())).unwrap();
+        assert!(matches!(pending, PendingOutput::Special { .. }));
+        pending.commit(|w| w.write_all(b"discarded")).unwrap();
+        assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device(), "/dev/null was replaced");
+        // /dev/full accepts the open but every write fails with ENOSPC: an error, not a panic.
+        if std::path::Path::new("/dev/full").exists() {
+            let pending = PendingOutput::prepare("the trajectory", &Destination::File("/dev/full".into())).unwrap();
+            let err = pending.commit(|w| w.write_all(&[b'x'; 65536])).unwrap_err();
+            assert!(err.to_string().contains("/dev/full"), "{err}");
+        }
+    }
+
+    #[test]
+    fn symlinked_target_replaces_the_file_it_points_to() {
+        let dir = tempfile::tempdir().unwrap();
+        let real = dir.path().join("real.csv");
+        let link = dir.path().join("link.csv");
+        std::fs::write(&real, "old").unwrap();
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        PendingOutput::prepare("the trajectory", &Destination::File(link.clone())).unwrap().commit(|w| w.write_all(b"new")).unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "new");
     }
 
     #[test]

@@ -41,6 +41,7 @@ pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(Stri
         ("max_iter".to_string(), OptionValue::Int(problem.solver.max_iter.min(i32::MAX as u32) as i32)),
         ("print_level".to_string(), OptionValue::Int(i32::from(print_level))),
     ];
+    options.extend_from_slice(&problem.solver.ipopt);
     options.extend_from_slice(request.extra_options);
     options
 }

@@ -4,6 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::clearance::Rect;
+use crate::ipopt::OptionValue;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
@@ -24,12 +25,14 @@ pub struct Weights {
     pub obstacle: f64,
 }
 
-/// Ipopt settings that plan sets itself.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Ipopt settings.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SolverSettings {
     pub max_iter: u32,
     pub tol: f64,
     pub print_level: u8,
+    /// Further options from `[solver.ipopt]`, passed through in key order.
+    pub ipopt: Vec<(String, OptionValue)>,
 }
 
 /// A fully validated planning problem.
@@ -65,7 +68,7 @@ impl Problem {
             obstacles: vec![Rect { min: [3.5, 2.5], max: [6.2, 5.5] }],
             alpha: 10.0,
             guess_accel: [1.5, 1.5],
-            solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0 },
+            solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
         }
     }
 }
