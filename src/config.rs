@@ -9,7 +9,11 @@ use serde::Deserialize;
 use crate::clearance::{Rect, signed_distance};
 use crate::ipopt::OptionValue;
 use crate::overrides::{Override, OverrideError};
-use crate::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_STEPS, Problem, SolverSettings, Weights};
+use crate::problem::{
+    Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
+    Weights,
+};
+use crate::trajectory::{control_index, state_index, variable_count};
 
 /// Largest config file read (a planner config is a few hundred bytes; 10 000 obstacles ~ 0.5 MB).
 pub const MAX_CONFIG_BYTES: u64 = 16 * 1024 * 1024;
@@ -19,7 +23,7 @@ pub const MAX_CONFIG_BYTES: u64 = 16 * 1024 * 1024;
 pub struct RawConfig {
     pub horizon: RawHorizon,
     pub start: RawEndpoint,
-    pub goal: RawEndpoint,
+    pub goal: RawGoal,
     pub limits: RawLimits,
     pub weights: RawWeights,
     #[serde(default)]
@@ -44,6 +48,14 @@ pub struct RawHorizon {
 pub struct RawEndpoint {
     pub position: Vec<f64>,
     pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGoal {
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub tolerance: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -73,12 +85,17 @@ pub struct RawObstacle {
 #[serde(deny_unknown_fields)]
 pub struct RawPenalty {
     pub alpha: Option<f64>,
+    pub samples_per_step: Option<u64>,
+    pub ensure_clearance: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RawInitialGuess {
     pub accel: Option<Vec<f64>>,
+    pub strategy: Option<String>,
+    /// A trajectory CSV written by plan; relative paths are relative to the config file.
+    pub from_csv: Option<PathBuf>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -87,6 +104,7 @@ pub struct RawSolver {
     pub max_iter: Option<u32>,
     pub tol: Option<f64>,
     pub print_level: Option<u32>,
+    pub formulation: Option<String>,
     /// Any Ipopt option, passed through: `[solver.ipopt]` `mu_strategy = "adaptive"`.
     pub ipopt: Option<toml::Table>,
 }
@@ -295,9 +313,9 @@ fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
-fn state(loc: &Locator<'_>, name: &str, endpoint: &RawEndpoint) -> Result<[f64; 4], ConfigError> {
-    let p: [f64; 2] = vector(loc, &format!("{name}.position"), &endpoint.position)?;
-    let v: [f64; 2] = match &endpoint.velocity {
+fn state(loc: &Locator<'_>, name: &str, position: &[f64], velocity: &Option<Vec<f64>>) -> Result<[f64; 4], ConfigError> {
+    let p: [f64; 2] = vector(loc, &format!("{name}.position"), position)?;
+    let v: [f64; 2] = match velocity {
         Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
         None => [0.0; 2],
     };
@@ -330,6 +348,38 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigE
     Ok(pair)
 }
 
+/// Reads a starting trajectory from a plan CSV of the same horizon (`initial_guess.from_csv`).
+fn initial_trajectory(loc: &Locator<'_>, file: &Path, steps: usize, dt: f64) -> Result<Vec<f64>, ConfigError> {
+    const KEY: &str = "initial_guess.from_csv";
+    // Relative to the config file, unless it came from --init (which makes it absolute).
+    let path = match loc.path.parent() {
+        Some(dir) if file.is_relative() => dir.join(file),
+        _ => file.to_path_buf(),
+    };
+    let reference = crate::compare::read_reference(&path, steps + 1)
+        .map_err(|e| loc.invalid(KEY, format!("{e}; it must be a plan CSV of this config's horizon")))?;
+    let mut z = vec![0.0; variable_count(steps)];
+    for (k, row) in reference.rows.iter().enumerate() {
+        let t = row[1].unwrap_or(f64::NAN);
+        if row[0] != Some(k as f64) || (t - k as f64 * dt).abs() > 1e-9 * (1.0 + t.abs()) {
+            return Err(loc.invalid(
+                KEY,
+                format!("{}: row {k} has k = {:?}, t = {t}; expected k = {k}, t = {} (horizon.dt = {dt})", path.display(), row[0], k as f64 * dt),
+            ));
+        }
+        for c in 0..4 {
+            z[state_index(k) + c] = row[2 + c].ok_or_else(|| loc.invalid(KEY, format!("{}: row {k} lacks a state", path.display())))?;
+        }
+        if k < steps {
+            for c in 0..2 {
+                z[control_index(k) + c] =
+                    row[6 + c].ok_or_else(|| loc.invalid(KEY, format!("{}: row {k} lacks a control", path.display())))?;
+            }
+        }
+    }
+    Ok(z)
+}
+
 fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     let steps = raw.horizon.steps;
     if steps == 0 || steps > MAX_STEPS as u64 {
@@ -341,8 +391,11 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     let steps = steps as usize;
     let dt = number(loc, "horizon.dt", raw.horizon.dt, raw.horizon.dt > 0.0, "it must be a number of seconds > 0")?;
 
-    let start = state(loc, "start", &raw.start)?;
-    let goal = state(loc, "goal", &raw.goal)?;
+    let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+    let goal_tolerance = raw.goal.tolerance.unwrap_or(0.05);
+    let goal_tolerance =
+        number(loc, "goal.tolerance", goal_tolerance, goal_tolerance >= 0.0, "it must be a distance in metres >= 0")?;
     let max_accel = max_accel(loc, &raw.limits.max_accel)?;
 
     let w = &raw.weights;
@@ -360,16 +413,28 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
             format!("{} obstacles given; at most {MAX_OBSTACLES} are accepted", raw.obstacles.len()),
         ));
     }
-    if steps.saturating_mul(raw.obstacles.len()) > MAX_PENALTY_TERMS {
+    let samples = raw.penalty.samples_per_step.unwrap_or(1);
+    if samples == 0 || samples > MAX_SAMPLES_PER_STEP as u64 {
+        return Err(loc.invalid(
+            "penalty.samples_per_step",
+            format!("{samples} is out of range; it must be an integer from 1 to {MAX_SAMPLES_PER_STEP}"),
+        ));
+    }
+    let samples_per_step = samples as usize;
+    let terms = steps.saturating_mul(raw.obstacles.len()).saturating_mul(samples_per_step);
+    if terms > MAX_PENALTY_TERMS {
         return Err(loc.invalid(
             "obstacles",
             format!(
-                "horizon.steps × obstacles = {} × {} exceeds the limit of {MAX_PENALTY_TERMS} penalty terms",
-                steps,
+                "horizon.steps × obstacles × penalty.samples_per_step = {steps} × {} × {samples_per_step} exceeds the limit of {MAX_PENALTY_TERMS} penalty terms",
                 raw.obstacles.len()
             ),
         ));
     }
+    let ensure_clearance = match raw.penalty.ensure_clearance {
+        Some(m) => Some(number(loc, "penalty.ensure_clearance", m, m >= 0.0, "it must be a margin in metres >= 0")?),
+        None => None,
+    };
     let mut obstacles = Vec::with_capacity(raw.obstacles.len());
     for (i, o) in raw.obstacles.iter().enumerate() {
         let min: [f64; 2] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
@@ -388,6 +453,31 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     let guess_accel = match &raw.initial_guess.accel {
         Some(a) => vector(loc, "initial_guess.accel", a)?,
         None => [1.5, 1.5],
+    };
+
+    let strategy = match raw.initial_guess.strategy.as_deref() {
+        None | Some("bang-bang") => Strategy::BangBang,
+        Some("multi-start") => Strategy::MultiStart,
+        Some(other) => {
+            return Err(loc.invalid(
+                "initial_guess.strategy",
+                format!("\"{other}\" is not a strategy; use \"bang-bang\" (the default) or \"multi-start\""),
+            ));
+        }
+    };
+    let formulation = match raw.solver.formulation.as_deref() {
+        None | Some("multiple-shooting") => Formulation::MultipleShooting,
+        Some("single-shooting") => Formulation::SingleShooting,
+        Some(other) => {
+            return Err(loc.invalid(
+                "solver.formulation",
+                format!("\"{other}\" is not a formulation; use \"multiple-shooting\" (the default) or \"single-shooting\""),
+            ));
+        }
+    };
+    let initial_trajectory = match &raw.initial_guess.from_csv {
+        Some(file) => Some(initial_trajectory(loc, file, steps, dt)?),
+        None => None,
     };
 
     let tol = raw.solver.tol.unwrap_or(1e-8);
@@ -417,6 +507,23 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         }
     }
 
-    let problem = Problem { steps, dt, start, goal, max_accel, weights, obstacles, alpha, guess_accel, solver };
+    let problem = Problem {
+        steps,
+        dt,
+        start,
+        goal,
+        max_accel,
+        weights,
+        obstacles,
+        alpha,
+        guess_accel,
+        initial_trajectory,
+        strategy,
+        samples_per_step,
+        ensure_clearance,
+        goal_tolerance,
+        formulation,
+        solver,
+    };
     Ok(Loaded { problem, warnings })
 }

@@ -102,6 +102,26 @@ fn penalty_sum(problem: &Problem, p: [f64; 2]) -> Penalty {
     total
 }
 
+/// The positions at which the obstacle penalty is sampled, and their derivatives.
+///
+/// With S = `samples_per_step`, interval k contributes samples at τ_j = j·dt/S, j = 1..S: the
+/// last is the knot p_{k+1} itself (the seed's term when S = 1); the others are the exact
+/// position p_k + v_k τ + ½ u_k τ² between knots, linear in interval k's own variables
+/// (px_k, py_k, vx_k, vy_k, ax_k, ay_k). Every sample has weight w_o/S.
+#[inline]
+fn sample_coefficients(dt: f64, samples: usize, j: usize) -> [f64; 3] {
+    let tau = j as f64 * dt / samples as f64;
+    [1.0, tau, 0.5 * tau * tau]
+}
+
+/// Position of an in-between sample from interval k's variables.
+#[inline]
+fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> [f64; 2] {
+    let x = z.state(k);
+    let u = z.control(k);
+    [c[0] * x[0] + c[1] * x[2] + c[2] * u[0], c[0] * x[1] + c[1] * x[3] + c[2] * u[1]]
+}
+
 /// Evaluates the four cost terms at a stage vector.
 pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
     let n = z.steps();
@@ -116,16 +136,22 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
     let x_n = z.state(n);
     let g = &problem.goal;
     let terminal = squared_norm([x_n[0] - g[0], x_n[1] - g[1], x_n[2] - g[2], x_n[3] - g[3]]);
-    let obstacle: f64 = if problem.obstacles.is_empty() {
-        0.0
-    } else {
-        (1..=n).map(|k| penalty_sum(problem, z.position(k)).value).sum()
-    };
+    let mut obstacle = 0.0;
+    if !problem.obstacles.is_empty() {
+        obstacle = (1..=n).map(|k| penalty_sum(problem, z.position(k)).value).sum();
+        let s = problem.samples_per_step;
+        for j in 1..s {
+            let c = sample_coefficients(problem.dt, s, j);
+            for k in 0..n {
+                obstacle += penalty_sum(problem, sample_position(&z, k, &c)).value;
+            }
+        }
+    }
     CostTerms {
         control: w.control * control,
         smoothness: w.smoothness * smoothness,
         terminal: w.terminal * terminal,
-        obstacle: w.obstacle * obstacle,
+        obstacle: w.obstacle / problem.samples_per_step as f64 * obstacle,
     }
 }
 
@@ -155,90 +181,159 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
         grad[i + c] += 2.0 * w.terminal * (x_n[c] - problem.goal[c]);
     }
     if !problem.obstacles.is_empty() {
+        let s = problem.samples_per_step;
+        let wo = w.obstacle / s as f64;
         for k in 1..=n {
             let p = penalty_sum(problem, z.position(k));
             let i = state_index(k);
-            grad[i] += w.obstacle * p.gradient[0];
-            grad[i + 1] += w.obstacle * p.gradient[1];
+            grad[i] += wo * p.gradient[0];
+            grad[i + 1] += wo * p.gradient[1];
+        }
+        for j in 1..s {
+            let c = sample_coefficients(problem.dt, s, j);
+            for k in 0..n {
+                let p = penalty_sum(problem, sample_position(&z, k, &c));
+                let i = state_index(k);
+                // Local variables (px, py, vx, vy, ax, ay) of interval k are contiguous.
+                for a in 0..6 {
+                    grad[i + a] += wo * c[a / 2] * p.gradient[a % 2];
+                }
+            }
         }
     }
 }
 
-/// The sparsity pattern of ∇²J (lower triangle, row ≥ column), in the order `hessian_values`
-/// fills it. The constraints are linear, so this is also the pattern of the Lagrangian's Hessian.
+/// Position of (row, column) a ≥ b in a packed 6×6 lower triangle.
+const fn packed(a: usize, b: usize) -> usize {
+    a * (a + 1) / 2 + b
+}
+
+/// The sparsity pattern of ∇²J (lower triangle, row ≥ column) and where each term's entries go.
+/// The constraints are linear, so this is also the pattern of the Lagrangian's Hessian.
 ///
-/// Entries, for N steps (7N in all):
-/// - k = 1..N: (px_k,px_k), (py_k,px_k), (py_k,py_k) — obstacle penalty, plus terminal at k = N;
+/// Entries, for N steps (7N in all with S = 1):
+/// - k = 1..N: (px_k,px_k), (py_k,px_k), (py_k,py_k) — knot penalty, plus terminal at k = N;
 /// - (vx_N,vx_N), (vy_N,vy_N) — terminal;
 /// - k = 0..N−1: (ax_k,ax_k), (ay_k,ay_k) — control and smoothness;
-/// - k = 1..N−1: (ax_k,ax_{k−1}), (ay_k,ay_{k−1}) — smoothness coupling.
-pub fn hessian_structure(steps: usize, rows: &mut [i32], cols: &mut [i32]) {
-    let mut e = 0;
-    let mut push = |r: usize, c: usize| {
-        rows[e] = r as i32;
-        cols[e] = c as i32;
-        e += 1;
-    };
-    for k in 1..=steps {
-        let i = state_index(k);
-        push(i, i);
-        push(i + 1, i);
-        push(i + 1, i + 1);
+/// - k = 1..N−1: (ax_k,ax_{k−1}), (ay_k,ay_{k−1}) — smoothness coupling;
+/// - with S > 1, the rest of each interval's 6×6 lower triangle — in-between penalty samples.
+#[derive(Debug, Clone)]
+pub struct HessianLayout {
+    pub rows: Vec<i32>,
+    pub cols: Vec<i32>,
+    /// Slots of (px_k,px_k), (py_k,px_k), (py_k,py_k), index k − 1.
+    knot: Vec<[usize; 3]>,
+    terminal_velocity: [usize; 2],
+    control_diagonal: Vec<[usize; 2]>,
+    /// Slots of (ax_k,ax_{k−1}), (ay_k,ay_{k−1}), index k − 1.
+    smoothness: Vec<[usize; 2]>,
+    /// Per interval k, the slot of each packed 6×6 entry; empty when S = 1.
+    interval: Vec<[usize; 21]>,
+}
+
+impl HessianLayout {
+    pub fn new(steps: usize, samples_per_step: usize) -> HessianLayout {
+        let mut rows = Vec::new();
+        let mut cols = Vec::new();
+        let mut slots = std::collections::HashMap::new();
+        let mut slot = |r: usize, c: usize| -> usize {
+            debug_assert!(r >= c);
+            *slots.entry((r, c)).or_insert_with(|| {
+                rows.push(r as i32);
+                cols.push(c as i32);
+                rows.len() - 1
+            })
+        };
+        let knot = (1..=steps)
+            .map(|k| {
+                let i = state_index(k);
+                [slot(i, i), slot(i + 1, i), slot(i + 1, i + 1)]
+            })
+            .collect();
+        let i = state_index(steps);
+        let terminal_velocity = [slot(i + 2, i + 2), slot(i + 3, i + 3)];
+        let control_diagonal = (0..steps)
+            .map(|k| {
+                let i = control_index(k);
+                [slot(i, i), slot(i + 1, i + 1)]
+            })
+            .collect();
+        let smoothness = (1..steps)
+            .map(|k| {
+                let (i, j) = (control_index(k), control_index(k - 1));
+                [slot(i, j), slot(i + 1, j + 1)]
+            })
+            .collect();
+        let interval = if samples_per_step > 1 {
+            (0..steps)
+                .map(|k| {
+                    let base = state_index(k);
+                    let mut block = [0; 21];
+                    for a in 0..6 {
+                        for b in 0..=a {
+                            block[packed(a, b)] = slot(base + a, base + b);
+                        }
+                    }
+                    block
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        HessianLayout { rows, cols, knot, terminal_velocity, control_diagonal, smoothness, interval }
     }
-    let i = state_index(steps);
-    push(i + 2, i + 2);
-    push(i + 3, i + 3);
-    for k in 0..steps {
-        let i = control_index(k);
-        push(i, i);
-        push(i + 1, i + 1);
-    }
-    for k in 1..steps {
-        let (i, j) = (control_index(k), control_index(k - 1));
-        push(i, j);
-        push(i + 1, j + 1);
+
+    pub fn nonzeros(&self) -> usize {
+        self.rows.len()
     }
 }
 
-/// Number of entries `hessian_structure` writes.
-pub const fn hessian_nonzeros(steps: usize) -> usize {
-    7 * steps
-}
-
-/// Writes `scale`·∇²J at `z` in the order of `hessian_structure`.
-pub fn hessian_values(problem: &Problem, z: Stages<'_>, scale: f64, values: &mut [f64]) {
+/// Writes `scale`·∇²J at `z` into `values`, in the order of `layout`.
+pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, scale: f64, values: &mut [f64]) {
     let n = z.steps();
     let w = &problem.weights;
-    let mut e = 0;
+    let s = problem.samples_per_step;
+    values.fill(0.0);
     let terminal = 2.0 * w.terminal * scale;
+    let wo = w.obstacle / s as f64 * scale;
+    let has_obstacles = !problem.obstacles.is_empty();
     for k in 1..=n {
-        let h = if problem.obstacles.is_empty() {
-            [[0.0; 2]; 2]
-        } else {
-            penalty_sum(problem, z.position(k)).hessian
-        };
-        let extra = if k == n { terminal } else { 0.0 };
-        let s = w.obstacle * scale;
-        values[e] = s * h[0][0] + extra;
-        values[e + 1] = s * h[1][0];
-        values[e + 2] = s * h[1][1] + extra;
-        e += 3;
+        let slots = layout.knot[k - 1];
+        if has_obstacles {
+            let h = penalty_sum(problem, z.position(k)).hessian;
+            values[slots[0]] += wo * h[0][0];
+            values[slots[1]] += wo * h[1][0];
+            values[slots[2]] += wo * h[1][1];
+        }
+        if k == n {
+            values[slots[0]] += terminal;
+            values[slots[2]] += terminal;
+        }
     }
-    values[e] = terminal;
-    values[e + 1] = terminal;
-    e += 2;
-    for k in 0..n {
+    values[layout.terminal_velocity[0]] += terminal;
+    values[layout.terminal_velocity[1]] += terminal;
+    for (k, slots) in layout.control_diagonal.iter().enumerate() {
         let neighbours = usize::from(k > 0) + usize::from(k + 1 < n);
         let d = (2.0 * w.control + 2.0 * w.smoothness * neighbours as f64) * scale;
-        values[e] = d;
-        values[e + 1] = d;
-        e += 2;
+        values[slots[0]] += d;
+        values[slots[1]] += d;
     }
     let off = -2.0 * w.smoothness * scale;
-    for _ in 1..n {
-        values[e] = off;
-        values[e + 1] = off;
-        e += 2;
+    for slots in &layout.smoothness {
+        values[slots[0]] += off;
+        values[slots[1]] += off;
     }
-    debug_assert_eq!(e, hessian_nonzeros(n));
+    if has_obstacles {
+        for j in 1..s {
+            let c = sample_coefficients(problem.dt, s, j);
+            for (k, block) in layout.interval.iter().enumerate() {
+                let h = penalty_sum(problem, sample_position(&z, k, &c)).hessian;
+                for a in 0..6 {
+                    for b in 0..=a {
+                        values[block[packed(a, b)]] += wo * c[a / 2] * c[b / 2] * h[a % 2][b % 2];
+                    }
+                }
+            }
+        }
+    }
 }

@@ -38,6 +38,7 @@ pub struct MultipleShooting<'p> {
     dynamics: Dynamics,
     /// (row, column, value) of the constant constraint Jacobian.
     jacobian: Vec<(i32, i32, f64)>,
+    hessian: cost::HessianLayout,
 }
 
 impl<'p> MultipleShooting<'p> {
@@ -66,7 +67,8 @@ impl<'p> MultipleShooting<'p> {
                 jacobian.push((row, (state_index(k + 1) + i) as i32, 1.0));
             }
         }
-        MultipleShooting { problem, dynamics, jacobian }
+        let hessian = cost::HessianLayout::new(problem.steps, problem.samples_per_step);
+        MultipleShooting { problem, dynamics, jacobian, hessian }
     }
 
     /// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
@@ -102,7 +104,7 @@ impl Nlp for MultipleShooting<'_> {
     }
 
     fn hessian_nonzeros(&self) -> usize {
-        cost::hessian_nonzeros(self.problem.steps)
+        self.hessian.nonzeros()
     }
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -160,11 +162,12 @@ impl Nlp for MultipleShooting<'_> {
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
-        cost::hessian_structure(self.problem.steps, rows, cols);
+        rows.copy_from_slice(&self.hessian.rows);
+        cols.copy_from_slice(&self.hessian.cols);
     }
 
     fn hessian_values(&self, x: &[f64], obj_factor: f64, _lambda: &[f64], values: &mut [f64]) {
         // The constraints are linear: only the objective has curvature.
-        cost::hessian_values(self.problem, self.stages(x), obj_factor, values);
+        cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, values);
     }
 }

@@ -35,6 +35,27 @@ pub struct SolverSettings {
     pub ipopt: Vec<(String, OptionValue)>,
 }
 
+/// Largest `penalty.samples_per_step`.
+pub const MAX_SAMPLES_PER_STEP: usize = 64;
+
+/// How the starting point is chosen (`initial_guess.strategy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// The seed's single start: X = 0, bang-bang U (or the `from_csv` trajectory).
+    BangBang,
+    /// The seed start plus detours around each obstacle on each side; the cheapest converged wins.
+    MultiStart,
+}
+
+/// Which transcription is handed to Ipopt (`solver.formulation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// States and controls are variables, tied by the dynamics as equality constraints.
+    MultipleShooting,
+    /// Controls only; states are rolled out from the start.
+    SingleShooting,
+}
+
 /// A fully validated planning problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
@@ -52,6 +73,18 @@ pub struct Problem {
     pub alpha: f64,
     /// The bang-bang guess: +accel for k < N/2, −accel after.
     pub guess_accel: [f64; 2],
+    /// A full starting trajectory (stage-major, `variable_count(steps)` long) replacing the
+    /// bang-bang guess, from `initial_guess.from_csv` or `--init`.
+    pub initial_trajectory: Option<Vec<f64>>,
+    pub strategy: Strategy,
+    /// S: penalty samples per interval, at t_k + j·dt/S (j = 1..S, the last at the knot),
+    /// each with weight w_o/S. S = 1 is the seed formulation.
+    pub samples_per_step: usize,
+    /// `penalty.ensure_clearance`: refine and re-solve until the exact path keeps this distance.
+    pub ensure_clearance: Option<f64>,
+    /// `goal.tolerance`: the terminal position error (m) below which the goal counts as reached.
+    pub goal_tolerance: f64,
+    pub formulation: Formulation,
     pub solver: SolverSettings,
 }
 
@@ -68,6 +101,12 @@ impl Problem {
             obstacles: vec![Rect { min: [3.5, 2.5], max: [6.2, 5.5] }],
             alpha: 10.0,
             guess_accel: [1.5, 1.5],
+            initial_trajectory: None,
+            strategy: Strategy::BangBang,
+            samples_per_step: 1,
+            ensure_clearance: None,
+            goal_tolerance: 0.05,
+            formulation: Formulation::MultipleShooting,
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
         }
     }

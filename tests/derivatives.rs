@@ -144,11 +144,14 @@ fn check_point(problem: &Problem, z: &[f64], what: &str) {
 #[test]
 fn gradient_and_hessian_match_finite_differences() {
     let mut rng = Rng(20261213);
-    for problem in [Problem::seed(), two_obstacles()] {
+    let mut sampled = two_obstacles();
+    sampled.samples_per_step = 3; // penalty between knots: 6×6 blocks per interval
+    for problem in [Problem::seed(), two_obstacles(), sampled] {
         for place in [Place::Inside, Place::Outside, Place::OnEdge, Place::FarAway] {
             for trial in 0..3 {
                 let z = random_point(&mut rng, &problem, place);
-                check_point(&problem, &z, &format!("{place:?} #{trial}, {} obstacles", problem.obstacles.len()));
+                let what = format!("{place:?} #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
+                check_point(&problem, &z, &what);
             }
         }
     }
@@ -202,7 +205,10 @@ fn penalty_is_large_inside_and_vanishes_outside() {
 
 #[test]
 fn hessian_pattern_has_no_duplicates_and_covers_every_stage() {
-    let problem = Problem::seed();
+    let mut problem = Problem::seed();
+    let nlp = MultipleShooting::new(&problem);
+    assert_eq!(nlp.hessian_nonzeros(), 7 * problem.steps, "the seed pattern is 7N entries");
+    problem.samples_per_step = 4;
     let nlp = MultipleShooting::new(&problem);
     let nnz = nlp.hessian_nonzeros();
     let (mut rows, mut cols) = (vec![-1; nnz], vec![-1; nnz]);
@@ -229,6 +235,7 @@ fn ipopt_derivative_checker_reports_no_errors() {
     // to two of its edges (where the softplus curvature is largest), and next to a second one,
     // with the goal near, so the penalty dominates the checked derivatives.
     let mut problem = Problem::seed();
+    problem.samples_per_step = 2;
     problem.goal = [1.0, 0.5, 0.0, 0.0];
     problem.obstacles = vec![
         Rect { min: [-0.08, -0.05], max: [0.9, 0.7] },
