@@ -10,7 +10,7 @@ use clap::Parser;
 
 use crate::compare::{self, CompareError};
 use crate::config::{self, ConfigError};
-use crate::ipopt::IpoptError;
+use crate::ipopt::{IpoptError, OptionValue};
 use crate::output::{self, Destination, OutputError, PendingOutput};
 use crate::overrides::Override;
 use crate::planner::{self, SolveRequest};
@@ -24,6 +24,13 @@ pub const EXIT_NOT_CONVERGED: u8 = 1;
 pub const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code: `--compare` found a difference above the tolerance.
 pub const EXIT_COMPARE_MISMATCH: u8 = 3;
+/// Exit code: converged, but a requirement was not met: `--require-clearance`,
+/// `penalty.ensure_clearance` not reached, or `--require-goal`.
+pub const EXIT_REQUIREMENT_NOT_MET: u8 = 4;
+/// Exit code: stopped by SIGINT (128 + 2), as shells report it.
+pub const EXIT_INTERRUPTED: u8 = 130;
+/// Exit code: stopped by SIGTERM (128 + 15).
+pub const EXIT_TERMINATED: u8 = 143;
 
 const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt ", env!("PLAN_IPOPT_VERSION"), ")");
 
@@ -34,6 +41,9 @@ Exit codes:
   2  bad input or usage: config file, --set, command line, unreadable or unwritable files,
      malformed --compare reference, an option Ipopt rejects
   3  --compare found a difference larger than --tol
+  4  converged, but a requirement was not met: --require-clearance, penalty.ensure_clearance
+     not reached, or --require-goal
+  130, 143  stopped by SIGINT / SIGTERM: nothing written, existing files untouched
 
 Examples:
   plan --config configs/default.toml --out traj.csv --summary run.json
@@ -77,6 +87,33 @@ pub struct Cli {
     #[arg(long)]
     pub write_failed: bool,
 
+    /// Start from this trajectory CSV (written by plan, same horizon) instead of the bang-bang
+    /// guess; same as initial_guess.from_csv, but relative to the working directory.
+    #[arg(long, value_name = "FILE.csv")]
+    pub init: Option<PathBuf>,
+
+    /// Exit 4 when the exact continuous path comes closer than MARGIN metres to an obstacle.
+    #[arg(long, value_name = "MARGIN", value_parser = parse_distance, allow_negative_numbers = true)]
+    pub require_clearance: Option<f64>,
+
+    /// Exit 4 when the terminal position error exceeds goal.tolerance (default 0.05 m).
+    #[arg(long)]
+    pub require_goal: bool,
+
+    /// Write the trajectory CSV at this fixed rate (seconds) from the exact piecewise-quadratic
+    /// motion instead of at the knots; `k` becomes the sample index.
+    #[arg(long, value_name = "DT", value_parser = parse_positive)]
+    pub sample_dt: Option<f64>,
+
+    /// Draw the obstacles, knots, exact path, start, goal, closest approach and the controls
+    /// against their bounds as an SVG file.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+
+    /// Stop the solve after T seconds of CPU time (Ipopt max_cpu_time; status max_cpu_time).
+    #[arg(long, value_name = "T", value_parser = parse_positive)]
+    pub max_seconds: Option<f64>,
+
     /// Print nothing on stderr but errors (no human summary, no warnings).
     #[arg(long, short, conflicts_with = "verbose")]
     pub quiet: bool,
@@ -88,6 +125,20 @@ pub struct Cli {
 
 fn parse_override(arg: &str) -> Result<Override, String> {
     arg.parse().map_err(|e| format!("{e}"))
+}
+
+fn parse_positive(arg: &str) -> Result<f64, String> {
+    match arg.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!("`{arg}` is not a finite number > 0")),
+    }
+}
+
+fn parse_distance(arg: &str) -> Result<f64, String> {
+    match arg.parse::<f64>() {
+        Ok(t) if t.is_finite() => Ok(t),
+        _ => Err(format!("`{arg}` is not a finite distance in metres")),
+    }
 }
 
 fn parse_tolerance(arg: &str) -> Result<f64, String> {
@@ -110,14 +161,23 @@ pub enum AppError {
     Usage(String),
     #[error("{0}")]
     Ipopt(#[from] IpoptError),
+    #[error("--sample-dt: {0}")]
+    Dense(#[from] crate::dense::DenseError),
+    #[error("--plot: {0}")]
+    Plot(#[from] crate::plot::PlotError),
+    #[error("cannot install the SIGINT/SIGTERM handler: {0}")]
+    Signal(std::io::Error),
 }
 
 impl AppError {
     pub fn exit_code(&self) -> ExitCode {
         ExitCode::from(match self {
-            AppError::Config(_) | AppError::Output(_) | AppError::Reference(_) | AppError::Usage(_) => {
-                EXIT_BAD_INPUT
-            }
+            AppError::Config(_)
+            | AppError::Output(_)
+            | AppError::Reference(_)
+            | AppError::Usage(_)
+            | AppError::Dense(_) => EXIT_BAD_INPUT,
+            AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
             AppError::Ipopt(IpoptError::OptionRejected { .. } | IpoptError::OptionNul { .. }) => EXIT_BAD_INPUT,
             AppError::Ipopt(_) => EXIT_NOT_CONVERGED,
         })
@@ -150,20 +210,18 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     };
 
     // 1. Everything that can be wrong with the input is found before any Ipopt call.
-    let loaded = config::load(&cli.config, &cli.set)?;
+    let mut overrides = cli.set.clone();
+    if let Some(init) = &cli.init {
+        overrides.push(init_override(init)?);
+    }
+    let loaded = config::load(&cli.config, &overrides)?;
     let problem = loaded.problem;
     let trajectory_to = Destination::parse(cli.out.as_deref().unwrap_or("-".as_ref()));
     let summary_to = cli.summary.as_deref().map(Destination::parse);
-    match (&trajectory_to, &summary_to) {
-        (Destination::Stdout, Some(Destination::Stdout)) => {
-            return Err(AppError::Usage(
-                "--summary - and the trajectory would both go to standard output; give --out FILE".into(),
-            ));
-        }
-        (Destination::File(a), Some(Destination::File(b))) if a == b => {
-            return Err(AppError::Usage(format!("--out and --summary are the same file {}", a.display())));
-        }
-        _ => {}
+    let plot_to = cli.plot.as_deref().map(Destination::parse);
+    check_destinations(&trajectory_to, summary_to.as_ref(), plot_to.as_ref())?;
+    if let Some(sample_dt) = cli.sample_dt {
+        crate::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
     let reference = match &cli.compare {
         Some(path) => Some(compare::read_reference(path, problem.steps + 1)?),
@@ -174,29 +232,54 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         Some(d) => Some(PendingOutput::prepare("the summary", d)?),
         None => None,
     };
+    let pending_plot = match &plot_to {
+        Some(d) => Some(PendingOutput::prepare("the plot", d)?),
+        None => None,
+    };
     if !cli.quiet {
         for w in &loaded.warnings {
             eprintln!("plan: warning: {w}");
         }
     }
 
-    // 2. Solve.
-    let request = SolveRequest { verbose: cli.verbose, ..SolveRequest::default() };
-    let solution = planner::solve(&problem, &request)?;
-    let converged = solution.outcome.status.converged();
-    let mut summary = Summary::new(cli.config.clone(), &problem, &solution, loaded.warnings);
-    let rows = output::csv_rows(&solution.trajectory);
+    // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
+    let interrupt = Signals::install()?;
+    let extra = match cli.max_seconds {
+        Some(t) => vec![("max_cpu_time".to_string(), OptionValue::Num(t))],
+        None => Vec::new(),
+    };
+    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &extra };
+    let plan = planner::plan(&problem, &request)?;
+    if let Some(code) = interrupt.received() {
+        // Dropping the pending outputs removes their temporary files; targets stay as they were.
+        eprintln!("plan: error: interrupted by {}; nothing was written", if code == EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" });
+        return Ok(ExitCode::from(code));
+    }
+    let best = plan.best();
+    let solution = &best.solution;
+    let converged = best.converged();
+    let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
     if let Some(reference) = &reference {
-        summary.compare = Some(compare::compare(&rows, reference, cli.tol));
+        summary.compare = Some(compare::compare(&output::csv_rows(&solution.trajectory), reference, cli.tol));
     }
 
     // 3. Write: the trajectory only when it is a converged one (or asked for anyway).
     let write_trajectory = converged || cli.write_failed;
     summary.trajectory_written = write_trajectory;
     if write_trajectory {
-        pending_trajectory.commit(|w| output::write_csv(w, &solution.trajectory))?;
+        match cli.sample_dt {
+            Some(sample_dt) => {
+                let rows = crate::dense::dense_rows(&solution.trajectory, sample_dt)?;
+                pending_trajectory.commit(|w| crate::dense::write_rows_csv(w, &rows))?;
+            }
+            None => pending_trajectory.commit(|w| output::write_csv(w, &solution.trajectory))?,
+        }
     } else {
         drop(pending_trajectory);
+    }
+    if let Some(pending) = pending_plot {
+        let svg = crate::plot::render_svg(&problem, &solution.trajectory)?;
+        pending.commit(|w| w.write_all(svg.as_bytes()))?;
     }
     summary.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending_summary {
@@ -241,5 +324,118 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
             eprintln!("plan: --compare {}: passed (max |difference| {worst:e} <= {:e})", c.reference.display(), c.tolerance);
         }
     }
+    let mut requirement_failed = false;
+    if let (Some(margin), Some(false)) = (summary.ensure_clearance, summary.clearance_reached) {
+        eprintln!(
+            "plan: error: penalty.ensure_clearance = {margin} m not reached after {} rounds: the exact path comes within {:.4} m of an obstacle",
+            summary.rounds.len(),
+            summary.path_clearance.unwrap_or(f64::NAN)
+        );
+        requirement_failed = true;
+    }
+    if let (Some(margin), Some(d)) = (cli.require_clearance, summary.path_clearance) {
+        if d < margin {
+            let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
+            let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
+            eprintln!("plan: error: --require-clearance {margin}: the exact path comes within {d:.4} m of an obstacle{at}");
+            requirement_failed = true;
+        }
+    }
+    if !summary.goal_reached {
+        let message = format!(
+            "the goal was missed by {:.4} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
+            summary.terminal_position_error, summary.goal_tolerance
+        );
+        if cli.require_goal {
+            eprintln!("plan: error: --require-goal: {message}");
+            requirement_failed = true;
+        } else if !cli.quiet {
+            eprintln!("plan: warning: {message}");
+        }
+    }
+    if requirement_failed {
+        return Ok(ExitCode::from(EXIT_REQUIREMENT_NOT_MET));
+    }
     Ok(ExitCode::from(EXIT_OK))
+}
+
+/// `--init FILE` is `initial_guess.from_csv`, resolved against the working directory.
+fn init_override(init: &std::path::Path) -> Result<Override, AppError> {
+    let absolute = std::path::absolute(init)
+        .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
+    let quoted = toml::Value::String(absolute.to_string_lossy().into_owned()).to_string();
+    format!("initial_guess.from_csv={quoted}")
+        .parse()
+        .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))
+}
+
+/// Refuses output combinations that would overwrite or interleave each other.
+fn check_destinations(
+    trajectory: &Destination,
+    summary: Option<&Destination>,
+    plot: Option<&Destination>,
+) -> Result<(), AppError> {
+    let named = [("--out", Some(trajectory)), ("--summary", summary), ("--plot", plot)];
+    let mut stdout_users = Vec::new();
+    let mut files: Vec<(&str, PathBuf)> = Vec::new();
+    for (flag, destination) in named {
+        match destination {
+            Some(Destination::Stdout) => stdout_users.push(flag),
+            Some(Destination::File(path)) => {
+                let key = same_file_key(path);
+                if let Some((other, _)) = files.iter().find(|(_, k)| *k == key) {
+                    return Err(AppError::Usage(format!("{other} and {flag} name the same file {}", path.display())));
+                }
+                files.push((flag, key));
+            }
+            None => {}
+        }
+    }
+    if stdout_users.len() > 1 {
+        return Err(AppError::Usage(format!(
+            "{} would all go to standard output (--out absent means standard output); give files",
+            stdout_users.join(" and ")
+        )));
+    }
+    Ok(())
+}
+
+/// A path's identity for "same file" checks: the canonical directory plus the file name.
+fn same_file_key(path: &std::path::Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    match (absolute.parent().and_then(|d| std::fs::canonicalize(d).ok()), absolute.file_name()) {
+        (Some(dir), Some(name)) => dir.join(name),
+        _ => absolute,
+    }
+}
+
+/// SIGINT and SIGTERM set flags that the solver checks once per iteration.
+struct Signals {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    sigint: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Signals {
+    fn install() -> Result<Signals, AppError> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let sigint = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        for (signal, flag) in [(SIGINT, &sigint), (SIGINT, &stop), (SIGTERM, &stop)] {
+            signal_hook::flag::register(signal, std::sync::Arc::clone(flag)).map_err(AppError::Signal)?;
+        }
+        Ok(Signals { stop, sigint })
+    }
+
+    fn flag(&self) -> &std::sync::atomic::AtomicBool {
+        &self.stop
+    }
+
+    /// The exit code for the signal received, if any.
+    fn received(&self) -> Option<u8> {
+        use std::sync::atomic::Ordering;
+        if !self.stop.load(Ordering::SeqCst) {
+            return None;
+        }
+        Some(if self.sigint.load(Ordering::SeqCst) { EXIT_INTERRUPTED } else { EXIT_TERMINATED })
+    }
 }

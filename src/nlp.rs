@@ -73,16 +73,7 @@ impl<'p> MultipleShooting<'p> {
 
     /// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
     pub fn initial_guess(&self) -> Vec<f64> {
-        let n = self.problem.steps;
-        let mut z = vec![0.0; variable_count(n)];
-        let g = self.problem.guess_accel;
-        for k in 0..n {
-            let sign = if k < n / 2 { 1.0 } else { -1.0 };
-            let i = control_index(k);
-            z[i] = sign * g[0];
-            z[i + 1] = sign * g[1];
-        }
-        z
+        crate::planner::bang_bang_guess(self.problem)
     }
 
     fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x> {

@@ -1,15 +1,35 @@
 //! The planner's library entry point: a validated `Problem` in, a solved `Trajectory` out.
+//!
+//! Beyond a single solve of the seed formulation this is where the two trust features live:
+//! `ensure_clearance` (refine and re-solve until the exact continuous path keeps a margin) and
+//! the `multi-start` strategy (solve from detour guesses around each obstacle and keep the
+//! cheapest converged result).
 
 use std::sync::atomic::AtomicBool;
 
+use serde::Serialize;
+
+use crate::clearance::Rect;
 use crate::cost::{CostTerms, cost_terms};
 use crate::ipopt::{self, IpoptError, OptionValue, SolveOutcome};
 use crate::nlp::MultipleShooting;
-use crate::problem::Problem;
-use crate::trajectory::Trajectory;
+use crate::problem::{MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 /// Ipopt's print level used for `--verbose` when the config leaves `solver.print_level` at 0.
 pub const VERBOSE_PRINT_LEVEL: u8 = 5;
+/// Most solves one `ensure_clearance` run makes per start.
+pub const MAX_CLEARANCE_ROUNDS: usize = 8;
+/// Extra inflation added each refinement round beyond the measured shortfall, m.
+pub const INFLATION_SLACK: f64 = 0.02;
+/// Most obstacles combined in multi-start detours (2^4 = 16 side assignments).
+pub const MAX_DETOUR_OBSTACLES: usize = 4;
+/// Two converged starts whose costs differ by less than this (relative) reached the same local
+/// optimum up to Ipopt's tolerance; the earlier start is kept, so the seed guess wins ties.
+/// Distinct homotopy classes differ by percents.
+pub const SAME_OPTIMUM_RELATIVE_COST: f64 = 1e-6;
+/// How far outside an obstacle's extent a detour guess passes, m.
+pub const DETOUR_MARGIN: f64 = 0.5;
 
 /// How to run a solve, beyond the problem itself.
 #[derive(Debug, Clone, Copy, Default)]
@@ -27,6 +47,7 @@ pub struct SolveRequest<'a> {
 pub struct Solution {
     pub trajectory: Trajectory,
     pub outcome: SolveOutcome,
+    /// J of the problem that was solved, at the final iterate.
     pub cost_terms: CostTerms,
 }
 
@@ -46,12 +67,268 @@ pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(Stri
     options
 }
 
-/// Solves the seed formulation of `problem` from the seed's initial guess.
-pub fn solve(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
+/// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
+pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
+    let n = problem.steps;
+    let mut z = vec![0.0; variable_count(n)];
+    let g = problem.guess_accel;
+    for k in 0..n {
+        let sign = if k < n / 2 { 1.0 } else { -1.0 };
+        let i = control_index(k);
+        z[i] = sign * g[0];
+        z[i + 1] = sign * g[1];
+    }
+    z
+}
+
+/// Solves `problem` once from the starting point `z` (stage-major).
+pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
     let nlp = MultipleShooting::new(problem);
-    let mut z = nlp.initial_guess();
+    let mut z = z;
     let outcome = ipopt::solve(&nlp, &ipopt_options(problem, request), &mut z, request.stop)?;
     let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
     let cost_terms = cost_terms(problem, trajectory.stages());
     Ok(Solution { trajectory, outcome, cost_terms })
+}
+
+/// Solves the seed formulation of `problem` once from its configured starting point.
+pub fn solve(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
+    let z = problem.initial_trajectory.clone().unwrap_or_else(|| bang_bang_guess(problem));
+    solve_from(problem, z, request)
+}
+
+/// One solve of an `ensure_clearance` refinement.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Round {
+    pub round: usize,
+    pub samples_per_step: usize,
+    /// How far every obstacle was grown for the penalty in this round, m.
+    pub inflation: f64,
+    pub status: &'static str,
+    pub iterations: u32,
+    /// The objective of this round's (refined) problem.
+    pub objective: f64,
+    /// Exact continuous-path clearance to the configured obstacles, m.
+    pub path_clearance: Option<f64>,
+    pub solve_seconds: f64,
+}
+
+/// One start of the strategy, after all its rounds.
+#[derive(Debug, Clone)]
+pub struct Start {
+    pub guess: String,
+    pub solution: Solution,
+    /// J of the configured problem at this start's final trajectory.
+    pub cost: CostTerms,
+    pub path_clearance: Option<f64>,
+    pub rounds: Vec<Round>,
+    /// `ensure_clearance` reached (true without the option).
+    pub clear: bool,
+}
+
+impl Start {
+    pub fn converged(&self) -> bool {
+        self.solution.outcome.status.converged()
+    }
+    pub fn iterations(&self) -> u32 {
+        self.rounds.iter().map(|r| r.iterations).sum()
+    }
+}
+
+/// Everything a run produced: every start, and which one was chosen.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub starts: Vec<Start>,
+    pub chosen: usize,
+    /// Wall time spent inside Ipopt, over every solve.
+    pub solve_seconds: f64,
+}
+
+impl Plan {
+    pub fn best(&self) -> &Start {
+        &self.starts[self.chosen]
+    }
+}
+
+fn inflated(rect: &Rect, by: f64) -> Rect {
+    Rect { min: [rect.min[0] - by, rect.min[1] - by], max: [rect.max[0] + by, rect.max[1] + by] }
+}
+
+/// Solves from `z`, then, with `ensure_clearance`, refines while the exact path is closer than
+/// the margin: each round doubles the penalty samples per interval (up to the maximum) and grows
+/// the penalised rectangles by the shortfall plus `INFLATION_SLACK`, warm-started from the
+/// previous round's trajectory.
+fn solve_start(problem: &Problem, guess: String, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Start, IpoptError> {
+    let mut refined = problem.clone();
+    let mut inflation = 0.0;
+    let mut z = z;
+    let mut rounds = Vec::new();
+    loop {
+        let solution = solve_from(&refined, z, request)?;
+        let per_obstacle = solution.trajectory.path_clearance(&problem.obstacles);
+        let clearance = min_clearance(&per_obstacle);
+        rounds.push(Round {
+            round: rounds.len(),
+            samples_per_step: refined.samples_per_step,
+            inflation,
+            status: solution.outcome.status.name(),
+            iterations: solution.outcome.iterations,
+            objective: solution.cost_terms.total(),
+            path_clearance: clearance,
+            solve_seconds: solution.outcome.solve_seconds,
+        });
+        let clear = match (problem.ensure_clearance, clearance) {
+            (Some(margin), Some(d)) => d >= margin,
+            _ => true,
+        };
+        let stop = clear
+            || !solution.outcome.status.converged()
+            || solution.outcome.stopped
+            || rounds.len() >= MAX_CLEARANCE_ROUNDS;
+        if stop {
+            let cost = cost_terms(problem, solution.trajectory.stages());
+            return Ok(Start { guess, solution, cost, path_clearance: clearance, rounds, clear });
+        }
+        let (margin, d) = (problem.ensure_clearance.unwrap_or(0.0), clearance.unwrap_or(0.0));
+        inflation += (margin - d).max(0.0) + INFLATION_SLACK;
+        refined.samples_per_step = (refined.samples_per_step * 2).clamp(4, MAX_SAMPLES_PER_STEP);
+        refined.obstacles = problem.obstacles.iter().map(|r| inflated(r, inflation)).collect();
+        z = solution.trajectory.z;
+    }
+}
+
+/// A starting trajectory that follows the polyline start → waypoints → goal at constant speed.
+fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
+    let n = problem.steps;
+    let mut points = vec![[problem.start[0], problem.start[1]]];
+    points.extend_from_slice(waypoints);
+    points.push([problem.goal[0], problem.goal[1]]);
+    let lengths: Vec<f64> = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).collect();
+    let total: f64 = lengths.iter().sum();
+    let at = |s: f64| -> [f64; 2] {
+        let mut s = s;
+        for (i, &l) in lengths.iter().enumerate() {
+            if s <= l || i + 1 == lengths.len() {
+                let f = if l > 0.0 { (s / l).clamp(0.0, 1.0) } else { 0.0 };
+                return [points[i][0] + f * (points[i + 1][0] - points[i][0]), points[i][1] + f * (points[i + 1][1] - points[i][1])];
+            }
+            s -= l;
+        }
+        points[points.len() - 1]
+    };
+    let positions: Vec<[f64; 2]> = (0..=n).map(|k| at(total * k as f64 / n as f64)).collect();
+    let mut z = vec![0.0; variable_count(n)];
+    let velocity = |k: usize| -> [f64; 2] {
+        if k == 0 || k == n {
+            return [0.0; 2];
+        }
+        let (a, b) = (positions[k - 1], positions[k + 1]);
+        [(b[0] - a[0]) / (2.0 * problem.dt), (b[1] - a[1]) / (2.0 * problem.dt)]
+    };
+    for k in 0..=n {
+        let i = state_index(k);
+        let v = velocity(k);
+        z[i] = positions[k][0];
+        z[i + 1] = positions[k][1];
+        z[i + 2] = v[0];
+        z[i + 3] = v[1];
+        if k < n {
+            let next = velocity(k + 1);
+            let j = control_index(k);
+            for c in 0..2 {
+                let a = problem.max_accel[c];
+                z[j + c] = ((next[c] - v[c]) / problem.dt).clamp(-a, a);
+            }
+        }
+    }
+    z
+}
+
+/// The multi-start guesses after the seed's: for the (up to `MAX_DETOUR_OBSTACLES`) obstacles
+/// nearest the straight line from start to goal, every assignment of a side (left or right of
+/// that line) to each, as a polyline through a waypoint `DETOUR_MARGIN` beyond the obstacle's
+/// extent on that side. Deterministic: obstacles are ranked by distance, then index.
+pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
+    let s = [problem.start[0], problem.start[1]];
+    let g = [problem.goal[0], problem.goal[1]];
+    let length = (g[0] - s[0]).hypot(g[1] - s[1]);
+    let d = if length > 0.0 { [(g[0] - s[0]) / length, (g[1] - s[1]) / length] } else { [1.0, 0.0] };
+    let left = [-d[1], d[0]];
+    let along = |p: [f64; 2]| (p[0] - s[0]) * d[0] + (p[1] - s[1]) * d[1];
+    let across = |p: [f64; 2]| (p[0] - s[0]) * left[0] + (p[1] - s[1]) * left[1];
+
+    // Rank obstacles by how close the straight segment passes to them.
+    let straight = crate::clearance::Segment { p0: s, v0: [g[0] - s[0], g[1] - s[1]], accel: [0.0; 2], duration: 1.0 };
+    let mut ranked: Vec<(f64, usize)> = problem
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (crate::clearance::segment_clearance(&straight, r).distance, i))
+        .collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    ranked.truncate(MAX_DETOUR_OBSTACLES);
+    let mut chosen: Vec<usize> = ranked.iter().map(|&(_, i)| i).collect();
+    chosen.sort_by(|&a, &b| {
+        let centre = |r: &Rect| [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
+        along(centre(&problem.obstacles[a])).total_cmp(&along(centre(&problem.obstacles[b]))).then(a.cmp(&b))
+    });
+
+    let mut guesses = Vec::new();
+    for mask in 0..(1usize << chosen.len()) {
+        let mut waypoints = Vec::new();
+        let mut description = Vec::new();
+        for (bit, &o) in chosen.iter().enumerate() {
+            let r = &problem.obstacles[o];
+            let corners = [r.min, [r.max[0], r.min[1]], r.max, [r.min[0], r.max[1]]];
+            let centre = [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
+            let go_left = mask & (1 << bit) == 0;
+            let offset = if go_left {
+                corners.iter().map(|&c| across(c)).fold(f64::NEG_INFINITY, f64::max) + DETOUR_MARGIN
+            } else {
+                corners.iter().map(|&c| across(c)).fold(f64::INFINITY, f64::min) - DETOUR_MARGIN
+            };
+            let a = along(centre);
+            waypoints.push([s[0] + a * d[0] + offset * left[0], s[1] + a * d[1] + offset * left[1]]);
+            description.push(format!("obstacle {o} {}", if go_left { "left" } else { "right" }));
+        }
+        guesses.push((format!("detour: {}", description.join(", ")), polyline_guess(problem, &waypoints)));
+    }
+    guesses
+}
+
+/// Plans: every start of the configured strategy (with `ensure_clearance` rounds), then the
+/// cheapest converged start by the configured J, preferring clear ones when `ensure_clearance`
+/// is set; ties go to the earlier start, so the seed guess wins when it is as good.
+pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, IpoptError> {
+    let first = match &problem.initial_trajectory {
+        Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
+        None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),
+    };
+    let mut guesses = vec![first];
+    if problem.strategy == Strategy::MultiStart && !problem.obstacles.is_empty() {
+        guesses.extend(detour_guesses(problem));
+    }
+    let mut starts = Vec::with_capacity(guesses.len());
+    for (description, z) in guesses {
+        let start = solve_start(problem, description, z, request)?;
+        let stopped = start.solution.outcome.stopped;
+        starts.push(start);
+        if stopped {
+            break;
+        }
+    }
+    let mut chosen = 0;
+    let rank = |s: &Start| (s.converged(), s.clear);
+    for (i, s) in starts.iter().enumerate().skip(1) {
+        let best = &starts[chosen];
+        let better = match (rank(s), rank(best)) {
+            (a, b) if a != b => a > b,
+            _ => s.converged() && s.cost.total() < best.cost.total() * (1.0 - SAME_OPTIMUM_RELATIVE_COST),
+        };
+        if better {
+            chosen = i;
+        }
+    }
+    let solve_seconds = starts.iter().flat_map(|s| &s.rounds).map(|r| r.solve_seconds).sum();
+    Ok(Plan { starts, chosen, solve_seconds })
 }

@@ -105,3 +105,57 @@ impl Trajectory {
             .reduce(f64::min)
     }
 }
+
+/// The closest approach of the exact continuous path to one obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ObstacleClearance {
+    pub obstacle: usize,
+    /// Minimum signed distance over the whole path, m (negative = penetration depth).
+    pub distance: f64,
+    /// The interval k in which it occurs (on [t_k, t_{k+1}]).
+    pub segment: usize,
+    /// The time at which it occurs, s.
+    pub time: f64,
+    /// Where it occurs.
+    pub position: [f64; 2],
+}
+
+impl Trajectory {
+    /// Interval k as an exact constant-acceleration segment.
+    pub fn segment(&self, k: usize) -> crate::clearance::Segment {
+        let z = self.stages();
+        let x = z.state(k);
+        crate::clearance::Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: z.control(k), duration: self.dt }
+    }
+
+    /// For every obstacle, the exact minimum signed distance of the continuous path
+    /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² over all intervals (not only at the knots).
+    pub fn path_clearance(&self, obstacles: &[Rect]) -> Vec<ObstacleClearance> {
+        obstacles
+            .iter()
+            .enumerate()
+            .map(|(o, rect)| {
+                let mut best = ObstacleClearance { obstacle: o, distance: f64::INFINITY, segment: 0, time: 0.0, position: [0.0; 2] };
+                for k in 0..self.steps {
+                    let seg = self.segment(k);
+                    let c = crate::clearance::segment_clearance(&seg, rect);
+                    if c.distance < best.distance {
+                        best = ObstacleClearance {
+                            obstacle: o,
+                            distance: c.distance,
+                            segment: k,
+                            time: self.time(k) + c.tau,
+                            position: seg.position(c.tau),
+                        };
+                    }
+                }
+                best
+            })
+            .collect()
+    }
+}
+
+/// The smallest distance in a `path_clearance` list; `None` without obstacles.
+pub fn min_clearance(per_obstacle: &[ObstacleClearance]) -> Option<f64> {
+    per_obstacle.iter().map(|c| c.distance).reduce(f64::min)
+}

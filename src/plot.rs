@@ -1,0 +1,864 @@
+//! SVG picture of a problem and its trajectory: the x–y plane above, the controls below.
+//!
+//! Drawn with `plotters`' SVG backend only (no font or bitmap features): text goes into the SVG
+//! as native `<text>` elements that the viewer lays out, so no system font library is needed.
+//! The top panel shows the plane at equal scale on both axes: obstacles (filled rectangles with
+//! their index), the exact continuous path (the piecewise-quadratic motion sampled finely), the
+//! knots, the start, the goal, and the point of minimum continuous clearance. The bottom panel
+//! shows a_x and a_y against time as step functions with the bounds ±max_accel dashed.
+//! Legends are drawn in a row above each panel so that they never cover the data.
+
+use std::io::Write;
+
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::clearance::{Rect, Segment, segment_clearance};
+use crate::cost::cost_terms;
+use crate::problem::Problem;
+use crate::trajectory::Trajectory;
+
+/// Picture size in pixels.
+pub const WIDTH: u32 = 1000;
+pub const HEIGHT: u32 = 1100;
+/// Points per interval when drawing the continuous path.
+pub const PATH_SAMPLES_PER_SEGMENT: usize = 20;
+
+/// Fill of the obstacles (`#E8A27C` in the SVG); nothing else is filled with it as a `<rect>`.
+pub const OBSTACLE_FILL: RGBColor = RGBColor(0xE8, 0xA2, 0x7C);
+const OBSTACLE_EDGE: RGBColor = RGBColor(0xA0, 0x4A, 0x20);
+const PATH: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
+const KNOT: RGBColor = RGBColor(0x10, 0x30, 0x70);
+const START: RGBColor = RGBColor(0x1A, 0x9E, 0x3A);
+const GOAL: RGBColor = RGBColor(0xD0, 0x20, 0x20);
+const CLEARANCE: RGBColor = RGBColor(0x90, 0x20, 0xB0);
+const AX: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
+const AY: RGBColor = RGBColor(0xE0, 0x7B, 0x00);
+const BOUND_BOTH: RGBColor = RGBColor(0x60, 0x60, 0x60);
+const FONT: &str = "sans-serif";
+
+/// Legend texts (also what the tests look for).
+pub const LEGEND_PATH: &str = "path (exact)";
+pub const LEGEND_KNOTS: &str = "knots";
+pub const LEGEND_START: &str = "start";
+pub const LEGEND_GOAL: &str = "goal";
+pub const LEGEND_OBSTACLE: &str = "obstacle";
+pub const LEGEND_CLEARANCE: &str = "min clearance";
+pub const LEGEND_AX: &str = "a_x";
+pub const LEGEND_AY: &str = "a_y";
+
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("the trajectory has {trajectory} steps but the problem has {problem}")]
+    StepMismatch { trajectory: usize, problem: usize },
+    #[error("cannot draw the plot: {0}")]
+    Draw(String),
+    #[error("cannot write the plot: {0}")]
+    Write(#[from] std::io::Error),
+}
+
+fn draw_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+/// The smallest continuous clearance over all segments and obstacles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MinClearance {
+    /// Signed distance in metres (negative = inside).
+    pub distance: f64,
+    /// Interval index k of the segment on [t_k, t_{k+1}].
+    pub segment: usize,
+    /// Local time in the segment.
+    pub tau: f64,
+    /// Index of the obstacle.
+    pub obstacle: usize,
+    /// Where on the path it occurs.
+    pub point: [f64; 2],
+}
+
+/// The motion on interval k as a clearance segment.
+pub fn segment(trajectory: &Trajectory, k: usize) -> Segment {
+    let stages = trajectory.stages();
+    let x = stages.state(k);
+    Segment {
+        p0: [x[0], x[1]],
+        v0: [x[2], x[3]],
+        accel: stages.control(k),
+        duration: trajectory.dt,
+    }
+}
+
+/// Exact minimum clearance of the continuous path (via [`segment_clearance`]); `None` without
+/// obstacles or segments. The earliest (segment, obstacle) wins ties.
+pub fn min_clearance(obstacles: &[Rect], trajectory: &Trajectory) -> Option<MinClearance> {
+    let mut best: Option<MinClearance> = None;
+    for k in 0..trajectory.steps {
+        let seg = segment(trajectory, k);
+        for (j, rect) in obstacles.iter().enumerate() {
+            let c = segment_clearance(&seg, rect);
+            if best.is_none_or(|b| c.distance < b.distance) {
+                best = Some(MinClearance {
+                    distance: c.distance,
+                    segment: k,
+                    tau: c.tau,
+                    obstacle: j,
+                    point: seg.position(c.tau),
+                });
+            }
+        }
+    }
+    best
+}
+
+/// The continuous path: `per_segment` points per interval from the exact quadratic, plus p_N.
+pub fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
+    let per_segment = per_segment.max(1);
+    let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
+    for k in 0..trajectory.steps {
+        let seg = segment(trajectory, k);
+        for i in 0..per_segment {
+            let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
+            points.push((p[0], p[1]));
+        }
+    }
+    let p = trajectory.stages().position(trajectory.steps);
+    points.push((p[0], p[1]));
+    points
+}
+
+/// The nearest point of the rectangle's boundary to `p` (for the clearance marker's leader line).
+fn nearest_boundary_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
+    let clamped = [
+        p[0].clamp(r.min[0], r.max[0]),
+        p[1].clamp(r.min[1], r.max[1]),
+    ];
+    if clamped != p {
+        return clamped;
+    }
+    // Inside: move to the closest edge.
+    let d = [
+        p[0] - r.min[0],
+        r.max[0] - p[0],
+        p[1] - r.min[1],
+        r.max[1] - p[1],
+    ];
+    let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
+    match i {
+        0 => [r.min[0], p[1]],
+        1 => [r.max[0], p[1]],
+        2 => [p[0], r.min[1]],
+        _ => [p[0], r.max[1]],
+    }
+}
+
+/// Ranges `[lo, hi]` per axis with equal scale for a plotting area of `(w, h)` pixels, centred
+/// on the data bounds (which are padded by 6 % of the larger span).
+fn equal_aspect_ranges(bounds: [[f64; 2]; 2], (w, h): (u32, u32)) -> [[f64; 2]; 2] {
+    let span = [bounds[0][1] - bounds[0][0], bounds[1][1] - bounds[1][0]];
+    let pad = 0.06 * span[0].max(span[1]).max(1e-9);
+    let mut span = [span[0] + 2.0 * pad, span[1] + 2.0 * pad];
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    // Metres per pixel: the larger of the two, so both spans fit.
+    let scale = (span[0] / w).max(span[1] / h);
+    span = [scale * w, scale * h];
+    let centre = [
+        0.5 * (bounds[0][0] + bounds[0][1]),
+        0.5 * (bounds[1][0] + bounds[1][1]),
+    ];
+    [
+        [centre[0] - 0.5 * span[0], centre[0] + 0.5 * span[0]],
+        [centre[1] - 0.5 * span[1], centre[1] + 0.5 * span[1]],
+    ]
+}
+
+/// A legend glyph, drawn in pixel space.
+#[derive(Clone, Copy)]
+enum Glyph {
+    Line(RGBColor, u32),
+    Dashed(RGBColor),
+    Dot(RGBColor),
+    Triangle(RGBColor),
+    Cross(RGBColor),
+    Ring(RGBColor),
+    /// A filled square drawn as a polygon, so that only obstacles are filled `<rect>`s.
+    Swatch(RGBColor, RGBColor),
+}
+
+fn draw_glyph<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    glyph: Glyph,
+    (x, y): (i32, i32),
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    match glyph {
+        Glyph::Line(c, w) => area.draw(&PathElement::new(
+            vec![(x, y), (x + 28, y)],
+            c.stroke_width(w),
+        )),
+        Glyph::Dashed(c) => {
+            for i in 0..3 {
+                let x0 = x + 11 * i;
+                area.draw(&PathElement::new(
+                    vec![(x0, y), (x0 + 6, y)],
+                    c.stroke_width(2),
+                ))?;
+            }
+            Ok(())
+        }
+        Glyph::Dot(c) => area.draw(&Circle::new((x + 14, y), 3, c.filled())),
+        Glyph::Triangle(c) => area.draw(&TriangleMarker::new((x + 14, y), 7, c.filled())),
+        Glyph::Cross(c) => area.draw(&Cross::new((x + 14, y), 6, c.stroke_width(3))),
+        Glyph::Ring(c) => area.draw(&Circle::new((x + 14, y), 7, c.stroke_width(2))),
+        Glyph::Swatch(fill, edge) => {
+            let pts = vec![
+                (x + 6, y - 7),
+                (x + 22, y - 7),
+                (x + 22, y + 7),
+                (x + 6, y + 7),
+            ];
+            area.draw(&Polygon::new(pts.clone(), fill.filled()))?;
+            let mut outline = pts;
+            outline.push((x + 6, y - 7));
+            area.draw(&PathElement::new(outline, edge.stroke_width(1)))
+        }
+    }
+}
+
+/// A legend as one centred row at height `y` of `area`.
+fn draw_legend_row<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    y: i32,
+    entries: &[(Glyph, String)],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let style = TextStyle::from((FONT, 18).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    // Width estimate: glyph 28 px + 6 px gap + ~7 px per character (the SVG backend writes
+    // font-size 18/1.24 ≈ 14.5 px) + 26 px between entries.
+    let widths: Vec<i32> = entries
+        .iter()
+        .map(|(_, s)| 28 + 6 + (7.0 * s.chars().count() as f64) as i32 + 26)
+        .collect();
+    let total: i32 = widths.iter().sum::<i32>() - 26;
+    let (w, _) = area.dim_in_pixel();
+    let mut x = ((w as i32 - total) / 2).max(4);
+    for ((glyph, label), width) in entries.iter().zip(widths) {
+        draw_glyph(area, *glyph, (x, y))?;
+        area.draw_text(label, &style, (x + 34, y))?;
+        x += width;
+    }
+    Ok(())
+}
+
+/// Short number for labels: 3 significant digits or so, no exponent for ordinary sizes.
+fn short(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{x:.2e}")
+    } else if a >= 100.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+/// Renders the picture of `problem` and `trajectory` as SVG text.
+pub fn render_svg(problem: &Problem, trajectory: &Trajectory) -> Result<String, PlotError> {
+    if trajectory.steps != problem.steps {
+        return Err(PlotError::StepMismatch {
+            trajectory: trajectory.steps,
+            problem: problem.steps,
+        });
+    }
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
+        draw(&root, problem, trajectory).map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+/// Writes the SVG of [`render_svg`] to `out`.
+pub fn write_svg(
+    mut out: impl Write,
+    problem: &Problem,
+    trajectory: &Trajectory,
+) -> Result<(), PlotError> {
+    let svg = render_svg(problem, trajectory)?;
+    out.write_all(svg.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    problem: &Problem,
+    trajectory: &Trajectory,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let clearance = min_clearance(&problem.obstacles, trajectory);
+    let cost = cost_terms(problem, trajectory.stages()).total();
+    let mut title = format!("cost J = {}", short(cost));
+    if let Some(c) = &clearance {
+        title.push_str(&format!("   ·   min clearance {} m", short(c.distance)));
+    }
+    let title = format!(
+        "{title}   ·   terminal error {} m",
+        short(trajectory.terminal_position_error(&problem.goal))
+    );
+    let body = root.titled(&title, (FONT, 26).into_font().color(&BLACK))?;
+    let (_, body_h) = body.dim_in_pixel();
+    let (top, bottom) = body.split_vertically(body_h as i32 - 330);
+    draw_plane(&top, problem, trajectory, clearance.as_ref())?;
+    draw_controls(&bottom, problem, trajectory)?;
+    Ok(())
+}
+
+const LEGEND_ROW: i32 = 34;
+
+fn draw_plane<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    problem: &Problem,
+    trajectory: &Trajectory,
+    clearance: Option<&MinClearance>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let stages = trajectory.stages();
+    let path = path_points(trajectory, PATH_SAMPLES_PER_SEGMENT);
+    let start = (problem.start[0], problem.start[1]);
+    let goal = (problem.goal[0], problem.goal[1]);
+
+    let mut legend = vec![
+        (Glyph::Line(PATH, 2), LEGEND_PATH.to_string()),
+        (Glyph::Dot(KNOT), LEGEND_KNOTS.to_string()),
+        (Glyph::Triangle(START), LEGEND_START.to_string()),
+        (Glyph::Cross(GOAL), LEGEND_GOAL.to_string()),
+    ];
+    if !problem.obstacles.is_empty() {
+        legend.push((
+            Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE),
+            LEGEND_OBSTACLE.to_string(),
+        ));
+    }
+    if clearance.is_some() {
+        legend.push((Glyph::Ring(CLEARANCE), LEGEND_CLEARANCE.to_string()));
+    }
+    draw_legend_row(area, LEGEND_ROW / 2 + 2, &legend)?;
+    let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
+
+    // Data bounds: path, knots, start, goal, obstacles.
+    let mut bounds = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+    let mut include = |x: f64, y: f64| {
+        if x.is_finite() && y.is_finite() {
+            bounds[0] = [bounds[0][0].min(x), bounds[0][1].max(x)];
+            bounds[1] = [bounds[1][0].min(y), bounds[1][1].max(y)];
+        }
+    };
+    path.iter().for_each(|&(x, y)| include(x, y));
+    include(start.0, start.1);
+    include(goal.0, goal.1);
+    for r in &problem.obstacles {
+        include(r.min[0], r.min[1]);
+        include(r.max[0], r.max[1]);
+    }
+    if !bounds[0][0].is_finite() {
+        bounds = [[-1.0, 1.0], [-1.0, 1.0]];
+    }
+    for b in &mut bounds {
+        if b[1] - b[0] < 1e-9 {
+            *b = [b[0] - 0.5, b[1] + 0.5];
+        }
+    }
+
+    let builder = |b: &mut ChartBuilder<'_, '_, DB>| {
+        b.margin_left(10)
+            .margin_right(32)
+            .margin_bottom(8)
+            .x_label_area_size(46)
+            .y_label_area_size(64);
+    };
+    // Measure the plotting area (building draws nothing without a caption), then fix the ranges.
+    let plot_dims = {
+        let mut b = ChartBuilder::on(&chart_area);
+        builder(&mut b);
+        b.build_cartesian_2d(0.0..1.0, 0.0..1.0)?
+            .plotting_area()
+            .dim_in_pixel()
+    };
+    let [xr, yr] = equal_aspect_ranges(bounds, plot_dims);
+    let mut b = ChartBuilder::on(&chart_area);
+    builder(&mut b);
+    let mut chart = b.build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1])?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 19))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(0xF0, 0xF0, 0xF0))
+        .bold_line_style(RGBColor(0xD8, 0xD8, 0xD8))
+        .draw()?;
+
+    // Obstacles: one filled <rect> each, an outline, and the index at the centre.
+    let label = TextStyle::from((FONT, 20).into_font())
+        .color(&OBSTACLE_EDGE)
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    for (j, r) in problem.obstacles.iter().enumerate() {
+        let corners = [(r.min[0], r.min[1]), (r.max[0], r.max[1])];
+        chart.draw_series(std::iter::once(Rectangle::new(
+            corners,
+            OBSTACLE_FILL.filled(),
+        )))?;
+        chart.draw_series(std::iter::once(Rectangle::new(
+            corners,
+            OBSTACLE_EDGE.stroke_width(1),
+        )))?;
+        let centre = (0.5 * (r.min[0] + r.max[0]), 0.5 * (r.min[1] + r.max[1]));
+        chart.draw_series(std::iter::once(Text::new(
+            format!("#{j}"),
+            centre,
+            label.clone(),
+        )))?;
+    }
+
+    chart.draw_series(LineSeries::new(path.iter().copied(), PATH.stroke_width(2)))?;
+    chart.draw_series(
+        (0..=trajectory.steps)
+            .map(|k| stages.position(k))
+            .map(|p| Circle::new((p[0], p[1]), 3, KNOT.filled())),
+    )?;
+
+    // Start and goal labels point away from the path: back from the first segment, onward
+    // from the last one.
+    let (first, before_last) = if trajectory.steps > 0 {
+        (stages.position(1), stages.position(trajectory.steps - 1))
+    } else {
+        ([start.0 - 1.0, start.1], [goal.0 - 1.0, goal.1])
+    };
+    chart.draw_series(std::iter::once(TriangleMarker::new(
+        start,
+        8,
+        START.filled(),
+    )))?;
+    draw_label(
+        &mut chart,
+        start,
+        (start.0 - first[0], start.1 - first[1]),
+        12.0,
+        &[LEGEND_START],
+        &START,
+    )?;
+    chart.draw_series(std::iter::once(Cross::new(goal, 7, GOAL.stroke_width(3))))?;
+    draw_label(
+        &mut chart,
+        goal,
+        (goal.0 - before_last[0], goal.1 - before_last[1]),
+        12.0,
+        &[LEGEND_GOAL],
+        &GOAL,
+    )?;
+
+    if let Some(c) = clearance {
+        let p = c.point;
+        let q = nearest_boundary_point(p, &problem.obstacles[c.obstacle]);
+        chart.draw_series(DashedLineSeries::new(
+            vec![(p[0], p[1]), (q[0], q[1])],
+            4,
+            3,
+            CLEARANCE.stroke_width(2),
+        ))?;
+        chart.draw_series(std::iter::once(Circle::new(
+            (p[0], p[1]),
+            7,
+            CLEARANCE.stroke_width(2),
+        )))?;
+        // The label goes outside the obstacle: from the path point away from the obstacle, or,
+        // when the path is inside, from the nearest boundary point outwards.
+        let (anchor, dir) = if c.distance >= 0.0 {
+            (p, [p[0] - q[0], p[1] - q[1]])
+        } else {
+            (q, [q[0] - p[0], q[1] - p[1]])
+        };
+        let first_line = format!("{LEGEND_CLEARANCE} {} m", short(c.distance));
+        let second_line = format!(
+            "t = {} s, obstacle #{}",
+            short(trajectory.time(c.segment) + c.tau),
+            c.obstacle
+        );
+        draw_label(
+            &mut chart,
+            (anchor[0], anchor[1]),
+            (dir[0], dir[1]),
+            14.0,
+            &[&first_line, &second_line],
+            &CLEARANCE,
+        )?;
+    }
+    Ok(())
+}
+
+/// Line height of 18 px labels, in pixels.
+const LABEL_LINE: i32 = 18;
+
+/// A text block of `lines` placed at `at` + `offset` with anchor (h, v), shifted so that its
+/// estimated box (about 6.8 px per character, [`LABEL_LINE`] per line) stays inside the pixel
+/// rectangle `area`. Returns the offset from `at` of the first line's anchor when every line is
+/// drawn with (h, top) anchoring, one [`LABEL_LINE`] below the other.
+fn label_block(
+    at: (i32, i32),
+    offset: (i32, i32),
+    (h, v): (HPos, VPos),
+    lines: &[&str],
+    area: &(std::ops::Range<i32>, std::ops::Range<i32>),
+) -> (i32, i32) {
+    let w = lines
+        .iter()
+        .map(|l| (6.8 * l.chars().count() as f64) as i32)
+        .max()
+        .unwrap_or(0);
+    let ht = LABEL_LINE * lines.len() as i32;
+    let (x, y) = (at.0 + offset.0, at.1 + offset.1);
+    let x0 = match h {
+        HPos::Left => x,
+        HPos::Center => x - w / 2,
+        HPos::Right => x - w,
+    };
+    let y0 = match v {
+        VPos::Top => y,
+        VPos::Center => y - ht / 2,
+        VPos::Bottom => y - ht,
+    };
+    let shift = |lo: i32, len: i32, range: &std::ops::Range<i32>| {
+        if lo < range.start + 2 {
+            range.start + 2 - lo
+        } else if lo + len > range.end - 2 {
+            (range.end - 2 - len - lo).max(range.start + 2 - lo)
+        } else {
+            0
+        }
+    };
+    (
+        offset.0 + shift(x0, w, &area.0),
+        y0 - at.1 + shift(y0, ht, &area.1),
+    )
+}
+
+/// Draws `lines` as a label block (see [`label_block`]) at data point `at`.
+fn draw_label<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    at: (f64, f64),
+    dir: (f64, f64),
+    distance: f64,
+    lines: &[&str],
+    color: &'static RGBColor,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (offset, h, v) = placement(dir, distance);
+    let area = chart.plotting_area().get_pixel_range();
+    let (dx, dy) = label_block(chart.backend_coord(&at), offset, (h, v), lines, &area);
+    for (i, line) in lines.iter().enumerate() {
+        let style = tag(color, h, VPos::Top);
+        chart.draw_series(std::iter::once(
+            EmptyElement::at(at)
+                + Text::new(line.to_string(), (dx, dy + LABEL_LINE * i as i32), style),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Where to put a label `distance` pixels from its point in the data-space direction `dir`
+/// (equal aspect, so pixel directions are data directions with y flipped): the pixel offset and
+/// the text anchor that keeps the text on that side. A zero direction means up and right.
+fn placement(dir: (f64, f64), distance: f64) -> ((i32, i32), HPos, VPos) {
+    let (dx, dy) = (dir.0, -dir.1);
+    let n = dx.hypot(dy);
+    let (ux, uy) = if n > 0.0 && n.is_finite() {
+        (dx / n, dy / n)
+    } else {
+        (0.6, -0.8)
+    };
+    let offset = (
+        (distance * ux).round() as i32,
+        (distance * uy).round() as i32,
+    );
+    let h = if ux > 0.3 {
+        HPos::Left
+    } else if ux < -0.3 {
+        HPos::Right
+    } else {
+        HPos::Center
+    };
+    let v = if uy > 0.3 {
+        VPos::Top
+    } else if uy < -0.3 {
+        VPos::Bottom
+    } else {
+        VPos::Center
+    };
+    (offset, h, v)
+}
+
+/// An 18 px label in `color` anchored at (h, v).
+fn tag(color: &'static RGBColor, h: HPos, v: VPos) -> TextStyle<'static> {
+    TextStyle::from((FONT, 18).into_font())
+        .color(color)
+        .pos(Pos::new(h, v))
+}
+
+fn draw_controls<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    problem: &Problem,
+    trajectory: &Trajectory,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let stages = trajectory.stages();
+    let n = trajectory.steps;
+    let horizon = trajectory.time(n).max(f64::MIN_POSITIVE);
+    let [bx, by] = problem.max_accel;
+    let same_bounds = bx == by;
+    let mut legend = vec![
+        (Glyph::Line(AX, 2), LEGEND_AX.to_string()),
+        (Glyph::Line(AY, 2), LEGEND_AY.to_string()),
+    ];
+    if same_bounds {
+        legend.push((
+            Glyph::Dashed(BOUND_BOTH),
+            format!("±max_accel = {} m/s²", short(bx)),
+        ));
+    } else {
+        legend.push((
+            Glyph::Dashed(AX),
+            format!("±max_accel x = {} m/s²", short(bx)),
+        ));
+        legend.push((
+            Glyph::Dashed(AY),
+            format!("±max_accel y = {} m/s²", short(by)),
+        ));
+    }
+    draw_legend_row(area, LEGEND_ROW / 2 + 2, &legend)?;
+    let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
+
+    let peak = (0..n)
+        .flat_map(|k| stages.control(k))
+        .filter(|a| a.is_finite())
+        .fold(bx.max(by), |m, a| m.max(a.abs()));
+    let peak = if peak > 0.0 && peak.is_finite() {
+        peak
+    } else {
+        1.0
+    };
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin_left(10)
+        .margin_right(32)
+        .margin_bottom(8)
+        .x_label_area_size(46)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("acceleration [m/s²]")
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 19))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(0xF0, 0xF0, 0xF0))
+        .bold_line_style(RGBColor(0xD8, 0xD8, 0xD8))
+        .draw()?;
+
+    let bound_lines: Vec<(f64, RGBColor)> = if same_bounds {
+        vec![(bx, BOUND_BOTH)]
+    } else {
+        vec![(bx, AX), (by, AY)]
+    };
+    for (b, color) in bound_lines {
+        for level in [b, -b] {
+            chart.draw_series(DashedLineSeries::new(
+                vec![(0.0, level), (horizon, level)],
+                7,
+                5,
+                color.stroke_width(2),
+            ))?;
+        }
+    }
+    for (axis, color) in [(0, AX), (1, AY)] {
+        let steps = (0..n).flat_map(|k| {
+            let a = stages.control(k)[axis];
+            [(trajectory.time(k), a), (trajectory.time(k + 1), a)]
+        });
+        chart.draw_series(LineSeries::new(steps, color.stroke_width(2)))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::Dynamics;
+    use crate::trajectory::variable_count;
+
+    /// A straight-ish trajectory from the seed start towards the goal, bang-bang controls.
+    fn rollout(problem: &Problem) -> Trajectory {
+        let dynamics = Dynamics::new(problem.dt);
+        let mut z = Vec::with_capacity(variable_count(problem.steps));
+        let mut x = problem.start;
+        for k in 0..problem.steps {
+            let s = if 2 * k < problem.steps { 1.0 } else { -1.0 };
+            let u = [s * 3.0, s * 2.4];
+            z.extend_from_slice(&x);
+            z.extend_from_slice(&u);
+            x = dynamics.step(&x, &u);
+        }
+        z.extend_from_slice(&x);
+        Trajectory {
+            steps: problem.steps,
+            dt: problem.dt,
+            z,
+        }
+    }
+
+    fn problem_with_two_obstacles() -> Problem {
+        let mut p = Problem::seed();
+        p.obstacles.push(Rect {
+            min: [7.0, 1.0],
+            max: [8.0, 2.0],
+        });
+        p
+    }
+
+    #[test]
+    fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
+        let problem = problem_with_two_obstacles();
+        let svg = render_svg(&problem, &rollout(&problem)).unwrap();
+        assert!(
+            svg.starts_with("<svg") || svg.contains("<svg"),
+            "{}",
+            &svg[..200.min(svg.len())]
+        );
+        assert!(svg.trim_end().ends_with("</svg>"));
+        let fill = format!(
+            "fill=\"#{:02X}{:02X}{:02X}\"",
+            OBSTACLE_FILL.0, OBSTACLE_FILL.1, OBSTACLE_FILL.2
+        );
+        let obstacle_rects = svg
+            .lines()
+            .filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill))
+            .count();
+        assert_eq!(obstacle_rects, problem.obstacles.len(), "{svg}");
+        for label in [
+            LEGEND_PATH,
+            LEGEND_KNOTS,
+            LEGEND_START,
+            LEGEND_GOAL,
+            LEGEND_OBSTACLE,
+            LEGEND_CLEARANCE,
+            LEGEND_AX,
+            LEGEND_AY,
+            "±max_accel",
+            "#0",
+            "#1",
+            "x [m]",
+            "y [m]",
+            "t [s]",
+            "cost J = ",
+        ] {
+            assert!(svg.contains(label), "missing {label:?}");
+        }
+        // Text is native SVG text, balanced tags.
+        assert_eq!(svg.matches("<text").count(), svg.matches("</text>").count());
+        assert!(svg.matches("<text").count() > 20);
+    }
+
+    #[test]
+    fn different_bounds_get_one_legend_entry_per_axis_and_no_obstacles_no_clearance() {
+        let mut problem = Problem::seed();
+        problem.max_accel = [3.0, 2.5];
+        problem.obstacles.clear();
+        let svg = render_svg(&problem, &rollout(&problem)).unwrap();
+        assert!(svg.contains("±max_accel x = 3.000") && svg.contains("±max_accel y = 2.500"));
+        assert!(!svg.contains(LEGEND_CLEARANCE) && !svg.contains(LEGEND_OBSTACLE));
+        assert!(!svg.contains("#E8A27C"));
+    }
+
+    #[test]
+    fn min_clearance_is_the_exact_minimum_over_segments_and_obstacles() {
+        let problem = problem_with_two_obstacles();
+        let traj = rollout(&problem);
+        let c = min_clearance(&problem.obstacles, &traj).unwrap();
+        // Fine sampling can only find larger (or equal) distances, and gets close.
+        let sampled = (0..traj.steps)
+            .flat_map(|k| {
+                let seg = segment(&traj, k);
+                (0..=2000).map(move |i| seg.position(seg.duration * i as f64 / 2000.0))
+            })
+            .flat_map(|p| {
+                problem
+                    .obstacles
+                    .iter()
+                    .map(move |r| crate::clearance::signed_distance(p, r))
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3,
+            "{c:?} vs {sampled}"
+        );
+        let p = segment(&traj, c.segment).position(c.tau);
+        assert_eq!(p, c.point);
+        assert_eq!(min_clearance(&[], &traj), None);
+    }
+
+    #[test]
+    fn path_points_start_and_end_at_the_knots() {
+        let problem = Problem::seed();
+        let traj = rollout(&problem);
+        let pts = path_points(&traj, PATH_SAMPLES_PER_SEGMENT);
+        assert_eq!(pts.len(), traj.steps * PATH_SAMPLES_PER_SEGMENT + 1);
+        for k in 0..=traj.steps {
+            let p = traj.stages().position(k);
+            let q = pts[k * PATH_SAMPLES_PER_SEGMENT];
+            assert!(
+                (p[0] - q.0).abs() < 1e-12 && (p[1] - q.1).abs() < 1e-12,
+                "knot {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn equal_aspect_ranges_have_equal_scale_and_contain_the_data() {
+        let bounds = [[0.0, 10.0], [-2.0, 3.0]];
+        for dims in [(900, 600), (300, 900), (500, 500)] {
+            let [x, y] = equal_aspect_ranges(bounds, dims);
+            let sx = (x[1] - x[0]) / f64::from(dims.0);
+            let sy = (y[1] - y[0]) / f64::from(dims.1);
+            assert!((sx - sy).abs() < 1e-12 * sx, "{dims:?}");
+            assert!(x[0] < 0.0 && x[1] > 10.0 && y[0] < -2.0 && y[1] > 3.0);
+        }
+    }
+
+    #[test]
+    fn mismatched_steps_are_an_error() {
+        let problem = Problem::seed();
+        let mut traj = rollout(&problem);
+        traj.steps = 0;
+        traj.z.truncate(4);
+        assert!(matches!(
+            render_svg(&problem, &traj),
+            Err(PlotError::StepMismatch { .. })
+        ));
+    }
+
+    /// Writes the solved seed problem's picture to /tmp/plot.svg (needs Ipopt):
+    /// `cargo test --lib plot::tests::seed_picture -- --ignored`.
+    #[test]
+    #[ignore]
+    fn seed_picture() {
+        let problem = Problem::seed();
+        let solution = crate::planner::solve(&problem, &Default::default()).unwrap();
+        let file = std::fs::File::create("/tmp/plot.svg").unwrap();
+        write_svg(
+            std::io::BufWriter::new(file),
+            &problem,
+            &solution.trajectory,
+        )
+        .unwrap();
+    }
+}
