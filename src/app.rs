@@ -380,7 +380,7 @@ fn check_destinations(
     let mut files: Vec<(&str, PathBuf)> = Vec::new();
     for (flag, destination) in named {
         match destination {
-            Some(Destination::Stdout) => stdout_users.push(flag),
+            Some(Destination::Stdout) => stdout_users.push(format!("{flag} -")),
             Some(Destination::File(path)) => {
                 let key = same_file_key(path);
                 if let Some((other, _)) = files.iter().find(|(_, k)| *k == key) {
@@ -393,7 +393,7 @@ fn check_destinations(
     }
     if stdout_users.len() > 1 {
         return Err(AppError::Usage(format!(
-            "{} would all go to standard output (--out absent means standard output); give files",
+            "{} would all write to standard output (no --out means --out -); give --out FILE",
             stdout_users.join(" and ")
         )));
     }

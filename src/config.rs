@@ -226,11 +226,35 @@ pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, 
         o.apply(&mut table)?;
     }
     let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        let key = e.path().to_string();
-        let message = e.inner().message().trim().to_string();
-        locator.schema(&key, message)
+        let key = dotted(e.path());
+        locator.schema(&key, readable(e.inner().message()))
     })?;
     validate(&raw, &locator)
+}
+
+/// A serde path as the dotted key users write: `obstacles.0.min.1`, not `obstacles[0].min[1]`.
+fn dotted(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let parts: Vec<String> = path
+        .iter()
+        .filter_map(|segment| match segment {
+            Segment::Seq { index } => Some(index.to_string()),
+            Segment::Map { key } => Some(key.clone()),
+            Segment::Enum { variant } => Some(variant.clone()),
+            Segment::Unknown => None,
+        })
+        .collect();
+    parts.join(".")
+}
+
+/// Serde's messages in the config's own terms (no internal type names).
+fn readable(message: &str) -> String {
+    let mut text = message.trim().to_string();
+    if let Some(at) = text.find("expected struct Raw") {
+        text.truncate(at);
+        text.push_str("expected a table");
+    }
+    text.replace("expected a sequence", "expected an array").replace("expected f64", "expected a number")
 }
 
 /// 1-based line and column of a byte offset.
@@ -303,7 +327,11 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
 fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; N], ConfigError> {
     let names = if N == 2 { "[x, y]" } else { "[x, y, vx, vy]" };
     let array: [f64; N] = values.try_into().map_err(|_| {
-        loc.invalid(key, format!("has {} numbers; it must be an array of {N} numbers {names}", values.len()))
+        let count = match values.len() {
+            1 => "1 number".to_string(),
+            n => format!("{n} numbers"),
+        };
+        loc.invalid(key, format!("has {count}; it must be an array of {N} numbers {names}"))
     })?;
     for (i, &v) in array.iter().enumerate() {
         if !v.is_finite() {

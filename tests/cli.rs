@@ -1,0 +1,1326 @@
+//! End-to-end tests of the `plan` binary: exit codes, stderr messages and output files for bad and good runs.
+//!
+//! Covered: bad configs, `--set`, outputs and `--compare` references (exit 2, nothing written);
+//! obstacle warnings; `--compare`; `--set` vs edited files; `--write-failed`; `./ipopt.opt`;
+//! stdout output; the JSON summary; determinism; `--version`/`--help`; `--verbose`.
+//!
+//! Every test runs the real executable (via `assert_cmd`) with its own temporary directory as
+//! the working directory, so relative output paths, `ipopt.opt` and leftovers stay contained.
+//! Bad configs are built by text substitution into `configs/default.toml` (each substituted text
+//! must occur exactly once, so a change to the seed config fails loudly instead of silently
+//! testing nothing) or with `--set`.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use approx::assert_relative_eq;
+use assert_cmd::Command;
+use predicates::prelude::*;
+use tempfile::TempDir;
+
+// ------------------------------------------------------------------------------------------------
+// Paths and fixtures
+// ------------------------------------------------------------------------------------------------
+
+/// Number of control intervals in the seed config; the CSV has `SEED_STEPS + 1` data rows.
+const SEED_STEPS: usize = 20;
+const CSV_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
+/// Contents of the pre-existing output files that failed runs must leave untouched.
+const SENTINEL_CSV: &[u8] = b"previous trajectory, must survive\n";
+const SENTINEL_JSON: &[u8] = b"{\"previous\": \"summary, must survive\"}\n";
+/// Any bad-input run is refused before solving, so it must be quick even in a debug build.
+const BAD_INPUT_TIME_LIMIT: Duration = Duration::from_secs(10);
+
+fn manifest_dir() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn seed_config() -> PathBuf {
+    manifest_dir().join("configs/default.toml")
+}
+
+fn seed_reference() -> PathBuf {
+    manifest_dir().join("tests/reference/seed_default.csv")
+}
+
+fn fixture(name: &str) -> PathBuf {
+    manifest_dir().join("tests/fixtures").join(name)
+}
+
+fn seed_text() -> String {
+    fs::read_to_string(seed_config()).expect("configs/default.toml is readable")
+}
+
+/// Byte offsets where `needle` occurs outside `#` comment lines (the seed config's header
+/// comment repeats values such as `dt = 0.25`).
+fn occurrences(text: &str, needle: &str) -> Vec<usize> {
+    text.match_indices(needle)
+        .map(|(offset, _)| offset)
+        .filter(|&offset| {
+            let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+            !text[line_start..].trim_start().starts_with('#')
+        })
+        .collect()
+}
+
+/// The one place `needle` occurs outside comments; panics (failing the test) otherwise.
+fn find(text: &str, needle: &str) -> usize {
+    let found = occurrences(text, needle);
+    assert_eq!(
+        found.len(),
+        1,
+        "`{needle}` occurs {} times outside comments; it must occur once in:\n{text}",
+        found.len()
+    );
+    found[0]
+}
+
+/// The seed config with each `(from, to)` applied; every `from` must occur exactly once
+/// (outside comments), so a change to the seed fails loudly instead of testing nothing.
+fn seed_with(edits: &[(&str, &str)]) -> String {
+    let mut text = seed_text();
+    for &(from, to) in edits {
+        let offset = find(&text, from);
+        text.replace_range(offset..offset + from.len(), to);
+    }
+    text
+}
+
+/// 1-based (line, column) of a byte offset, the way plan reports TOML locations.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+    (line, column)
+}
+
+/// A temporary working directory for one test.
+struct Sandbox {
+    dir: TempDir,
+}
+
+impl Sandbox {
+    fn new() -> Sandbox {
+        Sandbox { dir: tempfile::tempdir().expect("create a temporary directory") }
+    }
+
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    fn join(&self, name: &str) -> PathBuf {
+        self.path().join(name)
+    }
+
+    fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
+        let path = self.join(name);
+        fs::write(&path, contents).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+        path
+    }
+
+    fn read(&self, name: &str) -> Vec<u8> {
+        let path = self.join(name);
+        fs::read(&path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()))
+    }
+
+    fn exists(&self, name: &str) -> bool {
+        self.join(name).exists()
+    }
+
+    /// Writes the seed config with `edits` applied as `name` and returns `name` (relative to the
+    /// sandbox, which is the working directory of every run).
+    fn config(&self, name: &str, edits: &[(&str, &str)]) -> String {
+        self.write(name, seed_with(edits));
+        name.to_string()
+    }
+
+    /// Every file below the sandbox with its contents, to prove a run changed nothing.
+    fn snapshot(&self) -> BTreeMap<PathBuf, Vec<u8>> {
+        fn walk(dir: &Path, root: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+            for entry in fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    walk(&path, root, out);
+                } else {
+                    let contents = fs::read(&path).unwrap_or_default();
+                    out.insert(path.strip_prefix(root).unwrap().to_path_buf(), contents);
+                }
+            }
+        }
+        let mut files = BTreeMap::new();
+        walk(self.path(), self.path(), &mut files);
+        files
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Running the binary
+// ------------------------------------------------------------------------------------------------
+
+/// What one run of `plan` did.
+struct Run {
+    args: Vec<String>,
+    code: Option<i32>,
+    stdout: Vec<u8>,
+    stderr: String,
+    elapsed: Duration,
+}
+
+impl Run {
+    fn stdout_text(&self) -> String {
+        String::from_utf8(self.stdout.clone()).expect("stdout is UTF-8")
+    }
+
+    /// Panics with the whole run shown unless it exited with `code`.
+    fn expect_code(&self, code: i32) -> &Run {
+        assert_eq!(self.code, Some(code), "unexpected exit code\n{self:?}");
+        self
+    }
+
+    fn expect_stderr_contains(&self, text: &str) -> &Run {
+        assert!(self.stderr.contains(text), "stderr does not contain `{text}`\n{self:?}");
+        self
+    }
+
+    fn expect_no_panic(&self) -> &Run {
+        for marker in ["panicked", "RUST_BACKTRACE"] {
+            assert!(!self.stderr.contains(marker), "stderr shows a panic (`{marker}`)\n{self:?}");
+        }
+        self
+    }
+
+    fn non_blank_stderr_lines(&self) -> Vec<&str> {
+        self.stderr.lines().filter(|l| !l.trim().is_empty()).collect()
+    }
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let stdout = String::from_utf8_lossy(&self.stdout);
+        let stdout: String = stdout.chars().take(2000).collect();
+        write!(
+            f,
+            "  command: plan {}\n  exit code: {:?}\n  stderr:\n{}\n  stdout (first 2000 chars):\n{}",
+            self.args.join(" "),
+            self.code,
+            self.stderr,
+            stdout
+        )
+    }
+}
+
+/// Runs `plan ARGS` with `dir` as the working directory.
+fn plan(dir: &Path, args: &[&str]) -> Run {
+    let started = Instant::now();
+    let output = Command::cargo_bin("plan")
+        .expect("the plan binary is built")
+        .current_dir(dir)
+        .env_remove("RUST_BACKTRACE")
+        .env_remove("RUST_LIB_BACKTRACE")
+        .args(args)
+        .timeout(Duration::from_secs(120))
+        .output()
+        .expect("run plan");
+    Run {
+        args: args.iter().map(|a| a.to_string()).collect(),
+        code: output.status.code(),
+        stdout: output.stdout,
+        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+        elapsed: started.elapsed(),
+    }
+}
+
+/// Runs the seed config (plus `extra`) quietly into `out` in the sandbox; expects exit 0.
+fn solve_seed_to(sandbox: &Sandbox, out: &str, extra: &[&str]) -> Vec<u8> {
+    let config = seed_config();
+    let mut args = vec!["--config", config.to_str().unwrap(), "--out", out, "-q"];
+    args.extend_from_slice(extra);
+    plan(sandbox.path(), &args).expect_code(0).expect_no_panic();
+    sandbox.read(out)
+}
+
+/// A parsed trajectory CSV: the header and the data rows as text fields.
+struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+/// Parses plan's CSV strictly: every record must have exactly as many fields as the header.
+fn parse_csv(bytes: &[u8]) -> Csv {
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(false).from_reader(bytes);
+    let header = reader.headers().expect("CSV header").iter().map(String::from).collect();
+    let rows = reader
+        .records()
+        .map(|r| r.unwrap_or_else(|e| panic!("bad CSV record: {e}")).iter().map(String::from).collect())
+        .collect();
+    Csv { header, rows }
+}
+
+/// Checks the shape of a trajectory CSV for `steps` intervals.
+fn assert_trajectory_csv(bytes: &[u8], steps: usize) {
+    let text = std::str::from_utf8(bytes).expect("CSV is UTF-8");
+    assert_eq!(text.lines().next(), Some(CSV_HEADER), "CSV header line:\n{text}");
+    let csv = parse_csv(bytes);
+    assert_eq!(csv.header.join(","), CSV_HEADER);
+    assert_eq!(csv.rows.len(), steps + 1, "data rows:\n{text}");
+    for (k, row) in csv.rows.iter().enumerate() {
+        assert_eq!(row[0], k.to_string(), "k column of row {k}");
+        let numeric = if k == steps { 6 } else { 8 };
+        for (c, field) in row.iter().enumerate().take(numeric) {
+            let v: f64 = field.parse().unwrap_or_else(|_| panic!("row {k} column {c} `{field}` is not a number"));
+            assert!(v.is_finite(), "row {k} column {c} is {v}");
+        }
+    }
+    let last = csv.rows.last().unwrap();
+    assert_eq!((last[6].as_str(), last[7].as_str()), ("", ""), "the last row's ax, ay must be empty");
+}
+
+fn parse_json(bytes: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", String::from_utf8_lossy(bytes)))
+}
+
+/// Text that would show Ipopt talking on its own (banner, iteration log, final report).
+const IPOPT_MARKERS: [&str; 5] = ["Ipopt", "EXIT:", "iter    objective", "******", "Number of Iterations"];
+
+// ------------------------------------------------------------------------------------------------
+// 1. Bad input: exit 2, a short message naming the file and key, nothing written
+// ------------------------------------------------------------------------------------------------
+
+/// Which `--config` a bad-input case passes.
+enum Cfg {
+    /// `configs/default.toml` itself (for `--set`, output and reference problems).
+    Seed,
+    /// The seed with text substitutions, written to `bad.toml` in the sandbox.
+    Edit(&'static [(&'static str, &'static str)]),
+    /// A path that does not exist.
+    Missing,
+    /// A directory.
+    Directory,
+    /// No `--config` at all.
+    Absent,
+}
+
+/// Where in `bad.toml` the message must point, as `(line L, column C)`.
+enum At {
+    /// No file location expected (the file is not the source, or there is no key).
+    Nowhere,
+    /// Where this text starts.
+    Start(&'static str),
+    /// Right after this text.
+    After(&'static str),
+    /// Only the line that holds this text (any column).
+    Line(&'static str),
+}
+
+/// How outputs are given.
+enum Outputs {
+    /// The harness runs twice: `--out existing.csv --summary new.json`, then
+    /// `--out new.csv --summary existing.json`.
+    Standard,
+    /// The case's `args` name the outputs; the harness adds none.
+    Custom,
+}
+
+struct BadCase {
+    name: &'static str,
+    cfg: Cfg,
+    args: Vec<String>,
+    outputs: Outputs,
+    /// Extra files written into the sandbox first (e.g. malformed references).
+    files: Vec<(&'static str, String)>,
+    /// The message must name the config file (as it was given to --config).
+    names_config: bool,
+    at: At,
+    /// Further text the message must contain (the key, the offending value, a limit ...).
+    expect: Vec<String>,
+    /// Most non-blank stderr lines allowed: 2, except clap's own argument-structure errors,
+    /// which add a `Usage:` line (and may list the missing argument on its own line).
+    max_lines: usize,
+}
+
+impl BadCase {
+    fn edit(name: &'static str, edits: &'static [(&'static str, &'static str)], at: At, expect: &[&str]) -> BadCase {
+        BadCase {
+            name,
+            cfg: Cfg::Edit(edits),
+            args: vec![],
+            outputs: Outputs::Standard,
+            files: vec![],
+            names_config: true,
+            max_lines: 2,
+            at,
+            expect: expect.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    /// `--set ARG` on the seed config; the message must name the key and the argument.
+    fn set(name: &'static str, arg: &str, expect: &[&str]) -> BadCase {
+        let mut expect: Vec<String> = expect.iter().map(|s| s.to_string()).collect();
+        expect.push(format!("(from --set {arg})"));
+        BadCase {
+            name,
+            cfg: Cfg::Seed,
+            args: vec!["--set".into(), arg.into()],
+            outputs: Outputs::Standard,
+            files: vec![],
+            names_config: true,
+            max_lines: 2,
+            at: At::Nowhere,
+            expect,
+        }
+    }
+
+    /// Seed config plus arbitrary arguments.
+    fn args(name: &'static str, args: &[&str], outputs: Outputs, expect: &[&str]) -> BadCase {
+        BadCase {
+            name,
+            cfg: Cfg::Seed,
+            args: args.iter().map(|s| s.to_string()).collect(),
+            outputs,
+            files: vec![],
+            names_config: false,
+            max_lines: 2,
+            at: At::Nowhere,
+            expect: expect.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    /// For clap's usage errors (unknown flag, missing or conflicting arguments).
+    fn clap_usage(mut self) -> BadCase {
+        self.max_lines = 4;
+        self
+    }
+
+    fn with_file(mut self, name: &'static str, contents: String) -> BadCase {
+        self.files.push((name, contents));
+        self
+    }
+}
+
+/// Runs one bad-input case; returns every violated expectation.
+fn check_bad_case(case: &BadCase) -> Vec<String> {
+    let sandbox = Sandbox::new();
+    sandbox.write("existing.csv", SENTINEL_CSV);
+    sandbox.write("existing.json", SENTINEL_JSON);
+    for (name, contents) in &case.files {
+        sandbox.write(name, contents);
+    }
+    let seed = seed_config().display().to_string();
+    let (config_arg, bad_text): (Option<String>, Option<String>) = match &case.cfg {
+        Cfg::Seed => (Some(seed), None),
+        Cfg::Edit(edits) => {
+            let text = seed_with(edits);
+            sandbox.write("bad.toml", &text);
+            (Some("bad.toml".into()), Some(text))
+        }
+        Cfg::Missing => (Some("missing.toml".into()), None),
+        Cfg::Directory => {
+            fs::create_dir(sandbox.join("confdir")).unwrap();
+            (Some("confdir".into()), None)
+        }
+        Cfg::Absent => (None, None),
+    };
+
+    let mut expect = case.expect.clone();
+    if case.names_config {
+        expect.push(config_arg.clone().expect("a case that names the config passes one"));
+    }
+    let location = |needle: &str, after: bool| {
+        let text = bad_text.as_deref().expect("a file location needs an edited config");
+        let offset = find(text, needle) + if after { needle.len() } else { 0 };
+        line_column(text, offset)
+    };
+    match case.at {
+        At::Nowhere => {}
+        At::Start(needle) => {
+            let (l, c) = location(needle, false);
+            expect.push(format!("(line {l}, column {c})"));
+        }
+        At::After(needle) => {
+            let (l, c) = location(needle, true);
+            expect.push(format!("(line {l}, column {c})"));
+        }
+        At::Line(needle) => {
+            let (l, _) = location(needle, false);
+            expect.push(format!("(line {l}, column "));
+        }
+    }
+
+    let output_sets: Vec<Vec<&str>> = match case.outputs {
+        Outputs::Standard => vec![
+            vec!["--out", "existing.csv", "--summary", "new.json"],
+            vec!["--out", "new.csv", "--summary", "existing.json"],
+        ],
+        Outputs::Custom => vec![vec![]],
+    };
+
+    let mut failures = Vec::new();
+    for outputs in output_sets {
+        let before = sandbox.snapshot();
+        let mut args: Vec<&str> = Vec::new();
+        if let Some(c) = &config_arg {
+            args.extend(["--config", c.as_str()]);
+        }
+        args.extend(case.args.iter().map(String::as_str));
+        args.extend(outputs);
+        let run = plan(sandbox.path(), &args);
+        let mut fail = |what: String| failures.push(format!("[{}] {what}\n{run:?}", case.name));
+
+        if run.code != Some(2) {
+            fail(format!("exit code {:?}, expected 2", run.code));
+        }
+        if !run.stdout.is_empty() {
+            fail("wrote to stdout".into());
+        }
+        let lines = run.non_blank_stderr_lines();
+        if lines.is_empty() || lines.len() > case.max_lines {
+            fail(format!("stderr has {} non-blank lines, expected 1 to {}", lines.len(), case.max_lines));
+        }
+        if let Some(first) = lines.first()
+            && !(first.starts_with("plan: error: ") || first.starts_with("error: "))
+        {
+            fail("stderr does not start with `plan: error: ` (or clap's `error: `)".into());
+        }
+        for marker in ["panicked", "RUST_BACKTRACE"] {
+            if run.stderr.contains(marker) {
+                fail(format!("stderr shows a panic (`{marker}`)"));
+            }
+        }
+        for marker in IPOPT_MARKERS {
+            if run.stderr.contains(marker) {
+                fail(format!("stderr has Ipopt output (`{marker}`)"));
+            }
+        }
+        for text in &expect {
+            if !run.stderr.contains(text.as_str()) {
+                fail(format!("stderr does not contain `{text}`"));
+            }
+        }
+        if run.elapsed > BAD_INPUT_TIME_LIMIT {
+            fail(format!("took {:?}; bad input must be refused before solving", run.elapsed));
+        }
+        let after = sandbox.snapshot();
+        if after != before {
+            let changed: std::collections::BTreeSet<String> = after
+                .keys()
+                .chain(before.keys())
+                .filter(|k| after.get(*k) != before.get(*k))
+                .map(|k| k.display().to_string())
+                .collect();
+            fail(format!("files were created, changed or removed: {changed:?}"));
+        }
+    }
+    failures
+}
+
+fn run_bad_cases(cases: &[BadCase]) {
+    let mut names = std::collections::HashSet::new();
+    for case in cases {
+        assert!(names.insert(case.name), "duplicate case name {}", case.name);
+    }
+    let failures: Vec<String> = cases.iter().flat_map(check_bad_case).collect();
+    assert!(failures.is_empty(), "{} bad-input expectation(s) failed:\n\n{}", failures.len(), failures.join("\n\n"));
+}
+
+#[test]
+fn bad_config_files_exit_2_with_file_key_and_location() {
+    use At::*;
+    let cases = vec![
+        BadCase {
+            name: "config_file_missing",
+            cfg: Cfg::Missing,
+            args: vec![],
+            outputs: Outputs::Standard,
+            files: vec![],
+            names_config: true,
+            max_lines: 2,
+            at: Nowhere,
+            expect: vec!["--config".into()],
+        },
+        BadCase {
+            name: "config_is_a_directory",
+            cfg: Cfg::Directory,
+            args: vec![],
+            outputs: Outputs::Standard,
+            files: vec![],
+            names_config: true,
+            max_lines: 2,
+            at: Nowhere,
+            expect: vec!["directory".into()],
+        },
+        BadCase::edit(
+            "toml_syntax_error",
+            &[("steps = 20", "steps = = 20")],
+            After("steps = "),
+            &["TOML syntax error"],
+        ),
+        BadCase::edit(
+            "unknown_section_wieghts",
+            &[("[weights]", "[wieghts]")],
+            Start("[wieghts]"),
+            &["wieghts", "unknown field"],
+        ),
+        BadCase::edit(
+            "unknown_key_in_section",
+            &[("max_accel = 3.0", "max_accel = 3.0\nmass = 1.0")],
+            Line("mass = 1.0"),
+            &["limits.mass", "unknown field"],
+        ),
+        BadCase::edit(
+            "steps_wrong_type_string",
+            &[("steps = 20", "steps = \"20\"")],
+            After("steps = "),
+            &["horizon.steps"],
+        ),
+        BadCase::edit("steps_zero", &[("steps = 20", "steps = 0")], After("steps = "), &["horizon.steps"]),
+        BadCase::edit(
+            "steps_one_billion_refused_with_limit",
+            &[("steps = 20", "steps = 1000000000")],
+            After("steps = "),
+            &["horizon.steps", "1000000000", "100000"],
+        ),
+        BadCase::edit("dt_zero", &[("dt = 0.25", "dt = 0.0")], After("dt = "), &["horizon.dt"]),
+        BadCase::edit("dt_negative", &[("dt = 0.25", "dt = -0.25")], After("dt = "), &["horizon.dt"]),
+        BadCase::edit("dt_nan", &[("dt = 0.25", "dt = nan")], After("dt = "), &["horizon.dt"]),
+        BadCase::edit(
+            "weight_control_inf",
+            &[("control = 0.1", "control = inf")],
+            After("control = "),
+            &["weights.control"],
+        ),
+        BadCase::edit(
+            "start_position_component_nan",
+            &[("position = [0.0, 0.0]", "position = [nan, 0.0]")],
+            Start("nan, 0.0]"),
+            &["start.position.0"],
+        ),
+        BadCase::edit(
+            "goal_position_component_minus_inf",
+            &[("position = [10.0, 8.0]", "position = [10.0, -inf]")],
+            Start("-inf"),
+            &["goal.position.1"],
+        ),
+        BadCase::edit(
+            "obstacle_min_equals_max",
+            &[("max = [6.2, 5.5]", "max = [3.5, 5.5]")],
+            Start("[[obstacles]]"),
+            &["obstacles.0", "min"],
+        ),
+        BadCase::edit(
+            "obstacle_min_above_max",
+            &[("min = [3.5, 2.5]", "min = [3.5, 6.0]")],
+            Start("[[obstacles]]"),
+            &["obstacles.0", "min"],
+        ),
+        BadCase::edit(
+            "max_accel_zero_scalar",
+            &[("max_accel = 3.0", "max_accel = 0.0")],
+            After("max_accel = "),
+            &["limits.max_accel"],
+        ),
+        BadCase::edit(
+            "max_accel_negative_scalar",
+            &[("max_accel = 3.0", "max_accel = -3.0")],
+            After("max_accel = "),
+            &["limits.max_accel"],
+        ),
+        BadCase::edit(
+            "max_accel_array_negative_component",
+            &[("max_accel = 3.0", "max_accel = [3.0, -1.0]")],
+            After("max_accel = "),
+            &["limits.max_accel"],
+        ),
+        BadCase::edit(
+            "max_accel_array_zero_component",
+            &[("max_accel = 3.0", "max_accel = [0.0, 3.0]")],
+            After("max_accel = "),
+            &["limits.max_accel"],
+        ),
+        BadCase::edit("alpha_zero", &[("alpha = 10.0", "alpha = 0.0")], After("alpha = "), &["penalty.alpha"]),
+        BadCase::edit("alpha_negative", &[("alpha = 10.0", "alpha = -1.0")], After("alpha = "), &["penalty.alpha"]),
+        BadCase::edit(
+            "negative_weight",
+            &[("smoothness = 0.5", "smoothness = -0.5")],
+            After("smoothness = "),
+            &["weights.smoothness"],
+        ),
+        BadCase::edit(
+            "start_position_three_numbers",
+            &[("position = [0.0, 0.0]", "position = [0.0, 0.0, 1.0]")],
+            Start("[0.0, 0.0, 1.0]"),
+            &["start.position", "3"],
+        ),
+        BadCase::edit(
+            "goal_position_one_number",
+            &[("position = [10.0, 8.0]", "position = [10.0]")],
+            Start("[10.0]"),
+            &["goal.position", "1"],
+        ),
+        BadCase::edit(
+            "obstacle_min_one_number",
+            &[("min = [3.5, 2.5]", "min = [3.5]")],
+            Start("[3.5]"),
+            &["obstacles.0.min", "1"],
+        ),
+    ];
+    run_bad_cases(&cases);
+}
+
+#[test]
+fn bad_set_arguments_exit_2_naming_key_and_argument() {
+    let cases = vec![
+        BadCase::set("set_unknown_key", "weights.obstacel=1", &["weights.obstacel", "unknown field"]),
+        BadCase::set("set_unknown_section", "wieghts.obstacle=1", &["wieghts", "unknown field"]),
+        BadCase::set("set_wrong_type_string_for_integer", "horizon.steps=\"20\"", &["horizon.steps"]),
+        BadCase::set("set_wrong_type_float_for_integer", "horizon.steps=2.5", &["horizon.steps"]),
+        BadCase::set("set_wrong_type_array_for_number", "weights.obstacle=[1,2]", &["weights.obstacle"]),
+        BadCase::set("set_wrong_type_bare_word", "horizon.dt=fast", &["horizon.dt"]),
+        BadCase::set("set_nan", "horizon.dt=nan", &["horizon.dt"]),
+        BadCase::set("set_max_accel_negative_array", "limits.max_accel=[3,-3]", &["limits.max_accel"]),
+        BadCase::set("set_obstacle_min_above_max", "obstacles=[{min=[4,7],max=[2,3]}]", &["obstacles.0"]),
+        BadCase::args(
+            "set_without_equals",
+            &["--set", "weights.obstacle"],
+            Outputs::Standard,
+            &["--set", "weights.obstacle", "KEY=VALUE"],
+        ),
+        BadCase::args(
+            "set_value_not_toml",
+            &["--set", "goal.position=[9,7"],
+            Outputs::Standard,
+            &["goal.position=[9,7"],
+        ),
+        BadCase::args(
+            "set_empty_key_part",
+            &["--set", "weights..obstacle=1"],
+            Outputs::Standard,
+            &["weights..obstacle"],
+        ),
+        BadCase::args(
+            "set_index_out_of_range",
+            &["--set", "obstacles.3.min=[0,0]"],
+            Outputs::Standard,
+            &["obstacles.3.min", "out of range"],
+        ),
+    ];
+    run_bad_cases(&cases);
+}
+
+#[test]
+fn bad_command_lines_and_outputs_exit_2() {
+    let cases = vec![
+        BadCase {
+            name: "no_config_flag",
+            cfg: Cfg::Absent,
+            args: vec![],
+            outputs: Outputs::Standard,
+            files: vec![],
+            names_config: false,
+            max_lines: 2,
+            at: At::Nowhere,
+            expect: vec!["--config".into()],
+        }
+        .clap_usage(),
+        BadCase::args("unknown_flag", &["--frobnicate"], Outputs::Standard, &["--frobnicate"]).clap_usage(),
+        BadCase::args("tol_without_compare", &["--tol", "1e-3"], Outputs::Standard, &["--compare"]).clap_usage(),
+        BadCase::args("quiet_and_verbose", &["--quiet", "--verbose"], Outputs::Standard, &["--quiet", "--verbose"])
+            .clap_usage(),
+        BadCase::args(
+            "out_in_missing_directory",
+            &["--out", "nodir/out.csv", "--summary", "new.json"],
+            Outputs::Custom,
+            &["nodir/out.csv", "does not exist"],
+        ),
+        BadCase::args(
+            "summary_in_missing_directory",
+            &["--out", "existing.csv", "--summary", "nodir/run.json"],
+            Outputs::Custom,
+            &["nodir/run.json", "does not exist"],
+        ),
+        BadCase::args("out_is_a_directory", &["--out", ".", "--summary", "new.json"], Outputs::Custom, &["directory"]),
+        BadCase::args("summary_stdout_without_out", &["--summary", "-"], Outputs::Custom, &["--summary -", "--out"]),
+        BadCase::args(
+            "out_and_summary_same_file",
+            &["--out", "existing.csv", "--summary", "existing.csv"],
+            Outputs::Custom,
+            &["existing.csv", "same file"],
+        ),
+    ];
+    run_bad_cases(&cases);
+}
+
+/// The seed reference's lines, for building malformed copies.
+fn reference_lines() -> Vec<String> {
+    fs::read_to_string(seed_reference()).unwrap().lines().map(String::from).collect()
+}
+
+#[test]
+fn bad_compare_references_exit_2_naming_the_reference() {
+    let lines = reference_lines();
+    let join = |lines: &[String]| lines.join("\n") + "\n";
+
+    let mut wrong_header = lines.clone();
+    wrong_header[0] = wrong_header[0].replace("px", "qx");
+    let short = join(&lines[..lines.len() - 1]);
+    let mut non_numeric = lines.clone();
+    let mut fields: Vec<String> = non_numeric[4].split(',').map(String::from).collect();
+    fields[2] = "abc".into();
+    non_numeric[4] = fields.join(",");
+
+    let reference_case = |name, file: &'static str, contents: String, expect: &[&str]| {
+        let mut e = vec![file];
+        e.extend_from_slice(expect);
+        BadCase::args(name, &["--compare", file], Outputs::Standard, &e).with_file(file, contents)
+    };
+    let cases = vec![
+        reference_case("compare_wrong_header", "wrong_header.csv", join(&wrong_header), &["header", "qx"]),
+        reference_case("compare_wrong_row_count", "short.csv", short, &["20 data rows", "21"]),
+        reference_case("compare_non_numeric_field", "non_numeric.csv", join(&non_numeric), &["px", "abc"]),
+        BadCase::args("compare_missing_file", &["--compare", "nope.csv"], Outputs::Standard, &["nope.csv"]),
+        BadCase::args(
+            "compare_negative_tol",
+            &["--compare", seed_reference().to_str().unwrap(), "--tol=-1"],
+            Outputs::Standard,
+            &["--tol", "-1"],
+        ),
+        BadCase::args(
+            "compare_nan_tol",
+            &["--compare", seed_reference().to_str().unwrap(), "--tol", "nan"],
+            Outputs::Standard,
+            &["--tol", "nan"],
+        ),
+    ];
+    run_bad_cases(&cases);
+}
+
+/// `chmod 0555` stops writes for ordinary users only; as root the refusal cannot be tested.
+#[test]
+fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
+    use std::os::unix::fs::PermissionsExt;
+    let sandbox = Sandbox::new();
+    let ro = sandbox.join("ro");
+    fs::create_dir(&ro).unwrap();
+    fs::write(ro.join("existing.csv"), SENTINEL_CSV).unwrap();
+    fs::set_permissions(&ro, fs::Permissions::from_mode(0o555)).unwrap();
+    struct Restore<'a>(&'a Path);
+    impl Drop for Restore<'_> {
+        fn drop(&mut self) {
+            let _ = fs::set_permissions(self.0, fs::Permissions::from_mode(0o755));
+        }
+    }
+    let _restore = Restore(&ro);
+
+    let probe = ro.join("probe");
+    let writable = fs::File::create(&probe).is_ok();
+    if writable {
+        let _ = fs::remove_file(&probe);
+        eprintln!(
+            "note: {} is writable despite mode 0555 (running as root); skipping the exit-code and \
+             untouched-file assertions of out_in_read_only_directory",
+            ro.display()
+        );
+    }
+    let config = seed_config();
+    for out in ["ro/existing.csv", "ro/new.csv"] {
+        let before = sandbox.snapshot();
+        let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", out, "--summary", "new.json"]);
+        run.expect_no_panic();
+        if writable {
+            continue;
+        }
+        run.expect_code(2).expect_stderr_contains(out);
+        assert!(run.non_blank_stderr_lines().len() <= 2, "{run:?}");
+        for marker in IPOPT_MARKERS {
+            assert!(!run.stderr.contains(marker), "Ipopt output on stderr\n{run:?}");
+        }
+        assert_eq!(sandbox.snapshot(), before, "files changed\n{run:?}");
+    }
+}
+
+// --- Regressions: error locations inside arrays, and one file named two ways. ---
+
+#[test]
+fn wrong_type_inside_obstacle_names_dotted_key_and_location() {
+    run_bad_cases(&[BadCase::edit(
+        "obstacle_min_element_string",
+        &[("min = [3.5, 2.5]", "min = [3.5, \"x\"]")],
+        At::Start("\"x\""),
+        &["obstacles.0.min.1"],
+    )]);
+}
+
+#[test]
+fn unknown_key_inside_obstacle_names_dotted_key_and_location() {
+    run_bad_cases(&[BadCase::edit(
+        "obstacle_unknown_key",
+        &[("min = [3.5, 2.5]", "min = [3.5, 2.5]\ncolor = 1")],
+        At::Line("color = 1"),
+        &["obstacles.0.color", "unknown field"],
+    )]);
+}
+
+#[test]
+fn wrong_type_position_element_is_located_at_the_element() {
+    run_bad_cases(&[BadCase::edit(
+        "start_position_element_string",
+        &[("position = [0.0, 0.0]", "position = [0.0, \"a\"]")],
+        At::Start("\"a\""),
+        &["start.position.1"],
+    )]);
+}
+
+#[test]
+fn set_unknown_key_inside_obstacle_names_the_argument() {
+    run_bad_cases(&[BadCase::set("set_obstacle_unknown_key", "obstacles.0.color=1", &["obstacles.0.color"])]);
+}
+
+#[test]
+fn out_and_summary_same_file_spelled_differently_is_refused() {
+    run_bad_cases(&[BadCase::args(
+        "out_and_summary_same_file_dot_slash",
+        &["--out", "existing.csv", "--summary", "./existing.csv"],
+        Outputs::Custom,
+        &["same file"],
+    )]);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 2. Start or goal inside an obstacle: allowed, with a warning unless --quiet
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn start_inside_obstacle_warns_but_succeeds() {
+    let sandbox = Sandbox::new();
+    let config = sandbox.config("inside.toml", &[("position = [0.0, 0.0]", "position = [4.0, 3.0]")]);
+    let run = plan(sandbox.path(), &["--config", &config, "--out", "out.csv", "--summary", "run.json"]);
+    run.expect_code(0)
+        .expect_no_panic()
+        .expect_stderr_contains("warning")
+        .expect_stderr_contains("inside.toml")
+        .expect_stderr_contains("start.position")
+        .expect_stderr_contains("obstacle 0");
+    assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
+    let summary = parse_json(&sandbox.read("run.json"));
+    let warnings = summary["warnings"].as_array().expect("warnings array");
+    assert_eq!(warnings.len(), 1, "{summary:#}");
+    assert!(warnings[0].as_str().unwrap().contains("start.position"), "{summary:#}");
+
+    let quiet = plan(sandbox.path(), &["--config", &config, "--out", "quiet.csv", "--quiet"]);
+    quiet.expect_code(0);
+    assert_eq!(quiet.stderr, "", "--quiet must print nothing on stderr\n{quiet:?}");
+    assert_eq!(sandbox.read("quiet.csv"), sandbox.read("out.csv"));
+}
+
+#[test]
+fn goal_inside_obstacle_warns_but_succeeds() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let config = config.to_str().unwrap();
+    let args = ["--config", config, "--set", "goal.position=[5,4]", "--out", "out.csv"];
+    plan(sandbox.path(), &args)
+        .expect_code(0)
+        .expect_no_panic()
+        .expect_stderr_contains("warning")
+        .expect_stderr_contains("goal.position")
+        .expect_stderr_contains("obstacle 0");
+    let mut quiet_args = args.to_vec();
+    quiet_args.push("-q");
+    let quiet = plan(sandbox.path(), &quiet_args);
+    quiet.expect_code(0);
+    assert!(!quiet.stderr.contains("warning"), "{quiet:?}");
+    assert_eq!(quiet.stderr, "", "{quiet:?}");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 3. --compare against the seed reference
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn compare_with_seed_reference_passes() {
+    let sandbox = Sandbox::new();
+    let (config, reference) = (seed_config(), seed_reference());
+    plan(
+        sandbox.path(),
+        &["--config", config.to_str().unwrap(), "--compare", reference.to_str().unwrap(), "--out", "out.csv"],
+    )
+    .expect_code(0)
+    .expect_no_panic()
+    .expect_stderr_contains("passed");
+    assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
+}
+
+/// Writes the seed reference with px at row `k` shifted by `delta`; returns the new value's text.
+fn perturbed_reference(sandbox: &Sandbox, name: &str, k: usize, delta: f64) -> String {
+    let mut lines = reference_lines();
+    let mut fields: Vec<String> = lines[k + 1].split(',').map(String::from).collect();
+    assert_eq!(fields[0], k.to_string());
+    let value: f64 = fields[2].parse().unwrap();
+    let changed = format!("{:?}", value + delta);
+    fields[2] = changed.clone();
+    lines[k + 1] = fields.join(",");
+    sandbox.write(name, lines.join("\n") + "\n");
+    changed
+}
+
+#[test]
+fn compare_with_perturbed_reference_fails_naming_column_row_and_values() {
+    let sandbox = Sandbox::new();
+    let k = 5;
+    let changed = perturbed_reference(&sandbox, "perturbed.csv", k, 1e-3);
+    let config = seed_config();
+    let run = plan(
+        sandbox.path(),
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--compare",
+            "perturbed.csv",
+            "--out",
+            "out.csv",
+            "--summary",
+            "run.json",
+        ],
+    );
+    run.expect_code(3).expect_no_panic();
+    // The computed value as plan writes it (same shortest round-trip formatting).
+    let csv = parse_csv(&sandbox.read("out.csv"));
+    let computed = &csv.rows[k][2];
+    let line =
+        run.stderr.lines().find(|l| l.contains("mismatch")).unwrap_or_else(|| panic!("no mismatch line\n{run:?}"));
+    for text in ["perturbed.csv", "column px", &format!("k = {k}"), computed.as_str(), changed.as_str()] {
+        assert!(line.contains(text), "mismatch line `{line}` does not contain `{text}`");
+    }
+    let summary = parse_json(&sandbox.read("run.json"));
+    assert_eq!(summary["compare"]["passed"], false, "{summary:#}");
+    assert_eq!(summary["compare"]["worst"]["column"], "px", "{summary:#}");
+    assert_eq!(summary["compare"]["worst"]["row"], k, "{summary:#}");
+}
+
+#[test]
+fn compare_with_tolerance_above_perturbation_passes() {
+    let sandbox = Sandbox::new();
+    perturbed_reference(&sandbox, "perturbed.csv", 5, 1e-3);
+    let config = seed_config();
+    plan(
+        sandbox.path(),
+        &["--config", config.to_str().unwrap(), "--compare", "perturbed.csv", "--tol", "2e-3", "--out", "out.csv"],
+    )
+    .expect_code(0)
+    .expect_stderr_contains("passed");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 4. --set gives the same bytes as editing the file
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn set_gives_byte_identical_csv_to_an_edited_file() {
+    struct Case {
+        name: &'static str,
+        set: &'static str,
+        edits: &'static [(&'static str, &'static str)],
+    }
+    let cases = [
+        Case {
+            name: "weight_obstacle_250",
+            set: "weights.obstacle=250",
+            edits: &[("obstacle = 500.0", "obstacle = 250.0")],
+        },
+        Case {
+            name: "goal_position_9_7",
+            set: "goal.position=[9,7]",
+            edits: &[("position = [10.0, 8.0]", "position = [9.0, 7.0]")],
+        },
+        Case {
+            name: "replace_obstacle_list",
+            set: "obstacles=[{min=[2,3],max=[4,7]}]",
+            edits: &[("min = [3.5, 2.5]", "min = [2.0, 3.0]"), ("max = [6.2, 5.5]", "max = [4.0, 7.0]")],
+        },
+        Case {
+            name: "obstacle_0_min",
+            set: "obstacles.0.min=[3.0,2.0]",
+            edits: &[("min = [3.5, 2.5]", "min = [3.0, 2.0]")],
+        },
+    ];
+    let sandbox = Sandbox::new();
+    let seed_csv = solve_seed_to(&sandbox, "seed.csv", &[]);
+    for case in &cases {
+        let config = sandbox.config(&format!("{}.toml", case.name), case.edits);
+        let edited_out = format!("{}.edited.csv", case.name);
+        let set_out = format!("{}.set.csv", case.name);
+        plan(sandbox.path(), &["--config", &config, "--out", &edited_out, "-q"]).expect_code(0);
+        let set_csv = solve_seed_to(&sandbox, &set_out, &["--set", case.set]);
+        let edited_csv = sandbox.read(&edited_out);
+        assert_trajectory_csv(&set_csv, SEED_STEPS);
+        assert!(set_csv == edited_csv, "[{}] --set {} and the edited file give different CSV", case.name, case.set);
+        assert!(set_csv != seed_csv, "[{}] --set {} did not change the trajectory", case.name, case.set);
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// 5. Not converged: exit 1, no trajectory unless --write-failed, summary says why
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn not_converged_writes_summary_but_no_trajectory() {
+    let sandbox = Sandbox::new();
+    sandbox.write("existing.csv", SENTINEL_CSV);
+    let config = seed_config();
+    let config = config.to_str().unwrap();
+    for out in ["existing.csv", "new.csv"] {
+        let run = plan(
+            sandbox.path(),
+            &["--config", config, "--set", "solver.max_iter=2", "--out", out, "--summary", "run.json"],
+        );
+        run.expect_code(1)
+            .expect_no_panic()
+            .expect_stderr_contains("did not converge")
+            .expect_stderr_contains("max_iterations");
+        assert!(run.stdout.is_empty(), "{run:?}");
+        let summary = parse_json(&sandbox.read("run.json"));
+        assert_eq!(summary["converged"], false, "{summary:#}");
+        assert_eq!(summary["status"], "max_iterations", "{summary:#}");
+        assert_eq!(summary["trajectory_written"], false, "{summary:#}");
+        assert_eq!(summary["ipopt_return_code"], -1, "{summary:#}");
+    }
+    assert_eq!(sandbox.read("existing.csv"), SENTINEL_CSV, "the existing --out file was modified");
+    assert!(!sandbox.exists("new.csv"), "a CSV was written for an unconverged solve");
+    let mut names: Vec<String> =
+        fs::read_dir(sandbox.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, ["existing.csv", "run.json"], "unexpected files (temporary files left behind?)");
+}
+
+#[test]
+fn write_failed_writes_the_unconverged_trajectory() {
+    let sandbox = Sandbox::new();
+    sandbox.write("out.csv", SENTINEL_CSV);
+    let config = seed_config();
+    let run = plan(
+        sandbox.path(),
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--set",
+            "solver.max_iter=2",
+            "--write-failed",
+            "--out",
+            "out.csv",
+            "--summary",
+            "run.json",
+        ],
+    );
+    run.expect_code(1)
+        .expect_no_panic()
+        .expect_stderr_contains("did not converge")
+        .expect_stderr_contains("max_iterations");
+    assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
+    let summary = parse_json(&sandbox.read("run.json"));
+    assert_eq!(summary["converged"], false);
+    assert_eq!(summary["trajectory_written"], true);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 6. An ipopt.opt in the working directory is ignored
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn ipopt_opt_in_working_directory_has_no_effect() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let config = config.to_str().unwrap();
+    let without = plan(sandbox.path(), &["--config", config, "--out", "without.csv"]);
+    without.expect_code(0);
+
+    fs::copy(fixture("hostile_ipopt.opt"), sandbox.join("ipopt.opt")).unwrap();
+    let with = plan(sandbox.path(), &["--config", config, "--out", "with.csv"]);
+    with.expect_code(0).expect_no_panic();
+    assert!(sandbox.read("with.csv") == sandbox.read("without.csv"), "ipopt.opt changed the CSV");
+    assert!(with.stdout.is_empty(), "stdout is not empty\n{with:?}");
+    for line in with.stderr.lines() {
+        assert!(line.starts_with("plan: "), "stderr line not from plan: `{line}`\n{with:?}");
+    }
+    assert_eq!(with.stderr.lines().count(), without.stderr.lines().count(), "{with:?}\n{without:?}");
+    assert!(!sandbox.exists("ipopt_leak.out"), "Ipopt honoured output_file from ipopt.opt");
+
+    // Also with the CSV on stdout: nothing but the CSV there.
+    let to_stdout = plan(sandbox.path(), &["--config", config, "-q"]);
+    to_stdout.expect_code(0);
+    assert!(to_stdout.stdout == sandbox.read("without.csv"), "stdout differs from the CSV file\n{to_stdout:?}");
+    assert_eq!(to_stdout.stderr, "", "{to_stdout:?}");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 7. Standard output
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn csv_goes_to_stdout_without_out() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap()]);
+    run.expect_code(0).expect_no_panic();
+    assert_trajectory_csv(&run.stdout, SEED_STEPS);
+    assert!(run.stdout_text().starts_with(&format!("{CSV_HEADER}\n")));
+    assert_eq!(fs::read_dir(sandbox.path()).unwrap().count(), 0, "files were written to the working directory");
+
+    let dash = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", "-", "-q"]);
+    dash.expect_code(0);
+    assert!(dash.stdout == run.stdout, "--out - differs from no --out");
+}
+
+#[test]
+fn summary_dash_with_out_puts_json_on_stdout() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", "out.csv", "--summary", "-", "-q"]);
+    run.expect_code(0).expect_no_panic();
+    let summary = parse_json(&run.stdout);
+    assert_eq!(summary["status"], "optimal");
+    assert_eq!(summary["trajectory_written"], true);
+    assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
+}
+
+#[test]
+fn summary_dash_without_out_is_a_usage_error() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--summary", "-"]);
+    run.expect_code(2).expect_no_panic().expect_stderr_contains("--out");
+    assert!(run.stdout.is_empty(), "{run:?}");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 8. The JSON summary
+// ------------------------------------------------------------------------------------------------
+
+fn summary_of(sandbox: &Sandbox, extra: &[&str]) -> serde_json::Value {
+    let config = seed_config();
+    let mut args = vec!["--config", config.to_str().unwrap(), "--out", "out.csv", "--summary", "run.json", "-q"];
+    args.extend_from_slice(extra);
+    plan(sandbox.path(), &args).expect_code(0);
+    parse_json(&sandbox.read("run.json"))
+}
+
+#[test]
+fn summary_json_has_every_documented_field() {
+    let sandbox = Sandbox::new();
+    let s = summary_of(&sandbox, &[]);
+    let object = s.as_object().expect("the summary is a JSON object");
+    for key in [
+        "status",
+        "converged",
+        "ipopt_return_code",
+        "iterations",
+        "cost",
+        "cost_terms",
+        "terminal_position_error",
+        "terminal_velocity_error",
+        "knot_clearance",
+        "solve_seconds",
+        "total_seconds",
+        "config",
+    ] {
+        assert!(object.contains_key(key), "summary lacks `{key}`:\n{s:#}");
+    }
+    assert_eq!(s["status"], "optimal");
+    assert_eq!(s["converged"], true);
+    assert_eq!(s["ipopt_return_code"], 0);
+    assert!(s["iterations"].as_u64().is_some_and(|i| i > 0), "{s:#}");
+    assert_eq!(s["config"], seed_config().to_str().unwrap());
+
+    let terms = s["cost_terms"].as_object().expect("cost_terms is an object");
+    let mut names: Vec<&str> = terms.keys().map(String::as_str).collect();
+    names.sort();
+    assert_eq!(names, ["control", "obstacle", "smoothness", "terminal"]);
+    let term = |k: &str| terms[k].as_f64().unwrap_or_else(|| panic!("cost_terms.{k} is not a number"));
+    let sum = term("control") + term("smoothness") + term("terminal") + term("obstacle");
+    let cost = s["cost"].as_f64().expect("cost is a number");
+    assert!(cost > 0.0);
+    assert_relative_eq!(sum, cost, max_relative = 1e-12);
+
+    for key in ["terminal_position_error", "terminal_velocity_error", "solve_seconds", "total_seconds"] {
+        let v = s[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number"));
+        assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+    }
+    assert!(s["solve_seconds"].as_f64() <= s["total_seconds"].as_f64(), "{s:#}");
+    let clearance = s["knot_clearance"].as_f64().expect("knot_clearance is a number with an obstacle");
+    assert!(clearance > 0.0, "the seed trajectory clears its obstacle: {clearance}");
+}
+
+#[test]
+fn summary_knot_clearance_is_null_without_obstacles() {
+    let sandbox = Sandbox::new();
+    let s = summary_of(&sandbox, &["--set", "obstacles=[]"]);
+    assert!(s["knot_clearance"].is_null(), "{s:#}");
+    assert_eq!(s["cost_terms"]["obstacle"], 0.0, "{s:#}");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 9. Determinism
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn two_runs_give_byte_identical_csv() {
+    let sandbox = Sandbox::new();
+    let first = solve_seed_to(&sandbox, "first.csv", &[]);
+    let second = solve_seed_to(&sandbox, "second.csv", &[]);
+    assert_trajectory_csv(&first, SEED_STEPS);
+    assert!(first == second, "two runs of the seed config gave different CSV bytes");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 10. --version and --help
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn version_names_plan_and_ipopt() {
+    let sandbox = Sandbox::new();
+    let run = plan(sandbox.path(), &["--version"]);
+    run.expect_code(0);
+    let out = run.stdout_text();
+    assert!(out.contains(env!("CARGO_PKG_VERSION")), "{run:?}");
+    assert!(out.contains("Ipopt 3.11"), "{run:?}");
+}
+
+#[test]
+fn help_mentions_every_flag_and_exit_code() {
+    let sandbox = Sandbox::new();
+    let assert = Command::cargo_bin("plan").unwrap().current_dir(sandbox.path()).arg("--help").assert().success();
+    let mut help = predicate::str::contains("Exit codes").boxed();
+    for flag in
+        ["--config", "--out", "--summary", "--set", "--compare", "--tol", "--write-failed", "--quiet", "--verbose"]
+    {
+        help = help.and(predicate::str::contains(flag)).boxed();
+    }
+    let assert = assert.stdout(help);
+    let out = String::from_utf8(assert.get_output().stdout.clone()).unwrap();
+    for code in ["0", "1", "2", "3"] {
+        assert!(
+            out.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))),
+            "--help does not explain exit code {code}:\n{out}"
+        );
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// 11. --verbose
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn verbose_logs_ipopt_on_stderr_and_keeps_stdout_clean() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--verbose"]);
+    run.expect_code(0).expect_no_panic();
+    assert!(
+        (run.stderr.contains("iter") && run.stderr.contains("objective"))
+            || run.stderr.contains("Number of Iterations"),
+        "no Ipopt iteration log on stderr\n{run:?}"
+    );
+    assert_trajectory_csv(&run.stdout, SEED_STEPS);
+    let quiet_csv = solve_seed_to(&sandbox, "quiet.csv", &[]);
+    assert!(run.stdout == quiet_csv, "--verbose changed the CSV on stdout");
+}
