@@ -154,10 +154,13 @@ fn inflated(rect: &Rect, by: f64) -> Rect {
     Rect { min: [rect.min[0] - by, rect.min[1] - by], max: [rect.max[0] + by, rect.max[1] + by] }
 }
 
-/// Solves from `z`, then, with `ensure_clearance`, refines while the exact path is closer than
-/// the margin: each round doubles the penalty samples per interval (up to the maximum) and grows
-/// the penalised rectangles by the shortfall plus `INFLATION_SLACK`, warm-started from the
-/// previous round's trajectory.
+/// Solves from `z`, then, with `ensure_clearance = margin`, refines while the exact path is
+/// closer than the margin, warm-starting each round from the previous trajectory:
+/// - round 1 samples the penalty between knots (S = max(4, 2S)) and penalises every rectangle
+///   grown by the margin, so "≈ 0 outside" now means "≈ 0 beyond the margin";
+/// - each later round doubles S (up to `MAX_SAMPLES_PER_STEP`) and grows the rectangles further
+///   by the remaining shortfall plus `INFLATION_SLACK`;
+/// - at most `MAX_CLEARANCE_ROUNDS` solves; a run that still falls short says so (exit 4).
 fn solve_start(problem: &Problem, guess: String, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Start, IpoptError> {
     let mut refined = problem.clone();
     let mut inflation = 0.0;
@@ -190,7 +193,9 @@ fn solve_start(problem: &Problem, guess: String, z: Vec<f64>, request: &SolveReq
             return Ok(Start { guess, solution, cost, path_clearance: clearance, rounds, clear });
         }
         let (margin, d) = (problem.ensure_clearance.unwrap_or(0.0), clearance.unwrap_or(0.0));
-        inflation += (margin - d).max(0.0) + INFLATION_SLACK;
+        // First refinement: sample between knots and penalise the rectangles grown by the margin
+        // itself. Later ones: more samples, and grow further by the remaining shortfall.
+        inflation = if rounds.len() == 1 { margin } else { inflation + (margin - d).max(0.0) + INFLATION_SLACK };
         refined.samples_per_step = (refined.samples_per_step * 2).clamp(4, MAX_SAMPLES_PER_STEP);
         refined.obstacles = problem.obstacles.iter().map(|r| inflated(r, inflation)).collect();
         z = solution.trajectory.z;
