@@ -13,6 +13,8 @@ pub mod config;
 pub mod cost;
 pub mod dense;
 pub mod dynamics;
+#[cfg(debug_assertions)]
+pub mod fault;
 pub mod ipopt;
 pub mod nlp;
 pub mod output;
@@ -20,6 +22,7 @@ pub mod overrides;
 pub mod planner;
 pub mod plot;
 pub mod problem;
+pub mod single_shooting;
 pub mod status;
 pub mod summary;
 pub mod trajectory;

@@ -85,7 +85,14 @@ pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
 pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
     let nlp = MultipleShooting::new(problem);
     let mut z = z;
-    let outcome = ipopt::solve(&nlp, &ipopt_options(problem, request), &mut z, request.stop)?;
+    let options = ipopt_options(problem, request);
+    #[cfg(debug_assertions)]
+    let outcome = match crate::fault::from_env() {
+        Some(fault) => ipopt::solve(&crate::fault::Faulty::new(&nlp, fault), &options, &mut z, request.stop)?,
+        None => ipopt::solve(&nlp, &options, &mut z, request.stop)?,
+    };
+    #[cfg(not(debug_assertions))]
+    let outcome = ipopt::solve(&nlp, &options, &mut z, request.stop)?;
     let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
     let cost_terms = cost_terms(problem, trajectory.stages());
     Ok(Solution { trajectory, outcome, cost_terms })

@@ -1,0 +1,101 @@
+//! Test-only fault injection, compiled into debug builds only (`cargo test` builds): the
+//! environment variable `PLAN_FAULT` makes one callback misbehave so the failure paths can be
+//! exercised end to end through the real binary. Release builds contain none of this.
+//!
+//! `PLAN_FAULT` values: `nan-objective` (the objective is NaN from the first evaluation),
+//! `nan-after-3` (the objective turns NaN from the 4th iteration's trial points on, once the
+//! solve is under way), `inf-gradient`, `panic-gradient`, `panic-hessian`.
+
+use std::cell::Cell;
+
+use crate::nlp::Nlp;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    NanObjective,
+    NanAfter3,
+    InfGradient,
+    PanicGradient,
+    PanicHessian,
+}
+
+/// The fault requested by `PLAN_FAULT`, if any (unknown values are ignored).
+pub fn from_env() -> Option<Fault> {
+    match std::env::var("PLAN_FAULT").ok()?.as_str() {
+        "nan-objective" => Some(Fault::NanObjective),
+        "nan-after-3" => Some(Fault::NanAfter3),
+        "inf-gradient" => Some(Fault::InfGradient),
+        "panic-gradient" => Some(Fault::PanicGradient),
+        "panic-hessian" => Some(Fault::PanicHessian),
+        _ => None,
+    }
+}
+
+/// An `Nlp` that forwards to `inner` except for the injected fault.
+pub struct Faulty<'a, P: Nlp> {
+    pub inner: &'a P,
+    pub fault: Fault,
+    objective_calls: Cell<usize>,
+}
+
+impl<'a, P: Nlp> Faulty<'a, P> {
+    pub fn new(inner: &'a P, fault: Fault) -> Self {
+        Faulty { inner, fault, objective_calls: Cell::new(0) }
+    }
+}
+
+impl<P: Nlp> Nlp for Faulty<'_, P> {
+    fn variables(&self) -> usize {
+        self.inner.variables()
+    }
+    fn constraints(&self) -> usize {
+        self.inner.constraints()
+    }
+    fn jacobian_nonzeros(&self) -> usize {
+        self.inner.jacobian_nonzeros()
+    }
+    fn hessian_nonzeros(&self) -> usize {
+        self.inner.hessian_nonzeros()
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.variable_bounds(lower, upper)
+    }
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.constraint_bounds(lower, upper)
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        let calls = self.objective_calls.get() + 1;
+        self.objective_calls.set(calls);
+        match self.fault {
+            Fault::NanObjective => f64::NAN,
+            Fault::NanAfter3 if calls > 3 => f64::NAN,
+            _ => self.inner.objective(x),
+        }
+    }
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) {
+        self.inner.gradient(x, grad);
+        match self.fault {
+            Fault::InfGradient => grad[0] = f64::INFINITY,
+            Fault::PanicGradient => panic!("injected fault: panic in the gradient (PLAN_FAULT=panic-gradient)"),
+            _ => {}
+        }
+    }
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
+        self.inner.constraint_values(x, g)
+    }
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.jacobian_structure(rows, cols)
+    }
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
+        self.inner.jacobian_values(x, values)
+    }
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.hessian_structure(rows, cols)
+    }
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
+        if self.fault == Fault::PanicHessian {
+            panic!("injected fault: panic in the Hessian (PLAN_FAULT=panic-hessian)");
+        }
+        self.inner.hessian_values(x, obj_factor, lambda, values)
+    }
+}
