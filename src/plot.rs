@@ -15,7 +15,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::clearance::{Rect, Segment, segment_clearance};
+use crate::clearance::Rect;
 use crate::cost::cost_terms;
 use crate::problem::Problem;
 use crate::trajectory::Trajectory;
@@ -78,38 +78,21 @@ pub struct MinClearance {
     pub point: [f64; 2],
 }
 
-/// The motion on interval k as a clearance segment.
-pub fn segment(trajectory: &Trajectory, k: usize) -> Segment {
-    let stages = trajectory.stages();
-    let x = stages.state(k);
-    Segment {
-        p0: [x[0], x[1]],
-        v0: [x[2], x[3]],
-        accel: stages.control(k),
-        duration: trajectory.dt,
-    }
-}
-
-/// Exact minimum clearance of the continuous path (via [`segment_clearance`]); `None` without
-/// obstacles or segments. The earliest (segment, obstacle) wins ties.
+/// Exact minimum clearance of the continuous path (`Trajectory::path_clearance`); `None`
+/// without obstacles or segments. The first obstacle wins ties.
 pub fn min_clearance(obstacles: &[Rect], trajectory: &Trajectory) -> Option<MinClearance> {
-    let mut best: Option<MinClearance> = None;
-    for k in 0..trajectory.steps {
-        let seg = segment(trajectory, k);
-        for (j, rect) in obstacles.iter().enumerate() {
-            let c = segment_clearance(&seg, rect);
-            if best.is_none_or(|b| c.distance < b.distance) {
-                best = Some(MinClearance {
-                    distance: c.distance,
-                    segment: k,
-                    tau: c.tau,
-                    obstacle: j,
-                    point: seg.position(c.tau),
-                });
-            }
-        }
+    if trajectory.steps == 0 {
+        return None;
     }
-    best
+    trajectory.path_clearance(obstacles).into_iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).map(|c| {
+        MinClearance {
+            distance: c.distance,
+            segment: c.segment,
+            tau: c.time - trajectory.time(c.segment),
+            obstacle: c.obstacle,
+            point: c.position,
+        }
+    })
 }
 
 /// The continuous path: `per_segment` points per interval from the exact quadratic, plus p_N.
@@ -117,7 +100,7 @@ pub fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64
     let per_segment = per_segment.max(1);
     let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
     for k in 0..trajectory.steps {
-        let seg = segment(trajectory, k);
+        let seg = trajectory.segment(k);
         for i in 0..per_segment {
             let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
             points.push((p[0], p[1]));
@@ -787,7 +770,7 @@ mod tests {
         // Fine sampling can only find larger (or equal) distances, and gets close.
         let sampled = (0..traj.steps)
             .flat_map(|k| {
-                let seg = segment(&traj, k);
+                let seg = traj.segment(k);
                 (0..=2000).map(move |i| seg.position(seg.duration * i as f64 / 2000.0))
             })
             .flat_map(|p| {
@@ -801,8 +784,8 @@ mod tests {
             c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3,
             "{c:?} vs {sampled}"
         );
-        let p = segment(&traj, c.segment).position(c.tau);
-        assert_eq!(p, c.point);
+        let p = traj.segment(c.segment).position(c.tau);
+        assert!((p[0] - c.point[0]).abs() < 1e-9 && (p[1] - c.point[1]).abs() < 1e-9, "{p:?} vs {:?}", c.point);
         assert_eq!(min_clearance(&[], &traj), None);
     }
 
