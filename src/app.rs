@@ -80,7 +80,7 @@ pub struct Cli {
     pub compare: Option<PathBuf>,
 
     /// Largest allowed |difference| for --compare.
-    #[arg(long, value_name = "T", requires = "compare", default_value = "1e-6", value_parser = parse_tolerance)]
+    #[arg(long, value_name = "T", requires = "compare", default_value = "1e-6", value_parser = parse_tolerance, allow_negative_numbers = true)]
     pub tol: f64,
 
     /// Write the trajectory even when the solver did not converge (exit code stays 1).
@@ -102,7 +102,7 @@ pub struct Cli {
 
     /// Write the trajectory CSV at this fixed rate (seconds) from the exact piecewise-quadratic
     /// motion instead of at the knots; `k` becomes the sample index.
-    #[arg(long, value_name = "DT", value_parser = parse_positive)]
+    #[arg(long, value_name = "DT", value_parser = parse_positive, allow_negative_numbers = true)]
     pub sample_dt: Option<f64>,
 
     /// Draw the obstacles, knots, exact path, start, goal, closest approach and the controls
@@ -111,7 +111,7 @@ pub struct Cli {
     pub plot: Option<PathBuf>,
 
     /// Stop the solve after T seconds of CPU time (Ipopt max_cpu_time; status max_cpu_time).
-    #[arg(long, value_name = "T", value_parser = parse_positive)]
+    #[arg(long, value_name = "T", value_parser = parse_positive, allow_negative_numbers = true)]
     pub max_seconds: Option<f64>,
 
     /// Print nothing on stderr but errors (no human summary, no warnings).
@@ -259,6 +259,13 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let solution = &best.solution;
     let converged = best.converged();
     let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
+    let goal_missed = (converged && !summary.goal_reached).then(|| {
+        format!(
+            "the goal was missed by {:.4} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
+            summary.terminal_position_error, summary.goal_tolerance
+        )
+    });
+    summary.warnings.extend(goal_missed.clone());
     if let Some(reference) = &reference {
         summary.compare = Some(compare::compare(&output::csv_rows(&solution.trajectory), reference, cli.tol));
     }
@@ -341,11 +348,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
             requirement_failed = true;
         }
     }
-    if !summary.goal_reached {
-        let message = format!(
-            "the goal was missed by {:.4} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
-            summary.terminal_position_error, summary.goal_tolerance
-        );
+    if let Some(message) = &goal_missed {
         if cli.require_goal {
             eprintln!("plan: error: --require-goal: {message}");
             requirement_failed = true;
@@ -364,9 +367,10 @@ fn init_override(init: &std::path::Path) -> Result<Override, AppError> {
     let absolute = std::path::absolute(init)
         .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
     let quoted = toml::Value::String(absolute.to_string_lossy().into_owned()).to_string();
-    format!("initial_guess.from_csv={quoted}")
+    let set: Override = format!("initial_guess.from_csv={quoted}")
         .parse()
-        .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))
+        .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
+    Ok(set.given_as(format!("--init {}", init.display())))
 }
 
 /// Refuses output combinations that would overwrite or interleave each other.

@@ -153,7 +153,7 @@ fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Vec<(String, 
 pub enum Origin {
     /// Line and column (1-based) in the config file.
     File { line: usize, column: usize },
-    /// Set on the command line.
+    /// Set on the command line, by these words (`--set KEY=VALUE`, `--init FILE`).
     Set(String),
     Unknown,
 }
@@ -162,7 +162,7 @@ impl fmt::Display for Origin {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Origin::File { line, column } => write!(f, " (line {line}, column {column})"),
-            Origin::Set(arg) => write!(f, " (from --set {arg})"),
+            Origin::Set(words) => write!(f, " (from {words})"),
             Origin::Unknown => Ok(()),
         }
     }
@@ -276,7 +276,7 @@ impl Locator<'_> {
     fn origin(&self, key: &str) -> Origin {
         // The last override touching the key (or a parent or child of it) decided its value.
         if let Some(o) = self.overrides.iter().rev().find(|o| o.touches(key)) {
-            return Origin::Set(o.argument().to_string());
+            return Origin::Set(o.origin());
         }
         let Ok(doc) = toml_edit::Document::parse(self.text) else { return Origin::Unknown };
         let mut item = doc.as_item();

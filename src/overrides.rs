@@ -26,6 +26,8 @@ pub struct Override {
     argument: String,
     path: Vec<String>,
     value: toml::Value,
+    /// How the user gave it, for messages: `--set KEY=VALUE`, or another flag it stands for.
+    flag: Option<String>,
 }
 
 impl FromStr for Override {
@@ -41,7 +43,7 @@ impl FromStr for Override {
         }
         let value = parse_value(raw_value.trim())
             .map_err(|message| OverrideError::BadValue { argument: owned(), message })?;
-        Ok(Override { argument: owned(), path, value })
+        Ok(Override { argument: owned(), path, value, flag: None })
     }
 }
 
@@ -62,6 +64,17 @@ impl Override {
     /// The argument as the user wrote it.
     pub fn argument(&self) -> &str {
         &self.argument
+    }
+
+    /// Marks an override made on behalf of another flag (`--init FILE`), so messages name it.
+    pub fn given_as(mut self, flag: impl Into<String>) -> Override {
+        self.flag = Some(flag.into());
+        self
+    }
+
+    /// The command-line words that produced this override.
+    pub fn origin(&self) -> String {
+        self.flag.clone().unwrap_or_else(|| format!("--set {}", self.argument))
     }
 
     /// The dotted key.

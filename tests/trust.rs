@@ -1,0 +1,963 @@
+//! Trust features end to end: exact path clearance, `ensure_clearance`, between-knot penalty samples, multi-start, warm start, dense output, the SVG plot, their bad inputs and `--require-goal`.
+//!
+//! Every command-line test runs the real `plan` binary (`assert_cmd`) with its own temporary
+//! directory as the working directory; configs are read from `configs/` in the repository, so
+//! each sandbox starts empty and "nothing was written" means "the sandbox is still empty".
+//! Library-level tests load the independent CasADi references (`tests/reference/*.csv`) into a
+//! `plan::trajectory::Trajectory` to show that what the summaries report about the seed
+//! formulation is a property of the formulation, not of plan's solve.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use assert_cmd::Command;
+use serde_json::Value;
+use tempfile::TempDir;
+
+use plan::clearance::{Segment, signed_distance};
+use plan::compare::read_reference;
+use plan::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+
+// ------------------------------------------------------------------------------------------------
+// Fixtures and helpers
+// ------------------------------------------------------------------------------------------------
+
+const CSV_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
+/// Most solves one `ensure_clearance` run makes (planner::MAX_CLEARANCE_ROUNDS).
+const MAX_ROUNDS: usize = plan::planner::MAX_CLEARANCE_ROUNDS;
+
+fn repo(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
+}
+
+fn config(name: &str) -> String {
+    repo(&format!("configs/{name}.toml")).to_str().expect("UTF-8 path").to_string()
+}
+
+fn reference(name: &str) -> PathBuf {
+    repo(&format!("tests/reference/{name}.csv"))
+}
+
+/// One run of the binary.
+struct Run {
+    args: Vec<String>,
+    code: Option<i32>,
+    stderr: String,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "\n  command: plan {}\n  exit code: {:?}\n  stderr:\n{}", self.args.join(" "), self.code, self.stderr)
+    }
+}
+
+impl Run {
+    fn code(&self, code: i32) -> &Run {
+        assert_eq!(self.code, Some(code), "unexpected exit code{self:?}");
+        assert!(!self.stderr.contains("panicked"), "the run panicked{self:?}");
+        self
+    }
+
+    fn says(&self, text: &str) -> &Run {
+        assert!(self.stderr.contains(text), "stderr lacks `{text}`{self:?}");
+        self
+    }
+
+    fn does_not_say(&self, text: &str) -> &Run {
+        assert!(!self.stderr.contains(text), "stderr unexpectedly contains `{text}`{self:?}");
+        self
+    }
+}
+
+/// A temporary working directory for one test.
+struct Sandbox {
+    dir: TempDir,
+}
+
+impl Sandbox {
+    fn new() -> Sandbox {
+        Sandbox { dir: tempfile::tempdir().expect("create a temporary directory") }
+    }
+
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    fn join(&self, name: &str) -> PathBuf {
+        self.path().join(name)
+    }
+
+    /// `plan ARGS` with the sandbox as working directory.
+    fn plan(&self, args: &[&str]) -> Run {
+        self.plan_in(self.path(), args)
+    }
+
+    fn plan_in(&self, dir: &Path, args: &[&str]) -> Run {
+        #[allow(deprecated)]
+        let output = Command::cargo_bin("plan")
+            .expect("the plan binary is built")
+            .current_dir(dir)
+            .env_remove("PLAN_FAULT")
+            .env_remove("RUST_BACKTRACE")
+            .args(args)
+            .timeout(Duration::from_secs(300))
+            .output()
+            .expect("run plan");
+        Run {
+            args: args.iter().map(|a| a.to_string()).collect(),
+            code: output.status.code(),
+            stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+        }
+    }
+
+    fn bytes(&self, name: &str) -> Vec<u8> {
+        fs::read(self.join(name)).unwrap_or_else(|e| panic!("read {name}: {e}"))
+    }
+
+    fn text(&self, name: &str) -> String {
+        String::from_utf8(self.bytes(name)).expect("UTF-8 output")
+    }
+
+    fn json(&self, name: &str) -> Value {
+        serde_json::from_slice(&self.bytes(name)).unwrap_or_else(|e| panic!("{name} is not JSON: {e}"))
+    }
+
+    fn csv(&self, name: &str) -> Csv {
+        Csv::parse(&self.text(name))
+    }
+
+    /// The names of every entry in the sandbox (recursively), sorted.
+    fn entries(&self) -> Vec<String> {
+        fn walk(dir: &Path, root: &Path, out: &mut Vec<String>) {
+            for entry in fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                out.push(path.strip_prefix(root).unwrap().display().to_string());
+                if path.is_dir() {
+                    walk(&path, root, out);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(self.path(), self.path(), &mut out);
+        out.sort();
+        out
+    }
+}
+
+/// A trajectory CSV parsed by hand: the header and the fields (empty → `None`).
+#[derive(Debug, Clone, PartialEq)]
+struct Csv {
+    header: String,
+    rows: Vec<Vec<Option<f64>>>,
+}
+
+impl Csv {
+    fn parse(text: &str) -> Csv {
+        let mut lines = text.lines();
+        let header = lines.next().expect("a header line").to_string();
+        let width = header.split(',').count();
+        let rows = lines
+            .enumerate()
+            .map(|(i, line)| {
+                let fields: Vec<Option<f64>> = line
+                    .split(',')
+                    .map(|f| {
+                        if f.is_empty() {
+                            None
+                        } else {
+                            let v: f64 = f.parse().unwrap_or_else(|_| panic!("data row {i}: `{f}` is not a number"));
+                            assert!(v.is_finite(), "data row {i}: {v}");
+                            Some(v)
+                        }
+                    })
+                    .collect();
+                assert_eq!(fields.len(), width, "data row {i} has {} fields: `{line}`", fields.len());
+                fields
+            })
+            .collect();
+        Csv { header, rows }
+    }
+
+    fn get(&self, row: usize, column: usize) -> f64 {
+        self.rows[row][column].unwrap_or_else(|| panic!("row {row} column {column} is empty"))
+    }
+
+    /// The largest |difference| over every field but `k` (column 0); empty must meet empty.
+    fn max_difference(&self, other: &Csv) -> f64 {
+        assert_eq!(self.rows.len(), other.rows.len(), "row counts differ");
+        let mut worst = 0.0f64;
+        for (a, b) in self.rows.iter().zip(&other.rows) {
+            for c in 1..8 {
+                match (a[c], b[c]) {
+                    (Some(x), Some(y)) => worst = worst.max((x - y).abs()),
+                    (None, None) => {}
+                    _ => return f64::INFINITY,
+                }
+            }
+        }
+        worst
+    }
+
+    /// The knot rows as a `Trajectory` (k and t checked against `dt`).
+    fn trajectory(&self, dt: f64) -> Trajectory {
+        trajectory_from_rows(&self.rows.iter().map(|r| r.as_slice()).collect::<Vec<_>>(), dt)
+    }
+}
+
+/// Rows `[k, t, px, py, vx, vy, ax, ay]` (ax, ay empty on the last) → a `Trajectory`.
+fn trajectory_from_rows(rows: &[&[Option<f64>]], dt: f64) -> Trajectory {
+    let steps = rows.len() - 1;
+    let mut z = vec![0.0; variable_count(steps)];
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], Some(k as f64), "k column of row {k}");
+        let t = row[1].unwrap();
+        assert!((t - k as f64 * dt).abs() < 1e-9, "t column of row {k}: {t}");
+        for c in 0..4 {
+            z[state_index(k) + c] = row[2 + c].unwrap();
+        }
+        if k < steps {
+            for c in 0..2 {
+                z[control_index(k) + c] = row[6 + c].unwrap();
+            }
+        } else {
+            assert_eq!((row[6], row[7]), (None, None), "the last row has no control");
+        }
+    }
+    Trajectory { steps, dt, z }
+}
+
+fn f(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("`{key}` is not a number in {v:#}"))
+}
+
+fn u(v: &Value, key: &str) -> u64 {
+    v[key].as_u64().unwrap_or_else(|| panic!("`{key}` is not an unsigned integer in {v:#}"))
+}
+
+fn arr<'a>(v: &'a Value, key: &str) -> &'a Vec<Value> {
+    v[key].as_array().unwrap_or_else(|| panic!("`{key}` is not an array in {v:#}"))
+}
+
+/// Runs `plan --config CONFIG --out out.csv --summary run.json -q EXTRA` in a new sandbox.
+fn solve(config_name: &str, extra: &[&str], code: i32) -> (Sandbox, Value) {
+    let sandbox = Sandbox::new();
+    let cfg = config(config_name);
+    let mut args = vec!["--config", cfg.as_str(), "--out", "out.csv", "--summary", "run.json", "-q"];
+    args.extend_from_slice(extra);
+    sandbox.plan(&args).code(code);
+    let summary = sandbox.json("run.json");
+    (sandbox, summary)
+}
+
+// ------------------------------------------------------------------------------------------------
+// 1. corner_cut: the seed formulation cuts the block between knots; ensure_clearance fixes it
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them() {
+    let (sandbox, s) = solve("corner_cut", &[], 0);
+    assert_eq!(s["status"], "optimal");
+    let knot = f(&s, "knot_clearance");
+    let path = f(&s, "path_clearance");
+    assert!(knot > 0.0, "knot clearance {knot}");
+    assert!((knot - 0.95).abs() < 0.05, "the config documents ≈ +0.95 m, got {knot}");
+    assert!(path < -0.5, "path clearance {path}");
+    assert!((path + 0.72).abs() < 0.01, "the config documents ≈ −0.72 m, got {path}");
+    assert_eq!(s["ensure_clearance"], Value::Null);
+    assert_eq!(s["clearance_reached"], Value::Null);
+
+    // obstacle_clearance[0]: the segment and a time inside it, and the point is on the path.
+    let per = arr(&s, "obstacle_clearance");
+    assert_eq!(per.len(), 1);
+    let c = &per[0];
+    assert_eq!(u(c, "obstacle"), 0);
+    assert_eq!(f(c, "distance"), path, "the summary's path_clearance is the minimum over obstacles");
+    let dt = f(&s, "dt");
+    let k = u(c, "segment") as usize;
+    let t = f(c, "time");
+    assert!(k < 20, "segment {k}");
+    assert!(k as f64 * dt <= t && t <= (k + 1) as f64 * dt, "time {t} is not inside segment {k} ({}..{})", k as f64 * dt, (k + 1) as f64 * dt);
+    let traj = sandbox.csv("out.csv").trajectory(dt);
+    let at = traj.segment(k).position(t - k as f64 * dt);
+    let reported: Vec<f64> = arr(c, "position").iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!((at[0] - reported[0]).abs() < 1e-9 && (at[1] - reported[1]).abs() < 1e-9, "{at:?} vs {reported:?}");
+    let block = &plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem.obstacles[0];
+    assert!((signed_distance(at, block) - path).abs() < 1e-9);
+    // The knots on either side are outside the block: the cut happens strictly between them.
+    assert!(signed_distance(traj.stages().position(k), block) > 0.0);
+    assert!(signed_distance(traj.stages().position(k + 1), block) > 0.0);
+
+    // And the human summary says so.
+    let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "again.csv"]);
+    run.code(0).says(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
+}
+
+/// The CasADi reference of the same formulation has the same weakness: it is the formulation's,
+/// not plan's.
+#[test]
+fn corner_cut_casadi_reference_has_the_same_weakness() {
+    let loaded = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap();
+    let problem = loaded.problem;
+    let reference = read_reference(&reference("corner_cut"), problem.steps + 1).unwrap();
+    let rows: Vec<&[Option<f64>]> = reference.rows.iter().map(|r| r.as_slice()).collect();
+    let traj = trajectory_from_rows(&rows, problem.dt);
+
+    let knot = traj.knot_clearance(&problem.obstacles).unwrap();
+    let per = traj.path_clearance(&problem.obstacles);
+    let path = min_clearance(&per).unwrap();
+    assert!(knot > 0.0, "reference knot clearance {knot}");
+    assert!(path < -0.5, "reference path clearance {path}");
+    let c = per[0];
+    assert!(c.segment < problem.steps);
+    assert!(traj.time(c.segment) <= c.time && c.time <= traj.time(c.segment + 1), "{c:?}");
+
+    // Independent of the exact-clearance code: sampling the reference's piecewise-quadratic path
+    // finely finds the same penetration (sampling can only see less of it, and gets close).
+    let mut sampled = f64::INFINITY;
+    for k in 0..problem.steps {
+        let x = traj.stages().state(k);
+        let seg = Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: traj.stages().control(k), duration: problem.dt };
+        for i in 0..=2000 {
+            sampled = sampled.min(signed_distance(seg.position(problem.dt * i as f64 / 2000.0), &problem.obstacles[0]));
+        }
+    }
+    assert!(path <= sampled + 1e-12 && sampled - path < 1e-3, "exact {path} vs sampled {sampled}");
+
+    // plan's own solve lands on the same trajectory, so the same numbers.
+    let (sandbox, s) = solve("corner_cut", &[], 0);
+    let mine = sandbox.csv("out.csv").trajectory(problem.dt);
+    assert!((f(&s, "path_clearance") - path).abs() < 1e-4, "plan {} vs reference {path}", s["path_clearance"]);
+    assert!((f(&s, "knot_clearance") - knot).abs() < 1e-4, "plan {} vs reference {knot}", s["knot_clearance"]);
+    assert_eq!(min_clearance(&mine.path_clearance(&problem.obstacles)), Some(f(&s, "path_clearance")));
+}
+
+#[test]
+fn corner_cut_require_clearance_zero_exits_4_naming_the_clearance() {
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "out.csv", "--summary", "run.json", "--require-clearance", "0"]);
+    let s = sandbox.json("run.json");
+    let path = f(&s, "path_clearance");
+    run.code(4)
+        .says("plan: error: --require-clearance 0")
+        .says(&format!("within {path:.4} m of an obstacle"))
+        .says("obstacle 0");
+    assert_eq!(s["converged"], true);
+    assert_eq!(s["trajectory_written"], true, "a converged trajectory is still written");
+    assert!(sandbox.join("out.csv").exists());
+    // --quiet does not hide a failed requirement.
+    let quiet = sandbox.plan(&["--config", &config("corner_cut"), "--out", "q.csv", "-q", "--require-clearance", "0"]);
+    quiet.code(4).says("--require-clearance 0");
+}
+
+#[test]
+fn corner_cut_ensure_clearance_refines_until_the_path_is_clear() {
+    let (_sandbox, s) = solve("corner_cut", &["--set", "penalty.ensure_clearance=0.0"], 0);
+    assert_eq!(s["status"], "optimal");
+    assert_eq!(f(&s, "ensure_clearance"), 0.0);
+    assert_eq!(s["clearance_reached"], true);
+    let path = f(&s, "path_clearance");
+    assert!(path >= 0.0, "path clearance {path}");
+    let per = arr(&s, "obstacle_clearance");
+    assert!(f(&per[0], "distance") >= 0.0);
+
+    let rounds = arr(&s, "rounds");
+    assert!(rounds.len() >= 2 && rounds.len() <= MAX_ROUNDS, "{} rounds", rounds.len());
+    for (i, r) in rounds.iter().enumerate() {
+        assert_eq!(u(r, "round") as usize, i);
+        assert_eq!(r["status"], "optimal");
+    }
+    let samples: Vec<u64> = rounds.iter().map(|r| u(r, "samples_per_step")).collect();
+    assert!(samples.windows(2).all(|w| w[1] > w[0]), "samples_per_step must increase: {samples:?}");
+    assert_eq!(samples[0], 1, "round 0 is the configured (seed) formulation");
+    assert!(f(&rounds[0], "path_clearance") < 0.0, "the first round is the corner-cutting solve");
+    assert_eq!(f(rounds.last().unwrap(), "path_clearance"), path, "the last round is the result");
+    let iterations: u64 = rounds.iter().map(|r| u(r, "iterations")).sum();
+    assert_eq!(u(&s, "iterations"), iterations, "iterations count every round");
+    let starts = arr(&s, "starts");
+    assert_eq!(u(&starts[0], "rounds") as usize, rounds.len());
+}
+
+#[test]
+fn corner_cut_ensure_clearance_then_passes_require_clearance_zero() {
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&[
+        "--config",
+        &config("corner_cut"),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--set",
+        "penalty.ensure_clearance=0.0",
+        "--require-clearance",
+        "0",
+    ]);
+    run.code(0).does_not_say("plan: error").says("in 2 rounds");
+    let s = sandbox.json("run.json");
+    assert!(f(&s, "path_clearance") >= 0.0);
+    // Independently: the written CSV's exact path is clear.
+    let problem = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem;
+    let traj = sandbox.csv("out.csv").trajectory(problem.dt);
+    assert!(min_clearance(&traj.path_clearance(&problem.obstacles)).unwrap() >= 0.0);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 2. ensure_clearance that cannot be reached
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
+    let sandbox = Sandbox::new();
+    let cfg = config("corner_cut");
+    let args = [
+        "--config",
+        cfg.as_str(),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--set",
+        "start.position=[29,5]",
+        "--set",
+        "penalty.ensure_clearance=0.0",
+    ];
+    let run = sandbox.plan(&args);
+    let s = sandbox.json("run.json");
+    let rounds = arr(&s, "rounds");
+    run.code(4)
+        .says("plan: warning:")
+        .says("start.position [29.0, 5.0] is inside obstacle 0")
+        .says("plan: error: penalty.ensure_clearance = 0 m not reached")
+        .says(&format!("after {} rounds", rounds.len()));
+    assert_eq!(s["converged"], true, "every round converges; the margin is what is missed");
+    assert_eq!(s["clearance_reached"], false);
+    assert_eq!(f(&s, "ensure_clearance"), 0.0);
+    assert!(f(&s, "path_clearance") < 0.0);
+    assert!(!rounds.is_empty() && rounds.len() <= MAX_ROUNDS, "{} rounds", rounds.len());
+    assert_eq!(rounds.len(), MAX_ROUNDS, "a start inside the block can never be cleared, so every round is used");
+    for (i, r) in rounds.iter().enumerate() {
+        assert_eq!(u(r, "round") as usize, i);
+        assert!(f(r, "path_clearance") < 0.0, "round {i}");
+    }
+    let samples: Vec<u64> = rounds.iter().map(|r| u(r, "samples_per_step")).collect();
+    assert!(samples.windows(2).all(|w| w[1] >= w[0]), "{samples:?}");
+    assert!(*samples.last().unwrap() as usize <= plan::problem::MAX_SAMPLES_PER_STEP);
+    let inflation: Vec<f64> = rounds.iter().map(|r| f(r, "inflation")).collect();
+    assert!(inflation.windows(2).all(|w| w[1] >= w[0]), "{inflation:?}");
+    assert_eq!(u(&arr(&s, "starts")[0], "rounds") as usize, rounds.len());
+    // The start-inside warning is recorded in the summary too.
+    assert!(arr(&s, "warnings").iter().any(|w| w.as_str().unwrap().contains("start.position")), "{s:#}");
+
+    // Not silent: --quiet drops the human summary and warnings, but never this error.
+    let mut quiet_args = args;
+    quiet_args[3] = "quiet.csv";
+    quiet_args[5] = "quiet.json";
+    let quiet = sandbox.plan(&[&quiet_args[..], &["-q"]].concat());
+    quiet.code(4).says("penalty.ensure_clearance = 0 m not reached").does_not_say("plan: warning").does_not_say("plan: optimal");
+    assert_eq!(sandbox.json("quiet.json")["clearance_reached"], false);
+}
+
+/// Without ensure_clearance the same start-inside problem is an ordinary success (exit 0) with a
+/// warning: the refinement is what makes it a requirement.
+#[test]
+fn start_inside_without_ensure_clearance_only_warns() {
+    let (_sandbox, s) = solve("corner_cut", &["--set", "start.position=[29,5]"], 0);
+    assert_eq!(s["clearance_reached"], Value::Null);
+    assert_eq!(arr(&s, "rounds").len(), 1);
+    assert!(f(&s, "path_clearance") < 0.0);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 3. Between-knot penalty samples
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn four_penalty_samples_per_step_improve_corner_cut_path_clearance() {
+    let (_a, one) = solve("corner_cut", &["--set", "penalty.samples_per_step=1"], 0);
+    let (_b, four) = solve("corner_cut", &["--set", "penalty.samples_per_step=4"], 0);
+    let (p1, p4) = (f(&one, "path_clearance"), f(&four, "path_clearance"));
+    assert!(p4 > p1, "S = 4 gives {p4}, S = 1 gives {p1}");
+    assert!(p4 > 0.0, "with S = 4 the penalty sees the block between knots: {p4}");
+    assert_eq!(u(&arr(&four, "rounds")[0], "samples_per_step"), 4);
+}
+
+#[test]
+fn one_penalty_sample_per_step_is_byte_identical_to_the_default() {
+    for name in ["corner_cut", "default"] {
+        let (omitted, s0) = solve(name, &[], 0);
+        let (explicit, s1) = solve(name, &["--set", "penalty.samples_per_step=1"], 0);
+        assert_eq!(omitted.bytes("out.csv"), explicit.bytes("out.csv"), "{name}: S = 1 must be the seed formulation");
+        assert_eq!(s0["cost"], s1["cost"]);
+        assert_eq!(s0["iterations"], s1["iterations"]);
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// 4. Multi-start
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn multi_start_on_homotopy_finds_the_cheaper_class() {
+    let (sandbox, s) = solve("homotopy", &["--set", "initial_guess.strategy=multi-start"], 0);
+    assert_eq!(s["strategy"], "multi-start");
+    let starts = arr(&s, "starts");
+    assert!(starts.len() >= 2, "{} starts", starts.len());
+    // 2 obstacles → the seed guess plus 2^2 detours.
+    assert_eq!(starts.len(), 1 + 4);
+    for (i, st) in starts.iter().enumerate() {
+        let guess = st["guess"].as_str().unwrap_or_else(|| panic!("start {i} has no guess text"));
+        assert!(!guess.is_empty());
+        assert!(st["status"].is_string(), "start {i}");
+        assert!(st["converged"].is_boolean(), "start {i}");
+        assert!(u(st, "iterations") > 0, "start {i}");
+        assert!(f(st, "cost").is_finite(), "start {i}");
+        assert!(f(st, "path_clearance").is_finite(), "start {i}");
+        assert!(f(st, "solve_seconds") >= 0.0, "start {i}");
+        if i > 0 {
+            assert!(guess.starts_with("detour: "), "start {i}: {guess}");
+        }
+    }
+    assert!(starts[0]["guess"].as_str().unwrap().starts_with("bang-bang"));
+    let bang_bang = f(&starts[0], "cost");
+    assert!((bang_bang - 22.75).abs() < 0.01, "the config documents 22.75 for the bang-bang start, got {bang_bang}");
+
+    let chosen = u(&s, "chosen_start") as usize;
+    assert!(chosen < starts.len());
+    let best = &starts[chosen];
+    assert_eq!(best["converged"], true);
+    let cost = f(&s, "cost");
+    assert_eq!(cost, f(best, "cost"));
+    assert!(cost < 0.7 * bang_bang, "chosen {cost} vs bang-bang {bang_bang}");
+    assert!((cost - 13.71).abs() < 0.01, "the config documents 13.71, got {cost}");
+    for (i, st) in starts.iter().enumerate() {
+        if st["converged"] == true {
+            assert!(cost <= f(st, "cost"), "start {i} is cheaper ({}) than the chosen {cost}", st["cost"]);
+        }
+    }
+    assert_eq!(s["iterations"], best["iterations"], "the summary's iterations are the chosen start's");
+    assert_eq!(s["path_clearance"], best["path_clearance"]);
+    let sum: f64 = starts.iter().map(|st| f(st, "solve_seconds")).sum();
+    assert!((sum - f(&s, "solve_seconds")).abs() < 1e-9, "sum of starts {sum} vs {}", s["solve_seconds"]);
+
+    // The written trajectory is the chosen one: its cost in the configured problem is `cost`.
+    let loaded = plan::config::load(Path::new(&config("homotopy")), &[]).unwrap();
+    let traj = sandbox.csv("out.csv").trajectory(loaded.problem.dt);
+    let j = plan::cost::cost_terms(&loaded.problem, traj.stages()).total();
+    assert!((j - cost).abs() < 1e-9 * cost, "CSV cost {j} vs summary {cost}");
+
+    // The human summary names the chosen start.
+    let run = sandbox.plan(&["--config", &config("homotopy"), "--out", "h.csv", "--set", "initial_guess.strategy=multi-start"]);
+    run.code(0).says(&format!("start {} of {} chosen", chosen + 1, starts.len())).says(best["guess"].as_str().unwrap());
+}
+
+#[test]
+fn bang_bang_on_homotopy_lands_in_the_worse_class() {
+    let (_sandbox, s) = solve("homotopy", &[], 0);
+    assert_eq!(s["strategy"], "bang-bang");
+    assert_eq!(arr(&s, "starts").len(), 1);
+    assert_eq!(u(&s, "chosen_start"), 0);
+    assert!((f(&s, "cost") - 22.75).abs() < 0.01, "{}", s["cost"]);
+}
+
+#[test]
+fn multi_start_on_default_returns_the_default_result() {
+    let (single, s1) = solve("default", &[], 0);
+    let (multi, sm) = solve("default", &["--set", "initial_guess.strategy=multi-start"], 0);
+    let (a, b) = (single.csv("out.csv"), multi.csv("out.csv"));
+    assert!(
+        single.bytes("out.csv") == multi.bytes("out.csv") || a.max_difference(&b) <= 1e-6,
+        "multi-start differs from the default by {}",
+        a.max_difference(&b)
+    );
+    assert_eq!(u(&sm, "chosen_start"), 0, "ties go to the seed guess");
+    let starts = arr(&sm, "starts");
+    assert_eq!(starts.len(), 1 + 2, "one obstacle: the seed guess and a detour on each side");
+    let total = f(&sm, "solve_seconds");
+    assert!(total > 0.0);
+    let sum: f64 = starts.iter().map(|st| f(st, "solve_seconds")).sum();
+    assert!((sum - total).abs() < 1e-9, "sum of starts {sum} vs solve_seconds {total}");
+    // A sanity bound on consistency, not a benchmark: the multi-start solve time is of the order
+    // of starts × one solve (either run's single solve is a fair unit).
+    let unit = f(&s1, "solve_seconds").max(f(&starts[0], "solve_seconds"));
+    assert!(total <= 10.0 * starts.len() as f64 * unit, "{total} s for {} starts of ~{unit} s", starts.len());
+    assert!(f(&sm, "total_seconds") >= total);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 5. Warm start
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn warm_start_from_the_solution_converges_faster_to_the_same_trajectory() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    sandbox.plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"]).code(0);
+    sandbox.plan(&["--config", &cfg, "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"]).code(0);
+    let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
+    assert_eq!(warm["status"], "optimal");
+    assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
+    assert!(u(&warm, "iterations") < u(&cold, "iterations"), "warm {} vs cold {}", warm["iterations"], cold["iterations"]);
+    // At the default tol = 1e-8 both are optimal but Ipopt's stopping point is only ~5e-6 accurate
+    // in the controls at the active bound |a_x| = 3 (the cold start stops 8e-7 inside it, the warm
+    // start on it), so the two agree to 1e-5 here and to 1e-6 once the solves are tight (below).
+    let diff = sandbox.csv("warm.csv").max_difference(&sandbox.csv("cold.csv"));
+    assert!(diff < 1e-5, "warm vs cold differ by {diff}");
+    assert!((f(&warm, "cost") - f(&cold, "cost")).abs() < 1e-6 * f(&cold, "cost"));
+}
+
+#[test]
+fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    let tol = ["--set", "solver.tol=1e-10"];
+    sandbox.plan(&[&["--config", cfg.as_str(), "--out", "cold.csv", "--summary", "cold.json", "-q"][..], &tol].concat()).code(0);
+    sandbox
+        .plan(&[&["--config", cfg.as_str(), "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"][..], &tol].concat())
+        .code(0);
+    let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
+    assert!(u(&warm, "iterations") < u(&cold, "iterations"), "warm {} vs cold {}", warm["iterations"], cold["iterations"]);
+    let diff = sandbox.csv("warm.csv").max_difference(&sandbox.csv("cold.csv"));
+    assert!(diff <= 1e-6, "warm vs cold differ by {diff}");
+}
+
+#[test]
+fn from_csv_in_a_config_is_relative_to_the_config_file() {
+    let sandbox = Sandbox::new();
+    let seed = config("default");
+    sandbox.plan(&["--config", &seed, "--out", "cold.csv", "-q"]).code(0);
+    sandbox.plan(&["--config", &seed, "--out", "init.csv", "--summary", "init.json", "-q", "--init", "cold.csv"]).code(0);
+
+    // cfg/warm.toml names guesses/start.csv, relative to cfg/; the run's working directory is
+    // elsewhere (run/), where that relative path does not exist.
+    fs::create_dir_all(sandbox.join("cfg/guesses")).unwrap();
+    fs::create_dir_all(sandbox.join("run")).unwrap();
+    fs::copy(sandbox.join("cold.csv"), sandbox.join("cfg/guesses/start.csv")).unwrap();
+    let text = fs::read_to_string(&seed).unwrap();
+    assert_eq!(text.matches("[initial_guess]\n").count(), 1);
+    let text = text.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"guesses/start.csv\"\n");
+    fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
+    let run = sandbox.plan_in(&sandbox.join("run"), &["--config", "../cfg/warm.toml", "--out", "warm.csv", "--summary", "warm.json", "-q"]);
+    run.code(0);
+    assert_eq!(sandbox.bytes("run/warm.csv"), sandbox.bytes("init.csv"), "from_csv and --init give the same result");
+    let (warm, init) = (sandbox.json("run/warm.json"), sandbox.json("init.json"));
+    assert_eq!(warm["iterations"], init["iterations"]);
+    assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
+}
+
+#[test]
+fn warm_start_from_another_horizon_exits_2_naming_the_key_and_row_count() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    sandbox.plan(&["--config", &cfg, "--out", "n10.csv", "-q", "--set", "horizon.steps=10"]).code(0);
+    let before = sandbox.entries();
+    let run = sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "n10.csv"]);
+    run.code(2)
+        .says("plan: error:")
+        .says("initial_guess.from_csv")
+        .says("11 data rows")
+        .says("21")
+        .does_not_say("optimal");
+    assert_eq!(sandbox.entries(), before, "nothing may be written");
+
+    // The same through the config key.
+    fs::create_dir_all(sandbox.join("cfg")).unwrap();
+    fs::copy(sandbox.join("n10.csv"), sandbox.join("cfg/n10.csv")).unwrap();
+    let text = fs::read_to_string(&cfg).unwrap().replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"n10.csv\"\n");
+    fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
+    let before = sandbox.entries();
+    sandbox
+        .plan(&["--config", "cfg/warm.toml", "--out", "out.csv", "--summary", "run.json"])
+        .code(2)
+        .says("initial_guess.from_csv")
+        .says("11 data rows");
+    assert_eq!(sandbox.entries(), before, "nothing may be written");
+}
+
+#[test]
+fn warm_start_with_a_wrong_header_exits_2() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    sandbox.plan(&["--config", &cfg, "--out", "good.csv", "-q"]).code(0);
+    let text = sandbox.text("good.csv");
+    assert!(text.starts_with(CSV_HEADER));
+    fs::write(sandbox.join("bad.csv"), text.replacen("k,t,px,py", "k,t,x,y", 1)).unwrap();
+    let before = sandbox.entries();
+    sandbox
+        .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "bad.csv"])
+        .code(2)
+        .says("initial_guess.from_csv")
+        .says("header `k,t,x,y,vx,vy,ax,ay`")
+        .says(CSV_HEADER);
+    assert_eq!(sandbox.entries(), before, "nothing may be written");
+    // A missing file is exit 2 too.
+    sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--init", "absent.csv"]).code(2).says("absent.csv");
+    assert_eq!(sandbox.entries(), before);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 6. Dense output
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn dense_output_samples_the_exact_motion() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    sandbox.plan(&["--config", &cfg, "--out", "knots.csv", "-q"]).code(0);
+    sandbox.plan(&["--config", &cfg, "--out", "dense.csv", "--summary", "dense.json", "-q", "--sample-dt", "0.01"]).code(0);
+    let knots = sandbox.csv("knots.csv");
+    let dense = sandbox.csv("dense.csv");
+    assert_eq!(dense.header, CSV_HEADER);
+    assert_eq!(knots.header, CSV_HEADER);
+    assert_eq!(dense.rows.len(), 501);
+    assert_eq!(sandbox.json("dense.json")["trajectory_written"], true);
+    let (dt, sample) = (0.25, 0.01);
+    let last = dense.rows.len() - 1;
+    for (i, row) in dense.rows.iter().enumerate() {
+        assert_eq!(row[0], Some(i as f64), "k is the sample index");
+        let t = dense.get(i, 1);
+        assert!((t - i as f64 * sample).abs() < 1e-12, "row {i}: t = {t}");
+    }
+    assert_eq!(dense.get(last, 1), 5.0);
+    assert_eq!((dense.rows[last][6], dense.rows[last][7]), (None, None), "the last row's ax, ay are empty");
+    for i in 0..last {
+        assert!(dense.rows[i][6].is_some() && dense.rows[i][7].is_some(), "row {i} lacks a control");
+    }
+
+    // Knot times (every 25th row) reproduce the knot CSV.
+    for k in 0..=20 {
+        let i = 25 * k;
+        for c in 1..8 {
+            match (dense.rows[i][c], knots.rows[k][c]) {
+                (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-9, "knot {k} column {c}: dense {a} vs knot {b}"),
+                (a, b) => assert_eq!(a, b, "knot {k} column {c}"),
+            }
+        }
+    }
+
+    // Between knots: p = p_k + v_k τ + ½ u_k τ², v = v_k + u_k τ, with u_k in force.
+    for i in 0..last {
+        let k = i / 25;
+        let tau = dense.get(i, 1) - k as f64 * dt;
+        assert!((-1e-12..dt).contains(&tau), "row {i}: τ = {tau}");
+        for axis in 0..2 {
+            let (p, v, a) = (knots.get(k, 2 + axis), knots.get(k, 4 + axis), knots.get(k, 6 + axis));
+            assert!((dense.get(i, 2 + axis) - (p + v * tau + 0.5 * a * tau * tau)).abs() <= 1e-9, "row {i} position {axis}");
+            assert!((dense.get(i, 4 + axis) - (v + a * tau)).abs() <= 1e-9, "row {i} velocity {axis}");
+            assert_eq!(dense.get(i, 6 + axis), a, "row {i}: the control in force is u_{k}");
+        }
+    }
+
+    // Velocities are continuous: no jump bigger than |a|max · sample (+ rounding), also across knots.
+    let a_max = 3.0;
+    for i in 0..last {
+        for axis in 0..2 {
+            let jump = (dense.get(i + 1, 4 + axis) - dense.get(i, 4 + axis)).abs();
+            assert!(jump <= a_max * sample + 1e-9, "velocity jump {jump} between rows {i} and {}", i + 1);
+        }
+    }
+}
+
+#[test]
+fn dense_output_with_a_non_positive_interval_exits_2() {
+    let sandbox = Sandbox::new();
+    let cfg = config("default");
+    for value in ["--sample-dt=0", "--sample-dt=-1", "--sample-dt=nan", "--sample-dt=inf"] {
+        sandbox
+            .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", value])
+            .code(2)
+            .says("--sample-dt")
+            .says("is not a finite number > 0");
+        assert!(sandbox.entries().is_empty(), "{value}: {:?}", sandbox.entries());
+    }
+    // With a space, `-1` is not taken as the value; still a usage error.
+    for value in ["0", "-1"] {
+        sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--sample-dt", value]).code(2);
+        assert!(sandbox.entries().is_empty());
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// 7. Plot
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
+    let sandbox = Sandbox::new();
+    sandbox.plan(&["--config", &config("two_obstacles"), "--out", "out.csv", "--plot", "out.svg", "-q"]).code(0);
+    let svg = sandbox.text("out.svg");
+    let head = svg.trim_start();
+    assert!(head.starts_with("<svg") || head.starts_with("<?xml"), "{}", &svg[..svg.len().min(200)]);
+    assert!(svg.trim_end().ends_with("</svg>"));
+    let fill = plan::plot::OBSTACLE_FILL;
+    let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", fill.0, fill.1, fill.2);
+    assert_eq!(fill, "fill=\"#E8A27C\"", "plot.rs documents #E8A27C");
+    let rects = svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count();
+    assert_eq!(rects, 2, "two_obstacles.toml has 2 obstacles");
+    for label in [
+        plan::plot::LEGEND_PATH,
+        plan::plot::LEGEND_KNOTS,
+        plan::plot::LEGEND_START,
+        plan::plot::LEGEND_GOAL,
+        plan::plot::LEGEND_OBSTACLE,
+        plan::plot::LEGEND_CLEARANCE,
+        plan::plot::LEGEND_AX,
+        plan::plot::LEGEND_AY,
+        "±max_accel",
+        "#0",
+        "#1",
+    ] {
+        assert!(svg.contains(label), "the plot lacks `{label}`");
+    }
+    assert_eq!(svg.matches("<text").count(), svg.matches("</text>").count());
+
+    // One obstacle → one rect; the plot does not change the trajectory.
+    sandbox.plan(&["--config", &config("default"), "--out", "seed.csv", "--plot", "seed.svg", "-q"]).code(0);
+    let seed = sandbox.text("seed.svg");
+    assert_eq!(seed.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count(), 1);
+    sandbox.plan(&["--config", &config("default"), "--out", "plain.csv", "-q"]).code(0);
+    assert_eq!(sandbox.bytes("seed.csv"), sandbox.bytes("plain.csv"));
+}
+
+#[test]
+fn plot_into_a_missing_directory_exits_2_before_solving() {
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&["--config", &config("default"), "--out", "out.csv", "--summary", "run.json", "--plot", "missing/out.svg"]);
+    run.code(2).says("plan: error:").says("the plot").says("missing").does_not_say("optimal after");
+    assert!(sandbox.entries().is_empty(), "nothing may be created: {:?}", sandbox.entries());
+}
+
+// ------------------------------------------------------------------------------------------------
+// 8. Bad inputs of the trust features
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn bad_trust_keys_exit_2_naming_the_key_and_write_nothing() {
+    let cases: [(&str, &str, &str); 7] = [
+        ("penalty.samples_per_step=0", "penalty.samples_per_step", "from 1 to 64"),
+        ("penalty.samples_per_step=1000", "penalty.samples_per_step", "from 1 to 64"),
+        ("initial_guess.strategy=\"random\"", "initial_guess.strategy", "\"random\" is not a strategy"),
+        ("penalty.ensure_clearance=-1", "penalty.ensure_clearance", "-1 is out of range"),
+        ("goal.tolerance=-0.1", "goal.tolerance", "-0.1 is out of range"),
+        ("solver.formulation=\"direct\"", "solver.formulation", "\"direct\" is not a formulation"),
+        ("penalty.samples_per_step=1.5", "penalty.samples_per_step", ""),
+    ];
+    for (set, key, message) in cases {
+        let sandbox = Sandbox::new();
+        let run = sandbox.plan(&[
+            "--config",
+            &config("default"),
+            "--out",
+            "out.csv",
+            "--summary",
+            "run.json",
+            "--plot",
+            "out.svg",
+            "--set",
+            set,
+        ]);
+        run.code(2).says("plan: error:").says(key).says(&format!("--set {set}")).says(message).does_not_say("optimal after");
+        assert_eq!(run.stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "one error line{run:?}");
+        assert!(sandbox.entries().is_empty(), "{set}: {:?}", sandbox.entries());
+    }
+}
+
+#[test]
+fn bad_trust_keys_in_a_file_name_the_line() {
+    let seed = fs::read_to_string(config("default")).unwrap();
+    let cases = [
+        ("[penalty]\n", "[penalty]\nsamples_per_step = 0\n", "penalty.samples_per_step"),
+        ("[initial_guess]\n", "[initial_guess]\nstrategy = \"random\"\n", "initial_guess.strategy"),
+        ("[penalty]\n", "[penalty]\nensure_clearance = -1\n", "penalty.ensure_clearance"),
+        ("[solver]\n", "[solver]\nformulation = \"direct\"\n", "solver.formulation"),
+    ];
+    for (from, to, key) in cases {
+        assert_eq!(seed.matches(from).count(), 1, "{from:?}");
+        let text = seed.replace(from, to);
+        let sandbox = Sandbox::new();
+        fs::write(sandbox.join("bad.toml"), &text).unwrap();
+        let line = text[..text.find(to).unwrap()].matches('\n').count() + 2;
+        sandbox
+            .plan(&["--config", "bad.toml", "--out", "out.csv", "--summary", "run.json"])
+            .code(2)
+            .says(&format!("bad.toml: {key} (line {line}, column"));
+        assert_eq!(sandbox.entries(), ["bad.toml"], "{key}");
+    }
+}
+
+// ------------------------------------------------------------------------------------------------
+// 9. --require-goal
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn a_goal_out_of_reach_converges_with_a_warning() {
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&["--config", &config("default"), "--out", "out.csv", "--summary", "run.json", "--set", "limits.max_accel=0.05"]);
+    let s = sandbox.json("run.json");
+    assert_eq!(s["status"], "optimal");
+    let error = f(&s, "terminal_position_error");
+    assert!(error > 0.05, "terminal error {error}");
+    assert_eq!(s["goal_reached"], false);
+    assert_eq!(f(&s, "goal_tolerance"), 0.05);
+    run.code(0)
+        .says("plan: warning: the goal was missed by")
+        .says(&format!("{error:.4} m"))
+        .says("goal.tolerance = 0.05 m");
+    assert!(sandbox.join("out.csv").exists());
+    // --quiet silences the warning (it is not an error without --require-goal).
+    sandbox
+        .plan(&["--config", &config("default"), "--out", "q.csv", "-q", "--set", "limits.max_accel=0.05"])
+        .code(0)
+        .does_not_say("warning");
+}
+
+/// README: the summary's `warnings` are "the warnings printed on stderr".
+#[test]
+
+fn the_goal_missed_warning_is_in_the_summary() {
+    let (_sandbox, s) = solve("default", &["--set", "limits.max_accel=0.05"], 0);
+    assert!(
+        arr(&s, "warnings").iter().any(|w| w.as_str().unwrap().contains("goal was missed")),
+        "warnings: {}",
+        s["warnings"]
+    );
+}
+
+#[test]
+fn require_goal_exits_4_when_the_goal_is_missed() {
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--set",
+        "limits.max_accel=0.05",
+        "--require-goal",
+    ]);
+    let s = sandbox.json("run.json");
+    run.code(4)
+        .says("plan: error: --require-goal: the goal was missed by")
+        .says(&format!("{:.4} m", f(&s, "terminal_position_error")))
+        .says("goal.tolerance = 0.05 m");
+    assert_eq!(s["converged"], true);
+    assert_eq!(s["goal_reached"], false);
+    // Not hidden by --quiet.
+    sandbox
+        .plan(&["--config", &config("default"), "--out", "q.csv", "-q", "--set", "limits.max_accel=0.05", "--require-goal"])
+        .code(4)
+        .says("--require-goal");
+}
+
+#[test]
+fn require_goal_passes_with_a_large_tolerance_and_on_the_seed() {
+    let (_a, s) = solve("default", &["--set", "limits.max_accel=0.05", "--set", "goal.tolerance=100", "--require-goal"], 0);
+    assert_eq!(s["goal_reached"], true);
+    assert_eq!(f(&s, "goal_tolerance"), 100.0);
+    assert!(f(&s, "terminal_position_error") > 0.05);
+    let (_b, seed) = solve("default", &["--require-goal"], 0);
+    assert_eq!(seed["goal_reached"], true);
+    assert!(f(&seed, "terminal_position_error") <= 0.05);
+}
