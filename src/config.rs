@@ -13,6 +13,7 @@ use crate::problem::{
     Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
     Weights,
 };
+use crate::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 use crate::trajectory::{control_index, state_index, variable_count};
 
 /// Largest config file read (a planner config is a few hundred bytes; 10 000 obstacles ~ 0.5 MB).
@@ -503,6 +504,15 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
             ));
         }
     };
+    if formulation == Formulation::SingleShooting && steps > MAX_SINGLE_SHOOTING_STEPS {
+        return Err(loc.invalid(
+            "solver.formulation",
+            format!(
+                "\"single-shooting\" is limited to horizon.steps <= {MAX_SINGLE_SHOOTING_STEPS} (its Hessian is dense); \
+                 this config has {steps}: use \"multiple-shooting\""
+            ),
+        ));
+    }
     let initial_trajectory = match &raw.initial_guess.from_csv {
         Some(file) => Some(initial_trajectory(loc, file, steps, dt)?),
         None => None,

@@ -6,9 +6,9 @@
 //! (`k` is the sample index here) and are written by [`write_rows_csv`] in the same format as
 //! [`crate::output::write_csv`].
 
-use std::io::{self, Write};
 
-use crate::output::{CSV_HEADER, Row, format_float};
+
+use crate::output::Row;
 use crate::trajectory::Trajectory;
 
 /// Largest number of dense rows produced (about 1 GB of CSV).
@@ -115,42 +115,13 @@ pub fn dense_rows(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row>, D
             i as f64 * sample_dt
         };
         let (x, u) = sample(trajectory, t);
-        rows.push([
-            Some(i as f64),
-            Some(t),
-            Some(x[0]),
-            Some(x[1]),
-            Some(x[2]),
-            Some(x[3]),
-            u.map(|u| u[0]),
-            u.map(|u| u[1]),
-        ]);
+        rows.push(crate::output::row(i, t, x, u));
     }
     Ok(rows)
 }
 
-/// Writes rows in the trajectory CSV format: the header `k,t,px,py,vx,vy,ax,ay`, `k` as an
-/// integer, floats via [`format_float`], empty fields for `None`.
-pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    w.write_record(CSV_HEADER)?;
-    let mut fields: Vec<String> = Vec::with_capacity(8);
-    for row in rows {
-        fields.clear();
-        fields.push(match row[0] {
-            Some(k) if k >= 0.0 && k.fract() == 0.0 && k < 2f64.powi(53) => (k as u64).to_string(),
-            other => other.map_or_else(String::new, format_float),
-        });
-        fields.extend(
-            row[1..]
-                .iter()
-                .map(|v| v.map_or_else(String::new, format_float)),
-        );
-        w.write_record(&fields)?;
-    }
-    w.flush()?;
-    Ok(())
-}
+/// Writes dense rows in the trajectory CSV format (`k` is the sample index).
+pub use crate::output::write_rows_csv;
 
 #[cfg(test)]
 mod tests {

@@ -66,6 +66,9 @@ pub enum IpoptError {
     CallbackPanicked { callback: &'static str, message: String },
     #[error("standard output could not be restored after the solve")]
     StdoutNotRestored,
+    /// The problem cannot be handed to Ipopt in the chosen form (validated configs never are).
+    #[error("{0}")]
+    Refused(String),
 }
 
 mod sys {

@@ -17,24 +17,16 @@ pub const CSV_HEADER: [&str; 8] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"]
 /// One CSV row as numbers; `None` is an empty field (the last row's controls).
 pub type Row = [Option<f64>; 8];
 
+/// One CSV row: index k, time t, state x and the control in force (`None` on the last row).
+pub fn row(k: usize, t: f64, x: [f64; 4], u: Option<[f64; 2]>) -> Row {
+    [Some(k as f64), Some(t), Some(x[0]), Some(x[1]), Some(x[2]), Some(x[3]), u.map(|u| u[0]), u.map(|u| u[1])]
+}
+
 /// The trajectory as CSV rows: row k holds x_k and the control applied on [t_k, t_{k+1}).
 pub fn csv_rows(trajectory: &Trajectory) -> Vec<Row> {
     let z = trajectory.stages();
     (0..=trajectory.steps)
-        .map(|k| {
-            let x = z.state(k);
-            let u = (k < trajectory.steps).then(|| z.control(k));
-            [
-                Some(k as f64),
-                Some(trajectory.time(k)),
-                Some(x[0]),
-                Some(x[1]),
-                Some(x[2]),
-                Some(x[3]),
-                u.map(|u| u[0]),
-                u.map(|u| u[1]),
-            ]
-        })
+        .map(|k| row(k, trajectory.time(k), z.state(k), (k < trajectory.steps).then(|| z.control(k))))
         .collect()
 }
 
@@ -45,10 +37,17 @@ pub fn format_float(x: f64) -> String {
 
 /// Writes the trajectory CSV. Deterministic: the same trajectory always gives the same bytes.
 pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
+    write_rows_csv(out, &csv_rows(trajectory))
+}
+
+/// Writes rows in the trajectory CSV format: the header `k,t,px,py,vx,vy,ax,ay`, `k` as an
+/// integer, floats in their shortest round-trip form, empty fields for `None`.
+pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
     w.write_record(CSV_HEADER)?;
-    for (k, row) in csv_rows(trajectory).iter().enumerate() {
-        let mut fields: Vec<String> = Vec::with_capacity(8);
+    let mut fields: Vec<String> = Vec::with_capacity(8);
+    for (k, row) in rows.iter().enumerate() {
+        fields.clear();
         fields.push(k.to_string());
         fields.extend(row[1..].iter().map(|v| v.map_or_else(String::new, format_float)));
         w.write_record(&fields)?;

@@ -12,8 +12,9 @@ use serde::Serialize;
 use crate::clearance::Rect;
 use crate::cost::{CostTerms, cost_terms};
 use crate::ipopt::{self, IpoptError, OptionValue, SolveOutcome};
-use crate::nlp::MultipleShooting;
-use crate::problem::{MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::nlp::{MultipleShooting, Nlp};
+use crate::single_shooting::SingleShooting;
+use crate::problem::{Formulation, MAX_SAMPLES_PER_STEP, Problem, Strategy};
 use crate::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 /// Ipopt's print level used for `--verbose` when the config leaves `solver.print_level` at 0.
@@ -81,21 +82,41 @@ pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
     z
 }
 
-/// Solves `problem` once from the starting point `z` (stage-major).
+/// Solves `problem` once from the starting point `z` (stage-major), with the configured
+/// transcription. Single shooting uses only the controls of `z`; its states are rolled out.
 pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
-    let nlp = MultipleShooting::new(problem);
-    let mut z = z;
     let options = ipopt_options(problem, request);
-    #[cfg(debug_assertions)]
-    let outcome = match crate::fault::from_env() {
-        Some(fault) => ipopt::solve(&crate::fault::Faulty::new(&nlp, fault), &options, &mut z, request.stop)?,
-        None => ipopt::solve(&nlp, &options, &mut z, request.stop)?,
+    let (z, outcome) = match problem.formulation {
+        Formulation::MultipleShooting => {
+            let nlp = MultipleShooting::new(problem);
+            let mut z = z;
+            let outcome = run(&nlp, &options, &mut z, request.stop)?;
+            (z, outcome)
+        }
+        Formulation::SingleShooting => {
+            let nlp = SingleShooting::new(problem).map_err(|e| IpoptError::Refused(e.to_string()))?;
+            let mut u = nlp.controls(&z);
+            let outcome = run(&nlp, &options, &mut u, request.stop)?;
+            (nlp.expand(&u), outcome)
+        }
     };
-    #[cfg(not(debug_assertions))]
-    let outcome = ipopt::solve(&nlp, &options, &mut z, request.stop)?;
     let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
     let cost_terms = cost_terms(problem, trajectory.stages());
     Ok(Solution { trajectory, outcome, cost_terms })
+}
+
+/// One Ipopt solve, through the fault injector when a debug build is asked for one.
+fn run<P: Nlp>(
+    nlp: &P,
+    options: &[(String, OptionValue)],
+    x: &mut [f64],
+    stop: Option<&AtomicBool>,
+) -> Result<SolveOutcome, IpoptError> {
+    #[cfg(debug_assertions)]
+    if let Some(fault) = crate::fault::from_env() {
+        return ipopt::solve(&crate::fault::Faulty::new(nlp, fault), options, x, stop);
+    }
+    ipopt::solve(nlp, options, x, stop)
 }
 
 /// Solves the seed formulation of `problem` once from its configured starting point.

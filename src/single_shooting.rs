@@ -1,0 +1,347 @@
+//! The single-shooting transcription: the controls are the only variables and the states are
+//! rolled out from `problem.start`.
+//!
+//! Variables U = [ax_0, ay_0, ax_1, ay_1, …, ax_{N−1}, ay_{N−1}] (2N), bounds |a| ≤ max_accel,
+//! no constraints (m = 0). The objective is `cost::cost_terms` on the rolled-out stage vector
+//! z(U) = [x_0, u_0, …, u_{N−1}, x_N] (see `trajectory`), so J is the multiple-shooting J at every
+//! dynamically feasible point, bit for bit, and `expand` turns a solution into the trajectory the
+//! rest of the planner reads.
+//!
+//! Derivatives, by the chain rule through the rollout z = z(U), which is affine in U:
+//!
+//! - x_k = A^k x_0 + Σ_{j<k} Φ_{k,j} u_j with Φ_{k,j} = A^{k−1−j} B. For the double integrator
+//!   A^m = [[I, m·dt·I], [0, I]], so Φ_{k,j} = B + (k−1−j)·D with D = (A − I)B = [dt²·I; 0]: per
+//!   axis, ∂p_k/∂u_j = dt²(k − j − ½) and ∂v_k/∂u_j = dt for j < k (zero for j ≥ k). Each axis is
+//!   driven only by its own control.
+//! - Gradient (adjoint, O(N)): λ_N = ∂J/∂x_N, λ_k = ∂J/∂x_k + Aᵀ λ_{k+1}, and
+//!   dJ/du_j = ∂J/∂u_j + Bᵀ λ_{j+1}, with the partial derivatives from `cost::gradient` at z(U).
+//! - Hessian: ∇²_U J = Eᵀ ∇²_z J E with E = ∂z/∂U. The cost's Hessian (`cost::hessian_values`)
+//!   has, per stage k, a state block Q_k (4×4: knot penalty, terminal), a state–control block
+//!   C_k (x_k with u_k: the in-between penalty samples) and control–control entries R
+//!   (control, smoothness, samples). Then, for i ≥ j and δ = i − j,
+//!
+//!   H_{ij} = Bᵀ M_i A^δ B + [δ ≥ 1] C_iᵀ Φ_{i,j} + R_{ij},  M_i = Σ_{k>i} (A^{k−1−i})ᵀ Q_k A^{k−1−i},
+//!
+//!   where M_{N−1} = Q_N and M_{i−1} = Q_i + Aᵀ M_i A (a backward sweep, O(N)). Since
+//!   A^δ B = B + δD and Φ_{i,j} = B + (δ−1)D, every 2×2 block of row i is affine in the lag δ:
+//!   H_{ij} = α_i + δ β_i for j < i, with α_i = Bᵀ M_i B + C_iᵀ (B − D) and β_i = Bᵀ M_i D + C_iᵀ D.
+//!   So the dense lower triangle costs O(1) per entry and O(N²) in all, not O(N³).
+//!
+//! The obstacle penalty makes the Q_k indefinite and couples the axes, and the terminal and
+//! penalty terms reach back to every earlier control, so the Hessian is dense: 2N(2N+1)/2
+//! entries, which is why the horizon is capped at `MAX_SINGLE_SHOOTING_STEPS`.
+
+use std::cell::RefCell;
+
+use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
+
+use crate::cost::{self, HessianLayout};
+use crate::dynamics::Dynamics;
+use crate::nlp::{MultipleShooting, Nlp};
+use crate::problem::Problem;
+use crate::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+
+/// Largest horizon single shooting accepts: its Hessian is dense, 2N(2N+1)/2 entries, and
+/// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
+/// 0.16 s for multiple shooting, and 485 s at N = 2000 against 0.89 s).
+pub const MAX_SINGLE_SHOOTING_STEPS: usize = 500;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SingleShootingError {
+    #[error(
+        "single shooting supports at most {max} steps, but horizon.steps = {steps}: its Hessian is \
+         dense ({entries} entries, memory growing as N² and factorisation time as N³); use \
+         solver.formulation = \"multiple-shooting\" for long horizons",
+        max = MAX_SINGLE_SHOOTING_STEPS
+    )]
+    TooManySteps { steps: usize, entries: usize },
+}
+
+/// Number of entries in the dense lower triangle of an n×n matrix.
+const fn triangle(n: usize) -> usize {
+    n * (n + 1) / 2
+}
+
+/// One variable of the stage vector z.
+#[derive(Debug, Clone, Copy)]
+enum Var {
+    State { k: usize, s: usize },
+    Control { k: usize, c: usize },
+}
+
+fn locate(index: usize) -> Var {
+    let (k, offset) = (index / STAGE_DIM, index % STAGE_DIM);
+    if offset < STATE_DIM { Var::State { k, s: offset } } else { Var::Control { k, c: offset - STATE_DIM } }
+}
+
+/// Where one entry of the cost's Hessian (in z) goes in the chain rule.
+#[derive(Debug, Clone, Copy)]
+enum Target {
+    /// Involves x_0, which does not depend on U.
+    Ignore,
+    /// (x_k[a], x_k[b]) of Q_k, k ≥ 1.
+    State { k: usize, a: usize, b: usize },
+    /// (x_k[s], u_k[c]) of C_k, k ≥ 1.
+    Cross { k: usize, s: usize, c: usize },
+    /// A control–control entry, at this slot of the dense lower triangle in U.
+    Control { slot: usize },
+}
+
+/// Buffers the callbacks work in (they take `&self` and must not allocate).
+struct Scratch {
+    /// The rolled-out stage vector z(U).
+    z: Vec<f64>,
+    /// ∂J/∂z at z(U).
+    grad_z: Vec<f64>,
+    /// ∇²_z J at z(U), in `HessianLayout` order.
+    hess_z: Vec<f64>,
+    /// Q_k, k = 0..=N (index 0 unused).
+    q: Vec<Matrix4<f64>>,
+    /// C_k, k = 0..N (index 0 unused).
+    cross: Vec<Matrix4x2<f64>>,
+}
+
+/// The single-shooting transcription of a `Problem` (controls only; see the module docs).
+pub struct SingleShooting<'p> {
+    problem: &'p Problem,
+    dynamics: Dynamics,
+    /// D = (A − I) B: A^δ B = B + δ D for the double integrator.
+    d: Matrix4x2<f64>,
+    layout: HessianLayout,
+    targets: Vec<Target>,
+    /// Ipopt's callbacks are serialised on one thread, so one set of buffers suffices.
+    scratch: RefCell<Scratch>,
+}
+
+impl<'p> SingleShooting<'p> {
+    /// Builds the NLP; refuses horizons above `MAX_SINGLE_SHOOTING_STEPS`.
+    pub fn new(problem: &'p Problem) -> Result<SingleShooting<'p>, SingleShootingError> {
+        let n = problem.steps;
+        if n > MAX_SINGLE_SHOOTING_STEPS {
+            return Err(SingleShootingError::TooManySteps {
+                steps: n,
+                entries: triangle(CONTROL_DIM * n),
+            });
+        }
+        let dynamics = Dynamics::new(problem.dt);
+        let d = (dynamics.a - Matrix4::identity()) * dynamics.b;
+        // A^δ B = B + δ D relies on (A − I)² B = 0 (exact: the products involve only zeros).
+        assert!(
+            ((dynamics.a - Matrix4::identity()) * d).iter().all(|&v| v == 0.0),
+            "single shooting assumes the double integrator's (A − I)²B = 0"
+        );
+        let layout = HessianLayout::new(n, problem.samples_per_step);
+        let targets = layout
+            .rows
+            .iter()
+            .zip(&layout.cols)
+            .map(|(&r, &c)| target(locate(r as usize), locate(c as usize)))
+            .collect();
+        let scratch = Scratch {
+            z: vec![0.0; variable_count(n)],
+            grad_z: vec![0.0; variable_count(n)],
+            hess_z: vec![0.0; layout.nonzeros()],
+            q: vec![Matrix4::zeros(); n + 1],
+            cross: vec![Matrix4x2::zeros(); n + 1],
+        };
+        Ok(SingleShooting { problem, dynamics, d, layout, targets, scratch: RefCell::new(scratch) })
+    }
+
+    /// The seed's bang-bang controls (`MultipleShooting::initial_guess` without the states):
+    /// U = +accel for k < N/2 and −accel for k ≥ N/2.
+    pub fn initial_guess(&self) -> Vec<f64> {
+        self.controls(&MultipleShooting::new(self.problem).initial_guess())
+    }
+
+    /// The controls U of a stage-major vector z (`variable_count(N)` long), e.g. a warm start.
+    pub fn controls(&self, z: &[f64]) -> Vec<f64> {
+        let stages = Stages::new(self.problem.steps, z);
+        (0..self.problem.steps).flat_map(|k| stages.control(k)).collect()
+    }
+
+    /// The stage-major trajectory [x_0, u_0, …, u_{N−1}, x_N] rolled out from `problem.start`
+    /// under the controls `u` (2N long) — the vector the objective is evaluated on.
+    pub fn expand(&self, u: &[f64]) -> Vec<f64> {
+        let mut z = vec![0.0; variable_count(self.problem.steps)];
+        self.rollout(u, &mut z);
+        z
+    }
+
+    fn rollout(&self, u: &[f64], z: &mut [f64]) {
+        let n = self.problem.steps;
+        assert_eq!(u.len(), CONTROL_DIM * n, "control vector length");
+        let mut x = self.problem.start;
+        z[..STATE_DIM].copy_from_slice(&x);
+        for k in 0..n {
+            let uk = [u[2 * k], u[2 * k + 1]];
+            z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(&uk);
+            x = self.dynamics.step(&x, &uk);
+            z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+        }
+    }
+}
+
+/// Classifies one (row, column) entry of the cost's Hessian in z.
+fn target(r: Var, c: Var) -> Target {
+    match (r, c) {
+        (Var::State { k, s: a }, Var::State { k: k2, s: b }) => {
+            assert_eq!(k, k2, "single shooting assumes the cost couples no states of different stages");
+            if k == 0 { Target::Ignore } else { Target::State { k, a, b } }
+        }
+        (Var::State { k, s }, Var::Control { k: k2, c }) | (Var::Control { k: k2, c }, Var::State { k, s }) => {
+            assert_eq!(k, k2, "single shooting assumes the cost couples a state only with its own stage's control");
+            if k == 0 { Target::Ignore } else { Target::Cross { k, s, c } }
+        }
+        (Var::Control { k: k1, c: c1 }, Var::Control { k: k2, c: c2 }) => {
+            let (i, j) = (CONTROL_DIM * k1 + c1, CONTROL_DIM * k2 + c2);
+            let (row, col) = (i.max(j), i.min(j));
+            Target::Control { slot: triangle(row) + col }
+        }
+    }
+}
+
+impl Nlp for SingleShooting<'_> {
+    fn variables(&self) -> usize {
+        CONTROL_DIM * self.problem.steps
+    }
+
+    fn constraints(&self) -> usize {
+        0
+    }
+
+    fn jacobian_nonzeros(&self) -> usize {
+        0
+    }
+
+    fn hessian_nonzeros(&self) -> usize {
+        triangle(self.variables())
+    }
+
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        for k in 0..self.problem.steps {
+            for c in 0..CONTROL_DIM {
+                lower[CONTROL_DIM * k + c] = -self.problem.max_accel[c];
+                upper[CONTROL_DIM * k + c] = self.problem.max_accel[c];
+            }
+        }
+    }
+
+    fn constraint_bounds(&self, _lower: &mut [f64], _upper: &mut [f64]) {}
+
+    fn objective(&self, x: &[f64]) -> f64 {
+        let mut scratch = self.scratch.borrow_mut();
+        self.rollout(x, &mut scratch.z);
+        cost::cost_terms(self.problem, Stages::new(self.problem.steps, &scratch.z)).total()
+    }
+
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) {
+        let n = self.problem.steps;
+        let scratch = &mut *self.scratch.borrow_mut();
+        self.rollout(x, &mut scratch.z);
+        cost::gradient(self.problem, Stages::new(n, &scratch.z), &mut scratch.grad_z);
+        let g = &scratch.grad_z;
+        let state = |k: usize| Vector4::from_column_slice(&g[state_index(k)..state_index(k) + STATE_DIM]);
+        let (a, b) = (&self.dynamics.a, &self.dynamics.b);
+        let mut lambda = state(n);
+        for j in (0..n).rev() {
+            let du = Vector2::new(g[control_index(j)], g[control_index(j) + 1]) + b.transpose() * lambda;
+            grad[CONTROL_DIM * j] = du[0];
+            grad[CONTROL_DIM * j + 1] = du[1];
+            lambda = state(j) + a.transpose() * lambda;
+        }
+    }
+
+    fn constraint_values(&self, _x: &[f64], _g: &mut [f64]) {}
+
+    fn jacobian_structure(&self, _rows: &mut [i32], _cols: &mut [i32]) {}
+
+    fn jacobian_values(&self, _x: &[f64], _values: &mut [f64]) {}
+
+    /// The dense lower triangle, row by row: (0,0), (1,0), (1,1), (2,0), …
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        let mut e = 0;
+        for r in 0..self.variables() {
+            for c in 0..=r {
+                rows[e] = r as i32;
+                cols[e] = c as i32;
+                e += 1;
+            }
+        }
+        debug_assert_eq!(e, self.hessian_nonzeros());
+    }
+
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, _lambda: &[f64], values: &mut [f64]) {
+        let n = self.problem.steps;
+        let scratch = &mut *self.scratch.borrow_mut();
+        self.rollout(x, &mut scratch.z);
+        cost::hessian_values(self.problem, &self.layout, Stages::new(n, &scratch.z), obj_factor, &mut scratch.hess_z);
+
+        // Sort the cost's curvature into Q_k and C_k (R goes straight into `values` below).
+        scratch.q.fill(Matrix4::zeros());
+        scratch.cross.fill(Matrix4x2::zeros());
+        for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
+            match t {
+                Target::State { k, a, b } => {
+                    scratch.q[k][(a, b)] += v;
+                    if a != b {
+                        scratch.q[k][(b, a)] += v;
+                    }
+                }
+                Target::Cross { k, s, c } => scratch.cross[k][(s, c)] += v,
+                Target::Ignore | Target::Control { .. } => {}
+            }
+        }
+
+        // Backward sweep over rows i = N−1..0 with M_i = Q_{i+1} + Aᵀ M_{i+1} A.
+        let (a, b, d) = (&self.dynamics.a, &self.dynamics.b, &self.d);
+        let b_minus_d = b - d;
+        let mut m = Matrix4::<f64>::zeros();
+        for i in (0..n).rev() {
+            m = scratch.q[i + 1] + a.transpose() * m * a;
+            let bt_m = b.transpose() * m;
+            let diagonal: Matrix2<f64> = bt_m * b;
+            let (alpha, beta) = if i > 0 {
+                let c = &scratch.cross[i];
+                (diagonal + c.transpose() * b_minus_d, bt_m * d + c.transpose() * d)
+            } else {
+                (diagonal, bt_m * d)
+            };
+            for row_axis in 0..CONTROL_DIM {
+                let r = CONTROL_DIM * i + row_axis;
+                let row = &mut values[triangle(r)..triangle(r) + r + 1];
+                let (a0, a1) = (alpha[(row_axis, 0)], alpha[(row_axis, 1)]);
+                let (b0, b1) = (beta[(row_axis, 0)], beta[(row_axis, 1)]);
+                for j in 0..i {
+                    let lag = (i - j) as f64;
+                    row[2 * j] = a0 + lag * b0;
+                    row[2 * j + 1] = a1 + lag * b1;
+                }
+                for col_axis in 0..=row_axis {
+                    row[2 * i + col_axis] = diagonal[(row_axis, col_axis)];
+                }
+            }
+        }
+
+        for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
+            if let Target::Control { slot } = t {
+                values[slot] += v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lower_triangle_slots_are_row_major() {
+        assert_eq!(triangle(0), 0);
+        assert_eq!(triangle(1), 1);
+        assert_eq!(triangle(4), 10);
+        match target(Var::Control { k: 1, c: 0 }, Var::Control { k: 0, c: 1 }) {
+            Target::Control { slot } => assert_eq!(slot, triangle(2) + 1),
+            other => panic!("{other:?}"),
+        }
+    }
+}

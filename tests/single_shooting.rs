@@ -1,0 +1,486 @@
+//! The single-shooting NLP: its rollout against the dynamics, its gradient and dense Hessian
+//! against central finite differences (the tolerance model of tests/derivatives.rs), Ipopt's own
+//! derivative checker, and end-to-end solves against the multiple-shooting solution.
+
+use std::time::Instant;
+
+use plan::clearance::Rect;
+use plan::cost;
+use plan::ipopt::{self, OptionValue, SolveOutcome};
+use plan::nlp::{MultipleShooting, Nlp};
+use plan::planner::{self, SolveRequest, ipopt_options};
+use plan::problem::Problem;
+use plan::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
+use plan::trajectory::{Stages, variable_count};
+
+/// SplitMix64: a tiny seeded generator, so failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn two_obstacles() -> Problem {
+    let mut p = Problem::seed();
+    p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
+    p.weights.obstacle = 50.0; // keeps penalty curvature and quadratic terms on similar scales
+    p
+}
+
+fn sampled(mut p: Problem, samples_per_step: usize) -> Problem {
+    p.samples_per_step = samples_per_step;
+    p
+}
+
+/// Where the rolled-out positions p_1..p_N lie relative to the first obstacle. The variables are
+/// controls only, so a place is reached by choosing the start and the size of the controls.
+#[derive(Clone, Copy, Debug)]
+enum Place {
+    /// Start at the obstacle's centre, |u| ≤ 0.1: every knot stays inside (for the seed's 5 s).
+    Inside,
+    /// Start on an edge, |u| ≤ 0.02: every knot within about 0.25 m (2.5/α) of it.
+    OnEdge,
+    /// Start at a corner, |u| ≤ 0.02.
+    AtCorner,
+    /// The bang-bang guess plus noise: a path straight through the obstacle.
+    Through,
+    /// Uniform controls within the bounds, from the seed start.
+    Anywhere,
+    /// |α z| > 700 for every softplus term: e^{αz} would overflow a naive formula.
+    FarAway,
+}
+
+const PLACES: [Place; 6] = [Place::Inside, Place::OnEdge, Place::AtCorner, Place::Through, Place::Anywhere, Place::FarAway];
+
+/// A problem whose start is moved for `place`, and a control vector for it.
+fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec<f64>) {
+    let mut p = problem.clone();
+    let r = p.obstacles[0];
+    let n = p.steps;
+    let (start, amplitude) = match place {
+        Place::Inside => ([(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0], 0.1),
+        Place::OnEdge => ([r.min[0], rng.uniform(r.min[1] + 0.5, r.max[1] - 0.5)], 0.02),
+        Place::AtCorner => (r.max, 0.02),
+        Place::Through | Place::Anywhere => ([p.start[0], p.start[1]], p.max_accel[0]),
+        Place::FarAway => ([1000.0, -1000.0], p.max_accel[0]),
+    };
+    p.start = [start[0], start[1], 0.0, 0.0];
+    let mut u: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-amplitude, amplitude)).collect();
+    if let Place::Through = place {
+        let guess = SingleShooting::new(&p).unwrap().initial_guess();
+        for (v, g) in u.iter_mut().zip(guess) {
+            *v = g + 0.3 * *v / amplitude;
+        }
+    }
+    (p, u)
+}
+
+fn gradient(nlp: &SingleShooting<'_>, u: &[f64]) -> Vec<f64> {
+    let mut g = vec![f64::NAN; u.len()];
+    nlp.gradient(u, &mut g);
+    g
+}
+
+fn dense_hessian(nlp: &SingleShooting<'_>, u: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
+    let nnz = nlp.hessian_nonzeros();
+    let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
+    nlp.hessian_structure(&mut rows, &mut cols);
+    nlp.hessian_values(u, obj_factor, &[], &mut values);
+    let n = u.len();
+    let mut h = vec![vec![0.0; n]; n];
+    for e in 0..nnz {
+        let (r, c) = (rows[e] as usize, cols[e] as usize);
+        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
+        h[r][c] += values[e];
+        if r != c {
+            h[c][r] += values[e];
+        }
+    }
+    h
+}
+
+fn step(x: f64) -> f64 {
+    1e-6 * x.abs().max(1.0)
+}
+
+/// Gradient against central differences of the objective, Hessian against central differences
+/// of the gradient, with the error model of tests/derivatives.rs (truncation plus rounding).
+fn check_point(problem: &Problem, u: &[f64], what: &str) {
+    let nlp = SingleShooting::new(problem).unwrap();
+    let g = gradient(&nlp, u);
+    let f = nlp.objective(u);
+    assert!(f.is_finite(), "{what}: objective not finite");
+    let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in 0..u.len() {
+        let h = step(u[i]);
+        let (mut up, mut um) = (u.to_vec(), u.to_vec());
+        up[i] += h;
+        um[i] -= h;
+        let fd = (nlp.objective(&up) - nlp.objective(&um)) / (2.0 * h);
+        let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
+        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
+        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
+    }
+    let hess = dense_hessian(&nlp, u, 1.0);
+    for j in 0..u.len() {
+        let h = step(u[j]);
+        let (mut up, mut um) = (u.to_vec(), u.to_vec());
+        up[j] += h;
+        um[j] -= h;
+        let (gp, gm) = (gradient(&nlp, &up), gradient(&nlp, &um));
+        for i in 0..u.len() {
+            let fd = (gp[i] - gm[i]) / (2.0 * h);
+            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
+            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
+            assert!(
+                (fd - hess[i][j]).abs() <= allowed,
+                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
+                hess[i][j],
+                fd
+            );
+        }
+    }
+}
+
+#[test]
+fn gradient_and_hessian_match_finite_differences() {
+    let mut rng = Rng(20261213);
+    for problem in [Problem::seed(), two_obstacles(), sampled(Problem::seed(), 4), sampled(two_obstacles(), 3)] {
+        for place in PLACES {
+            for trial in 0..2 {
+                let (p, u) = random_point(&mut rng, &problem, place);
+                let what = format!(
+                    "{place:?} #{trial}, {} obstacles, {} samples per step",
+                    p.obstacles.len(),
+                    p.samples_per_step
+                );
+                check_point(&p, &u, &what);
+            }
+        }
+    }
+}
+
+#[test]
+fn derivatives_hold_for_short_horizons_and_moving_starts() {
+    // N = 1 has no smoothness term and no control-to-state reach-back; N = 2 has one pair.
+    let mut rng = Rng(7);
+    for steps in [1, 2, 3] {
+        for samples in [1, 4] {
+            let mut problem = sampled(Problem::seed(), samples);
+            problem.steps = steps;
+            problem.dt = 1.0;
+            for place in [Place::Inside, Place::OnEdge, Place::Anywhere] {
+                let (mut p, u) = random_point(&mut rng, &problem, place);
+                // A nonzero initial velocity exercises the A^k x_0 part of the rollout.
+                p.start[2] = rng.uniform(-0.2, 0.2);
+                p.start[3] = rng.uniform(-0.2, 0.2);
+                check_point(&p, &u, &format!("steps = {steps}, samples = {samples}, {place:?}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn hessian_scales_with_obj_factor() {
+    let problem = two_obstacles();
+    let mut rng = Rng(3);
+    let (p, u) = random_point(&mut rng, &problem, Place::Through);
+    let nlp = SingleShooting::new(&p).unwrap();
+    let (one, half) = (dense_hessian(&nlp, &u, 1.0), dense_hessian(&nlp, &u, 0.5));
+    for (r1, rh) in one.iter().zip(&half) {
+        for (a, b) in r1.iter().zip(rh) {
+            assert!((0.5 * a - b).abs() <= 1e-12 * (1.0 + a.abs()), "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn hessian_pattern_is_the_dense_lower_triangle() {
+    for steps in [1, 2, 20] {
+        let mut problem = Problem::seed();
+        problem.steps = steps;
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let n = nlp.variables();
+        assert_eq!(n, 2 * steps);
+        assert_eq!((nlp.constraints(), nlp.jacobian_nonzeros()), (0, 0));
+        let nnz = nlp.hessian_nonzeros();
+        assert_eq!(nnz, n * (n + 1) / 2);
+        let (mut rows, mut cols) = (vec![-1; nnz], vec![-1; nnz]);
+        nlp.hessian_structure(&mut rows, &mut cols);
+        let mut seen = std::collections::HashSet::new();
+        for e in 0..nnz {
+            assert!(rows[e] >= cols[e] && cols[e] >= 0 && (rows[e] as usize) < n, "entry {e}");
+            assert!(seen.insert((rows[e], cols[e])), "duplicate entry ({}, {})", rows[e], cols[e]);
+        }
+    }
+}
+
+#[test]
+fn bounds_are_the_acceleration_box() {
+    let mut problem = Problem::seed();
+    problem.max_accel = [3.0, 2.0];
+    let nlp = SingleShooting::new(&problem).unwrap();
+    let (mut lower, mut upper) = (vec![0.0; nlp.variables()], vec![0.0; nlp.variables()]);
+    nlp.variable_bounds(&mut lower, &mut upper);
+    for k in 0..problem.steps {
+        assert_eq!([lower[2 * k], lower[2 * k + 1]], [-3.0, -2.0]);
+        assert_eq!([upper[2 * k], upper[2 * k + 1]], [3.0, 2.0]);
+    }
+}
+
+#[test]
+fn expand_satisfies_the_dynamics() {
+    let mut rng = Rng(11);
+    for samples in [1, 4] {
+        let mut problem = sampled(two_obstacles(), samples);
+        problem.steps = 57;
+        problem.dt = 0.13;
+        problem.start = [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let u: Vec<f64> = (0..nlp.variables()).map(|_| rng.uniform(-3.0, 3.0)).collect();
+        let z = nlp.expand(&u);
+        assert_eq!(z.len(), variable_count(problem.steps));
+        let stages = Stages::new(problem.steps, &z);
+        assert_eq!(stages.state(0), problem.start);
+        for k in 0..problem.steps {
+            assert_eq!(stages.control(k), [u[2 * k], u[2 * k + 1]], "u_{k}");
+        }
+        // The multiple-shooting NLP's own residuals: x_0 − start and x_{k+1} − A x_k − B u_k.
+        let ms = MultipleShooting::new(&problem);
+        let mut g = vec![f64::NAN; ms.constraints()];
+        ms.constraint_values(&z, &mut g);
+        let worst = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(worst <= 1e-12, "dynamics residual {worst:e}");
+        // The objective is J on that trajectory, bit for bit.
+        assert_eq!(nlp.objective(&u), cost::cost_terms(&problem, stages).total());
+        assert_eq!(nlp.objective(&u), ms.objective(&z));
+    }
+}
+
+/// ∂p_k/∂u_j = dt²(k − j − ½)·I and ∂v_k/∂u_j = dt·I for j < k (zero otherwise), per axis.
+#[test]
+fn rollout_sensitivities_match_the_closed_form() {
+    for (steps, dt) in [(20, 0.25), (50, 0.1), (7, 1.3)] {
+        let mut problem = Problem::seed();
+        problem.steps = steps;
+        problem.dt = dt;
+        problem.start = [0.0; 4]; // then z(U) is linear in U
+        let nlp = SingleShooting::new(&problem).unwrap();
+        for j in 0..steps {
+            for axis in 0..2 {
+                let mut u = vec![0.0; nlp.variables()];
+                u[2 * j + axis] = 1.0;
+                let z = nlp.expand(&u);
+                let stages = Stages::new(steps, &z);
+                for k in 0..=steps {
+                    let x = stages.state(k);
+                    let (p, v) = if k > j { (dt * dt * (k as f64 - j as f64 - 0.5), dt) } else { (0.0, 0.0) };
+                    let other = 1 - axis;
+                    let tol = 1e-12 * (1.0 + p.abs());
+                    assert!((x[axis] - p).abs() <= tol, "N={steps} ∂p_{k}/∂u_{j}: {} vs {p}", x[axis]);
+                    assert!((x[2 + axis] - v).abs() <= 1e-12, "N={steps} ∂v_{k}/∂u_{j}: {} vs {v}", x[2 + axis]);
+                    assert_eq!((x[other], x[2 + other]), (0.0, 0.0), "axes are decoupled");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn initial_guess_is_the_bang_bang_controls() {
+    for steps in [1, 7, 20] {
+        let mut problem = Problem::seed();
+        problem.steps = steps;
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let u = nlp.initial_guess();
+        let z = planner::bang_bang_guess(&problem);
+        let stages = Stages::new(steps, &z);
+        assert_eq!(u.len(), 2 * steps);
+        for k in 0..steps {
+            assert_eq!([u[2 * k], u[2 * k + 1]], stages.control(k));
+            let sign = if k < steps / 2 { 1.0 } else { -1.0 };
+            assert_eq!([u[2 * k], u[2 * k + 1]], [sign * 1.5, sign * 1.5]);
+        }
+        assert_eq!(nlp.controls(&z), u);
+    }
+}
+
+#[test]
+fn long_horizons_are_refused_with_a_pointer_to_multiple_shooting() {
+    let mut problem = Problem::seed();
+    problem.steps = MAX_SINGLE_SHOOTING_STEPS;
+    assert!(SingleShooting::new(&problem).is_ok());
+    problem.steps = MAX_SINGLE_SHOOTING_STEPS + 1;
+    let n = MAX_SINGLE_SHOOTING_STEPS + 1;
+    let err = SingleShooting::new(&problem).err().expect("one step over the limit must be refused");
+    assert_eq!(err, SingleShootingError::TooManySteps { steps: n, entries: 2 * n * (2 * n + 1) / 2 });
+    let message = err.to_string();
+    let (limit, over) = (MAX_SINGLE_SHOOTING_STEPS.to_string(), n.to_string());
+    for needle in [limit.as_str(), over.as_str(), "dense", "solver.formulation = \"multiple-shooting\""] {
+        assert!(message.contains(needle), "{needle:?} missing from: {message}");
+    }
+}
+
+/// Solves `problem` by single shooting from the bang-bang controls; returns the expanded
+/// trajectory and Ipopt's outcome.
+fn solve_single(problem: &Problem) -> (Vec<f64>, SolveOutcome) {
+    let nlp = SingleShooting::new(problem).unwrap();
+    let mut u = nlp.initial_guess();
+    let outcome = ipopt::solve(&nlp, &ipopt_options(problem, &SolveRequest::default()), &mut u, None).unwrap();
+    (nlp.expand(&u), outcome)
+}
+
+fn max_position_difference(steps: usize, a: &[f64], b: &[f64]) -> f64 {
+    let (a, b) = (Stages::new(steps, a), Stages::new(steps, b));
+    (0..=steps)
+        .flat_map(|k| {
+            let (p, q) = (a.position(k), b.position(k));
+            [(p[0] - q[0]).abs(), (p[1] - q[1]).abs()]
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Ipopt's tolerance for the comparisons. At the default 1e-8 the multiple-shooting positions
+/// are only within about 3e-6 of its own tightly converged solution (two obstacles: 2.8e-6), the
+/// single-shooting ones within 7e-7, so 1e-6 agreement needs a tighter solve of both.
+const COMPARISON_TOL: f64 = 1e-10;
+
+fn tight(problem: &Problem) -> Problem {
+    let mut p = problem.clone();
+    p.solver.tol = COMPARISON_TOL;
+    p
+}
+
+/// Asserts that the single-shooting result `z` (expanded) is the multiple-shooting result
+/// `multiple`: positions within 1e-6, J within 1e-8 relative.
+fn assert_same_trajectory(problem: &Problem, z: &[f64], multiple: &[f64], what: &str) {
+    let dp = max_position_difference(problem.steps, z, multiple);
+    assert!(dp <= 1e-6, "{what}: positions differ by {dp:e}");
+    let j_single = cost::cost_terms(problem, Stages::new(problem.steps, z)).total();
+    let j_multiple = cost::cost_terms(problem, Stages::new(problem.steps, multiple)).total();
+    let rel = (j_single - j_multiple).abs() / j_multiple.abs();
+    assert!(rel <= 1e-8, "{what}: J = {j_single} (single) vs {j_multiple} (multiple), relative {rel:e}");
+}
+
+#[test]
+fn two_obstacle_solve_matches_multiple_shooting() {
+    // From the same bang-bang controls both formulations reach the same local minimum.
+    let problem = tight(&two_obstacles());
+    let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+    assert!(multiple.outcome.status.converged(), "multiple shooting: {:?}", multiple.outcome);
+    let (z, outcome) = solve_single(&problem);
+    assert!(outcome.status.converged(), "single shooting: {outcome:?}");
+    assert_same_trajectory(&problem, &z, &multiple.trajectory.z, "two obstacles");
+    // Ipopt's objective is J at the expanded trajectory, up to its bound relaxation: it reports
+    // J at its last iterate (|u| ≤ max_accel·(1 + 1e-8)) and then returns the controls projected
+    // onto the original bounds, which `expand` rolls out.
+    let j = cost::cost_terms(&problem, Stages::new(problem.steps, &z)).total();
+    assert!((outcome.objective - j).abs() <= 1e-8 * j, "{} vs {j}", outcome.objective);
+}
+
+/// On the seed (and with 4 samples per step) the two formulations leave the same bang-bang
+/// controls for different local minima: multiple shooting, whose first iterate has every knot at
+/// the origin, passes the obstacle below (J ≈ 12.38); single shooting, whose first iterate is the
+/// rolled-out diagonal through the obstacle, passes above (J ≈ 13.33). Both minima are minima of
+/// both formulations: each one, started in the other's basin, lands on the other's trajectory.
+#[test]
+fn seed_minima_are_shared_by_both_formulations() {
+    for problem in [tight(&Problem::seed()), tight(&sampled(Problem::seed(), 4))] {
+        let what = format!("seed, {} samples per step", problem.samples_per_step);
+        let nlp = SingleShooting::new(&problem).unwrap();
+        let options = ipopt_options(&problem, &SolveRequest::default());
+
+        // Multiple shooting's minimum, found by single shooting from its controls.
+        let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+        assert!(multiple.outcome.status.converged(), "{what}: multiple shooting: {:?}", multiple.outcome);
+        let mut u = nlp.controls(&multiple.trajectory.z);
+        let outcome = ipopt::solve(&nlp, &options, &mut u, None).unwrap();
+        assert!(outcome.status.converged(), "{what}: single shooting, warm: {outcome:?}");
+        assert_same_trajectory(&problem, &nlp.expand(&u), &multiple.trajectory.z, &format!("{what}, warm single"));
+
+        // Single shooting's minimum from the bang-bang controls, found by multiple shooting from
+        // its expanded trajectory.
+        let (z, outcome) = solve_single(&problem);
+        assert!(outcome.status.converged(), "{what}: single shooting: {outcome:?}");
+        let warm = planner::solve_from(&problem, z.clone(), &SolveRequest::default()).unwrap();
+        assert!(warm.outcome.status.converged(), "{what}: multiple shooting, warm: {:?}", warm.outcome);
+        assert_same_trajectory(&problem, &z, &warm.trajectory.z, &format!("{what}, warm multiple"));
+    }
+}
+
+/// Ipopt's checker (`derivative_test=second-order`) on the single-shooting NLP reports no errors.
+#[test]
+fn ipopt_derivative_checker_reports_no_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("ipopt.log");
+    // As in tests/derivatives.rs: the start inside one obstacle near two of its edges and next to
+    // a second one, moderate weights; small controls keep the rolled-out knots there.
+    let mut problem = Problem::seed();
+    problem.goal = [1.0, 0.5, 0.0, 0.0];
+    problem.obstacles = vec![
+        Rect { min: [-0.08, -0.05], max: [0.9, 0.7] },
+        Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] },
+    ];
+    problem.weights.obstacle = 5.0;
+    problem.weights.terminal = 6.0;
+    problem.guess_accel = [0.02, 0.01];
+    problem.solver.max_iter = 0;
+    let nlp = SingleShooting::new(&problem).unwrap();
+    let mut u = nlp.initial_guess();
+    let mut options = ipopt_options(&problem, &SolveRequest::default());
+    options.extend([
+        ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
+        ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
+        ("file_print_level".to_string(), OptionValue::Int(5)),
+    ]);
+    ipopt::solve(&nlp, &options, &mut u, None).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
+    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+}
+
+/// Iterations and solve times of both formulations at N = 20, 200, 500 over T = 5 s.
+/// Run with `cargo test --release --test single_shooting -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing_single_vs_multiple_shooting() {
+    println!("{:>5} | {:>28} | {:>28} | {:>10} | {:>9}", "N", "multiple shooting", "single shooting", "max |Δp|", "ΔJ/J");
+    println!("{:>5} | {:>9} {:>5} {:>12} | {:>9} {:>5} {:>12} |", "", "status", "iter", "seconds", "status", "iter", "seconds");
+    for steps in [20, 200, 500] {
+        let mut problem = Problem::seed();
+        problem.steps = steps;
+        problem.dt = 5.0 / steps as f64;
+        let started = Instant::now();
+        let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+        let multiple_wall = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let (z, single) = solve_single(&problem);
+        let single_wall = started.elapsed().as_secs_f64();
+        let dp = max_position_difference(steps, &z, &multiple.trajectory.z);
+        let j_single = cost::cost_terms(&problem, Stages::new(steps, &z)).total();
+        let j_multiple = multiple.cost_terms.total();
+        println!(
+            "{steps:>5} | {:>9} {:>5} {:>12.4} | {:>9} {:>5} {:>12.4} | {dp:>10.2e} | {:>9.2e}",
+            multiple.outcome.status.name(),
+            multiple.outcome.iterations,
+            multiple.outcome.solve_seconds,
+            single.status.name(),
+            single.iterations,
+            single.solve_seconds,
+            (j_single - j_multiple) / j_multiple,
+        );
+        println!(
+            "      | wall {multiple_wall:.4} s (incl. setup)         | wall {single_wall:.4} s (incl. setup)"
+        );
+    }
+}
+
+
