@@ -227,6 +227,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         Some(path) => Some(compare::read_reference(path, problem.steps + 1)?),
         None => None,
     };
+    // Handlers first: a signal from here on ends the run through the normal path, which removes
+    // the temporary files created next.
+    let interrupt = Signals::install()?;
     let pending_trajectory = PendingOutput::prepare("the trajectory", &trajectory_to)?;
     let pending_summary = match &summary_to {
         Some(d) => Some(PendingOutput::prepare("the summary", d)?),
@@ -243,7 +246,6 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     }
 
     // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
-    let interrupt = Signals::install()?;
     let extra = match cli.max_seconds {
         Some(t) => vec![("max_cpu_time".to_string(), OptionValue::Num(t))],
         None => Vec::new(),
@@ -261,7 +263,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
     let goal_missed = (converged && !summary.goal_reached).then(|| {
         format!(
-            "the goal was missed by {:.4} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
+            "the goal was missed by {:.6} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
             summary.terminal_position_error, summary.goal_tolerance
         )
     });
@@ -270,28 +272,33 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         summary.compare = Some(compare::compare(&output::csv_rows(&solution.trajectory), reference, cli.tol));
     }
 
-    // 3. Write: the trajectory only when it is a converged one (or asked for anyway).
+    // 3. Write: the trajectory only when it is a converged one (or asked for anyway). Every
+    // output is staged in full before any becomes visible, so one failing write changes nothing.
     let write_trajectory = converged || cli.write_failed;
     summary.trajectory_written = write_trajectory;
+    let mut staged = Vec::new();
     if write_trajectory {
-        match cli.sample_dt {
+        let trajectory = &solution.trajectory;
+        staged.push(match cli.sample_dt {
             Some(sample_dt) => {
-                let rows = crate::dense::dense_rows(&solution.trajectory, sample_dt)?;
-                pending_trajectory.commit(|w| crate::dense::write_rows_csv(w, &rows))?;
+                let rows = crate::dense::dense_rows(trajectory, sample_dt)?;
+                pending_trajectory.stage(move |w| output::write_rows_csv(w, &rows))?
             }
-            None => pending_trajectory.commit(|w| output::write_csv(w, &solution.trajectory))?,
-        }
+            None => pending_trajectory.stage(|w| output::write_csv(w, trajectory))?,
+        });
     } else {
         drop(pending_trajectory);
     }
     if let Some(pending) = pending_plot {
         let svg = crate::plot::render_svg(&problem, &solution.trajectory)?;
-        pending.commit(|w| w.write_all(svg.as_bytes()))?;
+        staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
     }
     summary.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending_summary {
-        pending.commit(|w| output::write_json(w, &summary))?;
+        let json = &summary;
+        staged.push(pending.stage(move |w| output::write_json(w, json))?);
     }
+    output::publish(staged)?;
 
     if !cli.quiet {
         eprintln!("{}", summary.human());

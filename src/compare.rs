@@ -6,8 +6,13 @@ use serde::Serialize;
 
 use crate::output::{CSV_HEADER, Row};
 
+/// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
+pub const MAX_REFERENCE_BYTES: u64 = 256 * 1024 * 1024;
+
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
+    #[error("{path} is larger than {MAX_REFERENCE_BYTES} bytes; it is not a plan trajectory CSV")]
+    TooLarge { path: PathBuf },
     #[error("cannot read reference {path}: {source}")]
     Read { path: PathBuf, source: std::io::Error },
     #[error("reference {path} is not CSV: {message}")]
@@ -29,7 +34,9 @@ pub struct Reference {
 
 /// Reads a reference CSV in plan's format with exactly `expected_rows` data rows.
 pub fn read_reference(path: &Path, expected_rows: usize) -> Result<Reference, CompareError> {
-    let text = std::fs::read(path).map_err(|source| CompareError::Read { path: path.into(), source })?;
+    let text = crate::output::read_bounded(path, MAX_REFERENCE_BYTES)
+        .map_err(|source| CompareError::Read { path: path.into(), source })?
+        .ok_or_else(|| CompareError::TooLarge { path: path.into() })?;
     let csv_err = |e: csv::Error| CompareError::Csv { path: path.into(), message: e.to_string() };
     let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(&text[..]);
     let header = reader.headers().map_err(csv_err)?.clone();

@@ -8,7 +8,7 @@ use serde::Deserialize;
 
 use crate::clearance::{Rect, signed_distance};
 use crate::ipopt::OptionValue;
-use crate::overrides::{Override, OverrideError};
+use crate::overrides::{Override, OverrideError, printable};
 use crate::problem::{
     Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
     Weights,
@@ -208,10 +208,11 @@ fn read_text(path: &Path) -> Result<String, ConfigError> {
     if meta.is_dir() {
         return Err(ConfigError::IsDirectory { path: path.to_path_buf() });
     }
-    if meta.len() > MAX_CONFIG_BYTES {
+    // Bounded even where the size is unknown in advance (a FIFO, /dev/zero).
+    let bytes = crate::output::read_bounded(path, MAX_CONFIG_BYTES).map_err(read_err)?;
+    let Some(bytes) = bytes else {
         return Err(ConfigError::TooLarge { path: path.to_path_buf() });
-    }
-    let bytes = std::fs::read(path).map_err(read_err)?;
+    };
     String::from_utf8(bytes).map_err(|_| ConfigError::NotUtf8 { path: path.to_path_buf() })
 }
 
@@ -221,7 +222,7 @@ pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, 
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
         path: path.to_path_buf(),
         origin: e.span().map_or(Origin::Unknown, |s| line_column(text, s.start)),
-        message: e.message().trim().to_string(),
+        message: printable(e.message().trim()),
     })?;
     for o in overrides {
         o.apply(&mut table)?;
@@ -299,16 +300,17 @@ impl Locator<'_> {
     }
 
     fn schema(&self, key: &str, message: String) -> ConfigError {
-        let key = if key.is_empty() || key == "." { "(top level)".to_string() } else { key.to_string() };
-        ConfigError::Schema { path: self.path.to_path_buf(), origin: self.origin(&key), key, message }
+        let origin = self.origin(key);
+        let key = if key.is_empty() || key == "." { "(top level)".to_string() } else { printable(key) };
+        ConfigError::Schema { path: self.path.to_path_buf(), origin, key, message: printable(&message) }
     }
 
     fn invalid(&self, key: &str, message: impl Into<String>) -> ConfigError {
         ConfigError::Invalid {
             path: self.path.to_path_buf(),
-            key: key.to_string(),
+            key: printable(key),
             origin: self.origin(key),
-            message: message.into(),
+            message: printable(&message.into()),
         }
     }
 }

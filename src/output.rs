@@ -56,6 +56,14 @@ pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
     Ok(())
 }
 
+/// Reads at most `limit` bytes of a file; `None` when it holds more (it is not read further).
+pub fn read_bounded(path: &Path, limit: u64) -> io::Result<Option<Vec<u8>>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    File::open(path)?.take(limit + 1).read_to_end(&mut bytes)?;
+    Ok((bytes.len() as u64 <= limit).then_some(bytes))
+}
+
 /// Writes any serialisable value as pretty JSON with a trailing newline.
 pub fn write_json(mut out: impl Write, value: &impl Serialize) -> io::Result<()> {
     serde_json::to_writer_pretty(&mut out, value)?;
@@ -73,6 +81,8 @@ pub enum OutputError {
     Write { what: &'static str, path: PathBuf, source: io::Error },
     #[error("cannot write {what} to standard output: {source}")]
     Stdout { what: &'static str, source: io::Error },
+    #[error("cannot write {what} to {path}: {source}")]
+    Device { what: &'static str, path: PathBuf, source: io::Error },
 }
 
 /// Where an output goes.
@@ -144,20 +154,17 @@ impl PendingOutput {
         Ok(PendingOutput::File { what, target, temp })
     }
 
-    /// Writes the content and puts it in place: rename over the target, or standard output.
-    pub fn commit(self, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
+    /// Writes the content to the temporary file (streams are deferred to `publish`), without
+    /// touching the target yet. Stage every output first, then publish them together, so a
+    /// failure in one (a full disk) leaves every target as it was.
+    pub fn stage<'a>(
+        self,
+        write: impl FnOnce(&mut dyn Write) -> io::Result<()> + 'a,
+    ) -> Result<StagedOutput<'a>, OutputError> {
         match self {
-            PendingOutput::Stdout { what } => {
-                let stdout = io::stdout();
-                let mut lock = stdout.lock();
-                write(&mut lock).and_then(|()| lock.flush()).map_err(|source| OutputError::Stdout { what, source })
-            }
+            PendingOutput::Stdout { what } => Ok(StagedOutput::Stream { what, device: None, write: Box::new(write) }),
             PendingOutput::Special { what, target } => {
-                let fail = |source| OutputError::Write { what, path: target.clone(), source };
-                let file = std::fs::OpenOptions::new().write(true).open(&target).map_err(fail)?;
-                let mut w = BufWriter::new(file);
-                write(&mut w).map_err(fail)?;
-                w.flush().map_err(fail)
+                Ok(StagedOutput::Stream { what, device: Some(target), write: Box::new(write) })
             }
             PendingOutput::File { what, target, temp } => {
                 let fail = |source| OutputError::Write { what, path: target.clone(), source };
@@ -167,11 +174,55 @@ impl PendingOutput {
                     w.flush().map_err(fail)?;
                 }
                 set_permissions(temp.as_file(), &target).map_err(fail)?;
-                temp.persist(&target).map_err(|e| fail(e.error))?;
-                Ok(())
+                Ok(StagedOutput::File { what, target, temp })
             }
         }
     }
+
+    /// Stages and publishes one output.
+    pub fn commit(self, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
+        publish(vec![self.stage(write)?])
+    }
+}
+
+/// An output whose content is complete in its temporary file (or, for standard output and
+/// devices, ready to be written), but not yet visible at the target.
+pub enum StagedOutput<'a> {
+    Stream {
+        what: &'static str,
+        /// `None`: standard output.
+        device: Option<PathBuf>,
+        write: Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>,
+    },
+    File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
+}
+
+/// Makes staged outputs visible: streams first (the only writes that can still fail for want of
+/// space), then the renames. Temporary files of outputs not reached are removed on drop.
+pub fn publish(staged: Vec<StagedOutput<'_>>) -> Result<(), OutputError> {
+    let (streams, files): (Vec<_>, Vec<_>) = staged.into_iter().partition(|s| matches!(s, StagedOutput::Stream { .. }));
+    for stream in streams {
+        let StagedOutput::Stream { what, device, write } = stream else { unreachable!("partitioned") };
+        match device {
+            None => {
+                let stdout = io::stdout();
+                let mut lock = stdout.lock();
+                write(&mut lock).and_then(|()| lock.flush()).map_err(|source| OutputError::Stdout { what, source })?;
+            }
+            Some(path) => {
+                let fail = |source| OutputError::Device { what, path: path.clone(), source };
+                let file = std::fs::OpenOptions::new().write(true).open(&path).map_err(fail)?;
+                let mut w = BufWriter::new(file);
+                write(&mut w).map_err(fail)?;
+                w.flush().map_err(fail)?;
+            }
+        }
+    }
+    for file in files {
+        let StagedOutput::File { what, target, temp } = file else { unreachable!("partitioned") };
+        temp.persist(&target).map_err(|e| OutputError::Write { what, path: target.clone(), source: e.error })?;
+    }
+    Ok(())
 }
 
 /// A new output gets rw-r--r--; a replaced one keeps its mode (tempfile creates 0600).

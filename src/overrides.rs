@@ -6,12 +6,23 @@
 
 use std::str::FromStr;
 
+/// Most parts a `--set` key may have (the deepest real key, `obstacles.0.min.1`, has 4).
+pub const MAX_KEY_PARTS: usize = 16;
+
+/// `text` with control characters (line breaks, tabs, escapes) shown as `\n`, `\t`, `\u{1b}`,
+/// so every message stays on its line.
+pub fn printable(text: &str) -> String {
+    text.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum OverrideError {
     #[error("--set {argument}: expected KEY=VALUE, e.g. --set weights.obstacle=250")]
     MissingEquals { argument: String },
     #[error("--set {argument}: the key is empty or has an empty part; write it as section.key, e.g. horizon.steps")]
     BadKey { argument: String },
+    #[error("--set {argument}: the key has more than {MAX_KEY_PARTS} parts; config keys are at most 4 deep (obstacles.0.min.1)")]
+    TooDeep { argument: String },
     #[error("--set {argument}: VALUE is not TOML ({message}); numbers as 250 or 1e-6, arrays as [9, 7], strings as \"text\"")]
     BadValue { argument: String, message: String },
     #[error("--set {argument}: {at} is not a table or an array, so it has no key `{part}`")]
@@ -34,16 +45,19 @@ impl FromStr for Override {
     type Err = OverrideError;
 
     fn from_str(argument: &str) -> Result<Override, OverrideError> {
-        let owned = || argument.to_string();
+        let owned = || printable(argument);
         let (key, raw_value) =
             argument.split_once('=').ok_or_else(|| OverrideError::MissingEquals { argument: owned() })?;
         let path: Vec<String> = key.trim().split('.').map(|p| p.trim().to_string()).collect();
+        if path.len() > MAX_KEY_PARTS {
+            return Err(OverrideError::TooDeep { argument: owned() });
+        }
         if path.iter().any(|p| p.is_empty()) {
             return Err(OverrideError::BadKey { argument: owned() });
         }
         let value = parse_value(raw_value.trim())
             .map_err(|message| OverrideError::BadValue { argument: owned(), message })?;
-        Ok(Override { argument: owned(), path, value, flag: None })
+        Ok(Override { argument: argument.to_string(), path, value, flag: None })
     }
 }
 
@@ -55,7 +69,7 @@ fn parse_value(text: &str) -> Result<toml::Value, String> {
         Err(e) => {
             let bare = !text.is_empty()
                 && text.chars().all(|c| c.is_ascii_alphanumeric() || "-_./".contains(c));
-            if bare { Ok(toml::Value::String(text.to_string())) } else { Err(e.message().trim().to_string()) }
+            if bare { Ok(toml::Value::String(text.to_string())) } else { Err(printable(e.message().trim())) }
         }
     }
 }
@@ -74,7 +88,7 @@ impl Override {
 
     /// The command-line words that produced this override.
     pub fn origin(&self) -> String {
-        self.flag.clone().unwrap_or_else(|| format!("--set {}", self.argument))
+        printable(&self.flag.clone().unwrap_or_else(|| format!("--set {}", self.argument)))
     }
 
     /// The dotted key.
@@ -121,9 +135,9 @@ impl Override {
 
     fn not_container(&self, at: &str, part: &str) -> OverrideError {
         OverrideError::NotContainer {
-            argument: self.argument.clone(),
-            at: if at.is_empty() { "the config".into() } else { at.to_string() },
-            part: part.to_string(),
+            argument: printable(&self.argument),
+            at: if at.is_empty() { "the config".into() } else { printable(at) },
+            part: printable(part),
         }
     }
 
@@ -145,8 +159,8 @@ impl Override {
                 let index: usize = part.parse().map_err(|_| self.not_container(at, part))?;
                 let len = items.len();
                 items.get_mut(index).ok_or_else(|| OverrideError::IndexOutOfRange {
-                    argument: self.argument.clone(),
-                    at: at.to_string(),
+                    argument: printable(&self.argument),
+                    at: printable(at),
                     index,
                     len,
                 })
@@ -208,6 +222,15 @@ mod tests {
             applied("[horizon]\nsteps = 20\n", &["horizon.steps.x=1"]),
             Err(OverrideError::NotContainer { .. })
         ));
+    }
+
+    #[test]
+    fn deep_keys_and_control_characters_stay_harmless() {
+        let deep = format!("{}=1", vec!["a"; 10_000].join("."));
+        assert!(matches!(deep.parse::<Override>(), Err(OverrideError::TooDeep { .. })));
+        let err = "weights.ob\nstacle".parse::<Override>().unwrap_err();
+        assert!(!err.to_string().contains('\n'), "{err}");
+        assert_eq!(printable("a\nb\tc"), "a\\nb\\tc");
     }
 
     #[test]

@@ -1,0 +1,1255 @@
+//! Reliability tests of the real `plan` binary: faults, interruption, hostile environments, limits.
+//!
+//! Covered: solver faults (max_iter, PLAN_FAULT injections, --max-seconds); goals out of reach;
+//! SIGINT/SIGTERM; ipopt.opt, locale, read-only and full disks; determinism; concurrent runs and
+//! the in-process solve lock; obstacle and horizon limits.
+//!
+//! Every test runs the built executable (`CARGO_BIN_EXE_plan`) with its own temporary working
+//! directory, or calls the library in-process where that is the natural level (the solve lock).
+//!
+//! - Fault injection (`PLAN_FAULT=…`) exists only in debug builds; in a release build
+//!   (`cargo test --release`) those tests check instead that `PLAN_FAULT` has no effect.
+//! - Tests that need root-only facilities (tmpfs mounts, `setpriv` to drop to `nobody`) detect
+//!   what is available and skip the part they cannot do, with a note on stderr
+//!   (`cargo test -- --nocapture` shows the notes and the measured figures).
+//! - Slow tests (more than ~5 s in a debug build) are `#[ignore]`d; each stays under ~60 s in a
+//!   debug build.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::io::Read;
+use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use tempfile::TempDir;
+
+// ------------------------------------------------------------------------------------------------
+// Libc calls (std links libc already; no extra dependency is needed for two functions)
+// ------------------------------------------------------------------------------------------------
+
+unsafe extern "C" {
+    fn kill(pid: i32, sig: i32) -> i32;
+    fn geteuid() -> u32;
+}
+
+fn send_signal(child: &Child, signal: i32) {
+    let pid = i32::try_from(child.id()).expect("pid fits in pid_t");
+    // SAFETY: kill(2) takes plain integers; the pid is our own child, not yet reaped.
+    let rc = unsafe { kill(pid, signal) };
+    assert_eq!(rc, 0, "kill({pid}, {signal}) failed: {}", std::io::Error::last_os_error());
+}
+
+fn running_as_root() -> bool {
+    // SAFETY: geteuid(2) has no preconditions and cannot fail.
+    unsafe { geteuid() == 0 }
+}
+
+/// Timing-sensitive tests (the interrupt latency) take this exclusively, every other test that
+/// runs the solver takes it shared: the latency is then measured without this suite's own
+/// parallel solves competing for the (possibly two) cores.
+static MACHINE: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+fn machine_shared() -> std::sync::RwLockReadGuard<'static, ()> {
+    MACHINE.read().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+fn machine_exclusive() -> std::sync::RwLockWriteGuard<'static, ()> {
+    MACHINE.write().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// A note for the test log (visible with `--nocapture`), e.g. why a check was skipped.
+macro_rules! note {
+    ($($arg:tt)*) => { eprintln!("[reliability] {}", format!($($arg)*)) };
+}
+
+// ------------------------------------------------------------------------------------------------
+// Paths, fixtures and runs
+// ------------------------------------------------------------------------------------------------
+
+const BIN: &str = env!("CARGO_BIN_EXE_plan");
+const SENTINEL: &[u8] = b"previous contents of the output, must survive byte for byte\n";
+/// Any single run here that is not meant to be slow must end within this (debug build, loaded
+/// machine); a hang fails the test instead of blocking CI.
+const RUN_TIMEOUT: Duration = Duration::from_secs(120);
+/// The long problem of the brief: N = 20000 (about 1 s per Ipopt iteration in a debug build).
+const LONG: [&str; 4] = ["--set", "horizon.steps=20000", "--set", "horizon.dt=0.00025"];
+
+/// Fault injection is compiled into debug builds only; the test crate and the binary share the
+/// profile, so this says whether the binary under test understands `PLAN_FAULT`.
+const FAULTS_COMPILED_IN: bool = cfg!(debug_assertions);
+
+fn manifest() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn config(name: &str) -> String {
+    manifest().join("configs").join(name).to_str().expect("UTF-8 path").to_string()
+}
+
+fn seed_config() -> String {
+    config("default.toml")
+}
+
+fn seed_text() -> String {
+    fs::read_to_string(seed_config()).expect("configs/default.toml is readable")
+}
+
+/// The seed config with `from` replaced by `to`, where `from` must occur exactly once.
+fn seed_with(from: &str, to: &str) -> String {
+    let text = seed_text();
+    assert_eq!(text.matches(from).count(), 1, "`{from}` must occur exactly once in configs/default.toml");
+    text.replace(from, to)
+}
+
+fn tempdir() -> TempDir {
+    tempfile::tempdir().expect("create a temporary directory")
+}
+
+/// Temporary files plan leaves next to its targets (`.NAME.XXXXXX.tmp`).
+fn temp_files(dir: &Path) -> Vec<String> {
+    let mut found: Vec<String> = fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("read_dir {}: {e}", dir.display()))
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && n.ends_with(".tmp"))
+        .collect();
+    found.sort();
+    found
+}
+
+fn entries(dir: &Path) -> BTreeSet<String> {
+    fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("read_dir {}: {e}", dir.display()))
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+/// What one run of the binary did.
+struct Run {
+    args: Vec<String>,
+    code: Option<i32>,
+    signal: Option<i32>,
+    stdout: Vec<u8>,
+    stderr: String,
+    elapsed: Duration,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let stdout: String = String::from_utf8_lossy(&self.stdout).chars().take(1500).collect();
+        write!(
+            f,
+            "\n  command: plan {}\n  exit code: {:?}, signal: {:?}, {:.3} s\n  stderr:\n{}\n  stdout (first 1500 chars):\n{}",
+            self.args.join(" "),
+            self.code,
+            self.signal,
+            self.elapsed.as_secs_f64(),
+            self.stderr,
+            stdout
+        )
+    }
+}
+
+impl Run {
+    fn expect_code(&self, code: i32) -> &Run {
+        assert_eq!(self.code, Some(code), "unexpected exit{self:?}");
+        self
+    }
+
+    fn expect_stderr(&self, text: &str) -> &Run {
+        assert!(self.stderr.contains(text), "stderr does not contain `{text}`{self:?}");
+        self
+    }
+
+    /// No panic message, no backtrace, no backtrace hint.
+    fn expect_no_panic_output(&self) -> &Run {
+        for marker in ["stack backtrace", "RUST_BACKTRACE", "thread 'main' panicked", "panicked at"] {
+            assert!(!self.stderr.contains(marker), "stderr shows a panic/backtrace (`{marker}`){self:?}");
+        }
+        self
+    }
+}
+
+/// A command for the binary with a clean, deterministic environment.
+fn command(dir: &Path, args: &[&str]) -> Command {
+    let mut cmd = Command::new(BIN);
+    cmd.current_dir(dir)
+        .args(args)
+        .env_remove("PLAN_FAULT")
+        .env_remove("RUST_BACKTRACE")
+        .env_remove("RUST_LIB_BACKTRACE")
+        .env_remove("LC_ALL")
+        .env_remove("LC_NUMERIC")
+        .env_remove("LANG")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+/// Drains a child's pipes on threads, waits with a deadline (killing it on timeout).
+fn finish(mut child: Child, args: Vec<String>, started: Instant, timeout: Duration) -> Run {
+    let mut out = child.stdout.take().expect("piped stdout");
+    let mut err = child.stderr.take().expect("piped stderr");
+    let out_reader = thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = out.read_to_end(&mut v);
+        v
+    });
+    let err_reader = thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = err.read_to_end(&mut v);
+        v
+    });
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            break status;
+        }
+        if started.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("plan {} did not finish within {timeout:?}", args.join(" "));
+        }
+        thread::sleep(Duration::from_millis(2));
+    };
+    let elapsed = started.elapsed();
+    Run {
+        args,
+        code: status.code(),
+        signal: status.signal(),
+        stdout: out_reader.join().unwrap(),
+        stderr: String::from_utf8_lossy(&err_reader.join().unwrap()).into_owned(),
+        elapsed,
+    }
+}
+
+fn run_cmd(mut cmd: Command, args: &[&str]) -> Run {
+    let started = Instant::now();
+    let child = cmd.spawn().expect("spawn plan");
+    finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT)
+}
+
+fn plan(dir: &Path, args: &[&str]) -> Run {
+    run_cmd(command(dir, args), args)
+}
+
+fn plan_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
+    let mut cmd = command(dir, args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    run_cmd(cmd, args)
+}
+
+fn parse_json(bytes: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", String::from_utf8_lossy(bytes)))
+}
+
+/// A top-level number of a pretty-printed summary, parsed from its text with Rust's exact
+/// `f64` parser (serde_json without `float_roundtrip` may be one ulp off, which matters for the
+/// `goal.tolerance` boundary).
+fn raw_json_number(path: &Path, key: &str) -> f64 {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+    let marker = format!("\n  \"{key}\": ");
+    let at = text.find(&marker).unwrap_or_else(|| panic!("no top-level `{key}` in {}", path.display())) + marker.len();
+    let end = text[at..].find([',', '\n']).map_or(text.len(), |e| at + e);
+    text[at..end].trim().parse().unwrap_or_else(|e| panic!("`{key}`: {e}: {}", &text[at..end]))
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    parse_json(&fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display())))
+}
+
+/// The summary without the wall-clock fields, which are the only nondeterministic ones.
+fn without_times(mut v: serde_json::Value) -> serde_json::Value {
+    let obj = v.as_object_mut().expect("the summary is an object");
+    assert!(obj.remove("solve_seconds").is_some(), "summary has solve_seconds");
+    assert!(obj.remove("total_seconds").is_some(), "summary has total_seconds");
+    for list in ["starts", "rounds"] {
+        if let Some(items) = obj.get_mut(list).and_then(|l| l.as_array_mut()) {
+            for item in items {
+                if let Some(o) = item.as_object_mut() {
+                    o.remove("solve_seconds");
+                }
+            }
+        }
+    }
+    v
+}
+
+/// Every status name plan documents (README, `status.rs`), except `unknown`.
+const KNOWN_STATUSES: [&str; 19] = [
+    "optimal",
+    "solved_to_acceptable_level",
+    "infeasible_problem_detected",
+    "search_direction_too_small",
+    "diverging_iterates",
+    "user_requested_stop",
+    "feasible_point_found",
+    "max_iterations",
+    "restoration_failed",
+    "error_in_step_computation",
+    "max_cpu_time",
+    "not_enough_degrees_of_freedom",
+    "invalid_problem_definition",
+    "invalid_option",
+    "invalid_number_detected",
+    "unrecoverable_exception",
+    "non_ipopt_exception",
+    "insufficient_memory",
+    "internal_error",
+];
+
+/// The seed's CSV, solved once per test binary run.
+fn seed_csv() -> &'static [u8] {
+    static CSV: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    CSV.get_or_init(|| {
+        let dir = tempdir();
+        plan(dir.path(), &["--config", &seed_config(), "--out", "seed.csv", "-q"]).expect_code(0);
+        fs::read(dir.path().join("seed.csv")).unwrap()
+    })
+}
+
+// ------------------------------------------------------------------------------------------------
+// 1. Solver faults: a named status, exit 1, a message, no CSV, the old --out untouched
+// ------------------------------------------------------------------------------------------------
+
+/// Runs the seed (plus `extra`) into a directory where `out.csv` already holds the sentinel and
+/// expects a non-converged run: exit 1, the summary written with `status`, no CSV.
+fn expect_failed_solve(extra: &[&str], env: &[(&str, &str)], status: Option<&str>) -> (Run, serde_json::Value) {
+    let dir = tempdir();
+    let out = dir.path().join("out.csv");
+    fs::write(&out, SENTINEL).unwrap();
+    let seed = seed_config();
+    let mut args = vec!["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json"];
+    args.extend_from_slice(extra);
+    let run = plan_env(dir.path(), &args, env);
+    run.expect_code(1).expect_no_panic_output();
+    assert_eq!(run.signal, None);
+    assert_eq!(fs::read(&out).unwrap(), SENTINEL, "the existing --out was modified{run:?}");
+    assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "temporary files left{run:?}");
+    let summary = read_json(&dir.path().join("sum.json"));
+    let got = summary["status"].as_str().expect("status is a string").to_string();
+    if let Some(want) = status {
+        assert_eq!(got, want, "summary status{run:?}");
+    }
+    assert!(KNOWN_STATUSES.contains(&got.as_str()) && got != "optimal", "status `{got}` is not a known failure status");
+    assert_eq!(summary["converged"], false);
+    assert_eq!(summary["trajectory_written"], false);
+    assert!(summary["ipopt_return_code"].as_i64().is_some());
+    // The stderr message names the status and says nothing was written to out.csv.
+    run.expect_stderr("plan: error: the solver did not converge")
+        .expect_stderr(&got)
+        .expect_stderr("nothing was written to out.csv");
+    (run, summary)
+}
+
+#[test]
+fn max_iter_reached_is_max_iterations_exit_1_nothing_written() {
+    let _machine = machine_shared();
+    let (_, summary) = expect_failed_solve(&["--set", "solver.max_iter=2"], &[], Some("max_iterations"));
+    assert_eq!(summary["ipopt_return_code"], -1);
+    assert_eq!(summary["iterations"], 2);
+}
+
+/// In a release build `PLAN_FAULT` must do nothing: the seed converges to its usual CSV.
+fn check_fault_is_inert_in_release(fault: &str) {
+    let dir = tempdir();
+    let run = plan_env(dir.path(), &["--config", &seed_config(), "--out", "out.csv", "-q"], &[("PLAN_FAULT", fault)]);
+    run.expect_code(0);
+    assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), seed_csv(), "PLAN_FAULT={fault} changed a release build");
+    note!("release build: PLAN_FAULT={fault} is compiled out (checked: no effect)");
+}
+
+#[test]
+fn nan_objective_is_invalid_number_detected() {
+    let _machine = machine_shared();
+    if !FAULTS_COMPILED_IN {
+        return check_fault_is_inert_in_release("nan-objective");
+    }
+    let (_, summary) = expect_failed_solve(&[], &[("PLAN_FAULT", "nan-objective")], Some("invalid_number_detected"));
+    assert_eq!(summary["ipopt_return_code"], -13);
+}
+
+#[test]
+fn inf_gradient_is_invalid_number_detected() {
+    let _machine = machine_shared();
+    if !FAULTS_COMPILED_IN {
+        return check_fault_is_inert_in_release("inf-gradient");
+    }
+    let (_, summary) = expect_failed_solve(&[], &[("PLAN_FAULT", "inf-gradient")], Some("invalid_number_detected"));
+    assert_eq!(summary["ipopt_return_code"], -13);
+}
+
+#[test]
+fn nan_after_3_gives_a_named_non_optimal_status() {
+    let _machine = machine_shared();
+    if !FAULTS_COMPILED_IN {
+        return check_fault_is_inert_in_release("nan-after-3");
+    }
+    let (_, summary) = expect_failed_solve(&[], &[("PLAN_FAULT", "nan-after-3")], None);
+    note!(
+        "PLAN_FAULT=nan-after-3: status {} (Ipopt code {}), {} iterations",
+        summary["status"],
+        summary["ipopt_return_code"],
+        summary["iterations"]
+    );
+    assert_ne!(summary["status"], "unknown");
+}
+
+fn expect_caught_panic(fault: &str, callback: &str) {
+    let dir = tempdir();
+    let out = dir.path().join("out.csv");
+    fs::write(&out, SENTINEL).unwrap();
+    // RUST_BACKTRACE=1 would make an uncaught panic print a backtrace: make sure none appears.
+    let run = plan_env(
+        dir.path(),
+        &["--config", &seed_config(), "--out", "out.csv", "--summary", "sum.json"],
+        &[("PLAN_FAULT", fault), ("RUST_BACKTRACE", "1")],
+    );
+    assert_eq!(run.signal, None, "the process was killed by a signal (abort?){run:?}");
+    run.expect_code(1)
+        .expect_no_panic_output()
+        .expect_stderr("panicked")
+        .expect_stderr(&format!("the {callback} callback"));
+    assert_eq!(run.stderr.matches("plan: error:").count(), 1, "exactly one error line{run:?}");
+    assert_eq!(fs::read(&out).unwrap(), SENTINEL, "the existing --out was modified{run:?}");
+    assert!(!dir.path().join("sum.json").exists(), "a summary was written after a caught panic{run:?}");
+    assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string()]), "files left{run:?}");
+}
+
+#[test]
+fn panic_in_gradient_is_caught_exit_1_without_backtrace() {
+    let _machine = machine_shared();
+    if !FAULTS_COMPILED_IN {
+        return check_fault_is_inert_in_release("panic-gradient");
+    }
+    expect_caught_panic("panic-gradient", "gradient");
+}
+
+#[test]
+fn panic_in_hessian_is_caught_exit_1_without_backtrace() {
+    let _machine = machine_shared();
+    if !FAULTS_COMPILED_IN {
+        return check_fault_is_inert_in_release("panic-hessian");
+    }
+    expect_caught_panic("panic-hessian", "Hessian");
+}
+
+#[test]
+fn max_seconds_on_a_long_problem_is_max_cpu_time() {
+    let _machine = machine_shared();
+    let mut extra = LONG.to_vec();
+    extra.extend_from_slice(&["--max-seconds", "0.05"]);
+    let (run, summary) = expect_failed_solve(&extra, &[], Some("max_cpu_time"));
+    assert_eq!(summary["ipopt_return_code"], -4);
+    assert_eq!(summary["steps"], 20000);
+    note!("--max-seconds 0.05 on N = 20000: stopped after {:.2} s wall", run.elapsed.as_secs_f64());
+}
+
+// ------------------------------------------------------------------------------------------------
+// 2. Goals out of reach
+// ------------------------------------------------------------------------------------------------
+
+const WEAK: [&str; 2] = ["--set", "limits.max_accel=0.05"];
+
+#[test]
+fn unreachable_goal_converges_with_a_warning_and_goal_reached_false() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let mut args = vec!["--config".to_string(), seed_config()];
+    args.extend(WEAK.iter().map(|s| s.to_string()));
+    args.extend(["--out", "out.csv", "--summary", "sum.json"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let run = plan(dir.path(), &args);
+    run.expect_code(0).expect_no_panic_output();
+    let summary = read_json(&dir.path().join("sum.json"));
+    assert_eq!(summary["status"], "optimal");
+    assert_eq!(summary["goal_reached"], false);
+    assert_eq!(summary["goal_tolerance"], 0.05);
+    let error = summary["terminal_position_error"].as_f64().unwrap();
+    assert!(error > 1.0, "with |a| <= 0.05 the goal 12.8 m away cannot be reached, error {error}");
+    // The warning on stderr names the achieved error (4 decimals) and the tolerance.
+    let shown = format!("missed by {error:.6} m");
+    run.expect_stderr("plan: warning: the goal was missed").expect_stderr(&shown).expect_stderr("goal.tolerance = 0.05 m");
+    let warnings = summary["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w.as_str().unwrap().contains(&shown)), "summary warnings: {warnings:?}");
+    assert!(dir.path().join("out.csv").exists(), "a converged run writes its CSV");
+    // --quiet drops the warning.
+    let mut quiet = args.clone();
+    quiet.push("-q");
+    let q = plan(dir.path(), &quiet);
+    q.expect_code(0);
+    assert_eq!(q.stderr, "", "--quiet prints nothing on success{q:?}");
+}
+
+#[test]
+fn require_goal_exits_4_when_out_of_reach() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let mut args = vec!["--config", seed.as_str()];
+    args.extend_from_slice(&WEAK);
+    args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "--require-goal"]);
+    let run = plan(dir.path(), &args);
+    run.expect_code(4).expect_no_panic_output().expect_stderr("plan: error: --require-goal: the goal was missed by");
+    let summary = read_json(&dir.path().join("sum.json"));
+    assert_eq!(summary["status"], "optimal");
+    assert_eq!(summary["goal_reached"], false);
+    // Exit 4 is "converged, requirement not met": what the summary says about the CSV must match.
+    assert_eq!(summary["trajectory_written"].as_bool().unwrap(), dir.path().join("out.csv").exists());
+}
+
+#[test]
+fn goal_tolerance_is_respected_at_its_boundary() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let base = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q"];
+    let mut args = base.to_vec();
+    args.extend_from_slice(&WEAK);
+    plan(dir.path(), &args).expect_code(0);
+    let sum = dir.path().join("sum.json");
+    let error = raw_json_number(&sum, "terminal_position_error");
+    // goal_reached is error <= tolerance: exactly the error reaches it, the next float below
+    // does not, a bit above does.
+    let below = f64::from_bits(error.to_bits() - 1);
+    for (tolerance, reached) in [(error, true), (below, false), (error * 1.01, true), (error * 0.99, false)] {
+        let set = format!("goal.tolerance={tolerance:?}");
+        let mut args = base.to_vec();
+        args.extend_from_slice(&WEAK);
+        args.extend_from_slice(&["--set", &set, "--require-goal"]);
+        let run = plan(dir.path(), &args);
+        run.expect_code(if reached { 0 } else { 4 });
+        let summary = read_json(&sum);
+        assert_eq!(raw_json_number(&sum, "goal_tolerance"), tolerance, "{set}");
+        assert_eq!(summary["goal_reached"], reached, "{set}: error {error:?}{run:?}");
+        assert_eq!(raw_json_number(&sum, "terminal_position_error"), error, "tolerance changed the solve");
+    }
+    // The seed itself reaches the default tolerance 0.05 m.
+    plan(dir.path(), &["--config", &seed, "--out", "s.csv", "--require-goal", "-q"]).expect_code(0);
+}
+
+// ------------------------------------------------------------------------------------------------
+// 3. Interruption: SIGINT → 130, SIGTERM → 143, quickly, nothing written, no temp files
+// ------------------------------------------------------------------------------------------------
+
+/// Starts the long problem, waits until it is solving, sends `signal` and checks the outcome.
+/// Returns the latency from the signal to the process's exit.
+fn interrupt_long_solve(signal: i32, expected_code: i32, name: &str) -> Duration {
+    let dir = tempdir();
+    let out = dir.path().join("out.csv");
+    fs::write(&out, SENTINEL).unwrap();
+    let seed = seed_config();
+    let mut args = vec!["--config", seed.as_str()];
+    args.extend_from_slice(&LONG);
+    args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json"]);
+    let started = Instant::now();
+    let child = command(dir.path(), &args).spawn().expect("spawn plan");
+
+    // The temporary files are created after validation and before solving.
+    let deadline = started + Duration::from_secs(60);
+    loop {
+        if temp_files(dir.path()).iter().any(|n| n.starts_with(".out.csv.")) {
+            break;
+        }
+        assert!(Instant::now() < deadline, "no temporary file appeared within 60 s");
+        thread::sleep(Duration::from_millis(5));
+    }
+    let temp_seen = started.elapsed();
+    // Let the solve get under way, so the latency measured is that of stopping a solve (a
+    // signal right at start-up is covered by signal_right_after_temp_files_is_still_handled_and_cleans_up).
+    thread::sleep(Duration::from_millis(300));
+    let sent = Instant::now();
+    send_signal(&child, signal);
+    let run = finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT);
+    let latency = sent.elapsed();
+    note!(
+        "{name}: temp file after {:.3} s, signal at {:.3} s, exit after {:.3} s (latency)",
+        temp_seen.as_secs_f64(),
+        (sent - started).as_secs_f64(),
+        latency.as_secs_f64()
+    );
+    assert_eq!(run.signal, None, "killed by the signal instead of handling it{run:?}");
+    run.expect_code(expected_code)
+        .expect_no_panic_output()
+        .expect_stderr(&format!("interrupted by {name}"))
+        .expect_stderr("nothing was written");
+    assert_eq!(fs::read(&out).unwrap(), SENTINEL, "--out changed{run:?}");
+    assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "temporary files left{run:?}");
+    assert!(!dir.path().join("sum.json").exists(), "the summary was created{run:?}");
+    assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string()]));
+    // < 1 s is the goal (release: 0.3–0.5 s measured); 2 s leaves room for a debug build on a
+    // loaded 2-core machine (one Ipopt iteration at N = 20000 takes ~1 s there).
+    assert!(latency < Duration::from_secs(2), "{name} took {latency:?} to stop the solve{run:?}");
+    latency
+}
+
+#[test]
+fn sigint_stops_a_long_solve_quickly_exit_130_nothing_written() {
+    let _machine = machine_exclusive();
+    let latency = interrupt_long_solve(signal_hook::consts::SIGINT, 130, "SIGINT");
+    note!("SIGINT latency {:.3} s", latency.as_secs_f64());
+}
+
+#[test]
+fn sigterm_stops_a_long_solve_quickly_exit_143_nothing_written() {
+    let _machine = machine_exclusive();
+    let latency = interrupt_long_solve(signal_hook::consts::SIGTERM, 143, "SIGTERM");
+    note!("SIGTERM latency {:.3} s", latency.as_secs_f64());
+}
+
+/// A signal that arrives as soon as the temporary files exist (the earliest moment a watcher
+/// can tell the run is under way) must still be handled: exit 130, no temporary file left.
+#[test]
+fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
+    let _machine = machine_shared();
+    let seed = seed_config();
+    let args = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q"];
+    let mut failures = Vec::new();
+    let attempts = 150;
+    for attempt in 0..attempts {
+        let dir = tempdir();
+        fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
+        let started = Instant::now();
+        let mut child = command(dir.path(), &args).spawn().expect("spawn plan");
+        // Busy-poll: react within microseconds of the temporary file appearing.
+        loop {
+            let seen = fs::read_dir(dir.path())
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .any(|e| e.file_name().to_string_lossy().starts_with(".out.csv."));
+            if seen || child.try_wait().unwrap().is_some() {
+                break;
+            }
+        }
+        if child.try_wait().unwrap().is_none() {
+            send_signal(&child, signal_hook::consts::SIGINT);
+        }
+        let run = finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT);
+        let left = temp_files(dir.path());
+        // Exit 0 is fine too (the solve ended before the signal was looked at).
+        let handled = matches!(run.code, Some(130) | Some(0));
+        if !handled || !left.is_empty() {
+            failures.push(format!("attempt {attempt}: exit {:?}, signal {:?}, left {left:?}", run.code, run.signal));
+        }
+        if run.code == Some(130) {
+            assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL);
+        }
+    }
+    assert!(failures.is_empty(), "{} of {attempts} early signals were not handled:\n{}", failures.len(), failures.join("\n"));
+}
+
+// ------------------------------------------------------------------------------------------------
+// 4. Environment: ipopt.opt, locale, read-only directory, full disks
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn ipopt_opt_in_working_directory_has_no_effect() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    fs::write(dir.path().join("ipopt.opt"), "max_iter 1\nprint_level 12\n").unwrap();
+    let run = plan(dir.path(), &["--config", &seed_config(), "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    run.expect_code(0);
+    assert_eq!(run.stderr, "", "Ipopt printed something (print_level 12 from ipopt.opt?){run:?}");
+    assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), seed_csv(), "ipopt.opt changed the CSV");
+    let summary = read_json(&dir.path().join("sum.json"));
+    assert_eq!(summary["status"], "optimal");
+    assert!(summary["iterations"].as_u64().unwrap() > 1, "max_iter 1 from ipopt.opt was applied");
+    assert_eq!(entries(dir.path()), BTreeSet::from(["ipopt.opt", "out.csv", "sum.json"].map(String::from)));
+}
+
+#[test]
+fn german_locale_gives_identical_csv_and_json() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let args = ["--config", seed.as_str(), "--out", "c.csv", "--summary", "c.json", "-q"];
+    plan(dir.path(), &args).expect_code(0);
+    let reference_csv = fs::read(dir.path().join("c.csv")).unwrap();
+    let reference_json = without_times(read_json(&dir.path().join("c.json")));
+    let installed = Command::new("locale").arg("-a").output().map(|o| String::from_utf8_lossy(&o.stdout).to_lowercase());
+    let installed = installed.map(|l| l.contains("de_de")).unwrap_or(false);
+    note!("de_DE locale installed: {installed} (the variables are set either way)");
+    for env in [
+        vec![("LC_ALL", "de_DE.UTF-8")],
+        vec![("LC_NUMERIC", "de_DE.UTF-8")],
+        vec![("LANG", "de_DE.UTF-8"), ("LC_NUMERIC", "de_DE.UTF-8")],
+    ] {
+        let args = ["--config", seed.as_str(), "--out", "l.csv", "--summary", "l.json", "-q"];
+        let run = plan_env(dir.path(), &args, &env);
+        run.expect_code(0);
+        let csv = fs::read(dir.path().join("l.csv")).unwrap();
+        assert_eq!(csv, reference_csv, "CSV differs under {env:?}");
+        let text = String::from_utf8(csv).unwrap();
+        for line in text.lines().skip(1) {
+            assert_eq!(line.split(',').count(), 8, "a decimal comma split a field under {env:?}: {line}");
+        }
+        let json_text = fs::read_to_string(dir.path().join("l.json")).unwrap();
+        assert!(json_text.contains("\"cost\": 12.") && !json_text.contains("12,3"), "JSON numbers under {env:?}");
+        assert_eq!(without_times(parse_json(json_text.as_bytes())), reference_json, "JSON differs under {env:?}");
+    }
+}
+
+#[test]
+fn german_locale_verbose_log_keeps_stdout_csv_identical() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let plain = plan(dir.path(), &["--config", &seed, "-q"]);
+    plain.expect_code(0);
+    let verbose = plan_env(dir.path(), &["--config", &seed, "--verbose"], &[("LC_ALL", "de_DE.UTF-8")]);
+    verbose.expect_code(0);
+    assert_eq!(verbose.stdout, plain.stdout, "the CSV on stdout changed with --verbose under LC_ALL=de_DE");
+    assert_eq!(plain.stdout, seed_csv());
+}
+
+/// A directory whose mode is r-x for everyone, inside a world-traversable parent, with a file
+/// `out.csv` holding the sentinel; restores write permission on drop so the tempdir can go.
+struct ReadOnlyDir {
+    base: TempDir,
+}
+
+impl ReadOnlyDir {
+    fn new() -> ReadOnlyDir {
+        let base = tempdir();
+        fs::set_permissions(base.path(), fs::Permissions::from_mode(0o755)).unwrap();
+        let ro = base.path().join("ro");
+        fs::create_dir(&ro).unwrap();
+        fs::write(ro.join("out.csv"), SENTINEL).unwrap();
+        fs::set_permissions(ro.join("out.csv"), fs::Permissions::from_mode(0o644)).unwrap();
+        fs::set_permissions(&ro, fs::Permissions::from_mode(0o555)).unwrap();
+        let cfg = base.path().join("seed.toml");
+        fs::write(&cfg, seed_text()).unwrap();
+        fs::set_permissions(&cfg, fs::Permissions::from_mode(0o644)).unwrap();
+        ReadOnlyDir { base }
+    }
+    fn ro(&self) -> PathBuf {
+        self.base.path().join("ro")
+    }
+    fn config(&self) -> String {
+        self.base.path().join("seed.toml").to_str().unwrap().to_string()
+    }
+    /// Whether this process can create files in `ro` anyway (root ignores the mode).
+    fn writable_by_us(&self) -> bool {
+        let probe = self.ro().join("probe");
+        let ok = fs::write(&probe, b"").is_ok();
+        let _ = fs::remove_file(&probe);
+        ok
+    }
+    fn check_untouched(&self, run: &Run) {
+        assert_eq!(fs::read(self.ro().join("out.csv")).unwrap(), SENTINEL, "out.csv changed{run:?}");
+        assert_eq!(entries(&self.ro()), BTreeSet::from(["out.csv".to_string()]), "files created{run:?}");
+    }
+}
+
+impl Drop for ReadOnlyDir {
+    fn drop(&mut self) {
+        let _ = fs::set_permissions(self.ro(), fs::Permissions::from_mode(0o755));
+    }
+}
+
+fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir) {
+    run.expect_code(2).expect_no_panic_output().expect_stderr("Permission denied").expect_stderr("ro/out.csv");
+    assert!(!run.stderr.contains("optimal"), "refused only after solving{run:?}");
+    ro.check_untouched(run);
+}
+
+#[test]
+fn read_only_output_directory_exits_2_before_solving() {
+    let _machine = machine_shared();
+    let ro = ReadOnlyDir::new();
+    let out = ro.ro().join("out.csv").to_str().unwrap().to_string();
+    let summary = ro.ro().join("sum.json").to_str().unwrap().to_string();
+    let args = ["--config", &ro.config(), "--out", &out, "--summary", &summary];
+    let mut checked = false;
+    if ro.writable_by_us() {
+        note!("running as root: chmod 555 does not stop our writes, so the direct run cannot test a read-only directory");
+    } else {
+        check_read_only_refusal(&plan(ro.base.path(), &args), &ro);
+        checked = true;
+    }
+    // As root, drop to nobody with setpriv so that the permission check is real.
+    if running_as_root() {
+        let drop_privileges = ["--reuid=nobody", "--regid=nogroup", "--clear-groups"];
+        let usable = Command::new("setpriv")
+            .args(drop_privileges)
+            .args([BIN, "--version"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if usable {
+            let mut cmd = Command::new("setpriv");
+            cmd.current_dir(ro.base.path())
+                .args(drop_privileges)
+                .arg(BIN)
+                .args(args)
+                .env_remove("PLAN_FAULT")
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped());
+            check_read_only_refusal(&run_cmd(cmd, &args), &ro);
+            checked = true;
+            note!("read-only directory checked as nobody via setpriv");
+        } else {
+            note!("setpriv --reuid=nobody cannot run {BIN} here; skipped the nobody run");
+        }
+    }
+    if !checked {
+        note!("read-only directory: SKIPPED (root without a usable setpriv)");
+    }
+}
+
+#[test]
+fn out_dev_full_is_a_clear_error_not_a_panic() {
+    let _machine = machine_shared();
+    let full = Path::new("/dev/full");
+    if !full.exists() {
+        note!("/dev/full does not exist: skipped");
+        return;
+    }
+    let dir = tempdir();
+    let run = plan(dir.path(), &["--config", &seed_config(), "--out", "/dev/full", "--summary", "sum.json", "-q"]);
+    assert_eq!(run.signal, None);
+    run.expect_code(2)
+        .expect_no_panic_output()
+        .expect_stderr("plan: error: cannot write the trajectory to /dev/full")
+        .expect_stderr("No space left");
+    assert_eq!(run.stderr.lines().count(), 1, "one error line{run:?}");
+    assert!(fs::metadata(full).unwrap().file_type().is_char_device(), "/dev/full was replaced");
+    // The failed trajectory write stops the run: no summary, no temporary file.
+    assert_eq!(entries(dir.path()), BTreeSet::new(), "files left{run:?}");
+}
+
+#[test]
+fn summary_dev_full_is_a_clear_error() {
+    let _machine = machine_shared();
+    if !Path::new("/dev/full").exists() {
+        note!("/dev/full does not exist: skipped");
+        return;
+    }
+    let dir = tempdir();
+    let run = plan(dir.path(), &["--config", &seed_config(), "--out", "-", "--summary", "/dev/full", "-q"]);
+    run.expect_code(2)
+        .expect_no_panic_output()
+        .expect_stderr("cannot write the summary to /dev/full")
+        .expect_stderr("No space left");
+    assert_eq!(temp_files(dir.path()), Vec::<String>::new());
+}
+
+/// README: exit 2 means "nothing is written". A summary that cannot be written must not leave a
+/// freshly replaced trajectory behind an exit-2 run.
+#[test]
+fn failed_summary_write_leaves_the_old_trajectory_in_place() {
+    let _machine = machine_shared();
+    if !Path::new("/dev/full").exists() {
+        note!("/dev/full does not exist: skipped");
+        return;
+    }
+    let dir = tempdir();
+    fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
+    let run = plan(dir.path(), &["--config", &seed_config(), "--out", "out.csv", "--summary", "/dev/full", "-q"]);
+    run.expect_code(2);
+    assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL, "exit 2 but out.csv was replaced{run:?}");
+}
+
+/// A tiny tmpfs mounted on a temporary directory, unmounted on drop.
+struct TinyTmpfs {
+    dir: TempDir,
+}
+
+impl TinyTmpfs {
+    fn mount(size: &str) -> Result<TinyTmpfs, String> {
+        let dir = tempdir();
+        let output = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir.path())
+            .output()
+            .map_err(|e| format!("cannot run mount: {e}"))?;
+        if !output.status.success() {
+            return Err(format!("mount refused: {}", String::from_utf8_lossy(&output.stderr).trim()));
+        }
+        Ok(TinyTmpfs { dir })
+    }
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for TinyTmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(self.dir.path()).status();
+    }
+}
+
+#[test]
+fn full_tmpfs_with_dense_output_is_a_clear_error_existing_file_intact() {
+    let _machine = machine_shared();
+    let fs_ = match TinyTmpfs::mount("12k") {
+        Ok(t) => t,
+        Err(why) => {
+            note!("tiny tmpfs: SKIPPED ({why})");
+            return;
+        }
+    };
+    let dir = fs_.path();
+    fs::write(dir.join("out.csv"), SENTINEL).unwrap();
+    // 50 000 dense rows (~6.5 MB) cannot fit in 12 KiB.
+    let args = ["--config", &seed_config(), "--out", "out.csv", "--summary", "sum.json", "--sample-dt", "0.0001", "-q"];
+    let run = plan(dir, &args);
+    assert_eq!(run.signal, None);
+    run.expect_code(2)
+        .expect_no_panic_output()
+        .expect_stderr("cannot write the trajectory to out.csv")
+        .expect_stderr("No space left")
+        .expect_stderr("the previous file (if any) is unchanged");
+    assert_eq!(fs::read(dir.join("out.csv")).unwrap(), SENTINEL, "out.csv damaged{run:?}");
+    assert_eq!(entries(dir), BTreeSet::from(["out.csv".to_string()]), "partial or temporary files{run:?}");
+    // Control: the knot CSV (~2.5 KB) and the summary do fit, so the failure was the size.
+    let small = plan(dir, &["--config", &seed_config(), "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    small.expect_code(0);
+    assert_eq!(fs::read(dir.join("out.csv")).unwrap(), seed_csv());
+    assert_eq!(entries(dir), BTreeSet::from(["out.csv".to_string(), "sum.json".to_string()]));
+}
+
+// ------------------------------------------------------------------------------------------------
+// 5. Determinism
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn twenty_runs_give_identical_csv_and_summaries() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let mut first: Option<(Vec<u8>, serde_json::Value)> = None;
+    for i in 0..20 {
+        let (out, sum) = (format!("out{i}.csv"), format!("sum{i}.json"));
+        plan(dir.path(), &["--config", &seed, "--out", &out, "--summary", &sum, "-q"]).expect_code(0);
+        let csv = fs::read(dir.path().join(&out)).unwrap();
+        let summary = without_times(read_json(&dir.path().join(&sum)));
+        match &first {
+            None => first = Some((csv, summary)),
+            Some((c, s)) => {
+                assert!(csv == *c, "run {i}: CSV differs from run 0");
+                assert_eq!(&summary, s, "run {i}: summary differs from run 0 (timings removed)");
+            }
+        }
+    }
+    assert_eq!(first.unwrap().0, seed_csv());
+}
+
+#[test]
+fn set_override_equals_edited_file() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    fs::write(dir.path().join("w250.toml"), seed_with("obstacle = 500.0", "obstacle = 250.0")).unwrap();
+    let seed = seed_config();
+    plan(dir.path(), &["--config", &seed, "--set", "weights.obstacle=250", "--out", "set.csv", "--summary", "set.json", "-q"])
+        .expect_code(0);
+    plan(dir.path(), &["--config", "w250.toml", "--out", "file.csv", "--summary", "file.json", "-q"]).expect_code(0);
+    let (a, b) = (fs::read(dir.path().join("set.csv")).unwrap(), fs::read(dir.path().join("file.csv")).unwrap());
+    assert!(a == b, "--set weights.obstacle=250 and an edited file give different CSVs");
+    assert_ne!(a, seed_csv(), "the weight had no effect");
+    let strip = |v: serde_json::Value| {
+        let mut v = without_times(v);
+        v.as_object_mut().unwrap().remove("config");
+        v
+    };
+    assert_eq!(strip(read_json(&dir.path().join("set.json"))), strip(read_json(&dir.path().join("file.json"))));
+}
+
+/// Spawns `n` runs of the seed at once, `out{i}.csv`/`sum{i}.json`, and waits for all.
+fn concurrent_seed_runs(dir: &Path, n: usize) -> Vec<Run> {
+    let seed = seed_config();
+    let started = Instant::now();
+    let mut children = Vec::new();
+    for i in 0..n {
+        let args: Vec<String> =
+            ["--config", &seed, "--out", &format!("out{i}.csv"), "--summary", &format!("sum{i}.json"), "-q"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        children.push((command(dir, &refs).spawn().expect("spawn plan"), args));
+    }
+    children.into_iter().map(|(child, args)| finish(child, args, started, RUN_TIMEOUT)).collect()
+}
+
+#[test]
+fn eight_concurrent_processes_give_identical_outputs() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let runs = concurrent_seed_runs(dir.path(), 8);
+    for run in &runs {
+        run.expect_code(0);
+    }
+    let reference_summary = without_times(read_json(&dir.path().join("sum0.json")));
+    for i in 0..8 {
+        assert!(fs::read(dir.path().join(format!("out{i}.csv"))).unwrap() == seed_csv(), "process {i}: CSV differs");
+        assert_eq!(without_times(read_json(&dir.path().join(format!("sum{i}.json")))), reference_summary, "process {i}");
+    }
+    assert_eq!(temp_files(dir.path()), Vec::<String>::new());
+}
+
+// ------------------------------------------------------------------------------------------------
+// 6. Concurrent runs
+// ------------------------------------------------------------------------------------------------
+
+#[test]
+fn eight_processes_writing_different_files_all_succeed() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let runs = concurrent_seed_runs(dir.path(), 8);
+    for (i, run) in runs.iter().enumerate() {
+        run.expect_code(0);
+        let summary = read_json(&dir.path().join(format!("sum{i}.json")));
+        assert_eq!(summary["status"], "optimal");
+        assert_eq!(summary["trajectory_written"], true);
+    }
+    let expected: BTreeSet<String> = (0..8).flat_map(|i| [format!("out{i}.csv"), format!("sum{i}.json")]).collect();
+    assert_eq!(entries(dir.path()), expected);
+}
+
+#[test]
+fn two_writers_to_the_same_out_never_mix() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let configs = [seed_config(), config("two_obstacles.toml")];
+    // What each writes alone.
+    let mut expected = Vec::new();
+    for (i, c) in configs.iter().enumerate() {
+        let name = format!("alone{i}.csv");
+        plan(dir.path(), &["--config", c, "--out", &name, "-q"]).expect_code(0);
+        expected.push(fs::read(dir.path().join(&name)).unwrap());
+        fs::remove_file(dir.path().join(&name)).unwrap();
+    }
+    assert_ne!(expected[0], expected[1], "the two configs must give different trajectories");
+    let mut winners = [0usize; 2];
+    for round in 0..10 {
+        let started = Instant::now();
+        // Alternate who starts first.
+        let order = if round % 2 == 0 { [0, 1] } else { [1, 0] };
+        let children: Vec<_> = order
+            .iter()
+            .map(|&i| {
+                let args = ["--config", configs[i].as_str(), "--out", "same.csv", "-q"];
+                (command(dir.path(), &args).spawn().unwrap(), args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+            })
+            .collect();
+        for (child, args) in children {
+            finish(child, args, started, RUN_TIMEOUT).expect_code(0);
+        }
+        let got = fs::read(dir.path().join("same.csv")).unwrap();
+        let which = expected.iter().position(|e| *e == got);
+        assert!(which.is_some(), "round {round}: same.csv is neither output (a mix?):\n{}", String::from_utf8_lossy(&got));
+        winners[which.unwrap()] += 1;
+        assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "round {round}: temporary files left");
+        assert_eq!(entries(dir.path()), BTreeSet::from(["same.csv".to_string()]));
+    }
+    note!("same --out, 10 rounds: default won {} times, two_obstacles {} times", winners[0], winners[1]);
+}
+
+#[test]
+fn in_process_concurrent_solves_are_serialised_and_identical() {
+    let _machine = machine_shared();
+    let problem = plan::problem::Problem::seed();
+    let reference = plan::planner::solve(&problem, &Default::default()).expect("the seed solves");
+    assert!(reference.outcome.status.converged());
+    let bits = |z: &[f64]| z.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    let expected = bits(&reference.trajectory.z);
+    let results: Vec<_> = thread::scope(|scope| {
+        let handles: Vec<_> = (0..4)
+            .map(|_| {
+                scope.spawn(|| {
+                    (0..4)
+                        .map(|_| {
+                            let s = plan::planner::solve(&problem, &Default::default()).expect("solve");
+                            (s.outcome.status, s.outcome.iterations, bits(&s.trajectory.z))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("a solver thread panicked")).collect()
+    });
+    assert_eq!(results.len(), 16);
+    for (i, (status, iterations, z)) in results.iter().enumerate() {
+        assert_eq!(*status, reference.outcome.status, "solve {i}");
+        assert_eq!(*iterations, reference.outcome.iterations, "solve {i}");
+        assert!(*z == expected, "solve {i}: trajectory differs bitwise");
+    }
+    // And the library's CSV is the binary's.
+    let mut csv = Vec::new();
+    plan::output::write_csv(&mut csv, &reference.trajectory).unwrap();
+    assert_eq!(csv, seed_csv(), "library and binary disagree");
+}
+
+// ------------------------------------------------------------------------------------------------
+// 7. Long inputs
+// ------------------------------------------------------------------------------------------------
+
+/// The seed config plus `extra` tiny rectangles ~1 km away (their penalty is exactly 0.0).
+fn config_with_far_obstacles(extra: usize) -> String {
+    let mut text = seed_text();
+    text.reserve(extra * 60);
+    for i in 0..extra {
+        let (x, y) = (1000.0 + (i % 100) as f64 * 10.0, 1000.0 + (i / 100) as f64 * 10.0);
+        text.push_str(&format!("[[obstacles]]\nmin = [{x:?}, {y:?}]\nmax = [{:?}, {:?}]\n", x + 0.1, y + 0.1));
+    }
+    text
+}
+
+/// Runs `plan ARGS` under `/usr/bin/time -v` when available, else polls `/proc/PID/status`;
+/// returns the run and the peak RSS in KiB.
+fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
+    let time = Path::new("/usr/bin/time");
+    if time.exists() {
+        let mut cmd = Command::new(time);
+        cmd.current_dir(dir)
+            .arg("-v")
+            .arg(BIN)
+            .args(args)
+            .env_remove("PLAN_FAULT")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut run = run_cmd(cmd, args);
+        let marker = "Maximum resident set size (kbytes):";
+        let rss = run.stderr.lines().find_map(|l| l.trim().strip_prefix(marker)).and_then(|v| v.trim().parse().ok());
+        // Keep plan's own stderr only.
+        if let Some(at) = run.stderr.find("\tCommand being timed:") {
+            run.stderr.truncate(at);
+        }
+        return (run, rss);
+    }
+    let started = Instant::now();
+    let mut child = command(dir, args).spawn().expect("spawn plan");
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = None;
+    // Poll VmHWM (the kernel's own peak) until the process exits; then collect it.
+    while child.try_wait().unwrap().is_none() {
+        let status = fs::read_to_string(&status_file).unwrap_or_default();
+        if let Some(v) = status.lines().find_map(|l| l.strip_prefix("VmHWM:")) {
+            peak = v.trim().trim_end_matches("kB").trim().parse().ok().or(peak);
+        }
+        thread::sleep(Duration::from_millis(10));
+    }
+    (finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT), peak)
+}
+
+#[test]
+#[ignore = "slow: ~5 s in a debug build (10000 obstacles × 20 steps = 200 000 penalty terms per evaluation)"]
+fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
+    let (run, rss) = plan_measured(dir.path(), &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    note!(
+        "10000 obstacles (N = 20): exit {:?} in {:.2} s, peak RSS {}",
+        run.code,
+        run.elapsed.as_secs_f64(),
+        rss.map_or("unknown".into(), |k| format!("{:.1} MiB", k as f64 / 1024.0))
+    );
+    run.expect_code(0).expect_no_panic_output();
+    let summary = read_json(&dir.path().join("sum.json"));
+    assert_eq!(summary["status"], "optimal");
+    assert_eq!(summary["obstacle_clearance"].as_array().unwrap().len(), 10000);
+    // Far rectangles contribute exactly 0 to J and its derivatives: the seed's optimum, bit for bit.
+    assert!(fs::read(dir.path().join("out.csv")).unwrap() == seed_csv(), "far-away obstacles changed the trajectory");
+    assert!(run.elapsed < Duration::from_secs(60), "took {:?}", run.elapsed);
+    if let Some(kib) = rss {
+        assert!(kib < 1024 * 1024, "peak RSS {kib} KiB for 10000 obstacles");
+    }
+}
+
+#[test]
+fn ten_thousand_and_one_obstacles_are_refused_with_the_limit() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    fs::write(dir.path().join("toomany.toml"), config_with_far_obstacles(10000)).unwrap();
+    fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
+    let run = plan(dir.path(), &["--config", "toomany.toml", "--out", "out.csv", "--summary", "sum.json"]);
+    run.expect_code(2).expect_no_panic_output().expect_stderr("10001 obstacles").expect_stderr("at most 10000");
+    assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL);
+    assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string(), "toomany.toml".to_string()]));
+}
+
+#[test]
+fn penalty_term_limit_is_enforced_before_solving() {
+    let _machine = machine_shared();
+    // 10000 obstacles × 1001 steps = 10 010 000 > MAX_PENALTY_TERMS = 10 000 000.
+    let dir = tempdir();
+    fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
+    let run = plan(dir.path(), &["--config", "many.toml", "--set", "horizon.steps=1001", "--out", "out.csv"]);
+    run.expect_code(2).expect_no_panic_output().expect_stderr("10000000");
+    assert!(run.elapsed < Duration::from_secs(30), "the refusal took {:?}", run.elapsed);
+    assert!(!dir.path().join("out.csv").exists());
+    assert_eq!(plan::problem::MAX_PENALTY_TERMS, 10_000_000);
+    assert_eq!(plan::problem::MAX_OBSTACLES, 10_000);
+}
+
+#[test]
+fn steps_above_the_limit_are_refused_with_the_limit() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    for steps in ["100001", "1000000000"] {
+        let set = format!("horizon.steps={steps}");
+        let run = plan(dir.path(), &["--config", &seed, "--set", &set, "--set", "horizon.dt=5e-5", "--out", "out.csv"]);
+        run.expect_code(2).expect_no_panic_output().expect_stderr(steps).expect_stderr("100000");
+        assert!(run.elapsed < Duration::from_secs(10), "refused only after {:?}", run.elapsed);
+    }
+    assert_eq!(plan::problem::MAX_STEPS, 100_000);
+    assert_eq!(entries(dir.path()), BTreeSet::new());
+}
+
+/// N = 100 000 is accepted and Ipopt iterates on it with bounded memory. A full solve takes
+/// ~100 s (debug and release alike: the time is in MUMPS), beyond this suite's 60 s budget, so
+/// the run stops after 2 iterations (status max_iterations); set PLAN_RELIABILITY_FULL=1 for
+/// the complete solve.
+#[test]
+#[ignore = "slow: ~20 s (debug) for 2 Ipopt iterations at N = 100000"]
+fn horizon_of_100000_steps_runs_with_bounded_memory() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let seed = seed_config();
+    let full = std::env::var_os("PLAN_RELIABILITY_FULL").is_some();
+    let mut args = vec!["--config", seed.as_str(), "--set", "horizon.steps=100000", "--set", "horizon.dt=5e-5"];
+    if !full {
+        args.extend_from_slice(&["--set", "solver.max_iter=2"]);
+    }
+    args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "-q"]);
+    let (run, rss) = plan_measured(dir.path(), &args);
+    let summary = read_json(&dir.path().join("sum.json"));
+    note!(
+        "N = 100000 ({}): exit {:?}, status {}, {} iterations, {:.1} s wall (solve {:.1} s), peak RSS {}",
+        if full { "full solve" } else { "max_iter = 2" },
+        run.code,
+        summary["status"],
+        summary["iterations"],
+        run.elapsed.as_secs_f64(),
+        summary["solve_seconds"].as_f64().unwrap_or(f64::NAN),
+        rss.map_or("unknown".into(), |k| format!("{:.0} MiB", k as f64 / 1024.0))
+    );
+    assert_eq!(run.signal, None);
+    assert_eq!(summary["steps"], 100000);
+    if full {
+        run.expect_code(0);
+        assert_eq!(summary["status"], "optimal");
+        let csv = fs::read_to_string(dir.path().join("out.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 100_002);
+    } else {
+        run.expect_code(1);
+        assert_eq!(summary["status"], "max_iterations");
+        assert_eq!(summary["iterations"], 2);
+    }
+    if let Some(kib) = rss {
+        assert!(kib < 4 * 1024 * 1024, "peak RSS {kib} KiB at N = 100000");
+    }
+}
