@@ -2,33 +2,14 @@
 //! at seeded random points (inside, outside, on the edges of and far from obstacles), and
 //! Ipopt's own second-order derivative checker.
 
+mod common;
+use common::{Rng, two_obstacles};
 use plan::clearance::Rect;
 use plan::cost::{self, penalty, softplus};
 use plan::nlp::{MultipleShooting, Nlp};
 use plan::problem::Problem;
 use plan::trajectory::{Stages, control_index, state_index, variable_count};
 
-/// SplitMix64: a tiny seeded generator, so failures reproduce.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-fn two_obstacles() -> Problem {
-    let mut p = Problem::seed();
-    p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
-    p.weights.obstacle = 50.0; // keeps penalty curvature and quadratic terms on similar scales
-    p
-}
 
 /// Where the positions p_1..p_N are placed relative to the first obstacle.
 #[derive(Clone, Copy, Debug)]

@@ -2,6 +2,8 @@
 //! against central finite differences (the tolerance model of tests/derivatives.rs), Ipopt's own
 //! derivative checker, and end-to-end solves against the multiple-shooting solution.
 
+mod common;
+use common::{Rng, two_obstacles};
 use std::time::Instant;
 
 use plan::clearance::Rect;
@@ -13,27 +15,6 @@ use plan::problem::Problem;
 use plan::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
 use plan::trajectory::{Stages, variable_count};
 
-/// SplitMix64: a tiny seeded generator, so failures reproduce.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-fn two_obstacles() -> Problem {
-    let mut p = Problem::seed();
-    p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
-    p.weights.obstacle = 50.0; // keeps penalty curvature and quadratic terms on similar scales
-    p
-}
 
 fn sampled(mut p: Problem, samples_per_step: usize) -> Problem {
     p.samples_per_step = samples_per_step;
