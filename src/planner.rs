@@ -91,6 +91,9 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
             let outcome = run(&nlp, &options, &mut z, request.stop)?;
+            if outcome.status.converged() {
+                make_exactly_feasible(problem, &mut z);
+            }
             (z, outcome)
         }
         Formulation::SingleShooting => {
@@ -103,6 +106,29 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
     let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
     let cost_terms = cost_terms(problem, trajectory.stages());
     Ok(Solution { trajectory, outcome, cost_terms })
+}
+
+/// Re-rolls the states of a converged multiple-shooting solution from the start with its
+/// (bound-clipped) controls, so the returned trajectory satisfies x_0 = start and
+/// x_{k+1} = A x_k + B u_k to rounding and the bounds exactly.
+///
+/// Ipopt relaxes bounds by `bound_relax_factor` (1e-8) while iterating and clips the final
+/// controls back onto them, which leaves the states of a control on its bound inconsistent with
+/// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
+fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
+    let dynamics = crate::dynamics::Dynamics::new(problem.dt);
+    z[state_index(0)..state_index(0) + 4].copy_from_slice(&problem.start);
+    for k in 0..problem.steps {
+        let (i, j) = (state_index(k), control_index(k));
+        let x = [z[i], z[i + 1], z[i + 2], z[i + 3]];
+        let mut u = [z[j], z[j + 1]];
+        for c in 0..2 {
+            u[c] = u[c].clamp(-problem.max_accel[c], problem.max_accel[c]);
+            z[j + c] = u[c];
+        }
+        let next = dynamics.step(&x, &u);
+        z[state_index(k + 1)..state_index(k + 1) + 4].copy_from_slice(&next);
+    }
 }
 
 /// One Ipopt solve, through the fault injector when a debug build is asked for one.

@@ -125,10 +125,13 @@ fn library_solve_agrees_with_the_binary() {
 }
 
 /// Every scenario config with a CasADi reference in tests/reference/ reproduces it: positions
-/// within 1e-6 m, everything else within 1e-5.
+/// within 1e-6 m (1e-5 m for the 60 m corner_cut flight and homotopy's bound-hugging path, where
+/// Ipopt 3.11 and 3.14 stop 2–5e-6 apart at tol 1e-8), everything else within 1e-5.
 #[test]
 fn scenario_configs_match_their_references() {
-    for name in ["default", "two_obstacles", "other_goal"] {
+    for (name, position_tol) in
+        [("default", 1e-6), ("two_obstacles", 1e-6), ("other_goal", 1e-6), ("homotopy", 1e-5), ("corner_cut", 1e-5)]
+    {
         let reference = if name == "default" { REFERENCE.to_string() } else { format!("tests/reference/{name}.csv") };
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("traj.csv");
@@ -143,7 +146,7 @@ fn scenario_configs_match_their_references() {
         for (a, b) in ours.iter().zip(&theirs) {
             for c in 2..4 {
                 let d = (a[c].unwrap() - b[c].unwrap()).abs();
-                assert!(d <= 1e-6, "{name}: position differs by {d:e} at k = {:?}", a[0]);
+                assert!(d <= position_tol, "{name}: position differs by {d:e} at k = {:?}", a[0]);
             }
         }
     }

@@ -1,0 +1,478 @@
+//! Property tests (proptest, fixed ChaCha seeds so every run draws the same cases; shrinking on).
+//!
+//! 1. Random valid problems, built directly as `plan::problem::Problem` (start/goal in a box,
+//!    1–5 obstacles with min < max, weights in sane ranges including 0, α in 1..30, N from 2,
+//!    |a| bounds 0.5..5 per axis, dt such that T = N·dt is 1..10 s), solved with
+//!    `plan::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
+//!    converged solution has x_0 = start, |u| ≤ max_accel and the dynamics x_{k+1} = A x_k + B u_k
+//!    to 1e-9, is finite everywhere, and its cost terms equal an independent evaluation of J and
+//!    Ipopt's objective to 1e-9 relative. One known exception (fuzz/README.md, "Findings"): where
+//!    a control sits on its bound, Ipopt's bound relaxation and final clipping break the dynamics
+//!    by up to ~1e-8·dt·a_max; the default tests allow exactly that, the ignored
+//!    `clipped_problem_meets_the_dynamics_to_1e9` keeps the failing case, and
+//!    `…_without_bound_relaxation` shows everything holds to 1e-9 with `bound_relax_factor = 0`.
+//!    `cargo test` runs 300 cases with N ≤ 60; the ignored test runs 3000 with N ≤ 200:
+//!    `cargo test --release --test properties -- --ignored --nocapture random_valid_problems_solve_cleanly_3000`.
+//! 2. Random single-key mutations of valid config documents (in the file and as `--set`):
+//!    `config::parse` returns Ok or a typed error and never panics; the checks are the fuzz
+//!    target's (`fuzz/check.rs`).
+
+#![allow(clippy::needless_range_loop)]
+
+#[path = "../fuzz/check.rs"]
+mod check;
+
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use plan::clearance::Rect;
+use plan::dynamics::Dynamics;
+use plan::ipopt::OptionValue;
+use plan::planner::{Solution, SolveRequest, solve};
+use plan::problem::{Problem, Weights};
+use plan::status::SolveStatus;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+
+/// A runner with a fixed ChaCha seed (independent of PROPTEST_RNG_SEED and of the environment's
+/// PROPTEST_CASES), that never writes regression files.
+fn runner(cases: u32, seed: u8) -> TestRunner {
+    let config = Config {
+        cases,
+        failure_persistence: None,
+        max_shrink_iters: 256,
+        // Rejections (prop_assume) are rare here; allow some headroom.
+        max_global_rejects: cases * 4,
+        ..Config::default()
+    };
+    TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]))
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. Random valid problems through the solver.
+// ---------------------------------------------------------------------------------------------
+
+/// A weight in `range`, or exactly 0 one time in five.
+fn weight(range: std::ops::Range<f64>) -> impl Strategy<Value = f64> {
+    prop_oneof![1 => Just(0.0), 4 => range]
+}
+
+fn obstacle() -> impl Strategy<Value = Rect> {
+    (-10.0..10.0f64, -10.0..10.0f64, 0.1..3.0f64, 0.1..3.0f64)
+        .prop_map(|(cx, cy, hx, hy)| Rect { min: [cx - hx, cy - hy], max: [cx + hx, cy + hy] })
+}
+
+fn problem(max_steps: usize) -> impl Strategy<Value = Problem> {
+    let endpoints = (
+        prop::array::uniform2(-10.0..10.0f64),
+        prop::array::uniform2(-2.0..2.0f64),
+        prop::array::uniform2(-10.0..10.0f64),
+        prop::array::uniform2(-2.0..2.0f64),
+    );
+    let weights = (weight(0.0..1.0), weight(0.0..2.0), weight(0.0..1000.0), weight(0.0..1000.0))
+        .prop_map(|(control, smoothness, terminal, obstacle)| Weights { control, smoothness, terminal, obstacle });
+    (
+        2..=max_steps,
+        1.0..10.0f64,
+        endpoints,
+        prop::array::uniform2(0.5..5.0f64),
+        weights,
+        prop::collection::vec(obstacle(), 1..=5),
+        1.0..30.0f64,
+    )
+        .prop_map(|(steps, horizon, (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| Problem {
+            steps,
+            dt: horizon / steps as f64,
+            start: [p0[0], p0[1], v0[0], v0[1]],
+            goal: [p1[0], p1[1], v1[0], v1[1]],
+            max_accel,
+            weights,
+            obstacles,
+            alpha,
+            ..Problem::seed()
+        })
+}
+
+/// ln(1 + e^{αz})/α, written independently of plan's `cost::softplus`.
+fn softplus(alpha: f64, z: f64) -> f64 {
+    let t = alpha * z;
+    if t > 0.0 { (t + (-t).exp().ln_1p()) / alpha } else { t.exp().ln_1p() / alpha }
+}
+
+/// The four weighted terms of J, from the README's formula.
+fn reference_cost(p: &Problem, z: &[f64]) -> [f64; 4] {
+    let n = p.steps;
+    let x = |k: usize| &z[6 * k..6 * k + 4];
+    let u = |k: usize| &z[6 * k + 4..6 * k + 6];
+    let sq = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>();
+    let control: f64 = (0..n).map(|k| sq(u(k))).sum();
+    let smoothness: f64 = (1..n).map(|k| sq(&[u(k)[0] - u(k - 1)[0], u(k)[1] - u(k - 1)[1]])).sum();
+    let xn = x(n);
+    let terminal = sq(&[xn[0] - p.goal[0], xn[1] - p.goal[1], xn[2] - p.goal[2], xn[3] - p.goal[3]]);
+    let mut obstacle = 0.0;
+    for k in 1..=n {
+        let q = x(k);
+        for r in &p.obstacles {
+            let a = p.alpha;
+            obstacle += softplus(a, q[0] - r.min[0])
+                * softplus(a, r.max[0] - q[0])
+                * softplus(a, q[1] - r.min[1])
+                * softplus(a, r.max[1] - q[1]);
+        }
+    }
+    let w = &p.weights;
+    [w.control * control, w.smoothness * smoothness, w.terminal * terminal, w.obstacle * obstacle]
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
+}
+
+/// Ipopt's default `bound_relax_factor`: it relaxes each bound by this times max(1, |bound|) and,
+/// with `honor_original_bounds = yes`, clips the final iterate back into the original bounds.
+const IPOPT_BOUND_RELAX: f64 = 1e-8;
+
+/// How strictly a converged solution is checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Strictness {
+    /// Everything to 1e-9, as the brief states the properties.
+    Exact,
+    /// Everything to 1e-9 except at intervals whose control sits on its bound, where the known
+    /// Ipopt clipping (see fuzz/README.md, "Findings") is allowed: |x_{k+1} − A x_k − B u_k| up to
+    /// max(dt, dt²/2)·1e-8·max(1, a_max), and the objective then to 1e-6 relative.
+    AllowBoundClipping,
+}
+
+/// What the converged cases looked like, for the printed statistics.
+#[derive(Debug, Default)]
+struct Stats {
+    statuses: BTreeMap<&'static str, usize>,
+    solves: usize,
+    /// Converged cases whose dynamics residual exceeds 1e-9 somewhere.
+    over_1e9: usize,
+    worst_at_active_bound: f64,
+    worst_elsewhere: f64,
+    worst_objective_rel: f64,
+}
+
+/// Checks one solve and returns its status.
+fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mut Stats) -> Result<SolveStatus, TestCaseError> {
+    let status = solution.outcome.status;
+    prop_assert!(!matches!(status, SolveStatus::Unknown(_)), "unknown Ipopt status {status:?}");
+    let z = &solution.trajectory.z;
+    prop_assert_eq!(z.len(), 6 * p.steps + 4);
+    prop_assert_eq!(solution.trajectory.steps, p.steps);
+    if !status.converged() {
+        return Ok(status);
+    }
+    for (i, v) in z.iter().enumerate() {
+        prop_assert!(v.is_finite(), "z[{}] = {} in a converged trajectory", i, v);
+    }
+    let stages = solution.trajectory.stages();
+    let x0 = stages.state(0);
+    for c in 0..4 {
+        prop_assert!((x0[c] - p.start[c]).abs() <= 1e-9, "x_0[{}] = {} but start is {}", c, x0[c], p.start[c]);
+    }
+    let dynamics = Dynamics::new(p.dt);
+    let mut any_active = false;
+    let mut worst = 0.0f64;
+    for k in 0..p.steps {
+        let u = stages.control(k);
+        for c in 0..2 {
+            prop_assert!(u[c].abs() <= p.max_accel[c] + 1e-9, "|u_{}[{}]| = {} > {}", k, c, u[c].abs(), p.max_accel[c]);
+        }
+        let bound_scale = p.max_accel[0].max(p.max_accel[1]).max(1.0);
+        let active = (0..2).any(|c| p.max_accel[c] - u[c].abs() <= 2.0 * IPOPT_BOUND_RELAX * bound_scale);
+        any_active |= active;
+        let tolerance = match mode {
+            Strictness::AllowBoundClipping if active => {
+                1e-9 + 1.5 * p.dt.max(0.5 * p.dt * p.dt) * IPOPT_BOUND_RELAX * bound_scale
+            }
+            _ => 1e-9,
+        };
+        let predicted = dynamics.step(&stages.state(k), &u);
+        let next = stages.state(k + 1);
+        for c in 0..4 {
+            let r = (next[c] - predicted[c]).abs();
+            worst = worst.max(r);
+            if active {
+                stats.worst_at_active_bound = stats.worst_at_active_bound.max(r);
+            } else {
+                stats.worst_elsewhere = stats.worst_elsewhere.max(r);
+            }
+            prop_assert!(
+                r <= tolerance,
+                "dynamics violated at k = {} (control {:?}, bounds {:?}), component {}: x_k+1 = {} but A x_k + B u_k = {} (|diff| {:e} > {:e})",
+                k, u, p.max_accel, c, next[c], predicted[c], r, tolerance
+            );
+        }
+    }
+    if worst > 1e-9 {
+        stats.over_1e9 += 1;
+    }
+    let t = &solution.cost_terms;
+    for v in [t.control, t.smoothness, t.terminal, t.obstacle] {
+        prop_assert!(v.is_finite() && v >= 0.0, "cost term {} in {:?}", v, t);
+    }
+    let sum = t.control + t.smoothness + t.terminal + t.obstacle;
+    prop_assert!(close(sum, t.total(), 1e-12), "terms sum to {} but total() is {}", sum, t.total());
+    let reference = reference_cost(p, z);
+    for (name, ours, theirs) in [
+        ("control", t.control, reference[0]),
+        ("smoothness", t.smoothness, reference[1]),
+        ("terminal", t.terminal, reference[2]),
+        ("obstacle", t.obstacle, reference[3]),
+    ] {
+        prop_assert!(close(ours, theirs, 1e-9), "{} term {} differs from the README formula's {}", name, ours, theirs);
+    }
+    let objective = solution.outcome.objective;
+    let rel = (t.total() - objective).abs() / (1.0 + t.total().abs().max(objective.abs()));
+    stats.worst_objective_rel = stats.worst_objective_rel.max(rel);
+    // With a control on its bound, plan re-rolls the states from Ipopt's clipped controls
+    // (planner::make_exactly_feasible), which moves J by ~1e-8 relative from Ipopt's objective.
+    let allowed = if any_active { 1e-6 } else { 1e-9 };
+    prop_assert!(rel <= allowed, "cost {} differs from Ipopt's objective {} (rel {:e} > {:e})", t.total(), objective, rel, allowed);
+    Ok(status)
+}
+
+fn run_solver_properties(cases: u32, max_steps: usize, seed: u8, mode: Strictness, extra: &[(String, OptionValue)]) {
+    let stats = RefCell::new(Stats::default());
+    let started = Instant::now();
+    let mut runner = runner(cases, seed);
+    let request = SolveRequest { extra_options: extra, ..Default::default() };
+    let result = runner.run(&problem(max_steps), |p| {
+        let mut stats = stats.borrow_mut();
+        stats.solves += 1;
+        let solution =
+            solve(&p, &request).map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
+        let status = check_solution(&p, &solution, mode, &mut stats)?;
+        *stats.statuses.entry(status.name()).or_default() += 1;
+        Ok(())
+    });
+    let elapsed = started.elapsed().as_secs_f64();
+    let stats = stats.into_inner();
+    let converged = stats.statuses.get("optimal").copied().unwrap_or(0);
+    eprintln!(
+        "solver properties: {cases} cases (N 2..={max_steps}, seed {seed}, {mode:?}, extra options {extra:?}): \
+         {} solves in {elapsed:.1} s; converged {converged}; statuses {:?}; converged with a dynamics residual \
+         > 1e-9: {}; worst residual at an active bound {:e}, elsewhere {:e}; worst |cost − objective| rel {:e}",
+        stats.solves, stats.statuses, stats.over_1e9, stats.worst_at_active_bound, stats.worst_elsewhere,
+        stats.worst_objective_rel
+    );
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    // Almost every random instance converges; a large drop is a regression worth a look.
+    assert!(converged * 10 >= cases as usize * 9, "only {converged} of {cases} random problems converged: {:?}", stats.statuses);
+}
+
+#[test]
+fn random_valid_problems_solve_cleanly() {
+    run_solver_properties(300, 60, 7, Strictness::AllowBoundClipping, &[]);
+}
+
+#[test]
+#[ignore = "slow: 3000 solves with N up to 200; run with --release -- --ignored"]
+fn random_valid_problems_solve_cleanly_3000() {
+    run_solver_properties(3000, 200, 11, Strictness::AllowBoundClipping, &[]);
+}
+
+#[test]
+fn random_valid_problems_meet_every_property_to_1e9_without_bound_relaxation() {
+    // With Ipopt's bound relaxation off, nothing is clipped after convergence and the dynamics
+    // and the objective hold to 1e-9 everywhere: the clipping is the only source of the error.
+    let extra = [("bound_relax_factor".to_string(), OptionValue::Num(0.0))];
+    run_solver_properties(60, 60, 5, Strictness::Exact, &extra);
+}
+
+/// The shrunk case proptest found (seed 7): a 1 s horizon whose x-acceleration runs into its
+/// bound of 3.38 m/s², with only the terminal weight.
+fn clipped_problem() -> Problem {
+    Problem {
+        steps: 23,
+        dt: 1.0 / 23.0,
+        start: [0.0; 4],
+        goal: [0.0, 0.0, -1.8563447896518592, 0.0],
+        max_accel: [3.3816272946465737, 0.5],
+        weights: Weights { control: 0.0, smoothness: 0.0, terminal: 434.35049404091586, obstacle: 0.0 },
+        obstacles: vec![Rect { min: [-0.1, -0.1], max: [0.1, 0.1] }],
+        alpha: 1.0,
+        ..Problem::seed()
+    }
+}
+
+#[test]
+fn clipped_problem_meets_the_relaxed_properties() {
+    let p = clipped_problem();
+    let solution = solve(&p, &Default::default()).unwrap();
+    assert!(solution.outcome.status.converged());
+    check_solution(&p, &solution, Strictness::AllowBoundClipping, &mut Stats::default()).unwrap();
+}
+
+#[test]
+fn clipped_problem_meets_the_dynamics_to_1e9() {
+    let p = clipped_problem();
+    let solution = solve(&p, &Default::default()).unwrap();
+    assert!(solution.outcome.status.converged());
+    if let Err(e) = check_solution(&p, &solution, Strictness::Exact, &mut Stats::default()) {
+        panic!("{e}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. Random single-key mutations of valid config documents.
+// ---------------------------------------------------------------------------------------------
+
+/// Dotted keys of a full valid config (tables, values and array elements).
+const KEYS: &[&str] = &[
+    "horizon", "horizon.steps", "horizon.dt", "start", "start.position", "start.position.0",
+    "start.velocity", "goal", "goal.position", "goal.position.1", "goal.velocity", "goal.tolerance",
+    "limits", "limits.max_accel", "weights", "weights.control", "weights.smoothness",
+    "weights.terminal", "weights.obstacle", "obstacles", "obstacles.0", "obstacles.0.min",
+    "obstacles.0.max", "obstacles.0.max.1", "obstacles.1", "penalty", "penalty.alpha",
+    "penalty.samples_per_step", "penalty.ensure_clearance", "initial_guess", "initial_guess.accel",
+    "initial_guess.strategy", "solver", "solver.max_iter", "solver.tol", "solver.print_level",
+    "solver.formulation", "solver.ipopt", "solver.ipopt.mu_strategy", "extra", "horizon.extra",
+];
+
+fn base_document(with_optional: bool) -> toml::Table {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml")).unwrap();
+    let mut table: toml::Table = text.parse().unwrap();
+    if !with_optional {
+        for key in ["penalty", "initial_guess", "solver"] {
+            table.remove(key);
+        }
+    }
+    table
+}
+
+/// Random TOML values: numbers at the edges, strings, booleans, dates, arrays and tables.
+fn toml_value() -> impl Strategy<Value = toml::Value> {
+    let leaf = prop_oneof![
+        any::<i64>().prop_map(toml::Value::Integer),
+        prop_oneof![Just(0i64), Just(1), Just(-1), Just(20), Just(100_000), Just(100_001), Just(i64::MAX)]
+            .prop_map(toml::Value::Integer),
+        any::<f64>().prop_map(toml::Value::Float),
+        prop_oneof![
+            Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0),
+            Just(5e-324), Just(1e308), Just(0.25), Just(-3.0)
+        ]
+        .prop_map(toml::Value::Float),
+        "[a-z_ -]{0,12}".prop_map(toml::Value::String),
+        prop_oneof![Just("multi-start"), Just("bang-bang"), Just("single-shooting"), Just("a\nb"), Just("\0")]
+            .prop_map(|s| toml::Value::String(s.to_string())),
+        any::<bool>().prop_map(toml::Value::Boolean),
+        Just(toml::Value::Datetime("1979-05-27T07:32:00Z".parse().unwrap())),
+    ];
+    leaf.prop_recursive(3, 16, 4, |inner| {
+        prop_oneof![
+            prop::collection::vec(inner.clone(), 0..4).prop_map(toml::Value::Array),
+            prop::collection::btree_map("[a-z_]{1,8}", inner, 0..3)
+                .prop_map(|m| toml::Value::Table(m.into_iter().collect())),
+        ]
+    })
+}
+
+#[derive(Debug, Clone)]
+enum Mutation {
+    Set(toml::Value),
+    Remove,
+    Rename(String),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        6 => toml_value().prop_map(Mutation::Set),
+        2 => Just(Mutation::Remove),
+        1 => "[a-z_]{1,10}".prop_map(Mutation::Rename),
+    ]
+}
+
+/// Applies one mutation at a dotted key, creating tables on the way; false if the path does not
+/// lead anywhere (e.g. through a number).
+fn mutate(root: &mut toml::Table, key: &str, m: &Mutation) -> bool {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut owned = toml::Value::Table(std::mem::take(root));
+    let ok = mutate_at(&mut owned, &parts, m);
+    if let toml::Value::Table(t) = owned {
+        *root = t;
+    }
+    ok
+}
+
+fn mutate_at(node: &mut toml::Value, parts: &[&str], m: &Mutation) -> bool {
+    let (first, rest) = parts.split_first().unwrap();
+    if !rest.is_empty() {
+        let child = match node {
+            toml::Value::Table(t) => {
+                Some(t.entry(first.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())))
+            }
+            toml::Value::Array(a) => first.parse::<usize>().ok().and_then(|i| a.get_mut(i)),
+            _ => None,
+        };
+        return child.is_some_and(|c| mutate_at(c, rest, m));
+    }
+    match (node, m) {
+        (toml::Value::Table(t), Mutation::Set(v)) => {
+            t.insert(first.to_string(), v.clone());
+            true
+        }
+        (toml::Value::Table(t), Mutation::Remove) => t.remove(*first).is_some(),
+        (toml::Value::Table(t), Mutation::Rename(to)) => match t.remove(*first) {
+            Some(v) => {
+                t.insert(to.clone(), v);
+                true
+            }
+            None => false,
+        },
+        (toml::Value::Array(a), m) => match first.parse::<usize>() {
+            Ok(i) if i < a.len() => {
+                match m {
+                    Mutation::Set(v) => a[i] = v.clone(),
+                    _ => {
+                        a.remove(i);
+                    }
+                }
+                true
+            }
+            _ => false,
+        },
+        _ => false,
+    }
+}
+
+#[test]
+fn mutated_configs_are_accepted_or_rejected_with_typed_errors() {
+    let verdicts: RefCell<BTreeMap<String, usize>> = RefCell::new(BTreeMap::new());
+    let mut runner = runner(2000, 3);
+    let strategy = (any::<bool>(), prop::sample::select(KEYS), mutation());
+    let result = runner.run(&strategy, |(with_optional, key, m)| {
+        // In the file.
+        let mut doc = base_document(with_optional);
+        if mutate(&mut doc, key, &m)
+            && let Ok(text) = toml::to_string(&doc)
+        {
+            let v = check::check_case(&text, &[]);
+            *verdicts.borrow_mut().entry(format!("file {v:?}")).or_default() += 1;
+        }
+        // The same change as a --set over the unchanged document.
+        if let Mutation::Set(value) = &m {
+            let text = toml::to_string(&base_document(with_optional)).unwrap();
+            let arg = format!("{key}={value}");
+            let v = check::check_case(&text, &[&arg]);
+            *verdicts.borrow_mut().entry(format!("--set {v:?}")).or_default() += 1;
+        }
+        Ok(())
+    });
+    let verdicts = verdicts.into_inner();
+    eprintln!("config mutations: {verdicts:?}");
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    // Both layers were reached with both outcomes.
+    for needed in ["file Accepted", "--set Accepted", "file Rejected(\"Invalid\")", "file Rejected(\"Schema\")"] {
+        assert!(verdicts.contains_key(needed), "no mutation ended in {needed}: {verdicts:?}");
+    }
+}
