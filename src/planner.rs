@@ -52,7 +52,16 @@ pub struct Solution {
     pub cost_terms: CostTerms,
 }
 
+/// MUMPS settings plan uses by default, each overridable in `[solver.ipopt]`: a smaller initial
+/// workspace (MUMPS grows it itself when short), no minimum iterative refinement, and no MUMPS
+/// scaling or permuting scaling (the KKT matrices here are well scaled). Measured in
+/// BENCHMARKS.md on every config in `configs/` and at N = 2000: identical iterations and the same
+/// trajectories to ~1e-15, 13–21 % less time.
+pub const DEFAULT_IPOPT_OPTIONS: [(&str, i32); 4] =
+    [("mumps_mem_percent", 5), ("min_refinement_steps", 0), ("mumps_scaling", 0), ("mumps_permuting_scaling", 0)];
+
 /// The Ipopt options plan sets for a problem (after the shim's fixed `sb` and `option_file_name`).
+/// Later entries win, so `[solver.ipopt]` overrides the defaults.
 pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(String, OptionValue)> {
     let mut print_level = problem.solver.print_level;
     if request.verbose && print_level == 0 {
@@ -63,6 +72,7 @@ pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(Stri
         ("max_iter".to_string(), OptionValue::Int(problem.solver.max_iter.min(i32::MAX as u32) as i32)),
         ("print_level".to_string(), OptionValue::Int(i32::from(print_level))),
     ];
+    options.extend(DEFAULT_IPOPT_OPTIONS.iter().map(|&(name, value)| (name.to_string(), OptionValue::Int(value))));
     options.extend_from_slice(&problem.solver.ipopt);
     options.extend_from_slice(request.extra_options);
     options

@@ -901,7 +901,7 @@ fn a_goal_out_of_reach_converges_with_a_warning() {
     assert_eq!(f(&s, "goal_tolerance"), 0.05);
     run.code(0)
         .says("plan: warning: the goal was missed by")
-        .says(&format!("{error:.4} m"))
+        .says(&format!("{error:.6} m"))
         .says("goal.tolerance = 0.05 m");
     assert!(sandbox.join("out.csv").exists());
     // --quiet silences the warning (it is not an error without --require-goal).
@@ -940,7 +940,7 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
     let s = sandbox.json("run.json");
     run.code(4)
         .says("plan: error: --require-goal: the goal was missed by")
-        .says(&format!("{:.4} m", f(&s, "terminal_position_error")))
+        .says(&format!("{:.6} m", f(&s, "terminal_position_error")))
         .says("goal.tolerance = 0.05 m");
     assert_eq!(s["converged"], true);
     assert_eq!(s["goal_reached"], false);
