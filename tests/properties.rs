@@ -5,12 +5,13 @@
 //!    |a| bounds 0.5..5 per axis, dt such that T = N·dt is 1..10 s), solved with
 //!    `plan::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
 //!    converged solution has x_0 = start, |u| ≤ max_accel and the dynamics x_{k+1} = A x_k + B u_k
-//!    to 1e-9, is finite everywhere, and its cost terms equal an independent evaluation of J and
-//!    Ipopt's objective to 1e-9 relative. One known exception (fuzz/README.md, "Findings"): where
-//!    a control sits on its bound, Ipopt's bound relaxation and final clipping break the dynamics
-//!    by up to ~1e-8·dt·a_max; the default tests allow exactly that, the ignored
-//!    `clipped_problem_meets_the_dynamics_to_1e9` keeps the failing case, and
-//!    `…_without_bound_relaxation` shows everything holds to 1e-9 with `bound_relax_factor = 0`.
+//!    to 1e-9, is finite everywhere, and its cost terms equal an independent evaluation of J.
+//!    The cost matches Ipopt's objective to 1e-9 relative, or to 1e-5 where a control sits on its
+//!    bound: there Ipopt relaxes the bound by 1e-8 while iterating and clips the final control,
+//!    and plan (since fa289c2) re-rolls the states from the clipped controls, which keeps the
+//!    dynamics exact but moves J off Ipopt's reported objective (fuzz/README.md, "Findings", 4).
+//!    `clipped_problem_*` keep the case that found it; `…_without_bound_relaxation` shows that
+//!    with `bound_relax_factor = 0` the objective matches to 1e-9 as well.
 //!    `cargo test` runs 300 cases with N ≤ 60; the ignored test runs 3000 with N ≤ 200:
 //!    `cargo test --release --test properties -- --ignored --nocapture random_valid_problems_solve_cleanly_3000`.
 //! 2. Random single-key mutations of valid config documents (in the file and as `--set`):
@@ -137,11 +138,11 @@ const IPOPT_BOUND_RELAX: f64 = 1e-8;
 /// How strictly a converged solution is checked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Strictness {
-    /// Everything to 1e-9, as the brief states the properties.
+    /// The dynamics to 1e-9 everywhere (what plan guarantees since fa289c2).
     Exact,
-    /// Everything to 1e-9 except at intervals whose control sits on its bound, where the known
-    /// Ipopt clipping (see fuzz/README.md, "Findings") is allowed: |x_{k+1} − A x_k − B u_k| up to
-    /// max(dt, dt²/2)·1e-8·max(1, a_max), and the objective then to 1e-6 relative.
+    /// The dynamics to 1e-9 except at intervals whose control sits on its bound, where Ipopt's
+    /// clipping is allowed: |x_{k+1} − A x_k − B u_k| up to max(dt, dt²/2)·1e-8·max(1, a_max)
+    /// (what plan gave before fa289c2; kept for `clipped_problem_meets_the_relaxed_properties`).
     AllowBoundClipping,
 }
 
@@ -231,8 +232,9 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
     let rel = (t.total() - objective).abs() / (1.0 + t.total().abs().max(objective.abs()));
     stats.worst_objective_rel = stats.worst_objective_rel.max(rel);
     // With a control on its bound, plan re-rolls the states from Ipopt's clipped controls
-    // (planner::make_exactly_feasible), which moves J by ~1e-8 relative from Ipopt's objective.
-    let allowed = if any_active { 1e-6 } else { 1e-9 };
+    // (planner::make_exactly_feasible), which moves the states by up to ~T²/2·1e-8·a_max and J off
+    // Ipopt's objective (up to 1.3e-6 relative over the 3000 ignored cases).
+    let allowed = if any_active { 1e-5 } else { 1e-9 };
     prop_assert!(rel <= allowed, "cost {} differs from Ipopt's objective {} (rel {:e} > {:e})", t.total(), objective, rel, allowed);
     Ok(status)
 }
@@ -270,13 +272,13 @@ fn run_solver_properties(cases: u32, max_steps: usize, seed: u8, mode: Strictnes
 
 #[test]
 fn random_valid_problems_solve_cleanly() {
-    run_solver_properties(300, 60, 7, Strictness::AllowBoundClipping, &[]);
+    run_solver_properties(300, 60, 7, Strictness::Exact, &[]);
 }
 
 #[test]
 #[ignore = "slow: 3000 solves with N up to 200; run with --release -- --ignored"]
 fn random_valid_problems_solve_cleanly_3000() {
-    run_solver_properties(3000, 200, 11, Strictness::AllowBoundClipping, &[]);
+    run_solver_properties(3000, 200, 11, Strictness::Exact, &[]);
 }
 
 #[test]
