@@ -99,13 +99,13 @@ fn bench_solve(c: &mut Criterion) {
         );
     }
     if std::env::var_os("PLAN_BENCH_SKIP_20000").is_none() {
-        // About 7 s per solve on the 2-core bench machine: 10 flat samples of one solve each
+        // About 6-8 s per solve on the 2-core bench machine: 10 flat samples of one solve each
         // (criterion's minimum), after a single warm-up solve.
         let problem = seed_with_steps(20000);
         group.sampling_mode(SamplingMode::Flat);
         group
             .sample_size(10)
-            .measurement_time(Duration::from_secs(60))
+            .measurement_time(Duration::from_secs(90))
             .warm_up_time(Duration::from_millis(1));
         group.throughput(Throughput::Elements(20000));
         group.bench_with_input(
