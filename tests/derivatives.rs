@@ -3,7 +3,7 @@
 //! Ipopt's own second-order derivative checker.
 
 mod common;
-use common::{Rng, two_obstacles};
+use common::{Rng, dense_hessian, step, two_obstacles};
 use plan::clearance::Rect;
 use plan::cost::{self, penalty, softplus};
 use plan::nlp::{MultipleShooting, Nlp};
@@ -62,27 +62,6 @@ fn gradient(problem: &Problem, z: &[f64]) -> Vec<f64> {
     g
 }
 
-fn dense_hessian(nlp: &MultipleShooting<'_>, z: &[f64]) -> Vec<Vec<f64>> {
-    let nnz = nlp.hessian_nonzeros();
-    let (mut rows, mut cols, mut values) = (vec![0; nnz], vec![0; nnz], vec![0.0; nnz]);
-    nlp.hessian_structure(&mut rows, &mut cols);
-    nlp.hessian_values(z, 1.0, &vec![0.0; nlp.constraints()], &mut values);
-    let n = z.len();
-    let mut h = vec![vec![0.0; n]; n];
-    for e in 0..nnz {
-        let (r, c) = (rows[e] as usize, cols[e] as usize);
-        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
-        h[r][c] += values[e];
-        if r != c {
-            h[c][r] += values[e];
-        }
-    }
-    h
-}
-
-fn step(x: f64) -> f64 {
-    1e-6 * x.abs().max(1.0)
-}
 
 fn check_point(problem: &Problem, z: &[f64], what: &str) {
     let nlp = MultipleShooting::new(problem);
@@ -101,7 +80,7 @@ fn check_point(problem: &Problem, z: &[f64], what: &str) {
         assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
         assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
     }
-    let hess = dense_hessian(&nlp, z);
+    let hess = dense_hessian(&nlp, z, 1.0);
     for j in 0..z.len() {
         let h = step(z[j]);
         let (mut zp, mut zm) = (z.to_vec(), z.to_vec());

@@ -3,7 +3,7 @@
 //! derivative checker, and end-to-end solves against the multiple-shooting solution.
 
 mod common;
-use common::{Rng, two_obstacles};
+use common::{Rng, dense_hessian, step, two_obstacles};
 use std::time::Instant;
 
 use plan::clearance::Rect;
@@ -70,27 +70,6 @@ fn gradient(nlp: &SingleShooting<'_>, u: &[f64]) -> Vec<f64> {
     g
 }
 
-fn dense_hessian(nlp: &SingleShooting<'_>, u: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
-    let nnz = nlp.hessian_nonzeros();
-    let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
-    nlp.hessian_structure(&mut rows, &mut cols);
-    nlp.hessian_values(u, obj_factor, &[], &mut values);
-    let n = u.len();
-    let mut h = vec![vec![0.0; n]; n];
-    for e in 0..nnz {
-        let (r, c) = (rows[e] as usize, cols[e] as usize);
-        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
-        h[r][c] += values[e];
-        if r != c {
-            h[c][r] += values[e];
-        }
-    }
-    h
-}
-
-fn step(x: f64) -> f64 {
-    1e-6 * x.abs().max(1.0)
-}
 
 /// Gradient against central differences of the objective, Hessian against central differences
 /// of the gradient, with the error model of tests/derivatives.rs (truncation plus rounding).

@@ -30,3 +30,28 @@ pub fn two_obstacles() -> Problem {
     p.weights.obstacle = 50.0;
     p
 }
+
+/// The full symmetric matrix `obj_factor`·∇²f (λ = 0) from an NLP's sparse lower triangle,
+/// checking that every entry is in the lower triangle.
+pub fn dense_hessian<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
+    let nnz = nlp.hessian_nonzeros();
+    let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
+    nlp.hessian_structure(&mut rows, &mut cols);
+    nlp.hessian_values(x, obj_factor, &vec![0.0; nlp.constraints()], &mut values);
+    let n = x.len();
+    let mut h = vec![vec![0.0; n]; n];
+    for e in 0..nnz {
+        let (r, c) = (rows[e] as usize, cols[e] as usize);
+        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
+        h[r][c] += values[e];
+        if r != c {
+            h[c][r] += values[e];
+        }
+    }
+    h
+}
+
+/// Finite-difference step for a variable of magnitude |x|.
+pub fn step(x: f64) -> f64 {
+    1e-6 * x.abs().max(1.0)
+}
