@@ -373,16 +373,7 @@ fn draw_plane<DB: DrawingBackend>(
     let mut b = ChartBuilder::on(&chart_area);
     builder(&mut b);
     let mut chart = b.build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1])?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .label_style((FONT, 16))
-        .axis_desc_style((FONT, 19))
-        .max_light_lines(1)
-        .light_line_style(RGBColor(0xF0, 0xF0, 0xF0))
-        .bold_line_style(RGBColor(0xD8, 0xD8, 0xD8))
-        .draw()?;
+    draw_mesh(&mut chart, "x [m]", "y [m]")?;
 
     // Obstacles: one filled <rect> each, an outline, and the index at the centre.
     let label = TextStyle::from((FONT, 20).into_font())
@@ -529,6 +520,24 @@ fn label_block(
 }
 
 /// Draws `lines` as a label block (see [`label_block`]) at data point `at`.
+/// The grid and axis labels both panels share.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 19))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(0xF0, 0xF0, 0xF0))
+        .bold_line_style(RGBColor(0xD8, 0xD8, 0xD8))
+        .draw()
+}
+
 fn draw_label<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     at: (f64, f64),
@@ -637,16 +646,7 @@ fn draw_controls<DB: DrawingBackend>(
         .x_label_area_size(46)
         .y_label_area_size(64)
         .build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("acceleration [m/s²]")
-        .label_style((FONT, 16))
-        .axis_desc_style((FONT, 19))
-        .max_light_lines(1)
-        .light_line_style(RGBColor(0xF0, 0xF0, 0xF0))
-        .bold_line_style(RGBColor(0xD8, 0xD8, 0xD8))
-        .draw()?;
+    draw_mesh(&mut chart, "t [s]", "acceleration [m/s²]")?;
 
     let bound_lines: Vec<(f64, RGBColor)> = if same_bounds {
         vec![(bx, BOUND_BOTH)]

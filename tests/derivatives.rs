@@ -3,12 +3,12 @@
 //! Ipopt's own second-order derivative checker.
 
 mod common;
-use common::{Rng, dense_hessian, step, two_obstacles};
+use common::{Rng, check_derivatives, two_obstacles};
 use plan::clearance::Rect;
-use plan::cost::{self, penalty, softplus};
+use plan::cost::{penalty, softplus};
 use plan::nlp::{MultipleShooting, Nlp};
 use plan::problem::Problem;
-use plan::trajectory::{Stages, control_index, state_index, variable_count};
+use plan::trajectory::{control_index, state_index, variable_count};
 
 
 /// Where the positions p_1..p_N are placed relative to the first obstacle.
@@ -52,53 +52,10 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> Vec<f64> {
     z
 }
 
-fn objective(problem: &Problem, z: &[f64]) -> f64 {
-    cost::cost_terms(problem, Stages::new(problem.steps, z)).total()
-}
-
-fn gradient(problem: &Problem, z: &[f64]) -> Vec<f64> {
-    let mut g = vec![0.0; z.len()];
-    cost::gradient(problem, Stages::new(problem.steps, z), &mut g);
-    g
-}
-
-
+/// The multiple-shooting NLP's objective is J itself (cost::cost_terms), its gradient
+/// cost::gradient and its Hessian cost::hessian_values.
 fn check_point(problem: &Problem, z: &[f64], what: &str) {
-    let nlp = MultipleShooting::new(problem);
-    let g = gradient(problem, z);
-    let f = objective(problem, z);
-    assert!(f.is_finite(), "{what}: objective not finite");
-    let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for i in 0..z.len() {
-        let h = step(z[i]);
-        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-        zp[i] += h;
-        zm[i] -= h;
-        let fd = (objective(problem, &zp) - objective(problem, &zm)) / (2.0 * h);
-        // Central differences: truncation O(h²), rounding about eps·|f|/h.
-        let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
-        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
-        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
-    }
-    let hess = dense_hessian(&nlp, z, 1.0);
-    for j in 0..z.len() {
-        let h = step(z[j]);
-        let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-        zp[j] += h;
-        zm[j] -= h;
-        let (gp, gm) = (gradient(problem, &zp), gradient(problem, &zm));
-        for i in 0..z.len() {
-            let fd = (gp[i] - gm[i]) / (2.0 * h);
-            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
-            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
-            assert!(
-                (fd - hess[i][j]).abs() <= allowed,
-                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
-                hess[i][j],
-                fd
-            );
-        }
-    }
+    check_derivatives(&MultipleShooting::new(problem), z, what);
 }
 
 #[test]

@@ -3,7 +3,7 @@
 //! derivative checker, and end-to-end solves against the multiple-shooting solution.
 
 mod common;
-use common::{Rng, dense_hessian, step, two_obstacles};
+use common::{Rng, check_derivatives, dense_hessian, two_obstacles};
 use std::time::Instant;
 
 use plan::clearance::Rect;
@@ -64,50 +64,12 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec
     (p, u)
 }
 
-fn gradient(nlp: &SingleShooting<'_>, u: &[f64]) -> Vec<f64> {
-    let mut g = vec![f64::NAN; u.len()];
-    nlp.gradient(u, &mut g);
-    g
-}
 
 
 /// Gradient against central differences of the objective, Hessian against central differences
 /// of the gradient, with the error model of tests/derivatives.rs (truncation plus rounding).
 fn check_point(problem: &Problem, u: &[f64], what: &str) {
-    let nlp = SingleShooting::new(problem).unwrap();
-    let g = gradient(&nlp, u);
-    let f = nlp.objective(u);
-    assert!(f.is_finite(), "{what}: objective not finite");
-    let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for i in 0..u.len() {
-        let h = step(u[i]);
-        let (mut up, mut um) = (u.to_vec(), u.to_vec());
-        up[i] += h;
-        um[i] -= h;
-        let fd = (nlp.objective(&up) - nlp.objective(&um)) / (2.0 * h);
-        let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
-        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
-        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
-    }
-    let hess = dense_hessian(&nlp, u, 1.0);
-    for j in 0..u.len() {
-        let h = step(u[j]);
-        let (mut up, mut um) = (u.to_vec(), u.to_vec());
-        up[j] += h;
-        um[j] -= h;
-        let (gp, gm) = (gradient(&nlp, &up), gradient(&nlp, &um));
-        for i in 0..u.len() {
-            let fd = (gp[i] - gm[i]) / (2.0 * h);
-            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
-            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
-            assert!(
-                (fd - hess[i][j]).abs() <= allowed,
-                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
-                hess[i][j],
-                fd
-            );
-        }
-    }
+    check_derivatives(&SingleShooting::new(problem).unwrap(), u, what);
 }
 
 #[test]

@@ -55,3 +55,51 @@ pub fn dense_hessian<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> 
 pub fn step(x: f64) -> f64 {
     1e-6 * x.abs().max(1.0)
 }
+
+/// ∇f of an NLP at x (every entry written by the NLP; NaN would show one it missed).
+pub fn nlp_gradient<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
+    let mut g = vec![f64::NAN; x.len()];
+    nlp.gradient(x, &mut g);
+    g
+}
+
+/// Checks an NLP's gradient against central differences of its objective, and its Hessian
+/// (λ = 0, as the constraints are linear) against central differences of its gradient.
+/// Tolerance model: truncation O(h²) well below 1e-6 relative, plus rounding ≈ 8·eps·|f|/h.
+pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
+    let g = nlp_gradient(nlp, x);
+    let f = nlp.objective(x);
+    assert!(f.is_finite(), "{what}: objective not finite");
+    let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let perturbed = |i: usize, h: f64| {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[i] += h;
+        xm[i] -= h;
+        (xp, xm)
+    };
+    for i in 0..x.len() {
+        let h = step(x[i]);
+        let (xp, xm) = perturbed(i, h);
+        let fd = (nlp.objective(&xp) - nlp.objective(&xm)) / (2.0 * h);
+        let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
+        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
+        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
+    }
+    let hess = dense_hessian(nlp, x, 1.0);
+    for j in 0..x.len() {
+        let h = step(x[j]);
+        let (xp, xm) = perturbed(j, h);
+        let (gp, gm) = (nlp_gradient(nlp, &xp), nlp_gradient(nlp, &xm));
+        for i in 0..x.len() {
+            let fd = (gp[i] - gm[i]) / (2.0 * h);
+            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
+            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
+            assert!(
+                (fd - hess[i][j]).abs() <= allowed,
+                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
+                hess[i][j],
+                fd
+            );
+        }
+    }
+}
