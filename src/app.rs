@@ -347,13 +347,13 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         );
         requirement_failed = true;
     }
-    if let (Some(margin), Some(d)) = (cli.require_clearance, summary.path_clearance) {
-        if d < margin {
-            let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
-            let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
-            eprintln!("plan: error: --require-clearance {margin}: the exact path comes within {d:.4} m of an obstacle{at}");
-            requirement_failed = true;
-        }
+    if let (Some(margin), Some(d)) = (cli.require_clearance, summary.path_clearance)
+        && d < margin
+    {
+        let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
+        let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
+        eprintln!("plan: error: --require-clearance {margin}: the exact path comes within {d:.4} m of an obstacle{at}");
+        requirement_failed = true;
     }
     if let Some(message) = &goal_missed {
         if cli.require_goal {

@@ -187,12 +187,15 @@ impl PendingOutput {
 
 /// An output whose content is complete in its temporary file (or, for standard output and
 /// devices, ready to be written), but not yet visible at the target.
+/// Writes one output's content; deferred for streams until `publish`.
+pub type ContentWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>;
+
 pub enum StagedOutput<'a> {
     Stream {
         what: &'static str,
         /// `None`: standard output.
         device: Option<PathBuf>,
-        write: Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>,
+        write: ContentWriter<'a>,
     },
     File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
 }

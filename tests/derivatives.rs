@@ -3,7 +3,7 @@
 //! Ipopt's own second-order derivative checker.
 
 mod common;
-use common::{Rng, check_derivatives, two_obstacles};
+use common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, two_obstacles};
 use plan::clearance::Rect;
 use plan::cost::{penalty, softplus};
 use plan::nlp::{MultipleShooting, Nlp};
@@ -144,33 +144,8 @@ fn hessian_pattern_has_no_duplicates_and_covers_every_stage() {
 /// Ipopt's own checker (`derivative_test=second-order`) on the seed problem reports no errors.
 #[test]
 fn ipopt_derivative_checker_reports_no_errors() {
-    use plan::ipopt::OptionValue;
-    use plan::planner::{SolveRequest, solve};
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("ipopt.log");
-    // The starting point has every knot at the origin: put the origin inside one obstacle, close
-    // to two of its edges (where the softplus curvature is largest), and next to a second one,
-    // with the goal near, so the penalty dominates the checked derivatives.
-    let mut problem = Problem::seed();
-    problem.samples_per_step = 2;
-    problem.goal = [1.0, 0.5, 0.0, 0.0];
-    problem.obstacles = vec![
-        Rect { min: [-0.08, -0.05], max: [0.9, 0.7] },
-        Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] },
-    ];
-    // Ipopt's checker uses one-sided differences with a 1e-8 step: keep |f| and f'' moderate
-    // so its own truncation and rounding stay below its 1e-4 relative tolerance.
-    problem.weights.obstacle = 5.0;
-    problem.weights.terminal = 6.0;
-    problem.solver.max_iter = 0; // only the check at the starting point is needed
-    let extra = vec![
-        ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
-        ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
-        ("file_print_level".to_string(), OptionValue::Int(5)),
-    ];
-    let request = SolveRequest { extra_options: &extra, ..SolveRequest::default() };
-    solve(&problem, &request).unwrap();
-    let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
-    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+    let mut problem = derivative_checker_problem();
+    problem.samples_per_step = 2; // exercise the between-knot Hessian blocks too
+    let nlp = MultipleShooting::new(&problem);
+    assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
 }

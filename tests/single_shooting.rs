@@ -3,12 +3,14 @@
 //! derivative checker, and end-to-end solves against the multiple-shooting solution.
 
 mod common;
-use common::{Rng, check_derivatives, dense_hessian, two_obstacles};
+use common::{
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
+    two_obstacles,
+};
 use std::time::Instant;
 
-use plan::clearance::Rect;
 use plan::cost;
-use plan::ipopt::{self, OptionValue, SolveOutcome};
+use plan::ipopt::{self, SolveOutcome};
 use plan::nlp::{MultipleShooting, Nlp};
 use plan::planner::{self, SolveRequest, ipopt_options};
 use plan::problem::Problem;
@@ -341,32 +343,10 @@ fn seed_minima_are_shared_by_both_formulations() {
 /// Ipopt's checker (`derivative_test=second-order`) on the single-shooting NLP reports no errors.
 #[test]
 fn ipopt_derivative_checker_reports_no_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("ipopt.log");
-    // As in tests/derivatives.rs: the start inside one obstacle near two of its edges and next to
-    // a second one, moderate weights; small controls keep the rolled-out knots there.
-    let mut problem = Problem::seed();
-    problem.goal = [1.0, 0.5, 0.0, 0.0];
-    problem.obstacles = vec![
-        Rect { min: [-0.08, -0.05], max: [0.9, 0.7] },
-        Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] },
-    ];
-    problem.weights.obstacle = 5.0;
-    problem.weights.terminal = 6.0;
-    problem.guess_accel = [0.02, 0.01];
-    problem.solver.max_iter = 0;
+    let mut problem = derivative_checker_problem();
+    problem.guess_accel = [0.02, 0.01]; // small controls keep the rolled-out knots near the origin
     let nlp = SingleShooting::new(&problem).unwrap();
-    let mut u = nlp.initial_guess();
-    let mut options = ipopt_options(&problem, &SolveRequest::default());
-    options.extend([
-        ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
-        ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
-        ("file_print_level".to_string(), OptionValue::Int(5)),
-    ]);
-    ipopt::solve(&nlp, &options, &mut u, None).unwrap();
-    let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
-    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+    assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
 }
 
 /// Iterations and solve times of both formulations at N = 20, 200, 500 over T = 5 s.

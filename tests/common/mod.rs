@@ -103,3 +103,35 @@ pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
         }
     }
 }
+
+/// A problem for Ipopt's own derivative checker, which looks at the starting point only: the
+/// knots start at (or, rolled out from small controls, near) the origin, so put the origin inside
+/// one obstacle close to two of its edges (where the softplus curvature is largest) and next to a
+/// second one, with the goal near. The checker uses one-sided differences with a 1e-8 step, so
+/// |f| and f'' are kept moderate to stay below its 1e-4 relative tolerance.
+pub fn derivative_checker_problem() -> Problem {
+    let mut problem = Problem::seed();
+    problem.goal = [1.0, 0.5, 0.0, 0.0];
+    problem.obstacles = vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
+    problem.weights.obstacle = 5.0;
+    problem.weights.terminal = 6.0;
+    problem.solver.max_iter = 0; // only the check at the starting point is needed
+    problem
+}
+
+/// Runs Ipopt's `derivative_test=second-order` on `nlp` from `x` and asserts it found no error.
+pub fn assert_ipopt_derivative_checker_passes<P: plan::nlp::Nlp>(problem: &Problem, nlp: &P, x: &mut [f64]) {
+    use plan::ipopt::OptionValue;
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("ipopt.log");
+    let mut options = plan::planner::ipopt_options(problem, &Default::default());
+    options.extend([
+        ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
+        ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
+        ("file_print_level".to_string(), OptionValue::Int(5)),
+    ]);
+    plan::ipopt::solve(nlp, &options, x, None).unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
+    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+}
