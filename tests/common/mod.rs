@@ -1,5 +1,8 @@
-//! Helpers shared by the integration tests: a seeded generator and shared test problems.
+//! Helpers shared by the integration tests: a seeded generator, shared test problems and (in
+//! `harness`) the one way to run the binary.
 #![allow(dead_code)] // each test crate uses its own subset
+
+pub mod harness;
 
 use plan::clearance::Rect;
 use plan::problem::Problem;
