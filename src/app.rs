@@ -14,23 +14,14 @@ use crate::ipopt::{IpoptError, OptionValue};
 use crate::output::{self, Destination, OutputError, PendingOutput};
 use crate::overrides::Override;
 use crate::planner::{self, SolveRequest};
+use crate::problem::Problem;
 use crate::summary::Summary;
 
-/// Exit code: the run succeeded.
-pub const EXIT_OK: u8 = 0;
-/// Exit code: the solver did not converge, or an internal failure was caught.
-pub const EXIT_NOT_CONVERGED: u8 = 1;
-/// Exit code: bad input or usage (config, command line, unreadable or unwritable files, reference).
-pub const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code: `--compare` found a difference above the tolerance.
-pub const EXIT_COMPARE_MISMATCH: u8 = 3;
-/// Exit code: converged, but a requirement was not met: `--require-clearance`,
-/// `penalty.ensure_clearance` not reached, or `--require-goal`.
-pub const EXIT_REQUIREMENT_NOT_MET: u8 = 4;
-/// Exit code: stopped by SIGINT (128 + 2), as shells report it.
-pub const EXIT_INTERRUPTED: u8 = 130;
-/// Exit code: stopped by SIGTERM (128 + 15).
-pub const EXIT_TERMINATED: u8 = 143;
+pub use crate::verdict::{
+    EXIT_BAD_INPUT, EXIT_COMPARE_MISMATCH, EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_REQUIREMENT_NOT_MET,
+    EXIT_TERMINATED,
+};
+use crate::verdict::{self, Bound, Outcome, Requirement};
 
 const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt ", env!("PLAN_IPOPT_VERSION"), ")");
 
@@ -99,6 +90,11 @@ pub struct Cli {
     /// Exit 4 when the terminal position error exceeds goal.tolerance (default 0.05 m).
     #[arg(long)]
     pub require_goal: bool,
+
+    /// Both safety requirements at once: --require-clearance 0 (the exact path never enters an
+    /// obstacle) and --require-goal.
+    #[arg(long)]
+    pub strict: bool,
 
     /// Write the trajectory CSV at this fixed rate (seconds) from the exact piecewise-quadratic
     /// motion instead of at the knots; `k` becomes the sample index.
@@ -261,19 +257,23 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let solution = &best.solution;
     let converged = best.converged();
     let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
-    let goal_missed = (converged && !summary.goal_reached).then(|| {
-        format!(
-            "the goal was missed by {:.6} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
-            summary.terminal_position_error, summary.goal_tolerance
-        )
-    });
-    summary.warnings.extend(goal_missed.clone());
     if let Some(reference) = &reference {
         summary.compare = Some(compare::compare(&output::csv_rows(&solution.trajectory), reference, cli.tol));
     }
+    let requirements = requirements(&cli, &problem, &summary);
+    let findings = findings(&summary, &requirements);
+    summary.warnings.extend(findings.iter().map(|f| f.text.clone()));
+    let exit = verdict::exit_code(Outcome {
+        converged,
+        compare_passed: summary.compare.as_ref().map(|c| c.passed),
+        requirements_held: requirements.iter().all(Requirement::held),
+    });
+    summary.exit_code = exit;
+    summary.requirements = crate::summary::Requirements(requirements);
 
-    // 3. Write: the trajectory only when it is a converged one (or asked for anyway). Every
-    // output is staged in full before any becomes visible, so one failing write changes nothing.
+    // 3. Write: the trajectory and the plot only when they show a converged result (or are asked
+    // for anyway, and then the plot says so). Every output is staged in full before any becomes
+    // visible, so one failing write changes nothing.
     let write_trajectory = converged || cli.write_failed;
     summary.trajectory_written = write_trajectory;
     let mut staged = Vec::new();
@@ -286,36 +286,51 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
             }
             None => pending_trajectory.stage(|w| output::write_csv(w, trajectory))?,
         });
+        if let Some(pending) = pending_plot {
+            let banner = (!converged).then(|| format!("not converged: {}", summary.status));
+            let svg = crate::plot::render_svg(&problem, &solution.trajectory, banner.as_deref())?;
+            staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
+        }
     } else {
+        // Dropping the pending outputs removes their temporary files; the targets stay as they were.
         drop(pending_trajectory);
+        drop(pending_plot);
     }
-    if let Some(pending) = pending_plot {
-        let svg = crate::plot::render_svg(&problem, &solution.trajectory)?;
-        staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
-    }
-    summary.total_seconds = started.elapsed().as_secs_f64();
+    summary.timing.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending_summary {
         let json = &summary;
         staged.push(pending.stage(move |w| output::write_json(w, json))?);
     }
     output::publish(staged)?;
 
+    // 4. Report: the human summary, then every finding and every failed verdict, each once.
     if !cli.quiet {
         eprintln!("{}", summary.human());
     }
+    for finding in &findings {
+        if finding.is_error {
+            eprintln!("plan: error: {}", finding.text);
+        } else if !cli.quiet {
+            eprintln!("plan: warning: {}", finding.text);
+        }
+    }
     if !converged {
-        let what = match (&trajectory_to, write_trajectory) {
-            (_, true) => "the trajectory was written anyway (--write-failed)".to_string(),
-            (Destination::File(p), false) => {
-                format!("nothing was written to {} (--write-failed writes it anyway)", p.display())
-            }
-            (Destination::Stdout, false) => "no trajectory was written (--write-failed writes it anyway)".into(),
+        let not_written = match &trajectory_to {
+            Destination::File(p) => match &cli.plot {
+                Some(plot) => format!("nothing was written to {} or {}", p.display(), plot.display()),
+                None => format!("nothing was written to {}", p.display()),
+            },
+            Destination::Stdout => "no trajectory was written".to_string(),
+        };
+        let what = if write_trajectory {
+            "the trajectory was written anyway (--write-failed)".to_string()
+        } else {
+            format!("{not_written} (--write-failed writes it anyway)")
         };
         eprintln!(
             "plan: error: the solver did not converge: {} after {} iterations; {what}",
             summary.status, summary.iterations
         );
-        return Ok(ExitCode::from(EXIT_NOT_CONVERGED));
     }
     if let Some(c) = &summary.compare {
         if !c.passed {
@@ -331,42 +346,132 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
                 w.difference,
                 c.tolerance
             );
-            return Ok(ExitCode::from(EXIT_COMPARE_MISMATCH));
-        }
-        if !cli.quiet {
+        } else if !cli.quiet {
             let worst = c.worst.as_ref().map_or(0.0, |w| w.difference);
             eprintln!("plan: --compare {}: passed (max |difference| {worst:e} <= {:e})", c.reference.display(), c.tolerance);
         }
     }
-    let mut requirement_failed = false;
-    if let (Some(margin), Some(false)) = (summary.ensure_clearance, summary.clearance_reached) {
-        eprintln!(
-            "plan: error: penalty.ensure_clearance = {margin} m not reached after {} rounds: the exact path comes within {:.4} m of an obstacle",
-            summary.rounds.len(),
-            summary.path_clearance.unwrap_or(f64::NAN)
-        );
-        requirement_failed = true;
+    for r in summary.requirements.0.iter().filter(|r| !r.held()) {
+        eprintln!("plan: error: {}", requirement_failure(r, &summary));
     }
-    if let (Some(margin), Some(d)) = (cli.require_clearance, summary.path_clearance)
-        && d < margin
-    {
-        let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
-        let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
-        eprintln!("plan: error: --require-clearance {margin}: the exact path comes within {d:.4} m of an obstacle{at}");
-        requirement_failed = true;
+    Ok(ExitCode::from(exit))
+}
+
+/// Every requirement the run was asked to meet, from the flags and the config.
+fn requirements(cli: &Cli, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
+    let mut out = Vec::new();
+    let clearance = match (cli.require_clearance, cli.strict) {
+        (Some(margin), strict) => Some((if strict { margin.max(0.0) } else { margin }, "--require-clearance")),
+        (None, true) => Some((0.0, "--strict")),
+        (None, false) => None,
+    };
+    if let Some((threshold, asked_by)) = clearance {
+        out.push(Requirement {
+            name: "clearance",
+            asked_by,
+            threshold,
+            measured: summary.path_clearance,
+            bound: Bound::AtLeast,
+            unit: "m",
+        });
     }
-    if let Some(message) = &goal_missed {
-        if cli.require_goal {
-            eprintln!("plan: error: --require-goal: {message}");
-            requirement_failed = true;
-        } else if !cli.quiet {
-            eprintln!("plan: warning: {message}");
+    if let Some(margin) = problem.ensure_clearance {
+        out.push(Requirement {
+            name: "ensure_clearance",
+            asked_by: "penalty.ensure_clearance",
+            threshold: margin,
+            measured: summary.path_clearance,
+            bound: Bound::AtLeast,
+            unit: "m",
+        });
+    }
+    // ensure_clearance buys clearance with cost; a result that gave up the goal for it is not a
+    // success, so it implies the goal requirement.
+    let goal_asked_by = if cli.require_goal {
+        Some("--require-goal")
+    } else if cli.strict {
+        Some("--strict")
+    } else {
+        problem.ensure_clearance.map(|_| "penalty.ensure_clearance")
+    };
+    if let Some(asked_by) = goal_asked_by {
+        out.push(Requirement {
+            name: "goal",
+            asked_by,
+            threshold: problem.goal_tolerance,
+            measured: summary.terminal_position_error,
+            bound: Bound::AtMost,
+            unit: "m",
+        });
+    }
+    out
+}
+
+/// Something about the result the user must hear even when the run succeeds: a collision of the
+/// exact path, a missed goal. An error when a requirement covers it, else a warning.
+struct Finding {
+    text: String,
+    is_error: bool,
+}
+
+/// Most penetrated obstacles named one by one; the rest are counted.
+const MAX_NAMED_PENETRATIONS: usize = 5;
+
+fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
+    let covered = |name: &str| requirements.iter().any(|r| r.name == name && !r.held());
+    let mut out = Vec::new();
+    let inside = summary.penetrations();
+    for c in inside.iter().take(MAX_NAMED_PENETRATIONS) {
+        out.push(Finding {
+            text: format!(
+                "the exact path enters obstacle {} by {:.4} m (segment {}, t = {:.3} s, at ({:.4}, {:.4})); it collides",
+                c.obstacle, -c.distance, c.segment, c.time, c.position[0], c.position[1]
+            ),
+            is_error: false,
+        });
+    }
+    if inside.len() > MAX_NAMED_PENETRATIONS {
+        out.push(Finding {
+            text: format!("the exact path enters {} more obstacles (see obstacle_clearance in the summary)", inside.len() - MAX_NAMED_PENETRATIONS),
+            is_error: false,
+        });
+    }
+    if summary.converged && !summary.goal_reached && !covered("goal") {
+        out.push(Finding {
+            text: format!(
+                "the goal was missed by {:.6} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
+                summary.terminal_position_error, summary.goal_tolerance
+            ),
+            is_error: false,
+        });
+    }
+    out
+}
+
+/// The stderr line for a requirement that did not hold.
+fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
+    match r.name {
+        "clearance" | "ensure_clearance" => {
+            let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
+            let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
+            let how = if r.measured < 0.0 {
+                format!("enters an obstacle by {:.4} m", -r.measured)
+            } else {
+                format!("comes within {:.4} m of an obstacle", r.measured)
+            };
+            if r.name == "ensure_clearance" {
+                format!(
+                    "{} = {} m not reached after {} rounds: the exact path {how}{at}",
+                    r.asked_by,
+                    r.threshold,
+                    summary.rounds.len()
+                )
+            } else {
+                format!("{}: the exact path {how}{at}; required clearance >= {} m", r.asked_by, r.threshold)
+            }
         }
+        _ => format!("{}: the goal was missed by {:.6} m (goal.tolerance = {} m)", r.asked_by, r.measured, r.threshold),
     }
-    if requirement_failed {
-        return Ok(ExitCode::from(EXIT_REQUIREMENT_NOT_MET));
-    }
-    Ok(ExitCode::from(EXIT_OK))
 }
 
 /// `--init FILE` is `initial_guess.from_csv`, resolved against the working directory.

@@ -26,3 +26,4 @@ pub mod single_shooting;
 pub mod status;
 pub mod summary;
 pub mod trajectory;
+pub mod verdict;

@@ -246,8 +246,10 @@ fn short(x: f64) -> String {
     }
 }
 
-/// Renders the picture of `problem` and `trajectory` as SVG text.
-pub fn render_svg(problem: &Problem, trajectory: &Trajectory) -> Result<String, PlotError> {
+/// Renders the picture of `problem` and `trajectory` as SVG text. A `banner` (e.g.
+/// "not converged: max_iterations") heads the picture in red, so a failed result that is drawn
+/// anyway cannot pass for a good one.
+pub fn render_svg(problem: &Problem, trajectory: &Trajectory, banner: Option<&str>) -> Result<String, PlotError> {
     if trajectory.steps != problem.steps {
         return Err(PlotError::StepMismatch {
             trajectory: trajectory.steps,
@@ -257,7 +259,7 @@ pub fn render_svg(problem: &Problem, trajectory: &Trajectory) -> Result<String, 
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, problem, trajectory).map_err(draw_error)?;
+        draw(&root, problem, trajectory, banner).map_err(draw_error)?;
         root.present().map_err(draw_error)?;
     }
     Ok(svg)
@@ -269,7 +271,7 @@ pub fn write_svg(
     problem: &Problem,
     trajectory: &Trajectory,
 ) -> Result<(), PlotError> {
-    let svg = render_svg(problem, trajectory)?;
+    let svg = render_svg(problem, trajectory, None)?;
     out.write_all(svg.as_bytes())?;
     out.flush()?;
     Ok(())
@@ -279,6 +281,7 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     problem: &Problem,
     trajectory: &Trajectory,
+    banner: Option<&str>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
     let clearance = min_clearance(&problem.obstacles, trajectory);
@@ -291,7 +294,10 @@ fn draw<DB: DrawingBackend>(
         "{title}   ·   terminal error {} m",
         short(trajectory.terminal_position_error(&problem.goal))
     );
-    let body = root.titled(&title, (FONT, 26).into_font().color(&BLACK))?;
+    let body = match banner {
+        Some(banner) => root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))?,
+        None => root.titled(&title, (FONT, 26).into_font().color(&BLACK))?,
+    };
     let (_, body_h) = body.dim_in_pixel();
     let (top, bottom) = body.split_vertically(body_h as i32 - 330);
     draw_plane(&top, problem, trajectory, clearance.as_ref())?;
@@ -711,7 +717,7 @@ mod tests {
     #[test]
     fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
         let problem = problem_with_two_obstacles();
-        let svg = render_svg(&problem, &rollout(&problem)).unwrap();
+        let svg = render_svg(&problem, &rollout(&problem), None).unwrap();
         assert!(
             svg.starts_with("<svg") || svg.contains("<svg"),
             "{}",
@@ -756,7 +762,7 @@ mod tests {
         let mut problem = Problem::seed();
         problem.max_accel = [3.0, 2.5];
         problem.obstacles.clear();
-        let svg = render_svg(&problem, &rollout(&problem)).unwrap();
+        let svg = render_svg(&problem, &rollout(&problem), None).unwrap();
         assert!(svg.contains("±max_accel x = 3.000") && svg.contains("±max_accel y = 2.500"));
         assert!(!svg.contains(LEGEND_CLEARANCE) && !svg.contains(LEGEND_OBSTACLE));
         assert!(!svg.contains("#E8A27C"));
@@ -824,7 +830,7 @@ mod tests {
         traj.steps = 0;
         traj.z.truncate(4);
         assert!(matches!(
-            render_svg(&problem, &traj),
+            render_svg(&problem, &traj, None),
             Err(PlotError::StepMismatch { .. })
         ));
     }

@@ -1,21 +1,66 @@
-//! The run summary: the JSON object written by `--summary` and the short human report on stderr.
+//! The run summary: the JSON object written by `--summary` (its schema is documented in the
+//! README and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
+//!
+//! JSON rules, so that jq and other scripts cannot misread a result: every number is a JSON
+//! number, except that a value that is not finite is written as the string `"inf"`, `"-inf"`
+//! or `"nan"` (serde_json would write `null`, which jq orders below every number); each field
+//! name has one type wherever it appears; every wall-clock time is under `timing`, so
+//! `del(.timing)` leaves a document that depends only on the inputs.
 
-use std::path::PathBuf;
+use std::path::Path;
 
+use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 
 use crate::compare::Comparison;
 use crate::cost::CostTerms;
 use crate::ipopt::IPOPT_VERSION;
 use crate::planner::{Plan, Round};
-use crate::problem::Problem;
+use crate::problem::{Problem, Strategy};
 use crate::trajectory::{ObstacleClearance, min_clearance};
+use crate::verdict::Requirement;
+
+/// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
+/// 1 was the unversioned schema of plan 0.1 before `timing`, `requirements` and `exit_code`.
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// Serialises an f64 as a JSON number, or as `"inf"`, `"-inf"`, `"nan"` when it is not finite;
+/// −0.0 is written as 0.0.
+pub fn number<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() {
+        s.serialize_f64(if *x == 0.0 { 0.0 } else { *x })
+    } else if x.is_nan() {
+        s.serialize_str("nan")
+    } else if *x > 0.0 {
+        s.serialize_str("inf")
+    } else {
+        s.serialize_str("-inf")
+    }
+}
+
+fn numbers<S: Serializer>(xs: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    struct N(f64);
+    impl Serialize for N {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            number(&self.0, s)
+        }
+    }
+    s.collect_seq(xs.iter().map(|&x| N(x)))
+}
+
+fn lossy_path<S: Serializer>(p: &Path, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&p.to_string_lossy())
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostTermsJson {
+    #[serde(serialize_with = "number")]
     pub control: f64,
+    #[serde(serialize_with = "number")]
     pub smoothness: f64,
+    #[serde(serialize_with = "number")]
     pub terminal: f64,
+    #[serde(serialize_with = "number")]
     pub obstacle: f64,
 }
 
@@ -25,54 +70,53 @@ impl From<CostTerms> for CostTermsJson {
     }
 }
 
-/// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
+/// The closest approach of the exact path to one obstacle, as the summary lists it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ObstacleJson {
+    pub obstacle: usize,
+    /// Minimum signed distance over the whole path, m (negative: inside, by that depth).
+    #[serde(serialize_with = "number")]
+    pub distance: f64,
+    pub segment: usize,
+    #[serde(serialize_with = "number")]
+    pub time: f64,
+    #[serde(serialize_with = "numbers")]
+    pub position: [f64; 2],
+}
+
+impl From<&ObstacleClearance> for ObstacleJson {
+    fn from(c: &ObstacleClearance) -> Self {
+        ObstacleJson { obstacle: c.obstacle, distance: c.distance, segment: c.segment, time: c.time, position: c.position }
+    }
+}
+
+/// One solve of a start (one unless `ensure_clearance` refined it), without its time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
-    pub config: PathBuf,
+pub struct RoundJson {
+    pub round: usize,
+    pub samples_per_step: usize,
+    #[serde(serialize_with = "number")]
+    pub inflation: f64,
     pub status: &'static str,
-    pub converged: bool,
-    pub ipopt_return_code: i32,
     pub iterations: u32,
-    /// J at the returned trajectory (= the sum of `cost_terms`).
-    pub cost: f64,
-    pub cost_terms: CostTermsJson,
-    /// |p_N − p_goal| in metres.
-    pub terminal_position_error: f64,
-    /// |v_N − v_goal| in metres per second.
-    pub terminal_velocity_error: f64,
-    /// Whether terminal_position_error ≤ goal.tolerance.
-    pub goal_reached: bool,
-    pub goal_tolerance: f64,
-    /// Smallest signed distance from the knots to an obstacle (m); negative = inside; null
-    /// without obstacles.
-    pub knot_clearance: Option<f64>,
-    /// Smallest signed distance of the exact continuous path to an obstacle (m); null without
-    /// obstacles.
-    pub path_clearance: Option<f64>,
-    /// Per obstacle: the closest approach of the exact path and where it happens.
-    pub obstacle_clearance: Vec<ObstacleClearance>,
-    /// `penalty.ensure_clearance` and whether it was reached (null without the option).
-    pub ensure_clearance: Option<f64>,
-    pub clearance_reached: Option<bool>,
-    /// Every solve of the chosen start (one unless ensure_clearance refined it).
-    pub rounds: Vec<Round>,
-    /// Every start of the strategy, in order; `chosen` indexes it.
-    pub strategy: &'static str,
-    pub chosen_start: usize,
-    pub starts: Vec<StartJson>,
-    pub steps: usize,
-    pub dt: f64,
-    /// Whether the trajectory CSV was written (not when the solve failed, unless --write-failed).
-    pub trajectory_written: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub compare: Option<Comparison>,
-    pub warnings: Vec<String>,
-    pub plan_version: &'static str,
-    pub ipopt_version: &'static str,
-    /// Wall time of the Ipopt solve.
-    pub solve_seconds: f64,
-    /// Wall time of the whole run, from start-up to writing the outputs.
-    pub total_seconds: f64,
+    #[serde(serialize_with = "number")]
+    pub objective: f64,
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+}
+
+impl From<&Round> for RoundJson {
+    fn from(r: &Round) -> Self {
+        RoundJson {
+            round: r.round,
+            samples_per_step: r.samples_per_step,
+            inflation: r.inflation,
+            status: r.status,
+            iterations: r.iterations,
+            objective: r.objective,
+            path_clearance: r.path_clearance.unwrap_or(f64::INFINITY),
+        }
+    }
 }
 
 /// One start of the strategy, as listed in the summary.
@@ -82,20 +126,142 @@ pub struct StartJson {
     pub status: &'static str,
     pub converged: bool,
     pub iterations: u32,
-    pub rounds: usize,
     /// J of the configured problem at this start's trajectory.
+    #[serde(serialize_with = "number")]
     pub cost: f64,
-    pub path_clearance: Option<f64>,
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+    pub rounds: Vec<RoundJson>,
+}
+
+/// Every wall-clock time of the run (the only fields that differ between identical runs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timing {
+    /// Wall time inside Ipopt, over every solve.
+    #[serde(serialize_with = "number")]
     pub solve_seconds: f64,
+    /// Wall time of the whole run, from start-up to writing the outputs.
+    #[serde(serialize_with = "number")]
+    pub total_seconds: f64,
+    /// Per start, in the order of `starts`: its solve time and each round's.
+    pub starts: Vec<StartTiming>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StartTiming {
+    #[serde(serialize_with = "number")]
+    pub solve_seconds: f64,
+    #[serde(serialize_with = "numbers")]
+    pub rounds: Vec<f64>,
+}
+
+/// The requirements, serialised as an object keyed by requirement name.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Requirements(pub Vec<Requirement>);
+
+impl Serialize for Requirements {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Entry<'a> {
+            asked_by: &'a str,
+            bound: &'a str,
+            #[serde(serialize_with = "number")]
+            threshold: f64,
+            #[serde(serialize_with = "number")]
+            measured: f64,
+            unit: &'a str,
+            held: bool,
+        }
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for r in &self.0 {
+            let entry = Entry {
+                asked_by: r.asked_by,
+                bound: r.bound.symbol(),
+                threshold: r.threshold,
+                measured: r.measured,
+                unit: r.unit,
+                held: r.held(),
+            };
+            map.serialize_entry(r.name, &entry)?;
+        }
+        map.end()
+    }
+}
+
+/// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub schema_version: u32,
+    #[serde(serialize_with = "lossy_path")]
+    pub config: std::path::PathBuf,
+    /// The code plan exits with (see the README's exit-code table).
+    pub exit_code: u8,
+    pub status: &'static str,
+    pub converged: bool,
+    pub ipopt_return_code: i32,
+    pub iterations: u32,
+    /// J at the returned trajectory (= the sum of `cost_terms`).
+    #[serde(serialize_with = "number")]
+    pub cost: f64,
+    pub cost_terms: CostTermsJson,
+    /// |p_N − p_goal| in metres.
+    #[serde(serialize_with = "number")]
+    pub terminal_position_error: f64,
+    /// |v_N − v_goal| in metres per second.
+    #[serde(serialize_with = "number")]
+    pub terminal_velocity_error: f64,
+    /// Whether terminal_position_error ≤ goal.tolerance.
+    pub goal_reached: bool,
+    #[serde(serialize_with = "number")]
+    pub goal_tolerance: f64,
+    /// Whether the exact continuous path stays out of every obstacle (path_clearance ≥ 0).
+    pub collision_free: bool,
+    /// Smallest signed distance from the knots to an obstacle (m); negative = inside; `"inf"`
+    /// without obstacles.
+    #[serde(serialize_with = "number")]
+    pub knot_clearance: f64,
+    /// Smallest signed distance of the exact continuous path to an obstacle (m); `"inf"`
+    /// without obstacles.
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+    /// Per obstacle: the closest approach of the exact path and where it happens.
+    pub obstacle_clearance: Vec<ObstacleJson>,
+    /// Every requirement the run was asked to meet, by name.
+    pub requirements: Requirements,
+    /// With `penalty.ensure_clearance`: whether the margin was reached (absent without it; the
+    /// margin itself is `requirements.ensure_clearance.threshold`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clearance_reached: Option<bool>,
+    /// Every solve of the chosen start (one unless ensure_clearance refined it).
+    pub rounds: Vec<RoundJson>,
+    pub strategy: &'static str,
+    /// Index into `starts` of the start whose trajectory was returned.
+    pub chosen_start: usize,
+    pub starts: Vec<StartJson>,
+    pub steps: usize,
+    #[serde(serialize_with = "number")]
+    pub dt: f64,
+    /// Whether the trajectory CSV was written (not when the solve failed, unless --write-failed).
+    pub trajectory_written: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<Comparison>,
+    pub warnings: Vec<String>,
+    pub plan_version: &'static str,
+    pub ipopt_version: &'static str,
+    pub timing: Timing,
 }
 
 impl Summary {
-    pub fn new(config: PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
+    /// The summary of a solved run; `exit_code`, `requirements`, `compare`, `trajectory_written`
+    /// and `timing.total_seconds` are filled in by the caller once they are decided.
+    pub fn new(config: std::path::PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
         let best = plan.best();
         let solution = &best.solution;
         let t = &solution.trajectory;
-        let obstacle_clearance = t.path_clearance(&problem.obstacles);
+        let per_obstacle = t.path_clearance(&problem.obstacles);
+        let path_clearance = min_clearance(&per_obstacle).unwrap_or(f64::INFINITY);
         let terminal_position_error = t.terminal_position_error(&problem.goal);
+        let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
         let starts = plan
             .starts
             .iter()
@@ -104,14 +270,27 @@ impl Summary {
                 status: s.solution.outcome.status.name(),
                 converged: s.converged(),
                 iterations: s.iterations(),
-                rounds: s.rounds.len(),
                 cost: s.cost.total(),
-                path_clearance: s.path_clearance,
-                solve_seconds: s.rounds.iter().map(|r| r.solve_seconds).sum(),
+                path_clearance: s.path_clearance.unwrap_or(f64::INFINITY),
+                rounds: rounds(&s.rounds),
             })
             .collect();
+        let timing = Timing {
+            solve_seconds: plan.solve_seconds,
+            total_seconds: 0.0,
+            starts: plan
+                .starts
+                .iter()
+                .map(|s| StartTiming {
+                    solve_seconds: s.rounds.iter().map(|r| r.solve_seconds).sum(),
+                    rounds: s.rounds.iter().map(|r| r.solve_seconds).collect(),
+                })
+                .collect(),
+        };
         Summary {
+            schema_version: SCHEMA_VERSION,
             config,
+            exit_code: 0,
             status: solution.outcome.status.name(),
             converged: solution.outcome.status.converged(),
             ipopt_return_code: solution.outcome.status.ipopt_code(),
@@ -122,15 +301,16 @@ impl Summary {
             terminal_velocity_error: t.terminal_velocity_error(&problem.goal),
             goal_reached: terminal_position_error <= problem.goal_tolerance,
             goal_tolerance: problem.goal_tolerance,
-            knot_clearance: t.knot_clearance(&problem.obstacles),
-            path_clearance: min_clearance(&obstacle_clearance),
-            obstacle_clearance,
-            ensure_clearance: problem.ensure_clearance,
+            collision_free: path_clearance >= 0.0,
+            knot_clearance: t.knot_clearance(&problem.obstacles).unwrap_or(f64::INFINITY),
+            path_clearance,
+            obstacle_clearance: per_obstacle.iter().map(ObstacleJson::from).collect(),
+            requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
-            rounds: best.rounds.clone(),
+            rounds: rounds(&best.rounds),
             strategy: match problem.strategy {
-                crate::problem::Strategy::BangBang => "bang-bang",
-                crate::problem::Strategy::MultiStart => "multi-start",
+                Strategy::BangBang => "bang-bang",
+                Strategy::MultiStart => "multi-start",
             },
             chosen_start: plan.chosen,
             starts,
@@ -141,17 +321,25 @@ impl Summary {
             warnings,
             plan_version: env!("CARGO_PKG_VERSION"),
             ipopt_version: IPOPT_VERSION,
-            solve_seconds: plan.solve_seconds,
-            total_seconds: 0.0,
+            timing,
         }
+    }
+
+    /// The obstacles the exact path enters (distance < 0), deepest first.
+    pub fn penetrations(&self) -> Vec<&ObstacleJson> {
+        let mut inside: Vec<&ObstacleJson> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
+        inside.sort_by(|a, b| a.distance.total_cmp(&b.distance).then(a.obstacle.cmp(&b.obstacle)));
+        inside
     }
 
     /// The two-line human report for stderr.
     pub fn human(&self) -> String {
         let c = &self.cost_terms;
-        let clearance = match (self.knot_clearance, self.path_clearance) {
-            (Some(k), Some(p)) => format!("clearance {p:.4} m (path), {k:.4} m (knots)"),
-            _ => "no obstacles".to_string(),
+        let clearance = if self.obstacle_clearance.is_empty() {
+            "no obstacles".to_string()
+        } else {
+            let verdict = if self.collision_free { "" } else { " — COLLIDES" };
+            format!("clearance {:.4} m (path), {:.4} m (knots){verdict}", self.path_clearance, self.knot_clearance)
         };
         let starts = if self.starts.len() > 1 {
             let converged = self.starts.iter().filter(|s| s.converged).count();
@@ -177,8 +365,33 @@ impl Summary {
             c.obstacle,
             self.terminal_position_error,
             self.terminal_velocity_error,
-            self.solve_seconds * 1e3,
-            self.total_seconds * 1e3,
+            self.timing.solve_seconds * 1e3,
+            self.timing.total_seconds * 1e3,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_numbers_are_explicit_strings_and_negative_zero_is_zero() {
+        #[derive(Serialize)]
+        struct T {
+            #[serde(serialize_with = "number")]
+            a: f64,
+            #[serde(serialize_with = "number")]
+            b: f64,
+            #[serde(serialize_with = "number")]
+            c: f64,
+            #[serde(serialize_with = "number")]
+            d: f64,
+            #[serde(serialize_with = "numbers")]
+            e: [f64; 2],
+        }
+        let text = serde_json::to_string(&T { a: f64::INFINITY, b: f64::NEG_INFINITY, c: f64::NAN, d: -0.0, e: [1.5, f64::NAN] })
+            .unwrap();
+        assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
     }
 }

@@ -904,8 +904,10 @@ fn start_inside_obstacle_warns_but_succeeds() {
     assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
     let summary = parse_json(&sandbox.read("run.json"));
     let warnings = summary["warnings"].as_array().expect("warnings array");
-    assert_eq!(warnings.len(), 1, "{summary:#}");
+    // The config's warning, then the result's: a path that starts inside an obstacle collides.
+    assert_eq!(warnings.len(), 2, "{summary:#}");
     assert!(warnings[0].as_str().unwrap().contains("start.position"), "{summary:#}");
+    assert!(warnings[1].as_str().unwrap().contains("enters obstacle 0"), "{summary:#}");
 
     let quiet = plan(sandbox.path(), &["--config", &config, "--out", "quiet.csv", "--quiet"]);
     quiet.expect_code(0);
@@ -1219,8 +1221,7 @@ fn summary_json_has_every_documented_field() {
         "terminal_position_error",
         "terminal_velocity_error",
         "knot_clearance",
-        "solve_seconds",
-        "total_seconds",
+        "timing",
         "config",
     ] {
         assert!(object.contains_key(key), "summary lacks `{key}`:\n{s:#}");
@@ -1241,20 +1242,21 @@ fn summary_json_has_every_documented_field() {
     assert!(cost > 0.0);
     assert_relative_eq!(sum, cost, max_relative = 1e-12);
 
-    for key in ["terminal_position_error", "terminal_velocity_error", "solve_seconds", "total_seconds"] {
+    for key in ["terminal_position_error", "terminal_velocity_error"] {
         let v = s[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number"));
         assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
     }
-    assert!(s["solve_seconds"].as_f64() <= s["total_seconds"].as_f64(), "{s:#}");
+    let timing = &s["timing"];
+    assert!(timing["solve_seconds"].as_f64() <= timing["total_seconds"].as_f64(), "{s:#}");
     let clearance = s["knot_clearance"].as_f64().expect("knot_clearance is a number with an obstacle");
     assert!(clearance > 0.0, "the seed trajectory clears its obstacle: {clearance}");
 }
 
 #[test]
-fn summary_knot_clearance_is_null_without_obstacles() {
+fn summary_knot_clearance_is_infinite_without_obstacles() {
     let sandbox = Sandbox::new();
     let s = summary_of(&sandbox, &["--set", "obstacles=[]"]);
-    assert!(s["knot_clearance"].is_null(), "{s:#}");
+    assert_eq!(s["knot_clearance"], "inf", "{s:#}");
     assert_eq!(s["cost_terms"]["obstacle"], 0.0, "{s:#}");
 }
 

@@ -268,17 +268,7 @@ fn read_json(path: &Path) -> serde_json::Value {
 /// The summary without the wall-clock fields, which are the only nondeterministic ones.
 fn without_times(mut v: serde_json::Value) -> serde_json::Value {
     let obj = v.as_object_mut().expect("the summary is an object");
-    assert!(obj.remove("solve_seconds").is_some(), "summary has solve_seconds");
-    assert!(obj.remove("total_seconds").is_some(), "summary has total_seconds");
-    for list in ["starts", "rounds"] {
-        if let Some(items) = obj.get_mut(list).and_then(|l| l.as_array_mut()) {
-            for item in items {
-                if let Some(o) = item.as_object_mut() {
-                    o.remove("solve_seconds");
-                }
-            }
-        }
-    }
+    assert!(obj.remove("timing").is_some(), "summary has timing");
     v
 }
 
@@ -1234,7 +1224,7 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
         summary["status"],
         summary["iterations"],
         run.elapsed.as_secs_f64(),
-        summary["solve_seconds"].as_f64().unwrap_or(f64::NAN),
+        summary["timing"]["solve_seconds"].as_f64().unwrap_or(f64::NAN),
         rss.map_or("unknown".into(), |k| format!("{:.0} MiB", k as f64 / 1024.0))
     );
     assert_eq!(run.signal, None);

@@ -264,7 +264,7 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
     assert!((knot - 0.95).abs() < 0.05, "the config documents ≈ +0.95 m, got {knot}");
     assert!(path < -0.5, "path clearance {path}");
     assert!((path + 0.72).abs() < 0.01, "the config documents ≈ −0.72 m, got {path}");
-    assert_eq!(s["ensure_clearance"], Value::Null);
+    assert_eq!(s["requirements"]["ensure_clearance"], Value::Null);
     assert_eq!(s["clearance_reached"], Value::Null);
 
     // obstacle_clearance[0]: the segment and a time inside it, and the point is on the path.
@@ -339,22 +339,22 @@ fn corner_cut_require_clearance_zero_exits_4_naming_the_clearance() {
     let s = sandbox.json("run.json");
     let path = f(&s, "path_clearance");
     run.code(4)
-        .says("plan: error: --require-clearance 0")
-        .says(&format!("within {path:.4} m of an obstacle"))
+        .says("plan: error: --require-clearance: the exact path")
+        .says(&format!("enters an obstacle by {:.4} m", -path))
         .says("obstacle 0");
     assert_eq!(s["converged"], true);
     assert_eq!(s["trajectory_written"], true, "a converged trajectory is still written");
     assert!(sandbox.join("out.csv").exists());
     // --quiet does not hide a failed requirement.
     let quiet = sandbox.plan(&["--config", &config("corner_cut"), "--out", "q.csv", "-q", "--require-clearance", "0"]);
-    quiet.code(4).says("--require-clearance 0");
+    quiet.code(4).says("--require-clearance: the exact path");
 }
 
 #[test]
 fn corner_cut_ensure_clearance_refines_until_the_path_is_clear() {
     let (_sandbox, s) = solve("corner_cut", &["--set", "penalty.ensure_clearance=0.0"], 0);
     assert_eq!(s["status"], "optimal");
-    assert_eq!(f(&s, "ensure_clearance"), 0.0);
+    assert_eq!(f(&s["requirements"]["ensure_clearance"], "threshold"), 0.0);
     assert_eq!(s["clearance_reached"], true);
     let path = f(&s, "path_clearance");
     assert!(path >= 0.0, "path clearance {path}");
@@ -432,7 +432,7 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
         .says(&format!("after {} rounds", rounds.len()));
     assert_eq!(s["converged"], true, "every round converges; the margin is what is missed");
     assert_eq!(s["clearance_reached"], false);
-    assert_eq!(f(&s, "ensure_clearance"), 0.0);
+    assert_eq!(f(&s["requirements"]["ensure_clearance"], "threshold"), 0.0);
     assert!(f(&s, "path_clearance") < 0.0);
     assert!(!rounds.is_empty() && rounds.len() <= MAX_ROUNDS, "{} rounds", rounds.len());
     assert_eq!(rounds.len(), MAX_ROUNDS, "a start inside the block can never be cleared, so every round is used");
@@ -445,7 +445,7 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     assert!(*samples.last().unwrap() as usize <= plan::problem::MAX_SAMPLES_PER_STEP);
     let inflation: Vec<f64> = rounds.iter().map(|r| f(r, "inflation")).collect();
     assert!(inflation.windows(2).all(|w| w[1] >= w[0]), "{inflation:?}");
-    assert_eq!(u(&arr(&s, "starts")[0], "rounds") as usize, rounds.len());
+    assert_eq!(arr(&arr(&s, "starts")[0], "rounds").len(), rounds.len());
     // The start-inside warning is recorded in the summary too.
     assert!(arr(&s, "warnings").iter().any(|w| w.as_str().unwrap().contains("start.position")), "{s:#}");
 
@@ -513,7 +513,7 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
         assert!(u(st, "iterations") > 0, "start {i}");
         assert!(f(st, "cost").is_finite(), "start {i}");
         assert!(f(st, "path_clearance").is_finite(), "start {i}");
-        assert!(f(st, "solve_seconds") >= 0.0, "start {i}");
+        assert!(f(&s["timing"]["starts"][i], "solve_seconds") >= 0.0, "start {i}");
         if i > 0 {
             assert!(guess.starts_with("detour: "), "start {i}: {guess}");
         }
@@ -537,8 +537,8 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
     }
     assert_eq!(s["iterations"], best["iterations"], "the summary's iterations are the chosen start's");
     assert_eq!(s["path_clearance"], best["path_clearance"]);
-    let sum: f64 = starts.iter().map(|st| f(st, "solve_seconds")).sum();
-    assert!((sum - f(&s, "solve_seconds")).abs() < 1e-9, "sum of starts {sum} vs {}", s["solve_seconds"]);
+    let sum: f64 = arr(&s["timing"], "starts").iter().map(|st| f(st, "solve_seconds")).sum();
+    assert!((sum - f(&s["timing"], "solve_seconds")).abs() < 1e-9, "sum of starts {sum} vs {}", s["timing"]);
 
     // The written trajectory is the chosen one: its cost in the configured problem is `cost`.
     let loaded = plan::config::load(Path::new(&config("homotopy")), &[]).unwrap();
@@ -573,15 +573,15 @@ fn multi_start_on_default_returns_the_default_result() {
     assert_eq!(u(&sm, "chosen_start"), 0, "ties go to the seed guess");
     let starts = arr(&sm, "starts");
     assert_eq!(starts.len(), 1 + 2, "one obstacle: the seed guess and a detour on each side");
-    let total = f(&sm, "solve_seconds");
+    let total = f(&sm["timing"], "solve_seconds");
     assert!(total > 0.0);
-    let sum: f64 = starts.iter().map(|st| f(st, "solve_seconds")).sum();
+    let sum: f64 = arr(&sm["timing"], "starts").iter().map(|st| f(st, "solve_seconds")).sum();
     assert!((sum - total).abs() < 1e-9, "sum of starts {sum} vs solve_seconds {total}");
     // A sanity bound on consistency, not a benchmark: the multi-start solve time is of the order
     // of starts × one solve (either run's single solve is a fair unit).
-    let unit = f(&s1, "solve_seconds").max(f(&starts[0], "solve_seconds"));
+    let unit = f(&s1["timing"], "solve_seconds").max(f(&sm["timing"]["starts"][0], "solve_seconds"));
     assert!(total <= 10.0 * starts.len() as f64 * unit, "{total} s for {} starts of ~{unit} s", starts.len());
-    assert!(f(&sm, "total_seconds") >= total);
+    assert!(f(&sm["timing"], "total_seconds") >= total);
 }
 
 // ------------------------------------------------------------------------------------------------

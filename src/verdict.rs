@@ -1,0 +1,118 @@
+//! The run's verdicts — convergence, `--compare`, each requirement — and the one exit code they
+//! imply. Pure functions of what was measured: no printing, no I/O, so the precedence of exit
+//! codes is unit-tested here and the summary reports exactly what decided the exit.
+
+/// Exit code: the run succeeded.
+pub const EXIT_OK: u8 = 0;
+/// Exit code: the solver did not converge, or an internal failure was caught.
+pub const EXIT_NOT_CONVERGED: u8 = 1;
+/// Exit code: bad input or usage (config, command line, unreadable or unwritable files, reference).
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code: `--compare` found a difference above the tolerance.
+pub const EXIT_COMPARE_MISMATCH: u8 = 3;
+/// Exit code: converged, but a requirement was not met (`--require-clearance`, `--require-goal`,
+/// `--strict`, `penalty.ensure_clearance`).
+pub const EXIT_REQUIREMENT_NOT_MET: u8 = 4;
+/// Exit code: stopped by SIGINT (128 + 2), as shells report it.
+pub const EXIT_INTERRUPTED: u8 = 130;
+/// Exit code: stopped by SIGTERM (128 + 15).
+pub const EXIT_TERMINATED: u8 = 143;
+
+/// Which way a requirement's measured value must lie relative to its threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bound {
+    /// measured ≥ threshold (clearances).
+    AtLeast,
+    /// measured ≤ threshold (errors).
+    AtMost,
+}
+
+impl Bound {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Bound::AtLeast => ">=",
+            Bound::AtMost => "<=",
+        }
+    }
+}
+
+/// One requirement the run was asked to meet, with what was measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Requirement {
+    /// The requirement's name in the summary: `clearance`, `goal`, `goal_velocity`,
+    /// `ensure_clearance`.
+    pub name: &'static str,
+    /// What asked for it: a flag (`--require-clearance`, `--require-goal`, `--strict`) or a key
+    /// (`penalty.ensure_clearance`).
+    pub asked_by: &'static str,
+    pub threshold: f64,
+    pub measured: f64,
+    pub bound: Bound,
+    /// The unit of threshold and measured value (`m`, `m/s`).
+    pub unit: &'static str,
+}
+
+impl Requirement {
+    /// Whether the measured value lies on the required side of the threshold. A NaN
+    /// measurement never holds.
+    pub fn held(&self) -> bool {
+        match self.bound {
+            Bound::AtLeast => self.measured >= self.threshold,
+            Bound::AtMost => self.measured <= self.threshold,
+        }
+    }
+}
+
+/// What decides the exit code of a run that solved (errors before or during the solve have
+/// their own codes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outcome {
+    pub converged: bool,
+    /// `Some(passed)` when `--compare` ran.
+    pub compare_passed: Option<bool>,
+    /// Whether every requirement held.
+    pub requirements_held: bool,
+}
+
+/// The exit code: 1 when the solve did not converge, else 3 when `--compare` failed, else 4 when
+/// a requirement failed, else 0. The first that applies wins.
+pub fn exit_code(outcome: Outcome) -> u8 {
+    if !outcome.converged {
+        EXIT_NOT_CONVERGED
+    } else if outcome.compare_passed == Some(false) {
+        EXIT_COMPARE_MISMATCH
+    } else if !outcome.requirements_held {
+        EXIT_REQUIREMENT_NOT_MET
+    } else {
+        EXIT_OK
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn precedence_is_convergence_then_compare_then_requirements() {
+        let o = |converged, compare_passed, requirements_held| exit_code(Outcome { converged, compare_passed, requirements_held });
+        assert_eq!(o(true, None, true), EXIT_OK);
+        assert_eq!(o(true, Some(true), true), EXIT_OK);
+        assert_eq!(o(true, None, false), EXIT_REQUIREMENT_NOT_MET);
+        assert_eq!(o(true, Some(false), false), EXIT_COMPARE_MISMATCH);
+        assert_eq!(o(true, Some(false), true), EXIT_COMPARE_MISMATCH);
+        assert_eq!(o(false, Some(false), false), EXIT_NOT_CONVERGED);
+        assert_eq!(o(false, None, true), EXIT_NOT_CONVERGED);
+    }
+
+    #[test]
+    fn requirements_hold_on_their_side_and_never_for_nan() {
+        let r = |bound, measured| Requirement { name: "x", asked_by: "--x", threshold: 0.0, measured, bound, unit: "m" };
+        assert!(r(Bound::AtLeast, 0.0).held());
+        assert!(!r(Bound::AtLeast, -1e-12).held());
+        assert!(r(Bound::AtLeast, f64::INFINITY).held());
+        assert!(r(Bound::AtMost, 0.0).held());
+        assert!(!r(Bound::AtMost, 1e-12).held());
+        assert!(!r(Bound::AtLeast, f64::NAN).held());
+        assert!(!r(Bound::AtMost, f64::NAN).held());
+    }
+}

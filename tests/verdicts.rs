@@ -1,0 +1,306 @@
+//! Verdicts through the binary: collisions are never silent, `--strict`, the `requirements`
+//! object and `exit_code` in the summary, combined failures, the plot of a failed solve, and the
+//! JSON rules (no null, no non-finite number, one type per field name, timings under `timing`).
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::harness::{Run, Sandbox, json, repo_file};
+use serde_json::Value;
+
+fn config(name: &str) -> String {
+    repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string()
+}
+
+/// The `corridor` scenario a user reported: the path flies through the middle post between two
+/// knots.
+const CORRIDOR: &str = r#"
+[horizon]
+steps = 40
+dt = 0.25
+[start]
+position = [0.0, 0.0]
+[goal]
+position = [20.0, 0.0]
+[limits]
+max_accel = 3.0
+[weights]
+control = 0.1
+smoothness = 0.5
+terminal = 600.0
+obstacle = 500.0
+[[obstacles]]
+min = [-2.0, 3.0]
+max = [22.0, 4.0]
+[[obstacles]]
+min = [-2.0, -4.0]
+max = [22.0, -3.0]
+[[obstacles]]
+min = [5.0, -3.0]
+max = [6.0, 1.0]
+[[obstacles]]
+min = [10.0, -1.0]
+max = [11.0, 3.0]
+[[obstacles]]
+min = [15.0, -3.0]
+max = [16.0, 1.0]
+"#;
+
+fn run_with_summary(sandbox: &Sandbox, cfg: &str, extra: &[&str]) -> (Run, Value) {
+    let mut args = vec!["--config", cfg, "--out", "t.csv", "--summary", "s.json"];
+    args.extend_from_slice(extra);
+    let run = sandbox.plan(&args);
+    run.expect_no_panic();
+    let summary = json(&sandbox.read("s.json"));
+    (run, summary)
+}
+
+fn assert_collision_reported(run: &Run, summary: &Value) {
+    assert_eq!(summary["collision_free"], false, "{summary:#}");
+    let depth = -summary["path_clearance"].as_f64().unwrap();
+    assert!(depth > 0.0, "{summary:#}");
+    let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
+    let warning = warnings.iter().find(|w| w.contains("enters obstacle")).unwrap_or_else(|| panic!("no collision warning in {warnings:?}"));
+    for part in ["segment ", "t = ", " by "] {
+        assert!(warning.contains(part), "the warning must name the {part:?}: {warning}");
+    }
+    assert!(run.stderr.contains(&format!("plan: warning: {warning}")), "the warning is not on stderr\n{run:?}");
+    // The deepest obstacle's depth is the one named first.
+    let deepest = summary["obstacle_clearance"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .min_by(|a, b| a["distance"].as_f64().unwrap().total_cmp(&b["distance"].as_f64().unwrap()))
+        .unwrap();
+    let named = format!("enters obstacle {} by {:.4} m", deepest["obstacle"], depth);
+    assert!(warning.contains(&named), "`{warning}` should say `{named}`");
+}
+
+#[test]
+fn colliding_corner_cut_warns_and_is_not_collision_free() {
+    let sandbox = Sandbox::new();
+    let (run, summary) = run_with_summary(&sandbox, &config("corner_cut"), &[]);
+    run.expect_code(0);
+    assert_collision_reported(&run, &summary);
+    assert_eq!(summary["exit_code"], 0);
+}
+
+#[test]
+fn colliding_corridor_between_knots_warns() {
+    let sandbox = Sandbox::new();
+    let cfg = sandbox.write("corridor.toml", CORRIDOR);
+    let (run, summary) = run_with_summary(&sandbox, &cfg, &[]);
+    run.expect_code(0);
+    assert_collision_reported(&run, &summary);
+    // Between the knots: the knots themselves are outside every obstacle.
+    assert!(summary["knot_clearance"].as_f64().unwrap() > 0.0, "{summary:#}");
+}
+
+#[test]
+fn seed_without_obstacle_weight_warns_of_collision() {
+    let sandbox = Sandbox::new();
+    let (run, summary) = run_with_summary(&sandbox, &config("default"), &["--set", "weights.obstacle=0"]);
+    run.expect_code(0);
+    assert_collision_reported(&run, &summary);
+}
+
+#[test]
+fn strict_fails_a_colliding_path_and_the_summary_explains_the_exit() {
+    let sandbox = Sandbox::new();
+    let (run, summary) = run_with_summary(&sandbox, &config("corner_cut"), &["--strict"]);
+    run.expect_code(4).expect_stderr_contains("plan: error: --strict: the exact path enters an obstacle by");
+    assert_eq!(summary["exit_code"], 4);
+    let clearance = &summary["requirements"]["clearance"];
+    assert_eq!(clearance["asked_by"], "--strict");
+    assert_eq!(clearance["threshold"], 0.0);
+    assert_eq!(clearance["held"], false);
+    assert_eq!(clearance["measured"], summary["path_clearance"]);
+    let goal = &summary["requirements"]["goal"];
+    assert_eq!(goal["asked_by"], "--strict");
+    assert_eq!(goal["held"], true);
+    assert_eq!(goal["measured"], summary["terminal_position_error"]);
+    // The trajectory is still written, so a CI gate can show it.
+    assert!(sandbox.exists("t.csv"));
+}
+
+#[test]
+fn strict_passes_a_clear_path() {
+    let sandbox = Sandbox::new();
+    let (run, summary) = run_with_summary(&sandbox, &config("default"), &["--strict"]);
+    run.expect_code(0);
+    assert_eq!(summary["exit_code"], 0);
+    assert_eq!(summary["collision_free"], true);
+    assert_eq!(summary["requirements"]["clearance"]["held"], true);
+    assert_eq!(summary["requirements"]["goal"]["held"], true);
+}
+
+#[test]
+fn failed_requirements_are_all_in_the_summary_with_thresholds_and_values() {
+    let sandbox = Sandbox::new();
+    let (run, summary) =
+        run_with_summary(&sandbox, &config("default"), &["--require-clearance", "0.5", "--require-goal", "--set", "goal.tolerance=0.001"]);
+    run.expect_code(4);
+    assert_eq!(summary["exit_code"], 4);
+    let c = &summary["requirements"]["clearance"];
+    assert_eq!((c["asked_by"].as_str(), c["threshold"].as_f64(), c["held"].as_bool()), (Some("--require-clearance"), Some(0.5), Some(false)));
+    let g = &summary["requirements"]["goal"];
+    assert_eq!((g["asked_by"].as_str(), g["threshold"].as_f64(), g["held"].as_bool()), (Some("--require-goal"), Some(0.001), Some(false)));
+    run.expect_stderr_contains("plan: error: --require-clearance: the exact path comes within")
+        .expect_stderr_contains("plan: error: --require-goal: the goal was missed by");
+}
+
+#[test]
+fn compare_mismatch_and_failed_requirement_are_both_reported() {
+    let sandbox = Sandbox::new();
+    let reference = repo_file("tests/reference/seed_default.csv");
+    let (run, summary) = run_with_summary(
+        &sandbox,
+        &config("default"),
+        &["--compare", reference.to_str().unwrap(), "--set", "weights.obstacle=250", "--require-clearance", "0.5"],
+    );
+    // 3 wins over 4, but both verdicts are in the summary and on stderr.
+    run.expect_code(3).expect_stderr_contains("--compare").expect_stderr_contains("plan: error: --require-clearance");
+    assert_eq!(summary["exit_code"], 3);
+    assert_eq!(summary["compare"]["passed"], false);
+    assert_eq!(summary["requirements"]["clearance"]["held"], false);
+}
+
+#[test]
+fn not_converged_wins_over_compare_and_requirements() {
+    let sandbox = Sandbox::new();
+    let reference = repo_file("tests/reference/seed_default.csv");
+    let (run, summary) = run_with_summary(
+        &sandbox,
+        &config("default"),
+        &["--compare", reference.to_str().unwrap(), "--set", "solver.max_iter=3", "--strict"],
+    );
+    run.expect_code(1).expect_stderr_contains("did not converge");
+    assert_eq!(summary["exit_code"], 1);
+}
+
+#[test]
+fn failed_solve_writes_no_plot_unless_write_failed_and_then_marks_it() {
+    let sandbox = Sandbox::new();
+    sandbox.write("fail.svg", "previous plot");
+    let run = sandbox.plan(&["--config", &config("default"), "--set", "solver.max_iter=3", "--plot", "fail.svg", "--out", "fail.csv"]);
+    run.expect_code(1).expect_stderr_contains("nothing was written to fail.csv or fail.svg");
+    assert_eq!(sandbox.read_string("fail.svg"), "previous plot");
+    assert!(!sandbox.exists("fail.csv"));
+
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--set",
+        "solver.max_iter=3",
+        "--plot",
+        "fail.svg",
+        "--out",
+        "fail.csv",
+        "--write-failed",
+    ]);
+    run.expect_code(1);
+    let svg = sandbox.read_string("fail.svg");
+    assert!(svg.contains("NOT CONVERGED: MAX_ITERATIONS"), "the plot of a failed solve must say so");
+    // A converged plot carries no such banner.
+    sandbox.plan(&["--config", &config("default"), "--plot", "ok.svg", "--out", "ok.csv", "-q"]).expect_code(0);
+    assert!(!sandbox.read_string("ok.svg").contains("NOT CONVERGED"));
+}
+
+/// Every (field name → JSON type) in a document, failing on a null or on a name used with two
+/// types.
+fn field_types(value: &Value, path: &str, types: &mut BTreeMap<String, (String, String)>) {
+    let kind = |v: &Value| match v {
+        Value::Null => "null",
+        Value::Bool(_) => "bool",
+        Value::Number(_) => "number",
+        Value::String(_) => "string",
+        Value::Array(_) => "array",
+        Value::Object(_) => "object",
+    };
+    match value {
+        Value::Null => panic!("null at {path}"),
+        Value::Object(map) => {
+            for (k, v) in map {
+                let here = format!("{path}.{k}");
+                // A non-finite number is written as a string; it counts as a number's type.
+                let t = match v {
+                    Value::String(s) if ["inf", "-inf", "nan"].contains(&s.as_str()) => "number",
+                    other => kind(other),
+                };
+                if let Some((t0, p0)) = types.get(k) {
+                    assert_eq!(t0, t, "field `{k}` is {t0} at {p0} but {t} at {here}");
+                } else {
+                    types.insert(k.clone(), (t.to_string(), here.clone()));
+                }
+                field_types(v, &here, types);
+            }
+        }
+        Value::Array(items) => {
+            for (i, v) in items.iter().enumerate() {
+                field_types(v, &format!("{path}[{i}]"), types);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn summaries_have_no_null_and_one_type_per_field_name() {
+    let sandbox = Sandbox::new();
+    let reference = repo_file("tests/reference/seed_default.csv");
+    let cases: Vec<(&str, Vec<&str>)> = vec![
+        ("default", vec!["--set", "initial_guess.strategy=\"multi-start\""]),
+        ("corner_cut", vec!["--set", "penalty.ensure_clearance=0.0", "--strict"]),
+        ("default", vec!["--set", "obstacles=[]"]),
+        ("default", vec!["--set", "solver.max_iter=3"]),
+        ("default", vec!["--set", "weights.terminal=1.7e308"]),
+        ("default", vec!["--compare", reference.to_str().unwrap(), "--set", "weights.obstacle=250"]),
+    ];
+    let mut types = BTreeMap::new();
+    for (cfg, extra) in &cases {
+        let (run, summary) = run_with_summary(&sandbox, &config(cfg), extra);
+        assert!(run.code.is_some_and(|c| c <= 4), "{run:?}");
+        assert_eq!(summary["schema_version"], 2);
+        assert_eq!(summary["exit_code"].as_i64(), run.code.map(i64::from), "exit_code must be what plan exits with");
+        field_types(&summary, "", &mut types);
+    }
+}
+
+#[test]
+fn no_obstacles_means_infinite_clearance_not_null() {
+    let sandbox = Sandbox::new();
+    let (run, summary) = run_with_summary(&sandbox, &config("default"), &["--set", "obstacles=[]", "--strict"]);
+    run.expect_code(0);
+    assert_eq!(summary["path_clearance"], "inf");
+    assert_eq!(summary["knot_clearance"], "inf");
+    assert_eq!(summary["collision_free"], true);
+    assert_eq!(summary["requirements"]["clearance"]["held"], true);
+}
+
+/// Removes `timing` everywhere; what is left must depend only on the inputs.
+fn without_timing(mut v: Value) -> Value {
+    if let Value::Object(map) = &mut v {
+        map.remove("timing");
+        for (k, inner) in map.iter_mut() {
+            assert!(!k.ends_with("_seconds"), "a time outside `timing`: {k}");
+            *inner = without_timing(inner.take());
+        }
+    } else if let Value::Array(items) = &mut v {
+        for inner in items.iter_mut() {
+            *inner = without_timing(inner.take());
+        }
+    }
+    v
+}
+
+#[test]
+fn everything_but_timing_is_deterministic() {
+    let sandbox = Sandbox::new();
+    let extra = ["--set", "initial_guess.strategy=\"multi-start\"", "--set", "penalty.ensure_clearance=0.3"];
+    let (_, first) = run_with_summary(&sandbox, &config("two_obstacles"), &extra);
+    let (_, second) = run_with_summary(&sandbox, &config("two_obstacles"), &extra);
+    assert!(first["timing"]["total_seconds"].as_f64().unwrap() > 0.0);
+    assert_eq!(first["timing"]["starts"].as_array().unwrap().len(), first["starts"].as_array().unwrap().len());
+    assert_eq!(without_timing(first), without_timing(second));
+}
