@@ -375,7 +375,7 @@ fn corner_cut_ensure_clearance_refines_until_the_path_is_clear() {
     let iterations: u64 = rounds.iter().map(|r| u(r, "iterations")).sum();
     assert_eq!(u(&s, "iterations"), iterations, "iterations count every round");
     let starts = arr(&s, "starts");
-    assert_eq!(u(&starts[0], "rounds") as usize, rounds.len());
+    assert_eq!(arr(&starts[0], "rounds").len(), rounds.len());
 }
 
 #[test]
