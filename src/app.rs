@@ -32,8 +32,9 @@ Exit codes:
   2  bad input or usage: config file, --set, command line, unreadable or unwritable files,
      malformed --compare reference, an option Ipopt rejects
   3  --compare found a difference larger than --tol
-  4  converged, but a requirement was not met: --require-clearance, penalty.ensure_clearance
-     not reached, or --require-goal
+  When several apply, the first of 1, 3, 4 wins; the summary's `exit_code` is the code.
+  4  converged, but a requirement was not met: --require-clearance, --require-goal, --strict,
+     or penalty.ensure_clearance (the summary's `requirements` says which, with the numbers)
   130, 143  stopped by SIGINT / SIGTERM: nothing written, existing files untouched
 
 Examples:
