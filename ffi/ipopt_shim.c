@@ -2,8 +2,25 @@
 #include "ipopt_shim.h"
 
 #include <fcntl.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <unistd.h>
+
+/* The Rust mirror (src/ipopt.rs, mod sys) declares Ipopt's Index and Bool as c_int and Number as
+ * f64. An Ipopt built with other types would be called with the wrong ABI: refuse to compile. */
+_Static_assert(sizeof(Index) == sizeof(int), "Ipopt's Index is not a C int; src/ipopt.rs assumes it is");
+_Static_assert(sizeof(Bool) == sizeof(int), "Ipopt's Bool is not a C int; src/ipopt.rs assumes it is");
+_Static_assert(sizeof(Number) == sizeof(double), "Ipopt's Number is not a double; src/ipopt.rs assumes it is");
+
+void plan_abi_layout(size_t out[PLAN_ABI_LAYOUT_LEN]) {
+    out[0] = sizeof(plan_context);
+    out[1] = offsetof(plan_context, iterations);
+    out[2] = sizeof(plan_option);
+    out[3] = offsetof(plan_option, num_value);
+    out[4] = sizeof(plan_nlp);
+    out[5] = offsetof(plan_nlp, eval_f);
+    out[6] = offsetof(plan_nlp, eval_h);
+}
 
 static Bool record_iteration(Index alg_mod, Index iter_count, Number obj_value, Number inf_pr,
                              Number inf_du, Number mu, Number d_norm, Number regularization_size,

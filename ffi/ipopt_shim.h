@@ -2,6 +2,8 @@
 #ifndef PLAN_IPOPT_SHIM_H
 #define PLAN_IPOPT_SHIM_H
 
+#include <stddef.h>
+
 #include "IpStdCInterface.h"
 
 /* Handed to Ipopt as user_data: every callback receives it. The Rust side owns `user`. */
@@ -50,5 +52,10 @@ enum plan_shim_result {
 int plan_solve(const plan_nlp *nlp, const plan_option *options, int n_options,
                double *x, double *objective, plan_context *context,
                int *status, int *rejected_option);
+
+/* The sizes and a few offsets of the structs above, for the Rust side's layout test:
+ * plan_context (size, iterations), plan_option (size, num_value), plan_nlp (size, eval_f, eval_h). */
+#define PLAN_ABI_LAYOUT_LEN 7
+void plan_abi_layout(size_t out[PLAN_ABI_LAYOUT_LEN]);
 
 #endif

@@ -160,6 +160,36 @@ mod sys {
             status: *mut c_int,
             rejected_option: *mut c_int,
         ) -> c_int;
+
+        /// The C sizes and offsets of the mirrored structs (see `ffi/ipopt_shim.h`).
+        pub fn plan_abi_layout(out: *mut usize);
+    }
+
+    /// Number of entries `plan_abi_layout` writes (`PLAN_ABI_LAYOUT_LEN`).
+    pub const ABI_LAYOUT_LEN: usize = 7;
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+        use std::mem::{offset_of, size_of};
+
+        #[test]
+        fn rust_mirrors_have_the_c_layout() {
+            let mut c = [0usize; ABI_LAYOUT_LEN];
+            // SAFETY: plan_abi_layout writes exactly ABI_LAYOUT_LEN (= PLAN_ABI_LAYOUT_LEN) values
+            // into the buffer it is given, which holds that many.
+            unsafe { plan_abi_layout(c.as_mut_ptr()) };
+            let rust = [
+                size_of::<Context>(),
+                offset_of!(Context, iterations),
+                size_of::<IpoptOption>(),
+                offset_of!(IpoptOption, num_value),
+                size_of::<Nlp>(),
+                offset_of!(Nlp, eval_f),
+                offset_of!(Nlp, eval_h),
+            ];
+            assert_eq!(rust, c, "Rust mirror (left) vs C (right) of ffi/ipopt_shim.h");
+        }
     }
 }
 
