@@ -165,11 +165,11 @@ mod sys {
         pub fn plan_abi_layout(out: *mut usize);
     }
 
-    /// Number of entries `plan_abi_layout` writes (`PLAN_ABI_LAYOUT_LEN`).
-    pub const ABI_LAYOUT_LEN: usize = 7;
-
     #[cfg(test)]
     mod tests {
+        /// Number of entries `plan_abi_layout` writes (`PLAN_ABI_LAYOUT_LEN`).
+        const ABI_LAYOUT_LEN: usize = 7;
+
         use super::*;
         use std::mem::{offset_of, size_of};
 
