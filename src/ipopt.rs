@@ -161,7 +161,9 @@ mod sys {
             rejected_option: *mut c_int,
         ) -> c_int;
 
-        /// The C sizes and offsets of the mirrored structs (see `ffi/ipopt_shim.h`).
+        /// The C sizes and offsets of the mirrored structs (see `ffi/ipopt_shim.h`); only the
+        /// layout test calls it.
+        #[cfg(test)]
         pub fn plan_abi_layout(out: *mut usize);
     }
 
