@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use clap::Parser;
 
-use crate::compare::{self, CompareError};
+use crate::compare::{self, CsvError, PerColumn};
 use crate::config::{self, ConfigError};
 use crate::ipopt::{IpoptError, OptionValue};
 use crate::output::{self, Destination, OutputError, PendingOutput};
@@ -31,7 +31,8 @@ Exit codes:
   1  the solver did not converge (status in the summary), or an internal failure was caught
   2  bad input or usage: config file, --set, command line, unreadable or unwritable files,
      malformed --compare reference, an option Ipopt rejects
-  3  --compare found a difference larger than --tol
+  3  --compare found a cell outside --tol (+ --rtol·|reference|), an empty cell against a
+     number, or a reference on another grid (row count, k, t); the outputs are still written
   When several apply, the first of 1, 3, 4 wins; the summary's `exit_code` is the code.
   4  converged, but a requirement was not met: --require-clearance, --require-goal, --strict,
      or penalty.ensure_clearance (the summary's `requirements` says which, with the numbers)
@@ -41,6 +42,8 @@ Examples:
   plan --config configs/default.toml --out traj.csv --summary run.json
   plan --config configs/default.toml --set weights.obstacle=250 --set goal.position=[9,7] -q --out w250.csv
   plan --config configs/default.toml --compare tests/reference/seed_default.csv --tol 1e-6 --out /dev/null
+  plan --config configs/homotopy.toml --compare tests/reference/homotopy.csv --tol 1e-5 \
+       --compare-report mismatches.csv -q --out /dev/null
 
 The README documents the formulation, every config key and the CSV and JSON formats.";
 
@@ -67,13 +70,27 @@ pub struct Cli {
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
     pub set: Vec<Override>,
 
-    /// After solving, compare every column with this reference CSV; exit 3 on a mismatch.
+    /// After solving, compare what is written (the dense rows with --sample-dt) with this
+    /// reference CSV: the grid (row count, k, t) must match and every px..ay cell be within
+    /// tolerance; exit 3 otherwise. Reads plan's CSV and the same columns from numpy savetxt
+    /// (`# ` header, nan) or pandas to_csv (index column), in any order; extra columns are ignored.
     #[arg(long, value_name = "REF.csv")]
     pub compare: Option<PathBuf>,
 
-    /// Largest allowed |difference| for --compare.
-    #[arg(long, value_name = "T", requires = "compare", default_value = "1e-6", value_parser = parse_tolerance, allow_negative_numbers = true)]
-    pub tol: f64,
+    /// Largest allowed |difference| for --compare: one T for every column, or COLUMN=T,...
+    /// (px, py, vx, vy, ax, ay; e.g. px=1e-6,py=1e-6,ax=1e-5,ay=1e-5; columns not named keep
+    /// 1e-6, or a bare T in the list).
+    #[arg(long, value_name = "T|COLUMN=T,...", requires = "compare", default_value = "1e-6", value_parser = compare::parse_tolerances, allow_negative_numbers = true)]
+    pub tol: PerColumn,
+
+    /// Relative tolerance for --compare: a cell passes when |computed - reference| <= tol + R·|reference|.
+    #[arg(long, value_name = "R", requires = "compare", default_value = "0", value_parser = compare::parse_relative_tolerance, allow_negative_numbers = true)]
+    pub rtol: f64,
+
+    /// Write every failing --compare cell to this CSV (k,t,column,computed,reference,difference,allowed);
+    /// written (header only when nothing fails) whenever the comparison ran.
+    #[arg(long, value_name = "FILE.csv", requires = "compare")]
+    pub compare_report: Option<PathBuf>,
 
     /// Write the trajectory even when the solver did not converge (exit code stays 1).
     #[arg(long)]
@@ -138,13 +155,6 @@ fn parse_distance(arg: &str) -> Result<f64, String> {
     }
 }
 
-fn parse_tolerance(arg: &str) -> Result<f64, String> {
-    match arg.parse::<f64>() {
-        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
-        _ => Err(format!("`{arg}` is not a finite number >= 0")),
-    }
-}
-
 /// Every failure that ends a run early, typed by where it came from.
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
@@ -152,8 +162,8 @@ pub enum AppError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     Output(#[from] OutputError),
-    #[error("--compare: {0}")]
-    Reference(#[from] CompareError),
+    #[error("--compare: reference {0}")]
+    Reference(#[from] CsvError),
     #[error("{0}")]
     Usage(String),
     #[error("{0}")]
@@ -211,19 +221,22 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     if let Some(init) = &cli.init {
         overrides.push(init_override(init)?);
     }
-    let loaded = config::load(&cli.config, &overrides)?;
+    let mut loaded = config::load(&cli.config, &overrides)?;
     let problem = loaded.problem;
     let trajectory_to = Destination::parse(cli.out.as_deref().unwrap_or("-".as_ref()));
     let summary_to = cli.summary.as_deref().map(Destination::parse);
     let plot_to = cli.plot.as_deref().map(Destination::parse);
-    check_destinations(&trajectory_to, summary_to.as_ref(), plot_to.as_ref())?;
+    let report_to = cli.compare_report.as_deref().map(Destination::parse);
+    check_destinations(&trajectory_to, summary_to.as_ref(), plot_to.as_ref(), report_to.as_ref())?;
     if let Some(sample_dt) = cli.sample_dt {
         crate::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
+    // A reference on another grid is a mismatch found after solving (exit 3), not bad input.
     let reference = match &cli.compare {
-        Some(path) => Some(compare::read_reference(path, problem.steps + 1)?),
+        Some(path) => Some(compare::read_reference(path)?),
         None => None,
     };
+    loaded.warnings.extend(reference.as_ref().and_then(|r| r.ignored_warning("--compare")));
     // Handlers first: a signal from here on ends the run through the normal path, which removes
     // the temporary files created next.
     let interrupt = Signals::install()?;
@@ -234,6 +247,10 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     };
     let pending_plot = match &plot_to {
         Some(d) => Some(PendingOutput::prepare("the plot", d)?),
+        None => None,
+    };
+    let pending_report = match &report_to {
+        Some(d) => Some(PendingOutput::prepare("the comparison report", d)?),
         None => None,
     };
     if !cli.quiet {
@@ -258,15 +275,26 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let solution = &best.solution;
     let converged = best.converged();
     let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
+    let write_trajectory = converged || cli.write_failed;
+    // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
+    let rows = if write_trajectory || reference.is_some() {
+        match cli.sample_dt {
+            Some(sample_dt) => crate::dense::dense_rows(&solution.trajectory, sample_dt)?,
+            None => output::csv_rows(&solution.trajectory),
+        }
+    } else {
+        Vec::new()
+    };
     if let Some(reference) = &reference {
-        summary.compare = Some(compare::compare(&output::csv_rows(&solution.trajectory), reference, cli.tol));
+        let tolerances = compare::Tolerances { absolute: cli.tol, relative: cli.rtol };
+        summary.compare = Some(compare::compare(&rows, reference, &tolerances));
     }
     let requirements = requirements(&cli, &problem, &summary);
     let findings = findings(&summary, &requirements);
     summary.warnings.extend(findings.iter().map(|f| f.text.clone()));
     let exit = verdict::exit_code(Outcome {
         converged,
-        compare_passed: summary.compare.as_ref().map(|c| c.passed),
+        compare_passed: summary.compare.as_ref().map(|c| c.passed()),
         requirements_held: requirements.iter().all(Requirement::held),
     });
     summary.exit_code = exit;
@@ -275,18 +303,10 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     // 3. Write: the trajectory and the plot only when they show a converged result (or are asked
     // for anyway, and then the plot says so). Every output is staged in full before any becomes
     // visible, so one failing write changes nothing.
-    let write_trajectory = converged || cli.write_failed;
     summary.trajectory_written = write_trajectory;
     let mut staged = Vec::new();
     if write_trajectory {
-        let trajectory = &solution.trajectory;
-        staged.push(match cli.sample_dt {
-            Some(sample_dt) => {
-                let rows = crate::dense::dense_rows(trajectory, sample_dt)?;
-                pending_trajectory.stage(move |w| output::write_rows_csv(w, &rows))?
-            }
-            None => pending_trajectory.stage(|w| output::write_csv(w, trajectory))?,
-        });
+        staged.push(pending_trajectory.stage(|w| output::write_rows_csv(w, &rows))?);
         if let Some(pending) = pending_plot {
             let banner = (!converged).then(|| format!("not converged: {}", summary.status));
             let svg = crate::plot::render_svg(&problem, &solution.trajectory, banner.as_deref())?;
@@ -296,6 +316,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         // Dropping the pending outputs removes their temporary files; the targets stay as they were.
         drop(pending_trajectory);
         drop(pending_plot);
+    }
+    if let (Some(pending), Some(c), Some(reference)) = (pending_report, &summary.compare, &reference) {
+        staged.push(pending.stage(|w| c.write_report(w, &rows, reference))?);
     }
     summary.timing.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending_summary {
@@ -334,22 +357,10 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         );
     }
     if let Some(c) = &summary.compare {
-        if !c.passed {
-            let w = c.worst.as_ref().expect("a failed comparison has a worst entry");
-            let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), output::format_float);
-            eprintln!(
-                "plan: error: --compare {}: mismatch: column {} at k = {}: computed {}, reference {}, |difference| {:e} > tolerance {:e}",
-                c.reference.display(),
-                w.column,
-                w.row,
-                show(w.computed),
-                show(w.reference),
-                w.difference,
-                c.tolerance
-            );
+        if !c.passed() {
+            eprintln!("plan: error: {}", c.describe_failures());
         } else if !cli.quiet {
-            let worst = c.worst.as_ref().map_or(0.0, |w| w.difference);
-            eprintln!("plan: --compare {}: passed (max |difference| {worst:e} <= {:e})", c.reference.display(), c.tolerance);
+            eprintln!("plan: {}", c.describe_pass());
         }
     }
     for r in summary.requirements.0.iter().filter(|r| !r.held()) {
@@ -491,8 +502,9 @@ fn check_destinations(
     trajectory: &Destination,
     summary: Option<&Destination>,
     plot: Option<&Destination>,
+    report: Option<&Destination>,
 ) -> Result<(), AppError> {
-    let named = [("--out", Some(trajectory)), ("--summary", summary), ("--plot", plot)];
+    let named = [("--out", Some(trajectory)), ("--summary", summary), ("--plot", plot), ("--compare-report", report)];
     let mut stdout_users = Vec::new();
     let mut files: Vec<(&str, PathBuf)> = Vec::new();
     for (flag, destination) in named {

@@ -1,110 +1,542 @@
-//! `--compare`: reading a reference trajectory CSV and comparing it with a solution, column by column.
+//! Trajectory CSV files read back: the one reader shared by `--compare` and the warm start
+//! (`--init`, `initial_guess.from_csv`), and `--compare` itself: per-column and relative
+//! tolerances, the cell-by-cell comparison, its summary and its `--compare-report` CSV.
 
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+use serde::ser::SerializeMap;
 
-use crate::output::{CSV_HEADER, Row};
+use crate::output::{CSV_HEADER, Row, format_float};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
-pub const MAX_REFERENCE_BYTES: u64 = 256 * 1024 * 1024;
+pub const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
 
+/// The columns compared as data (`k` and `t` are the grid, checked structurally).
+pub const DATA_COLUMNS: [&str; 6] = ["px", "py", "vx", "vy", "ax", "ay"];
+
+/// The absolute tolerance of every column not named in `--tol`.
+pub const DEFAULT_TOLERANCE: f64 = 1e-6;
+
+/// Two grid times are the same when they differ by at most this times max(1, |t|).
+const GRID_TIME_TOLERANCE: f64 = 1e-9;
+
+/// The header of the `--compare-report` CSV.
+pub const REPORT_HEADER: [&str; 7] = ["k", "t", "column", "computed", "reference", "difference", "allowed"];
+
+/// A trajectory CSV that cannot be read. Messages start with the file and, where one is meant,
+/// its line (1-based, the header is line 1) and the row's k; the caller says which file it is
+/// (the `--compare` reference, the `--init` file).
 #[derive(Debug, thiserror::Error)]
-pub enum CompareError {
-    #[error("{path} is larger than {MAX_REFERENCE_BYTES} bytes; it is not a plan trajectory CSV")]
+pub enum CsvError {
+    #[error("{path} is larger than {MAX_TRAJECTORY_CSV_BYTES} bytes; it is not a trajectory CSV")]
     TooLarge { path: PathBuf },
-    #[error("cannot read reference {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
-    #[error("reference {path} is not CSV: {message}")]
-    Csv { path: PathBuf, message: String },
-    #[error("reference {path} has header `{found}`; it must be exactly `{}`", CSV_HEADER.join(","))]
-    Header { path: PathBuf, found: String },
-    #[error("reference {path} has {found} data rows; this config's trajectory has {expected} (horizon.steps + 1)")]
-    RowCount { path: PathBuf, found: usize, expected: usize },
-    #[error("reference {path}, row {row}: column {column} is `{text}`, which is not a finite number")]
-    Field { path: PathBuf, row: usize, column: &'static str, text: String },
+    #[error("cannot read {path}: {source}")]
+    Read { path: PathBuf, source: io::Error },
+    #[error("{path} is empty; it needs the header {}", CSV_HEADER.join(","))]
+    Empty { path: PathBuf },
+    #[error("{path}, line {line}: {message}")]
+    Syntax { path: PathBuf, line: u64, message: String },
+    #[error(
+        "{path}, line {line}: header `{found}` {problem}; it needs the columns {} (in any order; a leading unnamed index column and other columns are ignored)",
+        CSV_HEADER.join(",")
+    )]
+    Header { path: PathBuf, line: u64, found: String, problem: String },
+    #[error("{path}, line {line} (k = {k}): column {column} is `{text}`, {reason}")]
+    Field { path: PathBuf, line: u64, k: usize, column: &'static str, text: String, reason: &'static str },
 }
 
-/// A reference trajectory, already checked against the expected shape.
+/// A trajectory CSV as read: rows in plan's column order, whatever order the file had.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Reference {
+pub struct TrajectoryCsv {
     pub path: PathBuf,
+    /// `k` and `t` and the states are always numbers; `ax`, `ay` are `None` where the file has
+    /// an empty field or `nan` (the last row's controls).
     pub rows: Vec<Row>,
+    /// The file line of each row (1-based; the header is line 1).
+    pub lines: Vec<u64>,
+    /// Named columns the file has beyond plan's eight, in file order; they were not read.
+    pub ignored_columns: Vec<String>,
 }
 
-/// Reads a reference CSV in plan's format with exactly `expected_rows` data rows.
-pub fn read_reference(path: &Path, expected_rows: usize) -> Result<Reference, CompareError> {
-    let text = crate::output::read_bounded(path, MAX_REFERENCE_BYTES)
-        .map_err(|source| CompareError::Read { path: path.into(), source })?
-        .ok_or_else(|| CompareError::TooLarge { path: path.into() })?;
-    let csv_err = |e: csv::Error| CompareError::Csv { path: path.into(), message: e.to_string() };
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(&text[..]);
-    let header = reader.headers().map_err(csv_err)?.clone();
-    if header.iter().ne(CSV_HEADER.iter().copied()) {
-        return Err(CompareError::Header { path: path.into(), found: header.iter().collect::<Vec<_>>().join(",") });
+impl TrajectoryCsv {
+    /// The warning to show when columns were ignored; `role` names the file (`--compare`).
+    pub fn ignored_warning(&self, role: &str) -> Option<String> {
+        (!self.ignored_columns.is_empty()).then(|| {
+            let names: Vec<String> = self.ignored_columns.iter().map(|c| format!("`{c}`")).collect();
+            format!(
+                "{role} {}: ignoring column{} {} (only {} are read)",
+                self.path.display(),
+                if names.len() == 1 { "" } else { "s" },
+                names.join(", "),
+                CSV_HEADER.join(",")
+            )
+        })
     }
+}
+
+/// The `--compare` reference.
+pub type Reference = TrajectoryCsv;
+
+/// Reads a `--compare` reference (any row count: a different grid is a mismatch, found later).
+pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
+    read_trajectory_csv(path)
+}
+
+/// Reads a trajectory CSV: plan's own output, and the same columns as written by other tools:
+/// numpy's `savetxt` (`# ` before the header, `%.18e` numbers, `nan` for the empty controls),
+/// pandas' `to_csv` (a leading index column, unnamed or named), columns in any order (matched
+/// by name) and extra columns (ignored, listed in `ignored_columns`). Commas only.
+pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
+    let bytes = crate::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
+        .map_err(|source| CsvError::Read { path: path.into(), source })?
+        .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
+    parse_trajectory_csv(path, &bytes)
+}
+
+/// [`read_trajectory_csv`] on bytes already read (`path` is used in messages only).
+pub fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv, CsvError> {
+    let mut body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    // numpy.savetxt writes its header as a comment: `# k,t,...`. Only line 1 is affected, so
+    // line numbers stay those of the file.
+    if let Some(rest) = body.strip_prefix(b"#") {
+        body = rest.trim_ascii_start();
+    }
+    if body.iter().all(u8::is_ascii_whitespace) {
+        return Err(CsvError::Empty { path: path.into() });
+    }
+    let syntax = |e: csv::Error| {
+        let line = e.position().map_or(0, csv::Position::line);
+        let message = match e.kind() {
+            csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                format!("has {len} fields; the header has {expected_len}")
+            }
+            csv::ErrorKind::Utf8 { .. } => "is not UTF-8 text".to_string(),
+            _ => e.to_string(),
+        };
+        CsvError::Syntax { path: path.into(), line, message }
+    };
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(body);
+    let header = reader.headers().map_err(syntax)?.clone();
+    let header_line = header.position().map_or(1, csv::Position::line);
+    let header_error = |problem: String| CsvError::Header {
+        path: path.into(),
+        line: header_line,
+        found: header.iter().collect::<Vec<_>>().join(","),
+        problem,
+    };
+
+    // Fast path: plan's own header maps column c to field c.
+    let mut field_of: [Option<usize>; 8] = [None; 8];
+    let mut ignored_columns = Vec::new();
+    if header.iter().eq(CSV_HEADER.iter().copied()) {
+        field_of = std::array::from_fn(Some);
+    } else {
+        if header.len() == 1 && header[0].split_ascii_whitespace().count() > 1 {
+            return Err(header_error("is not comma-separated (numpy: np.savetxt(..., delimiter=\",\"))".to_string()));
+        }
+        for (i, name) in header.iter().enumerate() {
+            match CSV_HEADER.iter().position(|c| *c == name) {
+                Some(c) if field_of[c].is_some() => {
+                    return Err(header_error(format!("names column {name} twice")));
+                }
+                Some(c) => field_of[c] = Some(i),
+                // pandas' to_csv writes its index first, under an empty name.
+                None if name.is_empty() && i == 0 => {}
+                None if name.is_empty() => {
+                    return Err(header_error(format!("has an unnamed column (field {})", i + 1)));
+                }
+                None => ignored_columns.push(name.to_string()),
+            }
+        }
+        let missing: Vec<&str> =
+            CSV_HEADER.iter().zip(&field_of).filter(|(_, f)| f.is_none()).map(|(c, _)| *c).collect();
+        if !missing.is_empty() {
+            return Err(header_error(format!(
+                "lacks column{} {}",
+                if missing.len() == 1 { "" } else { "s" },
+                missing.join(", ")
+            )));
+        }
+    }
+
     let mut rows = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let record = record.map_err(csv_err)?;
+    let mut lines = Vec::new();
+    let mut record = csv::StringRecord::new();
+    while reader.read_record(&mut record).map_err(syntax)? {
+        let line = record.position().map_or(0, csv::Position::line);
+        let k = rows.len();
         let mut row: Row = [None; 8];
         for (c, column) in CSV_HEADER.iter().enumerate() {
-            let text = record.get(c).unwrap_or("");
-            row[c] = if text.is_empty() {
-                None
-            } else {
-                match text.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Some(v),
-                    _ => {
-                        return Err(CompareError::Field { path: path.into(), row: i + 1, column, text: text.into() });
-                    }
+            let field = field_of[c].expect("every column is mapped");
+            let text = record.get(field).unwrap_or("");
+            let control = c >= 6;
+            let bad = |reason| CsvError::Field { path: path.into(), line, k, column, text: text.into(), reason };
+            row[c] = match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Some(v),
+                Ok(v) if v.is_nan() && control => None,
+                _ if text.is_empty() && control => None,
+                _ if text.is_empty() => {
+                    return Err(bad("which is empty; only ax and ay may be (no control at the final k)"));
                 }
+                Ok(v) if v.is_nan() => {
+                    return Err(bad("not a number; only ax and ay may be nan (no control at the final k)"));
+                }
+                _ => return Err(bad("which is not a finite number")),
             };
         }
         rows.push(row);
+        lines.push(line);
     }
-    if rows.len() != expected_rows {
-        return Err(CompareError::RowCount { path: path.into(), found: rows.len(), expected: expected_rows });
+    Ok(TrajectoryCsv { path: path.to_path_buf(), rows, lines, ignored_columns })
+}
+
+/// One number per data column, serialised as `{"px": …, …, "ay": …}`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerColumn(pub [f64; 6]);
+
+impl Serialize for PerColumn {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(6))?;
+        for (name, value) in DATA_COLUMNS.iter().zip(&self.0) {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
     }
-    Ok(Reference { path: path.to_path_buf(), rows })
 }
 
-/// The largest difference found, and where.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Worst {
-    pub column: &'static str,
-    /// Data row, 0-based (equals k).
-    pub row: usize,
-    pub computed: Option<f64>,
-    pub reference: Option<f64>,
-    /// |computed − reference|; infinite when exactly one of the two fields is empty.
-    pub difference: f64,
+/// What `--compare` accepts: a cell passes when |computed − reference| ≤ absolute[column] +
+/// relative·|reference|.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    pub absolute: PerColumn,
+    pub relative: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Comparison {
-    pub reference: PathBuf,
-    pub tolerance: f64,
-    pub passed: bool,
-    pub worst: Option<Worst>,
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances { absolute: PerColumn([DEFAULT_TOLERANCE; 6]), relative: 0.0 }
+    }
 }
 
-/// Compares every column of every row; passes when every |difference| ≤ tolerance.
-pub fn compare(computed: &[Row], reference: &Reference, tolerance: f64) -> Comparison {
-    let mut worst: Option<Worst> = None;
-    for (row, (a, b)) in computed.iter().zip(&reference.rows).enumerate() {
-        for (c, column) in CSV_HEADER.iter().enumerate() {
-            let difference = match (a[c], b[c]) {
-                (None, None) => 0.0,
-                (Some(x), Some(y)) => (x - y).abs(),
-                _ => f64::INFINITY,
-            };
-            if worst.as_ref().is_none_or(|w| difference > w.difference) {
-                worst = Some(Worst { column, row, computed: a[c], reference: b[c], difference });
+fn tolerance_number(text: &str, what: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        _ => Err(format!("{what} `{}` is not a finite number >= 0", text.trim())),
+    }
+}
+
+/// Parses `--tol`: `T` (every column), or `COLUMN=T,…` (the others keep 1e-6), where a bare `T`
+/// in the list sets the tolerance of the columns not named.
+pub fn parse_tolerances(arg: &str) -> Result<PerColumn, String> {
+    let mut named: [Option<f64>; 6] = [None; 6];
+    let mut default: Option<f64> = None;
+    for item in arg.split(',') {
+        match item.split_once('=') {
+            None => {
+                if default.is_some() {
+                    return Err(format!("`{arg}` gives the default tolerance twice"));
+                }
+                default = Some(tolerance_number(item, "tolerance")?);
+            }
+            Some((column, value)) => {
+                let column = column.trim();
+                let c = DATA_COLUMNS.iter().position(|d| *d == column).ok_or_else(|| {
+                    if column == "k" || column == "t" {
+                        format!(
+                            "column {column} is the grid (checked structurally, not with a tolerance); name one of {}",
+                            DATA_COLUMNS.join(", ")
+                        )
+                    } else {
+                        format!("`{column}` is not a column; name one of {}", DATA_COLUMNS.join(", "))
+                    }
+                })?;
+                if named[c].is_some() {
+                    return Err(format!("column {column} is given twice"));
+                }
+                named[c] = Some(tolerance_number(value, &format!("the tolerance of {column}"))?);
             }
         }
     }
-    let passed = computed.len() == reference.rows.len() && worst.as_ref().is_none_or(|w| w.difference <= tolerance);
-    Comparison { reference: reference.path.clone(), tolerance, passed, worst }
+    let default = default.unwrap_or(DEFAULT_TOLERANCE);
+    Ok(PerColumn(named.map(|t| t.unwrap_or(default))))
+}
+
+/// Parses `--rtol`.
+pub fn parse_relative_tolerance(arg: &str) -> Result<f64, String> {
+    tolerance_number(arg, "relative tolerance")
+}
+
+/// One cell that failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Failure {
+    pub k: usize,
+    pub t: f64,
+    pub column: &'static str,
+    /// The reference file's line of this row (1-based; the header is line 1).
+    pub line: u64,
+    /// Absent when the computed cell is empty (`missing` is then "computed").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub computed: Option<f64>,
+    /// Absent when the reference cell is empty or `nan` (`missing` is then "reference").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<f64>,
+    /// |computed − reference|; absent when one side is missing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub difference: Option<f64>,
+    /// tol[column] + rtol·|reference| (tol[column] when the reference is missing).
+    pub allowed: f64,
+    /// "computed" or "reference": the side that is empty while the other is a number.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub missing: Option<&'static str>,
+}
+
+/// The result of `--compare`: what was compared, with what tolerances, and what failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Serialised as `reference_file` (`reference` is a cell's value in a failure).
+    #[serde(rename = "reference_file")]
+    pub reference: PathBuf,
+    passed: bool,
+    pub tolerance: PerColumn,
+    pub rtol: f64,
+    /// Rows of the trajectory written (the dense rows with `--sample-dt`).
+    pub rows: usize,
+    pub reference_rows: usize,
+    /// Why the two files do not share a grid (row count, k or t); then no cell is compared.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grid_mismatch: Option<String>,
+    pub cells_compared: usize,
+    /// Cells over their allowed difference, plus cells where exactly one side is empty.
+    pub failing_cells: usize,
+    /// Of `failing_cells`, those where exactly one side is empty.
+    pub missing_cells: usize,
+    /// Largest |difference| per column over the cells where both sides are numbers.
+    pub max_difference: PerColumn,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_failure: Option<Failure>,
+    /// The failing cell with the largest |difference| (a missing one only when none other fails).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_failure: Option<Failure>,
+}
+
+/// A cell and its verdict, as visited by [`cells`].
+struct Cell {
+    failure: Option<Failure>,
+    column: usize,
+    difference: Option<f64>,
+}
+
+/// Where the grids differ, if they do: row count, then k, then t, row by row.
+fn grid_mismatch(computed: &[Row], reference: &Reference) -> Option<String> {
+    let (n, m) = (computed.len(), reference.rows.len());
+    let span = |rows: usize| if rows == 0 { "none".to_string() } else { format!("k = 0..{}", rows - 1) };
+    if n != m {
+        return Some(format!("the reference has {m} rows ({}), the trajectory written has {n} ({})", span(m), span(n)));
+    }
+    for (k, (a, b)) in computed.iter().zip(&reference.rows).enumerate() {
+        let line = reference.lines[k];
+        let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), format_float);
+        if b[0] != Some(k as f64) {
+            return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show(b[0])));
+        }
+        let same_time =
+            matches!((a[1], b[1]), (Some(ta), Some(tb)) if (ta - tb).abs() <= GRID_TIME_TOLERANCE * ta.abs().max(1.0));
+        if !same_time {
+            return Some(format!(
+                "at k = {k} (line {line}) the reference has t = {}, the trajectory written has t = {}",
+                show(b[1]),
+                show(a[1])
+            ));
+        }
+    }
+    None
+}
+
+/// Visits every data cell of two rows sets on the same grid, with its verdict.
+fn cells(computed: &[Row], reference: &Reference, tolerances: &Tolerances, mut visit: impl FnMut(Cell)) {
+    for (k, (a, b)) in computed.iter().zip(&reference.rows).enumerate() {
+        for (d, column) in DATA_COLUMNS.iter().enumerate() {
+            let c = d + 2;
+            let x = a[c].filter(|v| v.is_finite());
+            let y = b[c];
+            let tol = tolerances.absolute.0[d];
+            let allowed = y.map_or(tol, |y| tol + tolerances.relative * y.abs()).min(f64::MAX);
+            let difference = match (x, y) {
+                (Some(x), Some(y)) => Some((x - y).abs().min(f64::MAX)),
+                _ => None,
+            };
+            let missing = match (x, y) {
+                (None, Some(_)) => Some("computed"),
+                (Some(_), None) => Some("reference"),
+                _ => None,
+            };
+            let failed = missing.is_some() || difference.is_some_and(|e| e > allowed);
+            let failure = failed.then(|| Failure {
+                k,
+                t: a[1].unwrap_or(0.0),
+                column,
+                line: reference.lines[k],
+                computed: x,
+                reference: y,
+                difference,
+                allowed,
+                missing,
+            });
+            visit(Cell { failure, column: d, difference });
+        }
+    }
+}
+
+/// Compares the rows written with the reference: the grid (row count, k, t) structurally,
+/// every data cell with `tolerances`.
+pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances) -> Comparison {
+    let mut comparison = Comparison {
+        reference: reference.path.clone(),
+        passed: false,
+        tolerance: tolerances.absolute,
+        rtol: tolerances.relative,
+        rows: computed.len(),
+        reference_rows: reference.rows.len(),
+        grid_mismatch: grid_mismatch(computed, reference),
+        cells_compared: 0,
+        failing_cells: 0,
+        missing_cells: 0,
+        max_difference: PerColumn([0.0; 6]),
+        first_failure: None,
+        worst_failure: None,
+    };
+    if comparison.grid_mismatch.is_none() {
+        let c = &mut comparison;
+        cells(computed, reference, tolerances, |cell| {
+            c.cells_compared += 1;
+            if let Some(e) = cell.difference {
+                let max = &mut c.max_difference.0[cell.column];
+                *max = max.max(e);
+            }
+            let Some(failure) = cell.failure else { return };
+            c.failing_cells += 1;
+            c.missing_cells += usize::from(failure.missing.is_some());
+            let worse = match &c.worst_failure {
+                None => true,
+                Some(w) => match (failure.difference, w.difference) {
+                    (Some(e), Some(we)) => e > we,
+                    (Some(_), None) => true,
+                    (None, _) => false,
+                },
+            };
+            if c.first_failure.is_none() {
+                c.first_failure = Some(failure.clone());
+            }
+            if worse {
+                c.worst_failure = Some(failure);
+            }
+        });
+    }
+    comparison.passed = comparison.grid_mismatch.is_none() && comparison.failing_cells == 0;
+    comparison
+}
+
+fn describe(f: &Failure, reference: &Path) -> String {
+    let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), format_float);
+    let verdict = match f.difference {
+        Some(e) => format!("|difference| {e:e} > allowed {:e}", f.allowed),
+        None => format!("the {} cell is empty", f.missing.unwrap_or("other")),
+    };
+    format!(
+        "column {} at k = {} (t = {}, line {} of {}): computed {}, reference {}, {verdict}",
+        f.column,
+        f.k,
+        format_float(f.t),
+        f.line,
+        reference.display(),
+        show(f.computed),
+        show(f.reference)
+    )
+}
+
+impl Comparison {
+    /// True when the grids match and every cell is within its allowed difference.
+    pub fn passed(&self) -> bool {
+        self.passed
+    }
+
+    /// One line for stderr saying what failed (empty when it passed): the grid difference, or
+    /// the number of failing cells, the worst and the first of them.
+    pub fn describe_failures(&self) -> String {
+        if let Some(grid) = &self.grid_mismatch {
+            return format!(
+                "--compare {}: mismatch: {grid}; no cell was compared (if the new grid is intended, regenerate the reference from the trajectory written)",
+                self.reference.display()
+            );
+        }
+        let (Some(worst), Some(first)) = (&self.worst_failure, &self.first_failure) else { return String::new() };
+        let missing = if self.missing_cells > 0 {
+            format!(" ({} with one side empty)", self.missing_cells)
+        } else {
+            String::new()
+        };
+        let mut text = format!(
+            "--compare {}: mismatch: {} of {} cells fail{missing}; worst: {}",
+            self.reference.display(),
+            self.failing_cells,
+            self.cells_compared,
+            describe(worst, &self.reference)
+        );
+        if first != worst {
+            text.push_str(&format!("; first: {}", describe(first, &self.reference)));
+        }
+        text
+    }
+
+    /// One line for stderr when it passed: the largest |difference| against its tolerance.
+    pub fn describe_pass(&self) -> String {
+        let (d, e) = self
+            .max_difference
+            .0
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+            .map_or((0, 0.0), |(d, e)| (d, *e));
+        let rtol = if self.rtol > 0.0 { format!(" + {:e}·|reference|", self.rtol) } else { String::new() };
+        format!(
+            "--compare {}: passed ({} cells; max |difference| {e:e} in {}, tolerance {:e}{rtol})",
+            self.reference.display(),
+            self.cells_compared,
+            DATA_COLUMNS[d],
+            self.tolerance.0[d]
+        )
+    }
+
+    /// Writes every failing cell as CSV (`k,t,column,computed,reference,difference,allowed`;
+    /// empty fields for the missing side and its difference). `computed` and `reference` must be
+    /// the rows this comparison was made from; a grid mismatch writes the header only.
+    pub fn write_report(&self, out: impl Write, computed: &[Row], reference: &Reference) -> io::Result<()> {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(REPORT_HEADER)?;
+        if self.grid_mismatch.is_none() {
+            let tolerances = Tolerances { absolute: self.tolerance, relative: self.rtol };
+            let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
+            let mut result = Ok(());
+            cells(computed, reference, &tolerances, |cell| {
+                let Some(f) = cell.failure else { return };
+                if result.is_ok() {
+                    result = w.write_record([
+                        f.k.to_string(),
+                        format_float(f.t),
+                        f.column.to_string(),
+                        show(f.computed),
+                        show(f.reference),
+                        show(f.difference),
+                        format_float(f.allowed),
+                    ]);
+                }
+            });
+            result?;
+        }
+        w.flush()
+    }
 }
 
 #[cfg(test)]
@@ -112,42 +544,184 @@ mod tests {
     use super::*;
 
     fn reference(rows: Vec<Row>) -> Reference {
-        Reference { path: "ref.csv".into(), rows }
+        let lines = (0..rows.len() as u64).map(|i| i + 2).collect();
+        Reference { path: "ref.csv".into(), rows, lines, ignored_columns: Vec::new() }
+    }
+
+    fn tolerance(t: f64) -> Tolerances {
+        Tolerances { absolute: PerColumn([t; 6]), relative: 0.0 }
+    }
+
+    /// Two rows on the grid k = 0, 1 (t = 0, 0.25).
+    fn two_rows() -> Vec<Row> {
+        vec![
+            [Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0)],
+            [Some(1.0), Some(0.25), Some(1.0), Some(2.0), Some(0.0), Some(0.0), None, None],
+        ]
+    }
+
+    fn parse(text: &str) -> Result<TrajectoryCsv, CsvError> {
+        parse_trajectory_csv(Path::new("r.csv"), text.as_bytes())
     }
 
     #[test]
-    fn finds_the_worst_column_and_row() {
-        let a: Vec<Row> = vec![[Some(0.0); 8], [Some(1.0), Some(0.25), Some(1.0), Some(2.0), Some(0.0), Some(0.0), None, None]];
+    fn finds_the_worst_and_the_first_failure() {
+        let a = two_rows();
         let mut b = a.clone();
         b[1][3] = Some(2.5);
-        b[0][2] = Some(1e-7);
-        let c = compare(&a, &reference(b), 1e-6);
-        assert!(!c.passed);
-        let w = c.worst.unwrap();
-        assert_eq!((w.column, w.row, w.difference), ("py", 1, 0.5));
-        assert!(compare(&a, &reference(a.clone()), 0.0).passed);
+        b[0][2] = Some(1e-5);
+        let c = compare(&a, &reference(b), &tolerance(1e-6));
+        assert!(!c.passed());
+        assert_eq!(c.failing_cells, 2);
+        assert_eq!(c.cells_compared, 12);
+        let w = c.worst_failure.as_ref().unwrap();
+        assert_eq!((w.column, w.k, w.line, w.difference), ("py", 1, 3, Some(0.5)));
+        let f = c.first_failure.as_ref().unwrap();
+        assert_eq!((f.column, f.k, f.difference), ("px", 0, Some(1e-5)));
+        assert_eq!(c.max_difference.0, [1e-5, 0.5, 0.0, 0.0, 0.0, 0.0]);
+        let text = c.describe_failures();
+        assert!(
+            text.contains("2 of 12 cells fail")
+                && text.contains("column py at k = 1")
+                && text.contains("first: column px at k = 0"),
+            "{text}"
+        );
+        assert!(compare(&a, &reference(a.clone()), &tolerance(0.0)).passed());
     }
 
     #[test]
-    fn an_empty_field_against_a_number_fails() {
-        let a: Vec<Row> = vec![[Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), None, None]];
+    fn per_column_and_relative_tolerances_decide_each_cell() {
+        let a = two_rows();
         let mut b = a.clone();
-        b[0][6] = Some(0.0);
-        let c = compare(&a, &reference(b), 1.0);
-        assert!(!c.passed);
-        assert_eq!(c.worst.unwrap().column, "ax");
+        b[1][2] = Some(1.0 + 4e-6); // px: |d| = 4e-6
+        b[1][3] = Some(2.0 - 3e-6); // py: |d| = 3e-6
+        let tol = |px: f64, py: f64, rtol: f64| Tolerances {
+            absolute: PerColumn([px, py, 1e-6, 1e-6, 1e-6, 1e-6]),
+            relative: rtol,
+        };
+        assert_eq!(compare(&a, &reference(b.clone()), &tol(1e-6, 1e-6, 0.0)).failing_cells, 2);
+        assert_eq!(compare(&a, &reference(b.clone()), &tol(5e-6, 1e-6, 0.0)).failing_cells, 1);
+        assert!(compare(&a, &reference(b.clone()), &tol(5e-6, 5e-6, 0.0)).passed());
+        // 1e-6 + 2e-6·|1.000004| ≥ 4e-6 fails just short; 1e-6 + 2e-6·|1.999997| ≥ 3e-6 passes.
+        let c = compare(&a, &reference(b.clone()), &tol(1e-6, 1e-6, 2e-6));
+        assert_eq!(c.failing_cells, 1);
+        assert_eq!(c.worst_failure.unwrap().column, "px");
+        assert!(compare(&a, &reference(b), &tol(1e-6, 1e-6, 3e-6)).passed());
     }
 
     #[test]
-    fn malformed_references_are_typed_errors() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("r.csv");
-        std::fs::write(&p, "k,t,x\n0,0,0\n").unwrap();
-        assert!(matches!(read_reference(&p, 1), Err(CompareError::Header { .. })));
-        std::fs::write(&p, "k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n1,0.25,0,0,0,0,,\n").unwrap();
-        assert!(matches!(read_reference(&p, 3), Err(CompareError::RowCount { found: 2, expected: 3, .. })));
-        assert!(read_reference(&p, 2).is_ok());
-        std::fs::write(&p, "k,t,px,py,vx,vy,ax,ay\n0,0,nan,0,0,0,1,1\n").unwrap();
-        assert!(matches!(read_reference(&p, 1), Err(CompareError::Field { column: "px", .. })));
+    fn an_empty_cell_against_a_number_is_a_missing_failure_not_an_infinite_difference() {
+        let a = two_rows();
+        let mut b = a.clone();
+        b[0][6] = None;
+        b[1][7] = Some(0.0);
+        let c = compare(&a, &reference(b.clone()), &tolerance(1.0));
+        assert!(!c.passed());
+        assert_eq!((c.failing_cells, c.missing_cells), (2, 2));
+        let f = c.first_failure.as_ref().unwrap();
+        assert_eq!((f.column, f.k, f.missing, f.reference, f.difference), ("ax", 0, Some("reference"), None, None));
+        let w = serde_json::to_value(&c).unwrap();
+        assert_eq!(w["worst_failure"]["missing"], "reference");
+        assert!(w["worst_failure"].get("reference").is_none() && w["worst_failure"].get("difference").is_none(), "{w}");
+        assert!(!w.to_string().contains("null"), "{w}");
+        let mut report = Vec::new();
+        c.write_report(&mut report, &a, &reference(b)).unwrap();
+        assert_eq!(
+            String::from_utf8(report).unwrap(),
+            "k,t,column,computed,reference,difference,allowed\n0,0.0,ax,0.0,,,1.0\n1,0.25,ay,,0.0,,1.0\n"
+        );
+    }
+
+    #[test]
+    fn a_different_grid_is_a_mismatch_without_cells() {
+        let a = two_rows();
+        let c = compare(&a, &reference(a[..1].to_vec()), &tolerance(1.0));
+        assert!(!c.passed());
+        assert_eq!(c.cells_compared, 0);
+        assert!(
+            c.grid_mismatch
+                .as_deref()
+                .unwrap()
+                .contains("the reference has 1 rows (k = 0..0), the trajectory written has 2")
+        );
+        let mut b = a.clone();
+        b[1][1] = Some(0.5);
+        let c = compare(&a, &reference(b), &tolerance(1.0));
+        assert!(
+            c.describe_failures().contains("at k = 1 (line 3) the reference has t = 0.5"),
+            "{}",
+            c.describe_failures()
+        );
+        let mut b = a.clone();
+        b[1][0] = Some(2.0);
+        assert!(
+            compare(&a, &reference(b), &tolerance(1.0)).grid_mismatch.unwrap().contains("has k = 2.0; expected k = 1")
+        );
+    }
+
+    #[test]
+    fn tolerance_flags_parse_and_refuse() {
+        assert_eq!(parse_tolerances("1e-5").unwrap().0, [1e-5; 6]);
+        assert_eq!(parse_tolerances("px=1e-6,ay=2e-5").unwrap().0, [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 2e-5]);
+        assert_eq!(parse_tolerances("1e-3, vx = 0").unwrap().0, [1e-3, 1e-3, 0.0, 1e-3, 1e-3, 1e-3]);
+        for (bad, says) in [
+            ("qx=1", "`qx` is not a column"),
+            ("k=1", "grid"),
+            ("px=-1", "px `-1`"),
+            ("px=inf", "`inf`"),
+            ("nan", "`nan`"),
+            ("px=1,px=2", "px is given twice"),
+            ("1,2", "twice"),
+            ("px=", "``"),
+        ] {
+            let e = parse_tolerances(bad).unwrap_err();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+        assert_eq!(parse_relative_tolerance("1e-3").unwrap(), 1e-3);
+        assert!(parse_relative_tolerance("-1").is_err() && parse_relative_tolerance("inf").is_err());
+    }
+
+    #[test]
+    fn reads_plan_numpy_and_pandas_files_alike() {
+        let plan =
+            parse("k,t,px,py,vx,vy,ax,ay\n0,0.0,0.0,0.0,0.0,0.0,1.5,-3.0\n1,0.25,0.046875,-0.09375,0.375,-0.75,,\n")
+                .unwrap();
+        let numpy = parse(
+            "# k,t,px,py,vx,vy,ax,ay\n\
+             0.000000000000000000e+00,0.000000000000000000e+00,0.000000000000000000e+00,0.000000000000000000e+00,0.000000000000000000e+00,0.000000000000000000e+00,1.500000000000000000e+00,-3.000000000000000000e+00\n\
+             1.000000000000000000e+00,2.500000000000000000e-01,4.687500000000000000e-02,-9.375000000000000000e-02,3.750000000000000000e-01,-7.500000000000000000e-01,nan,nan\n",
+        )
+        .unwrap();
+        let pandas = parse(",t,k,py,px,vx,vy,ax,ay,cost\n0,0.0,0,0.0,0.0,0.0,0.0,1.5,-3.0,1\n1,0.25,1,-0.09375,0.046875,0.375,-0.75,,,2\n").unwrap();
+        assert_eq!(numpy.rows, plan.rows);
+        assert_eq!(pandas.rows, plan.rows);
+        assert_eq!(plan.lines, [2, 3]);
+        assert!(plan.ignored_columns.is_empty() && numpy.ignored_columns.is_empty());
+        assert_eq!(pandas.ignored_columns, ["cost"]);
+        assert!(pandas.ignored_warning("--compare").unwrap().contains("ignoring column `cost`"));
+    }
+
+    #[test]
+    fn malformed_files_name_the_line_k_and_reason() {
+        let header = |e: CsvError| match e {
+            CsvError::Header { problem, line, .. } => (line, problem),
+            other => panic!("{other}"),
+        };
+        assert_eq!(header(parse("k,t,x\n0,0,0\n").unwrap_err()), (1, "lacks columns px, py, vx, vy, ax, ay".into()));
+        assert!(header(parse("k,t,px,py,vx,vy,ax,ay,px\n").unwrap_err()).1.contains("px twice"));
+        assert!(header(parse("k t px py vx vy ax ay\n").unwrap_err()).1.contains("delimiter"));
+        let e = parse("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n1,0.25,0,0,0,0,1,1\n2,0.5,nan,0,0,0,,\n").unwrap_err();
+        assert!(matches!(e, CsvError::Field { line: 4, k: 2, column: "px", .. }), "{e}");
+        assert!(e.to_string().starts_with("r.csv, line 4 (k = 2): column px is `nan`"), "{e}");
+        let e = parse("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,abc,1,1\n").unwrap_err();
+        assert_eq!(e.to_string(), "r.csv, line 2 (k = 0): column vy is `abc`, which is not a finite number");
+        assert!(matches!(parse("k,t,px,py,vx,vy,ax,ay\n0,0,,0,0,0,1,1\n"), Err(CsvError::Field { column: "px", .. })));
+        assert!(matches!(
+            parse("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,inf,1\n"),
+            Err(CsvError::Field { column: "ax", .. })
+        ));
+        let e = parse("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n1,0,0\n").unwrap_err();
+        assert_eq!(e.to_string(), "r.csv, line 3: has 3 fields; the header has 8");
+        assert!(matches!(parse("\n"), Err(CsvError::Empty { .. })));
     }
 }

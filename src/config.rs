@@ -8,6 +8,7 @@ use serde::Deserialize;
 
 use crate::clearance::{Rect, signed_distance};
 use crate::ipopt::OptionValue;
+use crate::output::CSV_HEADER;
 use crate::overrides::{Override, OverrideError, printable};
 use crate::problem::{
     Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
@@ -379,32 +380,67 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigE
     Ok(pair)
 }
 
-/// Reads a starting trajectory from a plan CSV of the same horizon (`initial_guess.from_csv`).
-fn initial_trajectory(loc: &Locator<'_>, file: &Path, steps: usize, dt: f64) -> Result<Vec<f64>, ConfigError> {
+/// Reads a starting trajectory from a trajectory CSV of the same horizon
+/// (`initial_guess.from_csv`, or `--init`, which the error's origin then names); warnings
+/// (ignored columns) go to `warnings`.
+fn initial_trajectory(
+    loc: &Locator<'_>,
+    file: &Path,
+    steps: usize,
+    dt: f64,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>, ConfigError> {
     const KEY: &str = "initial_guess.from_csv";
     // Relative to the config file, unless it came from --init (which makes it absolute).
     let path = match loc.path.parent() {
         Some(dir) if file.is_relative() => dir.join(file),
         _ => file.to_path_buf(),
     };
-    let reference = crate::compare::read_reference(&path, steps + 1)
-        .map_err(|e| loc.invalid(KEY, format!("{e}; it must be a plan CSV of this config's horizon")))?;
+    let shown = path.display();
+    let csv = crate::compare::read_trajectory_csv(&path).map_err(|e| loc.invalid(KEY, e.to_string()))?;
+    if csv.rows.len() != steps + 1 {
+        return Err(loc.invalid(
+            KEY,
+            format!(
+                "{shown} has {} data rows; horizon.steps = {steps} needs {} (k = 0..{steps})",
+                csv.rows.len(),
+                steps + 1
+            ),
+        ));
+    }
+    warnings.extend(csv.ignored_warning(KEY));
+    let show = |v: Option<f64>| v.map_or_else(String::new, crate::output::format_float);
     let mut z = vec![0.0; variable_count(steps)];
-    for (k, row) in reference.rows.iter().enumerate() {
-        let t = row[1].unwrap_or(f64::NAN);
-        if row[0] != Some(k as f64) || (t - k as f64 * dt).abs() > 1e-9 * (1.0 + t.abs()) {
+    for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
+        let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
+        if row[0] != Some(k as f64) || !on_grid {
             return Err(loc.invalid(
                 KEY,
-                format!("{}: row {k} has k = {:?}, t = {t}; expected k = {k}, t = {} (horizon.dt = {dt})", path.display(), row[0], k as f64 * dt),
+                format!(
+                    "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
+                    show(row[0]),
+                    show(row[1]),
+                    crate::output::format_float(k as f64 * dt)
+                ),
             ));
         }
         for c in 0..4 {
-            z[state_index(k) + c] = row[2 + c].ok_or_else(|| loc.invalid(KEY, format!("{}: row {k} lacks a state", path.display())))?;
+            // The reader refuses empty states; kept as an error, not a panic.
+            z[state_index(k) + c] = row[2 + c].ok_or_else(|| {
+                loc.invalid(KEY, format!("{shown}, line {line} (k = {k}): column {} is empty", CSV_HEADER[2 + c]))
+            })?;
         }
         if k < steps {
             for c in 0..2 {
-                z[control_index(k) + c] =
-                    row[6 + c].ok_or_else(|| loc.invalid(KEY, format!("{}: row {k} lacks a control", path.display())))?;
+                z[control_index(k) + c] = row[6 + c].ok_or_else(|| {
+                    loc.invalid(
+                        KEY,
+                        format!(
+                            "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
+                            CSV_HEADER[6 + c]
+                        ),
+                    )
+                })?;
             }
         }
     }
@@ -515,8 +551,9 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
             ),
         ));
     }
+    let mut warnings = Vec::new();
     let initial_trajectory = match &raw.initial_guess.from_csv {
-        Some(file) => Some(initial_trajectory(loc, file, steps, dt)?),
+        Some(file) => Some(initial_trajectory(loc, file, steps, dt, &mut warnings)?),
         None => None,
     };
 
@@ -532,7 +569,6 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     };
     let solver = SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
 
-    let mut warnings = Vec::new();
     for (name, s) in [("start", &start), ("goal", &goal)] {
         for (i, r) in obstacles.iter().enumerate() {
             if signed_distance([s[0], s[1]], r) < 0.0 {

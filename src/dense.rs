@@ -17,9 +17,11 @@ pub const MAX_DENSE_ROWS: usize = 10_000_000;
 /// Relative tolerance (of the horizon T) within which a grid time counts as the final time.
 const FINAL_TIME_TOLERANCE: f64 = 1e-9;
 
-/// Relative tolerance (of dt) within which a sample time counts as a knot time, so that the
-/// sample is evaluated from that knot (τ ≈ 0) and reproduces it exactly.
-const KNOT_SNAP_TOLERANCE: f64 = 1e-9;
+/// Units in the last place within which a sample time counts as a knot time t_k = k·dt, so that
+/// a grid time that only rounding moved off a knot (`i·sample_dt` a few ulps below `k·dt`) is
+/// evaluated from that knot (τ ≈ 0) and reproduces it; a time genuinely before t_k (by more than
+/// rounding) keeps the control in force before it.
+const KNOT_SNAP_ULPS: f64 = 4.0;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DenseError {
@@ -35,8 +37,8 @@ pub enum DenseError {
 
 /// The state (px, py, vx, vy) and the control in force at time `t ∈ [0, T]`.
 ///
-/// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within
-/// `1e-9·dt` of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
+/// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within a few ulps
+/// (rounding) of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
 /// control.
 pub fn sample(trajectory: &Trajectory, t: f64) -> ([f64; 4], Option<[f64; 2]>) {
     let n = trajectory.steps;
@@ -48,10 +50,13 @@ pub fn sample(trajectory: &Trajectory, t: f64) -> ([f64; 4], Option<[f64; 2]>) {
     let dt = trajectory.dt;
     let r = t / dt;
     let nearest = r.round();
-    let k = if (r - nearest).abs() <= KNOT_SNAP_TOLERANCE {
+    let knot = nearest * dt;
+    let k = if (t - knot).abs() <= KNOT_SNAP_ULPS * f64::EPSILON * t.abs().max(knot.abs()) {
         nearest
     } else {
-        r.floor()
+        // t/dt may round up onto an integer for a t just below a knot: decide on the product.
+        let k = r.floor();
+        if k * dt > t { k - 1.0 } else { k }
     };
     let k = (k.max(0.0) as usize).min(n - 1);
     let tau = t - trajectory.time(k);
@@ -181,6 +186,28 @@ mod tests {
             let x = perturbed.stages().state(k);
             for (a, b) in state_of(&rows[5 * k]).iter().zip(x) {
                 assert!((a - b).abs() <= 1e-12, "perturbed knot {k}: {a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_sample_strictly_before_a_knot_keeps_the_control_in_force() {
+        let traj = rollout(4, 0.25);
+        let stages = traj.stages();
+        for k in 1..traj.steps {
+            let knot = traj.time(k);
+            for t in [knot - 1e-10, knot - 1e-9 * 0.25, knot * (1.0 - 1e-12)] {
+                let (x, u) = sample(&traj, t);
+                assert_eq!(u, Some(stages.control(k - 1)), "t = {t:e} before t_{k} = {knot}");
+                // Evaluated from knot k − 1: the exact motion of u_{k−1} up to t.
+                let [px, _, vx, _] = stages.state(k - 1);
+                let tau = t - traj.time(k - 1);
+                let expected = px + tau * (vx + 0.5 * stages.control(k - 1)[0] * tau);
+                assert!((x[0] - expected).abs() <= 1e-12, "t = {t:e}: {} vs {expected}", x[0]);
+            }
+            // Rounding of a knot (one ulp either side, i·sample_dt products) snaps to it.
+            for t in [knot, f64::from_bits(knot.to_bits() - 1), f64::from_bits(knot.to_bits() + 1), (5 * k) as f64 * 0.05] {
+                assert_eq!(sample(&traj, t).1, Some(stages.control(k)), "t = {t:e} at t_{k} = {knot}");
             }
         }
     }

@@ -21,8 +21,9 @@ use crate::trajectory::{ObstacleClearance, min_clearance};
 use crate::verdict::Requirement;
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
-/// 1 was the unversioned schema of plan 0.1 before `timing`, `requirements` and `exit_code`.
-pub const SCHEMA_VERSION: u32 = 2;
+/// 1 was the unversioned schema of plan 0.1 before `timing`, `requirements` and `exit_code`;
+/// 2 had `compare.tolerance` as one number and `compare.worst` instead of the failure counts.
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// Serialises an f64 as a JSON number, or as `"inf"`, `"-inf"`, `"nan"` when it is not finite;
 /// −0.0 is written as 0.0.
@@ -354,11 +355,11 @@ impl Summary {
         };
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         format!(
-            "plan: {} after {} iterations{rounds}; cost {:.6} (control {:.4}, smoothness {:.4}, terminal {:.4}, obstacle {:.4}){starts}\n\
+            "plan: {} after {} iterations{rounds}; cost {} (control {:.4}, smoothness {:.4}, terminal {:.4}, obstacle {:.4}){starts}\n\
              plan: terminal error {:.5} m, {:.5} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
             self.status,
             self.iterations,
-            self.cost,
+            human_cost(self.cost),
             c.control,
             c.smoothness,
             c.terminal,
@@ -369,6 +370,12 @@ impl Summary {
             self.timing.total_seconds * 1e3,
         )
     }
+}
+
+/// J for the human line: six decimals, or six significant digits in exponent form below 1e-3
+/// (a cost of 1.6e-10 is not `0.000000`).
+fn human_cost(cost: f64) -> String {
+    if cost == 0.0 || cost.abs() >= 1e-3 || !cost.is_finite() { format!("{cost:.6}") } else { format!("{cost:.5e}") }
 }
 
 #[cfg(test)]
@@ -393,5 +400,14 @@ mod tests {
         let text = serde_json::to_string(&T { a: f64::INFINITY, b: f64::NEG_INFINITY, c: f64::NAN, d: -0.0, e: [1.5, f64::NAN] })
             .unwrap();
         assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
+    }
+
+    #[test]
+    fn small_costs_keep_their_significant_digits() {
+        assert_eq!(human_cost(12.378874), "12.378874");
+        assert_eq!(human_cost(0.0), "0.000000");
+        assert_eq!(human_cost(1e-3), "0.001000");
+        assert_eq!(human_cost(1.6e-10), "1.60000e-10");
+        assert_eq!(human_cost(4.2345678e-4), "4.23457e-4");
     }
 }

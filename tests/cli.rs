@@ -763,7 +763,6 @@ fn bad_compare_references_exit_2_naming_the_reference() {
 
     let mut wrong_header = lines.clone();
     wrong_header[0] = wrong_header[0].replace("px", "qx");
-    let short = join(&lines[..lines.len() - 1]);
     let mut non_numeric = lines.clone();
     let mut fields: Vec<String> = non_numeric[4].split(',').map(String::from).collect();
     fields[2] = "abc".into();
@@ -776,7 +775,6 @@ fn bad_compare_references_exit_2_naming_the_reference() {
     };
     let cases = vec![
         reference_case("compare_wrong_header", "wrong_header.csv", join(&wrong_header), &["header", "qx"]),
-        reference_case("compare_wrong_row_count", "short.csv", short, &["20 data rows", "21"]),
         reference_case("compare_non_numeric_field", "non_numeric.csv", join(&non_numeric), &["px", "abc"]),
         BadCase::args("compare_missing_file", &["--compare", "nope.csv"], Outputs::Standard, &["nope.csv"]),
         BadCase::args(
@@ -996,8 +994,8 @@ fn compare_with_perturbed_reference_fails_naming_column_row_and_values() {
     }
     let summary = parse_json(&sandbox.read("run.json"));
     assert_eq!(summary["compare"]["passed"], false, "{summary:#}");
-    assert_eq!(summary["compare"]["worst"]["column"], "px", "{summary:#}");
-    assert_eq!(summary["compare"]["worst"]["row"], k, "{summary:#}");
+    assert_eq!(summary["compare"]["worst_failure"]["column"], "px", "{summary:#}");
+    assert_eq!(summary["compare"]["worst_failure"]["k"], k, "{summary:#}");
 }
 
 #[test]

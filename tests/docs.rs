@@ -89,16 +89,25 @@ fn exit_code_table_matches_help_and_the_program() {
 }
 
 /// Every field path of a JSON document: `a.b` for objects, `a[]` for array elements;
-/// requirement names under `requirements` become `NAME`; a start's rounds are documented once,
-/// as `rounds[]`.
+/// requirement names under `requirements` become `NAME`, the columns of `compare.tolerance` and
+/// `compare.max_difference` `COLUMN`; a start's rounds are documented once, as `rounds[]`, and
+/// `compare.worst_failure`'s fields once, as `compare.first_failure`'s.
 fn paths(value: &Value, prefix: &str, out: &mut BTreeSet<String>) {
     match value {
         Value::Object(map) => {
             for (k, v) in map {
-                let key = if prefix == "requirements" { "NAME" } else { k.as_str() };
+                let key = match prefix {
+                    "requirements" => "NAME",
+                    "compare.tolerance" | "compare.max_difference" => "COLUMN",
+                    _ => k.as_str(),
+                };
                 let here = if prefix.is_empty() { key.to_string() } else { format!("{prefix}.{key}") };
                 out.insert(here.clone());
-                let inner = if here == "starts[].rounds" { "rounds".to_string() } else { here };
+                let inner = match here.as_str() {
+                    "starts[].rounds" => "rounds".to_string(),
+                    "compare.worst_failure" => "compare.first_failure".to_string(),
+                    _ => here,
+                };
                 paths(v, &inner, out);
             }
         }
@@ -128,7 +137,18 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     let sandbox = Sandbox::new();
     let config = |name: &str| repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string();
     let reference = repo_file("tests/reference/seed_default.csv").to_str().unwrap().to_string();
+    // A reference with one control emptied: a failure with a missing side.
+    let text = std::fs::read_to_string(&reference).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut fields: Vec<&str> = lines[3].split(',').collect();
+    fields[6] = "";
+    lines[3] = fields.join(",");
+    let emptied = sandbox.path().join("emptied.csv");
+    std::fs::write(&emptied, lines.join("\n") + "\n").unwrap();
+    let emptied = emptied.to_str().unwrap().to_string();
     let cases: Vec<Vec<String>> = vec![
+        vec!["--config".into(), config("default"), "--compare".into(), emptied],
+        vec!["--config".into(), config("default"), "--compare".into(), reference.clone(), "--set".into(), "horizon.steps=10".into()],
         vec!["--config".into(), config("default"), "--compare".into(), reference.clone()],
         vec!["--config".into(), config("default"), "--compare".into(), reference, "--set".into(), "weights.obstacle=250".into()],
         vec![

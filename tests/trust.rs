@@ -299,7 +299,7 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
 fn corner_cut_casadi_reference_has_the_same_weakness() {
     let loaded = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap();
     let problem = loaded.problem;
-    let reference = read_reference(&reference("corner_cut"), problem.steps + 1).unwrap();
+    let reference = read_reference(&reference("corner_cut")).unwrap();
     let rows: Vec<&[Option<f64>]> = reference.rows.iter().map(|r| r.as_slice()).collect();
     let traj = trajectory_from_rows(&rows, problem.dt);
 

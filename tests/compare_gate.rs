@@ -1,0 +1,545 @@
+//! `--compare` as a CI gate on references made by plan and by other tools (issue 14): per-column
+//! and relative tolerances, the failure report, numpy/pandas references, another grid, dense
+//! output, k-and-line messages, the warm-start reader's own errors, and the shipped references.
+
+mod common;
+use common::harness::*;
+
+const SEED: &str = "configs/default.toml";
+const HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
+
+fn seed() -> String {
+    repo_file(SEED).to_str().unwrap().to_string()
+}
+
+/// Solves the seed config into `name` in the sandbox and returns the CSV text.
+fn solve_seed(sandbox: &Sandbox, name: &str) -> String {
+    sandbox.plan(&["--config", &seed(), "-q", "--out", name]).expect_code(0);
+    sandbox.read_string(name)
+}
+
+/// The CSV's lines split into fields (header included, line i of the file is `lines[i - 1]`).
+fn fields(text: &str) -> Vec<Vec<String>> {
+    text.lines().map(|l| l.split(',').map(String::from).collect()).collect()
+}
+
+fn unfields(lines: &[Vec<String>]) -> String {
+    lines.iter().map(|f| f.join(",")).collect::<Vec<_>>().join("\n") + "\n"
+}
+
+/// Column index in plan's header.
+fn col(name: &str) -> usize {
+    HEADER.split(',').position(|c| c == name).unwrap()
+}
+
+/// `text` with the cell (k, column) replaced by `value` (data row k is line k + 2).
+fn with_cell(text: &str, k: usize, column: &str, value: &str) -> String {
+    let mut lines = fields(text);
+    assert_eq!(lines[k + 1][0], k.to_string());
+    lines[k + 1][col(column)] = value.to_string();
+    unfields(&lines)
+}
+
+fn cell(text: &str, k: usize, column: &str) -> f64 {
+    fields(text)[k + 1][col(column)].parse().unwrap()
+}
+
+/// C's `%.18e`, as numpy.savetxt writes it: `1.500000000000000000e+00`, `nan`.
+fn c_exp(x: f64) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    let s = format!("{x:.18e}");
+    let (mantissa, exponent) = s.split_once('e').unwrap();
+    let e: i32 = exponent.parse().unwrap();
+    format!("{mantissa}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+}
+
+/// Python's float repr, as pandas.to_csv writes it (`1e-05`, `4.1e-32`, `0.25`).
+fn py_repr(x: f64) -> String {
+    let s = format!("{x:?}");
+    match s.split_once('e') {
+        Some((m, e)) => {
+            let e: i32 = e.parse().unwrap();
+            format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs())
+        }
+        None => s,
+    }
+}
+
+/// The rows of a plan CSV as numbers (NaN for empty fields).
+fn numbers(text: &str) -> Vec<Vec<f64>> {
+    let csv = Csv::parse(text.as_bytes());
+    (0..csv.rows.len()).map(|k| csv.row(k)).collect()
+}
+
+/// What `np.savetxt(f, a, delimiter=",", header="k,t,px,py,vx,vy,ax,ay")` writes for the array.
+fn numpy_savetxt(text: &str) -> String {
+    let mut out = format!("# {HEADER}\n");
+    for row in numbers(text) {
+        out += &(row.iter().map(|&x| c_exp(x)).collect::<Vec<_>>().join(",") + "\n");
+    }
+    out
+}
+
+/// What `df[["t","k","py","px","vx","vy","ax","ay","cost"]].to_csv(f)` writes for a DataFrame
+/// with a RangeIndex, integer k, NaN controls (written empty) and an extra column.
+fn pandas_to_csv(text: &str) -> String {
+    let order = ["t", "k", "py", "px", "vx", "vy", "ax", "ay"];
+    let mut out = format!(",{},cost\n", order.join(","));
+    for (i, row) in numbers(text).iter().enumerate() {
+        let mut f = vec![i.to_string()];
+        for name in order {
+            let x = row[col(name)];
+            f.push(match name {
+                "k" => (x as usize).to_string(),
+                _ if x.is_nan() => String::new(),
+                _ => py_repr(x),
+            });
+        }
+        f.push(py_repr(0.5 * i as f64));
+        out += &(f.join(",") + "\n");
+    }
+    out
+}
+
+/// Every value of a JSON tree: no null, numbers finite (jq reads null as passing `<= 1e-6`).
+fn assert_no_null(value: &serde_json::Value, at: &str) {
+    match value {
+        serde_json::Value::Null => panic!("null at {at}"),
+        serde_json::Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{at} = {n}"),
+        serde_json::Value::Array(a) => a.iter().enumerate().for_each(|(i, v)| assert_no_null(v, &format!("{at}[{i}]"))),
+        serde_json::Value::Object(o) => o.iter().for_each(|(k, v)| assert_no_null(v, &format!("{at}.{k}"))),
+        _ => {}
+    }
+}
+
+// 1. Per-column and relative tolerances; bad values are exit 2 naming the flag.
+#[test]
+fn tolerances_per_column_and_relative_decide_the_gate() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "out.csv");
+    let py = cell(&out, 5, "py");
+    sandbox.write("ref.csv", with_cell(&out, 5, "py", &format!("{:?}", py + 5e-6)));
+    let seed = seed();
+    let gate = |extra: &[&str]| {
+        let mut args = vec!["--config", seed.as_str(), "-q", "--compare", "ref.csv", "--out", "again.csv"];
+        args.extend_from_slice(extra);
+        sandbox.plan(&args)
+    };
+    gate(&[]).expect_code(3).expect_stderr_contains("column py at k = 5");
+    gate(&["--tol", "px=1e-5"]).expect_code(3);
+    gate(&["--tol", "py=1e-5"]).expect_code(0);
+    gate(&["--tol", "1e-9,py=1e-5"]).expect_code(0);
+    gate(&["--tol", "px=1e-6,py=1e-6,ax=1e-5,ay=1e-5"]).expect_code(3);
+    // 1e-6 + rtol·|py| covers 5e-6 once rtol·|py| >= 4e-6 (plus the solver's own 1e-12s).
+    let rtol = format!("{:e}", 4.5e-6 / py.abs());
+    gate(&["--rtol", &rtol]).expect_code(0);
+    gate(&["--rtol", &format!("{:e}", 3.5e-6 / py.abs())]).expect_code(3);
+
+    for (flag, value, says) in [
+        ("--tol", "qx=1e-6", "`qx` is not a column"),
+        ("--tol", "t=1e-6", "grid"),
+        ("--tol", "px=-1", "-1"),
+        ("--tol", "px=inf", "inf"),
+        ("--tol", "px=1e-6,px=1e-5", "px is given twice"),
+        ("--rtol", "-1", "-1"),
+        ("--rtol", "nan", "nan"),
+    ] {
+        let before = sandbox.entries();
+        gate(&[flag, value]).expect_code(2).expect_stderr_contains(flag).expect_stderr_contains(says).expect_no_panic();
+        assert_eq!(sandbox.entries(), before, "{flag} {value}: nothing may be written");
+    }
+}
+
+// 2. The summary's compare object and --compare-report.
+#[test]
+fn mismatch_report_names_every_failing_cell_and_the_summary_has_no_null() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "out.csv");
+    let (px5, vy9) = (cell(&out, 5, "px"), cell(&out, 9, "vy"));
+    let mut reference = with_cell(&out, 5, "px", &format!("{:?}", px5 + 1e-3));
+    reference = with_cell(&reference, 9, "vy", &format!("{:?}", vy9 - 2e-3));
+    reference = with_cell(&reference, 3, "ax", "");
+    sandbox.write("ref.csv", &reference);
+    let run = sandbox.plan(&[
+        "--config",
+        &seed(),
+        "--compare",
+        "ref.csv",
+        "--out",
+        "again.csv",
+        "--summary",
+        "run.json",
+        "--compare-report",
+        "report.csv",
+    ]);
+    run.expect_code(3).expect_no_panic().expect_stderr_contains("3 of 126 cells fail (1 with one side empty)");
+    let summary = json(&sandbox.read("run.json"));
+    let c = &summary["compare"];
+    assert_no_null(c, "compare");
+    assert_eq!(c["passed"], false);
+    assert_eq!(
+        (c["failing_cells"].as_u64(), c["missing_cells"].as_u64(), c["cells_compared"].as_u64()),
+        (Some(3), Some(1), Some(126))
+    );
+    assert_eq!((c["rows"].as_u64(), c["reference_rows"].as_u64()), (Some(21), Some(21)));
+    assert_eq!(c["tolerance"]["px"], 1e-6);
+    assert_eq!(c["rtol"], 0.0);
+    assert!(c.get("grid_mismatch").is_none());
+    let max = |name: &str| c["max_difference"][name].as_f64().unwrap();
+    assert!((max("px") - 1e-3).abs() < 1e-9 && (max("vy") - 2e-3).abs() < 1e-9, "{c:#}");
+    assert!(max("py") < 1e-6, "{c:#}");
+    // First in file order: the missing ax at k = 3; worst: the largest difference (vy at k = 9).
+    let first = &c["first_failure"];
+    assert_eq!(
+        (first["k"].as_u64(), first["column"].as_str(), first["missing"].as_str()),
+        (Some(3), Some("ax"), Some("reference"))
+    );
+    assert!(first.get("reference").is_none() && first.get("difference").is_none(), "{first:#}");
+    assert_eq!(first["computed"].as_f64(), Some(cell(&out, 3, "ax")));
+    assert_eq!(first["line"], 5);
+    let worst = &c["worst_failure"];
+    assert_eq!((worst["k"].as_u64(), worst["column"].as_str()), (Some(9), Some("vy")));
+    assert_eq!(worst["computed"].as_f64(), Some(vy9));
+    assert_eq!(worst["reference"].as_f64(), Some(cell(&reference, 9, "vy")));
+    assert_eq!(worst["allowed"], 1e-6);
+    assert!(worst.get("missing").is_none());
+
+    let report = Csv::parse(&sandbox.read("report.csv"));
+    assert_eq!(report.header.join(","), "k,t,column,computed,reference,difference,allowed");
+    let rows: Vec<String> = report.rows.iter().map(|r| format!("{},{},{}", r[0], r[2], r[4])).collect();
+    assert_eq!(rows, ["3,ax,", &format!("5,px,{:?}", px5 + 1e-3), &format!("9,vy,{:?}", vy9 - 2e-3)]);
+    assert_eq!(report.rows[1][3], format!("{px5:?}"));
+    assert_eq!(report.rows[1][1], "1.25");
+    assert!((report.rows[1][5].parse::<f64>().unwrap() - 1e-3).abs() < 1e-12);
+    assert_eq!(report.rows[0][5], "", "a missing cell has no difference");
+    assert_eq!(report.rows[0][6], "1e-6");
+
+    // A passing comparison writes the header only; a run that stops before comparing (bad
+    // input) leaves the previous report untouched and no temporary file behind.
+    sandbox
+        .plan(&[
+            "--config",
+            &seed(),
+            "-q",
+            "--compare",
+            "out.csv",
+            "--out",
+            "again.csv",
+            "--compare-report",
+            "report.csv",
+        ])
+        .expect_code(0);
+    assert_eq!(sandbox.read_string("report.csv"), "k,t,column,computed,reference,difference,allowed\n");
+    sandbox.write("report.csv", "previous");
+    let before = sandbox.entries();
+    sandbox
+        .plan(&[
+            "--config",
+            &seed(),
+            "--set",
+            "horizon.dt=-1",
+            "--compare",
+            "ref.csv",
+            "--compare-report",
+            "report.csv",
+            "--out",
+            "x.csv",
+        ])
+        .expect_code(2);
+    assert_eq!(sandbox.entries(), before);
+    assert_eq!(sandbox.read_string("report.csv"), "previous");
+    // It is one more output: it may not share a file with --out.
+    sandbox
+        .plan(&["--config", &seed(), "--compare", "ref.csv", "--compare-report", "x.csv", "--out", "x.csv"])
+        .expect_code(2)
+        .expect_stderr_contains("--compare-report");
+}
+
+// 3. References written by numpy and pandas; anything else stays exit 2 with line and reason.
+#[test]
+fn numpy_and_pandas_references_are_read_by_header_name() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "out.csv");
+    sandbox.write("numpy.csv", numpy_savetxt(&out));
+    sandbox.write("pandas.csv", pandas_to_csv(&out));
+    assert!(sandbox.read_string("numpy.csv").contains(",nan,nan\n"));
+    // %.18e and repr both round-trip: the gate passes at tolerance 0.
+    for reference in ["numpy.csv", "pandas.csv"] {
+        let run = sandbox.plan(&[
+            "--config",
+            &seed(),
+            "--compare",
+            reference,
+            "--tol",
+            "0",
+            "--out",
+            "again.csv",
+            "--summary",
+            "run.json",
+        ]);
+        run.expect_code(0).expect_stderr_contains("passed");
+        let warnings = json(&sandbox.read("run.json"))["warnings"].to_string();
+        if reference == "pandas.csv" {
+            run.expect_stderr_contains("plan: warning: --compare pandas.csv: ignoring column `cost`");
+            assert!(warnings.contains("ignoring column `cost`"), "{warnings}");
+        } else {
+            run.expect_stderr_lacks("warning");
+        }
+    }
+    // A change is still found through the reordered columns (px is the 5th field in pandas.csv).
+    let mut lines = fields(&pandas_to_csv(&out));
+    lines[8][4] = py_repr(cell(&out, 7, "px") + 1e-3);
+    sandbox.write("pandas_changed.csv", unfields(&lines));
+    sandbox
+        .plan(&["--config", &seed(), "-q", "--compare", "pandas_changed.csv", "--out", "again.csv"])
+        .expect_code(3)
+        .expect_stderr_contains("column px at k = 7 (t = 1.75, line 9 of pandas_changed.csv)");
+
+    // Still refused (exit 2, before solving, naming the line and the reason).
+    let numpy = numpy_savetxt(&out);
+    let mut bad = fields(&numpy);
+    bad[5][2] = "nan".into();
+    let cases = [
+        ("nan_state.csv", unfields(&bad), "line 6 (k = 4): column px is `nan`"),
+        ("spaces.csv", numpy.replace(',', " "), "not comma-separated"),
+        ("no_vy.csv", out.replacen(",vy,", ",qy,", 1), "lacks column vy"),
+        (
+            "short_row.csv",
+            out.replacen("\n2,", "\n2,0.5\n", 1).lines().take(5).collect::<Vec<_>>().join("\n"),
+            "line 4: has 2 fields",
+        ),
+    ];
+    for (name, text, says) in cases {
+        sandbox.write(name, text);
+        sandbox
+            .plan(&["--config", &seed(), "--compare", name, "--out", "x.csv"])
+            .expect_code(2)
+            .expect_stderr_contains(&format!("--compare: reference {name}"))
+            .expect_stderr_contains(says)
+            .expect_stderr_lacks("optimal");
+        assert!(!sandbox.exists("x.csv"));
+    }
+}
+
+// 4. Another N is a mismatch found after solving; the trajectory is still written.
+#[test]
+fn reference_with_another_horizon_is_a_mismatch_and_the_trajectory_is_written() {
+    let sandbox = Sandbox::new();
+    let reference = repo_file("tests/reference/seed_default.csv");
+    let run = sandbox.plan(&[
+        "--config",
+        &seed(),
+        "--set",
+        "horizon.steps=10",
+        "--compare",
+        reference.to_str().unwrap(),
+        "--out",
+        "n10.csv",
+        "--summary",
+        "run.json",
+    ]);
+    run.expect_code(3)
+        .expect_stderr_contains("the reference has 21 rows (k = 0..20), the trajectory written has 11 (k = 0..10)")
+        .expect_stderr_contains("regenerate");
+    assert_eq!(Csv::parse(&sandbox.read("n10.csv")).rows.len(), 11);
+    let c = &json(&sandbox.read("run.json"))["compare"];
+    assert_no_null(c, "compare");
+    assert!(c["grid_mismatch"].as_str().unwrap().contains("21 rows"), "{c:#}");
+    assert_eq!(
+        (c["cells_compared"].as_u64(), c["rows"].as_u64(), c["reference_rows"].as_u64()),
+        (Some(0), Some(11), Some(21))
+    );
+    // Regenerated from the written trajectory, the reference passes.
+    sandbox
+        .plan(&[
+            "--config",
+            &seed(),
+            "-q",
+            "--set",
+            "horizon.steps=10",
+            "--compare",
+            "n10.csv",
+            "--tol",
+            "0",
+            "--out",
+            "x.csv",
+        ])
+        .expect_code(0);
+}
+
+// 5. With --sample-dt the dense rows written are compared, not the knots.
+#[test]
+fn compare_with_sample_dt_checks_the_dense_rows_written() {
+    let sandbox = Sandbox::new();
+    let knots = solve_seed(&sandbox, "knots.csv");
+    sandbox.plan(&["--config", &seed(), "-q", "--sample-dt", "0.05", "--out", "dense.csv"]).expect_code(0);
+    let dense = sandbox.read_string("dense.csv");
+    assert_eq!(Csv::parse(dense.as_bytes()).rows.len(), 101);
+    let with = |reference: &str| {
+        sandbox.plan(&[
+            "--config",
+            &seed(),
+            "--sample-dt",
+            "0.05",
+            "--compare",
+            reference,
+            "--tol",
+            "0",
+            "--out",
+            "x.csv",
+            "--summary",
+            "run.json",
+        ])
+    };
+    with("dense.csv").expect_code(0).expect_stderr_contains("passed (606 cells");
+    with("knots.csv")
+        .expect_code(3)
+        .expect_stderr_contains("the reference has 21 rows (k = 0..20), the trajectory written has 101");
+    assert_eq!(sandbox.read_string("x.csv"), dense, "the dense rows are still written");
+    // A change between knots (sample 7, t = 0.35) is seen.
+    sandbox.write("dense_changed.csv", with_cell(&dense, 7, "vx", &format!("{:?}", cell(&dense, 7, "vx") + 1e-4)));
+    with("dense_changed.csv").expect_code(3).expect_stderr_contains("column vx at k = 7 (t = 0.35");
+    assert_ne!(knots, dense);
+}
+
+// 6. Messages speak of k and of the file line, never of 0- or 1-based "rows".
+#[test]
+fn messages_use_k_and_the_file_line() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "out.csv");
+    sandbox.write("nan.csv", with_cell(&out, 5, "px", "nan"));
+    sandbox
+        .plan(&["--config", &seed(), "--compare", "nan.csv", "--out", "x.csv"])
+        .expect_code(2)
+        .expect_stderr_contains("nan.csv, line 7 (k = 5): column px is `nan`")
+        .expect_stderr_lacks("row");
+    sandbox.write("changed.csv", with_cell(&out, 5, "px", "99"));
+    let run =
+        sandbox.plan(&["--config", &seed(), "--compare", "changed.csv", "--out", "x.csv", "--summary", "run.json"]);
+    run.expect_code(3)
+        .expect_stderr_contains("column px at k = 5 (t = 1.25, line 7 of changed.csv)")
+        .expect_stderr_lacks("row");
+    let worst = &json(&sandbox.read("run.json"))["compare"]["worst_failure"];
+    assert_eq!((worst["k"].as_u64(), worst["line"].as_u64()), (Some(5), Some(7)));
+    assert!(worst.get("row").is_none(), "{worst:#}");
+    // The warm start: a k out of place is named by its file line and the values as numbers.
+    let mut lines = fields(&out);
+    lines[2][0] = "5".into();
+    sandbox.write("bad_k.csv", unfields(&lines));
+    sandbox
+        .plan(&["--config", &seed(), "--init", "bad_k.csv", "--out", "x.csv"])
+        .expect_code(2)
+        .expect_stderr_contains("bad_k.csv, line 3: k = 5.0, t = 0.25; expected k = 1, t = 0.25")
+        .expect_stderr_lacks("Some(")
+        .expect_stderr_lacks("row");
+}
+
+// 7. A bad warm-start file is reported as the init file, not as a reference.
+#[test]
+fn a_bad_init_file_is_named_as_the_init_file_not_a_reference() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "out.csv");
+    sandbox.write("bad.csv", with_cell(&out, 2, "vy", "abc"));
+    let run = sandbox.plan(&["--config", &seed(), "--init", "bad.csv", "--out", "x.csv"]);
+    run.expect_code(2)
+        .expect_stderr_contains("initial_guess.from_csv (from --init bad.csv)")
+        .expect_stderr_contains("bad.csv, line 4 (k = 2): column vy is `abc`")
+        .expect_stderr_lacks("reference")
+        .expect_stderr_lacks("--compare");
+    // The same file through the config key.
+    let config = std::fs::read_to_string(repo_file(SEED))
+        .unwrap()
+        .replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"bad.csv\"\n");
+    sandbox.write("warm.toml", config);
+    sandbox
+        .plan(&["--config", "warm.toml", "--out", "x.csv"])
+        .expect_code(2)
+        .expect_stderr_contains("warm.toml: initial_guess.from_csv (line ")
+        .expect_stderr_contains("line 4 (k = 2): column vy is `abc`")
+        .expect_stderr_lacks("reference");
+    // numpy's and pandas' files warm-start as well as plan's own.
+    sandbox.write("numpy.csv", numpy_savetxt(&out));
+    sandbox.write("pandas.csv", pandas_to_csv(&out));
+    for init in ["out.csv", "numpy.csv", "pandas.csv"] {
+        sandbox.plan(&["--config", &seed(), "-q", "--init", init, "--out", &format!("warm_{init}")]).expect_code(0);
+    }
+    assert_eq!(sandbox.read("warm_numpy.csv"), sandbox.read("warm_out.csv"));
+    assert_eq!(sandbox.read("warm_pandas.csv"), sandbox.read("warm_out.csv"));
+    assert!(!sandbox.exists("x.csv"));
+}
+
+// 8. A sample strictly before a knot keeps the control in force; small costs stay readable.
+#[test]
+fn dense_sample_just_before_a_knot_keeps_the_control_in_force() {
+    let sandbox = Sandbox::new();
+    let knots = Csv::parse(solve_seed(&sandbox, "knots.csv").as_bytes());
+    sandbox.plan(&["--config", &seed(), "-q", "--sample-dt", "0.2499999999", "--out", "dense.csv"]).expect_code(0);
+    let dense = Csv::parse(&sandbox.read("dense.csv"));
+    let (t, ax, ay) = (dense.numbers("t"), dense.numbers("ax"), dense.numbers("ay"));
+    let (kx, ky) = (knots.numbers("ax"), knots.numbers("ay"));
+    assert_eq!(t[1], Some(0.2499999999));
+    assert_eq!((ax[1], ay[1]), (kx[0], ky[0]), "t = 0.2499999999 < t_1 = 0.25 is under u_0");
+    assert_ne!(kx[0], kx[1], "the test needs u_0 != u_1");
+    // Sample i is at i·0.2499999999, just before knot i (for i ≤ 20): always u_{i−1}.
+    for i in 1..20 {
+        assert_eq!((ax[i], ay[i]), (kx[i - 1], ky[i - 1]), "sample {i} at t = {:?}", t[i]);
+    }
+}
+
+#[test]
+fn a_tiny_cost_is_printed_with_its_digits() {
+    let sandbox = Sandbox::new();
+    // Start = goal at rest: the optimum only pays the far obstacle's softplus tail.
+    let run = sandbox.plan(&[
+        "--config",
+        &seed(),
+        "--set",
+        "goal.position=[0,0]",
+        "--set",
+        "obstacles=[{min=[2,2],max=[3,3]}]",
+        "--out",
+        "x.csv",
+        "--summary",
+        "run.json",
+    ]);
+    run.expect_code(0);
+    let cost = json(&sandbox.read("run.json"))["cost"].as_f64().unwrap();
+    assert!(cost > 0.0 && cost < 1e-3, "the test needs a small positive cost, got {cost:e}");
+    let printed = run.stderr.split("; cost ").nth(1).and_then(|s| s.split(' ').next()).unwrap();
+    let value: f64 = printed.parse().unwrap_or_else(|_| panic!("`{printed}` is not a number\n{run:?}"));
+    assert!((value - cost).abs() <= 1e-5 * cost, "printed {printed} for J = {cost:e}");
+}
+
+/// The shipped CasADi references pass the gate at 1e-5 (and need more than the default 1e-6).
+/// Measured (Ipopt 3.14, debug build): homotopy max |difference| 5.2e-6 (ay; py 1.1e-6,
+/// vy 1.5e-6), corner_cut 1.8e-6 (py); default, two_obstacles, other_goal stay below 1.7e-7.
+#[test]
+fn shipped_references_pass_the_gate_at_their_measured_tolerance() {
+    let sandbox = Sandbox::new();
+    for name in ["homotopy", "corner_cut"] {
+        let config = repo_file(&format!("configs/{name}.toml"));
+        let reference = repo_file(&format!("tests/reference/{name}.csv"));
+        let summary = format!("{name}.json");
+        sandbox
+            .plan(&[
+                "--config",
+                config.to_str().unwrap(),
+                "-q",
+                "--compare",
+                reference.to_str().unwrap(),
+                "--tol",
+                "1e-5",
+                "--out",
+                "x.csv",
+                "--summary",
+                &summary,
+            ])
+            .expect_code(0);
+        let c = &json(&sandbox.read(&summary))["compare"];
+        assert_eq!(c["failing_cells"], 0);
+        let worst = c["max_difference"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).fold(0.0, f64::max);
+        assert!(worst <= 1e-5, "{name}: {c:#}");
+    }
+}
