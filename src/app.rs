@@ -121,7 +121,12 @@ pub struct Cli {
 }
 
 fn parse_override(arg: &str) -> Result<Override, String> {
-    arg.parse().map_err(|e| format!("{e}"))
+    // Clap already names the flag and the argument (`invalid value 'X' for '--set <KEY=VALUE>'`).
+    arg.parse().map_err(|e: crate::overrides::OverrideError| {
+        let text = e.to_string();
+        let prefix = format!("--set {}: ", crate::overrides::printable(arg));
+        text.strip_prefix(&prefix).map_or(text.clone(), str::to_string)
+    })
 }
 
 fn parse_positive(arg: &str) -> Result<f64, String> {
@@ -201,8 +206,15 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
-            // --help and --version print and exit 0; usage errors print and exit 2.
-            e.exit();
+            use clap::error::ErrorKind;
+            match e.kind() {
+                // --help and --version print on stdout and exit 0.
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                    e.exit()
+                }
+                // Usage errors are reported like every other error: `plan: error: …`, exit 2.
+                _ => return Err(AppError::Usage(clap_message(&e))),
+            }
         }
     };
 
@@ -473,6 +485,18 @@ fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
         }
         _ => format!("{}: the goal was missed by {:.6} m (goal.tolerance = {} m)", r.asked_by, r.measured, r.threshold),
     }
+}
+
+/// Clap's rendered error as plan's message: its first paragraph on one line (without clap's own
+/// `error: ` prefix), then any further lines (tip, `Usage:`, `--help` pointer) as they are.
+fn clap_message(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut paragraphs = text.split("\n\n").map(str::trim).filter(|p| !p.is_empty());
+    let first = paragraphs.next().unwrap_or("invalid command line");
+    let first = first.strip_prefix("error:").unwrap_or(first);
+    let mut lines = vec![first.lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" ")];
+    lines.extend(paragraphs.flat_map(str::lines).map(str::trim).filter(|l| !l.is_empty()).map(String::from));
+    lines.join("\n")
 }
 
 /// `--init FILE` is `initial_guess.from_csv`, resolved against the working directory.

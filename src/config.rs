@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::clearance::{Rect, signed_distance};
+use crate::human::exact;
 use crate::ipopt::OptionValue;
 use crate::overrides::{Override, OverrideError, printable};
 use crate::problem::{
@@ -256,7 +257,10 @@ fn readable(message: &str) -> String {
         text.truncate(at);
         text.push_str("expected a table");
     }
-    text.replace("expected a sequence", "expected an array").replace("expected f64", "expected a number")
+    text.replace("expected a sequence", "expected an array")
+        .replace("expected f64", "expected a number")
+        .replace("expected u64", "expected a non-negative integer (0, 1, 2, ...)")
+        .replace("expected u32", &format!("expected a non-negative integer from 0 to {}", u32::MAX))
 }
 
 /// 1-based line and column of a byte offset.
@@ -321,7 +325,7 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
         return Err(loc.invalid(key, format!("{value} is not a finite number; {allowed}")));
     }
     if !ok {
-        return Err(loc.invalid(key, format!("{value} is out of range; {allowed}")));
+        return Err(loc.invalid(key, format!("{} is out of range; {allowed}", exact(value))));
     }
     Ok(value)
 }

@@ -147,11 +147,13 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
             }
         }
     }
+    // `+ 0.0` turns −0.0 (an empty f64 sum, e.g. smoothness at N = 1, times a weight) into 0.0,
+    // so no reported term is ever negative zero; it leaves every other value bit for bit as is.
     CostTerms {
-        control: w.control * control,
-        smoothness: w.smoothness * smoothness,
-        terminal: w.terminal * terminal,
-        obstacle: w.obstacle / problem.samples_per_step as f64 * obstacle,
+        control: w.control * control + 0.0,
+        smoothness: w.smoothness * smoothness + 0.0,
+        terminal: w.terminal * terminal + 0.0,
+        obstacle: w.obstacle / problem.samples_per_step as f64 * obstacle + 0.0,
     }
 }
 

@@ -15,6 +15,7 @@ pub mod dense;
 pub mod dynamics;
 #[cfg(debug_assertions)]
 pub mod fault;
+pub mod human;
 pub mod ipopt;
 pub mod nlp;
 pub mod output;

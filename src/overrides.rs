@@ -27,8 +27,28 @@ pub enum OverrideError {
     BadValue { argument: String, message: String },
     #[error("--set {argument}: {at} is not a table or an array, so it has no key `{part}`")]
     NotContainer { argument: String, at: String, part: String },
-    #[error("--set {argument}: index {index} is out of range; {at} has {len} entries (use {at}=[...] to replace the list)")]
+    #[error("--set {argument}: {at} has no element {index}: the index is out of range ({}); {}", elements(*len, at), add_hint(at))]
     IndexOutOfRange { argument: String, at: String, index: usize, len: usize },
+    #[error("--set {argument}: `{part}` is not an index of the array {at}: an index is a non-negative integer below its length ({}); {}", elements(*len, at), add_hint(at))]
+    BadIndex { argument: String, at: String, part: String, len: usize },
+}
+
+/// "it has 2 elements, goal.position.0 to goal.position.1", for index errors.
+fn elements(len: usize, at: &str) -> String {
+    match len {
+        0 => "it has 0 elements".to_string(),
+        1 => format!("it has 1 element, {at}.0"),
+        n => format!("it has {n} elements, {at}.0 to {at}.{}", n - 1),
+    }
+}
+
+/// How to grow or replace an array (`--set` changes existing elements only).
+fn add_hint(at: &str) -> String {
+    if at == "obstacles" {
+        "to add obstacles, give the whole list: --set 'obstacles=[{min=[x,y],max=[x,y]}, ...]'".to_string()
+    } else {
+        format!("or set the whole array: --set '{at}=[...]'")
+    }
 }
 
 /// One parsed `--set` argument.
@@ -117,8 +137,11 @@ impl Override {
         let (last, parents) = self.path.split_last().expect("a key has at least one part");
         let mut node = document;
         let mut at = String::new();
-        for part in parents {
-            node = self.child(node, part, &at, true)?;
+        for (i, part) in parents.iter().enumerate() {
+            // A missing key followed by an index (`obstacles.0.min` without obstacles) is an
+            // empty array, so the index is reported as out of range rather than becoming a table.
+            let next_is_index = self.path[i + 1].parse::<usize>().is_ok();
+            node = self.child(node, part, &at, Some(next_is_index))?;
             at = if at.is_empty() { part.clone() } else { format!("{at}.{part}") };
         }
         match node {
@@ -126,7 +149,7 @@ impl Override {
                 t.insert(last.clone(), self.value.clone());
             }
             toml::Value::Array(_) => {
-                *self.child(node, last, &at, false)? = self.value.clone();
+                *self.child(node, last, &at, None)? = self.value.clone();
             }
             _ => return Err(self.not_container(&at, last)),
         }
@@ -141,23 +164,33 @@ impl Override {
         }
     }
 
+    /// The entry `part` of `node`; `create` inserts it when missing, as an empty array
+    /// (`Some(true)`) or an empty table (`Some(false)`).
     fn child<'v>(
         &self,
         node: &'v mut toml::Value,
         part: &str,
         at: &str,
-        create: bool,
+        create: Option<bool>,
     ) -> Result<&'v mut toml::Value, OverrideError> {
         match node {
             toml::Value::Table(t) => {
-                if create && !t.contains_key(part) {
-                    t.insert(part.to_string(), toml::Value::Table(toml::Table::new()));
+                if let Some(as_array) = create
+                    && !t.contains_key(part)
+                {
+                    let empty = if as_array { toml::Value::Array(Vec::new()) } else { toml::Value::Table(toml::Table::new()) };
+                    t.insert(part.to_string(), empty);
                 }
                 t.get_mut(part).ok_or_else(|| self.not_container(at, part))
             }
             toml::Value::Array(items) => {
-                let index: usize = part.parse().map_err(|_| self.not_container(at, part))?;
                 let len = items.len();
+                let index: usize = part.parse().map_err(|_| OverrideError::BadIndex {
+                    argument: printable(&self.argument),
+                    at: printable(at),
+                    part: printable(part),
+                    len,
+                })?;
                 items.get_mut(index).ok_or_else(|| OverrideError::IndexOutOfRange {
                     argument: printable(&self.argument),
                     at: printable(at),

@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::compare::Comparison;
 use crate::cost::CostTerms;
+use crate::human::fixed;
 use crate::ipopt::IPOPT_VERSION;
 use crate::planner::{Plan, Round};
 use crate::problem::{Problem, Strategy};
@@ -339,7 +340,11 @@ impl Summary {
             "no obstacles".to_string()
         } else {
             let verdict = if self.collision_free { "" } else { " — COLLIDES" };
-            format!("clearance {:.4} m (path), {:.4} m (knots){verdict}", self.path_clearance, self.knot_clearance)
+            format!(
+                "clearance {} m (path), {} m (knots){verdict}",
+                fixed(self.path_clearance, 4),
+                fixed(self.knot_clearance, 4)
+            )
         };
         let starts = if self.starts.len() > 1 {
             let converged = self.starts.iter().filter(|s| s.converged).count();
@@ -354,17 +359,17 @@ impl Summary {
         };
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         format!(
-            "plan: {} after {} iterations{rounds}; cost {:.6} (control {:.4}, smoothness {:.4}, terminal {:.4}, obstacle {:.4}){starts}\n\
-             plan: terminal error {:.5} m, {:.5} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
+            "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
+             plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
             self.status,
             self.iterations,
-            self.cost,
-            c.control,
-            c.smoothness,
-            c.terminal,
-            c.obstacle,
-            self.terminal_position_error,
-            self.terminal_velocity_error,
+            fixed(self.cost, 6),
+            fixed(c.control, 4),
+            fixed(c.smoothness, 4),
+            fixed(c.terminal, 4),
+            fixed(c.obstacle, 4),
+            fixed(self.terminal_position_error, 5),
+            fixed(self.terminal_velocity_error, 5),
             self.timing.solve_seconds * 1e3,
             self.timing.total_seconds * 1e3,
         )
