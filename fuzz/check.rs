@@ -120,6 +120,7 @@ fn override_variant(e: &OverrideError) -> &'static str {
         OverrideError::BadValue { .. } => "Override:BadValue",
         OverrideError::NotContainer { .. } => "Override:NotContainer",
         OverrideError::IndexOutOfRange { .. } => "Override:IndexOutOfRange",
+        OverrideError::BadIndex { .. } => "Override:BadIndex",
         OverrideError::TooDeep { .. } => "Override:TooDeep",
     }
 }
@@ -131,6 +132,7 @@ fn check_override_error(e: &OverrideError, arg: &str) -> &'static str {
     match e {
         OverrideError::NotContainer { at, part, .. } => echoes.extend([at.as_str(), part.as_str()]),
         OverrideError::IndexOutOfRange { at, .. } => echoes.push(at),
+        OverrideError::BadIndex { at, part, .. } => echoes.extend([at.as_str(), part.as_str()]),
         // toml's message may quote part of VALUE.
         OverrideError::BadValue { message, .. } => echoes.push(message),
         _ => {}
@@ -139,6 +141,9 @@ fn check_override_error(e: &OverrideError, arg: &str) -> &'static str {
     assert_eq!(argument, plan::overrides::printable(arg), "{variant} names another argument");
     if let OverrideError::IndexOutOfRange { index, len, .. } = e {
         assert!(index >= len, "IndexOutOfRange with index {index} < len {len}");
+    }
+    if let OverrideError::BadIndex { part, .. } = e {
+        assert!(part.parse::<usize>().is_err(), "BadIndex for the valid index `{part}`");
     }
     variant
 }
@@ -189,7 +194,8 @@ fn o_argument(e: &OverrideError) -> &str {
         | OverrideError::TooDeep { argument }
         | OverrideError::BadValue { argument, .. }
         | OverrideError::NotContainer { argument, .. }
-        | OverrideError::IndexOutOfRange { argument, .. } => argument,
+        | OverrideError::IndexOutOfRange { argument, .. }
+        | OverrideError::BadIndex { argument, .. } => argument,
     }
 }
 

@@ -10,6 +10,7 @@ use clap::Parser;
 
 use crate::compare::{self, CompareError};
 use crate::config::{self, ConfigError};
+use crate::human::{exact, fixed};
 use crate::ipopt::{IpoptError, OptionValue};
 use crate::output::{self, Destination, OutputError, PendingOutput};
 use crate::overrides::Override;
@@ -49,9 +50,23 @@ The README documents the formulation, every config key and the CSV and JSON form
 #[derive(Debug, Parser)]
 #[command(name = "plan", version = VERSION, about, long_about = None, after_help = AFTER_HELP)]
 pub struct Cli {
-    /// Problem setup (TOML; see configs/default.toml and the README for every key).
+    /// Problem setup (TOML; see configs/default.toml and the README for every key); `-`:
+    /// standard input (named `<stdin>` in messages; a relative initial_guess.from_csv is then
+    /// relative to the working directory).
     #[arg(long, value_name = "FILE")]
     pub config: PathBuf,
+
+    /// Check everything a run checks before solving (the config, --set, --init, --compare's
+    /// reference, that every output can be written) and exit 0, or 2 with the error; solves and
+    /// writes nothing. Prints `plan: FILE: OK (...)` on stderr unless -q.
+    #[arg(long)]
+    pub check: bool,
+
+    /// Print the fully resolved problem (defaults filled in, --set and --init applied, plan's
+    /// own Ipopt options as comments) as config TOML on standard output and exit 0 without
+    /// solving; `plan --config` of that output solves the identical problem.
+    #[arg(long, conflicts_with_all = ["check", "out", "summary", "plot", "compare"])]
+    pub print_config: bool,
 
     /// Trajectory CSV (k,t,px,py,vx,vy,ax,ay); `-` or absent: standard output.
     #[arg(long, value_name = "FILE")]
@@ -88,7 +103,9 @@ pub struct Cli {
     #[arg(long, value_name = "MARGIN", value_parser = parse_distance, allow_negative_numbers = true)]
     pub require_clearance: Option<f64>,
 
-    /// Exit 4 when the terminal position error exceeds goal.tolerance (default 0.05 m).
+    /// Exit 4 when the goal is missed: the terminal position error exceeds goal.tolerance
+    /// (default 0.05 m) or the terminal velocity error exceeds goal.velocity_tolerance
+    /// (default 0.05 m/s).
     #[arg(long)]
     pub require_goal: bool,
 
@@ -111,7 +128,8 @@ pub struct Cli {
     #[arg(long, value_name = "T", value_parser = parse_positive, allow_negative_numbers = true)]
     pub max_seconds: Option<f64>,
 
-    /// Print nothing on stderr but errors (no human summary, no warnings).
+    /// Print nothing on stderr but errors (no human summary, no warnings, no Ipopt output even
+    /// when solver.print_level is set).
     #[arg(long, short, conflicts_with = "verbose")]
     pub quiet: bool,
 
@@ -209,9 +227,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
             use clap::error::ErrorKind;
             match e.kind() {
                 // --help and --version print on stdout and exit 0.
-                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-                    e.exit()
-                }
+                ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
                 // Usage errors are reported like every other error: `plan: error: …`, exit 2.
                 _ => return Err(AppError::Usage(clap_message(&e))),
             }
@@ -224,7 +242,26 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         overrides.push(init_override(init)?);
     }
     let loaded = config::load(&cli.config, &overrides)?;
-    let problem = loaded.problem;
+    if cli.print_config {
+        let text = config::to_toml(&loaded, &config::display_name(&cli.config))?;
+        if !cli.quiet {
+            for w in &loaded.warnings {
+                eprintln!("plan: warning: {w}");
+            }
+        }
+        use std::io::Write;
+        let mut stdout = std::io::stdout().lock();
+        stdout
+            .write_all(text.as_bytes())
+            .and_then(|()| stdout.flush())
+            .map_err(|source| OutputError::Stdout { what: "the config", source })?;
+        return Ok(ExitCode::from(EXIT_OK));
+    }
+    let mut problem = loaded.problem;
+    if cli.quiet {
+        // -q promises nothing on stderr but errors: it wins over solver.print_level.
+        problem.solver.print_level = 0;
+    }
     let trajectory_to = Destination::parse(cli.out.as_deref().unwrap_or("-".as_ref()));
     let summary_to = cli.summary.as_deref().map(Destination::parse);
     let plot_to = cli.plot.as_deref().map(Destination::parse);
@@ -236,6 +273,31 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         Some(path) => Some(compare::read_reference(path, problem.steps + 1)?),
         None => None,
     };
+    if cli.check {
+        // The same checks as a run up to the solve, temporary files included (removed on drop).
+        for (what, destination) in [
+            ("the trajectory", Some(&trajectory_to)),
+            ("the summary", summary_to.as_ref()),
+            ("the plot", plot_to.as_ref()),
+        ] {
+            if let Some(d) = destination {
+                drop(PendingOutput::prepare(what, d)?);
+            }
+        }
+        if !cli.quiet {
+            for w in &loaded.warnings {
+                eprintln!("plan: warning: {w}");
+            }
+            let count = problem.obstacles.len();
+            eprintln!(
+                "plan: {}: OK (N = {}, {count} obstacle{})",
+                config::display_name(&cli.config).display(),
+                problem.steps,
+                if count == 1 { "" } else { "s" }
+            );
+        }
+        return Ok(ExitCode::from(EXIT_OK));
+    }
     // Handlers first: a signal from here on ends the run through the normal path, which removes
     // the temporary files created next.
     let interrupt = Signals::install()?;
@@ -416,6 +478,14 @@ fn requirements(cli: &Cli, problem: &Problem, summary: &Summary) -> Vec<Requirem
             bound: Bound::AtMost,
             unit: "m",
         });
+        out.push(Requirement {
+            name: "goal_velocity",
+            asked_by,
+            threshold: problem.goal_velocity_tolerance,
+            measured: summary.terminal_velocity_error,
+            bound: Bound::AtMost,
+            unit: "m/s",
+        });
     }
     out
 }
@@ -437,8 +507,13 @@ fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
     for c in inside.iter().take(MAX_NAMED_PENETRATIONS) {
         out.push(Finding {
             text: format!(
-                "the exact path enters obstacle {} by {:.4} m (segment {}, t = {:.3} s, at ({:.4}, {:.4})); it collides",
-                c.obstacle, -c.distance, c.segment, c.time, c.position[0], c.position[1]
+                "the exact path enters obstacle {} by {} m (segment {}, t = {:.3} s, at ({}, {})); it collides",
+                c.obstacle,
+                fixed(-c.distance, 4),
+                c.segment,
+                c.time,
+                fixed(c.position[0], 4),
+                fixed(c.position[1], 4)
             ),
             is_error: false,
         });
@@ -449,14 +524,8 @@ fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
             is_error: false,
         });
     }
-    if summary.converged && !summary.goal_reached && !covered("goal") {
-        out.push(Finding {
-            text: format!(
-                "the goal was missed by {:.6} m (goal.tolerance = {} m): the terminal cost is a penalty, so a goal out of reach still converges",
-                summary.terminal_position_error, summary.goal_tolerance
-            ),
-            is_error: false,
-        });
+    if summary.converged && !summary.goal_reached && !covered("goal") && !covered("goal_velocity") {
+        out.push(Finding { text: goal_missed_message(summary), is_error: false });
     }
     out
 }
@@ -468,9 +537,9 @@ fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
             let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
             let at = worst.map_or(String::new(), |c| format!(" (obstacle {}, t = {:.3} s)", c.obstacle, c.time));
             let how = if r.measured < 0.0 {
-                format!("enters an obstacle by {:.4} m", -r.measured)
+                format!("enters an obstacle by {} m", fixed(-r.measured, 4))
             } else {
-                format!("comes within {:.4} m of an obstacle", r.measured)
+                format!("comes within {} m of an obstacle", fixed(r.measured, 4))
             };
             if r.name == "ensure_clearance" {
                 format!(
@@ -483,8 +552,40 @@ fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
                 format!("{}: the exact path {how}{at}; required clearance >= {} m", r.asked_by, r.threshold)
             }
         }
-        _ => format!("{}: the goal was missed by {:.6} m (goal.tolerance = {} m)", r.asked_by, r.measured, r.threshold),
+        "goal_velocity" => format!(
+            "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
+            r.asked_by,
+            fixed(r.measured, 6),
+            exact(r.threshold)
+        ),
+        _ => format!(
+            "{}: the goal was missed by {} m (goal.tolerance = {} m)",
+            r.asked_by,
+            fixed(r.measured, 6),
+            exact(r.threshold)
+        ),
     }
+}
+
+/// Which part of the goal a converged run missed (position, velocity or both), with the numbers.
+fn goal_missed_message(s: &Summary) -> String {
+    let position = (s.terminal_position_error > s.goal_tolerance).then(|| {
+        format!("by {} m (goal.tolerance = {} m)", fixed(s.terminal_position_error, 6), exact(s.goal_tolerance))
+    });
+    let velocity = (s.terminal_velocity_error > s.goal_velocity_tolerance).then(|| {
+        format!(
+            "{} m/s (goal.velocity_tolerance = {} m/s)",
+            fixed(s.terminal_velocity_error, 6),
+            exact(s.goal_velocity_tolerance)
+        )
+    });
+    let missed = match (position, velocity) {
+        (Some(p), Some(v)) => format!("the goal was missed {p} and its velocity by {v}"),
+        (Some(p), None) => format!("the goal was missed {p}"),
+        (None, Some(v)) => format!("the goal velocity was missed by {v}"),
+        (None, None) => "the goal was missed".to_string(),
+    };
+    format!("{missed}: the terminal cost is a penalty, so a goal out of reach still converges")
 }
 
 /// Clap's rendered error as plan's message: its first paragraph on one line (without clap's own

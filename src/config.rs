@@ -17,6 +17,12 @@ use crate::problem::{
 use crate::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 use crate::trajectory::{control_index, state_index, variable_count};
 
+/// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
+/// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
+/// the same order (configs/: 0.0002–0.005 m and 0.0013–0.0043 m/s); the same number as the
+/// position default keeps the same margin, more than 10× on every shipped config.
+pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
+
 /// Largest config file read (a planner config is a few hundred bytes; 10 000 obstacles ~ 0.5 MB).
 pub const MAX_CONFIG_BYTES: u64 = 16 * 1024 * 1024;
 
@@ -58,6 +64,7 @@ pub struct RawGoal {
     pub position: Vec<f64>,
     pub velocity: Option<Vec<f64>>,
     pub tolerance: Option<f64>,
+    pub velocity_tolerance: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -188,6 +195,10 @@ pub enum ConfigError {
     Invalid { path: PathBuf, key: String, origin: Origin, message: String },
     #[error(transparent)]
     Override(#[from] OverrideError),
+    #[error(
+        "--print-config: initial_guess.from_csv {path} is not valid UTF-8, so it cannot be written in a TOML config; rename the file or its directory"
+    )]
+    NotPrintable { path: PathBuf },
 }
 
 /// A validated problem and the warnings worth showing the user.
@@ -195,12 +206,45 @@ pub enum ConfigError {
 pub struct Loaded {
     pub problem: Problem,
     pub warnings: Vec<String>,
+    /// `initial_guess.from_csv` as the absolute path that was read (`problem.initial_trajectory`
+    /// holds its contents).
+    pub from_csv: Option<PathBuf>,
 }
 
-/// Reads, overrides and validates a config file.
+/// `--config -`: the config is read from standard input.
+pub const STDIN_ARG: &str = "-";
+/// How messages name a config read from standard input.
+pub const STDIN_NAME: &str = "<stdin>";
+
+/// The config's name in messages: the path as given, or `<stdin>` for `-`.
+pub fn display_name(path: &Path) -> PathBuf {
+    if path.as_os_str() == STDIN_ARG { PathBuf::from(STDIN_NAME) } else { path.to_path_buf() }
+}
+
+/// Reads, overrides and validates a config file; `-` reads standard input (relative paths in it
+/// are then relative to the working directory).
 pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+    if path.as_os_str() == STDIN_ARG {
+        let name = Path::new(STDIN_NAME);
+        let text = read_stdin(name)?;
+        return parse_in(name, Path::new(""), &text, overrides);
+    }
     let text = read_text(path)?;
     parse(path, &text, overrides)
+}
+
+fn read_stdin(name: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .take(MAX_CONFIG_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|source| ConfigError::Read { path: name.to_path_buf(), source })?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(ConfigError::TooLarge { path: name.to_path_buf() });
+    }
+    String::from_utf8(bytes).map_err(|_| ConfigError::NotUtf8 { path: name.to_path_buf() })
 }
 
 fn read_text(path: &Path) -> Result<String, ConfigError> {
@@ -217,9 +261,15 @@ fn read_text(path: &Path) -> Result<String, ConfigError> {
     String::from_utf8(bytes).map_err(|_| ConfigError::NotUtf8 { path: path.to_path_buf() })
 }
 
-/// Parses config text (`path` is only used in messages).
+/// Parses config text (`path` names it in messages; relative paths in it are relative to its
+/// directory).
 pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
-    let locator = Locator { path, text, overrides };
+    parse_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)
+}
+
+/// Parses config text whose relative paths are relative to `base` (`""`: the working directory).
+fn parse_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+    let locator = Locator { path, base, text, overrides };
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
         path: path.to_path_buf(),
         origin: e.span().map_or(Origin::Unknown, |s| line_column(text, s.start)),
@@ -274,6 +324,8 @@ fn line_column(text: &str, offset: usize) -> Origin {
 /// Finds where a dotted key (`obstacles.0.min`) was given: a `--set`, or a span in the file.
 struct Locator<'a> {
     path: &'a Path,
+    /// The directory relative paths in the config are relative to.
+    base: &'a Path,
     text: &'a str,
     overrides: &'a [Override],
 }
@@ -384,13 +436,17 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigE
 }
 
 /// Reads a starting trajectory from a plan CSV of the same horizon (`initial_guess.from_csv`).
-fn initial_trajectory(loc: &Locator<'_>, file: &Path, steps: usize, dt: f64) -> Result<Vec<f64>, ConfigError> {
+/// Returns the trajectory and the absolute path it was read from.
+fn initial_trajectory(
+    loc: &Locator<'_>,
+    file: &Path,
+    steps: usize,
+    dt: f64,
+) -> Result<(Vec<f64>, PathBuf), ConfigError> {
     const KEY: &str = "initial_guess.from_csv";
-    // Relative to the config file, unless it came from --init (which makes it absolute).
-    let path = match loc.path.parent() {
-        Some(dir) if file.is_relative() => dir.join(file),
-        _ => file.to_path_buf(),
-    };
+    // Relative to the config file (standard input: the working directory), unless it came from
+    // --init (which makes it absolute).
+    let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
     let reference = crate::compare::read_reference(&path, steps + 1)
         .map_err(|e| loc.invalid(KEY, format!("{e}; it must be a plan CSV of this config's horizon")))?;
     let mut z = vec![0.0; variable_count(steps)];
@@ -412,7 +468,8 @@ fn initial_trajectory(loc: &Locator<'_>, file: &Path, steps: usize, dt: f64) -> 
             }
         }
     }
-    Ok(z)
+    let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
+    Ok((z, absolute))
 }
 
 fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
@@ -431,6 +488,14 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     let goal_tolerance = raw.goal.tolerance.unwrap_or(0.05);
     let goal_tolerance =
         number(loc, "goal.tolerance", goal_tolerance, goal_tolerance >= 0.0, "it must be a distance in metres >= 0")?;
+    let goal_velocity_tolerance = raw.goal.velocity_tolerance.unwrap_or(DEFAULT_GOAL_VELOCITY_TOLERANCE);
+    let goal_velocity_tolerance = number(
+        loc,
+        "goal.velocity_tolerance",
+        goal_velocity_tolerance,
+        goal_velocity_tolerance >= 0.0,
+        "it must be a speed in metres per second >= 0",
+    )?;
     let max_accel = max_accel(loc, &raw.limits.max_accel)?;
 
     let w = &raw.weights;
@@ -519,9 +584,12 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
             ),
         ));
     }
-    let initial_trajectory = match &raw.initial_guess.from_csv {
-        Some(file) => Some(initial_trajectory(loc, file, steps, dt)?),
-        None => None,
+    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+        Some(file) => {
+            let (z, path) = initial_trajectory(loc, file, steps, dt)?;
+            (Some(z), Some(path))
+        }
+        None => (None, None),
     };
 
     let tol = raw.solver.tol.unwrap_or(1e-8);
@@ -566,8 +634,171 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         samples_per_step,
         ensure_clearance,
         goal_tolerance,
+        goal_velocity_tolerance,
         formulation,
         solver,
     };
-    Ok(Loaded { problem, warnings })
+    Ok(Loaded { problem, warnings, from_csv })
+}
+
+/// The fully resolved problem as config TOML (`--print-config`): every key written out with its
+/// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
+/// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
+/// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
+pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
+    // Every field by name, so a new `Problem` field cannot be forgotten here.
+    let Problem {
+        steps,
+        dt,
+        start,
+        goal,
+        max_accel,
+        weights: Weights { control, smoothness, terminal, obstacle },
+        obstacles,
+        alpha,
+        guess_accel,
+        initial_trajectory: _, // written as `from_csv`, the file it was read from
+        strategy,
+        samples_per_step,
+        ensure_clearance,
+        goal_tolerance,
+        goal_velocity_tolerance,
+        formulation,
+        solver: SolverSettings { max_iter, tol, print_level, ipopt },
+    } = &loaded.problem;
+    let num = |x: f64| crate::output::format_float(x);
+    let pair = |a: f64, b: f64| format!("[{}, {}]", num(a), num(b));
+    let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+    let mut t = String::new();
+    let mut line = |text: String| {
+        t.push_str(&text);
+        t.push('\n');
+    };
+    line(format!("# plan --print-config of {}:", printable(&source.display().to_string())));
+    line("# the fully resolved problem, every default filled in, --set and --init applied;".into());
+    line("# plan --config with this file solves the same problem.".into());
+    line(String::new());
+    line(format!("[horizon]\nsteps = {steps}\ndt = {}\n", num(*dt)));
+    line(format!("[start]\nposition = {}\nvelocity = {}\n", pair(start[0], start[1]), pair(start[2], start[3])));
+    line(format!(
+        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}\n",
+        pair(goal[0], goal[1]),
+        pair(goal[2], goal[3]),
+        num(*goal_tolerance),
+        num(*goal_velocity_tolerance)
+    ));
+    line(format!("[limits]\nmax_accel = {}\n", pair(max_accel[0], max_accel[1])));
+    line(format!(
+        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\n",
+        num(*control),
+        num(*smoothness),
+        num(*terminal),
+        num(*obstacle)
+    ));
+    if obstacles.is_empty() {
+        line("# no obstacles\n".into());
+    }
+    for o in obstacles {
+        line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", pair(o.min[0], o.min[1]), pair(o.max[0], o.max[1])));
+    }
+    line(format!("[penalty]\nalpha = {}\nsamples_per_step = {samples_per_step}", num(*alpha)));
+    line(match ensure_clearance {
+        Some(m) => format!("ensure_clearance = {}\n", num(*m)),
+        None => "# ensure_clearance: not set (no refinement)\n".into(),
+    });
+    let strategy = match strategy {
+        Strategy::BangBang => "bang-bang",
+        Strategy::MultiStart => "multi-start",
+    };
+    line(format!("[initial_guess]\naccel = {}\nstrategy = {}", pair(guess_accel[0], guess_accel[1]), quoted(strategy)));
+    line(match &loaded.from_csv {
+        Some(path) => {
+            let text = path.to_str().ok_or_else(|| ConfigError::NotPrintable { path: path.clone() })?;
+            format!("from_csv = {}\n", quoted(text))
+        }
+        None => "# from_csv: not set (the bang-bang guess)\n".into(),
+    });
+    let formulation = match formulation {
+        Formulation::MultipleShooting => "multiple-shooting",
+        Formulation::SingleShooting => "single-shooting",
+    };
+    line(format!(
+        "[solver]\nmax_iter = {max_iter}\ntol = {}\nprint_level = {print_level}\nformulation = {}\n",
+        num(*tol),
+        quoted(formulation)
+    ));
+    line("[solver.ipopt]".into());
+    line("# Ipopt options plan sets, in this order: tol, max_iter and print_level from [solver]".into());
+    line("# (print_level 0 under -q; 5 under -v when it is 0), then these defaults, then this".into());
+    line("# table (later settings win; uncomment a default to pin it):".into());
+    for (name, value) in crate::planner::DEFAULT_IPOPT_OPTIONS {
+        if ipopt.iter().any(|(n, _)| n == name) {
+            line(format!("# ({name}: plan's default {value}, set below)"));
+        } else {
+            line(format!("# {name} = {value}"));
+        }
+    }
+    line("# and always sb = \"yes\" and option_file_name = \"\" (no ipopt.opt file is read).".into());
+    for (name, value) in ipopt {
+        let value = match value {
+            OptionValue::Str(s) => quoted(s),
+            OptionValue::Int(i) => i.to_string(),
+            OptionValue::Num(x) => num(*x),
+        };
+        line(format!("{name} = {value}"));
+    }
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SEED: &str = include_str!("../configs/default.toml");
+
+    fn loaded(sets: &[&str]) -> Loaded {
+        let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+        parse(Path::new("configs/default.toml"), SEED, &overrides).unwrap()
+    }
+
+    /// `to_toml` then `parse` gives back an equal `Problem`, for every key set away from its default.
+    #[test]
+    fn printed_config_parses_to_the_same_problem() {
+        let variants: [&[&str]; 4] = [
+            &[],
+            &[
+                "horizon.dt=0.1",
+                "start.velocity=[0.5,-1e-9]",
+                "goal.velocity=[1,2]",
+                "goal.tolerance=1e-300",
+                "goal.velocity_tolerance=0.3",
+                "limits.max_accel=[2.5,1e200]",
+                "weights.smoothness=0",
+                "penalty.alpha=7.25",
+                "penalty.samples_per_step=3",
+                "penalty.ensure_clearance=0.05",
+                "initial_guess.accel=[-1,0.1]",
+                "initial_guess.strategy=multi-start",
+                "solver.max_iter=0",
+                "solver.tol=3e-7",
+                "solver.print_level=12",
+                "solver.formulation=single-shooting",
+            ],
+            &[
+                "obstacles=[]",
+                "solver.ipopt.mu_strategy=\"adaptive\"",
+                "solver.ipopt.mumps_scaling=2",
+                "solver.ipopt.bound_push=1.0",
+            ],
+            &["obstacles=[{min=[0,0],max=[1,1]},{min=[-3,2],max=[5,2.5]}]", "solver.ipopt.warm_start_init_point=true"],
+        ];
+        for sets in variants {
+            let original = loaded(sets);
+            let text = to_toml(&original, Path::new("configs/default.toml")).unwrap();
+            let again =
+                parse(Path::new("printed.toml"), &text, &[]).unwrap_or_else(|e| panic!("{sets:?}: {e}\n{text}"));
+            assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
+            assert_eq!(to_toml(&again, Path::new("configs/default.toml")).unwrap(), text, "{sets:?}: not idempotent");
+        }
+    }
 }

@@ -20,11 +20,7 @@ pub fn fixed(x: f64, decimals: usize) -> String {
         return format!("{:.*}", decimals, 0.0);
     }
     let smallest_shown = 0.5 * 10f64.powi(-(decimals.min(300) as i32));
-    if x.abs() >= LARGE || x.abs() < smallest_shown {
-        format!("{x:.decimals$e}")
-    } else {
-        format!("{x:.decimals$}")
-    }
+    if x.abs() >= LARGE || x.abs() < smallest_shown { format!("{x:.decimals$e}") } else { format!("{x:.decimals$}") }
 }
 
 /// A value exactly as given (the shortest text that parses back to it), e.g. to echo a user's

@@ -178,7 +178,8 @@ impl Override {
                 if let Some(as_array) = create
                     && !t.contains_key(part)
                 {
-                    let empty = if as_array { toml::Value::Array(Vec::new()) } else { toml::Value::Table(toml::Table::new()) };
+                    let empty =
+                        if as_array { toml::Value::Array(Vec::new()) } else { toml::Value::Table(toml::Table::new()) };
                     t.insert(part.to_string(), empty);
                 }
                 t.get_mut(part).ok_or_else(|| self.not_container(at, part))

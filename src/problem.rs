@@ -84,6 +84,9 @@ pub struct Problem {
     pub ensure_clearance: Option<f64>,
     /// `goal.tolerance`: the terminal position error (m) below which the goal counts as reached.
     pub goal_tolerance: f64,
+    /// `goal.velocity_tolerance`: the terminal velocity error (m/s) below which the goal counts
+    /// as reached (both must hold).
+    pub goal_velocity_tolerance: f64,
     pub formulation: Formulation,
     pub solver: SolverSettings,
 }
@@ -106,6 +109,7 @@ impl Problem {
             samples_per_step: 1,
             ensure_clearance: None,
             goal_tolerance: 0.05,
+            goal_velocity_tolerance: 0.05,
             formulation: Formulation::MultipleShooting,
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
         }

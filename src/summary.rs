@@ -211,10 +211,13 @@ pub struct Summary {
     /// |v_N − v_goal| in metres per second.
     #[serde(serialize_with = "number")]
     pub terminal_velocity_error: f64,
-    /// Whether terminal_position_error ≤ goal.tolerance.
+    /// Whether terminal_position_error ≤ goal.tolerance and
+    /// terminal_velocity_error ≤ goal.velocity_tolerance.
     pub goal_reached: bool,
     #[serde(serialize_with = "number")]
     pub goal_tolerance: f64,
+    #[serde(serialize_with = "number")]
+    pub goal_velocity_tolerance: f64,
     /// Whether the exact continuous path stays out of every obstacle (path_clearance ≥ 0).
     pub collision_free: bool,
     /// Smallest signed distance from the knots to an obstacle (m); negative = inside; `"inf"`
@@ -262,6 +265,7 @@ impl Summary {
         let per_obstacle = t.path_clearance(&problem.obstacles);
         let path_clearance = min_clearance(&per_obstacle).unwrap_or(f64::INFINITY);
         let terminal_position_error = t.terminal_position_error(&problem.goal);
+        let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
         let starts = plan
             .starts
@@ -299,9 +303,11 @@ impl Summary {
             cost: best.cost.total(),
             cost_terms: best.cost.into(),
             terminal_position_error,
-            terminal_velocity_error: t.terminal_velocity_error(&problem.goal),
-            goal_reached: terminal_position_error <= problem.goal_tolerance,
+            terminal_velocity_error,
+            goal_reached: terminal_position_error <= problem.goal_tolerance
+                && terminal_velocity_error <= problem.goal_velocity_tolerance,
             goal_tolerance: problem.goal_tolerance,
+            goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
             knot_clearance: t.knot_clearance(&problem.obstacles).unwrap_or(f64::INFINITY),
             path_clearance,

@@ -500,7 +500,9 @@ fn goal_tolerance_is_respected_at_its_boundary() {
     let _machine = machine_shared();
     let dir = tempdir();
     let seed = seed_config();
-    let base = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q"];
+    // The terminal velocity is missed too with |a| <= 0.05; lift its tolerance so the position
+    // boundary alone decides goal_reached.
+    let base = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q", "--set", "goal.velocity_tolerance=100"];
     let mut args = base.to_vec();
     args.extend_from_slice(&WEAK);
     plan(dir.path(), &args).expect_code(0);

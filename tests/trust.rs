@@ -953,7 +953,11 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
 
 #[test]
 fn require_goal_passes_with_a_large_tolerance_and_on_the_seed() {
-    let (_a, s) = solve("default", &["--set", "limits.max_accel=0.05", "--set", "goal.tolerance=100", "--require-goal"], 0);
+    let (_a, s) = solve(
+        "default",
+        &["--set", "limits.max_accel=0.05", "--set", "goal.tolerance=100", "--set", "goal.velocity_tolerance=100", "--require-goal"],
+        0,
+    );
     assert_eq!(s["goal_reached"], true);
     assert_eq!(f(&s, "goal_tolerance"), 100.0);
     assert!(f(&s, "terminal_position_error") > 0.05);
