@@ -42,6 +42,8 @@ Examples:
   plan --config configs/default.toml --out traj.csv --summary run.json
   plan --config configs/default.toml --set weights.obstacle=250 --set goal.position=[9,7] -q --out w250.csv
   plan --config configs/default.toml --compare tests/reference/seed_default.csv --tol 1e-6 --out /dev/null
+  plan --config configs/default.toml --set goal.position=[9,7] --print-config > resolved.toml
+  plan --config resolved.toml --check --out traj.csv --summary run.json
 
 The README documents the formulation, every config key and the CSV and JSON formats.";
 
