@@ -472,7 +472,14 @@ fn goal_reached_requires_the_terminal_velocity_too() {
     sandbox
         .plan(&require)
         .expect_code(4)
-        .expect_stderr_contains("plan: error: --require-goal: the goal velocity was missed by");
+        .expect_stderr_contains("plan: error: --require-goal: the goal velocity was missed by")
+        .expect_stderr_lacks("the goal was missed by");
+    let s = json(&sandbox.read("s.json"));
+    let r = &s["requirements"]["goal_velocity"];
+    assert_eq!(r["asked_by"], "--require-goal", "{s:#}");
+    assert_eq!((r["threshold"].as_f64(), r["measured"].as_f64(), r["unit"].as_str()), (Some(0.05), Some(error), Some("m/s")));
+    assert_eq!(r["held"], false);
+    assert_eq!(s["requirements"]["goal"]["held"], true, "the position is within goal.tolerance = 100 m");
 
     // At exactly the achieved error the goal counts as reached.
     let mut at = require.clone();
