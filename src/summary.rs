@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::compare::Comparison;
 use crate::cost::CostTerms;
+use crate::human::fixed;
 use crate::ipopt::IPOPT_VERSION;
 use crate::planner::{Plan, Round};
 use crate::problem::{Problem, Strategy};
@@ -211,10 +212,13 @@ pub struct Summary {
     /// |v_N − v_goal| in metres per second.
     #[serde(serialize_with = "number")]
     pub terminal_velocity_error: f64,
-    /// Whether terminal_position_error ≤ goal.tolerance.
+    /// Whether terminal_position_error ≤ goal.tolerance and
+    /// terminal_velocity_error ≤ goal.velocity_tolerance.
     pub goal_reached: bool,
     #[serde(serialize_with = "number")]
     pub goal_tolerance: f64,
+    #[serde(serialize_with = "number")]
+    pub goal_velocity_tolerance: f64,
     /// Whether the exact continuous path stays out of every obstacle (path_clearance ≥ 0).
     pub collision_free: bool,
     /// Smallest signed distance from the knots to an obstacle (m); negative = inside; `"inf"`
@@ -262,6 +266,7 @@ impl Summary {
         let per_obstacle = t.path_clearance(&problem.obstacles);
         let path_clearance = min_clearance(&per_obstacle).unwrap_or(f64::INFINITY);
         let terminal_position_error = t.terminal_position_error(&problem.goal);
+        let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
         let starts = plan
             .starts
@@ -299,9 +304,11 @@ impl Summary {
             cost: best.cost.total(),
             cost_terms: best.cost.into(),
             terminal_position_error,
-            terminal_velocity_error: t.terminal_velocity_error(&problem.goal),
-            goal_reached: terminal_position_error <= problem.goal_tolerance,
+            terminal_velocity_error,
+            goal_reached: terminal_position_error <= problem.goal_tolerance
+                && terminal_velocity_error <= problem.goal_velocity_tolerance,
             goal_tolerance: problem.goal_tolerance,
+            goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
             knot_clearance: t.knot_clearance(&problem.obstacles).unwrap_or(f64::INFINITY),
             path_clearance,
@@ -340,7 +347,11 @@ impl Summary {
             "no obstacles".to_string()
         } else {
             let verdict = if self.collision_free { "" } else { " — COLLIDES" };
-            format!("clearance {:.4} m (path), {:.4} m (knots){verdict}", self.path_clearance, self.knot_clearance)
+            format!(
+                "clearance {} m (path), {} m (knots){verdict}",
+                fixed(self.path_clearance, 4),
+                fixed(self.knot_clearance, 4)
+            )
         };
         let starts = if self.starts.len() > 1 {
             let converged = self.starts.iter().filter(|s| s.converged).count();
@@ -355,27 +366,21 @@ impl Summary {
         };
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         format!(
-            "plan: {} after {} iterations{rounds}; cost {} (control {:.4}, smoothness {:.4}, terminal {:.4}, obstacle {:.4}){starts}\n\
-             plan: terminal error {:.5} m, {:.5} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
+            "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
+             plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
             self.status,
             self.iterations,
-            human_cost(self.cost),
-            c.control,
-            c.smoothness,
-            c.terminal,
-            c.obstacle,
-            self.terminal_position_error,
-            self.terminal_velocity_error,
+            fixed(self.cost, 6),
+            fixed(c.control, 4),
+            fixed(c.smoothness, 4),
+            fixed(c.terminal, 4),
+            fixed(c.obstacle, 4),
+            fixed(self.terminal_position_error, 5),
+            fixed(self.terminal_velocity_error, 5),
             self.timing.solve_seconds * 1e3,
             self.timing.total_seconds * 1e3,
         )
     }
-}
-
-/// J for the human line: six decimals, or six significant digits in exponent form below 1e-3
-/// (a cost of 1.6e-10 is not `0.000000`).
-fn human_cost(cost: f64) -> String {
-    if cost == 0.0 || cost.abs() >= 1e-3 || !cost.is_finite() { format!("{cost:.6}") } else { format!("{cost:.5e}") }
 }
 
 #[cfg(test)]
@@ -400,14 +405,5 @@ mod tests {
         let text = serde_json::to_string(&T { a: f64::INFINITY, b: f64::NEG_INFINITY, c: f64::NAN, d: -0.0, e: [1.5, f64::NAN] })
             .unwrap();
         assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
-    }
-
-    #[test]
-    fn small_costs_keep_their_significant_digits() {
-        assert_eq!(human_cost(12.378874), "12.378874");
-        assert_eq!(human_cost(0.0), "0.000000");
-        assert_eq!(human_cost(1e-3), "0.001000");
-        assert_eq!(human_cost(1.6e-10), "1.60000e-10");
-        assert_eq!(human_cost(4.2345678e-4), "4.23457e-4");
     }
 }
