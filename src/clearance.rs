@@ -145,15 +145,16 @@ fn cubic(c: &[f64; 4], t: f64) -> (f64, f64) {
     (f, df)
 }
 
-/// The unique root of a cubic in `[lo, hi]`, given `f(lo)` and `f(hi)` of strictly opposite sign
-/// and `f` monotone there. Newton steps are taken while they stay inside the shrinking bracket
-/// and make good progress; otherwise the bracket is bisected.
-fn bracketed_root(c: &[f64; 4], mut lo: f64, mut hi: f64, lo_negative: bool) -> f64 {
+/// The unique root in `[lo, hi]` of a polynomial `f` (value and derivative at `t`), given
+/// `f(lo)` and `f(hi)` of strictly opposite sign and `f` monotone there. Newton steps are taken
+/// while they stay inside the shrinking bracket and make good progress; otherwise the bracket is
+/// bisected.
+fn bracketed_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, lo_negative: bool) -> f64 {
     let tol = 4.0 * f64::EPSILON * hi.abs().max(lo.abs());
     let mut t = 0.5 * (lo + hi);
     let mut last_step = hi - lo;
     for _ in 0..200 {
-        let (f, df) = cubic(c, t);
+        let (f, df) = f(t);
         if f == 0.0 {
             return t;
         }
@@ -203,7 +204,7 @@ fn push_cubic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 4]) {
         if fa == 0.0 {
             out.push(a);
         } else if fb != 0.0 && (fa < 0.0) != (fb < 0.0) {
-            out.push(bracketed_root(c, a, b, fa < 0.0));
+            out.push(bracketed_root(|t| cubic(c, t), a, b, fa < 0.0));
         }
     }
 }
@@ -223,6 +224,19 @@ pub fn segment_clearance(seg: &Segment, r: &Rect) -> SegmentClearance {
     if dt == 0.0 {
         return best;
     }
+    for &tau in candidate_times(seg, r, dt).as_slice() {
+        let d = at(tau);
+        if d < best.distance || (d == best.distance && tau < best.tau) {
+            best = SegmentClearance { distance: d, tau };
+        }
+    }
+    best
+}
+
+/// The candidate times of [`segment_clearance`] other than 0 (see the module documentation):
+/// every time in `(0, dt]` where `signed_distance(seg.position(tau), r)` can have its minimum,
+/// including every time the path enters or leaves `r`.
+fn candidate_times(seg: &Segment, r: &Rect, dt: f64) -> Times<48> {
     let [px, py] = seg.p0;
     let [vx, vy] = seg.v0;
     let [ax, ay] = seg.accel;
@@ -254,28 +268,543 @@ pub fn segment_clearance(seg: &Segment, r: &Rect) -> SegmentClearance {
         }
     }
     // Corner regions: d/dtau |p - c|^2 / 2 = (e + v tau + a tau^2/2) . (v + a tau), e = p0 - c.
-    let vv = vx * vx + vy * vy;
-    let av = ax * vx + ay * vy;
-    let aa = ax * ax + ay * ay;
     for cx in [r.min[0], r.max[0]] {
         for cy in [r.min[1], r.max[1]] {
-            let (ex, ey) = (px - cx, py - cy);
-            let c = [
-                ex * vx + ey * vy,
-                ex * ax + ey * ay + vv,
-                1.5 * av,
-                0.5 * aa,
-            ];
-            push_cubic_roots(&mut cand, &c);
+            push_cubic_roots(&mut cand, &vertex_cubic(seg, [cx, cy]));
         }
     }
-    for &tau in cand.as_slice() {
-        let d = at(tau);
-        if d < best.distance || (d == best.distance && tau < best.tau) {
-            best = SegmentClearance { distance: d, tau };
+    cand
+}
+
+/// Coefficients (ascending) of `(p(tau) - e) . p'(tau)`, half the derivative of `|p - e|^2`.
+fn vertex_cubic(seg: &Segment, e: [f64; 2]) -> [f64; 4] {
+    let [vx, vy] = seg.v0;
+    let [ax, ay] = seg.accel;
+    let (ex, ey) = (seg.p0[0] - e[0], seg.p0[1] - e[1]);
+    [
+        ex * vx + ey * vy,
+        ex * ax + ey * ay + (vx * vx + vy * vy),
+        1.5 * (ax * vx + ay * vy),
+        0.5 * (ax * ax + ay * ay),
+    ]
+}
+
+/// Push every root in `[0, out.hi]` of the quartic with coefficients `c` (ascending powers) where
+/// it changes sign (roots of even multiplicity may be missed; they are not crossings). Same
+/// method as [`push_cubic_roots`]: the derivative's roots split `[0, hi]` into monotone pieces.
+fn push_quartic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 5]) {
+    if c[4] == 0.0 {
+        return push_cubic_roots(out, &[c[0], c[1], c[2], c[3]]);
+    }
+    let hi = out.hi;
+    let quartic = |t: f64| {
+        let f = (((c[4] * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0];
+        let df = ((4.0 * c[4] * t + 3.0 * c[3]) * t + 2.0 * c[2]) * t + c[1];
+        (f, df)
+    };
+    let mut crit = Times::<8>::new(hi);
+    push_cubic_roots(&mut crit, &[c[1], 2.0 * c[2], 3.0 * c[3], 4.0 * c[4]]);
+    let mut knots = [0.0; 10];
+    let mut n = 1;
+    for &t in crit.as_slice() {
+        if t > 0.0 && t < hi {
+            knots[n] = t;
+            n += 1;
         }
     }
-    best
+    knots[n] = hi;
+    n += 1;
+    knots[..n].sort_unstable_by(f64::total_cmp);
+    for w in knots[..n].windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b <= a {
+            continue;
+        }
+        let (fa, _) = quartic(a);
+        let (fb, _) = quartic(b);
+        if fa == 0.0 {
+            out.push(a);
+        } else if fb == 0.0 {
+            out.push(b);
+        } else if (fa < 0.0) != (fb < 0.0) {
+            out.push(bracketed_root(quartic, a, b, fa < 0.0));
+        }
+    }
+}
+
+/// One straight piece of the boundary of a union of rectangles: the closed segment of points
+/// `q` with `q[axis] == at` and `lo <= q[1 - axis] <= hi` (`axis` 1: horizontal, 0: vertical).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryPiece {
+    pub axis: usize,
+    pub at: f64,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl BoundaryPiece {
+    /// Euclidean distance from `p` to the piece.
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        let (a, b) = (self.axis, 1 - self.axis);
+        let along = (self.lo - p[b]).max(p[b] - self.hi).max(0.0);
+        (p[a] - self.at).hypot(along)
+    }
+
+    /// The point of the piece nearest to `p`.
+    pub fn nearest(&self, p: [f64; 2]) -> [f64; 2] {
+        let mut q = p;
+        q[self.axis] = self.at;
+        q[1 - self.axis] = p[1 - self.axis].clamp(self.lo, self.hi);
+        q
+    }
+
+    fn ends(&self) -> [[f64; 2]; 2] {
+        let mut e = [[0.0; 2]; 2];
+        for (k, s) in [self.lo, self.hi].into_iter().enumerate() {
+            e[k][self.axis] = self.at;
+            e[k][1 - self.axis] = s;
+        }
+        e
+    }
+}
+
+/// Boxes that touch or overlap (transitively) and the boundary of their union.
+#[derive(Debug, Clone)]
+struct Cluster {
+    pieces: Vec<BoundaryPiece>,
+}
+
+/// Marks an obstacle that touches no other one (its union boundary is its own boundary).
+const ISOLATED: usize = usize::MAX;
+
+/// A set of rectangular obstacles prepared for clearance to their **union** `U`.
+///
+/// `sd_U(p)` is `dist(p, U)` outside `U` and minus the depth `dist(p, closure(complement U))`
+/// inside (on a face two boxes share, too); on the union's true boundary it is 0. Boxes that
+/// touch or overlap, transitively, form a cluster; only a cluster's own boxes shape the boundary
+/// near a point inside it. Built once per obstacle set: clusters by a sort-and-sweep over `x`
+/// (`O(B log B + pairs overlapping in x)`), then each cluster's boundary as straight pieces
+/// (per edge line, the part of the line that lies in `U` but not in its interior). An obstacle
+/// in no cluster (the common case) costs exactly what the per-rectangle computation costs.
+#[derive(Debug, Clone)]
+pub struct Obstacles {
+    rects: Vec<Rect>,
+    cluster: Vec<usize>,
+    clusters: Vec<Cluster>,
+}
+
+/// Reusable buffers for [`Obstacles::segment_clearances`], so the per-segment work allocates
+/// nothing once they have grown.
+#[derive(Debug, Default, Clone)]
+pub struct ClearanceScratch {
+    entered: Vec<usize>,
+    pieces: Vec<BoundaryPiece>,
+    lines: Vec<(usize, f64)>,
+    vertices: Vec<[f64; 2]>,
+    times: Vec<f64>,
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Sorted, merged closed intervals (touching ones merge: `[a, b] u [b, c] = [a, c]`).
+fn merge(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(v.len());
+    for (lo, hi) in v {
+        match out.last_mut() {
+            Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
+            _ => out.push((lo, hi)),
+        }
+    }
+    out
+}
+
+/// The boundary of the union of `rects[members]` as straight pieces.
+///
+/// On the line `q[axis] = c`, let `A` be the union of the `1 - axis` extents of the members that
+/// continue beyond `c` (min <= c < max) and `B` of those that continue below it
+/// (min < c <= max). A point of the line is in the union iff it is in `A u B`, and in its
+/// interior iff it is in `int A n int B`; the boundary on the line is the difference. Only
+/// lines carrying a member's edge can hold boundary. Zero-length pieces are dropped: such a
+/// point is an end of a piece on the perpendicular line through it.
+fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
+    let mut pieces = Vec::new();
+    for axis in 0..2 {
+        let b = 1 - axis;
+        let mut values: Vec<f64> = members.iter().flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]]).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
+        let mut by_min = members.to_vec();
+        by_min.sort_by(|&i, &j| rects[i].min[axis].total_cmp(&rects[j].min[axis]));
+        let (mut next, mut active) = (0, Vec::new());
+        for &c in &values {
+            while next < by_min.len() && rects[by_min[next]].min[axis] <= c {
+                active.push(by_min[next]);
+                next += 1;
+            }
+            active.retain(|&i| rects[i].max[axis] >= c);
+            let extent = |i: usize| (rects[i].min[b], rects[i].max[b]);
+            let above = merge(active.iter().filter(|&&i| rects[i].max[axis] > c).map(|&i| extent(i)).collect());
+            let below = merge(active.iter().filter(|&&i| rects[i].min[axis] < c).map(|&i| extent(i)).collect());
+            let all = merge(above.iter().chain(below.iter()).copied().collect());
+            // Open intervals int A n int B, sorted and disjoint.
+            let mut inner = Vec::new();
+            let (mut i, mut j) = (0, 0);
+            while i < above.len() && j < below.len() {
+                let (lo, hi) = (above[i].0.max(below[j].0), above[i].1.min(below[j].1));
+                if lo < hi {
+                    inner.push((lo, hi));
+                }
+                if above[i].1 < below[j].1 {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
+            }
+            let mut k = 0;
+            for (lo, hi) in all {
+                let mut s = lo;
+                while k < inner.len() && inner[k].1 <= hi {
+                    if inner[k].0 > s {
+                        pieces.push(BoundaryPiece { axis, at: c, lo: s, hi: inner[k].0 });
+                    }
+                    s = s.max(inner[k].1);
+                    k += 1;
+                }
+                if hi > s {
+                    pieces.push(BoundaryPiece { axis, at: c, lo: s, hi });
+                }
+            }
+        }
+    }
+    pieces
+}
+
+/// Lower and upper corner of the axis-aligned box holding the whole segment.
+fn segment_bounds(seg: &Segment, dt: f64) -> ([f64; 2], [f64; 2]) {
+    let (a, b) = (seg.position(0.0), seg.position(dt));
+    let mut lo = [a[0].min(b[0]), a[1].min(b[1])];
+    let mut hi = [a[0].max(b[0]), a[1].max(b[1])];
+    for k in 0..2 {
+        if seg.accel[k] != 0.0 {
+            let t = -seg.v0[k] / seg.accel[k];
+            if t > 0.0 && t < dt {
+                let v = seg.position(t)[k];
+                lo[k] = lo[k].min(v);
+                hi[k] = hi[k].max(v);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// Move the roots collected in `tmp` into `times` and empty `tmp`.
+fn drain<const N: usize>(tmp: &mut Times<N>, times: &mut Vec<f64>) {
+    times.extend_from_slice(tmp.as_slice());
+    tmp.n = 0;
+}
+
+impl Obstacles {
+    /// Prepares `rects` (each with `min < max`, finite): clusters and their union boundaries.
+    pub fn new(rects: &[Rect]) -> Obstacles {
+        let n = rects.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| rects[a].min[0].total_cmp(&rects[b].min[0]).then(a.cmp(&b)));
+        let mut active: Vec<usize> = Vec::new();
+        for &i in &order {
+            let r = rects[i];
+            active.retain(|&j| rects[j].max[0] >= r.min[0]);
+            for &j in &active {
+                let q = rects[j];
+                if q.min[1] <= r.max[1] && r.min[1] <= q.max[1] {
+                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                    parent[ri.max(rj)] = ri.min(rj);
+                }
+            }
+            active.push(i);
+        }
+        let mut size = vec![0usize; n];
+        for i in 0..n {
+            let root = find(&mut parent, i);
+            size[root] += 1;
+        }
+        let mut cluster = vec![ISOLATED; n];
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        let mut id_of_root = vec![ISOLATED; n];
+        for i in 0..n {
+            let root = parent[i];
+            if size[root] < 2 {
+                continue;
+            }
+            if id_of_root[root] == ISOLATED {
+                id_of_root[root] = members.len();
+                members.push(Vec::new());
+            }
+            cluster[i] = id_of_root[root];
+            members[cluster[i]].push(i);
+        }
+        let clusters = members.iter().map(|m| Cluster { pieces: union_boundary(rects, m) }).collect();
+        Obstacles { rects: rects.to_vec(), cluster, clusters }
+    }
+
+    pub fn rects(&self) -> &[Rect] {
+        &self.rects
+    }
+
+    pub fn len(&self) -> usize {
+        self.rects.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rects.is_empty()
+    }
+
+    /// The union boundary pieces near obstacle `i`: those of its cluster, or `None` for an
+    /// obstacle that touches no other one (its boundary is its own four edges).
+    pub fn cluster_boundary(&self, i: usize) -> Option<&[BoundaryPiece]> {
+        let c = self.cluster[i];
+        (c != ISOLATED).then(|| self.clusters[c].pieces.as_slice())
+    }
+
+    /// Depth of a point inside obstacle `i` below the union's boundary (`>= 0`).
+    fn depth_in(&self, p: [f64; 2], i: usize) -> f64 {
+        match self.cluster_boundary(i) {
+            None => -signed_distance(p, &self.rects[i]),
+            Some(pieces) => pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min),
+        }
+    }
+
+    /// Signed distance to the union (`+inf` without obstacles): the distance to the nearest
+    /// obstacle outside, minus the depth below the union's boundary inside.
+    pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
+        let mut best = (f64::INFINITY, 0);
+        for (i, r) in self.rects.iter().enumerate() {
+            let d = signed_distance(p, r);
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        if best.0 <= 0.0 { best.0.min(-self.depth_in(p, best.1)) } else { best.0 }
+    }
+
+    /// The per-obstacle clearance `c_i(p)`: `dist(p, R_i)` outside obstacle `i`, minus the
+    /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
+    pub fn obstacle_distance(&self, p: [f64; 2], i: usize) -> f64 {
+        let d = signed_distance(p, &self.rects[i]);
+        if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
+    }
+
+    /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
+    /// without obstacles.
+    pub fn nearest_boundary_point(&self, p: [f64; 2]) -> [f64; 2] {
+        let mut best = (f64::INFINITY, 0);
+        for (i, r) in self.rects.iter().enumerate() {
+            let d = signed_distance(p, r);
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        let Some(r) = self.rects.get(best.1) else { return p };
+        if best.0 > 0.0 {
+            return [p[0].clamp(r.min[0], r.max[0]), p[1].clamp(r.min[1], r.max[1])];
+        }
+        match self.cluster_boundary(best.1) {
+            None => nearest_edge_point(p, r),
+            Some(pieces) => pieces
+                .iter()
+                .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
+                .map_or(p, |q| q.nearest(p)),
+        }
+    }
+
+    /// For every obstacle `i`, the exact minimum over the segment of `c_i(seg.position(tau))`
+    /// (see [`Obstacles::obstacle_distance`]) into `out[i]` (`out.len()` must be `len()`).
+    ///
+    /// An obstacle the segment does not enter, or an isolated one, gets exactly
+    /// [`segment_clearance`]. For the obstacles of a cluster that the segment enters, the
+    /// maximum depth is found among: the times it enters or leaves the obstacle (the
+    /// rectangle's own candidates), the stationary times of the distance to one boundary
+    /// line (`x' = 0`, `y' = 0`) or piece end (a cubic), and the times two of these distances
+    /// are equal (line-line and end-end: quadratics; line-end: a quartic). Pieces that cannot
+    /// be nearest anywhere on the segment's bounding box are skipped first.
+    pub fn segment_clearances(&self, seg: &Segment, scratch: &mut ClearanceScratch, out: &mut [SegmentClearance]) {
+        assert_eq!(out.len(), self.rects.len(), "one output per obstacle");
+        scratch.entered.clear();
+        for (i, r) in self.rects.iter().enumerate() {
+            out[i] = segment_clearance(seg, r);
+            if out[i].distance <= 0.0 && self.cluster[i] != ISOLATED {
+                scratch.entered.push(i);
+            }
+        }
+        if scratch.entered.is_empty() {
+            return;
+        }
+        let mut entered = std::mem::take(&mut scratch.entered);
+        entered.sort_by_key(|&i| (self.cluster[i], i));
+        for group in entered.chunk_by(|&a, &b| self.cluster[a] == self.cluster[b]) {
+            self.deepen(seg, &self.clusters[self.cluster[group[0]]].pieces, group, scratch, out);
+        }
+        scratch.entered = entered;
+    }
+
+    /// Lower `out[i]` for the cluster members `group` that the segment enters to the exact
+    /// minimum of `-depth_U` while inside them (see [`Obstacles::segment_clearances`]).
+    fn deepen(
+        &self,
+        seg: &Segment,
+        all: &[BoundaryPiece],
+        group: &[usize],
+        scratch: &mut ClearanceScratch,
+        out: &mut [SegmentClearance],
+    ) {
+        let dt = seg.duration.max(0.0);
+        let (lo, hi) = segment_bounds(seg, dt);
+        let scale = 1.0 + lo[0].abs().max(lo[1].abs()).max(hi[0].abs()).max(hi[1].abs());
+        let slack = 1e-9 * scale;
+        // Every point of the box is within `bound` of some piece, so a piece farther than that
+        // from the whole box is never the nearest one.
+        let corners = [lo, [hi[0], lo[1]], [lo[0], hi[1]], hi];
+        let bound = all
+            .iter()
+            .map(|q| corners.iter().map(|&c| q.distance(c)).fold(0.0, f64::max))
+            .fold(f64::INFINITY, f64::min);
+        let gap = |q: &BoundaryPiece| {
+            let (a, b) = (q.axis, 1 - q.axis);
+            let ga = (lo[a] - q.at).max(q.at - hi[a]).max(0.0);
+            let gb = (lo[b] - q.hi).max(q.lo - hi[b]).max(0.0);
+            ga.hypot(gb)
+        };
+        let ClearanceScratch { pieces, lines, vertices, times, .. } = scratch;
+        pieces.clear();
+        pieces.extend(all.iter().filter(|q| gap(q) <= bound + slack));
+        lines.clear();
+        lines.extend(pieces.iter().map(|q| (q.axis, q.at)));
+        lines.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        lines.dedup();
+        vertices.clear();
+        vertices.extend(pieces.iter().flat_map(|q| q.ends()));
+        vertices.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        vertices.dedup();
+
+        times.clear();
+        times.push(0.0);
+        for &i in group {
+            times.extend_from_slice(candidate_times(seg, &self.rects[i], dt).as_slice());
+        }
+        let mut tmp = Times::<8>::new(dt);
+        // Distance to one line: stationary where the perpendicular coordinate is.
+        for k in 0..2 {
+            if seg.accel[k] != 0.0 {
+                tmp.push(-seg.v0[k] / seg.accel[k]);
+            }
+        }
+        drain(&mut tmp, times);
+        // Signed offset from a line as a quadratic (ascending).
+        let offset = |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
+        for (n, &l1) in lines.iter().enumerate() {
+            let s1 = offset(l1);
+            for &l2 in &lines[n + 1..] {
+                let s2 = offset(l2);
+                push_quadratic_roots(&mut tmp, s1[2] - s2[2], s1[1] - s2[1], s1[0] - s2[0]);
+                push_quadratic_roots(&mut tmp, s1[2] + s2[2], s1[1] + s2[1], s1[0] + s2[0]);
+                drain(&mut tmp, times);
+            }
+            let (a, b) = (l1.0, 1 - l1.0);
+            for e in vertices.iter() {
+                let h = e[a] - l1.1;
+                if h == 0.0 {
+                    continue; // the line's distance never exceeds the end's: no crossing
+                }
+                let wa0 = seg.p0[a] - e[a];
+                let (b0, b1, b2) = (seg.p0[b] - e[b], seg.v0[b], 0.5 * seg.accel[b]);
+                let c = [
+                    2.0 * h * wa0 + h * h - b0 * b0,
+                    2.0 * h * seg.v0[a] - 2.0 * b0 * b1,
+                    h * seg.accel[a] - (b1 * b1 + 2.0 * b0 * b2),
+                    -2.0 * b1 * b2,
+                    -b2 * b2,
+                ];
+                push_quartic_roots(&mut tmp, &c);
+                drain(&mut tmp, times);
+            }
+        }
+        for (n, e1) in vertices.iter().enumerate() {
+            push_cubic_roots(&mut tmp, &vertex_cubic(seg, *e1));
+            drain(&mut tmp, times);
+            let w0 = [seg.p0[0] - e1[0], seg.p0[1] - e1[1]];
+            for e2 in &vertices[n + 1..] {
+                let d = [e2[0] - e1[0], e2[1] - e1[1]];
+                let dot = |u: [f64; 2]| u[0] * d[0] + u[1] * d[1];
+                push_quadratic_roots(&mut tmp, dot(seg.accel), 2.0 * dot(seg.v0), 2.0 * dot(w0) - dot(d));
+                drain(&mut tmp, times);
+            }
+        }
+
+        let depth = |p: [f64; 2]| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
+        for &tau in times.iter() {
+            let p = seg.position(tau);
+            let mut depth_here: Option<([f64; 2], f64)> = None;
+            for &i in group {
+                let r = &self.rects[i];
+                let d = signed_distance(p, r);
+                let (tau, p, d) = if d <= 0.0 {
+                    (tau, p, d)
+                } else if d <= slack {
+                    // A time where the path enters or leaves the rectangle, rounded to just
+                    // outside it: the nearest time inside, if the path really goes in there.
+                    match inside_near(seg, r, tau, dt) {
+                        Some(t) => (t, seg.position(t), signed_distance(seg.position(t), r)),
+                        None => continue,
+                    }
+                } else {
+                    continue;
+                };
+                let e = match depth_here {
+                    Some((q, e)) if q == p => e,
+                    _ => depth(p),
+                };
+                depth_here = Some((p, e));
+                let v = d.min(-e);
+                if v < out[i].distance || (v == out[i].distance && tau < out[i].tau) {
+                    out[i] = SegmentClearance { distance: v, tau };
+                }
+            }
+        }
+    }
+}
+
+/// The time nearest `tau` (within about `1e-7 dt`) at which the path is inside `r`, if any.
+fn inside_near(seg: &Segment, r: &Rect, tau: f64, dt: f64) -> Option<f64> {
+    let mut step = 4.0 * f64::EPSILON * dt.max(tau.abs());
+    for _ in 0..30 {
+        for t in [tau - step, tau + step] {
+            let t = t.clamp(0.0, dt);
+            if signed_distance(seg.position(t), r) <= 0.0 {
+                return Some(t);
+            }
+        }
+        step *= 2.0;
+    }
+    None
+}
+
+/// The nearest point of a rectangle's boundary to a point `p` inside it.
+fn nearest_edge_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
+    let d = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
+    let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
+    match i {
+        0 => [r.min[0], p[1]],
+        1 => [r.max[0], p[1]],
+        2 => [p[0], r.min[1]],
+        _ => [p[0], r.max[1]],
+    }
 }
 
 #[cfg(test)]
@@ -582,6 +1111,335 @@ mod tests {
         assert_eq!(roots.len(), 3, "{roots:?}");
         for (r, e) in roots.iter().zip([0.5, 1.0, 2.5]) {
             assert!((r - e).abs() < 1e-14, "{roots:?}");
+        }
+    }
+
+    // ---- Clearance to the union of touching / overlapping obstacles ----
+
+    /// Plain membership in the union of closed rectangles.
+    fn in_union(rs: &[Rect], q: [f64; 2]) -> bool {
+        rs.iter().any(|r| r.min[0] <= q[0] && q[0] <= r.max[0] && r.min[1] <= q[1] && q[1] <= r.max[1])
+    }
+
+    /// Oracle 1, exact up to `ETA`: outside, the distance to the nearest rectangle; inside, minus
+    /// the distance to the nearest of the points just off every edge line (at the foot of the
+    /// perpendicular from `p`) and just off every crossing of two edge lines that are not in the
+    /// union. The nearest point of the complement's closure is such a foot or crossing, and a
+    /// point `ETA` beside it on its free side is a genuine complement point.
+    fn oracle_sd(rs: &[Rect], p: [f64; 2]) -> f64 {
+        const ETA: f64 = 1e-9;
+        if !in_union(rs, p) {
+            return rs
+                .iter()
+                .map(|r| {
+                    let dx = (r.min[0] - p[0]).max(p[0] - r.max[0]).max(0.0);
+                    let dy = (r.min[1] - p[1]).max(p[1] - r.max[1]).max(0.0);
+                    (dx * dx + dy * dy).sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+        }
+        let xs: Vec<f64> = rs.iter().flat_map(|r| [r.min[0], r.max[0]]).collect();
+        let ys: Vec<f64> = rs.iter().flat_map(|r| [r.min[1], r.max[1]]).collect();
+        let mut best = f64::INFINITY;
+        let mut free = |q: [f64; 2]| {
+            if !in_union(rs, q) {
+                best = best.min(((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt());
+            }
+        };
+        for s in [-ETA, ETA] {
+            for &x in &xs {
+                free([x + s, p[1]]);
+                for &y in &ys {
+                    for t in [-ETA, ETA] {
+                        free([x + s, y + t]);
+                    }
+                }
+            }
+            for &y in &ys {
+                free([p[0], y + s]);
+            }
+        }
+        -best
+    }
+
+    /// Oracle 2, independent of any geometric argument: minus the distance to the nearest point
+    /// of a fine grid (spacing `h`, offset so it never lies on an edge) that is in no rectangle.
+    /// Its depth is never below the true depth and at most `h / sqrt 2` above it.
+    fn grid_depth(rs: &[Rect], p: [f64; 2], h: f64) -> f64 {
+        let lo = [p[0] - 6.0, p[1] - 6.0];
+        let n = (12.0 / h) as usize;
+        let mut best = f64::INFINITY;
+        for i in 0..=n {
+            let x = lo[0] + (i as f64 + 0.318_309) * h;
+            for j in 0..=n {
+                let y = lo[1] + (j as f64 + 0.271_828) * h;
+                if !in_union(rs, [x, y]) {
+                    best = best.min((x - p[0]).hypot(y - p[1]));
+                }
+            }
+        }
+        best
+    }
+
+    /// 2-5 grid-aligned boxes, each touching (edge, part of an edge, corner), overlapping or
+    /// nested in an earlier one.
+    fn random_cluster(rng: &mut Rng) -> Vec<Rect> {
+        let n = 2 + (rng.next_u64() % 4) as usize;
+        let (x, y) = (rng.grid(-3.0, 1.0), rng.grid(-3.0, 1.0));
+        let mut rs = vec![rect(x, y, x + rng.grid(0.5, 3.0), y + rng.grid(0.5, 3.0))];
+        while rs.len() < n {
+            let r = rs[(rng.next_u64() % rs.len() as u64) as usize];
+            let (w, h) = (rng.grid(0.25, 3.0), rng.grid(0.25, 3.0));
+            let across = |rng: &mut Rng, lo: f64, hi: f64, len: f64| rng.grid(lo - len, hi);
+            let (x0, y0) = match rng.next_u64() % 7 {
+                0 => (r.max[0], across(rng, r.min[1], r.max[1], h)), // right side
+                1 => (r.min[0] - w, across(rng, r.min[1], r.max[1], h)), // left side
+                2 => (across(rng, r.min[0], r.max[0], w), r.max[1]), // on top
+                3 => (across(rng, r.min[0], r.max[0], w), r.min[1] - h), // below
+                4 => {
+                    let c = rng.next_u64();
+                    let x0 = if c & 1 == 0 { r.max[0] } else { r.min[0] - w };
+                    let y0 = if c & 2 == 0 { r.max[1] } else { r.min[1] - h };
+                    (x0, y0) // corner to corner
+                }
+                5 => (
+                    rng.grid(r.min[0] - w + 0.25, r.max[0] - 0.25),
+                    rng.grid(r.min[1] - h + 0.25, r.max[1] - 0.25),
+                ), // overlapping
+                _ => {
+                    let (w, h) = ((r.max[0] - r.min[0]) * 0.5, (r.max[1] - r.min[1]) * 0.5);
+                    let x0 = rng.grid(r.min[0], r.max[0] - w);
+                    let y0 = rng.grid(r.min[1], r.max[1] - h);
+                    rs.push(rect(x0, y0, x0 + w, y0 + h)); // nested (may touch the outer edges)
+                    continue;
+                }
+            };
+            rs.push(rect(x0, y0, x0 + w, y0 + h));
+        }
+        rs
+    }
+
+    fn union_of(rs: &[Rect]) -> Obstacles {
+        Obstacles::new(rs)
+    }
+
+    #[test]
+    fn union_point_depth_crafted_cases() {
+        let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
+        let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
+        let diagonal = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)];
+        let block = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
+        let nested = [rect(0.0, 0.0, 4.0, 4.0), rect(1.0, 1.0, 2.0, 2.0)];
+        let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
+        let ell_touching = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 1.0, 1.0, 3.0)];
+        let half = 0.5f64.sqrt();
+        #[rustfmt::skip]
+        let cases: [(&[Rect], [f64; 2], f64); 16] = [
+            (&touch, [10.0, 0.0], -1.0),        // on the shared face: 1 m deep, not 0
+            (&touch, [9.0, 0.0], 0.0),          // the shared face's end is true boundary
+            (&touch, [10.0, 3.5], -0.5),
+            (&overlap, [10.0, 0.2], -1.0),      // per rectangle this was 0.2 deep
+            (&overlap, [10.0, 0.0], -1.0),
+            (&diagonal, [1.0, 1.0], 0.0),       // corners touching: a pinch, on the boundary
+            (&diagonal, [0.9, 0.9], -0.1),
+            (&block, [1.0, 1.0], -1.0),         // four boxes meeting at a corner
+            (&block, [1.0, 0.5], -0.5),
+            (&nested, [1.5, 1.5], -1.5),        // the inner box's own boundary is interior
+            (&ell, [0.5, 1.0], -0.5),
+            (&ell, [0.9, 0.9], -0.1 * 2f64.sqrt()), // nearest: the L's inner corner (1, 1)
+            (&ell_touching, [0.5, 1.0], -0.5),
+            (&ell_touching, [1.0 - 0.5 * half, 1.0 - 0.5 * half], -0.5),
+            (&ell, [2.0, 2.0], 1.0),            // outside, in the L's notch
+            (&touch, [12.0, 0.0], 1.0),
+        ];
+        for (n, (rs, p, want)) in cases.iter().enumerate() {
+            let u = union_of(rs);
+            let got = u.signed_distance(*p);
+            assert!((got - want).abs() < 1e-12, "case {n}: {p:?} in {rs:?}: {got}, want {want}");
+            assert!((oracle_sd(rs, *p) - want).abs() < 1e-8, "case {n}: the oracle disagrees");
+            let per = (0..rs.len()).map(|i| u.obstacle_distance(*p, i)).fold(f64::INFINITY, f64::min);
+            assert_eq!(per, got, "case {n}: min over obstacles of c_i is sd_U");
+            // The nearest boundary point is at the reported distance and on the boundary.
+            let q = u.nearest_boundary_point(*p);
+            assert!(((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12, "case {n}: {q:?}");
+            assert!(u.signed_distance(q).abs() < 1e-12, "case {n}: {q:?} is not on the boundary");
+        }
+    }
+
+    #[test]
+    fn union_boundary_of_crafted_clusters() {
+        // Two boxes sharing the edge y = 0: the union is [9, 11] x [-4, 4]; the shared face
+        // is no boundary and the sides are one piece each.
+        let u = union_of(&[rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)]);
+        let mut pieces = u.cluster_boundary(0).unwrap().to_vec();
+        pieces.sort_by(|a, b| (a.axis, a.at).partial_cmp(&(b.axis, b.at)).unwrap());
+        let want = [(0, 9.0, -4.0, 4.0), (0, 11.0, -4.0, 4.0), (1, -4.0, 9.0, 11.0), (1, 4.0, 9.0, 11.0)];
+        let got: Vec<_> = pieces.iter().map(|q| (q.axis, q.at, q.lo, q.hi)).collect();
+        assert_eq!(got, want);
+        // Apart boxes are isolated; a third box touching one of them joins it.
+        let u = union_of(&[rect(0.0, 0.0, 1.0, 1.0), rect(3.0, 0.0, 4.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)]);
+        assert!(u.cluster_boundary(1).is_none());
+        assert_eq!(u.cluster_boundary(0).unwrap().len(), 6); // corner to corner: x = 1 and y = 1 are one piece each
+        assert_eq!(u.cluster_boundary(0), u.cluster_boundary(2));
+    }
+
+    #[test]
+    fn union_point_depth_matches_both_oracles_on_random_clusters() {
+        let mut rng = Rng(0x0B57_AC1E_5EED_0001);
+        let mut worst = 0.0f64;
+        for case in 0..400 {
+            let rs = random_cluster(&mut rng);
+            let u = union_of(&rs);
+            for k in 0..40 {
+                // Grid points (shared edges and corners) and arbitrary points.
+                let p = if k % 2 == 0 {
+                    [rng.grid(-7.0, 7.0) * 0.5, rng.grid(-7.0, 7.0) * 0.5]
+                } else {
+                    [rng.range(-4.0, 4.0), rng.range(-4.0, 4.0)]
+                };
+                let got = u.signed_distance(p);
+                let want = oracle_sd(&rs, p);
+                assert!((got - want).abs() < 1e-8, "case {case}: {p:?} in {rs:?}: {got} vs oracle {want}");
+                assert!(in_union(&rs, p) == (got <= 0.0), "case {case}: {p:?} inside/outside");
+                let per = (0..rs.len()).map(|i| u.obstacle_distance(p, i)).fold(f64::INFINITY, f64::min);
+                assert_eq!(per, got, "case {case}: min over obstacles of c_i is sd_U");
+                worst = worst.max((got - want).abs());
+            }
+            if case % 40 == 0 {
+                // The grid oracle needs no argument about where the nearest point can be.
+                for _ in 0..3 {
+                    let p = [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0)];
+                    if !in_union(&rs, p) {
+                        continue;
+                    }
+                    let (h, depth) = (0.01, -u.signed_distance(p));
+                    let g = grid_depth(&rs, p, h);
+                    assert!(depth <= g + 1e-12 && depth >= g - h, "case {case}: {p:?} in {rs:?}: {depth} vs grid {g}");
+                }
+            }
+        }
+        assert!(worst < 1e-8, "{worst:e}");
+    }
+
+    /// Minimum of `f` over `[0, duration]` by `n` samples refined by golden sections around every
+    /// sampled local minimum that could still beat the best sample (`f` is `lip`-Lipschitz).
+    fn sampled_min(f: &dyn Fn(f64) -> f64, duration: f64, lip: f64, n: usize) -> (f64, f64) {
+        let h = duration / n as f64;
+        let vals: Vec<f64> = (0..=n).map(|i| f(i as f64 * h)).collect();
+        let sampled = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut best = sampled;
+        for i in 0..=n {
+            let left_ok = i == 0 || vals[i] < vals[i - 1];
+            let right_ok = i == n || vals[i] <= vals[i + 1];
+            if left_ok && right_ok && vals[i] <= sampled + 2.0 * lip * h + 1e-12 {
+                let a = i.saturating_sub(1) as f64 * h;
+                let b = ((i + 1) as f64 * h).min(duration);
+                best = best.min(golden(f, a, b));
+            }
+        }
+        (sampled, best)
+    }
+
+    /// Segments through random clusters: the exact per-obstacle minima of `c_i` against dense
+    /// samples of the oracle.
+    #[test]
+    fn union_path_clearance_matches_sampled_oracle() {
+        let mut rng = Rng(0x0B57_AC1E_5EED_0002);
+        let mut scratch = ClearanceScratch::default();
+        let (mut worst, mut deep) = (0.0f64, 0);
+        for case in 0..1000 {
+            let rs = random_cluster(&mut rng);
+            let u = union_of(&rs);
+            let mut g = |lo: f64, hi: f64| if case % 3 == 0 { rng.grid(lo, hi) } else { rng.range(lo, hi) };
+            let mut s = seg([g(-3.0, 3.0), g(-3.0, 3.0)], [g(-4.0, 4.0), g(-4.0, 4.0)], [g(-4.0, 4.0), g(-4.0, 4.0)], g(0.25, 2.0));
+            if case % 5 == 1 {
+                s.accel = [0.0, 0.0];
+            }
+            if case % 7 == 2 {
+                // Along an edge line of one box (e.g. a shared face).
+                let r = rs[case % rs.len()];
+                (s.p0[1], s.v0[1], s.accel[1]) = (r.max[1], 0.0, 0.0);
+            }
+            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
+            u.segment_clearances(&s, &mut scratch, &mut out);
+            let lip = s.v0[0].hypot(s.v0[1]) + s.accel[0].hypot(s.accel[1]) * s.duration;
+            // The union: sd_U along the path is continuous (lip-Lipschitz in tau).
+            let f = |t: f64| oracle_sd(&rs, s.position(t));
+            let (sampled, refined) = sampled_min(&f, s.duration, lip, 400);
+            let exact = out.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
+            assert!(exact <= refined + 1e-8, "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}");
+            assert!(exact >= sampled - lip * s.duration / 800.0 - 1e-8, "case {case}: {exact} vs {sampled}");
+            assert!((exact - refined).abs() < 1e-6, "case {case}: exact {exact} vs refined oracle {refined}; {s:?} {rs:?}");
+            worst = worst.max((exact - refined).abs());
+            deep += usize::from(exact < -0.05);
+            for (i, c) in out.iter().enumerate() {
+                // Each per-obstacle value is attained where reported, and no sample beats it.
+                assert!(c.tau >= 0.0 && c.tau <= s.duration);
+                assert_eq!(c.distance, u.obstacle_distance(s.position(c.tau), i), "case {case} obstacle {i}");
+                let fi = |t: f64| {
+                    let p = s.position(t);
+                    let d = oracle_sd(&[rs[i]], p);
+                    if d > 0.0 { d } else { oracle_sd(&rs, p) }
+                };
+                let si = (0..=400).map(|k| fi(s.duration * k as f64 / 400.0)).fold(f64::INFINITY, f64::min);
+                assert!(c.distance <= si + 1e-8, "case {case} obstacle {i}: {c:?} above a sample {si}; {s:?} {rs:?}");
+            }
+        }
+        assert!(deep > 250, "too few segments go deep into a cluster: {deep}");
+        assert!(worst < 1e-7, "{worst:e}");
+    }
+
+    #[test]
+    fn union_path_clearance_crafted_segments() {
+        let mut scratch = ClearanceScratch::default();
+        let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
+        let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
+        let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
+        let block = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
+        #[rustfmt::skip]
+        let cases: [(&[Rect], Segment, f64, [f64; 2]); 5] = [
+            // Straight along the shared face y = 0: 1 m deep at x = 10 (per box: 0).
+            (&touch, seg([0.0, 0.0], [4.0, 0.0], [0.0, 0.0], 5.0), -1.0, [10.0, 0.0]),
+            // Along y = 0.2 through the 0.4 m overlap: 1 m deep (per box: 0.2).
+            (&overlap, seg([8.0, 0.2], [1.0, 0.0], [0.0, 0.0], 4.0), -1.0, [10.0, 0.2]),
+            // A parabola crossing the shared face and staying near it: 1 m deep at (10, 0.1).
+            (&touch, seg([9.2, -0.3], [0.8, 0.6], [0.0, -0.4], 2.0), -1.0, [10.0, 0.1]),
+            // Diagonal into the L's corner: deepest where t = sqrt 2 (1 - t) from (1, 1).
+            (&ell, seg([-0.5, -0.5], [1.0, 1.0], [0.0, 0.0], 3.0), 2f64.sqrt() - 2.0, [0.586, 0.586]),
+            // Diagonally through four unit squares meeting at (1, 1): 1 m deep there.
+            (&block, seg([-0.5, -0.5], [1.0, 1.0], [0.0, 0.0], 3.0), -1.0, [1.0, 1.0]),
+        ];
+        for (n, (rs, s, want, at)) in cases.iter().enumerate() {
+            let u = union_of(rs);
+            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
+            u.segment_clearances(s, &mut scratch, &mut out);
+            let best = out.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).unwrap();
+            assert!((best.distance - want).abs() < 1e-12, "case {n}: {out:?}, want {want}");
+            let p = s.position(best.tau);
+            assert!((u.signed_distance(p) - want).abs() < 1e-12, "case {n}: at {p:?}");
+            assert!((p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3, "case {n}: at {p:?}, want {at:?}");
+            // The old per-rectangle minimum is shallower: these are the holes being closed.
+            let per_rect = rs.iter().map(|r| segment_clearance(s, r).distance).fold(f64::INFINITY, f64::min);
+            assert!(per_rect > want + 0.08, "case {n}: per rectangle {per_rect}");
+        }
+    }
+
+    #[test]
+    fn isolated_obstacles_cost_and_give_what_one_rectangle_gives() {
+        let mut rng = Rng(0x0B57_AC1E_5EED_0003);
+        let rs = [rect(0.0, 0.0, 1.0, 1.0), rect(2.0, 0.0, 3.0, 2.0), rect(-2.0, 3.0, 4.0, 3.5)];
+        let u = union_of(&rs);
+        let mut scratch = ClearanceScratch::default();
+        let mut out = vec![SegmentClearance { distance: 0.0, tau: 0.0 }; 3];
+        for _ in 0..500 {
+            let (s, _) = random_case(&mut rng, 0);
+            u.segment_clearances(&s, &mut scratch, &mut out);
+            for (i, r) in rs.iter().enumerate() {
+                assert_eq!(out[i], segment_clearance(&s, r));
+                assert!(u.cluster_boundary(i).is_none());
+                let p = s.p0;
+                assert_eq!(u.obstacle_distance(p, i), signed_distance(p, r));
+            }
         }
     }
 }

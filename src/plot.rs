@@ -111,31 +111,6 @@ pub fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64
     points
 }
 
-/// The nearest point of the rectangle's boundary to `p` (for the clearance marker's leader line).
-fn nearest_boundary_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
-    let clamped = [
-        p[0].clamp(r.min[0], r.max[0]),
-        p[1].clamp(r.min[1], r.max[1]),
-    ];
-    if clamped != p {
-        return clamped;
-    }
-    // Inside: move to the closest edge.
-    let d = [
-        p[0] - r.min[0],
-        r.max[0] - p[0],
-        p[1] - r.min[1],
-        r.max[1] - p[1],
-    ];
-    let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
-    match i {
-        0 => [r.min[0], p[1]],
-        1 => [r.max[0], p[1]],
-        2 => [p[0], r.min[1]],
-        _ => [p[0], r.max[1]],
-    }
-}
-
 /// Ranges `[lo, hi]` per axis with equal scale for a plotting area of `(w, h)` pixels, centred
 /// on the data bounds (which are padded by 6 % of the larger span).
 fn equal_aspect_ranges(bounds: [[f64; 2]; 2], (w, h): (u32, u32)) -> [[f64; 2]; 2] {
@@ -442,7 +417,8 @@ fn draw_plane<DB: DrawingBackend>(
 
     if let Some(c) = clearance {
         let p = c.point;
-        let q = nearest_boundary_point(p, &problem.obstacles[c.obstacle]);
+        // The nearest point of the union's boundary (outside: of the union).
+        let q = crate::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
         chart.draw_series(DashedLineSeries::new(
             vec![(p[0], p[1]), (q[0], q[1])],
             4,

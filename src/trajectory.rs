@@ -4,7 +4,7 @@
 //! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (px, py, vx, vy), u = (ax, ay).
 //! Each stage's variables are contiguous, which keeps the KKT matrix block-banded.
 
-use crate::clearance::{Rect, signed_distance};
+use crate::clearance::{ClearanceScratch, Obstacles, Rect, SegmentClearance};
 
 pub const STATE_DIM: usize = 4;
 pub const CONTROL_DIM: usize = 2;
@@ -96,13 +96,19 @@ impl Trajectory {
         (x[2] - goal[2]).hypot(x[3] - goal[3])
     }
 
-    /// Smallest signed distance from any knot p_0..p_N to any obstacle (negative = inside);
-    /// `None` without obstacles.
+    /// Smallest signed distance from any knot p_0..p_N to the union of the obstacles (negative =
+    /// depth inside it, also on a face two obstacles share); `None` without obstacles.
     pub fn knot_clearance(&self, obstacles: &[Rect]) -> Option<f64> {
+        self.knot_clearance_to(&Obstacles::new(obstacles))
+    }
+
+    /// [`Trajectory::knot_clearance`] for a prepared obstacle set.
+    pub fn knot_clearance_to(&self, obstacles: &Obstacles) -> Option<f64> {
+        if obstacles.is_empty() {
+            return None;
+        }
         let stages = self.stages();
-        (0..=self.steps)
-            .flat_map(|k| obstacles.iter().map(move |r| signed_distance(stages.position(k), r)))
-            .reduce(f64::min)
+        (0..=self.steps).map(|k| obstacles.signed_distance(stages.position(k))).reduce(f64::min)
     }
 }
 
@@ -128,30 +134,39 @@ impl Trajectory {
         crate::clearance::Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: z.control(k), duration: self.dt }
     }
 
-    /// For every obstacle, the exact minimum signed distance of the continuous path
-    /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² over all intervals (not only at the knots).
+    /// For every obstacle i, the exact minimum over all intervals of the continuous path
+    /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² (not only at the knots) of its clearance c_i: the
+    /// distance to obstacle i outside it, minus the depth below the boundary of the union of
+    /// all obstacles inside it (`Obstacles::obstacle_distance`). The smallest of these is the
+    /// exact signed distance of the path to the union.
     pub fn path_clearance(&self, obstacles: &[Rect]) -> Vec<ObstacleClearance> {
-        obstacles
-            .iter()
-            .enumerate()
-            .map(|(o, rect)| {
-                let mut best = ObstacleClearance { obstacle: o, distance: f64::INFINITY, segment: 0, time: 0.0, position: [0.0; 2] };
-                for k in 0..self.steps {
-                    let seg = self.segment(k);
-                    let c = crate::clearance::segment_clearance(&seg, rect);
-                    if c.distance < best.distance {
-                        best = ObstacleClearance {
-                            obstacle: o,
-                            distance: c.distance,
-                            segment: k,
-                            time: self.time(k) + c.tau,
-                            position: seg.position(c.tau),
-                        };
-                    }
+        self.path_clearance_to(&Obstacles::new(obstacles))
+    }
+
+    /// [`Trajectory::path_clearance`] for a prepared obstacle set.
+    pub fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
+        let n = obstacles.len();
+        let mut best: Vec<ObstacleClearance> = (0..n)
+            .map(|o| ObstacleClearance { obstacle: o, distance: f64::INFINITY, segment: 0, time: 0.0, position: [0.0; 2] })
+            .collect();
+        let mut per_segment = vec![SegmentClearance { distance: f64::INFINITY, tau: 0.0 }; n];
+        let mut scratch = ClearanceScratch::default();
+        for k in 0..self.steps {
+            let seg = self.segment(k);
+            obstacles.segment_clearances(&seg, &mut scratch, &mut per_segment);
+            for (b, c) in best.iter_mut().zip(&per_segment) {
+                if c.distance < b.distance {
+                    *b = ObstacleClearance {
+                        obstacle: b.obstacle,
+                        distance: c.distance,
+                        segment: k,
+                        time: self.time(k) + c.tau,
+                        position: seg.position(c.tau),
+                    };
                 }
-                best
-            })
-            .collect()
+            }
+        }
+        best
     }
 }
 
