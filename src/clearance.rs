@@ -149,7 +149,12 @@ fn cubic(c: &[f64; 4], t: f64) -> (f64, f64) {
 /// `f(lo)` and `f(hi)` of strictly opposite sign and `f` monotone there. Newton steps are taken
 /// while they stay inside the shrinking bracket and make good progress; otherwise the bracket is
 /// bisected.
-fn bracketed_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, lo_negative: bool) -> f64 {
+fn bracketed_root(
+    f: impl Fn(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    lo_negative: bool,
+) -> f64 {
     let tol = 4.0 * f64::EPSILON * hi.abs().max(lo.abs());
     let mut t = 0.5 * (lo + hi);
     let mut last_step = hi - lo;
@@ -437,7 +442,10 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
     let mut pieces = Vec::new();
     for axis in 0..2 {
         let b = 1 - axis;
-        let mut values: Vec<f64> = members.iter().flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]]).collect();
+        let mut values: Vec<f64> = members
+            .iter()
+            .flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]])
+            .collect();
         values.sort_by(f64::total_cmp);
         values.dedup();
         let mut by_min = members.to_vec();
@@ -450,8 +458,20 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
             }
             active.retain(|&i| rects[i].max[axis] >= c);
             let extent = |i: usize| (rects[i].min[b], rects[i].max[b]);
-            let above = merge(active.iter().filter(|&&i| rects[i].max[axis] > c).map(|&i| extent(i)).collect());
-            let below = merge(active.iter().filter(|&&i| rects[i].min[axis] < c).map(|&i| extent(i)).collect());
+            let above = merge(
+                active
+                    .iter()
+                    .filter(|&&i| rects[i].max[axis] > c)
+                    .map(|&i| extent(i))
+                    .collect(),
+            );
+            let below = merge(
+                active
+                    .iter()
+                    .filter(|&&i| rects[i].min[axis] < c)
+                    .map(|&i| extent(i))
+                    .collect(),
+            );
             let all = merge(above.iter().chain(below.iter()).copied().collect());
             // Open intervals int A n int B, sorted and disjoint.
             let mut inner = Vec::new();
@@ -472,13 +492,23 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
                 let mut s = lo;
                 while k < inner.len() && inner[k].1 <= hi {
                     if inner[k].0 > s {
-                        pieces.push(BoundaryPiece { axis, at: c, lo: s, hi: inner[k].0 });
+                        pieces.push(BoundaryPiece {
+                            axis,
+                            at: c,
+                            lo: s,
+                            hi: inner[k].0,
+                        });
                     }
                     s = s.max(inner[k].1);
                     k += 1;
                 }
                 if hi > s {
-                    pieces.push(BoundaryPiece { axis, at: c, lo: s, hi });
+                    pieces.push(BoundaryPiece {
+                        axis,
+                        at: c,
+                        lo: s,
+                        hi,
+                    });
                 }
             }
         }
@@ -550,8 +580,17 @@ impl Obstacles {
             cluster[i] = id_of_root[root];
             members[cluster[i]].push(i);
         }
-        let clusters = members.iter().map(|m| Cluster { pieces: union_boundary(rects, m) }).collect();
-        Obstacles { rects: rects.to_vec(), cluster, clusters }
+        let clusters = members
+            .iter()
+            .map(|m| Cluster {
+                pieces: union_boundary(rects, m),
+            })
+            .collect();
+        Obstacles {
+            rects: rects.to_vec(),
+            cluster,
+            clusters,
+        }
     }
 
     pub fn rects(&self) -> &[Rect] {
@@ -577,7 +616,10 @@ impl Obstacles {
     fn depth_in(&self, p: [f64; 2], i: usize) -> f64 {
         match self.cluster_boundary(i) {
             None => -signed_distance(p, &self.rects[i]),
-            Some(pieces) => pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min),
+            Some(pieces) => pieces
+                .iter()
+                .map(|q| q.distance(p))
+                .fold(f64::INFINITY, f64::min),
         }
     }
 
@@ -591,14 +633,22 @@ impl Obstacles {
                 best = (d, i);
             }
         }
-        if best.0 <= 0.0 { best.0.min(-self.depth_in(p, best.1)) } else { best.0 }
+        if best.0 <= 0.0 {
+            best.0.min(-self.depth_in(p, best.1))
+        } else {
+            best.0
+        }
     }
 
     /// The per-obstacle clearance `c_i(p)`: `dist(p, R_i)` outside obstacle `i`, minus the
     /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
     pub fn obstacle_distance(&self, p: [f64; 2], i: usize) -> f64 {
         let d = signed_distance(p, &self.rects[i]);
-        if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
+        if d <= 0.0 {
+            d.min(-self.depth_in(p, i))
+        } else {
+            d
+        }
     }
 
     /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
@@ -611,9 +661,14 @@ impl Obstacles {
                 best = (d, i);
             }
         }
-        let Some(r) = self.rects.get(best.1) else { return p };
+        let Some(r) = self.rects.get(best.1) else {
+            return p;
+        };
         if best.0 > 0.0 {
-            return [p[0].clamp(r.min[0], r.max[0]), p[1].clamp(r.min[1], r.max[1])];
+            return [
+                p[0].clamp(r.min[0], r.max[0]),
+                p[1].clamp(r.min[1], r.max[1]),
+            ];
         }
         match self.cluster_boundary(best.1) {
             None => nearest_edge_point(p, r),
@@ -634,7 +689,12 @@ impl Obstacles {
     /// line (`x' = 0`, `y' = 0`) or piece end (a cubic), and the times two of these distances
     /// are equal (line-line and end-end: quadratics; line-end: a quartic). Pieces that cannot
     /// be nearest anywhere on the segment's bounding box are skipped first.
-    pub fn segment_clearances(&self, seg: &Segment, scratch: &mut ClearanceScratch, out: &mut [SegmentClearance]) {
+    pub fn segment_clearances(
+        &self,
+        seg: &Segment,
+        scratch: &mut ClearanceScratch,
+        out: &mut [SegmentClearance],
+    ) {
         assert_eq!(out.len(), self.rects.len(), "one output per obstacle");
         scratch.entered.clear();
         for (i, r) in self.rects.iter().enumerate() {
@@ -649,7 +709,13 @@ impl Obstacles {
         let mut entered = std::mem::take(&mut scratch.entered);
         entered.sort_by_key(|&i| (self.cluster[i], i));
         for group in entered.chunk_by(|&a, &b| self.cluster[a] == self.cluster[b]) {
-            self.deepen(seg, &self.clusters[self.cluster[group[0]]].pieces, group, scratch, out);
+            self.deepen(
+                seg,
+                &self.clusters[self.cluster[group[0]]].pieces,
+                group,
+                scratch,
+                out,
+            );
         }
         scratch.entered = entered;
     }
@@ -666,7 +732,12 @@ impl Obstacles {
     ) {
         let dt = seg.duration.max(0.0);
         let (lo, hi) = segment_bounds(seg, dt);
-        let scale = 1.0 + lo[0].abs().max(lo[1].abs()).max(hi[0].abs()).max(hi[1].abs());
+        let scale = 1.0
+            + lo[0]
+                .abs()
+                .max(lo[1].abs())
+                .max(hi[0].abs())
+                .max(hi[1].abs());
         let slack = 1e-9 * scale;
         // Every point of the box is within `bound` of some piece, so a piece farther than that
         // from the whole box is never the nearest one.
@@ -681,7 +752,13 @@ impl Obstacles {
             let gb = (lo[b] - q.hi).max(q.lo - hi[b]).max(0.0);
             ga.hypot(gb)
         };
-        let ClearanceScratch { pieces, lines, vertices, times, .. } = scratch;
+        let ClearanceScratch {
+            pieces,
+            lines,
+            vertices,
+            times,
+            ..
+        } = scratch;
         pieces.clear();
         pieces.extend(all.iter().filter(|q| gap(q) <= bound + slack));
         lines.clear();
@@ -707,7 +784,8 @@ impl Obstacles {
         }
         drain(&mut tmp, times);
         // Signed offset from a line as a quadratic (ascending).
-        let offset = |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
+        let offset =
+            |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
         for (n, &l1) in lines.iter().enumerate() {
             let s1 = offset(l1);
             for &l2 in &lines[n + 1..] {
@@ -742,12 +820,22 @@ impl Obstacles {
             for e2 in &vertices[n + 1..] {
                 let d = [e2[0] - e1[0], e2[1] - e1[1]];
                 let dot = |u: [f64; 2]| u[0] * d[0] + u[1] * d[1];
-                push_quadratic_roots(&mut tmp, dot(seg.accel), 2.0 * dot(seg.v0), 2.0 * dot(w0) - dot(d));
+                push_quadratic_roots(
+                    &mut tmp,
+                    dot(seg.accel),
+                    2.0 * dot(seg.v0),
+                    2.0 * dot(w0) - dot(d),
+                );
                 drain(&mut tmp, times);
             }
         }
 
-        let depth = |p: [f64; 2]| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
+        let depth = |p: [f64; 2]| {
+            pieces
+                .iter()
+                .map(|q| q.distance(p))
+                .fold(f64::INFINITY, f64::min)
+        };
         for &tau in times.iter() {
             let p = seg.position(tau);
             let mut depth_here: Option<([f64; 2], f64)> = None;
@@ -797,7 +885,12 @@ fn inside_near(seg: &Segment, r: &Rect, tau: f64, dt: f64) -> Option<f64> {
 
 /// The nearest point of a rectangle's boundary to a point `p` inside it.
 fn nearest_edge_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
-    let d = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
+    let d = [
+        p[0] - r.min[0],
+        r.max[0] - p[0],
+        p[1] - r.min[1],
+        r.max[1] - p[1],
+    ];
     let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
     match i {
         0 => [r.min[0], p[1]],
@@ -1118,7 +1211,8 @@ mod tests {
 
     /// Plain membership in the union of closed rectangles.
     fn in_union(rs: &[Rect], q: [f64; 2]) -> bool {
-        rs.iter().any(|r| r.min[0] <= q[0] && q[0] <= r.max[0] && r.min[1] <= q[1] && q[1] <= r.max[1])
+        rs.iter()
+            .any(|r| r.min[0] <= q[0] && q[0] <= r.max[0] && r.min[1] <= q[1] && q[1] <= r.max[1])
     }
 
     /// Oracle 1, exact up to `ETA`: outside, the distance to the nearest rectangle; inside, minus
@@ -1170,9 +1264,9 @@ mod tests {
         let n = (12.0 / h) as usize;
         let mut best = f64::INFINITY;
         for i in 0..=n {
-            let x = lo[0] + (i as f64 + 0.318_309) * h;
+            let x = lo[0] + (i as f64 + 0.3137) * h;
             for j in 0..=n {
-                let y = lo[1] + (j as f64 + 0.271_828) * h;
+                let y = lo[1] + (j as f64 + 0.2791) * h;
                 if !in_union(rs, [x, y]) {
                     best = best.min((x - p[0]).hypot(y - p[1]));
                 }
@@ -1228,7 +1322,12 @@ mod tests {
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
         let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
         let diagonal = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)];
-        let block = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
+        let block = [
+            rect(0.0, 0.0, 1.0, 1.0),
+            rect(1.0, 0.0, 2.0, 1.0),
+            rect(0.0, 1.0, 1.0, 2.0),
+            rect(1.0, 1.0, 2.0, 2.0),
+        ];
         let nested = [rect(0.0, 0.0, 4.0, 4.0), rect(1.0, 1.0, 2.0, 2.0)];
         let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
         let ell_touching = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 1.0, 1.0, 3.0)];
@@ -1255,14 +1354,28 @@ mod tests {
         for (n, (rs, p, want)) in cases.iter().enumerate() {
             let u = union_of(rs);
             let got = u.signed_distance(*p);
-            assert!((got - want).abs() < 1e-12, "case {n}: {p:?} in {rs:?}: {got}, want {want}");
-            assert!((oracle_sd(rs, *p) - want).abs() < 1e-8, "case {n}: the oracle disagrees");
-            let per = (0..rs.len()).map(|i| u.obstacle_distance(*p, i)).fold(f64::INFINITY, f64::min);
+            assert!(
+                (got - want).abs() < 1e-12,
+                "case {n}: {p:?} in {rs:?}: {got}, want {want}"
+            );
+            assert!(
+                (oracle_sd(rs, *p) - want).abs() < 1e-8,
+                "case {n}: the oracle disagrees"
+            );
+            let per = (0..rs.len())
+                .map(|i| u.obstacle_distance(*p, i))
+                .fold(f64::INFINITY, f64::min);
             assert_eq!(per, got, "case {n}: min over obstacles of c_i is sd_U");
             // The nearest boundary point is at the reported distance and on the boundary.
             let q = u.nearest_boundary_point(*p);
-            assert!(((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12, "case {n}: {q:?}");
-            assert!(u.signed_distance(q).abs() < 1e-12, "case {n}: {q:?} is not on the boundary");
+            assert!(
+                ((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12,
+                "case {n}: {q:?}"
+            );
+            assert!(
+                u.signed_distance(q).abs() < 1e-12,
+                "case {n}: {q:?} is not on the boundary"
+            );
         }
     }
 
@@ -1273,11 +1386,20 @@ mod tests {
         let u = union_of(&[rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)]);
         let mut pieces = u.cluster_boundary(0).unwrap().to_vec();
         pieces.sort_by(|a, b| (a.axis, a.at).partial_cmp(&(b.axis, b.at)).unwrap());
-        let want = [(0, 9.0, -4.0, 4.0), (0, 11.0, -4.0, 4.0), (1, -4.0, 9.0, 11.0), (1, 4.0, 9.0, 11.0)];
+        let want = [
+            (0, 9.0, -4.0, 4.0),
+            (0, 11.0, -4.0, 4.0),
+            (1, -4.0, 9.0, 11.0),
+            (1, 4.0, 9.0, 11.0),
+        ];
         let got: Vec<_> = pieces.iter().map(|q| (q.axis, q.at, q.lo, q.hi)).collect();
         assert_eq!(got, want);
         // Apart boxes are isolated; a third box touching one of them joins it.
-        let u = union_of(&[rect(0.0, 0.0, 1.0, 1.0), rect(3.0, 0.0, 4.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)]);
+        let u = union_of(&[
+            rect(0.0, 0.0, 1.0, 1.0),
+            rect(3.0, 0.0, 4.0, 1.0),
+            rect(1.0, 1.0, 2.0, 2.0),
+        ]);
         assert!(u.cluster_boundary(1).is_none());
         assert_eq!(u.cluster_boundary(0).unwrap().len(), 6); // corner to corner: x = 1 and y = 1 are one piece each
         assert_eq!(u.cluster_boundary(0), u.cluster_boundary(2));
@@ -1299,9 +1421,17 @@ mod tests {
                 };
                 let got = u.signed_distance(p);
                 let want = oracle_sd(&rs, p);
-                assert!((got - want).abs() < 1e-8, "case {case}: {p:?} in {rs:?}: {got} vs oracle {want}");
-                assert!(in_union(&rs, p) == (got <= 0.0), "case {case}: {p:?} inside/outside");
-                let per = (0..rs.len()).map(|i| u.obstacle_distance(p, i)).fold(f64::INFINITY, f64::min);
+                assert!(
+                    (got - want).abs() < 1e-8,
+                    "case {case}: {p:?} in {rs:?}: {got} vs oracle {want}"
+                );
+                assert!(
+                    in_union(&rs, p) == (got <= 0.0),
+                    "case {case}: {p:?} inside/outside"
+                );
+                let per = (0..rs.len())
+                    .map(|i| u.obstacle_distance(p, i))
+                    .fold(f64::INFINITY, f64::min);
                 assert_eq!(per, got, "case {case}: min over obstacles of c_i is sd_U");
                 worst = worst.max((got - want).abs());
             }
@@ -1314,7 +1444,10 @@ mod tests {
                     }
                     let (h, depth) = (0.01, -u.signed_distance(p));
                     let g = grid_depth(&rs, p, h);
-                    assert!(depth <= g + 1e-12 && depth >= g - h, "case {case}: {p:?} in {rs:?}: {depth} vs grid {g}");
+                    assert!(
+                        depth <= g + 1e-12 && depth >= g - h,
+                        "case {case}: {p:?} in {rs:?}: {depth} vs grid {g}"
+                    );
                 }
             }
         }
@@ -1350,8 +1483,19 @@ mod tests {
         for case in 0..1000 {
             let rs = random_cluster(&mut rng);
             let u = union_of(&rs);
-            let mut g = |lo: f64, hi: f64| if case % 3 == 0 { rng.grid(lo, hi) } else { rng.range(lo, hi) };
-            let mut s = seg([g(-3.0, 3.0), g(-3.0, 3.0)], [g(-4.0, 4.0), g(-4.0, 4.0)], [g(-4.0, 4.0), g(-4.0, 4.0)], g(0.25, 2.0));
+            let mut g = |lo: f64, hi: f64| {
+                if case % 3 == 0 {
+                    rng.grid(lo, hi)
+                } else {
+                    rng.range(lo, hi)
+                }
+            };
+            let mut s = seg(
+                [g(-3.0, 3.0), g(-3.0, 3.0)],
+                [g(-4.0, 4.0), g(-4.0, 4.0)],
+                [g(-4.0, 4.0), g(-4.0, 4.0)],
+                g(0.25, 2.0),
+            );
             if case % 5 == 1 {
                 s.accel = [0.0, 0.0];
             }
@@ -1360,32 +1504,59 @@ mod tests {
                 let r = rs[case % rs.len()];
                 (s.p0[1], s.v0[1], s.accel[1]) = (r.max[1], 0.0, 0.0);
             }
-            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
+            let mut out = vec![
+                SegmentClearance {
+                    distance: f64::NAN,
+                    tau: f64::NAN
+                };
+                rs.len()
+            ];
             u.segment_clearances(&s, &mut scratch, &mut out);
             let lip = s.v0[0].hypot(s.v0[1]) + s.accel[0].hypot(s.accel[1]) * s.duration;
             // The union: sd_U along the path is continuous (lip-Lipschitz in tau).
             let f = |t: f64| oracle_sd(&rs, s.position(t));
             let (sampled, refined) = sampled_min(&f, s.duration, lip, 400);
             let exact = out.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
-            assert!(exact <= refined + 1e-8, "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}");
-            assert!(exact >= sampled - lip * s.duration / 800.0 - 1e-8, "case {case}: {exact} vs {sampled}");
-            assert!((exact - refined).abs() < 1e-6, "case {case}: exact {exact} vs refined oracle {refined}; {s:?} {rs:?}");
+            assert!(
+                exact <= refined + 1e-8,
+                "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}"
+            );
+            assert!(
+                exact >= sampled - lip * s.duration / 800.0 - 1e-8,
+                "case {case}: {exact} vs {sampled}"
+            );
+            assert!(
+                (exact - refined).abs() < 1e-6,
+                "case {case}: exact {exact} vs refined oracle {refined}; {s:?} {rs:?}"
+            );
             worst = worst.max((exact - refined).abs());
             deep += usize::from(exact < -0.05);
             for (i, c) in out.iter().enumerate() {
                 // Each per-obstacle value is attained where reported, and no sample beats it.
                 assert!(c.tau >= 0.0 && c.tau <= s.duration);
-                assert_eq!(c.distance, u.obstacle_distance(s.position(c.tau), i), "case {case} obstacle {i}");
+                assert_eq!(
+                    c.distance,
+                    u.obstacle_distance(s.position(c.tau), i),
+                    "case {case} obstacle {i}"
+                );
                 let fi = |t: f64| {
                     let p = s.position(t);
                     let d = oracle_sd(&[rs[i]], p);
                     if d > 0.0 { d } else { oracle_sd(&rs, p) }
                 };
-                let si = (0..=400).map(|k| fi(s.duration * k as f64 / 400.0)).fold(f64::INFINITY, f64::min);
-                assert!(c.distance <= si + 1e-8, "case {case} obstacle {i}: {c:?} above a sample {si}; {s:?} {rs:?}");
+                let si = (0..=400)
+                    .map(|k| fi(s.duration * k as f64 / 400.0))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    c.distance <= si + 1e-8,
+                    "case {case} obstacle {i}: {c:?} above a sample {si}; {s:?} {rs:?}"
+                );
             }
         }
-        assert!(deep > 250, "too few segments go deep into a cluster: {deep}");
+        assert!(
+            deep > 250,
+            "too few segments go deep into a cluster: {deep}"
+        );
         assert!(worst < 1e-7, "{worst:e}");
     }
 
@@ -1395,7 +1566,12 @@ mod tests {
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
         let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
         let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
-        let block = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
+        let block = [
+            rect(0.0, 0.0, 1.0, 1.0),
+            rect(1.0, 0.0, 2.0, 1.0),
+            rect(0.0, 1.0, 1.0, 2.0),
+            rect(1.0, 1.0, 2.0, 2.0),
+        ];
         #[rustfmt::skip]
         let cases: [(&[Rect], Segment, f64, [f64; 2]); 5] = [
             // Straight along the shared face y = 0: 1 m deep at x = 10 (per box: 0).
@@ -1411,15 +1587,36 @@ mod tests {
         ];
         for (n, (rs, s, want, at)) in cases.iter().enumerate() {
             let u = union_of(rs);
-            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
+            let mut out = vec![
+                SegmentClearance {
+                    distance: f64::NAN,
+                    tau: f64::NAN
+                };
+                rs.len()
+            ];
             u.segment_clearances(s, &mut scratch, &mut out);
-            let best = out.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).unwrap();
-            assert!((best.distance - want).abs() < 1e-12, "case {n}: {out:?}, want {want}");
+            let best = out
+                .iter()
+                .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                .unwrap();
+            assert!(
+                (best.distance - want).abs() < 1e-12,
+                "case {n}: {out:?}, want {want}"
+            );
             let p = s.position(best.tau);
-            assert!((u.signed_distance(p) - want).abs() < 1e-12, "case {n}: at {p:?}");
-            assert!((p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3, "case {n}: at {p:?}, want {at:?}");
+            assert!(
+                (u.signed_distance(p) - want).abs() < 1e-12,
+                "case {n}: at {p:?}"
+            );
+            assert!(
+                (p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3,
+                "case {n}: at {p:?}, want {at:?}"
+            );
             // The old per-rectangle minimum is shallower: these are the holes being closed.
-            let per_rect = rs.iter().map(|r| segment_clearance(s, r).distance).fold(f64::INFINITY, f64::min);
+            let per_rect = rs
+                .iter()
+                .map(|r| segment_clearance(s, r).distance)
+                .fold(f64::INFINITY, f64::min);
             assert!(per_rect > want + 0.08, "case {n}: per rectangle {per_rect}");
         }
     }
@@ -1427,10 +1624,20 @@ mod tests {
     #[test]
     fn isolated_obstacles_cost_and_give_what_one_rectangle_gives() {
         let mut rng = Rng(0x0B57_AC1E_5EED_0003);
-        let rs = [rect(0.0, 0.0, 1.0, 1.0), rect(2.0, 0.0, 3.0, 2.0), rect(-2.0, 3.0, 4.0, 3.5)];
+        let rs = [
+            rect(0.0, 0.0, 1.0, 1.0),
+            rect(2.0, 0.0, 3.0, 2.0),
+            rect(-2.0, 3.0, 4.0, 3.5),
+        ];
         let u = union_of(&rs);
         let mut scratch = ClearanceScratch::default();
-        let mut out = vec![SegmentClearance { distance: 0.0, tau: 0.0 }; 3];
+        let mut out = vec![
+            SegmentClearance {
+                distance: 0.0,
+                tau: 0.0
+            };
+            3
+        ];
         for _ in 0..500 {
             let (s, _) = random_case(&mut rng, 0);
             u.segment_clearances(&s, &mut scratch, &mut out);
