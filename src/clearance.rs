@@ -417,17 +417,21 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     i
 }
 
-/// Sorted, merged closed intervals (touching ones merge: `[a, b] u [b, c] = [a, c]`).
-fn merge(mut v: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
-    v.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut out: Vec<(f64, f64)> = Vec::with_capacity(v.len());
-    for (lo, hi) in v {
-        match out.last_mut() {
-            Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
-            _ => out.push((lo, hi)),
+/// Sorts the closed intervals in `v` and merges them in place (touching ones merge:
+/// `[a, b] u [b, c] = [a, c]`).
+fn merge(v: &mut Vec<(f64, f64)>) {
+    v.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let mut n = 0;
+    for k in 0..v.len() {
+        let (lo, hi) = v[k];
+        if n > 0 && lo <= v[n - 1].1 {
+            v[n - 1].1 = v[n - 1].1.max(hi);
+        } else {
+            v[n] = (lo, hi);
+            n += 1;
         }
     }
-    out
+    v.truncate(n);
 }
 
 /// The boundary of the union of `rects[members]` as straight pieces.
@@ -451,6 +455,8 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
         let mut by_min = members.to_vec();
         by_min.sort_by(|&i, &j| rects[i].min[axis].total_cmp(&rects[j].min[axis]));
         let (mut next, mut active) = (0, Vec::new());
+        let (mut above, mut below, mut all, mut inner) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for &c in &values {
             while next < by_min.len() && rects[by_min[next]].min[axis] <= c {
                 active.push(by_min[next]);
@@ -458,23 +464,27 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
             }
             active.retain(|&i| rects[i].max[axis] >= c);
             let extent = |i: usize| (rects[i].min[b], rects[i].max[b]);
-            let above = merge(
+            above.clear();
+            above.extend(
                 active
                     .iter()
                     .filter(|&&i| rects[i].max[axis] > c)
-                    .map(|&i| extent(i))
-                    .collect(),
+                    .map(|&i| extent(i)),
             );
-            let below = merge(
+            merge(&mut above);
+            below.clear();
+            below.extend(
                 active
                     .iter()
                     .filter(|&&i| rects[i].min[axis] < c)
-                    .map(|&i| extent(i))
-                    .collect(),
+                    .map(|&i| extent(i)),
             );
-            let all = merge(above.iter().chain(below.iter()).copied().collect());
+            merge(&mut below);
+            all.clear();
+            all.extend(above.iter().chain(below.iter()).copied());
+            merge(&mut all);
             // Open intervals int A n int B, sorted and disjoint.
-            let mut inner = Vec::new();
+            inner.clear();
             let (mut i, mut j) = (0, 0);
             while i < above.len() && j < below.len() {
                 let (lo, hi) = (above[i].0.max(below[j].0), above[i].1.min(below[j].1));
@@ -488,7 +498,7 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
                 }
             }
             let mut k = 0;
-            for (lo, hi) in all {
+            for &(lo, hi) in &all {
                 let mut s = lo;
                 while k < inner.len() && inner[k].1 <= hi {
                     if inner[k].0 > s {
@@ -544,16 +554,29 @@ impl Obstacles {
     /// Prepares `rects` (each with `min < max`, finite): clusters and their union boundaries.
     pub fn new(rects: &[Rect]) -> Obstacles {
         let n = rects.len();
+        // Sweep along the axis where the boxes are spread most relative to their size, so the
+        // active set (boxes overlapping the sweep position) stays small.
+        let spread = |k: usize| {
+            let lo = rects.iter().map(|r| r.min[k]).fold(f64::INFINITY, f64::min);
+            let hi = rects
+                .iter()
+                .map(|r| r.max[k])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let size: f64 = rects.iter().map(|r| r.max[k] - r.min[k]).sum();
+            (hi - lo) / size
+        };
+        let a = if spread(1) > spread(0) { 1 } else { 0 };
+        let b = 1 - a;
         let mut parent: Vec<usize> = (0..n).collect();
         let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| rects[a].min[0].total_cmp(&rects[b].min[0]).then(a.cmp(&b)));
+        order.sort_by(|&i, &j| rects[i].min[a].total_cmp(&rects[j].min[a]).then(i.cmp(&j)));
         let mut active: Vec<usize> = Vec::new();
         for &i in &order {
             let r = rects[i];
-            active.retain(|&j| rects[j].max[0] >= r.min[0]);
+            active.retain(|&j| rects[j].max[a] >= r.min[a]);
             for &j in &active {
                 let q = rects[j];
-                if q.min[1] <= r.max[1] && r.min[1] <= q.max[1] {
+                if q.min[b] <= r.max[b] && r.min[b] <= q.max[b] {
                     let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
                     parent[ri.max(rj)] = ri.min(rj);
                 }
@@ -569,7 +592,7 @@ impl Obstacles {
         let mut members: Vec<Vec<usize>> = Vec::new();
         let mut id_of_root = vec![ISOLATED; n];
         for i in 0..n {
-            let root = parent[i];
+            let root = find(&mut parent, i);
             if size[root] < 2 {
                 continue;
             }
@@ -1452,6 +1475,87 @@ mod tests {
             }
         }
         assert!(worst < 1e-8, "{worst:e}");
+    }
+
+    #[test]
+    fn clusters_match_pairwise_touching_and_many_box_unions_match_the_oracle() {
+        let mut rng = Rng(0x0B57_AC1E_5EED_0004);
+        for case in 0..6 {
+            // Many grid-aligned boxes in a field: chains, isolated boxes and big clusters; the
+            // later cases are tall columns (the sweep runs along the other axis).
+            let n = 50;
+            let rs: Vec<Rect> = (0..n)
+                .map(|_| {
+                    let (w, h) = (rng.grid(0.25, 2.0), rng.grid(0.25, 2.0));
+                    let (x, y) = if case < 3 {
+                        (rng.grid(-6.0, 6.0), rng.grid(-6.0, 6.0))
+                    } else {
+                        (rng.grid(-1.0, 1.0), rng.grid(-30.0, 30.0))
+                    };
+                    rect(x, y, x + w, y + h)
+                })
+                .collect();
+            let u = union_of(&rs);
+            // Brute force: touching = closed rectangles intersect; clusters by flood fill.
+            let touch = |a: &Rect, b: &Rect| {
+                a.min[0] <= b.max[0]
+                    && b.min[0] <= a.max[0]
+                    && a.min[1] <= b.max[1]
+                    && b.min[1] <= a.max[1]
+            };
+            let mut label = vec![usize::MAX; n];
+            for start in 0..n {
+                if label[start] != usize::MAX {
+                    continue;
+                }
+                let mut stack = vec![start];
+                label[start] = start;
+                while let Some(i) = stack.pop() {
+                    for j in 0..n {
+                        if label[j] == usize::MAX && touch(&rs[i], &rs[j]) {
+                            label[j] = start;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
+            for i in 0..n {
+                let alone = (0..n).all(|j| j == i || !touch(&rs[i], &rs[j]));
+                assert_eq!(
+                    u.cluster_boundary(i).is_none(),
+                    alone,
+                    "case {case}: box {i}"
+                );
+                for j in 0..n {
+                    let same = !alone && u.cluster[i] == u.cluster[j];
+                    assert_eq!(
+                        same,
+                        !alone && label[i] == label[j],
+                        "case {case}: boxes {i}, {j}"
+                    );
+                }
+            }
+            for k in 0..200 {
+                let p = if k % 2 == 0 {
+                    let y = rng.grid(-32.0, 32.0);
+                    [
+                        rng.grid(-7.0, 7.0),
+                        if case < 3 {
+                            (y * 0.25 * 4.0).round() / 4.0
+                        } else {
+                            y
+                        },
+                    ]
+                } else {
+                    [rng.range(-7.0, 7.0), rng.range(-7.0, 7.0)]
+                };
+                let (got, want) = (u.signed_distance(p), oracle_sd(&rs, p));
+                assert!(
+                    (got - want).abs() < 1e-8,
+                    "case {case}: {p:?}: {got} vs oracle {want}"
+                );
+            }
+        }
     }
 
     /// Minimum of `f` over `[0, duration]` by `n` samples refined by golden sections around every
