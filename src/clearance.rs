@@ -1,5 +1,6 @@
 //! Exact continuous-time clearance (minimum signed distance) between one constant-acceleration
-//! trajectory segment and one axis-aligned rectangular obstacle.
+//! trajectory segment and one axis-aligned rectangular obstacle, and ([`Obstacles`]) to the
+//! union of a set of them, where touching or overlapping rectangles form one solid block.
 //!
 //! # Method
 //!
@@ -26,6 +27,23 @@
 //! the derivative (a quadratic) split `[0, dt]` into monotone pieces, each piece with a sign
 //! change holds exactly one root, found by bracketed Newton with bisection fallback; this cannot
 //! miss a simple root and converges to ~machine precision.
+//!
+//! # Union of obstacles
+//!
+//! Outside the union `U` the signed distance is the distance to the nearest rectangle, so the
+//! per-rectangle minimum above is exact there. Inside, it is minus the distance to the union's
+//! boundary, which [`Obstacles::new`] cuts into straight [`BoundaryPiece`]s once per obstacle
+//! set (per edge line: the part in `U` but not in its interior; only the boxes of the point's
+//! cluster matter, since reaching another cluster means leaving `U` first). Along a segment the
+//! depth is the minimum over pieces of the distance to a piece, each continuously
+//! differentiable off its piece and, in a given region, either `|offset from its line|` or
+//! `|p - end|`. The maximum of that minimum over an interval where the path is inside a box
+//! is at an end of the interval, at a stationary point of one distance (`x' = 0`, `y' = 0`;
+//! the end cubic above), or where two distances are equal: two lines, `s1 = +-s2` (quadratics);
+//! two ends, a quadratic; a line and an end, `s^2 = |p - e|^2`, a quartic whose real roots are
+//! bracketed between the roots of its derivative (the cubic method again). A piece farther
+//! from the segment's bounding box than some piece's farthest corner distance is never the
+//! nearest and is skipped. Every candidate is evaluated exactly; extra ones are harmless.
 //!
 //! Accuracy: distances are exact up to rounding of the inputs, i.e. an absolute error of a few
 //! `f64::EPSILON * max|coordinate|` (about 1e-10 m at 1e6 m). Inputs must be finite;
