@@ -664,8 +664,9 @@ impl Obstacles {
         }
     }
 
-    /// Signed distance to the union (`+inf` without obstacles): the distance to the nearest
-    /// obstacle outside, minus the depth below the union's boundary inside.
+    /// Signed distance to the union (`+inf` without obstacles, NaN for a NaN point): the
+    /// distance to the nearest obstacle outside, minus the depth below the union's boundary
+    /// inside.
     pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
         let mut best = (f64::INFINITY, 0);
         for (i, r) in self.rects.iter().enumerate() {
@@ -676,6 +677,8 @@ impl Obstacles {
         }
         if best.0 <= 0.0 {
             best.0.min(-self.depth_in(p, best.1))
+        } else if best.0 == f64::INFINITY && !self.rects.is_empty() {
+            signed_distance(p, &self.rects[0]) // a non-finite point: NaN stays NaN
         } else {
             best.0
         }
