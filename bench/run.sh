@@ -60,7 +60,7 @@ PLAN="target/bench/plan"        # a copy of target/release/plan, so concurrent b
 PLAN_STATIC="target/bench/plan-static"
 BASE="target/bench/baseline"
 PY="bench/.venv/bin/python"
-CASADI="$PY bench/casadi_plan.py"
+CASADI="$PY bench/casadi_ref.py"
 ENV="$RES/env.txt"
 # plan's own default Ipopt options (DEFAULT_IPOPT_OPTIONS in src/planner.rs), handed to the
 # bare-C baseline too, so that "the floor" always solves with the same options as plan.
@@ -222,8 +222,9 @@ if want options; then
     load_note "options begin"
     LEAN="solver.ipopt={mumps_mem_percent=5,min_refinement_steps=0,mumps_scaling=0,mumps_permuting_scaling=0}"
     LEAN_C="--opt mumps_mem_percent=5 --opt min_refinement_steps=0 --opt mumps_scaling=0 --opt mumps_permuting_scaling=0"
-    # Ipopt 3.11's own values of the four MUMPS options plan changes by default.
-    IPOPT_DEF="solver.ipopt={mumps_mem_percent=1000,min_refinement_steps=1,mumps_scaling=77,mumps_permuting_scaling=7}"
+    # Ipopt 3.11's own values of the five MUMPS options plan changes by default (pivot order 7:
+    # MUMPS's automatic choice, METIS above 10 000 KKT rows, not reproducible between runs).
+    IPOPT_DEF="solver.ipopt={mumps_mem_percent=1000,min_refinement_steps=1,mumps_scaling=77,mumps_permuting_scaling=7,mumps_pivot_order=7}"
     # Expanded unquoted below (word splitting only: no brace expansion, no quotes needed).
     declare -A SETS=(
         [default]=""

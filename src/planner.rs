@@ -57,8 +57,20 @@ pub struct Solution {
 /// scaling or permuting scaling (the KKT matrices here are well scaled). Measured in
 /// BENCHMARKS.md on every config in `configs/` and at N = 2000: identical iterations and the same
 /// trajectories to ~1e-15, 13–21 % less time.
-pub const DEFAULT_IPOPT_OPTIONS: [(&str, i32); 4] =
-    [("mumps_mem_percent", 5), ("min_refinement_steps", 0), ("mumps_scaling", 0), ("mumps_permuting_scaling", 0)];
+///
+/// `mumps_pivot_order = 2` (AMF) makes every result reproducible byte for byte: MUMPS's automatic
+/// choice (7) uses AMF below 10 000 KKT rows (N < 1000, so no config in `configs/` changes) and
+/// METIS above, whose orderings and so the last digits of the trajectory vary from run to run.
+/// Of the deterministic orderings AMF is the fastest at every N measured (BENCHMARKS.md: AMD 0,
+/// PORD 4 and QAMD 6 are slower); `mumps_pivot_order = 7` in `[solver.ipopt]` restores the
+/// automatic, non-deterministic choice.
+pub const DEFAULT_IPOPT_OPTIONS: [(&str, i32); 5] = [
+    ("mumps_mem_percent", 5),
+    ("min_refinement_steps", 0),
+    ("mumps_scaling", 0),
+    ("mumps_permuting_scaling", 0),
+    ("mumps_pivot_order", 2),
+];
 
 /// The Ipopt options plan sets for a problem (after the shim's fixed `sb` and `option_file_name`).
 /// Later entries win, so `[solver.ipopt]` overrides the defaults.
