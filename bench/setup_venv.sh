@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# setup_venv.sh: creates bench/.venv with casadi + numpy for the CasADi benchmark peer (casadi_plan.py)
+# setup_venv.sh: creates bench/.venv with casadi + numpy for bench/casadi_ref.py (the CasADi model: benchmark peer and tests/reference/ generator)
 # and matplotlib for bench/plot_scaling.py.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -1,0 +1,195 @@
+#!/usr/bin/env python3
+"""casadi_ref.py: the seed trajectory NLP in CasADi (Opti stack, multiple shooting), the one
+independent implementation of plan's problem: it writes the reference CSVs in tests/reference/
+and is the CasADi peer in the benchmarks (bench/run.sh).
+
+Usage: casadi_ref.py CONFIG.toml [--csv FILE.csv] [--json FILE.json] [--print-level 0..12]
+       (--out FILE.csv is the same as --csv)
+
+Reads a planner TOML config (horizon, start, goal, limits, weights, [[obstacles]],
+penalty.alpha, initial_guess.accel, solver.max_iter, solver.tol) and solves
+
+  min  w_u sum |u_k|^2 + w_s sum |u_{k+1} - u_k|^2 + w_t |x_N - x_goal|^2 + w_o sum_{k>=1} sum P(p_k)
+  s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_x| <= a_max_x, |a_y| <= a_max_y,
+
+P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py), sp(z) = ln(1 + e^(alpha z))/alpha,
+from the seed's guess (X = 0, U = +accel for k < N/2, -accel after) with Ipopt (CasADi's bundled
+build, MUMPS), tol and max_iter from the config, sb=yes, no option file. Keys the seed
+formulation does not have (penalty.samples_per_step, penalty.ensure_clearance, another
+initial_guess.strategy, initial_guess.from_csv, solver.formulation, [solver.ipopt]) are refused,
+so a reference is never silently computed for another problem.
+
+Writes the trajectory CSV (k,t,px,py,vx,vy,ax,ay; 12 significant digits, the precision of
+tests/reference/; the last row has no control) and prints one JSON line on stderr: ok, status,
+iterations, cost, terminal_position_error and timings. Exit status 0 on a successful solve,
+1 otherwise, 2 on a config it cannot model.
+"""
+import argparse
+import json
+import sys
+import time
+
+T_START = time.perf_counter()
+
+import tomllib  # noqa: E402
+
+import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
+
+T_IMPORTED = time.perf_counter()
+
+
+def fail(message):
+    print(f"casadi_ref: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def pair(v, what):
+    """A scalar means the same value on both axes; a list must have two entries."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return [float(v), float(v)]
+    if isinstance(v, list) and len(v) == 2:
+        return [float(v[0]), float(v[1])]
+    fail(f"{what} must be a number or a 2-element list, got {v!r}")
+
+
+# Keys outside the seed formulation, with the value that means "as the seed".
+NOT_MODELLED = {
+    ("penalty", "samples_per_step"): 1,
+    ("penalty", "ensure_clearance"): None,
+    ("initial_guess", "strategy"): "bang-bang",
+    ("initial_guess", "from_csv"): None,
+    ("solver", "formulation"): "multiple-shooting",
+    ("solver", "ipopt"): None,
+}
+
+
+def load_config(path):
+    try:
+        with open(path, "rb") as f:
+            c = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        fail(f"{path}: {e}")
+    for (table, key), seed in NOT_MODELLED.items():
+        value = c.get(table, {}).get(key, seed)
+        if value != seed:
+            fail(f"{path}: `{table}.{key}` = {value!r} is not part of the seed formulation this script models")
+    try:
+        hz, st, gl, w = c["horizon"], c["start"], c["goal"], c["weights"]
+        return dict(
+            N=int(hz["steps"]),
+            dt=float(hz["dt"]),
+            x0=np.array(pair(st["position"], "start.position") + pair(st.get("velocity", 0.0), "start.velocity")),
+            xg=np.array(pair(gl["position"], "goal.position") + pair(gl.get("velocity", 0.0), "goal.velocity")),
+            amax=pair(c["limits"]["max_accel"], "limits.max_accel"),
+            wu=float(w["control"]),
+            ws=float(w["smoothness"]),
+            wt=float(w["terminal"]),
+            wo=float(w["obstacle"]),
+            obstacles=[(pair(o["min"], "obstacles.min"), pair(o["max"], "obstacles.max"))
+                       for o in c.get("obstacles", [])],
+            alpha=float(c.get("penalty", {}).get("alpha", 10.0)),
+            guess=pair(c.get("initial_guess", {}).get("accel", 1.5), "initial_guess.accel"),
+            max_iter=int(c.get("solver", {}).get("max_iter", 1000)),
+            tol=float(c.get("solver", {}).get("tol", 1e-8)),
+        )
+    except KeyError as e:
+        fail(f"{path}: missing required key {e}")
+
+
+def softplus(z, alpha):
+    """ln(1 + e^(alpha z))/alpha in its overflow-free form (as plan's src/cost.rs)."""
+    az = alpha * z
+    return (ca.fmax(az, 0) + ca.log1p(ca.exp(-ca.fabs(az)))) / alpha
+
+
+def build(cfg):
+    """The Opti problem; row k of X is x_k, row k of U is u_k."""
+    N, dt, alpha = cfg["N"], cfg["dt"], cfg["alpha"]
+    A = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]])
+    B = np.array([[0.5 * dt**2, 0], [0, 0.5 * dt**2], [dt, 0], [0, dt]])
+    xg = cfg["xg"]
+
+    def penalty(px, py):
+        s = 0
+        for (xmin, ymin), (xmax, ymax) in cfg["obstacles"]:
+            s = s + (softplus(px - xmin, alpha) * softplus(xmax - px, alpha)
+                     * softplus(py - ymin, alpha) * softplus(ymax - py, alpha))
+        return s
+
+    opti = ca.Opti()
+    U = opti.variable(N, 2)
+    X = opti.variable(N + 1, 4)
+    opti.subject_to(X[0, :].T == cfg["x0"])
+    for k in range(N):
+        opti.subject_to(X[k + 1, :].T == A @ X[k, :].T + B @ U[k, :].T)
+    J = (cfg["wu"] * ca.sumsqr(U) + cfg["ws"] * ca.sumsqr(U[1:, :] - U[:-1, :])
+         + cfg["wt"] * ca.sumsqr(X[N, :].T - xg))
+    for k in range(1, N + 1):
+        J += cfg["wo"] * penalty(X[k, 0], X[k, 1])
+    opti.minimize(J)
+    amax = cfg["amax"]
+    opti.subject_to(opti.bounded(-amax[0], U[:, 0], amax[0]))
+    opti.subject_to(opti.bounded(-amax[1], U[:, 1], amax[1]))
+
+    # The seed's guess: X = 0 (CasADi's default), U = +accel for k < N/2, -accel after.
+    guess = cfg["guess"]
+    ui = np.zeros((N, 2))
+    ui[:N // 2, :] = guess
+    ui[N // 2:, :] = [-guess[0], -guess[1]]
+    opti.set_initial(U, ui)
+    return opti, X, U, J
+
+
+def write_csv(path, cfg, Xs, Us):
+    N, dt = cfg["N"], cfg["dt"]
+    with open(path, "w") as f:
+        f.write("k,t,px,py,vx,vy,ax,ay\n")
+        for k in range(N + 1):
+            u = ("%.12g" % Us[k, 0], "%.12g" % Us[k, 1]) if k < N else ("", "")
+            f.write("%d,%.12g,%.12g,%.12g,%.12g,%.12g,%s,%s\n" % (k, k * dt, *Xs[k], *u))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("--csv", "--out", dest="csv", help="trajectory CSV to write")
+    ap.add_argument("--json", help="also write the result line to this file")
+    ap.add_argument("--print-level", type=int, default=0, help="Ipopt print_level (output on stdout)")
+    args = ap.parse_args()
+
+    cfg = load_config(args.config)
+    t0 = time.perf_counter()
+    opti, X, U, J = build(cfg)
+    opti.solver("ipopt", {"print_time": False, "record_time": True},
+                {"max_iter": cfg["max_iter"], "tol": cfg["tol"], "print_level": args.print_level,
+                 "sb": "yes", "option_file_name": ""})
+    t1 = time.perf_counter()
+    try:
+        sol = opti.solve()
+        ok = True
+    except RuntimeError:
+        sol = opti.debug
+        ok = False
+    t2 = time.perf_counter()
+    stats = opti.stats()
+    N = cfg["N"]
+    Xs = np.asarray(sol.value(X)).reshape(N + 1, 4)
+    Us = np.asarray(sol.value(U)).reshape(N, 2)
+    if args.csv:
+        write_csv(args.csv, cfg, Xs, Us)
+    t3 = time.perf_counter()
+    result = dict(ok=ok, status=stats["return_status"], iterations=stats["iter_count"],
+                  cost=float(sol.value(J)),
+                  terminal_position_error=float(np.linalg.norm(Xs[N, :2] - cfg["xg"][:2])),
+                  N=N, dt=cfg["dt"], import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1,
+                  ipopt_wall_s=stats.get("t_wall_total"), write_s=t3 - t2, total_s=t3 - T_START)
+    print(json.dumps(result), file=sys.stderr)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+//! The repository stands alone: no tracked text file points at `../shared` (the workspace the
+//! project started in), so a fresh clone builds, tests and regenerates its references by itself.
+
+mod common;
+use common::harness::*;
+
+use std::path::{Path, PathBuf};
+
+/// Tracked files by `git ls-files` when git and a work tree are there; otherwise every file
+/// under the repository root but `target/` and `.git/`.
+fn repository_files() -> Vec<PathBuf> {
+    let root = repo();
+    let listed = std::process::Command::new("git").arg("-C").arg(root).args(["ls-files", "-z"]).output();
+    if let Ok(out) = listed {
+        if out.status.success() && !out.stdout.is_empty() {
+            return out
+                .stdout
+                .split(|&b| b == 0)
+                .filter(|name| !name.is_empty())
+                .map(|name| root.join(String::from_utf8_lossy(name).as_ref()))
+                .filter(|path| path.is_file()) // a tracked file deleted in the work tree
+                .collect();
+        }
+    }
+    let mut files = Vec::new();
+    walk(root, &mut files);
+    files
+}
+
+fn walk(dir: &Path, files: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("list {}: {e}", dir.display())) {
+        let path = entry.expect("directory entry").path();
+        let name = path.file_name().unwrap_or_default();
+        if path.is_dir() {
+            if name != "target" && name != ".git" {
+                walk(&path, files);
+            }
+        } else {
+            files.push(path);
+        }
+    }
+}
+
+/// Issue 8 D17: tests/reference/README.md and configs/default.toml named files in ../shared.
+#[test]
+fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
+    let files = repository_files();
+    assert!(files.iter().any(|f| f.ends_with("Cargo.toml")), "the file list misses Cargo.toml: {files:?}");
+    let needle = ["..", "shared"].join("/"); // spelled apart so this file does not match itself
+    let mut offenders = Vec::new();
+    for file in &files {
+        let Ok(bytes) = std::fs::read(file) else { continue };
+        if bytes.contains(&0) {
+            continue; // binary
+        }
+        let text = String::from_utf8_lossy(&bytes);
+        for (n, line) in text.lines().enumerate() {
+            if line.contains(&needle) {
+                offenders.push(format!("{}:{}: {}", file.strip_prefix(repo()).unwrap_or(file).display(), n + 1, line.trim()));
+            }
+        }
+    }
+    assert!(offenders.is_empty(), "files refer to {needle}, outside the repository:\n{}", offenders.join("\n"));
+}
