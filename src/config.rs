@@ -650,6 +650,17 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         }
     }
 
+    let sampling = crate::penalty_scale::Sampling {
+        start: [start[0], start[1]],
+        goal: [goal[0], goal[1]],
+        steps,
+        samples_per_step,
+        ensure_clearance: ensure_clearance.is_some(),
+    };
+    for w in crate::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
+        warnings.push(format!("{}: {w}", loc.path.display()));
+    }
+
     let problem = Problem {
         steps,
         dt,

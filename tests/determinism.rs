@@ -48,12 +48,15 @@ fn assert_reproducible(args: &[&str], runs: usize) {
         match &first {
             None => first = Some((bytes, json)),
             Some((bytes0, json0)) => {
-                if let Some(row) = (0..).zip(bytes0.split(|&b| b == b'\n').zip(bytes.split(|&b| b == b'\n'))).find(|(_, (a, b))| a != b) {
+                if let Some(row) = (0..)
+                    .zip(bytes0.split(|&b| b == b'\n').zip(bytes.split(|&b| b == b'\n')))
+                    .find(|(_, (a, b))| a != b)
+                {
                     panic!(
                         "run {run} wrote a different CSV than run 0 (first difference on line {}):\n  run 0: {}\n  run {run}: {}",
                         row.0 + 1,
-                        String::from_utf8_lossy(row.1 .0),
-                        String::from_utf8_lossy(row.1 .1)
+                        String::from_utf8_lossy(row.1.0),
+                        String::from_utf8_lossy(row.1.1)
                     );
                 }
                 assert_eq!(bytes0.len(), bytes.len(), "run {run} wrote a CSV of another length than run 0");

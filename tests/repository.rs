@@ -1,5 +1,6 @@
-//! The repository stands alone: no tracked text file points at `../shared` (the workspace the
-//! project started in), so a fresh clone builds, tests and regenerates its references by itself.
+//! The repository stands alone: no tracked text file points at the `shared` directory beside it
+//! (`..` + `/shared`, the workspace the project started in), so a fresh clone builds, tests and
+//! regenerates its references by itself.
 
 mod common;
 use common::harness::*;
@@ -11,16 +12,17 @@ use std::path::{Path, PathBuf};
 fn repository_files() -> Vec<PathBuf> {
     let root = repo();
     let listed = std::process::Command::new("git").arg("-C").arg(root).args(["ls-files", "-z"]).output();
-    if let Ok(out) = listed {
-        if out.status.success() && !out.stdout.is_empty() {
-            return out
-                .stdout
-                .split(|&b| b == 0)
-                .filter(|name| !name.is_empty())
-                .map(|name| root.join(String::from_utf8_lossy(name).as_ref()))
-                .filter(|path| path.is_file()) // a tracked file deleted in the work tree
-                .collect();
-        }
+    if let Ok(out) = listed
+        && out.status.success()
+        && !out.stdout.is_empty()
+    {
+        return out
+            .stdout
+            .split(|&b| b == 0)
+            .filter(|name| !name.is_empty())
+            .map(|name| root.join(String::from_utf8_lossy(name).as_ref()))
+            .filter(|path| path.is_file()) // a tracked file deleted in the work tree
+            .collect();
     }
     let mut files = Vec::new();
     walk(root, &mut files);
@@ -41,7 +43,7 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>) {
     }
 }
 
-/// Issue 8 D17: tests/reference/README.md and configs/default.toml named files in ../shared.
+/// Issue 8 D17: tests/reference/README.md and configs/default.toml named files in that directory.
 #[test]
 fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
     let files = repository_files();
@@ -56,7 +58,12 @@ fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
         let text = String::from_utf8_lossy(&bytes);
         for (n, line) in text.lines().enumerate() {
             if line.contains(&needle) {
-                offenders.push(format!("{}:{}: {}", file.strip_prefix(repo()).unwrap_or(file).display(), n + 1, line.trim()));
+                offenders.push(format!(
+                    "{}:{}: {}",
+                    file.strip_prefix(repo()).unwrap_or(file).display(),
+                    n + 1,
+                    line.trim()
+                ));
             }
         }
     }

@@ -1,0 +1,146 @@
+//! The guard rail on `penalty.alpha`: whether α, the obstacle sizes and the knot spacing make
+//! the softplus penalty leak far outside the obstacles or vanish between knots (config warnings).
+//!
+//! With σ(z) = ln(1+e^{αz})/α, P depends on α only through α·distance, so both criteria are
+//! dimensionless:
+//! - **leak**: at one smallest half-size L outside an obstacle (straight out from the middle of
+//!   its nearer long face) P is still more than [`LEAK_FRACTION`] of P at its centre. That is
+//!   α·L below [`leak_threshold`] ≈ 4.24; the path then stays away by far more than the obstacle's
+//!   size and J carries a penalty everywhere (α = 0.1 on the seed: the drone does not move).
+//! - **vanish**: outside an obstacle P falls by e every 1/α, and the penalty only sees the
+//!   samples (knots) at spacing h ≈ |goal − start| / (steps · samples_per_step). When
+//!   α·h > [`VANISH_PRODUCT`] the penalty is gone a small part of a step away from the box, and a
+//!   path segment can cut through an obstacle while every sample stays outside (α = 100 on the
+//!   seed: 0.27 m deep). Not checked with `penalty.ensure_clearance`, which verifies the exact
+//!   path and refines until it is clear.
+
+use crate::clearance::Rect;
+use crate::cost::penalty;
+
+/// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
+pub const LEAK_FRACTION: f64 = 0.01;
+/// Vanish: α × (sample spacing) above which α warns.
+pub const VANISH_PRODUCT: f64 = 10.0;
+/// The largest `penalty.samples_per_step` (as in config validation).
+const MAX_SAMPLES: usize = 64;
+
+/// P one half-size L outside the obstacle [−a, a] × [−b, b] (L = min(a, b), stepping out across
+/// the narrower extent), relative to P at its centre. Depends on α·L and the aspect ratio only.
+pub fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
+    let centre = [(rect.min[0] + rect.max[0]) / 2.0, (rect.min[1] + rect.max[1]) / 2.0];
+    let (a, b) = ((rect.max[0] - rect.min[0]) / 2.0, (rect.max[1] - rect.min[1]) / 2.0);
+    let outside = if a <= b { [rect.max[0] + a, centre[1]] } else { [centre[0], rect.max[1] + b] };
+    penalty(alpha, rect, outside).value / penalty(alpha, rect, centre).value
+}
+
+/// The α·L at which [`leak_ratio`] of a square obstacle equals [`LEAK_FRACTION`] (bisection;
+/// the ratio falls monotonically in α·L). About 4.24.
+pub fn leak_threshold() -> f64 {
+    let unit = Rect { min: [-1.0, -1.0], max: [1.0, 1.0] };
+    let (mut lo, mut hi) = (0.0f64, 50.0f64);
+    for _ in 0..100 {
+        let mid = (lo + hi) / 2.0;
+        if leak_ratio(mid, &unit) > LEAK_FRACTION {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
+/// What the config warning needs besides α and the obstacles.
+#[derive(Debug, Clone, Copy)]
+pub struct Sampling {
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    pub steps: usize,
+    pub samples_per_step: usize,
+    pub ensure_clearance: bool,
+}
+
+/// The warnings (without a file prefix) for this α; empty when it suits the obstacles and the
+/// sampling.
+pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let half_size = |r: &Rect| ((r.max[0] - r.min[0]) / 2.0).min((r.max[1] - r.min[1]) / 2.0);
+    // Leak: the obstacle with the largest ratio (the smallest α·L for equal aspect ratios).
+    let worst =
+        obstacles.iter().enumerate().map(|(i, r)| (i, r, leak_ratio(alpha, r))).max_by(|x, y| x.2.total_cmp(&y.2));
+    if let Some((i, r, ratio)) = worst
+        && ratio > LEAK_FRACTION
+    {
+        let l = half_size(r);
+        let needed = leak_threshold();
+        warnings.push(format!(
+            "penalty.alpha = {alpha} is too soft for obstacle {i} (smallest half-size L = {l} m): \
+             {l} m outside it the penalty is still {:.3} % of its value at the centre (α·L = {:.3}; \
+             above {} % when α·L < {needed:.2}), so it keeps the path far away and adds cost everywhere; \
+             raise penalty.alpha to at least {:.3}",
+            100.0 * ratio,
+            alpha * l,
+            100.0 * LEAK_FRACTION,
+            needed / l
+        ));
+    }
+    // Vanish: only with obstacles, and not when the exact path is verified anyway.
+    let distance =
+        ((sampling.goal[0] - sampling.start[0]).powi(2) + (sampling.goal[1] - sampling.start[1]).powi(2)).sqrt();
+    let samples = sampling.steps.max(1) * sampling.samples_per_step.max(1);
+    let spacing = distance / samples as f64;
+    let product = alpha * spacing;
+    if !obstacles.is_empty() && !sampling.ensure_clearance && product > VANISH_PRODUCT {
+        let per_step_needed = (alpha * distance / (VANISH_PRODUCT * sampling.steps.max(1) as f64)).ceil() as usize;
+        let mut hints = Vec::new();
+        let alpha_max = VANISH_PRODUCT / spacing;
+        // Suggest a smaller α only where it would not leak at the smallest obstacle.
+        let smallest = obstacles.iter().map(half_size).fold(f64::INFINITY, f64::min);
+        if alpha_max * smallest >= leak_threshold() {
+            hints.push(format!("lower penalty.alpha to at most {alpha_max:.3}"));
+        }
+        if per_step_needed <= MAX_SAMPLES {
+            hints.push(format!("raise penalty.samples_per_step to at least {per_step_needed}"));
+        }
+        hints.push("set penalty.ensure_clearance (which checks the exact path)".to_string());
+        warnings.push(format!(
+            "penalty.alpha = {alpha} is too sharp for the sample spacing: outside an obstacle the penalty falls by \
+             a factor e every 1/α = {:.4} m, but its samples are about {spacing:.4} m apart (|goal − start| / \
+             (horizon.steps × penalty.samples_per_step)); α × spacing = {product:.3} > {VANISH_PRODUCT}, so the \
+             penalty vanishes between samples and the path can cut through an obstacle while every sample \
+             stays outside; {}",
+            1.0 / alpha,
+            hints.join(", or ")
+        ));
+    }
+    warnings
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An independent evaluation of the leak ratio for the seed's block: the softplus written
+    /// directly as ln(1 + e^{αz})/α with `ln_1p` (no overflow at these arguments).
+    #[test]
+    fn leak_ratio_matches_the_softplus_product_written_out() {
+        let r = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
+        for alpha in [0.1, 1.0, 3.0, 10.0] {
+            let s = |z: f64| (alpha * z).exp().ln_1p() / alpha;
+            // half-sizes 1.35 (x) and 1.5 (y): step 1.35 m right of xmax at y = 4.
+            let outside = s(6.2 + 1.35 - 3.5) * s(-1.35) * s(1.5) * s(1.5);
+            let centre = s(1.35) * s(1.35) * s(1.5) * s(1.5);
+            let expected = outside / centre;
+            let got = leak_ratio(alpha, &r);
+            assert!((got - expected).abs() <= 1e-12 * expected, "alpha {alpha}: {got} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn leak_threshold_is_where_the_square_ratio_is_one_percent() {
+        let t = leak_threshold();
+        let f = |t: f64| (1.0 + t.exp()).ln();
+        let ratio = |t: f64| f(-t) * f(3.0 * t) / (f(t) * f(t));
+        assert!((ratio(t) - LEAK_FRACTION).abs() < 1e-9, "ratio({t}) = {}", ratio(t));
+        assert!(t > 4.0 && t < 4.6, "{t}");
+    }
+}
