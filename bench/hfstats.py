@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """hfstats.py: pools the rounds of interleaved hyperfine runs and prints medians and ratios.
 
-Usage: hfstats.py [--ref NAME] [--title T] [--json OUT.json] ROUND.json...
+Usage: hfstats.py [--ref NAME] [--title T] [--json OUT.json] [--cpu] ROUND.json...
 
 Each ROUND.json is one `hyperfine --export-json` file; commands are matched by their `-n` name
 across rounds. For each command it prints the pooled median, min and interquartile range of every
 timed run, the ratio of pooled medians to the reference command (`--ref`, default: the first
 command), and the median of the per-round ratios (each round runs all commands back to back, so
 the per-round ratio is the side-by-side one that survives slow drifts of the machine's load).
+With --cpu the times are CPU times (user + system) instead of wall times: hyperfine 1.15
+exports only their mean per command and round, so each round contributes one value per command.
+CPU time is less sensitive than wall time to other processes on a loaded machine.
 Standard library only (run with any python3).
 """
 import argparse
@@ -29,6 +32,7 @@ def main():
     ap.add_argument("--ref", help="the command name ratios are taken against (default: first)")
     ap.add_argument("--title", default="")
     ap.add_argument("--json", help="write the table as JSON here too")
+    ap.add_argument("--cpu", action="store_true", help="CPU time (user + system means) instead of wall time")
     ap.add_argument("rounds", nargs="+")
     args = ap.parse_args()
 
@@ -42,8 +46,9 @@ def main():
             if name not in pooled:
                 order.append(name)
                 pooled[name] = []
-            pooled[name].extend(r["times"])
-            medians[name] = statistics.median(r["times"])
+            times = [r["user"] + r["system"]] if args.cpu else r["times"]
+            pooled[name].extend(times)
+            medians[name] = statistics.median(times)
         per_round.append(medians)
 
     ref = args.ref or order[0]
@@ -70,7 +75,8 @@ def main():
         })
 
     if args.title:
-        print(f"**{args.title}** (reference: `{ref}`, {len(args.rounds)} interleaved rounds)\n")
+        what = ", CPU time (user + system)" if args.cpu else ""
+        print(f"**{args.title}** (reference: `{ref}`, {len(args.rounds)} interleaved rounds{what})\n")
     print("| command | runs | median ms | min ms | IQR ms | median / ref | per-round ratio median [min, max] |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for r in rows:

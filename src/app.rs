@@ -48,6 +48,11 @@ Examples:
   plan --config configs/default.toml --set goal.position=[9,7] --print-config > resolved.toml
   plan --config resolved.toml --check --out traj.csv --summary run.json
 
+Results are byte-identical from run to run at every N: plan sets MUMPS's AMF ordering
+(mumps_pivot_order=2); [solver.ipopt] mumps_pivot_order = 7 is Ipopt's automatic choice, which
+is not reproducible from N = 1000 on. A config warning names penalty.alpha when it makes the
+penalty leak far outside an obstacle or vanish between samples.
+
 The README documents the formulation, every config key and the CSV and JSON formats.";
 
 /// Plans a minimum-effort, obstacle-avoiding trajectory for a 2D double-integrator quadrotor
