@@ -16,6 +16,7 @@
 
 use crate::clearance::Rect;
 use crate::cost::penalty;
+use crate::human::{exact, fixed};
 
 /// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
 pub const LEAK_FRACTION: f64 = 0.01;
@@ -72,15 +73,18 @@ pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Ve
     {
         let l = half_size(r);
         let needed = leak_threshold();
+        let l_text = fixed(l, 3);
         warnings.push(format!(
-            "penalty.alpha = {alpha} is too soft for obstacle {i} (smallest half-size L = {l} m): \
-             {l} m outside it the penalty is still {:.3} % of its value at the centre (α·L = {:.3}; \
-             above {} % when α·L < {needed:.2}), so it keeps the path far away and adds cost everywhere; \
-             raise penalty.alpha to at least {:.3}",
-            100.0 * ratio,
-            alpha * l,
-            100.0 * LEAK_FRACTION,
-            needed / l
+            "penalty.alpha = {} is too soft for obstacle {i} (smallest half-size L = {l_text} m): \
+             {l_text} m outside it the penalty is still {} % of its value at the centre (α·L = {}; \
+             above {} % when α·L < {}), so it keeps the path far away and adds cost everywhere; \
+             raise penalty.alpha to at least {}",
+            exact(alpha),
+            fixed(100.0 * ratio, 3),
+            fixed(alpha * l, 3),
+            exact(100.0 * LEAK_FRACTION),
+            fixed(needed, 2),
+            fixed(needed / l, 3)
         ));
     }
     // Vanish: only with obstacles, and not when the exact path is verified anyway.
@@ -96,19 +100,23 @@ pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Ve
         // Suggest a smaller α only where it would not leak at the smallest obstacle.
         let smallest = obstacles.iter().map(half_size).fold(f64::INFINITY, f64::min);
         if alpha_max * smallest >= leak_threshold() {
-            hints.push(format!("lower penalty.alpha to at most {alpha_max:.3}"));
+            hints.push(format!("lower penalty.alpha to at most {}", fixed(alpha_max, 3)));
         }
         if per_step_needed <= MAX_SAMPLES {
             hints.push(format!("raise penalty.samples_per_step to at least {per_step_needed}"));
         }
         hints.push("set penalty.ensure_clearance (which checks the exact path)".to_string());
         warnings.push(format!(
-            "penalty.alpha = {alpha} is too sharp for the sample spacing: outside an obstacle the penalty falls by \
-             a factor e every 1/α = {:.4} m, but its samples are about {spacing:.4} m apart (|goal − start| / \
-             (horizon.steps × penalty.samples_per_step)); α × spacing = {product:.3} > {VANISH_PRODUCT}, so the \
+            "penalty.alpha = {} is too sharp for the sample spacing: outside an obstacle the penalty falls by \
+             a factor e every 1/α = {} m, but its samples are about {} m apart (|goal − start| / \
+             (horizon.steps × penalty.samples_per_step)); α × spacing = {} > {}, so the \
              penalty vanishes between samples and the path can cut through an obstacle while every sample \
              stays outside; {}",
-            1.0 / alpha,
+            exact(alpha),
+            fixed(1.0 / alpha, 4),
+            fixed(spacing, 4),
+            fixed(product, 3),
+            exact(VANISH_PRODUCT),
             hints.join(", or ")
         ));
     }

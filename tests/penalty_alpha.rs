@@ -48,7 +48,7 @@ fn alpha_0_1_warns_that_the_penalty_leaks_with_the_numbers() {
         "penalty.alpha = 0.1",
         "too soft",
         "obstacle 0",
-        "L = 1.35 m",
+        "L = 1.350 m",
         percent.as_str(),
         "α·L = 0.135",
         "4.24",
