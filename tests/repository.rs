@@ -1,6 +1,6 @@
 //! The repository stands alone: no tracked text file points at the `shared` directory beside it
 //! (`..` + `/shared`, the workspace the project started in), so a fresh clone builds, tests and
-//! regenerates its references by itself.
+//! regenerates its references by itself; and the benchmark scripts read plan's defaults correctly.
 
 mod common;
 use common::harness::*;
@@ -68,4 +68,20 @@ fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
         }
     }
     assert!(offenders.is_empty(), "files refer to {needle}, outside the repository:\n{}", offenders.join("\n"));
+}
+
+/// bench/run.sh hands the bare-C baseline plan's own defaults by scraping `DEFAULT_IPOPT_OPTIONS`
+/// from src/planner.rs with bench/default_opts.py; a reformatted constant must not make the
+/// baseline silently run with other options than plan.
+#[test]
+fn bench_default_opts_script_reads_every_default_ipopt_option() {
+    let expected: Vec<String> =
+        plan::planner::DEFAULT_IPOPT_OPTIONS.iter().map(|(name, value)| format!("--opt {name}={value}")).collect();
+    let out = std::process::Command::new("python3")
+        .arg(repo_file("bench/default_opts.py"))
+        .arg(repo_file("src/planner.rs"))
+        .output()
+        .expect("python3 runs bench/default_opts.py (it is needed by bench/run.sh)");
+    assert!(out.status.success(), "default_opts.py failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), expected.join(" "));
 }
