@@ -11,7 +11,7 @@ use clap::Parser;
 use crate::compare::{self, CsvError, PerColumn};
 use crate::config::{self, ConfigError};
 use crate::human::{exact, fixed};
-use crate::ipopt::{IpoptError, OptionValue};
+use crate::ipopt::IpoptError;
 use crate::output::{self, Destination, OutputError, PendingOutput};
 use crate::overrides::Override;
 use crate::planner::{self, SolveRequest};
@@ -143,7 +143,9 @@ pub struct Cli {
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
 
-    /// Stop the solve after T seconds of CPU time (Ipopt max_cpu_time; status max_cpu_time).
+    /// Time budget for the whole run, in seconds of wall time: every start and ensure_clearance
+    /// round gets what is left and none starts once it is spent; then the run ends as a timeout
+    /// (status max_cpu_time, exit 1).
     #[arg(long, value_name = "T", value_parser = parse_positive, allow_negative_numbers = true)]
     pub max_seconds: Option<f64>,
 
@@ -210,7 +212,9 @@ impl AppError {
             | AppError::Usage(_)
             | AppError::Dense(_) => EXIT_BAD_INPUT,
             AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
-            AppError::Ipopt(IpoptError::OptionRejected { .. } | IpoptError::OptionNul { .. }) => EXIT_BAD_INPUT,
+            AppError::Ipopt(
+                IpoptError::OptionRejected { .. } | IpoptError::OptionNul { .. } | IpoptError::OptionUnusable { .. },
+            ) => EXIT_BAD_INPUT,
             AppError::Ipopt(_) => EXIT_NOT_CONVERGED,
         })
     }
@@ -337,11 +341,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     }
 
     // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
-    let extra = match cli.max_seconds {
-        Some(t) => vec![("max_cpu_time".to_string(), OptionValue::Num(t))],
-        None => Vec::new(),
-    };
-    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &extra };
+    // --max-seconds is one budget for the whole run: every start and round gets what is left.
+    let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
+    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
     let plan = planner::plan(&problem, &request)?;
     if let Some(code) = interrupt.received() {
         // Dropping the pending outputs removes their temporary files; targets stay as they were.
@@ -350,7 +352,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     }
     let best = plan.best();
     let solution = &best.solution;
-    let converged = best.converged();
+    let converged = best.converged() && !plan.timed_out;
     let mut summary = Summary::new(cli.config.clone(), &problem, &plan, loaded.warnings);
     let write_trajectory = converged || cli.write_failed;
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.

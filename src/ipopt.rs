@@ -64,6 +64,10 @@ pub enum IpoptError {
     TooLarge { what: &'static str, count: usize },
     #[error("internal error: the {callback} callback panicked ({message}); the solve was stopped")]
     CallbackPanicked { callback: &'static str, message: String },
+    /// Ipopt accepted the options by name but could not use them (status `invalid_option` at
+    /// solve time): a linear solver, scaling or dependency detector this build lacks.
+    #[error("Ipopt could not use {options} (it ended with invalid_option before the first iteration): a linear solver, scaling method or dependency detector that this Ipopt build ({IPOPT_VERSION}) does not have; this build solves with MUMPS only (the HSL and Pardiso solvers need libraries Debian does not ship); remove the key or use the default")]
+    OptionUnusable { options: String },
     #[error("standard output could not be restored after the solve")]
     StdoutNotRestored,
     /// The problem cannot be handed to Ipopt in the chosen form (validated configs never are).
@@ -230,6 +234,8 @@ struct CallbackState<'a, P: Nlp> {
     nlp: &'a P,
     stop: Option<&'a AtomicBool>,
     stopped: Cell<bool>,
+    deadline: Option<Instant>,
+    timed_out: Cell<bool>,
     panicked: Cell<Option<&'static str>>,
     panic_message: RefCell<Option<String>>,
 }
@@ -396,6 +402,11 @@ unsafe extern "C" fn keep_going<P: Nlp>(user: *mut c_void, _iteration: c_int) ->
         state.stopped.set(true);
         return 0;
     }
+    // Once per iteration, not per evaluation: a clock read, no allocation, no lock.
+    if state.deadline.is_some_and(|d| Instant::now() >= d) {
+        state.timed_out.set(true);
+        return 0;
+    }
     1
 }
 
@@ -412,6 +423,19 @@ pub fn solve<P: Nlp>(
     options: &[(String, OptionValue)],
     x: &mut [f64],
     stop: Option<&AtomicBool>,
+) -> Result<SolveOutcome, IpoptError> {
+    solve_until(nlp, options, x, stop, None)
+}
+
+/// `solve` with a wall-clock deadline, checked once per iteration: a solve still running at
+/// `deadline` ends there with status `MaxCpuTime` (the time-limit status; Ipopt's own
+/// `max_cpu_time` counts CPU time only, which lags the wall clock on a loaded machine).
+pub fn solve_until<P: Nlp>(
+    nlp: &P,
+    options: &[(String, OptionValue)],
+    x: &mut [f64],
+    stop: Option<&AtomicBool>,
+    deadline: Option<Instant>,
 ) -> Result<SolveOutcome, IpoptError> {
     let n = nlp.variables();
     let m = nlp.constraints();
@@ -480,6 +504,8 @@ pub fn solve<P: Nlp>(
         nlp,
         stop,
         stopped: Cell::new(false),
+        deadline,
+        timed_out: Cell::new(false),
         panicked: Cell::new(None),
         panic_message: RefCell::new(None),
     };
@@ -535,8 +561,9 @@ pub fn solve<P: Nlp>(
     if shim_result == sys::SHIM_RESTORE_FAILED {
         return Err(IpoptError::StdoutNotRestored);
     }
+    let status = if state.timed_out.get() { SolveStatus::MaxCpuTime } else { SolveStatus::from_ipopt(status) };
     Ok(SolveOutcome {
-        status: SolveStatus::from_ipopt(status),
+        status,
         iterations: u32::try_from(context.iterations).unwrap_or(0),
         objective,
         solve_seconds,

@@ -6,15 +6,17 @@
 //! cheapest converged result).
 
 use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::clearance::Rect;
+use crate::clearance::{Rect, signed_distance};
 use crate::cost::{CostTerms, cost_terms};
 use crate::ipopt::{self, IpoptError, OptionValue, SolveOutcome};
 use crate::nlp::{MultipleShooting, Nlp};
 use crate::single_shooting::SingleShooting;
-use crate::problem::{Formulation, MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::problem::{Formulation, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::status::SolveStatus;
 use crate::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 /// Ipopt's print level used for `--verbose` when the config leaves `solver.print_level` at 0.
@@ -41,6 +43,22 @@ pub struct SolveRequest<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Further Ipopt options, set after plan's own.
     pub extra_options: &'a [(String, OptionValue)],
+    /// When the whole run's time budget (`--max-seconds`) ends. Every solve gets what is left
+    /// (Ipopt's `max_cpu_time` and a wall-clock check at each iteration); no solve starts after
+    /// it. A solve cut short ends with status `max_cpu_time`.
+    pub deadline: Option<Instant>,
+}
+
+impl SolveRequest<'_> {
+    /// The budget left now; `None` without a deadline, zero once it has passed.
+    pub fn remaining(&self) -> Option<Duration> {
+        self.deadline.map(|d| d.saturating_duration_since(Instant::now()))
+    }
+
+    /// Whether the budget is spent, so no further solve may start.
+    pub fn out_of_time(&self) -> bool {
+        self.remaining().is_some_and(|r| r.is_zero())
+    }
 }
 
 /// The result of one solve: the final iterate (converged or not) and what Ipopt said about it.
@@ -75,19 +93,39 @@ pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(Stri
     options.extend(DEFAULT_IPOPT_OPTIONS.iter().map(|&(name, value)| (name.to_string(), OptionValue::Int(value))));
     options.extend_from_slice(&problem.solver.ipopt);
     options.extend_from_slice(request.extra_options);
+    if let Some(left) = request.remaining() {
+        // Ipopt wants max_cpu_time > 0; a stricter limit the user set in [solver.ipopt] stays.
+        let mut limit = left.as_secs_f64().max(1e-3);
+        for (name, value) in &options {
+            if let (true, OptionValue::Num(v)) = (name == "max_cpu_time", value) {
+                limit = limit.min(*v);
+            }
+        }
+        options.push(("max_cpu_time".to_string(), OptionValue::Num(limit)));
+    }
     options
 }
 
-/// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
+/// The bang-bang starting point: X_k = x_0 for every k, U_k = s ⊙ accel for k < N/2 and
+/// −s ⊙ accel for k ≥ N/2, where s_i = +1 if goal_i ≥ start_i and −1 otherwise (positions).
+///
+/// It depends only on the start state and the direction of the goal, so translating the problem
+/// or mirroring an axis transforms the guess (and hence the solution) the same way. For a start
+/// at the origin at rest with the goal in the positive quadrant it is the seed's X = 0, +accel.
 pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
     let n = problem.steps;
     let mut z = vec![0.0; variable_count(n)];
+    for k in 0..=n {
+        z[state_index(k)..state_index(k) + 4].copy_from_slice(&problem.start);
+    }
     let g = problem.guess_accel;
+    let towards = |i: usize| if problem.goal[i] >= problem.start[i] { 1.0 } else { -1.0 };
+    let s = [towards(0), towards(1)];
     for k in 0..n {
         let sign = if k < n / 2 { 1.0 } else { -1.0 };
         let i = control_index(k);
-        z[i] = sign * g[0];
-        z[i + 1] = sign * g[1];
+        z[i] = sign * s[0] * g[0];
+        z[i + 1] = sign * s[1] * g[1];
     }
     z
 }
@@ -100,7 +138,8 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
         Formulation::MultipleShooting => {
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
-            let outcome = run(&nlp, &options, &mut z, request.stop)?;
+            let outcome = run(&nlp, &options, &mut z, request)?;
+            check_options_usable(problem, &outcome)?;
             if outcome.status.converged() {
                 make_exactly_feasible(problem, &mut z);
             }
@@ -109,7 +148,8 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
         Formulation::SingleShooting => {
             let nlp = SingleShooting::new(problem).map_err(|e| IpoptError::Refused(e.to_string()))?;
             let mut u = nlp.controls(&z);
-            let outcome = run(&nlp, &options, &mut u, request.stop)?;
+            let outcome = run(&nlp, &options, &mut u, request)?;
+            check_options_usable(problem, &outcome)?;
             (nlp.expand(&u), outcome)
         }
     };
@@ -141,18 +181,43 @@ fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
     }
 }
 
+/// `[solver.ipopt]` options that Ipopt 3.11 accepts by name and value but may be unable to use
+/// at solve time (status `invalid_option`): they select a linear solver, scaling or dependency
+/// detector that must be compiled in or loaded from a library (HSL's libhsl.so, Pardiso).
+pub const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
+    ["linear_solver", "linear_system_scaling", "nlp_scaling_method", "dependency_detector"];
+
+/// Turns Ipopt's `invalid_option` status (options accepted by name, unusable at solve time) into
+/// an error naming the `[solver.ipopt]` options that can cause it: it is bad input, not a result.
+fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
+    if outcome.status != SolveStatus::InvalidOption {
+        return Ok(());
+    }
+    let given = &problem.solver.ipopt;
+    let suspects: Vec<&(String, OptionValue)> =
+        given.iter().filter(|(name, _)| SOLVE_TIME_CHECKED_OPTIONS.contains(&name.as_str())).collect();
+    let listed = if suspects.is_empty() { given.iter().collect() } else { suspects };
+    let options = if listed.is_empty() {
+        "the options plan set (no [solver.ipopt] option was given)".to_string()
+    } else {
+        listed.iter().map(|(n, v)| format!("solver.ipopt.{n} = {v}")).collect::<Vec<_>>().join(", ")
+    };
+    Err(IpoptError::OptionUnusable { options })
+}
+
 /// One Ipopt solve, through the fault injector when a debug build is asked for one.
 fn run<P: Nlp>(
     nlp: &P,
     options: &[(String, OptionValue)],
     x: &mut [f64],
-    stop: Option<&AtomicBool>,
+    request: &SolveRequest<'_>,
 ) -> Result<SolveOutcome, IpoptError> {
+    let (stop, deadline) = (request.stop, request.deadline);
     #[cfg(debug_assertions)]
     if let Some(fault) = crate::fault::from_env() {
-        return ipopt::solve(&crate::fault::Faulty::new(nlp, fault), options, x, stop);
+        return ipopt::solve_until(&crate::fault::Faulty::new(nlp, fault), options, x, stop, deadline);
     }
-    ipopt::solve(nlp, options, x, stop)
+    ipopt::solve_until(nlp, options, x, stop, deadline)
 }
 
 /// Solves the seed formulation of `problem` once from its configured starting point.
@@ -161,13 +226,25 @@ pub fn solve(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solution, 
     solve_from(problem, z, request)
 }
 
+/// How far one obstacle was grown for the penalty in a refinement round.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Inflation {
+    /// Index into the configured obstacles.
+    pub obstacle: usize,
+    /// Metres added on every side.
+    pub by: f64,
+}
+
 /// One solve of an `ensure_clearance` refinement.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Round {
     pub round: usize,
     pub samples_per_step: usize,
-    /// How far every obstacle was grown for the penalty in this round, m.
+    /// The largest amount any obstacle was grown by for the penalty in this round, m (0 in
+    /// round 0; only obstacles whose margin was violated grow, see `inflated`).
     pub inflation: f64,
+    /// Every obstacle grown in this round and by how much; the others kept their size.
+    pub inflated: Vec<Inflation>,
     pub status: &'static str,
     pub iterations: u32,
     /// The objective of this round's (refined) problem.
@@ -175,6 +252,36 @@ pub struct Round {
     /// Exact continuous-path clearance to the configured obstacles, m.
     pub path_clearance: Option<f64>,
     pub solve_seconds: f64,
+}
+
+/// The start or the goal, in `RefinementStop::Unreachable`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Endpoint {
+    Start,
+    Goal,
+}
+
+/// Why a start's `ensure_clearance` refinement stopped (data for the summary; the planner prints
+/// nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "reason")]
+pub enum RefinementStop {
+    /// `penalty.ensure_clearance` is not set: one solve, nothing to refine.
+    NotRequested,
+    /// The exact path keeps the margin from every obstacle.
+    MarginReached,
+    /// The start or goal position is closer than the margin to an obstacle (inside it when
+    /// `distance` < 0), so no path can keep the margin; refinement was not attempted.
+    Unreachable { endpoint: Endpoint, obstacle: usize, distance: f64 },
+    /// The last round did not converge (its status is the start's).
+    NotConverged,
+    /// SIGINT or SIGTERM ended the last round.
+    Interrupted,
+    /// The run's `--max-seconds` budget ran out before the margin was reached.
+    TimeLimit,
+    /// `MAX_CLEARANCE_ROUNDS` solves were made and the margin is still violated.
+    RoundLimit,
 }
 
 /// One start of the strategy, after all its rounds.
@@ -188,6 +295,10 @@ pub struct Start {
     pub rounds: Vec<Round>,
     /// `ensure_clearance` reached (true without the option).
     pub clear: bool,
+    /// The final terminal position error is within `goal.tolerance`.
+    pub goal_reached: bool,
+    /// Why the refinement stopped (`NotRequested` without `ensure_clearance`).
+    pub refinement: RefinementStop,
 }
 
 impl Start {
@@ -196,6 +307,10 @@ impl Start {
     }
     pub fn iterations(&self) -> u32 {
         self.rounds.iter().map(|r| r.iterations).sum()
+    }
+    /// Converged with the margin (if any) kept and the goal reached: what the user asked for.
+    pub fn succeeded(&self) -> bool {
+        self.converged() && self.clear && self.goal_reached
     }
 }
 
@@ -206,62 +321,142 @@ pub struct Plan {
     pub chosen: usize,
     /// Wall time spent inside Ipopt, over every solve.
     pub solve_seconds: f64,
+    /// The `--max-seconds` budget ran out: a solve was cut short (status `max_cpu_time`) or a
+    /// round or start was not begun. The run is a timeout even if the chosen start converged.
+    pub timed_out: bool,
 }
 
 impl Plan {
     pub fn best(&self) -> &Start {
         &self.starts[self.chosen]
     }
+
+    /// The run's status: `MaxCpuTime` when the budget ran out, else the chosen start's.
+    pub fn status(&self) -> SolveStatus {
+        if self.timed_out { SolveStatus::MaxCpuTime } else { self.best().solution.outcome.status }
+    }
 }
 
-fn inflated(rect: &Rect, by: f64) -> Rect {
+fn grown(rect: &Rect, by: f64) -> Rect {
     Rect { min: [rect.min[0] - by, rect.min[1] - by], max: [rect.max[0] + by, rect.max[1] + by] }
 }
 
+/// The first obstacle (by index) that the start or goal position is closer than `margin` to:
+/// then no path can keep the margin.
+fn margin_unreachable(problem: &Problem, margin: f64) -> Option<RefinementStop> {
+    for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
+        for (obstacle, r) in problem.obstacles.iter().enumerate() {
+            let distance = signed_distance([x[0], x[1]], r);
+            if distance < margin {
+                return Some(RefinementStop::Unreachable { endpoint, obstacle, distance });
+            }
+        }
+    }
+    None
+}
+
+/// The largest S ≤ `wanted` that keeps steps × obstacles × S within `MAX_PENALTY_TERMS` (and at
+/// least the current S, which validation already allowed).
+fn samples_within_limit(problem: &Problem, current: usize, wanted: usize) -> usize {
+    let per_sample = problem.steps.saturating_mul(problem.obstacles.len()).max(1);
+    wanted.min(MAX_SAMPLES_PER_STEP).min(MAX_PENALTY_TERMS / per_sample).max(current)
+}
+
+/// The next round's per-obstacle inflation from this round's exact clearances `clearance[i]`
+/// (to the configured obstacles) and the inflation `current[i]` that produced them:
+/// - an obstacle the path keeps the margin from keeps its inflation;
+/// - a violated one grows, in the first refinement to the margin itself, later by its own
+///   shortfall `margin − d_i` plus `INFLATION_SLACK` (the path settles about as deep into the
+///   penalised rectangle as before, so that is what brings it out to the margin), but by at most
+///   `margin + INFLATION_SLACK` per round: a path inside the obstacle (d_i < 0) is in the wrong
+///   basin, which growing the rectangle by its depth does not fix, while it closes gaps;
+/// - no rectangle grows so far that it contains the start or the goal position (the distance
+///   from either to the obstacle caps its inflation), which would trade the goal for the margin.
+pub fn next_inflation(problem: &Problem, margin: f64, first: bool, current: &[f64], clearance: &[f64]) -> Vec<f64> {
+    problem
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let d = clearance[i];
+            if d >= margin {
+                return current[i];
+            }
+            let step = (margin - d + INFLATION_SLACK).min(margin + INFLATION_SLACK);
+            let wanted = if first { margin.max(current[i]) } else { current[i] + step };
+            let room = [&problem.start, &problem.goal]
+                .iter()
+                .map(|x| signed_distance([x[0], x[1]], r))
+                .fold(f64::INFINITY, f64::min);
+            wanted.min(room.max(current[i]))
+        })
+        .collect()
+}
+
 /// Solves from `z`, then, with `ensure_clearance = margin`, refines while the exact path is
-/// closer than the margin, warm-starting each round from the previous trajectory:
-/// - round 1 samples the penalty between knots (S = max(4, 2S)) and penalises every rectangle
-///   grown by the margin, so "≈ 0 outside" now means "≈ 0 beyond the margin";
-/// - each later round doubles S (up to `MAX_SAMPLES_PER_STEP`) and grows the rectangles further
-///   by the remaining shortfall plus `INFLATION_SLACK`;
-/// - at most `MAX_CLEARANCE_ROUNDS` solves; a run that still falls short says so (exit 4).
-fn solve_start(problem: &Problem, guess: String, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Start, IpoptError> {
+/// closer than the margin to some obstacle, warm-starting each round from the previous
+/// trajectory: round 1 samples the penalty between knots (S = max(4, 2S)); each later round
+/// doubles S (up to `MAX_SAMPLES_PER_STEP` and within `MAX_PENALTY_TERMS`); only the obstacles
+/// whose margin is violated grow (`next_inflation`). Stops when the margin is reached, at once
+/// when it is provably unreachable (start or goal within the margin of an obstacle), when a round
+/// does not converge, on a signal, when the time budget is spent, or after
+/// `MAX_CLEARANCE_ROUNDS` solves. `None` when the budget was spent before the first solve
+/// (unless `always` asks for that one solve anyway: it then ends at once as `max_cpu_time`).
+fn solve_start(
+    problem: &Problem,
+    guess: String,
+    z: Vec<f64>,
+    request: &SolveRequest<'_>,
+    always: bool,
+) -> Result<Option<Start>, IpoptError> {
+    if !always && request.out_of_time() {
+        return Ok(None);
+    }
     let mut refined = problem.clone();
-    let mut inflation = 0.0;
+    let mut growth = vec![0.0; problem.obstacles.len()];
     let mut z = z;
     let mut rounds = Vec::new();
     loop {
         let solution = solve_from(&refined, z, request)?;
         let per_obstacle = solution.trajectory.path_clearance(&problem.obstacles);
         let clearance = min_clearance(&per_obstacle);
+        let inflated: Vec<Inflation> =
+            growth.iter().enumerate().filter(|&(_, &by)| by > 0.0).map(|(obstacle, &by)| Inflation { obstacle, by }).collect();
         rounds.push(Round {
             round: rounds.len(),
             samples_per_step: refined.samples_per_step,
-            inflation,
+            inflation: growth.iter().copied().fold(0.0, f64::max),
+            inflated,
             status: solution.outcome.status.name(),
             iterations: solution.outcome.iterations,
             objective: solution.cost_terms.total(),
             path_clearance: clearance,
             solve_seconds: solution.outcome.solve_seconds,
         });
-        let clear = match (problem.ensure_clearance, clearance) {
-            (Some(margin), Some(d)) => d >= margin,
-            _ => true,
+        let status = solution.outcome.status;
+        let stop = match (problem.ensure_clearance, clearance) {
+            (None, _) | (_, None) => Some(RefinementStop::NotRequested),
+            (Some(margin), Some(d)) if d >= margin => Some(RefinementStop::MarginReached),
+            _ if solution.outcome.stopped => Some(RefinementStop::Interrupted),
+            _ if status == SolveStatus::MaxCpuTime && request.deadline.is_some() => Some(RefinementStop::TimeLimit),
+            _ if !status.converged() => Some(RefinementStop::NotConverged),
+            (Some(margin), _) if margin_unreachable(problem, margin).is_some() => margin_unreachable(problem, margin),
+            _ if rounds.len() >= MAX_CLEARANCE_ROUNDS => Some(RefinementStop::RoundLimit),
+            _ if request.out_of_time() => Some(RefinementStop::TimeLimit),
+            _ => None,
         };
-        let stop = clear
-            || !solution.outcome.status.converged()
-            || solution.outcome.stopped
-            || rounds.len() >= MAX_CLEARANCE_ROUNDS;
-        if stop {
+        if let Some(refinement) = stop {
+            let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
             let cost = cost_terms(problem, solution.trajectory.stages());
-            return Ok(Start { guess, solution, cost, path_clearance: clearance, rounds, clear });
+            let goal_reached = solution.trajectory.terminal_position_error(&problem.goal) <= problem.goal_tolerance;
+            return Ok(Some(Start { guess, solution, cost, path_clearance: clearance, rounds, clear, goal_reached, refinement }));
         }
-        let (margin, d) = (problem.ensure_clearance.unwrap_or(0.0), clearance.unwrap_or(0.0));
-        // First refinement: sample between knots and penalise the rectangles grown by the margin
-        // itself. Later ones: more samples, and grow further by the remaining shortfall.
-        inflation = if rounds.len() == 1 { margin } else { inflation + (margin - d).max(0.0) + INFLATION_SLACK };
-        refined.samples_per_step = (refined.samples_per_step * 2).clamp(4, MAX_SAMPLES_PER_STEP);
-        refined.obstacles = problem.obstacles.iter().map(|r| inflated(r, inflation)).collect();
+        let margin = problem.ensure_clearance.unwrap_or(0.0);
+        let distances: Vec<f64> = per_obstacle.iter().map(|c| c.distance).collect();
+        growth = next_inflation(problem, margin, rounds.len() == 1, &growth, &distances);
+        let wanted = (refined.samples_per_step * 2).max(4);
+        refined.samples_per_step = samples_within_limit(problem, refined.samples_per_step, wanted);
+        refined.obstacles = problem.obstacles.iter().zip(&growth).map(|(r, &by)| grown(r, by)).collect();
         z = solution.trajectory.z;
     }
 }
@@ -315,8 +510,16 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
 
 /// The multi-start guesses after the seed's: for the (up to `MAX_DETOUR_OBSTACLES`) obstacles
 /// nearest the straight line from start to goal, every assignment of a side (left or right of
-/// that line) to each, as a polyline through a waypoint `DETOUR_MARGIN` beyond the obstacle's
-/// extent on that side. Deterministic: obstacles are ranked by distance, then index.
+/// that line, looking from start to goal) to each, as a polyline through a waypoint
+/// `DETOUR_MARGIN` beyond the obstacle's extent on that side. Deterministic: obstacles are ranked
+/// by distance, then index, and taken in order along the line; the assignments are enumerated
+/// with each obstacle's *near* side (the smaller sideways offset) first, ties left first.
+///
+/// Only differences from the start enter, and "near" does not depend on handedness, so the list
+/// is invariant under translation and transforms with a mirrored axis: mirroring maps each guess
+/// to the mirror image of the guess at the same position, with "left" and "right" swapped (they
+/// swap geometrically too). Only for an obstacle centred on the line (both sides equally near)
+/// can the order of a pair of guesses differ between a problem and its mirror image.
 pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     let s = [problem.start[0], problem.start[1]];
     let g = [problem.goal[0], problem.goal[1]];
@@ -337,26 +540,32 @@ pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     ranked.truncate(MAX_DETOUR_OBSTACLES);
     let mut chosen: Vec<usize> = ranked.iter().map(|&(_, i)| i).collect();
+    let centre = |r: &Rect| [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
     chosen.sort_by(|&a, &b| {
-        let centre = |r: &Rect| [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
         along(centre(&problem.obstacles[a])).total_cmp(&along(centre(&problem.obstacles[b]))).then(a.cmp(&b))
     });
 
-    let mut guesses = Vec::new();
-    for mask in 0..(1usize << chosen.len()) {
-        let mut waypoints = Vec::new();
-        let mut description = Vec::new();
-        for (bit, &o) in chosen.iter().enumerate() {
+    // Per chosen obstacle: (waypoint along the line, left offset, right offset, near side first).
+    let sides: Vec<(usize, f64, f64, f64, bool)> = chosen
+        .iter()
+        .map(|&o| {
             let r = &problem.obstacles[o];
             let corners = [r.min, [r.max[0], r.min[1]], r.max, [r.min[0], r.max[1]]];
-            let centre = [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
-            let go_left = mask & (1 << bit) == 0;
-            let offset = if go_left {
-                corners.iter().map(|&c| across(c)).fold(f64::NEG_INFINITY, f64::max) + DETOUR_MARGIN
-            } else {
-                corners.iter().map(|&c| across(c)).fold(f64::INFINITY, f64::min) - DETOUR_MARGIN
-            };
-            let a = along(centre);
+            let left_offset = corners.iter().map(|&c| across(c)).fold(f64::NEG_INFINITY, f64::max) + DETOUR_MARGIN;
+            let right_offset = corners.iter().map(|&c| across(c)).fold(f64::INFINITY, f64::min) - DETOUR_MARGIN;
+            let left_first = left_offset.abs() <= right_offset.abs();
+            (o, along(centre(r)), left_offset, right_offset, left_first)
+        })
+        .collect();
+
+    let mut guesses = Vec::new();
+    for mask in 0..(1usize << sides.len()) {
+        let mut waypoints = Vec::new();
+        let mut description = Vec::new();
+        for (bit, &(o, a, left_offset, right_offset, left_first)) in sides.iter().enumerate() {
+            let near = mask & (1 << bit) == 0;
+            let go_left = near == left_first;
+            let offset = if go_left { left_offset } else { right_offset };
             waypoints.push([s[0] + a * d[0] + offset * left[0], s[1] + a * d[1] + offset * left[1]]);
             description.push(format!("obstacle {o} {}", if go_left { "left" } else { "right" }));
         }
@@ -365,9 +574,16 @@ pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     guesses
 }
 
+/// Selection rank of a start: converged first, then converged with both the margin and the goal
+/// reached, then with the margin reached; the cost decides within a rank.
+fn rank(s: &Start) -> (bool, bool, bool) {
+    (s.converged(), s.converged() && s.clear && s.goal_reached, s.converged() && s.clear)
+}
+
 /// Plans: every start of the configured strategy (with `ensure_clearance` rounds), then the
-/// cheapest converged start by the configured J, preferring clear ones when `ensure_clearance`
-/// is set; ties go to the earlier start, so the seed guess wins when it is as good.
+/// best start by `rank` (converged; goal and margin reached; margin reached) and, within a rank,
+/// the cheapest by the configured J; ties go to the earlier start, so the seed guess wins when it
+/// is as good. With a deadline, no start or round begins once it has passed (`timed_out`).
 pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, IpoptError> {
     let first = match &problem.initial_trajectory {
         Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
@@ -377,17 +593,25 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
     if problem.strategy == Strategy::MultiStart && !problem.obstacles.is_empty() {
         guesses.extend(detour_guesses(problem));
     }
-    let mut starts = Vec::with_capacity(guesses.len());
+    let count = guesses.len();
+    let mut starts = Vec::with_capacity(count);
+    let mut timed_out = false;
     for (description, z) in guesses {
-        let start = solve_start(problem, description, z, request)?;
+        // The first start always gets its first solve, so there is a trajectory to report.
+        let start = solve_start(problem, description, z, request, starts.is_empty())?;
+        let Some(start) = start else {
+            timed_out = true;
+            break;
+        };
         let stopped = start.solution.outcome.stopped;
+        timed_out |= start.refinement == RefinementStop::TimeLimit || start.solution.outcome.status == SolveStatus::MaxCpuTime;
         starts.push(start);
-        if stopped {
+        if stopped || timed_out {
             break;
         }
     }
+    timed_out |= request.deadline.is_some() && starts.len() < count && !starts.iter().any(|s| s.solution.outcome.stopped);
     let mut chosen = 0;
-    let rank = |s: &Start| (s.converged(), s.clear);
     for (i, s) in starts.iter().enumerate().skip(1) {
         let best = &starts[chosen];
         let better = match (rank(s), rank(best)) {
@@ -399,5 +623,5 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
         }
     }
     let solve_seconds = starts.iter().flat_map(|s| &s.rounds).map(|r| r.solve_seconds).sum();
-    Ok(Plan { starts, chosen, solve_seconds })
+    Ok(Plan { starts, chosen, solve_seconds, timed_out })
 }

@@ -16,7 +16,7 @@ use crate::compare::Comparison;
 use crate::cost::CostTerms;
 use crate::human::fixed;
 use crate::ipopt::IPOPT_VERSION;
-use crate::planner::{Plan, Round};
+use crate::planner::{Inflation, Plan, RefinementStop, Round};
 use crate::problem::{Problem, Strategy};
 use crate::trajectory::{ObstacleClearance, min_clearance};
 use crate::verdict::Requirement;
@@ -97,8 +97,11 @@ impl From<&ObstacleClearance> for ObstacleJson {
 pub struct RoundJson {
     pub round: usize,
     pub samples_per_step: usize,
+    /// The largest inflation of any obstacle in this round, m.
     #[serde(serialize_with = "number")]
     pub inflation: f64,
+    /// The obstacles grown in this round and by how much (only those whose margin was violated).
+    pub inflated: Vec<Inflation>,
     pub status: &'static str,
     pub iterations: u32,
     #[serde(serialize_with = "number")]
@@ -113,6 +116,7 @@ impl From<&Round> for RoundJson {
             round: r.round,
             samples_per_step: r.samples_per_step,
             inflation: r.inflation,
+            inflated: r.inflated.clone(),
             status: r.status,
             iterations: r.iterations,
             objective: r.objective,
@@ -133,6 +137,14 @@ pub struct StartJson {
     pub cost: f64,
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
+    /// Whether this start's trajectory keeps `penalty.ensure_clearance` (null without it).
+    pub clearance_reached: Option<bool>,
+    /// Whether its terminal position error is within `goal.tolerance`.
+    pub goal_reached: bool,
+    /// Why its refinement stopped: `{"reason": "margin_reached"}`, `"unreachable"` (with
+    /// `endpoint`, `obstacle`, `distance`), `"round_limit"`, `"not_converged"`, `"time_limit"`,
+    /// `"interrupted"`, or `"not_requested"` without ensure_clearance.
+    pub refinement_stop: RefinementStop,
     pub rounds: Vec<RoundJson>,
 }
 
@@ -278,6 +290,9 @@ impl Summary {
                 iterations: s.iterations(),
                 cost: s.cost.total(),
                 path_clearance: s.path_clearance.unwrap_or(f64::INFINITY),
+                clearance_reached: problem.ensure_clearance.map(|_| s.clear),
+                goal_reached: s.goal_reached,
+                refinement_stop: s.refinement,
                 rounds: rounds(&s.rounds),
             })
             .collect();
@@ -297,9 +312,9 @@ impl Summary {
             schema_version: SCHEMA_VERSION,
             config,
             exit_code: 0,
-            status: solution.outcome.status.name(),
-            converged: solution.outcome.status.converged(),
-            ipopt_return_code: solution.outcome.status.ipopt_code(),
+            status: plan.status().name(),
+            converged: plan.status().converged(),
+            ipopt_return_code: plan.status().ipopt_code(),
             iterations: best.iterations(),
             cost: best.cost.total(),
             cost_terms: best.cost.into(),
