@@ -625,3 +625,150 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
     let solve_seconds = starts.iter().flat_map(|s| &s.rounds).map(|r| r.solve_seconds).sum();
     Ok(Plan { starts, chosen, solve_seconds, timed_out })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The problem seen through x ↦ m ⊙ x + offset (m_i = ±1).
+    fn transformed(p: &Problem, m: [f64; 2], offset: [f64; 2]) -> Problem {
+        let point = |x: f64, i: usize| m[i] * x + offset[i];
+        let state = |x: &[f64; 4]| [point(x[0], 0), point(x[1], 1), m[0] * x[2], m[1] * x[3]];
+        let mut q = p.clone();
+        q.start = state(&p.start);
+        q.goal = state(&p.goal);
+        q.obstacles = p
+            .obstacles
+            .iter()
+            .map(|r| {
+                let (a, b) = ([point(r.min[0], 0), point(r.min[1], 1)], [point(r.max[0], 0), point(r.max[1], 1)]);
+                Rect { min: [a[0].min(b[0]), a[1].min(b[1])], max: [a[0].max(b[0]), a[1].max(b[1])] }
+            })
+            .collect();
+        q
+    }
+
+    /// A stage-major z mapped through the same transform, entry by entry.
+    fn transform_z(z: &[f64], n: usize, m: [f64; 2], offset: [f64; 2]) -> Vec<f64> {
+        let mut out = z.to_vec();
+        for k in 0..=n {
+            let i = state_index(k);
+            for c in 0..2 {
+                out[i + c] = m[c] * z[i + c] + offset[c];
+                out[i + 2 + c] = m[c] * z[i + 2 + c];
+            }
+            if k < n {
+                let j = control_index(k);
+                for c in 0..2 {
+                    out[j + c] = m[c] * z[j + c];
+                }
+            }
+        }
+        out
+    }
+
+    fn assert_close(a: &[f64], b: &[f64], tol: f64, what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}");
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!((x - y).abs() <= tol * (1.0 + x.abs()), "{what}: entry {i}: {x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn bang_bang_guess_on_the_seed_is_x_zero_and_plus_then_minus_accel() {
+        let p = Problem::seed();
+        let z = bang_bang_guess(&p);
+        for k in 0..=p.steps {
+            assert_eq!(&z[state_index(k)..state_index(k) + 4], &[0.0; 4], "x_{k}");
+        }
+        for k in 0..p.steps {
+            let want = if k < 10 { [1.5, 1.5] } else { [-1.5, -1.5] };
+            assert_eq!(&z[control_index(k)..control_index(k) + 2], &want, "u_{k}");
+        }
+    }
+
+    #[test]
+    fn bang_bang_guess_is_invariant_under_translation_and_mirroring() {
+        let mut p = Problem::seed();
+        p.start = [1.0, -2.0, 0.5, -0.25];
+        for (m, offset) in [([1.0, 1.0], [100.0, -37.5]), ([-1.0, 1.0], [0.0, 0.0]), ([1.0, -1.0], [3.0, 4.0]), ([-1.0, -1.0], [-7.0, 2.0])] {
+            let q = transformed(&p, m, offset);
+            let want = transform_z(&bang_bang_guess(&p), p.steps, m, offset);
+            assert_close(&bang_bang_guess(&q), &want, 1e-12, &format!("m = {m:?}, offset = {offset:?}"));
+        }
+        // Every state of the guess is the start state (velocity included).
+        let z = bang_bang_guess(&p);
+        assert_eq!(&z[state_index(p.steps)..state_index(p.steps) + 4], &p.start);
+    }
+
+    #[test]
+    fn detour_guesses_transform_with_the_problem_and_swap_sides_when_mirrored() {
+        let mut p = Problem::seed();
+        p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
+        p.obstacles.push(Rect { min: [1.0, 2.0], max: [2.0, 2.6] });
+        let original = detour_guesses(&p);
+        assert_eq!(original.len(), 8);
+        let swap = |name: &str| name.replace("left", "L").replace("right", "left").replace('L', "right");
+        for (m, offset) in [([1.0, 1.0], [100.0, -37.5]), ([-1.0, 1.0], [0.0, 0.0]), ([1.0, -1.0], [-20.0, 5.0])] {
+            let q = transformed(&p, m, offset);
+            let moved = detour_guesses(&q);
+            let mirrored = m[0] * m[1] < 0.0;
+            for (i, ((name, z), (moved_name, moved_z))) in original.iter().zip(&moved).enumerate() {
+                let want_name = if mirrored { swap(name) } else { name.clone() };
+                assert_eq!(moved_name, &want_name, "guess {i}, m = {m:?}");
+                assert_close(moved_z, &transform_z(z, p.steps, m, offset), 1e-9, &format!("guess {i}, m = {m:?}"));
+            }
+        }
+    }
+
+    #[test]
+    fn next_inflation_grows_only_violated_obstacles_by_their_shortfall() {
+        let mut p = Problem::seed();
+        p.start = [0.0, 0.0, 0.0, 0.0];
+        p.goal = [20.0, 0.0, 0.0, 0.0];
+        p.obstacles = vec![
+            Rect { min: [0.0, 3.0], max: [20.0, 4.0] },  // 0: a wall 3 m from start and goal
+            Rect { min: [5.0, -3.0], max: [6.0, 1.0] },  // 1: a post 5 m from the start
+            Rect { min: [10.0, 0.5], max: [11.0, 2.0] }, // 2
+            Rect { min: [19.0, 0.3], max: [21.0, 1.0] }, // 3: 0.3 m from the goal
+        ];
+        let margin = 0.1;
+        // Round 1: violated obstacles are grown by the margin, the clear wall is not.
+        let first = next_inflation(&p, margin, true, &[0.0; 4], &[3.0, -0.5, 0.04, 0.05]);
+        assert_eq!(first, vec![0.0, 0.1, 0.1, 0.1]);
+        // Later: by the shortfall plus the slack, at most margin + slack per round, never past
+        // the start or goal; a now-clear obstacle keeps its inflation.
+        let later = next_inflation(&p, margin, false, &first, &[2.9, -0.5, 0.04, 0.12]);
+        let want = [0.0, 0.1 + 0.1 + INFLATION_SLACK, 0.1 + (0.1 - 0.04) + INFLATION_SLACK, 0.1];
+        assert_close(&later, &want, 1e-12, "second refinement");
+        let capped = next_inflation(&p, margin, false, &[0.0, 0.0, 0.0, 0.25], &[3.0, 1.0, 1.0, -0.2]);
+        assert_close(&capped, &[0.0, 0.0, 0.0, 0.3], 1e-12, "capped at the goal's distance 0.3 m");
+    }
+
+    #[test]
+    fn samples_stay_within_the_penalty_term_limit() {
+        let mut p = Problem::seed();
+        p.steps = 2000;
+        p.obstacles = vec![Rect { min: [0.0, 0.0], max: [1.0, 1.0] }; 100];
+        // 2000 × 100 × S ≤ 10^7 allows S = 50, not 64.
+        assert_eq!(samples_within_limit(&p, 32, 64), 50);
+        assert!(p.steps * p.obstacles.len() * samples_within_limit(&p, 32, 64) <= MAX_PENALTY_TERMS);
+        assert_eq!(samples_within_limit(&p, 8, 16), 16);
+        p.steps = 20;
+        assert_eq!(samples_within_limit(&p, 32, 64), MAX_SAMPLES_PER_STEP);
+    }
+
+    #[test]
+    fn margin_is_unreachable_when_the_start_or_goal_is_within_it() {
+        let mut p = Problem::seed();
+        assert_eq!(margin_unreachable(&p, 0.5), None);
+        p.goal = [5.0, 5.75, 0.0, 0.0]; // 0.25 m above the block's top edge y = 5.5
+        match margin_unreachable(&p, 0.5) {
+            Some(RefinementStop::Unreachable { endpoint: Endpoint::Goal, obstacle: 0, distance }) => {
+                assert_eq!(distance, 0.25)
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(margin_unreachable(&p, 0.25), None, "exactly at the margin is reachable");
+    }
+}
