@@ -71,7 +71,7 @@ impl<'p> MultipleShooting<'p> {
         MultipleShooting { problem, dynamics, jacobian, hessian }
     }
 
-    /// The seed's starting point: X = 0, U = +accel for k < N/2 and −accel for k ≥ N/2.
+    /// The bang-bang starting point (`planner::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
     pub fn initial_guess(&self) -> Vec<f64> {
         crate::planner::bang_bang_guess(self.problem)
     }

@@ -41,7 +41,7 @@ pub const MAX_SAMPLES_PER_STEP: usize = 64;
 /// How the starting point is chosen (`initial_guess.strategy`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Strategy {
-    /// The seed's single start: X = 0, bang-bang U (or the `from_csv` trajectory).
+    /// The single bang-bang start: X_k = x_0, U = ±s ⊙ accel towards the goal (or the `from_csv` trajectory).
     BangBang,
     /// The seed start plus detours around each obstacle on each side; the cheapest converged wins.
     MultiStart,
@@ -71,7 +71,7 @@ pub struct Problem {
     pub obstacles: Vec<Rect>,
     /// Softplus sharpness α.
     pub alpha: f64,
-    /// The bang-bang guess: +accel for k < N/2, −accel after.
+    /// The bang-bang guess magnitude: s ⊙ accel for k < N/2, −s ⊙ accel after (s: towards the goal).
     pub guess_accel: [f64; 2],
     /// A full starting trajectory (stage-major, `variable_count(steps)` long) replacing the
     /// bang-bang guess, from `initial_guess.from_csv` or `--init`.

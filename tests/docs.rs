@@ -161,6 +161,17 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "--strict".into(),
         ],
         vec!["--config".into(), config("default"), "--set".into(), "solver.max_iter=3".into()],
+        // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
+        // because the goal is within the margin (refinement_stop's endpoint, obstacle, distance).
+        vec!["--config".into(), config("default"), "--set".into(), "penalty.ensure_clearance=0.5".into()],
+        vec![
+            "--config".into(),
+            config("default"),
+            "--set".into(),
+            "goal.position=[5,5.6]".into(),
+            "--set".into(),
+            "penalty.ensure_clearance=0.5".into(),
+        ],
     ];
     let mut written = BTreeSet::new();
     for extra in cases {

@@ -252,7 +252,7 @@ fn max_seconds_is_one_budget_for_the_whole_run() {
     run.expect_code(1);
     assert_eq!(s["status"], "max_cpu_time", "{s:#}");
     assert_eq!(s["converged"], false);
-    assert!(num(&s, "solve_seconds") < 1.0, "{s:#}");
+    assert!(num(&s["timing"], "solve_seconds") < 1.0, "{s:#}");
     assert!(list(&s, "starts").len() < 17, "the run stopped starting new starts");
     assert!(!sandbox.exists("out.csv"));
 }

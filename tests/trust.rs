@@ -435,7 +435,9 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     assert_eq!(f(&s["requirements"]["ensure_clearance"], "threshold"), 0.0);
     assert!(f(&s, "path_clearance") < 0.0);
     assert!(!rounds.is_empty() && rounds.len() <= MAX_ROUNDS, "{} rounds", rounds.len());
-    assert_eq!(rounds.len(), MAX_ROUNDS, "a start inside the block can never be cleared, so every round is used");
+    // A start inside the block can never be cleared: refinement stops after the first solve.
+    assert_eq!(rounds.len(), 1, "the margin is provably unreachable, so no refinement round is run");
+    assert_eq!(arr(&s, "starts")[0]["refinement_stop"]["reason"], "unreachable");
     for (i, r) in rounds.iter().enumerate() {
         assert_eq!(u(r, "round") as usize, i);
         assert!(f(r, "path_clearance") < 0.0, "round {i}");
