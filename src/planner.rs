@@ -435,7 +435,9 @@ fn solve_start(
         });
         let status = solution.outcome.status;
         let stop = match (problem.ensure_clearance, clearance) {
-            (None, _) | (_, None) => Some(RefinementStop::NotRequested),
+            (None, _) => Some(RefinementStop::NotRequested),
+            // No obstacles: every path keeps any margin.
+            (Some(_), None) => Some(RefinementStop::MarginReached),
             (Some(margin), Some(d)) if d >= margin => Some(RefinementStop::MarginReached),
             _ if solution.outcome.stopped => Some(RefinementStop::Interrupted),
             _ if status == SolveStatus::MaxCpuTime && request.deadline.is_some() => Some(RefinementStop::TimeLimit),
@@ -593,8 +595,7 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
     if problem.strategy == Strategy::MultiStart && !problem.obstacles.is_empty() {
         guesses.extend(detour_guesses(problem));
     }
-    let count = guesses.len();
-    let mut starts = Vec::with_capacity(count);
+    let mut starts = Vec::with_capacity(guesses.len());
     let mut timed_out = false;
     for (description, z) in guesses {
         // The first start always gets its first solve, so there is a trajectory to report.
@@ -604,13 +605,14 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
             break;
         };
         let stopped = start.solution.outcome.stopped;
-        timed_out |= start.refinement == RefinementStop::TimeLimit || start.solution.outcome.status == SolveStatus::MaxCpuTime;
+        // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] is an ordinary failure.
+        timed_out |= request.deadline.is_some()
+            && (start.refinement == RefinementStop::TimeLimit || start.solution.outcome.status == SolveStatus::MaxCpuTime);
         starts.push(start);
         if stopped || timed_out {
             break;
         }
     }
-    timed_out |= request.deadline.is_some() && starts.len() < count && !starts.iter().any(|s| s.solution.outcome.stopped);
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
         let best = &starts[chosen];
