@@ -58,7 +58,7 @@ mu_strategy = "adaptive"
 hessian_approximation = "limited-memory"
 bound_push = 0.01
 max_soc = 2
-warm_start_init_point = true
+warm_start_init_point = false
 """, []),
     ("valid-integers", base_with("dt = 0.25", "dt = 1").replace("max_accel = 3.0", "max_accel = [3, 2]"), []),
     ("valid-toml-number-forms", base_with("steps = 20", "steps = 0x14").replace("terminal = 600.0", "terminal = 6_00.0e0").replace("control = 0.1", "control = +0.0"), []),
@@ -172,6 +172,9 @@ warm_start_init_point = true
     ("set-order-last-wins", BASE, ["horizon.steps=0", "horizon.steps=10"]),
     ("set-then-invalid-origin", BASE, ["horizon.dt=-1"]),
     ("set-many", BASE, ["weights.control=%d" % i for i in range(32)]),
+    # Accepted by Ipopt's name check but unusable: refused by validation (issue 8, C9).
+    ("ipopt-warm-start-init-point", BASE + "[solver.ipopt]\nwarm_start_init_point = true\n", []),
+    ("ipopt-ma97", BASE, ['solver.ipopt.linear_solver="ma97"']),
 ]
 
 

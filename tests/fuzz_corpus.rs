@@ -126,6 +126,8 @@ fn crafted_cases_end_as_expected() {
         ("set-order-last-wins", Verdict::Accepted),
         ("ipopt-reserved", Verdict::Rejected("Invalid")),
         ("ipopt-nul-string", Verdict::Rejected("Invalid")),
+        ("ipopt-warm-start-init-point", Verdict::Rejected("Invalid")),
+        ("ipopt-ma97", Verdict::Rejected("Invalid")),
         ("valid-everything", Verdict::Accepted),
     ];
     for (suffix, want) in expected {
