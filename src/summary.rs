@@ -137,7 +137,8 @@ pub struct StartJson {
     pub cost: f64,
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
-    /// Whether this start's trajectory keeps `penalty.ensure_clearance` (null without it).
+    /// Whether this start's trajectory keeps `penalty.ensure_clearance` (absent without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub clearance_reached: Option<bool>,
     /// Whether its terminal position error is within `goal.tolerance`.
     pub goal_reached: bool,
