@@ -843,7 +843,7 @@ mod tests {
                 "solver.ipopt.mumps_scaling=2",
                 "solver.ipopt.bound_push=1.0",
             ],
-            &["obstacles=[{min=[0,0],max=[1,1]},{min=[-3,2],max=[5,2.5]}]", "solver.ipopt.warm_start_init_point=true"],
+            &["obstacles=[{min=[0,0],max=[1,1]},{min=[-3,2],max=[5,2.5]}]", "solver.ipopt.warm_start_init_point=false"],
         ];
         for sets in variants {
             let original = loaded(sets);
