@@ -14,6 +14,7 @@ use crate::human::{exact, fixed};
 use crate::ipopt::IpoptError;
 use crate::output::{self, Destination, OutputError, PendingOutput};
 use crate::overrides::Override;
+use crate::paths;
 use crate::planner::{self, SolveRequest};
 use crate::problem::Problem;
 use crate::summary::Summary;
@@ -223,6 +224,24 @@ impl AppError {
             AppError::Ipopt(_) => EXIT_NOT_CONVERGED,
         })
     }
+
+    /// The reader of a pipe plan writes to went away (`plan | head`).
+    pub fn is_broken_pipe(&self) -> bool {
+        matches!(self, AppError::Output(OutputError::BrokenPipe { .. }))
+    }
+}
+
+/// Ends the process as a broken pipe ends Unix tools (`cat`, `seq`): quietly, killed by SIGPIPE,
+/// which the shell reports as 141. Rust ignores SIGPIPE, so writes saw EPIPE instead; by now
+/// every temporary file has been removed. Exits 141 should the signal somehow not end it.
+pub fn end_by_broken_pipe() -> ExitCode {
+    // SAFETY: restoring SIGPIPE's default action and raising it has no memory-safety
+    // preconditions; the default action ends the whole process.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::raise(libc::SIGPIPE);
+    }
+    ExitCode::from(128 + libc::SIGPIPE as u8)
 }
 
 /// The error and its causes on one line, each cause only if the message does not already say it.
@@ -271,23 +290,39 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
             }
         }
         use std::io::Write;
+        let what = "the config";
+        paths::fd_writable(1).map_err(|source| OutputError::Stdout { what, source })?;
         let mut stdout = std::io::stdout().lock();
-        stdout
-            .write_all(text.as_bytes())
-            .and_then(|()| stdout.flush())
-            .map_err(|source| OutputError::Stdout { what: "the config", source })?;
+        stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()).map_err(|source| match source.kind() {
+            std::io::ErrorKind::BrokenPipe => OutputError::BrokenPipe { what },
+            _ => OutputError::Stdout { what, source },
+        })?;
         return Ok(ExitCode::from(EXIT_OK));
     }
+    // No output may be an input, another output or a stream another output uses: one line each.
+    let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
+    let outputs = [
+        ("--out", Some(out_arg)),
+        ("--summary", cli.summary.as_deref()),
+        ("--plot", cli.plot.as_deref()),
+        ("--compare-report", cli.compare_report.as_deref()),
+    ];
+    let inputs = [
+        ("--config", Some(cli.config.as_path())),
+        ("--compare", cli.compare.as_deref()),
+        ("--init", cli.init.as_deref()),
+        ("initial_guess.from_csv", loaded.from_csv.as_deref()),
+    ];
+    paths::check_clashes(&outputs, &inputs).map_err(|e| AppError::Usage(e.to_string()))?;
     let mut problem = loaded.problem;
     if cli.quiet {
         // -q promises nothing on stderr but errors: it wins over solver.print_level.
         problem.solver.print_level = 0;
     }
-    let trajectory_to = Destination::parse(cli.out.as_deref().unwrap_or("-".as_ref()));
+    let trajectory_to = Destination::parse(out_arg);
     let summary_to = cli.summary.as_deref().map(Destination::parse);
     let plot_to = cli.plot.as_deref().map(Destination::parse);
     let report_to = cli.compare_report.as_deref().map(Destination::parse);
-    check_destinations(&trajectory_to, summary_to.as_ref(), plot_to.as_ref(), report_to.as_ref())?;
     if let Some(sample_dt) = cli.sample_dt {
         crate::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
@@ -350,10 +385,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
     let plan = planner::plan(&problem, &request)?;
-    if let Some(code) = interrupt.received() {
+    if interrupt.received().is_some() {
         // Dropping the pending outputs removes their temporary files; targets stay as they were.
-        eprintln!("plan: error: interrupted by {}; nothing was written", if code == EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" });
-        return Ok(ExitCode::from(code));
+        return Ok(interrupt.report());
     }
     let best = plan.best();
     let solution = &best.solution;
@@ -409,7 +443,11 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         let json = &summary;
         staged.push(pending.stage(move |w| output::write_json(w, json))?);
     }
-    output::publish(staged)?;
+    // The signal flag is checked again inside, at the last moment before anything is visible.
+    match output::publish(staged, Some(interrupt.flag())) {
+        Err(OutputError::Interrupted) => return Ok(interrupt.report()),
+        result => result?,
+    }
 
     // 4. Report: the human summary, then every finding and every failed verdict, each once.
     if !cli.quiet {
@@ -424,7 +462,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     }
     if !converged {
         let not_written = match &trajectory_to {
-            Destination::File(p) => match &cli.plot {
+            Destination::File(p) | Destination::Descriptor { path: p, .. } => match &cli.plot {
                 Some(plot) => format!("nothing was written to {} or {}", p.display(), plot.display()),
                 None => format!("nothing was written to {}", p.display()),
             },
@@ -625,52 +663,19 @@ fn clap_message(e: &clap::Error) -> String {
 fn init_override(init: &std::path::Path) -> Result<Override, AppError> {
     let absolute = std::path::absolute(init)
         .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
-    let quoted = toml::Value::String(absolute.to_string_lossy().into_owned()).to_string();
+    // A TOML string holds only UTF-8: refuse rather than read some other file.
+    let Some(absolute) = absolute.to_str() else {
+        return Err(AppError::Usage(format!(
+            "--init {}: the path is not valid UTF-8 (it becomes initial_guess.from_csv, a TOML string); \
+             rename the file or give a UTF-8 symbolic link to it",
+            init.display()
+        )));
+    };
+    let quoted = toml::Value::String(absolute.to_string()).to_string();
     let set: Override = format!("initial_guess.from_csv={quoted}")
         .parse()
         .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
     Ok(set.given_as(format!("--init {}", init.display())))
-}
-
-/// Refuses output combinations that would overwrite or interleave each other.
-fn check_destinations(
-    trajectory: &Destination,
-    summary: Option<&Destination>,
-    plot: Option<&Destination>,
-    report: Option<&Destination>,
-) -> Result<(), AppError> {
-    let named = [("--out", Some(trajectory)), ("--summary", summary), ("--plot", plot), ("--compare-report", report)];
-    let mut stdout_users = Vec::new();
-    let mut files: Vec<(&str, PathBuf)> = Vec::new();
-    for (flag, destination) in named {
-        match destination {
-            Some(Destination::Stdout) => stdout_users.push(format!("{flag} -")),
-            Some(Destination::File(path)) => {
-                let key = same_file_key(path);
-                if let Some((other, _)) = files.iter().find(|(_, k)| *k == key) {
-                    return Err(AppError::Usage(format!("{other} and {flag} name the same file {}", path.display())));
-                }
-                files.push((flag, key));
-            }
-            None => {}
-        }
-    }
-    if stdout_users.len() > 1 {
-        return Err(AppError::Usage(format!(
-            "{} would all write to standard output (no --out means --out -); give --out FILE",
-            stdout_users.join(" and ")
-        )));
-    }
-    Ok(())
-}
-
-/// A path's identity for "same file" checks: the canonical directory plus the file name.
-fn same_file_key(path: &std::path::Path) -> PathBuf {
-    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    match (absolute.parent().and_then(|d| std::fs::canonicalize(d).ok()), absolute.file_name()) {
-        (Some(dir), Some(name)) => dir.join(name),
-        _ => absolute,
-    }
 }
 
 /// SIGINT and SIGTERM set flags that the solver checks once per iteration.
@@ -701,5 +706,13 @@ impl Signals {
             return None;
         }
         Some(if self.sigint.load(Ordering::SeqCst) { EXIT_INTERRUPTED } else { EXIT_TERMINATED })
+    }
+
+    /// Says which signal stopped the run and returns its exit code (call once one was received).
+    fn report(&self) -> ExitCode {
+        let code = self.received().unwrap_or(EXIT_INTERRUPTED);
+        let name = if code == EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" };
+        eprintln!("plan: error: interrupted by {name}; nothing was written");
+        ExitCode::from(code)
     }
 }

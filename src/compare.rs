@@ -296,7 +296,7 @@ pub struct Failure {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
     /// Serialised as `reference_file` (`reference` is a cell's value in a failure).
-    #[serde(rename = "reference_file")]
+    #[serde(rename = "reference_file", serialize_with = "crate::summary::lossy_path")]
     pub reference: PathBuf,
     passed: bool,
     pub tolerance: PerColumn,

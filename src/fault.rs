@@ -4,7 +4,8 @@
 //!
 //! `PLAN_FAULT` values: `nan-objective` (the objective is NaN from the first evaluation),
 //! `nan-after-3` (the objective turns NaN from the 4th iteration's trial points on, once the
-//! solve is under way), `inf-gradient`, `panic-gradient`, `panic-hessian`.
+//! solve is under way), `inf-gradient`, `panic-gradient`, `panic-hessian`. `PLAN_PAUSE` names a
+//! pause point (see [`pause`]).
 
 use std::cell::Cell;
 
@@ -97,5 +98,21 @@ impl<P: Nlp> Nlp for Faulty<'_, P> {
             panic!("injected fault: panic in the Hessian (PLAN_FAULT=panic-hessian)");
         }
         self.inner.hessian_values(x, obj_factor, lambda, values)
+    }
+}
+
+/// A test-only pause point: with `PLAN_PAUSE=<point>` a debug build stops here, says
+/// `plan: paused at PLAN_PAUSE=<point>` on stderr and waits until `until` is set (SIGINT or
+/// SIGTERM) or 60 s have passed, so a test can act in a window too short to hit by timing.
+/// Points: `before-publish` (the solve is over, every output staged, nothing visible yet).
+pub fn pause(point: &str, until: Option<&std::sync::atomic::AtomicBool>) {
+    use std::time::{Duration, Instant};
+    if std::env::var_os("PLAN_PAUSE").is_none_or(|v| v != point) {
+        return;
+    }
+    eprintln!("plan: paused at PLAN_PAUSE={point}");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline && !until.is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
+        std::thread::sleep(Duration::from_millis(5));
     }
 }

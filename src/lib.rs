@@ -20,6 +20,7 @@ pub mod ipopt;
 pub mod nlp;
 pub mod output;
 pub mod overrides;
+pub mod paths;
 pub mod penalty_scale;
 pub mod planner;
 pub mod plot;

@@ -2,9 +2,22 @@
 
 use std::process::ExitCode;
 
+/// Runs before Rust's start-up code, which reopens closed standard descriptors on /dev/null:
+/// records which were closed, so that `plan >&-` is an error rather than a silent success.
+#[cfg(target_os = "linux")]
+#[used]
+#[unsafe(link_section = ".init_array")]
+static RECORD_CLOSED_STANDARD_FDS: extern "C" fn(i32, *const *const u8, *const *const u8) = {
+    extern "C" fn record(_argc: i32, _argv: *const *const u8, _envp: *const *const u8) {
+        plan::paths::record_closed_standard_fds();
+    }
+    record
+};
+
 fn main() -> ExitCode {
     match plan::app::run(std::env::args_os()) {
         Ok(code) => code,
+        Err(err) if err.is_broken_pipe() => plan::app::end_by_broken_pipe(),
         Err(err) => {
             eprintln!("plan: error: {}", plan::app::error_chain(&err));
             err.exit_code()

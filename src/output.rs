@@ -1,14 +1,18 @@
 //! Output: the trajectory CSV, the JSON summary, and atomic file replacement.
 //!
 //! Writers take `impl Write` so their bytes are unit-testable; files are written to a temporary
-//! file in the target directory and renamed over the target only when complete.
+//! file in the target directory, synced, and renamed over the target only when complete; streams
+//! (standard output, `/dev/stderr`, `/dev/fd/N`) are written through their open descriptor.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
+use crate::paths;
 use crate::trajectory::Trajectory;
 
 /// The CSV header, fixed by the interface.
@@ -44,16 +48,27 @@ pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
 /// integer, floats in their shortest round-trip form, empty fields for `None`.
 pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(CSV_HEADER)?;
+    w.write_record(CSV_HEADER).map_err(io_error)?;
     let mut fields: Vec<String> = Vec::with_capacity(8);
     for (k, row) in rows.iter().enumerate() {
         fields.clear();
         fields.push(k.to_string());
         fields.extend(row[1..].iter().map(|v| v.map_or_else(String::new, format_float)));
-        w.write_record(&fields)?;
+        w.write_record(&fields).map_err(io_error)?;
     }
     w.flush()?;
     Ok(())
+}
+
+/// The I/O error inside a CSV error as it was (so a broken pipe stays `BrokenPipe`).
+fn io_error(e: csv::Error) -> io::Error {
+    if !matches!(e.kind(), csv::ErrorKind::Io(_)) {
+        return io::Error::other(e);
+    }
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        _ => unreachable!("checked above"),
+    }
 }
 
 /// Reads at most `limit` bytes of a file; `None` when it holds more (it is not read further).
@@ -77,12 +92,22 @@ pub enum OutputError {
     MissingDirectory { what: &'static str, path: PathBuf, dir: PathBuf },
     #[error("cannot write {what} to {path}: {source}")]
     Create { what: &'static str, path: PathBuf, source: io::Error },
+    #[error("cannot write {what} to {path}: {reason}; make it writable (chmod u+w) or choose another path")]
+    ReadOnly { what: &'static str, path: PathBuf, reason: String },
     #[error("cannot write {what} to {path}: {source}; the previous file (if any) is unchanged")]
     Write { what: &'static str, path: PathBuf, source: io::Error },
+    #[error("wrote {what} to {path}, but cannot sync its directory: {source}; it may not survive a crash")]
+    Sync { what: &'static str, path: PathBuf, source: io::Error },
     #[error("cannot write {what} to standard output: {source}")]
     Stdout { what: &'static str, source: io::Error },
     #[error("cannot write {what} to {path}: {source}")]
     Device { what: &'static str, path: PathBuf, source: io::Error },
+    /// The reader of a pipe went away (`plan | head`): the run ends quietly, as Unix tools do.
+    #[error("cannot write {what}: the reading end of the pipe was closed")]
+    BrokenPipe { what: &'static str },
+    /// SIGINT or SIGTERM arrived before anything became visible; nothing was written.
+    #[error("interrupted before writing the outputs")]
+    Interrupted,
 }
 
 /// Where an output goes.
@@ -90,12 +115,24 @@ pub enum OutputError {
 pub enum Destination {
     Stdout,
     File(PathBuf),
+    /// One of plan's own open descriptors other than standard output, named by a path such as
+    /// `/dev/stderr` or `/dev/fd/3` (see [`paths::own_descriptor`]): written through the
+    /// descriptor, never replaced.
+    Descriptor { fd: i32, path: PathBuf },
 }
 
 impl Destination {
-    /// `-` means standard output.
+    /// `-` means standard output, and so does any path that reaches plan's descriptor 1
+    /// (`/dev/stdout`, or the file the shell redirected standard output to).
     pub fn parse(arg: &Path) -> Destination {
-        if arg.as_os_str() == "-" { Destination::Stdout } else { Destination::File(arg.to_path_buf()) }
+        if arg.as_os_str() == "-" {
+            return Destination::Stdout;
+        }
+        match paths::own_descriptor(arg) {
+            Some(1) => Destination::Stdout,
+            Some(fd) => Destination::Descriptor { fd, path: arg.to_path_buf() },
+            None => Destination::File(arg.to_path_buf()),
+        }
     }
 }
 
@@ -105,20 +142,34 @@ impl Destination {
 ///
 /// Targets that exist but are not regular files (`/dev/null`, a FIFO, a terminal) are opened
 /// and written directly at commit: renaming a temporary file over them would replace the device
-/// node itself.
+/// node itself. Streams (standard output, `/dev/stderr`, `/dev/fd/N`) are written through the
+/// open descriptor, so a shell redirection (`>>log`) is appended to, not replaced.
 #[derive(Debug)]
 pub enum PendingOutput {
     Stdout { what: &'static str },
-    File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
+    Descriptor { what: &'static str, fd: i32, path: PathBuf },
+    File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile, replaces: bool },
     Special { what: &'static str, target: PathBuf },
 }
 
 impl PendingOutput {
     pub fn prepare(what: &'static str, destination: &Destination) -> Result<PendingOutput, OutputError> {
         let mut target = match destination {
-            Destination::Stdout => return Ok(PendingOutput::Stdout { what }),
+            Destination::Stdout => {
+                paths::fd_writable(1).map_err(|source| OutputError::Stdout { what, source })?;
+                return Ok(PendingOutput::Stdout { what });
+            }
+            Destination::Descriptor { fd, path } => {
+                paths::fd_writable(*fd).map_err(|source| OutputError::Device {
+                    what,
+                    path: path.clone(),
+                    source: io::Error::new(source.kind(), format!("plan's file descriptor {fd}: {source}")),
+                })?;
+                return Ok(PendingOutput::Descriptor { what, fd: *fd, path: path.clone() });
+            }
             Destination::File(path) => path.clone(),
         };
+        let mut replaces = false;
         if let Ok(meta) = std::fs::metadata(&target) {
             if !meta.is_file() && !meta.is_dir() {
                 // Fail now, not after solving, when the device cannot be opened for writing.
@@ -133,11 +184,13 @@ impl PendingOutput {
                 target = std::fs::canonicalize(&target)
                     .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
             }
+            if meta.is_file() {
+                paths::may_replace(&target)
+                    .map_err(|reason| OutputError::ReadOnly { what, path: target.clone(), reason })?;
+                replaces = true;
+            }
         }
-        let dir = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let dir = parent_dir(&target);
         if !dir.is_dir() {
             return Err(OutputError::MissingDirectory { what, path: target, dir });
         }
@@ -145,98 +198,156 @@ impl PendingOutput {
             let source = io::Error::new(io::ErrorKind::IsADirectory, "it is a directory");
             return Err(OutputError::Create { what, path: target, source });
         }
-        let file_name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let mut prefix = std::ffi::OsString::from(".");
+        prefix.push(target.file_name().unwrap_or_default());
+        prefix.push(".");
+        // Mode 0666 at creation: the kernel applies the umask, as for `touch`.
         let temp = tempfile::Builder::new()
-            .prefix(&format!(".{file_name}."))
+            .prefix(&prefix)
             .suffix(".tmp")
+            .permissions(std::fs::Permissions::from_mode(0o666))
             .tempfile_in(&dir)
             .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
-        Ok(PendingOutput::File { what, target, temp })
+        Ok(PendingOutput::File { what, target, temp, replaces })
     }
 
-    /// Writes the content to the temporary file (streams are deferred to `publish`), without
-    /// touching the target yet. Stage every output first, then publish them together, so a
-    /// failure in one (a full disk) leaves every target as it was.
+    /// Writes the content to the temporary file and syncs it to disk (streams are deferred to
+    /// `publish`), without touching the target yet. Stage every output first, then publish them
+    /// together, so a failure in one (a full disk) leaves every target as it was.
     pub fn stage<'a>(
         self,
         write: impl FnOnce(&mut dyn Write) -> io::Result<()> + 'a,
     ) -> Result<StagedOutput<'a>, OutputError> {
-        match self {
-            PendingOutput::Stdout { what } => Ok(StagedOutput::Stream { what, device: None, write: Box::new(write) }),
-            PendingOutput::Special { what, target } => {
-                Ok(StagedOutput::Stream { what, device: Some(target), write: Box::new(write) })
-            }
-            PendingOutput::File { what, target, temp } => {
+        let (what, sink) = match self {
+            PendingOutput::Stdout { what } => (what, Sink::Stdout),
+            PendingOutput::Descriptor { what, fd, path } => (what, Sink::Descriptor { fd, path }),
+            PendingOutput::Special { what, target } => (what, Sink::Device(target)),
+            PendingOutput::File { what, target, temp, replaces } => {
                 let fail = |source| OutputError::Write { what, path: target.clone(), source };
                 {
                     let mut w = BufWriter::new(temp.as_file());
                     write(&mut w).map_err(fail)?;
                     w.flush().map_err(fail)?;
                 }
-                set_permissions(temp.as_file(), &target).map_err(fail)?;
-                Ok(StagedOutput::File { what, target, temp })
+                if replaces {
+                    keep_mode(temp.as_file(), &target).map_err(fail)?;
+                }
+                temp.as_file().sync_all().map_err(fail)?;
+                return Ok(StagedOutput::File { what, target, temp });
             }
-        }
+        };
+        Ok(StagedOutput::Stream { what, sink, write: Box::new(write) })
     }
 
     /// Stages and publishes one output.
     pub fn commit(self, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<(), OutputError> {
-        publish(vec![self.stage(write)?])
+        publish(vec![self.stage(write)?], None)
     }
 }
 
-/// An output whose content is complete in its temporary file (or, for standard output and
-/// devices, ready to be written), but not yet visible at the target.
+fn parent_dir(target: &Path) -> PathBuf {
+    match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// Writes one output's content; deferred for streams until `publish`.
 pub type ContentWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>;
 
+/// Where a stream output is written at publish time.
+pub enum Sink {
+    Stdout,
+    /// One of plan's open descriptors, named by `path` on the command line.
+    Descriptor { fd: i32, path: PathBuf },
+    /// A device or FIFO, opened and written in place.
+    Device(PathBuf),
+}
+
+/// An output whose content is complete in its temporary file (or, for streams and devices,
+/// ready to be written), but not yet visible at the target.
 pub enum StagedOutput<'a> {
-    Stream {
-        what: &'static str,
-        /// `None`: standard output.
-        device: Option<PathBuf>,
-        write: ContentWriter<'a>,
-    },
+    Stream { what: &'static str, sink: Sink, write: ContentWriter<'a> },
     File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
 }
 
 /// Makes staged outputs visible: streams first (the only writes that can still fail for want of
-/// space), then the renames. Temporary files of outputs not reached are removed on drop.
-pub fn publish(staged: Vec<StagedOutput<'_>>) -> Result<(), OutputError> {
+/// space), then the renames, then a sync of each directory renamed into. Temporary files of
+/// outputs not reached are removed on drop.
+///
+/// `stop` is checked at the last moment before the first visible write: when SIGINT or SIGTERM
+/// has set it, nothing is written and the result is [`OutputError::Interrupted`]. After that
+/// point a signal no longer stops the run: its outputs are complete.
+pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Result<(), OutputError> {
+    #[cfg(debug_assertions)]
+    crate::fault::pause("before-publish", stop);
+    if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+        return Err(OutputError::Interrupted);
+    }
     let (streams, files): (Vec<_>, Vec<_>) = staged.into_iter().partition(|s| matches!(s, StagedOutput::Stream { .. }));
     for stream in streams {
-        let StagedOutput::Stream { what, device, write } = stream else { unreachable!("partitioned") };
-        match device {
-            None => {
+        let StagedOutput::Stream { what, sink, write } = stream else { unreachable!("partitioned") };
+        let pipe = |source: io::Error, other: &dyn Fn(io::Error) -> OutputError| {
+            if source.kind() == io::ErrorKind::BrokenPipe { OutputError::BrokenPipe { what } } else { other(source) }
+        };
+        match sink {
+            Sink::Stdout => {
                 let stdout = io::stdout();
                 let mut lock = stdout.lock();
-                write(&mut lock).and_then(|()| lock.flush()).map_err(|source| OutputError::Stdout { what, source })?;
+                write(&mut lock)
+                    .and_then(|()| lock.flush())
+                    .map_err(|e| pipe(e, &|source| OutputError::Stdout { what, source }))?;
             }
-            Some(path) => {
+            Sink::Descriptor { fd, path } => {
+                use std::os::fd::FromRawFd;
+                // SAFETY: `prepare` checked that `fd` is open for writing and nothing closes it
+                // in between; ManuallyDrop keeps this borrowed descriptor open afterwards.
+                let file = std::mem::ManuallyDrop::new(unsafe { File::from_raw_fd(fd) });
+                let mut w = BufWriter::new(&*file);
+                write(&mut w)
+                    .and_then(|()| w.flush())
+                    .map_err(|e| pipe(e, &|source| OutputError::Device { what, path: path.clone(), source }))?;
+            }
+            Sink::Device(path) => {
                 let fail = |source| OutputError::Device { what, path: path.clone(), source };
                 let file = std::fs::OpenOptions::new().write(true).open(&path).map_err(fail)?;
                 let mut w = BufWriter::new(file);
-                write(&mut w).map_err(fail)?;
-                w.flush().map_err(fail)?;
+                write(&mut w).and_then(|()| w.flush()).map_err(|e| pipe(e, &fail))?;
             }
         }
     }
+    let mut renamed: Vec<(&'static str, PathBuf)> = Vec::new();
     for file in files {
         let StagedOutput::File { what, target, temp } = file else { unreachable!("partitioned") };
         temp.persist(&target).map_err(|e| OutputError::Write { what, path: target.clone(), source: e.error })?;
+        renamed.push((what, target));
+    }
+    // The renames are durable only once their directory entries are on disk.
+    let mut synced: Vec<PathBuf> = Vec::new();
+    for (what, target) in renamed {
+        let dir = parent_dir(&target);
+        if synced.contains(&dir) {
+            continue;
+        }
+        sync_directory(&dir).map_err(|source| OutputError::Sync { what, path: target.clone(), source })?;
+        synced.push(dir);
     }
     Ok(())
 }
 
-/// A new output gets rw-r--r--; a replaced one keeps its mode (tempfile creates 0600).
-fn set_permissions(file: &File, target: &Path) -> io::Result<()> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(target).map(|m| m.permissions().mode()).unwrap_or(0o644);
-        file.set_permissions(std::fs::Permissions::from_mode(mode & 0o7777))?;
+/// fsync(2) on a directory; file systems that cannot sync directories (EINVAL) are not an error.
+fn sync_directory(dir: &Path) -> io::Result<()> {
+    match File::open(dir).and_then(|d| d.sync_all()) {
+        Err(e) if e.raw_os_error() == Some(libc::EINVAL) => Ok(()),
+        other => other,
     }
-    Ok(())
+}
+
+/// A replaced output keeps the mode of the file it replaces (a new one has 0666 minus the umask,
+/// from its creation).
+fn keep_mode(file: &File, target: &Path) -> io::Result<()> {
+    let mode = std::fs::metadata(target)?.permissions().mode();
+    file.set_permissions(std::fs::Permissions::from_mode(mode & 0o7777))
 }
 
 #[cfg(test)]
@@ -319,5 +430,62 @@ mod tests {
         let err = PendingOutput::prepare("the trajectory", &Destination::File("/nonexistent/dir/x.csv".into()))
             .unwrap_err();
         assert!(matches!(err, OutputError::MissingDirectory { .. }), "{err}");
+    }
+
+    #[test]
+    fn a_stop_flag_set_before_publishing_writes_nothing_and_removes_the_temporary_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.csv");
+        std::fs::write(&target, "old").unwrap();
+        let staged = vec![
+            PendingOutput::prepare("the trajectory", &Destination::File(target.clone()))
+                .unwrap()
+                .stage(|w| w.write_all(b"new"))
+                .unwrap(),
+            PendingOutput::prepare("the summary", &Destination::File(dir.path().join("s.json")))
+                .unwrap()
+                .stage(|w| w.write_all(b"{}"))
+                .unwrap(),
+        ];
+        let stop = AtomicBool::new(true);
+        assert!(matches!(publish(staged, Some(&stop)), Err(OutputError::Interrupted)));
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary files left behind");
+    }
+
+    #[test]
+    fn a_replaced_file_keeps_its_mode() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.csv");
+        std::fs::write(&target, "old").unwrap();
+        std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o604)).unwrap();
+        PendingOutput::prepare("the trajectory", &Destination::File(target.clone()))
+            .unwrap()
+            .commit(|w| w.write_all(b"new"))
+            .unwrap();
+        assert_eq!(std::fs::metadata(&target).unwrap().permissions().mode() & 0o7777, 0o604);
+    }
+
+    #[test]
+    fn a_descriptor_is_written_through_not_replaced_and_a_closed_pipe_is_a_broken_pipe() {
+        use std::os::fd::AsRawFd;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log");
+        std::fs::write(&path, "old\n").unwrap();
+        let log = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+        let destination = Destination::Descriptor { fd: log.as_raw_fd(), path: path.clone() };
+        PendingOutput::prepare("the summary", &destination).unwrap().commit(|w| w.write_all(b"new\n")).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old\nnew\n");
+
+        let mut fds = [0; 2];
+        // SAFETY: pipe(2) writes two descriptors into the array we own.
+        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+        // SAFETY: fds[0] is the read end we just created; nothing else uses it.
+        unsafe { libc::close(fds[0]) };
+        let destination = Destination::Descriptor { fd: fds[1], path: "/dev/fd/N".into() };
+        let err = PendingOutput::prepare("the trajectory", &destination).unwrap().commit(|w| w.write_all(b"x")).unwrap_err();
+        assert!(matches!(err, OutputError::BrokenPipe { .. }), "{err}");
+        // SAFETY: fds[1] is the write end we created.
+        unsafe { libc::close(fds[1]) };
     }
 }

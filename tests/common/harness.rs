@@ -90,6 +90,24 @@ impl Sandbox {
         names
     }
 
+    /// Every entry (hidden ones included) with its bytes (`None` for a directory), sorted by
+    /// name: equal snapshots mean nothing was created, removed or changed.
+    pub fn snapshot(&self) -> Vec<(String, Option<Vec<u8>>)> {
+        self.entries()
+            .into_iter()
+            .map(|name| {
+                let path = self.path().join(&name);
+                let bytes = if path.is_dir() { None } else { Some(fs::read(&path).unwrap_or_default()) };
+                (name, bytes)
+            })
+            .collect()
+    }
+
+    /// Runs `sh -c script` in the sandbox (`$PLAN` is the binary), for redirections and pipes.
+    pub fn sh(&self, script: &str) -> Run {
+        Invocation::shell(script).dir(self.path()).run()
+    }
+
     /// Runs `plan ARGS` with the sandbox as working directory.
     pub fn plan<S: AsRef<OsStr>>(&self, args: &[S]) -> Run {
         Invocation::new(args).dir(self.path()).run()
@@ -108,6 +126,10 @@ impl Sandbox {
 
 /// One run of the binary being prepared; `run` executes it under the common environment policy.
 pub struct Invocation {
+    /// Runs before the binary (e.g. `setpriv --reuid=nobody`); empty: the binary itself.
+    wrapper: Vec<std::ffi::OsString>,
+    /// `Some(script)`: run `sh -c script` instead, with `$PLAN` naming the binary.
+    shell: Option<String>,
     args: Vec<std::ffi::OsString>,
     dir: Option<PathBuf>,
     env: Vec<(String, String)>,
@@ -116,7 +138,28 @@ pub struct Invocation {
 
 impl Invocation {
     pub fn new<S: AsRef<OsStr>>(args: &[S]) -> Invocation {
-        Invocation { args: args.iter().map(|a| a.as_ref().to_os_string()).collect(), dir: None, env: Vec::new(), stdin: None }
+        Invocation {
+            wrapper: Vec::new(),
+            shell: None,
+            args: args.iter().map(|a| a.as_ref().to_os_string()).collect(),
+            dir: None,
+            env: Vec::new(),
+            stdin: None,
+        }
+    }
+
+    /// `sh -c script` under the same environment policy, `$PLAN` naming the binary: for
+    /// redirections (`>>log`, `>&-`) and pipelines (`| head -3`) the test cannot set up itself.
+    pub fn shell(script: &str) -> Invocation {
+        let mut invocation = Invocation::new::<&str>(&[]);
+        invocation.shell = Some(script.to_string());
+        invocation
+    }
+
+    /// Runs the binary through `wrapper` (its first element is the program), e.g. [`NOBODY`].
+    pub fn wrapped(mut self, wrapper: &[&str]) -> Invocation {
+        self.wrapper = wrapper.iter().map(std::ffi::OsString::from).collect();
+        self
     }
 
     pub fn dir(mut self, dir: &Path) -> Invocation {
@@ -136,7 +179,19 @@ impl Invocation {
 
     /// The configured command, environment policy applied, not yet started.
     pub fn command(&self) -> std::process::Command {
-        let mut cmd = std::process::Command::new(plan_binary());
+        let mut cmd = match (&self.shell, self.wrapper.split_first()) {
+            (Some(script), _) => {
+                let mut cmd = std::process::Command::new("sh");
+                cmd.arg("-c").arg(script).env("PLAN", plan_binary());
+                cmd
+            }
+            (None, Some((program, rest))) => {
+                let mut cmd = std::process::Command::new(program);
+                cmd.args(rest).arg(plan_binary());
+                cmd
+            }
+            (None, None) => std::process::Command::new(plan_binary()),
+        };
         for var in CLEARED_ENV {
             cmd.env_remove(var);
         }
@@ -150,6 +205,15 @@ impl Invocation {
         cmd
     }
 
+    /// Starts the run with piped standard streams (stdin empty) and returns at once, for tests
+    /// that act while it runs (signals).
+    pub fn spawn(&self) -> std::process::Child {
+        use std::process::Stdio;
+        let mut cmd = self.command();
+        cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+        cmd.spawn().expect("start plan")
+    }
+
     pub fn run(self) -> Run {
         let started = Instant::now();
         let mut cmd = assert_cmd::Command::from_std(self.command());
@@ -157,13 +221,39 @@ impl Invocation {
         cmd.write_stdin(self.stdin.clone().unwrap_or_default());
         let output = cmd.output().expect("run plan");
         Run {
-            args: self.args.iter().map(|a| a.to_string_lossy().into_owned()).collect(),
+            args: match &self.shell {
+                Some(script) => vec![format!("(sh -c) {script}")],
+                None => self.args.iter().map(|a| a.to_string_lossy().into_owned()).collect(),
+            },
             code: output.status.code(),
             stdout: output.stdout,
             stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
             elapsed: started.elapsed(),
         }
     }
+}
+
+/// Runs a program as the unprivileged user `nobody` (the binary must be reachable by it).
+pub const NOBODY: [&str; 4] = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"];
+
+/// Whether [`NOBODY`] works here (setpriv installed and allowed to change user, i.e. we are root).
+pub fn can_run_as_nobody() -> bool {
+    std::process::Command::new(NOBODY[0])
+        .args(&NOBODY[1..])
+        .arg(plan_binary())
+        .arg("--version")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Sends `signal` to a running child (kill(2)).
+pub fn send_signal(child: &std::process::Child, signal: i32) {
+    let pid = child.id() as i32;
+    // SAFETY: kill(2) takes plain integers; the pid is our own child, not yet reaped.
+    let rc = unsafe { libc::kill(pid, signal) };
+    assert_eq!(rc, 0, "kill({pid}, {signal}) failed: {}", std::io::Error::last_os_error());
 }
 
 /// What a run left: exit code, both streams and how long it took.

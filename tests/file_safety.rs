@@ -1,0 +1,310 @@
+//! Outputs never destroy inputs or streams: same-file clashes, read-only targets, closed and
+//! broken standard output, `/dev/stdout`-style streams, non-UTF-8 paths, the umask, signals in
+//! the publish window and fsync, each through the real binary.
+
+mod common;
+use common::harness::*;
+
+use std::ffi::OsStr;
+use std::fs;
+use std::os::unix::ffi::OsStrExt;
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::time::{Duration, Instant};
+
+fn seed_config() -> String {
+    repo_file("configs/default.toml").to_str().unwrap().to_string()
+}
+
+fn seed_reference() -> Vec<u8> {
+    fs::read(repo_file("tests/reference/seed_default.csv")).unwrap()
+}
+
+/// The seed trajectory CSV as plan writes it to standard output.
+fn seed_csv(sandbox: &Sandbox) -> Vec<u8> {
+    let run = sandbox.plan(&["--config", &seed_config(), "-q"]);
+    run.expect_code(0);
+    run.stdout.clone()
+}
+
+/// A refusal before any work: exit 2, every `expect` in the one-line message, nothing solved,
+/// nothing in the sandbox created, removed or changed.
+fn expect_refused_before_work(sandbox: &Sandbox, run: &Run, before: &[(String, Option<Vec<u8>>)], expect: &[&str]) {
+    run.expect_code(2).expect_no_panic().expect_stderr_lacks("optimal");
+    for text in expect {
+        run.expect_stderr_contains(text);
+    }
+    assert_eq!(run.stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "one error line\n{run:?}");
+    assert_eq!(sandbox.snapshot(), before, "files changed\n{run:?}");
+}
+
+#[test]
+fn an_output_naming_an_input_or_another_output_is_refused_before_any_work() {
+    let sandbox = Sandbox::new();
+    sandbox.write("c.toml", fs::read(seed_config()).unwrap());
+    sandbox.write("ref.csv", seed_reference());
+    sandbox.write("init.csv", seed_reference());
+    sandbox.write("guess.csv", seed_reference());
+    let config = fs::read_to_string(seed_config()).unwrap();
+    sandbox.write("from.toml", config.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"guess.csv\"\n"));
+    sandbox.write("real.csv", "old\n");
+    std::os::unix::fs::symlink("real.csv", sandbox.path().join("link.json")).unwrap();
+    fs::hard_link(sandbox.path().join("c.toml"), sandbox.path().join("hard.csv")).unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--config", "c.toml", "--out", "c.toml"], &["--out", "--config", "c.toml"]),
+        (&["--config", "c.toml", "--compare", "ref.csv", "--out", "ref.csv"], &["--out", "--compare", "ref.csv"]),
+        (
+            &["--config", "c.toml", "--out", "o.csv", "--summary", "init.csv", "--init", "init.csv"],
+            &["--summary", "--init", "init.csv"],
+        ),
+        (&["--config", "c.toml", "--out", "o.csv", "--plot", "c.toml"], &["--plot", "--config", "c.toml"]),
+        (&["--config", "c.toml", "--out", "real.csv", "--summary", "link.json"], &["--out", "--summary", "link.json"]),
+        (&["--config", "from.toml", "--out", "guess.csv"], &["--out", "initial_guess.from_csv", "guess.csv"]),
+        (&["--config", "c.toml", "--out", "hard.csv"], &["--out", "--config", "hard.csv"]),
+        (&["--config", "./c.toml", "--out", "o.csv", "--summary", "sub/../c.toml"], &["--summary", "--config"]),
+    ];
+    fs::create_dir(sandbox.path().join("sub")).unwrap();
+    for (args, expect) in cases {
+        let before = sandbox.snapshot();
+        let run = sandbox.plan(args);
+        expect_refused_before_work(&sandbox, &run, &before, expect);
+    }
+}
+
+#[test]
+fn a_read_only_target_is_refused_before_solving_unless_the_user_may_write_it() {
+    let sandbox = Sandbox::new();
+    fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o777)).unwrap();
+    let ro = sandbox.write("ro.csv", "old\n");
+    fs::set_permissions(&ro, fs::Permissions::from_mode(0o444)).unwrap();
+    let args = ["--config", &seed_config(), "--out", "ro.csv", "--summary", "new.json"];
+    // SAFETY: geteuid(2) has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    if can_run_as_nobody() {
+        let before = sandbox.snapshot();
+        let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();
+        expect_refused_before_work(&sandbox, &run, &before, &["ro.csv", "read-only"]);
+    } else {
+        println!("skipped: the unprivileged case (setpriv cannot switch to nobody here)");
+    }
+    if root {
+        // Root may write a mode-444 file (as `cp` does), so replacing it is allowed; its mode stays.
+        sandbox.plan(&args).expect_code(0);
+        assert_eq!(sandbox.read("ro.csv"), seed_csv(&sandbox));
+        assert_eq!(fs::metadata(&ro).unwrap().permissions().mode() & 0o7777, 0o444);
+    } else {
+        let before = sandbox.snapshot();
+        let run = sandbox.plan(&args);
+        expect_refused_before_work(&sandbox, &run, &before, &["ro.csv", "read-only"]);
+    }
+}
+
+#[test]
+fn a_closed_standard_output_is_an_error_not_a_silent_success() {
+    let sandbox = Sandbox::new();
+    for outputs in ["--out -", "--out /dev/stdout", "--out o.csv --summary -"] {
+        let before = sandbox.snapshot();
+        let run = sandbox.sh(&format!("\"$PLAN\" --config '{}' {outputs} >&-", seed_config()));
+        expect_refused_before_work(&sandbox, &run, &before, &["standard output", "closed"]);
+    }
+}
+
+#[test]
+fn a_broken_pipe_ends_quietly_like_unix_tools() {
+    let sandbox = Sandbox::new();
+    // ~3 MB of CSV: far more than a pipe holds, so `head` is gone before plan finishes writing.
+    let run = sandbox.sh(&format!(
+        "{{ \"$PLAN\" --config '{}' -q --sample-dt 0.0001 --out - --summary s.json 2>err.txt; echo $? >code.txt; }} | head -3 >head.txt",
+        seed_config()
+    ));
+    run.expect_code(0);
+    assert_eq!(sandbox.read_string("code.txt").trim(), "141", "killed by SIGPIPE as `cat` would be");
+    assert_eq!(sandbox.read_string("err.txt"), "", "a broken pipe is not an error to report");
+    assert_eq!(sandbox.read_string("head.txt").lines().count(), 3);
+    assert_eq!(
+        sandbox.entries(),
+        ["code.txt", "err.txt", "head.txt"],
+        "the summary is not written, no temporary files"
+    );
+}
+
+#[test]
+fn dev_stdout_dev_stderr_and_dev_fd_are_written_through_the_open_descriptor() {
+    let sandbox = Sandbox::new();
+    let csv = seed_csv(&sandbox);
+    let config = seed_config();
+    for spelling in ["/dev/stdout", "/dev/fd/1", "/proc/self/fd/1", "log"] {
+        sandbox.write("log", "old\n");
+        let inode = fs::metadata(sandbox.path().join("log")).unwrap().ino();
+        let run = sandbox
+            .sh(&format!("{{ echo start; \"$PLAN\" --config '{config}' -q --out {spelling}; echo end; }} >> log"));
+        run.expect_code(0);
+        let expected = format!("old\nstart\n{}end\n", String::from_utf8_lossy(&csv));
+        assert_eq!(sandbox.read_string("log"), expected, "--out {spelling}: log must be appended to\n{run:?}");
+        assert_eq!(fs::metadata(sandbox.path().join("log")).unwrap().ino(), inode, "--out {spelling} replaced log");
+    }
+    for (spelling, redirect) in [("/dev/stderr", "2>>ci.log"), ("/dev/fd/3", "3>>ci.log")] {
+        sandbox.write("ci.log", "old\n");
+        let inode = fs::metadata(sandbox.path().join("ci.log")).unwrap().ino();
+        let run = sandbox.sh(&format!("\"$PLAN\" --config '{config}' -q --out o.csv --summary {spelling} {redirect}"));
+        run.expect_code(0);
+        let log = sandbox.read("ci.log");
+        assert!(log.starts_with(b"old\n"), "--summary {spelling}: ci.log lost its content\n{run:?}");
+        assert_eq!(json(&log[4..])["status"], "optimal");
+        assert_eq!(
+            fs::metadata(sandbox.path().join("ci.log")).unwrap().ino(),
+            inode,
+            "--summary {spelling} replaced ci.log"
+        );
+    }
+    let before = sandbox.snapshot();
+    let run = sandbox.plan(&["--config", &config, "--out", "/dev/stdout", "--summary", "-"]);
+    expect_refused_before_work(
+        &sandbox,
+        &run,
+        &before,
+        &["--out /dev/stdout", "--summary -", "would all write to standard output"],
+    );
+}
+
+#[test]
+fn non_utf8_paths_are_accepted_and_the_summary_still_written() {
+    let sandbox = Sandbox::new();
+    let name = |bytes: &[u8]| OsStr::from_bytes(bytes).to_os_string();
+    let config = name(b"bad\xff.toml");
+    fs::write(sandbox.path().join(&config), fs::read(seed_config()).unwrap()).unwrap();
+    let reference = name(b"ref\xfe.csv");
+    fs::write(sandbox.path().join(&reference), seed_reference()).unwrap();
+    let (out, summary, plot) = (name(b"out\xfd.csv"), name(b"s\xfc.json"), name(b"p\xfb.svg"));
+    let args = [
+        OsStr::new("--config"),
+        &config,
+        OsStr::new("--compare"),
+        &reference,
+        OsStr::new("--out"),
+        &out,
+        OsStr::new("--summary"),
+        &summary,
+        OsStr::new("--plot"),
+        &plot,
+    ];
+    let run = sandbox.plan(&args);
+    run.expect_code(0);
+    assert_eq!(fs::read(sandbox.path().join(&out)).unwrap(), seed_csv(&sandbox));
+    let written = json(&fs::read(sandbox.path().join(&summary)).unwrap());
+    assert_eq!(written["config"], "bad\u{fffd}.toml", "the JSON shows the undecodable byte as U+FFFD");
+    assert_eq!(written["compare"]["passed"], true);
+    assert!(sandbox.path().join(&plot).exists());
+    // --init becomes initial_guess.from_csv, a TOML string: refused up front, naming --init.
+    let init = name(b"init\xfa.csv");
+    fs::write(sandbox.path().join(&init), seed_reference()).unwrap();
+    let before = sandbox.snapshot();
+    let run = sandbox.plan(&[
+        OsStr::new("--config"),
+        &config,
+        OsStr::new("--out"),
+        OsStr::new("o.csv"),
+        OsStr::new("--init"),
+        &init,
+    ]);
+    expect_refused_before_work(&sandbox, &run, &before, &["--init", "UTF-8"]);
+}
+
+#[test]
+fn new_files_follow_the_umask_and_replaced_files_keep_their_mode() {
+    let sandbox = Sandbox::new();
+    let kept = sandbox.write("kept.csv", "old\n");
+    fs::set_permissions(&kept, fs::Permissions::from_mode(0o640)).unwrap();
+    let config = seed_config();
+    for (umask, mode) in [("077", 0o600), ("002", 0o664), ("022", 0o644)] {
+        let run = sandbox.sh(&format!(
+            "umask {umask}; \"$PLAN\" --config '{config}' -q --out n{umask}.csv --summary n{umask}.json --plot n{umask}.svg"
+        ));
+        run.expect_code(0);
+        for ext in ["csv", "json", "svg"] {
+            let got =
+                fs::metadata(sandbox.path().join(format!("n{umask}.{ext}"))).unwrap().permissions().mode() & 0o7777;
+            assert_eq!(got, mode, "umask {umask}: n{umask}.{ext} has mode {got:o}, touch would give {mode:o}");
+        }
+    }
+    sandbox.sh(&format!("umask 077; \"$PLAN\" --config '{config}' -q --out kept.csv")).expect_code(0);
+    assert_eq!(fs::metadata(&kept).unwrap().permissions().mode() & 0o7777, 0o640, "a replaced file keeps its mode");
+}
+
+/// Waits for the run to reach `PLAN_PAUSE=before-publish`, sends `signal`, and returns the exit code.
+fn signal_in_publish_window(sandbox: &Sandbox, signal: i32) -> (Option<i32>, String) {
+    use std::io::{BufRead, BufReader};
+    let args = ["--config", &seed_config(), "--out", "out.csv", "--summary", "s.json", "--plot", "p.svg"];
+    let mut child = Invocation::new(&args).dir(sandbox.path()).envs(&[("PLAN_PAUSE", "before-publish")]).spawn();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines() {
+            let line = line.unwrap_or_default();
+            if line.contains("paused at PLAN_PAUSE=before-publish") {
+                let _ = tx.send(());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let deadline = Instant::now() + RUN_TIMEOUT;
+    let paused = loop {
+        if rx.recv_timeout(Duration::from_millis(50)).is_ok() {
+            break true;
+        }
+        if child.try_wait().unwrap().is_some() || Instant::now() > deadline {
+            break false;
+        }
+    };
+    if paused {
+        send_signal(&child, signal);
+    } else {
+        let _ = child.kill();
+    }
+    let status = child.wait().unwrap();
+    let stderr = reader.join().unwrap();
+    assert!(paused, "the run never reached the pause point before publishing\n{stderr}");
+    (status.code(), stderr)
+}
+
+#[test]
+fn a_signal_between_the_solve_and_publishing_writes_nothing() {
+    for (signal, code, name) in [(libc::SIGINT, 130, "SIGINT"), (libc::SIGTERM, 143, "SIGTERM")] {
+        let sandbox = Sandbox::new();
+        sandbox.write("out.csv", "old\n");
+        sandbox.write("s.json", "old\n");
+        let before = sandbox.snapshot();
+        let (got, stderr) = signal_in_publish_window(&sandbox, signal);
+        assert_eq!(got, Some(code), "{name} in the publish window\n{stderr}");
+        assert!(stderr.contains(&format!("interrupted by {name}; nothing was written")), "{stderr}");
+        assert_eq!(sandbox.snapshot(), before, "{name}: files written or temporary files left\n{stderr}");
+    }
+}
+
+#[test]
+fn files_are_synced_before_the_rename_and_their_directory_after_it() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = sandbox.sh(&format!(
+        "strace -f -qq -y -e trace=fsync,fdatasync,rename,renameat,renameat2 -o trace.txt \"$PLAN\" --config '{config}' -q --out o.csv"
+    ));
+    if run.code != Some(0) || !sandbox.exists("trace.txt") {
+        println!("skipped: strace cannot trace the binary here\n{run:?}");
+        return;
+    }
+    let trace = sandbox.read_string("trace.txt");
+    let lines: Vec<&str> = trace.lines().collect();
+    let rename = lines
+        .iter()
+        .position(|l| l.contains("rename") && l.contains("o.csv"))
+        .unwrap_or_else(|| panic!("no rename\n{trace}"));
+    let dir = fs::canonicalize(sandbox.path()).unwrap();
+    let temp_synced = lines[..rename].iter().any(|l| l.contains("sync(") && l.contains(".o.csv."));
+    let dir_synced =
+        lines[rename..].iter().any(|l| l.contains("fsync(") && l.contains(&format!("<{}>", dir.display())));
+    assert!(temp_synced, "the temporary file is not synced before the rename\n{trace}");
+    assert!(dir_synced, "the directory is not synced after the rename\n{trace}");
+    assert_eq!(fs::read(sandbox.path().join("o.csv")).unwrap(), seed_csv(&sandbox));
+}
