@@ -182,10 +182,8 @@ pub fn may_replace(target: &Path) -> Result<(), String> {
 /// Two files of the command line that must not be the same.
 #[derive(Debug, thiserror::Error)]
 pub enum ClashError {
-    #[error(
-        "{output} and {input} name the same file {path}: the output would destroy the input; choose another output path"
-    )]
-    OverwritesInput { output: String, input: String, path: String },
+    #[error("{output} and {input} name the same file: the output would destroy the input; choose another output path")]
+    OverwritesInput { output: String, input: String },
     #[error("{first} and {second} name the same file {path}; give each output its own file")]
     SameOutput { first: String, second: String, path: String },
     #[error("{users} would all write to standard output (no --out means --out -); give --out FILE")]
@@ -254,11 +252,7 @@ pub fn check_clashes(outputs: &[(&str, Option<&Path>)], inputs: &[(&str, Option<
     }
     for o in &outputs {
         if let Some(i) = inputs.iter().find(|i| o.key.is_some() && i.key == o.key) {
-            return Err(ClashError::OverwritesInput {
-                output: o.shown(),
-                input: i.shown(),
-                path: o.arg.display().to_string(),
-            });
+            return Err(ClashError::OverwritesInput { output: o.shown(), input: i.shown() });
         }
     }
     for (i, a) in outputs.iter().enumerate() {
