@@ -81,7 +81,7 @@ pub fn fd_writable(fd: i32) -> io::Result<()> {
     if closed_at_start(fd) {
         return Err(io::Error::new(
             io::ErrorKind::NotConnected,
-            "it is closed (plan was started with it closed, e.g. `>&-`)",
+            "it is closed (plan was started with it closed, e.g. `>&-`); redirect it or name a file",
         ));
     }
     // SAFETY: fcntl(F_GETFL) only queries the descriptor's flags.
