@@ -514,7 +514,7 @@ impl Comparison {
     /// the rows this comparison was made from; a grid mismatch writes the header only.
     pub fn write_report(&self, out: impl Write, computed: &[Row], reference: &Reference) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
-        w.write_record(REPORT_HEADER)?;
+        w.write_record(REPORT_HEADER).map_err(crate::output::csv_io_error)?;
         if self.grid_mismatch.is_none() {
             let tolerances = Tolerances { absolute: self.tolerance, relative: self.rtol };
             let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
@@ -533,7 +533,7 @@ impl Comparison {
                     ]);
                 }
             });
-            result?;
+            result.map_err(crate::output::csv_io_error)?;
         }
         w.flush()
     }

@@ -48,20 +48,20 @@ pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
 /// integer, floats in their shortest round-trip form, empty fields for `None`.
 pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(CSV_HEADER).map_err(io_error)?;
+    w.write_record(CSV_HEADER).map_err(csv_io_error)?;
     let mut fields: Vec<String> = Vec::with_capacity(8);
     for (k, row) in rows.iter().enumerate() {
         fields.clear();
         fields.push(k.to_string());
         fields.extend(row[1..].iter().map(|v| v.map_or_else(String::new, format_float)));
-        w.write_record(&fields).map_err(io_error)?;
+        w.write_record(&fields).map_err(csv_io_error)?;
     }
     w.flush()?;
     Ok(())
 }
 
 /// The I/O error inside a CSV error as it was (so a broken pipe stays `BrokenPipe`).
-fn io_error(e: csv::Error) -> io::Error {
+pub fn csv_io_error(e: csv::Error) -> io::Error {
     if !matches!(e.kind(), csv::ErrorKind::Io(_)) {
         return io::Error::other(e);
     }

@@ -60,6 +60,10 @@ fn an_output_naming_an_input_or_another_output_is_refused_before_any_work() {
         (&["--config", "c.toml", "--out", "real.csv", "--summary", "link.json"], &["--out", "--summary", "link.json"]),
         (&["--config", "from.toml", "--out", "guess.csv"], &["--out", "initial_guess.from_csv", "guess.csv"]),
         (&["--config", "c.toml", "--out", "hard.csv"], &["--out", "--config", "hard.csv"]),
+        (
+            &["--config", "c.toml", "--out", "o.csv", "--compare", "ref.csv", "--compare-report", "ref.csv"],
+            &["--compare-report", "--compare", "ref.csv"],
+        ),
         (&["--config", "./c.toml", "--out", "o.csv", "--summary", "sub/../c.toml"], &["--summary", "--config"]),
     ];
     fs::create_dir(sandbox.path().join("sub")).unwrap();
