@@ -115,8 +115,7 @@ pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
 pub fn derivative_checker_problem() -> Problem {
     let mut problem = Problem::seed();
     problem.goal = [1.0, 0.5, 0.0, 0.0];
-    problem.obstacles =
-        vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
+    problem.obstacles = vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
     problem.weights.obstacle = 5.0;
     problem.weights.terminal = 6.0;
     problem.solver.max_iter = 0; // only the check at the starting point is needed
