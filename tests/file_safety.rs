@@ -72,6 +72,10 @@ fn an_output_naming_an_input_or_another_output_is_refused_before_any_work() {
         let run = sandbox.plan(args);
         expect_refused_before_work(&sandbox, &run, &before, expect);
     }
+    // `--config -` is the file standard input comes from.
+    let before = sandbox.snapshot();
+    let run = sandbox.sh("\"$PLAN\" --config - --out c.toml < c.toml");
+    expect_refused_before_work(&sandbox, &run, &before, &["--out c.toml", "--config -"]);
 }
 
 #[test]
@@ -105,7 +109,7 @@ fn a_read_only_target_is_refused_before_solving_unless_the_user_may_write_it() {
 #[test]
 fn a_closed_standard_output_is_an_error_not_a_silent_success() {
     let sandbox = Sandbox::new();
-    for outputs in ["--out -", "--out /dev/stdout", "--out o.csv --summary -"] {
+    for outputs in ["--out -", "--out /dev/stdout", "--out o.csv --summary -", "--print-config"] {
         let before = sandbox.snapshot();
         let run = sandbox.sh(&format!("\"$PLAN\" --config '{}' {outputs} >&-", seed_config()));
         expect_refused_before_work(&sandbox, &run, &before, &["standard output", "closed"]);
