@@ -22,9 +22,9 @@ use crate::trajectory::{ObstacleClearance, min_clearance};
 use crate::verdict::Requirement;
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
-/// 1 was the unversioned schema of plan 0.1 before `timing`, `requirements` and `exit_code`;
-/// 2 had `compare.tolerance` as one number and `compare.worst` instead of the failure counts.
-pub const SCHEMA_VERSION: u32 = 3;
+/// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
+/// `compare` with one tolerance and a `worst` cell).
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Serialises an f64 as a JSON number, or as `"inf"`, `"-inf"`, `"nan"` when it is not finite;
 /// −0.0 is written as 0.0.

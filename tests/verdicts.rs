@@ -261,7 +261,7 @@ fn summaries_have_no_null_and_one_type_per_field_name() {
     for (cfg, extra) in &cases {
         let (run, summary) = run_with_summary(&sandbox, &config(cfg), extra);
         assert!(run.code.is_some_and(|c| c <= 4), "{run:?}");
-        assert_eq!(summary["schema_version"], 3);
+        assert_eq!(summary["schema_version"], 2);
         assert_eq!(summary["exit_code"].as_i64(), run.code.map(i64::from), "exit_code must be what plan exits with");
         field_types(&summary, "", &mut types);
     }
