@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::clearance::{Rect, signed_distance};
+use crate::clearance::Rect;
 use crate::human::exact;
 use crate::ipopt::OptionValue;
 use crate::output::CSV_HEADER;
@@ -658,9 +658,11 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     };
     let solver = SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
 
+    // Inside the union: a point on a face two obstacles share is inside both.
+    let union = crate::clearance::Obstacles::new(&obstacles);
     for (name, s) in [("start", &start), ("goal", &goal)] {
         for (i, r) in obstacles.iter().enumerate() {
-            if signed_distance([s[0], s[1]], r) < 0.0 {
+            if union.obstacle_distance([s[0], s[1]], i) < 0.0 {
                 warnings.push(format!(
                     "{}: {name}.position {:?} is inside obstacle {i} ({:?} to {:?}); the path cannot be clear",
                     loc.path.display(),

@@ -243,3 +243,16 @@ fn apart_obstacles_keep_their_per_rectangle_path_clearance() {
     assert!((old - 0.347_019_680_354_890_84).abs() < 1e-9, "{old}");
     per_obstacle(&s);
 }
+
+#[test]
+fn a_start_on_the_shared_face_is_warned_as_inside() {
+    // (10, 0) is on the face the two boxes share: inside the solid block, 1 m from free space.
+    let config = touch_config(0.0).replace("[start]\nposition = [0.0, 0.0]", "[start]\nposition = [10.0, 0.0]");
+    assert!(config.contains("position = [10.0, 0.0]"), "the start was not moved:\n{config}");
+    let (_sandbox, _run, summary) = run(&config, &[]);
+    let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
+    assert!(
+        warnings.iter().any(|w| w.contains("start.position [10.0, 0.0] is inside obstacle")),
+        "no start-inside warning for a point on a shared face: {warnings:?}"
+    );
+}
