@@ -1,14 +1,30 @@
 #!/usr/bin/env python3
-"""default_opts.py: plan's built-in Ipopt options as bare-C baseline flags (--opt name=value ...).
+"""default_opts.py: the Ipopt options plan sets for a config, as bare-C baseline flags (--opt name=value ...).
 
-Reads DEFAULT_IPOPT_OPTIONS from src/planner.rs, so that bench/run.sh always hands the baseline
-the same options plan sets by itself ("the floor with the same options"). Prints nothing when
-the constant is absent (plan then sets only tol, max_iter and print_level, as the baseline does).
+Usage: default_opts.py PLAN_BINARY [CONFIG.toml]
+
+Asks plan itself (`plan --config CONFIG --print-config`), so that bench/run.sh always hands the
+baseline the options plan really sets ("the floor with the same options"), whatever the source
+looks like: the defaults plan prints as `# name = value` lines under `[solver.ipopt]`, then the
+config's own `[solver.ipopt]` entries, which override them (later flags win in the baseline,
+as later options win in plan). tol, max_iter and print_level are the baseline's own flags and
+are not repeated here. Exits non-zero, printing nothing on stdout, if plan cannot print the config.
 """
 import re
+import subprocess
 import sys
 
-src = open(sys.argv[1] if len(sys.argv) > 1 else "src/planner.rs").read()
-m = re.search(r"DEFAULT_IPOPT_OPTIONS[^=]*=\s*\[(.*?)\];", src, re.S)
-pairs = re.findall(r'\(\s*"([A-Za-z0-9_]+)"\s*,\s*"?([^)"\s]+)"?\s*\)', m.group(1)) if m else []
+if len(sys.argv) < 2:
+    sys.exit("usage: default_opts.py PLAN_BINARY [CONFIG.toml]")
+plan = sys.argv[1]
+config = sys.argv[2] if len(sys.argv) > 2 else "configs/default.toml"
+text = subprocess.run([plan, "--config", config, "--print-config", "-q"], check=True,
+                      capture_output=True, text=True).stdout
+table = text.split("[solver.ipopt]", 1)[1] if "[solver.ipopt]" in text else ""
+table = table.split("\n[", 1)[0]
+pairs = []
+for line in table.splitlines():
+    m = re.fullmatch(r"#?\s*([A-Za-z0-9_]+)\s*=\s*(\S+)", line.strip())
+    if m:
+        pairs.append((m.group(1), m.group(2).strip('"')))
 print(" ".join(f"--opt {k}={v}" for k, v in pairs))

@@ -62,11 +62,7 @@ BASE="target/bench/baseline"
 PY="bench/.venv/bin/python"
 CASADI="$PY bench/casadi_ref.py"
 ENV="$RES/env.txt"
-# plan's own default Ipopt options (DEFAULT_IPOPT_OPTIONS in src/planner.rs), handed to the
-# bare-C baseline too, so that "the floor" always solves with the same options as plan.
-BASE_OPTS="$(python3 bench/default_opts.py src/planner.rs)"
 BASE_BIN="$BASE"
-BASE="$BASE_BIN $BASE_OPTS"
 
 log() { printf '%s\n' "$*" | tee -a "$ENV" >&2; }
 load_note() {
@@ -128,7 +124,6 @@ if [ -z "$only$skip" ]; then : >"$ENV"; else echo "----" >>"$ENV"; fi
 log "plan benchmarks, $(date -u +%FT%TZ), $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
 log "git: $(git rev-parse --short HEAD 2>/dev/null || echo '?') ($(git --no-optional-locks status --porcelain 2>/dev/null | wc -l) paths modified or untracked)"
 log "rounds=$rounds quick=$quick only=${only:-all} skip=${skip:-none}"
-log "baseline options (plan's built-in defaults): ${BASE_OPTS:-none}"
 load_note start
 
 if want build; then
@@ -150,7 +145,12 @@ if want build; then
     log "casadi: $("$PY" -c 'import casadi; print(casadi.__version__)')"
     log "hyperfine: $("$HYPERFINE" --version)"
 fi
+# The Ipopt options plan sets by itself, as plan prints them (--print-config), handed to the
+# bare-C baseline too, so that "the floor" always solves with the same options as plan.
 [ -x "$PLAN" ] || { echo "run.sh: $PLAN missing: run the build section first" >&2; exit 2; }
+BASE_OPTS="$(python3 bench/default_opts.py "$PLAN" configs/default.toml)"
+BASE="$BASE_BIN $BASE_OPTS"
+log "baseline options (plan's built-in defaults): ${BASE_OPTS:-none}"
 
 # ---------------------------------------------------------------------------------------------
 # (i) N = 20 (configs/default.toml): plan vs CasADi vs the bare-C floor, whole process

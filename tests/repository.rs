@@ -70,18 +70,25 @@ fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
     assert!(offenders.is_empty(), "files refer to {needle}, outside the repository:\n{}", offenders.join("\n"));
 }
 
-/// bench/run.sh hands the bare-C baseline plan's own defaults by scraping `DEFAULT_IPOPT_OPTIONS`
-/// from src/planner.rs with bench/default_opts.py; a reformatted constant must not make the
-/// baseline silently run with other options than plan.
+/// bench/run.sh hands the bare-C baseline the Ipopt options plan sets, as plan itself prints them
+/// (`--print-config`, read by bench/default_opts.py): every default, in order, then the config's
+/// own `[solver.ipopt]` entries; a change to either must not make the baseline silently run with
+/// other options than plan.
 #[test]
-fn bench_default_opts_script_reads_every_default_ipopt_option() {
-    let expected: Vec<String> =
+fn bench_default_opts_script_reads_the_options_plan_prints() {
+    let sandbox = common::harness::Sandbox::new();
+    let config = std::fs::read_to_string(repo_file("configs/default.toml")).unwrap();
+    let with_own = sandbox.write("own.toml", format!("{config}\n[solver.ipopt]\nmu_strategy = \"adaptive\"\n"));
+    let defaults: Vec<String> =
         plan::planner::DEFAULT_IPOPT_OPTIONS.iter().map(|(name, value)| format!("--opt {name}={value}")).collect();
-    let out = std::process::Command::new("python3")
-        .arg(repo_file("bench/default_opts.py"))
-        .arg(repo_file("src/planner.rs"))
-        .output()
-        .expect("python3 runs bench/default_opts.py (it is needed by bench/run.sh)");
-    assert!(out.status.success(), "default_opts.py failed: {}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), expected.join(" "));
+    for (config, extra) in [(repo_file("configs/default.toml").to_str().unwrap().to_string(), ""), (with_own, " --opt mu_strategy=adaptive")] {
+        let out = std::process::Command::new("python3")
+            .arg(repo_file("bench/default_opts.py"))
+            .arg(env!("CARGO_BIN_EXE_plan"))
+            .arg(&config)
+            .output()
+            .expect("python3 runs bench/default_opts.py (it is needed by bench/run.sh)");
+        assert!(out.status.success(), "default_opts.py failed: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), format!("{}{extra}", defaults.join(" ")), "{config}");
+    }
 }
