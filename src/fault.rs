@@ -6,6 +6,9 @@
 //! `nan-after-3` (the objective turns NaN from the 4th iteration's trial points on, once the
 //! solve is under way), `inf-gradient`, `panic-gradient`, `panic-hessian`. `PLAN_PAUSE` names a
 //! pause point (see [`pause`]).
+//!
+//! `PLAN_TRACE_SOLVES=FILE` appends one line per Ipopt solve started to FILE, so a test can tell
+//! "refused before solving" from "solved, then refused" by what a solve leaves behind.
 
 use std::cell::Cell;
 
@@ -114,5 +117,15 @@ pub fn pause(point: &str, until: Option<&std::sync::atomic::AtomicBool>) {
     let deadline = Instant::now() + Duration::from_secs(60);
     while Instant::now() < deadline && !until.is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
         std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Appends `solve n=N m=M` to the file named by `PLAN_TRACE_SOLVES`, if set (see the module
+/// note); called once at the start of every Ipopt solve, outside the callbacks.
+pub fn trace_solve_started(variables: usize, constraints: usize) {
+    use std::io::Write;
+    let Some(path) = std::env::var_os("PLAN_TRACE_SOLVES") else { return };
+    if let Ok(mut file) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+        let _ = writeln!(file, "solve n={variables} m={constraints}");
     }
 }

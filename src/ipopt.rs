@@ -517,6 +517,8 @@ pub fn solve_until<P: Nlp>(
     let n_options = index("options", c_options.len())?;
 
     install_quiet_panic_hook();
+    #[cfg(debug_assertions)]
+    crate::fault::trace_solve_started(n, m);
     let _serialised = SOLVE_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let mut objective = f64::NAN;
     let mut status: c_int = 0;

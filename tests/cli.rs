@@ -213,12 +213,19 @@ impl std::fmt::Debug for Run {
 
 /// Runs `plan ARGS` with `dir` as the working directory.
 fn plan(dir: &Path, args: &[&str]) -> Run {
+    plan_env(dir, args, &[])
+}
+
+/// Runs `plan ARGS` with `dir` as the working directory and extra environment variables.
+fn plan_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
     let started = Instant::now();
     let output = Command::cargo_bin("plan")
         .expect("the plan binary is built")
         .current_dir(dir)
         .env_remove("RUST_BACKTRACE")
         .env_remove("RUST_LIB_BACKTRACE")
+        .env_remove("PLAN_TRACE_SOLVES")
+        .envs(env.iter().copied())
         .args(args)
         .timeout(Duration::from_secs(120))
         .output()
@@ -465,8 +472,16 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
         }
         args.extend(case.args.iter().map(String::as_str));
         args.extend(outputs);
-        let run = plan(sandbox.path(), &args);
+        // Debug builds append a line per Ipopt solve started to PLAN_TRACE_SOLVES (kept outside
+        // the sandbox, whose snapshot must not change).
+        let trace_dir = TempDir::new().unwrap();
+        let trace = trace_dir.path().join("solves.trace");
+        let run = plan_env(sandbox.path(), &args, &[("PLAN_TRACE_SOLVES", trace.to_str().unwrap())]);
+        let solves = fs::read_to_string(&trace).map(|t| t.lines().count()).unwrap_or(0);
         let mut fail = |what: String| failures.push(format!("[{}] {what}\n{run:?}", case.name));
+        if solves != 0 {
+            fail(format!("{solves} Ipopt solve(s) started; bad input must be refused before solving"));
+        }
 
         if run.code != Some(2) {
             fail(format!("exit code {:?}, expected 2", run.code));

@@ -1,9 +1,14 @@
 //! Derivative checks: the analytic gradient and Hessian of J against central finite differences
-//! at seeded random points (inside, outside, on the edges of and far from obstacles), and
-//! Ipopt's own second-order derivative checker.
+//! at seeded random points (inside, outside and on the edges of obstacles), against the closed
+//! form far from them (where J is exactly quadratic), and Ipopt's own second-order derivative
+//! checker; and the negative controls: an NLP with one gradient entry, one Hessian value or one
+//! Hessian sparsity entry broken on purpose is rejected by both checks.
 
 mod common;
-use common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, two_obstacles};
+use common::{
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
+    derivative_failures, ipopt_derivative_checker, nlp_gradient, two_obstacles,
+};
 use plan::clearance::Rect;
 use plan::cost::{penalty, softplus};
 use plan::nlp::{MultipleShooting, Nlp};
@@ -58,18 +63,93 @@ fn check_point(problem: &Problem, z: &[f64], what: &str) {
     check_derivatives(&MultipleShooting::new(problem), z, what);
 }
 
+fn samples_3() -> Problem {
+    let mut sampled = two_obstacles();
+    sampled.samples_per_step = 3; // penalty between knots: 6×6 blocks per interval
+    sampled
+}
+
 #[test]
 fn gradient_and_hessian_match_finite_differences() {
     let mut rng = Rng(20261213);
-    let mut sampled = two_obstacles();
-    sampled.samples_per_step = 3; // penalty between knots: 6×6 blocks per interval
-    for problem in [Problem::seed(), two_obstacles(), sampled] {
-        for place in [Place::Inside, Place::Outside, Place::OnEdge, Place::FarAway] {
+    for problem in [Problem::seed(), two_obstacles(), samples_3()] {
+        for place in [Place::Inside, Place::Outside, Place::OnEdge] {
             for trial in 0..3 {
                 let z = random_point(&mut rng, &problem, place);
                 let what = format!("{place:?} #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
                 check_point(&problem, &z, &what);
             }
+        }
+    }
+}
+
+/// ∇J and ∇²J written out by hand for J without its penalty term (the quadratic terms of the
+/// README's formula): far from every obstacle every softplus factor σ(z) with αz < −745
+/// underflows to exactly 0, so the penalty, its gradient and its curvature are exactly 0 and
+/// these are the true derivatives.
+fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = p.steps;
+    let nv = variable_count(n);
+    let (wu, ws, wt) = (p.weights.control, p.weights.smoothness, p.weights.terminal);
+    let mut g = vec![0.0; nv];
+    let mut h = vec![vec![0.0; nv]; nv];
+    for k in 0..n {
+        for c in 0..2 {
+            let i = control_index(k) + c;
+            g[i] += 2.0 * wu * z[i];
+            h[i][i] += 2.0 * wu;
+            if k + 1 < n {
+                let j = control_index(k + 1) + c;
+                let d = z[j] - z[i];
+                g[j] += 2.0 * ws * d;
+                g[i] -= 2.0 * ws * d;
+                h[i][i] += 2.0 * ws;
+                h[j][j] += 2.0 * ws;
+                h[i][j] -= 2.0 * ws;
+                h[j][i] -= 2.0 * ws;
+            }
+        }
+    }
+    for c in 0..4 {
+        let i = state_index(n) + c;
+        g[i] += 2.0 * wt * (z[i] - p.goal[c]);
+        h[i][i] += 2.0 * wt;
+    }
+    (g, h)
+}
+
+/// Far from the obstacles (|αz| > 700) central differences lose every digit to rounding (|J| is
+/// ~1e9 there, so 8·eps·|J|/h is as large as the gradient itself): check against the closed
+/// form instead, to 1e-12 relative to the largest entry.
+#[test]
+fn far_from_obstacles_gradient_and_hessian_match_the_closed_form() {
+    let mut rng = Rng(20261213);
+    for problem in [Problem::seed(), two_obstacles(), samples_3()] {
+        let nlp = MultipleShooting::new(&problem);
+        for trial in 0..3 {
+            let z = random_point(&mut rng, &problem, Place::FarAway);
+            let what = format!("far away #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
+            let (g, h) = quadratic_derivatives(&problem, &z);
+            let ours = nlp_gradient(&nlp, &z);
+            let g_scale = g.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for i in 0..g.len() {
+                assert!((ours[i] - g[i]).abs() <= 1e-12 * g_scale, "{what}: gradient[{i}] = {} but closed form {}", ours[i], g[i]);
+            }
+            // The control coordinates, where the true gradient is O(1): exact to 1e-12 of it.
+            for k in 0..problem.steps {
+                for c in 0..2 {
+                    let i = control_index(k) + c;
+                    assert!((ours[i] - g[i]).abs() <= 1e-12 * (1.0 + g[i].abs()), "{what}: gradient[{i}] = {} vs {}", ours[i], g[i]);
+                }
+            }
+            let dense = dense_hessian(&nlp, &z, 1.0);
+            for i in 0..g.len() {
+                for j in 0..g.len() {
+                    assert!((dense[i][j] - h[i][j]).abs() <= 1e-12 * (1.0 + h[i][j].abs()), "{what}: Hessian ({i},{j}) = {} vs {}", dense[i][j], h[i][j]);
+                }
+            }
+            let j_value = nlp.objective(&z);
+            assert!(j_value > 1e6, "{what}: the point is not far away (J = {j_value})");
         }
     }
 }
@@ -148,4 +228,152 @@ fn ipopt_derivative_checker_reports_no_errors() {
     problem.samples_per_step = 2; // exercise the between-knot Hessian blocks too
     let nlp = MultipleShooting::new(&problem);
     assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Negative controls: the checks above must reject an NLP whose derivatives are wrong.
+// ---------------------------------------------------------------------------------------------
+
+/// What a `Broken` NLP gets wrong.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Breakage {
+    /// Nothing: forwards every call (shows the wrapper itself is faithful).
+    None,
+    /// ∂J/∂(first control's a_x) is off by 1 % of its size plus 0.01.
+    Gradient,
+    /// The first control's a_x diagonal Hessian value is off by 1 % plus 0.01 (times obj_factor).
+    HessianValue,
+    /// The first control's a_x diagonal entry is declared at (a_y, a_x) instead: the values are
+    /// right, the sparsity pattern is not.
+    HessianSparsity,
+}
+
+/// The multiple-shooting NLP with one derivative broken on purpose.
+struct Broken<'p> {
+    inner: MultipleShooting<'p>,
+    breakage: Breakage,
+    /// The index of the first control's a_x diagonal in the Hessian structure.
+    entry: usize,
+}
+
+impl<'p> Broken<'p> {
+    fn new(problem: &'p Problem, breakage: Breakage) -> Broken<'p> {
+        let inner = MultipleShooting::new(problem);
+        let nnz = inner.hessian_nonzeros();
+        let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
+        inner.hessian_structure(&mut rows, &mut cols);
+        let i = control_index(0) as i32;
+        let entry = (0..nnz).find(|&e| rows[e] == i && cols[e] == i).expect("u_0 a_x diagonal in the pattern");
+        assert!(!(0..nnz).any(|e| rows[e] == i + 1 && cols[e] == i), "(a_y, a_x) must not be in the real pattern");
+        Broken { inner, breakage, entry }
+    }
+}
+
+impl Nlp for Broken<'_> {
+    fn variables(&self) -> usize {
+        self.inner.variables()
+    }
+    fn constraints(&self) -> usize {
+        self.inner.constraints()
+    }
+    fn jacobian_nonzeros(&self) -> usize {
+        self.inner.jacobian_nonzeros()
+    }
+    fn hessian_nonzeros(&self) -> usize {
+        self.inner.hessian_nonzeros()
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.variable_bounds(lower, upper)
+    }
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.constraint_bounds(lower, upper)
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.inner.objective(x)
+    }
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) {
+        self.inner.gradient(x, grad);
+        if self.breakage == Breakage::Gradient {
+            let i = control_index(0);
+            grad[i] += 0.01 * (1.0 + grad[i].abs());
+        }
+    }
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
+        self.inner.constraint_values(x, g)
+    }
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.jacobian_structure(rows, cols)
+    }
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
+        self.inner.jacobian_values(x, values)
+    }
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.hessian_structure(rows, cols);
+        if self.breakage == Breakage::HessianSparsity {
+            rows[self.entry] += 1; // (a_x, a_x) → (a_y, a_x), still in the lower triangle
+        }
+    }
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
+        self.inner.hessian_values(x, obj_factor, lambda, values);
+        if self.breakage == Breakage::HessianValue {
+            // Scaled with obj_factor, so only the objective's Hessian is wrong.
+            values[self.entry] += 0.01 * (obj_factor + values[self.entry].abs());
+        }
+    }
+}
+
+/// Whether Ipopt's checker flagged `entry` (e.g. `grad_f[4]`, `obj_hess[4,4]`; spaces ignored).
+fn ipopt_flagged(verdict: &Result<(), String>, entry: &str) -> bool {
+    verdict.as_ref().err().is_some_and(|log| log.lines().any(|l| l.replace(' ', "").contains(&format!("{entry}="))))
+}
+
+/// Both checks on one breakage: the finite-difference failures, and Ipopt's verdict.
+fn both_checks(breakage: Breakage) -> (Vec<String>, Result<(), String>) {
+    let problem = derivative_checker_problem();
+    let nlp = Broken::new(&problem, breakage);
+    let mut x = nlp.inner.initial_guess();
+    let fd = derivative_failures(&nlp, &x);
+    let ipopt = ipopt_derivative_checker(&problem, &nlp, &mut x);
+    eprintln!(
+        "{breakage:?}: finite differences found {} mismatch(es){}; Ipopt's checker: {}",
+        fd.len(),
+        fd.first().map(|f| format!(" (first: {f})")).unwrap_or_default(),
+        match &ipopt {
+            Ok(()) => "no errors".to_string(),
+            Err(flagged) => format!("errors:\n{flagged}"),
+        }
+    );
+    (fd, ipopt)
+}
+
+#[test]
+fn the_real_nlp_passes_both_derivative_checks_through_the_wrapper() {
+    let (fd, ipopt) = both_checks(Breakage::None);
+    assert!(fd.is_empty(), "the faithful wrapper failed finite differences: {fd:?}");
+    assert_eq!(ipopt, Ok(()), "the faithful wrapper failed Ipopt's checker");
+}
+
+#[test]
+fn a_broken_gradient_entry_is_rejected_by_both_derivative_checks() {
+    let (fd, ipopt) = both_checks(Breakage::Gradient);
+    let i = control_index(0);
+    assert!(fd.iter().any(|f| f.starts_with(&format!("gradient[{i}] "))), "finite differences missed it: {fd:?}");
+    assert!(ipopt_flagged(&ipopt, &format!("grad_f[{i}]")), "Ipopt's derivative checker missed a broken gradient: {ipopt:?}");
+}
+
+#[test]
+fn a_broken_hessian_value_is_rejected_by_both_derivative_checks() {
+    let (fd, ipopt) = both_checks(Breakage::HessianValue);
+    let i = control_index(0);
+    assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "finite differences missed it: {fd:?}");
+    assert!(ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")), "Ipopt's checker missed a broken Hessian value: {ipopt:?}");
+}
+
+#[test]
+fn a_broken_hessian_sparsity_entry_is_rejected_by_both_derivative_checks() {
+    let (fd, ipopt) = both_checks(Breakage::HessianSparsity);
+    let i = control_index(0);
+    assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "missing diagonal not seen: {fd:?}");
+    assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({},{i}) ", i + 1))), "spurious entry not seen: {fd:?}");
+    assert!(ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")), "Ipopt's checker missed a wrong sparsity pattern: {ipopt:?}");
 }

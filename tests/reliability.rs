@@ -181,6 +181,7 @@ fn command(dir: &Path, args: &[&str]) -> Command {
     cmd.current_dir(dir)
         .args(args)
         .env_remove("PLAN_FAULT")
+        .env_remove("PLAN_TRACE_SOLVES")
         .env_remove("RUST_BACKTRACE")
         .env_remove("RUST_LIB_BACKTRACE")
         .env_remove("LC_ALL")
@@ -746,10 +747,47 @@ impl Drop for ReadOnlyDir {
     }
 }
 
-fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir) {
+/// The file `PLAN_TRACE_SOLVES` appends a line to per Ipopt solve started (debug builds): created
+/// world-writable so a run as `nobody` can append too.
+fn solve_trace(dir: &Path) -> PathBuf {
+    let trace = dir.join("solves.trace");
+    fs::write(&trace, b"").unwrap();
+    fs::set_permissions(&trace, fs::Permissions::from_mode(0o666)).unwrap();
+    trace
+}
+
+/// Ipopt solves a run started, from its `PLAN_TRACE_SOLVES` file (emptied for the next run).
+fn solves_started(trace: &Path) -> usize {
+    let lines = fs::read_to_string(trace).unwrap().lines().count();
+    fs::write(trace, b"").unwrap();
+    lines
+}
+
+fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir, trace: &Path) {
     run.expect_code(2).expect_no_panic_output().expect_stderr("Permission denied").expect_stderr("ro/out.csv");
-    assert!(!run.stderr.contains("optimal"), "refused only after solving{run:?}");
+    if FAULTS_COMPILED_IN {
+        assert_eq!(solves_started(trace), 0, "refused only after solving{run:?}");
+    }
     ro.check_untouched(run);
+}
+
+/// Runs `plan ARGS` in `dir`, as `nobody` via setpriv when `as_nobody`.
+fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, as_nobody: bool) -> Run {
+    let trace = trace.to_str().unwrap();
+    if !as_nobody {
+        return plan_env(dir, args, &[("PLAN_TRACE_SOLVES", trace)]);
+    }
+    let mut cmd = Command::new("setpriv");
+    cmd.current_dir(dir)
+        .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
+        .arg(BIN)
+        .args(args)
+        .env_remove("PLAN_FAULT")
+        .env("PLAN_TRACE_SOLVES", trace)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    run_cmd(cmd, args)
 }
 
 #[test]
@@ -759,42 +797,35 @@ fn read_only_output_directory_exits_2_before_solving() {
     let out = ro.ro().join("out.csv").to_str().unwrap().to_string();
     let summary = ro.ro().join("sum.json").to_str().unwrap().to_string();
     let args = ["--config", &ro.config(), "--out", &out, "--summary", &summary];
-    let mut checked = false;
-    if ro.writable_by_us() {
-        note!("running as root: chmod 555 does not stop our writes, so the direct run cannot test a read-only directory");
-    } else {
-        check_read_only_refusal(&plan(ro.base.path(), &args), &ro);
-        checked = true;
-    }
-    // As root, drop to nobody with setpriv so that the permission check is real.
-    if running_as_root() {
-        let drop_privileges = ["--reuid=nobody", "--regid=nogroup", "--clear-groups"];
+    let trace = solve_trace(ro.base.path());
+    // As root, chmod 555 does not stop our writes: drop to nobody with setpriv so that the
+    // permission check is real.
+    let as_nobody = running_as_root() || ro.writable_by_us();
+    if as_nobody {
         let usable = Command::new("setpriv")
-            .args(drop_privileges)
+            .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
             .args([BIN, "--version"])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
             .is_ok_and(|s| s.success());
-        if usable {
-            let mut cmd = Command::new("setpriv");
-            cmd.current_dir(ro.base.path())
-                .args(drop_privileges)
-                .arg(BIN)
-                .args(args)
-                .env_remove("PLAN_FAULT")
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped())
-                .stderr(Stdio::piped());
-            check_read_only_refusal(&run_cmd(cmd, &args), &ro);
-            checked = true;
-            note!("read-only directory checked as nobody via setpriv");
-        } else {
-            note!("setpriv --reuid=nobody cannot run {BIN} here; skipped the nobody run");
+        if !usable {
+            note!("skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {BIN})");
+            return;
         }
+        note!("read-only directory checked as nobody via setpriv");
     }
-    if !checked {
-        note!("read-only directory: SKIPPED (root without a usable setpriv)");
+    check_read_only_refusal(&run_maybe_as_nobody(ro.base.path(), &args, &trace, as_nobody), &ro, &trace);
+    // The positive control: the same run with a writable output solves, and the trace shows it
+    // (so an empty trace above means "refused before solving", not "trace not written").
+    let writable = ro.base.path().join("w");
+    fs::create_dir(&writable).unwrap();
+    fs::set_permissions(&writable, fs::Permissions::from_mode(0o777)).unwrap();
+    let out_ok = writable.join("out.csv").to_str().unwrap().to_string();
+    let run = run_maybe_as_nobody(ro.base.path(), &["--config", &ro.config(), "--out", &out_ok, "-q"], &trace, as_nobody);
+    run.expect_code(0);
+    if FAULTS_COMPILED_IN {
+        assert_eq!(solves_started(&trace), 1, "a successful run left no solve in the trace{run:?}");
     }
 }
 

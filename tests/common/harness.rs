@@ -12,8 +12,18 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Variables removed from every run's environment (see the module note).
-pub const CLEARED_ENV: [&str; 8] =
-    ["PLAN_FAULT", "PLAN_PAUSE", "RUST_BACKTRACE", "RUST_LIB_BACKTRACE", "LC_ALL", "LC_NUMERIC", "LANG", "PLAN_TEST"];
+pub const CLEARED_ENV: [&str; 10] = [
+    "PLAN_FAULT",
+    "PLAN_PAUSE",
+    "PLAN_TRACE_SOLVES",
+    "RUST_BACKTRACE",
+    "RUST_LIB_BACKTRACE",
+    "LC_ALL",
+    "LC_NUMERIC",
+    "LANG",
+    "LOCPATH",
+    "PLAN_TEST",
+];
 
 /// Longest a single run may take before the test fails (debug builds, loaded machine).
 pub const RUN_TIMEOUT: Duration = Duration::from_secs(300);

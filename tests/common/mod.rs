@@ -70,9 +70,19 @@ pub fn nlp_gradient<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
 /// (λ = 0, as the constraints are linear) against central differences of its gradient.
 /// Tolerance model: truncation O(h²) well below 1e-6 relative, plus rounding ≈ 8·eps·|f|/h.
 pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
+    let failures = derivative_failures(nlp, x);
+    assert!(failures.is_empty(), "{what}: {} derivative mismatch(es), the first:\n{}", failures.len(), failures[..failures.len().min(5)].join("\n"));
+}
+
+/// The finite-difference check of `check_derivatives`, returning every mismatch instead of
+/// panicking (so the negative controls can show that it rejects a broken NLP).
+pub fn derivative_failures<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<String> {
+    let mut failures = Vec::new();
     let g = nlp_gradient(nlp, x);
     let f = nlp.objective(x);
-    assert!(f.is_finite(), "{what}: objective not finite");
+    if !f.is_finite() {
+        return vec!["objective not finite".into()];
+    }
     let g_scale = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let perturbed = |i: usize, h: f64| {
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
@@ -85,10 +95,17 @@ pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
         let (xp, xm) = perturbed(i, h);
         let fd = (nlp.objective(&xp) - nlp.objective(&xm)) / (2.0 * h);
         let allowed = 1e-6 * (1.0 + g[i].abs()) + 8.0 * f64::EPSILON * f.abs() / h;
-        assert!(g[i].is_finite(), "{what}: gradient[{i}] not finite");
-        assert!((fd - g[i]).abs() <= allowed, "{what}: gradient[{i}] = {} but finite difference {}", g[i], fd);
+        if !g[i].is_finite() || (fd - g[i]).abs() > allowed {
+            failures.push(format!("gradient[{i}] = {} but finite difference {fd}", g[i]));
+        }
     }
-    let hess = dense_hessian(nlp, x, 1.0);
+    let hess = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| dense_hessian(nlp, x, 1.0))) {
+        Ok(h) => h,
+        Err(_) => {
+            failures.push("Hessian structure has an entry outside the lower triangle".into());
+            return failures;
+        }
+    };
     for j in 0..x.len() {
         let h = step(x[j]);
         let (xp, xm) = perturbed(j, h);
@@ -96,15 +113,12 @@ pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
         for i in 0..x.len() {
             let fd = (gp[i] - gm[i]) / (2.0 * h);
             let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
-            assert!(hess[i][j].is_finite(), "{what}: Hessian ({i},{j}) not finite");
-            assert!(
-                (fd - hess[i][j]).abs() <= allowed,
-                "{what}: Hessian ({i},{j}) = {} but finite difference {}",
-                hess[i][j],
-                fd
-            );
+            if !hess[i][j].is_finite() || (fd - hess[i][j]).abs() > allowed {
+                failures.push(format!("Hessian ({i},{j}) = {} but finite difference {fd}", hess[i][j]));
+            }
         }
     }
+    failures
 }
 
 /// A problem for Ipopt's own derivative checker, which looks at the starting point only: the
@@ -124,6 +138,14 @@ pub fn derivative_checker_problem() -> Problem {
 
 /// Runs Ipopt's `derivative_test=second-order` on `nlp` from `x` and asserts it found no error.
 pub fn assert_ipopt_derivative_checker_passes<P: plan::nlp::Nlp>(problem: &Problem, nlp: &P, x: &mut [f64]) {
+    if let Err(log) = ipopt_derivative_checker(problem, nlp, x) {
+        panic!("derivative checker found errors:\n{log}");
+    }
+}
+
+/// Ipopt's verdict on `nlp` at `x` (`derivative_test=second-order`): Ok when its log says
+/// "No errors detected by derivative checker", otherwise the lines it flagged (or the log).
+pub fn ipopt_derivative_checker<P: plan::nlp::Nlp>(problem: &Problem, nlp: &P, x: &mut [f64]) -> Result<(), String> {
     use plan::ipopt::OptionValue;
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("ipopt.log");
@@ -136,5 +158,10 @@ pub fn assert_ipopt_derivative_checker_passes<P: plan::nlp::Nlp>(problem: &Probl
     plan::ipopt::solve(nlp, &options, x, None).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
-    assert!(text.contains("No errors detected by derivative checker"), "derivative checker found errors:\n{text}");
+    if text.contains("No errors detected by derivative checker") {
+        return Ok(());
+    }
+    // Ipopt marks each flagged entry with `*` in its table.
+    let flagged: Vec<&str> = text.lines().filter(|l| l.starts_with('*')).collect();
+    Err(if flagged.is_empty() { text.clone() } else { flagged.join("\n") })
 }
