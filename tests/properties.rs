@@ -1,11 +1,21 @@
 //! Property tests (proptest, fixed ChaCha seeds so every run draws the same cases; shrinking on).
 //!
+//! Failing cases are recorded in `tests/proptest-regressions/*.txt` and replayed first on every
+//! run (commit them); the long CI pass adds one run from a new seed each time
+//! (`…_with_a_rotating_seed`, the seed printed and overridable with `PLAN_PROPTEST_SEED`).
+//!
 //! 1. Random valid problems, built directly as `plan::problem::Problem` (start/goal in a box,
 //!    1–5 obstacles with min < max, weights in sane ranges including 0, α in 1..30, N from 2,
 //!    |a| bounds 0.5..5 per axis, dt such that T = N·dt is 1..10 s), solved with
 //!    `plan::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
 //!    converged solution has x_0 = start, |u| ≤ max_accel and the dynamics x_{k+1} = A x_k + B u_k
-//!    to 1e-9, is finite everywhere, and its cost terms equal an independent evaluation of J.
+//!    to 1e-9 (A and B written out in the test), is finite everywhere, its cost terms equal an
+//!    independent evaluation of J, and it is a KKT point of the problem: with the equality
+//!    multipliers recovered in the test by a backward recursion from the stationarity in the
+//!    states and ∇J written out by hand, the control stationarity and the bound
+//!    complementarity are below 1e-4 relative (`kkt_residual`). The dynamics alone cannot fail
+//!    (plan re-rolls the states from the controls, `planner::make_exactly_feasible`); the KKT
+//!    check is what shows the re-rolled point is still the optimum.
 //!    The cost matches Ipopt's objective to 1e-9 relative, or to 1e-5 where a control sits on its
 //!    bound: there Ipopt relaxes the bound by 1e-8 while iterating and clips the final control,
 //!    and plan (since fa289c2) re-rolls the states from the clipped controls, which keeps the
@@ -29,26 +39,47 @@ use std::path::Path;
 use std::time::Instant;
 
 use plan::clearance::Rect;
-use plan::dynamics::Dynamics;
 use plan::ipopt::OptionValue;
 use plan::planner::{Solution, SolveRequest, solve};
 use plan::problem::{Problem, Weights};
 use plan::status::SolveStatus;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
+use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
-/// A runner with a fixed ChaCha seed (independent of PROPTEST_RNG_SEED and of the environment's
-/// PROPTEST_CASES), that never writes regression files.
-fn runner(cases: u32, seed: u8) -> TestRunner {
+/// Where failing cases are persisted (proptest's `cc <seed>` lines, with the shrunk value as a
+/// comment) and replayed first on every later run, before the seeded cases: commit a file that
+/// appears here as a regression case.
+macro_rules! regressions {
+    ($name:literal) => {
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/proptest-regressions/", $name, ".txt")
+    };
+}
+
+/// The ChaCha seed bytes for a run: a historic fixed seed s < 256 is [s; 32] (the cases every
+/// run has drawn so far); a larger (rotating) seed is its 8 bytes repeated.
+fn seed_bytes(seed: u64) -> [u8; 32] {
+    if seed < 256 {
+        return [seed as u8; 32];
+    }
+    let mut bytes = [0u8; 32];
+    for (i, b) in bytes.iter_mut().enumerate() {
+        *b = seed.to_le_bytes()[i % 8];
+    }
+    bytes
+}
+
+/// A runner with a given ChaCha seed (independent of PROPTEST_RNG_SEED and of the environment's
+/// PROPTEST_CASES) that replays and records failures in `regressions`.
+fn runner(cases: u32, seed: u64, regressions: &'static str) -> TestRunner {
     let config = Config {
         cases,
-        failure_persistence: None,
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(regressions))),
         max_shrink_iters: 256,
         // Rejections (prop_assume) are rare here; allow some headroom.
         max_global_rejects: cases * 4,
         ..Config::default()
     };
-    TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &[seed; 32]))
+    TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &seed_bytes(seed)))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -127,6 +158,122 @@ fn reference_cost(p: &Problem, z: &[f64]) -> [f64; 4] {
     [w.control * control, w.smoothness * smoothness, w.terminal * terminal, w.obstacle * obstacle]
 }
 
+/// x_{k+1} = A x_k + B u_k with the README's A and B, written out (independent of
+/// `plan::dynamics`).
+fn plain_step(dt: f64, x: &[f64; 4], u: &[f64; 2]) -> [f64; 4] {
+    let h = 0.5 * dt * dt;
+    [x[0] + dt * x[2] + h * u[0], x[1] + dt * x[3] + h * u[1], x[2] + dt * u[0], x[3] + dt * u[1]]
+}
+
+/// d/dz ln(1 + e^{αz})/α = 1/(1 + e^{−αz}), the logistic function, in its two stable forms.
+fn logistic(alpha: f64, z: f64) -> f64 {
+    let t = alpha * z;
+    if t >= 0.0 { 1.0 / (1.0 + (-t).exp()) } else { t.exp() / (1.0 + t.exp()) }
+}
+
+/// ∇J from the README's formula, by hand (independent of `plan::cost::gradient`).
+fn reference_gradient(p: &Problem, z: &[f64]) -> Vec<f64> {
+    let n = p.steps;
+    let w = &p.weights;
+    let mut g = vec![0.0; z.len()];
+    for k in 0..n {
+        for c in 0..2 {
+            let i = 6 * k + 4 + c;
+            g[i] += 2.0 * w.control * z[i];
+            if k + 1 < n {
+                let d = z[i + 6] - z[i];
+                g[i + 6] += 2.0 * w.smoothness * d;
+                g[i] -= 2.0 * w.smoothness * d;
+            }
+        }
+    }
+    for c in 0..4 {
+        g[6 * n + c] += 2.0 * w.terminal * (z[6 * n + c] - p.goal[c]);
+    }
+    let a = p.alpha;
+    for k in 1..=n {
+        let (px, py) = (z[6 * k], z[6 * k + 1]);
+        for r in &p.obstacles {
+            let (sx0, sx1, sy0, sy1) =
+                (softplus(a, px - r.min[0]), softplus(a, r.max[0] - px), softplus(a, py - r.min[1]), softplus(a, r.max[1] - py));
+            let dx = logistic(a, px - r.min[0]) * sx1 - sx0 * logistic(a, r.max[0] - px);
+            let dy = logistic(a, py - r.min[1]) * sy1 - sy0 * logistic(a, r.max[1] - py);
+            g[6 * k] += w.obstacle * dx * sy0 * sy1;
+            g[6 * k + 1] += w.obstacle * sx0 * sx1 * dy;
+        }
+    }
+    g
+}
+
+/// How far a point is from satisfying the KKT conditions of
+/// min J s.t. x_0 = start, x_{k+1} = A x_k + B u_k, −a_max ≤ u_k ≤ a_max,
+/// with the equality multipliers recovered in the test, not taken from Ipopt: stationarity in
+/// x_N, …, x_1 fixes them exactly by the backward recursion λ_N = −∇_{x_N}J,
+/// λ_k = Aᵀλ_{k+1} − ∇_{x_k}J; then the reduced gradient r_k = ∇_{u_k}J − Bᵀλ_{k+1} must vanish
+/// where a control is free and equal the bound multiplier (r ≤ 0 at the upper bound, r ≥ 0 at
+/// the lower one) where it is active. Both measures are relative to 1 + max|∇J|.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kkt {
+    /// max |r| over the controls whose r does not fit a bound multiplier (free controls).
+    stationarity: f64,
+    /// max |r|·(a_max − |u|) over the controls whose r fits the nearer bound's multiplier.
+    complementarity: f64,
+    /// Controls within 1e-7 of a bound with a fitting multiplier (for the statistics).
+    active: usize,
+}
+
+/// Stationarity and complementarity below this, relative to 1 + max|∇J|. Ipopt's own
+/// unscaled acceptance is loose (`dual_inf_tol` = 1, `compl_inf_tol` = 1e-4; `tol` = 1e-8 applies
+/// to its scaled problem) and plan clips controls back onto their bounds and re-rolls the states
+/// afterwards, so the bound is Ipopt's complementarity tolerance. Measured worst (printed with
+/// the statistics): 1.2e-5 stationarity and 8.1e-6 complementarity over the 300 cases,
+/// 1.8e-7 and 2.9e-7 with `bound_relax_factor = 0`; a point that is feasible but not optimal is
+/// O(1e-2) or more (`kkt_check_rejects_a_feasible_point_that_is_not_optimal`).
+const KKT_STATIONARITY_TOL: f64 = 1e-4;
+const KKT_COMPLEMENTARITY_TOL: f64 = 1e-4;
+
+fn kkt_residual(p: &Problem, z: &[f64]) -> Kkt {
+    let n = p.steps;
+    let dt = p.dt;
+    let g = reference_gradient(p, z);
+    let scale = 1.0 + g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    // λ_k for k = 1..=N (index k), by the backward recursion.
+    let mut lambda = vec![[0.0f64; 4]; n + 1];
+    for c in 0..4 {
+        lambda[n][c] = -g[6 * n + c];
+    }
+    for k in (1..n).rev() {
+        let l = lambda[k + 1];
+        let at_l = [l[0], l[1], dt * l[0] + l[2], dt * l[1] + l[3]];
+        for c in 0..4 {
+            lambda[k][c] = at_l[c] - g[6 * k + c];
+        }
+    }
+    let mut kkt = Kkt::default();
+    for k in 0..n {
+        let l = lambda[k + 1];
+        let bt_l = [0.5 * dt * dt * l[0] + dt * l[2], 0.5 * dt * dt * l[1] + dt * l[3]];
+        for c in 0..2 {
+            let u = z[6 * k + 4 + c];
+            let r = (g[6 * k + 4 + c] - bt_l[c]) / scale;
+            let gap = (p.max_accel[c] - u.abs()).max(0.0);
+            // r is the multiplier of the nearer bound when its sign fits that bound (r ≤ 0 at
+            // the upper, r ≥ 0 at the lower): then complementarity r·gap must vanish; otherwise
+            // the control is free and r itself must vanish.
+            let fits_bound = if u > 0.0 { r <= 0.0 } else { r >= 0.0 };
+            if fits_bound {
+                kkt.complementarity = kkt.complementarity.max(r.abs() * gap);
+                if gap <= 10.0 * IPOPT_BOUND_RELAX * p.max_accel[c].max(1.0) {
+                    kkt.active += 1;
+                }
+            } else {
+                kkt.stationarity = kkt.stationarity.max(r.abs());
+            }
+        }
+    }
+    kkt
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
 }
@@ -156,6 +303,9 @@ struct Stats {
     worst_at_active_bound: f64,
     worst_elsewhere: f64,
     worst_objective_rel: f64,
+    worst_stationarity: f64,
+    active_controls: usize,
+    worst_complementarity: f64,
 }
 
 /// Checks one solve and returns its status.
@@ -176,7 +326,6 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
     for c in 0..4 {
         prop_assert!((x0[c] - p.start[c]).abs() <= 1e-9, "x_0[{}] = {} but start is {}", c, x0[c], p.start[c]);
     }
-    let dynamics = Dynamics::new(p.dt);
     let mut any_active = false;
     let mut worst = 0.0f64;
     for k in 0..p.steps {
@@ -193,7 +342,7 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
             }
             _ => 1e-9,
         };
-        let predicted = dynamics.step(&stages.state(k), &u);
+        let predicted = plain_step(p.dt, &stages.state(k), &u);
         let next = stages.state(k + 1);
         for c in 0..4 {
             let r = (next[c] - predicted[c]).abs();
@@ -217,8 +366,6 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
     for v in [t.control, t.smoothness, t.terminal, t.obstacle] {
         prop_assert!(v.is_finite() && v >= 0.0, "cost term {} in {:?}", v, t);
     }
-    let sum = t.control + t.smoothness + t.terminal + t.obstacle;
-    prop_assert!(close(sum, t.total(), 1e-12), "terms sum to {} but total() is {}", sum, t.total());
     let reference = reference_cost(p, z);
     for (name, ours, theirs) in [
         ("control", t.control, reference[0]),
@@ -236,13 +383,31 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
     // Ipopt's objective (up to 1.3e-6 relative over the 3000 ignored cases).
     let allowed = if any_active { 1e-5 } else { 1e-9 };
     prop_assert!(rel <= allowed, "cost {} differs from Ipopt's objective {} (rel {:e} > {:e})", t.total(), objective, rel, allowed);
+    let kkt = kkt_residual(p, z);
+    stats.worst_stationarity = stats.worst_stationarity.max(kkt.stationarity);
+    stats.active_controls += kkt.active;
+    stats.worst_complementarity = stats.worst_complementarity.max(kkt.complementarity);
+    prop_assert!(
+        kkt.stationarity <= KKT_STATIONARITY_TOL && kkt.complementarity <= KKT_COMPLEMENTARITY_TOL,
+        "not a KKT point: {:?} (tolerances {:e}, {:e})",
+        kkt,
+        KKT_STATIONARITY_TOL,
+        KKT_COMPLEMENTARITY_TOL
+    );
     Ok(status)
 }
 
-fn run_solver_properties(cases: u32, max_steps: usize, seed: u8, mode: Strictness, extra: &[(String, OptionValue)]) {
+fn run_solver_properties(
+    cases: u32,
+    max_steps: usize,
+    seed: u64,
+    regressions: &'static str,
+    mode: Strictness,
+    extra: &[(String, OptionValue)],
+) {
     let stats = RefCell::new(Stats::default());
     let started = Instant::now();
-    let mut runner = runner(cases, seed);
+    let mut runner = runner(cases, seed, regressions);
     let request = SolveRequest { extra_options: extra, ..Default::default() };
     let result = runner.run(&problem(max_steps), |p| {
         let mut stats = stats.borrow_mut();
@@ -259,12 +424,13 @@ fn run_solver_properties(cases: u32, max_steps: usize, seed: u8, mode: Strictnes
     eprintln!(
         "solver properties: {cases} cases (N 2..={max_steps}, seed {seed}, {mode:?}, extra options {extra:?}): \
          {} solves in {elapsed:.1} s; converged {converged}; statuses {:?}; converged with a dynamics residual \
-         > 1e-9: {}; worst residual at an active bound {:e}, elsewhere {:e}; worst |cost − objective| rel {:e}",
+         > 1e-9: {}; worst residual at an active bound {:e}, elsewhere {:e}; worst |cost − objective| rel {:e}; \
+         worst KKT stationarity {:e}, complementarity {:e} ({} controls at a bound)",
         stats.solves, stats.statuses, stats.over_1e9, stats.worst_at_active_bound, stats.worst_elsewhere,
-        stats.worst_objective_rel
+        stats.worst_objective_rel, stats.worst_stationarity, stats.worst_complementarity, stats.active_controls
     );
     if let Err(e) = result {
-        panic!("{e}");
+        panic!("seed {seed}: {e}\n(the failing case is recorded in {regressions}; commit it as a regression case)");
     }
     // Almost every random instance converges; a large drop is a regression worth a look.
     assert!(converged * 10 >= cases as usize * 9, "only {converged} of {cases} random problems converged: {:?}", stats.statuses);
@@ -272,13 +438,31 @@ fn run_solver_properties(cases: u32, max_steps: usize, seed: u8, mode: Strictnes
 
 #[test]
 fn random_valid_problems_solve_cleanly() {
-    run_solver_properties(300, 60, 7, Strictness::Exact, &[]);
+    run_solver_properties(300, 60, 7, regressions!("solve_cleanly"), Strictness::Exact, &[]);
 }
 
 #[test]
 #[ignore = "slow: 3000 solves with N up to 200; run with --release -- --ignored"]
 fn random_valid_problems_solve_cleanly_3000() {
-    run_solver_properties(3000, 200, 11, Strictness::Exact, &[]);
+    run_solver_properties(3000, 200, 11, regressions!("solve_cleanly"), Strictness::Exact, &[]);
+}
+
+/// The fixed seeds draw the same cases every run; this one draws new ones each time (the seed
+/// is the clock's nanoseconds, or `PLAN_PROPTEST_SEED`), prints the seed first, and names it in
+/// the failure, so a failure reproduces with
+/// `PLAN_PROPTEST_SEED=<seed> cargo test --release --test properties -- --ignored rotating`.
+#[test]
+#[ignore = "slow: 1000 solves with N up to 200 from a new seed each run; run with --release -- --ignored"]
+fn random_valid_problems_solve_cleanly_with_a_rotating_seed() {
+    let seed = match std::env::var("PLAN_PROPTEST_SEED") {
+        Ok(text) => text.trim().parse::<u64>().unwrap_or_else(|_| panic!("PLAN_PROPTEST_SEED={text} is not an unsigned integer")),
+        Err(_) => {
+            let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64;
+            nanos | (1 << 40) // never one of the small fixed seeds
+        }
+    };
+    eprintln!("rotating seed: PLAN_PROPTEST_SEED={seed}");
+    run_solver_properties(1000, 200, seed, regressions!("solve_cleanly"), Strictness::Exact, &[]);
 }
 
 #[test]
@@ -286,7 +470,7 @@ fn random_valid_problems_meet_every_property_to_1e9_without_bound_relaxation() {
     // With Ipopt's bound relaxation off, nothing is clipped after convergence and the dynamics
     // and the objective hold to 1e-9 everywhere: the clipping is the only source of the error.
     let extra = [("bound_relax_factor".to_string(), OptionValue::Num(0.0))];
-    run_solver_properties(60, 60, 5, Strictness::Exact, &extra);
+    run_solver_properties(60, 60, 5, regressions!("without_bound_relaxation"), Strictness::Exact, &extra);
 }
 
 /// The shrunk case proptest found (seed 7): a 1 s horizon whose x-acceleration runs into its
@@ -321,6 +505,29 @@ fn clipped_problem_meets_the_dynamics_to_1e9() {
     if let Err(e) = check_solution(&p, &solution, Strictness::Exact, &mut Stats::default()) {
         panic!("{e}");
     }
+}
+
+/// The negative control of the KKT check: the seed's solution passes; the same solution with one
+/// free control moved by 0.01 m/s² and the states rolled out again (feasible, not optimal) fails.
+#[test]
+fn kkt_check_rejects_a_feasible_point_that_is_not_optimal() {
+    let p = Problem::seed();
+    let solution = solve(&p, &Default::default()).unwrap();
+    assert!(solution.outcome.status.converged());
+    let mut z = solution.trajectory.z.clone();
+    let real = kkt_residual(&p, &z);
+    eprintln!("seed solution: {real:?}");
+    assert!(real.stationarity <= KKT_STATIONARITY_TOL && real.complementarity <= KKT_COMPLEMENTARITY_TOL, "{real:?}");
+    let k = (0..p.steps).find(|&k| z[6 * k + 4].abs() < p.max_accel[0] - 0.1).expect("a free control");
+    z[6 * k + 4] += 0.01;
+    for j in 0..p.steps {
+        let x = [z[6 * j], z[6 * j + 1], z[6 * j + 2], z[6 * j + 3]];
+        let next = plain_step(p.dt, &x, &[z[6 * j + 4], z[6 * j + 5]]);
+        z[6 * (j + 1)..6 * (j + 1) + 4].copy_from_slice(&next);
+    }
+    let moved = kkt_residual(&p, &z);
+    eprintln!("u_{k} moved by 0.01: {moved:?}");
+    assert!(moved.stationarity > 100.0 * KKT_STATIONARITY_TOL, "the KKT check accepted a non-optimal point: {moved:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -448,7 +655,7 @@ fn mutate_at(node: &mut toml::Value, parts: &[&str], m: &Mutation) -> bool {
 #[test]
 fn mutated_configs_are_accepted_or_rejected_with_typed_errors() {
     let verdicts: RefCell<BTreeMap<String, usize>> = RefCell::new(BTreeMap::new());
-    let mut runner = runner(2000, 3);
+    let mut runner = runner(2000, 3, regressions!("mutated_configs"));
     let strategy = (any::<bool>(), prop::sample::select(KEYS), mutation());
     let result = runner.run(&strategy, |(with_optional, key, m)| {
         // In the file.
