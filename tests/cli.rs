@@ -2,7 +2,7 @@
 //!
 //! Covered: bad configs, `--set`, outputs and `--compare` references (exit 2, nothing written);
 //! obstacle warnings; `--compare`; `--set` vs edited files; `--write-failed`; `./ipopt.opt`;
-//! stdout output; the JSON summary; determinism; `--version`/`--help`; `--verbose`.
+//! stdout output; the JSON summary; determinism; `--verbose`.
 //!
 //! Every test runs the real executable (via `assert_cmd`) with its own temporary directory as
 //! the working directory, so relative output paths, `ipopt.opt` and leftovers stay contained.
@@ -15,9 +15,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use approx::assert_relative_eq;
 use assert_cmd::Command;
-use predicates::prelude::*;
 use tempfile::TempDir;
 
 // ------------------------------------------------------------------------------------------------
@@ -1219,50 +1217,19 @@ fn summary_of(sandbox: &Sandbox, extra: &[&str]) -> serde_json::Value {
     parse_json(&sandbox.read("run.json"))
 }
 
+/// What a converged run's summary says about the run itself (the field list is
+/// tests/docs.rs's; the numbers are checked against the CSV in tests/promises.rs).
 #[test]
-fn summary_json_has_every_documented_field() {
+fn summary_of_a_converged_run_reports_it() {
     let sandbox = Sandbox::new();
     let s = summary_of(&sandbox, &[]);
-    let object = s.as_object().expect("the summary is a JSON object");
-    for key in [
-        "status",
-        "converged",
-        "ipopt_return_code",
-        "iterations",
-        "cost",
-        "cost_terms",
-        "terminal_position_error",
-        "terminal_velocity_error",
-        "knot_clearance",
-        "timing",
-        "config",
-    ] {
-        assert!(object.contains_key(key), "summary lacks `{key}`:\n{s:#}");
-    }
     assert_eq!(s["status"], "optimal");
     assert_eq!(s["converged"], true);
     assert_eq!(s["ipopt_return_code"], 0);
     assert!(s["iterations"].as_u64().is_some_and(|i| i > 0), "{s:#}");
     assert_eq!(s["config"], seed_config().to_str().unwrap());
-
-    let terms = s["cost_terms"].as_object().expect("cost_terms is an object");
-    let mut names: Vec<&str> = terms.keys().map(String::as_str).collect();
-    names.sort();
-    assert_eq!(names, ["control", "obstacle", "smoothness", "terminal"]);
-    let term = |k: &str| terms[k].as_f64().unwrap_or_else(|| panic!("cost_terms.{k} is not a number"));
-    let sum = term("control") + term("smoothness") + term("terminal") + term("obstacle");
-    let cost = s["cost"].as_f64().expect("cost is a number");
-    assert!(cost > 0.0);
-    assert_relative_eq!(sum, cost, max_relative = 1e-12);
-
-    for key in ["terminal_position_error", "terminal_velocity_error"] {
-        let v = s[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number"));
-        assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
-    }
     let timing = &s["timing"];
     assert!(timing["solve_seconds"].as_f64() <= timing["total_seconds"].as_f64(), "{s:#}");
-    let clearance = s["knot_clearance"].as_f64().expect("knot_clearance is a number with an obstacle");
-    assert!(clearance > 0.0, "the seed trajectory clears its obstacle: {clearance}");
 }
 
 #[test]
@@ -1290,35 +1257,8 @@ fn two_runs_give_byte_identical_csv() {
 // 10. --version and --help
 // ------------------------------------------------------------------------------------------------
 
-#[test]
-fn version_names_plan_and_ipopt() {
-    let sandbox = Sandbox::new();
-    let run = plan(sandbox.path(), &["--version"]);
-    run.expect_code(0);
-    let out = run.stdout_text();
-    assert!(out.contains(env!("CARGO_PKG_VERSION")), "{run:?}");
-    assert!(out.contains("Ipopt 3.11"), "{run:?}");
-}
-
-#[test]
-fn help_mentions_every_flag_and_exit_code() {
-    let sandbox = Sandbox::new();
-    let assert = Command::cargo_bin("plan").unwrap().current_dir(sandbox.path()).arg("--help").assert().success();
-    let mut help = predicate::str::contains("Exit codes").boxed();
-    for flag in
-        ["--config", "--out", "--summary", "--set", "--compare", "--tol", "--write-failed", "--quiet", "--verbose"]
-    {
-        help = help.and(predicate::str::contains(flag)).boxed();
-    }
-    let assert = assert.stdout(help);
-    let out = String::from_utf8(assert.get_output().stdout.clone()).unwrap();
-    for code in ["0", "1", "2", "3"] {
-        assert!(
-            out.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))),
-            "--help does not explain exit code {code}:\n{out}"
-        );
-    }
-}
+// `--version` is checked against Cargo and pkg-config in tests/promises.rs, and `--help`
+// against the README's flag and exit-code tables in tests/docs.rs.
 
 // ------------------------------------------------------------------------------------------------
 // 11. --verbose

@@ -25,6 +25,58 @@ impl Rng {
     }
 }
 
+/// Signed distance from p to a rectangle, written independently of `plan::clearance`: the
+/// distance to the nearest point of the (closed) rectangle outside it, minus the depth to the
+/// nearest edge inside it.
+pub fn plain_signed_distance(p: [f64; 2], r: &Rect) -> f64 {
+    let nearest = [p[0].clamp(r.min[0], r.max[0]), p[1].clamp(r.min[1], r.max[1])];
+    let outside = ((p[0] - nearest[0]).powi(2) + (p[1] - nearest[1]).powi(2)).sqrt();
+    if outside > 0.0 {
+        return outside;
+    }
+    let depths = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
+    -depths.iter().fold(f64::INFINITY, |m, &d| m.min(d))
+}
+
+/// The smallest signed distance to any rectangle over `per_step` + 1 evenly spaced samples of
+/// every interval of the zero-order-hold path p(τ) = p_k + v_k τ + ½ u_k τ² (a lower bound on
+/// how close the exact path comes is never larger than this).
+pub fn plain_sampled_clearance(states: &[[f64; 4]], controls: &[[f64; 2]], dt: f64, rects: &[Rect], per_step: usize) -> f64 {
+    let mut best = f64::INFINITY;
+    for (k, u) in controls.iter().enumerate() {
+        let x = states[k];
+        for i in 0..=per_step {
+            let tau = dt * i as f64 / per_step as f64;
+            let p = [x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau];
+            for r in rects {
+                best = best.min(plain_signed_distance(p, r));
+            }
+        }
+    }
+    best
+}
+
+/// The four weighted terms of the README's J (knot penalty, S = 1) from states x_0..x_N and
+/// controls u_0..u_{N−1}, written independently of `plan::cost`.
+pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f64; 4] {
+    let softplus = |z: f64| {
+        let t = p.alpha * z;
+        (t.max(0.0) + (-t.abs()).exp().ln_1p()) / p.alpha
+    };
+    let n = controls.len();
+    let control: f64 = controls.iter().map(|u| u[0] * u[0] + u[1] * u[1]).sum();
+    let smoothness: f64 = (1..n).map(|k| (controls[k][0] - controls[k - 1][0]).powi(2) + (controls[k][1] - controls[k - 1][1]).powi(2)).sum();
+    let terminal: f64 = (0..4).map(|c| (states[n][c] - p.goal[c]).powi(2)).sum();
+    let mut obstacle = 0.0;
+    for x in &states[1..] {
+        for r in &p.obstacles {
+            obstacle += softplus(x[0] - r.min[0]) * softplus(r.max[0] - x[0]) * softplus(x[1] - r.min[1]) * softplus(r.max[1] - x[1]);
+        }
+    }
+    let w = &p.weights;
+    [w.control * control, w.smoothness * smoothness, w.terminal * terminal, w.obstacle * obstacle]
+}
+
 /// The seed problem with a second rectangle, and a lighter obstacle weight so the penalty's
 /// curvature and the quadratic terms are on similar scales for finite differences.
 pub fn two_obstacles() -> Problem {
