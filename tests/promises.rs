@@ -53,9 +53,9 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
         ("default", vec!["--set", "goal.velocity=[0.5, -0.3]", "--set", "weights.terminal=5.0"]),
         ("corner_cut", vec![]),
         ("two_obstacles", vec!["--set", "goal.position=[9.0, 8.5]"]),
+        ("corner_cut", vec!["--set", "penalty.samples_per_step=4"]),
     ] {
         let (csv, s, problem) = solve(&sandbox, &config(name), &args);
-        assert_eq!(problem.samples_per_step, 1, "{name}: plain_cost covers the knot penalty only");
         let (states, controls) = states_and_controls(&csv);
         assert_eq!(states.len(), problem.steps + 1);
         let terms = plain_cost(&problem, &states, &controls);

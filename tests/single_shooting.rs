@@ -4,14 +4,13 @@
 
 mod common;
 use common::{
-    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
-    two_obstacles,
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem, plain_cost,
+    plain_step, two_obstacles,
 };
 use std::time::Instant;
 
-use plan::cost;
 use plan::ipopt::{self, SolveOutcome};
-use plan::nlp::{MultipleShooting, Nlp};
+use plan::nlp::Nlp;
 use plan::planner::{self, SolveRequest, ipopt_options};
 use plan::problem::Problem;
 use plan::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
@@ -177,16 +176,30 @@ fn expand_satisfies_the_dynamics() {
         for k in 0..problem.steps {
             assert_eq!(stages.control(k), [u[2 * k], u[2 * k + 1]], "u_{k}");
         }
-        // The multiple-shooting NLP's own residuals: x_0 − start and x_{k+1} − A x_k − B u_k.
-        let ms = MultipleShooting::new(&problem);
-        let mut g = vec![f64::NAN; ms.constraints()];
-        ms.constraint_values(&z, &mut g);
-        let worst = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(worst <= 1e-12, "dynamics residual {worst:e}");
-        // The objective is J on that trajectory, bit for bit.
-        assert_eq!(nlp.objective(&u), cost::cost_terms(&problem, stages).total());
-        assert_eq!(nlp.objective(&u), ms.objective(&z));
+        // The dynamics rolled out here with the README's A and B.
+        let mut x = problem.start;
+        let mut states = vec![x];
+        for k in 0..problem.steps {
+            x = plain_step(problem.dt, x, [u[2 * k], u[2 * k + 1]]);
+            states.push(x);
+            let got = stages.state(k + 1);
+            for c in 0..4 {
+                assert!((got[c] - x[c]).abs() <= 1e-12 * (1.0 + x[c].abs()), "x_{}[{c}] = {} but A x + B u = {}", k + 1, got[c], x[c]);
+            }
+        }
+        // The objective is J on that trajectory by the README's formula, written in the test.
+        let controls: Vec<[f64; 2]> = (0..problem.steps).map(|k| [u[2 * k], u[2 * k + 1]]).collect();
+        let j: f64 = plain_cost(&problem, &states, &controls).iter().sum();
+        let f = nlp.objective(&u);
+        assert!((f - j).abs() <= 1e-10 * (1.0 + j.abs()), "S = {samples}: objective {f} but J by the README formula {j}");
     }
+}
+
+/// J of a stage-major trajectory z by the README's formula (`common::plain_cost`, not plan's).
+fn plain_j(problem: &Problem, z: &[f64]) -> f64 {
+    let states: Vec<[f64; 4]> = (0..=problem.steps).map(|k| z[6 * k..6 * k + 4].try_into().unwrap()).collect();
+    let controls: Vec<[f64; 2]> = (0..problem.steps).map(|k| z[6 * k + 4..6 * k + 6].try_into().unwrap()).collect();
+    plain_cost(problem, &states, &controls).iter().sum()
 }
 
 /// ∂p_k/∂u_j = dt²(k − j − ½)·I and ∂v_k/∂u_j = dt·I for j < k (zero otherwise), per axis.
@@ -288,8 +301,8 @@ fn tight(problem: &Problem) -> Problem {
 fn assert_same_trajectory(problem: &Problem, z: &[f64], multiple: &[f64], what: &str) {
     let dp = max_position_difference(problem.steps, z, multiple);
     assert!(dp <= 1e-6, "{what}: positions differ by {dp:e}");
-    let j_single = cost::cost_terms(problem, Stages::new(problem.steps, z)).total();
-    let j_multiple = cost::cost_terms(problem, Stages::new(problem.steps, multiple)).total();
+    let j_single = plain_j(problem, z);
+    let j_multiple = plain_j(problem, multiple);
     let rel = (j_single - j_multiple).abs() / j_multiple.abs();
     assert!(rel <= 1e-8, "{what}: J = {j_single} (single) vs {j_multiple} (multiple), relative {rel:e}");
 }
@@ -306,7 +319,7 @@ fn two_obstacle_solve_matches_multiple_shooting() {
     // Ipopt's objective is J at the expanded trajectory, up to its bound relaxation: it reports
     // J at its last iterate (|u| ≤ max_accel·(1 + 1e-8)) and then returns the controls projected
     // onto the original bounds, which `expand` rolls out.
-    let j = cost::cost_terms(&problem, Stages::new(problem.steps, &z)).total();
+    let j = plain_j(&problem, &z);
     assert!((outcome.objective - j).abs() <= 1e-8 * j, "{} vs {j}", outcome.objective);
 }
 
@@ -367,7 +380,7 @@ fn timing_single_vs_multiple_shooting() {
         let (z, single) = solve_single(&problem);
         let single_wall = started.elapsed().as_secs_f64();
         let dp = max_position_difference(steps, &z, &multiple.trajectory.z);
-        let j_single = cost::cost_terms(&problem, Stages::new(steps, &z)).total();
+        let j_single = plain_j(&problem, &z);
         let j_multiple = multiple.cost_terms.total();
         println!(
             "{steps:>5} | {:>9} {:>5} {:>12.4} | {:>9} {:>5} {:>12.4} | {dp:>10.2e} | {:>9.2e}",

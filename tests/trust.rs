@@ -7,6 +7,8 @@
 //! `plan::trajectory::Trajectory` to show that what the summaries report about the seed
 //! formulation is a property of the formulation, not of plan's solve.
 
+mod common;
+
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -15,8 +17,8 @@ use assert_cmd::Command;
 use serde_json::Value;
 use tempfile::TempDir;
 
-use plan::clearance::{Segment, signed_distance};
 use plan::compare::read_reference;
+use common::{plain_sampled_clearance, plain_signed_distance};
 use plan::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 // ------------------------------------------------------------------------------------------------
@@ -283,14 +285,20 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
     let reported: Vec<f64> = arr(c, "position").iter().map(|v| v.as_f64().unwrap()).collect();
     assert!((at[0] - reported[0]).abs() < 1e-9 && (at[1] - reported[1]).abs() < 1e-9, "{at:?} vs {reported:?}");
     let block = &plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem.obstacles[0];
-    assert!((signed_distance(at, block) - path).abs() < 1e-9);
+    assert!((plain_signed_distance(at, block) - path).abs() < 1e-9);
     // The knots on either side are outside the block: the cut happens strictly between them.
-    assert!(signed_distance(traj.stages().position(k), block) > 0.0);
-    assert!(signed_distance(traj.stages().position(k + 1), block) > 0.0);
+    assert!(plain_signed_distance(traj.stages().position(k), block) > 0.0);
+    assert!(plain_signed_distance(traj.stages().position(k + 1), block) > 0.0);
 
     // And the human summary says so.
     let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "again.csv"]);
     run.code(0).says(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
+}
+
+/// A trajectory's states x_0..x_N and controls u_0..u_{N−1}, for the plain oracles.
+fn states_and_controls(traj: &Trajectory, steps: usize) -> (Vec<[f64; 4]>, Vec<[f64; 2]>) {
+    let st = traj.stages();
+    ((0..=steps).map(|k| st.state(k)).collect(), (0..steps).map(|k| st.control(k)).collect())
 }
 
 /// The CasADi reference of the same formulation has the same weakness: it is the formulation's,
@@ -313,15 +321,10 @@ fn corner_cut_casadi_reference_has_the_same_weakness() {
     assert!(traj.time(c.segment) <= c.time && c.time <= traj.time(c.segment + 1), "{c:?}");
 
     // Independent of the exact-clearance code: sampling the reference's piecewise-quadratic path
-    // finely finds the same penetration (sampling can only see less of it, and gets close).
-    let mut sampled = f64::INFINITY;
-    for k in 0..problem.steps {
-        let x = traj.stages().state(k);
-        let seg = Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: traj.stages().control(k), duration: problem.dt };
-        for i in 0..=2000 {
-            sampled = sampled.min(signed_distance(seg.position(problem.dt * i as f64 / 2000.0), &problem.obstacles[0]));
-        }
-    }
+    // finely (plain code in tests/common) finds the same penetration (sampling can only see less
+    // of it, and gets close).
+    let (states, controls) = states_and_controls(&traj, problem.steps);
+    let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles[..1], 2000);
     assert!(path <= sampled + 1e-12 && sampled - path < 1e-3, "exact {path} vs sampled {sampled}");
 
     // plan's own solve lands on the same trajectory, so the same numbers.
@@ -329,7 +332,10 @@ fn corner_cut_casadi_reference_has_the_same_weakness() {
     let mine = sandbox.csv("out.csv").trajectory(problem.dt);
     assert!((f(&s, "path_clearance") - path).abs() < 1e-4, "plan {} vs reference {path}", s["path_clearance"]);
     assert!((f(&s, "knot_clearance") - knot).abs() < 1e-4, "plan {} vs reference {knot}", s["knot_clearance"]);
-    assert_eq!(min_clearance(&mine.path_clearance(&problem.obstacles)), Some(f(&s, "path_clearance")));
+    let (states, controls) = states_and_controls(&mine, problem.steps);
+    let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles, 2000);
+    let reported = f(&s, "path_clearance");
+    assert!(reported <= sampled + 1e-12 && sampled - reported < 1e-3, "summary {reported} vs sampled {sampled}");
 }
 
 #[test]
@@ -396,10 +402,13 @@ fn corner_cut_ensure_clearance_then_passes_require_clearance_zero() {
     run.code(0).does_not_say("plan: error").says("in 2 rounds");
     let s = sandbox.json("run.json");
     assert!(f(&s, "path_clearance") >= 0.0);
-    // Independently: the written CSV's exact path is clear.
+    // Independently (plain sampling in tests/common, not plan's clearance code): the written
+    // CSV's path is clear.
     let problem = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem;
     let traj = sandbox.csv("out.csv").trajectory(problem.dt);
-    assert!(min_clearance(&traj.path_clearance(&problem.obstacles)).unwrap() >= 0.0);
+    let (states, controls) = states_and_controls(&traj, problem.steps);
+    let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles, 2000);
+    assert!(sampled >= 0.0, "sampled clearance {sampled}");
 }
 
 // ------------------------------------------------------------------------------------------------

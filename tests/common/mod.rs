@@ -56,25 +56,44 @@ pub fn plain_sampled_clearance(states: &[[f64; 4]], controls: &[[f64; 2]], dt: f
     best
 }
 
-/// The four weighted terms of the README's J (knot penalty, S = 1) from states x_0..x_N and
-/// controls u_0..u_{N−1}, written independently of `plan::cost`.
+/// The four weighted terms of the README's J from states x_0..x_N and controls u_0..u_{N−1},
+/// written independently of `plan::cost`. With S = `samples_per_step` > 1 the penalty is
+/// sampled at t_k + j·dt/S (j = 1..S) on p_k + v_k τ + ½ u_k τ², the last sample at the knot
+/// p_{k+1} itself, each weighted 1/S.
 pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f64; 4] {
     let softplus = |z: f64| {
         let t = p.alpha * z;
         (t.max(0.0) + (-t.abs()).exp().ln_1p()) / p.alpha
     };
+    let bump = |q: [f64; 2]| -> f64 {
+        p.obstacles
+            .iter()
+            .map(|r| softplus(q[0] - r.min[0]) * softplus(r.max[0] - q[0]) * softplus(q[1] - r.min[1]) * softplus(r.max[1] - q[1]))
+            .sum()
+    };
     let n = controls.len();
     let control: f64 = controls.iter().map(|u| u[0] * u[0] + u[1] * u[1]).sum();
     let smoothness: f64 = (1..n).map(|k| (controls[k][0] - controls[k - 1][0]).powi(2) + (controls[k][1] - controls[k - 1][1]).powi(2)).sum();
     let terminal: f64 = (0..4).map(|c| (states[n][c] - p.goal[c]).powi(2)).sum();
+    let s = p.samples_per_step;
     let mut obstacle = 0.0;
-    for x in &states[1..] {
-        for r in &p.obstacles {
-            obstacle += softplus(x[0] - r.min[0]) * softplus(r.max[0] - x[0]) * softplus(x[1] - r.min[1]) * softplus(r.max[1] - x[1]);
+    for k in 0..n {
+        let (x, u) = (states[k], controls[k]);
+        for j in 1..s {
+            let tau = p.dt * j as f64 / s as f64;
+            obstacle += bump([x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau]) / s as f64;
         }
+        obstacle += bump([states[k + 1][0], states[k + 1][1]]) / s as f64;
     }
     let w = &p.weights;
     [w.control * control, w.smoothness * smoothness, w.terminal * terminal, w.obstacle * obstacle]
+}
+
+/// x_{k+1} = A x_k + B u_k with the README's A and B, written out (independent of
+/// `plan::dynamics`).
+pub fn plain_step(dt: f64, x: [f64; 4], u: [f64; 2]) -> [f64; 4] {
+    let h = 0.5 * dt * dt;
+    [x[0] + dt * x[2] + h * u[0], x[1] + dt * x[3] + h * u[1], x[2] + dt * u[0], x[3] + dt * u[1]]
 }
 
 /// The seed problem with a second rectangle, and a lighter obstacle weight so the penalty's
