@@ -139,6 +139,12 @@ fn crafted_cases_end_as_expected() {
 fn local_fuzz_artifacts_pass_the_fuzz_checks() {
     // Crash files a local `cargo fuzz run config` left behind (fuzz/artifacts is not committed).
     let files = files_in(&fuzz_dir().join("artifacts/config"));
+    if files.is_empty() {
+        // The normal case in CI and in a fresh clone: there is nothing to replay.
+        eprintln!("skipped: local_fuzz_artifacts_pass_the_fuzz_checks (fuzz/artifacts/config/ holds no crash files)");
+        return;
+    }
+    eprintln!("replaying {} local fuzz artifacts", files.len());
     let (_, failures) = replay(&files);
     assert!(failures.is_empty(), "{} fuzz artifacts fail:\n{}", failures.len(), failures.join("\n"));
 }

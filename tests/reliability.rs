@@ -187,6 +187,7 @@ fn command(dir: &Path, args: &[&str]) -> Command {
         .env_remove("LC_ALL")
         .env_remove("LC_NUMERIC")
         .env_remove("LANG")
+        .env_remove("LOCPATH")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
@@ -597,6 +598,11 @@ fn sigterm_stops_a_long_solve_quickly_exit_143_nothing_written() {
     note!("SIGTERM latency {:.3} s", latency.as_secs_f64());
 }
 
+/// Of the 150 early signals, at least this many must really interrupt (exit 130) rather than
+/// arrive after the run ended. Measured: 150 of 150 in a debug build on the 2-core CI machine
+/// (a debug solve of the seed takes ~0.1 s, far longer than the signal's way); half leaves room.
+const MIN_EARLY_INTERRUPTS: usize = 75;
+
 /// A signal that arrives as soon as the temporary files exist (the earliest moment a watcher
 /// can tell the run is under way) must still be handled: exit 130, no temporary file left.
 #[test]
@@ -605,6 +611,7 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
     let seed = seed_config();
     let args = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q"];
     let mut failures = Vec::new();
+    let mut interrupted = 0;
     let attempts = 150;
     for attempt in 0..attempts {
         let dir = tempdir();
@@ -632,10 +639,17 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
             failures.push(format!("attempt {attempt}: exit {:?}, signal {:?}, left {left:?}", run.code, run.signal));
         }
         if run.code == Some(130) {
+            interrupted += 1;
             assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL);
         }
     }
+    note!("early SIGINT: {interrupted} of {attempts} runs exited 130, the rest finished first (exit 0)");
     assert!(failures.is_empty(), "{} of {attempts} early signals were not handled:\n{}", failures.len(), failures.join("\n"));
+    // Exit 0 is allowed per attempt, but a loop of nothing but 0s would test nothing.
+    assert!(
+        interrupted >= MIN_EARLY_INTERRUPTS,
+        "only {interrupted} of {attempts} early signals arrived before the run ended (need {MIN_EARLY_INTERRUPTS})"
+    );
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -657,23 +671,60 @@ fn ipopt_opt_in_working_directory_has_no_effect() {
     assert_eq!(entries(dir.path()), BTreeSet::from(["ipopt.opt", "out.csv", "sum.json"].map(String::from)));
 }
 
+/// A German locale (decimal comma) that C code calling `setlocale(LC_ALL, "")` would really get:
+/// the installed `de_DE.UTF-8` if `locale -a` lists it, otherwise one compiled with `localedef`
+/// into a temporary directory (`LOCPATH`). Checked by asking `locale` for its decimal point.
+/// `None` (the tests print "skipped") when neither is possible.
+fn german_locale() -> Option<&'static [(&'static str, String)]> {
+    static LOCALE: std::sync::OnceLock<Option<(Option<TempDir>, Vec<(&'static str, String)>)>> = std::sync::OnceLock::new();
+    let found = LOCALE.get_or_init(|| {
+        let decimal_comma = |env: &[(&str, String)]| {
+            let mut cmd = Command::new("locale");
+            cmd.args(["-k", "decimal_point"]).env("LC_ALL", "de_DE.UTF-8");
+            for (k, v) in env {
+                cmd.env(k, v);
+            }
+            cmd.output().is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("decimal_point=\",\""))
+        };
+        if decimal_comma(&[]) {
+            return Some((None, Vec::new()));
+        }
+        let dir = tempdir();
+        let target = dir.path().join("de_DE.UTF-8");
+        let built = Command::new("localedef")
+            .args(["-i", "de_DE", "-f", "UTF-8"])
+            .arg(&target)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        let env = vec![("LOCPATH", dir.path().to_str().unwrap().to_string())];
+        (built && decimal_comma(&env)).then_some((Some(dir), env))
+    });
+    found.as_ref().map(|(_, env)| env.as_slice())
+}
+
 #[test]
 fn german_locale_gives_identical_csv_and_json() {
     let _machine = machine_shared();
+    let Some(locale) = german_locale() else {
+        note!("skipped: german_locale_gives_identical_csv_and_json (de_DE.UTF-8 is not installed and localedef cannot build it)");
+        return;
+    };
+    note!("de_DE.UTF-8 with a decimal comma: {}", if locale.is_empty() { "installed" } else { "built with localedef (LOCPATH)" });
     let dir = tempdir();
     let seed = seed_config();
     let args = ["--config", seed.as_str(), "--out", "c.csv", "--summary", "c.json", "-q"];
     plan(dir.path(), &args).expect_code(0);
     let reference_csv = fs::read(dir.path().join("c.csv")).unwrap();
     let reference_json = without_times(read_json(&dir.path().join("c.json")));
-    let installed = Command::new("locale").arg("-a").output().map(|o| String::from_utf8_lossy(&o.stdout).to_lowercase());
-    let installed = installed.map(|l| l.contains("de_de")).unwrap_or(false);
-    note!("de_DE locale installed: {installed} (the variables are set either way)");
-    for env in [
+    for vars in [
         vec![("LC_ALL", "de_DE.UTF-8")],
         vec![("LC_NUMERIC", "de_DE.UTF-8")],
         vec![("LANG", "de_DE.UTF-8"), ("LC_NUMERIC", "de_DE.UTF-8")],
     ] {
+        let mut env: Vec<(&str, &str)> = locale.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        env.extend(vars);
         let args = ["--config", seed.as_str(), "--out", "l.csv", "--summary", "l.json", "-q"];
         let run = plan_env(dir.path(), &args, &env);
         run.expect_code(0);
@@ -692,11 +743,17 @@ fn german_locale_gives_identical_csv_and_json() {
 #[test]
 fn german_locale_verbose_log_keeps_stdout_csv_identical() {
     let _machine = machine_shared();
+    let Some(locale) = german_locale() else {
+        note!("skipped: german_locale_verbose_log_keeps_stdout_csv_identical (no de_DE.UTF-8 locale, see german_locale)");
+        return;
+    };
     let dir = tempdir();
     let seed = seed_config();
     let plain = plan(dir.path(), &["--config", &seed, "-q"]);
     plain.expect_code(0);
-    let verbose = plan_env(dir.path(), &["--config", &seed, "--verbose"], &[("LC_ALL", "de_DE.UTF-8")]);
+    let mut env: Vec<(&str, &str)> = locale.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    env.push(("LC_ALL", "de_DE.UTF-8"));
+    let verbose = plan_env(dir.path(), &["--config", &seed, "--verbose"], &env);
     verbose.expect_code(0);
     assert_eq!(verbose.stdout, plain.stdout, "the CSV on stdout changed with --verbose under LC_ALL=de_DE");
     assert_eq!(plain.stdout, seed_csv());
