@@ -806,7 +806,9 @@ fn bad_compare_references_exit_2_naming_the_reference() {
     run_bad_cases(&cases);
 }
 
-/// `chmod 0555` stops writes for ordinary users only; as root the refusal cannot be tested.
+/// `chmod 0555` stops writes for ordinary users only: as root the run drops to `nobody` with
+/// `setpriv`, so the refusal is tested either way (skipped, and said so, only as root without a
+/// usable setpriv).
 #[test]
 fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     use std::os::unix::fs::PermissionsExt;
@@ -824,24 +826,38 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     let _restore = Restore(&ro);
 
     let probe = ro.join("probe");
-    let writable = fs::File::create(&probe).is_ok();
-    if writable {
+    let as_root = fs::File::create(&probe).is_ok();
+    let nobody = ["--reuid=nobody", "--regid=nogroup", "--clear-groups"];
+    let bin = env!("CARGO_BIN_EXE_plan");
+    if as_root {
         let _ = fs::remove_file(&probe);
-        eprintln!(
-            "note: {} is writable despite mode 0555 (running as root); skipping the exit-code and \
-             untouched-file assertions of out_in_read_only_directory",
-            ro.display()
-        );
+        let usable = std::process::Command::new("setpriv").args(nobody).args([bin, "--version"]).output().is_ok_and(|o| o.status.success());
+        if !usable {
+            eprintln!("skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {bin})");
+            return;
+        }
+        // nobody must be able to enter the sandbox and write new.json next to ro/.
+        fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o777)).unwrap();
+        eprintln!("note: running as root; out_in_read_only_directory runs plan as nobody via setpriv");
     }
     let config = seed_config();
     for out in ["ro/existing.csv", "ro/new.csv"] {
         let before = sandbox.snapshot();
-        let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", out, "--summary", "new.json"]);
-        run.expect_no_panic();
-        if writable {
-            continue;
-        }
-        run.expect_code(2).expect_stderr_contains(out);
+        let args = ["--config", config.to_str().unwrap(), "--out", out, "--summary", "new.json"];
+        let run = if as_root {
+            let started = Instant::now();
+            let output = Command::new("setpriv").current_dir(sandbox.path()).args(nobody).arg(bin).args(args).output().unwrap();
+            Run {
+                args: args.iter().map(|a| a.to_string()).collect(),
+                code: output.status.code(),
+                stdout: output.stdout,
+                stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+                elapsed: started.elapsed(),
+            }
+        } else {
+            plan(sandbox.path(), &args)
+        };
+        run.expect_no_panic().expect_code(2).expect_stderr_contains(out).expect_stderr_contains("Permission denied");
         assert!(run.non_blank_stderr_lines().len() <= 2, "{run:?}");
         for marker in IPOPT_MARKERS {
             assert!(!run.stderr.contains(marker), "Ipopt output on stderr\n{run:?}");
