@@ -358,6 +358,28 @@ fn check_fault_is_inert_in_release(fault: &str) {
     note!("release build: PLAN_FAULT={fault} is compiled out (checked: no effect)");
 }
 
+/// The debug-only hooks (`PLAN_FAULT`, `PLAN_TRACE_SOLVES`) exist in debug builds and are
+/// compiled out of release builds: .ci/run runs this with `--release` too.
+#[test]
+fn debug_hooks_are_compiled_out_of_release_builds() {
+    let _machine = machine_shared();
+    let dir = tempdir();
+    let trace = dir.path().join("trace");
+    let args = ["--config", &seed_config(), "--out", "out.csv", "-q"];
+    let run = plan_env(dir.path(), &args, &[("PLAN_TRACE_SOLVES", trace.to_str().unwrap())]);
+    run.expect_code(0);
+    if FAULTS_COMPILED_IN {
+        assert_eq!(fs::read_to_string(&trace).unwrap().lines().count(), 1, "debug build: one solve traced{run:?}");
+        note!("debug build: PLAN_TRACE_SOLVES traced the solve");
+        return;
+    }
+    assert!(!trace.exists(), "release build wrote the PLAN_TRACE_SOLVES file{run:?}");
+    for fault in ["nan-objective", "nan-after-3", "inf-gradient", "panic-gradient", "panic-hessian"] {
+        check_fault_is_inert_in_release(fault);
+    }
+    note!("release build: PLAN_TRACE_SOLVES and every PLAN_FAULT are compiled out (checked: no effect)");
+}
+
 #[test]
 fn nan_objective_is_invalid_number_detected() {
     let _machine = machine_shared();
