@@ -913,7 +913,7 @@ fn out_dev_full_is_a_clear_error_not_a_panic() {
     let _machine = machine_shared();
     let full = Path::new("/dev/full");
     if !full.exists() {
-        note!("/dev/full does not exist: skipped");
+        note!("skipped: out_dev_full_is_a_clear_error_not_a_panic (/dev/full does not exist)");
         return;
     }
     let dir = tempdir();
@@ -933,7 +933,7 @@ fn out_dev_full_is_a_clear_error_not_a_panic() {
 fn summary_dev_full_is_a_clear_error() {
     let _machine = machine_shared();
     if !Path::new("/dev/full").exists() {
-        note!("/dev/full does not exist: skipped");
+        note!("skipped: summary_dev_full_is_a_clear_error (/dev/full does not exist)");
         return;
     }
     let dir = tempdir();
@@ -951,7 +951,7 @@ fn summary_dev_full_is_a_clear_error() {
 fn failed_summary_write_leaves_the_old_trajectory_in_place() {
     let _machine = machine_shared();
     if !Path::new("/dev/full").exists() {
-        note!("/dev/full does not exist: skipped");
+        note!("skipped: failed_summary_write_leaves_the_old_trajectory_in_place (/dev/full does not exist)");
         return;
     }
     let dir = tempdir();
@@ -996,7 +996,7 @@ fn full_tmpfs_with_dense_output_is_a_clear_error_existing_file_intact() {
     let fs_ = match TinyTmpfs::mount("12k") {
         Ok(t) => t,
         Err(why) => {
-            note!("tiny tmpfs: SKIPPED ({why})");
+            note!("skipped: full_tmpfs_with_dense_output_is_a_clear_error_existing_file_intact ({why})");
             return;
         }
     };
