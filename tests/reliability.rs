@@ -698,7 +698,9 @@ fn ipopt_opt_in_working_directory_has_no_effect() {
 /// into a temporary directory (`LOCPATH`). Checked by asking `locale` for its decimal point.
 /// `None` (the tests print "skipped") when neither is possible.
 fn german_locale() -> Option<&'static [(&'static str, String)]> {
-    static LOCALE: std::sync::OnceLock<Option<(Option<TempDir>, Vec<(&'static str, String)>)>> = std::sync::OnceLock::new();
+    /// The temporary LOCPATH directory (kept alive) and the variables that select it.
+    type Found = Option<(Option<TempDir>, Vec<(&'static str, String)>)>;
+    static LOCALE: std::sync::OnceLock<Found> = std::sync::OnceLock::new();
     let found = LOCALE.get_or_init(|| {
         let decimal_comma = |env: &[(&str, String)]| {
             let mut cmd = Command::new("locale");
