@@ -1,9 +1,10 @@
 //! Regression against the independent CasADi reference, and the physics of the written CSV:
 //! dynamics x_{k+1} = A x_k + B u_k and the acceleration bounds to 1e-9.
 
+mod common;
+
 use assert_cmd::Command;
-use plan::clearance::signed_distance;
-use plan::dynamics::Dynamics;
+use common::{plain_signed_distance, plain_step};
 use plan::problem::Problem;
 
 const REFERENCE: &str = "tests/reference/seed_default.csv";
@@ -88,7 +89,6 @@ fn written_csv_satisfies_dynamics_and_bounds() {
     let (csv, _) = solve_default();
     let rows = read_csv(&csv);
     let problem = Problem::seed();
-    let dynamics = Dynamics::new(problem.dt);
     let state = |r: &[Option<f64>; 8]| [r[2].unwrap(), r[3].unwrap(), r[4].unwrap(), r[5].unwrap()];
     assert_eq!(state(&rows[0]), problem.start.map(|v| v + 0.0));
     for k in 0..problem.steps {
@@ -96,7 +96,9 @@ fn written_csv_satisfies_dynamics_and_bounds() {
         for (c, &a) in u.iter().enumerate() {
             assert!(a.abs() <= problem.max_accel[c] + 1e-9, "k = {k}: |u| = {a} exceeds the bound");
         }
-        let predicted = dynamics.step(&state(&rows[k]), &u);
+        // A and B written out in the test (plan re-rolls its states with its own, so comparing
+        // with plan::dynamics could not fail).
+        let predicted = plain_step(problem.dt, state(&rows[k]), u);
         let next = state(&rows[k + 1]);
         for i in 0..4 {
             assert!((predicted[i] - next[i]).abs() <= 1e-9, "k = {k}, component {i}: {} vs {}", predicted[i], next[i]);
@@ -105,7 +107,7 @@ fn written_csv_satisfies_dynamics_and_bounds() {
     }
     assert!(rows[problem.steps][6].is_none() && rows[problem.steps][7].is_none());
     for row in &rows {
-        let d = signed_distance([row[2].unwrap(), row[3].unwrap()], &problem.obstacles[0]);
+        let d = plain_signed_distance([row[2].unwrap(), row[3].unwrap()], &problem.obstacles[0]);
         assert!(d > 0.0, "knot inside the obstacle: {row:?}");
     }
 }
