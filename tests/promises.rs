@@ -103,7 +103,12 @@ fn traced(sandbox: &Sandbox, args: &[&str]) -> (Run, usize) {
 
 #[test]
 fn the_solve_trace_counts_solves() {
-    // The positive control of the "no solve started" checks below.
+    // The positive control of the "no solve started" checks below (debug builds only: release
+    // builds have no trace, as tests/reliability.rs checks).
+    if !cfg!(debug_assertions) {
+        eprintln!("skipped: the_solve_trace_counts_solves (release build: PLAN_TRACE_SOLVES is compiled out)");
+        return;
+    }
     let sandbox = Sandbox::new();
     let (run, solves) = traced(&sandbox, &["--config", &config("default"), "--out", "t.csv", "-q"]);
     run.expect_code(0);
