@@ -182,6 +182,7 @@ fn command(dir: &Path, args: &[&str]) -> Command {
         .args(args)
         .env_remove("PLAN_FAULT")
         .env_remove("PLAN_TRACE_SOLVES")
+        .env_remove("PLAN_PAUSE")
         .env_remove("RUST_BACKTRACE")
         .env_remove("RUST_LIB_BACKTRACE")
         .env_remove("LC_ALL")
