@@ -19,8 +19,7 @@ fn main() {
     println!("cargo:rerun-if-changed=ffi/ipopt_shim.h");
     println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
 
-    let (Some(cflags), Some(version)) = (pkg_config(&["--cflags"]), pkg_config(&["--modversion"]))
-    else {
+    let (Some(cflags), Some(version)) = (pkg_config(&["--cflags"]), pkg_config(&["--modversion"])) else {
         eprintln!("error: Ipopt was not found by pkg-config; {INSTALL_HINT}");
         exit(1);
     };
@@ -84,13 +83,7 @@ fn link_static() {
     for (_, name) in archives {
         println!("cargo:rustc-link-lib=static:-bundle={name}");
     }
-    for shared in [
-        "libesmumps-7.0.so",
-        "libscotch-7.0.so",
-        "libscotcherr-7.0.so",
-        "liblapack.so.3",
-        "libblas.so.3",
-    ] {
+    for shared in ["libesmumps-7.0.so", "libscotch-7.0.so", "libscotcherr-7.0.so", "liblapack.so.3", "libblas.so.3"] {
         println!("cargo:rustc-link-arg=-l:{shared}");
     }
     for runtime in ["gfortran", "quadmath", "stdc++"] {

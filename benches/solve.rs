@@ -13,9 +13,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{
-    BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
-};
+use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use plan::nlp::{MultipleShooting, Nlp};
 use plan::planner::{SolveRequest, solve};
 use plan::problem::Problem;
@@ -83,41 +81,28 @@ fn bench_solve(c: &mut Criterion) {
         let problem = seed_with_steps(steps);
         // Flat sampling: every sample runs the same number of solves (long routines).
         group.sampling_mode(SamplingMode::Flat);
-        group
-            .sample_size(samples)
-            .measurement_time(Duration::from_secs(seconds));
+        group.sample_size(samples).measurement_time(Duration::from_secs(seconds));
         group.throughput(Throughput::Elements(steps as u64));
-        group.bench_with_input(
-            BenchmarkId::from_parameter(steps),
-            &problem,
-            |bencher, problem| {
-                bencher.iter(|| {
-                    let solution = solve(black_box(problem), &request).expect("solve");
-                    black_box(solution.outcome.iterations)
-                });
-            },
-        );
+        group.bench_with_input(BenchmarkId::from_parameter(steps), &problem, |bencher, problem| {
+            bencher.iter(|| {
+                let solution = solve(black_box(problem), &request).expect("solve");
+                black_box(solution.outcome.iterations)
+            });
+        });
     }
     if std::env::var_os("PLAN_BENCH_SKIP_20000").is_none() {
         // About 6-8 s per solve on the 2-core bench machine: 10 flat samples of one solve each
         // (criterion's minimum), after a single warm-up solve.
         let problem = seed_with_steps(20000);
         group.sampling_mode(SamplingMode::Flat);
-        group
-            .sample_size(10)
-            .measurement_time(Duration::from_secs(90))
-            .warm_up_time(Duration::from_millis(1));
+        group.sample_size(10).measurement_time(Duration::from_secs(90)).warm_up_time(Duration::from_millis(1));
         group.throughput(Throughput::Elements(20000));
-        group.bench_with_input(
-            BenchmarkId::from_parameter(20000),
-            &problem,
-            |bencher, problem| {
-                bencher.iter(|| {
-                    let solution = solve(black_box(problem), &request).expect("solve");
-                    black_box(solution.outcome.iterations)
-                });
-            },
-        );
+        group.bench_with_input(BenchmarkId::from_parameter(20000), &problem, |bencher, problem| {
+            bencher.iter(|| {
+                let solution = solve(black_box(problem), &request).expect("solve");
+                black_box(solution.outcome.iterations)
+            });
+        });
     }
     group.finish();
 }

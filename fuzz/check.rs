@@ -224,7 +224,9 @@ pub fn check_problem(p: &Problem) {
         assert!(a.is_finite() && a > 0.0, "max_accel {a} is not a finite number > 0");
     }
     let w = &p.weights;
-    for (name, v) in [("control", w.control), ("smoothness", w.smoothness), ("terminal", w.terminal), ("obstacle", w.obstacle)] {
+    for (name, v) in
+        [("control", w.control), ("smoothness", w.smoothness), ("terminal", w.terminal), ("obstacle", w.obstacle)]
+    {
         assert!(v.is_finite() && v >= 0.0, "weights.{name} = {v} is not a finite number >= 0");
     }
     assert!(p.obstacles.len() <= MAX_OBSTACLES, "{} obstacles", p.obstacles.len());
@@ -259,7 +261,10 @@ pub fn check_problem(p: &Problem) {
     assert!(s.tol.is_finite() && s.tol > 0.0, "solver.tol {} is not a finite number > 0", s.tol);
     assert!(s.print_level <= 12, "print_level {}", s.print_level);
     for (name, value) in &s.ipopt {
-        assert!(!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'), "ipopt option name {name:?}");
+        assert!(
+            !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+            "ipopt option name {name:?}"
+        );
         assert!(
             !["tol", "max_iter", "print_level", "sb", "option_file_name"].contains(&name.as_str()),
             "reserved ipopt option {name} accepted"

@@ -19,11 +19,11 @@ use crate::planner::{self, SolveRequest};
 use crate::problem::Problem;
 use crate::summary::Summary;
 
+use crate::verdict::{self, Bound, Outcome, Requirement};
 pub use crate::verdict::{
     EXIT_BAD_INPUT, EXIT_COMPARE_MISMATCH, EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_REQUIREMENT_NOT_MET,
     EXIT_TERMINATED,
 };
-use crate::verdict::{self, Bound, Outcome, Requirement};
 
 const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt ", env!("PLAN_IPOPT_VERSION"), ")");
 
@@ -237,13 +237,7 @@ impl AppError {
 /// which the shell reports as 141. Rust ignores SIGPIPE, so writes saw EPIPE instead; by now
 /// every temporary file has been removed. Exits 141 should the signal somehow not end it.
 pub fn end_by_broken_pipe() -> ExitCode {
-    // SAFETY: restoring SIGPIPE's default action and raising it has no memory-safety
-    // preconditions; the default action ends the whole process.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-        libc::raise(libc::SIGPIPE);
-    }
-    ExitCode::from(128 + libc::SIGPIPE as u8)
+    ExitCode::from(crate::os::die_by_sigpipe())
 }
 
 /// The error and its causes on one line, each cause only if the message does not already say it.
@@ -581,7 +575,10 @@ fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
     }
     if inside.len() > MAX_NAMED_PENETRATIONS {
         out.push(Finding {
-            text: format!("the exact path enters {} more obstacles (see obstacle_clearance in the summary)", inside.len() - MAX_NAMED_PENETRATIONS),
+            text: format!(
+                "the exact path enters {} more obstacles (see obstacle_clearance in the summary)",
+                inside.len() - MAX_NAMED_PENETRATIONS
+            ),
             is_error: false,
         });
     }
@@ -663,8 +660,7 @@ fn clap_message(e: &clap::Error) -> String {
 
 /// `--init FILE` is `initial_guess.from_csv`, resolved against the working directory.
 fn init_override(init: &std::path::Path) -> Result<Override, AppError> {
-    let absolute = std::path::absolute(init)
-        .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
+    let absolute = std::path::absolute(init).map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
     // A TOML string holds only UTF-8: refuse rather than read some other file.
     let Some(absolute) = absolute.to_str() else {
         return Err(AppError::Usage(format!(

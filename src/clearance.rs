@@ -108,11 +108,7 @@ struct Times<const N: usize> {
 
 impl<const N: usize> Times<N> {
     fn new(hi: f64) -> Self {
-        Times {
-            t: [0.0; N],
-            n: 0,
-            hi,
-        }
+        Times { t: [0.0; N], n: 0, hi }
     }
     fn push(&mut self, t: f64) {
         if t >= 0.0 && t <= self.hi && self.n < N {
@@ -167,12 +163,7 @@ fn cubic(c: &[f64; 4], t: f64) -> (f64, f64) {
 /// `f(lo)` and `f(hi)` of strictly opposite sign and `f` monotone there. Newton steps are taken
 /// while they stay inside the shrinking bracket and make good progress; otherwise the bracket is
 /// bisected.
-fn bracketed_root(
-    f: impl Fn(f64) -> (f64, f64),
-    mut lo: f64,
-    mut hi: f64,
-    lo_negative: bool,
-) -> f64 {
+fn bracketed_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, lo_negative: bool) -> f64 {
     let tol = 4.0 * f64::EPSILON * hi.abs().max(lo.abs());
     let mut t = 0.5 * (lo + hi);
     let mut last_step = hi - lo;
@@ -187,11 +178,8 @@ fn bracketed_root(
             hi = t;
         }
         let newton = t - f / df;
-        let next = if newton > lo && newton < hi && (t - newton).abs() < 0.5 * last_step {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
+        let next =
+            if newton > lo && newton < hi && (t - newton).abs() < 0.5 * last_step { newton } else { 0.5 * (lo + hi) };
         last_step = (next - t).abs();
         t = next;
         if last_step <= tol || hi - lo <= tol {
@@ -240,10 +228,7 @@ fn push_cubic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 4]) {
 pub fn segment_clearance(seg: &Segment, r: &Rect) -> SegmentClearance {
     let dt = seg.duration.max(0.0); // also maps NaN to 0
     let at = |tau: f64| signed_distance(seg.position(tau), r);
-    let mut best = SegmentClearance {
-        distance: at(0.0),
-        tau: 0.0,
-    };
+    let mut best = SegmentClearance { distance: at(0.0), tau: 0.0 };
     if dt == 0.0 {
         return best;
     }
@@ -304,12 +289,7 @@ fn vertex_cubic(seg: &Segment, e: [f64; 2]) -> [f64; 4] {
     let [vx, vy] = seg.v0;
     let [ax, ay] = seg.accel;
     let (ex, ey) = (seg.p0[0] - e[0], seg.p0[1] - e[1]);
-    [
-        ex * vx + ey * vy,
-        ex * ax + ey * ay + (vx * vx + vy * vy),
-        1.5 * (ax * vx + ay * vy),
-        0.5 * (ax * ax + ay * ay),
-    ]
+    [ex * vx + ey * vy, ex * ax + ey * ay + (vx * vx + vy * vy), 1.5 * (ax * vx + ay * vy), 0.5 * (ax * ax + ay * ay)]
 }
 
 /// Push every root in `[0, out.hi]` of the quartic with coefficients `c` (ascending powers) where
@@ -464,17 +444,13 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
     let mut pieces = Vec::new();
     for axis in 0..2 {
         let b = 1 - axis;
-        let mut values: Vec<f64> = members
-            .iter()
-            .flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]])
-            .collect();
+        let mut values: Vec<f64> = members.iter().flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]]).collect();
         values.sort_by(f64::total_cmp);
         values.dedup();
         let mut by_min = members.to_vec();
         by_min.sort_by(|&i, &j| rects[i].min[axis].total_cmp(&rects[j].min[axis]));
         let (mut next, mut active) = (0, Vec::new());
-        let (mut above, mut below, mut all, mut inner) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut above, mut below, mut all, mut inner) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for &c in &values {
             while next < by_min.len() && rects[by_min[next]].min[axis] <= c {
                 active.push(by_min[next]);
@@ -483,20 +459,10 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
             active.retain(|&i| rects[i].max[axis] >= c);
             let extent = |i: usize| (rects[i].min[b], rects[i].max[b]);
             above.clear();
-            above.extend(
-                active
-                    .iter()
-                    .filter(|&&i| rects[i].max[axis] > c)
-                    .map(|&i| extent(i)),
-            );
+            above.extend(active.iter().filter(|&&i| rects[i].max[axis] > c).map(|&i| extent(i)));
             merge(&mut above);
             below.clear();
-            below.extend(
-                active
-                    .iter()
-                    .filter(|&&i| rects[i].min[axis] < c)
-                    .map(|&i| extent(i)),
-            );
+            below.extend(active.iter().filter(|&&i| rects[i].min[axis] < c).map(|&i| extent(i)));
             merge(&mut below);
             all.clear();
             all.extend(above.iter().chain(below.iter()).copied());
@@ -520,23 +486,13 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
                 let mut s = lo;
                 while k < inner.len() && inner[k].1 <= hi {
                     if inner[k].0 > s {
-                        pieces.push(BoundaryPiece {
-                            axis,
-                            at: c,
-                            lo: s,
-                            hi: inner[k].0,
-                        });
+                        pieces.push(BoundaryPiece { axis, at: c, lo: s, hi: inner[k].0 });
                     }
                     s = s.max(inner[k].1);
                     k += 1;
                 }
                 if hi > s {
-                    pieces.push(BoundaryPiece {
-                        axis,
-                        at: c,
-                        lo: s,
-                        hi,
-                    });
+                    pieces.push(BoundaryPiece { axis, at: c, lo: s, hi });
                 }
             }
         }
@@ -576,10 +532,7 @@ impl Obstacles {
         // active set (boxes overlapping the sweep position) stays small.
         let spread = |k: usize| {
             let lo = rects.iter().map(|r| r.min[k]).fold(f64::INFINITY, f64::min);
-            let hi = rects
-                .iter()
-                .map(|r| r.max[k])
-                .fold(f64::NEG_INFINITY, f64::max);
+            let hi = rects.iter().map(|r| r.max[k]).fold(f64::NEG_INFINITY, f64::max);
             let size: f64 = rects.iter().map(|r| r.max[k] - r.min[k]).sum();
             (hi - lo) / size
         };
@@ -621,17 +574,8 @@ impl Obstacles {
             cluster[i] = id_of_root[root];
             members[cluster[i]].push(i);
         }
-        let clusters = members
-            .iter()
-            .map(|m| Cluster {
-                pieces: union_boundary(rects, m),
-            })
-            .collect();
-        Obstacles {
-            rects: rects.to_vec(),
-            cluster,
-            clusters,
-        }
+        let clusters = members.iter().map(|m| Cluster { pieces: union_boundary(rects, m) }).collect();
+        Obstacles { rects: rects.to_vec(), cluster, clusters }
     }
 
     pub fn rects(&self) -> &[Rect] {
@@ -657,10 +601,7 @@ impl Obstacles {
     fn depth_in(&self, p: [f64; 2], i: usize) -> f64 {
         match self.cluster_boundary(i) {
             None => -signed_distance(p, &self.rects[i]),
-            Some(pieces) => pieces
-                .iter()
-                .map(|q| q.distance(p))
-                .fold(f64::INFINITY, f64::min),
+            Some(pieces) => pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min),
         }
     }
 
@@ -688,11 +629,7 @@ impl Obstacles {
     /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
     pub fn obstacle_distance(&self, p: [f64; 2], i: usize) -> f64 {
         let d = signed_distance(p, &self.rects[i]);
-        if d <= 0.0 {
-            d.min(-self.depth_in(p, i))
-        } else {
-            d
-        }
+        if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
     }
 
     /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
@@ -709,17 +646,13 @@ impl Obstacles {
             return p;
         };
         if best.0 > 0.0 {
-            return [
-                p[0].clamp(r.min[0], r.max[0]),
-                p[1].clamp(r.min[1], r.max[1]),
-            ];
+            return [p[0].clamp(r.min[0], r.max[0]), p[1].clamp(r.min[1], r.max[1])];
         }
         match self.cluster_boundary(best.1) {
             None => nearest_edge_point(p, r),
-            Some(pieces) => pieces
-                .iter()
-                .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
-                .map_or(p, |q| q.nearest(p)),
+            Some(pieces) => {
+                pieces.iter().min_by(|a, b| a.distance(p).total_cmp(&b.distance(p))).map_or(p, |q| q.nearest(p))
+            }
         }
     }
 
@@ -733,12 +666,7 @@ impl Obstacles {
     /// line (`x' = 0`, `y' = 0`) or piece end (a cubic), and the times two of these distances
     /// are equal (line-line and end-end: quadratics; line-end: a quartic). Pieces that cannot
     /// be nearest anywhere on the segment's bounding box are skipped first.
-    pub fn segment_clearances(
-        &self,
-        seg: &Segment,
-        scratch: &mut ClearanceScratch,
-        out: &mut [SegmentClearance],
-    ) {
+    pub fn segment_clearances(&self, seg: &Segment, scratch: &mut ClearanceScratch, out: &mut [SegmentClearance]) {
         assert_eq!(out.len(), self.rects.len(), "one output per obstacle");
         scratch.entered.clear();
         for (i, r) in self.rects.iter().enumerate() {
@@ -753,13 +681,7 @@ impl Obstacles {
         let mut entered = std::mem::take(&mut scratch.entered);
         entered.sort_by_key(|&i| (self.cluster[i], i));
         for group in entered.chunk_by(|&a, &b| self.cluster[a] == self.cluster[b]) {
-            self.deepen(
-                seg,
-                &self.clusters[self.cluster[group[0]]].pieces,
-                group,
-                scratch,
-                out,
-            );
+            self.deepen(seg, &self.clusters[self.cluster[group[0]]].pieces, group, scratch, out);
         }
         scratch.entered = entered;
     }
@@ -776,12 +698,7 @@ impl Obstacles {
     ) {
         let dt = seg.duration.max(0.0);
         let (lo, hi) = segment_bounds(seg, dt);
-        let scale = 1.0
-            + lo[0]
-                .abs()
-                .max(lo[1].abs())
-                .max(hi[0].abs())
-                .max(hi[1].abs());
+        let scale = 1.0 + lo[0].abs().max(lo[1].abs()).max(hi[0].abs()).max(hi[1].abs());
         let slack = 1e-9 * scale;
         // Every point of the box is within `bound` of some piece, so a piece farther than that
         // from the whole box is never the nearest one.
@@ -796,13 +713,7 @@ impl Obstacles {
             let gb = (lo[b] - q.hi).max(q.lo - hi[b]).max(0.0);
             ga.hypot(gb)
         };
-        let ClearanceScratch {
-            pieces,
-            lines,
-            vertices,
-            times,
-            ..
-        } = scratch;
+        let ClearanceScratch { pieces, lines, vertices, times, .. } = scratch;
         pieces.clear();
         pieces.extend(all.iter().filter(|q| gap(q) <= bound + slack));
         lines.clear();
@@ -828,8 +739,7 @@ impl Obstacles {
         }
         drain(&mut tmp, times);
         // Signed offset from a line as a quadratic (ascending).
-        let offset =
-            |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
+        let offset = |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
         for (n, &l1) in lines.iter().enumerate() {
             let s1 = offset(l1);
             for &l2 in &lines[n + 1..] {
@@ -864,22 +774,12 @@ impl Obstacles {
             for e2 in &vertices[n + 1..] {
                 let d = [e2[0] - e1[0], e2[1] - e1[1]];
                 let dot = |u: [f64; 2]| u[0] * d[0] + u[1] * d[1];
-                push_quadratic_roots(
-                    &mut tmp,
-                    dot(seg.accel),
-                    2.0 * dot(seg.v0),
-                    2.0 * dot(w0) - dot(d),
-                );
+                push_quadratic_roots(&mut tmp, dot(seg.accel), 2.0 * dot(seg.v0), 2.0 * dot(w0) - dot(d));
                 drain(&mut tmp, times);
             }
         }
 
-        let depth = |p: [f64; 2]| {
-            pieces
-                .iter()
-                .map(|q| q.distance(p))
-                .fold(f64::INFINITY, f64::min)
-        };
+        let depth = |p: [f64; 2]| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
         for &tau in times.iter() {
             let p = seg.position(tau);
             let mut depth_here: Option<([f64; 2], f64)> = None;
@@ -929,12 +829,7 @@ fn inside_near(seg: &Segment, r: &Rect, tau: f64, dt: f64) -> Option<f64> {
 
 /// The nearest point of a rectangle's boundary to a point `p` inside it.
 fn nearest_edge_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
-    let d = [
-        p[0] - r.min[0],
-        r.max[0] - p[0],
-        p[1] - r.min[1],
-        r.max[1] - p[1],
-    ];
+    let d = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
     let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
     match i {
         0 => [r.min[0], p[1]],
@@ -951,10 +846,7 @@ mod tests {
     const UNIT: Rect = rect(0.0, 0.0, 1.0, 1.0);
 
     const fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Rect {
-        Rect {
-            min: [x0, y0],
-            max: [x1, y1],
-        }
+        Rect { min: [x0, y0], max: [x1, y1] }
     }
 
     /// Assert distance and tau of `c` against expectations with separate tolerances.
@@ -964,12 +856,7 @@ mod tests {
     }
 
     fn seg(p0: [f64; 2], v0: [f64; 2], accel: [f64; 2], duration: f64) -> Segment {
-        Segment {
-            p0,
-            v0,
-            accel,
-            duration,
-        }
+        Segment { p0, v0, accel, duration }
     }
 
     /// SplitMix64: tiny deterministic generator for reproducible random cases.
@@ -1039,11 +926,7 @@ mod tests {
             let right_ok = i == n || vals[i] <= vals[i + 1];
             if left_ok && right_ok && vals[i] <= sampled + 2.0 * vmax * h + 1e-12 {
                 let a = if i == 0 { 0.0 } else { (i - 1) as f64 * h };
-                let b = if i == n {
-                    s.duration
-                } else {
-                    (i + 1) as f64 * h
-                };
+                let b = if i == n { s.duration } else { (i + 1) as f64 * h };
                 best = best.min(golden(&f, a, b.min(s.duration)));
             }
         }
@@ -1053,20 +936,12 @@ mod tests {
     fn random_case(rng: &mut Rng, kind: usize) -> (Segment, Rect) {
         let g = kind == 3;
         let mut v = |lo: f64, hi: f64| {
-            if g {
-                rng.grid(lo, hi)
-            } else {
-                rng.range(lo, hi)
-            }
+            if g { rng.grid(lo, hi) } else { rng.range(lo, hi) }
         };
         let (cx, cy, w, h) = (v(-5.0, 5.0), v(-5.0, 5.0), v(0.25, 6.0), v(0.25, 6.0));
         let mut r = rect(cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h);
-        let mut s = seg(
-            [v(-9.0, 9.0), v(-9.0, 9.0)],
-            [v(-8.0, 8.0), v(-8.0, 8.0)],
-            [v(-8.0, 8.0), v(-8.0, 8.0)],
-            v(0.0, 3.0),
-        );
+        let mut s =
+            seg([v(-9.0, 9.0), v(-9.0, 9.0)], [v(-8.0, 8.0), v(-8.0, 8.0)], [v(-8.0, 8.0), v(-8.0, 8.0)], v(0.0, 3.0));
         match kind {
             1 => s.accel = [0.0, 0.0],
             2 => {
@@ -1106,14 +981,8 @@ mod tests {
             let scale = 1.0 + coords.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
             assert!(exact.distance.is_finite() && exact.tau >= 0.0 && exact.tau <= s.duration);
             assert_eq!(exact.distance, signed_distance(s.position(exact.tau), &r));
-            assert!(
-                exact.distance <= bf + 1e-9 * scale,
-                "case {case}: {exact:?} vs brute {bf}, {s:?} {r:?}"
-            );
-            assert!(
-                (exact.distance - bf).abs() <= 1e-7 * scale,
-                "case {case}: {exact:?} vs {bf}"
-            );
+            assert!(exact.distance <= bf + 1e-9 * scale, "case {case}: {exact:?} vs brute {bf}, {s:?} {r:?}");
+            assert!((exact.distance - bf).abs() <= 1e-7 * scale, "case {case}: {exact:?} vs {bf}");
             worst = worst.max((exact.distance - bf).abs() / scale);
         }
         assert!(worst < 1e-10, "worst relative deviation {worst:e}"); // observed ~3e-16
@@ -1194,10 +1063,7 @@ mod tests {
         // Along the edge line x = 0 with acceleration, starting below the box, ending inside span.
         let c = segment_clearance(&seg([0.0, -2.0], [0.0, 1.0], [0.0, 0.5], 2.0), &UNIT);
         let t_enter = -2.0 + 12f64.sqrt(); // y(tau) = -2 + tau + tau^2/4 reaches 0
-        assert!(
-            c.distance.abs() < 1e-15 && c.tau >= t_enter - 1e-12 && c.tau <= 2.0,
-            "{c:?}"
-        );
+        assert!(c.distance.abs() < 1e-15 && c.tau >= t_enter - 1e-12 && c.tau <= 2.0, "{c:?}");
         // Along the edge line but beyond it: distance to the corner end.
         let c = segment_clearance(&seg([2.0, 1.0], [1.0, 0.0], [0.0, 0.0], 3.0), &UNIT);
         assert!((c.distance - 1.0).abs() < 1e-15 && c.tau == 0.0, "{c:?}");
@@ -1255,8 +1121,7 @@ mod tests {
 
     /// Plain membership in the union of closed rectangles.
     fn in_union(rs: &[Rect], q: [f64; 2]) -> bool {
-        rs.iter()
-            .any(|r| r.min[0] <= q[0] && q[0] <= r.max[0] && r.min[1] <= q[1] && q[1] <= r.max[1])
+        rs.iter().any(|r| r.min[0] <= q[0] && q[0] <= r.max[0] && r.min[1] <= q[1] && q[1] <= r.max[1])
     }
 
     /// Oracle 1, exact up to `ETA`: outside, the distance to the nearest rectangle; inside, minus
@@ -1340,10 +1205,7 @@ mod tests {
                     let y0 = if c & 2 == 0 { r.max[1] } else { r.min[1] - h };
                     (x0, y0) // corner to corner
                 }
-                5 => (
-                    rng.grid(r.min[0] - w + 0.25, r.max[0] - 0.25),
-                    rng.grid(r.min[1] - h + 0.25, r.max[1] - 0.25),
-                ), // overlapping
+                5 => (rng.grid(r.min[0] - w + 0.25, r.max[0] - 0.25), rng.grid(r.min[1] - h + 0.25, r.max[1] - 0.25)), // overlapping
                 _ => {
                     let (w, h) = ((r.max[0] - r.min[0]) * 0.5, (r.max[1] - r.min[1]) * 0.5);
                     let x0 = rng.grid(r.min[0], r.max[0] - w);
@@ -1366,12 +1228,8 @@ mod tests {
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
         let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
         let diagonal = [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)];
-        let block = [
-            rect(0.0, 0.0, 1.0, 1.0),
-            rect(1.0, 0.0, 2.0, 1.0),
-            rect(0.0, 1.0, 1.0, 2.0),
-            rect(1.0, 1.0, 2.0, 2.0),
-        ];
+        let block =
+            [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
         let nested = [rect(0.0, 0.0, 4.0, 4.0), rect(1.0, 1.0, 2.0, 2.0)];
         let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
         let ell_touching = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 1.0, 1.0, 3.0)];
@@ -1398,28 +1256,14 @@ mod tests {
         for (n, (rs, p, want)) in cases.iter().enumerate() {
             let u = union_of(rs);
             let got = u.signed_distance(*p);
-            assert!(
-                (got - want).abs() < 1e-12,
-                "case {n}: {p:?} in {rs:?}: {got}, want {want}"
-            );
-            assert!(
-                (oracle_sd(rs, *p) - want).abs() < 1e-8,
-                "case {n}: the oracle disagrees"
-            );
-            let per = (0..rs.len())
-                .map(|i| u.obstacle_distance(*p, i))
-                .fold(f64::INFINITY, f64::min);
+            assert!((got - want).abs() < 1e-12, "case {n}: {p:?} in {rs:?}: {got}, want {want}");
+            assert!((oracle_sd(rs, *p) - want).abs() < 1e-8, "case {n}: the oracle disagrees");
+            let per = (0..rs.len()).map(|i| u.obstacle_distance(*p, i)).fold(f64::INFINITY, f64::min);
             assert_eq!(per, got, "case {n}: min over obstacles of c_i is sd_U");
             // The nearest boundary point is at the reported distance and on the boundary.
             let q = u.nearest_boundary_point(*p);
-            assert!(
-                ((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12,
-                "case {n}: {q:?}"
-            );
-            assert!(
-                u.signed_distance(q).abs() < 1e-12,
-                "case {n}: {q:?} is not on the boundary"
-            );
+            assert!(((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12, "case {n}: {q:?}");
+            assert!(u.signed_distance(q).abs() < 1e-12, "case {n}: {q:?} is not on the boundary");
         }
     }
 
@@ -1430,20 +1274,11 @@ mod tests {
         let u = union_of(&[rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)]);
         let mut pieces = u.cluster_boundary(0).unwrap().to_vec();
         pieces.sort_by(|a, b| (a.axis, a.at).partial_cmp(&(b.axis, b.at)).unwrap());
-        let want = [
-            (0, 9.0, -4.0, 4.0),
-            (0, 11.0, -4.0, 4.0),
-            (1, -4.0, 9.0, 11.0),
-            (1, 4.0, 9.0, 11.0),
-        ];
+        let want = [(0, 9.0, -4.0, 4.0), (0, 11.0, -4.0, 4.0), (1, -4.0, 9.0, 11.0), (1, 4.0, 9.0, 11.0)];
         let got: Vec<_> = pieces.iter().map(|q| (q.axis, q.at, q.lo, q.hi)).collect();
         assert_eq!(got, want);
         // Apart boxes are isolated; a third box touching one of them joins it.
-        let u = union_of(&[
-            rect(0.0, 0.0, 1.0, 1.0),
-            rect(3.0, 0.0, 4.0, 1.0),
-            rect(1.0, 1.0, 2.0, 2.0),
-        ]);
+        let u = union_of(&[rect(0.0, 0.0, 1.0, 1.0), rect(3.0, 0.0, 4.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)]);
         assert!(u.cluster_boundary(1).is_none());
         assert_eq!(u.cluster_boundary(0).unwrap().len(), 6); // corner to corner: x = 1 and y = 1 are one piece each
         assert_eq!(u.cluster_boundary(0), u.cluster_boundary(2));
@@ -1465,17 +1300,9 @@ mod tests {
                 };
                 let got = u.signed_distance(p);
                 let want = oracle_sd(&rs, p);
-                assert!(
-                    (got - want).abs() < 1e-8,
-                    "case {case}: {p:?} in {rs:?}: {got} vs oracle {want}"
-                );
-                assert!(
-                    in_union(&rs, p) == (got <= 0.0),
-                    "case {case}: {p:?} inside/outside"
-                );
-                let per = (0..rs.len())
-                    .map(|i| u.obstacle_distance(p, i))
-                    .fold(f64::INFINITY, f64::min);
+                assert!((got - want).abs() < 1e-8, "case {case}: {p:?} in {rs:?}: {got} vs oracle {want}");
+                assert!(in_union(&rs, p) == (got <= 0.0), "case {case}: {p:?} inside/outside");
+                let per = (0..rs.len()).map(|i| u.obstacle_distance(p, i)).fold(f64::INFINITY, f64::min);
                 assert_eq!(per, got, "case {case}: min over obstacles of c_i is sd_U");
                 worst = worst.max((got - want).abs());
             }
@@ -1488,10 +1315,7 @@ mod tests {
                     }
                     let (h, depth) = (0.01, -u.signed_distance(p));
                     let g = grid_depth(&rs, p, h);
-                    assert!(
-                        depth <= g + 1e-12 && depth >= g - h,
-                        "case {case}: {p:?} in {rs:?}: {depth} vs grid {g}"
-                    );
+                    assert!(depth <= g + 1e-12 && depth >= g - h, "case {case}: {p:?} in {rs:?}: {depth} vs grid {g}");
                 }
             }
         }
@@ -1519,10 +1343,7 @@ mod tests {
             let u = union_of(&rs);
             // Brute force: touching = closed rectangles intersect; clusters by flood fill.
             let touch = |a: &Rect, b: &Rect| {
-                a.min[0] <= b.max[0]
-                    && b.min[0] <= a.max[0]
-                    && a.min[1] <= b.max[1]
-                    && b.min[1] <= a.max[1]
+                a.min[0] <= b.max[0] && b.min[0] <= a.max[0] && a.min[1] <= b.max[1] && b.min[1] <= a.max[1]
             };
             let mut label = vec![usize::MAX; n];
             for start in 0..n {
@@ -1542,39 +1363,21 @@ mod tests {
             }
             for i in 0..n {
                 let alone = (0..n).all(|j| j == i || !touch(&rs[i], &rs[j]));
-                assert_eq!(
-                    u.cluster_boundary(i).is_none(),
-                    alone,
-                    "case {case}: box {i}"
-                );
+                assert_eq!(u.cluster_boundary(i).is_none(), alone, "case {case}: box {i}");
                 for j in 0..n {
                     let same = !alone && u.cluster[i] == u.cluster[j];
-                    assert_eq!(
-                        same,
-                        !alone && label[i] == label[j],
-                        "case {case}: boxes {i}, {j}"
-                    );
+                    assert_eq!(same, !alone && label[i] == label[j], "case {case}: boxes {i}, {j}");
                 }
             }
             for k in 0..200 {
                 let p = if k % 2 == 0 {
                     let y = rng.grid(-32.0, 32.0);
-                    [
-                        rng.grid(-7.0, 7.0),
-                        if case < 3 {
-                            (y * 0.25 * 4.0).round() / 4.0
-                        } else {
-                            y
-                        },
-                    ]
+                    [rng.grid(-7.0, 7.0), if case < 3 { (y * 0.25 * 4.0).round() / 4.0 } else { y }]
                 } else {
                     [rng.range(-7.0, 7.0), rng.range(-7.0, 7.0)]
                 };
                 let (got, want) = (u.signed_distance(p), oracle_sd(&rs, p));
-                assert!(
-                    (got - want).abs() < 1e-8,
-                    "case {case}: {p:?}: {got} vs oracle {want}"
-                );
+                assert!((got - want).abs() < 1e-8, "case {case}: {p:?}: {got} vs oracle {want}");
             }
         }
     }
@@ -1609,11 +1412,7 @@ mod tests {
             let rs = random_cluster(&mut rng);
             let u = union_of(&rs);
             let mut g = |lo: f64, hi: f64| {
-                if case % 3 == 0 {
-                    rng.grid(lo, hi)
-                } else {
-                    rng.range(lo, hi)
-                }
+                if case % 3 == 0 { rng.grid(lo, hi) } else { rng.range(lo, hi) }
             };
             let mut s = seg(
                 [g(-3.0, 3.0), g(-3.0, 3.0)],
@@ -1629,27 +1428,15 @@ mod tests {
                 let r = rs[case % rs.len()];
                 (s.p0[1], s.v0[1], s.accel[1]) = (r.max[1], 0.0, 0.0);
             }
-            let mut out = vec![
-                SegmentClearance {
-                    distance: f64::NAN,
-                    tau: f64::NAN
-                };
-                rs.len()
-            ];
+            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
             u.segment_clearances(&s, &mut scratch, &mut out);
             let lip = s.v0[0].hypot(s.v0[1]) + s.accel[0].hypot(s.accel[1]) * s.duration;
             // The union: sd_U along the path is continuous (lip-Lipschitz in tau).
             let f = |t: f64| oracle_sd(&rs, s.position(t));
             let (sampled, refined) = sampled_min(&f, s.duration, lip, 400);
             let exact = out.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
-            assert!(
-                exact <= refined + 1e-8,
-                "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}"
-            );
-            assert!(
-                exact >= sampled - lip * s.duration / 800.0 - 1e-8,
-                "case {case}: {exact} vs {sampled}"
-            );
+            assert!(exact <= refined + 1e-8, "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}");
+            assert!(exact >= sampled - lip * s.duration / 800.0 - 1e-8, "case {case}: {exact} vs {sampled}");
             assert!(
                 (exact - refined).abs() < 1e-6,
                 "case {case}: exact {exact} vs refined oracle {refined}; {s:?} {rs:?}"
@@ -1659,29 +1446,17 @@ mod tests {
             for (i, c) in out.iter().enumerate() {
                 // Each per-obstacle value is attained where reported, and no sample beats it.
                 assert!(c.tau >= 0.0 && c.tau <= s.duration);
-                assert_eq!(
-                    c.distance,
-                    u.obstacle_distance(s.position(c.tau), i),
-                    "case {case} obstacle {i}"
-                );
+                assert_eq!(c.distance, u.obstacle_distance(s.position(c.tau), i), "case {case} obstacle {i}");
                 let fi = |t: f64| {
                     let p = s.position(t);
                     let d = oracle_sd(&[rs[i]], p);
                     if d > 0.0 { d } else { oracle_sd(&rs, p) }
                 };
-                let si = (0..=400)
-                    .map(|k| fi(s.duration * k as f64 / 400.0))
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    c.distance <= si + 1e-8,
-                    "case {case} obstacle {i}: {c:?} above a sample {si}; {s:?} {rs:?}"
-                );
+                let si = (0..=400).map(|k| fi(s.duration * k as f64 / 400.0)).fold(f64::INFINITY, f64::min);
+                assert!(c.distance <= si + 1e-8, "case {case} obstacle {i}: {c:?} above a sample {si}; {s:?} {rs:?}");
             }
         }
-        assert!(
-            deep > 250,
-            "too few segments go deep into a cluster: {deep}"
-        );
+        assert!(deep > 250, "too few segments go deep into a cluster: {deep}");
         assert!(worst < 1e-7, "{worst:e}");
     }
 
@@ -1691,12 +1466,8 @@ mod tests {
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
         let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
         let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
-        let block = [
-            rect(0.0, 0.0, 1.0, 1.0),
-            rect(1.0, 0.0, 2.0, 1.0),
-            rect(0.0, 1.0, 1.0, 2.0),
-            rect(1.0, 1.0, 2.0, 2.0),
-        ];
+        let block =
+            [rect(0.0, 0.0, 1.0, 1.0), rect(1.0, 0.0, 2.0, 1.0), rect(0.0, 1.0, 1.0, 2.0), rect(1.0, 1.0, 2.0, 2.0)];
         #[rustfmt::skip]
         let cases: [(&[Rect], Segment, f64, [f64; 2]); 5] = [
             // Straight along the shared face y = 0: 1 m deep at x = 10 (per box: 0).
@@ -1712,36 +1483,15 @@ mod tests {
         ];
         for (n, (rs, s, want, at)) in cases.iter().enumerate() {
             let u = union_of(rs);
-            let mut out = vec![
-                SegmentClearance {
-                    distance: f64::NAN,
-                    tau: f64::NAN
-                };
-                rs.len()
-            ];
+            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
             u.segment_clearances(s, &mut scratch, &mut out);
-            let best = out
-                .iter()
-                .min_by(|a, b| a.distance.total_cmp(&b.distance))
-                .unwrap();
-            assert!(
-                (best.distance - want).abs() < 1e-12,
-                "case {n}: {out:?}, want {want}"
-            );
+            let best = out.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).unwrap();
+            assert!((best.distance - want).abs() < 1e-12, "case {n}: {out:?}, want {want}");
             let p = s.position(best.tau);
-            assert!(
-                (u.signed_distance(p) - want).abs() < 1e-12,
-                "case {n}: at {p:?}"
-            );
-            assert!(
-                (p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3,
-                "case {n}: at {p:?}, want {at:?}"
-            );
+            assert!((u.signed_distance(p) - want).abs() < 1e-12, "case {n}: at {p:?}");
+            assert!((p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3, "case {n}: at {p:?}, want {at:?}");
             // The old per-rectangle minimum is shallower: these are the holes being closed.
-            let per_rect = rs
-                .iter()
-                .map(|r| segment_clearance(s, r).distance)
-                .fold(f64::INFINITY, f64::min);
+            let per_rect = rs.iter().map(|r| segment_clearance(s, r).distance).fold(f64::INFINITY, f64::min);
             assert!(per_rect > want + 0.08, "case {n}: per rectangle {per_rect}");
         }
     }
@@ -1749,20 +1499,10 @@ mod tests {
     #[test]
     fn isolated_obstacles_cost_and_give_what_one_rectangle_gives() {
         let mut rng = Rng(0x0B57_AC1E_5EED_0003);
-        let rs = [
-            rect(0.0, 0.0, 1.0, 1.0),
-            rect(2.0, 0.0, 3.0, 2.0),
-            rect(-2.0, 3.0, 4.0, 3.5),
-        ];
+        let rs = [rect(0.0, 0.0, 1.0, 1.0), rect(2.0, 0.0, 3.0, 2.0), rect(-2.0, 3.0, 4.0, 3.5)];
         let u = union_of(&rs);
         let mut scratch = ClearanceScratch::default();
-        let mut out = vec![
-            SegmentClearance {
-                distance: 0.0,
-                tau: 0.0
-            };
-            3
-        ];
+        let mut out = vec![SegmentClearance { distance: 0.0, tau: 0.0 }; 3];
         for _ in 0..500 {
             let (s, _) = random_case(&mut rng, 0);
             u.segment_clearances(&s, &mut scratch, &mut out);

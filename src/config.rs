@@ -134,8 +134,16 @@ const RESERVED_IPOPT_OPTIONS: [(&str, &str); 5] = [
 /// linear solvers (ma27, ma57, ma77, ma86, pardiso, wsmp, custom) end the solve with
 /// `invalid_option`, which the planner reports as `IpoptError::OptionUnusable` (exit 2 as well).
 const PROCESS_ENDING_IPOPT_VALUES: [(&str, &str, &str); 2] = [
-    ("linear_solver", "ma97", "this Ipopt build has no MA97 (HSL) and ends the whole process when it cannot load libhsl.so for it; use \"mumps\" (the default)"),
-    ("nlp_scaling_method", "equilibration-based", "this Ipopt build has no MC19 (HSL) and ends the whole process when it cannot load libhsl.so for it; use \"gradient-based\" (the default)"),
+    (
+        "linear_solver",
+        "ma97",
+        "this Ipopt build has no MA97 (HSL) and ends the whole process when it cannot load libhsl.so for it; use \"mumps\" (the default)",
+    ),
+    (
+        "nlp_scaling_method",
+        "equilibration-based",
+        "this Ipopt build has no MC19 (HSL) and ends the whole process when it cannot load libhsl.so for it; use \"gradient-based\" (the default)",
+    ),
 ];
 
 fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Vec<(String, OptionValue)>, ConfigError> {
@@ -184,7 +192,10 @@ fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Vec<(String, 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Origin {
     /// Line and column (1-based) in the config file.
-    File { line: usize, column: usize },
+    File {
+        line: usize,
+        column: usize,
+    },
     /// Set on the command line, by these words (`--set KEY=VALUE`, `--init FILE`).
     Set(String),
     Unknown,
@@ -423,7 +434,12 @@ fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
-fn state(loc: &Locator<'_>, name: &str, position: &[f64], velocity: &Option<Vec<f64>>) -> Result<[f64; 4], ConfigError> {
+fn state(
+    loc: &Locator<'_>,
+    name: &str,
+    position: &[f64],
+    velocity: &Option<Vec<f64>>,
+) -> Result<[f64; 4], ConfigError> {
     let p: [f64; 2] = vector(loc, &format!("{name}.position"), position)?;
     let v: [f64; 2] = match velocity {
         Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
@@ -441,12 +457,10 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigE
         _ => None,
     };
     let pair = match value {
-        toml::Value::Array(items) if items.len() == 2 => {
-            match (as_number(&items[0]), as_number(&items[1])) {
-                (Some(a), Some(b)) => [a, b],
-                _ => return Err(loc.invalid(KEY, format!("holds a non-number; {ALLOWED}"))),
-            }
-        }
+        toml::Value::Array(items) if items.len() == 2 => match (as_number(&items[0]), as_number(&items[1])) {
+            (Some(a), Some(b)) => [a, b],
+            _ => return Err(loc.invalid(KEY, format!("holds a non-number; {ALLOWED}"))),
+        },
         other => match as_number(other) {
             Some(a) => [a, a],
             None => return Err(loc.invalid(KEY, format!("is {}; {ALLOWED}", other.type_str()))),
@@ -624,7 +638,9 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         Some(other) => {
             return Err(loc.invalid(
                 "solver.formulation",
-                format!("\"{other}\" is not a formulation; use \"multiple-shooting\" (the default) or \"single-shooting\""),
+                format!(
+                    "\"{other}\" is not a formulation; use \"multiple-shooting\" (the default) or \"single-shooting\""
+                ),
             ));
         }
     };
@@ -656,7 +672,8 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         Some(table) => ipopt_options(loc, table)?,
         None => Vec::new(),
     };
-    let solver = SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
+    let solver =
+        SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
 
     // Inside the union: a point on a face two obstacles share is inside both.
     let union = crate::clearance::Obstacles::new(&obstacles);

@@ -57,11 +57,7 @@ pub fn penalty(alpha: f64, rect: &Rect, p: [f64; 2]) -> Penalty {
     let (x, dx, ddx) = axis_factor(alpha, p[0], rect.min[0], rect.max[0]);
     let (y, dy, ddy) = axis_factor(alpha, p[1], rect.min[1], rect.max[1]);
     let cross = dx * dy;
-    Penalty {
-        value: x * y,
-        gradient: [dx * y, x * dy],
-        hessian: [[ddx * y, cross], [cross, x * ddy]],
-    }
+    Penalty { value: x * y, gradient: [dx * y, x * dy], hessian: [[ddx * y, cross], [cross, x * ddy]] }
 }
 
 /// The four weighted terms of J.

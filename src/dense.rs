@@ -6,8 +6,6 @@
 //! (`k` is the sample index here) and are written by [`write_rows_csv`] in the same format as
 //! [`crate::output::write_csv`].
 
-
-
 use crate::output::Row;
 use crate::trajectory::Trajectory;
 
@@ -62,12 +60,8 @@ pub fn sample(trajectory: &Trajectory, t: f64) -> ([f64; 4], Option<[f64; 2]>) {
     let tau = t - trajectory.time(k);
     let [px, py, vx, vy] = stages.state(k);
     let u = stages.control(k);
-    let state = [
-        px + tau * (vx + 0.5 * u[0] * tau),
-        py + tau * (vy + 0.5 * u[1] * tau),
-        vx + u[0] * tau,
-        vy + u[1] * tau,
-    ];
+    let state =
+        [px + tau * (vx + 0.5 * u[0] * tau), py + tau * (vy + 0.5 * u[1] * tau), vx + u[0] * tau, vy + u[1] * tau];
     (state, Some(u))
 }
 
@@ -92,8 +86,7 @@ pub fn dense_row_count(horizon: f64, sample_dt: f64) -> Result<usize, DenseError
     while last > 0 && last as f64 * sample_dt > limit {
         last -= 1;
     }
-    let lands_on_final =
-        (horizon - last as f64 * sample_dt).abs() <= FINAL_TIME_TOLERANCE * horizon;
+    let lands_on_final = (horizon - last as f64 * sample_dt).abs() <= FINAL_TIME_TOLERANCE * horizon;
     let count = last + 1 + usize::from(!lands_on_final);
     if count > MAX_DENSE_ROWS {
         return Err(too_many());
@@ -114,11 +107,7 @@ pub fn dense_rows(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row>, D
     let count = dense_row_count(horizon, sample_dt)?;
     let mut rows = Vec::with_capacity(count);
     for i in 0..count {
-        let t = if i == count - 1 {
-            horizon
-        } else {
-            i as f64 * sample_dt
-        };
+        let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
         let (x, u) = sample(trajectory, t);
         rows.push(crate::output::row(i, t, x, u));
     }
@@ -206,7 +195,9 @@ mod tests {
                 assert!((x[0] - expected).abs() <= 1e-12, "t = {t:e}: {} vs {expected}", x[0]);
             }
             // Rounding of a knot (one ulp either side, i·sample_dt products) snaps to it.
-            for t in [knot, f64::from_bits(knot.to_bits() - 1), f64::from_bits(knot.to_bits() + 1), (5 * k) as f64 * 0.05] {
+            for t in
+                [knot, f64::from_bits(knot.to_bits() - 1), f64::from_bits(knot.to_bits() + 1), (5 * k) as f64 * 0.05]
+            {
                 assert_eq!(sample(&traj, t).1, Some(stages.control(k)), "t = {t:e} at t_{k} = {knot}");
             }
         }
@@ -234,28 +225,18 @@ mod tests {
         let traj = rollout(16, 0.25);
         let h = 1e-3;
         let rows = dense_rows(&traj, h).unwrap();
-        let max_accel = (0..traj.steps)
-            .flat_map(|k| traj.stages().control(k))
-            .fold(0.0f64, |m, a| m.max(a.abs()));
+        let max_accel = (0..traj.steps).flat_map(|k| traj.stages().control(k)).fold(0.0f64, |m, a| m.max(a.abs()));
         for w in rows.windows(2) {
             let (a, b) = (state_of(&w[0]), state_of(&w[1]));
             let step = get(&w[1], 1) - get(&w[0], 1);
             for i in 2..4 {
-                assert!(
-                    (b[i] - a[i]).abs() <= max_accel * step + 1e-12,
-                    "velocity jump at {:?}",
-                    w[0][1]
-                );
+                assert!((b[i] - a[i]).abs() <= max_accel * step + 1e-12, "velocity jump at {:?}", w[0][1]);
             }
             // Trapezoid rule is exact for a quadratic within one interval; across a knot the error
             // is O(Δu·h²).
             for i in 0..2 {
                 let trapezoid = 0.5 * (a[i + 2] + b[i + 2]) * step;
-                assert!(
-                    (b[i] - a[i] - trapezoid).abs() <= max_accel * step * step,
-                    "position at {:?}",
-                    w[0][1]
-                );
+                assert!((b[i] - a[i] - trapezoid).abs() <= max_accel * step * step, "position at {:?}", w[0][1]);
             }
         }
     }
@@ -293,80 +274,41 @@ mod tests {
         assert_eq!(get(&rows[17], 0), 17.0);
         // A sample interval longer than the horizon: t = 0 and T.
         let rows = dense_rows(&traj, 7.0).unwrap();
-        assert_eq!(
-            rows.iter().map(|r| get(r, 1)).collect::<Vec<_>>(),
-            vec![0.0, 5.0]
-        );
+        assert_eq!(rows.iter().map(|r| get(r, 1)).collect::<Vec<_>>(), vec![0.0, 5.0]);
     }
 
     #[test]
     fn row_cap_and_invalid_intervals_are_errors() {
         let traj = rollout(20, 0.25);
-        assert!(matches!(
-            dense_rows(&traj, 1e-7),
-            Err(DenseError::TooManyRows { .. })
-        ));
-        assert!(matches!(
-            dense_rows(&traj, 5e-324),
-            Err(DenseError::TooManyRows { .. })
-        ));
+        assert!(matches!(dense_rows(&traj, 1e-7), Err(DenseError::TooManyRows { .. })));
+        assert!(matches!(dense_rows(&traj, 5e-324), Err(DenseError::TooManyRows { .. })));
         // At the cap itself (counted without building the rows).
         let near_cap = dense_row_count(5.0, 5.0 / (MAX_DENSE_ROWS - 2) as f64).unwrap();
-        assert!(
-            (MAX_DENSE_ROWS - 2..=MAX_DENSE_ROWS).contains(&near_cap),
-            "{near_cap}"
-        );
+        assert!((MAX_DENSE_ROWS - 2..=MAX_DENSE_ROWS).contains(&near_cap), "{near_cap}");
         assert!(dense_row_count(5.0, 5.0 / MAX_DENSE_ROWS as f64).is_err());
         assert_eq!(dense_row_count(5.0, 0.3), Ok(18));
         for bad in [0.0, -0.1, f64::NAN, f64::INFINITY] {
-            assert!(
-                matches!(dense_rows(&traj, bad), Err(DenseError::InvalidSampleDt(_))),
-                "{bad}"
-            );
+            assert!(matches!(dense_rows(&traj, bad), Err(DenseError::InvalidSampleDt(_))), "{bad}");
         }
     }
 
     #[test]
     fn zero_step_trajectory_is_one_row() {
-        let traj = Trajectory {
-            steps: 0,
-            dt: 0.25,
-            z: vec![1.0, 2.0, 3.0, 4.0],
-        };
+        let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0] };
         let rows = dense_rows(&traj, 0.1).unwrap();
-        assert_eq!(
-            rows,
-            vec![[
-                Some(0.0),
-                Some(0.0),
-                Some(1.0),
-                Some(2.0),
-                Some(3.0),
-                Some(4.0),
-                None,
-                None
-            ]]
-        );
+        assert_eq!(rows, vec![[Some(0.0), Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(4.0), None, None]]);
     }
 
     #[test]
     fn csv_matches_the_trajectory_csv_when_sampling_at_the_knots() {
-        let traj = Trajectory {
-            steps: 1,
-            dt: 0.25,
-            z: vec![
-                0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75,
-            ],
-        };
+        let traj =
+            Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
         let rows = dense_rows(&traj, 0.25).unwrap();
         assert_eq!(rows, csv_rows(&traj));
         let (mut dense, mut knots) = (Vec::new(), Vec::new());
         write_rows_csv(&mut dense, &rows).unwrap();
         write_csv(&mut knots, &traj).unwrap();
-        assert_eq!(
-            String::from_utf8(dense).unwrap(),
-            String::from_utf8(knots).unwrap()
-        );
+        assert_eq!(String::from_utf8(dense).unwrap(), String::from_utf8(knots).unwrap());
         let rows = dense_rows(&traj, 0.125).unwrap();
         let mut bytes = Vec::new();
         write_rows_csv(&mut bytes, &rows).unwrap();

@@ -47,12 +47,8 @@ mod tests {
         let x = [1.0, -2.0, 0.5, 3.0];
         let u = [2.0, -1.0];
         let next = dynamics.step(&x, &u);
-        let expected = [
-            1.0 + 0.5 * dt + 0.5 * 2.0 * dt * dt,
-            -2.0 + 3.0 * dt - 0.5 * dt * dt,
-            0.5 + 2.0 * dt,
-            3.0 - dt,
-        ];
+        let expected =
+            [1.0 + 0.5 * dt + 0.5 * 2.0 * dt * dt, -2.0 + 3.0 * dt - 0.5 * dt * dt, 0.5 + 2.0 * dt, 3.0 - dt];
         for i in 0..4 {
             assert!((next[i] - expected[i]).abs() < 1e-15, "component {i}");
         }

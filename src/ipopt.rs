@@ -6,6 +6,7 @@
 //! - a panic inside a callback is caught, stops the solve and comes back as
 //!   `IpoptError::CallbackPanicked` (unwinding into C would abort the process);
 //! - the callbacks allocate nothing, print nothing and take no lock.
+#![allow(unsafe_code)] // the Ipopt boundary: see the SAFETY note on every block
 
 use std::cell::{Cell, RefCell};
 use std::ffi::{CString, c_char, c_int, c_void};
@@ -54,7 +55,9 @@ pub struct SolveOutcome {
 
 #[derive(Debug, thiserror::Error)]
 pub enum IpoptError {
-    #[error("Ipopt rejected the option {name} = {value} (unknown name, wrong type or value out of range); check solver.ipopt.{name} against Ipopt's option list")]
+    #[error(
+        "Ipopt rejected the option {name} = {value} (unknown name, wrong type or value out of range); check solver.ipopt.{name} against Ipopt's option list"
+    )]
     OptionRejected { name: String, value: OptionValue },
     #[error("the Ipopt option {name} contains a NUL byte")]
     OptionNul { name: String },
@@ -66,7 +69,9 @@ pub enum IpoptError {
     CallbackPanicked { callback: &'static str, message: String },
     /// Ipopt accepted the options by name but could not use them (status `invalid_option` at
     /// solve time): a linear solver, scaling or dependency detector this build lacks.
-    #[error("Ipopt could not use {options} (it ended with invalid_option before the first iteration): a linear solver, scaling method or dependency detector that this Ipopt build ({IPOPT_VERSION}) does not have; this build solves with MUMPS only (the HSL and Pardiso solvers need libraries Debian does not ship); remove the key or use the default")]
+    #[error(
+        "Ipopt could not use {options} (it ended with invalid_option before the first iteration): a linear solver, scaling method or dependency detector that this Ipopt build ({IPOPT_VERSION}) does not have; this build solves with MUMPS only (the HSL and Pardiso solvers need libraries Debian does not ship); remove the key or use the default"
+    )]
     OptionUnusable { options: String },
     #[error("standard output could not be restored after the solve")]
     StdoutNotRestored,
@@ -80,10 +85,8 @@ mod sys {
     use std::ffi::{c_char, c_int, c_void};
 
     pub type EvalF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
-    pub type EvalGradF =
-        unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
-    pub type EvalG =
-        unsafe extern "C" fn(c_int, *mut f64, c_int, c_int, *mut f64, *mut c_void) -> c_int;
+    pub type EvalGradF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
+    pub type EvalG = unsafe extern "C" fn(c_int, *mut f64, c_int, c_int, *mut f64, *mut c_void) -> c_int;
     pub type EvalJacG = unsafe extern "C" fn(
         c_int,
         *mut f64,
@@ -302,13 +305,7 @@ unsafe fn output<'a, T>(ptr: *mut T, len: c_int) -> &'a mut [T] {
     unsafe { std::slice::from_raw_parts_mut(ptr, len as usize) }
 }
 
-unsafe extern "C" fn eval_f<P: Nlp>(
-    n: c_int,
-    x: *mut f64,
-    _new_x: c_int,
-    obj: *mut f64,
-    user: *mut c_void,
-) -> c_int {
+unsafe extern "C" fn eval_f<P: Nlp>(n: c_int, x: *mut f64, _new_x: c_int, obj: *mut f64, user: *mut c_void) -> c_int {
     guarded::<P>(user, "objective", |nlp| {
         // SAFETY: Ipopt passes x with n entries and a valid pointer for the objective value.
         unsafe { *obj = nlp.objective(input(x, n)) }
@@ -384,9 +381,7 @@ unsafe extern "C" fn eval_h<P: Nlp>(
             unsafe { nlp.hessian_structure(output(rows, nele_hess), output(cols, nele_hess)) }
         } else {
             // SAFETY: in value mode x has n entries, lambda m, values nele_hess.
-            unsafe {
-                nlp.hessian_values(input(x, n), obj_factor, input(lambda, m), output(values, nele_hess))
-            }
+            unsafe { nlp.hessian_values(input(x, n), obj_factor, input(lambda, m), output(values, nele_hess)) }
         }
     })
 }

@@ -18,6 +18,7 @@ pub mod fault;
 pub mod human;
 pub mod ipopt;
 pub mod nlp;
+pub mod os;
 pub mod output;
 pub mod overrides;
 pub mod paths;

@@ -4,6 +4,9 @@ use std::process::ExitCode;
 
 /// Runs before Rust's start-up code, which reopens closed standard descriptors on /dev/null:
 /// records which were closed, so that `plan >&-` is an error rather than a silent success.
+// SAFETY: a function pointer in .init_array is called once by the C runtime before `main`, with
+// the (argc, argv, envp) signature given here; `record` only queries descriptors 0-2.
+#[allow(unsafe_code)]
 #[cfg(target_os = "linux")]
 #[used]
 #[unsafe(link_section = ".init_array")]

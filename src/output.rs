@@ -118,7 +118,10 @@ pub enum Destination {
     /// One of plan's own open descriptors other than standard output, named by a path such as
     /// `/dev/stderr` or `/dev/fd/3` (see [`paths::own_descriptor`]): written through the
     /// descriptor, never replaced.
-    Descriptor { fd: i32, path: PathBuf },
+    Descriptor {
+        fd: i32,
+        path: PathBuf,
+    },
 }
 
 impl Destination {
@@ -173,20 +176,27 @@ impl PendingOutput {
         if let Ok(meta) = std::fs::metadata(&target) {
             if !meta.is_file() && !meta.is_dir() {
                 // Fail now, not after solving, when the device cannot be opened for writing.
-                std::fs::OpenOptions::new()
-                    .write(true)
-                    .open(&target)
-                    .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
+                std::fs::OpenOptions::new().write(true).open(&target).map_err(|source| OutputError::Create {
+                    what,
+                    path: target.clone(),
+                    source,
+                })?;
                 return Ok(PendingOutput::Special { what, target });
             }
             // Through a symbolic link: replace the file it points to, not the link.
             if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink()) {
-                target = std::fs::canonicalize(&target)
-                    .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
+                target = std::fs::canonicalize(&target).map_err(|source| OutputError::Create {
+                    what,
+                    path: target.clone(),
+                    source,
+                })?;
             }
             if meta.is_file() {
-                paths::may_replace(&target)
-                    .map_err(|reason| OutputError::ReadOnly { what, path: target.clone(), reason })?;
+                paths::may_replace(&target).map_err(|reason| OutputError::ReadOnly {
+                    what,
+                    path: target.clone(),
+                    reason,
+                })?;
                 replaces = true;
             }
         }
@@ -259,7 +269,10 @@ pub type ContentWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 
 pub enum Sink {
     Stdout,
     /// One of plan's open descriptors, named by `path` on the command line.
-    Descriptor { fd: i32, path: PathBuf },
+    Descriptor {
+        fd: i32,
+        path: PathBuf,
+    },
     /// A device or FIFO, opened and written in place.
     Device(PathBuf),
 }
@@ -299,14 +312,12 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
                     .map_err(|e| pipe(e, &|source| OutputError::Stdout { what, source }))?;
             }
             Sink::Descriptor { fd, path } => {
-                use std::os::fd::FromRawFd;
-                // SAFETY: `prepare` checked that `fd` is open for writing and nothing closes it
-                // in between; ManuallyDrop keeps this borrowed descriptor open afterwards.
-                let file = std::mem::ManuallyDrop::new(unsafe { File::from_raw_fd(fd) });
-                let mut w = BufWriter::new(&*file);
-                write(&mut w)
-                    .and_then(|()| w.flush())
-                    .map_err(|e| pipe(e, &|source| OutputError::Device { what, path: path.clone(), source }))?;
+                // `prepare` checked that `fd` is open for writing; nothing closes it in between.
+                crate::os::with_descriptor(fd, |file| {
+                    let mut w = BufWriter::new(file);
+                    write(&mut w).and_then(|()| w.flush())
+                })
+                .map_err(|e| pipe(e, &|source| OutputError::Device { what, path: path.clone(), source }))?;
             }
             Sink::Device(path) => {
                 let fail = |source| OutputError::Device { what, path: path.clone(), source };
@@ -356,11 +367,8 @@ mod tests {
 
     #[test]
     fn csv_bytes_are_exact() {
-        let trajectory = Trajectory {
-            steps: 1,
-            dt: 0.25,
-            z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75],
-        };
+        let trajectory =
+            Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
         let mut bytes = Vec::new();
         write_csv(&mut bytes, &trajectory).unwrap();
         assert_eq!(
@@ -420,15 +428,18 @@ mod tests {
         let link = dir.path().join("link.csv");
         std::fs::write(&real, "old").unwrap();
         std::os::unix::fs::symlink(&real, &link).unwrap();
-        PendingOutput::prepare("the trajectory", &Destination::File(link.clone())).unwrap().commit(|w| w.write_all(b"new")).unwrap();
+        PendingOutput::prepare("the trajectory", &Destination::File(link.clone()))
+            .unwrap()
+            .commit(|w| w.write_all(b"new"))
+            .unwrap();
         assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read_to_string(&real).unwrap(), "new");
     }
 
     #[test]
     fn missing_directory_is_reported() {
-        let err = PendingOutput::prepare("the trajectory", &Destination::File("/nonexistent/dir/x.csv".into()))
-            .unwrap_err();
+        let err =
+            PendingOutput::prepare("the trajectory", &Destination::File("/nonexistent/dir/x.csv".into())).unwrap_err();
         assert!(matches!(err, OutputError::MissingDirectory { .. }), "{err}");
     }
 
@@ -477,15 +488,11 @@ mod tests {
         PendingOutput::prepare("the summary", &destination).unwrap().commit(|w| w.write_all(b"new\n")).unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "old\nnew\n");
 
-        let mut fds = [0; 2];
-        // SAFETY: pipe(2) writes two descriptors into the array we own.
-        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
-        // SAFETY: fds[0] is the read end we just created; nothing else uses it.
-        unsafe { libc::close(fds[0]) };
-        let destination = Destination::Descriptor { fd: fds[1], path: "/dev/fd/N".into() };
-        let err = PendingOutput::prepare("the trajectory", &destination).unwrap().commit(|w| w.write_all(b"x")).unwrap_err();
+        let (reader, writer) = crate::os::pipe();
+        drop(reader);
+        let destination = Destination::Descriptor { fd: writer.as_raw_fd(), path: "/dev/fd/N".into() };
+        let err =
+            PendingOutput::prepare("the trajectory", &destination).unwrap().commit(|w| w.write_all(b"x")).unwrap_err();
         assert!(matches!(err, OutputError::BrokenPipe { .. }), "{err}");
-        // SAFETY: fds[1] is the write end we created.
-        unsafe { libc::close(fds[1]) };
     }
 }

@@ -21,9 +21,13 @@ pub enum OverrideError {
     MissingEquals { argument: String },
     #[error("--set {argument}: the key is empty or has an empty part; write it as section.key, e.g. horizon.steps")]
     BadKey { argument: String },
-    #[error("--set {argument}: the key has more than {MAX_KEY_PARTS} parts; config keys are at most 4 deep (obstacles.0.min.1)")]
+    #[error(
+        "--set {argument}: the key has more than {MAX_KEY_PARTS} parts; config keys are at most 4 deep (obstacles.0.min.1)"
+    )]
     TooDeep { argument: String },
-    #[error("--set {argument}: VALUE is not TOML ({message}); numbers as 250 or 1e-6, arrays as [9, 7], strings as \"text\"")]
+    #[error(
+        "--set {argument}: VALUE is not TOML ({message}); numbers as 250 or 1e-6, arrays as [9, 7], strings as \"text\""
+    )]
     BadValue { argument: String, message: String },
     #[error("--set {argument}: {at} is not a table or an array, so it has no key `{part}`")]
     NotContainer { argument: String, at: String, part: String },
@@ -75,8 +79,8 @@ impl FromStr for Override {
         if path.iter().any(|p| p.is_empty()) {
             return Err(OverrideError::BadKey { argument: owned() });
         }
-        let value = parse_value(raw_value.trim())
-            .map_err(|message| OverrideError::BadValue { argument: owned(), message })?;
+        let value =
+            parse_value(raw_value.trim()).map_err(|message| OverrideError::BadValue { argument: owned(), message })?;
         Ok(Override { argument: argument.to_string(), path, value, flag: None })
     }
 }
@@ -87,8 +91,7 @@ fn parse_value(text: &str) -> Result<toml::Value, String> {
     match document.parse::<toml::Table>() {
         Ok(mut table) => table.remove("value").ok_or_else(|| "no value".to_string()),
         Err(e) => {
-            let bare = !text.is_empty()
-                && text.chars().all(|c| c.is_ascii_alphanumeric() || "-_./".contains(c));
+            let bare = !text.is_empty() && text.chars().all(|c| c.is_ascii_alphanumeric() || "-_./".contains(c));
             if bare { Ok(toml::Value::String(text.to_string())) } else { Err(printable(e.message().trim())) }
         }
     }

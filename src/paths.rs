@@ -21,8 +21,7 @@ static CLOSED_AT_START: AtomicU8 = AtomicU8::new(0);
 pub fn record_closed_standard_fds() {
     let mut mask = 0;
     for fd in 0..3 {
-        // SAFETY: fcntl(F_GETFD) only queries the descriptor table.
-        if unsafe { libc::fcntl(fd, libc::F_GETFD) } == -1 {
+        if !crate::os::fd_is_open(fd) {
             mask |= 1 << fd;
         }
     }
@@ -65,15 +64,7 @@ fn resolved(path: &Path) -> PathBuf {
 
 /// The identity of the regular file open on descriptor `fd`, if it is one.
 pub fn fd_key(fd: i32) -> Option<FileKey> {
-    let mut st = std::mem::MaybeUninit::<libc::stat>::uninit();
-    // SAFETY: fstat writes a `struct stat` into the buffer we own; on failure it writes nothing
-    // and we do not read it.
-    if unsafe { libc::fstat(fd, st.as_mut_ptr()) } != 0 {
-        return None;
-    }
-    // SAFETY: fstat returned 0, so it filled the buffer.
-    let st = unsafe { st.assume_init() };
-    ((st.st_mode & libc::S_IFMT) == libc::S_IFREG).then_some(FileKey::Inode { dev: st.st_dev, ino: st.st_ino })
+    crate::os::fd_regular_file(fd).map(|(dev, ino)| FileKey::Inode { dev, ino })
 }
 
 /// Whether descriptor `fd` is open for writing; the error says why not.
@@ -84,18 +75,11 @@ pub fn fd_writable(fd: i32) -> io::Result<()> {
             "it is closed (plan was started with it closed, e.g. `>&-`); redirect it or name a file",
         ));
     }
-    // SAFETY: fcntl(F_GETFL) only queries the descriptor's flags.
-    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
-    if flags == -1 {
-        let err = io::Error::last_os_error();
-        if err.raw_os_error() == Some(libc::EBADF) {
-            return Err(io::Error::new(io::ErrorKind::NotFound, "it is not open"));
+    match crate::os::fd_access(fd)? {
+        crate::os::Access::Writable => Ok(()),
+        crate::os::Access::ReadOnly => {
+            Err(io::Error::new(io::ErrorKind::PermissionDenied, "it is open for reading only"))
         }
-        return Err(err);
-    }
-    match flags & libc::O_ACCMODE {
-        libc::O_WRONLY | libc::O_RDWR => Ok(()),
-        _ => Err(io::Error::new(io::ErrorKind::PermissionDenied, "it is open for reading only")),
     }
 }
 
@@ -158,12 +142,10 @@ fn open_descriptors() -> Vec<i32> {
 /// be its own, or the rename is refused. The error says which.
 pub fn may_replace(target: &Path) -> Result<(), String> {
     let c_path = CString::new(target.as_os_str().as_bytes()).map_err(|e| e.to_string())?;
-    // SAFETY: the path is a valid NUL-terminated string; faccessat only reads it.
-    if unsafe { libc::faccessat(libc::AT_FDCWD, c_path.as_ptr(), libc::W_OK, libc::AT_EACCESS) } != 0 {
-        return Err(format!("the file is read-only for this user ({})", io::Error::last_os_error()));
+    if let Err(e) = crate::os::may_write(&c_path) {
+        return Err(format!("the file is read-only for this user ({e})"));
     }
-    // SAFETY: geteuid has no preconditions.
-    let euid = unsafe { libc::geteuid() };
+    let euid = crate::os::effective_uid();
     let dir = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -14,8 +14,8 @@ use crate::clearance::{Rect, signed_distance};
 use crate::cost::{CostTerms, cost_terms};
 use crate::ipopt::{self, IpoptError, OptionValue, SolveOutcome};
 use crate::nlp::{MultipleShooting, Nlp};
-use crate::single_shooting::SingleShooting;
 use crate::problem::{Formulation, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::single_shooting::SingleShooting;
 use crate::status::SolveStatus;
 use crate::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
@@ -432,8 +432,12 @@ fn solve_start(
         let solution = solve_from(&refined, z, request)?;
         let per_obstacle = solution.trajectory.path_clearance(&problem.obstacles);
         let clearance = min_clearance(&per_obstacle);
-        let inflated: Vec<Inflation> =
-            growth.iter().enumerate().filter(|&(_, &by)| by > 0.0).map(|(obstacle, &by)| Inflation { obstacle, by }).collect();
+        let inflated: Vec<Inflation> = growth
+            .iter()
+            .enumerate()
+            .filter(|&(_, &by)| by > 0.0)
+            .map(|(obstacle, &by)| Inflation { obstacle, by })
+            .collect();
         rounds.push(Round {
             round: rounds.len(),
             samples_per_step: refined.samples_per_step,
@@ -463,7 +467,16 @@ fn solve_start(
             let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
             let cost = cost_terms(problem, solution.trajectory.stages());
             let goal_reached = solution.trajectory.terminal_position_error(&problem.goal) <= problem.goal_tolerance;
-            return Ok(Some(Start { guess, solution, cost, path_clearance: clearance, rounds, clear, goal_reached, refinement }));
+            return Ok(Some(Start {
+                guess,
+                solution,
+                cost,
+                path_clearance: clearance,
+                rounds,
+                clear,
+                goal_reached,
+                refinement,
+            }));
         }
         let margin = problem.ensure_clearance.unwrap_or(0.0);
         let distances: Vec<f64> = per_obstacle.iter().map(|c| c.distance).collect();
@@ -488,7 +501,10 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
         for (i, &l) in lengths.iter().enumerate() {
             if s <= l || i + 1 == lengths.len() {
                 let f = if l > 0.0 { (s / l).clamp(0.0, 1.0) } else { 0.0 };
-                return [points[i][0] + f * (points[i + 1][0] - points[i][0]), points[i][1] + f * (points[i + 1][1] - points[i][1])];
+                return [
+                    points[i][0] + f * (points[i + 1][0] - points[i][0]),
+                    points[i][1] + f * (points[i + 1][1] - points[i][1]),
+                ];
             }
             s -= l;
         }
@@ -503,11 +519,11 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
         let (a, b) = (positions[k - 1], positions[k + 1]);
         [(b[0] - a[0]) / (2.0 * problem.dt), (b[1] - a[1]) / (2.0 * problem.dt)]
     };
-    for k in 0..=n {
+    for (k, p) in positions.iter().enumerate() {
         let i = state_index(k);
         let v = velocity(k);
-        z[i] = positions[k][0];
-        z[i + 1] = positions[k][1];
+        z[i] = p[0];
+        z[i + 1] = p[1];
         z[i + 2] = v[0];
         z[i + 3] = v[1];
         if k < n {
@@ -619,7 +635,8 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, Ipopt
         let stopped = start.solution.outcome.stopped;
         // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] is an ordinary failure.
         timed_out |= request.deadline.is_some()
-            && (start.refinement == RefinementStop::TimeLimit || start.solution.outcome.status == SolveStatus::MaxCpuTime);
+            && (start.refinement == RefinementStop::TimeLimit
+                || start.solution.outcome.status == SolveStatus::MaxCpuTime);
         starts.push(start);
         if stopped || timed_out {
             break;
@@ -705,7 +722,12 @@ mod tests {
     fn bang_bang_guess_is_invariant_under_translation_and_mirroring() {
         let mut p = Problem::seed();
         p.start = [1.0, -2.0, 0.5, -0.25];
-        for (m, offset) in [([1.0, 1.0], [100.0, -37.5]), ([-1.0, 1.0], [0.0, 0.0]), ([1.0, -1.0], [3.0, 4.0]), ([-1.0, -1.0], [-7.0, 2.0])] {
+        for (m, offset) in [
+            ([1.0, 1.0], [100.0, -37.5]),
+            ([-1.0, 1.0], [0.0, 0.0]),
+            ([1.0, -1.0], [3.0, 4.0]),
+            ([-1.0, -1.0], [-7.0, 2.0]),
+        ] {
             let q = transformed(&p, m, offset);
             let want = transform_z(&bang_bang_guess(&p), p.steps, m, offset);
             assert_close(&bang_bang_guess(&q), &want, 1e-12, &format!("m = {m:?}, offset = {offset:?}"));
@@ -741,8 +763,8 @@ mod tests {
         p.start = [0.0, 0.0, 0.0, 0.0];
         p.goal = [20.0, 0.0, 0.0, 0.0];
         p.obstacles = vec![
-            Rect { min: [0.0, 3.0], max: [20.0, 4.0] },  // 0: a wall 3 m from start and goal
-            Rect { min: [5.0, -3.0], max: [6.0, 1.0] },  // 1: a post 5 m from the start
+            Rect { min: [0.0, 3.0], max: [20.0, 4.0] }, // 0: a wall 3 m from start and goal
+            Rect { min: [5.0, -3.0], max: [6.0, 1.0] }, // 1: a post 5 m from the start
             Rect { min: [10.0, 0.5], max: [11.0, 2.0] }, // 2
             Rect { min: [19.0, 0.3], max: [21.0, 1.0] }, // 3: 0.3 m from the goal
         ];

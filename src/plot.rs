@@ -121,14 +121,8 @@ fn equal_aspect_ranges(bounds: [[f64; 2]; 2], (w, h): (u32, u32)) -> [[f64; 2]; 
     // Metres per pixel: the larger of the two, so both spans fit.
     let scale = (span[0] / w).max(span[1] / h);
     span = [scale * w, scale * h];
-    let centre = [
-        0.5 * (bounds[0][0] + bounds[0][1]),
-        0.5 * (bounds[1][0] + bounds[1][1]),
-    ];
-    [
-        [centre[0] - 0.5 * span[0], centre[0] + 0.5 * span[0]],
-        [centre[1] - 0.5 * span[1], centre[1] + 0.5 * span[1]],
-    ]
+    let centre = [0.5 * (bounds[0][0] + bounds[0][1]), 0.5 * (bounds[1][0] + bounds[1][1])];
+    [[centre[0] - 0.5 * span[0], centre[0] + 0.5 * span[0]], [centre[1] - 0.5 * span[1], centre[1] + 0.5 * span[1]]]
 }
 
 /// A legend glyph, drawn in pixel space.
@@ -150,17 +144,11 @@ fn draw_glyph<DB: DrawingBackend>(
     (x, y): (i32, i32),
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     match glyph {
-        Glyph::Line(c, w) => area.draw(&PathElement::new(
-            vec![(x, y), (x + 28, y)],
-            c.stroke_width(w),
-        )),
+        Glyph::Line(c, w) => area.draw(&PathElement::new(vec![(x, y), (x + 28, y)], c.stroke_width(w))),
         Glyph::Dashed(c) => {
             for i in 0..3 {
                 let x0 = x + 11 * i;
-                area.draw(&PathElement::new(
-                    vec![(x0, y), (x0 + 6, y)],
-                    c.stroke_width(2),
-                ))?;
+                area.draw(&PathElement::new(vec![(x0, y), (x0 + 6, y)], c.stroke_width(2)))?;
             }
             Ok(())
         }
@@ -169,12 +157,7 @@ fn draw_glyph<DB: DrawingBackend>(
         Glyph::Cross(c) => area.draw(&Cross::new((x + 14, y), 6, c.stroke_width(3))),
         Glyph::Ring(c) => area.draw(&Circle::new((x + 14, y), 7, c.stroke_width(2))),
         Glyph::Swatch(fill, edge) => {
-            let pts = vec![
-                (x + 6, y - 7),
-                (x + 22, y - 7),
-                (x + 22, y + 7),
-                (x + 6, y + 7),
-            ];
+            let pts = vec![(x + 6, y - 7), (x + 22, y - 7), (x + 22, y + 7), (x + 6, y + 7)];
             area.draw(&Polygon::new(pts.clone(), fill.filled()))?;
             let mut outline = pts;
             outline.push((x + 6, y - 7));
@@ -189,15 +172,10 @@ fn draw_legend_row<DB: DrawingBackend>(
     y: i32,
     entries: &[(Glyph, String)],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let style = TextStyle::from((FONT, 18).into_font())
-        .color(&BLACK)
-        .pos(Pos::new(HPos::Left, VPos::Center));
+    let style = TextStyle::from((FONT, 18).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
     // Width estimate: glyph 28 px + 6 px gap + ~7 px per character (the SVG backend writes
     // font-size 18/1.24 ≈ 14.5 px) + 26 px between entries.
-    let widths: Vec<i32> = entries
-        .iter()
-        .map(|(_, s)| 28 + 6 + (7.0 * s.chars().count() as f64) as i32 + 26)
-        .collect();
+    let widths: Vec<i32> = entries.iter().map(|(_, s)| 28 + 6 + (7.0 * s.chars().count() as f64) as i32 + 26).collect();
     let total: i32 = widths.iter().sum::<i32>() - 26;
     let (w, _) = area.dim_in_pixel();
     let mut x = ((w as i32 - total) / 2).max(4);
@@ -226,10 +204,7 @@ fn short(x: f64) -> String {
 /// anyway cannot pass for a good one.
 pub fn render_svg(problem: &Problem, trajectory: &Trajectory, banner: Option<&str>) -> Result<String, PlotError> {
     if trajectory.steps != problem.steps {
-        return Err(PlotError::StepMismatch {
-            trajectory: trajectory.steps,
-            problem: problem.steps,
-        });
+        return Err(PlotError::StepMismatch { trajectory: trajectory.steps, problem: problem.steps });
     }
     let mut svg = String::new();
     {
@@ -241,11 +216,7 @@ pub fn render_svg(problem: &Problem, trajectory: &Trajectory, banner: Option<&st
 }
 
 /// Writes the SVG of [`render_svg`] to `out`.
-pub fn write_svg(
-    mut out: impl Write,
-    problem: &Problem,
-    trajectory: &Trajectory,
-) -> Result<(), PlotError> {
+pub fn write_svg(mut out: impl Write, problem: &Problem, trajectory: &Trajectory) -> Result<(), PlotError> {
     let svg = render_svg(problem, trajectory, None)?;
     out.write_all(svg.as_bytes())?;
     out.flush()?;
@@ -265,12 +236,11 @@ fn draw<DB: DrawingBackend>(
     if let Some(c) = &clearance {
         title.push_str(&format!("   ·   min clearance {} m", short(c.distance)));
     }
-    let title = format!(
-        "{title}   ·   terminal error {} m",
-        short(trajectory.terminal_position_error(&problem.goal))
-    );
+    let title = format!("{title}   ·   terminal error {} m", short(trajectory.terminal_position_error(&problem.goal)));
     let body = match banner {
-        Some(banner) => root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))?,
+        Some(banner) => {
+            root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))?
+        }
         None => root.titled(&title, (FONT, 26).into_font().color(&BLACK))?,
     };
     let (_, body_h) = body.dim_in_pixel();
@@ -300,10 +270,7 @@ fn draw_plane<DB: DrawingBackend>(
         (Glyph::Cross(GOAL), LEGEND_GOAL.to_string()),
     ];
     if !problem.obstacles.is_empty() {
-        legend.push((
-            Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE),
-            LEGEND_OBSTACLE.to_string(),
-        ));
+        legend.push((Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE), LEGEND_OBSTACLE.to_string()));
     }
     if clearance.is_some() {
         legend.push((Glyph::Ring(CLEARANCE), LEGEND_CLEARANCE.to_string()));
@@ -336,19 +303,13 @@ fn draw_plane<DB: DrawingBackend>(
     }
 
     let builder = |b: &mut ChartBuilder<'_, '_, DB>| {
-        b.margin_left(10)
-            .margin_right(32)
-            .margin_bottom(8)
-            .x_label_area_size(46)
-            .y_label_area_size(64);
+        b.margin_left(10).margin_right(32).margin_bottom(8).x_label_area_size(46).y_label_area_size(64);
     };
     // Measure the plotting area (building draws nothing without a caption), then fix the ranges.
     let plot_dims = {
         let mut b = ChartBuilder::on(&chart_area);
         builder(&mut b);
-        b.build_cartesian_2d(0.0..1.0, 0.0..1.0)?
-            .plotting_area()
-            .dim_in_pixel()
+        b.build_cartesian_2d(0.0..1.0, 0.0..1.0)?.plotting_area().dim_in_pixel()
     };
     let [xr, yr] = equal_aspect_ranges(bounds, plot_dims);
     let mut b = ChartBuilder::on(&chart_area);
@@ -357,32 +318,18 @@ fn draw_plane<DB: DrawingBackend>(
     draw_mesh(&mut chart, "x [m]", "y [m]")?;
 
     // Obstacles: one filled <rect> each, an outline, and the index at the centre.
-    let label = TextStyle::from((FONT, 20).into_font())
-        .color(&OBSTACLE_EDGE)
-        .pos(Pos::new(HPos::Center, VPos::Center));
+    let label = TextStyle::from((FONT, 20).into_font()).color(&OBSTACLE_EDGE).pos(Pos::new(HPos::Center, VPos::Center));
     for (j, r) in problem.obstacles.iter().enumerate() {
         let corners = [(r.min[0], r.min[1]), (r.max[0], r.max[1])];
-        chart.draw_series(std::iter::once(Rectangle::new(
-            corners,
-            OBSTACLE_FILL.filled(),
-        )))?;
-        chart.draw_series(std::iter::once(Rectangle::new(
-            corners,
-            OBSTACLE_EDGE.stroke_width(1),
-        )))?;
+        chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_FILL.filled())))?;
+        chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_EDGE.stroke_width(1))))?;
         let centre = (0.5 * (r.min[0] + r.max[0]), 0.5 * (r.min[1] + r.max[1]));
-        chart.draw_series(std::iter::once(Text::new(
-            format!("#{j}"),
-            centre,
-            label.clone(),
-        )))?;
+        chart.draw_series(std::iter::once(Text::new(format!("#{j}"), centre, label.clone())))?;
     }
 
     chart.draw_series(LineSeries::new(path.iter().copied(), PATH.stroke_width(2)))?;
     chart.draw_series(
-        (0..=trajectory.steps)
-            .map(|k| stages.position(k))
-            .map(|p| Circle::new((p[0], p[1]), 3, KNOT.filled())),
+        (0..=trajectory.steps).map(|k| stages.position(k)).map(|p| Circle::new((p[0], p[1]), 3, KNOT.filled())),
     )?;
 
     // Start and goal labels point away from the path: back from the first segment, onward
@@ -392,57 +339,23 @@ fn draw_plane<DB: DrawingBackend>(
     } else {
         ([start.0 - 1.0, start.1], [goal.0 - 1.0, goal.1])
     };
-    chart.draw_series(std::iter::once(TriangleMarker::new(
-        start,
-        8,
-        START.filled(),
-    )))?;
-    draw_label(
-        &mut chart,
-        start,
-        (start.0 - first[0], start.1 - first[1]),
-        12.0,
-        &[LEGEND_START],
-        &START,
-    )?;
+    chart.draw_series(std::iter::once(TriangleMarker::new(start, 8, START.filled())))?;
+    draw_label(&mut chart, start, (start.0 - first[0], start.1 - first[1]), 12.0, &[LEGEND_START], &START)?;
     chart.draw_series(std::iter::once(Cross::new(goal, 7, GOAL.stroke_width(3))))?;
-    draw_label(
-        &mut chart,
-        goal,
-        (goal.0 - before_last[0], goal.1 - before_last[1]),
-        12.0,
-        &[LEGEND_GOAL],
-        &GOAL,
-    )?;
+    draw_label(&mut chart, goal, (goal.0 - before_last[0], goal.1 - before_last[1]), 12.0, &[LEGEND_GOAL], &GOAL)?;
 
     if let Some(c) = clearance {
         let p = c.point;
         // The nearest point of the union's boundary (outside: of the union).
         let q = crate::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
-        chart.draw_series(DashedLineSeries::new(
-            vec![(p[0], p[1]), (q[0], q[1])],
-            4,
-            3,
-            CLEARANCE.stroke_width(2),
-        ))?;
-        chart.draw_series(std::iter::once(Circle::new(
-            (p[0], p[1]),
-            7,
-            CLEARANCE.stroke_width(2),
-        )))?;
+        chart.draw_series(DashedLineSeries::new(vec![(p[0], p[1]), (q[0], q[1])], 4, 3, CLEARANCE.stroke_width(2)))?;
+        chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 7, CLEARANCE.stroke_width(2))))?;
         // The label goes outside the obstacle: from the path point away from the obstacle, or,
         // when the path is inside, from the nearest boundary point outwards.
-        let (anchor, dir) = if c.distance >= 0.0 {
-            (p, [p[0] - q[0], p[1] - q[1]])
-        } else {
-            (q, [q[0] - p[0], q[1] - p[1]])
-        };
+        let (anchor, dir) =
+            if c.distance >= 0.0 { (p, [p[0] - q[0], p[1] - q[1]]) } else { (q, [q[0] - p[0], q[1] - p[1]]) };
         let first_line = format!("{LEGEND_CLEARANCE} {} m", short(c.distance));
-        let second_line = format!(
-            "t = {} s, obstacle #{}",
-            short(trajectory.time(c.segment) + c.tau),
-            c.obstacle
-        );
+        let second_line = format!("t = {} s, obstacle #{}", short(trajectory.time(c.segment) + c.tau), c.obstacle);
         draw_label(
             &mut chart,
             (anchor[0], anchor[1]),
@@ -469,11 +382,7 @@ fn label_block(
     lines: &[&str],
     area: &(std::ops::Range<i32>, std::ops::Range<i32>),
 ) -> (i32, i32) {
-    let w = lines
-        .iter()
-        .map(|l| (6.8 * l.chars().count() as f64) as i32)
-        .max()
-        .unwrap_or(0);
+    let w = lines.iter().map(|l| (6.8 * l.chars().count() as f64) as i32).max().unwrap_or(0);
     let ht = LABEL_LINE * lines.len() as i32;
     let (x, y) = (at.0 + offset.0, at.1 + offset.1);
     let x0 = match h {
@@ -495,10 +404,7 @@ fn label_block(
             0
         }
     };
-    (
-        offset.0 + shift(x0, w, &area.0),
-        y0 - at.1 + shift(y0, ht, &area.1),
-    )
+    (offset.0 + shift(x0, w, &area.0), y0 - at.1 + shift(y0, ht, &area.1))
 }
 
 /// Draws `lines` as a label block (see [`label_block`]) at data point `at`.
@@ -534,8 +440,7 @@ fn draw_label<DB: DrawingBackend>(
     for (i, line) in lines.iter().enumerate() {
         let style = tag(color, h, VPos::Top);
         chart.draw_series(std::iter::once(
-            EmptyElement::at(at)
-                + Text::new(line.to_string(), (dx, dy + LABEL_LINE * i as i32), style),
+            EmptyElement::at(at) + Text::new(line.to_string(), (dx, dy + LABEL_LINE * i as i32), style),
         ))?;
     }
     Ok(())
@@ -547,15 +452,8 @@ fn draw_label<DB: DrawingBackend>(
 fn placement(dir: (f64, f64), distance: f64) -> ((i32, i32), HPos, VPos) {
     let (dx, dy) = (dir.0, -dir.1);
     let n = dx.hypot(dy);
-    let (ux, uy) = if n > 0.0 && n.is_finite() {
-        (dx / n, dy / n)
-    } else {
-        (0.6, -0.8)
-    };
-    let offset = (
-        (distance * ux).round() as i32,
-        (distance * uy).round() as i32,
-    );
+    let (ux, uy) = if n > 0.0 && n.is_finite() { (dx / n, dy / n) } else { (0.6, -0.8) };
+    let offset = ((distance * ux).round() as i32, (distance * uy).round() as i32);
     let h = if ux > 0.3 {
         HPos::Left
     } else if ux < -0.3 {
@@ -575,9 +473,7 @@ fn placement(dir: (f64, f64), distance: f64) -> ((i32, i32), HPos, VPos) {
 
 /// An 18 px label in `color` anchored at (h, v).
 fn tag(color: &'static RGBColor, h: HPos, v: VPos) -> TextStyle<'static> {
-    TextStyle::from((FONT, 18).into_font())
-        .color(color)
-        .pos(Pos::new(h, v))
+    TextStyle::from((FONT, 18).into_font()).color(color).pos(Pos::new(h, v))
 }
 
 fn draw_controls<DB: DrawingBackend>(
@@ -590,37 +486,18 @@ fn draw_controls<DB: DrawingBackend>(
     let horizon = trajectory.time(n).max(f64::MIN_POSITIVE);
     let [bx, by] = problem.max_accel;
     let same_bounds = bx == by;
-    let mut legend = vec![
-        (Glyph::Line(AX, 2), LEGEND_AX.to_string()),
-        (Glyph::Line(AY, 2), LEGEND_AY.to_string()),
-    ];
+    let mut legend = vec![(Glyph::Line(AX, 2), LEGEND_AX.to_string()), (Glyph::Line(AY, 2), LEGEND_AY.to_string())];
     if same_bounds {
-        legend.push((
-            Glyph::Dashed(BOUND_BOTH),
-            format!("±max_accel = {} m/s²", short(bx)),
-        ));
+        legend.push((Glyph::Dashed(BOUND_BOTH), format!("±max_accel = {} m/s²", short(bx))));
     } else {
-        legend.push((
-            Glyph::Dashed(AX),
-            format!("±max_accel x = {} m/s²", short(bx)),
-        ));
-        legend.push((
-            Glyph::Dashed(AY),
-            format!("±max_accel y = {} m/s²", short(by)),
-        ));
+        legend.push((Glyph::Dashed(AX), format!("±max_accel x = {} m/s²", short(bx))));
+        legend.push((Glyph::Dashed(AY), format!("±max_accel y = {} m/s²", short(by))));
     }
     draw_legend_row(area, LEGEND_ROW / 2 + 2, &legend)?;
     let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
 
-    let peak = (0..n)
-        .flat_map(|k| stages.control(k))
-        .filter(|a| a.is_finite())
-        .fold(bx.max(by), |m, a| m.max(a.abs()));
-    let peak = if peak > 0.0 && peak.is_finite() {
-        peak
-    } else {
-        1.0
-    };
+    let peak = (0..n).flat_map(|k| stages.control(k)).filter(|a| a.is_finite()).fold(bx.max(by), |m, a| m.max(a.abs()));
+    let peak = if peak > 0.0 && peak.is_finite() { peak } else { 1.0 };
     let mut chart = ChartBuilder::on(&chart_area)
         .margin_left(10)
         .margin_right(32)
@@ -630,11 +507,7 @@ fn draw_controls<DB: DrawingBackend>(
         .build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
     draw_mesh(&mut chart, "t [s]", "acceleration [m/s²]")?;
 
-    let bound_lines: Vec<(f64, RGBColor)> = if same_bounds {
-        vec![(bx, BOUND_BOTH)]
-    } else {
-        vec![(bx, AX), (by, AY)]
-    };
+    let bound_lines: Vec<(f64, RGBColor)> = if same_bounds { vec![(bx, BOUND_BOTH)] } else { vec![(bx, AX), (by, AY)] };
     for (b, color) in bound_lines {
         for level in [b, -b] {
             chart.draw_series(DashedLineSeries::new(
@@ -674,19 +547,12 @@ mod tests {
             x = dynamics.step(&x, &u);
         }
         z.extend_from_slice(&x);
-        Trajectory {
-            steps: problem.steps,
-            dt: problem.dt,
-            z,
-        }
+        Trajectory { steps: problem.steps, dt: problem.dt, z }
     }
 
     fn problem_with_two_obstacles() -> Problem {
         let mut p = Problem::seed();
-        p.obstacles.push(Rect {
-            min: [7.0, 1.0],
-            max: [8.0, 2.0],
-        });
+        p.obstacles.push(Rect { min: [7.0, 1.0], max: [8.0, 2.0] });
         p
     }
 
@@ -694,20 +560,10 @@ mod tests {
     fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
         let problem = problem_with_two_obstacles();
         let svg = render_svg(&problem, &rollout(&problem), None).unwrap();
-        assert!(
-            svg.starts_with("<svg") || svg.contains("<svg"),
-            "{}",
-            &svg[..200.min(svg.len())]
-        );
+        assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{}", &svg[..200.min(svg.len())]);
         assert!(svg.trim_end().ends_with("</svg>"));
-        let fill = format!(
-            "fill=\"#{:02X}{:02X}{:02X}\"",
-            OBSTACLE_FILL.0, OBSTACLE_FILL.1, OBSTACLE_FILL.2
-        );
-        let obstacle_rects = svg
-            .lines()
-            .filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill))
-            .count();
+        let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", OBSTACLE_FILL.0, OBSTACLE_FILL.1, OBSTACLE_FILL.2);
+        let obstacle_rects = svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count();
         assert_eq!(obstacle_rects, problem.obstacles.len(), "{svg}");
         for label in [
             LEGEND_PATH,
@@ -755,17 +611,9 @@ mod tests {
                 let seg = traj.segment(k);
                 (0..=2000).map(move |i| seg.position(seg.duration * i as f64 / 2000.0))
             })
-            .flat_map(|p| {
-                problem
-                    .obstacles
-                    .iter()
-                    .map(move |r| crate::clearance::signed_distance(p, r))
-            })
+            .flat_map(|p| problem.obstacles.iter().map(move |r| crate::clearance::signed_distance(p, r)))
             .fold(f64::INFINITY, f64::min);
-        assert!(
-            c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3,
-            "{c:?} vs {sampled}"
-        );
+        assert!(c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3, "{c:?} vs {sampled}");
         let p = traj.segment(c.segment).position(c.tau);
         assert!((p[0] - c.point[0]).abs() < 1e-9 && (p[1] - c.point[1]).abs() < 1e-9, "{p:?} vs {:?}", c.point);
         assert_eq!(min_clearance(&[], &traj), None);
@@ -780,10 +628,7 @@ mod tests {
         for k in 0..=traj.steps {
             let p = traj.stages().position(k);
             let q = pts[k * PATH_SAMPLES_PER_SEGMENT];
-            assert!(
-                (p[0] - q.0).abs() < 1e-12 && (p[1] - q.1).abs() < 1e-12,
-                "knot {k}"
-            );
+            assert!((p[0] - q.0).abs() < 1e-12 && (p[1] - q.1).abs() < 1e-12, "knot {k}");
         }
     }
 
@@ -805,10 +650,7 @@ mod tests {
         let mut traj = rollout(&problem);
         traj.steps = 0;
         traj.z.truncate(4);
-        assert!(matches!(
-            render_svg(&problem, &traj, None),
-            Err(PlotError::StepMismatch { .. })
-        ));
+        assert!(matches!(render_svg(&problem, &traj, None), Err(PlotError::StepMismatch { .. })));
     }
 
     /// Writes the solved seed problem's picture to /tmp/plot.svg (needs Ipopt):
@@ -819,11 +661,6 @@ mod tests {
         let problem = Problem::seed();
         let solution = crate::planner::solve(&problem, &Default::default()).unwrap();
         let file = std::fs::File::create("/tmp/plot.svg").unwrap();
-        write_svg(
-            std::io::BufWriter::new(file),
-            &problem,
-            &solution.trajectory,
-        )
-        .unwrap();
+        write_svg(std::io::BufWriter::new(file), &problem, &solution.trajectory).unwrap();
     }
 }

@@ -118,10 +118,7 @@ impl<'p> SingleShooting<'p> {
     pub fn new(problem: &'p Problem) -> Result<SingleShooting<'p>, SingleShootingError> {
         let n = problem.steps;
         if n > MAX_SINGLE_SHOOTING_STEPS {
-            return Err(SingleShootingError::TooManySteps {
-                steps: n,
-                entries: triangle(CONTROL_DIM * n),
-            });
+            return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(CONTROL_DIM * n) });
         }
         let dynamics = Dynamics::new(problem.dt);
         let d = (dynamics.a - Matrix4::identity()) * dynamics.b;

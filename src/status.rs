@@ -51,10 +51,7 @@ pub const IPOPT_RETURN_CODES: [(SolveStatus, i32); 19] = [
 
 impl SolveStatus {
     pub fn from_ipopt(code: i32) -> SolveStatus {
-        IPOPT_RETURN_CODES
-            .iter()
-            .find(|&&(_, c)| c == code)
-            .map_or(SolveStatus::Unknown(code), |&(s, _)| s)
+        IPOPT_RETURN_CODES.iter().find(|&&(_, c)| c == code).map_or(SolveStatus::Unknown(code), |&(s, _)| s)
     }
 
     pub fn ipopt_code(self) -> i32 {

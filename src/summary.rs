@@ -9,8 +9,8 @@
 
 use std::path::Path;
 
-use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
+use serde::ser::{SerializeMap, Serializer};
 
 use crate::compare::Comparison;
 use crate::cost::CostTerms;
@@ -89,7 +89,13 @@ pub struct ObstacleJson {
 
 impl From<&ObstacleClearance> for ObstacleJson {
     fn from(c: &ObstacleClearance) -> Self {
-        ObstacleJson { obstacle: c.obstacle, distance: c.distance, segment: c.segment, time: c.time, position: c.position }
+        ObstacleJson {
+            obstacle: c.obstacle,
+            distance: c.distance,
+            segment: c.segment,
+            time: c.time,
+            position: c.position,
+        }
     }
 }
 
@@ -419,8 +425,14 @@ mod tests {
             #[serde(serialize_with = "numbers")]
             e: [f64; 2],
         }
-        let text = serde_json::to_string(&T { a: f64::INFINITY, b: f64::NEG_INFINITY, c: f64::NAN, d: -0.0, e: [1.5, f64::NAN] })
-            .unwrap();
+        let text = serde_json::to_string(&T {
+            a: f64::INFINITY,
+            b: f64::NEG_INFINITY,
+            c: f64::NAN,
+            d: -0.0,
+            e: [1.5, f64::NAN],
+        })
+        .unwrap();
         assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
     }
 }

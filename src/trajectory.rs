@@ -147,7 +147,13 @@ impl Trajectory {
     pub fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
         let n = obstacles.len();
         let mut best: Vec<ObstacleClearance> = (0..n)
-            .map(|o| ObstacleClearance { obstacle: o, distance: f64::INFINITY, segment: 0, time: 0.0, position: [0.0; 2] })
+            .map(|o| ObstacleClearance {
+                obstacle: o,
+                distance: f64::INFINITY,
+                segment: 0,
+                time: 0.0,
+                position: [0.0; 2],
+            })
             .collect();
         let mut per_segment = vec![SegmentClearance { distance: f64::INFINITY, tau: 0.0 }; n];
         let mut scratch = ClearanceScratch::default();

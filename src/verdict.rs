@@ -94,7 +94,9 @@ mod tests {
 
     #[test]
     fn precedence_is_convergence_then_compare_then_requirements() {
-        let o = |converged, compare_passed, requirements_held| exit_code(Outcome { converged, compare_passed, requirements_held });
+        let o = |converged, compare_passed, requirements_held| {
+            exit_code(Outcome { converged, compare_passed, requirements_held })
+        };
         assert_eq!(o(true, None, true), EXIT_OK);
         assert_eq!(o(true, Some(true), true), EXIT_OK);
         assert_eq!(o(true, None, false), EXIT_REQUIREMENT_NOT_MET);
@@ -106,7 +108,8 @@ mod tests {
 
     #[test]
     fn requirements_hold_on_their_side_and_never_for_nan() {
-        let r = |bound, measured| Requirement { name: "x", asked_by: "--x", threshold: 0.0, measured, bound, unit: "m" };
+        let r =
+            |bound, measured| Requirement { name: "x", asked_by: "--x", threshold: 0.0, measured, bound, unit: "m" };
         assert!(r(Bound::AtLeast, 0.0).held());
         assert!(!r(Bound::AtLeast, -1e-12).held());
         assert!(r(Bound::AtLeast, f64::INFINITY).held());

@@ -831,9 +831,15 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     let bin = env!("CARGO_BIN_EXE_plan");
     if as_root {
         let _ = fs::remove_file(&probe);
-        let usable = std::process::Command::new("setpriv").args(nobody).args([bin, "--version"]).output().is_ok_and(|o| o.status.success());
+        let usable = std::process::Command::new("setpriv")
+            .args(nobody)
+            .args([bin, "--version"])
+            .output()
+            .is_ok_and(|o| o.status.success());
         if !usable {
-            eprintln!("skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {bin})");
+            eprintln!(
+                "skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {bin})"
+            );
             return;
         }
         // nobody must be able to enter the sandbox and write new.json next to ro/.
@@ -846,7 +852,8 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
         let args = ["--config", config.to_str().unwrap(), "--out", out, "--summary", "new.json"];
         let run = if as_root {
             let started = Instant::now();
-            let output = Command::new("setpriv").current_dir(sandbox.path()).args(nobody).arg(bin).args(args).output().unwrap();
+            let output =
+                Command::new("setpriv").current_dir(sandbox.path()).args(nobody).arg(bin).args(args).output().unwrap();
             Run {
                 args: args.iter().map(|a| a.to_string()).collect(),
                 code: output.status.code(),

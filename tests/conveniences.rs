@@ -477,7 +477,10 @@ fn goal_reached_requires_the_terminal_velocity_too() {
     let s = json(&sandbox.read("s.json"));
     let r = &s["requirements"]["goal_velocity"];
     assert_eq!(r["asked_by"], "--require-goal", "{s:#}");
-    assert_eq!((r["threshold"].as_f64(), r["measured"].as_f64(), r["unit"].as_str()), (Some(0.05), Some(error), Some("m/s")));
+    assert_eq!(
+        (r["threshold"].as_f64(), r["measured"].as_f64(), r["unit"].as_str()),
+        (Some(0.05), Some(error), Some("m/s"))
+    );
     assert_eq!(r["held"], false);
     assert_eq!(s["requirements"]["goal"]["held"], true, "the position is within goal.tolerance = 100 m");
 

@@ -15,7 +15,6 @@ use plan::nlp::{MultipleShooting, Nlp};
 use plan::problem::Problem;
 use plan::trajectory::{control_index, state_index, variable_count};
 
-
 /// Where the positions p_1..p_N are placed relative to the first obstacle.
 #[derive(Clone, Copy, Debug)]
 enum Place {
@@ -35,7 +34,9 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> Vec<f64> {
     for k in 0..=n {
         let i = state_index(k);
         let (px, py) = match place {
-            Place::Inside => (rng.uniform(r.min[0] + 0.05, r.max[0] - 0.05), rng.uniform(r.min[1] + 0.05, r.max[1] - 0.05)),
+            Place::Inside => {
+                (rng.uniform(r.min[0] + 0.05, r.max[0] - 0.05), rng.uniform(r.min[1] + 0.05, r.max[1] - 0.05))
+            }
             Place::Outside => (rng.uniform(-1.0, 12.0), rng.uniform(-1.0, 10.0)),
             Place::OnEdge => {
                 // Alternate between the four edges and the corners, exactly on the boundary.
@@ -76,7 +77,11 @@ fn gradient_and_hessian_match_finite_differences() {
         for place in [Place::Inside, Place::Outside, Place::OnEdge] {
             for trial in 0..3 {
                 let z = random_point(&mut rng, &problem, place);
-                let what = format!("{place:?} #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
+                let what = format!(
+                    "{place:?} #{trial}, {} obstacles, S = {}",
+                    problem.obstacles.len(),
+                    problem.samples_per_step
+                );
                 check_point(&problem, &z, &what);
             }
         }
@@ -128,24 +133,40 @@ fn far_from_obstacles_gradient_and_hessian_match_the_closed_form() {
         let nlp = MultipleShooting::new(&problem);
         for trial in 0..3 {
             let z = random_point(&mut rng, &problem, Place::FarAway);
-            let what = format!("far away #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
+            let what =
+                format!("far away #{trial}, {} obstacles, S = {}", problem.obstacles.len(), problem.samples_per_step);
             let (g, h) = quadratic_derivatives(&problem, &z);
             let ours = nlp_gradient(&nlp, &z);
             let g_scale = g.iter().fold(1.0f64, |m, v| m.max(v.abs()));
             for i in 0..g.len() {
-                assert!((ours[i] - g[i]).abs() <= 1e-12 * g_scale, "{what}: gradient[{i}] = {} but closed form {}", ours[i], g[i]);
+                assert!(
+                    (ours[i] - g[i]).abs() <= 1e-12 * g_scale,
+                    "{what}: gradient[{i}] = {} but closed form {}",
+                    ours[i],
+                    g[i]
+                );
             }
             // The control coordinates, where the true gradient is O(1): exact to 1e-12 of it.
             for k in 0..problem.steps {
                 for c in 0..2 {
                     let i = control_index(k) + c;
-                    assert!((ours[i] - g[i]).abs() <= 1e-12 * (1.0 + g[i].abs()), "{what}: gradient[{i}] = {} vs {}", ours[i], g[i]);
+                    assert!(
+                        (ours[i] - g[i]).abs() <= 1e-12 * (1.0 + g[i].abs()),
+                        "{what}: gradient[{i}] = {} vs {}",
+                        ours[i],
+                        g[i]
+                    );
                 }
             }
             let dense = dense_hessian(&nlp, &z, 1.0);
             for i in 0..g.len() {
                 for j in 0..g.len() {
-                    assert!((dense[i][j] - h[i][j]).abs() <= 1e-12 * (1.0 + h[i][j].abs()), "{what}: Hessian ({i},{j}) = {} vs {}", dense[i][j], h[i][j]);
+                    assert!(
+                        (dense[i][j] - h[i][j]).abs() <= 1e-12 * (1.0 + h[i][j].abs()),
+                        "{what}: Hessian ({i},{j}) = {} vs {}",
+                        dense[i][j],
+                        h[i][j]
+                    );
                 }
             }
             let j_value = nlp.objective(&z);
@@ -358,7 +379,10 @@ fn a_broken_gradient_entry_is_rejected_by_both_derivative_checks() {
     let (fd, ipopt) = both_checks(Breakage::Gradient);
     let i = control_index(0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("gradient[{i}] "))), "finite differences missed it: {fd:?}");
-    assert!(ipopt_flagged(&ipopt, &format!("grad_f[{i}]")), "Ipopt's derivative checker missed a broken gradient: {ipopt:?}");
+    assert!(
+        ipopt_flagged(&ipopt, &format!("grad_f[{i}]")),
+        "Ipopt's derivative checker missed a broken gradient: {ipopt:?}"
+    );
 }
 
 #[test]
@@ -366,7 +390,10 @@ fn a_broken_hessian_value_is_rejected_by_both_derivative_checks() {
     let (fd, ipopt) = both_checks(Breakage::HessianValue);
     let i = control_index(0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "finite differences missed it: {fd:?}");
-    assert!(ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")), "Ipopt's checker missed a broken Hessian value: {ipopt:?}");
+    assert!(
+        ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")),
+        "Ipopt's checker missed a broken Hessian value: {ipopt:?}"
+    );
 }
 
 #[test]
@@ -375,5 +402,8 @@ fn a_broken_hessian_sparsity_entry_is_rejected_by_both_derivative_checks() {
     let i = control_index(0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "missing diagonal not seen: {fd:?}");
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({},{i}) ", i + 1))), "spurious entry not seen: {fd:?}");
-    assert!(ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")), "Ipopt's checker missed a wrong sparsity pattern: {ipopt:?}");
+    assert!(
+        ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")),
+        "Ipopt's checker missed a wrong sparsity pattern: {ipopt:?}"
+    );
 }

@@ -17,7 +17,8 @@ fn readme() -> String {
 /// separator skipped), as lists of trimmed cells.
 fn table_after(text: &str, heading: &str) -> Vec<Vec<String>> {
     let start = text.find(heading).unwrap_or_else(|| panic!("README has no heading `{heading}`"));
-    let lines: Vec<&str> = text[start..].lines().skip(1).skip_while(|l| !l.starts_with('|')).take_while(|l| l.starts_with('|')).collect();
+    let lines: Vec<&str> =
+        text[start..].lines().skip(1).skip_while(|l| !l.starts_with('|')).take_while(|l| l.starts_with('|')).collect();
     assert!(lines.len() > 2, "no table after `{heading}`");
     lines[2..]
         .iter()
@@ -60,7 +61,8 @@ fn flag_table_lists_exactly_the_flags_of_help() {
     let rows = table_after(&readme(), "## Command line");
     let documented: BTreeSet<String> = rows.iter().flat_map(|r| long_flags(&r[0])).collect();
     let help = help();
-    let options = &help[help.find("Options:").expect("--help lists options")..help.find("Exit codes:").unwrap_or(help.len())];
+    let options =
+        &help[help.find("Options:").expect("--help lists options")..help.find("Exit codes:").unwrap_or(help.len())];
     // One option per line (clap does not wrap when stdout is not a terminal); its first `--word`.
     let offered: BTreeSet<String> = options
         .lines()
@@ -72,12 +74,21 @@ fn flag_table_lists_exactly_the_flags_of_help() {
 #[test]
 fn exit_code_table_matches_help_and_the_program() {
     let rows = table_after(&readme(), "### Exit codes");
-    let documented: BTreeSet<u8> =
-        rows.iter().flat_map(|r| r[0].split(',').map(|c| c.trim().parse::<u8>().expect("exit code cell")).collect::<Vec<_>>()).collect();
+    let documented: BTreeSet<u8> = rows
+        .iter()
+        .flat_map(|r| r[0].split(',').map(|c| c.trim().parse::<u8>().expect("exit code cell")).collect::<Vec<_>>())
+        .collect();
     use plan::verdict::*;
-    let defined: BTreeSet<u8> =
-        [EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_COMPARE_MISMATCH, EXIT_REQUIREMENT_NOT_MET, EXIT_INTERRUPTED, EXIT_TERMINATED]
-            .into();
+    let defined: BTreeSet<u8> = [
+        EXIT_OK,
+        EXIT_NOT_CONVERGED,
+        EXIT_BAD_INPUT,
+        EXIT_COMPARE_MISMATCH,
+        EXIT_REQUIREMENT_NOT_MET,
+        EXIT_INTERRUPTED,
+        EXIT_TERMINATED,
+    ]
+    .into();
     assert_eq!(documented, defined, "README exit codes vs plan::verdict");
     let help = help();
     let section = &help[help.find("Exit codes:").expect("--help lists exit codes")..];
@@ -132,7 +143,10 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
         .inspect(|p| assert!(!p.contains(' '), "schema row `{p}`: one field path per row"))
         .collect();
     for row in &rows {
-        assert!(row.len() >= 4 && !row[1].is_empty() && !row[3].is_empty(), "schema row {row:?} needs a type and a meaning");
+        assert!(
+            row.len() >= 4 && !row[1].is_empty() && !row[3].is_empty(),
+            "schema row {row:?} needs a type and a meaning"
+        );
     }
     let sandbox = Sandbox::new();
     let config = |name: &str| repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string();
@@ -148,9 +162,23 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     let emptied = emptied.to_str().unwrap().to_string();
     let cases: Vec<Vec<String>> = vec![
         vec!["--config".into(), config("default"), "--compare".into(), emptied],
-        vec!["--config".into(), config("default"), "--compare".into(), reference.clone(), "--set".into(), "horizon.steps=10".into()],
+        vec![
+            "--config".into(),
+            config("default"),
+            "--compare".into(),
+            reference.clone(),
+            "--set".into(),
+            "horizon.steps=10".into(),
+        ],
         vec!["--config".into(), config("default"), "--compare".into(), reference.clone()],
-        vec!["--config".into(), config("default"), "--compare".into(), reference, "--set".into(), "weights.obstacle=250".into()],
+        vec![
+            "--config".into(),
+            config("default"),
+            "--compare".into(),
+            reference,
+            "--set".into(),
+            "weights.obstacle=250".into(),
+        ],
         vec![
             "--config".into(),
             config("corner_cut"),

@@ -85,8 +85,7 @@ fn a_read_only_target_is_refused_before_solving_unless_the_user_may_write_it() {
     let ro = sandbox.write("ro.csv", "old\n");
     fs::set_permissions(&ro, fs::Permissions::from_mode(0o444)).unwrap();
     let args = ["--config", &seed_config(), "--out", "ro.csv", "--summary", "new.json"];
-    // SAFETY: geteuid(2) has no preconditions.
-    let root = unsafe { libc::geteuid() } == 0;
+    let root = running_as_root();
     if can_run_as_nobody() {
         let before = sandbox.snapshot();
         let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();

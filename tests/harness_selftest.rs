@@ -17,6 +17,7 @@ fn harness_clears_fault_injection_and_reads_outputs() {
     let summary = json(&sandbox.read("s.json"));
     assert_eq!(summary["status"], "optimal");
     // An explicit variable does reach it (the policy removes only what the test does not ask for).
-    let faulty = sandbox.plan_env(&["--config", config.to_str().unwrap(), "--out", "f.csv", "-q"], &[("PLAN_FAULT", "nan-objective")]);
+    let faulty = sandbox
+        .plan_env(&["--config", config.to_str().unwrap(), "--out", "f.csv", "-q"], &[("PLAN_FAULT", "nan-objective")]);
     assert_ne!(faulty.code, Some(0), "PLAN_FAULT passed explicitly was ignored\n{faulty:?}");
 }

@@ -17,7 +17,10 @@ fn scenario(goal: [f64; 2], obstacles: &[([f64; 2], [f64; 2])]) -> String {
         goal[0], goal[1]
     );
     for (min, max) in obstacles {
-        toml.push_str(&format!("[[obstacles]]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]\n", min[0], min[1], max[0], max[1]));
+        toml.push_str(&format!(
+            "[[obstacles]]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]\n",
+            min[0], min[1], max[0], max[1]
+        ));
     }
     toml
 }
@@ -135,7 +138,8 @@ fn ensure_clearance_stops_at_once_when_the_start_is_within_the_margin() {
     let sandbox = Sandbox::new();
     let config = repo_file("configs/corner_cut.toml");
     let args = ["--config", config.to_str().unwrap(), "--out", "out.csv", "--summary", "run.json", "-q"];
-    let run = sandbox.plan(&[&args[..], &["--set", "start.position=[29,5]", "--set", "penalty.ensure_clearance=0.0"]].concat());
+    let run = sandbox
+        .plan(&[&args[..], &["--set", "start.position=[29,5]", "--set", "penalty.ensure_clearance=0.0"]].concat());
     run.expect_code(4).expect_no_panic();
     let s = json(&sandbox.read("run.json"));
     // Before the fix all 8 rounds were run although no path can start outside the block.
@@ -203,7 +207,10 @@ fn seed_translated_or_mirrored_gives_the_same_cost_and_the_transformed_trajector
                     continue;
                 };
                 let expected = m[axis] * w + shift;
-                assert!((g - expected).abs() <= 1e-6 * (1.0 + expected.abs()), "{name}: {column}[{k}] = {g}, expected {expected}");
+                assert!(
+                    (g - expected).abs() <= 1e-6 * (1.0 + expected.abs()),
+                    "{name}: {column}[{k}] = {g}, expected {expected}"
+                );
             }
         }
     }
@@ -245,7 +252,8 @@ fn ipopt_options_this_build_cannot_use_are_exit_2_and_write_nothing() {
 #[test]
 fn max_seconds_is_one_budget_for_the_whole_run() {
     let sandbox = Sandbox::new();
-    let (run, s) = run_config(&sandbox, &corridor(), &[&MARGIN[..], &MULTI_START[..], &["--max-seconds", "0.5"][..]].concat());
+    let (run, s) =
+        run_config(&sandbox, &corridor(), &[&MARGIN[..], &MULTI_START[..], &["--max-seconds", "0.5"][..]].concat());
     // Before the fix every solve got 0.5 s of CPU time: 17 starts of up to 8 rounds ran 6–19 s
     // and exited 0.
     assert!(run.elapsed.as_secs_f64() < 3.0, "took {:.2} s for --max-seconds 0.5", run.elapsed.as_secs_f64());

@@ -25,7 +25,8 @@ fn number(s: &Value, key: &str) -> f64 {
 fn states_and_controls(csv: &Csv) -> (Vec<[f64; 4]>, Vec<[f64; 2]>) {
     let col = |name: &str| csv.numbers(name);
     let (px, py, vx, vy, ax, ay) = (col("px"), col("py"), col("vx"), col("vy"), col("ax"), col("ay"));
-    let states: Vec<[f64; 4]> = (0..csv.rows.len()).map(|k| [px[k].unwrap(), py[k].unwrap(), vx[k].unwrap(), vy[k].unwrap()]).collect();
+    let states: Vec<[f64; 4]> =
+        (0..csv.rows.len()).map(|k| [px[k].unwrap(), py[k].unwrap(), vx[k].unwrap(), vy[k].unwrap()]).collect();
     let n = states.len() - 1;
     assert!(ax[n].is_none() && ay[n].is_none(), "the last row has no control");
     let controls = (0..n).map(|k| [ax[k].unwrap(), ay[k].unwrap()]).collect();
@@ -64,7 +65,10 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
             [("control", terms[0]), ("smoothness", terms[1]), ("terminal", terms[2]), ("obstacle", terms[3])]
         {
             let ours = number(&s, &format!("/cost_terms/{key}"));
-            assert!(close(ours, oracle), "{name}: cost_terms.{key} = {ours} but the README formula on the CSV gives {oracle}");
+            assert!(
+                close(ours, oracle),
+                "{name}: cost_terms.{key} = {ours} but the README formula on the CSV gives {oracle}"
+            );
         }
         let j: f64 = terms.iter().sum();
         assert!(close(number(&s, "/cost"), j), "{name}: cost {} but J on the CSV is {j}", s["cost"]);
@@ -73,22 +77,37 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
         let goal = problem.goal;
         let position = ((last[0] - goal[0]).powi(2) + (last[1] - goal[1]).powi(2)).sqrt();
         let velocity = ((last[2] - goal[2]).powi(2) + (last[3] - goal[3]).powi(2)).sqrt();
-        assert!(close(number(&s, "/terminal_position_error"), position), "{name}: {} vs {position}", s["terminal_position_error"]);
-        assert!(close(number(&s, "/terminal_velocity_error"), velocity), "{name}: {} vs {velocity}", s["terminal_velocity_error"]);
+        assert!(
+            close(number(&s, "/terminal_position_error"), position),
+            "{name}: {} vs {position}",
+            s["terminal_position_error"]
+        );
+        assert!(
+            close(number(&s, "/terminal_velocity_error"), velocity),
+            "{name}: {} vs {velocity}",
+            s["terminal_velocity_error"]
+        );
         if name == "default" {
             assert!(velocity > 0.01, "the moving goal's velocity error is not exercised ({velocity})");
         }
 
-        let knots = states.iter().flat_map(|x| problem.obstacles.iter().map(move |r| plain_signed_distance([x[0], x[1]], r)));
+        let knots =
+            states.iter().flat_map(|x| problem.obstacles.iter().map(move |r| plain_signed_distance([x[0], x[1]], r)));
         let knot = knots.fold(f64::INFINITY, f64::min);
-        assert!((number(&s, "/knot_clearance") - knot).abs() <= 1e-12, "{name}: knot_clearance {} vs {knot}", s["knot_clearance"]);
+        assert!(
+            (number(&s, "/knot_clearance") - knot).abs() <= 1e-12,
+            "{name}: knot_clearance {} vs {knot}",
+            s["knot_clearance"]
+        );
         // Sampling the path 2000 times per interval can only see less penetration than the
         // exact minimum, and gets within 1e-3 of it.
         let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles, 2000);
         let path = number(&s, "/path_clearance");
         assert!(path <= sampled + 1e-12 && sampled - path < 1e-3, "{name}: path_clearance {path} vs sampled {sampled}");
         assert!(path <= knot + 1e-12, "{name}: the path includes the knots");
-        eprintln!("{name}: J = {j}, knot clearance {knot}, path clearance {path} (sampled {sampled}), |v_N − v_goal| = {velocity}");
+        eprintln!(
+            "{name}: J = {j}, knot clearance {knot}, path clearance {path} (sampled {sampled}), |v_N − v_goal| = {velocity}"
+        );
     }
 }
 
@@ -113,7 +132,10 @@ fn the_solve_trace_counts_solves() {
     let (run, solves) = traced(&sandbox, &["--config", &config("default"), "--out", "t.csv", "-q"]);
     run.expect_code(0);
     assert_eq!(solves, 1, "{run:?}");
-    let (run, solves) = traced(&sandbox, &["--config", &config("default"), "--out", "t.csv", "-q", "--set", "initial_guess.strategy=\"multi-start\""]);
+    let (run, solves) = traced(
+        &sandbox,
+        &["--config", &config("default"), "--out", "t.csv", "-q", "--set", "initial_guess.strategy=\"multi-start\""],
+    );
     run.expect_code(0);
     assert!(solves > 1, "multi-start left {solves} solves{run:?}");
 }
@@ -122,7 +144,16 @@ fn the_solve_trace_counts_solves() {
 fn an_option_ipopt_rejects_exits_2_naming_it_and_writes_nothing() {
     let sandbox = Sandbox::new();
     sandbox.write("t.csv", "previous");
-    let run = sandbox.plan(&["--config", &config("default"), "--out", "t.csv", "--summary", "s.json", "--set", "solver.ipopt.mu_strategy=\"bogus\""]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--out",
+        "t.csv",
+        "--summary",
+        "s.json",
+        "--set",
+        "solver.ipopt.mu_strategy=\"bogus\"",
+    ]);
     run.expect_code(2).expect_no_panic().expect_stderr_contains("mu_strategy").expect_stderr_contains("bogus");
     assert_eq!(sandbox.read_string("t.csv"), "previous");
     assert_eq!(sandbox.entries(), ["t.csv"], "{run:?}");
@@ -133,7 +164,18 @@ fn single_shooting_above_500_steps_is_refused_before_solving() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
     let args = |steps: &'static str| {
-        ["--config", cfg.as_str(), "--out", "t.csv", "--summary", "s.json", "--set", "solver.formulation=\"single-shooting\"", "--set", steps]
+        [
+            "--config",
+            cfg.as_str(),
+            "--out",
+            "t.csv",
+            "--summary",
+            "s.json",
+            "--set",
+            "solver.formulation=\"single-shooting\"",
+            "--set",
+            steps,
+        ]
     };
     let (run, solves) = traced(&sandbox, &args("horizon.steps=501"));
     run.expect_code(2).expect_no_panic().expect_stderr_contains("500").expect_stderr_contains("solver.formulation");
@@ -162,7 +204,10 @@ fn print_level_output_never_reaches_stdout() {
         args.extend_from_slice(&extra);
         let run = sandbox.plan(&args);
         run.expect_code(0);
-        assert!(run.stderr.contains("iter") && run.stderr.contains("objective"), "no Ipopt log on stderr with {extra:?}{run:?}");
+        assert!(
+            run.stderr.contains("iter") && run.stderr.contains("objective"),
+            "no Ipopt log on stderr with {extra:?}{run:?}"
+        );
         assert!(run.stdout == quiet, "stdout is not exactly the CSV with {extra:?}{run:?}");
         Csv::parse(&run.stdout);
     }
@@ -198,7 +243,8 @@ fn version_fields_are_the_cargo_version_and_the_ipopt_pkg_config_finds() {
     let sandbox = Sandbox::new();
     let (_, s, _) = solve(&sandbox, &config("default"), &[]);
     assert_eq!(s["plan_version"], env!("CARGO_PKG_VERSION"));
-    let pkg = Command::new("pkg-config").args(["--modversion", "ipopt"]).output().expect("pkg-config (the build needs it)");
+    let pkg =
+        Command::new("pkg-config").args(["--modversion", "ipopt"]).output().expect("pkg-config (the build needs it)");
     assert!(pkg.status.success(), "pkg-config --modversion ipopt failed");
     let ipopt = String::from_utf8(pkg.stdout).unwrap().trim().to_string();
     assert_eq!(s["ipopt_version"], ipopt.as_str(), "summary vs pkg-config --modversion ipopt");

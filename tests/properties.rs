@@ -194,8 +194,12 @@ fn reference_gradient(p: &Problem, z: &[f64]) -> Vec<f64> {
     for k in 1..=n {
         let (px, py) = (z[6 * k], z[6 * k + 1]);
         for r in &p.obstacles {
-            let (sx0, sx1, sy0, sy1) =
-                (softplus(a, px - r.min[0]), softplus(a, r.max[0] - px), softplus(a, py - r.min[1]), softplus(a, r.max[1] - py));
+            let (sx0, sx1, sy0, sy1) = (
+                softplus(a, px - r.min[0]),
+                softplus(a, r.max[0] - px),
+                softplus(a, py - r.min[1]),
+                softplus(a, r.max[1] - py),
+            );
             let dx = logistic(a, px - r.min[0]) * sx1 - sx0 * logistic(a, r.max[0] - px);
             let dy = logistic(a, py - r.min[1]) * sy1 - sy0 * logistic(a, r.max[1] - py);
             g[6 * k] += w.obstacle * dx * sy0 * sy1;
@@ -309,7 +313,12 @@ struct Stats {
 }
 
 /// Checks one solve and returns its status.
-fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mut Stats) -> Result<SolveStatus, TestCaseError> {
+fn check_solution(
+    p: &Problem,
+    solution: &Solution,
+    mode: Strictness,
+    stats: &mut Stats,
+) -> Result<SolveStatus, TestCaseError> {
     let status = solution.outcome.status;
     prop_assert!(!matches!(status, SolveStatus::Unknown(_)), "unknown Ipopt status {status:?}");
     let z = &solution.trajectory.z;
@@ -355,7 +364,14 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
             prop_assert!(
                 r <= tolerance,
                 "dynamics violated at k = {} (control {:?}, bounds {:?}), component {}: x_k+1 = {} but A x_k + B u_k = {} (|diff| {:e} > {:e})",
-                k, u, p.max_accel, c, next[c], predicted[c], r, tolerance
+                k,
+                u,
+                p.max_accel,
+                c,
+                next[c],
+                predicted[c],
+                r,
+                tolerance
             );
         }
     }
@@ -382,7 +398,14 @@ fn check_solution(p: &Problem, solution: &Solution, mode: Strictness, stats: &mu
     // (planner::make_exactly_feasible), which moves the states by up to ~T²/2·1e-8·a_max and J off
     // Ipopt's objective (up to 1.3e-6 relative over the 3000 ignored cases).
     let allowed = if any_active { 1e-5 } else { 1e-9 };
-    prop_assert!(rel <= allowed, "cost {} differs from Ipopt's objective {} (rel {:e} > {:e})", t.total(), objective, rel, allowed);
+    prop_assert!(
+        rel <= allowed,
+        "cost {} differs from Ipopt's objective {} (rel {:e} > {:e})",
+        t.total(),
+        objective,
+        rel,
+        allowed
+    );
     let kkt = kkt_residual(p, z);
     stats.worst_stationarity = stats.worst_stationarity.max(kkt.stationarity);
     stats.active_controls += kkt.active;
@@ -412,8 +435,7 @@ fn run_solver_properties(
     let result = runner.run(&problem(max_steps), |p| {
         let mut stats = stats.borrow_mut();
         stats.solves += 1;
-        let solution =
-            solve(&p, &request).map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
+        let solution = solve(&p, &request).map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
         let status = check_solution(&p, &solution, mode, &mut stats)?;
         *stats.statuses.entry(status.name()).or_default() += 1;
         Ok(())
@@ -426,14 +448,25 @@ fn run_solver_properties(
          {} solves in {elapsed:.1} s; converged {converged}; statuses {:?}; converged with a dynamics residual \
          > 1e-9: {}; worst residual at an active bound {:e}, elsewhere {:e}; worst |cost − objective| rel {:e}; \
          worst KKT stationarity {:e}, complementarity {:e} ({} controls at a bound)",
-        stats.solves, stats.statuses, stats.over_1e9, stats.worst_at_active_bound, stats.worst_elsewhere,
-        stats.worst_objective_rel, stats.worst_stationarity, stats.worst_complementarity, stats.active_controls
+        stats.solves,
+        stats.statuses,
+        stats.over_1e9,
+        stats.worst_at_active_bound,
+        stats.worst_elsewhere,
+        stats.worst_objective_rel,
+        stats.worst_stationarity,
+        stats.worst_complementarity,
+        stats.active_controls
     );
     if let Err(e) = result {
         panic!("seed {seed}: {e}\n(the failing case is recorded in {regressions}; commit it as a regression case)");
     }
     // Almost every random instance converges; a large drop is a regression worth a look.
-    assert!(converged * 10 >= cases as usize * 9, "only {converged} of {cases} random problems converged: {:?}", stats.statuses);
+    assert!(
+        converged * 10 >= cases as usize * 9,
+        "only {converged} of {cases} random problems converged: {:?}",
+        stats.statuses
+    );
 }
 
 #[test]
@@ -455,7 +488,10 @@ fn random_valid_problems_solve_cleanly_3000() {
 #[ignore = "slow: 1000 solves with N up to 200 from a new seed each run; run with --release -- --ignored"]
 fn random_valid_problems_solve_cleanly_with_a_rotating_seed() {
     let seed = match std::env::var("PLAN_PROPTEST_SEED") {
-        Ok(text) => text.trim().parse::<u64>().unwrap_or_else(|_| panic!("PLAN_PROPTEST_SEED={text} is not an unsigned integer")),
+        Ok(text) => text
+            .trim()
+            .parse::<u64>()
+            .unwrap_or_else(|_| panic!("PLAN_PROPTEST_SEED={text} is not an unsigned integer")),
         Err(_) => {
             let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64;
             nanos | (1 << 40) // never one of the small fixed seeds
@@ -536,14 +572,47 @@ fn kkt_check_rejects_a_feasible_point_that_is_not_optimal() {
 
 /// Dotted keys of a full valid config (tables, values and array elements).
 const KEYS: &[&str] = &[
-    "horizon", "horizon.steps", "horizon.dt", "start", "start.position", "start.position.0",
-    "start.velocity", "goal", "goal.position", "goal.position.1", "goal.velocity", "goal.tolerance",
-    "limits", "limits.max_accel", "weights", "weights.control", "weights.smoothness",
-    "weights.terminal", "weights.obstacle", "obstacles", "obstacles.0", "obstacles.0.min",
-    "obstacles.0.max", "obstacles.0.max.1", "obstacles.1", "penalty", "penalty.alpha",
-    "penalty.samples_per_step", "penalty.ensure_clearance", "initial_guess", "initial_guess.accel",
-    "initial_guess.strategy", "solver", "solver.max_iter", "solver.tol", "solver.print_level",
-    "solver.formulation", "solver.ipopt", "solver.ipopt.mu_strategy", "extra", "horizon.extra",
+    "horizon",
+    "horizon.steps",
+    "horizon.dt",
+    "start",
+    "start.position",
+    "start.position.0",
+    "start.velocity",
+    "goal",
+    "goal.position",
+    "goal.position.1",
+    "goal.velocity",
+    "goal.tolerance",
+    "limits",
+    "limits.max_accel",
+    "weights",
+    "weights.control",
+    "weights.smoothness",
+    "weights.terminal",
+    "weights.obstacle",
+    "obstacles",
+    "obstacles.0",
+    "obstacles.0.min",
+    "obstacles.0.max",
+    "obstacles.0.max.1",
+    "obstacles.1",
+    "penalty",
+    "penalty.alpha",
+    "penalty.samples_per_step",
+    "penalty.ensure_clearance",
+    "initial_guess",
+    "initial_guess.accel",
+    "initial_guess.strategy",
+    "solver",
+    "solver.max_iter",
+    "solver.tol",
+    "solver.print_level",
+    "solver.formulation",
+    "solver.ipopt",
+    "solver.ipopt.mu_strategy",
+    "extra",
+    "horizon.extra",
 ];
 
 fn base_document(with_optional: bool) -> toml::Table {
@@ -565,8 +634,15 @@ fn toml_value() -> impl Strategy<Value = toml::Value> {
             .prop_map(toml::Value::Integer),
         any::<f64>().prop_map(toml::Value::Float),
         prop_oneof![
-            Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0),
-            Just(5e-324), Just(1e308), Just(0.25), Just(-3.0)
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(0.0),
+            Just(-0.0),
+            Just(5e-324),
+            Just(1e308),
+            Just(0.25),
+            Just(-3.0)
         ]
         .prop_map(toml::Value::Float),
         "[a-z_ -]{0,12}".prop_map(toml::Value::String),

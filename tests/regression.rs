@@ -123,7 +123,12 @@ fn library_solve_agrees_with_the_binary() {
     assert_eq!(summary["iterations"].as_u64().unwrap(), u64::from(solution.outcome.iterations));
     // Ipopt's objective and plan's recomputed cost terms agree.
     let diff = (solution.outcome.objective - solution.cost_terms.total()).abs();
-    assert!(diff <= 1e-12 * solution.outcome.objective.abs(), "objective {} vs cost {}", solution.outcome.objective, solution.cost_terms.total());
+    assert!(
+        diff <= 1e-12 * solution.outcome.objective.abs(),
+        "objective {} vs cost {}",
+        solution.outcome.objective,
+        solution.cost_terms.total()
+    );
 }
 
 /// Every scenario config with a CasADi reference in tests/reference/ reproduces it: positions
@@ -139,7 +144,16 @@ fn scenario_configs_match_their_references() {
         let out = dir.path().join("traj.csv");
         Command::cargo_bin("plan")
             .unwrap()
-            .args(["--config", &format!("configs/{name}.toml"), "--quiet", "--tol", "1e-5", "--compare", &reference, "--out"])
+            .args([
+                "--config",
+                &format!("configs/{name}.toml"),
+                "--quiet",
+                "--tol",
+                "1e-5",
+                "--compare",
+                &reference,
+                "--out",
+            ])
             .arg(&out)
             .assert()
             .success();

@@ -15,6 +15,8 @@
 //! - Slow tests (more than ~5 s in a debug build) are `#[ignore]`d; each stays under ~60 s in a
 //!   debug build.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::fs;
 use std::io::Read;
@@ -27,26 +29,7 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-// ------------------------------------------------------------------------------------------------
-// Libc calls (std links libc already; no extra dependency is needed for two functions)
-// ------------------------------------------------------------------------------------------------
-
-unsafe extern "C" {
-    fn kill(pid: i32, sig: i32) -> i32;
-    fn geteuid() -> u32;
-}
-
-fn send_signal(child: &Child, signal: i32) {
-    let pid = i32::try_from(child.id()).expect("pid fits in pid_t");
-    // SAFETY: kill(2) takes plain integers; the pid is our own child, not yet reaped.
-    let rc = unsafe { kill(pid, signal) };
-    assert_eq!(rc, 0, "kill({pid}, {signal}) failed: {}", std::io::Error::last_os_error());
-}
-
-fn running_as_root() -> bool {
-    // SAFETY: geteuid(2) has no preconditions and cannot fail.
-    unsafe { geteuid() == 0 }
-}
+use common::harness::{running_as_root, send_signal};
 
 /// Timing-sensitive tests (the interrupt latency) take this exclusively, every other test that
 /// runs the solver takes it shared: the latency is then measured without this suite's own
@@ -491,7 +474,9 @@ fn unreachable_goal_converges_with_a_warning_and_goal_reached_false() {
     assert!(error > 1.0, "with |a| <= 0.05 the goal 12.8 m away cannot be reached, error {error}");
     // The warning on stderr names the achieved error (4 decimals) and the tolerance.
     let shown = format!("missed by {error:.6} m");
-    run.expect_stderr("plan: warning: the goal was missed").expect_stderr(&shown).expect_stderr("goal.tolerance = 0.05 m");
+    run.expect_stderr("plan: warning: the goal was missed")
+        .expect_stderr(&shown)
+        .expect_stderr("goal.tolerance = 0.05 m");
     let warnings = summary["warnings"].as_array().unwrap();
     assert!(warnings.iter().any(|w| w.as_str().unwrap().contains(&shown)), "summary warnings: {warnings:?}");
     assert!(dir.path().join("out.csv").exists(), "a converged run writes its CSV");
@@ -527,7 +512,17 @@ fn goal_tolerance_is_respected_at_its_boundary() {
     let seed = seed_config();
     // The terminal velocity is missed too with |a| <= 0.05; lift its tolerance so the position
     // boundary alone decides goal_reached.
-    let base = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json", "-q", "--set", "goal.velocity_tolerance=100"];
+    let base = [
+        "--config",
+        seed.as_str(),
+        "--out",
+        "out.csv",
+        "--summary",
+        "sum.json",
+        "-q",
+        "--set",
+        "goal.velocity_tolerance=100",
+    ];
     let mut args = base.to_vec();
     args.extend_from_slice(&WEAK);
     plan(dir.path(), &args).expect_code(0);
@@ -667,7 +662,12 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
         }
     }
     note!("early SIGINT: {interrupted} of {attempts} runs exited 130, the rest finished first (exit 0)");
-    assert!(failures.is_empty(), "{} of {attempts} early signals were not handled:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {attempts} early signals were not handled:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
     // Exit 0 is allowed per attempt, but a loop of nothing but 0s would test nothing.
     assert!(
         interrupted >= MIN_EARLY_INTERRUPTS,
@@ -733,10 +733,15 @@ fn german_locale() -> Option<&'static [(&'static str, String)]> {
 fn german_locale_gives_identical_csv_and_json() {
     let _machine = machine_shared();
     let Some(locale) = german_locale() else {
-        note!("skipped: german_locale_gives_identical_csv_and_json (de_DE.UTF-8 is not installed and localedef cannot build it)");
+        note!(
+            "skipped: german_locale_gives_identical_csv_and_json (de_DE.UTF-8 is not installed and localedef cannot build it)"
+        );
         return;
     };
-    note!("de_DE.UTF-8 with a decimal comma: {}", if locale.is_empty() { "installed" } else { "built with localedef (LOCPATH)" });
+    note!(
+        "de_DE.UTF-8 with a decimal comma: {}",
+        if locale.is_empty() { "installed" } else { "built with localedef (LOCPATH)" }
+    );
     let dir = tempdir();
     let seed = seed_config();
     let args = ["--config", seed.as_str(), "--out", "c.csv", "--summary", "c.json", "-q"];
@@ -769,7 +774,9 @@ fn german_locale_gives_identical_csv_and_json() {
 fn german_locale_verbose_log_keeps_stdout_csv_identical() {
     let _machine = machine_shared();
     let Some(locale) = german_locale() else {
-        note!("skipped: german_locale_verbose_log_keeps_stdout_csv_identical (no de_DE.UTF-8 locale, see german_locale)");
+        note!(
+            "skipped: german_locale_verbose_log_keeps_stdout_csv_identical (no de_DE.UTF-8 locale, see german_locale)"
+        );
         return;
     };
     let dir = tempdir();
@@ -892,7 +899,9 @@ fn read_only_output_directory_exits_2_before_solving() {
             .status()
             .is_ok_and(|s| s.success());
         if !usable {
-            note!("skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {BIN})");
+            note!(
+                "skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {BIN})"
+            );
             return;
         }
         note!("read-only directory checked as nobody via setpriv");
@@ -904,7 +913,8 @@ fn read_only_output_directory_exits_2_before_solving() {
     fs::create_dir(&writable).unwrap();
     fs::set_permissions(&writable, fs::Permissions::from_mode(0o777)).unwrap();
     let out_ok = writable.join("out.csv").to_str().unwrap().to_string();
-    let run = run_maybe_as_nobody(ro.base.path(), &["--config", &ro.config(), "--out", &out_ok, "-q"], &trace, as_nobody);
+    let run =
+        run_maybe_as_nobody(ro.base.path(), &["--config", &ro.config(), "--out", &out_ok, "-q"], &trace, as_nobody);
     run.expect_code(0);
     if FAULTS_COMPILED_IN {
         assert_eq!(solves_started(&trace), 1, "a successful run left no solve in the trace{run:?}");
@@ -1055,8 +1065,11 @@ fn set_override_equals_edited_file() {
     let dir = tempdir();
     fs::write(dir.path().join("w250.toml"), seed_with("obstacle = 500.0", "obstacle = 250.0")).unwrap();
     let seed = seed_config();
-    plan(dir.path(), &["--config", &seed, "--set", "weights.obstacle=250", "--out", "set.csv", "--summary", "set.json", "-q"])
-        .expect_code(0);
+    plan(
+        dir.path(),
+        &["--config", &seed, "--set", "weights.obstacle=250", "--out", "set.csv", "--summary", "set.json", "-q"],
+    )
+    .expect_code(0);
     plan(dir.path(), &["--config", "w250.toml", "--out", "file.csv", "--summary", "file.json", "-q"]).expect_code(0);
     let (a, b) = (fs::read(dir.path().join("set.csv")).unwrap(), fs::read(dir.path().join("file.csv")).unwrap());
     assert!(a == b, "--set weights.obstacle=250 and an edited file give different CSVs");
@@ -1097,7 +1110,11 @@ fn eight_concurrent_processes_give_identical_outputs() {
     let reference_summary = without_times(read_json(&dir.path().join("sum0.json")));
     for i in 0..8 {
         assert!(fs::read(dir.path().join(format!("out{i}.csv"))).unwrap() == seed_csv(), "process {i}: CSV differs");
-        assert_eq!(without_times(read_json(&dir.path().join(format!("sum{i}.json")))), reference_summary, "process {i}");
+        assert_eq!(
+            without_times(read_json(&dir.path().join(format!("sum{i}.json")))),
+            reference_summary,
+            "process {i}"
+        );
     }
     assert_eq!(temp_files(dir.path()), Vec::<String>::new());
 }
@@ -1152,7 +1169,11 @@ fn two_writers_to_the_same_out_never_mix() {
         }
         let got = fs::read(dir.path().join("same.csv")).unwrap();
         let which = expected.iter().position(|e| *e == got);
-        assert!(which.is_some(), "round {round}: same.csv is neither output (a mix?):\n{}", String::from_utf8_lossy(&got));
+        assert!(
+            which.is_some(),
+            "round {round}: same.csv is neither output (a mix?):\n{}",
+            String::from_utf8_lossy(&got)
+        );
         winners[which.unwrap()] += 1;
         assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "round {round}: temporary files left");
         assert_eq!(entries(dir.path()), BTreeSet::from(["same.csv".to_string()]));
@@ -1254,7 +1275,8 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
     let _machine = machine_shared();
     let dir = tempdir();
     fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
-    let (run, rss) = plan_measured(dir.path(), &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    let (run, rss) =
+        plan_measured(dir.path(), &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"]);
     note!(
         "10000 obstacles (N = 20): exit {:?} in {:.2} s, peak RSS {}",
         run.code,

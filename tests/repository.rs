@@ -81,7 +81,10 @@ fn bench_default_opts_script_reads_the_options_plan_prints() {
     let with_own = sandbox.write("own.toml", format!("{config}\n[solver.ipopt]\nmu_strategy = \"adaptive\"\n"));
     let defaults: Vec<String> =
         plan::planner::DEFAULT_IPOPT_OPTIONS.iter().map(|(name, value)| format!("--opt {name}={value}")).collect();
-    for (config, extra) in [(repo_file("configs/default.toml").to_str().unwrap().to_string(), ""), (with_own, " --opt mu_strategy=adaptive")] {
+    for (config, extra) in [
+        (repo_file("configs/default.toml").to_str().unwrap().to_string(), ""),
+        (with_own, " --opt mu_strategy=adaptive"),
+    ] {
         let out = std::process::Command::new("python3")
             .arg(repo_file("bench/default_opts.py"))
             .arg(env!("CARGO_BIN_EXE_plan"))

@@ -4,8 +4,8 @@
 
 mod common;
 use common::{
-    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem, plain_cost,
-    plain_step, two_obstacles,
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
+    plain_cost, plain_step, two_obstacles,
 };
 use std::time::Instant;
 
@@ -15,7 +15,6 @@ use plan::planner::{self, SolveRequest, ipopt_options};
 use plan::problem::Problem;
 use plan::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
 use plan::trajectory::{Stages, variable_count};
-
 
 fn sampled(mut p: Problem, samples_per_step: usize) -> Problem {
     p.samples_per_step = samples_per_step;
@@ -40,7 +39,8 @@ enum Place {
     FarAway,
 }
 
-const PLACES: [Place; 6] = [Place::Inside, Place::OnEdge, Place::AtCorner, Place::Through, Place::Anywhere, Place::FarAway];
+const PLACES: [Place; 6] =
+    [Place::Inside, Place::OnEdge, Place::AtCorner, Place::Through, Place::Anywhere, Place::FarAway];
 
 /// A problem whose start is moved for `place`, and a control vector for it.
 fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec<f64>) {
@@ -64,8 +64,6 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec
     }
     (p, u)
 }
-
-
 
 /// Gradient against central differences of the objective, Hessian against central differences
 /// of the gradient, with the error model of tests/derivatives.rs (truncation plus rounding).
@@ -166,7 +164,8 @@ fn expand_satisfies_the_dynamics() {
         let mut problem = sampled(two_obstacles(), samples);
         problem.steps = 57;
         problem.dt = 0.13;
-        problem.start = [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
+        problem.start =
+            [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
         let nlp = SingleShooting::new(&problem).unwrap();
         let u: Vec<f64> = (0..nlp.variables()).map(|_| rng.uniform(-3.0, 3.0)).collect();
         let z = nlp.expand(&u);
@@ -184,14 +183,23 @@ fn expand_satisfies_the_dynamics() {
             states.push(x);
             let got = stages.state(k + 1);
             for c in 0..4 {
-                assert!((got[c] - x[c]).abs() <= 1e-12 * (1.0 + x[c].abs()), "x_{}[{c}] = {} but A x + B u = {}", k + 1, got[c], x[c]);
+                assert!(
+                    (got[c] - x[c]).abs() <= 1e-12 * (1.0 + x[c].abs()),
+                    "x_{}[{c}] = {} but A x + B u = {}",
+                    k + 1,
+                    got[c],
+                    x[c]
+                );
             }
         }
         // The objective is J on that trajectory by the README's formula, written in the test.
         let controls: Vec<[f64; 2]> = (0..problem.steps).map(|k| [u[2 * k], u[2 * k + 1]]).collect();
         let j: f64 = plain_cost(&problem, &states, &controls).iter().sum();
         let f = nlp.objective(&u);
-        assert!((f - j).abs() <= 1e-10 * (1.0 + j.abs()), "S = {samples}: objective {f} but J by the README formula {j}");
+        assert!(
+            (f - j).abs() <= 1e-10 * (1.0 + j.abs()),
+            "S = {samples}: objective {f} but J by the README formula {j}"
+        );
     }
 }
 
@@ -367,8 +375,14 @@ fn ipopt_derivative_checker_reports_no_errors() {
 #[test]
 #[ignore]
 fn timing_single_vs_multiple_shooting() {
-    println!("{:>5} | {:>28} | {:>28} | {:>10} | {:>9}", "N", "multiple shooting", "single shooting", "max |Δp|", "ΔJ/J");
-    println!("{:>5} | {:>9} {:>5} {:>12} | {:>9} {:>5} {:>12} |", "", "status", "iter", "seconds", "status", "iter", "seconds");
+    println!(
+        "{:>5} | {:>28} | {:>28} | {:>10} | {:>9}",
+        "N", "multiple shooting", "single shooting", "max |Δp|", "ΔJ/J"
+    );
+    println!(
+        "{:>5} | {:>9} {:>5} {:>12} | {:>9} {:>5} {:>12} |",
+        "", "status", "iter", "seconds", "status", "iter", "seconds"
+    );
     for steps in [20, 200, 500] {
         let mut problem = Problem::seed();
         problem.steps = steps;
@@ -392,10 +406,6 @@ fn timing_single_vs_multiple_shooting() {
             single.solve_seconds,
             (j_single - j_multiple) / j_multiple,
         );
-        println!(
-            "      | wall {multiple_wall:.4} s (incl. setup)         | wall {single_wall:.4} s (incl. setup)"
-        );
+        println!("      | wall {multiple_wall:.4} s (incl. setup)         | wall {single_wall:.4} s (incl. setup)");
     }
 }
-
-

@@ -17,8 +17,8 @@ use assert_cmd::Command;
 use serde_json::Value;
 use tempfile::TempDir;
 
-use plan::compare::read_reference;
 use common::{plain_sampled_clearance, plain_signed_distance};
+use plan::compare::read_reference;
 use plan::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 // ------------------------------------------------------------------------------------------------
@@ -279,7 +279,12 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
     let k = u(c, "segment") as usize;
     let t = f(c, "time");
     assert!(k < 20, "segment {k}");
-    assert!(k as f64 * dt <= t && t <= (k + 1) as f64 * dt, "time {t} is not inside segment {k} ({}..{})", k as f64 * dt, (k + 1) as f64 * dt);
+    assert!(
+        k as f64 * dt <= t && t <= (k + 1) as f64 * dt,
+        "time {t} is not inside segment {k} ({}..{})",
+        k as f64 * dt,
+        (k + 1) as f64 * dt
+    );
     let traj = sandbox.csv("out.csv").trajectory(dt);
     let at = traj.segment(k).position(t - k as f64 * dt);
     let reported: Vec<f64> = arr(c, "position").iter().map(|v| v.as_f64().unwrap()).collect();
@@ -341,7 +346,16 @@ fn corner_cut_casadi_reference_has_the_same_weakness() {
 #[test]
 fn corner_cut_require_clearance_zero_exits_4_naming_the_clearance() {
     let sandbox = Sandbox::new();
-    let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "out.csv", "--summary", "run.json", "--require-clearance", "0"]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("corner_cut"),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--require-clearance",
+        "0",
+    ]);
     let s = sandbox.json("run.json");
     let path = f(&s, "path_clearance");
     run.code(4)
@@ -465,7 +479,11 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     quiet_args[3] = "quiet.csv";
     quiet_args[5] = "quiet.json";
     let quiet = sandbox.plan(&[&quiet_args[..], &["-q"]].concat());
-    quiet.code(4).says("penalty.ensure_clearance = 0 m not reached").does_not_say("plan: warning").does_not_say("plan: optimal");
+    quiet
+        .code(4)
+        .says("penalty.ensure_clearance = 0 m not reached")
+        .does_not_say("plan: warning")
+        .does_not_say("plan: optimal");
     assert_eq!(sandbox.json("quiet.json")["clearance_reached"], false);
 }
 
@@ -558,7 +576,14 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
     assert!((j - cost).abs() < 1e-9 * cost, "CSV cost {j} vs summary {cost}");
 
     // The human summary names the chosen start.
-    let run = sandbox.plan(&["--config", &config("homotopy"), "--out", "h.csv", "--set", "initial_guess.strategy=multi-start"]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("homotopy"),
+        "--out",
+        "h.csv",
+        "--set",
+        "initial_guess.strategy=multi-start",
+    ]);
     run.code(0).says(&format!("start {} of {} chosen", chosen + 1, starts.len())).says(best["guess"].as_str().unwrap());
 }
 
@@ -604,11 +629,18 @@ fn warm_start_from_the_solution_converges_faster_to_the_same_trajectory() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
     sandbox.plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"]).code(0);
-    sandbox.plan(&["--config", &cfg, "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"]).code(0);
+    sandbox
+        .plan(&["--config", &cfg, "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"])
+        .code(0);
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
     assert_eq!(warm["status"], "optimal");
     assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
-    assert!(u(&warm, "iterations") < u(&cold, "iterations"), "warm {} vs cold {}", warm["iterations"], cold["iterations"]);
+    assert!(
+        u(&warm, "iterations") < u(&cold, "iterations"),
+        "warm {} vs cold {}",
+        warm["iterations"],
+        cold["iterations"]
+    );
     // At the default tol = 1e-8 both are optimal but Ipopt's stopping point is only ~5e-6 accurate
     // in the controls at the active bound |a_x| = 3 (the cold start stops 8e-7 inside it, the warm
     // start on it), so the two agree to 1e-5 here and to 1e-6 once the solves are tight (below).
@@ -622,12 +654,26 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
     let tol = ["--set", "solver.tol=1e-10"];
-    sandbox.plan(&[&["--config", cfg.as_str(), "--out", "cold.csv", "--summary", "cold.json", "-q"][..], &tol].concat()).code(0);
     sandbox
-        .plan(&[&["--config", cfg.as_str(), "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"][..], &tol].concat())
+        .plan(&[&["--config", cfg.as_str(), "--out", "cold.csv", "--summary", "cold.json", "-q"][..], &tol].concat())
+        .code(0);
+    sandbox
+        .plan(
+            &[
+                &["--config", cfg.as_str(), "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"]
+                    [..],
+                &tol,
+            ]
+            .concat(),
+        )
         .code(0);
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
-    assert!(u(&warm, "iterations") < u(&cold, "iterations"), "warm {} vs cold {}", warm["iterations"], cold["iterations"]);
+    assert!(
+        u(&warm, "iterations") < u(&cold, "iterations"),
+        "warm {} vs cold {}",
+        warm["iterations"],
+        cold["iterations"]
+    );
     let diff = sandbox.csv("warm.csv").max_difference(&sandbox.csv("cold.csv"));
     assert!(diff <= 1e-6, "warm vs cold differ by {diff}");
 }
@@ -637,7 +683,9 @@ fn from_csv_in_a_config_is_relative_to_the_config_file() {
     let sandbox = Sandbox::new();
     let seed = config("default");
     sandbox.plan(&["--config", &seed, "--out", "cold.csv", "-q"]).code(0);
-    sandbox.plan(&["--config", &seed, "--out", "init.csv", "--summary", "init.json", "-q", "--init", "cold.csv"]).code(0);
+    sandbox
+        .plan(&["--config", &seed, "--out", "init.csv", "--summary", "init.json", "-q", "--init", "cold.csv"])
+        .code(0);
 
     // cfg/warm.toml names guesses/start.csv, relative to cfg/; the run's working directory is
     // elsewhere (run/), where that relative path does not exist.
@@ -648,7 +696,10 @@ fn from_csv_in_a_config_is_relative_to_the_config_file() {
     assert_eq!(text.matches("[initial_guess]\n").count(), 1);
     let text = text.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"guesses/start.csv\"\n");
     fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
-    let run = sandbox.plan_in(&sandbox.join("run"), &["--config", "../cfg/warm.toml", "--out", "warm.csv", "--summary", "warm.json", "-q"]);
+    let run = sandbox.plan_in(
+        &sandbox.join("run"),
+        &["--config", "../cfg/warm.toml", "--out", "warm.csv", "--summary", "warm.json", "-q"],
+    );
     run.code(0);
     assert_eq!(sandbox.bytes("run/warm.csv"), sandbox.bytes("init.csv"), "from_csv and --init give the same result");
     let (warm, init) = (sandbox.json("run/warm.json"), sandbox.json("init.json"));
@@ -674,7 +725,8 @@ fn warm_start_from_another_horizon_exits_2_naming_the_key_and_row_count() {
     // The same through the config key.
     fs::create_dir_all(sandbox.join("cfg")).unwrap();
     fs::copy(sandbox.join("n10.csv"), sandbox.join("cfg/n10.csv")).unwrap();
-    let text = fs::read_to_string(&cfg).unwrap().replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"n10.csv\"\n");
+    let text =
+        fs::read_to_string(&cfg).unwrap().replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"n10.csv\"\n");
     fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
     let before = sandbox.entries();
     sandbox
@@ -715,7 +767,9 @@ fn dense_output_samples_the_exact_motion() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
     sandbox.plan(&["--config", &cfg, "--out", "knots.csv", "-q"]).code(0);
-    sandbox.plan(&["--config", &cfg, "--out", "dense.csv", "--summary", "dense.json", "-q", "--sample-dt", "0.01"]).code(0);
+    sandbox
+        .plan(&["--config", &cfg, "--out", "dense.csv", "--summary", "dense.json", "-q", "--sample-dt", "0.01"])
+        .code(0);
     let knots = sandbox.csv("knots.csv");
     let dense = sandbox.csv("dense.csv");
     assert_eq!(dense.header, CSV_HEADER);
@@ -753,7 +807,10 @@ fn dense_output_samples_the_exact_motion() {
         assert!((-1e-12..dt).contains(&tau), "row {i}: τ = {tau}");
         for axis in 0..2 {
             let (p, v, a) = (knots.get(k, 2 + axis), knots.get(k, 4 + axis), knots.get(k, 6 + axis));
-            assert!((dense.get(i, 2 + axis) - (p + v * tau + 0.5 * a * tau * tau)).abs() <= 1e-9, "row {i} position {axis}");
+            assert!(
+                (dense.get(i, 2 + axis) - (p + v * tau + 0.5 * a * tau * tau)).abs() <= 1e-9,
+                "row {i} position {axis}"
+            );
             assert!((dense.get(i, 4 + axis) - (v + a * tau)).abs() <= 1e-9, "row {i} velocity {axis}");
             assert_eq!(dense.get(i, 6 + axis), a, "row {i}: the control in force is u_{k}");
         }
@@ -833,7 +890,16 @@ fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
 #[test]
 fn plot_into_a_missing_directory_exits_2_before_solving() {
     let sandbox = Sandbox::new();
-    let run = sandbox.plan(&["--config", &config("default"), "--out", "out.csv", "--summary", "run.json", "--plot", "missing/out.svg"]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--plot",
+        "missing/out.svg",
+    ]);
     run.code(2).says("plan: error:").says("the plot").says("missing").does_not_say("optimal after");
     assert!(sandbox.entries().is_empty(), "nothing may be created: {:?}", sandbox.entries());
 }
@@ -867,7 +933,12 @@ fn bad_trust_keys_exit_2_naming_the_key_and_write_nothing() {
             "--set",
             set,
         ]);
-        run.code(2).says("plan: error:").says(key).says(&format!("--set {set}")).says(message).does_not_say("optimal after");
+        run.code(2)
+            .says("plan: error:")
+            .says(key)
+            .says(&format!("--set {set}"))
+            .says(message)
+            .does_not_say("optimal after");
         assert_eq!(run.stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "one error line{run:?}");
         assert!(sandbox.entries().is_empty(), "{set}: {:?}", sandbox.entries());
     }
@@ -903,7 +974,16 @@ fn bad_trust_keys_in_a_file_name_the_line() {
 #[test]
 fn a_goal_out_of_reach_converges_with_a_warning() {
     let sandbox = Sandbox::new();
-    let run = sandbox.plan(&["--config", &config("default"), "--out", "out.csv", "--summary", "run.json", "--set", "limits.max_accel=0.05"]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+        "--set",
+        "limits.max_accel=0.05",
+    ]);
     let s = sandbox.json("run.json");
     assert_eq!(s["status"], "optimal");
     let error = f(&s, "terminal_position_error");
@@ -957,7 +1037,16 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
     assert_eq!(s["goal_reached"], false);
     // Not hidden by --quiet.
     sandbox
-        .plan(&["--config", &config("default"), "--out", "q.csv", "-q", "--set", "limits.max_accel=0.05", "--require-goal"])
+        .plan(&[
+            "--config",
+            &config("default"),
+            "--out",
+            "q.csv",
+            "-q",
+            "--set",
+            "limits.max_accel=0.05",
+            "--require-goal",
+        ])
         .code(4)
         .says("--require-goal");
 }
@@ -966,7 +1055,15 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
 fn require_goal_passes_with_a_large_tolerance_and_on_the_seed() {
     let (_a, s) = solve(
         "default",
-        &["--set", "limits.max_accel=0.05", "--set", "goal.tolerance=100", "--set", "goal.velocity_tolerance=100", "--require-goal"],
+        &[
+            "--set",
+            "limits.max_accel=0.05",
+            "--set",
+            "goal.tolerance=100",
+            "--set",
+            "goal.velocity_tolerance=100",
+            "--require-goal",
+        ],
         0,
     );
     assert_eq!(s["goal_reached"], true);

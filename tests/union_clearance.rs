@@ -24,9 +24,7 @@ fn touch_config(lower_top: f64) -> String {
 }
 
 fn num(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("`{key}` is not a number in {v:#}"))
+    v[key].as_f64().unwrap_or_else(|| panic!("`{key}` is not a number in {v:#}"))
 }
 
 /// Runs `plan` on `config` (written into a fresh sandbox) with `extra` arguments; returns the
@@ -34,15 +32,7 @@ fn num(v: &Value, key: &str) -> f64 {
 fn run(config: &str, extra: &[&str]) -> (Sandbox, Run, Value) {
     let sandbox = Sandbox::new();
     let path = sandbox.write("problem.toml", config);
-    let mut args = vec![
-        "--config",
-        &path,
-        "--out",
-        "out.csv",
-        "--summary",
-        "summary.json",
-        "--quiet",
-    ];
+    let mut args = vec!["--config", &path, "--out", "out.csv", "--summary", "summary.json", "--quiet"];
     args.extend_from_slice(extra);
     let run = sandbox.plan(&args);
     run.expect_no_panic();
@@ -59,11 +49,7 @@ fn per_obstacle(s: &Value) -> Vec<f64> {
         .map(|c| num(c, "distance"))
         .collect();
     let min = per.iter().copied().fold(f64::INFINITY, f64::min);
-    assert_eq!(
-        min,
-        num(s, "path_clearance"),
-        "path_clearance is the minimum of obstacle_clearance: {s:#}"
-    );
+    assert_eq!(min, num(s, "path_clearance"), "path_clearance is the minimum of obstacle_clearance: {s:#}");
     per
 }
 
@@ -71,23 +57,11 @@ fn per_obstacle(s: &Value) -> Vec<f64> {
 fn per_rectangle_minimum(sandbox: &Sandbox, obstacles: &[Rect], dt: f64) -> f64 {
     let csv = Csv::parse(&sandbox.read("out.csv"));
     let col = |name: &str| csv.column(name);
-    let (px, py, vx, vy, ax, ay) = (
-        col("px"),
-        col("py"),
-        col("vx"),
-        col("vy"),
-        col("ax"),
-        col("ay"),
-    );
+    let (px, py, vx, vy, ax, ay) = (col("px"), col("py"), col("vx"), col("vy"), col("ax"), col("ay"));
     let mut best = f64::INFINITY;
     for k in 0..csv.rows.len() - 1 {
         let r = csv.row(k);
-        let seg = Segment {
-            p0: [r[px], r[py]],
-            v0: [r[vx], r[vy]],
-            accel: [r[ax], r[ay]],
-            duration: dt,
-        };
+        let seg = Segment { p0: [r[px], r[py]], v0: [r[vx], r[vy]], accel: [r[ax], r[ay]], duration: dt };
         for o in obstacles {
             best = best.min(segment_clearance(&seg, o).distance);
         }
@@ -102,16 +76,10 @@ fn touching_boxes_path_along_the_shared_face_is_one_metre_deep() {
     assert_eq!(s["status"], "optimal");
     // The planner runs along y = 0, the shared face; at (10, 0) the block is 1 m deep (x).
     let path = num(&s, "path_clearance");
-    assert!(
-        (path + 1.0).abs() < 1e-6,
-        "path clearance {path}, want -1 (per rectangle it was ~0)"
-    );
+    assert!((path + 1.0).abs() < 1e-6, "path clearance {path}, want -1 (per rectangle it was ~0)");
     let per = per_obstacle(&s);
     assert_eq!(per.len(), 2);
-    assert!(
-        per.iter().all(|&d| d < -0.5),
-        "both boxes are entered deeply: {per:?}"
-    );
+    assert!(per.iter().all(|&d| d < -0.5), "both boxes are entered deeply: {per:?}");
     let worst = s["obstacle_clearance"]
         .as_array()
         .unwrap()
@@ -120,26 +88,11 @@ fn touching_boxes_path_along_the_shared_face_is_one_metre_deep() {
         .unwrap();
     let at = worst["position"].as_array().unwrap();
     let (x, y) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
-    assert!(
-        (x - 10.0).abs() < 1e-3 && y.abs() < 1e-6,
-        "deepest at ({x}, {y}), want (10, 0)"
-    );
+    assert!((x - 10.0).abs() < 1e-3 && y.abs() < 1e-6, "deepest at ({x}, {y}), want (10, 0)");
     // The holes this closes: per rectangle, the same trajectory is at ~0 clearance.
-    let boxes = [
-        Rect {
-            min: [9.0, -4.0],
-            max: [11.0, 0.0],
-        },
-        Rect {
-            min: [9.0, 0.0],
-            max: [11.0, 4.0],
-        },
-    ];
+    let boxes = [Rect { min: [9.0, -4.0], max: [11.0, 0.0] }, Rect { min: [9.0, 0.0], max: [11.0, 4.0] }];
     let old = per_rectangle_minimum(&sandbox, &boxes, 0.25);
-    assert!(
-        old.abs() < 1e-9,
-        "the per-rectangle minimum of this path is {old}"
-    );
+    assert!(old.abs() < 1e-9, "the per-rectangle minimum of this path is {old}");
 }
 
 #[test]
@@ -151,14 +104,7 @@ fn touching_boxes_fail_require_clearance_below_zero() {
     let again = Sandbox::new();
     let path = again.write("problem.toml", touch_config(0.0));
     again
-        .plan(&[
-            "--config",
-            &path,
-            "--out",
-            "out.csv",
-            "--require-clearance",
-            "-0.01",
-        ])
+        .plan(&["--config", &path, "--out", "out.csv", "--require-clearance", "-0.01"])
         .expect_code(4)
         .expect_stderr_contains("error: --require-clearance")
         .expect_stderr_contains("1.0000 m");
@@ -168,43 +114,18 @@ fn touching_boxes_fail_require_clearance_below_zero() {
 fn overlapping_boxes_point_one_metre_deep_is_reported_one_metre_deep() {
     // Overlap 0.4 m (lower box up to y = 0.4); without the penalty the path runs straight along
     // y = 0.2 through the combined block: at (10, 0.2) it is 1 m deep, per rectangle only 0.2.
-    let extra = [
-        "--set",
-        "weights.obstacle=0",
-        "--set",
-        "start.position=[0, 0.2]",
-        "--set",
-        "goal.position=[20, 0.2]",
-    ];
+    let extra = ["--set", "weights.obstacle=0", "--set", "start.position=[0, 0.2]", "--set", "goal.position=[20, 0.2]"];
     let (sandbox, run, s) = run(&touch_config(0.4), &extra);
     run.expect_code(0);
     let path = num(&s, "path_clearance");
     assert!((path + 1.0).abs() < 1e-6, "path clearance {path}, want -1");
     let per = per_obstacle(&s);
-    assert!(
-        per.iter().all(|&d| (d + 1.0).abs() < 1e-6),
-        "both boxes cover (10, 0.2): {per:?}"
-    );
+    assert!(per.iter().all(|&d| (d + 1.0).abs() < 1e-6), "both boxes cover (10, 0.2): {per:?}");
     let knots = num(&s, "knot_clearance");
-    assert!(
-        knots < -0.99,
-        "a knot near x = 10 is ~1 m deep, got {knots}"
-    );
-    let boxes = [
-        Rect {
-            min: [9.0, -4.0],
-            max: [11.0, 0.4],
-        },
-        Rect {
-            min: [9.0, 0.0],
-            max: [11.0, 4.0],
-        },
-    ];
+    assert!(knots < -0.99, "a knot near x = 10 is ~1 m deep, got {knots}");
+    let boxes = [Rect { min: [9.0, -4.0], max: [11.0, 0.4] }, Rect { min: [9.0, 0.0], max: [11.0, 4.0] }];
     let old = per_rectangle_minimum(&sandbox, &boxes, 0.25);
-    assert!(
-        (old + 0.2).abs() < 1e-6,
-        "the per-rectangle minimum of this path is {old}"
-    );
+    assert!((old + 0.2).abs() < 1e-6, "the per-rectangle minimum of this path is {old}");
 }
 
 #[test]
@@ -223,22 +144,9 @@ fn apart_obstacles_keep_their_per_rectangle_path_clearance() {
     ]);
     run.expect_code(0);
     let s = json(&sandbox.read("summary.json"));
-    let boxes = [
-        Rect {
-            min: [3.5, 2.5],
-            max: [6.2, 5.5],
-        },
-        Rect {
-            min: [6.8, 4.6],
-            max: [8.6, 6.4],
-        },
-    ];
+    let boxes = [Rect { min: [3.5, 2.5], max: [6.2, 5.5] }, Rect { min: [6.8, 4.6], max: [8.6, 6.4] }];
     let old = per_rectangle_minimum(&sandbox, &boxes, num(&s, "dt"));
-    assert_eq!(
-        num(&s, "path_clearance"),
-        old,
-        "bit for bit the per-rectangle minimum"
-    );
+    assert_eq!(num(&s, "path_clearance"), old, "bit for bit the per-rectangle minimum");
     // The figure main printed before this change.
     assert!((old - 0.347_019_680_354_890_84).abs() < 1e-9, "{old}");
     per_obstacle(&s);

@@ -61,7 +61,10 @@ fn assert_collision_reported(run: &Run, summary: &Value) {
     let depth = -summary["path_clearance"].as_f64().unwrap();
     assert!(depth > 0.0, "{summary:#}");
     let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
-    let warning = warnings.iter().find(|w| w.contains("enters obstacle")).unwrap_or_else(|| panic!("no collision warning in {warnings:?}"));
+    let warning = warnings
+        .iter()
+        .find(|w| w.contains("enters obstacle"))
+        .unwrap_or_else(|| panic!("no collision warning in {warnings:?}"));
     for part in ["segment ", "t = ", " by "] {
         assert!(warning.contains(part), "the warning must name the {part:?}: {warning}");
     }
@@ -138,14 +141,23 @@ fn strict_passes_a_clear_path() {
 #[test]
 fn failed_requirements_are_all_in_the_summary_with_thresholds_and_values() {
     let sandbox = Sandbox::new();
-    let (run, summary) =
-        run_with_summary(&sandbox, &config("default"), &["--require-clearance", "0.5", "--require-goal", "--set", "goal.tolerance=0.001"]);
+    let (run, summary) = run_with_summary(
+        &sandbox,
+        &config("default"),
+        &["--require-clearance", "0.5", "--require-goal", "--set", "goal.tolerance=0.001"],
+    );
     run.expect_code(4);
     assert_eq!(summary["exit_code"], 4);
     let c = &summary["requirements"]["clearance"];
-    assert_eq!((c["asked_by"].as_str(), c["threshold"].as_f64(), c["held"].as_bool()), (Some("--require-clearance"), Some(0.5), Some(false)));
+    assert_eq!(
+        (c["asked_by"].as_str(), c["threshold"].as_f64(), c["held"].as_bool()),
+        (Some("--require-clearance"), Some(0.5), Some(false))
+    );
     let g = &summary["requirements"]["goal"];
-    assert_eq!((g["asked_by"].as_str(), g["threshold"].as_f64(), g["held"].as_bool()), (Some("--require-goal"), Some(0.001), Some(false)));
+    assert_eq!(
+        (g["asked_by"].as_str(), g["threshold"].as_f64(), g["held"].as_bool()),
+        (Some("--require-goal"), Some(0.001), Some(false))
+    );
     run.expect_stderr_contains("plan: error: --require-clearance: the exact path comes within")
         .expect_stderr_contains("plan: error: --require-goal: the goal was missed by");
 }
@@ -183,7 +195,16 @@ fn not_converged_wins_over_compare_and_requirements() {
 fn failed_solve_writes_no_plot_unless_write_failed_and_then_marks_it() {
     let sandbox = Sandbox::new();
     sandbox.write("fail.svg", "previous plot");
-    let run = sandbox.plan(&["--config", &config("default"), "--set", "solver.max_iter=3", "--plot", "fail.svg", "--out", "fail.csv"]);
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--set",
+        "solver.max_iter=3",
+        "--plot",
+        "fail.svg",
+        "--out",
+        "fail.csv",
+    ]);
     run.expect_code(1).expect_stderr_contains("nothing was written to fail.csv or fail.svg");
     assert_eq!(sandbox.read_string("fail.svg"), "previous plot");
     assert!(!sandbox.exists("fail.csv"));

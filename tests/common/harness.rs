@@ -258,12 +258,21 @@ pub fn can_run_as_nobody() -> bool {
         .is_ok_and(|s| s.success())
 }
 
-/// Sends `signal` to a running child (kill(2)).
+/// Sends `signal` (a number, e.g. 2 for SIGINT) to a running child, with kill(1): the tests
+/// need no `unsafe` of their own.
 pub fn send_signal(child: &std::process::Child, signal: i32) {
-    let pid = child.id() as i32;
-    // SAFETY: kill(2) takes plain integers; the pid is our own child, not yet reaped.
-    let rc = unsafe { libc::kill(pid, signal) };
-    assert_eq!(rc, 0, "kill({pid}, {signal}) failed: {}", std::io::Error::last_os_error());
+    let pid = child.id();
+    let status = std::process::Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(pid.to_string())
+        .status()
+        .expect("run kill(1)");
+    assert!(status.success(), "kill -{signal} {pid} failed: {status}");
+}
+
+/// Whether the tests run as root (effective uid 0).
+pub fn running_as_root() -> bool {
+    plan::os::effective_uid() == 0
 }
 
 /// What a run left: exit code, both streams and how long it took.

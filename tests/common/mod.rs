@@ -41,7 +41,13 @@ pub fn plain_signed_distance(p: [f64; 2], r: &Rect) -> f64 {
 /// The smallest signed distance to any rectangle over `per_step` + 1 evenly spaced samples of
 /// every interval of the zero-order-hold path p(τ) = p_k + v_k τ + ½ u_k τ² (a lower bound on
 /// how close the exact path comes is never larger than this).
-pub fn plain_sampled_clearance(states: &[[f64; 4]], controls: &[[f64; 2]], dt: f64, rects: &[Rect], per_step: usize) -> f64 {
+pub fn plain_sampled_clearance(
+    states: &[[f64; 4]],
+    controls: &[[f64; 2]],
+    dt: f64,
+    rects: &[Rect],
+    per_step: usize,
+) -> f64 {
     let mut best = f64::INFINITY;
     for (k, u) in controls.iter().enumerate() {
         let x = states[k];
@@ -68,12 +74,19 @@ pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f
     let bump = |q: [f64; 2]| -> f64 {
         p.obstacles
             .iter()
-            .map(|r| softplus(q[0] - r.min[0]) * softplus(r.max[0] - q[0]) * softplus(q[1] - r.min[1]) * softplus(r.max[1] - q[1]))
+            .map(|r| {
+                softplus(q[0] - r.min[0])
+                    * softplus(r.max[0] - q[0])
+                    * softplus(q[1] - r.min[1])
+                    * softplus(r.max[1] - q[1])
+            })
             .sum()
     };
     let n = controls.len();
     let control: f64 = controls.iter().map(|u| u[0] * u[0] + u[1] * u[1]).sum();
-    let smoothness: f64 = (1..n).map(|k| (controls[k][0] - controls[k - 1][0]).powi(2) + (controls[k][1] - controls[k - 1][1]).powi(2)).sum();
+    let smoothness: f64 = (1..n)
+        .map(|k| (controls[k][0] - controls[k - 1][0]).powi(2) + (controls[k][1] - controls[k - 1][1]).powi(2))
+        .sum();
     let terminal: f64 = (0..4).map(|c| (states[n][c] - p.goal[c]).powi(2)).sum();
     let s = p.samples_per_step;
     let mut obstacle = 0.0;
@@ -81,7 +94,8 @@ pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f
         let (x, u) = (states[k], controls[k]);
         for j in 1..s {
             let tau = p.dt * j as f64 / s as f64;
-            obstacle += bump([x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau]) / s as f64;
+            obstacle += bump([x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau])
+                / s as f64;
         }
         obstacle += bump([states[k + 1][0], states[k + 1][1]]) / s as f64;
     }
@@ -142,7 +156,12 @@ pub fn nlp_gradient<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
 /// Tolerance model: truncation O(h²) well below 1e-6 relative, plus rounding ≈ 8·eps·|f|/h.
 pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
     let failures = derivative_failures(nlp, x);
-    assert!(failures.is_empty(), "{what}: {} derivative mismatch(es), the first:\n{}", failures.len(), failures[..failures.len().min(5)].join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{what}: {} derivative mismatch(es), the first:\n{}",
+        failures.len(),
+        failures[..failures.len().min(5)].join("\n")
+    );
 }
 
 /// The finite-difference check of `check_derivatives`, returning every mismatch instead of
@@ -200,7 +219,8 @@ pub fn derivative_failures<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<String>
 pub fn derivative_checker_problem() -> Problem {
     let mut problem = Problem::seed();
     problem.goal = [1.0, 0.5, 0.0, 0.0];
-    problem.obstacles = vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
+    problem.obstacles =
+        vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
     problem.weights.obstacle = 5.0;
     problem.weights.terminal = 6.0;
     problem.solver.max_iter = 0; // only the check at the starting point is needed

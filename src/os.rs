@@ -1,0 +1,103 @@
+//! The operating-system boundary: every libc call plan makes, each behind a safe function with
+//! its `// SAFETY:` note. Besides `solver::ipopt` (Ipopt's C interface) this is the only module
+//! allowed `unsafe` code (`[lints]` in Cargo.toml denies it elsewhere).
+#![allow(unsafe_code)]
+
+use std::ffi::CStr;
+use std::fs::File;
+use std::io;
+use std::mem::ManuallyDrop;
+
+/// Whether descriptor `fd` is open (fcntl `F_GETFD` succeeds).
+pub fn fd_is_open(fd: i32) -> bool {
+    // SAFETY: fcntl(F_GETFD) only queries the descriptor table; any integer is a valid argument.
+    unsafe { libc::fcntl(fd, libc::F_GETFD) != -1 }
+}
+
+/// How descriptor `fd` may be used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    ReadOnly,
+    Writable,
+}
+
+/// The access mode descriptor `fd` was opened with (fcntl `F_GETFL`); `NotFound` when it is not
+/// open.
+pub fn fd_access(fd: i32) -> io::Result<Access> {
+    // SAFETY: fcntl(F_GETFL) only queries the descriptor's status flags.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    if flags == -1 {
+        let err = io::Error::last_os_error();
+        if err.raw_os_error() == Some(libc::EBADF) {
+            return Err(io::Error::new(io::ErrorKind::NotFound, "it is not open"));
+        }
+        return Err(err);
+    }
+    Ok(match flags & libc::O_ACCMODE {
+        libc::O_WRONLY | libc::O_RDWR => Access::Writable,
+        _ => Access::ReadOnly,
+    })
+}
+
+/// Device and inode of the regular file open on descriptor `fd`; `None` when `fd` is not open
+/// or not a regular file.
+pub fn fd_regular_file(fd: i32) -> Option<(u64, u64)> {
+    let mut st = std::mem::MaybeUninit::<libc::stat>::uninit();
+    // SAFETY: fstat writes a `struct stat` into the buffer we own; on failure it writes nothing
+    // and we do not read it.
+    if unsafe { libc::fstat(fd, st.as_mut_ptr()) } != 0 {
+        return None;
+    }
+    // SAFETY: fstat returned 0, so it filled the buffer.
+    let st = unsafe { st.assume_init() };
+    ((st.st_mode & libc::S_IFMT) == libc::S_IFREG).then_some((st.st_dev, st.st_ino))
+}
+
+/// access(2) with the effective ids (`faccessat(…, W_OK, AT_EACCESS)`): may this process write
+/// the file `path`?
+pub fn may_write(path: &CStr) -> io::Result<()> {
+    // SAFETY: `path` is a valid NUL-terminated string; faccessat only reads it.
+    if unsafe { libc::faccessat(libc::AT_FDCWD, path.as_ptr(), libc::W_OK, libc::AT_EACCESS) } != 0 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// The effective user id.
+pub fn effective_uid() -> u32 {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    unsafe { libc::geteuid() }
+}
+
+/// Runs `write` on descriptor `fd` as a `File`, without taking ownership: the descriptor stays
+/// open afterwards. The caller must have checked that `fd` is open (e.g. with [`fd_access`]).
+pub fn with_descriptor<T>(fd: i32, write: impl FnOnce(&File) -> T) -> T {
+    use std::os::fd::FromRawFd;
+    // SAFETY: the caller checked that `fd` is open and nothing closes it while `write` runs;
+    // ManuallyDrop keeps this borrowed descriptor open when the `File` goes out of scope.
+    let file = ManuallyDrop::new(unsafe { File::from_raw_fd(fd) });
+    write(&file)
+}
+
+/// Ends the process as a broken pipe ends Unix tools: restores SIGPIPE's default action (Rust
+/// ignores it) and raises it. Returns only should the signal somehow not end the process.
+pub fn die_by_sigpipe() -> u8 {
+    // SAFETY: restoring SIGPIPE's default action and raising it has no memory-safety
+    // preconditions; the default action ends the whole process.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::raise(libc::SIGPIPE);
+    }
+    128 + libc::SIGPIPE as u8
+}
+
+/// A pipe (read end, write end) for tests of stream outputs.
+#[cfg(test)]
+pub fn pipe() -> (File, File) {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0; 2];
+    // SAFETY: pipe writes two descriptors into the array we own.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "pipe(2) failed");
+    // SAFETY: both descriptors were just created by pipe(2) and are owned by nobody else.
+    unsafe { (File::from_raw_fd(fds[0]), File::from_raw_fd(fds[1])) }
+}
