@@ -98,7 +98,7 @@ def load_config(path):
 
 
 def softplus(z, alpha):
-    """ln(1 + e^(alpha z))/alpha in its overflow-free form (as plan's src/cost.rs)."""
+    """ln(1 + e^(alpha z))/alpha in its overflow-free form (as plan's src/model/cost.rs)."""
     az = alpha * z
     return (ca.fmax(az, 0) + ca.log1p(ca.exp(-ca.fabs(az)))) / alpha
 

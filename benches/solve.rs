@@ -14,9 +14,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
-use plan::nlp::{MultipleShooting, Nlp};
-use plan::planner::{SolveRequest, solve};
-use plan::problem::Problem;
+use plan::model::problem::Problem;
+use plan::strategy::planner::{SolveRequest, solve};
+use plan::transcription::nlp::{MultipleShooting, Nlp};
 
 /// The seed problem with N steps over the seed's 5 s horizon.
 fn seed_with_steps(steps: usize) -> Problem {

@@ -6,11 +6,11 @@
 #include <stdio.h>
 #include <unistd.h>
 
-/* The Rust mirror (src/ipopt.rs, mod sys) declares Ipopt's Index and Bool as c_int and Number as
+/* The Rust mirror (src/solver/ipopt.rs, mod sys) declares Ipopt's Index and Bool as c_int and Number as
  * f64. An Ipopt built with other types would be called with the wrong ABI: refuse to compile. */
-_Static_assert(sizeof(Index) == sizeof(int), "Ipopt's Index is not a C int; src/ipopt.rs assumes it is");
-_Static_assert(sizeof(Bool) == sizeof(int), "Ipopt's Bool is not a C int; src/ipopt.rs assumes it is");
-_Static_assert(sizeof(Number) == sizeof(double), "Ipopt's Number is not a double; src/ipopt.rs assumes it is");
+_Static_assert(sizeof(Index) == sizeof(int), "Ipopt's Index is not a C int; src/solver/ipopt.rs assumes it is");
+_Static_assert(sizeof(Bool) == sizeof(int), "Ipopt's Bool is not a C int; src/solver/ipopt.rs assumes it is");
+_Static_assert(sizeof(Number) == sizeof(double), "Ipopt's Number is not a double; src/solver/ipopt.rs assumes it is");
 
 void plan_abi_layout(size_t out[PLAN_ABI_LAYOUT_LEN]) {
     out[0] = sizeof(plan_context);

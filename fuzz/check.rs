@@ -21,11 +21,11 @@
 
 use std::path::Path;
 
-use plan::config::{ConfigError, Loaded, Origin, parse};
-use plan::ipopt::OptionValue;
-use plan::overrides::{Override, OverrideError};
-use plan::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem};
-use plan::trajectory::variable_count;
+use plan::io::config::{ConfigError, Loaded, Origin, parse};
+use plan::io::overrides::{Override, OverrideError};
+use plan::model::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem};
+use plan::model::trajectory::variable_count;
+use plan::solver::ipopt::OptionValue;
 
 /// Separates the config text from the `--set` arguments, and the arguments from each other.
 pub const SEPARATOR: u8 = 0xFF;
@@ -138,7 +138,7 @@ fn check_override_error(e: &OverrideError, arg: &str) -> &'static str {
         _ => {}
     }
     check_message(&e.to_string(), variant, &echoes);
-    assert_eq!(argument, plan::overrides::printable(arg), "{variant} names another argument");
+    assert_eq!(argument, plan::io::overrides::printable(arg), "{variant} names another argument");
     if let OverrideError::IndexOutOfRange { index, len, .. } = e {
         assert!(index >= len, "IndexOutOfRange with index {index} < len {len}");
     }

@@ -1,33 +1,28 @@
 //! `plan`: a quadrotor trajectory planner (2D double integrator, softplus obstacle penalty)
-//! solved with Ipopt. The binary is a thin layer over this library.
+//! solved with Ipopt. The binary (`src/main.rs`, `src/cli/`) is a thin layer over this library.
 //!
-//! Where things live: the dynamics in `dynamics`, the cost and its derivatives in `cost`, the NLP
-//! (variables, constraints, sparsity) in `nlp`, the Ipopt boundary (all `unsafe`) in `ipopt`,
-//! configuration in `config` and `overrides`, files in `output` and `compare`, the command line in
-//! `app`.
+//! # Layers
+//!
+//! Each layer is a folder and imports only from the layers above it in this list (`human` from
+//! anywhere); `tests/layers.rs` fails on an upward import or a cycle.
+//!
+//! | layer | owns | knows nothing of |
+//! |---|---|---|
+//! | [`human`] | numbers in human-readable messages | everything else |
+//! | [`model`] | the problem, dynamics, trajectory, clearance, cost and its derivatives, the seed guess, requirements | Ipopt, files, the command line |
+//! | [`transcription`] | the `Nlp` trait and the two transcriptions (multiple and single shooting) | Ipopt, files |
+//! | [`solver`] | the Ipopt boundary (its `unsafe`), Ipopt options and statuses, debug-build fault injection | files, the command line |
+//! | [`strategy`] | solving a problem: guesses, multi-start, `ensure_clearance` refinement, the run budget | printing, the environment, files |
+//! | [`io`] | config and `--set`, CSV/JSON/SVG outputs, atomic files and paths, `--compare`, dense output, the summary, the OS boundary (libc) | exit codes |
+//! | `cli` (in the binary) | arguments, the order of work, verdicts and exit codes, signals | |
+//!
+//! A change to the cost function touches `model/cost.rs` (J, gradient, Hessian), its tests
+//! (`tests/derivatives.rs`, the plain J in `tests/common/mod.rs`) and the two independent
+//! models: `bench/baseline.c` and `bench/casadi_ref.py` (see `bench/README.md`).
 
-pub mod app;
-pub mod clearance;
-pub mod compare;
-pub mod config;
-pub mod cost;
-pub mod dense;
-pub mod dynamics;
-#[cfg(debug_assertions)]
-pub mod fault;
 pub mod human;
-pub mod ipopt;
-pub mod nlp;
-pub mod os;
-pub mod output;
-pub mod overrides;
-pub mod paths;
-pub mod penalty_scale;
-pub mod planner;
-pub mod plot;
-pub mod problem;
-pub mod single_shooting;
-pub mod status;
-pub mod summary;
-pub mod trajectory;
-pub mod verdict;
+pub mod io;
+pub mod model;
+pub mod solver;
+pub mod strategy;
+pub mod transcription;

@@ -1,4 +1,8 @@
 //! The `plan` binary: parses the command line, runs, prints an error once, exits with its code.
+//! The command line itself (arguments, the order of work, verdicts, exit codes, signals) is the
+//! `cli` module, private to the binary.
+
+mod cli;
 
 use std::process::ExitCode;
 
@@ -12,17 +16,17 @@ use std::process::ExitCode;
 #[unsafe(link_section = ".init_array")]
 static RECORD_CLOSED_STANDARD_FDS: extern "C" fn(i32, *const *const u8, *const *const u8) = {
     extern "C" fn record(_argc: i32, _argv: *const *const u8, _envp: *const *const u8) {
-        plan::paths::record_closed_standard_fds();
+        plan::io::paths::record_closed_standard_fds();
     }
     record
 };
 
 fn main() -> ExitCode {
-    match plan::app::run(std::env::args_os()) {
+    match cli::app::run(std::env::args_os()) {
         Ok(code) => code,
-        Err(err) if err.is_broken_pipe() => plan::app::end_by_broken_pipe(),
+        Err(err) if err.is_broken_pipe() => cli::app::end_by_broken_pipe(),
         Err(err) => {
-            eprintln!("plan: error: {}", plan::app::error_chain(&err));
+            eprintln!("plan: error: {}", cli::app::error_chain(&err));
             err.exit_code()
         }
     }

@@ -194,7 +194,7 @@ fn print_config_fills_in_defaults_and_lists_plans_ipopt_options() {
     assert_eq!(parsed["solver"]["print_level"].as_integer(), Some(0));
     assert_eq!(parsed["solver"]["formulation"].as_str(), Some("multiple-shooting"));
     assert!(parsed.get("obstacles").is_none(), "{text}");
-    for (name, value) in plan::planner::DEFAULT_IPOPT_OPTIONS {
+    for (name, value) in plan::solver::options::DEFAULT_IPOPT_OPTIONS {
         assert!(
             text.contains(&format!("# {name} = {value}\n")),
             "plan's default `{name} = {value}` is not listed\n{text}"

@@ -9,11 +9,11 @@ use common::{
     Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
     derivative_failures, ipopt_derivative_checker, nlp_gradient, two_obstacles,
 };
-use plan::clearance::Rect;
-use plan::cost::{penalty, softplus};
-use plan::nlp::{MultipleShooting, Nlp};
-use plan::problem::Problem;
-use plan::trajectory::{control_index, state_index, variable_count};
+use plan::model::clearance::Rect;
+use plan::model::cost::{penalty, softplus};
+use plan::model::problem::Problem;
+use plan::model::trajectory::{control_index, state_index, variable_count};
+use plan::transcription::nlp::{MultipleShooting, Nlp};
 
 /// Where the positions p_1..p_N are placed relative to the first obstacle.
 #[derive(Clone, Copy, Debug)]

@@ -78,18 +78,14 @@ fn exit_code_table_matches_help_and_the_program() {
         .iter()
         .flat_map(|r| r[0].split(',').map(|c| c.trim().parse::<u8>().expect("exit code cell")).collect::<Vec<_>>())
         .collect();
-    use plan::verdict::*;
-    let defined: BTreeSet<u8> = [
-        EXIT_OK,
-        EXIT_NOT_CONVERGED,
-        EXIT_BAD_INPUT,
-        EXIT_COMPARE_MISMATCH,
-        EXIT_REQUIREMENT_NOT_MET,
-        EXIT_INTERRUPTED,
-        EXIT_TERMINATED,
-    ]
-    .into();
-    assert_eq!(documented, defined, "README exit codes vs plan::verdict");
+    // The exit codes are the binary's (src/cli/verdict.rs, private to it): read their definitions.
+    let source = std::fs::read_to_string(repo_file("src/cli/verdict.rs")).expect("src/cli/verdict.rs is readable");
+    let defined: BTreeSet<u8> = source
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub const EXIT_")?.split_once(": u8 = ")?.1.strip_suffix(';')?.parse().ok())
+        .collect();
+    assert_eq!(defined.len(), 7, "src/cli/verdict.rs defines the exit codes as `pub const EXIT_…: u8 = N;`");
+    assert_eq!(documented, defined, "README exit codes vs src/cli/verdict.rs");
     let help = help();
     let section = &help[help.find("Exit codes:").expect("--help lists exit codes")..];
     for code in &defined {

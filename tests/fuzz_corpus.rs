@@ -241,7 +241,10 @@ fn from_csv_of_an_endless_device_is_refused_without_reading_it_all() {
 fn deep_set_keys_within_the_fuzzers_reach_are_fine() {
     // 2 000 parts (what a 4 KiB fuzz input can hold): refused as too deep, before any nesting.
     let arg = format!("{}=1", vec!["a"; 2000].join("."));
-    assert!(matches!(arg.parse::<plan::overrides::Override>(), Err(plan::overrides::OverrideError::TooDeep { .. })));
+    assert!(matches!(
+        arg.parse::<plan::io::overrides::Override>(),
+        Err(plan::io::overrides::OverrideError::TooDeep { .. })
+    ));
     let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml")).unwrap();
     assert_eq!(check::check_case(&base, &[&arg]), Verdict::Accepted, "the config itself is valid");
 }

@@ -10,7 +10,7 @@ use std::process::Command;
 
 use common::harness::{Csv, Run, Sandbox, json, repo_file};
 use common::{plain_cost, plain_sampled_clearance, plain_signed_distance};
-use plan::problem::Problem;
+use plan::model::problem::Problem;
 use serde_json::Value;
 
 fn config(name: &str) -> String {
@@ -38,9 +38,9 @@ fn solve(sandbox: &Sandbox, config: &str, args: &[&str]) -> (Csv, Value, Problem
     let mut all = vec!["--config", config, "--out", "t.csv", "--summary", "s.json", "-q"];
     all.extend_from_slice(args);
     sandbox.plan(&all).expect_code(0);
-    let sets: Vec<plan::overrides::Override> =
+    let sets: Vec<plan::io::overrides::Override> =
         args.chunks(2).filter(|c| c[0] == "--set").map(|c| c[1].parse().expect("a valid --set")).collect();
-    let problem = plan::config::load(std::path::Path::new(config), &sets).unwrap().problem;
+    let problem = plan::io::config::load(std::path::Path::new(config), &sets).unwrap().problem;
     (Csv::parse(&sandbox.read("t.csv")), json(&sandbox.read("s.json")), problem)
 }
 

@@ -4,10 +4,10 @@
 //! run (commit them); the long CI pass adds one run from a new seed each time
 //! (`…_with_a_rotating_seed`, the seed printed and overridable with `PLAN_PROPTEST_SEED`).
 //!
-//! 1. Random valid problems, built directly as `plan::problem::Problem` (start/goal in a box,
+//! 1. Random valid problems, built directly as `plan::model::problem::Problem` (start/goal in a box,
 //!    1–5 obstacles with min < max, weights in sane ranges including 0, α in 1..30, N from 2,
 //!    |a| bounds 0.5..5 per axis, dt such that T = N·dt is 1..10 s), solved with
-//!    `plan::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
+//!    `plan::strategy::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
 //!    converged solution has x_0 = start, |u| ≤ max_accel and the dynamics x_{k+1} = A x_k + B u_k
 //!    to 1e-9 (A and B written out in the test), is finite everywhere, its cost terms equal an
 //!    independent evaluation of J, and it is a KKT point of the problem: with the equality
@@ -38,11 +38,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
-use plan::clearance::Rect;
-use plan::ipopt::OptionValue;
-use plan::planner::{Solution, SolveRequest, solve};
-use plan::problem::{Problem, Weights};
-use plan::status::SolveStatus;
+use plan::model::clearance::Rect;
+use plan::model::problem::{Problem, Weights};
+use plan::solver::ipopt::OptionValue;
+use plan::solver::status::SolveStatus;
+use plan::strategy::planner::{Solution, SolveRequest, solve};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
@@ -159,7 +159,7 @@ fn reference_cost(p: &Problem, z: &[f64]) -> [f64; 4] {
 }
 
 /// x_{k+1} = A x_k + B u_k with the README's A and B, written out (independent of
-/// `plan::dynamics`).
+/// `plan::model::dynamics`).
 fn plain_step(dt: f64, x: &[f64; 4], u: &[f64; 2]) -> [f64; 4] {
     let h = 0.5 * dt * dt;
     [x[0] + dt * x[2] + h * u[0], x[1] + dt * x[3] + h * u[1], x[2] + dt * u[0], x[3] + dt * u[1]]
@@ -171,7 +171,7 @@ fn logistic(alpha: f64, z: f64) -> f64 {
     if t >= 0.0 { 1.0 / (1.0 + (-t).exp()) } else { t.exp() / (1.0 + t.exp()) }
 }
 
-/// ∇J from the README's formula, by hand (independent of `plan::cost::gradient`).
+/// ∇J from the README's formula, by hand (independent of `plan::model::cost::gradient`).
 fn reference_gradient(p: &Problem, z: &[f64]) -> Vec<f64> {
     let n = p.steps;
     let w = &p.weights;

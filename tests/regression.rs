@@ -5,7 +5,7 @@ mod common;
 
 use assert_cmd::Command;
 use common::{plain_signed_distance, plain_step};
-use plan::problem::Problem;
+use plan::model::problem::Problem;
 
 const REFERENCE: &str = "tests/reference/seed_default.csv";
 
@@ -97,7 +97,7 @@ fn written_csv_satisfies_dynamics_and_bounds() {
             assert!(a.abs() <= problem.max_accel[c] + 1e-9, "k = {k}: |u| = {a} exceeds the bound");
         }
         // A and B written out in the test (plan re-rolls its states with its own, so comparing
-        // with plan::dynamics could not fail).
+        // with plan::model::dynamics could not fail).
         let predicted = plain_step(problem.dt, state(&rows[k]), u);
         let next = state(&rows[k + 1]);
         for i in 0..4 {
@@ -114,10 +114,10 @@ fn written_csv_satisfies_dynamics_and_bounds() {
 
 #[test]
 fn library_solve_agrees_with_the_binary() {
-    let solution = plan::planner::solve(&Problem::seed(), &Default::default()).unwrap();
+    let solution = plan::strategy::planner::solve(&Problem::seed(), &Default::default()).unwrap();
     assert!(solution.outcome.status.converged());
     let mut bytes = Vec::new();
-    plan::output::write_csv(&mut bytes, &solution.trajectory).unwrap();
+    plan::io::output::write_csv(&mut bytes, &solution.trajectory).unwrap();
     let (csv, summary) = solve_default();
     assert_eq!(String::from_utf8(bytes).unwrap(), csv);
     assert_eq!(summary["iterations"].as_u64().unwrap(), u64::from(solution.outcome.iterations));

@@ -1184,8 +1184,8 @@ fn two_writers_to_the_same_out_never_mix() {
 #[test]
 fn in_process_concurrent_solves_are_serialised_and_identical() {
     let _machine = machine_shared();
-    let problem = plan::problem::Problem::seed();
-    let reference = plan::planner::solve(&problem, &Default::default()).expect("the seed solves");
+    let problem = plan::model::problem::Problem::seed();
+    let reference = plan::strategy::planner::solve(&problem, &Default::default()).expect("the seed solves");
     assert!(reference.outcome.status.converged());
     let bits = |z: &[f64]| z.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
     let expected = bits(&reference.trajectory.z);
@@ -1195,7 +1195,7 @@ fn in_process_concurrent_solves_are_serialised_and_identical() {
                 scope.spawn(|| {
                     (0..4)
                         .map(|_| {
-                            let s = plan::planner::solve(&problem, &Default::default()).expect("solve");
+                            let s = plan::strategy::planner::solve(&problem, &Default::default()).expect("solve");
                             (s.outcome.status, s.outcome.iterations, bits(&s.trajectory.z))
                         })
                         .collect::<Vec<_>>()
@@ -1212,7 +1212,7 @@ fn in_process_concurrent_solves_are_serialised_and_identical() {
     }
     // And the library's CSV is the binary's.
     let mut csv = Vec::new();
-    plan::output::write_csv(&mut csv, &reference.trajectory).unwrap();
+    plan::io::output::write_csv(&mut csv, &reference.trajectory).unwrap();
     assert_eq!(csv, seed_csv(), "library and binary disagree");
 }
 
@@ -1317,8 +1317,8 @@ fn penalty_term_limit_is_enforced_before_solving() {
     run.expect_code(2).expect_no_panic_output().expect_stderr("10000000");
     assert!(run.elapsed < Duration::from_secs(30), "the refusal took {:?}", run.elapsed);
     assert!(!dir.path().join("out.csv").exists());
-    assert_eq!(plan::problem::MAX_PENALTY_TERMS, 10_000_000);
-    assert_eq!(plan::problem::MAX_OBSTACLES, 10_000);
+    assert_eq!(plan::model::problem::MAX_PENALTY_TERMS, 10_000_000);
+    assert_eq!(plan::model::problem::MAX_OBSTACLES, 10_000);
 }
 
 #[test]
@@ -1332,7 +1332,7 @@ fn steps_above_the_limit_are_refused_with_the_limit() {
         run.expect_code(2).expect_no_panic_output().expect_stderr(steps).expect_stderr("100000");
         assert!(run.elapsed < Duration::from_secs(10), "refused only after {:?}", run.elapsed);
     }
-    assert_eq!(plan::problem::MAX_STEPS, 100_000);
+    assert_eq!(plan::model::problem::MAX_STEPS, 100_000);
     assert_eq!(entries(dir.path()), BTreeSet::new());
 }
 

@@ -79,8 +79,10 @@ fn bench_default_opts_script_reads_the_options_plan_prints() {
     let sandbox = common::harness::Sandbox::new();
     let config = std::fs::read_to_string(repo_file("configs/default.toml")).unwrap();
     let with_own = sandbox.write("own.toml", format!("{config}\n[solver.ipopt]\nmu_strategy = \"adaptive\"\n"));
-    let defaults: Vec<String> =
-        plan::planner::DEFAULT_IPOPT_OPTIONS.iter().map(|(name, value)| format!("--opt {name}={value}")).collect();
+    let defaults: Vec<String> = plan::solver::options::DEFAULT_IPOPT_OPTIONS
+        .iter()
+        .map(|(name, value)| format!("--opt {name}={value}"))
+        .collect();
     for (config, extra) in [
         (repo_file("configs/default.toml").to_str().unwrap().to_string(), ""),
         (with_own, " --opt mu_strategy=adaptive"),

@@ -9,12 +9,13 @@ use common::{
 };
 use std::time::Instant;
 
-use plan::ipopt::{self, SolveOutcome};
-use plan::nlp::Nlp;
-use plan::planner::{self, SolveRequest, ipopt_options};
-use plan::problem::Problem;
-use plan::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
-use plan::trajectory::{Stages, variable_count};
+use plan::model::problem::Problem;
+use plan::model::trajectory::{Stages, variable_count};
+use plan::solver::ipopt::{self, SolveOutcome};
+use plan::solver::options::ipopt_options;
+use plan::strategy::planner::{self, SolveRequest};
+use plan::transcription::nlp::Nlp;
+use plan::transcription::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
 
 fn sampled(mut p: Problem, samples_per_step: usize) -> Problem {
     p.samples_per_step = samples_per_step;
@@ -246,7 +247,7 @@ fn initial_guess_is_the_bang_bang_controls() {
         problem.steps = steps;
         let nlp = SingleShooting::new(&problem).unwrap();
         let u = nlp.initial_guess();
-        let z = planner::bang_bang_guess(&problem);
+        let z = plan::model::guess::bang_bang_guess(&problem);
         let stages = Stages::new(steps, &z);
         assert_eq!(u.len(), 2 * steps);
         for k in 0..steps {
@@ -279,7 +280,7 @@ fn long_horizons_are_refused_with_a_pointer_to_multiple_shooting() {
 fn solve_single(problem: &Problem) -> (Vec<f64>, SolveOutcome) {
     let nlp = SingleShooting::new(problem).unwrap();
     let mut u = nlp.initial_guess();
-    let outcome = ipopt::solve(&nlp, &ipopt_options(problem, &SolveRequest::default()), &mut u, None).unwrap();
+    let outcome = ipopt::solve(&nlp, &ipopt_options(problem, false, &[], None), &mut u, None).unwrap();
     (nlp.expand(&u), outcome)
 }
 
@@ -341,7 +342,7 @@ fn seed_minima_are_shared_by_both_formulations() {
     for problem in [tight(&Problem::seed()), tight(&sampled(Problem::seed(), 4))] {
         let what = format!("seed, {} samples per step", problem.samples_per_step);
         let nlp = SingleShooting::new(&problem).unwrap();
-        let options = ipopt_options(&problem, &SolveRequest::default());
+        let options = ipopt_options(&problem, false, &[], None);
 
         // Multiple shooting's minimum, found by single shooting from its controls.
         let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();

@@ -4,7 +4,7 @@
 //! directory as the working directory; configs are read from `configs/` in the repository, so
 //! each sandbox starts empty and "nothing was written" means "the sandbox is still empty".
 //! Library-level tests load the independent CasADi references (`tests/reference/*.csv`) into a
-//! `plan::trajectory::Trajectory` to show that what the summaries report about the seed
+//! `plan::model::trajectory::Trajectory` to show that what the summaries report about the seed
 //! formulation is a property of the formulation, not of plan's solve.
 
 mod common;
@@ -18,8 +18,8 @@ use serde_json::Value;
 use tempfile::TempDir;
 
 use common::{plain_sampled_clearance, plain_signed_distance};
-use plan::compare::read_reference;
-use plan::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+use plan::io::compare::read_reference;
+use plan::model::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
 
 // ------------------------------------------------------------------------------------------------
 // Fixtures and helpers
@@ -27,7 +27,7 @@ use plan::trajectory::{Trajectory, control_index, min_clearance, state_index, va
 
 const CSV_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
 /// Most solves one `ensure_clearance` run makes (planner::MAX_CLEARANCE_ROUNDS).
-const MAX_ROUNDS: usize = plan::planner::MAX_CLEARANCE_ROUNDS;
+const MAX_ROUNDS: usize = plan::strategy::planner::MAX_CLEARANCE_ROUNDS;
 
 fn repo(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
@@ -289,7 +289,7 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
     let at = traj.segment(k).position(t - k as f64 * dt);
     let reported: Vec<f64> = arr(c, "position").iter().map(|v| v.as_f64().unwrap()).collect();
     assert!((at[0] - reported[0]).abs() < 1e-9 && (at[1] - reported[1]).abs() < 1e-9, "{at:?} vs {reported:?}");
-    let block = &plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem.obstacles[0];
+    let block = &plan::io::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem.obstacles[0];
     assert!((plain_signed_distance(at, block) - path).abs() < 1e-9);
     // The knots on either side are outside the block: the cut happens strictly between them.
     assert!(plain_signed_distance(traj.stages().position(k), block) > 0.0);
@@ -310,7 +310,7 @@ fn states_and_controls(traj: &Trajectory, steps: usize) -> (Vec<[f64; 4]>, Vec<[
 /// not plan's.
 #[test]
 fn corner_cut_casadi_reference_has_the_same_weakness() {
-    let loaded = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap();
+    let loaded = plan::io::config::load(Path::new(&config("corner_cut")), &[]).unwrap();
     let problem = loaded.problem;
     let reference = read_reference(&reference("corner_cut")).unwrap();
     let rows: Vec<&[Option<f64>]> = reference.rows.iter().map(|r| r.as_slice()).collect();
@@ -418,7 +418,7 @@ fn corner_cut_ensure_clearance_then_passes_require_clearance_zero() {
     assert!(f(&s, "path_clearance") >= 0.0);
     // Independently (plain sampling in tests/common, not plan's clearance code): the written
     // CSV's path is clear.
-    let problem = plan::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem;
+    let problem = plan::io::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem;
     let traj = sandbox.csv("out.csv").trajectory(problem.dt);
     let (states, controls) = states_and_controls(&traj, problem.steps);
     let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles, 2000);
@@ -467,7 +467,7 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     }
     let samples: Vec<u64> = rounds.iter().map(|r| u(r, "samples_per_step")).collect();
     assert!(samples.windows(2).all(|w| w[1] >= w[0]), "{samples:?}");
-    assert!(*samples.last().unwrap() as usize <= plan::problem::MAX_SAMPLES_PER_STEP);
+    assert!(*samples.last().unwrap() as usize <= plan::model::problem::MAX_SAMPLES_PER_STEP);
     let inflation: Vec<f64> = rounds.iter().map(|r| f(r, "inflation")).collect();
     assert!(inflation.windows(2).all(|w| w[1] >= w[0]), "{inflation:?}");
     assert_eq!(arr(&arr(&s, "starts")[0], "rounds").len(), rounds.len());
@@ -570,9 +570,9 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
     assert!((sum - f(&s["timing"], "solve_seconds")).abs() < 1e-9, "sum of starts {sum} vs {}", s["timing"]);
 
     // The written trajectory is the chosen one: its cost in the configured problem is `cost`.
-    let loaded = plan::config::load(Path::new(&config("homotopy")), &[]).unwrap();
+    let loaded = plan::io::config::load(Path::new(&config("homotopy")), &[]).unwrap();
     let traj = sandbox.csv("out.csv").trajectory(loaded.problem.dt);
-    let j = plan::cost::cost_terms(&loaded.problem, traj.stages()).total();
+    let j = plan::model::cost::cost_terms(&loaded.problem, traj.stages()).total();
     assert!((j - cost).abs() < 1e-9 * cost, "CSV cost {j} vs summary {cost}");
 
     // The human summary names the chosen start.
@@ -857,20 +857,20 @@ fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
     let head = svg.trim_start();
     assert!(head.starts_with("<svg") || head.starts_with("<?xml"), "{}", &svg[..svg.len().min(200)]);
     assert!(svg.trim_end().ends_with("</svg>"));
-    let fill = plan::plot::OBSTACLE_FILL;
+    let fill = plan::io::plot::OBSTACLE_FILL;
     let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", fill.0, fill.1, fill.2);
     assert_eq!(fill, "fill=\"#E8A27C\"", "plot.rs documents #E8A27C");
     let rects = svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count();
     assert_eq!(rects, 2, "two_obstacles.toml has 2 obstacles");
     for label in [
-        plan::plot::LEGEND_PATH,
-        plan::plot::LEGEND_KNOTS,
-        plan::plot::LEGEND_START,
-        plan::plot::LEGEND_GOAL,
-        plan::plot::LEGEND_OBSTACLE,
-        plan::plot::LEGEND_CLEARANCE,
-        plan::plot::LEGEND_AX,
-        plan::plot::LEGEND_AY,
+        plan::io::plot::LEGEND_PATH,
+        plan::io::plot::LEGEND_KNOTS,
+        plan::io::plot::LEGEND_START,
+        plan::io::plot::LEGEND_GOAL,
+        plan::io::plot::LEGEND_OBSTACLE,
+        plan::io::plot::LEGEND_CLEARANCE,
+        plan::io::plot::LEGEND_AX,
+        plan::io::plot::LEGEND_AY,
         "±max_accel",
         "#0",
         "#1",

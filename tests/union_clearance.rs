@@ -5,7 +5,7 @@
 mod common;
 use common::harness::*;
 
-use plan::clearance::{Rect, Segment, segment_clearance};
+use plan::model::clearance::{Rect, Segment, segment_clearance};
 use serde_json::Value;
 
 /// The user's `touch` scenario: two 2 x 4 m boxes sharing the edge y = 0, across the straight

@@ -1,5 +1,5 @@
 //! libFuzzer target over the config path: bytes → config text + `--set` arguments (split on
-//! 0xFF) → `plan::config::parse`. The properties checked are in `../check.rs`, shared with
+//! 0xFF) → `plan::io::config::parse`. The properties checked are in `../check.rs`, shared with
 //! `tests/fuzz_corpus.rs`, which replays the corpus on stable in `cargo test`.
 #![no_main]
 

@@ -272,7 +272,7 @@ pub fn send_signal(child: &std::process::Child, signal: i32) {
 
 /// Whether the tests run as root (effective uid 0).
 pub fn running_as_root() -> bool {
-    plan::os::effective_uid() == 0
+    plan::io::os::effective_uid() == 0
 }
 
 /// What a run left: exit code, both streams and how long it took.

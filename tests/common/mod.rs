@@ -4,8 +4,8 @@
 
 pub mod harness;
 
-use plan::clearance::Rect;
-use plan::problem::Problem;
+use plan::model::clearance::Rect;
+use plan::model::problem::Problem;
 
 /// SplitMix64: a tiny seeded generator, so failures reproduce.
 pub struct Rng(pub u64);
@@ -25,7 +25,7 @@ impl Rng {
     }
 }
 
-/// Signed distance from p to a rectangle, written independently of `plan::clearance`: the
+/// Signed distance from p to a rectangle, written independently of `plan::model::clearance`: the
 /// distance to the nearest point of the (closed) rectangle outside it, minus the depth to the
 /// nearest edge inside it.
 pub fn plain_signed_distance(p: [f64; 2], r: &Rect) -> f64 {
@@ -63,7 +63,7 @@ pub fn plain_sampled_clearance(
 }
 
 /// The four weighted terms of the README's J from states x_0..x_N and controls u_0..u_{N−1},
-/// written independently of `plan::cost`. With S = `samples_per_step` > 1 the penalty is
+/// written independently of `plan::model::cost`. With S = `samples_per_step` > 1 the penalty is
 /// sampled at t_k + j·dt/S (j = 1..S) on p_k + v_k τ + ½ u_k τ², the last sample at the knot
 /// p_{k+1} itself, each weighted 1/S.
 pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f64; 4] {
@@ -104,7 +104,7 @@ pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f
 }
 
 /// x_{k+1} = A x_k + B u_k with the README's A and B, written out (independent of
-/// `plan::dynamics`).
+/// `plan::model::dynamics`).
 pub fn plain_step(dt: f64, x: [f64; 4], u: [f64; 2]) -> [f64; 4] {
     let h = 0.5 * dt * dt;
     [x[0] + dt * x[2] + h * u[0], x[1] + dt * x[3] + h * u[1], x[2] + dt * u[0], x[3] + dt * u[1]]
@@ -121,7 +121,7 @@ pub fn two_obstacles() -> Problem {
 
 /// The full symmetric matrix `obj_factor`·∇²f (λ = 0) from an NLP's sparse lower triangle,
 /// checking that every entry is in the lower triangle.
-pub fn dense_hessian<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
+pub fn dense_hessian<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
     let nnz = nlp.hessian_nonzeros();
     let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
     nlp.hessian_structure(&mut rows, &mut cols);
@@ -145,7 +145,7 @@ pub fn step(x: f64) -> f64 {
 }
 
 /// ∇f of an NLP at x (every entry written by the NLP; NaN would show one it missed).
-pub fn nlp_gradient<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
+pub fn nlp_gradient<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
     let mut g = vec![f64::NAN; x.len()];
     nlp.gradient(x, &mut g);
     g
@@ -154,7 +154,7 @@ pub fn nlp_gradient<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
 /// Checks an NLP's gradient against central differences of its objective, and its Hessian
 /// (λ = 0, as the constraints are linear) against central differences of its gradient.
 /// Tolerance model: truncation O(h²) well below 1e-6 relative, plus rounding ≈ 8·eps·|f|/h.
-pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
+pub fn check_derivatives<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
     let failures = derivative_failures(nlp, x);
     assert!(
         failures.is_empty(),
@@ -166,7 +166,7 @@ pub fn check_derivatives<P: plan::nlp::Nlp>(nlp: &P, x: &[f64], what: &str) {
 
 /// The finite-difference check of `check_derivatives`, returning every mismatch instead of
 /// panicking (so the negative controls can show that it rejects a broken NLP).
-pub fn derivative_failures<P: plan::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<String> {
+pub fn derivative_failures<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<String> {
     let mut failures = Vec::new();
     let g = nlp_gradient(nlp, x);
     let f = nlp.objective(x);
@@ -228,7 +228,11 @@ pub fn derivative_checker_problem() -> Problem {
 }
 
 /// Runs Ipopt's `derivative_test=second-order` on `nlp` from `x` and asserts it found no error.
-pub fn assert_ipopt_derivative_checker_passes<P: plan::nlp::Nlp>(problem: &Problem, nlp: &P, x: &mut [f64]) {
+pub fn assert_ipopt_derivative_checker_passes<P: plan::transcription::nlp::Nlp>(
+    problem: &Problem,
+    nlp: &P,
+    x: &mut [f64],
+) {
     if let Err(log) = ipopt_derivative_checker(problem, nlp, x) {
         panic!("derivative checker found errors:\n{log}");
     }
@@ -236,17 +240,21 @@ pub fn assert_ipopt_derivative_checker_passes<P: plan::nlp::Nlp>(problem: &Probl
 
 /// Ipopt's verdict on `nlp` at `x` (`derivative_test=second-order`): Ok when its log says
 /// "No errors detected by derivative checker", otherwise the lines it flagged (or the log).
-pub fn ipopt_derivative_checker<P: plan::nlp::Nlp>(problem: &Problem, nlp: &P, x: &mut [f64]) -> Result<(), String> {
-    use plan::ipopt::OptionValue;
+pub fn ipopt_derivative_checker<P: plan::transcription::nlp::Nlp>(
+    problem: &Problem,
+    nlp: &P,
+    x: &mut [f64],
+) -> Result<(), String> {
+    use plan::solver::ipopt::OptionValue;
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("ipopt.log");
-    let mut options = plan::planner::ipopt_options(problem, &Default::default());
+    let mut options = plan::solver::options::ipopt_options(problem, false, &[], None);
     options.extend([
         ("derivative_test".to_string(), OptionValue::Str("second-order".into())),
         ("output_file".to_string(), OptionValue::Str(log.to_string_lossy().into_owned())),
         ("file_print_level".to_string(), OptionValue::Int(5)),
     ]);
-    plan::ipopt::solve(nlp, &options, x, None).unwrap();
+    plan::solver::ipopt::solve(nlp, &options, x, None).unwrap();
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("Starting derivative checker"), "checker did not run:\n{text}");
     if text.contains("No errors detected by derivative checker") {

@@ -35,11 +35,11 @@ use std::cell::RefCell;
 
 use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 
-use crate::cost::{self, HessianLayout};
-use crate::dynamics::Dynamics;
-use crate::nlp::{MultipleShooting, Nlp};
-use crate::problem::Problem;
-use crate::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::model::cost::{self, HessianLayout};
+use crate::model::dynamics::Dynamics;
+use crate::model::problem::Problem;
+use crate::model::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::transcription::nlp::{MultipleShooting, Nlp};
 
 /// Largest horizon single shooting accepts: its Hessian is dense, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against

@@ -15,29 +15,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, Once};
 use std::time::Instant;
 
-use crate::nlp::Nlp;
-use crate::status::SolveStatus;
+use crate::solver::status::SolveStatus;
+use crate::transcription::nlp::Nlp;
 
 /// The Ipopt version plan was built against (from pkg-config at build time).
 pub const IPOPT_VERSION: &str = env!("PLAN_IPOPT_VERSION");
 
-/// A value for an Ipopt option.
-#[derive(Debug, Clone, PartialEq)]
-pub enum OptionValue {
-    Str(String),
-    Int(i32),
-    Num(f64),
-}
-
-impl std::fmt::Display for OptionValue {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            OptionValue::Str(s) => write!(f, "\"{s}\""),
-            OptionValue::Int(i) => write!(f, "{i}"),
-            OptionValue::Num(x) => write!(f, "{x:?}"),
-        }
-    }
-}
+pub use crate::model::problem::OptionValue;
 
 /// What a finished `IpoptSolve` call reports. Non-convergence is a status, not an error.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -513,7 +497,7 @@ pub fn solve_until<P: Nlp>(
 
     install_quiet_panic_hook();
     #[cfg(debug_assertions)]
-    crate::fault::trace_solve_started(n, m);
+    crate::solver::fault::trace_solve_started(n, m);
     let _serialised = SOLVE_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let mut objective = f64::NAN;
     let mut status: c_int = 0;

@@ -3,8 +3,7 @@
 //! A `Problem` is only ever built by `config::load` (or directly in tests), after every check
 //! has passed; nothing downstream re-validates.
 
-use crate::clearance::Rect;
-use crate::ipopt::OptionValue;
+use crate::model::clearance::Rect;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
@@ -112,6 +111,25 @@ impl Problem {
             goal_velocity_tolerance: 0.05,
             formulation: Formulation::MultipleShooting,
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+        }
+    }
+}
+
+/// A value for a solver option (`[solver.ipopt]`): the domain keeps options as plain data; the
+/// solver layer hands them to Ipopt.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptionValue {
+    Str(String),
+    Int(i32),
+    Num(f64),
+}
+
+impl std::fmt::Display for OptionValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OptionValue::Str(s) => write!(f, "\"{s}\""),
+            OptionValue::Int(i) => write!(f, "{i}"),
+            OptionValue::Num(x) => write!(f, "{x:?}"),
         }
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde::ser::SerializeMap;
 
-use crate::output::{CSV_HEADER, Row, format_float};
+use crate::io::output::{CSV_HEADER, Row, format_float};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
 pub const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
@@ -89,7 +89,7 @@ pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
 /// pandas' `to_csv` (a leading index column, unnamed or named), columns in any order (matched
 /// by name) and extra columns (ignored, listed in `ignored_columns`). Commas only.
 pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
-    let bytes = crate::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
+    let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
         .map_err(|source| CsvError::Read { path: path.into(), source })?
         .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
     parse_trajectory_csv(path, &bytes)
@@ -296,7 +296,7 @@ pub struct Failure {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
     /// Serialised as `reference_file` (`reference` is a cell's value in a failure).
-    #[serde(rename = "reference_file", serialize_with = "crate::summary::lossy_path")]
+    #[serde(rename = "reference_file", serialize_with = "crate::io::json::lossy_path")]
     pub reference: PathBuf,
     passed: bool,
     pub tolerance: PerColumn,
@@ -514,7 +514,7 @@ impl Comparison {
     /// the rows this comparison was made from; a grid mismatch writes the header only.
     pub fn write_report(&self, out: impl Write, computed: &[Row], reference: &Reference) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
-        w.write_record(REPORT_HEADER).map_err(crate::output::csv_io_error)?;
+        w.write_record(REPORT_HEADER).map_err(crate::io::output::csv_io_error)?;
         if self.grid_mismatch.is_none() {
             let tolerances = Tolerances { absolute: self.tolerance, relative: self.rtol };
             let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
@@ -533,7 +533,7 @@ impl Comparison {
                     ]);
                 }
             });
-            result.map_err(crate::output::csv_io_error)?;
+            result.map_err(crate::io::output::csv_io_error)?;
         }
         w.flush()
     }

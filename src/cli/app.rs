@@ -8,22 +8,21 @@ use std::time::Instant;
 
 use clap::Parser;
 
-use crate::compare::{self, CsvError, PerColumn};
-use crate::config::{self, ConfigError};
-use crate::human::{exact, fixed};
-use crate::ipopt::IpoptError;
-use crate::output::{self, Destination, OutputError, PendingOutput};
-use crate::overrides::Override;
-use crate::paths;
-use crate::planner::{self, SolveRequest};
-use crate::problem::Problem;
-use crate::summary::Summary;
+use plan::human::{exact, fixed};
+use plan::io::compare::{self, CsvError, PerColumn};
+use plan::io::config::{self, ConfigError};
+use plan::io::output::{self, OutputError, PendingOutput};
+use plan::io::overrides::Override;
+use plan::io::paths;
+use plan::io::paths::Destination;
+use plan::io::summary::Summary;
+use plan::model::problem::Problem;
+use plan::solver::ipopt::IpoptError;
+use plan::strategy::planner::{self, SolveRequest};
 
-use crate::verdict::{self, Bound, Outcome, Requirement};
-pub use crate::verdict::{
-    EXIT_BAD_INPUT, EXIT_COMPARE_MISMATCH, EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_REQUIREMENT_NOT_MET,
-    EXIT_TERMINATED,
-};
+use crate::cli::verdict::{self, Outcome};
+use crate::cli::verdict::{EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_TERMINATED};
+use plan::model::requirement::{Bound, Requirement};
 
 const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt ", env!("PLAN_IPOPT_VERSION"), ")");
 
@@ -169,9 +168,9 @@ pub struct Cli {
 
 fn parse_override(arg: &str) -> Result<Override, String> {
     // Clap already names the flag and the argument (`invalid value 'X' for '--set <KEY=VALUE>'`).
-    arg.parse().map_err(|e: crate::overrides::OverrideError| {
+    arg.parse().map_err(|e: plan::io::overrides::OverrideError| {
         let text = e.to_string();
-        let prefix = format!("--set {}: ", crate::overrides::printable(arg));
+        let prefix = format!("--set {}: ", plan::io::overrides::printable(arg));
         text.strip_prefix(&prefix).map_or(text.clone(), str::to_string)
     })
 }
@@ -204,9 +203,9 @@ pub enum AppError {
     #[error("{0}")]
     Ipopt(#[from] IpoptError),
     #[error("--sample-dt: {0}")]
-    Dense(#[from] crate::dense::DenseError),
+    Dense(#[from] plan::io::dense::DenseError),
     #[error("--plot: {0}")]
-    Plot(#[from] crate::plot::PlotError),
+    Plot(#[from] plan::io::plot::PlotError),
     #[error("cannot install the SIGINT/SIGTERM handler: {0}")]
     Signal(std::io::Error),
 }
@@ -237,7 +236,7 @@ impl AppError {
 /// which the shell reports as 141. Rust ignores SIGPIPE, so writes saw EPIPE instead; by now
 /// every temporary file has been removed. Exits 141 should the signal somehow not end it.
 pub fn end_by_broken_pipe() -> ExitCode {
-    ExitCode::from(crate::os::die_by_sigpipe())
+    ExitCode::from(plan::io::os::die_by_sigpipe())
 }
 
 /// The error and its causes on one line, each cause only if the message does not already say it.
@@ -320,7 +319,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     let plot_to = cli.plot.as_deref().map(Destination::parse);
     let report_to = cli.compare_report.as_deref().map(Destination::parse);
     if let Some(sample_dt) = cli.sample_dt {
-        crate::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
+        plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
     // A reference on another grid is a mismatch found after solving (exit 3), not bad input.
     let reference = match &cli.compare {
@@ -393,7 +392,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
     let rows = if write_trajectory || reference.is_some() {
         match cli.sample_dt {
-            Some(sample_dt) => crate::dense::dense_rows(&solution.trajectory, sample_dt)?,
+            Some(sample_dt) => plan::io::dense::dense_rows(&solution.trajectory, sample_dt)?,
             None => output::csv_rows(&solution.trajectory),
         }
     } else {
@@ -412,7 +411,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         requirements_held: requirements.iter().all(Requirement::held),
     });
     summary.exit_code = exit;
-    summary.requirements = crate::summary::Requirements(requirements);
+    summary.requirements = plan::io::summary::Requirements(requirements);
 
     // 3. Write: the trajectory and the plot only when they show a converged result (or are asked
     // for anyway, and then the plot says so). Every output is staged in full before any becomes
@@ -423,7 +422,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Resul
         staged.push(pending_trajectory.stage(|w| output::write_rows_csv(w, &rows))?);
         if let Some(pending) = pending_plot {
             let banner = (!converged).then(|| format!("not converged: {}", summary.status));
-            let svg = crate::plot::render_svg(&problem, &solution.trajectory, banner.as_deref())?;
+            let svg = plan::io::plot::render_svg(&problem, &solution.trajectory, banner.as_deref())?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
     } else {

@@ -7,53 +7,23 @@
 //! name has one type wherever it appears; every wall-clock time is under `timing`, so
 //! `del(.timing)` leaves a document that depends only on the inputs.
 
-use std::path::Path;
-
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
-use crate::compare::Comparison;
-use crate::cost::CostTerms;
 use crate::human::fixed;
-use crate::ipopt::IPOPT_VERSION;
-use crate::planner::{Inflation, Plan, RefinementStop, Round};
-use crate::problem::{Problem, Strategy};
-use crate::trajectory::{ObstacleClearance, min_clearance};
-use crate::verdict::Requirement;
+use crate::io::compare::Comparison;
+use crate::io::json::{lossy_path, number, numbers};
+use crate::model::cost::CostTerms;
+use crate::model::problem::{Problem, Strategy};
+use crate::model::requirement::Requirement;
+use crate::model::trajectory::{ObstacleClearance, min_clearance};
+use crate::solver::ipopt::IPOPT_VERSION;
+use crate::strategy::planner::{Inflation, Plan, RefinementStop, Round};
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
 /// `compare` with one tolerance and a `worst` cell).
 pub const SCHEMA_VERSION: u32 = 2;
-
-/// Serialises an f64 as a JSON number, or as `"inf"`, `"-inf"`, `"nan"` when it is not finite;
-/// −0.0 is written as 0.0.
-pub fn number<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-    if x.is_finite() {
-        s.serialize_f64(if *x == 0.0 { 0.0 } else { *x })
-    } else if x.is_nan() {
-        s.serialize_str("nan")
-    } else if *x > 0.0 {
-        s.serialize_str("inf")
-    } else {
-        s.serialize_str("-inf")
-    }
-}
-
-fn numbers<S: Serializer>(xs: &[f64], s: S) -> Result<S::Ok, S::Error> {
-    struct N(f64);
-    impl Serialize for N {
-        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-            number(&self.0, s)
-        }
-    }
-    s.collect_seq(xs.iter().map(|&x| N(x)))
-}
-
-/// A path as a JSON string; bytes that are not UTF-8 (valid in Linux file names) become U+FFFD.
-pub(crate) fn lossy_path<S: Serializer>(p: &Path, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(&p.to_string_lossy())
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostTermsJson {
@@ -403,36 +373,5 @@ impl Summary {
             self.timing.solve_seconds * 1e3,
             self.timing.total_seconds * 1e3,
         )
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn non_finite_numbers_are_explicit_strings_and_negative_zero_is_zero() {
-        #[derive(Serialize)]
-        struct T {
-            #[serde(serialize_with = "number")]
-            a: f64,
-            #[serde(serialize_with = "number")]
-            b: f64,
-            #[serde(serialize_with = "number")]
-            c: f64,
-            #[serde(serialize_with = "number")]
-            d: f64,
-            #[serde(serialize_with = "numbers")]
-            e: [f64; 2],
-        }
-        let text = serde_json::to_string(&T {
-            a: f64::INFINITY,
-            b: f64::NEG_INFINITY,
-            c: f64::NAN,
-            d: -0.0,
-            e: [1.5, f64::NAN],
-        })
-        .unwrap();
-        assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
     }
 }

@@ -4,9 +4,9 @@
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
 //! P_o(p) = σ(px−xmin)·σ(xmax−px)·σ(py−ymin)·σ(ymax−py), σ(z) = ln(1+e^{αz})/α.
 
-use crate::clearance::Rect;
-use crate::problem::Problem;
-use crate::trajectory::{Stages, control_index, state_index};
+use crate::model::clearance::Rect;
+use crate::model::problem::Problem;
+use crate::model::trajectory::{Stages, control_index, state_index};
 
 /// σ(z) = ln(1+e^{αz})/α and its first two derivatives, at one point.
 #[derive(Debug, Clone, Copy, PartialEq)]

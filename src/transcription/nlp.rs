@@ -4,10 +4,10 @@
 //! g_0 = x_0 − start = 0 and g_{k+1} = x_{k+1} − A x_k − B u_k = 0 (k = 0..N−1), all linear;
 //! bounds |a_x| ≤ a_max_x, |a_y| ≤ a_max_y; objective J from `cost`.
 
-use crate::cost;
-use crate::dynamics::Dynamics;
-use crate::problem::Problem;
-use crate::trajectory::{STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::model::cost;
+use crate::model::dynamics::Dynamics;
+use crate::model::problem::Problem;
+use crate::model::trajectory::{STATE_DIM, Stages, control_index, state_index, variable_count};
 
 /// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
 pub const INFINITE_BOUND: f64 = 1e19;
@@ -73,7 +73,7 @@ impl<'p> MultipleShooting<'p> {
 
     /// The bang-bang starting point (`planner::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
     pub fn initial_guess(&self) -> Vec<f64> {
-        crate::planner::bang_bang_guess(self.problem)
+        crate::model::guess::bang_bang_guess(self.problem)
     }
 
     fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x> {

@@ -12,7 +12,7 @@
 
 use std::cell::Cell;
 
-use crate::nlp::Nlp;
+use crate::transcription::nlp::Nlp;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fault {

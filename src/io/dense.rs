@@ -4,10 +4,10 @@
 //! `t = t_k + τ`, `τ ∈ [0, dt)`, is `p = p_k + v_k τ + ½ u_k τ²`, `v = v_k + u_k τ`, with the
 //! control `u_k` that is in force on `[t_k, t_{k+1})`. Rows have the trajectory CSV's columns
 //! (`k` is the sample index here) and are written by [`write_rows_csv`] in the same format as
-//! [`crate::output::write_csv`].
+//! [`crate::io::output::write_csv`].
 
-use crate::output::Row;
-use crate::trajectory::Trajectory;
+use crate::io::output::Row;
+use crate::model::trajectory::Trajectory;
 
 /// Largest number of dense rows produced (about 1 GB of CSV).
 pub const MAX_DENSE_ROWS: usize = 10_000_000;
@@ -109,20 +109,20 @@ pub fn dense_rows(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row>, D
     for i in 0..count {
         let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
         let (x, u) = sample(trajectory, t);
-        rows.push(crate::output::row(i, t, x, u));
+        rows.push(crate::io::output::row(i, t, x, u));
     }
     Ok(rows)
 }
 
 /// Writes dense rows in the trajectory CSV format (`k` is the sample index).
-pub use crate::output::write_rows_csv;
+pub use crate::io::output::write_rows_csv;
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Dynamics;
-    use crate::output::{csv_rows, write_csv};
-    use crate::trajectory::variable_count;
+    use crate::io::output::{csv_rows, write_csv};
+    use crate::model::dynamics::Dynamics;
+    use crate::model::trajectory::variable_count;
 
     /// A dynamically consistent trajectory (knots from the exact step) with varied controls.
     fn rollout(steps: usize, dt: f64) -> Trajectory {

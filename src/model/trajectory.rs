@@ -4,7 +4,7 @@
 //! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (px, py, vx, vy), u = (ax, ay).
 //! Each stage's variables are contiguous, which keeps the KKT matrix block-banded.
 
-use crate::clearance::{ClearanceScratch, Obstacles, Rect, SegmentClearance};
+use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, SegmentClearance};
 
 pub const STATE_DIM: usize = 4;
 pub const CONTROL_DIM: usize = 2;
@@ -128,10 +128,10 @@ pub struct ObstacleClearance {
 
 impl Trajectory {
     /// Interval k as an exact constant-acceleration segment.
-    pub fn segment(&self, k: usize) -> crate::clearance::Segment {
+    pub fn segment(&self, k: usize) -> crate::model::clearance::Segment {
         let z = self.stages();
         let x = z.state(k);
-        crate::clearance::Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: z.control(k), duration: self.dt }
+        crate::model::clearance::Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: z.control(k), duration: self.dt }
     }
 
     /// For every obstacle i, the exact minimum over all intervals of the continuous path

@@ -14,9 +14,9 @@
 //!   seed: 0.27 m deep). Not checked with `penalty.ensure_clearance`, which verifies the exact
 //!   path and refines until it is clear.
 
-use crate::clearance::Rect;
-use crate::cost::penalty;
 use crate::human::{exact, fixed};
+use crate::model::clearance::Rect;
+use crate::model::cost::penalty;
 
 /// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
 pub const LEAK_FRACTION: f64 = 0.01;

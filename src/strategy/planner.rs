@@ -10,17 +10,18 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::clearance::{Rect, signed_distance};
-use crate::cost::{CostTerms, cost_terms};
-use crate::ipopt::{self, IpoptError, OptionValue, SolveOutcome};
-use crate::nlp::{MultipleShooting, Nlp};
-use crate::problem::{Formulation, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem, Strategy};
-use crate::single_shooting::SingleShooting;
-use crate::status::SolveStatus;
-use crate::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+use crate::model::clearance::{Rect, signed_distance};
+use crate::model::cost::{CostTerms, cost_terms};
+use crate::model::guess::bang_bang_guess;
+use crate::model::problem::OptionValue;
+use crate::model::problem::{Formulation, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem, Strategy};
+use crate::model::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+use crate::solver::ipopt::{IpoptError, SolveOutcome};
+use crate::solver::options::{check_options_usable, ipopt_options};
+use crate::solver::status::SolveStatus;
+use crate::transcription::nlp::MultipleShooting;
+use crate::transcription::single_shooting::SingleShooting;
 
-/// Ipopt's print level used for `--verbose` when the config leaves `solver.print_level` at 0.
-pub const VERBOSE_PRINT_LEVEL: u8 = 5;
 /// Most solves one `ensure_clearance` run makes per start.
 pub const MAX_CLEARANCE_ROUNDS: usize = 8;
 /// Extra inflation added each refinement round beyond the measured shortfall, m.
@@ -70,87 +71,15 @@ pub struct Solution {
     pub cost_terms: CostTerms,
 }
 
-/// MUMPS settings plan uses by default, each overridable in `[solver.ipopt]`: a smaller initial
-/// workspace (MUMPS grows it itself when short), no minimum iterative refinement, and no MUMPS
-/// scaling or permuting scaling (the KKT matrices here are well scaled). Measured in
-/// BENCHMARKS.md on every config in `configs/` and at N = 2000: identical iterations and the same
-/// trajectories to ~1e-15, 13–21 % less time.
-///
-/// `mumps_pivot_order = 2` (AMF) makes every result reproducible byte for byte: MUMPS's automatic
-/// choice (7) uses AMF below 10 000 KKT rows (N < 1000, so no config in `configs/` changes) and
-/// METIS above, whose orderings and so the last digits of the trajectory vary from run to run.
-/// Of the deterministic orderings AMF is the fastest at every N measured (BENCHMARKS.md: AMD 0,
-/// PORD 4 and QAMD 6 are slower); `mumps_pivot_order = 7` in `[solver.ipopt]` restores the
-/// automatic, non-deterministic choice.
-pub const DEFAULT_IPOPT_OPTIONS: [(&str, i32); 5] = [
-    ("mumps_mem_percent", 5),
-    ("min_refinement_steps", 0),
-    ("mumps_scaling", 0),
-    ("mumps_permuting_scaling", 0),
-    ("mumps_pivot_order", 2),
-];
-
-/// The Ipopt options plan sets for a problem (after the shim's fixed `sb` and `option_file_name`).
-/// Later entries win, so `[solver.ipopt]` overrides the defaults.
-pub fn ipopt_options(problem: &Problem, request: &SolveRequest<'_>) -> Vec<(String, OptionValue)> {
-    let mut print_level = problem.solver.print_level;
-    if request.verbose && print_level == 0 {
-        print_level = VERBOSE_PRINT_LEVEL;
-    }
-    let mut options = vec![
-        ("tol".to_string(), OptionValue::Num(problem.solver.tol)),
-        ("max_iter".to_string(), OptionValue::Int(problem.solver.max_iter.min(i32::MAX as u32) as i32)),
-        ("print_level".to_string(), OptionValue::Int(i32::from(print_level))),
-    ];
-    options.extend(DEFAULT_IPOPT_OPTIONS.iter().map(|&(name, value)| (name.to_string(), OptionValue::Int(value))));
-    options.extend_from_slice(&problem.solver.ipopt);
-    options.extend_from_slice(request.extra_options);
-    if let Some(left) = request.remaining() {
-        // Ipopt wants max_cpu_time > 0; a stricter limit the user set in [solver.ipopt] stays.
-        let mut limit = left.as_secs_f64().max(1e-3);
-        for (name, value) in &options {
-            if let (true, OptionValue::Num(v)) = (name == "max_cpu_time", value) {
-                limit = limit.min(*v);
-            }
-        }
-        options.push(("max_cpu_time".to_string(), OptionValue::Num(limit)));
-    }
-    options
-}
-
-/// The bang-bang starting point: X_k = x_0 for every k, U_k = s ⊙ accel for k < N/2 and
-/// −s ⊙ accel for k ≥ N/2, where s_i = +1 if goal_i ≥ start_i and −1 otherwise (positions).
-///
-/// It depends only on the start state and the direction of the goal, so translating the problem
-/// or mirroring an axis transforms the guess (and hence the solution) the same way. For a start
-/// at the origin at rest with the goal in the positive quadrant it is the seed's X = 0, +accel.
-pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
-    let n = problem.steps;
-    let mut z = vec![0.0; variable_count(n)];
-    for k in 0..=n {
-        z[state_index(k)..state_index(k) + 4].copy_from_slice(&problem.start);
-    }
-    let g = problem.guess_accel;
-    let towards = |i: usize| if problem.goal[i] >= problem.start[i] { 1.0 } else { -1.0 };
-    let s = [towards(0), towards(1)];
-    for k in 0..n {
-        let sign = if k < n / 2 { 1.0 } else { -1.0 };
-        let i = control_index(k);
-        z[i] = sign * s[0] * g[0];
-        z[i + 1] = sign * s[1] * g[1];
-    }
-    z
-}
-
 /// Solves `problem` once from the starting point `z` (stage-major), with the configured
 /// transcription. Single shooting uses only the controls of `z`; its states are rolled out.
 pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, IpoptError> {
-    let options = ipopt_options(problem, request);
+    let options = ipopt_options(problem, request.verbose, request.extra_options, request.remaining());
     let (z, outcome) = match problem.formulation {
         Formulation::MultipleShooting => {
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
-            let outcome = run(&nlp, &options, &mut z, request)?;
+            let outcome = crate::solver::solve(&nlp, &options, &mut z, request.stop, request.deadline)?;
             check_options_usable(problem, &outcome)?;
             if outcome.status.converged() {
                 make_exactly_feasible(problem, &mut z);
@@ -160,7 +89,7 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
         Formulation::SingleShooting => {
             let nlp = SingleShooting::new(problem).map_err(|e| IpoptError::Refused(e.to_string()))?;
             let mut u = nlp.controls(&z);
-            let outcome = run(&nlp, &options, &mut u, request)?;
+            let outcome = crate::solver::solve(&nlp, &options, &mut u, request.stop, request.deadline)?;
             check_options_usable(problem, &outcome)?;
             (nlp.expand(&u), outcome)
         }
@@ -178,7 +107,7 @@ pub fn solve_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) ->
 /// controls back onto them, which leaves the states of a control on its bound inconsistent with
 /// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
 fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
-    let dynamics = crate::dynamics::Dynamics::new(problem.dt);
+    let dynamics = crate::model::dynamics::Dynamics::new(problem.dt);
     z[state_index(0)..state_index(0) + 4].copy_from_slice(&problem.start);
     for k in 0..problem.steps {
         let (i, j) = (state_index(k), control_index(k));
@@ -191,45 +120,6 @@ fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
         let next = dynamics.step(&x, &u);
         z[state_index(k + 1)..state_index(k + 1) + 4].copy_from_slice(&next);
     }
-}
-
-/// `[solver.ipopt]` options that Ipopt 3.11 accepts by name and value but may be unable to use
-/// at solve time (status `invalid_option`): they select a linear solver, scaling or dependency
-/// detector that must be compiled in or loaded from a library (HSL's libhsl.so, Pardiso).
-pub const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
-    ["linear_solver", "linear_system_scaling", "nlp_scaling_method", "dependency_detector"];
-
-/// Turns Ipopt's `invalid_option` status (options accepted by name, unusable at solve time) into
-/// an error naming the `[solver.ipopt]` options that can cause it: it is bad input, not a result.
-fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
-    if outcome.status != SolveStatus::InvalidOption {
-        return Ok(());
-    }
-    let given = &problem.solver.ipopt;
-    let suspects: Vec<&(String, OptionValue)> =
-        given.iter().filter(|(name, _)| SOLVE_TIME_CHECKED_OPTIONS.contains(&name.as_str())).collect();
-    let listed = if suspects.is_empty() { given.iter().collect() } else { suspects };
-    let options = if listed.is_empty() {
-        "the options plan set (no [solver.ipopt] option was given)".to_string()
-    } else {
-        listed.iter().map(|(n, v)| format!("solver.ipopt.{n} = {v}")).collect::<Vec<_>>().join(", ")
-    };
-    Err(IpoptError::OptionUnusable { options })
-}
-
-/// One Ipopt solve, through the fault injector when a debug build is asked for one.
-fn run<P: Nlp>(
-    nlp: &P,
-    options: &[(String, OptionValue)],
-    x: &mut [f64],
-    request: &SolveRequest<'_>,
-) -> Result<SolveOutcome, IpoptError> {
-    let (stop, deadline) = (request.stop, request.deadline);
-    #[cfg(debug_assertions)]
-    if let Some(fault) = crate::fault::from_env() {
-        return ipopt::solve_until(&crate::fault::Faulty::new(nlp, fault), options, x, stop, deadline);
-    }
-    ipopt::solve_until(nlp, options, x, stop, deadline)
 }
 
 /// Solves the seed formulation of `problem` once from its configured starting point.
@@ -560,12 +450,13 @@ pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     let across = |p: [f64; 2]| (p[0] - s[0]) * left[0] + (p[1] - s[1]) * left[1];
 
     // Rank obstacles by how close the straight segment passes to them.
-    let straight = crate::clearance::Segment { p0: s, v0: [g[0] - s[0], g[1] - s[1]], accel: [0.0; 2], duration: 1.0 };
+    let straight =
+        crate::model::clearance::Segment { p0: s, v0: [g[0] - s[0], g[1] - s[1]], accel: [0.0; 2], duration: 1.0 };
     let mut ranked: Vec<(f64, usize)> = problem
         .obstacles
         .iter()
         .enumerate()
-        .map(|(i, r)| (crate::clearance::segment_clearance(&straight, r).distance, i))
+        .map(|(i, r)| (crate::model::clearance::segment_clearance(&straight, r).distance, i))
         .collect();
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     ranked.truncate(MAX_DETOUR_OBSTACLES);

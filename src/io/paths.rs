@@ -1,7 +1,8 @@
 //! File identity for the command line's files: which paths name the same file (device and inode,
 //! through symbolic links), which name one of plan's own open descriptors (`/dev/stdout`,
 //! `/dev/fd/3`, a file the shell redirected to), whether this user may replace an existing file,
-//! and the check that no output overwrites an input, another output or a shared stream.
+//! and the check that no output overwrites an input, another output or a shared stream; and
+//! where an output goes (`Destination`: a file, standard output, or another own descriptor).
 
 use std::ffi::CString;
 use std::io;
@@ -9,8 +10,6 @@ use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU8, Ordering};
-
-use crate::output::Destination;
 
 /// Bit n set: descriptor n (0, 1 or 2) was closed when the process started.
 static CLOSED_AT_START: AtomicU8 = AtomicU8::new(0);
@@ -21,7 +20,7 @@ static CLOSED_AT_START: AtomicU8 = AtomicU8::new(0);
 pub fn record_closed_standard_fds() {
     let mut mask = 0;
     for fd in 0..3 {
-        if !crate::os::fd_is_open(fd) {
+        if !crate::io::os::fd_is_open(fd) {
             mask |= 1 << fd;
         }
     }
@@ -64,7 +63,7 @@ fn resolved(path: &Path) -> PathBuf {
 
 /// The identity of the regular file open on descriptor `fd`, if it is one.
 pub fn fd_key(fd: i32) -> Option<FileKey> {
-    crate::os::fd_regular_file(fd).map(|(dev, ino)| FileKey::Inode { dev, ino })
+    crate::io::os::fd_regular_file(fd).map(|(dev, ino)| FileKey::Inode { dev, ino })
 }
 
 /// Whether descriptor `fd` is open for writing; the error says why not.
@@ -75,9 +74,9 @@ pub fn fd_writable(fd: i32) -> io::Result<()> {
             "it is closed (plan was started with it closed, e.g. `>&-`); redirect it or name a file",
         ));
     }
-    match crate::os::fd_access(fd)? {
-        crate::os::Access::Writable => Ok(()),
-        crate::os::Access::ReadOnly => {
+    match crate::io::os::fd_access(fd)? {
+        crate::io::os::Access::Writable => Ok(()),
+        crate::io::os::Access::ReadOnly => {
             Err(io::Error::new(io::ErrorKind::PermissionDenied, "it is open for reading only"))
         }
     }
@@ -142,10 +141,10 @@ fn open_descriptors() -> Vec<i32> {
 /// be its own, or the rename is refused. The error says which.
 pub fn may_replace(target: &Path) -> Result<(), String> {
     let c_path = CString::new(target.as_os_str().as_bytes()).map_err(|e| e.to_string())?;
-    if let Err(e) = crate::os::may_write(&c_path) {
+    if let Err(e) = crate::io::os::may_write(&c_path) {
         return Err(format!("the file is read-only for this user ({e})"));
     }
-    let euid = crate::os::effective_uid();
+    let euid = crate::io::os::effective_uid();
     let dir = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -295,5 +294,34 @@ mod tests {
         let reader = std::fs::File::open(&path).unwrap();
         assert_eq!(own_descriptor(&path), None, "a descriptor open for reading only is not a stream");
         drop(reader);
+    }
+}
+
+/// Where an output goes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Destination {
+    Stdout,
+    File(PathBuf),
+    /// One of plan's own open descriptors other than standard output, named by a path such as
+    /// `/dev/stderr` or `/dev/fd/3` (see [`own_descriptor`]): written through the
+    /// descriptor, never replaced.
+    Descriptor {
+        fd: i32,
+        path: PathBuf,
+    },
+}
+
+impl Destination {
+    /// `-` means standard output, and so does any path that reaches plan's descriptor 1
+    /// (`/dev/stdout`, or the file the shell redirected standard output to).
+    pub fn parse(arg: &Path) -> Destination {
+        if arg.as_os_str() == "-" {
+            return Destination::Stdout;
+        }
+        match own_descriptor(arg) {
+            Some(1) => Destination::Stdout,
+            Some(fd) => Destination::Descriptor { fd, path: arg.to_path_buf() },
+            None => Destination::File(arg.to_path_buf()),
+        }
     }
 }

@@ -12,8 +12,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use crate::paths;
-use crate::trajectory::Trajectory;
+use crate::io::paths::{self, Destination};
+use crate::model::trajectory::Trajectory;
 
 /// The CSV header, fixed by the interface.
 pub const CSV_HEADER: [&str; 8] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"];
@@ -108,35 +108,6 @@ pub enum OutputError {
     /// SIGINT or SIGTERM arrived before anything became visible; nothing was written.
     #[error("interrupted before writing the outputs")]
     Interrupted,
-}
-
-/// Where an output goes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Destination {
-    Stdout,
-    File(PathBuf),
-    /// One of plan's own open descriptors other than standard output, named by a path such as
-    /// `/dev/stderr` or `/dev/fd/3` (see [`paths::own_descriptor`]): written through the
-    /// descriptor, never replaced.
-    Descriptor {
-        fd: i32,
-        path: PathBuf,
-    },
-}
-
-impl Destination {
-    /// `-` means standard output, and so does any path that reaches plan's descriptor 1
-    /// (`/dev/stdout`, or the file the shell redirected standard output to).
-    pub fn parse(arg: &Path) -> Destination {
-        if arg.as_os_str() == "-" {
-            return Destination::Stdout;
-        }
-        match paths::own_descriptor(arg) {
-            Some(1) => Destination::Stdout,
-            Some(fd) => Destination::Descriptor { fd, path: arg.to_path_buf() },
-            None => Destination::File(arg.to_path_buf()),
-        }
-    }
 }
 
 /// An output whose temporary file already exists in the target directory, so that an unwritable
@@ -293,7 +264,7 @@ pub enum StagedOutput<'a> {
 /// point a signal no longer stops the run: its outputs are complete.
 pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Result<(), OutputError> {
     #[cfg(debug_assertions)]
-    crate::fault::pause("before-publish", stop);
+    crate::solver::fault::pause("before-publish", stop);
     if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
         return Err(OutputError::Interrupted);
     }
@@ -313,7 +284,7 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
             }
             Sink::Descriptor { fd, path } => {
                 // `prepare` checked that `fd` is open for writing; nothing closes it in between.
-                crate::os::with_descriptor(fd, |file| {
+                crate::io::os::with_descriptor(fd, |file| {
                     let mut w = BufWriter::new(file);
                     write(&mut w).and_then(|()| w.flush())
                 })
@@ -488,7 +459,7 @@ mod tests {
         PendingOutput::prepare("the summary", &destination).unwrap().commit(|w| w.write_all(b"new\n")).unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "old\nnew\n");
 
-        let (reader, writer) = crate::os::pipe();
+        let (reader, writer) = crate::io::os::pipe();
         drop(reader);
         let destination = Destination::Descriptor { fd: writer.as_raw_fd(), path: "/dev/fd/N".into() };
         let err =

@@ -15,10 +15,10 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::clearance::Rect;
-use crate::cost::cost_terms;
-use crate::problem::Problem;
-use crate::trajectory::Trajectory;
+use crate::model::clearance::Rect;
+use crate::model::cost::cost_terms;
+use crate::model::problem::Problem;
+use crate::model::trajectory::Trajectory;
 
 /// Picture size in pixels.
 pub const WIDTH: u32 = 1000;
@@ -347,7 +347,7 @@ fn draw_plane<DB: DrawingBackend>(
     if let Some(c) = clearance {
         let p = c.point;
         // The nearest point of the union's boundary (outside: of the union).
-        let q = crate::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
+        let q = crate::model::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
         chart.draw_series(DashedLineSeries::new(vec![(p[0], p[1]), (q[0], q[1])], 4, 3, CLEARANCE.stroke_width(2)))?;
         chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 7, CLEARANCE.stroke_width(2))))?;
         // The label goes outside the obstacle: from the path point away from the obstacle, or,
@@ -531,8 +531,8 @@ fn draw_controls<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Dynamics;
-    use crate::trajectory::variable_count;
+    use crate::model::dynamics::Dynamics;
+    use crate::model::trajectory::variable_count;
 
     /// A straight-ish trajectory from the seed start towards the goal, bang-bang controls.
     fn rollout(problem: &Problem) -> Trajectory {
@@ -611,7 +611,7 @@ mod tests {
                 let seg = traj.segment(k);
                 (0..=2000).map(move |i| seg.position(seg.duration * i as f64 / 2000.0))
             })
-            .flat_map(|p| problem.obstacles.iter().map(move |r| crate::clearance::signed_distance(p, r)))
+            .flat_map(|p| problem.obstacles.iter().map(move |r| crate::model::clearance::signed_distance(p, r)))
             .fold(f64::INFINITY, f64::min);
         assert!(c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3, "{c:?} vs {sampled}");
         let p = traj.segment(c.segment).position(c.tau);
@@ -659,7 +659,7 @@ mod tests {
     #[ignore]
     fn seed_picture() {
         let problem = Problem::seed();
-        let solution = crate::planner::solve(&problem, &Default::default()).unwrap();
+        let solution = crate::strategy::planner::solve(&problem, &Default::default()).unwrap();
         let file = std::fs::File::create("/tmp/plot.svg").unwrap();
         write_svg(std::io::BufWriter::new(file), &problem, &solution.trajectory).unwrap();
     }

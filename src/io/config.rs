@@ -6,17 +6,17 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::clearance::Rect;
 use crate::human::exact;
-use crate::ipopt::OptionValue;
-use crate::output::CSV_HEADER;
-use crate::overrides::{Override, OverrideError, printable};
-use crate::problem::{
+use crate::io::output::CSV_HEADER;
+use crate::io::overrides::{Override, OverrideError, printable};
+use crate::model::clearance::Rect;
+use crate::model::problem::{
     Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
     Weights,
 };
-use crate::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
-use crate::trajectory::{control_index, state_index, variable_count};
+use crate::model::trajectory::{control_index, state_index, variable_count};
+use crate::solver::ipopt::OptionValue;
+use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -288,7 +288,7 @@ fn read_text(path: &Path) -> Result<String, ConfigError> {
         return Err(ConfigError::IsDirectory { path: path.to_path_buf() });
     }
     // Bounded even where the size is unknown in advance (a FIFO, /dev/zero).
-    let bytes = crate::output::read_bounded(path, MAX_CONFIG_BYTES).map_err(read_err)?;
+    let bytes = crate::io::output::read_bounded(path, MAX_CONFIG_BYTES).map_err(read_err)?;
     let Some(bytes) = bytes else {
         return Err(ConfigError::TooLarge { path: path.to_path_buf() });
     };
@@ -488,7 +488,7 @@ fn initial_trajectory(
     // --init (which makes it absolute).
     let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
     let shown = path.display();
-    let csv = crate::compare::read_trajectory_csv(&path).map_err(|e| loc.invalid(KEY, e.to_string()))?;
+    let csv = crate::io::compare::read_trajectory_csv(&path).map_err(|e| loc.invalid(KEY, e.to_string()))?;
     if csv.rows.len() != steps + 1 {
         return Err(loc.invalid(
             KEY,
@@ -500,7 +500,7 @@ fn initial_trajectory(
         ));
     }
     warnings.extend(csv.ignored_warning(KEY));
-    let show = |v: Option<f64>| v.map_or_else(String::new, crate::output::format_float);
+    let show = |v: Option<f64>| v.map_or_else(String::new, crate::io::output::format_float);
     let mut z = vec![0.0; variable_count(steps)];
     for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
         let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
@@ -511,7 +511,7 @@ fn initial_trajectory(
                     "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
                     show(row[0]),
                     show(row[1]),
-                    crate::output::format_float(k as f64 * dt)
+                    crate::io::output::format_float(k as f64 * dt)
                 ),
             ));
         }
@@ -676,7 +676,7 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         SolverSettings { max_iter: raw.solver.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt };
 
     // Inside the union: a point on a face two obstacles share is inside both.
-    let union = crate::clearance::Obstacles::new(&obstacles);
+    let union = crate::model::clearance::Obstacles::new(&obstacles);
     for (name, s) in [("start", &start), ("goal", &goal)] {
         for (i, r) in obstacles.iter().enumerate() {
             if union.obstacle_distance([s[0], s[1]], i) < 0.0 {
@@ -691,14 +691,14 @@ fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
         }
     }
 
-    let sampling = crate::penalty_scale::Sampling {
+    let sampling = crate::model::penalty_scale::Sampling {
         start: [start[0], start[1]],
         goal: [goal[0], goal[1]],
         steps,
         samples_per_step,
         ensure_clearance: ensure_clearance.is_some(),
     };
-    for w in crate::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
+    for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
 
@@ -749,7 +749,7 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
         formulation,
         solver: SolverSettings { max_iter, tol, print_level, ipopt },
     } = &loaded.problem;
-    let num = |x: f64| crate::output::format_float(x);
+    let num = |x: f64| crate::io::output::format_float(x);
     let pair = |a: f64, b: f64| format!("[{}, {}]", num(a), num(b));
     let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
     let mut t = String::new();
@@ -814,7 +814,7 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
     line("# Ipopt options plan sets, in this order: tol, max_iter and print_level from [solver]".into());
     line("# (print_level 0 under -q; 5 under -v when it is 0), then these defaults, then this".into());
     line("# table (later settings win; uncomment a default to pin it):".into());
-    for (name, value) in crate::planner::DEFAULT_IPOPT_OPTIONS {
+    for (name, value) in crate::solver::options::DEFAULT_IPOPT_OPTIONS {
         if ipopt.iter().any(|(n, _)| n == name) {
             line(format!("# ({name}: plan's default {value}, set below)"));
         } else {
@@ -837,7 +837,7 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
 mod tests {
     use super::*;
 
-    const SEED: &str = include_str!("../configs/default.toml");
+    const SEED: &str = include_str!("../../configs/default.toml");
 
     fn loaded(sets: &[&str]) -> Loaded {
         let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();

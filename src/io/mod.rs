@@ -1,0 +1,14 @@
+//! Everything that crosses the process boundary: config files and `--set`, the outputs (CSV,
+//! JSON summary, SVG plot, dense samples, compare reports) written atomically, the references
+//! read by `--compare`, paths and their identity, and the OS calls behind them (`os`).
+
+pub mod compare;
+pub mod config;
+pub mod dense;
+pub mod json;
+pub mod os;
+pub mod output;
+pub mod overrides;
+pub mod paths;
+pub mod plot;
+pub mod summary;

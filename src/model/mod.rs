@@ -1,0 +1,11 @@
+//! The domain model: the validated problem, the dynamics, trajectories and what is measured on
+//! them (clearance, cost, requirements). Knows nothing of Ipopt, files or the command line.
+
+pub mod clearance;
+pub mod cost;
+pub mod dynamics;
+pub mod guess;
+pub mod penalty_scale;
+pub mod problem;
+pub mod requirement;
+pub mod trajectory;
