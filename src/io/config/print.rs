@@ -1,0 +1,174 @@
+//! `--print-config`: the fully resolved problem written back as config TOML.
+
+use std::path::Path;
+
+use crate::io::overrides::printable;
+use crate::model::problem::{Formulation, Problem, SolverSettings, Strategy, Weights};
+use crate::solver::ipopt::OptionValue;
+
+use super::Loaded;
+use super::error::ConfigError;
+
+/// The fully resolved problem as config TOML (`--print-config`): every key written out with its
+/// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
+/// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
+/// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
+pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
+    // Every field by name, so a new `Problem` field cannot be forgotten here.
+    let Problem {
+        steps,
+        dt,
+        start,
+        goal,
+        max_accel,
+        weights: Weights { control, smoothness, terminal, obstacle },
+        obstacles,
+        alpha,
+        guess_accel,
+        initial_trajectory: _, // written as `from_csv`, the file it was read from
+        strategy,
+        samples_per_step,
+        ensure_clearance,
+        goal_tolerance,
+        goal_velocity_tolerance,
+        formulation,
+        solver: SolverSettings { max_iter, tol, print_level, ipopt },
+    } = &loaded.problem;
+    let num = |x: f64| crate::io::output::format_float(x);
+    let pair = |a: f64, b: f64| format!("[{}, {}]", num(a), num(b));
+    let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+    let mut t = String::new();
+    let mut line = |text: String| {
+        t.push_str(&text);
+        t.push('\n');
+    };
+    line(format!("# plan --print-config of {}:", printable(&source.display().to_string())));
+    line("# the fully resolved problem, every default filled in, --set and --init applied;".into());
+    line("# plan --config with this file solves the same problem.".into());
+    line(String::new());
+    line(format!("[horizon]\nsteps = {steps}\ndt = {}\n", num(*dt)));
+    line(format!("[start]\nposition = {}\nvelocity = {}\n", pair(start[0], start[1]), pair(start[2], start[3])));
+    line(format!(
+        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}\n",
+        pair(goal[0], goal[1]),
+        pair(goal[2], goal[3]),
+        num(*goal_tolerance),
+        num(*goal_velocity_tolerance)
+    ));
+    line(format!("[limits]\nmax_accel = {}\n", pair(max_accel[0], max_accel[1])));
+    line(format!(
+        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\n",
+        num(*control),
+        num(*smoothness),
+        num(*terminal),
+        num(*obstacle)
+    ));
+    if obstacles.is_empty() {
+        line("# no obstacles\n".into());
+    }
+    for o in obstacles {
+        line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", pair(o.min[0], o.min[1]), pair(o.max[0], o.max[1])));
+    }
+    line(format!("[penalty]\nalpha = {}\nsamples_per_step = {samples_per_step}", num(*alpha)));
+    line(match ensure_clearance {
+        Some(m) => format!("ensure_clearance = {}\n", num(*m)),
+        None => "# ensure_clearance: not set (no refinement)\n".into(),
+    });
+    let strategy = match strategy {
+        Strategy::BangBang => "bang-bang",
+        Strategy::MultiStart => "multi-start",
+    };
+    line(format!("[initial_guess]\naccel = {}\nstrategy = {}", pair(guess_accel[0], guess_accel[1]), quoted(strategy)));
+    line(match &loaded.from_csv {
+        Some(path) => {
+            let text = path.to_str().ok_or_else(|| ConfigError::NotPrintable { path: path.clone() })?;
+            format!("from_csv = {}\n", quoted(text))
+        }
+        None => "# from_csv: not set (the bang-bang guess)\n".into(),
+    });
+    let formulation = match formulation {
+        Formulation::MultipleShooting => "multiple-shooting",
+        Formulation::SingleShooting => "single-shooting",
+    };
+    line(format!(
+        "[solver]\nmax_iter = {max_iter}\ntol = {}\nprint_level = {print_level}\nformulation = {}\n",
+        num(*tol),
+        quoted(formulation)
+    ));
+    line("[solver.ipopt]".into());
+    line("# Ipopt options plan sets, in this order: tol, max_iter and print_level from [solver]".into());
+    line("# (print_level 0 under -q; 5 under -v when it is 0), then these defaults, then this".into());
+    line("# table (later settings win; uncomment a default to pin it):".into());
+    for (name, value) in crate::solver::options::DEFAULT_IPOPT_OPTIONS {
+        if ipopt.iter().any(|(n, _)| n == name) {
+            line(format!("# ({name}: plan's default {value}, set below)"));
+        } else {
+            line(format!("# {name} = {value}"));
+        }
+    }
+    line("# and always sb = \"yes\" and option_file_name = \"\" (no ipopt.opt file is read).".into());
+    for (name, value) in ipopt {
+        let value = match value {
+            OptionValue::Str(s) => quoted(s),
+            OptionValue::Int(i) => i.to_string(),
+            OptionValue::Num(x) => num(*x),
+        };
+        line(format!("{name} = {value}"));
+    }
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::config::parse;
+    use crate::io::overrides::Override;
+
+    const SEED: &str = include_str!("../../../configs/default.toml");
+
+    fn loaded(sets: &[&str]) -> Loaded {
+        let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+        parse(Path::new("configs/default.toml"), SEED, &overrides).unwrap()
+    }
+
+    /// `to_toml` then `parse` gives back an equal `Problem`, for every key set away from its default.
+    #[test]
+    fn printed_config_parses_to_the_same_problem() {
+        let variants: [&[&str]; 4] = [
+            &[],
+            &[
+                "horizon.dt=0.1",
+                "start.velocity=[0.5,-1e-9]",
+                "goal.velocity=[1,2]",
+                "goal.tolerance=1e-300",
+                "goal.velocity_tolerance=0.3",
+                "limits.max_accel=[2.5,1e200]",
+                "weights.smoothness=0",
+                "penalty.alpha=7.25",
+                "penalty.samples_per_step=3",
+                "penalty.ensure_clearance=0.05",
+                "initial_guess.accel=[-1,0.1]",
+                "initial_guess.strategy=multi-start",
+                "solver.max_iter=0",
+                "solver.tol=3e-7",
+                "solver.print_level=12",
+                "solver.formulation=single-shooting",
+            ],
+            &[
+                "obstacles=[]",
+                "solver.ipopt.mu_strategy=\"adaptive\"",
+                "solver.ipopt.mumps_scaling=2",
+                "solver.ipopt.bound_push=1.0",
+            ],
+            &["obstacles=[{min=[0,0],max=[1,1]},{min=[-3,2],max=[5,2.5]}]", "solver.ipopt.warm_start_init_point=false"],
+        ];
+        for sets in variants {
+            let original = loaded(sets);
+            let text = to_toml(&original, Path::new("configs/default.toml")).unwrap();
+            let again =
+                parse(Path::new("printed.toml"), &text, &[]).unwrap_or_else(|e| panic!("{sets:?}: {e}\n{text}"));
+            assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
+            assert_eq!(to_toml(&again, Path::new("configs/default.toml")).unwrap(), text, "{sets:?}: not idempotent");
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The config's serde schema: one `Raw*` struct per TOML table, unknown keys rejected, values
+//! not yet checked (that is `validate`'s job).
+
+use std::path::PathBuf;
+
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    pub horizon: RawHorizon,
+    pub start: RawEndpoint,
+    pub goal: RawGoal,
+    pub limits: RawLimits,
+    pub weights: RawWeights,
+    #[serde(default)]
+    pub obstacles: Vec<RawObstacle>,
+    #[serde(default)]
+    pub penalty: RawPenalty,
+    #[serde(default)]
+    pub initial_guess: RawInitialGuess,
+    #[serde(default)]
+    pub solver: RawSolver,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHorizon {
+    pub steps: u64,
+    pub dt: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEndpoint {
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGoal {
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub tolerance: Option<f64>,
+    pub velocity_tolerance: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLimits {
+    /// A number or an array [ax, ay]; interpreted in `validate`.
+    pub max_accel: toml::Value,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWeights {
+    pub control: f64,
+    pub smoothness: f64,
+    pub terminal: f64,
+    pub obstacle: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawObstacle {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawPenalty {
+    pub alpha: Option<f64>,
+    pub samples_per_step: Option<u64>,
+    pub ensure_clearance: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawInitialGuess {
+    pub accel: Option<Vec<f64>>,
+    pub strategy: Option<String>,
+    /// A trajectory CSV written by plan; relative paths are relative to the config file.
+    pub from_csv: Option<PathBuf>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawSolver {
+    pub max_iter: Option<u32>,
+    pub tol: Option<f64>,
+    pub print_level: Option<u32>,
+    pub formulation: Option<String>,
+    /// Any Ipopt option, passed through: `[solver.ipopt]` `mu_strategy = "adaptive"`.
+    pub ipopt: Option<toml::Table>,
+}
