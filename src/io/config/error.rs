@@ -53,3 +53,41 @@ pub enum ConfigError {
     )]
     NotPrintable { path: PathBuf },
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn origin_reads_as_a_parenthesised_suffix_or_nothing() {
+        assert_eq!(Origin::File { line: 3, column: 7 }.to_string(), " (line 3, column 7)");
+        assert_eq!(Origin::Set("--set horizon.dt=0".into()).to_string(), " (from --set horizon.dt=0)");
+        assert_eq!(Origin::Unknown.to_string(), "");
+    }
+
+    #[test]
+    fn errors_name_the_file_the_key_and_where_it_was_given() {
+        let invalid = ConfigError::Invalid {
+            path: "c.toml".into(),
+            key: "horizon.dt".into(),
+            origin: Origin::File { line: 2, column: 6 },
+            message: "0 is out of range".into(),
+        };
+        assert_eq!(invalid.to_string(), "c.toml: horizon.dt (line 2, column 6): 0 is out of range");
+        let schema = ConfigError::Schema {
+            path: "c.toml".into(),
+            key: "goal".into(),
+            origin: Origin::Unknown,
+            message: "missing field `position`".into(),
+        };
+        assert_eq!(schema.to_string(), "c.toml: goal: missing field `position`");
+        let syntax = ConfigError::Syntax {
+            path: "<stdin>".into(),
+            origin: Origin::File { line: 1, column: 4 },
+            message: "expected `=`".into(),
+        };
+        assert_eq!(syntax.to_string(), "<stdin>: TOML syntax error (line 1, column 4): expected `=`");
+        let large = ConfigError::TooLarge { path: "big.toml".into() };
+        assert_eq!(large.to_string(), format!("config file big.toml is larger than {} bytes", 16 * 1024 * 1024));
+    }
+}

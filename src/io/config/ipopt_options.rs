@@ -74,3 +74,109 @@ pub(super) fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Ve
     }
     Ok(options)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    /// The options of a `[solver.ipopt]` table given as TOML text (the file is that text too).
+    fn options(body: &str) -> Result<Vec<(String, OptionValue)>, (String, String)> {
+        let text = format!("[solver.ipopt]\n{body}\n");
+        let doc: toml::Table = text.parse().unwrap();
+        let table = doc["solver"]["ipopt"].as_table().unwrap();
+        let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text: &text, overrides: &[] };
+        ipopt_options(&loc, table).map_err(|e| match e {
+            ConfigError::Invalid { key, message, .. } => (key, message),
+            other => panic!("not Invalid: {other}"),
+        })
+    }
+
+    fn refused(body: &str) -> (String, String) {
+        options(body).expect_err(body)
+    }
+
+    #[test]
+    fn values_convert_to_ipopt_strings_integers_and_numbers() {
+        let got =
+            options("mu_strategy = \"adaptive\"\nmumps_scaling = 2\nbound_push = 0.5\nhonor_original_bounds = false");
+        let mut got = got.unwrap();
+        got.sort_by(|a, b| a.0.cmp(&b.0));
+        assert_eq!(
+            got,
+            [
+                ("bound_push".to_string(), OptionValue::Num(0.5)),
+                ("honor_original_bounds".to_string(), OptionValue::Str("no".into())),
+                ("mu_strategy".to_string(), OptionValue::Str("adaptive".into())),
+                ("mumps_scaling".to_string(), OptionValue::Int(2)),
+            ]
+        );
+        assert_eq!(options("a = true").unwrap(), [("a".to_string(), OptionValue::Str("yes".into()))]);
+    }
+
+    #[test]
+    fn options_plan_sets_itself_are_reserved() {
+        for (name, why) in RESERVED_IPOPT_OPTIONS {
+            let (key, message) = refused(&format!("{name} = 1"));
+            assert_eq!(key, format!("solver.ipopt.{name}"));
+            assert_eq!(message, format!("cannot be set here: {why}"));
+        }
+        assert_eq!(refused("tol = 1e-3").1, "cannot be set here: use solver.tol");
+    }
+
+    #[test]
+    fn values_that_would_end_the_process_are_refused() {
+        let (key, message) = refused("linear_solver = \"ma97\"");
+        assert_eq!(key, "solver.ipopt.linear_solver");
+        assert!(message.starts_with("\"ma97\" cannot be used: this Ipopt build has no MA97"), "{message}");
+        assert!(refused("nlp_scaling_method = \"equilibration-based\"").1.contains("no MC19"));
+        assert!(options("linear_solver = \"mumps\"").is_ok());
+        assert!(options("nlp_scaling_method = \"gradient-based\"").is_ok());
+        // The same value under another option is not refused.
+        assert!(options("some_option = \"ma97\"").is_ok());
+    }
+
+    #[test]
+    fn warm_start_init_point_cannot_be_yes_by_string_or_boolean() {
+        for body in ["warm_start_init_point = \"yes\"", "warm_start_init_point = true"] {
+            let (key, message) = refused(body);
+            assert_eq!(key, "solver.ipopt.warm_start_init_point");
+            assert!(message.starts_with("cannot be \"yes\""), "{message}");
+            assert!(message.contains("initial_guess.from_csv"), "{message}");
+        }
+        assert!(options("warm_start_init_point = false").is_ok());
+    }
+
+    #[test]
+    fn integers_must_fit_32_bits() {
+        assert_eq!(options("a = 2147483647").unwrap()[0].1, OptionValue::Int(i32::MAX));
+        assert_eq!(options("a = -2147483648").unwrap()[0].1, OptionValue::Int(i32::MIN));
+        assert_eq!(
+            refused("a = 2147483648"),
+            ("solver.ipopt.a".to_string(), "2147483648 does not fit Ipopt's 32-bit integers".to_string())
+        );
+        assert_eq!(refused("a = -2147483649").1, "-2147483649 does not fit Ipopt's 32-bit integers");
+    }
+
+    #[test]
+    fn non_finite_numbers_and_other_types_are_refused() {
+        let expect = |t: &str| format!("is {t}; Ipopt options take a string, an integer or a finite number");
+        assert_eq!(refused("a = nan").1, expect("float"));
+        assert_eq!(refused("a = inf").1, expect("float"));
+        assert_eq!(refused("a = -inf").1, expect("float"));
+        assert_eq!(refused("a = [1]").1, expect("array"));
+        assert_eq!(refused("a = { b = 1 }").1, expect("table"));
+        assert_eq!(refused("a = 1979-05-27").1, expect("datetime"));
+        assert_eq!(refused("a = \"x\\u0000y\"").1, expect("string"));
+    }
+
+    #[test]
+    fn names_are_letters_digits_and_underscores() {
+        let not_a_name = "is not an Ipopt option name (letters, digits and _)";
+        assert_eq!(refused("\"mu-strategy\" = \"adaptive\""), ("solver.ipopt.mu-strategy".into(), not_a_name.into()));
+        assert_eq!(refused("\"\" = 1").1, not_a_name);
+        assert_eq!(refused("\"a b\" = 1").1, not_a_name);
+        assert!(options("mu_oracle2 = \"probing\"").is_ok());
+    }
+}

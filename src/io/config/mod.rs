@@ -113,3 +113,55 @@ fn parse_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Res
     })?;
     validate(&raw, &locator)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SEED: &str = include_str!("../../../configs/default.toml");
+
+    #[test]
+    fn standard_input_is_named_stdin_in_messages() {
+        assert_eq!(display_name(Path::new("-")), PathBuf::from("<stdin>"));
+        assert_eq!(display_name(Path::new("./-")), PathBuf::from("./-"));
+        assert_eq!(display_name(Path::new("configs/a.toml")), PathBuf::from("configs/a.toml"));
+    }
+
+    #[test]
+    fn unreadable_files_are_told_apart() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(matches!(load(dir.path(), &[]), Err(ConfigError::IsDirectory { .. })));
+        let missing = dir.path().join("missing.toml");
+        assert!(matches!(load(&missing, &[]), Err(ConfigError::Read { path, .. }) if path == missing));
+        let latin1 = dir.path().join("latin1.toml");
+        std::fs::write(&latin1, b"# caf\xe9\n").unwrap();
+        assert!(matches!(load(&latin1, &[]), Err(ConfigError::NotUtf8 { path }) if path == latin1));
+    }
+
+    #[test]
+    fn syntax_and_schema_errors_carry_their_place() {
+        let Err(ConfigError::Syntax { origin, .. }) = parse(Path::new("c.toml"), "[horizon]\nsteps = = 3\n", &[])
+        else {
+            panic!("not a syntax error")
+        };
+        assert_eq!(origin, Origin::File { line: 2, column: 9 });
+        let text = SEED.replacen("steps = ", "steps = -", 1);
+        let Err(ConfigError::Schema { key, origin, message, .. }) = parse(Path::new("c.toml"), &text, &[]) else {
+            panic!("not a schema error")
+        };
+        assert_eq!(key, "horizon.steps");
+        assert!(matches!(origin, Origin::File { .. }), "{origin:?}");
+        assert!(message.ends_with("expected a non-negative integer (0, 1, 2, ...)"), "{message}");
+    }
+
+    #[test]
+    fn overrides_apply_before_validation_and_are_the_origin_of_what_they_break() {
+        let sets: [Override; 1] = ["horizon.dt=-1".parse().unwrap()];
+        let Err(ConfigError::Invalid { key, origin, .. }) = parse(Path::new("c.toml"), SEED, &sets) else {
+            panic!("the override was not validated")
+        };
+        assert_eq!((key.as_str(), origin), ("horizon.dt", Origin::Set(sets[0].origin())));
+        let ok: [Override; 1] = ["horizon.dt=0.2".parse().unwrap()];
+        assert_eq!(parse(Path::new("c.toml"), SEED, &ok).unwrap().problem.dt, 0.2);
+    }
+}

@@ -13,7 +13,7 @@ use super::Loaded;
 use super::error::ConfigError;
 use super::ipopt_options::ipopt_options;
 use super::locate::Locator;
-use super::raw::{RawConfig, RawGoal, RawInitialGuess, RawObstacle, RawSolver, RawWeights};
+use super::raw::{RawConfig, RawGoal, RawHorizon, RawInitialGuess, RawObstacle, RawPenalty, RawSolver, RawWeights};
 use super::warm_start::initial_trajectory;
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
@@ -23,13 +23,13 @@ use super::warm_start::initial_trajectory;
 pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 
 pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
-    let (steps, dt) = horizon(raw, loc)?;
+    let (steps, dt) = horizon(loc, &raw.horizon)?;
     let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
     let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
     let max_accel = max_accel(loc, &raw.limits.max_accel)?;
     let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, ensure_clearance) = penalty_sampling(raw, loc, steps)?;
+    let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
     let obstacles = obstacles(loc, &raw.obstacles)?;
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
@@ -80,15 +80,15 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
-fn horizon(raw: &RawConfig, loc: &Locator<'_>) -> Result<(usize, f64), ConfigError> {
-    let steps = raw.horizon.steps;
+fn horizon(loc: &Locator<'_>, raw: &RawHorizon) -> Result<(usize, f64), ConfigError> {
+    let steps = raw.steps;
     if steps == 0 || steps > MAX_STEPS as u64 {
         return Err(loc.invalid(
             "horizon.steps",
             format!("{steps} is out of range; it must be an integer from 1 to {MAX_STEPS}"),
         ));
     }
-    let dt = number(loc, "horizon.dt", raw.horizon.dt, raw.horizon.dt > 0.0, "it must be a number of seconds > 0")?;
+    let dt = number(loc, "horizon.dt", raw.dt, raw.dt > 0.0, "it must be a number of seconds > 0")?;
     Ok((steps as usize, dt))
 }
 
@@ -120,14 +120,18 @@ fn weights(loc: &Locator<'_>, w: &RawWeights) -> Result<Weights, ConfigError> {
 
 /// The penalty's size: the obstacle count, `penalty.samples_per_step` (1 to
 /// `MAX_SAMPLES_PER_STEP`), their product with the steps, and `penalty.ensure_clearance` >= 0.
-fn penalty_sampling(raw: &RawConfig, loc: &Locator<'_>, steps: usize) -> Result<(usize, Option<f64>), ConfigError> {
-    if raw.obstacles.len() > MAX_OBSTACLES {
-        return Err(loc.invalid(
-            "obstacles",
-            format!("{} obstacles given; at most {MAX_OBSTACLES} are accepted", raw.obstacles.len()),
-        ));
+fn penalty_sampling(
+    loc: &Locator<'_>,
+    raw: &RawPenalty,
+    obstacle_count: usize,
+    steps: usize,
+) -> Result<(usize, Option<f64>), ConfigError> {
+    if obstacle_count > MAX_OBSTACLES {
+        return Err(
+            loc.invalid("obstacles", format!("{obstacle_count} obstacles given; at most {MAX_OBSTACLES} are accepted"))
+        );
     }
-    let samples = raw.penalty.samples_per_step.unwrap_or(1);
+    let samples = raw.samples_per_step.unwrap_or(1);
     if samples == 0 || samples > MAX_SAMPLES_PER_STEP as u64 {
         return Err(loc.invalid(
             "penalty.samples_per_step",
@@ -135,17 +139,16 @@ fn penalty_sampling(raw: &RawConfig, loc: &Locator<'_>, steps: usize) -> Result<
         ));
     }
     let samples_per_step = samples as usize;
-    let terms = steps.saturating_mul(raw.obstacles.len()).saturating_mul(samples_per_step);
+    let terms = steps.saturating_mul(obstacle_count).saturating_mul(samples_per_step);
     if terms > MAX_PENALTY_TERMS {
         return Err(loc.invalid(
             "obstacles",
             format!(
-                "horizon.steps × obstacles × penalty.samples_per_step = {steps} × {} × {samples_per_step} exceeds the limit of {MAX_PENALTY_TERMS} penalty terms",
-                raw.obstacles.len()
+                "horizon.steps × obstacles × penalty.samples_per_step = {steps} × {obstacle_count} × {samples_per_step} exceeds the limit of {MAX_PENALTY_TERMS} penalty terms"
             ),
         ));
     }
-    let ensure_clearance = match raw.penalty.ensure_clearance {
+    let ensure_clearance = match raw.ensure_clearance {
         Some(m) => Some(number(loc, "penalty.ensure_clearance", m, m >= 0.0, "it must be a margin in metres >= 0")?),
         None => None,
     };
@@ -315,4 +318,265 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigE
         number(loc, KEY, a, a > 0.0, ALLOWED)?;
     }
     Ok(pair)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    /// A locator for a config without text: every origin is unknown.
+    fn no_file() -> Locator<'static> {
+        Locator { path: Path::new("c.toml"), base: Path::new(""), text: "", overrides: &[] }
+    }
+
+    /// The key and message of an `Invalid` error.
+    fn refused<T: std::fmt::Debug>(result: Result<T, ConfigError>) -> (String, String) {
+        match result {
+            Err(ConfigError::Invalid { key, message, .. }) => (key, message),
+            other => panic!("not an Invalid error: {other:?}"),
+        }
+    }
+
+    fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {
+        horizon(&no_file(), &RawHorizon { steps, dt })
+    }
+
+    #[test]
+    fn horizon_steps_run_from_1_to_the_maximum() {
+        let out_of_range = |n: u64| format!("{n} is out of range; it must be an integer from 1 to 100000");
+        assert_eq!(refused(horizon_of(0, 0.1)), ("horizon.steps".into(), out_of_range(0)));
+        assert_eq!(horizon_of(1, 0.1).unwrap(), (1, 0.1));
+        assert_eq!(horizon_of(100_000, 0.1).unwrap(), (100_000, 0.1));
+        assert_eq!(refused(horizon_of(100_001, 0.1)), ("horizon.steps".into(), out_of_range(100_001)));
+        assert_eq!(refused(horizon_of(u64::MAX, 0.1)).0, "horizon.steps");
+    }
+
+    #[test]
+    fn horizon_dt_is_a_finite_number_above_zero() {
+        let allowed = "it must be a number of seconds > 0";
+        assert_eq!(refused(horizon_of(10, 0.0)), ("horizon.dt".into(), format!("0 is out of range; {allowed}")));
+        assert_eq!(refused(horizon_of(10, -0.5)).1, format!("-0.5 is out of range; {allowed}"));
+        assert_eq!(refused(horizon_of(10, -1e-300)).1, format!("-1e-300 is out of range; {allowed}"));
+        assert_eq!(refused(horizon_of(10, f64::NAN)).1, format!("NaN is not a finite number; {allowed}"));
+        assert_eq!(refused(horizon_of(10, f64::INFINITY)).1, format!("inf is not a finite number; {allowed}"));
+        assert_eq!(horizon_of(10, 1e-300).unwrap(), (10, 1e-300));
+    }
+
+    fn goal(tolerance: Option<f64>, velocity_tolerance: Option<f64>) -> RawGoal {
+        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance }
+    }
+
+    #[test]
+    fn goal_tolerances_default_and_are_at_least_zero() {
+        assert_eq!(goal_tolerances(&no_file(), &goal(None, None)).unwrap(), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
+        assert_eq!(goal_tolerances(&no_file(), &goal(Some(0.0), Some(0.0))).unwrap(), (0.0, 0.0));
+        assert_eq!(
+            refused(goal_tolerances(&no_file(), &goal(Some(-1e-9), None))),
+            ("goal.tolerance".into(), "-1e-9 is out of range; it must be a distance in metres >= 0".into())
+        );
+        assert_eq!(
+            refused(goal_tolerances(&no_file(), &goal(None, Some(-0.25)))),
+            (
+                "goal.velocity_tolerance".into(),
+                "-0.25 is out of range; it must be a speed in metres per second >= 0".into()
+            )
+        );
+        assert_eq!(refused(goal_tolerances(&no_file(), &goal(Some(f64::NAN), None))).0, "goal.tolerance");
+    }
+
+    #[test]
+    fn endpoints_are_two_finite_numbers_and_an_optional_velocity() {
+        assert_eq!(state(&no_file(), "start", &[1.0, 2.0], &None).unwrap(), [1.0, 2.0, 0.0, 0.0]);
+        assert_eq!(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![3.0, 4.0])).unwrap(), [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(
+            refused(state(&no_file(), "start", &[1.0], &None)),
+            ("start.position".into(), "has 1 number; it must be an array of 2 numbers [x, y]".into())
+        );
+        assert_eq!(
+            refused(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![0.0, 0.0, 0.0]))),
+            ("goal.velocity".into(), "has 3 numbers; it must be an array of 2 numbers [x, y]".into())
+        );
+        assert_eq!(
+            refused(state(&no_file(), "goal", &[1.0, f64::INFINITY], &None)),
+            ("goal.position.1".into(), "inf is not a finite number".into())
+        );
+    }
+
+    #[test]
+    fn max_accel_is_one_positive_number_or_a_pair() {
+        let accel = |v: &str| max_accel(&no_file(), &v.parse::<toml::Table>().unwrap()["a"]);
+        assert_eq!(accel("a = 2").unwrap(), [2.0, 2.0]);
+        assert_eq!(accel("a = [1.5, 3]").unwrap(), [1.5, 3.0]);
+        let allowed = "it must be a number > 0 or an array [ax, ay] of two numbers > 0";
+        assert_eq!(refused(accel("a = 0")), ("limits.max_accel".into(), format!("0 is out of range; {allowed}")));
+        assert_eq!(refused(accel("a = [1, -1]")).1, format!("-1 is out of range; {allowed}"));
+        assert_eq!(refused(accel("a = [1, \"x\"]")).1, format!("holds a non-number; {allowed}"));
+        assert_eq!(refused(accel("a = [1, 2, 3]")).1, format!("is array; {allowed}"));
+        assert_eq!(refused(accel("a = \"fast\"")).1, format!("is string; {allowed}"));
+        assert_eq!(refused(accel("a = nan")).1, format!("NaN is not a finite number; {allowed}"));
+    }
+
+    #[test]
+    fn weights_are_at_least_zero_and_each_is_named() {
+        let w = RawWeights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0 };
+        assert_eq!(
+            weights(&no_file(), &w).unwrap(),
+            Weights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0 }
+        );
+        let bad = RawWeights { terminal: -1.0, ..w };
+        assert_eq!(
+            refused(weights(&no_file(), &bad)),
+            ("weights.terminal".into(), "-1 is out of range; weights must be numbers >= 0".into())
+        );
+        assert_eq!(refused(weights(&no_file(), &RawWeights { obstacle: f64::NAN, ..w })).0, "weights.obstacle");
+    }
+
+    fn penalty(samples_per_step: Option<u64>, ensure_clearance: Option<f64>) -> RawPenalty {
+        RawPenalty { alpha: None, samples_per_step, ensure_clearance }
+    }
+
+    #[test]
+    fn samples_per_step_run_from_1_to_64() {
+        let sampling = |s: Option<u64>| penalty_sampling(&no_file(), &penalty(s, None), 1, 10);
+        let out_of_range = |n: u64| format!("{n} is out of range; it must be an integer from 1 to 64");
+        assert_eq!(sampling(None).unwrap(), (1, None));
+        assert_eq!(refused(sampling(Some(0))), ("penalty.samples_per_step".into(), out_of_range(0)));
+        assert_eq!(sampling(Some(1)).unwrap(), (1, None));
+        assert_eq!(sampling(Some(64)).unwrap(), (64, None));
+        assert_eq!(refused(sampling(Some(65))), ("penalty.samples_per_step".into(), out_of_range(65)));
+    }
+
+    #[test]
+    fn the_penalty_term_count_and_obstacle_count_are_bounded() {
+        // 100000 steps × 100 obstacles × 1 sample is exactly the limit of 10 000 000 terms.
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 100, 100_000).is_ok());
+        assert_eq!(
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 101, 100_000)),
+            (
+                "obstacles".into(),
+                "horizon.steps × obstacles × penalty.samples_per_step = 100000 × 101 × 1 exceeds the limit of 10000000 penalty terms".into()
+            )
+        );
+        assert!(
+            refused(penalty_sampling(&no_file(), &penalty(Some(2), None), 50, 100_001)).1.contains("100001 × 50 × 2")
+        );
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 10_000, 1).is_ok());
+        assert_eq!(
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 10_001, 1)),
+            ("obstacles".into(), "10001 obstacles given; at most 10000 are accepted".into())
+        );
+    }
+
+    #[test]
+    fn ensure_clearance_is_a_margin_of_at_least_zero() {
+        assert_eq!(penalty_sampling(&no_file(), &penalty(None, Some(0.0)), 1, 10).unwrap(), (1, Some(0.0)));
+        assert_eq!(
+            refused(penalty_sampling(&no_file(), &penalty(None, Some(-0.01)), 1, 10)),
+            ("penalty.ensure_clearance".into(), "-0.01 is out of range; it must be a margin in metres >= 0".into())
+        );
+    }
+
+    fn rect(min: [f64; 2], max: [f64; 2]) -> RawObstacle {
+        RawObstacle { min: min.to_vec(), max: max.to_vec() }
+    }
+
+    #[test]
+    fn obstacles_need_min_below_max_in_both_coordinates() {
+        let ok = obstacles(&no_file(), &[rect([0.0, 0.0], [1.0, 2.0])]).unwrap();
+        assert_eq!(ok, [Rect { min: [0.0, 0.0], max: [1.0, 2.0] }]);
+        let message = |min: [f64; 2], max: [f64; 2]| {
+            format!("min {min:?} must be below max {max:?} in both coordinates (min < max)")
+        };
+        for (min, max) in [([1.0, 0.0], [1.0, 2.0]), ([0.0, 2.0], [1.0, 2.0]), ([0.0, 3.0], [1.0, 2.0])] {
+            let (key, got) = refused(obstacles(&no_file(), &[rect([0.0, 0.0], [1.0, 1.0]), rect(min, max)]));
+            assert_eq!((key.as_str(), got), ("obstacles.1", message(min, max)));
+        }
+        let short = RawObstacle { min: vec![0.0], max: vec![1.0, 1.0] };
+        assert_eq!(refused(obstacles(&no_file(), &[short])).0, "obstacles.0.min");
+        assert_eq!(refused(obstacles(&no_file(), &[rect([0.0, 0.0], [1.0, f64::NAN])])).0, "obstacles.0.max.1");
+    }
+
+    #[test]
+    fn the_initial_guess_defaults_to_bang_bang_at_1_5() {
+        let guess = |accel: Option<Vec<f64>>, strategy: Option<&str>| {
+            initial_guess(
+                &no_file(),
+                &RawInitialGuess { accel, strategy: strategy.map(str::to_string), from_csv: None },
+            )
+        };
+        assert_eq!(guess(None, None).unwrap(), ([1.5, 1.5], Strategy::BangBang));
+        assert_eq!(guess(Some(vec![-1.0, 0.5]), Some("multi-start")).unwrap(), ([-1.0, 0.5], Strategy::MultiStart));
+        assert_eq!(guess(None, Some("bang-bang")).unwrap().1, Strategy::BangBang);
+        assert_eq!(
+            refused(guess(None, Some("random"))),
+            (
+                "initial_guess.strategy".into(),
+                "\"random\" is not a strategy; use \"bang-bang\" (the default) or \"multi-start\"".into()
+            )
+        );
+        assert_eq!(refused(guess(Some(vec![1.0, 2.0, 3.0]), None)).0, "initial_guess.accel");
+    }
+
+    fn solver(formulation: Option<&str>, tol: Option<f64>, print_level: Option<u32>) -> RawSolver {
+        RawSolver { max_iter: None, tol, print_level, formulation: formulation.map(str::to_string), ipopt: None }
+    }
+
+    #[test]
+    fn single_shooting_is_limited_to_500_steps() {
+        let f = |name: Option<&str>, steps| formulation(&no_file(), &solver(name, None, None), steps);
+        assert_eq!(f(None, 100_000).unwrap(), Formulation::MultipleShooting);
+        assert_eq!(f(Some("multiple-shooting"), 100_000).unwrap(), Formulation::MultipleShooting);
+        assert_eq!(f(Some("single-shooting"), 500).unwrap(), Formulation::SingleShooting);
+        let (key, message) = refused(f(Some("single-shooting"), 501));
+        assert_eq!(key, "solver.formulation");
+        assert!(
+            message.starts_with("\"single-shooting\" is limited to horizon.steps <= 500")
+                && message.contains("this config has 501"),
+            "{message}"
+        );
+        assert_eq!(
+            refused(f(Some("collocation"), 10)).1,
+            "\"collocation\" is not a formulation; use \"multiple-shooting\" (the default) or \"single-shooting\""
+        );
+    }
+
+    #[test]
+    fn solver_settings_default_and_check_tol_and_print_level() {
+        let s = |tol, print_level| solver_settings(&no_file(), &solver(None, tol, print_level));
+        let defaults = s(None, None).unwrap();
+        assert_eq!((defaults.max_iter, defaults.tol, defaults.print_level, defaults.ipopt.len()), (1000, 1e-8, 0, 0));
+        assert_eq!(s(None, Some(12)).unwrap().print_level, 12);
+        assert_eq!(
+            refused(s(None, Some(13))),
+            ("solver.print_level".into(), "13 is out of range; it must be 0..12".into())
+        );
+        assert_eq!(
+            refused(s(Some(0.0), None)),
+            ("solver.tol".into(), "0 is out of range; it must be a number > 0".into())
+        );
+        assert_eq!(refused(s(Some(f64::NAN), None)).0, "solver.tol");
+    }
+
+    #[test]
+    fn an_endpoint_inside_an_obstacle_is_a_warning_per_obstacle() {
+        let at = |x: f64, y: f64| [x, y, 0.0, 0.0];
+        let two = [Rect { min: [0.0, 0.0], max: [1.0, 1.0] }, Rect { min: [1.0, 0.0], max: [2.0, 1.0] }];
+        assert!(endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(3.0, 0.5), &two).is_empty());
+        let inside = endpoints_in_obstacles(&no_file(), &at(0.5, 0.5), &at(3.0, 0.5), &two);
+        assert_eq!(
+            inside,
+            [
+                "c.toml: start.position [0.5, 0.5] is inside obstacle 0 ([0.0, 0.0] to [1.0, 1.0]); the path cannot be clear"
+            ]
+        );
+        // On the face the two share, the goal is inside both.
+        let shared = endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(1.0, 0.5), &two);
+        assert_eq!(shared.len(), 2, "{shared:?}");
+        assert!(
+            shared[0].contains("goal.position [1.0, 0.5] is inside obstacle 0")
+                && shared[1].contains("inside obstacle 1")
+        );
+    }
 }

@@ -75,3 +75,100 @@ pub(super) fn initial_trajectory(
     let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
     Ok((z, absolute))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The trajectory and its path, or the key and message of an `Invalid` error.
+    type Guess = Result<(Vec<f64>, PathBuf), (String, String)>;
+
+    /// Reads `csv` (written into a fresh directory as `guess.csv`, named relative to it) for a
+    /// horizon of `steps` × `dt`.
+    fn read(csv: &str, steps: usize, dt: f64) -> (Guess, Vec<String>) {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("guess.csv"), csv).unwrap();
+        let loc = Locator { path: Path::new("c.toml"), base: dir.path(), text: "", overrides: &[] };
+        let mut warnings = Vec::new();
+        let got = initial_trajectory(&loc, Path::new("guess.csv"), steps, dt, &mut warnings).map_err(|e| match e {
+            ConfigError::Invalid { key, message, .. } => (key, message),
+            other => panic!("not Invalid: {other}"),
+        });
+        (got, warnings)
+    }
+
+    const TWO_STEPS: &str = "k,t,px,py,vx,vy,ax,ay\n0,0,1,2,3,4,5,6\n1,0.5,7,8,9,10,11,12\n2,1,13,14,15,16,,\n";
+
+    #[test]
+    fn rows_fill_states_and_controls_in_the_variable_layout() {
+        let (got, warnings) = read(TWO_STEPS, 2, 0.5);
+        let (z, path) = got.unwrap();
+        assert!(warnings.is_empty());
+        assert!(path.is_absolute() && path.ends_with("guess.csv"), "{}", path.display());
+        let mut expected = vec![0.0; variable_count(2)];
+        for (k, row) in [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0, 8.0, 9.0, 10.0, 11.0, 12.0]].iter().enumerate() {
+            expected[state_index(k)..state_index(k) + 4].copy_from_slice(&row[..4]);
+            expected[control_index(k)..control_index(k) + 2].copy_from_slice(&row[4..]);
+        }
+        expected[state_index(2)..state_index(2) + 4].copy_from_slice(&[13.0, 14.0, 15.0, 16.0]);
+        assert_eq!(z, expected);
+    }
+
+    #[test]
+    fn an_unreadable_file_is_an_error_of_the_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let loc = Locator { path: Path::new("c.toml"), base: dir.path(), text: "", overrides: &[] };
+        let Err(ConfigError::Invalid { key, message, .. }) =
+            initial_trajectory(&loc, Path::new("missing.csv"), 2, 0.5, &mut Vec::new())
+        else {
+            panic!("a missing file was read")
+        };
+        assert_eq!(key, "initial_guess.from_csv");
+        assert!(message.contains("missing.csv"), "{message}");
+    }
+
+    #[test]
+    fn a_file_of_another_horizon_is_refused_with_both_row_counts() {
+        let (got, _) = read(TWO_STEPS, 3, 0.5);
+        let (key, message) = got.unwrap_err();
+        assert_eq!(key, "initial_guess.from_csv");
+        assert!(message.ends_with("guess.csv has 3 data rows; horizon.steps = 3 needs 4 (k = 0..3)"), "{message}");
+    }
+
+    #[test]
+    fn rows_off_the_grid_name_the_line_and_the_expected_k_and_t() {
+        let (got, _) = read(TWO_STEPS, 2, 0.25);
+        let (key, message) = got.unwrap_err();
+        assert_eq!(key, "initial_guess.from_csv");
+        assert!(
+            message.ends_with("guess.csv, line 3: k = 1.0, t = 0.5; expected k = 1, t = 0.25 (horizon.dt = 0.25)"),
+            "{message}"
+        );
+        let (got, _) = read(&TWO_STEPS.replace("\n1,0.5,", "\n2,0.5,"), 2, 0.5);
+        assert!(got.unwrap_err().1.ends_with("line 3: k = 2.0, t = 0.5; expected k = 1, t = 0.5 (horizon.dt = 0.5)"));
+        // Within 1e-9 relative of the grid is on it.
+        assert!(read(&TWO_STEPS.replace("\n1,0.5,", "\n1,0.5000000001,"), 2, 0.5).0.is_ok());
+    }
+
+    #[test]
+    fn a_missing_control_before_the_last_row_is_refused() {
+        let (got, _) = read(&TWO_STEPS.replace("9,10,11,12", "9,10,11,"), 2, 0.5);
+        let (key, message) = got.unwrap_err();
+        assert_eq!(key, "initial_guess.from_csv");
+        assert!(
+            message.ends_with(
+                "guess.csv, line 3 (k = 1): column ay is empty; every row but the last (k = 2) needs a control"
+            ),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn extra_columns_are_a_warning_of_the_key() {
+        let csv = "k,t,px,py,vx,vy,ax,ay,cost\n0,0,1,2,3,4,5,6,0\n1,1,7,8,9,10,,,0\n";
+        let (got, warnings) = read(csv, 1, 1.0);
+        assert!(got.is_ok());
+        assert_eq!(warnings.len(), 1);
+        assert!(warnings[0].starts_with("initial_guess.from_csv ") && warnings[0].contains("`cost`"), "{warnings:?}");
+    }
+}
