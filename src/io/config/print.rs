@@ -32,16 +32,10 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
         goal_tolerance,
         goal_velocity_tolerance,
         formulation,
-        solver: SolverSettings { max_iter, tol, print_level, ipopt },
+        solver,
     } = &loaded.problem;
-    let num = |x: f64| crate::io::output::format_float(x);
-    let pair = |a: f64, b: f64| format!("[{}, {}]", num(a), num(b));
-    let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
     let mut t = String::new();
-    let mut line = |text: String| {
-        t.push_str(&text);
-        t.push('\n');
-    };
+    let mut line = |text: String| push_line(&mut t, text);
     line(format!("# plan --print-config of {}:", printable(&source.display().to_string())));
     line("# the fully resolved problem, every default filled in, --set and --init applied;".into());
     line("# plan --config with this file solves the same problem.".into());
@@ -74,48 +68,98 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
         Some(m) => format!("ensure_clearance = {}\n", num(*m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
     });
+    initial_guess_table(&mut t, guess_accel, strategy, loaded.from_csv.as_deref())?;
+    solver_tables(&mut t, formulation, solver);
+    Ok(t)
+}
+
+/// `[initial_guess]`: the bang-bang acceleration, the strategy, and `from_csv` as the absolute
+/// path that was read (refused when it is not UTF-8, which TOML cannot hold).
+fn initial_guess_table(
+    t: &mut String,
+    guess_accel: &[f64; 2],
+    strategy: &Strategy,
+    from_csv: Option<&Path>,
+) -> Result<(), ConfigError> {
     let strategy = match strategy {
         Strategy::BangBang => "bang-bang",
         Strategy::MultiStart => "multi-start",
     };
-    line(format!("[initial_guess]\naccel = {}\nstrategy = {}", pair(guess_accel[0], guess_accel[1]), quoted(strategy)));
-    line(match &loaded.from_csv {
-        Some(path) => {
-            let text = path.to_str().ok_or_else(|| ConfigError::NotPrintable { path: path.clone() })?;
-            format!("from_csv = {}\n", quoted(text))
-        }
-        None => "# from_csv: not set (the bang-bang guess)\n".into(),
-    });
+    push_line(
+        t,
+        format!("[initial_guess]\naccel = {}\nstrategy = {}", pair(guess_accel[0], guess_accel[1]), quoted(strategy)),
+    );
+    push_line(
+        t,
+        match from_csv {
+            Some(path) => {
+                let text = path.to_str().ok_or_else(|| ConfigError::NotPrintable { path: path.to_path_buf() })?;
+                format!("from_csv = {}\n", quoted(text))
+            }
+            None => "# from_csv: not set (the bang-bang guess)\n".into(),
+        },
+    );
+    Ok(())
+}
+
+/// `[solver]` and `[solver.ipopt]`.
+fn solver_tables(t: &mut String, formulation: &Formulation, solver: &SolverSettings) {
+    let SolverSettings { max_iter, tol, print_level, ipopt } = solver;
     let formulation = match formulation {
         Formulation::MultipleShooting => "multiple-shooting",
         Formulation::SingleShooting => "single-shooting",
     };
-    line(format!(
-        "[solver]\nmax_iter = {max_iter}\ntol = {}\nprint_level = {print_level}\nformulation = {}\n",
-        num(*tol),
-        quoted(formulation)
-    ));
-    line("[solver.ipopt]".into());
-    line("# Ipopt options plan sets, in this order: tol, max_iter and print_level from [solver]".into());
-    line("# (print_level 0 under -q; 5 under -v when it is 0), then these defaults, then this".into());
-    line("# table (later settings win; uncomment a default to pin it):".into());
+    push_line(
+        t,
+        format!(
+            "[solver]\nmax_iter = {max_iter}\ntol = {}\nprint_level = {print_level}\nformulation = {}\n",
+            num(*tol),
+            quoted(formulation)
+        ),
+    );
+    ipopt_table(t, ipopt);
+}
+
+/// `[solver.ipopt]`: plan's own defaults as comments (marked where the table overrides them),
+/// then the table's options.
+fn ipopt_table(t: &mut String, ipopt: &[(String, OptionValue)]) {
+    push_line(t, "[solver.ipopt]".into());
+    push_line(t, "# Ipopt options plan sets, in this order: tol, max_iter and print_level from [solver]".into());
+    push_line(t, "# (print_level 0 under -q; 5 under -v when it is 0), then these defaults, then this".into());
+    push_line(t, "# table (later settings win; uncomment a default to pin it):".into());
     for (name, value) in crate::solver::options::DEFAULT_IPOPT_OPTIONS {
         if ipopt.iter().any(|(n, _)| n == name) {
-            line(format!("# ({name}: plan's default {value}, set below)"));
+            push_line(t, format!("# ({name}: plan's default {value}, set below)"));
         } else {
-            line(format!("# {name} = {value}"));
+            push_line(t, format!("# {name} = {value}"));
         }
     }
-    line("# and always sb = \"yes\" and option_file_name = \"\" (no ipopt.opt file is read).".into());
+    push_line(t, "# and always sb = \"yes\" and option_file_name = \"\" (no ipopt.opt file is read).".into());
     for (name, value) in ipopt {
         let value = match value {
             OptionValue::Str(s) => quoted(s),
             OptionValue::Int(i) => i.to_string(),
             OptionValue::Num(x) => num(*x),
         };
-        line(format!("{name} = {value}"));
+        push_line(t, format!("{name} = {value}"));
     }
-    Ok(t)
+}
+
+fn push_line(t: &mut String, text: String) {
+    t.push_str(&text);
+    t.push('\n');
+}
+
+fn num(x: f64) -> String {
+    crate::io::output::format_float(x)
+}
+
+fn pair(a: f64, b: f64) -> String {
+    format!("[{}, {}]", num(a), num(b))
+}
+
+fn quoted(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
 }
 
 #[cfg(test)]
@@ -170,5 +214,29 @@ mod tests {
             assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
             assert_eq!(to_toml(&again, Path::new("configs/default.toml")).unwrap(), text, "{sets:?}: not idempotent");
         }
+    }
+
+    #[test]
+    fn a_default_the_ipopt_table_sets_is_marked_and_the_value_written_below() {
+        let text = to_toml(
+            &loaded(&["solver.ipopt.mumps_scaling=8", "solver.ipopt.mu_strategy=\"adaptive\""]),
+            Path::new("c"),
+        )
+        .unwrap();
+        let table = &text[text.find("[solver.ipopt]\n").unwrap()..];
+        assert!(table.contains("\n# (mumps_scaling: plan's default 0, set below)\n"), "{table}");
+        assert!(table.contains("\n# mumps_pivot_order = 2\n"), "{table}");
+        assert!(table.ends_with("\nmu_strategy = \"adaptive\"\nmumps_scaling = 8\n"), "{table}");
+    }
+
+    #[test]
+    fn a_from_csv_path_toml_cannot_hold_is_refused() {
+        use std::os::unix::ffi::OsStrExt;
+        let mut printed = loaded(&[]);
+        let path = std::path::PathBuf::from(std::ffi::OsStr::from_bytes(b"/tmp/guess\xff.csv"));
+        printed.from_csv = Some(path.clone());
+        assert!(matches!(to_toml(&printed, Path::new("c")), Err(ConfigError::NotPrintable { path: p }) if p == path));
+        printed.from_csv = Some("/tmp/guess \"1\".csv".into());
+        assert!(to_toml(&printed, Path::new("c")).unwrap().contains("\nfrom_csv = '/tmp/guess \"1\".csv'\n"));
     }
 }
