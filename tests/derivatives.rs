@@ -6,8 +6,8 @@
 
 mod common;
 use common::{
-    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
-    derivative_failures, ipopt_derivative_checker, nlp_gradient, two_obstacles,
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, derivative_failures,
+    full_hessian, ipopt_derivative_checker, nlp_gradient, two_obstacles,
 };
 use plan::model::clearance::Rect;
 use plan::model::cost::{penalty, softplus};
@@ -158,13 +158,13 @@ fn far_from_obstacles_gradient_and_hessian_match_the_closed_form() {
                     );
                 }
             }
-            let dense = dense_hessian(&nlp, &z, 1.0);
+            let full = full_hessian(&nlp, &z, 1.0);
             for i in 0..g.len() {
                 for j in 0..g.len() {
                     assert!(
-                        (dense[i][j] - h[i][j]).abs() <= 1e-12 * (1.0 + h[i][j].abs()),
+                        (full[i][j] - h[i][j]).abs() <= 1e-12 * (1.0 + h[i][j].abs()),
                         "{what}: Hessian ({i},{j}) = {} vs {}",
-                        dense[i][j],
+                        full[i][j],
                         h[i][j]
                     );
                 }

@@ -1,10 +1,10 @@
-//! The single-shooting NLP: its rollout against the dynamics, its gradient and dense Hessian
+//! The single-shooting NLP: its rollout against the dynamics, its gradient and full Hessian
 //! against central finite differences (the tolerance model of tests/derivatives.rs), Ipopt's own
 //! derivative checker, and end-to-end solves against the multiple-shooting solution.
 
 mod common;
 use common::{
-    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, dense_hessian, derivative_checker_problem,
+    Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, full_hessian,
     plain_cost, plain_step, two_obstacles,
 };
 use std::time::Instant;
@@ -116,7 +116,7 @@ fn hessian_scales_with_obj_factor() {
     let mut rng = Rng(3);
     let (p, u) = random_point(&mut rng, &problem, Place::Through);
     let nlp = SingleShooting::new(&p).unwrap();
-    let (one, half) = (dense_hessian(&nlp, &u, 1.0), dense_hessian(&nlp, &u, 0.5));
+    let (one, half) = (full_hessian(&nlp, &u, 1.0), full_hessian(&nlp, &u, 0.5));
     for (r1, rh) in one.iter().zip(&half) {
         for (a, b) in r1.iter().zip(rh) {
             assert!((0.5 * a - b).abs() <= 1e-12 * (1.0 + a.abs()), "{a} vs {b}");
@@ -125,7 +125,7 @@ fn hessian_scales_with_obj_factor() {
 }
 
 #[test]
-fn hessian_pattern_is_the_dense_lower_triangle() {
+fn hessian_pattern_is_the_full_lower_triangle() {
     for steps in [1, 2, 20] {
         let mut problem = Problem::seed();
         problem.steps = steps;

@@ -19,7 +19,7 @@ use tempfile::TempDir;
 
 use common::{plain_sampled_clearance, plain_signed_distance};
 use plan::io::compare::read_reference;
-use plan::model::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+use plan::model::trajectory::{ObstacleClearance, Trajectory, control_index, state_index, variable_count};
 
 // ------------------------------------------------------------------------------------------------
 // Fixtures and helpers
@@ -318,7 +318,7 @@ fn corner_cut_casadi_reference_has_the_same_weakness() {
 
     let knot = traj.knot_clearance(&problem.obstacles).unwrap();
     let per = traj.path_clearance(&problem.obstacles);
-    let path = min_clearance(&per).unwrap();
+    let path = ObstacleClearance::closest(&per).unwrap().distance;
     assert!(knot > 0.0, "reference knot clearance {knot}");
     assert!(path < -0.5, "reference path clearance {path}");
     let c = per[0];

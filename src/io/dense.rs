@@ -7,6 +7,7 @@
 //! [`crate::io::output::write_csv`].
 
 use crate::io::output::Row;
+use crate::model::kinematics::{Control, State, position_after, position_of, state, velocity_after, velocity_of};
 use crate::model::trajectory::Trajectory;
 
 /// Largest number of dense rows produced (about 1 GB of CSV).
@@ -38,7 +39,7 @@ pub enum DenseError {
 /// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within a few ulps
 /// (rounding) of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
 /// control.
-pub fn sample(trajectory: &Trajectory, t: f64) -> ([f64; 4], Option<[f64; 2]>) {
+pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
     let n = trajectory.steps;
     let stages = trajectory.stages();
     let horizon = trajectory.time(n);
@@ -58,11 +59,9 @@ pub fn sample(trajectory: &Trajectory, t: f64) -> ([f64; 4], Option<[f64; 2]>) {
     };
     let k = (k.max(0.0) as usize).min(n - 1);
     let tau = t - trajectory.time(k);
-    let [px, py, vx, vy] = stages.state(k);
-    let u = stages.control(k);
-    let state =
-        [px + tau * (vx + 0.5 * u[0] * tau), py + tau * (vy + 0.5 * u[1] * tau), vx + u[0] * tau, vy + u[1] * tau];
-    (state, Some(u))
+    let x = stages.state(k);
+    let (p, v, u) = (position_of(&x), velocity_of(&x), stages.control(k));
+    (state(position_after(p, v, u, tau), velocity_after(v, u, tau)), Some(u))
 }
 
 /// The number of rows [`dense_rows`] gives for a horizon `T = N·dt` (`trajectory.time(N)`), so a

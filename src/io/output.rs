@@ -13,17 +13,36 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use serde::Serialize;
 
 use crate::io::paths::{self, Destination};
+use crate::model::kinematics::{CONTROL_DIM, Control, STATE_DIM, State};
 use crate::model::trajectory::Trajectory;
 
+/// Columns of a CSV row: k, t, the state, the control.
+pub const CSV_COLUMNS: usize = 2 + STATE_DIM + CONTROL_DIM;
+/// Column of the state's first component (px).
+const STATE_COLUMN: usize = 2;
+/// Column of the control's first component (ax).
+const CONTROL_COLUMN: usize = STATE_COLUMN + STATE_DIM;
+
 /// The CSV header, fixed by the interface.
-pub const CSV_HEADER: [&str; 8] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"];
+pub const CSV_HEADER: [&str; CSV_COLUMNS] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"];
 
 /// One CSV row as numbers; `None` is an empty field (the last row's controls).
-pub type Row = [Option<f64>; 8];
+pub type Row = [Option<f64>; CSV_COLUMNS];
 
 /// One CSV row: index k, time t, state x and the control in force (`None` on the last row).
-pub fn row(k: usize, t: f64, x: [f64; 4], u: Option<[f64; 2]>) -> Row {
-    [Some(k as f64), Some(t), Some(x[0]), Some(x[1]), Some(x[2]), Some(x[3]), u.map(|u| u[0]), u.map(|u| u[1])]
+pub fn row(k: usize, t: f64, x: State, u: Option<Control>) -> Row {
+    let mut row = [None; CSV_COLUMNS];
+    row[0] = Some(k as f64);
+    row[1] = Some(t);
+    for (cell, value) in row[STATE_COLUMN..CONTROL_COLUMN].iter_mut().zip(x) {
+        *cell = Some(value);
+    }
+    if let Some(u) = u {
+        for (cell, value) in row[CONTROL_COLUMN..].iter_mut().zip(u) {
+            *cell = Some(value);
+        }
+    }
+    row
 }
 
 /// The trajectory as CSV rows: row k holds x_k and the control applied on [t_k, t_{k+1}).

@@ -18,7 +18,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use crate::model::clearance::Rect;
 use crate::model::cost::cost_terms;
 use crate::model::problem::Problem;
-use crate::model::trajectory::Trajectory;
+use crate::model::trajectory::{ObstacleClearance, Trajectory};
 
 /// Picture size in pixels.
 pub const WIDTH: u32 = 1000;
@@ -63,36 +63,14 @@ fn draw_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) ->
     PlotError::Draw(e.to_string())
 }
 
-/// The smallest continuous clearance over all segments and obstacles.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MinClearance {
-    /// Signed distance in metres (negative = inside).
-    pub distance: f64,
-    /// Interval index k of the segment on [t_k, t_{k+1}].
-    pub segment: usize,
-    /// Local time in the segment.
-    pub tau: f64,
-    /// Index of the obstacle.
-    pub obstacle: usize,
-    /// Where on the path it occurs.
-    pub point: [f64; 2],
-}
-
-/// Exact minimum clearance of the continuous path (`Trajectory::path_clearance`); `None`
-/// without obstacles or segments. The first obstacle wins ties.
-pub fn min_clearance(obstacles: &[Rect], trajectory: &Trajectory) -> Option<MinClearance> {
+/// The closest approach of the continuous path that the picture marks
+/// ([`ObstacleClearance::closest`] of `Trajectory::path_clearance`); `None` without obstacles
+/// or without a segment (a single point has no path to mark).
+pub fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> Option<ObstacleClearance> {
     if trajectory.steps == 0 {
         return None;
     }
-    trajectory.path_clearance(obstacles).into_iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).map(|c| {
-        MinClearance {
-            distance: c.distance,
-            segment: c.segment,
-            tau: c.time - trajectory.time(c.segment),
-            obstacle: c.obstacle,
-            point: c.position,
-        }
-    })
+    ObstacleClearance::closest(&trajectory.path_clearance(obstacles))
 }
 
 /// The continuous path: `per_segment` points per interval from the exact quadratic, plus p_N.
@@ -230,7 +208,7 @@ fn draw<DB: DrawingBackend>(
     banner: Option<&str>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let clearance = min_clearance(&problem.obstacles, trajectory);
+    let clearance = closest_approach(&problem.obstacles, trajectory);
     let cost = cost_terms(problem, trajectory.stages()).total();
     let mut title = format!("cost J = {}", short(cost));
     if let Some(c) = &clearance {
@@ -256,7 +234,7 @@ fn draw_plane<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     problem: &Problem,
     trajectory: &Trajectory,
-    clearance: Option<&MinClearance>,
+    clearance: Option<&ObstacleClearance>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let stages = trajectory.stages();
     let path = path_points(trajectory, PATH_SAMPLES_PER_SEGMENT);
@@ -323,7 +301,8 @@ fn draw_plane<DB: DrawingBackend>(
         let corners = [(r.min[0], r.min[1]), (r.max[0], r.max[1])];
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_FILL.filled())))?;
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_EDGE.stroke_width(1))))?;
-        let centre = (0.5 * (r.min[0] + r.max[0]), 0.5 * (r.min[1] + r.max[1]));
+        let centre = r.centre();
+        let centre = (centre[0], centre[1]);
         chart.draw_series(std::iter::once(Text::new(format!("#{j}"), centre, label.clone())))?;
     }
 
@@ -345,7 +324,7 @@ fn draw_plane<DB: DrawingBackend>(
     draw_label(&mut chart, goal, (goal.0 - before_last[0], goal.1 - before_last[1]), 12.0, &[LEGEND_GOAL], &GOAL)?;
 
     if let Some(c) = clearance {
-        let p = c.point;
+        let p = c.position;
         // The nearest point of the union's boundary (outside: of the union).
         let q = crate::model::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
         chart.draw_series(DashedLineSeries::new(vec![(p[0], p[1]), (q[0], q[1])], 4, 3, CLEARANCE.stroke_width(2)))?;
@@ -355,7 +334,7 @@ fn draw_plane<DB: DrawingBackend>(
         let (anchor, dir) =
             if c.distance >= 0.0 { (p, [p[0] - q[0], p[1] - q[1]]) } else { (q, [q[0] - p[0], q[1] - p[1]]) };
         let first_line = format!("{LEGEND_CLEARANCE} {} m", short(c.distance));
-        let second_line = format!("t = {} s, obstacle #{}", short(trajectory.time(c.segment) + c.tau), c.obstacle);
+        let second_line = format!("t = {} s, obstacle #{}", short(c.time), c.obstacle);
         draw_label(
             &mut chart,
             (anchor[0], anchor[1]),
@@ -601,10 +580,10 @@ mod tests {
     }
 
     #[test]
-    fn min_clearance_is_the_exact_minimum_over_segments_and_obstacles() {
+    fn closest_approach_is_the_exact_minimum_over_segments_and_obstacles() {
         let problem = problem_with_two_obstacles();
         let traj = rollout(&problem);
-        let c = min_clearance(&problem.obstacles, &traj).unwrap();
+        let c = closest_approach(&problem.obstacles, &traj).unwrap();
         // Fine sampling can only find larger (or equal) distances, and gets close.
         let sampled = (0..traj.steps)
             .flat_map(|k| {
@@ -614,9 +593,13 @@ mod tests {
             .flat_map(|p| problem.obstacles.iter().map(move |r| crate::model::clearance::signed_distance(p, r)))
             .fold(f64::INFINITY, f64::min);
         assert!(c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3, "{c:?} vs {sampled}");
-        let p = traj.segment(c.segment).position(c.tau);
-        assert!((p[0] - c.point[0]).abs() < 1e-9 && (p[1] - c.point[1]).abs() < 1e-9, "{p:?} vs {:?}", c.point);
-        assert_eq!(min_clearance(&[], &traj), None);
+        let p = traj.segment(c.segment).position(c.time - traj.time(c.segment));
+        assert!(
+            (p[0] - c.position[0]).abs() < 1e-9 && (p[1] - c.position[1]).abs() < 1e-9,
+            "{p:?} vs {:?}",
+            c.position
+        );
+        assert_eq!(closest_approach(&[], &traj), None);
     }
 
     #[test]

@@ -16,7 +16,7 @@ use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
-use crate::model::trajectory::{ObstacleClearance, min_clearance};
+use crate::model::trajectory::ObstacleClearance;
 use crate::solver::ipopt::IPOPT_VERSION;
 use crate::strategy::planner::{Inflation, Plan, RefinementStop, Round};
 
@@ -254,7 +254,7 @@ impl Summary {
         let solution = &best.solution;
         let t = &solution.trajectory;
         let per_obstacle = t.path_clearance(&problem.obstacles);
-        let path_clearance = min_clearance(&per_obstacle).unwrap_or(f64::INFINITY);
+        let path_clearance = ObstacleClearance::closest(&per_obstacle).map_or(f64::INFINITY, |c| c.distance);
         let terminal_position_error = t.terminal_position_error(&problem.goal);
         let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();

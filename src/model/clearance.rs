@@ -48,31 +48,45 @@
 //! Accuracy: distances are exact up to rounding of the inputs, i.e. an absolute error of a few
 //! `f64::EPSILON * max|coordinate|` (about 1e-10 m at 1e6 m). Inputs must be finite;
 //! non-finite inputs never panic but give an unspecified (possibly NaN) result.
+//!
+//! The method is planar (four edge lines, four corners): [`Point`] names a position of the
+//! plane, but the algorithm itself is written for `DIM` = 2.
+
+use crate::model::kinematics::{Control, Point, Vector, position_after};
 
 /// Axis-aligned rectangle `[min[0], max[0]] x [min[1], max[1]]`; requires `min < max` per axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rect {
-    pub min: [f64; 2],
-    pub max: [f64; 2],
+    pub min: Point,
+    pub max: Point,
+}
+
+impl Rect {
+    /// The centre, (min + max)/2 per axis.
+    pub fn centre(&self) -> Point {
+        std::array::from_fn(|i| 0.5 * (self.min[i] + self.max[i]))
+    }
+
+    /// Half the extent per axis, (max − min)/2.
+    pub fn half_extent(&self) -> Vector {
+        std::array::from_fn(|i| 0.5 * (self.max[i] - self.min[i]))
+    }
 }
 
 /// Constant-acceleration path piece: `p(tau) = p0 + v0*tau + accel*tau^2/2` for
 /// `tau in [0, duration]`. A non-positive or NaN duration is treated as 0 (a single point).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
-    pub p0: [f64; 2],
-    pub v0: [f64; 2],
-    pub accel: [f64; 2],
+    pub p0: Point,
+    pub v0: Vector,
+    pub accel: Control,
     pub duration: f64,
 }
 
 impl Segment {
     /// Position at local time `tau` (not clamped to `[0, duration]`).
-    pub fn position(&self, tau: f64) -> [f64; 2] {
-        [
-            self.p0[0] + tau * (self.v0[0] + 0.5 * self.accel[0] * tau),
-            self.p0[1] + tau * (self.v0[1] + 0.5 * self.accel[1] * tau),
-        ]
+    pub fn position(&self, tau: f64) -> Point {
+        position_after(self.p0, self.v0, self.accel, tau)
     }
 }
 
@@ -80,7 +94,7 @@ impl Segment {
 ///
 /// Outside or on the boundary: Euclidean distance to the rectangle (`>= 0`, exactly `0.0` on
 /// the boundary). Strictly inside: `-min(x - xmin, xmax - x, y - ymin, ymax - y)`.
-pub fn signed_distance(p: [f64; 2], r: &Rect) -> f64 {
+pub fn signed_distance(p: Point, r: &Rect) -> f64 {
     let dx = (r.min[0] - p[0]).max(p[0] - r.max[0]);
     let dy = (r.min[1] - p[1]).max(p[1] - r.max[1]);
     if dx > 0.0 || dy > 0.0 {
@@ -285,7 +299,7 @@ fn candidate_times(seg: &Segment, r: &Rect, dt: f64) -> Times<48> {
 }
 
 /// Coefficients (ascending) of `(p(tau) - e) . p'(tau)`, half the derivative of `|p - e|^2`.
-fn vertex_cubic(seg: &Segment, e: [f64; 2]) -> [f64; 4] {
+fn vertex_cubic(seg: &Segment, e: Point) -> [f64; 4] {
     let [vx, vy] = seg.v0;
     let [ax, ay] = seg.accel;
     let (ex, ey) = (seg.p0[0] - e[0], seg.p0[1] - e[1]);
@@ -347,21 +361,21 @@ pub struct BoundaryPiece {
 
 impl BoundaryPiece {
     /// Euclidean distance from `p` to the piece.
-    pub fn distance(&self, p: [f64; 2]) -> f64 {
+    pub fn distance(&self, p: Point) -> f64 {
         let (a, b) = (self.axis, 1 - self.axis);
         let along = (self.lo - p[b]).max(p[b] - self.hi).max(0.0);
         (p[a] - self.at).hypot(along)
     }
 
     /// The point of the piece nearest to `p`.
-    pub fn nearest(&self, p: [f64; 2]) -> [f64; 2] {
+    pub fn nearest(&self, p: Point) -> Point {
         let mut q = p;
         q[self.axis] = self.at;
         q[1 - self.axis] = p[1 - self.axis].clamp(self.lo, self.hi);
         q
     }
 
-    fn ends(&self) -> [[f64; 2]; 2] {
+    fn ends(&self) -> [Point; 2] {
         let mut e = [[0.0; 2]; 2];
         for (k, s) in [self.lo, self.hi].into_iter().enumerate() {
             e[k][self.axis] = self.at;
@@ -403,7 +417,7 @@ pub struct ClearanceScratch {
     entered: Vec<usize>,
     pieces: Vec<BoundaryPiece>,
     lines: Vec<(usize, f64)>,
-    vertices: Vec<[f64; 2]>,
+    vertices: Vec<Point>,
     times: Vec<f64>,
 }
 
@@ -501,7 +515,7 @@ fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
 }
 
 /// Lower and upper corner of the axis-aligned box holding the whole segment.
-fn segment_bounds(seg: &Segment, dt: f64) -> ([f64; 2], [f64; 2]) {
+fn segment_bounds(seg: &Segment, dt: f64) -> (Point, Point) {
     let (a, b) = (seg.position(0.0), seg.position(dt));
     let mut lo = [a[0].min(b[0]), a[1].min(b[1])];
     let mut hi = [a[0].max(b[0]), a[1].max(b[1])];
@@ -598,7 +612,7 @@ impl Obstacles {
     }
 
     /// Depth of a point inside obstacle `i` below the union's boundary (`>= 0`).
-    fn depth_in(&self, p: [f64; 2], i: usize) -> f64 {
+    fn depth_in(&self, p: Point, i: usize) -> f64 {
         match self.cluster_boundary(i) {
             None => -signed_distance(p, &self.rects[i]),
             Some(pieces) => pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min),
@@ -608,7 +622,7 @@ impl Obstacles {
     /// Signed distance to the union (`+inf` without obstacles, NaN for a NaN point): the
     /// distance to the nearest obstacle outside, minus the depth below the union's boundary
     /// inside.
-    pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
+    pub fn signed_distance(&self, p: Point) -> f64 {
         let mut best = (f64::INFINITY, 0);
         for (i, r) in self.rects.iter().enumerate() {
             let d = signed_distance(p, r);
@@ -627,14 +641,14 @@ impl Obstacles {
 
     /// The per-obstacle clearance `c_i(p)`: `dist(p, R_i)` outside obstacle `i`, minus the
     /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
-    pub fn obstacle_distance(&self, p: [f64; 2], i: usize) -> f64 {
+    pub fn obstacle_distance(&self, p: Point, i: usize) -> f64 {
         let d = signed_distance(p, &self.rects[i]);
         if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
     }
 
     /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
     /// without obstacles.
-    pub fn nearest_boundary_point(&self, p: [f64; 2]) -> [f64; 2] {
+    pub fn nearest_boundary_point(&self, p: Point) -> Point {
         let mut best = (f64::INFINITY, 0);
         for (i, r) in self.rects.iter().enumerate() {
             let d = signed_distance(p, r);
@@ -773,16 +787,16 @@ impl Obstacles {
             let w0 = [seg.p0[0] - e1[0], seg.p0[1] - e1[1]];
             for e2 in &vertices[n + 1..] {
                 let d = [e2[0] - e1[0], e2[1] - e1[1]];
-                let dot = |u: [f64; 2]| u[0] * d[0] + u[1] * d[1];
+                let dot = |u: Vector| u[0] * d[0] + u[1] * d[1];
                 push_quadratic_roots(&mut tmp, dot(seg.accel), 2.0 * dot(seg.v0), 2.0 * dot(w0) - dot(d));
                 drain(&mut tmp, times);
             }
         }
 
-        let depth = |p: [f64; 2]| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
+        let depth = |p: Point| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
         for &tau in times.iter() {
             let p = seg.position(tau);
-            let mut depth_here: Option<([f64; 2], f64)> = None;
+            let mut depth_here: Option<(Point, f64)> = None;
             for &i in group {
                 let r = &self.rects[i];
                 let d = signed_distance(p, r);
@@ -828,7 +842,7 @@ fn inside_near(seg: &Segment, r: &Rect, tau: f64, dt: f64) -> Option<f64> {
 }
 
 /// The nearest point of a rectangle's boundary to a point `p` inside it.
-fn nearest_edge_point(p: [f64; 2], r: &Rect) -> [f64; 2] {
+fn nearest_edge_point(p: Point, r: &Rect) -> Point {
     let d = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
     let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
     match i {

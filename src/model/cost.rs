@@ -5,8 +5,22 @@
 //! P_o(p) = σ(px−xmin)·σ(xmax−px)·σ(py−ymin)·σ(ymax−py), σ(z) = ln(1+e^{αz})/α.
 
 use crate::model::clearance::Rect;
+use crate::model::kinematics::{
+    CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY, Vector, basis_position, position_basis, position_of,
+    velocity_of,
+};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{Stages, control_index, state_index};
+use crate::model::trajectory::{STAGE_DIM, Stages, control_index, state_index};
+
+/// An interval's local variables (px, py, vx, vy, ax, ay) are p, v and a, `DIM` each, in the
+/// order of [`position_basis`]'s coefficients: local variable `a` is coefficient `a / DIM` of
+/// axis `a % DIM`.
+const _: () = assert!(STAGE_DIM == 3 * DIM && VELOCITY == DIM && POSITION == 0);
+
+/// Entries in the lower triangle of an n×n symmetric matrix.
+const fn triangle(n: usize) -> usize {
+    n * (n + 1) / 2
+}
 
 /// σ(z) = ln(1+e^{αz})/α and its first two derivatives, at one point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,9 +49,9 @@ pub fn softplus(alpha: f64, z: f64) -> Softplus {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Penalty {
     pub value: f64,
-    pub gradient: [f64; 2],
+    pub gradient: Vector,
     /// Symmetric: [[∂²/∂px², ∂²/∂px∂py], [∂²/∂py∂px, ∂²/∂py²]].
-    pub hessian: [[f64; 2]; 2],
+    pub hessian: [[f64; DIM]; DIM],
 }
 
 /// One axis's factor σ(s−lo)·σ(hi−s) with its first two derivatives in s.
@@ -51,9 +65,10 @@ fn axis_factor(alpha: f64, s: f64, lo: f64, hi: f64) -> (f64, f64, f64) {
     (value, d1, d2)
 }
 
-/// P(p) = X(px)·Y(py) for one rectangle, with exact first and second derivatives.
+/// P(p) = X(px)·Y(py) for one rectangle, with exact first and second derivatives (written out
+/// for the plane, `DIM` = 2).
 #[inline]
-pub fn penalty(alpha: f64, rect: &Rect, p: [f64; 2]) -> Penalty {
+pub fn penalty(alpha: f64, rect: &Rect, p: Point) -> Penalty {
     let (x, dx, ddx) = axis_factor(alpha, p[0], rect.min[0], rect.max[0]);
     let (y, dy, ddy) = axis_factor(alpha, p[1], rect.min[1], rect.max[1]);
     let cross = dx * dy;
@@ -83,14 +98,14 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
 
 /// Sum of every obstacle's penalty at point p (unweighted).
 #[inline]
-fn penalty_sum(problem: &Problem, p: [f64; 2]) -> Penalty {
-    let mut total = Penalty { value: 0.0, gradient: [0.0; 2], hessian: [[0.0; 2]; 2] };
+fn penalty_sum(problem: &Problem, p: Point) -> Penalty {
+    let mut total = Penalty { value: 0.0, gradient: [0.0; DIM], hessian: [[0.0; DIM]; DIM] };
     for rect in &problem.obstacles {
         let one = penalty(problem.alpha, rect, p);
         total.value += one.value;
-        for i in 0..2 {
+        for i in 0..DIM {
             total.gradient[i] += one.gradient[i];
-            for j in 0..2 {
+            for j in 0..DIM {
                 total.hessian[i][j] += one.hessian[i][j];
             }
         }
@@ -103,19 +118,18 @@ fn penalty_sum(problem: &Problem, p: [f64; 2]) -> Penalty {
 /// With S = `samples_per_step`, interval k contributes samples at τ_j = j·dt/S, j = 1..S: the
 /// last is the knot p_{k+1} itself (the seed's term when S = 1); the others are the exact
 /// position p_k + v_k τ + ½ u_k τ² between knots, linear in interval k's own variables
-/// (px_k, py_k, vx_k, vy_k, ax_k, ay_k). Every sample has weight w_o/S.
+/// (px_k, py_k, vx_k, vy_k, ax_k, ay_k) with the coefficients of [`position_basis`]. Every
+/// sample has weight w_o/S.
 #[inline]
 fn sample_coefficients(dt: f64, samples: usize, j: usize) -> [f64; 3] {
-    let tau = j as f64 * dt / samples as f64;
-    [1.0, tau, 0.5 * tau * tau]
+    position_basis(j as f64 * dt / samples as f64)
 }
 
 /// Position of an in-between sample from interval k's variables.
 #[inline]
-fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> [f64; 2] {
+fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> Point {
     let x = z.state(k);
-    let u = z.control(k);
-    [c[0] * x[0] + c[1] * x[2] + c[2] * u[0], c[0] * x[1] + c[1] * x[3] + c[2] * u[1]]
+    basis_position(c, position_of(&x), velocity_of(&x), z.control(k))
 }
 
 /// Evaluates the four cost terms at a stage vector.
@@ -126,12 +140,12 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
     let smoothness: f64 = (1..n)
         .map(|k| {
             let (a, b) = (z.control(k), z.control(k - 1));
-            squared_norm([a[0] - b[0], a[1] - b[1]])
+            squared_norm::<CONTROL_DIM>(std::array::from_fn(|c| a[c] - b[c]))
         })
         .sum();
     let x_n = z.state(n);
     let g = &problem.goal;
-    let terminal = squared_norm([x_n[0] - g[0], x_n[1] - g[1], x_n[2] - g[2], x_n[3] - g[3]]);
+    let terminal = squared_norm::<STATE_DIM>(std::array::from_fn(|c| x_n[c] - g[c]));
     let mut obstacle = 0.0;
     if !problem.obstacles.is_empty() {
         obstacle = (1..=n).map(|k| penalty_sum(problem, z.position(k)).value).sum();
@@ -161,12 +175,13 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
     for k in 0..n {
         let u = z.control(k);
         let i = control_index(k);
-        grad[i] += 2.0 * w.control * u[0];
-        grad[i + 1] += 2.0 * w.control * u[1];
+        for c in 0..CONTROL_DIM {
+            grad[i + c] += 2.0 * w.control * u[c];
+        }
         if k + 1 < n {
             let next = z.control(k + 1);
             let j = control_index(k + 1);
-            for c in 0..2 {
+            for c in 0..CONTROL_DIM {
                 let d = 2.0 * w.smoothness * (next[c] - u[c]);
                 grad[j + c] += d;
                 grad[i + c] -= d;
@@ -175,7 +190,7 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
     }
     let x_n = z.state(n);
     let i = state_index(n);
-    for c in 0..4 {
+    for c in 0..STATE_DIM {
         grad[i + c] += 2.0 * w.terminal * (x_n[c] - problem.goal[c]);
     }
     if !problem.obstacles.is_empty() {
@@ -183,9 +198,10 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
         let wo = w.obstacle / s as f64;
         for k in 1..=n {
             let p = penalty_sum(problem, z.position(k));
-            let i = state_index(k);
-            grad[i] += wo * p.gradient[0];
-            grad[i + 1] += wo * p.gradient[1];
+            let i = state_index(k) + POSITION;
+            for c in 0..DIM {
+                grad[i + c] += wo * p.gradient[c];
+            }
         }
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
@@ -193,17 +209,17 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
                 let p = penalty_sum(problem, sample_position(&z, k, &c));
                 let i = state_index(k);
                 // Local variables (px, py, vx, vy, ax, ay) of interval k are contiguous.
-                for a in 0..6 {
-                    grad[i + a] += wo * c[a / 2] * p.gradient[a % 2];
+                for a in 0..STAGE_DIM {
+                    grad[i + a] += wo * c[a / DIM] * p.gradient[a % DIM];
                 }
             }
         }
     }
 }
 
-/// Position of (row, column) a ≥ b in a packed 6×6 lower triangle.
+/// Position of (row, column) a ≥ b in a packed lower triangle (row by row).
 const fn packed(a: usize, b: usize) -> usize {
-    a * (a + 1) / 2 + b
+    triangle(a) + b
 }
 
 /// The sparsity pattern of ∇²J (lower triangle, row ≥ column) and where each term's entries go.
@@ -219,14 +235,14 @@ const fn packed(a: usize, b: usize) -> usize {
 pub struct HessianLayout {
     pub rows: Vec<i32>,
     pub cols: Vec<i32>,
-    /// Slots of (px_k,px_k), (py_k,px_k), (py_k,py_k), index k − 1.
-    knot: Vec<[usize; 3]>,
-    terminal_velocity: [usize; 2],
-    control_diagonal: Vec<[usize; 2]>,
+    /// Slots of the packed position block (px_k,px_k), (py_k,px_k), (py_k,py_k), index k − 1.
+    knot: Vec<[usize; triangle(DIM)]>,
+    terminal_velocity: [usize; DIM],
+    control_diagonal: Vec<[usize; CONTROL_DIM]>,
     /// Slots of (ax_k,ax_{k−1}), (ay_k,ay_{k−1}), index k − 1.
-    smoothness: Vec<[usize; 2]>,
-    /// Per interval k, the slot of each packed 6×6 entry; empty when S = 1.
-    interval: Vec<[usize; 21]>,
+    smoothness: Vec<[usize; CONTROL_DIM]>,
+    /// Per interval k, the slot of each packed `STAGE_DIM`² lower-triangle entry; empty when S = 1.
+    interval: Vec<[usize; triangle(STAGE_DIM)]>,
 }
 
 impl HessianLayout {
@@ -242,32 +258,39 @@ impl HessianLayout {
                 rows.len() - 1
             })
         };
+        // The order of the `slot` calls is the order of the pattern Ipopt sees: keep it.
         let knot = (1..=steps)
             .map(|k| {
-                let i = state_index(k);
-                [slot(i, i), slot(i + 1, i), slot(i + 1, i + 1)]
+                let i = state_index(k) + POSITION;
+                let mut block = [0; triangle(DIM)];
+                for a in 0..DIM {
+                    for b in 0..=a {
+                        block[packed(a, b)] = slot(i + a, i + b);
+                    }
+                }
+                block
             })
             .collect();
-        let i = state_index(steps);
-        let terminal_velocity = [slot(i + 2, i + 2), slot(i + 3, i + 3)];
+        let i = state_index(steps) + VELOCITY;
+        let terminal_velocity = std::array::from_fn(|c| slot(i + c, i + c));
         let control_diagonal = (0..steps)
             .map(|k| {
                 let i = control_index(k);
-                [slot(i, i), slot(i + 1, i + 1)]
+                std::array::from_fn(|c| slot(i + c, i + c))
             })
             .collect();
         let smoothness = (1..steps)
             .map(|k| {
                 let (i, j) = (control_index(k), control_index(k - 1));
-                [slot(i, j), slot(i + 1, j + 1)]
+                std::array::from_fn(|c| slot(i + c, j + c))
             })
             .collect();
         let interval = if samples_per_step > 1 {
             (0..steps)
                 .map(|k| {
                     let base = state_index(k);
-                    let mut block = [0; 21];
-                    for a in 0..6 {
+                    let mut block = [0; triangle(STAGE_DIM)];
+                    for a in 0..STAGE_DIM {
                         for b in 0..=a {
                             block[packed(a, b)] = slot(base + a, base + b);
                         }
@@ -299,36 +322,42 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
         let slots = layout.knot[k - 1];
         if has_obstacles {
             let h = penalty_sum(problem, z.position(k)).hessian;
-            values[slots[0]] += wo * h[0][0];
-            values[slots[1]] += wo * h[1][0];
-            values[slots[2]] += wo * h[1][1];
+            for a in 0..DIM {
+                for b in 0..=a {
+                    values[slots[packed(a, b)]] += wo * h[a][b];
+                }
+            }
         }
         if k == n {
-            values[slots[0]] += terminal;
-            values[slots[2]] += terminal;
+            for a in 0..DIM {
+                values[slots[packed(a, a)]] += terminal;
+            }
         }
     }
-    values[layout.terminal_velocity[0]] += terminal;
-    values[layout.terminal_velocity[1]] += terminal;
+    for &slot in &layout.terminal_velocity {
+        values[slot] += terminal;
+    }
     for (k, slots) in layout.control_diagonal.iter().enumerate() {
         let neighbours = usize::from(k > 0) + usize::from(k + 1 < n);
         let d = (2.0 * w.control + 2.0 * w.smoothness * neighbours as f64) * scale;
-        values[slots[0]] += d;
-        values[slots[1]] += d;
+        for &slot in slots {
+            values[slot] += d;
+        }
     }
     let off = -2.0 * w.smoothness * scale;
     for slots in &layout.smoothness {
-        values[slots[0]] += off;
-        values[slots[1]] += off;
+        for &slot in slots {
+            values[slot] += off;
+        }
     }
     if has_obstacles {
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
             for (k, block) in layout.interval.iter().enumerate() {
                 let h = penalty_sum(problem, sample_position(&z, k, &c)).hessian;
-                for a in 0..6 {
+                for a in 0..STAGE_DIM {
                     for b in 0..=a {
-                        values[block[packed(a, b)]] += wo * c[a / 2] * c[b / 2] * h[a % 2][b % 2];
+                        values[block[packed(a, b)]] += wo * c[a / DIM] * c[b / DIM] * h[a % DIM][b % DIM];
                     }
                 }
             }

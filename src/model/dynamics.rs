@@ -2,6 +2,8 @@
 
 use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
 
+use crate::model::kinematics::{Control, State};
+
 /// The exact zero-order-hold discretisation of p'' = u over one interval of length dt.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dynamics {
@@ -30,7 +32,7 @@ impl Dynamics {
     }
 
     /// x_{k+1} = A x_k + B u_k.
-    pub fn step(&self, x: &[f64; 4], u: &[f64; 2]) -> [f64; 4] {
+    pub fn step(&self, x: &State, u: &Control) -> State {
         let next = self.a * Vector4::from(*x) + self.b * Vector2::from(*u);
         next.into()
     }

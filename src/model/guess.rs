@@ -1,6 +1,7 @@
 //! The seed's starting point, generalised to be invariant under translation and mirroring; used
 //! by the strategies and by the transcriptions' `initial_guess`.
 
+use crate::model::kinematics::{CONTROL_DIM, POSITION, STATE_DIM};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 
@@ -14,16 +15,17 @@ pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
     let n = problem.steps;
     let mut z = vec![0.0; variable_count(n)];
     for k in 0..=n {
-        z[state_index(k)..state_index(k) + 4].copy_from_slice(&problem.start);
+        z[state_index(k)..state_index(k) + STATE_DIM].copy_from_slice(&problem.start);
     }
     let g = problem.guess_accel;
-    let towards = |i: usize| if problem.goal[i] >= problem.start[i] { 1.0 } else { -1.0 };
-    let s = [towards(0), towards(1)];
+    let towards = |i: usize| if problem.goal[POSITION + i] >= problem.start[POSITION + i] { 1.0 } else { -1.0 };
+    let s: [f64; CONTROL_DIM] = std::array::from_fn(towards);
     for k in 0..n {
         let sign = if k < n / 2 { 1.0 } else { -1.0 };
         let i = control_index(k);
-        z[i] = sign * s[0] * g[0];
-        z[i + 1] = sign * s[1] * g[1];
+        for c in 0..CONTROL_DIM {
+            z[i + c] = sign * s[c] * g[c];
+        }
     }
     z
 }

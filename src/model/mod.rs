@@ -5,6 +5,7 @@ pub mod clearance;
 pub mod cost;
 pub mod dynamics;
 pub mod guess;
+pub mod kinematics;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;

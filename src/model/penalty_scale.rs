@@ -17,6 +17,7 @@
 use crate::human::{exact, fixed};
 use crate::model::clearance::Rect;
 use crate::model::cost::penalty;
+use crate::model::kinematics::Point;
 
 /// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
 pub const LEAK_FRACTION: f64 = 0.01;
@@ -28,8 +29,8 @@ const MAX_SAMPLES: usize = 64;
 /// P one half-size L outside the obstacle [−a, a] × [−b, b] (L = min(a, b), stepping out across
 /// the narrower extent), relative to P at its centre. Depends on α·L and the aspect ratio only.
 pub fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
-    let centre = [(rect.min[0] + rect.max[0]) / 2.0, (rect.min[1] + rect.max[1]) / 2.0];
-    let (a, b) = ((rect.max[0] - rect.min[0]) / 2.0, (rect.max[1] - rect.min[1]) / 2.0);
+    let centre = rect.centre();
+    let [a, b] = rect.half_extent();
     let outside = if a <= b { [rect.max[0] + a, centre[1]] } else { [centre[0], rect.max[1] + b] };
     penalty(alpha, rect, outside).value / penalty(alpha, rect, centre).value
 }
@@ -53,8 +54,8 @@ pub fn leak_threshold() -> f64 {
 /// What the config warning needs besides α and the obstacles.
 #[derive(Debug, Clone, Copy)]
 pub struct Sampling {
-    pub start: [f64; 2],
-    pub goal: [f64; 2],
+    pub start: Point,
+    pub goal: Point,
     pub steps: usize,
     pub samples_per_step: usize,
     pub ensure_clearance: bool,
@@ -64,7 +65,7 @@ pub struct Sampling {
 /// sampling.
 pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Vec<String> {
     let mut warnings = Vec::new();
-    let half_size = |r: &Rect| ((r.max[0] - r.min[0]) / 2.0).min((r.max[1] - r.min[1]) / 2.0);
+    let half_size = |r: &Rect| r.half_extent().into_iter().fold(f64::INFINITY, f64::min);
     // Leak: the obstacle with the largest ratio (the smallest α·L for equal aspect ratios).
     let worst =
         obstacles.iter().enumerate().map(|(i, r)| (i, r, leak_ratio(alpha, r))).max_by(|x, y| x.2.total_cmp(&y.2));

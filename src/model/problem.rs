@@ -4,6 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::clearance::Rect;
+use crate::model::kinematics::Control;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
@@ -12,8 +13,7 @@ pub const MAX_OBSTACLES: usize = 10_000;
 /// Largest `steps × obstacles`: every objective evaluation costs that many penalty terms.
 pub const MAX_PENALTY_TERMS: usize = 10_000_000;
 
-/// State x = (px, py, vx, vy).
-pub type State = [f64; 4];
+pub use crate::model::kinematics::State;
 
 /// The cost weights w_u, w_s, w_t, w_o.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,13 +65,13 @@ pub struct Problem {
     pub start: State,
     pub goal: State,
     /// Box bound on |a_x| and |a_y|.
-    pub max_accel: [f64; 2],
+    pub max_accel: Control,
     pub weights: Weights,
     pub obstacles: Vec<Rect>,
     /// Softplus sharpness α.
     pub alpha: f64,
     /// The bang-bang guess magnitude: s ⊙ accel for k < N/2, −s ⊙ accel after (s: towards the goal).
-    pub guess_accel: [f64; 2],
+    pub guess_accel: Control,
     /// A full starting trajectory (stage-major, `variable_count(steps)` long) replacing the
     /// bang-bang guess, from `initial_guess.from_csv` or `--init`.
     pub initial_trajectory: Option<Vec<f64>>,

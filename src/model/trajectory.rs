@@ -4,10 +4,11 @@
 //! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (px, py, vx, vy), u = (ax, ay).
 //! Each stage's variables are contiguous, which keeps the KKT matrix block-banded.
 
-use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, SegmentClearance};
+use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, Segment, SegmentClearance};
+pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
+use crate::model::kinematics::{Control, POSITION, Point, State, position_of, velocity_of};
 
-pub const STATE_DIM: usize = 4;
-pub const CONTROL_DIM: usize = 2;
+/// Variables of one stage: x_k then u_k.
 pub const STAGE_DIM: usize = STATE_DIM + CONTROL_DIM;
 
 /// Index of x_k's first component (px_k).
@@ -22,7 +23,7 @@ pub const fn control_index(k: usize) -> usize {
     STAGE_DIM * k + STATE_DIM
 }
 
-/// Number of variables for a horizon of `steps` intervals: 6N + 4.
+/// Number of variables for a horizon of `steps` intervals: 6N + 4 (`STAGE_DIM`·N + `STATE_DIM`).
 #[inline]
 pub const fn variable_count(steps: usize) -> usize {
     STAGE_DIM * steps + STATE_DIM
@@ -47,21 +48,21 @@ impl<'a> Stages<'a> {
     }
 
     #[inline]
-    pub fn state(&self, k: usize) -> [f64; 4] {
+    pub fn state(&self, k: usize) -> State {
         let i = state_index(k);
-        [self.z[i], self.z[i + 1], self.z[i + 2], self.z[i + 3]]
+        std::array::from_fn(|c| self.z[i + c])
     }
 
     #[inline]
-    pub fn position(&self, k: usize) -> [f64; 2] {
-        let i = state_index(k);
-        [self.z[i], self.z[i + 1]]
+    pub fn position(&self, k: usize) -> Point {
+        let i = state_index(k) + POSITION;
+        std::array::from_fn(|c| self.z[i + c])
     }
 
     #[inline]
-    pub fn control(&self, k: usize) -> [f64; 2] {
+    pub fn control(&self, k: usize) -> Control {
         let i = control_index(k);
-        [self.z[i], self.z[i + 1]]
+        std::array::from_fn(|c| self.z[i + c])
     }
 }
 
@@ -85,15 +86,15 @@ impl Trajectory {
     }
 
     /// |p_N − p_goal| in metres.
-    pub fn terminal_position_error(&self, goal: &[f64; 4]) -> f64 {
-        let x = self.stages().state(self.steps);
-        (x[0] - goal[0]).hypot(x[1] - goal[1])
+    pub fn terminal_position_error(&self, goal: &State) -> f64 {
+        let (p, g) = (position_of(&self.stages().state(self.steps)), position_of(goal));
+        (p[0] - g[0]).hypot(p[1] - g[1])
     }
 
     /// |v_N − v_goal| in metres per second.
-    pub fn terminal_velocity_error(&self, goal: &[f64; 4]) -> f64 {
-        let x = self.stages().state(self.steps);
-        (x[2] - goal[2]).hypot(x[3] - goal[3])
+    pub fn terminal_velocity_error(&self, goal: &State) -> f64 {
+        let (v, g) = (velocity_of(&self.stages().state(self.steps)), velocity_of(goal));
+        (v[0] - g[0]).hypot(v[1] - g[1])
     }
 
     /// Smallest signed distance from any knot p_0..p_N to the union of the obstacles (negative =
@@ -123,15 +124,26 @@ pub struct ObstacleClearance {
     /// The time at which it occurs, s.
     pub time: f64,
     /// Where it occurs.
-    pub position: [f64; 2],
+    pub position: Point,
+}
+
+impl ObstacleClearance {
+    /// The closest of a [`Trajectory::path_clearance`] list: the smallest distance (NaN never
+    /// is), the first obstacle on ties; `None` for an empty list (no obstacles).
+    pub fn closest(per_obstacle: &[ObstacleClearance]) -> Option<ObstacleClearance> {
+        per_obstacle
+            .iter()
+            .copied()
+            .reduce(|best, c| if c.distance < best.distance || best.distance.is_nan() { c } else { best })
+    }
 }
 
 impl Trajectory {
     /// Interval k as an exact constant-acceleration segment.
-    pub fn segment(&self, k: usize) -> crate::model::clearance::Segment {
+    pub fn segment(&self, k: usize) -> Segment {
         let z = self.stages();
         let x = z.state(k);
-        crate::model::clearance::Segment { p0: [x[0], x[1]], v0: [x[2], x[3]], accel: z.control(k), duration: self.dt }
+        Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.dt }
     }
 
     /// For every obstacle i, the exact minimum over all intervals of the continuous path
@@ -152,7 +164,7 @@ impl Trajectory {
                 distance: f64::INFINITY,
                 segment: 0,
                 time: 0.0,
-                position: [0.0; 2],
+                position: [0.0; DIM],
             })
             .collect();
         let mut per_segment = vec![SegmentClearance { distance: f64::INFINITY, tau: 0.0 }; n];
@@ -174,9 +186,4 @@ impl Trajectory {
         }
         best
     }
-}
-
-/// The smallest distance in a `path_clearance` list; `None` without obstacles.
-pub fn min_clearance(per_obstacle: &[ObstacleClearance]) -> Option<f64> {
-    per_obstacle.iter().map(|c| c.distance).reduce(f64::min)
 }

@@ -15,7 +15,7 @@ use crate::model::cost::{CostTerms, cost_terms};
 use crate::model::guess::bang_bang_guess;
 use crate::model::problem::OptionValue;
 use crate::model::problem::{Formulation, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem, Strategy};
-use crate::model::trajectory::{Trajectory, control_index, min_clearance, state_index, variable_count};
+use crate::model::trajectory::{ObstacleClearance, Trajectory, control_index, state_index, variable_count};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::solver::options::{check_options_usable, ipopt_options};
 use crate::solver::status::SolveStatus;
@@ -321,7 +321,7 @@ fn solve_start(
     loop {
         let solution = solve_from(&refined, z, request)?;
         let per_obstacle = solution.trajectory.path_clearance(&problem.obstacles);
-        let clearance = min_clearance(&per_obstacle);
+        let clearance = ObstacleClearance::closest(&per_obstacle).map(|c| c.distance);
         let inflated: Vec<Inflation> = growth
             .iter()
             .enumerate()

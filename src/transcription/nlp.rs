@@ -7,7 +7,12 @@
 use crate::model::cost;
 use crate::model::dynamics::Dynamics;
 use crate::model::problem::Problem;
-use crate::model::trajectory::{STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::model::trajectory::{CONTROL_DIM, DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+
+/// Constraint-Jacobian entries per step: the identity on x_{k+1} (`STATE_DIM`), A's diagonal and
+/// its dt entries (`STATE_DIM` + `DIM`) and B's h and dt entries (`STATE_DIM`). The initial
+/// condition adds `STATE_DIM`, so 4 + 14N in all.
+pub const JACOBIAN_NONZEROS_PER_STEP: usize = 3 * STATE_DIM + DIM;
 
 /// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
 pub const INFINITE_BOUND: f64 = 1e19;
@@ -44,7 +49,7 @@ pub struct MultipleShooting<'p> {
 impl<'p> MultipleShooting<'p> {
     pub fn new(problem: &'p Problem) -> MultipleShooting<'p> {
         let dynamics = Dynamics::new(problem.dt);
-        let mut jacobian = Vec::with_capacity(STATE_DIM + 14 * problem.steps);
+        let mut jacobian = Vec::with_capacity(STATE_DIM + JACOBIAN_NONZEROS_PER_STEP * problem.steps);
         for i in 0..STATE_DIM {
             jacobian.push((i as i32, i as i32, 1.0));
         }
@@ -58,7 +63,7 @@ impl<'p> MultipleShooting<'p> {
                         jacobian.push((row, (state_index(k) + j) as i32, -a));
                     }
                 }
-                for j in 0..2 {
+                for j in 0..CONTROL_DIM {
                     let b = dynamics.b[(i, j)];
                     if b != 0.0 {
                         jacobian.push((row, (control_index(k) + j) as i32, -b));
@@ -103,7 +108,7 @@ impl Nlp for MultipleShooting<'_> {
         upper.fill(INFINITE_BOUND);
         for k in 0..self.problem.steps {
             let i = control_index(k);
-            for c in 0..2 {
+            for c in 0..CONTROL_DIM {
                 lower[i + c] = -self.problem.max_accel[c];
                 upper[i + c] = self.problem.max_accel[c];
             }

@@ -25,10 +25,11 @@
 //!   where M_{N−1} = Q_N and M_{i−1} = Q_i + Aᵀ M_i A (a backward sweep, O(N)). Since
 //!   A^δ B = B + δD and Φ_{i,j} = B + (δ−1)D, every 2×2 block of row i is affine in the lag δ:
 //!   H_{ij} = α_i + δ β_i for j < i, with α_i = Bᵀ M_i B + C_iᵀ (B − D) and β_i = Bᵀ M_i D + C_iᵀ D.
-//!   So the dense lower triangle costs O(1) per entry and O(N²) in all, not O(N³).
+//!   So the full lower triangle costs O(1) per entry and O(N²) in all, not O(N³).
 //!
 //! The obstacle penalty makes the Q_k indefinite and couples the axes, and the terminal and
-//! penalty terms reach back to every earlier control, so the Hessian is dense: 2N(2N+1)/2
+//! penalty terms reach back to every earlier control, so the Hessian is full (no zero entries to
+//! skip): 2N(2N+1)/2
 //! entries, which is why the horizon is capped at `MAX_SINGLE_SHOOTING_STEPS`.
 
 use std::cell::RefCell;
@@ -37,11 +38,12 @@ use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::model::cost::{self, HessianLayout};
 use crate::model::dynamics::Dynamics;
+use crate::model::kinematics::Control;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
 use crate::transcription::nlp::{MultipleShooting, Nlp};
 
-/// Largest horizon single shooting accepts: its Hessian is dense, 2N(2N+1)/2 entries, and
+/// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
 /// 0.16 s for multiple shooting, and 485 s at N = 2000 against 0.89 s).
 pub const MAX_SINGLE_SHOOTING_STEPS: usize = 500;
@@ -57,7 +59,7 @@ pub enum SingleShootingError {
     TooManySteps { steps: usize, entries: usize },
 }
 
-/// Number of entries in the dense lower triangle of an n×n matrix.
+/// Number of entries in the full lower triangle of an n×n matrix.
 const fn triangle(n: usize) -> usize {
     n * (n + 1) / 2
 }
@@ -83,7 +85,7 @@ enum Target {
     State { k: usize, a: usize, b: usize },
     /// (x_k[s], u_k[c]) of C_k, k ≥ 1.
     Cross { k: usize, s: usize, c: usize },
-    /// A control–control entry, at this slot of the dense lower triangle in U.
+    /// A control–control entry, at this slot of the full lower triangle in U.
     Control { slot: usize },
 }
 
@@ -170,7 +172,7 @@ impl<'p> SingleShooting<'p> {
         let mut x = self.problem.start;
         z[..STATE_DIM].copy_from_slice(&x);
         for k in 0..n {
-            let uk = [u[2 * k], u[2 * k + 1]];
+            let uk: Control = std::array::from_fn(|c| u[CONTROL_DIM * k + c]);
             z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(&uk);
             x = self.dynamics.step(&x, &uk);
             z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
@@ -241,9 +243,9 @@ impl Nlp for SingleShooting<'_> {
         let (a, b) = (&self.dynamics.a, &self.dynamics.b);
         let mut lambda = state(n);
         for j in (0..n).rev() {
-            let du = Vector2::new(g[control_index(j)], g[control_index(j) + 1]) + b.transpose() * lambda;
-            grad[CONTROL_DIM * j] = du[0];
-            grad[CONTROL_DIM * j + 1] = du[1];
+            let du = Vector2::from_column_slice(&g[control_index(j)..control_index(j) + CONTROL_DIM])
+                + b.transpose() * lambda;
+            grad[CONTROL_DIM * j..CONTROL_DIM * (j + 1)].copy_from_slice(du.as_slice());
             lambda = state(j) + a.transpose() * lambda;
         }
     }
@@ -254,7 +256,7 @@ impl Nlp for SingleShooting<'_> {
 
     fn jacobian_values(&self, _x: &[f64], _values: &mut [f64]) {}
 
-    /// The dense lower triangle, row by row: (0,0), (1,0), (1,1), (2,0), …
+    /// The full lower triangle, row by row: (0,0), (1,0), (1,1), (2,0), …
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
         let mut e = 0;
         for r in 0..self.variables() {
@@ -306,15 +308,15 @@ impl Nlp for SingleShooting<'_> {
             for row_axis in 0..CONTROL_DIM {
                 let r = CONTROL_DIM * i + row_axis;
                 let row = &mut values[triangle(r)..triangle(r) + r + 1];
-                let (a0, a1) = (alpha[(row_axis, 0)], alpha[(row_axis, 1)]);
-                let (b0, b1) = (beta[(row_axis, 0)], beta[(row_axis, 1)]);
                 for j in 0..i {
                     let lag = (i - j) as f64;
-                    row[2 * j] = a0 + lag * b0;
-                    row[2 * j + 1] = a1 + lag * b1;
+                    for col_axis in 0..CONTROL_DIM {
+                        row[CONTROL_DIM * j + col_axis] =
+                            alpha[(row_axis, col_axis)] + lag * beta[(row_axis, col_axis)];
+                    }
                 }
                 for col_axis in 0..=row_axis {
-                    row[2 * i + col_axis] = diagonal[(row_axis, col_axis)];
+                    row[CONTROL_DIM * i + col_axis] = diagonal[(row_axis, col_axis)];
                 }
             }
         }

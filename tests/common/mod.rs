@@ -121,7 +121,7 @@ pub fn two_obstacles() -> Problem {
 
 /// The full symmetric matrix `obj_factor`·∇²f (λ = 0) from an NLP's sparse lower triangle,
 /// checking that every entry is in the lower triangle.
-pub fn dense_hessian<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
+pub fn full_hessian<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
     let nnz = nlp.hessian_nonzeros();
     let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
     nlp.hessian_structure(&mut rows, &mut cols);
@@ -189,7 +189,7 @@ pub fn derivative_failures<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64])
             failures.push(format!("gradient[{i}] = {} but finite difference {fd}", g[i]));
         }
     }
-    let hess = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| dense_hessian(nlp, x, 1.0))) {
+    let hess = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| full_hessian(nlp, x, 1.0))) {
         Ok(h) => h,
         Err(_) => {
             failures.push("Hessian structure has an entry outside the lower triangle".into());
