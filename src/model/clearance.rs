@@ -873,6 +873,22 @@ mod tests {
         Segment { p0, v0, accel, duration }
     }
 
+    #[test]
+    fn rect_centre_and_half_extent() {
+        let r = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
+        assert_eq!(r.centre(), [(3.5 + 6.2) / 2.0, 4.0]);
+        assert_eq!(r.half_extent(), [(6.2 - 3.5) / 2.0, 1.5]);
+        assert!((signed_distance(r.centre(), &r) + 1.35).abs() < 1e-15);
+    }
+
+    #[test]
+    fn segment_position_is_p_plus_v_tau_plus_half_a_tau_squared() {
+        // Hand-computed at τ = 2: (1 + 0.5·2 + ½·2·4, −2 + 3·2 − ½·1·4) = (6, 2).
+        let s = seg([1.0, -2.0], [0.5, 3.0], [2.0, -1.0], 3.0);
+        assert_eq!(s.position(2.0), [6.0, 2.0]);
+        assert_eq!(s.position(0.0), s.p0);
+    }
+
     /// SplitMix64: tiny deterministic generator for reproducible random cases.
     struct Rng(u64);
     impl Rng {

@@ -364,3 +364,76 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory::variable_count;
+
+    /// σ(z) = ln(1 + e^{αz})/α written plainly (no overflow guard: the tests keep αz small).
+    fn plain_softplus(alpha: f64, z: f64) -> f64 {
+        (alpha * z).exp().ln_1p() / alpha
+    }
+
+    fn plain_penalty(alpha: f64, r: &Rect, p: [f64; 2]) -> f64 {
+        let s = |z: f64| plain_softplus(alpha, z);
+        s(p[0] - r.min[0]) * s(r.max[0] - p[0]) * s(p[1] - r.min[1]) * s(r.max[1] - p[1])
+    }
+
+    /// One step of 1 s from rest at the origin under u_0 = (1, 2): x_1 = (0.5, 1, 1, 2).
+    fn one_step_problem() -> (Problem, Vec<f64>) {
+        let mut problem = Problem::seed();
+        problem.steps = 1;
+        problem.dt = 1.0;
+        problem.start = [0.0; 4];
+        problem.goal = [1.0, 1.0, 0.0, 0.0];
+        problem.weights.control = 2.0;
+        problem.weights.smoothness = 3.0;
+        problem.weights.terminal = 4.0;
+        problem.weights.obstacle = 5.0;
+        problem.alpha = 2.0;
+        problem.obstacles = vec![Rect { min: [0.0, 0.5], max: [1.0, 1.5] }];
+        let z = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.5, 1.0, 1.0, 2.0];
+        assert_eq!(z.len(), variable_count(1));
+        (problem, z)
+    }
+
+    #[test]
+    fn j_of_a_one_step_problem_by_hand() {
+        let (problem, z) = one_step_problem();
+        let terms = cost_terms(&problem, Stages::new(1, &z));
+        // w_u |u_0|² = 2·(1 + 4); no smoothness pair at N = 1 (and +0.0, not −0.0);
+        // w_t |x_1 − x*|² = 4·(0.25 + 0 + 1 + 4).
+        assert_eq!(terms.control, 10.0);
+        assert_eq!(terms.smoothness.to_bits(), 0.0f64.to_bits());
+        assert_eq!(terms.terminal, 21.0);
+        // w_o P(p_1), p_1 = (0.5, 1) at the obstacle's centre: σ(0.5)⁴.
+        let expected = 5.0 * plain_penalty(2.0, &problem.obstacles[0], [0.5, 1.0]);
+        assert!((terms.obstacle - expected).abs() <= 1e-14 * expected, "{} vs {expected}", terms.obstacle);
+        assert!((terms.obstacle - 5.0 * plain_softplus(2.0, 0.5).powi(4)).abs() < 1e-14);
+        assert_eq!(terms.total(), terms.control + terms.smoothness + terms.terminal + terms.obstacle);
+    }
+
+    #[test]
+    fn in_between_samples_lie_on_the_exact_path_with_weight_w_o_over_s() {
+        let (mut problem, z) = one_step_problem();
+        problem.samples_per_step = 2;
+        let terms = cost_terms(&problem, Stages::new(1, &z));
+        // S = 2: the knot p_1 and p(½) = ½·u_0·(½)² = (0.125, 0.25), each weighted w_o/2.
+        let r = &problem.obstacles[0];
+        let expected = 2.5 * (plain_penalty(2.0, r, [0.5, 1.0]) + plain_penalty(2.0, r, [0.125, 0.25]));
+        assert!((terms.obstacle - expected).abs() <= 1e-14 * expected, "{} vs {expected}", terms.obstacle);
+        assert_eq!((terms.control, terms.terminal), (10.0, 21.0));
+    }
+
+    #[test]
+    fn hessian_layout_at_s_1_has_7n_entries_and_at_s_2_every_interval_block() {
+        for n in 1..6 {
+            assert_eq!(HessianLayout::new(n, 1).nonzeros(), 7 * n, "N = {n}");
+            // S > 1: each interval's 21-entry block (stage k's 6 variables; blocks share none),
+            // plus what couples or lies outside them: p_N's 3 and v_N's 2 entries and the
+            // 2(N − 1) smoothness entries between u_k and u_{k−1}.
+            assert_eq!(HessianLayout::new(n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
+        }
+    }
+}

@@ -187,3 +187,105 @@ impl Trajectory {
         best
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::Dynamics;
+
+    #[test]
+    fn index_helpers_lay_out_x0_u0_x1_u1_and_end_with_x_n() {
+        // Hand-written layout for N = 2: x_0 = 0..4, u_0 = 4..6, x_1 = 6..10, u_1 = 10..12, x_2 = 12..16.
+        assert_eq!(
+            [state_index(0), control_index(0), state_index(1), control_index(1), state_index(2)],
+            [0, 4, 6, 10, 12]
+        );
+        assert_eq!([variable_count(0), variable_count(1), variable_count(2)], [4, 10, 16]);
+        // Every variable belongs to exactly one state or control, for several horizons.
+        for n in 0..5 {
+            let mut owner = vec![0; variable_count(n)];
+            for k in 0..=n {
+                (0..STATE_DIM).for_each(|c| owner[state_index(k) + c] += 1);
+            }
+            for k in 0..n {
+                (0..CONTROL_DIM).for_each(|c| owner[control_index(k) + c] += 1);
+            }
+            assert!(owner.iter().all(|&o| o == 1), "N = {n}: {owner:?}");
+        }
+    }
+
+    #[test]
+    fn stages_read_states_positions_and_controls() {
+        let z: Vec<f64> = (0..variable_count(2)).map(|i| i as f64).collect();
+        let stages = Stages::new(2, &z);
+        assert_eq!(stages.steps(), 2);
+        assert_eq!(stages.state(1), [6.0, 7.0, 8.0, 9.0]);
+        assert_eq!(stages.position(2), [12.0, 13.0]);
+        assert_eq!(stages.control(1), [10.0, 11.0]);
+        assert_eq!(stages.control(0), [4.0, 5.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "stage vector length")]
+    fn stages_refuse_a_vector_of_the_wrong_length() {
+        Stages::new(2, &[0.0; 15]);
+    }
+
+    #[test]
+    fn terminal_errors_are_distances_of_position_and_velocity() {
+        // x_1 = (3, 4, 6, 8) against the goal (0, 0, 0, 0): 3-4-5 and 6-8-10 triangles.
+        let t = Trajectory { steps: 1, dt: 0.5, z: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 4.0, 6.0, 8.0] };
+        assert_eq!(t.terminal_position_error(&[0.0; 4]), 5.0);
+        assert_eq!(t.terminal_velocity_error(&[0.0; 4]), 10.0);
+        assert_eq!(t.terminal_position_error(&[3.0, 4.0, 0.0, 0.0]), 0.0);
+        assert_eq!(t.terminal_velocity_error(&[9.0, 9.0, 6.0, 8.0]), 0.0);
+        assert_eq!(t.time(1), 0.5);
+    }
+
+    #[test]
+    fn a_segment_ends_at_the_next_knot_of_an_exact_rollout() {
+        let dt = 0.3;
+        let dynamics = Dynamics::new(dt);
+        let (x0, u0) = ([1.0, -2.0, 0.5, 3.0], [2.0, -1.0]);
+        let x1 = dynamics.step(&x0, &u0);
+        let z: Vec<f64> = x0.iter().chain(&u0).chain(&x1).copied().collect();
+        let t = Trajectory { steps: 1, dt, z };
+        let seg = t.segment(0);
+        assert_eq!((seg.p0, seg.v0, seg.accel, seg.duration), ([1.0, -2.0], [0.5, 3.0], u0, dt));
+        let end = seg.position(dt);
+        assert!((end[0] - x1[0]).abs() < 1e-15 && (end[1] - x1[1]).abs() < 1e-15, "{end:?} vs {x1:?}");
+    }
+
+    #[test]
+    fn closest_is_the_smallest_distance_first_obstacle_on_ties_and_never_nan() {
+        let c = |obstacle: usize, distance: f64| ObstacleClearance {
+            obstacle,
+            distance,
+            segment: obstacle,
+            time: 0.0,
+            position: [0.0; DIM],
+        };
+        assert_eq!(ObstacleClearance::closest(&[]), None);
+        assert_eq!(ObstacleClearance::closest(&[c(0, 2.0), c(1, -1.0), c(2, 0.5)]).unwrap().obstacle, 1);
+        assert_eq!(ObstacleClearance::closest(&[c(0, 1.0), c(1, 0.5), c(2, 0.5)]).unwrap().obstacle, 1);
+        assert_eq!(ObstacleClearance::closest(&[c(0, f64::NAN), c(1, 3.0), c(2, f64::NAN)]).unwrap().obstacle, 1);
+        assert!(ObstacleClearance::closest(&[c(0, f64::NAN)]).unwrap().distance.is_nan());
+    }
+
+    #[test]
+    fn path_clearance_sees_between_knots_what_knot_clearance_misses() {
+        // Knots at x = 0 and x = 2, the thin box straddles x = 1 between them: the path
+        // x(τ) = ½·4·τ² (dt = 1) crosses its centre x = 1 at τ = √½.
+        let obstacles = [Rect { min: [0.9, -0.5], max: [1.1, 0.5] }];
+        let t = Trajectory { steps: 1, dt: 1.0, z: vec![0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 2.0, 0.0, 4.0, 0.0] };
+        assert!((t.knot_clearance(&obstacles).unwrap() - 0.9).abs() < 1e-15);
+        let per = t.path_clearance(&obstacles);
+        assert_eq!(per.len(), 1);
+        // Deepest inside: the box's half-height 0.5 against its half-width 0.1 → depth 0.1 at x = 1.
+        assert!((per[0].distance + 0.1).abs() < 1e-12, "{per:?}");
+        assert!((per[0].position[0] - 1.0).abs() < 1e-9 && per[0].position[1] == 0.0, "{per:?}");
+        assert!((per[0].time - 0.5f64.sqrt()).abs() < 1e-9, "{per:?}");
+        assert_eq!(t.knot_clearance(&[]), None);
+        assert!(t.path_clearance(&[]).is_empty());
+    }
+}

@@ -167,3 +167,76 @@ impl Nlp for MultipleShooting<'_> {
         cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, values);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problem(steps: usize, samples_per_step: usize) -> Problem {
+        let mut p = Problem::seed();
+        p.steps = steps;
+        p.samples_per_step = samples_per_step;
+        p
+    }
+
+    #[test]
+    fn sizes_and_sparsity_counts() {
+        for n in [1, 2, 5, 20] {
+            let p = problem(n, 1);
+            let nlp = MultipleShooting::new(&p);
+            assert_eq!(nlp.variables(), 6 * n + 4, "N = {n}");
+            assert_eq!(nlp.constraints(), 4 * (n + 1), "N = {n}");
+            assert_eq!(nlp.jacobian_nonzeros(), 4 + 14 * n, "N = {n}");
+            assert_eq!(nlp.hessian_nonzeros(), 7 * n, "N = {n}");
+        }
+    }
+
+    #[test]
+    fn the_jacobian_is_the_exact_derivative_of_the_linear_constraints() {
+        // g is affine: g(z) − g(0) = J z for every z, which checks every entry and its place.
+        let p = problem(3, 1);
+        let nlp = MultipleShooting::new(&p);
+        let (m, nv, nnz) = (nlp.constraints(), nlp.variables(), nlp.jacobian_nonzeros());
+        let (mut rows, mut cols, mut values) = (vec![0; nnz], vec![0; nnz], vec![0.0; nnz]);
+        nlp.jacobian_structure(&mut rows, &mut cols);
+        let z: Vec<f64> = (0..nv).map(|i| (0.37 * i as f64).sin() + 0.1 * i as f64).collect();
+        nlp.jacobian_values(&z, &mut values);
+        let (mut g, mut g0) = (vec![0.0; m], vec![0.0; m]);
+        nlp.constraint_values(&z, &mut g);
+        nlp.constraint_values(&vec![0.0; nv], &mut g0);
+        let mut jz = vec![0.0; m];
+        for e in 0..nnz {
+            jz[rows[e] as usize] += values[e] * z[cols[e] as usize];
+        }
+        for i in 0..m {
+            assert!((g[i] - g0[i] - jz[i]).abs() < 1e-12, "row {i}: {} vs {}", g[i] - g0[i], jz[i]);
+        }
+        // Exactly one entry per (row, column).
+        let mut seen: Vec<(i32, i32)> = rows.iter().copied().zip(cols.iter().copied()).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), nnz);
+    }
+
+    #[test]
+    fn an_exact_rollout_from_the_start_satisfies_every_constraint() {
+        let p = problem(4, 1);
+        let nlp = MultipleShooting::new(&p);
+        let mut z = Vec::new();
+        let mut x = p.start;
+        for k in 0..p.steps {
+            let u = [1.0 - k as f64, 0.5 * k as f64];
+            z.extend_from_slice(&x);
+            z.extend_from_slice(&u);
+            x = nlp.dynamics.step(&x, &u);
+        }
+        z.extend_from_slice(&x);
+        let mut g = vec![1.0; nlp.constraints()];
+        nlp.constraint_values(&z, &mut g);
+        assert!(g.iter().all(|&v| v == 0.0), "{g:?}");
+        let (mut lower, mut upper) = (vec![0.0; z.len()], vec![0.0; z.len()]);
+        nlp.variable_bounds(&mut lower, &mut upper);
+        assert_eq!((lower[control_index(2)], upper[control_index(2) + 1]), (-p.max_accel[0], p.max_accel[1]));
+        assert_eq!((lower[state_index(2)], upper[state_index(2)]), (-INFINITE_BOUND, INFINITE_BOUND));
+    }
+}
