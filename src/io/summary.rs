@@ -14,6 +14,7 @@ use crate::human::fixed;
 use crate::io::compare::Comparison;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
+use crate::model::kinematics::Point;
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
 use crate::model::trajectory::ObstacleClearance;
@@ -54,7 +55,7 @@ pub struct ObstacleJson {
     #[serde(serialize_with = "number")]
     pub time: f64,
     #[serde(serialize_with = "numbers")]
-    pub position: [f64; 2],
+    pub position: Point,
 }
 
 impl From<&ObstacleClearance> for ObstacleJson {

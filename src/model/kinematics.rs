@@ -3,7 +3,10 @@
 //!
 //! Everything that loops over axes or lays out a state uses [`DIM`], [`STATE_DIM`] and
 //! [`CONTROL_DIM`] and the offsets below, so that making the dimension a parameter is a change
-//! here and not a search for literal 2s and 4s.
+//! here and not a search for literal 2s and 4s. Still planar by nature (written out for
+//! `DIM` = 2): the clearance geometry of rectangles (`clearance`), the penalty as a product of two
+//! axis factors (`cost::penalty`), the `hypot` terminal errors (`trajectory`) and the 4×4
+//! matrices of `dynamics` and single shooting.
 
 /// Axes of the plane the quadrotor moves in.
 pub const DIM: usize = 2;
