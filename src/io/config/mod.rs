@@ -1,12 +1,12 @@
 //! Configuration: TOML text → raw serde structs (unknown keys rejected) → `--set` overrides →
 //! validated `Problem`. Every check happens here, before any Ipopt call. This module reads the
 //! text and holds the entry points; the schema (`raw`), the error type (`error`), key locations
-//! (`locate`), the checks (`validate`, `ipopt_options`, `warm_start`) and `--print-config`
-//! (`print`) live in its submodules.
+//! (`locate`), the checks (`validate`, `pass_through` for `[solver.ipopt]`, `warm_start`) and
+//! `--print-config` (`print`) live in its submodules.
 
 mod error;
-mod ipopt_options;
 mod locate;
+mod pass_through;
 mod print;
 mod raw;
 mod validate;

@@ -11,8 +11,8 @@ use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
 use super::Loaded;
 use super::error::ConfigError;
-use super::ipopt_options::ipopt_options;
 use super::locate::Locator;
+use super::pass_through::pass_through_options;
 use super::raw::{RawConfig, RawGoal, RawHorizon, RawInitialGuess, RawObstacle, RawPenalty, RawSolver, RawWeights};
 use super::warm_start::initial_trajectory;
 
@@ -226,7 +226,7 @@ fn solver_settings(loc: &Locator<'_>, raw: &RawSolver) -> Result<SolverSettings,
         return Err(loc.invalid("solver.print_level", format!("{print_level} is out of range; it must be 0..12")));
     }
     let ipopt = match &raw.ipopt {
-        Some(table) => ipopt_options(loc, table)?,
+        Some(table) => pass_through_options(loc, table)?,
         None => Vec::new(),
     };
     Ok(SolverSettings { max_iter: raw.max_iter.unwrap_or(1000), tol, print_level: print_level as u8, ipopt })

@@ -1,5 +1,6 @@
 //! The `[solver.ipopt]` pass-through table: the options plan sets itself (reserved), the values
-//! this Ipopt build cannot survive (refused), and TOML value → Ipopt value conversion.
+//! this Ipopt build cannot survive (refused), and TOML value → Ipopt value conversion. (The
+//! options plan itself hands Ipopt are `solver::options::ipopt_options`.)
 
 use crate::solver::ipopt::OptionValue;
 
@@ -33,7 +34,12 @@ const PROCESS_ENDING_IPOPT_VALUES: [(&str, &str, &str); 2] = [
     ),
 ];
 
-pub(super) fn ipopt_options(loc: &Locator<'_>, table: &toml::Table) -> Result<Vec<(String, OptionValue)>, ConfigError> {
+/// The `[solver.ipopt]` table as Ipopt options, in table order; refuses reserved names, values
+/// this build cannot survive and values Ipopt cannot take (naming `solver.ipopt.NAME`).
+pub(super) fn pass_through_options(
+    loc: &Locator<'_>,
+    table: &toml::Table,
+) -> Result<Vec<(String, OptionValue)>, ConfigError> {
     let mut options = Vec::with_capacity(table.len());
     for (name, value) in table {
         let key = format!("solver.ipopt.{name}");
@@ -87,7 +93,7 @@ mod tests {
         let doc: toml::Table = text.parse().unwrap();
         let table = doc["solver"]["ipopt"].as_table().unwrap();
         let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text: &text, overrides: &[] };
-        ipopt_options(&loc, table).map_err(|e| match e {
+        pass_through_options(&loc, table).map_err(|e| match e {
             ConfigError::Invalid { key, message, .. } => (key, message),
             other => panic!("not Invalid: {other}"),
         })
