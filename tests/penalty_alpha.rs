@@ -133,3 +133,14 @@ fn samples_per_step_enter_the_vanish_criterion() {
     let (_, two) = seed_with(&["penalty.alpha=20", "penalty.samples_per_step=2"]);
     assert!(alpha_warnings(&two).is_empty(), "{two:#?}");
 }
+
+#[test]
+fn a_huge_goal_reports_the_true_sample_spacing_not_inf() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/default.toml");
+    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "--set", "goal.position=[1e200,0]", "--check"]);
+    run.expect_code(0).expect_no_panic();
+    // |goal − start| / (steps × samples) = 1e200 / 20, computed here in plain arithmetic.
+    let spacing = 1e200 / 20.0;
+    run.expect_stderr_contains(&format!("about {spacing:.4e} m apart")).expect_stderr_lacks("inf m apart");
+}

@@ -88,8 +88,7 @@ pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Ve
         ));
     }
     // Vanish: only with obstacles, and not when the exact path is verified anyway.
-    let distance =
-        ((sampling.goal[0] - sampling.start[0]).powi(2) + (sampling.goal[1] - sampling.start[1]).powi(2)).sqrt();
+    let distance = start_goal_distance(sampling.start, sampling.goal);
     let samples = sampling.steps.max(1) * sampling.samples_per_step.max(1);
     let spacing = distance / samples as f64;
     let product = alpha * spacing;
@@ -123,9 +122,37 @@ pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Ve
     warnings
 }
 
+/// |goal − start| without overflow: hypot of the halved differences (halving is exact for
+/// normal numbers and `a/2 − b/2` cannot overflow), doubled, so `goal = [1e200, 0]` gives 1e200
+/// (squaring gave inf) and only a distance beyond f64::MAX is infinite.
+fn start_goal_distance(start: [f64; 2], goal: [f64; 2]) -> f64 {
+    let half = |i: usize| goal[i] / 2.0 - start[i] / 2.0;
+    2.0 * half(0).hypot(half(1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Checked against the distance written out with a scale factor (an independent oracle).
+    #[test]
+    fn the_start_goal_distance_does_not_overflow_for_huge_coordinates() {
+        let scaled = |s: [f64; 2], g: [f64; 2]| {
+            let m = (g[0] - s[0]).abs().max((g[1] - s[1]).abs());
+            let (x, y) = ((g[0] - s[0]) / m, (g[1] - s[1]) / m);
+            m * (x * x + y * y).sqrt()
+        };
+        for (s, g) in [([0.0, 0.0], [1e200, 0.0]), ([0.0, 0.0], [1e200, 1e200]), ([1.0, -2.0], [9.0, 7.0])] {
+            let (got, want) = (start_goal_distance(s, g), scaled(s, g));
+            assert!(got.is_finite() && (got - want).abs() <= 1e-15 * want, "{s:?} -> {g:?}: {got} vs {want}");
+        }
+        assert_eq!(start_goal_distance([-1e308, 0.0], [1e308, 0.0]), f64::INFINITY, "beyond f64::MAX");
+        let sampling =
+            Sampling { start: [0.0, 0.0], goal: [1e200, 0.0], steps: 20, samples_per_step: 1, ensure_clearance: false };
+        let rect = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
+        let warnings = alpha_warnings(10.0, &[rect], &sampling);
+        assert!(warnings.iter().any(|w| w.contains("about 5.0000e198 m apart")), "{warnings:?}");
+    }
 
     /// An independent evaluation of the leak ratio for the seed's block: the softplus written
     /// directly as ln(1 + e^{αz})/α with `ln_1p` (no overflow at these arguments).
