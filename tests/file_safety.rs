@@ -315,3 +315,21 @@ fn files_are_synced_before_the_rename_and_their_directory_after_it() {
     assert!(dir_synced, "the directory is not synced after the rename\n{trace}");
     assert_eq!(fs::read(sandbox.path().join("o.csv")).unwrap(), seed_csv(&sandbox));
 }
+
+#[test]
+fn another_users_file_in_a_sticky_directory_is_refused_with_advice_that_would_help() {
+    if !can_run_as_nobody() {
+        println!("skipped: another_users_file_in_a_sticky_directory (setpriv cannot switch to nobody here)");
+        return;
+    }
+    let sandbox = Sandbox::new();
+    // Like /tmp: world-writable and sticky, the file world-writable but root's.
+    fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o1777)).unwrap();
+    let theirs = sandbox.write("theirs.csv", "old\n");
+    fs::set_permissions(&theirs, fs::Permissions::from_mode(0o666)).unwrap();
+    let before = sandbox.snapshot();
+    let args = ["--config", &seed_config(), "-q", "--out", "theirs.csv"];
+    let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();
+    expect_refused_before_work(&sandbox, &run, &before, &["theirs.csv", "sticky directory", "choose another path"]);
+    run.expect_stderr_lacks("chmod u+w");
+}

@@ -92,7 +92,8 @@ pub enum OutputError {
     MissingDirectory { what: &'static str, path: PathBuf, dir: PathBuf },
     #[error("cannot write {what} to {path}: {source}")]
     Create { what: &'static str, path: PathBuf, source: io::Error },
-    #[error("cannot write {what} to {path}: {reason}; make it writable (chmod u+w) or choose another path")]
+    /// `reason` says why and what would help (see [`paths::may_replace`]).
+    #[error("cannot write {what} to {path}: {reason}")]
     ReadOnly { what: &'static str, path: PathBuf, reason: String },
     #[error("cannot write {what} to {path}: {source}; the previous file (if any) is unchanged")]
     Write { what: &'static str, path: PathBuf, source: io::Error },

@@ -138,24 +138,33 @@ fn open_descriptors() -> Vec<i32> {
 /// Whether this process may replace the existing regular file `target`: it needs write
 /// permission on the file, by access(2) with the effective ids, so root may replace a
 /// mode-444 file as `cp` may; and in a sticky directory (`/tmp`) the file or the directory must
-/// be its own, or the rename is refused. The error says which.
+/// be its own, or the rename is refused. The error says which, and the advice that fits it:
+/// `chmod u+w` helps a read-only file, but not a sticky directory, where only the file's owner,
+/// the directory's owner or root may replace the file whatever its mode.
 pub fn may_replace(target: &Path) -> Result<(), String> {
     let c_path = CString::new(target.as_os_str().as_bytes()).map_err(|e| e.to_string())?;
     if let Err(e) = crate::io::os::may_write(&c_path) {
-        return Err(format!("the file is read-only for this user ({e})"));
+        return Err(format!(
+            "the file is read-only for this user ({e}); make it writable (chmod u+w) or choose another path"
+        ));
     }
     let euid = crate::io::os::effective_uid();
     let dir = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    if let (Ok(file), Ok(dir)) = (std::fs::metadata(target), std::fs::metadata(dir))
+    if let (Ok(file), Ok(dir_meta)) = (std::fs::metadata(target), std::fs::metadata(dir))
         && euid != 0
-        && dir.mode() & libc::S_ISVTX != 0
+        && dir_meta.mode() & libc::S_ISVTX != 0
         && file.uid() != euid
-        && dir.uid() != euid
+        && dir_meta.uid() != euid
     {
-        return Err("it belongs to another user in a sticky directory, which forbids replacing it".into());
+        return Err(format!(
+            "it belongs to another user (uid {}) in a sticky directory ({}), which forbids replacing it \
+             whatever its mode (chmod would not help); choose another path, or have its owner remove it",
+            file.uid(),
+            dir.display()
+        ));
     }
     Ok(())
 }
