@@ -333,3 +333,50 @@ fn another_users_file_in_a_sticky_directory_is_refused_with_advice_that_would_he
     expect_refused_before_work(&sandbox, &run, &before, &["theirs.csv", "sticky directory", "choose another path"]);
     run.expect_stderr_lacks("chmod u+w");
 }
+
+#[test]
+fn a_link_to_an_output_not_yet_written_is_the_same_file() {
+    let sandbox = Sandbox::new();
+    sandbox.write("c.toml", fs::read(seed_config()).unwrap());
+    let link = |target: &str, name: &str| std::os::unix::fs::symlink(target, sandbox.path().join(name)).unwrap();
+    link("o.csv", "sl.json");
+    link("nonexist.csv", "dangling");
+    fs::create_dir(sandbox.path().join("sub")).unwrap();
+    link("../far.csv", "sub/up");
+    link("sub/up", "two_hops");
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--out", "o.csv", "--summary", "sl.json"], &["--out o.csv", "--summary sl.json", "same file"]),
+        (&["--out", "sl.json", "--summary", "o.csv"], &["--out sl.json", "--summary o.csv", "same file"]),
+        (&["--out", "dangling", "--summary", "nonexist.csv"], &["--out dangling", "--summary nonexist.csv"]),
+        (&["--out", "far.csv", "--plot", "two_hops"], &["--out far.csv", "--plot two_hops", "same file"]),
+    ];
+    for (outputs, expect) in cases {
+        let mut args = vec!["--config", "c.toml"];
+        args.extend_from_slice(outputs);
+        let before = sandbox.snapshot();
+        let run = sandbox.plan(&args);
+        expect_refused_before_work(&sandbox, &run, &before, expect);
+    }
+}
+
+#[test]
+fn a_dangling_link_as_an_output_creates_the_file_it_points_to_and_stays_a_link() {
+    let sandbox = Sandbox::new();
+    let csv = seed_csv(&sandbox);
+    std::os::unix::fs::symlink("missing.csv", sandbox.path().join("lnk2.csv")).unwrap();
+    fs::create_dir(sandbox.path().join("sub")).unwrap();
+    std::os::unix::fs::symlink("../made.json", sandbox.path().join("sub/s.json")).unwrap();
+    let run = sandbox.plan(&["--config", &seed_config(), "-q", "--out", "lnk2.csv", "--summary", "sub/s.json"]);
+    run.expect_code(0);
+    let is_link = |name: &str| fs::symlink_metadata(sandbox.path().join(name)).unwrap().file_type().is_symlink();
+    assert!(is_link("lnk2.csv"), "the link was replaced by a regular file\n{run:?}");
+    assert!(is_link("sub/s.json"), "the link was replaced by a regular file\n{run:?}");
+    assert_eq!(sandbox.read("missing.csv"), csv, "the file the link points to holds the trajectory");
+    assert_eq!(json(&sandbox.read("made.json"))["status"], "optimal");
+    assert_eq!(sandbox.entries(), ["lnk2.csv", "made.json", "missing.csv", "sub"], "no temporary files left");
+    // A link into a directory that does not exist is refused before solving, naming the target.
+    std::os::unix::fs::symlink("nodir/x.csv", sandbox.path().join("lost.csv")).unwrap();
+    let before = sandbox.snapshot();
+    let run = sandbox.plan(&["--config", &seed_config(), "-q", "--out", "lost.csv"]);
+    expect_refused_before_work(&sandbox, &run, &before, &["nodir", "does not exist"]);
+}

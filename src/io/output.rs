@@ -172,6 +172,17 @@ impl PendingOutput {
                 replaces = true;
             }
         }
+        // A dangling symbolic link: create the file it points to and keep the link, as the shell's
+        // `>` and `tee` do (open(2) with O_CREAT follows it), rather than replace the link itself.
+        if std::fs::symlink_metadata(&target).is_ok_and(|m| m.file_type().is_symlink())
+            && std::fs::metadata(&target).is_err()
+        {
+            target = paths::link_target(&target).map_err(|source| OutputError::Create {
+                what,
+                path: target.clone(),
+                source,
+            })?;
+        }
         let dir = parent_dir(&target);
         if !dir.is_dir() {
             return Err(OutputError::MissingDirectory { what, path: target, dir });

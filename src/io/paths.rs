@@ -48,7 +48,33 @@ pub fn file_key(path: &Path) -> Option<FileKey> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_file() => Some(FileKey::Inode { dev: m.dev(), ino: m.ino() }),
         Ok(_) => None,
-        Err(_) => Some(FileKey::Path(resolved(path))),
+        Err(_) => Some(FileKey::Path(link_target(path).unwrap_or_else(|_| resolved(path)))),
+    }
+}
+
+/// Where writing to the path `path` that does not exist (or is a dangling symbolic link) creates
+/// the file: its symbolic links followed hop by hop (a relative target is relative to the link's
+/// directory) to the first name that is not a link, with its directory resolved. As open(2) with
+/// `O_CREAT` does, so `ln -s o.csv l.json` makes `l.json` and `o.csv` the same new file. More than
+/// 40 hops (a loop) is `ELOOP`, as for open(2).
+pub fn link_target(path: &Path) -> io::Result<PathBuf> {
+    let mut p = resolved(path);
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p)?;
+                p = resolved(&parent_or_dot(&p).join(target));
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(io::Error::from_raw_os_error(libc::ELOOP))
+}
+
+fn parent_or_dot(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
     }
 }
 
@@ -279,6 +305,24 @@ mod tests {
         assert_eq!(file_key(&dir.path().join("sub/../new.csv")), file_key(&dir.path().join("new.csv")));
         assert_ne!(file_key(&dir.path().join("new.csv")), file_key(&dir.path().join("other.csv")));
         assert_eq!(file_key(Path::new("/dev/null")), None, "a device is written in place");
+    }
+
+    #[test]
+    fn a_link_to_a_file_not_yet_there_is_the_file_it_would_create() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::os::unix::fs::symlink("o.csv", d.join("sl.json")).unwrap();
+        assert_eq!(file_key(&d.join("sl.json")), file_key(&d.join("o.csv")));
+        // Two hops, the second through a relative target in another directory.
+        std::fs::create_dir(d.join("sub")).unwrap();
+        std::os::unix::fs::symlink("../o.csv", d.join("sub/up")).unwrap();
+        std::os::unix::fs::symlink("sub/up", d.join("two")).unwrap();
+        assert_eq!(file_key(&d.join("two")), file_key(&d.join("o.csv")));
+        assert_eq!(link_target(&d.join("two")).unwrap(), std::fs::canonicalize(d).unwrap().join("o.csv"));
+        assert_ne!(file_key(&d.join("sl.json")), file_key(&d.join("other.csv")));
+        std::os::unix::fs::symlink("loop2", d.join("loop1")).unwrap();
+        std::os::unix::fs::symlink("loop1", d.join("loop2")).unwrap();
+        assert_eq!(link_target(&d.join("loop1")).unwrap_err().raw_os_error(), Some(libc::ELOOP));
     }
 
     #[test]
