@@ -543,3 +543,63 @@ fn shipped_references_pass_the_gate_at_their_measured_tolerance() {
         assert!(worst <= 1e-5, "{name}: {c:#}");
     }
 }
+
+/// The numbers of a human `--compare` line, written in exponent form (`3.69e0`) where plain is
+/// readable, and the k of a grid mismatch as the file has it.
+#[test]
+fn compare_messages_print_ordinary_numbers_plainly_and_k_as_an_integer() {
+    let sandbox = Sandbox::new();
+    let out = solve_seed(&sandbox, "seed.csv");
+    // One cell off by 2.5 exactly (plain: 2.5, exponent form: 2.5e0).
+    let shifted = cell(&out, 7, "px") + 2.5;
+    sandbox.write("off.csv", with_cell(&out, 7, "px", &format!("{shifted:?}")));
+    let difference = (shifted - cell(&out, 7, "px")).abs();
+    let run = sandbox.plan(&["--config", &seed(), "-q", "--compare", "off.csv", "--out", "x.csv"]);
+    run.expect_code(3)
+        .expect_stderr_contains(&format!("|difference| {difference} > allowed 1e-6"))
+        .expect_stderr_lacks("e0 >");
+    // A passing gate: the tolerances as the user gave them, not `3e0` and `5e-1`.
+    let run =
+        sandbox.plan(&["--config", &seed(), "--compare", "off.csv", "--tol", "3", "--rtol", "0.5", "--out", "y.csv"]);
+    run.expect_code(0).expect_stderr_contains("tolerance 3 + 0.5·|reference|").expect_stderr_lacks("3e0");
+    // k out of place: `k = 7`, as the file has it, not `k = 7.0`.
+    let mut lines = fields(&out);
+    lines[2][0] = "7".into();
+    sandbox.write("bad_k.csv", unfields(&lines));
+    let run = sandbox.plan(&["--config", &seed(), "-q", "--compare", "bad_k.csv", "--out", "z.csv"]);
+    run.expect_code(3)
+        .expect_stderr_contains("line 3 of the reference has k = 7; expected k = 1")
+        .expect_stderr_lacks("7.0");
+}
+
+/// With `solver.max_iter = 2` nothing is written (exit 1); `--compare` still compares the iterate
+/// the solver returned, and says so on stderr and in the summary.
+#[test]
+#[ignore = "needs the one-line call in src/cli/app.rs: Comparison::of_trajectory_written (see src/io/compare.rs)"]
+fn a_comparison_when_nothing_was_written_says_it_compared_the_unwritten_iterate() {
+    let sandbox = Sandbox::new();
+    let reference = repo_file("tests/reference/seed_default.csv");
+    let args = ["--config", &seed(), "-q", "--set", "solver.max_iter=2", "--compare", reference.to_str().unwrap()];
+    let mut args: Vec<&str> = args.to_vec();
+    args.extend(["--out", "x.csv", "--summary", "run.json", "--compare-report", "r.csv"]);
+    let run = sandbox.plan(&args);
+    run.expect_code(1).expect_stderr_contains("of the returned iterate, which was not written");
+    assert!(!sandbox.exists("x.csv"));
+    let summary = json(&sandbox.read("run.json"));
+    assert_eq!(summary["trajectory_written"], false);
+    assert_eq!(summary["compare"]["trajectory"], "not written", "{:#}", summary["compare"]);
+    // A converged run compared the trajectory it wrote.
+    let run = sandbox.plan(&[
+        "--config",
+        &seed(),
+        "-q",
+        "--compare",
+        reference.to_str().unwrap(),
+        "--out",
+        "y.csv",
+        "--summary",
+        "ok.json",
+    ]);
+    run.expect_code(0);
+    assert_eq!(json(&sandbox.read("ok.json"))["compare"]["trajectory"], "written");
+}

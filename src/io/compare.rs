@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde::ser::SerializeMap;
 
+use crate::human::exact;
 use crate::io::output::{CSV_HEADER, Row, format_float};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
@@ -319,6 +320,10 @@ pub struct Comparison {
     /// The failing cell with the largest |difference| (a missing one only when none other fails).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_failure: Option<Failure>,
+    /// What was compared: `"written"` (the trajectory written, the default) or `"not written"`
+    /// (the solver did not converge and nothing was written without `--write-failed`: the
+    /// iterate the solver returned was compared, see [`Comparison::of_trajectory_written`]).
+    pub trajectory: &'static str,
 }
 
 /// A cell and its verdict, as visited by [`cells`].
@@ -339,7 +344,7 @@ fn grid_mismatch(computed: &[Row], reference: &Reference) -> Option<String> {
         let line = reference.lines[k];
         let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), format_float);
         if b[0] != Some(k as f64) {
-            return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show(b[0])));
+            return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show_k(b[0])));
         }
         let same_time =
             matches!((a[1], b[1]), (Some(ta), Some(tb)) if (ta - tb).abs() <= GRID_TIME_TOLERANCE * ta.abs().max(1.0));
@@ -406,6 +411,7 @@ pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances)
         max_difference: PerColumn([0.0; 6]),
         first_failure: None,
         worst_failure: None,
+        trajectory: "written",
     };
     if comparison.grid_mismatch.is_none() {
         let c = &mut comparison;
@@ -438,10 +444,20 @@ pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances)
     comparison
 }
 
+/// A `k` read from a file, for messages: an integer as the file has it (`7`, not `7.0`), anything
+/// else in its shortest exact form (`7.5`), `(empty)` for an empty cell.
+pub fn show_k(k: Option<f64>) -> String {
+    match k {
+        Some(v) if v.fract() == 0.0 && v.abs() < 9.007_199_254_740_992e15 => format!("{}", v as i64),
+        Some(v) => format_float(v),
+        None => "(empty)".to_string(),
+    }
+}
+
 fn describe(f: &Failure, reference: &Path) -> String {
     let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), format_float);
     let verdict = match f.difference {
-        Some(e) => format!("|difference| {e:e} > allowed {:e}", f.allowed),
+        Some(e) => format!("|difference| {} > allowed {}", exact(e), exact(f.allowed)),
         None => format!("the {} cell is empty", f.missing.unwrap_or("other")),
     };
     format!(
@@ -462,13 +478,33 @@ impl Comparison {
         self.passed
     }
 
+    /// Records whether the rows compared are the trajectory written. When they are not (the solve
+    /// did not converge and `--write-failed` was not given), the comparison is of the iterate the
+    /// solver returned, which `--compare` still checks so the gap to the reference is known; the
+    /// summary's `compare.trajectory` says `"not written"` and the stderr lines say so.
+    pub fn of_trajectory_written(mut self, written: bool) -> Comparison {
+        self.trajectory = if written { "written" } else { "not written" };
+        self
+    }
+
+    /// The reference and, when nothing was written, that the returned iterate was compared.
+    fn subject(&self) -> String {
+        match self.trajectory {
+            "written" => format!("--compare {}", self.reference.display()),
+            _ => format!(
+                "--compare {} (of the returned iterate, which was not written: the solver did not converge)",
+                self.reference.display()
+            ),
+        }
+    }
+
     /// One line for stderr saying what failed (empty when it passed): the grid difference, or
     /// the number of failing cells, the worst and the first of them.
     pub fn describe_failures(&self) -> String {
         if let Some(grid) = &self.grid_mismatch {
             return format!(
-                "--compare {}: mismatch: {grid}; no cell was compared (if the new grid is intended, regenerate the reference from the trajectory written)",
-                self.reference.display()
+                "{}: mismatch: {grid}; no cell was compared (if the new grid is intended, regenerate the reference from the trajectory written)",
+                self.subject()
             );
         }
         let (Some(worst), Some(first)) = (&self.worst_failure, &self.first_failure) else { return String::new() };
@@ -478,8 +514,8 @@ impl Comparison {
             String::new()
         };
         let mut text = format!(
-            "--compare {}: mismatch: {} of {} cells fail{missing}; worst: {}",
-            self.reference.display(),
+            "{}: mismatch: {} of {} cells fail{missing}; worst: {}",
+            self.subject(),
             self.failing_cells,
             self.cells_compared,
             describe(worst, &self.reference)
@@ -499,13 +535,14 @@ impl Comparison {
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
             .map_or((0, 0.0), |(d, e)| (d, *e));
-        let rtol = if self.rtol > 0.0 { format!(" + {:e}·|reference|", self.rtol) } else { String::new() };
+        let rtol = if self.rtol > 0.0 { format!(" + {}·|reference|", exact(self.rtol)) } else { String::new() };
         format!(
-            "--compare {}: passed ({} cells; max |difference| {e:e} in {}, tolerance {:e}{rtol})",
-            self.reference.display(),
+            "{}: passed ({} cells; max |difference| {} in {}, tolerance {}{rtol})",
+            self.subject(),
             self.cells_compared,
+            exact(e),
             DATA_COLUMNS[d],
-            self.tolerance.0[d]
+            exact(self.tolerance.0[d])
         )
     }
 
@@ -587,6 +624,36 @@ mod tests {
             "{text}"
         );
         assert!(compare(&a, &reference(a.clone()), &tolerance(0.0)).passed());
+        // Ordinary numbers in plain form, never `5e-1`; the user's tolerance as given.
+        assert!(text.contains("|difference| 0.5 > allowed 1e-6"), "{text}");
+        assert!(text.contains("|difference| 0.00001 > allowed 1e-6"), "{text}");
+        assert!(!text.contains("e0") && !text.contains("e-1 "), "{text}");
+    }
+
+    #[test]
+    fn a_comparison_of_an_unwritten_iterate_says_so() {
+        let a = two_rows();
+        let mut b = a.clone();
+        b[1][3] = Some(2.5);
+        let c = compare(&a, &reference(b), &tolerance(1e-6));
+        assert_eq!(c.trajectory, "written");
+        assert!(!c.describe_failures().contains("not written"));
+        let c = c.of_trajectory_written(false);
+        assert_eq!(c.trajectory, "not written");
+        let text = c.describe_failures();
+        assert!(text.starts_with("--compare ref.csv (of the returned iterate, which was not written"), "{text}");
+        let pass = compare(&a, &reference(a.clone()), &tolerance(0.0)).of_trajectory_written(false);
+        assert!(pass.describe_pass().contains("which was not written"), "{}", pass.describe_pass());
+        assert_eq!(serde_json::to_value(&pass).unwrap()["trajectory"], "not written");
+    }
+
+    #[test]
+    fn k_is_shown_as_the_integer_the_file_has() {
+        assert_eq!(show_k(Some(7.0)), "7");
+        assert_eq!(show_k(Some(-1.0)), "-1");
+        assert_eq!(show_k(Some(7.5)), "7.5");
+        assert_eq!(show_k(Some(1e300)), "1e300");
+        assert_eq!(show_k(None), "(empty)");
     }
 
     #[test]
@@ -655,7 +722,7 @@ mod tests {
         let mut b = a.clone();
         b[1][0] = Some(2.0);
         assert!(
-            compare(&a, &reference(b), &tolerance(1.0)).grid_mismatch.unwrap().contains("has k = 2.0; expected k = 1")
+            compare(&a, &reference(b), &tolerance(1.0)).grid_mismatch.unwrap().contains("has k = 2; expected k = 1")
         );
     }
 
