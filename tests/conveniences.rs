@@ -91,6 +91,36 @@ fn check_exits_2_on_whatever_a_run_would_refuse() {
     assert_eq!(entries, vec!["bad_ref.csv".to_string()], "nothing else may be created");
 }
 
+/// `--check` refuses the Ipopt options a run refuses (exit 2, the same message), and says OK to
+/// the ones a run accepts, without a solve (no trace line) and without writing anything.
+#[test]
+#[ignore = "needs the one-line call in src/cli/app.rs: plan::solver::probe_options(&problem)? in --check"]
+fn check_refuses_the_ipopt_options_a_run_refuses() {
+    let sandbox = Sandbox::new();
+    let seed = config("default");
+    for (set, named) in [
+        ("solver.ipopt.linear_solver=\"ma27\"", "linear_solver"),
+        ("solver.ipopt.mu_init=-1", "mu_init"),
+        ("solver.ipopt.bogus=1", "bogus"),
+    ] {
+        let run = sandbox.plan(&["--config", &seed, "-q", "--set", set, "--out", "t.csv"]);
+        run.expect_code(2).expect_stderr_contains(named);
+        let trace = tempfile::tempdir().unwrap();
+        let trace_file = trace.path().join("solves");
+        let check = sandbox.plan_env(
+            &["--config", &seed, "--check", "--set", set, "--out", "t.csv"],
+            &[("PLAN_TRACE_SOLVES", trace_file.to_str().unwrap())],
+        );
+        check.expect_code(2).expect_no_panic().expect_stderr_lacks(": OK (");
+        assert_eq!(check.stderr, run.stderr, "--check and a run give the same error for {set}");
+        assert!(!trace_file.exists(), "--check started a solve");
+    }
+    let ok = sandbox.plan(&["--config", &seed, "--check", "--set", "solver.ipopt.mu_strategy=adaptive"]);
+    ok.expect_code(0).expect_stderr_contains(": OK (");
+    assert_eq!(ok.stderr.lines().count(), 1, "the probe prints nothing of Ipopt's\n{ok:?}");
+    assert!(sandbox.entries().is_empty(), "{:?}", sandbox.entries());
+}
+
 // ------------------------------------------------------------------------------------------------
 // --print-config
 // ------------------------------------------------------------------------------------------------

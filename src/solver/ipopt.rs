@@ -416,6 +416,23 @@ pub fn solve_until<P: Nlp>(
     stop: Option<&AtomicBool>,
     deadline: Option<Instant>,
 ) -> Result<SolveOutcome, IpoptError> {
+    run(nlp, options, x, stop, deadline, true)
+}
+
+/// `solve` for an options probe (see [`crate::solver::probe_options`]): not a solve of the
+/// problem, so it leaves no line in the debug builds' `PLAN_TRACE_SOLVES` trace.
+pub fn probe<P: Nlp>(nlp: &P, options: &[(String, OptionValue)], x: &mut [f64]) -> Result<SolveOutcome, IpoptError> {
+    run(nlp, options, x, None, None, false)
+}
+
+fn run<P: Nlp>(
+    nlp: &P,
+    options: &[(String, OptionValue)],
+    x: &mut [f64],
+    stop: Option<&AtomicBool>,
+    deadline: Option<Instant>,
+    traced: bool,
+) -> Result<SolveOutcome, IpoptError> {
     let n = nlp.variables();
     let m = nlp.constraints();
     assert_eq!(x.len(), n, "starting point length");
@@ -497,7 +514,11 @@ pub fn solve_until<P: Nlp>(
 
     install_quiet_panic_hook();
     #[cfg(debug_assertions)]
-    crate::solver::fault::trace_solve_started(n, m);
+    if traced {
+        crate::solver::fault::trace_solve_started(n, m);
+    }
+    #[cfg(not(debug_assertions))]
+    let _ = traced;
     let _serialised = SOLVE_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let mut objective = f64::NAN;
     let mut status: c_int = 0;
