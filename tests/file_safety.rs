@@ -8,7 +8,7 @@ use common::harness::*;
 use std::ffi::OsStr;
 use std::fs;
 use std::os::unix::ffi::OsStrExt;
-use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
 use std::time::{Duration, Instant};
 
 fn seed_config() -> String {
@@ -379,4 +379,91 @@ fn a_dangling_link_as_an_output_creates_the_file_it_points_to_and_stays_a_link()
     let before = sandbox.snapshot();
     let run = sandbox.plan(&["--config", &seed_config(), "-q", "--out", "lost.csv"]);
     expect_refused_before_work(&sandbox, &run, &before, &["nodir", "does not exist"]);
+}
+
+/// Makes a named pipe with mkfifo(1) (the tests need no `unsafe` of their own).
+fn mkfifo(sandbox: &Sandbox, name: &str) -> String {
+    let path = sandbox.file(name);
+    let status = std::process::Command::new("mkfifo").arg(&path).status().expect("run mkfifo(1)");
+    assert!(status.success(), "mkfifo {path} failed");
+    path
+}
+
+/// A reader like `cat ff > out &`: opens the FIFO (waiting for a writer) and reads to the end.
+fn fifo_reader(path: &str) -> std::sync::mpsc::Receiver<Vec<u8>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let path = path.to_string();
+    std::thread::spawn(move || {
+        let _ = tx.send(fs::read(&path).unwrap_or_default());
+    });
+    rx
+}
+
+/// Waits for `child` at most `limit`; kills it and returns `None` when it is still running.
+fn wait_at_most(child: &mut std::process::Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Some(status);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+#[test]
+fn a_fifo_output_reaches_its_reader_whole_and_check_leaves_the_reader_waiting() {
+    let sandbox = Sandbox::new();
+    let csv = seed_csv(&sandbox);
+    let ff = mkfifo(&sandbox, "ff");
+    let reader = fifo_reader(&ff);
+    // --check (and the run's own checks before solving) must not open the FIFO: that would end
+    // the reader's wait with an empty file.
+    let mut check = Invocation::new(&["--config", &seed_config(), "--check", "-q", "--out", &ff]).spawn();
+    let checked = wait_at_most(&mut check, Duration::from_secs(60));
+    assert_eq!(checked.and_then(|s| s.code()), Some(0), "--check --out FIFO did not finish with 0");
+    assert!(reader.recv_timeout(Duration::from_millis(300)).is_err(), "--check opened the FIFO: its reader got EOF");
+    let mut run = Invocation::new(&["--config", &seed_config(), "-q", "--out", &ff]).spawn();
+    let status = wait_at_most(&mut run, Duration::from_secs(120));
+    let got = reader.recv_timeout(Duration::from_secs(5)).unwrap_or_default();
+    assert_eq!(status.and_then(|s| s.code()), Some(0), "plan --out FIFO did not finish with 0");
+    assert_eq!(String::from_utf8_lossy(&got), String::from_utf8_lossy(&csv), "the reader must get the whole CSV");
+    assert!(fs::symlink_metadata(&ff).unwrap().file_type().is_fifo(), "the FIFO was replaced");
+}
+
+#[test]
+fn a_signal_while_waiting_for_a_fifo_reader_ends_the_run_and_writes_nothing() {
+    use std::io::{BufRead, BufReader};
+    for (signal, code, name) in [(libc::SIGTERM, 143, "SIGTERM"), (libc::SIGINT, 130, "SIGINT")] {
+        let sandbox = Sandbox::new();
+        let ff = mkfifo(&sandbox, "ff");
+        let args = ["--config", &seed_config(), "--out", &ff, "--summary", "s.json"];
+        let mut child = Invocation::new(&args).dir(sandbox.path()).envs(&[("PLAN_PAUSE", "fifo-wait")]).spawn();
+        let stderr = child.stderr.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let lines = std::thread::spawn(move || {
+            let mut all = String::new();
+            for line in BufReader::new(stderr).lines() {
+                let line = line.unwrap_or_default();
+                if line.contains("reached PLAN_PAUSE=fifo-wait") {
+                    let _ = tx.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        let waiting = rx.recv_timeout(Duration::from_secs(120)).is_ok();
+        if waiting {
+            send_signal(&child, signal);
+        }
+        let status = wait_at_most(&mut child, Duration::from_secs(10));
+        let stderr = if status.is_some() { lines.join().unwrap() } else { String::new() };
+        assert!(waiting, "{name}: the run never started waiting for the FIFO's reader");
+        assert_eq!(status.and_then(|s| s.code()), Some(code), "{name} while waiting for a reader\n{stderr}");
+        assert!(stderr.contains(&format!("interrupted by {name}")), "{stderr}");
+        assert_eq!(sandbox.entries(), ["ff"], "{name}: the summary or a temporary file was left\n{stderr}");
+    }
 }

@@ -63,6 +63,24 @@ pub fn may_write(path: &CStr) -> io::Result<()> {
     Ok(())
 }
 
+/// Clears `O_NONBLOCK` on an open file (fcntl `F_GETFL`/`F_SETFL`), so that writes wait for
+/// room instead of failing with `EAGAIN`: a FIFO opened with `O_NONBLOCK` (to learn whether a
+/// reader is there without waiting for one) is then written like any other file.
+pub fn set_blocking(file: &File) -> io::Result<()> {
+    use std::os::fd::AsRawFd;
+    let fd = file.as_raw_fd();
+    // SAFETY: fcntl(F_GETFL) only queries the status flags of a descriptor `file` owns.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    if flags == -1 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: fcntl(F_SETFL) only changes the status flags of a descriptor `file` owns.
+    if unsafe { libc::fcntl(fd, libc::F_SETFL, flags & !libc::O_NONBLOCK) } == -1 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
 /// The effective user id.
 pub fn effective_uid() -> u32 {
     // SAFETY: geteuid has no preconditions and cannot fail.

@@ -6,7 +6,8 @@
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::os::unix::fs::PermissionsExt;
+use std::os::unix::ffi::OsStrExt;
+use std::os::unix::fs::{FileTypeExt, OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -146,6 +147,19 @@ impl PendingOutput {
         };
         let mut replaces = false;
         if let Ok(meta) = std::fs::metadata(&target) {
+            if meta.file_type().is_fifo() {
+                // Opening a FIFO here would complete its reader's open(2), and closing it again
+                // would hand the reader an end of file before any data: check the permission
+                // with access(2) instead, and open it once, at publish time.
+                let c_path = std::ffi::CString::new(target.as_os_str().as_bytes())
+                    .map_err(|e| OutputError::Create { what, path: target.clone(), source: e.into() })?;
+                crate::io::os::may_write(&c_path).map_err(|source| OutputError::Create {
+                    what,
+                    path: target.clone(),
+                    source,
+                })?;
+                return Ok(PendingOutput::Special { what, target });
+            }
             if !meta.is_file() && !meta.is_dir() {
                 // Fail now, not after solving, when the device cannot be opened for writing.
                 std::fs::OpenOptions::new().write(true).open(&target).map_err(|source| OutputError::Create {
@@ -304,7 +318,11 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
             }
             Sink::Device(path) => {
                 let fail = |source| OutputError::Device { what, path: path.clone(), source };
-                let file = std::fs::OpenOptions::new().write(true).open(&path).map_err(fail)?;
+                let file = if std::fs::metadata(&path).is_ok_and(|m| m.file_type().is_fifo()) {
+                    open_fifo(&path, stop).map_err(|e| e.map_or(OutputError::Interrupted, fail))?
+                } else {
+                    std::fs::OpenOptions::new().write(true).open(&path).map_err(fail)?
+                };
                 let mut w = BufWriter::new(file);
                 write(&mut w).and_then(|()| w.flush()).map_err(|e| pipe(e, &fail))?;
             }
@@ -327,6 +345,38 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
         synced.push(dir);
     }
     Ok(())
+}
+
+/// How often a FIFO without a reader is tried again while publishing waits for one.
+const FIFO_RETRY: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Opens the FIFO `path` for writing once a reader has it open, as the shell's `>` does, but
+/// never blocked in open(2) (where SIGINT and SIGTERM, whose handlers restart system calls, could
+/// not end the run): `O_NONBLOCK` open attempts fail with `ENXIO` while no reader is there, and
+/// `stop` is checked between them (`Err(None)`: interrupted, nothing written). The descriptor is
+/// then made blocking, so the reader sees exactly one writer and the whole content.
+fn open_fifo(path: &Path, stop: Option<&AtomicBool>) -> Result<File, Option<io::Error>> {
+    let mut announced = false;
+    loop {
+        match std::fs::OpenOptions::new().write(true).custom_flags(libc::O_NONBLOCK).open(path) {
+            Ok(file) => {
+                crate::io::os::set_blocking(&file).map_err(Some)?;
+                return Ok(file);
+            }
+            Err(e) if e.raw_os_error() == Some(libc::ENXIO) => {
+                if !announced {
+                    #[cfg(debug_assertions)]
+                    crate::solver::fault::announce("fifo-wait");
+                    announced = true;
+                }
+                if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                    return Err(None);
+                }
+                std::thread::sleep(FIFO_RETRY);
+            }
+            Err(e) => return Err(Some(e)),
+        }
+    }
 }
 
 /// fsync(2) on a directory; file systems that cannot sync directories (EINVAL) are not an error.

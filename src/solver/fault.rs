@@ -120,6 +120,15 @@ pub fn pause(point: &str, until: Option<&std::sync::atomic::AtomicBool>) {
     }
 }
 
+/// A test-only marker: with `PLAN_PAUSE=<point>` a debug build says `plan: reached
+/// PLAN_PAUSE=<point>` on stderr and goes on, for points where plan waits by itself (so a test
+/// knows when to act). Points: `fifo-wait` (publishing is waiting for a FIFO's reader).
+pub fn announce(point: &str) {
+    if std::env::var_os("PLAN_PAUSE").is_some_and(|v| v == point) {
+        eprintln!("plan: reached PLAN_PAUSE={point}");
+    }
+}
+
 /// Appends `solve n=N m=M` to the file named by `PLAN_TRACE_SOLVES`, if set (see the module
 /// note); called once at the start of every Ipopt solve, outside the callbacks.
 pub fn trace_solve_started(variables: usize, constraints: usize) {
