@@ -22,11 +22,11 @@ static RECORD_CLOSED_STANDARD_FDS: extern "C" fn(i32, *const *const u8, *const *
 };
 
 fn main() -> ExitCode {
-    match cli::app::run(std::env::args_os()) {
+    match cli::run::run(std::env::args_os()) {
         Ok(code) => code,
-        Err(err) if err.is_broken_pipe() => cli::app::end_by_broken_pipe(),
+        Err(err) if err.is_broken_pipe() => cli::error::end_by_broken_pipe(),
         Err(err) => {
-            eprintln!("plan: error: {}", cli::app::error_chain(&err));
+            eprintln!("plan: error: {}", cli::error::error_chain(&err));
             err.exit_code()
         }
     }

@@ -1,5 +1,12 @@
-//! The command line: the `Cli` arguments and the run (`app`), and the verdicts that decide the
-//! exit code (`verdict`). The only place that chooses an exit code.
+//! The command line, private to the binary and the only place that chooses an exit code:
+//! `args` (the clap `Cli`), `run` (the order of work), `requirements` (what was asked and what
+//! was found), `verdict` (the exit code they imply), `report` (stderr after publishing),
+//! `error` (early ends and their codes) and `signals` (SIGINT, SIGTERM).
 
-pub mod app;
-pub mod verdict;
+mod args;
+pub(crate) mod error;
+mod report;
+mod requirements;
+pub(crate) mod run;
+mod signals;
+mod verdict;

@@ -1,0 +1,57 @@
+//! The stderr report once the outputs are published: the human summary, then every finding and
+//! every failed verdict (convergence, `--compare`, each requirement), each once.
+
+use plan::io::paths::Destination;
+use plan::io::summary::Summary;
+
+use crate::cli::args::Cli;
+use crate::cli::requirements::{self, Finding};
+
+/// What the report says about a run that solved.
+pub(crate) struct Verdicts<'a> {
+    pub(crate) summary: &'a Summary,
+    pub(crate) findings: &'a [Finding],
+    pub(crate) converged: bool,
+    pub(crate) write_trajectory: bool,
+    pub(crate) trajectory_to: &'a Destination,
+}
+
+pub(crate) fn report(cli: &Cli, v: &Verdicts<'_>) {
+    let summary = v.summary;
+    if !cli.quiet {
+        eprintln!("{}", summary.human());
+        for finding in v.findings {
+            eprintln!("plan: warning: {}", finding.text);
+        }
+    }
+    if !v.converged {
+        eprintln!("plan: error: {}", not_converged(cli, v));
+    }
+    if let Some(c) = &summary.compare {
+        if !c.passed() {
+            eprintln!("plan: error: {}", c.describe_failures());
+        } else if !cli.quiet {
+            eprintln!("plan: {}", c.describe_pass());
+        }
+    }
+    for r in summary.requirements.0.iter().filter(|r| !r.held()) {
+        eprintln!("plan: error: {}", requirements::requirement_failure(r, summary));
+    }
+}
+
+/// The error for a run that did not converge: its status and what was (not) written.
+fn not_converged(cli: &Cli, v: &Verdicts<'_>) -> String {
+    let not_written = match v.trajectory_to {
+        Destination::File(p) | Destination::Descriptor { path: p, .. } => match &cli.plot {
+            Some(plot) => format!("nothing was written to {} or {}", p.display(), plot.display()),
+            None => format!("nothing was written to {}", p.display()),
+        },
+        Destination::Stdout => "no trajectory was written".to_string(),
+    };
+    let what = if v.write_trajectory {
+        "the trajectory was written anyway (--write-failed)".to_string()
+    } else {
+        format!("{not_written} (--write-failed writes it anyway)")
+    };
+    format!("the solver did not converge: {} after {} iterations; {what}", v.summary.status, v.summary.iterations)
+}

@@ -1,0 +1,295 @@
+//! The order of work of one run: parse, load and check every input (the `--print-config` and
+//! `--check` exits), prepare the outputs, solve, assess, stage and publish, report. Each phase is
+//! a function returning what the next one needs.
+
+use std::ffi::OsString;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use plan::io::compare::{self, Reference};
+use plan::io::config::{self, Loaded};
+use plan::io::output::{self, OutputError, PendingOutput, Row};
+use plan::io::paths::{self, Destination};
+use plan::io::summary::{self, Summary};
+use plan::model::problem::Problem;
+use plan::model::requirement::Requirement;
+use plan::model::trajectory::Trajectory;
+use plan::strategy::planner::{self, Plan, SolveRequest};
+
+use crate::cli::args::{self, Cli};
+use crate::cli::error::AppError;
+use crate::cli::report::{self, Verdicts};
+use crate::cli::requirements::{self, Finding};
+use crate::cli::signals::Signals;
+use crate::cli::verdict::{self, EXIT_OK, Outcome};
+
+/// Runs the planner for the given command line and returns the process exit code.
+pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Result<ExitCode, AppError> {
+    let started = Instant::now();
+    let cli = args::parse(args)?;
+    // 1. Everything that can be wrong with the input is found before any Ipopt call.
+    let loaded = load_config(&cli)?;
+    if cli.print_config {
+        return print_config(&cli, &loaded);
+    }
+    let inputs = check_inputs(&cli, loaded)?;
+    if cli.check {
+        return check(&cli, &inputs);
+    }
+    // Handlers first: a signal from here on ends the run through the normal path, which removes
+    // the temporary files created next.
+    let interrupt = Signals::install()?;
+    let pending = prepare_outputs(&inputs.to)?;
+    print_warnings(&cli, &inputs.warnings);
+    // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
+    let Some(plan) = solve(&cli, &inputs.problem, &interrupt)? else {
+        // Dropping the pending outputs removes their temporary files; targets stay as they were.
+        return Ok(interrupt.report());
+    };
+    let mut assessed = assess(&cli, &inputs, &plan)?;
+    // 3. Write.
+    if !stage_and_publish(&inputs, &mut assessed, pending, &interrupt, started)? {
+        return Ok(interrupt.report());
+    }
+    // 4. Report.
+    report::report(&cli, &assessed.verdicts(&inputs.to.trajectory));
+    Ok(ExitCode::from(assessed.summary.exit_code))
+}
+
+/// The config with every `--set` and `--init` applied, validated.
+fn load_config(cli: &Cli) -> Result<Loaded, AppError> {
+    let mut overrides = cli.set.clone();
+    if let Some(init) = &cli.init {
+        overrides.push(args::init_override(init)?);
+    }
+    Ok(config::load(&cli.config, &overrides)?)
+}
+
+/// `--print-config`: the resolved problem as TOML on standard output, exit 0.
+fn print_config(cli: &Cli, loaded: &Loaded) -> Result<ExitCode, AppError> {
+    use std::io::Write;
+    let text = config::to_toml(loaded, &config::display_name(&cli.config))?;
+    print_warnings(cli, &loaded.warnings);
+    let what = "the config";
+    paths::fd_writable(1).map_err(|source| OutputError::Stdout { what, source })?;
+    let mut stdout = std::io::stdout().lock();
+    stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()).map_err(|source| match source.kind() {
+        std::io::ErrorKind::BrokenPipe => OutputError::BrokenPipe { what },
+        _ => OutputError::Stdout { what, source },
+    })?;
+    Ok(ExitCode::from(EXIT_OK))
+}
+
+/// Where each output goes (`--out` absent: standard output).
+struct Destinations {
+    trajectory: Destination,
+    summary: Option<Destination>,
+    plot: Option<Destination>,
+    report: Option<Destination>,
+}
+
+/// Every input, checked: the problem, the warnings so far, the `--compare` reference and where
+/// each output goes.
+struct Inputs {
+    problem: Problem,
+    warnings: Vec<String>,
+    reference: Option<Reference>,
+    to: Destinations,
+}
+
+/// The checks after the config: no output clashes with an input or another output, the
+/// `--sample-dt` grid fits, the `--compare` reference reads.
+fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
+    // No output may be an input, another output or a stream another output uses: one line each.
+    let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
+    let outputs = [
+        ("--out", Some(out_arg)),
+        ("--summary", cli.summary.as_deref()),
+        ("--plot", cli.plot.as_deref()),
+        ("--compare-report", cli.compare_report.as_deref()),
+    ];
+    let inputs = [
+        ("--config", Some(cli.config.as_path())),
+        ("--compare", cli.compare.as_deref()),
+        ("--init", cli.init.as_deref()),
+        ("initial_guess.from_csv", loaded.from_csv.as_deref()),
+    ];
+    paths::check_clashes(&outputs, &inputs).map_err(|e| AppError::Usage(e.to_string()))?;
+    let Loaded { mut problem, mut warnings, .. } = loaded;
+    if cli.quiet {
+        // -q promises nothing on stderr but errors: it wins over solver.print_level.
+        problem.solver.print_level = 0;
+    }
+    let to = Destinations {
+        trajectory: Destination::parse(out_arg),
+        summary: cli.summary.as_deref().map(Destination::parse),
+        plot: cli.plot.as_deref().map(Destination::parse),
+        report: cli.compare_report.as_deref().map(Destination::parse),
+    };
+    if let Some(sample_dt) = cli.sample_dt {
+        plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
+    }
+    // A reference on another grid is a mismatch found after solving (exit 3), not bad input.
+    let reference = match &cli.compare {
+        Some(path) => Some(compare::read_reference(path)?),
+        None => None,
+    };
+    warnings.extend(reference.as_ref().and_then(|r| r.ignored_warning("--compare")));
+    Ok(Inputs { problem, warnings, reference, to })
+}
+
+/// `--check`: the same checks as a run up to the solve, temporary files included (removed on
+/// drop); exit 0.
+fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
+    let to = &inputs.to;
+    for (what, destination) in [
+        ("the trajectory", Some(&to.trajectory)),
+        ("the summary", to.summary.as_ref()),
+        ("the plot", to.plot.as_ref()),
+        ("the compare report", to.report.as_ref()),
+    ] {
+        if let Some(d) = destination {
+            drop(PendingOutput::prepare(what, d)?);
+        }
+    }
+    if !cli.quiet {
+        print_warnings(cli, &inputs.warnings);
+        let count = inputs.problem.obstacles.len();
+        eprintln!(
+            "plan: {}: OK (N = {}, {count} obstacle{})",
+            config::display_name(&cli.config).display(),
+            inputs.problem.steps,
+            if count == 1 { "" } else { "s" }
+        );
+    }
+    Ok(ExitCode::from(EXIT_OK))
+}
+
+fn print_warnings(cli: &Cli, warnings: &[String]) {
+    if !cli.quiet {
+        for w in warnings {
+            eprintln!("plan: warning: {w}");
+        }
+    }
+}
+
+/// Every output's temporary file, created before the solve so that an unwritable one fails first.
+struct Pending {
+    trajectory: PendingOutput,
+    summary: Option<PendingOutput>,
+    plot: Option<PendingOutput>,
+    report: Option<PendingOutput>,
+}
+
+fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
+    let prepare = |what, d: &Option<Destination>| d.as_ref().map(|d| PendingOutput::prepare(what, d)).transpose();
+    Ok(Pending {
+        trajectory: PendingOutput::prepare("the trajectory", &to.trajectory)?,
+        summary: prepare("the summary", &to.summary)?,
+        plot: prepare("the plot", &to.plot)?,
+        report: prepare("the comparison report", &to.report)?,
+    })
+}
+
+/// The plan, or `None` when SIGINT or SIGTERM stopped it.
+fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals) -> Result<Option<Plan>, AppError> {
+    // --max-seconds is one budget for the whole run: every start and round gets what is left.
+    let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
+    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
+    let plan = planner::plan(problem, &request)?;
+    Ok(if interrupt.received().is_some() { None } else { Some(plan) })
+}
+
+/// What the run found: the summary with its verdicts and exit code, the rows to write and compare.
+struct Assessed<'p> {
+    summary: Summary,
+    rows: Vec<Row>,
+    findings: Vec<Finding>,
+    converged: bool,
+    write_trajectory: bool,
+    trajectory: &'p Trajectory,
+}
+
+impl Assessed<'_> {
+    fn verdicts<'a>(&'a self, trajectory_to: &'a Destination) -> Verdicts<'a> {
+        Verdicts {
+            summary: &self.summary,
+            findings: &self.findings,
+            converged: self.converged,
+            write_trajectory: self.write_trajectory,
+            trajectory_to,
+        }
+    }
+}
+
+/// The summary, `--compare`, the requirements and the findings, and the exit code they imply.
+fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>, AppError> {
+    let best = plan.best();
+    let trajectory = &best.solution.trajectory;
+    let converged = best.converged() && !plan.timed_out;
+    let mut summary = Summary::new(cli.config.clone(), &inputs.problem, plan, inputs.warnings.clone());
+    let write_trajectory = converged || cli.write_failed;
+    // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
+    let rows = if write_trajectory || inputs.reference.is_some() {
+        match cli.sample_dt {
+            Some(sample_dt) => plan::io::dense::dense_rows(trajectory, sample_dt)?,
+            None => output::csv_rows(trajectory),
+        }
+    } else {
+        Vec::new()
+    };
+    if let Some(reference) = &inputs.reference {
+        let tolerances = compare::Tolerances { absolute: cli.tol, relative: cli.rtol };
+        summary.compare = Some(compare::compare(&rows, reference, &tolerances));
+    }
+    let requirements = requirements::requirements(cli, &inputs.problem, &summary);
+    let findings = requirements::findings(&summary, &requirements);
+    summary.warnings.extend(findings.iter().map(|f| f.text.clone()));
+    summary.exit_code = verdict::exit_code(Outcome {
+        converged,
+        compare_passed: summary.compare.as_ref().map(|c| c.passed()),
+        requirements_held: requirements.iter().all(Requirement::held),
+    });
+    summary.requirements = summary::Requirements(requirements);
+    summary.trajectory_written = write_trajectory;
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory })
+}
+
+/// Writes the trajectory and the plot only when they show a converged result (or are asked for
+/// anyway, and then the plot says so). Every output is staged in full before any becomes
+/// visible, so one failing write changes nothing. `false`: a signal stopped it before publishing.
+fn stage_and_publish(
+    inputs: &Inputs,
+    assessed: &mut Assessed<'_>,
+    pending: Pending,
+    interrupt: &Signals,
+    started: Instant,
+) -> Result<bool, AppError> {
+    let Assessed { summary, rows, converged, write_trajectory, trajectory, .. } = assessed;
+    let mut staged = Vec::new();
+    if *write_trajectory {
+        staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
+        if let Some(pending) = pending.plot {
+            let banner = (!*converged).then(|| format!("not converged: {}", summary.status));
+            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, banner.as_deref())?;
+            staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
+        }
+    } else {
+        // Dropping the pending outputs removes their temporary files; the targets stay as they were.
+        drop(pending.trajectory);
+        drop(pending.plot);
+    }
+    if let (Some(pending), Some(c), Some(reference)) = (pending.report, &summary.compare, &inputs.reference) {
+        staged.push(pending.stage(|w| c.write_report(w, rows, reference))?);
+    }
+    summary.timing.total_seconds = started.elapsed().as_secs_f64();
+    if let Some(pending) = pending.summary {
+        let json = &*summary;
+        staged.push(pending.stage(move |w| output::write_json(w, json))?);
+    }
+    // The signal flag is checked again inside, at the last moment before anything is visible.
+    match output::publish(staged, Some(interrupt.flag())) {
+        Err(OutputError::Interrupted) => Ok(false),
+        result => result.map(|()| true).map_err(AppError::from),
+    }
+}
