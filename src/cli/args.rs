@@ -225,3 +225,54 @@ pub(crate) fn init_override(init: &std::path::Path) -> Result<Override, AppError
         .map_err(|e| AppError::Usage(format!("--init {}: {e}", init.display())))?;
     Ok(set.given_as(format!("--init {}", init.display())))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn usage_error(args: &[&str]) -> String {
+        match parse(["plan"].iter().chain(args)) {
+            Err(AppError::Usage(message)) => message,
+            other => panic!("{args:?}: expected a usage error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_clap_error_becomes_one_line_then_clap_s_usage_and_help_pointer() {
+        let message = usage_error(&["--config", "c.toml", "--max-seconds", "-1"]);
+        let lines: Vec<&str> = message.lines().collect();
+        assert_eq!(
+            lines[0], "invalid value '-1' for '--max-seconds <T>': `-1` is not a finite number > 0",
+            "{message}"
+        );
+        assert_eq!(lines[1..], ["For more information, try '--help'."], "{message}");
+    }
+
+    #[test]
+    fn a_multi_line_first_paragraph_is_joined_and_never_keeps_clap_s_prefix() {
+        // clap puts the missing arguments on lines of their own under its first line.
+        let message = usage_error(&[]);
+        let first = message.lines().next().unwrap();
+        assert_eq!(first, "the following required arguments were not provided: --config <FILE>", "{message}");
+        assert!(message.contains("\nUsage: plan --config <FILE>\n"), "{message}");
+        for args in
+            [&["--config", "c", "--bogus"][..], &["--config", "c", "--tol", "1e-3"], &["--config", "c", "--set", "x"]]
+        {
+            let message = usage_error(args);
+            assert!(!message.starts_with("error:") && !message.starts_with(' '), "{message}");
+            assert!(!message.contains("\n\n") && message.ends_with("For more information, try '--help'."), "{message}");
+        }
+    }
+
+    #[test]
+    fn value_parsers_name_what_is_wrong() {
+        assert_eq!(parse_positive("0"), Err("`0` is not a finite number > 0".to_string()));
+        assert_eq!(parse_positive("inf"), Err("`inf` is not a finite number > 0".to_string()));
+        assert_eq!(parse_positive("0.5"), Ok(0.5));
+        assert_eq!(parse_distance("nan"), Err("`nan` is not a finite distance in metres".to_string()));
+        assert_eq!(parse_distance("-0.25"), Ok(-0.25));
+        // clap names the flag already: the override's own `--set KEY=VALUE: ` prefix is dropped.
+        let err = parse_override("weights.obstacle").unwrap_err();
+        assert!(!err.starts_with("--set"), "{err}");
+    }
+}

@@ -79,3 +79,86 @@ pub(crate) fn error_chain(err: &dyn std::error::Error) -> String {
     }
     text
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    use plan::io::dense::DenseError;
+    use plan::io::plot::PlotError;
+    use plan::model::problem::OptionValue;
+
+    /// An error whose message does not say its cause, for the cases the real types never reach.
+    #[derive(Debug, thiserror::Error)]
+    #[error("{text}")]
+    struct Link {
+        text: &'static str,
+        #[source]
+        source: Option<Box<Link>>,
+    }
+
+    fn chain(links: &[&'static str]) -> Link {
+        links.iter().rev().fold(None, |source, &text| Some(Link { text, source: source.map(Box::new) })).unwrap()
+    }
+
+    #[test]
+    fn error_chain_appends_each_cause_the_message_does_not_already_say() {
+        assert_eq!(error_chain(&chain(&["top"])), "top");
+        assert_eq!(error_chain(&chain(&["top", "middle", "bottom"])), "top: middle: bottom");
+        // A cause already in the text is skipped, and the walk goes on to its own cause.
+        assert_eq!(
+            error_chain(&chain(&["reading x: disk full", "disk full", "errno 28"])),
+            "reading x: disk full: errno 28"
+        );
+        assert_eq!(error_chain(&chain(&["a: b", "a", "b"])), "a: b");
+    }
+
+    #[test]
+    fn error_chain_does_not_repeat_the_io_error_a_real_message_names() {
+        let source = std::io::Error::other("no space left on device");
+        let err = AppError::from(OutputError::Write { what: "the trajectory", path: PathBuf::from("t.csv"), source });
+        assert_eq!(
+            error_chain(&err),
+            "cannot write the trajectory to t.csv: no space left on device; the previous file (if any) is unchanged"
+        );
+        let err = AppError::from(plan::io::compare::read_reference("/nonexistent/ref.csv".as_ref()).unwrap_err());
+        let text = error_chain(&err);
+        assert!(text.starts_with("--compare: reference cannot read /nonexistent/ref.csv: "), "{text}");
+        assert_eq!(text.matches("No such file").count(), 1, "{text}");
+    }
+
+    #[test]
+    fn each_error_has_its_exit_code() {
+        let config = plan::io::config::parse("c.toml".as_ref(), "steps = [", &[]).unwrap_err();
+        let reference = plan::io::compare::read_reference("/nonexistent/ref.csv".as_ref()).unwrap_err();
+        let io = || std::io::Error::other("x");
+        let bad_input = [
+            AppError::Config(config),
+            AppError::Output(OutputError::BrokenPipe { what: "the trajectory" }),
+            AppError::Reference(reference),
+            AppError::Usage("--bogus".into()),
+            AppError::Dense(DenseError::InvalidSampleDt(0.0)),
+            AppError::Ipopt(IpoptError::OptionRejected { name: "tol".into(), value: OptionValue::Num(-1.0) }),
+            AppError::Ipopt(IpoptError::OptionNul { name: "a\0b".into() }),
+            AppError::Ipopt(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() }),
+        ];
+        for err in &bad_input {
+            assert_eq!(err.code(), EXIT_BAD_INPUT, "{err:?}");
+        }
+        let failures = [
+            AppError::Plot(PlotError::Write(io())),
+            AppError::Signal(io()),
+            AppError::Ipopt(IpoptError::CreateFailed { variables: 1, constraints: 1 }),
+            AppError::Ipopt(IpoptError::TooLarge { what: "nnz", count: 1 << 40 }),
+            AppError::Ipopt(IpoptError::CallbackPanicked { callback: "eval_f", message: "boom".into() }),
+            AppError::Ipopt(IpoptError::StdoutNotRestored),
+            AppError::Ipopt(IpoptError::Refused("no".into())),
+        ];
+        for err in &failures {
+            assert_eq!(err.code(), EXIT_NOT_CONVERGED, "{err:?}");
+        }
+        assert!(bad_input[1].is_broken_pipe());
+        assert!(!bad_input.iter().chain(&failures).enumerate().any(|(i, e)| i != 1 && e.is_broken_pipe()));
+    }
+}

@@ -165,3 +165,228 @@ fn goal_missed_message(s: &Summary) -> String {
     };
     format!("{missed}: the terminal cost is a penalty, so a goal out of reach still converges")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::OnceLock;
+
+    use clap::Parser;
+    use plan::io::summary::ObstacleJson;
+    use plan::strategy::planner::{self, SolveRequest};
+
+    fn cli(flags: &[&str]) -> Cli {
+        Cli::try_parse_from(["plan", "--config", "c.toml"].iter().chain(flags)).unwrap()
+    }
+
+    /// The seed problem with tolerances no default has, so a test sees which one a
+    /// requirement took.
+    fn problem(ensure_clearance: Option<f64>) -> Problem {
+        Problem { goal_tolerance: 0.07, goal_velocity_tolerance: 0.03, ensure_clearance, ..Problem::seed() }
+    }
+
+    /// The summary of a real solve of the seed problem, with distinct measured values.
+    fn summary() -> Summary {
+        static SOLVED: OnceLock<Summary> = OnceLock::new();
+        let mut s = SOLVED
+            .get_or_init(|| {
+                let p = problem(None);
+                let request = SolveRequest { verbose: false, stop: None, extra_options: &[], deadline: None };
+                let plan = planner::plan(&p, &request).expect("the seed problem solves");
+                Summary::new("c.toml".into(), &p, &plan, Vec::new())
+            })
+            .clone();
+        s.path_clearance = 0.25;
+        s.terminal_position_error = 0.01;
+        s.terminal_velocity_error = 0.02;
+        s
+    }
+
+    /// (name, asked_by, threshold, measured, bound, unit) of each requirement, in order.
+    type Row = (&'static str, &'static str, f64, f64, Bound, &'static str);
+
+    fn list(flags: &[&str], ensure_clearance: Option<f64>) -> Vec<Row> {
+        requirements(&cli(flags), &problem(ensure_clearance), &summary())
+            .into_iter()
+            .map(|r| (r.name, r.asked_by, r.threshold, r.measured, r.bound, r.unit))
+            .collect()
+    }
+
+    const GOAL_BY: fn(&'static str) -> [Row; 2] =
+        |by| [("goal", by, 0.07, 0.01, Bound::AtMost, "m"), ("goal_velocity", by, 0.03, 0.02, Bound::AtMost, "m/s")];
+
+    #[test]
+    fn no_flag_and_no_ensure_clearance_ask_for_nothing() {
+        assert_eq!(list(&[], None), Vec::<Row>::new());
+    }
+
+    #[test]
+    fn strict_asks_for_clearance_zero_and_the_goal() {
+        let mut want = vec![("clearance", "--strict", 0.0, 0.25, Bound::AtLeast, "m")];
+        want.extend(GOAL_BY("--strict"));
+        assert_eq!(list(&["--strict"], None), want);
+    }
+
+    #[test]
+    fn require_clearance_alone_asks_for_that_margin_only() {
+        assert_eq!(
+            list(&["--require-clearance", "0.3"], None),
+            [("clearance", "--require-clearance", 0.3, 0.25, Bound::AtLeast, "m")]
+        );
+        // A negative margin tolerates that much penetration.
+        assert_eq!(list(&["--require-clearance", "-0.1"], None)[0].2, -0.1);
+    }
+
+    #[test]
+    fn require_clearance_with_strict_keeps_the_margin_but_never_below_zero() {
+        let mut want = vec![("clearance", "--require-clearance", 0.3, 0.25, Bound::AtLeast, "m")];
+        want.extend(GOAL_BY("--strict"));
+        assert_eq!(list(&["--require-clearance", "0.3", "--strict"], None), want);
+        want[0].2 = 0.0;
+        assert_eq!(list(&["--strict", "--require-clearance", "-0.1"], None), want);
+    }
+
+    #[test]
+    fn require_goal_asks_for_position_and_velocity_and_names_itself_before_strict() {
+        assert_eq!(list(&["--require-goal"], None), GOAL_BY("--require-goal"));
+        let mut want = vec![("clearance", "--strict", 0.0, 0.25, Bound::AtLeast, "m")];
+        want.extend(GOAL_BY("--require-goal"));
+        assert_eq!(list(&["--require-goal", "--strict"], None), want);
+    }
+
+    #[test]
+    fn ensure_clearance_implies_the_goal_and_its_velocity() {
+        let mut want = vec![("ensure_clearance", "penalty.ensure_clearance", 0.1, 0.25, Bound::AtLeast, "m")];
+        want.extend(GOAL_BY("penalty.ensure_clearance"));
+        assert_eq!(list(&[], Some(0.1)), want);
+        // A flag asking for the goal names itself; the clearance requirements stay apart.
+        let mut want = vec![
+            ("clearance", "--require-clearance", 0.2, 0.25, Bound::AtLeast, "m"),
+            ("ensure_clearance", "penalty.ensure_clearance", 0.1, 0.25, Bound::AtLeast, "m"),
+        ];
+        want.extend(GOAL_BY("--require-goal"));
+        assert_eq!(list(&["--require-goal", "--require-clearance", "0.2"], Some(0.1)), want);
+    }
+
+    fn obstacle(obstacle: usize, distance: f64) -> ObstacleJson {
+        ObstacleJson { obstacle, distance, segment: 7, time: 1.8751, position: [4.0, 3.25] }
+    }
+
+    fn texts(summary: &Summary, requirements: &[Requirement]) -> Vec<String> {
+        findings(summary, requirements).into_iter().map(|f| f.text).collect()
+    }
+
+    #[test]
+    fn a_collision_names_obstacle_depth_segment_time_and_position() {
+        let mut s = summary();
+        s.obstacle_clearance = vec![obstacle(0, 0.5), obstacle(1, -0.125)];
+        assert_eq!(
+            texts(&s, &[]),
+            ["the exact path enters obstacle 1 by 0.1250 m (segment 7, t = 1.875 s, at (4.0000, 3.2500)); it collides"]
+        );
+        s.obstacle_clearance = vec![obstacle(0, 0.0)];
+        assert_eq!(texts(&s, &[]), Vec::<String>::new(), "touching is not entering");
+    }
+
+    #[test]
+    fn more_than_five_penetrations_name_the_five_deepest_and_count_the_rest() {
+        let mut s = summary();
+        s.obstacle_clearance = (0..8).map(|i| obstacle(i, -0.01 * (i + 1) as f64)).collect();
+        s.obstacle_clearance.push(obstacle(8, 1.0));
+        let found = texts(&s, &[]);
+        assert_eq!(found.len(), 6, "{found:#?}");
+        for (text, (index, depth)) in
+            found.iter().zip([(7, "0.0800"), (6, "0.0700"), (5, "0.0600"), (4, "0.0500"), (3, "0.0400")])
+        {
+            assert!(text.starts_with(&format!("the exact path enters obstacle {index} by {depth} m (")), "{text}");
+        }
+        assert_eq!(found[5], "the exact path enters 3 more obstacles (see obstacle_clearance in the summary)");
+        s.obstacle_clearance.truncate(5);
+        assert_eq!(texts(&s, &[]).len(), 5, "exactly five are all named");
+    }
+
+    const PENALTY: &str = ": the terminal cost is a penalty, so a goal out of reach still converges";
+
+    #[test]
+    fn a_missed_goal_of_a_converged_run_says_which_part_with_the_numbers() {
+        let mut s = summary();
+        s.obstacle_clearance.clear();
+        s.converged = true;
+        s.goal_reached = false;
+        (s.goal_tolerance, s.goal_velocity_tolerance) = (0.05, 0.05);
+        (s.terminal_position_error, s.terminal_velocity_error) = (0.2, 0.01);
+        assert_eq!(texts(&s, &[]), [format!("the goal was missed by 0.200000 m (goal.tolerance = 0.05 m){PENALTY}")]);
+        (s.terminal_position_error, s.terminal_velocity_error) = (0.01, 0.125);
+        assert_eq!(
+            texts(&s, &[]),
+            [format!("the goal velocity was missed by 0.125000 m/s (goal.velocity_tolerance = 0.05 m/s){PENALTY}")]
+        );
+        (s.terminal_position_error, s.terminal_velocity_error) = (0.2, 0.125);
+        assert_eq!(
+            texts(&s, &[]),
+            [format!(
+                "the goal was missed by 0.200000 m (goal.tolerance = 0.05 m) and its velocity by 0.125000 m/s \
+                 (goal.velocity_tolerance = 0.05 m/s){PENALTY}"
+            )]
+        );
+    }
+
+    #[test]
+    fn a_missed_goal_is_no_finding_when_a_failed_requirement_says_it_or_the_run_did_not_converge() {
+        let mut s = summary();
+        s.obstacle_clearance.clear();
+        (s.converged, s.goal_reached, s.terminal_position_error) = (true, false, 0.2);
+        let goal = |name, measured| Requirement {
+            name,
+            asked_by: "--require-goal",
+            threshold: 0.05,
+            measured,
+            bound: Bound::AtMost,
+            unit: "m",
+        };
+        assert_eq!(texts(&s, &[goal("goal", 0.2)]), Vec::<String>::new());
+        assert_eq!(texts(&s, &[goal("goal_velocity", 0.2)]), Vec::<String>::new());
+        assert_eq!(texts(&s, &[goal("goal", 0.01)]).len(), 1, "a requirement that held covers nothing");
+        s.converged = false;
+        assert_eq!(texts(&s, &[]), Vec::<String>::new());
+    }
+
+    #[test]
+    fn failed_requirements_say_what_was_measured_against_what() {
+        let mut s = summary();
+        s.obstacle_clearance = vec![obstacle(0, 0.5), obstacle(2, -0.125)];
+        let r = |name, asked_by, threshold, measured| Requirement {
+            name,
+            asked_by,
+            threshold,
+            measured,
+            bound: Bound::AtLeast,
+            unit: "m",
+        };
+        assert_eq!(
+            requirement_failure(&r("clearance", "--strict", 0.0, -0.125), &s),
+            "--strict: the exact path enters an obstacle by 0.1250 m (obstacle 2, t = 1.875 s); required clearance >= 0 m"
+        );
+        assert_eq!(
+            requirement_failure(&r("clearance", "--require-clearance", 0.3, 0.125), &s),
+            "--require-clearance: the exact path comes within 0.1250 m of an obstacle (obstacle 2, t = 1.875 s); \
+             required clearance >= 0.3 m"
+        );
+        assert_eq!(
+            requirement_failure(&r("ensure_clearance", "penalty.ensure_clearance", 0.1, 0.05), &s),
+            format!(
+                "penalty.ensure_clearance = 0.1 m not reached after {} rounds: the exact path comes within 0.0500 m \
+                 of an obstacle (obstacle 2, t = 1.875 s)",
+                s.rounds.len()
+            )
+        );
+        assert_eq!(
+            requirement_failure(&r("goal", "--require-goal", 0.05, 0.2), &s),
+            "--require-goal: the goal was missed by 0.200000 m (goal.tolerance = 0.05 m)"
+        );
+        assert_eq!(
+            requirement_failure(&r("goal_velocity", "--strict", 0.05, 0.125), &s),
+            "--strict: the goal velocity was missed by 0.125000 m/s (goal.velocity_tolerance = 0.05 m/s)"
+        );
+    }
+}
