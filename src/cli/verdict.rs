@@ -21,17 +21,17 @@ pub const EXIT_TERMINATED: u8 = 143;
 /// What decides the exit code of a run that solved (errors before or during the solve have
 /// their own codes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Outcome {
-    pub converged: bool,
+pub(crate) struct Outcome {
+    pub(crate) converged: bool,
     /// `Some(passed)` when `--compare` ran.
-    pub compare_passed: Option<bool>,
+    pub(crate) compare_passed: Option<bool>,
     /// Whether every requirement held.
-    pub requirements_held: bool,
+    pub(crate) requirements_held: bool,
 }
 
 /// The exit code: 1 when the solve did not converge, else 3 when `--compare` failed, else 4 when
 /// a requirement failed, else 0. The first that applies wins.
-pub fn exit_code(outcome: Outcome) -> u8 {
+pub(crate) fn exit_code(outcome: Outcome) -> u8 {
     if !outcome.converged {
         EXIT_NOT_CONVERGED
     } else if outcome.compare_passed == Some(false) {
