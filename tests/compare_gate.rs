@@ -431,7 +431,7 @@ fn messages_use_k_and_the_file_line() {
     sandbox
         .plan(&["--config", &seed(), "--init", "bad_k.csv", "--out", "x.csv"])
         .expect_code(2)
-        .expect_stderr_contains("bad_k.csv, line 3: k = 5.0, t = 0.25; expected k = 1, t = 0.25")
+        .expect_stderr_contains("bad_k.csv, line 3: k = 5, t = 0.25; expected k = 1, t = 0.25")
         .expect_stderr_lacks("Some(")
         .expect_stderr_lacks("row");
 }
@@ -575,7 +575,6 @@ fn compare_messages_print_ordinary_numbers_plainly_and_k_as_an_integer() {
 /// With `solver.max_iter = 2` nothing is written (exit 1); `--compare` still compares the iterate
 /// the solver returned, and says so on stderr and in the summary.
 #[test]
-#[ignore = "needs the one-line call in src/cli/app.rs: Comparison::of_trajectory_written (see src/io/compare.rs)"]
 fn a_comparison_when_nothing_was_written_says_it_compared_the_unwritten_iterate() {
     let sandbox = Sandbox::new();
     let reference = repo_file("tests/reference/seed_default.csv");

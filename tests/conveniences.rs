@@ -94,7 +94,6 @@ fn check_exits_2_on_whatever_a_run_would_refuse() {
 /// `--check` refuses the Ipopt options a run refuses (exit 2, the same message), and says OK to
 /// the ones a run accepts, without a solve (no trace line) and without writing anything.
 #[test]
-#[ignore = "needs the one-line call in src/cli/app.rs: plan::solver::probe_options(&problem)? in --check"]
 fn check_refuses_the_ipopt_options_a_run_refuses() {
     let sandbox = Sandbox::new();
     let seed = config("default");

@@ -141,6 +141,8 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
 /// drop); exit 0.
 fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
+    // The Ipopt options a run would set, on a trivial problem: Ipopt refuses the same ones.
+    plan::solver::probe_options(&inputs.problem)?;
     let to = &inputs.to;
     for (what, destination) in [
         ("the trajectory", Some(&to.trajectory)),
@@ -240,7 +242,7 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     };
     if let Some(reference) = &inputs.reference {
         let tolerances = compare::Tolerances { absolute: cli.tol, relative: cli.rtol };
-        summary.compare = Some(compare::compare(&rows, reference, &tolerances));
+        summary.compare = Some(compare::compare(&rows, reference, &tolerances).of_trajectory_written(write_trajectory));
     }
     let requirements = requirements::requirements(cli, &inputs.problem, &summary);
     let findings = requirements::findings(&summary, &requirements);

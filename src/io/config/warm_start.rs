@@ -46,7 +46,7 @@ pub(super) fn initial_trajectory(
                 KEY,
                 format!(
                     "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
-                    show(row[0]),
+                    crate::io::compare::show_k(row[0]),
                     show(row[1]),
                     crate::io::output::format_float(k as f64 * dt)
                 ),
