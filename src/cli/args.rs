@@ -16,16 +16,16 @@ const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt 
 
 const AFTER_HELP: &str = "\
 Exit codes:
-  0  success (converged; --compare, if given, passed)
+  0  success: converged, --compare (if given) passed, and every requirement held
   1  the solver did not converge (status in the summary), or an internal failure was caught
   2  bad input or usage: config file, --set, command line, unreadable or unwritable files,
      an output naming an input or another output, a closed standard output, malformed
      --compare reference, an option Ipopt rejects
   3  --compare found a cell outside --tol (+ --rtol·|reference|), an empty cell against a
      number, or a reference on another grid (row count, k, t); the outputs are still written
-  When several apply, the first of 1, 3, 4 wins; the summary's `exit_code` is the code.
   4  converged, but a requirement was not met: --require-clearance, --require-goal, --strict,
      or penalty.ensure_clearance (the summary's `requirements` says which, with the numbers)
+  When several of 1, 3, 4 apply, the first wins; the summary's `exit_code` is the code.
   130, 143  stopped by SIGINT / SIGTERM: nothing written, existing files untouched
   141  (in the shell) killed by SIGPIPE, quietly: the reader of the pipe went away
 

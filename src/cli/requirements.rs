@@ -13,7 +13,9 @@ use crate::cli::args::Cli;
 pub(crate) fn requirements(cli: &Cli, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
     let mut out = Vec::new();
     let clearance = match (cli.require_clearance, cli.strict) {
-        (Some(margin), strict) => Some((if strict { margin.max(0.0) } else { margin }, "--require-clearance")),
+        // With --strict a negative margin is raised to 0, and then it is --strict that asks.
+        (Some(margin), true) if margin < 0.0 => Some((0.0, "--strict")),
+        (Some(margin), _) => Some((margin, "--require-clearance")),
         (None, true) => Some((0.0, "--strict")),
         (None, false) => None,
     };
@@ -120,11 +122,12 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
                 format!("comes within {} m of an obstacle", fixed(r.measured, 4))
             };
             if r.name == "ensure_clearance" {
+                let rounds = summary.rounds.len();
                 format!(
-                    "{} = {} m not reached after {} rounds: the exact path {how}{at}",
+                    "{} = {} m not reached after {rounds} round{}: the exact path {how}{at}",
                     r.asked_by,
                     r.threshold,
-                    summary.rounds.len()
+                    if rounds == 1 { "" } else { "s" }
                 )
             } else {
                 format!("{}: the exact path {how}{at}; required clearance >= {} m", r.asked_by, r.threshold)
@@ -242,6 +245,7 @@ mod tests {
         let mut want = vec![("clearance", "--require-clearance", 0.3, 0.25, Bound::AtLeast, "m")];
         want.extend(GOAL_BY("--strict"));
         assert_eq!(list(&["--require-clearance", "0.3", "--strict"], None), want);
+        want[0].1 = "--strict";
         want[0].2 = 0.0;
         assert_eq!(list(&["--strict", "--require-clearance", "-0.1"], None), want);
     }
@@ -375,9 +379,10 @@ mod tests {
         assert_eq!(
             requirement_failure(&r("ensure_clearance", "penalty.ensure_clearance", 0.1, 0.05), &s),
             format!(
-                "penalty.ensure_clearance = 0.1 m not reached after {} rounds: the exact path comes within 0.0500 m \
+                "penalty.ensure_clearance = 0.1 m not reached after {} round{}: the exact path comes within 0.0500 m \
                  of an obstacle (obstacle 2, t = 1.875 s)",
-                s.rounds.len()
+                s.rounds.len(),
+                if s.rounds.len() == 1 { "" } else { "s" }
             )
         );
         assert_eq!(
