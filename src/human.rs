@@ -5,7 +5,7 @@
 //! Machine-readable outputs (CSV, JSON) do not use these: they keep every bit (`output::format_float`).
 
 /// Magnitudes from here up are shown in exponent form.
-pub const LARGE: f64 = 1e6;
+pub(crate) const LARGE: f64 = 1e6;
 
 /// A measured value rounded to `decimals` places, e.g. `fixed(0.123456, 4)` = `0.1235`.
 ///

@@ -12,19 +12,19 @@ use crate::human::exact;
 use crate::io::output::{CSV_HEADER, Row, format_float};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
-pub const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
+pub(crate) const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
 
 /// The columns compared as data (`k` and `t` are the grid, checked structurally).
-pub const DATA_COLUMNS: [&str; 6] = ["px", "py", "vx", "vy", "ax", "ay"];
+pub(crate) const DATA_COLUMNS: [&str; 6] = ["px", "py", "vx", "vy", "ax", "ay"];
 
 /// The absolute tolerance of every column not named in `--tol`.
-pub const DEFAULT_TOLERANCE: f64 = 1e-6;
+pub(crate) const DEFAULT_TOLERANCE: f64 = 1e-6;
 
 /// Two grid times are the same when they differ by at most this times max(1, |t|).
 const GRID_TIME_TOLERANCE: f64 = 1e-9;
 
 /// The header of the `--compare-report` CSV.
-pub const REPORT_HEADER: [&str; 7] = ["k", "t", "column", "computed", "reference", "difference", "allowed"];
+pub(crate) const REPORT_HEADER: [&str; 7] = ["k", "t", "column", "computed", "reference", "difference", "allowed"];
 
 /// A trajectory CSV that cannot be read. Messages start with the file and, where one is meant,
 /// its line (1-based, the header is line 1) and the row's k; the caller says which file it is
@@ -89,7 +89,7 @@ pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
 /// numpy's `savetxt` (`# ` before the header, `%.18e` numbers, `nan` for the empty controls),
 /// pandas' `to_csv` (a leading index column, unnamed or named), columns in any order (matched
 /// by name) and extra columns (ignored, listed in `ignored_columns`). Commas only.
-pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
+pub(crate) fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
     let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
         .map_err(|source| CsvError::Read { path: path.into(), source })?
         .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
@@ -97,7 +97,7 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
 }
 
 /// [`read_trajectory_csv`] on bytes already read (`path` is used in messages only).
-pub fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv, CsvError> {
+pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv, CsvError> {
     let mut body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     // numpy.savetxt writes its header as a comment: `# k,t,...`. Only line 1 is affected, so
     // line numbers stay those of the file.
@@ -446,7 +446,7 @@ pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances)
 
 /// A `k` read from a file, for messages: an integer as the file has it (`7`, not `7.0`), anything
 /// else in its shortest exact form (`7.5`), `(empty)` for an empty cell.
-pub fn show_k(k: Option<f64>) -> String {
+pub(crate) fn show_k(k: Option<f64>) -> String {
     match k {
         Some(v) if v.fract() == 0.0 && v.abs() < 9.007_199_254_740_992e15 => format!("{}", v as i64),
         Some(v) => format_float(v),

@@ -3,7 +3,7 @@
 //! Between knots the motion is exact (piecewise-constant acceleration), so a sample at
 //! `t = t_k + τ`, `τ ∈ [0, dt)`, is `p = p_k + v_k τ + ½ u_k τ²`, `v = v_k + u_k τ`, with the
 //! control `u_k` that is in force on `[t_k, t_{k+1})`. Rows have the trajectory CSV's columns
-//! (`k` is the sample index here) and are written by [`write_rows_csv`] in the same format as
+//! (`k` is the sample index here) and are written by [`crate::io::output::write_rows_csv`] in the same format as
 //! [`crate::io::output::write_csv`].
 
 use crate::io::output::Row;
@@ -11,7 +11,7 @@ use crate::model::kinematics::{Control, State, position_after, position_of, stat
 use crate::model::trajectory::Trajectory;
 
 /// Largest number of dense rows produced (about 1 GB of CSV).
-pub const MAX_DENSE_ROWS: usize = 10_000_000;
+pub(crate) const MAX_DENSE_ROWS: usize = 10_000_000;
 
 /// Relative tolerance (of the horizon T) within which a grid time counts as the final time.
 const FINAL_TIME_TOLERANCE: f64 = 1e-9;
@@ -112,9 +112,6 @@ pub fn dense_rows(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row>, D
     }
     Ok(rows)
 }
-
-/// Writes dense rows in the trajectory CSV format (`k` is the sample index).
-pub use crate::io::output::write_rows_csv;
 
 #[cfg(test)]
 mod tests {
@@ -305,12 +302,12 @@ mod tests {
         let rows = dense_rows(&traj, 0.25).unwrap();
         assert_eq!(rows, csv_rows(&traj));
         let (mut dense, mut knots) = (Vec::new(), Vec::new());
-        write_rows_csv(&mut dense, &rows).unwrap();
+        crate::io::output::write_rows_csv(&mut dense, &rows).unwrap();
         write_csv(&mut knots, &traj).unwrap();
         assert_eq!(String::from_utf8(dense).unwrap(), String::from_utf8(knots).unwrap());
         let rows = dense_rows(&traj, 0.125).unwrap();
         let mut bytes = Vec::new();
-        write_rows_csv(&mut bytes, &rows).unwrap();
+        crate::io::output::write_rows_csv(&mut bytes, &rows).unwrap();
         assert_eq!(
             String::from_utf8(bytes).unwrap(),
             "k,t,px,py,vx,vy,ax,ay\n0,0.0,0.0,0.0,0.0,0.0,1.5,-3.0\n\

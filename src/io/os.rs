@@ -9,21 +9,21 @@ use std::io;
 use std::mem::ManuallyDrop;
 
 /// Whether descriptor `fd` is open (fcntl `F_GETFD` succeeds).
-pub fn fd_is_open(fd: i32) -> bool {
+pub(crate) fn fd_is_open(fd: i32) -> bool {
     // SAFETY: fcntl(F_GETFD) only queries the descriptor table; any integer is a valid argument.
     unsafe { libc::fcntl(fd, libc::F_GETFD) != -1 }
 }
 
 /// How descriptor `fd` may be used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Access {
+pub(crate) enum Access {
     ReadOnly,
     Writable,
 }
 
 /// The access mode descriptor `fd` was opened with (fcntl `F_GETFL`); `NotFound` when it is not
 /// open.
-pub fn fd_access(fd: i32) -> io::Result<Access> {
+pub(crate) fn fd_access(fd: i32) -> io::Result<Access> {
     // SAFETY: fcntl(F_GETFL) only queries the descriptor's status flags.
     let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
     if flags == -1 {
@@ -41,7 +41,7 @@ pub fn fd_access(fd: i32) -> io::Result<Access> {
 
 /// Device and inode of the regular file open on descriptor `fd`; `None` when `fd` is not open
 /// or not a regular file.
-pub fn fd_regular_file(fd: i32) -> Option<(u64, u64)> {
+pub(crate) fn fd_regular_file(fd: i32) -> Option<(u64, u64)> {
     let mut st = std::mem::MaybeUninit::<libc::stat>::uninit();
     // SAFETY: fstat writes a `struct stat` into the buffer we own; on failure it writes nothing
     // and we do not read it.
@@ -55,7 +55,7 @@ pub fn fd_regular_file(fd: i32) -> Option<(u64, u64)> {
 
 /// access(2) with the effective ids (`faccessat(…, W_OK, AT_EACCESS)`): may this process write
 /// the file `path`?
-pub fn may_write(path: &CStr) -> io::Result<()> {
+pub(crate) fn may_write(path: &CStr) -> io::Result<()> {
     // SAFETY: `path` is a valid NUL-terminated string; faccessat only reads it.
     if unsafe { libc::faccessat(libc::AT_FDCWD, path.as_ptr(), libc::W_OK, libc::AT_EACCESS) } != 0 {
         return Err(io::Error::last_os_error());
@@ -66,7 +66,7 @@ pub fn may_write(path: &CStr) -> io::Result<()> {
 /// Clears `O_NONBLOCK` on an open file (fcntl `F_GETFL`/`F_SETFL`), so that writes wait for
 /// room instead of failing with `EAGAIN`: a FIFO opened with `O_NONBLOCK` (to learn whether a
 /// reader is there without waiting for one) is then written like any other file.
-pub fn set_blocking(file: &File) -> io::Result<()> {
+pub(crate) fn set_blocking(file: &File) -> io::Result<()> {
     use std::os::fd::AsRawFd;
     let fd = file.as_raw_fd();
     // SAFETY: fcntl(F_GETFL) only queries the status flags of a descriptor `file` owns.
@@ -89,7 +89,7 @@ pub fn effective_uid() -> u32 {
 
 /// Runs `write` on descriptor `fd` as a `File`, without taking ownership: the descriptor stays
 /// open afterwards. The caller must have checked that `fd` is open (e.g. with [`fd_access`]).
-pub fn with_descriptor<T>(fd: i32, write: impl FnOnce(&File) -> T) -> T {
+pub(crate) fn with_descriptor<T>(fd: i32, write: impl FnOnce(&File) -> T) -> T {
     use std::os::fd::FromRawFd;
     // SAFETY: the caller checked that `fd` is open and nothing closes it while `write` runs;
     // ManuallyDrop keeps this borrowed descriptor open when the `File` goes out of scope.

@@ -18,7 +18,7 @@ use crate::model::kinematics::{CONTROL_DIM, Control, STATE_DIM, State};
 use crate::model::trajectory::Trajectory;
 
 /// Columns of a CSV row: k, t, the state, the control.
-pub const CSV_COLUMNS: usize = 2 + STATE_DIM + CONTROL_DIM;
+pub(crate) const CSV_COLUMNS: usize = 2 + STATE_DIM + CONTROL_DIM;
 /// Column of the state's first component (px).
 const STATE_COLUMN: usize = 2;
 /// Column of the control's first component (ax).
@@ -55,7 +55,7 @@ pub fn csv_rows(trajectory: &Trajectory) -> Vec<Row> {
 }
 
 /// Shortest text that parses back to the same f64 (Rust's `{:?}`), e.g. `0.25`, `-3.0`, `4.1e-32`.
-pub fn format_float(x: f64) -> String {
+pub(crate) fn format_float(x: f64) -> String {
     format!("{x:?}")
 }
 
@@ -81,7 +81,7 @@ pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
 }
 
 /// The I/O error inside a CSV error as it was (so a broken pipe stays `BrokenPipe`).
-pub fn csv_io_error(e: csv::Error) -> io::Error {
+pub(crate) fn csv_io_error(e: csv::Error) -> io::Error {
     if !matches!(e.kind(), csv::ErrorKind::Io(_)) {
         return io::Error::other(e);
     }
@@ -92,7 +92,7 @@ pub fn csv_io_error(e: csv::Error) -> io::Error {
 }
 
 /// Reads at most `limit` bytes of a file; `None` when it holds more (it is not read further).
-pub fn read_bounded(path: &Path, limit: u64) -> io::Result<Option<Vec<u8>>> {
+pub(crate) fn read_bounded(path: &Path, limit: u64) -> io::Result<Option<Vec<u8>>> {
     use std::io::Read;
     let mut bytes = Vec::new();
     File::open(path)?.take(limit + 1).read_to_end(&mut bytes)?;
@@ -279,7 +279,7 @@ fn parent_dir(target: &Path) -> PathBuf {
 }
 
 /// Writes one output's content; deferred for streams until `publish`.
-pub type ContentWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>;
+pub(crate) type ContentWriter<'a> = Box<dyn FnOnce(&mut dyn Write) -> io::Result<()> + 'a>;
 
 /// Where a stream output is written at publish time.
 pub enum Sink {

@@ -7,7 +7,7 @@
 use std::str::FromStr;
 
 /// Most parts a `--set` key may have (the deepest real key, `obstacles.0.min.1`, has 4).
-pub const MAX_KEY_PARTS: usize = 16;
+pub(crate) const MAX_KEY_PARTS: usize = 16;
 
 /// `text` with control characters (line breaks, tabs, escapes) shown as `\n`, `\t`, `\u{1b}`,
 /// so every message stays on its line.

@@ -29,13 +29,13 @@ pub fn record_closed_standard_fds() {
 
 /// Whether standard descriptor `fd` was closed when plan started (see
 /// [`record_closed_standard_fds`]).
-pub fn closed_at_start(fd: i32) -> bool {
+pub(crate) fn closed_at_start(fd: i32) -> bool {
     (0..3).contains(&fd) && CLOSED_AT_START.load(Ordering::SeqCst) & (1 << fd) != 0
 }
 
 /// What a path or descriptor names, for "same file" checks.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum FileKey {
+pub(crate) enum FileKey {
     /// An existing regular file.
     Inode { dev: u64, ino: u64 },
     /// A file that does not exist yet: the absolute path with its directory resolved.
@@ -44,7 +44,7 @@ pub enum FileKey {
 
 /// The identity of the file `path` names, through symbolic links; `None` for an existing file
 /// that is not a regular file (a device or FIFO is written in place, so nothing is destroyed).
-pub fn file_key(path: &Path) -> Option<FileKey> {
+pub(crate) fn file_key(path: &Path) -> Option<FileKey> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_file() => Some(FileKey::Inode { dev: m.dev(), ino: m.ino() }),
         Ok(_) => None,
@@ -57,7 +57,7 @@ pub fn file_key(path: &Path) -> Option<FileKey> {
 /// directory) to the first name that is not a link, with its directory resolved. As open(2) with
 /// `O_CREAT` does, so `ln -s o.csv l.json` makes `l.json` and `o.csv` the same new file. More than
 /// 40 hops (a loop) is `ELOOP`, as for open(2).
-pub fn link_target(path: &Path) -> io::Result<PathBuf> {
+pub(crate) fn link_target(path: &Path) -> io::Result<PathBuf> {
     let mut p = resolved(path);
     for _ in 0..40 {
         match std::fs::symlink_metadata(&p) {
@@ -88,7 +88,7 @@ fn resolved(path: &Path) -> PathBuf {
 }
 
 /// The identity of the regular file open on descriptor `fd`, if it is one.
-pub fn fd_key(fd: i32) -> Option<FileKey> {
+pub(crate) fn fd_key(fd: i32) -> Option<FileKey> {
     crate::io::os::fd_regular_file(fd).map(|(dev, ino)| FileKey::Inode { dev, ino })
 }
 
@@ -113,7 +113,7 @@ pub fn fd_writable(fd: i32) -> io::Result<()> {
 /// regular file that one of plan's descriptors open for writing already refers to
 /// (`plan --out log >>log`). Such an output is a stream: written through the descriptor, never
 /// replaced by a rename (which would swap a new file in under the shell's redirection).
-pub fn own_descriptor(path: &Path) -> Option<i32> {
+pub(crate) fn own_descriptor(path: &Path) -> Option<i32> {
     proc_fd_link(path).or_else(|| open_writer_of(path))
 }
 
@@ -167,7 +167,7 @@ fn open_descriptors() -> Vec<i32> {
 /// be its own, or the rename is refused. The error says which, and the advice that fits it:
 /// `chmod u+w` helps a read-only file, but not a sticky directory, where only the file's owner,
 /// the directory's owner or root may replace the file whatever its mode.
-pub fn may_replace(target: &Path) -> Result<(), String> {
+pub(crate) fn may_replace(target: &Path) -> Result<(), String> {
     let c_path = CString::new(target.as_os_str().as_bytes()).map_err(|e| e.to_string())?;
     if let Err(e) = crate::io::os::may_write(&c_path) {
         return Err(format!(

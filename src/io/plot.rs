@@ -8,8 +8,6 @@
 //! shows a_x and a_y against time as step functions with the bounds ±max_accel dashed.
 //! Legends are drawn in a row above each panel so that they never cover the data.
 
-use std::io::Write;
-
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -21,10 +19,10 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
 
 /// Picture size in pixels.
-pub const WIDTH: u32 = 1000;
-pub const HEIGHT: u32 = 1100;
+pub(crate) const WIDTH: u32 = 1000;
+pub(crate) const HEIGHT: u32 = 1100;
 /// Points per interval when drawing the continuous path.
-pub const PATH_SAMPLES_PER_SEGMENT: usize = 20;
+pub(crate) const PATH_SAMPLES_PER_SEGMENT: usize = 20;
 
 /// Fill of the obstacles (`#E8A27C` in the SVG); nothing else is filled with it as a `<rect>`.
 pub const OBSTACLE_FILL: RGBColor = RGBColor(0xE8, 0xA2, 0x7C);
@@ -66,7 +64,7 @@ fn draw_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) ->
 /// The closest approach of the continuous path that the picture marks
 /// ([`ObstacleClearance::closest`] of `Trajectory::path_clearance`); `None` without obstacles
 /// or without a segment (a single point has no path to mark).
-pub fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> Option<ObstacleClearance> {
+pub(crate) fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> Option<ObstacleClearance> {
     if trajectory.steps == 0 {
         return None;
     }
@@ -74,7 +72,7 @@ pub fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> Option<O
 }
 
 /// The continuous path: `per_segment` points per interval from the exact quadratic, plus p_N.
-pub fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
+pub(crate) fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
     let per_segment = per_segment.max(1);
     let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
     for k in 0..trajectory.steps {
@@ -191,14 +189,6 @@ pub fn render_svg(problem: &Problem, trajectory: &Trajectory, banner: Option<&st
         root.present().map_err(draw_error)?;
     }
     Ok(svg)
-}
-
-/// Writes the SVG of [`render_svg`] to `out`.
-pub fn write_svg(mut out: impl Write, problem: &Problem, trajectory: &Trajectory) -> Result<(), PlotError> {
-    let svg = render_svg(problem, trajectory, None)?;
-    out.write_all(svg.as_bytes())?;
-    out.flush()?;
-    Ok(())
 }
 
 fn draw<DB: DrawingBackend>(
@@ -643,7 +633,6 @@ mod tests {
     fn seed_picture() {
         let problem = Problem::seed();
         let solution = crate::strategy::planner::solve(&problem, &Default::default()).unwrap();
-        let file = std::fs::File::create("/tmp/plot.svg").unwrap();
-        write_svg(std::io::BufWriter::new(file), &problem, &solution.trajectory).unwrap();
+        std::fs::write("/tmp/plot.svg", render_svg(&problem, &solution.trajectory, None).unwrap()).unwrap();
     }
 }

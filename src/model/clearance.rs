@@ -68,7 +68,7 @@ impl Rect {
     }
 
     /// Half the extent per axis, (max − min)/2.
-    pub fn half_extent(&self) -> Vector {
+    pub(crate) fn half_extent(&self) -> Vector {
         std::array::from_fn(|i| 0.5 * (self.max[i] - self.min[i]))
     }
 }
@@ -94,7 +94,7 @@ impl Segment {
 ///
 /// Outside or on the boundary: Euclidean distance to the rectangle (`>= 0`, exactly `0.0` on
 /// the boundary). Strictly inside: `-min(x - xmin, xmax - x, y - ymin, ymax - y)`.
-pub fn signed_distance(p: Point, r: &Rect) -> f64 {
+pub(crate) fn signed_distance(p: Point, r: &Rect) -> f64 {
     let dx = (r.min[0] - p[0]).max(p[0] - r.max[0]);
     let dy = (r.min[1] - p[1]).max(p[1] - r.max[1]);
     if dx > 0.0 || dy > 0.0 {
@@ -352,7 +352,7 @@ fn push_quartic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 5]) {
 /// One straight piece of the boundary of a union of rectangles: the closed segment of points
 /// `q` with `q[axis] == at` and `lo <= q[1 - axis] <= hi` (`axis` 1: horizontal, 0: vertical).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoundaryPiece {
+pub(crate) struct BoundaryPiece {
     pub axis: usize,
     pub at: f64,
     pub lo: f64,
@@ -404,7 +404,7 @@ const ISOLATED: usize = usize::MAX;
 /// (per edge line, the part of the line that lies in `U` but not in its interior). An obstacle
 /// in no cluster (the common case) costs exactly what the per-rectangle computation costs.
 #[derive(Debug, Clone)]
-pub struct Obstacles {
+pub(crate) struct Obstacles {
     rects: Vec<Rect>,
     cluster: Vec<usize>,
     clusters: Vec<Cluster>,
@@ -413,7 +413,7 @@ pub struct Obstacles {
 /// Reusable buffers for [`Obstacles::segment_clearances`], so the per-segment work allocates
 /// nothing once they have grown.
 #[derive(Debug, Default, Clone)]
-pub struct ClearanceScratch {
+pub(crate) struct ClearanceScratch {
     entered: Vec<usize>,
     pieces: Vec<BoundaryPiece>,
     lines: Vec<(usize, f64)>,
@@ -592,10 +592,6 @@ impl Obstacles {
         Obstacles { rects: rects.to_vec(), cluster, clusters }
     }
 
-    pub fn rects(&self) -> &[Rect] {
-        &self.rects
-    }
-
     pub fn len(&self) -> usize {
         self.rects.len()
     }
@@ -606,7 +602,7 @@ impl Obstacles {
 
     /// The union boundary pieces near obstacle `i`: those of its cluster, or `None` for an
     /// obstacle that touches no other one (its boundary is its own four edges).
-    pub fn cluster_boundary(&self, i: usize) -> Option<&[BoundaryPiece]> {
+    pub(crate) fn cluster_boundary(&self, i: usize) -> Option<&[BoundaryPiece]> {
         let c = self.cluster[i];
         (c != ISOLATED).then(|| self.clusters[c].pieces.as_slice())
     }
@@ -622,7 +618,7 @@ impl Obstacles {
     /// Signed distance to the union (`+inf` without obstacles, NaN for a NaN point): the
     /// distance to the nearest obstacle outside, minus the depth below the union's boundary
     /// inside.
-    pub fn signed_distance(&self, p: Point) -> f64 {
+    pub(crate) fn signed_distance(&self, p: Point) -> f64 {
         let mut best = (f64::INFINITY, 0);
         for (i, r) in self.rects.iter().enumerate() {
             let d = signed_distance(p, r);
@@ -641,14 +637,14 @@ impl Obstacles {
 
     /// The per-obstacle clearance `c_i(p)`: `dist(p, R_i)` outside obstacle `i`, minus the
     /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
-    pub fn obstacle_distance(&self, p: Point, i: usize) -> f64 {
+    pub(crate) fn obstacle_distance(&self, p: Point, i: usize) -> f64 {
         let d = signed_distance(p, &self.rects[i]);
         if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
     }
 
     /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
     /// without obstacles.
-    pub fn nearest_boundary_point(&self, p: Point) -> Point {
+    pub(crate) fn nearest_boundary_point(&self, p: Point) -> Point {
         let mut best = (f64::INFINITY, 0);
         for (i, r) in self.rects.iter().enumerate() {
             let d = signed_distance(p, r);
@@ -680,7 +676,12 @@ impl Obstacles {
     /// line (`x' = 0`, `y' = 0`) or piece end (a cubic), and the times two of these distances
     /// are equal (line-line and end-end: quadratics; line-end: a quartic). Pieces that cannot
     /// be nearest anywhere on the segment's bounding box are skipped first.
-    pub fn segment_clearances(&self, seg: &Segment, scratch: &mut ClearanceScratch, out: &mut [SegmentClearance]) {
+    pub(crate) fn segment_clearances(
+        &self,
+        seg: &Segment,
+        scratch: &mut ClearanceScratch,
+        out: &mut [SegmentClearance],
+    ) {
         assert_eq!(out.len(), self.rects.len(), "one output per obstacle");
         scratch.entered.clear();
         for (i, r) in self.rects.iter().enumerate() {

@@ -304,7 +304,7 @@ impl HessianLayout {
         HessianLayout { rows, cols, knot, terminal_velocity, control_diagonal, smoothness, interval }
     }
 
-    pub fn nonzeros(&self) -> usize {
+    pub(crate) fn nonzeros(&self) -> usize {
         self.rows.len()
     }
 }

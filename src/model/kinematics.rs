@@ -15,14 +15,14 @@ pub const STATE_DIM: usize = 2 * DIM;
 /// A control is an acceleration: (ax, ay).
 pub const CONTROL_DIM: usize = DIM;
 /// Offset of the position in a state.
-pub const POSITION: usize = 0;
+pub(crate) const POSITION: usize = 0;
 /// Offset of the velocity in a state.
-pub const VELOCITY: usize = DIM;
+pub(crate) const VELOCITY: usize = DIM;
 
 /// A position in the plane, m.
-pub type Point = [f64; DIM];
+pub(crate) type Point = [f64; DIM];
 /// A velocity (or any displacement) in the plane.
-pub type Vector = [f64; DIM];
+pub(crate) type Vector = [f64; DIM];
 /// (px, py, vx, vy).
 pub type State = [f64; STATE_DIM];
 /// (ax, ay), m/s².
@@ -30,13 +30,13 @@ pub type Control = [f64; CONTROL_DIM];
 
 /// The position part of a state.
 #[inline]
-pub fn position_of(x: &State) -> Point {
+pub(crate) fn position_of(x: &State) -> Point {
     std::array::from_fn(|i| x[POSITION + i])
 }
 
 /// The velocity part of a state.
 #[inline]
-pub fn velocity_of(x: &State) -> Vector {
+pub(crate) fn velocity_of(x: &State) -> Vector {
     std::array::from_fn(|i| x[VELOCITY + i])
 }
 
@@ -50,13 +50,13 @@ pub fn state(p: Point, v: Vector) -> State {
 /// `v`: p + vτ + ½aτ², evaluated per axis as `p + τ·(v + ½·a·τ)` (this order is what every
 /// written number — the dense CSV, the plot, the clearance report — was computed with).
 #[inline]
-pub fn position_after(p: Point, v: Vector, a: Control, tau: f64) -> Point {
+pub(crate) fn position_after(p: Point, v: Vector, a: Control, tau: f64) -> Point {
     std::array::from_fn(|i| p[i] + tau * (v[i] + 0.5 * a[i] * tau))
 }
 
 /// Velocity after `tau` seconds at constant acceleration `a`: v + aτ.
 #[inline]
-pub fn velocity_after(v: Vector, a: Control, tau: f64) -> Vector {
+pub(crate) fn velocity_after(v: Vector, a: Control, tau: f64) -> Vector {
     std::array::from_fn(|i| v[i] + a[i] * tau)
 }
 
@@ -64,14 +64,14 @@ pub fn velocity_after(v: Vector, a: Control, tau: f64) -> Vector {
 /// variables, `c[0]·p + c[1]·v + c[2]·a` with `c = (1, τ, ½τ²)`: the form the cost needs to
 /// differentiate a position with respect to (p, v, a). [`basis_position`] evaluates it.
 #[inline]
-pub fn position_basis(tau: f64) -> [f64; 3] {
+pub(crate) fn position_basis(tau: f64) -> [f64; 3] {
     [1.0, tau, 0.5 * tau * tau]
 }
 
 /// `c[0]·p + c[1]·v + c[2]·a` per axis for the coefficients of [`position_basis`] (equal to
 /// [`position_after`] up to rounding; the cost is evaluated in this order).
 #[inline]
-pub fn basis_position(c: &[f64; 3], p: Point, v: Vector, a: Control) -> Point {
+pub(crate) fn basis_position(c: &[f64; 3], p: Point, v: Vector, a: Control) -> Point {
     std::array::from_fn(|i| c[0] * p[i] + c[1] * v[i] + c[2] * a[i])
 }
 

@@ -20,15 +20,15 @@ use crate::model::cost::penalty;
 use crate::model::kinematics::Point;
 
 /// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
-pub const LEAK_FRACTION: f64 = 0.01;
+pub(crate) const LEAK_FRACTION: f64 = 0.01;
 /// Vanish: α × (sample spacing) above which α warns.
-pub const VANISH_PRODUCT: f64 = 10.0;
+pub(crate) const VANISH_PRODUCT: f64 = 10.0;
 /// The largest `penalty.samples_per_step` (as in config validation).
 const MAX_SAMPLES: usize = 64;
 
 /// P one half-size L outside the obstacle [−a, a] × [−b, b] (L = min(a, b), stepping out across
 /// the narrower extent), relative to P at its centre. Depends on α·L and the aspect ratio only.
-pub fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
+pub(crate) fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
     let centre = rect.centre();
     let [a, b] = rect.half_extent();
     let outside = if a <= b { [rect.max[0] + a, centre[1]] } else { [centre[0], rect.max[1] + b] };
@@ -37,7 +37,7 @@ pub fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
 
 /// The α·L at which [`leak_ratio`] of a square obstacle equals [`LEAK_FRACTION`] (bisection;
 /// the ratio falls monotonically in α·L). About 4.24.
-pub fn leak_threshold() -> f64 {
+pub(crate) fn leak_threshold() -> f64 {
     let unit = Rect { min: [-1.0, -1.0], max: [1.0, 1.0] };
     let (mut lo, mut hi) = (0.0f64, 50.0f64);
     for _ in 0..100 {

@@ -12,7 +12,7 @@ pub enum Bound {
 }
 
 impl Bound {
-    pub fn symbol(self) -> &'static str {
+    pub(crate) fn symbol(self) -> &'static str {
         match self {
             Bound::AtLeast => ">=",
             Bound::AtMost => "<=",

@@ -9,7 +9,7 @@ pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
 use crate::model::kinematics::{Control, POSITION, Point, State, position_of, velocity_of};
 
 /// Variables of one stage: x_k then u_k.
-pub const STAGE_DIM: usize = STATE_DIM + CONTROL_DIM;
+pub(crate) const STAGE_DIM: usize = STATE_DIM + CONTROL_DIM;
 
 /// Index of x_k's first component (px_k).
 #[inline]
@@ -104,7 +104,7 @@ impl Trajectory {
     }
 
     /// [`Trajectory::knot_clearance`] for a prepared obstacle set.
-    pub fn knot_clearance_to(&self, obstacles: &Obstacles) -> Option<f64> {
+    pub(crate) fn knot_clearance_to(&self, obstacles: &Obstacles) -> Option<f64> {
         if obstacles.is_empty() {
             return None;
         }
@@ -156,7 +156,7 @@ impl Trajectory {
     }
 
     /// [`Trajectory::path_clearance`] for a prepared obstacle set.
-    pub fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
+    pub(crate) fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
         let n = obstacles.len();
         let mut best: Vec<ObstacleClearance> = (0..n)
             .map(|o| ObstacleClearance {

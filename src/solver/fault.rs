@@ -24,7 +24,7 @@ pub enum Fault {
 }
 
 /// The fault requested by `PLAN_FAULT`, if any (unknown values are ignored).
-pub fn from_env() -> Option<Fault> {
+pub(crate) fn from_env() -> Option<Fault> {
     match std::env::var("PLAN_FAULT").ok()?.as_str() {
         "nan-objective" => Some(Fault::NanObjective),
         "nan-after-3" => Some(Fault::NanAfter3),
@@ -36,7 +36,7 @@ pub fn from_env() -> Option<Fault> {
 }
 
 /// An `Nlp` that forwards to `inner` except for the injected fault.
-pub struct Faulty<'a, P: Nlp> {
+pub(crate) struct Faulty<'a, P: Nlp> {
     pub inner: &'a P,
     pub fault: Fault,
     objective_calls: Cell<usize>,
@@ -123,7 +123,7 @@ pub fn pause(point: &str, until: Option<&std::sync::atomic::AtomicBool>) {
 /// A test-only marker: with `PLAN_PAUSE=<point>` a debug build says `plan: reached
 /// PLAN_PAUSE=<point>` on stderr and goes on, for points where plan waits by itself (so a test
 /// knows when to act). Points: `fifo-wait` (publishing is waiting for a FIFO's reader).
-pub fn announce(point: &str) {
+pub(crate) fn announce(point: &str) {
     if std::env::var_os("PLAN_PAUSE").is_some_and(|v| v == point) {
         eprintln!("plan: reached PLAN_PAUSE={point}");
     }
@@ -131,7 +131,7 @@ pub fn announce(point: &str) {
 
 /// Appends `solve n=N m=M` to the file named by `PLAN_TRACE_SOLVES`, if set (see the module
 /// note); called once at the start of every Ipopt solve, outside the callbacks.
-pub fn trace_solve_started(variables: usize, constraints: usize) {
+pub(crate) fn trace_solve_started(variables: usize, constraints: usize) {
     use std::io::Write;
     let Some(path) = std::env::var_os("PLAN_TRACE_SOLVES") else { return };
     if let Ok(mut file) = std::fs::OpenOptions::new().create(true).append(true).open(path) {

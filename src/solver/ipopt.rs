@@ -19,7 +19,7 @@ use crate::solver::status::SolveStatus;
 use crate::transcription::nlp::Nlp;
 
 /// The Ipopt version plan was built against (from pkg-config at build time).
-pub const IPOPT_VERSION: &str = env!("PLAN_IPOPT_VERSION");
+pub(crate) const IPOPT_VERSION: &str = env!("PLAN_IPOPT_VERSION");
 
 pub use crate::model::problem::OptionValue;
 
@@ -68,10 +68,10 @@ mod sys {
     //! Mirrors of the C declarations in `ffi/ipopt_shim.h`.
     use std::ffi::{c_char, c_int, c_void};
 
-    pub type EvalF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
-    pub type EvalGradF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
-    pub type EvalG = unsafe extern "C" fn(c_int, *mut f64, c_int, c_int, *mut f64, *mut c_void) -> c_int;
-    pub type EvalJacG = unsafe extern "C" fn(
+    pub(crate) type EvalF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
+    pub(crate) type EvalGradF = unsafe extern "C" fn(c_int, *mut f64, c_int, *mut f64, *mut c_void) -> c_int;
+    pub(crate) type EvalG = unsafe extern "C" fn(c_int, *mut f64, c_int, c_int, *mut f64, *mut c_void) -> c_int;
+    pub(crate) type EvalJacG = unsafe extern "C" fn(
         c_int,
         *mut f64,
         c_int,
@@ -82,7 +82,7 @@ mod sys {
         *mut f64,
         *mut c_void,
     ) -> c_int;
-    pub type EvalH = unsafe extern "C" fn(
+    pub(crate) type EvalH = unsafe extern "C" fn(
         c_int,
         *mut f64,
         c_int,
@@ -96,21 +96,21 @@ mod sys {
         *mut f64,
         *mut c_void,
     ) -> c_int;
-    pub type KeepGoing = unsafe extern "C" fn(*mut c_void, c_int) -> c_int;
+    pub(crate) type KeepGoing = unsafe extern "C" fn(*mut c_void, c_int) -> c_int;
 
     #[repr(C)]
-    pub struct Context {
+    pub(crate) struct Context {
         pub user: *mut c_void,
         pub keep_going: Option<KeepGoing>,
         pub iterations: c_int,
     }
 
-    pub const OPTION_STR: c_int = 0;
-    pub const OPTION_INT: c_int = 1;
-    pub const OPTION_NUM: c_int = 2;
+    pub(crate) const OPTION_STR: c_int = 0;
+    pub(crate) const OPTION_INT: c_int = 1;
+    pub(crate) const OPTION_NUM: c_int = 2;
 
     #[repr(C)]
-    pub struct IpoptOption {
+    pub(crate) struct IpoptOption {
         pub name: *const c_char,
         pub kind: c_int,
         pub str_value: *const c_char,
@@ -135,13 +135,13 @@ mod sys {
         pub eval_h: EvalH,
     }
 
-    pub const SHIM_SOLVED: c_int = 0;
-    pub const SHIM_CREATE_FAILED: c_int = -1;
-    pub const SHIM_OPTION_REJECTED: c_int = -2;
-    pub const SHIM_RESTORE_FAILED: c_int = -3;
+    pub(crate) const SHIM_SOLVED: c_int = 0;
+    pub(crate) const SHIM_CREATE_FAILED: c_int = -1;
+    pub(crate) const SHIM_OPTION_REJECTED: c_int = -2;
+    pub(crate) const SHIM_RESTORE_FAILED: c_int = -3;
 
     unsafe extern "C" {
-        pub fn plan_solve(
+        pub(crate) fn plan_solve(
             nlp: *const Nlp,
             options: *const IpoptOption,
             n_options: c_int,
@@ -155,7 +155,7 @@ mod sys {
         /// The C sizes and offsets of the mirrored structs (see `ffi/ipopt_shim.h`); only the
         /// layout test calls it.
         #[cfg(test)]
-        pub fn plan_abi_layout(out: *mut usize);
+        pub(crate) fn plan_abi_layout(out: *mut usize);
     }
 
     #[cfg(test)]
@@ -409,7 +409,7 @@ pub fn solve<P: Nlp>(
 /// `solve` with a wall-clock deadline, checked once per iteration: a solve still running at
 /// `deadline` ends there with status `MaxCpuTime` (the time-limit status; Ipopt's own
 /// `max_cpu_time` counts CPU time only, which lags the wall clock on a loaded machine).
-pub fn solve_until<P: Nlp>(
+pub(crate) fn solve_until<P: Nlp>(
     nlp: &P,
     options: &[(String, OptionValue)],
     x: &mut [f64],

@@ -9,7 +9,7 @@ use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::solver::status::SolveStatus;
 
 /// Ipopt's print level used for `--verbose` when the config leaves `solver.print_level` at 0.
-pub const VERBOSE_PRINT_LEVEL: u8 = 5;
+pub(crate) const VERBOSE_PRINT_LEVEL: u8 = 5;
 
 /// MUMPS settings plan uses by default, each overridable in `[solver.ipopt]`: a smaller initial
 /// workspace (MUMPS grows it itself when short), no minimum iterative refinement, and no MUMPS
@@ -68,12 +68,12 @@ pub fn ipopt_options(
 /// `[solver.ipopt]` options that Ipopt 3.11 accepts by name and value but may be unable to use
 /// at solve time (status `invalid_option`): they select a linear solver, scaling or dependency
 /// detector that must be compiled in or loaded from a library (HSL's libhsl.so, Pardiso).
-pub const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
+pub(crate) const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
     ["linear_solver", "linear_system_scaling", "nlp_scaling_method", "dependency_detector"];
 
 /// Turns Ipopt's `invalid_option` status (options accepted by name, unusable at solve time) into
 /// an error naming the `[solver.ipopt]` options that can cause it: it is bad input, not a result.
-pub fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
+pub(crate) fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
     if outcome.status != SolveStatus::InvalidOption {
         return Ok(());
     }

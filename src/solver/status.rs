@@ -27,7 +27,7 @@ pub enum SolveStatus {
 }
 
 /// Every known status with its Ipopt `ApplicationReturnStatus` value (IpReturnCodes_inc.h).
-pub const IPOPT_RETURN_CODES: [(SolveStatus, i32); 19] = [
+pub(crate) const IPOPT_RETURN_CODES: [(SolveStatus, i32); 19] = [
     (SolveStatus::Optimal, 0),
     (SolveStatus::SolvedToAcceptableLevel, 1),
     (SolveStatus::InfeasibleProblemDetected, 2),
@@ -50,11 +50,11 @@ pub const IPOPT_RETURN_CODES: [(SolveStatus, i32); 19] = [
 ];
 
 impl SolveStatus {
-    pub fn from_ipopt(code: i32) -> SolveStatus {
+    pub(crate) fn from_ipopt(code: i32) -> SolveStatus {
         IPOPT_RETURN_CODES.iter().find(|&&(_, c)| c == code).map_or(SolveStatus::Unknown(code), |&(s, _)| s)
     }
 
-    pub fn ipopt_code(self) -> i32 {
+    pub(crate) fn ipopt_code(self) -> i32 {
         match self {
             SolveStatus::Unknown(code) => code,
             known => IPOPT_RETURN_CODES.iter().find(|&&(s, _)| s == known).map_or(i32::MIN, |&(_, c)| c),
