@@ -141,7 +141,7 @@ mod tests {
         let (key, message) = got.unwrap_err();
         assert_eq!(key, "initial_guess.from_csv");
         assert!(
-            message.ends_with("guess.csv, line 3: k = 1.0, t = 0.5; expected k = 1, t = 0.25 (horizon.dt = 0.25)"),
+            message.ends_with("guess.csv, line 3: k = 1, t = 0.5; expected k = 1, t = 0.25 (horizon.dt = 0.25)"),
             "{message}"
         );
         let (got, _) = read(&TWO_STEPS.replace("\n1,0.5,", "\n2,0.5,"), 2, 0.5);
