@@ -4,18 +4,20 @@
 //! obstacle warnings; `--compare`; `--set` vs edited files; `--write-failed`; `./ipopt.opt`;
 //! stdout output; the JSON summary; determinism; `--verbose`.
 //!
-//! Every test runs the real executable (via `assert_cmd`) with its own temporary directory as
+//! Every test runs the real executable (through tests/common/harness.rs) with its own temporary directory as
 //! the working directory, so relative output paths, `ipopt.opt` and leftovers stay contained.
 //! Bad configs are built by text substitution into `configs/default.toml` (each substituted text
 //! must occur exactly once, so a change to the seed config fails loudly instead of silently
 //! testing nothing) or with `--set`.
 
-use std::collections::BTreeMap;
-use std::fs;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+mod common;
 
-use assert_cmd::Command;
+use std::fs;
+use std::path::Path;
+use std::time::Duration;
+
+use common::harness::{Csv, Invocation, NOBODY, Sandbox, can_run_as_nobody, json, repo_file};
+use common::scenarios::{find, line_column, seed_config, seed_with};
 use tempfile::TempDir;
 
 // ------------------------------------------------------------------------------------------------
@@ -31,243 +33,35 @@ const SENTINEL_JSON: &[u8] = b"{\"previous\": \"summary, must survive\"}\n";
 /// Any bad-input run is refused before solving, so it must be quick even in a debug build.
 const BAD_INPUT_TIME_LIMIT: Duration = Duration::from_secs(10);
 
-fn manifest_dir() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+fn seed_reference() -> String {
+    repo_file("tests/reference/seed_default.csv").display().to_string()
 }
 
-fn seed_config() -> PathBuf {
-    manifest_dir().join("configs/default.toml")
+fn fixture(name: &str) -> std::path::PathBuf {
+    repo_file("tests/fixtures").join(name)
 }
 
-fn seed_reference() -> PathBuf {
-    manifest_dir().join("tests/reference/seed_default.csv")
-}
-
-fn fixture(name: &str) -> PathBuf {
-    manifest_dir().join("tests/fixtures").join(name)
-}
-
-fn seed_text() -> String {
-    fs::read_to_string(seed_config()).expect("configs/default.toml is readable")
-}
-
-/// Byte offsets where `needle` occurs outside `#` comment lines (the seed config's header
-/// comment repeats values such as `dt = 0.25`).
-fn occurrences(text: &str, needle: &str) -> Vec<usize> {
-    text.match_indices(needle)
-        .map(|(offset, _)| offset)
-        .filter(|&offset| {
-            let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
-            !text[line_start..].trim_start().starts_with('#')
-        })
-        .collect()
-}
-
-/// The one place `needle` occurs outside comments; panics (failing the test) otherwise.
-fn find(text: &str, needle: &str) -> usize {
-    let found = occurrences(text, needle);
-    assert_eq!(
-        found.len(),
-        1,
-        "`{needle}` occurs {} times outside comments; it must occur once in:\n{text}",
-        found.len()
-    );
-    found[0]
-}
-
-/// The seed config with each `(from, to)` applied; every `from` must occur exactly once
-/// (outside comments), so a change to the seed fails loudly instead of testing nothing.
-fn seed_with(edits: &[(&str, &str)]) -> String {
-    let mut text = seed_text();
-    for &(from, to) in edits {
-        let offset = find(&text, from);
-        text.replace_range(offset..offset + from.len(), to);
-    }
-    text
-}
-
-/// 1-based (line, column) of a byte offset, the way plan reports TOML locations.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
-    (line, column)
-}
-
-/// A temporary working directory for one test.
-struct Sandbox {
-    dir: TempDir,
-}
-
-impl Sandbox {
-    fn new() -> Sandbox {
-        Sandbox { dir: tempfile::tempdir().expect("create a temporary directory") }
-    }
-
-    fn path(&self) -> &Path {
-        self.dir.path()
-    }
-
-    fn join(&self, name: &str) -> PathBuf {
-        self.path().join(name)
-    }
-
-    fn write(&self, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
-        let path = self.join(name);
-        fs::write(&path, contents).unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
-        path
-    }
-
-    fn read(&self, name: &str) -> Vec<u8> {
-        let path = self.join(name);
-        fs::read(&path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()))
-    }
-
-    fn exists(&self, name: &str) -> bool {
-        self.join(name).exists()
-    }
-
-    /// Writes the seed config with `edits` applied as `name` and returns `name` (relative to the
-    /// sandbox, which is the working directory of every run).
-    fn config(&self, name: &str, edits: &[(&str, &str)]) -> String {
-        self.write(name, seed_with(edits));
-        name.to_string()
-    }
-
-    /// Every file below the sandbox with its contents, to prove a run changed nothing.
-    fn snapshot(&self) -> BTreeMap<PathBuf, Vec<u8>> {
-        fn walk(dir: &Path, root: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-            for entry in fs::read_dir(dir).unwrap() {
-                let path = entry.unwrap().path();
-                if path.is_dir() {
-                    walk(&path, root, out);
-                } else {
-                    let contents = fs::read(&path).unwrap_or_default();
-                    out.insert(path.strip_prefix(root).unwrap().to_path_buf(), contents);
-                }
-            }
-        }
-        let mut files = BTreeMap::new();
-        walk(self.path(), self.path(), &mut files);
-        files
-    }
-}
-
-// ------------------------------------------------------------------------------------------------
-// Running the binary
-// ------------------------------------------------------------------------------------------------
-
-/// What one run of `plan` did.
-struct Run {
-    args: Vec<String>,
-    code: Option<i32>,
-    stdout: Vec<u8>,
-    stderr: String,
-    elapsed: Duration,
-}
-
-impl Run {
-    fn stdout_text(&self) -> String {
-        String::from_utf8(self.stdout.clone()).expect("stdout is UTF-8")
-    }
-
-    /// Panics with the whole run shown unless it exited with `code`.
-    fn expect_code(&self, code: i32) -> &Run {
-        assert_eq!(self.code, Some(code), "unexpected exit code\n{self:?}");
-        self
-    }
-
-    fn expect_stderr_contains(&self, text: &str) -> &Run {
-        assert!(self.stderr.contains(text), "stderr does not contain `{text}`\n{self:?}");
-        self
-    }
-
-    fn expect_no_panic(&self) -> &Run {
-        for marker in ["panicked", "RUST_BACKTRACE"] {
-            assert!(!self.stderr.contains(marker), "stderr shows a panic (`{marker}`)\n{self:?}");
-        }
-        self
-    }
-
-    fn non_blank_stderr_lines(&self) -> Vec<&str> {
-        self.stderr.lines().filter(|l| !l.trim().is_empty()).collect()
-    }
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let stdout = String::from_utf8_lossy(&self.stdout);
-        let stdout: String = stdout.chars().take(2000).collect();
-        write!(
-            f,
-            "  command: plan {}\n  exit code: {:?}\n  stderr:\n{}\n  stdout (first 2000 chars):\n{}",
-            self.args.join(" "),
-            self.code,
-            self.stderr,
-            stdout
-        )
-    }
-}
-
-/// Runs `plan ARGS` with `dir` as the working directory.
-fn plan(dir: &Path, args: &[&str]) -> Run {
-    plan_env(dir, args, &[])
-}
-
-/// Runs `plan ARGS` with `dir` as the working directory and extra environment variables.
-fn plan_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
-    let started = Instant::now();
-    let output = Command::cargo_bin("plan")
-        .expect("the plan binary is built")
-        .current_dir(dir)
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE")
-        .env_remove("PLAN_TRACE_SOLVES")
-        .envs(env.iter().copied())
-        .args(args)
-        .timeout(Duration::from_secs(120))
-        .output()
-        .expect("run plan");
-    Run {
-        args: args.iter().map(|a| a.to_string()).collect(),
-        code: output.status.code(),
-        stdout: output.stdout,
-        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-        elapsed: started.elapsed(),
-    }
+/// Writes the seed config with `edits` applied as `name` in the sandbox and returns `name`
+/// (relative to the sandbox, which is the working directory of every run).
+fn edited_seed(sandbox: &Sandbox, name: &str, edits: &[(&str, &str)]) -> String {
+    sandbox.write(name, seed_with(edits));
+    name.to_string()
 }
 
 /// Runs the seed config (plus `extra`) quietly into `out` in the sandbox; expects exit 0.
 fn solve_seed_to(sandbox: &Sandbox, out: &str, extra: &[&str]) -> Vec<u8> {
     let config = seed_config();
-    let mut args = vec!["--config", config.to_str().unwrap(), "--out", out, "-q"];
+    let mut args = vec!["--config", config.as_str(), "--out", out, "-q"];
     args.extend_from_slice(extra);
-    plan(sandbox.path(), &args).expect_code(0).expect_no_panic();
+    sandbox.plan(&args).expect_code(0).expect_no_panic();
     sandbox.read(out)
-}
-
-/// A parsed trajectory CSV: the header and the data rows as text fields.
-struct Csv {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-/// Parses plan's CSV strictly: every record must have exactly as many fields as the header.
-fn parse_csv(bytes: &[u8]) -> Csv {
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(false).from_reader(bytes);
-    let header = reader.headers().expect("CSV header").iter().map(String::from).collect();
-    let rows = reader
-        .records()
-        .map(|r| r.unwrap_or_else(|e| panic!("bad CSV record: {e}")).iter().map(String::from).collect())
-        .collect();
-    Csv { header, rows }
 }
 
 /// Checks the shape of a trajectory CSV for `steps` intervals.
 fn assert_trajectory_csv(bytes: &[u8], steps: usize) {
     let text = std::str::from_utf8(bytes).expect("CSV is UTF-8");
     assert_eq!(text.lines().next(), Some(CSV_HEADER), "CSV header line:\n{text}");
-    let csv = parse_csv(bytes);
+    let csv = Csv::parse(bytes);
     assert_eq!(csv.header.join(","), CSV_HEADER);
     assert_eq!(csv.rows.len(), steps + 1, "data rows:\n{text}");
     for (k, row) in csv.rows.iter().enumerate() {
@@ -280,10 +74,6 @@ fn assert_trajectory_csv(bytes: &[u8], steps: usize) {
     }
     let last = csv.rows.last().unwrap();
     assert_eq!((last[6].as_str(), last[7].as_str()), ("", ""), "the last row's ax, ay must be empty");
-}
-
-fn parse_json(bytes: &[u8]) -> serde_json::Value {
-    serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", String::from_utf8_lossy(bytes)))
 }
 
 /// Text that would show Ipopt talking on its own (banner, iteration log, final report).
@@ -412,7 +202,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
     for (name, contents) in &case.files {
         sandbox.write(name, contents);
     }
-    let seed = seed_config().display().to_string();
+    let seed = seed_config();
     let (config_arg, bad_text): (Option<String>, Option<String>) = match &case.cfg {
         Cfg::Seed => (Some(seed), None),
         Cfg::Edit(edits) => {
@@ -422,7 +212,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
         }
         Cfg::Missing => (Some("missing.toml".into()), None),
         Cfg::Directory => {
-            fs::create_dir(sandbox.join("confdir")).unwrap();
+            fs::create_dir(sandbox.path().join("confdir")).unwrap();
             (Some("confdir".into()), None)
         }
         Cfg::Absent => (None, None),
@@ -463,7 +253,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
 
     let mut failures = Vec::new();
     for outputs in output_sets {
-        let before = sandbox.snapshot();
+        let before = sandbox.tree();
         let mut args: Vec<&str> = Vec::new();
         if let Some(c) = &config_arg {
             args.extend(["--config", c.as_str()]);
@@ -474,7 +264,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
         // the sandbox, whose snapshot must not change).
         let trace_dir = TempDir::new().unwrap();
         let trace = trace_dir.path().join("solves.trace");
-        let run = plan_env(sandbox.path(), &args, &[("PLAN_TRACE_SOLVES", trace.to_str().unwrap())]);
+        let run = sandbox.plan_env(&args, &[("PLAN_TRACE_SOLVES", trace.to_str().unwrap())]);
         let solves = fs::read_to_string(&trace).map(|t| t.lines().count()).unwrap_or(0);
         let mut fail = |what: String| failures.push(format!("[{}] {what}\n{run:?}", case.name));
         if solves != 0 {
@@ -487,7 +277,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
         if !run.stdout.is_empty() {
             fail("wrote to stdout".into());
         }
-        let lines = run.non_blank_stderr_lines();
+        let lines = run.stderr_lines();
         if lines.is_empty() || lines.len() > case.max_lines {
             fail(format!("stderr has {} non-blank lines, expected 1 to {}", lines.len(), case.max_lines));
         }
@@ -514,7 +304,7 @@ fn check_bad_case(case: &BadCase) -> Vec<String> {
         if run.elapsed > BAD_INPUT_TIME_LIMIT {
             fail(format!("took {:?}; bad input must be refused before solving", run.elapsed));
         }
-        let after = sandbox.snapshot();
+        let after = sandbox.tree();
         if after != before {
             let changed: std::collections::BTreeSet<String> = after
                 .keys()
@@ -792,13 +582,13 @@ fn bad_compare_references_exit_2_naming_the_reference() {
         BadCase::args("compare_missing_file", &["--compare", "nope.csv"], Outputs::Standard, &["nope.csv"]),
         BadCase::args(
             "compare_negative_tol",
-            &["--compare", seed_reference().to_str().unwrap(), "--tol=-1"],
+            &["--compare", seed_reference().as_str(), "--tol=-1"],
             Outputs::Standard,
             &["--tol", "-1"],
         ),
         BadCase::args(
             "compare_nan_tol",
-            &["--compare", seed_reference().to_str().unwrap(), "--tol", "nan"],
+            &["--compare", seed_reference().as_str(), "--tol", "nan"],
             Outputs::Standard,
             &["--tol", "nan"],
         ),
@@ -813,7 +603,7 @@ fn bad_compare_references_exit_2_naming_the_reference() {
 fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     use std::os::unix::fs::PermissionsExt;
     let sandbox = Sandbox::new();
-    let ro = sandbox.join("ro");
+    let ro = sandbox.path().join("ro");
     fs::create_dir(&ro).unwrap();
     fs::write(ro.join("existing.csv"), SENTINEL_CSV).unwrap();
     fs::set_permissions(&ro, fs::Permissions::from_mode(0o555)).unwrap();
@@ -827,18 +617,12 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
 
     let probe = ro.join("probe");
     let as_root = fs::File::create(&probe).is_ok();
-    let nobody = ["--reuid=nobody", "--regid=nogroup", "--clear-groups"];
-    let bin = env!("CARGO_BIN_EXE_plan");
     if as_root {
         let _ = fs::remove_file(&probe);
-        let usable = std::process::Command::new("setpriv")
-            .args(nobody)
-            .args([bin, "--version"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if !usable {
+        if !can_run_as_nobody() {
             eprintln!(
-                "skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {bin})"
+                "skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {})",
+                common::harness::plan_binary().display()
             );
             return;
         }
@@ -848,28 +632,19 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     }
     let config = seed_config();
     for out in ["ro/existing.csv", "ro/new.csv"] {
-        let before = sandbox.snapshot();
-        let args = ["--config", config.to_str().unwrap(), "--out", out, "--summary", "new.json"];
+        let before = sandbox.tree();
+        let args = ["--config", config.as_str(), "--out", out, "--summary", "new.json"];
         let run = if as_root {
-            let started = Instant::now();
-            let output =
-                Command::new("setpriv").current_dir(sandbox.path()).args(nobody).arg(bin).args(args).output().unwrap();
-            Run {
-                args: args.iter().map(|a| a.to_string()).collect(),
-                code: output.status.code(),
-                stdout: output.stdout,
-                stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-                elapsed: started.elapsed(),
-            }
+            Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run()
         } else {
-            plan(sandbox.path(), &args)
+            sandbox.plan(&args)
         };
         run.expect_no_panic().expect_code(2).expect_stderr_contains(out).expect_stderr_contains("Permission denied");
-        assert!(run.non_blank_stderr_lines().len() <= 2, "{run:?}");
+        assert!(run.stderr_lines().len() <= 2, "{run:?}");
         for marker in IPOPT_MARKERS {
             assert!(!run.stderr.contains(marker), "Ipopt output on stderr\n{run:?}");
         }
-        assert_eq!(sandbox.snapshot(), before, "files changed\n{run:?}");
+        assert_eq!(sandbox.tree(), before, "files changed\n{run:?}");
     }
 }
 
@@ -927,8 +702,8 @@ fn out_and_summary_same_file_spelled_differently_is_refused() {
 #[test]
 fn start_inside_obstacle_warns_but_succeeds() {
     let sandbox = Sandbox::new();
-    let config = sandbox.config("inside.toml", &[("position = [0.0, 0.0]", "position = [4.0, 3.0]")]);
-    let run = plan(sandbox.path(), &["--config", &config, "--out", "out.csv", "--summary", "run.json"]);
+    let config = edited_seed(&sandbox, "inside.toml", &[("position = [0.0, 0.0]", "position = [4.0, 3.0]")]);
+    let run = sandbox.plan(&["--config", &config, "--out", "out.csv", "--summary", "run.json"]);
     run.expect_code(0)
         .expect_no_panic()
         .expect_stderr_contains("warning")
@@ -936,14 +711,14 @@ fn start_inside_obstacle_warns_but_succeeds() {
         .expect_stderr_contains("start.position")
         .expect_stderr_contains("obstacle 0");
     assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
-    let summary = parse_json(&sandbox.read("run.json"));
+    let summary = json(&sandbox.read("run.json"));
     let warnings = summary["warnings"].as_array().expect("warnings array");
     // The config's warning, then the result's: a path that starts inside an obstacle collides.
     assert_eq!(warnings.len(), 2, "{summary:#}");
     assert!(warnings[0].as_str().unwrap().contains("start.position"), "{summary:#}");
     assert!(warnings[1].as_str().unwrap().contains("enters obstacle 0"), "{summary:#}");
 
-    let quiet = plan(sandbox.path(), &["--config", &config, "--out", "quiet.csv", "--quiet"]);
+    let quiet = sandbox.plan(&["--config", &config, "--out", "quiet.csv", "--quiet"]);
     quiet.expect_code(0);
     assert_eq!(quiet.stderr, "", "--quiet must print nothing on stderr\n{quiet:?}");
     assert_eq!(sandbox.read("quiet.csv"), sandbox.read("out.csv"));
@@ -953,9 +728,10 @@ fn start_inside_obstacle_warns_but_succeeds() {
 fn goal_inside_obstacle_warns_but_succeeds() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let config = config.to_str().unwrap();
+    let config = config.as_str();
     let args = ["--config", config, "--set", "goal.position=[5,4]", "--out", "out.csv"];
-    plan(sandbox.path(), &args)
+    sandbox
+        .plan(&args)
         .expect_code(0)
         .expect_no_panic()
         .expect_stderr_contains("warning")
@@ -963,7 +739,7 @@ fn goal_inside_obstacle_warns_but_succeeds() {
         .expect_stderr_contains("obstacle 0");
     let mut quiet_args = args.to_vec();
     quiet_args.push("-q");
-    let quiet = plan(sandbox.path(), &quiet_args);
+    let quiet = sandbox.plan(&quiet_args);
     quiet.expect_code(0);
     assert!(!quiet.stderr.contains("warning"), "{quiet:?}");
     assert_eq!(quiet.stderr, "", "{quiet:?}");
@@ -977,13 +753,11 @@ fn goal_inside_obstacle_warns_but_succeeds() {
 fn compare_with_seed_reference_passes() {
     let sandbox = Sandbox::new();
     let (config, reference) = (seed_config(), seed_reference());
-    plan(
-        sandbox.path(),
-        &["--config", config.to_str().unwrap(), "--compare", reference.to_str().unwrap(), "--out", "out.csv"],
-    )
-    .expect_code(0)
-    .expect_no_panic()
-    .expect_stderr_contains("passed");
+    sandbox
+        .plan(&["--config", config.as_str(), "--compare", reference.as_str(), "--out", "out.csv"])
+        .expect_code(0)
+        .expect_no_panic()
+        .expect_stderr_contains("passed");
     assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
 }
 
@@ -1006,29 +780,26 @@ fn compare_with_perturbed_reference_fails_naming_column_row_and_values() {
     let k = 5;
     let changed = perturbed_reference(&sandbox, "perturbed.csv", k, 1e-3);
     let config = seed_config();
-    let run = plan(
-        sandbox.path(),
-        &[
-            "--config",
-            config.to_str().unwrap(),
-            "--compare",
-            "perturbed.csv",
-            "--out",
-            "out.csv",
-            "--summary",
-            "run.json",
-        ],
-    );
+    let run = sandbox.plan(&[
+        "--config",
+        config.as_str(),
+        "--compare",
+        "perturbed.csv",
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+    ]);
     run.expect_code(3).expect_no_panic();
     // The computed value as plan writes it (same shortest round-trip formatting).
-    let csv = parse_csv(&sandbox.read("out.csv"));
+    let csv = Csv::parse(&sandbox.read("out.csv"));
     let computed = &csv.rows[k][2];
     let line =
         run.stderr.lines().find(|l| l.contains("mismatch")).unwrap_or_else(|| panic!("no mismatch line\n{run:?}"));
     for text in ["perturbed.csv", "column px", &format!("k = {k}"), computed.as_str(), changed.as_str()] {
         assert!(line.contains(text), "mismatch line `{line}` does not contain `{text}`");
     }
-    let summary = parse_json(&sandbox.read("run.json"));
+    let summary = json(&sandbox.read("run.json"));
     assert_eq!(summary["compare"]["passed"], false, "{summary:#}");
     assert_eq!(summary["compare"]["worst_failure"]["column"], "px", "{summary:#}");
     assert_eq!(summary["compare"]["worst_failure"]["k"], k, "{summary:#}");
@@ -1039,12 +810,10 @@ fn compare_with_tolerance_above_perturbation_passes() {
     let sandbox = Sandbox::new();
     perturbed_reference(&sandbox, "perturbed.csv", 5, 1e-3);
     let config = seed_config();
-    plan(
-        sandbox.path(),
-        &["--config", config.to_str().unwrap(), "--compare", "perturbed.csv", "--tol", "2e-3", "--out", "out.csv"],
-    )
-    .expect_code(0)
-    .expect_stderr_contains("passed");
+    sandbox
+        .plan(&["--config", config.as_str(), "--compare", "perturbed.csv", "--tol", "2e-3", "--out", "out.csv"])
+        .expect_code(0)
+        .expect_stderr_contains("passed");
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -1083,10 +852,10 @@ fn set_gives_byte_identical_csv_to_an_edited_file() {
     let sandbox = Sandbox::new();
     let seed_csv = solve_seed_to(&sandbox, "seed.csv", &[]);
     for case in &cases {
-        let config = sandbox.config(&format!("{}.toml", case.name), case.edits);
+        let config = edited_seed(&sandbox, &format!("{}.toml", case.name), case.edits);
         let edited_out = format!("{}.edited.csv", case.name);
         let set_out = format!("{}.set.csv", case.name);
-        plan(sandbox.path(), &["--config", &config, "--out", &edited_out, "-q"]).expect_code(0);
+        sandbox.plan(&["--config", &config, "--out", &edited_out, "-q"]).expect_code(0);
         let set_csv = solve_seed_to(&sandbox, &set_out, &["--set", case.set]);
         let edited_csv = sandbox.read(&edited_out);
         assert_trajectory_csv(&set_csv, SEED_STEPS);
@@ -1104,18 +873,16 @@ fn not_converged_writes_summary_but_no_trajectory() {
     let sandbox = Sandbox::new();
     sandbox.write("existing.csv", SENTINEL_CSV);
     let config = seed_config();
-    let config = config.to_str().unwrap();
+    let config = config.as_str();
     for out in ["existing.csv", "new.csv"] {
-        let run = plan(
-            sandbox.path(),
-            &["--config", config, "--set", "solver.max_iter=2", "--out", out, "--summary", "run.json"],
-        );
+        let run =
+            sandbox.plan(&["--config", config, "--set", "solver.max_iter=2", "--out", out, "--summary", "run.json"]);
         run.expect_code(1)
             .expect_no_panic()
             .expect_stderr_contains("did not converge")
             .expect_stderr_contains("max_iterations");
         assert!(run.stdout.is_empty(), "{run:?}");
-        let summary = parse_json(&sandbox.read("run.json"));
+        let summary = json(&sandbox.read("run.json"));
         assert_eq!(summary["converged"], false, "{summary:#}");
         assert_eq!(summary["status"], "max_iterations", "{summary:#}");
         assert_eq!(summary["trajectory_written"], false, "{summary:#}");
@@ -1134,26 +901,23 @@ fn write_failed_writes_the_unconverged_trajectory() {
     let sandbox = Sandbox::new();
     sandbox.write("out.csv", SENTINEL_CSV);
     let config = seed_config();
-    let run = plan(
-        sandbox.path(),
-        &[
-            "--config",
-            config.to_str().unwrap(),
-            "--set",
-            "solver.max_iter=2",
-            "--write-failed",
-            "--out",
-            "out.csv",
-            "--summary",
-            "run.json",
-        ],
-    );
+    let run = sandbox.plan(&[
+        "--config",
+        config.as_str(),
+        "--set",
+        "solver.max_iter=2",
+        "--write-failed",
+        "--out",
+        "out.csv",
+        "--summary",
+        "run.json",
+    ]);
     run.expect_code(1)
         .expect_no_panic()
         .expect_stderr_contains("did not converge")
         .expect_stderr_contains("max_iterations");
     assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
-    let summary = parse_json(&sandbox.read("run.json"));
+    let summary = json(&sandbox.read("run.json"));
     assert_eq!(summary["converged"], false);
     assert_eq!(summary["trajectory_written"], true);
 }
@@ -1166,12 +930,12 @@ fn write_failed_writes_the_unconverged_trajectory() {
 fn ipopt_opt_in_working_directory_has_no_effect() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let config = config.to_str().unwrap();
-    let without = plan(sandbox.path(), &["--config", config, "--out", "without.csv"]);
+    let config = config.as_str();
+    let without = sandbox.plan(&["--config", config, "--out", "without.csv"]);
     without.expect_code(0);
 
-    fs::copy(fixture("hostile_ipopt.opt"), sandbox.join("ipopt.opt")).unwrap();
-    let with = plan(sandbox.path(), &["--config", config, "--out", "with.csv"]);
+    fs::copy(fixture("hostile_ipopt.opt"), sandbox.path().join("ipopt.opt")).unwrap();
+    let with = sandbox.plan(&["--config", config, "--out", "with.csv"]);
     with.expect_code(0).expect_no_panic();
     assert!(sandbox.read("with.csv") == sandbox.read("without.csv"), "ipopt.opt changed the CSV");
     assert!(with.stdout.is_empty(), "stdout is not empty\n{with:?}");
@@ -1182,7 +946,7 @@ fn ipopt_opt_in_working_directory_has_no_effect() {
     assert!(!sandbox.exists("ipopt_leak.out"), "Ipopt honoured output_file from ipopt.opt");
 
     // Also with the CSV on stdout: nothing but the CSV there.
-    let to_stdout = plan(sandbox.path(), &["--config", config, "-q"]);
+    let to_stdout = sandbox.plan(&["--config", config, "-q"]);
     to_stdout.expect_code(0);
     assert!(to_stdout.stdout == sandbox.read("without.csv"), "stdout differs from the CSV file\n{to_stdout:?}");
     assert_eq!(to_stdout.stderr, "", "{to_stdout:?}");
@@ -1196,13 +960,13 @@ fn ipopt_opt_in_working_directory_has_no_effect() {
 fn csv_goes_to_stdout_without_out() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap()]);
+    let run = sandbox.plan(&["--config", config.as_str()]);
     run.expect_code(0).expect_no_panic();
     assert_trajectory_csv(&run.stdout, SEED_STEPS);
-    assert!(run.stdout_text().starts_with(&format!("{CSV_HEADER}\n")));
+    assert!(run.stdout_string().starts_with(&format!("{CSV_HEADER}\n")));
     assert_eq!(fs::read_dir(sandbox.path()).unwrap().count(), 0, "files were written to the working directory");
 
-    let dash = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", "-", "-q"]);
+    let dash = sandbox.plan(&["--config", config.as_str(), "--out", "-", "-q"]);
     dash.expect_code(0);
     assert!(dash.stdout == run.stdout, "--out - differs from no --out");
 }
@@ -1211,9 +975,9 @@ fn csv_goes_to_stdout_without_out() {
 fn summary_dash_with_out_puts_json_on_stdout() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--out", "out.csv", "--summary", "-", "-q"]);
+    let run = sandbox.plan(&["--config", config.as_str(), "--out", "out.csv", "--summary", "-", "-q"]);
     run.expect_code(0).expect_no_panic();
-    let summary = parse_json(&run.stdout);
+    let summary = json(&run.stdout);
     assert_eq!(summary["status"], "optimal");
     assert_eq!(summary["trajectory_written"], true);
     assert_trajectory_csv(&sandbox.read("out.csv"), SEED_STEPS);
@@ -1223,7 +987,7 @@ fn summary_dash_with_out_puts_json_on_stdout() {
 fn summary_dash_without_out_is_a_usage_error() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--summary", "-"]);
+    let run = sandbox.plan(&["--config", config.as_str(), "--summary", "-"]);
     run.expect_code(2).expect_no_panic().expect_stderr_contains("--out");
     assert!(run.stdout.is_empty(), "{run:?}");
 }
@@ -1234,10 +998,10 @@ fn summary_dash_without_out_is_a_usage_error() {
 
 fn summary_of(sandbox: &Sandbox, extra: &[&str]) -> serde_json::Value {
     let config = seed_config();
-    let mut args = vec!["--config", config.to_str().unwrap(), "--out", "out.csv", "--summary", "run.json", "-q"];
+    let mut args = vec!["--config", config.as_str(), "--out", "out.csv", "--summary", "run.json", "-q"];
     args.extend_from_slice(extra);
-    plan(sandbox.path(), &args).expect_code(0);
-    parse_json(&sandbox.read("run.json"))
+    sandbox.plan(&args).expect_code(0);
+    json(&sandbox.read("run.json"))
 }
 
 /// What a converged run's summary says about the run itself (the field list is
@@ -1250,7 +1014,7 @@ fn summary_of_a_converged_run_reports_it() {
     assert_eq!(s["converged"], true);
     assert_eq!(s["ipopt_return_code"], 0);
     assert!(s["iterations"].as_u64().is_some_and(|i| i > 0), "{s:#}");
-    assert_eq!(s["config"], seed_config().to_str().unwrap());
+    assert_eq!(s["config"], seed_config().as_str());
     let timing = &s["timing"];
     assert!(timing["solve_seconds"].as_f64() <= timing["total_seconds"].as_f64(), "{s:#}");
 }
@@ -1291,7 +1055,7 @@ fn two_runs_give_byte_identical_csv() {
 fn verbose_logs_ipopt_on_stderr_and_keeps_stdout_clean() {
     let sandbox = Sandbox::new();
     let config = seed_config();
-    let run = plan(sandbox.path(), &["--config", config.to_str().unwrap(), "--verbose"]);
+    let run = sandbox.plan(&["--config", config.as_str(), "--verbose"]);
     run.expect_code(0).expect_no_panic();
     assert!(
         (run.stderr.contains("iter") && run.stderr.contains("objective"))

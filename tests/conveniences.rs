@@ -4,28 +4,20 @@
 
 mod common;
 use common::harness::*;
+use common::scenarios::config;
 
 const CONFIGS: [&str; 5] = ["default", "two_obstacles", "other_goal", "corner_cut", "homotopy"];
-
-fn config(name: &str) -> String {
-    repo_file(&format!("configs/{name}.toml")).display().to_string()
-}
 
 /// A config without obstacles (the seed otherwise).
 const NO_OBSTACLES: &str = "[horizon]\nsteps = 20\ndt = 0.25\n[start]\nposition = [0.0, 0.0]\n[goal]\nposition = [10.0, 8.0]\n\
 [limits]\nmax_accel = 3.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n";
-
-/// Stderr's non-blank lines.
-fn lines(run: &Run) -> Vec<&str> {
-    run.stderr.lines().filter(|l| !l.trim().is_empty()).collect()
-}
 
 /// A usage error: exit 2, nothing on stdout, the first stderr line `plan: error: …` naming
 /// `names`, at most a `Usage:` line and a `--help` pointer after it.
 fn assert_usage_error(run: &Run, names: &[&str]) {
     run.expect_code(2).expect_no_panic();
     assert!(run.stdout.is_empty(), "usage errors write nothing on stdout\n{run:?}");
-    let lines = lines(run);
+    let lines = run.stderr_lines();
     assert!(!lines.is_empty() && lines.len() <= 4, "one message line, then at most a tip, Usage and a hint\n{run:?}");
     assert!(lines[0].starts_with("plan: error: "), "first line is not `plan: error: …`\n{run:?}");
     for name in names {

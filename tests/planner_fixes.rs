@@ -5,44 +5,9 @@
 
 mod common;
 use common::harness::*;
+use common::scenarios::{corridor, trap};
 
 use serde_json::Value;
-
-/// N = 40, dt = 0.25 from (0, 0) to `goal` between `obstacles`, with the seed's weights.
-fn scenario(goal: [f64; 2], obstacles: &[([f64; 2], [f64; 2])]) -> String {
-    let mut toml = format!(
-        "[horizon]\nsteps = 40\ndt = 0.25\n[start]\nposition = [0.0, 0.0]\n[goal]\nposition = [{:?}, {:?}]\n\
-         [limits]\nmax_accel = 3.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
-         [penalty]\nalpha = 10.0\n",
-        goal[0], goal[1]
-    );
-    for (min, max) in obstacles {
-        toml.push_str(&format!(
-            "[[obstacles]]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]\n",
-            min[0], min[1], max[0], max[1]
-        ));
-    }
-    toml
-}
-
-/// A 6 m corridor between two walls with three 1 m posts to slalom around.
-fn corridor() -> String {
-    scenario(
-        [20.0, 0.0],
-        &[
-            ([-2.0, 3.0], [22.0, 4.0]),
-            ([-2.0, -4.0], [22.0, -3.0]),
-            ([5.0, -3.0], [6.0, 1.0]),
-            ([10.0, -1.0], [11.0, 3.0]),
-            ([15.0, -3.0], [16.0, 1.0]),
-        ],
-    )
-}
-
-/// The goal inside a U that opens away from the start.
-fn trap() -> String {
-    scenario([12.0, 0.0], &[([8.0, -4.0], [9.0, 4.0]), ([9.0, 3.0], [16.0, 4.0]), ([9.0, -4.0], [16.0, -3.0])])
-}
 
 fn num(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("`{key}` is not a number: {v:#}"))

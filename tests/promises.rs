@@ -8,29 +8,14 @@ mod common;
 
 use std::process::Command;
 
-use common::harness::{Csv, Run, Sandbox, json, repo_file};
+use common::harness::{Csv, Run, Sandbox, json};
+use common::scenarios::config;
 use common::{plain_cost, plain_sampled_clearance, plain_signed_distance};
 use plan::model::problem::Problem;
 use serde_json::Value;
 
-fn config(name: &str) -> String {
-    repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string()
-}
-
 fn number(s: &Value, key: &str) -> f64 {
     s.pointer(key).and_then(Value::as_f64).unwrap_or_else(|| panic!("summary {key} is not a number:\n{s:#}"))
-}
-
-/// The states x_0..x_N and controls u_0..u_{N−1} of plan's CSV.
-fn states_and_controls(csv: &Csv) -> (Vec<[f64; 4]>, Vec<[f64; 2]>) {
-    let col = |name: &str| csv.numbers(name);
-    let (px, py, vx, vy, ax, ay) = (col("px"), col("py"), col("vx"), col("vy"), col("ax"), col("ay"));
-    let states: Vec<[f64; 4]> =
-        (0..csv.rows.len()).map(|k| [px[k].unwrap(), py[k].unwrap(), vx[k].unwrap(), vy[k].unwrap()]).collect();
-    let n = states.len() - 1;
-    assert!(ax[n].is_none() && ay[n].is_none(), "the last row has no control");
-    let controls = (0..n).map(|k| [ax[k].unwrap(), ay[k].unwrap()]).collect();
-    (states, controls)
 }
 
 /// Runs `plan --config CONFIG ARGS --out t.csv --summary s.json`, expecting exit 0.
@@ -57,7 +42,7 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
         ("corner_cut", vec!["--set", "penalty.samples_per_step=4"]),
     ] {
         let (csv, s, problem) = solve(&sandbox, &config(name), &args);
-        let (states, controls) = states_and_controls(&csv);
+        let (states, controls) = csv.trajectory();
         assert_eq!(states.len(), problem.steps + 1);
         let terms = plain_cost(&problem, &states, &controls);
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-10 * (1.0 + a.abs().max(b.abs()));

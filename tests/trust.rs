@@ -1,8 +1,9 @@
 //! Trust features end to end: exact path clearance, `ensure_clearance`, between-knot penalty samples, multi-start, warm start, dense output, the SVG plot, their bad inputs and `--require-goal`.
 //!
-//! Every command-line test runs the real `plan` binary (`assert_cmd`) with its own temporary
+//! Every command-line test runs the real `plan` binary (tests/common/harness.rs) with its own temporary
 //! directory as the working directory; configs are read from `configs/` in the repository, so
-//! each sandbox starts empty and "nothing was written" means "the sandbox is still empty".
+//! each sandbox starts empty and "nothing was written" means "the sandbox is still empty"
+//! (`Sandbox::entries_below`, subdirectories included).
 //! Library-level tests load the independent CasADi references (`tests/reference/*.csv`) into a
 //! `plan::model::trajectory::Trajectory` to show that what the summaries report about the seed
 //! formulation is a property of the formulation, not of plan's solve.
@@ -11,15 +12,14 @@ mod common;
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-use assert_cmd::Command;
 use serde_json::Value;
-use tempfile::TempDir;
 
+use common::harness::{Invocation, Sandbox, repo_file, trajectory_from_rows};
+use common::scenarios::config;
 use common::{plain_sampled_clearance, plain_signed_distance};
 use plan::io::compare::read_reference;
-use plan::model::trajectory::{ObstacleClearance, Trajectory, control_index, state_index, variable_count};
+use plan::model::trajectory::{ObstacleClearance, Trajectory};
 
 // ------------------------------------------------------------------------------------------------
 // Fixtures and helpers
@@ -29,204 +29,8 @@ const CSV_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
 /// Most solves one `ensure_clearance` run makes (planner::MAX_CLEARANCE_ROUNDS).
 const MAX_ROUNDS: usize = plan::strategy::planner::MAX_CLEARANCE_ROUNDS;
 
-fn repo(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
-}
-
-fn config(name: &str) -> String {
-    repo(&format!("configs/{name}.toml")).to_str().expect("UTF-8 path").to_string()
-}
-
 fn reference(name: &str) -> PathBuf {
-    repo(&format!("tests/reference/{name}.csv"))
-}
-
-/// One run of the binary.
-struct Run {
-    args: Vec<String>,
-    code: Option<i32>,
-    stderr: String,
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "\n  command: plan {}\n  exit code: {:?}\n  stderr:\n{}", self.args.join(" "), self.code, self.stderr)
-    }
-}
-
-impl Run {
-    fn code(&self, code: i32) -> &Run {
-        assert_eq!(self.code, Some(code), "unexpected exit code{self:?}");
-        assert!(!self.stderr.contains("panicked"), "the run panicked{self:?}");
-        self
-    }
-
-    fn says(&self, text: &str) -> &Run {
-        assert!(self.stderr.contains(text), "stderr lacks `{text}`{self:?}");
-        self
-    }
-
-    fn does_not_say(&self, text: &str) -> &Run {
-        assert!(!self.stderr.contains(text), "stderr unexpectedly contains `{text}`{self:?}");
-        self
-    }
-}
-
-/// A temporary working directory for one test.
-struct Sandbox {
-    dir: TempDir,
-}
-
-impl Sandbox {
-    fn new() -> Sandbox {
-        Sandbox { dir: tempfile::tempdir().expect("create a temporary directory") }
-    }
-
-    fn path(&self) -> &Path {
-        self.dir.path()
-    }
-
-    fn join(&self, name: &str) -> PathBuf {
-        self.path().join(name)
-    }
-
-    /// `plan ARGS` with the sandbox as working directory.
-    fn plan(&self, args: &[&str]) -> Run {
-        self.plan_in(self.path(), args)
-    }
-
-    fn plan_in(&self, dir: &Path, args: &[&str]) -> Run {
-        #[allow(deprecated)]
-        let output = Command::cargo_bin("plan")
-            .expect("the plan binary is built")
-            .current_dir(dir)
-            .env_remove("PLAN_FAULT")
-            .env_remove("RUST_BACKTRACE")
-            .args(args)
-            .timeout(Duration::from_secs(300))
-            .output()
-            .expect("run plan");
-        Run {
-            args: args.iter().map(|a| a.to_string()).collect(),
-            code: output.status.code(),
-            stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-        }
-    }
-
-    fn bytes(&self, name: &str) -> Vec<u8> {
-        fs::read(self.join(name)).unwrap_or_else(|e| panic!("read {name}: {e}"))
-    }
-
-    fn text(&self, name: &str) -> String {
-        String::from_utf8(self.bytes(name)).expect("UTF-8 output")
-    }
-
-    fn json(&self, name: &str) -> Value {
-        serde_json::from_slice(&self.bytes(name)).unwrap_or_else(|e| panic!("{name} is not JSON: {e}"))
-    }
-
-    fn csv(&self, name: &str) -> Csv {
-        Csv::parse(&self.text(name))
-    }
-
-    /// The names of every entry in the sandbox (recursively), sorted.
-    fn entries(&self) -> Vec<String> {
-        fn walk(dir: &Path, root: &Path, out: &mut Vec<String>) {
-            for entry in fs::read_dir(dir).unwrap() {
-                let path = entry.unwrap().path();
-                out.push(path.strip_prefix(root).unwrap().display().to_string());
-                if path.is_dir() {
-                    walk(&path, root, out);
-                }
-            }
-        }
-        let mut out = Vec::new();
-        walk(self.path(), self.path(), &mut out);
-        out.sort();
-        out
-    }
-}
-
-/// A trajectory CSV parsed by hand: the header and the fields (empty → `None`).
-#[derive(Debug, Clone, PartialEq)]
-struct Csv {
-    header: String,
-    rows: Vec<Vec<Option<f64>>>,
-}
-
-impl Csv {
-    fn parse(text: &str) -> Csv {
-        let mut lines = text.lines();
-        let header = lines.next().expect("a header line").to_string();
-        let width = header.split(',').count();
-        let rows = lines
-            .enumerate()
-            .map(|(i, line)| {
-                let fields: Vec<Option<f64>> = line
-                    .split(',')
-                    .map(|f| {
-                        if f.is_empty() {
-                            None
-                        } else {
-                            let v: f64 = f.parse().unwrap_or_else(|_| panic!("data row {i}: `{f}` is not a number"));
-                            assert!(v.is_finite(), "data row {i}: {v}");
-                            Some(v)
-                        }
-                    })
-                    .collect();
-                assert_eq!(fields.len(), width, "data row {i} has {} fields: `{line}`", fields.len());
-                fields
-            })
-            .collect();
-        Csv { header, rows }
-    }
-
-    fn get(&self, row: usize, column: usize) -> f64 {
-        self.rows[row][column].unwrap_or_else(|| panic!("row {row} column {column} is empty"))
-    }
-
-    /// The largest |difference| over every field but `k` (column 0); empty must meet empty.
-    fn max_difference(&self, other: &Csv) -> f64 {
-        assert_eq!(self.rows.len(), other.rows.len(), "row counts differ");
-        let mut worst = 0.0f64;
-        for (a, b) in self.rows.iter().zip(&other.rows) {
-            for c in 1..8 {
-                match (a[c], b[c]) {
-                    (Some(x), Some(y)) => worst = worst.max((x - y).abs()),
-                    (None, None) => {}
-                    _ => return f64::INFINITY,
-                }
-            }
-        }
-        worst
-    }
-
-    /// The knot rows as a `Trajectory` (k and t checked against `dt`).
-    fn trajectory(&self, dt: f64) -> Trajectory {
-        trajectory_from_rows(&self.rows.iter().map(|r| r.as_slice()).collect::<Vec<_>>(), dt)
-    }
-}
-
-/// Rows `[k, t, px, py, vx, vy, ax, ay]` (ax, ay empty on the last) → a `Trajectory`.
-fn trajectory_from_rows(rows: &[&[Option<f64>]], dt: f64) -> Trajectory {
-    let steps = rows.len() - 1;
-    let mut z = vec![0.0; variable_count(steps)];
-    for (k, row) in rows.iter().enumerate() {
-        assert_eq!(row[0], Some(k as f64), "k column of row {k}");
-        let t = row[1].unwrap();
-        assert!((t - k as f64 * dt).abs() < 1e-9, "t column of row {k}: {t}");
-        for c in 0..4 {
-            z[state_index(k) + c] = row[2 + c].unwrap();
-        }
-        if k < steps {
-            for c in 0..2 {
-                z[control_index(k) + c] = row[6 + c].unwrap();
-            }
-        } else {
-            assert_eq!((row[6], row[7]), (None, None), "the last row has no control");
-        }
-    }
-    Trajectory { steps, dt, z }
+    repo_file(&format!("tests/reference/{name}.csv"))
 }
 
 fn f(v: &Value, key: &str) -> f64 {
@@ -247,7 +51,7 @@ fn solve(config_name: &str, extra: &[&str], code: i32) -> (Sandbox, Value) {
     let cfg = config(config_name);
     let mut args = vec!["--config", cfg.as_str(), "--out", "out.csv", "--summary", "run.json", "-q"];
     args.extend_from_slice(extra);
-    sandbox.plan(&args).code(code);
+    sandbox.plan(&args).expect_code(code).expect_no_panic();
     let summary = sandbox.json("run.json");
     (sandbox, summary)
 }
@@ -285,7 +89,7 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
         k as f64 * dt,
         (k + 1) as f64 * dt
     );
-    let traj = sandbox.csv("out.csv").trajectory(dt);
+    let traj = sandbox.csv("out.csv").plan_trajectory(dt);
     let at = traj.segment(k).position(t - k as f64 * dt);
     let reported: Vec<f64> = arr(c, "position").iter().map(|v| v.as_f64().unwrap()).collect();
     assert!((at[0] - reported[0]).abs() < 1e-9 && (at[1] - reported[1]).abs() < 1e-9, "{at:?} vs {reported:?}");
@@ -297,7 +101,7 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
 
     // And the human summary says so.
     let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "again.csv"]);
-    run.code(0).says(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
+    run.expect_code(0).expect_no_panic().expect_stderr_contains(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
 }
 
 /// A trajectory's states x_0..x_N and controls u_0..u_{N−1}, for the plain oracles.
@@ -334,7 +138,7 @@ fn corner_cut_casadi_reference_has_the_same_weakness() {
 
     // plan's own solve lands on the same trajectory, so the same numbers.
     let (sandbox, s) = solve("corner_cut", &[], 0);
-    let mine = sandbox.csv("out.csv").trajectory(problem.dt);
+    let mine = sandbox.csv("out.csv").plan_trajectory(problem.dt);
     assert!((f(&s, "path_clearance") - path).abs() < 1e-4, "plan {} vs reference {path}", s["path_clearance"]);
     assert!((f(&s, "knot_clearance") - knot).abs() < 1e-4, "plan {} vs reference {knot}", s["knot_clearance"]);
     let (states, controls) = states_and_controls(&mine, problem.steps);
@@ -358,16 +162,16 @@ fn corner_cut_require_clearance_zero_exits_4_naming_the_clearance() {
     ]);
     let s = sandbox.json("run.json");
     let path = f(&s, "path_clearance");
-    run.code(4)
-        .says("plan: error: --require-clearance: the exact path")
-        .says(&format!("enters an obstacle by {:.4} m", -path))
-        .says("obstacle 0");
+    run.expect_code(4).expect_no_panic()
+        .expect_stderr_contains("plan: error: --require-clearance: the exact path")
+        .expect_stderr_contains(&format!("enters an obstacle by {:.4} m", -path))
+        .expect_stderr_contains("obstacle 0");
     assert_eq!(s["converged"], true);
     assert_eq!(s["trajectory_written"], true, "a converged trajectory is still written");
-    assert!(sandbox.join("out.csv").exists());
+    assert!(sandbox.path().join("out.csv").exists());
     // --quiet does not hide a failed requirement.
     let quiet = sandbox.plan(&["--config", &config("corner_cut"), "--out", "q.csv", "-q", "--require-clearance", "0"]);
-    quiet.code(4).says("--require-clearance: the exact path");
+    quiet.expect_code(4).expect_no_panic().expect_stderr_contains("--require-clearance: the exact path");
 }
 
 #[test]
@@ -413,13 +217,13 @@ fn corner_cut_ensure_clearance_then_passes_require_clearance_zero() {
         "--require-clearance",
         "0",
     ]);
-    run.code(0).does_not_say("plan: error").says("in 2 rounds");
+    run.expect_code(0).expect_no_panic().expect_stderr_lacks("plan: error").expect_stderr_contains("in 2 rounds");
     let s = sandbox.json("run.json");
     assert!(f(&s, "path_clearance") >= 0.0);
     // Independently (plain sampling in tests/common, not plan's clearance code): the written
     // CSV's path is clear.
     let problem = plan::io::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem;
-    let traj = sandbox.csv("out.csv").trajectory(problem.dt);
+    let traj = sandbox.csv("out.csv").plan_trajectory(problem.dt);
     let (states, controls) = states_and_controls(&traj, problem.steps);
     let sampled = plain_sampled_clearance(&states, &controls, problem.dt, &problem.obstacles, 2000);
     assert!(sampled >= 0.0, "sampled clearance {sampled}");
@@ -448,11 +252,11 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     let run = sandbox.plan(&args);
     let s = sandbox.json("run.json");
     let rounds = arr(&s, "rounds");
-    run.code(4)
-        .says("plan: warning:")
-        .says("start.position [29.0, 5.0] is inside obstacle 0")
-        .says("plan: error: penalty.ensure_clearance = 0 m not reached")
-        .says(&format!("after {} rounds", rounds.len()));
+    run.expect_code(4).expect_no_panic()
+        .expect_stderr_contains("plan: warning:")
+        .expect_stderr_contains("start.position [29.0, 5.0] is inside obstacle 0")
+        .expect_stderr_contains("plan: error: penalty.ensure_clearance = 0 m not reached")
+        .expect_stderr_contains(&format!("after {} rounds", rounds.len()));
     assert_eq!(s["converged"], true, "every round converges; the margin is what is missed");
     assert_eq!(s["clearance_reached"], false);
     assert_eq!(f(&s["requirements"]["ensure_clearance"], "threshold"), 0.0);
@@ -480,10 +284,10 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     quiet_args[5] = "quiet.json";
     let quiet = sandbox.plan(&[&quiet_args[..], &["-q"]].concat());
     quiet
-        .code(4)
-        .says("penalty.ensure_clearance = 0 m not reached")
-        .does_not_say("plan: warning")
-        .does_not_say("plan: optimal");
+        .expect_code(4).expect_no_panic()
+        .expect_stderr_contains("penalty.ensure_clearance = 0 m not reached")
+        .expect_stderr_lacks("plan: warning")
+        .expect_stderr_lacks("plan: optimal");
     assert_eq!(sandbox.json("quiet.json")["clearance_reached"], false);
 }
 
@@ -516,7 +320,7 @@ fn one_penalty_sample_per_step_is_byte_identical_to_the_default() {
     for name in ["corner_cut", "default"] {
         let (omitted, s0) = solve(name, &[], 0);
         let (explicit, s1) = solve(name, &["--set", "penalty.samples_per_step=1"], 0);
-        assert_eq!(omitted.bytes("out.csv"), explicit.bytes("out.csv"), "{name}: S = 1 must be the seed formulation");
+        assert_eq!(omitted.read("out.csv"), explicit.read("out.csv"), "{name}: S = 1 must be the seed formulation");
         assert_eq!(s0["cost"], s1["cost"]);
         assert_eq!(s0["iterations"], s1["iterations"]);
     }
@@ -571,7 +375,7 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
 
     // The written trajectory is the chosen one: its cost in the configured problem is `cost`.
     let loaded = plan::io::config::load(Path::new(&config("homotopy")), &[]).unwrap();
-    let traj = sandbox.csv("out.csv").trajectory(loaded.problem.dt);
+    let traj = sandbox.csv("out.csv").plan_trajectory(loaded.problem.dt);
     let j = plan::model::cost::cost_terms(&loaded.problem, traj.stages()).total();
     assert!((j - cost).abs() < 1e-9 * cost, "CSV cost {j} vs summary {cost}");
 
@@ -584,7 +388,7 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
         "--set",
         "initial_guess.strategy=multi-start",
     ]);
-    run.code(0).says(&format!("start {} of {} chosen", chosen + 1, starts.len())).says(best["guess"].as_str().unwrap());
+    run.expect_code(0).expect_no_panic().expect_stderr_contains(&format!("start {} of {} chosen", chosen + 1, starts.len())).expect_stderr_contains(best["guess"].as_str().unwrap());
 }
 
 #[test]
@@ -602,7 +406,7 @@ fn multi_start_on_default_returns_the_default_result() {
     let (multi, sm) = solve("default", &["--set", "initial_guess.strategy=multi-start"], 0);
     let (a, b) = (single.csv("out.csv"), multi.csv("out.csv"));
     assert!(
-        single.bytes("out.csv") == multi.bytes("out.csv") || a.max_difference(&b) <= 1e-6,
+        single.read("out.csv") == multi.read("out.csv") || a.max_difference(&b) <= 1e-6,
         "multi-start differs from the default by {}",
         a.max_difference(&b)
     );
@@ -628,10 +432,10 @@ fn multi_start_on_default_returns_the_default_result() {
 fn warm_start_from_the_solution_converges_faster_to_the_same_trajectory() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"]).code(0);
+    sandbox.plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"]).expect_code(0).expect_no_panic();
     sandbox
         .plan(&["--config", &cfg, "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"])
-        .code(0);
+        .expect_code(0).expect_no_panic();
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
     assert_eq!(warm["status"], "optimal");
     assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
@@ -656,7 +460,7 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
     let tol = ["--set", "solver.tol=1e-10"];
     sandbox
         .plan(&[&["--config", cfg.as_str(), "--out", "cold.csv", "--summary", "cold.json", "-q"][..], &tol].concat())
-        .code(0);
+        .expect_code(0).expect_no_panic();
     sandbox
         .plan(
             &[
@@ -666,7 +470,7 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
             ]
             .concat(),
         )
-        .code(0);
+        .expect_code(0).expect_no_panic();
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
     assert!(
         u(&warm, "iterations") < u(&cold, "iterations"),
@@ -682,26 +486,25 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
 fn from_csv_in_a_config_is_relative_to_the_config_file() {
     let sandbox = Sandbox::new();
     let seed = config("default");
-    sandbox.plan(&["--config", &seed, "--out", "cold.csv", "-q"]).code(0);
+    sandbox.plan(&["--config", &seed, "--out", "cold.csv", "-q"]).expect_code(0).expect_no_panic();
     sandbox
         .plan(&["--config", &seed, "--out", "init.csv", "--summary", "init.json", "-q", "--init", "cold.csv"])
-        .code(0);
+        .expect_code(0).expect_no_panic();
 
     // cfg/warm.toml names guesses/start.csv, relative to cfg/; the run's working directory is
     // elsewhere (run/), where that relative path does not exist.
-    fs::create_dir_all(sandbox.join("cfg/guesses")).unwrap();
-    fs::create_dir_all(sandbox.join("run")).unwrap();
-    fs::copy(sandbox.join("cold.csv"), sandbox.join("cfg/guesses/start.csv")).unwrap();
+    fs::create_dir_all(sandbox.path().join("cfg/guesses")).unwrap();
+    fs::create_dir_all(sandbox.path().join("run")).unwrap();
+    fs::copy(sandbox.path().join("cold.csv"), sandbox.path().join("cfg/guesses/start.csv")).unwrap();
     let text = fs::read_to_string(&seed).unwrap();
     assert_eq!(text.matches("[initial_guess]\n").count(), 1);
     let text = text.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"guesses/start.csv\"\n");
-    fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
-    let run = sandbox.plan_in(
-        &sandbox.join("run"),
-        &["--config", "../cfg/warm.toml", "--out", "warm.csv", "--summary", "warm.json", "-q"],
-    );
-    run.code(0);
-    assert_eq!(sandbox.bytes("run/warm.csv"), sandbox.bytes("init.csv"), "from_csv and --init give the same result");
+    fs::write(sandbox.path().join("cfg/warm.toml"), text).unwrap();
+    let run = Invocation::new(&["--config", "../cfg/warm.toml", "--out", "warm.csv", "--summary", "warm.json", "-q"])
+        .dir(&sandbox.path().join("run"))
+        .run();
+    run.expect_code(0).expect_no_panic();
+    assert_eq!(sandbox.read("run/warm.csv"), sandbox.read("init.csv"), "from_csv and --init give the same result");
     let (warm, init) = (sandbox.json("run/warm.json"), sandbox.json("init.json"));
     assert_eq!(warm["iterations"], init["iterations"]);
     assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
@@ -711,51 +514,51 @@ fn from_csv_in_a_config_is_relative_to_the_config_file() {
 fn warm_start_from_another_horizon_exits_2_naming_the_key_and_row_count() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "n10.csv", "-q", "--set", "horizon.steps=10"]).code(0);
-    let before = sandbox.entries();
+    sandbox.plan(&["--config", &cfg, "--out", "n10.csv", "-q", "--set", "horizon.steps=10"]).expect_code(0).expect_no_panic();
+    let before = sandbox.entries_below();
     let run = sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "n10.csv"]);
-    run.code(2)
-        .says("plan: error:")
-        .says("initial_guess.from_csv")
-        .says("11 data rows")
-        .says("21")
-        .does_not_say("optimal");
-    assert_eq!(sandbox.entries(), before, "nothing may be written");
+    run.expect_code(2).expect_no_panic()
+        .expect_stderr_contains("plan: error:")
+        .expect_stderr_contains("initial_guess.from_csv")
+        .expect_stderr_contains("11 data rows")
+        .expect_stderr_contains("21")
+        .expect_stderr_lacks("optimal");
+    assert_eq!(sandbox.entries_below(), before, "nothing may be written");
 
     // The same through the config key.
-    fs::create_dir_all(sandbox.join("cfg")).unwrap();
-    fs::copy(sandbox.join("n10.csv"), sandbox.join("cfg/n10.csv")).unwrap();
+    fs::create_dir_all(sandbox.path().join("cfg")).unwrap();
+    fs::copy(sandbox.path().join("n10.csv"), sandbox.path().join("cfg/n10.csv")).unwrap();
     let text =
         fs::read_to_string(&cfg).unwrap().replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"n10.csv\"\n");
-    fs::write(sandbox.join("cfg/warm.toml"), text).unwrap();
-    let before = sandbox.entries();
+    fs::write(sandbox.path().join("cfg/warm.toml"), text).unwrap();
+    let before = sandbox.entries_below();
     sandbox
         .plan(&["--config", "cfg/warm.toml", "--out", "out.csv", "--summary", "run.json"])
-        .code(2)
-        .says("initial_guess.from_csv")
-        .says("11 data rows");
-    assert_eq!(sandbox.entries(), before, "nothing may be written");
+        .expect_code(2).expect_no_panic()
+        .expect_stderr_contains("initial_guess.from_csv")
+        .expect_stderr_contains("11 data rows");
+    assert_eq!(sandbox.entries_below(), before, "nothing may be written");
 }
 
 #[test]
 fn warm_start_with_a_wrong_header_exits_2() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "good.csv", "-q"]).code(0);
-    let text = sandbox.text("good.csv");
+    sandbox.plan(&["--config", &cfg, "--out", "good.csv", "-q"]).expect_code(0).expect_no_panic();
+    let text = sandbox.read_string("good.csv");
     assert!(text.starts_with(CSV_HEADER));
-    fs::write(sandbox.join("bad.csv"), text.replacen("k,t,px,py", "k,t,x,y", 1)).unwrap();
-    let before = sandbox.entries();
+    fs::write(sandbox.path().join("bad.csv"), text.replacen("k,t,px,py", "k,t,x,y", 1)).unwrap();
+    let before = sandbox.entries_below();
     sandbox
         .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "bad.csv"])
-        .code(2)
-        .says("initial_guess.from_csv")
-        .says("header `k,t,x,y,vx,vy,ax,ay`")
-        .says(CSV_HEADER);
-    assert_eq!(sandbox.entries(), before, "nothing may be written");
+        .expect_code(2).expect_no_panic()
+        .expect_stderr_contains("initial_guess.from_csv")
+        .expect_stderr_contains("header `k,t,x,y,vx,vy,ax,ay`")
+        .expect_stderr_contains(CSV_HEADER);
+    assert_eq!(sandbox.entries_below(), before, "nothing may be written");
     // A missing file is exit 2 too.
-    sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--init", "absent.csv"]).code(2).says("absent.csv");
-    assert_eq!(sandbox.entries(), before);
+    sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--init", "absent.csv"]).expect_code(2).expect_no_panic().expect_stderr_contains("absent.csv");
+    assert_eq!(sandbox.entries_below(), before);
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -766,34 +569,34 @@ fn warm_start_with_a_wrong_header_exits_2() {
 fn dense_output_samples_the_exact_motion() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "knots.csv", "-q"]).code(0);
+    sandbox.plan(&["--config", &cfg, "--out", "knots.csv", "-q"]).expect_code(0).expect_no_panic();
     sandbox
         .plan(&["--config", &cfg, "--out", "dense.csv", "--summary", "dense.json", "-q", "--sample-dt", "0.01"])
-        .code(0);
+        .expect_code(0).expect_no_panic();
     let knots = sandbox.csv("knots.csv");
     let dense = sandbox.csv("dense.csv");
-    assert_eq!(dense.header, CSV_HEADER);
-    assert_eq!(knots.header, CSV_HEADER);
+    assert_eq!(dense.header.join(","), CSV_HEADER);
+    assert_eq!(knots.header.join(","), CSV_HEADER);
     assert_eq!(dense.rows.len(), 501);
     assert_eq!(sandbox.json("dense.json")["trajectory_written"], true);
     let (dt, sample) = (0.25, 0.01);
     let last = dense.rows.len() - 1;
-    for (i, row) in dense.rows.iter().enumerate() {
+    for (i, row) in dense.optional_rows().iter().enumerate() {
         assert_eq!(row[0], Some(i as f64), "k is the sample index");
         let t = dense.get(i, 1);
         assert!((t - i as f64 * sample).abs() < 1e-12, "row {i}: t = {t}");
     }
     assert_eq!(dense.get(last, 1), 5.0);
-    assert_eq!((dense.rows[last][6], dense.rows[last][7]), (None, None), "the last row's ax, ay are empty");
+    assert_eq!((dense.field(last, 6), dense.field(last, 7)), (None, None), "the last row's ax, ay are empty");
     for i in 0..last {
-        assert!(dense.rows[i][6].is_some() && dense.rows[i][7].is_some(), "row {i} lacks a control");
+        assert!(dense.field(i, 6).is_some() && dense.field(i, 7).is_some(), "row {i} lacks a control");
     }
 
     // Knot times (every 25th row) reproduce the knot CSV.
     for k in 0..=20 {
         let i = 25 * k;
         for c in 1..8 {
-            match (dense.rows[i][c], knots.rows[k][c]) {
+            match (dense.field(i, c), knots.field(k, c)) {
                 (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-9, "knot {k} column {c}: dense {a} vs knot {b}"),
                 (a, b) => assert_eq!(a, b, "knot {k} column {c}"),
             }
@@ -833,15 +636,15 @@ fn dense_output_with_a_non_positive_interval_exits_2() {
     for value in ["--sample-dt=0", "--sample-dt=-1", "--sample-dt=nan", "--sample-dt=inf"] {
         sandbox
             .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", value])
-            .code(2)
-            .says("--sample-dt")
-            .says("is not a finite number > 0");
-        assert!(sandbox.entries().is_empty(), "{value}: {:?}", sandbox.entries());
+            .expect_code(2).expect_no_panic()
+            .expect_stderr_contains("--sample-dt")
+            .expect_stderr_contains("is not a finite number > 0");
+        assert!(sandbox.entries_below().is_empty(), "{value}: {:?}", sandbox.entries_below());
     }
     // With a space, `-1` is not taken as the value; still a usage error.
     for value in ["0", "-1"] {
-        sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--sample-dt", value]).code(2);
-        assert!(sandbox.entries().is_empty());
+        sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--sample-dt", value]).expect_code(2).expect_no_panic();
+        assert!(sandbox.entries_below().is_empty());
     }
 }
 
@@ -852,8 +655,8 @@ fn dense_output_with_a_non_positive_interval_exits_2() {
 #[test]
 fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
     let sandbox = Sandbox::new();
-    sandbox.plan(&["--config", &config("two_obstacles"), "--out", "out.csv", "--plot", "out.svg", "-q"]).code(0);
-    let svg = sandbox.text("out.svg");
+    sandbox.plan(&["--config", &config("two_obstacles"), "--out", "out.csv", "--plot", "out.svg", "-q"]).expect_code(0).expect_no_panic();
+    let svg = sandbox.read_string("out.svg");
     let head = svg.trim_start();
     assert!(head.starts_with("<svg") || head.starts_with("<?xml"), "{}", &svg[..svg.len().min(200)]);
     assert!(svg.trim_end().ends_with("</svg>"));
@@ -880,11 +683,11 @@ fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
     assert_eq!(svg.matches("<text").count(), svg.matches("</text>").count());
 
     // One obstacle → one rect; the plot does not change the trajectory.
-    sandbox.plan(&["--config", &config("default"), "--out", "seed.csv", "--plot", "seed.svg", "-q"]).code(0);
-    let seed = sandbox.text("seed.svg");
+    sandbox.plan(&["--config", &config("default"), "--out", "seed.csv", "--plot", "seed.svg", "-q"]).expect_code(0).expect_no_panic();
+    let seed = sandbox.read_string("seed.svg");
     assert_eq!(seed.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count(), 1);
-    sandbox.plan(&["--config", &config("default"), "--out", "plain.csv", "-q"]).code(0);
-    assert_eq!(sandbox.bytes("seed.csv"), sandbox.bytes("plain.csv"));
+    sandbox.plan(&["--config", &config("default"), "--out", "plain.csv", "-q"]).expect_code(0).expect_no_panic();
+    assert_eq!(sandbox.read("seed.csv"), sandbox.read("plain.csv"));
 }
 
 #[test]
@@ -900,8 +703,8 @@ fn plot_into_a_missing_directory_exits_2_before_solving() {
         "--plot",
         "missing/out.svg",
     ]);
-    run.code(2).says("plan: error:").says("the plot").says("missing").does_not_say("optimal after");
-    assert!(sandbox.entries().is_empty(), "nothing may be created: {:?}", sandbox.entries());
+    run.expect_code(2).expect_no_panic().expect_stderr_contains("plan: error:").expect_stderr_contains("the plot").expect_stderr_contains("missing").expect_stderr_lacks("optimal after");
+    assert!(sandbox.entries_below().is_empty(), "nothing may be created: {:?}", sandbox.entries_below());
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -933,14 +736,14 @@ fn bad_trust_keys_exit_2_naming_the_key_and_write_nothing() {
             "--set",
             set,
         ]);
-        run.code(2)
-            .says("plan: error:")
-            .says(key)
-            .says(&format!("--set {set}"))
-            .says(message)
-            .does_not_say("optimal after");
+        run.expect_code(2).expect_no_panic()
+            .expect_stderr_contains("plan: error:")
+            .expect_stderr_contains(key)
+            .expect_stderr_contains(&format!("--set {set}"))
+            .expect_stderr_contains(message)
+            .expect_stderr_lacks("optimal after");
         assert_eq!(run.stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "one error line{run:?}");
-        assert!(sandbox.entries().is_empty(), "{set}: {:?}", sandbox.entries());
+        assert!(sandbox.entries_below().is_empty(), "{set}: {:?}", sandbox.entries_below());
     }
 }
 
@@ -957,13 +760,13 @@ fn bad_trust_keys_in_a_file_name_the_line() {
         assert_eq!(seed.matches(from).count(), 1, "{from:?}");
         let text = seed.replace(from, to);
         let sandbox = Sandbox::new();
-        fs::write(sandbox.join("bad.toml"), &text).unwrap();
+        fs::write(sandbox.path().join("bad.toml"), &text).unwrap();
         let line = text[..text.find(to).unwrap()].matches('\n').count() + 2;
         sandbox
             .plan(&["--config", "bad.toml", "--out", "out.csv", "--summary", "run.json"])
-            .code(2)
-            .says(&format!("bad.toml: {key} (line {line}, column"));
-        assert_eq!(sandbox.entries(), ["bad.toml"], "{key}");
+            .expect_code(2).expect_no_panic()
+            .expect_stderr_contains(&format!("bad.toml: {key} (line {line}, column"));
+        assert_eq!(sandbox.entries_below(), ["bad.toml"], "{key}");
     }
 }
 
@@ -990,16 +793,16 @@ fn a_goal_out_of_reach_converges_with_a_warning() {
     assert!(error > 0.05, "terminal error {error}");
     assert_eq!(s["goal_reached"], false);
     assert_eq!(f(&s, "goal_tolerance"), 0.05);
-    run.code(0)
-        .says("plan: warning: the goal was missed by")
-        .says(&format!("{error:.6} m"))
-        .says("goal.tolerance = 0.05 m");
-    assert!(sandbox.join("out.csv").exists());
+    run.expect_code(0).expect_no_panic()
+        .expect_stderr_contains("plan: warning: the goal was missed by")
+        .expect_stderr_contains(&format!("{error:.6} m"))
+        .expect_stderr_contains("goal.tolerance = 0.05 m");
+    assert!(sandbox.path().join("out.csv").exists());
     // --quiet silences the warning (it is not an error without --require-goal).
     sandbox
         .plan(&["--config", &config("default"), "--out", "q.csv", "-q", "--set", "limits.max_accel=0.05"])
-        .code(0)
-        .does_not_say("warning");
+        .expect_code(0).expect_no_panic()
+        .expect_stderr_lacks("warning");
 }
 
 /// README: the summary's `warnings` are "the warnings printed on stderr".
@@ -1029,10 +832,10 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
         "--require-goal",
     ]);
     let s = sandbox.json("run.json");
-    run.code(4)
-        .says("plan: error: --require-goal: the goal was missed by")
-        .says(&format!("{:.6} m", f(&s, "terminal_position_error")))
-        .says("goal.tolerance = 0.05 m");
+    run.expect_code(4).expect_no_panic()
+        .expect_stderr_contains("plan: error: --require-goal: the goal was missed by")
+        .expect_stderr_contains(&format!("{:.6} m", f(&s, "terminal_position_error")))
+        .expect_stderr_contains("goal.tolerance = 0.05 m");
     assert_eq!(s["converged"], true);
     assert_eq!(s["goal_reached"], false);
     // Not hidden by --quiet.
@@ -1047,8 +850,8 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
             "limits.max_accel=0.05",
             "--require-goal",
         ])
-        .code(4)
-        .says("--require-goal");
+        .expect_code(4).expect_no_panic()
+        .expect_stderr_contains("--require-goal");
 }
 
 #[test]

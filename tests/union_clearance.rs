@@ -4,24 +4,10 @@
 
 mod common;
 use common::harness::*;
+use common::scenarios::touch;
 
 use plan::model::clearance::{Rect, Segment, segment_clearance};
 use serde_json::Value;
-
-/// The user's `touch` scenario: two 2 x 4 m boxes sharing the edge y = 0, across the straight
-/// line from (0, 0) to (20, 0). `lower_top` is the lower box's top (0: touching, 0.4: overlap).
-fn touch_config(lower_top: f64) -> String {
-    format!(
-        "[horizon]\nsteps = 40\ndt = 0.25\n\
-         [start]\nposition = [0.0, 0.0]\nvelocity = [0.0, 0.0]\n\
-         [goal]\nposition = [20.0, 0.0]\nvelocity = [0.0, 0.0]\n\
-         [limits]\nmax_accel = 3.0\n\
-         [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
-         [[obstacles]]\nmin = [9.0, -4.0]\nmax = [11.0, {lower_top:?}]\n\
-         [[obstacles]]\nmin = [9.0, 0.0]\nmax = [11.0, 4.0]\n\
-         [penalty]\nalpha = 10.0\n"
-    )
-}
 
 fn num(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("`{key}` is not a number in {v:#}"))
@@ -71,7 +57,7 @@ fn per_rectangle_minimum(sandbox: &Sandbox, obstacles: &[Rect], dt: f64) -> f64 
 
 #[test]
 fn touching_boxes_path_along_the_shared_face_is_one_metre_deep() {
-    let (sandbox, run, s) = run(&touch_config(0.0), &[]);
+    let (sandbox, run, s) = run(&touch(0.0), &[]);
     run.expect_code(0);
     assert_eq!(s["status"], "optimal");
     // The planner runs along y = 0, the shared face; at (10, 0) the block is 1 m deep (x).
@@ -97,12 +83,12 @@ fn touching_boxes_path_along_the_shared_face_is_one_metre_deep() {
 
 #[test]
 fn touching_boxes_fail_require_clearance_below_zero() {
-    let (_sandbox, run, s) = run(&touch_config(0.0), &["--require-clearance", "-0.01"]);
+    let (_sandbox, run, s) = run(&touch(0.0), &["--require-clearance", "-0.01"]);
     run.expect_code(4);
     assert!((num(&s, "path_clearance") + 1.0).abs() < 1e-6, "{s:#}");
     // The message names the flag and the 1 m depth.
     let again = Sandbox::new();
-    let path = again.write("problem.toml", touch_config(0.0));
+    let path = again.write("problem.toml", touch(0.0));
     again
         .plan(&["--config", &path, "--out", "out.csv", "--require-clearance", "-0.01"])
         .expect_code(4)
@@ -115,7 +101,7 @@ fn overlapping_boxes_point_one_metre_deep_is_reported_one_metre_deep() {
     // Overlap 0.4 m (lower box up to y = 0.4); without the penalty the path runs straight along
     // y = 0.2 through the combined block: at (10, 0.2) it is 1 m deep, per rectangle only 0.2.
     let extra = ["--set", "weights.obstacle=0", "--set", "start.position=[0, 0.2]", "--set", "goal.position=[20, 0.2]"];
-    let (sandbox, run, s) = run(&touch_config(0.4), &extra);
+    let (sandbox, run, s) = run(&touch(0.4), &extra);
     run.expect_code(0);
     let path = num(&s, "path_clearance");
     assert!((path + 1.0).abs() < 1e-6, "path clearance {path}, want -1");
@@ -155,7 +141,7 @@ fn apart_obstacles_keep_their_per_rectangle_path_clearance() {
 #[test]
 fn a_start_on_the_shared_face_is_warned_as_inside() {
     // (10, 0) is on the face the two boxes share: inside the solid block, 1 m from free space.
-    let config = touch_config(0.0).replace("[start]\nposition = [0.0, 0.0]", "[start]\nposition = [10.0, 0.0]");
+    let config = touch(0.0).replace("[start]\nposition = [0.0, 0.0]", "[start]\nposition = [10.0, 0.0]");
     assert!(config.contains("position = [10.0, 0.0]"), "the start was not moved:\n{config}");
     let (_sandbox, _run, summary) = run(&config, &[]);
     let warnings: Vec<&str> = summary["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();

@@ -7,45 +7,8 @@ mod common;
 use std::collections::BTreeMap;
 
 use common::harness::{Run, Sandbox, json, repo_file};
+use common::scenarios::{config, corridor};
 use serde_json::Value;
-
-fn config(name: &str) -> String {
-    repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string()
-}
-
-/// The `corridor` scenario a user reported: the path flies through the middle post between two
-/// knots.
-const CORRIDOR: &str = r#"
-[horizon]
-steps = 40
-dt = 0.25
-[start]
-position = [0.0, 0.0]
-[goal]
-position = [20.0, 0.0]
-[limits]
-max_accel = 3.0
-[weights]
-control = 0.1
-smoothness = 0.5
-terminal = 600.0
-obstacle = 500.0
-[[obstacles]]
-min = [-2.0, 3.0]
-max = [22.0, 4.0]
-[[obstacles]]
-min = [-2.0, -4.0]
-max = [22.0, -3.0]
-[[obstacles]]
-min = [5.0, -3.0]
-max = [6.0, 1.0]
-[[obstacles]]
-min = [10.0, -1.0]
-max = [11.0, 3.0]
-[[obstacles]]
-min = [15.0, -3.0]
-max = [16.0, 1.0]
-"#;
 
 fn run_with_summary(sandbox: &Sandbox, cfg: &str, extra: &[&str]) -> (Run, Value) {
     let mut args = vec!["--config", cfg, "--out", "t.csv", "--summary", "s.json"];
@@ -92,7 +55,7 @@ fn colliding_corner_cut_warns_and_is_not_collision_free() {
 #[test]
 fn colliding_corridor_between_knots_warns() {
     let sandbox = Sandbox::new();
-    let cfg = sandbox.write("corridor.toml", CORRIDOR);
+    let cfg = sandbox.write("corridor.toml", corridor());
     let (run, summary) = run_with_summary(&sandbox, &cfg, &[]);
     run.expect_code(0);
     assert_collision_reported(&run, &summary);

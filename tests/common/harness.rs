@@ -86,6 +86,16 @@ impl Sandbox {
         String::from_utf8(self.read(name)).expect("UTF-8 output")
     }
 
+    /// `name` parsed as JSON.
+    pub fn json(&self, name: &str) -> serde_json::Value {
+        json(&self.read(name))
+    }
+
+    /// `name` parsed as CSV.
+    pub fn csv(&self, name: &str) -> Csv {
+        Csv::parse(&self.read(name))
+    }
+
     pub fn exists(&self, name: &str) -> bool {
         self.path().join(name).exists()
     }
@@ -100,6 +110,24 @@ impl Sandbox {
         names
     }
 
+    /// Every entry below the sandbox (subdirectories walked, directories listed too) as a path
+    /// relative to the sandbox, sorted.
+    pub fn entries_below(&self) -> Vec<String> {
+        fn walk(dir: &Path, root: &Path, out: &mut Vec<String>) {
+            for entry in fs::read_dir(dir).unwrap_or_else(|e| panic!("list {}: {e}", dir.display())) {
+                let path = entry.expect("sandbox entry").path();
+                out.push(path.strip_prefix(root).expect("below the sandbox").display().to_string());
+                if path.is_dir() {
+                    walk(&path, root, out);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(self.path(), self.path(), &mut out);
+        out.sort();
+        out
+    }
+
     /// Every entry (hidden ones included) with its bytes (`None` for a directory), sorted by
     /// name: equal snapshots mean nothing was created, removed or changed.
     pub fn snapshot(&self) -> Vec<(String, Option<Vec<u8>>)> {
@@ -111,6 +139,25 @@ impl Sandbox {
                 (name, bytes)
             })
             .collect()
+    }
+
+    /// Every file below the sandbox (subdirectories walked) with its bytes, keyed by the path
+    /// relative to the sandbox: equal trees mean no file anywhere was created, removed or changed.
+    pub fn tree(&self) -> std::collections::BTreeMap<PathBuf, Vec<u8>> {
+        fn walk(dir: &Path, root: &Path, out: &mut std::collections::BTreeMap<PathBuf, Vec<u8>>) {
+            for entry in fs::read_dir(dir).unwrap_or_else(|e| panic!("list {}: {e}", dir.display())) {
+                let path = entry.expect("sandbox entry").path();
+                if path.is_dir() {
+                    walk(&path, root, out);
+                } else {
+                    let contents = fs::read(&path).unwrap_or_default();
+                    out.insert(path.strip_prefix(root).expect("below the sandbox").to_path_buf(), contents);
+                }
+            }
+        }
+        let mut files = std::collections::BTreeMap::new();
+        walk(self.path(), self.path(), &mut files);
+        files
     }
 
     /// Runs `sh -c script` in the sandbox (`$PLAN` is the binary), for redirections and pipes.
@@ -144,6 +191,9 @@ pub struct Invocation {
     dir: Option<PathBuf>,
     env: Vec<(String, String)>,
     stdin: Option<Vec<u8>>,
+    timeout: Duration,
+    /// `Some(kib)`: the run's address space is limited to `kib` KiB (`ulimit -v`).
+    memory_limit_kib: Option<u64>,
 }
 
 impl Invocation {
@@ -155,6 +205,8 @@ impl Invocation {
             dir: None,
             env: Vec::new(),
             stdin: None,
+            timeout: RUN_TIMEOUT,
+            memory_limit_kib: None,
         }
     }
 
@@ -187,9 +239,30 @@ impl Invocation {
         self
     }
 
+    /// Fails the test (after killing the run) when it takes longer than `limit` (default
+    /// [`RUN_TIMEOUT`]).
+    pub fn timeout(mut self, limit: Duration) -> Invocation {
+        self.timeout = limit;
+        self
+    }
+
+    /// Runs under `ulimit -v kib` (through `bash`), so a run that tries to read an endless
+    /// input into memory fails instead of taking the machine's memory.
+    pub fn memory_limit_kib(mut self, kib: u64) -> Invocation {
+        self.memory_limit_kib = Some(kib);
+        self
+    }
+
     /// The configured command, environment policy applied, not yet started.
     pub fn command(&self) -> std::process::Command {
         let mut cmd = match (&self.shell, self.wrapper.split_first()) {
+            (None, _) if self.memory_limit_kib.is_some() => {
+                let kib = self.memory_limit_kib.unwrap_or_default();
+                let mut cmd = std::process::Command::new("bash");
+                cmd.arg("-c").arg(format!("ulimit -v {kib}; exec \"$@\"")).arg("bash");
+                cmd.args(&self.wrapper).arg(plan_binary());
+                cmd
+            }
             (Some(script), _) => {
                 let mut cmd = std::process::Command::new("sh");
                 cmd.arg("-c").arg(script).env("PLAN", plan_binary());
@@ -224,21 +297,74 @@ impl Invocation {
         cmd.spawn().expect("start plan")
     }
 
+    /// The arguments as shown in a failure report.
+    fn shown_args(&self) -> Vec<String> {
+        match &self.shell {
+            Some(script) => vec![format!("(sh -c) {script}")],
+            None => self.args.iter().map(|a| a.to_string_lossy().into_owned()).collect(),
+        }
+    }
+
     pub fn run(self) -> Run {
+        use std::os::unix::process::ExitStatusExt;
         let started = Instant::now();
         let mut cmd = assert_cmd::Command::from_std(self.command());
-        cmd.timeout(RUN_TIMEOUT);
+        cmd.timeout(self.timeout);
         cmd.write_stdin(self.stdin.clone().unwrap_or_default());
         let output = cmd.output().expect("run plan");
+        let elapsed = started.elapsed();
+        // assert_cmd kills a run that outlives its timeout: that is a hang, never a result.
+        assert!(
+            output.status.code().is_some() || elapsed < self.timeout,
+            "plan {} did not finish within {:?}",
+            self.shown_args().join(" "),
+            self.timeout
+        );
         Run {
-            args: match &self.shell {
-                Some(script) => vec![format!("(sh -c) {script}")],
-                None => self.args.iter().map(|a| a.to_string_lossy().into_owned()).collect(),
-            },
+            args: self.shown_args(),
             code: output.status.code(),
+            signal: output.status.signal(),
             stdout: output.stdout,
             stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-            elapsed: started.elapsed(),
+            elapsed,
+        }
+    }
+
+    /// Waits for a run started with [`Invocation::spawn`] at `started` (reading both streams
+    /// while it runs), killing it and failing the test if it outlives this invocation's timeout.
+    pub fn wait(&self, mut child: std::process::Child, started: Instant) -> Run {
+        use std::io::Read;
+        use std::os::unix::process::ExitStatusExt;
+        let reader = |stream: Option<Box<dyn Read + Send>>| {
+            std::thread::spawn(move || {
+                let mut bytes = Vec::new();
+                if let Some(mut stream) = stream {
+                    let _ = stream.read_to_end(&mut bytes);
+                }
+                bytes
+            })
+        };
+        let out = reader(child.stdout.take().map(|s| Box::new(s) as Box<dyn Read + Send>));
+        let err = reader(child.stderr.take().map(|s| Box::new(s) as Box<dyn Read + Send>));
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("try_wait") {
+                break status;
+            }
+            if started.elapsed() > self.timeout {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("plan {} did not finish within {:?}", self.shown_args().join(" "), self.timeout);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        };
+        let elapsed = started.elapsed();
+        Run {
+            args: self.shown_args(),
+            code: status.code(),
+            signal: status.signal(),
+            stdout: out.join().expect("stdout reader"),
+            stderr: String::from_utf8_lossy(&err.join().expect("stderr reader")).into_owned(),
+            elapsed,
         }
     }
 }
@@ -280,6 +406,8 @@ pub struct Run {
     pub args: Vec<String>,
     /// `None` when a signal ended the process.
     pub code: Option<i32>,
+    /// The signal that ended the process, if one did.
+    pub signal: Option<i32>,
     pub stdout: Vec<u8>,
     pub stderr: String,
     pub elapsed: Duration,
@@ -302,10 +430,15 @@ impl Run {
     }
 
     pub fn expect_no_panic(&self) -> &Run {
-        for marker in ["panicked", "RUST_BACKTRACE"] {
+        for marker in ["panicked", "RUST_BACKTRACE", "stack backtrace"] {
             assert!(!self.stderr.contains(marker), "stderr shows a panic (`{marker}`)\n{self:?}");
         }
         self
+    }
+
+    /// The non-blank lines of stderr.
+    pub fn stderr_lines(&self) -> Vec<&str> {
+        self.stderr.lines().filter(|l| !l.trim().is_empty()).collect()
     }
 
     pub fn stdout_string(&self) -> String {
@@ -319,9 +452,11 @@ impl std::fmt::Debug for Run {
         let stdout: String = stdout.chars().take(2000).collect();
         write!(
             f,
-            "  command: plan {}\n  exit code: {:?}\n  stderr:\n{}\n  stdout (first 2000 chars):\n{}",
+            "  command: plan {}\n  exit code: {:?}, signal: {:?}, {:.3} s\n  stderr:\n{}\n  stdout (first 2000 chars):\n{}",
             self.args.join(" "),
             self.code,
+            self.signal,
+            self.elapsed.as_secs_f64(),
             self.stderr,
             stdout
         )
@@ -364,6 +499,91 @@ impl Csv {
     pub fn row(&self, k: usize) -> Vec<f64> {
         self.rows[k].iter().map(|f| if f.is_empty() { f64::NAN } else { f.parse().expect("number") }).collect()
     }
+}
+
+impl Csv {
+    /// The states x_0..x_N and controls u_0..u_{N−1} of a plan trajectory CSV (by column
+    /// name; the last row must have no control).
+    pub fn trajectory(&self) -> (Vec<[f64; 4]>, Vec<[f64; 2]>) {
+        let col = |name: &str| self.numbers(name);
+        let (px, py, vx, vy, ax, ay) = (col("px"), col("py"), col("vx"), col("vy"), col("ax"), col("ay"));
+        let number = |v: Option<f64>, k: usize| v.unwrap_or_else(|| panic!("row {k} has an empty state field"));
+        let states: Vec<[f64; 4]> = (0..self.rows.len())
+            .map(|k| [number(px[k], k), number(py[k], k), number(vx[k], k), number(vy[k], k)])
+            .collect();
+        let n = states.len().checked_sub(1).expect("a trajectory has at least one row");
+        assert!(ax[n].is_none() && ay[n].is_none(), "the last row has no control");
+        let controls = (0..n).map(|k| [number(ax[k], k), number(ay[k], k)]).collect();
+        (states, controls)
+    }
+
+    /// Field (`row`, `column`) as a finite number, `None` when empty (plan never writes a
+    /// non-finite number, so one fails the test).
+    pub fn field(&self, row: usize, column: usize) -> Option<f64> {
+        let text = &self.rows[row][column];
+        (!text.is_empty()).then(|| {
+            let v: f64 = text.parse().unwrap_or_else(|_| panic!("data row {row}: `{text}` is not a number"));
+            assert!(v.is_finite(), "data row {row} column {column}: {v}");
+            v
+        })
+    }
+
+    /// Field (`row`, `column`) as a finite number; an empty field fails the test.
+    pub fn get(&self, row: usize, column: usize) -> f64 {
+        self.field(row, column).unwrap_or_else(|| panic!("row {row} column {column} is empty"))
+    }
+
+    /// Every row as finite numbers in header order, empty fields `None`.
+    pub fn optional_rows(&self) -> Vec<Vec<Option<f64>>> {
+        (0..self.rows.len()).map(|r| (0..self.rows[r].len()).map(|c| self.field(r, c)).collect()).collect()
+    }
+
+    /// The largest |difference| over every field but `k` (column 0) of two trajectory CSVs with
+    /// the same rows; an empty field must meet an empty one (otherwise infinity).
+    pub fn max_difference(&self, other: &Csv) -> f64 {
+        assert_eq!(self.rows.len(), other.rows.len(), "row counts differ");
+        let (mine, theirs) = (self.optional_rows(), other.optional_rows());
+        let mut worst = 0.0f64;
+        for (a, b) in mine.iter().zip(&theirs) {
+            for c in 1..8 {
+                match (a[c], b[c]) {
+                    (Some(x), Some(y)) => worst = worst.max((x - y).abs()),
+                    (None, None) => {}
+                    _ => return f64::INFINITY,
+                }
+            }
+        }
+        worst
+    }
+
+    /// The knot rows as a `plan::model::trajectory::Trajectory` (k and t checked against `dt`).
+    pub fn plan_trajectory(&self, dt: f64) -> plan::model::trajectory::Trajectory {
+        let rows = self.optional_rows();
+        trajectory_from_rows(&rows.iter().map(|r| r.as_slice()).collect::<Vec<_>>(), dt)
+    }
+}
+
+/// Rows `[k, t, px, py, vx, vy, ax, ay]` (ax, ay empty on the last) → a `Trajectory`.
+pub fn trajectory_from_rows(rows: &[&[Option<f64>]], dt: f64) -> plan::model::trajectory::Trajectory {
+    use plan::model::trajectory::{Trajectory, control_index, state_index, variable_count};
+    let steps = rows.len() - 1;
+    let mut z = vec![0.0; variable_count(steps)];
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], Some(k as f64), "k column of row {k}");
+        let t = row[1].unwrap_or_else(|| panic!("row {k} has no t"));
+        assert!((t - k as f64 * dt).abs() < 1e-9, "t column of row {k}: {t}");
+        for c in 0..4 {
+            z[state_index(k) + c] = row[2 + c].unwrap_or_else(|| panic!("row {k} column {} is empty", 2 + c));
+        }
+        if k < steps {
+            for c in 0..2 {
+                z[control_index(k) + c] = row[6 + c].unwrap_or_else(|| panic!("row {k} column {} is empty", 6 + c));
+            }
+        } else {
+            assert_eq!((row[6], row[7]), (None, None), "the last row has no control");
+        }
+    }
+    Trajectory { steps, dt, z }
 }
 
 /// Parses a JSON document, showing it when it is not JSON.

@@ -3,6 +3,7 @@
 #![allow(dead_code)] // each test crate uses its own subset
 
 pub mod harness;
+pub mod scenarios;
 
 use plan::model::clearance::Rect;
 use plan::model::problem::Problem;

@@ -1,0 +1,107 @@
+//! The scenario configs the integration tests share, as TOML text or repository paths: the
+//! shipped configs, the seed with text edits, and the user-reported corridor, trap and touch.
+#![allow(dead_code)] // each test crate uses its own subset
+
+use super::harness::repo_file;
+
+/// The path of a shipped config, `configs/NAME.toml`, as a string for argument lists.
+pub fn config(name: &str) -> String {
+    repo_file(&format!("configs/{name}.toml")).to_str().expect("UTF-8 path").to_string()
+}
+
+/// The seed config `configs/default.toml`.
+pub fn seed_config() -> String {
+    config("default")
+}
+
+/// The text of the seed config.
+pub fn seed_text() -> String {
+    std::fs::read_to_string(seed_config()).expect("configs/default.toml is readable")
+}
+
+/// Byte offsets where `needle` occurs outside `#` comment lines (the seed config's header
+/// comment repeats values such as `dt = 0.25`).
+pub fn occurrences(text: &str, needle: &str) -> Vec<usize> {
+    text.match_indices(needle)
+        .map(|(offset, _)| offset)
+        .filter(|&offset| {
+            let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+            !text[line_start..].trim_start().starts_with('#')
+        })
+        .collect()
+}
+
+/// The one place `needle` occurs outside comments; panics (failing the test) otherwise.
+pub fn find(text: &str, needle: &str) -> usize {
+    let found = occurrences(text, needle);
+    assert_eq!(
+        found.len(),
+        1,
+        "`{needle}` occurs {} times outside comments; it must occur once in:\n{text}",
+        found.len()
+    );
+    found[0]
+}
+
+/// The seed config with each `(from, to)` applied; every `from` must occur exactly once
+/// (outside comments), so a change to the seed fails loudly instead of testing nothing.
+pub fn seed_with(edits: &[(&str, &str)]) -> String {
+    let mut text = seed_text();
+    for &(from, to) in edits {
+        let offset = find(&text, from);
+        text.replace_range(offset..offset + from.len(), to);
+    }
+    text
+}
+
+/// 1-based (line, column) of a byte offset, the way plan reports TOML locations.
+pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+    (line, column)
+}
+
+/// N = 40, dt = 0.25 from rest at (0, 0) to rest at `goal` between `obstacles`, with the seed's
+/// weights, max_accel = 3 and alpha = 10.
+pub fn scenario(goal: [f64; 2], obstacles: &[([f64; 2], [f64; 2])]) -> String {
+    let mut toml = format!(
+        "[horizon]\nsteps = 40\ndt = 0.25\n[start]\nposition = [0.0, 0.0]\n[goal]\nposition = [{:?}, {:?}]\n\
+         [limits]\nmax_accel = 3.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+         [penalty]\nalpha = 10.0\n",
+        goal[0], goal[1]
+    );
+    for (min, max) in obstacles {
+        toml.push_str(&format!(
+            "[[obstacles]]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]\n",
+            min[0], min[1], max[0], max[1]
+        ));
+    }
+    toml
+}
+
+/// The `corridor` scenario a user reported: a 6 m corridor between two walls with three 1 m
+/// posts to slalom around; the seed formulation flies through the middle post between knots.
+pub fn corridor() -> String {
+    scenario(
+        [20.0, 0.0],
+        &[
+            ([-2.0, 3.0], [22.0, 4.0]),
+            ([-2.0, -4.0], [22.0, -3.0]),
+            ([5.0, -3.0], [6.0, 1.0]),
+            ([10.0, -1.0], [11.0, 3.0]),
+            ([15.0, -3.0], [16.0, 1.0]),
+        ],
+    )
+}
+
+/// The `trap` scenario: the goal inside a U that opens away from the start.
+pub fn trap() -> String {
+    scenario([12.0, 0.0], &[([8.0, -4.0], [9.0, 4.0]), ([9.0, 3.0], [16.0, 4.0]), ([9.0, -4.0], [16.0, -3.0])])
+}
+
+/// The user's `touch` scenario: two 2 x 4 m boxes sharing the edge y = 0, across the straight
+/// line from (0, 0) to (20, 0). `lower_top` is the lower box's top (0: touching, 0.4: overlap).
+pub fn touch(lower_top: f64) -> String {
+    scenario([20.0, 0.0], &[([9.0, -4.0], [11.0, lower_top]), ([9.0, 0.0], [11.0, 4.0])])
+}
