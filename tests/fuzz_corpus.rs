@@ -7,12 +7,15 @@
 
 #[path = "../fuzz/check.rs"]
 mod check;
+mod common;
 
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
 use check::Verdict;
+use common::harness::{Invocation, repo_file};
+use common::scenarios::{seed_config, seed_text};
 
 fn files_in(dir: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
@@ -25,7 +28,7 @@ fn files_in(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn fuzz_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz")
+    repo_file("fuzz")
 }
 
 /// Runs each file through `check_bytes`, returning the verdicts and the files that panicked.
@@ -173,16 +176,11 @@ fn regressions_pass_the_fuzz_checks() {
 
 #[test]
 fn cli_error_for_a_key_with_a_line_break_is_one_line() {
-    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plan"))
-        .arg("--config")
-        .arg(&config)
-        .args(["--out", "/dev/null", "-q", "--set", "weights.ob\nstacle=1"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(stderr.lines().count(), 1, "stderr:\n{stderr}");
+    let run =
+        Invocation::new(&["--config", &seed_config(), "--out", "/dev/null", "-q", "--set", "weights.ob\nstacle=1"])
+            .run();
+    run.expect_code(2);
+    assert_eq!(run.stderr.lines().count(), 1, "stderr:\n{}", run.stderr);
 }
 
 /// `--set` with a key of this many dotted parts: deep enough to overflow the 8 MiB main-thread
@@ -198,43 +196,33 @@ fn deep_set_argument() -> String {
 
 #[test]
 fn cli_deep_set_key_is_a_typed_error_not_a_stack_overflow() {
-    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plan"))
-        .arg("--config")
-        .arg(&config)
-        .args(["--out", "/dev/null", "-q", "--set", &deep_set_argument()])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{}; stderr: {}", out.status, &stderr[..stderr.len().min(300)]);
+    let run =
+        Invocation::new(&["--config", &seed_config(), "--out", "/dev/null", "-q", "--set", &deep_set_argument()]).run();
+    let stderr = &run.stderr;
+    assert_eq!(run.code, Some(2), "signal {:?}; stderr: {}", run.signal, &stderr[..stderr.len().min(300)]);
 }
 
 /// Runs plan under a 2 GiB address-space limit (so the test cannot take the machine's memory).
-fn plan_with_memory_limit(args: &str) -> std::process::Output {
-    let script = format!("ulimit -v 2097152; exec \"$0\" {args}");
-    std::process::Command::new("bash").args(["-c", &script, env!("CARGO_BIN_EXE_plan")]).output().unwrap()
+fn plan_with_memory_limit(args: &[&str]) -> common::harness::Run {
+    Invocation::new(args).memory_limit_kib(2_097_152).run()
 }
 
 #[test]
 fn cli_config_from_an_endless_device_is_refused_as_too_large() {
-    let out = plan_with_memory_limit("--config /dev/zero --out /dev/null -q");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{}; stderr: {stderr}", out.status);
-    assert!(stderr.contains("larger than"), "stderr: {stderr}");
+    let run = plan_with_memory_limit(&["--config", "/dev/zero", "--out", "/dev/null", "-q"]);
+    run.expect_code(2).expect_stderr_contains("larger than");
 }
 
 #[test]
 fn from_csv_of_an_endless_device_is_refused_without_reading_it_all() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("c.toml");
-    let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml")).unwrap();
+    let base = seed_text();
     let text = base.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"/dev/zero\"\n");
     assert_ne!(text, base);
     std::fs::write(&config, text).unwrap();
-    let out = plan_with_memory_limit(&format!("--config {} --out /dev/null -q", config.display()));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{}; stderr: {stderr}", out.status);
-    assert!(!stderr.contains("out of memory"), "stderr: {stderr}");
+    let run = plan_with_memory_limit(&["--config", config.to_str().unwrap(), "--out", "/dev/null", "-q"]);
+    run.expect_code(2).expect_stderr_lacks("out of memory");
 }
 
 #[test]
@@ -245,6 +233,6 @@ fn deep_set_keys_within_the_fuzzers_reach_are_fine() {
         arg.parse::<plan::io::overrides::Override>(),
         Err(plan::io::overrides::OverrideError::TooDeep { .. })
     ));
-    let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml")).unwrap();
+    let base = seed_text();
     assert_eq!(check::check_case(&base, &[&arg]), Verdict::Accepted, "the config itself is valid");
 }

@@ -3,51 +3,34 @@
 
 mod common;
 
-use assert_cmd::Command;
+use common::harness::{Csv, Invocation, Sandbox, repo};
 use common::{plain_signed_distance, plain_step};
 use plan::model::problem::Problem;
 
 const REFERENCE: &str = "tests/reference/seed_default.csv";
 
 /// Parses a plan CSV (header checked) into rows of 8 optional numbers.
-fn read_csv(text: &str) -> Vec<[Option<f64>; 8]> {
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("k,t,px,py,vx,vy,ax,ay"));
-    lines
-        .map(|line| {
-            let fields: Vec<&str> = line.split(',').collect();
-            assert_eq!(fields.len(), 8, "row `{line}`");
-            let mut row = [None; 8];
-            for (c, f) in fields.iter().enumerate() {
-                row[c] = (!f.is_empty()).then(|| f.parse::<f64>().unwrap());
-            }
-            row
-        })
-        .collect()
+fn read_csv(bytes: &[u8]) -> Vec<Vec<Option<f64>>> {
+    let rows = Csv::trajectory_csv(bytes).optional_rows();
+    assert!(rows.iter().all(|r| r.len() == 8), "every row has 8 fields");
+    rows
 }
 
-fn solve_default() -> (String, serde_json::Value) {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("traj.csv");
-    let summary = dir.path().join("summary.json");
-    Command::cargo_bin("plan")
-        .unwrap()
-        .args(["--config", "configs/default.toml", "--quiet", "--out"])
-        .arg(&out)
-        .arg("--summary")
-        .arg(&summary)
-        .assert()
-        .success();
-    let csv = std::fs::read_to_string(&out).unwrap();
-    let json = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
-    (csv, json)
+fn solve_default() -> (Vec<u8>, serde_json::Value) {
+    let sandbox = Sandbox::new();
+    let (out, summary) = (sandbox.file("traj.csv"), sandbox.file("summary.json"));
+    Invocation::new(&["--config", "configs/default.toml", "--quiet", "--out", &out, "--summary", &summary])
+        .dir(repo())
+        .run()
+        .expect_code(0);
+    (sandbox.read("traj.csv"), sandbox.json("summary.json"))
 }
 
 #[test]
 fn default_config_matches_the_casadi_reference() {
     let (csv, summary) = solve_default();
     let ours = read_csv(&csv);
-    let reference = read_csv(&std::fs::read_to_string(REFERENCE).unwrap());
+    let reference = read_csv(&std::fs::read(REFERENCE).unwrap());
     assert_eq!(ours.len(), 21);
     assert_eq!(ours.len(), reference.len());
     let (mut worst_position, mut worst_velocity, mut worst_accel) = (0.0f64, 0.0f64, 0.0f64);
@@ -89,7 +72,7 @@ fn written_csv_satisfies_dynamics_and_bounds() {
     let (csv, _) = solve_default();
     let rows = read_csv(&csv);
     let problem = Problem::seed();
-    let state = |r: &[Option<f64>; 8]| [r[2].unwrap(), r[3].unwrap(), r[4].unwrap(), r[5].unwrap()];
+    let state = |r: &[Option<f64>]| [r[2].unwrap(), r[3].unwrap(), r[4].unwrap(), r[5].unwrap()];
     assert_eq!(state(&rows[0]), problem.start.map(|v| v + 0.0));
     for k in 0..problem.steps {
         let u = [rows[k][6].unwrap(), rows[k][7].unwrap()];
@@ -119,7 +102,7 @@ fn library_solve_agrees_with_the_binary() {
     let mut bytes = Vec::new();
     plan::io::output::write_csv(&mut bytes, &solution.trajectory).unwrap();
     let (csv, summary) = solve_default();
-    assert_eq!(String::from_utf8(bytes).unwrap(), csv);
+    assert_eq!(String::from_utf8(bytes).unwrap(), String::from_utf8(csv).unwrap());
     assert_eq!(summary["iterations"].as_u64().unwrap(), u64::from(solution.outcome.iterations));
     // Ipopt's objective and plan's recomputed cost terms agree.
     let diff = (solution.outcome.objective - solution.cost_terms.total()).abs();
@@ -140,25 +123,15 @@ fn scenario_configs_match_their_references() {
         [("default", 1e-6), ("two_obstacles", 1e-6), ("other_goal", 1e-6), ("homotopy", 1e-5), ("corner_cut", 1e-5)]
     {
         let reference = if name == "default" { REFERENCE.to_string() } else { format!("tests/reference/{name}.csv") };
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("traj.csv");
-        Command::cargo_bin("plan")
-            .unwrap()
-            .args([
-                "--config",
-                &format!("configs/{name}.toml"),
-                "--quiet",
-                "--tol",
-                "1e-5",
-                "--compare",
-                &reference,
-                "--out",
-            ])
-            .arg(&out)
-            .assert()
-            .success();
-        let ours = read_csv(&std::fs::read_to_string(&out).unwrap());
-        let theirs = read_csv(&std::fs::read_to_string(&reference).unwrap());
+        let sandbox = Sandbox::new();
+        let config = format!("configs/{name}.toml");
+        let out = sandbox.file("traj.csv");
+        Invocation::new(&["--config", &config, "--quiet", "--tol", "1e-5", "--compare", &reference, "--out", &out])
+            .dir(repo())
+            .run()
+            .expect_code(0);
+        let ours = read_csv(&sandbox.read("traj.csv"));
+        let theirs = read_csv(&std::fs::read(&reference).unwrap());
         for (a, b) in ours.iter().zip(&theirs) {
             for c in 2..4 {
                 let d = (a[c].unwrap() - b[c].unwrap()).abs();

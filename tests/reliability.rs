@@ -4,8 +4,8 @@
 //! SIGINT/SIGTERM; ipopt.opt, locale, read-only and full disks; determinism; concurrent runs and
 //! the in-process solve lock; obstacle and horizon limits.
 //!
-//! Every test runs the built executable (`CARGO_BIN_EXE_plan`) with its own temporary working
-//! directory, or calls the library in-process where that is the natural level (the solve lock).
+//! Every test runs the built executable through tests/common/harness.rs (one environment policy)
+//! with its own temporary working directory, or calls the library in-process where that is the natural level (the solve lock).
 //!
 //! - Fault injection (`PLAN_FAULT=…`) exists only in debug builds; in a release build
 //!   (`cargo test --release`) those tests check instead that `PLAN_FAULT` has no effect.
@@ -19,17 +19,16 @@ mod common;
 
 use std::collections::BTreeSet;
 use std::fs;
-use std::io::Read;
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
-use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-use common::harness::{running_as_root, send_signal};
+use common::harness::{Invocation, NOBODY, Run, can_run_as_nobody, json, plan_binary, running_as_root, send_signal};
+use common::scenarios::{config, seed_config, seed_text};
 
 /// Timing-sensitive tests (the interrupt latency) take this exclusively, every other test that
 /// runs the solver takes it shared: the latency is then measured without this suite's own
@@ -53,7 +52,6 @@ macro_rules! note {
 // Paths, fixtures and runs
 // ------------------------------------------------------------------------------------------------
 
-const BIN: &str = env!("CARGO_BIN_EXE_plan");
 const SENTINEL: &[u8] = b"previous contents of the output, must survive byte for byte\n";
 /// Any single run here that is not meant to be slow must end within this (debug build, loaded
 /// machine); a hang fails the test instead of blocking CI.
@@ -65,27 +63,8 @@ const LONG: [&str; 4] = ["--set", "horizon.steps=20000", "--set", "horizon.dt=0.
 /// profile, so this says whether the binary under test understands `PLAN_FAULT`.
 const FAULTS_COMPILED_IN: bool = cfg!(debug_assertions);
 
-fn manifest() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn config(name: &str) -> String {
-    manifest().join("configs").join(name).to_str().expect("UTF-8 path").to_string()
-}
-
-fn seed_config() -> String {
-    config("default.toml")
-}
-
-fn seed_text() -> String {
-    fs::read_to_string(seed_config()).expect("configs/default.toml is readable")
-}
-
-/// The seed config with `from` replaced by `to`, where `from` must occur exactly once.
 fn seed_with(from: &str, to: &str) -> String {
-    let text = seed_text();
-    assert_eq!(text.matches(from).count(), 1, "`{from}` must occur exactly once in configs/default.toml");
-    text.replace(from, to)
+    common::scenarios::seed_with(&[(from, to)])
 }
 
 fn tempdir() -> TempDir {
@@ -113,132 +92,20 @@ fn entries(dir: &Path) -> BTreeSet<String> {
 }
 
 /// What one run of the binary did.
-struct Run {
-    args: Vec<String>,
-    code: Option<i32>,
-    signal: Option<i32>,
-    stdout: Vec<u8>,
-    stderr: String,
-    elapsed: Duration,
-}
-
-impl std::fmt::Debug for Run {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let stdout: String = String::from_utf8_lossy(&self.stdout).chars().take(1500).collect();
-        write!(
-            f,
-            "\n  command: plan {}\n  exit code: {:?}, signal: {:?}, {:.3} s\n  stderr:\n{}\n  stdout (first 1500 chars):\n{}",
-            self.args.join(" "),
-            self.code,
-            self.signal,
-            self.elapsed.as_secs_f64(),
-            self.stderr,
-            stdout
-        )
-    }
-}
-
-impl Run {
-    fn expect_code(&self, code: i32) -> &Run {
-        assert_eq!(self.code, Some(code), "unexpected exit{self:?}");
-        self
-    }
-
-    fn expect_stderr(&self, text: &str) -> &Run {
-        assert!(self.stderr.contains(text), "stderr does not contain `{text}`{self:?}");
-        self
-    }
-
-    /// No panic message, no backtrace, no backtrace hint.
-    fn expect_no_panic_output(&self) -> &Run {
-        for marker in ["stack backtrace", "RUST_BACKTRACE", "thread 'main' panicked", "panicked at"] {
-            assert!(!self.stderr.contains(marker), "stderr shows a panic/backtrace (`{marker}`){self:?}");
-        }
-        self
-    }
-}
-
-/// A command for the binary with a clean, deterministic environment.
-fn command(dir: &Path, args: &[&str]) -> Command {
-    let mut cmd = Command::new(BIN);
-    cmd.current_dir(dir)
-        .args(args)
-        .env_remove("PLAN_FAULT")
-        .env_remove("PLAN_TRACE_SOLVES")
-        .env_remove("PLAN_PAUSE")
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE")
-        .env_remove("LC_ALL")
-        .env_remove("LC_NUMERIC")
-        .env_remove("LANG")
-        .env_remove("LOCPATH")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    cmd
-}
-
-/// Drains a child's pipes on threads, waits with a deadline (killing it on timeout).
-fn finish(mut child: Child, args: Vec<String>, started: Instant, timeout: Duration) -> Run {
-    let mut out = child.stdout.take().expect("piped stdout");
-    let mut err = child.stderr.take().expect("piped stderr");
-    let out_reader = thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = out.read_to_end(&mut v);
-        v
-    });
-    let err_reader = thread::spawn(move || {
-        let mut v = Vec::new();
-        let _ = err.read_to_end(&mut v);
-        v
-    });
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("try_wait") {
-            break status;
-        }
-        if started.elapsed() > timeout {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("plan {} did not finish within {timeout:?}", args.join(" "));
-        }
-        thread::sleep(Duration::from_millis(2));
-    };
-    let elapsed = started.elapsed();
-    Run {
-        args,
-        code: status.code(),
-        signal: status.signal(),
-        stdout: out_reader.join().unwrap(),
-        stderr: String::from_utf8_lossy(&err_reader.join().unwrap()).into_owned(),
-        elapsed,
-    }
-}
-
-fn run_cmd(mut cmd: Command, args: &[&str]) -> Run {
-    let started = Instant::now();
-    let child = cmd.spawn().expect("spawn plan");
-    finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT)
+/// `plan ARGS` in `dir` under the harness's environment policy and this file's timeout, started
+/// but not waited for (see [`Invocation::wait`]).
+fn invocation(dir: &Path, args: &[&str]) -> Invocation {
+    Invocation::new(args).dir(dir).timeout(RUN_TIMEOUT)
 }
 
 fn plan(dir: &Path, args: &[&str]) -> Run {
-    run_cmd(command(dir, args), args)
+    invocation(dir, args).run()
 }
 
 fn plan_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
-    let mut cmd = command(dir, args);
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    run_cmd(cmd, args)
+    invocation(dir, args).envs(env).run()
 }
 
-fn parse_json(bytes: &[u8]) -> serde_json::Value {
-    serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", String::from_utf8_lossy(bytes)))
-}
-
-/// A top-level number of a pretty-printed summary, parsed from its text with Rust's exact
-/// `f64` parser (serde_json without `float_roundtrip` may be one ulp off, which matters for the
-/// `goal.tolerance` boundary).
 fn raw_json_number(path: &Path, key: &str) -> f64 {
     let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
     let marker = format!("\n  \"{key}\": ");
@@ -248,7 +115,7 @@ fn raw_json_number(path: &Path, key: &str) -> f64 {
 }
 
 fn read_json(path: &Path) -> serde_json::Value {
-    parse_json(&fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display())))
+    json(&fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display())))
 }
 
 /// The summary without the wall-clock fields, which are the only nondeterministic ones.
@@ -305,7 +172,7 @@ fn expect_failed_solve(extra: &[&str], env: &[(&str, &str)], status: Option<&str
     let mut args = vec!["--config", seed.as_str(), "--out", "out.csv", "--summary", "sum.json"];
     args.extend_from_slice(extra);
     let run = plan_env(dir.path(), &args, env);
-    run.expect_code(1).expect_no_panic_output();
+    run.expect_code(1).expect_no_panic();
     assert_eq!(run.signal, None);
     assert_eq!(fs::read(&out).unwrap(), SENTINEL, "the existing --out was modified{run:?}");
     assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "temporary files left{run:?}");
@@ -319,9 +186,9 @@ fn expect_failed_solve(extra: &[&str], env: &[(&str, &str)], status: Option<&str
     assert_eq!(summary["trajectory_written"], false);
     assert!(summary["ipopt_return_code"].as_i64().is_some());
     // The stderr message names the status and says nothing was written to out.csv.
-    run.expect_stderr("plan: error: the solver did not converge")
-        .expect_stderr(&got)
-        .expect_stderr("nothing was written to out.csv");
+    run.expect_stderr_contains("plan: error: the solver did not converge")
+        .expect_stderr_contains(&got)
+        .expect_stderr_contains("nothing was written to out.csv");
     (run, summary)
 }
 
@@ -412,9 +279,9 @@ fn expect_caught_panic(fault: &str, callback: &str) {
     );
     assert_eq!(run.signal, None, "the process was killed by a signal (abort?){run:?}");
     run.expect_code(1)
-        .expect_no_panic_output()
-        .expect_stderr("panicked")
-        .expect_stderr(&format!("the {callback} callback"));
+        .expect_no_panic()
+        .expect_stderr_contains("panicked")
+        .expect_stderr_contains(&format!("the {callback} callback"));
     assert_eq!(run.stderr.matches("plan: error:").count(), 1, "exactly one error line{run:?}");
     assert_eq!(fs::read(&out).unwrap(), SENTINEL, "the existing --out was modified{run:?}");
     assert!(!dir.path().join("sum.json").exists(), "a summary was written after a caught panic{run:?}");
@@ -465,7 +332,7 @@ fn unreachable_goal_converges_with_a_warning_and_goal_reached_false() {
     args.extend(["--out", "out.csv", "--summary", "sum.json"].map(String::from));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let run = plan(dir.path(), &args);
-    run.expect_code(0).expect_no_panic_output();
+    run.expect_code(0).expect_no_panic();
     let summary = read_json(&dir.path().join("sum.json"));
     assert_eq!(summary["status"], "optimal");
     assert_eq!(summary["goal_reached"], false);
@@ -474,9 +341,9 @@ fn unreachable_goal_converges_with_a_warning_and_goal_reached_false() {
     assert!(error > 1.0, "with |a| <= 0.05 the goal 12.8 m away cannot be reached, error {error}");
     // The warning on stderr names the achieved error (4 decimals) and the tolerance.
     let shown = format!("missed by {error:.6} m");
-    run.expect_stderr("plan: warning: the goal was missed")
-        .expect_stderr(&shown)
-        .expect_stderr("goal.tolerance = 0.05 m");
+    run.expect_stderr_contains("plan: warning: the goal was missed")
+        .expect_stderr_contains(&shown)
+        .expect_stderr_contains("goal.tolerance = 0.05 m");
     let warnings = summary["warnings"].as_array().unwrap();
     assert!(warnings.iter().any(|w| w.as_str().unwrap().contains(&shown)), "summary warnings: {warnings:?}");
     assert!(dir.path().join("out.csv").exists(), "a converged run writes its CSV");
@@ -497,7 +364,7 @@ fn require_goal_exits_4_when_out_of_reach() {
     args.extend_from_slice(&WEAK);
     args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "--require-goal"]);
     let run = plan(dir.path(), &args);
-    run.expect_code(4).expect_no_panic_output().expect_stderr("plan: error: --require-goal: the goal was missed by");
+    run.expect_code(4).expect_no_panic().expect_stderr_contains("plan: error: --require-goal: the goal was missed by");
     let summary = read_json(&dir.path().join("sum.json"));
     assert_eq!(summary["status"], "optimal");
     assert_eq!(summary["goal_reached"], false);
@@ -562,7 +429,8 @@ fn interrupt_long_solve(signal: i32, expected_code: i32, name: &str) -> Duration
     args.extend_from_slice(&LONG);
     args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json"]);
     let started = Instant::now();
-    let child = command(dir.path(), &args).spawn().expect("spawn plan");
+    let run_of = invocation(dir.path(), &args);
+    let child = run_of.spawn();
 
     // The temporary files are created after validation and before solving.
     let deadline = started + Duration::from_secs(60);
@@ -579,7 +447,7 @@ fn interrupt_long_solve(signal: i32, expected_code: i32, name: &str) -> Duration
     thread::sleep(Duration::from_millis(300));
     let sent = Instant::now();
     send_signal(&child, signal);
-    let run = finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT);
+    let run = run_of.wait(child, started);
     let latency = sent.elapsed();
     note!(
         "{name}: temp file after {:.3} s, signal at {:.3} s, exit after {:.3} s (latency)",
@@ -589,9 +457,9 @@ fn interrupt_long_solve(signal: i32, expected_code: i32, name: &str) -> Duration
     );
     assert_eq!(run.signal, None, "killed by the signal instead of handling it{run:?}");
     run.expect_code(expected_code)
-        .expect_no_panic_output()
-        .expect_stderr(&format!("interrupted by {name}"))
-        .expect_stderr("nothing was written");
+        .expect_no_panic()
+        .expect_stderr_contains(&format!("interrupted by {name}"))
+        .expect_stderr_contains("nothing was written");
     assert_eq!(fs::read(&out).unwrap(), SENTINEL, "--out changed{run:?}");
     assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "temporary files left{run:?}");
     assert!(!dir.path().join("sum.json").exists(), "the summary was created{run:?}");
@@ -635,7 +503,8 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
         let dir = tempdir();
         fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
         let started = Instant::now();
-        let mut child = command(dir.path(), &args).spawn().expect("spawn plan");
+        let run_of = invocation(dir.path(), &args);
+        let mut child = run_of.spawn();
         // Busy-poll: react within microseconds of the temporary file appearing.
         loop {
             let seen = fs::read_dir(dir.path())
@@ -649,7 +518,7 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
         if child.try_wait().unwrap().is_none() {
             send_signal(&child, signal_hook::consts::SIGINT);
         }
-        let run = finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT);
+        let run = run_of.wait(child, started);
         let left = temp_files(dir.path());
         // Exit 0 is fine too (the solve ended before the signal was looked at).
         let handled = matches!(run.code, Some(130) | Some(0));
@@ -766,7 +635,7 @@ fn german_locale_gives_identical_csv_and_json() {
         }
         let json_text = fs::read_to_string(dir.path().join("l.json")).unwrap();
         assert!(json_text.contains("\"cost\": 12.") && !json_text.contains("12,3"), "JSON numbers under {env:?}");
-        assert_eq!(without_times(parse_json(json_text.as_bytes())), reference_json, "JSON differs under {env:?}");
+        assert_eq!(without_times(json(json_text.as_bytes())), reference_json, "JSON differs under {env:?}");
     }
 }
 
@@ -853,7 +722,10 @@ fn solves_started(trace: &Path) -> usize {
 }
 
 fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir, trace: &Path) {
-    run.expect_code(2).expect_no_panic_output().expect_stderr("Permission denied").expect_stderr("ro/out.csv");
+    run.expect_code(2)
+        .expect_no_panic()
+        .expect_stderr_contains("Permission denied")
+        .expect_stderr_contains("ro/out.csv");
     if FAULTS_COMPILED_IN {
         assert_eq!(solves_started(trace), 0, "refused only after solving{run:?}");
     }
@@ -866,17 +738,7 @@ fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, as_nobody: bool)
     if !as_nobody {
         return plan_env(dir, args, &[("PLAN_TRACE_SOLVES", trace)]);
     }
-    let mut cmd = Command::new("setpriv");
-    cmd.current_dir(dir)
-        .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
-        .arg(BIN)
-        .args(args)
-        .env_remove("PLAN_FAULT")
-        .env("PLAN_TRACE_SOLVES", trace)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    run_cmd(cmd, args)
+    invocation(dir, args).wrapped(&NOBODY).envs(&[("PLAN_TRACE_SOLVES", trace)]).run()
 }
 
 #[test]
@@ -891,16 +753,11 @@ fn read_only_output_directory_exits_2_before_solving() {
     // permission check is real.
     let as_nobody = running_as_root() || ro.writable_by_us();
     if as_nobody {
-        let usable = Command::new("setpriv")
-            .args(["--reuid=nobody", "--regid=nogroup", "--clear-groups"])
-            .args([BIN, "--version"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
+        let usable = can_run_as_nobody();
         if !usable {
             note!(
-                "skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {BIN})"
+                "skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {})",
+                plan_binary().display()
             );
             return;
         }
@@ -933,9 +790,9 @@ fn out_dev_full_is_a_clear_error_not_a_panic() {
     let run = plan(dir.path(), &["--config", &seed_config(), "--out", "/dev/full", "--summary", "sum.json", "-q"]);
     assert_eq!(run.signal, None);
     run.expect_code(2)
-        .expect_no_panic_output()
-        .expect_stderr("plan: error: cannot write the trajectory to /dev/full")
-        .expect_stderr("No space left");
+        .expect_no_panic()
+        .expect_stderr_contains("plan: error: cannot write the trajectory to /dev/full")
+        .expect_stderr_contains("No space left");
     assert_eq!(run.stderr.lines().count(), 1, "one error line{run:?}");
     assert!(fs::metadata(full).unwrap().file_type().is_char_device(), "/dev/full was replaced");
     // The failed trajectory write stops the run: no summary, no temporary file.
@@ -952,9 +809,9 @@ fn summary_dev_full_is_a_clear_error() {
     let dir = tempdir();
     let run = plan(dir.path(), &["--config", &seed_config(), "--out", "-", "--summary", "/dev/full", "-q"]);
     run.expect_code(2)
-        .expect_no_panic_output()
-        .expect_stderr("cannot write the summary to /dev/full")
-        .expect_stderr("No space left");
+        .expect_no_panic()
+        .expect_stderr_contains("cannot write the summary to /dev/full")
+        .expect_stderr_contains("No space left");
     assert_eq!(temp_files(dir.path()), Vec::<String>::new());
 }
 
@@ -1020,10 +877,10 @@ fn full_tmpfs_with_dense_output_is_a_clear_error_existing_file_intact() {
     let run = plan(dir, &args);
     assert_eq!(run.signal, None);
     run.expect_code(2)
-        .expect_no_panic_output()
-        .expect_stderr("cannot write the trajectory to out.csv")
-        .expect_stderr("No space left")
-        .expect_stderr("the previous file (if any) is unchanged");
+        .expect_no_panic()
+        .expect_stderr_contains("cannot write the trajectory to out.csv")
+        .expect_stderr_contains("No space left")
+        .expect_stderr_contains("the previous file (if any) is unchanged");
     assert_eq!(fs::read(dir.join("out.csv")).unwrap(), SENTINEL, "out.csv damaged{run:?}");
     assert_eq!(entries(dir), BTreeSet::from(["out.csv".to_string()]), "partial or temporary files{run:?}");
     // Control: the knot CSV (~2.5 KB) and the summary do fit, so the failure was the size.
@@ -1094,9 +951,10 @@ fn concurrent_seed_runs(dir: &Path, n: usize) -> Vec<Run> {
                 .map(|s| s.to_string())
                 .collect();
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        children.push((command(dir, &refs).spawn().expect("spawn plan"), args));
+        let run_of = invocation(dir, &refs);
+        children.push((run_of.spawn(), run_of));
     }
-    children.into_iter().map(|(child, args)| finish(child, args, started, RUN_TIMEOUT)).collect()
+    children.into_iter().map(|(child, run_of)| run_of.wait(child, started)).collect()
 }
 
 #[test]
@@ -1142,7 +1000,7 @@ fn eight_processes_writing_different_files_all_succeed() {
 fn two_writers_to_the_same_out_never_mix() {
     let _machine = machine_shared();
     let dir = tempdir();
-    let configs = [seed_config(), config("two_obstacles.toml")];
+    let configs = [seed_config(), config("two_obstacles")];
     // What each writes alone.
     let mut expected = Vec::new();
     for (i, c) in configs.iter().enumerate() {
@@ -1160,12 +1018,12 @@ fn two_writers_to_the_same_out_never_mix() {
         let children: Vec<_> = order
             .iter()
             .map(|&i| {
-                let args = ["--config", configs[i].as_str(), "--out", "same.csv", "-q"];
-                (command(dir.path(), &args).spawn().unwrap(), args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+                let run_of = invocation(dir.path(), &["--config", configs[i].as_str(), "--out", "same.csv", "-q"]);
+                (run_of.spawn(), run_of)
             })
             .collect();
-        for (child, args) in children {
-            finish(child, args, started, RUN_TIMEOUT).expect_code(0);
+        for (child, run_of) in children {
+            run_of.wait(child, started).expect_code(0);
         }
         let got = fs::read(dir.path().join("same.csv")).unwrap();
         let which = expected.iter().position(|e| *e == got);
@@ -1236,16 +1094,7 @@ fn config_with_far_obstacles(extra: usize) -> String {
 fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
     let time = Path::new("/usr/bin/time");
     if time.exists() {
-        let mut cmd = Command::new(time);
-        cmd.current_dir(dir)
-            .arg("-v")
-            .arg(BIN)
-            .args(args)
-            .env_remove("PLAN_FAULT")
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped());
-        let mut run = run_cmd(cmd, args);
+        let mut run = invocation(dir, args).wrapped(&["/usr/bin/time", "-v"]).run();
         let marker = "Maximum resident set size (kbytes):";
         let rss = run.stderr.lines().find_map(|l| l.trim().strip_prefix(marker)).and_then(|v| v.trim().parse().ok());
         // Keep plan's own stderr only.
@@ -1255,7 +1104,8 @@ fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
         return (run, rss);
     }
     let started = Instant::now();
-    let mut child = command(dir, args).spawn().expect("spawn plan");
+    let run_of = invocation(dir, args);
+    let mut child = run_of.spawn();
     let status_file = format!("/proc/{}/status", child.id());
     let mut peak = None;
     // Poll VmHWM (the kernel's own peak) until the process exits; then collect it.
@@ -1266,7 +1116,7 @@ fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
         }
         thread::sleep(Duration::from_millis(10));
     }
-    (finish(child, args.iter().map(|s| s.to_string()).collect(), started, RUN_TIMEOUT), peak)
+    (run_of.wait(child, started), peak)
 }
 
 #[test]
@@ -1283,7 +1133,7 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
         run.elapsed.as_secs_f64(),
         rss.map_or("unknown".into(), |k| format!("{:.1} MiB", k as f64 / 1024.0))
     );
-    run.expect_code(0).expect_no_panic_output();
+    run.expect_code(0).expect_no_panic();
     let summary = read_json(&dir.path().join("sum.json"));
     assert_eq!(summary["status"], "optimal");
     assert_eq!(summary["obstacle_clearance"].as_array().unwrap().len(), 10000);
@@ -1302,7 +1152,10 @@ fn ten_thousand_and_one_obstacles_are_refused_with_the_limit() {
     fs::write(dir.path().join("toomany.toml"), config_with_far_obstacles(10000)).unwrap();
     fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
     let run = plan(dir.path(), &["--config", "toomany.toml", "--out", "out.csv", "--summary", "sum.json"]);
-    run.expect_code(2).expect_no_panic_output().expect_stderr("10001 obstacles").expect_stderr("at most 10000");
+    run.expect_code(2)
+        .expect_no_panic()
+        .expect_stderr_contains("10001 obstacles")
+        .expect_stderr_contains("at most 10000");
     assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL);
     assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string(), "toomany.toml".to_string()]));
 }
@@ -1314,7 +1167,7 @@ fn penalty_term_limit_is_enforced_before_solving() {
     let dir = tempdir();
     fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
     let run = plan(dir.path(), &["--config", "many.toml", "--set", "horizon.steps=1001", "--out", "out.csv"]);
-    run.expect_code(2).expect_no_panic_output().expect_stderr("10000000");
+    run.expect_code(2).expect_no_panic().expect_stderr_contains("10000000");
     assert!(run.elapsed < Duration::from_secs(30), "the refusal took {:?}", run.elapsed);
     assert!(!dir.path().join("out.csv").exists());
     assert_eq!(plan::model::problem::MAX_PENALTY_TERMS, 10_000_000);
@@ -1329,7 +1182,7 @@ fn steps_above_the_limit_are_refused_with_the_limit() {
     for steps in ["100001", "1000000000"] {
         let set = format!("horizon.steps={steps}");
         let run = plan(dir.path(), &["--config", &seed, "--set", &set, "--set", "horizon.dt=5e-5", "--out", "out.csv"]);
-        run.expect_code(2).expect_no_panic_output().expect_stderr(steps).expect_stderr("100000");
+        run.expect_code(2).expect_no_panic().expect_stderr_contains(steps).expect_stderr_contains("100000");
         assert!(run.elapsed < Duration::from_secs(10), "refused only after {:?}", run.elapsed);
     }
     assert_eq!(plan::model::problem::MAX_STEPS, 100_000);

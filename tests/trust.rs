@@ -101,7 +101,9 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
 
     // And the human summary says so.
     let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "again.csv"]);
-    run.expect_code(0).expect_no_panic().expect_stderr_contains(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
+    run.expect_code(0)
+        .expect_no_panic()
+        .expect_stderr_contains(&format!("clearance {path:.4} m (path), {knot:.4} m (knots)"));
 }
 
 /// A trajectory's states x_0..x_N and controls u_0..u_{N−1}, for the plain oracles.
@@ -162,7 +164,8 @@ fn corner_cut_require_clearance_zero_exits_4_naming_the_clearance() {
     ]);
     let s = sandbox.json("run.json");
     let path = f(&s, "path_clearance");
-    run.expect_code(4).expect_no_panic()
+    run.expect_code(4)
+        .expect_no_panic()
         .expect_stderr_contains("plan: error: --require-clearance: the exact path")
         .expect_stderr_contains(&format!("enters an obstacle by {:.4} m", -path))
         .expect_stderr_contains("obstacle 0");
@@ -252,7 +255,8 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     let run = sandbox.plan(&args);
     let s = sandbox.json("run.json");
     let rounds = arr(&s, "rounds");
-    run.expect_code(4).expect_no_panic()
+    run.expect_code(4)
+        .expect_no_panic()
         .expect_stderr_contains("plan: warning:")
         .expect_stderr_contains("start.position [29.0, 5.0] is inside obstacle 0")
         .expect_stderr_contains("plan: error: penalty.ensure_clearance = 0 m not reached")
@@ -284,7 +288,8 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
     quiet_args[5] = "quiet.json";
     let quiet = sandbox.plan(&[&quiet_args[..], &["-q"]].concat());
     quiet
-        .expect_code(4).expect_no_panic()
+        .expect_code(4)
+        .expect_no_panic()
         .expect_stderr_contains("penalty.ensure_clearance = 0 m not reached")
         .expect_stderr_lacks("plan: warning")
         .expect_stderr_lacks("plan: optimal");
@@ -388,7 +393,10 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
         "--set",
         "initial_guess.strategy=multi-start",
     ]);
-    run.expect_code(0).expect_no_panic().expect_stderr_contains(&format!("start {} of {} chosen", chosen + 1, starts.len())).expect_stderr_contains(best["guess"].as_str().unwrap());
+    run.expect_code(0)
+        .expect_no_panic()
+        .expect_stderr_contains(&format!("start {} of {} chosen", chosen + 1, starts.len()))
+        .expect_stderr_contains(best["guess"].as_str().unwrap());
 }
 
 #[test]
@@ -432,10 +440,14 @@ fn multi_start_on_default_returns_the_default_result() {
 fn warm_start_from_the_solution_converges_faster_to_the_same_trajectory() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"]).expect_code(0).expect_no_panic();
+    sandbox
+        .plan(&["--config", &cfg, "--out", "cold.csv", "--summary", "cold.json", "-q"])
+        .expect_code(0)
+        .expect_no_panic();
     sandbox
         .plan(&["--config", &cfg, "--out", "warm.csv", "--summary", "warm.json", "-q", "--init", "cold.csv"])
-        .expect_code(0).expect_no_panic();
+        .expect_code(0)
+        .expect_no_panic();
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
     assert_eq!(warm["status"], "optimal");
     assert_eq!(arr(&warm, "starts")[0]["guess"], "initial_guess.from_csv");
@@ -460,7 +472,8 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
     let tol = ["--set", "solver.tol=1e-10"];
     sandbox
         .plan(&[&["--config", cfg.as_str(), "--out", "cold.csv", "--summary", "cold.json", "-q"][..], &tol].concat())
-        .expect_code(0).expect_no_panic();
+        .expect_code(0)
+        .expect_no_panic();
     sandbox
         .plan(
             &[
@@ -470,7 +483,8 @@ fn warm_start_reproduces_the_trajectory_within_1e_6_at_a_tight_tolerance() {
             ]
             .concat(),
         )
-        .expect_code(0).expect_no_panic();
+        .expect_code(0)
+        .expect_no_panic();
     let (cold, warm) = (sandbox.json("cold.json"), sandbox.json("warm.json"));
     assert!(
         u(&warm, "iterations") < u(&cold, "iterations"),
@@ -489,7 +503,8 @@ fn from_csv_in_a_config_is_relative_to_the_config_file() {
     sandbox.plan(&["--config", &seed, "--out", "cold.csv", "-q"]).expect_code(0).expect_no_panic();
     sandbox
         .plan(&["--config", &seed, "--out", "init.csv", "--summary", "init.json", "-q", "--init", "cold.csv"])
-        .expect_code(0).expect_no_panic();
+        .expect_code(0)
+        .expect_no_panic();
 
     // cfg/warm.toml names guesses/start.csv, relative to cfg/; the run's working directory is
     // elsewhere (run/), where that relative path does not exist.
@@ -514,10 +529,14 @@ fn from_csv_in_a_config_is_relative_to_the_config_file() {
 fn warm_start_from_another_horizon_exits_2_naming_the_key_and_row_count() {
     let sandbox = Sandbox::new();
     let cfg = config("default");
-    sandbox.plan(&["--config", &cfg, "--out", "n10.csv", "-q", "--set", "horizon.steps=10"]).expect_code(0).expect_no_panic();
+    sandbox
+        .plan(&["--config", &cfg, "--out", "n10.csv", "-q", "--set", "horizon.steps=10"])
+        .expect_code(0)
+        .expect_no_panic();
     let before = sandbox.entries_below();
     let run = sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "n10.csv"]);
-    run.expect_code(2).expect_no_panic()
+    run.expect_code(2)
+        .expect_no_panic()
         .expect_stderr_contains("plan: error:")
         .expect_stderr_contains("initial_guess.from_csv")
         .expect_stderr_contains("11 data rows")
@@ -534,7 +553,8 @@ fn warm_start_from_another_horizon_exits_2_naming_the_key_and_row_count() {
     let before = sandbox.entries_below();
     sandbox
         .plan(&["--config", "cfg/warm.toml", "--out", "out.csv", "--summary", "run.json"])
-        .expect_code(2).expect_no_panic()
+        .expect_code(2)
+        .expect_no_panic()
         .expect_stderr_contains("initial_guess.from_csv")
         .expect_stderr_contains("11 data rows");
     assert_eq!(sandbox.entries_below(), before, "nothing may be written");
@@ -551,13 +571,18 @@ fn warm_start_with_a_wrong_header_exits_2() {
     let before = sandbox.entries_below();
     sandbox
         .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", "--init", "bad.csv"])
-        .expect_code(2).expect_no_panic()
+        .expect_code(2)
+        .expect_no_panic()
         .expect_stderr_contains("initial_guess.from_csv")
         .expect_stderr_contains("header `k,t,x,y,vx,vy,ax,ay`")
         .expect_stderr_contains(CSV_HEADER);
     assert_eq!(sandbox.entries_below(), before, "nothing may be written");
     // A missing file is exit 2 too.
-    sandbox.plan(&["--config", &cfg, "--out", "out.csv", "--init", "absent.csv"]).expect_code(2).expect_no_panic().expect_stderr_contains("absent.csv");
+    sandbox
+        .plan(&["--config", &cfg, "--out", "out.csv", "--init", "absent.csv"])
+        .expect_code(2)
+        .expect_no_panic()
+        .expect_stderr_contains("absent.csv");
     assert_eq!(sandbox.entries_below(), before);
 }
 
@@ -572,7 +597,8 @@ fn dense_output_samples_the_exact_motion() {
     sandbox.plan(&["--config", &cfg, "--out", "knots.csv", "-q"]).expect_code(0).expect_no_panic();
     sandbox
         .plan(&["--config", &cfg, "--out", "dense.csv", "--summary", "dense.json", "-q", "--sample-dt", "0.01"])
-        .expect_code(0).expect_no_panic();
+        .expect_code(0)
+        .expect_no_panic();
     let knots = sandbox.csv("knots.csv");
     let dense = sandbox.csv("dense.csv");
     assert_eq!(dense.header.join(","), CSV_HEADER);
@@ -636,7 +662,8 @@ fn dense_output_with_a_non_positive_interval_exits_2() {
     for value in ["--sample-dt=0", "--sample-dt=-1", "--sample-dt=nan", "--sample-dt=inf"] {
         sandbox
             .plan(&["--config", &cfg, "--out", "out.csv", "--summary", "run.json", value])
-            .expect_code(2).expect_no_panic()
+            .expect_code(2)
+            .expect_no_panic()
             .expect_stderr_contains("--sample-dt")
             .expect_stderr_contains("is not a finite number > 0");
         assert!(sandbox.entries_below().is_empty(), "{value}: {:?}", sandbox.entries_below());
@@ -655,7 +682,10 @@ fn dense_output_with_a_non_positive_interval_exits_2() {
 #[test]
 fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
     let sandbox = Sandbox::new();
-    sandbox.plan(&["--config", &config("two_obstacles"), "--out", "out.csv", "--plot", "out.svg", "-q"]).expect_code(0).expect_no_panic();
+    sandbox
+        .plan(&["--config", &config("two_obstacles"), "--out", "out.csv", "--plot", "out.svg", "-q"])
+        .expect_code(0)
+        .expect_no_panic();
     let svg = sandbox.read_string("out.svg");
     let head = svg.trim_start();
     assert!(head.starts_with("<svg") || head.starts_with("<?xml"), "{}", &svg[..svg.len().min(200)]);
@@ -683,7 +713,10 @@ fn plot_draws_one_filled_rect_per_obstacle_and_the_legend() {
     assert_eq!(svg.matches("<text").count(), svg.matches("</text>").count());
 
     // One obstacle → one rect; the plot does not change the trajectory.
-    sandbox.plan(&["--config", &config("default"), "--out", "seed.csv", "--plot", "seed.svg", "-q"]).expect_code(0).expect_no_panic();
+    sandbox
+        .plan(&["--config", &config("default"), "--out", "seed.csv", "--plot", "seed.svg", "-q"])
+        .expect_code(0)
+        .expect_no_panic();
     let seed = sandbox.read_string("seed.svg");
     assert_eq!(seed.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).count(), 1);
     sandbox.plan(&["--config", &config("default"), "--out", "plain.csv", "-q"]).expect_code(0).expect_no_panic();
@@ -703,7 +736,12 @@ fn plot_into_a_missing_directory_exits_2_before_solving() {
         "--plot",
         "missing/out.svg",
     ]);
-    run.expect_code(2).expect_no_panic().expect_stderr_contains("plan: error:").expect_stderr_contains("the plot").expect_stderr_contains("missing").expect_stderr_lacks("optimal after");
+    run.expect_code(2)
+        .expect_no_panic()
+        .expect_stderr_contains("plan: error:")
+        .expect_stderr_contains("the plot")
+        .expect_stderr_contains("missing")
+        .expect_stderr_lacks("optimal after");
     assert!(sandbox.entries_below().is_empty(), "nothing may be created: {:?}", sandbox.entries_below());
 }
 
@@ -736,7 +774,8 @@ fn bad_trust_keys_exit_2_naming_the_key_and_write_nothing() {
             "--set",
             set,
         ]);
-        run.expect_code(2).expect_no_panic()
+        run.expect_code(2)
+            .expect_no_panic()
             .expect_stderr_contains("plan: error:")
             .expect_stderr_contains(key)
             .expect_stderr_contains(&format!("--set {set}"))
@@ -764,7 +803,8 @@ fn bad_trust_keys_in_a_file_name_the_line() {
         let line = text[..text.find(to).unwrap()].matches('\n').count() + 2;
         sandbox
             .plan(&["--config", "bad.toml", "--out", "out.csv", "--summary", "run.json"])
-            .expect_code(2).expect_no_panic()
+            .expect_code(2)
+            .expect_no_panic()
             .expect_stderr_contains(&format!("bad.toml: {key} (line {line}, column"));
         assert_eq!(sandbox.entries_below(), ["bad.toml"], "{key}");
     }
@@ -793,7 +833,8 @@ fn a_goal_out_of_reach_converges_with_a_warning() {
     assert!(error > 0.05, "terminal error {error}");
     assert_eq!(s["goal_reached"], false);
     assert_eq!(f(&s, "goal_tolerance"), 0.05);
-    run.expect_code(0).expect_no_panic()
+    run.expect_code(0)
+        .expect_no_panic()
         .expect_stderr_contains("plan: warning: the goal was missed by")
         .expect_stderr_contains(&format!("{error:.6} m"))
         .expect_stderr_contains("goal.tolerance = 0.05 m");
@@ -801,7 +842,8 @@ fn a_goal_out_of_reach_converges_with_a_warning() {
     // --quiet silences the warning (it is not an error without --require-goal).
     sandbox
         .plan(&["--config", &config("default"), "--out", "q.csv", "-q", "--set", "limits.max_accel=0.05"])
-        .expect_code(0).expect_no_panic()
+        .expect_code(0)
+        .expect_no_panic()
         .expect_stderr_lacks("warning");
 }
 
@@ -832,7 +874,8 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
         "--require-goal",
     ]);
     let s = sandbox.json("run.json");
-    run.expect_code(4).expect_no_panic()
+    run.expect_code(4)
+        .expect_no_panic()
         .expect_stderr_contains("plan: error: --require-goal: the goal was missed by")
         .expect_stderr_contains(&format!("{:.6} m", f(&s, "terminal_position_error")))
         .expect_stderr_contains("goal.tolerance = 0.05 m");
@@ -850,7 +893,8 @@ fn require_goal_exits_4_when_the_goal_is_missed() {
             "limits.max_accel=0.05",
             "--require-goal",
         ])
-        .expect_code(4).expect_no_panic()
+        .expect_code(4)
+        .expect_no_panic()
         .expect_stderr_contains("--require-goal");
 }
 

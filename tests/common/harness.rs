@@ -469,7 +469,17 @@ pub struct Csv {
     pub rows: Vec<Vec<String>>,
 }
 
+/// The header of every trajectory CSV plan writes.
+pub const TRAJECTORY_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
+
 impl Csv {
+    /// Parses a trajectory CSV, checking its header is [`TRAJECTORY_HEADER`].
+    pub fn trajectory_csv(bytes: &[u8]) -> Csv {
+        let csv = Csv::parse(bytes);
+        assert_eq!(csv.header.join(","), TRAJECTORY_HEADER, "trajectory CSV header");
+        csv
+    }
+
     /// Parses strictly: every record has as many fields as the header.
     pub fn parse(bytes: &[u8]) -> Csv {
         let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(false).from_reader(bytes);
