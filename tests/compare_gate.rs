@@ -4,13 +4,9 @@
 
 mod common;
 use common::harness::*;
+use common::scenarios::seed_config as seed;
 
-const SEED: &str = "configs/default.toml";
-const HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
-
-fn seed() -> String {
-    repo_file(SEED).to_str().unwrap().to_string()
-}
+const HEADER: &str = TRAJECTORY_HEADER;
 
 /// Solves the seed config into `name` in the sandbox and returns the CSV text.
 fn solve_seed(sandbox: &Sandbox, name: &str) -> String {
@@ -41,7 +37,7 @@ fn with_cell(text: &str, k: usize, column: &str, value: &str) -> String {
 }
 
 fn cell(text: &str, k: usize, column: &str) -> f64 {
-    fields(text)[k + 1][col(column)].parse().unwrap()
+    Csv::parse(text.as_bytes()).numbers(column)[k].unwrap_or_else(|| panic!("row {k} `{column}` is empty"))
 }
 
 /// C's `%.18e`, as numpy.savetxt writes it: `1.500000000000000000e+00`, `nan`.
@@ -449,9 +445,8 @@ fn a_bad_init_file_is_named_as_the_init_file_not_a_reference() {
         .expect_stderr_lacks("reference")
         .expect_stderr_lacks("--compare");
     // The same file through the config key.
-    let config = std::fs::read_to_string(repo_file(SEED))
-        .unwrap()
-        .replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"bad.csv\"\n");
+    let config =
+        common::scenarios::seed_text().replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"bad.csv\"\n");
     sandbox.write("warm.toml", config);
     sandbox
         .plan(&["--config", "warm.toml", "--out", "x.csv"])

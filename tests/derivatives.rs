@@ -7,7 +7,7 @@
 mod common;
 use common::{
     Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, derivative_failures,
-    full_hessian, ipopt_derivative_checker, nlp_gradient, two_obstacles,
+    full_hessian, ipopt_derivative_checker, nlp_gradient, two_obstacles, with_samples,
 };
 use plan::model::clearance::Rect;
 use plan::model::cost::{penalty, softplus};
@@ -64,10 +64,9 @@ fn check_point(problem: &Problem, z: &[f64], what: &str) {
     check_derivatives(&MultipleShooting::new(problem), z, what);
 }
 
+/// The two-obstacle problem with the penalty between knots: 6×6 blocks per interval.
 fn samples_3() -> Problem {
-    let mut sampled = two_obstacles();
-    sampled.samples_per_step = 3; // penalty between knots: 6×6 blocks per interval
-    sampled
+    with_samples(two_obstacles(), 3)
 }
 
 #[test]

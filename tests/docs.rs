@@ -7,6 +7,7 @@ mod common;
 use std::collections::BTreeSet;
 
 use common::harness::{Sandbox, json, repo_file};
+use common::scenarios::config;
 use serde_json::Value;
 
 fn readme() -> String {
@@ -145,7 +146,6 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
         );
     }
     let sandbox = Sandbox::new();
-    let config = |name: &str| repo_file(&format!("configs/{name}.toml")).to_str().unwrap().to_string();
     let reference = repo_file("tests/reference/seed_default.csv").to_str().unwrap().to_string();
     // A reference with one control emptied: a failure with a missing side.
     let text = std::fs::read_to_string(&reference).unwrap();

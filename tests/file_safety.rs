@@ -4,16 +4,13 @@
 
 mod common;
 use common::harness::*;
+use common::scenarios::seed_config;
 
 use std::ffi::OsStr;
 use std::fs;
 use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
 use std::time::{Duration, Instant};
-
-fn seed_config() -> String {
-    repo_file("configs/default.toml").to_str().unwrap().to_string()
-}
 
 fn seed_reference() -> Vec<u8> {
     fs::read(repo_file("tests/reference/seed_default.csv")).unwrap()

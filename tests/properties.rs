@@ -32,10 +32,10 @@
 
 #[path = "../fuzz/check.rs"]
 mod check;
+mod common;
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::Instant;
 
 use plan::model::clearance::Rect;
@@ -616,7 +616,7 @@ const KEYS: &[&str] = &[
 ];
 
 fn base_document(with_optional: bool) -> toml::Table {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml")).unwrap();
+    let text = common::scenarios::seed_text();
     let mut table: toml::Table = text.parse().unwrap();
     if !with_optional {
         for key in ["penalty", "initial_guess", "solver"] {

@@ -77,19 +77,16 @@ fn no_tracked_file_mentions_the_shared_directory_outside_the_repository() {
 #[test]
 fn bench_default_opts_script_reads_the_options_plan_prints() {
     let sandbox = common::harness::Sandbox::new();
-    let config = std::fs::read_to_string(repo_file("configs/default.toml")).unwrap();
+    let config = common::scenarios::seed_text();
     let with_own = sandbox.write("own.toml", format!("{config}\n[solver.ipopt]\nmu_strategy = \"adaptive\"\n"));
     let defaults: Vec<String> = plan::solver::options::DEFAULT_IPOPT_OPTIONS
         .iter()
         .map(|(name, value)| format!("--opt {name}={value}"))
         .collect();
-    for (config, extra) in [
-        (repo_file("configs/default.toml").to_str().unwrap().to_string(), ""),
-        (with_own, " --opt mu_strategy=adaptive"),
-    ] {
+    for (config, extra) in [(common::scenarios::seed_config(), ""), (with_own, " --opt mu_strategy=adaptive")] {
         let out = std::process::Command::new("python3")
             .arg(repo_file("bench/default_opts.py"))
-            .arg(env!("CARGO_BIN_EXE_plan"))
+            .arg(plan_binary())
             .arg(&config)
             .output()
             .expect("python3 runs bench/default_opts.py (it is needed by bench/run.sh)");

@@ -5,7 +5,7 @@
 mod common;
 use common::{
     Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem, full_hessian,
-    plain_cost, plain_step, two_obstacles,
+    plain_cost, plain_step, two_obstacles, with_samples,
 };
 use std::time::Instant;
 
@@ -16,11 +16,6 @@ use plan::solver::options::ipopt_options;
 use plan::strategy::planner::{self, SolveRequest};
 use plan::transcription::nlp::Nlp;
 use plan::transcription::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
-
-fn sampled(mut p: Problem, samples_per_step: usize) -> Problem {
-    p.samples_per_step = samples_per_step;
-    p
-}
 
 /// Where the rolled-out positions p_1..p_N lie relative to the first obstacle. The variables are
 /// controls only, so a place is reached by choosing the start and the size of the controls.
@@ -75,7 +70,9 @@ fn check_point(problem: &Problem, u: &[f64], what: &str) {
 #[test]
 fn gradient_and_hessian_match_finite_differences() {
     let mut rng = Rng(20261213);
-    for problem in [Problem::seed(), two_obstacles(), sampled(Problem::seed(), 4), sampled(two_obstacles(), 3)] {
+    for problem in
+        [Problem::seed(), two_obstacles(), with_samples(Problem::seed(), 4), with_samples(two_obstacles(), 3)]
+    {
         for place in PLACES {
             for trial in 0..2 {
                 let (p, u) = random_point(&mut rng, &problem, place);
@@ -96,7 +93,7 @@ fn derivatives_hold_for_short_horizons_and_moving_starts() {
     let mut rng = Rng(7);
     for steps in [1, 2, 3] {
         for samples in [1, 4] {
-            let mut problem = sampled(Problem::seed(), samples);
+            let mut problem = with_samples(Problem::seed(), samples);
             problem.steps = steps;
             problem.dt = 1.0;
             for place in [Place::Inside, Place::OnEdge, Place::Anywhere] {
@@ -162,7 +159,7 @@ fn bounds_are_the_acceleration_box() {
 fn expand_satisfies_the_dynamics() {
     let mut rng = Rng(11);
     for samples in [1, 4] {
-        let mut problem = sampled(two_obstacles(), samples);
+        let mut problem = with_samples(two_obstacles(), samples);
         problem.steps = 57;
         problem.dt = 0.13;
         problem.start =
@@ -339,7 +336,7 @@ fn two_obstacle_solve_matches_multiple_shooting() {
 /// both formulations: each one, started in the other's basin, lands on the other's trajectory.
 #[test]
 fn seed_minima_are_shared_by_both_formulations() {
-    for problem in [tight(&Problem::seed()), tight(&sampled(Problem::seed(), 4))] {
+    for problem in [tight(&Problem::seed()), tight(&with_samples(Problem::seed(), 4))] {
         let what = format!("seed, {} samples per step", problem.samples_per_step);
         let nlp = SingleShooting::new(&problem).unwrap();
         let options = ipopt_options(&problem, false, &[], None);

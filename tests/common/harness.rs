@@ -429,8 +429,10 @@ impl Run {
         self
     }
 
+    /// No Rust panic report or backtrace on stderr (`panicked at`, not `panicked`: plan's own
+    /// message for a caught callback panic says "the gradient callback panicked").
     pub fn expect_no_panic(&self) -> &Run {
-        for marker in ["panicked", "RUST_BACKTRACE", "stack backtrace"] {
+        for marker in ["panicked at", "RUST_BACKTRACE", "stack backtrace"] {
             assert!(!self.stderr.contains(marker), "stderr shows a panic (`{marker}`)\n{self:?}");
         }
         self

@@ -120,6 +120,12 @@ pub fn two_obstacles() -> Problem {
     p
 }
 
+/// `problem` with the penalty sampled `samples_per_step` times per interval.
+pub fn with_samples(mut problem: Problem, samples_per_step: usize) -> Problem {
+    problem.samples_per_step = samples_per_step;
+    problem
+}
+
 /// The full symmetric matrix `obj_factor`·∇²f (λ = 0) from an NLP's sparse lower triangle,
 /// checking that every entry is in the lower triangle.
 pub fn full_hessian<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64], obj_factor: f64) -> Vec<Vec<f64>> {
