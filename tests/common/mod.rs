@@ -3,6 +3,7 @@
 #![allow(dead_code)] // each test crate uses its own subset
 
 pub mod harness;
+pub mod scenarios;
 
 use plan::model::clearance::Rect;
 use plan::model::problem::Problem;
@@ -117,6 +118,12 @@ pub fn two_obstacles() -> Problem {
     p.obstacles.push(Rect { min: [6.5, 6.0], max: [8.0, 7.5] });
     p.weights.obstacle = 50.0;
     p
+}
+
+/// `problem` with the penalty sampled `samples_per_step` times per interval.
+pub fn with_samples(mut problem: Problem, samples_per_step: usize) -> Problem {
+    problem.samples_per_step = samples_per_step;
+    problem
 }
 
 /// The full symmetric matrix `obj_factor`·∇²f (λ = 0) from an NLP's sparse lower triangle,
