@@ -260,7 +260,7 @@ fn unreachable_ensure_clearance_exits_4_and_lists_every_round() {
         .expect_stderr_contains("plan: warning:")
         .expect_stderr_contains("start.position [29.0, 5.0] is inside obstacle 0")
         .expect_stderr_contains("plan: error: penalty.ensure_clearance = 0 m not reached")
-        .expect_stderr_contains(&format!("after {} rounds", rounds.len()));
+        .expect_stderr_contains(&format!("after {} round{}:", rounds.len(), if rounds.len() == 1 { "" } else { "s" }));
     assert_eq!(s["converged"], true, "every round converges; the margin is what is missed");
     assert_eq!(s["clearance_reached"], false);
     assert_eq!(f(&s["requirements"]["ensure_clearance"], "threshold"), 0.0);

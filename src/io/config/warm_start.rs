@@ -145,7 +145,7 @@ mod tests {
             "{message}"
         );
         let (got, _) = read(&TWO_STEPS.replace("\n1,0.5,", "\n2,0.5,"), 2, 0.5);
-        assert!(got.unwrap_err().1.ends_with("line 3: k = 2.0, t = 0.5; expected k = 1, t = 0.5 (horizon.dt = 0.5)"));
+        assert!(got.unwrap_err().1.ends_with("line 3: k = 2, t = 0.5; expected k = 1, t = 0.5 (horizon.dt = 0.5)"));
         // Within 1e-9 relative of the grid is on it.
         assert!(read(&TWO_STEPS.replace("\n1,0.5,", "\n1,0.5000000001,"), 2, 0.5).0.is_ok());
     }
