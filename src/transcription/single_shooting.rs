@@ -38,7 +38,6 @@ use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::model::cost::{self, HessianLayout};
 use crate::model::dynamics::Dynamics;
-use crate::model::kinematics::Control;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
 use crate::transcription::nlp::{MultipleShooting, Nlp};
@@ -166,17 +165,15 @@ impl<'p> SingleShooting<'p> {
         z
     }
 
+    /// Puts `u` into the control slots of `z`, then rolls the states out (`Dynamics::roll_out`).
     fn rollout(&self, u: &[f64], z: &mut [f64]) {
         let n = self.problem.steps;
         assert_eq!(u.len(), CONTROL_DIM * n, "control vector length");
-        let mut x = self.problem.start;
-        z[..STATE_DIM].copy_from_slice(&x);
         for k in 0..n {
-            let uk: Control = std::array::from_fn(|c| u[CONTROL_DIM * k + c]);
-            z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(&uk);
-            x = self.dynamics.step(&x, &uk);
-            z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+            z[control_index(k)..control_index(k) + CONTROL_DIM]
+                .copy_from_slice(&u[CONTROL_DIM * k..CONTROL_DIM * (k + 1)]);
         }
+        self.dynamics.roll_out(&self.problem.start, n, z);
     }
 }
 
