@@ -3,7 +3,7 @@
 //! - `callbacks/N`: the cost of one iteration's worth of Rust callback work on the seed problem
 //!   at the seed initial guess, through the `Nlp` trait: objective + gradient + constraint values
 //!   + Jacobian values + Hessian values (N = 20 and N = 2000).
-//! - `solve/N`: one full `planner::solve` (Ipopt included): N = 20 is `Problem::seed()`
+//! - `solve/N`: one full `strategy::solve::solve_once` (Ipopt included): N = 20 is `Problem::seed()`
 //!   (configs/default.toml); N = 200, 2000, 20000 keep T = 5 s (dt = 5/N). N = 20000 runs with
 //!   criterion's minimum of 10 samples; set `PLAN_BENCH_SKIP_20000=1` to leave it out.
 //!
@@ -15,7 +15,8 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use plan::model::problem::Problem;
-use plan::strategy::planner::{SolveRequest, solve};
+use plan::strategy::SolveRequest;
+use plan::strategy::solve::solve_once;
 use plan::transcription::nlp::{MultipleShooting, Nlp};
 
 /// The seed problem with N steps over the seed's 5 s horizon.
@@ -85,7 +86,7 @@ fn bench_solve(c: &mut Criterion) {
         group.throughput(Throughput::Elements(steps as u64));
         group.bench_with_input(BenchmarkId::from_parameter(steps), &problem, |bencher, problem| {
             bencher.iter(|| {
-                let solution = solve(black_box(problem), &request).expect("solve");
+                let solution = solve_once(black_box(problem), &request).expect("solve");
                 black_box(solution.outcome.iterations)
             });
         });
@@ -99,7 +100,7 @@ fn bench_solve(c: &mut Criterion) {
         group.throughput(Throughput::Elements(20000));
         group.bench_with_input(BenchmarkId::from_parameter(20000), &problem, |bencher, problem| {
             bencher.iter(|| {
-                let solution = solve(black_box(problem), &request).expect("solve");
+                let solution = solve_once(black_box(problem), &request).expect("solve");
                 black_box(solution.outcome.iterations)
             });
         });

@@ -7,14 +7,14 @@
 //! 1. Random valid problems, built directly as `plan::model::problem::Problem` (start/goal in a box,
 //!    1–5 obstacles with min < max, weights in sane ranges including 0, α in 1..30, N from 2,
 //!    |a| bounds 0.5..5 per axis, dt such that T = N·dt is 1..10 s), solved with
-//!    `plan::strategy::planner::solve`: the solve returns Ok with a named status (never `Unknown`), and a
+//!    `plan::strategy::solve::solve_once`: the solve returns Ok with a named status (never `Unknown`), and a
 //!    converged solution has x_0 = start, |u| ≤ max_accel and the dynamics x_{k+1} = A x_k + B u_k
 //!    to 1e-9 (A and B written out in the test), is finite everywhere, its cost terms equal an
 //!    independent evaluation of J, and it is a KKT point of the problem: with the equality
 //!    multipliers recovered in the test by a backward recursion from the stationarity in the
 //!    states and ∇J written out by hand, the control stationarity and the bound
 //!    complementarity are below 1e-4 relative (`kkt_residual`). The dynamics alone cannot fail
-//!    (plan re-rolls the states from the controls, `planner::make_exactly_feasible`); the KKT
+//!    (plan re-rolls the states from the controls, `strategy::solve::make_exactly_feasible`); the KKT
 //!    check is what shows the re-rolled point is still the optimum.
 //!    The cost matches Ipopt's objective to 1e-9 relative, or to 1e-5 where a control sits on its
 //!    bound: there Ipopt relaxes the bound by 1e-8 while iterating and clips the final control,
@@ -42,7 +42,9 @@ use plan::model::clearance::Rect;
 use plan::model::problem::{Problem, Weights};
 use plan::solver::ipopt::OptionValue;
 use plan::solver::status::SolveStatus;
-use plan::strategy::planner::{Solution, SolveRequest, solve};
+use plan::strategy::SolveRequest;
+use plan::strategy::result::Solution;
+use plan::strategy::solve::solve_once;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
@@ -395,7 +397,7 @@ fn check_solution(
     let rel = (t.total() - objective).abs() / (1.0 + t.total().abs().max(objective.abs()));
     stats.worst_objective_rel = stats.worst_objective_rel.max(rel);
     // With a control on its bound, plan re-rolls the states from Ipopt's clipped controls
-    // (planner::make_exactly_feasible), which moves the states by up to ~T²/2·1e-8·a_max and J off
+    // (strategy::solve::make_exactly_feasible), which moves the states by up to ~T²/2·1e-8·a_max and J off
     // Ipopt's objective (up to 1.3e-6 relative over the 3000 ignored cases).
     let allowed = if any_active { 1e-5 } else { 1e-9 };
     prop_assert!(
@@ -435,7 +437,8 @@ fn run_solver_properties(
     let result = runner.run(&problem(max_steps), |p| {
         let mut stats = stats.borrow_mut();
         stats.solves += 1;
-        let solution = solve(&p, &request).map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
+        let solution =
+            solve_once(&p, &request).map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
         let status = check_solution(&p, &solution, mode, &mut stats)?;
         *stats.statuses.entry(status.name()).or_default() += 1;
         Ok(())
@@ -528,7 +531,7 @@ fn clipped_problem() -> Problem {
 #[test]
 fn clipped_problem_meets_the_relaxed_properties() {
     let p = clipped_problem();
-    let solution = solve(&p, &Default::default()).unwrap();
+    let solution = solve_once(&p, &Default::default()).unwrap();
     assert!(solution.outcome.status.converged());
     check_solution(&p, &solution, Strictness::AllowBoundClipping, &mut Stats::default()).unwrap();
 }
@@ -536,7 +539,7 @@ fn clipped_problem_meets_the_relaxed_properties() {
 #[test]
 fn clipped_problem_meets_the_dynamics_to_1e9() {
     let p = clipped_problem();
-    let solution = solve(&p, &Default::default()).unwrap();
+    let solution = solve_once(&p, &Default::default()).unwrap();
     assert!(solution.outcome.status.converged());
     if let Err(e) = check_solution(&p, &solution, Strictness::Exact, &mut Stats::default()) {
         panic!("{e}");
@@ -548,7 +551,7 @@ fn clipped_problem_meets_the_dynamics_to_1e9() {
 #[test]
 fn kkt_check_rejects_a_feasible_point_that_is_not_optimal() {
     let p = Problem::seed();
-    let solution = solve(&p, &Default::default()).unwrap();
+    let solution = solve_once(&p, &Default::default()).unwrap();
     assert!(solution.outcome.status.converged());
     let mut z = solution.trajectory.z.clone();
     let real = kkt_residual(&p, &z);

@@ -97,7 +97,7 @@ fn written_csv_satisfies_dynamics_and_bounds() {
 
 #[test]
 fn library_solve_agrees_with_the_binary() {
-    let solution = plan::strategy::planner::solve(&Problem::seed(), &Default::default()).unwrap();
+    let solution = plan::strategy::solve::solve_once(&Problem::seed(), &Default::default()).unwrap();
     assert!(solution.outcome.status.converged());
     let mut bytes = Vec::new();
     plan::io::output::write_csv(&mut bytes, &solution.trajectory).unwrap();

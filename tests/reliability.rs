@@ -1043,7 +1043,7 @@ fn two_writers_to_the_same_out_never_mix() {
 fn in_process_concurrent_solves_are_serialised_and_identical() {
     let _machine = machine_shared();
     let problem = plan::model::problem::Problem::seed();
-    let reference = plan::strategy::planner::solve(&problem, &Default::default()).expect("the seed solves");
+    let reference = plan::strategy::solve::solve_once(&problem, &Default::default()).expect("the seed solves");
     assert!(reference.outcome.status.converged());
     let bits = |z: &[f64]| z.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
     let expected = bits(&reference.trajectory.z);
@@ -1053,7 +1053,7 @@ fn in_process_concurrent_solves_are_serialised_and_identical() {
                 scope.spawn(|| {
                     (0..4)
                         .map(|_| {
-                            let s = plan::strategy::planner::solve(&problem, &Default::default()).expect("solve");
+                            let s = plan::strategy::solve::solve_once(&problem, &Default::default()).expect("solve");
                             (s.outcome.status, s.outcome.iterations, bits(&s.trajectory.z))
                         })
                         .collect::<Vec<_>>()

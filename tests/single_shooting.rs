@@ -13,7 +13,8 @@ use plan::model::problem::Problem;
 use plan::model::trajectory::{Stages, variable_count};
 use plan::solver::ipopt::{self, SolveOutcome};
 use plan::solver::options::ipopt_options;
-use plan::strategy::planner::{self, SolveRequest};
+use plan::strategy::SolveRequest;
+use plan::strategy::solve::{solve_once, solve_once_from};
 use plan::transcription::nlp::Nlp;
 use plan::transcription::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShooting, SingleShootingError};
 
@@ -317,7 +318,7 @@ fn assert_same_trajectory(problem: &Problem, z: &[f64], multiple: &[f64], what: 
 fn two_obstacle_solve_matches_multiple_shooting() {
     // From the same bang-bang controls both formulations reach the same local minimum.
     let problem = tight(&two_obstacles());
-    let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+    let multiple = solve_once(&problem, &SolveRequest::default()).unwrap();
     assert!(multiple.outcome.status.converged(), "multiple shooting: {:?}", multiple.outcome);
     let (z, outcome) = solve_single(&problem);
     assert!(outcome.status.converged(), "single shooting: {outcome:?}");
@@ -342,7 +343,7 @@ fn seed_minima_are_shared_by_both_formulations() {
         let options = ipopt_options(&problem, false, &[], None);
 
         // Multiple shooting's minimum, found by single shooting from its controls.
-        let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+        let multiple = solve_once(&problem, &SolveRequest::default()).unwrap();
         assert!(multiple.outcome.status.converged(), "{what}: multiple shooting: {:?}", multiple.outcome);
         let mut u = nlp.controls(&multiple.trajectory.z);
         let outcome = ipopt::solve(&nlp, &options, &mut u, None).unwrap();
@@ -353,7 +354,7 @@ fn seed_minima_are_shared_by_both_formulations() {
         // its expanded trajectory.
         let (z, outcome) = solve_single(&problem);
         assert!(outcome.status.converged(), "{what}: single shooting: {outcome:?}");
-        let warm = planner::solve_from(&problem, z.clone(), &SolveRequest::default()).unwrap();
+        let warm = solve_once_from(&problem, z.clone(), &SolveRequest::default()).unwrap();
         assert!(warm.outcome.status.converged(), "{what}: multiple shooting, warm: {:?}", warm.outcome);
         assert_same_trajectory(&problem, &z, &warm.trajectory.z, &format!("{what}, warm multiple"));
     }
@@ -386,7 +387,7 @@ fn timing_single_vs_multiple_shooting() {
         problem.steps = steps;
         problem.dt = 5.0 / steps as f64;
         let started = Instant::now();
-        let multiple = planner::solve(&problem, &SolveRequest::default()).unwrap();
+        let multiple = solve_once(&problem, &SolveRequest::default()).unwrap();
         let multiple_wall = started.elapsed().as_secs_f64();
         let started = Instant::now();
         let (z, single) = solve_single(&problem);

@@ -26,8 +26,8 @@ use plan::model::trajectory::{ObstacleClearance, Trajectory};
 // ------------------------------------------------------------------------------------------------
 
 const CSV_HEADER: &str = "k,t,px,py,vx,vy,ax,ay";
-/// Most solves one `ensure_clearance` run makes (planner::MAX_CLEARANCE_ROUNDS).
-const MAX_ROUNDS: usize = plan::strategy::planner::MAX_CLEARANCE_ROUNDS;
+/// Most solves one `ensure_clearance` run makes (strategy::refine::MAX_CLEARANCE_ROUNDS).
+const MAX_ROUNDS: usize = plan::strategy::refine::MAX_CLEARANCE_ROUNDS;
 
 fn reference(name: &str) -> PathBuf {
     repo_file(&format!("tests/reference/{name}.csv"))

@@ -7,6 +7,7 @@ use plan::io::compare::CsvError;
 use plan::io::config::ConfigError;
 use plan::io::output::OutputError;
 use plan::solver::ipopt::IpoptError;
+use plan::strategy::PlanError;
 
 use crate::cli::verdict::{EXIT_BAD_INPUT, EXIT_NOT_CONVERGED};
 
@@ -21,8 +22,12 @@ pub(crate) enum AppError {
     Reference(#[from] CsvError),
     #[error("{0}")]
     Usage(String),
+    /// From `--check`'s probe of the Ipopt options (`solver::probe_options`).
     #[error("{0}")]
     Ipopt(#[from] IpoptError),
+    /// From the solve itself (`strategy::plan`).
+    #[error("{0}")]
+    Plan(#[from] PlanError),
     #[error("--sample-dt: {0}")]
     Dense(#[from] plan::io::dense::DenseError),
     #[error("--plot: {0}")]
@@ -46,10 +51,13 @@ impl AppError {
             | AppError::Usage(_)
             | AppError::Dense(_) => EXIT_BAD_INPUT,
             AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
-            AppError::Ipopt(
-                IpoptError::OptionRejected { .. } | IpoptError::OptionNul { .. } | IpoptError::OptionUnusable { .. },
-            ) => EXIT_BAD_INPUT,
-            AppError::Ipopt(_) => EXIT_NOT_CONVERGED,
+            AppError::Ipopt(e) | AppError::Plan(PlanError::Solver(e)) => match e {
+                IpoptError::OptionRejected { .. }
+                | IpoptError::OptionNul { .. }
+                | IpoptError::OptionUnusable { .. } => EXIT_BAD_INPUT,
+                _ => EXIT_NOT_CONVERGED,
+            },
+            AppError::Plan(PlanError::SingleShooting(_)) => EXIT_NOT_CONVERGED,
         }
     }
 
@@ -88,6 +96,7 @@ mod tests {
     use plan::io::dense::DenseError;
     use plan::io::plot::PlotError;
     use plan::model::problem::OptionValue;
+    use plan::transcription::single_shooting::SingleShootingError;
 
     /// An error whose message does not say its cause, for the cases the real types never reach.
     #[derive(Debug, thiserror::Error)]
@@ -142,6 +151,12 @@ mod tests {
             AppError::Ipopt(IpoptError::OptionRejected { name: "tol".into(), value: OptionValue::Num(-1.0) }),
             AppError::Ipopt(IpoptError::OptionNul { name: "a\0b".into() }),
             AppError::Ipopt(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() }),
+            AppError::Plan(PlanError::Solver(IpoptError::OptionRejected {
+                name: "tol".into(),
+                value: OptionValue::Num(-1.0),
+            })),
+            AppError::Plan(PlanError::Solver(IpoptError::OptionNul { name: "a\0b".into() })),
+            AppError::Plan(PlanError::Solver(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() })),
         ];
         for err in &bad_input {
             assert_eq!(err.code(), EXIT_BAD_INPUT, "{err:?}");
@@ -153,12 +168,34 @@ mod tests {
             AppError::Ipopt(IpoptError::TooLarge { what: "nnz", count: 1 << 40 }),
             AppError::Ipopt(IpoptError::CallbackPanicked { callback: "eval_f", message: "boom".into() }),
             AppError::Ipopt(IpoptError::StdoutNotRestored),
-            AppError::Ipopt(IpoptError::Refused("no".into())),
+            AppError::Plan(PlanError::Solver(IpoptError::CreateFailed { variables: 1, constraints: 1 })),
+            AppError::Plan(PlanError::Solver(IpoptError::CallbackPanicked {
+                callback: "eval_f",
+                message: "boom".into(),
+            })),
+            AppError::Plan(PlanError::SingleShooting(SingleShootingError::TooManySteps {
+                steps: 501,
+                entries: 502_503,
+            })),
         ];
         for err in &failures {
             assert_eq!(err.code(), EXIT_NOT_CONVERGED, "{err:?}");
         }
         assert!(bad_input[1].is_broken_pipe());
         assert!(!bad_input.iter().chain(&failures).enumerate().any(|(i, e)| i != 1 && e.is_broken_pipe()));
+    }
+
+    /// A failure from the strategy reads as the solver's or single shooting's own message,
+    /// word for word, as when the strategy returned `IpoptError` and squeezed single shooting in.
+    #[test]
+    fn a_plan_error_says_its_cause_once_and_nothing_more() {
+        let rejected = || IpoptError::OptionRejected { name: "tol".into(), value: OptionValue::Num(-1.0) };
+        let direct = error_chain(&AppError::Ipopt(rejected()));
+        assert_eq!(error_chain(&AppError::Plan(PlanError::Solver(rejected()))), direct);
+        assert!(direct.starts_with("Ipopt rejected the option tol = -1"), "{direct}");
+        let steps = SingleShootingError::TooManySteps { steps: 501, entries: 502_503 };
+        let text = error_chain(&AppError::Plan(PlanError::SingleShooting(steps.clone())));
+        assert_eq!(text, steps.to_string());
+        assert!(text.starts_with("single shooting supports at most 500 steps, but horizon.steps = 501"), "{text}");
     }
 }

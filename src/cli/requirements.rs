@@ -176,7 +176,7 @@ mod tests {
 
     use clap::Parser;
     use plan::io::summary::ObstacleJson;
-    use plan::strategy::planner::{self, SolveRequest};
+    use plan::strategy::SolveRequest;
 
     fn cli(flags: &[&str]) -> Cli {
         Cli::try_parse_from(["plan", "--config", "c.toml"].iter().chain(flags)).unwrap()
@@ -195,7 +195,7 @@ mod tests {
             .get_or_init(|| {
                 let p = problem(None);
                 let request = SolveRequest { verbose: false, stop: None, extra_options: &[], deadline: None };
-                let plan = planner::plan(&p, &request).expect("the seed problem solves");
+                let plan = plan::strategy::plan(&p, &request).expect("the seed problem solves");
                 Summary::new("c.toml".into(), &p, &plan, Vec::new())
             })
             .clone();

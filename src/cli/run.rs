@@ -14,7 +14,8 @@ use plan::io::summary::{self, Summary};
 use plan::model::problem::Problem;
 use plan::model::requirement::Requirement;
 use plan::model::trajectory::Trajectory;
-use plan::strategy::planner::{self, Plan, SolveRequest};
+use plan::strategy::SolveRequest;
+use plan::strategy::result::Plan;
 
 use crate::cli::args::{self, Cli};
 use crate::cli::error::AppError;
@@ -198,7 +199,7 @@ fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals) -> Result<Option<Pla
     // --max-seconds is one budget for the whole run: every start and round gets what is left.
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
-    let plan = planner::plan(problem, &request)?;
+    let plan = plan::strategy::plan(problem, &request)?;
     Ok(if interrupt.received().is_some() { None } else { Some(plan) })
 }
 

@@ -632,7 +632,7 @@ mod tests {
     #[ignore]
     fn seed_picture() {
         let problem = Problem::seed();
-        let solution = crate::strategy::planner::solve(&problem, &Default::default()).unwrap();
+        let solution = crate::strategy::solve::solve_once(&problem, &Default::default()).unwrap();
         std::fs::write("/tmp/plot.svg", render_svg(&problem, &solution.trajectory, None).unwrap()).unwrap();
     }
 }

@@ -19,7 +19,7 @@ use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
 use crate::model::trajectory::ObstacleClearance;
 use crate::solver::ipopt::IPOPT_VERSION;
-use crate::strategy::planner::{Inflation, Plan, RefinementStop, Round};
+use crate::strategy::result::{Inflation, Plan, RefinementStop, Round};
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
@@ -254,8 +254,8 @@ impl Summary {
         let best = plan.best();
         let solution = &best.solution;
         let t = &solution.trajectory;
-        let per_obstacle = t.path_clearance(&problem.obstacles);
-        let path_clearance = ObstacleClearance::closest(&per_obstacle).map_or(f64::INFINITY, |c| c.distance);
+        // The clearances the strategy measured on this very trajectory (once per start).
+        let path_clearance = best.path_clearance.unwrap_or(f64::INFINITY);
         let terminal_position_error = t.terminal_position_error(&problem.goal);
         let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
@@ -304,9 +304,9 @@ impl Summary {
             goal_tolerance: problem.goal_tolerance,
             goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
-            knot_clearance: t.knot_clearance(&problem.obstacles).unwrap_or(f64::INFINITY),
+            knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
-            obstacle_clearance: per_obstacle.iter().map(ObstacleJson::from).collect(),
+            obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
             requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),

@@ -59,9 +59,6 @@ pub enum IpoptError {
     OptionUnusable { options: String },
     #[error("standard output could not be restored after the solve")]
     StdoutNotRestored,
-    /// The problem cannot be handed to Ipopt in the chosen form (validated configs never are).
-    #[error("{0}")]
-    Refused(String),
 }
 
 mod sys {

@@ -76,7 +76,7 @@ impl<'p> MultipleShooting<'p> {
         MultipleShooting { problem, dynamics, jacobian, hessian }
     }
 
-    /// The bang-bang starting point (`planner::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
+    /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
     pub fn initial_guess(&self) -> Vec<f64> {
         crate::model::guess::bang_bang_guess(self.problem)
     }

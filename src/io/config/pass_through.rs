@@ -20,7 +20,7 @@ const RESERVED_IPOPT_OPTIONS: [(&str, &str); 5] = [
 /// here because the failure cannot be caught later: without HSL's libhsl.so this build ends the
 /// whole process (it calls exit after "Abort...") for these, leaving no summary. Other unusable
 /// linear solvers (ma27, ma57, ma77, ma86, pardiso, wsmp, custom) end the solve with
-/// `invalid_option`, which the planner reports as `IpoptError::OptionUnusable` (exit 2 as well).
+/// `invalid_option`, which the strategy reports as `PlanError::Solver(IpoptError::OptionUnusable)` (exit 2 as well).
 const PROCESS_ENDING_IPOPT_VALUES: [(&str, &str, &str); 2] = [
     (
         "linear_solver",

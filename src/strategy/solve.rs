@@ -1,0 +1,116 @@
+//! One solve of a problem: the configured transcription (multiple or single shooting) from a
+//! starting point, and the exact-feasibility repair of a converged multiple-shooting solution.
+
+use crate::model::cost::cost_terms;
+use crate::model::dynamics::Dynamics;
+use crate::model::guess::bang_bang_guess;
+use crate::model::problem::{Formulation, Problem};
+use crate::model::trajectory::{Trajectory, control_index};
+use crate::solver::options::{check_options_usable, ipopt_options};
+use crate::strategy::result::Solution;
+use crate::strategy::{PlanError, SolveRequest};
+use crate::transcription::nlp::MultipleShooting;
+use crate::transcription::single_shooting::SingleShooting;
+
+/// Solves `problem` once from the starting point `z` (stage-major), with the configured
+/// transcription. Single shooting uses only the controls of `z`; its states are rolled out.
+pub fn solve_once_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
+    let options = ipopt_options(problem, request.verbose, request.extra_options, request.remaining());
+    let (z, outcome) = match problem.formulation {
+        Formulation::MultipleShooting => {
+            let nlp = MultipleShooting::new(problem);
+            let mut z = z;
+            let outcome = crate::solver::solve(&nlp, &options, &mut z, request.stop, request.deadline)?;
+            check_options_usable(problem, &outcome)?;
+            if outcome.status.converged() {
+                make_exactly_feasible(problem, &mut z);
+            }
+            (z, outcome)
+        }
+        Formulation::SingleShooting => {
+            let nlp = SingleShooting::new(problem)?;
+            let mut u = nlp.controls(&z);
+            let outcome = crate::solver::solve(&nlp, &options, &mut u, request.stop, request.deadline)?;
+            check_options_usable(problem, &outcome)?;
+            (nlp.expand(&u), outcome)
+        }
+    };
+    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
+    let cost_terms = cost_terms(problem, trajectory.stages());
+    Ok(Solution { trajectory, outcome, cost_terms })
+}
+
+/// Solves `problem` once from its configured starting point (`initial_guess.from_csv`, else the
+/// seed guess), without refinement or further starts.
+pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
+    let z = problem.initial_trajectory.clone().unwrap_or_else(|| bang_bang_guess(problem));
+    solve_once_from(problem, z, request)
+}
+
+/// Re-rolls the states of a converged multiple-shooting solution from the start with its
+/// (bound-clipped) controls (`Dynamics::roll_out`), so the returned trajectory satisfies
+/// x_0 = start and x_{k+1} = A x_k + B u_k to rounding and the bounds exactly.
+///
+/// Ipopt relaxes bounds by `bound_relax_factor` (1e-8) while iterating and clips the final
+/// controls back onto them, which leaves the states of a control on its bound inconsistent with
+/// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
+fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
+    for k in 0..problem.steps {
+        let j = control_index(k);
+        for c in 0..2 {
+            z[j + c] = z[j + c].clamp(-problem.max_accel[c], problem.max_accel[c]);
+        }
+    }
+    Dynamics::new(problem.dt).roll_out(&problem.start, problem.steps, z);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory::{state_index, variable_count};
+    use crate::transcription::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShootingError};
+
+    #[test]
+    fn a_horizon_single_shooting_refuses_is_its_own_typed_error() {
+        let mut problem = Problem::seed();
+        problem.formulation = Formulation::SingleShooting;
+        problem.steps = MAX_SINGLE_SHOOTING_STEPS + 1;
+        let z = vec![0.0; variable_count(problem.steps)];
+        match solve_once_from(&problem, z, &SolveRequest::default()) {
+            Err(PlanError::SingleShooting(SingleShootingError::TooManySteps { steps, .. })) => {
+                assert_eq!(steps, MAX_SINGLE_SHOOTING_STEPS + 1)
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// Against the kinematics summed by hand from the clipped controls.
+    #[test]
+    fn make_exactly_feasible_clips_the_controls_and_re_rolls_every_state_from_the_start() {
+        let mut problem = Problem::seed();
+        problem.steps = 5;
+        problem.start = [1.0, 2.0, -0.5, 0.25];
+        let a = problem.max_accel;
+        let mut z = vec![7.0; variable_count(problem.steps)];
+        let raw = [[a[0] + 1e-8, -a[1] - 1e-8], [0.3, 0.1], [-a[0] * 2.0, a[1]], [0.0, -0.2], [a[0], 9.0]];
+        for (k, u) in raw.iter().enumerate() {
+            z[control_index(k)..control_index(k) + 2].copy_from_slice(u);
+        }
+        make_exactly_feasible(&problem, &mut z);
+        let (dt, mut p, mut v) = (problem.dt, [1.0, 2.0], [-0.5, 0.25]);
+        for k in 0..=problem.steps {
+            let x = &z[state_index(k)..state_index(k) + 4];
+            for (i, want) in [p[0], p[1], v[0], v[1]].iter().enumerate() {
+                assert!((x[i] - want).abs() < 1e-12, "x_{k}[{i}] = {} vs {want}", x[i]);
+            }
+            if k < problem.steps {
+                let u = &z[control_index(k)..control_index(k) + 2];
+                for c in 0..2 {
+                    assert_eq!(u[c], raw[k][c].clamp(-a[c], a[c]), "u_{k}[{c}] clipped onto its bound");
+                    p[c] += v[c] * dt + 0.5 * u[c] * dt * dt;
+                    v[c] += u[c] * dt;
+                }
+            }
+        }
+    }
+}
