@@ -30,3 +30,56 @@ pub fn choose(starts: &[Start]) -> usize {
     }
     chosen
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::cost::CostTerms;
+    use crate::model::trajectory::Trajectory;
+    use crate::solver::ipopt::SolveOutcome;
+    use crate::solver::status::SolveStatus;
+    use crate::strategy::result::{RefinementStop, Solution};
+
+    fn start(converged: bool, clear: bool, goal_reached: bool, cost: f64) -> Start {
+        let status = if converged { SolveStatus::Optimal } else { SolveStatus::MaxIterations };
+        let outcome = SolveOutcome { status, iterations: 1, objective: cost, solve_seconds: 0.0, stopped: false };
+        let terms = CostTerms { control: cost, smoothness: 0.0, terminal: 0.0, obstacle: 0.0 };
+        Start {
+            guess: String::new(),
+            solution: Solution {
+                trajectory: Trajectory { steps: 0, dt: 0.1, z: vec![0.0; 4] },
+                outcome,
+                cost_terms: terms,
+            },
+            cost: terms,
+            obstacle_clearance: Vec::new(),
+            path_clearance: None,
+            knot_clearance: None,
+            rounds: Vec::new(),
+            clear,
+            goal_reached,
+            refinement: RefinementStop::NotRequested,
+        }
+    }
+
+    #[test]
+    fn rank_beats_cost_and_the_earlier_start_wins_a_tie() {
+        // A cheaper start that did not converge, or missed the margin or the goal, loses.
+        assert_eq!(choose(&[start(true, true, true, 10.0), start(false, true, true, 1.0)]), 0);
+        assert_eq!(choose(&[start(false, true, true, 1.0), start(true, true, true, 10.0)]), 1);
+        assert_eq!(choose(&[start(true, false, true, 1.0), start(true, true, true, 10.0)]), 1);
+        assert_eq!(choose(&[start(true, true, false, 1.0), start(true, true, true, 10.0)]), 1);
+        // Margin kept but goal missed still beats neither kept.
+        assert_eq!(choose(&[start(true, false, false, 1.0), start(true, true, false, 10.0)]), 1);
+        // Within a rank the cheapest wins; within SAME_OPTIMUM_RELATIVE_COST the earlier one.
+        assert_eq!(
+            choose(&[start(true, true, true, 10.0), start(true, true, true, 9.0), start(true, true, true, 9.5)]),
+            1
+        );
+        assert_eq!(choose(&[start(true, true, true, 10.0), start(true, true, true, 10.0 * (1.0 - 0.5e-6))]), 0);
+        assert_eq!(choose(&[start(true, true, true, 10.0), start(true, true, true, 10.0 * (1.0 - 2e-6))]), 1);
+        // Among starts that all failed, the first is kept whatever the cost.
+        assert_eq!(choose(&[start(false, false, false, 10.0), start(false, false, false, 1.0)]), 0);
+        assert_eq!(choose(&[]), 0);
+    }
+}
