@@ -5,6 +5,7 @@
 //! Each stage's variables are contiguous, which keeps the KKT matrix block-banded.
 
 use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, Segment, SegmentClearance};
+use crate::model::dynamics::Dynamics;
 pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
 use crate::model::kinematics::{Control, POSITION, Point, State, position_of, velocity_of};
 
@@ -188,10 +189,26 @@ impl Trajectory {
     }
 }
 
+/// The roll-out: overwrites the states of the stage-major `z` (`variable_count(steps)` long) with
+/// x_0 = `start` and x_{k+1} = A x_k + B u_k (`dynamics`) under the controls u_k already in `z`,
+/// which it leaves as they are. The one definition of a dynamically feasible trajectory from its
+/// controls (single shooting's objective, the re-roll of a converged multiple-shooting
+/// solution); allocates nothing, so Ipopt's callbacks may call it.
+pub fn roll_out(dynamics: &Dynamics, start: &State, steps: usize, z: &mut [f64]) {
+    assert_eq!(z.len(), variable_count(steps), "stage vector length");
+    let mut x = *start;
+    z[state_index(0)..state_index(0) + STATE_DIM].copy_from_slice(&x);
+    for k in 0..steps {
+        let j = control_index(k);
+        let u: Control = std::array::from_fn(|c| z[j + c]);
+        x = dynamics.step(&x, &u);
+        z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::dynamics::Dynamics;
 
     #[test]
     fn index_helpers_lay_out_x0_u0_x1_u1_and_end_with_x_n() {
@@ -287,5 +304,32 @@ mod tests {
         assert!((per[0].time - 0.5f64.sqrt()).abs() < 1e-9, "{per:?}");
         assert_eq!(t.knot_clearance(&[]), None);
         assert!(t.path_clearance(&[]).is_empty());
+    }
+
+    /// Against the kinematics summed by hand (p += v dt + ½ u dt², v += u dt), not through A and B.
+    #[test]
+    fn roll_out_follows_the_kinematics_from_the_start_and_keeps_the_controls() {
+        let (dt, steps) = (0.3, 7);
+        let start = [1.0, -2.0, 0.5, 3.0];
+        let mut z = vec![f64::NAN; variable_count(steps)];
+        let controls: Vec<Control> = (0..steps).map(|k| [k as f64 - 3.0, 0.5 * (k % 3) as f64 - 0.4]).collect();
+        for (k, u) in controls.iter().enumerate() {
+            z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(u);
+        }
+        roll_out(&Dynamics::new(dt), &start, steps, &mut z);
+        let (mut p, mut v) = ([start[0], start[1]], [start[2], start[3]]);
+        for k in 0..=steps {
+            let want = [p[0], p[1], v[0], v[1]];
+            for (i, w) in want.iter().enumerate() {
+                assert!((z[state_index(k) + i] - w).abs() < 1e-12, "x_{k}[{i}]: {} vs {w}", z[state_index(k) + i]);
+            }
+            if k < steps {
+                assert_eq!(&z[control_index(k)..control_index(k) + CONTROL_DIM], &controls[k], "u_{k} unchanged");
+                for c in 0..2 {
+                    p[c] += v[c] * dt + 0.5 * controls[k][c] * dt * dt;
+                    v[c] += controls[k][c] * dt;
+                }
+            }
+        }
     }
 }

@@ -5,7 +5,7 @@ use crate::model::cost::cost_terms;
 use crate::model::dynamics::Dynamics;
 use crate::model::guess::bang_bang_guess;
 use crate::model::problem::{Formulation, Problem};
-use crate::model::trajectory::{Trajectory, control_index};
+use crate::model::trajectory::{Trajectory, control_index, roll_out};
 use crate::solver::options::{check_options_usable, ipopt_options};
 use crate::strategy::result::Solution;
 use crate::strategy::{PlanError, SolveRequest};
@@ -48,7 +48,7 @@ pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solut
 }
 
 /// Re-rolls the states of a converged multiple-shooting solution from the start with its
-/// (bound-clipped) controls (`Dynamics::roll_out`), so the returned trajectory satisfies
+/// (bound-clipped) controls (`trajectory::roll_out`), so the returned trajectory satisfies
 /// x_0 = start and x_{k+1} = A x_k + B u_k to rounding and the bounds exactly.
 ///
 /// Ipopt relaxes bounds by `bound_relax_factor` (1e-8) while iterating and clips the final
@@ -61,7 +61,7 @@ fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
             z[j + c] = z[j + c].clamp(-problem.max_accel[c], problem.max_accel[c]);
         }
     }
-    Dynamics::new(problem.dt).roll_out(&problem.start, problem.steps, z);
+    roll_out(&Dynamics::new(problem.dt), &problem.start, problem.steps, z);
 }
 
 #[cfg(test)]

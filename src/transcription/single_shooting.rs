@@ -39,7 +39,9 @@ use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 use crate::model::cost::{self, HessianLayout};
 use crate::model::dynamics::Dynamics;
 use crate::model::problem::Problem;
-use crate::model::trajectory::{CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::model::trajectory::{
+    CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, roll_out, state_index, variable_count,
+};
 use crate::transcription::nlp::{MultipleShooting, Nlp};
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
@@ -165,7 +167,7 @@ impl<'p> SingleShooting<'p> {
         z
     }
 
-    /// Puts `u` into the control slots of `z`, then rolls the states out (`Dynamics::roll_out`).
+    /// Puts `u` into the control slots of `z`, then rolls the states out (`trajectory::roll_out`).
     fn rollout(&self, u: &[f64], z: &mut [f64]) {
         let n = self.problem.steps;
         assert_eq!(u.len(), CONTROL_DIM * n, "control vector length");
@@ -173,7 +175,7 @@ impl<'p> SingleShooting<'p> {
             z[control_index(k)..control_index(k) + CONTROL_DIM]
                 .copy_from_slice(&u[CONTROL_DIM * k..CONTROL_DIM * (k + 1)]);
         }
-        self.dynamics.roll_out(&self.problem.start, n, z);
+        roll_out(&self.dynamics, &self.problem.start, n, z);
     }
 }
 
