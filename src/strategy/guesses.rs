@@ -6,9 +6,9 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 
 /// Most obstacles combined in multi-start detours (2^4 = 16 side assignments).
-pub const MAX_DETOUR_OBSTACLES: usize = 4;
+pub(crate) const MAX_DETOUR_OBSTACLES: usize = 4;
 /// How far outside an obstacle's extent a detour guess passes, m.
-pub const DETOUR_MARGIN: f64 = 0.5;
+pub(crate) const DETOUR_MARGIN: f64 = 0.5;
 
 /// A starting trajectory that follows the polyline start → waypoints → goal at constant speed.
 fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
@@ -72,7 +72,7 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
 /// to the mirror image of the guess at the same position, with "left" and "right" swapped (they
 /// swap geometrically too). Only for an obstacle centred on the line (both sides equally near)
 /// can the order of a pair of guesses differ between a problem and its mirror image.
-pub fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
+pub(crate) fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     let s = [problem.start[0], problem.start[1]];
     let g = [problem.goal[0], problem.goal[1]];
     let length = (g[0] - s[0]).hypot(g[1] - s[1]);

@@ -7,10 +7,10 @@
 //! formulation dispatch and the feasibility repair), `guesses` (multi-start detours), `refine`
 //! (the `ensure_clearance` rounds of one start and why they stopped), `select` (which start wins).
 
-pub mod guesses;
+pub(crate) mod guesses;
 pub mod refine;
 pub mod result;
-pub mod select;
+pub(crate) mod select;
 pub mod solve;
 
 use std::sync::atomic::AtomicBool;

@@ -13,7 +13,7 @@ use crate::strategy::{PlanError, SolveRequest};
 /// Most solves one `ensure_clearance` run makes per start.
 pub const MAX_CLEARANCE_ROUNDS: usize = 8;
 /// Extra inflation added each refinement round beyond the measured shortfall, m.
-pub const INFLATION_SLACK: f64 = 0.02;
+pub(crate) const INFLATION_SLACK: f64 = 0.02;
 
 fn grown(rect: &Rect, by: f64) -> Rect {
     Rect { min: [rect.min[0] - by, rect.min[1] - by], max: [rect.max[0] + by, rect.max[1] + by] }
@@ -50,7 +50,13 @@ fn samples_within_limit(problem: &Problem, current: usize, wanted: usize) -> usi
 ///   basin, which growing the rectangle by its depth does not fix, while it closes gaps;
 /// - no rectangle grows so far that it contains the start or the goal position (the distance
 ///   from either to the obstacle caps its inflation), which would trade the goal for the margin.
-pub fn next_inflation(problem: &Problem, margin: f64, first: bool, current: &[f64], clearance: &[f64]) -> Vec<f64> {
+pub(crate) fn next_inflation(
+    problem: &Problem,
+    margin: f64,
+    first: bool,
+    current: &[f64],
+    clearance: &[f64],
+) -> Vec<f64> {
     problem
         .obstacles
         .iter()
@@ -83,7 +89,7 @@ pub fn next_inflation(problem: &Problem, margin: f64, first: bool, current: &[f6
 ///
 /// `obstacles` is the union of `problem.obstacles` (built once per plan): every round's exact
 /// clearance is measured against it, and the final one is stored on the `Start`.
-pub fn refine_start(
+pub(crate) fn refine_start(
     problem: &Problem,
     obstacles: &Obstacles,
     guess: String,

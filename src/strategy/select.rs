@@ -5,7 +5,7 @@ use crate::strategy::result::Start;
 /// Two converged starts whose costs differ by less than this (relative) reached the same local
 /// optimum up to Ipopt's tolerance; the earlier start is kept, so the seed guess wins ties.
 /// Distinct homotopy classes differ by percents.
-pub const SAME_OPTIMUM_RELATIVE_COST: f64 = 1e-6;
+pub(crate) const SAME_OPTIMUM_RELATIVE_COST: f64 = 1e-6;
 
 /// Selection rank of a start: converged first, then converged with both the margin and the goal
 /// reached, then with the margin reached; the cost decides within a rank.
@@ -16,7 +16,7 @@ fn rank(s: &Start) -> (bool, bool, bool) {
 /// The index of the best start by `rank` (converged; goal and margin reached; margin reached)
 /// and, within a rank, the cheapest by the configured J (`Start::cost`); ties, and costs within
 /// `SAME_OPTIMUM_RELATIVE_COST`, go to the earlier start. 0 for an empty list.
-pub fn choose(starts: &[Start]) -> usize {
+pub(crate) fn choose(starts: &[Start]) -> usize {
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
         let best = &starts[chosen];
