@@ -288,3 +288,31 @@ fn everything_but_timing_is_deterministic() {
     assert_eq!(first["timing"]["starts"].as_array().unwrap().len(), first["starts"].as_array().unwrap().len());
     assert_eq!(without_timing(first), without_timing(second));
 }
+
+#[test]
+fn every_goal_reached_in_the_summary_includes_the_velocity() {
+    let sandbox = Sandbox::new();
+    let (run, summary) =
+        run_with_summary(&sandbox, &config("default"), &["--set", "goal.velocity_tolerance=0.001", "--require-goal"]);
+    run.expect_code(4).expect_stderr_contains("the goal velocity was missed by");
+    assert_eq!(summary["goal_reached"], false);
+    for (i, start) in summary["starts"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(start["goal_reached"], false, "start {i} disagrees with the top-level goal_reached");
+    }
+}
+
+#[test]
+fn an_unreachable_margin_is_explained_on_stderr() {
+    let sandbox = Sandbox::new();
+    let cfg = sandbox.write("corridor.toml", corridor());
+    // 0.05 m below the upper wall: no path from there can keep 0.1 m.
+    let (run, summary) = run_with_summary(
+        &sandbox,
+        &cfg,
+        &["--set", "penalty.ensure_clearance=0.1", "--set", "start.position=[0,2.95]"],
+    );
+    run.expect_code(4)
+        .expect_stderr_contains("not reached after 1 round:")
+        .expect_stderr_contains("it cannot be reached: start.position is only 0.0500 m from obstacle 0");
+    assert_eq!(summary["starts"][0]["refinement_stop"]["reason"], "unreachable");
+}

@@ -6,6 +6,7 @@ use plan::human::{exact, fixed};
 use plan::io::summary::Summary;
 use plan::model::problem::Problem;
 use plan::model::requirement::{Bound, Requirement};
+use plan::strategy::result::{Endpoint, RefinementStop};
 
 use crate::cli::args::Cli;
 
@@ -110,6 +111,26 @@ pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<F
     out
 }
 
+/// Why the chosen start's margin could never be reached, when that is why refinement stopped.
+fn unreachable_reason(summary: &Summary) -> String {
+    let Some(start) = summary.starts.get(summary.chosen_start) else { return String::new() };
+    match start.refinement_stop {
+        RefinementStop::Unreachable { endpoint, obstacle, distance } => {
+            let which = match endpoint {
+                Endpoint::Start => "start.position",
+                Endpoint::Goal => "goal.position",
+            };
+            let place = if distance < 0.0 {
+                format!("is inside obstacle {obstacle} by {} m", fixed(-distance, 4))
+            } else {
+                format!("is only {} m from obstacle {obstacle}", fixed(distance, 4))
+            };
+            format!("; it cannot be reached: {which} {place}, closer than the margin, so no path keeps it")
+        }
+        _ => String::new(),
+    }
+}
+
 /// The stderr line for a requirement that did not hold.
 pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
     match r.name {
@@ -124,10 +145,11 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
             if r.name == "ensure_clearance" {
                 let rounds = summary.rounds.len();
                 format!(
-                    "{} = {} m not reached after {rounds} round{}: the exact path {how}{at}",
+                    "{} = {} m not reached after {rounds} round{}: the exact path {how}{at}{}",
                     r.asked_by,
                     r.threshold,
-                    if rounds == 1 { "" } else { "s" }
+                    if rounds == 1 { "" } else { "s" },
+                    unreachable_reason(summary)
                 )
             } else {
                 format!("{}: the exact path {how}{at}; required clearance >= {} m", r.asked_by, r.threshold)

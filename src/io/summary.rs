@@ -299,8 +299,7 @@ impl Summary {
             cost_terms: best.cost.into(),
             terminal_position_error,
             terminal_velocity_error,
-            goal_reached: terminal_position_error <= problem.goal_tolerance
-                && terminal_velocity_error <= problem.goal_velocity_tolerance,
+            goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
             goal_tolerance: problem.goal_tolerance,
             goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,

@@ -91,6 +91,13 @@ pub struct Problem {
 }
 
 impl Problem {
+    /// Whether a trajectory ending this far from the goal reaches it: position error within
+    /// `goal.tolerance` and velocity error within `goal.velocity_tolerance` (the one definition
+    /// the strategy, the summary and `--require-goal` share).
+    pub fn goal_reached(&self, position_error: f64, velocity_error: f64) -> bool {
+        position_error <= self.goal_tolerance && velocity_error <= self.goal_velocity_tolerance
+    }
+
     /// The seed setup (`configs/default.toml`), for tests and benchmarks.
     pub fn seed() -> Problem {
         Problem {

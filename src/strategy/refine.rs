@@ -142,7 +142,9 @@ pub(crate) fn refine_start(
         if let Some(refinement) = stop {
             let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
             let cost = cost_terms(problem, solution.trajectory.stages());
-            let goal_reached = solution.trajectory.terminal_position_error(&problem.goal) <= problem.goal_tolerance;
+            let t = &solution.trajectory;
+            let goal_reached = problem
+                .goal_reached(t.terminal_position_error(&problem.goal), t.terminal_velocity_error(&problem.goal));
             let knot_clearance = solution.trajectory.knot_clearance_to(obstacles);
             return Ok(Some(Start {
                 guess,
