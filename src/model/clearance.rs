@@ -205,13 +205,21 @@ fn bracketed_root(f: impl Fn(f64) -> (f64, f64), mut lo: f64, mut hi: f64, lo_ne
 
 /// Push every root in `[0, out.hi]` of the cubic with coefficients `c` (ascending powers).
 fn push_cubic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 4]) {
-    let hi = out.hi;
-    let mut crit = Times::<4>::new(hi);
+    let mut crit = Times::<4>::new(out.hi);
     push_quadratic_roots(&mut crit, 3.0 * c[3], 2.0 * c[2], c[1]);
-    let mut knots = [0.0; 6];
+    push_monotone_roots(out, crit.as_slice(), |t| cubic(c, t));
+}
+
+/// Push the roots in `[0, out.hi]` where `f` (value and derivative) changes sign, given the
+/// critical points `crit` of `f` (the roots of its derivative): they split `[0, hi]` into pieces
+/// on which `f` is monotone, so each piece with a sign change holds exactly one root, found by
+/// [`bracketed_root`]. Shared by the cubics and the quartics.
+fn push_monotone_roots<const N: usize>(out: &mut Times<N>, crit: &[f64], f: impl Fn(f64) -> (f64, f64)) {
+    let hi = out.hi;
+    let mut knots = [0.0; 10];
     let mut n = 1;
-    for &t in crit.as_slice() {
-        if t > 0.0 && t < hi {
+    for &t in crit {
+        if t > 0.0 && t < hi && n < knots.len() - 1 {
             knots[n] = t;
             n += 1;
         }
@@ -224,12 +232,14 @@ fn push_cubic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 4]) {
         if b <= a {
             continue;
         }
-        let (fa, _) = cubic(c, a);
-        let (fb, _) = cubic(c, b);
+        let (fa, _) = f(a);
+        let (fb, _) = f(b);
         if fa == 0.0 {
             out.push(a);
-        } else if fb != 0.0 && (fa < 0.0) != (fb < 0.0) {
-            out.push(bracketed_root(|t| cubic(c, t), a, b, fa < 0.0));
+        } else if fb == 0.0 {
+            out.push(b);
+        } else if (fa < 0.0) != (fb < 0.0) {
+            out.push(bracketed_root(&f, a, b, fa < 0.0));
         }
     }
 }
@@ -313,40 +323,14 @@ fn push_quartic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 5]) {
     if c[4] == 0.0 {
         return push_cubic_roots(out, &[c[0], c[1], c[2], c[3]]);
     }
-    let hi = out.hi;
     let quartic = |t: f64| {
         let f = (((c[4] * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0];
         let df = ((4.0 * c[4] * t + 3.0 * c[3]) * t + 2.0 * c[2]) * t + c[1];
         (f, df)
     };
-    let mut crit = Times::<8>::new(hi);
+    let mut crit = Times::<8>::new(out.hi);
     push_cubic_roots(&mut crit, &[c[1], 2.0 * c[2], 3.0 * c[3], 4.0 * c[4]]);
-    let mut knots = [0.0; 10];
-    let mut n = 1;
-    for &t in crit.as_slice() {
-        if t > 0.0 && t < hi {
-            knots[n] = t;
-            n += 1;
-        }
-    }
-    knots[n] = hi;
-    n += 1;
-    knots[..n].sort_unstable_by(f64::total_cmp);
-    for w in knots[..n].windows(2) {
-        let (a, b) = (w[0], w[1]);
-        if b <= a {
-            continue;
-        }
-        let (fa, _) = quartic(a);
-        let (fb, _) = quartic(b);
-        if fa == 0.0 {
-            out.push(a);
-        } else if fb == 0.0 {
-            out.push(b);
-        } else if (fa < 0.0) != (fb < 0.0) {
-            out.push(bracketed_root(quartic, a, b, fa < 0.0));
-        }
-    }
+    push_monotone_roots(out, crit.as_slice(), quartic);
 }
 
 /// One straight piece of the boundary of a union of rectangles: the closed segment of points
