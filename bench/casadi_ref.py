@@ -4,20 +4,28 @@ independent implementation of plan's problem: it writes the reference CSVs in te
 and is the CasADi peer in the benchmarks (bench/run.sh).
 
 Usage: casadi_ref.py CONFIG.toml [--csv FILE.csv] [--json FILE.json] [--print-level 0..12]
+                     [--init TRAJECTORY.csv]
        (--out FILE.csv is the same as --csv)
 
 Reads a planner TOML config (horizon, start, goal, limits, weights, [[obstacles]],
-penalty.alpha, initial_guess.accel, solver.max_iter, solver.tol) and solves
+penalty.alpha, penalty.samples_per_step, initial_guess.accel, solver.max_iter, solver.tol) and
+solves
 
-  min  w_u sum |u_k|^2 + w_s sum |u_{k+1} - u_k|^2 + w_t |x_N - x_goal|^2 + w_o sum_{k>=1} sum P(p_k)
+  min  w_u sum |u_k|^2 + w_s sum |u_{k+1} - u_k|^2 + w_t |x_N - x_goal|^2
+       + (w_o/S) sum_{k=0}^{N-1} sum_{j=1}^{S} sum_obstacles P(p_k + v_k tau_j + 1/2 u_k tau_j^2)
   s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_x| <= a_max_x, |a_y| <= a_max_y,
 
+tau_j = j dt/S (S = penalty.samples_per_step, default 1; the sample j = S is the knot p_{k+1}
+itself, so S = 1 is the seed's sum over p_1..p_N),
 P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py), sp(z) = ln(1 + e^(alpha z))/alpha,
-from the seed's guess (X = 0, U = +accel for k < N/2, -accel after) with Ipopt (CasADi's bundled
-build, MUMPS), tol and max_iter from the config, sb=yes, no option file. Keys the seed
-formulation does not have (penalty.samples_per_step, penalty.ensure_clearance, another
-initial_guess.strategy, initial_guess.from_csv, solver.formulation, [solver.ipopt]) are refused,
-so a reference is never silently computed for another problem.
+from the seed's guess (X = 0, U = +accel for k < N/2, -accel after), or with --init from the
+states and controls of a trajectory CSV (plan's own format, same N and dt; e.g. the start
+multi-start chose, or plan's converged result, to check it as a local optimum of this model),
+with Ipopt (CasADi's bundled build, MUMPS), tol and max_iter from the config, sb=yes, no option
+file. Keys the script does not model (penalty.ensure_clearance, another initial_guess.strategy,
+initial_guess.from_csv, solver.formulation, [solver.ipopt]) are refused, so a reference is never
+silently computed for another problem. (An ensure_clearance round's refined problem is a plain
+config with its inflated obstacles and samples_per_step written out.)
 
 Writes the trajectory CSV (k,t,px,py,vx,vy,ax,ay; 12 significant digits, the precision of
 tests/reference/; the last row has no control) and prints one JSON line on stderr: ok, status,
@@ -55,7 +63,6 @@ def pair(v, what):
 
 # Keys outside the seed formulation, with the value that means "as the seed".
 NOT_MODELLED = {
-    ("penalty", "samples_per_step"): 1,
     ("penalty", "ensure_clearance"): None,
     ("initial_guess", "strategy"): "bang-bang",
     ("initial_guess", "from_csv"): None,
@@ -64,12 +71,42 @@ NOT_MODELLED = {
 }
 
 
+# Every key of plan's config schema (src/io/config/raw.rs). Anything else is refused, as plan
+# refuses it, so a misspelt key never yields a reference of the default problem. goal.tolerance,
+# goal.velocity_tolerance and solver.print_level only judge or show a result: read and unused.
+SCHEMA = {
+    "horizon": {"steps", "dt"},
+    "start": {"position", "velocity"},
+    "goal": {"position", "velocity", "tolerance", "velocity_tolerance"},
+    "limits": {"max_accel"},
+    "weights": {"control", "smoothness", "terminal", "obstacle"},
+    "obstacles": {"min", "max"},
+    "penalty": {"alpha", "samples_per_step", "ensure_clearance"},
+    "initial_guess": {"accel", "strategy", "from_csv"},
+    "solver": {"max_iter", "tol", "print_level", "formulation", "ipopt"},
+}
+
+
+def check_keys(path, c):
+    for table, value in c.items():
+        if table not in SCHEMA:
+            fail(f"{path}: unknown table or key `{table}`")
+        entries = value if table == "obstacles" and isinstance(value, list) else [value]
+        for entry in entries:
+            if not isinstance(entry, dict):
+                fail(f"{path}: `{table}` must be a table")
+            for key in entry:
+                if key not in SCHEMA[table]:
+                    fail(f"{path}: unknown key `{table}.{key}`")
+
+
 def load_config(path):
     try:
         with open(path, "rb") as f:
             c = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:
         fail(f"{path}: {e}")
+    check_keys(path, c)
     for (table, key), seed in NOT_MODELLED.items():
         value = c.get(table, {}).get(key, seed)
         if value != seed:
@@ -89,12 +126,47 @@ def load_config(path):
             obstacles=[(pair(o["min"], "obstacles.min"), pair(o["max"], "obstacles.max"))
                        for o in c.get("obstacles", [])],
             alpha=float(c.get("penalty", {}).get("alpha", 10.0)),
+            samples=samples_per_step(path, c.get("penalty", {}).get("samples_per_step", 1)),
             guess=pair(c.get("initial_guess", {}).get("accel", 1.5), "initial_guess.accel"),
             max_iter=int(c.get("solver", {}).get("max_iter", 1000)),
             tol=float(c.get("solver", {}).get("tol", 1e-8)),
         )
     except KeyError as e:
         fail(f"{path}: missing required key {e}")
+
+
+def samples_per_step(path, v):
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        fail(f"{path}: `penalty.samples_per_step` must be an integer >= 1, got {v!r}")
+    return v
+
+
+def read_init(path, cfg):
+    """States and controls (N+1 x 4, N x 2) of a plan trajectory CSV on the config's grid."""
+    N, dt = cfg["N"], cfg["dt"]
+    try:
+        with open(path) as f:
+            lines = [ln.strip() for ln in f if ln.strip()]
+    except OSError as e:
+        fail(f"--init {path}: {e}")
+    header = lines[0].split(",")
+    want = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"]
+    if header[:8] != want:
+        fail(f"--init {path}: header must start with {','.join(want)}, got {lines[0]!r}")
+    rows = [ln.split(",") for ln in lines[1:]]
+    if len(rows) != N + 1:
+        fail(f"--init {path}: {len(rows)} rows, the config's horizon needs N + 1 = {N + 1}")
+    Xi, Ui = np.zeros((N + 1, 4)), np.zeros((N, 2))
+    for k, r in enumerate(rows):
+        try:
+            if int(r[0]) != k or abs(float(r[1]) - k * dt) > 1e-9 * max(1.0, k * dt):
+                fail(f"--init {path}: row {k + 1} has k,t = {r[0]},{r[1]}, expected {k},{k * dt:g}")
+            Xi[k] = [float(x) for x in r[2:6]]
+            if k < N:
+                Ui[k] = [float(x) for x in r[6:8]]
+        except (ValueError, IndexError):
+            fail(f"--init {path}: row {k + 1} is not k,t,px,py,vx,vy,ax,ay numbers: {','.join(r)!r}")
+    return Xi, Ui
 
 
 def softplus(z, alpha):
@@ -125,8 +197,23 @@ def build(cfg):
         opti.subject_to(X[k + 1, :].T == A @ X[k, :].T + B @ U[k, :].T)
     J = (cfg["wu"] * ca.sumsqr(U) + cfg["ws"] * ca.sumsqr(U[1:, :] - U[:-1, :])
          + cfg["wt"] * ca.sumsqr(X[N, :].T - xg))
-    for k in range(1, N + 1):
-        J += cfg["wo"] * penalty(X[k, 0], X[k, 1])
+    S = cfg["samples"]
+    if S == 1:
+        # The seed's term, written as it was so the five seed references stay byte-identical.
+        for k in range(1, N + 1):
+            J += cfg["wo"] * penalty(X[k, 0], X[k, 1])
+    else:
+        # As plan's src/model/cost.rs: the knots p_1..p_N (the samples j = S), then the
+        # in-between samples p_k + v_k tau + 1/2 u_k tau^2, tau = j dt/S, j = 1..S-1; all w_o/S.
+        P = 0
+        for k in range(1, N + 1):
+            P += penalty(X[k, 0], X[k, 1])
+        for j in range(1, S):
+            tau = j * dt / S
+            for k in range(N):
+                P += penalty(X[k, 0] + tau * X[k, 2] + 0.5 * tau**2 * U[k, 0],
+                             X[k, 1] + tau * X[k, 3] + 0.5 * tau**2 * U[k, 1])
+        J += cfg["wo"] / S * P
     opti.minimize(J)
     amax = cfg["amax"]
     opti.subject_to(opti.bounded(-amax[0], U[:, 0], amax[0]))
@@ -137,6 +224,9 @@ def build(cfg):
     ui = np.zeros((N, 2))
     ui[:N // 2, :] = guess
     ui[N // 2:, :] = [-guess[0], -guess[1]]
+    if cfg.get("init") is not None:
+        Xi, ui = cfg["init"]
+        opti.set_initial(X, Xi)
     opti.set_initial(U, ui)
     return opti, X, U, J
 
@@ -155,10 +245,12 @@ def main():
     ap.add_argument("config")
     ap.add_argument("--csv", "--out", dest="csv", help="trajectory CSV to write")
     ap.add_argument("--json", help="also write the result line to this file")
+    ap.add_argument("--init", help="start from this trajectory CSV (k,t,px,py,vx,vy,ax,ay) instead of the seed's guess")
     ap.add_argument("--print-level", type=int, default=0, help="Ipopt print_level (output on stdout)")
     args = ap.parse_args()
 
     cfg = load_config(args.config)
+    cfg["init"] = read_init(args.init, cfg) if args.init else None
     t0 = time.perf_counter()
     opti, X, U, J = build(cfg)
     opti.solver("ipopt", {"print_time": False, "record_time": True},
