@@ -88,7 +88,7 @@ fn a_read_only_target_is_refused_before_solving_unless_the_user_may_write_it() {
         let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();
         expect_refused_before_work(&sandbox, &run, &before, &["ro.csv", "read-only"]);
     } else {
-        println!("skipped: the unprivileged case (setpriv cannot switch to nobody here)");
+        eprintln!("skipped: the unprivileged case (setpriv cannot switch to nobody here)");
     }
     if root {
         // Root may write a mode-444 file (as `cp` does), so replacing it is allowed; its mode stays.
@@ -295,7 +295,7 @@ fn files_are_synced_before_the_rename_and_their_directory_after_it() {
         "strace -f -qq -y -e trace=fsync,fdatasync,rename,renameat,renameat2 -o trace.txt \"$PLAN\" --config '{config}' -q --out o.csv"
     ));
     if run.code != Some(0) || !sandbox.exists("trace.txt") {
-        println!("skipped: strace cannot trace the binary here\n{run:?}");
+        eprintln!("skipped: strace cannot trace the binary here\n{run:?}");
         return;
     }
     let trace = sandbox.read_string("trace.txt");
@@ -316,7 +316,7 @@ fn files_are_synced_before_the_rename_and_their_directory_after_it() {
 #[test]
 fn another_users_file_in_a_sticky_directory_is_refused_with_advice_that_would_help() {
     if !can_run_as_nobody() {
-        println!("skipped: another_users_file_in_a_sticky_directory (setpriv cannot switch to nobody here)");
+        eprintln!("skipped: another_users_file_in_a_sticky_directory (setpriv cannot switch to nobody here)");
         return;
     }
     let sandbox = Sandbox::new();

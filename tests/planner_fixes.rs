@@ -5,7 +5,7 @@
 
 mod common;
 use common::harness::*;
-use common::scenarios::{corridor, trap};
+use common::scenarios::{config, corridor, scenario, trap};
 
 use serde_json::Value;
 
@@ -228,4 +228,57 @@ fn max_seconds_is_one_budget_for_the_whole_run() {
     assert!(num(&s["timing"], "solve_seconds") < 1.0, "{s:#}");
     assert!(list(&s, "starts").len() < 17, "the run stopped starting new starts");
     assert!(!sandbox.exists("out.csv"));
+}
+
+#[test]
+fn an_endpoint_on_a_shared_face_makes_the_margin_unreachable_at_once() {
+    // The start (0, 0) lies on the face two boxes share: inside their union, so no path keeps
+    // any margin; refinement must stop after the first solve and say why.
+    let sandbox = Sandbox::new();
+    let cfg =
+        sandbox.write("face.toml", scenario([3.0, 3.0], &[([-1.0, -1.0], [0.0, 1.0]), ([0.0, -1.0], [1.0, 1.0])]));
+    let run = sandbox.plan(&[
+        "--config",
+        &cfg,
+        "--set",
+        "penalty.ensure_clearance=0.0",
+        "--out",
+        "o.csv",
+        "--summary",
+        "s.json",
+    ]);
+    run.expect_code(4).expect_stderr_contains("it cannot be reached: start.position is inside obstacle");
+    let s = json(&sandbox.read("s.json"));
+    assert_eq!(s["rounds"].as_array().unwrap().len(), 1, "{s:#}");
+    assert_eq!(s["starts"][0]["refinement_stop"]["reason"], "unreachable");
+}
+
+#[test]
+fn a_max_cpu_time_of_the_users_own_is_not_the_run_budget() {
+    // [solver.ipopt] max_cpu_time stops each solve early; with a generous --max-seconds the run
+    // still tries every start (a per-solve failure, not the run's time limit).
+    let sandbox = Sandbox::new();
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "--config".to_string(),
+            config("two_obstacles"),
+            "--set".into(),
+            "initial_guess.strategy=\"multi-start\"".into(),
+            "--set".into(),
+            "solver.ipopt.max_cpu_time=0.001".into(),
+            "--out".into(),
+            "o.csv".into(),
+            "--summary".into(),
+            "s.json".into(),
+            "-q".into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    sandbox.plan(&args(&[]));
+    let without = json(&sandbox.read("s.json"))["starts"].as_array().unwrap().len();
+    sandbox.plan(&args(&["--max-seconds", "100"]));
+    let with = json(&sandbox.read("s.json"))["starts"].as_array().unwrap().len();
+    assert!(without > 1, "multi-start on two_obstacles has several starts");
+    assert_eq!(with, without, "--max-seconds 100 must not turn the user's max_cpu_time into the run budget");
 }

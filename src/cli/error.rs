@@ -57,7 +57,8 @@ impl AppError {
                 | IpoptError::OptionUnusable { .. } => EXIT_BAD_INPUT,
                 _ => EXIT_NOT_CONVERGED,
             },
-            AppError::Plan(PlanError::SingleShooting(_)) => EXIT_NOT_CONVERGED,
+            // A problem single shooting cannot take is bad input (validation refuses it first).
+            AppError::Plan(PlanError::SingleShooting(_)) => EXIT_BAD_INPUT,
         }
     }
 
@@ -157,6 +158,10 @@ mod tests {
             })),
             AppError::Plan(PlanError::Solver(IpoptError::OptionNul { name: "a\0b".into() })),
             AppError::Plan(PlanError::Solver(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() })),
+            AppError::Plan(PlanError::SingleShooting(SingleShootingError::TooManySteps {
+                steps: 501,
+                entries: 502_503,
+            })),
         ];
         for err in &bad_input {
             assert_eq!(err.code(), EXIT_BAD_INPUT, "{err:?}");
@@ -172,10 +177,6 @@ mod tests {
             AppError::Plan(PlanError::Solver(IpoptError::CallbackPanicked {
                 callback: "eval_f",
                 message: "boom".into(),
-            })),
-            AppError::Plan(PlanError::SingleShooting(SingleShootingError::TooManySteps {
-                steps: 501,
-                entries: 502_503,
             })),
         ];
         for err in &failures {

@@ -142,8 +142,6 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
 /// drop); exit 0.
 fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
-    // The Ipopt options a run would set, on a trivial problem: Ipopt refuses the same ones.
-    plan::solver::probe_options(&inputs.problem)?;
     let to = &inputs.to;
     for (what, destination) in [
         ("the trajectory", Some(&to.trajectory)),
@@ -155,6 +153,9 @@ fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
             drop(PendingOutput::prepare(what, d)?);
         }
     }
+    // Last, the only check that calls Ipopt: the options a run would set, on a trivial problem
+    // (Ipopt refuses the same ones).
+    plan::solver::probe_options(&inputs.problem)?;
     if !cli.quiet {
         print_warnings(cli, &inputs.warnings);
         let count = inputs.problem.obstacles.len();

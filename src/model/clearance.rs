@@ -67,6 +67,11 @@ impl Rect {
         std::array::from_fn(|i| 0.5 * (self.min[i] + self.max[i]))
     }
 
+    /// The rectangle grown by `by` on every side (shrunk for a negative `by`).
+    pub fn grown(&self, by: f64) -> Rect {
+        Rect { min: [self.min[0] - by, self.min[1] - by], max: [self.max[0] + by, self.max[1] + by] }
+    }
+
     /// Half the extent per axis, (max − min)/2.
     pub(crate) fn half_extent(&self) -> Vector {
         std::array::from_fn(|i| 0.5 * (self.max[i] - self.min[i]))

@@ -56,8 +56,10 @@ pub fn ipopt_options(
         // Ipopt wants max_cpu_time > 0; a stricter limit the user set in [solver.ipopt] stays.
         let mut limit = left.as_secs_f64().max(1e-3);
         for (name, value) in &options {
-            if let (true, OptionValue::Num(v)) = (name == "max_cpu_time", value) {
-                limit = limit.min(*v);
+            match (name == "max_cpu_time", value) {
+                (true, OptionValue::Num(v)) => limit = limit.min(*v),
+                (true, OptionValue::Int(v)) => limit = limit.min(f64::from(*v)),
+                _ => {}
             }
         }
         options.push(("max_cpu_time".to_string(), OptionValue::Num(limit)));
@@ -87,4 +89,27 @@ pub(crate) fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) ->
         listed.iter().map(|(n, v)| format!("solver.ipopt.{n} = {v}")).collect::<Vec<_>>().join(", ")
     };
     Err(IpoptError::OptionUnusable { options })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn max_cpu_time(options: &[(String, OptionValue)]) -> Option<&OptionValue> {
+        options.iter().rev().find(|(n, _)| n == "max_cpu_time").map(|(_, v)| v)
+    }
+
+    #[test]
+    fn the_run_budget_never_loosens_a_stricter_max_cpu_time_integer_or_number() {
+        let mut p = Problem::seed();
+        let budget = Some(Duration::from_secs(100));
+        assert_eq!(max_cpu_time(&ipopt_options(&p, false, &[], budget)), Some(&OptionValue::Num(100.0)));
+        for own in [OptionValue::Int(1), OptionValue::Num(1.0)] {
+            p.solver.ipopt = vec![("max_cpu_time".to_string(), own)];
+            assert_eq!(max_cpu_time(&ipopt_options(&p, false, &[], budget)), Some(&OptionValue::Num(1.0)));
+        }
+        // Without a budget the user's own option is passed as given.
+        p.solver.ipopt = vec![("max_cpu_time".to_string(), OptionValue::Int(1))];
+        assert_eq!(max_cpu_time(&ipopt_options(&p, false, &[], None)), Some(&OptionValue::Int(1)));
+    }
 }

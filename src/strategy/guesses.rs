@@ -1,7 +1,7 @@
 //! The multi-start guesses: polylines from start to goal that pass each of the obstacles nearest
 //! the straight line on a chosen side (`detour_guesses`). The seed guess is `model::guess`.
 
-use crate::model::clearance::{Rect, Segment, segment_clearance};
+use crate::model::clearance::{Segment, segment_clearance};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 
@@ -88,9 +88,8 @@ pub(crate) fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
     ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     ranked.truncate(MAX_DETOUR_OBSTACLES);
     let mut chosen: Vec<usize> = ranked.iter().map(|&(_, i)| i).collect();
-    let centre = |r: &Rect| [(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0];
     chosen.sort_by(|&a, &b| {
-        along(centre(&problem.obstacles[a])).total_cmp(&along(centre(&problem.obstacles[b]))).then(a.cmp(&b))
+        along(problem.obstacles[a].centre()).total_cmp(&along(problem.obstacles[b].centre())).then(a.cmp(&b))
     });
 
     // Per chosen obstacle: (waypoint along the line, left offset, right offset, near side first).
@@ -102,7 +101,7 @@ pub(crate) fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
             let left_offset = corners.iter().map(|&c| across(c)).fold(f64::NEG_INFINITY, f64::max) + DETOUR_MARGIN;
             let right_offset = corners.iter().map(|&c| across(c)).fold(f64::INFINITY, f64::min) - DETOUR_MARGIN;
             let left_first = left_offset.abs() <= right_offset.abs();
-            (o, along(centre(r)), left_offset, right_offset, left_first)
+            (o, along(r.centre()), left_offset, right_offset, left_first)
         })
         .collect();
 
@@ -125,6 +124,7 @@ pub(crate) fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::clearance::Rect;
     use crate::model::guess::tests::{assert_close, transform_z, transformed};
 
     #[test]

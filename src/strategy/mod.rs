@@ -91,10 +91,10 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanE
             break;
         };
         let stopped = start.solution.outcome.stopped;
-        // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] is an ordinary failure.
-        timed_out |= request.deadline.is_some()
-            && (start.refinement == RefinementStop::TimeLimit
-                || start.solution.outcome.status == SolveStatus::MaxCpuTime);
+        // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] that stops a solve
+        // while the budget lasts is an ordinary failure of that start.
+        timed_out |= start.refinement == RefinementStop::TimeLimit
+            || (start.solution.outcome.status == SolveStatus::MaxCpuTime && request.out_of_time());
         starts.push(start);
         if stopped || timed_out {
             break;

@@ -1,7 +1,7 @@
 //! The `ensure_clearance` refinement of one start: solve, measure the exact path's clearance,
 //! grow the violated obstacles and sample the penalty more finely, re-solve; and why it stopped.
 
-use crate::model::clearance::{Obstacles, Rect, signed_distance};
+use crate::model::clearance::Obstacles;
 use crate::model::cost::cost_terms;
 use crate::model::problem::{MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem};
 use crate::model::trajectory::ObstacleClearance;
@@ -15,16 +15,13 @@ pub const MAX_CLEARANCE_ROUNDS: usize = 8;
 /// Extra inflation added each refinement round beyond the measured shortfall, m.
 pub(crate) const INFLATION_SLACK: f64 = 0.02;
 
-fn grown(rect: &Rect, by: f64) -> Rect {
-    Rect { min: [rect.min[0] - by, rect.min[1] - by], max: [rect.max[0] + by, rect.max[1] + by] }
-}
-
-/// The first obstacle (by index) that the start or goal position is closer than `margin` to:
-/// then no path can keep the margin.
-fn margin_unreachable(problem: &Problem, margin: f64) -> Option<RefinementStop> {
+/// The first obstacle (by index) that the start or goal position is closer than `margin` to,
+/// measured as the path's clearance is (to the union: a point on a face two obstacles share is
+/// inside both): then no path can keep the margin.
+fn margin_unreachable(problem: &Problem, obstacles: &Obstacles, margin: f64) -> Option<RefinementStop> {
     for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
-        for (obstacle, r) in problem.obstacles.iter().enumerate() {
-            let distance = signed_distance([x[0], x[1]], r);
+        for obstacle in 0..problem.obstacles.len() {
+            let distance = obstacles.obstacle_distance([x[0], x[1]], obstacle);
             if distance < margin {
                 return Some(RefinementStop::Unreachable { endpoint, obstacle, distance });
             }
@@ -52,6 +49,7 @@ fn samples_within_limit(problem: &Problem, current: usize, wanted: usize) -> usi
 ///   from either to the obstacle caps its inflation), which would trade the goal for the margin.
 pub(crate) fn next_inflation(
     problem: &Problem,
+    obstacles: &Obstacles,
     margin: f64,
     first: bool,
     current: &[f64],
@@ -61,7 +59,7 @@ pub(crate) fn next_inflation(
         .obstacles
         .iter()
         .enumerate()
-        .map(|(i, r)| {
+        .map(|(i, _)| {
             let d = clearance[i];
             if d >= margin {
                 return current[i];
@@ -70,7 +68,7 @@ pub(crate) fn next_inflation(
             let wanted = if first { margin.max(current[i]) } else { current[i] + step };
             let room = [&problem.start, &problem.goal]
                 .iter()
-                .map(|x| signed_distance([x[0], x[1]], r))
+                .map(|x| obstacles.obstacle_distance([x[0], x[1]], i))
                 .fold(f64::INFINITY, f64::min);
             wanted.min(room.max(current[i]))
         })
@@ -104,6 +102,8 @@ pub(crate) fn refine_start(
     let mut growth = vec![0.0; problem.obstacles.len()];
     let mut z = z;
     let mut rounds = Vec::new();
+    // Known before any solve; reported in preference to what the rounds then do.
+    let unreachable = problem.ensure_clearance.and_then(|margin| margin_unreachable(problem, obstacles, margin));
     loop {
         let solution = solve_once_from(&refined, z, request)?;
         let per_obstacle = solution.trajectory.path_clearance_to(obstacles);
@@ -132,9 +132,9 @@ pub(crate) fn refine_start(
             (Some(_), None) => Some(RefinementStop::MarginReached),
             (Some(margin), Some(d)) if d >= margin => Some(RefinementStop::MarginReached),
             _ if solution.outcome.stopped => Some(RefinementStop::Interrupted),
-            _ if status == SolveStatus::MaxCpuTime && request.deadline.is_some() => Some(RefinementStop::TimeLimit),
+            _ if status == SolveStatus::MaxCpuTime && request.out_of_time() => Some(RefinementStop::TimeLimit),
+            _ if unreachable.is_some() => unreachable,
             _ if !status.converged() => Some(RefinementStop::NotConverged),
-            (Some(margin), _) if margin_unreachable(problem, margin).is_some() => margin_unreachable(problem, margin),
             _ if rounds.len() >= MAX_CLEARANCE_ROUNDS => Some(RefinementStop::RoundLimit),
             _ if request.out_of_time() => Some(RefinementStop::TimeLimit),
             _ => None,
@@ -161,10 +161,10 @@ pub(crate) fn refine_start(
         }
         let margin = problem.ensure_clearance.unwrap_or(0.0);
         let distances: Vec<f64> = per_obstacle.iter().map(|c| c.distance).collect();
-        growth = next_inflation(problem, margin, rounds.len() == 1, &growth, &distances);
+        growth = next_inflation(problem, obstacles, margin, rounds.len() == 1, &growth, &distances);
         let wanted = (refined.samples_per_step * 2).max(4);
         refined.samples_per_step = samples_within_limit(problem, refined.samples_per_step, wanted);
-        refined.obstacles = problem.obstacles.iter().zip(&growth).map(|(r, &by)| grown(r, by)).collect();
+        refined.obstacles = problem.obstacles.iter().zip(&growth).map(|(r, &by)| r.grown(by)).collect();
         z = solution.trajectory.z;
     }
 }
@@ -172,6 +172,7 @@ pub(crate) fn refine_start(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::clearance::Rect;
     use crate::model::guess::tests::assert_close;
 
     #[test]
@@ -186,15 +187,16 @@ mod tests {
             Rect { min: [19.0, 0.3], max: [21.0, 1.0] }, // 3: 0.3 m from the goal
         ];
         let margin = 0.1;
+        let union = Obstacles::new(&p.obstacles);
         // Round 1: violated obstacles are grown by the margin, the clear wall is not.
-        let first = next_inflation(&p, margin, true, &[0.0; 4], &[3.0, -0.5, 0.04, 0.05]);
+        let first = next_inflation(&p, &union, margin, true, &[0.0; 4], &[3.0, -0.5, 0.04, 0.05]);
         assert_eq!(first, vec![0.0, 0.1, 0.1, 0.1]);
         // Later: by the shortfall plus the slack, at most margin + slack per round, never past
         // the start or goal; a now-clear obstacle keeps its inflation.
-        let later = next_inflation(&p, margin, false, &first, &[2.9, -0.5, 0.04, 0.12]);
+        let later = next_inflation(&p, &union, margin, false, &first, &[2.9, -0.5, 0.04, 0.12]);
         let want = [0.0, 0.1 + 0.1 + INFLATION_SLACK, 0.1 + (0.1 - 0.04) + INFLATION_SLACK, 0.1];
         assert_close(&later, &want, 1e-12, "second refinement");
-        let capped = next_inflation(&p, margin, false, &[0.0, 0.0, 0.0, 0.25], &[3.0, 1.0, 1.0, -0.2]);
+        let capped = next_inflation(&p, &union, margin, false, &[0.0, 0.0, 0.0, 0.25], &[3.0, 1.0, 1.0, -0.2]);
         assert_close(&capped, &[0.0, 0.0, 0.0, 0.3], 1e-12, "capped at the goal's distance 0.3 m");
     }
 
@@ -214,14 +216,15 @@ mod tests {
     #[test]
     fn margin_is_unreachable_when_the_start_or_goal_is_within_it() {
         let mut p = Problem::seed();
-        assert_eq!(margin_unreachable(&p, 0.5), None);
+        let union = Obstacles::new(&p.obstacles);
+        assert_eq!(margin_unreachable(&p, &union, 0.5), None);
         p.goal = [5.0, 5.75, 0.0, 0.0]; // 0.25 m above the block's top edge y = 5.5
-        match margin_unreachable(&p, 0.5) {
+        match margin_unreachable(&p, &union, 0.5) {
             Some(RefinementStop::Unreachable { endpoint: Endpoint::Goal, obstacle: 0, distance }) => {
                 assert_eq!(distance, 0.25)
             }
             other => panic!("{other:?}"),
         }
-        assert_eq!(margin_unreachable(&p, 0.25), None, "exactly at the margin is reachable");
+        assert_eq!(margin_unreachable(&p, &union, 0.25), None, "exactly at the margin is reachable");
     }
 }

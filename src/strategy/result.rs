@@ -94,7 +94,8 @@ pub struct Start {
     pub rounds: Vec<Round>,
     /// `ensure_clearance` reached (true without the option).
     pub clear: bool,
-    /// The final terminal position error is within `goal.tolerance`.
+    /// The final trajectory reaches the goal (`Problem::goal_reached`: position within
+    /// `goal.tolerance` and velocity within `goal.velocity_tolerance`).
     pub goal_reached: bool,
     /// Why the refinement stopped (`NotRequested` without `ensure_clearance`).
     pub refinement: RefinementStop,

@@ -42,7 +42,7 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{
     CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, roll_out, state_index, variable_count,
 };
-use crate::transcription::nlp::{MultipleShooting, Nlp};
+use crate::transcription::nlp::Nlp;
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
@@ -147,10 +147,9 @@ impl<'p> SingleShooting<'p> {
         Ok(SingleShooting { problem, dynamics, d, layout, targets, scratch: RefCell::new(scratch) })
     }
 
-    /// The seed's bang-bang controls (`MultipleShooting::initial_guess` without the states):
-    /// U = +accel for k < N/2 and −accel for k ≥ N/2.
+    /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
     pub fn initial_guess(&self) -> Vec<f64> {
-        self.controls(&MultipleShooting::new(self.problem).initial_guess())
+        self.controls(&crate::model::guess::bang_bang_guess(self.problem))
     }
 
     /// The controls U of a stage-major vector z (`variable_count(N)` long), e.g. a warm start.
