@@ -13,7 +13,7 @@ use plan::io::paths::{self, Destination};
 use plan::io::summary::{self, Summary};
 use plan::model::problem::Problem;
 use plan::model::requirement::Requirement;
-use plan::model::trajectory::Trajectory;
+use plan::model::trajectory::{ObstacleClearance, Trajectory};
 use plan::strategy::SolveRequest;
 use plan::strategy::result::Plan;
 
@@ -212,6 +212,8 @@ struct Assessed<'p> {
     converged: bool,
     write_trajectory: bool,
     trajectory: &'p Trajectory,
+    /// The returned trajectory's closest approach, as the strategy measured it.
+    closest: Option<ObstacleClearance>,
 }
 
 impl Assessed<'_> {
@@ -256,7 +258,8 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     });
     summary.requirements = summary::Requirements(requirements);
     summary.trajectory_written = write_trajectory;
-    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory })
+    let closest = ObstacleClearance::closest(&best.obstacle_clearance);
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest })
 }
 
 /// Writes the trajectory and the plot only when they show a converged result (or are asked for
@@ -269,13 +272,13 @@ fn stage_and_publish(
     interrupt: &Signals,
     started: Instant,
 ) -> Result<bool, AppError> {
-    let Assessed { summary, rows, converged, write_trajectory, trajectory, .. } = assessed;
+    let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, .. } = assessed;
     let mut staged = Vec::new();
     if *write_trajectory {
         staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
         if let Some(pending) = pending.plot {
             let banner = (!*converged).then(|| format!("not converged: {}", summary.status));
-            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, banner.as_deref())?;
+            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref())?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
     } else {

@@ -13,6 +13,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+#[cfg(test)]
 use crate::model::clearance::Rect;
 use crate::model::cost::cost_terms;
 use crate::model::problem::Problem;
@@ -64,6 +65,7 @@ fn draw_error<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) ->
 /// The closest approach of the continuous path that the picture marks
 /// ([`ObstacleClearance::closest`] of `Trajectory::path_clearance`); `None` without obstacles
 /// or without a segment (a single point has no path to mark).
+#[cfg(test)]
 pub(crate) fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> Option<ObstacleClearance> {
     if trajectory.steps == 0 {
         return None;
@@ -175,17 +177,23 @@ fn short(x: f64) -> String {
     }
 }
 
-/// Renders the picture of `problem` and `trajectory` as SVG text. A `banner` (e.g.
-/// "not converged: max_iterations") heads the picture in red, so a failed result that is drawn
-/// anyway cannot pass for a good one.
-pub fn render_svg(problem: &Problem, trajectory: &Trajectory, banner: Option<&str>) -> Result<String, PlotError> {
+/// Renders the picture of `problem` and `trajectory` as SVG text. `closest` is the trajectory's
+/// closest approach as the strategy already measured it (`Start::obstacle_clearance`; the
+/// tests measure it with `closest_approach`). A `banner` (e.g. "not converged: max_iterations") heads the picture in red, so a
+/// failed result that is drawn anyway cannot pass for a good one.
+pub fn render_svg(
+    problem: &Problem,
+    trajectory: &Trajectory,
+    closest: Option<ObstacleClearance>,
+    banner: Option<&str>,
+) -> Result<String, PlotError> {
     if trajectory.steps != problem.steps {
         return Err(PlotError::StepMismatch { trajectory: trajectory.steps, problem: problem.steps });
     }
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, problem, trajectory, banner).map_err(draw_error)?;
+        draw(&root, problem, trajectory, closest, banner).map_err(draw_error)?;
         root.present().map_err(draw_error)?;
     }
     Ok(svg)
@@ -195,10 +203,10 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     problem: &Problem,
     trajectory: &Trajectory,
+    clearance: Option<ObstacleClearance>,
     banner: Option<&str>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let clearance = closest_approach(&problem.obstacles, trajectory);
     let cost = cost_terms(problem, trajectory.stages()).total();
     let mut title = format!("cost J = {}", short(cost));
     if let Some(c) = &clearance {
@@ -528,7 +536,9 @@ mod tests {
     #[test]
     fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
         let problem = problem_with_two_obstacles();
-        let svg = render_svg(&problem, &rollout(&problem), None).unwrap();
+        let svg =
+            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None)
+                .unwrap();
         assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{}", &svg[..200.min(svg.len())]);
         assert!(svg.trim_end().ends_with("</svg>"));
         let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", OBSTACLE_FILL.0, OBSTACLE_FILL.1, OBSTACLE_FILL.2);
@@ -563,7 +573,9 @@ mod tests {
         let mut problem = Problem::seed();
         problem.max_accel = [3.0, 2.5];
         problem.obstacles.clear();
-        let svg = render_svg(&problem, &rollout(&problem), None).unwrap();
+        let svg =
+            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None)
+                .unwrap();
         assert!(svg.contains("±max_accel x = 3.000") && svg.contains("±max_accel y = 2.500"));
         assert!(!svg.contains(LEGEND_CLEARANCE) && !svg.contains(LEGEND_OBSTACLE));
         assert!(!svg.contains("#E8A27C"));
@@ -623,7 +635,7 @@ mod tests {
         let mut traj = rollout(&problem);
         traj.steps = 0;
         traj.z.truncate(4);
-        assert!(matches!(render_svg(&problem, &traj, None), Err(PlotError::StepMismatch { .. })));
+        assert!(matches!(render_svg(&problem, &traj, None, None), Err(PlotError::StepMismatch { .. })));
     }
 
     /// Writes the solved seed problem's picture to /tmp/plot.svg (needs Ipopt):
@@ -633,6 +645,16 @@ mod tests {
     fn seed_picture() {
         let problem = Problem::seed();
         let solution = crate::strategy::solve::solve_once(&problem, &Default::default()).unwrap();
-        std::fs::write("/tmp/plot.svg", render_svg(&problem, &solution.trajectory, None).unwrap()).unwrap();
+        std::fs::write(
+            "/tmp/plot.svg",
+            render_svg(
+                &problem,
+                &solution.trajectory,
+                closest_approach(&problem.obstacles, &solution.trajectory),
+                None,
+            )
+            .unwrap(),
+        )
+        .unwrap();
     }
 }

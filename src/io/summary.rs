@@ -375,3 +375,80 @@ impl Summary {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::requirement::Bound;
+    use crate::strategy::{SolveRequest, plan};
+
+    /// The summary of a real solve of `problem`.
+    fn summary_of(problem: &Problem) -> Summary {
+        let plan = plan(problem, &SolveRequest::default()).unwrap();
+        Summary::new("c.toml".into(), problem, &plan, Vec::new())
+    }
+
+    fn obstacle(obstacle: usize, distance: f64) -> ObstacleJson {
+        ObstacleJson { obstacle, distance, segment: 0, time: 0.0, position: [0.0; 2] }
+    }
+
+    #[test]
+    fn penetrations_are_the_obstacles_entered_deepest_first_ties_by_index() {
+        let mut s = summary_of(&Problem::seed());
+        s.obstacle_clearance =
+            vec![obstacle(0, 0.3), obstacle(1, -0.2), obstacle(2, 0.0), obstacle(3, -0.5), obstacle(4, -0.2)];
+        let order: Vec<usize> = s.penetrations().iter().map(|c| c.obstacle).collect();
+        assert_eq!(order, [3, 1, 4], "touching (0.0) is not entering");
+    }
+
+    #[test]
+    fn requirements_serialise_as_an_object_keyed_by_name_with_their_verdict() {
+        let r = |name, measured| Requirement {
+            name,
+            asked_by: "--strict",
+            threshold: 0.0,
+            measured,
+            bound: Bound::AtLeast,
+            unit: "m",
+        };
+        let json =
+            serde_json::to_value(Requirements(vec![r("clearance", -0.25), r("ensure_clearance", f64::INFINITY)]))
+                .unwrap();
+        assert_eq!(
+            json,
+            serde_json::json!({
+                "clearance": {"asked_by": "--strict", "bound": ">=", "threshold": 0.0, "measured": -0.25, "unit": "m", "held": false},
+                "ensure_clearance": {"asked_by": "--strict", "bound": ">=", "threshold": 0.0, "measured": "inf", "unit": "m", "held": true},
+            })
+        );
+    }
+
+    #[test]
+    fn the_summary_of_a_solve_reads_the_strategys_measurements() {
+        let problem = Problem::seed();
+        let s = summary_of(&problem);
+        assert_eq!((s.status, s.converged, s.schema_version, s.steps), ("optimal", true, SCHEMA_VERSION, 20));
+        assert!(s.collision_free && s.path_clearance > 0.3 && s.knot_clearance >= s.path_clearance);
+        assert_eq!(s.obstacle_clearance.len(), 1);
+        assert_eq!(s.obstacle_clearance[0].distance, s.path_clearance);
+        assert!(s.goal_reached && s.terminal_position_error < problem.goal_tolerance);
+        assert_eq!(s.timing.starts.len(), s.starts.len());
+        // Without obstacles the clearances are infinite, not missing, and the line says so.
+        let mut free = problem.clone();
+        free.obstacles.clear();
+        let s = summary_of(&free);
+        assert_eq!((s.path_clearance, s.knot_clearance), (f64::INFINITY, f64::INFINITY));
+        assert!(s.collision_free && s.human().contains("no obstacles"));
+    }
+
+    #[test]
+    fn the_human_report_marks_a_collision() {
+        let mut problem = Problem::seed();
+        problem.weights.obstacle = 0.0;
+        let s = summary_of(&problem);
+        assert!(!s.collision_free);
+        let text = s.human();
+        assert!(text.contains("— COLLIDES"), "{text}");
+        assert_eq!(text.lines().count(), 2, "{text}");
+    }
+}
