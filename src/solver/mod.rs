@@ -16,7 +16,7 @@ use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
 
 /// One Ipopt solve of `nlp` from `x`, until `stop` is raised or `deadline` passes; in a debug build
 /// through the fault injector when `PLAN_FAULT` asks for one.
-pub fn solve<P: Nlp>(
+pub fn solve_nlp<P: Nlp>(
     nlp: &P,
     options: &[(String, OptionValue)],
     x: &mut [f64],

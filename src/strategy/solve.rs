@@ -20,7 +20,7 @@ pub fn solve_once_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_
         Formulation::MultipleShooting => {
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
-            let outcome = crate::solver::solve(&nlp, &options, &mut z, request.stop, request.deadline)?;
+            let outcome = crate::solver::solve_nlp(&nlp, &options, &mut z, request.stop, request.deadline)?;
             check_options_usable(problem, &outcome)?;
             if outcome.status.converged() {
                 make_exactly_feasible(problem, &mut z);
@@ -30,7 +30,7 @@ pub fn solve_once_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_
         Formulation::SingleShooting => {
             let nlp = SingleShooting::new(problem)?;
             let mut u = nlp.controls(&z);
-            let outcome = crate::solver::solve(&nlp, &options, &mut u, request.stop, request.deadline)?;
+            let outcome = crate::solver::solve_nlp(&nlp, &options, &mut u, request.stop, request.deadline)?;
             check_options_usable(problem, &outcome)?;
             (nlp.expand(&u), outcome)
         }
