@@ -198,7 +198,7 @@ pub(crate) fn parse(args: impl IntoIterator<Item = impl Into<OsString> + Clone>)
 
 /// Clap's rendered error as plan's message: its first paragraph on one line (without clap's own
 /// `error: ` prefix), then any further lines (tip, `Usage:`, `--help` pointer) as they are.
-fn clap_message(e: &clap::Error) -> String {
+pub(crate) fn clap_message(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut paragraphs = text.split("\n\n").map(str::trim).filter(|p| !p.is_empty());
     let first = paragraphs.next().unwrap_or("invalid command line");

@@ -34,6 +34,16 @@ pub(crate) enum AppError {
     Plot(#[from] plan::io::plot::PlotError),
     #[error("cannot install the SIGINT/SIGTERM handler: {0}")]
     Signal(std::io::Error),
+    /// `plan sweep`: a bad spec.
+    #[error(transparent)]
+    Spec(#[from] plan::io::sweep::spec::SpecError),
+    /// `plan sweep --resume`: a journal that cannot be read.
+    #[error(transparent)]
+    Journal(#[from] plan::io::sweep::journal::JournalError),
+    /// `plan sweep`: a failure once the sweep is under way (a worker that cannot be started, a
+    /// journal that cannot be written); what is in the journal so far is kept.
+    #[error("{0}")]
+    Sweep(String),
 }
 
 impl AppError {
@@ -49,8 +59,10 @@ impl AppError {
             | AppError::Output(_)
             | AppError::Reference(_)
             | AppError::Usage(_)
-            | AppError::Dense(_) => EXIT_BAD_INPUT,
-            AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
+            | AppError::Dense(_)
+            | AppError::Spec(_)
+            | AppError::Journal(_) => EXIT_BAD_INPUT,
+            AppError::Plot(_) | AppError::Signal(_) | AppError::Sweep(_) => EXIT_NOT_CONVERGED,
             AppError::Ipopt(e) | AppError::Plan(PlanError::Solver(e)) => match e {
                 IpoptError::OptionRejected { .. }
                 | IpoptError::OptionNul { .. }

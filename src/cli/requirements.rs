@@ -10,8 +10,23 @@ use plan::strategy::result::{Endpoint, RefinementStop};
 
 use crate::cli::args::Cli;
 
+/// The requirement flags of a run (`plan sweep` has none: its points are judged as
+/// `plan --config BASE --set …` would judge them).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Asks {
+    pub(crate) require_clearance: Option<f64>,
+    pub(crate) strict: bool,
+    pub(crate) require_goal: bool,
+}
+
+impl Asks {
+    pub(crate) fn of(cli: &Cli) -> Asks {
+        Asks { require_clearance: cli.require_clearance, strict: cli.strict, require_goal: cli.require_goal }
+    }
+}
+
 /// Every requirement the run was asked to meet, from the flags and the config.
-pub(crate) fn requirements(cli: &Cli, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
+pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
     let mut out = Vec::new();
     let clearance = match (cli.require_clearance, cli.strict) {
         // With --strict a negative margin is raised to 0, and then it is --strict that asks.
@@ -231,7 +246,7 @@ mod tests {
     type Row = (&'static str, &'static str, f64, f64, Bound, &'static str);
 
     fn list(flags: &[&str], ensure_clearance: Option<f64>) -> Vec<Row> {
-        requirements(&cli(flags), &problem(ensure_clearance), &summary())
+        requirements(Asks::of(&cli(flags)), &problem(ensure_clearance), &summary())
             .into_iter()
             .map(|r| (r.name, r.asked_by, r.threshold, r.measured, r.bound, r.unit))
             .collect()

@@ -20,13 +20,17 @@ use plan::strategy::result::Plan;
 use crate::cli::args::{self, Cli};
 use crate::cli::error::AppError;
 use crate::cli::report::{self, Verdicts};
-use crate::cli::requirements::{self, Finding};
+use crate::cli::requirements::{self, Asks, Finding};
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, EXIT_OK, Outcome};
 
 /// Runs the planner for the given command line and returns the process exit code.
 pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Result<ExitCode, AppError> {
     let started = Instant::now();
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    if args.get(1).is_some_and(|a| a == "sweep") {
+        return crate::cli::sweep::run(args.into_iter().skip(2));
+    }
     let cli = args::parse(args)?;
     // 1. Everything that can be wrong with the input is found before any Ipopt call.
     let loaded = load_config(&cli)?;
@@ -93,6 +97,7 @@ struct Destinations {
 /// each output goes.
 struct Inputs {
     problem: Problem,
+    problem_hash: String,
     warnings: Vec<String>,
     reference: Option<Reference>,
     to: Destinations,
@@ -116,6 +121,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         ("initial_guess.from_csv", loaded.from_csv.as_deref()),
     ];
     paths::check_clashes(&outputs, &inputs).map_err(|e| AppError::Usage(e.to_string()))?;
+    let problem_hash = config::problem_hash(&loaded);
     let Loaded { mut problem, mut warnings, .. } = loaded;
     if cli.quiet {
         // -q promises nothing on stderr but errors: it wins over solver.print_level.
@@ -136,7 +142,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         None => None,
     };
     warnings.extend(reference.as_ref().and_then(|r| r.ignored_warning("--compare")));
-    Ok(Inputs { problem, warnings, reference, to })
+    Ok(Inputs { problem, problem_hash, warnings, reference, to })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
@@ -232,8 +238,10 @@ impl Assessed<'_> {
 fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>, AppError> {
     let best = plan.best();
     let trajectory = &best.solution.trajectory;
-    let converged = best.converged() && !plan.timed_out;
+    let converged = converged(plan);
     let mut summary = Summary::new(cli.config.clone(), &inputs.problem, plan, inputs.warnings.clone());
+    summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.problem_hash = inputs.problem_hash.clone();
     let write_trajectory = converged || cli.write_failed;
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
     let rows = if write_trajectory || inputs.reference.is_some() {
@@ -248,8 +256,23 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
         let tolerances = compare::Tolerances { absolute: cli.tol, relative: cli.rtol };
         summary.compare = Some(compare::compare(&rows, reference, &tolerances).of_trajectory_written(write_trajectory));
     }
-    let requirements = requirements::requirements(cli, &inputs.problem, &summary);
-    let findings = requirements::findings(&summary, &requirements);
+    let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
+    summary.trajectory_written = write_trajectory;
+    let closest = ObstacleClearance::closest(&best.obstacle_clearance);
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest })
+}
+
+/// Whether a run converged: its chosen start did, within the run's time budget.
+pub(crate) fn converged(plan: &Plan) -> bool {
+    plan.best().converged() && !plan.timed_out
+}
+
+/// Judges a solved run whose summary is complete but for its verdicts (`compare` set when it
+/// ran): the requirements, the findings (added to its warnings), the exit code. The one
+/// definition of the exit code of a run, for `plan` and for every point of `plan sweep`.
+pub(crate) fn judge(summary: &mut Summary, problem: &Problem, asks: Asks, converged: bool) -> Vec<Finding> {
+    let requirements = requirements::requirements(asks, problem, summary);
+    let findings = requirements::findings(summary, &requirements);
     summary.warnings.extend(findings.iter().map(|f| f.text.clone()));
     summary.exit_code = verdict::exit_code(Outcome {
         converged,
@@ -257,9 +280,7 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
         requirements_held: requirements.iter().all(Requirement::held),
     });
     summary.requirements = summary::Requirements(requirements);
-    summary.trajectory_written = write_trajectory;
-    let closest = ObstacleClearance::closest(&best.obstacle_clearance);
-    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest })
+    findings
 }
 
 /// Writes the trajectory and the plot only when they show a converged result (or are asked for

@@ -12,3 +12,4 @@ pub mod overrides;
 pub mod paths;
 pub mod plot;
 pub mod summary;
+pub mod sweep;

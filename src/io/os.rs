@@ -109,6 +109,51 @@ pub fn die_by_sigpipe() -> u8 {
     128 + libc::SIGPIPE as u8
 }
 
+/// Asks the kernel to SIGKILL this process when its parent dies (a sweep worker, whose
+/// coordinator may be killed with SIGKILL), then checks that the parent is still `parent`
+/// (it may have died before the request). `false`: it is gone.
+pub fn die_with_parent(parent: u32) -> io::Result<bool> {
+    // SAFETY: PR_SET_PDEATHSIG takes a signal number and has no memory-safety preconditions.
+    if unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong, 0, 0, 0) } != 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: getppid has no preconditions and cannot fail.
+    Ok(unsafe { libc::getppid() } as u32 == parent)
+}
+
+/// Sends SIGTERM to process `pid` (a sweep worker this process started and has not reaped).
+pub fn terminate(pid: u32) -> io::Result<()> {
+    // SAFETY: kill(2) has no memory-safety preconditions; the pid is a child not yet waited for,
+    // so it cannot have been reused.
+    if unsafe { libc::kill(pid as libc::pid_t, libc::SIGTERM) } != 0 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// syncfs(2): writes every dirty page of the file system holding `file` to disk (a sweep's
+/// thousands of trajectory files at once, before its results are published).
+pub fn sync_file_system(file: &File) -> io::Result<()> {
+    use std::os::fd::AsRawFd;
+    // SAFETY: the descriptor is open for the lifetime of the borrow.
+    if unsafe { libc::syncfs(file.as_raw_fd()) } != 0 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// Takes an exclusive advisory lock (flock(2)) on an open file without waiting; `false` when
+/// another process holds it. Released when the file is closed.
+pub fn try_lock(file: &File) -> io::Result<bool> {
+    use std::os::fd::AsRawFd;
+    // SAFETY: the descriptor is open for the lifetime of the borrow.
+    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+        return Ok(true);
+    }
+    let e = io::Error::last_os_error();
+    if e.raw_os_error() == Some(libc::EWOULDBLOCK) { Ok(false) } else { Err(e) }
+}
+
 /// A pipe (read end, write end) for tests of stream outputs.
 #[cfg(test)]
 pub fn pipe() -> (File, File) {

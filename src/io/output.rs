@@ -399,7 +399,7 @@ fn open_fifo(path: &Path, stop: Option<&AtomicBool>) -> Result<File, Option<io::
 }
 
 /// fsync(2) on a directory; file systems that cannot sync directories (EINVAL) are not an error.
-fn sync_directory(dir: &Path) -> io::Result<()> {
+pub(crate) fn sync_directory(dir: &Path) -> io::Result<()> {
     match File::open(dir).and_then(|d| d.sync_all()) {
         Err(e) if e.raw_os_error() == Some(libc::EINVAL) => Ok(()),
         other => other,

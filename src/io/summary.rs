@@ -187,6 +187,10 @@ pub struct Summary {
     pub schema_version: u32,
     #[serde(serialize_with = "lossy_path")]
     pub config: std::path::PathBuf,
+    /// The `--set` overrides as given (`KEY=VALUE`).
+    pub set: Vec<String>,
+    /// `io::config::problem_hash` of the resolved problem.
+    pub problem_hash: String,
     /// The code plan exits with (see the README's exit-code table).
     pub exit_code: u8,
     pub status: &'static str,
@@ -248,7 +252,7 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// The summary of a solved run; `exit_code`, `requirements`, `compare`, `trajectory_written`
+    /// The summary of a solved run; `set`, `problem_hash`, `exit_code`, `requirements`, `compare`, `trajectory_written`
     /// and `timing.total_seconds` are filled in by the caller once they are decided.
     pub fn new(config: std::path::PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
         let best = plan.best();
@@ -290,6 +294,8 @@ impl Summary {
         Summary {
             schema_version: SCHEMA_VERSION,
             config,
+            set: Vec::new(),
+            problem_hash: String::new(),
             exit_code: 0,
             status: plan.status().name(),
             converged: plan.status().converged(),

@@ -19,7 +19,7 @@ use crate::solver::status::SolveStatus;
 use crate::transcription::nlp::Nlp;
 
 /// The Ipopt version plan was built against (from pkg-config at build time).
-pub(crate) const IPOPT_VERSION: &str = env!("PLAN_IPOPT_VERSION");
+pub const IPOPT_VERSION: &str = env!("PLAN_IPOPT_VERSION");
 
 pub use crate::model::problem::OptionValue;
 

@@ -19,7 +19,7 @@ use crate::model::problem::Problem;
 
 pub use error::{ConfigError, Origin};
 use locate::{Locator, dotted, line_column, readable};
-pub use print::to_toml;
+pub use print::{problem_hash, to_toml};
 pub use raw::{
     RawConfig, RawEndpoint, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty, RawSolver,
     RawWeights,
@@ -98,12 +98,52 @@ pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, 
 
 /// Parses config text whose relative paths are relative to `base` (`""`: the working directory).
 fn parse_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
-    let locator = Locator { path, base, text, overrides };
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
+    let table = parse_table(path, text)?;
+    finish(&Locator { path, base, text, overrides }, table)
+}
+
+/// The TOML table of config text, or its syntax error.
+fn parse_table(path: &Path, text: &str) -> Result<toml::Table, ConfigError> {
+    text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
         path: path.to_path_buf(),
         origin: e.span().map_or(Origin::Unknown, |s| line_column(text, s.start)),
         message: printable(e.message().trim()),
-    })?;
+    })
+}
+
+/// A config file read and parsed once, then overridden and validated many times: the base
+/// config of a sweep, whose every point is `plan --config BASE --set …`.
+#[derive(Debug, Clone)]
+pub struct Base {
+    path: PathBuf,
+    text: String,
+    table: toml::Table,
+}
+
+impl Base {
+    /// Reads and parses (but does not validate) a config file.
+    pub fn load(path: &Path) -> Result<Base, ConfigError> {
+        let text = read_text(path)?;
+        let table = parse_table(path, &text)?;
+        Ok(Base { path: path.to_path_buf(), text, table })
+    }
+
+    /// The file's text, as read.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The config with these overrides applied, validated: exactly what `load(path, overrides)`
+    /// gives, without reading and parsing the file again.
+    pub fn with(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+        let base = self.path.parent().unwrap_or(Path::new(""));
+        finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())
+    }
+}
+
+/// Applies the overrides to the parsed table, then deserialises and validates it.
+fn finish(locator: &Locator<'_>, mut table: toml::Table) -> Result<Loaded, ConfigError> {
+    let overrides = locator.overrides;
     for o in overrides {
         o.apply(&mut table)?;
     }
@@ -111,7 +151,7 @@ fn parse_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Res
         let key = dotted(e.path());
         locator.schema(&key, readable(e.inner().message()))
     })?;
-    validate(&raw, &locator)
+    validate(&raw, locator)
 }
 
 #[cfg(test)]

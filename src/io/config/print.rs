@@ -14,6 +14,32 @@ use super::error::ConfigError;
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
 pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
+    render(&loaded.problem, loaded.from_csv.as_deref(), source)
+}
+
+/// A stable hash of the resolved problem (16 hex digits of SHA-256): of the `--print-config`
+/// text without its comments and without `from_csv`'s path, then the bits of the starting
+/// trajectory that file gave. Two runs with the same hash solve the same problem, whatever the
+/// config's file name, key order, comments, or the spelling of its numbers.
+pub fn problem_hash(loaded: &Loaded) -> String {
+    use sha2::{Digest, Sha256};
+    let text = render(&loaded.problem, None, Path::new("")).expect("rendering without a path cannot fail");
+    let mut hasher = Sha256::new();
+    for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
+        hasher.update(line.as_bytes());
+        hasher.update(b"\n");
+    }
+    if let Some(z) = &loaded.problem.initial_trajectory {
+        hasher.update(b"initial_trajectory\n");
+        for x in z {
+            hasher.update(x.to_bits().to_le_bytes());
+        }
+    }
+    hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+/// The problem as config TOML, `from_csv` naming this file.
+fn render(problem: &Problem, from_csv: Option<&Path>, source: &Path) -> Result<String, ConfigError> {
     // Every field by name, so a new `Problem` field cannot be forgotten here.
     let Problem {
         steps,
@@ -33,7 +59,7 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
         goal_velocity_tolerance,
         formulation,
         solver,
-    } = &loaded.problem;
+    } = problem;
     let mut t = String::new();
     let mut line = |text: String| push_line(&mut t, text);
     line(format!("# plan --print-config of {}:", printable(&source.display().to_string())));
@@ -68,7 +94,7 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
         Some(m) => format!("ensure_clearance = {}\n", num(*m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
     });
-    initial_guess_table(&mut t, guess_accel, strategy, loaded.from_csv.as_deref())?;
+    initial_guess_table(&mut t, guess_accel, strategy, from_csv)?;
     solver_tables(&mut t, formulation, solver);
     Ok(t)
 }

@@ -1,0 +1,251 @@
+//! `plan sweep`: its command line, the checks before any solve (the spec, every point's config,
+//! the output directory), and the choice between a sweep run (`coordinator`, which starts the
+//! `worker` processes) and `--merge` (`merge`).
+
+mod coordinator;
+mod merge;
+mod worker;
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use plan::io::config::Base;
+use plan::io::sweep::spec::{Spec, describe};
+
+use crate::cli::error::AppError;
+
+const AFTER_HELP: &str = "\
+Exit codes:
+  0  every point converged and met what a single run of it must meet (its exit_code is 0)
+  1  some point did not (see its status and exit_code in results.csv); the sweep went on
+  2  bad spec, a point whose overrides make the config invalid (nothing solved, nothing written),
+     a bad flag, an --out-dir that holds another sweep, --resume against a changed spec,
+     --merge with shards missing
+  130, 143  stopped by SIGINT / SIGTERM: the finished points are kept; --resume solves the rest
+
+Outputs in DIR: results.csv (one row per point, in point order), trajectories/NNNNNN.csv
+(byte-identical to `plan --config BASE --set KEY=VALUE ...` of that point), sweep.json (the
+spec, its hash, counts by status, timings), journal (the record that makes --resume work).
+With --shard I/N (or in a Slurm array task): shards/I.csv, shards/I.json, shards/I.journal.
+
+Examples:
+  plan sweep sweep.toml --out-dir runs/w
+  plan sweep sweep.toml --out-dir runs/w --resume           # after Ctrl-C, a kill or a crash
+  sbatch --array=0-3 examples/slurm/sweep.sbatch sweep.toml runs/w
+  plan sweep sweep.toml --out-dir runs/w --merge
+
+The README's \"Batch sweeps\" section documents the spec, every column and the Slurm recipe.";
+
+/// Solve every point of a sweep spec: one resumable job, on one machine (--jobs worker
+/// processes) or as shards of a Slurm array.
+#[derive(Debug, Parser)]
+#[command(name = "plan sweep", about, long_about = None, after_help = AFTER_HELP)]
+pub(crate) struct SweepCli {
+    /// The sweep spec (TOML): `config` (the base config, relative to the spec), then any of
+    /// [grid] (cartesian product, last key fastest), [zip] (equal-length lists varied together)
+    /// and [random] (count, seed, KEY = { uniform = [a, b] } | { normal = [mean, sd] } |
+    /// { choice = [...] }); keys and values mean what `--set KEY=VALUE` means.
+    #[arg(value_name = "SPEC.toml")]
+    spec: PathBuf,
+
+    /// Directory for results.csv, trajectories/, sweep.json and the journal (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out_dir: PathBuf,
+
+    /// Worker processes (each solves many points in one process). Default: the number of cores.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    jobs: Option<u32>,
+
+    /// Solve only shard I of N (0 <= I < N; whole chunks of 16 consecutive points) and write
+    /// DIR/shards/I.csv. Default inside a Slurm array task: I = SLURM_ARRAY_TASK_ID -
+    /// SLURM_ARRAY_TASK_MIN, N = SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard, conflicts_with = "merge")]
+    shard: Option<(usize, usize)>,
+
+    /// Continue the sweep in DIR: solve only the points its journal does not hold (a torn last
+    /// record is redone). Refused when the spec or the options changed. Starts afresh when DIR
+    /// holds no sweep yet.
+    #[arg(long, conflicts_with = "merge")]
+    resume: bool,
+
+    /// Build DIR/results.csv and DIR/sweep.json from DIR/shards/*.csv (all shards must be there).
+    #[arg(long)]
+    merge: bool,
+
+    /// `neighbour`: start each point from the solution of the point before it when that one
+    /// converged, is in the same chunk and differs in exactly one swept key (results.csv gains
+    /// `start` and `warm_from`). It may land in another local optimum than a cold start.
+    #[arg(long, value_name = "MODE", value_enum, default_value = "none", conflicts_with = "merge")]
+    warm_start: WarmStart,
+
+    /// Do not write trajectories/ (results.csv and sweep.json only).
+    #[arg(long, conflicts_with = "merge")]
+    no_trajectories: bool,
+
+    /// Time budget per point, in seconds of wall time, as `plan --max-seconds` (a point that
+    /// runs out is recorded as max_cpu_time, exit code 1).
+    #[arg(long, value_name = "T", value_parser = parse_positive, conflicts_with = "merge")]
+    max_seconds: Option<f64>,
+
+    /// Print nothing on stderr but errors (no progress bar, no summary line).
+    #[arg(long, short)]
+    quiet: bool,
+
+    /// Internal: run as a worker of the coordinator with this pid (spec hash after the colon).
+    #[arg(long, hide = true, value_name = "PID:HASH")]
+    worker: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum WarmStart {
+    None,
+    Neighbour,
+}
+
+impl WarmStart {
+    fn name(self) -> &'static str {
+        match self {
+            WarmStart::None => "none",
+            WarmStart::Neighbour => "neighbour",
+        }
+    }
+}
+
+fn parse_shard(arg: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{arg}` is not I/N with 0 <= I < N (e.g. 0/4)");
+    let (i, n) = arg.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n { Err(bad()) } else { Ok((i, n)) }
+}
+
+fn parse_positive(arg: &str) -> Result<f64, String> {
+    match arg.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!("`{arg}` is not a finite number > 0")),
+    }
+}
+
+/// The shard of a Slurm array task, from its environment (`None` outside one).
+fn slurm_shard(var: impl Fn(&str) -> Option<String>) -> Result<Option<(usize, usize)>, AppError> {
+    let Some(id) = var("SLURM_ARRAY_TASK_ID") else { return Ok(None) };
+    let number = |name: &str| -> Result<usize, AppError> {
+        let text = var(name).ok_or_else(|| {
+            AppError::Usage(format!("SLURM_ARRAY_TASK_ID is set but {name} is not; give --shard I/N instead"))
+        })?;
+        text.trim().parse().map_err(|_| AppError::Usage(format!("{name}={text} is not a whole number")))
+    };
+    let id_number: usize =
+        id.trim().parse().map_err(|_| AppError::Usage(format!("SLURM_ARRAY_TASK_ID={id} is not a whole number")))?;
+    let (min, count) = (number("SLURM_ARRAY_TASK_MIN")?, number("SLURM_ARRAY_TASK_COUNT")?);
+    match id_number.checked_sub(min) {
+        Some(index) if index < count => Ok(Some((index, count))),
+        _ => Err(AppError::Usage(format!(
+            "SLURM_ARRAY_TASK_ID={id_number} is not within SLURM_ARRAY_TASK_MIN={min} .. MIN + SLURM_ARRAY_TASK_COUNT={count}; \
+             submit a contiguous array (sbatch --array=0-K) or give --shard I/N"
+        ))),
+    }
+}
+
+/// The spec, its canonical form and hash: what `check` found valid before any solve or write.
+pub(crate) struct Checked {
+    pub(crate) spec: Spec,
+    pub(crate) canonical: serde_json::Value,
+    pub(crate) spec_hash: String,
+}
+
+/// Most invalid points named one by one in the error.
+const INVALID_SHOWN: usize = 5;
+
+/// Loads the spec and its base config, and validates every point (`points`: all of them).
+fn check(spec_path: &Path, points: std::ops::Range<usize>) -> Result<(Checked, Vec<String>), AppError> {
+    let spec = Spec::load(spec_path)?;
+    let base = Base::load(&spec.config)
+        .map_err(|e| AppError::Usage(format!("{}: config = {:?}: {e}", spec_path.display(), spec.config_as_written)))?;
+    let canonical = spec.canonical();
+    let spec_hash = plan::io::sweep::spec::spec_hash(&canonical, base.text());
+    let keys = spec.keys();
+    let mut hashes = Vec::with_capacity(points.len());
+    let mut invalid = Vec::new();
+    let mut invalid_count = 0usize;
+    for p in points.clone() {
+        match base.with(&spec.overrides(p)) {
+            Ok(loaded) => hashes.push(plan::io::config::problem_hash(&loaded)),
+            Err(e) => {
+                invalid_count += 1;
+                hashes.push(String::new());
+                if invalid.len() < INVALID_SHOWN {
+                    invalid.push(format!("point {p} ({}): {e}", describe(&keys, &spec.values(p))));
+                }
+            }
+        }
+    }
+    if invalid_count > 0 {
+        let more = invalid_count.saturating_sub(invalid.len());
+        let tail = if more > 0 { format!("\n  … and {more} more") } else { String::new() };
+        return Err(AppError::Usage(format!(
+            "{}: {invalid_count} of {} points make the config invalid; nothing was solved or written:\n  {}{tail}",
+            spec_path.display(),
+            points.len(),
+            invalid.join("\n  ")
+        )));
+    }
+    Ok((Checked { spec, canonical, spec_hash }, hashes))
+}
+
+/// Runs `plan sweep` (`args` without the program name and the word `sweep`).
+pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> Result<ExitCode, AppError> {
+    let cli = parse(args)?;
+    if let Some(worker) = &cli.worker {
+        return worker::run(&cli, worker);
+    }
+    if cli.merge {
+        return merge::run(&cli);
+    }
+    let shard = match cli.shard {
+        Some(shard) => Some(shard),
+        None => slurm_shard(|name| std::env::var(name).ok())?,
+    };
+    coordinator::run(&cli, shard)
+}
+
+fn parse(args: impl IntoIterator<Item = OsString>) -> Result<SweepCli, AppError> {
+    let argv = std::iter::once(OsString::from("plan sweep")).chain(args);
+    match SweepCli::try_parse_from(argv) {
+        Ok(cli) => Ok(cli),
+        Err(e) => {
+            use clap::error::ErrorKind;
+            match e.kind() {
+                ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+                _ => Err(AppError::Usage(crate::cli::args::clap_message(&e))),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_and_slurm_arrays_map_to_shards() {
+        assert_eq!(parse_shard("1/4"), Ok((1, 4)));
+        assert!(parse_shard("4/4").is_err() && parse_shard("0/0").is_err() && parse_shard("x").is_err());
+        let env = |id: &'static str, min: &'static str, count: &'static str| {
+            move |name: &str| match name {
+                "SLURM_ARRAY_TASK_ID" => Some(id.to_string()),
+                "SLURM_ARRAY_TASK_MIN" => Some(min.to_string()),
+                "SLURM_ARRAY_TASK_COUNT" => Some(count.to_string()),
+                _ => None,
+            }
+        };
+        assert_eq!(slurm_shard(env("5", "4", "4")).unwrap(), Some((1, 4)));
+        assert_eq!(slurm_shard(|_| None).unwrap(), None);
+        let message = slurm_shard(env("9", "0", "4")).err().unwrap().to_string();
+        assert!(message.contains("SLURM_ARRAY_TASK_ID=9 is not within"), "{message}");
+    }
+}

@@ -1,0 +1,190 @@
+//! A sweep worker: a child process of the coordinator that solves the points it is sent, many
+//! in one process, each exactly as `plan --config BASE --set …` would (the same config path,
+//! validation, strategy and verdict), writes each converged trajectory, and reports each result.
+//!
+//! Protocol, one line each way: the coordinator writes `solve P1 P2 …` (points of one chunk, in
+//! order) or `quit` on the worker's standard input; the worker writes `begin P` before solving
+//! P and `done JSON` (a `PointResult`) after, on its standard output. It dies with its
+//! coordinator (PR_SET_PDEATHSIG) and ends quietly at SIGINT or SIGTERM without reporting the
+//! point it was solving.
+
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use plan::io::config::Base;
+use plan::io::output;
+use plan::io::summary::Summary;
+use plan::io::sweep::record::{FileCheck, PointResult, Start, status, trajectory_name};
+use plan::io::sweep::spec::{Spec, render};
+use plan::strategy::SolveRequest;
+
+use crate::cli::error::AppError;
+use crate::cli::requirements::Asks;
+use crate::cli::signals::Signals;
+use crate::cli::sweep::{SweepCli, WarmStart};
+
+/// What a worker needs for every point.
+struct Context<'a> {
+    spec: Spec,
+    base: Base,
+    warm: bool,
+    trajectories: Option<PathBuf>,
+    max_seconds: Option<f64>,
+    signals: &'a Signals,
+}
+
+/// A solved point: its result, and its solution when it converged (a neighbour's start).
+struct Solved {
+    result: PointResult,
+    solution: Option<Vec<f64>>,
+    csv: Option<Vec<u8>>,
+}
+
+pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
+    let (parent, hash) = worker.split_once(':').ok_or_else(|| AppError::Usage("--worker needs PID:HASH".into()))?;
+    let parent: u32 = parent.parse().map_err(|_| AppError::Usage("--worker needs PID:HASH".into()))?;
+    if !plan::io::os::die_with_parent(parent).map_err(|e| AppError::Sweep(format!("worker: prctl: {e}")))? {
+        return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
+    }
+    let signals = Signals::install()?;
+    let spec = Spec::load(&cli.spec)?;
+    let base = Base::load(&spec.config)?;
+    if plan::io::sweep::spec::spec_hash(&spec.canonical(), base.text()) != hash {
+        return Err(AppError::Sweep(format!(
+            "{} or its base config changed while the sweep was starting; run it again",
+            cli.spec.display()
+        )));
+    }
+    let context = Context {
+        spec,
+        base,
+        warm: cli.warm_start == WarmStart::Neighbour,
+        trajectories: (!cli.no_trajectories).then(|| cli.out_dir.join("trajectories")),
+        max_seconds: cli.max_seconds,
+        signals: &signals,
+    };
+    let mut last: Option<(usize, Option<Vec<f64>>)> = None;
+    let stdin = std::io::stdin();
+    let mut stdout = std::io::stdout();
+    for line in stdin.lock().lines() {
+        let Ok(line) = line else { break };
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("solve") => {}
+            _ => break,
+        }
+        for p in words {
+            let p: usize = p.parse().map_err(|_| AppError::Sweep(format!("worker: bad point `{p}`")))?;
+            if say(&mut stdout, &format!("begin {p}")).is_err() {
+                return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
+            }
+            let solved = solve_with_start(&context, p, &mut last)?;
+            if let Some(code) = signals.received() {
+                // The point was cut short: it is not reported, so a resumed sweep solves it.
+                return Ok(ExitCode::from(code));
+            }
+            let mut result = solved.result;
+            if let (Some(dir), Some(csv)) = (&context.trajectories, &solved.csv) {
+                write_trajectory(dir, p, csv).map_err(|e| {
+                    AppError::Sweep(format!("cannot write {}: {e}", dir.join(trajectory_name(p)).display()))
+                })?;
+                result.trajectory = Some(FileCheck::of(csv));
+            }
+            last = Some((p, solved.solution));
+            let json = serde_json::to_string(&result).map_err(|e| AppError::Sweep(e.to_string()))?;
+            if say(&mut stdout, &format!("done {json}")).is_err() {
+                return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn say(out: &mut std::io::Stdout, line: &str) -> std::io::Result<()> {
+    let mut out = out.lock();
+    out.write_all(line.as_bytes())?;
+    out.write_all(b"\n")?;
+    out.flush()
+}
+
+/// Solves point `p` from the start the spec gives it: cold, or (neighbour mode) from the
+/// solution of its neighbour when that converged, solving the neighbour first when this
+/// process has not just solved it (a resumed chunk).
+fn solve_with_start(
+    context: &Context<'_>,
+    p: usize,
+    last: &mut Option<(usize, Option<Vec<f64>>)>,
+) -> Result<Solved, AppError> {
+    let neighbour = if context.warm { context.spec.neighbour(p) } else { None };
+    let Some(q) = neighbour else { return solve(context, p, None) };
+    let guess = match last {
+        Some((l, solution)) if *l == q => solution.clone(),
+        _ => {
+            let solved = solve_with_start(context, q, last)?;
+            *last = Some((q, solved.solution.clone()));
+            solved.solution
+        }
+    };
+    solve(context, p, guess.map(|z| (q, z)))
+}
+
+/// Solves one point as `plan --config BASE --set …` (with `--init` of the neighbour's
+/// trajectory when `guess` is given) would.
+fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> Result<Solved, AppError> {
+    let spec = &context.spec;
+    let values: Vec<String> = spec.values(p).iter().map(render).collect();
+    let overrides = spec.overrides(p);
+    let loaded = context.base.with(&overrides)?;
+    let problem_hash = plan::io::config::problem_hash(&loaded);
+    let mut problem = loaded.problem;
+    problem.solver.print_level = 0;
+    let start = match &guess {
+        Some((q, _)) => Start::Warm { from: *q },
+        None => Start::Cold,
+    };
+    if let Some((_, z)) = guess {
+        problem.initial_trajectory = Some(z);
+    }
+    let deadline = context.max_seconds.map(|t| Instant::now() + Duration::from_secs_f64(t));
+    let request = SolveRequest { verbose: false, stop: Some(context.signals.flag()), extra_options: &[], deadline };
+    let plan = match plan::strategy::plan(&problem, &request) {
+        Ok(plan) => plan,
+        Err(e) => {
+            let result = PointResult::failed(p, values, status::ERROR, e.to_string(), problem_hash);
+            return Ok(Solved { result: PointResult { start, ..result }, solution: None, csv: None });
+        }
+    };
+    let converged = crate::cli::run::converged(&plan);
+    let mut summary = Summary::new(spec.config.clone(), &problem, &plan, loaded.warnings);
+    summary.set = overrides.iter().map(|o| o.argument().to_string()).collect();
+    summary.problem_hash = problem_hash;
+    crate::cli::run::judge(&mut summary, &problem, Asks::default(), converged);
+    let trajectory = &plan.best().solution.trajectory;
+    let csv = if converged && context.trajectories.is_some() {
+        let mut bytes = Vec::new();
+        output::write_rows_csv(&mut bytes, &output::csv_rows(trajectory))
+            .map_err(|e| AppError::Sweep(e.to_string()))?;
+        Some(bytes)
+    } else {
+        None
+    };
+    let result = PointResult::from_summary(p, values, &summary, start);
+    Ok(Solved { result, solution: converged.then(|| trajectory.z.clone()), csv })
+}
+
+/// Writes a trajectory file whole or not at all (a temporary file renamed over it). Not synced
+/// here: the coordinator syncs the file system before it publishes results.csv, and `--resume`
+/// checks each recorded file's size and CRC.
+fn write_trajectory(dir: &Path, p: usize, csv: &[u8]) -> std::io::Result<()> {
+    let name = trajectory_name(p);
+    use std::os::unix::fs::PermissionsExt;
+    // 0666 minus the umask, as `plan --out` creates a file.
+    let mode = std::fs::Permissions::from_mode(0o666);
+    let mut temp =
+        tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").permissions(mode).tempfile_in(dir)?;
+    temp.write_all(csv)?;
+    temp.persist(dir.join(&name)).map_err(|e| e.error)?;
+    Ok(())
+}

@@ -1,0 +1,228 @@
+//! The sweep journal: an append-only file, one line per finished point, that makes a sweep
+//! resumable after SIGINT, SIGTERM, SIGKILL or power loss.
+//!
+//! Each line is `CRC32 JSON\n` (8 hex digits of the CRC-32 of the JSON text, a space, the JSON);
+//! the first line is the header (the spec, its hash, the options that shape the results), each
+//! further line a [`PointResult`]. A line is only appended, never rewritten, so only the last one
+//! can be torn by a crash; reading stops at the first line that is incomplete or fails its CRC,
+//! and everything from there on is redone.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::io::sweep::record::PointResult;
+
+/// Version of the journal format.
+pub const FORMAT: u32 = 1;
+
+/// How often appended records are synced to disk (and at the end).
+const SYNC_EVERY: Duration = Duration::from_secs(1);
+
+/// Largest journal read (100 000 points take ~60 MB).
+const MAX_JOURNAL_BYTES: u64 = 4 << 30;
+
+/// What a journal was started for: a resumed run must match it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub plan_sweep_journal: u32,
+    pub spec: serde_json::Value,
+    pub spec_hash: String,
+    pub points: usize,
+    /// `[I, N]` of `--shard I/N`, or absent for the whole sweep.
+    pub shard: Option<[usize; 2]>,
+    pub warm_start: String,
+    pub trajectories: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum JournalError {
+    #[error("cannot read the sweep journal {path}: {source}")]
+    Read { path: PathBuf, source: io::Error },
+    #[error(
+        "{path} is not a plan sweep journal (its first line is not a valid header); \
+         choose another --out-dir, or remove the directory to start over"
+    )]
+    NotAJournal { path: PathBuf },
+}
+
+/// A journal read back: its header, the records before the first damaged line, and where that
+/// line starts.
+#[derive(Debug)]
+pub struct Recovered {
+    pub header: Header,
+    pub records: Vec<PointResult>,
+    /// Byte length of the valid part (the header and `records`).
+    pub valid_bytes: u64,
+    /// The first line dropped and how many lines it and those after it were, when any was.
+    pub dropped: Option<(usize, usize)>,
+}
+
+/// An open journal, appended to.
+#[derive(Debug)]
+pub struct Journal {
+    file: File,
+    path: PathBuf,
+    last_sync: Instant,
+    dirty: bool,
+}
+
+fn line(json: &str) -> String {
+    format!("{:08x} {json}\n", crc32fast::hash(json.as_bytes()))
+}
+
+/// The JSON of a line whose CRC matches.
+fn checked(text: &str) -> Option<&str> {
+    let (crc, json) = text.split_once(' ')?;
+    (crc.len() == 8 && u32::from_str_radix(crc, 16).ok()? == crc32fast::hash(json.as_bytes())).then_some(json)
+}
+
+impl Journal {
+    /// Starts a new journal (the file must not exist) and syncs its header to disk.
+    pub fn create(path: &Path, header: &Header) -> io::Result<Journal> {
+        let mut file = OpenOptions::new().append(true).create_new(true).open(path)?;
+        let json = serde_json::to_string(header).map_err(io::Error::other)?;
+        file.write_all(line(&json).as_bytes())?;
+        file.sync_all()?;
+        if let Some(dir) = path.parent() {
+            crate::io::output::sync_directory(dir)?;
+        }
+        Ok(Journal { file, path: path.to_path_buf(), last_sync: Instant::now(), dirty: false })
+    }
+
+    /// Reads a journal back, stopping at the first incomplete or damaged line.
+    pub fn read(path: &Path) -> Result<Recovered, JournalError> {
+        let read_err = |source| JournalError::Read { path: path.to_path_buf(), source };
+        let bytes = crate::io::output::read_bounded(path, MAX_JOURNAL_BYTES)
+            .map_err(read_err)?
+            .ok_or_else(|| read_err(io::Error::other("larger than 4 GiB")))?;
+        let mut lines = bytes.split_inclusive(|&b| b == b'\n');
+        let not_a_journal = || JournalError::NotAJournal { path: path.to_path_buf() };
+        let first = lines.next().ok_or_else(not_a_journal)?;
+        let header: Header = std::str::from_utf8(first)
+            .ok()
+            .and_then(|t| t.strip_suffix('\n'))
+            .and_then(checked)
+            .and_then(|json| serde_json::from_str(json).ok())
+            .filter(|h: &Header| h.plan_sweep_journal == FORMAT)
+            .ok_or_else(not_a_journal)?;
+        let mut valid_bytes = first.len() as u64;
+        let mut records = Vec::new();
+        let mut dropped = None;
+        let rest: Vec<&[u8]> = lines.collect();
+        for (i, raw) in rest.iter().enumerate() {
+            let record = std::str::from_utf8(raw)
+                .ok()
+                .and_then(|t| t.strip_suffix('\n'))
+                .and_then(checked)
+                .and_then(|json| serde_json::from_str::<PointResult>(json).ok());
+            match record {
+                Some(r) => {
+                    valid_bytes += raw.len() as u64;
+                    records.push(r);
+                }
+                None => {
+                    dropped = Some((i + 2, rest.len() - i));
+                    break;
+                }
+            }
+        }
+        Ok(Recovered { header, records, valid_bytes, dropped })
+    }
+
+    /// Reopens a journal for appending after its valid part, cutting off a torn or damaged tail.
+    pub fn reopen(path: &Path, valid_bytes: u64) -> io::Result<Journal> {
+        let file = OpenOptions::new().write(true).open(path)?;
+        if file.metadata()?.len() != valid_bytes {
+            file.set_len(valid_bytes)?;
+            file.sync_all()?;
+        }
+        drop(file);
+        let file = OpenOptions::new().append(true).open(path)?;
+        Ok(Journal { file, path: path.to_path_buf(), last_sync: Instant::now(), dirty: false })
+    }
+
+    /// Appends one record; synced to disk at most a second later (or by [`Journal::sync`]).
+    pub fn append(&mut self, record: &PointResult) -> io::Result<()> {
+        let json = serde_json::to_string(record).map_err(io::Error::other)?;
+        self.file.write_all(line(&json).as_bytes())?;
+        self.dirty = true;
+        if self.last_sync.elapsed() >= SYNC_EVERY {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    /// Syncs every appended record to disk.
+    pub fn sync(&mut self) -> io::Result<()> {
+        if self.dirty {
+            self.file.sync_data()?;
+            self.dirty = false;
+        }
+        self.last_sync = Instant::now();
+        Ok(())
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::sweep::record::status;
+
+    fn header() -> Header {
+        Header {
+            plan_sweep_journal: FORMAT,
+            spec: serde_json::json!({"config": "c.toml"}),
+            spec_hash: "00ff".into(),
+            points: 3,
+            shard: None,
+            warm_start: "none".into(),
+            trajectories: true,
+        }
+    }
+
+    fn record(point: usize) -> PointResult {
+        PointResult::failed(point, vec![], status::ERROR, "x".into(), "h".into())
+    }
+
+    #[test]
+    fn a_torn_or_damaged_tail_is_dropped_and_cut_off_on_reopen() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal");
+        let mut j = Journal::create(&path, &header()).unwrap();
+        j.append(&record(0)).unwrap();
+        j.append(&record(2)).unwrap();
+        j.sync().unwrap();
+        drop(j);
+        let full = std::fs::read(&path).unwrap();
+        let r = Journal::read(&path).unwrap();
+        assert_eq!((r.header, r.records.len(), r.dropped), (header(), 2, None));
+        // A torn last line (no newline), then one whose CRC fails.
+        for cut in [full.len() - 1, full.len() - 20] {
+            std::fs::write(&path, &full[..cut]).unwrap();
+            let r = Journal::read(&path).unwrap();
+            assert_eq!((r.records.len(), r.dropped), (1, Some((3, 1))));
+        }
+        let mut flipped = full.clone();
+        let at = full.len() - 10;
+        flipped[at] ^= 1;
+        std::fs::write(&path, &flipped).unwrap();
+        let r = Journal::read(&path).unwrap();
+        assert_eq!(r.records.iter().map(|r| r.point).collect::<Vec<_>>(), [0]);
+        let mut j = Journal::reopen(&path, r.valid_bytes).unwrap();
+        j.append(&record(1)).unwrap();
+        j.sync().unwrap();
+        let r = Journal::read(&path).unwrap();
+        assert_eq!(r.records.iter().map(|r| r.point).collect::<Vec<_>>(), [0, 1]);
+        assert_eq!(r.dropped, None);
+        std::fs::write(&path, b"hello\n").unwrap();
+        assert!(matches!(Journal::read(&path), Err(JournalError::NotAJournal { .. })));
+    }
+}

@@ -1,0 +1,290 @@
+//! One sweep point's result: the row of `results.csv` (its columns are the interface scripts
+//! read) and the record a worker sends and the journal keeps (the same fields as JSON, plus the
+//! size and CRC-32 of the point's trajectory file, so that `--resume` can check it).
+
+use std::io::{self, Write};
+
+use serde::{Deserialize, Serialize};
+
+use crate::io::summary::Summary;
+
+/// How a point's solve started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// From the config's own guess, as `plan --config BASE --set …` starts.
+    Cold,
+    /// From the solution of point `from` (`--warm-start neighbour`), as
+    /// `plan --config BASE --set … --init trajectories/FROM.csv` starts.
+    Warm { from: usize },
+}
+
+/// A trajectory file as written: its size and CRC-32.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileCheck {
+    pub bytes: u64,
+    pub crc32: u32,
+}
+
+impl FileCheck {
+    pub fn of(content: &[u8]) -> FileCheck {
+        FileCheck { bytes: content.len() as u64, crc32: crc32fast::hash(content) }
+    }
+}
+
+/// Statuses of points that have no solver status of their own.
+pub mod status {
+    /// The worker process solving the point died (a crash, the OOM killer).
+    pub const WORKER_DIED: &str = "worker_died";
+    /// The planner returned an error instead of a result (an Ipopt problem that could not be
+    /// created, a panic caught in a callback is a solver status instead).
+    pub const ERROR: &str = "error";
+}
+
+/// One point's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointResult {
+    pub point: usize,
+    /// The swept values as TOML text, in column order.
+    pub values: Vec<String>,
+    pub status: String,
+    pub converged: bool,
+    /// What `plan --config BASE --set …` of this point exits with.
+    pub exit_code: u8,
+    pub iterations: u32,
+    #[serde(with = "float_text")]
+    pub cost: f64,
+    #[serde(with = "float_text")]
+    pub cost_control: f64,
+    #[serde(with = "float_text")]
+    pub cost_smoothness: f64,
+    #[serde(with = "float_text")]
+    pub cost_terminal: f64,
+    #[serde(with = "float_text")]
+    pub cost_obstacle: f64,
+    #[serde(with = "float_text")]
+    pub terminal_position_error: f64,
+    #[serde(with = "float_text")]
+    pub terminal_velocity_error: f64,
+    #[serde(with = "float_text")]
+    pub knot_clearance: f64,
+    #[serde(with = "float_text")]
+    pub path_clearance: f64,
+    pub collision_free: bool,
+    pub goal_reached: bool,
+    /// How many warnings a single run of the point prints (collisions, a missed goal, config
+    /// warnings).
+    pub warnings: usize,
+    pub start: Start,
+    pub problem_hash: String,
+    /// The trajectory file, when one was written.
+    pub trajectory: Option<FileCheck>,
+    /// A message for points without a solver result (`worker_died`, `error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+    #[serde(with = "float_text")]
+    pub solve_seconds: f64,
+}
+
+impl PointResult {
+    /// The result of a solved point, from the summary a single run of it would write.
+    pub fn from_summary(point: usize, values: Vec<String>, summary: &Summary, start: Start) -> PointResult {
+        let t = &summary.cost_terms;
+        PointResult {
+            point,
+            values,
+            status: summary.status.to_string(),
+            converged: summary.converged,
+            exit_code: summary.exit_code,
+            iterations: summary.iterations,
+            cost: summary.cost,
+            cost_control: t.control,
+            cost_smoothness: t.smoothness,
+            cost_terminal: t.terminal,
+            cost_obstacle: t.obstacle,
+            terminal_position_error: summary.terminal_position_error,
+            terminal_velocity_error: summary.terminal_velocity_error,
+            knot_clearance: summary.knot_clearance,
+            path_clearance: summary.path_clearance,
+            collision_free: summary.collision_free,
+            goal_reached: summary.goal_reached,
+            warnings: summary.warnings.len(),
+            start,
+            problem_hash: summary.problem_hash.clone(),
+            trajectory: None,
+            message: None,
+            solve_seconds: summary.timing.solve_seconds,
+        }
+    }
+
+    /// A point that has no solver result: every number NaN, exit code 1.
+    pub fn failed(
+        point: usize,
+        values: Vec<String>,
+        status: &str,
+        message: String,
+        problem_hash: String,
+    ) -> PointResult {
+        let nan = f64::NAN;
+        PointResult {
+            point,
+            values,
+            status: status.to_string(),
+            converged: false,
+            exit_code: 1,
+            iterations: 0,
+            cost: nan,
+            cost_control: nan,
+            cost_smoothness: nan,
+            cost_terminal: nan,
+            cost_obstacle: nan,
+            terminal_position_error: nan,
+            terminal_velocity_error: nan,
+            knot_clearance: nan,
+            path_clearance: nan,
+            collision_free: false,
+            goal_reached: false,
+            warnings: 0,
+            start: Start::Cold,
+            problem_hash,
+            trajectory: None,
+            message: Some(message),
+            solve_seconds: 0.0,
+        }
+    }
+}
+
+/// The time columns: they differ between identical sweeps.
+pub const TIME_COLUMNS: [&str; 1] = ["solve_seconds"];
+
+/// The results.csv header: `point`, the swept keys, the result columns (`start` and
+/// `warm_from` with `--warm-start neighbour`), `solve_seconds` last.
+pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
+    let mut h = vec!["point".to_string()];
+    h.extend(keys.iter().map(|k| k.to_string()));
+    h.extend(
+        [
+            "status",
+            "converged",
+            "exit_code",
+            "iterations",
+            "cost",
+            "cost_control",
+            "cost_smoothness",
+            "cost_terminal",
+            "cost_obstacle",
+            "terminal_position_error",
+            "terminal_velocity_error",
+            "knot_clearance",
+            "path_clearance",
+            "collision_free",
+            "goal_reached",
+            "warnings",
+        ]
+        .map(String::from),
+    );
+    if warm {
+        h.extend(["start", "warm_from"].map(String::from));
+    }
+    h.extend(["problem_hash", "trajectory", "solve_seconds"].map(String::from));
+    h
+}
+
+/// The file name of point `p`'s trajectory: the point number zero-padded to 6 digits.
+pub fn trajectory_name(point: usize) -> String {
+    format!("{point:06}.csv")
+}
+
+fn fields(r: &PointResult, warm: bool) -> Vec<String> {
+    let f = float_text::format;
+    let mut row = vec![r.point.to_string()];
+    row.extend(r.values.iter().cloned());
+    row.extend([
+        r.status.clone(),
+        r.converged.to_string(),
+        r.exit_code.to_string(),
+        r.iterations.to_string(),
+        f(r.cost),
+        f(r.cost_control),
+        f(r.cost_smoothness),
+        f(r.cost_terminal),
+        f(r.cost_obstacle),
+        f(r.terminal_position_error),
+        f(r.terminal_velocity_error),
+        f(r.knot_clearance),
+        f(r.path_clearance),
+        r.collision_free.to_string(),
+        r.goal_reached.to_string(),
+        r.warnings.to_string(),
+    ]);
+    if warm {
+        match r.start {
+            Start::Cold => row.extend(["cold".to_string(), String::new()]),
+            Start::Warm { from } => row.extend(["warm".to_string(), from.to_string()]),
+        }
+    }
+    let trajectory = r.trajectory.map_or_else(String::new, |_| format!("trajectories/{}", trajectory_name(r.point)));
+    row.extend([r.problem_hash.clone(), trajectory, f(r.solve_seconds)]);
+    row
+}
+
+/// Writes results.csv (or a shard's CSV): the header, then the rows in the order given.
+pub fn write_results(out: impl Write, keys: &[&str], warm: bool, rows: &[PointResult]) -> io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    let err = crate::io::output::csv_io_error;
+    w.write_record(header(keys, warm)).map_err(err)?;
+    for r in rows {
+        w.write_record(fields(r, warm)).map_err(err)?;
+    }
+    w.flush()
+}
+
+/// Floats as text that parses back to the same value: shortest round trip, `inf`, `-inf`,
+/// `nan` (the summary's spelling).
+pub mod float_text {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn format(x: f64) -> String {
+        if x.is_nan() { "nan".to_string() } else { crate::io::output::format_float(x) }
+    }
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&format(*x))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(|_| serde::de::Error::custom(format!("`{text}` is not a number")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_survive_the_journal_exactly() {
+        for x in [0.1, -0.0, 1e-300, f64::INFINITY, f64::NEG_INFINITY, 12.378_874_123_456_79] {
+            assert_eq!(float_text::format(x).parse::<f64>().unwrap().to_bits(), x.to_bits());
+        }
+        assert!(float_text::format(f64::NAN).parse::<f64>().unwrap().is_nan());
+        let r = PointResult::failed(3, vec!["1".into()], status::WORKER_DIED, "killed".into(), "ab".into());
+        let back: PointResult = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(back.point, 3);
+        assert!(back.cost.is_nan());
+    }
+
+    #[test]
+    fn the_header_and_a_row_line_up() {
+        let r = PointResult::failed(7, vec!["250".into(), "[9, 7]".into()], status::ERROR, "x".into(), "ab".into());
+        for warm in [false, true] {
+            assert_eq!(header(&["a", "b"], warm).len(), fields(&r, warm).len());
+        }
+        let mut out = Vec::new();
+        write_results(&mut out, &["weights.obstacle", "goal.position"], false, &[r]).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.starts_with("point,weights.obstacle,goal.position,status,converged,exit_code,"), "{text}");
+        assert!(text.contains("\n7,250,\"[9, 7]\",error,false,1,0,nan,"), "{text}");
+        assert!(text.trim_end().ends_with(",ab,,0.0"), "{text}");
+    }
+}
