@@ -144,6 +144,11 @@ impl Sandbox {
     /// Every file below the sandbox (subdirectories walked) with its bytes, keyed by the path
     /// relative to the sandbox: equal trees mean no file anywhere was created, removed or changed.
     pub fn tree(&self) -> std::collections::BTreeMap<PathBuf, Vec<u8>> {
+        self.tree_of(".")
+    }
+
+    /// Like [`Sandbox::tree`], for the files below one subdirectory (paths relative to it).
+    pub fn tree_of(&self, subdir: &str) -> std::collections::BTreeMap<PathBuf, Vec<u8>> {
         fn walk(dir: &Path, root: &Path, out: &mut std::collections::BTreeMap<PathBuf, Vec<u8>>) {
             for entry in fs::read_dir(dir).unwrap_or_else(|e| panic!("list {}: {e}", dir.display())) {
                 let path = entry.expect("sandbox entry").path();
@@ -156,7 +161,8 @@ impl Sandbox {
             }
         }
         let mut files = std::collections::BTreeMap::new();
-        walk(self.path(), self.path(), &mut files);
+        let root = self.path().join(subdir);
+        walk(&root, &root, &mut files);
         files
     }
 

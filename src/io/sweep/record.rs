@@ -158,7 +158,8 @@ impl PointResult {
 pub const TIME_COLUMNS: [&str; 1] = ["solve_seconds"];
 
 /// The results.csv header: `point`, the swept keys, the result columns (`start` and
-/// `warm_from` with `--warm-start neighbour`), `solve_seconds` last.
+/// `warm_from` with `--warm-start neighbour`), `message` (why a point has no solver result),
+/// `solve_seconds` last.
 pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
     let mut h = vec!["point".to_string()];
     h.extend(keys.iter().map(|k| k.to_string()));
@@ -186,7 +187,7 @@ pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
     if warm {
         h.extend(["start", "warm_from"].map(String::from));
     }
-    h.extend(["problem_hash", "trajectory", "solve_seconds"].map(String::from));
+    h.extend(["message", "problem_hash", "trajectory", "solve_seconds"].map(String::from));
     h
 }
 
@@ -224,7 +225,7 @@ fn fields(r: &PointResult, warm: bool) -> Vec<String> {
         }
     }
     let trajectory = r.trajectory.map_or_else(String::new, |_| format!("trajectories/{}", trajectory_name(r.point)));
-    row.extend([r.problem_hash.clone(), trajectory, f(r.solve_seconds)]);
+    row.extend([r.message.clone().unwrap_or_default(), r.problem_hash.clone(), trajectory, f(r.solve_seconds)]);
     row
 }
 
@@ -285,6 +286,6 @@ mod tests {
         let text = String::from_utf8(out).unwrap();
         assert!(text.starts_with("point,weights.obstacle,goal.position,status,converged,exit_code,"), "{text}");
         assert!(text.contains("\n7,250,\"[9, 7]\",error,false,1,0,nan,"), "{text}");
-        assert!(text.trim_end().ends_with(",ab,,0.0"), "{text}");
+        assert!(text.trim_end().ends_with(",x,ab,,0.0"), "{text}");
     }
 }

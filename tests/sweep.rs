@@ -1,0 +1,386 @@
+//! `plan sweep` through the binary: points and columns, trajectories byte-identical to single
+//! runs, every point validated before any solve, failing points recorded, SIGKILL and SIGINT
+//! then `--resume`, a torn journal record, a changed spec refused, shards merged equal to one
+//! machine, a missing shard named, Slurm's array variables, `--warm-start neighbour`, and the
+//! single-run summary's `set` and `problem_hash`.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::harness::{Invocation, Sandbox, repo_file, send_signal};
+
+/// A spec over the seed config: `points` values of weights.obstacle (the fastest key) under
+/// two goals.
+fn spec(sandbox: &Sandbox, name: &str, weights: usize) -> String {
+    let base = repo_file("configs/default.toml");
+    let values: Vec<String> = (0..weights).map(|i| (100 + 10 * i).to_string()).collect();
+    sandbox.write(
+        name,
+        format!(
+            "config = {:?}\n[grid]\n\"goal.position\" = [[10, 8], [9, 7]]\n\"weights.obstacle\" = [{}]\n",
+            base.display().to_string(),
+            values.join(", ")
+        ),
+    )
+}
+
+/// results.csv without its time column (the last).
+fn without_time(text: &str) -> String {
+    text.lines().map(|l| &l[..l.rfind(',').expect("a CSV row")]).collect::<Vec<_>>().join("\n")
+}
+
+fn rows(sandbox: &Sandbox, file: &str) -> Vec<Vec<String>> {
+    let bytes = sandbox.read(file);
+    let mut reader = csv::Reader::from_reader(bytes.as_slice());
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    let mut out = vec![header];
+    out.extend(reader.records().map(|r| r.unwrap().iter().map(String::from).collect()));
+    out
+}
+
+fn column(rows: &[Vec<String>], name: &str) -> Vec<String> {
+    let i = rows[0].iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {:?}", rows[0]));
+    rows[1..].iter().map(|r| r[i].clone()).collect()
+}
+
+/// Lines of the journal (header included).
+fn journal_lines(sandbox: &Sandbox, file: &str) -> usize {
+    std::fs::read(sandbox.path().join(file)).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count())
+}
+
+#[test]
+fn a_grid_sweep_writes_every_point_as_a_single_run_would() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 3);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--jobs", "2"]);
+    run.expect_code(0).expect_no_panic();
+    // Not a terminal: no progress bar, one summary line.
+    assert_eq!(run.stderr_lines().len(), 1, "{}", run.stderr);
+    run.expect_stderr_contains("plan sweep: 6 points: 6 converged, 0 not");
+    let table = rows(&sandbox, "out/results.csv");
+    let header = &table[0];
+    assert_eq!(header[..3], ["point", "goal.position", "weights.obstacle"]);
+    for name in [
+        "status",
+        "converged",
+        "exit_code",
+        "iterations",
+        "cost",
+        "cost_control",
+        "cost_smoothness",
+        "cost_terminal",
+        "cost_obstacle",
+        "terminal_position_error",
+        "terminal_velocity_error",
+        "knot_clearance",
+        "path_clearance",
+        "goal_reached",
+        "solve_seconds",
+    ] {
+        assert!(header.iter().any(|h| h == name), "results.csv lacks {name}: {header:?}");
+    }
+    assert_eq!(column(&table, "point"), ["0", "1", "2", "3", "4", "5"]);
+    assert_eq!(column(&table, "goal.position")[3], "[9, 7]");
+    assert_eq!(column(&table, "weights.obstacle")[..3], ["100", "110", "120"]);
+    assert!(column(&table, "status").iter().all(|s| s == "optimal"));
+    // Each trajectory is byte for byte what `plan --config BASE --set …` writes; the summary
+    // of that run has the same cost and problem hash as the row.
+    for (p, goal, weight) in [(0, "[10, 8]", "100"), (5, "[9, 7]", "120")] {
+        let base = repo_file("configs/default.toml");
+        let goal_set = format!("goal.position={goal}");
+        let weight_set = format!("weights.obstacle={weight}");
+        let single = sandbox.plan(&[
+            "--config",
+            base.to_str().unwrap(),
+            "--set",
+            &goal_set,
+            "--set",
+            &weight_set,
+            "--out",
+            "single.csv",
+            "--summary",
+            "single.json",
+            "-q",
+        ]);
+        single.expect_code(0);
+        assert_eq!(sandbox.read(&format!("out/trajectories/{p:06}.csv")), sandbox.read("single.csv"), "point {p}");
+        let summary = sandbox.json("single.json");
+        assert_eq!(column(&table, "problem_hash")[p], summary["problem_hash"].as_str().unwrap());
+        assert_eq!(column(&table, "cost")[p].parse::<f64>().unwrap(), summary["cost"].as_f64().unwrap());
+        assert_eq!(column(&table, "iterations")[p], summary["iterations"].to_string());
+        assert_eq!(summary["set"], serde_json::json!([goal_set, weight_set]));
+    }
+    let sweep = sandbox.json("out/sweep.json");
+    assert_eq!(sweep["points"], 6);
+    assert_eq!(sweep["counts"]["by_status"]["optimal"], 6);
+    assert_eq!(sweep["exit_code"], 0);
+    assert_eq!(sweep["spec_hash"].as_str().unwrap().len(), 16);
+    // One worker or two: the same results (time aside), the same trajectories.
+    sandbox.plan(&["sweep", &spec, "--out-dir", "one", "--jobs", "1", "-q"]).expect_code(0).expect_stderr_lacks("plan");
+    assert_eq!(
+        without_time(&sandbox.read_string("one/results.csv")),
+        without_time(&sandbox.read_string("out/results.csv"))
+    );
+    for p in 0..6 {
+        let name = format!("trajectories/{p:06}.csv");
+        assert_eq!(sandbox.read(&format!("one/{name}")), sandbox.read(&format!("out/{name}")));
+    }
+}
+
+#[test]
+fn an_invalid_point_is_refused_before_any_solve_and_nothing_is_written() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "bad.toml",
+        format!("config = {:?}\n[grid]\n\"weights.obstacle\" = [100, -1, 250]\n", base.display().to_string()),
+    );
+    let trace = sandbox.file("solves.txt");
+    let run = sandbox.plan_env(&["sweep", &spec, "--out-dir", "out"], &[("PLAN_TRACE_SOLVES", &trace)]);
+    run.expect_code(2).expect_stderr_contains("1 of 3 points make the config invalid; nothing was solved or written");
+    run.expect_stderr_contains("point 1 (weights.obstacle=-1)");
+    run.expect_stderr_contains("weights.obstacle (from point 1 of");
+    assert!(!sandbox.exists("out"), "the output directory was created");
+    assert!(!sandbox.exists("solves.txt"), "a solve ran");
+    // A bad spec names the file and the key.
+    let spec = sandbox.write("zip.toml", "config = \"c.toml\"\n[zip]\na = [1, 2]\nb = [1]\n");
+    sandbox
+        .plan(&["sweep", &spec, "--out-dir", "out"])
+        .expect_code(2)
+        .expect_stderr_contains("zip.toml: zip.b: has 1 values");
+    let spec = sandbox
+        .write("key.toml", format!("config = {:?}\n[grid]\n\"weights.obstacel\" = [1]\n", base.display().to_string()));
+    sandbox
+        .plan(&["sweep", &spec, "--out-dir", "out"])
+        .expect_code(2)
+        .expect_stderr_contains("unknown field `obstacel`");
+    assert!(!sandbox.exists("out"));
+}
+
+#[test]
+fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "spec.toml",
+        format!("config = {:?}\n[grid]\n\"solver.max_iter\" = [1000, 2, 1000]\n", base.display().to_string()),
+    );
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out"]);
+    run.expect_code(1).expect_stderr_contains("3 points: 2 converged, 1 not (max_iterations 1)");
+    let table = rows(&sandbox, "out/results.csv");
+    assert_eq!(column(&table, "status"), ["optimal", "max_iterations", "optimal"]);
+    assert_eq!(column(&table, "exit_code"), ["0", "1", "0"]);
+    assert_eq!(column(&table, "trajectory"), ["trajectories/000000.csv", "", "trajectories/000002.csv"]);
+    assert!(!sandbox.exists("out/trajectories/000001.csv"), "plan writes no trajectory for a failed solve");
+    assert_eq!(sandbox.json("out/sweep.json")["counts"]["by_status"]["max_iterations"], 1);
+    // A panic in a callback (debug-build fault injection, every point) is recorded too.
+    let run = sandbox.plan_env(&["sweep", &spec, "--out-dir", "panic"], &[("PLAN_FAULT", "panic-gradient")]);
+    run.expect_code(1).expect_no_panic();
+    let table = rows(&sandbox, "panic/results.csv");
+    assert!(column(&table, "status").iter().all(|s| s == "error"), "{table:?}");
+    assert!(column(&table, "message").iter().all(|m| m.contains("panic")), "{table:?}");
+}
+
+/// Starts a sweep and SIGKILLs (or SIGINTs) it once its journal holds `after` records.
+fn interrupt_after(sandbox: &Sandbox, spec: &str, after: usize, signal: i32) -> common::harness::Run {
+    let invocation = Invocation::new(&["sweep", spec, "--out-dir", "out", "--jobs", "2"]).dir(sandbox.path());
+    let child = invocation.spawn();
+    let started = Instant::now();
+    while journal_lines(sandbox, "out/journal") < after + 1 {
+        assert!(started.elapsed() < Duration::from_secs(120), "the sweep made no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    send_signal(&child, signal);
+    invocation.wait(child, started)
+}
+
+/// Pids of live sweep workers whose working directory is the sandbox.
+fn workers_in(sandbox: &Sandbox) -> Vec<String> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let cmdline = std::fs::read(entry.path().join("cmdline")).unwrap_or_default();
+        let cwd = std::fs::read_link(entry.path().join("cwd")).ok();
+        if cmdline.split(|&b| b == 0).any(|a| a == b"--worker") && cwd.as_deref() == Some(sandbox.path()) {
+            out.push(entry.file_name().to_string_lossy().into_owned());
+        }
+    }
+    out
+}
+
+#[test]
+fn after_sigkill_resume_solves_only_the_missing_points_and_a_torn_record_is_redone() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 24);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    let killed = interrupt_after(&sandbox, &spec, 10, 9);
+    assert_eq!(killed.signal, Some(9));
+    assert!(!sandbox.exists("out/results.csv"));
+    // The workers die with their coordinator.
+    let started = Instant::now();
+    while !workers_in(&sandbox).is_empty() {
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "workers outlived the coordinator: {:?}",
+            workers_in(&sandbox)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // A torn last record, as a power loss mid-write leaves it.
+    let done_before = journal_lines(&sandbox, "out/journal") - 1;
+    let mut journal = sandbox.read("out/journal");
+    journal.extend_from_slice(b"0badc0de {\"point\": 4");
+    std::fs::write(sandbox.path().join("out/journal"), journal).unwrap();
+    // Without --resume the directory is refused.
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out"]).expect_code(2).expect_stderr_contains("add --resume");
+    let trace = sandbox.file("solves.txt");
+    let resumed = sandbox.plan_env(&["sweep", &spec, "--out-dir", "out", "--resume"], &[("PLAN_TRACE_SOLVES", &trace)]);
+    resumed.expect_code(0).expect_stderr_contains("is torn or damaged");
+    let solves = sandbox.read_string("solves.txt").lines().count();
+    assert_eq!(solves, 48 - done_before, "resume solved {solves} points; {done_before} of 48 were done");
+    assert_eq!(
+        without_time(&sandbox.read_string("out/results.csv")),
+        without_time(&sandbox.read_string("whole/results.csv"))
+    );
+    assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
+    assert!(!sandbox.entries_below().iter().any(|e| e.ends_with(".tmp")), "{:?}", sandbox.entries_below());
+}
+
+#[test]
+fn after_sigint_the_finished_points_are_kept_and_resume_completes_the_sweep() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 24);
+    let stopped = interrupt_after(&sandbox, &spec, 6, 2);
+    stopped.expect_code(130).expect_stderr_contains("interrupted by SIGINT");
+    stopped.expect_stderr_contains("with --resume solves only those");
+    assert!(!sandbox.exists("out/results.csv"));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    assert_eq!(
+        without_time(&sandbox.read_string("out/results.csv")),
+        without_time(&sandbox.read_string("whole/results.csv"))
+    );
+}
+
+#[test]
+fn resume_against_a_changed_spec_is_refused_with_the_difference() {
+    let sandbox = Sandbox::new();
+    let spec_path = spec(&sandbox, "spec.toml", 2);
+    sandbox.plan(&["sweep", &spec_path, "--out-dir", "out", "-q"]).expect_code(0);
+    let before = sandbox.tree_of("out");
+    let text = sandbox.read_string("spec.toml").replace("100, 110", "100, 120");
+    sandbox.write("spec.toml", text);
+    let run = sandbox.plan(&["sweep", &spec_path, "--out-dir", "out", "--resume"]);
+    run.expect_code(2).expect_stderr_contains("was started with another spec or options");
+    run.expect_stderr_contains("[grid] weights.obstacle: was [\"100\",\"110\"], now [\"100\",\"120\"]");
+    let run = sandbox.plan(&["sweep", &spec_path, "--out-dir", "out", "--resume", "--warm-start", "neighbour"]);
+    run.expect_code(2).expect_stderr_contains("--warm-start was none, now neighbour");
+    assert_eq!(sandbox.tree_of("out"), before, "a refused resume changed the directory");
+}
+
+#[test]
+fn shards_merge_into_the_one_machine_results_and_a_missing_shard_is_named() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 20);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "0/3", "-q"]).expect_code(0);
+    // Inside a Slurm array task the shard comes from its variables: task 6 of 4..6 is shard 2/3.
+    let slurm = [("SLURM_ARRAY_TASK_ID", "6"), ("SLURM_ARRAY_TASK_MIN", "4"), ("SLURM_ARRAY_TASK_COUNT", "3")];
+    sandbox.plan_env(&["sweep", &spec, "--out-dir", "out", "-q"], &slurm).expect_code(0);
+    assert!(sandbox.exists("out/shards/2.csv") && sandbox.exists("out/shards/2.json"));
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
+    run.expect_code(2).expect_stderr_contains("1 of 3 shards are missing").expect_stderr_contains(": 1;");
+    assert!(!sandbox.exists("out/results.csv"));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "1/3", "-q"]).expect_code(0);
+    let shard1 = rows(&sandbox, "out/shards/1.csv");
+    assert_eq!(column(&shard1, "point").first().map(String::as_str), Some("16"), "shards are whole chunks of 16");
+    sandbox
+        .plan(&["sweep", &spec, "--out-dir", "out", "--merge"])
+        .expect_code(0)
+        .expect_stderr_contains("merged from 3 shards");
+    assert_eq!(
+        without_time(&sandbox.read_string("out/results.csv")),
+        without_time(&sandbox.read_string("whole/results.csv"))
+    );
+    assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
+    let merged = sandbox.json("out/sweep.json");
+    assert_eq!(merged["counts"], sandbox.json("whole/sweep.json")["counts"]);
+}
+
+#[test]
+fn warm_start_neighbour_starts_from_the_previous_point_as_plan_init_would() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 18);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "warm", "--warm-start", "neighbour", "-q"]);
+    run.expect_code(0);
+    let table = rows(&sandbox, "warm/results.csv");
+    let start = column(&table, "start");
+    let from = column(&table, "warm_from");
+    assert_eq!((start[0].as_str(), from[0].as_str()), ("cold", ""));
+    assert_eq!((start[1].as_str(), from[1].as_str()), ("warm", "0"));
+    assert_eq!(start[16], "cold", "a chunk starts cold");
+    assert_eq!(start[18], "cold", "the goal changes with the weight at point 18: two keys differ");
+    assert_eq!((start[19].as_str(), from[19].as_str()), ("warm", "18"));
+    // Point 19 is `plan --set … --init` of point 18's trajectory, byte for byte.
+    let base = repo_file("configs/default.toml");
+    sandbox
+        .plan(&[
+            "--config",
+            base.to_str().unwrap(),
+            "--set",
+            "goal.position=[9, 7]",
+            "--set",
+            "weights.obstacle=110",
+            "--init",
+            "warm/trajectories/000018.csv",
+            "--out",
+            "single.csv",
+            "-q",
+        ])
+        .expect_code(0);
+    assert_eq!(sandbox.read("warm/trajectories/000019.csv"), sandbox.read("single.csv"));
+    // Fewer iterations than cold starts, over the whole sweep.
+    sandbox.plan(&["sweep", &spec, "--out-dir", "cold", "-q"]).expect_code(0);
+    let total = |t: &[Vec<String>]| column(t, "iterations").iter().map(|i| i.parse::<u64>().unwrap()).sum::<u64>();
+    assert!(total(&table) < total(&rows(&sandbox, "cold/results.csv")));
+    // A resumed warm sweep recomputes a missing point's neighbour and gets the same results.
+    let journal = sandbox.read_string("warm/journal");
+    let kept: Vec<&str> = journal.lines().take(6).collect();
+    sandbox.write("warm/journal", kept.join("\n") + "\n");
+    std::fs::remove_file(sandbox.path().join("warm/results.csv")).unwrap();
+    let before = without_time(&rows_text(&table));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "warm", "--warm-start", "neighbour", "--resume", "-q"]).expect_code(0);
+    assert_eq!(without_time(&sandbox.read_string("warm/results.csv")), before);
+}
+
+fn rows_text(table: &[Vec<String>]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in table {
+        w.write_record(r).unwrap();
+    }
+    String::from_utf8(w.into_inner().unwrap()).unwrap()
+}
+
+#[test]
+fn the_summary_records_the_overrides_and_a_hash_of_the_resolved_problem() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let base = base.to_str().unwrap();
+    let hash = |extra: &[&str]| {
+        let mut args = vec!["--config", base, "--out", "/dev/null", "--summary", "s.json", "-q"];
+        args.extend_from_slice(extra);
+        sandbox.plan(&args).expect_code(0);
+        let s = sandbox.json("s.json");
+        (s["problem_hash"].as_str().unwrap().to_string(), s["set"].clone())
+    };
+    let (plain, set) = hash(&[]);
+    assert_eq!(set, serde_json::json!([]));
+    // The seed's own value, spelt differently: the same problem.
+    let (same, set) = hash(&["--set", "weights.obstacle=500.0"]);
+    assert_eq!((same.as_str(), set), (plain.as_str(), serde_json::json!(["weights.obstacle=500.0"])));
+    assert_ne!(hash(&["--set", "weights.obstacle=501"]).0, plain);
+    // The same problem from another file name: the same hash.
+    let copy = sandbox.write("copy.toml", std::fs::read(base).unwrap());
+    sandbox.plan(&["--config", &copy, "--out", "/dev/null", "--summary", "c.json", "-q"]).expect_code(0);
+    assert_eq!(sandbox.json("c.json")["problem_hash"], serde_json::json!(plain));
+}
