@@ -211,3 +211,35 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     assert!(undocumented.is_empty(), "fields plan writes that the README schema table lacks: {undocumented:?}");
     assert!(unseen.is_empty(), "README schema rows that no test run wrote (stale, or add a case here): {unseen:?}");
 }
+
+#[test]
+fn sweep_flag_table_lists_exactly_the_flags_of_plan_sweep_help() {
+    let rows = table_after(&readme(), "### `plan sweep` flags");
+    let documented: BTreeSet<String> = rows.iter().flat_map(|r| long_flags(&r[0])).collect();
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&["sweep", "--help"]);
+    run.expect_code(0);
+    let help = run.stdout_string();
+    let options = &help[help.find("Options:").expect("lists options")..help.find("Exit codes:").unwrap_or(help.len())];
+    let offered: BTreeSet<String> = options
+        .lines()
+        .filter_map(|l| l.split_whitespace().find(|w| w.starts_with("--")).map(|w| w.trim_end_matches(',').to_string()))
+        .collect();
+    assert_eq!(documented, offered, "README sweep flag table (left) vs plan sweep --help (right)");
+    // The results.csv column table names every column a sweep writes.
+    let columns: BTreeSet<String> = table_after(&readme(), "results.csv columns, in order:")
+        .iter()
+        .flat_map(|r| r[0].split(", ").map(|c| c.trim_matches('`').to_string()).collect::<Vec<_>>())
+        .collect();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "s.toml",
+        format!("config = {:?}\n[grid]\n\"weights.obstacle\" = [100, 200]\n", base.display().to_string()),
+    );
+    sandbox.plan(&["sweep", &spec, "--out-dir", "o", "--warm-start", "neighbour", "-q"]).expect_code(0);
+    let text = sandbox.read_string("o/results.csv");
+    let header = text.lines().next().unwrap();
+    for c in header.split(',').filter(|c| *c != "weights.obstacle") {
+        assert!(columns.contains(c), "README's results.csv table lacks `{c}`: {columns:?}");
+    }
+}

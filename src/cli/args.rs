@@ -43,6 +43,10 @@ Results are byte-identical from run to run at every N: plan sets MUMPS's AMF ord
 is not reproducible from N = 1000 on. A config warning names penalty.alpha when it makes the
 penalty leak far outside an obstacle or vanish between samples.
 
+Batch sweeps: plan sweep SPEC.toml --out-dir DIR [--jobs N] [--shard I/N] [--resume] [--merge]
+  [--warm-start none|neighbour] [--no-trajectories] [-q] solves every point of a spec, resumably,
+  into DIR/results.csv (see plan sweep --help).
+
 The README documents the formulation, every config key and the CSV and JSON formats.";
 
 /// Plans a minimum-effort, obstacle-avoiding trajectory for a 2D double-integrator quadrotor
