@@ -934,6 +934,8 @@ fn set_override_equals_edited_file() {
     let strip = |v: serde_json::Value| {
         let mut v = without_times(v);
         v.as_object_mut().unwrap().remove("config");
+        // `set` records how the problem was given; `problem_hash` (kept) says it is the same one.
+        v.as_object_mut().unwrap().remove("set");
         v
     };
     assert_eq!(strip(read_json(&dir.path().join("set.json"))), strip(read_json(&dir.path().join("file.json"))));

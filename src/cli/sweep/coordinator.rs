@@ -49,8 +49,7 @@ fn io_error(what: impl std::fmt::Display) -> impl Fn(std::io::Error) -> AppError
 pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     // 1. Everything is checked before anything is solved or written.
-    let spec_points = plan::io::sweep::spec::Spec::load(&cli.spec)?.points();
-    let (checked, hashes) = check(&cli.spec, 0..spec_points)?;
+    let (checked, hashes) = check(&cli.spec)?;
     let total = checked.spec.points();
     let mine = shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
     let layout = Layout::new(&cli.out_dir, shard);
@@ -110,7 +109,8 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>) -> Result<ExitC
         "jobs": jobs,
     });
     let tallies: Vec<Tally> = rows.iter().map(Tally::from).collect();
-    let summary = sweep_json(&checked, cli, shard.map(|s| (s, mine.clone())), &tallies, timing);
+    let options = (cli.warm_start.name(), !cli.no_trajectories);
+    let summary = sweep_json(&checked, cli, options, shard.map(|s| (s, mine.clone())), &tallies, timing);
     let keys = checked.spec.keys();
     publish(&layout, |w| record::write_results(w, &keys, cli.warm_start == WarmStart::Neighbour, &rows), &summary)?;
     let code = exit_code(&tallies);
@@ -355,6 +355,7 @@ pub(super) fn publish(
 pub(super) fn sweep_json(
     checked: &Checked,
     cli: &SweepCli,
+    (warm_start, trajectories): (&str, bool),
     shard: Option<((usize, usize), std::ops::Range<usize>)>,
     rows: &[Tally],
     timing: serde_json::Value,
@@ -379,8 +380,8 @@ pub(super) fn sweep_json(
         "points": checked.spec.points(),
         "shard": shard,
         "rows": rows.len(),
-        "warm_start": cli.warm_start.name(),
-        "trajectories": !cli.no_trajectories,
+        "warm_start": warm_start,
+        "trajectories": trajectories,
         "exit_code": exit_code(rows),
         "counts": {
             "converged": converged,

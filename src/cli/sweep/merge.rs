@@ -107,7 +107,18 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         "shards": count,
     });
     let checked = Checked { spec, canonical, spec_hash: hash };
-    let summary = sweep_json(&checked, cli, None, &tallies, timing);
+    // The options the shards ran with (checked equal below).
+    let first = found[0].expect("no shard is missing");
+    let options = (first["warm_start"].as_str().unwrap_or("none"), first["trajectories"].as_bool().unwrap_or(true));
+    for (i, s) in found.iter().flatten().enumerate() {
+        if s["warm_start"] != first["warm_start"] || s["trajectories"] != first["trajectories"] {
+            return Err(AppError::Usage(format!(
+                "--merge: shard {i} ran with other options than shard 0 (--warm-start {}, trajectories {}); run it again",
+                s["warm_start"], s["trajectories"]
+            )));
+        }
+    }
+    let summary = sweep_json(&checked, cli, options, None, &tallies, timing);
     let layout = Layout::new(&cli.out_dir, None);
     publish(
         &layout,

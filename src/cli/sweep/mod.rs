@@ -159,9 +159,11 @@ pub(crate) struct Checked {
 /// Most invalid points named one by one in the error.
 const INVALID_SHOWN: usize = 5;
 
-/// Loads the spec and its base config, and validates every point (`points`: all of them).
-fn check(spec_path: &Path, points: std::ops::Range<usize>) -> Result<(Checked, Vec<String>), AppError> {
+/// Loads the spec and its base config, and validates every point; returns each point's
+/// problem hash.
+fn check(spec_path: &Path) -> Result<(Checked, Vec<String>), AppError> {
     let spec = Spec::load(spec_path)?;
+    let points = 0..spec.points();
     let base = Base::load(&spec.config)
         .map_err(|e| AppError::Usage(format!("{}: config = {:?}: {e}", spec_path.display(), spec.config_as_written)))?;
     let canonical = spec.canonical();
