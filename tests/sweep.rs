@@ -384,3 +384,21 @@ fn the_summary_records_the_overrides_and_a_hash_of_the_resolved_problem() {
     sandbox.plan(&["--config", &copy, "--out", "/dev/null", "--summary", "c.json", "-q"]).expect_code(0);
     assert_eq!(sandbox.json("c.json")["problem_hash"], serde_json::json!(plain));
 }
+
+#[test]
+fn on_a_terminal_progress_is_a_bar_and_quiet_means_nothing() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 8);
+    // script(1) runs the sweep on a pseudo-terminal and copies what it drew to its stdout.
+    let run = sandbox.sh(&format!("script -qec '\"$PLAN\" sweep {spec} --out-dir out --jobs 1' /dev/null"));
+    let Some(0) = run.code else {
+        panic!("script(1) could not run the sweep on a pseudo-terminal: {run:?}");
+    };
+    let drawn = run.stdout_string();
+    assert!(drawn.contains("/16 points"), "no progress bar drawn on the terminal: {drawn:?}");
+    assert!(drawn.contains("failed"), "the bar counts failures: {drawn:?}");
+    assert!(drawn.contains("plan sweep: 16 points: 16 converged"), "{drawn:?}");
+    let quiet = sandbox.plan(&["sweep", &spec, "--out-dir", "q", "-q"]);
+    quiet.expect_code(0);
+    assert_eq!(quiet.stderr, "", "-q printed something");
+}
