@@ -167,7 +167,7 @@ fn parse_override(arg: &str) -> Result<Override, String> {
     })
 }
 
-fn parse_positive(arg: &str) -> Result<f64, String> {
+pub(crate) fn parse_positive(arg: &str) -> Result<f64, String> {
     match arg.parse::<f64>() {
         Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
         _ => Err(format!("`{arg}` is not a finite number > 0")),

@@ -87,7 +87,7 @@ pub(crate) struct SweepCli {
 
     /// Time budget per point, in seconds of wall time, as `plan --max-seconds` (a point that
     /// runs out is recorded as max_cpu_time, exit code 1).
-    #[arg(long, value_name = "T", value_parser = parse_positive, conflicts_with = "merge")]
+    #[arg(long, value_name = "T", value_parser = crate::cli::args::parse_positive, conflicts_with = "merge")]
     max_seconds: Option<f64>,
 
     /// Print nothing on stderr but errors (no progress bar, no summary line).
@@ -119,13 +119,6 @@ fn parse_shard(arg: &str) -> Result<(usize, usize), String> {
     let (i, n) = arg.split_once('/').ok_or_else(bad)?;
     let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
     if n == 0 || i >= n { Err(bad()) } else { Ok((i, n)) }
-}
-
-fn parse_positive(arg: &str) -> Result<f64, String> {
-    match arg.parse::<f64>() {
-        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
-        _ => Err(format!("`{arg}` is not a finite number > 0")),
-    }
 }
 
 /// The shard of a Slurm array task, from its environment (`None` outside one).
