@@ -69,7 +69,7 @@ pub(crate) struct Cli {
     /// Print the fully resolved problem (defaults filled in, --set and --init applied, plan's
     /// own Ipopt options as comments) as config TOML on standard output and exit 0 without
     /// solving; `plan --config` of that output solves the identical problem.
-    #[arg(long, conflicts_with_all = ["check", "out", "summary", "plot", "compare"])]
+    #[arg(long, conflicts_with_all = ["check", "out", "summary", "plot", "compare", "export_crazyflie"])]
     pub(crate) print_config: bool,
 
     /// Trajectory CSV (k,t,px,py,vx,vy,ax,ay); `-` or absent: standard output.
@@ -141,6 +141,13 @@ pub(crate) struct Cli {
     /// against their bounds as an SVG file.
     #[arg(long, value_name = "FILE.svg")]
     pub(crate) plot: Option<PathBuf>,
+
+    /// Also write the plan as the Crazyswarm/Crazyflie piecewise-polynomial trajectory CSV that
+    /// uploadTrajectory loads: one exact piece per interval (at most export.max_pieces, default
+    /// 31), z = export.altitude (required for a 2D plan), yaw = export.yaw; written only when the
+    /// trajectory is.
+    #[arg(long, value_name = "FILE.csv")]
+    pub(crate) export_crazyflie: Option<PathBuf>,
 
     /// Time budget for the whole run, in seconds of wall time: every start and ensure_clearance
     /// round gets what is left and none starts once it is spent; then the run ends as a timeout

@@ -32,6 +32,9 @@ pub(crate) enum AppError {
     Dense(#[from] plan::io::dense::DenseError),
     #[error("--plot: {0}")]
     Plot(#[from] plan::io::plot::PlotError),
+    /// `--export-crazyflie` with settings the plan cannot be flown with (found before solving).
+    #[error(transparent)]
+    Export(#[from] plan::io::crazyflie::ExportError),
     #[error("cannot install the SIGINT/SIGTERM handler: {0}")]
     Signal(std::io::Error),
     /// `plan sweep`: a bad spec.
@@ -60,6 +63,7 @@ impl AppError {
             | AppError::Reference(_)
             | AppError::Usage(_)
             | AppError::Dense(_)
+            | AppError::Export(_)
             | AppError::Spec(_)
             | AppError::Journal(_) => EXIT_BAD_INPUT,
             AppError::Plot(_) | AppError::Signal(_) | AppError::Sweep(_) => EXIT_NOT_CONVERGED,
@@ -161,6 +165,7 @@ mod tests {
             AppError::Reference(reference),
             AppError::Usage("--bogus".into()),
             AppError::Dense(DenseError::InvalidSampleDt(0.0)),
+            AppError::Export(plan::io::crazyflie::ExportError::MissingAltitude { config: "c.toml".into() }),
             AppError::Ipopt(IpoptError::OptionRejected { name: "tol".into(), value: OptionValue::Num(-1.0) }),
             AppError::Ipopt(IpoptError::OptionNul { name: "a\0b".into() }),
             AppError::Ipopt(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() }),

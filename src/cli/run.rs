@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use plan::io::compare::{self, Reference};
 use plan::io::config::{self, Loaded};
+use plan::io::crazyflie::Export;
 use plan::io::output::{self, OutputError, PendingOutput, Row};
 use plan::io::paths::{self, Destination};
 use plan::io::summary::{self, Summary};
@@ -91,6 +92,7 @@ struct Destinations {
     summary: Option<Destination>,
     plot: Option<Destination>,
     report: Option<Destination>,
+    export: Option<Destination>,
 }
 
 /// Every input, checked: the problem, the warnings so far, the `--compare` reference and where
@@ -100,6 +102,8 @@ struct Inputs {
     problem_hash: String,
     warnings: Vec<String>,
     reference: Option<Reference>,
+    /// `--export-crazyflie`'s settings, checked against the plan's size.
+    export: Option<Export>,
     to: Destinations,
 }
 
@@ -113,6 +117,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         ("--summary", cli.summary.as_deref()),
         ("--plot", cli.plot.as_deref()),
         ("--compare-report", cli.compare_report.as_deref()),
+        ("--export-crazyflie", cli.export_crazyflie.as_deref()),
     ];
     let inputs = [
         ("--config", Some(cli.config.as_path())),
@@ -122,7 +127,12 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     ];
     paths::check_clashes(&outputs, &inputs).map_err(|e| AppError::Usage(e.to_string()))?;
     let problem_hash = config::problem_hash(&loaded);
-    let Loaded { mut problem, mut warnings, .. } = loaded;
+    let Loaded { mut problem, mut warnings, export, .. } = loaded;
+    // A plan that cannot be flown as asked is refused before solving (exit 2).
+    let export = match cli.export_crazyflie {
+        Some(_) => Some(Export::new(&export, problem.steps, &config::display_name(&cli.config))?),
+        None => None,
+    };
     if cli.quiet {
         // -q promises nothing on stderr but errors: it wins over solver.print_level.
         problem.solver.print_level = 0;
@@ -132,6 +142,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         summary: cli.summary.as_deref().map(Destination::parse),
         plot: cli.plot.as_deref().map(Destination::parse),
         report: cli.compare_report.as_deref().map(Destination::parse),
+        export: cli.export_crazyflie.as_deref().map(Destination::parse),
     };
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
@@ -142,7 +153,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         None => None,
     };
     warnings.extend(reference.as_ref().and_then(|r| r.ignored_warning("--compare")));
-    Ok(Inputs { problem, problem_hash, warnings, reference, to })
+    Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
@@ -154,6 +165,7 @@ fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
         ("the summary", to.summary.as_ref()),
         ("the plot", to.plot.as_ref()),
         ("the compare report", to.report.as_ref()),
+        ("the Crazyflie export", to.export.as_ref()),
     ] {
         if let Some(d) = destination {
             drop(PendingOutput::prepare(what, d)?);
@@ -189,6 +201,7 @@ struct Pending {
     summary: Option<PendingOutput>,
     plot: Option<PendingOutput>,
     report: Option<PendingOutput>,
+    export: Option<PendingOutput>,
 }
 
 fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
@@ -198,6 +211,7 @@ fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
         summary: prepare("the summary", &to.summary)?,
         plot: prepare("the plot", &to.plot)?,
         report: prepare("the comparison report", &to.report)?,
+        export: prepare("the Crazyflie export", &to.export)?,
     })
 }
 
@@ -302,10 +316,14 @@ fn stage_and_publish(
             let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref())?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
+        if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {
+            staged.push(pending.stage(|w| export.write(w, trajectory))?);
+        }
     } else {
         // Dropping the pending outputs removes their temporary files; the targets stay as they were.
         drop(pending.trajectory);
         drop(pending.plot);
+        drop(pending.export);
     }
     if let (Some(pending), Some(c), Some(reference)) = (pending.report, &summary.compare, &inputs.reference) {
         staged.push(pending.stage(|w| c.write_report(w, rows, reference))?);

@@ -1,9 +1,10 @@
 //! Everything that crosses the process boundary: config files and `--set`, the outputs (CSV,
-//! JSON summary, SVG plot, dense samples, compare reports) written atomically, the references
+//! JSON summary, SVG plot, dense samples, compare reports, the Crazyflie export) written atomically, the references
 //! read by `--compare`, paths and their identity, and the OS calls behind them (`os`).
 
 pub mod compare;
 pub mod config;
+pub mod crazyflie;
 pub mod dense;
 pub mod json;
 pub mod os;

@@ -3,13 +3,17 @@
 //!
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
 //! P_o(p) = σ(px−xmin)·σ(xmax−px)·σ(py−ymin)·σ(ymax−py), σ(z) = ln(1+e^{αz})/α.
+//!
+//! With `weights.scale = "per-second"` the sums become integrals over time: w_u and w_o are
+//! multiplied by dt and w_s divided by it (∫|Δu/dt|² dt over each step is |Δu|²/dt); every
+//! function here reads the weights through [`Weights::on_grid`], so the derivatives follow.
 
 use crate::model::clearance::Rect;
 use crate::model::kinematics::{
     CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY, Vector, basis_position, position_basis, position_of,
     velocity_of,
 };
-use crate::model::problem::Problem;
+use crate::model::problem::{Problem, Weights};
 use crate::model::trajectory::{STAGE_DIM, Stages, control_index, state_index};
 
 /// An interval's local variables (px, py, vx, vy, ax, ay) are p, v and a, `DIM` each, in the
@@ -91,6 +95,12 @@ impl CostTerms {
     }
 }
 
+/// The weights the sums over the grid are multiplied by (`weights.scale` applied).
+#[inline]
+fn grid_weights(problem: &Problem) -> Weights {
+    problem.weights.on_grid(problem.dt)
+}
+
 #[inline]
 fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
     v.iter().map(|c| c * c).sum()
@@ -135,7 +145,7 @@ fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> Point {
 /// Evaluates the four cost terms at a stage vector.
 pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     let control: f64 = (0..n).map(|k| squared_norm(z.control(k))).sum();
     let smoothness: f64 = (1..n)
         .map(|k| {
@@ -170,7 +180,7 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
 /// Writes ∇J at `z` into `grad` (every entry is overwritten).
 pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     grad.fill(0.0);
     for k in 0..n {
         let u = z.control(k);
@@ -312,7 +322,7 @@ impl HessianLayout {
 /// Writes `scale`·∇²J at `z` into `values`, in the order of `layout`.
 pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, scale: f64, values: &mut [f64]) {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     let s = problem.samples_per_step;
     values.fill(0.0);
     let terminal = 2.0 * w.terminal * scale;

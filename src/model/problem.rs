@@ -15,13 +15,42 @@ pub const MAX_PENALTY_TERMS: usize = 10_000_000;
 
 pub use crate::model::kinematics::State;
 
-/// The cost weights w_u, w_s, w_t, w_o.
+/// The cost weights w_u, w_s, w_t, w_o, and how the sums over the grid are scaled.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Weights {
     pub control: f64,
     pub smoothness: f64,
     pub terminal: f64,
     pub obstacle: f64,
+    pub scale: CostScale,
+}
+
+/// How the control, smoothness and obstacle sums are weighted (`weights.scale`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CostScale {
+    /// The seed's plain sums over the steps: J changes with N for the same motion.
+    #[default]
+    PerStep,
+    /// Integrals over time: control and obstacle terms × dt, smoothness as ∫|Δu/dt|² dt, i.e.
+    /// Σ|Δu|²/dt; the same motion costs the same on any grid.
+    PerSecond,
+}
+
+impl Weights {
+    /// The factors the per-step sums are multiplied by at interval length `dt`: the weights
+    /// themselves with `PerStep` (bit for bit), (w_u·dt, w_s/dt, w_t, w_o·dt) with `PerSecond`.
+    pub fn on_grid(&self, dt: f64) -> Weights {
+        match self.scale {
+            CostScale::PerStep => *self,
+            CostScale::PerSecond => Weights {
+                control: self.control * dt,
+                smoothness: self.smoothness / dt,
+                terminal: self.terminal,
+                obstacle: self.obstacle * dt,
+                scale: self.scale,
+            },
+        }
+    }
 }
 
 /// Ipopt settings.
@@ -106,7 +135,13 @@ impl Problem {
             start: [0.0; 4],
             goal: [10.0, 8.0, 0.0, 0.0],
             max_accel: [3.0, 3.0],
-            weights: Weights { control: 0.1, smoothness: 0.5, terminal: 600.0, obstacle: 500.0 },
+            weights: Weights {
+                control: 0.1,
+                smoothness: 0.5,
+                terminal: 600.0,
+                obstacle: 500.0,
+                scale: CostScale::PerStep,
+            },
             obstacles: vec![Rect { min: [3.5, 2.5], max: [6.2, 5.5] }],
             alpha: 10.0,
             guess_accel: [1.5, 1.5],

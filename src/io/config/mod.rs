@@ -21,8 +21,8 @@ pub use error::{ConfigError, Origin};
 use locate::{Locator, dotted, line_column, readable};
 pub use print::{problem_hash, to_toml};
 pub use raw::{
-    RawConfig, RawEndpoint, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty, RawSolver,
-    RawWeights,
+    RawConfig, RawEndpoint, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty,
+    RawSolver, RawWeights,
 };
 pub use validate::DEFAULT_GOAL_VELOCITY_TOLERANCE;
 use validate::validate;
@@ -38,6 +38,8 @@ pub struct Loaded {
     /// `initial_guess.from_csv` as the absolute path that was read (`problem.initial_trajectory`
     /// holds its contents).
     pub from_csv: Option<PathBuf>,
+    /// `[export]`: how `--export-crazyflie` writes the plan (not part of the problem solved).
+    pub export: crate::io::crazyflie::ExportSettings,
 }
 
 /// `--config -`: the config is read from standard input.

@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
+use crate::io::crazyflie::ExportSettings;
 use crate::io::overrides::printable;
-use crate::model::problem::{Formulation, Problem, SolverSettings, Strategy, Weights};
+use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
 use super::Loaded;
@@ -14,16 +15,17 @@ use super::error::ConfigError;
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
 pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
-    render(&loaded.problem, loaded.from_csv.as_deref(), source)
+    render(&loaded.problem, loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
 /// A stable hash of the resolved problem (16 hex digits of SHA-256): of the `--print-config`
 /// text without its comments and without `from_csv`'s path, then the bits of the starting
 /// trajectory that file gave. Two runs with the same hash solve the same problem, whatever the
-/// config's file name, key order, comments, or the spelling of its numbers.
+/// config's file name, key order, comments, or the spelling of its numbers. The `[export]`
+/// table is left out: it changes how a plan is written, not the problem solved.
 pub fn problem_hash(loaded: &Loaded) -> String {
     use sha2::{Digest, Sha256};
-    let text = render(&loaded.problem, None, Path::new("")).expect("rendering without a path cannot fail");
+    let text = render(&loaded.problem, None, Path::new(""), None).expect("rendering without a path cannot fail");
     let mut hasher = Sha256::new();
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
         hasher.update(line.as_bytes());
@@ -38,8 +40,13 @@ pub fn problem_hash(loaded: &Loaded) -> String {
     hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
-/// The problem as config TOML, `from_csv` naming this file.
-fn render(problem: &Problem, from_csv: Option<&Path>, source: &Path) -> Result<String, ConfigError> {
+/// The problem as config TOML, `from_csv` naming this file, with the `[export]` table when given.
+fn render(
+    problem: &Problem,
+    from_csv: Option<&Path>,
+    source: &Path,
+    export: Option<&ExportSettings>,
+) -> Result<String, ConfigError> {
     // Every field by name, so a new `Problem` field cannot be forgotten here.
     let Problem {
         steps,
@@ -47,7 +54,7 @@ fn render(problem: &Problem, from_csv: Option<&Path>, source: &Path) -> Result<S
         start,
         goal,
         max_accel,
-        weights: Weights { control, smoothness, terminal, obstacle },
+        weights: Weights { control, smoothness, terminal, obstacle, scale },
         obstacles,
         alpha,
         guess_accel,
@@ -76,12 +83,17 @@ fn render(problem: &Problem, from_csv: Option<&Path>, source: &Path) -> Result<S
         num(*goal_velocity_tolerance)
     ));
     line(format!("[limits]\nmax_accel = {}\n", pair(max_accel[0], max_accel[1])));
+    let scale = match scale {
+        CostScale::PerStep => "per-step",
+        CostScale::PerSecond => "per-second",
+    };
     line(format!(
-        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\n",
+        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\nscale = {}\n",
         num(*control),
         num(*smoothness),
         num(*terminal),
-        num(*obstacle)
+        num(*obstacle),
+        quoted(scale)
     ));
     if obstacles.is_empty() {
         line("# no obstacles\n".into());
@@ -95,8 +107,25 @@ fn render(problem: &Problem, from_csv: Option<&Path>, source: &Path) -> Result<S
         None => "# ensure_clearance: not set (no refinement)\n".into(),
     });
     initial_guess_table(&mut t, guess_accel, strategy, from_csv)?;
+    if let Some(export) = export {
+        export_table(&mut t, export);
+    }
     solver_tables(&mut t, formulation, solver);
     Ok(t)
+}
+
+/// `[export]`: how `--export-crazyflie` flies the plan.
+fn export_table(t: &mut String, export: &ExportSettings) {
+    let ExportSettings { altitude, yaw, max_pieces } = export;
+    push_line(t, "[export]".into());
+    push_line(
+        t,
+        match altitude {
+            Some(a) => format!("altitude = {}", num(*a)),
+            None => "# altitude: not set (--export-crazyflie needs it for a 2D plan)".into(),
+        },
+    );
+    push_line(t, format!("yaw = {}\nmax_pieces = {max_pieces}\n", num(*yaw)));
 }
 
 /// `[initial_guess]`: the bang-bang acceleration, the strategy, and `from_csv` as the absolute
@@ -214,6 +243,10 @@ mod tests {
                 "goal.velocity_tolerance=0.3",
                 "limits.max_accel=[2.5,1e200]",
                 "weights.smoothness=0",
+                "weights.scale=per-second",
+                "export.altitude=1.25",
+                "export.yaw=-0.5",
+                "export.max_pieces=100",
                 "penalty.alpha=7.25",
                 "penalty.samples_per_step=3",
                 "penalty.ensure_clearance=0.05",
@@ -238,8 +271,28 @@ mod tests {
             let again =
                 parse(Path::new("printed.toml"), &text, &[]).unwrap_or_else(|e| panic!("{sets:?}: {e}\n{text}"));
             assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
+            assert_eq!(again.export, original.export, "{sets:?}\n{text}");
             assert_eq!(to_toml(&again, Path::new("configs/default.toml")).unwrap(), text, "{sets:?}: not idempotent");
         }
+    }
+
+    #[test]
+    fn the_export_table_is_printed_but_not_hashed() {
+        let plain = loaded(&[]);
+        let text = to_toml(&plain, Path::new("c")).unwrap();
+        assert!(text.contains("\nscale = \"per-step\"\n"), "{text}");
+        assert!(
+            text.contains("\n[export]\n# altitude: not set (--export-crazyflie needs it for a 2D plan)\nyaw = 0.0\nmax_pieces = 31\n\n[solver]\n"),
+            "{text}"
+        );
+        let flown = loaded(&["export.altitude=1", "export.yaw=0.5", "export.max_pieces=40"]);
+        assert!(
+            to_toml(&flown, Path::new("c"))
+                .unwrap()
+                .contains("\n[export]\naltitude = 1.0\nyaw = 0.5\nmax_pieces = 40\n")
+        );
+        assert_eq!(problem_hash(&flown), problem_hash(&plain));
+        assert_ne!(problem_hash(&loaded(&["weights.scale=per-second"])), problem_hash(&plain));
     }
 
     #[test]

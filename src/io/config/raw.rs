@@ -21,6 +21,8 @@ pub struct RawConfig {
     pub initial_guess: RawInitialGuess,
     #[serde(default)]
     pub solver: RawSolver,
+    #[serde(default)]
+    pub export: RawExport,
 }
 
 #[derive(Debug, Deserialize)]
@@ -53,13 +55,15 @@ pub struct RawLimits {
     pub max_accel: toml::Value,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawWeights {
     pub control: f64,
     pub smoothness: f64,
     pub terminal: f64,
     pub obstacle: f64,
+    /// `"per-step"` (the default) or `"per-second"`; interpreted in `validate`.
+    pub scale: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -95,4 +99,13 @@ pub struct RawSolver {
     pub formulation: Option<String>,
     /// Any Ipopt option, passed through: `[solver.ipopt]` `mu_strategy = "adaptive"`.
     pub ipopt: Option<toml::Table>,
+}
+
+/// `[export]`: how `--export-crazyflie` flies the plan.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawExport {
+    pub altitude: Option<f64>,
+    pub yaw: Option<f64>,
+    pub max_pieces: Option<u64>,
 }

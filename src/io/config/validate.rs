@@ -2,10 +2,11 @@
 //! the checks have always run (the first bad key is the one reported).
 
 use crate::human::exact;
+use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
 use crate::model::clearance::Rect;
 use crate::model::problem::{
-    Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings, Strategy,
-    Weights,
+    CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
+    Strategy, Weights,
 };
 use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
@@ -13,7 +14,9 @@ use super::Loaded;
 use super::error::ConfigError;
 use super::locate::Locator;
 use super::pass_through::pass_through_options;
-use super::raw::{RawConfig, RawGoal, RawHorizon, RawInitialGuess, RawObstacle, RawPenalty, RawSolver, RawWeights};
+use super::raw::{
+    RawConfig, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawObstacle, RawPenalty, RawSolver, RawWeights,
+};
 use super::warm_start::initial_trajectory;
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
@@ -44,6 +47,7 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
         None => (None, None),
     };
     let solver = solver_settings(loc, &raw.solver)?;
+    let export = export_settings(loc, &raw.export)?;
 
     warnings.extend(endpoints_in_obstacles(loc, &start, &goal, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
@@ -76,7 +80,7 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
         formulation,
         solver,
     };
-    Ok(Loaded { problem, warnings, from_csv })
+    Ok(Loaded { problem, warnings, from_csv, export })
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
@@ -107,15 +111,44 @@ fn goal_tolerances(loc: &Locator<'_>, goal: &RawGoal) -> Result<(f64, f64), Conf
     Ok((tolerance, velocity_tolerance))
 }
 
-/// `[weights]`: four numbers >= 0.
+/// `[weights]`: four numbers >= 0 and the scale, `"per-step"` (the default) or `"per-second"`.
 fn weights(loc: &Locator<'_>, w: &RawWeights) -> Result<Weights, ConfigError> {
     let weight = |key: &str, v: f64| number(loc, key, v, v >= 0.0, "weights must be numbers >= 0");
+    let scale = match w.scale.as_deref() {
+        None | Some("per-step") => CostScale::PerStep,
+        Some("per-second") => CostScale::PerSecond,
+        Some(other) => {
+            return Err(loc.invalid(
+                "weights.scale",
+                format!("\"{other}\" is not a scale; use \"per-step\" (the default) or \"per-second\""),
+            ));
+        }
+    };
     Ok(Weights {
         control: weight("weights.control", w.control)?,
         smoothness: weight("weights.smoothness", w.smoothness)?,
         terminal: weight("weights.terminal", w.terminal)?,
         obstacle: weight("weights.obstacle", w.obstacle)?,
+        scale,
     })
+}
+
+/// `[export]`: `altitude` and `yaw` finite, `max_pieces` at least 1 (whether the export can be
+/// written is decided with `--export-crazyflie`, by `crazyflie::Export::new`).
+fn export_settings(loc: &Locator<'_>, raw: &RawExport) -> Result<ExportSettings, ConfigError> {
+    let altitude = match raw.altitude {
+        Some(a) => Some(number(loc, "export.altitude", a, true, "it must be a height in metres")?),
+        None => None,
+    };
+    let yaw = raw.yaw.unwrap_or(0.0);
+    let yaw = number(loc, "export.yaw", yaw, true, "it must be an angle in radians")?;
+    let max_pieces = raw.max_pieces.unwrap_or(DEFAULT_MAX_PIECES as u64);
+    if max_pieces == 0 || max_pieces > usize::MAX as u64 {
+        return Err(
+            loc.invalid("export.max_pieces", format!("{max_pieces} is out of range; it must be an integer >= 1"))
+        );
+    }
+    Ok(ExportSettings { altitude, yaw, max_pieces: max_pieces as usize })
 }
 
 /// The penalty's size: the obstacle count, `penalty.samples_per_step` (1 to
@@ -420,17 +453,43 @@ mod tests {
 
     #[test]
     fn weights_are_at_least_zero_and_each_is_named() {
-        let w = RawWeights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0 };
+        let w = RawWeights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0, scale: None };
         assert_eq!(
             weights(&no_file(), &w).unwrap(),
-            Weights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0 }
+            Weights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0, scale: CostScale::PerStep }
         );
-        let bad = RawWeights { terminal: -1.0, ..w };
+        let per = |s: &str| weights(&no_file(), &RawWeights { scale: Some(s.into()), ..w });
+        assert_eq!(per("per-step").unwrap().scale, CostScale::PerStep);
+        assert_eq!(per("per-second").unwrap().scale, CostScale::PerSecond);
+        assert_eq!(
+            refused(per("per-minute")),
+            (
+                "weights.scale".into(),
+                "\"per-minute\" is not a scale; use \"per-step\" (the default) or \"per-second\"".into()
+            )
+        );
+        let bad = RawWeights { terminal: -1.0, ..w.clone() };
         assert_eq!(
             refused(weights(&no_file(), &bad)),
             ("weights.terminal".into(), "-1 is out of range; weights must be numbers >= 0".into())
         );
         assert_eq!(refused(weights(&no_file(), &RawWeights { obstacle: f64::NAN, ..w })).0, "weights.obstacle");
+    }
+
+    #[test]
+    fn export_settings_default_to_no_altitude_yaw_0_and_31_pieces() {
+        let export = |altitude, yaw, max_pieces| export_settings(&no_file(), &RawExport { altitude, yaw, max_pieces });
+        assert_eq!(export(None, None, None).unwrap(), ExportSettings { altitude: None, yaw: 0.0, max_pieces: 31 });
+        assert_eq!(
+            export(Some(-0.5), Some(1.5), Some(100)).unwrap(),
+            ExportSettings { altitude: Some(-0.5), yaw: 1.5, max_pieces: 100 }
+        );
+        assert_eq!(
+            refused(export(None, None, Some(0))),
+            ("export.max_pieces".into(), "0 is out of range; it must be an integer >= 1".into())
+        );
+        assert_eq!(refused(export(Some(f64::INFINITY), None, None)).0, "export.altitude");
+        assert_eq!(refused(export(None, Some(f64::NAN), None)).0, "export.yaw");
     }
 
     fn penalty(samples_per_step: Option<u64>, ensure_clearance: Option<f64>) -> RawPenalty {

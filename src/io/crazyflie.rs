@@ -1,0 +1,184 @@
+//! `--export-crazyflie`: the plan as the Crazyswarm/Crazyflie piecewise-polynomial trajectory
+//! CSV that `uploadTrajectory` loads (`[export]` settings, the checks before solving, the rows).
+//!
+//! The format: a header `Duration,x^0,…,x^7,y^0,…,y^7,z^0,…,z^7,yaw^0,…,yaw^7` (33 columns),
+//! then one row per piece: its duration in seconds and, per axis, the 8 coefficients of a
+//! polynomial in ascending powers of the time since the piece began (the loader evaluates them by
+//! Horner's rule from the highest). plan's motion on interval k is exactly p_k + v_k τ + ½ u_k τ²
+//! (`kinematics::position_after`), so piece k is that motion and nothing is fitted:
+//! x^0 = p, x^1 = v, x^2 = a/2, x^3..x^7 = 0. Axes the plan does not have (z of a 2D plan) are
+//! flown at the constant `export.altitude`; yaw is the constant `export.yaw`.
+
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+use crate::io::output::{csv_io_error, format_float};
+use crate::model::kinematics::{DIM, position_of, velocity_of};
+use crate::model::trajectory::Trajectory;
+
+/// Coefficients per axis and piece (degree 7 polynomials).
+pub const COEFFICIENTS: usize = 8;
+/// The axes of a piece: x, y, z, yaw.
+pub const AXES: [&str; 4] = ["x", "y", "z", "yaw"];
+/// Columns of a row: the duration and 8 coefficients for each of the 4 axes.
+pub const COLUMNS: usize = 1 + COEFFICIENTS * AXES.len();
+/// The space the Crazyflie flies in has three position axes.
+const FLIGHT_DIM: usize = 3;
+/// Pieces the Crazyflie firmware's default trajectory memory holds (4 KiB of 132-byte raw pieces).
+pub const DEFAULT_MAX_PIECES: usize = 31;
+
+const _: () = assert!(DIM <= FLIGHT_DIM && COLUMNS == 33);
+
+/// `[export]`: how the plan is flown. Not part of the problem solved (nor of `problem_hash`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExportSettings {
+    /// `export.altitude`: z in metres for the axes a plan of fewer than 3 dimensions lacks.
+    pub altitude: Option<f64>,
+    /// `export.yaw`: the constant heading, radians.
+    pub yaw: f64,
+    /// `export.max_pieces`: the most pieces the vehicle's trajectory memory holds.
+    pub max_pieces: usize,
+}
+
+impl Default for ExportSettings {
+    fn default() -> ExportSettings {
+        ExportSettings { altitude: None, yaw: 0.0, max_pieces: DEFAULT_MAX_PIECES }
+    }
+}
+
+/// Why a plan cannot be exported; found before solving.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ExportError {
+    #[error(
+        "{config}: export.altitude is not set, and --export-crazyflie needs it to fly this {DIM}D plan: \
+         set the flight height in metres in [export] (e.g. --set export.altitude=1.0)",
+        config = config.display()
+    )]
+    MissingAltitude { config: PathBuf },
+    #[error(
+        "--export-crazyflie: the plan has {pieces} pieces (one per interval, horizon.steps = {pieces}) but \
+         export.max_pieces is {max_pieces} (the Crazyflie firmware's default trajectory memory holds \
+         {DEFAULT_MAX_PIECES}): lower horizon.steps, or raise export.max_pieces in {config} if the vehicle holds more",
+        config = config.display()
+    )]
+    TooManyPieces { pieces: usize, max_pieces: usize, config: PathBuf },
+}
+
+/// What an export needs to be written, checked before solving: the altitude (for a plan of
+/// fewer than 3 dimensions) and a piece count within `max_pieces`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Export {
+    /// The value of each flight axis (x, y, z) the plan does not have.
+    missing_axes: [f64; FLIGHT_DIM],
+    yaw: f64,
+}
+
+impl Export {
+    /// Checks the settings against a plan of `steps` pieces; `config` names the file in messages.
+    pub fn new(settings: &ExportSettings, steps: usize, config: &Path) -> Result<Export, ExportError> {
+        let altitude = match settings.altitude {
+            Some(a) => a,
+            None if DIM < FLIGHT_DIM => return Err(ExportError::MissingAltitude { config: config.to_path_buf() }),
+            None => 0.0, // unused: every flight axis is the plan's own
+        };
+        if steps > settings.max_pieces {
+            return Err(ExportError::TooManyPieces {
+                pieces: steps,
+                max_pieces: settings.max_pieces,
+                config: config.to_path_buf(),
+            });
+        }
+        Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw })
+    }
+
+    /// One row per interval: the duration, then x, y, z, yaw, each 8 coefficients in ascending
+    /// powers of the time since the piece began.
+    pub fn rows(&self, trajectory: &Trajectory) -> Vec<[f64; COLUMNS]> {
+        let z = trajectory.stages();
+        (0..trajectory.steps)
+            .map(|k| {
+                let x = z.state(k);
+                let (p, v, a) = (position_of(&x), velocity_of(&x), z.control(k));
+                let mut row = [0.0; COLUMNS];
+                row[0] = trajectory.dt;
+                for axis in 0..FLIGHT_DIM {
+                    let c = &mut row[1 + axis * COEFFICIENTS..1 + (axis + 1) * COEFFICIENTS];
+                    if axis < DIM {
+                        // p + v τ + ½ a τ², the order of `position_after`: Horner gives it to the bit.
+                        (c[0], c[1], c[2]) = (p[axis], v[axis], 0.5 * a[axis]);
+                    } else {
+                        c[0] = self.missing_axes[axis];
+                    }
+                }
+                row[1 + FLIGHT_DIM * COEFFICIENTS] = self.yaw;
+                row
+            })
+            .collect()
+    }
+
+    /// Writes the header and the rows, numbers in their shortest round-trip form.
+    pub fn write(&self, out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(header()).map_err(csv_io_error)?;
+        for row in self.rows(trajectory) {
+            w.write_record(row.iter().map(|&x| format_float(x))).map_err(csv_io_error)?;
+        }
+        w.flush()
+    }
+}
+
+/// `Duration,x^0,…,x^7,y^0,…,yaw^7`.
+pub fn header() -> Vec<String> {
+    let mut names = vec!["Duration".to_string()];
+    for axis in AXES {
+        names.extend((0..COEFFICIENTS).map(|i| format!("{axis}^{i}")));
+    }
+    names
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory::variable_count;
+
+    fn settings(altitude: Option<f64>, max_pieces: usize) -> ExportSettings {
+        ExportSettings { altitude, yaw: 0.5, max_pieces }
+    }
+
+    #[test]
+    fn the_header_has_33_columns_in_the_loaders_order() {
+        let h = header();
+        assert_eq!(h.len(), 33);
+        assert_eq!((h[0].as_str(), h[1].as_str(), h[8].as_str(), h[9].as_str()), ("Duration", "x^0", "x^7", "y^0"));
+        assert_eq!((h[17].as_str(), h[25].as_str(), h[32].as_str()), ("z^0", "yaw^0", "yaw^7"));
+    }
+
+    #[test]
+    fn a_piece_is_the_intervals_motion() {
+        // One step: x_0 = (1, 2, 3, 4), u_0 = (−2, 6); x_1 is not used by the piece.
+        let mut z = vec![0.0; variable_count(1)];
+        z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
+        let t = Trajectory { steps: 1, dt: 0.25, z };
+        let e = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
+        let row = e.rows(&t)[0];
+        assert_eq!(row[0], 0.25);
+        assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(&row[9..17], &[2.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(&row[17..25], &[1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(&row[25..33], &[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_2d_plan_needs_an_altitude_and_at_most_max_pieces() {
+        let c = Path::new("c.toml");
+        assert_eq!(
+            Export::new(&settings(None, 31), 20, c),
+            Err(ExportError::MissingAltitude { config: c.to_path_buf() })
+        );
+        assert!(Export::new(&settings(Some(1.0), 31), 31, c).is_ok());
+        let e = Export::new(&settings(Some(1.0), 31), 32, c).unwrap_err();
+        assert_eq!(e, ExportError::TooManyPieces { pieces: 32, max_pieces: 31, config: c.to_path_buf() });
+        let text = e.to_string();
+        assert!(text.contains("32 pieces") && text.contains("export.max_pieces is 31") && text.contains("c.toml"));
+    }
+}
