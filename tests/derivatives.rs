@@ -11,7 +11,7 @@ use common::{
 };
 use plan::model::clearance::Rect;
 use plan::model::cost::{penalty, softplus};
-use plan::model::problem::Problem;
+use plan::model::problem::{CostScale, Problem};
 use plan::model::trajectory::{control_index, state_index, variable_count};
 use plan::transcription::nlp::{MultipleShooting, Nlp};
 
@@ -69,10 +69,19 @@ fn samples_3() -> Problem {
     with_samples(two_obstacles(), 3)
 }
 
+/// `problem` with `weights.scale = "per-second"` on a 0.1 s grid, where the factors dt and 1/dt
+/// move the control, smoothness and obstacle weights far from their per-step values.
+fn per_second(mut problem: Problem) -> Problem {
+    problem.weights.scale = CostScale::PerSecond;
+    problem.dt = 0.1;
+    problem
+}
+
 #[test]
 fn gradient_and_hessian_match_finite_differences() {
     let mut rng = Rng(20261213);
-    for problem in [Problem::seed(), two_obstacles(), samples_3()] {
+    for problem in [Problem::seed(), two_obstacles(), samples_3(), per_second(two_obstacles()), per_second(samples_3())]
+    {
         for place in [Place::Inside, Place::Outside, Place::OnEdge] {
             for trial in 0..3 {
                 let z = random_point(&mut rng, &problem, place);
@@ -94,7 +103,11 @@ fn gradient_and_hessian_match_finite_differences() {
 fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = p.steps;
     let nv = variable_count(n);
-    let (wu, ws, wt) = (p.weights.control, p.weights.smoothness, p.weights.terminal);
+    let (mut wu, mut ws, wt) = (p.weights.control, p.weights.smoothness, p.weights.terminal);
+    if p.weights.scale == CostScale::PerSecond {
+        // ∫|u|² dt = Σ|u_k|² dt; ∫|Δu/dt|² dt = Σ|Δu_k|²/dt.
+        (wu, ws) = (wu * p.dt, ws / p.dt);
+    }
     let mut g = vec![0.0; nv];
     let mut h = vec![vec![0.0; nv]; nv];
     for k in 0..n {
@@ -128,7 +141,7 @@ fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
 #[test]
 fn far_from_obstacles_gradient_and_hessian_match_the_closed_form() {
     let mut rng = Rng(20261213);
-    for problem in [Problem::seed(), two_obstacles(), samples_3()] {
+    for problem in [Problem::seed(), two_obstacles(), samples_3(), per_second(samples_3())] {
         let nlp = MultipleShooting::new(&problem);
         for trial in 0..3 {
             let z = random_point(&mut rng, &problem, Place::FarAway);
@@ -246,6 +259,17 @@ fn hessian_pattern_has_no_duplicates_and_covers_every_stage() {
 fn ipopt_derivative_checker_reports_no_errors() {
     let mut problem = derivative_checker_problem();
     problem.samples_per_step = 2; // exercise the between-knot Hessian blocks too
+    let nlp = MultipleShooting::new(&problem);
+    assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
+}
+
+/// The same checker on the per-second cost (w_u·dt, w_s/dt, w_o·dt), also between knots.
+#[test]
+fn ipopt_derivative_checker_reports_no_errors_per_second() {
+    let mut problem = derivative_checker_problem();
+    problem.samples_per_step = 2;
+    problem.weights.scale = CostScale::PerSecond;
+    problem.dt = 0.1;
     let nlp = MultipleShooting::new(&problem);
     assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
 }

@@ -40,6 +40,8 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
         ("corner_cut", vec![]),
         ("two_obstacles", vec!["--set", "goal.position=[9.0, 8.5]"]),
         ("corner_cut", vec!["--set", "penalty.samples_per_step=4"]),
+        ("corner_cut", vec!["--set", "weights.scale=per-second"]),
+        ("two_obstacles", vec!["--set", "weights.scale=per-second", "--set", "penalty.samples_per_step=3"]),
     ] {
         let (csv, s, problem) = solve(&sandbox, &config(name), &args);
         let (states, controls) = csv.trajectory();

@@ -39,7 +39,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use plan::model::clearance::Rect;
-use plan::model::problem::{Problem, Weights};
+use plan::model::problem::{CostScale, Problem, Weights};
 use plan::solver::ipopt::OptionValue;
 use plan::solver::status::SolveStatus;
 use plan::strategy::SolveRequest;
@@ -105,8 +105,15 @@ fn problem(max_steps: usize) -> impl Strategy<Value = Problem> {
         prop::array::uniform2(-10.0..10.0f64),
         prop::array::uniform2(-2.0..2.0f64),
     );
-    let weights = (weight(0.0..1.0), weight(0.0..2.0), weight(0.0..1000.0), weight(0.0..1000.0))
-        .prop_map(|(control, smoothness, terminal, obstacle)| Weights { control, smoothness, terminal, obstacle });
+    let weights = (weight(0.0..1.0), weight(0.0..2.0), weight(0.0..1000.0), weight(0.0..1000.0)).prop_map(
+        |(control, smoothness, terminal, obstacle)| Weights {
+            control,
+            smoothness,
+            terminal,
+            obstacle,
+            scale: CostScale::PerStep,
+        },
+    );
     (
         2..=max_steps,
         1.0..10.0f64,
@@ -521,7 +528,13 @@ fn clipped_problem() -> Problem {
         start: [0.0; 4],
         goal: [0.0, 0.0, -1.8563447896518592, 0.0],
         max_accel: [3.3816272946465737, 0.5],
-        weights: Weights { control: 0.0, smoothness: 0.0, terminal: 434.35049404091586, obstacle: 0.0 },
+        weights: Weights {
+            control: 0.0,
+            smoothness: 0.0,
+            terminal: 434.35049404091586,
+            obstacle: 0.0,
+            scale: CostScale::PerStep,
+        },
         obstacles: vec![Rect { min: [-0.1, -0.1], max: [0.1, 0.1] }],
         alpha: 1.0,
         ..Problem::seed()

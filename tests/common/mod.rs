@@ -66,7 +66,9 @@ pub fn plain_sampled_clearance(
 /// The four weighted terms of the README's J from states x_0..x_N and controls u_0..u_{N−1},
 /// written independently of `plan::model::cost`. With S = `samples_per_step` > 1 the penalty is
 /// sampled at t_k + j·dt/S (j = 1..S) on p_k + v_k τ + ½ u_k τ², the last sample at the knot
-/// p_{k+1} itself, each weighted 1/S.
+/// p_{k+1} itself, each weighted 1/S. With `weights.scale = "per-second"` the sums are the
+/// README's integrals over time: ∫|u|² dt = Σ|u_k|²·dt, ∫|Δu/dt|² dt = Σ|u_{k+1} − u_k|²/dt² · dt
+/// and the penalty samples each weighted dt/S; the terminal term is the same.
 pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f64; 4] {
     let softplus = |z: f64| {
         let t = p.alpha * z;
@@ -101,6 +103,13 @@ pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f
         obstacle += bump([states[k + 1][0], states[k + 1][1]]) / s as f64;
     }
     let w = &p.weights;
+    let (control, smoothness, obstacle) = match w.scale {
+        plan::model::problem::CostScale::PerStep => (control, smoothness, obstacle),
+        plan::model::problem::CostScale::PerSecond => {
+            let dt = p.dt;
+            (control * dt, smoothness / (dt * dt) * dt, obstacle * dt)
+        }
+    };
     [w.control * control, w.smoothness * smoothness, w.terminal * terminal, w.obstacle * obstacle]
 }
 
@@ -270,4 +279,13 @@ pub fn ipopt_derivative_checker<P: plan::transcription::nlp::Nlp>(
     // Ipopt marks each flagged entry with `*` in its table.
     let flagged: Vec<&str> = text.lines().filter(|l| l.starts_with('*')).collect();
     Err(if flagged.is_empty() { text.clone() } else { flagged.join("\n") })
+}
+
+/// The exact zero-order-hold position at time t, written out independently of
+/// `plan::model::kinematics`: on interval k = ⌊t/dt⌋ (the last one for t = N·dt),
+/// p_k + v_k τ + ½ u_k τ² with τ = t − k·dt.
+pub fn plain_position_at(states: &[[f64; 4]], controls: &[[f64; 2]], dt: f64, t: f64) -> [f64; 2] {
+    let k = ((t / dt).floor().max(0.0) as usize).min(controls.len() - 1);
+    let (x, u, tau) = (states[k], controls[k], t - k as f64 * dt);
+    [x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau]
 }
