@@ -16,7 +16,9 @@ solves
   s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_x| <= a_max_x, |a_y| <= a_max_y,
 
 tau_j = j dt/S (S = penalty.samples_per_step, default 1; the sample j = S is the knot p_{k+1}
-itself, so S = 1 is the seed's sum over p_1..p_N),
+itself, so S = 1 is the seed's sum over p_1..p_N), or with weights.scale = "per-second" the same
+terms as integrals over time: w_u sum |u_k|^2 dt + w_s sum |(u_{k+1} - u_k)/dt|^2 dt
++ w_t |x_N - x_goal|^2 + (w_o/S) sum ... P(...) dt,
 P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py), sp(z) = ln(1 + e^(alpha z))/alpha,
 from the seed's guess (X = 0, U = +accel for k < N/2, -accel after), or with --init from the
 states and controls of a trajectory CSV (plan's own format, same N and dt; e.g. the start
@@ -79,11 +81,13 @@ SCHEMA = {
     "start": {"position", "velocity"},
     "goal": {"position", "velocity", "tolerance", "velocity_tolerance"},
     "limits": {"max_accel"},
-    "weights": {"control", "smoothness", "terminal", "obstacle"},
+    "weights": {"control", "smoothness", "terminal", "obstacle", "scale"},
     "obstacles": {"min", "max"},
     "penalty": {"alpha", "samples_per_step", "ensure_clearance"},
     "initial_guess": {"accel", "strategy", "from_csv"},
     "solver": {"max_iter", "tol", "print_level", "formulation", "ipopt"},
+    # How --export-crazyflie writes a plan; not part of the problem: read and unused.
+    "export": {"altitude", "yaw", "max_pieces"},
 }
 
 
@@ -123,6 +127,7 @@ def load_config(path):
             ws=float(w["smoothness"]),
             wt=float(w["terminal"]),
             wo=float(w["obstacle"]),
+            scale=scale(path, w.get("scale", "per-step")),
             obstacles=[(pair(o["min"], "obstacles.min"), pair(o["max"], "obstacles.max"))
                        for o in c.get("obstacles", [])],
             alpha=float(c.get("penalty", {}).get("alpha", 10.0)),
@@ -133,6 +138,12 @@ def load_config(path):
         )
     except KeyError as e:
         fail(f"{path}: missing required key {e}")
+
+
+def scale(path, v):
+    if v not in ("per-step", "per-second"):
+        fail(f"{path}: `weights.scale` must be \"per-step\" or \"per-second\", got {v!r}")
+    return v
 
 
 def samples_per_step(path, v):
@@ -195,9 +206,24 @@ def build(cfg):
     opti.subject_to(X[0, :].T == cfg["x0"])
     for k in range(N):
         opti.subject_to(X[k + 1, :].T == A @ X[k, :].T + B @ U[k, :].T)
+    S = cfg["samples"]
+    if cfg["scale"] == "per-second":
+        # Integrals over time of the piecewise-constant control, its jerk (u_{k+1} - u_k)/dt and
+        # the penalty (the S samples of each interval share its dt); the terminal term as is.
+        J = (cfg["wu"] * dt * ca.sumsqr(U) + cfg["ws"] * dt * ca.sumsqr((U[1:, :] - U[:-1, :]) / dt)
+             + cfg["wt"] * ca.sumsqr(X[N, :].T - xg))
+        P = 0
+        for k in range(1, N + 1):
+            P += penalty(X[k, 0], X[k, 1])
+        for j in range(1, S):
+            tau = j * dt / S
+            for k in range(N):
+                P += penalty(X[k, 0] + tau * X[k, 2] + 0.5 * tau**2 * U[k, 0],
+                             X[k, 1] + tau * X[k, 3] + 0.5 * tau**2 * U[k, 1])
+        J += cfg["wo"] * dt / S * P
+        return finish(opti, cfg, X, U, J)
     J = (cfg["wu"] * ca.sumsqr(U) + cfg["ws"] * ca.sumsqr(U[1:, :] - U[:-1, :])
          + cfg["wt"] * ca.sumsqr(X[N, :].T - xg))
-    S = cfg["samples"]
     if S == 1:
         # The seed's term, written as it was so the five seed references stay byte-identical.
         for k in range(1, N + 1):
@@ -214,6 +240,12 @@ def build(cfg):
                 P += penalty(X[k, 0] + tau * X[k, 2] + 0.5 * tau**2 * U[k, 0],
                              X[k, 1] + tau * X[k, 3] + 0.5 * tau**2 * U[k, 1])
         J += cfg["wo"] / S * P
+    return finish(opti, cfg, X, U, J)
+
+
+def finish(opti, cfg, X, U, J):
+    """The objective, the bounds and the starting point of the Opti problem `build` made."""
+    N = cfg["N"]
     opti.minimize(J)
     amax = cfg["amax"]
     opti.subject_to(opti.bounded(-amax[0], U[:, 0], amax[0]))

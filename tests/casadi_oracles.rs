@@ -61,6 +61,17 @@ fn between_knot_samples_match_the_casadi_reference() {
     run.cost_agrees("/cost", 10.30801829918296, 1e-12);
 }
 
+/// weights.scale = "per-second" (tests/reference/configs/per_second.toml: the seed's problem as
+/// integrals over time, N = 40, S = 2, solver.tol 1e-10), modelled in CasADi as the integrals
+/// themselves (w_u·dt·Σ|u|², w_s·dt·Σ|Δu/dt|², w_o·dt/S·ΣP): measured max difference 1.0e-7 (ax
+/// at its bound; positions 2.9e-8), tolerance 1e-6; the same config per-step is 0.19 away.
+/// Cost: plan 13.248878801770434, CasADi 13.248878784753282 (1.3e-9 relative), to 1e-8.
+#[test]
+fn per_second_cost_matches_the_casadi_reference() {
+    let run = compare("tests/reference/configs/per_second.toml", &[], "per_second", 1e-6);
+    run.cost_agrees("/cost", 13.248878784753282, 1e-8);
+}
+
 /// α = 4, max_accel = [2.5, 1.5] (both bounds active on both axes), start velocity (1, −0.5),
 /// goal velocity (0.5, 1): measured max difference 1.2e-7 (ax; positions 1.5e-8), tolerance
 /// 1e-6. Cost: plan 59.579169144776664, CasADi 59.57916913730046 (1.3e-10 relative, tol 1e-8's
