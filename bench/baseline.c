@@ -6,9 +6,12 @@
  * Cost: w_u sum|u_k|^2 + w_s sum|u_{k+1}-u_k|^2 + w_t |x_N-x_goal|^2
  *       + w_o sum_{k=1..N} sum_obst P(px_k,py_k),
  * P = sp(px-xmin) sp(xmax-px) sp(py-ymin) sp(ymax-py), sp(z)=ln(1+e^{a z})/a.
+ * --scale per-second (plan's weights.scale): the sums as integrals over time, i.e. the weights
+ * on the grid are w_u dt, w_s/dt (|du/dt|^2 dt per step), w_t, w_o dt.
  *
  * Build: cc -O2 -I/usr/include/coin bench/baseline.c -o target/bench/baseline -lipopt -lm
- * Usage: baseline [--steps N] [--dt DT] [--repeat R] [--csv FILE] [--opt name=value]...
+ * Usage: baseline [--steps N] [--dt DT] [--weights WU,WS,WT,WO] [--scale per-step|per-second]
+ *                 [--repeat R] [--csv FILE] [--opt name=value]...
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -399,7 +402,8 @@ static int cmp_double(const void *a, const void *b)
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: baseline [--steps N] [--dt DT] [--repeat R] [--csv FILE] [--opt name=value]...\n");
+    fprintf(f, "usage: baseline [--steps N] [--dt DT] [--weights WU,WS,WT,WO] [--scale per-step|per-second]\n"
+               "                [--repeat R] [--csv FILE] [--opt name=value]...\n");
 }
 
 int main(int argc, char **argv)
@@ -413,6 +417,7 @@ int main(int argc, char **argv)
         .nobs = 1, .obs = SEED_OBS,
     };
     int repeat = 1;
+    int per_second = 0;
     const char *csv = NULL;
     Opt *opts = calloc((size_t)argc, sizeof(Opt));
     int nopts = 0;
@@ -430,6 +435,18 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--dt")) {
             if (!parse_double(v, &dv) || !(dv > 0) || !isfinite(dv)) { fprintf(stderr, "baseline: bad --dt %s\n", v); return 2; }
             p.dt = dv;
+        } else if (!strcmp(a, "--weights")) {
+            char tail;
+            if (sscanf(v, "%lf,%lf,%lf,%lf%c", &p.wu, &p.ws, &p.wt, &p.wo, &tail) != 4
+                || !(p.wu >= 0 && p.ws >= 0 && p.wt >= 0 && p.wo >= 0)
+                || !isfinite(p.wu + p.ws + p.wt + p.wo)) {
+                fprintf(stderr, "baseline: bad --weights %s (want WU,WS,WT,WO, each >= 0)\n", v);
+                return 2;
+            }
+        } else if (!strcmp(a, "--scale")) {
+            if (!strcmp(v, "per-second")) per_second = 1;
+            else if (!strcmp(v, "per-step")) per_second = 0;
+            else { fprintf(stderr, "baseline: bad --scale %s (per-step or per-second)\n", v); return 2; }
         } else if (!strcmp(a, "--repeat")) {
             if (!parse_long(v, &lv) || lv < 1) { fprintf(stderr, "baseline: bad --repeat %s\n", v); return 2; }
             repeat = (int)lv;
@@ -449,6 +466,11 @@ int main(int argc, char **argv)
         i++;
     }
 
+    if (per_second) {
+        p.wu *= p.dt;
+        p.ws /= p.dt;
+        p.wo *= p.dt;
+    }
     int N = p.N;
     Index n = NS * N + NX, m = NX * (N + 1);
     Index nj = NX + 14 * N, nh = hess_nnz(N);
