@@ -187,7 +187,7 @@ fn the_export_is_written_only_with_the_trajectory() {
     let seed = seed_config();
     sandbox.write("cf.csv", "old\n");
     let failing = ["--set", "export.altitude=1", "--set", "solver.max_iter=2"];
-    export(&sandbox, &seed, &failing, 1);
+    export(&sandbox, &seed, &failing, 1).expect_stderr_contains("nothing was written to t.csv or cf.csv");
     assert_eq!(sandbox.read("cf.csv"), b"old\n");
     assert!(!sandbox.exists("t.csv"));
     let mut written = failing.to_vec();

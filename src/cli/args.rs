@@ -37,6 +37,7 @@ Examples:
        --compare-report mismatches.csv -q --out /dev/null
   plan --config configs/default.toml --set goal.position=[9,7] --print-config > resolved.toml
   plan --config resolved.toml --check --out traj.csv --summary run.json
+  plan --config configs/default.toml --set export.altitude=1.0 --export-crazyflie fly.csv -q --out traj.csv
 
 Results are byte-identical from run to run at every N: plan sets MUMPS's AMF ordering
 (mumps_pivot_order=2); [solver.ipopt] mumps_pivot_order = 7 is Ipopt's automatic choice, which

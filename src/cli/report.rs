@@ -41,12 +41,23 @@ pub(crate) fn report(cli: &Cli, v: &Verdicts<'_>) {
 
 /// The error for a run that did not converge: its status and what was (not) written.
 fn not_converged(cli: &Cli, v: &Verdicts<'_>) -> String {
-    let not_written = match v.trajectory_to {
-        Destination::File(p) | Destination::Descriptor { path: p, .. } => match &cli.plot {
-            Some(plot) => format!("nothing was written to {} or {}", p.display(), plot.display()),
-            None => format!("nothing was written to {}", p.display()),
-        },
-        Destination::Stdout => "no trajectory was written".to_string(),
+    let trajectory = match v.trajectory_to {
+        Destination::File(p) | Destination::Descriptor { path: p, .. } => Some(p.display().to_string()),
+        Destination::Stdout => None,
+    };
+    // The plot and the Crazyflie export are written only with the trajectory.
+    let others: Vec<String> =
+        [&cli.plot, &cli.export_crazyflie].into_iter().flatten().map(|p| p.display().to_string()).collect();
+    let not_written = match trajectory {
+        Some(p) => {
+            let files: Vec<String> = std::iter::once(p).chain(others).collect();
+            match files.split_last() {
+                Some((last, [])) => format!("nothing was written to {last}"),
+                Some((last, rest)) => format!("nothing was written to {} or {last}", rest.join(", ")),
+                None => unreachable!("the trajectory file is in the list"),
+            }
+        }
+        None => "no trajectory was written".to_string(),
     };
     let what = if v.write_trajectory {
         "the trajectory was written anyway (--write-failed)".to_string()
