@@ -137,4 +137,7 @@ fn single_shooting_matches_the_casadi_multiple_shooting_references() {
     run.cost_agrees("/cost", 4.084480130562159, 1e-12);
     let run = compare(&config("two_obstacles"), &[ss], "two_obstacles", 1e-4);
     run.cost_agrees("/cost", 13.325698571690666, 1e-6);
+    // Per-second through single shooting's chain rule: measured 1.4e-7 (ax at its bound).
+    let run = compare("tests/reference/configs/per_second.toml", &[ss], "per_second", 1e-6);
+    run.cost_agrees("/cost", 13.248878784753282, 1e-8);
 }
