@@ -425,6 +425,29 @@ mod tests {
     }
 
     #[test]
+    fn per_second_terms_of_a_two_step_problem_by_hand() {
+        // Two steps of 0.5 s from rest under u_0 = (1, 2), u_1 = (3, −2); x_1, x_2 rolled out by hand.
+        let (mut problem, _) = one_step_problem();
+        problem.steps = 2;
+        problem.dt = 0.5;
+        problem.weights.scale = crate::model::problem::CostScale::PerSecond;
+        // x_1 = (0.125, 0.25, 0.5, 1), x_2 = (0.125 + 0.25 + 0.375, 0.25 + 0.5 − 0.25, 2, 0).
+        let z = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.125, 0.25, 0.5, 1.0, 3.0, -2.0, 0.75, 0.5, 2.0, 0.0];
+        let terms = cost_terms(&problem, Stages::new(2, &z));
+        // ∫|u|² dt = (5 + 13)·0.5 = 9, ×w_u = 2 → 18; ∫|Δu/dt|² dt = |(2, −4)|²/0.5 = 40, ×3 → 120;
+        // terminal |x_2 − (1, 1, 0, 0)|² = 0.0625 + 0.25 + 4 = 4.3125, ×4 → 17.25 (no dt).
+        assert_eq!((terms.control, terms.smoothness, terms.terminal), (18.0, 120.0, 17.25));
+        // The penalty at p_1 and p_2, each for 0.5 s, × w_o = 5.
+        let r = &problem.obstacles[0];
+        let expected = 5.0 * 0.5 * (plain_penalty(2.0, r, [0.125, 0.25]) + plain_penalty(2.0, r, [0.75, 0.5]));
+        assert!((terms.obstacle - expected).abs() <= 1e-14 * expected, "{} vs {expected}", terms.obstacle);
+        // Per-step, the same point: the plain sums.
+        problem.weights.scale = crate::model::problem::CostScale::PerStep;
+        let plain = cost_terms(&problem, Stages::new(2, &z));
+        assert_eq!((plain.control, plain.smoothness, plain.terminal), (36.0, 60.0, 17.25));
+    }
+
+    #[test]
     fn in_between_samples_lie_on_the_exact_path_with_weight_w_o_over_s() {
         let (mut problem, z) = one_step_problem();
         problem.samples_per_step = 2;

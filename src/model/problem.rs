@@ -175,3 +175,19 @@ impl std::fmt::Display for OptionValue {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn per_step_weights_are_used_as_given_and_per_second_ones_scaled_by_dt() {
+        let w = Weights { control: 0.3, smoothness: 0.7, terminal: 11.0, obstacle: 13.0, scale: CostScale::PerStep };
+        assert_eq!(w.on_grid(0.1), w);
+        let s = Weights { scale: CostScale::PerSecond, ..w };
+        assert_eq!(
+            s.on_grid(0.25),
+            Weights { control: 0.075, smoothness: 2.8, terminal: 11.0, obstacle: 3.25, scale: CostScale::PerSecond }
+        );
+    }
+}
