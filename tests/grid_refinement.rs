@@ -1,7 +1,7 @@
 //! `weights.scale = "per-second"` makes J a discretisation of one continuous problem: the same
 //! problem on finer grids (N = 20, 40, 80, 160 over the same 5 s) converges, in cost and in the
 //! exact continuous path, while the seed's per-step sums do not. The README's convergence table
-//! is printed by `cargo test --release --test grid_refinement -- --nocapture`.
+//! is printed by `cargo test --test grid_refinement -- --nocapture`.
 
 mod common;
 
