@@ -3,13 +3,17 @@
 //!
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
 //! P_o(p) = σ(px−xmin)·σ(xmax−px)·σ(py−ymin)·σ(ymax−py), σ(z) = ln(1+e^{αz})/α.
+//!
+//! With `weights.scale = "per-second"` the sums become integrals over time: w_u and w_o are
+//! multiplied by dt and w_s divided by it (∫|Δu/dt|² dt over each step is |Δu|²/dt); every
+//! function here reads the weights through [`Weights::on_grid`], so the derivatives follow.
 
 use crate::model::clearance::Rect;
 use crate::model::kinematics::{
     CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY, Vector, basis_position, position_basis, position_of,
     velocity_of,
 };
-use crate::model::problem::Problem;
+use crate::model::problem::{Problem, Weights};
 use crate::model::trajectory::{STAGE_DIM, Stages, control_index, state_index};
 
 /// An interval's local variables (px, py, vx, vy, ax, ay) are p, v and a, `DIM` each, in the
@@ -91,6 +95,12 @@ impl CostTerms {
     }
 }
 
+/// The weights the sums over the grid are multiplied by (`weights.scale` applied).
+#[inline]
+fn grid_weights(problem: &Problem) -> Weights {
+    problem.weights.on_grid(problem.dt)
+}
+
 #[inline]
 fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
     v.iter().map(|c| c * c).sum()
@@ -135,7 +145,7 @@ fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> Point {
 /// Evaluates the four cost terms at a stage vector.
 pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     let control: f64 = (0..n).map(|k| squared_norm(z.control(k))).sum();
     let smoothness: f64 = (1..n)
         .map(|k| {
@@ -170,7 +180,7 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
 /// Writes ∇J at `z` into `grad` (every entry is overwritten).
 pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     grad.fill(0.0);
     for k in 0..n {
         let u = z.control(k);
@@ -312,7 +322,7 @@ impl HessianLayout {
 /// Writes `scale`·∇²J at `z` into `values`, in the order of `layout`.
 pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, scale: f64, values: &mut [f64]) {
     let n = z.steps();
-    let w = &problem.weights;
+    let w = &grid_weights(problem);
     let s = problem.samples_per_step;
     values.fill(0.0);
     let terminal = 2.0 * w.terminal * scale;
@@ -412,6 +422,29 @@ mod tests {
         assert!((terms.obstacle - expected).abs() <= 1e-14 * expected, "{} vs {expected}", terms.obstacle);
         assert!((terms.obstacle - 5.0 * plain_softplus(2.0, 0.5).powi(4)).abs() < 1e-14);
         assert_eq!(terms.total(), terms.control + terms.smoothness + terms.terminal + terms.obstacle);
+    }
+
+    #[test]
+    fn per_second_terms_of_a_two_step_problem_by_hand() {
+        // Two steps of 0.5 s from rest under u_0 = (1, 2), u_1 = (3, −2); x_1, x_2 rolled out by hand.
+        let (mut problem, _) = one_step_problem();
+        problem.steps = 2;
+        problem.dt = 0.5;
+        problem.weights.scale = crate::model::problem::CostScale::PerSecond;
+        // x_1 = (0.125, 0.25, 0.5, 1), x_2 = (0.125 + 0.25 + 0.375, 0.25 + 0.5 − 0.25, 2, 0).
+        let z = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.125, 0.25, 0.5, 1.0, 3.0, -2.0, 0.75, 0.5, 2.0, 0.0];
+        let terms = cost_terms(&problem, Stages::new(2, &z));
+        // ∫|u|² dt = (5 + 13)·0.5 = 9, ×w_u = 2 → 18; ∫|Δu/dt|² dt = |(2, −4)|²/0.5 = 40, ×3 → 120;
+        // terminal |x_2 − (1, 1, 0, 0)|² = 0.0625 + 0.25 + 4 = 4.3125, ×4 → 17.25 (no dt).
+        assert_eq!((terms.control, terms.smoothness, terms.terminal), (18.0, 120.0, 17.25));
+        // The penalty at p_1 and p_2, each for 0.5 s, × w_o = 5.
+        let r = &problem.obstacles[0];
+        let expected = 5.0 * 0.5 * (plain_penalty(2.0, r, [0.125, 0.25]) + plain_penalty(2.0, r, [0.75, 0.5]));
+        assert!((terms.obstacle - expected).abs() <= 1e-14 * expected, "{} vs {expected}", terms.obstacle);
+        // Per-step, the same point: the plain sums.
+        problem.weights.scale = crate::model::problem::CostScale::PerStep;
+        let plain = cost_terms(&problem, Stages::new(2, &z));
+        assert_eq!((plain.control, plain.smoothness, plain.terminal), (36.0, 60.0, 17.25));
     }
 
     #[test]
