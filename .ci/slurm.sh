@@ -1,0 +1,372 @@
+#!/usr/bin/env bash
+# .ci/slurm.sh: runs examples/slurm/sweep.sbatch on a REAL single-node Slurm cluster (Debian 12's
+# munge + slurmctld + slurmd, started here as root without systemd) and checks that the merged
+# array run equals a one-machine `plan sweep` of the same spec.
+#
+#   bash .ci/slurm.sh [--ci] [--stand-in]
+#
+# 1. installs munge, slurm-client, slurmctld, slurmd where missing (apt-get, no recommends; a
+#    /usr/sbin/policy-rc.d exiting 101 keeps the package scripts from starting services: created
+#    for the install only, and only if there was none);
+# 2. writes every piece of state (munge key and socket, slurm.conf, spool, logs, pid files) into a
+#    fresh directory under target/ and points SLURM_CONF at it, so an existing /etc/slurm is never
+#    read or touched; the ports are free ones picked here;
+# 3. starts munged, slurmctld and slurmd, waits for the node to be idle;
+# 4. submits `sbatch --parsable --wait --array=0-3 examples/slurm/sweep.sbatch SPEC DIR` on the
+#    200-point spec examples/slurm/grid_200.toml, and the merge as the README shows it, a job
+#    depending on the array (`--dependency=afterok:JOBID`, examples/slurm/merge.sbatch);
+# 5. runs the same spec with `plan sweep` outside Slurm and compares: results.csv without its
+#    solve_seconds column must be identical, and the trajectories directories byte-identical;
+# 6. stops the daemons by their recorded pids (trap EXIT) and removes the state directory
+#    (kept on failure, its path printed, so the logs can be read).
+#
+# --stand-in replaces step 4-5 with a stand-in array job (each task writes its array variables to
+# a file, checked here): it proves the cluster without needing `plan sweep`.
+# Where Slurm cannot be had (not root, no apt-get, the install fails), it prints
+# `skipped: .ci/slurm.sh (reason)` and exits 0, or 1 with --ci (.ci/run passes it: CI must run it).
+# The wall time of every phase is printed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repo=$(pwd)
+
+ci=0
+stand_in=0
+for arg in "$@"; do
+    case "$arg" in
+        --ci) ci=1 ;;
+        --stand-in) stand_in=1 ;;
+        *) echo ".ci/slurm.sh: unknown argument '$arg' (use --ci, --stand-in)" >&2; exit 2 ;;
+    esac
+done
+
+skip() {
+    echo "skipped: .ci/slurm.sh ($*)" >&2
+    if [ "$ci" -eq 1 ]; then
+        echo ".ci/slurm.sh: CI must run the Slurm stage; failing" >&2
+        exit 1
+    fi
+    exit 0
+}
+now() { date +%s.%N; }
+t_start=$(now)
+t_phase=$t_start
+phase() { # phase NAME: prints the wall time since the previous phase mark
+    local t
+    t=$(now)
+    printf '.ci/slurm.sh: %-44s %7.2f s\n' "$1" "$(awk "BEGIN{print $t - $t_phase}")"
+    t_phase=$t
+}
+die() { echo ".ci/slurm.sh: FAILED: $*" >&2; exit 1; }
+
+# ---- 1. packages ---------------------------------------------------------------------------------
+[ "$(id -u)" -eq 0 ] || skip "needs root to run slurmd and munged; run it as root"
+need_install=0
+for tool in munged mungekey slurmctld slurmd sbatch squeue scontrol sinfo; do
+    command -v "$tool" >/dev/null 2>&1 || need_install=1
+done
+if [ "$need_install" -eq 1 ]; then
+    command -v apt-get >/dev/null 2>&1 || skip "Slurm is not installed and apt-get is unavailable"
+    created_policy=0
+    if [ ! -e /usr/sbin/policy-rc.d ]; then
+        printf '#!/bin/sh\n# created by .ci/slurm.sh for one install: no service starts\nexit 101\n' \
+            >/usr/sbin/policy-rc.d
+        chmod 0755 /usr/sbin/policy-rc.d
+        created_policy=1
+    fi
+    export DEBIAN_FRONTEND=noninteractive
+    install_ok=1
+    apt-get install -y -qq --no-install-recommends munge slurm-client slurmctld slurmd >/dev/null ||
+        { apt-get update -qq && apt-get install -y -qq --no-install-recommends \
+            munge slurm-client slurmctld slurmd >/dev/null; } || install_ok=0
+    [ "$created_policy" -eq 1 ] && rm -f /usr/sbin/policy-rc.d
+    [ "$install_ok" -eq 1 ] || skip "apt-get install munge slurm-client slurmctld slurmd failed"
+    phase "install munge slurm-client slurmctld slurmd"
+fi
+slurm_version=$(slurmd -V)
+
+# ---- 2. state directory and configuration --------------------------------------------------------
+mkdir -p target
+state=$(mktemp -d "$repo/target/slurm-ci.XXXXXX")
+chmod 0755 "$state"
+mkdir -p "$state"/{munge,spool/ctld,spool/d,log,run,jobs}
+chmod 0755 "$state"/{munge,spool,spool/ctld,spool/d,log,run,jobs}
+jobs_submitted=()
+ok=0
+
+# stop PIDFILE...: SIGTERM to the daemons whose pid files are given, together; SIGKILL to any
+# still there after 10 s.
+stop() {
+    local pidfile pid pids=() n
+    for pidfile in "$@"; do
+        [ -s "$pidfile" ] || continue
+        pid=$(cat "$pidfile")
+        [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null || continue
+        kill -TERM "$pid" 2>/dev/null && pids+=("$pid")
+    done
+    for pid in "${pids[@]}"; do
+        for n in $(seq 100); do
+            kill -0 "$pid" 2>/dev/null || break
+            sleep 0.1
+        done
+        if kill -0 "$pid" 2>/dev/null; then
+            echo ".ci/slurm.sh: pid $pid (from $*) ignored SIGTERM for 10 s; SIGKILL" >&2
+            kill -KILL "$pid" 2>/dev/null
+        fi
+    done
+}
+
+teardown() {
+    local status=$?
+    set +e
+    if [ ${#jobs_submitted[@]} -gt 0 ] && [ -f "$state/slurm.conf" ]; then
+        scancel "${jobs_submitted[@]}" 2>/dev/null
+    fi
+    t_phase=$(now)
+    # the Slurm daemons first, while munged can still sign their last messages
+    stop "$state/run/slurmd.pid" "$state/run/slurmctld.pid"
+    stop "$state/munge/munged.pid"
+    phase "daemons stopped"
+    if [ "$ok" -eq 1 ] && [ "$status" -eq 0 ]; then
+        rm -rf "$state"
+    else
+        echo ".ci/slurm.sh: state, logs and job outputs kept in $state" >&2
+        for log in "$state"/log/*.log "$state"/munge/*.log; do
+            [ -s "$log" ] || continue
+            echo "---- last lines of $log" >&2
+            tail -n 15 "$log" >&2
+        done
+    fi
+    exit "$status"
+}
+trap teardown EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+port_free() { ! (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; }
+pick_port() { # a port nobody listens on, distinct from $1
+    local p
+    for _ in $(seq 200); do
+        p=$((20000 + RANDOM % 40000))
+        [ "$p" != "${1:-}" ] && port_free "$p" && { echo "$p"; return; }
+    done
+    die "no free TCP port found for Slurm"
+}
+ctld_port=$(pick_port)
+slurmd_port=$(pick_port "$ctld_port")
+
+# munge: key 0600 owned by munge, 0755 directories; munged runs as the munge user on a private socket.
+id munge >/dev/null 2>&1 || die "the munge package did not create the munge user"
+key="$state/munge/munge.key"
+socket="$state/munge/munge.socket"
+mungekey --create --keyfile="$key" --force
+chown -R munge:munge "$state/munge"
+chmod 0600 "$key"
+chmod 0755 "$state/munge"
+
+host=$(hostname -s)
+# slurmd -C prints this machine's node line (CPUs, sockets, cores, threads, memory); keep its first line.
+node_line=$(SLURM_CONF=/dev/null slurmd -C 2>/dev/null | head -n 1)
+case "$node_line" in
+    NodeName=*) ;;
+    *) die "slurmd -C printed no node line: '$node_line'" ;;
+esac
+node_name=${node_line%% *}
+node_name=${node_name#NodeName=}
+cat >"$state/slurm.conf" <<EOF
+# Written by .ci/slurm.sh for one run ($slurm_version); every path is inside $state.
+ClusterName=plan-ci
+SlurmctldHost=$host(127.0.0.1)
+SlurmUser=root
+SlurmdUser=root
+SlurmctldPort=$ctld_port
+SlurmdPort=$slurmd_port
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket=$socket
+StateSaveLocation=$state/spool/ctld
+SlurmdSpoolDir=$state/spool/d
+SlurmctldPidFile=$state/run/slurmctld.pid
+SlurmdPidFile=$state/run/slurmd.pid
+SlurmctldLogFile=$state/log/slurmctld.log
+SlurmdLogFile=$state/log/slurmd.log
+SlurmctldDebug=info
+SlurmdDebug=info
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+MpiDefault=none
+MailProg=/bin/true
+ReturnToService=2
+# sbatch --wait polls with growing delays (2, 8, 32 s) unless MinJobAge <= 5.
+MinJobAge=5
+# the next wave of array tasks starts ~1 s after a task ends; a failed array task cancels the
+# merge job waiting on it (afterok can then never be satisfied).
+SchedulerParameters=batch_sched_delay=0
+DependencyParameters=kill_invalid_depend
+$node_line NodeAddr=127.0.0.1 State=UNKNOWN
+PartitionName=ci Nodes=$node_name Default=YES MaxTime=INFINITE State=UP
+EOF
+export SLURM_CONF="$state/slurm.conf"
+phase "state directory and slurm.conf"
+
+# ---- 3. daemons ----------------------------------------------------------------------------------
+runuser -u munge -- munged --socket="$socket" --key-file="$key" \
+    --pid-file="$state/munge/munged.pid" --log-file="$state/munge/munged.log" \
+    --seed-file="$state/munge/munged.seed" ||
+    die "munged did not start (see $state/munge/munged.log)"
+# slurmctld and slurmd daemonise and write their pid files (SlurmctldPidFile, SlurmdPidFile).
+slurmctld -i || die "slurmctld did not start (see $state/log/slurmctld.log)"
+slurmd || die "slurmd did not start (see $state/log/slurmd.log)"
+for _ in $(seq 300); do
+    node_state=$(sinfo --noheader --nodes="$node_name" --format=%t 2>/dev/null || true)
+    [ "$node_state" = idle ] && break
+    sleep 0.1
+done
+[ "$node_state" = idle ] || die "node $node_name is '${node_state:-unreachable}', not idle, after 30 s"
+for pidfile in "$state/run/slurmd.pid" "$state/run/slurmctld.pid" "$state/munge/munged.pid"; do
+    [ -s "$pidfile" ] || die "no pid file $pidfile"
+done
+phase "munged, slurmctld, slurmd up; node idle"
+echo ".ci/slurm.sh: $slurm_version, node: $node_line" | cut -c1-160
+
+# submit_wait NAME ARGS...: `sbatch --parsable --wait ARGS` in the background; sets job_id (also
+# recorded for teardown's scancel) and waiter (the pid whose exit status is sbatch's).
+submit_wait() {
+    local name=$1
+    shift
+    sbatch --parsable --wait "$@" >"$state/jobs/$name.id" &
+    waiter=$!
+    for _ in $(seq 200); do
+        [ -s "$state/jobs/$name.id" ] && break
+        kill -0 "$waiter" 2>/dev/null || break
+        sleep 0.05
+    done
+    job_id=$(cut -d';' -f1 "$state/jobs/$name.id")
+    [ -n "$job_id" ] || die "sbatch printed no job id for the $name job (sbatch --parsable --wait $*)"
+    jobs_submitted+=("$job_id")
+}
+
+# ---- 4a. stand-in: prove the array machinery -----------------------------------------------------
+if [ "$stand_in" -eq 1 ]; then
+    out="$state/jobs/stand-in"
+    mkdir -p "$out"
+    cat >"$state/jobs/stand-in.sbatch" <<'EOF'
+#!/usr/bin/env bash
+#SBATCH --job-name=stand-in
+#SBATCH --cpus-per-task=1
+set -euo pipefail
+echo "$SLURM_ARRAY_TASK_ID $SLURM_ARRAY_TASK_MIN $SLURM_ARRAY_TASK_COUNT $SLURM_ARRAY_JOB_ID" \
+    >"$1/$SLURM_ARRAY_TASK_ID.txt"
+EOF
+    sbatch --wait --quiet --array=0-3 --output="$state/jobs/stand-in-%A_%a.out" \
+        "$state/jobs/stand-in.sbatch" "$out" || die "the stand-in array job failed"
+    phase "stand-in array (4 tasks, sbatch --wait)"
+    for i in 0 1 2 3; do
+        read -r id min count _ <"$out/$i.txt" || die "task $i wrote no $out/$i.txt"
+        [ "$id $min $count" = "$i 0 4" ] || die "task $i saw ID MIN COUNT = '$id $min $count', not '$i 0 4'"
+    done
+    [ "$(ls "$out" | wc -l)" -eq 4 ] || die "the stand-in wrote $(ls "$out") (4 files expected)"
+    # a failing task makes `sbatch --wait` exit with its code, and cancels a job depending on it
+    # with afterok (whose own `sbatch --wait` then exits 0: its outputs are what tells)
+    printf '#!/bin/sh\nsleep 1\nexit 3\n' >"$state/jobs/fail.sbatch"
+    submit_wait fail --array=0-1 --output=/dev/null "$state/jobs/fail.sbatch"
+    fail_waiter=$waiter
+    submit_wait dependant --dependency="afterok:$job_id" --output=/dev/null \
+        --wrap "touch $state/jobs/dependant-ran"
+    dependant_waiter=$waiter
+    code=0
+    wait "$fail_waiter" || code=$?
+    [ "$code" -eq 3 ] || die "sbatch --wait on an array whose tasks exit 3 exited $code, not 3"
+    code=0
+    wait "$dependant_waiter" || code=$?
+    [ ! -e "$state/jobs/dependant-ran" ] || die "a job depending (afterok) on a failed array ran"
+    echo ".ci/slurm.sh: the afterok dependant of a failed array was cancelled (its sbatch --wait exited $code)"
+    phase "failing array cancels its afterok dependant"
+    ok=1
+    printf '.ci/slurm.sh: stand-in passed; total %.2f s\n' "$(awk "BEGIN{print $(now) - $t_start}")"
+    exit 0
+fi
+
+# ---- 4b. the example array script on the 200-point spec, merge as a dependent job ---------------
+spec="$repo/examples/slurm/grid_200.toml"
+[ -f "$spec" ] || die "no spec $spec"
+plan_bin="$repo/target/release/plan"
+if [ ! -x "$plan_bin" ]; then
+    cargo build --release --quiet || die "cargo build --release failed"
+    phase "cargo build --release"
+fi
+"$plan_bin" sweep --help >/dev/null 2>&1 || die "$plan_bin has no 'sweep' subcommand"
+export PLAN="$plan_bin"
+slurm_dir="$state/slurm-run"
+local_dir="$state/local-run"
+
+cd "$state/jobs" # the jobs' working directory: their output files land here
+submit_wait array --array=0-3 --cpus-per-task=1 "$repo/examples/slurm/sweep.sbatch" "$spec" "$slurm_dir"
+array=$job_id
+array_waiter=$waiter
+submit_wait merge --dependency="afterok:$array" "$repo/examples/slurm/merge.sbatch" "$spec" "$slurm_dir"
+merge_waiter=$waiter
+wait "$array_waiter" || die "the array job $array failed (sbatch --wait exited $?; outputs: $state/jobs)"
+phase "sweep.sbatch as a 4-task array (200 points)"
+wait "$merge_waiter" || die "the merge job failed (sbatch --wait exited $?; outputs: $state/jobs)"
+phase "merge.sbatch (--dependency=afterok)"
+cd "$repo"
+
+for i in 0 1 2 3; do
+    [ -f "$slurm_dir/shards/$i.csv" ] || die "array task $i wrote no $slurm_dir/shards/$i.csv"
+    [ -f "$state/jobs/plan-sweep-${array}_$i.out" ] || die "no output file plan-sweep-${array}_$i.out for task $i"
+done
+[ -f "$slurm_dir/results.csv" ] || die "the merge wrote no $slurm_dir/results.csv"
+
+env -u SLURM_ARRAY_TASK_ID -u SLURM_ARRAY_TASK_COUNT -u SLURM_ARRAY_TASK_MIN -u SLURM_ARRAY_JOB_ID \
+    "$plan_bin" sweep "$spec" --out-dir "$local_dir" -q || {
+    status=$?
+    [ "$status" -eq 1 ] || die "the local plan sweep exited $status"
+}
+phase "the same spec locally (plan sweep)"
+
+# results.csv without the solve_seconds column: fields split on commas outside double quotes.
+drop_column() { # drop_column NAME FILE
+    awk -v name="$1" '
+        function split_csv(line, out,    n, i, c, q, f) {
+            n = 0; q = 0; f = ""
+            for (i = 1; i <= length(line); i++) {
+                c = substr(line, i, 1)
+                if (c == "\"") q = !q
+                if (c == "," && !q) { out[++n] = f; f = "" } else f = f c
+            }
+            out[++n] = f
+            return n
+        }
+        {
+            n = split_csv($0, field)
+            if (NR == 1) {
+                for (i = 1; i <= n; i++) if (field[i] == name) drop = i
+                if (!drop) { print "no column " name " in " FILENAME > "/dev/stderr"; exit 3 }
+            }
+            if (n != cols && NR > 1) { print FILENAME ":" NR ": " n " fields, header has " cols > "/dev/stderr"; exit 3 }
+            if (NR == 1) cols = n
+            line = ""
+            for (i = 1; i <= n; i++) if (i != drop) line = line (line == "" ? "" : ",") field[i]
+            print line
+        }' "$2"
+}
+drop_column solve_seconds "$slurm_dir/results.csv" >"$state/slurm-results.csv" || die "cannot read $slurm_dir/results.csv"
+drop_column solve_seconds "$local_dir/results.csv" >"$state/local-results.csv" || die "cannot read $local_dir/results.csv"
+rows=$(($(wc -l <"$state/local-results.csv") - 1))
+[ "$rows" -eq 200 ] || die "the local results.csv has $rows rows, not 200"
+diff -u "$state/local-results.csv" "$state/slurm-results.csv" >"$state/results.diff" ||
+    die "results.csv differs between Slurm (4 shards, merged) and one machine (solve_seconds aside):
+$(head -n 40 "$state/results.diff")"
+diff -r "$local_dir/trajectories" "$slurm_dir/trajectories" >"$state/trajectories.diff" ||
+    die "the trajectories differ between Slurm and one machine:
+$(head -n 20 "$state/trajectories.diff")"
+trajectories=$(ls "$local_dir/trajectories" | wc -l)
+[ "$trajectories" -gt 0 ] || die "the local run wrote no trajectories"
+phase "compare results.csv and trajectories"
+ok=1
+printf '.ci/slurm.sh: passed: 200 points, 4 array tasks + merge on Slurm equal one machine (%s rows, %s trajectories); total %.2f s\n' \
+    "$rows" "$trajectories" "$(awk "BEGIN{print $(now) - $t_start}")"

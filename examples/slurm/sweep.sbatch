@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# examples/slurm/sweep.sbatch: one `plan sweep` shard per Slurm array task.
+#
+#   sbatch --array=0-K examples/slurm/sweep.sbatch SPEC.toml DIR [PLAN SWEEP OPTIONS...]
+#
+# Task I of an array of N tasks runs `plan sweep SPEC --out-dir DIR`; plan reads its shard I/N
+# from SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT and writes
+# DIR/shards/I.csv, DIR/shards/I.json and its points' trajectories in DIR/trajectories/. Any
+# --array=A-B works (also with a %M limit on how many run at once); the shards are numbered from
+# 0 whatever A is. Options after DIR go to plan sweep (e.g. --no-trajectories,
+# --warm-start neighbour, --resume). Then merge the shards into DIR/results.csv, as a job that
+# starts when every task has succeeded (examples/slurm/merge.sbatch):
+#
+#   jobid=$(sbatch --parsable --array=0-K examples/slurm/sweep.sbatch SPEC.toml DIR)
+#   sbatch --dependency=afterok:${jobid%%;*} examples/slurm/merge.sbatch SPEC.toml DIR
+#
+# Submitted without --array, the one job solves every point and writes DIR/results.csv itself.
+# To redo one failed task I of N, submit it without --array and name its shard (an array of one
+# task would be shard 0/1): `sbatch examples/slurm/sweep.sbatch SPEC.toml DIR --shard I/N --resume`.
+#
+# plan is taken from PATH, or from $PLAN if set (sbatch hands the submitting shell's environment
+# to the job: `PLAN=$PWD/target/release/plan sbatch ...`). SPEC and DIR should be absolute paths
+# or relative to the directory sbatch is called from (the job's working directory); DIR must be
+# on a file system every node sees.
+#
+# Exit status: plan sweep's, except that 1 (every point solved and recorded, some did not
+# converge; see the status column) becomes 0 with a note in the output file, so that a sweep with
+# failing points is still merged by the afterok job; the merge reports them. 2 is a bad spec or
+# option, 130/143 an interrupted task (rerun it with --resume).
+#
+# The defaults below are overridden by the same options on the sbatch command line
+# (`sbatch --cpus-per-task=8 --time=4:00:00 --array=0-31 ...`):
+#   --job-name       plan-sweep, as squeue shows it
+#   --output         plan-sweep-<array job id>_<task index>.out in the submission directory
+#   --cpus-per-task  2 cores per task, one plan worker process per core (--jobs below)
+#   --time           one hour per task; a point takes milliseconds to seconds, size K to fit
+#   --mem-per-cpu    1 GiB per worker is ample for N up to a few thousand
+#SBATCH --job-name=plan-sweep
+#SBATCH --output=plan-sweep-%A_%a.out
+#SBATCH --cpus-per-task=2
+#SBATCH --time=01:00:00
+#SBATCH --mem-per-cpu=1G
+set -euo pipefail
+
+if [ $# -lt 2 ]; then
+    echo "sweep.sbatch: missing arguments; usage: sbatch --array=0-K examples/slurm/sweep.sbatch SPEC.toml DIR [PLAN SWEEP OPTIONS...]" >&2
+    exit 2
+fi
+spec=$1
+dir=$2
+shift 2
+if [ ! -f "$spec" ]; then
+    echo "sweep.sbatch: SPEC '$spec' is not a file (working directory $PWD)" >&2
+    exit 2
+fi
+plan=${PLAN:-plan}
+if ! command -v "$plan" >/dev/null 2>&1; then
+    echo "sweep.sbatch: '$plan' not found; put plan on PATH or set PLAN=/path/to/plan" >&2
+    exit 2
+fi
+
+# one worker process per core Slurm gave this task (plan's default, the machine's core count,
+# would oversubscribe a shared node), unless the options name --jobs themselves
+jobs=${SLURM_CPUS_PER_TASK:-1}
+jobs_option=(--jobs "$jobs")
+explicit_shard=0
+for arg in "$@"; do
+    case "$arg" in
+        --jobs | --jobs=*) jobs_option=() jobs="as given" ;;
+        --shard | --shard=*) explicit_shard=1 ;;
+    esac
+done
+if [ -n "${SLURM_ARRAY_TASK_ID:-}" ] && [ "$explicit_shard" -eq 0 ]; then
+    # plan numbers the shard ID - MIN of COUNT: only a contiguous range covers every shard
+    if [ "${SLURM_ARRAY_TASK_STEP:-1}" != 1 ] ||
+        [ $((SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN)) -ge "$SLURM_ARRAY_TASK_COUNT" ]; then
+        echo "sweep.sbatch: --array must be a contiguous range A-B (optionally %M), not a step or a list;" \
+            "task $SLURM_ARRAY_TASK_ID of min $SLURM_ARRAY_TASK_MIN, count $SLURM_ARRAY_TASK_COUNT, step ${SLURM_ARRAY_TASK_STEP:-1}" >&2
+        exit 2
+    fi
+    echo "sweep.sbatch: array job ${SLURM_ARRAY_JOB_ID:-?} task $SLURM_ARRAY_TASK_ID" \
+        "(shard $((SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN))/$SLURM_ARRAY_TASK_COUNT)" \
+        "on $(hostname), $jobs workers"
+elif [ "$explicit_shard" -eq 1 ]; then
+    echo "sweep.sbatch: job ${SLURM_JOB_ID:-?} solves the --shard given on $(hostname), $jobs workers"
+else
+    echo "sweep.sbatch: not an array task: job ${SLURM_JOB_ID:-?} solves every point on $(hostname), $jobs workers"
+fi
+
+status=0
+"$plan" sweep "$spec" --out-dir "$dir" "${jobs_option[@]}" "$@" || status=$?
+if [ "$status" -eq 1 ]; then
+    echo "sweep.sbatch: some points did not converge (recorded with their status); exit 0 so the merge runs"
+    status=0
+fi
+exit "$status"
