@@ -18,7 +18,7 @@
 # 5. runs the same spec with `plan sweep` outside Slurm and compares: results.csv without its
 #    solve_seconds column must be identical, and the trajectories directories byte-identical;
 # 6. stops the daemons by their recorded pids (trap EXIT) and removes the state directory
-#    (kept on failure, its path printed, so the logs can be read).
+#    (kept on failure or with PLAN_SLURM_KEEP=1, its path printed, so the logs can be read).
 #
 # --stand-in replaces step 4-5 with a stand-in array job (each task writes its array variables to
 # a file, checked here): it proves the cluster without needing `plan sweep`.
@@ -59,7 +59,12 @@ phase() { # phase NAME: prints the wall time since the previous phase mark
 die() { echo ".ci/slurm.sh: FAILED: $*" >&2; exit 1; }
 
 # ---- 1. packages ---------------------------------------------------------------------------------
-[ "$(id -u)" -eq 0 ] || skip "needs root to run slurmd and munged; run it as root"
+if [ "$(id -u)" -ne 0 ]; then
+    if command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
+        exec sudo -n --preserve-env=PATH,CARGO_HOME,RUSTUP_HOME,PLAN_SLURM_KEEP bash "$0" "$@"
+    fi
+    skip "needs root (or passwordless sudo) to install Slurm and run slurmd and munged"
+fi
 need_install=0
 for tool in munged mungekey slurmctld slurmd sbatch squeue scontrol sinfo; do
     command -v "$tool" >/dev/null 2>&1 || need_install=1
@@ -81,6 +86,8 @@ if [ "$need_install" -eq 1 ]; then
     [ "$created_policy" -eq 1 ] && rm -f /usr/sbin/policy-rc.d
     [ "$install_ok" -eq 1 ] || skip "apt-get install munge slurm-client slurmctld slurmd failed"
     phase "install munge slurm-client slurmctld slurmd"
+else
+    echo ".ci/slurm.sh: munge and Slurm already installed"
 fi
 slurm_version=$(slurmd -V)
 
@@ -126,8 +133,10 @@ teardown() {
     stop "$state/run/slurmd.pid" "$state/run/slurmctld.pid"
     stop "$state/munge/munged.pid"
     phase "daemons stopped"
-    if [ "$ok" -eq 1 ] && [ "$status" -eq 0 ]; then
+    if [ "$ok" -eq 1 ] && [ "$status" -eq 0 ] && [ -z "${PLAN_SLURM_KEEP:-}" ]; then
         rm -rf "$state"
+    elif [ "$ok" -eq 1 ] && [ "$status" -eq 0 ]; then
+        echo ".ci/slurm.sh: state, logs and job outputs kept in $state (PLAN_SLURM_KEEP)"
     else
         echo ".ci/slurm.sh: state, logs and job outputs kept in $state" >&2
         for log in "$state"/log/*.log "$state"/munge/*.log; do
@@ -294,10 +303,13 @@ fi
 spec="$repo/examples/slurm/grid_200.toml"
 [ -f "$spec" ] || die "no spec $spec"
 plan_bin="$repo/target/release/plan"
-if [ ! -x "$plan_bin" ]; then
+# the release binary of this checkout, built here where it is missing or stale (a no-op after
+# stage 2 of .ci/run)
+if command -v cargo >/dev/null 2>&1; then
     cargo build --release --quiet || die "cargo build --release failed"
     phase "cargo build --release"
 fi
+[ -x "$plan_bin" ] || die "no $plan_bin and no cargo to build it"
 "$plan_bin" sweep --help >/dev/null 2>&1 || die "$plan_bin has no 'sweep' subcommand"
 export PLAN="$plan_bin"
 slurm_dir="$state/slurm-run"
@@ -366,6 +378,12 @@ diff -r "$local_dir/trajectories" "$slurm_dir/trajectories" >"$state/trajectorie
 $(head -n 20 "$state/trajectories.diff")"
 trajectories=$(ls "$local_dir/trajectories" | wc -l)
 [ "$trajectories" -gt 0 ] || die "the local run wrote no trajectories"
+# negative control: the comparison sees one changed character (point 0's number)
+awk -F, 'NR == 2 { sub(/[0-9],/, "x,") } { print }' "$slurm_dir/results.csv" >"$state/altered.csv"
+drop_column solve_seconds "$state/altered.csv" >"$state/altered-results.csv"
+if cmp -s "$state/local-results.csv" "$state/altered-results.csv"; then
+    die "the comparison missed a changed digit in point 0's row (is drop_column broken?)"
+fi
 phase "compare results.csv and trajectories"
 ok=1
 printf '.ci/slurm.sh: passed: 200 points, 4 array tasks + merge on Slurm equal one machine (%s rows, %s trajectories); total %.2f s\n' \

@@ -15,8 +15,10 @@
 #   sbatch --dependency=afterok:${jobid%%;*} examples/slurm/merge.sbatch SPEC.toml DIR
 #
 # Submitted without --array, the one job solves every point and writes DIR/results.csv itself.
-# To redo one failed task I of N, submit it without --array and name its shard (an array of one
-# task would be shard 0/1): `sbatch examples/slurm/sweep.sbatch SPEC.toml DIR --shard I/N --resume`.
+# A task Slurm requeues (preemption, node failure, scontrol requeue; SLURM_RESTART_COUNT > 0)
+# continues its shard's journal with --resume instead of being refused. To redo one failed task
+# I of N, submit it without --array and name its shard (an array of one task would be shard 0/1):
+#   sbatch examples/slurm/sweep.sbatch SPEC.toml DIR --shard I/N --resume
 #
 # plan is taken from PATH, or from $PLAN if set (sbatch hands the submitting shell's environment
 # to the job: `PLAN=$PWD/target/release/plan sbatch ...`). SPEC and DIR should be absolute paths
@@ -64,18 +66,21 @@ fi
 jobs=${SLURM_CPUS_PER_TASK:-1}
 jobs_option=(--jobs "$jobs")
 explicit_shard=0
+resume_option=()
+[ "${SLURM_RESTART_COUNT:-0}" -gt 0 ] && resume_option=(--resume) # requeued: continue the journal
 for arg in "$@"; do
     case "$arg" in
         --jobs | --jobs=*) jobs_option=() jobs="as given" ;;
         --shard | --shard=*) explicit_shard=1 ;;
+        --resume) resume_option=() ;;
     esac
 done
 if [ -n "${SLURM_ARRAY_TASK_ID:-}" ] && [ "$explicit_shard" -eq 0 ]; then
-    # plan numbers the shard ID - MIN of COUNT: only a contiguous range covers every shard
-    if [ "${SLURM_ARRAY_TASK_STEP:-1}" != 1 ] ||
-        [ $((SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN)) -ge "$SLURM_ARRAY_TASK_COUNT" ]; then
-        echo "sweep.sbatch: --array must be a contiguous range A-B (optionally %M), not a step or a list;" \
-            "task $SLURM_ARRAY_TASK_ID of min $SLURM_ARRAY_TASK_MIN, count $SLURM_ARRAY_TASK_COUNT, step ${SLURM_ARRAY_TASK_STEP:-1}" >&2
+    # plan takes shard ID - MIN of COUNT (and refuses an ID outside MIN .. MIN + COUNT): a range
+    # with a step (--array=0-6:2) would leave shards unsolved
+    if [ "${SLURM_ARRAY_TASK_STEP:-1}" != 1 ]; then
+        echo "sweep.sbatch: --array must be a contiguous range A-B (optionally %M), not one with step" \
+            "$SLURM_ARRAY_TASK_STEP" >&2
         exit 2
     fi
     echo "sweep.sbatch: array job ${SLURM_ARRAY_JOB_ID:-?} task $SLURM_ARRAY_TASK_ID" \
@@ -88,7 +93,7 @@ else
 fi
 
 status=0
-"$plan" sweep "$spec" --out-dir "$dir" "${jobs_option[@]}" "$@" || status=$?
+"$plan" sweep "$spec" --out-dir "$dir" "${jobs_option[@]}" "${resume_option[@]}" "$@" || status=$?
 if [ "$status" -eq 1 ]; then
     echo "sweep.sbatch: some points did not converge (recorded with their status); exit 0 so the merge runs"
     status=0
