@@ -98,20 +98,23 @@ chmod 0755 "$state"
 mkdir -p "$state"/{munge,spool/ctld,spool/d,log,run,jobs}
 chmod 0755 "$state"/{munge,spool,spool/ctld,spool/d,log,run,jobs}
 jobs_submitted=()
+waiters=() # the background `sbatch --wait` processes started here
 ok=0
 
 # stop PIDFILE...: SIGTERM to the daemons whose pid files are given, together; SIGKILL to any
 # still there after 10 s.
 stop() {
-    local pidfile pid pids=() n
+    local pidfile pid pids=()
     for pidfile in "$@"; do
         [ -s "$pidfile" ] || continue
         pid=$(cat "$pidfile")
-        [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null || continue
+        if [ -z "$pid" ] || ! kill -0 "$pid" 2>/dev/null; then
+            continue
+        fi
         kill -TERM "$pid" 2>/dev/null && pids+=("$pid")
     done
     for pid in "${pids[@]}"; do
-        for n in $(seq 100); do
+        for _ in $(seq 100); do
             kill -0 "$pid" 2>/dev/null || break
             sleep 0.1
         done
@@ -128,6 +131,11 @@ teardown() {
     if [ ${#jobs_submitted[@]} -gt 0 ] && [ -f "$state/slurm.conf" ]; then
         scancel "${jobs_submitted[@]}" 2>/dev/null
     fi
+    # a background `sbatch --wait` would poll the stopped slurmctld forever
+    local waiter
+    for waiter in "${waiters[@]}"; do
+        kill -TERM "$waiter" 2>/dev/null && wait "$waiter" 2>/dev/null
+    done
     t_phase=$(now)
     # the Slurm daemons first, while munged can still sign their last messages
     stop "$state/run/slurmd.pid" "$state/run/slurmctld.pid"
@@ -248,6 +256,7 @@ submit_wait() {
     shift
     sbatch --parsable --wait "$@" >"$state/jobs/$name.id" &
     waiter=$!
+    waiters+=("$waiter")
     for _ in $(seq 200); do
         [ -s "$state/jobs/$name.id" ] && break
         kill -0 "$waiter" 2>/dev/null || break
@@ -277,7 +286,7 @@ EOF
         read -r id min count _ <"$out/$i.txt" || die "task $i wrote no $out/$i.txt"
         [ "$id $min $count" = "$i 0 4" ] || die "task $i saw ID MIN COUNT = '$id $min $count', not '$i 0 4'"
     done
-    [ "$(ls "$out" | wc -l)" -eq 4 ] || die "the stand-in wrote $(ls "$out") (4 files expected)"
+    [ "$(find "$out" -type f | wc -l)" -eq 4 ] || die "the stand-in wrote $(ls "$out") (4 files expected)"
     # a failing task makes `sbatch --wait` exit with its code, and cancels a job depending on it
     # with afterok (whose own `sbatch --wait` then exits 0: its outputs are what tells)
     printf '#!/bin/sh\nsleep 1\nexit 3\n' >"$state/jobs/fail.sbatch"
@@ -376,7 +385,7 @@ $(head -n 40 "$state/results.diff")"
 diff -r "$local_dir/trajectories" "$slurm_dir/trajectories" >"$state/trajectories.diff" ||
     die "the trajectories differ between Slurm and one machine:
 $(head -n 20 "$state/trajectories.diff")"
-trajectories=$(ls "$local_dir/trajectories" | wc -l)
+trajectories=$(find "$local_dir/trajectories" -type f | wc -l)
 [ "$trajectories" -gt 0 ] || die "the local run wrote no trajectories"
 # negative control: the comparison sees one changed character (point 0's number)
 awk -F, 'NR == 2 { sub(/[0-9],/, "x,") } { print }' "$slurm_dir/results.csv" >"$state/altered.csv"

@@ -84,7 +84,7 @@ if [ -n "${SLURM_ARRAY_TASK_ID:-}" ] && [ "$explicit_shard" -eq 0 ]; then
         exit 2
     fi
     echo "sweep.sbatch: array job ${SLURM_ARRAY_JOB_ID:-?} task $SLURM_ARRAY_TASK_ID" \
-        "(shard $((SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN))/$SLURM_ARRAY_TASK_COUNT)" \
+        "(shard $((SLURM_ARRAY_TASK_ID - ${SLURM_ARRAY_TASK_MIN:-0}))/${SLURM_ARRAY_TASK_COUNT:-?})" \
         "on $(hostname), $jobs workers"
 elif [ "$explicit_shard" -eq 1 ]; then
     echo "sweep.sbatch: job ${SLURM_JOB_ID:-?} solves the --shard given on $(hostname), $jobs workers"
