@@ -271,7 +271,7 @@ fn resume_against_a_changed_spec_is_refused_with_the_difference() {
     let text = sandbox.read_string("spec.toml").replace("100, 110", "100, 120");
     sandbox.write("spec.toml", text);
     let run = sandbox.plan(&["sweep", &spec_path, "--out-dir", "out", "--resume"]);
-    run.expect_code(2).expect_stderr_contains("was started with another spec or options");
+    run.expect_code(2).expect_stderr_contains("holds another sweep").expect_stderr_contains("refusing to mix results");
     run.expect_stderr_contains("[grid] weights.obstacle: was [\"100\",\"110\"], now [\"100\",\"120\"]");
     let run = sandbox.plan(&["sweep", &spec_path, "--out-dir", "out", "--resume", "--warm-start", "neighbour"]);
     run.expect_code(2).expect_stderr_contains("--warm-start was none, now neighbour");
@@ -401,4 +401,132 @@ fn on_a_terminal_progress_is_a_bar_and_quiet_means_nothing() {
     let quiet = sandbox.plan(&["sweep", &spec, "--out-dir", "q", "-q"]);
     quiet.expect_code(0);
     assert_eq!(quiet.stderr, "", "-q printed something");
+}
+
+#[test]
+fn one_directory_holds_one_sweep_whatever_the_unit() {
+    let sandbox = Sandbox::new();
+    let spec_a = spec(&sandbox, "a.toml", 20);
+    let base = repo_file("configs/default.toml");
+    let spec_b = sandbox.write(
+        "b.toml",
+        format!("config = {:?}\n[grid]\n\"weights.obstacle\" = [100, 200]\n", base.display().to_string()),
+    );
+    sandbox.plan(&["sweep", &spec_a, "--out-dir", "out", "--shard", "1/2", "-q"]).expect_code(0);
+    let before = sandbox.tree_of("out");
+    // Another spec, another split, the whole sweep, other options: all refused, nothing touched.
+    for (args, says) in [
+        (vec!["sweep", &spec_b, "--out-dir", "out", "--shard", "0/2"], "[grid] goal.position: removed"),
+        (vec!["sweep", &spec_a, "--out-dir", "out", "--shard", "0/4"], "it was run in 2 shards, now in 4 shards"),
+        (vec!["sweep", &spec_a, "--out-dir", "out"], "it was run in 2 shards, now whole (no shards)"),
+        (vec!["sweep", &spec_a, "--out-dir", "out", "--shard", "0/2", "--max-seconds", "5"], "now --max-seconds 5"),
+    ] {
+        sandbox.plan(&args).expect_code(2).expect_stderr_contains("holds another sweep").expect_stderr_contains(says);
+    }
+    // Leftover array variables turn a whole-sweep --resume into a shard: refused, with the reason.
+    sandbox.plan(&["sweep", &spec_b, "--out-dir", "whole", "-q"]).expect_code(0);
+    let slurm = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_COUNT", "2")];
+    let run = sandbox.plan_env(&["sweep", &spec_b, "--out-dir", "whole", "--resume"], &slurm);
+    run.expect_code(2).expect_stderr_contains("taken from SLURM_ARRAY_TASK_ID");
+    assert_eq!(sandbox.tree_of("out"), before);
+    // A stepped array is refused.
+    let stepped = [
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_MIN", "0"),
+        ("SLURM_ARRAY_TASK_MAX", "4"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+    ];
+    sandbox
+        .plan_env(&["sweep", &spec_a, "--out-dir", "o2"], &stepped)
+        .expect_code(2)
+        .expect_stderr_contains("not a contiguous array");
+}
+
+#[test]
+fn merge_trusts_only_what_the_journals_and_files_still_say() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 20);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    for shard in ["0/2", "1/2"] {
+        sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", shard, "-q"]).expect_code(0);
+    }
+    // A shard CSV edited by hand changes nothing: the rows come from the CRC-checked journal.
+    let edited = sandbox.read_string("out/shards/1.csv").replacen("optimal", "garbage", 1);
+    sandbox.write("out/shards/1.csv", edited);
+    // A trajectory replaced by hand is found.
+    let other = sandbox.read("out/trajectories/000003.csv");
+    sandbox.write("out/trajectories/000033.csv", &other);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
+    run.expect_code(2).expect_stderr_contains("trajectories of shard 1 are missing or no longer match its journal");
+    run.expect_stderr_contains("000033.csv").expect_stderr_contains("--shard 1/2 --resume");
+    assert!(!sandbox.exists("out/results.csv"));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "1/2", "--resume", "-q"]).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge", "-q"]).expect_code(0);
+    assert_eq!(
+        without_time(&sandbox.read_string("out/results.csv")),
+        without_time(&sandbox.read_string("whole/results.csv"))
+    );
+    assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
+}
+
+#[test]
+fn an_output_the_sweep_cannot_write_stops_it_once_and_resume_finishes() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 10);
+    let killed = interrupt_after(&sandbox, &spec, 2, 9);
+    assert_eq!(killed.signal, Some(9));
+    // A directory where point 15's trajectory goes: its rename fails.
+    std::fs::create_dir_all(sandbox.path().join("out/trajectories/000015.csv")).unwrap();
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "--jobs", "1"]);
+    run.expect_code(2).expect_stderr_contains("cannot write").expect_stderr_contains("000015.csv");
+    run.expect_stderr_contains("the sweep stopped").expect_stderr_contains("--resume");
+    assert_eq!(run.stderr.matches("cannot write").count(), 1, "{}", run.stderr);
+    assert!(!sandbox.exists("out/results.csv"));
+    let journal = sandbox.read_string("out/journal");
+    assert!(!journal.contains("worker_died"), "a write error is no crash: {journal}");
+    std::fs::remove_dir(sandbox.path().join("out/trajectories/000015.csv")).unwrap();
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    assert_eq!(
+        without_time(&sandbox.read_string("out/results.csv")),
+        without_time(&sandbox.read_string("whole/results.csv"))
+    );
+}
+
+#[test]
+fn sigint_while_validating_ends_the_sweep_with_nothing_written() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "big.toml",
+        format!(
+            "config = {:?}\n[random]\ncount = 3000000\nseed = 1\n\"weights.obstacle\" = {{ uniform = [100, 500] }}\n",
+            base.display().to_string()
+        ),
+    );
+    let invocation = Invocation::new(&["sweep", spec.as_str(), "--out-dir", "out"]).dir(sandbox.path());
+    let child = invocation.spawn();
+    let started = Instant::now();
+    std::thread::sleep(Duration::from_millis(700));
+    send_signal(&child, 2);
+    let run = invocation.wait(child, started);
+    run.expect_code(130).expect_stderr_contains("validating 3000000 points");
+    run.expect_stderr_contains("interrupted by SIGINT before any point was solved; nothing was written");
+    assert!(!sandbox.exists("out"));
+}
+
+#[test]
+fn an_option_ipopt_rejects_is_refused_before_solving() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "spec.toml",
+        format!(
+            "config = {:?}\n[grid]\n\"solver.ipopt.linear_solver\" = [\"mumps\", \"ma27\"]\n",
+            base.display().to_string()
+        ),
+    );
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out"]);
+    run.expect_code(2).expect_stderr_contains("point 1 (solver.ipopt.linear_solver=\"ma27\")");
+    assert!(!sandbox.exists("out"));
 }

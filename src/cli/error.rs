@@ -40,6 +40,9 @@ pub(crate) enum AppError {
     /// `plan sweep`: a bad spec.
     #[error(transparent)]
     Spec(#[from] plan::io::sweep::spec::SpecError),
+    /// `plan sweep`: the directory's manifest cannot be read or written.
+    #[error(transparent)]
+    Manifest(#[from] plan::io::sweep::journal::ManifestError),
     /// `plan sweep --resume`: a journal that cannot be read.
     #[error(transparent)]
     Journal(#[from] plan::io::sweep::journal::JournalError),
@@ -47,6 +50,9 @@ pub(crate) enum AppError {
     /// journal that cannot be written); what is in the journal so far is kept.
     #[error("{0}")]
     Sweep(String),
+    /// SIGINT or SIGTERM before anything was written (the code: 130 or 143).
+    #[error("interrupted by {} before any point was solved; nothing was written", if *.0 == crate::cli::verdict::EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" })]
+    Interrupted(u8),
 }
 
 impl AppError {
@@ -65,8 +71,10 @@ impl AppError {
             | AppError::Dense(_)
             | AppError::Export(_)
             | AppError::Spec(_)
-            | AppError::Journal(_) => EXIT_BAD_INPUT,
+            | AppError::Journal(_)
+            | AppError::Manifest(_) => EXIT_BAD_INPUT,
             AppError::Plot(_) | AppError::Signal(_) | AppError::Sweep(_) => EXIT_NOT_CONVERGED,
+            AppError::Interrupted(code) => *code,
             AppError::Ipopt(e) | AppError::Plan(PlanError::Solver(e)) => match e {
                 IpoptError::OptionRejected { .. }
                 | IpoptError::OptionNul { .. }

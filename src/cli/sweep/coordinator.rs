@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use plan::io::output::PendingOutput;
 use plan::io::paths::Destination;
-use plan::io::sweep::journal::{FORMAT, Header, Journal};
+use plan::io::sweep::journal::{FORMAT, Header, Journal, MANIFEST, Manifest};
 use plan::io::sweep::record::{self, PointResult, status, trajectory_name};
 use plan::io::sweep::spec::{chunks, render, shard_points};
 
@@ -46,23 +46,27 @@ fn io_error(what: impl std::fmt::Display) -> impl Fn(std::io::Error) -> AppError
     move |e| AppError::Sweep(format!("{what}: {e}"))
 }
 
-pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>) -> Result<ExitCode, AppError> {
+pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slurm: bool) -> Result<ExitCode, AppError> {
     let started = Instant::now();
+    // Handlers first: a signal while validating ends the run with nothing written.
+    let signals = Signals::install()?;
     // 1. Everything is checked before anything is solved or written.
-    let (checked, hashes) = check(&cli.spec)?;
+    let (checked, hashes) = check(&cli.spec, cli.quiet, &signals)?;
     let total = checked.spec.points();
     let mine = shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
     let layout = Layout::new(&cli.out_dir, shard);
-    let header = Header {
-        plan_sweep_journal: FORMAT,
+    let manifest = Manifest {
+        plan_sweep_manifest: FORMAT,
         spec: checked.canonical.clone(),
         spec_hash: checked.spec_hash.clone(),
         points: total,
-        shard: shard.map(|(i, n)| [i, n]),
+        shards: shard.map(|(_, n)| n),
         warm_start: cli.warm_start.name().to_string(),
         trajectories: !cli.no_trajectories,
+        max_seconds: cli.max_seconds,
     };
-    let (mut journal, mut done, notes) = open_journal(cli, &layout, &header, &hashes, mine.clone())?;
+    let header = Header { plan_sweep_journal: FORMAT, manifest, shard: shard.map(|(i, n)| [i, n]) };
+    let (mut journal, mut done, notes) = open_journal(cli, &layout, &header, &hashes, mine.clone(), shard_from_slurm)?;
     let _lock = lock(&layout.journal)?;
     if !cli.quiet {
         for note in &notes {
@@ -70,7 +74,6 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>) -> Result<ExitC
         }
     }
     // 2. Solve what is missing.
-    let signals = Signals::install()?;
     let pending: VecDeque<Vec<usize>> = chunks(total)
         .into_iter()
         .filter(|c| c.start >= mine.start && c.end <= mine.end)
@@ -115,7 +118,7 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>) -> Result<ExitC
     publish(&layout, |w| record::write_results(w, &keys, cli.warm_start == WarmStart::Neighbour, &rows), &summary)?;
     let code = exit_code(&tallies);
     if !cli.quiet {
-        eprintln!("{}", summary_line(&tallies, shard, &layout.results, started.elapsed(), rate));
+        eprintln!("{}", summary_line(&tallies, shard, &layout.results, started.elapsed(), Some(rate)));
     }
     Ok(ExitCode::from(code))
 }
@@ -155,7 +158,7 @@ pub(super) fn summary_line(
     shard: Option<(usize, usize)>,
     results: &Path,
     elapsed: Duration,
-    rate: f64,
+    rate: Option<f64>,
 ) -> String {
     let converged = rows.iter().filter(|r| r.converged).count();
     let mut failed: BTreeMap<&str, usize> = BTreeMap::new();
@@ -173,11 +176,12 @@ pub(super) fn summary_line(
     let unit = shard.map_or_else(String::new, |(i, n)| format!(" (shard {i}/{n})"));
     format!(
         "plan sweep: {} points{unit}: {converged} converged, {} not{failed}, {other} converged with a requirement unmet, \
-         {collisions} whose exact path enters an obstacle; {} in {:.1} s ({rate:.1} points/s solved)",
+         {collisions} whose exact path enters an obstacle; {} in {:.1} s{}",
         rows.len(),
         rows.len() - converged,
         results.display(),
-        elapsed.as_secs_f64()
+        elapsed.as_secs_f64(),
+        rate.map_or_else(String::new, |r| format!(" ({r:.1} points/s solved)"))
     )
 }
 
@@ -198,41 +202,87 @@ type Done = BTreeMap<usize, PointResult>;
 
 /// The journal for this run: a new one, or (`--resume`) the existing one checked against the
 /// spec and the options, with every recorded trajectory checked; the points already done.
+/// Every refusal comes before anything is created.
 fn open_journal(
     cli: &SweepCli,
     layout: &Layout,
     header: &Header,
     hashes: &[String],
     mine: std::ops::Range<usize>,
+    shard_from_slurm: bool,
 ) -> Result<(Journal, Done, Vec<String>), AppError> {
+    let usage = |m: String| AppError::Usage(m);
+    if layout.dir.exists() && !layout.dir.is_dir() {
+        return Err(usage(format!("--out-dir {} is not a directory", layout.dir.display())));
+    }
+    // One directory, one sweep: the manifest of the first run into it must match.
+    let refuse_other = |was: &Manifest| -> Result<(), AppError> {
+        let changes = was.differences(&header.manifest);
+        if changes.is_empty() {
+            return Ok(());
+        }
+        let slurm = if shard_from_slurm {
+            "\n(the shard was taken from SLURM_ARRAY_TASK_ID/_MIN/_COUNT; unset them, or give --shard, to run otherwise)"
+        } else {
+            ""
+        };
+        Err(usage(format!(
+            "{} holds another sweep ({}); refusing to mix results:\n  {}{slurm}\n\
+             Run the original spec and options again (with --resume to continue), or choose another --out-dir",
+            layout.dir.display(),
+            layout.dir.join(MANIFEST).display(),
+            changes.join("\n  ")
+        )))
+    };
+    if let Some(was) = Manifest::read(&layout.dir)? {
+        refuse_other(&was)?;
+    }
     let exists = layout.journal.try_exists().unwrap_or(true);
     let mut notes = Vec::new();
     if !exists {
         if !cli.resume {
             for existing in [&layout.results, &layout.summary] {
                 if existing.exists() {
-                    return Err(AppError::Usage(format!(
+                    return Err(usage(format!(
                         "{} already exists (from another sweep); choose another --out-dir or remove it",
                         existing.display()
                     )));
                 }
             }
         }
+        // A fresh start never overwrites trajectory files it did not write.
+        let stray: Vec<String> = mine
+            .clone()
+            .map(|p| layout.trajectories.join(trajectory_name(p)))
+            .filter(|path| path.exists())
+            .take(3)
+            .map(|path| path.display().to_string())
+            .collect();
+        if !stray.is_empty() {
+            return Err(usage(format!(
+                "{} already holds trajectories of this sweep's points ({}…) but no journal; \
+                 choose another --out-dir, or remove them",
+                layout.trajectories.display(),
+                stray.join(", ")
+            )));
+        }
         let parent = layout.journal.parent().expect("the journal is inside DIR");
         for dir in [parent, layout.trajectories.as_path()] {
-            if dir == layout.trajectories && !header.trajectories {
+            if dir == layout.trajectories && !header.manifest.trajectories {
                 continue;
             }
             std::fs::create_dir_all(dir)
-                .map_err(|e| AppError::Usage(format!("--out-dir: cannot create {}: {e}", dir.display())))?;
+                .map_err(|e| usage(format!("--out-dir: cannot create {}: {e}", dir.display())))?;
         }
-        let journal = Journal::create(&layout.journal, header).map_err(|e| {
-            AppError::Usage(format!("--out-dir: cannot create the journal {}: {e}", layout.journal.display()))
-        })?;
+        if let Some(first) = header.manifest.create(&layout.dir)? {
+            refuse_other(&first)?; // another shard wrote it a moment ago
+        }
+        let journal = Journal::create(&layout.journal, header)
+            .map_err(|e| usage(format!("--out-dir: cannot create the journal {}: {e}", layout.journal.display())))?;
         return Ok((journal, Done::new(), notes));
     }
     if !cli.resume {
-        return Err(AppError::Usage(format!(
+        return Err(usage(format!(
             "{} already holds a sweep ({}); add --resume to continue it, or choose another --out-dir",
             layout.dir.display(),
             layout.journal.display()
@@ -240,28 +290,21 @@ fn open_journal(
     }
     let recovered = Journal::read(&layout.journal)?;
     let was = &recovered.header;
-    let mut changes = plan::io::sweep::spec::differences(&was.spec, &header.spec);
-    if changes.is_empty() && was.spec_hash != header.spec_hash {
-        changes.push(format!("the base config {} changed since the sweep started", cli.spec.display()));
-    }
-    if was.warm_start != header.warm_start {
-        changes.push(format!("--warm-start was {}, now {}", was.warm_start, header.warm_start));
-    }
-    if was.trajectories != header.trajectories {
-        let flag = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
-        changes.push(format!("it was started {}, now {}", flag(was.trajectories), flag(header.trajectories)));
-    }
+    let mut changes = was.manifest.differences(&header.manifest);
     if was.shard != header.shard {
         let show = |s: Option<[usize; 2]>| s.map_or("the whole sweep".to_string(), |[i, n]| format!("shard {i}/{n}"));
         changes.push(format!("it was {}, now {}", show(was.shard), show(header.shard)));
     }
     if !changes.is_empty() {
-        return Err(AppError::Usage(format!(
+        return Err(usage(format!(
             "--resume: {} was started with another spec or options; refusing to mix results:\n  {}\n\
              Run the original spec again with --resume, or choose another --out-dir",
             layout.journal.display(),
             changes.join("\n  ")
         )));
+    }
+    if header.manifest.create(&layout.dir)?.is_some_and(|m| m != header.manifest) {
+        unreachable!("checked above");
     }
     if let Some((line, count)) = recovered.dropped {
         notes.push(format!(
@@ -271,19 +314,25 @@ fn open_journal(
         ));
     }
     let mut done = Done::new();
-    let mut redo = 0usize;
+    let (mut redo, mut died) = (0usize, 0usize);
     for r in recovered.records {
         if !mine.contains(&r.point) {
             continue;
         }
-        if r.problem_hash != hashes[r.point] && r.status != status::WORKER_DIED {
-            return Err(AppError::Usage(format!(
+        if r.status == status::WORKER_DIED {
+            // A crash or the OOM killer says nothing about the point: it gets another try.
+            died += 1;
+            done.remove(&r.point);
+            continue;
+        }
+        if r.problem_hash != hashes[r.point] {
+            return Err(usage(format!(
                 "--resume: point {}'s problem changed since it was solved (problem_hash {} then, {} now: a file the \
                  config reads, such as initial_guess.from_csv, changed); choose another --out-dir",
                 r.point, r.problem_hash, hashes[r.point]
             )));
         }
-        if header.trajectories && r.converged && !trajectory_intact(&layout.trajectories, &r) {
+        if header.manifest.trajectories && r.converged && !trajectory_intact(&layout.trajectories, &r) {
             redo += 1;
             done.remove(&r.point);
             continue;
@@ -293,6 +342,9 @@ fn open_journal(
     if redo > 0 {
         notes.push(format!("{redo} recorded points have a missing or changed trajectory file; they are solved again"));
     }
+    if died > 0 {
+        notes.push(format!("{died} points whose worker process died are solved again"));
+    }
     remove_stale_temporaries(layout, mine);
     let journal =
         Journal::reopen(&layout.journal, recovered.valid_bytes).map_err(io_error(layout.journal.display()))?;
@@ -300,7 +352,7 @@ fn open_journal(
 }
 
 /// Whether the point's trajectory file is the one its record describes (size and CRC-32).
-fn trajectory_intact(dir: &Path, r: &PointResult) -> bool {
+pub(super) fn trajectory_intact(dir: &Path, r: &PointResult) -> bool {
     let Some(check) = r.trajectory else { return false };
     let path = dir.join(trajectory_name(r.point));
     match std::fs::metadata(&path) {
@@ -309,8 +361,19 @@ fn trajectory_intact(dir: &Path, r: &PointResult) -> bool {
     }
 }
 
-/// The temporary files a killed run of this unit left behind (`.NNNNNN.csv.*.tmp`).
+/// The temporary files a killed run of this unit left behind: `.NNNNNN.csv.*.tmp` of its points,
+/// and those of its results and summary.
 fn remove_stale_temporaries(layout: &Layout, mine: std::ops::Range<usize>) {
+    for output in [&layout.results, &layout.summary] {
+        let (Some(dir), Some(name)) = (output.parent(), output.file_name().and_then(|n| n.to_str())) else { continue };
+        let prefix = format!(".{name}.");
+        for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let file = entry.file_name();
+            if file.to_str().is_some_and(|f| f.starts_with(&prefix) && f.ends_with(".tmp")) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
     let Ok(entries) = std::fs::read_dir(&layout.trajectories) else { return };
     for entry in entries.flatten() {
         let name = entry.file_name();
@@ -524,6 +587,7 @@ impl Pool<'_> {
             workers.push(self.spawn(i, &tx)?);
         }
         let mut stopping = false;
+        let mut fatal: Option<String> = None;
         let mut failed_starts = 0usize;
         loop {
             if !stopping {
@@ -564,6 +628,20 @@ impl Pool<'_> {
                         w.current = p.parse().ok();
                         w.started = true;
                         failed_starts = 0;
+                    } else if let Some(message) = line.strip_prefix("fatal ") {
+                        // The worker cannot go on (an output it cannot write): neither can the
+                        // sweep; what is finished stays in the journal.
+                        w.in_flight.clear();
+                        if fatal.is_none() {
+                            fatal = Some(message.to_string());
+                        }
+                        if !stopping {
+                            stopping = true;
+                            for w in workers.iter_mut().filter(|w| w.alive) {
+                                w.stdin = None;
+                                let _ = plan::io::os::terminate(w.child.id());
+                            }
+                        }
                     } else if let Some(json) = line.strip_prefix("done ") {
                         let r: PointResult = serde_json::from_str(json)
                             .map_err(|e| AppError::Sweep(format!("a worker sent a bad record ({e}): {json}")))?;
@@ -622,6 +700,13 @@ impl Pool<'_> {
                     }
                 }
             }
+        }
+        if let Some(message) = fatal {
+            journal.sync().map_err(io_error(journal.path().display()))?;
+            return Err(AppError::Usage(format!(
+                "{message}; the sweep stopped, the {} finished points are kept: fix it and run the same command with --resume",
+                done.len()
+            )));
         }
         Ok(if stopping { signals.received() } else { None })
     }

@@ -16,6 +16,7 @@ use plan::io::config::Base;
 use plan::io::sweep::spec::{Spec, describe};
 
 use crate::cli::error::AppError;
+use crate::cli::signals::Signals;
 
 const AFTER_HELP: &str = "\
 Exit codes:
@@ -133,6 +134,15 @@ fn slurm_shard(var: impl Fn(&str) -> Option<String>) -> Result<Option<(usize, us
     let id_number: usize =
         id.trim().parse().map_err(|_| AppError::Usage(format!("SLURM_ARRAY_TASK_ID={id} is not a whole number")))?;
     let (min, count) = (number("SLURM_ARRAY_TASK_MIN")?, number("SLURM_ARRAY_TASK_COUNT")?);
+    // A stepped or sparse array (--array=0-9:2, --array=1,5) has MAX - MIN + 1 != COUNT.
+    if let Some(max) = var("SLURM_ARRAY_TASK_MAX").and_then(|m| m.trim().parse::<usize>().ok())
+        && max.checked_sub(min).map(|d| d + 1) != Some(count)
+    {
+        return Err(AppError::Usage(format!(
+            "SLURM_ARRAY_TASK_MIN={min}, SLURM_ARRAY_TASK_MAX={max} and SLURM_ARRAY_TASK_COUNT={count} are not a \
+             contiguous array; submit --array=A-B (without a step), or give --shard I/N"
+        )));
+    }
     match id_number.checked_sub(min) {
         Some(index) if index < count => Ok(Some((index, count))),
         _ => Err(AppError::Usage(format!(
@@ -152,22 +162,63 @@ pub(crate) struct Checked {
 /// Most invalid points named one by one in the error.
 const INVALID_SHOWN: usize = 5;
 
-/// Loads the spec and its base config, and validates every point; returns each point's
-/// problem hash.
-fn check(spec_path: &Path) -> Result<(Checked, Vec<String>), AppError> {
+/// Points above which validation says it is under way (it takes ~40 µs a point).
+const VALIDATION_NOTE: usize = 200_000;
+
+/// The spec's base config, read and parsed; its errors name the spec's `config` key.
+pub(crate) fn load_base(spec_path: &Path, spec: &Spec) -> Result<Base, AppError> {
+    use plan::io::config::ConfigError;
+    let name = format!("{}: config = {:?}", spec_path.display(), spec.config_as_written);
+    Base::load(&spec.config).map_err(|e| match e {
+        ConfigError::Read { path, source } => AppError::Usage(format!(
+            "{name}: cannot read {}: {source}; name a readable config file, relative to the spec",
+            path.display()
+        )),
+        ConfigError::IsDirectory { path } => {
+            AppError::Usage(format!("{name}: {} is a directory; name a config file", path.display()))
+        }
+        e => AppError::Usage(format!("{name}: {e}")),
+    })
+}
+
+/// Loads the spec and its base config, and validates every point (its config, then once per
+/// distinct set of Ipopt options, that Ipopt accepts them); returns each point's problem hash.
+/// SIGINT or SIGTERM ends it with nothing written.
+fn check(spec_path: &Path, quiet: bool, signals: &Signals) -> Result<(Checked, Vec<String>), AppError> {
     let spec = Spec::load(spec_path)?;
     let points = 0..spec.points();
-    let base = Base::load(&spec.config)
-        .map_err(|e| AppError::Usage(format!("{}: config = {:?}: {e}", spec_path.display(), spec.config_as_written)))?;
+    if !quiet && points.len() > VALIDATION_NOTE {
+        eprintln!("plan sweep: validating {} points before solving any…", points.len());
+    }
+    let base = load_base(spec_path, &spec)?;
     let canonical = spec.canonical();
-    let spec_hash = plan::io::sweep::spec::spec_hash(&canonical, base.text());
+    let spec_hash = plan::io::sweep::spec::spec_hash(&canonical, &base.canonical());
     let keys = spec.keys();
     let mut hashes = Vec::with_capacity(points.len());
     let mut invalid = Vec::new();
     let mut invalid_count = 0usize;
+    let mut option_sets: Vec<String> = Vec::new();
     for p in points.clone() {
+        if p % 1024 == 0
+            && let Some(code) = signals.received()
+        {
+            return Err(AppError::Interrupted(code));
+        }
         match base.with(&spec.overrides(p)) {
-            Ok(loaded) => hashes.push(plan::io::config::problem_hash(&loaded)),
+            Ok(loaded) => {
+                hashes.push(plan::io::config::problem_hash(&loaded));
+                // The options Ipopt gets: probed once per distinct set (a single run would exit
+                // 2 for an option Ipopt rejects).
+                let options = format!("{:?}", loaded.problem.solver);
+                if invalid.is_empty() && !option_sets.contains(&options) {
+                    if let Err(e) = plan::solver::probe_options(&loaded.problem) {
+                        invalid_count += 1;
+                        invalid.push(format!("point {p} ({}): {e}", describe(&keys, &spec.values(p))));
+                        continue;
+                    }
+                    option_sets.push(options);
+                }
+            }
             Err(e) => {
                 invalid_count += 1;
                 hashes.push(String::new());
@@ -199,11 +250,14 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> Result<ExitCode, 
     if cli.merge {
         return merge::run(&cli);
     }
-    let shard = match cli.shard {
-        Some(shard) => Some(shard),
-        None => slurm_shard(|name| std::env::var(name).ok())?,
+    let (shard, from_slurm) = match cli.shard {
+        Some(shard) => (Some(shard), false),
+        None => {
+            let shard = slurm_shard(|name| std::env::var(name).ok())?;
+            (shard, shard.is_some())
+        }
     };
-    coordinator::run(&cli, shard)
+    coordinator::run(&cli, shard, from_slurm)
 }
 
 fn parse(args: impl IntoIterator<Item = OsString>) -> Result<SweepCli, AppError> {

@@ -4,7 +4,8 @@
 //!
 //! Protocol, one line each way: the coordinator writes `solve P1 P2 …` (points of one chunk, in
 //! order) or `quit` on the worker's standard input; the worker writes `begin P` before solving
-//! P and `done JSON` (a `PointResult`) after, on its standard output. It dies with its
+//! P and `done JSON` (a `PointResult`) after, on its standard output, or `fatal MESSAGE` when it
+//! cannot go on (an output it cannot write). It dies with its
 //! coordinator (PR_SET_PDEATHSIG) and ends quietly at SIGINT or SIGTERM without reporting the
 //! point it was solving.
 
@@ -51,7 +52,7 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
     let signals = Signals::install()?;
     let spec = Spec::load(&cli.spec)?;
     let base = Base::load(&spec.config)?;
-    if plan::io::sweep::spec::spec_hash(&spec.canonical(), base.text()) != hash {
+    if plan::io::sweep::spec::spec_hash(&spec.canonical(), &base.canonical()) != hash {
         return Err(AppError::Sweep(format!(
             "{} or its base config changed while the sweep was starting; run it again",
             cli.spec.display()
@@ -87,9 +88,14 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
             }
             let mut result = solved.result;
             if let (Some(dir), Some(csv)) = (&context.trajectories, &solved.csv) {
-                write_trajectory(dir, p, csv).map_err(|e| {
-                    AppError::Sweep(format!("cannot write {}: {e}", dir.join(trajectory_name(p)).display()))
-                })?;
+                if let Err(e) = write_trajectory(dir, p, csv) {
+                    // Said once, by the coordinator, which stops the sweep; the point is not recorded.
+                    let _ = say(
+                        &mut stdout,
+                        &format!("fatal cannot write {}: {e}", dir.join(trajectory_name(p)).display()),
+                    );
+                    return Ok(ExitCode::from(crate::cli::verdict::EXIT_BAD_INPUT));
+                }
                 result.trajectory = Some(FileCheck::of(csv));
             }
             last = Some((p, solved.solution));

@@ -135,6 +135,12 @@ impl Base {
         &self.text
     }
 
+    /// The parsed file written back as TOML (keys sorted, comments and formatting dropped):
+    /// equal for two files that say the same.
+    pub fn canonical(&self) -> String {
+        self.table.to_string()
+    }
+
     /// The config with these overrides applied, validated: exactly what `load(path, overrides)`
     /// gives, without reading and parsing the file again.
     pub fn with(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {

@@ -25,17 +25,98 @@ const SYNC_EVERY: Duration = Duration::from_secs(1);
 /// Largest journal read (100 000 points take ~60 MB).
 const MAX_JOURNAL_BYTES: u64 = 4 << 30;
 
+/// What a sweep directory holds: the spec and every option that shapes the results. Written
+/// once, as `DIR/manifest.json`, by the first run into the directory; every later run (another
+/// shard, `--resume`, `--merge`) must match it, so one directory never mixes two sweeps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub plan_sweep_manifest: u32,
+    pub spec: serde_json::Value,
+    pub spec_hash: String,
+    pub points: usize,
+    /// N of `--shard I/N` (or of the Slurm array); absent for a sweep run whole.
+    pub shards: Option<usize>,
+    pub warm_start: String,
+    pub trajectories: bool,
+    /// `--max-seconds`, the time budget of each point.
+    pub max_seconds: Option<f64>,
+}
+
+/// The manifest's file name in DIR.
+pub const MANIFEST: &str = "manifest.json";
+
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    #[error("cannot read {path}: {source}")]
+    Read { path: PathBuf, source: io::Error },
+    #[error("{path} is not a plan sweep manifest ({message}); choose another --out-dir")]
+    Invalid { path: PathBuf, message: String },
+    #[error("cannot write {path}: {source}")]
+    Write { path: PathBuf, source: io::Error },
+}
+
+impl Manifest {
+    /// The manifest in `dir`, if there is one.
+    pub fn read(dir: &Path) -> Result<Option<Manifest>, ManifestError> {
+        let path = dir.join(MANIFEST);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(ManifestError::Read { path, source }),
+        };
+        serde_json::from_str(&text).map(Some).map_err(|e| ManifestError::Invalid { path, message: e.to_string() })
+    }
+
+    /// Writes the manifest into `dir` unless one is there already, which is then returned
+    /// (another shard may have written it first).
+    pub fn create(&self, dir: &Path) -> Result<Option<Manifest>, ManifestError> {
+        let path = dir.join(MANIFEST);
+        let write = |source| ManifestError::Write { path: path.clone(), source };
+        let mut file = match OpenOptions::new().write(true).create_new(true).open(&path) {
+            Ok(file) => file,
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => return Manifest::read(dir),
+            Err(e) => return Err(write(e)),
+        };
+        let mut text = serde_json::to_string_pretty(self).map_err(|e| write(io::Error::other(e)))?;
+        text.push('\n');
+        file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(write)?;
+        crate::io::output::sync_directory(dir).map_err(write)?;
+        Ok(None)
+    }
+
+    /// How `now` differs from this manifest, one line per difference (empty: the same sweep).
+    pub fn differences(&self, now: &Manifest) -> Vec<String> {
+        let mut out = crate::io::sweep::spec::differences(&self.spec, &now.spec);
+        if out.is_empty() && self.spec_hash != now.spec_hash {
+            let config = now.spec["config"].as_str().unwrap_or("the base config");
+            out.push(format!("the base config {config} changed since the sweep started"));
+        }
+        if self.warm_start != now.warm_start {
+            out.push(format!("--warm-start was {}, now {}", self.warm_start, now.warm_start));
+        }
+        if self.trajectories != now.trajectories {
+            let how = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
+            out.push(format!("it was run {}, now {}", how(self.trajectories), how(now.trajectories)));
+        }
+        if self.max_seconds != now.max_seconds {
+            let show = |t: Option<f64>| t.map_or("no --max-seconds".to_string(), |t| format!("--max-seconds {t}"));
+            out.push(format!("it was run with {}, now {}", show(self.max_seconds), show(now.max_seconds)));
+        }
+        if self.shards != now.shards {
+            let show = |n: Option<usize>| n.map_or("whole (no shards)".to_string(), |n| format!("in {n} shards"));
+            out.push(format!("it was run {}, now {}", show(self.shards), show(now.shards)));
+        }
+        out
+    }
+}
+
 /// What a journal was started for: a resumed run must match it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     pub plan_sweep_journal: u32,
-    pub spec: serde_json::Value,
-    pub spec_hash: String,
-    pub points: usize,
+    pub manifest: Manifest,
     /// `[I, N]` of `--shard I/N`, or absent for the whole sweep.
     pub shard: Option<[usize; 2]>,
-    pub warm_start: String,
-    pub trajectories: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -176,16 +257,39 @@ mod tests {
     use super::*;
     use crate::io::sweep::record::status;
 
-    fn header() -> Header {
-        Header {
-            plan_sweep_journal: FORMAT,
+    fn manifest() -> Manifest {
+        Manifest {
+            plan_sweep_manifest: FORMAT,
             spec: serde_json::json!({"config": "c.toml"}),
             spec_hash: "00ff".into(),
             points: 3,
-            shard: None,
+            shards: None,
             warm_start: "none".into(),
             trajectories: true,
+            max_seconds: None,
         }
+    }
+
+    fn header() -> Header {
+        Header { plan_sweep_journal: FORMAT, manifest: manifest(), shard: None }
+    }
+
+    #[test]
+    fn the_first_manifest_wins_and_differences_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(Manifest::read(dir.path()).unwrap(), None);
+        assert_eq!(manifest().create(dir.path()).unwrap(), None);
+        let other = Manifest { shards: Some(4), max_seconds: Some(0.5), ..manifest() };
+        assert_eq!(other.create(dir.path()).unwrap(), Some(manifest()));
+        assert_eq!(
+            manifest().differences(&other),
+            [
+                "it was run with no --max-seconds, now --max-seconds 0.5",
+                "it was run whole (no shards), now in 4 shards"
+            ]
+        );
+        let changed = Manifest { spec_hash: "11".into(), ..manifest() };
+        assert_eq!(manifest().differences(&changed), ["the base config c.toml changed since the sweep started"]);
     }
 
     fn record(point: usize) -> PointResult {

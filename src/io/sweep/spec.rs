@@ -3,8 +3,9 @@
 //!
 //! Points are numbered from 0 in expansion order, which depends only on the spec: the grid's
 //! cartesian product (its last key varies fastest), then the zip index, then the random draw
-//! (fastest). A random draw is a function of `(seed, draw index)` alone (ChaCha8, stream = the
-//! draw index), so a point's values never depend on which other points are computed.
+//! (fastest). A random value is a function of `(seed, key, draw index)` alone (ChaCha8 keyed by
+//! the seed and the key's name, stream = the draw index), so a point's values never depend on
+//! which other points are computed, nor on the other keys of `[random]` or their order.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,7 +18,7 @@ use crate::io::overrides::{Override, printable};
 /// Largest spec file read.
 pub const MAX_SPEC_BYTES: u64 = 16 * 1024 * 1024;
 /// Most points a spec may expand to.
-pub const MAX_POINTS: u64 = 100_000_000;
+pub const MAX_POINTS: u64 = 10_000_000;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
@@ -132,6 +133,22 @@ impl Spec {
                 ),
             ));
         }
+        let all: Vec<&String> = grid
+            .iter()
+            .map(|(k, _)| k)
+            .chain(zip.iter().map(|(k, _)| k))
+            .chain(random.iter().flat_map(|r: &Random| r.keys.iter().map(|(k, _)| k)))
+            .collect();
+        for a in &all {
+            if let Some(b) = all.iter().find(|b| b.starts_with(&format!("{a}."))) {
+                return Err(invalid(
+                    b,
+                    format!(
+                        "is part of {a}, which is swept too; the later override would hide the other (sweep one of them)"
+                    ),
+                ));
+            }
+        }
         let mut seen = std::collections::BTreeSet::new();
         let random_keys = random.iter().flat_map(|r: &Random| r.keys.iter().map(|(k, _)| k));
         for key in grid.iter().map(|(k, _)| k).chain(zip.iter().map(|(k, _)| k)).chain(random_keys) {
@@ -142,7 +159,12 @@ impl Spec {
                 ));
             }
             // The key must be one `--set` accepts (the value is checked per point).
-            format!("{key}=0").parse::<Override>().map_err(|e| invalid(key, format!("not a config key: {e}")))?;
+            if format!("{key}=0").parse::<Override>().is_err() {
+                return Err(invalid(
+                    key,
+                    "is not a config key: a dotted key needs non-empty parts, e.g. weights.obstacle".into(),
+                ));
+            }
         }
         let base = path.parent().unwrap_or(Path::new(""));
         let spec = Spec {
@@ -197,9 +219,7 @@ impl Spec {
         let zip = self.zip.iter().map(|(_, v)| v[zip_index].clone());
         let mut out: Vec<toml::Value> = grid.into_iter().chain(zip).collect();
         if let Some(r) = &self.random {
-            let mut rng = ChaCha8Rng::seed_from_u64(r.seed);
-            rng.set_stream(draw as u64);
-            out.extend(r.keys.iter().map(|(_, d)| sample(&mut rng, d)));
+            out.extend(r.keys.iter().map(|(key, d)| sample(&mut key_rng(r.seed, key, draw), d)));
         }
         out
     }
@@ -283,7 +303,8 @@ pub fn render(value: &toml::Value) -> String {
     value.to_string()
 }
 
-/// The spec hash: 16 hex digits of SHA-256 over the canonical spec and the base config's bytes.
+/// The spec hash: 16 hex digits of SHA-256 over the canonical spec and the base config's
+/// canonical text (`config::Base::canonical`: a comment or a reformatting changes nothing).
 pub fn spec_hash(canonical: &serde_json::Value, base_config: &str) -> String {
     use sha2::{Digest, Sha256};
     let mut hasher = Sha256::new();
@@ -385,7 +406,9 @@ fn random_table(item: &toml_edit::Item, invalid: &impl Fn(&str, String) -> SpecE
         match t.get(key).map(|i| to_value(i, &name, invalid)).transpose()? {
             Some(toml::Value::Integer(n)) if n >= min => Ok(n as u64),
             Some(other) => Err(invalid(&name, format!("{} is not an integer >= {min}", render(&other)))),
-            None => Err(invalid(&name, format!("missing: [random] needs count and seed (integers >= {min})"))),
+            None => {
+                Err(invalid(&name, "missing: [random] needs count (an integer >= 1) and seed (an integer >= 0)".into()))
+            }
         }
     };
     let count = integer("count", 1)?;
@@ -449,6 +472,18 @@ fn to_value(
         .ok()
         .and_then(|mut t| t.remove("v"))
         .ok_or_else(|| invalid(name, "is not a plain TOML value".into()))
+}
+
+/// The generator of one `[random]` key's draws: ChaCha8 keyed by SHA-256 of the seed and the
+/// key's name, the draw index as its stream.
+fn key_rng(seed: u64, key: &str, draw: usize) -> ChaCha8Rng {
+    use sha2::{Digest, Sha256};
+    let mut hasher = Sha256::new();
+    hasher.update(seed.to_le_bytes());
+    hasher.update(key.as_bytes());
+    let mut rng = ChaCha8Rng::from_seed(hasher.finalize().into());
+    rng.set_stream(draw as u64);
+    rng
 }
 
 /// A uniform double in [0, 1) from 53 random bits.
@@ -533,7 +568,12 @@ mod tests {
         let m = mean(&|d| d.1);
         let sd = (mean(&|d| (d.1 - m).powi(2))).sqrt();
         assert!((m - 1.0).abs() < 0.1 && (sd - 2.0).abs() < 0.1, "normal: mean {m}, sd {sd}");
-        assert_eq!(s.values(1234), spec(&format!("{}\n", "config = \"c.toml\"\n[random]\ncount = 4000\nseed = 7\nu = { uniform = [3.0, 4.0] }\nn = { normal = [1, 2] }")).values(1234));
+        // Another key, or another order of the keys, leaves each key's draws as they were.
+        let swapped = spec(
+            "config = \"c.toml\"\n[random]\ncount = 4000\nseed = 7\nw = { choice = [1, 2] }\nn = { normal = [1, 2] }\nu = { uniform = [3.0, 4.0] }\n",
+        );
+        let (a, b) = (s.values(1234), swapped.values(1234));
+        assert_eq!((&a[0], &a[1]), (&b[2], &b[1]));
         let other = spec(
             "config = \"c.toml\"\n[random]\ncount = 4000\nseed = 8\nu = { uniform = [3.0, 4.0] }\nn = { normal = [1, 2] }\n",
         );
@@ -542,6 +582,9 @@ mod tests {
 
     #[test]
     fn bad_specs_name_the_key_and_the_fix() {
+        let overlap = error("config = \"c\"\n[grid]\n\"goal.position.1\" = [5, 6]\n\"goal.position\" = [[1, 2]]\n");
+        assert!(overlap.contains("goal.position.1: is part of goal.position, which is swept too"), "{overlap}");
+        assert!(error("config = \"c\"\n[grid]\n\"weights.\" = [1]\n").contains("weights.: is not a config key"));
         assert!(error("[grid]\na = [1]\n").contains("config: missing"));
         assert!(
             error("config = \"c\"\n[grid]\nweights.obstacle = 5\n").contains("grid.weights.obstacle: must be a list")
