@@ -91,6 +91,19 @@ else
 fi
 slurm_version=$(slurmd -V)
 
+# the release binary of this checkout, built before any daemon starts where it is missing or
+# stale (a no-op after stage 2 of .ci/run)
+if [ "$stand_in" -eq 0 ]; then
+    plan_bin="$repo/target/release/plan"
+    if command -v cargo >/dev/null 2>&1; then
+        cargo build --release --quiet || die "cargo build --release failed"
+        phase "cargo build --release"
+    fi
+    [ -x "$plan_bin" ] || die "no $plan_bin and no cargo to build it"
+    "$plan_bin" sweep --help >/dev/null 2>&1 || die "$plan_bin has no 'sweep' subcommand"
+    export PLAN="$plan_bin"
+fi
+
 # ---- 2. state directory and configuration --------------------------------------------------------
 mkdir -p target
 state=$(mktemp -d "$repo/target/slurm-ci.XXXXXX")
@@ -311,16 +324,6 @@ fi
 # ---- 4b. the example array script on the 200-point spec, merge as a dependent job ---------------
 spec="$repo/examples/slurm/grid_200.toml"
 [ -f "$spec" ] || die "no spec $spec"
-plan_bin="$repo/target/release/plan"
-# the release binary of this checkout, built here where it is missing or stale (a no-op after
-# stage 2 of .ci/run)
-if command -v cargo >/dev/null 2>&1; then
-    cargo build --release --quiet || die "cargo build --release failed"
-    phase "cargo build --release"
-fi
-[ -x "$plan_bin" ] || die "no $plan_bin and no cargo to build it"
-"$plan_bin" sweep --help >/dev/null 2>&1 || die "$plan_bin has no 'sweep' subcommand"
-export PLAN="$plan_bin"
 slurm_dir="$state/slurm-run"
 local_dir="$state/local-run"
 
