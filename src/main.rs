@@ -2,6 +2,15 @@
 //! The command line itself (arguments, the order of work, verdicts, exit codes, signals) is the
 //! `cli` module, private to the binary.
 
+/// plan's `eprintln!` (it shadows std's in the whole binary): a standard error that cannot be
+/// written (`2>/dev/full`, a closed pipe) must not turn plan's exit code into a panic's 101.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod cli;
 
 use std::process::ExitCode;

@@ -1066,3 +1066,22 @@ fn verbose_logs_ipopt_on_stderr_and_keeps_stdout_clean() {
     let quiet_csv = solve_seed_to(&sandbox, "quiet.csv", &[]);
     assert!(run.stdout == quiet_csv, "--verbose changed the CSV on stdout");
 }
+
+#[test]
+fn an_unwritable_standard_error_changes_no_exit_code() {
+    // 2>/dev/full: every write to stderr fails with ENOSPC; plan must still exit with its code,
+    // not panic (101).
+    let sandbox = Sandbox::new();
+    let seed = repo_file("configs/default.toml");
+    let seed = seed.display();
+    for (script, code) in [
+        ("\"$PLAN\" --config missing.toml 2>/dev/full".to_string(), 2),
+        ("\"$PLAN\" --bogus 2>/dev/full".to_string(), 2),
+        ("\"$PLAN\" sweep missing.toml --out-dir o 2>/dev/full".to_string(), 2),
+        (format!("\"$PLAN\" --config {seed} --set solver.max_iter=2 --out /dev/null 2>/dev/full"), 1),
+        (format!("\"$PLAN\" --config {seed} --out /dev/null 2>/dev/full"), 0),
+    ] {
+        let run = sandbox.sh(&script);
+        assert_eq!(run.code, Some(code), "{script}: {run:?}");
+    }
+}
