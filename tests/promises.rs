@@ -2,13 +2,13 @@
 //! cost, terminal errors and clearances recomputed from the CSV with the README's formulas
 //! (plain code here, not plan's), an Ipopt-rejected option and single shooting above N = 500
 //! (exit 2, nothing written, no solve started), `solver.print_level` output never on stdout, the
-//! `--tol` default, and the version fields.
+//! `--tol` default, and the version fields (with the link `--version` names).
 
 mod common;
 
 use std::process::Command;
 
-use common::harness::{Csv, Run, Sandbox, json};
+use common::harness::{Csv, Run, Sandbox, json, plan_binary};
 use common::scenarios::config;
 use common::{plain_cost, plain_sampled_clearance, plain_signed_distance};
 use plan::model::problem::Problem;
@@ -239,4 +239,10 @@ fn version_fields_are_the_cargo_version_and_the_ipopt_pkg_config_finds() {
     version.expect_code(0);
     let text = version.stdout_string();
     assert!(text.contains(env!("CARGO_PKG_VERSION")) && text.contains(&ipopt), "--version: {text}");
+    // The link it names is the binary's: libipopt.so among its shared objects iff "dynamic link".
+    let ldd = Command::new("ldd").arg(plan_binary()).output().expect("ldd (glibc's, on every Debian)");
+    assert!(ldd.status.success(), "ldd {}: {ldd:?}", plan_binary().display());
+    let link =
+        if String::from_utf8_lossy(&ldd.stdout).contains("libipopt.so") { "dynamic link" } else { "static link" };
+    assert!(text.contains(link), "--version says {text:?} but ldd says {link}");
 }

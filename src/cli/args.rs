@@ -12,7 +12,16 @@ use plan::io::overrides::Override;
 
 use crate::cli::error::AppError;
 
-const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (built against Ipopt ", env!("PLAN_IPOPT_VERSION"), ")");
+/// `plan 0.1.0 (built against Ipopt 3.11.9, static link)`: the link is the one build.rs chose
+/// (`static`: Ipopt and MUMPS from their archives; `dynamic`: `-lipopt`).
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (built against Ipopt ",
+    env!("PLAN_IPOPT_VERSION"),
+    ", ",
+    env!("PLAN_IPOPT_LINK"),
+    " link)"
+);
 
 const AFTER_HELP: &str = "\
 Exit codes:
