@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # run.sh: the one entry point of plan's benchmarks. Builds what it needs (release plan, the
-# bare-C baseline, bench/.venv, optionally the static build), then measures and writes
+# bare-C baseline, bench/.venv, the dynamic variant for the static section), then measures and writes
 # everything into bench/results/ (markdown tables *.md, raw hyperfine JSON in raw/, scaling.csv,
 # scaling.svg, sweep.csv, callbacks.csv, env.txt). BENCHMARKS.md is written by hand from these.
 #
@@ -57,7 +57,7 @@ mkdir -p "$RES" "$RAW"
 TMP="$(mktemp -d /tmp/plan-bench.XXXXXX)"
 trap 'rm -rf "$TMP"' EXIT
 PLAN="target/bench/plan"        # a copy of target/release/plan, so concurrent builds cannot swap it mid-run
-PLAN_STATIC="target/bench/plan-static"
+PLAN_DYNAMIC="target/bench/plan-dynamic"   # PLAN_STATIC_IPOPT=0: -lipopt
 BASE="target/bench/baseline"
 PY="bench/.venv/bin/python"
 CASADI="$PY bench/casadi_ref.py"
@@ -357,26 +357,42 @@ if want callbacks; then
     load_note "callbacks end"
 fi
 
-# (vii) opt-in static linking (PLAN_STATIC_IPOPT=1) vs the default dynamic build, N = 20
+# (vii) the static link (build.rs's default) against the dynamic one (PLAN_STATIC_IPOPT=0,
+#       -lipopt): the CSV bytes of every config, N = 20 with the bare-C baseline linked both ways,
+#       and N = 2000
 if want static; then
     load_note "static begin"
-    log "building the static variant into target/static"
-    if PLAN_STATIC_IPOPT=1 CARGO_TARGET_DIR=target/static cargo build --release --quiet; then
-        cp target/static/release/plan "$PLAN_STATIC"
-        make -s -C bench static
-        log "static plan links: $(ldd "$PLAN_STATIC" | awk '{print $1}' | tr '\n' ' ')"
-        log "dynamic plan links: $(ldd "$PLAN" | awk '{print $1}' | tr '\n' ' ')"
-        "$PLAN_STATIC" --config configs/default.toml -q --out "$TMP/st.csv" \
+    log "building release plan (the default, static link) and the dynamic variant into target/dynamic"
+    if cargo build --release --quiet &&
+        PLAN_STATIC_IPOPT=0 CARGO_TARGET_DIR=target/dynamic cargo build --release --quiet; then
+        mkdir -p target/bench
+        cp target/release/plan "$PLAN"
+        cp target/dynamic/release/plan "$PLAN_DYNAMIC"
+        make -s -C bench && make -s -C bench static
+        for bin in "$PLAN" "$PLAN_DYNAMIC"; do
+            log "$bin: $("$bin" --version); $(stat -c %s "$bin") bytes; $(ldd "$bin" | wc -l) shared objects: $(ldd "$bin" | awk '{print $1}' | tr '\n' ' ')"
+        done
+        "$PLAN" --config configs/default.toml -q --out "$TMP/st.csv" \
             --compare tests/reference/seed_default.csv --tol 1e-6 && log "static build: --compare passed"
-        cmp -s "$TMP/st.csv" <("$PLAN" --config configs/default.toml -q --out -) &&
-            log "static and dynamic builds write identical CSV bytes"
-        hf static plan \
-            "plan|$(q 5 15)|3|$PLAN --config configs/default.toml --out $TMP/d.csv" \
-            "plan-static|$(q 5 15)|3|$PLAN_STATIC --config configs/default.toml --out $TMP/s.csv" \
+        for cfg in configs/*.toml bench/configs/n2000.toml; do
+            "$PLAN" --config "$cfg" -q --out "$TMP/st.csv"
+            "$PLAN_DYNAMIC" --config "$cfg" -q --out "$TMP/dy.csv"
+            if cmp -s "$TMP/st.csv" "$TMP/dy.csv"; then
+                log "$cfg: static and dynamic CSV identical (sha256 $(sha256sum <"$TMP/st.csv" | cut -c1-16))"
+            else
+                log "$cfg: static and dynamic CSV DIFFER"
+            fi
+        done
+        hf static plan-dynamic \
+            "plan-dynamic|$(q 5 15)|3|$PLAN_DYNAMIC --config configs/default.toml --out $TMP/d.csv" \
+            "plan|$(q 5 15)|3|$PLAN --config configs/default.toml --out $TMP/s.csv" \
             "baseline|$(q 5 15)|3|$BASE --csv $TMP/b.csv" \
             "baseline-static|$(q 5 15)|3|target/bench/baseline-static $BASE_OPTS --csv $TMP/bs.csv"
+        hf static_n2000 plan-dynamic \
+            "plan-dynamic|$(q 1 4)|1|$PLAN_DYNAMIC --config bench/configs/n2000.toml --out $TMP/d2000.csv" \
+            "plan|$(q 1 4)|1|$PLAN --config bench/configs/n2000.toml --out $TMP/s2000.csv"
     else
-        log "static build FAILED (see the cargo output above)"
+        log "static or dynamic build FAILED (see the cargo output above)"
     fi
     load_note "static end"
 fi
