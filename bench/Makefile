@@ -1,8 +1,8 @@
 # Makefile: builds the bare-C Ipopt benchmark baseline into <repo>/target/bench/baseline.
 # Use from the repo root:  make -C bench   (or: make -f bench/Makefile)
 # `make -C bench static` also builds target/bench/baseline-static: the same program with Ipopt,
-# MUMPS and the GCC runtimes linked from their static archives (as PLAN_STATIC_IPOPT=1 does for
-# plan); LAPACK, BLAS and Scotch stay shared (Debian ships no static archives for them here).
+# MUMPS and the GCC runtimes linked from their static archives (as plan's default build does;
+# build.rs); LAPACK, BLAS and Scotch stay shared (Debian ships no static archives for them here).
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
 CC ?= cc
 CFLAGS ?= -O2 -Wall -Wextra

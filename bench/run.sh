@@ -9,7 +9,7 @@
 #                so combine with --skip criterion for a few-minute check)
 #   --rounds R   interleaved rounds per comparison (default 5; --quick: 2)
 #   --only LIST  comma-separated sections to run (default: all): build, n20, n2000, scaling,
-#                options, sweep, callbacks, static, criterion
+#                options, sweep, callbacks, static, profile, criterion
 #   --skip LIST  sections to leave out
 # Environment: PLAN_BENCH_JOBS (sweep parallelism, default nproc), HYPERFINE (default hyperfine).
 #
@@ -395,6 +395,44 @@ if want static; then
         log "static or dynamic build FAILED (see the cargo output above)"
     fi
     load_note "static end"
+fi
+
+# (vii-b) release-profile settings against the default [profile.release]: fat LTO with one
+#         codegen unit, and one codegen unit alone, each built into target/lto (the second build
+#         replaces the first); CSV bytes of every config and N = 20, N = 2000 side by side
+if want profile; then
+    load_note "profile begin"
+    cargo build --release --quiet
+    mkdir -p target/bench
+    cp target/release/plan "$PLAN"
+    variants=()
+    for variant in "lto-fat-cgu1:fat:1" "cgu1:false:1"; do
+        name="${variant%%:*}" rest="${variant#*:}"
+        log "building plan-$name (CARGO_PROFILE_RELEASE_LTO=${rest%%:*} CARGO_PROFILE_RELEASE_CODEGEN_UNITS=${rest#*:}) into target/lto"
+        CARGO_PROFILE_RELEASE_LTO="${rest%%:*}" CARGO_PROFILE_RELEASE_CODEGEN_UNITS="${rest#*:}" \
+            CARGO_TARGET_DIR=target/lto cargo build --release --quiet
+        cp target/lto/release/plan "target/bench/plan-$name"
+        log "plan-$name: $(stat -c %s "target/bench/plan-$name") bytes (default: $(stat -c %s "$PLAN"))"
+        for cfg in configs/*.toml bench/configs/n2000.toml; do
+            "$PLAN" --config "$cfg" -q --out "$TMP/p0.csv"
+            "target/bench/plan-$name" --config "$cfg" -q --out "$TMP/p1.csv"
+            if cmp -s "$TMP/p0.csv" "$TMP/p1.csv"; then
+                log "$cfg: plan-$name CSV identical to the default profile's"
+            else
+                log "$cfg: plan-$name CSV DIFFERS from the default profile's"
+            fi
+        done
+        variants+=("$name")
+    done
+    specs20=("plan|$(q 5 15)|3|$PLAN --config configs/default.toml --out $TMP/p.csv")
+    specs2000=("plan|$(q 1 4)|1|$PLAN --config bench/configs/n2000.toml --out $TMP/p2000.csv")
+    for name in "${variants[@]}"; do
+        specs20+=("plan-$name|$(q 5 15)|3|target/bench/plan-$name --config configs/default.toml --out $TMP/p-$name.csv")
+        specs2000+=("plan-$name|$(q 1 4)|1|target/bench/plan-$name --config bench/configs/n2000.toml --out $TMP/p2000-$name.csv")
+    done
+    hf profile plan "${specs20[@]}"
+    hf profile_n2000 plan "${specs2000[@]}"
+    load_note "profile end"
 fi
 
 # (viii) criterion: callback cost per iteration and in-process solves (benches/solve.rs)
