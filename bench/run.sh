@@ -398,8 +398,9 @@ if want static; then
 fi
 
 # (vii-b) release-profile settings against the default [profile.release]: fat LTO with one
-#         codegen unit, and one codegen unit alone, each built into target/lto (the second build
-#         replaces the first); CSV bytes of every config and N = 20, N = 2000 side by side
+#         codegen unit, and one codegen unit alone, each built into a target directory of its own
+#         (target/profile-NAME, so a second run rebuilds nothing); CSV bytes of every config and
+#         N = 20, N = 2000 side by side
 if want profile; then
     load_note "profile begin"
     cargo build --release --quiet
@@ -408,10 +409,10 @@ if want profile; then
     variants=()
     for variant in "lto-fat-cgu1:fat:1" "cgu1:false:1"; do
         name="${variant%%:*}" rest="${variant#*:}"
-        log "building plan-$name (CARGO_PROFILE_RELEASE_LTO=${rest%%:*} CARGO_PROFILE_RELEASE_CODEGEN_UNITS=${rest#*:}) into target/lto"
+        log "building plan-$name (CARGO_PROFILE_RELEASE_LTO=${rest%%:*} CARGO_PROFILE_RELEASE_CODEGEN_UNITS=${rest#*:}) into target/profile-$name"
         CARGO_PROFILE_RELEASE_LTO="${rest%%:*}" CARGO_PROFILE_RELEASE_CODEGEN_UNITS="${rest#*:}" \
-            CARGO_TARGET_DIR=target/lto cargo build --release --quiet
-        cp target/lto/release/plan "target/bench/plan-$name"
+            CARGO_TARGET_DIR="target/profile-$name" cargo build --release --quiet
+        cp "target/profile-$name/release/plan" "target/bench/plan-$name"
         log "plan-$name: $(stat -c %s "target/bench/plan-$name") bytes (default: $(stat -c %s "$PLAN"))"
         for cfg in configs/*.toml bench/configs/n2000.toml; do
             "$PLAN" --config "$cfg" -q --out "$TMP/p0.csv"
