@@ -1,5 +1,5 @@
 //! Build script: finds Debian's Ipopt with pkg-config, compiles the C shim in `ffi/` and links Ipopt.
-//! Default: Ipopt, MUMPS and the GCC runtimes from their static archives (`static_link`), ~7–10 %
+//! Default: Ipopt, MUMPS and the GCC runtimes from their static archives (`static_link`), ~10 %
 //! faster at N = 20 with byte-identical output (BENCHMARKS.md, "Static linking"); where an archive
 //! is missing it links `-lipopt` with a warning naming it. `PLAN_STATIC_IPOPT=0` links `-lipopt`
 //! dynamically; `PLAN_STATIC_IPOPT=1` insists on the static link and stops on a missing archive.
@@ -7,8 +7,8 @@
 use std::path::Path;
 use std::process::{Command, exit};
 
-const INSTALL_HINT: &str = "install Debian's package coinor-libipopt-dev (and pkg-config): \
-                            sudo apt-get install -y coinor-libipopt-dev pkg-config";
+const INSTALL_HINT: &str = "install Debian's package coinor-libipopt-dev (and pkg-config; g++ for the \
+                            static link): sudo apt-get install -y coinor-libipopt-dev pkg-config g++";
 
 fn pkg_config(args: &[&str]) -> Option<String> {
     let output = Command::new("pkg-config").args(args).arg("ipopt").output().ok()?;
@@ -122,6 +122,9 @@ fn static_libraries() -> Result<Vec<String>, String> {
     let found = |dir: &str, file: &str, package: &str| -> Result<(), String> {
         let path = format!("{dir}/{file}");
         if !Path::new(&path).exists() {
+            // Watch the directory the file would appear in (cargo scans it), so that installing
+            // the package brings the static link back without touching the tree.
+            println!("cargo:rerun-if-changed={}", if Path::new(dir).is_dir() { dir } else { &path });
             return Err(format!("{path} (Debian package {package})"));
         }
         println!("cargo:rerun-if-changed={path}");
@@ -135,13 +138,18 @@ fn static_libraries() -> Result<Vec<String>, String> {
         found(&multiarch, file, package)?;
     }
     let mut search = vec![libdir.clone(), multiarch.clone()];
-    // The GCC runtimes live in the compiler's own directory; `cc -print-file-name` finds them
-    // (it prints the bare file name when it has no such file).
+    // The GCC runtimes live in the compiler's own directory; `cc -print-file-name` finds them.
+    // It prints the bare file name when it has no such file: then the file is expected next to
+    // libgcc.a (`cc -print-libgcc-file-name`).
+    let absolute = |path: String| Path::new(&path).is_absolute().then_some(path);
+    let gcc_dir = compiler_output("-print-libgcc-file-name")
+        .and_then(absolute)
+        .and_then(|libgcc| Path::new(&libgcc).parent().map(|d| d.display().to_string()));
     for (name, package) in RUNTIMES {
         let file = format!("lib{name}.a");
-        let path = compiler_output(&format!("-print-file-name={file}")).unwrap_or_default();
-        let dir = Path::new(&path).parent().filter(|_| Path::new(&path).is_absolute());
-        let Some(dir) = dir.map(|d| d.display().to_string()) else {
+        let path = compiler_output(&format!("-print-file-name={file}")).and_then(absolute);
+        let dir = path.and_then(|p| Path::new(&p).parent().map(|d| d.display().to_string())).or(gcc_dir.clone());
+        let Some(dir) = dir else {
             return Err(format!("{file} in the C compiler's library directory (Debian package {package})"));
         };
         found(&dir, &file, package)?;
