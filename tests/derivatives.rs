@@ -430,3 +430,195 @@ fn a_broken_hessian_sparsity_entry_is_rejected_by_both_derivative_checks() {
         "Ipopt's checker missed a wrong sparsity pattern: {ipopt:?}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The nonlinear limits (limits.max_speed, limits.max_accel_norm): a Jacobian that depends on z
+// and curvature in the Hessian of the Lagrangian.
+// ---------------------------------------------------------------------------------------------
+
+/// `problem` with every limit configured.
+fn with_limits(mut problem: Problem) -> Problem {
+    problem.limits = plan::model::limits::Limits {
+        max_velocity: Some([2.5, 1.5]),
+        max_speed: Some(1.75),
+        max_accel_norm: Some(2.25),
+    };
+    problem
+}
+
+/// Seeded multipliers of both signs for every constraint row.
+fn random_multipliers(rng: &mut Rng, m: usize) -> Vec<f64> {
+    (0..m).map(|_| rng.uniform(-3.0, 3.0)).collect()
+}
+
+#[test]
+fn limit_jacobian_and_lagrangian_hessian_match_finite_differences() {
+    let mut rng = Rng(20261215);
+    let mut short = Problem::seed();
+    short.steps = 2;
+    for problem in [with_limits(Problem::seed()), with_limits(samples_3()), with_limits(short)] {
+        let nlp = MultipleShooting::new(&problem);
+        assert_eq!(nlp.constraints(), 4 * (problem.steps + 1) + 2 * problem.steps);
+        for place in [Place::Inside, Place::Outside] {
+            let z = random_point(&mut rng, &problem, place);
+            let lambda = random_multipliers(&mut rng, nlp.constraints());
+            let failures = common::lagrangian_derivative_failures(&nlp, &z, 0.7, &lambda);
+            assert!(
+                failures.is_empty(),
+                "{place:?}, N = {}, S = {}: {} mismatch(es), the first:\n{}",
+                problem.steps,
+                problem.samples_per_step,
+                failures.len(),
+                failures[..failures.len().min(5)].join("\n")
+            );
+            // The objective's own derivatives are unchanged by the limits.
+            check_point(&problem, &z, &format!("{place:?} with limits"));
+        }
+    }
+}
+
+/// The limit rows are |v_k|²/s² and |u_k|²/a², written out here for comparison.
+#[test]
+fn limit_rows_are_the_squared_norms_over_the_squared_limits() {
+    let problem = with_limits(Problem::seed());
+    let nlp = MultipleShooting::new(&problem);
+    let mut rng = Rng(3);
+    let z = random_point(&mut rng, &problem, Place::Outside);
+    let g = common::nlp_constraints(&nlp, &z);
+    let n = problem.steps;
+    let dynamics = 4 * (n + 1);
+    for k in 1..=n {
+        let v = [z[state_index(k) + 2], z[state_index(k) + 3]];
+        let want = (v[0] * v[0] + v[1] * v[1]) / (1.75 * 1.75);
+        assert!((g[dynamics + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
+    }
+    for k in 0..n {
+        let u = [z[control_index(k)], z[control_index(k) + 1]];
+        let want = (u[0] * u[0] + u[1] * u[1]) / (2.25 * 2.25);
+        assert!((g[dynamics + n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
+    }
+    let (mut lower, mut upper) = (vec![0.0; nlp.constraints()], vec![0.0; nlp.constraints()]);
+    nlp.constraint_bounds(&mut lower, &mut upper);
+    assert!(lower[dynamics..].iter().all(|&l| l <= -1e19) && upper[dynamics..].iter().all(|&u| u == 1.0));
+    assert!(lower[..dynamics].iter().chain(&upper[..dynamics]).all(|&b| b == 0.0));
+    let (mut xl, mut xu) = (vec![0.0; z.len()], vec![0.0; z.len()]);
+    nlp.variable_bounds(&mut xl, &mut xu);
+    assert_eq!((xl[state_index(0) + 2], xu[state_index(0) + 3]), (-1e19, 1e19), "x_0 is fixed by g_0, not bounded");
+    for k in 1..=n {
+        assert_eq!((xl[state_index(k) + 2], xu[state_index(k) + 2]), (-2.5, 2.5));
+        assert_eq!((xl[state_index(k) + 3], xu[state_index(k) + 3]), (-1.5, 1.5));
+        assert_eq!((xl[state_index(k)], xu[state_index(k)]), (-1e19, 1e19), "positions stay free");
+    }
+}
+
+/// The multiple-shooting NLP with the limits' curvature left out of the Hessian of the
+/// Lagrangian (λ ignored), or one limit Jacobian entry off: both checks must reject it.
+struct NoCurvature<'p> {
+    inner: MultipleShooting<'p>,
+    jacobian_off: bool,
+}
+
+impl Nlp for NoCurvature<'_> {
+    fn variables(&self) -> usize {
+        self.inner.variables()
+    }
+    fn constraints(&self) -> usize {
+        self.inner.constraints()
+    }
+    fn jacobian_nonzeros(&self) -> usize {
+        self.inner.jacobian_nonzeros()
+    }
+    fn hessian_nonzeros(&self) -> usize {
+        self.inner.hessian_nonzeros()
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.variable_bounds(lower, upper)
+    }
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        self.inner.constraint_bounds(lower, upper)
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.inner.objective(x)
+    }
+    fn gradient(&self, x: &[f64], grad: &mut [f64]) {
+        self.inner.gradient(x, grad)
+    }
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
+        self.inner.constraint_values(x, g)
+    }
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.jacobian_structure(rows, cols)
+    }
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
+        self.inner.jacobian_values(x, values);
+        if self.jacobian_off {
+            // The last entry: a limit row's (the rows follow the dynamics).
+            let last = values.len() - 1;
+            values[last] *= 1.01;
+            values[last] += 0.01;
+        }
+    }
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        self.inner.hessian_structure(rows, cols)
+    }
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
+        if self.jacobian_off {
+            self.inner.hessian_values(x, obj_factor, lambda, values)
+        } else {
+            self.inner.hessian_values(x, obj_factor, &vec![0.0; lambda.len()], values)
+        }
+    }
+}
+
+#[test]
+fn the_limit_checks_reject_a_missing_curvature_and_a_wrong_jacobian_entry() {
+    let problem = with_limits(Problem::seed());
+    let mut rng = Rng(11);
+    let z = random_point(&mut rng, &problem, Place::Outside);
+    for jacobian_off in [false, true] {
+        let broken = NoCurvature { inner: MultipleShooting::new(&problem), jacobian_off };
+        let lambda = random_multipliers(&mut rng, broken.constraints());
+        let failures = common::lagrangian_derivative_failures(&broken, &z, 1.0, &lambda);
+        let kind = if jacobian_off { "Jacobian (" } else { "Lagrangian Hessian (" };
+        assert!(failures.iter().any(|f| f.starts_with(kind)), "jacobian_off = {jacobian_off}: {failures:?}");
+    }
+    // Ipopt's checker too, from a point where the limit rows are not flat.
+    let mut checked = derivative_checker_problem();
+    checked.limits = with_limits(Problem::seed()).limits;
+    for jacobian_off in [false, true] {
+        let broken = NoCurvature { inner: MultipleShooting::new(&checked), jacobian_off };
+        let mut x = checker_point(&checked);
+        assert!(ipopt_derivative_checker(&checked, &broken, &mut x).is_err(), "jacobian_off = {jacobian_off}");
+    }
+}
+
+/// A point near the derivative checker problem's origin with moderate, nonzero velocities and
+/// controls, so every limit row has a nonzero gradient.
+fn checker_point(problem: &Problem) -> Vec<f64> {
+    let mut rng = Rng(29);
+    let mut z = vec![0.0; variable_count(problem.steps)];
+    for k in 0..=problem.steps {
+        let i = state_index(k);
+        z[i] = rng.uniform(-0.1, 0.1);
+        z[i + 1] = rng.uniform(-0.1, 0.1);
+        z[i + 2] = rng.uniform(-1.0, 1.0);
+        z[i + 3] = rng.uniform(-1.0, 1.0);
+        if k < problem.steps {
+            z[control_index(k)] = rng.uniform(-1.0, 1.0);
+            z[control_index(k) + 1] = rng.uniform(-1.0, 1.0);
+        }
+    }
+    z
+}
+
+/// Ipopt's own checker (`derivative_test=second-order`) with every limit configured.
+#[test]
+fn ipopt_derivative_checker_reports_no_errors_with_the_limits() {
+    for samples in [1, 2] {
+        let mut problem = derivative_checker_problem();
+        problem.samples_per_step = samples;
+        problem.limits = with_limits(Problem::seed()).limits;
+        let nlp = MultipleShooting::new(&problem);
+        assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut checker_point(&problem));
+    }
+}

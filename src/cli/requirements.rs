@@ -4,6 +4,7 @@
 
 use plan::human::{exact, fixed};
 use plan::io::summary::Summary;
+use plan::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue};
 use plan::model::problem::Problem;
 use plan::model::requirement::{Bound, Requirement};
 use plan::strategy::result::{Endpoint, RefinementStop};
@@ -82,7 +83,47 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
             unit: "m/s",
         });
     }
+    // A configured hard limit is a requirement of every run: the transcription enforces it, and a
+    // converged result that still exceeds it must not pass as a success.
+    for r in summary.limits.0.iter().filter(|r| r.name != "max_accel") {
+        out.push(Requirement {
+            name: r.name,
+            asked_by: limit_key(r.name),
+            threshold: 1.0 + LIMIT_TOLERANCE,
+            measured: r.fraction,
+            bound: Bound::AtMost,
+            unit: "fraction of the limit",
+        });
+    }
     out
+}
+
+/// The config key of a limit reported under `name`.
+fn limit_key(name: &str) -> &'static str {
+    match name {
+        "max_velocity" => "limits.max_velocity",
+        "max_speed" => "limits.max_speed",
+        "max_accel_norm" => "limits.max_accel_norm",
+        _ => "limits.max_accel",
+    }
+}
+
+/// What the exact path reached against a limit, for messages: "2.0100 m/s at t = 1.250 s,
+/// above the limit of 2 m/s (1.005 times it)".
+fn limit_excess(r: &LimitReport) -> String {
+    let show = |v: LimitValue, f: &dyn Fn(f64) -> String| match v {
+        LimitValue::Norm(x) => f(x),
+        LimitValue::PerAxis(a) => format!("[{}] per axis", a.iter().map(|&x| f(x)).collect::<Vec<_>>().join(", ")),
+    };
+    format!(
+        "the exact path reaches {} {} at t = {:.3} s, above the limit of {} {} ({} times it)",
+        show(r.reached, &|x| fixed(x, 6)),
+        r.unit,
+        r.time,
+        show(r.limit, &|x| exact(x)),
+        r.unit,
+        fixed(r.fraction, 6)
+    )
 }
 
 /// Something about the result the user must hear even when the run succeeds: a collision of the
@@ -119,6 +160,13 @@ pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<F
                 inside.len() - MAX_NAMED_PENETRATIONS
             ),
         });
+    }
+    // max_accel is a variable bound Ipopt keeps exactly; a converged result beyond it is a bug
+    // to hear about, not a requirement (the other limits are requirements, see `requirements`).
+    for r in summary.limits.0.iter().filter(|r| !r.held() && !covered(r.name)) {
+        if summary.converged {
+            out.push(Finding { text: format!("{}: {}", limit_key(r.name), limit_excess(r)) });
+        }
     }
     if summary.converged && !summary.goal_reached && !covered("goal") && !covered("goal_velocity") {
         out.push(Finding { text: goal_missed_message(summary) });
@@ -170,6 +218,10 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
                 format!("{}: the exact path {how}{at}; required clearance >= {} m", r.asked_by, r.threshold)
             }
         }
+        "max_velocity" | "max_speed" | "max_accel_norm" => match summary.limits.get(r.name) {
+            Some(report) => format!("{}: {}", r.asked_by, limit_excess(report)),
+            None => format!("{}: the limit was exceeded ({} times it)", r.asked_by, fixed(r.measured, 6)),
+        },
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
             r.asked_by,

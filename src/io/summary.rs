@@ -14,7 +14,8 @@ use crate::human::fixed;
 use crate::io::compare::Comparison;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
-use crate::model::kinematics::Point;
+use crate::model::kinematics::{DIM, Point};
+use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports};
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
 use crate::model::trajectory::ObstacleClearance;
@@ -181,6 +182,73 @@ impl Serialize for Requirements {
     }
 }
 
+/// Each configured limit with what the exact path reaches against it, serialised as an object
+/// keyed by the limit's name (`max_accel` always; `max_velocity`, `max_speed`, `max_accel_norm`
+/// when configured). Per-axis limits write `limit_per_axis` and `reached_per_axis` (arrays),
+/// norm limits `limit` and `reached` (numbers), so each field name keeps one type.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LimitReports(pub Vec<LimitReport>);
+
+impl LimitReports {
+    /// The report of the limit named `name`, if configured.
+    pub fn get(&self, name: &str) -> Option<&LimitReport> {
+        self.0.iter().find(|r| r.name == name)
+    }
+}
+
+impl Serialize for LimitReports {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Entry<'a> {
+            #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+            limit: Option<f64>,
+            #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+            limit_per_axis: Option<[f64; DIM]>,
+            #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+            reached: Option<f64>,
+            #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+            reached_per_axis: Option<[f64; DIM]>,
+            #[serde(serialize_with = "number")]
+            fraction: f64,
+            #[serde(serialize_with = "number")]
+            time: f64,
+            unit: &'a str,
+            #[serde(serialize_with = "number")]
+            tolerance: f64,
+            held: bool,
+        }
+        let split = |v: LimitValue| match v {
+            LimitValue::Norm(x) => (Some(x), None),
+            LimitValue::PerAxis(a) => (None, Some(a)),
+        };
+        let mut map = s.serialize_map(Some(self.0.len()))?;
+        for r in &self.0 {
+            let ((limit, limit_per_axis), (reached, reached_per_axis)) = (split(r.limit), split(r.reached));
+            let entry = Entry {
+                limit,
+                limit_per_axis,
+                reached,
+                reached_per_axis,
+                fraction: r.fraction,
+                time: r.time,
+                unit: r.unit,
+                tolerance: LIMIT_TOLERANCE,
+                held: r.held(),
+            };
+            map.serialize_entry(r.name, &entry)?;
+        }
+        map.end()
+    }
+}
+
+fn optional_number<S: Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    number(&x.expect("skipped when None"), s)
+}
+
+fn optional_numbers<S: Serializer>(x: &Option<[f64; DIM]>, s: S) -> Result<S::Ok, S::Error> {
+    numbers(&x.expect("skipped when None"), s)
+}
+
 /// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -226,6 +294,8 @@ pub struct Summary {
     pub path_clearance: f64,
     /// Per obstacle: the closest approach of the exact path and where it happens.
     pub obstacle_clearance: Vec<ObstacleJson>,
+    /// Each configured limit and the largest value the exact path reaches against it.
+    pub limits: LimitReports,
     /// Every requirement the run was asked to meet, by name.
     pub requirements: Requirements,
     /// With `penalty.ensure_clearance`: whether the margin was reached (absent without it; the
@@ -312,6 +382,7 @@ impl Summary {
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
             obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
+            limits: LimitReports(limit_reports(problem, t)),
             requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),

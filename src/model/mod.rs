@@ -6,6 +6,7 @@ pub mod cost;
 pub mod dynamics;
 pub mod guess;
 pub mod kinematics;
+pub mod limits;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;

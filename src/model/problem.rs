@@ -5,6 +5,7 @@
 
 use crate::model::clearance::Rect;
 use crate::model::kinematics::Control;
+use crate::model::limits::Limits;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
@@ -95,6 +96,8 @@ pub struct Problem {
     pub goal: State,
     /// Box bound on |a_x| and |a_y|.
     pub max_accel: Control,
+    /// The other hard limits (`limits.max_velocity`, `max_speed`, `max_accel_norm`).
+    pub limits: Limits,
     pub weights: Weights,
     pub obstacles: Vec<Rect>,
     /// Softplus sharpness α.
@@ -135,6 +138,7 @@ impl Problem {
             start: [0.0; 4],
             goal: [10.0, 8.0, 0.0, 0.0],
             max_accel: [3.0, 3.0],
+            limits: Limits::default(),
             weights: Weights {
                 control: 0.1,
                 smoothness: 0.5,

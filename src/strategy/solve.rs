@@ -4,8 +4,9 @@
 use crate::model::cost::cost_terms;
 use crate::model::dynamics::Dynamics;
 use crate::model::guess::bang_bang_guess;
+use crate::model::limits::norm;
 use crate::model::problem::{Formulation, Problem};
-use crate::model::trajectory::{Trajectory, control_index, roll_out};
+use crate::model::trajectory::{CONTROL_DIM, Trajectory, control_index, roll_out};
 use crate::solver::options::{check_options_usable, ipopt_options};
 use crate::strategy::result::Solution;
 use crate::strategy::{PlanError, SolveRequest};
@@ -48,7 +49,7 @@ pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solut
 }
 
 /// Re-rolls the states of a converged multiple-shooting solution from the start with its
-/// (bound-clipped) controls (`trajectory::roll_out`), so the returned trajectory satisfies
+/// (bound-clipped, and with `limits.max_accel_norm` norm-clipped) controls (`trajectory::roll_out`), so the returned trajectory satisfies
 /// x_0 = start and x_{k+1} = A x_k + B u_k to rounding and the bounds exactly.
 ///
 /// Ipopt relaxes bounds by `bound_relax_factor` (1e-8) while iterating and clips the final
@@ -57,8 +58,16 @@ pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solut
 fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
     for k in 0..problem.steps {
         let j = control_index(k);
-        for c in 0..2 {
+        for c in 0..CONTROL_DIM {
             z[j + c] = z[j + c].clamp(-problem.max_accel[c], problem.max_accel[c]);
+        }
+        // Likewise onto the acceleration-norm ball, which Ipopt meets only to its tolerance.
+        if let Some(a) = problem.limits.max_accel_norm {
+            let u = &mut z[j..j + CONTROL_DIM];
+            let n = norm(u);
+            if n > a {
+                u.iter_mut().for_each(|x| *x *= a / n);
+            }
         }
     }
     roll_out(&Dynamics::new(problem.dt), &problem.start, problem.steps, z);
@@ -82,6 +91,21 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn make_exactly_feasible_scales_a_control_beyond_the_norm_limit_onto_it() {
+        let mut problem = Problem::seed();
+        problem.steps = 2;
+        problem.limits.max_accel_norm = Some(2.0);
+        let mut z = vec![0.0; variable_count(2)];
+        z[control_index(0)..control_index(0) + 2].copy_from_slice(&[1.6 * (1.0 + 1e-8), 1.2 * (1.0 + 1e-8)]);
+        z[control_index(1)..control_index(1) + 2].copy_from_slice(&[1.0, -1.0]);
+        make_exactly_feasible(&problem, &mut z);
+        let u0 = &z[control_index(0)..control_index(0) + 2];
+        assert!((u0[0] - 1.6).abs() < 1e-15 && (u0[1] - 1.2).abs() < 1e-15, "{u0:?}");
+        assert!(norm(u0) <= 2.0 * (1.0 + f64::EPSILON));
+        assert_eq!(&z[control_index(1)..control_index(1) + 2], &[1.0, -1.0], "inside the limit: untouched");
     }
 
     /// Against the kinematics summed by hand from the clipped controls.

@@ -2,10 +2,23 @@
 //!
 //! Variables z = [x_0, u_0, …, u_{N-1}, x_N] (see `trajectory`); constraints
 //! g_0 = x_0 − start = 0 and g_{k+1} = x_{k+1} − A x_k − B u_k = 0 (k = 0..N−1), all linear;
-//! bounds |a_x| ≤ a_max_x, |a_y| ≤ a_max_y; objective J from `cost`.
+//! bounds |a_i| ≤ max_accel_i and, with `limits.max_velocity`, |v_{k,i}| ≤ max_velocity_i on the
+//! states x_1..x_N; objective J from `cost`.
+//!
+//! The nonlinear limits (`model::limits`) follow the dynamics rows, in this order:
+//! - `limits.max_speed` = s: one row per knot k = 1..N, c_k = |v_k|²/s² ≤ 1;
+//! - `limits.max_accel_norm` = a: one row per control k = 0..N−1, c_k = |u_k|²/a² ≤ 1.
+//!
+//! Dividing by the limit's square makes each row dimensionless (its multiplier, the violation
+//! Ipopt measures and its bound relaxation are all relative to the limit). Their Jacobian rows
+//! are 2v_k/s² and 2u_k/a² (after the dynamics' constant entries, which stay exactly as without
+//! limits), their Hessians 2/s² and 2/a² on the diagonal of v_k and u_k, times the row's
+//! multiplier λ in the Hessian of the Lagrangian. Diagonal entries the cost's layout already has
+//! (every u_k, v_N) are shared; the others (v_1..v_{N−1} when S = 1) follow the cost's entries.
 
 use crate::model::cost;
 use crate::model::dynamics::Dynamics;
+use crate::model::kinematics::VELOCITY;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{CONTROL_DIM, DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
 
@@ -41,9 +54,68 @@ pub trait Nlp {
 pub struct MultipleShooting<'p> {
     problem: &'p Problem,
     dynamics: Dynamics,
-    /// (row, column, value) of the constant constraint Jacobian.
+    /// (row, column, value) of the constant constraint Jacobian (the dynamics rows).
     jacobian: Vec<(i32, i32, f64)>,
     hessian: cost::HessianLayout,
+    /// The nonlinear limit rows after the dynamics rows (see the module docs).
+    limits: LimitRows,
+}
+
+/// Rows of one norm limit, c_k = |w_k|²/bound² ≤ 1 for the DIM-vector w_k at `first(k)`.
+struct NormRows {
+    /// 1 / bound².
+    scale: f64,
+    /// Index in z of each row's first vector component, in row order.
+    first: Vec<usize>,
+    /// Each row's Hessian slots (the diagonal of its vector), in row order.
+    slots: Vec<[usize; DIM]>,
+}
+
+/// The nonlinear limits' rows and the Hessian entries they add to the cost's layout.
+struct LimitRows {
+    /// `limits.max_speed` then `limits.max_accel_norm`, when configured.
+    norms: Vec<NormRows>,
+    /// The cost's Hessian pattern followed by the diagonal entries only the limits need.
+    hessian_rows: Vec<i32>,
+    hessian_cols: Vec<i32>,
+}
+
+impl LimitRows {
+    fn new(problem: &Problem, layout: &cost::HessianLayout) -> LimitRows {
+        let n = problem.steps;
+        let (mut hessian_rows, mut hessian_cols) = (layout.rows.clone(), layout.cols.clone());
+        let mut slot_of: std::collections::HashMap<(i32, i32), usize> =
+            hessian_rows.iter().zip(&hessian_cols).enumerate().map(|(e, (&r, &c))| ((r, c), e)).collect();
+        let mut norm_rows = |bound: f64, first: Vec<usize>| {
+            let slots = first
+                .iter()
+                .map(|&i| {
+                    std::array::from_fn(|c| {
+                        let at = (i + c) as i32;
+                        *slot_of.entry((at, at)).or_insert_with(|| {
+                            hessian_rows.push(at);
+                            hessian_cols.push(at);
+                            hessian_rows.len() - 1
+                        })
+                    })
+                })
+                .collect();
+            NormRows { scale: 1.0 / (bound * bound), first, slots }
+        };
+        let mut norms = Vec::new();
+        if let Some(s) = problem.limits.max_speed {
+            norms.push(norm_rows(s, (1..=n).map(|k| state_index(k) + VELOCITY).collect()));
+        }
+        if let Some(a) = problem.limits.max_accel_norm {
+            norms.push(norm_rows(a, (0..n).map(control_index).collect()));
+        }
+        debug_assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components");
+        LimitRows { norms, hessian_rows, hessian_cols }
+    }
+
+    fn rows(&self) -> usize {
+        self.norms.iter().map(|r| r.first.len()).sum()
+    }
 }
 
 impl<'p> MultipleShooting<'p> {
@@ -73,7 +145,8 @@ impl<'p> MultipleShooting<'p> {
             }
         }
         let hessian = cost::HessianLayout::new(problem.steps, problem.samples_per_step);
-        MultipleShooting { problem, dynamics, jacobian, hessian }
+        let limits = LimitRows::new(problem, &hessian);
+        MultipleShooting { problem, dynamics, jacobian, hessian, limits }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -92,15 +165,15 @@ impl Nlp for MultipleShooting<'_> {
     }
 
     fn constraints(&self) -> usize {
-        STATE_DIM * (self.problem.steps + 1)
+        STATE_DIM * (self.problem.steps + 1) + self.limits.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len()
+        self.jacobian.len() + DIM * self.limits.rows()
     }
 
     fn hessian_nonzeros(&self) -> usize {
-        self.hessian.nonzeros()
+        self.limits.hessian_rows.len()
     }
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -113,11 +186,24 @@ impl Nlp for MultipleShooting<'_> {
                 upper[i + c] = self.problem.max_accel[c];
             }
         }
+        if let Some(bound) = self.problem.limits.max_velocity {
+            // x_0 is fixed by g_0 (and its velocity checked against the limit by the config).
+            for k in 1..=self.problem.steps {
+                let i = state_index(k) + VELOCITY;
+                for c in 0..DIM {
+                    lower[i + c] = -bound[c];
+                    upper[i + c] = bound[c];
+                }
+            }
+        }
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        lower.fill(0.0);
-        upper.fill(0.0);
+        let dynamics = STATE_DIM * (self.problem.steps + 1);
+        lower[..dynamics].fill(0.0);
+        upper[..dynamics].fill(0.0);
+        lower[dynamics..].fill(-INFINITE_BOUND);
+        upper[dynamics..].fill(1.0);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -142,6 +228,13 @@ impl Nlp for MultipleShooting<'_> {
                 g[row + i] = next[i] - predicted[i];
             }
         }
+        let mut row = STATE_DIM * (self.problem.steps + 1);
+        for rows in &self.limits.norms {
+            for &i in &rows.first {
+                g[row] = rows.scale * x[i..i + DIM].iter().map(|w| w * w).sum::<f64>();
+                row += 1;
+            }
+        }
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -149,22 +242,54 @@ impl Nlp for MultipleShooting<'_> {
             rows[e] = r;
             cols[e] = c;
         }
+        let (mut e, mut row) = (self.jacobian.len(), STATE_DIM * (self.problem.steps + 1));
+        for norm in &self.limits.norms {
+            for &i in &norm.first {
+                for c in 0..DIM {
+                    rows[e] = row as i32;
+                    cols[e] = (i + c) as i32;
+                    e += 1;
+                }
+                row += 1;
+            }
+        }
     }
 
-    fn jacobian_values(&self, _x: &[f64], values: &mut [f64]) {
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
             *v = value;
+        }
+        let mut e = self.jacobian.len();
+        for norm in &self.limits.norms {
+            for &i in &norm.first {
+                for c in 0..DIM {
+                    values[e] = 2.0 * norm.scale * x[i + c];
+                    e += 1;
+                }
+            }
         }
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
-        rows.copy_from_slice(&self.hessian.rows);
-        cols.copy_from_slice(&self.hessian.cols);
+        rows.copy_from_slice(&self.limits.hessian_rows);
+        cols.copy_from_slice(&self.limits.hessian_cols);
     }
 
-    fn hessian_values(&self, x: &[f64], obj_factor: f64, _lambda: &[f64], values: &mut [f64]) {
-        // The constraints are linear: only the objective has curvature.
-        cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, values);
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
+        // The dynamics are linear: only the objective and the limits have curvature.
+        let (cost_part, extra) = values.split_at_mut(self.hessian.nonzeros());
+        cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, cost_part);
+        extra.fill(0.0);
+        let mut row = STATE_DIM * (self.problem.steps + 1);
+        for norm in &self.limits.norms {
+            for slots in &norm.slots {
+                let curvature = 2.0 * norm.scale * lambda[row];
+                for &slot in slots {
+                    values[slot] += curvature;
+                }
+                row += 1;
+            }
+        }
     }
 }
 
@@ -188,6 +313,41 @@ mod tests {
             assert_eq!(nlp.constraints(), 4 * (n + 1), "N = {n}");
             assert_eq!(nlp.jacobian_nonzeros(), 4 + 14 * n, "N = {n}");
             assert_eq!(nlp.hessian_nonzeros(), 7 * n, "N = {n}");
+        }
+    }
+
+    #[test]
+    fn the_limits_add_their_rows_after_the_dynamics_and_only_the_missing_diagonals() {
+        use crate::model::limits::Limits;
+        for (n, s) in [(1, 1), (5, 1), (20, 1), (5, 2)] {
+            let plain = problem(n, s);
+            let mut limited = plain.clone();
+            limited.limits = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+            let (a, b) = (MultipleShooting::new(&plain), MultipleShooting::new(&limited));
+            assert_eq!(b.constraints(), a.constraints() + 2 * n, "N = {n}: a row per knot and per control");
+            assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * DIM * n);
+            // S = 1 lacks the diagonals of v_1..v_{N−1} (v_N has the terminal term); S > 1 has all.
+            let missing = if s == 1 { DIM * (n - 1) } else { 0 };
+            assert_eq!(b.hessian_nonzeros(), a.hessian_nonzeros() + missing, "N = {n}, S = {s}");
+            // The dynamics' Jacobian and the cost's Hessian pattern come first, unchanged.
+            let structure = |nlp: &MultipleShooting<'_>, jacobian: bool| {
+                let nnz = if jacobian { nlp.jacobian_nonzeros() } else { nlp.hessian_nonzeros() };
+                let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
+                if jacobian {
+                    nlp.jacobian_structure(&mut rows, &mut cols);
+                } else {
+                    nlp.hessian_structure(&mut rows, &mut cols);
+                }
+                rows.into_iter().zip(cols).collect::<Vec<_>>()
+            };
+            for jacobian in [true, false] {
+                let (before, after) = (structure(&a, jacobian), structure(&b, jacobian));
+                assert_eq!(after[..before.len()], before[..]);
+                let mut unique = after.clone();
+                unique.sort_unstable();
+                unique.dedup();
+                assert_eq!(unique.len(), after.len(), "no duplicate entries (jacobian = {jacobian})");
+            }
         }
     }
 

@@ -289,3 +289,97 @@ pub fn plain_position_at(states: &[[f64; 4]], controls: &[[f64; 2]], dt: f64, t:
     let (x, u, tau) = (states[k], controls[k], t - k as f64 * dt);
     [x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau]
 }
+
+/// The constraint values of an NLP at x.
+pub fn nlp_constraints<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<f64> {
+    let mut g = vec![f64::NAN; nlp.constraints()];
+    nlp.constraint_values(x, &mut g);
+    g
+}
+
+/// The constraint Jacobian of an NLP at x as a dense m×n matrix (duplicate entries summed).
+pub fn full_jacobian<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64]) -> Vec<Vec<f64>> {
+    let nnz = nlp.jacobian_nonzeros();
+    let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
+    nlp.jacobian_structure(&mut rows, &mut cols);
+    nlp.jacobian_values(x, &mut values);
+    let mut j = vec![vec![0.0; x.len()]; nlp.constraints()];
+    for e in 0..nnz {
+        j[rows[e] as usize][cols[e] as usize] += values[e];
+    }
+    j
+}
+
+/// The Hessian of the Lagrangian σ∇²f + Σ λ_i ∇²g_i as a dense symmetric matrix.
+pub fn full_lagrangian_hessian<P: plan::transcription::nlp::Nlp>(
+    nlp: &P,
+    x: &[f64],
+    obj_factor: f64,
+    lambda: &[f64],
+) -> Vec<Vec<f64>> {
+    let nnz = nlp.hessian_nonzeros();
+    let (mut rows, mut cols, mut values) = (vec![-1; nnz], vec![-1; nnz], vec![f64::NAN; nnz]);
+    nlp.hessian_structure(&mut rows, &mut cols);
+    nlp.hessian_values(x, obj_factor, lambda, &mut values);
+    let mut h = vec![vec![0.0; x.len()]; x.len()];
+    for e in 0..nnz {
+        let (r, c) = (rows[e] as usize, cols[e] as usize);
+        assert!(r >= c, "entry {e} ({r},{c}) is not in the lower triangle");
+        h[r][c] += values[e];
+        if r != c {
+            h[c][r] += values[e];
+        }
+    }
+    h
+}
+
+/// Checks the constraint Jacobian against central differences of the constraints, and the
+/// Hessian of the Lagrangian (σ = `obj_factor`, multipliers `lambda`) against central differences
+/// of σ∇f + Jᵀλ; returns every mismatch. Same tolerance model as `derivative_failures`.
+pub fn lagrangian_derivative_failures<P: plan::transcription::nlp::Nlp>(
+    nlp: &P,
+    x: &[f64],
+    obj_factor: f64,
+    lambda: &[f64],
+) -> Vec<String> {
+    let mut failures = Vec::new();
+    let jac = full_jacobian(nlp, x);
+    let g = nlp_constraints(nlp, x);
+    let g_scale = g.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    let lagrangian_gradient = |x: &[f64]| -> Vec<f64> {
+        let mut out: Vec<f64> = nlp_gradient(nlp, x).iter().map(|v| obj_factor * v).collect();
+        let j = full_jacobian(nlp, x);
+        for (row, l) in j.iter().zip(lambda) {
+            for (o, v) in out.iter_mut().zip(row) {
+                *o += l * v;
+            }
+        }
+        out
+    };
+    let grad = lagrangian_gradient(x);
+    let grad_scale = grad.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    let hess = full_lagrangian_hessian(nlp, x, obj_factor, lambda);
+    for j in 0..x.len() {
+        let h = step(x[j]);
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        let (gp, gm) = (nlp_constraints(nlp, &xp), nlp_constraints(nlp, &xm));
+        for i in 0..g.len() {
+            let fd = (gp[i] - gm[i]) / (2.0 * h);
+            let allowed = 1e-6 * (1.0 + jac[i][j].abs()) + 8.0 * f64::EPSILON * g_scale / h;
+            if !jac[i][j].is_finite() || (fd - jac[i][j]).abs() > allowed {
+                failures.push(format!("Jacobian ({i},{j}) = {} but finite difference {fd}", jac[i][j]));
+            }
+        }
+        let (lp, lm) = (lagrangian_gradient(&xp), lagrangian_gradient(&xm));
+        for i in 0..x.len() {
+            let fd = (lp[i] - lm[i]) / (2.0 * h);
+            let allowed = 1e-5 * (1.0 + hess[i][j].abs()) + 8.0 * f64::EPSILON * grad_scale / h;
+            if !hess[i][j].is_finite() || (fd - hess[i][j]).abs() > allowed {
+                failures.push(format!("Lagrangian Hessian ({i},{j}) = {} but finite difference {fd}", hess[i][j]));
+            }
+        }
+    }
+    failures
+}

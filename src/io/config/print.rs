@@ -4,6 +4,7 @@ use std::path::Path;
 
 use crate::io::crazyflie::ExportSettings;
 use crate::io::overrides::printable;
+use crate::model::limits::Limits;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
@@ -54,6 +55,7 @@ fn render(
         start,
         goal,
         max_accel,
+        limits,
         weights: Weights { control, smoothness, terminal, obstacle, scale },
         obstacles,
         alpha,
@@ -82,7 +84,8 @@ fn render(
         num(*goal_tolerance),
         num(*goal_velocity_tolerance)
     ));
-    line(format!("[limits]\nmax_accel = {}\n", pair(max_accel[0], max_accel[1])));
+    line(format!("[limits]\nmax_accel = {}", pair(max_accel[0], max_accel[1])));
+    limit_lines(&mut line, limits);
     let scale = match scale {
         CostScale::PerStep => "per-step",
         CostScale::PerSecond => "per-second",
@@ -126,6 +129,23 @@ fn export_table(t: &mut String, export: &ExportSettings) {
         },
     );
     push_line(t, format!("yaw = {}\nmax_pieces = {max_pieces}\n", num(*yaw)));
+}
+
+/// The optional `[limits]` keys, each written or noted as not set, then the table's blank line.
+fn limit_lines(line: &mut impl FnMut(String), limits: &Limits) {
+    let Limits { max_velocity, max_speed, max_accel_norm } = limits;
+    line(match max_velocity {
+        Some(v) => format!("max_velocity = [{}]", v.map(num).join(", ")),
+        None => "# max_velocity: not set (no per-axis velocity bound)".into(),
+    });
+    line(match max_speed {
+        Some(s) => format!("max_speed = {}", num(*s)),
+        None => "# max_speed: not set (no speed bound)".into(),
+    });
+    line(match max_accel_norm {
+        Some(a) => format!("max_accel_norm = {}\n", num(*a)),
+        None => "# max_accel_norm: not set (no acceleration-norm bound)\n".into(),
+    });
 }
 
 /// `[initial_guess]`: the bang-bang acceleration, the strategy, and `from_csv` as the absolute
@@ -233,7 +253,7 @@ mod tests {
     /// `to_toml` then `parse` gives back an equal `Problem`, for every key set away from its default.
     #[test]
     fn printed_config_parses_to_the_same_problem() {
-        let variants: [&[&str]; 4] = [
+        let variants: [&[&str]; 6] = [
             &[],
             &[
                 "horizon.dt=0.1",
@@ -257,6 +277,8 @@ mod tests {
                 "solver.print_level=12",
                 "solver.formulation=single-shooting",
             ],
+            &["limits.max_velocity=[2.5,1e-3]", "limits.max_speed=3.25", "limits.max_accel_norm=1e200"],
+            &["limits.max_velocity=4"],
             &[
                 "obstacles=[]",
                 "solver.ipopt.mu_strategy=\"adaptive\"",

@@ -53,6 +53,10 @@ pub struct RawGoal {
 pub struct RawLimits {
     /// A number or an array [ax, ay]; interpreted in `validate`.
     pub max_accel: toml::Value,
+    /// A number or an array [vx, vy]; interpreted in `validate`.
+    pub max_velocity: Option<toml::Value>,
+    pub max_speed: Option<f64>,
+    pub max_accel_norm: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

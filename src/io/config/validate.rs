@@ -4,6 +4,8 @@
 use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
 use crate::model::clearance::Rect;
+use crate::model::kinematics::{DIM, VELOCITY};
+use crate::model::limits::{Limits, norm};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
     Strategy, Weights,
@@ -15,7 +17,8 @@ use super::error::ConfigError;
 use super::locate::Locator;
 use super::pass_through::pass_through_options;
 use super::raw::{
-    RawConfig, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawObstacle, RawPenalty, RawSolver, RawWeights,
+    RawConfig, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty, RawSolver,
+    RawWeights,
 };
 use super::warm_start::initial_trajectory;
 
@@ -31,6 +34,7 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
     let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
     let max_accel = max_accel(loc, &raw.limits.max_accel)?;
+    let limits = limits(loc, &raw.limits, &start)?;
     let weights = weights(loc, &raw.weights)?;
     let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
     let obstacles = obstacles(loc, &raw.obstacles)?;
@@ -38,6 +42,7 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
     let formulation = formulation(loc, &raw.solver, steps)?;
+    single_shooting_limits(loc, formulation, &limits)?;
     let mut warnings = Vec::new();
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
@@ -67,6 +72,7 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
         start,
         goal,
         max_accel,
+        limits,
         weights,
         obstacles,
         alpha,
@@ -329,28 +335,101 @@ fn state(
     Ok([p[0], p[1], v[0], v[1]])
 }
 
-fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigError> {
-    const KEY: &str = "limits.max_accel";
-    const ALLOWED: &str = "it must be a number > 0 or an array [ax, ay] of two numbers > 0";
+fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], ConfigError> {
+    per_axis_limit(loc, "limits.max_accel", value, "a")
+}
+
+/// The number of axes in words, for messages.
+fn axes_in_words() -> &'static str {
+    ["no", "one", "two", "three"].get(DIM).copied().unwrap_or("DIM")
+}
+
+/// A per-axis limit: a number > 0 (the same on every axis) or an array of `DIM` numbers > 0,
+/// `prefix` naming its components (`a` gives [ax, ay]).
+fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &str) -> Result<[f64; DIM], ConfigError> {
+    let names: Vec<String> = ["x", "y", "z"].iter().take(DIM).map(|axis| format!("{prefix}{axis}")).collect();
+    let allowed =
+        format!("it must be a number > 0 or an array [{}] of {} numbers > 0", names.join(", "), axes_in_words());
     let as_number = |v: &toml::Value| match v {
         toml::Value::Float(f) => Some(*f),
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     };
-    let pair = match value {
-        toml::Value::Array(items) if items.len() == 2 => match (as_number(&items[0]), as_number(&items[1])) {
-            (Some(a), Some(b)) => [a, b],
-            _ => return Err(loc.invalid(KEY, format!("holds a non-number; {ALLOWED}"))),
-        },
+    let bound: [f64; DIM] = match value {
+        toml::Value::Array(items) if items.len() == DIM => {
+            let numbers: Option<Vec<f64>> = items.iter().map(as_number).collect();
+            match numbers {
+                Some(numbers) => std::array::from_fn(|i| numbers[i]),
+                None => return Err(loc.invalid(key, format!("holds a non-number; {allowed}"))),
+            }
+        }
         other => match as_number(other) {
-            Some(a) => [a, a],
-            None => return Err(loc.invalid(KEY, format!("is {}; {ALLOWED}", other.type_str()))),
+            Some(a) => [a; DIM],
+            None => return Err(loc.invalid(key, format!("is {}; {allowed}", other.type_str()))),
         },
     };
-    for a in pair {
-        number(loc, KEY, a, a > 0.0, ALLOWED)?;
+    for a in bound {
+        number(loc, key, a, a > 0.0, &allowed)?;
     }
-    Ok(pair)
+    Ok(bound)
+}
+
+/// `limits.max_velocity`, `limits.max_speed` and `limits.max_accel_norm`, each > 0 when given,
+/// and a start velocity within them (no solve can change it).
+fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
+    let max_velocity = match &raw.max_velocity {
+        Some(value) => Some(per_axis_limit(loc, "limits.max_velocity", value, "v")?),
+        None => None,
+    };
+    let positive = |key: &str, value: Option<f64>, unit: &str| -> Result<Option<f64>, ConfigError> {
+        match value {
+            Some(v) => Ok(Some(number(loc, key, v, v > 0.0, &format!("it must be a number of {unit} > 0"))?)),
+            None => Ok(None),
+        }
+    };
+    let limits = Limits {
+        max_velocity,
+        max_speed: positive("limits.max_speed", raw.max_speed, "m/s")?,
+        max_accel_norm: positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?,
+    };
+    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
+    if let Some((key, reached, limit)) = limits.velocity_violation(&v) {
+        let what = if key == "limits.max_speed" { "speed" } else { "largest velocity component" };
+        return Err(loc.invalid(
+            key,
+            format!(
+                "start.velocity {v:?} already exceeds it ({what} {} m/s > {} m/s), so no trajectory can keep it; \
+                 raise the limit or lower start.velocity (|start.velocity| = {} m/s)",
+                exact(reached),
+                exact(limit),
+                exact(norm(&v))
+            ),
+        ));
+    }
+    Ok(limits)
+}
+
+/// Single shooting has no state variables to bound and no constraint rows: it refuses the
+/// nonlinear and state limits rather than ignore them.
+fn single_shooting_limits(loc: &Locator<'_>, formulation: Formulation, limits: &Limits) -> Result<(), ConfigError> {
+    if formulation != Formulation::SingleShooting {
+        return Ok(());
+    }
+    let given = [
+        ("limits.max_velocity", limits.max_velocity.is_some()),
+        ("limits.max_speed", limits.max_speed.is_some()),
+        ("limits.max_accel_norm", limits.max_accel_norm.is_some()),
+    ];
+    match given.iter().find(|(_, set)| *set) {
+        Some((key, _)) => Err(loc.invalid(
+            key,
+            format!(
+                "is not supported with solver.formulation = \"single-shooting\" (only limits.max_accel is); \
+                 use solver.formulation = \"multiple-shooting\" (the default) or remove {key}"
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]
@@ -449,6 +528,71 @@ mod tests {
         assert_eq!(refused(accel("a = [1, 2, 3]")).1, format!("is array; {allowed}"));
         assert_eq!(refused(accel("a = \"fast\"")).1, format!("is string; {allowed}"));
         assert_eq!(refused(accel("a = nan")).1, format!("NaN is not a finite number; {allowed}"));
+    }
+
+    fn raw_limits(text: &str) -> RawLimits {
+        toml::from_str(&format!("max_accel = 3\n{text}")).unwrap()
+    }
+
+    #[test]
+    fn the_other_limits_are_optional_positive_numbers_or_a_pair() {
+        let at_rest = [0.0; 4];
+        let l = |text: &str| limits(&no_file(), &raw_limits(text), &at_rest);
+        assert_eq!(l("").unwrap(), Limits::default());
+        assert_eq!(
+            l("max_velocity = 2\nmax_speed = 2.5\nmax_accel_norm = 1").unwrap(),
+            Limits { max_velocity: Some([2.0, 2.0]), max_speed: Some(2.5), max_accel_norm: Some(1.0) }
+        );
+        assert_eq!(l("max_velocity = [1, 0.5]").unwrap().max_velocity, Some([1.0, 0.5]));
+        let per_axis = "it must be a number > 0 or an array [vx, vy] of two numbers > 0";
+        assert_eq!(
+            refused(l("max_velocity = [1, 0]")),
+            ("limits.max_velocity".into(), format!("0 is out of range; {per_axis}"))
+        );
+        assert_eq!(refused(l("max_velocity = [1, 2, 3]")).1, format!("is array; {per_axis}"));
+        assert_eq!(refused(l("max_velocity = -1")).1, format!("-1 is out of range; {per_axis}"));
+        assert_eq!(
+            refused(l("max_speed = 0")),
+            ("limits.max_speed".into(), "0 is out of range; it must be a number of m/s > 0".into())
+        );
+        assert_eq!(
+            refused(l("max_accel_norm = -2")),
+            ("limits.max_accel_norm".into(), "-2 is out of range; it must be a number of m/s² > 0".into())
+        );
+        assert_eq!(refused(l("max_speed = nan")).0, "limits.max_speed");
+    }
+
+    #[test]
+    fn a_start_velocity_beyond_a_limit_is_refused_naming_the_limit() {
+        let moving = [0.0, 0.0, 3.0, -4.0];
+        let l = |text: &str| limits(&no_file(), &raw_limits(text), &moving);
+        let (key, message) = refused(l("max_speed = 4.5"));
+        assert_eq!(key, "limits.max_speed");
+        assert!(
+            message.starts_with("start.velocity [3.0, -4.0] already exceeds it (speed 5 m/s > 4.5 m/s)"),
+            "{message}"
+        );
+        let (key, message) = refused(l("max_velocity = [3, 3.5]"));
+        assert_eq!(key, "limits.max_velocity");
+        assert!(message.contains("(largest velocity component 4 m/s > 3.5 m/s)"), "{message}");
+        assert!(l("max_velocity = [3, 4]\nmax_speed = 5").is_ok(), "on the limit is within it");
+    }
+
+    #[test]
+    fn single_shooting_refuses_every_limit_but_max_accel() {
+        let all = Limits { max_velocity: Some([1.0; 2]), max_speed: Some(1.0), max_accel_norm: Some(1.0) };
+        let check = |f, l| single_shooting_limits(&no_file(), f, &l);
+        assert!(check(Formulation::MultipleShooting, all).is_ok());
+        assert!(check(Formulation::SingleShooting, Limits::default()).is_ok());
+        for (key, l) in [
+            ("limits.max_velocity", all),
+            ("limits.max_speed", Limits { max_velocity: None, ..all }),
+            ("limits.max_accel_norm", Limits { max_accel_norm: Some(1.0), ..Limits::default() }),
+        ] {
+            let (got, message) = refused(check(Formulation::SingleShooting, l));
+            assert_eq!(got, key);
+            assert!(message.contains("solver.formulation = \"single-shooting\"") && message.contains(key), "{message}");
+        }
     }
 
     #[test]

@@ -1,0 +1,250 @@
+//! The hard limits of `[limits]` beyond the acceleration box (per-axis velocity, speed, the
+//! acceleration norm) and what a trajectory reaches against each limit on its exact continuous
+//! path.
+//!
+//! Between knots the velocity is linear and the acceleration constant, so:
+//! - a per-axis velocity |v_i(t)| is largest at a knot (a linear function's extremes are at the
+//!   ends of the interval);
+//! - the speed |v(t)| is convex on each interval (the norm of an affine function), so it too is
+//!   largest at a knot;
+//! - the acceleration, per axis or as a norm, takes the values of the controls.
+//!
+//! Hence the knot and control values below are the exact maxima over the continuous path, and the
+//! transcription's constraints at the knots (`transcription::nlp`) bound the whole path.
+
+use crate::model::kinematics::{CONTROL_DIM, DIM, VELOCITY};
+use crate::model::problem::Problem;
+use crate::model::trajectory::Trajectory;
+
+/// Relative tolerance up to which a limit counts as held: reached ≤ limit·(1 + 1e-6). Ipopt
+/// relaxes bounds by `bound_relax_factor` (1e-8) and ends within `tol` (1e-8 by default) of
+/// feasibility, and the returned states are re-rolled from the start (`strategy::solve`), so a
+/// limit that is active at the optimum is met to ~1e-8 relative; 1e-6 leaves a wide margin while
+/// still catching any real violation.
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
+
+/// The limits beyond `Problem::max_accel`, each optional (`None`: not configured).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limits {
+    /// `limits.max_velocity`: box bound on |v_i| of the states x_1..x_N, m/s.
+    pub max_velocity: Option<[f64; DIM]>,
+    /// `limits.max_speed`: bound on the Euclidean norm |v_k| at x_1..x_N, m/s.
+    pub max_speed: Option<f64>,
+    /// `limits.max_accel_norm`: bound on the Euclidean norm |u_k|, k = 0..N−1, m/s².
+    pub max_accel_norm: Option<f64>,
+}
+
+impl Limits {
+    /// Whether any of these limits is configured.
+    pub fn any(&self) -> bool {
+        self.max_velocity.is_some() || self.max_speed.is_some() || self.max_accel_norm.is_some()
+    }
+
+    /// The first limit a velocity breaks (config key, the value it reaches, the limit), if any:
+    /// for the start velocity, which no solve can change.
+    pub fn velocity_violation(&self, v: &[f64; DIM]) -> Option<(&'static str, f64, f64)> {
+        if let Some(bound) = self.max_velocity {
+            for i in 0..DIM {
+                if v[i].abs() > bound[i] {
+                    return Some(("limits.max_velocity", v[i].abs(), bound[i]));
+                }
+            }
+        }
+        if let Some(s) = self.max_speed {
+            let speed = norm(v);
+            if speed > s {
+                return Some(("limits.max_speed", speed, s));
+            }
+        }
+        None
+    }
+}
+
+/// The Euclidean norm, summed in axis order.
+pub fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// A limit's value: one number per axis, or one bound on a norm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LimitValue {
+    PerAxis([f64; DIM]),
+    Norm(f64),
+}
+
+/// What a trajectory reaches against one configured limit, over its exact continuous path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitReport {
+    /// The limit's key in `[limits]`: `max_accel`, `max_velocity`, `max_speed`, `max_accel_norm`.
+    pub name: &'static str,
+    pub limit: LimitValue,
+    /// The largest value reached (per axis: each axis's largest |value|).
+    pub reached: LimitValue,
+    /// The largest reached / limit (over the axes for a per-axis limit).
+    pub fraction: f64,
+    /// When `fraction` is first reached: the knot's time, or the start of the control's interval.
+    pub time: f64,
+    /// The unit of limit and reached values.
+    pub unit: &'static str,
+}
+
+impl LimitReport {
+    /// reached ≤ limit·(1 + `LIMIT_TOLERANCE`); NaN never holds.
+    pub fn held(&self) -> bool {
+        self.fraction <= 1.0 + LIMIT_TOLERANCE
+    }
+}
+
+/// The largest fraction of a per-axis bound used over `values`, and where; each axis's maximum.
+fn per_axis<const D: usize>(bound: [f64; D], values: impl Iterator<Item = [f64; D]>) -> ([f64; D], f64, usize) {
+    let (mut reached, mut fraction, mut at) = ([0.0; D], 0.0f64, 0usize);
+    for (k, v) in values.enumerate() {
+        for i in 0..D {
+            reached[i] = f64::max(reached[i], v[i].abs());
+            let f = v[i].abs() / bound[i];
+            if f > fraction || f.is_nan() {
+                (fraction, at) = (f, k);
+            }
+        }
+    }
+    (reached, fraction, at)
+}
+
+/// The largest norm over `values` and where.
+fn largest_norm<const D: usize>(values: impl Iterator<Item = [f64; D]>) -> (f64, usize) {
+    let (mut reached, mut at) = (0.0f64, 0usize);
+    for (k, v) in values.enumerate() {
+        let n = norm(&v);
+        if n > reached || n.is_nan() {
+            (reached, at) = (n, k);
+        }
+    }
+    (reached, at)
+}
+
+/// One report per configured limit, in the order `max_accel`, `max_velocity`, `max_speed`,
+/// `max_accel_norm`: velocities over the knots x_0..x_N, accelerations over u_0..u_{N−1}.
+pub fn limit_reports(problem: &Problem, trajectory: &Trajectory) -> Vec<LimitReport> {
+    let stages = trajectory.stages();
+    let n = trajectory.steps;
+    let velocity = |k: usize| -> [f64; DIM] {
+        let x = stages.state(k);
+        std::array::from_fn(|i| x[VELOCITY + i])
+    };
+    let controls = || (0..n).map(|k| stages.control(k));
+    let velocities = || (0..=n).map(velocity);
+    let mut out = Vec::new();
+    let (reached, fraction, k) = per_axis::<CONTROL_DIM>(problem.max_accel, controls());
+    out.push(LimitReport {
+        name: "max_accel",
+        limit: LimitValue::PerAxis(problem.max_accel),
+        reached: LimitValue::PerAxis(reached),
+        fraction,
+        time: trajectory.time(k),
+        unit: "m/s²",
+    });
+    let limits = &problem.limits;
+    if let Some(bound) = limits.max_velocity {
+        let (reached, fraction, k) = per_axis::<DIM>(bound, velocities());
+        out.push(LimitReport {
+            name: "max_velocity",
+            limit: LimitValue::PerAxis(bound),
+            reached: LimitValue::PerAxis(reached),
+            fraction,
+            time: trajectory.time(k),
+            unit: "m/s",
+        });
+    }
+    if let Some(s) = limits.max_speed {
+        let (reached, k) = largest_norm(velocities());
+        out.push(LimitReport {
+            name: "max_speed",
+            limit: LimitValue::Norm(s),
+            reached: LimitValue::Norm(reached),
+            fraction: reached / s,
+            time: trajectory.time(k),
+            unit: "m/s",
+        });
+    }
+    if let Some(a) = limits.max_accel_norm {
+        let (reached, k) = largest_norm(controls());
+        out.push(LimitReport {
+            name: "max_accel_norm",
+            limit: LimitValue::Norm(a),
+            reached: LimitValue::Norm(reached),
+            fraction: reached / a,
+            time: trajectory.time(k),
+            unit: "m/s²",
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::trajectory::{control_index, state_index, variable_count};
+
+    /// A hand-made trajectory of 3 steps: velocities (0,0), (1,−2), (−3,0.5), (0.5,0.5) and
+    /// controls (1,1), (−2,0.5), (0.1,−0.1) (not dynamically consistent: only the maxima matter).
+    fn trajectory() -> Trajectory {
+        let mut z = vec![0.0; variable_count(3)];
+        for (k, v) in [[0.0, 0.0], [1.0, -2.0], [-3.0, 0.5], [0.5, 0.5]].iter().enumerate() {
+            z[state_index(k) + VELOCITY..state_index(k) + VELOCITY + 2].copy_from_slice(v);
+        }
+        for (k, u) in [[1.0, 1.0], [-2.0, 0.5], [0.1, -0.1]].iter().enumerate() {
+            z[control_index(k)..control_index(k) + 2].copy_from_slice(u);
+        }
+        Trajectory { steps: 3, dt: 0.5, z }
+    }
+
+    #[test]
+    fn reports_are_the_knot_and_control_maxima_for_each_configured_limit() {
+        let mut p = Problem::seed();
+        p.steps = 3;
+        p.max_accel = [2.5, 1.0];
+        assert_eq!(limit_reports(&p, &trajectory()).len(), 1, "max_accel only");
+        p.limits = Limits { max_velocity: Some([4.0, 1.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+        let r = limit_reports(&p, &trajectory());
+        assert_eq!(
+            r.iter().map(|r| r.name).collect::<Vec<_>>(),
+            ["max_accel", "max_velocity", "max_speed", "max_accel_norm"]
+        );
+        // max_accel: |ax| ≤ 2 (k = 1), |ay| ≤ 1 (k = 0): fraction max(2/2.5, 1/1) = 1 at k = 0.
+        assert_eq!((r[0].reached, r[0].fraction, r[0].time), (LimitValue::PerAxis([2.0, 1.0]), 1.0, 0.0));
+        assert!(r[0].held());
+        // max_velocity: |vx| ≤ 3, |vy| ≤ 2 (k = 1): fraction 2/1 at t = 0.5.
+        assert_eq!((r[1].reached, r[1].fraction, r[1].time), (LimitValue::PerAxis([3.0, 2.0]), 2.0, 0.5));
+        assert!(!r[1].held());
+        // max_speed: |(−3, 0.5)| = √9.25 at k = 2.
+        assert_eq!((r[2].reached, r[2].time), (LimitValue::Norm(9.25f64.sqrt()), 1.0));
+        assert!(!r[2].held());
+        // max_accel_norm: |(−2, 0.5)| = √4.25 at k = 1, fraction √4.25 / 2 > 1.
+        assert_eq!((r[3].reached, r[3].time), (LimitValue::Norm(4.25f64.sqrt()), 0.5));
+        assert_eq!(r[3].fraction, 4.25f64.sqrt() / 2.0);
+        assert!(!r[3].held());
+    }
+
+    #[test]
+    fn a_limit_holds_up_to_the_relative_tolerance_and_never_for_nan() {
+        let r = |fraction| LimitReport {
+            name: "max_speed",
+            limit: LimitValue::Norm(1.0),
+            reached: LimitValue::Norm(fraction),
+            fraction,
+            time: 0.0,
+            unit: "m/s",
+        };
+        assert!(r(1.0).held() && r(1.0 + 0.9e-6).held());
+        assert!(!r(1.0 + 1.1e-6).held() && !r(f64::NAN).held());
+    }
+
+    #[test]
+    fn the_start_velocity_check_names_the_first_limit_broken() {
+        let l = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(2.0), max_accel_norm: None };
+        assert_eq!(l.velocity_violation(&[1.0, 2.0]), Some(("limits.max_speed", 5f64.sqrt(), 2.0)));
+        assert_eq!(l.velocity_violation(&[-1.5, 0.0]), Some(("limits.max_velocity", 1.5, 1.0)));
+        assert_eq!(l.velocity_violation(&[1.0, 1.0]), None);
+        assert_eq!(Limits::default().velocity_violation(&[1e9, 1e9]), None);
+    }
+}
