@@ -14,6 +14,8 @@ solves
   min  w_u sum |u_k|^2 + w_s sum |u_{k+1} - u_k|^2 + w_t |x_N - x_goal|^2
        + (w_o/S) sum_{k=0}^{N-1} sum_{j=1}^{S} sum_obstacles P(p_k + v_k tau_j + 1/2 u_k tau_j^2)
   s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_x| <= a_max_x, |a_y| <= a_max_y,
+       and when configured |v_k,i| <= max_velocity_i, |v_k| <= max_speed (k = 1..N),
+       |u_k| <= max_accel_norm (k = 0..N-1),
 
 tau_j = j dt/S (S = penalty.samples_per_step, default 1; the sample j = S is the knot p_{k+1}
 itself, so S = 1 is the seed's sum over p_1..p_N), or with weights.scale = "per-second" the same
@@ -80,7 +82,7 @@ SCHEMA = {
     "horizon": {"steps", "dt"},
     "start": {"position", "velocity"},
     "goal": {"position", "velocity", "tolerance", "velocity_tolerance"},
-    "limits": {"max_accel"},
+    "limits": {"max_accel", "max_velocity", "max_speed", "max_accel_norm"},
     "weights": {"control", "smoothness", "terminal", "obstacle", "scale"},
     "obstacles": {"min", "max"},
     "penalty": {"alpha", "samples_per_step", "ensure_clearance"},
@@ -123,6 +125,10 @@ def load_config(path):
             x0=np.array(pair(st["position"], "start.position") + pair(st.get("velocity", 0.0), "start.velocity")),
             xg=np.array(pair(gl["position"], "goal.position") + pair(gl.get("velocity", 0.0), "goal.velocity")),
             amax=pair(c["limits"]["max_accel"], "limits.max_accel"),
+            vmax=(pair(c["limits"]["max_velocity"], "limits.max_velocity")
+                  if "max_velocity" in c["limits"] else None),
+            smax=float(c["limits"]["max_speed"]) if "max_speed" in c["limits"] else None,
+            anorm=float(c["limits"]["max_accel_norm"]) if "max_accel_norm" in c["limits"] else None,
             wu=float(w["control"]),
             ws=float(w["smoothness"]),
             wt=float(w["terminal"]),
@@ -250,6 +256,17 @@ def finish(opti, cfg, X, U, J):
     amax = cfg["amax"]
     opti.subject_to(opti.bounded(-amax[0], U[:, 0], amax[0]))
     opti.subject_to(opti.bounded(-amax[1], U[:, 1], amax[1]))
+    # The other limits, written plainly (plan scales its rows by the limit; the feasible set is
+    # the same): |v_k,i| <= vmax_i and |v_k|^2 <= smax^2 at the knots k = 1..N, |u_k|^2 <= a^2.
+    if cfg["vmax"] is not None:
+        for i in range(2):
+            opti.subject_to(opti.bounded(-cfg["vmax"][i], X[1:, 2 + i], cfg["vmax"][i]))
+    if cfg["smax"] is not None:
+        for k in range(1, N + 1):
+            opti.subject_to(X[k, 2] ** 2 + X[k, 3] ** 2 <= cfg["smax"] ** 2)
+    if cfg["anorm"] is not None:
+        for k in range(N):
+            opti.subject_to(U[k, 0] ** 2 + U[k, 1] ** 2 <= cfg["anorm"] ** 2)
 
     # The seed's guess: X = 0 (CasADi's default), U = +accel for k < N/2, -accel after.
     guess = cfg["guess"]

@@ -141,3 +141,28 @@ fn single_shooting_matches_the_casadi_multiple_shooting_references() {
     let run = compare("tests/reference/configs/per_second.toml", &[ss], "per_second", 1e-6);
     run.cost_agrees("/cost", 13.248878784753282, 1e-8);
 }
+
+/// limits.max_speed = 3.5 on the seed (configs/speed_limit.toml; the unlimited optimum peaks at
+/// 3.99 m/s, so the limit is active on 6 knots): CasADi writes the limit plainly as
+/// |v_k|² ≤ 3.5² (plan scales its rows to |v_k|²/s² ≤ 1). Measured max difference 1.4e-10 (ay),
+/// tolerance 1e-6. Cost: plan 16.050798839438084, CasADi 16.05079883938568, to 1e-10.
+#[test]
+fn the_speed_limit_matches_the_casadi_reference() {
+    let run = compare(&config("speed_limit"), &[], "speed_limit", 1e-6);
+    run.cost_agrees("/cost", 16.05079883938568, 1e-10);
+    assert_eq!(run.summary["limits"]["max_speed"]["held"], true);
+    assert!(run.number("/limits/max_speed/reached") >= 3.5 * (1.0 - 1e-7), "the limit is active");
+}
+
+/// Every limit at once, each active at the optimum (tests/reference/configs/all_limits.toml:
+/// dt = 0.3, |v_x| ≤ 3, |v_y| ≤ 2.5, |v| ≤ 3.2, |a| ≤ 2): measured max difference 9.7e-9 (ax),
+/// tolerance 1e-6. Cost: plan 9.912397516907362, CasADi 9.91239751708198, to 1e-9.
+#[test]
+fn every_limit_at_once_matches_the_casadi_reference() {
+    let run = compare("tests/reference/configs/all_limits.toml", &[], "all_limits", 1e-6);
+    run.cost_agrees("/cost", 9.91239751708198, 1e-9);
+    for name in ["max_velocity", "max_speed", "max_accel_norm"] {
+        assert_eq!(run.summary["limits"][name]["held"], true, "{name}");
+        assert!(run.number(&format!("/limits/{name}/fraction")) >= 1.0 - 1e-7, "{name} is active");
+    }
+}
