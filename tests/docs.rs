@@ -97,7 +97,7 @@ fn exit_code_table_matches_help_and_the_program() {
 }
 
 /// Every field path of a JSON document: `a.b` for objects, `a[]` for array elements;
-/// requirement names under `requirements` become `NAME`, the columns of `compare.tolerance` and
+/// requirement names under `requirements` and limit names under `limits` become `NAME`, the columns of `compare.tolerance` and
 /// `compare.max_difference` `COLUMN`; a start's rounds are documented once, as `rounds[]`, and
 /// `compare.worst_failure`'s fields once, as `compare.first_failure`'s.
 fn paths(value: &Value, prefix: &str, out: &mut BTreeSet<String>) {
@@ -105,7 +105,7 @@ fn paths(value: &Value, prefix: &str, out: &mut BTreeSet<String>) {
         Value::Object(map) => {
             for (k, v) in map {
                 let key = match prefix {
-                    "requirements" => "NAME",
+                    "requirements" | "limits" => "NAME",
                     "compare.tolerance" | "compare.max_difference" => "COLUMN",
                     _ => k.as_str(),
                 };
@@ -185,6 +185,8 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "--strict".into(),
         ],
         vec!["--config".into(), config("default"), "--set".into(), "solver.max_iter=3".into()],
+        // A norm limit (limits.NAME.limit, .reached) besides the per-axis max_accel.
+        vec!["--config".into(), config("speed_limit")],
         // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
         // because the goal is within the margin (refinement_stop's endpoint, obstacle, distance).
         vec!["--config".into(), config("default"), "--set".into(), "penalty.ensure_clearance=0.5".into()],

@@ -382,7 +382,7 @@ impl Summary {
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
             obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
-            limits: LimitReports(limit_reports(problem, t)),
+            limits: LimitReports(limit_reports(problem.max_accel, &problem.limits, t)),
             requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),

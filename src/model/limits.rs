@@ -12,8 +12,7 @@
 //! Hence the knot and control values below are the exact maxima over the continuous path, and the
 //! transcription's constraints at the knots (`transcription::nlp`) bound the whole path.
 
-use crate::model::kinematics::{CONTROL_DIM, DIM, VELOCITY};
-use crate::model::problem::Problem;
+use crate::model::kinematics::{CONTROL_DIM, Control, DIM, VELOCITY};
 use crate::model::trajectory::Trajectory;
 
 /// Relative tolerance up to which a limit counts as held: reached ≤ limit·(1 + 1e-6). Ipopt
@@ -122,9 +121,10 @@ fn largest_norm<const D: usize>(values: impl Iterator<Item = [f64; D]>) -> (f64,
     (reached, at)
 }
 
-/// One report per configured limit, in the order `max_accel`, `max_velocity`, `max_speed`,
-/// `max_accel_norm`: velocities over the knots x_0..x_N, accelerations over u_0..u_{N−1}.
-pub fn limit_reports(problem: &Problem, trajectory: &Trajectory) -> Vec<LimitReport> {
+/// One report per configured limit (`Problem::max_accel` and `Problem::limits`), in the order
+/// `max_accel`, `max_velocity`, `max_speed`, `max_accel_norm`: velocities over the knots
+/// x_0..x_N, accelerations over u_0..u_{N−1}.
+pub fn limit_reports(max_accel: Control, limits: &Limits, trajectory: &Trajectory) -> Vec<LimitReport> {
     let stages = trajectory.stages();
     let n = trajectory.steps;
     let velocity = |k: usize| -> [f64; DIM] {
@@ -134,16 +134,15 @@ pub fn limit_reports(problem: &Problem, trajectory: &Trajectory) -> Vec<LimitRep
     let controls = || (0..n).map(|k| stages.control(k));
     let velocities = || (0..=n).map(velocity);
     let mut out = Vec::new();
-    let (reached, fraction, k) = per_axis::<CONTROL_DIM>(problem.max_accel, controls());
+    let (reached, fraction, k) = per_axis::<CONTROL_DIM>(max_accel, controls());
     out.push(LimitReport {
         name: "max_accel",
-        limit: LimitValue::PerAxis(problem.max_accel),
+        limit: LimitValue::PerAxis(max_accel),
         reached: LimitValue::PerAxis(reached),
         fraction,
         time: trajectory.time(k),
         unit: "m/s²",
     });
-    let limits = &problem.limits;
     if let Some(bound) = limits.max_velocity {
         let (reached, fraction, k) = per_axis::<DIM>(bound, velocities());
         out.push(LimitReport {
@@ -200,12 +199,10 @@ mod tests {
 
     #[test]
     fn reports_are_the_knot_and_control_maxima_for_each_configured_limit() {
-        let mut p = Problem::seed();
-        p.steps = 3;
-        p.max_accel = [2.5, 1.0];
-        assert_eq!(limit_reports(&p, &trajectory()).len(), 1, "max_accel only");
-        p.limits = Limits { max_velocity: Some([4.0, 1.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
-        let r = limit_reports(&p, &trajectory());
+        let max_accel = [2.5, 1.0];
+        assert_eq!(limit_reports(max_accel, &Limits::default(), &trajectory()).len(), 1, "max_accel only");
+        let limits = Limits { max_velocity: Some([4.0, 1.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+        let r = limit_reports(max_accel, &limits, &trajectory());
         assert_eq!(
             r.iter().map(|r| r.name).collect::<Vec<_>>(),
             ["max_accel", "max_velocity", "max_speed", "max_accel_norm"]
