@@ -109,7 +109,7 @@ impl LimitRows {
         if let Some(a) = problem.limits.max_accel_norm {
             norms.push(norm_rows(a, (0..n).map(control_index).collect()));
         }
-        debug_assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components");
+        const { assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components") };
         LimitRows { norms, hessian_rows, hessian_cols }
     }
 
