@@ -175,6 +175,13 @@ warm_start_init_point = false
     # Accepted by Ipopt's name check but unusable: refused by validation (issue 8, C9).
     ("ipopt-warm-start-init-point", BASE + "[solver.ipopt]\nwarm_start_init_point = true\n", []),
     ("ipopt-ma97", BASE, ['solver.ipopt.linear_solver="ma97"']),
+    # The hard limits beyond max_accel.
+    ("valid-limits", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_velocity = [3, 2.5]\nmax_speed = 3.2\nmax_accel_norm = 2"), []),
+    ("limits-speed-zero", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_speed = 0"), []),
+    ("limits-velocity-three", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_velocity = [1, 2, 3]"), []),
+    ("limits-accel-norm-string", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_accel_norm = \"fast\""), []),
+    ("limits-start-beyond-speed", BASE, ["start.velocity=[3,4]", "limits.max_speed=4.9"]),
+    ("limits-single-shooting", BASE, ["limits.max_velocity=2", 'solver.formulation="single-shooting"']),
 ]
 
 

@@ -24,6 +24,10 @@
 //!    with `bound_relax_factor = 0` the objective matches to 1e-9 as well.
 //!    `cargo test` runs 300 cases with N ≤ 60; the ignored test runs 3000 with N ≤ 200:
 //!    `cargo test --release --test properties -- --ignored --nocapture random_valid_problems_solve_cleanly_3000`.
+//!    `random_problems_with_limits_keep_them_on_the_exact_path`: the same problems with random
+//!    `limits.max_velocity`, `max_speed` and `max_accel_norm` (120 cases, N ≤ 40): every converged
+//!    solution keeps each limit on its exact path, the dynamics and the independent J, and each
+//!    limit is active in at least a tenth of the cases.
 //! 2. Random single-key mutations of valid config documents (in the file and as `--set`):
 //!    `config::parse` returns Ok or a typed error and never panics; the checks are the fuzz
 //!    target's (`fuzz/check.rs`).
@@ -39,6 +43,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use plan::model::clearance::Rect;
+use plan::model::limits::{Limits, limit_reports};
 use plan::model::problem::{CostScale, Problem, Weights};
 use plan::solver::ipopt::OptionValue;
 use plan::solver::status::SolveStatus;
@@ -519,6 +524,111 @@ fn random_valid_problems_meet_every_property_to_1e9_without_bound_relaxation() {
     run_solver_properties(60, 60, 5, regressions!("without_bound_relaxation"), Strictness::Exact, &extra);
 }
 
+/// Random valid problems with random hard limits (`limits.max_velocity`, `max_speed`,
+/// `max_accel_norm`, each present one time in two, 0.5..5), the start velocity scaled into them:
+/// every converged solution keeps x_0 = start and the dynamics to 1e-9, keeps every limit on its
+/// exact path to 1e-6 relative (per-axis velocity and speed at the knots, where the continuous
+/// path's maxima are; the controls for the accelerations), its cost terms equal the independent
+/// J, and plan's own report of the limits (`limit_reports`) agrees and says they hold. (No KKT
+/// check: the limits' multipliers are not recovered here; `tests/casadi_oracles.rs` checks two
+/// limited optima against CasADi instead.)
+fn limited_problem(max_steps: usize) -> impl Strategy<Value = Problem> {
+    let limit = || prop::option::of(0.5..5.0f64);
+    (problem(max_steps), prop::option::of(prop::array::uniform2(0.5..5.0f64)), limit(), limit()).prop_map(
+        |(mut p, max_velocity, max_speed, max_accel_norm)| {
+            p.limits = Limits { max_velocity, max_speed, max_accel_norm };
+            let v = [p.start[2], p.start[3]];
+            let mut scale = 1.0f64;
+            if let Some(b) = max_velocity {
+                scale = scale.min(b[0] / v[0].abs().max(1e-300)).min(b[1] / v[1].abs().max(1e-300));
+            }
+            if let Some(s) = max_speed {
+                scale = scale.min(s / v[0].hypot(v[1]).max(1e-300));
+            }
+            if scale < 1.0 {
+                p.start[2] *= 0.99 * scale;
+                p.start[3] *= 0.99 * scale;
+            }
+            p
+        },
+    )
+}
+
+#[test]
+fn random_problems_with_limits_keep_them_on_the_exact_path() {
+    let counts: RefCell<BTreeMap<&'static str, usize>> = RefCell::new(BTreeMap::new());
+    let cases = 120;
+    let mut runner = runner(cases, 13, regressions!("limits"));
+    let result = runner.run(&limited_problem(40), |p| {
+        let solution = solve_once(&p, &SolveRequest::default())
+            .map_err(|e| TestCaseError::fail(format!("solve returned an error: {e}")))?;
+        let status = solution.outcome.status;
+        prop_assert!(!matches!(status, SolveStatus::Unknown(_)), "unknown Ipopt status {status:?}");
+        *counts.borrow_mut().entry(status.name()).or_default() += 1;
+        if !status.converged() {
+            return Ok(());
+        }
+        let z = &solution.trajectory.z;
+        let (state, control) = (|k: usize| &z[6 * k..6 * k + 4], |k: usize| &z[6 * k + 4..6 * k + 6]);
+        prop_assert_eq!(state(0), &p.start[..]);
+        let l = p.limits;
+        let over = |value: f64, bound: f64| value > bound * (1.0 + 1e-6);
+        for k in 0..=p.steps {
+            let x = state(k);
+            if k < p.steps {
+                let u = control(k);
+                let next = plain_step(p.dt, &[x[0], x[1], x[2], x[3]], &[u[0], u[1]]);
+                for i in 0..4 {
+                    prop_assert!((state(k + 1)[i] - next[i]).abs() <= 1e-9 * (1.0 + next[i].abs()), "dynamics at {k}");
+                }
+                for c in 0..2 {
+                    prop_assert!(u[c].abs() <= p.max_accel[c], "|u_{k}[{c}]| = {} > {}", u[c].abs(), p.max_accel[c]);
+                }
+                if let Some(a) = l.max_accel_norm {
+                    prop_assert!(!over(u[0].hypot(u[1]), a), "|u_{k}| = {} > {a}", u[0].hypot(u[1]));
+                }
+            }
+            if let Some(b) = l.max_velocity {
+                for i in 0..2 {
+                    prop_assert!(!over(x[2 + i].abs(), b[i]), "|v_{k}[{i}]| = {} > {}", x[2 + i].abs(), b[i]);
+                }
+            }
+            if let Some(s) = l.max_speed {
+                prop_assert!(!over(x[2].hypot(x[3]), s), "|v_{k}| = {} > {s}", x[2].hypot(x[3]));
+            }
+        }
+        let reference = reference_cost(&p, z);
+        let ours = solution.cost_terms;
+        for (name, a, b) in [
+            ("control", ours.control, reference[0]),
+            ("smoothness", ours.smoothness, reference[1]),
+            ("terminal", ours.terminal, reference[2]),
+            ("obstacle", ours.obstacle, reference[3]),
+        ] {
+            prop_assert!(close(a, b, 1e-9), "cost term {name}: {a} vs {b}");
+        }
+        for r in limit_reports(p.max_accel, &p.limits, &solution.trajectory) {
+            prop_assert!(r.held(), "plan reports {} not held: {r:?}", r.name);
+            if r.name != "max_accel" && r.fraction >= 1.0 - 1e-4 {
+                *counts.borrow_mut().entry(r.name).or_default() += 1;
+            }
+        }
+        Ok(())
+    });
+    let counts = counts.into_inner();
+    eprintln!("limited problems: {cases} cases: statuses and active limits {counts:?}");
+    if let Err(e) = result {
+        panic!("{e}\n(the failing case is recorded in tests/proptest-regressions/limits.txt; commit it)");
+    }
+    let converged = counts.get("optimal").copied().unwrap_or(0);
+    assert!(converged * 10 >= cases as usize * 8, "only {converged} of {cases} limited problems converged: {counts:?}");
+    // Not vacuous: each limit is active at the optimum of a good share of the cases.
+    for name in ["max_velocity", "max_speed", "max_accel_norm"] {
+        let active = counts.get(name).copied().unwrap_or(0);
+        assert!(active * 10 >= cases as usize, "{name} active in only {active} of {cases} cases: {counts:?}");
+    }
+}
+
 /// The shrunk case proptest found (seed 7): a 1 s horizon whose x-acceleration runs into its
 /// bound of 3.38 m/s², with only the terminal weight.
 fn clipped_problem() -> Problem {
@@ -602,6 +712,10 @@ const KEYS: &[&str] = &[
     "goal.tolerance",
     "limits",
     "limits.max_accel",
+    "limits.max_velocity",
+    "limits.max_velocity.1",
+    "limits.max_speed",
+    "limits.max_accel_norm",
     "weights",
     "weights.control",
     "weights.smoothness",
