@@ -58,6 +58,13 @@ pub enum SingleShootingError {
         max = MAX_SINGLE_SHOOTING_STEPS
     )]
     TooManySteps { steps: usize, entries: usize },
+    /// The config refuses these (exit 2); a `Problem` built otherwise is refused here rather than
+    /// solved without its limits.
+    #[error(
+        "single shooting does not support limits.max_velocity, limits.max_speed or limits.max_accel_norm (it has \
+         no state variables or constraint rows); use solver.formulation = \"multiple-shooting\""
+    )]
+    UnsupportedLimits,
 }
 
 /// Number of entries in the full lower triangle of an n×n matrix.
@@ -120,6 +127,9 @@ impl<'p> SingleShooting<'p> {
     /// Builds the NLP; refuses horizons above `MAX_SINGLE_SHOOTING_STEPS`.
     pub fn new(problem: &'p Problem) -> Result<SingleShooting<'p>, SingleShootingError> {
         let n = problem.steps;
+        if problem.limits.any() {
+            return Err(SingleShootingError::UnsupportedLimits);
+        }
         if n > MAX_SINGLE_SHOOTING_STEPS {
             return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(CONTROL_DIM * n) });
         }
