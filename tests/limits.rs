@@ -165,7 +165,7 @@ fn every_limit_is_active_somewhere_and_the_exact_path_of_the_csv_keeps_it() {
         assert_eq!(names, sorted, "{what}: exactly the configured limits are reported");
         for name in &configured {
             assert_eq!(limits[name]["held"], true, "{what}: {name}");
-            assert_eq!(number(&limits[name]["tolerance"]), TOLERANCE);
+            assert_eq!(number(&limits[name]["relative_tolerance"]), TOLERANCE);
             if *name != "max_accel" {
                 let r = &requirements[name];
                 assert_eq!(r["asked_by"], format!("limits.{name}"), "{what}");

@@ -214,7 +214,7 @@ impl Serialize for LimitReports {
             time: f64,
             unit: &'a str,
             #[serde(serialize_with = "number")]
-            tolerance: f64,
+            relative_tolerance: f64,
             held: bool,
         }
         let split = |v: LimitValue| match v {
@@ -232,7 +232,7 @@ impl Serialize for LimitReports {
                 fraction: r.fraction,
                 time: r.time,
                 unit: r.unit,
-                tolerance: LIMIT_TOLERANCE,
+                relative_tolerance: LIMIT_TOLERANCE,
                 held: r.held(),
             };
             map.serialize_entry(r.name, &entry)?;
