@@ -14,7 +14,7 @@
 //!   lie inside the text;
 //! - every accepted config is a `Problem` that keeps the invariants the rest of plan relies on
 //!   (steps in 1..=MAX_STEPS, dt > 0, everything finite, max_accel > 0, the other limits > 0 with
-//!   the start velocity within them and not with single shooting, obstacles min < max and
+//!   the start velocity within them, obstacles min < max and
 //!   within the limits, weights >= 0, alpha > 0, tol > 0, print_level <= 12, Ipopt pass-through
 //!   options well formed), warnings are single non-empty lines, and parsing is deterministic.
 
@@ -252,10 +252,6 @@ pub fn check_problem(p: &Problem) {
         assert!(v.is_finite() && *v > 0.0, "a limit {v} is not a finite number > 0: {l:?}");
     }
     assert_eq!(l.velocity_violation(&[p.start[2], p.start[3]]), None, "accepted a start velocity beyond a limit");
-    assert!(
-        !(l.any() && p.formulation == plan::model::problem::Formulation::SingleShooting),
-        "single shooting accepted with {l:?}"
-    );
     if let Some(z) = &p.initial_trajectory {
         assert_eq!(z.len(), variable_count(p.steps), "initial_trajectory length");
         finite(z, "initial_trajectory");

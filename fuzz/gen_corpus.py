@@ -181,7 +181,7 @@ warm_start_init_point = false
     ("limits-velocity-three", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_velocity = [1, 2, 3]"), []),
     ("limits-accel-norm-string", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_accel_norm = \"fast\""), []),
     ("limits-start-beyond-speed", BASE, ["start.velocity=[3,4]", "limits.max_speed=4.9"]),
-    ("limits-single-shooting", BASE, ["limits.max_velocity=2", 'solver.formulation="single-shooting"']),
+    ("valid-limits-single-shooting", BASE, ["limits.max_velocity=2", 'solver.formulation="single-shooting"']),
 ]
 
 

@@ -166,3 +166,28 @@ fn every_limit_at_once_matches_the_casadi_reference() {
         assert!(run.number(&format!("/limits/{name}/fraction")) >= 1.0 - 1e-7, "{name} is active");
     }
 }
+
+/// Single shooting with the limits as rows on the rolled-out states, against the same CasADi
+/// (multiple-shooting) references: all_limits from the bang-bang guess, measured max difference
+/// 1.8e-7 (ax), cost 9.912396779683673 (7.4e-8 below CasADi's: Ipopt's 1e-8 relaxation of the
+/// velocity rows, which single shooting does not project back); speed_limit with multi-start
+/// (from the bang-bang guess single shooting passes the block on its other side, J = 19.59; the
+/// "obstacle 0 left" detour is chosen), measured 7.2e-8. Tolerance 1e-6, costs to 1e-6.
+#[test]
+fn single_shooting_with_limits_matches_the_casadi_references() {
+    let run = compare(
+        "tests/reference/configs/all_limits.toml",
+        &["solver.formulation=\"single-shooting\""],
+        "all_limits",
+        1e-6,
+    );
+    run.cost_agrees("/cost", 9.91239751708198, 1e-6);
+    let run = compare(
+        &config("speed_limit"),
+        &["solver.formulation=\"single-shooting\"", "initial_guess.strategy=\"multi-start\""],
+        "speed_limit",
+        1e-6,
+    );
+    run.cost_agrees("/cost", 16.05079883938568, 1e-6);
+    assert_eq!(run.summary["starts"][run.number("/chosen_start") as usize]["guess"], "detour: obstacle 0 left");
+}

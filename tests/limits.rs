@@ -45,6 +45,20 @@ const SCENARIOS: &[Scenario] = &[
         max_speed: Some(3.2),
         max_accel_norm: Some(2.0),
     },
+    // The same with single shooting: the limits as rows on the rolled-out states.
+    Scenario {
+        config: "default",
+        sets: &[
+            "horizon.dt=0.3",
+            "limits.max_speed=3.2",
+            "limits.max_velocity=[3,2.5]",
+            "limits.max_accel_norm=2",
+            "solver.formulation=\"single-shooting\"",
+        ],
+        max_velocity: Some([3.0, 2.5]),
+        max_speed: Some(3.2),
+        max_accel_norm: Some(2.0),
+    },
 ];
 
 /// Largest values over the exact path of a trajectory CSV: per-axis |v| and |v| at the knots
@@ -250,16 +264,6 @@ fn bad_limit_values_and_a_start_beyond_a_limit_are_exit_2_with_nothing_written()
             &["start.velocity=[3,-4]", "limits.max_velocity=[5,3.5]"],
             "limits.max_velocity",
             "(largest velocity component 4 m/s > 3.5 m/s)",
-        ),
-        (
-            &["solver.formulation=\"single-shooting\"", "limits.max_speed=3"],
-            "limits.max_speed",
-            "is not supported with solver.formulation = \"single-shooting\"",
-        ),
-        (
-            &["solver.formulation=\"single-shooting\"", "limits.max_accel_norm=3"],
-            "limits.max_accel_norm",
-            "solver.formulation = \"multiple-shooting\"",
         ),
         (&["limits.max_jerk=3"], "max_jerk", ""),
     ];

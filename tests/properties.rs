@@ -25,7 +25,8 @@
 //!    `cargo test` runs 300 cases with N ≤ 60; the ignored test runs 3000 with N ≤ 200:
 //!    `cargo test --release --test properties -- --ignored --nocapture random_valid_problems_solve_cleanly_3000`.
 //!    `random_problems_with_limits_keep_them_on_the_exact_path`: the same problems with random
-//!    `limits.max_velocity`, `max_speed` and `max_accel_norm` (120 cases, N ≤ 40): every converged
+//!    `limits.max_velocity`, `max_speed` and `max_accel_norm` (120 cases, N ≤ 40, either
+//!    formulation): every converged
 //!    solution keeps each limit on its exact path, the dynamics and the independent J, and each
 //!    limit is active in at least a tenth of the cases.
 //! 2. Random single-key mutations of valid config documents (in the file and as `--set`):
@@ -525,7 +526,8 @@ fn random_valid_problems_meet_every_property_to_1e9_without_bound_relaxation() {
 }
 
 /// Random valid problems with random hard limits (`limits.max_velocity`, `max_speed`,
-/// `max_accel_norm`, each present one time in two, 0.5..5), the start velocity scaled into them:
+/// `max_accel_norm`, each present one time in two, 0.5..5), the start velocity scaled into them,
+/// solved by either formulation (single shooting one time in two):
 /// every converged solution keeps x_0 = start and the dynamics to 1e-9, keeps every limit on its
 /// exact path to 1e-6 relative (per-axis velocity and speed at the knots, where the continuous
 /// path's maxima are; the controls for the accelerations), its cost terms equal the independent
@@ -534,9 +536,13 @@ fn random_valid_problems_meet_every_property_to_1e9_without_bound_relaxation() {
 /// limited optima against CasADi instead.)
 fn limited_problem(max_steps: usize) -> impl Strategy<Value = Problem> {
     let limit = || prop::option::of(0.5..5.0f64);
-    (problem(max_steps), prop::option::of(prop::array::uniform2(0.5..5.0f64)), limit(), limit()).prop_map(
-        |(mut p, max_velocity, max_speed, max_accel_norm)| {
+    let limits = (prop::option::of(prop::array::uniform2(0.5..5.0f64)), limit(), limit());
+    (problem(max_steps), limits, any::<bool>()).prop_map(
+        |(mut p, (max_velocity, max_speed, max_accel_norm), single_shooting)| {
             p.limits = Limits { max_velocity, max_speed, max_accel_norm };
+            if single_shooting {
+                p.formulation = plan::model::problem::Formulation::SingleShooting;
+            }
             let v = [p.start[2], p.start[3]];
             let mut scale = 1.0f64;
             if let Some(b) = max_velocity {

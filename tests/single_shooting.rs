@@ -408,3 +408,134 @@ fn timing_single_vs_multiple_shooting() {
         println!("      | wall {multiple_wall:.4} s (incl. setup)         | wall {single_wall:.4} s (incl. setup)");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The hard limits on the rolled-out states (linear velocity rows, nonlinear speed rows) and on
+// the controls (norm rows).
+// ---------------------------------------------------------------------------------------------
+
+fn with_limits(mut problem: Problem) -> Problem {
+    problem.limits = plan::model::limits::Limits {
+        max_velocity: Some([2.5, 1.5]),
+        max_speed: Some(1.75),
+        max_accel_norm: Some(2.25),
+    };
+    problem
+}
+
+#[test]
+fn limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() {
+    let mut rng = Rng(20261216);
+    let mut short = Problem::seed();
+    short.steps = 3;
+    short.start[2] = 0.5;
+    for base in [Problem::seed(), short, with_samples(two_obstacles(), 3)] {
+        let problem = with_limits(base);
+        let n = problem.steps;
+        let nlp = SingleShooting::new(&problem).unwrap();
+        assert_eq!(nlp.constraints(), 2 * n + n + n);
+        assert_eq!(nlp.jacobian_nonzeros(), 2 * n * (n + 1) / 2 * 2 + 2 * n);
+        for place in [Place::Anywhere, Place::Through] {
+            let (problem, u) = random_point(&mut rng, &problem, place);
+            let nlp = SingleShooting::new(&problem).unwrap();
+            let lambda: Vec<f64> = (0..nlp.constraints()).map(|_| rng.uniform(-3.0, 3.0)).collect();
+            let failures = common::lagrangian_derivative_failures(&nlp, &u, 0.6, &lambda);
+            assert!(
+                failures.is_empty(),
+                "{place:?}, N = {n}: {} mismatch(es), the first:\n{}",
+                failures.len(),
+                failures[..failures.len().min(5)].join("\n")
+            );
+        }
+    }
+}
+
+/// The rows are the rolled-out velocities, |v_k|²/s² and |u_k|²/a², with the bounds of each.
+#[test]
+fn limit_rows_are_the_rolled_out_velocities_and_the_squared_norms() {
+    let mut problem = with_limits(Problem::seed());
+    problem.start[2] = 0.3;
+    let n = problem.steps;
+    let nlp = SingleShooting::new(&problem).unwrap();
+    let mut rng = Rng(5);
+    let (_, u) = random_point(&mut rng, &problem, Place::Anywhere);
+    let z = nlp.expand(&u);
+    let mut g = vec![f64::NAN; nlp.constraints()];
+    nlp.constraint_values(&u, &mut g);
+    let (mut lower, mut upper) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    nlp.constraint_bounds(&mut lower, &mut upper);
+    let v = |k: usize| [z[6 * k + 2], z[6 * k + 3]];
+    for k in 1..=n {
+        for i in 0..2 {
+            assert_eq!(g[2 * (k - 1) + i], v(k)[i], "velocity row of knot {k}, axis {i}");
+            let b = [2.5, 1.5][i];
+            assert_eq!((lower[2 * (k - 1) + i], upper[2 * (k - 1) + i]), (-b, b));
+        }
+        let want = (v(k)[0].powi(2) + v(k)[1].powi(2)) / 1.75f64.powi(2);
+        assert!((g[2 * n + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
+    }
+    for k in 0..n {
+        let want = (u[2 * k].powi(2) + u[2 * k + 1].powi(2)) / 2.25f64.powi(2);
+        assert!((g[3 * n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
+    }
+    assert!(lower[2 * n..].iter().all(|&l| l <= -1e19) && upper[2 * n..].iter().all(|&b| b == 1.0));
+}
+
+/// Ipopt's checker on the single-shooting NLP with every limit, at controls that leave the
+/// velocity and norm rows' gradients nonzero.
+#[test]
+fn ipopt_derivative_checker_reports_no_errors_with_the_limits() {
+    let mut problem = derivative_checker_problem();
+    problem.limits = with_limits(Problem::seed()).limits;
+    problem.start[2] = 0.2;
+    problem.start[3] = -0.1;
+    problem.guess_accel = [0.02, 0.01];
+    let nlp = SingleShooting::new(&problem).unwrap();
+    let mut rng = Rng(31);
+    let mut u: Vec<f64> = (0..nlp.variables()).map(|_| rng.uniform(-0.05, 0.05)).collect();
+    assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut u);
+}
+
+/// Both formulations find the same limited optima: every limit at once from the bang-bang
+/// guess; the speed limit alone from each other's solution (from the bang-bang guess single
+/// shooting's iterates pass the block on its other side, into a worse local optimum, J = 19.59
+/// against 16.05: a local method's start decides the homotopy class, see multi-start).
+///
+/// Ipopt relaxes constraint bounds by `bound_relax_factor` (1e-8) and, unlike variable bounds, does
+/// not project back onto them: single shooting's velocity rows may end 1e-8 beyond their bounds,
+/// where multiple shooting's are variable bounds it honours, and that moves J by λ·1e-8 (8.6e-8
+/// relative here). Without the relaxation both meet the 1e-8 agreement of the other comparisons.
+#[test]
+fn limited_optima_are_shared_by_both_formulations() {
+    let tight = |p: &Problem| {
+        let mut p = tight(p);
+        p.solver.ipopt.push(("bound_relax_factor".into(), plan::model::problem::OptionValue::Num(0.0)));
+        p
+    };
+    let mut all = Problem::seed();
+    all.dt = 0.3;
+    all.limits =
+        plan::model::limits::Limits { max_velocity: Some([3.0, 2.5]), max_speed: Some(3.2), max_accel_norm: Some(2.0) };
+    let all = tight(&all);
+    let multiple = solve_once(&all, &SolveRequest::default()).unwrap();
+    assert!(multiple.outcome.status.converged(), "{:?}", multiple.outcome);
+    let (z, outcome) = solve_single(&all);
+    assert!(outcome.status.converged(), "{outcome:?}");
+    assert_same_trajectory(&all, &z, &multiple.trajectory.z, "all limits, both from the bang-bang guess");
+
+    let mut speed = Problem::seed();
+    speed.limits.max_speed = Some(3.5);
+    let speed = tight(&speed);
+    let nlp = SingleShooting::new(&speed).unwrap();
+    let multiple = solve_once(&speed, &SolveRequest::default()).unwrap();
+    assert!(multiple.outcome.status.converged(), "{:?}", multiple.outcome);
+    let mut u = nlp.controls(&multiple.trajectory.z);
+    let outcome = ipopt::solve(&nlp, &ipopt_options(&speed, false, &[], None), &mut u, None).unwrap();
+    assert!(outcome.status.converged(), "{outcome:?}");
+    assert_same_trajectory(&speed, &nlp.expand(&u), &multiple.trajectory.z, "speed limit, single from multiple");
+    let (z, outcome) = solve_single(&speed);
+    assert!(outcome.status.converged(), "{outcome:?}");
+    let warm = solve_once_from(&speed, z.clone(), &SolveRequest::default()).unwrap();
+    assert!(warm.outcome.status.converged(), "{:?}", warm.outcome);
+    assert_same_trajectory(&speed, &z, &warm.trajectory.z, "speed limit, multiple from single");
+}

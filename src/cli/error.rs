@@ -187,7 +187,6 @@ mod tests {
                 steps: 501,
                 entries: 502_503,
             })),
-            AppError::Plan(PlanError::SingleShooting(SingleShootingError::UnsupportedLimits)),
         ];
         for err in &bad_input {
             assert_eq!(err.code(), EXIT_BAD_INPUT, "{err:?}");

@@ -108,18 +108,6 @@ mod tests {
         assert_eq!(&z[control_index(1)..control_index(1) + 2], &[1.0, -1.0], "inside the limit: untouched");
     }
 
-    #[test]
-    fn single_shooting_refuses_a_problem_with_limits_instead_of_dropping_them() {
-        let mut problem = Problem::seed();
-        problem.formulation = Formulation::SingleShooting;
-        problem.limits.max_speed = Some(3.0);
-        let z = vec![0.0; variable_count(problem.steps)];
-        match solve_once_from(&problem, z, &SolveRequest::default()) {
-            Err(PlanError::SingleShooting(SingleShootingError::UnsupportedLimits)) => {}
-            other => panic!("{other:?}"),
-        }
-    }
-
     /// Against the kinematics summed by hand from the clipped controls.
     #[test]
     fn make_exactly_feasible_clips_the_controls_and_re_rolls_every_state_from_the_start() {

@@ -2,7 +2,11 @@
 //! rolled out from `problem.start`.
 //!
 //! Variables U = [ax_0, ay_0, ax_1, ay_1, …, ax_{N−1}, ay_{N−1}] (2N), bounds |a| ≤ max_accel,
-//! no constraints (m = 0). The objective is `cost::cost_terms` on the rolled-out stage vector
+//! no constraints (m = 0) unless the limits of `model::limits` are configured: then, in this
+//! order, `max_velocity`'s linear rows v_k,i (k = 1..N, bounds ±max_velocity_i), `max_speed`'s
+//! |v_k|²/s² ≤ 1 and `max_accel_norm`'s |u_k|²/a² ≤ 1, on the rolled-out velocities
+//! v_k = v_0 + dt·Σ_{j<k} u_j (their derivatives: `jacobian_values`, `add_limit_curvature`).
+//! The objective is `cost::cost_terms` on the rolled-out stage vector
 //! z(U) = [x_0, u_0, …, u_{N−1}, x_N] (see `trajectory`), so J is the multiple-shooting J at every
 //! dynamically feasible point, bit for bit, and `expand` turns a solution into the trajectory the
 //! rest of the planner reads.
@@ -38,11 +42,12 @@ use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::model::cost::{self, HessianLayout};
 use crate::model::dynamics::Dynamics;
+use crate::model::kinematics::{DIM, VELOCITY};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{
     CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, roll_out, state_index, variable_count,
 };
-use crate::transcription::nlp::Nlp;
+use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
@@ -58,13 +63,6 @@ pub enum SingleShootingError {
         max = MAX_SINGLE_SHOOTING_STEPS
     )]
     TooManySteps { steps: usize, entries: usize },
-    /// The config refuses these (exit 2); a `Problem` built otherwise is refused here rather than
-    /// solved without its limits.
-    #[error(
-        "single shooting does not support limits.max_velocity, limits.max_speed or limits.max_accel_norm (it has \
-         no state variables or constraint rows); use solver.formulation = \"multiple-shooting\""
-    )]
-    UnsupportedLimits,
 }
 
 /// Number of entries in the full lower triangle of an n×n matrix.
@@ -109,6 +107,8 @@ struct Scratch {
     q: Vec<Matrix4<f64>>,
     /// C_k, k = 0..N (index 0 unused).
     cross: Vec<Matrix4x2<f64>>,
+    /// Σ_{k ≥ m} λ_k of the speed rows (index m = 1..N, N + 1 holds 0).
+    suffix: Vec<f64>,
 }
 
 /// The single-shooting transcription of a `Problem` (controls only; see the module docs).
@@ -127,9 +127,6 @@ impl<'p> SingleShooting<'p> {
     /// Builds the NLP; refuses horizons above `MAX_SINGLE_SHOOTING_STEPS`.
     pub fn new(problem: &'p Problem) -> Result<SingleShooting<'p>, SingleShootingError> {
         let n = problem.steps;
-        if problem.limits.any() {
-            return Err(SingleShootingError::UnsupportedLimits);
-        }
         if n > MAX_SINGLE_SHOOTING_STEPS {
             return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(CONTROL_DIM * n) });
         }
@@ -153,6 +150,7 @@ impl<'p> SingleShooting<'p> {
             hess_z: vec![0.0; layout.nonzeros()],
             q: vec![Matrix4::zeros(); n + 1],
             cross: vec![Matrix4x2::zeros(); n + 1],
+            suffix: vec![0.0; n + 2],
         };
         Ok(SingleShooting { problem, dynamics, d, layout, targets, scratch: RefCell::new(scratch) })
     }
@@ -213,11 +211,35 @@ impl Nlp for SingleShooting<'_> {
     }
 
     fn constraints(&self) -> usize {
-        0
+        let (n, l) = (self.problem.steps, &self.problem.limits);
+        let mut rows = 0;
+        if l.max_velocity.is_some() {
+            rows += DIM * n;
+        }
+        if l.max_speed.is_some() {
+            rows += n;
+        }
+        if l.max_accel_norm.is_some() {
+            rows += n;
+        }
+        rows
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        0
+        // Row k (k = 1..N) of a velocity or speed limit depends on u_0..u_{k−1}: k entries per
+        // axis, N(N+1)/2 per axis in all; a control's norm row on its own DIM entries.
+        let (n, l) = (self.problem.steps, &self.problem.limits);
+        let mut entries = 0;
+        if l.max_velocity.is_some() {
+            entries += DIM * triangle(n);
+        }
+        if l.max_speed.is_some() {
+            entries += DIM * triangle(n);
+        }
+        if l.max_accel_norm.is_some() {
+            entries += DIM * n;
+        }
+        entries
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -233,7 +255,21 @@ impl Nlp for SingleShooting<'_> {
         }
     }
 
-    fn constraint_bounds(&self, _lower: &mut [f64], _upper: &mut [f64]) {}
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        let (n, l) = (self.problem.steps, &self.problem.limits);
+        let mut row = 0;
+        if let Some(bound) = l.max_velocity {
+            for _ in 1..=n {
+                for b in bound {
+                    (lower[row], upper[row]) = (-b, b);
+                    row += 1;
+                }
+            }
+        }
+        // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1.
+        lower[row..].fill(-INFINITE_BOUND);
+        upper[row..].fill(1.0);
+    }
 
     fn objective(&self, x: &[f64]) -> f64 {
         let mut scratch = self.scratch.borrow_mut();
@@ -258,11 +294,111 @@ impl Nlp for SingleShooting<'_> {
         }
     }
 
-    fn constraint_values(&self, _x: &[f64], _g: &mut [f64]) {}
+    /// The limit rows on the rolled-out velocities (see the module docs): v_k,i for
+    /// `max_velocity`, then |v_k|²/s², then |u_k|²/a².
+    fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
+        let (n, l) = (self.problem.steps, &self.problem.limits);
+        if !l.any() {
+            return;
+        }
+        let mut scratch = self.scratch.borrow_mut();
+        self.rollout(x, &mut scratch.z);
+        let z = &scratch.z;
+        let velocity = |k: usize| &z[state_index(k) + VELOCITY..state_index(k) + VELOCITY + DIM];
+        let mut row = 0;
+        if l.max_velocity.is_some() {
+            for k in 1..=n {
+                g[row..row + DIM].copy_from_slice(velocity(k));
+                row += DIM;
+            }
+        }
+        if let Some(s) = l.max_speed {
+            for k in 1..=n {
+                g[row] = velocity(k).iter().map(|v| v * v).sum::<f64>() / (s * s);
+                row += 1;
+            }
+        }
+        if let Some(a) = l.max_accel_norm {
+            for k in 0..n {
+                g[row] = x[CONTROL_DIM * k..CONTROL_DIM * (k + 1)].iter().map(|u| u * u).sum::<f64>() / (a * a);
+                row += 1;
+            }
+        }
+    }
 
-    fn jacobian_structure(&self, _rows: &mut [i32], _cols: &mut [i32]) {}
+    /// Velocity and speed rows k = 1..N: the entries (row, u_j,i) for j < k, axis by axis; norm
+    /// rows: (row, u_k,i). `jacobian_values` walks the same order.
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        let (n, l) = (self.problem.steps, &self.problem.limits);
+        let (mut e, mut row) = (0, 0);
+        let mut push = |r: usize, c: usize| {
+            rows[e] = r as i32;
+            cols[e] = c as i32;
+            e += 1;
+        };
+        if l.max_velocity.is_some() {
+            for k in 1..=n {
+                for i in 0..DIM {
+                    for j in 0..k {
+                        push(row, CONTROL_DIM * j + i);
+                    }
+                    row += 1;
+                }
+            }
+        }
+        if l.max_speed.is_some() {
+            for k in 1..=n {
+                for i in 0..DIM {
+                    for j in 0..k {
+                        push(row, CONTROL_DIM * j + i);
+                    }
+                }
+                row += 1;
+            }
+        }
+        if l.max_accel_norm.is_some() {
+            for k in 0..n {
+                for i in 0..CONTROL_DIM {
+                    push(row, CONTROL_DIM * k + i);
+                }
+                row += 1;
+            }
+        }
+    }
 
-    fn jacobian_values(&self, _x: &[f64], _values: &mut [f64]) {}
+    /// ∂v_k,i/∂u_j,i = dt for j < k; ∂(|v_k|²/s²)/∂u_j,i = 2 v_k,i dt/s²; ∂(|u_k|²/a²)/∂u_k,i = 2u_k,i/a².
+    fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
+        let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
+        if !l.any() {
+            return;
+        }
+        let mut e = 0;
+        if l.max_velocity.is_some() {
+            let count = DIM * triangle(n);
+            values[..count].fill(dt);
+            e = count;
+        }
+        if let Some(s) = l.max_speed {
+            let mut scratch = self.scratch.borrow_mut();
+            self.rollout(x, &mut scratch.z);
+            let z = &scratch.z;
+            for k in 1..=n {
+                for i in 0..DIM {
+                    let d = 2.0 * z[state_index(k) + VELOCITY + i] * dt / (s * s);
+                    values[e..e + k].fill(d);
+                    e += k;
+                }
+            }
+        }
+        if let Some(a) = l.max_accel_norm {
+            for k in 0..n {
+                for i in 0..CONTROL_DIM {
+                    values[e] = 2.0 * x[CONTROL_DIM * k + i] / (a * a);
+                    e += 1;
+                }
+            }
+        }
+    }
 
     /// The full lower triangle, row by row: (0,0), (1,0), (1,1), (2,0), …
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -277,7 +413,7 @@ impl Nlp for SingleShooting<'_> {
         debug_assert_eq!(e, self.hessian_nonzeros());
     }
 
-    fn hessian_values(&self, x: &[f64], obj_factor: f64, _lambda: &[f64], values: &mut [f64]) {
+    fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
         let n = self.problem.steps;
         let scratch = &mut *self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
@@ -332,6 +468,44 @@ impl Nlp for SingleShooting<'_> {
         for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
             if let Target::Control { slot } = t {
                 values[slot] += v;
+            }
+        }
+        self.add_limit_curvature(lambda, &mut scratch.suffix, values);
+    }
+}
+
+impl SingleShooting<'_> {
+    /// The limits' λ-weighted curvature in the Hessian of the Lagrangian (the velocity rows are
+    /// linear): a speed row k adds (2dt²/s²)·λ_k to every (u_j,i, u_l,i) with j, l < k, so entry
+    /// (u_j,i, u_l,i), l ≤ j, gets (2dt²/s²)·Σ_{k>j} λ_k (a suffix sum: O(N²) in all); a norm row
+    /// adds 2λ_k/a² to u_k's diagonal.
+    fn add_limit_curvature(&self, lambda: &[f64], suffix: &mut [f64], values: &mut [f64]) {
+        let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
+        let mut row = if l.max_velocity.is_some() { DIM * n } else { 0 };
+        if let Some(s) = l.max_speed {
+            // suffix[m] = Σ_{k=m..N} λ of knot k's row.
+            suffix[n + 1] = 0.0;
+            for k in (1..=n).rev() {
+                suffix[k] = suffix[k + 1] + lambda[row + k - 1];
+            }
+            let scale = 2.0 * dt * dt / (s * s);
+            for j in 0..n {
+                let w = scale * suffix[j + 1];
+                for i in 0..DIM {
+                    let r = CONTROL_DIM * j + i;
+                    for m in 0..=j {
+                        values[triangle(r) + CONTROL_DIM * m + i] += w;
+                    }
+                }
+            }
+            row += n;
+        }
+        if let Some(a) = l.max_accel_norm {
+            for k in 0..n {
+                for i in 0..CONTROL_DIM {
+                    let r = CONTROL_DIM * k + i;
+                    values[triangle(r) + r] += 2.0 * lambda[row + k] / (a * a);
+                }
             }
         }
     }

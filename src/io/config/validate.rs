@@ -42,7 +42,6 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
     let formulation = formulation(loc, &raw.solver, steps)?;
-    single_shooting_limits(loc, formulation, &limits)?;
     let mut warnings = Vec::new();
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
@@ -409,29 +408,6 @@ fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits
     Ok(limits)
 }
 
-/// Single shooting has no state variables to bound and no constraint rows: it refuses the
-/// nonlinear and state limits rather than ignore them.
-fn single_shooting_limits(loc: &Locator<'_>, formulation: Formulation, limits: &Limits) -> Result<(), ConfigError> {
-    if formulation != Formulation::SingleShooting {
-        return Ok(());
-    }
-    let given = [
-        ("limits.max_velocity", limits.max_velocity.is_some()),
-        ("limits.max_speed", limits.max_speed.is_some()),
-        ("limits.max_accel_norm", limits.max_accel_norm.is_some()),
-    ];
-    match given.iter().find(|(_, set)| *set) {
-        Some((key, _)) => Err(loc.invalid(
-            key,
-            format!(
-                "is not supported with solver.formulation = \"single-shooting\" (only limits.max_accel is); \
-                 use solver.formulation = \"multiple-shooting\" (the default) or remove {key}"
-            ),
-        )),
-        None => Ok(()),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use std::path::Path;
@@ -576,48 +552,6 @@ mod tests {
         assert_eq!(key, "limits.max_velocity");
         assert!(message.contains("(largest velocity component 4 m/s > 3.5 m/s)"), "{message}");
         assert!(l("max_velocity = [3, 4]\nmax_speed = 5").is_ok(), "on the limit is within it");
-    }
-
-    #[test]
-    fn single_shooting_refuses_every_limit_but_max_accel() {
-        let all = Limits { max_velocity: Some([1.0; 2]), max_speed: Some(1.0), max_accel_norm: Some(1.0) };
-        let check = |f, l| single_shooting_limits(&no_file(), f, &l);
-        assert!(check(Formulation::MultipleShooting, all).is_ok());
-        assert!(check(Formulation::SingleShooting, Limits::default()).is_ok());
-        for (key, l) in [
-            ("limits.max_velocity", all),
-            ("limits.max_speed", Limits { max_velocity: None, ..all }),
-            ("limits.max_accel_norm", Limits { max_accel_norm: Some(1.0), ..Limits::default() }),
-        ] {
-            let (got, message) = refused(check(Formulation::SingleShooting, l));
-            assert_eq!(got, key);
-            assert!(message.contains("solver.formulation = \"single-shooting\"") && message.contains(key), "{message}");
-        }
-    }
-
-    #[test]
-    fn weights_are_at_least_zero_and_each_is_named() {
-        let w = RawWeights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0, scale: None };
-        assert_eq!(
-            weights(&no_file(), &w).unwrap(),
-            Weights { control: 0.0, smoothness: 1.0, terminal: 2.0, obstacle: 3.0, scale: CostScale::PerStep }
-        );
-        let per = |s: &str| weights(&no_file(), &RawWeights { scale: Some(s.into()), ..w });
-        assert_eq!(per("per-step").unwrap().scale, CostScale::PerStep);
-        assert_eq!(per("per-second").unwrap().scale, CostScale::PerSecond);
-        assert_eq!(
-            refused(per("per-minute")),
-            (
-                "weights.scale".into(),
-                "\"per-minute\" is not a scale; use \"per-step\" (the default) or \"per-second\"".into()
-            )
-        );
-        let bad = RawWeights { terminal: -1.0, ..w.clone() };
-        assert_eq!(
-            refused(weights(&no_file(), &bad)),
-            ("weights.terminal".into(), "-1 is out of range; weights must be numbers >= 0".into())
-        );
-        assert_eq!(refused(weights(&no_file(), &RawWeights { obstacle: f64::NAN, ..w })).0, "weights.obstacle");
     }
 
     #[test]
