@@ -141,3 +141,53 @@ fn single_shooting_matches_the_casadi_multiple_shooting_references() {
     let run = compare("tests/reference/configs/per_second.toml", &[ss], "per_second", 1e-6);
     run.cost_agrees("/cost", 13.248878784753282, 1e-8);
 }
+
+/// limits.max_speed = 3.5 on the seed (configs/speed_limit.toml; the unlimited optimum peaks at
+/// 3.99 m/s, so the limit is active on 6 knots): CasADi writes the limit plainly as
+/// |v_k|² ≤ 3.5² (plan scales its rows to |v_k|²/s² ≤ 1). Measured max difference 1.4e-10 (ay),
+/// tolerance 1e-6. Cost: plan 16.050798839438084, CasADi 16.05079883938568, to 1e-10.
+#[test]
+fn the_speed_limit_matches_the_casadi_reference() {
+    let run = compare(&config("speed_limit"), &[], "speed_limit", 1e-6);
+    run.cost_agrees("/cost", 16.05079883938568, 1e-10);
+    assert_eq!(run.summary["limits"]["max_speed"]["held"], true);
+    assert!(run.number("/limits/max_speed/reached") >= 3.5 * (1.0 - 1e-7), "the limit is active");
+}
+
+/// Every limit at once, each active at the optimum (tests/reference/configs/all_limits.toml:
+/// dt = 0.3, |v_x| ≤ 3, |v_y| ≤ 2.5, |v| ≤ 3.2, |a| ≤ 2): measured max difference 9.7e-9 (ax),
+/// tolerance 1e-6. Cost: plan 9.912397516907362, CasADi 9.91239751708198, to 1e-9.
+#[test]
+fn every_limit_at_once_matches_the_casadi_reference() {
+    let run = compare("tests/reference/configs/all_limits.toml", &[], "all_limits", 1e-6);
+    run.cost_agrees("/cost", 9.91239751708198, 1e-9);
+    for name in ["max_velocity", "max_speed", "max_accel_norm"] {
+        assert_eq!(run.summary["limits"][name]["held"], true, "{name}");
+        assert!(run.number(&format!("/limits/{name}/fraction")) >= 1.0 - 1e-7, "{name} is active");
+    }
+}
+
+/// Single shooting with the limits as rows on the rolled-out states, against the same CasADi
+/// (multiple-shooting) references: all_limits from the bang-bang guess, measured max difference
+/// 1.8e-7 (ax), cost 9.912396779683673 (7.4e-8 below CasADi's: Ipopt's 1e-8 relaxation of the
+/// velocity rows, which single shooting does not project back); speed_limit with multi-start
+/// (from the bang-bang guess single shooting passes the block on its other side, J = 19.59; the
+/// "obstacle 0 left" detour is chosen), measured 7.2e-8. Tolerance 1e-6, costs to 1e-6.
+#[test]
+fn single_shooting_with_limits_matches_the_casadi_references() {
+    let run = compare(
+        "tests/reference/configs/all_limits.toml",
+        &["solver.formulation=\"single-shooting\""],
+        "all_limits",
+        1e-6,
+    );
+    run.cost_agrees("/cost", 9.91239751708198, 1e-6);
+    let run = compare(
+        &config("speed_limit"),
+        &["solver.formulation=\"single-shooting\"", "initial_guess.strategy=\"multi-start\""],
+        "speed_limit",
+        1e-6,
+    );
+    run.cost_agrees("/cost", 16.05079883938568, 1e-6);
+    assert_eq!(run.summary["starts"][run.number("/chosen_start") as usize]["guess"], "detour: obstacle 0 left");
+}
