@@ -18,19 +18,20 @@
 #           then stopped with SIGTERM. Each 3 times.
 #
 # Usage: bench/plan_sweep.sh [--rounds R] [--plan BIN] [--only grid,optima,random,big] [--keep DIR]
-#   --rounds R   timed rounds of the grid comparison (default 5)
+#   --rounds R   timed rounds of the grid comparison (default 7)
 #   --plan BIN   the plan binary (default: a copy of target/release/plan; build it first with
 #                `cargo build --release`)
 #   --only LIST  run only these parts (optima needs grid's output of the same run)
 #   --keep DIR   work in DIR and keep it (default: a temporary directory, deleted at the end)
 # Writes bench/results/sweep/: grid_rounds.csv, grid.md, cold_results.csv, warm_results.csv,
 # optima.csv, optima.md, optima_goal_fastest.{csv,md}, random.md, random_rss.csv,
-# random_sweep.json, big.csv, big.md, big_invalid_stderr.txt, env.txt (the load log).
+# random_sweep.json, big.csv, big.md, big_invalid_stderr.txt, env.txt (the load log: started
+# afresh by a run of every part, appended to by --only).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-rounds=5
+rounds=7
 plan=""
 only="grid,optima,random,big"
 keep=""
@@ -40,7 +41,7 @@ while [ $# -gt 0 ]; do
         --plan) plan="$2"; shift 2 ;;
         --only) only="$2"; shift 2 ;;
         --keep) keep="$2"; shift 2 ;;
-        -h|--help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "plan_sweep.sh: unknown argument $1" >&2; exit 2 ;;
     esac
 done
@@ -69,12 +70,14 @@ now() { date +%s.%N; }
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 note() { echo "$(date -u +%H:%M:%S) load $(load): $*" | tee -a "$RES/env.txt" >&2; }
 
+# A run of every part starts the load log afresh; a run of some parts appends to it.
+[ "$only" = "grid,optima,random,big" ] && : >"$RES/env.txt"
 {
-    echo "# bench/plan_sweep.sh $(date -u +%Y-%m-%dT%H:%M:%SZ)"
+    echo "# bench/plan_sweep.sh --rounds $rounds --only $only: $(date -u +%Y-%m-%dT%H:%M:%SZ)"
     echo "commit $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- src ffi Cargo.toml Cargo.lock build.rs || echo ' (src modified)')"
     echo "plan $("$plan" --version | tr '\n' ' ')"
     echo "nproc $(nproc); $(grep -m1 'model name' /proc/cpuinfo | sed 's/.*: //')"
-} >"$RES/env.txt"
+} >>"$RES/env.txt"
 
 # ---------------------------------------------------------------------------------------------
 # grid: xargs recipe vs cold sweep vs warm sweep
