@@ -136,6 +136,7 @@ identical() { # XARGS_DIR SWEEP_DIR -> "same/total"
 if want grid; then
     note "grid begin ($rounds rounds + warm-up)"
     echo "round,mode,points,seconds,points_per_s,solve_points_per_s,solve_seconds,not_exit0,identical_to_xargs,load1" >"$RES/grid_rounds.csv"
+    declare -A secs=()
     for r in $(seq 0 "$rounds"); do
         if [ $((r % 2)) = 1 ]; then order="xargs cold warm"; else order="warm cold xargs"; fi
         for mode in $order; do
@@ -146,7 +147,7 @@ if want grid; then
                 warm) run_sweep "$work/warm" --warm-start neighbour ;;
             esac
             t1=$(now)
-            eval "t_$mode=\$(echo \"\$t1 - \$t0\" | bc -l)"
+            secs[$mode]=$(echo "$t1 - $t0" | bc -l)
         done
         # Checks (outside the timed part).
         x_fail=$(jq -s '[.[] | select(.exit_code != 0)] | length' "$work"/xargs/*.json)
@@ -160,12 +161,12 @@ if want grid; then
         w_solve=$(jq .timing.solve_seconds "$work/warm/sweep.json")
         l=$(cut -d' ' -f1 /proc/loadavg)
         label=$r; [ "$r" = 0 ] && label=warmup
-        awk -v r="$label" -v tx="$t_xargs" -v tc="$t_cold" -v tw="$t_warm" -v cr="$c_rate" -v wr="$w_rate" \
+        awk -v r="$label" -v tx="${secs[xargs]}" -v tc="${secs[cold]}" -v tw="${secs[warm]}" -v cr="$c_rate" -v wr="$w_rate" \
             -v cs="$c_solve" -v ws="$w_solve" -v xf="$x_fail" -v cf="$c_fail" -v wf="$w_fail" -v sc="$same_cold" -v sw="$same_warm" -v l="$l" 'BEGIN {
             printf "%s,xargs,500,%.3f,%.2f,,,%d,,%s\n", r, tx, 500 / tx, xf, l
             printf "%s,cold,500,%.3f,%.2f,%.2f,%.3f,%d,%s,%s\n", r, tc, 500 / tc, cr, cs, cf, sc, l
             printf "%s,warm,500,%.3f,%.2f,%.2f,%.3f,%d,%s,%s\n", r, tw, 500 / tw, wr, ws, wf, sw, l }' >>"$RES/grid_rounds.csv"
-        note "grid round $label: xargs ${t_xargs}s cold ${t_cold}s ($same_cold identical) warm ${t_warm}s"
+        note "grid round $label: xargs ${secs[xargs]}s cold ${secs[cold]}s ($same_cold identical) warm ${secs[warm]}s"
     done
     # A few warm points against the single run the README says they equal:
     # plan --config BASE --set … --init trajectories/(p-1).csv.
@@ -228,8 +229,9 @@ fi
 # optima: does the warm start land elsewhere than a cold start?
 # ---------------------------------------------------------------------------------------------
 if want optima; then
-    [ -d "$work/cold/trajectories" ] && [ -d "$work/warm/trajectories" ] || {
-        echo "plan_sweep.sh: optima needs the grid part of the same run (--only grid,optima)" >&2; exit 2; }
+    if [ ! -d "$work/cold/trajectories" ] || [ ! -d "$work/warm/trajectories" ]; then
+        echo "plan_sweep.sh: optima needs the grid part of the same run (--only grid,optima)" >&2; exit 2
+    fi
     python3 bench/sweep_optima.py "$work/cold" "$work/warm" "$base" "$RES/optima.csv" >"$RES/optima.md"
     cat "$RES/optima.md" >&2
     # The same 500 points with the goal fastest: chains that cross the cold start's side changes.
@@ -367,7 +369,9 @@ EOF2
         echo "$rep,random_first_record,$(echo "$t1 - $t0" | bc -l),$rc,journal" >>"$RES/big.csv"
         rm -rf "$dir"
     done
-    { head -c 1500 "$work/big_invalid.err"; echo; head -c 1500 "$work/big_zip_invalid.err"; } >"$RES/big_invalid_stderr.txt"
+    # The messages as printed, with the machine's paths shown as ROOT (the repository) and WORK.
+    { head -c 1500 "$work/big_invalid.err"; echo; head -c 1500 "$work/big_zip_invalid.err"; } |
+        sed -e "s#$work#WORK#g" -e "s#$root#ROOT#g" >"$RES/big_invalid_stderr.txt"
     # The time to the first record holds, beyond expansion and validation, the journal's creation,
     # two worker starts (each loads the spec and the base config again) and one solve.
     python3 - "$RES/big.csv" >"$RES/big.md" <<'EOF'
