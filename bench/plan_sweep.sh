@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# plan_sweep.sh: the `plan sweep` benchmark of issue 10 (BENCHMARKS.md section (viii)).
+# plan_sweep.sh: the `plan sweep` benchmark of issue 10 (BENCHMARKS.md section (ix)).
 #
 #   grid    bench/sweep/grid500.toml (N = 20, 500 points), R interleaved rounds of
 #           (a) the README's `xargs -P2` recipe: one `plan --set … -q --out … --summary …`

@@ -1,5 +1,5 @@
 """sweep_optima.py: how often `plan sweep --warm-start neighbour` lands in another local optimum
-than a cold start, point by point (BENCHMARKS.md section (viii); run by bench/plan_sweep.sh).
+than a cold start, point by point (BENCHMARKS.md section (ix); run by bench/plan_sweep.sh).
 
 Usage: python3 bench/sweep_optima.py COLD_DIR WARM_DIR BASE_CONFIG OUT.csv  > summary.md
 
