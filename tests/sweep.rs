@@ -25,6 +25,12 @@ fn spec(sandbox: &Sandbox, name: &str, weights: usize) -> String {
     )
 }
 
+/// Two sweeps' results.csv are equal but for the time column.
+fn assert_same_results(sandbox: &Sandbox, a: &str, b: &str) {
+    let read = |dir: &str| without_time(&sandbox.read_string(&format!("{dir}/results.csv")));
+    assert_eq!(read(a), read(b), "{a}/results.csv vs {b}/results.csv");
+}
+
 /// results.csv without its time column (the last).
 fn without_time(text: &str) -> String {
     text.lines().map(|l| &l[..l.rfind(',').expect("a CSV row")]).collect::<Vec<_>>().join("\n")
@@ -238,10 +244,7 @@ fn after_sigkill_resume_solves_only_the_missing_points_and_a_torn_record_is_redo
     resumed.expect_code(0).expect_stderr_contains("is torn or damaged");
     let solves = sandbox.read_string("solves.txt").lines().count();
     assert_eq!(solves, 48 - done_before, "resume solved {solves} points; {done_before} of 48 were done");
-    assert_eq!(
-        without_time(&sandbox.read_string("out/results.csv")),
-        without_time(&sandbox.read_string("whole/results.csv"))
-    );
+    assert_same_results(&sandbox, "out", "whole");
     assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
     assert!(!sandbox.entries_below().iter().any(|e| e.ends_with(".tmp")), "{:?}", sandbox.entries_below());
 }
@@ -256,10 +259,7 @@ fn after_sigint_the_finished_points_are_kept_and_resume_completes_the_sweep() {
     assert!(!sandbox.exists("out/results.csv"));
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
-    assert_eq!(
-        without_time(&sandbox.read_string("out/results.csv")),
-        without_time(&sandbox.read_string("whole/results.csv"))
-    );
+    assert_same_results(&sandbox, "out", "whole");
 }
 
 #[test]
@@ -298,10 +298,7 @@ fn shards_merge_into_the_one_machine_results_and_a_missing_shard_is_named() {
         .plan(&["sweep", &spec, "--out-dir", "out", "--merge"])
         .expect_code(0)
         .expect_stderr_contains("merged from 3 shards");
-    assert_eq!(
-        without_time(&sandbox.read_string("out/results.csv")),
-        without_time(&sandbox.read_string("whole/results.csv"))
-    );
+    assert_same_results(&sandbox, "out", "whole");
     assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
     let merged = sandbox.json("out/sweep.json");
     assert_eq!(merged["counts"], sandbox.json("whole/sweep.json")["counts"]);
@@ -462,10 +459,7 @@ fn merge_trusts_only_what_the_journals_and_files_still_say() {
     assert!(!sandbox.exists("out/results.csv"));
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "1/2", "--resume", "-q"]).expect_code(0);
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge", "-q"]).expect_code(0);
-    assert_eq!(
-        without_time(&sandbox.read_string("out/results.csv")),
-        without_time(&sandbox.read_string("whole/results.csv"))
-    );
+    assert_same_results(&sandbox, "out", "whole");
     assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
 }
 
@@ -487,10 +481,7 @@ fn an_output_the_sweep_cannot_write_stops_it_once_and_resume_finishes() {
     std::fs::remove_dir(sandbox.path().join("out/trajectories/000015.csv")).unwrap();
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
-    assert_eq!(
-        without_time(&sandbox.read_string("out/results.csv")),
-        without_time(&sandbox.read_string("whole/results.csv"))
-    );
+    assert_same_results(&sandbox, "out", "whole");
 }
 
 #[test]

@@ -201,7 +201,13 @@ fn parse_distance(arg: &str) -> Result<f64, String> {
 /// The command line, or the usage error (`plan: error: …`, exit 2). `--help` and `--version`
 /// print on standard output and exit 0 here.
 pub(crate) fn parse(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Result<Cli, AppError> {
-    match Cli::try_parse_from(args) {
+    parse_as(args)
+}
+
+/// A clap command line (`plan`'s or `plan sweep`'s), with `--help`, `--version` and usage
+/// errors handled as [`parse`] describes.
+pub(crate) fn parse_as<P: Parser>(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Result<P, AppError> {
+    match P::try_parse_from(args) {
         Ok(cli) => Ok(cli),
         Err(e) => {
             use clap::error::ErrorKind;

@@ -261,19 +261,7 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> Result<ExitCode, 
 }
 
 fn parse(args: impl IntoIterator<Item = OsString>) -> Result<SweepCli, AppError> {
-    let argv = std::iter::once(OsString::from("plan sweep")).chain(args);
-    match SweepCli::try_parse_from(argv) {
-        Ok(cli) => Ok(cli),
-        Err(e) => {
-            use clap::error::ErrorKind;
-            match e.kind() {
-                ErrorKind::DisplayHelp
-                | ErrorKind::DisplayVersion
-                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
-                _ => Err(AppError::Usage(crate::cli::args::clap_message(&e))),
-            }
-        }
-    }
+    crate::cli::args::parse_as(std::iter::once(OsString::from("plan sweep")).chain(args))
 }
 
 #[cfg(test)]
