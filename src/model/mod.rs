@@ -10,4 +10,5 @@ pub mod limits;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
+pub mod routes;
 pub mod trajectory;
