@@ -1,7 +1,9 @@
 //! The seed's starting point, generalised to be invariant under translation and mirroring; used
-//! by the strategies and by the transcriptions' `initial_guess`.
+//! by the strategies and by the transcriptions' `initial_guess`. Also the starting point that
+//! follows a route of the global front-end (`route_guess`).
 
-use crate::model::kinematics::{CONTROL_DIM, POSITION, STATE_DIM};
+use crate::model::dynamics::Dynamics;
+use crate::model::kinematics::{CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 
@@ -30,11 +32,104 @@ pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
     z
 }
 
+/// Of the acceleration limit, the share a route's speed profile plans with (the rest is left for
+/// the turns at the corners).
+pub const ROUTE_PROFILE_ACCEL_SHARE: f64 = 0.5;
+
+/// Arc length along a route at time t of a horizon T: a trapezoidal speed profile (accelerate at
+/// a, cruise, brake at a) that covers `length` in T, with a the smaller of
+/// `ROUTE_PROFILE_ACCEL_SHARE` × the tightest acceleration limit and what covering `length` at
+/// all needs (then the profile is a triangle at 4·length/T², beyond the limit: the solver has
+/// to shorten the route or give up the goal).
+fn trapezoid(length: f64, horizon: f64, accel_limit: f64) -> impl Fn(f64) -> f64 {
+    let needed = 4.0 * length / (horizon * horizon);
+    let a = (ROUTE_PROFILE_ACCEL_SHARE * accel_limit).max(needed);
+    // Cruise speed v with accel time v/a: length = v·(T − v/a).
+    let v = 0.5 * (a * horizon - ((a * horizon).powi(2) - 4.0 * a * length).max(0.0).sqrt());
+    let ta = if a > 0.0 { v / a } else { 0.0 };
+    move |t: f64| {
+        let t = t.clamp(0.0, horizon);
+        if t < ta {
+            0.5 * a * t * t
+        } else if t <= horizon - ta {
+            0.5 * a * ta * ta + v * (t - ta)
+        } else {
+            let r = horizon - t;
+            length - 0.5 * a * r * r
+        }
+    }
+}
+
+/// The point at arc length `s` along the polyline `points`.
+fn along(points: &[Point], s: f64) -> Point {
+    let mut s = s.max(0.0);
+    for w in points.windows(2) {
+        let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        if s <= l && l > 0.0 {
+            let f = s / l;
+            return std::array::from_fn(|i| w[0][i] + f * (w[1][i] - w[0][i]));
+        }
+        s -= l;
+    }
+    points[points.len() - 1]
+}
+
+/// A starting trajectory along the polyline `waypoints` (start, corners, goal), consistent with
+/// the dynamics: the targets q_k are the polyline at the arc length of a trapezoidal speed
+/// profile (`trapezoid`) at t_k; the controls are chosen step by step to bring the rolled-out
+/// state closest to (q_{k+1}, w_{k+1}) (w: the central-difference target velocity, the goal
+/// velocity at the end), u_k = −(2·A + 4·dt·B)/(5·dt²) per axis with A = p_k + v_k·dt − q_{k+1},
+/// B = v_k − w_{k+1} (the minimiser of |p_{k+1} − q_{k+1}|² + dt²·|v_{k+1} − w_{k+1}|²; the
+/// tracking error then decays by 0.6 per step), clipped to `limits.max_accel` and
+/// `limits.max_accel_norm`; the states are the exact roll-out of those controls from the start
+/// state, so the multiple-shooting defects are zero and single shooting sees the same path.
+pub fn route_guess(problem: &Problem, waypoints: &[Point]) -> Vec<f64> {
+    let n = problem.steps;
+    let dt = problem.dt;
+    let horizon = n as f64 * dt;
+    let length: f64 = waypoints.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+    let mut accel_limit = problem.max_accel.iter().copied().fold(f64::INFINITY, f64::min);
+    if let Some(a) = problem.limits.max_accel_norm {
+        accel_limit = accel_limit.min(a);
+    }
+    let s = trapezoid(length, horizon, accel_limit);
+    let q: Vec<Point> = (0..=n).map(|k| along(waypoints, s(k as f64 * dt))).collect();
+    let w = |k: usize| -> [f64; DIM] {
+        if k >= n {
+            return std::array::from_fn(|i| problem.goal[VELOCITY + i]);
+        }
+        std::array::from_fn(|i| (q[k + 1][i] - q[k - 1][i]) / (2.0 * dt))
+    };
+    let dynamics = Dynamics::new(dt);
+    let mut z = vec![0.0; variable_count(n)];
+    let mut x = problem.start;
+    z[state_index(0)..state_index(0) + STATE_DIM].copy_from_slice(&x);
+    for k in 0..n {
+        let target = w(k + 1);
+        let mut u: [f64; CONTROL_DIM] = std::array::from_fn(|i| {
+            let a = x[POSITION + i] + x[VELOCITY + i] * dt - q[k + 1][i];
+            let b = x[VELOCITY + i] - target[i];
+            (-(2.0 * a + 4.0 * dt * b) / (5.0 * dt * dt)).clamp(-problem.max_accel[i], problem.max_accel[i])
+        });
+        if let Some(limit) = problem.limits.max_accel_norm {
+            let norm = u.iter().map(|c| c * c).sum::<f64>().sqrt();
+            if norm > limit {
+                u = u.map(|c| c * limit / norm);
+            }
+        }
+        z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(&u);
+        x = dynamics.step(&x, &u);
+        z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+    }
+    z
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     //! Also the translation and mirroring helpers the strategy's guess tests share.
     use super::*;
     use crate::model::clearance::Rect;
+    use crate::model::kinematics::State;
 
     /// The problem seen through x ↦ m ⊙ x + offset (m_i = ±1).
     pub(crate) fn transformed(p: &Problem, m: [f64; 2], offset: [f64; 2]) -> Problem {
@@ -78,6 +173,44 @@ pub(crate) mod tests {
         for (i, (x, y)) in a.iter().zip(b).enumerate() {
             assert!((x - y).abs() <= tol * (1.0 + x.abs()), "{what}: entry {i}: {x} vs {y}");
         }
+    }
+
+    #[test]
+    fn a_route_guess_rolls_out_exactly_within_the_limits_and_follows_the_route() {
+        let mut p = Problem::seed();
+        p.steps = 40;
+        p.limits.max_accel_norm = Some(2.5);
+        let route = [[0.0, 0.0], [6.5, 2.2], [10.0, 8.0]];
+        let z = route_guess(&p, &route);
+        let d = Dynamics::new(p.dt);
+        for k in 0..p.steps {
+            let x: State = std::array::from_fn(|i| z[state_index(k) + i]);
+            let u: [f64; 2] = std::array::from_fn(|i| z[control_index(k) + i]);
+            let next: State = std::array::from_fn(|i| z[state_index(k + 1) + i]);
+            assert_close(&next, &d.step(&x, &u), 1e-12, &format!("the dynamics at step {k}"));
+            assert!(u.iter().all(|c| c.abs() <= 3.0) && u[0].hypot(u[1]) <= 2.5 + 1e-12, "u_{k} = {u:?}");
+        }
+        assert_eq!(&z[0..4], &p.start);
+        // It ends near the goal and at rest, having passed close to the corner (6.5, 2.2).
+        let end = state_index(p.steps);
+        assert!((z[end] - 10.0).hypot(z[end + 1] - 8.0) < 0.3, "{:?}", &z[end..end + 4]);
+        assert!(z[end + 2].hypot(z[end + 3]) < 0.3, "{:?}", &z[end..end + 4]);
+        let corner = (0..=p.steps)
+            .map(|k| (z[state_index(k)] - 6.5).hypot(z[state_index(k) + 1] - 2.2))
+            .fold(f64::INFINITY, f64::min);
+        assert!(corner < 0.5, "closest to the corner: {corner}");
+    }
+
+    #[test]
+    fn the_trapezoid_covers_the_length_within_the_share_of_the_limit() {
+        let s = trapezoid(10.0, 10.0, 3.0);
+        assert!((s(10.0) - 10.0).abs() < 1e-12 && s(0.0) == 0.0);
+        // a = 1.5: cruise v = (15 − √(225 − 60))/2.
+        let v = 0.5 * (15.0 - 165f64.sqrt());
+        assert!(((s(5.0) - s(4.9)) / 0.1 - v).abs() < 1e-9);
+        // Too long to cover at the limit: a triangle at 4·L/T².
+        let s = trapezoid(100.0, 5.0, 3.0);
+        assert!((s(2.5) - 50.0).abs() < 1e-9 && (s(5.0) - 100.0).abs() < 1e-9);
     }
 
     #[test]
