@@ -389,6 +389,7 @@ impl Summary {
             strategy: match problem.strategy {
                 Strategy::BangBang => "bang-bang",
                 Strategy::MultiStart => "multi-start",
+                Strategy::Global { .. } => "global",
             },
             chosen_start: plan.chosen,
             starts,

@@ -74,6 +74,9 @@ pub enum Strategy {
     BangBang,
     /// The seed start plus detours around each obstacle on each side; the cheapest converged wins.
     MultiStart,
+    /// The seed start plus up to `routes` homotopy-distinct shortest routes through the free
+    /// space (`model::routes`); the cheapest converged collision-free result wins.
+    Global { routes: usize },
 }
 
 /// Which transcription is handed to Ipopt (`solver.formulation`).

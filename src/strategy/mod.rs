@@ -17,14 +17,15 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use crate::model::clearance::Obstacles;
-use crate::model::guess::bang_bang_guess;
+use crate::model::guess::{bang_bang_guess, route_guess};
 use crate::model::problem::{OptionValue, Problem, Strategy};
+use crate::model::routes::{find_routes, route_margin};
 use crate::solver::ipopt::IpoptError;
 use crate::solver::status::SolveStatus;
 use crate::strategy::guesses::detour_guesses;
 use crate::strategy::refine::refine_start;
-use crate::strategy::result::{Plan, RefinementStop};
-use crate::strategy::select::choose;
+use crate::strategy::result::{Plan, RefinementStop, RouteSearch};
+use crate::strategy::select::{choose, choose_collision_free};
 use crate::transcription::single_shooting::SingleShootingError;
 
 /// Why a strategy produced no plan at all. (A solve that ends without converging is no error:
@@ -67,7 +68,9 @@ impl SolveRequest<'_> {
 }
 
 /// Plans: every start of the configured strategy (with `ensure_clearance` rounds,
-/// `refine::refine_start`), then the best start (`select::choose`: converged; goal and margin
+/// `refine::refine_start`; with `"global"` the seed guess then one start per route,
+/// `model::routes`, chosen by `select::choose_collision_free`),
+/// then the best start (`select::choose`: converged; goal and margin
 /// reached; margin reached; within a rank the cheapest by the configured J, ties to the earlier
 /// start, so the seed guess wins when it is as good). With a deadline, no start or round begins
 /// once it has passed (`timed_out`). The union of the obstacles is built once, here.
@@ -78,8 +81,18 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanE
         None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),
     };
     let mut guesses = vec![first];
-    if problem.strategy == Strategy::MultiStart && !problem.obstacles.is_empty() {
-        guesses.extend(detour_guesses(problem));
+    let mut routes = None;
+    match problem.strategy {
+        Strategy::MultiStart if !problem.obstacles.is_empty() => guesses.extend(detour_guesses(problem)),
+        Strategy::Global { routes: wanted } => {
+            let search = route_search(problem, wanted, guesses.len());
+            for (i, r) in search.routes.iter().enumerate() {
+                let description = format!("route {i} ({:.3} m)", r.length);
+                guesses.push((description, route_guess(problem, &r.waypoints)));
+            }
+            routes = Some(search);
+        }
+        _ => {}
     }
     let mut starts = Vec::with_capacity(guesses.len());
     let mut timed_out = false;
@@ -100,7 +113,18 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanE
             break;
         }
     }
-    let chosen = choose(&starts);
+    let chosen = if routes.is_some() { choose_collision_free(&starts) } else { choose(&starts) };
     let solve_seconds = starts.iter().flat_map(|s| &s.rounds).map(|r| r.solve_seconds).sum();
-    Ok(Plan { starts, chosen, solve_seconds, timed_out })
+    Ok(Plan { starts, chosen, solve_seconds, timed_out, routes })
+}
+
+/// The global front-end's routes for `problem` (`model::routes::find_routes`: obstacles grown by
+/// `penalty.ensure_clearance`, else by the default tied to their size), the first of which
+/// becomes start `first_start`.
+fn route_search(problem: &Problem, wanted: usize, first_start: usize) -> RouteSearch {
+    let margin = route_margin(&problem.obstacles, problem.ensure_clearance);
+    let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
+    let (s, g) = ([problem.start[0], problem.start[1]], [problem.goal[0], problem.goal[1]]);
+    let routes = find_routes(&problem.obstacles, s, g, margin, wanted);
+    RouteSearch { margin, margin_from, routes, first_start }
 }

@@ -4,6 +4,7 @@
 use serde::Serialize;
 
 use crate::model::cost::CostTerms;
+use crate::model::routes::Route;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
 use crate::solver::ipopt::SolveOutcome;
 use crate::solver::status::SolveStatus;
@@ -124,6 +125,20 @@ pub struct Plan {
     /// The `--max-seconds` budget ran out: a solve was cut short (status `max_cpu_time`) or a
     /// round or start was not begun. The run is a timeout even if the chosen start converged.
     pub timed_out: bool,
+    /// With `initial_guess.strategy = "global"`: what the front-end found.
+    pub routes: Option<RouteSearch>,
+}
+
+/// The global front-end's result: the margin the obstacles were grown by and the routes, route i
+/// being start `first_start + i` (when that start was run: a spent budget stops the starts).
+#[derive(Debug, Clone)]
+pub struct RouteSearch {
+    pub margin: f64,
+    /// `"penalty.ensure_clearance"` or `"default"` (`model::routes::route_margin`).
+    pub margin_from: &'static str,
+    /// Empty when the grown free space does not connect start and goal.
+    pub routes: Vec<Route>,
+    pub first_start: usize,
 }
 
 impl Plan {

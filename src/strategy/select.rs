@@ -13,10 +13,27 @@ fn rank(s: &Start) -> (bool, bool, bool) {
     (s.converged(), s.converged() && s.clear && s.goal_reached, s.converged() && s.clear)
 }
 
+/// `rank` for `"global"`: the exact path must also be collision-free (path clearance ≥ 0) to
+/// count as clear.
+fn rank_collision_free(s: &Start) -> (bool, bool, bool) {
+    let free = s.path_clearance.is_none_or(|d| d >= 0.0);
+    (s.converged(), s.converged() && s.clear && free && s.goal_reached, s.converged() && s.clear && free)
+}
+
 /// The index of the best start by `rank` (converged; goal and margin reached; margin reached)
 /// and, within a rank, the cheapest by the configured J (`Start::cost`); ties, and costs within
 /// `SAME_OPTIMUM_RELATIVE_COST`, go to the earlier start. 0 for an empty list.
 pub(crate) fn choose(starts: &[Start]) -> usize {
+    choose_by(starts, rank)
+}
+
+/// `choose` with `rank_collision_free`: `"global"`'s winner is the cheapest converged start
+/// whose exact path is clear of every obstacle (and keeps the margin and reaches the goal).
+pub(crate) fn choose_collision_free(starts: &[Start]) -> usize {
+    choose_by(starts, rank_collision_free)
+}
+
+fn choose_by(starts: &[Start], rank: fn(&Start) -> (bool, bool, bool)) -> usize {
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
         let best = &starts[chosen];
@@ -81,5 +98,23 @@ mod tests {
         // Among starts that all failed, the first is kept whatever the cost.
         assert_eq!(choose(&[start(false, false, false, 10.0), start(false, false, false, 1.0)]), 0);
         assert_eq!(choose(&[]), 0);
+    }
+
+    #[test]
+    fn global_prefers_a_collision_free_path_to_a_cheaper_colliding_one() {
+        let colliding = || {
+            let mut s = start(true, true, true, 1.0);
+            s.path_clearance = Some(-0.2);
+            s
+        };
+        let mut free = start(true, true, true, 5.0);
+        free.path_clearance = Some(0.0);
+        assert_eq!(choose(&[colliding(), free.clone()]), 0, "multi-start keeps its rule");
+        assert_eq!(choose_collision_free(&[colliding(), free.clone()]), 1);
+        assert_eq!(choose_collision_free(&[free.clone(), colliding()]), 0);
+        // Among clear ones the cheapest; without obstacles every path is free.
+        let mut cheaper = start(true, true, true, 4.0);
+        cheaper.path_clearance = None;
+        assert_eq!(choose_collision_free(&[colliding(), free, cheaper]), 2);
     }
 }

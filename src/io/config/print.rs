@@ -156,13 +156,18 @@ fn initial_guess_table(
     strategy: &Strategy,
     from_csv: Option<&Path>,
 ) -> Result<(), ConfigError> {
-    let strategy = match strategy {
-        Strategy::BangBang => "bang-bang",
-        Strategy::MultiStart => "multi-start",
+    let (name, routes) = match strategy {
+        Strategy::BangBang => ("bang-bang", String::new()),
+        Strategy::MultiStart => ("multi-start", String::new()),
+        Strategy::Global { routes } => ("global", format!("\nroutes = {routes}")),
     };
     push_line(
         t,
-        format!("[initial_guess]\naccel = {}\nstrategy = {}", pair(guess_accel[0], guess_accel[1]), quoted(strategy)),
+        format!(
+            "[initial_guess]\naccel = {}\nstrategy = {}{routes}",
+            pair(guess_accel[0], guess_accel[1]),
+            quoted(name)
+        ),
     );
     push_line(
         t,

@@ -90,6 +90,8 @@ pub struct RawPenalty {
 pub struct RawInitialGuess {
     pub accel: Option<Vec<f64>>,
     pub strategy: Option<String>,
+    /// `initial_guess.routes`: how many routes `"global"` tries (1..=64, default 8).
+    pub routes: Option<i64>,
     /// A trajectory CSV written by plan; relative paths are relative to the config file.
     pub from_csv: Option<PathBuf>,
 }

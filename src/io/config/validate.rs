@@ -10,6 +10,7 @@ use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
     Strategy, Weights,
 };
+use crate::model::routes::{DEFAULT_ROUTES, MAX_ROUTE_OBSTACLES, MAX_ROUTES};
 use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
 use super::Loaded;
@@ -41,6 +42,15 @@ pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, Con
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
+    if matches!(strategy, Strategy::Global { .. }) && obstacles.len() > MAX_ROUTE_OBSTACLES {
+        return Err(loc.invalid(
+            "initial_guess.strategy",
+            format!(
+                "\"global\" searches the free space of at most {MAX_ROUTE_OBSTACLES} obstacles, not {}; use \"multi-start\"",
+                obstacles.len()
+            ),
+        ));
+    }
     let formulation = formulation(loc, &raw.solver, steps)?;
     let mut warnings = Vec::new();
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
@@ -219,13 +229,31 @@ fn initial_guess(loc: &Locator<'_>, raw: &RawInitialGuess) -> Result<([f64; 2], 
     let strategy = match raw.strategy.as_deref() {
         None | Some("bang-bang") => Strategy::BangBang,
         Some("multi-start") => Strategy::MultiStart,
+        Some("global") => {
+            let routes = raw.routes.unwrap_or(DEFAULT_ROUTES as i64);
+            if !(1..=MAX_ROUTES as i64).contains(&routes) {
+                return Err(loc.invalid(
+                    "initial_guess.routes",
+                    format!("{routes} routes: it must be an integer from 1 to {MAX_ROUTES}"),
+                ));
+            }
+            Strategy::Global { routes: routes as usize }
+        }
         Some(other) => {
             return Err(loc.invalid(
                 "initial_guess.strategy",
-                format!("\"{other}\" is not a strategy; use \"bang-bang\" (the default) or \"multi-start\""),
+                format!(
+                    "\"{other}\" is not a strategy; use \"bang-bang\" (the default), \"multi-start\" or \"global\""
+                ),
             ));
         }
     };
+    if raw.routes.is_some() && !matches!(strategy, Strategy::Global { .. }) {
+        return Err(loc.invalid(
+            "initial_guess.routes",
+            "only \"global\" tries routes; set initial_guess.strategy = \"global\" or remove the key".to_string(),
+        ));
+    }
     Ok((guess_accel, strategy))
 }
 
@@ -640,7 +668,7 @@ mod tests {
         let guess = |accel: Option<Vec<f64>>, strategy: Option<&str>| {
             initial_guess(
                 &no_file(),
-                &RawInitialGuess { accel, strategy: strategy.map(str::to_string), from_csv: None },
+                &RawInitialGuess { accel, strategy: strategy.map(str::to_string), routes: None, from_csv: None },
             )
         };
         assert_eq!(guess(None, None).unwrap(), ([1.5, 1.5], Strategy::BangBang));
@@ -650,7 +678,7 @@ mod tests {
             refused(guess(None, Some("random"))),
             (
                 "initial_guess.strategy".into(),
-                "\"random\" is not a strategy; use \"bang-bang\" (the default) or \"multi-start\"".into()
+                "\"random\" is not a strategy; use \"bang-bang\" (the default), \"multi-start\" or \"global\"".into()
             )
         );
         assert_eq!(refused(guess(Some(vec![1.0, 2.0, 3.0]), None)).0, "initial_guess.accel");
