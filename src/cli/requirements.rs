@@ -56,6 +56,18 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
             unit: "m",
         });
     }
+    // "global" promises a route around the obstacles; where the grown free space has none, the
+    // trajectory returned (the seed guess's) is no such route, which must not pass as a success.
+    if let Some(routes) = &summary.routes {
+        out.push(Requirement {
+            name: "route",
+            asked_by: "initial_guess.strategy",
+            threshold: 1.0,
+            measured: routes.len() as f64,
+            bound: Bound::AtLeast,
+            unit: "routes",
+        });
+    }
     // ensure_clearance buys clearance with cost; a result that gave up the goal for it is not a
     // success, so it implies the goal requirement.
     let goal_asked_by = if cli.require_goal {
@@ -222,6 +234,21 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
             Some(report) => format!("{}: {}", r.asked_by, limit_excess(report)),
             None => format!("{}: the limit was exceeded ({} times it)", r.asked_by, fixed(r.measured, 6)),
         },
+        "route" => {
+            let (margin, from) = summary.route_search.as_ref().map_or((0.0, "default"), |r| (r.margin, r.margin_from));
+            let from = if from == "default" {
+                "the default, a quarter of the shortest obstacle side; penalty.ensure_clearance sets it".to_string()
+            } else {
+                from.to_string()
+            };
+            format!(
+                "{} = \"global\": no route: with the obstacles grown by {} m ({from}) the free space does not \
+                 connect start.position and goal.position; the trajectory returned is the seed guess's solve, \
+                 not a route around the obstacles",
+                r.asked_by,
+                exact(margin)
+            )
+        }
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
             r.asked_by,

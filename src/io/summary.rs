@@ -128,6 +128,45 @@ pub struct StartJson {
     pub rounds: Vec<RoundJson>,
 }
 
+/// `"global"`'s front-end, as listed in the summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RouteSearchJson {
+    /// How far the obstacles were grown, m.
+    #[serde(serialize_with = "number")]
+    pub margin: f64,
+    /// `"penalty.ensure_clearance"` or `"default"`.
+    pub margin_from: &'static str,
+    /// Whether the grown free space connects start and goal (some route was found).
+    pub connected: bool,
+    /// The route whose start was chosen (absent when the seed guess won or there is no route).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen_route: Option<usize>,
+}
+
+/// One route of `"global"` and what its start's solve made of it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RouteJson {
+    pub route: usize,
+    /// Index into `starts` of its start (absent when the budget ran out before it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<usize>,
+    #[serde(serialize_with = "number")]
+    pub length: f64,
+    pub waypoints: Vec<[f64; DIM]>,
+    /// Per obstacle in config order: `"left"`, `"right"` (`model::routes::Route::sides`).
+    pub sides: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub converged: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub cost: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub path_clearance: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_reached: Option<bool>,
+}
+
 /// Every wall-clock time of the run (the only fields that differ between identical runs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Timing {
@@ -308,6 +347,12 @@ pub struct Summary {
     /// Index into `starts` of the start whose trajectory was returned.
     pub chosen_start: usize,
     pub starts: Vec<StartJson>,
+    /// With `"global"` only: the front-end's margin and outcome.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route_search: Option<RouteSearchJson>,
+    /// With `"global"` only: every route, shortest first (empty when there is none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub routes: Option<Vec<RouteJson>>,
     pub steps: usize,
     #[serde(serialize_with = "number")]
     pub dt: f64,
@@ -349,6 +394,40 @@ impl Summary {
                 rounds: rounds(&s.rounds),
             })
             .collect();
+        let (route_search, routes) = match &plan.routes {
+            None => (None, None),
+            Some(search) => {
+                let list: Vec<RouteJson> = search
+                    .routes
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| {
+                        let index = search.first_start + i;
+                        let s = plan.starts.get(index);
+                        RouteJson {
+                            route: i,
+                            start: s.map(|_| index),
+                            length: r.length,
+                            waypoints: r.waypoints.clone(),
+                            sides: r.sides(),
+                            status: s.map(|s| s.solution.outcome.status.name()),
+                            converged: s.map(|s| s.converged()),
+                            cost: s.map(|s| s.cost.total()),
+                            path_clearance: s.map(|s| s.path_clearance.unwrap_or(f64::INFINITY)),
+                            goal_reached: s.map(|s| s.goal_reached),
+                        }
+                    })
+                    .collect();
+                let chosen_route = plan.chosen.checked_sub(search.first_start).filter(|&r| r < list.len());
+                let json = RouteSearchJson {
+                    margin: search.margin,
+                    margin_from: search.margin_from,
+                    connected: !list.is_empty(),
+                    chosen_route,
+                };
+                (Some(json), Some(list))
+            }
+        };
         let timing = Timing {
             solve_seconds: plan.solve_seconds,
             total_seconds: 0.0,
@@ -393,6 +472,8 @@ impl Summary {
             },
             chosen_start: plan.chosen,
             starts,
+            route_search,
+            routes,
             steps: problem.steps,
             dt: problem.dt,
             trajectory_written: false,
@@ -436,9 +517,24 @@ impl Summary {
             String::new()
         };
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
+        let routes = match (&self.route_search, &self.routes) {
+            (Some(r), Some(list)) => format!(
+                "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}",
+                list.len(),
+                if list.len() == 1 { "" } else { "s" },
+                fixed(r.margin, 4),
+                r.margin_from,
+                match r.chosen_route {
+                    Some(i) => format!("; route {i} won"),
+                    None if list.is_empty() => "; no route: start and goal are not connected".to_string(),
+                    None => "; the seed guess won".to_string(),
+                }
+            ),
+            _ => String::new(),
+        };
         format!(
             "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
-             plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms",
+             plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms{routes}",
             self.status,
             self.iterations,
             fixed(self.cost, 6),
