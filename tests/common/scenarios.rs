@@ -105,3 +105,34 @@ pub fn trap() -> String {
 pub fn touch(lower_top: f64) -> String {
     scenario([20.0, 0.0], &[([9.0, -4.0], [11.0, lower_top]), ([9.0, 0.0], [11.0, 4.0])])
 }
+
+/// A slalom of four gates alternating between two walls 6 m apart (N = 48): posts 0.6 m wide
+/// from the lower wall at x = 4 and 12, from the upper wall at x = 8 and 16, each leaving a 2 m gate.
+pub fn slalom() -> String {
+    scenario(
+        [20.0, 0.0],
+        &[
+            ([-2.0, 3.0], [22.0, 4.0]),
+            ([-2.0, -4.0], [22.0, -3.0]),
+            ([4.0, -3.0], [4.6, 1.0]),
+            ([8.0, -1.0], [8.6, 3.0]),
+            ([12.0, -3.0], [12.6, 1.0]),
+            ([16.0, -1.0], [16.6, 3.0]),
+        ],
+    )
+    .replace("steps = 40", "steps = 48")
+}
+
+/// The start walled in by a ring of four boxes (1 m thick) with four 0.6 m gaps at the corners;
+/// the goal 10 m away: connected for margins below 0.3 m, closed above.
+pub fn ring() -> String {
+    scenario(
+        [10.0, 0.0],
+        &[
+            ([-3.0, -3.0], [3.0, -2.0]),
+            ([-3.0, 2.0], [3.0, 3.0]),
+            ([-3.0, -1.4], [-2.0, 1.4]),
+            ([2.0, -1.4], [3.0, 1.4]),
+        ],
+    )
+}
