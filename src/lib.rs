@@ -9,7 +9,7 @@
 //! | layer | owns | knows nothing of |
 //! |---|---|---|
 //! | [`human`] | numbers in human-readable messages | everything else |
-//! | [`model`] | the problem, the dimension and kinematics, dynamics, trajectory, clearance, cost and its derivatives, the seed guess, the limits and what a path reaches against them, requirements | Ipopt, files, the command line |
+//! | [`model`] | the problem, the dimension and kinematics, dynamics, trajectory, clearance, cost and its derivatives, the seed guess, the global front-end's routes, the limits and what a path reaches against them, requirements | Ipopt, files, the command line |
 //! | [`transcription`] | the `Nlp` trait and the two transcriptions (multiple and single shooting) | Ipopt, files |
 //! | [`solver`] | the Ipopt boundary (its `unsafe`), Ipopt options and statuses, debug-build hooks (fault injection, pause points, the `PLAN_TRACE_SOLVES` file; compiled out of release builds) | files (but that debug trace), the command line |
 //! | [`strategy`] | solving a problem: guesses, multi-start, `ensure_clearance` refinement, the run budget | printing, the environment, files |

@@ -185,6 +185,8 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "--strict".into(),
         ],
         vec!["--config".into(), config("default"), "--set".into(), "solver.max_iter=3".into()],
+        // "global", where a route wins (route_search.chosen_route, routes[]).
+        vec!["--config".into(), config("homotopy"), "--set".into(), "initial_guess.strategy=\"global\"".into()],
         // A norm limit (limits.NAME.limit, .reached) besides the per-axis max_accel.
         vec!["--config".into(), config("speed_limit")],
         // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
