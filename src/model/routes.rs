@@ -122,6 +122,9 @@ pub struct FreeSpace {
     edges: Vec<Vec<Edge>>,
 }
 
+/// A corner node: its box and which corner, (sx, sy) = ±1: the box lies towards −sx, −sy.
+type Corner = (usize, f64, f64);
+
 #[derive(Debug, Clone)]
 struct Edge {
     to: usize,
@@ -178,8 +181,7 @@ impl FreeSpace {
                 .flat_map(|r| [r.min[0], r.min[1], r.max[0], r.max[1]])
                 .chain([start[0], start[1], goal[0], goal[1]]),
         );
-        // (position, Some((box, sx, sy)) for a corner: the box lies towards −sx, −sy).
-        let mut nodes: Vec<(Point, Option<(usize, f64, f64)>)> = vec![(start, None), (goal, None)];
+        let mut nodes: Vec<(Point, Option<Corner>)> = vec![(start, None), (goal, None)];
         for (b, r) in grown.iter().enumerate() {
             for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let p = [if sx > 0.0 { r.max[0] } else { r.min[0] }, if sy > 0.0 { r.max[1] } else { r.min[1] }];
@@ -191,7 +193,7 @@ impl FreeSpace {
         }
         let centres: Vec<Point> = obstacles.iter().map(Rect::centre).collect();
         let d = direction(start, goal);
-        let tangent = |node: &(Point, Option<(usize, f64, f64)>), e: [f64; 2]| match node.1 {
+        let tangent = |node: &(Point, Option<Corner>), e: [f64; 2]| match node.1 {
             None => true,
             Some((_, sx, sy)) => {
                 // Cross products of e with the box's two edge directions at the corner.
@@ -205,7 +207,8 @@ impl FreeSpace {
             for j in i + 1..nodes.len() {
                 let (a, b) = (nodes[i].0, nodes[j].0);
                 let e = [b[0] - a[0], b[1] - a[1]];
-                if !all_edges && !(tangent(&nodes[i], e) && tangent(&nodes[j], [-e[0], -e[1]])) {
+                let tangent_at_both = tangent(&nodes[i], e) && tangent(&nodes[j], [-e[0], -e[1]]);
+                if !all_edges && !tangent_at_both {
                     continue;
                 }
                 if grown.iter().any(|r| crosses_interior(a, b, r, eps)) {
