@@ -169,7 +169,7 @@ impl FreeSpace {
     /// The visibility graph of the free space outside `grown`. A corner strictly inside another
     /// grown box is no node; an edge that crosses a grown box's interior is dropped, and so is
     /// one that leaves a corner into its own box's side (not tangent to it: no shortest route
-    /// turns there) unless `all_edges`.
+    /// turns there; the brute-force tests keep those edges to check that claim).
     pub fn new(grown: &[Rect], start: Point, goal: Point, obstacles: &[Rect]) -> FreeSpace {
         Self::build(grown, start, goal, obstacles, false)
     }
