@@ -449,11 +449,111 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
             After("smoothness = "),
             &["weights.smoothness"],
         ),
+        // start.position's length sets the dimension: three numbers make the config 3D, so the
+        // first 2D vector after it (start.velocity) is the one at fault.
         BadCase::edit(
-            "start_position_three_numbers",
-            &[("position = [0.0, 0.0]", "position = [0.0, 0.0, 1.0]")],
-            Start("[0.0, 0.0, 1.0]"),
-            &["start.position", "3"],
+            "start_position_three_numbers_velocity_two",
+            &[("position = [0.0, 0.0]\nvelocity = [0.0, 0.0]", "position = [0.0, 0.0, 1.0]\nvelocity = [0.0, 0.5]")],
+            Start("[0.0, 0.5]"),
+            &["start.velocity", "has 2 numbers", "3 numbers [x, y, z]", "start.position has 3"],
+        ),
+        BadCase::edit(
+            "start_position_four_numbers",
+            &[("position = [0.0, 0.0]", "position = [0.0, 0.0, 1.0, 2.0]")],
+            Start("[0.0, 0.0, 1.0, 2.0]"),
+            &["start.position", "has 4 numbers", "2 numbers [x, y]", "3 numbers [x, y, z]"],
+        ),
+        BadCase::edit(
+            "goal_position_two_numbers_in_3d",
+            &[(
+                "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                "position = [0.0, 0.0, 0.0]\nvelocity = [0.0, 0.0, 0.0]",
+            )],
+            Start("[10.0, 8.0]"),
+            &["goal.position", "has 2 numbers", "start.position has 3"],
+        ),
+        BadCase::edit(
+            "obstacle_max_two_numbers_in_3d",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("min = [3.5, 2.5]", "min = [3.5, 2.5, 0.0]"),
+            ],
+            Start("[6.2, 5.5]"),
+            &["obstacles.0.max", "has 2 numbers", "start.position has 3"],
+        ),
+        BadCase::edit(
+            "initial_guess_accel_two_numbers_in_3d",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
+            ],
+            Start("[1.5, 1.5]"),
+            &["initial_guess.accel", "has 2 numbers", "start.position has 3"],
+        ),
+        BadCase::edit(
+            "max_accel_pair_in_3d",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("max_accel = 3.0", "max_accel = [3.0, 3.0]"),
+            ],
+            After("max_accel = "),
+            &["limits.max_accel", "[ax, ay, az] of three numbers"],
+        ),
+        BadCase::edit(
+            "obstacle_box_flat_in_z",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 2.0]\nmax = [6.2, 5.5, 2.0]"),
+            ],
+            Start("[[obstacles]]"),
+            &["obstacles.0", "in all three coordinates"],
+        ),
+        // A config that is valid in 3D is refused (nothing solved, nothing written) naming
+        // start.position, until 3D planning exists.
+        BadCase::edit(
+            "valid_3d_config_not_planned_yet",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.5]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
+                ("accel = [1.5, 1.5]", "accel = [1.5, 1.5, 0.5]"),
+            ],
+            Start("[0.0, 0.0, 0.5]"),
+            &["start.position", "3D problem", "3D planning is not implemented yet", "nothing was solved or written"],
         ),
         BadCase::edit(
             "goal_position_one_number",

@@ -42,21 +42,31 @@ impl Limits {
     /// The first limit a velocity breaks (config key, the value it reaches, the limit), if any:
     /// for the start velocity, which no solve can change.
     pub fn velocity_violation(&self, v: &[f64; DIM]) -> Option<(&'static str, f64, f64)> {
-        if let Some(bound) = self.max_velocity {
-            for i in 0..DIM {
-                if v[i].abs() > bound[i] {
-                    return Some(("limits.max_velocity", v[i].abs(), bound[i]));
-                }
-            }
-        }
-        if let Some(s) = self.max_speed {
-            let speed = norm(v);
-            if speed > s {
-                return Some(("limits.max_speed", speed, s));
-            }
-        }
-        None
+        velocity_violation(self.max_velocity, self.max_speed, v)
     }
+}
+
+/// [`Limits::velocity_violation`] for a velocity of any dimension `D` (the config checks a 3D
+/// start velocity with it before 3D problems have a `Limits` of their own).
+pub fn velocity_violation<const D: usize>(
+    max_velocity: Option<[f64; D]>,
+    max_speed: Option<f64>,
+    v: &[f64; D],
+) -> Option<(&'static str, f64, f64)> {
+    if let Some(bound) = max_velocity {
+        for i in 0..D {
+            if v[i].abs() > bound[i] {
+                return Some(("limits.max_velocity", v[i].abs(), bound[i]));
+            }
+        }
+    }
+    if let Some(s) = max_speed {
+        let speed = norm(v);
+        if speed > s {
+            return Some(("limits.max_speed", speed, s));
+        }
+    }
+    None
 }
 
 /// The Euclidean norm, summed in axis order.

@@ -5,7 +5,7 @@ use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
 use crate::model::clearance::Rect;
 use crate::model::kinematics::{DIM, VELOCITY};
-use crate::model::limits::{Limits, norm};
+use crate::model::limits::{Limits, norm, velocity_violation};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
     Strategy, Weights,
@@ -29,8 +29,79 @@ use super::warm_start::initial_trajectory;
 /// position default keeps the same margin, more than 10× on every shipped config.
 pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 
+/// The dimension of a problem, set by the length of `start.position`; every other position,
+/// velocity and per-axis vector of the config must have as many components.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Dimension {
+    /// `start.position = [x, y]`: the planner's plane.
+    Planar,
+    /// `start.position = [x, y, z]`: validated in full, then refused (see [`spatial`]).
+    Spatial,
+}
+
+/// "1 number", "3 numbers".
+fn count(n: usize) -> String {
+    match n {
+        1 => "1 number".to_string(),
+        n => format!("{n} numbers"),
+    }
+}
+
+/// The dimension `start.position` gives the problem: 2 or 3 numbers.
+fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigError> {
+    match position.len() {
+        2 => Ok(Dimension::Planar),
+        3 => Ok(Dimension::Spatial),
+        n => Err(loc.invalid(
+            "start.position",
+            format!(
+                "has {}; it must be an array of 2 numbers [x, y] (a 2D problem) or 3 numbers [x, y, z] (a 3D one): \
+                 its length sets the dimension of the problem",
+                count(n)
+            ),
+        )),
+    }
+}
+
 pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
+    match dimension(loc, &raw.start.position)? {
+        Dimension::Planar => planar(raw, loc, steps, dt),
+        Dimension::Spatial => spatial(raw, loc, steps),
+    }
+}
+
+/// A 3D config: every key is checked as for a 2D one, with three components to every position,
+/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), so a mistake
+/// is reported by name first; a config that passes is then refused, naming `start.position`,
+/// because this version of plan does not plan in 3D yet. `initial_guess.from_csv` is not read
+/// (a warm start is a trajectory CSV, which has no 3D form yet).
+fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize) -> Result<Loaded, ConfigError> {
+    let (_, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+    goal_tolerances(loc, &raw.goal)?;
+    per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
+    other_limits::<3>(loc, &raw.limits, &start_velocity)?;
+    weights(loc, &raw.weights)?;
+    penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
+    boxes::<3>(loc, &raw.obstacles)?;
+    let alpha = raw.penalty.alpha.unwrap_or(10.0);
+    number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
+    initial_guess::<3>(loc, &raw.initial_guess)?;
+    formulation(loc, &raw.solver, steps)?;
+    solver_settings(loc, &raw.solver)?;
+    export_settings(loc, &raw.export)?;
+    Err(loc.invalid(
+        "start.position",
+        "has 3 numbers, which makes this a 3D problem; every key is valid in 3D, but this version of plan \
+         plans 2D problems only (3D planning is not implemented yet), so nothing was solved or written: \
+         give every position, velocity and per-axis vector 2 numbers to plan in the plane"
+            .to_string(),
+    ))
+}
+
+/// A 2D config: today's checks, in today's order, into a `Problem`.
+fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded, ConfigError> {
     let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
     let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
@@ -205,26 +276,38 @@ fn penalty_sampling(
 
 /// `[[obstacles]]`: rectangles with `min` < `max` in both coordinates.
 fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
-    let mut obstacles = Vec::with_capacity(raw.len());
+    Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
+}
+
+/// An obstacle's `min` and `max` corners in `D` dimensions.
+type Corners<const D: usize> = ([f64; D], [f64; D]);
+
+/// `[[obstacles]]` in `D` dimensions: axis-aligned boxes, `min` < `max` in every coordinate.
+fn boxes<const D: usize>(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Corners<D>>, ConfigError> {
+    let mut boxes = Vec::with_capacity(raw.len());
     for (i, o) in raw.iter().enumerate() {
-        let min: [f64; 2] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
-        let max: [f64; 2] = vector(loc, &format!("obstacles.{i}.max"), &o.max)?;
-        if !(min[0] < max[0] && min[1] < max[1]) {
+        let min: [f64; D] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
+        let max: [f64; D] = vector(loc, &format!("obstacles.{i}.max"), &o.max)?;
+        if !(0..D).all(|axis| min[axis] < max[axis]) {
+            let every = if D == 2 { "both coordinates" } else { "all three coordinates" };
             return Err(loc.invalid(
                 &format!("obstacles.{i}"),
-                format!("min {min:?} must be below max {max:?} in both coordinates (min < max)"),
+                format!("min {min:?} must be below max {max:?} in {every} (min < max)"),
             ));
         }
-        obstacles.push(Rect { min, max });
+        boxes.push((min, max));
     }
-    Ok(obstacles)
+    Ok(boxes)
 }
 
 /// `[initial_guess]` but `from_csv`: the bang-bang acceleration and the strategy.
-fn initial_guess(loc: &Locator<'_>, raw: &RawInitialGuess) -> Result<([f64; 2], Strategy), ConfigError> {
+fn initial_guess<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawInitialGuess,
+) -> Result<([f64; D], Strategy), ConfigError> {
     let guess_accel = match &raw.accel {
         Some(a) => vector(loc, "initial_guess.accel", a)?,
-        None => [1.5, 1.5],
+        None => [1.5; D],
     };
     let strategy = match raw.strategy.as_deref() {
         None | Some("bang-bang") => Strategy::BangBang,
@@ -330,15 +413,19 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
     Ok(value)
 }
 
-/// Checks a vector of `N` finite numbers.
-fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; N], ConfigError> {
-    let names = if N == 2 { "[x, y]" } else { "[x, y, vx, vy]" };
-    let array: [f64; N] = values.try_into().map_err(|_| {
-        let count = match values.len() {
-            1 => "1 number".to_string(),
-            n => format!("{n} numbers"),
-        };
-        loc.invalid(key, format!("has {count}; it must be an array of {N} numbers {names}"))
+/// Checks a vector of `D` finite numbers, `D` the problem's dimension (the length of
+/// `start.position`, which the message names when the lengths disagree).
+fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
+    let names = ["x", "y", "z"].iter().take(D).copied().collect::<Vec<_>>().join(", ");
+    let array: [f64; D] = values.try_into().map_err(|_| {
+        loc.invalid(
+            key,
+            format!(
+                "has {}; it must be an array of {D} numbers [{names}], as start.position has {D} \
+                 (its length sets the dimension of the problem)",
+                count(values.len())
+            ),
+        )
     })?;
     for (i, &v) in array.iter().enumerate() {
         if !v.is_finite() {
@@ -348,18 +435,30 @@ fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
+/// A 2D start or goal state (px, py, vx, vy).
 fn state(
     loc: &Locator<'_>,
     name: &str,
     position: &[f64],
     velocity: &Option<Vec<f64>>,
 ) -> Result<[f64; 4], ConfigError> {
-    let p: [f64; 2] = vector(loc, &format!("{name}.position"), position)?;
-    let v: [f64; 2] = match velocity {
-        Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
-        None => [0.0; 2],
-    };
+    let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
     Ok([p[0], p[1], v[0], v[1]])
+}
+
+/// `NAME.position` and `NAME.velocity` (default at rest) in `D` dimensions.
+fn endpoint<const D: usize>(
+    loc: &Locator<'_>,
+    name: &str,
+    position: &[f64],
+    velocity: &Option<Vec<f64>>,
+) -> Result<([f64; D], [f64; D]), ConfigError> {
+    let p: [f64; D] = vector(loc, &format!("{name}.position"), position)?;
+    let v: [f64; D] = match velocity {
+        Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
+        None => [0.0; D],
+    };
+    Ok((p, v))
 }
 
 fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], ConfigError> {
@@ -367,23 +466,28 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], Confi
 }
 
 /// The number of axes in words, for messages.
-fn axes_in_words() -> &'static str {
-    ["no", "one", "two", "three"].get(DIM).copied().unwrap_or("DIM")
+fn axes_in_words(d: usize) -> &'static str {
+    ["no", "one", "two", "three"].get(d).copied().unwrap_or("DIM")
 }
 
-/// A per-axis limit: a number > 0 (the same on every axis) or an array of `DIM` numbers > 0,
-/// `prefix` naming its components (`a` gives [ax, ay]).
-fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &str) -> Result<[f64; DIM], ConfigError> {
-    let names: Vec<String> = ["x", "y", "z"].iter().take(DIM).map(|axis| format!("{prefix}{axis}")).collect();
+/// A per-axis limit: a number > 0 (the same on every axis) or an array of `D` numbers > 0,
+/// `prefix` naming its components (`a` gives [ax, ay] in 2D, [ax, ay, az] in 3D).
+fn per_axis_limit<const D: usize>(
+    loc: &Locator<'_>,
+    key: &str,
+    value: &toml::Value,
+    prefix: &str,
+) -> Result<[f64; D], ConfigError> {
+    let names: Vec<String> = ["x", "y", "z"].iter().take(D).map(|axis| format!("{prefix}{axis}")).collect();
     let allowed =
-        format!("it must be a number > 0 or an array [{}] of {} numbers > 0", names.join(", "), axes_in_words());
+        format!("it must be a number > 0 or an array [{}] of {} numbers > 0", names.join(", "), axes_in_words(D));
     let as_number = |v: &toml::Value| match v {
         toml::Value::Float(f) => Some(*f),
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     };
-    let bound: [f64; DIM] = match value {
-        toml::Value::Array(items) if items.len() == DIM => {
+    let bound: [f64; D] = match value {
+        toml::Value::Array(items) if items.len() == D => {
             let numbers: Option<Vec<f64>> = items.iter().map(as_number).collect();
             match numbers {
                 Some(numbers) => std::array::from_fn(|i| numbers[i]),
@@ -391,7 +495,7 @@ fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &st
             }
         }
         other => match as_number(other) {
-            Some(a) => [a; DIM],
+            Some(a) => [a; D],
             None => return Err(loc.invalid(key, format!("is {}; {allowed}", other.type_str()))),
         },
     };
@@ -404,6 +508,19 @@ fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &st
 /// `limits.max_velocity`, `limits.max_speed` and `limits.max_accel_norm`, each > 0 when given,
 /// and a start velocity within them (no solve can change it).
 fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
+    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
+    let (max_velocity, max_speed, max_accel_norm) = other_limits(loc, raw, &v)?;
+    Ok(Limits { max_velocity, max_speed, max_accel_norm })
+}
+
+/// `limits.max_velocity` (per axis, `D` of them), `limits.max_speed` and
+/// `limits.max_accel_norm`, checked as [`limits`] describes against the start velocity `v`.
+#[allow(clippy::type_complexity)]
+fn other_limits<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawLimits,
+    v: &[f64; D],
+) -> Result<(Option<[f64; D]>, Option<f64>, Option<f64>), ConfigError> {
     let max_velocity = match &raw.max_velocity {
         Some(value) => Some(per_axis_limit(loc, "limits.max_velocity", value, "v")?),
         None => None,
@@ -414,13 +531,9 @@ fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits
             None => Ok(None),
         }
     };
-    let limits = Limits {
-        max_velocity,
-        max_speed: positive("limits.max_speed", raw.max_speed, "m/s")?,
-        max_accel_norm: positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?,
-    };
-    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
-    if let Some((key, reached, limit)) = limits.velocity_violation(&v) {
+    let max_speed = positive("limits.max_speed", raw.max_speed, "m/s")?;
+    let max_accel_norm = positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?;
+    if let Some((key, reached, limit)) = velocity_violation(max_velocity, max_speed, v) {
         let what = if key == "limits.max_speed" { "speed" } else { "largest velocity component" };
         return Err(loc.invalid(
             key,
@@ -429,11 +542,11 @@ fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits
                  raise the limit or lower start.velocity (|start.velocity| = {} m/s)",
                 exact(reached),
                 exact(limit),
-                exact(norm(&v))
+                exact(norm(v))
             ),
         ));
     }
-    Ok(limits)
+    Ok((max_velocity, max_speed, max_accel_norm))
 }
 
 #[cfg(test)]
@@ -506,18 +619,83 @@ mod tests {
     fn endpoints_are_two_finite_numbers_and_an_optional_velocity() {
         assert_eq!(state(&no_file(), "start", &[1.0, 2.0], &None).unwrap(), [1.0, 2.0, 0.0, 0.0]);
         assert_eq!(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![3.0, 4.0])).unwrap(), [1.0, 2.0, 3.0, 4.0]);
+        let as_start = "as start.position has 2 (its length sets the dimension of the problem)";
         assert_eq!(
-            refused(state(&no_file(), "start", &[1.0], &None)),
-            ("start.position".into(), "has 1 number; it must be an array of 2 numbers [x, y]".into())
+            refused(state(&no_file(), "goal", &[1.0], &None)),
+            ("goal.position".into(), format!("has 1 number; it must be an array of 2 numbers [x, y], {as_start}"))
         );
         assert_eq!(
             refused(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![0.0, 0.0, 0.0]))),
-            ("goal.velocity".into(), "has 3 numbers; it must be an array of 2 numbers [x, y]".into())
+            ("goal.velocity".into(), format!("has 3 numbers; it must be an array of 2 numbers [x, y], {as_start}"))
         );
         assert_eq!(
             refused(state(&no_file(), "goal", &[1.0, f64::INFINITY], &None)),
             ("goal.position.1".into(), "inf is not a finite number".into())
         );
+    }
+
+    /// A valid 3D config with `extra` appended (a key given twice is a TOML error, so the
+    /// variations replace whole lines instead).
+    fn spatial_text(replace: &[(&str, &str)]) -> String {
+        let mut text = "[horizon]\nsteps = 10\ndt = 0.1\n[start]\nposition = [0, 0, 0]\nvelocity = [0, 0, 0.5]\n\
+                        [goal]\nposition = [1, 2, 3]\n[limits]\nmax_accel = [1, 2, 3]\nmax_velocity = 2\n\
+                        max_speed = 1\n[weights]\ncontrol = 1\nsmoothness = 1\nterminal = 1\nobstacle = 1\n\
+                        [[obstacles]]\nmin = [0, 0, 1]\nmax = [1, 1, 2]\n[initial_guess]\naccel = [1, 1, 1]\n"
+            .to_string();
+        for (from, to) in replace {
+            assert!(text.contains(from), "{from}");
+            text = text.replacen(from, to, 1);
+        }
+        text
+    }
+
+    fn parsed(text: &str) -> (String, String) {
+        refused(crate::io::config::parse(Path::new("c.toml"), text, &[]))
+    }
+
+    #[test]
+    fn the_length_of_start_position_sets_the_dimension_and_every_vector_follows_it() {
+        let (key, message) = parsed(&spatial_text(&[]));
+        assert_eq!(key, "start.position");
+        assert!(message.contains("3D problem") && message.contains("nothing was solved or written"), "{message}");
+        let as_start = "as start.position has 3 (its length sets the dimension of the problem)";
+        for (from, to, key, message) in [
+            ("velocity = [0, 0, 0.5]", "velocity = [0, 0]", "start.velocity", "has 2 numbers"),
+            ("position = [1, 2, 3]", "position = [1, 2]", "goal.position", "has 2 numbers"),
+            ("[goal]\n", "[goal]\nvelocity = [0, 0, 0, 0]\n", "goal.velocity", "has 4 numbers"),
+            ("min = [0, 0, 1]", "min = [0, 0]", "obstacles.0.min", "has 2 numbers"),
+            ("max = [1, 1, 2]", "max = [1, 1]", "obstacles.0.max", "has 2 numbers"),
+            ("accel = [1, 1, 1]", "accel = [1, 1]", "initial_guess.accel", "has 2 numbers"),
+        ] {
+            let (got_key, got) = parsed(&spatial_text(&[(from, to)]));
+            assert_eq!(got_key, key);
+            assert_eq!(got, format!("{message}; it must be an array of 3 numbers [x, y, z], {as_start}"));
+        }
+        let per_axis = |v: &str| format!("is array; it must be a number > 0 or an array [{v}] of three numbers > 0");
+        assert_eq!(
+            parsed(&spatial_text(&[("max_accel = [1, 2, 3]", "max_accel = [1, 2]")])),
+            ("limits.max_accel".into(), per_axis("ax, ay, az"))
+        );
+        assert_eq!(
+            parsed(&spatial_text(&[("max_velocity = 2", "max_velocity = [1, 1]")])),
+            ("limits.max_velocity".into(), per_axis("vx, vy, vz"))
+        );
+        // Each check runs in 3D as in 2D: a box flat in z, a start beyond the speed limit (|v| in 3D).
+        let (key, message) = parsed(&spatial_text(&[("max = [1, 1, 2]", "max = [1, 1, 1]")]));
+        assert_eq!(key, "obstacles.0");
+        assert_eq!(
+            message,
+            "min [0.0, 0.0, 1.0] must be below max [1.0, 1.0, 1.0] in all three coordinates (min < max)"
+        );
+        let (key, message) = parsed(&spatial_text(&[("velocity = [0, 0, 0.5]", "velocity = [0.6, 0, 0.9]")]));
+        assert_eq!(key, "limits.max_speed");
+        assert!(message.starts_with("start.velocity [0.6, 0.0, 0.9] already exceeds it"), "{message}");
+        assert_eq!(parsed(&spatial_text(&[("steps = 10", "steps = 0")])).0, "horizon.steps");
+        // Neither 2 nor 3: the message offers both.
+        let (key, message) = parsed(&spatial_text(&[("position = [0, 0, 0]", "position = [0, 0, 0, 0]")]));
+        assert_eq!(key, "start.position");
+        assert!(message.starts_with("has 4 numbers; it must be an array of 2 numbers [x, y] (a 2D problem) or 3"));
+        assert!(parsed(&spatial_text(&[("position = [0, 0, 0]", "position = [0]")])).1.starts_with("has 1 number;"));
     }
 
     #[test]
