@@ -60,7 +60,7 @@ pub struct Penalty {
 
 /// One axis's factor σ(s−lo)·σ(hi−s) with its first two derivatives in s.
 #[inline]
-fn axis_factor(alpha: f64, s: f64, lo: f64, hi: f64) -> (f64, f64, f64) {
+pub(crate) fn axis_factor(alpha: f64, s: f64, lo: f64, hi: f64) -> (f64, f64, f64) {
     let a = softplus(alpha, s - lo);
     let b = softplus(alpha, hi - s);
     let value = a.value * b.value;

@@ -11,4 +11,5 @@ pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
 pub mod routes;
+pub mod spatial;
 pub mod trajectory;

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use crate::model::problem::{OptionValue, Problem};
+use crate::model::problem::{OptionValue, Problem, SolverSettings};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::solver::status::SolveStatus;
 
@@ -40,17 +40,27 @@ pub fn ipopt_options(
     extra: &[(String, OptionValue)],
     remaining: Option<Duration>,
 ) -> Vec<(String, OptionValue)> {
-    let mut print_level = problem.solver.print_level;
+    settings_options(&problem.solver, verbose, extra, remaining)
+}
+
+/// [`ipopt_options`] from the `[solver]` settings alone (what a problem of any dimension has).
+pub fn settings_options(
+    solver: &SolverSettings,
+    verbose: bool,
+    extra: &[(String, OptionValue)],
+    remaining: Option<Duration>,
+) -> Vec<(String, OptionValue)> {
+    let mut print_level = solver.print_level;
     if verbose && print_level == 0 {
         print_level = VERBOSE_PRINT_LEVEL;
     }
     let mut options = vec![
-        ("tol".to_string(), OptionValue::Num(problem.solver.tol)),
-        ("max_iter".to_string(), OptionValue::Int(problem.solver.max_iter.min(i32::MAX as u32) as i32)),
+        ("tol".to_string(), OptionValue::Num(solver.tol)),
+        ("max_iter".to_string(), OptionValue::Int(solver.max_iter.min(i32::MAX as u32) as i32)),
         ("print_level".to_string(), OptionValue::Int(i32::from(print_level))),
     ];
     options.extend(DEFAULT_IPOPT_OPTIONS.iter().map(|&(name, value)| (name.to_string(), OptionValue::Int(value))));
-    options.extend_from_slice(&problem.solver.ipopt);
+    options.extend_from_slice(&solver.ipopt);
     options.extend_from_slice(extra);
     if let Some(left) = remaining {
         // Ipopt wants max_cpu_time > 0; a stricter limit the user set in [solver.ipopt] stays.

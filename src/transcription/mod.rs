@@ -1,5 +1,7 @@
 //! Transcriptions of the problem into an NLP for the solver: the `Nlp` trait (in `nlp`) and its
-//! two implementations, multiple shooting (`nlp::MultipleShooting`) and single shooting.
+//! two implementations, multiple shooting (`nlp::MultipleShooting`) and single shooting, and multiple
+//! shooting for a problem in any dimension (`spatial::SpatialShooting`, what 3D is solved with).
 
 pub mod nlp;
 pub mod single_shooting;
+pub mod spatial;

@@ -1,0 +1,390 @@
+//! The model in any dimension `D` (monomorphised for 3): axis-aligned boxes, the obstacle penalty
+//! as the product of the 2·D softplus factors, the problem, its cost J with exact gradient and
+//! Hessian, the translation- and mirror-invariant seed guess per axis, the exact zero-order-hold
+//! motion and the signed distance of a point to a union of boxes.
+//!
+//! 2D problems keep running today's planar code (`cost`, `clearance`, `dynamics`); this module
+//! is what a 3D problem is solved with (`transcription::spatial`). [`box_penalty`] for `D` = 2 is
+//! bit for bit `cost::penalty` (tested), so the two agree where they overlap.
+//!
+//! Variables, stage-major like the planar layout: z = [x_0, u_0, x_1, u_1, …, u_{N−1}, x_N] with
+//! x_k = (p_k, v_k) (2·D numbers) and u_k (D numbers), so stage k starts at 3·D·k.
+//!
+//! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N−1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
+//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i), the weights through [`Weights::on_grid`] as in 2D.
+
+use crate::model::cost::axis_factor;
+use crate::model::problem::{SolverSettings, Weights};
+
+/// An axis-aligned box, `min < max` on every axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb<const D: usize> {
+    pub min: [f64; D],
+    pub max: [f64; D],
+}
+
+impl<const D: usize> Aabb<D> {
+    /// Signed distance from `p` to this box: the Euclidean distance outside, minus the depth
+    /// (the distance to the nearest face) inside, 0 on the boundary.
+    pub fn signed_distance(&self, p: [f64; D]) -> f64 {
+        let mut outside = 0.0;
+        let mut depth = f64::INFINITY;
+        for ((&lo, &hi), &x) in self.min.iter().zip(&self.max).zip(&p) {
+            let below = lo - x;
+            let above = x - hi;
+            let gap = below.max(above);
+            if gap > 0.0 {
+                outside += gap * gap;
+            }
+            depth = depth.min(-gap);
+        }
+        if outside > 0.0 { outside.sqrt() } else { -depth.max(0.0) }
+    }
+}
+
+/// The obstacle penalty at a point with its gradient and Hessian in p.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxPenalty<const D: usize> {
+    pub value: f64,
+    pub gradient: [f64; D],
+    pub hessian: [[f64; D]; D],
+}
+
+/// P(p) = Π_i F_i(p_i), F_i(s) = σ(s − min_i)·σ(max_i − s), with exact derivatives:
+/// ∂_i P = F_i' Π_{j≠i} F_j, ∂_ii P = F_i'' Π_{j≠i} F_j, ∂_ij P = F_i' F_j' Π_{k≠i,j} F_k.
+/// Products run in axis order from 1.0, so for `D` = 2 this is `cost::penalty` bit for bit.
+#[inline]
+pub fn box_penalty<const D: usize>(alpha: f64, b: &Aabb<D>, p: [f64; D]) -> BoxPenalty<D> {
+    let f: [(f64, f64, f64); D] = std::array::from_fn(|i| axis_factor(alpha, p[i], b.min[i], b.max[i]));
+    let others = |skip_a: usize, skip_b: usize| {
+        (0..D).filter(|&k| k != skip_a && k != skip_b).fold(1.0, |product, k| product * f[k].0)
+    };
+    let value = if D == 0 { 1.0 } else { others(D, D) };
+    let gradient = std::array::from_fn(|i| f[i].1 * others(i, i));
+    let hessian = std::array::from_fn(|i| {
+        std::array::from_fn(|j| if i == j { f[i].2 * others(i, i) } else { f[i].1 * f[j].1 * others(i, j) })
+    });
+    BoxPenalty { value, gradient, hessian }
+}
+
+/// A validated problem in `D` dimensions (only multiple shooting, one penalty sample per
+/// interval at the knot, and the `limits.max_accel` box: what a 3D config may ask for).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpatialProblem<const D: usize> {
+    pub steps: usize,
+    pub dt: f64,
+    pub start_position: [f64; D],
+    pub start_velocity: [f64; D],
+    pub goal_position: [f64; D],
+    pub goal_velocity: [f64; D],
+    pub max_accel: [f64; D],
+    pub weights: Weights,
+    pub obstacles: Vec<Aabb<D>>,
+    pub alpha: f64,
+    pub guess_accel: [f64; D],
+    pub solver: SolverSettings,
+}
+
+impl<const D: usize> SpatialProblem<D> {
+    /// Numbers per stage (x_k then u_k).
+    pub const STAGE: usize = 3 * D;
+
+    /// Number of variables, 3·D·N + 2·D.
+    pub fn variables(&self) -> usize {
+        Self::STAGE * self.steps + 2 * D
+    }
+
+    /// Offset of x_k (its position; its velocity follows at + D).
+    pub fn state_index(k: usize) -> usize {
+        Self::STAGE * k
+    }
+
+    /// Offset of u_k.
+    pub fn control_index(k: usize) -> usize {
+        Self::STAGE * k + 2 * D
+    }
+
+    /// The start state (p, v) as 2·D numbers.
+    pub fn start_state(&self) -> Vec<f64> {
+        self.start_position.iter().chain(&self.start_velocity).copied().collect()
+    }
+
+    /// The goal state (p, v) as 2·D numbers.
+    pub fn goal_state(&self) -> Vec<f64> {
+        self.goal_position.iter().chain(&self.goal_velocity).copied().collect()
+    }
+
+    /// The seed guess per axis: X_k = x_0, U_k = s ⊙ accel for k < N/2 and −s ⊙ accel after,
+    /// s_i = +1 if goal_i ≥ start_i, −1 otherwise (as `guess::bang_bang_guess` in the plane).
+    pub fn bang_bang_guess(&self) -> Vec<f64> {
+        let n = self.steps;
+        let mut z = vec![0.0; self.variables()];
+        let x0 = self.start_state();
+        for k in 0..=n {
+            z[Self::state_index(k)..Self::state_index(k) + 2 * D].copy_from_slice(&x0);
+        }
+        for k in 0..n {
+            let sign = if k < n / 2 { 1.0 } else { -1.0 };
+            for i in 0..D {
+                let towards = if self.goal_position[i] >= self.start_position[i] { 1.0 } else { -1.0 };
+                z[Self::control_index(k) + i] = sign * towards * self.guess_accel[i];
+            }
+        }
+        z
+    }
+
+    fn control(z: &[f64], k: usize) -> [f64; D] {
+        std::array::from_fn(|i| z[Self::control_index(k) + i])
+    }
+
+    fn position(z: &[f64], k: usize) -> [f64; D] {
+        std::array::from_fn(|i| z[Self::state_index(k) + i])
+    }
+
+    /// Sum of every box's penalty at `p` (unweighted).
+    fn penalty_sum(&self, p: [f64; D]) -> BoxPenalty<D> {
+        let mut total = BoxPenalty { value: 0.0, gradient: [0.0; D], hessian: [[0.0; D]; D] };
+        for b in &self.obstacles {
+            let one = box_penalty(self.alpha, b, p);
+            total.value += one.value;
+            for i in 0..D {
+                total.gradient[i] += one.gradient[i];
+                for j in 0..D {
+                    total.hessian[i][j] += one.hessian[i][j];
+                }
+            }
+        }
+        total
+    }
+
+    /// J at z.
+    pub fn cost(&self, z: &[f64]) -> f64 {
+        let n = self.steps;
+        let w = self.weights.on_grid(self.dt);
+        let sq = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>();
+        let control: f64 = (0..n).map(|k| sq(&Self::control(z, k))).sum();
+        let smoothness: f64 = (1..n)
+            .map(|k| {
+                let (a, b) = (Self::control(z, k), Self::control(z, k - 1));
+                sq(&std::array::from_fn::<f64, D, _>(|c| a[c] - b[c]))
+            })
+            .sum();
+        let goal = self.goal_state();
+        let x_n = &z[Self::state_index(n)..Self::state_index(n) + 2 * D];
+        let terminal: f64 = x_n.iter().zip(&goal).map(|(x, g)| (x - g) * (x - g)).sum();
+        let obstacle: f64 = if self.obstacles.is_empty() {
+            0.0
+        } else {
+            (1..=n).map(|k| self.penalty_sum(Self::position(z, k)).value).sum()
+        };
+        w.control * control + w.smoothness * smoothness + w.terminal * terminal + w.obstacle * obstacle
+    }
+
+    /// ∇J at z into `grad` (every entry overwritten).
+    pub fn gradient(&self, z: &[f64], grad: &mut [f64]) {
+        let n = self.steps;
+        let w = self.weights.on_grid(self.dt);
+        grad.fill(0.0);
+        for k in 0..n {
+            let u = Self::control(z, k);
+            let at = Self::control_index(k);
+            for i in 0..D {
+                let mut g = 2.0 * w.control * u[i];
+                if k > 0 {
+                    g += 2.0 * w.smoothness * (u[i] - z[Self::control_index(k - 1) + i]);
+                }
+                if k + 1 < n {
+                    g -= 2.0 * w.smoothness * (z[Self::control_index(k + 1) + i] - u[i]);
+                }
+                grad[at + i] = g;
+            }
+        }
+        let goal = self.goal_state();
+        let at = Self::state_index(n);
+        for c in 0..2 * D {
+            grad[at + c] = 2.0 * w.terminal * (z[at + c] - goal[c]);
+        }
+        if !self.obstacles.is_empty() {
+            for k in 1..=n {
+                let p = self.penalty_sum(Self::position(z, k));
+                for i in 0..D {
+                    grad[Self::state_index(k) + i] += w.obstacle * p.gradient[i];
+                }
+            }
+        }
+    }
+
+    /// The lower-triangle Hessian entries (row ≥ column) J can have, in a fixed order: per stage
+    /// k = 0..N−1 the penalty block of p_k (k ≥ 1, with obstacles), then u_k's diagonal and its
+    /// coupling to u_{k−1}; then x_N's penalty block and diagonal.
+    pub fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        let mut entries = Vec::new();
+        let n = self.steps;
+        let penalty_block = |entries: &mut Vec<(usize, usize)>, k: usize| {
+            let at = Self::state_index(k);
+            for i in 0..D {
+                for j in 0..=i {
+                    entries.push((at + i, at + j));
+                }
+            }
+        };
+        for k in 0..n {
+            if k >= 1 && !self.obstacles.is_empty() {
+                penalty_block(&mut entries, k);
+            }
+            let at = Self::control_index(k);
+            for i in 0..D {
+                entries.push((at + i, at + i));
+                if k >= 1 {
+                    entries.push((at + i, Self::control_index(k - 1) + i));
+                }
+            }
+        }
+        let at = Self::state_index(n);
+        if !self.obstacles.is_empty() {
+            for i in 0..D {
+                for j in 0..i {
+                    entries.push((at + i, at + j));
+                }
+            }
+        }
+        for c in 0..2 * D {
+            entries.push((at + c, at + c));
+        }
+        entries
+    }
+
+    /// `scale`·∇²J at z, in [`Self::hessian_structure`]'s order.
+    pub fn hessian_values(&self, z: &[f64], scale: f64, values: &mut [f64]) {
+        let n = self.steps;
+        let w = self.weights.on_grid(self.dt);
+        let mut next = 0;
+        let mut put = |v: f64| {
+            values[next] = scale * v;
+            next += 1;
+        };
+        let obstacles = !self.obstacles.is_empty();
+        for k in 0..n {
+            if k >= 1 && obstacles {
+                let p = self.penalty_sum(Self::position(z, k));
+                for i in 0..D {
+                    for j in 0..=i {
+                        put(w.obstacle * p.hessian[i][j]);
+                    }
+                }
+            }
+            let neighbours = usize::from(k >= 1) + usize::from(k + 1 < n);
+            for _ in 0..D {
+                put(2.0 * w.control + 2.0 * w.smoothness * neighbours as f64);
+                if k >= 1 {
+                    put(-2.0 * w.smoothness);
+                }
+            }
+        }
+        let p = if obstacles { Some(self.penalty_sum(Self::position(z, n))) } else { None };
+        if let Some(p) = &p {
+            for i in 0..D {
+                for j in 0..i {
+                    put(w.obstacle * p.hessian[i][j]);
+                }
+            }
+        }
+        for c in 0..2 * D {
+            let penalty = match &p {
+                Some(p) if c < D => w.obstacle * p.hessian[c][c],
+                _ => 0.0,
+            };
+            put(2.0 * w.terminal + penalty);
+        }
+    }
+
+    /// Rolls the controls of `z` out from its x_0 with the exact zero-order-hold motion,
+    /// p' = p + dt·(v + ½·a·dt), v' = v + a·dt per axis, overwriting x_1..x_N.
+    pub fn roll_out(&self, z: &mut [f64]) {
+        for k in 0..self.steps {
+            let (x, u) = (Self::state_index(k), Self::control_index(k));
+            let next = Self::state_index(k + 1);
+            for i in 0..D {
+                let (p, v, a) = (z[x + i], z[x + D + i], z[u + i]);
+                z[next + i] = p + self.dt * (v + 0.5 * a * self.dt);
+                z[next + D + i] = v + a * self.dt;
+            }
+        }
+    }
+
+    /// The smallest signed distance from `p` to a box (None without boxes). Outside every box it
+    /// is exactly the distance to their union. Inside a box it is negative (0 on a face), minus
+    /// the depth in the deepest box holding `p`: the sign says "collision" exactly, but where
+    /// boxes overlap or touch the magnitude is only a lower bound on the depth in the union
+    /// (the planar `clearance` module measures the union exactly; this does not yet).
+    pub fn knot_distance(&self, p: [f64; D]) -> Option<f64> {
+        self.obstacles.iter().map(|b| b.signed_distance(p)).reduce(f64::min)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::clearance::Rect;
+    use crate::model::cost::{penalty, softplus};
+
+    fn softplus_value(alpha: f64, z: f64) -> f64 {
+        softplus(alpha, z).value
+    }
+
+    #[test]
+    fn the_planar_box_penalty_is_cost_penalty_bit_for_bit() {
+        let rect = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
+        let b = Aabb { min: rect.min, max: rect.max };
+        for (i, p) in [[4.0, 3.0], [-1.0, 0.5], [6.2, 2.5], [3.9, 7.1], [5.0, 4.0]].into_iter().enumerate() {
+            let (old, new) = (penalty(10.0, &rect, p), box_penalty(10.0, &b, p));
+            assert_eq!(old.value.to_bits(), new.value.to_bits(), "value at {i}");
+            for a in 0..2 {
+                assert_eq!(old.gradient[a].to_bits(), new.gradient[a].to_bits(), "gradient at {i}");
+                for c in 0..2 {
+                    assert_eq!(old.hessian[a][c].to_bits(), new.hessian[a][c].to_bits(), "hessian at {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_box_penalty_in_3d_is_the_product_of_six_softplus_factors_with_its_derivatives() {
+        let b = Aabb { min: [0.0, -1.0, 0.5], max: [2.0, 1.0, 3.0] };
+        let alpha = 4.0;
+        let by_hand = |p: [f64; 3]| {
+            (0..3)
+                .map(|i| softplus_value(alpha, p[i] - b.min[i]) * softplus_value(alpha, b.max[i] - p[i]))
+                .product::<f64>()
+        };
+        let p = [0.7, 0.3, 2.9];
+        let got = box_penalty(alpha, &b, p);
+        assert!((got.value - by_hand(p)).abs() <= 1e-14 * by_hand(p));
+        let h = 1e-5;
+        for i in 0..3 {
+            let shifted = |d: f64| {
+                let mut q = p;
+                q[i] += d;
+                q
+            };
+            let fd = (by_hand(shifted(h)) - by_hand(shifted(-h))) / (2.0 * h);
+            assert!((got.gradient[i] - fd).abs() < 1e-7, "gradient {i}: {} vs {fd}", got.gradient[i]);
+            for j in 0..3 {
+                let g = |q: [f64; 3]| box_penalty(alpha, &b, q).gradient[j];
+                let fd = (g(shifted(h)) - g(shifted(-h))) / (2.0 * h);
+                assert!((got.hessian[i][j] - fd).abs() < 1e-6, "hessian {i}{j}: {} vs {fd}", got.hessian[i][j]);
+                assert_eq!(got.hessian[i][j], got.hessian[j][i]);
+            }
+        }
+    }
+
+    #[test]
+    fn signed_distance_to_a_box_is_euclidean_outside_and_the_depth_inside() {
+        let b = Aabb { min: [0.0, 0.0, 0.0], max: [1.0, 2.0, 3.0] };
+        assert_eq!(b.signed_distance([2.0, 2.0, 3.0]), 1.0);
+        assert_eq!(b.signed_distance([4.0, 6.0, 3.0]), 5.0); // (3, 4, 0) off the edge corner
+        assert_eq!(b.signed_distance([2.0, 4.0, 5.0]), 3.0); // (1, 2, 2) off the corner
+        assert_eq!(b.signed_distance([0.5, 1.0, 2.75]), -0.25);
+        assert_eq!(b.signed_distance([1.0, 1.0, 1.0]), 0.0);
+    }
+}
