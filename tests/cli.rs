@@ -536,10 +536,9 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
             Start("[[obstacles]]"),
             &["obstacles.0", "in all three coordinates"],
         ),
-        // A config that is valid in 3D is refused (nothing solved, nothing written) naming
-        // start.position, until 3D planning exists.
+        // A key 3D planning does not support yet is refused by name before solving.
         BadCase::edit(
-            "valid_3d_config_not_planned_yet",
+            "max_speed_in_3d_not_supported_yet",
             &[
                 (
                     "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
@@ -551,9 +550,10 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
                 ),
                 ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
                 ("accel = [1.5, 1.5]", "accel = [1.5, 1.5, 0.5]"),
+                ("max_accel = 3.0", "max_accel = 3.0\nmax_speed = 2.0"),
             ],
-            Start("[0.0, 0.0, 0.5]"),
-            &["start.position", "3D problem", "3D planning is not implemented yet", "nothing was solved or written"],
+            After("max_speed = "),
+            &["limits.max_speed", "is not supported for 3D problems yet"],
         ),
         BadCase::edit(
             "goal_position_one_number",

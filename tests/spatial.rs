@@ -127,3 +127,76 @@ fn the_3d_pillar_solves_on_the_exact_double_integrator_and_its_path_stays_clear(
         assert!(d > 0.0, "knot {k} is {d} m from the pillar");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Through the binary: configs/pillar_3d.toml.
+// ---------------------------------------------------------------------------------------------
+
+use common::harness::{Sandbox, repo_file};
+
+#[test]
+fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let (out, summary) = (sandbox.file("p.csv"), sandbox.file("p.json"));
+    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "--out", &out, "--summary", &summary]);
+    run.expect_code(0).expect_no_panic().expect_stderr_contains("plan: 3D, optimal");
+    let text = sandbox.read_string("p.csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| if c.is_empty() { f64::NAN } else { c.parse().unwrap() }).collect())
+        .collect();
+    assert_eq!(rows.len(), 21);
+    let dt = 0.25;
+    // Each row's state is the exact ZOH motion of the previous row's state under its control.
+    for k in 0..20 {
+        let (x, next) = (&rows[k], &rows[k + 1]);
+        assert_eq!((x[0], x[1]), (k as f64, k as f64 * dt));
+        for i in 0..3 {
+            let (p, v, a) = (x[2 + i], x[5 + i], x[8 + i]);
+            assert!((next[2 + i] - (p + v * dt + 0.5 * a * dt * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!((next[5 + i] - (v + a * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!(a.abs() <= [3.0, 3.0, 2.0][i] + 1e-9);
+        }
+    }
+    assert_eq!(&rows[0][2..8], &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    assert!(rows[20][8..].iter().all(|c| c.is_nan()), "the last row has no control");
+    let s = sandbox.json("p.json");
+    assert_eq!(s["dimension"], 3);
+    assert_eq!(s["converged"], true);
+    assert_eq!(s["goal_reached"], true);
+    assert_eq!(s["collision_free"], true);
+    let (path, bound, knots) = (
+        s["path_clearance"].as_f64().unwrap(),
+        s["path_clearance_lower_bound"].as_f64().unwrap(),
+        s["knot_clearance"].as_f64().unwrap(),
+    );
+    assert!(bound <= path && path - bound <= 1e-9 && path <= knots && bound > 0.5, "{s:#}");
+    assert_eq!(s["path_clearance_position"].as_array().unwrap().len(), 3);
+    // The certified minimum really is on the path: sampled independently, no point is closer.
+    let pillar = ([4.0, -1.0, 0.0], [6.0, 1.0, 6.0]);
+    let mut sampled = f64::INFINITY;
+    for row in &rows[..20] {
+        for j in 0..=1000 {
+            let tau = dt * j as f64 / 1000.0;
+            let q: Vec<f64> = (0..3).map(|i| row[2 + i] + row[5 + i] * tau + 0.5 * row[8 + i] * tau * tau).collect();
+            let d = (0..3).map(|i| (pillar.0[i] - q[i]).max(q[i] - pillar.1[i]).max(0.0).powi(2)).sum::<f64>().sqrt();
+            sampled = sampled.min(d);
+        }
+    }
+    assert!(sampled >= bound - 1e-12 && sampled - path < 1e-4, "sampled {sampled}, found {path}, bound {bound}");
+}
+
+#[test]
+fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    for flag in [&["--plot", "p.svg"][..], &["--sample-dt", "0.1"], &["--export-crazyflie", "c.csv"], &["--check"]] {
+        let mut args = vec!["--config", config.to_str().unwrap(), "--out", "p.csv"];
+        args.extend_from_slice(flag);
+        let run = sandbox.plan(&args);
+        run.expect_code(2).expect_stderr_contains(flag[0]).expect_stderr_contains("not supported for 3D problems yet");
+        assert!(sandbox.entries().is_empty(), "{flag:?} wrote {:?}", sandbox.entries());
+    }
+}

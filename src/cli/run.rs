@@ -34,7 +34,10 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     }
     let cli = args::parse(args)?;
     // 1. Everything that can be wrong with the input is found before any Ipopt call.
-    let loaded = load_config(&cli)?;
+    let loaded = match load_config(&cli)? {
+        config::Validated::Planar(loaded) => loaded,
+        config::Validated::Spatial(spatial) => return crate::cli::spatial::run(&cli, spatial),
+    };
     if cli.print_config {
         return print_config(&cli, &loaded);
     }
@@ -62,13 +65,13 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     Ok(ExitCode::from(assessed.summary.exit_code))
 }
 
-/// The config with every `--set` and `--init` applied, validated.
-fn load_config(cli: &Cli) -> Result<Loaded, AppError> {
+/// The config with every `--set` and `--init` applied, validated (2D or 3D).
+fn load_config(cli: &Cli) -> Result<config::Validated, AppError> {
     let mut overrides = cli.set.clone();
     if let Some(init) = &cli.init {
         overrides.push(args::init_override(init)?);
     }
-    Ok(config::load(&cli.config, &overrides)?)
+    Ok(config::load_any(&cli.config, &overrides)?)
 }
 
 /// `--print-config`: the resolved problem as TOML on standard output, exit 0.

@@ -12,5 +12,6 @@ pub mod output;
 pub mod overrides;
 pub mod paths;
 pub mod plot;
+pub mod spatial;
 pub mod summary;
 pub mod sweep;

@@ -322,6 +322,118 @@ impl<const D: usize> SpatialProblem<D> {
     }
 }
 
+/// The certified gap [`SpatialProblem::path_clearance`] closes: its lower bound is within this of
+/// the distance it found, unless it ran out of evaluations.
+pub const PATH_CLEARANCE_TOLERANCE: f64 = 1e-9;
+/// Most distance evaluations [`SpatialProblem::path_clearance`] spends on one trajectory.
+pub const PATH_CLEARANCE_EVALUATIONS: usize = 2_000_000;
+
+/// The closest approach of the exact continuous path to the boxes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathClearance<const D: usize> {
+    /// The smallest signed distance found, at a point of the path: the true minimum is at most this.
+    pub distance: f64,
+    /// A certified lower bound on the true minimum over the whole path (≤ `distance`; within
+    /// [`PATH_CLEARANCE_TOLERANCE`] of it unless `evaluations` reached the cap).
+    pub lower_bound: f64,
+    /// Where `distance` is reached: time (s) and position.
+    pub time: f64,
+    pub position: [f64; D],
+    pub evaluations: usize,
+}
+
+/// An interval [a, b] of step k with the distances at its ends and a lower bound on the distance
+/// over it; ordered so that a `BinaryHeap` pops the smallest bound first.
+struct Piece {
+    lower: f64,
+    k: usize,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fb: f64,
+}
+
+impl PartialEq for Piece {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Piece {}
+impl PartialOrd for Piece {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Piece {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.lower.total_cmp(&self.lower).then(other.k.cmp(&self.k)).then(other.a.total_cmp(&self.a))
+    }
+}
+
+impl<const D: usize> SpatialProblem<D> {
+    /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
+    /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`).
+    pub fn motion_at(&self, z: &[f64], k: usize, tau: f64) -> ([f64; D], [f64; D]) {
+        let (x, u) = (Self::state_index(k), Self::control_index(k));
+        let p = std::array::from_fn(|i| z[x + i] + tau * (z[x + D + i] + 0.5 * z[u + i] * tau));
+        let v = std::array::from_fn(|i| z[x + D + i] + z[u + i] * tau);
+        (p, v)
+    }
+
+    /// The smallest signed distance (as [`Self::knot_distance`]) over the exact continuous path,
+    /// None without boxes, by branch and bound in time: that distance is 1-Lipschitz in the
+    /// position, and the speed on [a, b] is at most max(|v(a)|, |v(b)|) (|v| is convex where v is
+    /// linear), so with L that bound the distance on [a, b] is at least (f(a) + f(b) − L·(b − a))/2.
+    /// The piece with the smallest bound is halved until every bound is within
+    /// [`PATH_CLEARANCE_TOLERANCE`] of the best distance found, or [`PATH_CLEARANCE_EVALUATIONS`]
+    /// are spent (a path sliding along a face at constant distance can need more): both numbers
+    /// are returned, so the gap is never hidden.
+    pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
+        if self.obstacles.is_empty() || self.steps == 0 {
+            return None;
+        }
+        let norm = |v: [f64; D]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let mut best = PathClearance {
+            distance: f64::INFINITY,
+            lower_bound: f64::NEG_INFINITY,
+            time: 0.0,
+            position: [0.0; D],
+            evaluations: 0,
+        };
+        let eval = |k: usize, tau: f64, best: &mut PathClearance<D>| {
+            best.evaluations += 1;
+            let (p, v) = self.motion_at(z, k, tau);
+            let f = self.knot_distance(p).unwrap_or(f64::INFINITY);
+            if f < best.distance {
+                best.distance = f;
+                best.time = k as f64 * self.dt + tau;
+                best.position = p;
+            }
+            (f, norm(v))
+        };
+        let mut heap = std::collections::BinaryHeap::new();
+        for k in 0..self.steps {
+            let ((fa, sa), (fb, sb)) = (eval(k, 0.0, &mut best), eval(k, self.dt, &mut best));
+            let lower = 0.5 * (fa + fb - sa.max(sb) * self.dt);
+            heap.push(Piece { lower, k, a: 0.0, b: self.dt, fa, fb });
+        }
+        while let Some(top) = heap.peek() {
+            if top.lower >= best.distance - PATH_CLEARANCE_TOLERANCE || best.evaluations >= PATH_CLEARANCE_EVALUATIONS {
+                break;
+            }
+            let Piece { k, a, b, fa, fb, .. } = heap.pop().expect("peeked");
+            let m = 0.5 * (a + b);
+            let (fm, sm) = eval(k, m, &mut best);
+            let speed = |tau: f64| norm(self.motion_at(z, k, tau).1);
+            let (sa, sb) = (speed(a), speed(b));
+            heap.push(Piece { lower: 0.5 * (fa + fm - sa.max(sm) * (m - a)), k, a, b: m, fa, fb: fm });
+            heap.push(Piece { lower: 0.5 * (fm + fb - sm.max(sb) * (b - m)), k, a: m, b, fa: fm, fb });
+        }
+        best.lower_bound = heap.peek().map_or(best.distance, |top| top.lower.min(best.distance));
+        Some(best)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -386,5 +498,45 @@ mod tests {
         assert_eq!(b.signed_distance([2.0, 4.0, 5.0]), 3.0); // (1, 2, 2) off the corner
         assert_eq!(b.signed_distance([0.5, 1.0, 2.75]), -0.25);
         assert_eq!(b.signed_distance([1.0, 1.0, 1.0]), 0.0);
+    }
+
+    fn one_box(steps: usize, dt: f64) -> SpatialProblem<3> {
+        SpatialProblem {
+            steps,
+            dt,
+            start_position: [0.0; 3],
+            start_velocity: [0.0; 3],
+            goal_position: [0.0; 3],
+            goal_velocity: [0.0; 3],
+            max_accel: [1.0; 3],
+            weights: Weights { control: 1.0, smoothness: 1.0, terminal: 1.0, obstacle: 1.0, scale: Default::default() },
+            obstacles: vec![Aabb { min: [-1.0, -1.0, 2.0], max: [1.0, 1.0, 3.0] }],
+            alpha: 10.0,
+            guess_accel: [1.0; 3],
+            solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+        }
+    }
+
+    #[test]
+    fn path_clearance_finds_the_dip_between_knots_to_within_its_tolerance() {
+        // One step of 2 s from (-3, 0, 0) at (3, 0, 2.5) m/s with a = (0, 0, -2.5): z(t) = 2.5t − 1.25t²
+        // peaks at t = 1 (z = 1.25, x = 0), straight under the box whose bottom is at z = 2: the
+        // closest approach is 0.75 m at t = 1, while both knots are √(2² + 2²) = 2.83 m away.
+        let mut p = one_box(1, 2.0);
+        p.start_position = [-3.0, 0.0, 0.0];
+        let z = [-3.0, 0.0, 0.0, 3.0, 0.0, 2.5, 0.0, 0.0, -2.5, 3.0, 0.0, 0.0, 3.0, 0.0, -2.5];
+        let c = p.path_clearance(&z).unwrap();
+        assert!((c.distance - 0.75).abs() <= 1e-9, "{c:?}");
+        assert!(c.lower_bound <= c.distance && c.distance - c.lower_bound <= PATH_CLEARANCE_TOLERANCE, "{c:?}");
+        assert!((c.time - 1.0).abs() < 1e-4, "{c:?}");
+        assert!(p.knot_distance([-3.0, 0.0, 0.0]).unwrap() > 2.8);
+        // Through the box: negative, found although both knots are outside.
+        let mut through = z;
+        through[5] = 5.0; // vz = 5: z(1) = 2.5, inside the box (depth 0.5 below its top)
+        through[8] = -5.0;
+        let c = p.path_clearance(&through).unwrap();
+        assert!((c.distance + 0.5).abs() <= 1e-9, "{c:?}");
+        assert!(p.path_clearance(&z).unwrap().evaluations < PATH_CLEARANCE_EVALUATIONS);
+        assert!(SpatialProblem { obstacles: Vec::new(), ..p }.path_clearance(&z).is_none());
     }
 }

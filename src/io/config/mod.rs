@@ -42,6 +42,38 @@ pub struct Loaded {
     pub export: crate::io::crazyflie::ExportSettings,
 }
 
+/// A validated 3D problem (`start.position = [x, y, z]`) and the warnings worth showing.
+#[derive(Debug)]
+pub struct LoadedSpatial {
+    pub problem: crate::model::spatial::SpatialProblem<3>,
+    /// `goal.tolerance` and `goal.velocity_tolerance` (defaults filled in).
+    pub goal_tolerance: f64,
+    pub goal_velocity_tolerance: f64,
+    pub warnings: Vec<String>,
+}
+
+/// A validated config of either dimension: what `start.position`'s length made it.
+#[derive(Debug)]
+pub enum Validated {
+    Planar(Loaded),
+    Spatial(LoadedSpatial),
+}
+
+impl Validated {
+    /// The 2D problem, or, for a 3D config, the error of a caller that plans 2D problems only
+    /// (`plan sweep`, `--print-config`, the library's `load`/`parse`), naming `start.position`.
+    fn planar(self, path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+        match self {
+            Validated::Planar(loaded) => Ok(loaded),
+            Validated::Spatial(_) => Err(Locator { path, base: Path::new(""), text, overrides }.invalid(
+                "start.position",
+                "has 3 numbers, which makes this a 3D problem; only a plain `plan --config` run plans 3D \
+                 problems so far (plan sweep and --print-config take 2D configs)",
+            )),
+        }
+    }
+}
+
 /// `--config -`: the config is read from standard input.
 pub const STDIN_ARG: &str = "-";
 /// How messages name a config read from standard input.
@@ -55,13 +87,29 @@ pub fn display_name(path: &Path) -> PathBuf {
 /// Reads, overrides and validates a config file; `-` reads standard input (relative paths in it
 /// are then relative to the working directory).
 pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+    let (name, text) = read_config(path)?;
+    parse_any_in(&name, base_of(path), &text, overrides)?.planar(&name, &text, overrides)
+}
+
+/// [`load`] for a config of either dimension (a 3D one is a [`Validated::Spatial`]).
+pub fn load_any(path: &Path, overrides: &[Override]) -> Result<Validated, ConfigError> {
+    let (name, text) = read_config(path)?;
+    parse_any_in(&name, base_of(path), &text, overrides)
+}
+
+/// The config's name in messages and its text (`-`: standard input).
+fn read_config(path: &Path) -> Result<(PathBuf, String), ConfigError> {
     if path.as_os_str() == STDIN_ARG {
         let name = Path::new(STDIN_NAME);
-        let text = read_stdin(name)?;
-        return parse_in(name, Path::new(""), &text, overrides);
+        return Ok((name.to_path_buf(), read_stdin(name)?));
     }
-    let text = read_text(path)?;
-    parse(path, &text, overrides)
+    Ok((path.to_path_buf(), read_text(path)?))
+}
+
+/// What relative paths in the config are relative to: its directory, or the working directory
+/// for standard input.
+fn base_of(path: &Path) -> &Path {
+    if path.as_os_str() == STDIN_ARG { Path::new("") } else { path.parent().unwrap_or(Path::new("")) }
 }
 
 fn read_stdin(name: &Path) -> Result<String, ConfigError> {
@@ -95,11 +143,12 @@ fn read_text(path: &Path) -> Result<String, ConfigError> {
 /// Parses config text (`path` names it in messages; relative paths in it are relative to its
 /// directory).
 pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
-    parse_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)
+    parse_any_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)?.planar(path, text, overrides)
 }
 
-/// Parses config text whose relative paths are relative to `base` (`""`: the working directory).
-fn parse_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+/// Parses config text of either dimension whose relative paths are relative to `base` (`""`: the
+/// working directory).
+fn parse_any_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Validated, ConfigError> {
     let table = parse_table(path, text)?;
     finish(&Locator { path, base, text, overrides }, table)
 }
@@ -145,12 +194,13 @@ impl Base {
     /// gives, without reading and parsing the file again.
     pub fn with(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {
         let base = self.path.parent().unwrap_or(Path::new(""));
-        finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())
+        finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())?
+            .planar(&self.path, &self.text, overrides)
     }
 }
 
 /// Applies the overrides to the parsed table, then deserialises and validates it.
-fn finish(locator: &Locator<'_>, mut table: toml::Table) -> Result<Loaded, ConfigError> {
+fn finish(locator: &Locator<'_>, mut table: toml::Table) -> Result<Validated, ConfigError> {
     let overrides = locator.overrides;
     for o in overrides {
         o.apply(&mut table)?;

@@ -13,7 +13,6 @@ use crate::model::problem::{
 use crate::model::routes::{DEFAULT_ROUTES, MAX_ROUTE_OBSTACLES, MAX_ROUTES};
 use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
-use super::Loaded;
 use super::error::ConfigError;
 use super::locate::Locator;
 use super::pass_through::pass_through_options;
@@ -22,6 +21,8 @@ use super::raw::{
     RawWeights,
 };
 use super::warm_start::initial_trajectory;
+use super::{Loaded, LoadedSpatial, Validated};
+use crate::model::spatial::{Aabb, SpatialProblem};
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -35,7 +36,7 @@ pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 enum Dimension {
     /// `start.position = [x, y]`: the planner's plane.
     Planar,
-    /// `start.position = [x, y, z]`: validated in full, then refused (see [`spatial`]).
+    /// `start.position = [x, y, z]`: validated into a `SpatialProblem<3>` (see [`spatial`]).
     Spatial,
 }
 
@@ -63,41 +64,87 @@ fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigErr
     }
 }
 
-pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
+pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Validated, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
     match dimension(loc, &raw.start.position)? {
-        Dimension::Planar => planar(raw, loc, steps, dt),
-        Dimension::Spatial => spatial(raw, loc, steps),
+        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Planar),
+        Dimension::Spatial => spatial(raw, loc, steps, dt),
     }
 }
 
 /// A 3D config: every key is checked as for a 2D one, with three components to every position,
-/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), so a mistake
-/// is reported by name first; a config that passes is then refused, naming `start.position`,
-/// because this version of plan does not plan in 3D yet. `initial_guess.from_csv` is not read
-/// (a warm start is a trajectory CSV, which has no 3D form yet).
-fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize) -> Result<Loaded, ConfigError> {
-    let (_, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
-    endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
-    goal_tolerances(loc, &raw.goal)?;
-    per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
+/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), then the
+/// keys 3D planning does not support yet are refused by name (see [`unsupported_in_3d`]).
+fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Validated, ConfigError> {
+    let (start_position, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+    let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
+    let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
     other_limits::<3>(loc, &raw.limits, &start_velocity)?;
-    weights(loc, &raw.weights)?;
+    let weights = weights(loc, &raw.weights)?;
     penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    boxes::<3>(loc, &raw.obstacles)?;
+    let obstacles: Vec<Aabb<3>> =
+        boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
-    number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    initial_guess::<3>(loc, &raw.initial_guess)?;
+    let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
+    let (guess_accel, _) = initial_guess::<3>(loc, &raw.initial_guess)?;
     formulation(loc, &raw.solver, steps)?;
-    solver_settings(loc, &raw.solver)?;
+    let solver = solver_settings(loc, &raw.solver)?;
     export_settings(loc, &raw.export)?;
-    Err(loc.invalid(
-        "start.position",
-        "has 3 numbers, which makes this a 3D problem; every key is valid in 3D, but this version of plan \
-         plans 2D problems only (3D planning is not implemented yet), so nothing was solved or written: \
-         give every position, velocity and per-axis vector 2 numbers to plan in the plane"
-            .to_string(),
-    ))
+    unsupported_in_3d(loc, raw)?;
+    let mut warnings = Vec::new();
+    for (name, p) in [("start", start_position), ("goal", goal_position)] {
+        for (i, b) in obstacles.iter().enumerate() {
+            if b.signed_distance(p) < 0.0 {
+                warnings.push(format!(
+                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); the path cannot be clear",
+                    loc.path.display(),
+                    b.min,
+                    b.max
+                ));
+            }
+        }
+    }
+    let problem = SpatialProblem {
+        steps,
+        dt,
+        start_position,
+        start_velocity,
+        goal_position,
+        goal_velocity,
+        max_accel,
+        weights,
+        obstacles,
+        alpha,
+        guess_accel,
+        solver,
+    };
+    Ok(Validated::Spatial(LoadedSpatial { problem, goal_tolerance, goal_velocity_tolerance, warnings }))
+}
+
+/// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
+/// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
+/// multi-start strategy, a warm start, single shooting.
+fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
+    let given = [
+        ("limits.max_velocity", raw.limits.max_velocity.is_some()),
+        ("limits.max_speed", raw.limits.max_speed.is_some()),
+        ("limits.max_accel_norm", raw.limits.max_accel_norm.is_some()),
+        ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
+        ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
+        ("initial_guess.strategy", raw.initial_guess.strategy.as_deref().is_some_and(|s| s != "bang-bang")),
+        ("initial_guess.from_csv", raw.initial_guess.from_csv.is_some()),
+        ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
+    ];
+    match given.iter().find(|(_, set)| *set) {
+        Some((key, _)) => Err(loc.invalid(
+            key,
+            "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use the \
+             limits.max_accel box, one penalty sample per interval, the bang-bang guess and multiple \
+             shooting: remove the key, or plan in 2D",
+        )),
+        None => Ok(()),
+    }
 }
 
 /// A 2D config: today's checks, in today's order, into a `Problem`.
@@ -638,8 +685,7 @@ mod tests {
     /// variations replace whole lines instead).
     fn spatial_text(replace: &[(&str, &str)]) -> String {
         let mut text = "[horizon]\nsteps = 10\ndt = 0.1\n[start]\nposition = [0, 0, 0]\nvelocity = [0, 0, 0.5]\n\
-                        [goal]\nposition = [1, 2, 3]\n[limits]\nmax_accel = [1, 2, 3]\nmax_velocity = 2\n\
-                        max_speed = 1\n[weights]\ncontrol = 1\nsmoothness = 1\nterminal = 1\nobstacle = 1\n\
+                        [goal]\nposition = [1, 2, 3]\n[limits]\nmax_accel = [1, 2, 3]\n[weights]\ncontrol = 1\nsmoothness = 1\nterminal = 1\nobstacle = 1\n\
                         [[obstacles]]\nmin = [0, 0, 1]\nmax = [1, 1, 2]\n[initial_guess]\naccel = [1, 1, 1]\n"
             .to_string();
         for (from, to) in replace {
@@ -653,11 +699,65 @@ mod tests {
         refused(crate::io::config::parse(Path::new("c.toml"), text, &[]))
     }
 
+    fn spatial_of(text: &str) -> Result<LoadedSpatial, ConfigError> {
+        let table: toml::Table = text.parse().unwrap();
+        let raw: RawConfig = toml::Value::Table(table).try_into().unwrap();
+        let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text, overrides: &[] };
+        match validate(&raw, &loc)? {
+            Validated::Spatial(s) => Ok(s),
+            Validated::Planar(_) => panic!("a 3D config validated as 2D"),
+        }
+    }
+
+    #[test]
+    fn a_3d_config_becomes_a_spatial_problem_and_its_unsupported_keys_are_named() {
+        let s = spatial_of(&spatial_text(&[])).unwrap();
+        let p = &s.problem;
+        assert_eq!((p.start_position, p.start_velocity, p.goal_position), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
+        assert_eq!((p.max_accel, p.guess_accel, p.steps, p.dt), ([1.0, 2.0, 3.0], [1.0; 3], 10, 0.1));
+        assert_eq!(p.obstacles, [Aabb { min: [0.0, 0.0, 1.0], max: [1.0, 1.0, 2.0] }]);
+        assert_eq!((s.goal_tolerance, s.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
+        assert!(s.warnings.is_empty());
+        let inside = spatial_of(&spatial_text(&[("position = [1, 2, 3]", "position = [0.5, 0.5, 1.5]")])).unwrap();
+        assert!(
+            inside.warnings[0].contains("goal.position [0.5, 0.5, 1.5] is inside obstacle 0"),
+            "{:?}",
+            inside.warnings
+        );
+        for (line, key) in [
+            ("[limits]\nmax_velocity = 2", "limits.max_velocity"),
+            ("[limits]\nmax_speed = 2", "limits.max_speed"),
+            ("[limits]\nmax_accel_norm = 2", "limits.max_accel_norm"),
+            ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
+            ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
+            ("[initial_guess]\nstrategy = \"multi-start\"", "initial_guess.strategy"),
+            ("[initial_guess]\nfrom_csv = \"x.csv\"", "initial_guess.from_csv"),
+            ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
+        ] {
+            let (table, entry) = line.split_once('\n').unwrap();
+            let text = if spatial_text(&[]).contains(table) {
+                spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
+            } else {
+                format!("{}{line}\n", spatial_text(&[]))
+            };
+            let (got, message) = refused(spatial_of(&text));
+            assert_eq!(got, key, "{entry}");
+            assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
+        }
+        // What is supported in 3D passes with its default spelled out.
+        let spelled = format!(
+            "{}[penalty]\nsamples_per_step = 1\n[solver]\nformulation = \"multiple-shooting\"\n",
+            spatial_text(&[])
+        );
+        assert!(spatial_of(&spelled).is_ok());
+    }
+
     #[test]
     fn the_length_of_start_position_sets_the_dimension_and_every_vector_follows_it() {
+        // The library's 2D entry points name start.position for a 3D config.
         let (key, message) = parsed(&spatial_text(&[]));
         assert_eq!(key, "start.position");
-        assert!(message.contains("3D problem") && message.contains("nothing was solved or written"), "{message}");
+        assert!(message.contains("3D problem") && message.contains("only a plain `plan --config` run"), "{message}");
         let as_start = "as start.position has 3 (its length sets the dimension of the problem)";
         for (from, to, key, message) in [
             ("velocity = [0, 0, 0.5]", "velocity = [0, 0]", "start.velocity", "has 2 numbers"),
@@ -677,7 +777,7 @@ mod tests {
             ("limits.max_accel".into(), per_axis("ax, ay, az"))
         );
         assert_eq!(
-            parsed(&spatial_text(&[("max_velocity = 2", "max_velocity = [1, 1]")])),
+            parsed(&spatial_text(&[("max_accel = [1, 2, 3]", "max_accel = 3\nmax_velocity = [1, 1]")])),
             ("limits.max_velocity".into(), per_axis("vx, vy, vz"))
         );
         // Each check runs in 3D as in 2D: a box flat in z, a start beyond the speed limit (|v| in 3D).
@@ -687,7 +787,10 @@ mod tests {
             message,
             "min [0.0, 0.0, 1.0] must be below max [1.0, 1.0, 1.0] in all three coordinates (min < max)"
         );
-        let (key, message) = parsed(&spatial_text(&[("velocity = [0, 0, 0.5]", "velocity = [0.6, 0, 0.9]")]));
+        let (key, message) = parsed(&spatial_text(&[
+            ("velocity = [0, 0, 0.5]", "velocity = [0.6, 0, 0.9]"),
+            ("max_accel = [1, 2, 3]", "max_accel = 3\nmax_speed = 1"),
+        ]));
         assert_eq!(key, "limits.max_speed");
         assert!(message.starts_with("start.velocity [0.6, 0.0, 0.9] already exceeds it"), "{message}");
         assert_eq!(parsed(&spatial_text(&[("steps = 10", "steps = 0")])).0, "horizon.steps");

@@ -1,0 +1,151 @@
+//! A run of a 3D config (`start.position = [x, y, z]`): the flags 3D planning supports checked
+//! first (the others refused by name, exit 2), then the solve from the per-axis seed guess, the
+//! states rolled out from the start, the clearance of knots and exact path, and the CSV and
+//! summary staged and published together as for a 2D run.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use plan::io::config::{self, LoadedSpatial};
+use plan::io::output::{self, OutputError, PendingOutput};
+use plan::io::paths::{self, Destination};
+use plan::io::spatial::{SpatialSummary, write_spatial_csv};
+use plan::transcription::spatial::SpatialShooting;
+
+use crate::cli::args::Cli;
+use crate::cli::error::AppError;
+use crate::cli::signals::Signals;
+use crate::cli::verdict::{self, Outcome};
+
+/// The flags a 3D run does not support yet, each with whether it was given.
+fn unsupported(cli: &Cli) -> Option<&'static str> {
+    [
+        ("--check", cli.check),
+        ("--print-config", cli.print_config),
+        ("--compare", cli.compare.is_some()),
+        ("--compare-report", cli.compare_report.is_some()),
+        ("--init", cli.init.is_some()),
+        ("--sample-dt", cli.sample_dt.is_some()),
+        ("--plot", cli.plot.is_some()),
+        ("--export-crazyflie", cli.export_crazyflie.is_some()),
+        ("--strict", cli.strict),
+    ]
+    .into_iter()
+    .find_map(|(flag, given)| given.then_some(flag))
+}
+
+/// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 4, or
+/// the signal's code).
+pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError> {
+    if let Some(flag) = unsupported(cli) {
+        return Err(AppError::Usage(format!(
+            "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
+             a 3D run takes --out, --summary, --set, --write-failed, --require-goal, --require-clearance, \
+             --max-seconds, -q and --verbose",
+            config::display_name(&cli.config).display()
+        )));
+    }
+    let LoadedSpatial { mut problem, goal_tolerance, goal_velocity_tolerance, warnings } = loaded;
+    let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
+    paths::check_clashes(
+        &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref())],
+        &[("--config", Some(cli.config.as_path()))],
+    )
+    .map_err(|e| AppError::Usage(e.to_string()))?;
+    if cli.quiet {
+        problem.solver.print_level = 0;
+    }
+    let interrupt = Signals::install()?;
+    let trajectory_to = Destination::parse(out_arg);
+    let pending_trajectory = PendingOutput::prepare("the trajectory", &trajectory_to)?;
+    let pending_summary =
+        cli.summary.as_deref().map(|s| PendingOutput::prepare("the summary", &Destination::parse(s))).transpose()?;
+    if !cli.quiet {
+        for w in &warnings {
+            eprintln!("plan: warning: {w}");
+        }
+    }
+
+    let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
+    let options = plan::solver::options::settings_options(
+        &problem.solver,
+        cli.verbose,
+        &[],
+        deadline.map(|d| d.saturating_duration_since(Instant::now())),
+    );
+    let nlp = SpatialShooting::new(&problem);
+    let mut z = problem.bang_bang_guess();
+    let outcome = plan::solver::solve_nlp(&nlp, &options, &mut z, Some(interrupt.flag()), deadline)?;
+    if interrupt.received().is_some() {
+        return Ok(interrupt.report());
+    }
+    // What is reported and written is the exact motion of the returned controls from the start.
+    let x0 = problem.start_state();
+    z[..6].copy_from_slice(&x0);
+    problem.roll_out(&mut z);
+
+    let converged = outcome.status.converged();
+    let mut summary = SpatialSummary::new(
+        cli.config.clone(),
+        &problem,
+        (goal_tolerance, goal_velocity_tolerance),
+        &z,
+        outcome.status.name(),
+        converged,
+        outcome.iterations,
+        outcome.solve_seconds,
+    );
+    summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.warnings = warnings;
+    let findings = summary.findings();
+    summary.warnings.extend(findings.iter().cloned());
+    let mut failed_requirements = Vec::new();
+    if cli.require_goal && !summary.goal_reached {
+        failed_requirements.push("--require-goal: the goal was missed".to_string());
+    }
+    if let Some(margin) = cli.require_clearance
+        && summary.path_clearance_lower_bound < margin
+    {
+        failed_requirements.push(format!(
+            "--require-clearance {margin}: the exact path's certified clearance is {} m",
+            plan::human::fixed(summary.path_clearance_lower_bound, 9)
+        ));
+    }
+    summary.exit_code = verdict::exit_code(Outcome {
+        converged,
+        compare_passed: None,
+        requirements_held: failed_requirements.is_empty(),
+    });
+    let write_trajectory = converged || cli.write_failed;
+    summary.trajectory_written = write_trajectory;
+
+    let mut staged = Vec::new();
+    if write_trajectory {
+        staged.push(pending_trajectory.stage(|w| write_spatial_csv(w, &problem, &z))?);
+    } else {
+        drop(pending_trajectory);
+    }
+    if let Some(pending) = pending_summary {
+        let json = &summary;
+        staged.push(pending.stage(move |w| output::write_json(w, json))?);
+    }
+    match output::publish(staged, Some(interrupt.flag())) {
+        Err(OutputError::Interrupted) => return Ok(interrupt.report()),
+        result => result?,
+    }
+    if !cli.quiet {
+        eprintln!("{}", summary.human());
+        for f in &findings {
+            eprintln!("plan: warning: {f}");
+        }
+    }
+    if !converged {
+        let written =
+            if write_trajectory { "the trajectory was written (--write-failed)" } else { "no trajectory was written" };
+        eprintln!("plan: error: the solver did not converge ({}); {written}", summary.status);
+    }
+    for r in &failed_requirements {
+        eprintln!("plan: error: {r}");
+    }
+    Ok(ExitCode::from(summary.exit_code))
+}

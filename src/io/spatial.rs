@@ -1,0 +1,203 @@
+//! The outputs of a 3D plan: the trajectory CSV (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the planar
+//! format with a z column per quantity) and the summary JSON (a subset of the planar summary's
+//! fields, with `dimension: 3` and the certified bound of the path clearance).
+
+use std::io::{self, Write};
+
+use serde::Serialize;
+
+use crate::human::fixed;
+use crate::io::json::{lossy_path, number, numbers};
+use crate::io::output::{csv_io_error, format_float};
+use crate::model::spatial::{PathClearance, SpatialProblem};
+use crate::solver::ipopt::IPOPT_VERSION;
+
+/// The 3D CSV header, fixed by the interface.
+pub const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
+
+/// Writes z as the 3D trajectory CSV: row k holds t_k = k·dt, x_k and the control applied on
+/// [t_k, t_{k+1}) (empty on the last row); floats in their shortest round-trip form.
+pub fn write_spatial_csv(out: impl Write, problem: &SpatialProblem<3>, z: &[f64]) -> io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
+    for k in 0..=problem.steps {
+        fields.clear();
+        fields.push(k.to_string());
+        fields.push(format_float(k as f64 * problem.dt));
+        let x = SpatialProblem::<3>::state_index(k);
+        fields.extend(z[x..x + 6].iter().map(|&v| format_float(v)));
+        if k < problem.steps {
+            let u = SpatialProblem::<3>::control_index(k);
+            fields.extend(z[u..u + 3].iter().map(|&v| format_float(v)));
+        } else {
+            fields.extend(std::iter::repeat_n(String::new(), 3));
+        }
+        w.write_record(&fields).map_err(csv_io_error)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// The summary JSON of a 3D run.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpatialSummary {
+    pub schema_version: u32,
+    pub dimension: usize,
+    #[serde(serialize_with = "lossy_path")]
+    pub config: std::path::PathBuf,
+    pub set: Vec<String>,
+    pub exit_code: u8,
+    pub status: &'static str,
+    pub converged: bool,
+    pub iterations: u32,
+    #[serde(serialize_with = "number")]
+    pub cost: f64,
+    #[serde(serialize_with = "number")]
+    pub terminal_position_error: f64,
+    #[serde(serialize_with = "number")]
+    pub terminal_velocity_error: f64,
+    pub goal_reached: bool,
+    #[serde(serialize_with = "number")]
+    pub goal_tolerance: f64,
+    #[serde(serialize_with = "number")]
+    pub goal_velocity_tolerance: f64,
+    /// Whether the certified lower bound of the path clearance is ≥ 0 (true without obstacles).
+    pub collision_free: bool,
+    /// Smallest signed distance from a knot to an obstacle (m; `"inf"` without obstacles).
+    #[serde(serialize_with = "number")]
+    pub knot_clearance: f64,
+    /// Smallest signed distance found on the exact continuous path (m): reached at
+    /// `path_clearance_time`, so the true minimum is at most this.
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+    /// A certified lower bound on the path's true minimum distance (m).
+    #[serde(serialize_with = "number")]
+    pub path_clearance_lower_bound: f64,
+    #[serde(serialize_with = "number")]
+    pub path_clearance_time: f64,
+    #[serde(serialize_with = "numbers")]
+    pub path_clearance_position: Vec<f64>,
+    pub trajectory_written: bool,
+    pub warnings: Vec<String>,
+    #[serde(serialize_with = "number")]
+    pub solve_seconds: f64,
+    pub plan_version: &'static str,
+    pub ipopt_version: &'static str,
+}
+
+impl SpatialSummary {
+    /// The summary of z (states rolled out from the start) after a solve with this status.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        config: std::path::PathBuf,
+        problem: &SpatialProblem<3>,
+        goal_tolerances: (f64, f64),
+        z: &[f64],
+        status: &'static str,
+        converged: bool,
+        iterations: u32,
+        solve_seconds: f64,
+    ) -> SpatialSummary {
+        let n = problem.steps;
+        let x = SpatialProblem::<3>::state_index(n);
+        let error =
+            |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+        let terminal_position_error = error(0, &problem.goal_position);
+        let terminal_velocity_error = error(3, &problem.goal_velocity);
+        let knot_clearance = (0..=n)
+            .filter_map(|k| {
+                let s = SpatialProblem::<3>::state_index(k);
+                problem.knot_distance([z[s], z[s + 1], z[s + 2]])
+            })
+            .fold(f64::INFINITY, f64::min);
+        let path: Option<PathClearance<3>> = problem.path_clearance(z);
+        let (path_clearance, lower_bound, time, position) = match path {
+            Some(c) => (c.distance, c.lower_bound, c.time, c.position.to_vec()),
+            None => (f64::INFINITY, f64::INFINITY, 0.0, Vec::new()),
+        };
+        SpatialSummary {
+            schema_version: 1,
+            dimension: 3,
+            config,
+            set: Vec::new(),
+            exit_code: 0,
+            status,
+            converged,
+            iterations,
+            cost: problem.cost(z),
+            terminal_position_error,
+            terminal_velocity_error,
+            goal_reached: terminal_position_error <= goal_tolerances.0 && terminal_velocity_error <= goal_tolerances.1,
+            goal_tolerance: goal_tolerances.0,
+            goal_velocity_tolerance: goal_tolerances.1,
+            collision_free: lower_bound >= 0.0,
+            knot_clearance,
+            path_clearance,
+            path_clearance_lower_bound: lower_bound,
+            path_clearance_time: time,
+            path_clearance_position: position,
+            trajectory_written: false,
+            warnings: Vec::new(),
+            solve_seconds,
+            plan_version: env!("CARGO_PKG_VERSION"),
+            ipopt_version: IPOPT_VERSION,
+        }
+    }
+
+    /// The findings a converged 3D result must not keep silent: a collision (or a path whose
+    /// clearance could not be certified ≥ 0), a missed goal.
+    pub fn findings(&self) -> Vec<String> {
+        let mut findings = Vec::new();
+        if self.path_clearance < 0.0 {
+            findings.push(format!(
+                "the exact path enters an obstacle: {} m at t = {} s, {:?} (knots: {} m)",
+                fixed(self.path_clearance, 6),
+                fixed(self.path_clearance_time, 4),
+                self.path_clearance_position,
+                fixed(self.knot_clearance, 6)
+            ));
+        } else if self.path_clearance_lower_bound < 0.0 {
+            findings.push(format!(
+                "the exact path could not be certified clear: the closest point found is {} m away, \
+                 the certified bound {} m",
+                fixed(self.path_clearance, 9),
+                fixed(self.path_clearance_lower_bound, 9)
+            ));
+        }
+        if !self.goal_reached {
+            findings.push(format!(
+                "the goal is missed: terminal error {} m (goal.tolerance {} m), {} m/s (goal.velocity_tolerance {} m/s)",
+                fixed(self.terminal_position_error, 6),
+                fixed(self.goal_tolerance, 6),
+                fixed(self.terminal_velocity_error, 6),
+                fixed(self.goal_velocity_tolerance, 6)
+            ));
+        }
+        findings
+    }
+
+    /// The two-line human report for stderr.
+    pub fn human(&self) -> String {
+        let clearance = if self.path_clearance.is_infinite() {
+            "no obstacles".to_string()
+        } else {
+            let verdict = if self.collision_free { "" } else { " — COLLIDES" };
+            format!(
+                "clearance {} m (path, certified ≥ {} m), {} m (knots){verdict}",
+                fixed(self.path_clearance, 4),
+                fixed(self.path_clearance_lower_bound, 9),
+                fixed(self.knot_clearance, 4)
+            )
+        };
+        format!(
+            "plan: 3D, {} after {} iterations; cost {}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
+            self.status,
+            self.iterations,
+            fixed(self.cost, 6),
+            fixed(self.terminal_position_error, 6),
+            fixed(self.terminal_velocity_error, 6),
+            self.solve_seconds * 1e3
+        )
+    }
+}
