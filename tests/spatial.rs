@@ -192,11 +192,47 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
 fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
-    for flag in [&["--plot", "p.svg"][..], &["--sample-dt", "0.1"], &["--export-crazyflie", "c.csv"], &["--check"]] {
+    for flag in [&["--plot", "p.svg"][..], &["--compare", "r.csv"], &["--export-crazyflie", "c.csv"], &["--check"]] {
         let mut args = vec!["--config", config.to_str().unwrap(), "--out", "p.csv"];
         args.extend_from_slice(flag);
         let run = sandbox.plan(&args);
         run.expect_code(2).expect_stderr_contains(flag[0]).expect_stderr_contains("not supported for 3D problems yet");
         assert!(sandbox.entries().is_empty(), "{flag:?} wrote {:?}", sandbox.entries());
+    }
+}
+
+#[test]
+fn sample_dt_in_3d_samples_the_exact_motion_and_reproduces_the_knots() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    sandbox.plan(&["--config", config, "-q", "--out", "knots.csv"]).expect_code(0);
+    sandbox.plan(&["--config", config, "-q", "--sample-dt", "0.1", "--out", "dense.csv"]).expect_code(0);
+    let parse = |name: &str| -> Vec<Vec<String>> {
+        let text = sandbox.read_string(name);
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"), "{name}");
+        lines.map(|l| l.split(',').map(str::to_string).collect()).collect()
+    };
+    let (knots, dense) = (parse("knots.csv"), parse("dense.csv"));
+    assert_eq!(dense.len(), 51, "t = 0, 0.1, …, 5.0");
+    let number = |c: &str| c.parse::<f64>().unwrap();
+    for (i, row) in dense.iter().enumerate() {
+        assert_eq!(row[0], i.to_string());
+        let t = number(&row[1]);
+        // Every tenth of a second lands on a knot every 2.5 samples: those rows are the knot rows.
+        if i % 5 == 0 {
+            assert_eq!(row[2..], knots[i / 5 * 2][2..], "sample {i} at t = {t} is knot {}", i / 5 * 2);
+            continue;
+        }
+        let k = (t / 0.25).floor() as usize;
+        let tau = t - k as f64 * 0.25;
+        let x: Vec<f64> = knots[k][2..11].iter().map(|c| number(c)).collect();
+        for a in 0..3 {
+            let p = x[a] + x[3 + a] * tau + 0.5 * x[6 + a] * tau * tau;
+            assert!((number(&row[2 + a]) - p).abs() < 1e-12, "sample {i} axis {a}");
+            assert!((number(&row[5 + a]) - (x[3 + a] + x[6 + a] * tau)).abs() < 1e-12, "sample {i} axis {a}");
+            assert_eq!(row[8 + a], knots[k][8 + a], "sample {i}: the control in force");
+        }
     }
 }

@@ -9,7 +9,7 @@ use std::time::Instant;
 use plan::io::config::{self, LoadedSpatial};
 use plan::io::output::{self, OutputError, PendingOutput};
 use plan::io::paths::{self, Destination};
-use plan::io::spatial::{SpatialSummary, write_spatial_csv};
+use plan::io::spatial::{SpatialSummary, write_spatial_csv, write_spatial_dense_csv};
 use plan::transcription::spatial::SpatialShooting;
 
 use crate::cli::args::Cli;
@@ -25,7 +25,6 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
         ("--compare", cli.compare.is_some()),
         ("--compare-report", cli.compare_report.is_some()),
         ("--init", cli.init.is_some()),
-        ("--sample-dt", cli.sample_dt.is_some()),
         ("--plot", cli.plot.is_some()),
         ("--export-crazyflie", cli.export_crazyflie.is_some()),
         ("--strict", cli.strict),
@@ -40,7 +39,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
-             a 3D run takes --out, --summary, --set, --write-failed, --require-goal, --require-clearance, \
+             a 3D run takes --out, --summary, --sample-dt, --set, --write-failed, --require-goal, --require-clearance, \
              --max-seconds, -q and --verbose",
             config::display_name(&cli.config).display()
         )));
@@ -54,6 +53,9 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     .map_err(|e| AppError::Usage(e.to_string()))?;
     if cli.quiet {
         problem.solver.print_level = 0;
+    }
+    if let Some(sample_dt) = cli.sample_dt {
+        plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
     let interrupt = Signals::install()?;
     let trajectory_to = Destination::parse(out_arg);
@@ -121,7 +123,11 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
 
     let mut staged = Vec::new();
     if write_trajectory {
-        staged.push(pending_trajectory.stage(|w| write_spatial_csv(w, &problem, &z))?);
+        let (problem, z) = (&problem, &z);
+        staged.push(match cli.sample_dt {
+            Some(sample_dt) => pending_trajectory.stage(move |w| write_spatial_dense_csv(w, problem, z, sample_dt))?,
+            None => pending_trajectory.stage(move |w| write_spatial_csv(w, problem, z))?,
+        });
     } else {
         drop(pending_trajectory);
     }

@@ -42,11 +42,22 @@ pub enum DenseError {
 pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
     let n = trajectory.steps;
     let stages = trajectory.stages();
-    let horizon = trajectory.time(n);
-    if n == 0 || t >= horizon {
+    let Some((k, tau)) = interval_at(n, trajectory.dt, t) else {
         return (stages.state(n), None);
+    };
+    let x = stages.state(k);
+    let (p, v, u) = (position_of(&x), velocity_of(&x), stages.control(k));
+    (state(position_after(p, v, u, tau), velocity_after(v, u, tau)), Some(u))
+}
+
+/// The interval k of a grid of `n` steps of `dt` and the time τ = t − k·dt into it for a time
+/// `t` before T = n·dt, as [`sample`] describes; `None` at or beyond T (or for n = 0). Shared by
+/// 2D and 3D dense output.
+pub fn interval_at(n: usize, dt: f64, t: f64) -> Option<(usize, f64)> {
+    let horizon = n as f64 * dt;
+    if n == 0 || t >= horizon {
+        return None;
     }
-    let dt = trajectory.dt;
     let r = t / dt;
     let nearest = r.round();
     let knot = nearest * dt;
@@ -58,10 +69,7 @@ pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
         if k * dt > t { k - 1.0 } else { k }
     };
     let k = (k.max(0.0) as usize).min(n - 1);
-    let tau = t - trajectory.time(k);
-    let x = stages.state(k);
-    let (p, v, u) = (position_of(&x), velocity_of(&x), stages.control(k));
-    (state(position_after(p, v, u, tau), velocity_after(v, u, tau)), Some(u))
+    Some((k, t - k as f64 * dt))
 }
 
 /// The number of rows [`dense_rows`] gives for a horizon `T = N·dt` (`trajectory.time(N)`), so a

@@ -39,6 +39,46 @@ pub fn write_spatial_csv(out: impl Write, problem: &SpatialProblem<3>, z: &[f64]
     Ok(())
 }
 
+/// Writes z sampled at t = i·`sample_dt` (and at T if the grid does not land on it) as the 3D
+/// trajectory CSV, exactly as 2D `--sample-dt` does (`io::dense`): `k` is the sample index, each
+/// row the exact state at t and the control in force on the interval holding t, the row at T
+/// x_N with empty controls. The sample interval is checked by `dense::dense_row_count` first.
+pub fn write_spatial_dense_csv(
+    out: impl Write,
+    problem: &SpatialProblem<3>,
+    z: &[f64],
+    sample_dt: f64,
+) -> io::Result<()> {
+    let n = problem.steps;
+    let horizon = n as f64 * problem.dt;
+    let count = crate::io::dense::dense_row_count(horizon, sample_dt).map_err(io::Error::other)?;
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
+    for i in 0..count {
+        let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
+        fields.clear();
+        fields.push(i.to_string());
+        fields.push(format_float(t));
+        match crate::io::dense::interval_at(n, problem.dt, t) {
+            Some((k, tau)) => {
+                let (p, v) = problem.motion_at(z, k, tau);
+                fields.extend(p.iter().chain(&v).map(|&c| format_float(c)));
+                let u = SpatialProblem::<3>::control_index(k);
+                fields.extend(z[u..u + 3].iter().map(|&c| format_float(c)));
+            }
+            None => {
+                let x = SpatialProblem::<3>::state_index(n);
+                fields.extend(z[x..x + 6].iter().map(|&c| format_float(c)));
+                fields.extend(std::iter::repeat_n(String::new(), 3));
+            }
+        }
+        w.write_record(&fields).map_err(csv_io_error)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
 /// The summary JSON of a 3D run.
 #[derive(Debug, Clone, Serialize)]
 pub struct SpatialSummary {
