@@ -23,6 +23,7 @@ fn pillar(scale: CostScale) -> SpatialProblem<3> {
         obstacles: vec![Aabb { min: [4.0, -1.0, 0.0], max: [6.0, 1.0, 6.0] }],
         alpha: 10.0,
         guess_accel: [1.5, 1.5, 1.5],
+        initial_trajectory: None,
         solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
     }
 }
@@ -235,4 +236,45 @@ fn sample_dt_in_3d_samples_the_exact_motion_and_reproduces_the_knots() {
             assert_eq!(row[8 + a], knots[k][8 + a], "sample {i}: the control in force");
         }
     }
+}
+
+#[test]
+fn init_in_3d_starts_from_a_3d_plan_and_refuses_a_2d_one_naming_the_header() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    sandbox.plan(&["--config", config, "-q", "--out", "first.csv", "--summary", "first.json"]).expect_code(0);
+    let run = sandbox.plan(&[
+        "--config",
+        config,
+        "-q",
+        "--init",
+        "first.csv",
+        "--out",
+        "again.csv",
+        "--summary",
+        "again.json",
+    ]);
+    run.expect_code(0);
+    let (first, again) = (sandbox.json("first.json"), sandbox.json("again.json"));
+    assert!(
+        again["iterations"].as_u64().unwrap() < first["iterations"].as_u64().unwrap(),
+        "from its own optimum the solve is shorter: {} vs {}",
+        again["iterations"],
+        first["iterations"]
+    );
+    let (a, b) = (first["cost"].as_f64().unwrap(), again["cost"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-9 * a, "the same optimum: {a} vs {b}");
+    // A 2D trajectory (or any other header) is refused by name, before solving, nothing written.
+    sandbox.write("planar.csv", "k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n");
+    let run = sandbox.plan(&["--config", config, "--init", "planar.csv", "--out", "never.csv"]);
+    run.expect_code(2)
+        .expect_stderr_contains("initial_guess.from_csv")
+        .expect_stderr_contains("k,t,px,py,pz,vx,vy,vz,ax,ay,az");
+    assert!(!sandbox.exists("never.csv"));
+    // A 3D file of another horizon names both row counts.
+    let short: String = sandbox.read_string("first.csv").lines().take(5).map(|l| format!("{l}\n")).collect();
+    sandbox.write("short.csv", short);
+    let run = sandbox.plan(&["--config", config, "--init", "short.csv", "--out", "never.csv"]);
+    run.expect_code(2).expect_stderr_contains("has 4 data rows; horizon.steps = 20 needs 21");
 }

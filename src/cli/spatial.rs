@@ -24,7 +24,6 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
         ("--print-config", cli.print_config),
         ("--compare", cli.compare.is_some()),
         ("--compare-report", cli.compare_report.is_some()),
-        ("--init", cli.init.is_some()),
         ("--plot", cli.plot.is_some()),
         ("--export-crazyflie", cli.export_crazyflie.is_some()),
         ("--strict", cli.strict),
@@ -39,16 +38,20 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
-             a 3D run takes --out, --summary, --sample-dt, --set, --write-failed, --require-goal, --require-clearance, \
+             a 3D run takes --out, --summary, --sample-dt, --init, --set, --write-failed, --require-goal, --require-clearance, \
              --max-seconds, -q and --verbose",
             config::display_name(&cli.config).display()
         )));
     }
-    let LoadedSpatial { mut problem, goal_tolerance, goal_velocity_tolerance, warnings } = loaded;
+    let LoadedSpatial { mut problem, goal_tolerance, goal_velocity_tolerance, warnings, from_csv } = loaded;
     let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
     paths::check_clashes(
         &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref())],
-        &[("--config", Some(cli.config.as_path()))],
+        &[
+            ("--config", Some(cli.config.as_path())),
+            ("--init", cli.init.as_deref()),
+            ("initial_guess.from_csv", from_csv.as_deref()),
+        ],
     )
     .map_err(|e| AppError::Usage(e.to_string()))?;
     if cli.quiet {
@@ -76,7 +79,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         deadline.map(|d| d.saturating_duration_since(Instant::now())),
     );
     let nlp = SpatialShooting::new(&problem);
-    let mut z = problem.bang_bang_guess();
+    let mut z = problem.initial_guess();
     let outcome = plan::solver::solve_nlp(&nlp, &options, &mut z, Some(interrupt.flag()), deadline)?;
     if interrupt.received().is_some() {
         return Ok(interrupt.report());

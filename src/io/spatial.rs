@@ -79,6 +79,81 @@ pub fn write_spatial_dense_csv(
     Ok(())
 }
 
+/// Reads a 3D trajectory CSV as plan writes it (header exactly [`SPATIAL_CSV_HEADER`]) into the
+/// variable layout of a problem of `steps` × `dt`: a starting trajectory (`--init`,
+/// `initial_guess.from_csv`). Every row's k and t must be on the grid, every cell but the last
+/// row's controls a finite number. The error says which line and cell, for the caller to name
+/// its key.
+pub fn read_spatial_trajectory(path: &std::path::Path, steps: usize, dt: f64) -> Result<Vec<f64>, String> {
+    let shown = path.display();
+    let limit = 64 * 1024 * 1024 + 4096 * steps as u64;
+    let bytes = crate::io::output::read_bounded(path, limit)
+        .map_err(|e| format!("cannot read {shown}: {e}"))?
+        .ok_or_else(|| format!("{shown} is larger than {limit} bytes, more than a plan of {steps} steps"))?;
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(bytes.as_slice());
+    let header = reader.headers().map_err(|e| format!("{shown}: {e}"))?.clone();
+    if !header.iter().eq(SPATIAL_CSV_HEADER.iter().copied()) {
+        return Err(format!(
+            "{shown}: the header is `{}`; a 3D problem starts from a 3D trajectory CSV with the header `{}`",
+            header.iter().collect::<Vec<_>>().join(","),
+            SPATIAL_CSV_HEADER.join(",")
+        ));
+    }
+    let mut z = vec![0.0; SpatialProblem::<3>::STAGE * steps + 6];
+    let mut rows = 0;
+    for (k, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| format!("{shown}: {e}"))?;
+        let line = record.position().map_or(k + 2, |p| p.line() as usize);
+        if k > steps {
+            return Err(format!(
+                "{shown} has more than {} data rows; horizon.steps = {steps} needs k = 0..{steps}",
+                steps + 1
+            ));
+        }
+        let cell = |c: usize| -> Result<Option<f64>, String> {
+            let text = record.get(c).unwrap_or("");
+            if text.is_empty() {
+                return Ok(None);
+            }
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(format!("{shown}, line {line}: {} = `{text}` is not a finite number", SPATIAL_CSV_HEADER[c])),
+            }
+        };
+        let (kk, t) = (cell(0)?, cell(1)?);
+        let on_grid = t.is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
+        if kk != Some(k as f64) || !on_grid {
+            return Err(format!(
+                "{shown}, line {line}: expected k = {k}, t = {} (horizon.dt = {dt})",
+                format_float(k as f64 * dt)
+            ));
+        }
+        for c in 0..6 {
+            z[SpatialProblem::<3>::state_index(k) + c] = cell(2 + c)?.ok_or_else(|| {
+                format!("{shown}, line {line} (k = {k}): column {} is empty", SPATIAL_CSV_HEADER[2 + c])
+            })?;
+        }
+        if k < steps {
+            for c in 0..3 {
+                z[SpatialProblem::<3>::control_index(k) + c] = cell(8 + c)?.ok_or_else(|| {
+                    format!(
+                        "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
+                        SPATIAL_CSV_HEADER[8 + c]
+                    )
+                })?;
+            }
+        }
+        rows += 1;
+    }
+    if rows != steps + 1 {
+        return Err(format!(
+            "{shown} has {rows} data rows; horizon.steps = {steps} needs {} (k = 0..{steps})",
+            steps + 1
+        ));
+    }
+    Ok(z)
+}
+
 /// The summary JSON of a 3D run.
 #[derive(Debug, Clone, Serialize)]
 pub struct SpatialSummary {

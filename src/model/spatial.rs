@@ -82,10 +82,17 @@ pub struct SpatialProblem<const D: usize> {
     pub obstacles: Vec<Aabb<D>>,
     pub alpha: f64,
     pub guess_accel: [f64; D],
+    /// A full starting trajectory replacing the seed guess (`initial_guess.from_csv`, `--init`).
+    pub initial_trajectory: Option<Vec<f64>>,
     pub solver: SolverSettings,
 }
 
 impl<const D: usize> SpatialProblem<D> {
+    /// The starting point: the given trajectory, else [`Self::bang_bang_guess`].
+    pub fn initial_guess(&self) -> Vec<f64> {
+        self.initial_trajectory.clone().unwrap_or_else(|| self.bang_bang_guess())
+    }
+
     /// Numbers per stage (x_k then u_k).
     pub const STAGE: usize = 3 * D;
 
@@ -513,6 +520,7 @@ mod tests {
             obstacles: vec![Aabb { min: [-1.0, -1.0, 2.0], max: [1.0, 1.0, 3.0] }],
             alpha: 10.0,
             guess_accel: [1.0; 3],
+            initial_trajectory: None,
             solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
         }
     }

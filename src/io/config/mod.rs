@@ -50,6 +50,8 @@ pub struct LoadedSpatial {
     pub goal_tolerance: f64,
     pub goal_velocity_tolerance: f64,
     pub warnings: Vec<String>,
+    /// `initial_guess.from_csv` as the absolute path read (`problem.initial_trajectory` holds it).
+    pub from_csv: Option<PathBuf>,
 }
 
 /// A validated config of either dimension: what `start.position`'s length made it.

@@ -92,6 +92,17 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     let solver = solver_settings(loc, &raw.solver)?;
     export_settings(loc, &raw.export)?;
     unsupported_in_3d(loc, raw)?;
+    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+        Some(file) => {
+            const KEY: &str = "initial_guess.from_csv";
+            let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
+            let z = crate::io::spatial::read_spatial_trajectory(&path, steps, dt).map_err(|e| loc.invalid(KEY, e))?;
+            let absolute =
+                std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
+            (Some(z), Some(absolute))
+        }
+        None => (None, None),
+    };
     let mut warnings = Vec::new();
     for (name, p) in [("start", start_position), ("goal", goal_position)] {
         for (i, b) in obstacles.iter().enumerate() {
@@ -117,14 +128,15 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         obstacles,
         alpha,
         guess_accel,
+        initial_trajectory,
         solver,
     };
-    Ok(Validated::Spatial(LoadedSpatial { problem, goal_tolerance, goal_velocity_tolerance, warnings }))
+    Ok(Validated::Spatial(LoadedSpatial { problem, goal_tolerance, goal_velocity_tolerance, warnings, from_csv }))
 }
 
 /// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
 /// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
-/// multi-start strategy, a warm start, single shooting.
+/// multi-start strategy, single shooting.
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
     let given = [
         ("limits.max_velocity", raw.limits.max_velocity.is_some()),
@@ -133,7 +145,6 @@ fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigErr
         ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
         ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
         ("initial_guess.strategy", raw.initial_guess.strategy.as_deref().is_some_and(|s| s != "bang-bang")),
-        ("initial_guess.from_csv", raw.initial_guess.from_csv.is_some()),
         ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
     ];
     match given.iter().find(|(_, set)| *set) {
@@ -731,7 +742,6 @@ mod tests {
             ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
             ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
             ("[initial_guess]\nstrategy = \"multi-start\"", "initial_guess.strategy"),
-            ("[initial_guess]\nfrom_csv = \"x.csv\"", "initial_guess.from_csv"),
             ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
         ] {
             let (table, entry) = line.split_once('\n').unwrap();
