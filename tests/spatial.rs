@@ -278,3 +278,34 @@ fn init_in_3d_starts_from_a_3d_plan_and_refuses_a_2d_one_naming_the_header() {
     let run = sandbox.plan(&["--config", config, "--init", "short.csv", "--out", "never.csv"]);
     run.expect_code(2).expect_stderr_contains("has 4 data rows; horizon.steps = 20 needs 21");
 }
+
+#[test]
+fn multi_start_in_3d_tries_every_side_deterministically_and_keeps_the_cheapest_clear_start() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    let multi = "initial_guess.strategy=\"multi-start\"";
+    for run in ["a", "b"] {
+        let (out, summary) = (format!("{run}.csv"), format!("{run}.json"));
+        sandbox.plan(&["--config", config, "-q", "--set", multi, "--out", &out, "--summary", &summary]).expect_code(0);
+    }
+    assert_eq!(sandbox.read("a.csv"), sandbox.read("b.csv"), "multi-start is deterministic");
+    let s = sandbox.json("a.json");
+    let starts = s["starts"].as_array().unwrap();
+    let guesses: Vec<&str> = starts.iter().map(|g| g["guess"].as_str().unwrap()).collect();
+    // The pillar stands on z = 0 below the start (z = 1): no room under it.
+    assert_eq!(
+        guesses,
+        ["seed guess", "detour: obstacle 0 left", "detour: obstacle 0 right", "detour: obstacle 0 over"]
+    );
+    let chosen = s["chosen_start"].as_u64().unwrap() as usize;
+    let cost = |i: usize| starts[i]["cost"].as_f64().unwrap();
+    for i in 0..starts.len() {
+        assert!(cost(chosen) <= cost(i) * (1.0 + 1e-6), "start {i} is cheaper than the chosen {chosen}");
+    }
+    assert!(cost(2) > 1.2 * cost(0), "passing on the far side costs more: {} vs {}", cost(2), cost(0));
+    assert_eq!(s["path_clearance_lower_bound"], starts[chosen]["path_clearance_lower_bound"]);
+    // Without multi-start the same optimum (the seed guess is the first start).
+    sandbox.plan(&["--config", config, "-q", "--out", "seed.csv"]).expect_code(0);
+    assert_eq!(sandbox.read("seed.csv"), sandbox.read("a.csv"));
+}

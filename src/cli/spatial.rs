@@ -9,8 +9,9 @@ use std::time::Instant;
 use plan::io::config::{self, LoadedSpatial};
 use plan::io::output::{self, OutputError, PendingOutput};
 use plan::io::paths::{self, Destination};
-use plan::io::spatial::{SpatialSummary, write_spatial_csv, write_spatial_dense_csv};
-use plan::transcription::spatial::SpatialShooting;
+use plan::io::spatial::{SpatialStartJson, SpatialSummary, write_spatial_csv, write_spatial_dense_csv};
+use plan::model::spatial::SpatialProblem;
+use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
@@ -43,7 +44,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
             config::display_name(&cli.config).display()
         )));
     }
-    let LoadedSpatial { mut problem, goal_tolerance, goal_velocity_tolerance, warnings, from_csv } = loaded;
+    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, warnings, from_csv } = loaded;
     let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
     paths::check_clashes(
         &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref())],
@@ -78,16 +79,21 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         &[],
         deadline.map(|d| d.saturating_duration_since(Instant::now())),
     );
-    let nlp = SpatialShooting::new(&problem);
-    let mut z = problem.initial_guess();
-    let outcome = plan::solver::solve_nlp(&nlp, &options, &mut z, Some(interrupt.flag()), deadline)?;
+    let goal_reached = |z: &[f64]| {
+        let x = SpatialProblem::<3>::state_index(problem.steps);
+        let error =
+            |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+        error(0, &problem.goal_position) <= goal_tolerance
+            && error(3, &problem.goal_velocity) <= goal_velocity_tolerance
+    };
+    let plan = plan_spatial(&problem, strategy, goal_reached, &options, Some(interrupt.flag()), deadline)?;
     if interrupt.received().is_some() {
         return Ok(interrupt.report());
     }
-    // What is reported and written is the exact motion of the returned controls from the start.
-    let x0 = problem.start_state();
-    z[..6].copy_from_slice(&x0);
-    problem.roll_out(&mut z);
+    // What is reported and written is the exact motion of the returned controls from the start
+    // (the strategy rolled every start out).
+    let best = plan.best();
+    let (z, outcome) = (best.z.clone(), best.outcome);
 
     let converged = outcome.status.converged();
     let mut summary = SpatialSummary::new(
@@ -101,6 +107,20 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         outcome.solve_seconds,
     );
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.starts = plan
+        .starts
+        .iter()
+        .map(|s| SpatialStartJson {
+            guess: s.guess.clone(),
+            status: s.outcome.status.name(),
+            converged: s.outcome.status.converged(),
+            iterations: s.outcome.iterations,
+            cost: s.cost,
+            path_clearance_lower_bound: s.clearance_bound,
+            goal_reached: s.goal_reached,
+        })
+        .collect();
+    summary.chosen_start = plan.chosen;
     summary.warnings = warnings;
     let findings = summary.findings();
     summary.warnings.extend(findings.iter().cloned());

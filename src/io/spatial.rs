@@ -154,6 +154,21 @@ pub fn read_spatial_trajectory(path: &std::path::Path, steps: usize, dt: f64) ->
     Ok(z)
 }
 
+/// One start of a 3D run in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpatialStartJson {
+    pub guess: String,
+    pub status: &'static str,
+    pub converged: bool,
+    pub iterations: u32,
+    #[serde(serialize_with = "number")]
+    pub cost: f64,
+    /// The certified lower bound of this start's path clearance.
+    #[serde(serialize_with = "number")]
+    pub path_clearance_lower_bound: f64,
+    pub goal_reached: bool,
+}
+
 /// The summary JSON of a 3D run.
 #[derive(Debug, Clone, Serialize)]
 pub struct SpatialSummary {
@@ -194,6 +209,9 @@ pub struct SpatialSummary {
     #[serde(serialize_with = "numbers")]
     pub path_clearance_position: Vec<f64>,
     pub trajectory_written: bool,
+    /// Every start solved (one without multi-start) and the index of the one returned.
+    pub starts: Vec<SpatialStartJson>,
+    pub chosen_start: usize,
     pub warnings: Vec<String>,
     #[serde(serialize_with = "number")]
     pub solve_seconds: f64,
@@ -253,6 +271,8 @@ impl SpatialSummary {
             path_clearance_time: time,
             path_clearance_position: position,
             trajectory_written: false,
+            starts: Vec::new(),
+            chosen_start: 0,
             warnings: Vec::new(),
             solve_seconds,
             plan_version: env!("CARGO_PKG_VERSION"),
@@ -305,8 +325,19 @@ impl SpatialSummary {
                 fixed(self.knot_clearance, 4)
             )
         };
+        let starts = if self.starts.len() > 1 {
+            let converged = self.starts.iter().filter(|s| s.converged).count();
+            format!(
+                "; start {} of {} chosen ({converged} converged): {}",
+                self.chosen_start + 1,
+                self.starts.len(),
+                self.starts[self.chosen_start].guess
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "plan: 3D, {} after {} iterations; cost {}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
+            "plan: 3D, {} after {} iterations; cost {}{starts}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
             self.status,
             self.iterations,
             fixed(self.cost, 6),

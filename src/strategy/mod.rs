@@ -12,6 +12,7 @@ pub mod refine;
 pub mod result;
 pub(crate) mod select;
 pub mod solve;
+pub mod spatial;
 
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};

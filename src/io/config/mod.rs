@@ -46,6 +46,8 @@ pub struct Loaded {
 #[derive(Debug)]
 pub struct LoadedSpatial {
     pub problem: crate::model::spatial::SpatialProblem<3>,
+    /// `initial_guess.strategy`: the seed guess alone, or with the 3D detours.
+    pub strategy: crate::model::problem::Strategy,
     /// `goal.tolerance` and `goal.velocity_tolerance` (defaults filled in).
     pub goal_tolerance: f64,
     pub goal_velocity_tolerance: f64,

@@ -87,7 +87,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    let (guess_accel, _) = initial_guess::<3>(loc, &raw.initial_guess)?;
+    let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
     formulation(loc, &raw.solver, steps)?;
     let solver = solver_settings(loc, &raw.solver)?;
     export_settings(loc, &raw.export)?;
@@ -131,12 +131,19 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         initial_trajectory,
         solver,
     };
-    Ok(Validated::Spatial(LoadedSpatial { problem, goal_tolerance, goal_velocity_tolerance, warnings, from_csv }))
+    Ok(Validated::Spatial(LoadedSpatial {
+        problem,
+        strategy,
+        goal_tolerance,
+        goal_velocity_tolerance,
+        warnings,
+        from_csv,
+    }))
 }
 
 /// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
 /// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
-/// multi-start strategy, single shooting.
+/// single shooting.
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
     let given = [
         ("limits.max_velocity", raw.limits.max_velocity.is_some()),
@@ -144,7 +151,6 @@ fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigErr
         ("limits.max_accel_norm", raw.limits.max_accel_norm.is_some()),
         ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
         ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
-        ("initial_guess.strategy", raw.initial_guess.strategy.as_deref().is_some_and(|s| s != "bang-bang")),
         ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
     ];
     match given.iter().find(|(_, set)| *set) {
@@ -741,7 +747,6 @@ mod tests {
             ("[limits]\nmax_accel_norm = 2", "limits.max_accel_norm"),
             ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
             ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
-            ("[initial_guess]\nstrategy = \"multi-start\"", "initial_guess.strategy"),
             ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
         ] {
             let (table, entry) = line.split_once('\n').unwrap();
