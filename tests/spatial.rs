@@ -168,14 +168,11 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
     assert_eq!(s["converged"], true);
     assert_eq!(s["goal_reached"], true);
     assert_eq!(s["collision_free"], true);
-    let (path, bound, knots) = (
-        s["path_clearance"].as_f64().unwrap(),
-        s["path_clearance_lower_bound"].as_f64().unwrap(),
-        s["knot_clearance"].as_f64().unwrap(),
-    );
-    assert!(bound <= path && path - bound <= 1e-9 && path <= knots && bound > 0.5, "{s:#}");
+    let (path, knots) = (s["path_clearance"].as_f64().unwrap(), s["knot_clearance"].as_f64().unwrap());
+    assert!(path <= knots && path > 0.5, "{s:#}");
     assert_eq!(s["path_clearance_position"].as_array().unwrap().len(), 3);
-    // The certified minimum really is on the path: sampled independently, no point is closer.
+    // The exact minimum really is the path's: sampled independently, no point is closer, and the
+    // closest sample is within what the sampling step can miss.
     let pillar = ([4.0, -1.0, 0.0], [6.0, 1.0, 6.0]);
     let mut sampled = f64::INFINITY;
     for row in &rows[..20] {
@@ -186,7 +183,7 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
             sampled = sampled.min(d);
         }
     }
-    assert!(sampled >= bound - 1e-12 && sampled - path < 1e-4, "sampled {sampled}, found {path}, bound {bound}");
+    assert!(sampled >= path - 1e-12 && sampled - path < 1e-4, "sampled {sampled}, exact {path}");
 }
 
 #[test]
@@ -304,7 +301,7 @@ fn multi_start_in_3d_tries_every_side_deterministically_and_keeps_the_cheapest_c
         assert!(cost(chosen) <= cost(i) * (1.0 + 1e-6), "start {i} is cheaper than the chosen {chosen}");
     }
     assert!(cost(2) > 1.2 * cost(0), "passing on the far side costs more: {} vs {}", cost(2), cost(0));
-    assert_eq!(s["path_clearance_lower_bound"], starts[chosen]["path_clearance_lower_bound"]);
+    assert_eq!(s["path_clearance"], starts[chosen]["path_clearance"]);
     // Without multi-start the same optimum (the seed guess is the first start).
     sandbox.plan(&["--config", config, "-q", "--out", "seed.csv"]).expect_code(0);
     assert_eq!(sandbox.read("seed.csv"), sandbox.read("a.csv"));

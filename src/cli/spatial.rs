@@ -116,7 +116,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
             converged: s.outcome.status.converged(),
             iterations: s.outcome.iterations,
             cost: s.cost,
-            path_clearance_lower_bound: s.clearance_bound,
+            path_clearance: s.clearance,
             goal_reached: s.goal_reached,
         })
         .collect();
@@ -129,11 +129,11 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         failed_requirements.push("--require-goal: the goal was missed".to_string());
     }
     if let Some(margin) = cli.require_clearance
-        && summary.path_clearance_lower_bound < margin
+        && summary.path_clearance < margin
     {
         failed_requirements.push(format!(
-            "--require-clearance {margin}: the exact path's certified clearance is {} m",
-            plan::human::fixed(summary.path_clearance_lower_bound, 9)
+            "--require-clearance {margin}: the exact path's clearance is {} m",
+            plan::human::fixed(summary.path_clearance, 9)
         ));
     }
     summary.exit_code = verdict::exit_code(Outcome {

@@ -1,6 +1,6 @@
 //! The outputs of a 3D plan: the trajectory CSV (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the planar
 //! format with a z column per quantity) and the summary JSON (a subset of the planar summary's
-//! fields, with `dimension: 3` and the certified bound of the path clearance).
+//! fields, with `dimension: 3`, the starts and where the path comes closest).
 
 use std::io::{self, Write};
 
@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::{csv_io_error, format_float};
-use crate::model::spatial::{PathClearance, SpatialProblem};
+use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
 
 /// The 3D CSV header, fixed by the interface.
@@ -163,9 +163,9 @@ pub struct SpatialStartJson {
     pub iterations: u32,
     #[serde(serialize_with = "number")]
     pub cost: f64,
-    /// The certified lower bound of this start's path clearance.
+    /// This start's exact path clearance.
     #[serde(serialize_with = "number")]
-    pub path_clearance_lower_bound: f64,
+    pub path_clearance: f64,
     pub goal_reached: bool,
 }
 
@@ -192,18 +192,15 @@ pub struct SpatialSummary {
     pub goal_tolerance: f64,
     #[serde(serialize_with = "number")]
     pub goal_velocity_tolerance: f64,
-    /// Whether the certified lower bound of the path clearance is ≥ 0 (true without obstacles).
+    /// Whether the exact path stays out of every obstacle (path_clearance ≥ 0; true without).
     pub collision_free: bool,
     /// Smallest signed distance from a knot to an obstacle (m; `"inf"` without obstacles).
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
-    /// Smallest signed distance found on the exact continuous path (m): reached at
-    /// `path_clearance_time`, so the true minimum is at most this.
+    /// Smallest signed distance of the exact continuous path to an obstacle (m), reached at
+    /// `path_clearance_time` (`model::spatial::SpatialProblem::exact_path_clearance`).
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
-    /// A certified lower bound on the path's true minimum distance (m).
-    #[serde(serialize_with = "number")]
-    pub path_clearance_lower_bound: f64,
     #[serde(serialize_with = "number")]
     pub path_clearance_time: f64,
     #[serde(serialize_with = "numbers")]
@@ -244,10 +241,9 @@ impl SpatialSummary {
                 problem.knot_distance([z[s], z[s + 1], z[s + 2]])
             })
             .fold(f64::INFINITY, f64::min);
-        let path: Option<PathClearance<3>> = problem.path_clearance(z);
-        let (path_clearance, lower_bound, time, position) = match path {
-            Some(c) => (c.distance, c.lower_bound, c.time, c.position.to_vec()),
-            None => (f64::INFINITY, f64::INFINITY, 0.0, Vec::new()),
+        let (path_clearance, time, position) = match problem.exact_path_clearance(z) {
+            Some((distance, time, position)) => (distance, time, position.to_vec()),
+            None => (f64::INFINITY, 0.0, Vec::new()),
         };
         SpatialSummary {
             schema_version: 1,
@@ -264,10 +260,9 @@ impl SpatialSummary {
             goal_reached: terminal_position_error <= goal_tolerances.0 && terminal_velocity_error <= goal_tolerances.1,
             goal_tolerance: goal_tolerances.0,
             goal_velocity_tolerance: goal_tolerances.1,
-            collision_free: lower_bound >= 0.0,
+            collision_free: path_clearance >= 0.0,
             knot_clearance,
             path_clearance,
-            path_clearance_lower_bound: lower_bound,
             path_clearance_time: time,
             path_clearance_position: position,
             trajectory_written: false,
@@ -280,8 +275,7 @@ impl SpatialSummary {
         }
     }
 
-    /// The findings a converged 3D result must not keep silent: a collision (or a path whose
-    /// clearance could not be certified ≥ 0), a missed goal.
+    /// The findings a converged 3D result must not keep silent: a collision, a missed goal.
     pub fn findings(&self) -> Vec<String> {
         let mut findings = Vec::new();
         if self.path_clearance < 0.0 {
@@ -291,13 +285,6 @@ impl SpatialSummary {
                 fixed(self.path_clearance_time, 4),
                 self.path_clearance_position,
                 fixed(self.knot_clearance, 6)
-            ));
-        } else if self.path_clearance_lower_bound < 0.0 {
-            findings.push(format!(
-                "the exact path could not be certified clear: the closest point found is {} m away, \
-                 the certified bound {} m",
-                fixed(self.path_clearance, 9),
-                fixed(self.path_clearance_lower_bound, 9)
             ));
         }
         if !self.goal_reached {
@@ -319,9 +306,8 @@ impl SpatialSummary {
         } else {
             let verdict = if self.collision_free { "" } else { " — COLLIDES" };
             format!(
-                "clearance {} m (path, certified ≥ {} m), {} m (knots){verdict}",
+                "clearance {} m (path), {} m (knots){verdict}",
                 fixed(self.path_clearance, 4),
-                fixed(self.path_clearance_lower_bound, 9),
                 fixed(self.knot_clearance, 4)
             )
         };

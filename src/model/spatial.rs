@@ -1,7 +1,7 @@
 //! The model in any dimension `D` (monomorphised for 3): axis-aligned boxes, the obstacle penalty
 //! as the product of the 2·D softplus factors, the problem, its cost J with exact gradient and
 //! Hessian, the translation- and mirror-invariant seed guess per axis, the exact zero-order-hold
-//! motion and the signed distance of a point to a union of boxes.
+//! motion, and the signed distance of a point and of the exact path to the boxes.
 //!
 //! 2D problems keep running today's planar code (`cost`, `clearance`, `dynamics`); this module
 //! is what a 3D problem is solved with (`transcription::spatial`). [`box_penalty`] for `D` = 2 is
@@ -377,6 +377,161 @@ impl Ord for Piece {
     }
 }
 
+/// The real roots of a·τ² + b·τ + c strictly inside (lo, hi), appended to `out` (a linear or
+/// constant polynomial when a = 0; the numerically stable pair q/a, c/q otherwise).
+fn push_quadratic_roots(a: f64, b: f64, c: f64, lo: f64, hi: f64, out: &mut Vec<f64>) {
+    let mut push = |r: f64| {
+        if r > lo && r < hi {
+            out.push(r);
+        }
+    };
+    if a == 0.0 {
+        if b != 0.0 {
+            push(-c / b);
+        }
+        return;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return;
+    }
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    if q != 0.0 {
+        push(q / a);
+        push(c / q);
+    } else {
+        push(0.0);
+    }
+}
+
+/// The roots of the cubic c3·τ³ + c2·τ² + c1·τ + c0 in (lo, hi): the interval is split at the
+/// roots of its derivative into monotone pieces, and a piece whose ends differ in sign is bisected
+/// to the last bit.
+fn push_cubic_roots(c: [f64; 4], lo: f64, hi: f64, out: &mut Vec<f64>) {
+    let f = |t: f64| ((c[3] * t + c[2]) * t + c[1]) * t + c[0];
+    let mut cuts = vec![lo];
+    push_quadratic_roots(3.0 * c[3], 2.0 * c[2], c[1], lo, hi, &mut cuts);
+    cuts.push(hi);
+    cuts.sort_by(f64::total_cmp);
+    for w in cuts.windows(2) {
+        let (mut a, mut b) = (w[0], w[1]);
+        let (fa, fb) = (f(a), f(b));
+        if fa == 0.0 {
+            out.push(a);
+            continue;
+        }
+        if fa.signum() == fb.signum() {
+            continue;
+        }
+        let rising = fb > fa;
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if (f(m) > 0.0) == rising { b = m } else { a = m }
+        }
+        out.push(0.5 * (a + b));
+    }
+}
+
+impl<const D: usize> Aabb<D> {
+    /// The smallest signed distance to this box along q(τ) = p + v·τ + ½·a·τ², τ ∈ [0, T], with
+    /// the τ where it is reached: exact up to rounding. The τ where an axis enters or leaves the
+    /// box's slab (roots of quadratics) split [0, T] into pieces on which each axis is below,
+    /// within or above its slab throughout. Outside, the squared distance is the sum over the
+    /// axes outside of (q_i − bound_i)², a quartic whose minima are roots of its cubic
+    /// derivative; inside, the depth is the smallest of six quadratics, whose maximum is at an
+    /// end, a vertex of one of them or a crossing of two. The distance is evaluated exactly
+    /// ([`Aabb::signed_distance`]) at every such candidate and the smallest kept.
+    pub fn min_along(&self, p: [f64; D], v: [f64; D], a: [f64; D], duration: f64) -> (f64, f64) {
+        let at = |t: f64| -> [f64; D] { std::array::from_fn(|i| p[i] + t * (v[i] + 0.5 * a[i] * t)) };
+        let mut cuts = vec![0.0, duration];
+        for i in 0..D {
+            for bound in [self.min[i], self.max[i]] {
+                push_quadratic_roots(0.5 * a[i], v[i], p[i] - bound, 0.0, duration, &mut cuts);
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        let mut candidates = cuts.clone();
+        for w in cuts.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            if hi <= lo {
+                continue;
+            }
+            let q = at(0.5 * (lo + hi));
+            let outside: Vec<(usize, f64)> = (0..D)
+                .filter_map(|i| {
+                    if q[i] < self.min[i] {
+                        Some((i, self.min[i]))
+                    } else if q[i] > self.max[i] {
+                        Some((i, self.max[i]))
+                    } else {
+                        None
+                    }
+                })
+                .collect();
+            if !outside.is_empty() {
+                // g(τ) = Σ (α + βτ + γτ²)², g'(τ) = Σ 2(α + βτ + γτ²)(β + 2γτ).
+                let mut c = [0.0; 4];
+                for &(i, bound) in &outside {
+                    let (al, be, ga) = (p[i] - bound, v[i], 0.5 * a[i]);
+                    c[3] += 4.0 * ga * ga;
+                    c[2] += 6.0 * be * ga;
+                    c[1] += 2.0 * (be * be + 2.0 * al * ga);
+                    c[0] += 2.0 * al * be;
+                }
+                push_cubic_roots(c, lo, hi, &mut candidates);
+            } else {
+                // Depth quadratics h(τ) = s·(q_i(τ) − bound) with s = +1 for min, −1 for max.
+                let h: Vec<[f64; 3]> = (0..D)
+                    .flat_map(|i| [[p[i] - self.min[i], v[i], 0.5 * a[i]], [self.max[i] - p[i], -v[i], -0.5 * a[i]]])
+                    .collect();
+                for (j, hj) in h.iter().enumerate() {
+                    if hj[2] != 0.0 {
+                        let vertex = -hj[1] / (2.0 * hj[2]);
+                        if vertex > lo && vertex < hi {
+                            candidates.push(vertex);
+                        }
+                    }
+                    for hk in &h[j + 1..] {
+                        push_quadratic_roots(hj[2] - hk[2], hj[1] - hk[1], hj[0] - hk[0], lo, hi, &mut candidates);
+                    }
+                }
+            }
+        }
+        candidates
+            .into_iter()
+            .map(|t| (self.signed_distance(at(t)), t))
+            .fold((f64::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best })
+    }
+}
+
+impl<const D: usize> SpatialProblem<D> {
+    /// The smallest signed distance (as [`Self::knot_distance`]) over the exact continuous path
+    /// and where it is reached (time, position), exact up to rounding: per step and box
+    /// [`Aabb::min_along`], the smallest over both. None without boxes.
+    pub fn exact_path_clearance(&self, z: &[f64]) -> Option<(f64, f64, [f64; D])> {
+        if self.obstacles.is_empty() || self.steps == 0 {
+            return None;
+        }
+        let mut best = (f64::INFINITY, 0.0, [0.0; D]);
+        for k in 0..self.steps {
+            let (x, u) = (Self::state_index(k), Self::control_index(k));
+            let p: [f64; D] = std::array::from_fn(|i| z[x + i]);
+            let v: [f64; D] = std::array::from_fn(|i| z[x + D + i]);
+            let a: [f64; D] = std::array::from_fn(|i| z[u + i]);
+            for b in &self.obstacles {
+                let (d, tau) = b.min_along(p, v, a, self.dt);
+                if d < best.0 {
+                    best = (d, k as f64 * self.dt + tau, self.motion_at(z, k, tau).0);
+                }
+            }
+        }
+        Some(best)
+    }
+}
+
 impl<const D: usize> SpatialProblem<D> {
     /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
     /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`).
@@ -387,8 +542,10 @@ impl<const D: usize> SpatialProblem<D> {
         (p, v)
     }
 
-    /// The smallest signed distance (as [`Self::knot_distance`]) over the exact continuous path,
-    /// None without boxes, by branch and bound in time: that distance is 1-Lipschitz in the
+    /// A bracket of the smallest signed distance (as [`Self::knot_distance`]) over the exact
+    /// continuous path, found independently of [`Self::exact_path_clearance`] (which the outputs
+    /// use; this slower one is its check in the tests), None without boxes, by branch and bound
+    /// in time: that distance is 1-Lipschitz in the
     /// position, and the speed on [a, b] is at most max(|v(a)|, |v(b)|) (|v| is convex where v is
     /// linear), so with L that bound the distance on [a, b] is at least (f(a) + f(b) − L·(b − a))/2.
     /// The piece with the smallest bound is halved until every bound is within
@@ -546,5 +703,41 @@ mod tests {
         assert!((c.distance + 0.5).abs() <= 1e-9, "{c:?}");
         assert!(p.path_clearance(&z).unwrap().evaluations < PATH_CLEARANCE_EVALUATIONS);
         assert!(SpatialProblem { obstacles: Vec::new(), ..p }.path_clearance(&z).is_none());
+    }
+
+    #[test]
+    fn the_exact_path_clearance_lies_within_the_branch_and_bound_bracket() {
+        // Random segments around, along and through two overlapping boxes: the exact minimum is
+        // never above the distance branch and bound found and never below its certified bound.
+        let mut p = one_box(3, 0.7);
+        p.obstacles.push(Aabb { min: [0.5, -2.0, 2.5], max: [2.0, 0.5, 4.0] });
+        let mut seed = 12345u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for case in 0..60 {
+            let mut z = vec![0.0; p.variables()];
+            for (j, c) in z.iter_mut().enumerate() {
+                *c = match j % 9 {
+                    0..3 => uniform(-2.5, 3.5),
+                    3..6 => uniform(-3.0, 3.0),
+                    _ => uniform(-6.0, 6.0),
+                };
+            }
+            p.start_position = std::array::from_fn(|i| z[i]);
+            p.roll_out(&mut z);
+            let (exact, t, at) = p.exact_path_clearance(&z).unwrap();
+            let bb = p.path_clearance(&z).unwrap();
+            assert!(
+                exact <= bb.distance + 1e-12 && exact >= bb.lower_bound - 1e-12,
+                "case {case}: exact {exact} outside [{}, {}]",
+                bb.lower_bound,
+                bb.distance
+            );
+            let k = ((t / p.dt) as usize).min(p.steps - 1);
+            let again = p.motion_at(&z, k, t - k as f64 * p.dt).0;
+            assert!((0..3).all(|i| (again[i] - at[i]).abs() < 1e-9), "case {case}");
+        }
     }
 }

@@ -28,15 +28,15 @@ pub struct SpatialStart {
     pub z: Vec<f64>,
     pub outcome: SolveOutcome,
     pub cost: f64,
-    /// The certified lower bound of the path clearance (+∞ without boxes).
-    pub clearance_bound: f64,
+    /// The exact path clearance (+∞ without boxes).
+    pub clearance: f64,
     pub goal_reached: bool,
 }
 
 impl SpatialStart {
     fn rank(&self) -> (bool, bool, bool) {
         let converged = self.outcome.status.converged();
-        let clear = self.clearance_bound >= 0.0;
+        let clear = self.clearance >= 0.0;
         (converged, converged && clear && self.goal_reached, converged && clear)
     }
 }
@@ -81,9 +81,9 @@ pub fn plan_spatial(
         stopped = outcome.stopped;
         z[..6].copy_from_slice(&problem.start_state());
         problem.roll_out(&mut z);
-        let clearance_bound = problem.path_clearance(&z).map_or(f64::INFINITY, |c| c.lower_bound);
+        let clearance = problem.exact_path_clearance(&z).map_or(f64::INFINITY, |c| c.0);
         let reached = goal_reached(&z);
-        starts.push(SpatialStart { guess, cost: problem.cost(&z), z, outcome, clearance_bound, goal_reached: reached });
+        starts.push(SpatialStart { guess, cost: problem.cost(&z), z, outcome, clearance, goal_reached: reached });
     }
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
