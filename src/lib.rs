@@ -1,4 +1,4 @@
-//! `plan`: a quadrotor trajectory planner (2D double integrator, softplus obstacle penalty)
+//! `plan`: a quadrotor trajectory planner (2D or 3D double integrator, softplus obstacle penalty)
 //! solved with Ipopt. The binary (`src/main.rs`, `src/cli/`) is a thin layer over this library.
 //!
 //! # Layers
