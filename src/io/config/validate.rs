@@ -143,7 +143,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
 
 /// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
 /// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
-/// single shooting.
+/// single shooting, the `"global"` route search (planar for now).
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
     let given = [
         ("limits.max_velocity", raw.limits.max_velocity.is_some()),
@@ -152,6 +152,7 @@ fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigErr
         ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
         ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
         ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
+        ("initial_guess.strategy", raw.initial_guess.strategy.as_deref() == Some("global")),
     ];
     match given.iter().find(|(_, set)| *set) {
         Some((key, _)) => Err(loc.invalid(
@@ -748,6 +749,7 @@ mod tests {
             ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
             ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
             ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
+            ("[initial_guess]\nstrategy = \"global\"", "initial_guess.strategy"),
         ] {
             let (table, entry) = line.split_once('\n').unwrap();
             let text = if spatial_text(&[]).contains(table) {
