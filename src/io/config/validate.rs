@@ -5,7 +5,7 @@ use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
 use crate::model::clearance::Rect;
 use crate::model::kinematics::{DIM, VELOCITY};
-use crate::model::limits::{Limits, norm};
+use crate::model::limits::{Limits, norm, velocity_violation};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
     Strategy, Weights,
@@ -13,7 +13,6 @@ use crate::model::problem::{
 use crate::model::routes::{DEFAULT_ROUTES, MAX_ROUTE_OBSTACLES, MAX_ROUTES};
 use crate::transcription::single_shooting::MAX_SINGLE_SHOOTING_STEPS;
 
-use super::Loaded;
 use super::error::ConfigError;
 use super::locate::Locator;
 use super::pass_through::pass_through_options;
@@ -22,6 +21,8 @@ use super::raw::{
     RawWeights,
 };
 use super::warm_start::initial_trajectory;
+use super::{Loaded, LoadedSpatial, Validated};
+use crate::model::spatial::{Aabb, SpatialProblem};
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -29,8 +30,143 @@ use super::warm_start::initial_trajectory;
 /// position default keeps the same margin, more than 10× on every shipped config.
 pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 
-pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Loaded, ConfigError> {
+/// The dimension of a problem, set by the length of `start.position`; every other position,
+/// velocity and per-axis vector of the config must have as many components.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Dimension {
+    /// `start.position = [x, y]`: the planner's plane.
+    Planar,
+    /// `start.position = [x, y, z]`: validated into a `SpatialProblem<3>` (see [`spatial`]).
+    Spatial,
+}
+
+/// "1 number", "3 numbers".
+fn count(n: usize) -> String {
+    match n {
+        1 => "1 number".to_string(),
+        n => format!("{n} numbers"),
+    }
+}
+
+/// The dimension `start.position` gives the problem: 2 or 3 numbers.
+fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigError> {
+    match position.len() {
+        2 => Ok(Dimension::Planar),
+        3 => Ok(Dimension::Spatial),
+        n => Err(loc.invalid(
+            "start.position",
+            format!(
+                "has {}; it must be an array of 2 numbers [x, y] (a 2D problem) or 3 numbers [x, y, z] (a 3D one): \
+                 its length sets the dimension of the problem",
+                count(n)
+            ),
+        )),
+    }
+}
+
+pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Validated, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
+    match dimension(loc, &raw.start.position)? {
+        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Planar),
+        Dimension::Spatial => spatial(raw, loc, steps, dt),
+    }
+}
+
+/// A 3D config: every key is checked as for a 2D one, with three components to every position,
+/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), then the
+/// keys 3D planning does not support yet are refused by name (see [`unsupported_in_3d`]).
+fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Validated, ConfigError> {
+    let (start_position, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+    let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
+    let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
+    other_limits::<3>(loc, &raw.limits, &start_velocity)?;
+    let weights = weights(loc, &raw.weights)?;
+    penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
+    let obstacles: Vec<Aabb<3>> =
+        boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
+    let alpha = raw.penalty.alpha.unwrap_or(10.0);
+    let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
+    let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
+    formulation(loc, &raw.solver, steps)?;
+    let solver = solver_settings(loc, &raw.solver)?;
+    export_settings(loc, &raw.export)?;
+    unsupported_in_3d(loc, raw)?;
+    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+        Some(file) => {
+            const KEY: &str = "initial_guess.from_csv";
+            let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
+            let z = crate::io::spatial::read_spatial_trajectory(&path, steps, dt).map_err(|e| loc.invalid(KEY, e))?;
+            let absolute =
+                std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
+            (Some(z), Some(absolute))
+        }
+        None => (None, None),
+    };
+    let mut warnings = Vec::new();
+    for (name, p) in [("start", start_position), ("goal", goal_position)] {
+        for (i, b) in obstacles.iter().enumerate() {
+            if b.signed_distance(p) < 0.0 {
+                warnings.push(format!(
+                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); the path cannot be clear",
+                    loc.path.display(),
+                    b.min,
+                    b.max
+                ));
+            }
+        }
+    }
+    let problem = SpatialProblem {
+        steps,
+        dt,
+        start_position,
+        start_velocity,
+        goal_position,
+        goal_velocity,
+        max_accel,
+        weights,
+        obstacles,
+        alpha,
+        guess_accel,
+        initial_trajectory,
+        solver,
+    };
+    Ok(Validated::Spatial(LoadedSpatial {
+        problem,
+        strategy,
+        goal_tolerance,
+        goal_velocity_tolerance,
+        warnings,
+        from_csv,
+    }))
+}
+
+/// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
+/// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
+/// single shooting, the `"global"` route search (planar for now).
+fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
+    let given = [
+        ("limits.max_velocity", raw.limits.max_velocity.is_some()),
+        ("limits.max_speed", raw.limits.max_speed.is_some()),
+        ("limits.max_accel_norm", raw.limits.max_accel_norm.is_some()),
+        ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
+        ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
+        ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
+        ("initial_guess.strategy", raw.initial_guess.strategy.as_deref() == Some("global")),
+    ];
+    match given.iter().find(|(_, set)| *set) {
+        Some((key, _)) => Err(loc.invalid(
+            key,
+            "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use the \
+             limits.max_accel box, one penalty sample per interval, the bang-bang guess and multiple \
+             shooting: remove the key, or plan in 2D",
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A 2D config: today's checks, in today's order, into a `Problem`.
+fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded, ConfigError> {
     let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
     let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
@@ -205,26 +341,38 @@ fn penalty_sampling(
 
 /// `[[obstacles]]`: rectangles with `min` < `max` in both coordinates.
 fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
-    let mut obstacles = Vec::with_capacity(raw.len());
+    Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
+}
+
+/// An obstacle's `min` and `max` corners in `D` dimensions.
+type Corners<const D: usize> = ([f64; D], [f64; D]);
+
+/// `[[obstacles]]` in `D` dimensions: axis-aligned boxes, `min` < `max` in every coordinate.
+fn boxes<const D: usize>(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Corners<D>>, ConfigError> {
+    let mut boxes = Vec::with_capacity(raw.len());
     for (i, o) in raw.iter().enumerate() {
-        let min: [f64; 2] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
-        let max: [f64; 2] = vector(loc, &format!("obstacles.{i}.max"), &o.max)?;
-        if !(min[0] < max[0] && min[1] < max[1]) {
+        let min: [f64; D] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
+        let max: [f64; D] = vector(loc, &format!("obstacles.{i}.max"), &o.max)?;
+        if !(0..D).all(|axis| min[axis] < max[axis]) {
+            let every = if D == 2 { "both coordinates" } else { "all three coordinates" };
             return Err(loc.invalid(
                 &format!("obstacles.{i}"),
-                format!("min {min:?} must be below max {max:?} in both coordinates (min < max)"),
+                format!("min {min:?} must be below max {max:?} in {every} (min < max)"),
             ));
         }
-        obstacles.push(Rect { min, max });
+        boxes.push((min, max));
     }
-    Ok(obstacles)
+    Ok(boxes)
 }
 
 /// `[initial_guess]` but `from_csv`: the bang-bang acceleration and the strategy.
-fn initial_guess(loc: &Locator<'_>, raw: &RawInitialGuess) -> Result<([f64; 2], Strategy), ConfigError> {
+fn initial_guess<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawInitialGuess,
+) -> Result<([f64; D], Strategy), ConfigError> {
     let guess_accel = match &raw.accel {
         Some(a) => vector(loc, "initial_guess.accel", a)?,
-        None => [1.5, 1.5],
+        None => [1.5; D],
     };
     let strategy = match raw.strategy.as_deref() {
         None | Some("bang-bang") => Strategy::BangBang,
@@ -330,15 +478,19 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
     Ok(value)
 }
 
-/// Checks a vector of `N` finite numbers.
-fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; N], ConfigError> {
-    let names = if N == 2 { "[x, y]" } else { "[x, y, vx, vy]" };
-    let array: [f64; N] = values.try_into().map_err(|_| {
-        let count = match values.len() {
-            1 => "1 number".to_string(),
-            n => format!("{n} numbers"),
-        };
-        loc.invalid(key, format!("has {count}; it must be an array of {N} numbers {names}"))
+/// Checks a vector of `D` finite numbers, `D` the problem's dimension (the length of
+/// `start.position`, which the message names when the lengths disagree).
+fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
+    let names = ["x", "y", "z"].iter().take(D).copied().collect::<Vec<_>>().join(", ");
+    let array: [f64; D] = values.try_into().map_err(|_| {
+        loc.invalid(
+            key,
+            format!(
+                "has {}; it must be an array of {D} numbers [{names}], as start.position has {D} \
+                 (its length sets the dimension of the problem)",
+                count(values.len())
+            ),
+        )
     })?;
     for (i, &v) in array.iter().enumerate() {
         if !v.is_finite() {
@@ -348,18 +500,30 @@ fn vector<const N: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
+/// A 2D start or goal state (px, py, vx, vy).
 fn state(
     loc: &Locator<'_>,
     name: &str,
     position: &[f64],
     velocity: &Option<Vec<f64>>,
 ) -> Result<[f64; 4], ConfigError> {
-    let p: [f64; 2] = vector(loc, &format!("{name}.position"), position)?;
-    let v: [f64; 2] = match velocity {
-        Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
-        None => [0.0; 2],
-    };
+    let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
     Ok([p[0], p[1], v[0], v[1]])
+}
+
+/// `NAME.position` and `NAME.velocity` (default at rest) in `D` dimensions.
+fn endpoint<const D: usize>(
+    loc: &Locator<'_>,
+    name: &str,
+    position: &[f64],
+    velocity: &Option<Vec<f64>>,
+) -> Result<([f64; D], [f64; D]), ConfigError> {
+    let p: [f64; D] = vector(loc, &format!("{name}.position"), position)?;
+    let v: [f64; D] = match velocity {
+        Some(v) => vector(loc, &format!("{name}.velocity"), v)?,
+        None => [0.0; D],
+    };
+    Ok((p, v))
 }
 
 fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], ConfigError> {
@@ -367,23 +531,28 @@ fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], Confi
 }
 
 /// The number of axes in words, for messages.
-fn axes_in_words() -> &'static str {
-    ["no", "one", "two", "three"].get(DIM).copied().unwrap_or("DIM")
+fn axes_in_words(d: usize) -> &'static str {
+    ["no", "one", "two", "three"].get(d).copied().unwrap_or("DIM")
 }
 
-/// A per-axis limit: a number > 0 (the same on every axis) or an array of `DIM` numbers > 0,
-/// `prefix` naming its components (`a` gives [ax, ay]).
-fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &str) -> Result<[f64; DIM], ConfigError> {
-    let names: Vec<String> = ["x", "y", "z"].iter().take(DIM).map(|axis| format!("{prefix}{axis}")).collect();
+/// A per-axis limit: a number > 0 (the same on every axis) or an array of `D` numbers > 0,
+/// `prefix` naming its components (`a` gives [ax, ay] in 2D, [ax, ay, az] in 3D).
+fn per_axis_limit<const D: usize>(
+    loc: &Locator<'_>,
+    key: &str,
+    value: &toml::Value,
+    prefix: &str,
+) -> Result<[f64; D], ConfigError> {
+    let names: Vec<String> = ["x", "y", "z"].iter().take(D).map(|axis| format!("{prefix}{axis}")).collect();
     let allowed =
-        format!("it must be a number > 0 or an array [{}] of {} numbers > 0", names.join(", "), axes_in_words());
+        format!("it must be a number > 0 or an array [{}] of {} numbers > 0", names.join(", "), axes_in_words(D));
     let as_number = |v: &toml::Value| match v {
         toml::Value::Float(f) => Some(*f),
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     };
-    let bound: [f64; DIM] = match value {
-        toml::Value::Array(items) if items.len() == DIM => {
+    let bound: [f64; D] = match value {
+        toml::Value::Array(items) if items.len() == D => {
             let numbers: Option<Vec<f64>> = items.iter().map(as_number).collect();
             match numbers {
                 Some(numbers) => std::array::from_fn(|i| numbers[i]),
@@ -391,7 +560,7 @@ fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &st
             }
         }
         other => match as_number(other) {
-            Some(a) => [a; DIM],
+            Some(a) => [a; D],
             None => return Err(loc.invalid(key, format!("is {}; {allowed}", other.type_str()))),
         },
     };
@@ -404,6 +573,19 @@ fn per_axis_limit(loc: &Locator<'_>, key: &str, value: &toml::Value, prefix: &st
 /// `limits.max_velocity`, `limits.max_speed` and `limits.max_accel_norm`, each > 0 when given,
 /// and a start velocity within them (no solve can change it).
 fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
+    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
+    let (max_velocity, max_speed, max_accel_norm) = other_limits(loc, raw, &v)?;
+    Ok(Limits { max_velocity, max_speed, max_accel_norm })
+}
+
+/// `limits.max_velocity` (per axis, `D` of them), `limits.max_speed` and
+/// `limits.max_accel_norm`, checked as [`limits`] describes against the start velocity `v`.
+#[allow(clippy::type_complexity)]
+fn other_limits<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawLimits,
+    v: &[f64; D],
+) -> Result<(Option<[f64; D]>, Option<f64>, Option<f64>), ConfigError> {
     let max_velocity = match &raw.max_velocity {
         Some(value) => Some(per_axis_limit(loc, "limits.max_velocity", value, "v")?),
         None => None,
@@ -414,13 +596,9 @@ fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits
             None => Ok(None),
         }
     };
-    let limits = Limits {
-        max_velocity,
-        max_speed: positive("limits.max_speed", raw.max_speed, "m/s")?,
-        max_accel_norm: positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?,
-    };
-    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
-    if let Some((key, reached, limit)) = limits.velocity_violation(&v) {
+    let max_speed = positive("limits.max_speed", raw.max_speed, "m/s")?;
+    let max_accel_norm = positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?;
+    if let Some((key, reached, limit)) = velocity_violation(max_velocity, max_speed, v) {
         let what = if key == "limits.max_speed" { "speed" } else { "largest velocity component" };
         return Err(loc.invalid(
             key,
@@ -429,11 +607,11 @@ fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits
                  raise the limit or lower start.velocity (|start.velocity| = {} m/s)",
                 exact(reached),
                 exact(limit),
-                exact(norm(&v))
+                exact(norm(v))
             ),
         ));
     }
-    Ok(limits)
+    Ok((max_velocity, max_speed, max_accel_norm))
 }
 
 #[cfg(test)]
@@ -506,18 +684,138 @@ mod tests {
     fn endpoints_are_two_finite_numbers_and_an_optional_velocity() {
         assert_eq!(state(&no_file(), "start", &[1.0, 2.0], &None).unwrap(), [1.0, 2.0, 0.0, 0.0]);
         assert_eq!(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![3.0, 4.0])).unwrap(), [1.0, 2.0, 3.0, 4.0]);
+        let as_start = "as start.position has 2 (its length sets the dimension of the problem)";
         assert_eq!(
-            refused(state(&no_file(), "start", &[1.0], &None)),
-            ("start.position".into(), "has 1 number; it must be an array of 2 numbers [x, y]".into())
+            refused(state(&no_file(), "goal", &[1.0], &None)),
+            ("goal.position".into(), format!("has 1 number; it must be an array of 2 numbers [x, y], {as_start}"))
         );
         assert_eq!(
             refused(state(&no_file(), "goal", &[1.0, 2.0], &Some(vec![0.0, 0.0, 0.0]))),
-            ("goal.velocity".into(), "has 3 numbers; it must be an array of 2 numbers [x, y]".into())
+            ("goal.velocity".into(), format!("has 3 numbers; it must be an array of 2 numbers [x, y], {as_start}"))
         );
         assert_eq!(
             refused(state(&no_file(), "goal", &[1.0, f64::INFINITY], &None)),
             ("goal.position.1".into(), "inf is not a finite number".into())
         );
+    }
+
+    /// A valid 3D config with `extra` appended (a key given twice is a TOML error, so the
+    /// variations replace whole lines instead).
+    fn spatial_text(replace: &[(&str, &str)]) -> String {
+        let mut text = "[horizon]\nsteps = 10\ndt = 0.1\n[start]\nposition = [0, 0, 0]\nvelocity = [0, 0, 0.5]\n\
+                        [goal]\nposition = [1, 2, 3]\n[limits]\nmax_accel = [1, 2, 3]\n[weights]\ncontrol = 1\nsmoothness = 1\nterminal = 1\nobstacle = 1\n\
+                        [[obstacles]]\nmin = [0, 0, 1]\nmax = [1, 1, 2]\n[initial_guess]\naccel = [1, 1, 1]\n"
+            .to_string();
+        for (from, to) in replace {
+            assert!(text.contains(from), "{from}");
+            text = text.replacen(from, to, 1);
+        }
+        text
+    }
+
+    fn parsed(text: &str) -> (String, String) {
+        refused(crate::io::config::parse(Path::new("c.toml"), text, &[]))
+    }
+
+    fn spatial_of(text: &str) -> Result<LoadedSpatial, ConfigError> {
+        let table: toml::Table = text.parse().unwrap();
+        let raw: RawConfig = toml::Value::Table(table).try_into().unwrap();
+        let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text, overrides: &[] };
+        match validate(&raw, &loc)? {
+            Validated::Spatial(s) => Ok(s),
+            Validated::Planar(_) => panic!("a 3D config validated as 2D"),
+        }
+    }
+
+    #[test]
+    fn a_3d_config_becomes_a_spatial_problem_and_its_unsupported_keys_are_named() {
+        let s = spatial_of(&spatial_text(&[])).unwrap();
+        let p = &s.problem;
+        assert_eq!((p.start_position, p.start_velocity, p.goal_position), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
+        assert_eq!((p.max_accel, p.guess_accel, p.steps, p.dt), ([1.0, 2.0, 3.0], [1.0; 3], 10, 0.1));
+        assert_eq!(p.obstacles, [Aabb { min: [0.0, 0.0, 1.0], max: [1.0, 1.0, 2.0] }]);
+        assert_eq!((s.goal_tolerance, s.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
+        assert!(s.warnings.is_empty());
+        let inside = spatial_of(&spatial_text(&[("position = [1, 2, 3]", "position = [0.5, 0.5, 1.5]")])).unwrap();
+        assert!(
+            inside.warnings[0].contains("goal.position [0.5, 0.5, 1.5] is inside obstacle 0"),
+            "{:?}",
+            inside.warnings
+        );
+        for (line, key) in [
+            ("[limits]\nmax_velocity = 2", "limits.max_velocity"),
+            ("[limits]\nmax_speed = 2", "limits.max_speed"),
+            ("[limits]\nmax_accel_norm = 2", "limits.max_accel_norm"),
+            ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
+            ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
+            ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
+            ("[initial_guess]\nstrategy = \"global\"", "initial_guess.strategy"),
+        ] {
+            let (table, entry) = line.split_once('\n').unwrap();
+            let text = if spatial_text(&[]).contains(table) {
+                spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
+            } else {
+                format!("{}{line}\n", spatial_text(&[]))
+            };
+            let (got, message) = refused(spatial_of(&text));
+            assert_eq!(got, key, "{entry}");
+            assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
+        }
+        // What is supported in 3D passes with its default spelled out.
+        let spelled = format!(
+            "{}[penalty]\nsamples_per_step = 1\n[solver]\nformulation = \"multiple-shooting\"\n",
+            spatial_text(&[])
+        );
+        assert!(spatial_of(&spelled).is_ok());
+    }
+
+    #[test]
+    fn the_length_of_start_position_sets_the_dimension_and_every_vector_follows_it() {
+        // The library's 2D entry points name start.position for a 3D config.
+        let (key, message) = parsed(&spatial_text(&[]));
+        assert_eq!(key, "start.position");
+        assert!(message.contains("3D problem") && message.contains("only a plain `plan --config` run"), "{message}");
+        let as_start = "as start.position has 3 (its length sets the dimension of the problem)";
+        for (from, to, key, message) in [
+            ("velocity = [0, 0, 0.5]", "velocity = [0, 0]", "start.velocity", "has 2 numbers"),
+            ("position = [1, 2, 3]", "position = [1, 2]", "goal.position", "has 2 numbers"),
+            ("[goal]\n", "[goal]\nvelocity = [0, 0, 0, 0]\n", "goal.velocity", "has 4 numbers"),
+            ("min = [0, 0, 1]", "min = [0, 0]", "obstacles.0.min", "has 2 numbers"),
+            ("max = [1, 1, 2]", "max = [1, 1]", "obstacles.0.max", "has 2 numbers"),
+            ("accel = [1, 1, 1]", "accel = [1, 1]", "initial_guess.accel", "has 2 numbers"),
+        ] {
+            let (got_key, got) = parsed(&spatial_text(&[(from, to)]));
+            assert_eq!(got_key, key);
+            assert_eq!(got, format!("{message}; it must be an array of 3 numbers [x, y, z], {as_start}"));
+        }
+        let per_axis = |v: &str| format!("is array; it must be a number > 0 or an array [{v}] of three numbers > 0");
+        assert_eq!(
+            parsed(&spatial_text(&[("max_accel = [1, 2, 3]", "max_accel = [1, 2]")])),
+            ("limits.max_accel".into(), per_axis("ax, ay, az"))
+        );
+        assert_eq!(
+            parsed(&spatial_text(&[("max_accel = [1, 2, 3]", "max_accel = 3\nmax_velocity = [1, 1]")])),
+            ("limits.max_velocity".into(), per_axis("vx, vy, vz"))
+        );
+        // Each check runs in 3D as in 2D: a box flat in z, a start beyond the speed limit (|v| in 3D).
+        let (key, message) = parsed(&spatial_text(&[("max = [1, 1, 2]", "max = [1, 1, 1]")]));
+        assert_eq!(key, "obstacles.0");
+        assert_eq!(
+            message,
+            "min [0.0, 0.0, 1.0] must be below max [1.0, 1.0, 1.0] in all three coordinates (min < max)"
+        );
+        let (key, message) = parsed(&spatial_text(&[
+            ("velocity = [0, 0, 0.5]", "velocity = [0.6, 0, 0.9]"),
+            ("max_accel = [1, 2, 3]", "max_accel = 3\nmax_speed = 1"),
+        ]));
+        assert_eq!(key, "limits.max_speed");
+        assert!(message.starts_with("start.velocity [0.6, 0.0, 0.9] already exceeds it"), "{message}");
+        assert_eq!(parsed(&spatial_text(&[("steps = 10", "steps = 0")])).0, "horizon.steps");
+        // Neither 2 nor 3: the message offers both.
+        let (key, message) = parsed(&spatial_text(&[("position = [0, 0, 0]", "position = [0, 0, 0, 0]")]));
+        assert_eq!(key, "start.position");
+        assert!(message.starts_with("has 4 numbers; it must be an array of 2 numbers [x, y] (a 2D problem) or 3"));
+        assert!(parsed(&spatial_text(&[("position = [0, 0, 0]", "position = [0]")])).1.starts_with("has 1 number;"));
     }
 
     #[test]

@@ -1,0 +1,335 @@
+//! The outputs of a 3D plan: the trajectory CSV (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the planar
+//! format with a z column per quantity) and the summary JSON (a subset of the planar summary's
+//! fields, with `dimension: 3`, the starts and where the path comes closest).
+
+use std::io::{self, Write};
+
+use serde::Serialize;
+
+use crate::human::fixed;
+use crate::io::json::{lossy_path, number, numbers};
+use crate::io::output::{csv_io_error, format_float};
+use crate::model::spatial::SpatialProblem;
+use crate::solver::ipopt::IPOPT_VERSION;
+
+/// The 3D CSV header, fixed by the interface.
+pub const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
+
+/// Writes z as the 3D trajectory CSV: row k holds t_k = k·dt, x_k and the control applied on
+/// [t_k, t_{k+1}) (empty on the last row); floats in their shortest round-trip form.
+pub fn write_spatial_csv(out: impl Write, problem: &SpatialProblem<3>, z: &[f64]) -> io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
+    for k in 0..=problem.steps {
+        fields.clear();
+        fields.push(k.to_string());
+        fields.push(format_float(k as f64 * problem.dt));
+        let x = SpatialProblem::<3>::state_index(k);
+        fields.extend(z[x..x + 6].iter().map(|&v| format_float(v)));
+        if k < problem.steps {
+            let u = SpatialProblem::<3>::control_index(k);
+            fields.extend(z[u..u + 3].iter().map(|&v| format_float(v)));
+        } else {
+            fields.extend(std::iter::repeat_n(String::new(), 3));
+        }
+        w.write_record(&fields).map_err(csv_io_error)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Writes z sampled at t = i·`sample_dt` (and at T if the grid does not land on it) as the 3D
+/// trajectory CSV, exactly as 2D `--sample-dt` does (`io::dense`): `k` is the sample index, each
+/// row the exact state at t and the control in force on the interval holding t, the row at T
+/// x_N with empty controls. The sample interval is checked by `dense::dense_row_count` first.
+pub fn write_spatial_dense_csv(
+    out: impl Write,
+    problem: &SpatialProblem<3>,
+    z: &[f64],
+    sample_dt: f64,
+) -> io::Result<()> {
+    let n = problem.steps;
+    let horizon = n as f64 * problem.dt;
+    let count = crate::io::dense::dense_row_count(horizon, sample_dt).map_err(io::Error::other)?;
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
+    for i in 0..count {
+        let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
+        fields.clear();
+        fields.push(i.to_string());
+        fields.push(format_float(t));
+        match crate::io::dense::interval_at(n, problem.dt, t) {
+            Some((k, tau)) => {
+                let (p, v) = problem.motion_at(z, k, tau);
+                fields.extend(p.iter().chain(&v).map(|&c| format_float(c)));
+                let u = SpatialProblem::<3>::control_index(k);
+                fields.extend(z[u..u + 3].iter().map(|&c| format_float(c)));
+            }
+            None => {
+                let x = SpatialProblem::<3>::state_index(n);
+                fields.extend(z[x..x + 6].iter().map(|&c| format_float(c)));
+                fields.extend(std::iter::repeat_n(String::new(), 3));
+            }
+        }
+        w.write_record(&fields).map_err(csv_io_error)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Reads a 3D trajectory CSV as plan writes it (header exactly [`SPATIAL_CSV_HEADER`]) into the
+/// variable layout of a problem of `steps` × `dt`: a starting trajectory (`--init`,
+/// `initial_guess.from_csv`). Every row's k and t must be on the grid, every cell but the last
+/// row's controls a finite number. The error says which line and cell, for the caller to name
+/// its key.
+pub fn read_spatial_trajectory(path: &std::path::Path, steps: usize, dt: f64) -> Result<Vec<f64>, String> {
+    let shown = path.display();
+    let limit = 64 * 1024 * 1024 + 4096 * steps as u64;
+    let bytes = crate::io::output::read_bounded(path, limit)
+        .map_err(|e| format!("cannot read {shown}: {e}"))?
+        .ok_or_else(|| format!("{shown} is larger than {limit} bytes, more than a plan of {steps} steps"))?;
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(bytes.as_slice());
+    let header = reader.headers().map_err(|e| format!("{shown}: {e}"))?.clone();
+    if !header.iter().eq(SPATIAL_CSV_HEADER.iter().copied()) {
+        return Err(format!(
+            "{shown}: the header is `{}`; a 3D problem starts from a 3D trajectory CSV with the header `{}`",
+            header.iter().collect::<Vec<_>>().join(","),
+            SPATIAL_CSV_HEADER.join(",")
+        ));
+    }
+    let mut z = vec![0.0; SpatialProblem::<3>::STAGE * steps + 6];
+    let mut rows = 0;
+    for (k, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| format!("{shown}: {e}"))?;
+        let line = record.position().map_or(k + 2, |p| p.line() as usize);
+        if k > steps {
+            return Err(format!(
+                "{shown} has more than {} data rows; horizon.steps = {steps} needs k = 0..{steps}",
+                steps + 1
+            ));
+        }
+        let cell = |c: usize| -> Result<Option<f64>, String> {
+            let text = record.get(c).unwrap_or("");
+            if text.is_empty() {
+                return Ok(None);
+            }
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(format!("{shown}, line {line}: {} = `{text}` is not a finite number", SPATIAL_CSV_HEADER[c])),
+            }
+        };
+        let (kk, t) = (cell(0)?, cell(1)?);
+        let on_grid = t.is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
+        if kk != Some(k as f64) || !on_grid {
+            return Err(format!(
+                "{shown}, line {line}: expected k = {k}, t = {} (horizon.dt = {dt})",
+                format_float(k as f64 * dt)
+            ));
+        }
+        for c in 0..6 {
+            z[SpatialProblem::<3>::state_index(k) + c] = cell(2 + c)?.ok_or_else(|| {
+                format!("{shown}, line {line} (k = {k}): column {} is empty", SPATIAL_CSV_HEADER[2 + c])
+            })?;
+        }
+        if k < steps {
+            for c in 0..3 {
+                z[SpatialProblem::<3>::control_index(k) + c] = cell(8 + c)?.ok_or_else(|| {
+                    format!(
+                        "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
+                        SPATIAL_CSV_HEADER[8 + c]
+                    )
+                })?;
+            }
+        }
+        rows += 1;
+    }
+    if rows != steps + 1 {
+        return Err(format!(
+            "{shown} has {rows} data rows; horizon.steps = {steps} needs {} (k = 0..{steps})",
+            steps + 1
+        ));
+    }
+    Ok(z)
+}
+
+/// One start of a 3D run in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpatialStartJson {
+    pub guess: String,
+    pub status: &'static str,
+    pub converged: bool,
+    pub iterations: u32,
+    #[serde(serialize_with = "number")]
+    pub cost: f64,
+    /// This start's exact path clearance.
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+    pub goal_reached: bool,
+}
+
+/// The summary JSON of a 3D run.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpatialSummary {
+    pub schema_version: u32,
+    pub dimension: usize,
+    #[serde(serialize_with = "lossy_path")]
+    pub config: std::path::PathBuf,
+    pub set: Vec<String>,
+    pub exit_code: u8,
+    pub status: &'static str,
+    pub converged: bool,
+    pub iterations: u32,
+    #[serde(serialize_with = "number")]
+    pub cost: f64,
+    #[serde(serialize_with = "number")]
+    pub terminal_position_error: f64,
+    #[serde(serialize_with = "number")]
+    pub terminal_velocity_error: f64,
+    pub goal_reached: bool,
+    #[serde(serialize_with = "number")]
+    pub goal_tolerance: f64,
+    #[serde(serialize_with = "number")]
+    pub goal_velocity_tolerance: f64,
+    /// Whether the exact path stays out of every obstacle (path_clearance ≥ 0; true without).
+    pub collision_free: bool,
+    /// Smallest signed distance from a knot to an obstacle (m; `"inf"` without obstacles).
+    #[serde(serialize_with = "number")]
+    pub knot_clearance: f64,
+    /// Smallest signed distance of the exact continuous path to an obstacle (m), reached at
+    /// `path_clearance_time` (`model::spatial::SpatialProblem::exact_path_clearance`).
+    #[serde(serialize_with = "number")]
+    pub path_clearance: f64,
+    #[serde(serialize_with = "number")]
+    pub path_clearance_time: f64,
+    #[serde(serialize_with = "numbers")]
+    pub path_clearance_position: Vec<f64>,
+    pub trajectory_written: bool,
+    /// Every start solved (one without multi-start) and the index of the one returned.
+    pub starts: Vec<SpatialStartJson>,
+    pub chosen_start: usize,
+    pub warnings: Vec<String>,
+    #[serde(serialize_with = "number")]
+    pub solve_seconds: f64,
+    pub plan_version: &'static str,
+    pub ipopt_version: &'static str,
+}
+
+impl SpatialSummary {
+    /// The summary of z (states rolled out from the start) after a solve with this status.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        config: std::path::PathBuf,
+        problem: &SpatialProblem<3>,
+        goal_tolerances: (f64, f64),
+        z: &[f64],
+        status: &'static str,
+        converged: bool,
+        iterations: u32,
+        solve_seconds: f64,
+    ) -> SpatialSummary {
+        let n = problem.steps;
+        let x = SpatialProblem::<3>::state_index(n);
+        let error =
+            |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+        let terminal_position_error = error(0, &problem.goal_position);
+        let terminal_velocity_error = error(3, &problem.goal_velocity);
+        let knot_clearance = (0..=n)
+            .filter_map(|k| {
+                let s = SpatialProblem::<3>::state_index(k);
+                problem.knot_distance([z[s], z[s + 1], z[s + 2]])
+            })
+            .fold(f64::INFINITY, f64::min);
+        let (path_clearance, time, position) = match problem.exact_path_clearance(z) {
+            Some((distance, time, position)) => (distance, time, position.to_vec()),
+            None => (f64::INFINITY, 0.0, Vec::new()),
+        };
+        SpatialSummary {
+            schema_version: 1,
+            dimension: 3,
+            config,
+            set: Vec::new(),
+            exit_code: 0,
+            status,
+            converged,
+            iterations,
+            cost: problem.cost(z),
+            terminal_position_error,
+            terminal_velocity_error,
+            goal_reached: terminal_position_error <= goal_tolerances.0 && terminal_velocity_error <= goal_tolerances.1,
+            goal_tolerance: goal_tolerances.0,
+            goal_velocity_tolerance: goal_tolerances.1,
+            collision_free: path_clearance >= 0.0,
+            knot_clearance,
+            path_clearance,
+            path_clearance_time: time,
+            path_clearance_position: position,
+            trajectory_written: false,
+            starts: Vec::new(),
+            chosen_start: 0,
+            warnings: Vec::new(),
+            solve_seconds,
+            plan_version: env!("CARGO_PKG_VERSION"),
+            ipopt_version: IPOPT_VERSION,
+        }
+    }
+
+    /// The findings a converged 3D result must not keep silent: a collision, a missed goal.
+    pub fn findings(&self) -> Vec<String> {
+        let mut findings = Vec::new();
+        if self.path_clearance < 0.0 {
+            findings.push(format!(
+                "the exact path enters an obstacle: {} m at t = {} s, {:?} (knots: {} m)",
+                fixed(self.path_clearance, 6),
+                fixed(self.path_clearance_time, 4),
+                self.path_clearance_position,
+                fixed(self.knot_clearance, 6)
+            ));
+        }
+        if !self.goal_reached {
+            findings.push(format!(
+                "the goal is missed: terminal error {} m (goal.tolerance {} m), {} m/s (goal.velocity_tolerance {} m/s)",
+                fixed(self.terminal_position_error, 6),
+                fixed(self.goal_tolerance, 6),
+                fixed(self.terminal_velocity_error, 6),
+                fixed(self.goal_velocity_tolerance, 6)
+            ));
+        }
+        findings
+    }
+
+    /// The two-line human report for stderr.
+    pub fn human(&self) -> String {
+        let clearance = if self.path_clearance.is_infinite() {
+            "no obstacles".to_string()
+        } else {
+            let verdict = if self.collision_free { "" } else { " — COLLIDES" };
+            format!(
+                "clearance {} m (path), {} m (knots){verdict}",
+                fixed(self.path_clearance, 4),
+                fixed(self.knot_clearance, 4)
+            )
+        };
+        let starts = if self.starts.len() > 1 {
+            let converged = self.starts.iter().filter(|s| s.converged).count();
+            format!(
+                "; start {} of {} chosen ({converged} converged): {}",
+                self.chosen_start + 1,
+                self.starts.len(),
+                self.starts[self.chosen_start].guess
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "plan: 3D, {} after {} iterations; cost {}{starts}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
+            self.status,
+            self.iterations,
+            fixed(self.cost, 6),
+            fixed(self.terminal_position_error, 6),
+            fixed(self.terminal_velocity_error, 6),
+            self.solve_seconds * 1e3
+        )
+    }
+}

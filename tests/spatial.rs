@@ -1,0 +1,308 @@
+//! The model in 3D (`model::spatial`, `transcription::spatial`): exact derivatives (finite
+//! differences and Ipopt's checker), and a solve around a pillar whose states follow the exact
+//! zero-order-hold double integrator and whose path, sampled independently, stays clear.
+
+mod common;
+use common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem};
+use plan::model::problem::{CostScale, SolverSettings, Weights};
+use plan::model::spatial::{Aabb, SpatialProblem};
+use plan::solver::options::settings_options;
+use plan::transcription::spatial::SpatialShooting;
+
+/// From (0, 0, 1) to (10, 1, 1.5) at rest in 5 s past a pillar 2 m × 2 m × 6 m in the way.
+fn pillar(scale: CostScale) -> SpatialProblem<3> {
+    SpatialProblem {
+        steps: 20,
+        dt: 0.25,
+        start_position: [0.0, 0.0, 1.0],
+        start_velocity: [0.0; 3],
+        goal_position: [10.0, 1.0, 1.5],
+        goal_velocity: [0.0; 3],
+        max_accel: [3.0, 3.0, 2.0],
+        weights: Weights { control: 0.1, smoothness: 0.5, terminal: 600.0, obstacle: 500.0, scale },
+        obstacles: vec![Aabb { min: [4.0, -1.0, 0.0], max: [6.0, 1.0, 6.0] }],
+        alpha: 10.0,
+        guess_accel: [1.5, 1.5, 1.5],
+        initial_trajectory: None,
+        solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+    }
+}
+
+/// A random z whose positions are inside the pillar (`inside`) or anywhere around it.
+fn random_point(rng: &mut Rng, p: &SpatialProblem<3>, inside: bool) -> Vec<f64> {
+    let mut z: Vec<f64> = (0..p.variables()).map(|_| rng.uniform(-2.0, 2.0)).collect();
+    let b = p.obstacles[0];
+    for k in 0..=p.steps {
+        for i in 0..3 {
+            z[SpatialProblem::<3>::state_index(k) + i] =
+                if inside { rng.uniform(b.min[i] + 0.05, b.max[i] - 0.05) } else { rng.uniform(-1.0, 11.0) };
+        }
+    }
+    z
+}
+
+#[test]
+fn the_3d_gradient_and_hessian_match_central_finite_differences() {
+    let mut rng = Rng(11);
+    for scale in [CostScale::PerStep, CostScale::PerSecond] {
+        let p = pillar(scale);
+        let nlp = SpatialShooting::new(&p);
+        for inside in [true, false] {
+            for _ in 0..3 {
+                let z = random_point(&mut rng, &p, inside);
+                check_derivatives(&nlp, &z, &format!("3D pillar, {scale:?}, inside {inside}"));
+            }
+        }
+    }
+}
+
+/// Ipopt's checker looks at the starting point only, with one-sided 1e-8 differences: as for the
+/// planar check (`derivative_checker_problem`), the knots start at the origin, inside one box
+/// close to three of its faces and next to a second one, with moderate weights and the goal near.
+#[test]
+fn ipopts_derivative_checker_finds_no_error_in_3d() {
+    for scale in [CostScale::PerStep, CostScale::PerSecond] {
+        let mut p = pillar(scale);
+        p.start_position = [0.0; 3];
+        p.goal_position = [1.0, 0.5, 0.3];
+        p.obstacles = vec![
+            Aabb { min: [-0.08, -0.05, -0.06], max: [0.9, 0.7, 0.8] },
+            Aabb { min: [-1.0, 0.03, -0.5], max: [-0.02, 1.0, 0.5] },
+        ];
+        p.weights.obstacle = 5.0;
+        p.weights.terminal = 6.0;
+        let nlp = SpatialShooting::new(&p);
+        let mut z = p.bang_bang_guess();
+        assert_ipopt_derivative_checker_passes(&derivative_checker_problem(), &nlp, &mut z);
+    }
+}
+
+#[test]
+fn the_3d_pillar_solves_on_the_exact_double_integrator_and_its_path_stays_clear() {
+    let p = pillar(CostScale::PerStep);
+    let nlp = SpatialShooting::new(&p);
+    let mut z = p.bang_bang_guess();
+    let outcome = plan::solver::solve_nlp(&nlp, &settings_options(&p.solver, false, &[], None), &mut z, None, None)
+        .expect("Ipopt runs");
+    assert!(outcome.status.converged(), "{outcome:?}");
+    // The states are the exact ZOH roll-out of the controls from the start (to the solver's
+    // feasibility tolerance), written out here independently of the model.
+    let (n, dt) = (p.steps, p.dt);
+    let (state, control) = (SpatialProblem::<3>::state_index, SpatialProblem::<3>::control_index);
+    let mut x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    for k in 0..n {
+        for c in 0..6 {
+            assert!((z[state(k) + c] - x[c]).abs() < 1e-8, "x_{k}[{c}] = {} vs {}", z[state(k) + c], x[c]);
+        }
+        let u = [z[control(k)], z[control(k) + 1], z[control(k) + 2]];
+        for i in 0..3 {
+            assert!(u[i].abs() <= p.max_accel[i] + 1e-8, "u_{k}[{i}] = {}", u[i]);
+            x[i] += x[3 + i] * dt + 0.5 * u[i] * dt * dt;
+            x[3 + i] += u[i] * dt;
+        }
+    }
+    let goal = [10.0, 1.0, 1.5, 0.0, 0.0, 0.0];
+    let error: f64 = (0..3).map(|i| (z[state(n) + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
+    assert!(error < 0.05, "terminal position error {error}");
+    // The exact path, sampled 200 times per interval, keeps out of the pillar.
+    let b = p.obstacles[0];
+    let mut closest = f64::INFINITY;
+    for k in 0..n {
+        for j in 0..=200 {
+            let tau = dt * j as f64 / 200.0;
+            let q: [f64; 3] = std::array::from_fn(|i| {
+                z[state(k) + i] + z[state(k) + 3 + i] * tau + 0.5 * z[control(k) + i] * tau * tau
+            });
+            let outside: f64 =
+                (0..3).map(|i| (b.min[i] - q[i]).max(q[i] - b.max[i]).max(0.0).powi(2)).sum::<f64>().sqrt();
+            closest = closest.min(outside);
+        }
+    }
+    eprintln!(
+        "3D pillar: cost {}, {} iterations, sampled path clearance {closest} m",
+        outcome.objective, outcome.iterations
+    );
+    assert!(closest > 0.0, "the path enters the pillar");
+    for k in 0..=n {
+        let d = p.knot_distance([z[state(k)], z[state(k) + 1], z[state(k) + 2]]).unwrap();
+        assert!(d > 0.0, "knot {k} is {d} m from the pillar");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Through the binary: configs/pillar_3d.toml.
+// ---------------------------------------------------------------------------------------------
+
+use common::harness::{Sandbox, repo_file};
+
+#[test]
+fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let (out, summary) = (sandbox.file("p.csv"), sandbox.file("p.json"));
+    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "--out", &out, "--summary", &summary]);
+    run.expect_code(0).expect_no_panic().expect_stderr_contains("plan: 3D, optimal");
+    let text = sandbox.read_string("p.csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| if c.is_empty() { f64::NAN } else { c.parse().unwrap() }).collect())
+        .collect();
+    assert_eq!(rows.len(), 21);
+    let dt = 0.25;
+    // Each row's state is the exact ZOH motion of the previous row's state under its control.
+    for k in 0..20 {
+        let (x, next) = (&rows[k], &rows[k + 1]);
+        assert_eq!((x[0], x[1]), (k as f64, k as f64 * dt));
+        for i in 0..3 {
+            let (p, v, a) = (x[2 + i], x[5 + i], x[8 + i]);
+            assert!((next[2 + i] - (p + v * dt + 0.5 * a * dt * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!((next[5 + i] - (v + a * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!(a.abs() <= [3.0, 3.0, 2.0][i] + 1e-9);
+        }
+    }
+    assert_eq!(&rows[0][2..8], &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    assert!(rows[20][8..].iter().all(|c| c.is_nan()), "the last row has no control");
+    let s = sandbox.json("p.json");
+    assert_eq!(s["dimension"], 3);
+    assert_eq!(s["converged"], true);
+    assert_eq!(s["goal_reached"], true);
+    assert_eq!(s["collision_free"], true);
+    let (path, knots) = (s["path_clearance"].as_f64().unwrap(), s["knot_clearance"].as_f64().unwrap());
+    assert!(path <= knots && path > 0.5, "{s:#}");
+    assert_eq!(s["path_clearance_position"].as_array().unwrap().len(), 3);
+    // The exact minimum really is the path's: sampled independently, no point is closer, and the
+    // closest sample is within what the sampling step can miss.
+    let pillar = ([4.0, -1.0, 0.0], [6.0, 1.0, 6.0]);
+    let mut sampled = f64::INFINITY;
+    for row in &rows[..20] {
+        for j in 0..=1000 {
+            let tau = dt * j as f64 / 1000.0;
+            let q: Vec<f64> = (0..3).map(|i| row[2 + i] + row[5 + i] * tau + 0.5 * row[8 + i] * tau * tau).collect();
+            let d = (0..3).map(|i| (pillar.0[i] - q[i]).max(q[i] - pillar.1[i]).max(0.0).powi(2)).sum::<f64>().sqrt();
+            sampled = sampled.min(d);
+        }
+    }
+    assert!(sampled >= path - 1e-12 && sampled - path < 1e-4, "sampled {sampled}, exact {path}");
+}
+
+#[test]
+fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    for flag in [&["--plot", "p.svg"][..], &["--compare", "r.csv"], &["--export-crazyflie", "c.csv"], &["--check"]] {
+        let mut args = vec!["--config", config.to_str().unwrap(), "--out", "p.csv"];
+        args.extend_from_slice(flag);
+        let run = sandbox.plan(&args);
+        run.expect_code(2).expect_stderr_contains(flag[0]).expect_stderr_contains("not supported for 3D problems yet");
+        assert!(sandbox.entries().is_empty(), "{flag:?} wrote {:?}", sandbox.entries());
+    }
+}
+
+#[test]
+fn sample_dt_in_3d_samples_the_exact_motion_and_reproduces_the_knots() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    sandbox.plan(&["--config", config, "-q", "--out", "knots.csv"]).expect_code(0);
+    sandbox.plan(&["--config", config, "-q", "--sample-dt", "0.1", "--out", "dense.csv"]).expect_code(0);
+    let parse = |name: &str| -> Vec<Vec<String>> {
+        let text = sandbox.read_string(name);
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"), "{name}");
+        lines.map(|l| l.split(',').map(str::to_string).collect()).collect()
+    };
+    let (knots, dense) = (parse("knots.csv"), parse("dense.csv"));
+    assert_eq!(dense.len(), 51, "t = 0, 0.1, …, 5.0");
+    let number = |c: &str| c.parse::<f64>().unwrap();
+    for (i, row) in dense.iter().enumerate() {
+        assert_eq!(row[0], i.to_string());
+        let t = number(&row[1]);
+        // Every tenth of a second lands on a knot every 2.5 samples: those rows are the knot rows.
+        if i % 5 == 0 {
+            assert_eq!(row[2..], knots[i / 5 * 2][2..], "sample {i} at t = {t} is knot {}", i / 5 * 2);
+            continue;
+        }
+        let k = (t / 0.25).floor() as usize;
+        let tau = t - k as f64 * 0.25;
+        let x: Vec<f64> = knots[k][2..11].iter().map(|c| number(c)).collect();
+        for a in 0..3 {
+            let p = x[a] + x[3 + a] * tau + 0.5 * x[6 + a] * tau * tau;
+            assert!((number(&row[2 + a]) - p).abs() < 1e-12, "sample {i} axis {a}");
+            assert!((number(&row[5 + a]) - (x[3 + a] + x[6 + a] * tau)).abs() < 1e-12, "sample {i} axis {a}");
+            assert_eq!(row[8 + a], knots[k][8 + a], "sample {i}: the control in force");
+        }
+    }
+}
+
+#[test]
+fn init_in_3d_starts_from_a_3d_plan_and_refuses_a_2d_one_naming_the_header() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    sandbox.plan(&["--config", config, "-q", "--out", "first.csv", "--summary", "first.json"]).expect_code(0);
+    let run = sandbox.plan(&[
+        "--config",
+        config,
+        "-q",
+        "--init",
+        "first.csv",
+        "--out",
+        "again.csv",
+        "--summary",
+        "again.json",
+    ]);
+    run.expect_code(0);
+    let (first, again) = (sandbox.json("first.json"), sandbox.json("again.json"));
+    assert!(
+        again["iterations"].as_u64().unwrap() < first["iterations"].as_u64().unwrap(),
+        "from its own optimum the solve is shorter: {} vs {}",
+        again["iterations"],
+        first["iterations"]
+    );
+    let (a, b) = (first["cost"].as_f64().unwrap(), again["cost"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-9 * a, "the same optimum: {a} vs {b}");
+    // A 2D trajectory (or any other header) is refused by name, before solving, nothing written.
+    sandbox.write("planar.csv", "k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n");
+    let run = sandbox.plan(&["--config", config, "--init", "planar.csv", "--out", "never.csv"]);
+    run.expect_code(2)
+        .expect_stderr_contains("initial_guess.from_csv")
+        .expect_stderr_contains("k,t,px,py,pz,vx,vy,vz,ax,ay,az");
+    assert!(!sandbox.exists("never.csv"));
+    // A 3D file of another horizon names both row counts.
+    let short: String = sandbox.read_string("first.csv").lines().take(5).map(|l| format!("{l}\n")).collect();
+    sandbox.write("short.csv", short);
+    let run = sandbox.plan(&["--config", config, "--init", "short.csv", "--out", "never.csv"]);
+    run.expect_code(2).expect_stderr_contains("has 4 data rows; horizon.steps = 20 needs 21");
+}
+
+#[test]
+fn multi_start_in_3d_tries_every_side_deterministically_and_keeps_the_cheapest_clear_start() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let config = config.to_str().unwrap();
+    let multi = "initial_guess.strategy=\"multi-start\"";
+    for run in ["a", "b"] {
+        let (out, summary) = (format!("{run}.csv"), format!("{run}.json"));
+        sandbox.plan(&["--config", config, "-q", "--set", multi, "--out", &out, "--summary", &summary]).expect_code(0);
+    }
+    assert_eq!(sandbox.read("a.csv"), sandbox.read("b.csv"), "multi-start is deterministic");
+    let s = sandbox.json("a.json");
+    let starts = s["starts"].as_array().unwrap();
+    let guesses: Vec<&str> = starts.iter().map(|g| g["guess"].as_str().unwrap()).collect();
+    // The pillar stands on z = 0 below the start (z = 1): no room under it.
+    assert_eq!(
+        guesses,
+        ["seed guess", "detour: obstacle 0 left", "detour: obstacle 0 right", "detour: obstacle 0 over"]
+    );
+    let chosen = s["chosen_start"].as_u64().unwrap() as usize;
+    let cost = |i: usize| starts[i]["cost"].as_f64().unwrap();
+    for i in 0..starts.len() {
+        assert!(cost(chosen) <= cost(i) * (1.0 + 1e-6), "start {i} is cheaper than the chosen {chosen}");
+    }
+    assert!(cost(2) > 1.2 * cost(0), "passing on the far side costs more: {} vs {}", cost(2), cost(0));
+    assert_eq!(s["path_clearance"], starts[chosen]["path_clearance"]);
+    // Without multi-start the same optimum (the seed guess is the first start).
+    sandbox.plan(&["--config", config, "-q", "--out", "seed.csv"]).expect_code(0);
+    assert_eq!(sandbox.read("seed.csv"), sandbox.read("a.csv"));
+}
