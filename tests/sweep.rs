@@ -521,3 +521,22 @@ fn an_option_ipopt_rejects_is_refused_before_solving() {
     run.expect_code(2).expect_stderr_contains("point 1 (solver.ipopt.linear_solver=\"ma27\")");
     assert!(!sandbox.exists("out"));
 }
+
+#[test]
+fn a_second_run_of_a_running_sweep_is_refused_without_touching_its_journal() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 24);
+    let first = Invocation::new(&["sweep", &spec, "--out-dir", "out", "--jobs", "1", "-q"]).dir(sandbox.path());
+    let child = first.spawn();
+    let started = Instant::now();
+    while journal_lines(&sandbox, "out/journal") < 4 {
+        assert!(started.elapsed() < Duration::from_secs(120), "the sweep made no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let second = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume"]);
+    second.expect_code(2).expect_stderr_contains("another plan sweep is running on it");
+    first.wait(child, started).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    assert_same_results(&sandbox, "out", "whole");
+    assert_eq!(journal_lines(&sandbox, "out/journal"), 49, "a point lost or recorded twice");
+}

@@ -66,8 +66,8 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         max_seconds: cli.max_seconds,
     };
     let header = Header { plan_sweep_journal: FORMAT, manifest, shard: shard.map(|(i, n)| [i, n]) };
-    let (mut journal, mut done, notes) = open_journal(cli, &layout, &header, &hashes, mine.clone(), shard_from_slurm)?;
-    let _lock = lock(&layout.journal)?;
+    let (mut journal, mut done, notes, _lock) =
+        open_journal(cli, &layout, &header, &hashes, mine.clone(), shard_from_slurm)?;
     if !cli.quiet {
         for note in &notes {
             eprintln!("plan sweep: {note}");
@@ -201,8 +201,9 @@ fn lock(journal: &Path) -> Result<std::fs::File, AppError> {
 type Done = BTreeMap<usize, PointResult>;
 
 /// The journal for this run: a new one, or (`--resume`) the existing one checked against the
-/// spec and the options, with every recorded trajectory checked; the points already done.
-/// Every refusal comes before anything is created.
+/// spec and the options, with every recorded trajectory checked; the points already done, and
+/// the lock held on the journal for the whole run. Every refusal comes before anything is
+/// created.
 fn open_journal(
     cli: &SweepCli,
     layout: &Layout,
@@ -210,7 +211,7 @@ fn open_journal(
     hashes: &[String],
     mine: std::ops::Range<usize>,
     shard_from_slurm: bool,
-) -> Result<(Journal, Done, Vec<String>), AppError> {
+) -> Result<(Journal, Done, Vec<String>, std::fs::File), AppError> {
     let usage = |m: String| AppError::Usage(m);
     if layout.dir.exists() && !layout.dir.is_dir() {
         return Err(usage(format!("--out-dir {} is not a directory", layout.dir.display())));
@@ -279,7 +280,8 @@ fn open_journal(
         }
         let journal = Journal::create(&layout.journal, header)
             .map_err(|e| usage(format!("--out-dir: cannot create the journal {}: {e}", layout.journal.display())))?;
-        return Ok((journal, Done::new(), notes));
+        let lock = lock(&layout.journal)?;
+        return Ok((journal, Done::new(), notes, lock));
     }
     if !cli.resume {
         return Err(usage(format!(
@@ -288,6 +290,8 @@ fn open_journal(
             layout.journal.display()
         )));
     }
+    // Locked before it is read: a second run of this unit must not cut off what the first appends.
+    let lock = lock(&layout.journal)?;
     let recovered = Journal::read(&layout.journal)?;
     let was = &recovered.header;
     let mut changes = was.manifest.differences(&header.manifest);
@@ -348,7 +352,7 @@ fn open_journal(
     remove_stale_temporaries(layout, mine);
     let journal =
         Journal::reopen(&layout.journal, recovered.valid_bytes).map_err(io_error(layout.journal.display()))?;
-    Ok((journal, done, notes))
+    Ok((journal, done, notes, lock))
 }
 
 /// Whether the point's trajectory file is the one its record describes (size and CRC-32).
