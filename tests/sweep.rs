@@ -540,3 +540,35 @@ fn a_second_run_of_a_running_sweep_is_refused_without_touching_its_journal() {
     assert_same_results(&sandbox, "out", "whole");
     assert_eq!(journal_lines(&sandbox, "out/journal"), 49, "a point lost or recorded twice");
 }
+
+#[test]
+fn a_point_that_kills_its_worker_is_recorded_and_its_neighbour_starts_cold() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 10);
+    let abort = [("PLAN_SWEEP_ABORT_AT", "5")];
+    for (dir, warm) in [("cold", false), ("warm", true)] {
+        let mut args = vec!["sweep", spec.as_str(), "--out-dir", dir, "--jobs", "1"];
+        if warm {
+            args.extend(["--warm-start", "neighbour"]);
+        }
+        let run = sandbox.plan_env(&args, &abort);
+        run.expect_code(1).expect_stderr_contains("20 points: 19 converged, 1 not (worker_died 1)");
+        let table = rows(&sandbox, &format!("{dir}/results.csv"));
+        let status = column(&table, "status");
+        assert_eq!(status[5], "worker_died", "{dir}");
+        assert!(column(&table, "message")[5].contains("the worker process solving it ended"), "{dir}");
+        assert!(status.iter().enumerate().all(|(p, s)| p == 5 || s == "optimal"), "{dir}: {status:?}");
+        if warm {
+            // Point 6 starts cold (its neighbour died), 7 from 6: the dead point is not re-solved.
+            let start = column(&table, "start");
+            assert_eq!((start[6].as_str(), start[7].as_str()), ("cold", "warm"), "{start:?}");
+        }
+    }
+    // --resume tries the dead point again (here without the fault) and completes the sweep.
+    sandbox
+        .plan(&["sweep", &spec, "--out-dir", "cold", "--resume"])
+        .expect_code(0)
+        .expect_stderr_contains("1 points whose worker process died are solved again");
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    assert_same_results(&sandbox, "cold", "whole");
+}

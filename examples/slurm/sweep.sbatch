@@ -94,7 +94,13 @@ fi
 
 status=0
 "$plan" sweep "$spec" --out-dir "$dir" "${jobs_option[@]}" "${resume_option[@]}" "$@" || status=$?
-if [ "$status" -eq 1 ]; then
+# 1 means "finished, some points failed" only once the unit's summary is published.
+if [ -n "${SLURM_ARRAY_TASK_ID:-}" ] && [ "$explicit_shard" -eq 0 ]; then
+    summary="$dir/shards/$((SLURM_ARRAY_TASK_ID - ${SLURM_ARRAY_TASK_MIN:-0})).json"
+else
+    summary=""
+fi
+if [ "$status" -eq 1 ] && { [ -z "$summary" ] || [ -f "$summary" ]; }; then
     echo "sweep.sbatch: some points did not converge (recorded with their status); exit 0 so the merge runs"
     status=0
 fi

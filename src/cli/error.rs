@@ -47,7 +47,7 @@ pub(crate) enum AppError {
     #[error(transparent)]
     Journal(#[from] plan::io::sweep::journal::JournalError),
     /// `plan sweep`: a failure once the sweep is under way (a worker that cannot be started, a
-    /// journal that cannot be written); what is in the journal so far is kept.
+    /// journal that cannot be written); what is in the journal so far is kept. Exit 2.
     #[error("{0}")]
     Sweep(String),
     /// SIGINT or SIGTERM before anything was written (the code: 130 or 143).
@@ -73,7 +73,10 @@ impl AppError {
             | AppError::Spec(_)
             | AppError::Journal(_)
             | AppError::Manifest(_) => EXIT_BAD_INPUT,
-            AppError::Plot(_) | AppError::Signal(_) | AppError::Sweep(_) => EXIT_NOT_CONVERGED,
+            // A sweep that cannot go on is not "finished with failing points" (1, which Slurm
+            // scripts treat as done): 2, as for an output plan cannot write.
+            AppError::Sweep(_) => EXIT_BAD_INPUT,
+            AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
             AppError::Interrupted(code) => *code,
             AppError::Ipopt(e) | AppError::Plan(PlanError::Solver(e)) => match e {
                 IpoptError::OptionRejected { .. }

@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Variables removed from every run's environment (see the module note).
-pub const CLEARED_ENV: [&str; 10] = [
+pub const CLEARED_ENV: [&str; 11] = [
     "PLAN_FAULT",
+    "PLAN_SWEEP_ABORT_AT",
     "PLAN_PAUSE",
     "PLAN_TRACE_SOLVES",
     "RUST_BACKTRACE",

@@ -384,7 +384,7 @@ fn remove_stale_temporaries(layout: &Layout, mine: std::ops::Range<usize>) {
         let Some(name) = name.to_str() else { continue };
         let point = name.strip_prefix('.').and_then(|n| n.split_once(".csv.")).filter(|_| name.ends_with(".tmp"));
         if let Some((number, _)) = point
-            && number.len() == 6
+            && number.len() >= 6
             && number.parse::<usize>().is_ok_and(|p| mine.contains(&p))
         {
             let _ = std::fs::remove_file(entry.path());
@@ -539,6 +539,10 @@ struct Pool<'a> {
 /// Workers that die before solving anything, in a row, before the sweep gives up.
 const MAX_FAILED_STARTS: usize = 3;
 
+/// How often a point is handed to a new worker after its worker was stopped by a signal of its
+/// own, before it is recorded as `worker_died`.
+const MAX_REQUEUES: usize = 3;
+
 impl Pool<'_> {
     fn spawn(&mut self, index: usize, events: &mpsc::Sender<Event>) -> Result<Worker, AppError> {
         let cli = self.cli;
@@ -592,14 +596,22 @@ impl Pool<'_> {
         }
         let mut stopping = false;
         let mut fatal: Option<String> = None;
+        let mut requeued: BTreeMap<usize, usize> = BTreeMap::new();
         let mut failed_starts = 0usize;
         loop {
             if !stopping {
                 for w in workers.iter_mut().filter(|w| w.alive && w.in_flight.is_empty() && w.stdin.is_some()) {
                     match queue.pop_front() {
                         Some(chunk) => {
-                            let line =
-                                format!("solve {}\n", chunk.iter().map(usize::to_string).collect::<Vec<_>>().join(" "));
+                            // The point before the chunk did not converge (its worker died on
+                            // it): the worker must start the chunk cold, not re-solve it.
+                            let after = chunk
+                                .first()
+                                .and_then(|p| p.checked_sub(1))
+                                .filter(|q| done.get(q).is_some_and(|r| !r.converged))
+                                .map_or_else(String::new, |q| format!(" failed={q}"));
+                            let points = chunk.iter().map(usize::to_string).collect::<Vec<_>>().join(" ");
+                            let line = format!("solve {points}{after}\n");
                             let sent = w.stdin.as_mut().is_some_and(|s| s.write_all(line.as_bytes()).is_ok());
                             w.in_flight = chunk.into();
                             if !sent {
@@ -622,7 +634,11 @@ impl Pool<'_> {
             }
             let event = match rx.recv_timeout(Duration::from_millis(100)) {
                 Ok(event) => event,
-                Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    // Records of slow points reach the disk within a second too.
+                    journal.sync_if_due().map_err(io_error(journal.path().display()))?;
+                    continue;
+                }
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             };
             match event {
@@ -647,8 +663,9 @@ impl Pool<'_> {
                             }
                         }
                     } else if let Some(json) = line.strip_prefix("done ") {
-                        let r: PointResult = serde_json::from_str(json)
-                            .map_err(|e| AppError::Sweep(format!("a worker sent a bad record ({e}): {json}")))?;
+                        // A line cut short (the worker killed mid-write) is no record: the point
+                        // is still `current`, and the worker's end records it.
+                        let Ok(r) = serde_json::from_str::<PointResult>(json) else { continue };
                         if w.in_flight.front() == Some(&r.point) {
                             w.in_flight.pop_front();
                         }
@@ -671,7 +688,13 @@ impl Pool<'_> {
                     }
                     // Ended at a signal of its own (SIGINT/SIGTERM sent to it alone): it reported
                     // nothing for its point, which is solved again by a new worker.
-                    let signalled = matches!(exit.code(), Some(130 | 143));
+                    let mut signalled = matches!(exit.code(), Some(130 | 143));
+                    if signalled && let Some(p) = w.current {
+                        // Not forever: a point whose workers keep being stopped counts as a death.
+                        let count = requeued.entry(p).or_insert(0);
+                        *count += 1;
+                        signalled = *count < MAX_REQUEUES;
+                    }
                     if !w.started {
                         failed_starts += 1;
                         if failed_starts >= MAX_FAILED_STARTS {

@@ -24,7 +24,8 @@ Exit codes:
   1  some point did not (see its status and exit_code in results.csv); the sweep went on
   2  bad spec, a point whose overrides make the config invalid (nothing solved, nothing written),
      a bad flag, an --out-dir that holds another sweep, --resume against a changed spec,
-     --merge with shards missing
+     --merge with shards missing; or the sweep could not go on (an output or the journal it
+     cannot write, workers that cannot start): the finished points are kept for --resume
   130, 143  stopped by SIGINT / SIGTERM: the finished points are kept; --resume solves the rest
 
 Outputs in DIR: results.csv (one row per point, in point order), trajectories/NNNNNN.csv
@@ -197,7 +198,8 @@ fn check(spec_path: &Path, quiet: bool, signals: &Signals) -> Result<(Checked, V
     let mut hashes = Vec::with_capacity(points.len());
     let mut invalid = Vec::new();
     let mut invalid_count = 0usize;
-    let mut option_sets: Vec<String> = Vec::new();
+    // Ipopt's verdict on each distinct set of options (`None`: accepted), probed once.
+    let mut option_verdicts: Vec<(String, Option<String>)> = Vec::new();
     for p in points.clone() {
         if p % 1024 == 0
             && let Some(code) = signals.received()
@@ -207,16 +209,21 @@ fn check(spec_path: &Path, quiet: bool, signals: &Signals) -> Result<(Checked, V
         match base.with(&spec.overrides(p)) {
             Ok(loaded) => {
                 hashes.push(plan::io::config::problem_hash(&loaded));
-                // The options Ipopt gets: probed once per distinct set (a single run would exit
-                // 2 for an option Ipopt rejects).
+                // A single run would exit 2 for an option Ipopt rejects.
                 let options = format!("{:?}", loaded.problem.solver);
-                if invalid.is_empty() && !option_sets.contains(&options) {
-                    if let Err(e) = plan::solver::probe_options(&loaded.problem) {
-                        invalid_count += 1;
-                        invalid.push(format!("point {p} ({}): {e}", describe(&keys, &spec.values(p))));
-                        continue;
+                let verdict = match option_verdicts.iter().find(|(o, _)| *o == options) {
+                    Some((_, verdict)) => verdict.clone(),
+                    None => {
+                        let verdict = plan::solver::probe_options(&loaded.problem).err().map(|e| e.to_string());
+                        option_verdicts.push((options, verdict.clone()));
+                        verdict
                     }
-                    option_sets.push(options);
+                };
+                if let Some(e) = verdict {
+                    invalid_count += 1;
+                    if invalid.len() < INVALID_SHOWN {
+                        invalid.push(format!("point {p} ({}): {e}", describe(&keys, &spec.values(p))));
+                    }
                 }
             }
             Err(e) => {

@@ -2,8 +2,9 @@
 //! in one process, each exactly as `plan --config BASE --set …` would (the same config path,
 //! validation, strategy and verdict), writes each converged trajectory, and reports each result.
 //!
-//! Protocol, one line each way: the coordinator writes `solve P1 P2 …` (points of one chunk, in
-//! order) or `quit` on the worker's standard input; the worker writes `begin P` before solving
+//! Protocol, one line each way: the coordinator writes `solve P1 P2 … [failed=Q]` (points of
+//! one chunk, in order; Q, the point before P1, did not converge) or `quit` on the worker's
+//! standard input; the worker writes `begin P` before solving
 //! P and `done JSON` (a `PointResult`) after, on its standard output, or `fatal MESSAGE` when it
 //! cannot go on (an output it cannot write). It dies with its
 //! coordinator (PR_SET_PDEATHSIG) and ends quietly at SIGINT or SIGTERM without reporting the
@@ -76,7 +77,17 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
             Some("solve") => {}
             _ => break,
         }
-        for p in words {
+        let mut points = Vec::new();
+        for word in words {
+            // `failed=Q`: point Q did not converge (its worker died on it): no warm start from it.
+            if let Some(q) = word.strip_prefix("failed=") {
+                let q: usize = q.parse().map_err(|_| AppError::Sweep(format!("worker: bad word `{word}`")))?;
+                last = Some((q, None));
+            } else {
+                points.push(word);
+            }
+        }
+        for p in points {
             let p: usize = p.parse().map_err(|_| AppError::Sweep(format!("worker: bad point `{p}`")))?;
             if say(&mut stdout, &format!("begin {p}")).is_err() {
                 return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
@@ -108,10 +119,11 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// One protocol line, in one write: a worker killed mid-line leaves no half record the
+/// coordinator could take for a whole one.
 fn say(out: &mut std::io::Stdout, line: &str) -> std::io::Result<()> {
     let mut out = out.lock();
-    out.write_all(line.as_bytes())?;
-    out.write_all(b"\n")?;
+    out.write_all(format!("{line}\n").as_bytes())?;
     out.flush()
 }
 
@@ -139,6 +151,12 @@ fn solve_with_start(
 /// Solves one point as `plan --config BASE --set …` (with `--init` of the neighbour's
 /// trajectory when `guess` is given) would.
 fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> Result<Solved, AppError> {
+    // Test hook, debug builds only: `PLAN_SWEEP_ABORT_AT=P` makes solving point P kill the
+    // worker, as a crash in the solver or the OOM killer would.
+    #[cfg(debug_assertions)]
+    if std::env::var("PLAN_SWEEP_ABORT_AT").ok().and_then(|v| v.parse::<usize>().ok()) == Some(p) {
+        std::process::abort();
+    }
     let spec = &context.spec;
     let values: Vec<String> = spec.values(p).iter().map(render).collect();
     let overrides = spec.overrides(p);

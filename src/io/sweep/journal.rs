@@ -72,14 +72,23 @@ impl Manifest {
     pub fn create(&self, dir: &Path) -> Result<Option<Manifest>, ManifestError> {
         let path = dir.join(MANIFEST);
         let write = |source| ManifestError::Write { path: path.clone(), source };
-        let mut file = match OpenOptions::new().write(true).create_new(true).open(&path) {
-            Ok(file) => file,
-            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => return Manifest::read(dir),
-            Err(e) => return Err(write(e)),
-        };
+        // Written whole to a temporary file, then linked to its name (link(2) never replaces):
+        // another shard starting at the same instant sees no manifest or a complete one.
+        use std::os::unix::fs::PermissionsExt;
+        let mut temp = tempfile::Builder::new()
+            .prefix(".manifest.json.")
+            .suffix(".tmp")
+            .permissions(std::fs::Permissions::from_mode(0o666))
+            .tempfile_in(dir)
+            .map_err(write)?;
         let mut text = serde_json::to_string_pretty(self).map_err(|e| write(io::Error::other(e)))?;
         text.push('\n');
-        file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(write)?;
+        temp.write_all(text.as_bytes()).and_then(|()| temp.as_file().sync_all()).map_err(write)?;
+        match std::fs::hard_link(temp.path(), &path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => return Manifest::read(dir),
+            Err(e) => return Err(write(e)),
+        }
         crate::io::output::sync_directory(dir).map_err(write)?;
         Ok(None)
     }
@@ -235,6 +244,11 @@ impl Journal {
             self.sync()?;
         }
         Ok(())
+    }
+
+    /// Syncs appended records when the last sync is a second old.
+    pub fn sync_if_due(&mut self) -> io::Result<()> {
+        if self.dirty && self.last_sync.elapsed() >= SYNC_EVERY { self.sync() } else { Ok(()) }
     }
 
     /// Syncs every appended record to disk.
