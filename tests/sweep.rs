@@ -572,3 +572,21 @@ fn a_point_that_kills_its_worker_is_recorded_and_its_neighbour_starts_cold() {
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
     assert_same_results(&sandbox, "cold", "whole");
 }
+
+#[test]
+fn merge_refuses_shards_whose_problem_changed_since_they_were_solved() {
+    let sandbox = Sandbox::new();
+    let seed = repo_file("configs/default.toml");
+    let seed = seed.to_str().unwrap();
+    // A base config that starts from a trajectory file; the file changes between solve and merge.
+    sandbox.plan(&["--config", seed, "--out", "guess.csv", "-q"]).expect_code(0);
+    let base = std::fs::read_to_string(seed).unwrap();
+    assert!(base.contains("[initial_guess]\n"));
+    sandbox.write("base.toml", base.replace("[initial_guess]\n", "[initial_guess]\nfrom_csv = \"guess.csv\"\n"));
+    let spec = sandbox.write("spec.toml", "config = \"base.toml\"\n[grid]\n\"weights.obstacle\" = [100, 200]\n");
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "0/1", "-q"]).expect_code(0);
+    sandbox.plan(&["--config", seed, "--set", "weights.obstacle=300", "--out", "guess.csv", "-q"]).expect_code(0);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
+    run.expect_code(2).expect_stderr_contains("point 0's problem changed since shard 0 solved it");
+    assert!(!sandbox.exists("out/results.csv"));
+}

@@ -17,7 +17,7 @@ use plan::io::sweep::spec::{chunks, render, shard_points};
 
 use crate::cli::error::AppError;
 use crate::cli::signals::Signals;
-use crate::cli::sweep::{Checked, SweepCli, WarmStart, check};
+use crate::cli::sweep::{Checked, SweepCli, WarmStart, check, describe_difference};
 use crate::cli::verdict::{EXIT_NOT_CONVERGED, EXIT_OK};
 
 /// Where one sweep unit (the whole sweep, or shard I) keeps its files.
@@ -218,7 +218,7 @@ fn open_journal(
     }
     // One directory, one sweep: the manifest of the first run into it must match.
     let refuse_other = |was: &Manifest| -> Result<(), AppError> {
-        let changes = was.differences(&header.manifest);
+        let changes: Vec<String> = was.differences(&header.manifest).iter().map(describe_difference).collect();
         if changes.is_empty() {
             return Ok(());
         }
@@ -294,7 +294,7 @@ fn open_journal(
     let lock = lock(&layout.journal)?;
     let recovered = Journal::read(&layout.journal)?;
     let was = &recovered.header;
-    let mut changes = was.manifest.differences(&header.manifest);
+    let mut changes: Vec<String> = was.manifest.differences(&header.manifest).iter().map(describe_difference).collect();
     if was.shard != header.shard {
         let show = |s: Option<[usize; 2]>| s.map_or("the whole sweep".to_string(), |[i, n]| format!("shard {i}/{n}"));
         changes.push(format!("it was {}, now {}", show(was.shard), show(header.shard)));

@@ -9,20 +9,21 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use plan::io::sweep::journal::{Journal, Manifest};
-use plan::io::sweep::record::{self, PointResult, trajectory_name};
-use plan::io::sweep::spec::{Spec, shard_points, spec_hash};
+use plan::io::sweep::record::{self, PointResult, status, trajectory_name};
+use plan::io::sweep::spec::shard_points;
 
 use crate::cli::error::AppError;
+use crate::cli::signals::Signals;
 use crate::cli::sweep::coordinator::{Layout, Tally, exit_code, publish, summary_line, sweep_json, trajectory_intact};
-use crate::cli::sweep::{Checked, SweepCli, load_base};
+use crate::cli::sweep::{Checked, SweepCli, check, describe_difference};
 
 pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     let usage = |m: String| AppError::Usage(format!("--merge: {m}"));
-    let spec = Spec::load(&cli.spec)?;
-    let base = load_base(&cli.spec, &spec)?;
-    let canonical = spec.canonical();
-    let hash = spec_hash(&canonical, &base.canonical());
+    // The spec checked as a run checks it, so each row's problem can be compared with today's.
+    let signals = Signals::install()?;
+    let (checked, hashes) = check(&cli.spec, cli.quiet, &signals)?;
+    let Checked { spec, canonical, spec_hash: hash } = checked;
     let dir = &cli.out_dir;
     let Some(manifest) = Manifest::read(dir)? else {
         return Err(usage(format!(
@@ -31,7 +32,7 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         )));
     };
     let now = Manifest { spec: canonical.clone(), spec_hash: hash.clone(), points: spec.points(), ..manifest.clone() };
-    let changes = manifest.differences(&now);
+    let changes: Vec<String> = manifest.differences(&now).iter().map(describe_difference).collect();
     if !changes.is_empty() {
         return Err(usage(format!(
             "{}'s shards were run with another spec than {}:\n  {}",
@@ -78,6 +79,14 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         let rerun = format!("run shard {i} again with --shard {i}/{count} --resume, then merge");
         if let Some(p) = range.clone().find(|p| !latest.contains_key(p)) {
             return Err(usage(format!("{} lacks point {p}; {rerun}", layout.journal.display())));
+        }
+        if let Some(r) = latest.values().find(|r| r.status != status::WORKER_DIED && r.problem_hash != hashes[r.point])
+        {
+            return Err(usage(format!(
+                "point {}'s problem changed since shard {i} solved it (problem_hash {} then, {} now: a file the config \
+                 reads, such as initial_guess.from_csv, changed); run the sweep again into a fresh --out-dir",
+                r.point, r.problem_hash, hashes[r.point]
+            )));
         }
         if manifest.trajectories {
             let changed: Vec<String> = latest

@@ -163,6 +163,28 @@ pub(crate) struct Checked {
 /// Most invalid points named one by one in the error.
 const INVALID_SHOWN: usize = 5;
 
+/// A difference between a run and the sweep its directory holds, in the words of the flags.
+pub(crate) fn describe_difference(d: &plan::io::sweep::journal::Difference) -> String {
+    use plan::io::sweep::journal::Difference;
+    match d {
+        Difference::Spec(text) => text.clone(),
+        Difference::BaseConfig(config) => format!("the base config {config} changed since the sweep started"),
+        Difference::WarmStart { was, now } => format!("--warm-start was {was}, now {now}"),
+        Difference::Trajectories { was, now } => {
+            let how = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
+            format!("it was run {}, now {}", how(*was), how(*now))
+        }
+        Difference::MaxSeconds { was, now } => {
+            let show = |t: Option<f64>| t.map_or("no --max-seconds".to_string(), |t| format!("--max-seconds {t}"));
+            format!("it was run with {}, now {}", show(*was), show(*now))
+        }
+        Difference::Shards { was, now } => {
+            let show = |n: Option<usize>| n.map_or("whole (no shards)".to_string(), |n| format!("in {n} shards"));
+            format!("it was run {}, now {}", show(*was), show(*now))
+        }
+    }
+}
+
 /// Points above which validation says it is under way (it takes ~40 µs a point).
 const VALIDATION_NOTE: usize = 200_000;
 

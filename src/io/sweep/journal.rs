@@ -93,30 +93,56 @@ impl Manifest {
         Ok(None)
     }
 
-    /// How `now` differs from this manifest, one line per difference (empty: the same sweep).
-    pub fn differences(&self, now: &Manifest) -> Vec<String> {
-        let mut out = crate::io::sweep::spec::differences(&self.spec, &now.spec);
+    /// How `now` differs from this manifest (empty: the same sweep); the CLI words each in terms
+    /// of its flags.
+    pub fn differences(&self, now: &Manifest) -> Vec<Difference> {
+        let mut out: Vec<Difference> =
+            crate::io::sweep::spec::differences(&self.spec, &now.spec).into_iter().map(Difference::Spec).collect();
         if out.is_empty() && self.spec_hash != now.spec_hash {
-            let config = now.spec["config"].as_str().unwrap_or("the base config");
-            out.push(format!("the base config {config} changed since the sweep started"));
+            out.push(Difference::BaseConfig(now.spec["config"].as_str().unwrap_or("the base config").to_string()));
         }
         if self.warm_start != now.warm_start {
-            out.push(format!("--warm-start was {}, now {}", self.warm_start, now.warm_start));
+            out.push(Difference::WarmStart { was: self.warm_start.clone(), now: now.warm_start.clone() });
         }
         if self.trajectories != now.trajectories {
-            let how = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
-            out.push(format!("it was run {}, now {}", how(self.trajectories), how(now.trajectories)));
+            out.push(Difference::Trajectories { was: self.trajectories, now: now.trajectories });
         }
         if self.max_seconds != now.max_seconds {
-            let show = |t: Option<f64>| t.map_or("no --max-seconds".to_string(), |t| format!("--max-seconds {t}"));
-            out.push(format!("it was run with {}, now {}", show(self.max_seconds), show(now.max_seconds)));
+            out.push(Difference::MaxSeconds { was: self.max_seconds, now: now.max_seconds });
         }
         if self.shards != now.shards {
-            let show = |n: Option<usize>| n.map_or("whole (no shards)".to_string(), |n| format!("in {n} shards"));
-            out.push(format!("it was run {}, now {}", show(self.shards), show(now.shards)));
+            out.push(Difference::Shards { was: self.shards, now: now.shards });
         }
         out
     }
+}
+
+/// One way a run differs from the sweep a directory holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Difference {
+    /// A difference of the spec, worded by `spec::differences`.
+    Spec(String),
+    /// The base config (named as the spec names it) says something else now.
+    BaseConfig(String),
+    WarmStart {
+        was: String,
+        now: String,
+    },
+    /// Whether trajectories are written.
+    Trajectories {
+        was: bool,
+        now: bool,
+    },
+    /// The time budget per point.
+    MaxSeconds {
+        was: Option<f64>,
+        now: Option<f64>,
+    },
+    /// The number of shards (`None`: run whole).
+    Shards {
+        was: Option<usize>,
+        now: Option<usize>,
+    },
 }
 
 /// What a journal was started for: a resumed run must match it.
@@ -297,13 +323,10 @@ mod tests {
         assert_eq!(other.create(dir.path()).unwrap(), Some(manifest()));
         assert_eq!(
             manifest().differences(&other),
-            [
-                "it was run with no --max-seconds, now --max-seconds 0.5",
-                "it was run whole (no shards), now in 4 shards"
-            ]
+            [Difference::MaxSeconds { was: None, now: Some(0.5) }, Difference::Shards { was: None, now: Some(4) }]
         );
         let changed = Manifest { spec_hash: "11".into(), ..manifest() };
-        assert_eq!(manifest().differences(&changed), ["the base config c.toml changed since the sweep started"]);
+        assert_eq!(manifest().differences(&changed), [Difference::BaseConfig("c.toml".into())]);
     }
 
     fn record(point: usize) -> PointResult {
