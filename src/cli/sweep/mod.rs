@@ -30,7 +30,8 @@ Exit codes:
 
 Outputs in DIR: results.csv (one row per point, in point order), trajectories/NNNNNN.csv
 (byte-identical to `plan --config BASE --set KEY=VALUE ...` of that point), sweep.json (the
-spec, its hash, counts by status, timings), journal (the record that makes --resume work).
+spec, its hash, counts by status, timings), journal (the record that makes --resume work),
+manifest.json (the spec and options every later run into DIR must match).
 With --shard I/N (or in a Slurm array task): shards/I.csv, shards/I.json, shards/I.journal.
 
 Examples:
@@ -73,7 +74,8 @@ pub(crate) struct SweepCli {
     #[arg(long, conflicts_with = "merge")]
     resume: bool,
 
-    /// Build DIR/results.csv and DIR/sweep.json from DIR/shards/*.csv (all shards must be there).
+    /// Build DIR/results.csv and DIR/sweep.json from the finished shards in DIR/shards (their
+    /// CRC-checked journals; every trajectory verified); refused with the missing shard numbers.
     #[arg(long)]
     merge: bool,
 
