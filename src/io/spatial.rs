@@ -301,27 +301,16 @@ impl SpatialSummary {
 
     /// The two-line human report for stderr.
     pub fn human(&self) -> String {
-        let clearance = if self.path_clearance.is_infinite() {
-            "no obstacles".to_string()
-        } else {
-            let verdict = if self.collision_free { "" } else { " — COLLIDES" };
-            format!(
-                "clearance {} m (path), {} m (knots){verdict}",
-                fixed(self.path_clearance, 4),
-                fixed(self.knot_clearance, 4)
-            )
-        };
-        let starts = if self.starts.len() > 1 {
-            let converged = self.starts.iter().filter(|s| s.converged).count();
-            format!(
-                "; start {} of {} chosen ({converged} converged): {}",
-                self.chosen_start + 1,
-                self.starts.len(),
-                self.starts[self.chosen_start].guess
-            )
-        } else {
-            String::new()
-        };
+        use crate::io::summary::{clearance_text, starts_text};
+        let clearance = clearance_text(
+            !self.path_clearance.is_infinite(),
+            self.path_clearance,
+            self.knot_clearance,
+            self.collision_free,
+        );
+        let converged = self.starts.iter().filter(|s| s.converged).count();
+        let guess = self.starts.get(self.chosen_start).map_or("", |s| s.guess.as_str());
+        let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
         format!(
             "plan: 3D, {} after {} iterations; cost {}{starts}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
             self.status,

@@ -288,6 +288,25 @@ fn optional_numbers<S: Serializer>(x: &Option<[f64; DIM]>, s: S) -> Result<S::Ok
     numbers(&x.expect("skipped when None"), s)
 }
 
+/// The human report's clearance part: both clearances and a collision mark, or "no obstacles"
+/// (the one wording for 2D and 3D runs).
+pub(crate) fn clearance_text(has_obstacles: bool, path: f64, knots: f64, collision_free: bool) -> String {
+    if !has_obstacles {
+        return "no obstacles".to_string();
+    }
+    let verdict = if collision_free { "" } else { " — COLLIDES" };
+    format!("clearance {} m (path), {} m (knots){verdict}", fixed(path, 4), fixed(knots, 4))
+}
+
+/// The human report's multi-start part ("" for a single start).
+pub(crate) fn starts_text(starts: usize, converged: usize, chosen: usize, guess: &str) -> String {
+    if starts > 1 {
+        format!("; start {} of {starts} chosen ({converged} converged): {guess}", chosen + 1)
+    } else {
+        String::new()
+    }
+}
+
 /// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -495,27 +514,15 @@ impl Summary {
     /// The two-line human report for stderr.
     pub fn human(&self) -> String {
         let c = &self.cost_terms;
-        let clearance = if self.obstacle_clearance.is_empty() {
-            "no obstacles".to_string()
-        } else {
-            let verdict = if self.collision_free { "" } else { " — COLLIDES" };
-            format!(
-                "clearance {} m (path), {} m (knots){verdict}",
-                fixed(self.path_clearance, 4),
-                fixed(self.knot_clearance, 4)
-            )
-        };
-        let starts = if self.starts.len() > 1 {
-            let converged = self.starts.iter().filter(|s| s.converged).count();
-            format!(
-                "; start {} of {} chosen ({converged} converged): {}",
-                self.chosen_start + 1,
-                self.starts.len(),
-                self.starts[self.chosen_start].guess
-            )
-        } else {
-            String::new()
-        };
+        let clearance = clearance_text(
+            !self.obstacle_clearance.is_empty(),
+            self.path_clearance,
+            self.knot_clearance,
+            self.collision_free,
+        );
+        let converged = self.starts.iter().filter(|s| s.converged).count();
+        let guess = self.starts.get(self.chosen_start).map_or("", |s| s.guess.as_str());
+        let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         let routes = match (&self.route_search, &self.routes) {
             (Some(r), Some(list)) => format!(
