@@ -165,6 +165,17 @@ pub(crate) struct Cli {
     #[arg(long, value_name = "T", value_parser = parse_positive, allow_negative_numbers = true)]
     pub(crate) max_seconds: Option<f64>,
 
+    /// Worker processes for the starts of initial_guess.strategy = "multi-start" or "global"
+    /// (Ipopt is not thread-safe, so each start is solved in a process of its own): the result
+    /// is the same for every N. Default 1: every start in this process, one after another.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub(crate) jobs: u32,
+
+    /// Internal: run as a start worker of the plan with this pid (its problem hash after the
+    /// colon), reading the config and the starts to solve from standard input.
+    #[arg(long, hide = true, value_name = "PID:HASH")]
+    pub(crate) start_worker: Option<String>,
+
     /// Print nothing on stderr but errors (no human summary, no warnings, no Ipopt output even
     /// when solver.print_level is set).
     #[arg(long, short, conflicts_with = "verbose")]

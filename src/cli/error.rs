@@ -50,6 +50,10 @@ pub(crate) enum AppError {
     /// journal that cannot be written); what is in the journal so far is kept. Exit 2.
     #[error("{0}")]
     Sweep(String),
+    /// `--jobs`: a worker process for the starts could not be started or died, or wrote what
+    /// is not an answer. Exit 1, as an internal failure caught.
+    #[error("{0}")]
+    Workers(String),
     /// SIGINT or SIGTERM before anything was written (the code: 130 or 143).
     #[error("interrupted by {} before any point was solved; nothing was written", if *.0 == crate::cli::verdict::EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" })]
     Interrupted(u8),
@@ -76,7 +80,7 @@ impl AppError {
             // A sweep that cannot go on is not "finished with failing points" (1, which Slurm
             // scripts treat as done): 2, as for an output plan cannot write.
             AppError::Sweep(_) => EXIT_BAD_INPUT,
-            AppError::Plot(_) | AppError::Signal(_) => EXIT_NOT_CONVERGED,
+            AppError::Plot(_) | AppError::Signal(_) | AppError::Workers(_) => EXIT_NOT_CONVERGED,
             AppError::Interrupted(code) => *code,
             AppError::Ipopt(e) | AppError::Plan(PlanError::Solver(e)) => match e {
                 IpoptError::OptionRejected { .. }

@@ -32,9 +32,13 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     if args.get(1).is_some_and(|a| a == "sweep") {
         return crate::cli::sweep::run(args.into_iter().skip(2));
     }
-    let cli = args::parse(args)?;
+    let cli = args::parse(args.iter().cloned())?;
+    if let Some(worker) = &cli.start_worker {
+        return crate::cli::starts::serve(&cli, worker);
+    }
     // 1. Everything that can be wrong with the input is found before any Ipopt call.
-    let loaded = match load_config(&cli)? {
+    let source = config::Source::read(&cli.config)?;
+    let loaded = match source.load(&overrides(&cli)?)? {
         config::Validated::Planar(loaded) => loaded,
         config::Validated::Spatial(spatial) => return crate::cli::spatial::run(&cli, spatial),
     };
@@ -51,7 +55,8 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     let pending = prepare_outputs(&inputs.to)?;
     print_warnings(&cli, &inputs.warnings);
     // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
-    let Some(plan) = solve(&cli, &inputs.problem, &interrupt)? else {
+    let jobs = Jobs { args: &args[1..], source: &source, problem_hash: &inputs.problem_hash };
+    let Some(plan) = solve(&cli, &inputs.problem, &interrupt, &jobs)? else {
         // Dropping the pending outputs removes their temporary files; targets stay as they were.
         return Ok(interrupt.report());
     };
@@ -65,13 +70,21 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     Ok(ExitCode::from(assessed.summary.exit_code))
 }
 
-/// The config with every `--set` and `--init` applied, validated (2D or 3D).
-fn load_config(cli: &Cli) -> Result<config::Validated, AppError> {
+/// Every `--set`, then `--init` as `initial_guess.from_csv`: what the config is overridden with.
+pub(crate) fn overrides(cli: &Cli) -> Result<Vec<plan::io::overrides::Override>, AppError> {
     let mut overrides = cli.set.clone();
     if let Some(init) = &cli.init {
         overrides.push(args::init_override(init)?);
     }
-    Ok(config::load_any(&cli.config, &overrides)?)
+    Ok(overrides)
+}
+
+/// The flags that change how the problem is solved, not what it is: `-q` silences Ipopt
+/// whatever solver.print_level says. (A `--jobs` worker applies them as the run does.)
+pub(crate) fn for_this_run(cli: &Cli, problem: &mut Problem) {
+    if cli.quiet {
+        problem.solver.print_level = 0;
+    }
 }
 
 /// `--print-config`: the resolved problem as TOML on standard output, exit 0.
@@ -136,10 +149,8 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         Some(_) => Some(Export::new(&export, problem.steps, &config::display_name(&cli.config))?),
         None => None,
     };
-    if cli.quiet {
-        // -q promises nothing on stderr but errors: it wins over solver.print_level.
-        problem.solver.print_level = 0;
-    }
+    // -q promises nothing on stderr but errors: it wins over solver.print_level.
+    for_this_run(cli, &mut problem);
     let to = Destinations {
         trajectory: Destination::parse(out_arg),
         summary: cli.summary.as_deref().map(Destination::parse),
@@ -218,12 +229,31 @@ fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
     })
 }
 
+/// What `--jobs` workers need to validate the run's problem as it did.
+struct Jobs<'a> {
+    /// The command line after the program name.
+    args: &'a [OsString],
+    source: &'a config::Source,
+    problem_hash: &'a str,
+}
+
 /// The plan, or `None` when SIGINT or SIGTERM stopped it.
-fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals) -> Result<Option<Plan>, AppError> {
+fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals, jobs: &Jobs<'_>) -> Result<Option<Plan>, AppError> {
     // --max-seconds is one budget for the whole run: every start and round gets what is left.
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
-    let plan = plan::strategy::plan(problem, &request)?;
+    let plan = if cli.jobs > 1 {
+        let mut workers = crate::cli::starts::Workers {
+            jobs: cli.jobs as usize,
+            args: jobs.args,
+            source: jobs.source,
+            problem_hash: jobs.problem_hash,
+            signals: interrupt,
+        };
+        plan::strategy::plan_with(problem, &request, &mut workers)?
+    } else {
+        plan::strategy::plan(problem, &request)?
+    };
     Ok(if interrupt.received().is_some() { None } else { Some(plan) })
 }
 
@@ -259,6 +289,7 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     let mut summary = Summary::new(cli.config.clone(), &inputs.problem, plan, inputs.warnings.clone());
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
     summary.problem_hash = inputs.problem_hash.clone();
+    summary.timing.jobs = cli.jobs;
     let write_trajectory = converged || cli.write_failed;
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
     let rows = if write_trajectory || inputs.reference.is_some() {

@@ -28,6 +28,7 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
         ("--plot", cli.plot.is_some()),
         ("--export-crazyflie", cli.export_crazyflie.is_some()),
         ("--strict", cli.strict),
+        ("--jobs", cli.jobs > 1),
     ]
     .into_iter()
     .find_map(|(flag, given)| given.then_some(flag))

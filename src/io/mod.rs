@@ -13,5 +13,6 @@ pub mod overrides;
 pub mod paths;
 pub mod plot;
 pub mod spatial;
+pub mod start_wire;
 pub mod summary;
 pub mod sweep;

@@ -178,6 +178,9 @@ pub struct Timing {
     pub total_seconds: f64,
     /// Per start, in the order of `starts`: its solve time and each round's.
     pub starts: Vec<StartTiming>,
+    /// `--jobs`: the worker processes the starts could be solved on (1: in this process). Under
+    /// `timing` because it changes how fast the plan is found, never the plan.
+    pub jobs: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -458,6 +461,7 @@ impl Summary {
                     rounds: s.rounds.iter().map(|r| r.solve_seconds).collect(),
                 })
                 .collect(),
+            jobs: 1,
         };
         Summary {
             schema_version: SCHEMA_VERSION,

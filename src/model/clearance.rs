@@ -393,7 +393,7 @@ const ISOLATED: usize = usize::MAX;
 /// (per edge line, the part of the line that lies in `U` but not in its interior). An obstacle
 /// in no cluster (the common case) costs exactly what the per-rectangle computation costs.
 #[derive(Debug, Clone)]
-pub(crate) struct Obstacles {
+pub struct Obstacles {
     rects: Vec<Rect>,
     cluster: Vec<usize>,
     clusters: Vec<Cluster>,

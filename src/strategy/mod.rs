@@ -25,7 +25,7 @@ use crate::solver::ipopt::IpoptError;
 use crate::solver::status::SolveStatus;
 use crate::strategy::guesses::detour_guesses;
 use crate::strategy::refine::refine_start;
-use crate::strategy::result::{Plan, RefinementStop, RouteSearch};
+use crate::strategy::result::{Plan, RefinementStop, RouteSearch, Start};
 use crate::strategy::select::{choose, choose_collision_free};
 use crate::transcription::single_shooting::SingleShootingError;
 
@@ -68,15 +68,21 @@ impl SolveRequest<'_> {
     }
 }
 
-/// Plans: every start of the configured strategy (with `ensure_clearance` rounds,
-/// `refine::refine_start`; with `"global"` the seed guess then one start per route,
-/// `model::routes`, chosen by `select::choose_collision_free`),
-/// then the best start (`select::choose`: converged; goal and margin
-/// reached; margin reached; within a rank the cheapest by the configured J, ties to the earlier
-/// start, so the seed guess wins when it is as good). With a deadline, no start or round begins
-/// once it has passed (`timed_out`). The union of the obstacles is built once, here.
-pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanError> {
-    let obstacles = Obstacles::new(&problem.obstacles);
+/// The starts of the configured strategy, in the order they are tried, and what the global
+/// front-end found: `starts(problem)` is a pure function of the problem, so every process that
+/// computes it (a `plan --jobs` worker included) gets the same list.
+#[derive(Debug, Clone)]
+pub struct Starts {
+    /// Each start's description (the summary's `guess`) and starting point (stage-major).
+    pub guesses: Vec<(String, Vec<f64>)>,
+    /// With `initial_guess.strategy = "global"`: the routes, route i being start `first_start + i`.
+    pub routes: Option<RouteSearch>,
+}
+
+/// The starts of `problem`'s strategy: `initial_guess.from_csv` or the seed guess first, then
+/// with `"multi-start"` the detours (`guesses::detour_guesses`), with `"global"` one start per
+/// route of the front-end (`model::routes`).
+pub fn starts(problem: &Problem) -> Starts {
     let first = match &problem.initial_trajectory {
         Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
         None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),
@@ -95,25 +101,123 @@ pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanE
         }
         _ => {}
     }
-    let mut starts = Vec::with_capacity(guesses.len());
+    Starts { guesses, routes }
+}
+
+/// One start after its `ensure_clearance` rounds, and whether the run's time budget
+/// (`--max-seconds`) was spent by the time it ended.
+#[derive(Debug, Clone)]
+pub struct StartRun {
+    pub start: Start,
+    /// The budget ran out: a round was cut short by it or not begun, so no later start may count.
+    pub timed_out: bool,
+}
+
+/// Runs start `index` of a plan from its guess `z` (`refine::refine_start`); `None` when the
+/// budget was spent before it began. Start 0 always gets its first solve, so that a plan has a
+/// trajectory to report. `obstacles` is the union of `problem.obstacles`.
+pub fn run_start(
+    problem: &Problem,
+    obstacles: &Obstacles,
+    index: usize,
+    guess: &(String, Vec<f64>),
+    request: &SolveRequest<'_>,
+) -> Result<Option<StartRun>, PlanError> {
+    let (description, z) = guess;
+    let Some(start) = refine_start(problem, obstacles, description.clone(), z.clone(), request, index == 0)? else {
+        return Ok(None);
+    };
+    // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] that stops a solve while
+    // the budget lasts is an ordinary failure of that start.
+    let timed_out = start.refinement == RefinementStop::TimeLimit
+        || (start.solution.outcome.status == SolveStatus::MaxCpuTime && request.out_of_time());
+    Ok(Some(StartRun { start, timed_out }))
+}
+
+/// Who runs the starts of a plan: in this process one after another ([`InProcess`]), or elsewhere
+/// (the CLI's worker processes for `--jobs`). The strategy decides what the starts are and which
+/// wins; a runner only runs them, and must return what [`run_start`] returns for each.
+pub trait StartRunner {
+    /// The runner's own failures (a worker process that dies), besides the strategy's.
+    type Error: From<PlanError>;
+
+    /// Runs `starts.guesses` in order: entry i is `run_start` of guess i, or `None` when it was
+    /// not begun. A runner may stop early (the entries after the first `None`, stopped or timed
+    /// out start are never used) and may run later starts before earlier ones have ended.
+    fn run(
+        &mut self,
+        problem: &Problem,
+        obstacles: &Obstacles,
+        starts: &Starts,
+        request: &SolveRequest<'_>,
+    ) -> Result<Vec<Option<StartRun>>, Self::Error>;
+}
+
+/// The starts one after another in this process, stopping at the first stopped or timed-out one.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InProcess;
+
+impl StartRunner for InProcess {
+    type Error = PlanError;
+
+    fn run(
+        &mut self,
+        problem: &Problem,
+        obstacles: &Obstacles,
+        starts: &Starts,
+        request: &SolveRequest<'_>,
+    ) -> Result<Vec<Option<StartRun>>, PlanError> {
+        let mut runs = Vec::with_capacity(starts.guesses.len());
+        for (index, guess) in starts.guesses.iter().enumerate() {
+            let run = run_start(problem, obstacles, index, guess, request)?;
+            let last = run.as_ref().is_none_or(|r| r.timed_out || r.start.solution.outcome.stopped);
+            runs.push(run);
+            if last {
+                break;
+            }
+        }
+        Ok(runs)
+    }
+}
+
+/// Plans: every start of the configured strategy (with `ensure_clearance` rounds,
+/// `refine::refine_start`; with `"global"` the seed guess then one start per route,
+/// `model::routes`, chosen by `select::choose_collision_free`),
+/// then the best start (`select::choose`: converged; goal and margin
+/// reached; margin reached; within a rank the cheapest by the configured J, ties to the earlier
+/// start, so the seed guess wins when it is as good). With a deadline, no start or round begins
+/// once it has passed (`timed_out`). The union of the obstacles is built once, here.
+pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanError> {
+    plan_with(problem, request, &mut InProcess)
+}
+
+/// [`plan`] with the starts run by `runner`: the same plan whoever runs them, as long as every
+/// start ends within the budget (the starts before the first stopped, timed-out or unbegun one
+/// count, in order).
+pub fn plan_with<R: StartRunner>(
+    problem: &Problem,
+    request: &SolveRequest<'_>,
+    runner: &mut R,
+) -> Result<Plan, R::Error> {
+    let obstacles = Obstacles::new(&problem.obstacles);
+    let plan_starts = starts(problem);
+    let runs = runner.run(problem, &obstacles, &plan_starts, request)?;
+    let mut starts = Vec::with_capacity(runs.len());
     let mut timed_out = false;
-    for (description, z) in guesses {
-        // The first start always gets its first solve, so there is a trajectory to report.
-        let start = refine_start(problem, &obstacles, description, z, request, starts.is_empty())?;
-        let Some(start) = start else {
+    for run in runs {
+        let Some(StartRun { start, timed_out: spent }) = run else {
             timed_out = true;
             break;
         };
         let stopped = start.solution.outcome.stopped;
-        // Only plan's budget counts: a max_cpu_time set in [solver.ipopt] that stops a solve
-        // while the budget lasts is an ordinary failure of that start.
-        timed_out |= start.refinement == RefinementStop::TimeLimit
-            || (start.solution.outcome.status == SolveStatus::MaxCpuTime && request.out_of_time());
+        timed_out |= spent;
         starts.push(start);
         if stopped || timed_out {
             break;
         }
     }
+    assert!(!starts.is_empty(), "start 0 always runs (run_start), and a runner returns it first");
+    let routes = plan_starts.routes;
     let chosen = if routes.is_some() { choose_collision_free(&starts) } else { choose(&starts) };
     let solve_seconds = starts.iter().flat_map(|s| &s.rounds).map(|r| r.solve_seconds).sum();
     Ok(Plan { starts, chosen, solve_seconds, timed_out, routes })

@@ -97,8 +97,39 @@ pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ConfigError> 
 
 /// [`load`] for a config of either dimension (a 3D one is a [`Validated::Spatial`]).
 pub fn load_any(path: &Path, overrides: &[Override]) -> Result<Validated, ConfigError> {
-    let (name, text) = read_config(path)?;
-    parse_any_in(&name, base_of(path), &text, overrides)
+    Source::read(path)?.load(overrides)
+}
+
+/// A config's text, read once (`-`: standard input), so that it can be validated here and,
+/// unchanged, in another process (a `plan --jobs` worker, which cannot read standard input again).
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// The path as given (`-` for standard input): relative paths in the config are relative to
+    /// its directory.
+    path: PathBuf,
+    text: String,
+}
+
+impl Source {
+    /// Reads `path` (`-`: standard input), bounded as every config read is.
+    pub fn read(path: &Path) -> Result<Source, ConfigError> {
+        let (_, text) = read_config(path)?;
+        Ok(Source { path: path.to_path_buf(), text })
+    }
+
+    /// The text another process read from `path`.
+    pub fn of_text(path: &Path, text: String) -> Source {
+        Source { path: path.to_path_buf(), text }
+    }
+
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The config with `overrides` applied, validated: what [`load_any`] of the path gives.
+    pub fn load(&self, overrides: &[Override]) -> Result<Validated, ConfigError> {
+        parse_any_in(&display_name(&self.path), base_of(&self.path), &self.text, overrides)
+    }
 }
 
 /// The config's name in messages and its text (`-`: standard input).
