@@ -1,5 +1,6 @@
 //! The scenario configs the integration tests share, as TOML text or repository paths: the
-//! shipped configs, the seed with text edits, and the user-reported corridor, trap and touch.
+//! shipped configs, the seed with text edits, the committed scenes of tests/fixtures/global/
+//! (corridor, trap, slalom, ring) and the generated touch.
 #![allow(dead_code)] // each test crate uses its own subset
 
 use super::harness::repo_file;
@@ -80,24 +81,27 @@ pub fn scenario(goal: [f64; 2], obstacles: &[([f64; 2], [f64; 2])]) -> String {
     toml
 }
 
+/// The text of a committed scene, `tests/fixtures/global/NAME.toml`: the one definition that
+/// the tests, `bench/casadi_ref.py`'s references (tests/reference/README.md) and the README share.
+pub fn fixture(name: &str) -> String {
+    let path = repo_file(&format!("tests/fixtures/global/{name}.toml"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The path of a committed scene, `tests/fixtures/global/NAME.toml`, for argument lists.
+pub fn fixture_path(name: &str) -> String {
+    repo_file(&format!("tests/fixtures/global/{name}.toml")).to_str().expect("UTF-8 path").to_string()
+}
+
 /// The `corridor` scenario a user reported: a 6 m corridor between two walls with three 1 m
 /// posts to slalom around; the seed formulation flies through the middle post between knots.
 pub fn corridor() -> String {
-    scenario(
-        [20.0, 0.0],
-        &[
-            ([-2.0, 3.0], [22.0, 4.0]),
-            ([-2.0, -4.0], [22.0, -3.0]),
-            ([5.0, -3.0], [6.0, 1.0]),
-            ([10.0, -1.0], [11.0, 3.0]),
-            ([15.0, -3.0], [16.0, 1.0]),
-        ],
-    )
+    fixture("corridor")
 }
 
 /// The `trap` scenario: the goal inside a U that opens away from the start.
 pub fn trap() -> String {
-    scenario([12.0, 0.0], &[([8.0, -4.0], [9.0, 4.0]), ([9.0, 3.0], [16.0, 4.0]), ([9.0, -4.0], [16.0, -3.0])])
+    fixture("trap")
 }
 
 /// The user's `touch` scenario: two 2 x 4 m boxes sharing the edge y = 0, across the straight
@@ -109,30 +113,11 @@ pub fn touch(lower_top: f64) -> String {
 /// A slalom of four gates alternating between two walls 6 m apart (N = 48): posts 0.6 m wide
 /// from the lower wall at x = 4 and 12, from the upper wall at x = 8 and 16, each leaving a 2 m gate.
 pub fn slalom() -> String {
-    scenario(
-        [20.0, 0.0],
-        &[
-            ([-2.0, 3.0], [22.0, 4.0]),
-            ([-2.0, -4.0], [22.0, -3.0]),
-            ([4.0, -3.0], [4.6, 1.0]),
-            ([8.0, -1.0], [8.6, 3.0]),
-            ([12.0, -3.0], [12.6, 1.0]),
-            ([16.0, -1.0], [16.6, 3.0]),
-        ],
-    )
-    .replace("steps = 40", "steps = 48")
+    fixture("slalom")
 }
 
 /// The start walled in by a ring of four boxes (1 m thick) with four 0.6 m gaps at the corners;
 /// the goal 10 m away: connected for margins below 0.3 m, closed above.
 pub fn ring() -> String {
-    scenario(
-        [10.0, 0.0],
-        &[
-            ([-3.0, -3.0], [3.0, -2.0]),
-            ([-3.0, 2.0], [3.0, 3.0]),
-            ([-3.0, -1.4], [-2.0, 1.4]),
-            ([2.0, -1.4], [3.0, 1.4]),
-        ],
-    )
+    fixture("ring")
 }
