@@ -4,7 +4,7 @@ independent implementation of plan's problem: it writes the reference CSVs in te
 and is the CasADi peer in the benchmarks (bench/run.sh).
 
 Usage: casadi_ref.py CONFIG.toml [--csv FILE.csv] [--json FILE.json] [--print-level 0..12]
-                     [--init TRAJECTORY.csv]
+                     [--init TRAJECTORY.csv] [--random-starts K [--seed S]]
        (--out FILE.csv is the same as --csv)
 
 Reads a planner TOML config (horizon, start, goal, limits, weights, [[obstacles]],
@@ -31,10 +31,22 @@ initial_guess.from_csv, solver.formulation, [solver.ipopt]) are refused, so a re
 silently computed for another problem. (An ensure_clearance round's refined problem is a plain
 config with its inflated obstacles and samples_per_step written out.)
 
+With --random-starts K the same NLP is solved K + 1 times: from the seed's guess (or --init),
+then from K random starts drawn deterministically from --seed S (numpy's PCG64): each a
+polyline start -> 1 to 3 waypoints -> goal, the waypoints uniform in the bounding box of start,
+goal and obstacles grown by 2 m and ordered along start -> goal, smoothed by a moving average
+and flown at constant speed over the N + 1 knots (velocities the forward differences, controls
+their differences clipped to max_accel). Every start's status, iterations and cost are
+reported; the best converged one (lowest cost, the earlier start on a tie) is written and its
+figures are the result's. So the reported cost is the best local optimum found, an upper bound
+on the global one, found without plan's route search.
+
 Writes the trajectory CSV (k,t,px,py,vx,vy,ax,ay; 12 significant digits, the precision of
 tests/reference/; the last row has no control) and prints one JSON line on stderr: ok, status,
-iterations, cost, terminal_position_error and timings. Exit status 0 on a successful solve,
-1 otherwise, 2 on a config it cannot model.
+iterations, cost, terminal_position_error and timings (with --random-starts also seed,
+random_starts, best_start, converged and starts[]: guess, ok, status, iterations, cost).
+Exit status 0 on a successful solve (with --random-starts: of some start), 1 otherwise, 2 on a
+config it cannot model.
 """
 import argparse
 import json
@@ -289,6 +301,51 @@ def write_csv(path, cfg, Xs, Us):
             f.write("%d,%.12g,%.12g,%.12g,%.12g,%.12g,%s,%s\n" % (k, k * dt, *Xs[k], *u))
 
 
+def random_start(cfg, rng):
+    """One random detour (states N+1 x 4, controls N x 2): start -> 1..3 waypoints uniform in the
+    bounding box of start, goal and obstacles grown by 2 m, ordered along start -> goal, the
+    corners smoothed by a moving average, at constant speed over the knots."""
+    N, dt = cfg["N"], cfg["dt"]
+    p0, pg = cfg["x0"][:2], cfg["xg"][:2]
+    corners = [p0, pg] + [np.array(c) for o in cfg["obstacles"] for c in o]
+    lo, hi = np.min(corners, axis=0) - 2.0, np.max(corners, axis=0) + 2.0
+    m = int(rng.integers(1, 4))
+    W = rng.uniform(lo, hi, size=(m, 2))
+    d = pg - p0
+    W = W[np.argsort(W @ d, kind="stable")]
+    W = np.vstack([p0, W, pg])
+    L = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
+    s = np.linspace(0, L[-1], 4 * N + 1)
+    P = np.stack([np.interp(s, L, W[:, 0]), np.interp(s, L, W[:, 1])], 1)
+    # A moving average over a tenth of the polyline (ends held), then resampled at constant speed.
+    h = max(1, (4 * N) // 20)
+    Q = np.vstack([np.repeat(P[:1], h, 0), P, np.repeat(P[-1:], h, 0)])
+    kernel = np.ones(2 * h + 1) / (2 * h + 1)
+    P = np.stack([np.convolve(Q[:, i], kernel, mode="valid") for i in range(2)], 1)
+    L = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    s = np.linspace(0, L[-1], N + 1)
+    X = np.zeros((N + 1, 4))
+    X[:, 0], X[:, 1] = np.interp(s, L, P[:, 0]), np.interp(s, L, P[:, 1])
+    X[:-1, 2:] = np.diff(X[:, :2], axis=0) / dt
+    U = np.diff(X[:, 2:], axis=0) / dt
+    U = np.clip(U, -np.array(cfg["amax"]), np.array(cfg["amax"]))
+    return X, U
+
+
+def solve(opti, X, U, J, cfg):
+    """One solve from the initial values set on `opti`: ok, stats, states, controls, cost."""
+    try:
+        sol = opti.solve()
+        ok = True
+    except RuntimeError:
+        sol = opti.debug
+        ok = False
+    N = cfg["N"]
+    Xs = np.asarray(sol.value(X)).reshape(N + 1, 4)
+    Us = np.asarray(sol.value(U)).reshape(N, 2)
+    return ok, opti.stats(), Xs, Us, float(sol.value(J))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config")
@@ -296,7 +353,12 @@ def main():
     ap.add_argument("--json", help="also write the result line to this file")
     ap.add_argument("--init", help="start from this trajectory CSV (k,t,px,py,vx,vy,ax,ay) instead of the seed's guess")
     ap.add_argument("--print-level", type=int, default=0, help="Ipopt print_level (output on stdout)")
+    ap.add_argument("--random-starts", type=int, metavar="K",
+                    help="also solve from K random detours and keep the best converged start")
+    ap.add_argument("--seed", type=int, default=0, help="the random starts' seed (default 0)")
     args = ap.parse_args()
+    if args.random_starts is not None and args.random_starts < 0:
+        fail("--random-starts must be >= 0")
 
     cfg = load_config(args.config)
     cfg["init"] = read_init(args.init, cfg) if args.init else None
@@ -306,6 +368,8 @@ def main():
                 {"max_iter": cfg["max_iter"], "tol": cfg["tol"], "print_level": args.print_level,
                  "sb": "yes", "option_file_name": ""})
     t1 = time.perf_counter()
+    if args.random_starts is not None:
+        return many_starts(args, cfg, opti, X, U, J, t0, t1)
     try:
         sol = opti.solve()
         ok = True
@@ -325,6 +389,44 @@ def main():
                   terminal_position_error=float(np.linalg.norm(Xs[N, :2] - cfg["xg"][:2])),
                   N=N, dt=cfg["dt"], import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1,
                   ipopt_wall_s=stats.get("t_wall_total"), write_s=t3 - t2, total_s=t3 - T_START)
+    print(json.dumps(result), file=sys.stderr)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    return 0 if ok else 1
+
+
+def many_starts(args, cfg, opti, X, U, J, t0, t1):
+    """--random-starts: the seed's guess (or --init) as start 0, then K random detours; writes
+    and reports the cheapest converged start."""
+    N = cfg["N"]
+    rng = np.random.default_rng(args.seed)
+    starts, best = [], None
+    for i in range(args.random_starts + 1):
+        if i > 0:
+            Xi, Ui = random_start(cfg, rng)
+            opti.set_initial(X, Xi)
+            opti.set_initial(U, Ui)
+        ok, stats, Xs, Us, cost = solve(opti, X, U, J, cfg)
+        starts.append(dict(guess="init" if i == 0 and cfg.get("init") is not None else
+                           "seed" if i == 0 else "random", ok=ok, status=stats["return_status"],
+                           iterations=stats["iter_count"], cost=cost))
+        if ok and (best is None or cost < best[0]):
+            best = (cost, i, stats, Xs, Us)
+    t2 = time.perf_counter()
+    ok = best is not None
+    if ok:
+        cost, i, stats, Xs, Us = best
+        if args.csv:
+            write_csv(args.csv, cfg, Xs, Us)
+    t3 = time.perf_counter()
+    result = dict(ok=ok, status=stats["return_status"] if ok else "no start converged",
+                  iterations=stats["iter_count"] if ok else None, cost=cost if ok else None,
+                  terminal_position_error=float(np.linalg.norm(Xs[N, :2] - cfg["xg"][:2])) if ok else None,
+                  N=N, dt=cfg["dt"], seed=args.seed, random_starts=args.random_starts,
+                  best_start=i if ok else None, converged=sum(s["ok"] for s in starts),
+                  import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1, write_s=t3 - t2,
+                  total_s=t3 - T_START, starts=starts)
     print(json.dumps(result), file=sys.stderr)
     if args.json:
         with open(args.json, "w") as f:
