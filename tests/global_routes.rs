@@ -1,7 +1,8 @@
 //! `initial_guess.strategy = "global"` through the real binary (issue 12): the front-end's routes
 //! as starts on the scenes a detour per rectangle cannot solve (a goal inside a U, a corridor
 //! with alternating posts, a slalom of gates), the seed kept when it is already best, the
-//! summary's route list, and "no route" as exit 4 naming the margin.
+//! summary's route list, "no route" as exit 4 naming the margin, and the cost global reaches
+//! against the best of 64 random starts of the independent CasADi model (tests/reference/global/).
 
 mod common;
 use common::harness::*;
@@ -205,4 +206,141 @@ fn routes_is_checked_like_every_key() {
     ]);
     printed.expect_code(0);
     assert!(printed.stdout_string().contains("strategy = \"global\"\nroutes = 3\n"), "{}", printed.stdout_string());
+}
+
+/// Relative tolerance on "reaches the best known cost": two Ipopt builds stop within `tol` of one
+/// optimum, a difference far below this; another local optimum differs by more than this.
+const BEST_KNOWN_REL: f64 = 1e-4;
+
+/// One row of tests/reference/README.md's "best of many random starts" table: the CasADi best
+/// trajectory (`tests/reference/global/NAME.csv`), its config and cost.
+struct Best {
+    reference: String,
+    config: String,
+    cost: f64,
+}
+
+/// The table's rows, keyed by the reference's name; it must list exactly the CSVs of
+/// tests/reference/global/, so the table, the files and this test are one set.
+fn best_known() -> std::collections::BTreeMap<String, Best> {
+    let text = std::fs::read_to_string(repo_file("tests/reference/README.md")).expect("tests/reference/README.md");
+    let heading = "### Best of many random starts";
+    let start = text.find(heading).unwrap_or_else(|| panic!("tests/reference/README.md lacks `{heading}`"));
+    let mut rows = std::collections::BTreeMap::new();
+    for line in text[start..].lines().skip_while(|l| !l.starts_with('|')).take_while(|l| l.starts_with('|')).skip(2) {
+        let cells: Vec<&str> = line.split('|').map(|c| c.trim().trim_matches('`')).collect();
+        let reference = cells[1].to_string();
+        let name = reference.trim_start_matches("global/").trim_end_matches(".csv").to_string();
+        let cost = cells[3].parse().unwrap_or_else(|e| panic!("{line}: cost `{}`: {e}", cells[3]));
+        rows.insert(
+            name,
+            Best { reference: format!("tests/reference/{reference}"), config: cells[2].to_string(), cost },
+        );
+    }
+    let mut files: Vec<String> = std::fs::read_dir(repo_file("tests/reference/global"))
+        .expect("tests/reference/global/")
+        .map(|e| e.unwrap().file_name().to_string_lossy().trim_end_matches(".csv").to_string())
+        .collect();
+    files.sort();
+    assert_eq!(rows.keys().cloned().collect::<Vec<_>>(), files, "the table lists exactly tests/reference/global/");
+    rows
+}
+
+/// plan solved from a CasADi best trajectory (`--init`, the seed strategy): the optimum it
+/// converges to, whose cost must be the table's (so the reference is a local optimum of plan's
+/// problem too, not of another model), and whose exact path clearance says whether the best
+/// known trajectory enters an obstacle between (or at) the knots.
+fn from_reference(sandbox: &Sandbox, name: &str, best: &Best) -> Value {
+    let summary = format!("{name}-reference.json");
+    let path = |relative: &str| repo_file(relative).to_str().expect("UTF-8 path").to_string();
+    let out = format!("{name}-reference.csv");
+    let (config, init) = (path(&best.config), path(&best.reference));
+    let r = sandbox.plan(&["--config", &config, "--init", &init, "--out", &out, "--summary", &summary]);
+    r.expect_no_panic();
+    let s = sandbox.json(&summary);
+    assert_eq!(s["status"], "optimal", "{name}: plan from the CasADi best: {s:#}");
+    let cost = num(&s, "cost");
+    assert!(
+        (cost - best.cost).abs() <= 1e-6 * best.cost,
+        "{name}: plan from the CasADi best costs {cost}, the table says {}",
+        best.cost
+    );
+    s
+}
+
+/// Issue 12's check against an independent model: on every scene and shipped 2D config,
+/// `bench/casadi_ref.py --random-starts 64` found a best cost (tests/reference/README.md);
+/// "global" (no margin, the problem as configured) returns a converged, clear path that reaches
+/// it within `BEST_KNOWN_REL`, where that best path is itself clear.
+#[test]
+fn global_reaches_the_best_cost_of_64_random_casadi_starts() {
+    let sandbox = Sandbox::new();
+    let best = best_known();
+    let clear =
+        ["trap", "corridor", "slalom", "random12", "random20", "default", "two_obstacles", "other_goal", "homotopy"];
+    for name in clear {
+        let b = &best[name];
+        let reference = from_reference(&sandbox, name, b);
+        assert!(num(&reference, "path_clearance") >= 0.0, "{name}: the CasADi best is clear: {reference:#}");
+        let (code, global) = run(&sandbox, repo_file(&b.config).to_str().unwrap(), "global", &[]);
+        assert_eq!(code, 0, "{name}: {global:#}");
+        assert_clear_success(&global, 0.0, name);
+        let cost = num(&global, "cost");
+        assert!(
+            cost <= b.cost * (1.0 + BEST_KNOWN_REL),
+            "{name}: global {cost} vs the CasADi best of 64 random starts {} ({:+.2e} relative)",
+            b.cost,
+            cost / b.cost - 1.0
+        );
+    }
+}
+
+/// corner_cut: every one of CasADi's 65 starts reaches the seed formulation's one optimum,
+/// which cuts the block between knots; global returns it too (no clear start exists). With
+/// `ensure_clearance = 0` global's path is clear and its refined round (S = 4, nothing inflated:
+/// tests/reference/configs/samples4.toml's problem) reaches that problem's CasADi best.
+#[test]
+fn on_corner_cut_the_best_known_optimum_collides_and_global_with_a_zero_margin_reaches_the_refined_best() {
+    let sandbox = Sandbox::new();
+    let best = best_known();
+    let b = &best["corner_cut"];
+    let reference = from_reference(&sandbox, "corner_cut", b);
+    assert!(num(&reference, "path_clearance") < 0.0, "the seed formulation's best cuts the corner: {reference:#}");
+    let (code, global) = run(&sandbox, &config("corner_cut"), "global", &[]);
+    assert_eq!(code, 0, "{global:#}");
+    assert!((num(&global, "cost") - b.cost).abs() <= BEST_KNOWN_REL * b.cost, "{global:#}");
+    assert!(num(&global, "path_clearance") < 0.0);
+
+    let refined = &best["corner_cut_samples4"];
+    assert_eq!(refined.config, "tests/reference/configs/samples4.toml");
+    let (code, global) = run(&sandbox, &config("corner_cut"), "global", &["penalty.ensure_clearance=0.0"]);
+    assert_eq!(code, 0, "{global:#}");
+    assert_clear_success(&global, 0.0, "corner_cut, margin 0");
+    let last = global["rounds"].as_array().unwrap().last().unwrap();
+    assert_eq!(last["samples_per_step"], 4, "{last:#}");
+    assert_eq!(last["inflated"], serde_json::json!([]), "{last:#}");
+    let objective = num(last, "objective");
+    assert!(
+        objective <= refined.cost * (1.0 + BEST_KNOWN_REL),
+        "refined round {objective} vs the CasADi best of samples4.toml {}",
+        refined.cost
+    );
+}
+
+/// The ring is where global does not reach the best known cost (the README says so): CasADi's
+/// best path (backing off first to line up with a corner gap) is clear and 3.2 % cheaper than
+/// global's, which keeps the seed's. When this fails global has learned the ring: move it into
+/// `global_reaches_the_best_cost_of_64_random_casadi_starts` and correct the README.
+#[test]
+fn on_the_ring_global_misses_the_best_known_cost_as_the_readme_says() {
+    let sandbox = Sandbox::new();
+    let best = best_known();
+    let b = &best["ring"];
+    let reference = from_reference(&sandbox, "ring", b);
+    assert!(num(&reference, "path_clearance") >= 0.0, "{reference:#}");
+    let (code, global) = run(&sandbox, repo_file(&b.config).to_str().unwrap(), "global", &[]);
+    assert_eq!(code, 0, "{global:#}");
+    assert_clear_success(&global, 0.0, "ring");
+    let cost = num(&global, "cost");
+    assert!(cost > b.cost * (1.0 + BEST_KNOWN_REL), "global {cost} now reaches the CasADi best {}", b.cost);
 }
