@@ -57,25 +57,47 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }
 
-/// The routes (length, sides) and the winner of `moved` are `base`'s, the sides mirrored when
-/// `mirrored`; the costs agree to `rel`.
+/// A route's length and the side of each obstacle it passes (flipped when `mirrored`; a winding
+/// count `winds ±n` is left out, its sign being a matter of orientation).
+fn signature(route: &Value, mirrored: bool) -> (f64, Vec<String>) {
+    let sides =
+        route["sides"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).filter(|s| !s.starts_with("winds"));
+    let sides = sides
+        .map(|s| match s {
+            "left" if mirrored => "right".to_string(),
+            "right" if mirrored => "left".to_string(),
+            other => other.to_string(),
+        })
+        .collect();
+    (route["length"].as_f64().unwrap(), sides)
+}
+
+/// `moved` found `base`'s routes (lengths in the same order; translated, each route's sides
+/// found among the routes of its length, as equal lengths may come in either order) and the same
+/// winning route, at the same cost to `1e-9` relative.
 fn assert_same_search(base: &Value, moved: &Value, mirrored: bool, what: &str) {
-    let (r0, r1) = (base["routes"].as_array().unwrap(), moved["routes"].as_array().unwrap());
-    assert_eq!(r0.len(), r1.len(), "{what}: route count");
-    let flip = |s: &Value| match s.as_str().unwrap() {
-        "left" if mirrored => "right".to_string(),
-        "right" if mirrored => "left".to_string(),
-        other => other.to_string(),
+    let routes = |v: &Value, m: bool| -> Vec<(f64, Vec<String>)> {
+        v["routes"].as_array().unwrap().iter().map(|r| signature(r, m)).collect()
     };
-    for (a, b) in r0.iter().zip(r1) {
-        assert!(close(a["length"].as_f64().unwrap(), b["length"].as_f64().unwrap(), 1e-12), "{what}: {a} vs {b}");
-        let sides: Vec<String> = a["sides"].as_array().unwrap().iter().map(flip).collect();
-        let moved_sides: Vec<String> = b["sides"].as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_string()).collect();
-        // A winding count (`winds ±n`) changes sign under a mirror; compare the sides only.
-        let plain = |v: &[String]| v.iter().filter(|s| !s.starts_with("winds")).cloned().collect::<Vec<_>>();
-        assert_eq!(plain(&sides), plain(&moved_sides), "{what}: route {}", a["route"]);
+    let (r0, r1) = (routes(base, mirrored), routes(moved, false));
+    assert_eq!(r0.len(), r1.len(), "{what}: route count");
+    for (i, (length, sides)) in r0.iter().enumerate() {
+        assert!(close(*length, r1[i].0, 1e-12), "{what}: route {i} is {} m, was {length} m", r1[i].0);
+        // Mirrored, an obstacle's side flips, and in a symmetric scene the mirror image of an
+        // obstacle is another index: there only the lengths are compared.
+        assert!(
+            mirrored || r1.iter().any(|(l, s)| close(*l, *length, 1e-12) && s == sides),
+            "{what}: no route passes {sides:?} ({length} m) in {r1:?}"
+        );
     }
-    assert_eq!(base["route_search"]["chosen_route"], moved["route_search"]["chosen_route"], "{what}: winner");
+    let winner =
+        |v: &Value, m: bool| v["route_search"]["chosen_route"].as_u64().map(|i| signature(&v["routes"][i as usize], m));
+    match (winner(base, mirrored), winner(moved, false)) {
+        (Some((l0, s0)), Some((l1, s1))) => {
+            assert!(close(l0, l1, 1e-12) && (mirrored || s0 == s1), "{what}: winner {s0:?} vs {s1:?}")
+        }
+        (a, b) => assert_eq!(a.is_none(), b.is_none(), "{what}: the seed won in one and not the other"),
+    }
     let (c0, c1) = (base["cost"].as_f64().unwrap(), moved["cost"].as_f64().unwrap());
     assert!(close(c0, c1, 1e-9), "{what}: cost {c0} vs {c1}");
 }
