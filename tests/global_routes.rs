@@ -1,11 +1,12 @@
 //! `initial_guess.strategy = "global"` through the real binary (issue 12): the front-end's routes
 //! as starts on the scenes a detour per rectangle cannot solve (a goal inside a U, a corridor
 //! with alternating posts, a slalom of gates), the seed kept when it is already best, the
-//! summary's route list, and "no route" as exit 4 naming the margin.
+//! summary's route list, "no route" as exit 4 naming the margin, and the routes in `--plot`.
 
 mod common;
 use common::harness::*;
 use common::scenarios::{config, corridor, ring, slalom, trap};
+use common::svg_elements;
 
 use serde_json::Value;
 
@@ -205,4 +206,99 @@ fn routes_is_checked_like_every_key() {
     ]);
     printed.expect_code(0);
     assert!(printed.stdout_string().contains("strategy = \"global\"\nroutes = 3\n"), "{}", printed.stdout_string());
+}
+
+#[test]
+fn the_plot_of_a_global_run_draws_each_route_and_the_grown_obstacles_faintly_and_multi_start_none() {
+    use plan::io::plot::{GROWN_OPACITY, OBSTACLE_FILL, ROUTE, ROUTE_OPACITY, ROUTE_WIDTH};
+    let sandbox = Sandbox::new();
+    let trap = sandbox.write("trap.toml", trap());
+    // scenarios::trap: start (0, 0), goal (12, 0), a U of three boxes.
+    let obstacles = [([8.0, -4.0], [9.0, 4.0]), ([9.0, 3.0], [16.0, 4.0]), ([9.0, -4.0], [16.0, -3.0])];
+    let hex = |c: plotters::style::RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    let faint_lines = |svg: &str| -> Vec<Vec<(f64, f64)>> {
+        svg_elements(svg, "polyline")
+            .into_iter()
+            .filter(|e| {
+                e.get("stroke") == hex(ROUTE)
+                    && e.get("opacity") == ROUTE_OPACITY.to_string()
+                    && e.get("stroke-width") == ROUTE_WIDTH.to_string()
+            })
+            .map(|e| e.points())
+            .collect()
+    };
+    let bands = |svg: &str| -> Vec<Vec<(f64, f64)>> {
+        svg_elements(svg, "polygon")
+            .into_iter()
+            .filter(|e| e.get("fill") == hex(OBSTACLE_FILL) && e.get("opacity") == GROWN_OPACITY.to_string())
+            .map(|e| e.points())
+            .collect()
+    };
+    let plot = |strategy: &str| {
+        let strategy_set = format!("initial_guess.strategy=\"{strategy}\"");
+        let (csv, svg, json) = (format!("{strategy}.csv"), format!("{strategy}.svg"), format!("{strategy}.json"));
+        let args = [
+            "--config",
+            &trap,
+            "--set",
+            &strategy_set,
+            "--set",
+            "penalty.ensure_clearance=0.1",
+            "--out",
+            &csv,
+            "--plot",
+            &svg,
+            "--summary",
+            &json,
+            "-q",
+        ];
+        sandbox.plan(&args).expect_no_panic();
+        (sandbox.read_string(&svg), sandbox.json(&json))
+    };
+
+    let (svg, s) = plot("global");
+    let routes = s["routes"].as_array().expect("routes[]");
+    assert!(routes.len() >= 2, "{s:#}");
+    let lines = faint_lines(&svg);
+    assert_eq!(lines.len(), routes.len() + 1, "one faint polyline per route, and the legend's sample");
+    // The legend comes first: a 28 px horizontal sample.
+    let (sample, lines) = lines.split_first().unwrap();
+    assert!(sample.len() == 2 && sample[0].1 == sample[1].1 && sample[1].0 - sample[0].0 == 28.0, "{sample:?}");
+    // Metres to pixels from the first route's ends (start (0, 0) and goal (12, 0)): the same
+    // scale on both axes (the plane is drawn at equal scale), y up.
+    let (origin, end) = (lines[0][0], *lines[0].last().unwrap());
+    let scale = (end.0 - origin.0) / 12.0;
+    assert!(scale > 10.0 && (end.1 - origin.1).abs() <= 1.0, "{origin:?} {end:?}");
+    let pixel = |x: f64, y: f64| (origin.0 + scale * x, origin.1 - scale * y);
+    let near = |got: (f64, f64), want: (f64, f64), what: &str| {
+        assert!((got.0 - want.0).abs() <= 2.0 && (got.1 - want.1).abs() <= 2.0, "{what}: pixel {got:?}, expected {want:?}");
+    };
+    for (i, (route, line)) in routes.iter().zip(lines).enumerate() {
+        let waypoints = route["waypoints"].as_array().unwrap();
+        assert_eq!(line.len(), waypoints.len(), "route {i}: one point per waypoint");
+        for (w, &p) in waypoints.iter().zip(line) {
+            near(p, pixel(w[0].as_f64().unwrap(), w[1].as_f64().unwrap()), &format!("route {i} at {w}"));
+        }
+    }
+    // The same map puts the obstacles where they are, and the grown ones 0.1 m further out.
+    let fill = hex(OBSTACLE_FILL);
+    let rects: Vec<_> = svg_elements(&svg, "rect").into_iter().filter(|e| e.get("fill") == fill).collect();
+    assert_eq!(rects.len(), obstacles.len());
+    for (r, (min, max)) in rects.iter().zip(obstacles) {
+        let (x, y, w, h) = (r.number("x"), r.number("y"), r.number("width"), r.number("height"));
+        near((x, y + h), pixel(min[0], min[1]), "an obstacle's lower left");
+        near((x + w, y), pixel(max[0], max[1]), "an obstacle's upper right");
+    }
+    let grown = bands(&svg);
+    assert_eq!(grown.len(), obstacles.len() + 1, "one band per obstacle, and the legend's swatch");
+    for (band, (min, max)) in grown[1..].iter().zip(obstacles) {
+        near(band[0], pixel(min[0] - 0.1, min[1] - 0.1), "a grown obstacle's corner");
+        near(band[2], pixel(max[0] + 0.1, max[1] + 0.1), "a grown obstacle's opposite corner");
+    }
+    assert!(svg.contains(&format!("routes ({})", routes.len())) && svg.contains("obstacles grown by 0.100 m"));
+
+    // Other strategies draw no routes.
+    let (svg, _) = plot("multi-start");
+    assert!(faint_lines(&svg).is_empty() && bands(&svg).is_empty());
+    assert!(!svg.contains("routes (") && !svg.contains("obstacles grown by"));
 }

@@ -237,6 +237,8 @@ struct Assessed<'p> {
     trajectory: &'p Trajectory,
     /// The returned trajectory's closest approach, as the strategy measured it.
     closest: Option<ObstacleClearance>,
+    /// `"global"`'s routes, drawn behind the path in the plot.
+    routes: Option<&'p plan::strategy::result::RouteSearch>,
 }
 
 impl Assessed<'_> {
@@ -276,7 +278,8 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
     summary.trajectory_written = write_trajectory;
     let closest = ObstacleClearance::closest(&best.obstacle_clearance);
-    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest })
+    let routes = plan.routes.as_ref();
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest, routes })
 }
 
 /// Whether a run converged: its chosen start did, within the run's time budget.
@@ -310,13 +313,13 @@ fn stage_and_publish(
     interrupt: &Signals,
     started: Instant,
 ) -> Result<bool, AppError> {
-    let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, .. } = assessed;
+    let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, routes, .. } = assessed;
     let mut staged = Vec::new();
     if *write_trajectory {
         staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
         if let Some(pending) = pending.plot {
             let banner = (!*converged).then(|| format!("not converged: {}", summary.status));
-            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref())?;
+            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
         if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {

@@ -1,12 +1,16 @@
-//! SVG picture of a problem and its trajectory: the x–y plane above, the controls below.
+//! SVG pictures of a problem and its trajectory: for a 2D run the x–y plane above and the
+//! controls below; for a 3D run (`spatial`) a top view, a side view and the speed against time.
 //!
 //! Drawn with `plotters`' SVG backend only (no font or bitmap features): text goes into the SVG
 //! as native `<text>` elements that the viewer lays out, so no system font library is needed.
-//! The top panel shows the plane at equal scale on both axes: obstacles (filled rectangles with
-//! their index), the exact continuous path (the piecewise-quadratic motion sampled finely), the
-//! knots, the start, the goal, and the point of minimum continuous clearance. The bottom panel
-//! shows a_x and a_y against time as step functions with the bounds ±max_accel dashed.
-//! Legends are drawn in a row above each panel so that they never cover the data.
+//! A plane panel ([`View`], drawn by one function for the 2D plane and both 3D projections)
+//! shows its plane at equal scale on both axes: obstacles (filled rectangles with their index),
+//! the exact continuous path (the piecewise-quadratic motion sampled finely), the knots, the
+//! start, the goal, and the point of minimum continuous clearance; with
+//! `initial_guess.strategy = "global"` also the front-end's routes and the obstacles grown by
+//! its margin, faintly behind everything else. The 2D controls panel shows a_x and a_y against
+//! time as step functions with the bounds ±max_accel dashed. Legends are drawn in rows above
+//! each panel so that they never cover the data.
 
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -17,7 +21,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use crate::model::clearance::Rect;
 use crate::model::cost::cost_terms;
 use crate::model::problem::Problem;
+use crate::model::routes::grown_obstacles;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
+use crate::strategy::result::RouteSearch;
 
 /// Picture size in pixels.
 pub(crate) const WIDTH: u32 = 1000;
@@ -28,7 +34,8 @@ pub(crate) const PATH_SAMPLES_PER_SEGMENT: usize = 20;
 /// Fill of the obstacles (`#E8A27C` in the SVG); nothing else is filled with it as a `<rect>`.
 pub const OBSTACLE_FILL: RGBColor = RGBColor(0xE8, 0xA2, 0x7C);
 const OBSTACLE_EDGE: RGBColor = RGBColor(0xA0, 0x4A, 0x20);
-const PATH: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
+/// Colour of the exact path (`#1F5FBF`), drawn 2 px wide.
+pub const PATH: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
 const KNOT: RGBColor = RGBColor(0x10, 0x30, 0x70);
 const START: RGBColor = RGBColor(0x1A, 0x9E, 0x3A);
 const GOAL: RGBColor = RGBColor(0xD0, 0x20, 0x20);
@@ -36,6 +43,14 @@ const CLEARANCE: RGBColor = RGBColor(0x90, 0x20, 0xB0);
 const AX: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
 const AY: RGBColor = RGBColor(0xE0, 0x7B, 0x00);
 const BOUND_BOTH: RGBColor = RGBColor(0x60, 0x60, 0x60);
+/// Colour (`#3C8D7E`), opacity and width of the global front-end's routes: one `<polyline>`
+/// each, `opacity="0.45"`, `stroke-width="3"`.
+pub const ROUTE: RGBColor = RGBColor(0x3C, 0x8D, 0x7E);
+pub const ROUTE_OPACITY: f64 = 0.45;
+pub const ROUTE_WIDTH: u32 = 3;
+/// Opacity of the obstacles grown by the route margin: a `<polygon>` in [`OBSTACLE_FILL`] each,
+/// under the obstacle, so the margin shows as a faint band around it.
+pub const GROWN_OPACITY: f64 = 0.3;
 const FONT: &str = "sans-serif";
 
 /// Legend texts (also what the tests look for).
@@ -52,6 +67,8 @@ pub const LEGEND_AY: &str = "a_y";
 pub enum PlotError {
     #[error("the trajectory has {trajectory} steps but the problem has {problem}")]
     StepMismatch { trajectory: usize, problem: usize },
+    #[error("the trajectory has {trajectory} numbers but the problem has {problem} variables")]
+    LengthMismatch { trajectory: usize, problem: usize },
     #[error("cannot draw the plot: {0}")]
     Draw(String),
     #[error("cannot write the plot: {0}")]
@@ -90,11 +107,9 @@ pub(crate) fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f
 }
 
 /// Ranges `[lo, hi]` per axis with equal scale for a plotting area of `(w, h)` pixels, centred
-/// on the data bounds (which are padded by 6 % of the larger span).
+/// on the data bounds (which are padded by [`padded_spans`]).
 fn equal_aspect_ranges(bounds: [[f64; 2]; 2], (w, h): (u32, u32)) -> [[f64; 2]; 2] {
-    let span = [bounds[0][1] - bounds[0][0], bounds[1][1] - bounds[1][0]];
-    let pad = 0.06 * span[0].max(span[1]).max(1e-9);
-    let mut span = [span[0] + 2.0 * pad, span[1] + 2.0 * pad];
+    let mut span = padded_spans(bounds);
     let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
     // Metres per pixel: the larger of the two, so both spans fit.
     let scale = (span[0] / w).max(span[1] / h);
@@ -103,10 +118,19 @@ fn equal_aspect_ranges(bounds: [[f64; 2]; 2], (w, h): (u32, u32)) -> [[f64; 2]; 
     [[centre[0] - 0.5 * span[0], centre[0] + 0.5 * span[0]], [centre[1] - 0.5 * span[1], centre[1] + 0.5 * span[1]]]
 }
 
+/// The spans of the data bounds per axis, each padded on both sides by 6 % of the larger span.
+fn padded_spans(bounds: [[f64; 2]; 2]) -> [f64; 2] {
+    let span = [bounds[0][1] - bounds[0][0], bounds[1][1] - bounds[1][0]];
+    let pad = 0.06 * span[0].max(span[1]).max(1e-9);
+    [span[0] + 2.0 * pad, span[1] + 2.0 * pad]
+}
+
 /// A legend glyph, drawn in pixel space.
 #[derive(Clone, Copy)]
 enum Glyph {
     Line(RGBColor, u32),
+    /// A line at `opacity` (the routes).
+    Faint(RGBColor, f64, u32),
     Dashed(RGBColor),
     Dot(RGBColor),
     Triangle(RGBColor),
@@ -114,6 +138,8 @@ enum Glyph {
     Ring(RGBColor),
     /// A filled square drawn as a polygon, so that only obstacles are filled `<rect>`s.
     Swatch(RGBColor, RGBColor),
+    /// A filled square at `opacity` with no outline (the grown obstacles).
+    Band(RGBColor, f64),
 }
 
 fn draw_glyph<DB: DrawingBackend>(
@@ -121,8 +147,12 @@ fn draw_glyph<DB: DrawingBackend>(
     glyph: Glyph,
     (x, y): (i32, i32),
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let square = vec![(x + 6, y - 7), (x + 22, y - 7), (x + 22, y + 7), (x + 6, y + 7)];
     match glyph {
         Glyph::Line(c, w) => area.draw(&PathElement::new(vec![(x, y), (x + 28, y)], c.stroke_width(w))),
+        Glyph::Faint(c, opacity, w) => {
+            area.draw(&PathElement::new(vec![(x, y), (x + 28, y)], c.mix(opacity).stroke_width(w)))
+        }
         Glyph::Dashed(c) => {
             for i in 0..3 {
                 let x0 = x + 11 * i;
@@ -135,13 +165,47 @@ fn draw_glyph<DB: DrawingBackend>(
         Glyph::Cross(c) => area.draw(&Cross::new((x + 14, y), 6, c.stroke_width(3))),
         Glyph::Ring(c) => area.draw(&Circle::new((x + 14, y), 7, c.stroke_width(2))),
         Glyph::Swatch(fill, edge) => {
-            let pts = vec![(x + 6, y - 7), (x + 22, y - 7), (x + 22, y + 7), (x + 6, y + 7)];
-            area.draw(&Polygon::new(pts.clone(), fill.filled()))?;
-            let mut outline = pts;
+            area.draw(&Polygon::new(square.clone(), fill.filled()))?;
+            let mut outline = square;
             outline.push((x + 6, y - 7));
             area.draw(&PathElement::new(outline, edge.stroke_width(1)))
         }
+        Glyph::Band(fill, opacity) => area.draw(&Polygon::new(square, fill.mix(opacity).filled())),
     }
+}
+
+/// Height of one legend row, pixels.
+const LEGEND_ROW: i32 = 34;
+
+/// Estimated width of a legend entry: glyph 28 px + 6 px gap + ~7 px per character (the SVG
+/// backend writes font-size 18/1.24 ≈ 14.5 px) + 26 px to the next entry.
+fn legend_width(label: &str) -> i32 {
+    28 + 6 + (7.0 * label.chars().count() as f64) as i32 + 26
+}
+
+/// A legend in centred rows at the top of `area`, as many as the entries need to fit its width
+/// (in order; a row holds at least one entry). Returns the height it takes, in pixels.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(Glyph, String)],
+) -> Result<i32, DrawingAreaErrorKind<DB::ErrorType>> {
+    let (w, _) = area.dim_in_pixel();
+    let room = w as i32 - 8;
+    let mut rows: Vec<&[(Glyph, String)]> = Vec::new();
+    let (mut first, mut used) = (0, 0);
+    for (i, (_, label)) in entries.iter().enumerate() {
+        let width = legend_width(label);
+        if i > first && used + width - 26 > room {
+            rows.push(&entries[first..i]);
+            (first, used) = (i, 0);
+        }
+        used += width;
+    }
+    rows.push(&entries[first..]);
+    for (r, row) in rows.iter().enumerate() {
+        draw_legend_row(area, LEGEND_ROW / 2 + 2 + LEGEND_ROW * r as i32, row)?;
+    }
+    Ok(LEGEND_ROW * rows.len() as i32)
 }
 
 /// A legend as one centred row at height `y` of `area`.
@@ -151,9 +215,7 @@ fn draw_legend_row<DB: DrawingBackend>(
     entries: &[(Glyph, String)],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let style = TextStyle::from((FONT, 18).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
-    // Width estimate: glyph 28 px + 6 px gap + ~7 px per character (the SVG backend writes
-    // font-size 18/1.24 ≈ 14.5 px) + 26 px between entries.
-    let widths: Vec<i32> = entries.iter().map(|(_, s)| 28 + 6 + (7.0 * s.chars().count() as f64) as i32 + 26).collect();
+    let widths: Vec<i32> = entries.iter().map(|(_, s)| legend_width(s)).collect();
     let total: i32 = widths.iter().sum::<i32>() - 26;
     let (w, _) = area.dim_in_pixel();
     let mut x = ((w as i32 - total) / 2).max(4);
@@ -180,81 +242,160 @@ fn short(x: f64) -> String {
 /// Renders the picture of `problem` and `trajectory` as SVG text. `closest` is the trajectory's
 /// closest approach as the strategy already measured it (`Start::obstacle_clearance`; the
 /// tests measure it with `closest_approach`). A `banner` (e.g. "not converged: max_iterations") heads the picture in red, so a
-/// failed result that is drawn anyway cannot pass for a good one.
+/// failed result that is drawn anyway cannot pass for a good one. `routes` (the plan's
+/// `"global"` front-end, `Plan::routes`) adds the routes and the grown obstacles behind the
+/// path; without it the picture is what it was before routes existed, byte for byte.
 pub fn render_svg(
     problem: &Problem,
     trajectory: &Trajectory,
     closest: Option<ObstacleClearance>,
     banner: Option<&str>,
+    routes: Option<&RouteSearch>,
 ) -> Result<String, PlotError> {
     if trajectory.steps != problem.steps {
         return Err(PlotError::StepMismatch { trajectory: trajectory.steps, problem: problem.steps });
     }
+    let view = plane_view(problem, trajectory, closest.as_ref(), routes);
+    let title = title(
+        cost_terms(problem, trajectory.stages()).total(),
+        closest.map(|c| c.distance),
+        trajectory.terminal_position_error(&problem.goal),
+    );
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, problem, trajectory, closest, banner).map_err(draw_error)?;
+        draw(&root, problem, trajectory, &view, &title, banner).map_err(draw_error)?;
         root.present().map_err(draw_error)?;
     }
     Ok(svg)
+}
+
+/// The picture's heading: the cost, the closest approach (when there are obstacles) and the
+/// terminal error.
+fn title(cost: f64, clearance: Option<f64>, terminal_error: f64) -> String {
+    let mut title = format!("cost J = {}", short(cost));
+    if let Some(c) = clearance {
+        title.push_str(&format!("   ·   min clearance {} m", short(c)));
+    }
+    format!("{title}   ·   terminal error {} m", short(terminal_error))
+}
+
+/// Fills `root` white and writes the heading (in red after the banner, when there is one);
+/// returns the area below it.
+fn headed<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    banner: Option<&str>,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    match banner {
+        Some(banner) => {
+            root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))
+        }
+        None => root.titled(title, (FONT, 26).into_font().color(&BLACK)),
+    }
 }
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     problem: &Problem,
     trajectory: &Trajectory,
-    clearance: Option<ObstacleClearance>,
+    view: &View,
+    title: &str,
     banner: Option<&str>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    root.fill(&WHITE)?;
-    let cost = cost_terms(problem, trajectory.stages()).total();
-    let mut title = format!("cost J = {}", short(cost));
-    if let Some(c) = &clearance {
-        title.push_str(&format!("   ·   min clearance {} m", short(c.distance)));
-    }
-    let title = format!("{title}   ·   terminal error {} m", short(trajectory.terminal_position_error(&problem.goal)));
-    let body = match banner {
-        Some(banner) => {
-            root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))?
-        }
-        None => root.titled(&title, (FONT, 26).into_font().color(&BLACK))?,
-    };
+    let body = headed(root, title, banner)?;
     let (_, body_h) = body.dim_in_pixel();
     let (top, bottom) = body.split_vertically(body_h as i32 - 330);
-    draw_plane(&top, problem, trajectory, clearance.as_ref())?;
+    draw_view(&top, view)?;
     draw_controls(&bottom, problem, trajectory)?;
     Ok(())
 }
 
-const LEGEND_ROW: i32 = 34;
+/// A rectangle in a view's two axes, `[min, max]`.
+type Footprint = ([f64; 2], [f64; 2]);
 
-fn draw_plane<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
+/// The point of minimum clearance as a view shows it.
+struct Marker {
+    /// The point of the path.
+    at: (f64, f64),
+    /// The nearest point of the obstacles' boundary (outside: of the union) to it.
+    nearest: (f64, f64),
+    distance: f64,
+    time: f64,
+    obstacle: usize,
+    /// Put the label above the point instead of along the leader (a projection in which the
+    /// leader is mostly out of the plane).
+    label_up: bool,
+}
+
+/// The global front-end's results, drawn faintly behind the path.
+struct RouteLayer {
+    /// The obstacles grown by the margin (`model::routes::grown_obstacles`).
+    grown: Vec<Footprint>,
+    /// Each route's waypoints: start, the grown corners it turns at, goal.
+    routes: Vec<Vec<(f64, f64)>>,
+    margin: f64,
+}
+
+/// What one plane panel draws at equal scale: the 2D plane, or a projection of a 3D run.
+struct View {
+    /// The axis descriptions, horizontal then vertical.
+    axes: [&'static str; 2],
+    /// The obstacles (or their projections), labelled by index.
+    boxes: Vec<Footprint>,
+    /// The exact continuous path, sampled.
+    path: Vec<(f64, f64)>,
+    knots: Vec<(f64, f64)>,
+    start: (f64, f64),
+    goal: (f64, f64),
+    closest: Option<Marker>,
+    routes: Option<RouteLayer>,
+}
+
+/// The 2D plane of `problem` and `trajectory`.
+fn plane_view(
     problem: &Problem,
     trajectory: &Trajectory,
     clearance: Option<&ObstacleClearance>,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    routes: Option<&RouteSearch>,
+) -> View {
     let stages = trajectory.stages();
-    let path = path_points(trajectory, PATH_SAMPLES_PER_SEGMENT);
-    let start = (problem.start[0], problem.start[1]);
-    let goal = (problem.goal[0], problem.goal[1]);
-
-    let mut legend = vec![
-        (Glyph::Line(PATH, 2), LEGEND_PATH.to_string()),
-        (Glyph::Dot(KNOT), LEGEND_KNOTS.to_string()),
-        (Glyph::Triangle(START), LEGEND_START.to_string()),
-        (Glyph::Cross(GOAL), LEGEND_GOAL.to_string()),
-    ];
-    if !problem.obstacles.is_empty() {
-        legend.push((Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE), LEGEND_OBSTACLE.to_string()));
+    let footprint = |r: &crate::model::clearance::Rect| (r.min, r.max);
+    let closest = clearance.map(|c| {
+        let p = c.position;
+        // The nearest point of the union's boundary (outside: of the union).
+        let q = crate::model::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
+        Marker {
+            at: (p[0], p[1]),
+            nearest: (q[0], q[1]),
+            distance: c.distance,
+            time: c.time,
+            obstacle: c.obstacle,
+            label_up: false,
+        }
+    });
+    let (start, goal) = ([problem.start[0], problem.start[1]], [problem.goal[0], problem.goal[1]]);
+    let routes = routes.map(|search| RouteLayer {
+        grown: grown_obstacles(&problem.obstacles, start, goal, search.margin).iter().map(footprint).collect(),
+        routes: search.routes.iter().map(|r| r.waypoints.iter().map(|w| (w[0], w[1])).collect()).collect(),
+        margin: search.margin,
+    });
+    View {
+        axes: ["x [m]", "y [m]"],
+        boxes: problem.obstacles.iter().map(footprint).collect(),
+        path: path_points(trajectory, PATH_SAMPLES_PER_SEGMENT),
+        knots: (0..=trajectory.steps).map(|k| stages.position(k)).map(|p| (p[0], p[1])).collect(),
+        start: (start[0], start[1]),
+        goal: (goal[0], goal[1]),
+        closest,
+        routes,
     }
-    if clearance.is_some() {
-        legend.push((Glyph::Ring(CLEARANCE), LEGEND_CLEARANCE.to_string()));
-    }
-    draw_legend_row(area, LEGEND_ROW / 2 + 2, &legend)?;
-    let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
+}
 
-    // Data bounds: path, knots, start, goal, obstacles.
+/// The data bounds of a view, `[[x_lo, x_hi], [y_lo, y_hi]]`: path, start, goal, obstacles,
+/// and the grown obstacles and routes when drawn; at least 1 m on an axis with no extent.
+fn view_bounds(view: &View) -> [[f64; 2]; 2] {
     let mut bounds = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
     let mut include = |x: f64, y: f64| {
         if x.is_finite() && y.is_finite() {
@@ -262,12 +403,16 @@ fn draw_plane<DB: DrawingBackend>(
             bounds[1] = [bounds[1][0].min(y), bounds[1][1].max(y)];
         }
     };
-    path.iter().for_each(|&(x, y)| include(x, y));
-    include(start.0, start.1);
-    include(goal.0, goal.1);
-    for r in &problem.obstacles {
-        include(r.min[0], r.min[1]);
-        include(r.max[0], r.max[1]);
+    view.path.iter().for_each(|&(x, y)| include(x, y));
+    include(view.start.0, view.start.1);
+    include(view.goal.0, view.goal.1);
+    let grown = view.routes.iter().flat_map(|r| &r.grown);
+    for (min, max) in view.boxes.iter().chain(grown) {
+        include(min[0], min[1]);
+        include(max[0], max[1]);
+    }
+    for &(x, y) in view.routes.iter().flat_map(|r| &r.routes).flatten() {
+        include(x, y);
     }
     if !bounds[0][0].is_finite() {
         bounds = [[-1.0, 1.0], [-1.0, 1.0]];
@@ -277,70 +422,92 @@ fn draw_plane<DB: DrawingBackend>(
             *b = [b[0] - 0.5, b[1] + 0.5];
         }
     }
+    bounds
+}
 
-    let builder = |b: &mut ChartBuilder<'_, '_, DB>| {
-        b.margin_left(10).margin_right(32).margin_bottom(8).x_label_area_size(46).y_label_area_size(64);
-    };
+fn draw_view<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    view: &View,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut legend = vec![
+        (Glyph::Line(PATH, 2), LEGEND_PATH.to_string()),
+        (Glyph::Dot(KNOT), LEGEND_KNOTS.to_string()),
+        (Glyph::Triangle(START), LEGEND_START.to_string()),
+        (Glyph::Cross(GOAL), LEGEND_GOAL.to_string()),
+    ];
+    if !view.boxes.is_empty() {
+        legend.push((Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE), LEGEND_OBSTACLE.to_string()));
+    }
+    if view.closest.is_some() {
+        legend.push((Glyph::Ring(CLEARANCE), LEGEND_CLEARANCE.to_string()));
+    }
+    if let Some(layer) = &view.routes {
+        let routes = match layer.routes.len() {
+            0 => "no route".to_string(),
+            n => format!("routes ({n})"),
+        };
+        legend.push((Glyph::Faint(ROUTE, ROUTE_OPACITY, ROUTE_WIDTH), routes));
+        legend.push((Glyph::Band(OBSTACLE_FILL, GROWN_OPACITY), format!("obstacles grown by {} m", short(layer.margin))));
+    }
+    let legend_height = draw_legend(area, &legend)?;
+    let chart_area = area.margin(legend_height, 0, 0, 0);
+    let bounds = view_bounds(view);
+
     // Measure the plotting area (building draws nothing without a caption), then fix the ranges.
-    let plot_dims = {
-        let mut b = ChartBuilder::on(&chart_area);
-        builder(&mut b);
-        b.build_cartesian_2d(0.0..1.0, 0.0..1.0)?.plotting_area().dim_in_pixel()
-    };
+    let plot_dims = panel_chart(&chart_area).build_cartesian_2d(0.0..1.0, 0.0..1.0)?.plotting_area().dim_in_pixel();
     let [xr, yr] = equal_aspect_ranges(bounds, plot_dims);
-    let mut b = ChartBuilder::on(&chart_area);
-    builder(&mut b);
-    let mut chart = b.build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1])?;
-    draw_mesh(&mut chart, "x [m]", "y [m]")?;
+    let mut chart = panel_chart(&chart_area).build_cartesian_2d(xr[0]..xr[1], yr[0]..yr[1])?;
+    draw_mesh(&mut chart, view.axes[0], view.axes[1])?;
 
+    // The grown obstacles, under the obstacles: a faint band of the margin around each.
+    for (min, max) in view.routes.iter().flat_map(|r| &r.grown) {
+        let corners = vec![(min[0], min[1]), (max[0], min[1]), (max[0], max[1]), (min[0], max[1])];
+        chart.draw_series(std::iter::once(Polygon::new(corners, OBSTACLE_FILL.mix(GROWN_OPACITY).filled())))?;
+    }
     // Obstacles: one filled <rect> each, an outline, and the index at the centre.
     let label = TextStyle::from((FONT, 20).into_font()).color(&OBSTACLE_EDGE).pos(Pos::new(HPos::Center, VPos::Center));
-    for (j, r) in problem.obstacles.iter().enumerate() {
-        let corners = [(r.min[0], r.min[1]), (r.max[0], r.max[1])];
+    for (j, (min, max)) in view.boxes.iter().enumerate() {
+        let corners = [(min[0], min[1]), (max[0], max[1])];
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_FILL.filled())))?;
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_EDGE.stroke_width(1))))?;
-        let centre = r.centre();
-        let centre = (centre[0], centre[1]);
+        let centre = (0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]));
         chart.draw_series(std::iter::once(Text::new(format!("#{j}"), centre, label.clone())))?;
     }
+    // The routes, behind the path: one faint polyline each.
+    for route in view.routes.iter().flat_map(|r| &r.routes) {
+        chart.draw_series(LineSeries::new(
+            route.iter().copied(),
+            ROUTE.mix(ROUTE_OPACITY).stroke_width(ROUTE_WIDTH),
+        ))?;
+    }
 
-    chart.draw_series(LineSeries::new(path.iter().copied(), PATH.stroke_width(2)))?;
-    chart.draw_series(
-        (0..=trajectory.steps).map(|k| stages.position(k)).map(|p| Circle::new((p[0], p[1]), 3, KNOT.filled())),
-    )?;
+    chart.draw_series(LineSeries::new(view.path.iter().copied(), PATH.stroke_width(2)))?;
+    chart.draw_series(view.knots.iter().map(|&p| Circle::new(p, 3, KNOT.filled())))?;
 
     // Start and goal labels point away from the path: back from the first segment, onward
     // from the last one.
-    let (first, before_last) = if trajectory.steps > 0 {
-        (stages.position(1), stages.position(trajectory.steps - 1))
-    } else {
-        ([start.0 - 1.0, start.1], [goal.0 - 1.0, goal.1])
+    let (start, goal) = (view.start, view.goal);
+    let (first, before_last) = match view.knots.len() {
+        0 | 1 => ((start.0 - 1.0, start.1), (goal.0 - 1.0, goal.1)),
+        n => (view.knots[1], view.knots[n - 2]),
     };
     chart.draw_series(std::iter::once(TriangleMarker::new(start, 8, START.filled())))?;
-    draw_label(&mut chart, start, (start.0 - first[0], start.1 - first[1]), 12.0, &[LEGEND_START], &START)?;
+    draw_label(&mut chart, start, (start.0 - first.0, start.1 - first.1), 12.0, &[LEGEND_START], &START)?;
     chart.draw_series(std::iter::once(Cross::new(goal, 7, GOAL.stroke_width(3))))?;
-    draw_label(&mut chart, goal, (goal.0 - before_last[0], goal.1 - before_last[1]), 12.0, &[LEGEND_GOAL], &GOAL)?;
+    draw_label(&mut chart, goal, (goal.0 - before_last.0, goal.1 - before_last.1), 12.0, &[LEGEND_GOAL], &GOAL)?;
 
-    if let Some(c) = clearance {
-        let p = c.position;
-        // The nearest point of the union's boundary (outside: of the union).
-        let q = crate::model::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
-        chart.draw_series(DashedLineSeries::new(vec![(p[0], p[1]), (q[0], q[1])], 4, 3, CLEARANCE.stroke_width(2)))?;
-        chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 7, CLEARANCE.stroke_width(2))))?;
+    if let Some(c) = &view.closest {
+        let (p, q) = (c.at, c.nearest);
+        chart.draw_series(DashedLineSeries::new(vec![p, q], 4, 3, CLEARANCE.stroke_width(2)))?;
+        chart.draw_series(std::iter::once(Circle::new(p, 7, CLEARANCE.stroke_width(2))))?;
         // The label goes outside the obstacle: from the path point away from the obstacle, or,
         // when the path is inside, from the nearest boundary point outwards.
         let (anchor, dir) =
-            if c.distance >= 0.0 { (p, [p[0] - q[0], p[1] - q[1]]) } else { (q, [q[0] - p[0], q[1] - p[1]]) };
+            if c.distance >= 0.0 { (p, (p.0 - q.0, p.1 - q.1)) } else { (q, (q.0 - p.0, q.1 - p.1)) };
+        let dir = if c.label_up { (0.0, 1.0) } else { dir };
         let first_line = format!("{LEGEND_CLEARANCE} {} m", short(c.distance));
         let second_line = format!("t = {} s, obstacle #{}", short(c.time), c.obstacle);
-        draw_label(
-            &mut chart,
-            (anchor[0], anchor[1]),
-            (dir[0], dir[1]),
-            14.0,
-            &[&first_line, &second_line],
-            &CLEARANCE,
-        )?;
+        draw_label(&mut chart, anchor, dir, 14.0, &[&first_line, &second_line], &CLEARANCE)?;
     }
     Ok(())
 }
@@ -384,8 +551,14 @@ fn label_block(
     (offset.0 + shift(x0, w, &area.0), y0 - at.1 + shift(y0, ht, &area.1))
 }
 
-/// Draws `lines` as a label block (see [`label_block`]) at data point `at`.
-/// The grid and axis labels both panels share.
+/// The margins and label areas of every panel's chart.
+fn panel_chart<'a, 'b, DB: DrawingBackend>(area: &'a DrawingArea<DB, Shift>) -> ChartBuilder<'a, 'b, DB> {
+    let mut b = ChartBuilder::on(area);
+    b.margin_left(10).margin_right(32).margin_bottom(8).x_label_area_size(46).y_label_area_size(64);
+    b
+}
+
+/// The grid and axis labels every panel shares.
 fn draw_mesh<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     x_desc: &str,
@@ -403,6 +576,7 @@ fn draw_mesh<DB: DrawingBackend>(
         .draw()
 }
 
+/// Draws `lines` as a label block (see [`label_block`]) at data point `at`.
 fn draw_label<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     at: (f64, f64),
@@ -475,13 +649,7 @@ fn draw_controls<DB: DrawingBackend>(
 
     let peak = (0..n).flat_map(|k| stages.control(k)).filter(|a| a.is_finite()).fold(bx.max(by), |m, a| m.max(a.abs()));
     let peak = if peak > 0.0 && peak.is_finite() { peak } else { 1.0 };
-    let mut chart = ChartBuilder::on(&chart_area)
-        .margin_left(10)
-        .margin_right(32)
-        .margin_bottom(8)
-        .x_label_area_size(46)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
+    let mut chart = panel_chart(&chart_area).build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
     draw_mesh(&mut chart, "t [s]", "acceleration [m/s²]")?;
 
     let bound_lines: Vec<(f64, RGBColor)> = if same_bounds { vec![(bx, BOUND_BOTH)] } else { vec![(bx, AX), (by, AY)] };
@@ -537,7 +705,7 @@ mod tests {
     fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
         let problem = problem_with_two_obstacles();
         let svg =
-            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None)
+            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None, None)
                 .unwrap();
         assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{}", &svg[..200.min(svg.len())]);
         assert!(svg.trim_end().ends_with("</svg>"));
@@ -574,7 +742,7 @@ mod tests {
         problem.max_accel = [3.0, 2.5];
         problem.obstacles.clear();
         let svg =
-            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None)
+            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None, None)
                 .unwrap();
         assert!(svg.contains("±max_accel x = 3.000") && svg.contains("±max_accel y = 2.500"));
         assert!(!svg.contains(LEGEND_CLEARANCE) && !svg.contains(LEGEND_OBSTACLE));
@@ -635,7 +803,7 @@ mod tests {
         let mut traj = rollout(&problem);
         traj.steps = 0;
         traj.z.truncate(4);
-        assert!(matches!(render_svg(&problem, &traj, None, None), Err(PlotError::StepMismatch { .. })));
+        assert!(matches!(render_svg(&problem, &traj, None, None, None), Err(PlotError::StepMismatch { .. })));
     }
 
     /// Writes the solved seed problem's picture to /tmp/plot.svg (needs Ipopt):
@@ -651,6 +819,7 @@ mod tests {
                 &problem,
                 &solution.trajectory,
                 closest_approach(&problem.obstacles, &solution.trajectory),
+                None,
                 None,
             )
             .unwrap(),

@@ -383,3 +383,53 @@ pub fn lagrangian_derivative_failures<P: plan::transcription::nlp::Nlp>(
     }
     failures
 }
+
+/// One element of an SVG as plotters' SVG backend writes it: its attributes, parsed here
+/// independently of the plot code.
+pub struct SvgElement {
+    pub attributes: std::collections::BTreeMap<String, String>,
+}
+
+impl SvgElement {
+    /// An attribute's value ("" when absent).
+    pub fn get(&self, name: &str) -> &str {
+        self.attributes.get(name).map_or("", String::as_str)
+    }
+
+    /// A numeric attribute (`x`, `width`, …).
+    pub fn number(&self, name: &str) -> f64 {
+        self.get(name).parse().unwrap_or_else(|_| panic!("`{name}` = {:?} is not a number", self.get(name)))
+    }
+
+    /// The `points` of a `<polyline>` or `<polygon>`, in pixels.
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        self.get("points")
+            .split_whitespace()
+            .map(|pair| {
+                let (x, y) = pair.split_once(',').expect("x,y");
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect()
+    }
+}
+
+/// Every `<tag …>` element of `svg`, in document order.
+pub fn svg_elements(svg: &str, tag: &str) -> Vec<SvgElement> {
+    let open = format!("<{tag} ");
+    svg.match_indices(&open)
+        .map(|(at, _)| {
+            let body = &svg[at + open.len()..];
+            let body = &body[..body.find('>').expect("a closed tag")];
+            let mut attributes = std::collections::BTreeMap::new();
+            let mut rest = body;
+            while let Some(eq) = rest.find("=\"") {
+                let name = rest[..eq].trim().to_string();
+                let value_and_more = &rest[eq + 2..];
+                let end = value_and_more.find('"').expect("a closed value");
+                attributes.insert(name, value_and_more[..end].to_string());
+                rest = &value_and_more[end + 1..];
+            }
+            SvgElement { attributes }
+        })
+        .collect()
+}
