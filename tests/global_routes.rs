@@ -271,7 +271,10 @@ fn the_plot_of_a_global_run_draws_each_route_and_the_grown_obstacles_faintly_and
     assert!(scale > 10.0 && (end.1 - origin.1).abs() <= 1.0, "{origin:?} {end:?}");
     let pixel = |x: f64, y: f64| (origin.0 + scale * x, origin.1 - scale * y);
     let near = |got: (f64, f64), want: (f64, f64), what: &str| {
-        assert!((got.0 - want.0).abs() <= 2.0 && (got.1 - want.1).abs() <= 2.0, "{what}: pixel {got:?}, expected {want:?}");
+        assert!(
+            (got.0 - want.0).abs() <= 2.0 && (got.1 - want.1).abs() <= 2.0,
+            "{what}: pixel {got:?}, expected {want:?}"
+        );
     };
     for (i, (route, line)) in routes.iter().zip(lines).enumerate() {
         let waypoints = route["waypoints"].as_array().unwrap();

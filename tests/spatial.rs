@@ -190,7 +190,7 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
 fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
-    for flag in [&["--plot", "p.svg"][..], &["--compare", "r.csv"], &["--export-crazyflie", "c.csv"], &["--check"]] {
+    for flag in [&["--compare", "r.csv"][..], &["--export-crazyflie", "c.csv"], &["--check"]] {
         let mut args = vec!["--config", config.to_str().unwrap(), "--out", "p.csv"];
         args.extend_from_slice(flag);
         let run = sandbox.plan(&args);
@@ -305,4 +305,102 @@ fn multi_start_in_3d_tries_every_side_deterministically_and_keeps_the_cheapest_c
     // Without multi-start the same optimum (the seed guess is the first start).
     sandbox.plan(&["--config", config, "-q", "--out", "seed.csv"]).expect_code(0);
     assert_eq!(sandbox.read("seed.csv"), sandbox.read("a.csv"));
+}
+
+/// The `<polyline>`s in the path's colour with more than two points (the legend's samples
+/// have two), in document order: the top view's path, the side view's, the speed.
+fn path_polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let colour = plan::io::plot::PATH;
+    let hex = format!("#{:02X}{:02X}{:02X}", colour.0, colour.1, colour.2);
+    common::svg_elements(svg, "polyline")
+        .into_iter()
+        .filter(|e| e.get("stroke") == hex)
+        .map(|e| e.points())
+        .filter(|p| p.len() > 2)
+        .collect()
+}
+
+#[test]
+fn the_3d_plot_has_a_top_view_a_side_view_and_the_speed_with_the_exact_path_projected() {
+    use plan::io::plot::spatial::{LEGEND_SPEED, TITLE_SIDE, TITLE_SPEED, TITLE_TOP};
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "-q", "--out", "p.csv", "--plot", "p.svg"]);
+    run.expect_code(0).expect_no_panic();
+    let svg = sandbox.read_string("p.svg");
+    assert!(svg.trim_end().ends_with("</svg>"));
+    for text in [TITLE_TOP, TITLE_SIDE, TITLE_SPEED, LEGEND_SPEED, "x [m]", "y [m]", "z [m]", "speed [m/s]"] {
+        assert!(svg.contains(text), "the plot lacks `{text}`");
+    }
+    assert!(!svg.contains("NOT CONVERGED") && !svg.contains("max_speed"), "converged, and 3D has no speed limit");
+    let rows: Vec<Vec<f64>> = sandbox
+        .read_string("p.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap_or(f64::NAN)).collect())
+        .collect();
+    let (n, dt, per) = (20, 0.25, 20);
+    let paths = path_polylines(&svg);
+    assert_eq!(paths.len(), 3, "top view, side view, speed");
+    // The pillar [4, 6] × [-1, 1] × [0, 6] is drawn twice as a filled rectangle: its footprint
+    // and its x–z side. Each fixes its view's map from metres to pixels; the path's projection
+    // passes through every knot of the CSV under that map.
+    let rects: Vec<_> = common::svg_elements(&svg, "rect").into_iter().filter(|e| e.get("fill") == "#E8A27C").collect();
+    assert_eq!(rects.len(), 2);
+    for (view, (rect, path, (lo, hi), axis)) in
+        [(&rects[0], &paths[0], (-1.0, 1.0), 1), (&rects[1], &paths[1], (0.0, 6.0), 2)].into_iter().enumerate()
+    {
+        let (x, y, w, h) = (rect.number("x"), rect.number("y"), rect.number("width"), rect.number("height"));
+        let (sx, sy) = (w / 2.0, h / (hi - lo));
+        assert!((sx - sy).abs() <= 1.0 / 2.0 + 1.0 / (hi - lo), "view {view}: equal scale, {sx} vs {sy} px/m");
+        let pixel = |a: f64, b: f64| (x + sx * (a - 4.0), y + h - sy * (b - lo));
+        assert_eq!(path.len(), n * per + 1, "view {view}: {per} points per interval and the last knot");
+        for (k, row) in rows.iter().enumerate() {
+            let (want, got) = (pixel(row[2], row[2 + axis]), path[k * per]);
+            assert!(
+                (want.0 - got.0).abs() <= 2.0 && (want.1 - got.1).abs() <= 2.0,
+                "view {view}, knot {k}: pixel {got:?}, expected {want:?}"
+            );
+        }
+    }
+    // The speed: the same samples, plus each interval's lowest point where it is inside the
+    // interval (found here from the CSV: v·u < 0 and |v·u| < |u|²·dt).
+    let interior_minima = rows[..n]
+        .iter()
+        .filter(|r| {
+            let (vu, uu) =
+                ((0..3).map(|i| r[5 + i] * r[8 + i]).sum::<f64>(), (0..3).map(|i| r[8 + i].powi(2)).sum::<f64>());
+            uu > 0.0 && -vu > 0.0 && -vu < uu * dt
+        })
+        .count();
+    assert_eq!(paths[2].len(), n * per + 1 + interior_minima);
+    assert!(paths[2].windows(2).all(|w| w[0].0 <= w[1].0), "the speed is drawn against time");
+}
+
+#[test]
+fn the_3d_plot_is_staged_with_the_csv_and_refuses_to_overwrite_an_input() {
+    let sandbox = Sandbox::new();
+    let config = sandbox.write("pillar.toml", std::fs::read(repo_file("configs/pillar_3d.toml")).unwrap());
+    // An output that is an input, or another output: exit 2 naming both, nothing written.
+    for (plot, names) in [("pillar.toml", "--config"), ("p.csv", "--out")] {
+        let run = sandbox.plan(&["--config", config.as_str(), "--out", "p.csv", "--plot", plot]);
+        run.expect_code(2).expect_stderr_contains("--plot").expect_stderr_contains(names);
+        assert_eq!(sandbox.entries(), ["pillar.toml"], "--plot {plot}");
+    }
+    // A plot that cannot be created fails before solving.
+    let run = sandbox.plan(&["--config", config.as_str(), "--out", "p.csv", "--plot", "missing/p.svg"]);
+    run.expect_code(2).expect_stderr_contains("the plot").expect_stderr_lacks("plan: 3D");
+    assert_eq!(sandbox.entries(), ["pillar.toml"]);
+    // A failed solve keeps the previous plot; with --write-failed it is drawn and says so.
+    sandbox.write("fail.svg", "previous plot");
+    let failing =
+        ["--config", config.as_str(), "--set", "solver.max_iter=1", "--out", "fail.csv", "--plot", "fail.svg"];
+    sandbox.plan(&failing).expect_code(1).expect_stderr_contains("no trajectory or plot was written");
+    assert_eq!(sandbox.read_string("fail.svg"), "previous plot");
+    assert!(!sandbox.exists("fail.csv"));
+    let mut anyway = failing.to_vec();
+    anyway.push("--write-failed");
+    sandbox.plan(&anyway).expect_code(1).expect_stderr_contains("the trajectory and the plot were written");
+    assert!(sandbox.read_string("fail.svg").contains("NOT CONVERGED: MAX_ITERATIONS"));
+    assert!(sandbox.exists("fail.csv"));
 }

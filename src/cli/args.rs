@@ -148,7 +148,8 @@ pub(crate) struct Cli {
     pub(crate) sample_dt: Option<f64>,
 
     /// Draw the obstacles, knots, exact path, start, goal, closest approach and the controls
-    /// against their bounds as an SVG file.
+    /// against their bounds as an SVG file (with "global" also its routes; for a 3D config a
+    /// top view, a side view and the speed).
     #[arg(long, value_name = "FILE.svg")]
     pub(crate) plot: Option<PathBuf>,
 

@@ -1,7 +1,7 @@
 //! A run of a 3D config (`start.position = [x, y, z]`): the flags 3D planning supports checked
 //! first (the others refused by name, exit 2), then the solve from the per-axis seed guess, the
-//! states rolled out from the start, the clearance of knots and exact path, and the CSV and
-//! summary staged and published together as for a 2D run.
+//! states rolled out from the start, the clearance of knots and exact path, and the CSV, the
+//! plot and the summary staged and published together as for a 2D run.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -25,7 +25,6 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
         ("--print-config", cli.print_config),
         ("--compare", cli.compare.is_some()),
         ("--compare-report", cli.compare_report.is_some()),
-        ("--plot", cli.plot.is_some()),
         ("--export-crazyflie", cli.export_crazyflie.is_some()),
         ("--strict", cli.strict),
     ]
@@ -39,15 +38,15 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
-             a 3D run takes --out, --summary, --sample-dt, --init, --set, --write-failed, --require-goal, --require-clearance, \
-             --max-seconds, -q and --verbose",
+             a 3D run takes --out, --summary, --plot, --sample-dt, --init, --set, --write-failed, --require-goal, \
+             --require-clearance, --max-seconds, -q and --verbose",
             config::display_name(&cli.config).display()
         )));
     }
     let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, warnings, from_csv } = loaded;
     let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
     paths::check_clashes(
-        &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref())],
+        &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref()), ("--plot", cli.plot.as_deref())],
         &[
             ("--config", Some(cli.config.as_path())),
             ("--init", cli.init.as_deref()),
@@ -64,6 +63,8 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     let interrupt = Signals::install()?;
     let trajectory_to = Destination::parse(out_arg);
     let pending_trajectory = PendingOutput::prepare("the trajectory", &trajectory_to)?;
+    let pending_plot =
+        cli.plot.as_deref().map(|s| PendingOutput::prepare("the plot", &Destination::parse(s))).transpose()?;
     let pending_summary =
         cli.summary.as_deref().map(|s| PendingOutput::prepare("the summary", &Destination::parse(s))).transpose()?;
     if !cli.quiet {
@@ -151,8 +152,16 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
             Some(sample_dt) => pending_trajectory.stage(move |w| write_spatial_dense_csv(w, problem, z, sample_dt))?,
             None => pending_trajectory.stage(move |w| write_spatial_csv(w, problem, z))?,
         });
+        // The plot shows what the CSV holds, and says so when that did not converge.
+        if let Some(pending) = pending_plot {
+            let banner = (!converged).then(|| format!("not converged: {}", summary.status));
+            let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref())?;
+            staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
+        }
     } else {
+        // Dropping the pending outputs removes their temporary files; the targets stay as they were.
         drop(pending_trajectory);
+        drop(pending_plot);
     }
     if let Some(pending) = pending_summary {
         let json = &summary;
@@ -169,8 +178,12 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         }
     }
     if !converged {
-        let written =
-            if write_trajectory { "the trajectory was written (--write-failed)" } else { "no trajectory was written" };
+        let written = match (write_trajectory, cli.plot.is_some()) {
+            (true, false) => "the trajectory was written (--write-failed)",
+            (true, true) => "the trajectory and the plot were written (--write-failed)",
+            (false, false) => "no trajectory was written",
+            (false, true) => "no trajectory or plot was written",
+        };
         eprintln!("plan: error: the solver did not converge ({}); {written}", summary.status);
     }
     for r in &failed_requirements {

@@ -12,6 +12,8 @@
 //! time as step functions with the bounds ±max_accel dashed. Legends are drawn in rows above
 //! each panel so that they never cover the data.
 
+pub mod spatial;
+
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -447,7 +449,8 @@ fn draw_view<DB: DrawingBackend>(
             n => format!("routes ({n})"),
         };
         legend.push((Glyph::Faint(ROUTE, ROUTE_OPACITY, ROUTE_WIDTH), routes));
-        legend.push((Glyph::Band(OBSTACLE_FILL, GROWN_OPACITY), format!("obstacles grown by {} m", short(layer.margin))));
+        legend
+            .push((Glyph::Band(OBSTACLE_FILL, GROWN_OPACITY), format!("obstacles grown by {} m", short(layer.margin))));
     }
     let legend_height = draw_legend(area, &legend)?;
     let chart_area = area.margin(legend_height, 0, 0, 0);
@@ -475,10 +478,8 @@ fn draw_view<DB: DrawingBackend>(
     }
     // The routes, behind the path: one faint polyline each.
     for route in view.routes.iter().flat_map(|r| &r.routes) {
-        chart.draw_series(LineSeries::new(
-            route.iter().copied(),
-            ROUTE.mix(ROUTE_OPACITY).stroke_width(ROUTE_WIDTH),
-        ))?;
+        chart
+            .draw_series(LineSeries::new(route.iter().copied(), ROUTE.mix(ROUTE_OPACITY).stroke_width(ROUTE_WIDTH)))?;
     }
 
     chart.draw_series(LineSeries::new(view.path.iter().copied(), PATH.stroke_width(2)))?;
@@ -502,8 +503,7 @@ fn draw_view<DB: DrawingBackend>(
         chart.draw_series(std::iter::once(Circle::new(p, 7, CLEARANCE.stroke_width(2))))?;
         // The label goes outside the obstacle: from the path point away from the obstacle, or,
         // when the path is inside, from the nearest boundary point outwards.
-        let (anchor, dir) =
-            if c.distance >= 0.0 { (p, (p.0 - q.0, p.1 - q.1)) } else { (q, (q.0 - p.0, q.1 - p.1)) };
+        let (anchor, dir) = if c.distance >= 0.0 { (p, (p.0 - q.0, p.1 - q.1)) } else { (q, (q.0 - p.0, q.1 - p.1)) };
         let dir = if c.label_up { (0.0, 1.0) } else { dir };
         let first_line = format!("{LEGEND_CLEARANCE} {} m", short(c.distance));
         let second_line = format!("t = {} s, obstacle #{}", short(c.time), c.obstacle);
@@ -704,9 +704,14 @@ mod tests {
     #[test]
     fn svg_has_one_filled_rect_per_obstacle_and_the_legend() {
         let problem = problem_with_two_obstacles();
-        let svg =
-            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None, None)
-                .unwrap();
+        let svg = render_svg(
+            &problem,
+            &rollout(&problem),
+            closest_approach(&problem.obstacles, &rollout(&problem)),
+            None,
+            None,
+        )
+        .unwrap();
         assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{}", &svg[..200.min(svg.len())]);
         assert!(svg.trim_end().ends_with("</svg>"));
         let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", OBSTACLE_FILL.0, OBSTACLE_FILL.1, OBSTACLE_FILL.2);
@@ -741,9 +746,14 @@ mod tests {
         let mut problem = Problem::seed();
         problem.max_accel = [3.0, 2.5];
         problem.obstacles.clear();
-        let svg =
-            render_svg(&problem, &rollout(&problem), closest_approach(&problem.obstacles, &rollout(&problem)), None, None)
-                .unwrap();
+        let svg = render_svg(
+            &problem,
+            &rollout(&problem),
+            closest_approach(&problem.obstacles, &rollout(&problem)),
+            None,
+            None,
+        )
+        .unwrap();
         assert!(svg.contains("±max_accel x = 3.000") && svg.contains("±max_accel y = 2.500"));
         assert!(!svg.contains(LEGEND_CLEARANCE) && !svg.contains(LEGEND_OBSTACLE));
         assert!(!svg.contains("#E8A27C"));

@@ -40,6 +40,29 @@ impl<const D: usize> Aabb<D> {
         }
         if outside > 0.0 { outside.sqrt() } else { -depth.max(0.0) }
     }
+
+    /// The point of this box's boundary nearest to `p`: `p` clamped into the box from outside,
+    /// `p` moved onto the nearest face (the first axis on ties) from inside; its distance from
+    /// `p` is |[`Self::signed_distance`]|.
+    pub fn nearest_boundary_point(&self, p: [f64; D]) -> [f64; D] {
+        let mut q: [f64; D] = std::array::from_fn(|i| p[i].clamp(self.min[i], self.max[i]));
+        if q != p {
+            return q;
+        }
+        let mut nearest = (f64::INFINITY, 0, 0.0);
+        for (i, (&x, (&lo, &hi))) in p.iter().zip(self.min.iter().zip(&self.max)).enumerate() {
+            for face in [lo, hi] {
+                let d = (x - face).abs();
+                if d < nearest.0 {
+                    nearest = (d, i, face);
+                }
+            }
+        }
+        if let Some(c) = q.get_mut(nearest.1) {
+            *c = nearest.2;
+        }
+        q
+    }
 }
 
 /// The obstacle penalty at a point with its gradient and Hessian in p.
@@ -622,6 +645,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_nearest_boundary_point_is_at_the_signed_distance_on_the_boundary() {
+        let b = Aabb { min: [0.0, -1.0, 0.5], max: [2.0, 1.0, 3.0] };
+        for p in [[3.0, 2.0, 0.0], [1.0, 0.0, 4.0], [0.3, 0.2, 1.0], [1.9, 0.0, 2.0], [1.0, 0.0, 0.6], [2.0, 1.0, 3.0]]
+        {
+            let q = b.nearest_boundary_point(p);
+            let gap = (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>().sqrt();
+            assert!((gap - b.signed_distance(p).abs()).abs() < 1e-15, "{p:?} -> {q:?}");
+            assert_eq!(b.signed_distance(q), 0.0, "{q:?} is on the boundary");
+        }
+        assert_eq!(b.nearest_boundary_point([1.0, 0.0, 0.6]), [1.0, 0.0, 0.5]);
+        assert_eq!(b.nearest_boundary_point([3.0, 2.0, 0.0]), [2.0, 1.0, 0.5]);
     }
 
     #[test]
