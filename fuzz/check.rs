@@ -12,17 +12,20 @@
 //! - every rejection is a typed `OverrideError` / `ConfigError` of a variant `parse` can
 //!   produce, whose Display is non-empty and one or two lines, with 1-based file positions that
 //!   lie inside the text;
-//! - every accepted config is a `Problem` that keeps the invariants the rest of plan relies on
+//! - every accepted 2D config is a `Problem` that keeps the invariants the rest of plan relies on
 //!   (steps in 1..=MAX_STEPS, dt > 0, everything finite, max_accel > 0, the other limits > 0 with
 //!   the start velocity within them, obstacles min < max and
 //!   within the limits, weights >= 0, alpha > 0, tol > 0, print_level <= 12, Ipopt pass-through
-//!   options well formed), warnings are single non-empty lines, and parsing is deterministic.
+//!   options well formed), warnings are single non-empty lines, and parsing is deterministic;
+//! - every accepted 3D config is a `SpatialProblem<3>` with the same invariants on its
+//!   3-vectors and boxes (`check_spatial`), which `config::parse` (2D only) refuses naming
+//!   `start.position`.
 
 #![allow(dead_code)]
 
 use std::path::Path;
 
-use plan::io::config::{ConfigError, Loaded, Origin, parse};
+use plan::io::config::{ConfigError, Loaded, LoadedSpatial, Origin, Validated, parse, parse_any};
 use plan::io::overrides::{Override, OverrideError};
 use plan::model::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem};
 use plan::model::trajectory::variable_count;
@@ -38,7 +41,10 @@ pub const PATH: &str = "fuzz.toml";
 /// What one input did, for statistics in the corpus replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Verdict {
+    /// A 2D config, accepted.
     Accepted,
+    /// A 3D config (`start.position = [x, y, z]`), accepted.
+    Accepted3d,
     /// Rejected with a `ConfigError` of this variant (`Override:<variant>` for --set errors).
     Rejected(&'static str),
 }
@@ -87,11 +93,12 @@ pub fn check_case(text: &str, args: &[&str]) -> Verdict {
     check_parsed(text, &overrides)
 }
 
-/// Runs `config::parse` on already parsed overrides and checks the result.
+/// Runs `config::parse_any` (2D or 3D, as `start.position` says) on already parsed overrides
+/// and checks the result; a 2D config must also be what `config::parse` returns.
 pub fn check_parsed(text: &str, overrides: &[Override]) -> Verdict {
     let path = Path::new(PATH);
-    match parse(path, text, overrides) {
-        Ok(loaded) => {
+    match parse_any(path, text, overrides) {
+        Ok(Validated::Planar(loaded)) => {
             check_loaded(&loaded);
             // Deterministic: the same input gives the same problem and warnings.
             let again = parse(path, text, overrides).expect("the second parse of an accepted config failed");
@@ -99,7 +106,69 @@ pub fn check_parsed(text: &str, overrides: &[Override]) -> Verdict {
             assert_eq!(again.warnings, loaded.warnings, "parse warnings are not deterministic");
             Verdict::Accepted
         }
+        Ok(Validated::Spatial(loaded)) => {
+            check_spatial(&loaded);
+            let Ok(Validated::Spatial(again)) = parse_any(path, text, overrides) else {
+                panic!("the second parse of an accepted 3D config did not give a 3D problem");
+            };
+            assert_eq!(again.problem, loaded.problem, "parse_any is not deterministic");
+            assert_eq!(again.warnings, loaded.warnings, "parse_any warnings are not deterministic");
+            // The 2D-only entry point refuses it, naming the key that made it 3D.
+            match parse(path, text, overrides) {
+                Err(ConfigError::Invalid { key, .. }) => assert_eq!(key, "start.position"),
+                other => panic!("config::parse of a 3D config: {other:?}"),
+            }
+            Verdict::Accepted3d
+        }
         Err(e) => Verdict::Rejected(check_config_error(&e, text)),
+    }
+}
+
+/// The invariants of an accepted 3D config (`LoadedSpatial`).
+pub fn check_spatial(loaded: &LoadedSpatial) {
+    let p = &loaded.problem;
+    assert!((1..=MAX_STEPS).contains(&p.steps), "steps {} outside 1..={MAX_STEPS}", p.steps);
+    assert!(p.dt.is_finite() && p.dt > 0.0, "dt {} is not a finite number > 0", p.dt);
+    for (what, v) in [
+        ("start.position", &p.start_position),
+        ("start.velocity", &p.start_velocity),
+        ("goal.position", &p.goal_position),
+        ("goal.velocity", &p.goal_velocity),
+        ("initial_guess.accel", &p.guess_accel),
+    ] {
+        finite(v, what);
+    }
+    for a in p.max_accel {
+        assert!(a.is_finite() && a > 0.0, "max_accel {a} is not a finite number > 0");
+    }
+    let w = &p.weights;
+    for (name, v) in
+        [("control", w.control), ("smoothness", w.smoothness), ("terminal", w.terminal), ("obstacle", w.obstacle)]
+    {
+        assert!(v.is_finite() && v >= 0.0, "weights.{name} = {v} is not a finite number >= 0");
+    }
+    assert!(p.obstacles.len() <= MAX_OBSTACLES, "{} obstacles", p.obstacles.len());
+    assert!(p.steps * p.obstacles.len() <= MAX_PENALTY_TERMS, "too many penalty terms");
+    for (i, b) in p.obstacles.iter().enumerate() {
+        finite(&b.min, "obstacle min");
+        finite(&b.max, "obstacle max");
+        assert!((0..3).all(|a| b.min[a] < b.max[a]), "obstacle {i}: min {:?} not below max {:?}", b.min, b.max);
+    }
+    assert!(p.alpha.is_finite() && p.alpha > 0.0, "alpha {} is not a finite number > 0", p.alpha);
+    for (name, t) in
+        [("goal.tolerance", loaded.goal_tolerance), ("goal.velocity_tolerance", loaded.goal_velocity_tolerance)]
+    {
+        assert!(t.is_finite() && t >= 0.0, "{name} = {t}");
+    }
+    if let Some(z) = &p.initial_trajectory {
+        assert_eq!(z.len(), p.variables(), "initial_trajectory length");
+        finite(z, "initial_trajectory");
+    }
+    let s = &p.solver;
+    assert!(s.tol.is_finite() && s.tol > 0.0, "solver.tol {} is not a finite number > 0", s.tol);
+    assert!(s.print_level <= 12, "print_level {}", s.print_level);
+    for w in &loaded.warnings {
+        assert!(!w.trim().is_empty() && !w.contains('\n'), "warning {w:?}");
     }
 }
 

@@ -31,6 +31,25 @@ min = [3.5, 2.5]
 max = [6.2, 5.5]
 """
 
+BASE3D = """[horizon]
+steps = 20
+dt = 0.25
+[start]
+position = [0.0, 0.0, 1.0]
+[goal]
+position = [10.0, 8.0, 2.0]
+[limits]
+max_accel = 3.0
+[weights]
+control = 0.1
+smoothness = 0.5
+terminal = 600.0
+obstacle = 500.0
+[[obstacles]]
+min = [3.5, 2.5, 0.0]
+max = [6.2, 5.5, 3.0]
+"""
+
 def base_with(old, new):
     assert old in BASE, old
     return BASE.replace(old, new, 1)
@@ -182,6 +201,15 @@ warm_start_init_point = false
     ("limits-accel-norm-string", base_with("max_accel = 3.0", "max_accel = 3.0\nmax_accel_norm = \"fast\""), []),
     ("limits-start-beyond-speed", BASE, ["start.velocity=[3,4]", "limits.max_speed=4.9"]),
     ("valid-limits-single-shooting", BASE, ["limits.max_velocity=2", 'solver.formulation="single-shooting"']),
+    # 3D: the length of start.position decides; every other vector must agree (issue 11).
+    ("valid-3d-box", BASE3D, []),
+    ("valid-3d-from-2d-by-set", BASE, ["start.position=[0,0,1]", "goal.position=[10,8,2]", "obstacles=[{min=[3.5,2.5,0],max=[6.2,5.5,3]}]"]),
+    ("3d-velocity-two-numbers", BASE3D, ["start.velocity=[1,0]"]),
+    ("3d-obstacle-flat-in-z", BASE3D, ["obstacles.0.max=[6.2,5.5,0]"]),
+    ("3d-goal-two-numbers", BASE3D, ["goal.position=[10,8]"]),
+    ("3d-accel-two-axes", BASE3D, ["limits.max_accel=[3,3]"]),
+    ("3d-four-numbers", BASE3D, ["start.position=[0,0,0,0]"]),
+    ("valid-3d-per-axis", BASE3D, ["limits.max_accel=[3,3,1.5]", "initial_guess.accel=[1,1,0.5]", "goal.velocity=[0,0,-0.5]"]),
 ]
 
 

@@ -70,6 +70,7 @@ fn every_corpus_entry_passes_the_fuzz_checks() {
     // The corpus reaches acceptance, validation, schema, syntax and --set errors.
     for needed in [
         Verdict::Accepted,
+        Verdict::Accepted3d,
         Verdict::Rejected("Invalid"),
         Verdict::Rejected("Schema"),
         Verdict::Rejected("Syntax"),
@@ -78,10 +79,11 @@ fn every_corpus_entry_passes_the_fuzz_checks() {
     ] {
         assert!(counts.contains_key(&needed), "no corpus entry ends in {needed:?}");
     }
-    // Entries named NNN-valid-* are valid configs and must stay accepted.
+    // Entries named NNN-valid-* are valid configs and must stay accepted (NNN-valid-3d-* as 3D).
     for (name, v) in &verdicts {
-        if name.get(3..).is_some_and(|rest| rest.starts_with("-valid-")) {
-            assert_eq!(*v, Verdict::Accepted, "{name} is meant to be a valid config");
+        if let Some(rest) = name.get(3..).filter(|rest| rest.starts_with("-valid-")) {
+            let want = if rest.starts_with("-valid-3d-") { Verdict::Accepted3d } else { Verdict::Accepted };
+            assert_eq!(*v, want, "{name} is meant to be a valid config");
         }
     }
 }
@@ -132,6 +134,12 @@ fn crafted_cases_end_as_expected() {
         ("ipopt-warm-start-init-point", Verdict::Rejected("Invalid")),
         ("ipopt-ma97", Verdict::Rejected("Invalid")),
         ("valid-everything", Verdict::Accepted),
+        // 3D: every vector must have start.position's three numbers, every box min < max.
+        ("3d-velocity-two-numbers", Verdict::Rejected("Invalid")),
+        ("3d-obstacle-flat-in-z", Verdict::Rejected("Invalid")),
+        ("3d-goal-two-numbers", Verdict::Rejected("Invalid")),
+        ("3d-accel-two-axes", Verdict::Rejected("Invalid")),
+        ("3d-four-numbers", Verdict::Rejected("Invalid")),
     ];
     for (suffix, want) in expected {
         assert_eq!(by_suffix(suffix), want, "corpus entry *-{suffix}.in");

@@ -181,6 +181,11 @@ pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, 
     parse_any_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)?.planar(path, text, overrides)
 }
 
+/// [`parse`] for config text of either dimension (a 3D one is a [`Validated::Spatial`]).
+pub fn parse_any(path: &Path, text: &str, overrides: &[Override]) -> Result<Validated, ConfigError> {
+    parse_any_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)
+}
+
 /// Parses config text of either dimension whose relative paths are relative to `base` (`""`: the
 /// working directory).
 fn parse_any_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Validated, ConfigError> {
