@@ -31,7 +31,12 @@
 //!    limit is active in at least a tenth of the cases.
 //! 2. Random single-key mutations of valid config documents (in the file and as `--set`):
 //!    `config::parse` returns Ok or a typed error and never panics; the checks are the fuzz
-//!    target's (`fuzz/check.rs`).
+//!    target's (`fuzz/check.rs`), which also covers 3D configs.
+//! 3. Random valid 3D problems (`random_3d_problems_solve_cleanly`: 80 cases, N ≤ 30, 0–4 boxes,
+//!    either cost scale) through `strategy::spatial::plan_spatial`: named status; a converged plan
+//!    starts at the start state, keeps |a_i| ≤ max_accel_i exactly, meets the dynamics to 1e-9,
+//!    costs the README's J (written out in the test) to 1e-9, and its exact path clearance is a
+//!    minimum the path reaches (no dense sample closer, the reported point on the path).
 
 #![allow(clippy::needless_range_loop)]
 
@@ -896,4 +901,178 @@ fn mutated_configs_are_accepted_or_rejected_with_typed_errors() {
     for needed in ["file Accepted", "--set Accepted", "file Rejected(\"Invalid\")", "file Rejected(\"Schema\")"] {
         assert!(verdicts.contains_key(needed), "no mutation ended in {needed}: {verdicts:?}");
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Random valid 3D problems through the solver (issue 11).
+// ---------------------------------------------------------------------------------------------
+
+/// A random 3D problem: start and goal in a 20 m cube with velocities up to 2 m/s, 0–4 boxes,
+/// weights including 0, either cost scale, per-axis |a| bounds 0.5..5, α in 1..30, N from 2,
+/// T = N·dt in 1..10 s.
+fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spatial::SpatialProblem<3>> {
+    use plan::model::spatial::{Aabb, SpatialProblem};
+    let cube = || prop::array::uniform3(-10.0..10.0f64);
+    let velocity = || prop::array::uniform3(-2.0..2.0f64);
+    let boxes = prop::collection::vec(
+        (cube(), prop::array::uniform3(0.1..3.0f64)).prop_map(|(c, h)| Aabb {
+            min: std::array::from_fn(|i| c[i] - h[i]),
+            max: std::array::from_fn(|i| c[i] + h[i]),
+        }),
+        0..=4,
+    );
+    let weights = (weight(0.0..1.0), weight(0.0..2.0), weight(0.0..1000.0), weight(0.0..1000.0), any::<bool>())
+        .prop_map(|(control, smoothness, terminal, obstacle, per_second)| Weights {
+            control,
+            smoothness,
+            terminal,
+            obstacle,
+            scale: if per_second { CostScale::PerSecond } else { CostScale::PerStep },
+        });
+    (
+        (2..=max_steps, 1.0..10.0f64),
+        (cube(), velocity(), cube(), velocity()),
+        prop::array::uniform3(0.5..5.0f64),
+        weights,
+        boxes,
+        1.0..30.0f64,
+    )
+        .prop_map(|((steps, horizon), (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| SpatialProblem {
+            steps,
+            dt: horizon / steps as f64,
+            start_position: p0,
+            start_velocity: v0,
+            goal_position: p1,
+            goal_velocity: v1,
+            max_accel,
+            weights,
+            obstacles,
+            alpha,
+            guess_accel: max_accel.map(|a| a.min(1.5)),
+            initial_trajectory: None,
+            solver: Problem::seed().solver,
+        })
+}
+
+/// J of a 3D problem from the README's formula (3-vectors, the box penalty the product of six
+/// softplus factors, `weights.scale` as written there), independent of `model::spatial`.
+fn reference_spatial_cost(p: &plan::model::spatial::SpatialProblem<3>, z: &[f64]) -> f64 {
+    let n = p.steps;
+    let pos = |k: usize| &z[9 * k..9 * k + 3];
+    let vel = |k: usize| &z[9 * k + 3..9 * k + 6];
+    let u = |k: usize| &z[9 * k + 6..9 * k + 9];
+    let sq = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>();
+    let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+    let control: f64 = (0..n).map(|k| sq(u(k))).sum();
+    let smoothness: f64 = (1..n).map(|k| sq(&diff(u(k), u(k - 1)))).sum();
+    let terminal = sq(&diff(pos(n), &p.goal_position)) + sq(&diff(vel(n), &p.goal_velocity));
+    let mut obstacle = 0.0;
+    for k in 1..=n {
+        let q = pos(k);
+        for b in &p.obstacles {
+            obstacle += (0..3)
+                .map(|i| softplus(p.alpha, q[i] - b.min[i]) * softplus(p.alpha, b.max[i] - q[i]))
+                .product::<f64>();
+        }
+    }
+    let w = &p.weights;
+    let (wc, ws, wo) = match w.scale {
+        CostScale::PerStep => (w.control, w.smoothness, w.obstacle),
+        CostScale::PerSecond => (w.control * p.dt, w.smoothness / p.dt, w.obstacle * p.dt),
+    };
+    wc * control + ws * smoothness + w.terminal * terminal + wo * obstacle
+}
+
+/// The signed distance of `q` to box `b` (Euclidean outside, minus the depth inside), written
+/// out independently of `Aabb::signed_distance`.
+fn box_distance(b: &plan::model::spatial::Aabb<3>, q: [f64; 3]) -> f64 {
+    let gaps: Vec<f64> = (0..3).map(|i| (b.min[i] - q[i]).max(q[i] - b.max[i])).collect();
+    if gaps.iter().any(|&g| g > 0.0) {
+        gaps.iter().map(|g| g.max(0.0).powi(2)).sum::<f64>().sqrt()
+    } else {
+        gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// Random 3D problems solved through `strategy::spatial::plan_spatial`: the solve ends with a
+/// named status; a converged plan starts at the start state, keeps |a_i| ≤ max_accel_i,
+/// satisfies the exact zero-order-hold dynamics to 1e-9, is finite, costs what the README's J
+/// gives (1e-9 relative), and its exact path clearance is a minimum the path reaches: no sample
+/// of the continuous path (200 per interval) is closer to a box, and the reported point is on
+/// the path at the reported time, at the reported distance.
+#[test]
+fn random_3d_problems_solve_cleanly() {
+    use plan::model::problem::Strategy as PlanStrategy;
+    use plan::strategy::spatial::plan_spatial;
+    let mut runner = runner(80, 13, regressions!("solve_cleanly_3d"));
+    let converged = RefCell::new(0usize);
+    // How many converged cases had a control on its bound, and an exact clearance to check.
+    let (at_bound, with_boxes) = (RefCell::new(0usize), RefCell::new(0usize));
+    let result = runner.run(&spatial_problem(30), |p| {
+        let options = plan::solver::options::settings_options(&p.solver, false, &[], None);
+        let plan = plan_spatial(&p, PlanStrategy::BangBang, |_| true, &options, None, None)
+            .map_err(|e| TestCaseError::fail(format!("plan_spatial returned an error: {e}")))?;
+        let best = plan.best();
+        prop_assert!(!matches!(best.outcome.status, SolveStatus::Unknown(_)), "{:?}", best.outcome.status);
+        if !best.outcome.status.converged() {
+            return Ok(());
+        }
+        *converged.borrow_mut() += 1;
+        let z = &best.z;
+        prop_assert!(z.iter().all(|v| v.is_finite()), "a non-finite value");
+        let start: Vec<f64> = p.start_position.iter().chain(&p.start_velocity).copied().collect();
+        prop_assert_eq!(&z[..6], &start[..], "x_0 is not the start state");
+        let (dt, h) = (p.dt, 0.5 * p.dt * p.dt);
+        let on_bound = (0..p.steps).any(|k| (0..3).any(|i| z[9 * k + 6 + i].abs() >= p.max_accel[i] * (1.0 - 1e-9)));
+        *at_bound.borrow_mut() += usize::from(on_bound);
+        for k in 0..p.steps {
+            let (x, u, next) = (&z[9 * k..9 * k + 6], &z[9 * k + 6..9 * k + 9], &z[9 * k + 9..9 * k + 15]);
+            for i in 0..3 {
+                prop_assert!(u[i].abs() <= p.max_accel[i], "u_{k}[{i}] = {} beyond {}", u[i], p.max_accel[i]);
+                let want = [x[i] + dt * x[3 + i] + h * u[i], x[3 + i] + dt * u[i]];
+                for (j, w) in want.iter().enumerate() {
+                    let got = next[3 * j + i];
+                    prop_assert!((got - w).abs() <= 1e-9 * (1.0 + w.abs()), "x_{}[{}]: {got} vs {w}", k + 1, 3 * j + i);
+                }
+            }
+        }
+        let reference = reference_spatial_cost(&p, z);
+        prop_assert!(close(best.cost, reference, 1e-9), "cost {} vs the README's J {reference}", best.cost);
+        if let Some((distance, time, point)) = p.exact_path_clearance(z) {
+            *with_boxes.borrow_mut() += 1;
+            prop_assert!((distance - best.clearance).abs() <= 0.0, "clearance {} vs {distance}", best.clearance);
+            let at = |t: f64| -> [f64; 3] {
+                let k = ((t / dt).floor() as usize).min(p.steps - 1);
+                let tau = t - k as f64 * dt;
+                std::array::from_fn(|i| z[9 * k + i] + z[9 * k + 3 + i] * tau + 0.5 * z[9 * k + 6 + i] * tau * tau)
+            };
+            let nearest = |q: [f64; 3]| p.obstacles.iter().map(|b| box_distance(b, q)).fold(f64::INFINITY, f64::min);
+            let on_path = at(time);
+            prop_assert!(
+                (0..3).all(|i| (on_path[i] - point[i]).abs() <= 1e-9 * (1.0 + point[i].abs())),
+                "{point:?} vs {on_path:?}"
+            );
+            prop_assert!(
+                (nearest(point) - distance).abs() <= 1e-9,
+                "distance at the point {} vs {distance}",
+                nearest(point)
+            );
+            let samples = 200 * p.steps;
+            for s in 0..=samples {
+                let d = nearest(at(s as f64 * p.steps as f64 * dt / samples as f64));
+                prop_assert!(d >= distance - 1e-9, "a sample at {} m is closer than the exact minimum {distance}", d);
+            }
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}\n(the failing case is recorded in tests/proptest-regressions/solve_cleanly_3d.txt)");
+    }
+    let (converged, at_bound, with_boxes) = (converged.into_inner(), at_bound.into_inner(), with_boxes.into_inner());
+    eprintln!(
+        "3D solver properties: 80 cases, {converged} converged, {at_bound} with a control on its bound, \
+         {with_boxes} with boxes"
+    );
+    assert!(at_bound >= 8 && with_boxes >= 40, "the cases no longer reach the bounds or the boxes");
+    assert!(converged * 10 >= 80 * 8, "only {converged} of 80 random 3D problems converged");
 }
