@@ -236,18 +236,7 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
         },
         "route" => {
             let (margin, from) = summary.route_search.as_ref().map_or((0.0, "default"), |r| (r.margin, r.margin_from));
-            let from = if from == "default" {
-                "the default, a quarter of the shortest obstacle side; penalty.ensure_clearance sets it".to_string()
-            } else {
-                from.to_string()
-            };
-            format!(
-                "{} = \"global\": no route: with the obstacles grown by {} m ({from}) the free space does not \
-                 connect start.position and goal.position; the trajectory returned is the seed guess's solve, \
-                 not a route around the obstacles",
-                r.asked_by,
-                exact(margin)
-            )
+            no_route_text(r.asked_by, margin, from)
         }
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
@@ -283,6 +272,21 @@ fn goal_missed_message(s: &Summary) -> String {
         (None, None) => "the goal was missed".to_string(),
     };
     format!("{missed}: the terminal cost is a penalty, so a goal out of reach still converges")
+}
+
+/// "No route" as one line, for 2D and 3D runs: the margin and where it came from.
+pub(crate) fn no_route_text(asked_by: &str, margin: f64, from: &str) -> String {
+    let from = if from == "default" {
+        "the default, a quarter of the shortest obstacle side; penalty.ensure_clearance sets it".to_string()
+    } else {
+        from.to_string()
+    };
+    format!(
+        "{asked_by} = \"global\": no route: with the obstacles grown by {} m ({from}) the free space does not \
+         connect start.position and goal.position; the trajectory returned is the seed guess's solve, \
+         not a route around the obstacles",
+        exact(margin)
+    )
 }
 
 #[cfg(test)]

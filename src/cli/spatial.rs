@@ -123,10 +123,20 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         })
         .collect();
     summary.chosen_start = plan.chosen;
+    (summary.route_search, summary.routes) = plan::io::spatial::spatial_routes_json(&plan);
     summary.warnings = warnings;
     let findings = summary.findings();
     summary.warnings.extend(findings.iter().cloned());
     let mut failed_requirements = Vec::new();
+    if let Some(search) = summary.route_search.as_ref().filter(|r| !r.connected) {
+        // 3D has no penalty.ensure_clearance to set the margin with.
+        let from = "the default, a quarter of the shortest box side";
+        failed_requirements.push(crate::cli::requirements::no_route_text(
+            "initial_guess.strategy",
+            search.margin,
+            from,
+        ));
+    }
     if cli.require_goal && !summary.goal_reached {
         failed_requirements.push("--require-goal: the goal was missed".to_string());
     }

@@ -9,8 +9,10 @@ use serde::Serialize;
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::{csv_io_error, format_float};
+use crate::io::summary::{RouteJson, RouteSearchJson};
 use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
+use crate::strategy::spatial::SpatialPlan;
 
 /// The 3D CSV header, fixed by the interface.
 pub const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
@@ -209,6 +211,12 @@ pub struct SpatialSummary {
     /// Every start solved (one without multi-start) and the index of the one returned.
     pub starts: Vec<SpatialStartJson>,
     pub chosen_start: usize,
+    /// With `"global"` only: the front-end (as in 2D; `route_search.margin_from` is `"default"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route_search: Option<RouteSearchJson>,
+    /// With `"global"` only: every route, shortest first, and what its start's solve made of it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub routes: Option<Vec<RouteJson>>,
     pub warnings: Vec<String>,
     #[serde(serialize_with = "number")]
     pub solve_seconds: f64,
@@ -268,6 +276,8 @@ impl SpatialSummary {
             trajectory_written: false,
             starts: Vec::new(),
             chosen_start: 0,
+            route_search: None,
+            routes: None,
             warnings: Vec::new(),
             solve_seconds,
             plan_version: env!("CARGO_PKG_VERSION"),
@@ -311,8 +321,9 @@ impl SpatialSummary {
         let converged = self.starts.iter().filter(|s| s.converged).count();
         let guess = self.starts.get(self.chosen_start).map_or("", |s| s.guess.as_str());
         let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
+        let routes = crate::io::summary::routes_text(self.route_search.as_ref(), self.routes.as_deref());
         format!(
-            "plan: 3D, {} after {} iterations; cost {}{starts}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms",
+            "plan: 3D, {} after {} iterations; cost {}{starts}\nplan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms{routes}",
             self.status,
             self.iterations,
             fixed(self.cost, 6),
@@ -321,4 +332,34 @@ impl SpatialSummary {
             self.solve_seconds * 1e3
         )
     }
+}
+
+/// The summary's `route_search` and `routes` of a 3D plan (both `None` without `"global"`).
+pub fn spatial_routes_json(plan: &SpatialPlan) -> (Option<RouteSearchJson>, Option<Vec<RouteJson>>) {
+    let Some(search) = &plan.routes else { return (None, None) };
+    let list: Vec<RouteJson> = search
+        .routes
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let index = search.first_start + i;
+            let s = plan.starts.get(index);
+            RouteJson {
+                route: i,
+                start: s.map(|_| index),
+                length: r.length,
+                waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
+                sides: r.sides.clone(),
+                status: s.map(|s| s.outcome.status.name()),
+                converged: s.map(|s| s.outcome.status.converged()),
+                cost: s.map(|s| s.cost),
+                path_clearance: s.map(|s| s.clearance),
+                goal_reached: s.map(|s| s.goal_reached),
+            }
+        })
+        .collect();
+    let chosen_route = plan.chosen.checked_sub(search.first_start).filter(|&r| r < list.len());
+    let json =
+        RouteSearchJson { margin: search.margin, margin_from: "default", connected: !list.is_empty(), chosen_route };
+    (Some(json), Some(list))
 }

@@ -152,8 +152,10 @@ pub struct RouteJson {
     pub start: Option<usize>,
     #[serde(serialize_with = "number")]
     pub length: f64,
-    pub waypoints: Vec<[f64; DIM]>,
-    /// Per obstacle in config order: `"left"`, `"right"` (`model::routes::Route::sides`).
+    /// The polyline's points, [x, y] in 2D, [x, y, z] in 3D.
+    pub waypoints: Vec<Vec<f64>>,
+    /// Per obstacle in config order: `"left"`, `"right"` (`model::routes::Route::sides`); in
+    /// 3D `"-x"`, `"+x"`, `"-y"`, `"+y"`, `"under"`, `"over"` (`model::spatial_routes`).
     pub sides: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub status: Option<&'static str>,
@@ -301,6 +303,25 @@ pub(crate) fn clearance_text(has_obstacles: bool, path: f64, knots: f64, collisi
     format!("clearance {} m (path), {} m (knots){verdict}", fixed(path, 4), fixed(knots, 4))
 }
 
+/// The human report's `global` line (empty without `"global"`), in 2D and 3D alike.
+pub(crate) fn routes_text(search: Option<&RouteSearchJson>, routes: Option<&[RouteJson]>) -> String {
+    match (search, routes) {
+        (Some(r), Some(list)) => format!(
+            "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}",
+            list.len(),
+            if list.len() == 1 { "" } else { "s" },
+            fixed(r.margin, 4),
+            r.margin_from,
+            match r.chosen_route {
+                Some(i) => format!("; route {i} won"),
+                None if list.is_empty() => "; no route: start and goal are not connected".to_string(),
+                None => "; the seed guess won".to_string(),
+            }
+        ),
+        _ => String::new(),
+    }
+}
+
 /// The human report's multi-start part ("" for a single start).
 pub(crate) fn starts_text(starts: usize, converged: usize, chosen: usize, guess: &str) -> String {
     if starts > 1 {
@@ -430,7 +451,7 @@ impl Summary {
                             route: i,
                             start: s.map(|_| index),
                             length: r.length,
-                            waypoints: r.waypoints.clone(),
+                            waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
                             sides: r.sides(),
                             status: s.map(|s| s.solution.outcome.status.name()),
                             converged: s.map(|s| s.converged()),
@@ -528,21 +549,7 @@ impl Summary {
         let guess = self.starts.get(self.chosen_start).map_or("", |s| s.guess.as_str());
         let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
-        let routes = match (&self.route_search, &self.routes) {
-            (Some(r), Some(list)) => format!(
-                "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}",
-                list.len(),
-                if list.len() == 1 { "" } else { "s" },
-                fixed(r.margin, 4),
-                r.margin_from,
-                match r.chosen_route {
-                    Some(i) => format!("; route {i} won"),
-                    None if list.is_empty() => "; no route: start and goal are not connected".to_string(),
-                    None => "; the seed guess won".to_string(),
-                }
-            ),
-            _ => String::new(),
-        };
+        let routes = routes_text(self.route_search.as_ref(), self.routes.as_deref());
         format!(
             "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
              plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms{routes}",

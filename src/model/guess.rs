@@ -41,7 +41,7 @@ pub const ROUTE_PROFILE_ACCEL_SHARE: f64 = 0.5;
 /// `ROUTE_PROFILE_ACCEL_SHARE` × the tightest acceleration limit and what covering `length` at
 /// all needs (then the profile is a triangle at 4·length/T², beyond the limit: the solver has
 /// to shorten the route or give up the goal).
-fn trapezoid(length: f64, horizon: f64, accel_limit: f64) -> impl Fn(f64) -> f64 {
+pub(crate) fn trapezoid(length: f64, horizon: f64, accel_limit: f64) -> impl Fn(f64) -> f64 {
     let needed = 4.0 * length / (horizon * horizon);
     let a = (ROUTE_PROFILE_ACCEL_SHARE * accel_limit).max(needed);
     // Cruise speed v with accel time v/a: length = v·(T − v/a).

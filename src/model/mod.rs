@@ -12,4 +12,5 @@ pub mod problem;
 pub mod requirement;
 pub mod routes;
 pub mod spatial;
+pub mod spatial_routes;
 pub mod trajectory;

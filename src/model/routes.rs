@@ -1,4 +1,4 @@
-//! The global front-end over the free space (planar; 3D pending): the obstacles grown by a
+//! The global front-end over the free space in the plane (3D: `spatial_routes`): the obstacles grown by a
 //! margin, a visibility graph over the grown boxes' corners, and the shortest routes from start
 //! to goal that are pairwise homotopy-distinct (an h-signature per obstacle). Pure geometry.
 //!

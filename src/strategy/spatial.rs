@@ -1,6 +1,7 @@
-//! Solving a 3D problem: the seed guess alone (`bang-bang`) or, with `multi-start`, the seed
+//! Solving a 3D problem: the seed guess alone (`bang-bang`), with `multi-start` the seed
 //! guess and polyline detours passing each of the boxes nearest the straight line left, right,
-//! over or under; every start is solved, rolled out exactly from the start state and measured,
+//! over or under, or with `global` the seed guess and the routes of the lattice front-end
+//! (`model::spatial_routes`); every start is solved, rolled out exactly from the start state and measured,
 //! and the best is chosen deterministically.
 
 use std::sync::atomic::AtomicBool;
@@ -8,6 +9,7 @@ use std::time::Instant;
 
 use crate::model::problem::Strategy;
 use crate::model::spatial::{Aabb, SpatialProblem};
+use crate::model::spatial_routes::{SpatialRoute, find_spatial_routes, spatial_route_guess, spatial_route_margin};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::transcription::spatial::SpatialShooting;
 
@@ -49,6 +51,19 @@ pub struct SpatialPlan {
     pub chosen: usize,
     /// True when `stop` ended a solve (the plan is then not to be written).
     pub stopped: bool,
+    /// With `initial_guess.strategy = "global"`: what the front-end found.
+    pub routes: Option<SpatialRouteSearch>,
+}
+
+/// The 3D front-end's result (`model::spatial_routes`): the margin the boxes were grown by (the
+/// default, a quarter of the shortest box side) and the routes, route i being start
+/// `first_start + i` when that start was run.
+#[derive(Debug, Clone)]
+pub struct SpatialRouteSearch {
+    pub margin: f64,
+    /// Empty when the grown free space does not connect start and goal.
+    pub routes: Vec<SpatialRoute>,
+    pub first_start: usize,
 }
 
 impl SpatialPlan {
@@ -67,8 +82,19 @@ pub fn plan_spatial(
     deadline: Option<Instant>,
 ) -> Result<SpatialPlan, IpoptError> {
     let mut guesses = vec![("seed guess".to_string(), problem.initial_guess())];
-    if strategy == Strategy::MultiStart {
-        guesses.extend(detour_guesses(problem));
+    let mut routes = None;
+    match strategy {
+        Strategy::MultiStart => guesses.extend(detour_guesses(problem)),
+        Strategy::Global { routes: wanted } => {
+            let margin = spatial_route_margin(&problem.obstacles);
+            let found =
+                find_spatial_routes(&problem.obstacles, problem.start_position, problem.goal_position, margin, wanted);
+            for (i, r) in found.iter().enumerate() {
+                guesses.push((format!("route {i} ({:.3} m)", r.length), spatial_route_guess(problem, &r.waypoints)));
+            }
+            routes = Some(SpatialRouteSearch { margin, routes: found, first_start: 1 });
+        }
+        Strategy::BangBang => {}
     }
     let nlp = SpatialShooting::new(problem);
     let mut starts: Vec<SpatialStart> = Vec::new();
@@ -96,7 +122,7 @@ pub fn plan_spatial(
             chosen = i;
         }
     }
-    Ok(SpatialPlan { starts, chosen, stopped })
+    Ok(SpatialPlan { starts, chosen, stopped, routes })
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

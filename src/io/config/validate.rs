@@ -143,7 +143,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
 
 /// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
 /// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
-/// single shooting, the `"global"` route search (planar for now).
+/// single shooting.
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
     let given = [
         ("limits.max_velocity", raw.limits.max_velocity.is_some()),
@@ -152,14 +152,13 @@ fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigErr
         ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
         ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
         ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
-        ("initial_guess.strategy", raw.initial_guess.strategy.as_deref() == Some("global")),
     ];
     match given.iter().find(|(_, set)| *set) {
         Some((key, _)) => Err(loc.invalid(
             key,
             "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use the \
-             limits.max_accel box, one penalty sample per interval, the bang-bang guess and multiple \
-             shooting: remove the key, or plan in 2D",
+             limits.max_accel box, one penalty sample per interval and multiple shooting: remove the \
+             key, or plan in 2D",
         )),
         None => Ok(()),
     }
@@ -749,7 +748,6 @@ mod tests {
             ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
             ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
             ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
-            ("[initial_guess]\nstrategy = \"global\"", "initial_guess.strategy"),
         ] {
             let (table, entry) = line.split_once('\n').unwrap();
             let text = if spatial_text(&[]).contains(table) {
@@ -761,12 +759,14 @@ mod tests {
             assert_eq!(got, key, "{entry}");
             assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
         }
-        // What is supported in 3D passes with its default spelled out.
+        // What is supported in 3D passes with its default spelled out, and the global strategy.
         let spelled = format!(
             "{}[penalty]\nsamples_per_step = 1\n[solver]\nformulation = \"multiple-shooting\"\n",
             spatial_text(&[])
         );
         assert!(spatial_of(&spelled).is_ok());
+        let global = spatial_text(&[("[initial_guess]\n", "[initial_guess]\nstrategy = \"global\"\nroutes = 3\n")]);
+        assert_eq!(spatial_of(&global).unwrap().strategy, Strategy::Global { routes: 3 });
     }
 
     #[test]
