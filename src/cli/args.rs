@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use clap::Parser;
 
-use plan::io::compare::{self, PerColumn};
+use plan::io::compare::{self, ToleranceSpec};
 use plan::io::overrides::Override;
 
 use crate::cli::error::AppError;
@@ -97,17 +97,17 @@ pub(crate) struct Cli {
     pub(crate) set: Vec<Override>,
 
     /// After solving, compare what is written (the dense rows with --sample-dt) with this
-    /// reference CSV: the grid (row count, k, t) must match and every px..ay cell be within
-    /// tolerance; exit 3 otherwise. Reads plan's CSV and the same columns from numpy savetxt
+    /// reference CSV: the grid (row count, k, t) must match and every px..ay cell (px..az in 3D)
+    /// be within tolerance; exit 3 otherwise. Reads plan's CSV and the same columns from numpy savetxt
     /// (`# ` header, nan) or pandas to_csv (index column), in any order; extra columns are ignored.
     #[arg(long, value_name = "REF.csv")]
     pub(crate) compare: Option<PathBuf>,
 
     /// Largest allowed |difference| for --compare: one T for every column, or COLUMN=T,...
-    /// (px, py, vx, vy, ax, ay; e.g. px=1e-6,py=1e-6,ax=1e-5,ay=1e-5; columns not named keep
-    /// 1e-6, or a bare T in the list).
+    /// (px, py, vx, vy, ax, ay, and for a 3D run pz, vz, az; e.g. px=1e-6,py=1e-6,ax=1e-5,ay=1e-5;
+    /// columns not named keep 1e-6, or a bare T in the list).
     #[arg(long, value_name = "T|COLUMN=T,...", requires = "compare", default_value = "1e-6", value_parser = compare::parse_tolerances, allow_negative_numbers = true)]
-    pub(crate) tol: PerColumn,
+    pub(crate) tol: ToleranceSpec,
 
     /// Relative tolerance for --compare: a cell passes when |computed - reference| <= tol + R·|reference|.
     #[arg(long, value_name = "R", requires = "compare", default_value = "0", value_parser = compare::parse_relative_tolerance, allow_negative_numbers = true)]
@@ -155,8 +155,8 @@ pub(crate) struct Cli {
 
     /// Also write the plan as the Crazyswarm/Crazyflie piecewise-polynomial trajectory CSV that
     /// uploadTrajectory loads: one exact piece per interval (at most export.max_pieces, default
-    /// 31), z = export.altitude (required for a 2D plan), yaw = export.yaw; written only when the
-    /// trajectory is.
+    /// 31), z = export.altitude (required for a 2D plan; a 3D plan flies its own z), yaw =
+    /// export.yaw; written only when the trajectory is.
     #[arg(long, value_name = "FILE.csv")]
     pub(crate) export_crazyflie: Option<PathBuf>,
 

@@ -180,7 +180,10 @@ mod tests {
             AppError::Reference(reference),
             AppError::Usage("--bogus".into()),
             AppError::Dense(DenseError::InvalidSampleDt(0.0)),
-            AppError::Export(plan::io::crazyflie::ExportError::MissingAltitude { config: "c.toml".into() }),
+            AppError::Export(plan::io::crazyflie::ExportError::MissingAltitude {
+                config: "c.toml".into(),
+                dimension: 2,
+            }),
             AppError::Ipopt(IpoptError::OptionRejected { name: "tol".into(), value: OptionValue::Num(-1.0) }),
             AppError::Ipopt(IpoptError::OptionNul { name: "a\0b".into() }),
             AppError::Ipopt(IpoptError::OptionUnusable { options: "linear_solver = ma27".into() }),

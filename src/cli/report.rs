@@ -25,23 +25,36 @@ pub(crate) fn report(cli: &Cli, v: &Verdicts<'_>) {
         }
     }
     if !v.converged {
-        eprintln!("plan: error: {}", not_converged(cli, v));
+        let s = v.summary;
+        eprintln!("plan: error: {}", not_converged(cli, s.status, s.iterations, v.write_trajectory, v.trajectory_to));
     }
     if let Some(c) = &summary.compare {
-        if !c.passed() {
-            eprintln!("plan: error: {}", c.describe_failures());
-        } else if !cli.quiet {
-            eprintln!("plan: {}", c.describe_pass());
-        }
+        report_compare(cli, c);
     }
     for r in summary.requirements.0.iter().filter(|r| !r.held()) {
         eprintln!("plan: error: {}", requirements::requirement_failure(r, summary));
     }
 }
 
-/// The error for a run that did not converge: its status and what was (not) written.
-fn not_converged(cli: &Cli, v: &Verdicts<'_>) -> String {
-    let trajectory = match v.trajectory_to {
+/// `--compare`'s verdict: an error line when it failed, else (unless -q) the line saying it passed.
+pub(crate) fn report_compare(cli: &Cli, c: &plan::io::compare::Comparison) {
+    if !c.passed() {
+        eprintln!("plan: error: {}", c.describe_failures());
+    } else if !cli.quiet {
+        eprintln!("plan: {}", c.describe_pass());
+    }
+}
+
+/// The error for a run (of either dimension) that did not converge: its status and what was
+/// (not) written.
+pub(crate) fn not_converged(
+    cli: &Cli,
+    status: &str,
+    iterations: u32,
+    write_trajectory: bool,
+    trajectory_to: &Destination,
+) -> String {
+    let trajectory = match trajectory_to {
         Destination::File(p) | Destination::Descriptor { path: p, .. } => Some(p.display().to_string()),
         Destination::Stdout => None,
     };
@@ -59,10 +72,10 @@ fn not_converged(cli: &Cli, v: &Verdicts<'_>) -> String {
         }
         None => "no trajectory was written".to_string(),
     };
-    let what = if v.write_trajectory {
+    let what = if write_trajectory {
         "the trajectory was written anyway (--write-failed)".to_string()
     } else {
         format!("{not_written} (--write-failed writes it anyway)")
     };
-    format!("the solver did not converge: {} after {} iterations; {what}", v.summary.status, v.summary.iterations)
+    format!("the solver did not converge: {status} after {iterations} iterations; {what}")
 }

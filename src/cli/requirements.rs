@@ -24,19 +24,34 @@ impl Asks {
     pub(crate) fn of(cli: &Cli) -> Asks {
         Asks { require_clearance: cli.require_clearance, strict: cli.strict, require_goal: cli.require_goal }
     }
+
+    /// The clearance the flags ask the exact path to keep, and the flag that asks: with
+    /// `--strict` a negative `--require-clearance` margin is raised to 0, and then `--strict` asks.
+    pub(crate) fn clearance(&self) -> Option<(f64, &'static str)> {
+        match (self.require_clearance, self.strict) {
+            (Some(margin), true) if margin < 0.0 => Some((0.0, "--strict")),
+            (Some(margin), _) => Some((margin, "--require-clearance")),
+            (None, true) => Some((0.0, "--strict")),
+            (None, false) => None,
+        }
+    }
+
+    /// The flag that asks for the goal to be reached, if one does.
+    pub(crate) fn goal(&self) -> Option<&'static str> {
+        if self.require_goal {
+            Some("--require-goal")
+        } else if self.strict {
+            Some("--strict")
+        } else {
+            None
+        }
+    }
 }
 
 /// Every requirement the run was asked to meet, from the flags and the config.
 pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
     let mut out = Vec::new();
-    let clearance = match (cli.require_clearance, cli.strict) {
-        // With --strict a negative margin is raised to 0, and then it is --strict that asks.
-        (Some(margin), true) if margin < 0.0 => Some((0.0, "--strict")),
-        (Some(margin), _) => Some((margin, "--require-clearance")),
-        (None, true) => Some((0.0, "--strict")),
-        (None, false) => None,
-    };
-    if let Some((threshold, asked_by)) = clearance {
+    if let Some((threshold, asked_by)) = cli.clearance() {
         out.push(Requirement {
             name: "clearance",
             asked_by,
@@ -70,13 +85,7 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
     }
     // ensure_clearance buys clearance with cost; a result that gave up the goal for it is not a
     // success, so it implies the goal requirement.
-    let goal_asked_by = if cli.require_goal {
-        Some("--require-goal")
-    } else if cli.strict {
-        Some("--strict")
-    } else {
-        problem.ensure_clearance.map(|_| "penalty.ensure_clearance")
-    };
+    let goal_asked_by = cli.goal().or(problem.ensure_clearance.map(|_| "penalty.ensure_clearance"));
     if let Some(asked_by) = goal_asked_by {
         out.push(Requirement {
             name: "goal",

@@ -43,7 +43,8 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
         config::Validated::Spatial(spatial) => return crate::cli::spatial::run(&cli, spatial),
     };
     if cli.print_config {
-        return print_config(&cli, &loaded);
+        let text = config::to_toml(&loaded, &config::display_name(&cli.config))?;
+        return print_config(&cli, &text, &loaded.warnings);
     }
     let inputs = check_inputs(&cli, loaded)?;
     if cli.check {
@@ -87,11 +88,11 @@ pub(crate) fn for_this_run(cli: &Cli, problem: &mut Problem) {
     }
 }
 
-/// `--print-config`: the resolved problem as TOML on standard output, exit 0.
-fn print_config(cli: &Cli, loaded: &Loaded) -> Result<ExitCode, AppError> {
+/// `--print-config`: the resolved problem's TOML `text` on standard output after the config's
+/// warnings, exit 0.
+pub(crate) fn print_config(cli: &Cli, text: &str, warnings: &[String]) -> Result<ExitCode, AppError> {
     use std::io::Write;
-    let text = config::to_toml(loaded, &config::display_name(&cli.config))?;
-    print_warnings(cli, &loaded.warnings);
+    print_warnings(cli, warnings);
     let what = "the config";
     paths::fd_writable(1).map_err(|source| OutputError::Stdout { what, source })?;
     let mut stdout = std::io::stdout().lock();
@@ -103,30 +104,18 @@ fn print_config(cli: &Cli, loaded: &Loaded) -> Result<ExitCode, AppError> {
 }
 
 /// Where each output goes (`--out` absent: standard output).
-struct Destinations {
-    trajectory: Destination,
-    summary: Option<Destination>,
-    plot: Option<Destination>,
-    report: Option<Destination>,
-    export: Option<Destination>,
+pub(crate) struct Destinations {
+    pub(crate) trajectory: Destination,
+    pub(crate) summary: Option<Destination>,
+    pub(crate) plot: Option<Destination>,
+    pub(crate) report: Option<Destination>,
+    pub(crate) export: Option<Destination>,
 }
 
-/// Every input, checked: the problem, the warnings so far, the `--compare` reference and where
-/// each output goes.
-struct Inputs {
-    problem: Problem,
-    problem_hash: String,
-    warnings: Vec<String>,
-    reference: Option<Reference>,
-    /// `--export-crazyflie`'s settings, checked against the plan's size.
-    export: Option<Export>,
-    to: Destinations,
-}
-
-/// The checks after the config: no output clashes with an input or another output, the
-/// `--sample-dt` grid fits, the `--compare` reference reads.
-fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
-    // No output may be an input, another output or a stream another output uses: one line each.
+/// Where each output goes, once no output is found to be an input (the config, `--compare`'s
+/// reference, `--init`, the config's `from_csv`), another output or a stream another output
+/// uses: one line each.
+pub(crate) fn destinations(cli: &Cli, from_csv: Option<&std::path::Path>) -> Result<Destinations, AppError> {
     let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
     let outputs = [
         ("--out", Some(out_arg)),
@@ -139,9 +128,47 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
         ("--config", Some(cli.config.as_path())),
         ("--compare", cli.compare.as_deref()),
         ("--init", cli.init.as_deref()),
-        ("initial_guess.from_csv", loaded.from_csv.as_deref()),
+        ("initial_guess.from_csv", from_csv),
     ];
     paths::check_clashes(&outputs, &inputs).map_err(|e| AppError::Usage(e.to_string()))?;
+    Ok(Destinations {
+        trajectory: Destination::parse(out_arg),
+        summary: cli.summary.as_deref().map(Destination::parse),
+        plot: cli.plot.as_deref().map(Destination::parse),
+        report: cli.compare_report.as_deref().map(Destination::parse),
+        export: cli.export_crazyflie.as_deref().map(Destination::parse),
+    })
+}
+
+/// `--compare`'s reference, read with the columns of `header` (the run's trajectory CSV header),
+/// and `--tol` for those columns. A reference on another grid is a mismatch found after solving
+/// (exit 3), not bad input.
+pub(crate) fn reference<const C: usize>(
+    cli: &Cli,
+    header: &'static [&'static str; C],
+) -> Result<Option<(Reference<C>, compare::Tolerances)>, AppError> {
+    let Some(path) = &cli.compare else { return Ok(None) };
+    let absolute = cli.tol.of_columns(&header[2..]).map_err(AppError::Usage)?;
+    let reference = compare::read_reference_of(path, header)?;
+    Ok(Some((reference, compare::Tolerances { absolute, relative: cli.rtol })))
+}
+
+/// Every input, checked: the problem, the warnings so far, the `--compare` reference and where
+/// each output goes.
+struct Inputs {
+    problem: Problem,
+    problem_hash: String,
+    warnings: Vec<String>,
+    reference: Option<(Reference, compare::Tolerances)>,
+    /// `--export-crazyflie`'s settings, checked against the plan's size.
+    export: Option<Export>,
+    to: Destinations,
+}
+
+/// The checks after the config: no output clashes with an input or another output, the
+/// `--sample-dt` grid fits, the `--compare` reference reads.
+fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
+    let to = destinations(cli, loaded.from_csv.as_deref())?;
     let problem_hash = config::problem_hash(&loaded);
     let Loaded { mut problem, mut warnings, export, .. } = loaded;
     // A plan that cannot be flown as asked is refused before solving (exit 2).
@@ -151,29 +178,26 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     };
     // -q promises nothing on stderr but errors: it wins over solver.print_level.
     for_this_run(cli, &mut problem);
-    let to = Destinations {
-        trajectory: Destination::parse(out_arg),
-        summary: cli.summary.as_deref().map(Destination::parse),
-        plot: cli.plot.as_deref().map(Destination::parse),
-        report: cli.compare_report.as_deref().map(Destination::parse),
-        export: cli.export_crazyflie.as_deref().map(Destination::parse),
-    };
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    // A reference on another grid is a mismatch found after solving (exit 3), not bad input.
-    let reference = match &cli.compare {
-        Some(path) => Some(compare::read_reference(path)?),
-        None => None,
-    };
-    warnings.extend(reference.as_ref().and_then(|r| r.ignored_warning("--compare")));
+    let reference = reference(cli, &plan::io::output::CSV_HEADER)?;
+    warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
     Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
 /// drop); exit 0.
 fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
-    let to = &inputs.to;
+    check_outputs(&inputs.to)?;
+    // Last, the only check that calls Ipopt: the options a run would set, on a trivial problem
+    // (Ipopt refuses the same ones).
+    plan::solver::probe_options(&inputs.problem)?;
+    Ok(check_passed(cli, &inputs.warnings, inputs.problem.steps, inputs.problem.obstacles.len()))
+}
+
+/// `--check`'s test of every output: its temporary file created, then removed (on drop).
+pub(crate) fn check_outputs(to: &Destinations) -> Result<(), AppError> {
     for (what, destination) in [
         ("the trajectory", Some(&to.trajectory)),
         ("the summary", to.summary.as_ref()),
@@ -185,23 +209,24 @@ fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
             drop(PendingOutput::prepare(what, d)?);
         }
     }
-    // Last, the only check that calls Ipopt: the options a run would set, on a trivial problem
-    // (Ipopt refuses the same ones).
-    plan::solver::probe_options(&inputs.problem)?;
-    if !cli.quiet {
-        print_warnings(cli, &inputs.warnings);
-        let count = inputs.problem.obstacles.len();
-        eprintln!(
-            "plan: {}: OK (N = {}, {count} obstacle{})",
-            config::display_name(&cli.config).display(),
-            inputs.problem.steps,
-            if count == 1 { "" } else { "s" }
-        );
-    }
-    Ok(ExitCode::from(EXIT_OK))
+    Ok(())
 }
 
-fn print_warnings(cli: &Cli, warnings: &[String]) {
+/// The end of a `--check` that found nothing wrong: the warnings, `plan: FILE: OK (N = …, …
+/// obstacles)` unless -q, exit 0.
+pub(crate) fn check_passed(cli: &Cli, warnings: &[String], steps: usize, obstacles: usize) -> ExitCode {
+    if !cli.quiet {
+        print_warnings(cli, warnings);
+        eprintln!(
+            "plan: {}: OK (N = {steps}, {obstacles} obstacle{})",
+            config::display_name(&cli.config).display(),
+            if obstacles == 1 { "" } else { "s" }
+        );
+    }
+    ExitCode::from(EXIT_OK)
+}
+
+pub(crate) fn print_warnings(cli: &Cli, warnings: &[String]) {
     if !cli.quiet {
         for w in warnings {
             eprintln!("plan: warning: {w}");
@@ -210,15 +235,15 @@ fn print_warnings(cli: &Cli, warnings: &[String]) {
 }
 
 /// Every output's temporary file, created before the solve so that an unwritable one fails first.
-struct Pending {
-    trajectory: PendingOutput,
-    summary: Option<PendingOutput>,
-    plot: Option<PendingOutput>,
-    report: Option<PendingOutput>,
-    export: Option<PendingOutput>,
+pub(crate) struct Pending {
+    pub(crate) trajectory: PendingOutput,
+    pub(crate) summary: Option<PendingOutput>,
+    pub(crate) plot: Option<PendingOutput>,
+    pub(crate) report: Option<PendingOutput>,
+    pub(crate) export: Option<PendingOutput>,
 }
 
-fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
+pub(crate) fn prepare_outputs(to: &Destinations) -> Result<Pending, AppError> {
     let prepare = |what, d: &Option<Destination>| d.as_ref().map(|d| PendingOutput::prepare(what, d)).transpose();
     Ok(Pending {
         trajectory: PendingOutput::prepare("the trajectory", &to.trajectory)?,
@@ -302,9 +327,8 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     } else {
         Vec::new()
     };
-    if let Some(reference) = &inputs.reference {
-        let tolerances = compare::Tolerances { absolute: cli.tol, relative: cli.rtol };
-        summary.compare = Some(compare::compare(&rows, reference, &tolerances).of_trajectory_written(write_trajectory));
+    if let Some((reference, tolerances)) = &inputs.reference {
+        summary.compare = Some(compare::compare(&rows, reference, tolerances).of_trajectory_written(write_trajectory));
     }
     let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
     summary.trajectory_written = write_trajectory;
@@ -354,7 +378,8 @@ fn stage_and_publish(
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
         if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {
-            staged.push(pending.stage(|w| export.write(w, trajectory))?);
+            let pieces = plan::io::crazyflie::planar_pieces(trajectory);
+            staged.push(pending.stage(|w| export.write(w, trajectory.dt, pieces))?);
         }
     } else {
         // Dropping the pending outputs removes their temporary files; the targets stay as they were.
@@ -362,7 +387,7 @@ fn stage_and_publish(
         drop(pending.plot);
         drop(pending.export);
     }
-    if let (Some(pending), Some(c), Some(reference)) = (pending.report, &summary.compare, &inputs.reference) {
+    if let (Some(pending), Some(c), Some((reference, _))) = (pending.report, &summary.compare, &inputs.reference) {
         staged.push(pending.stage(|w| c.write_report(w, rows, reference))?);
     }
     summary.timing.total_seconds = started.elapsed().as_secs_f64();

@@ -1,78 +1,73 @@
 //! A run of a 3D config (`start.position = [x, y, z]`): the flags 3D planning supports checked
-//! first (the others refused by name, exit 2), then the solve from the per-axis seed guess, the
-//! states rolled out from the start, the clearance of knots and exact path, and the CSV, the
-//! plot and the summary staged and published together as for a 2D run.
+//! first (the others refused by name, exit 2), then the 2D run's order of work and its pieces
+//! (`run`): `--print-config`, the input checks and `--check`, the solve from the per-axis seed
+//! guess, the states rolled out from the start, the clearance of knots and exact path,
+//! `--compare` and the requirements, and the CSV, the plot, the Crazyflie export, the compare
+//! report and the summary staged and published together.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
+use plan::io::compare;
 use plan::io::config::{self, LoadedSpatial};
-use plan::io::output::{self, OutputError, PendingOutput};
-use plan::io::paths::{self, Destination};
-use plan::io::spatial::{SpatialStartJson, SpatialSummary, write_spatial_csv, write_spatial_dense_csv};
+use plan::io::crazyflie::{Export, spatial_pieces};
+use plan::io::output::{self, OutputError};
+use plan::io::spatial::{
+    SPATIAL_CSV_HEADER, SpatialStartJson, SpatialSummary, spatial_dense_rows, spatial_rows, write_spatial_rows,
+};
 use plan::model::spatial::SpatialProblem;
 use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
+use crate::cli::requirements::Asks;
+use crate::cli::run;
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
 
 /// The flags a 3D run does not support yet, each with whether it was given.
 fn unsupported(cli: &Cli) -> Option<&'static str> {
-    [
-        ("--check", cli.check),
-        ("--print-config", cli.print_config),
-        ("--compare", cli.compare.is_some()),
-        ("--compare-report", cli.compare_report.is_some()),
-        ("--export-crazyflie", cli.export_crazyflie.is_some()),
-        ("--strict", cli.strict),
-        ("--jobs", cli.jobs > 1),
-    ]
-    .into_iter()
-    .find_map(|(flag, given)| given.then_some(flag))
+    [("--jobs", cli.jobs > 1)].into_iter().find_map(|(flag, given)| given.then_some(flag))
 }
 
-/// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 4, or
+/// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 3, 4, or
 /// the signal's code).
 pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError> {
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
-             a 3D run takes --out, --summary, --plot, --sample-dt, --init, --set, --write-failed, --require-goal, \
-             --require-clearance, --max-seconds, -q and --verbose",
+             a 3D run takes every other flag",
             config::display_name(&cli.config).display()
         )));
     }
-    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, warnings, from_csv } = loaded;
-    let out_arg = cli.out.as_deref().unwrap_or("-".as_ref());
-    paths::check_clashes(
-        &[("--out", Some(out_arg)), ("--summary", cli.summary.as_deref()), ("--plot", cli.plot.as_deref())],
-        &[
-            ("--config", Some(cli.config.as_path())),
-            ("--init", cli.init.as_deref()),
-            ("initial_guess.from_csv", from_csv.as_deref()),
-        ],
-    )
-    .map_err(|e| AppError::Usage(e.to_string()))?;
+    let config_name = config::display_name(&cli.config);
+    if cli.print_config {
+        return run::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
+    }
+    // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
+    let to = run::destinations(cli, loaded.from_csv.as_deref())?;
+    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
+        loaded;
+    let export = match cli.export_crazyflie {
+        Some(_) => Some(Export::<3>::new(&export, problem.steps, &config_name)?),
+        None => None,
+    };
     if cli.quiet {
         problem.solver.print_level = 0;
     }
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let interrupt = Signals::install()?;
-    let trajectory_to = Destination::parse(out_arg);
-    let pending_trajectory = PendingOutput::prepare("the trajectory", &trajectory_to)?;
-    let pending_plot =
-        cli.plot.as_deref().map(|s| PendingOutput::prepare("the plot", &Destination::parse(s))).transpose()?;
-    let pending_summary =
-        cli.summary.as_deref().map(|s| PendingOutput::prepare("the summary", &Destination::parse(s))).transpose()?;
-    if !cli.quiet {
-        for w in &warnings {
-            eprintln!("plan: warning: {w}");
-        }
+    let reference = run::reference(cli, &SPATIAL_CSV_HEADER)?;
+    warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
+    if cli.check {
+        run::check_outputs(&to)?;
+        plan::solver::probe_settings(&problem.solver)?;
+        return Ok(run::check_passed(cli, &warnings, problem.steps, problem.obstacles.len()));
     }
+    let interrupt = Signals::install()?;
+    let pending = run::prepare_outputs(&to)?;
+    run::print_warnings(cli, &warnings);
 
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let options = plan::solver::options::settings_options(
@@ -126,45 +121,64 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     summary.warnings = warnings;
     let findings = summary.findings();
     summary.warnings.extend(findings.iter().cloned());
-    let mut failed_requirements = Vec::new();
-    if cli.require_goal && !summary.goal_reached {
-        failed_requirements.push("--require-goal: the goal was missed".to_string());
+    let write_trajectory = converged || cli.write_failed;
+    // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
+    let rows = if write_trajectory || reference.is_some() {
+        match cli.sample_dt {
+            Some(sample_dt) => spatial_dense_rows(&problem, &z, sample_dt)?,
+            None => spatial_rows(&problem, &z),
+        }
+    } else {
+        Vec::new()
+    };
+    if let Some((reference, tolerances)) = &reference {
+        summary.compare = Some(compare::compare(&rows, reference, tolerances).of_trajectory_written(write_trajectory));
     }
-    if let Some(margin) = cli.require_clearance
+    let asks = Asks::of(cli);
+    let mut failed_requirements = Vec::new();
+    if let Some(asked_by) = asks.goal()
+        && !summary.goal_reached
+    {
+        failed_requirements.push(format!("{asked_by}: the goal was missed"));
+    }
+    if let Some((margin, asked_by)) = asks.clearance()
         && summary.path_clearance < margin
     {
         failed_requirements.push(format!(
-            "--require-clearance {margin}: the exact path's clearance is {} m",
+            "{asked_by}: the exact path's clearance is {} m; required clearance >= {margin} m",
             plan::human::fixed(summary.path_clearance, 9)
         ));
     }
     summary.exit_code = verdict::exit_code(Outcome {
         converged,
-        compare_passed: None,
+        compare_passed: summary.compare.as_ref().map(|c| c.passed()),
         requirements_held: failed_requirements.is_empty(),
     });
-    let write_trajectory = converged || cli.write_failed;
     summary.trajectory_written = write_trajectory;
 
     let mut staged = Vec::new();
     if write_trajectory {
-        let (problem, z) = (&problem, &z);
-        staged.push(match cli.sample_dt {
-            Some(sample_dt) => pending_trajectory.stage(move |w| write_spatial_dense_csv(w, problem, z, sample_dt))?,
-            None => pending_trajectory.stage(move |w| write_spatial_csv(w, problem, z))?,
-        });
+        let (problem, z, rows) = (&problem, &z, &rows);
+        staged.push(pending.trajectory.stage(move |w| write_spatial_rows(w, rows))?);
         // The plot shows what the CSV holds, and says so when that did not converge.
-        if let Some(pending) = pending_plot {
+        if let Some(pending) = pending.plot {
             let banner = (!converged).then(|| format!("not converged: {}", summary.status));
             let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref())?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
+        if let (Some(pending), Some(export)) = (pending.export, &export) {
+            staged.push(pending.stage(|w| export.write(w, problem.dt, spatial_pieces(problem, z)))?);
+        }
     } else {
         // Dropping the pending outputs removes their temporary files; the targets stay as they were.
-        drop(pending_trajectory);
-        drop(pending_plot);
+        drop(pending.trajectory);
+        drop(pending.plot);
+        drop(pending.export);
     }
-    if let Some(pending) = pending_summary {
+    if let (Some(pending), Some(c), Some((reference, _))) = (pending.report, &summary.compare, &reference) {
+        staged.push(pending.stage(|w| c.write_report(w, &rows, reference))?);
+    }
+    if let Some(pending) = pending.summary {
         let json = &summary;
         staged.push(pending.stage(move |w| output::write_json(w, json))?);
     }
@@ -179,13 +193,14 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         }
     }
     if !converged {
-        let written = match (write_trajectory, cli.plot.is_some()) {
-            (true, false) => "the trajectory was written (--write-failed)",
-            (true, true) => "the trajectory and the plot were written (--write-failed)",
-            (false, false) => "no trajectory was written",
-            (false, true) => "no trajectory or plot was written",
-        };
-        eprintln!("plan: error: the solver did not converge ({}); {written}", summary.status);
+        let (status, iterations) = (summary.status, summary.iterations);
+        eprintln!(
+            "plan: error: {}",
+            crate::cli::report::not_converged(cli, status, iterations, write_trajectory, &to.trajectory)
+        );
+    }
+    if let Some(c) = &summary.compare {
+        crate::cli::report::report_compare(cli, c);
     }
     for r in &failed_requirements {
         eprintln!("plan: error: {r}");

@@ -1,6 +1,8 @@
 //! Trajectory CSV files read back: the one reader shared by `--compare` and the warm start
 //! (`--init`, `initial_guess.from_csv`), and `--compare` itself: per-column and relative
-//! tolerances, the cell-by-cell comparison, its summary and its `--compare-report` CSV.
+//! tolerances, the cell-by-cell comparison, its summary and its `--compare-report` CSV. Both
+//! work on rows of either dimension: `C` columns named by a header `k,t`, the state (positions,
+//! velocities), the control (the last (C − 2)/3 columns, empty on the final row).
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -9,13 +11,18 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 
 use crate::human::exact;
-use crate::io::output::{CSV_HEADER, Row, format_float};
+use crate::io::output::{CSV_COLUMNS, CSV_HEADER, format_float};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
 pub(crate) const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
 
-/// The columns compared as data (`k` and `t` are the grid, checked structurally).
-pub(crate) const DATA_COLUMNS: [&str; 6] = ["px", "py", "vx", "vy", "ax", "ay"];
+/// Every data column `--tol` may name: those of a 2D or a 3D trajectory CSV.
+pub const TOLERANCE_COLUMNS: [&str; 9] = ["px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
+
+/// The first control column of a row of `C` columns: k, t, 2 × D state components, D controls.
+const fn first_control(columns: usize) -> usize {
+    2 + 2 * (columns - 2) / 3
+}
 
 /// The absolute tolerance of every column not named in `--tol`.
 pub(crate) const DEFAULT_TOLERANCE: f64 = 1e-6;
@@ -35,33 +42,34 @@ pub enum CsvError {
     TooLarge { path: PathBuf },
     #[error("cannot read {path}: {source}")]
     Read { path: PathBuf, source: io::Error },
-    #[error("{path} is empty; it needs the header {}", CSV_HEADER.join(","))]
-    Empty { path: PathBuf },
+    #[error("{path} is empty; it needs the header {expected}")]
+    Empty { path: PathBuf, expected: String },
     #[error("{path}, line {line}: {message}")]
     Syntax { path: PathBuf, line: u64, message: String },
     #[error(
-        "{path}, line {line}: header `{found}` {problem}; it needs the columns {} (in any order; a leading unnamed index column and other columns are ignored)",
-        CSV_HEADER.join(",")
+        "{path}, line {line}: header `{found}` {problem}; it needs the columns {expected} (in any order; a leading unnamed index column and other columns are ignored)"
     )]
-    Header { path: PathBuf, line: u64, found: String, problem: String },
+    Header { path: PathBuf, line: u64, found: String, problem: String, expected: String },
     #[error("{path}, line {line} (k = {k}): column {column} is `{text}`, {reason}")]
-    Field { path: PathBuf, line: u64, k: usize, column: &'static str, text: String, reason: &'static str },
+    Field { path: PathBuf, line: u64, k: usize, column: &'static str, text: String, reason: String },
 }
 
-/// A trajectory CSV as read: rows in plan's column order, whatever order the file had.
+/// A trajectory CSV as read: rows in plan's column order (`header`), whatever order the file had.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TrajectoryCsv {
+pub struct TrajectoryCsv<const C: usize = CSV_COLUMNS> {
     pub path: PathBuf,
-    /// `k` and `t` and the states are always numbers; `ax`, `ay` are `None` where the file has
-    /// an empty field or `nan` (the last row's controls).
-    pub rows: Vec<Row>,
+    /// The columns read, in the order of each row: plan's header of this dimension.
+    pub header: &'static [&'static str; C],
+    /// `k` and `t` and the states are always numbers; the controls are `None` where the file
+    /// has an empty field or `nan` (the last row's controls).
+    pub rows: Vec<[Option<f64>; C]>,
     /// The file line of each row (1-based; the header is line 1).
     pub lines: Vec<u64>,
-    /// Named columns the file has beyond plan's eight, in file order; they were not read.
+    /// Named columns the file has beyond plan's, in file order; they were not read.
     pub ignored_columns: Vec<String>,
 }
 
-impl TrajectoryCsv {
+impl<const C: usize> TrajectoryCsv<C> {
     /// The warning to show when columns were ignored; `role` names the file (`--compare`).
     pub fn ignored_warning(&self, role: &str) -> Option<String> {
         (!self.ignored_columns.is_empty()).then(|| {
@@ -71,18 +79,30 @@ impl TrajectoryCsv {
                 self.path.display(),
                 if names.len() == 1 { "" } else { "s" },
                 names.join(", "),
-                CSV_HEADER.join(",")
+                self.header.join(",")
             )
         })
     }
 }
 
-/// The `--compare` reference.
-pub type Reference = TrajectoryCsv;
+/// The `--compare` reference (a 2D one by default).
+pub type Reference<const C: usize = CSV_COLUMNS> = TrajectoryCsv<C>;
 
-/// Reads a `--compare` reference (any row count: a different grid is a mismatch, found later).
+/// Reads a 2D `--compare` reference (any row count: a different grid is a mismatch, found later).
 pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
     read_trajectory_csv(path)
+}
+
+/// Reads a `--compare` reference with the columns of `header` (plan's header of the run's
+/// dimension; a file lacking one of them is malformed, exit 2).
+pub fn read_reference_of<const C: usize>(
+    path: &Path,
+    header: &'static [&'static str; C],
+) -> Result<Reference<C>, CsvError> {
+    let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
+        .map_err(|source| CsvError::Read { path: path.into(), source })?
+        .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
+    parse_rows(path, &bytes, header)
 }
 
 /// Reads a trajectory CSV: plan's own output, and the same columns as written by other tools:
@@ -90,14 +110,30 @@ pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
 /// pandas' `to_csv` (a leading index column, unnamed or named), columns in any order (matched
 /// by name) and extra columns (ignored, listed in `ignored_columns`). Commas only.
 pub(crate) fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
-    let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
-        .map_err(|source| CsvError::Read { path: path.into(), source })?
-        .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
-    parse_trajectory_csv(path, &bytes)
+    read_reference_of(path, &CSV_HEADER)
 }
 
 /// [`read_trajectory_csv`] on bytes already read (`path` is used in messages only).
+#[cfg(test)]
 pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv, CsvError> {
+    parse_rows(path, bytes, &CSV_HEADER)
+}
+
+/// Reads the columns of `header` from a trajectory CSV's bytes, as [`read_trajectory_csv`]
+/// describes (`path` is used in messages only).
+fn parse_rows<const C: usize>(
+    path: &Path,
+    bytes: &[u8],
+    header_wanted: &'static [&'static str; C],
+) -> Result<TrajectoryCsv<C>, CsvError> {
+    let expected = header_wanted.join(",");
+    let control_from = first_control(C);
+    // "ax and ay", "ax, ay and az".
+    let controls = match header_wanted[control_from..].split_last() {
+        Some((last, [])) => last.to_string(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+        None => String::new(),
+    };
     let mut body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     // numpy.savetxt writes its header as a comment: `# k,t,...`. Only line 1 is affected, so
     // line numbers stay those of the file.
@@ -105,7 +141,7 @@ pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<Trajecto
         body = rest.trim_ascii_start();
     }
     if body.iter().all(u8::is_ascii_whitespace) {
-        return Err(CsvError::Empty { path: path.into() });
+        return Err(CsvError::Empty { path: path.into(), expected });
     }
     let syntax = |e: csv::Error| {
         let line = e.position().map_or(0, csv::Position::line);
@@ -126,19 +162,20 @@ pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<Trajecto
         line: header_line,
         found: header.iter().collect::<Vec<_>>().join(","),
         problem,
+        expected: expected.clone(),
     };
 
     // Fast path: plan's own header maps column c to field c.
-    let mut field_of: [Option<usize>; 8] = [None; 8];
+    let mut field_of: [Option<usize>; C] = [None; C];
     let mut ignored_columns = Vec::new();
-    if header.iter().eq(CSV_HEADER.iter().copied()) {
+    if header.iter().eq(header_wanted.iter().copied()) {
         field_of = std::array::from_fn(Some);
     } else {
         if header.len() == 1 && header[0].split_ascii_whitespace().count() > 1 {
             return Err(header_error("is not comma-separated (numpy: np.savetxt(..., delimiter=\",\"))".to_string()));
         }
         for (i, name) in header.iter().enumerate() {
-            match CSV_HEADER.iter().position(|c| *c == name) {
+            match header_wanted.iter().position(|c| *c == name) {
                 Some(c) if field_of[c].is_some() => {
                     return Err(header_error(format!("names column {name} twice")));
                 }
@@ -152,7 +189,7 @@ pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<Trajecto
             }
         }
         let missing: Vec<&str> =
-            CSV_HEADER.iter().zip(&field_of).filter(|(_, f)| f.is_none()).map(|(c, _)| *c).collect();
+            header_wanted.iter().zip(&field_of).filter(|(_, f)| f.is_none()).map(|(c, _)| *c).collect();
         if !missing.is_empty() {
             return Err(header_error(format!(
                 "lacks column{} {}",
@@ -168,39 +205,65 @@ pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<Trajecto
     while reader.read_record(&mut record).map_err(syntax)? {
         let line = record.position().map_or(0, csv::Position::line);
         let k = rows.len();
-        let mut row: Row = [None; 8];
-        for (c, column) in CSV_HEADER.iter().enumerate() {
+        let mut row = [None; C];
+        for (c, column) in header_wanted.iter().enumerate() {
             let field = field_of[c].expect("every column is mapped");
             let text = record.get(field).unwrap_or("");
-            let control = c >= 6;
-            let bad = |reason| CsvError::Field { path: path.into(), line, k, column, text: text.into(), reason };
+            let control = c >= control_from;
+            let bad =
+                |reason: String| CsvError::Field { path: path.into(), line, k, column, text: text.into(), reason };
             row[c] = match text.parse::<f64>() {
                 Ok(v) if v.is_finite() => Some(v),
                 Ok(v) if v.is_nan() && control => None,
                 _ if text.is_empty() && control => None,
                 _ if text.is_empty() => {
-                    return Err(bad("which is empty; only ax and ay may be (no control at the final k)"));
+                    return Err(bad(format!("which is empty; only {controls} may be (no control at the final k)")));
                 }
                 Ok(v) if v.is_nan() => {
-                    return Err(bad("not a number; only ax and ay may be nan (no control at the final k)"));
+                    return Err(bad(format!("not a number; only {controls} may be nan (no control at the final k)")));
                 }
-                _ => return Err(bad("which is not a finite number")),
+                _ => return Err(bad("which is not a finite number".to_string())),
             };
         }
         rows.push(row);
         lines.push(line);
     }
-    Ok(TrajectoryCsv { path: path.to_path_buf(), rows, lines, ignored_columns })
+    Ok(TrajectoryCsv { path: path.to_path_buf(), header: header_wanted, rows, lines, ignored_columns })
 }
 
-/// One number per data column, serialised as `{"px": …, …, "ay": …}`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PerColumn(pub [f64; 6]);
+/// One number per data column of a trajectory CSV (`columns`: its header after `k,t`),
+/// serialised as `{"px": …, …, "ay": …}`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerColumn {
+    columns: &'static [&'static str],
+    values: Vec<f64>,
+}
+
+impl PerColumn {
+    /// The same number for every column.
+    pub fn uniform(columns: &'static [&'static str], value: f64) -> PerColumn {
+        PerColumn { columns, values: vec![value; columns.len()] }
+    }
+
+    /// One number per column, in the columns' order.
+    pub fn new(columns: &'static [&'static str], values: Vec<f64>) -> PerColumn {
+        assert_eq!(columns.len(), values.len(), "one value per column");
+        PerColumn { columns, values }
+    }
+
+    pub fn columns(&self) -> &'static [&'static str] {
+        self.columns
+    }
+
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+}
 
 impl Serialize for PerColumn {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(6))?;
-        for (name, value) in DATA_COLUMNS.iter().zip(&self.0) {
+        let mut map = serializer.serialize_map(Some(self.values.len()))?;
+        for (name, value) in self.columns.iter().zip(&self.values) {
             map.serialize_entry(name, value)?;
         }
         map.end()
@@ -209,15 +272,34 @@ impl Serialize for PerColumn {
 
 /// What `--compare` accepts: a cell passes when |computed − reference| ≤ absolute[column] +
 /// relative·|reference|.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Tolerances {
     pub absolute: PerColumn,
     pub relative: f64,
 }
 
-impl Default for Tolerances {
-    fn default() -> Self {
-        Tolerances { absolute: PerColumn([DEFAULT_TOLERANCE; 6]), relative: 0.0 }
+/// `--tol` as given: a tolerance for every column not named, and those named, before the run's
+/// dimension says which columns there are ([`ToleranceSpec::of_columns`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToleranceSpec {
+    default: f64,
+    named: Vec<(&'static str, f64)>,
+}
+
+impl ToleranceSpec {
+    /// The tolerance of each of `columns` (a trajectory CSV's data columns); a named column the
+    /// trajectory does not have (`pz` of a 2D run) is an error naming it and the columns there are.
+    pub fn of_columns(&self, columns: &'static [&'static str]) -> Result<PerColumn, String> {
+        if let Some((column, _)) = self.named.iter().find(|(c, _)| !columns.contains(c)) {
+            return Err(format!(
+                "--tol {column}=...: this run's trajectory has no column {column} ({}D: {}); name one of them",
+                (columns.len()) / 3,
+                columns.join(", ")
+            ));
+        }
+        let values =
+            columns.iter().map(|c| self.named.iter().find(|(n, _)| n == c).map_or(self.default, |&(_, t)| t)).collect();
+        Ok(PerColumn { columns, values })
     }
 }
 
@@ -229,9 +311,10 @@ fn tolerance_number(text: &str, what: &str) -> Result<f64, String> {
 }
 
 /// Parses `--tol`: `T` (every column), or `COLUMN=T,…` (the others keep 1e-6), where a bare `T`
-/// in the list sets the tolerance of the columns not named.
-pub fn parse_tolerances(arg: &str) -> Result<PerColumn, String> {
-    let mut named: [Option<f64>; 6] = [None; 6];
+/// in the list sets the tolerance of the columns not named. The columns are those of either
+/// dimension ([`TOLERANCE_COLUMNS`]); the run's own are checked by [`ToleranceSpec::of_columns`].
+pub fn parse_tolerances(arg: &str) -> Result<ToleranceSpec, String> {
+    let mut named: Vec<(&'static str, f64)> = Vec::new();
     let mut default: Option<f64> = None;
     for item in arg.split(',') {
         match item.split_once('=') {
@@ -243,25 +326,24 @@ pub fn parse_tolerances(arg: &str) -> Result<PerColumn, String> {
             }
             Some((column, value)) => {
                 let column = column.trim();
-                let c = DATA_COLUMNS.iter().position(|d| *d == column).ok_or_else(|| {
+                let c = TOLERANCE_COLUMNS.iter().find(|d| **d == column).ok_or_else(|| {
                     if column == "k" || column == "t" {
                         format!(
                             "column {column} is the grid (checked structurally, not with a tolerance); name one of {}",
-                            DATA_COLUMNS.join(", ")
+                            TOLERANCE_COLUMNS.join(", ")
                         )
                     } else {
-                        format!("`{column}` is not a column; name one of {}", DATA_COLUMNS.join(", "))
+                        format!("`{column}` is not a column; name one of {}", TOLERANCE_COLUMNS.join(", "))
                     }
                 })?;
-                if named[c].is_some() {
+                if named.iter().any(|(n, _)| n == c) {
                     return Err(format!("column {column} is given twice"));
                 }
-                named[c] = Some(tolerance_number(value, &format!("the tolerance of {column}"))?);
+                named.push((c, tolerance_number(value, &format!("the tolerance of {column}"))?));
             }
         }
     }
-    let default = default.unwrap_or(DEFAULT_TOLERANCE);
-    Ok(PerColumn(named.map(|t| t.unwrap_or(default))))
+    Ok(ToleranceSpec { default: default.unwrap_or(DEFAULT_TOLERANCE), named })
 }
 
 /// Parses `--rtol`.
@@ -334,7 +416,7 @@ struct Cell {
 }
 
 /// Where the grids differ, if they do: row count, then k, then t, row by row.
-fn grid_mismatch(computed: &[Row], reference: &Reference) -> Option<String> {
+fn grid_mismatch<const C: usize>(computed: &[[Option<f64>; C]], reference: &Reference<C>) -> Option<String> {
     let (n, m) = (computed.len(), reference.rows.len());
     let span = |rows: usize| if rows == 0 { "none".to_string() } else { format!("k = 0..{}", rows - 1) };
     if n != m {
@@ -360,13 +442,19 @@ fn grid_mismatch(computed: &[Row], reference: &Reference) -> Option<String> {
 }
 
 /// Visits every data cell of two rows sets on the same grid, with its verdict.
-fn cells(computed: &[Row], reference: &Reference, tolerances: &Tolerances, mut visit: impl FnMut(Cell)) {
+fn cells<const C: usize>(
+    computed: &[[Option<f64>; C]],
+    reference: &Reference<C>,
+    tolerances: &Tolerances,
+    mut visit: impl FnMut(Cell),
+) {
+    debug_assert_eq!(tolerances.absolute.columns, &reference.header[2..]);
     for (k, (a, b)) in computed.iter().zip(&reference.rows).enumerate() {
-        for (d, column) in DATA_COLUMNS.iter().enumerate() {
+        for (d, column) in reference.header[2..].iter().enumerate() {
             let c = d + 2;
             let x = a[c].filter(|v| v.is_finite());
             let y = b[c];
-            let tol = tolerances.absolute.0[d];
+            let tol = tolerances.absolute.values[d];
             let allowed = y.map_or(tol, |y| tol + tolerances.relative * y.abs()).min(f64::MAX);
             let difference = match (x, y) {
                 (Some(x), Some(y)) => Some((x - y).abs().min(f64::MAX)),
@@ -395,12 +483,16 @@ fn cells(computed: &[Row], reference: &Reference, tolerances: &Tolerances, mut v
 }
 
 /// Compares the rows written with the reference: the grid (row count, k, t) structurally,
-/// every data cell with `tolerances`.
-pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances) -> Comparison {
+/// every data cell with `tolerances` (one per data column of the reference's header).
+pub fn compare<const C: usize>(
+    computed: &[[Option<f64>; C]],
+    reference: &Reference<C>,
+    tolerances: &Tolerances,
+) -> Comparison {
     let mut comparison = Comparison {
         reference: reference.path.clone(),
         passed: false,
-        tolerance: tolerances.absolute,
+        tolerance: tolerances.absolute.clone(),
         rtol: tolerances.relative,
         rows: computed.len(),
         reference_rows: reference.rows.len(),
@@ -408,7 +500,7 @@ pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances)
         cells_compared: 0,
         failing_cells: 0,
         missing_cells: 0,
-        max_difference: PerColumn([0.0; 6]),
+        max_difference: PerColumn::uniform(&reference.header[2..], 0.0),
         first_failure: None,
         worst_failure: None,
         trajectory: "written",
@@ -418,7 +510,7 @@ pub fn compare(computed: &[Row], reference: &Reference, tolerances: &Tolerances)
         cells(computed, reference, tolerances, |cell| {
             c.cells_compared += 1;
             if let Some(e) = cell.difference {
-                let max = &mut c.max_difference.0[cell.column];
+                let max = &mut c.max_difference.values[cell.column];
                 *max = max.max(e);
             }
             let Some(failure) = cell.failure else { return };
@@ -530,7 +622,7 @@ impl Comparison {
     pub fn describe_pass(&self) -> String {
         let (d, e) = self
             .max_difference
-            .0
+            .values
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
@@ -541,19 +633,24 @@ impl Comparison {
             self.subject(),
             self.cells_compared,
             exact(e),
-            DATA_COLUMNS[d],
-            exact(self.tolerance.0[d])
+            self.max_difference.columns[d],
+            exact(self.tolerance.values[d])
         )
     }
 
     /// Writes every failing cell as CSV (`k,t,column,computed,reference,difference,allowed`;
     /// empty fields for the missing side and its difference). `computed` and `reference` must be
     /// the rows this comparison was made from; a grid mismatch writes the header only.
-    pub fn write_report(&self, out: impl Write, computed: &[Row], reference: &Reference) -> io::Result<()> {
+    pub fn write_report<const C: usize>(
+        &self,
+        out: impl Write,
+        computed: &[[Option<f64>; C]],
+        reference: &Reference<C>,
+    ) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
         w.write_record(REPORT_HEADER).map_err(crate::io::output::csv_io_error)?;
         if self.grid_mismatch.is_none() {
-            let tolerances = Tolerances { absolute: self.tolerance, relative: self.rtol };
+            let tolerances = Tolerances { absolute: self.tolerance.clone(), relative: self.rtol };
             let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
             let mut result = Ok(());
             cells(computed, reference, &tolerances, |cell| {
@@ -579,14 +676,18 @@ impl Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::output::Row;
+
+    /// The data columns of a 2D trajectory CSV (`k` and `t` are the grid).
+    const DATA_COLUMNS: &[&str] = CSV_HEADER.split_at(2).1;
 
     fn reference(rows: Vec<Row>) -> Reference {
         let lines = (0..rows.len() as u64).map(|i| i + 2).collect();
-        Reference { path: "ref.csv".into(), rows, lines, ignored_columns: Vec::new() }
+        Reference { path: "ref.csv".into(), header: &CSV_HEADER, rows, lines, ignored_columns: Vec::new() }
     }
 
     fn tolerance(t: f64) -> Tolerances {
-        Tolerances { absolute: PerColumn([t; 6]), relative: 0.0 }
+        Tolerances { absolute: PerColumn::uniform(DATA_COLUMNS, t), relative: 0.0 }
     }
 
     /// Two rows on the grid k = 0, 1 (t = 0, 0.25).
@@ -615,7 +716,7 @@ mod tests {
         assert_eq!((w.column, w.k, w.line, w.difference), ("py", 1, 3, Some(0.5)));
         let f = c.first_failure.as_ref().unwrap();
         assert_eq!((f.column, f.k, f.difference), ("px", 0, Some(1e-5)));
-        assert_eq!(c.max_difference.0, [1e-5, 0.5, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(c.max_difference.values(), [1e-5, 0.5, 0.0, 0.0, 0.0, 0.0]);
         let text = c.describe_failures();
         assert!(
             text.contains("2 of 12 cells fail")
@@ -663,7 +764,7 @@ mod tests {
         b[1][2] = Some(1.0 + 4e-6); // px: |d| = 4e-6
         b[1][3] = Some(2.0 - 3e-6); // py: |d| = 3e-6
         let tol = |px: f64, py: f64, rtol: f64| Tolerances {
-            absolute: PerColumn([px, py, 1e-6, 1e-6, 1e-6, 1e-6]),
+            absolute: PerColumn::new(DATA_COLUMNS, vec![px, py, 1e-6, 1e-6, 1e-6, 1e-6]),
             relative: rtol,
         };
         assert_eq!(compare(&a, &reference(b.clone()), &tol(1e-6, 1e-6, 0.0)).failing_cells, 2);
@@ -728,9 +829,18 @@ mod tests {
 
     #[test]
     fn tolerance_flags_parse_and_refuse() {
-        assert_eq!(parse_tolerances("1e-5").unwrap().0, [1e-5; 6]);
-        assert_eq!(parse_tolerances("px=1e-6,ay=2e-5").unwrap().0, [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 2e-5]);
-        assert_eq!(parse_tolerances("1e-3, vx = 0").unwrap().0, [1e-3, 1e-3, 0.0, 1e-3, 1e-3, 1e-3]);
+        let planar = |arg: &str| parse_tolerances(arg).unwrap().of_columns(DATA_COLUMNS).unwrap().values().to_vec();
+        assert_eq!(planar("1e-5"), [1e-5; 6]);
+        assert_eq!(planar("px=1e-6,ay=2e-5"), [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 2e-5]);
+        assert_eq!(planar("1e-3, vx = 0"), [1e-3, 1e-3, 0.0, 1e-3, 1e-3, 1e-3]);
+        // The 3D columns parse; a 2D run refuses them by name, a 3D one takes them.
+        let spatial = &crate::io::spatial::SPATIAL_CSV_HEADER[2..];
+        let e = parse_tolerances("pz=1e-3").unwrap().of_columns(DATA_COLUMNS).unwrap_err();
+        assert!(e.contains("no column pz (2D: px, py, vx, vy, ax, ay)"), "{e}");
+        assert_eq!(
+            parse_tolerances("1e-5,pz=1e-3,az=2e-3").unwrap().of_columns(spatial).unwrap().values(),
+            [1e-5, 1e-5, 1e-3, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 2e-3]
+        );
         for (bad, says) in [
             ("qx=1", "`qx` is not a column"),
             ("k=1", "grid"),
@@ -790,5 +900,40 @@ mod tests {
         let e = parse("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n1,0,0\n").unwrap_err();
         assert_eq!(e.to_string(), "r.csv, line 3: has 3 fields; the header has 8");
         assert!(matches!(parse("\n"), Err(CsvError::Empty { .. })));
+    }
+
+    #[test]
+    fn a_3d_reference_is_read_with_its_columns_and_a_2d_one_lacks_them() {
+        use crate::io::spatial::SPATIAL_CSV_HEADER;
+        let parse3 = |text: &str| parse_rows(Path::new("r.csv"), text.as_bytes(), &SPATIAL_CSV_HEADER);
+        let plan = parse3("k,t,px,py,pz,vx,vy,vz,ax,ay,az\n0,0.0,1,2,3,4,5,6,7,8,9\n1,0.25,1,2,3,4,5,6,,,\n").unwrap();
+        let pandas =
+            parse3(",az,ay,ax,vz,vy,vx,pz,py,px,t,k\n0,9,8,7,6,5,4,3,2,1,0.0,0\n1,,,,6,5,4,3,2,1,0.25,1\n").unwrap();
+        assert_eq!(plan.rows, pandas.rows);
+        assert_eq!(plan.rows[0].map(|x| x.unwrap()), [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
+        assert_eq!(plan.rows[1][8..], [None, None, None]);
+        let e = parse3("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n").unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("lacks columns pz, vz, az; it needs the columns k,t,px,py,pz,vx,vy,vz,ax,ay,az"),
+            "{text}"
+        );
+        let e = parse3("k,t,px,py,pz,vx,vy,vz,ax,ay,az\n0,0,0,0,,0,0,0,1,1,1\n").unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("column pz is ``, which is empty; only ax, ay and az may be (no control at the final k)"),
+            "{e}"
+        );
+        // A comparison of 3D rows names the 3D columns.
+        let mut b = plan.rows.clone();
+        b[0][4] = Some(3.5);
+        let reference = Reference { rows: b, ..plan.clone() };
+        let tolerances = Tolerances { absolute: PerColumn::uniform(&SPATIAL_CSV_HEADER[2..], 1e-6), relative: 0.0 };
+        let c = compare(&plan.rows, &reference, &tolerances);
+        assert_eq!((c.cells_compared, c.failing_cells), (18, 1));
+        assert_eq!(c.worst_failure.as_ref().unwrap().column, "pz");
+        let json = serde_json::to_value(&c).unwrap();
+        assert_eq!(json["max_difference"]["pz"], 0.5);
+        assert_eq!(json["tolerance"].as_object().unwrap().len(), 9);
     }
 }

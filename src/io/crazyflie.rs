@@ -7,13 +7,16 @@
 //! Horner's rule from the highest). plan's motion on interval k is exactly p_k + v_k τ + ½ u_k τ²
 //! (`kinematics::position_after`), so piece k is that motion and nothing is fitted:
 //! x^0 = p, x^1 = v, x^2 = a/2, x^3..x^7 = 0. Axes the plan does not have (z of a 2D plan) are
-//! flown at the constant `export.altitude`; yaw is the constant `export.yaw`.
+//! flown at the constant `export.altitude`; yaw is the constant `export.yaw`. A 3D plan has every
+//! flight axis, so its config may not set `export.altitude` (refused when validated: a key with
+//! no effect). The plan comes in as its [`Piece`]s, of 2 or 3 axes.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
 use crate::model::kinematics::{DIM, position_of, velocity_of};
+use crate::model::spatial::SpatialProblem;
 use crate::model::trajectory::Trajectory;
 
 /// Coefficients per axis and piece (degree 7 polynomials).
@@ -27,7 +30,7 @@ const FLIGHT_DIM: usize = 3;
 /// Pieces the Crazyflie firmware's default trajectory memory holds (4 KiB of 132-byte raw pieces).
 pub const DEFAULT_MAX_PIECES: usize = 31;
 
-const _: () = assert!(DIM <= FLIGHT_DIM && COLUMNS == 33);
+const _: () = assert!(COLUMNS == 33);
 
 /// `[export]`: how the plan is flown. Not part of the problem solved (nor of `problem_hash`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,11 +53,11 @@ impl Default for ExportSettings {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ExportError {
     #[error(
-        "{config}: export.altitude is not set, and --export-crazyflie needs it to fly this {DIM}D plan: \
+        "{config}: export.altitude is not set, and --export-crazyflie needs it to fly this {dimension}D plan: \
          set the flight height in metres in [export] (e.g. --set export.altitude=1.0)",
         config = config.display()
     )]
-    MissingAltitude { config: PathBuf },
+    MissingAltitude { config: PathBuf, dimension: usize },
     #[error(
         "--export-crazyflie: the plan has {pieces} pieces (one per interval, horizon.steps = {pieces}) but \
          export.max_pieces is {max_pieces} (the Crazyflie firmware's default trajectory memory holds \
@@ -64,21 +67,53 @@ pub enum ExportError {
     TooManyPieces { pieces: usize, max_pieces: usize, config: PathBuf },
 }
 
-/// What an export needs to be written, checked before solving: the altitude (for a plan of
-/// fewer than 3 dimensions) and a piece count within `max_pieces`.
+/// One interval of a plan of `D` axes: its motion p + v τ + ½ a τ², τ the time since it began.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Export {
+pub struct Piece<const D: usize> {
+    pub position: [f64; D],
+    pub velocity: [f64; D],
+    pub accel: [f64; D],
+}
+
+/// The pieces of a 2D trajectory, one per interval.
+pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
+    let z = trajectory.stages();
+    (0..trajectory.steps).map(move |k| {
+        let x = z.state(k);
+        Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
+    })
+}
+
+/// The pieces of a 3D plan's variables z (states rolled out from the start), one per interval.
+pub fn spatial_pieces<'a>(problem: &SpatialProblem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
+    let axes = |at: usize| -> [f64; 3] { std::array::from_fn(|i| z[at + i]) };
+    (0..problem.steps).map(move |k| {
+        let (x, u) = (SpatialProblem::<3>::state_index(k), SpatialProblem::<3>::control_index(k));
+        Piece { position: axes(x), velocity: axes(x + 3), accel: axes(u) }
+    })
+}
+
+/// What an export of a plan of `D` axes needs to be written, checked before solving: the
+/// altitude (for a plan of fewer than 3 axes) and a piece count within `max_pieces`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Export<const D: usize = DIM> {
     /// The value of each flight axis (x, y, z) the plan does not have.
     missing_axes: [f64; FLIGHT_DIM],
     yaw: f64,
 }
 
-impl Export {
+impl<const D: usize> Export<D> {
+    const FITS: () = assert!(D <= FLIGHT_DIM);
+
     /// Checks the settings against a plan of `steps` pieces; `config` names the file in messages.
-    pub fn new(settings: &ExportSettings, steps: usize, config: &Path) -> Result<Export, ExportError> {
+    /// With `D` = 3 `settings.altitude` has no effect (a 3D config may not set it).
+    pub fn new(settings: &ExportSettings, steps: usize, config: &Path) -> Result<Export<D>, ExportError> {
+        let () = Self::FITS;
         let altitude = match settings.altitude {
             Some(a) => a,
-            None if DIM < FLIGHT_DIM => return Err(ExportError::MissingAltitude { config: config.to_path_buf() }),
+            None if D < FLIGHT_DIM => {
+                return Err(ExportError::MissingAltitude { config: config.to_path_buf(), dimension: D });
+            }
             None => 0.0, // unused: every flight axis is the plan's own
         };
         if steps > settings.max_pieces {
@@ -91,19 +126,17 @@ impl Export {
         Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw })
     }
 
-    /// One row per interval: the duration, then x, y, z, yaw, each 8 coefficients in ascending
-    /// powers of the time since the piece began.
-    pub fn rows(&self, trajectory: &Trajectory) -> Vec<[f64; COLUMNS]> {
-        let z = trajectory.stages();
-        (0..trajectory.steps)
-            .map(|k| {
-                let x = z.state(k);
-                let (p, v, a) = (position_of(&x), velocity_of(&x), z.control(k));
+    /// One row per piece (each lasting `dt`): the duration, then x, y, z, yaw, each 8
+    /// coefficients in ascending powers of the time since the piece began.
+    pub fn rows(&self, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
+        pieces
+            .into_iter()
+            .map(|Piece { position: p, velocity: v, accel: a }| {
                 let mut row = [0.0; COLUMNS];
-                row[0] = trajectory.dt;
+                row[0] = dt;
                 for axis in 0..FLIGHT_DIM {
                     let c = &mut row[1 + axis * COEFFICIENTS..1 + (axis + 1) * COEFFICIENTS];
-                    if axis < DIM {
+                    if axis < D {
                         // p + v τ + ½ a τ², the order of `position_after`: Horner gives it to the bit.
                         (c[0], c[1], c[2]) = (p[axis], v[axis], 0.5 * a[axis]);
                     } else {
@@ -117,10 +150,10 @@ impl Export {
     }
 
     /// Writes the header and the rows, numbers in their shortest round-trip form.
-    pub fn write(&self, out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
+    pub fn write(&self, out: impl Write, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
         w.write_record(header()).map_err(csv_io_error)?;
-        for row in self.rows(trajectory) {
+        for row in self.rows(dt, pieces) {
             w.write_record(row.iter().map(|&x| format_float(x))).map_err(csv_io_error)?;
         }
         w.flush()
@@ -159,8 +192,8 @@ mod tests {
         let mut z = vec![0.0; variable_count(1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
-        let e = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
-        let row = e.rows(&t)[0];
+        let e: Export = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
+        let row = e.rows(t.dt, planar_pieces(&t))[0];
         assert_eq!(row[0], 0.25);
         assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(&row[9..17], &[2.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -172,13 +205,31 @@ mod tests {
     fn a_2d_plan_needs_an_altitude_and_at_most_max_pieces() {
         let c = Path::new("c.toml");
         assert_eq!(
-            Export::new(&settings(None, 31), 20, c),
-            Err(ExportError::MissingAltitude { config: c.to_path_buf() })
+            Export::<2>::new(&settings(None, 31), 20, c),
+            Err(ExportError::MissingAltitude { config: c.to_path_buf(), dimension: 2 })
         );
-        assert!(Export::new(&settings(Some(1.0), 31), 31, c).is_ok());
-        let e = Export::new(&settings(Some(1.0), 31), 32, c).unwrap_err();
+        assert!(Export::<2>::new(&settings(Some(1.0), 31), 31, c).is_ok());
+        let e = Export::<2>::new(&settings(Some(1.0), 31), 32, c).unwrap_err();
         assert_eq!(e, ExportError::TooManyPieces { pieces: 32, max_pieces: 31, config: c.to_path_buf() });
         let text = e.to_string();
         assert!(text.contains("32 pieces") && text.contains("export.max_pieces is 31") && text.contains("c.toml"));
+        // A 3D plan flies its own z: no altitude needed, the same piece limit.
+        assert!(Export::<3>::new(&settings(None, 31), 31, c).is_ok());
+        assert!(matches!(
+            Export::<3>::new(&settings(None, 31), 32, c),
+            Err(ExportError::TooManyPieces { pieces: 32, max_pieces: 31, .. })
+        ));
+    }
+
+    #[test]
+    fn a_3d_piece_is_the_intervals_motion_on_every_axis() {
+        let e = Export::<3>::new(&settings(None, 31), 1, Path::new("c.toml")).unwrap();
+        let piece = Piece { position: [1.0, 2.0, 3.0], velocity: [4.0, 5.0, 6.0], accel: [-2.0, 6.0, 1.0] };
+        let row = e.rows(0.5, [piece])[0];
+        assert_eq!(row[0], 0.5);
+        assert_eq!(&row[1..4], &[1.0, 4.0, -1.0]);
+        assert_eq!(&row[9..12], &[2.0, 5.0, 3.0]);
+        assert_eq!(&row[17..20], &[3.0, 6.0, 0.5]);
+        assert_eq!(&row[25..33], &[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     }
 }

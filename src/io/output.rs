@@ -67,9 +67,19 @@ pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
 /// Writes rows in the trajectory CSV format: the header `k,t,px,py,vx,vy,ax,ay`, `k` as an
 /// integer, floats in their shortest round-trip form, empty fields for `None`.
 pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
+    write_rows_with_header(out, &CSV_HEADER, rows)
+}
+
+/// Writes rows of either dimension under `header` (a 2D or 3D trajectory CSV header): `k` as
+/// the row's index, floats in their shortest round-trip form, empty fields for `None`.
+pub fn write_rows_with_header<const C: usize>(
+    out: impl Write,
+    header: &[&str; C],
+    rows: &[[Option<f64>; C]],
+) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(CSV_HEADER).map_err(csv_io_error)?;
-    let mut fields: Vec<String> = Vec::with_capacity(8);
+    w.write_record(header).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(C);
     for (k, row) in rows.iter().enumerate() {
         fields.clear();
         fields.push(k.to_string());

@@ -1,5 +1,6 @@
-//! The outputs of a 3D plan: the trajectory CSV (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the planar
-//! format with a z column per quantity) and the summary JSON (a subset of the planar summary's
+//! The outputs of a 3D plan: the trajectory CSV rows (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the
+//! planar format with a z column per quantity; what is written is what `--compare` compares)
+//! and the summary JSON (a subset of the planar summary's
 //! fields, with `dimension: 3`, the starts and where the path comes closest).
 
 use std::io::{self, Write};
@@ -8,75 +9,76 @@ use serde::Serialize;
 
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
-use crate::io::output::{csv_io_error, format_float};
+use crate::io::output::format_float;
 use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
 
 /// The 3D CSV header, fixed by the interface.
 pub const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
-/// Writes z as the 3D trajectory CSV: row k holds t_k = k·dt, x_k and the control applied on
-/// [t_k, t_{k+1}) (empty on the last row); floats in their shortest round-trip form.
-pub fn write_spatial_csv(out: impl Write, problem: &SpatialProblem<3>, z: &[f64]) -> io::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
-    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
-    for k in 0..=problem.steps {
-        fields.clear();
-        fields.push(k.to_string());
-        fields.push(format_float(k as f64 * problem.dt));
-        let x = SpatialProblem::<3>::state_index(k);
-        fields.extend(z[x..x + 6].iter().map(|&v| format_float(v)));
-        if k < problem.steps {
-            let u = SpatialProblem::<3>::control_index(k);
-            fields.extend(z[u..u + 3].iter().map(|&v| format_float(v)));
-        } else {
-            fields.extend(std::iter::repeat_n(String::new(), 3));
-        }
-        w.write_record(&fields).map_err(csv_io_error)?;
+/// Columns of a 3D CSV row.
+pub const SPATIAL_CSV_COLUMNS: usize = SPATIAL_CSV_HEADER.len();
+
+/// One 3D CSV row as numbers; `None` is an empty field (the last row's controls).
+pub type SpatialRow = [Option<f64>; SPATIAL_CSV_COLUMNS];
+
+/// A row: index k, time t, position and velocity, and the control in force (`None` on the last row).
+fn spatial_row(k: usize, t: f64, p: &[f64], v: &[f64], u: Option<&[f64]>) -> SpatialRow {
+    let mut row = [None; SPATIAL_CSV_COLUMNS];
+    row[0] = Some(k as f64);
+    row[1] = Some(t);
+    for (cell, &x) in row[2..].iter_mut().zip(p.iter().chain(v).chain(u.into_iter().flatten())) {
+        *cell = Some(x);
     }
-    w.flush()?;
-    Ok(())
+    row
 }
 
-/// Writes z sampled at t = i·`sample_dt` (and at T if the grid does not land on it) as the 3D
-/// trajectory CSV, exactly as 2D `--sample-dt` does (`io::dense`): `k` is the sample index, each
-/// row the exact state at t and the control in force on the interval holding t, the row at T
-/// x_N with empty controls. The sample interval is checked by `dense::dense_row_count` first.
-pub fn write_spatial_dense_csv(
-    out: impl Write,
+/// z as the rows of the 3D trajectory CSV: row k holds t_k = k·dt, x_k and the control applied
+/// on [t_k, t_{k+1}) (empty on the last row).
+pub fn spatial_rows(problem: &SpatialProblem<3>, z: &[f64]) -> Vec<SpatialRow> {
+    (0..=problem.steps)
+        .map(|k| {
+            let x = SpatialProblem::<3>::state_index(k);
+            let u = SpatialProblem::<3>::control_index(k);
+            let control = (k < problem.steps).then(|| &z[u..u + 3]);
+            spatial_row(k, k as f64 * problem.dt, &z[x..x + 3], &z[x + 3..x + 6], control)
+        })
+        .collect()
+}
+
+/// z sampled at t = i·`sample_dt` (and at T if the grid does not land on it) as 3D CSV rows,
+/// exactly as 2D `--sample-dt` does (`io::dense`): `k` is the sample index, each row the exact
+/// state at t and the control in force on the interval holding t, the row at T x_N with empty
+/// controls.
+pub fn spatial_dense_rows(
     problem: &SpatialProblem<3>,
     z: &[f64],
     sample_dt: f64,
-) -> io::Result<()> {
+) -> Result<Vec<SpatialRow>, crate::io::dense::DenseError> {
     let n = problem.steps;
     let horizon = n as f64 * problem.dt;
-    let count = crate::io::dense::dense_row_count(horizon, sample_dt).map_err(io::Error::other)?;
-    let mut w = csv::Writer::from_writer(out);
-    w.write_record(SPATIAL_CSV_HEADER).map_err(csv_io_error)?;
-    let mut fields: Vec<String> = Vec::with_capacity(SPATIAL_CSV_HEADER.len());
-    for i in 0..count {
-        let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
-        fields.clear();
-        fields.push(i.to_string());
-        fields.push(format_float(t));
-        match crate::io::dense::interval_at(n, problem.dt, t) {
-            Some((k, tau)) => {
-                let (p, v) = problem.motion_at(z, k, tau);
-                fields.extend(p.iter().chain(&v).map(|&c| format_float(c)));
-                let u = SpatialProblem::<3>::control_index(k);
-                fields.extend(z[u..u + 3].iter().map(|&c| format_float(c)));
+    let count = crate::io::dense::dense_row_count(horizon, sample_dt)?;
+    Ok((0..count)
+        .map(|i| {
+            let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
+            match crate::io::dense::interval_at(n, problem.dt, t) {
+                Some((k, tau)) => {
+                    let (p, v) = problem.motion_at(z, k, tau);
+                    let u = SpatialProblem::<3>::control_index(k);
+                    spatial_row(i, t, &p, &v, Some(&z[u..u + 3]))
+                }
+                None => {
+                    let x = SpatialProblem::<3>::state_index(n);
+                    spatial_row(i, t, &z[x..x + 3], &z[x + 3..x + 6], None)
+                }
             }
-            None => {
-                let x = SpatialProblem::<3>::state_index(n);
-                fields.extend(z[x..x + 6].iter().map(|&c| format_float(c)));
-                fields.extend(std::iter::repeat_n(String::new(), 3));
-            }
-        }
-        w.write_record(&fields).map_err(csv_io_error)?;
-    }
-    w.flush()?;
-    Ok(())
+        })
+        .collect())
+}
+
+/// Writes rows as the 3D trajectory CSV (header [`SPATIAL_CSV_HEADER`]), as 2D rows are written.
+pub fn write_spatial_rows(out: impl Write, rows: &[SpatialRow]) -> io::Result<()> {
+    crate::io::output::write_rows_with_header(out, &SPATIAL_CSV_HEADER, rows)
 }
 
 /// Reads a 3D trajectory CSV as plan writes it (header exactly [`SPATIAL_CSV_HEADER`]) into the
@@ -206,6 +208,9 @@ pub struct SpatialSummary {
     #[serde(serialize_with = "numbers")]
     pub path_clearance_position: Vec<f64>,
     pub trajectory_written: bool,
+    /// `--compare`'s result, as in the 2D summary (absent without `--compare`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<crate::io::compare::Comparison>,
     /// Every start solved (one without multi-start) and the index of the one returned.
     pub starts: Vec<SpatialStartJson>,
     pub chosen_start: usize,
@@ -266,6 +271,7 @@ impl SpatialSummary {
             path_clearance_time: time,
             path_clearance_position: position,
             trajectory_written: false,
+            compare: None,
             starts: Vec::new(),
             chosen_start: 0,
             warnings: Vec::new(),

@@ -10,7 +10,7 @@ pub mod status;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::model::problem::{OptionValue, Problem};
+use crate::model::problem::{OptionValue, Problem, SolverSettings};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
 
@@ -39,7 +39,13 @@ pub fn solve_nlp<P: Nlp>(
 /// [`options::check_options_usable`] (accepted by name, unusable in this build, e.g.
 /// `linear_solver = "ma27"`). Takes a few milliseconds; in debug builds it is not traced as a solve.
 pub fn probe_options(problem: &Problem) -> Result<(), IpoptError> {
-    let mut options = options::ipopt_options(problem, false, &[], None);
+    probe_settings(&problem.solver)
+}
+
+/// [`probe_options`] from the `[solver]` settings alone (what a problem of any dimension has):
+/// `--check` of a 3D run.
+pub fn probe_settings(solver: &SolverSettings) -> Result<(), IpoptError> {
+    let mut options = options::settings_options(solver, false, &[], None);
     options.extend([
         ("max_iter".to_string(), OptionValue::Int(0)),
         ("print_level".to_string(), OptionValue::Int(0)),
@@ -47,7 +53,7 @@ pub fn probe_options(problem: &Problem) -> Result<(), IpoptError> {
     ]);
     let mut x = [0.5];
     let outcome = ipopt::probe(&Probe, &options, &mut x)?;
-    options::check_options_usable(problem, &outcome)
+    options::check_settings_usable(solver, &outcome)
 }
 
 /// min (x − 1)² over one free variable: the smallest NLP Ipopt takes, for [`probe_options`].

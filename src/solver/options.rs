@@ -86,10 +86,15 @@ pub(crate) const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
 /// Turns Ipopt's `invalid_option` status (options accepted by name, unusable at solve time) into
 /// an error naming the `[solver.ipopt]` options that can cause it: it is bad input, not a result.
 pub(crate) fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
+    check_settings_usable(&problem.solver, outcome)
+}
+
+/// [`check_options_usable`] from the `[solver]` settings alone.
+pub(crate) fn check_settings_usable(solver: &SolverSettings, outcome: &SolveOutcome) -> Result<(), IpoptError> {
     if outcome.status != SolveStatus::InvalidOption {
         return Ok(());
     }
-    let given = &problem.solver.ipopt;
+    let given = &solver.ipopt;
     let suspects: Vec<&(String, OptionValue)> =
         given.iter().filter(|(name, _)| SOLVE_TIME_CHECKED_OPTIONS.contains(&name.as_str())).collect();
     let listed = if suspects.is_empty() { given.iter().collect() } else { suspects };

@@ -19,7 +19,7 @@ use crate::model::problem::Problem;
 
 pub use error::{ConfigError, Origin};
 use locate::{Locator, dotted, line_column, readable};
-pub use print::{problem_hash, to_toml};
+pub use print::{problem_hash, to_toml, to_toml_spatial};
 pub use raw::{
     RawConfig, RawEndpoint, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty,
     RawSolver, RawWeights,
@@ -54,6 +54,9 @@ pub struct LoadedSpatial {
     pub warnings: Vec<String>,
     /// `initial_guess.from_csv` as the absolute path read (`problem.initial_trajectory` holds it).
     pub from_csv: Option<PathBuf>,
+    /// `[export]`: `export.yaw` and `export.max_pieces` (a 3D config may not set `export.altitude`:
+    /// the plan has its own z).
+    pub export: crate::io::crazyflie::ExportSettings,
 }
 
 /// A validated config of either dimension: what `start.position`'s length made it.
@@ -65,14 +68,14 @@ pub enum Validated {
 
 impl Validated {
     /// The 2D problem, or, for a 3D config, the error of a caller that plans 2D problems only
-    /// (`plan sweep`, `--print-config`, the library's `load`/`parse`), naming `start.position`.
+    /// (`plan sweep`, the library's `load`/`parse`), naming `start.position`.
     fn planar(self, path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
         match self {
             Validated::Planar(loaded) => Ok(loaded),
             Validated::Spatial(_) => Err(Locator { path, base: Path::new(""), text, overrides }.invalid(
                 "start.position",
                 "has 3 numbers, which makes this a 3D problem; only a plain `plan --config` run plans 3D \
-                 problems so far (plan sweep and --print-config take 2D configs)",
+                 problems so far (plan sweep takes 2D configs)",
             )),
         }
     }

@@ -8,15 +8,22 @@ use crate::model::limits::Limits;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
-use super::Loaded;
 use super::error::ConfigError;
+use super::{Loaded, LoadedSpatial};
+use crate::model::spatial::SpatialProblem;
 
 /// The fully resolved problem as config TOML (`--print-config`): every key written out with its
 /// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
 pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
-    render(&loaded.problem, loaded.from_csv.as_deref(), source, Some(&loaded.export))
+    render(&Resolved::planar(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
+}
+
+/// [`to_toml`] of a 3D problem: the same tables with three numbers to every vector; loading the
+/// text gives back the same `SpatialProblem`, strategy, goal tolerances and `[export]`.
+pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, ConfigError> {
+    render(&Resolved::spatial(loaded), loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
 /// A stable hash of the resolved problem (16 hex digits of SHA-256): of the `--print-config`
@@ -26,7 +33,8 @@ pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
 /// table is left out: it changes how a plan is written, not the problem solved.
 pub fn problem_hash(loaded: &Loaded) -> String {
     use sha2::{Digest, Sha256};
-    let text = render(&loaded.problem, None, Path::new(""), None).expect("rendering without a path cannot fail");
+    let text = render(&Resolved::planar(&loaded.problem), None, Path::new(""), None)
+        .expect("rendering without a path cannot fail");
     let mut hasher = Sha256::new();
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
         hasher.update(line.as_bytes());
@@ -41,51 +49,144 @@ pub fn problem_hash(loaded: &Loaded) -> String {
     hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
+/// What a config says, of either dimension: the problem's every key, vectors as slices.
+struct Resolved<'a> {
+    /// 2 or 3: the length of every vector.
+    dimension: usize,
+    steps: usize,
+    dt: f64,
+    start: (&'a [f64], &'a [f64]),
+    goal: (&'a [f64], &'a [f64]),
+    goal_tolerances: (f64, f64),
+    max_accel: &'a [f64],
+    /// The optional `[limits]` keys (2D; a 3D problem has the `max_accel` box only).
+    limits: Option<&'a Limits>,
+    weights: &'a Weights,
+    /// Each obstacle's `min` and `max`.
+    obstacles: Vec<(&'a [f64], &'a [f64])>,
+    alpha: f64,
+    samples_per_step: usize,
+    ensure_clearance: Option<f64>,
+    guess_accel: &'a [f64],
+    strategy: &'a Strategy,
+    formulation: &'a Formulation,
+    solver: &'a SolverSettings,
+}
+
+impl<'a> Resolved<'a> {
+    fn planar(problem: &'a Problem) -> Resolved<'a> {
+        // Every field by name, so a new `Problem` field cannot be forgotten here.
+        let Problem {
+            steps,
+            dt,
+            start,
+            goal,
+            max_accel,
+            limits,
+            weights,
+            obstacles,
+            alpha,
+            guess_accel,
+            initial_trajectory: _, // written as `from_csv`, the file it was read from
+            strategy,
+            samples_per_step,
+            ensure_clearance,
+            goal_tolerance,
+            goal_velocity_tolerance,
+            formulation,
+            solver,
+        } = problem;
+        Resolved {
+            dimension: 2,
+            steps: *steps,
+            dt: *dt,
+            start: (&start[..2], &start[2..]),
+            goal: (&goal[..2], &goal[2..]),
+            goal_tolerances: (*goal_tolerance, *goal_velocity_tolerance),
+            max_accel,
+            limits: Some(limits),
+            weights,
+            obstacles: obstacles.iter().map(|o| (&o.min[..], &o.max[..])).collect(),
+            alpha: *alpha,
+            samples_per_step: *samples_per_step,
+            ensure_clearance: *ensure_clearance,
+            guess_accel,
+            strategy,
+            formulation,
+            solver,
+        }
+    }
+
+    fn spatial(loaded: &'a LoadedSpatial) -> Resolved<'a> {
+        // Every field by name, so a new `SpatialProblem` field cannot be forgotten here.
+        let SpatialProblem {
+            steps,
+            dt,
+            start_position,
+            start_velocity,
+            goal_position,
+            goal_velocity,
+            max_accel,
+            weights,
+            obstacles,
+            alpha,
+            guess_accel,
+            initial_trajectory: _, // written as `from_csv`, the file it was read from
+            solver,
+        } = &loaded.problem;
+        Resolved {
+            dimension: 3,
+            steps: *steps,
+            dt: *dt,
+            start: (start_position, start_velocity),
+            goal: (goal_position, goal_velocity),
+            goal_tolerances: (loaded.goal_tolerance, loaded.goal_velocity_tolerance),
+            max_accel,
+            limits: None,
+            weights,
+            obstacles: obstacles.iter().map(|o| (&o.min[..], &o.max[..])).collect(),
+            alpha: *alpha,
+            // What a 3D problem always has (a 3D config may not ask for others).
+            samples_per_step: 1,
+            ensure_clearance: None,
+            guess_accel,
+            strategy: &loaded.strategy,
+            formulation: &Formulation::MultipleShooting,
+            solver,
+        }
+    }
+}
+
 /// The problem as config TOML, `from_csv` naming this file, with the `[export]` table when given.
 fn render(
-    problem: &Problem,
+    r: &Resolved<'_>,
     from_csv: Option<&Path>,
     source: &Path,
     export: Option<&ExportSettings>,
 ) -> Result<String, ConfigError> {
-    // Every field by name, so a new `Problem` field cannot be forgotten here.
-    let Problem {
-        steps,
-        dt,
-        start,
-        goal,
-        max_accel,
-        limits,
-        weights: Weights { control, smoothness, terminal, obstacle, scale },
-        obstacles,
-        alpha,
-        guess_accel,
-        initial_trajectory: _, // written as `from_csv`, the file it was read from
-        strategy,
-        samples_per_step,
-        ensure_clearance,
-        goal_tolerance,
-        goal_velocity_tolerance,
-        formulation,
-        solver,
-    } = problem;
+    let Weights { control, smoothness, terminal, obstacle, scale } = r.weights;
     let mut t = String::new();
     let mut line = |text: String| push_line(&mut t, text);
     line(format!("# plan --print-config of {}:", printable(&source.display().to_string())));
     line("# the fully resolved problem, every default filled in, --set and --init applied;".into());
     line("# plan --config with this file solves the same problem.".into());
     line(String::new());
-    line(format!("[horizon]\nsteps = {steps}\ndt = {}\n", num(*dt)));
-    line(format!("[start]\nposition = {}\nvelocity = {}\n", pair(start[0], start[1]), pair(start[2], start[3])));
+    line(format!("[horizon]\nsteps = {}\ndt = {}\n", r.steps, num(r.dt)));
+    line(format!("[start]\nposition = {}\nvelocity = {}\n", vector(r.start.0), vector(r.start.1)));
     line(format!(
         "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}\n",
-        pair(goal[0], goal[1]),
-        pair(goal[2], goal[3]),
-        num(*goal_tolerance),
-        num(*goal_velocity_tolerance)
+        vector(r.goal.0),
+        vector(r.goal.1),
+        num(r.goal_tolerances.0),
+        num(r.goal_tolerances.1)
     ));
-    line(format!("[limits]\nmax_accel = {}", pair(max_accel[0], max_accel[1])));
-    limit_lines(&mut line, limits);
+    match r.limits {
+        Some(limits) => {
+            line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
+            limit_lines(&mut line, limits);
+        }
+        None => line(format!("[limits]\nmax_accel = {}\n", vector(r.max_accel))),
+    }
     let scale = match scale {
         CostScale::PerStep => "per-step",
         CostScale::PerSecond => "per-second",
@@ -98,34 +199,35 @@ fn render(
         num(*obstacle),
         quoted(scale)
     ));
-    if obstacles.is_empty() {
+    if r.obstacles.is_empty() {
         line("# no obstacles\n".into());
     }
-    for o in obstacles {
-        line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", pair(o.min[0], o.min[1]), pair(o.max[0], o.max[1])));
+    for (min, max) in &r.obstacles {
+        line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", vector(min), vector(max)));
     }
-    line(format!("[penalty]\nalpha = {}\nsamples_per_step = {samples_per_step}", num(*alpha)));
-    line(match ensure_clearance {
-        Some(m) => format!("ensure_clearance = {}\n", num(*m)),
+    line(format!("[penalty]\nalpha = {}\nsamples_per_step = {}", num(r.alpha), r.samples_per_step));
+    line(match r.ensure_clearance {
+        Some(m) => format!("ensure_clearance = {}\n", num(m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
     });
-    initial_guess_table(&mut t, guess_accel, strategy, from_csv)?;
+    initial_guess_table(&mut t, r.guess_accel, r.strategy, from_csv)?;
     if let Some(export) = export {
-        export_table(&mut t, export);
+        export_table(&mut t, export, r.dimension);
     }
-    solver_tables(&mut t, formulation, solver);
+    solver_tables(&mut t, r.formulation, r.solver);
     Ok(t)
 }
 
-/// `[export]`: how `--export-crazyflie` flies the plan.
-fn export_table(t: &mut String, export: &ExportSettings) {
+/// `[export]`: how `--export-crazyflie` flies the plan (a 3D plan flies its own z: no altitude).
+fn export_table(t: &mut String, export: &ExportSettings, dimension: usize) {
     let ExportSettings { altitude, yaw, max_pieces } = export;
     push_line(t, "[export]".into());
     push_line(
         t,
         match altitude {
             Some(a) => format!("altitude = {}", num(*a)),
-            None => "# altitude: not set (--export-crazyflie needs it for a 2D plan)".into(),
+            None if dimension < 3 => "# altitude: not set (--export-crazyflie needs it for a 2D plan)".into(),
+            None => "# altitude: not set (a 3D plan flies its own z; a 3D config may not set it)".into(),
         },
     );
     push_line(t, format!("yaw = {}\nmax_pieces = {max_pieces}\n", num(*yaw)));
@@ -152,7 +254,7 @@ fn limit_lines(line: &mut impl FnMut(String), limits: &Limits) {
 /// path that was read (refused when it is not UTF-8, which TOML cannot hold).
 fn initial_guess_table(
     t: &mut String,
-    guess_accel: &[f64; 2],
+    guess_accel: &[f64],
     strategy: &Strategy,
     from_csv: Option<&Path>,
 ) -> Result<(), ConfigError> {
@@ -161,14 +263,7 @@ fn initial_guess_table(
         Strategy::MultiStart => ("multi-start", String::new()),
         Strategy::Global { routes } => ("global", format!("\nroutes = {routes}")),
     };
-    push_line(
-        t,
-        format!(
-            "[initial_guess]\naccel = {}\nstrategy = {}{routes}",
-            pair(guess_accel[0], guess_accel[1]),
-            quoted(name)
-        ),
-    );
+    push_line(t, format!("[initial_guess]\naccel = {}\nstrategy = {}{routes}", vector(guess_accel), quoted(name)));
     push_line(
         t,
         match from_csv {
@@ -234,8 +329,9 @@ fn num(x: f64) -> String {
     crate::io::output::format_float(x)
 }
 
-fn pair(a: f64, b: f64) -> String {
-    format!("[{}, {}]", num(a), num(b))
+/// `[1.0, 2.5]`, `[1.0, 2.5, -3.0]`.
+fn vector(v: &[f64]) -> String {
+    format!("[{}]", v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "))
 }
 
 fn quoted(s: &str) -> String {
@@ -300,6 +396,47 @@ mod tests {
             assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
             assert_eq!(again.export, original.export, "{sets:?}\n{text}");
             assert_eq!(to_toml(&again, Path::new("configs/default.toml")).unwrap(), text, "{sets:?}: not idempotent");
+        }
+    }
+
+    /// A 3D config printed and loaded again is the same problem, strategy, tolerances and export,
+    /// and prints the same text again.
+    #[test]
+    fn a_printed_3d_config_loads_to_the_same_problem() {
+        const PILLAR: &str = include_str!("../../../configs/pillar_3d.toml");
+        let spatial = |text: &str, sets: &[&str]| {
+            let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+            match crate::io::config::parse_any_in(Path::new("p.toml"), Path::new(""), text, &overrides).unwrap() {
+                crate::io::config::Validated::Spatial(s) => s,
+                crate::io::config::Validated::Planar(_) => panic!("not 3D"),
+            }
+        };
+        for sets in [
+            &[][..],
+            &[
+                "goal.tolerance=1e-3",
+                "goal.velocity_tolerance=0.25",
+                "weights.scale=per-second",
+                "initial_guess.strategy=multi-start",
+                "export.yaw=-0.5",
+                "export.max_pieces=64",
+                "obstacles=[]",
+                "solver.ipopt.mu_strategy=\"adaptive\"",
+            ],
+            &["obstacles=[{min=[0,0,0],max=[1,1,1]},{min=[-3,2,1e-3],max=[5,2.5,0.5]}]", "horizon.dt=0.1"],
+        ] {
+            let original = spatial(PILLAR, sets);
+            let text = to_toml_spatial(&original, Path::new("configs/pillar_3d.toml")).unwrap();
+            let again = spatial(&text, &[]);
+            assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
+            assert_eq!(again.strategy, original.strategy, "{sets:?}");
+            assert_eq!(
+                (again.goal_tolerance, again.goal_velocity_tolerance, again.export),
+                (original.goal_tolerance, original.goal_velocity_tolerance, original.export),
+                "{sets:?}"
+            );
+            assert_eq!(to_toml_spatial(&again, Path::new("configs/pillar_3d.toml")).unwrap(), text, "{sets:?}");
+            assert!(text.contains("\nposition = [0.0, 0.0, 1.0]\n") && !text.contains("\naltitude"), "{text}");
         }
     }
 

@@ -90,7 +90,14 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
     formulation(loc, &raw.solver, steps)?;
     let solver = solver_settings(loc, &raw.solver)?;
-    export_settings(loc, &raw.export)?;
+    let export = export_settings(loc, &raw.export)?;
+    if export.altitude.is_some() {
+        return Err(loc.invalid(
+            "export.altitude",
+            "has no effect on a 3D plan (start.position has 3 numbers): --export-crazyflie flies the plan's \
+             own z; remove the key",
+        ));
+    }
     unsupported_in_3d(loc, raw)?;
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
@@ -138,6 +145,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         goal_velocity_tolerance,
         warnings,
         from_csv,
+        export,
     }))
 }
 
@@ -767,6 +775,16 @@ mod tests {
             spatial_text(&[])
         );
         assert!(spatial_of(&spelled).is_ok());
+    }
+
+    #[test]
+    fn a_3d_config_keeps_its_export_settings_and_refuses_an_altitude_it_would_not_use() {
+        let text = format!("{}[export]\nyaw = 0.5\nmax_pieces = 40\n", spatial_text(&[]));
+        let s = spatial_of(&text).unwrap();
+        assert_eq!(s.export, ExportSettings { altitude: None, yaw: 0.5, max_pieces: 40 });
+        let (key, message) = refused(spatial_of(&format!("{}[export]\naltitude = 1.0\n", spatial_text(&[]))));
+        assert_eq!(key, "export.altitude");
+        assert!(message.starts_with("has no effect on a 3D plan"), "{message}");
     }
 
     #[test]
