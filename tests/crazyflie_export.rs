@@ -2,7 +2,8 @@
 //! 33 columns, one piece per interval) and, evaluated as the loader does (pieces found by their
 //! summed durations, Horner's rule from the highest coefficient), reproduces the exact trajectory
 //! of the `--out` CSV; the checks before solving (altitude, piece count), the rule that it is
-//! written only with the trajectory, and its place among the other outputs.
+//! written only with the trajectory, and its place among the other outputs; the same for a 3D
+//! plan, whose z is the plan's own (a 3D config may not set export.altitude).
 
 mod common;
 
@@ -220,4 +221,84 @@ fn the_export_may_not_name_an_input_or_another_output() {
         .expect_stderr_contains("--export-crazyflie");
     assert_eq!(sandbox.entries(), ["c.toml"]);
     assert_eq!(sandbox.read("c.toml"), std::fs::read(seed_config()).unwrap());
+}
+
+/// A 3D plan's exported polynomials, evaluated as the loader does at 20 001 times and every knot,
+/// are the exact motion p_k + v_k τ + ½ a_k τ² of the 3D CSV on all three axes (position,
+/// velocity, acceleration to 1e-12); yaw is export.yaw; nothing is fitted.
+#[test]
+fn a_3d_plan_exports_its_own_z_exactly() {
+    let sandbox = Sandbox::new();
+    let pillar = config("pillar_3d");
+    for (args, yaw) in [(vec![], 0.0), (vec!["--set", "export.yaw=-0.3", "--set", "weights.scale=per-second"], -0.3)] {
+        export(&sandbox, &pillar, &args, 0);
+        let csv = Csv::parse(&sandbox.read("t.csv"));
+        assert_eq!(csv.header.join(","), "k,t,px,py,pz,vx,vy,vz,ax,ay,az");
+        let rows: Vec<Vec<f64>> = (0..csv.rows.len()).map(|k| csv.row(k)).collect();
+        let pieces = pieces(&sandbox.read("cf.csv"));
+        let n = rows.len() - 1;
+        assert_eq!(pieces.len(), n, "one piece per interval");
+        let dt = rows[1][1];
+        assert!(pieces.iter().all(|p| p.duration == dt), "every piece lasts dt");
+        let horizon: f64 = pieces.iter().map(|p| p.duration).sum();
+        let mut times: Vec<f64> = (0..=20_000).map(|i| horizon * i as f64 / 20_001.0).collect();
+        times.extend((0..n).map(|k| k as f64 * dt));
+        let mut worst: f64 = 0.0;
+        for t in times {
+            let (k, tau) = locate(&pieces, t);
+            let piece = &pieces[k];
+            let tau_exact = t - k as f64 * dt;
+            let row = &rows[k];
+            for axis in 0..3 {
+                let (p, v, a) = (row[2 + axis], row[5 + axis], row[8 + axis]);
+                let c = &piece.axes[axis];
+                let dc = derivative(c);
+                let errors = [
+                    horner(c, tau) - (p + v * tau_exact + 0.5 * a * tau_exact * tau_exact),
+                    horner(&dc, tau) - (v + a * tau_exact),
+                    horner(&derivative(&dc), tau) - a,
+                ];
+                for e in errors {
+                    worst = worst.max(e.abs());
+                    assert!(e.abs() <= 1e-12, "3D: axis {axis} at t = {t}: off by {e:e}");
+                }
+            }
+            assert_eq!(horner(&piece.axes[3], tau), yaw, "yaw at t = {t}");
+        }
+        eprintln!("3D {args:?}: largest |exported − exact| over position, velocity, acceleration: {worst:e}");
+        // z is flown, not held: the pillar plan climbs from 1 m to 1.5 m.
+        assert_eq!(pieces[0].axes[2][0], 1.0);
+        assert!(pieces.iter().any(|p| p.axes[2][1] != 0.0 && p.axes[2][2] != 0.0));
+        assert!(pieces.iter().all(|p| p.axes.iter().all(|c| c[3..].iter().all(|&x| x == 0.0))));
+        for k in 0..n - 1 {
+            for axis in 0..3 {
+                let end = horner(&pieces[k].axes[axis], dt);
+                assert!((end - pieces[k + 1].axes[axis][0]).abs() <= 1e-9, "piece {k} axis {axis}");
+            }
+        }
+    }
+}
+
+/// In 3D export.altitude has no effect, so it is refused (exit 2 naming the key) whether or not
+/// the export is asked for; more pieces than export.max_pieces is exit 2 before solving naming
+/// both numbers; a failed solve writes no export. Nothing is written on an exit 2.
+#[test]
+fn a_3d_export_refuses_an_altitude_and_too_many_pieces_before_solving() {
+    let sandbox = Sandbox::new();
+    let pillar = config("pillar_3d");
+    let run = export(&sandbox, &pillar, &["--set", "export.altitude=1"], 2);
+    run.expect_stderr_contains("export.altitude").expect_stderr_contains("has no effect on a 3D plan");
+    sandbox.plan(&["--config", &pillar, "--set", "export.altitude=1", "-q", "--out", "t.csv"]).expect_code(2);
+    let run = export(&sandbox, &pillar, &["--set", "horizon.steps=32", "--set", "horizon.dt=0.15625"], 2);
+    run.expect_stderr_contains("32 pieces").expect_stderr_contains("export.max_pieces is 31");
+    sandbox
+        .plan(&["--config", &pillar, "--set", "horizon.steps=32", "--export-crazyflie", "cf.csv", "--check"])
+        .expect_code(2);
+    assert!(sandbox.entries().is_empty(), "{:?}", sandbox.entries());
+    sandbox.write("cf.csv", "old\n");
+    export(&sandbox, &pillar, &["--set", "solver.max_iter=2"], 1);
+    assert_eq!(sandbox.read("cf.csv"), b"old\n");
+    assert_eq!(sandbox.entries(), ["cf.csv"]);
+    export(&sandbox, &pillar, &["--set", "horizon.steps=32", "--set", "export.max_pieces=32"], 0);
+    assert_eq!(pieces(&sandbox.read("cf.csv")).len(), 32);
 }

@@ -188,15 +188,12 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
 
 #[test]
 fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
+    // --jobs N > 1 is the one left (tests/spatial_flags.rs runs the others in 3D).
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
-    for flag in [&["--compare", "r.csv"][..], &["--export-crazyflie", "c.csv"], &["--check"]] {
-        let mut args = vec!["--config", config.to_str().unwrap(), "--out", "p.csv"];
-        args.extend_from_slice(flag);
-        let run = sandbox.plan(&args);
-        run.expect_code(2).expect_stderr_contains(flag[0]).expect_stderr_contains("not supported for 3D problems yet");
-        assert!(sandbox.entries().is_empty(), "{flag:?} wrote {:?}", sandbox.entries());
-    }
+    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "--out", "p.csv", "--jobs", "2"]);
+    run.expect_code(2).expect_stderr_contains("--jobs").expect_stderr_contains("not supported for 3D problems yet");
+    assert!(sandbox.entries().is_empty(), "--jobs 2 wrote {:?}", sandbox.entries());
 }
 
 #[test]
@@ -395,12 +392,12 @@ fn the_3d_plot_is_staged_with_the_csv_and_refuses_to_overwrite_an_input() {
     sandbox.write("fail.svg", "previous plot");
     let failing =
         ["--config", config.as_str(), "--set", "solver.max_iter=1", "--out", "fail.csv", "--plot", "fail.svg"];
-    sandbox.plan(&failing).expect_code(1).expect_stderr_contains("no trajectory or plot was written");
+    sandbox.plan(&failing).expect_code(1).expect_stderr_contains("nothing was written to fail.csv or fail.svg");
     assert_eq!(sandbox.read_string("fail.svg"), "previous plot");
     assert!(!sandbox.exists("fail.csv"));
     let mut anyway = failing.to_vec();
     anyway.push("--write-failed");
-    sandbox.plan(&anyway).expect_code(1).expect_stderr_contains("the trajectory and the plot were written");
+    sandbox.plan(&anyway).expect_code(1).expect_stderr_contains("the trajectory was written anyway (--write-failed)");
     assert!(sandbox.read_string("fail.svg").contains("NOT CONVERGED: MAX_ITERATIONS"));
     assert!(sandbox.exists("fail.csv"));
 }
