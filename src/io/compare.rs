@@ -680,6 +680,8 @@ mod tests {
 
     /// The data columns of a 2D trajectory CSV (`k` and `t` are the grid).
     const DATA_COLUMNS: &[&str] = CSV_HEADER.split_at(2).1;
+    /// The 3D CSV header (`io::spatial`'s, spelled out: this module sits below it).
+    const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
     fn reference(rows: Vec<Row>) -> Reference {
         let lines = (0..rows.len() as u64).map(|i| i + 2).collect();
@@ -834,7 +836,7 @@ mod tests {
         assert_eq!(planar("px=1e-6,ay=2e-5"), [1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 2e-5]);
         assert_eq!(planar("1e-3, vx = 0"), [1e-3, 1e-3, 0.0, 1e-3, 1e-3, 1e-3]);
         // The 3D columns parse; a 2D run refuses them by name, a 3D one takes them.
-        let spatial = &crate::io::spatial::SPATIAL_CSV_HEADER[2..];
+        let spatial = &SPATIAL_CSV_HEADER[2..];
         let e = parse_tolerances("pz=1e-3").unwrap().of_columns(DATA_COLUMNS).unwrap_err();
         assert!(e.contains("no column pz (2D: px, py, vx, vy, ax, ay)"), "{e}");
         assert_eq!(
@@ -904,7 +906,6 @@ mod tests {
 
     #[test]
     fn a_3d_reference_is_read_with_its_columns_and_a_2d_one_lacks_them() {
-        use crate::io::spatial::SPATIAL_CSV_HEADER;
         let parse3 = |text: &str| parse_rows(Path::new("r.csv"), text.as_bytes(), &SPATIAL_CSV_HEADER);
         let plan = parse3("k,t,px,py,pz,vx,vy,vz,ax,ay,az\n0,0.0,1,2,3,4,5,6,7,8,9\n1,0.25,1,2,3,4,5,6,,,\n").unwrap();
         let pandas =
