@@ -19,6 +19,7 @@ fn pillar(scale: CostScale) -> SpatialProblem<3> {
         goal_position: [10.0, 1.0, 1.5],
         goal_velocity: [0.0; 3],
         max_accel: [3.0, 3.0, 2.0],
+        limits: Default::default(),
         weights: Weights { control: 0.1, smoothness: 0.5, terminal: 600.0, obstacle: 500.0, scale },
         obstacles: vec![Aabb { min: [4.0, -1.0, 0.0], max: [6.0, 1.0, 6.0] }],
         alpha: 10.0,

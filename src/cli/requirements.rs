@@ -111,7 +111,7 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
 }
 
 /// The config key of a limit reported under `name`.
-fn limit_key(name: &str) -> &'static str {
+pub(crate) fn limit_key(name: &str) -> &'static str {
     match name {
         "max_velocity" => "limits.max_velocity",
         "max_speed" => "limits.max_speed",
@@ -122,8 +122,8 @@ fn limit_key(name: &str) -> &'static str {
 
 /// What the exact path reached against a limit, for messages: "2.0100 m/s at t = 1.250 s,
 /// above the limit of 2 m/s (1.005 times it)".
-fn limit_excess(r: &LimitReport) -> String {
-    let show = |v: LimitValue, f: &dyn Fn(f64) -> String| match v {
+pub(crate) fn limit_excess<const D: usize>(r: &LimitReport<D>) -> String {
+    let show = |v: LimitValue<D>, f: &dyn Fn(f64) -> String| match v {
         LimitValue::Norm(x) => f(x),
         LimitValue::PerAxis(a) => format!("[{}] per axis", a.iter().map(|&x| f(x)).collect::<Vec<_>>().join(", ")),
     };

@@ -1,7 +1,8 @@
 //! A run of a 3D config (`start.position = [x, y, z]`): the flags 3D planning supports checked
 //! first (the others refused by name, exit 2), then the solve from the per-axis seed guess, the
-//! states rolled out from the start, the clearance of knots and exact path, and the CSV, the
-//! plot and the summary staged and published together as for a 2D run.
+//! states rolled out from the start, the clearance of knots and exact path, the limits (a limit
+//! the exact path exceeds is exit 4, as in 2D), and the CSV, the plot and the summary staged and
+//! published together as for a 2D run.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -15,6 +16,7 @@ use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
+use crate::cli::requirements::{limit_excess, limit_key};
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
 
@@ -124,9 +126,19 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         .collect();
     summary.chosen_start = plan.chosen;
     summary.warnings = warnings;
-    let findings = summary.findings();
-    summary.warnings.extend(findings.iter().cloned());
+    let mut findings = summary.findings();
+    // As in 2D: a configured hard limit beyond `max_accel` is a requirement of every run (exit 4
+    // when the exact path exceeds it); `max_accel`, a bound Ipopt keeps, is a finding if broken.
     let mut failed_requirements = Vec::new();
+    for r in summary.limits.0.iter().filter(|r| !r.held()) {
+        let text = format!("{}: {}", limit_key(r.name), limit_excess(r));
+        if r.name != "max_accel" {
+            failed_requirements.push(text);
+        } else if converged {
+            findings.push(text);
+        }
+    }
+    summary.warnings.extend(findings.iter().cloned());
     if cli.require_goal && !summary.goal_reached {
         failed_requirements.push("--require-goal: the goal was missed".to_string());
     }

@@ -1,6 +1,7 @@
 //! The outputs of a 3D plan: the trajectory CSV (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the planar
 //! format with a z column per quantity) and the summary JSON (a subset of the planar summary's
-//! fields, with `dimension: 3`, the starts and where the path comes closest).
+//! fields, with `dimension: 3`, the starts, where the path comes closest and the `limits` object
+//! of the planar summary with 3-vectors).
 
 use std::io::{self, Write};
 
@@ -9,6 +10,8 @@ use serde::Serialize;
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::{csv_io_error, format_float};
+use crate::io::summary::LimitReports;
+use crate::model::limits::limit_reports_of;
 use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
 
@@ -205,6 +208,8 @@ pub struct SpatialSummary {
     pub path_clearance_time: f64,
     #[serde(serialize_with = "numbers")]
     pub path_clearance_position: Vec<f64>,
+    /// Each configured limit and the largest value the exact path reaches against it (as in 2D).
+    pub limits: LimitReports<3>,
     pub trajectory_written: bool,
     /// Every start solved (one without multi-start) and the index of the one returned.
     pub starts: Vec<SpatialStartJson>,
@@ -245,6 +250,14 @@ impl SpatialSummary {
             Some((distance, time, position)) => (distance, time, position.to_vec()),
             None => (f64::INFINITY, 0.0, Vec::new()),
         };
+        let limits = LimitReports(limit_reports_of(
+            problem.max_accel,
+            &problem.limits,
+            n,
+            problem.dt,
+            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::state_index(k) + 3 + i]),
+            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::control_index(k) + i]),
+        ));
         SpatialSummary {
             schema_version: 1,
             dimension: 3,
@@ -265,6 +278,7 @@ impl SpatialSummary {
             path_clearance,
             path_clearance_time: time,
             path_clearance_position: position,
+            limits,
             trajectory_written: false,
             starts: Vec::new(),
             chosen_start: 0,

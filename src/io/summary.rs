@@ -227,29 +227,36 @@ impl Serialize for Requirements {
 /// Each configured limit with what the exact path reaches against it, serialised as an object
 /// keyed by the limit's name (`max_accel` always; `max_velocity`, `max_speed`, `max_accel_norm`
 /// when configured). Per-axis limits write `limit_per_axis` and `reached_per_axis` (arrays),
-/// norm limits `limit` and `reached` (numbers), so each field name keeps one type.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct LimitReports(pub Vec<LimitReport>);
+/// norm limits `limit` and `reached` (numbers), so each field name keeps one type. The same
+/// object in 2D and 3D (`D` = 3: the per-axis arrays have three numbers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitReports<const D: usize = DIM>(pub Vec<LimitReport<D>>);
 
-impl LimitReports {
+impl<const D: usize> Default for LimitReports<D> {
+    fn default() -> Self {
+        LimitReports(Vec::new())
+    }
+}
+
+impl<const D: usize> LimitReports<D> {
     /// The report of the limit named `name`, if configured.
-    pub fn get(&self, name: &str) -> Option<&LimitReport> {
+    pub fn get(&self, name: &str) -> Option<&LimitReport<D>> {
         self.0.iter().find(|r| r.name == name)
     }
 }
 
-impl Serialize for LimitReports {
+impl<const D: usize> Serialize for LimitReports<D> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         #[derive(Serialize)]
-        struct Entry<'a> {
+        struct Entry<'a, const D: usize> {
             #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
             limit: Option<f64>,
             #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
-            limit_per_axis: Option<[f64; DIM]>,
+            limit_per_axis: Option<[f64; D]>,
             #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
             reached: Option<f64>,
             #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
-            reached_per_axis: Option<[f64; DIM]>,
+            reached_per_axis: Option<[f64; D]>,
             #[serde(serialize_with = "number")]
             fraction: f64,
             #[serde(serialize_with = "number")]
@@ -259,7 +266,7 @@ impl Serialize for LimitReports {
             relative_tolerance: f64,
             held: bool,
         }
-        let split = |v: LimitValue| match v {
+        let split = |v: LimitValue<D>| match v {
             LimitValue::Norm(x) => (Some(x), None),
             LimitValue::PerAxis(a) => (None, Some(a)),
         };
@@ -287,7 +294,7 @@ fn optional_number<S: Serializer>(x: &Option<f64>, s: S) -> Result<S::Ok, S::Err
     number(&x.expect("skipped when None"), s)
 }
 
-fn optional_numbers<S: Serializer>(x: &Option<[f64; DIM]>, s: S) -> Result<S::Ok, S::Error> {
+fn optional_numbers<S: Serializer, const D: usize>(x: &Option<[f64; D]>, s: S) -> Result<S::Ok, S::Error> {
     numbers(&x.expect("skipped when None"), s)
 }
 

@@ -10,7 +10,11 @@
 //! - the acceleration, per axis or as a norm, takes the values of the controls.
 //!
 //! Hence the knot and control values below are the exact maxima over the continuous path, and the
-//! transcription's constraints at the knots (`transcription::nlp`) bound the whole path.
+//! transcription's constraints at the knots (`transcription::limit_rows`) bound the whole path.
+//!
+//! Everything here is generic over the dimension `D` (2 by default: the planar `Problem`; 3 for a
+//! `SpatialProblem<3>`), so both paths share one definition of each limit, its measurement and
+//! the projection of a control onto the acceleration limits.
 
 use crate::model::kinematics::{CONTROL_DIM, Control, DIM, VELOCITY};
 use crate::model::trajectory::Trajectory;
@@ -22,18 +26,25 @@ use crate::model::trajectory::Trajectory;
 /// still catching any real violation.
 pub const LIMIT_TOLERANCE: f64 = 1e-6;
 
-/// The limits beyond `Problem::max_accel`, each optional (`None`: not configured).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Limits {
+/// The limits beyond the acceleration box (`Problem::max_accel`), each optional (`None`: not
+/// configured), for a problem in `D` dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits<const D: usize = DIM> {
     /// `limits.max_velocity`: box bound on |v_i| of the states x_1..x_N, m/s.
-    pub max_velocity: Option<[f64; DIM]>,
+    pub max_velocity: Option<[f64; D]>,
     /// `limits.max_speed`: bound on the Euclidean norm |v_k| at x_1..x_N, m/s.
     pub max_speed: Option<f64>,
     /// `limits.max_accel_norm`: bound on the Euclidean norm |u_k|, k = 0..N−1, m/s².
     pub max_accel_norm: Option<f64>,
 }
 
-impl Limits {
+impl<const D: usize> Default for Limits<D> {
+    fn default() -> Self {
+        Limits { max_velocity: None, max_speed: None, max_accel_norm: None }
+    }
+}
+
+impl<const D: usize> Limits<D> {
     /// Whether any of these limits is configured.
     pub fn any(&self) -> bool {
         self.max_velocity.is_some() || self.max_speed.is_some() || self.max_accel_norm.is_some()
@@ -41,32 +52,38 @@ impl Limits {
 
     /// The first limit a velocity breaks (config key, the value it reaches, the limit), if any:
     /// for the start velocity, which no solve can change.
-    pub fn velocity_violation(&self, v: &[f64; DIM]) -> Option<(&'static str, f64, f64)> {
-        velocity_violation(self.max_velocity, self.max_speed, v)
+    pub fn velocity_violation(&self, v: &[f64; D]) -> Option<(&'static str, f64, f64)> {
+        if let Some(bound) = self.max_velocity {
+            for i in 0..D {
+                if v[i].abs() > bound[i] {
+                    return Some(("limits.max_velocity", v[i].abs(), bound[i]));
+                }
+            }
+        }
+        if let Some(s) = self.max_speed {
+            let speed = norm(v);
+            if speed > s {
+                return Some(("limits.max_speed", speed, s));
+            }
+        }
+        None
     }
 }
 
-/// [`Limits::velocity_violation`] for a velocity of any dimension `D` (the config checks a 3D
-/// start velocity with it before 3D problems have a `Limits` of their own).
-pub fn velocity_violation<const D: usize>(
-    max_velocity: Option<[f64; D]>,
-    max_speed: Option<f64>,
-    v: &[f64; D],
-) -> Option<(&'static str, f64, f64)> {
-    if let Some(bound) = max_velocity {
-        for i in 0..D {
-            if v[i].abs() > bound[i] {
-                return Some(("limits.max_velocity", v[i].abs(), bound[i]));
-            }
+/// Projects a control `u` onto the acceleration limits: each component clamped onto the box
+/// ±`max_accel`, then the vector scaled onto the `max_accel_norm` ball when it lies outside.
+/// Ipopt meets the box to its bound relaxation and the ball to its tolerance; this makes both
+/// hold exactly (to rounding) before the states are rolled out from the controls.
+pub fn clip_control(u: &mut [f64], max_accel: &[f64], max_accel_norm: Option<f64>) {
+    for (x, &a) in u.iter_mut().zip(max_accel) {
+        *x = x.clamp(-a, a);
+    }
+    if let Some(a) = max_accel_norm {
+        let n = norm(u);
+        if n > a {
+            u.iter_mut().for_each(|x| *x *= a / n);
         }
     }
-    if let Some(s) = max_speed {
-        let speed = norm(v);
-        if speed > s {
-            return Some(("limits.max_speed", speed, s));
-        }
-    }
-    None
 }
 
 /// The Euclidean norm, summed in axis order.
@@ -76,19 +93,19 @@ pub fn norm(v: &[f64]) -> f64 {
 
 /// A limit's value: one number per axis, or one bound on a norm.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LimitValue {
-    PerAxis([f64; DIM]),
+pub enum LimitValue<const D: usize = DIM> {
+    PerAxis([f64; D]),
     Norm(f64),
 }
 
 /// What a trajectory reaches against one configured limit, over its exact continuous path.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LimitReport {
+pub struct LimitReport<const D: usize = DIM> {
     /// The limit's key in `[limits]`: `max_accel`, `max_velocity`, `max_speed`, `max_accel_norm`.
     pub name: &'static str,
-    pub limit: LimitValue,
+    pub limit: LimitValue<D>,
     /// The largest value reached (per axis: each axis's largest |value|).
-    pub reached: LimitValue,
+    pub reached: LimitValue<D>,
     /// The largest reached / limit (over the axes for a per-axis limit).
     pub fraction: f64,
     /// When `fraction` is first reached: the knot's time, or the start of the control's interval.
@@ -97,7 +114,7 @@ pub struct LimitReport {
     pub unit: &'static str,
 }
 
-impl LimitReport {
+impl<const D: usize> LimitReport<D> {
     /// reached ≤ limit·(1 + `LIMIT_TOLERANCE`); NaN never holds.
     pub fn held(&self) -> bool {
         self.fraction <= 1.0 + LIMIT_TOLERANCE
@@ -133,34 +150,49 @@ fn largest_norm<const D: usize>(values: impl Iterator<Item = [f64; D]>) -> (f64,
 
 /// One report per configured limit (`Problem::max_accel` and `Problem::limits`), in the order
 /// `max_accel`, `max_velocity`, `max_speed`, `max_accel_norm`: velocities over the knots
-/// x_0..x_N, accelerations over u_0..u_{N−1}.
+/// x_0..x_N, accelerations over u_0..u_{N−1} ([`limit_reports_of`] for a planar trajectory).
 pub fn limit_reports(max_accel: Control, limits: &Limits, trajectory: &Trajectory) -> Vec<LimitReport> {
     let stages = trajectory.stages();
-    let n = trajectory.steps;
     let velocity = |k: usize| -> [f64; DIM] {
         let x = stages.state(k);
         std::array::from_fn(|i| x[VELOCITY + i])
     };
-    let controls = || (0..n).map(|k| stages.control(k));
-    let velocities = || (0..=n).map(velocity);
+    const { assert!(CONTROL_DIM == DIM, "a control has one component per axis") };
+    limit_reports_of(max_accel, limits, trajectory.steps, trajectory.dt, velocity, |k| stages.control(k))
+}
+
+/// [`limit_reports`] in any dimension: a trajectory of `steps` intervals of `dt` seconds given by
+/// its knot velocities `velocity(k)`, k = 0..N, and its controls `control(k)`, k = 0..N−1. The
+/// time of a report is k·dt: the knot's, or the start of the control's interval.
+pub fn limit_reports_of<const D: usize>(
+    max_accel: [f64; D],
+    limits: &Limits<D>,
+    steps: usize,
+    dt: f64,
+    velocity: impl Fn(usize) -> [f64; D],
+    control: impl Fn(usize) -> [f64; D],
+) -> Vec<LimitReport<D>> {
+    let time = |k: usize| k as f64 * dt;
+    let controls = || (0..steps).map(&control);
+    let velocities = || (0..=steps).map(&velocity);
     let mut out = Vec::new();
-    let (reached, fraction, k) = per_axis::<CONTROL_DIM>(max_accel, controls());
+    let (reached, fraction, k) = per_axis::<D>(max_accel, controls());
     out.push(LimitReport {
         name: "max_accel",
         limit: LimitValue::PerAxis(max_accel),
         reached: LimitValue::PerAxis(reached),
         fraction,
-        time: trajectory.time(k),
+        time: time(k),
         unit: "m/s²",
     });
     if let Some(bound) = limits.max_velocity {
-        let (reached, fraction, k) = per_axis::<DIM>(bound, velocities());
+        let (reached, fraction, k) = per_axis::<D>(bound, velocities());
         out.push(LimitReport {
             name: "max_velocity",
             limit: LimitValue::PerAxis(bound),
             reached: LimitValue::PerAxis(reached),
             fraction,
-            time: trajectory.time(k),
+            time: time(k),
             unit: "m/s",
         });
     }
@@ -171,7 +203,7 @@ pub fn limit_reports(max_accel: Control, limits: &Limits, trajectory: &Trajector
             limit: LimitValue::Norm(s),
             reached: LimitValue::Norm(reached),
             fraction: reached / s,
-            time: trajectory.time(k),
+            time: time(k),
             unit: "m/s",
         });
     }
@@ -182,7 +214,7 @@ pub fn limit_reports(max_accel: Control, limits: &Limits, trajectory: &Trajector
             limit: LimitValue::Norm(a),
             reached: LimitValue::Norm(reached),
             fraction: reached / a,
-            time: trajectory.time(k),
+            time: time(k),
             unit: "m/s²",
         });
     }
@@ -234,13 +266,15 @@ mod tests {
 
     #[test]
     fn a_limit_holds_up_to_the_relative_tolerance_and_never_for_nan() {
-        let r = |fraction| LimitReport {
-            name: "max_speed",
-            limit: LimitValue::Norm(1.0),
-            reached: LimitValue::Norm(fraction),
-            fraction,
-            time: 0.0,
-            unit: "m/s",
+        let r = |fraction| -> LimitReport {
+            LimitReport {
+                name: "max_speed",
+                limit: LimitValue::Norm(1.0),
+                reached: LimitValue::Norm(fraction),
+                fraction,
+                time: 0.0,
+                unit: "m/s",
+            }
         };
         assert!(r(1.0).held() && r(1.0 + 0.9e-6).held());
         assert!(!r(1.0 + 1.1e-6).held() && !r(f64::NAN).held());
@@ -253,5 +287,39 @@ mod tests {
         assert_eq!(l.velocity_violation(&[-1.5, 0.0]), Some(("limits.max_velocity", 1.5, 1.0)));
         assert_eq!(l.velocity_violation(&[1.0, 1.0]), None);
         assert_eq!(Limits::default().velocity_violation(&[1e9, 1e9]), None);
+    }
+
+    #[test]
+    fn in_3d_the_reports_and_the_start_check_use_all_three_axes() {
+        // Knot velocities (0,0,0), (1,−2,2), (0.5,0,−2.5); controls (1,1,−1), (0,0,2.5).
+        let v = [[0.0, 0.0, 0.0], [1.0, -2.0, 2.0], [0.5, 0.0, -2.5]];
+        let u = [[1.0, 1.0, -1.0], [0.0, 0.0, 2.5]];
+        let limits = Limits { max_velocity: Some([2.0, 2.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+        let r = limit_reports_of([3.0, 3.0, 2.0], &limits, 2, 0.5, |k| v[k], |k| u[k]);
+        assert_eq!(
+            r.iter().map(|r| r.name).collect::<Vec<_>>(),
+            ["max_accel", "max_velocity", "max_speed", "max_accel_norm"]
+        );
+        assert_eq!((r[0].reached, r[0].fraction, r[0].time), (LimitValue::PerAxis([1.0, 1.0, 2.5]), 1.25, 0.5));
+        assert_eq!((r[1].reached, r[1].fraction, r[1].time), (LimitValue::PerAxis([1.0, 2.0, 2.5]), 1.25, 1.0));
+        assert_eq!((r[2].reached, r[2].time), (LimitValue::Norm(3.0), 0.5), "|(1, −2, 2)| = 3");
+        assert!(r[2].held() && !r[1].held() && !r[3].held());
+        assert_eq!((r[3].reached, r[3].time), (LimitValue::Norm(2.5), 0.5));
+        assert_eq!(limits.velocity_violation(&[1.0, 2.0, 2.0]), None, "on the limits is within them");
+        assert_eq!(limits.velocity_violation(&[1.5, 2.0, 2.0]), Some(("limits.max_speed", 10.25f64.sqrt(), 3.0)));
+        assert_eq!(limits.velocity_violation(&[0.0, 0.0, -2.5]), Some(("limits.max_velocity", 2.5, 2.0)));
+    }
+
+    #[test]
+    fn clip_control_projects_onto_the_box_then_onto_the_norm_ball() {
+        let mut u = [3.0, -4.0, 0.5];
+        clip_control(&mut u, &[2.0, 5.0, 1.0], None);
+        assert_eq!(u, [2.0, -4.0, 0.5], "the box alone");
+        clip_control(&mut u, &[2.0, 5.0, 1.0], Some(4.5));
+        assert_eq!(u, [2.0, -4.0, 0.5].map(|x| x * (4.5 / 20.25f64.sqrt())), "scaled along itself onto |u| = 4.5");
+        assert!((norm(&u) - 4.5).abs() <= 4.5 * f64::EPSILON);
+        let mut inside = [0.3, 0.4];
+        clip_control(&mut inside, &[1.0, 1.0], Some(0.5));
+        assert_eq!(inside, [0.3, 0.4], "on or inside both: untouched");
     }
 }

@@ -14,6 +14,7 @@
 //! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i), the weights through [`Weights::on_grid`] as in 2D.
 
 use crate::model::cost::axis_factor;
+use crate::model::limits::{Limits, clip_control};
 use crate::model::problem::{SolverSettings, Weights};
 
 /// An axis-aligned box, `min < max` on every axis.
@@ -90,8 +91,9 @@ pub fn box_penalty<const D: usize>(alpha: f64, b: &Aabb<D>, p: [f64; D]) -> BoxP
     BoxPenalty { value, gradient, hessian }
 }
 
-/// A validated problem in `D` dimensions (only multiple shooting, one penalty sample per
-/// interval at the knot, and the `limits.max_accel` box: what a 3D config may ask for).
+/// A validated problem in `D` dimensions (only multiple shooting and one penalty sample per
+/// interval at the knot: what a 3D config may ask for), with the `limits.max_accel` box and the
+/// other hard limits of `model::limits`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpatialProblem<const D: usize> {
     pub steps: usize,
@@ -101,6 +103,8 @@ pub struct SpatialProblem<const D: usize> {
     pub goal_position: [f64; D],
     pub goal_velocity: [f64; D],
     pub max_accel: [f64; D],
+    /// `limits.max_velocity`, `limits.max_speed`, `limits.max_accel_norm`.
+    pub limits: Limits<D>,
     pub weights: Weights,
     pub obstacles: Vec<Aabb<D>>,
     pub alpha: f64,
@@ -326,6 +330,19 @@ impl<const D: usize> SpatialProblem<D> {
             };
             put(2.0 * w.terminal + penalty);
         }
+    }
+
+    /// Makes a solver's result exactly feasible, as the planar `strategy::solve` does: every
+    /// control projected onto the acceleration limits (`limits::clip_control`: the `max_accel`
+    /// box, then the `max_accel_norm` ball, both of which Ipopt meets only to its tolerances),
+    /// x_0 set to the start and the states rolled out from the controls ([`Self::roll_out`]).
+    pub fn make_exactly_feasible(&self, z: &mut [f64]) {
+        for k in 0..self.steps {
+            let u = Self::control_index(k);
+            clip_control(&mut z[u..u + D], &self.max_accel, self.limits.max_accel_norm);
+        }
+        z[..2 * D].copy_from_slice(&self.start_state());
+        self.roll_out(z);
     }
 
     /// Rolls the controls of `z` out from its x_0 with the exact zero-order-hold motion,
@@ -710,6 +727,7 @@ mod tests {
             goal_position: [0.0; 3],
             goal_velocity: [0.0; 3],
             max_accel: [1.0; 3],
+            limits: Default::default(),
             weights: Weights { control: 1.0, smoothness: 1.0, terminal: 1.0, obstacle: 1.0, scale: Default::default() },
             obstacles: vec![Aabb { min: [-1.0, -1.0, 2.0], max: [1.0, 1.0, 3.0] }],
             alpha: 10.0,

@@ -4,7 +4,7 @@
 use crate::model::cost::cost_terms;
 use crate::model::dynamics::Dynamics;
 use crate::model::guess::bang_bang_guess;
-use crate::model::limits::norm;
+use crate::model::limits::clip_control;
 use crate::model::problem::{Formulation, Problem};
 use crate::model::trajectory::{CONTROL_DIM, Trajectory, control_index, roll_out};
 use crate::solver::options::{check_options_usable, ipopt_options};
@@ -57,18 +57,9 @@ pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solut
 /// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
 fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
     for k in 0..problem.steps {
+        // Onto the box and the acceleration-norm ball, which Ipopt meets only to its tolerance.
         let j = control_index(k);
-        for c in 0..CONTROL_DIM {
-            z[j + c] = z[j + c].clamp(-problem.max_accel[c], problem.max_accel[c]);
-        }
-        // Likewise onto the acceleration-norm ball, which Ipopt meets only to its tolerance.
-        if let Some(a) = problem.limits.max_accel_norm {
-            let u = &mut z[j..j + CONTROL_DIM];
-            let n = norm(u);
-            if n > a {
-                u.iter_mut().for_each(|x| *x *= a / n);
-            }
-        }
+        clip_control(&mut z[j..j + CONTROL_DIM], &problem.max_accel, problem.limits.max_accel_norm);
     }
     roll_out(&Dynamics::new(problem.dt), &problem.start, problem.steps, z);
 }
@@ -76,6 +67,7 @@ fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::limits::norm;
     use crate::model::trajectory::{state_index, variable_count};
     use crate::transcription::single_shooting::{MAX_SINGLE_SHOOTING_STEPS, SingleShootingError};
 

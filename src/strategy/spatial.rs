@@ -1,7 +1,8 @@
 //! Solving a 3D problem: the seed guess alone (`bang-bang`) or, with `multi-start`, the seed
 //! guess and polyline detours passing each of the boxes nearest the straight line left, right,
-//! over or under; every start is solved, rolled out exactly from the start state and measured,
-//! and the best is chosen deterministically.
+//! over or under; every start is solved, made exactly feasible (its controls projected onto the
+//! acceleration limits, its states rolled out from the start state) and measured, and the best is
+//! chosen deterministically.
 
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -79,8 +80,7 @@ pub fn plan_spatial(
         }
         let outcome = crate::solver::solve_nlp(&nlp, options, &mut z, stop, deadline)?;
         stopped = outcome.stopped;
-        z[..6].copy_from_slice(&problem.start_state());
-        problem.roll_out(&mut z);
+        problem.make_exactly_feasible(&mut z);
         let clearance = problem.exact_path_clearance(&z).map_or(f64::INFINITY, |c| c.0);
         let reached = goal_reached(&z);
         starts.push(SpatialStart { guess, cost: problem.cost(&z), z, outcome, clearance, goal_reached: reached });
@@ -263,6 +263,7 @@ mod tests {
             goal_position: [10.0, 0.0, 1.0],
             goal_velocity: [0.0; 3],
             max_accel: [3.0; 3],
+            limits: Default::default(),
             weights: Weights { control: 1.0, smoothness: 1.0, terminal: 1.0, obstacle: 1.0, scale: Default::default() },
             obstacles,
             alpha: 10.0,

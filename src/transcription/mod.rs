@@ -1,7 +1,9 @@
 //! Transcriptions of the problem into an NLP for the solver: the `Nlp` trait (in `nlp`) and its
 //! two implementations, multiple shooting (`nlp::MultipleShooting`) and single shooting, and multiple
-//! shooting for a problem in any dimension (`spatial::SpatialShooting`, what 3D is solved with).
+//! shooting for a problem in any dimension (`spatial::SpatialShooting`, what 3D is solved with);
+//! the hard limits as bounds and rows of either multiple shooting (`limit_rows`).
 
+pub(crate) mod limit_rows;
 pub mod nlp;
 pub mod single_shooting;
 pub mod spatial;

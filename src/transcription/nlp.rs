@@ -5,22 +5,16 @@
 //! bounds |a_i| ≤ max_accel_i and, with `limits.max_velocity`, |v_{k,i}| ≤ max_velocity_i on the
 //! states x_1..x_N; objective J from `cost`.
 //!
-//! The nonlinear limits (`model::limits`) follow the dynamics rows, in this order:
-//! - `limits.max_speed` = s: one row per knot k = 1..N, c_k = |v_k|²/s² ≤ 1;
-//! - `limits.max_accel_norm` = a: one row per control k = 0..N−1, c_k = |u_k|²/a² ≤ 1.
-//!
-//! Dividing by the limit's square makes each row dimensionless (its multiplier, the violation
-//! Ipopt measures and its bound relaxation are all relative to the limit). Their Jacobian rows
-//! are 2v_k/s² and 2u_k/a² (after the dynamics' constant entries, which stay exactly as without
-//! limits), their Hessians 2/s² and 2/a² on the diagonal of v_k and u_k, times the row's
-//! multiplier λ in the Hessian of the Lagrangian. Diagonal entries the cost's layout already has
-//! (every u_k, v_N) are shared; the others (v_1..v_{N−1} when S = 1) follow the cost's entries.
+//! The nonlinear limits (`limits.max_speed`, `limits.max_accel_norm`) follow the dynamics rows,
+//! with their Jacobian after the dynamics' constant entries and their curvature after the cost's
+//! Hessian pattern, as `limit_rows` lays them out for any dimension.
 
 use crate::model::cost;
 use crate::model::dynamics::Dynamics;
 use crate::model::kinematics::VELOCITY;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{CONTROL_DIM, DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::transcription::limit_rows::{self, LimitRows};
 
 /// Constraint-Jacobian entries per step: the identity on x_{k+1} (`STATE_DIM`), A's diagonal and
 /// its dt entries (`STATE_DIM` + `DIM`) and B's h and dt entries (`STATE_DIM`). The initial
@@ -57,65 +51,8 @@ pub struct MultipleShooting<'p> {
     /// (row, column, value) of the constant constraint Jacobian (the dynamics rows).
     jacobian: Vec<(i32, i32, f64)>,
     hessian: cost::HessianLayout,
-    /// The nonlinear limit rows after the dynamics rows (see the module docs).
-    limits: LimitRows,
-}
-
-/// Rows of one norm limit, c_k = |w_k|²/bound² ≤ 1 for the DIM-vector w_k at `first(k)`.
-struct NormRows {
-    /// 1 / bound².
-    scale: f64,
-    /// Index in z of each row's first vector component, in row order.
-    first: Vec<usize>,
-    /// Each row's Hessian slots (the diagonal of its vector), in row order.
-    slots: Vec<[usize; DIM]>,
-}
-
-/// The nonlinear limits' rows and the Hessian entries they add to the cost's layout.
-struct LimitRows {
-    /// `limits.max_speed` then `limits.max_accel_norm`, when configured.
-    norms: Vec<NormRows>,
-    /// The cost's Hessian pattern followed by the diagonal entries only the limits need.
-    hessian_rows: Vec<i32>,
-    hessian_cols: Vec<i32>,
-}
-
-impl LimitRows {
-    fn new(problem: &Problem, layout: &cost::HessianLayout) -> LimitRows {
-        let n = problem.steps;
-        let (mut hessian_rows, mut hessian_cols) = (layout.rows.clone(), layout.cols.clone());
-        let mut slot_of: std::collections::HashMap<(i32, i32), usize> =
-            hessian_rows.iter().zip(&hessian_cols).enumerate().map(|(e, (&r, &c))| ((r, c), e)).collect();
-        let mut norm_rows = |bound: f64, first: Vec<usize>| {
-            let slots = first
-                .iter()
-                .map(|&i| {
-                    std::array::from_fn(|c| {
-                        let at = (i + c) as i32;
-                        *slot_of.entry((at, at)).or_insert_with(|| {
-                            hessian_rows.push(at);
-                            hessian_cols.push(at);
-                            hessian_rows.len() - 1
-                        })
-                    })
-                })
-                .collect();
-            NormRows { scale: 1.0 / (bound * bound), first, slots }
-        };
-        let mut norms = Vec::new();
-        if let Some(s) = problem.limits.max_speed {
-            norms.push(norm_rows(s, (1..=n).map(|k| state_index(k) + VELOCITY).collect()));
-        }
-        if let Some(a) = problem.limits.max_accel_norm {
-            norms.push(norm_rows(a, (0..n).map(control_index).collect()));
-        }
-        const { assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components") };
-        LimitRows { norms, hessian_rows, hessian_cols }
-    }
-
-    fn rows(&self) -> usize {
-        self.norms.iter().map(|r| r.first.len()).sum()
-    }
+    /// The nonlinear limit rows after the dynamics rows (see `limit_rows`).
+    limits: LimitRows<DIM>,
 }
 
 impl<'p> MultipleShooting<'p> {
@@ -145,7 +82,10 @@ impl<'p> MultipleShooting<'p> {
             }
         }
         let hessian = cost::HessianLayout::new(problem.steps, problem.samples_per_step);
-        let limits = LimitRows::new(problem, &hessian);
+        const { assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components") };
+        let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
+        let limits =
+            LimitRows::new(&problem.limits, problem.steps, |k| state_index(k) + VELOCITY, control_index, cost_pattern);
         MultipleShooting { problem, dynamics, jacobian, hessian, limits }
     }
 
@@ -169,11 +109,11 @@ impl Nlp for MultipleShooting<'_> {
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + DIM * self.limits.rows()
+        self.jacobian.len() + self.limits.jacobian_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
-        self.limits.hessian_rows.len()
+        self.limits.hessian_pattern().0.len()
     }
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -186,24 +126,15 @@ impl Nlp for MultipleShooting<'_> {
                 upper[i + c] = self.problem.max_accel[c];
             }
         }
-        if let Some(bound) = self.problem.limits.max_velocity {
-            // x_0 is fixed by g_0 (and its velocity checked against the limit by the config).
-            for k in 1..=self.problem.steps {
-                let i = state_index(k) + VELOCITY;
-                for c in 0..DIM {
-                    lower[i + c] = -bound[c];
-                    upper[i + c] = bound[c];
-                }
-            }
-        }
+        let velocity = |k| state_index(k) + VELOCITY;
+        limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity, lower, upper);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         let dynamics = STATE_DIM * (self.problem.steps + 1);
         lower[..dynamics].fill(0.0);
         upper[..dynamics].fill(0.0);
-        lower[dynamics..].fill(-INFINITE_BOUND);
-        upper[dynamics..].fill(1.0);
+        self.limits.bounds(&mut lower[dynamics..], &mut upper[dynamics..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -228,13 +159,7 @@ impl Nlp for MultipleShooting<'_> {
                 g[row + i] = next[i] - predicted[i];
             }
         }
-        let mut row = STATE_DIM * (self.problem.steps + 1);
-        for rows in &self.limits.norms {
-            for &i in &rows.first {
-                g[row] = rows.scale * x[i..i + DIM].iter().map(|w| w * w).sum::<f64>();
-                row += 1;
-            }
-        }
+        self.limits.values(x, &mut g[STATE_DIM * (self.problem.steps + 1)..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -242,54 +167,28 @@ impl Nlp for MultipleShooting<'_> {
             rows[e] = r;
             cols[e] = c;
         }
-        let (mut e, mut row) = (self.jacobian.len(), STATE_DIM * (self.problem.steps + 1));
-        for norm in &self.limits.norms {
-            for &i in &norm.first {
-                for c in 0..DIM {
-                    rows[e] = row as i32;
-                    cols[e] = (i + c) as i32;
-                    e += 1;
-                }
-                row += 1;
-            }
-        }
+        let e = self.jacobian.len();
+        self.limits.jacobian_structure(STATE_DIM * (self.problem.steps + 1), &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
             *v = value;
         }
-        let mut e = self.jacobian.len();
-        for norm in &self.limits.norms {
-            for &i in &norm.first {
-                for c in 0..DIM {
-                    values[e] = 2.0 * norm.scale * x[i + c];
-                    e += 1;
-                }
-            }
-        }
+        self.limits.jacobian_values(x, &mut values[self.jacobian.len()..]);
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
-        rows.copy_from_slice(&self.limits.hessian_rows);
-        cols.copy_from_slice(&self.limits.hessian_cols);
+        let (r, c) = self.limits.hessian_pattern();
+        rows.copy_from_slice(r);
+        cols.copy_from_slice(c);
     }
 
     fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
         // The dynamics are linear: only the objective and the limits have curvature.
-        let (cost_part, extra) = values.split_at_mut(self.hessian.nonzeros());
+        let cost_part = &mut values[..self.hessian.nonzeros()];
         cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, cost_part);
-        extra.fill(0.0);
-        let mut row = STATE_DIM * (self.problem.steps + 1);
-        for norm in &self.limits.norms {
-            for slots in &norm.slots {
-                let curvature = 2.0 * norm.scale * lambda[row];
-                for &slot in slots {
-                    values[slot] += curvature;
-                }
-                row += 1;
-            }
-        }
+        self.limits.add_curvature(&lambda[STATE_DIM * (self.problem.steps + 1)..], values);
     }
 }
 

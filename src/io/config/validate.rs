@@ -5,7 +5,7 @@ use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
 use crate::model::clearance::Rect;
 use crate::model::kinematics::{DIM, VELOCITY};
-use crate::model::limits::{Limits, norm, velocity_violation};
+use crate::model::limits::{Limits, norm};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
     Strategy, Weights,
@@ -80,7 +80,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
     let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
-    other_limits::<3>(loc, &raw.limits, &start_velocity)?;
+    let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
     let weights = weights(loc, &raw.weights)?;
     penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
     let obstacles: Vec<Aabb<3>> =
@@ -124,6 +124,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         goal_position,
         goal_velocity,
         max_accel,
+        limits,
         weights,
         obstacles,
         alpha,
@@ -141,14 +142,11 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     }))
 }
 
-/// The keys a 3D config may not set yet, each refused by name (exit 2): the limits beyond the
-/// `limits.max_accel` box, more than one penalty sample per interval, `ensure_clearance`, the
-/// single shooting, the `"global"` route search (planar for now).
+/// The keys a 3D config may not set yet, each refused by name (exit 2): more than one penalty
+/// sample per interval, `ensure_clearance`, the single shooting, the `"global"` route search
+/// (planar for now).
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
     let given = [
-        ("limits.max_velocity", raw.limits.max_velocity.is_some()),
-        ("limits.max_speed", raw.limits.max_speed.is_some()),
-        ("limits.max_accel_norm", raw.limits.max_accel_norm.is_some()),
         ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
         ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
         ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
@@ -157,9 +155,9 @@ fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigErr
     match given.iter().find(|(_, set)| *set) {
         Some((key, _)) => Err(loc.invalid(
             key,
-            "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use the \
-             limits.max_accel box, one penalty sample per interval, the bang-bang guess and multiple \
-             shooting: remove the key, or plan in 2D",
+            "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use one \
+             penalty sample per interval, the bang-bang or multi-start guess and multiple shooting: \
+             remove the key, or plan in 2D",
         )),
         None => Ok(()),
     }
@@ -574,18 +572,12 @@ fn per_axis_limit<const D: usize>(
 /// and a start velocity within them (no solve can change it).
 fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
     let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
-    let (max_velocity, max_speed, max_accel_norm) = other_limits(loc, raw, &v)?;
-    Ok(Limits { max_velocity, max_speed, max_accel_norm })
+    other_limits(loc, raw, &v)
 }
 
 /// `limits.max_velocity` (per axis, `D` of them), `limits.max_speed` and
 /// `limits.max_accel_norm`, checked as [`limits`] describes against the start velocity `v`.
-#[allow(clippy::type_complexity)]
-fn other_limits<const D: usize>(
-    loc: &Locator<'_>,
-    raw: &RawLimits,
-    v: &[f64; D],
-) -> Result<(Option<[f64; D]>, Option<f64>, Option<f64>), ConfigError> {
+fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]) -> Result<Limits<D>, ConfigError> {
     let max_velocity = match &raw.max_velocity {
         Some(value) => Some(per_axis_limit(loc, "limits.max_velocity", value, "v")?),
         None => None,
@@ -598,7 +590,8 @@ fn other_limits<const D: usize>(
     };
     let max_speed = positive("limits.max_speed", raw.max_speed, "m/s")?;
     let max_accel_norm = positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?;
-    if let Some((key, reached, limit)) = velocity_violation(max_velocity, max_speed, v) {
+    let limits = Limits { max_velocity, max_speed, max_accel_norm };
+    if let Some((key, reached, limit)) = limits.velocity_violation(v) {
         let what = if key == "limits.max_speed" { "speed" } else { "largest velocity component" };
         return Err(loc.invalid(
             key,
@@ -611,7 +604,7 @@ fn other_limits<const D: usize>(
             ),
         ));
     }
-    Ok((max_velocity, max_speed, max_accel_norm))
+    Ok(limits)
 }
 
 #[cfg(test)]
@@ -743,9 +736,6 @@ mod tests {
             inside.warnings
         );
         for (line, key) in [
-            ("[limits]\nmax_velocity = 2", "limits.max_velocity"),
-            ("[limits]\nmax_speed = 2", "limits.max_speed"),
-            ("[limits]\nmax_accel_norm = 2", "limits.max_accel_norm"),
             ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
             ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
             ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
@@ -767,6 +757,17 @@ mod tests {
             spatial_text(&[])
         );
         assert!(spatial_of(&spelled).is_ok());
+        // The hard limits are 3D limits, a number meaning the same bound on all three axes.
+        let limited = spatial_of(&spatial_text(&[(
+            "max_accel = [1, 2, 3]",
+            "max_accel = [1, 2, 3]\nmax_velocity = 2\nmax_speed = 2.5\nmax_accel_norm = 1.5",
+        )]))
+        .unwrap();
+        assert_eq!(
+            limited.problem.limits,
+            Limits { max_velocity: Some([2.0; 3]), max_speed: Some(2.5), max_accel_norm: Some(1.5) }
+        );
+        assert_eq!(s.problem.limits, Limits::default());
     }
 
     #[test]

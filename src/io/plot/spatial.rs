@@ -39,7 +39,7 @@ const AXES: [&str; 3] = ["x [m]", "y [m]", "z [m]"];
 /// Renders the picture of `problem` and the trajectory `z` (its states rolled out from the
 /// start) as SVG text. The point marked as the minimum clearance is
 /// [`SpatialProblem::exact_path_clearance`], as in the summary. A `banner` heads the picture in
-/// red as in 2D. There is no speed limit to draw: 3D refuses `limits.max_speed` today.
+/// red as in 2D. The speed panel draws `limits.max_speed`, when configured, dashed.
 pub fn render_spatial_svg(problem: &SpatialProblem<3>, z: &[f64], banner: Option<&str>) -> Result<String, PlotError> {
     if z.len() != problem.variables() {
         return Err(PlotError::LengthMismatch { trajectory: z.len(), problem: problem.variables() });
@@ -63,7 +63,7 @@ pub fn render_spatial_svg(problem: &SpatialProblem<3>, z: &[f64], banner: Option
             let (side_area, speed_area) = rest.split_vertically(heights[1]);
             draw_view(&captioned(&top_area, TITLE_TOP)?, &top)?;
             draw_view(&captioned(&side_area, TITLE_SIDE)?, &side)?;
-            draw_speed(&captioned(&speed_area, TITLE_SPEED)?, &speed, horizon, None)
+            draw_speed(&captioned(&speed_area, TITLE_SPEED)?, &speed, horizon, problem.limits.max_speed)
         };
         draw().map_err(draw_error)?;
         root.present().map_err(draw_error)?;
@@ -195,6 +195,7 @@ mod tests {
             goal_position: [10.0, 1.0, 1.5],
             goal_velocity: [0.0; 3],
             max_accel: [3.0, 3.0, 2.0],
+            limits: Default::default(),
             weights: Weights {
                 control: 0.1,
                 smoothness: 0.5,
