@@ -1,12 +1,16 @@
 //! The model in 3D (`model::spatial`, `transcription::spatial`): exact derivatives (finite
 //! differences and Ipopt's checker), and a solve around a pillar whose states follow the exact
-//! zero-order-hold double integrator and whose path, sampled independently, stays clear.
+//! zero-order-hold double integrator and whose path, sampled independently, stays clear; the hard
+//! limits in 3D (their rows' derivatives, and through the binary: each active, kept by the exact
+//! continuous path of the CSV, exit 4 beyond one, exit 2 for a start beyond one).
 
 mod common;
 use common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem};
+use plan::model::limits::Limits;
 use plan::model::problem::{CostScale, SolverSettings, Weights};
 use plan::model::spatial::{Aabb, SpatialProblem};
 use plan::solver::options::settings_options;
+use plan::transcription::nlp::Nlp;
 use plan::transcription::spatial::SpatialShooting;
 
 /// From (0, 0, 1) to (10, 1, 1.5) at rest in 5 s past a pillar 2 m × 2 m × 6 m in the way.
@@ -333,7 +337,10 @@ fn the_3d_plot_has_a_top_view_a_side_view_and_the_speed_with_the_exact_path_proj
     for text in [TITLE_TOP, TITLE_SIDE, TITLE_SPEED, LEGEND_SPEED, "x [m]", "y [m]", "z [m]", "speed [m/s]"] {
         assert!(svg.contains(text), "the plot lacks `{text}`");
     }
-    assert!(!svg.contains("NOT CONVERGED") && !svg.contains("max_speed"), "converged, and 3D has no speed limit");
+    assert!(
+        !svg.contains("NOT CONVERGED") && !svg.contains("max_speed"),
+        "converged, and the pillar configures no speed limit"
+    );
     let rows: Vec<Vec<f64>> = sandbox
         .read_string("p.csv")
         .lines()
@@ -404,4 +411,333 @@ fn the_3d_plot_is_staged_with_the_csv_and_refuses_to_overwrite_an_input() {
     sandbox.plan(&anyway).expect_code(1).expect_stderr_contains("the trajectory and the plot were written");
     assert!(sandbox.read_string("fail.svg").contains("NOT CONVERGED: MAX_ITERATIONS"));
     assert!(sandbox.exists("fail.csv"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The hard limits in 3D (limits.max_velocity, max_speed, max_accel_norm): derivatives, then
+// through the binary.
+// ---------------------------------------------------------------------------------------------
+
+/// The pillar with every limit configured.
+fn pillar_with_limits() -> SpatialProblem<3> {
+    let mut p = pillar(CostScale::PerStep);
+    p.limits = Limits { max_velocity: Some([2.5, 1.5, 0.75]), max_speed: Some(1.75), max_accel_norm: Some(2.25) };
+    p
+}
+
+#[test]
+fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() {
+    let mut rng = Rng(20261218);
+    let mut short = pillar_with_limits();
+    short.steps = 2;
+    for p in [pillar_with_limits(), short] {
+        let nlp = SpatialShooting::new(&p);
+        let (n, dynamics) = (p.steps, 6 * (p.steps + 1));
+        assert_eq!(nlp.constraints(), dynamics + 2 * n, "a speed row per knot 1..N, an accel row per control");
+        for inside in [true, false] {
+            let z = random_point(&mut rng, &p, inside);
+            let lambda: Vec<f64> = (0..nlp.constraints()).map(|_| rng.uniform(-3.0, 3.0)).collect();
+            let failures = common::lagrangian_derivative_failures(&nlp, &z, 0.7, &lambda);
+            assert!(
+                failures.is_empty(),
+                "N = {n}, inside {inside}: {} mismatch(es), the first:\n{}",
+                failures.len(),
+                failures[..failures.len().min(5)].join("\n")
+            );
+            check_derivatives(&nlp, &z, &format!("3D pillar with limits, N = {n}, inside {inside}"));
+            // The rows are |v_k|²/s² and |u_k|²/a², written out here.
+            let g = common::nlp_constraints(&nlp, &z);
+            let sq = |at: usize| (0..3).map(|i| z[at + i] * z[at + i]).sum::<f64>();
+            for k in 1..=n {
+                let want = sq(SpatialProblem::<3>::state_index(k) + 3) / (1.75 * 1.75);
+                assert!((g[dynamics + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
+            }
+            for k in 0..n {
+                let want = sq(SpatialProblem::<3>::control_index(k)) / (2.25 * 2.25);
+                assert!((g[dynamics + n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
+            }
+        }
+        // The velocity box bounds v_1..v_N (not x_0, fixed by the initial condition), nothing else.
+        let (mut lower, mut upper) = (vec![0.0; p.variables()], vec![0.0; p.variables()]);
+        nlp.variable_bounds(&mut lower, &mut upper);
+        for k in 0..=n {
+            let x = SpatialProblem::<3>::state_index(k);
+            for i in 0..3 {
+                assert_eq!((lower[x + i], upper[x + i]), (-1e19, 1e19), "positions stay free");
+                let want = if k == 0 { 1e19 } else { [2.5, 1.5, 0.75][i] };
+                assert_eq!((lower[x + 3 + i], upper[x + 3 + i]), (-want, want), "v_{k}[{i}]");
+            }
+        }
+        let (mut gl, mut gu) = (vec![0.0; nlp.constraints()], vec![0.0; nlp.constraints()]);
+        nlp.constraint_bounds(&mut gl, &mut gu);
+        assert!(gl[..dynamics].iter().chain(&gu[..dynamics]).all(|&b| b == 0.0));
+        assert!(gl[dynamics..].iter().all(|&l| l <= -1e19) && gu[dynamics..].iter().all(|&u| u == 1.0));
+    }
+    // Without limits the NLP is the one 3D solved before: no rows, the cost's Hessian pattern.
+    let plain = pillar(CostScale::PerStep);
+    let nlp = SpatialShooting::new(&plain);
+    assert_eq!((nlp.constraints(), nlp.hessian_nonzeros()), (6 * 21, plain.hessian_structure().len()));
+}
+
+#[test]
+fn ipopts_derivative_checker_finds_no_error_in_3d_with_the_limits() {
+    // The checker's scene of `ipopts_derivative_checker_finds_no_error_in_3d`, from a point near
+    // the origin with moderate, nonzero velocities and controls, so no limit row is flat.
+    let mut p = pillar_with_limits();
+    p.start_position = [0.0; 3];
+    p.goal_position = [1.0, 0.5, 0.3];
+    p.obstacles = vec![
+        Aabb { min: [-0.08, -0.05, -0.06], max: [0.9, 0.7, 0.8] },
+        Aabb { min: [-1.0, 0.03, -0.5], max: [-0.02, 1.0, 0.5] },
+    ];
+    p.weights.obstacle = 5.0;
+    p.weights.terminal = 6.0;
+    let nlp = SpatialShooting::new(&p);
+    let mut rng = Rng(29);
+    let mut z = vec![0.0; p.variables()];
+    for k in 0..=p.steps {
+        let x = SpatialProblem::<3>::state_index(k);
+        for i in 0..3 {
+            z[x + i] = rng.uniform(-0.1, 0.1);
+            z[x + 3 + i] = rng.uniform(-1.0, 1.0);
+            if k < p.steps {
+                z[SpatialProblem::<3>::control_index(k) + i] = rng.uniform(-1.0, 1.0);
+            }
+        }
+    }
+    assert_ipopt_derivative_checker_passes(&derivative_checker_problem(), &nlp, &mut z);
+}
+
+/// Relative tolerance of a held limit (the README's, `plan::model::limits::LIMIT_TOLERANCE`).
+const LIMIT_TOLERANCE: f64 = 1e-6;
+
+/// The largest values over the exact path of a 3D trajectory CSV, measured here independently
+/// of plan: per-axis |v| and the speed at the knots and at 200 points inside every interval
+/// (v(τ) = v_k + u_k τ), per-axis |a| and |a| of the controls (constant on each interval).
+struct PathMaxima {
+    velocity: [f64; 3],
+    knot_speed: f64,
+    sampled_speed: f64,
+    accel: [f64; 3],
+    accel_norm: f64,
+}
+
+fn path_maxima(rows: &[Vec<f64>], dt: f64) -> PathMaxima {
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let mut m =
+        PathMaxima { velocity: [0.0; 3], knot_speed: 0.0, sampled_speed: 0.0, accel: [0.0; 3], accel_norm: 0.0 };
+    for (k, row) in rows.iter().enumerate() {
+        let v = [row[5], row[6], row[7]];
+        m.knot_speed = m.knot_speed.max(norm(v));
+        for (most, c) in m.velocity.iter_mut().zip(v) {
+            *most = most.max(c.abs());
+        }
+        if k + 1 == rows.len() {
+            break;
+        }
+        let u = [row[8], row[9], row[10]];
+        m.accel_norm = m.accel_norm.max(norm(u));
+        for (most, c) in m.accel.iter_mut().zip(u) {
+            *most = most.max(c.abs());
+        }
+        for j in 0..=200 {
+            let tau = dt * j as f64 / 200.0;
+            let w: [f64; 3] = std::array::from_fn(|i| v[i] + u[i] * tau);
+            m.sampled_speed = m.sampled_speed.max(norm(w));
+            for (most, c) in m.velocity.iter_mut().zip(w) {
+                *most = most.max(c.abs());
+            }
+        }
+    }
+    m
+}
+
+fn read_rows(sandbox: &Sandbox, name: &str) -> Vec<Vec<f64>> {
+    let text = sandbox.read_string(name);
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"));
+    lines.map(|l| l.split(',').map(|c| if c.is_empty() { f64::NAN } else { c.parse().unwrap() }).collect()).collect()
+}
+
+fn json_number(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+fn json_triple(v: &serde_json::Value) -> [f64; 3] {
+    let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    assert_eq!(a.len(), 3, "{v}");
+    [json_number(&a[0]), json_number(&a[1]), json_number(&a[2])]
+}
+
+/// `a` equals `b` to 1e-12 relative (the CSV's numbers against the summary's).
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+}
+
+/// Plans the pillar with `sets`, exit 0; the CSV rows and the summary.
+fn pillar_run(sandbox: &Sandbox, sets: &[&str]) -> (Vec<Vec<f64>>, serde_json::Value) {
+    let config = repo_file("configs/pillar_3d.toml");
+    let mut args = vec!["--config", config.to_str().unwrap(), "-q", "--out", "t.csv", "--summary", "s.json"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    sandbox.plan(&args).expect_code(0).expect_no_panic();
+    (read_rows(sandbox, "t.csv"), sandbox.json("s.json"))
+}
+
+#[test]
+fn every_limit_is_active_in_3d_and_the_exact_path_keeps_it() {
+    let dt = 0.25;
+    // Unlimited, the pillar's optimum peaks at 3.11 m/s (3.09, 1.08, 0.19 per axis) and 2.41 m/s².
+    let sandbox = Sandbox::new();
+    let (rows, summary) = pillar_run(&sandbox, &[]);
+    let free = path_maxima(&rows, dt);
+    let names = |s: &serde_json::Value| s["limits"].as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+    assert_eq!(names(&summary), ["max_accel"], "only the configured limits are reported");
+    let (speed, velocity, accel_norm) = (2.8, [2.8, 0.9, 0.15], 2.0);
+    assert!(free.knot_speed > speed * 1.05, "{}", free.knot_speed);
+    assert!((0..3).all(|i| free.velocity[i] > velocity[i] * 1.05), "{:?}", free.velocity);
+    assert!(free.accel_norm > accel_norm * 1.05, "{}", free.accel_norm);
+    let all = ["limits.max_speed=2.8", "limits.max_velocity=[2.8,0.9,0.15]", "limits.max_accel_norm=2"];
+    // All three at once, over 5.4 s (at 5 s the three together leave the goal 0.09 m off).
+    let together = [all[0], all[1], all[2], "horizon.dt=0.27"];
+    for sets in [&all[0..1], &all[1..2], &all[2..3], &together[..]] {
+        let sandbox = Sandbox::new();
+        let (rows, summary) = pillar_run(&sandbox, sets);
+        let what = format!("{sets:?}");
+        let dt = rows[1][1];
+        let m = path_maxima(&rows, dt);
+        let limits = &summary["limits"];
+        assert_eq!((&summary["converged"], &summary["goal_reached"]), (&true.into(), &true.into()), "{what}");
+        assert_eq!(summary["collision_free"], true, "{what}");
+        // |v(t)| is convex on each interval: no sample inside one beats the knots.
+        assert!(m.sampled_speed <= m.knot_speed * (1.0 + 1e-12), "{what}: {} > {}", m.sampled_speed, m.knot_speed);
+        let reached = json_triple(&limits["max_accel"]["reached_per_axis"]);
+        assert!((0..3).all(|i| close(reached[i], m.accel[i])), "{what}: {reached:?} vs {:?}", m.accel);
+        let mut configured = vec!["max_accel"];
+        if sets.contains(&all[0]) {
+            configured.push("max_speed");
+            let entry = &limits["max_speed"];
+            assert_eq!(json_number(&entry["limit"]), speed);
+            assert!(close(json_number(&entry["reached"]), m.knot_speed), "{what}: {entry}");
+            assert!(m.sampled_speed <= speed * (1.0 + LIMIT_TOLERANCE), "{what}: |v| = {}", m.sampled_speed);
+            assert!(m.knot_speed >= speed * (1.0 - 1e-4), "{what}: max_speed is not active ({})", m.knot_speed);
+        }
+        if sets.contains(&all[1]) {
+            configured.push("max_velocity");
+            let entry = &limits["max_velocity"];
+            assert_eq!(json_triple(&entry["limit_per_axis"]), velocity);
+            let reached = json_triple(&entry["reached_per_axis"]);
+            let mut fraction = 0.0f64;
+            for i in 0..3 {
+                // Linear between knots: the samples inside the intervals add nothing to the knots'.
+                assert!(close(reached[i], m.velocity[i]), "{what}: axis {i}: {} vs {}", reached[i], m.velocity[i]);
+                assert!(m.velocity[i] <= velocity[i] * (1.0 + LIMIT_TOLERANCE), "{what}: |v_{i}| = {}", m.velocity[i]);
+                fraction = fraction.max(m.velocity[i] / velocity[i]);
+            }
+            assert!(fraction >= 1.0 - 1e-4, "{what}: max_velocity is not active ({fraction})");
+            assert!(close(json_number(&entry["fraction"]), fraction), "{what}");
+        }
+        if sets.contains(&all[2]) {
+            configured.push("max_accel_norm");
+            let entry = &limits["max_accel_norm"];
+            assert_eq!(json_number(&entry["limit"]), accel_norm);
+            assert!(close(json_number(&entry["reached"]), m.accel_norm), "{what}: {entry}");
+            // Constant on each interval: the controls are the whole path's accelerations.
+            assert!(m.accel_norm <= accel_norm * (1.0 + LIMIT_TOLERANCE), "{what}: |a| = {}", m.accel_norm);
+            assert!(m.accel_norm >= accel_norm * (1.0 - 1e-4), "{what}: max_accel_norm is not active");
+        }
+        configured.sort_unstable();
+        assert_eq!(names(&summary), configured, "{what}");
+        for name in &configured {
+            assert_eq!(limits[name]["held"], true, "{what}: {name}");
+            assert_eq!(json_number(&limits[name]["relative_tolerance"]), LIMIT_TOLERANCE);
+        }
+        // The CSV is still the exact motion of its controls from the start.
+        for k in 0..rows.len() - 1 {
+            for i in 0..3 {
+                let (p, v, a) = (rows[k][2 + i], rows[k][5 + i], rows[k][8 + i]);
+                assert!((rows[k + 1][2 + i] - (p + v * dt + 0.5 * a * dt * dt)).abs() < 1e-12, "{what}: row {k}");
+                assert!((rows[k + 1][5 + i] - (v + a * dt)).abs() < 1e-12, "{what}: row {k}");
+            }
+        }
+    }
+}
+
+/// Ipopt stopped at its starting point (tolerances loosened until the bang-bang guess counts as
+/// optimal): a converged 3D result beyond limits.max_speed is exit 4, named on stderr, and the
+/// summary's `limits` says it did not hold.
+#[test]
+fn a_converged_3d_result_beyond_a_limit_is_exit_4_and_says_so() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let run = sandbox.plan(&[
+        "--config",
+        config.to_str().unwrap(),
+        "--set",
+        "limits.max_speed=2.5",
+        "--set",
+        "solver.tol=1e3",
+        "--set",
+        "solver.ipopt.constr_viol_tol=1e3",
+        "--set",
+        "solver.ipopt.dual_inf_tol=1e9",
+        "--set",
+        "solver.ipopt.compl_inf_tol=1e9",
+        "--out",
+        "t.csv",
+        "--summary",
+        "s.json",
+    ]);
+    run.expect_code(4)
+        .expect_no_panic()
+        .expect_stderr_contains("plan: error: limits.max_speed: the exact path reaches ");
+    let summary = sandbox.json("s.json");
+    assert_eq!((&summary["converged"], &summary["exit_code"]), (&true.into(), &4.into()));
+    assert_eq!(summary["limits"]["max_speed"]["held"], false);
+    let m = path_maxima(&read_rows(&sandbox, "t.csv"), 0.25);
+    assert!(m.knot_speed > 2.5 * 1.5, "the bang-bang guess is far beyond the limit: {}", m.knot_speed);
+    assert!(close(json_number(&summary["limits"]["max_speed"]["reached"]), m.knot_speed));
+}
+
+#[test]
+fn a_3d_start_velocity_beyond_a_limit_is_exit_2_naming_the_key_with_nothing_written() {
+    let config = repo_file("configs/pillar_3d.toml");
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["start.velocity=[1,2,2]", "limits.max_speed=2.9"],
+            "limits.max_speed",
+            "start.velocity [1.0, 2.0, 2.0] already exceeds it (speed 3 m/s > 2.9 m/s)",
+        ),
+        (
+            &["start.velocity=[0,0,-1]", "limits.max_velocity=[3,3,0.5]"],
+            "limits.max_velocity",
+            "(largest velocity component 1 m/s > 0.5 m/s)",
+        ),
+        (&["limits.max_velocity=[1,1]"], "limits.max_velocity", "an array [vx, vy, vz] of three numbers > 0"),
+        (&["limits.max_accel_norm=0"], "limits.max_accel_norm", "0 is out of range"),
+    ];
+    for (sets, key, message) in cases {
+        let sandbox = Sandbox::new();
+        let mut args = vec!["--config", config.to_str().unwrap(), "--out", "t.csv", "--summary", "s.json"];
+        for s in *sets {
+            args.extend(["--set", s]);
+        }
+        sandbox
+            .plan(&args)
+            .expect_code(2)
+            .expect_no_panic()
+            .expect_stderr_contains(key)
+            .expect_stderr_contains(message);
+        assert!(sandbox.entries().is_empty(), "{sets:?} wrote {:?}", sandbox.entries());
+    }
+}
+
+#[test]
+fn the_3d_plot_draws_the_speed_limit() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let args = ["--config", config.to_str().unwrap(), "-q", "--set", "limits.max_speed=2.8", "--out", "p.csv"];
+    sandbox.plan(&[&args[..], &["--plot", "p.svg"]].concat()).expect_code(0);
+    assert!(sandbox.read_string("p.svg").contains("max_speed = 2.800 m/s"), "the limit in the speed panel's legend");
 }
