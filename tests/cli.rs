@@ -538,7 +538,7 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
         ),
         // A key 3D planning does not support yet is refused by name before solving.
         BadCase::edit(
-            "max_speed_in_3d_not_supported_yet",
+            "ensure_clearance_in_3d_not_supported_yet",
             &[
                 (
                     "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
@@ -550,10 +550,29 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
                 ),
                 ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
                 ("accel = [1.5, 1.5]", "accel = [1.5, 1.5, 0.5]"),
-                ("max_accel = 3.0", "max_accel = 3.0\nmax_speed = 2.0"),
+                ("alpha = 10.0", "alpha = 10.0\nensure_clearance = 0.2"),
+            ],
+            After("ensure_clearance = "),
+            &["penalty.ensure_clearance", "is not supported for 3D problems yet"],
+        ),
+        // The limits are 3D limits: a start beyond one is refused as in 2D, with |v| in 3D.
+        BadCase::edit(
+            "start_beyond_max_speed_in_3d",
+            &[
+                (
+                    "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
+                    "position = [0.0, 0.0, 0.5]\nvelocity = [1.0, 1.0, 1.0]",
+                ),
+                (
+                    "position = [10.0, 8.0]\nvelocity = [0.0, 0.0]",
+                    "position = [10.0, 8.0, 1.0]\nvelocity = [0.0, 0.0, 0.0]",
+                ),
+                ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
+                ("accel = [1.5, 1.5]", "accel = [1.5, 1.5, 0.5]"),
+                ("max_accel = 3.0", "max_accel = 3.0\nmax_speed = 1.5"),
             ],
             After("max_speed = "),
-            &["limits.max_speed", "is not supported for 3D problems yet"],
+            &["limits.max_speed", "start.velocity [1.0, 1.0, 1.0] already exceeds it (speed 1.7320508075688772 m/s"],
         ),
         BadCase::edit(
             "goal_position_one_number",

@@ -434,6 +434,18 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
         let nlp = SpatialShooting::new(&p);
         let (n, dynamics) = (p.steps, 6 * (p.steps + 1));
         assert_eq!(nlp.constraints(), dynamics + 2 * n, "a speed row per knot 1..N, an accel row per control");
+        // The limits add only the diagonals of v_1..v_{N−1} to the cost's pattern (every u_k and
+        // x_N have theirs), after it, with no duplicate entry.
+        assert_eq!(nlp.hessian_nonzeros(), p.hessian_structure().len() + 3 * (n - 1));
+        let nnz = nlp.hessian_nonzeros();
+        let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
+        nlp.hessian_structure(&mut rows, &mut cols);
+        let mut entries: Vec<(i32, i32)> = rows.into_iter().zip(cols).collect();
+        let cost: Vec<(i32, i32)> = p.hessian_structure().iter().map(|&(r, c)| (r as i32, c as i32)).collect();
+        assert_eq!(entries[..cost.len()], cost[..]);
+        entries.sort_unstable();
+        entries.dedup();
+        assert_eq!(entries.len(), nnz, "no duplicate Hessian entries");
         for inside in [true, false] {
             let z = random_point(&mut rng, &p, inside);
             let lambda: Vec<f64> = (0..nlp.constraints()).map(|_| rng.uniform(-3.0, 3.0)).collect();
