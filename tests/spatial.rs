@@ -485,6 +485,36 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
         assert!(gl[..dynamics].iter().chain(&gu[..dynamics]).all(|&b| b == 0.0));
         assert!(gl[dynamics..].iter().all(|&l| l <= -1e19) && gu[dynamics..].iter().all(|&u| u == 1.0));
     }
+    // The limits' curvature, written out: H(λ) − H(0) is λ_k·2/s² on the diagonal of v_k and
+    // λ·2/a² on that of u_k (the dynamics rows' multipliers add nothing: they are linear), so the
+    // checks above are not passing on a Hessian that ignores λ.
+    let p = pillar_with_limits();
+    let nlp = SpatialShooting::new(&p);
+    let z = random_point(&mut rng, &p, false);
+    let lambda: Vec<f64> = (0..nlp.constraints()).map(|_| rng.uniform(-3.0, 3.0)).collect();
+    let (with, without) = (
+        common::full_lagrangian_hessian(&nlp, &z, 0.7, &lambda),
+        common::full_lagrangian_hessian(&nlp, &z, 0.7, &vec![0.0; lambda.len()]),
+    );
+    let (n, dynamics) = (p.steps, 6 * (p.steps + 1));
+    let mut want = vec![0.0; p.variables()];
+    for k in 1..=n {
+        for i in 0..3 {
+            want[SpatialProblem::<3>::state_index(k) + 3 + i] = lambda[dynamics + k - 1] * 2.0 / (1.75 * 1.75);
+        }
+    }
+    for k in 0..n {
+        for i in 0..3 {
+            want[SpatialProblem::<3>::control_index(k) + i] = lambda[dynamics + n + k] * 2.0 / (2.25 * 2.25);
+        }
+    }
+    for r in 0..p.variables() {
+        for c in 0..p.variables() {
+            let expected = if r == c { want[r] } else { 0.0 };
+            let got = with[r][c] - without[r][c];
+            assert!((got - expected).abs() <= 1e-12 * (1.0 + without[r][c].abs()), "({r},{c}): {got} vs {expected}");
+        }
+    }
     // Without limits the NLP is the one 3D solved before: no rows, the cost's Hessian pattern.
     let plain = pillar(CostScale::PerStep);
     let nlp = SpatialShooting::new(&plain);
