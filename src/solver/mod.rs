@@ -12,7 +12,8 @@ use std::time::Instant;
 
 use crate::model::problem::{OptionValue, Problem};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
-use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
+use crate::transcription::INFINITE_BOUND;
+use crate::transcription::nlp::Nlp;
 
 /// One Ipopt solve of `nlp` from `x`, until `stop` is raised or `deadline` passes; in a debug build
 /// through the fault injector when `PLAN_FAULT` asks for one.

@@ -14,7 +14,7 @@
 //! the cost's entries, so a problem without these limits keeps exactly the cost's pattern.
 
 use crate::model::limits::Limits;
-use crate::transcription::nlp::INFINITE_BOUND;
+use crate::transcription::INFINITE_BOUND;
 
 /// Rows of one norm limit, c_k = |w_k|²/bound² ≤ 1 for the D-vector w_k at `first(k)`.
 struct NormRows<const D: usize> {

@@ -14,15 +14,13 @@ use crate::model::dynamics::Dynamics;
 use crate::model::kinematics::VELOCITY;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{CONTROL_DIM, DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
 
 /// Constraint-Jacobian entries per step: the identity on x_{k+1} (`STATE_DIM`), A's diagonal and
 /// its dt entries (`STATE_DIM` + `DIM`) and B's h and dt entries (`STATE_DIM`). The initial
 /// condition adds `STATE_DIM`, so 4 + 14N in all.
 pub(crate) const JACOBIAN_NONZEROS_PER_STEP: usize = 3 * STATE_DIM + DIM;
-
-/// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
-pub(crate) const INFINITE_BOUND: f64 = 1e19;
 
 /// A smooth NLP with exact first and second derivatives, evaluated in place.
 ///

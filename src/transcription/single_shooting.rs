@@ -47,7 +47,8 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{
     CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, roll_out, state_index, variable_count,
 };
-use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
+use crate::transcription::INFINITE_BOUND;
+use crate::transcription::nlp::Nlp;
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against

@@ -7,8 +7,9 @@
 //! dynamics rows, whose curvature is the only part of the Hessian of the Lagrangian beyond the cost's.
 
 use crate::model::spatial::SpatialProblem;
+use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
-use crate::transcription::nlp::{INFINITE_BOUND, Nlp};
+use crate::transcription::nlp::Nlp;
 
 /// The multiple-shooting NLP of a problem in `D` dimensions.
 pub struct SpatialShooting<'p, const D: usize> {
