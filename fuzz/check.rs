@@ -141,6 +141,11 @@ pub fn check_spatial(loaded: &LoadedSpatial) {
     for a in p.max_accel {
         assert!(a.is_finite() && a > 0.0, "max_accel {a} is not a finite number > 0");
     }
+    let l = &p.limits;
+    for v in l.max_velocity.iter().flatten().chain(&l.max_speed).chain(&l.max_accel_norm) {
+        assert!(v.is_finite() && *v > 0.0, "a limit {v} is not a finite number > 0: {l:?}");
+    }
+    assert_eq!(l.velocity_violation(&p.start_velocity), None, "accepted a 3D start velocity beyond a limit");
     let w = &p.weights;
     for (name, v) in
         [("control", w.control), ("smoothness", w.smoothness), ("terminal", w.terminal), ("obstacle", w.obstacle)]

@@ -210,6 +210,9 @@ warm_start_init_point = false
     ("3d-accel-two-axes", BASE3D, ["limits.max_accel=[3,3]"]),
     ("3d-four-numbers", BASE3D, ["start.position=[0,0,0,0]"]),
     ("valid-3d-per-axis", BASE3D, ["limits.max_accel=[3,3,1.5]", "initial_guess.accel=[1,1,0.5]", "goal.velocity=[0,0,-0.5]"]),
+    ("valid-3d-limits", BASE3D, ["limits.max_velocity=[3,2.5,1]", "limits.max_speed=3.2", "limits.max_accel_norm=2"]),
+    ("3d-start-beyond-speed", BASE3D, ["start.velocity=[1,2,2]", "limits.max_speed=2.9"]),
+    ("3d-velocity-limit-two-axes", BASE3D, ["limits.max_velocity=[3,3]"]),
 ]
 
 

@@ -140,6 +140,10 @@ fn crafted_cases_end_as_expected() {
         ("3d-goal-two-numbers", Verdict::Rejected("Invalid")),
         ("3d-accel-two-axes", Verdict::Rejected("Invalid")),
         ("3d-four-numbers", Verdict::Rejected("Invalid")),
+        // The hard limits in 3D: accepted, a start beyond one refused, a 2-axis velocity box refused.
+        ("valid-3d-limits", Verdict::Accepted3d),
+        ("3d-start-beyond-speed", Verdict::Rejected("Invalid")),
+        ("3d-velocity-limit-two-axes", Verdict::Rejected("Invalid")),
     ];
     for (suffix, want) in expected {
         assert_eq!(by_suffix(suffix), want, "corpus entry *-{suffix}.in");

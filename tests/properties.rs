@@ -945,6 +945,7 @@ fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spati
             goal_position: p1,
             goal_velocity: v1,
             max_accel,
+            limits: Default::default(),
             weights,
             obstacles,
             alpha,
