@@ -1,9 +1,10 @@
 //! A run of a 3D config (`start.position = [x, y, z]`): the flags 3D planning supports checked
 //! first (the others refused by name, exit 2), then the 2D run's order of work and its pieces
 //! (`run`): `--print-config`, the input checks and `--check`, the solve from the per-axis seed
-//! guess, the states rolled out from the start, the clearance of knots and exact path,
-//! `--compare` and the requirements, and the CSV, the plot, the Crazyflie export, the compare
-//! report and the summary staged and published together.
+//! guess (or the starts of multi-start or global), the states rolled out from the start, the
+//! clearance of knots and exact path, the limits (a limit the exact path exceeds is exit 4, as in
+//! 2D), `--compare` and the requirements, and the CSV, the plot, the Crazyflie export, the
+//! compare report and the summary staged and published together.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -20,7 +21,7 @@ use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
-use crate::cli::requirements::Asks;
+use crate::cli::requirements::{Asks, limit_excess, limit_key};
 use crate::cli::run;
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
@@ -120,7 +121,18 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     summary.chosen_start = plan.chosen;
     (summary.route_search, summary.routes) = plan::io::spatial::spatial_routes_json(&plan);
     summary.warnings = warnings;
-    let findings = summary.findings();
+    let mut findings = summary.findings();
+    // As in 2D: a configured hard limit beyond `max_accel` is a requirement of every run (exit 4
+    // when the exact path exceeds it); `max_accel`, a bound Ipopt keeps, is a finding if broken.
+    let mut failed_requirements = Vec::new();
+    for r in summary.limits.0.iter().filter(|r| !r.held()) {
+        let text = format!("{}: {}", limit_key(r.name), limit_excess(r));
+        if r.name != "max_accel" {
+            failed_requirements.push(text);
+        } else if converged {
+            findings.push(text);
+        }
+    }
     summary.warnings.extend(findings.iter().cloned());
     let write_trajectory = converged || cli.write_failed;
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
@@ -136,7 +148,6 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         summary.compare = Some(compare::compare(&rows, reference, tolerances).of_trajectory_written(write_trajectory));
     }
     let asks = Asks::of(cli);
-    let mut failed_requirements = Vec::new();
     if let Some(search) = summary.route_search.as_ref().filter(|r| !r.connected) {
         // 3D has no penalty.ensure_clearance to set the margin with.
         let from = "the default, a quarter of the shortest box side";

@@ -1,7 +1,8 @@
 //! The outputs of a 3D plan: the trajectory CSV rows (`k,t,px,py,pz,vx,vy,vz,ax,ay,az`, the
 //! planar format with a z column per quantity; what is written is what `--compare` compares)
-//! and the summary JSON (a subset of the planar summary's
-//! fields, with `dimension: 3`, the starts and where the path comes closest).
+//! and the summary JSON (a subset of the planar summary's fields, with `dimension: 3`, the
+//! starts, where the path comes closest, the `limits` object of the planar summary with
+//! 3-vectors, and with `"global"` the routes).
 
 use std::io::{self, Write};
 
@@ -10,7 +11,8 @@ use serde::Serialize;
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::format_float;
-use crate::io::summary::{RouteJson, RouteSearchJson};
+use crate::io::summary::{LimitReports, RouteJson, RouteSearchJson};
+use crate::model::limits::limit_reports_of;
 use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
 use crate::strategy::spatial::SpatialPlan;
@@ -209,6 +211,8 @@ pub struct SpatialSummary {
     pub path_clearance_time: f64,
     #[serde(serialize_with = "numbers")]
     pub path_clearance_position: Vec<f64>,
+    /// Each configured limit and the largest value the exact path reaches against it (as in 2D).
+    pub limits: LimitReports<3>,
     pub trajectory_written: bool,
     /// `--compare`'s result, as in the 2D summary (absent without `--compare`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -258,6 +262,14 @@ impl SpatialSummary {
             Some((distance, time, position)) => (distance, time, position.to_vec()),
             None => (f64::INFINITY, 0.0, Vec::new()),
         };
+        let limits = LimitReports(limit_reports_of(
+            problem.max_accel,
+            &problem.limits,
+            n,
+            problem.dt,
+            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::state_index(k) + 3 + i]),
+            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::control_index(k) + i]),
+        ));
         SpatialSummary {
             schema_version: 1,
             dimension: 3,
@@ -278,6 +290,7 @@ impl SpatialSummary {
             path_clearance,
             path_clearance_time: time,
             path_clearance_position: position,
+            limits,
             trajectory_written: false,
             compare: None,
             starts: Vec::new(),

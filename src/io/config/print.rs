@@ -4,7 +4,6 @@ use std::path::Path;
 
 use crate::io::crazyflie::ExportSettings;
 use crate::io::overrides::printable;
-use crate::model::limits::Limits;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
@@ -59,8 +58,8 @@ struct Resolved<'a> {
     goal: (&'a [f64], &'a [f64]),
     goal_tolerances: (f64, f64),
     max_accel: &'a [f64],
-    /// The optional `[limits]` keys (2D; a 3D problem has the `max_accel` box only).
-    limits: Option<&'a Limits>,
+    /// The optional `[limits]` keys: `max_velocity` (D numbers), `max_speed`, `max_accel_norm`.
+    limits: (Option<&'a [f64]>, Option<f64>, Option<f64>),
     weights: &'a Weights,
     /// Each obstacle's `min` and `max`.
     obstacles: Vec<(&'a [f64], &'a [f64])>,
@@ -104,7 +103,7 @@ impl<'a> Resolved<'a> {
             goal: (&goal[..2], &goal[2..]),
             goal_tolerances: (*goal_tolerance, *goal_velocity_tolerance),
             max_accel,
-            limits: Some(limits),
+            limits: (limits.max_velocity.as_ref().map(|v| &v[..]), limits.max_speed, limits.max_accel_norm),
             weights,
             obstacles: obstacles.iter().map(|o| (&o.min[..], &o.max[..])).collect(),
             alpha: *alpha,
@@ -127,6 +126,7 @@ impl<'a> Resolved<'a> {
             goal_position,
             goal_velocity,
             max_accel,
+            limits,
             weights,
             obstacles,
             alpha,
@@ -142,7 +142,7 @@ impl<'a> Resolved<'a> {
             goal: (goal_position, goal_velocity),
             goal_tolerances: (loaded.goal_tolerance, loaded.goal_velocity_tolerance),
             max_accel,
-            limits: None,
+            limits: (limits.max_velocity.as_ref().map(|v| &v[..]), limits.max_speed, limits.max_accel_norm),
             weights,
             obstacles: obstacles.iter().map(|o| (&o.min[..], &o.max[..])).collect(),
             alpha: *alpha,
@@ -180,13 +180,8 @@ fn render(
         num(r.goal_tolerances.0),
         num(r.goal_tolerances.1)
     ));
-    match r.limits {
-        Some(limits) => {
-            line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
-            limit_lines(&mut line, limits);
-        }
-        None => line(format!("[limits]\nmax_accel = {}\n", vector(r.max_accel))),
-    }
+    line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
+    limit_lines(&mut line, r.limits);
     let scale = match scale {
         CostScale::PerStep => "per-step",
         CostScale::PerSecond => "per-second",
@@ -234,18 +229,18 @@ fn export_table(t: &mut String, export: &ExportSettings, dimension: usize) {
 }
 
 /// The optional `[limits]` keys, each written or noted as not set, then the table's blank line.
-fn limit_lines(line: &mut impl FnMut(String), limits: &Limits) {
-    let Limits { max_velocity, max_speed, max_accel_norm } = limits;
+fn limit_lines(line: &mut impl FnMut(String), limits: (Option<&[f64]>, Option<f64>, Option<f64>)) {
+    let (max_velocity, max_speed, max_accel_norm) = limits;
     line(match max_velocity {
-        Some(v) => format!("max_velocity = [{}]", v.map(num).join(", ")),
+        Some(v) => format!("max_velocity = [{}]", v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", ")),
         None => "# max_velocity: not set (no per-axis velocity bound)".into(),
     });
     line(match max_speed {
-        Some(s) => format!("max_speed = {}", num(*s)),
+        Some(s) => format!("max_speed = {}", num(s)),
         None => "# max_speed: not set (no speed bound)".into(),
     });
     line(match max_accel_norm {
-        Some(a) => format!("max_accel_norm = {}\n", num(*a)),
+        Some(a) => format!("max_accel_norm = {}\n", num(a)),
         None => "# max_accel_norm: not set (no acceleration-norm bound)\n".into(),
     });
 }
