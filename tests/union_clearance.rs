@@ -1,5 +1,5 @@
 //! Clearance to the union of the obstacles through the real binary (issue 8, A2): touching or
-//! overlapping rectangles are one solid block, so a path along a shared face or through an
+//! overlapping rectangles (and, in 3D, boxes) are one solid block, so a path along a shared face or through an
 //! overlap is reported at its true depth, and `--require-clearance` sees it.
 
 mod common;
@@ -149,4 +149,26 @@ fn a_start_on_the_shared_face_is_warned_as_inside() {
         warnings.iter().any(|w| w.contains("start.position [10.0, 0.0] is inside obstacle")),
         "no start-inside warning for a point on a shared face: {warnings:?}"
     );
+}
+
+/// In 3D as in 2D: two boxes stacked (z in [0, 1] and [1, 2] over a 4 m x 4 m footprint) and a
+/// straight path along the face they share (z = 1, the seed guess from start to goal at that
+/// height) is inside the union, 1 m deep (its top and bottom), though each box alone says 0:
+/// reported as a collision, and `--require-clearance 0` fails.
+#[test]
+fn a_3d_path_along_the_face_two_stacked_boxes_share_collides_one_metre_deep() {
+    let config = "[horizon]\nsteps = 8\ndt = 0.5\n[start]\nposition = [-1.0, 2.0, 1.0]\nvelocity = [1.5, 0.0, 0.0]\n\
+                  [goal]\nposition = [5.0, 2.0, 1.0]\nvelocity = [1.5, 0.0, 0.0]\n[limits]\nmax_accel = 3.0\n\
+                  [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 0.0\n\
+                  [initial_guess]\naccel = [0.0, 0.0, 0.0]\n\
+                  [[obstacles]]\nmin = [0.0, 0.0, 0.0]\nmax = [4.0, 4.0, 1.0]\n\
+                  [[obstacles]]\nmin = [0.0, 0.0, 1.0]\nmax = [4.0, 4.0, 2.0]\n";
+    // With no obstacle weight the optimum is the straight line at 1.5 m/s: along the seam.
+    let (_, run, s) = run(config, &["--require-clearance", "0"]);
+    run.expect_code(4).expect_no_panic();
+    assert_eq!(s["collision_free"], false, "{s:#}");
+    assert!((num(&s, "path_clearance") + 1.0).abs() < 1e-6, "path clearance {}", num(&s, "path_clearance"));
+    assert!((num(&s, "knot_clearance") + 1.0).abs() < 1e-9, "knot clearance {}", num(&s, "knot_clearance"));
+    let z = s["path_clearance_position"][2].as_f64().unwrap();
+    assert!((z - 1.0).abs() < 1e-6, "on the seam: {}", s["path_clearance_position"]);
 }

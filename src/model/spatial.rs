@@ -359,15 +359,79 @@ impl<const D: usize> SpatialProblem<D> {
         }
     }
 
-    /// The smallest signed distance from `p` to a box (None without boxes). Outside every box it
-    /// is exactly the distance to their union. Inside a box it is negative (0 on a face), minus
-    /// the depth in the deepest box holding `p`: the sign says "collision" exactly, but where
-    /// boxes overlap or touch the magnitude is only a lower bound on the depth in the union
-    /// (the planar `clearance` module measures the union exactly; this does not yet).
+    /// The signed distance from `p` to the union of the boxes (None without boxes): outside, the
+    /// distance to the nearest box; inside, minus the depth in the union, the distance to the
+    /// nearest point of free space (0 on the union's boundary). A point on the face two boxes
+    /// share is inside the union, not on its boundary. The depth is exact for clusters (boxes
+    /// touching or overlapping, transitively) of up to [`MAX_EXACT_UNION_CLUSTER`] boxes: the
+    /// cluster's coordinates cut space into cells each inside some box or outside all, and the
+    /// depth is the distance to the nearest free cell. In a larger cluster it is the depth in the
+    /// deepest box holding `p`, a lower bound (the sign stays exact).
     pub fn knot_distance(&self, p: [f64; D]) -> Option<f64> {
-        self.obstacles.iter().map(|b| b.signed_distance(p)).reduce(f64::min)
+        let per_box = self.obstacles.iter().map(|b| b.signed_distance(p)).reduce(f64::min)?;
+        if per_box > 0.0 {
+            return Some(per_box);
+        }
+        // In a closed box: the boxes touching it or overlapping it, transitively.
+        let touch = |a: &Aabb<D>, b: &Aabb<D>| (0..D).all(|i| a.min[i] <= b.max[i] && b.min[i] <= a.max[i]);
+        let mut cluster: Vec<usize> =
+            (0..self.obstacles.len()).filter(|&i| self.obstacles[i].signed_distance(p) <= 0.0).collect();
+        let mut next = 0;
+        while next < cluster.len() {
+            let a = self.obstacles[cluster[next]];
+            for (j, b) in self.obstacles.iter().enumerate() {
+                if !cluster.contains(&j) && touch(&a, b) {
+                    cluster.push(j);
+                }
+            }
+            next += 1;
+        }
+        if cluster.len() == 1 || cluster.len() > MAX_EXACT_UNION_CLUSTER {
+            return Some(per_box);
+        }
+        let boxes: Vec<Aabb<D>> = cluster.iter().map(|&i| self.obstacles[i]).collect();
+        let cuts: [Vec<f64>; D] = std::array::from_fn(|i| {
+            let mut c: Vec<f64> = boxes.iter().flat_map(|b| [b.min[i], b.max[i]]).collect();
+            c.sort_by(f64::total_cmp);
+            c.dedup();
+            c
+        });
+        // Interval j of axis i runs from cuts[j − 1] to cuts[j] (unbounded at both ends).
+        let bounds = |i: usize, j: usize| {
+            let lo = if j == 0 { f64::NEG_INFINITY } else { cuts[i][j - 1] };
+            let hi = if j == cuts[i].len() { f64::INFINITY } else { cuts[i][j] };
+            (lo, hi)
+        };
+        let counts: [usize; D] = std::array::from_fn(|i| cuts[i].len() + 1);
+        let mut depth = f64::INFINITY;
+        let mut index = [0usize; D];
+        'cells: loop {
+            let cell: [(f64, f64); D] = std::array::from_fn(|i| bounds(i, index[i]));
+            let covered = boxes.iter().any(|b| (0..D).all(|i| b.min[i] <= cell[i].0 && cell[i].1 <= b.max[i]));
+            if !covered {
+                let gap = (0..D).map(|i| (cell[i].0 - p[i]).max(p[i] - cell[i].1).max(0.0).powi(2)).sum::<f64>();
+                depth = depth.min(gap.sqrt());
+            }
+            for i in 0..D {
+                index[i] += 1;
+                if index[i] < counts[i] {
+                    continue 'cells;
+                }
+                index[i] = 0;
+            }
+            break;
+        }
+        Some(if depth > 0.0 { -depth } else { 0.0 })
     }
 }
+
+/// The largest cluster of touching or overlapping boxes whose union depth
+/// [`SpatialProblem::knot_distance`] computes exactly (its cells grow as (2·boxes + 1)^D).
+pub const MAX_EXACT_UNION_CLUSTER: usize = 16;
+
+/// Most union-distance evaluations [`SpatialProblem::exact_path_clearance`] spends on a path
+/// that touches or enters a box.
+pub const CONTACT_EVALUATIONS: usize = 20_000;
 
 /// The certified gap [`SpatialProblem::path_clearance`] closes: its lower bound is within this of
 /// the distance it found, unless it ran out of evaluations.
@@ -548,10 +612,26 @@ impl<const D: usize> Aabb<D> {
 }
 
 impl<const D: usize> SpatialProblem<D> {
-    /// The smallest signed distance (as [`Self::knot_distance`]) over the exact continuous path
-    /// and where it is reached (time, position), exact up to rounding: per step and box
-    /// [`Aabb::min_along`], the smallest over both. None without boxes.
+    /// The smallest signed distance to the union of the boxes ([`Self::knot_distance`]) over the
+    /// exact continuous path and where it is reached (time, position). Per step and box
+    /// [`Aabb::min_along`], the smallest over both: exact up to rounding while the path stays out
+    /// of every box (then it is the distance to the union). When the path touches or enters a
+    /// box, the depth in the union can exceed every single box's (boxes that touch or overlap),
+    /// so the branch and bound of [`Self::path_clearance`] on the union distance takes over, with
+    /// at most [`CONTACT_EVALUATIONS`] evaluations: a distance the path reaches, at least as deep
+    /// as every single box's, and within [`PATH_CLEARANCE_TOLERANCE`] of the smallest unless the
+    /// evaluations ran out (a path sliding at a constant depth, along a seam). None without boxes.
     pub fn exact_path_clearance(&self, z: &[f64]) -> Option<(f64, f64, [f64; D])> {
+        let per_box = self.per_box_path_clearance(z)?;
+        if per_box.0 > 0.0 {
+            return Some(per_box);
+        }
+        let union = self.path_clearance_within(z, CONTACT_EVALUATIONS)?;
+        Some(if union.distance < per_box.0 { (union.distance, union.time, union.position) } else { per_box })
+    }
+
+    /// [`Self::exact_path_clearance`] box by box: the smallest of the boxes' own signed distances.
+    fn per_box_path_clearance(&self, z: &[f64]) -> Option<(f64, f64, [f64; D])> {
         if self.obstacles.is_empty() || self.steps == 0 {
             return None;
         }
@@ -593,6 +673,11 @@ impl<const D: usize> SpatialProblem<D> {
     /// are spent (a path sliding along a face at constant distance can need more): both numbers
     /// are returned, so the gap is never hidden.
     pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
+        self.path_clearance_within(z, PATH_CLEARANCE_EVALUATIONS)
+    }
+
+    /// [`Self::path_clearance`] with at most `evaluations` distance evaluations.
+    fn path_clearance_within(&self, z: &[f64], evaluations: usize) -> Option<PathClearance<D>> {
         if self.obstacles.is_empty() || self.steps == 0 {
             return None;
         }
@@ -622,7 +707,7 @@ impl<const D: usize> SpatialProblem<D> {
             heap.push(Piece { lower, k, a: 0.0, b: self.dt, fa, fb });
         }
         while let Some(top) = heap.peek() {
-            if top.lower >= best.distance - PATH_CLEARANCE_TOLERANCE || best.evaluations >= PATH_CLEARANCE_EVALUATIONS {
+            if top.lower >= best.distance - PATH_CLEARANCE_TOLERANCE || best.evaluations >= evaluations {
                 break;
             }
             let Piece { k, a, b, fa, fb, .. } = heap.pop().expect("peeked");
@@ -662,6 +747,60 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A problem holding only `boxes` (what the distances read), N = 1, dt = 1.
+    fn with_boxes(boxes: Vec<Aabb<3>>) -> SpatialProblem<3> {
+        let p = crate::model::problem::Problem::seed();
+        SpatialProblem {
+            steps: 1,
+            dt: 1.0,
+            start_position: [0.0; 3],
+            start_velocity: [0.0; 3],
+            goal_position: [0.0; 3],
+            goal_velocity: [0.0; 3],
+            max_accel: [1.0; 3],
+            limits: Default::default(),
+            weights: p.weights,
+            obstacles: boxes,
+            alpha: 10.0,
+            guess_accel: [1.0; 3],
+            initial_trajectory: None,
+            solver: p.solver,
+        }
+    }
+
+    #[test]
+    fn the_union_distance_sees_the_face_two_boxes_share_as_inside() {
+        // Two boxes stacked: z in [0, 1] and [1, 2] over the same 4 m x 4 m footprint.
+        let stacked = with_boxes(vec![
+            Aabb { min: [0.0, 0.0, 0.0], max: [4.0, 4.0, 1.0] },
+            Aabb { min: [0.0, 0.0, 1.0], max: [4.0, 4.0, 2.0] },
+        ]);
+        // On the shared face, 1 m from the nearest side: 1 m deep in the union (each box says 0).
+        assert_eq!(stacked.knot_distance([1.0, 2.0, 1.0]), Some(-1.0));
+        // In the lower box, 0.5 m from its bottom: the union's bottom is nearest.
+        assert_eq!(stacked.knot_distance([2.0, 2.0, 0.5]), Some(-0.5));
+        // On the union's outer face, and outside: as before.
+        assert_eq!(stacked.knot_distance([0.0, 2.0, 1.0]), Some(0.0));
+        assert_eq!(stacked.knot_distance([2.0, 2.0, 3.0]), Some(1.0));
+        // A path along the seam: every box's own distance is 0 all the way, the union's is -1.
+        let mut z = vec![0.0; stacked.variables()];
+        z[..3].copy_from_slice(&[1.0, 1.0, 1.0]);
+        z[3..6].copy_from_slice(&[2.0, 2.0, 0.0]);
+        stacked.roll_out(&mut z);
+        assert_eq!(stacked.per_box_path_clearance(&z).unwrap().0, 0.0);
+        let (d, t, q) = stacked.exact_path_clearance(&z).unwrap();
+        // Along the seam the union's top and bottom are 1 m away; from (2, 2, 1) on, the sides too.
+        assert!((d + 1.0).abs() <= PATH_CLEARANCE_TOLERANCE, "1 m deep along the seam: {d} at {t} s, {q:?}");
+        // Overlapping boxes: the union is deeper than either.
+        let overlapping = with_boxes(vec![
+            Aabb { min: [0.0, 0.0, 0.0], max: [3.0, 2.0, 2.0] },
+            Aabb { min: [1.0, 0.0, 0.0], max: [4.0, 2.0, 2.0] },
+        ]);
+        assert_eq!(overlapping.knot_distance([2.0, 1.0, 1.0]), Some(-1.0));
+        assert!((overlapping.obstacles[0].signed_distance([2.9, 1.0, 0.5]) + 0.1).abs() < 1e-12);
+        assert_eq!(overlapping.knot_distance([2.9, 1.0, 0.5]), Some(-0.5));
     }
 
     #[test]
