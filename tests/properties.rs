@@ -37,6 +37,9 @@
 //!    starts at the start state, keeps |a_i| ≤ max_accel_i exactly, meets the dynamics to 1e-9,
 //!    costs the README's J (written out in the test) to 1e-9, and its exact path clearance is a
 //!    minimum the path reaches (no dense sample closer, the reported point on the path).
+//!    `random_3d_problems_with_limits_keep_them_on_the_exact_path`: the same with random 3D
+//!    `max_velocity`, `max_speed` and `max_accel_norm` (80 cases): each held on the exact path
+//!    (knots and 50 samples per interval) and each active in at least a tenth of the cases.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -1076,4 +1079,127 @@ fn random_3d_problems_solve_cleanly() {
     );
     assert!(at_bound >= 8 && with_boxes >= 40, "the cases no longer reach the bounds or the boxes");
     assert!(converged * 10 >= 80 * 8, "only {converged} of 80 random 3D problems converged");
+}
+
+/// `spatial_problem` with random `limits.max_velocity` (per axis), `max_speed` and
+/// `max_accel_norm`, each present half the time, the start velocity scaled inside them.
+fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spatial::SpatialProblem<3>> {
+    let limit = || prop::option::of(0.5..5.0f64);
+    let limits = (prop::option::of(prop::array::uniform3(0.5..5.0f64)), limit(), limit());
+    (spatial_problem(max_steps), limits).prop_map(|(mut p, (max_velocity, max_speed, max_accel_norm))| {
+        p.limits = Limits { max_velocity, max_speed, max_accel_norm };
+        let v = p.start_velocity;
+        let mut scale = 1.0f64;
+        if let Some(b) = max_velocity {
+            scale = (0..3).fold(scale, |s, i| s.min(b[i] / v[i].abs().max(1e-300)));
+        }
+        if let Some(s) = max_speed {
+            scale = scale.min(s / v.iter().map(|c| c * c).sum::<f64>().sqrt().max(1e-300));
+        }
+        if scale < 1.0 {
+            p.start_velocity = v.map(|c| c * 0.99 * scale);
+        }
+        p
+    })
+}
+
+/// Random 3D problems with the hard limits through `plan_spatial`: every converged plan keeps
+/// each limit on its exact path (velocity per axis and speed at the knots, where they peak on
+/// each interval, and at 50 samples per interval; the acceleration norm per control, constant
+/// on its interval, to rounding; the others 1e-6 relative, Ipopt's constraint tolerance), meets
+/// the dynamics to 1e-9,
+/// and each limit is active (within 1e-4 of its bound) in at least a tenth of the cases.
+#[test]
+fn random_3d_problems_with_limits_keep_them_on_the_exact_path() {
+    use plan::model::problem::Strategy as PlanStrategy;
+    use plan::strategy::spatial::plan_spatial;
+    let cases = 80;
+    let mut runner = runner(cases, 17, regressions!("limits_3d"));
+    let active: RefCell<BTreeMap<&'static str, usize>> = RefCell::new(BTreeMap::new());
+    let converged = RefCell::new(0usize);
+    let result = runner.run(&limited_spatial_problem(24), |p| {
+        let options = plan::solver::options::settings_options(&p.solver, false, &[], None);
+        let plan = plan_spatial(&p, PlanStrategy::BangBang, |_| true, &options, None, None)
+            .map_err(|e| TestCaseError::fail(format!("plan_spatial returned an error: {e}")))?;
+        let best = plan.best();
+        if !best.outcome.status.converged() {
+            return Ok(());
+        }
+        *converged.borrow_mut() += 1;
+        let (z, dt, n) = (&best.z, p.dt, p.steps);
+        let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let tol = |bound: f64| bound * (1.0 + 1e-6);
+        let mut peak = (0.0f64, [0.0f64; 3], 0.0f64);
+        for k in 0..n {
+            let (x, u) = (&z[9 * k..9 * k + 6], &z[9 * k + 6..9 * k + 9]);
+            let next = &z[9 * k + 9..9 * k + 15];
+            for i in 0..3 {
+                let w = [x[i] + dt * x[3 + i] + 0.5 * dt * dt * u[i], x[3 + i] + dt * u[i]];
+                prop_assert!((next[i] - w[0]).abs() <= 1e-9 * (1.0 + w[0].abs()), "dynamics p at {k}");
+                prop_assert!((next[3 + i] - w[1]).abs() <= 1e-9 * (1.0 + w[1].abs()), "dynamics v at {k}");
+            }
+            peak.2 = peak.2.max(norm(u));
+            if let Some(a) = p.limits.max_accel_norm {
+                // Projected onto the ball by plan: exact up to the rounding of the scaling.
+                prop_assert!(
+                    norm(u) <= a * (1.0 + 4.0 * f64::EPSILON),
+                    "|u_{k}| = {} beyond max_accel_norm {a}",
+                    norm(u)
+                );
+            }
+            for s in 0..=50 {
+                let tau = dt * s as f64 / 50.0;
+                let v: [f64; 3] = std::array::from_fn(|i| x[3 + i] + u[i] * tau);
+                if k == 0 && s == 0 {
+                    continue; // the start velocity is given, not planned
+                }
+                peak.0 = peak.0.max(norm(&v));
+                for i in 0..3 {
+                    peak.1[i] = peak.1[i].max(v[i].abs());
+                }
+                if let Some(b) = p.limits.max_velocity {
+                    for i in 0..3 {
+                        prop_assert!(
+                            v[i].abs() <= tol(b[i]),
+                            "|v_{i}| = {} at t = {} beyond {}",
+                            v[i],
+                            k as f64 * dt + tau,
+                            b[i]
+                        );
+                    }
+                }
+                if let Some(smax) = p.limits.max_speed {
+                    prop_assert!(
+                        norm(&v) <= tol(smax),
+                        "|v| = {} at t = {} beyond {smax}",
+                        norm(&v),
+                        k as f64 * dt + tau
+                    );
+                }
+            }
+        }
+        let mut active = active.borrow_mut();
+        if let Some(b) = p.limits.max_velocity
+            && (0..3).any(|i| peak.1[i] >= b[i] * (1.0 - 1e-4))
+        {
+            *active.entry("max_velocity").or_default() += 1;
+        }
+        if p.limits.max_speed.is_some_and(|s| peak.0 >= s * (1.0 - 1e-4)) {
+            *active.entry("max_speed").or_default() += 1;
+        }
+        if p.limits.max_accel_norm.is_some_and(|a| peak.2 >= a * (1.0 - 1e-4)) {
+            *active.entry("max_accel_norm").or_default() += 1;
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}\n(the failing case is recorded in tests/proptest-regressions/limits_3d.txt)");
+    }
+    let (active, converged) = (active.into_inner(), converged.into_inner());
+    eprintln!("3D limit properties: {cases} cases, {converged} converged, active {active:?}");
+    assert!(converged * 10 >= cases as usize * 8, "only {converged} of {cases} converged");
+    for name in ["max_velocity", "max_speed", "max_accel_norm"] {
+        let hits = active.get(name).copied().unwrap_or(0);
+        assert!(hits * 10 >= cases as usize, "{name} active in only {hits} of {cases} cases");
+    }
 }
