@@ -8,6 +8,7 @@ mod common;
 use common::harness::*;
 use common::scenarios::config;
 
+use common::svg_elements;
 use serde_json::Value;
 
 fn num(v: &Value, key: &str) -> f64 {
@@ -152,4 +153,43 @@ fn routes_move_with_the_scene() {
     assert!(!a.is_empty() && !b.is_empty());
     assert!((num(&a[0], "length") - num(&b[0], "length")).abs() <= 0.5, "{} vs {}", a[0], b[0]);
     assert!((num(&base, "cost") - num(&moved, "cost")).abs() <= 1e-6 * num(&base, "cost"));
+}
+
+#[test]
+fn the_3d_plot_of_a_global_run_draws_every_route_faintly_in_both_views() {
+    use plan::io::plot::{ROUTE, ROUTE_OPACITY, ROUTE_WIDTH};
+    let sandbox = Sandbox::new();
+    let hex = |c: plotters::style::RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    let faint = |svg: &str| {
+        svg_elements(svg, "polyline")
+            .into_iter()
+            .filter(|e| {
+                e.get("stroke") == hex(ROUTE)
+                    && e.get("opacity") == ROUTE_OPACITY.to_string()
+                    && e.get("stroke-width") == ROUTE_WIDTH.to_string()
+            })
+            .map(|e| e.points().len())
+            .collect::<Vec<_>>()
+    };
+    for (strategy, tag) in [("global", "g"), ("bang-bang", "b")] {
+        let set = format!("initial_guess.strategy=\"{strategy}\"");
+        let (svg, summary) = (format!("{tag}.svg"), format!("{tag}.json"));
+        sandbox
+            .plan(&["--config", &wall(), "--set", &set, "--out", "x.csv", "--plot", &svg, "--summary", &summary, "-q"])
+            .expect_code(0);
+        let lines = faint(&sandbox.read_string(&svg));
+        if strategy == "bang-bang" {
+            assert!(lines.is_empty(), "no routes without global: {lines:?}");
+            continue;
+        }
+        let routes = sandbox.json(&summary)["routes"].as_array().unwrap().clone();
+        // Per view (top, side): one polyline per route with its waypoints, and the legend's sample.
+        let mut want: Vec<usize> = routes.iter().map(|r| r["waypoints"].as_array().unwrap().len()).collect();
+        want.push(2);
+        let mut want = [want.clone(), want].concat();
+        let mut got = lines;
+        want.sort();
+        got.sort();
+        assert_eq!(got, want, "faint polylines (points each) in the two views");
+    }
 }

@@ -179,12 +179,12 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
 
     let mut staged = Vec::new();
     if write_trajectory {
-        let (problem, z, rows) = (&problem, &z, &rows);
+        let (problem, z, rows, plan_routes) = (&problem, &z, &rows, plan.routes.as_ref());
         staged.push(pending.trajectory.stage(move |w| write_spatial_rows(w, rows))?);
         // The plot shows what the CSV holds, and says so when that did not converge.
         if let Some(pending) = pending.plot {
             let banner = (!converged).then(|| format!("not converged: {}", summary.status));
-            let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref())?;
+            let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref(), plan_routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
         if let (Some(pending), Some(export)) = (pending.export, &export) {

@@ -12,10 +12,12 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    BOUND_BOTH, FONT, Glyph, Marker, PATH, PATH_SAMPLES_PER_SEGMENT, PlotError, View, WIDTH, draw_error, draw_legend,
-    draw_mesh, draw_view, headed, padded_spans, panel_chart, short, title, view_bounds,
+    BOUND_BOTH, FONT, Glyph, Marker, PATH, PATH_SAMPLES_PER_SEGMENT, PlotError, RouteLayer, View, WIDTH, draw_error,
+    draw_legend, draw_mesh, draw_view, headed, padded_spans, panel_chart, short, title, view_bounds,
 };
 use crate::model::spatial::SpatialProblem;
+use crate::model::spatial_routes::grown_boxes;
+use crate::strategy::spatial::SpatialRouteSearch;
 
 /// Panel titles (also what the tests look for).
 pub const TITLE_TOP: &str = "top view (x–y)";
@@ -40,13 +42,18 @@ const AXES: [&str; 3] = ["x [m]", "y [m]", "z [m]"];
 /// start) as SVG text. The point marked as the minimum clearance is
 /// [`SpatialProblem::exact_path_clearance`], as in the summary. A `banner` heads the picture in
 /// red as in 2D. The speed panel draws `limits.max_speed`, when configured, dashed.
-pub fn render_spatial_svg(problem: &SpatialProblem<3>, z: &[f64], banner: Option<&str>) -> Result<String, PlotError> {
+pub fn render_spatial_svg(
+    problem: &SpatialProblem<3>,
+    z: &[f64],
+    banner: Option<&str>,
+    routes: Option<&SpatialRouteSearch>,
+) -> Result<String, PlotError> {
     if z.len() != problem.variables() {
         return Err(PlotError::LengthMismatch { trajectory: z.len(), problem: problem.variables() });
     }
     let closest = problem.exact_path_clearance(z);
-    let top = projection(problem, z, closest, [0, 1]);
-    let side = projection(problem, z, closest, [0, 2]);
+    let top = projection(problem, z, closest, [0, 1], routes);
+    let side = projection(problem, z, closest, [0, 2], routes);
     let speed = speed_points(problem, z, PATH_SAMPLES_PER_SEGMENT);
     let horizon = (problem.steps as f64 * problem.dt).max(f64::MIN_POSITIVE);
     let x_n = SpatialProblem::<3>::state_index(problem.steps);
@@ -89,7 +96,13 @@ fn view_height(view: &View) -> u32 {
 /// The view of the axes `axes` (0 = x, 1 = y, 2 = z): boxes as their projections, the exact
 /// path sampled, the knots, start, goal, and the closest approach `closest` (distance, time,
 /// position) with the nearest boundary point of the box it is closest to.
-fn projection(problem: &SpatialProblem<3>, z: &[f64], closest: Option<(f64, f64, [f64; 3])>, axes: [usize; 2]) -> View {
+fn projection(
+    problem: &SpatialProblem<3>,
+    z: &[f64],
+    closest: Option<(f64, f64, [f64; 3])>,
+    axes: [usize; 2],
+    routes: Option<&SpatialRouteSearch>,
+) -> View {
     let [a, b] = axes;
     let project = |p: [f64; 3]| (p[a], p[b]);
     let n = problem.steps;
@@ -122,7 +135,14 @@ fn projection(problem: &SpatialProblem<3>, z: &[f64], closest: Option<(f64, f64,
         start: project(problem.start_position),
         goal: project(problem.goal_position),
         closest,
-        routes: None,
+        routes: routes.map(|search| {
+            let grown = grown_boxes(&problem.obstacles, problem.start_position, problem.goal_position, search.margin);
+            RouteLayer {
+                grown: grown.iter().map(|o| ([o.min[a], o.min[b]], [o.max[a], o.max[b]])).collect(),
+                routes: search.routes.iter().map(|r| r.waypoints.iter().map(|&w| project(w)).collect()).collect(),
+                margin: search.margin,
+            }
+        }),
     }
 }
 
@@ -248,7 +268,7 @@ mod tests {
     #[test]
     fn the_picture_has_three_panels_and_the_projections_of_the_path() {
         let (problem, z) = pillar();
-        let svg = render_spatial_svg(&problem, &z, None).unwrap();
+        let svg = render_spatial_svg(&problem, &z, None, None).unwrap();
         for text in [TITLE_TOP, TITLE_SIDE, TITLE_SPEED, LEGEND_SPEED, "x [m]", "y [m]", "z [m]", "speed [m/s]", "#0"] {
             assert!(svg.contains(text), "missing {text:?}");
         }
@@ -265,7 +285,7 @@ mod tests {
         let fill = "fill=\"#E8A27C\"";
         assert_eq!(svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(fill)).count(), 2);
         let short_z = &z[..z.len() - 1];
-        assert!(matches!(render_spatial_svg(&problem, short_z, None), Err(PlotError::LengthMismatch { .. })));
+        assert!(matches!(render_spatial_svg(&problem, short_z, None, None), Err(PlotError::LengthMismatch { .. })));
     }
 
     #[test]
