@@ -8,12 +8,13 @@ Usage: casadi_ref.py CONFIG.toml [--csv FILE.csv] [--json FILE.json] [--print-le
        (--out FILE.csv is the same as --csv)
 
 Reads a planner TOML config (horizon, start, goal, limits, weights, [[obstacles]],
-penalty.alpha, penalty.samples_per_step, initial_guess.accel, solver.max_iter, solver.tol) and
-solves
+penalty.alpha, penalty.samples_per_step, initial_guess.accel, solver.max_iter, solver.tol) in
+D = 2 or 3 dimensions, D the length of start.position as for plan (every other vector must have
+D numbers; a number means the same on every axis), and solves
 
   min  w_u sum |u_k|^2 + w_s sum |u_{k+1} - u_k|^2 + w_t |x_N - x_goal|^2
        + (w_o/S) sum_{k=0}^{N-1} sum_{j=1}^{S} sum_obstacles P(p_k + v_k tau_j + 1/2 u_k tau_j^2)
-  s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_x| <= a_max_x, |a_y| <= a_max_y,
+  s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_i| <= a_max_i (i = x, y[, z]),
        and when configured |v_k,i| <= max_velocity_i, |v_k| <= max_speed (k = 1..N),
        |u_k| <= max_accel_norm (k = 0..N-1),
 
@@ -21,9 +22,11 @@ tau_j = j dt/S (S = penalty.samples_per_step, default 1; the sample j = S is the
 itself, so S = 1 is the seed's sum over p_1..p_N), or with weights.scale = "per-second" the same
 terms as integrals over time: w_u sum |u_k|^2 dt + w_s sum |(u_{k+1} - u_k)/dt|^2 dt
 + w_t |x_N - x_goal|^2 + (w_o/S) sum ... P(...) dt,
-P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py), sp(z) = ln(1 + e^(alpha z))/alpha,
-from the seed's guess (X = 0, U = +accel for k < N/2, -accel after), or with --init from the
-states and controls of a trajectory CSV (plan's own format, same N and dt; e.g. the start
+P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py) [sp(pz - zmin) sp(zmax - pz)],
+sp(z) = ln(1 + e^(alpha z))/alpha, x = (p, v) with A, B the exact zero-order hold on each axis,
+from the seed's guess (2D: X = 0, U = +accel for k < N/2, -accel after; 3D: plan's per-axis
+guess, X_k = x_0, U_k = +-accel towards the goal on each axis, switching sign at N/2), or with
+--init from the states and controls of a trajectory CSV (plan's own format, same N and dt; e.g. the start
 multi-start chose, or plan's converged result, to check it as a local optimum of this model),
 with Ipopt (CasADi's bundled build, MUMPS), tol and max_iter from the config, sb=yes, no option
 file. Keys the script does not model (penalty.ensure_clearance, another initial_guess.strategy,
@@ -41,9 +44,11 @@ reported; the best converged one (lowest cost, the earlier start on a tie) is wr
 figures are the result's. So the reported cost is the best local optimum found, an upper bound
 on the global one, found without plan's route search.
 
-Writes the trajectory CSV (k,t,px,py,vx,vy,ax,ay; 12 significant digits, the precision of
-tests/reference/; the last row has no control) and prints one JSON line on stderr: ok, status,
-iterations, cost, terminal_position_error and timings (with --random-starts also seed,
+Writes the trajectory CSV (k,t,px,py,vx,vy,ax,ay, in 3D k,t,px,py,pz,vx,vy,vz,ax,ay,az; 12
+significant digits, the precision of tests/reference/; the last row has no control) and prints
+one JSON line on stderr: ok, status, iterations, cost, terminal_position_error, dimension, N,
+dt and timings (import_s, build_s, solve_s, ipopt_wall_s: Ipopt's own wall time from CasADi's
+stats, write_s, total_s from the interpreter's start; with --random-starts also seed,
 random_starts, best_start, converged and starts[]: guess, ok, status, iterations, cost).
 Exit status 0 on a successful solve (with --random-starts: of some start), 1 otherwise, 2 on a
 config it cannot model.
@@ -68,13 +73,26 @@ def fail(message):
     sys.exit(2)
 
 
-def pair(v, what):
-    """A scalar means the same value on both axes; a list must have two entries."""
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return [float(v), float(v)]
-    if isinstance(v, list) and len(v) == 2:
-        return [float(v[0]), float(v[1])]
-    fail(f"{what} must be a number or a 2-element list, got {v!r}")
+def is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def vector(v, what, D):
+    """A scalar means the same value on every axis; a list must have D numbers (D = 2 or 3, the
+    length of start.position)."""
+    if is_number(v):
+        return [float(v)] * D
+    if isinstance(v, list) and len(v) == D and all(is_number(x) for x in v):
+        return [float(x) for x in v]
+    fail(f"{what} must be a number or a {D}-element list (start.position has {D}), got {v!r}")
+
+
+def dimension(path, c):
+    """2 or 3: the length of start.position, as plan decides it."""
+    position = c.get("start", {}).get("position")
+    if isinstance(position, list) and len(position) in (2, 3):
+        return len(position)
+    fail(f"{path}: `start.position` must be [x, y] or [x, y, z], got {position!r}")
 
 
 # Keys outside the seed formulation, with the value that means "as the seed".
@@ -131,13 +149,17 @@ def load_config(path):
             fail(f"{path}: `{table}.{key}` = {value!r} is not part of the seed formulation this script models")
     try:
         hz, st, gl, w = c["horizon"], c["start"], c["goal"], c["weights"]
+        D = dimension(path, c)
         return dict(
+            D=D,
             N=int(hz["steps"]),
             dt=float(hz["dt"]),
-            x0=np.array(pair(st["position"], "start.position") + pair(st.get("velocity", 0.0), "start.velocity")),
-            xg=np.array(pair(gl["position"], "goal.position") + pair(gl.get("velocity", 0.0), "goal.velocity")),
-            amax=pair(c["limits"]["max_accel"], "limits.max_accel"),
-            vmax=(pair(c["limits"]["max_velocity"], "limits.max_velocity")
+            x0=np.array(vector(st["position"], "start.position", D)
+                        + vector(st.get("velocity", 0.0), "start.velocity", D)),
+            xg=np.array(vector(gl["position"], "goal.position", D)
+                        + vector(gl.get("velocity", 0.0), "goal.velocity", D)),
+            amax=vector(c["limits"]["max_accel"], "limits.max_accel", D),
+            vmax=(vector(c["limits"]["max_velocity"], "limits.max_velocity", D)
                   if "max_velocity" in c["limits"] else None),
             smax=float(c["limits"]["max_speed"]) if "max_speed" in c["limits"] else None,
             anorm=float(c["limits"]["max_accel_norm"]) if "max_accel_norm" in c["limits"] else None,
@@ -146,11 +168,11 @@ def load_config(path):
             wt=float(w["terminal"]),
             wo=float(w["obstacle"]),
             scale=scale(path, w.get("scale", "per-step")),
-            obstacles=[(pair(o["min"], "obstacles.min"), pair(o["max"], "obstacles.max"))
+            obstacles=[(vector(o["min"], "obstacles.min", D), vector(o["max"], "obstacles.max", D))
                        for o in c.get("obstacles", [])],
             alpha=float(c.get("penalty", {}).get("alpha", 10.0)),
             samples=samples_per_step(path, c.get("penalty", {}).get("samples_per_step", 1)),
-            guess=pair(c.get("initial_guess", {}).get("accel", 1.5), "initial_guess.accel"),
+            guess=vector(c.get("initial_guess", {}).get("accel", 1.5), "initial_guess.accel", D),
             max_iter=int(c.get("solver", {}).get("max_iter", 1000)),
             tol=float(c.get("solver", {}).get("tol", 1e-8)),
         )
@@ -170,31 +192,36 @@ def samples_per_step(path, v):
     return v
 
 
+def header(D):
+    """plan's trajectory CSV header in D dimensions (k,t,px,py,vx,vy,ax,ay in 2D)."""
+    axes = "xyz"[:D]
+    return ["k", "t"] + [q + a for q in "pva" for a in axes]
+
+
 def read_init(path, cfg):
-    """States and controls (N+1 x 4, N x 2) of a plan trajectory CSV on the config's grid."""
-    N, dt = cfg["N"], cfg["dt"]
+    """States and controls (N+1 x 2D, N x D) of a plan trajectory CSV on the config's grid."""
+    N, dt, D = cfg["N"], cfg["dt"], cfg["D"]
     try:
         with open(path) as f:
             lines = [ln.strip() for ln in f if ln.strip()]
     except OSError as e:
         fail(f"--init {path}: {e}")
-    header = lines[0].split(",")
-    want = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"]
-    if header[:8] != want:
+    want = header(D)
+    if lines[0].split(",")[:len(want)] != want:
         fail(f"--init {path}: header must start with {','.join(want)}, got {lines[0]!r}")
     rows = [ln.split(",") for ln in lines[1:]]
     if len(rows) != N + 1:
         fail(f"--init {path}: {len(rows)} rows, the config's horizon needs N + 1 = {N + 1}")
-    Xi, Ui = np.zeros((N + 1, 4)), np.zeros((N, 2))
+    Xi, Ui = np.zeros((N + 1, 2 * D)), np.zeros((N, D))
     for k, r in enumerate(rows):
         try:
             if int(r[0]) != k or abs(float(r[1]) - k * dt) > 1e-9 * max(1.0, k * dt):
                 fail(f"--init {path}: row {k + 1} has k,t = {r[0]},{r[1]}, expected {k},{k * dt:g}")
-            Xi[k] = [float(x) for x in r[2:6]]
+            Xi[k] = [float(x) for x in r[2:2 + 2 * D]]
             if k < N:
-                Ui[k] = [float(x) for x in r[6:8]]
+                Ui[k] = [float(x) for x in r[2 + 2 * D:2 + 3 * D]]
         except (ValueError, IndexError):
-            fail(f"--init {path}: row {k + 1} is not k,t,px,py,vx,vy,ax,ay numbers: {','.join(r)!r}")
+            fail(f"--init {path}: row {k + 1} is not {','.join(want)} numbers: {','.join(r)!r}")
     return Xi, Ui
 
 
@@ -206,21 +233,34 @@ def softplus(z, alpha):
 
 def build(cfg):
     """The Opti problem; row k of X is x_k, row k of U is u_k."""
-    N, dt, alpha = cfg["N"], cfg["dt"], cfg["alpha"]
-    A = np.array([[1, 0, dt, 0], [0, 1, 0, dt], [0, 0, 1, 0], [0, 0, 0, 1]])
-    B = np.array([[0.5 * dt**2, 0], [0, 0.5 * dt**2], [dt, 0], [0, dt]])
+    N, dt, alpha, D = cfg["N"], cfg["dt"], cfg["alpha"], cfg["D"]
+    # Each axis the exact zero-order hold: p += dt v + dt^2/2 u, v += dt u (state p then v).
+    I, O = np.eye(D), np.zeros((D, D))
+    A = np.block([[I, dt * I], [O, I]])
+    B = np.vstack([0.5 * dt**2 * I, dt * I])
     xg = cfg["xg"]
 
-    def penalty(px, py):
+    def penalty(p):
+        """Sum over the boxes of the product, in axis order, of sp(p_i - min_i) sp(max_i - p_i)."""
         s = 0
-        for (xmin, ymin), (xmax, ymax) in cfg["obstacles"]:
-            s = s + (softplus(px - xmin, alpha) * softplus(xmax - px, alpha)
-                     * softplus(py - ymin, alpha) * softplus(ymax - py, alpha))
+        for lo, hi in cfg["obstacles"]:
+            f = None
+            for i in range(D):
+                for factor in (softplus(p[i] - lo[i], alpha), softplus(hi[i] - p[i], alpha)):
+                    f = factor if f is None else f * factor
+            s = s + f
         return s
 
+    def knot(k):
+        return [X[k, i] for i in range(D)]
+
+    def between(k, tau):
+        """p_k + v_k tau + 1/2 u_k tau^2."""
+        return [X[k, i] + tau * X[k, D + i] + 0.5 * tau**2 * U[k, i] for i in range(D)]
+
     opti = ca.Opti()
-    U = opti.variable(N, 2)
-    X = opti.variable(N + 1, 4)
+    U = opti.variable(N, D)
+    X = opti.variable(N + 1, 2 * D)
     opti.subject_to(X[0, :].T == cfg["x0"])
     for k in range(N):
         opti.subject_to(X[k + 1, :].T == A @ X[k, :].T + B @ U[k, :].T)
@@ -232,12 +272,11 @@ def build(cfg):
              + cfg["wt"] * ca.sumsqr(X[N, :].T - xg))
         P = 0
         for k in range(1, N + 1):
-            P += penalty(X[k, 0], X[k, 1])
+            P += penalty(knot(k))
         for j in range(1, S):
             tau = j * dt / S
             for k in range(N):
-                P += penalty(X[k, 0] + tau * X[k, 2] + 0.5 * tau**2 * U[k, 0],
-                             X[k, 1] + tau * X[k, 3] + 0.5 * tau**2 * U[k, 1])
+                P += penalty(between(k, tau))
         J += cfg["wo"] * dt / S * P
         return finish(opti, cfg, X, U, J)
     J = (cfg["wu"] * ca.sumsqr(U) + cfg["ws"] * ca.sumsqr(U[1:, :] - U[:-1, :])
@@ -245,46 +284,62 @@ def build(cfg):
     if S == 1:
         # The seed's term, written as it was so the five seed references stay byte-identical.
         for k in range(1, N + 1):
-            J += cfg["wo"] * penalty(X[k, 0], X[k, 1])
+            J += cfg["wo"] * penalty(knot(k))
     else:
         # As plan's src/model/cost.rs: the knots p_1..p_N (the samples j = S), then the
         # in-between samples p_k + v_k tau + 1/2 u_k tau^2, tau = j dt/S, j = 1..S-1; all w_o/S.
         P = 0
         for k in range(1, N + 1):
-            P += penalty(X[k, 0], X[k, 1])
+            P += penalty(knot(k))
         for j in range(1, S):
             tau = j * dt / S
             for k in range(N):
-                P += penalty(X[k, 0] + tau * X[k, 2] + 0.5 * tau**2 * U[k, 0],
-                             X[k, 1] + tau * X[k, 3] + 0.5 * tau**2 * U[k, 1])
+                P += penalty(between(k, tau))
         J += cfg["wo"] / S * P
     return finish(opti, cfg, X, U, J)
 
 
 def finish(opti, cfg, X, U, J):
     """The objective, the bounds and the starting point of the Opti problem `build` made."""
-    N = cfg["N"]
+    N, D = cfg["N"], cfg["D"]
     opti.minimize(J)
     amax = cfg["amax"]
-    opti.subject_to(opti.bounded(-amax[0], U[:, 0], amax[0]))
-    opti.subject_to(opti.bounded(-amax[1], U[:, 1], amax[1]))
+    for i in range(D):
+        opti.subject_to(opti.bounded(-amax[i], U[:, i], amax[i]))
     # The other limits, written plainly (plan scales its rows by the limit; the feasible set is
     # the same): |v_k,i| <= vmax_i and |v_k|^2 <= smax^2 at the knots k = 1..N, |u_k|^2 <= a^2.
+    def squares(row):
+        s = row[0] ** 2
+        for e in row[1:]:
+            s = s + e ** 2
+        return s
+
     if cfg["vmax"] is not None:
-        for i in range(2):
-            opti.subject_to(opti.bounded(-cfg["vmax"][i], X[1:, 2 + i], cfg["vmax"][i]))
+        for i in range(D):
+            opti.subject_to(opti.bounded(-cfg["vmax"][i], X[1:, D + i], cfg["vmax"][i]))
     if cfg["smax"] is not None:
         for k in range(1, N + 1):
-            opti.subject_to(X[k, 2] ** 2 + X[k, 3] ** 2 <= cfg["smax"] ** 2)
+            opti.subject_to(squares([X[k, D + i] for i in range(D)]) <= cfg["smax"] ** 2)
     if cfg["anorm"] is not None:
         for k in range(N):
-            opti.subject_to(U[k, 0] ** 2 + U[k, 1] ** 2 <= cfg["anorm"] ** 2)
+            opti.subject_to(squares([U[k, i] for i in range(D)]) <= cfg["anorm"] ** 2)
 
-    # The seed's guess: X = 0 (CasADi's default), U = +accel for k < N/2, -accel after.
     guess = cfg["guess"]
-    ui = np.zeros((N, 2))
-    ui[:N // 2, :] = guess
-    ui[N // 2:, :] = [-guess[0], -guess[1]]
+    ui = np.zeros((N, D))
+    if D == 2:
+        # The seed's guess: X = 0 (CasADi's default), U = +accel for k < N/2, -accel after
+        # (plan's planar guess holds X at the start state and points each axis towards the goal:
+        # the same on every 2D reference's config but alpha_asym_velocity, whose moving start
+        # reaches the same optimum; kept so the references regenerate byte for byte).
+        ui[:N // 2, :] = guess
+        ui[N // 2:, :] = [-guess[0], -guess[1]]
+    else:
+        # plan's 3D guess (SpatialProblem::bang_bang_guess): X_k = x_0 at every knot, U_k = s * accel
+        # for k < N/2 and -s * accel after, s_i = +1 if goal_i >= start_i, -1 otherwise.
+        s = np.where(cfg["xg"][:D] >= cfg["x0"][:D], 1.0, -1.0)
+        ui[:N // 2, :] = s * np.array(guess)
+        ui[N // 2:, :] = -s * np.array(guess)
+        opti.set_initial(X, np.tile(cfg["x0"], (N + 1, 1)))
     if cfg.get("init") is not None:
         Xi, ui = cfg["init"]
         opti.set_initial(X, Xi)
@@ -293,41 +348,43 @@ def finish(opti, cfg, X, U, J):
 
 
 def write_csv(path, cfg, Xs, Us):
-    N, dt = cfg["N"], cfg["dt"]
+    N, dt, D = cfg["N"], cfg["dt"], cfg["D"]
+    row = "%d,%.12g" + ",%.12g" * (2 * D) + ",%s" * D + "\n"
     with open(path, "w") as f:
-        f.write("k,t,px,py,vx,vy,ax,ay\n")
+        f.write(",".join(header(D)) + "\n")
         for k in range(N + 1):
-            u = ("%.12g" % Us[k, 0], "%.12g" % Us[k, 1]) if k < N else ("", "")
-            f.write("%d,%.12g,%.12g,%.12g,%.12g,%.12g,%s,%s\n" % (k, k * dt, *Xs[k], *u))
+            u = tuple("%.12g" % Us[k, i] for i in range(D)) if k < N else ("",) * D
+            f.write(row % (k, k * dt, *Xs[k], *u))
 
 
 def random_start(cfg, rng):
-    """One random detour (states N+1 x 4, controls N x 2): start -> 1..3 waypoints uniform in the
+    """One random detour (states N+1 x 2D, controls N x D): start -> 1..3 waypoints uniform in the
     bounding box of start, goal and obstacles grown by 2 m, ordered along start -> goal, the
     corners smoothed by a moving average, at constant speed over the knots."""
-    N, dt = cfg["N"], cfg["dt"]
-    p0, pg = cfg["x0"][:2], cfg["xg"][:2]
+    N, dt, D = cfg["N"], cfg["dt"], cfg["D"]
+    p0, pg = cfg["x0"][:D], cfg["xg"][:D]
     corners = [p0, pg] + [np.array(c) for o in cfg["obstacles"] for c in o]
     lo, hi = np.min(corners, axis=0) - 2.0, np.max(corners, axis=0) + 2.0
     m = int(rng.integers(1, 4))
-    W = rng.uniform(lo, hi, size=(m, 2))
+    W = rng.uniform(lo, hi, size=(m, D))
     d = pg - p0
     W = W[np.argsort(W @ d, kind="stable")]
     W = np.vstack([p0, W, pg])
     L = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
     s = np.linspace(0, L[-1], 4 * N + 1)
-    P = np.stack([np.interp(s, L, W[:, 0]), np.interp(s, L, W[:, 1])], 1)
+    P = np.stack([np.interp(s, L, W[:, i]) for i in range(D)], 1)
     # A moving average over a tenth of the polyline (ends held), then resampled at constant speed.
     h = max(1, (4 * N) // 20)
     Q = np.vstack([np.repeat(P[:1], h, 0), P, np.repeat(P[-1:], h, 0)])
     kernel = np.ones(2 * h + 1) / (2 * h + 1)
-    P = np.stack([np.convolve(Q[:, i], kernel, mode="valid") for i in range(2)], 1)
+    P = np.stack([np.convolve(Q[:, i], kernel, mode="valid") for i in range(D)], 1)
     L = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
     s = np.linspace(0, L[-1], N + 1)
-    X = np.zeros((N + 1, 4))
-    X[:, 0], X[:, 1] = np.interp(s, L, P[:, 0]), np.interp(s, L, P[:, 1])
-    X[:-1, 2:] = np.diff(X[:, :2], axis=0) / dt
-    U = np.diff(X[:, 2:], axis=0) / dt
+    X = np.zeros((N + 1, 2 * D))
+    for i in range(D):
+        X[:, i] = np.interp(s, L, P[:, i])
+    X[:-1, D:] = np.diff(X[:, :D], axis=0) / dt
+    U = np.diff(X[:, D:], axis=0) / dt
     U = np.clip(U, -np.array(cfg["amax"]), np.array(cfg["amax"]))
     return X, U
 
@@ -340,9 +397,9 @@ def solve(opti, X, U, J, cfg):
     except RuntimeError:
         sol = opti.debug
         ok = False
-    N = cfg["N"]
-    Xs = np.asarray(sol.value(X)).reshape(N + 1, 4)
-    Us = np.asarray(sol.value(U)).reshape(N, 2)
+    N, D = cfg["N"], cfg["D"]
+    Xs = np.asarray(sol.value(X)).reshape(N + 1, 2 * D)
+    Us = np.asarray(sol.value(U)).reshape(N, D)
     return ok, opti.stats(), Xs, Us, float(sol.value(J))
 
 
@@ -378,16 +435,16 @@ def main():
         ok = False
     t2 = time.perf_counter()
     stats = opti.stats()
-    N = cfg["N"]
-    Xs = np.asarray(sol.value(X)).reshape(N + 1, 4)
-    Us = np.asarray(sol.value(U)).reshape(N, 2)
+    N, D = cfg["N"], cfg["D"]
+    Xs = np.asarray(sol.value(X)).reshape(N + 1, 2 * D)
+    Us = np.asarray(sol.value(U)).reshape(N, D)
     if args.csv:
         write_csv(args.csv, cfg, Xs, Us)
     t3 = time.perf_counter()
     result = dict(ok=ok, status=stats["return_status"], iterations=stats["iter_count"],
                   cost=float(sol.value(J)),
-                  terminal_position_error=float(np.linalg.norm(Xs[N, :2] - cfg["xg"][:2])),
-                  N=N, dt=cfg["dt"], import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1,
+                  terminal_position_error=float(np.linalg.norm(Xs[N, :D] - cfg["xg"][:D])),
+                  dimension=D, N=N, dt=cfg["dt"], import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1,
                   ipopt_wall_s=stats.get("t_wall_total"), write_s=t3 - t2, total_s=t3 - T_START)
     print(json.dumps(result), file=sys.stderr)
     if args.json:
@@ -399,7 +456,7 @@ def main():
 def many_starts(args, cfg, opti, X, U, J, t0, t1):
     """--random-starts: the seed's guess (or --init) as start 0, then K random detours; writes
     and reports the cheapest converged start."""
-    N = cfg["N"]
+    N, D = cfg["N"], cfg["D"]
     rng = np.random.default_rng(args.seed)
     starts, best = [], None
     for i in range(args.random_starts + 1):
@@ -422,8 +479,8 @@ def many_starts(args, cfg, opti, X, U, J, t0, t1):
     t3 = time.perf_counter()
     result = dict(ok=ok, status=stats["return_status"] if ok else "no start converged",
                   iterations=stats["iter_count"] if ok else None, cost=cost if ok else None,
-                  terminal_position_error=float(np.linalg.norm(Xs[N, :2] - cfg["xg"][:2])) if ok else None,
-                  N=N, dt=cfg["dt"], seed=args.seed, random_starts=args.random_starts,
+                  terminal_position_error=float(np.linalg.norm(Xs[N, :D] - cfg["xg"][:D])) if ok else None,
+                  dimension=D, N=N, dt=cfg["dt"], seed=args.seed, random_starts=args.random_starts,
                   best_start=i if ok else None, converged=sum(s["ok"] for s in starts),
                   import_s=T_IMPORTED - T_START, build_s=t1 - t0, solve_s=t2 - t1, write_s=t3 - t2,
                   total_s=t3 - T_START, starts=starts)
