@@ -74,18 +74,11 @@ fn same_config_gives_same_bytes_at_n2000_in_separate_processes() {
     assert_reproducible(&["--config", config, "--set", "horizon.steps=2000", "--set", "horizon.dt=0.0025"], 4);
 }
 
-/// Shipped configs plan refuses today: climb_3d.toml's 3D speed limits come with h/limits3d
-/// (remove it from here when they land; tests/spatial_oracles.rs un-ignores its check then).
-const REFUSED_FOR_NOW: [&str; 1] = ["climb_3d.toml"];
-
 /// Every shipped config (small N, where MUMPS's automatic choice was already AMF).
 #[test]
 fn every_shipped_config_gives_same_bytes_in_separate_processes() {
     for entry in std::fs::read_dir(repo_file("configs")).unwrap() {
         let path = entry.unwrap().path();
-        if REFUSED_FOR_NOW.iter().any(|name| path.file_name().is_some_and(|f| f == *name)) {
-            continue;
-        }
         if path.extension().is_some_and(|e| e == "toml") {
             assert_reproducible(&["--config", path.to_str().unwrap()], 3);
         }

@@ -140,10 +140,11 @@ fn the_window_matches_its_casadi_reference() {
     matches_its_reference("window_3d");
 }
 
-/// The climb with speed limits (configs/climb_3d.toml): plan refuses 3D limits today (exit 2
-/// naming `limits.max_velocity`); the reference is committed so the test runs as soon as they land.
+/// The climb with speed limits (configs/climb_3d.toml, both active, tol 1e-10): measured ax
+/// 6.1e-8, positions 4.4e-8 (pz); plan 24 iterations, cost 9.141063129255302 against CasADi's
+/// 9.141062817131486 (3.4e-8 relative). At tol 1e-8 both stop where the barrier still holds the
+/// path off the limits, differently: positions 8.8e-7 apart, ax 2.9e-6, cost 5.0e-7 relative.
 #[test]
-#[ignore = "needs 3D limits (h/limits3d)"]
 fn the_climb_with_speed_limits_matches_its_casadi_reference() {
     matches_its_reference("climb_3d");
 }
