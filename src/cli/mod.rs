@@ -1,10 +1,11 @@
 //! The command line, private to the binary and the only place that chooses an exit code:
 //! `args` (the clap `Cli`), `run` (the order of work), `requirements` (what was asked and what
 //! was found), `verdict` (the exit code they imply), `report` (stderr after publishing),
-//! `spatial` (a 3D run), `starts` (`--jobs` worker processes for the starts), `error` (early ends and their codes), `signals` (SIGINT, SIGTERM) and `sweep` (`plan sweep`).
+//! `spatial` (a 3D run), `starts` (`--jobs` worker processes for the starts), `error` (early ends and their codes), `signals` (SIGINT, SIGTERM), `lines` (worker processes that answer in lines) and `sweep` (`plan sweep`).
 
 mod args;
 pub(crate) mod error;
+pub(crate) mod lines;
 mod report;
 mod requirements;
 pub(crate) mod run;

@@ -15,7 +15,7 @@
 
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Read, Write};
-use std::process::{Child, ChildStdin, Command, ExitCode, Stdio};
+use std::process::{Child, ChildStdin, Command, ExitCode};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -23,10 +23,11 @@ use plan::io::config::{self, Source};
 use plan::io::start_wire;
 use plan::model::clearance::Obstacles;
 use plan::model::problem::Problem;
-use plan::strategy::{InProcess, SolveRequest, StartRun, StartRunner, Starts, run_start};
+use plan::strategy::{InProcess, SolveRequest, StartRun, StartRunner, Starts, is_last, run_start};
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
+use crate::cli::lines::Event;
 use crate::cli::signals::Signals;
 
 /// Runs a plan's starts on worker processes (`--jobs`).
@@ -39,11 +40,6 @@ pub(crate) struct Workers<'a> {
     /// (an `initial_guess.from_csv` file changed meanwhile) refuses to solve.
     pub(crate) problem_hash: &'a str,
     pub(crate) signals: &'a Signals,
-}
-
-enum Event {
-    Line(usize, String),
-    Closed(usize),
 }
 
 struct Worker {
@@ -74,21 +70,8 @@ impl Workers<'_> {
         let mut command = Command::new(exe);
         command.arg("--start-worker").arg(format!("{}:{}", std::process::id(), self.problem_hash));
         command.args(self.args);
-        command.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
-        let mut child =
-            command.spawn().map_err(|e| worker_error(format!("--jobs: cannot start a worker process: {e}")))?;
-        let stdout = child.stdout.take().expect("piped");
-        let events = events.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines() {
-                let Ok(line) = line else { break };
-                if events.send(Event::Line(index, line)).is_err() {
-                    return;
-                }
-            }
-            let _ = events.send(Event::Closed(index));
-        });
-        let stdin = child.stdin.take();
+        let (child, stdin) = crate::cli::lines::spawn(&mut command, index, events)
+            .map_err(|e| worker_error(format!("--jobs: cannot start a worker process: {e}")))?;
         let mut worker = Worker { child, stdin, current: None, alive: true };
         let text = self.source.text();
         if !worker.send(&format!("config {}\n{text}", text.len())) {
@@ -253,11 +236,6 @@ impl Workers<'_> {
         }
         Ok(runs)
     }
-}
-
-/// Whether no start after this one counts: it was not begun, or it was stopped or timed out.
-fn is_last(run: &Option<StartRun>) -> bool {
-    run.as_ref().is_none_or(|r| r.timed_out || r.start.solution.outcome.stopped)
 }
 
 enum Answer {

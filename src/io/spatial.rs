@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::human::fixed;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::format_float;
-use crate::io::summary::{LimitReports, RouteJson, RouteSearchJson};
+use crate::io::summary::{LimitReports, RouteGeometry, RouteJson, RouteOutcome, RouteSearchJson, routes_json};
 use crate::model::limits::limit_reports_of;
 use crate::model::spatial::SpatialProblem;
 use crate::solver::ipopt::IPOPT_VERSION;
@@ -356,29 +356,20 @@ impl SpatialSummary {
 /// The summary's `route_search` and `routes` of a 3D plan (both `None` without `"global"`).
 pub fn spatial_routes_json(plan: &SpatialPlan) -> (Option<RouteSearchJson>, Option<Vec<RouteJson>>) {
     let Some(search) = &plan.routes else { return (None, None) };
-    let list: Vec<RouteJson> = search
-        .routes
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let index = search.first_start + i;
-            let s = plan.starts.get(index);
-            RouteJson {
-                route: i,
-                start: s.map(|_| index),
-                length: r.length,
-                waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                sides: r.sides.clone(),
-                status: s.map(|s| s.outcome.status.name()),
-                converged: s.map(|s| s.outcome.status.converged()),
-                cost: s.map(|s| s.cost),
-                path_clearance: s.map(|s| s.clearance),
-                goal_reached: s.map(|s| s.goal_reached),
-            }
+    let geometry = search.routes.iter().map(|r| RouteGeometry {
+        length: r.length,
+        waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
+        sides: r.sides.clone(),
+    });
+    let outcome = |index: usize| {
+        plan.starts.get(index).map(|s| RouteOutcome {
+            status: s.outcome.status.name(),
+            converged: s.outcome.status.converged(),
+            cost: s.cost,
+            path_clearance: s.clearance,
+            goal_reached: s.goal_reached,
         })
-        .collect();
-    let chosen_route = plan.chosen.checked_sub(search.first_start).filter(|&r| r < list.len());
-    let json =
-        RouteSearchJson { margin: search.margin, margin_from: "default", connected: !list.is_empty(), chosen_route };
+    };
+    let (json, list) = routes_json(search.margin, "default", search.first_start, plan.chosen, geometry, outcome);
     (Some(json), Some(list))
 }

@@ -310,6 +310,55 @@ pub(crate) fn clearance_text(has_obstacles: bool, path: f64, knots: f64, collisi
     format!("clearance {} m (path), {} m (knots){verdict}", fixed(path, 4), fixed(knots, 4))
 }
 
+/// A route as the summary lists it, whatever the dimension.
+pub(crate) struct RouteGeometry {
+    pub length: f64,
+    pub waypoints: Vec<Vec<f64>>,
+    pub sides: Vec<String>,
+}
+
+/// What a route's start's solve made of it.
+pub(crate) struct RouteOutcome {
+    pub status: &'static str,
+    pub converged: bool,
+    pub cost: f64,
+    pub path_clearance: f64,
+    pub goal_reached: bool,
+}
+
+/// The summary's `route_search` and `routes` (2D and 3D): route i is start `first_start + i`,
+/// whose outcome `outcome` gives when that start was run; `chosen` is the plan's chosen start.
+pub(crate) fn routes_json(
+    margin: f64,
+    margin_from: &'static str,
+    first_start: usize,
+    chosen: usize,
+    geometry: impl Iterator<Item = RouteGeometry>,
+    outcome: impl Fn(usize) -> Option<RouteOutcome>,
+) -> (RouteSearchJson, Vec<RouteJson>) {
+    let list: Vec<RouteJson> = geometry
+        .enumerate()
+        .map(|(i, g)| {
+            let index = first_start + i;
+            let o = outcome(index);
+            RouteJson {
+                route: i,
+                start: o.as_ref().map(|_| index),
+                length: g.length,
+                waypoints: g.waypoints,
+                sides: g.sides,
+                status: o.as_ref().map(|o| o.status),
+                converged: o.as_ref().map(|o| o.converged),
+                cost: o.as_ref().map(|o| o.cost),
+                path_clearance: o.as_ref().map(|o| o.path_clearance),
+                goal_reached: o.as_ref().map(|o| o.goal_reached),
+            }
+        })
+        .collect();
+    let chosen_route = chosen.checked_sub(first_start).filter(|&r| r < list.len());
+    (RouteSearchJson { margin, margin_from, connected: !list.is_empty(), chosen_route }, list)
+}
+
 /// The human report's `global` line (empty without `"global"`), in 2D and 3D alike.
 pub(crate) fn routes_text(search: Option<&RouteSearchJson>, routes: Option<&[RouteJson]>) -> String {
     match (search, routes) {
@@ -447,34 +496,22 @@ impl Summary {
         let (route_search, routes) = match &plan.routes {
             None => (None, None),
             Some(search) => {
-                let list: Vec<RouteJson> = search
-                    .routes
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| {
-                        let index = search.first_start + i;
-                        let s = plan.starts.get(index);
-                        RouteJson {
-                            route: i,
-                            start: s.map(|_| index),
-                            length: r.length,
-                            waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                            sides: r.sides(),
-                            status: s.map(|s| s.solution.outcome.status.name()),
-                            converged: s.map(|s| s.converged()),
-                            cost: s.map(|s| s.cost.total()),
-                            path_clearance: s.map(|s| s.path_clearance.unwrap_or(f64::INFINITY)),
-                            goal_reached: s.map(|s| s.goal_reached),
-                        }
+                let geometry = search.routes.iter().map(|r| RouteGeometry {
+                    length: r.length,
+                    waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
+                    sides: r.sides(),
+                });
+                let outcome = |index: usize| {
+                    plan.starts.get(index).map(|s| RouteOutcome {
+                        status: s.solution.outcome.status.name(),
+                        converged: s.converged(),
+                        cost: s.cost.total(),
+                        path_clearance: s.path_clearance.unwrap_or(f64::INFINITY),
+                        goal_reached: s.goal_reached,
                     })
-                    .collect();
-                let chosen_route = plan.chosen.checked_sub(search.first_start).filter(|&r| r < list.len());
-                let json = RouteSearchJson {
-                    margin: search.margin,
-                    margin_from: search.margin_from,
-                    connected: !list.is_empty(),
-                    chosen_route,
                 };
+                let (json, list) =
+                    routes_json(search.margin, search.margin_from, search.first_start, plan.chosen, geometry, outcome);
                 (Some(json), Some(list))
             }
         };

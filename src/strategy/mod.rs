@@ -153,6 +153,11 @@ pub trait StartRunner {
     ) -> Result<Vec<Option<StartRun>>, Self::Error>;
 }
 
+/// Whether no start after this one counts: it was not begun, or it was stopped or timed out.
+pub fn is_last(run: &Option<StartRun>) -> bool {
+    run.as_ref().is_none_or(|r| r.timed_out || r.start.solution.outcome.stopped)
+}
+
 /// The starts one after another in this process, stopping at the first stopped or timed-out one.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InProcess;
@@ -170,7 +175,7 @@ impl StartRunner for InProcess {
         let mut runs = Vec::with_capacity(starts.guesses.len());
         for (index, guess) in starts.guesses.iter().enumerate() {
             let run = run_start(problem, obstacles, index, guess, request)?;
-            let last = run.as_ref().is_none_or(|r| r.timed_out || r.start.solution.outcome.stopped);
+            let last = is_last(&run);
             runs.push(run);
             if last {
                 break;

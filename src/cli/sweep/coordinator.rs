@@ -3,9 +3,9 @@
 //! and the final results.csv and sweep.json.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufRead, BufReader, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, ExitCode, Stdio};
+use std::process::{Child, ChildStdin, Command, ExitCode};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -16,6 +16,7 @@ use plan::io::sweep::record::{self, PointResult, status, trajectory_name};
 use plan::io::sweep::spec::{chunks, render, shard_points};
 
 use crate::cli::error::AppError;
+use crate::cli::lines::Event;
 use crate::cli::signals::Signals;
 use crate::cli::sweep::{Checked, SweepCli, WarmStart, check, describe_difference};
 use crate::cli::verdict::{EXIT_NOT_CONVERGED, EXIT_OK};
@@ -510,11 +511,6 @@ impl Progress {
 }
 
 /// What a worker's reader thread reports.
-enum Event {
-    Line(usize, String),
-    Closed(usize),
-}
-
 struct Worker {
     child: Child,
     stdin: Option<ChildStdin>,
@@ -557,21 +553,9 @@ impl Pool<'_> {
         if let Some(t) = cli.max_seconds {
             command.arg("--max-seconds").arg(t.to_string());
         }
-        command.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
-        let mut child = command.spawn().map_err(io_error("cannot start a sweep worker"))?;
+        let (child, stdin) =
+            crate::cli::lines::spawn(&mut command, index, events).map_err(io_error("cannot start a sweep worker"))?;
         self.spawned += 1;
-        let stdout = child.stdout.take().expect("piped");
-        let events = events.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines() {
-                let Ok(line) = line else { break };
-                if events.send(Event::Line(index, line)).is_err() {
-                    return;
-                }
-            }
-            let _ = events.send(Event::Closed(index));
-        });
-        let stdin = child.stdin.take();
         Ok(Worker { child, stdin, in_flight: VecDeque::new(), current: None, alive: true, started: false })
     }
 
