@@ -8,7 +8,7 @@
 mod common;
 
 use common::harness::{Csv, Sandbox, repo};
-use common::scenarios::config;
+use common::scenarios::{CONVERGE_AT_THE_START, config};
 
 /// Relative tolerance of a held limit (the README's, `plan::model::limits::LIMIT_TOLERANCE`).
 const TOLERANCE: f64 = 1e-6;
@@ -209,24 +209,12 @@ fn without_the_limit_the_seed_goes_faster() {
 #[test]
 fn a_converged_result_beyond_a_limit_is_exit_4_and_says_so() {
     let sandbox = Sandbox::new();
-    let run = sandbox.plan(&[
-        "--config",
-        &config("default"),
-        "--set",
-        "limits.max_speed=2.5",
-        "--set",
-        "solver.tol=1e3",
-        "--set",
-        "solver.ipopt.constr_viol_tol=1e3",
-        "--set",
-        "solver.ipopt.dual_inf_tol=1e9",
-        "--set",
-        "solver.ipopt.compl_inf_tol=1e9",
-        "--out",
-        &sandbox.file("t.csv"),
-        "--summary",
-        &sandbox.file("s.json"),
-    ]);
+    let default = config("default");
+    let mut args = vec!["--config", &default, "--set", "limits.max_speed=2.5"];
+    args.extend(CONVERGE_AT_THE_START);
+    let (out, summary) = (sandbox.file("t.csv"), sandbox.file("s.json"));
+    args.extend(["--out", &out, "--summary", &summary]);
+    let run = sandbox.plan(&args);
     run.expect_code(4).expect_stderr_contains("plan: error: limits.max_speed: the exact path reaches ");
     let summary = sandbox.json("s.json");
     assert_eq!(summary["converged"], true);

@@ -139,6 +139,7 @@ fn the_3d_pillar_solves_on_the_exact_double_integrator_and_its_path_stays_clear(
 // ---------------------------------------------------------------------------------------------
 
 use common::harness::{Sandbox, repo_file};
+use common::scenarios::CONVERGE_AT_THE_START;
 
 #[test]
 fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
@@ -710,24 +711,10 @@ fn every_limit_is_active_in_3d_and_the_exact_path_keeps_it() {
 fn a_converged_3d_result_beyond_a_limit_is_exit_4_and_says_so() {
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
-    let run = sandbox.plan(&[
-        "--config",
-        config.to_str().unwrap(),
-        "--set",
-        "limits.max_speed=2.5",
-        "--set",
-        "solver.tol=1e3",
-        "--set",
-        "solver.ipopt.constr_viol_tol=1e3",
-        "--set",
-        "solver.ipopt.dual_inf_tol=1e9",
-        "--set",
-        "solver.ipopt.compl_inf_tol=1e9",
-        "--out",
-        "t.csv",
-        "--summary",
-        "s.json",
-    ]);
+    let mut args = vec!["--config", config.to_str().unwrap(), "--set", "limits.max_speed=2.5"];
+    args.extend(CONVERGE_AT_THE_START);
+    args.extend(["--out", "t.csv", "--summary", "s.json"]);
+    let run = sandbox.plan(&args);
     run.expect_code(4)
         .expect_no_panic()
         .expect_stderr_contains("plan: error: limits.max_speed: the exact path reaches ");

@@ -121,3 +121,16 @@ pub fn slalom() -> String {
 pub fn ring() -> String {
     fixture("ring")
 }
+
+/// `--set`s that loosen Ipopt's tolerances until the seed's bang-bang guess counts as optimal,
+/// so a run "converges" at its start: how the tests get a converged result beyond a hard limit.
+pub const CONVERGE_AT_THE_START: [&str; 8] = [
+    "--set",
+    "solver.tol=1e3",
+    "--set",
+    "solver.ipopt.constr_viol_tol=1e3",
+    "--set",
+    "solver.ipopt.dual_inf_tol=1e9",
+    "--set",
+    "solver.ipopt.compl_inf_tol=1e9",
+];
