@@ -1,6 +1,8 @@
-//! The README's tables follow the program: the flag table lists exactly the flags of
-//! `plan --help`, the exit-code table lists exactly the codes `--help` and `verdict` define, and
-//! the summary schema table lists exactly the JSON fields plan writes.
+//! The documentation's tables follow the program: docs/cli.md's flag table lists exactly the
+//! flags of `plan --help` and its exit-code table exactly the codes `--help` and `verdict` define;
+//! docs/config.md's key table lists exactly the keys `--print-config` writes; docs/output.md's
+//! schema table lists exactly the JSON fields plan writes; docs/sweeps.md's tables list exactly
+//! the flags of `plan sweep --help` and the columns of results.csv.
 
 mod common;
 
@@ -10,14 +12,15 @@ use common::harness::{Sandbox, json, repo_file};
 use common::scenarios::config;
 use serde_json::Value;
 
-fn readme() -> String {
-    std::fs::read_to_string(repo_file("README.md")).expect("README.md is readable")
+/// A documentation file, by its path in the repository (`docs/cli.md`, `README.md`).
+fn doc(path: &str) -> String {
+    std::fs::read_to_string(repo_file(path)).unwrap_or_else(|e| panic!("{path} is readable: {e}"))
 }
 
 /// The rows of the first Markdown table after the heading `heading` (the header and the
 /// separator skipped), as lists of trimmed cells.
 fn table_after(text: &str, heading: &str) -> Vec<Vec<String>> {
-    let start = text.find(heading).unwrap_or_else(|| panic!("README has no heading `{heading}`"));
+    let start = text.find(heading).unwrap_or_else(|| panic!("no heading `{heading}`"));
     let lines: Vec<&str> =
         text[start..].lines().skip(1).skip_while(|l| !l.starts_with('|')).take_while(|l| l.starts_with('|')).collect();
     assert!(lines.len() > 2, "no table after `{heading}`");
@@ -59,7 +62,7 @@ fn help() -> String {
 
 #[test]
 fn flag_table_lists_exactly_the_flags_of_help() {
-    let rows = table_after(&readme(), "## Command line");
+    let rows = table_after(&doc("docs/cli.md"), "## Command line");
     let documented: BTreeSet<String> = rows.iter().flat_map(|r| long_flags(&r[0])).collect();
     let help = help();
     let options =
@@ -69,12 +72,12 @@ fn flag_table_lists_exactly_the_flags_of_help() {
         .lines()
         .filter_map(|l| l.split_whitespace().find(|w| w.starts_with("--")).map(|w| w.trim_end_matches(',').to_string()))
         .collect();
-    assert_eq!(documented, offered, "README flag table (left) vs plan --help (right)");
+    assert_eq!(documented, offered, "docs/cli.md flag table (left) vs plan --help (right)");
 }
 
 #[test]
 fn exit_code_table_matches_help_and_the_program() {
-    let rows = table_after(&readme(), "### Exit codes");
+    let rows = table_after(&doc("docs/cli.md"), "### Exit codes");
     let documented: BTreeSet<u8> = rows
         .iter()
         .flat_map(|r| r[0].split(',').map(|c| c.trim().parse::<u8>().expect("exit code cell")).collect::<Vec<_>>())
@@ -86,7 +89,7 @@ fn exit_code_table_matches_help_and_the_program() {
         .filter_map(|l| l.strip_prefix("pub const EXIT_")?.split_once(": u8 = ")?.1.strip_suffix(';')?.parse().ok())
         .collect();
     assert_eq!(defined.len(), 7, "src/cli/verdict.rs defines the exit codes as `pub const EXIT_…: u8 = N;`");
-    assert_eq!(documented, defined, "README exit codes vs src/cli/verdict.rs");
+    assert_eq!(documented, defined, "docs/cli.md exit codes vs src/cli/verdict.rs");
     let help = help();
     let section = &help[help.find("Exit codes:").expect("--help lists exit codes")..];
     for code in &defined {
@@ -133,7 +136,7 @@ fn paths(value: &Value, prefix: &str, out: &mut BTreeSet<String>) {
 
 #[test]
 fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
-    let rows = table_after(&readme(), "### Summary JSON schema");
+    let rows = table_after(&doc("docs/output.md"), "## Summary JSON schema");
     let documented: BTreeSet<String> = rows
         .iter()
         .map(|r| r[0].trim_matches('`').to_string())
@@ -212,13 +215,16 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     }
     let undocumented: Vec<&String> = written.difference(&documented).collect();
     let unseen: Vec<&String> = documented.difference(&written).collect();
-    assert!(undocumented.is_empty(), "fields plan writes that the README schema table lacks: {undocumented:?}");
-    assert!(unseen.is_empty(), "README schema rows that no test run wrote (stale, or add a case here): {unseen:?}");
+    assert!(undocumented.is_empty(), "fields plan writes that docs/output.md's schema table lacks: {undocumented:?}");
+    assert!(
+        unseen.is_empty(),
+        "docs/output.md schema rows that no test run wrote (stale, or add a case here): {unseen:?}"
+    );
 }
 
 #[test]
 fn sweep_flag_table_lists_exactly_the_flags_of_plan_sweep_help() {
-    let rows = table_after(&readme(), "### `plan sweep` flags");
+    let rows = table_after(&doc("docs/sweeps.md"), "## `plan sweep` flags");
     let documented: BTreeSet<String> = rows.iter().flat_map(|r| long_flags(&r[0])).collect();
     let sandbox = Sandbox::new();
     let run = sandbox.plan(&["sweep", "--help"]);
@@ -229,9 +235,9 @@ fn sweep_flag_table_lists_exactly_the_flags_of_plan_sweep_help() {
         .lines()
         .filter_map(|l| l.split_whitespace().find(|w| w.starts_with("--")).map(|w| w.trim_end_matches(',').to_string()))
         .collect();
-    assert_eq!(documented, offered, "README sweep flag table (left) vs plan sweep --help (right)");
+    assert_eq!(documented, offered, "docs/sweeps.md flag table (left) vs plan sweep --help (right)");
     // The results.csv column table names every column a sweep writes.
-    let columns: BTreeSet<String> = table_after(&readme(), "results.csv columns, in order:")
+    let columns: BTreeSet<String> = table_after(&doc("docs/sweeps.md"), "results.csv columns, in order:")
         .iter()
         .flat_map(|r| r[0].split(", ").map(|c| c.trim_matches('`').to_string()).collect::<Vec<_>>())
         .collect();
@@ -244,6 +250,155 @@ fn sweep_flag_table_lists_exactly_the_flags_of_plan_sweep_help() {
     let text = sandbox.read_string("o/results.csv");
     let header = text.lines().next().unwrap();
     for c in header.split(',').filter(|c| *c != "weights.obstacle") {
-        assert!(columns.contains(c), "README's results.csv table lacks `{c}`: {columns:?}");
+        assert!(columns.contains(c), "docs/sweeps.md's results.csv table lacks `{c}`: {columns:?}");
+    }
+}
+
+/// The config keys of a `--print-config` text: `section.key` for every key of every table,
+/// `obstacles.min` and `obstacles.max` for the array of obstacle tables, and `solver.ipopt` for
+/// the pass-through table itself (its entries are Ipopt's names, not plan's keys).
+fn printed_keys(text: &str) -> BTreeSet<String> {
+    let table: toml::Table = text.parse().unwrap_or_else(|e| panic!("--print-config is TOML: {e}\n{text}"));
+    let mut keys = BTreeSet::new();
+    for (section, value) in &table {
+        match value {
+            toml::Value::Table(entries) => {
+                for (key, inner) in entries {
+                    let path = format!("{section}.{key}");
+                    if path != "solver.ipopt" {
+                        assert!(!inner.is_table(), "{path}: a nested table the key table cannot name");
+                    }
+                    keys.insert(path);
+                }
+            }
+            toml::Value::Array(items) => {
+                for item in items {
+                    let entries = item.as_table().unwrap_or_else(|| panic!("{section}: an array of tables"));
+                    keys.extend(entries.keys().map(|key| format!("{section}.{key}")));
+                }
+            }
+            _ => panic!("--print-config: `{section}` outside a table"),
+        }
+    }
+    keys
+}
+
+/// The keys a docs/config.md row names: `` `horizon.steps` ``, `` `[solver.ipopt]` ``, or
+/// `` `[[obstacles]]` `min`, `max` `` (both fields of the array of tables).
+fn row_keys(cell: &str) -> Vec<String> {
+    let names: Vec<&str> = cell.split('`').skip(1).step_by(2).collect();
+    match names.first() {
+        Some(first) if first.starts_with("[[") => {
+            let table = first.trim_matches(|c| c == '[' || c == ']');
+            names[1..].iter().map(|field| format!("{table}.{field}")).collect()
+        }
+        Some(first) if names.len() == 1 => vec![first.trim_matches(|c| c == '[' || c == ']').to_string()],
+        _ => panic!("config key row `{cell}`: one `key` per row, or `[[table]]` `field`, `field`"),
+    }
+}
+
+#[test]
+fn config_key_table_lists_exactly_the_keys_plan_knows() {
+    let rows = table_after(&doc("docs/config.md"), "## Every key");
+    let mut documented = BTreeSet::new();
+    for row in &rows {
+        assert!(
+            row.len() == 4 && row.iter().all(|c| !c.is_empty()),
+            "config key row {row:?} needs a type, a default and a meaning"
+        );
+        for key in row_keys(&row[0]) {
+            assert!(documented.insert(key.clone()), "docs/config.md documents `{key}` twice");
+        }
+    }
+    // Every key set, so that --print-config writes every key plan knows (its defaults filled in).
+    let sandbox = Sandbox::new();
+    let mut args: Vec<String> = vec!["--config".into(), config("default")];
+    for set in [
+        "limits.max_velocity=5",
+        "limits.max_speed=5",
+        "limits.max_accel_norm=5",
+        "penalty.ensure_clearance=0.1",
+        "initial_guess.strategy=\"global\"",
+        "initial_guess.routes=4",
+        "export.altitude=1",
+        "solver.ipopt.mu_init=0.1",
+    ] {
+        args.extend(["--set".to_string(), set.to_string()]);
+    }
+    args.extend(["--init".to_string(), repo_file("tests/reference/seed_default.csv").to_str().unwrap().to_string()]);
+    args.push("--print-config".into());
+    let run = sandbox.plan(&args);
+    run.expect_code(0);
+    let known = printed_keys(&run.stdout_string());
+    assert_eq!(documented, known, "docs/config.md key table (left) vs plan --print-config with every key set (right)");
+    // A 3D config knows no key the table lacks.
+    let run = sandbox.plan(&["--config", &config("pillar_3d"), "--set", "limits.max_speed=5", "--print-config"]);
+    run.expect_code(0);
+    let spatial = printed_keys(&run.stdout_string());
+    let undocumented: Vec<&String> = spatial.difference(&documented).collect();
+    assert!(undocumented.is_empty(), "3D keys docs/config.md lacks: {undocumented:?}");
+    // The limits table of docs/formulation.md names config keys.
+    for row in table_after(&doc("docs/formulation.md"), "### Limits that hold in continuous time") {
+        let key = row[0].trim_matches('`');
+        assert!(known.contains(key), "docs/formulation.md's limits table names `{key}`, which is no config key");
+    }
+}
+
+/// A heading's GitHub anchor: lower case, spaces as `-`, punctuation but `-` and `_` dropped.
+fn anchor(heading: &str) -> String {
+    heading
+        .trim_start_matches('#')
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| match c {
+            ' ' => Some('-'),
+            c if c.is_alphanumeric() || c == '-' || c == '_' => Some(c),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn readme_is_a_short_front_door_whose_links_resolve() {
+    let readme = doc("README.md");
+    let lines = readme.lines().count();
+    assert!(lines <= 250, "README.md has {lines} lines: the reference belongs in docs/");
+    // The README's test command is the one .ci/run's stage 1 runs.
+    let after = &readme[readme.find("Run the tests").expect("README says how to run the tests")..];
+    let block = after.split("```sh\n").nth(1).and_then(|b| b.split("```").next()).expect("a sh block after it");
+    assert_eq!(block.trim(), "cargo test", "README's test command");
+    let ci = doc(".ci/run");
+    assert!(ci.lines().any(|l| l.trim() == "cargo test"), ".ci/run no longer runs `cargo test` on a line of its own");
+    // Every relative link of README.md and docs/*.md names a file, and its #anchor a heading there.
+    let mut files = vec!["README.md".to_string()];
+    let mut docs: Vec<String> = std::fs::read_dir(repo_file("docs"))
+        .expect("docs/ is readable")
+        .map(|e| format!("docs/{}", e.unwrap().file_name().to_str().unwrap()))
+        .filter(|p| p.ends_with(".md"))
+        .collect();
+    docs.sort();
+    files.extend(docs);
+    for file in &files {
+        let text = doc(file);
+        let dir = std::path::Path::new(file).parent().unwrap();
+        for (at, _) in text.match_indices("](") {
+            let target = &text[at + 2..];
+            let target = &target[..target.find(')').expect("a closed link")];
+            if target.contains("://") {
+                continue;
+            }
+            let (path, fragment) = target.split_once('#').unwrap_or((target, ""));
+            let linked = if path.is_empty() { file.clone() } else { dir.join(path).to_str().unwrap().to_string() };
+            let linked_text = std::fs::read_to_string(repo_file(&linked))
+                .unwrap_or_else(|e| panic!("{file}: link `{target}`: {linked}: {e}"));
+            if !fragment.is_empty() {
+                let headings: Vec<String> = linked_text.lines().filter(|l| l.starts_with('#')).map(anchor).collect();
+                assert!(
+                    headings.iter().any(|h| h == fragment),
+                    "{file}: link `{target}`: {linked} has no heading #{fragment}: {headings:?}"
+                );
+            }
+        }
     }
 }
