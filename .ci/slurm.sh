@@ -13,7 +13,7 @@
 #    read or touched; the ports are free ones picked here;
 # 3. starts munged, slurmctld and slurmd, waits for the node to be idle;
 # 4. submits `sbatch --parsable --wait --array=0-3 examples/slurm/sweep.sbatch SPEC DIR` on the
-#    200-point spec examples/slurm/grid_200.toml, and the merge as the README shows it, a job
+#    200-point spec examples/slurm/grid_200.toml, and the merge as docs/sweeps.md shows it, a job
 #    depending on the array (`--dependency=afterok:JOBID`, examples/slurm/merge.sbatch);
 # 5. runs the same spec with `plan sweep` outside Slurm and compares: results.csv without its
 #    solve_seconds column must be identical, and the trajectories directories byte-identical;

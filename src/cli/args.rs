@@ -33,7 +33,9 @@ Exit codes:
   3  --compare found a cell outside --tol (+ --rtol·|reference|), an empty cell against a
      number, or a reference on another grid (row count, k, t); the outputs are still written
   4  converged, but a requirement was not met: --require-clearance, --require-goal, --strict,
-     or penalty.ensure_clearance (the summary's `requirements` says which, with the numbers)
+     penalty.ensure_clearance, a configured limits.max_velocity, max_speed or max_accel_norm
+     exceeded on the exact path, or initial_guess.strategy = \"global\" found no route (the
+     summary's `requirements` says which, with the numbers); the outputs are still written
   When several of 1, 3, 4 apply, the first wins; the summary's `exit_code` is the code.
   130, 143  stopped by SIGINT / SIGTERM: nothing written, existing files untouched
   141  (in the shell) killed by SIGPIPE, quietly: the reader of the pipe went away
@@ -57,14 +59,16 @@ Batch sweeps: plan sweep SPEC.toml --out-dir DIR [--jobs N] [--shard I/N] [--res
   [--warm-start none|neighbour] [--no-trajectories] [-q] solves every point of a spec, resumably,
   into DIR/results.csv (see plan sweep --help).
 
-The README documents the formulation, every config key and the CSV and JSON formats.";
+The reference is in docs/ (README.md links it): every config key in docs/config.md, every flag,
+exit code and failure in docs/cli.md, the CSV and JSON formats in docs/output.md, the
+formulation in docs/formulation.md.";
 
-/// Plans a minimum-effort, obstacle-avoiding trajectory for a 2D double-integrator quadrotor
-/// with Ipopt, and writes it as CSV.
+/// Plans a minimum-effort, obstacle-avoiding trajectory for a double-integrator quadrotor in 2D
+/// or 3D (the length of start.position decides) with Ipopt, and writes it as CSV.
 #[derive(Debug, Parser)]
 #[command(name = "plan", version = VERSION, about, long_about = None, after_help = AFTER_HELP)]
 pub(crate) struct Cli {
-    /// Problem setup (TOML; see configs/default.toml and the README for every key); `-`:
+    /// Problem setup (TOML; see configs/default.toml and docs/config.md for every key); `-`:
     /// standard input (named `<stdin>` in messages; a relative initial_guess.from_csv is then
     /// relative to the working directory).
     #[arg(long, value_name = "FILE")]
@@ -82,7 +86,8 @@ pub(crate) struct Cli {
     #[arg(long, conflicts_with_all = ["check", "out", "summary", "plot", "compare", "export_crazyflie"])]
     pub(crate) print_config: bool,
 
-    /// Trajectory CSV (k,t,px,py,vx,vy,ax,ay); `-` or absent: standard output.
+    /// Trajectory CSV (k,t,px,py,vx,vy,ax,ay; in 3D k,t,px,py,pz,vx,vy,vz,ax,ay,az); `-` or
+    /// absent: standard output.
     #[arg(long, value_name = "FILE")]
     pub(crate) out: Option<PathBuf>,
 

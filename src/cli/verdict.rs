@@ -11,7 +11,8 @@ pub const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code: `--compare` found a difference above the tolerance.
 pub const EXIT_COMPARE_MISMATCH: u8 = 3;
 /// Exit code: converged, but a requirement was not met (`--require-clearance`, `--require-goal`,
-/// `--strict`, `penalty.ensure_clearance`).
+/// `--strict`, `penalty.ensure_clearance`, a configured limit exceeded on the exact path, no route
+/// for `"global"`).
 pub const EXIT_REQUIREMENT_NOT_MET: u8 = 4;
 /// Exit code: stopped by SIGINT (128 + 2), as shells report it.
 pub const EXIT_INTERRUPTED: u8 = 130;

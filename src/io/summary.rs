@@ -1,5 +1,5 @@
-//! The run summary: the JSON object written by `--summary` (its schema is documented in the
-//! README and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
+//! The run summary: the JSON object written by `--summary` (its schema is documented in
+//! docs/output.md and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
 //!
 //! JSON rules, so that jq and other scripts cannot misread a result: every number is a JSON
 //! number, except that a value that is not finite is written as the string `"inf"`, `"-inf"`
@@ -397,7 +397,7 @@ pub struct Summary {
     pub set: Vec<String>,
     /// `io::config::problem_hash` of the resolved problem.
     pub problem_hash: String,
-    /// The code plan exits with (see the README's exit-code table).
+    /// The code plan exits with (see docs/cli.md's exit-code table).
     pub exit_code: u8,
     pub status: &'static str,
     pub converged: bool,

@@ -40,7 +40,7 @@ Examples:
   sbatch --array=0-3 examples/slurm/sweep.sbatch sweep.toml runs/w
   plan sweep sweep.toml --out-dir runs/w --merge
 
-The README's \"Batch sweeps\" section documents the spec, every column and the Slurm recipe.";
+docs/sweeps.md documents the spec, every column and the Slurm recipe.";
 
 /// Solve every point of a sweep spec: one resumable job, on one machine (--jobs worker
 /// processes) or as shards of a Slurm array.
