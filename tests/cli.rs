@@ -1204,3 +1204,61 @@ fn an_unwritable_standard_error_changes_no_exit_code() {
         assert_eq!(run.code, Some(code), "{script}: {run:?}");
     }
 }
+
+/// New-user messages (issue 20): a tiny `--sample-dt` echoed as given, not as 300 digits; a
+/// per-axis limit with the other dimension's length says which dimension the problem is; a yaw
+/// given in degrees is warned about; a goal inside an obstacle says the goal is what cannot be
+/// reached, a start inside that the path cannot be clear.
+#[test]
+fn new_user_messages_name_the_number_the_dimension_and_the_consequence() {
+    let sandbox = Sandbox::new();
+    let config = seed_config();
+    let run = sandbox.plan(&["--config", &config, "--out", "o.csv", "--sample-dt", "1e-300"]);
+    run.expect_code(2).expect_stderr_contains("a dense sample interval of 1e-300 s over a horizon of 5 s");
+    assert!(run.stderr.len() < 400, "{}", run.stderr);
+    assert!(!sandbox.exists("o.csv"));
+
+    let run = sandbox.plan(&["--config", &config, "--out", "o.csv", "--set", "limits.max_accel=[1,2,3]"]);
+    run.expect_code(2)
+        .expect_stderr_contains("limits.max_accel")
+        .expect_stderr_contains("has 3 values, but this is a 2D problem (start.position has 2 numbers)")
+        .expect_stderr_lacks("is array");
+
+    let yaw = ["--config", &config, "--out", "o.csv", "--set", "export.altitude=1", "--export-crazyflie", "cf.csv"];
+    let mut degrees = yaw.to_vec();
+    degrees.extend(["--set", "export.yaw=90"]);
+    sandbox.plan(&degrees).expect_code(0).expect_stderr_contains("warning: ").expect_stderr_contains(
+        "export.yaw = 90 is more than 2π: it is in radians (90 rad is 5156.6°); for 90° write export.yaw = 1.570796",
+    );
+    let mut radians = yaw.to_vec();
+    radians.extend(["--set", "export.yaw=-6.2"]);
+    sandbox.plan(&radians).expect_code(0).expect_stderr_lacks("export.yaw");
+
+    // The goal in a box: the result here is clear and misses the goal, and the warning says so.
+    let goal_inside = [
+        "--config",
+        &config,
+        "--out",
+        "g.csv",
+        "--summary",
+        "g.json",
+        "--set",
+        "goal.position=[10,1]",
+        "--set",
+        "obstacles=[{min=[9,0],max=[11,2]}]",
+        "--set",
+        "weights.obstacle=5000",
+    ];
+    let run = sandbox.plan(&goal_inside);
+    run.expect_stderr_contains("goal.position [10.0, 1.0] is inside obstacle 0")
+        .expect_stderr_contains(
+            "a path that reaches it cannot be clear: expect the goal to be missed, or the path to collide",
+        )
+        .expect_stderr_lacks("the path cannot be clear");
+    let summary = sandbox.json("g.json");
+    assert_eq!(summary["collision_free"], true, "the result is clear: {summary}");
+    assert_eq!(summary["goal_reached"], false, "and misses the goal: {summary}");
+    let run = sandbox.plan(&["--config", &config, "--out", "s.csv", "--set", "start.position=[5,3]"]);
+    run.expect_stderr_contains("start.position [5.0, 3.0] is inside obstacle")
+        .expect_stderr_contains("the path starts inside it, so it cannot be clear");
+}

@@ -597,3 +597,107 @@ fn a_comparison_when_nothing_was_written_says_it_compared_the_unwritten_iterate(
     run.expect_code(0);
     assert_eq!(json(&sandbox.read("ok.json"))["compare"]["trajectory"], "written");
 }
+
+/// `--compare -` reads the reference from standard input (named `<stdin>`), as `--config -`
+/// reads the config; both at once is exit 2 before anything is read or written.
+#[test]
+fn compare_dash_reads_the_reference_from_standard_input() {
+    let sandbox = Sandbox::new();
+    let reference = solve_seed(&sandbox, "ref.csv");
+    let run = sandbox.plan_stdin(
+        &["--config", &seed(), "--out", "new.csv", "--summary", "s.json", "--compare", "-"],
+        reference.as_bytes(),
+    );
+    run.expect_code(0).expect_stderr_contains("--compare <stdin>: passed");
+    assert_eq!(sandbox.json("s.json")["compare"]["reference_file"], "<stdin>");
+    // A changed cell read from stdin fails as the file would, exit 3.
+    let changed = with_cell(&reference, 4, "px", "9.5");
+    let run = sandbox.plan_stdin(&["--config", &seed(), "--out", "changed.csv", "--compare", "-"], changed.as_bytes());
+    run.expect_code(3).expect_stderr_contains("column px at k = 4 (t = 1.0, line 6 of <stdin>)");
+
+    let config = std::fs::read(seed()).unwrap();
+    let both = sandbox.plan_stdin(&["--config", "-", "--out", "both.csv", "--compare", "-"], &config);
+    both.expect_code(2).expect_stderr_contains("--config - and --compare - would all read standard input");
+    assert!(!sandbox.exists("both.csv"));
+}
+
+/// A reference saved with Windows line ends (CRLF) is reported with the file's own line numbers,
+/// the same as the LF file: stderr, `first_failure.line`, the grid mismatch and `--init`'s errors.
+#[test]
+fn crlf_references_are_reported_with_their_own_line_numbers() {
+    let sandbox = Sandbox::new();
+    let reference = solve_seed(&sandbox, "ref.csv");
+    let crlf = |text: &str| text.replace('\n', "\r\n");
+    // k = 4 is line 6 in either file.
+    let changed = with_cell(&reference, 4, "px", "9.5");
+    for (name, text) in [("lf.csv", changed.clone()), ("crlf.csv", crlf(&changed))] {
+        sandbox.write(name, &text);
+        let summary = format!("{name}.json");
+        let run = sandbox.plan(&["--config", &seed(), "--out", "o.csv", "--summary", &summary, "--compare", name]);
+        run.expect_code(3).expect_stderr_contains(&format!("line 6 of {name}"));
+        assert_eq!(sandbox.json(&summary)["compare"]["first_failure"]["line"], 6, "{name}");
+    }
+    let broken = with_cell(&reference, 4, "px", "zz");
+    for (name, text) in [("lf_bad.csv", broken.clone()), ("crlf_bad.csv", crlf(&broken))] {
+        sandbox.write(name, &text);
+        let run = sandbox.plan(&["--config", &seed(), "--out", "o.csv", "--compare", name]);
+        run.expect_code(2).expect_stderr_contains(&format!("{name}, line 6 (k = 4): column px is `zz`"));
+        let run = sandbox.plan(&["--config", &seed(), "--out", "o.csv", "--init", name]);
+        run.expect_code(2).expect_stderr_contains("line 6 (k = 4)");
+    }
+    // A skipped row (k = 3 missing): line 5 has k = 4 in either file.
+    let mut lines: Vec<&str> = reference.lines().collect();
+    lines.remove(4);
+    let skipped = lines.join("\n") + "\n";
+    for (name, text) in [("lf_skip.csv", skipped.clone()), ("crlf_skip.csv", crlf(&skipped))] {
+        sandbox.write(name, &text);
+        let run = sandbox.plan(&["--config", &seed(), "--out", "o.csv", "--compare", name]);
+        run.expect_code(3).expect_stderr_contains("line 5 of the reference has k = 4; expected k = 3");
+    }
+}
+
+/// A repeated row is named by its line and k, not described as a longer grid `k = 0..21`; a grid
+/// mismatch compares no cell, so the summary has no `max_difference` (0 would claim agreement).
+#[test]
+fn a_repeated_row_is_named_and_a_grid_mismatch_reports_no_max_difference() {
+    let sandbox = Sandbox::new();
+    let reference = solve_seed(&sandbox, "ref.csv");
+    let mut lines: Vec<&str> = reference.lines().collect();
+    lines.insert(4, lines[3]);
+    sandbox.write("repeated.csv", lines.join("\n") + "\n");
+    let run =
+        sandbox.plan(&["--config", &seed(), "--out", "o.csv", "--summary", "s.json", "--compare", "repeated.csv"]);
+    run.expect_code(3)
+        .expect_stderr_contains("line 5 of the reference has k = 2; expected k = 3")
+        .expect_stderr_lacks("k = 0..21");
+    let compare = &sandbox.json("s.json")["compare"];
+    assert_eq!(compare["passed"], false);
+    assert_eq!(compare["cells_compared"], 0);
+    assert!(compare.get("max_difference").is_none(), "{compare}");
+    // Where cells were compared, it is there.
+    let run = sandbox.plan(&["--config", &seed(), "--out", "o2.csv", "--summary", "s2.json", "--compare", "ref.csv"]);
+    run.expect_code(0);
+    assert!(sandbox.json("s2.json")["compare"]["max_difference"]["px"].is_number());
+}
+
+/// `compare.passed` is true only for a trajectory that was written: a run that did not converge
+/// and wrote nothing fails the gate even when its returned iterate matches the reference cell
+/// for cell (the reference here is that very iterate, written with --write-failed).
+#[test]
+fn compare_does_not_pass_when_nothing_was_written() {
+    let sandbox = Sandbox::new();
+    let stop_early = ["--set", "solver.max_iter=5"];
+    let config = seed();
+    let mut first = vec!["--config", &config[..], "--out", "iterate.csv", "--write-failed", "-q"];
+    first.extend(stop_early);
+    sandbox.plan(&first).expect_code(1);
+    let mut again = vec!["--config", &config[..], "--out", "o.csv", "--summary", "s.json", "--compare", "iterate.csv"];
+    again.extend(stop_early);
+    let run = sandbox.plan(&again);
+    run.expect_code(1).expect_stderr_contains("but nothing was written, so the comparison does not pass");
+    assert!(!sandbox.exists("o.csv"));
+    let compare = &sandbox.json("s.json")["compare"];
+    assert_eq!(compare["trajectory"], "not written");
+    assert_eq!(compare["failing_cells"], 0);
+    assert_eq!(compare["passed"], false, "{compare}");
+}

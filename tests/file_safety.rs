@@ -168,6 +168,11 @@ fn dev_stdout_dev_stderr_and_dev_fd_are_written_through_the_open_descriptor() {
         &before,
         &["--out /dev/stdout", "--summary -", "would all write to standard output"],
     );
+    // --out already names a file: the advice is not to give one.
+    run.expect_stderr_contains("give each of them its own file").expect_stderr_lacks("give --out FILE");
+    // No --out: the trajectory goes to standard output too, and giving --out is the fix.
+    let run = sandbox.plan(&["--config", &config, "--summary", "-"]);
+    run.expect_code(2).expect_stderr_contains("(no --out means --out -); give --out FILE");
 }
 
 #[test]

@@ -236,9 +236,9 @@ fn bad_limit_values_and_a_start_beyond_a_limit_are_exit_2_with_nothing_written()
         (
             &["limits.max_velocity=[1,2,3]"],
             "limits.max_velocity",
-            "is array; it must be a number > 0 or an array [vx, vy] of two numbers > 0",
+            "has 3 values, but this is a 2D problem (start.position has 2 numbers); it must be a number > 0 or an array [vx, vy] of two numbers > 0",
         ),
-        (&["limits.max_velocity=[1]"], "limits.max_velocity", "is array;"),
+        (&["limits.max_velocity=[1]"], "limits.max_velocity", "has 1 value, but this is a 2D problem"),
         (&["limits.max_velocity=[1,-1]"], "limits.max_velocity", "-1 is out of range"),
         (&["limits.max_velocity=0"], "limits.max_velocity", "0 is out of range"),
         (&["limits.max_velocity=\"fast\""], "limits.max_velocity", "is string;"),

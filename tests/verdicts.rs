@@ -186,9 +186,63 @@ fn failed_solve_writes_no_plot_unless_write_failed_and_then_marks_it() {
     run.expect_code(1);
     let svg = sandbox.read_string("fail.svg");
     assert!(svg.contains("NOT CONVERGED: MAX_ITERATIONS"), "the plot of a failed solve must say so");
+    // Three iterations leave the path through the obstacle: the banner says that too.
+    assert!(svg.contains("COLLIDES: THE PATH ENTERS AN OBSTACLE BY 1.350 M"), "{}", heading_lines(&svg).join("\n"));
+    heading_fits(&svg);
     // A converged plot carries no such banner.
     sandbox.plan(&["--config", &config("default"), "--plot", "ok.svg", "--out", "ok.csv", "-q"]).expect_code(0);
-    assert!(!sandbox.read_string("ok.svg").contains("NOT CONVERGED"));
+    let ok = sandbox.read_string("ok.svg");
+    assert!(!ok.contains("NOT CONVERGED") && !ok.contains("COLLIDES"));
+    heading_fits(&ok);
+
+    // A converged path that collides (no obstacle weight) is drawn with the collision said.
+    let run = sandbox.plan(&[
+        "--config",
+        &config("default"),
+        "--set",
+        "weights.obstacle=0",
+        "--plot",
+        "through.svg",
+        "--out",
+        "through.csv",
+        "-q",
+    ]);
+    run.expect_code(0);
+    let through = sandbox.read_string("through.svg");
+    assert!(!through.contains("NOT CONVERGED") && through.contains("COLLIDES: THE PATH ENTERS AN OBSTACLE BY"));
+    heading_fits(&through);
+}
+
+/// The text lines of an SVG's heading (the `<text>` elements in its top 100 pixels at the
+/// heading's font size, 26 pt as plotters writes it).
+fn heading_lines(svg: &str) -> Vec<String> {
+    let mut lines = Vec::new();
+    for element in svg.split("<text ").skip(1) {
+        let (attributes, rest) = element.split_once('>').expect("a <text> element has a '>'");
+        let y: f64 = attributes
+            .split("y=\"")
+            .nth(1)
+            .and_then(|v| v.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .expect("a <text> has a numeric y");
+        if y < 100.0 && attributes.contains("font-size=\"20.96") {
+            lines.push(rest.split("</text>").next().unwrap_or_default().trim().to_string());
+        }
+    }
+    lines
+}
+
+/// Every heading line fits the 1000-pixel canvas at its 21-pixel sans-serif size: even at 0.7 of
+/// the font size per capital and 0.6 per other character (wider than DejaVu Sans's glyphs), the
+/// centred text stays inside, so no word (the "NOT" of "NOT CONVERGED") is cut off at either side.
+fn heading_fits(svg: &str) {
+    let lines = heading_lines(svg);
+    assert!(!lines.is_empty(), "the picture has a heading");
+    for line in lines {
+        let em: f64 = line.chars().map(|c| if c.is_uppercase() { 0.7 } else { 0.6 }).sum();
+        let width = em * 20.97;
+        assert!(width <= 1000.0, "heading line {line:?} is about {width:.0} px wide, the canvas 1000 px");
+    }
 }
 
 /// Every (field name → JSON type) in a document, failing on a null or on a name used with two

@@ -37,6 +37,12 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
         return crate::cli::starts::serve(&cli, worker);
     }
     // 1. Everything that can be wrong with the input is found before any Ipopt call.
+    let stdin_readers = [
+        ("--config", Some(cli.config.as_path())),
+        ("--compare", cli.compare.as_deref()),
+        ("--init", cli.init.as_deref()),
+    ];
+    plan::io::paths::one_stdin_reader(&stdin_readers).map_err(|e| AppError::Usage(e.to_string()))?;
     let source = config::Source::read(&cli.config)?;
     let loaded = match source.load(&overrides(&cli)?)? {
         config::Validated::Planar(loaded) => loaded,
@@ -373,7 +379,7 @@ fn stage_and_publish(
     if *write_trajectory {
         staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
         if let Some(pending) = pending.plot {
-            let banner = (!*converged).then(|| format!("not converged: {}", summary.status));
+            let banner = plan::io::plot::banner(*converged, summary.status, summary.path_clearance);
             let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }

@@ -183,7 +183,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         staged.push(pending.trajectory.stage(move |w| write_spatial_rows(w, rows))?);
         // The plot shows what the CSV holds, and says so when that did not converge.
         if let Some(pending) = pending.plot {
-            let banner = (!converged).then(|| format!("not converged: {}", summary.status));
+            let banner = plan::io::plot::banner(converged, summary.status, summary.path_clearance);
             let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref(), plan_routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }

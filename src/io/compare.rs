@@ -99,10 +99,12 @@ pub fn read_reference_of<const C: usize>(
     path: &Path,
     header: &'static [&'static str; C],
 ) -> Result<Reference<C>, CsvError> {
+    // `-` is standard input, named `<stdin>` in messages (as `--config -` is).
+    let shown = if path.as_os_str() == "-" { Path::new("<stdin>") } else { path };
     let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
-        .map_err(|source| CsvError::Read { path: path.into(), source })?
-        .ok_or_else(|| CsvError::TooLarge { path: path.into() })?;
-    parse_rows(path, &bytes, header)
+        .map_err(|source| CsvError::Read { path: shown.into(), source })?
+        .ok_or_else(|| CsvError::TooLarge { path: shown.into() })?;
+    parse_rows(shown, &bytes, header)
 }
 
 /// Reads a trajectory CSV: plan's own output, and the same columns as written by other tools:
@@ -143,8 +145,16 @@ fn parse_rows<const C: usize>(
     if body.iter().all(u8::is_ascii_whitespace) {
         return Err(CsvError::Empty { path: path.into(), expected });
     }
+    // The file line of a position the reader reports, counted here from its byte offset: after a
+    // CRLF record the csv crate puts the next record's start on the CR's '\n' and counts one
+    // line short (a Windows file); the '\n' at the offset itself is counted as that line's start.
+    let skipped = bytes.len() - body.len();
+    let line_of = |position: &csv::Position| {
+        let end = (skipped + position.byte() as usize + 1).min(bytes.len());
+        1 + bytes[..end].iter().filter(|&&b| b == b'\n').count() as u64
+    };
     let syntax = |e: csv::Error| {
-        let line = e.position().map_or(0, csv::Position::line);
+        let line = e.position().map_or(0, line_of);
         let message = match e.kind() {
             csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
                 format!("has {len} fields; the header has {expected_len}")
@@ -156,7 +166,7 @@ fn parse_rows<const C: usize>(
     };
     let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(body);
     let header = reader.headers().map_err(syntax)?.clone();
-    let header_line = header.position().map_or(1, csv::Position::line);
+    let header_line = header.position().map_or(1, line_of);
     let header_error = |problem: String| CsvError::Header {
         path: path.into(),
         line: header_line,
@@ -203,7 +213,7 @@ fn parse_rows<const C: usize>(
     let mut lines = Vec::new();
     let mut record = csv::StringRecord::new();
     while reader.read_record(&mut record).map_err(syntax)? {
-        let line = record.position().map_or(0, csv::Position::line);
+        let line = record.position().map_or(0, line_of);
         let k = rows.len();
         let mut row = [None; C];
         for (c, column) in header_wanted.iter().enumerate() {
@@ -395,8 +405,10 @@ pub struct Comparison {
     pub failing_cells: usize,
     /// Of `failing_cells`, those where exactly one side is empty.
     pub missing_cells: usize,
-    /// Largest |difference| per column over the cells where both sides are numbers.
-    pub max_difference: PerColumn,
+    /// Largest |difference| per column over the cells where both sides are numbers; absent on a
+    /// grid mismatch, when no cell was compared (0 there would claim agreement).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_difference: Option<PerColumn>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub first_failure: Option<Failure>,
     /// The failing cell with the largest |difference| (a missing one only when none other fails).
@@ -415,8 +427,14 @@ struct Cell {
     difference: Option<f64>,
 }
 
-/// Where the grids differ, if they do: row count, then k, then t, row by row.
+/// Where the grids differ, if they do: the reference's k column (0, 1, 2, … row by row, so a
+/// repeated or skipped row is named by its line), then the row count, then t, row by row.
 fn grid_mismatch<const C: usize>(computed: &[[Option<f64>; C]], reference: &Reference<C>) -> Option<String> {
+    for (k, (b, line)) in reference.rows.iter().zip(&reference.lines).enumerate() {
+        if b[0] != Some(k as f64) {
+            return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show_k(b[0])));
+        }
+    }
     let (n, m) = (computed.len(), reference.rows.len());
     let span = |rows: usize| if rows == 0 { "none".to_string() } else { format!("k = 0..{}", rows - 1) };
     if n != m {
@@ -425,9 +443,6 @@ fn grid_mismatch<const C: usize>(computed: &[[Option<f64>; C]], reference: &Refe
     for (k, (a, b)) in computed.iter().zip(&reference.rows).enumerate() {
         let line = reference.lines[k];
         let show = |v: Option<f64>| v.map_or_else(|| "(empty)".to_string(), format_float);
-        if b[0] != Some(k as f64) {
-            return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show_k(b[0])));
-        }
         let same_time =
             matches!((a[1], b[1]), (Some(ta), Some(tb)) if (ta - tb).abs() <= GRID_TIME_TOLERANCE * ta.abs().max(1.0));
         if !same_time {
@@ -500,17 +515,18 @@ pub fn compare<const C: usize>(
         cells_compared: 0,
         failing_cells: 0,
         missing_cells: 0,
-        max_difference: PerColumn::uniform(&reference.header[2..], 0.0),
+        max_difference: None,
         first_failure: None,
         worst_failure: None,
         trajectory: "written",
     };
     if comparison.grid_mismatch.is_none() {
         let c = &mut comparison;
+        let max_difference = c.max_difference.insert(PerColumn::uniform(&reference.header[2..], 0.0));
         cells(computed, reference, tolerances, |cell| {
             c.cells_compared += 1;
             if let Some(e) = cell.difference {
-                let max = &mut c.max_difference.values[cell.column];
+                let max = &mut max_difference.values[cell.column];
                 *max = max.max(e);
             }
             let Some(failure) = cell.failure else { return };
@@ -574,8 +590,12 @@ impl Comparison {
     /// did not converge and `--write-failed` was not given), the comparison is of the iterate the
     /// solver returned, which `--compare` still checks so the gap to the reference is known; the
     /// summary's `compare.trajectory` says `"not written"` and the stderr lines say so.
+    /// A comparison passes only for a trajectory that was written: a gate reading
+    /// `compare.passed` never passes a run that wrote nothing, even when the returned iterate
+    /// matches the reference (`describe_failures` then says so).
     pub fn of_trajectory_written(mut self, written: bool) -> Comparison {
         self.trajectory = if written { "written" } else { "not written" };
+        self.passed &= written;
         self
     }
 
@@ -599,7 +619,17 @@ impl Comparison {
                 self.subject()
             );
         }
-        let (Some(worst), Some(first)) = (&self.worst_failure, &self.first_failure) else { return String::new() };
+        let (Some(worst), Some(first)) = (&self.worst_failure, &self.first_failure) else {
+            return if self.passed {
+                String::new()
+            } else {
+                format!(
+                    "{}: every one of the {} cells matches, but nothing was written, so the comparison does not pass",
+                    self.subject(),
+                    self.cells_compared
+                )
+            };
+        };
         let missing = if self.missing_cells > 0 {
             format!(" ({} with one side empty)", self.missing_cells)
         } else {
@@ -620,8 +650,8 @@ impl Comparison {
 
     /// One line for stderr when it passed: the largest |difference| against its tolerance.
     pub fn describe_pass(&self) -> String {
-        let (d, e) = self
-            .max_difference
+        let Some(max_difference) = &self.max_difference else { return String::new() };
+        let (d, e) = max_difference
             .values
             .iter()
             .enumerate()
@@ -633,7 +663,7 @@ impl Comparison {
             self.subject(),
             self.cells_compared,
             exact(e),
-            self.max_difference.columns[d],
+            max_difference.columns[d],
             exact(self.tolerance.values[d])
         )
     }
@@ -718,7 +748,7 @@ mod tests {
         assert_eq!((w.column, w.k, w.line, w.difference), ("py", 1, 3, Some(0.5)));
         let f = c.first_failure.as_ref().unwrap();
         assert_eq!((f.column, f.k, f.difference), ("px", 0, Some(1e-5)));
-        assert_eq!(c.max_difference.values(), [1e-5, 0.5, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(c.max_difference.as_ref().unwrap().values(), [1e-5, 0.5, 0.0, 0.0, 0.0, 0.0]);
         let text = c.describe_failures();
         assert!(
             text.contains("2 of 12 cells fail")
@@ -745,9 +775,15 @@ mod tests {
         assert_eq!(c.trajectory, "not written");
         let text = c.describe_failures();
         assert!(text.starts_with("--compare ref.csv (of the returned iterate, which was not written"), "{text}");
-        let pass = compare(&a, &reference(a.clone()), &tolerance(0.0)).of_trajectory_written(false);
-        assert!(pass.describe_pass().contains("which was not written"), "{}", pass.describe_pass());
-        assert_eq!(serde_json::to_value(&pass).unwrap()["trajectory"], "not written");
+        // An iterate that matches every cell still does not pass when nothing was written.
+        let matched = compare(&a, &reference(a.clone()), &tolerance(0.0));
+        assert!(matched.passed);
+        let unwritten = matched.of_trajectory_written(false);
+        assert!(!unwritten.passed);
+        let text = unwritten.describe_failures();
+        assert!(text.contains("which was not written") && text.contains("does not pass"), "{text}");
+        assert_eq!(serde_json::to_value(&unwritten).unwrap()["trajectory"], "not written");
+        assert_eq!(serde_json::to_value(&unwritten).unwrap()["passed"], false);
     }
 
     #[test]

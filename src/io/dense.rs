@@ -6,6 +6,7 @@
 //! (`k` is the sample index here) and are written by [`crate::io::output::write_rows_csv`] in the same format as
 //! [`crate::io::output::write_csv`].
 
+use crate::human::exact;
 use crate::io::output::Row;
 use crate::model::kinematics::{Control, State, position_after, position_of, state, velocity_after, velocity_of};
 use crate::model::trajectory::Trajectory;
@@ -24,11 +25,12 @@ const KNOT_SNAP_ULPS: f64 = 4.0;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DenseError {
-    #[error("the dense sample interval must be a positive finite number of seconds, got {0}")]
+    #[error("the dense sample interval must be a positive finite number of seconds, got {}", exact(*.0))]
     InvalidSampleDt(f64),
     #[error(
-        "a dense sample interval of {sample_dt} s over a horizon of {horizon} s gives more than \
-         {max} rows; choose a larger interval",
+        "a dense sample interval of {} s over a horizon of {} s gives more than {max} rows; choose a larger interval",
+        exact(*sample_dt),
+        exact(*horizon),
         max = MAX_DENSE_ROWS
     )]
     TooManyRows { sample_dt: f64, horizon: f64 },

@@ -7,7 +7,7 @@
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::os::unix::ffi::OsStrExt;
-use std::os::unix::fs::{FileTypeExt, OpenOptionsExt, PermissionsExt};
+use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -101,11 +101,16 @@ pub(crate) fn csv_io_error(e: csv::Error) -> io::Error {
     }
 }
 
-/// Reads at most `limit` bytes of a file; `None` when it holds more (it is not read further).
+/// Reads at most `limit` bytes of a file (`-`: standard input); `None` when it holds more (it is
+/// not read further).
 pub(crate) fn read_bounded(path: &Path, limit: u64) -> io::Result<Option<Vec<u8>>> {
     use std::io::Read;
     let mut bytes = Vec::new();
-    File::open(path)?.take(limit + 1).read_to_end(&mut bytes)?;
+    if path.as_os_str() == "-" {
+        std::io::stdin().lock().take(limit + 1).read_to_end(&mut bytes)?;
+    } else {
+        File::open(path)?.take(limit + 1).read_to_end(&mut bytes)?;
+    }
     Ok((bytes.len() as u64 <= limit).then_some(bytes))
 }
 
@@ -114,6 +119,26 @@ pub fn write_json(mut out: impl Write, value: &impl Serialize) -> io::Result<()>
     serde_json::to_writer_pretty(&mut out, value)?;
     out.write_all(b"\n")?;
     out.flush()
+}
+
+/// Why the staging file beside `target` could not be made, worded for the user: the directory
+/// and what would help, never the hidden temporary file's own name.
+fn temp_file_error(what: &'static str, target: &Path, dir: &Path, e: io::Error) -> OutputError {
+    let path = target.to_path_buf();
+    if e.kind() == io::ErrorKind::PermissionDenied {
+        let shown = dir.display();
+        let reason = match std::fs::metadata(dir).map(|m| m.uid()) {
+            Ok(uid) if uid != crate::io::os::effective_uid() => format!(
+                "the directory {shown} is not writable for this user (Permission denied) and belongs to another (uid {uid}); choose another path"
+            ),
+            _ => format!(
+                "the directory {shown} is not writable for this user (Permission denied); make it writable (chmod u+w {shown}) or choose another path"
+            ),
+        };
+        return OutputError::ReadOnly { what, path, reason };
+    }
+    // tempfile's error names the temporary file; keep only what went wrong.
+    OutputError::Create { what, path, source: io::Error::from(e.kind()) }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -243,7 +268,7 @@ impl PendingOutput {
             .suffix(".tmp")
             .permissions(std::fs::Permissions::from_mode(0o666))
             .tempfile_in(&dir)
-            .map_err(|source| OutputError::Create { what, path: target.clone(), source })?;
+            .map_err(|e| temp_file_error(what, &target, &dir, e))?;
         Ok(PendingOutput::File { what, target, temp, replaces })
     }
 

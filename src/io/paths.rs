@@ -169,12 +169,18 @@ fn open_descriptors() -> Vec<i32> {
 /// the directory's owner or root may replace the file whatever its mode.
 pub(crate) fn may_replace(target: &Path) -> Result<(), String> {
     let c_path = CString::new(target.as_os_str().as_bytes()).map_err(|e| e.to_string())?;
-    if let Err(e) = crate::io::os::may_write(&c_path) {
-        return Err(format!(
-            "the file is read-only for this user ({e}); make it writable (chmod u+w) or choose another path"
-        ));
-    }
     let euid = crate::io::os::effective_uid();
+    if let Err(e) = crate::io::os::may_write(&c_path) {
+        // chmod is for the file's owner: another user's file needs another path (or its owner).
+        let owner = std::fs::metadata(target).map(|m| m.uid()).ok();
+        let advice = match owner {
+            Some(uid) if uid != euid => format!(
+                "it belongs to another user (uid {uid}), so only they can make it writable; choose another path"
+            ),
+            _ => "make it writable (chmod u+w) or choose another path".to_string(),
+        };
+        return Err(format!("the file is read-only for this user ({e}); {advice}"));
+    }
     let dir = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -202,8 +208,12 @@ pub enum ClashError {
     OverwritesInput { output: String, input: String },
     #[error("{first} and {second} name the same file {path}; give each output its own file")]
     SameOutput { first: String, second: String, path: String },
-    #[error("{users} would all write to standard output (no --out means --out -); give --out FILE")]
-    SharedStdout { users: String },
+    /// `advice`: "give --out FILE" only when the trajectory is one of them through `--out -` (or
+    /// no `--out`); when `--out` already names a file, "give each of them its own file".
+    #[error("{users} would all write to standard output{advice}")]
+    SharedStdout { users: String, advice: &'static str },
+    #[error("{users} would all read standard input; only one of them can: give the others a file")]
+    SharedStdin { users: String },
     #[error("{users} would all write to file descriptor {fd}; give each output its own file")]
     SharedDescriptor { users: String, fd: i32 },
 }
@@ -220,6 +230,19 @@ impl Entry<'_> {
     fn shown(&self) -> String {
         format!("{} {}", self.flag, self.arg.display())
     }
+}
+
+/// Refuses two inputs that both read standard input (`-`: `--config -` with `--compare -`),
+/// before any of them is read.
+pub fn one_stdin_reader(inputs: &[(&str, Option<&Path>)]) -> Result<(), ClashError> {
+    let users: Vec<String> = inputs
+        .iter()
+        .filter_map(|&(flag, arg)| arg.filter(|a| a.as_os_str() == "-").map(|a| format!("{flag} {}", a.display())))
+        .collect();
+    if users.len() > 1 {
+        return Err(ClashError::SharedStdin { users: users.join(" and ") });
+    }
+    Ok(())
 }
 
 /// Refuses, before any work, an output that is the same file as an input (`--config`,
@@ -260,7 +283,14 @@ pub fn check_clashes(outputs: &[(&str, Option<&Path>)], inputs: &[(&str, Option<
         if sharing.len() > 1 && outputs[..i].iter().all(|p| p.fd != Some(fd)) {
             let users = sharing.join(" and ");
             return Err(if fd == 1 {
-                ClashError::SharedStdout { users }
+                let out_is_dash =
+                    outputs.iter().any(|p| p.fd == Some(1) && p.flag == "--out" && p.arg.as_os_str() == "-");
+                let advice = if out_is_dash {
+                    " (no --out means --out -); give --out FILE"
+                } else {
+                    "; give each of them its own file"
+                };
+                ClashError::SharedStdout { users, advice }
             } else {
                 ClashError::SharedDescriptor { users, fd }
             });

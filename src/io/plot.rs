@@ -282,20 +282,36 @@ fn title(cost: f64, clearance: Option<f64>, terminal_error: f64) -> String {
     format!("{title}   ·   terminal error {} m", short(terminal_error))
 }
 
-/// Fills `root` white and writes the heading (in red after the banner, when there is one);
-/// returns the area below it.
+/// The red banner over a picture of a result that is not what was asked for: "not converged:
+/// STATUS" when the solve did not converge, "collides: the path enters an obstacle by D m" when
+/// the exact path's clearance is negative, both (a line each) when both hold; `None` for a good
+/// result. One
+/// wording for every dimension, so a failed or colliding result drawn anyway cannot pass for a
+/// good one.
+pub fn banner(converged: bool, status: &str, path_clearance: f64) -> Option<String> {
+    let mut parts = Vec::new();
+    if !converged {
+        parts.push(format!("not converged: {status}"));
+    }
+    if path_clearance < 0.0 {
+        parts.push(format!("collides: the path enters an obstacle by {} m", short(-path_clearance)));
+    }
+    (!parts.is_empty()).then(|| parts.join("\n"))
+}
+
+/// Fills `root` white and writes the heading: the banner's lines (when there is one) in red, each
+/// on a line of its own, then the title, so that neither is wider than the canvas; returns the area below it.
 fn headed<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     banner: Option<&str>,
 ) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    match banner {
-        Some(banner) => {
-            root.titled(&format!("{}   ·   {title}", banner.to_uppercase()), (FONT, 26).into_font().color(&RED))
-        }
-        None => root.titled(title, (FONT, 26).into_font().color(&BLACK)),
+    let mut below = root.clone();
+    for line in banner.iter().flat_map(|b| b.lines()) {
+        below = below.titled(&line.to_uppercase(), (FONT, 26).into_font().color(&RED))?;
     }
+    below.titled(title, (FONT, 26).into_font().color(&BLACK))
 }
 
 fn draw<DB: DrawingBackend>(

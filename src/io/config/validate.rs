@@ -110,15 +110,16 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         }
         None => (None, None),
     };
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().collect();
     for (name, p) in [("start", start_position), ("goal", goal_position)] {
         for (i, b) in obstacles.iter().enumerate() {
             if b.signed_distance(p) < 0.0 {
                 warnings.push(format!(
-                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); the path cannot be clear",
+                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
                     loc.path.display(),
                     b.min,
-                    b.max
+                    b.max,
+                    endpoint_inside(name)
                 ));
             }
         }
@@ -201,6 +202,7 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     };
     let solver = solver_settings(loc, &raw.solver)?;
     let export = export_settings(loc, &raw.export)?;
+    warnings.extend(yaw_warning(loc, &export));
 
     warnings.extend(endpoints_in_obstacles(loc, &start, &goal, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
@@ -458,16 +460,45 @@ fn endpoints_in_obstacles(loc: &Locator<'_>, start: &[f64; 4], goal: &[f64; 4], 
         for (i, r) in obstacles.iter().enumerate() {
             if union.obstacle_distance([s[0], s[1]], i) < 0.0 {
                 warnings.push(format!(
-                    "{}: {name}.position {:?} is inside obstacle {i} ({:?} to {:?}); the path cannot be clear",
+                    "{}: {name}.position {:?} is inside obstacle {i} ({:?} to {:?}); {}",
                     loc.path.display(),
                     [s[0], s[1]],
                     r.min,
-                    r.max
+                    r.max,
+                    endpoint_inside(name)
                 ));
             }
         }
     }
     warnings
+}
+
+/// What an endpoint inside an obstacle means, for its warning: a start inside makes every path
+/// collide; a goal inside cannot be reached by a clear path, so the plan trades the two (the
+/// result may be clear and miss the goal, or reach it and collide).
+fn endpoint_inside(name: &str) -> &'static str {
+    if name == "start" {
+        "the path starts inside it, so it cannot be clear"
+    } else {
+        "a path that reaches it cannot be clear: expect the goal to be missed, or the path to collide"
+    }
+}
+
+/// A warning for an `export.yaw` that looks like degrees: the heading is in radians, and a
+/// magnitude above 2π is a full turn or more.
+fn yaw_warning(loc: &Locator<'_>, export: &ExportSettings) -> Option<String> {
+    let yaw = export.yaw;
+    (yaw.abs() > std::f64::consts::TAU).then(|| {
+        format!(
+            "{}: export.yaw = {} is more than 2π: it is in radians ({} rad is {}°); for {}° write export.yaw = {}",
+            loc.path.display(),
+            exact(yaw),
+            exact(yaw),
+            crate::human::fixed(yaw.to_degrees(), 1),
+            exact(yaw),
+            crate::human::fixed(yaw.to_radians(), 6)
+        )
+    })
 }
 
 /// Checks one number: finite, and within what `allowed` describes.
@@ -561,6 +592,14 @@ fn per_axis_limit<const D: usize>(
                 Some(numbers) => std::array::from_fn(|i| numbers[i]),
                 None => return Err(loc.invalid(key, format!("holds a non-number; {allowed}"))),
             }
+        }
+        toml::Value::Array(items) => {
+            let count = items.len();
+            let what = if count == 1 { "1 value".to_string() } else { format!("{count} values") };
+            return Err(loc.invalid(
+                key,
+                format!("has {what}, but this is a {D}D problem (start.position has {D} numbers); {allowed}"),
+            ));
         }
         other => match as_number(other) {
             Some(a) => [a; D],
@@ -805,7 +844,11 @@ mod tests {
             assert_eq!(got_key, key);
             assert_eq!(got, format!("{message}; it must be an array of 3 numbers [x, y, z], {as_start}"));
         }
-        let per_axis = |v: &str| format!("is array; it must be a number > 0 or an array [{v}] of three numbers > 0");
+        let per_axis = |v: &str| {
+            format!(
+                "has 2 values, but this is a 3D problem (start.position has 3 numbers); it must be a number > 0 or an array [{v}] of three numbers > 0"
+            )
+        };
         assert_eq!(
             parsed(&spatial_text(&[("max_accel = [1, 2, 3]", "max_accel = [1, 2]")])),
             ("limits.max_accel".into(), per_axis("ax, ay, az"))
@@ -844,7 +887,8 @@ mod tests {
         assert_eq!(refused(accel("a = 0")), ("limits.max_accel".into(), format!("0 is out of range; {allowed}")));
         assert_eq!(refused(accel("a = [1, -1]")).1, format!("-1 is out of range; {allowed}"));
         assert_eq!(refused(accel("a = [1, \"x\"]")).1, format!("holds a non-number; {allowed}"));
-        assert_eq!(refused(accel("a = [1, 2, 3]")).1, format!("is array; {allowed}"));
+        let two_d = "but this is a 2D problem (start.position has 2 numbers)";
+        assert_eq!(refused(accel("a = [1, 2, 3]")).1, format!("has 3 values, {two_d}; {allowed}"));
         assert_eq!(refused(accel("a = \"fast\"")).1, format!("is string; {allowed}"));
         assert_eq!(refused(accel("a = nan")).1, format!("NaN is not a finite number; {allowed}"));
     }
@@ -868,7 +912,10 @@ mod tests {
             refused(l("max_velocity = [1, 0]")),
             ("limits.max_velocity".into(), format!("0 is out of range; {per_axis}"))
         );
-        assert_eq!(refused(l("max_velocity = [1, 2, 3]")).1, format!("is array; {per_axis}"));
+        assert_eq!(
+            refused(l("max_velocity = [1, 2, 3]")).1,
+            format!("has 3 values, but this is a 2D problem (start.position has 2 numbers); {per_axis}")
+        );
         assert_eq!(refused(l("max_velocity = -1")).1, format!("-1 is out of range; {per_axis}"));
         assert_eq!(
             refused(l("max_speed = 0")),
@@ -1048,7 +1095,7 @@ mod tests {
         assert_eq!(
             inside,
             [
-                "c.toml: start.position [0.5, 0.5] is inside obstacle 0 ([0.0, 0.0] to [1.0, 1.0]); the path cannot be clear"
+                "c.toml: start.position [0.5, 0.5] is inside obstacle 0 ([0.0, 0.0] to [1.0, 1.0]); the path starts inside it, so it cannot be clear"
             ]
         );
         // On the face the two share, the goal is inside both.
