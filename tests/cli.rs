@@ -1142,7 +1142,7 @@ fn summary_of_a_converged_run_reports_it() {
 fn summary_knot_clearance_is_infinite_without_obstacles() {
     let sandbox = Sandbox::new();
     let s = summary_of(&sandbox, &["--set", "obstacles=[]"]);
-    assert_eq!(s["knot_clearance"], "inf", "{s:#}");
+    assert_eq!(s["knot_clearance"].as_f64(), Some(f64::MAX), "{s:#}");
     assert_eq!(s["cost_terms"]["obstacle"], 0.0, "{s:#}");
 }
 

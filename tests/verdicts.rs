@@ -261,11 +261,8 @@ fn field_types(value: &Value, path: &str, types: &mut BTreeMap<String, (String, 
         Value::Object(map) => {
             for (k, v) in map {
                 let here = format!("{path}.{k}");
-                // A non-finite number is written as a string; it counts as a number's type.
-                let t = match v {
-                    Value::String(s) if ["inf", "-inf", "nan"].contains(&s.as_str()) => "number",
-                    other => kind(other),
-                };
+                // A non-finite number is a number too (±f64::MAX): no string stands in for one.
+                let t = kind(v);
                 if let Some((t0, p0)) = types.get(k) {
                     assert_eq!(t0, t, "field `{k}` is {t0} at {p0} but {t} at {here}");
                 } else {
@@ -299,10 +296,43 @@ fn summaries_have_no_null_and_one_type_per_field_name() {
     for (cfg, extra) in &cases {
         let (run, summary) = run_with_summary(&sandbox, &config(cfg), extra);
         assert!(run.code.is_some_and(|c| c <= 4), "{run:?}");
-        assert_eq!(summary["schema_version"], 2);
+        assert_eq!(summary["schema_version"], 3);
         assert_eq!(summary["exit_code"].as_i64(), run.code.map(i64::from), "exit_code must be what plan exits with");
         field_types(&summary, "", &mut types);
     }
+}
+
+/// A Python reader (what a notebook or a CI script uses) reads the summary of a run without
+/// obstacles and compares its clearances with a threshold without a TypeError: every field the
+/// README lists as a number is a float or int there, infinite clearance included.
+#[test]
+fn python_compares_the_summary_numbers_without_a_type_error() {
+    if std::process::Command::new("python3").arg("--version").output().is_err() {
+        eprintln!("skipped: python_compares_the_summary_numbers_without_a_type_error (no python3)");
+        return;
+    }
+    let sandbox = Sandbox::new();
+    let (run, _) = run_with_summary(&sandbox, &config("default"), &["--set", "obstacles=[]"]);
+    run.expect_code(0);
+    let script = r#"
+import json, math, sys
+s = json.load(open(sys.argv[1]))
+for key in ("path_clearance", "knot_clearance", "cost", "terminal_position_error"):
+    v = s[key]
+    assert isinstance(v, (int, float)) and not isinstance(v, bool), (key, v)
+assert s["path_clearance"] >= 0.1 and s["knot_clearance"] > 1e300
+assert s["requirements"] == {} or all(isinstance(r["measured"], (int, float)) for r in s["requirements"].values())
+print("ok", s["path_clearance"])
+"#;
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(sandbox.path().join("s.json"))
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "python: {}{}", text, String::from_utf8_lossy(&out.stderr));
+    assert_eq!(text.trim(), "ok 1.7976931348623157e+308");
 }
 
 #[test]
@@ -310,8 +340,9 @@ fn no_obstacles_means_infinite_clearance_not_null() {
     let sandbox = Sandbox::new();
     let (run, summary) = run_with_summary(&sandbox, &config("default"), &["--set", "obstacles=[]", "--strict"]);
     run.expect_code(0);
-    assert_eq!(summary["path_clearance"], "inf");
-    assert_eq!(summary["knot_clearance"], "inf");
+    assert_eq!(summary["path_clearance"].as_f64(), Some(f64::MAX));
+    assert_eq!(summary["knot_clearance"].as_f64(), Some(f64::MAX));
+    assert_eq!(summary["requirements"]["clearance"]["measured"].as_f64(), Some(f64::MAX));
     assert_eq!(summary["collision_free"], true);
     assert_eq!(summary["requirements"]["clearance"]["held"], true);
 }

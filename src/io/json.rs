@@ -1,23 +1,25 @@
-//! JSON conventions shared by every JSON plan writes (the summary, the compare report): numbers
-//! that are never `null` (a non-finite value is the string `"inf"`, `"-inf"` or `"nan"`; −0.0
-//! is 0.0) and paths as strings even when they are not UTF-8.
+//! JSON conventions shared by every JSON plan writes (the summary, the compare report): one type
+//! per field, so jq, Python and pandas read every value as what it is. A number field is always
+//! a JSON number: ±∞ (a clearance with no obstacle, an overflowed cost) is written as
+//! ±1.7976931348623157e308, the largest double, which compares as infinity does with any
+//! threshold (`jq '.path_clearance >= 0.1'`, Python `s["path_clearance"] >= 0.1`); NaN, a value
+//! that could not be computed, is `null`, the only null a document holds; −0.0 is 0.0. Paths
+//! are strings even when they are not UTF-8.
 
 use std::path::Path;
 
 use serde::Serialize;
 use serde::ser::Serializer;
 
-/// Serialises an f64 as a JSON number, or as `"inf"`, `"-inf"`, `"nan"` when it is not finite;
-/// −0.0 is written as 0.0.
+/// Serialises an f64 as a JSON number, ±∞ as ±`f64::MAX` and NaN as `null`; −0.0 is written as
+/// 0.0.
 pub fn number<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-    if x.is_finite() {
-        s.serialize_f64(if *x == 0.0 { 0.0 } else { *x })
-    } else if x.is_nan() {
-        s.serialize_str("nan")
-    } else if *x > 0.0 {
-        s.serialize_str("inf")
+    if x.is_nan() {
+        s.serialize_none()
+    } else if *x == 0.0 {
+        s.serialize_f64(0.0)
     } else {
-        s.serialize_str("-inf")
+        s.serialize_f64(x.clamp(f64::MIN, f64::MAX))
     }
 }
 
@@ -41,7 +43,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn non_finite_numbers_are_explicit_strings_and_negative_zero_is_zero() {
+    fn infinities_are_the_largest_doubles_nan_is_null_and_negative_zero_is_zero() {
         #[derive(Serialize)]
         struct T {
             #[serde(serialize_with = "number")]
@@ -63,6 +65,9 @@ mod tests {
             e: [1.5, f64::NAN],
         })
         .unwrap();
-        assert_eq!(text, r#"{"a":"inf","b":"-inf","c":"nan","d":0.0,"e":[1.5,"nan"]}"#);
+        assert_eq!(text, r#"{"a":1.7976931348623157e+308,"b":-1.7976931348623157e+308,"c":null,"d":0.0,"e":[1.5,null]}"#);
+        // Python reads the largest double back as itself, above any threshold.
+        let back: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(back["a"].as_f64(), Some(f64::MAX));
     }
 }

@@ -200,7 +200,7 @@ pub struct SpatialSummary {
     pub goal_velocity_tolerance: f64,
     /// Whether the exact path stays out of every obstacle (path_clearance ≥ 0; true without).
     pub collision_free: bool,
-    /// Smallest signed distance from a knot to an obstacle (m; `"inf"` without obstacles).
+    /// Smallest signed distance from a knot to an obstacle (m; 1.7976931348623157e308, ∞, without obstacles).
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
     /// Smallest signed distance of the exact continuous path to an obstacle (m), reached at

@@ -1,11 +1,11 @@
 //! The run summary: the JSON object written by `--summary` (its schema is documented in
 //! docs/output.md and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
 //!
-//! JSON rules, so that jq and other scripts cannot misread a result: every number is a JSON
-//! number, except that a value that is not finite is written as the string `"inf"`, `"-inf"`
-//! or `"nan"` (serde_json would write `null`, which jq orders below every number); each field
-//! name has one type wherever it appears; every wall-clock time is under `timing`, so
-//! `del(.timing)` leaves a document that depends only on the inputs.
+//! JSON rules, so that jq and other scripts cannot misread a result (`io::json`): every number
+//! field is a JSON number (±∞ written as ±1.7976931348623157e308, the largest double; NaN, a
+//! value that could not be computed, as `null`); each field name has one type wherever it
+//! appears; every wall-clock time is under `timing`, so `del(.timing)` leaves a document that
+//! depends only on the inputs.
 
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
@@ -24,8 +24,10 @@ use crate::strategy::result::{Inflation, Plan, RefinementStop, Round};
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
-/// `compare` with one tolerance and a `worst` cell).
-pub const SCHEMA_VERSION: u32 = 2;
+/// `compare` with one tolerance and a `worst` cell); 2 wrote ±∞ and NaN as the strings `"inf"`,
+/// `"-inf"`, `"nan"` and `compare.max_difference` as 0 on a grid mismatch; 3 writes them as
+/// numbers (±`f64::MAX`) and `null`, and leaves `max_difference` out when no cell was compared.
+pub const SCHEMA_VERSION: u32 = 3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostTermsJson {
@@ -422,12 +424,12 @@ pub struct Summary {
     pub goal_velocity_tolerance: f64,
     /// Whether the exact continuous path stays out of every obstacle (path_clearance ≥ 0).
     pub collision_free: bool,
-    /// Smallest signed distance from the knots to an obstacle (m); negative = inside; `"inf"`
-    /// without obstacles.
+    /// Smallest signed distance from the knots to an obstacle (m); negative = inside;
+    /// 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
-    /// Smallest signed distance of the exact continuous path to an obstacle (m); `"inf"`
-    /// without obstacles.
+    /// Smallest signed distance of the exact continuous path to an obstacle (m);
+    /// 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
     /// Per obstacle: the closest approach of the exact path and where it happens.
@@ -654,7 +656,7 @@ mod tests {
             json,
             serde_json::json!({
                 "clearance": {"asked_by": "--strict", "bound": ">=", "threshold": 0.0, "measured": -0.25, "unit": "m", "held": false},
-                "ensure_clearance": {"asked_by": "--strict", "bound": ">=", "threshold": 0.0, "measured": "inf", "unit": "m", "held": true},
+                "ensure_clearance": {"asked_by": "--strict", "bound": ">=", "threshold": 0.0, "measured": 1.7976931348623157e308, "unit": "m", "held": true},
             })
         );
     }
