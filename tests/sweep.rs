@@ -110,9 +110,11 @@ fn a_grid_sweep_writes_every_point_as_a_single_run_would() {
             "-q",
         ]);
         single.expect_code(0);
-        assert_eq!(sandbox.read(&format!("out/trajectories/{p:06}.csv")), sandbox.read("single.csv"), "point {p}");
+        assert_eq!(sandbox.read(&format!("out/trajectories/000/{p:06}.csv")), sandbox.read("single.csv"), "point {p}");
+        assert_eq!(column(&table, "trajectory")[p], format!("trajectories/000/{p:06}.csv"));
         let summary = sandbox.json("single.json");
-        assert_eq!(column(&table, "problem_hash")[p], summary["problem_hash"].as_str().unwrap());
+        // `h` keeps the hash a string for a dataframe reader.
+        assert_eq!(column(&table, "problem_hash")[p], format!("h{}", summary["problem_hash"].as_str().unwrap()));
         assert_eq!(column(&table, "cost")[p].parse::<f64>().unwrap(), summary["cost"].as_f64().unwrap());
         assert_eq!(column(&table, "iterations")[p], summary["iterations"].to_string());
         assert_eq!(summary["set"], serde_json::json!([goal_set, weight_set]));
@@ -129,7 +131,7 @@ fn a_grid_sweep_writes_every_point_as_a_single_run_would() {
         without_time(&sandbox.read_string("out/results.csv"))
     );
     for p in 0..6 {
-        let name = format!("trajectories/{p:06}.csv");
+        let name = format!("trajectories/000/{p:06}.csv");
         assert_eq!(sandbox.read(&format!("one/{name}")), sandbox.read(&format!("out/{name}")));
     }
 }
@@ -177,8 +179,8 @@ fn a_failing_point_is_recorded_and_the_sweep_goes_on() {
     let table = rows(&sandbox, "out/results.csv");
     assert_eq!(column(&table, "status"), ["optimal", "max_iterations", "optimal"]);
     assert_eq!(column(&table, "exit_code"), ["0", "1", "0"]);
-    assert_eq!(column(&table, "trajectory"), ["trajectories/000000.csv", "", "trajectories/000002.csv"]);
-    assert!(!sandbox.exists("out/trajectories/000001.csv"), "plan writes no trajectory for a failed solve");
+    assert_eq!(column(&table, "trajectory"), ["trajectories/000/000000.csv", "", "trajectories/000/000002.csv"]);
+    assert!(!sandbox.exists("out/trajectories/000/000001.csv"), "plan writes no trajectory for a failed solve");
     assert_eq!(sandbox.json("out/sweep.json")["counts"]["by_status"]["max_iterations"], 1);
     // A panic in a callback (debug-build fault injection, every point) is recorded too.
     let run = sandbox.plan_env(&["sweep", &spec, "--out-dir", "panic"], &[("PLAN_FAULT", "panic-gradient")]);
@@ -289,7 +291,7 @@ fn shards_merge_into_the_one_machine_results_and_a_missing_shard_is_named() {
     sandbox.plan_env(&["sweep", &spec, "--out-dir", "out", "-q"], &slurm).expect_code(0);
     assert!(sandbox.exists("out/shards/2.csv") && sandbox.exists("out/shards/2.json"));
     let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
-    run.expect_code(2).expect_stderr_contains("1 of 3 shards are missing").expect_stderr_contains(": 1;");
+    run.expect_code(5).expect_stderr_contains("1 of 3 shards are missing").expect_stderr_contains(": 1 (none started)");
     assert!(!sandbox.exists("out/results.csv"));
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "1/3", "-q"]).expect_code(0);
     let shard1 = rows(&sandbox, "out/shards/1.csv");
@@ -329,13 +331,13 @@ fn warm_start_neighbour_starts_from_the_previous_point_as_plan_init_would() {
             "--set",
             "weights.obstacle=110",
             "--init",
-            "warm/trajectories/000018.csv",
+            "warm/trajectories/000/000018.csv",
             "--out",
             "single.csv",
             "-q",
         ])
         .expect_code(0);
-    assert_eq!(sandbox.read("warm/trajectories/000019.csv"), sandbox.read("single.csv"));
+    assert_eq!(sandbox.read("warm/trajectories/000/000019.csv"), sandbox.read("single.csv"));
     // Fewer iterations than cold starts, over the whole sweep.
     sandbox.plan(&["sweep", &spec, "--out-dir", "cold", "-q"]).expect_code(0);
     let total = |t: &[Vec<String>]| column(t, "iterations").iter().map(|i| i.parse::<u64>().unwrap()).sum::<u64>();
@@ -451,8 +453,8 @@ fn merge_trusts_only_what_the_journals_and_files_still_say() {
     let edited = sandbox.read_string("out/shards/1.csv").replacen("optimal", "garbage", 1);
     sandbox.write("out/shards/1.csv", edited);
     // A trajectory replaced by hand is found.
-    let other = sandbox.read("out/trajectories/000003.csv");
-    sandbox.write("out/trajectories/000033.csv", &other);
+    let other = sandbox.read("out/trajectories/000/000003.csv");
+    sandbox.write("out/trajectories/000/000033.csv", &other);
     let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
     run.expect_code(2).expect_stderr_contains("trajectories of shard 1 are missing or no longer match its journal");
     run.expect_stderr_contains("000033.csv").expect_stderr_contains("--shard 1/2 --resume");
@@ -470,7 +472,7 @@ fn an_output_the_sweep_cannot_write_stops_it_once_and_resume_finishes() {
     let killed = interrupt_after(&sandbox, &spec, 2, 9);
     assert_eq!(killed.signal, Some(9));
     // A directory where point 15's trajectory goes: its rename fails.
-    std::fs::create_dir_all(sandbox.path().join("out/trajectories/000015.csv")).unwrap();
+    std::fs::create_dir_all(sandbox.path().join("out/trajectories/000/000015.csv")).unwrap();
     let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "--jobs", "1"]);
     run.expect_code(2).expect_stderr_contains("cannot write").expect_stderr_contains("000015.csv");
     run.expect_stderr_contains("the sweep stopped").expect_stderr_contains("--resume");
@@ -478,7 +480,7 @@ fn an_output_the_sweep_cannot_write_stops_it_once_and_resume_finishes() {
     assert!(!sandbox.exists("out/results.csv"));
     let journal = sandbox.read_string("out/journal");
     assert!(!journal.contains("worker_died"), "a write error is no crash: {journal}");
-    std::fs::remove_dir(sandbox.path().join("out/trajectories/000015.csv")).unwrap();
+    std::fs::remove_dir(sandbox.path().join("out/trajectories/000/000015.csv")).unwrap();
     sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
     assert_same_results(&sandbox, "out", "whole");
@@ -541,36 +543,222 @@ fn a_second_run_of_a_running_sweep_is_refused_without_touching_its_journal() {
     assert_eq!(journal_lines(&sandbox, "out/journal"), 49, "a point lost or recorded twice");
 }
 
+/// The journal's records (header skipped) as JSON.
+fn journal_records(sandbox: &Sandbox, file: &str) -> Vec<serde_json::Value> {
+    let text = sandbox.read_string(file);
+    text.lines().skip(1).map(|l| serde_json::from_str(l.split_once(' ').unwrap().1).unwrap()).collect()
+}
+
 #[test]
-fn a_point_that_kills_its_worker_is_recorded_and_its_neighbour_starts_cold() {
+fn a_point_that_kills_its_worker_is_retried_is_no_result_and_resume_redoes_it() {
     let sandbox = Sandbox::new();
     let spec = spec(&sandbox, "spec.toml", 10);
     let abort = [("PLAN_SWEEP_ABORT_AT", "5")];
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole-warm", "--warm-start", "neighbour", "-q"]).expect_code(0);
     for (dir, warm) in [("cold", false), ("warm", true)] {
         let mut args = vec!["sweep", spec.as_str(), "--out-dir", dir, "--jobs", "1"];
         if warm {
             args.extend(["--warm-start", "neighbour"]);
         }
         let run = sandbox.plan_env(&args, &abort);
-        run.expect_code(1).expect_stderr_contains("20 points: 19 converged, 1 not (worker_died 1)");
-        let table = rows(&sandbox, &format!("{dir}/results.csv"));
-        let status = column(&table, "status");
-        assert_eq!(status[5], "worker_died", "{dir}");
-        assert!(column(&table, "message")[5].contains("the worker process solving it ended"), "{dir}");
-        assert!(status.iter().enumerate().all(|(p, s)| p == 5 || s == "optimal"), "{dir}: {status:?}");
+        // Three workers die on point 5 (each retry on a new worker); then it is unfinished: exit 5.
+        run.expect_code(5).expect_stderr_contains("unfinished: the worker process solving 1 of 20 points died 3 times");
+        run.expect_stderr_contains("point 5;").expect_stderr_contains("--resume");
+        assert_eq!(run.stderr.matches("point 5 goes to a new worker").count(), 2, "{}", run.stderr);
+        // A crash is no result: nothing is published, the journal keeps it for --resume.
+        assert!(!sandbox.exists(&format!("{dir}/results.csv")) && !sandbox.exists(&format!("{dir}/sweep.json")));
+        let records = journal_records(&sandbox, &format!("{dir}/journal"));
+        assert_eq!(records.len(), 20, "{dir}");
+        let five = records.iter().find(|r| r["point"] == 5).unwrap();
+        assert_eq!(five["status"], "worker_died", "{dir}");
+        assert!(five["message"].as_str().unwrap().contains("ended 3 times"), "{dir}: {five}");
         if warm {
-            // Point 6 starts cold (its neighbour died), 7 from 6: the dead point is not re-solved.
-            let start = column(&table, "start");
-            assert_eq!((start[6].as_str(), start[7].as_str()), ("cold", "warm"), "{start:?}");
+            // Point 6 started cold (its neighbour died), 7 from 6: the dead point is not re-solved.
+            let start = |p: usize| records.iter().find(|r| r["point"] == p).unwrap()["start"].clone();
+            assert_eq!((start(6), start(7)), (serde_json::json!("cold"), serde_json::json!({"warm": {"from": 6}})));
+        }
+        // --resume tries the dead point again (here without the fault); with --warm-start
+        // neighbour the rest of its chunk too, so that every start is the uninterrupted run's.
+        let mut args = vec!["sweep", spec.as_str(), "--out-dir", dir, "--resume"];
+        if warm {
+            args.extend(["--warm-start", "neighbour"]);
+        }
+        let resumed = sandbox.plan(&args);
+        resumed.expect_code(0).expect_stderr_contains("1 points whose worker process died are solved again");
+        if warm {
+            resumed.expect_stderr_contains("10 points after them in their chunks");
+            assert_same_results(&sandbox, dir, "whole-warm");
+        } else {
+            assert_same_results(&sandbox, dir, "whole");
         }
     }
-    // --resume tries the dead point again (here without the fault) and completes the sweep.
-    sandbox
-        .plan(&["sweep", &spec, "--out-dir", "cold", "--resume"])
-        .expect_code(0)
-        .expect_stderr_contains("1 points whose worker process died are solved again");
+}
+
+#[test]
+fn a_worker_killed_from_outside_is_replaced_and_its_point_solved_again() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 24);
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
-    assert_same_results(&sandbox, "cold", "whole");
+    let invocation = Invocation::new(&["sweep", &spec, "--out-dir", "out", "--jobs", "1"]).dir(sandbox.path());
+    let child = invocation.spawn();
+    let started = Instant::now();
+    while journal_lines(&sandbox, "out/journal") < 3 {
+        assert!(started.elapsed() < Duration::from_secs(120), "the sweep made no progress");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // SIGKILL to the worker alone, as the OOM killer sends it.
+    let worker = workers_in(&sandbox);
+    assert_eq!(worker.len(), 1, "{worker:?}");
+    let status = std::process::Command::new("kill").args(["-KILL", &worker[0]]).status().unwrap();
+    assert!(status.success());
+    let run = invocation.wait(child, started);
+    run.expect_code(0).expect_stderr_contains("goes to a new worker (attempt 2 of 3)");
+    assert_same_results(&sandbox, "out", "whole");
+    assert_eq!(sandbox.json("out/sweep.json")["timing"]["worker_restarts"], 1);
+    assert_eq!(journal_lines(&sandbox, "out/journal"), 49, "a point lost or recorded twice");
+}
+
+#[test]
+fn an_edited_record_with_valid_json_fails_its_crc_and_is_redone() {
+    // The journal's CRC is what makes --resume distrust an edited line: a record changed to other
+    // valid JSON (a cost that was never computed) keeps its old CRC, fails the comparison, and
+    // it and the records after it are solved again.
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 10);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    let killed = interrupt_after(&sandbox, &spec, 6, 9);
+    assert_eq!(killed.signal, Some(9));
+    let text = sandbox.read_string("out/journal");
+    let lines: Vec<&str> = text.lines().collect();
+    let victim = 2; // the second record
+    let (crc, json) = lines[victim].split_once(' ').unwrap();
+    let mut record: serde_json::Value = serde_json::from_str(json).unwrap();
+    let point = record["point"].as_u64().unwrap();
+    record["cost"] = serde_json::json!("12345.5");
+    record["iterations"] = serde_json::json!(7);
+    let edited_json = serde_json::to_string(&record).unwrap();
+    assert_ne!(edited_json, json);
+    let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    edited[victim] = format!("{crc} {edited_json}");
+    let records_after = lines.len() - victim;
+    sandbox.write("out/journal", edited.join("\n") + "\n");
+    let trace = sandbox.file("solves.txt");
+    let resumed = sandbox.plan_env(&["sweep", &spec, "--out-dir", "out", "--resume"], &[("PLAN_TRACE_SOLVES", &trace)]);
+    resumed.expect_code(0).expect_stderr_contains(&format!("line {} is torn or damaged", victim + 1));
+    let solves = sandbox.read_string("solves.txt").lines().count();
+    let done_before = lines.len() - 1;
+    assert_eq!(
+        solves,
+        20 - done_before + records_after,
+        "the edited record (point {point}) and those after it are redone"
+    );
+    assert_same_results(&sandbox, "out", "whole");
+    let table = rows(&sandbox, "out/results.csv");
+    assert_ne!(column(&table, "cost")[point as usize], "12345.5");
+}
+
+#[test]
+fn without_a_terminal_a_progress_line_comes_every_few_seconds_and_quiet_silences_it() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 24);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--jobs", "1", "--progress-every", "0.001"]);
+    run.expect_code(0);
+    let lines: Vec<&str> = run.stderr.lines().filter(|l| l.contains(" points (")).collect();
+    assert!(lines.len() >= 2, "no progress lines: {}", run.stderr);
+    assert!(lines.iter().any(|l| l.starts_with("plan sweep: 48/48 points (100.0 %)")), "{}", run.stderr);
+    // `plan sweep: D/48 points (P %), R points/s, ETA T, F failed`
+    for line in &lines {
+        let rest = line.strip_prefix("plan sweep: ").unwrap_or_else(|| panic!("{line}"));
+        let (done, rest) = rest.split_once("/48 points (").unwrap_or_else(|| panic!("{line}"));
+        let done: usize = done.parse().unwrap();
+        let (percent, rest) = rest.split_once(" %), ").unwrap();
+        assert!((percent.parse::<f64>().unwrap() - 100.0 * done as f64 / 48.0).abs() < 0.06, "{line}");
+        let (rate, rest) = rest.split_once(" points/s, ETA ").unwrap();
+        assert!(rate.parse::<f64>().unwrap() >= 0.0, "{line}");
+        assert!(rest.ends_with(", 0 failed"), "{line}");
+    }
+    let quiet = sandbox.plan(&["sweep", &spec, "--out-dir", "q", "--progress-every", "0.001", "-q"]);
+    quiet.expect_code(0);
+    assert_eq!(quiet.stderr, "", "-q printed something");
+    // The default is a line every 30 s: none in a run this short, only the summary line.
+    let default = sandbox.plan(&["sweep", &spec, "--out-dir", "d"]);
+    default.expect_code(0);
+    assert_eq!(default.stderr_lines().len(), 1, "{}", default.stderr);
+}
+
+#[test]
+fn a_shard_validates_only_its_own_points() {
+    // Point 20's overrides are invalid (a negative step count); shard 0/2 holds points 0..16 and
+    // never looks at it, shard 1/2 refuses it, and --merge (every point) refuses it too.
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let values: Vec<String> = (0..40).map(|i| if i == 20 { "-5".into() } else { (20 + i % 2).to_string() }).collect();
+    let spec = sandbox.write(
+        "spec.toml",
+        format!("config = {:?}\n[grid]\n\"horizon.steps\" = [{}]\n", base.display().to_string(), values.join(", ")),
+    );
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "0/2", "-q"]).expect_code(0);
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", "1/2"]);
+    run.expect_code(2)
+        .expect_stderr_contains("1 of 24 points make the config invalid")
+        .expect_stderr_contains("point 20");
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
+    run.expect_code(2).expect_stderr_contains("1 of 40 points make the config invalid");
+}
+
+#[test]
+fn a_small_spec_is_spread_over_every_array_task() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 5); // 10 points: one chunk, four tasks
+    sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
+    let mut firsts = Vec::new();
+    for i in 0..4 {
+        let shard = format!("{i}/4");
+        sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--shard", &shard, "-q"]).expect_code(0);
+        let table = rows(&sandbox, &format!("out/shards/{i}.csv"));
+        assert!(table.len() >= 3, "shard {i} has {} rows", table.len() - 1);
+        firsts.push(column(&table, "point")[0].clone());
+    }
+    assert_eq!(firsts, ["0", "2", "5", "7"]);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge", "-q"]).expect_code(0);
+    assert_same_results(&sandbox, "out", "whole");
+    assert_eq!(sandbox.tree_of("out/trajectories"), sandbox.tree_of("whole/trajectories"));
+}
+
+#[test]
+fn resume_compares_the_config_file_not_the_spelling_of_its_path() {
+    let sandbox = Sandbox::new();
+    std::fs::create_dir_all(sandbox.path().join("configs")).unwrap();
+    let base = std::fs::read(repo_file("configs/default.toml")).unwrap();
+    sandbox.write("configs/base.toml", &base);
+    sandbox.write("configs/other.toml", &base);
+    let grid = "[grid]\n\"weights.obstacle\" = [100, 200]\n";
+    let spec = sandbox.write("spec.toml", format!("config = \"configs/base.toml\"\n{grid}"));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "-q"]).expect_code(0);
+    sandbox.write("spec.toml", format!("config = \"./configs/../configs/base.toml\"\n{grid}"));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume", "-q"]).expect_code(0);
+    // Another file with the same content is another config.
+    sandbox.write("spec.toml", format!("config = \"configs/other.toml\"\n{grid}"));
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume"]);
+    run.expect_code(2)
+        .expect_stderr_contains("base.toml, now")
+        .expect_stderr_contains("other.toml (another base config file)");
+}
+
+#[test]
+fn sweep_json_is_versioned_and_has_no_null_shard() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 1);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "out", "-q"]).expect_code(0);
+    let whole = sandbox.json("out/sweep.json");
+    assert_eq!(whole["schema_version"], 2);
+    assert!(whole.get("shard").is_none(), "{whole}");
+    sandbox.plan(&["sweep", &spec, "--out-dir", "sharded", "--shard", "0/1", "-q"]).expect_code(0);
+    let shard = sandbox.json("sharded/shards/0.json");
+    assert_eq!(shard["shard"], serde_json::json!({"index": 0, "count": 1, "first_point": 0, "points": 2}));
+    sandbox.plan(&["sweep", &spec, "--out-dir", "sharded", "--merge", "-q"]).expect_code(0);
+    assert!(sandbox.json("sharded/sweep.json").get("shard").is_none());
 }
 
 #[test]

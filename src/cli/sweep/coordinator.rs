@@ -13,12 +13,12 @@ use plan::io::output::PendingOutput;
 use plan::io::paths::Destination;
 use plan::io::sweep::journal::{FORMAT, Header, Journal, MANIFEST, Manifest};
 use plan::io::sweep::record::{self, PointResult, status, trajectory_name};
-use plan::io::sweep::spec::{chunks, render, shard_points};
+use plan::io::sweep::spec::{cell, chunks, shard_points};
 
 use crate::cli::error::AppError;
 use crate::cli::lines::Event;
 use crate::cli::signals::Signals;
-use crate::cli::sweep::{Checked, SweepCli, WarmStart, check, describe_difference};
+use crate::cli::sweep::{Checked, EXIT_UNFINISHED, Hashes, SweepCli, WarmStart, check, describe_difference};
 use crate::cli::verdict::{EXIT_NOT_CONVERGED, EXIT_OK};
 
 /// Where one sweep unit (the whole sweep, or shard I) keeps its files.
@@ -51,15 +51,17 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
     let started = Instant::now();
     // Handlers first: a signal while validating ends the run with nothing written.
     let signals = Signals::install()?;
-    // 1. Everything is checked before anything is solved or written.
-    let (checked, hashes) = check(&cli.spec, cli.quiet, &signals)?;
+    // 1. Everything is checked before anything is solved or written (a shard checks its own points).
+    let unit = |total: usize| shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
+    let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, unit)?;
     let total = checked.spec.points();
-    let mine = shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
+    let mine = unit(total);
     let layout = Layout::new(&cli.out_dir, shard);
     let manifest = Manifest {
         plan_sweep_manifest: FORMAT,
         spec: checked.canonical.clone(),
         spec_hash: checked.spec_hash.clone(),
+        base_config: checked.base_config.clone(),
         points: total,
         shards: shard.map(|(_, n)| n),
         warm_start: cli.warm_start.name().to_string(),
@@ -74,18 +76,19 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
             eprintln!("plan sweep: {note}");
         }
     }
-    // 2. Solve what is missing.
+    // 2. Solve what is missing: the unit's part of each chunk (a small spec's shard may start or
+    // end inside one).
     let pending: VecDeque<Vec<usize>> = chunks(total)
         .into_iter()
-        .filter(|c| c.start >= mine.start && c.end <= mine.end)
+        .map(|c| c.start.max(mine.start)..c.end.min(mine.end))
         .map(|c| c.filter(|p| !done.contains_key(p)).collect::<Vec<_>>())
         .filter(|c| !c.is_empty())
         .collect();
     let to_solve: usize = pending.iter().map(Vec::len).sum();
-    let progress = Progress::new(cli.quiet, mine.len() as u64, (mine.len() - to_solve) as u64, &done);
+    let progress = Progress::new(cli, (mine.len(), mine.len() - to_solve), &done, shard);
     let solve_started = Instant::now();
     let jobs = cli.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-    let mut pool = Pool { cli, hash: &checked.spec_hash, checked: &checked, hashes: &hashes, spawned: 0 };
+    let mut pool = Pool { cli, hash: &checked.spec_hash, checked: &checked, hashes: &hashes, spawned: 0, restarts: 0 };
     let stopped = pool.drive(jobs.min(pending.len()).max(1), pending, &mut journal, &mut done, &progress, &signals)?;
     journal.sync().map_err(io_error(journal.path().display()))?;
     progress.finish();
@@ -101,6 +104,31 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         );
         return Ok(ExitCode::from(code));
     }
+    // A point whose worker kept dying has no result: nothing is published, --resume retries it.
+    let died: Vec<usize> =
+        mine.clone().filter(|p| done.get(p).is_some_and(|r| r.status == status::WORKER_DIED)).collect();
+    if !died.is_empty() {
+        let shown: Vec<String> = died.iter().take(10).map(usize::to_string).collect();
+        let rerun = shard.map_or_else(
+            || "the same command with --resume".to_string(),
+            |(i, n)| {
+                format!("the same command with --resume (or sbatch examples/slurm/sweep.sbatch SPEC DIR --shard {i}/{n} --resume)")
+            },
+        );
+        eprintln!(
+            "plan sweep: unfinished: the worker process solving {} of {} points died {MAX_ATTEMPTS} times (a crash, a \
+             signal, the OOM killer): point{} {}{}; they are recorded as worker_died in {}, not as results, and {} was \
+             not written; {rerun} solves them again (after giving the task more memory, if it was the OOM killer)",
+            died.len(),
+            mine.len(),
+            if died.len() == 1 { "" } else { "s" },
+            shown.join(", "),
+            if died.len() > shown.len() { ", …" } else { "" },
+            journal.path().display(),
+            layout.results.display(),
+        );
+        return Ok(ExitCode::from(EXIT_UNFINISHED));
+    }
     // 3. Publish: every trajectory on disk first, then results and the summary, each atomically.
     let rows: Vec<PointResult> =
         mine.clone().map(|p| done.remove(&p).expect("every point of the unit is done")).collect();
@@ -111,6 +139,7 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         "solved_by_this_run": solved_now,
         "points_per_second": rate,
         "jobs": jobs,
+        "worker_restarts": pool.restarts,
     });
     let tallies: Vec<Tally> = rows.iter().map(Tally::from).collect();
     let options = (cli.warm_start.name(), !cli.no_trajectories);
@@ -191,12 +220,23 @@ pub(super) fn summary_line(
 fn lock(journal: &Path) -> Result<std::fs::File, AppError> {
     let file = std::fs::File::open(journal).map_err(io_error(journal.display()))?;
     if !plan::io::os::try_lock(&file).map_err(io_error(journal.display()))? {
-        return Err(AppError::Usage(format!(
-            "{}: another plan sweep is running on it; wait for it, or stop it and use --resume",
-            journal.display()
-        )));
+        return Err(running(journal));
     }
     Ok(file)
+}
+
+/// The refusal of a run whose unit another `plan sweep` is running right now.
+fn running(journal: &Path) -> AppError {
+    AppError::Usage(format!(
+        "{}: another plan sweep is running on it (it holds the journal's lock); wait for it to end, or stop it \
+         and continue with --resume; two sweeps into one --out-dir need --shard I/N each",
+        journal.display()
+    ))
+}
+
+/// Whether another process holds the journal's lock (a sweep running on it).
+fn locked(journal: &Path) -> bool {
+    std::fs::File::open(journal).is_ok_and(|f| plan::io::os::try_lock(&f).is_ok_and(|free| !free))
 }
 
 type Done = BTreeMap<usize, PointResult>;
@@ -209,7 +249,7 @@ fn open_journal(
     cli: &SweepCli,
     layout: &Layout,
     header: &Header,
-    hashes: &[String],
+    hashes: &Hashes,
     mine: std::ops::Range<usize>,
     shard_from_slurm: bool,
 ) -> Result<(Journal, Done, Vec<String>, std::fs::File), AppError> {
@@ -279,12 +319,21 @@ fn open_journal(
         if let Some(first) = header.manifest.create(&layout.dir)? {
             refuse_other(&first)?; // another shard wrote it a moment ago
         }
-        let journal = Journal::create(&layout.journal, header)
-            .map_err(|e| usage(format!("--out-dir: cannot create the journal {}: {e}", layout.journal.display())))?;
+        let journal = Journal::create(&layout.journal, header).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                // Another sweep started into DIR in the same instant and created it first.
+                running(&layout.journal)
+            } else {
+                usage(format!("--out-dir: cannot create the journal {}: {e}", layout.journal.display()))
+            }
+        })?;
         let lock = lock(&layout.journal)?;
         return Ok((journal, Done::new(), notes, lock));
     }
     if !cli.resume {
+        if locked(&layout.journal) {
+            return Err(running(&layout.journal));
+        }
         return Err(usage(format!(
             "{} already holds a sweep ({}); add --resume to continue it, or choose another --out-dir",
             layout.dir.display(),
@@ -308,9 +357,8 @@ fn open_journal(
             changes.join("\n  ")
         )));
     }
-    if header.manifest.create(&layout.dir)?.is_some_and(|m| m != header.manifest) {
-        unreachable!("checked above");
-    }
+    // (a directory whose manifest.json was lost gets it back; an existing one was checked above)
+    header.manifest.create(&layout.dir)?;
     if let Some((line, count)) = recovered.dropped {
         notes.push(format!(
             "{}: line {line} is torn or damaged (an interrupted write); it and the {} after it are redone",
@@ -319,22 +367,25 @@ fn open_journal(
         ));
     }
     let mut done = Done::new();
-    let (mut redo, mut died) = (0usize, 0usize);
+    let mut redo = 0usize;
+    let mut died_at = Vec::new();
     for r in recovered.records {
         if !mine.contains(&r.point) {
             continue;
         }
         if r.status == status::WORKER_DIED {
             // A crash or the OOM killer says nothing about the point: it gets another try.
-            died += 1;
+            died_at.push(r.point);
             done.remove(&r.point);
             continue;
         }
-        if r.problem_hash != hashes[r.point] {
+        if r.problem_hash != hashes.of(r.point) {
             return Err(usage(format!(
                 "--resume: point {}'s problem changed since it was solved (problem_hash {} then, {} now: a file the \
                  config reads, such as initial_guess.from_csv, changed); choose another --out-dir",
-                r.point, r.problem_hash, hashes[r.point]
+                r.point,
+                r.problem_hash,
+                hashes.of(r.point)
             )));
         }
         if header.manifest.trajectories && r.converged && !trajectory_intact(&layout.trajectories, &r) {
@@ -347,8 +398,29 @@ fn open_journal(
     if redo > 0 {
         notes.push(format!("{redo} recorded points have a missing or changed trajectory file; they are solved again"));
     }
+    // (a point retried by an earlier --resume has a later record)
+    died_at.retain(|p| !done.contains_key(p));
+    died_at.sort_unstable();
+    died_at.dedup();
+    let died = died_at.len();
     if died > 0 {
         notes.push(format!("{died} points whose worker process died are solved again"));
+    }
+    if header.manifest.warm_start == WarmStart::Neighbour.name() {
+        // The points after a dead one in its chunk were solved along a chain that started cold
+        // after it; an uninterrupted run chains them from it, so they are solved again too.
+        let mut after = 0usize;
+        for p in died_at {
+            let end = (p / plan::io::sweep::spec::CHUNK + 1) * plan::io::sweep::spec::CHUNK;
+            for q in p + 1..end {
+                after += usize::from(done.remove(&q).is_some());
+            }
+        }
+        if after > 0 {
+            notes.push(format!(
+                "{after} points after them in their chunks (--warm-start neighbour chains) are solved again too"
+            ));
+        }
     }
     remove_stale_temporaries(layout, mine);
     let journal =
@@ -379,16 +451,25 @@ fn remove_stale_temporaries(layout: &Layout, mine: std::ops::Range<usize>) {
             }
         }
     }
-    let Ok(entries) = std::fs::read_dir(&layout.trajectories) else { return };
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let Some(name) = name.to_str() else { continue };
-        let point = name.strip_prefix('.').and_then(|n| n.split_once(".csv.")).filter(|_| name.ends_with(".tmp"));
-        if let Some((number, _)) = point
-            && number.len() >= 6
-            && number.parse::<usize>().is_ok_and(|p| mine.contains(&p))
-        {
-            let _ = std::fs::remove_file(entry.path());
+    if mine.is_empty() {
+        return;
+    }
+    // The subdirectories that hold this unit's points (trajectory_name).
+    let per = record::TRAJECTORIES_PER_DIRECTORY;
+    for sub in mine.start / per..=(mine.end - 1) / per {
+        let dir = layout.trajectories.join(trajectory_name(sub * per));
+        let Some(dir) = dir.parent() else { continue };
+        let Ok(entries) = std::fs::read_dir(dir) else { continue };
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let Some(name) = name.to_str() else { continue };
+            let point = name.strip_prefix('.').and_then(|n| n.split_once(".csv.")).filter(|_| name.ends_with(".tmp"));
+            if let Some((number, _)) = point
+                && number.len() >= 6
+                && number.parse::<usize>().is_ok_and(|p| mine.contains(&p))
+            {
+                let _ = std::fs::remove_file(entry.path());
+            }
         }
     }
 }
@@ -435,18 +516,15 @@ pub(super) fn sweep_json(
         *by_exit.entry(r.exit_code.to_string()).or_default() += 1;
     }
     let converged = rows.iter().filter(|r| r.converged).count();
-    let shard = shard.map_or(serde_json::Value::Null, |((i, n), range)| {
-        serde_json::json!({"index": i, "count": n, "first_point": range.start, "points": range.len()})
-    });
-    serde_json::json!({
+    let mut summary = serde_json::json!({
         "plan_sweep": 1,
+        "schema_version": SWEEP_SCHEMA_VERSION,
         "spec_file": cli.spec.display().to_string(),
         "spec": checked.canonical,
         "spec_hash": checked.spec_hash,
         "base_config": checked.spec.config.display().to_string(),
         "keys": checked.spec.keys(),
         "points": checked.spec.points(),
-        "shard": shard,
         "rows": rows.len(),
         "warm_start": warm_start,
         "trajectories": trajectories,
@@ -462,21 +540,42 @@ pub(super) fn sweep_json(
         "plan_version": env!("CARGO_PKG_VERSION"),
         "ipopt_version": plan::solver::ipopt::IPOPT_VERSION,
         "timing": timing,
-    })
+    });
+    // Only a shard's own summary has `shard` (a whole sweep's and a merged one have none).
+    if let Some(((i, n), range)) = shard {
+        summary["shard"] =
+            serde_json::json!({"index": i, "count": n, "first_point": range.start, "points": range.len()});
+    }
+    summary
 }
 
-/// The progress bar on a terminal (hidden otherwise, and with -q).
+/// The version of sweep.json's layout: 2 added `schema_version` and left out `shard` where there
+/// is none (it was `null`).
+pub(super) const SWEEP_SCHEMA_VERSION: u32 = 2;
+
+/// Progress on stderr: a bar on a terminal; otherwise (a Slurm output file, nohup) a line every
+/// `--progress-every` seconds; nothing with -q.
 struct Progress {
     bar: indicatif::ProgressBar,
     failed: std::cell::Cell<usize>,
+    /// Without a terminal: the seconds between lines and when the last one was printed.
+    lines: Option<(f64, std::cell::Cell<Instant>)>,
+    started: Instant,
+    /// Points of the unit, points done when the run started, points done now.
+    total: usize,
+    done_at_start: usize,
+    done: std::cell::Cell<usize>,
+    unit: String,
 }
 
 impl Progress {
-    fn new(quiet: bool, total: u64, done: u64, already: &Done) -> Progress {
-        let bar = if quiet || !std::io::stderr().is_terminal() {
+    fn new(cli: &SweepCli, (total, done): (usize, usize), already: &Done, shard: Option<(usize, usize)>) -> Progress {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if cli.quiet || !terminal {
             indicatif::ProgressBar::hidden()
         } else {
-            let bar = indicatif::ProgressBar::with_draw_target(Some(total), indicatif::ProgressDrawTarget::stderr());
+            let bar =
+                indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
             let style = indicatif::ProgressStyle::with_template(
                 "plan sweep {bar:30} {pos}/{len} points  {per_sec}  ETA {eta}  {msg}",
             )
@@ -484,11 +583,23 @@ impl Progress {
             bar.set_style(style);
             bar
         };
-        bar.set_position(done);
+        bar.set_position(done as u64);
         bar.reset_eta();
         let failed = already.values().filter(|r| r.exit_code != 0).count();
         // (counted among the points already done when resuming)
-        let progress = Progress { bar, failed: std::cell::Cell::new(failed) };
+        let now = Instant::now();
+        let lines = (!cli.quiet && !terminal).then(|| (cli.progress_every, std::cell::Cell::new(now)));
+        let unit = shard.map_or_else(String::new, |(i, n)| format!(" (shard {i}/{n})"));
+        let progress = Progress {
+            bar,
+            failed: std::cell::Cell::new(failed),
+            lines,
+            started: now,
+            total,
+            done_at_start: done,
+            done: std::cell::Cell::new(done),
+            unit,
+        };
         progress.show_failed();
         progress
     }
@@ -502,11 +613,59 @@ impl Progress {
             self.failed.set(self.failed.get() + 1);
             self.show_failed();
         }
+        self.done.set(self.done.get() + 1);
         self.bar.inc(1);
+        self.tick();
+    }
+
+    /// Prints the progress line when one is due (no terminal, not quiet).
+    fn tick(&self) {
+        let Some((every, last)) = &self.lines else { return };
+        if last.get().elapsed().as_secs_f64() < *every {
+            return;
+        }
+        last.set(Instant::now());
+        eprintln!("{}", self.line());
+    }
+
+    /// `plan sweep: 1200/20000 points (6.0 %), 9.8 points/s, ETA 28m35s, 3 failed`
+    fn line(&self) -> String {
+        let done = self.done.get();
+        let rate = (done - self.done_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
+        let left = self.total - done;
+        let eta = if left == 0 {
+            "0s".to_string()
+        } else if rate > 0.0 {
+            duration_text(left as f64 / rate)
+        } else {
+            "unknown".to_string()
+        };
+        let percent = if self.total == 0 { 100.0 } else { 100.0 * done as f64 / self.total as f64 };
+        format!(
+            "plan sweep{}: {done}/{} points ({percent:.1} %), {rate:.1} points/s, ETA {eta}, {} failed",
+            self.unit,
+            self.total,
+            self.failed.get()
+        )
+    }
+
+    /// A line on stderr that does not tear the bar.
+    fn note(&self, line: &str) {
+        self.bar.suspend(|| eprintln!("{line}"));
     }
 
     fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+}
+
+/// Seconds as `1h02m03s`, `4m05s` or `6s`.
+pub(super) fn duration_text(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    match (s / 3600, s / 60 % 60, s % 60) {
+        (0, 0, sec) => format!("{sec}s"),
+        (0, min, sec) => format!("{min}m{sec:02}s"),
+        (h, min, sec) => format!("{h}h{min:02}m{sec:02}s"),
     }
 }
 
@@ -528,16 +687,18 @@ struct Pool<'a> {
     cli: &'a SweepCli,
     hash: &'a str,
     checked: &'a Checked,
-    hashes: &'a [String],
+    hashes: &'a Hashes,
     spawned: usize,
+    /// Workers that died while solving a point (each point then went to a new worker).
+    restarts: usize,
 }
 
 /// Workers that die before solving anything, in a row, before the sweep gives up.
 const MAX_FAILED_STARTS: usize = 3;
 
-/// How often a point is handed to a new worker after its worker was stopped by a signal of its
-/// own, before it is recorded as `worker_died`.
-const MAX_REQUEUES: usize = 3;
+/// How many workers may die solving one point (a crash, a signal sent to the worker alone, the
+/// OOM killer) before it is recorded as `worker_died`: each death hands the point to a new one.
+pub(super) const MAX_ATTEMPTS: usize = 3;
 
 impl Pool<'_> {
     fn spawn(&mut self, index: usize, events: &mpsc::Sender<Event>) -> Result<Worker, AppError> {
@@ -580,7 +741,7 @@ impl Pool<'_> {
         }
         let mut stopping = false;
         let mut fatal: Option<String> = None;
-        let mut requeued: BTreeMap<usize, usize> = BTreeMap::new();
+        let mut deaths: BTreeMap<usize, usize> = BTreeMap::new();
         let mut failed_starts = 0usize;
         loop {
             if !stopping {
@@ -621,6 +782,7 @@ impl Pool<'_> {
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     // Records of slow points reach the disk within a second too.
                     journal.sync_if_due().map_err(io_error(journal.path().display()))?;
+                    progress.tick();
                     continue;
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -670,15 +832,6 @@ impl Pool<'_> {
                     if stopping || w.in_flight.is_empty() {
                         continue;
                     }
-                    // Ended at a signal of its own (SIGINT/SIGTERM sent to it alone): it reported
-                    // nothing for its point, which is solved again by a new worker.
-                    let mut signalled = matches!(exit.code(), Some(130 | 143));
-                    if signalled && let Some(p) = w.current {
-                        // Not forever: a point whose workers keep being stopped counts as a death.
-                        let count = requeued.entry(p).or_insert(0);
-                        *count += 1;
-                        signalled = *count < MAX_REQUEUES;
-                    }
                     if !w.started {
                         failed_starts += 1;
                         if failed_starts >= MAX_FAILED_STARTS {
@@ -689,18 +842,46 @@ impl Pool<'_> {
                         }
                     }
                     let mut rest: Vec<usize> = w.in_flight.drain(..).collect();
-                    if let Some(p) = w.current.take()
-                        && rest.first() == Some(&p)
-                        && !signalled
-                    {
-                        // The point it was solving killed it: recorded, and the sweep goes on.
-                        rest.remove(0);
-                        let values = self.checked.spec.values(p).iter().map(render).collect();
-                        let message = format!("the worker process solving it ended: {exit}");
-                        let r = PointResult::failed(p, values, status::WORKER_DIED, message, self.hashes[p].clone());
-                        journal.append(&r).map_err(io_error(journal.path().display()))?;
-                        progress.record(&r);
-                        done.insert(p, r);
+                    let current = w.current.take().filter(|p| rest.first() == Some(p));
+                    if current.is_none() && w.started {
+                        // Between two points: nothing was lost but time.
+                        self.restarts += 1;
+                        if !self.cli.quiet {
+                            progress.note(&format!(
+                                "plan sweep: a worker process ended between points ({exit}); its {} points go to a new worker",
+                                rest.len()
+                            ));
+                        }
+                    }
+                    if let Some(p) = current {
+                        // It died solving p (a crash, a signal sent to it alone, the OOM killer):
+                        // p goes to a new worker, up to MAX_ATTEMPTS deaths; then it is recorded
+                        // as worker_died, which is no result (--resume tries it again).
+                        self.restarts += 1;
+                        let count = deaths.entry(p).or_insert(0);
+                        *count += 1;
+                        if *count >= MAX_ATTEMPTS {
+                            rest.remove(0);
+                            let values = self.checked.spec.values(p).iter().map(cell).collect();
+                            let message =
+                                format!("the worker processes solving it ended {MAX_ATTEMPTS} times, last: {exit}");
+                            let r = PointResult::failed(
+                                p,
+                                values,
+                                status::WORKER_DIED,
+                                message,
+                                self.hashes.of(p).to_string(),
+                            );
+                            journal.append(&r).map_err(io_error(journal.path().display()))?;
+                            progress.record(&r);
+                            done.insert(p, r);
+                        } else if !self.cli.quiet {
+                            progress.note(&format!(
+                                "plan sweep: the worker process solving point {p} ended ({exit}); point {p} goes to a new \
+                                 worker (attempt {} of {MAX_ATTEMPTS})",
+                                *count + 1
+                            ));
+                        }
                     }
                     if !rest.is_empty() {
                         queue.push_front(rest);

@@ -15,15 +15,15 @@ use plan::io::sweep::spec::shard_points;
 use crate::cli::error::AppError;
 use crate::cli::signals::Signals;
 use crate::cli::sweep::coordinator::{Layout, Tally, exit_code, publish, summary_line, sweep_json, trajectory_intact};
-use crate::cli::sweep::{Checked, SweepCli, check, describe_difference};
+use crate::cli::sweep::{Checked, EXIT_UNFINISHED, SweepCli, check, describe_difference};
 
 pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     let usage = |m: String| AppError::Usage(format!("--merge: {m}"));
     // The spec checked as a run checks it, so each row's problem can be compared with today's.
     let signals = Signals::install()?;
-    let (checked, hashes) = check(&cli.spec, cli.quiet, &signals)?;
-    let Checked { spec, canonical, spec_hash: hash } = checked;
+    let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, |total| 0..total)?;
+    let Checked { spec, canonical, spec_hash: hash, base_config } = checked;
     let dir = &cli.out_dir;
     let Some(manifest) = Manifest::read(dir)? else {
         return Err(usage(format!(
@@ -31,7 +31,13 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
             dir.display()
         )));
     };
-    let now = Manifest { spec: canonical.clone(), spec_hash: hash.clone(), points: spec.points(), ..manifest.clone() };
+    let now = Manifest {
+        spec: canonical.clone(),
+        spec_hash: hash.clone(),
+        base_config: base_config.clone(),
+        points: spec.points(),
+        ..manifest.clone()
+    };
     let changes: Vec<String> = manifest.differences(&now).iter().map(describe_difference).collect();
     if !changes.is_empty() {
         return Err(usage(format!(
@@ -49,23 +55,34 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
     };
     let layouts: Vec<Layout> = (0..count).map(|i| Layout::new(dir, Some((i, count)))).collect();
     // A shard is finished when its summary is published (after its last point).
-    let missing: Vec<String> =
-        layouts.iter().enumerate().filter(|(_, l)| !l.summary.exists()).map(|(i, _)| i.to_string()).collect();
+    // (a shard whose workers kept dying on some point publishes none: --resume retries those)
+    let missing: Vec<usize> = (0..count).filter(|&i| !layouts[i].summary.exists()).collect();
     if !missing.is_empty() {
-        return Err(usage(format!(
-            "{} of {count} shards are missing or unfinished in {}: {}; run them (--shard I/{count}, or the array \
-             tasks, with --resume for an unfinished one) and merge again",
+        let names: Vec<String> = missing.iter().map(usize::to_string).collect();
+        let started: Vec<String> =
+            missing.iter().filter(|&&i| layouts[i].journal.exists()).map(usize::to_string).collect();
+        let example = missing[0];
+        eprintln!(
+            "plan sweep: --merge: {} of {count} shards are missing or unfinished in {}: {}{}; nothing was written. \
+             Run each with --resume (`plan sweep SPEC --out-dir DIR --shard I/{count} --resume`, or \
+             `sbatch examples/slurm/sweep.sbatch SPEC DIR --shard {example}/{count} --resume`), then merge again",
             missing.len(),
             dir.join("shards").display(),
-            missing.join(", ")
-        )));
+            names.join(", "),
+            if started.is_empty() {
+                " (none started)".to_string()
+            } else {
+                format!(" (started, with a journal: {}; their output files say why they stopped)", started.join(", "))
+            },
+        );
+        return Ok(ExitCode::from(EXIT_UNFINISHED));
     }
     let total = spec.points();
     let mut rows: Vec<PointResult> = Vec::with_capacity(total);
     let mut shard_seconds = 0.0;
     for (i, layout) in layouts.iter().enumerate() {
         let recovered = Journal::read(&layout.journal)?;
-        if recovered.header.shard != Some([i, count]) || recovered.header.manifest != manifest {
+        if recovered.header.shard != Some([i, count]) || !recovered.header.manifest.differences(&manifest).is_empty() {
             return Err(usage(format!(
                 "{} is not shard {i}/{count} of this sweep; run shard {i} again into a fresh --out-dir",
                 layout.journal.display()
@@ -80,12 +97,23 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         if let Some(p) = range.clone().find(|p| !latest.contains_key(p)) {
             return Err(usage(format!("{} lacks point {p}; {rerun}", layout.journal.display())));
         }
-        if let Some(r) = latest.values().find(|r| r.status != status::WORKER_DIED && r.problem_hash != hashes[r.point])
-        {
+        if let Some(r) = latest.values().find(|r| r.status == status::WORKER_DIED) {
+            // A crash is no result (a shard of an older plan published such rows).
+            eprintln!(
+                "plan sweep: --merge: point {} of shard {i} has no result (its worker died: {}); nothing was written; \
+                 {rerun}",
+                r.point,
+                r.message.as_deref().unwrap_or("")
+            );
+            return Ok(ExitCode::from(EXIT_UNFINISHED));
+        }
+        if let Some(r) = latest.values().find(|r| r.problem_hash != hashes.of(r.point)) {
             return Err(usage(format!(
                 "point {}'s problem changed since shard {i} solved it (problem_hash {} then, {} now: a file the config \
                  reads, such as initial_guess.from_csv, changed); run the sweep again into a fresh --out-dir",
-                r.point, r.problem_hash, hashes[r.point]
+                r.point,
+                r.problem_hash,
+                hashes.of(r.point)
             )));
         }
         if manifest.trajectories {
@@ -117,7 +145,7 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         "merge_seconds": started.elapsed().as_secs_f64(),
         "shards": count,
     });
-    let checked = Checked { spec, canonical, spec_hash: hash };
+    let checked = Checked { spec, canonical, spec_hash: hash, base_config };
     let options = (manifest.warm_start.as_str(), manifest.trajectories);
     let summary = sweep_json(&checked, cli, options, None, &tallies, timing);
     let layout = Layout::new(dir, None);

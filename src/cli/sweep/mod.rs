@@ -23,9 +23,12 @@ Exit codes:
   0  every point converged and met what a single run of it must meet (its exit_code is 0)
   1  some point did not (see its status and exit_code in results.csv); the sweep went on
   2  bad spec, a point whose overrides make the config invalid (nothing solved, nothing written),
-     a bad flag, an --out-dir that holds another sweep, --resume against a changed spec,
-     --merge with shards missing; or the sweep could not go on (an output or the journal it
-     cannot write, workers that cannot start): the finished points are kept for --resume
+     a bad flag, an --out-dir that holds another sweep, --resume against a changed spec;
+     or the sweep could not go on (an output or the journal it cannot write, workers that
+     cannot start): the finished points are kept for --resume
+  5  unfinished: the worker process solving some point died three times (a crash, a signal,
+     the OOM killer), so results.csv is not written; --resume tries those points again.
+     With --merge: shards are missing or unfinished; the message names them
   130, 143  stopped by SIGINT / SIGTERM: the finished points are kept; --resume solves the rest
 
 Outputs in DIR: results.csv (one row per point, in point order), trajectories/NNNNNN.csv
@@ -41,6 +44,13 @@ Examples:
   plan sweep sweep.toml --out-dir runs/w --merge
 
 docs/sweeps.md documents the spec, every column and the Slurm recipe.";
+
+/// Exit code of a sweep that is not finished: points whose worker died (retried by --resume),
+/// or with --merge, shards missing or unfinished (named).
+pub(crate) const EXIT_UNFINISHED: u8 = 5;
+
+/// Seconds between progress lines when stderr is not a terminal (a Slurm output file, nohup).
+pub(crate) const PROGRESS_EVERY: f64 = 30.0;
 
 /// Solve every point of a sweep spec: one resumable job, on one machine (--jobs worker
 /// processes) or as shards of a Slurm array.
@@ -94,9 +104,14 @@ pub(crate) struct SweepCli {
     #[arg(long, value_name = "T", value_parser = crate::cli::args::parse_positive, conflicts_with = "merge")]
     max_seconds: Option<f64>,
 
-    /// Print nothing on stderr but errors (no progress bar, no summary line).
+    /// Print nothing on stderr but errors (no progress bar or lines, no summary line).
     #[arg(long, short)]
     quiet: bool,
+
+    /// When stderr is not a terminal (a Slurm output file, nohup), print a progress line every
+    /// T seconds: points done, rate, ETA, failures (while validating: points validated).
+    #[arg(long, value_name = "T", default_value_t = PROGRESS_EVERY, value_parser = crate::cli::args::parse_positive)]
+    progress_every: f64,
 
     /// Internal: run as a worker of the coordinator with this pid (spec hash after the colon).
     #[arg(long, hide = true, value_name = "PID:HASH")]
@@ -160,6 +175,22 @@ pub(crate) struct Checked {
     pub(crate) spec: Spec,
     pub(crate) canonical: serde_json::Value,
     pub(crate) spec_hash: String,
+    /// The base config's resolved path (symbolic links and `..` resolved): what `--resume`
+    /// compares, not the spelling of `config =`.
+    pub(crate) base_config: String,
+}
+
+/// The problem hash of each point of a unit (a shard validates only its own points).
+pub(crate) struct Hashes {
+    first: usize,
+    hashes: Vec<String>,
+}
+
+impl Hashes {
+    /// Point `p`'s problem hash (empty for a point outside the unit).
+    pub(crate) fn of(&self, p: usize) -> &str {
+        p.checked_sub(self.first).and_then(|i| self.hashes.get(i)).map_or("", String::as_str)
+    }
 }
 
 /// Most invalid points named one by one in the error.
@@ -171,6 +202,7 @@ pub(crate) fn describe_difference(d: &plan::io::sweep::journal::Difference) -> S
     match d {
         Difference::Spec(text) => text.clone(),
         Difference::BaseConfig(config) => format!("the base config {config} changed since the sweep started"),
+        Difference::ConfigPath { was, now } => format!("config: was {was}, now {now} (another base config file)"),
         Difference::WarmStart { was, now } => format!("--warm-start was {was}, now {now}"),
         Difference::Trajectories { was, now } => {
             let how = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
@@ -206,29 +238,51 @@ pub(crate) fn load_base(spec_path: &Path, spec: &Spec) -> Result<Base, AppError>
     })
 }
 
-/// Loads the spec and its base config, and validates every point (its config, then once per
-/// distinct set of Ipopt options, that Ipopt accepts them); returns each point's problem hash.
-/// SIGINT or SIGTERM ends it with nothing written.
-fn check(spec_path: &Path, quiet: bool, signals: &Signals) -> Result<(Checked, Vec<String>), AppError> {
+/// Loads the spec and its base config, and validates the points of the unit `unit(points)`
+/// returns (its config, then once per distinct set of Ipopt options, that Ipopt accepts them);
+/// returns each point's problem hash. A shard validates only its own points. SIGINT or SIGTERM
+/// ends it with nothing written. Unless quiet, a line every `progress_every` seconds says how far
+/// it is.
+fn check(
+    spec_path: &Path,
+    (quiet, progress_every): (bool, f64),
+    signals: &Signals,
+    unit: impl FnOnce(usize) -> std::ops::Range<usize>,
+) -> Result<(Checked, Hashes), AppError> {
     let spec = Spec::load(spec_path)?;
-    let points = 0..spec.points();
+    let points = unit(spec.points());
+    let what = if points.len() == spec.points() { String::new() } else { format!(" (of {})", spec.points()) };
     if !quiet && points.len() > VALIDATION_NOTE {
-        eprintln!("plan sweep: validating {} points before solving any…", points.len());
+        eprintln!("plan sweep: validating {} points{what} before solving any…", points.len());
     }
     let base = load_base(spec_path, &spec)?;
     let canonical = spec.canonical();
     let spec_hash = plan::io::sweep::spec::spec_hash(&canonical, &base.canonical());
+    let base_config = std::fs::canonicalize(&spec.config).unwrap_or_else(|_| spec.config.clone()).display().to_string();
     let keys = spec.keys();
     let mut hashes = Vec::with_capacity(points.len());
     let mut invalid = Vec::new();
     let mut invalid_count = 0usize;
     // Ipopt's verdict on each distinct set of options (`None`: accepted), probed once.
     let mut option_verdicts: Vec<(String, Option<String>)> = Vec::new();
+    let started = std::time::Instant::now();
+    let mut last_line = started;
     for p in points.clone() {
-        if p % 1024 == 0
-            && let Some(code) = signals.received()
-        {
-            return Err(AppError::Interrupted(code));
+        if p % 1024 == 0 {
+            if let Some(code) = signals.received() {
+                return Err(AppError::Interrupted(code));
+            }
+            if !quiet && last_line.elapsed().as_secs_f64() >= progress_every {
+                last_line = std::time::Instant::now();
+                let done = p - points.start;
+                let rate = done as f64 / started.elapsed().as_secs_f64().max(1e-9);
+                let eta = (points.len() - done) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "plan sweep: validated {done}/{} points{what}, {rate:.0} points/s, ETA {}",
+                    points.len(),
+                    coordinator::duration_text(eta)
+                );
+            }
         }
         match base.with(&spec.overrides(p)) {
             Ok(loaded) => {
@@ -269,7 +323,7 @@ fn check(spec_path: &Path, quiet: bool, signals: &Signals) -> Result<(Checked, V
             invalid.join("\n  ")
         )));
     }
-    Ok((Checked { spec, canonical, spec_hash }, hashes))
+    Ok((Checked { spec, canonical, spec_hash, base_config }, Hashes { first: points.start, hashes }))
 }
 
 /// Runs `plan sweep` (`args` without the program name and the word `sweep`).

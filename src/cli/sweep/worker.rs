@@ -19,7 +19,7 @@ use plan::io::config::Base;
 use plan::io::output;
 use plan::io::summary::Summary;
 use plan::io::sweep::record::{FileCheck, PointResult, Start, status, trajectory_name};
-use plan::io::sweep::spec::{Spec, render};
+use plan::io::sweep::spec::{Spec, cell};
 use plan::strategy::SolveRequest;
 
 use crate::cli::error::AppError;
@@ -158,7 +158,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> R
         std::process::abort();
     }
     let spec = &context.spec;
-    let values: Vec<String> = spec.values(p).iter().map(render).collect();
+    let values: Vec<String> = spec.values(p).iter().map(cell).collect();
     let overrides = spec.overrides(p);
     let loaded = context.base.with(&overrides)?;
     let problem_hash = plan::io::config::problem_hash(&loaded);
@@ -202,13 +202,18 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> R
 /// here: the coordinator syncs the file system before it publishes results.csv, and `--resume`
 /// checks each recorded file's size and CRC.
 fn write_trajectory(dir: &Path, p: usize, csv: &[u8]) -> std::io::Result<()> {
-    let name = trajectory_name(p);
+    let path = dir.join(trajectory_name(p));
+    let (Some(sub), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return Err(std::io::Error::other("a trajectory path has a directory and a name"));
+    };
+    // Its subdirectory of 1 000 files (another worker may create it at the same moment).
+    std::fs::create_dir_all(sub)?;
     use std::os::unix::fs::PermissionsExt;
     // 0666 minus the umask, as `plan --out` creates a file.
     let mode = std::fs::Permissions::from_mode(0o666);
     let mut temp =
-        tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").permissions(mode).tempfile_in(dir)?;
+        tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").permissions(mode).tempfile_in(sub)?;
     temp.write_all(csv)?;
-    temp.persist(dir.join(&name)).map_err(|e| e.error)?;
+    temp.persist(&path).map_err(|e| e.error)?;
     Ok(())
 }

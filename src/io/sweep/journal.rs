@@ -33,6 +33,9 @@ pub struct Manifest {
     pub plan_sweep_manifest: u32,
     pub spec: serde_json::Value,
     pub spec_hash: String,
+    /// The base config file, its path resolved (absolute, symbolic links and `..` resolved): a
+    /// resumed run names the same file however its `config =` spells it.
+    pub base_config: String,
     pub points: usize,
     /// N of `--shard I/N` (or of the Slurm array); absent for a sweep run whole.
     pub shards: Option<usize>,
@@ -98,6 +101,9 @@ impl Manifest {
     pub fn differences(&self, now: &Manifest) -> Vec<Difference> {
         let mut out: Vec<Difference> =
             crate::io::sweep::spec::differences(&self.spec, &now.spec).into_iter().map(Difference::Spec).collect();
+        if self.base_config != now.base_config {
+            out.push(Difference::ConfigPath { was: self.base_config.clone(), now: now.base_config.clone() });
+        }
         if out.is_empty() && self.spec_hash != now.spec_hash {
             out.push(Difference::BaseConfig(now.spec["config"].as_str().unwrap_or("the base config").to_string()));
         }
@@ -124,6 +130,11 @@ pub enum Difference {
     Spec(String),
     /// The base config (named as the spec names it) says something else now.
     BaseConfig(String),
+    /// `config =` names another file now (resolved paths).
+    ConfigPath {
+        was: String,
+        now: String,
+    },
     WarmStart {
         was: String,
         now: String,
@@ -302,6 +313,7 @@ mod tests {
             plan_sweep_manifest: FORMAT,
             spec: serde_json::json!({"config": "c.toml"}),
             spec_hash: "00ff".into(),
+            base_config: "/d/c.toml".into(),
             points: 3,
             shards: None,
             warm_start: "none".into(),
@@ -327,6 +339,11 @@ mod tests {
         );
         let changed = Manifest { spec_hash: "11".into(), ..manifest() };
         assert_eq!(manifest().differences(&changed), [Difference::BaseConfig("c.toml".into())]);
+        let moved = Manifest { base_config: "/e/c.toml".into(), ..manifest() };
+        assert_eq!(
+            manifest().differences(&moved),
+            [Difference::ConfigPath { was: "/d/c.toml".into(), now: "/e/c.toml".into() }]
+        );
     }
 
     fn record(point: usize) -> PointResult {

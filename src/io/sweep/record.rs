@@ -45,7 +45,8 @@ pub mod status {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
     pub point: usize,
-    /// The swept values as TOML text, in column order.
+    /// The swept values as results.csv shows them (`spec::cell`: a string bare, anything else as
+    /// TOML text), in column order.
     pub values: Vec<String>,
     pub status: String,
     pub converged: bool,
@@ -191,10 +192,20 @@ pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
     h
 }
 
-/// The file name of point `p`'s trajectory: the point number zero-padded to 6 digits.
+/// Trajectory files per subdirectory of `trajectories/`: a parallel file system (Lustre, GPFS)
+/// slows down on directories of millions of entries.
+pub const TRAJECTORIES_PER_DIRECTORY: usize = 1000;
+
+/// Point `p`'s trajectory file inside `trajectories/`: `KKK/NNNNNN.csv`, the point number
+/// zero-padded to 6 digits in the subdirectory `p / 1000` zero-padded to 3.
 pub fn trajectory_name(point: usize) -> String {
-    format!("{point:06}.csv")
+    format!("{:03}/{point:06}.csv", point / TRAJECTORIES_PER_DIRECTORY)
 }
+
+/// The prefix of results.csv's `problem_hash` cells: `h` and the 16 hex digits of the summary's
+/// `problem_hash`, so that a dataframe reader keeps it a string (`0431757891177239` would be an
+/// integer, `129061266e471550` a float).
+pub const HASH_PREFIX: &str = "h";
 
 fn fields(r: &PointResult, warm: bool) -> Vec<String> {
     let f = float_text::format;
@@ -225,7 +236,8 @@ fn fields(r: &PointResult, warm: bool) -> Vec<String> {
         }
     }
     let trajectory = r.trajectory.map_or_else(String::new, |_| format!("trajectories/{}", trajectory_name(r.point)));
-    row.extend([r.message.clone().unwrap_or_default(), r.problem_hash.clone(), trajectory, f(r.solve_seconds)]);
+    let hash = format!("{HASH_PREFIX}{}", r.problem_hash);
+    row.extend([r.message.clone().unwrap_or_default(), hash, trajectory, f(r.solve_seconds)]);
     row
 }
 
@@ -286,6 +298,8 @@ mod tests {
         let text = String::from_utf8(out).unwrap();
         assert!(text.starts_with("point,weights.obstacle,goal.position,status,converged,exit_code,"), "{text}");
         assert!(text.contains("\n7,250,\"[9, 7]\",error,false,1,0,nan,"), "{text}");
-        assert!(text.trim_end().ends_with(",x,ab,,0.0"), "{text}");
+        assert!(text.trim_end().ends_with(",x,hab,,0.0"), "{text}");
+        assert_eq!(trajectory_name(7), "000/000007.csv");
+        assert_eq!(trajectory_name(1_234_567), "1234/1234567.csv");
     }
 }

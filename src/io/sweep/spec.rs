@@ -265,9 +265,11 @@ impl Spec {
 }
 
 /// Points are handed out in chunks of this many consecutive points (`p / CHUNK` is the chunk):
-/// a worker solves a chunk in order, a shard is a run of whole chunks, and a
-/// `--warm-start neighbour` chain never crosses a chunk boundary, so the start of every point
-/// (and with it its result) depends only on the spec, not on `--jobs` or `--shard`.
+/// a worker solves a chunk in order, a shard is a run of whole chunks (or of single points when
+/// there are fewer chunks than shards), and a `--warm-start neighbour` chain never crosses a
+/// chunk boundary, so the start of every point (and with it its result) depends only on the
+/// spec, not on `--jobs` or `--shard` (a shard that starts inside a chunk solves the chain
+/// before its first point again, without recording it).
 pub const CHUNK: usize = 16;
 
 /// The chunks (as a point range each) of `points` points.
@@ -276,9 +278,14 @@ pub fn chunks(points: usize) -> Vec<std::ops::Range<usize>> {
 }
 
 /// The points of shard `index` of `count`: the chunks `[index·C/count, (index+1)·C/count)` of
-/// the C chunks, consecutive and disjoint, together every point.
+/// the C chunks; when C < count (a small spec on a large array), the points
+/// `[index·P/count, (index+1)·P/count)` of the P points instead, so that every task gets some.
+/// Consecutive and disjoint, together every point.
 pub fn shard_points(points: usize, index: usize, count: usize) -> std::ops::Range<usize> {
     let c = points.div_ceil(CHUNK);
+    if c < count {
+        return index * points / count..(index + 1) * points / count;
+    }
     let first = index * c / count;
     let end = (index + 1) * c / count;
     (first * CHUNK).min(points)..(end * CHUNK).min(points)
@@ -303,23 +310,35 @@ pub fn render(value: &toml::Value) -> String {
     value.to_string()
 }
 
-/// The spec hash: 16 hex digits of SHA-256 over the canonical spec and the base config's
-/// canonical text (`config::Base::canonical`: a comment or a reformatting changes nothing).
+/// A value as a results.csv cell: a string as itself (`bang-bang`, not `"bang-bang"`), any other
+/// value as TOML text (`250`, `0.5`, `true`, `[9, 7]`); CSV quoting is the writer's.
+pub fn cell(value: &toml::Value) -> String {
+    match value {
+        toml::Value::String(s) => s.clone(),
+        other => render(other),
+    }
+}
+
+/// The spec hash: 16 hex digits of SHA-256 over the canonical spec without the spelling of its
+/// `config` path (the manifest compares the resolved path) and the base config's canonical text
+/// (`config::Base::canonical`: a comment or a reformatting changes nothing).
 pub fn spec_hash(canonical: &serde_json::Value, base_config: &str) -> String {
     use sha2::{Digest, Sha256};
     let mut hasher = Sha256::new();
-    hasher.update(canonical.to_string().as_bytes());
+    let mut swept = canonical.clone();
+    if let Some(map) = swept.as_object_mut() {
+        map.remove("config");
+    }
+    hasher.update(swept.to_string().as_bytes());
     hasher.update(b"\n");
     hasher.update(base_config.as_bytes());
     hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
-/// What changed between two canonical specs, one line per difference (empty: none).
+/// What changed between the swept keys of two canonical specs, one line per difference (empty:
+/// none). The spelling of `config` is not compared: the manifest compares the resolved path.
 pub fn differences(was: &serde_json::Value, now: &serde_json::Value) -> Vec<String> {
     let mut out = Vec::new();
-    if was["config"] != now["config"] {
-        out.push(format!("config: was {}, now {}", was["config"], now["config"]));
-    }
     for table in ["grid", "zip"] {
         let entries = |v: &serde_json::Value| -> Vec<(String, String)> {
             v[table]
@@ -620,7 +639,15 @@ mod tests {
                 for w in shards.windows(2) {
                     assert_eq!(w[0].end, w[1].start);
                 }
-                assert!(shards.iter().all(|s| s.start % CHUNK == 0 || s.is_empty()));
+                if points.div_ceil(CHUNK) >= count {
+                    assert!(shards.iter().all(|s| s.start % CHUNK == 0 && !s.is_empty()), "{points}/{count}");
+                } else {
+                    // A small spec is spread over every task: none empty while there are points.
+                    let sizes: Vec<usize> = shards.iter().map(|s| s.len()).collect();
+                    let (min, max) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+                    assert!(max - min <= 1, "{points}/{count}: {sizes:?}");
+                    assert_eq!(sizes.iter().filter(|&&n| n == 0).count(), count.saturating_sub(points));
+                }
             }
         }
         assert_eq!(chunks(33), [0..16, 16..32, 32..33]);
