@@ -402,3 +402,97 @@ fn readme_is_a_short_front_door_whose_links_resolve() {
         }
     }
 }
+
+/// The Python that reads results.csv as the README says: the `csv` module and the dtype column
+/// of the results.csv table (argv: the CSV, the dtypes as JSON). It prints the typed rows as
+/// JSON (non-finite floats as strings), and with pandas installed checks pandas' dtypes too.
+const READ_RESULTS_PY: &str = r#"
+import csv, json, math, sys
+path, dtypes = sys.argv[1], json.loads(sys.argv[2])
+def boolean(s):
+    return {"true": True, "false": False}[s]
+def int_or_empty(s):
+    return None if s == "" else int(s)
+convert = {"int": int, "float": float, "bool": boolean, "str": str, "int or empty": int_or_empty}
+def plain(x):
+    return x if not isinstance(x, float) or math.isfinite(x) else repr(x)
+with open(path, newline="") as f:
+    rows = [{k: plain(convert[dtypes[k]](v)) for k, v in r.items()} for r in csv.DictReader(f)]
+out = {"rows": rows}
+try:
+    import pandas
+except ImportError:
+    print("skipped: pandas check (pandas not installed; the csv module check ran)", file=sys.stderr)
+else:
+    frame = pandas.read_csv(path, dtype={"warm_from": "Int64"})
+    out["pandas"] = {c: str(t) for c, t in frame.dtypes.items()}
+print(json.dumps(out))
+"#;
+
+#[test]
+fn results_csv_loads_in_python_with_the_documented_dtypes() {
+    let python = std::process::Command::new("python3").arg("--version").output();
+    assert!(python.is_ok_and(|o| o.status.success()), "python3 is needed for this test (and by bench/)");
+    // dtype per column from the docs/sweeps.md table; a swept key's is "the value's".
+    let dtypes: BTreeSet<(String, String)> = table_after(&doc("docs/sweeps.md"), "results.csv columns, in order:")
+        .iter()
+        .flat_map(|r| r[0].split(", ").map(|c| (c.trim_matches('`').to_string(), r[1].clone())).collect::<Vec<_>>())
+        .collect();
+    let mut map: serde_json::Map<String, Value> =
+        dtypes.iter().filter(|(c, _)| !c.starts_with("one per")).map(|(c, t)| (c.clone(), Value::from(t.as_str()))).collect();
+    // The swept keys of this spec: a string, an integer, an array (TOML text, a str).
+    for (key, dtype) in [("initial_guess.strategy", "str"), ("solver.max_iter", "int"), ("goal.position", "str")] {
+        map.insert(key.to_string(), Value::from(dtype));
+    }
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "s.toml",
+        format!(
+            "config = {:?}\n[grid]\n\"initial_guess.strategy\" = [\"bang-bang\", \"multi-start\"]\n\
+             \"goal.position\" = [[10, 8]]\n\"solver.max_iter\" = [2, 1000]\n",
+            base.display().to_string()
+        ),
+    );
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "o", "--warm-start", "neighbour", "-q"]);
+    run.expect_code(1); // max_iter = 2 does not converge
+    let csv = sandbox.path().join("o/results.csv");
+    let out = std::process::Command::new("python3")
+        .args(["-c", READ_RESULTS_PY])
+        .arg(&csv)
+        .arg(Value::Object(map).to_string())
+        .output()
+        .expect("run python3");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "python could not read results.csv with the documented dtypes: {stderr}");
+    if !stderr.is_empty() {
+        eprintln!("{}", stderr.trim_end());
+    }
+    let read: Value = serde_json::from_slice(&out.stdout).expect("python printed JSON");
+    let rows = read["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let strategies: Vec<&str> = rows.iter().map(|r| r["initial_guess.strategy"].as_str().unwrap()).collect();
+    assert_eq!(strategies, ["bang-bang", "bang-bang", "multi-start", "multi-start"], "strings bare, no TOML quotes");
+    assert_eq!(rows[0]["goal.position"], "[10, 8]");
+    assert_eq!(rows.iter().map(|r| r["solver.max_iter"].as_i64().unwrap()).collect::<Vec<_>>(), [2, 1000, 2, 1000]);
+    for r in rows {
+        let hash = r["problem_hash"].as_str().unwrap();
+        assert!(hash.len() == 17 && hash.starts_with('h'), "{hash}");
+        assert!(hash[1..].chars().all(|c| c.is_ascii_hexdigit()), "{hash}");
+        assert_eq!(r["converged"], r["solver.max_iter"] == 1000, "{r}");
+        assert!(r["cost"].is_number() || r["cost"] == "nan", "{r}");
+        assert!(r["warm_from"].is_null() || r["warm_from"].is_i64(), "{r}");
+    }
+    // With pandas: the hash stays a string (object), the strings unquoted, the numbers numbers.
+    if let Some(types) = read.get("pandas") {
+        // (`object` before pandas 3, `str` since)
+        assert!(types["problem_hash"] == "object" || types["problem_hash"] == "str", "{types}");
+        assert!(types["initial_guess.strategy"] == "object" || types["initial_guess.strategy"] == "str", "{types}");
+        assert_eq!(types["solver.max_iter"], "int64", "{types}");
+        assert_eq!(types["cost"], "float64", "{types}");
+        assert_eq!(types["converged"], "bool", "{types}");
+        assert_eq!(types["point"], "int64", "{types}");
+    }
+    // The raw text: a string value is no TOML string in CSV quotes.
+    assert!(!sandbox.read_string("o/results.csv").contains("\"\"\"bang-bang\"\"\""));
+}

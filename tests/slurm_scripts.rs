@@ -101,8 +101,10 @@ fn array_tasks_write_one_shard_each_and_merge_sbatch_merges_them_as_one_machine_
     requeued.push(("SLURM_RESTART_COUNT", "1".to_string()));
     script(&sandbox, SWEEP, "spec.toml out -q", &borrowed(&requeued)).expect_code(0);
 
+    // results.csv written, some points not converged: 0, so an afterok analysis job runs.
     let merged = script(&sandbox, MERGE, "spec.toml out", &[]);
-    merged.expect_code(1).expect_stderr_contains("merged from 2 shards");
+    merged.expect_code(0).expect_stderr_contains("merged from 2 shards");
+    assert!(merged.stdout_string().contains("some points did not converge"), "{}", merged.stdout_string());
     let whole = Invocation::shell("env -u SLURM_ARRAY_TASK_ID \"$PLAN\" sweep spec.toml --out-dir whole -q")
         .dir(sandbox.path())
         .run();
@@ -133,4 +135,68 @@ fn the_sweep_script_refuses_missing_arguments_a_missing_plan_and_a_stepped_array
         .expect_stderr_contains("contiguous range");
     script(&sandbox, MERGE, "spec.toml", &[]).expect_code(2).expect_stderr_contains("missing arguments");
     assert_eq!(sandbox.entries(), vec!["spec.toml".to_string()], "a refused script wrote something");
+}
+
+#[test]
+fn a_task_whose_workers_die_is_unfinished_until_resumed_and_the_merge_names_it() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    sandbox.write(
+        "spec.toml",
+        format!("config = {:?}\n[grid]\n\"weights.obstacle\" = [{}]\n", base.display().to_string(), {
+            (0..40).map(|i| (100 + 10 * i).to_string()).collect::<Vec<_>>().join(", ")
+        }),
+    );
+    let task0 = task("0", "2");
+    let mut faulty = borrowed(&task0);
+    faulty.push(("PLAN_SWEEP_ABORT_AT", "3")); // debug builds: solving point 3 kills the worker
+    let run = script(&sandbox, SWEEP, "spec.toml out -q", &faulty);
+    run.expect_code(5).expect_stderr_contains("unfinished").expect_stderr_contains("--resume");
+    assert!(!sandbox.exists("out/shards/0.json"), "an unfinished shard publishes nothing");
+    script(&sandbox, SWEEP, "spec.toml out -q", &borrowed(&task("1", "2"))).expect_code(0);
+    // The merge names the shard to resume, with exit 5, and writes nothing.
+    let merge = script(&sandbox, MERGE, "spec.toml out", &[]);
+    merge.expect_code(5).expect_stderr_contains("1 of 2 shards are missing or unfinished");
+    merge.expect_stderr_contains(": 0 (started, with a journal: 0;").expect_stderr_contains("--shard 0/2 --resume");
+    assert!(!sandbox.exists("out/results.csv"));
+    // The rerun of the task with --resume (here without the fault) finishes it; then the merge.
+    script(&sandbox, SWEEP, "spec.toml out -q --shard 0/2 --resume", &[]).expect_code(0);
+    script(&sandbox, MERGE, "spec.toml out", &[]).expect_code(0);
+    let table = without_solve_seconds(&sandbox, "out/results.csv");
+    assert_eq!(table.len(), 41);
+    assert!(!sandbox.read_string("out/results.csv").contains("worker_died"));
+}
+
+#[test]
+fn the_site_set_up_is_sourced_a_plan_that_cannot_start_is_named_and_a_non_array_output_is_renamed() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    sandbox.write(
+        "spec.toml",
+        format!("config = {:?}\n[grid]\n\"weights.obstacle\" = [100]\n", base.display().to_string()),
+    );
+    // PLAN_SETUP runs before plan: here it names plan itself, as a module would put it on PATH.
+    sandbox
+        .write("setup.sh", "export PLAN_SETUP_RAN=yes\nexport PLAN=\"$REAL_PLAN\"\necho \"setup: $PLAN_SETUP_RAN\"\n");
+    let plan = common::harness::plan_binary().display().to_string();
+    let setup = sandbox.path().join("setup.sh").display().to_string();
+    let env =
+        [("PLAN_SETUP", setup.as_str()), ("REAL_PLAN", plan.as_str()), ("PLAN", "/bin/false"), ("SLURM_JOB_ID", "8")];
+    // Without --array, Slurm's %a is 4294967294: the script renames its output file.
+    let path = repo_file(SWEEP);
+    let run =
+        Invocation::shell(&format!("bash '{}' spec.toml out -q > plan-sweep-8_4294967294.out 2>&1", path.display()))
+            .dir(sandbox.path())
+            .envs(&env)
+            .run();
+    run.expect_code(0);
+    assert!(!sandbox.exists("plan-sweep-8_4294967294.out"));
+    let out = sandbox.read_string("plan-sweep-8.out");
+    assert!(out.contains("setup: yes"), "{out}");
+    assert!(out.contains("output file renamed to") && out.contains("plan-sweep-8.out"), "{out}");
+    assert!(sandbox.exists("out/results.csv"), "{out}");
+    // A plan that does not start (a missing shared library) is named before anything runs.
+    let run = script(&sandbox, SWEEP, "spec.toml other", &[("PLAN", "/bin/false")]);
+    run.expect_code(2).expect_stderr_contains("'/bin/false' does not start").expect_stderr_contains("PLAN_SETUP");
+    assert!(!sandbox.exists("other"));
 }

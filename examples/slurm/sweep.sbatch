@@ -28,21 +28,47 @@
 # Exit status: plan sweep's, except that 1 (every point solved and recorded, some did not
 # converge; see the status column) becomes 0 with a note in the output file, so that a sweep with
 # failing points is still merged by the afterok job; the merge reports them. 2 is a bad spec or
-# option, 130/143 an interrupted task (rerun it with --resume).
+# option (or plan cannot start: see "site set-up" below), 5 a task whose worker processes died
+# three times on some point (a crash, the OOM killer: no result; rerun the task with --resume,
+# with more --mem-per-cpu if it was the OOM killer), 130/143 an interrupted task (rerun it with
+# --resume). Only 0 lets the afterok merge run.
+#
+# Site set-up: what your cluster needs before plan runs (environment modules, the shared
+# libraries plan links: liblapack, libblas, libgfortran, libscotch/libesmumps where MUMPS uses
+# them) goes in a file named by PLAN_SETUP, sourced by this script before plan starts, e.g.
+#   PLAN_SETUP=$HOME/plan-setup.sh sbatch --array=0-31 examples/slurm/sweep.sbatch SPEC DIR
+# with plan-setup.sh holding lines such as
+#   module load gcc/12 openblas
+#   export LD_LIBRARY_PATH=$HOME/ipopt/lib:${LD_LIBRARY_PATH:-}
+# (or edit the marked block below). The script checks that plan starts before solving anything.
 #
 # The defaults below are overridden by the same options on the sbatch command line
 # (`sbatch --cpus-per-task=8 --time=4:00:00 --array=0-31 ...`):
 #   --job-name       plan-sweep, as squeue shows it
-#   --output         plan-sweep-<array job id>_<task index>.out in the submission directory
+#   --output         plan-sweep-<array job id>_<task index>.out in the submission directory; a
+#                    job submitted without --array renames its file to plan-sweep-<job id>.out
+#                    (Slurm's %a of a non-array job would be 4294967294)
 #   --cpus-per-task  2 cores per task, one plan worker process per core (--jobs below)
 #   --time           one hour per task; a point takes milliseconds to seconds, size K to fit
 #   --mem-per-cpu    1 GiB per worker is ample for N up to a few thousand
+# Most clusters also want --partition, --account and often --qos (your site's names): add them
+# here as #SBATCH lines or on the sbatch command line. docs/sweeps.md's "On a cluster" section says
+# how to size --time and memory from a test task.
 #SBATCH --job-name=plan-sweep
 #SBATCH --output=plan-sweep-%A_%a.out
 #SBATCH --cpus-per-task=2
 #SBATCH --time=01:00:00
 #SBATCH --mem-per-cpu=1G
 set -euo pipefail
+
+# A job submitted without --array: its output file is plan-sweep-JOBID_4294967294.out (Slurm's
+# %a of a non-array job); give it its job's name instead (the open file keeps being written).
+if [ -z "${SLURM_ARRAY_TASK_ID:-}" ] && out=$(readlink /proc/$$/fd/1 2>/dev/null); then
+    case "$out" in
+        *_4294967294.out) mv -n "$out" "${out%_4294967294.out}.out" 2>/dev/null &&
+            echo "sweep.sbatch: not an array task: output file renamed to ${out%_4294967294.out}.out" ;;
+    esac
+fi
 
 if [ $# -lt 2 ]; then
     echo "sweep.sbatch: missing arguments; usage: sbatch --array=0-K examples/slurm/sweep.sbatch SPEC.toml DIR [PLAN SWEEP OPTIONS...]" >&2
@@ -55,9 +81,30 @@ if [ ! -f "$spec" ]; then
     echo "sweep.sbatch: SPEC '$spec' is not a file (working directory $PWD)" >&2
     exit 2
 fi
+
+# ---- site set-up: modules, shared libraries (PLAN_SETUP, or edit here) ----
+if [ -n "${PLAN_SETUP:-}" ]; then
+    if [ ! -f "$PLAN_SETUP" ]; then
+        echo "sweep.sbatch: PLAN_SETUP='$PLAN_SETUP' is not a file" >&2
+        exit 2
+    fi
+    set +u # module scripts read unset variables
+    # shellcheck source=/dev/null
+    source "$PLAN_SETUP"
+    set -u
+fi
+# module load gcc/12 openblas
+# export LD_LIBRARY_PATH=$HOME/ipopt/lib:${LD_LIBRARY_PATH:-}
+# ---- end of site set-up ----
+
 plan=${PLAN:-plan}
 if ! command -v "$plan" >/dev/null 2>&1; then
     echo "sweep.sbatch: '$plan' not found; put plan on PATH or set PLAN=/path/to/plan" >&2
+    exit 2
+fi
+if ! version=$("$plan" --version 2>&1); then
+    echo "sweep.sbatch: '$plan' does not start on $(hostname): $version" >&2
+    echo "sweep.sbatch: load what it needs in the site set-up (PLAN_SETUP=FILE: module load ..., LD_LIBRARY_PATH)" >&2
     exit 2
 fi
 
@@ -103,5 +150,8 @@ fi
 if [ "$status" -eq 1 ] && { [ -z "$summary" ] || [ -f "$summary" ]; }; then
     echo "sweep.sbatch: some points did not converge (recorded with their status); exit 0 so the merge runs"
     status=0
+elif [ "$status" -eq 5 ]; then
+    echo "sweep.sbatch: unfinished: worker processes died on some points (see above); no merge until this" \
+        "task is rerun with --resume (sbatch examples/slurm/sweep.sbatch SPEC DIR --shard I/N --resume)" >&2
 fi
 exit "$status"
