@@ -12,12 +12,20 @@
 #    fresh directory under target/ and points SLURM_CONF at it, so an existing /etc/slurm is never
 #    read or touched; the ports are free ones picked here;
 # 3. starts munged, slurmctld and slurmd, waits for the node to be idle;
-# 4. submits `sbatch --parsable --wait --array=0-3 examples/slurm/sweep.sbatch SPEC DIR` on the
-#    200-point spec examples/slurm/grid_200.toml, and the merge as docs/sweeps.md shows it, a job
-#    depending on the array (`--dependency=afterok:JOBID`, examples/slurm/merge.sbatch);
+# 4. submits `sbatch --parsable --wait --array=0-3%3 examples/slurm/sweep.sbatch SPEC DIR` on the
+#    200-point spec examples/slurm/grid_200.toml and cancels task 3 before it starts (scancel),
+#    with the merge as docs/sweeps.md shows it, a job depending on the array (afterok,
+#    merge.sbatch): the cancelled task gets the merge job cancelled, and `plan sweep --merge`
+#    exits 5 naming shard 3; the task is rerun (`sweep.sbatch SPEC DIR --shard 3/4 --resume`,
+#    its output file named plan-sweep-JOBID.out) and merge.sbatch runs afterok on the rerun;
 # 5. runs the same spec with `plan sweep` outside Slurm and compares: results.csv without its
 #    solve_seconds column must be identical, and the trajectories directories byte-identical;
-# 6. stops the daemons by their recorded pids (trap EXIT) and removes the state directory
+# 6. faults: a 320-point spec where every other point cannot converge (solver.max_iter = 3) as a
+#    2-task array; one worker of task 0 is SIGKILLed mid-sweep (as the OOM killer would) and its
+#    point goes to a new worker; both tasks exit 0, the afterok merge.sbatch exits 0 with
+#    results.csv (160 unconverged rows), an analysis job afterok on the merge runs, and the
+#    results equal a one-machine run's;
+# 7. stops the daemons by their recorded pids (trap EXIT) and removes the state directory
 #    (kept on failure or with PLAN_SLURM_KEEP=1, its path printed, so the logs can be read).
 #
 # --stand-in replaces step 4-5 with a stand-in array job (each task writes its array variables to
@@ -328,20 +336,51 @@ slurm_dir="$state/slurm-run"
 local_dir="$state/local-run"
 
 cd "$state/jobs" # the jobs' working directory: their output files land here
-submit_wait array --array=0-3 --cpus-per-task=1 "$repo/examples/slurm/sweep.sbatch" "$spec" "$slurm_dir"
+# At most 3 tasks at once (%3): task 3 waits, and is cancelled before it starts, as a user's
+# scancel would leave it.
+submit_wait array --array=0-3%3 --cpus-per-task=1 "$repo/examples/slurm/sweep.sbatch" "$spec" "$slurm_dir"
 array=$job_id
 array_waiter=$waiter
+scancel "${array}_3" || die "scancel ${array}_3 failed"
 submit_wait merge --dependency="afterok:$array" "$repo/examples/slurm/merge.sbatch" "$spec" "$slurm_dir"
 merge_waiter=$waiter
-wait "$array_waiter" || die "the array job $array failed (sbatch --wait exited $?; outputs: $state/jobs)"
-phase "sweep.sbatch as a 4-task array (200 points)"
+code=0
+wait "$array_waiter" || code=$?
+for i in 0 1 2; do
+    [ -f "$slurm_dir/shards/$i.json" ] || die "array task $i did not finish its shard (sbatch --wait exited $code)"
+done
+[ ! -e "$slurm_dir/shards/3.journal" ] || die "the cancelled task 3 ran"
+phase "sweep.sbatch as a 4-task array, task 3 cancelled"
+wait "$merge_waiter" || true
+[ ! -e "$slurm_dir/results.csv" ] || die "the merge job ran although task 3 was cancelled"
+code=0
+"$plan_bin" sweep "$spec" --out-dir "$slurm_dir" --merge 2>"$state/jobs/merge-early.err" || code=$?
+[ "$code" -eq 5 ] || die "plan sweep --merge with shard 3 cancelled exited $code, not 5: $(cat "$state/jobs/merge-early.err")"
+grep -q "1 of 4 shards are missing or unfinished.*: 3 (none started)" "$state/jobs/merge-early.err" ||
+    die "--merge did not name shard 3: $(cat "$state/jobs/merge-early.err")"
+grep -q -- "--shard 3/4 --resume" "$state/jobs/merge-early.err" || die "--merge did not say how to resume shard 3"
+echo ".ci/slurm.sh: task 3 cancelled: its afterok merge was cancelled; --merge exits 5 naming shard 3"
+# the rerun of the cancelled task, as docs/sweeps.md says, and the merge after it
+submit_wait rerun --cpus-per-task=1 "$repo/examples/slurm/sweep.sbatch" "$spec" "$slurm_dir" --shard 3/4 --resume
+rerun=$job_id
+rerun_waiter=$waiter
+submit_wait merge2 --dependency="afterok:$rerun" "$repo/examples/slurm/merge.sbatch" "$spec" "$slurm_dir"
+merge_waiter=$waiter
+wait "$rerun_waiter" || die "the rerun of task 3 failed (sbatch --wait exited $?; outputs: $state/jobs)"
+phase "task 3 rerun (--shard 3/4 --resume)"
 wait "$merge_waiter" || die "the merge job failed (sbatch --wait exited $?; outputs: $state/jobs)"
-phase "merge.sbatch (--dependency=afterok)"
+phase "merge.sbatch (--dependency=afterok on the rerun)"
+[ -f "plan-sweep-$rerun.out" ] || die "the rerun (not an array job) wrote no plan-sweep-$rerun.out: $(ls)"
+if ls ./*_4294967294.out >/dev/null 2>&1; then
+    die "an output file is named with Slurm's %a of a non-array job: $(ls)"
+fi
 cd "$repo"
 
 for i in 0 1 2 3; do
     [ -f "$slurm_dir/shards/$i.csv" ] || die "array task $i wrote no $slurm_dir/shards/$i.csv"
-    [ -f "$state/jobs/plan-sweep-${array}_$i.out" ] || die "no output file plan-sweep-${array}_$i.out for task $i"
+    # (task 3 was cancelled before it started; its rerun wrote plan-sweep-RERUN.out)
+    [ "$i" -eq 3 ] || [ -f "$state/jobs/plan-sweep-${array}_$i.out" ] ||
+        die "no output file plan-sweep-${array}_$i.out for task $i"
 done
 [ -f "$slurm_dir/results.csv" ] || die "the merge wrote no $slurm_dir/results.csv"
 
@@ -397,6 +436,88 @@ if cmp -s "$state/local-results.csv" "$state/altered-results.csv"; then
     die "the comparison missed a changed digit in point 0's row (is drop_column broken?)"
 fi
 phase "compare results.csv and trajectories"
+
+# ---- 6. faults: a killed worker retried, unconverged points through the afterok merge ----------
+faults_spec="$state/faults.toml"
+cat >"$faults_spec" <<EOF
+# every other point has solver.max_iter = 3: it cannot converge (status max_iterations)
+config = "$repo/configs/default.toml"
+[grid]
+"weights.obstacle" = [$(seq -s ', ' 100 10 490)]
+"goal.position" = [[8, 5], [9, 6], [10, 7], [11, 8]]
+"solver.max_iter" = [3, 1000]
+EOF
+faults_dir="$state/faults-run"
+cd "$state/jobs"
+submit_wait faults --array=0-1 --cpus-per-task=1 --output=faults-%A_%a.out \
+    "$repo/examples/slurm/sweep.sbatch" "$faults_spec" "$faults_dir"
+faults=$job_id
+faults_waiter=$waiter
+submit_wait faults-merge --dependency="afterok:$faults" --output=faults-merge-%j.out \
+    "$repo/examples/slurm/merge.sbatch" "$faults_spec" "$faults_dir"
+faults_merge=$job_id
+faults_merge_waiter=$waiter
+submit_wait analysis --dependency="afterok:$faults_merge" --output=/dev/null \
+    --wrap "touch $state/jobs/analysis-ran"
+analysis_waiter=$waiter
+# SIGKILL one worker of task 0 once its shard has 20 records, as the OOM killer would: the worker
+# is found by its command line (plan sweep FAULTS_SPEC --out-dir FAULTS_DIR --worker ...) and its
+# environment (SLURM_ARRAY_TASK_ID=0), and killed by its pid.
+killed=""
+lines=0
+for _ in $(seq 1200); do
+    lines=0
+    [ -f "$faults_dir/shards/0.journal" ] && lines=$(wc -l <"$faults_dir/shards/0.journal")
+    if [ "$lines" -ge 21 ]; then
+        for proc in /proc/[0-9]*; do
+            cmd=$({ tr '\0' ' ' <"$proc/cmdline"; } 2>/dev/null) || continue
+            case "$cmd" in
+                *" sweep $faults_spec --out-dir $faults_dir --worker "*)
+                    if [ -z "$killed" ] && { tr '\0' '\n' <"$proc/environ"; } 2>/dev/null | grep -qx 'SLURM_ARRAY_TASK_ID=0'; then
+                        kill -KILL "${proc#/proc/}" 2>/dev/null && killed=${proc#/proc/}
+                    fi
+                    ;;
+            esac
+        done
+        break
+    fi
+    sleep 0.05
+done
+[ -n "$killed" ] || die "found no worker of faults task 0 to kill (its journal had $lines lines)"
+echo ".ci/slurm.sh: SIGKILLed worker $killed of faults task 0 mid-sweep"
+wait "$faults_waiter" || die "the faults array failed (sbatch --wait exited $?; outputs: $state/jobs)"
+phase "faults array (2 tasks, a worker SIGKILLed)"
+wait "$faults_merge_waiter" || die "the faults merge job failed (sbatch --wait exited $?)"
+wait "$analysis_waiter" || true
+cd "$repo"
+task0_out="$state/jobs/faults-${faults}_0.out"
+grep -q "point [0-9]* goes to a new worker (attempt 2 of 3)" "$task0_out" ||
+    die "task 0's output does not say the killed worker's point went to a new worker: $(tail -n 5 "$task0_out")"
+grep -q "some points did not converge" "$task0_out" || die "task 0 did not report its unconverged points"
+merge_out="$state/jobs/faults-merge-$faults_merge.out"
+grep -q "exit 0 so the jobs that depend on the merge run" "$merge_out" ||
+    die "merge.sbatch did not map the unconverged points to exit 0: $(cat "$merge_out")"
+[ -e "$state/jobs/analysis-ran" ] || die "the analysis job (afterok on the merge) did not run"
+unconverged=$(grep -c ',max_iterations,false,' "$faults_dir/results.csv" || true)
+[ "$unconverged" -eq 160 ] || die "the merged faults results.csv has $unconverged max_iterations rows, not 160"
+if grep -q worker_died "$faults_dir/results.csv"; then
+    die "a worker_died row was merged as a result"
+fi
+env -u SLURM_ARRAY_TASK_ID -u SLURM_ARRAY_TASK_COUNT -u SLURM_ARRAY_TASK_MIN -u SLURM_ARRAY_JOB_ID \
+    "$plan_bin" sweep "$faults_spec" --out-dir "$state/faults-local" -q || {
+    status=$?
+    [ "$status" -eq 1 ] || die "the local faults sweep exited $status, not 1"
+}
+drop_column solve_seconds "$faults_dir/results.csv" >"$state/faults-slurm.csv"
+drop_column solve_seconds "$state/faults-local/results.csv" >"$state/faults-local.csv"
+diff -u "$state/faults-local.csv" "$state/faults-slurm.csv" >"$state/faults.diff" ||
+    die "the faults results differ between Slurm (a worker killed) and one machine:
+$(head -n 20 "$state/faults.diff")"
+diff -r "$state/faults-local/trajectories" "$faults_dir/trajectories" >/dev/null ||
+    die "the faults trajectories differ between Slurm and one machine"
+echo ".ci/slurm.sh: faults: the killed worker's point went to a new worker, 160 unconverged points merged" \
+    "(merge exit 0), the afterok analysis job ran, results equal one machine"
+phase "faults: merge, analysis job, compare"
 ok=1
-printf '.ci/slurm.sh: passed: 200 points, 4 array tasks + merge on Slurm equal one machine (%s rows, %s trajectories); total %.2f s\n' \
+printf '.ci/slurm.sh: passed: 200 points, 4 array tasks (one cancelled, rerun) + merge on Slurm equal one machine (%s rows, %s trajectories); faults passed; total %.2f s\n' \
     "$rows" "$trajectories" "$(awk "BEGIN{print $(now) - $t_start}")"
