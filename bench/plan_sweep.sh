@@ -125,7 +125,7 @@ identical() { # XARGS_DIR SWEEP_DIR -> "same/total"
     local same=0 total=0 f
     for f in "$1"/*.csv; do
         total=$((total + 1))
-        cmp -s "$f" "$2/trajectories/$(basename "$f")" && same=$((same + 1))
+        cmp -s "$f" "$2/trajectories/000/$(basename "$f")" && same=$((same + 1)) # 500 points: all in 000/
     done
     # Points the sweep wrote that xargs did not (or the other way round) count as different.
     local swept; swept=$(find "$2/trajectories" -name '*.csv' | wc -l)
@@ -177,9 +177,9 @@ if want grid; then
         [ "$start" = warm ] || continue
         line=$(sed -n "$((p + 1))p" "$args" | sed "s#DIR/#$work/one_#g")
         # shellcheck disable=SC2086
-        "$plan" --config "$base" -q $line --init "$work/warm/trajectories/$(printf %06d "$from").csv" || true
+        "$plan" --config "$base" -q $line --init "$work/warm/trajectories/000/$(printf %06d "$from").csv" || true
         warm_checked=$((warm_checked + 1))
-        cmp -s "$work/one_$(printf %06d "$p").csv" "$work/warm/trajectories/$(printf %06d "$p").csv" && warm_same=$((warm_same + 1))
+        cmp -s "$work/one_$(printf %06d "$p").csv" "$work/warm/trajectories/000/$(printf %06d "$p").csv" && warm_same=$((warm_same + 1))
     done
     echo "$warm_same/$warm_checked" >"$work/warm_single_check.txt"
     note "grid end: warm points equal to plan --init of their neighbour: $warm_same/$warm_checked"

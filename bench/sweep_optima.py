@@ -43,7 +43,8 @@ def main():
     rows = []
     for c, w in zip(cold, warm):
         assert c["point"] == w["point"]
-        name = f"{int(c['point']):06d}.csv"
+        p = int(c["point"])
+        name = os.path.join(f"{p // 1000:03d}", f"{p:06d}.csv")  # trajectories/KKK/NNNNNN.csv
         tc = trajectory(os.path.join(cold_dir, "trajectories", name))
         tw = trajectory(os.path.join(warm_dir, "trajectories", name))
         dpx = dpy = ""

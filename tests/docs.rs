@@ -438,8 +438,11 @@ fn results_csv_loads_in_python_with_the_documented_dtypes() {
         .iter()
         .flat_map(|r| r[0].split(", ").map(|c| (c.trim_matches('`').to_string(), r[1].clone())).collect::<Vec<_>>())
         .collect();
-    let mut map: serde_json::Map<String, Value> =
-        dtypes.iter().filter(|(c, _)| !c.starts_with("one per")).map(|(c, t)| (c.clone(), Value::from(t.as_str()))).collect();
+    let mut map: serde_json::Map<String, Value> = dtypes
+        .iter()
+        .filter(|(c, _)| !c.starts_with("one per"))
+        .map(|(c, t)| (c.clone(), Value::from(t.as_str())))
+        .collect();
     // The swept keys of this spec: a string, an integer, an array (TOML text, a str).
     for (key, dtype) in [("initial_guess.strategy", "str"), ("solver.max_iter", "int"), ("goal.position", "str")] {
         map.insert(key.to_string(), Value::from(dtype));

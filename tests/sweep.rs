@@ -537,6 +537,10 @@ fn a_second_run_of_a_running_sweep_is_refused_without_touching_its_journal() {
     }
     let second = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--resume"]);
     second.expect_code(2).expect_stderr_contains("another plan sweep is running on it");
+    // Started without --resume (as two sweeps started together into one directory): the same.
+    let third = sandbox.plan(&["sweep", &spec, "--out-dir", "out"]);
+    third.expect_code(2).expect_stderr_contains("another plan sweep is running on it (it holds the journal's lock)");
+    third.expect_stderr_lacks("os error");
     first.wait(child, started).expect_code(0);
     sandbox.plan(&["sweep", &spec, "--out-dir", "whole", "-q"]).expect_code(0);
     assert_same_results(&sandbox, "out", "whole");
