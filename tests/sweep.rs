@@ -694,7 +694,7 @@ fn without_a_terminal_a_progress_line_comes_every_few_seconds_and_quiet_silences
 #[test]
 fn a_shard_validates_only_its_own_points() {
     // Point 20's overrides are invalid (a negative step count); shard 0/2 holds points 0..16 and
-    // never looks at it, shard 1/2 refuses it, and --merge (every point) refuses it too.
+    // never looks at it, shard 1/2 refuses it.
     let sandbox = Sandbox::new();
     let base = repo_file("configs/default.toml");
     let values: Vec<String> = (0..40).map(|i| if i == 20 { "-5".into() } else { (20 + i % 2).to_string() }).collect();
@@ -707,8 +707,9 @@ fn a_shard_validates_only_its_own_points() {
     run.expect_code(2)
         .expect_stderr_contains("1 of 24 points make the config invalid")
         .expect_stderr_contains("point 20");
+    // --merge names the unfinished shard before it validates anything.
     let run = sandbox.plan(&["sweep", &spec, "--out-dir", "out", "--merge"]);
-    run.expect_code(2).expect_stderr_contains("1 of 40 points make the config invalid");
+    run.expect_code(5).expect_stderr_contains("1 of 2 shards are missing or unfinished").expect_stderr_lacks("invalid");
 }
 
 #[test]

@@ -20,10 +20,7 @@ use crate::cli::sweep::{Checked, EXIT_UNFINISHED, SweepCli, check, describe_diff
 pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     let usage = |m: String| AppError::Usage(format!("--merge: {m}"));
-    // The spec checked as a run checks it, so each row's problem can be compared with today's.
     let signals = Signals::install()?;
-    let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, |total| 0..total)?;
-    let Checked { spec, canonical, spec_hash: hash, base_config } = checked;
     let dir = &cli.out_dir;
     let Some(manifest) = Manifest::read(dir)? else {
         return Err(usage(format!(
@@ -31,6 +28,40 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
             dir.display()
         )));
     };
+    let Some(count) = manifest.shards else {
+        return Err(usage(format!(
+            "{} holds a sweep run whole, not in shards; that run writes results.csv itself (--resume finishes it)",
+            dir.display()
+        )));
+    };
+    let layouts: Vec<Layout> = (0..count).map(|i| Layout::new(dir, Some((i, count)))).collect();
+    // A shard is finished when its summary is published (after its last point).
+    // (a shard whose workers kept dying on some point publishes none: --resume retries those)
+    let missing: Vec<usize> = (0..count).filter(|&i| !layouts[i].summary.exists()).collect();
+    if !missing.is_empty() {
+        let names: Vec<String> = missing.iter().map(usize::to_string).collect();
+        let begun: Vec<String> =
+            missing.iter().filter(|&&i| layouts[i].journal.exists()).map(usize::to_string).collect();
+        let example = missing[0];
+        eprintln!(
+            "plan sweep: --merge: {} of {count} shards are missing or unfinished in {}: {}{}; nothing was written. \
+             Run each with --resume (`plan sweep SPEC --out-dir DIR --shard I/{count} --resume`, or \
+             `sbatch examples/slurm/sweep.sbatch SPEC DIR --shard {example}/{count} --resume`), then merge again",
+            missing.len(),
+            dir.join("shards").display(),
+            names.join(", "),
+            if begun.is_empty() {
+                " (none started)".to_string()
+            } else {
+                format!(" (started, with a journal: {}; their output files say why they stopped)", begun.join(", "))
+            },
+        );
+        return Ok(ExitCode::from(EXIT_UNFINISHED));
+    }
+    // The spec checked as a run checks it, so each row's problem can be compared with today's
+    // (after the cheap refusals: validating 10^6 points takes ~20 CPU-s).
+    let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, |total| 0..total)?;
+    let Checked { spec, canonical, spec_hash: hash, base_config } = checked;
     let now = Manifest {
         spec: canonical.clone(),
         spec_hash: hash.clone(),
@@ -46,36 +77,6 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
             cli.spec.display(),
             changes.join("\n  ")
         )));
-    }
-    let Some(count) = manifest.shards else {
-        return Err(usage(format!(
-            "{} holds a sweep run whole, not in shards; that run writes results.csv itself (--resume finishes it)",
-            dir.display()
-        )));
-    };
-    let layouts: Vec<Layout> = (0..count).map(|i| Layout::new(dir, Some((i, count)))).collect();
-    // A shard is finished when its summary is published (after its last point).
-    // (a shard whose workers kept dying on some point publishes none: --resume retries those)
-    let missing: Vec<usize> = (0..count).filter(|&i| !layouts[i].summary.exists()).collect();
-    if !missing.is_empty() {
-        let names: Vec<String> = missing.iter().map(usize::to_string).collect();
-        let started: Vec<String> =
-            missing.iter().filter(|&&i| layouts[i].journal.exists()).map(usize::to_string).collect();
-        let example = missing[0];
-        eprintln!(
-            "plan sweep: --merge: {} of {count} shards are missing or unfinished in {}: {}{}; nothing was written. \
-             Run each with --resume (`plan sweep SPEC --out-dir DIR --shard I/{count} --resume`, or \
-             `sbatch examples/slurm/sweep.sbatch SPEC DIR --shard {example}/{count} --resume`), then merge again",
-            missing.len(),
-            dir.join("shards").display(),
-            names.join(", "),
-            if started.is_empty() {
-                " (none started)".to_string()
-            } else {
-                format!(" (started, with a journal: {}; their output files say why they stopped)", started.join(", "))
-            },
-        );
-        return Ok(ExitCode::from(EXIT_UNFINISHED));
     }
     let total = spec.points();
     let mut rows: Vec<PointResult> = Vec::with_capacity(total);
