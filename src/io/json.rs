@@ -65,7 +65,10 @@ mod tests {
             e: [1.5, f64::NAN],
         })
         .unwrap();
-        assert_eq!(text, r#"{"a":1.7976931348623157e+308,"b":-1.7976931348623157e+308,"c":null,"d":0.0,"e":[1.5,null]}"#);
+        assert_eq!(
+            text,
+            r#"{"a":1.7976931348623157e+308,"b":-1.7976931348623157e+308,"c":null,"d":0.0,"e":[1.5,null]}"#
+        );
         // Python reads the largest double back as itself, above any threshold.
         let back: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert_eq!(back["a"].as_f64(), Some(f64::MAX));
