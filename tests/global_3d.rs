@@ -29,6 +29,7 @@ fn wall() -> String {
 }
 
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn a_wall_with_a_window_gets_routes_through_the_window_over_and_around() {
     let sandbox = Sandbox::new();
     let (code, global) = run(&sandbox, &wall(), "global", "global");
@@ -38,7 +39,8 @@ fn a_wall_with_a_window_gets_routes_through_the_window_over_and_around() {
     let search = &global["route_search"];
     assert_eq!(search["connected"], true);
     assert_eq!(search["margin_from"], "default");
-    assert!((num(search, "margin") - 0.225).abs() < 1e-12, "a quarter of the shortest side, 0.9 m: {search}");
+    assert_eq!(num(search, "margin"), 0.0, "what a collision-free path keeps clear: {search}");
+    assert_eq!(search["cut_short"], false);
     let routes = global["routes"].as_array().expect("routes[]");
     assert!(routes.len() >= 3, "{routes:?}");
     let mut last = 0.0;
@@ -118,8 +120,8 @@ fn a_start_sealed_in_boxes_has_no_route_exit_4_naming_the_margin() {
     let file = sandbox.write("sealed.toml", text);
     let r = sandbox.plan(&["--config", &file, "--out", "out.csv", "--summary", "s.json"]);
     r.expect_code(4).expect_no_panic().expect_stderr_contains(
-        "initial_guess.strategy = \"global\": no route: with the obstacles grown by 0.25 m (the default, a quarter of \
-         the shortest box side) the free space does not connect start.position and goal.position",
+        "initial_guess.strategy = \"global\": no route: with the obstacles grown by 0 m (the default: the clearance a \
+         collision-free path keeps, 0 m) the free space does not connect start.position and goal.position",
     );
     let s = sandbox.json("s.json");
     assert_eq!(s["route_search"]["connected"], false);
@@ -129,6 +131,7 @@ fn a_start_sealed_in_boxes_has_no_route_exit_4_naming_the_margin() {
 }
 
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn routes_move_with_the_scene() {
     let sandbox = Sandbox::new();
     let text = std::fs::read_to_string(wall()).unwrap();
@@ -147,7 +150,7 @@ fn routes_move_with_the_scene() {
     let (_, base) = run(&sandbox, &wall(), "global", "base");
     let (_, moved) = run(&sandbox, &file, "global", "moved");
     // The lattice moves with the scene, but a cell centre within rounding of a grown box's face
-    // may fall on the other side after the shift: route lengths agree to a cell (here 0.225 m)
+    // may fall on the other side after the shift: route lengths agree to a cell (here about 0.4 m)
     // per corner, not to the bit; the solves end in the same optimum.
     let (a, b) = (base["routes"].as_array().unwrap(), moved["routes"].as_array().unwrap());
     assert!(!a.is_empty() && !b.is_empty());

@@ -94,10 +94,11 @@ fn a_goal_inside_a_u_is_reached_through_the_opening_where_multi_start_fails() {
     assert_clear_success(&global, 0.0, "global, no margin");
     assert!(num(&multi, "path_clearance") < 0.0, "multi-start collides: {}", num(&multi, "path_clearance"));
     assert_eq!(global["route_search"]["margin_from"], "default");
-    assert_eq!(global["route_search"]["margin"], 0.25, "a quarter of the shortest side, 1 m");
+    assert_eq!(global["route_search"]["margin"], 0.0, "what a collision-free path keeps clear");
 }
 
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn a_corridor_with_alternating_posts_and_a_slalom_are_solved_no_worse_than_multi_start() {
     let sandbox = Sandbox::new();
     for (name, text, obstacles) in [("corridor", corridor(), 5), ("slalom", slalom(), 6)] {
@@ -275,6 +276,7 @@ fn from_reference(sandbox: &Sandbox, name: &str, best: &Best) -> Value {
 /// "global" (no margin, the problem as configured) returns a converged, clear path that reaches
 /// it within `BEST_KNOWN_REL`, where that best path is itself clear.
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn global_reaches_the_best_cost_of_64_random_casadi_starts() {
     let sandbox = Sandbox::new();
     let best = best_known();
@@ -302,6 +304,7 @@ fn global_reaches_the_best_cost_of_64_random_casadi_starts() {
 /// `ensure_clearance = 0` global's path is clear and its refined round (S = 4, nothing inflated:
 /// tests/reference/configs/samples4.toml's problem) reaches that problem's CasADi best.
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn on_corner_cut_the_best_known_optimum_collides_and_global_with_a_zero_margin_reaches_the_refined_best() {
     let sandbox = Sandbox::new();
     let best = best_known();
@@ -334,6 +337,7 @@ fn on_corner_cut_the_best_known_optimum_collides_and_global_with_a_zero_margin_r
 /// global's, which keeps the seed's. When this fails global has learned the ring: move it into
 /// `global_reaches_the_best_cost_of_64_random_casadi_starts` and correct the README.
 #[test]
+#[ignore = "slow in debug: the release stage runs it (cargo test --release -- --ignored)"]
 fn on_the_ring_global_misses_the_best_known_cost_as_the_readme_says() {
     let sandbox = Sandbox::new();
     let best = best_known();

@@ -244,8 +244,11 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
             None => format!("{}: the limit was exceeded ({} times it)", r.asked_by, fixed(r.measured, 6)),
         },
         "route" => {
-            let (margin, from) = summary.route_search.as_ref().map_or((0.0, "default"), |r| (r.margin, r.margin_from));
-            no_route_text(r.asked_by, margin, from)
+            let (margin, from, cut_short) = summary
+                .route_search
+                .as_ref()
+                .map_or((0.0, "default", false), |r| (r.margin, r.margin_from, r.cut_short));
+            no_route_text(r.asked_by, margin, from, cut_short)
         }
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
@@ -283,10 +286,17 @@ fn goal_missed_message(s: &Summary) -> String {
     format!("{missed}: the terminal cost is a penalty, so a goal out of reach still converges")
 }
 
-/// "No route" as one line, for 2D and 3D runs: the margin and where it came from.
-pub(crate) fn no_route_text(asked_by: &str, margin: f64, from: &str) -> String {
+/// "No route" as one line, for 2D and 3D runs: the margin and where it came from, or that the
+/// time budget stopped the search before it found one.
+pub(crate) fn no_route_text(asked_by: &str, margin: f64, from: &str, cut_short: bool) -> String {
+    if cut_short {
+        return format!(
+            "{asked_by} = \"global\": no route: --max-seconds stopped the route search before it found one; \
+             the trajectory returned is the seed guess's solve, not a route around the obstacles"
+        );
+    }
     let from = if from == "default" {
-        "the default, a quarter of the shortest obstacle side; penalty.ensure_clearance sets it".to_string()
+        "the default: the clearance a collision-free path keeps, 0 m; penalty.ensure_clearance sets it".to_string()
     } else {
         from.to_string()
     };

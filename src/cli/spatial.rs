@@ -150,11 +150,12 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     let asks = Asks::of(cli);
     if let Some(search) = summary.route_search.as_ref().filter(|r| !r.connected) {
         // 3D has no penalty.ensure_clearance to set the margin with.
-        let from = "the default, a quarter of the shortest box side";
+        let from = "the default: the clearance a collision-free path keeps, 0 m";
         failed_requirements.push(crate::cli::requirements::no_route_text(
             "initial_guess.strategy",
             search.margin,
             from,
+            search.cut_short,
         ));
     }
     if let Some(asked_by) = asks.goal()

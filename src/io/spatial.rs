@@ -370,6 +370,7 @@ pub fn spatial_routes_json(plan: &SpatialPlan) -> (Option<RouteSearchJson>, Opti
             goal_reached: s.goal_reached,
         })
     };
-    let (json, list) = routes_json(search.margin, "default", search.first_start, plan.chosen, geometry, outcome);
+    let (json, list) =
+        routes_json(search.margin, "default", search.cut_short, search.first_start, plan.chosen, geometry, outcome);
     (Some(json), Some(list))
 }

@@ -138,8 +138,12 @@ pub struct RouteSearchJson {
     pub margin: f64,
     /// `"penalty.ensure_clearance"` or `"default"`.
     pub margin_from: &'static str,
-    /// Whether the grown free space connects start and goal (some route was found).
+    /// Whether the grown free space connects start and goal (some route was found; false with
+    /// `cut_short` and no route says nothing).
     pub connected: bool,
+    /// The run's time budget (`--max-seconds`) stopped the search before it ended: the routes
+    /// are those it had found by then.
+    pub cut_short: bool,
     /// The route whose start was chosen (absent when the seed guess won or there is no route).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen_route: Option<usize>,
@@ -157,7 +161,7 @@ pub struct RouteJson {
     /// The polyline's points, [x, y] in 2D, [x, y, z] in 3D.
     pub waypoints: Vec<Vec<f64>>,
     /// Per obstacle in config order: `"left"`, `"right"` (`model::routes::Route::sides`); in
-    /// 3D `"-x"`, `"+x"`, `"-y"`, `"+y"`, `"under"`, `"over"` (`model::spatial_routes`).
+    /// 3D `"-x"`, `"+x"`, `"-y"`, `"+y"`, `"under"`, `"over"` (`model::lattice_routes`).
     pub sides: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub status: Option<&'static str>,
@@ -333,6 +337,7 @@ pub(crate) struct RouteOutcome {
 pub(crate) fn routes_json(
     margin: f64,
     margin_from: &'static str,
+    cut_short: bool,
     first_start: usize,
     chosen: usize,
     geometry: impl Iterator<Item = RouteGeometry>,
@@ -358,20 +363,22 @@ pub(crate) fn routes_json(
         })
         .collect();
     let chosen_route = chosen.checked_sub(first_start).filter(|&r| r < list.len());
-    (RouteSearchJson { margin, margin_from, connected: !list.is_empty(), chosen_route }, list)
+    (RouteSearchJson { margin, margin_from, connected: !list.is_empty(), cut_short, chosen_route }, list)
 }
 
 /// The human report's `global` line (empty without `"global"`), in 2D and 3D alike.
 pub(crate) fn routes_text(search: Option<&RouteSearchJson>, routes: Option<&[RouteJson]>) -> String {
     match (search, routes) {
         (Some(r), Some(list)) => format!(
-            "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}",
+            "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}{}",
             list.len(),
             if list.len() == 1 { "" } else { "s" },
             fixed(r.margin, 4),
             r.margin_from,
+            if r.cut_short { " (the search was stopped by --max-seconds)" } else { "" },
             match r.chosen_route {
                 Some(i) => format!("; route {i} won"),
+                None if list.is_empty() && r.cut_short => "; no route found before then".to_string(),
                 None if list.is_empty() => "; no route: start and goal are not connected".to_string(),
                 None => "; the seed guess won".to_string(),
             }
@@ -512,8 +519,15 @@ impl Summary {
                         goal_reached: s.goal_reached,
                     })
                 };
-                let (json, list) =
-                    routes_json(search.margin, search.margin_from, search.first_start, plan.chosen, geometry, outcome);
+                let (json, list) = routes_json(
+                    search.margin,
+                    search.margin_from,
+                    search.cut_short,
+                    search.first_start,
+                    plan.chosen,
+                    geometry,
+                    outcome,
+                );
                 (Some(json), Some(list))
             }
         };

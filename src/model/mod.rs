@@ -4,13 +4,14 @@
 pub mod clearance;
 pub mod cost;
 pub mod dynamics;
+pub mod free_space;
 pub mod guess;
 pub mod kinematics;
+pub mod lattice_routes;
 pub mod limits;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
 pub mod routes;
 pub mod spatial;
-pub mod spatial_routes;
 pub mod trajectory;

@@ -1,6 +1,8 @@
-//! The global front-end over the free space in the plane (3D: `spatial_routes`): the obstacles grown by a
-//! margin, a visibility graph over the grown boxes' corners, and the shortest routes from start
-//! to goal that are pairwise homotopy-distinct (an h-signature per obstacle). Pure geometry.
+//! The global front-end over the free space in the plane (3D: `lattice_routes`): the obstacles
+//! grown by a margin (`free_space::grown`), a visibility graph over the grown boxes' corners whose
+//! edges keep out of the union of the grown boxes (`free_space::segment_crosses_union`: seams
+//! included), and the shortest routes from start to goal that are pairwise homotopy-distinct (an
+//! h-signature per obstacle). Pure geometry.
 //!
 //! The signature of a route counts, per obstacle, its signed crossings of the ray from the
 //! obstacle's centre towards the *left* of the line start → goal: 1 when the route passes the
@@ -16,16 +18,16 @@
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
-use crate::model::clearance::{Rect, signed_distance};
-use crate::model::kinematics::{DIM, Point};
+use std::time::Instant;
+
+use crate::model::clearance::Rect;
+use crate::model::free_space::{Budget, Extent, Found, grown, inside_union, segment_crosses_union, tolerance};
+use crate::model::kinematics::Point;
 
 /// `initial_guess.routes` when not set.
 pub const DEFAULT_ROUTES: usize = 8;
 /// Largest `initial_guess.routes`.
 pub const MAX_ROUTES: usize = 64;
-/// Without `penalty.ensure_clearance`, the obstacles are grown by this fraction of the shortest
-/// side of any obstacle (so the margin scales with the scene).
-pub const DEFAULT_MARGIN_FRACTION: f64 = 0.25;
 /// Most obstacles the front-end accepts: building the visibility graph costs
 /// (4·obstacles)² × obstacles segment tests.
 pub const MAX_ROUTE_OBSTACLES: usize = 300;
@@ -34,26 +36,14 @@ const MAX_WINDING: i8 = 1;
 /// Most (node, signature) states the search settles before it gives up on further routes.
 const MAX_SEARCH_STATES: usize = 200_000;
 
-/// The margin the obstacles are grown by: `penalty.ensure_clearance` when set, else
-/// `DEFAULT_MARGIN_FRACTION` × the shortest side of any obstacle (0 without obstacles).
-pub fn route_margin(obstacles: &[Rect], ensure_clearance: Option<f64>) -> f64 {
-    ensure_clearance.unwrap_or_else(|| {
-        let shortest =
-            obstacles.iter().flat_map(|r| (0..DIM).map(move |i| r.max[i] - r.min[i])).fold(f64::INFINITY, f64::min);
-        if shortest.is_finite() { DEFAULT_MARGIN_FRACTION * shortest } else { 0.0 }
-    })
+/// Each obstacle grown by `margin`, but never so far that it contains the start or the goal
+/// (`free_space::grown`).
+pub fn grown_obstacles(obstacles: &[Rect], start: Point, goal: Point, margin: f64) -> Vec<Rect> {
+    grown(&extents(obstacles), start, goal, margin).into_iter().map(|[min, max]| Rect { min, max }).collect()
 }
 
-/// Each obstacle grown by `margin`, but never so far that it contains the start or the goal (by
-/// at most their distance to it, and not at all when one is inside it), as refinement does.
-pub fn grown_obstacles(obstacles: &[Rect], start: Point, goal: Point, margin: f64) -> Vec<Rect> {
-    obstacles
-        .iter()
-        .map(|r| {
-            let room = signed_distance(start, r).min(signed_distance(goal, r)).max(0.0);
-            r.grown(margin.min(room))
-        })
-        .collect()
+fn extents(rects: &[Rect]) -> Vec<Extent<2>> {
+    rects.iter().map(|r| [r.min, r.max]).collect()
 }
 
 /// One route: a polyline from start to goal through grown corners.
@@ -80,31 +70,6 @@ impl Route {
             })
             .collect()
     }
-}
-
-/// Whether the segment a → b passes through the open interior of `r` shrunk by `eps` (so a
-/// segment along a face, or touching a corner, does not).
-pub(crate) fn crosses_interior(a: Point, b: Point, r: &Rect, eps: f64) -> bool {
-    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
-    for i in 0..DIM {
-        let (min, max) = (r.min[i] + eps, r.max[i] - eps);
-        let d = b[i] - a[i];
-        if d == 0.0 {
-            if !(a[i] > min && a[i] < max) {
-                return false;
-            }
-        } else {
-            let (t0, t1) = ((min - a[i]) / d, (max - a[i]) / d);
-            lo = lo.max(t0.min(t1));
-            hi = hi.min(t0.max(t1));
-        }
-    }
-    lo < hi
-}
-
-/// Whether `p` is strictly inside `r` shrunk by `eps`.
-fn strictly_inside(p: Point, r: &Rect, eps: f64) -> bool {
-    (0..DIM).all(|i| p[i] > r.min[i] + eps && p[i] < r.max[i] - eps)
 }
 
 fn distance(a: Point, b: Point) -> f64 {
@@ -160,33 +125,37 @@ fn direction(start: Point, goal: Point) -> [f64; 2] {
     if l > 0.0 { [(goal[0] - start[0]) / l, (goal[1] - start[1]) / l] } else { [1.0, 0.0] }
 }
 
-/// The geometric tolerance for a scene: 1e-9 of its coordinate scale.
-fn tolerance(points: impl Iterator<Item = f64>) -> f64 {
-    1e-9 * (1.0 + points.map(f64::abs).fold(0.0, f64::max))
-}
-
 impl FreeSpace {
-    /// The visibility graph of the free space outside `grown`. A corner strictly inside another
-    /// grown box is no node; an edge that crosses a grown box's interior is dropped, and so is
-    /// one that leaves a corner into its own box's side (not tangent to it: no shortest route
-    /// turns there; the brute-force tests keep those edges to check that claim).
-    pub fn new(grown: &[Rect], start: Point, goal: Point, obstacles: &[Rect]) -> FreeSpace {
-        Self::build(grown, start, goal, obstacles, false)
+    /// The visibility graph of the free space outside `grown`. A corner inside the union of the
+    /// grown boxes is no node; an edge that passes through the union's interior (through a box or
+    /// along a seam of touching boxes) is dropped, and so is one that leaves a corner into its
+    /// own box's side (not tangent to it: no shortest route turns there; the brute-force tests
+    /// keep those edges to check that claim). `None` when `budget` ran out while building it.
+    pub fn new(
+        grown: &[Rect],
+        start: Point,
+        goal: Point,
+        obstacles: &[Rect],
+        budget: &mut Budget,
+    ) -> Option<FreeSpace> {
+        Self::build(grown, start, goal, obstacles, false, budget)
     }
 
-    fn build(grown: &[Rect], start: Point, goal: Point, obstacles: &[Rect], all_edges: bool) -> FreeSpace {
-        let eps = tolerance(
-            grown
-                .iter()
-                .flat_map(|r| [r.min[0], r.min[1], r.max[0], r.max[1]])
-                .chain([start[0], start[1], goal[0], goal[1]]),
-        );
+    fn build(
+        grown: &[Rect],
+        start: Point,
+        goal: Point,
+        obstacles: &[Rect],
+        all_edges: bool,
+        budget: &mut Budget,
+    ) -> Option<FreeSpace> {
+        let boxes = extents(grown);
+        let eps = tolerance(&boxes, &[start, goal]);
         let mut nodes: Vec<(Point, Option<Corner>)> = vec![(start, None), (goal, None)];
         for (b, r) in grown.iter().enumerate() {
             for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let p = [if sx > 0.0 { r.max[0] } else { r.min[0] }, if sy > 0.0 { r.max[1] } else { r.min[1] }];
-                let covered = grown.iter().enumerate().any(|(o, q)| o != b && strictly_inside(p, q, eps));
-                if !covered {
+                if !inside_union(p, &boxes, eps) {
                     nodes.push((p, Some((b, sx, sy))));
                 }
             }
@@ -204,6 +173,9 @@ impl FreeSpace {
         };
         let mut edges = vec![Vec::new(); nodes.len()];
         for i in 0..nodes.len() {
+            if budget.spent() {
+                return None;
+            }
             for j in i + 1..nodes.len() {
                 let (a, b) = (nodes[i].0, nodes[j].0);
                 let e = [b[0] - a[0], b[1] - a[1]];
@@ -211,7 +183,7 @@ impl FreeSpace {
                 if !all_edges && !tangent_at_both {
                     continue;
                 }
-                if grown.iter().any(|r| crosses_interior(a, b, r, eps)) {
+                if segment_crosses_union(a, b, &boxes, eps) {
                     continue;
                 }
                 let length = distance(a, b);
@@ -221,14 +193,15 @@ impl FreeSpace {
                 edges[j].push(Edge { to: i, length, crossings: backward });
             }
         }
-        FreeSpace { grown: grown.to_vec(), nodes: nodes.into_iter().map(|n| n.0).collect(), edges }
+        Some(FreeSpace { grown: grown.to_vec(), nodes: nodes.into_iter().map(|n| n.0).collect(), edges })
     }
 
     /// Up to `k` shortest routes from start to goal with pairwise distinct signatures, shortest
     /// first (module note); empty when the free space does not connect them. The search is over
     /// walks; a class whose shortest walk passes a node twice (it loops around something) is
-    /// left out, so every route is a simple path, the shortest of its class.
-    pub fn routes(&self, k: usize, obstacles: usize) -> Vec<Route> {
+    /// left out, so every route is a simple path, the shortest of its class. When `budget` runs
+    /// out, the routes settled so far (the first of the full list).
+    pub fn routes(&self, k: usize, obstacles: usize, budget: &mut Budget) -> Vec<Route> {
         #[derive(PartialEq)]
         struct Queued(f64, usize);
         impl Eq for Queued {}
@@ -268,7 +241,7 @@ impl FreeSpace {
         let mut found = Vec::new();
         let mut settled = 0;
         while let Some(Queued(length, s)) = heap.pop() {
-            if found.len() >= k || settled >= MAX_SEARCH_STATES {
+            if found.len() >= k || settled >= MAX_SEARCH_STATES || budget.spent() {
                 break;
             }
             if states[s].settled || length > states[s].length {
@@ -355,10 +328,23 @@ fn add(a: &[(usize, i8)], b: &[(usize, i8)]) -> Option<Vec<(usize, i8)>> {
 }
 
 /// The front-end in one call: grow `obstacles` by `margin` (`grown_obstacles`), build the
-/// visibility graph and return up to `k` homotopy-distinct shortest routes from start to goal.
-pub fn find_routes(obstacles: &[Rect], start: Point, goal: Point, margin: f64, k: usize) -> Vec<Route> {
+/// visibility graph and return up to `k` homotopy-distinct shortest routes from start to goal,
+/// stopping at `deadline`.
+pub fn find_routes(
+    obstacles: &[Rect],
+    start: Point,
+    goal: Point,
+    margin: f64,
+    k: usize,
+    deadline: Option<Instant>,
+) -> Found<Route> {
+    let mut budget = Budget::new(deadline);
     let grown = grown_obstacles(obstacles, start, goal, margin);
-    FreeSpace::new(&grown, start, goal, obstacles).routes(k, obstacles.len())
+    let routes = match FreeSpace::new(&grown, start, goal, obstacles, &mut budget) {
+        Some(space) => space.routes(k, obstacles.len(), &mut budget),
+        None => Vec::new(),
+    };
+    Found { routes, cut_short: budget.was_spent() }
 }
 
 #[cfg(test)]
@@ -397,7 +383,7 @@ mod tests {
     /// class, sorted by length.
     fn brute_force(obstacles: &[Rect], start: Point, goal: Point, margin: f64) -> Vec<(f64, Vec<i64>)> {
         let grown = grown_obstacles(obstacles, start, goal, margin);
-        let full = FreeSpace::build(&grown, start, goal, obstacles, true);
+        let full = FreeSpace::build(&grown, start, goal, obstacles, true, &mut Budget::new(None)).unwrap();
         let mut paths: Vec<(f64, Vec<Point>)> = Vec::new();
         fn dfs(
             g: &FreeSpace,
@@ -439,7 +425,7 @@ mod tests {
 
     /// What `routes` promises, against brute force over the simple paths of the full graph.
     fn check_against_brute_force(obstacles: &[Rect], start: Point, goal: Point, margin: f64, k: usize) {
-        let routes = find_routes(obstacles, start, goal, margin, k);
+        let routes = find_routes(obstacles, start, goal, margin, k, None).routes;
         let brute = brute_force(obstacles, start, goal, margin);
         assert!(!routes.is_empty() && routes.len() <= k, "route count: {routes:?} vs {brute:?}");
         let centres: Vec<Point> = obstacles.iter().map(Rect::centre).collect();
@@ -450,7 +436,7 @@ mod tests {
             assert!((r.length - b.0).abs() < 1e-9, "route {i}: length {} vs brute force {}", r.length, b.0);
         }
         assert!(routes.windows(2).all(|w| w[0].length <= w[1].length), "shortest first");
-        let grown = grown_obstacles(obstacles, start, goal, margin);
+        let grown = extents(&grown_obstacles(obstacles, start, goal, margin));
         let mut classes = Vec::new();
         for (i, r) in routes.iter().enumerate() {
             let mut nodes = r.waypoints.clone();
@@ -469,39 +455,15 @@ mod tests {
             classes.push(key);
             // Every leg keeps out of every grown box.
             for w in r.waypoints.windows(2) {
-                for g in &grown {
-                    assert!(!crosses_interior(w[0], w[1], g, 1e-9), "route {i} crosses {g:?}");
-                }
+                assert!(!segment_crosses_union(w[0], w[1], &grown, 1e-9), "route {i} crosses {grown:?}");
             }
-        }
-    }
-
-    #[test]
-    fn crosses_interior_agrees_with_dense_sampling() {
-        let r = rect([1.0, 1.0], [3.0, 2.0]);
-        let cases = [
-            ([0.0, 0.0], [4.0, 3.0], true),
-            ([0.0, 1.0], [4.0, 1.0], false), // along the bottom face
-            ([0.0, 0.0], [1.0, 1.0], false), // ends at a corner
-            ([0.0, 2.0], [2.0, 0.0], false), // touches the corner (1, 1)
-            ([0.0, 2.1], [2.1, 0.0], true),  // cuts the corner
-            ([2.0, 1.5], [2.0, 5.0], true),  // starts inside
-            ([3.5, 0.0], [3.5, 3.0], false),
-        ];
-        for (a, b, want) in cases {
-            assert_eq!(crosses_interior(a, b, &r, 1e-12), want, "{a:?} → {b:?}");
-            let sampled = (1..1000).any(|j| {
-                let t = j as f64 / 1000.0;
-                strictly_inside([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])], &r, 1e-6)
-            });
-            assert_eq!(sampled, want, "sampling {a:?} → {b:?}");
         }
     }
 
     #[test]
     fn one_box_has_two_routes_left_and_right_as_long_as_brute_force_says() {
         let obstacles = [rect([4.0, -1.0], [6.0, 2.0])];
-        let routes = find_routes(&obstacles, [0.0, 0.0], [10.0, 0.0], 0.5, 8);
+        let routes = find_routes(&obstacles, [0.0, 0.0], [10.0, 0.0], 0.5, 8, None).routes;
         assert_eq!(routes.len(), 2);
         // Below (right, looking along +x): corners (3.5, −1.5), (6.5, −1.5).
         let below = 2.0 * 3.5f64.hypot(1.5) + 3.0;
@@ -532,7 +494,7 @@ mod tests {
     fn a_goal_inside_a_u_open_away_from_the_start_is_reached_through_the_opening() {
         // Three walls: left wall x ∈ [4, 4.4], floor and ceiling, open towards +x.
         let u = [rect([4.0, -3.0], [4.4, 3.0]), rect([4.0, -3.0], [9.0, -2.6]), rect([4.0, 2.6], [9.0, 3.0])];
-        let routes = find_routes(&u, [0.0, 0.0], [6.0, 0.0], 0.5, 8);
+        let routes = find_routes(&u, [0.0, 0.0], [6.0, 0.0], 0.5, 8, None).routes;
         assert!(!routes.is_empty());
         // The shortest goes round a corner of the U and back in through the opening at x = 9.5.
         assert!(routes[0].waypoints.iter().any(|p| p[0] >= 9.5 - 1e-12), "{:?}", routes[0]);
@@ -553,19 +515,38 @@ mod tests {
             rect([2.0, -1.4], [3.0, 1.4]),
         ];
         // Gaps between the side boxes and the top and bottom: 0.6 m.
-        assert!(!find_routes(&ring, [0.0, 0.0], [10.0, 0.0], 0.2, 8).is_empty());
-        assert!(find_routes(&ring, [0.0, 0.0], [10.0, 0.0], 0.31, 8).is_empty());
+        assert!(!find_routes(&ring, [0.0, 0.0], [10.0, 0.0], 0.2, 8, None).routes.is_empty());
+        assert!(find_routes(&ring, [0.0, 0.0], [10.0, 0.0], 0.31, 8, None).routes.is_empty());
     }
 
     #[test]
-    fn obstacles_never_grow_over_the_start_or_goal_and_the_default_margin_follows_their_size() {
+    fn obstacles_never_grow_over_the_start_or_goal() {
         let r = [rect([1.0, -1.0], [2.0, 1.0])];
         let grown = grown_obstacles(&r, [0.8, 0.0], [5.0, 0.0], 0.5);
         assert!((grown[0].min[0] - 0.8).abs() < 1e-12 && (grown[0].max[0] - 2.2).abs() < 1e-12, "{grown:?}");
-        assert_eq!(route_margin(&r, Some(0.3)), 0.3);
-        assert_eq!(route_margin(&r, None), 0.25);
-        assert_eq!(route_margin(&[], None), 0.0);
         // A start on a grown box's face still has routes.
-        assert_eq!(find_routes(&r, [0.8, 0.0], [5.0, 0.0], 0.5, 8).len(), 2);
+        assert_eq!(find_routes(&r, [0.8, 0.0], [5.0, 0.0], 0.5, 8, None).routes.len(), 2);
+    }
+
+    #[test]
+    fn no_route_runs_along_the_seam_of_two_touching_boxes() {
+        // A wall of two boxes touching along y = 0, start and goal level with the seam.
+        let wall = [rect([4.0, -3.0], [5.0, 0.0]), rect([4.0, 0.0], [5.0, 3.0])];
+        let routes = find_routes(&wall, [0.0, 0.0], [9.0, 0.0], 0.0, 8, None).routes;
+        assert!(!routes.is_empty());
+        // Round an end of the wall: corners (4, ±3) and (5, ±3).
+        let around = 2.0 * 4.0f64.hypot(3.0) + 1.0;
+        for r in &routes {
+            assert!(r.length >= around - 1e-9, "{r:?}");
+            for w in r.waypoints.windows(2) {
+                let through = (0..=1000).any(|j| {
+                    let t = j as f64 / 1000.0;
+                    let p = [w[0][0] + t * (w[1][0] - w[0][0]), w[0][1] + t * (w[1][1] - w[0][1])];
+                    p[0] > 4.0 + 1e-9 && p[0] < 5.0 - 1e-9 && p[1].abs() < 3.0 - 1e-9
+                });
+                assert!(!through, "{r:?}");
+            }
+        }
+        assert_eq!(routes.len(), 2, "round either end: {routes:?}");
     }
 }

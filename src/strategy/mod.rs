@@ -18,9 +18,10 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use crate::model::clearance::Obstacles;
+use crate::model::free_space::route_margin;
 use crate::model::guess::{bang_bang_guess, route_guess};
 use crate::model::problem::{OptionValue, Problem, Strategy};
-use crate::model::routes::{find_routes, route_margin};
+use crate::model::routes::find_routes;
 use crate::solver::ipopt::IpoptError;
 use crate::solver::status::SolveStatus;
 use crate::strategy::guesses::detour_guesses;
@@ -81,8 +82,15 @@ pub struct Starts {
 
 /// The starts of `problem`'s strategy: `initial_guess.from_csv` or the seed guess first, then
 /// with `"multi-start"` the detours (`guesses::detour_guesses`), with `"global"` one start per
-/// route of the front-end (`model::routes`).
+/// route of the front-end (`model::routes`), searched to the end.
 pub fn starts(problem: &Problem) -> Starts {
+    starts_until(problem, None)
+}
+
+/// [`starts`] with the route search stopped at `deadline` (the run's `--max-seconds`): then the
+/// routes are the first of [`starts`]'s (the search finds them shortest first), so a `--jobs`
+/// worker that searches to the end has the same start i for every i the run asks of it.
+pub fn starts_until(problem: &Problem, deadline: Option<Instant>) -> Starts {
     let first = match &problem.initial_trajectory {
         Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
         None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),
@@ -92,7 +100,7 @@ pub fn starts(problem: &Problem) -> Starts {
     match problem.strategy {
         Strategy::MultiStart if !problem.obstacles.is_empty() => guesses.extend(detour_guesses(problem)),
         Strategy::Global { routes: wanted } => {
-            let search = route_search(problem, wanted, guesses.len());
+            let search = route_search(problem, wanted, guesses.len(), deadline);
             for (i, r) in search.routes.iter().enumerate() {
                 let description = format!("route {i} ({:.3} m)", r.length);
                 guesses.push((description, route_guess(problem, &r.waypoints)));
@@ -205,10 +213,11 @@ pub fn plan_with<R: StartRunner>(
     runner: &mut R,
 ) -> Result<Plan, R::Error> {
     let obstacles = Obstacles::new(&problem.obstacles);
-    let plan_starts = starts(problem);
+    let plan_starts = starts_until(problem, request.deadline);
     let runs = runner.run(problem, &obstacles, &plan_starts, request)?;
     let mut starts = Vec::with_capacity(runs.len());
-    let mut timed_out = false;
+    // A route search the budget cut short is a timed-out run too.
+    let mut timed_out = plan_starts.routes.as_ref().is_some_and(|r| r.cut_short);
     for run in runs {
         let Some(StartRun { start, timed_out: spent }) = run else {
             timed_out = true;
@@ -229,12 +238,12 @@ pub fn plan_with<R: StartRunner>(
 }
 
 /// The global front-end's routes for `problem` (`model::routes::find_routes`: obstacles grown by
-/// `penalty.ensure_clearance`, else by the default tied to their size), the first of which
-/// becomes start `first_start`.
-fn route_search(problem: &Problem, wanted: usize, first_start: usize) -> RouteSearch {
-    let margin = route_margin(&problem.obstacles, problem.ensure_clearance);
+/// what the path must keep clear, `model::free_space::route_margin`), the first of which
+/// becomes start `first_start`; the search stops at `deadline`.
+fn route_search(problem: &Problem, wanted: usize, first_start: usize, deadline: Option<Instant>) -> RouteSearch {
+    let margin = route_margin(problem.ensure_clearance);
     let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
     let (s, g) = ([problem.start[0], problem.start[1]], [problem.goal[0], problem.goal[1]]);
-    let routes = find_routes(&problem.obstacles, s, g, margin, wanted);
-    RouteSearch { margin, margin_from, routes, first_start }
+    let found = find_routes(&problem.obstacles, s, g, margin, wanted, deadline);
+    RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
 }

@@ -134,11 +134,13 @@ pub struct Plan {
 #[derive(Debug, Clone)]
 pub struct RouteSearch {
     pub margin: f64,
-    /// `"penalty.ensure_clearance"` or `"default"` (`model::routes::route_margin`).
+    /// `"penalty.ensure_clearance"` or `"default"` (`model::free_space::route_margin`).
     pub margin_from: &'static str,
-    /// Empty when the grown free space does not connect start and goal.
+    /// Empty when the grown free space does not connect start and goal (or `cut_short`).
     pub routes: Vec<Route>,
     pub first_start: usize,
+    /// The run's deadline (`--max-seconds`) stopped the search: `routes` are those found by then.
+    pub cut_short: bool,
 }
 
 impl Plan {

@@ -1,16 +1,17 @@
 //! Solving a 3D problem: the seed guess alone (`bang-bang`), with `multi-start` the seed
 //! guess and polyline detours passing each of the boxes nearest the straight line left, right,
 //! over or under, or with `global` the seed guess and the routes of the lattice front-end
-//! (`model::spatial_routes`); every start is solved, made exactly feasible (its controls
+//! (`model::lattice_routes`); every start is solved, made exactly feasible (its controls
 //! projected onto the acceleration limits, its states rolled out from the start state) and
 //! measured, and the best is chosen deterministically.
 
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::model::free_space::route_margin;
+use crate::model::lattice_routes::{LatticeRoute, find_lattice_routes, spatial_route_guess};
 use crate::model::problem::Strategy;
 use crate::model::spatial::{Aabb, SpatialProblem};
-use crate::model::spatial_routes::{SpatialRoute, find_spatial_routes, spatial_route_guess, spatial_route_margin};
 use crate::solver::ipopt::{IpoptError, SolveOutcome};
 use crate::transcription::spatial::SpatialShooting;
 
@@ -56,15 +57,17 @@ pub struct SpatialPlan {
     pub routes: Option<SpatialRouteSearch>,
 }
 
-/// The 3D front-end's result (`model::spatial_routes`): the margin the boxes were grown by (the
-/// default, a quarter of the shortest box side) and the routes, route i being start
-/// `first_start + i` when that start was run.
+/// The 3D front-end's result (`model::lattice_routes`): the margin the boxes were grown by
+/// (`free_space::route_margin`: 3D has no `penalty.ensure_clearance`, so the default) and the
+/// routes, route i being start `first_start + i` when that start was run.
 #[derive(Debug, Clone)]
 pub struct SpatialRouteSearch {
     pub margin: f64,
-    /// Empty when the grown free space does not connect start and goal.
-    pub routes: Vec<SpatialRoute>,
+    /// Empty when the grown free space does not connect start and goal (or `cut_short`).
+    pub routes: Vec<LatticeRoute<3>>,
     pub first_start: usize,
+    /// The deadline stopped the search: `routes` are those found by then.
+    pub cut_short: bool,
 }
 
 impl SpatialPlan {
@@ -87,13 +90,14 @@ pub fn plan_spatial(
     match strategy {
         Strategy::MultiStart => guesses.extend(detour_guesses(problem)),
         Strategy::Global { routes: wanted } => {
-            let margin = spatial_route_margin(&problem.obstacles);
-            let found =
-                find_spatial_routes(&problem.obstacles, problem.start_position, problem.goal_position, margin, wanted);
-            for (i, r) in found.iter().enumerate() {
+            let margin = route_margin(None);
+            let (s, g) = (problem.start_position, problem.goal_position);
+            let found = find_lattice_routes(&problem.obstacles, s, g, margin, wanted, deadline);
+            for (i, r) in found.routes.iter().enumerate() {
                 guesses.push((format!("route {i} ({:.3} m)", r.length), spatial_route_guess(problem, &r.waypoints)));
             }
-            routes = Some(SpatialRouteSearch { margin, routes: found, first_start: 1 });
+            routes =
+                Some(SpatialRouteSearch { margin, routes: found.routes, first_start: 1, cut_short: found.cut_short });
         }
         Strategy::BangBang => {}
     }

@@ -15,8 +15,8 @@ use super::{
     BOUND_BOTH, FONT, Glyph, Marker, PATH, PATH_SAMPLES_PER_SEGMENT, PlotError, RouteLayer, View, WIDTH, draw_error,
     draw_legend, draw_mesh, draw_view, headed, padded_spans, panel_chart, short, title, view_bounds,
 };
+use crate::model::lattice_routes::grown_boxes;
 use crate::model::spatial::SpatialProblem;
-use crate::model::spatial_routes::grown_boxes;
 use crate::strategy::spatial::SpatialRouteSearch;
 
 /// Panel titles (also what the tests look for).
