@@ -16,7 +16,7 @@ use std::fs;
 use std::path::Path;
 use std::time::Duration;
 
-use common::harness::{Csv, Invocation, NOBODY, Sandbox, can_run_as_nobody, json, repo_file};
+use common::harness::{Csv, OtherUser, Sandbox, json, repo_file};
 use common::scenarios::{find, line_column, seed_config, seed_with};
 use tempfile::TempDir;
 
@@ -716,12 +716,26 @@ fn bad_compare_references_exit_2_naming_the_reference() {
 }
 
 /// `chmod 0555` stops writes for ordinary users only: as root the run drops to `nobody` with
-/// `setpriv`, so the refusal is tested either way (skipped, and said so, only as root without a
-/// usable setpriv).
+/// `setpriv`, so the refusal is tested either way (skipped, and said so, only as root where
+/// `nobody` cannot run plan). As `nobody`, the run reads a copy of the config in a directory it
+/// can reach ([`OtherUser`]): the checkout may be in a 0700 directory, and then the refusal
+/// seen would be the config's, not the output's.
 #[test]
 fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
     use std::os::unix::fs::PermissionsExt;
-    let sandbox = Sandbox::new();
+    let other = if common::harness::running_as_root() {
+        match OtherUser::new() {
+            Ok(other) => Some(other),
+            Err(reason) => {
+                eprintln!("skipped: out_in_read_only_directory (running as root, and {reason})");
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    // As nobody: it must be able to enter the sandbox and write new.json next to ro/.
+    let sandbox = other.as_ref().map_or_else(Sandbox::new, |o| o.sandbox(0o777));
     let ro = sandbox.path().join("ro");
     fs::create_dir(&ro).unwrap();
     fs::write(ro.join("existing.csv"), SENTINEL_CSV).unwrap();
@@ -733,32 +747,22 @@ fn out_in_read_only_directory_exits_2_and_leaves_existing_file() {
         }
     }
     let _restore = Restore(&ro);
-
-    let probe = ro.join("probe");
-    let as_root = fs::File::create(&probe).is_ok();
-    if as_root {
-        let _ = fs::remove_file(&probe);
-        if !can_run_as_nobody() {
-            eprintln!(
-                "skipped: out_in_read_only_directory (running as root, and `setpriv --reuid=nobody` cannot run {})",
-                common::harness::plan_binary().display()
-            );
-            return;
+    let config = match &other {
+        Some(other) => {
+            eprintln!("note: running as root; out_in_read_only_directory runs plan as nobody via setpriv");
+            other.share(Path::new(&seed_config()), "seed.toml")
         }
-        // nobody must be able to enter the sandbox and write new.json next to ro/.
-        fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o777)).unwrap();
-        eprintln!("note: running as root; out_in_read_only_directory runs plan as nobody via setpriv");
-    }
-    let config = seed_config();
+        None => seed_config(),
+    };
     for out in ["ro/existing.csv", "ro/new.csv"] {
         let before = sandbox.tree();
         let args = ["--config", config.as_str(), "--out", out, "--summary", "new.json"];
-        let run = if as_root {
-            Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run()
-        } else {
-            sandbox.plan(&args)
+        let run = match &other {
+            Some(other) => other.invocation(&args).dir(sandbox.path()).run(),
+            None => sandbox.plan(&args),
         };
         run.expect_no_panic().expect_code(2).expect_stderr_contains(out).expect_stderr_contains("Permission denied");
+        run.expect_stderr_lacks(&config);
         assert!(run.stderr_lines().len() <= 2, "{run:?}");
         for marker in IPOPT_MARKERS {
             assert!(!run.stderr.contains(marker), "Ipopt output on stderr\n{run:?}");

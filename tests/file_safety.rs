@@ -75,21 +75,34 @@ fn an_output_naming_an_input_or_another_output_is_refused_before_any_work() {
     expect_refused_before_work(&sandbox, &run, &before, &["--out c.toml", "--config -"]);
 }
 
+/// As root, the unprivileged case runs as `nobody`, reading a copy of the config it can reach
+/// ([`OtherUser`]: the checkout may be in a 0700 directory).
 #[test]
 fn a_read_only_target_is_refused_before_solving_unless_the_user_may_write_it() {
-    let sandbox = Sandbox::new();
-    fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o777)).unwrap();
-    let ro = sandbox.write("ro.csv", "old\n");
-    fs::set_permissions(&ro, fs::Permissions::from_mode(0o444)).unwrap();
-    let args = ["--config", &seed_config(), "--out", "ro.csv", "--summary", "new.json"];
     let root = running_as_root();
-    if can_run_as_nobody() {
-        let before = sandbox.snapshot();
-        let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();
-        expect_refused_before_work(&sandbox, &run, &before, &["ro.csv", "read-only"]);
-    } else {
-        eprintln!("skipped: the unprivileged case (setpriv cannot switch to nobody here)");
+    let read_only_target = |sandbox: &Sandbox| {
+        let ro = sandbox.write("ro.csv", "old\n");
+        fs::set_permissions(&ro, fs::Permissions::from_mode(0o444)).unwrap();
+        ro
+    };
+    if root {
+        match OtherUser::new() {
+            Ok(other) => {
+                let sandbox = other.sandbox(0o777);
+                read_only_target(&sandbox);
+                let config = other.share(std::path::Path::new(&seed_config()), "seed.toml");
+                let args = ["--config", &config, "--out", "ro.csv", "--summary", "new.json"];
+                let before = sandbox.snapshot();
+                let run = other.invocation(&args).dir(sandbox.path()).run();
+                expect_refused_before_work(&sandbox, &run, &before, &["ro.csv", "read-only"]);
+                run.expect_stderr_lacks(&config);
+            }
+            Err(reason) => eprintln!("skipped: a_read_only_target_is_refused_before_solving, as nobody ({reason})"),
+        }
     }
+    let sandbox = Sandbox::new();
+    let ro = read_only_target(&sandbox);
+    let args = ["--config", &seed_config(), "--out", "ro.csv", "--summary", "new.json"];
     if root {
         // Root may write a mode-444 file (as `cp` does), so replacing it is allowed; its mode stays.
         sandbox.plan(&args).expect_code(0);
@@ -318,22 +331,27 @@ fn files_are_synced_before_the_rename_and_their_directory_after_it() {
     assert_eq!(fs::read(sandbox.path().join("o.csv")).unwrap(), seed_csv(&sandbox));
 }
 
+/// Runs as `nobody` on a copy of the config it can reach ([`OtherUser`]: the checkout may be in
+/// a 0700 directory).
 #[test]
 fn another_users_file_in_a_sticky_directory_is_refused_with_advice_that_would_help() {
-    if !can_run_as_nobody() {
-        eprintln!("skipped: another_users_file_in_a_sticky_directory (setpriv cannot switch to nobody here)");
-        return;
-    }
-    let sandbox = Sandbox::new();
+    let other = match OtherUser::new() {
+        Ok(other) => other,
+        Err(reason) => {
+            eprintln!("skipped: another_users_file_in_a_sticky_directory ({reason})");
+            return;
+        }
+    };
     // Like /tmp: world-writable and sticky, the file world-writable but root's.
-    fs::set_permissions(sandbox.path(), fs::Permissions::from_mode(0o1777)).unwrap();
+    let sandbox = other.sandbox(0o1777);
     let theirs = sandbox.write("theirs.csv", "old\n");
     fs::set_permissions(&theirs, fs::Permissions::from_mode(0o666)).unwrap();
+    let config = other.share(std::path::Path::new(&seed_config()), "seed.toml");
     let before = sandbox.snapshot();
-    let args = ["--config", &seed_config(), "-q", "--out", "theirs.csv"];
-    let run = Invocation::new(&args).wrapped(&NOBODY).dir(sandbox.path()).run();
+    let args = ["--config", &config, "-q", "--out", "theirs.csv"];
+    let run = other.invocation(&args).dir(sandbox.path()).run();
     expect_refused_before_work(&sandbox, &run, &before, &["theirs.csv", "sticky directory", "choose another path"]);
-    run.expect_stderr_lacks("chmod u+w");
+    run.expect_stderr_lacks("chmod u+w").expect_stderr_lacks(&config);
 }
 
 #[test]

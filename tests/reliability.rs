@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-use common::harness::{Invocation, NOBODY, Run, can_run_as_nobody, json, plan_binary, running_as_root, send_signal};
+use common::harness::{Invocation, OtherUser, Run, json, running_as_root, send_signal};
 use common::scenarios::{config, seed_config, seed_text};
 
 /// Timing-sensitive tests (the interrupt latency) take this exclusively, every other test that
@@ -670,8 +670,9 @@ struct ReadOnlyDir {
 }
 
 impl ReadOnlyDir {
-    fn new() -> ReadOnlyDir {
-        let base = tempdir();
+    /// In a directory `other` can reach when given (the config is a copy inside it).
+    fn new(other: Option<&OtherUser>) -> ReadOnlyDir {
+        let base = other.map_or_else(tempdir, |o| o.tempdir(0o755));
         fs::set_permissions(base.path(), fs::Permissions::from_mode(0o755)).unwrap();
         let ro = base.path().join("ro");
         fs::create_dir(&ro).unwrap();
@@ -735,46 +736,60 @@ fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir, trace: &Path) {
     ro.check_untouched(run);
 }
 
-/// Runs `plan ARGS` in `dir`, as `nobody` via setpriv when `as_nobody`.
-fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, as_nobody: bool) -> Run {
-    let trace = trace.to_str().unwrap();
-    if !as_nobody {
-        return plan_env(dir, args, &[("PLAN_TRACE_SOLVES", trace)]);
+/// Runs `plan ARGS` in `dir`, as `nobody` via setpriv when `other` is given.
+fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, other: Option<&OtherUser>) -> Run {
+    let env = [("PLAN_TRACE_SOLVES", trace.to_str().unwrap())];
+    match other {
+        None => plan_env(dir, args, &env),
+        Some(other) => other.invocation(args).dir(dir).timeout(RUN_TIMEOUT).envs(&env).run(),
     }
-    invocation(dir, args).wrapped(&NOBODY).envs(&[("PLAN_TRACE_SOLVES", trace)]).run()
 }
 
+/// As root (who ignores the mode) the run drops to `nobody`, on a copy of the binary and the
+/// config it can reach ([`OtherUser`]: the checkout may be in a 0700 directory).
 #[test]
 fn read_only_output_directory_exits_2_before_solving() {
     let _machine = machine_shared();
-    let ro = ReadOnlyDir::new();
+    // As root, chmod 555 does not stop our writes: drop to nobody with setpriv so that the
+    // permission check is real.
+    let other = if running_as_root() {
+        match OtherUser::new() {
+            Ok(other) => Some(other),
+            Err(reason) => {
+                note!("skipped: read_only_output_directory (running as root and {reason})");
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    let ro = ReadOnlyDir::new(other.as_ref());
+    if ro.writable_by_us() && other.is_none() {
+        note!("skipped: read_only_output_directory (a mode-555 directory is writable here though not root)");
+        return;
+    }
+    if other.is_some() {
+        note!("read-only directory checked as nobody via setpriv");
+    }
     let out = ro.ro().join("out.csv").to_str().unwrap().to_string();
     let summary = ro.ro().join("sum.json").to_str().unwrap().to_string();
     let args = ["--config", &ro.config(), "--out", &out, "--summary", &summary];
     let trace = solve_trace(ro.base.path());
-    // As root, chmod 555 does not stop our writes: drop to nobody with setpriv so that the
-    // permission check is real.
-    let as_nobody = running_as_root() || ro.writable_by_us();
-    if as_nobody {
-        let usable = can_run_as_nobody();
-        if !usable {
-            note!(
-                "skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {})",
-                plan_binary().display()
-            );
-            return;
-        }
-        note!("read-only directory checked as nobody via setpriv");
-    }
-    check_read_only_refusal(&run_maybe_as_nobody(ro.base.path(), &args, &trace, as_nobody), &ro, &trace);
+    let run = run_maybe_as_nobody(ro.base.path(), &args, &trace, other.as_ref());
+    run.expect_stderr_lacks(&ro.config());
+    check_read_only_refusal(&run, &ro, &trace);
     // The positive control: the same run with a writable output solves, and the trace shows it
     // (so an empty trace above means "refused before solving", not "trace not written").
     let writable = ro.base.path().join("w");
     fs::create_dir(&writable).unwrap();
     fs::set_permissions(&writable, fs::Permissions::from_mode(0o777)).unwrap();
     let out_ok = writable.join("out.csv").to_str().unwrap().to_string();
-    let run =
-        run_maybe_as_nobody(ro.base.path(), &["--config", &ro.config(), "--out", &out_ok, "-q"], &trace, as_nobody);
+    let run = run_maybe_as_nobody(
+        ro.base.path(),
+        &["--config", &ro.config(), "--out", &out_ok, "-q"],
+        &trace,
+        other.as_ref(),
+    );
     run.expect_code(0);
     if FAULTS_COMPILED_IN {
         assert_eq!(solves_started(&trace), 1, "a successful run left no solve in the trace{run:?}");

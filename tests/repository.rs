@@ -1,6 +1,7 @@
 //! The repository stands alone: no tracked text file points at the `shared` directory beside it
 //! (`..` + `/shared`, the workspace the project started in), so a fresh clone builds, tests and
-//! regenerates its references by itself; and the benchmark scripts read plan's defaults correctly.
+//! regenerates its references by itself; the benchmark scripts read plan's defaults correctly; and CI
+//! runs every test that runs plan as another user from a checkout that user cannot enter.
 
 mod common;
 use common::harness::*;
@@ -93,4 +94,51 @@ fn bench_default_opts_script_reads_the_options_plan_prints() {
         assert!(out.status.success(), "default_opts.py failed: {}", String::from_utf8_lossy(&out.stderr));
         assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), format!("{}{extra}", defaults.join(" ")), "{config}");
     }
+}
+
+/// Every test that runs plan as another user goes through `OtherUser` (which copies what that
+/// user must read to where it can reach it) and is listed in .ci/unreachable_checkout.sh, which
+/// .ci/run calls: there each runs from a clone inside a 0700 directory (issue 25), so one that
+/// reads from the checkout as `nobody` cannot come back unseen.
+#[test]
+fn every_test_run_as_another_user_is_run_by_ci_from_a_checkout_nobody_can_enter() {
+    let mut found = std::collections::BTreeSet::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(repo().join("tests"))
+        .expect("list tests/")
+        .map(|e| e.expect("tests/ entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rs") && !p.ends_with("repository.rs")) // not this check
+        .collect();
+    entries.sort();
+    for path in &entries {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+        let krate = path.file_stem().unwrap().to_string_lossy().into_owned();
+        for (at, _) in text.match_indices("OtherUser::new(") {
+            let start = text[..at].rfind("\nfn ").unwrap_or_else(|| panic!("{krate}: OtherUser::new outside a fn"));
+            let name: String = text[start + 4..].chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+            assert!(
+                text[..start].trim_end().ends_with("#[test]"),
+                "tests/{krate}.rs: OtherUser::new in fn {name}, which is not a #[test]: call it in the test itself"
+            );
+            found.insert(format!("{krate}::{name}"));
+        }
+        for line in text.lines().filter(|l| !l.trim_start().starts_with("//")) {
+            assert!(
+                !line.contains("wrapped(&NOBODY)"),
+                "tests/{krate}.rs runs plan as nobody without OtherUser (the binary and inputs in the \
+                 checkout may be out of its reach): {line}"
+            );
+        }
+    }
+    assert!(found.len() >= 4, "the as-nobody tests were not found: {found:?}");
+    let script_path = repo_file(".ci/unreachable_checkout.sh");
+    let script = std::fs::read_to_string(&script_path).expect("read .ci/unreachable_checkout.sh");
+    let list = script.split_once("AS_NOBODY=\"").and_then(|(_, rest)| rest.split_once('"')).map(|(list, _)| list);
+    let listed: std::collections::BTreeSet<String> =
+        list.expect("AS_NOBODY=\"...\" in .ci/unreachable_checkout.sh").split_whitespace().map(String::from).collect();
+    assert_eq!(listed, found, "AS_NOBODY in .ci/unreachable_checkout.sh against the tests calling OtherUser::new");
+    let ci = std::fs::read_to_string(repo_file(".ci/run")).expect("read .ci/run");
+    assert!(
+        ci.lines().any(|l| !l.trim_start().starts_with('#') && l.contains("bash .ci/unreachable_checkout.sh")),
+        ".ci/run does not run .ci/unreachable_checkout.sh"
+    );
 }

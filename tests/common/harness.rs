@@ -192,6 +192,8 @@ impl Sandbox {
 pub struct Invocation {
     /// Runs before the binary (e.g. `setpriv --reuid=nobody`); empty: the binary itself.
     wrapper: Vec<std::ffi::OsString>,
+    /// `Some(path)`: this copy of the binary instead of [`plan_binary`] (see [`OtherUser`]).
+    binary: Option<PathBuf>,
     /// `Some(script)`: run `sh -c script` instead, with `$PLAN` naming the binary.
     shell: Option<String>,
     args: Vec<std::ffi::OsString>,
@@ -207,6 +209,7 @@ impl Invocation {
     pub fn new<S: AsRef<OsStr>>(args: &[S]) -> Invocation {
         Invocation {
             wrapper: Vec::new(),
+            binary: None,
             shell: None,
             args: args.iter().map(|a| a.as_ref().to_os_string()).collect(),
             dir: None,
@@ -228,6 +231,12 @@ impl Invocation {
     /// Runs the binary through `wrapper` (its first element is the program), e.g. [`NOBODY`].
     pub fn wrapped(mut self, wrapper: &[&str]) -> Invocation {
         self.wrapper = wrapper.iter().map(std::ffi::OsString::from).collect();
+        self
+    }
+
+    /// Runs `binary` instead of [`plan_binary`] (a copy another user can reach: [`OtherUser`]).
+    pub fn binary(mut self, binary: &Path) -> Invocation {
+        self.binary = Some(binary.to_path_buf());
         self
     }
 
@@ -262,25 +271,26 @@ impl Invocation {
 
     /// The configured command, environment policy applied, not yet started.
     pub fn command(&self) -> std::process::Command {
+        let binary = self.binary.as_deref().unwrap_or(plan_binary());
         let mut cmd = match (&self.shell, self.wrapper.split_first()) {
             (None, _) if self.memory_limit_kib.is_some() => {
                 let kib = self.memory_limit_kib.unwrap_or_default();
                 let mut cmd = std::process::Command::new("bash");
                 cmd.arg("-c").arg(format!("ulimit -v {kib}; exec \"$@\"")).arg("bash");
-                cmd.args(&self.wrapper).arg(plan_binary());
+                cmd.args(&self.wrapper).arg(binary);
                 cmd
             }
             (Some(script), _) => {
                 let mut cmd = std::process::Command::new("sh");
-                cmd.arg("-c").arg(script).env("PLAN", plan_binary());
+                cmd.arg("-c").arg(script).env("PLAN", binary);
                 cmd
             }
             (None, Some((program, rest))) => {
                 let mut cmd = std::process::Command::new(program);
-                cmd.args(rest).arg(plan_binary());
+                cmd.args(rest).arg(binary);
                 cmd
             }
-            (None, None) => std::process::Command::new(plan_binary()),
+            (None, None) => std::process::Command::new(binary),
         };
         for var in CLEARED_ENV {
             cmd.env_remove(var);
@@ -376,19 +386,105 @@ impl Invocation {
     }
 }
 
-/// Runs a program as the unprivileged user `nobody` (the binary must be reachable by it).
+/// Runs a program as the unprivileged user `nobody` (the binary must be reachable by it: use
+/// [`OtherUser`], never this with [`plan_binary`] directly).
 pub const NOBODY: [&str; 4] = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"];
 
-/// Whether [`NOBODY`] works here (setpriv installed and allowed to change user, i.e. we are root).
-pub fn can_run_as_nobody() -> bool {
-    std::process::Command::new(NOBODY[0])
-        .args(&NOBODY[1..])
-        .arg(plan_binary())
-        .arg("--version")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
+/// Whether every directory from the root down to `dir` lets other users through (`o+x`), so
+/// `nobody` can reach what is inside it.
+pub fn reachable_by_others(dir: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    let Ok(dir) = dir.canonicalize() else { return false };
+    dir.ancestors().all(|d| fs::metadata(d).is_ok_and(|m| m.permissions().mode() & 0o001 != 0))
+}
+
+/// Everything a test needs to run plan as `nobody` (via [`NOBODY`]) wherever the checkout is:
+/// a fresh directory (mode 0755, in a temporary directory whose every parent lets others
+/// through) holding a copy of the binary, into which the test copies what the run must read
+/// ([`OtherUser::share`]) — the checkout itself may sit in a 0700 directory (root's home, a
+/// `mktemp -d`), which `nobody` cannot enter. (setpriv happens to reach a binary there, as it
+/// execs with root's access still in force, but nothing the run opens afterwards would be: the
+/// copy keeps every path the run needs out of the checkout.) Removed on drop.
+pub struct OtherUser {
+    dir: tempfile::TempDir,
+    binary: PathBuf,
+}
+
+impl OtherUser {
+    /// The means to run plan as `nobody`, or why that cannot be done here (for the test's
+    /// `skipped: TEST (reason)` line).
+    pub fn new() -> Result<OtherUser, String> {
+        use std::os::unix::fs::PermissionsExt;
+        let base = Self::base()?;
+        let dir = tempfile::Builder::new()
+            .prefix("plan-as-nobody.")
+            .tempdir_in(&base)
+            .map_err(|e| format!("cannot create a directory in {}: {e}", base.display()))?;
+        fs::set_permissions(dir.path(), fs::Permissions::from_mode(0o755)).expect("chmod 0755 the shared directory");
+        let binary = dir.path().join("plan");
+        fs::copy(plan_binary(), &binary).map_err(|e| format!("cannot copy the binary into {}: {e}", base.display()))?;
+        fs::set_permissions(&binary, fs::Permissions::from_mode(0o755)).expect("chmod 0755 the binary's copy");
+        let probe = std::process::Command::new(NOBODY[0])
+            .args(&NOBODY[1..])
+            .arg(&binary)
+            .arg("--version")
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", NOBODY[0]))?;
+        if !probe.status.success() {
+            return Err(format!(
+                "`{} {} --version` failed ({}): {}",
+                NOBODY.join(" "),
+                binary.display(),
+                probe.status,
+                String::from_utf8_lossy(&probe.stderr).trim()
+            ));
+        }
+        Ok(OtherUser { dir, binary })
+    }
+
+    /// Where the shared directory and [`OtherUser::sandbox`]es go: the temporary directory
+    /// when `nobody` can reach it, else /tmp.
+    fn base() -> Result<PathBuf, String> {
+        let temp = std::env::temp_dir();
+        [temp.clone(), PathBuf::from("/tmp")].into_iter().find(|d| reachable_by_others(d)).ok_or_else(|| {
+            format!("neither {} nor /tmp can be reached by other users (a parent lacks o+x)", temp.display())
+        })
+    }
+
+    /// The copy of the binary `nobody` runs.
+    pub fn binary(&self) -> &Path {
+        &self.binary
+    }
+
+    /// Copies `from` (e.g. a config of the checkout) into the shared directory as `name`,
+    /// readable by everyone, and returns its absolute path for argument lists.
+    pub fn share(&self, from: &Path, name: &str) -> String {
+        use std::os::unix::fs::PermissionsExt;
+        let to = self.dir.path().join(name);
+        fs::copy(from, &to).unwrap_or_else(|e| panic!("copy {} to {}: {e}", from.display(), to.display()));
+        fs::set_permissions(&to, fs::Permissions::from_mode(0o644)).expect("chmod 0644 a shared file");
+        to.to_str().expect("UTF-8 temporary path").to_string()
+    }
+
+    /// A temporary directory `nobody` can reach (next to the shared directory), with `mode`
+    /// (e.g. 0o777 so it may write there, 0o1777 for a sticky directory).
+    pub fn tempdir(&self, mode: u32) -> tempfile::TempDir {
+        use std::os::unix::fs::PermissionsExt;
+        let base = self.dir.path().parent().expect("the shared directory has a parent");
+        let dir = tempfile::tempdir_in(base).expect("create a temporary directory");
+        fs::set_permissions(dir.path(), fs::Permissions::from_mode(mode)).expect("chmod the temporary directory");
+        dir
+    }
+
+    /// [`OtherUser::tempdir`] as a [`Sandbox`].
+    pub fn sandbox(&self, mode: u32) -> Sandbox {
+        Sandbox { dir: self.tempdir(mode) }
+    }
+
+    /// `plan ARGS` as `nobody`, through the binary's copy.
+    pub fn invocation<S: AsRef<OsStr>>(&self, args: &[S]) -> Invocation {
+        Invocation::new(args).wrapped(&NOBODY).binary(&self.binary)
+    }
 }
 
 /// Sends `signal` (a number, e.g. 2 for SIGINT) to a running child, with kill(1): the tests
