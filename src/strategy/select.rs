@@ -117,4 +117,19 @@ mod tests {
         cheaper.path_clearance = None;
         assert_eq!(choose_collision_free(&[colliding(), free, cheaper]), 2);
     }
+
+    /// Any depth inside counts, however small: a cheaper start whose exact path is 1e-9 m or
+    /// 1 cm inside an obstacle loses to a dearer clear one (a tolerance of 5 cm on the sign of
+    /// the path clearance would let both through; the 0.2 m case above would not see it).
+    #[test]
+    fn global_counts_a_path_barely_inside_an_obstacle_as_colliding() {
+        for depth in [1e-9, 0.01] {
+            let mut inside = start(true, true, true, 1.0);
+            inside.path_clearance = Some(-depth);
+            let mut free = start(true, true, true, 5.0);
+            free.path_clearance = Some(0.0);
+            assert_eq!(choose_collision_free(&[inside.clone(), free.clone()]), 1, "{depth} m inside won");
+            assert_eq!(choose_collision_free(&[free, inside]), 0, "{depth} m inside won");
+        }
+    }
 }
