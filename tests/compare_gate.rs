@@ -701,3 +701,56 @@ fn compare_does_not_pass_when_nothing_was_written() {
     assert_eq!(compare["failing_cells"], 0);
     assert_eq!(compare["passed"], false, "{compare}");
 }
+
+// Each data column on its own: a reference differing from the run in one cell of one column
+// only (its last value, 1e-3 away) fails the gate, for every column of a 2D and a 3D
+// trajectory, the last one included.
+#[test]
+fn a_reference_differing_in_only_one_column_fails_for_every_column() {
+    let sandbox = Sandbox::new();
+    for config in [seed(), common::scenarios::config("climb_3d")] {
+        sandbox.plan(&["--config", &config, "-q", "--out", "out.csv"]).expect_code(0);
+        let lines = fields(&sandbox.read_string("out.csv"));
+        let header = lines[0].clone();
+        assert_eq!(header[..2], ["k", "t"], "{config}");
+        let data_columns = header.len() - 2;
+        let rows = lines.len() - 1;
+        let gate = |sandbox: &Sandbox| {
+            sandbox.plan(&[
+                "--config",
+                &config,
+                "-q",
+                "--compare",
+                "ref.csv",
+                "--out",
+                "again.csv",
+                "--summary",
+                "s.json",
+            ])
+        };
+        // The control: the run's own output as the reference passes.
+        sandbox.write("ref.csv", unfields(&lines));
+        gate(&sandbox).expect_code(0);
+        for (c, name) in header.iter().enumerate().skip(2) {
+            // The last row with a value in this column (the controls have none at k = N).
+            let line = (1..=rows).rev().find(|&l| !lines[l][c].is_empty()).unwrap();
+            let k = line - 1;
+            let mut edited = lines.clone();
+            let value: f64 = edited[line][c].parse().unwrap();
+            edited[line][c] = format!("{:?}", value + 1e-3);
+            sandbox.write("ref.csv", unfields(&edited));
+            let run = gate(&sandbox);
+            run.expect_code(3).expect_stderr_contains(&format!("column {name} at k = {k}"));
+            let compare = &sandbox.json("s.json")["compare"];
+            assert_eq!(compare["passed"], false, "{name}: {compare:#}");
+            assert_eq!(compare["failing_cells"], 1, "{name}: {compare:#}");
+            assert_eq!(compare["cells_compared"].as_u64(), Some((rows * data_columns) as u64), "{compare:#}");
+            assert_eq!(compare["first_failure"]["column"].as_str(), Some(name.as_str()), "{compare:#}");
+            for other in &header[2..] {
+                let max = compare["max_difference"][other.as_str()].as_f64().unwrap();
+                let expected = if other == name { 1e-3 } else { 0.0 };
+                assert!((max - expected).abs() < 1e-9, "{name} edited: max_difference {other} = {max}");
+            }
+        }
+    }
+}
