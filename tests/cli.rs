@@ -1136,7 +1136,11 @@ fn summary_of_a_converged_run_reports_it() {
     assert_eq!(s["status"], "optimal");
     assert_eq!(s["converged"], true);
     assert_eq!(s["ipopt_return_code"], 0);
-    assert!(s["iterations"].as_u64().is_some_and(|i| i > 0), "{s:#}");
+    // The count Ipopt printed itself in the same run with --verbose (20 for the seed, measured).
+    let verbose = sandbox.plan(&["--config", &seed_config(), "--out", "v.csv", "--summary", "v.json", "--verbose"]);
+    verbose.expect_code(0);
+    assert_eq!(common::harness::ipopt_logged_iterations(&verbose.stderr), [s["iterations"].as_u64().unwrap()]);
+    assert_eq!(sandbox.json("v.json")["iterations"], s["iterations"], "--verbose changed the solve");
     assert_eq!(s["config"], seed_config().as_str());
     let timing = &s["timing"];
     assert!(timing["solve_seconds"].as_f64() <= timing["total_seconds"].as_f64(), "{s:#}");

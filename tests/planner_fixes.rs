@@ -68,8 +68,15 @@ fn ensure_clearance_grows_only_violated_obstacles_and_never_trades_the_goal_for_
         assert!(num(r, "inflation") <= 0.12 * i as f64 + 1e-9, "round {i}: {r:#}");
     }
     // Before the fix: 7 rounds grew every obstacle by up to 3.2 m, the path fled backwards and
-    // ended 24.8 m from the goal, and the run exited 0 with clearance_reached = true.
-    assert!(num(&s, "terminal_position_error") < 1.0, "{s:#}");
+    // ended 24.8 m from the goal, and the run exited 0 with clearance_reached = true. Now the
+    // last knot is 0.0310 m from the goal (measured; the goal tolerance is 0.05 m), computed
+    // here from the CSV, and the summary says the same.
+    assert!(corridor().contains("[goal]\nposition = [20.0, 0.0]"), "the corridor's goal moved");
+    let out = sandbox.csv("out.csv");
+    let last = |column: &str| out.numbers(column).last().copied().flatten().unwrap();
+    let error = (last("px") - 20.0).hypot(last("py"));
+    assert!(error < 0.035, "the last knot is {error} m from the goal\n{s:#}");
+    assert!((num(&s, "terminal_position_error") - error).abs() < 1e-12, "{s:#}");
 }
 
 #[test]
@@ -220,8 +227,8 @@ fn max_seconds_is_one_budget_for_the_whole_run() {
     let (run, s) =
         run_config(&sandbox, &corridor(), &[&MARGIN[..], &MULTI_START[..], &["--max-seconds", "0.5"][..]].concat());
     // Before the fix every solve got 0.5 s of CPU time: 17 starts of up to 8 rounds ran 6–19 s
-    // and exited 0.
-    assert!(run.elapsed.as_secs_f64() < 3.0, "took {:.2} s for --max-seconds 0.5", run.elapsed.as_secs_f64());
+    // and exited 0. What shows the one budget is what the run did, not how long the test
+    // waited: it stopped with max_cpu_time, before its last start, and wrote nothing.
     run.expect_code(1);
     assert_eq!(s["status"], "max_cpu_time", "{s:#}");
     assert_eq!(s["converged"], false);

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use common::harness::{Invocation, Sandbox, repo_file, trajectory_from_rows};
+use common::harness::{Invocation, Sandbox, ipopt_logged_iterations, repo_file, trajectory_from_rows};
 use common::scenarios::config;
 use common::{plain_sampled_clearance, plain_signed_distance};
 use plan::io::compare::read_reference;
@@ -348,7 +348,6 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
         assert!(!guess.is_empty());
         assert!(st["status"].is_string(), "start {i}");
         assert!(st["converged"].is_boolean(), "start {i}");
-        assert!(u(st, "iterations") > 0, "start {i}");
         assert!(f(st, "cost").is_finite(), "start {i}");
         assert!(f(st, "path_clearance").is_finite(), "start {i}");
         assert!(f(&s["timing"]["starts"][i], "solve_seconds") >= 0.0, "start {i}");
@@ -356,6 +355,20 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
             assert!(guess.starts_with("detour: "), "start {i}: {guess}");
         }
     }
+    // Each start's iteration count is the one Ipopt printed itself for that solve (--verbose,
+    // starts solved in order; measured 25, 12, 13, 21, 25).
+    let verbose = sandbox.plan(&[
+        "--config",
+        &config("homotopy"),
+        "--set",
+        "initial_guess.strategy=multi-start",
+        "--out",
+        "v.csv",
+        "--verbose",
+    ]);
+    verbose.expect_code(0);
+    let counted: Vec<u64> = starts.iter().map(|st| u(st, "iterations")).collect();
+    assert_eq!(ipopt_logged_iterations(&verbose.stderr), counted);
     assert!(starts[0]["guess"].as_str().unwrap().starts_with("bang-bang"));
     let bang_bang = f(&starts[0], "cost");
     assert!((bang_bang - 22.75).abs() < 0.01, "the config documents 22.75 for the bang-bang start, got {bang_bang}");

@@ -487,6 +487,17 @@ impl OtherUser {
     }
 }
 
+/// The iteration counts Ipopt printed itself (`Number of Iterations....: N`, one per solve, in
+/// the order the solves ran) in a `--verbose` run's stderr: a count that does not come through
+/// plan's own iteration callback.
+pub fn ipopt_logged_iterations(stderr: &str) -> Vec<u64> {
+    stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix("Number of Iterations....:"))
+        .map(|n| n.trim().parse().unwrap_or_else(|e| panic!("Ipopt's iteration count `{n}`: {e}")))
+        .collect()
+}
+
 /// Sends `signal` (a number, e.g. 2 for SIGINT) to a running child, with kill(1): the tests
 /// need no `unsafe` of their own.
 pub fn send_signal(child: &std::process::Child, signal: i32) {
