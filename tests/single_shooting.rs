@@ -13,6 +13,7 @@ use plan::model::problem::Problem;
 use plan::model::trajectory::{Stages, variable_count};
 use plan::solver::ipopt::{self, SolveOutcome};
 use plan::solver::options::ipopt_options;
+use plan::solver::status::SolveStatus;
 use plan::strategy::SolveRequest;
 use plan::strategy::solve::{solve_once, solve_once_from};
 use plan::transcription::nlp::Nlp;
@@ -369,10 +370,15 @@ fn ipopt_derivative_checker_reports_no_errors() {
     assert_ipopt_derivative_checker_passes(&problem, &nlp, &mut nlp.initial_guess());
 }
 
-/// Iterations and solve times of both formulations at N = 20, 200, 500 over T = 5 s.
-/// Run with `cargo test --release --test single_shooting -- --ignored --nocapture`.
+/// Iterations and solve times of both formulations at N = 20, 200, 500 over T = 5 s (printed:
+/// a measurement), and what the README says of them (checked): both converge, each to Ipopt's
+/// objective equal to J by the README's formula on its trajectory; from the seed's guess
+/// single shooting lands on the other homotopy class at N = 20 (J 7.6 % higher, measured
+/// 7.64e-2), and on the same optimum as multiple shooting at N = 200 and 500 (positions within
+/// 5.2e-6 and 4.5e-6 m, J within 1.1e-7 and 2.9e-8 relative, measured). The release stage runs
+/// it: `cargo test --release --test single_shooting -- --ignored --nocapture`.
 #[test]
-#[ignore]
+#[ignore = "slow: ~30 s in a debug build (single shooting's dense Hessian at N = 500)"]
 fn timing_single_vs_multiple_shooting() {
     println!(
         "{:>5} | {:>28} | {:>28} | {:>10} | {:>9}",
@@ -406,6 +412,20 @@ fn timing_single_vs_multiple_shooting() {
             (j_single - j_multiple) / j_multiple,
         );
         println!("      | wall {multiple_wall:.4} s (incl. setup)         | wall {single_wall:.4} s (incl. setup)");
+        assert_eq!(multiple.outcome.status, SolveStatus::Optimal, "N = {steps}: multiple shooting");
+        assert_eq!(single.status, SolveStatus::Optimal, "N = {steps}: single shooting");
+        let j_multiple_plain = plain_j(&problem, &multiple.trajectory.z);
+        for (what, objective, j) in
+            [("multiple", multiple.outcome.objective, j_multiple_plain), ("single", single.objective, j_single)]
+        {
+            assert!((objective - j).abs() <= 1e-9 * j.abs(), "N = {steps}, {what}: objective {objective}, J {j}");
+        }
+        let relative = (j_single - j_multiple_plain) / j_multiple_plain;
+        if steps == 20 {
+            assert!(relative > 0.05 && dp > 1.0, "N = 20: the same class (ΔJ/J {relative:e}, max |Δp| {dp:e})");
+        } else {
+            assert!(relative.abs() < 1e-6 && dp < 2e-5, "N = {steps}: ΔJ/J {relative:e}, max |Δp| {dp:e}");
+        }
     }
 }
 

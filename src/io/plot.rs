@@ -831,25 +831,4 @@ mod tests {
         traj.z.truncate(4);
         assert!(matches!(render_svg(&problem, &traj, None, None, None), Err(PlotError::StepMismatch { .. })));
     }
-
-    /// Writes the solved seed problem's picture to /tmp/plot.svg (needs Ipopt):
-    /// `cargo test --lib plot::tests::seed_picture -- --ignored`.
-    #[test]
-    #[ignore]
-    fn seed_picture() {
-        let problem = Problem::seed();
-        let solution = crate::strategy::solve::solve_once(&problem, &Default::default()).unwrap();
-        std::fs::write(
-            "/tmp/plot.svg",
-            render_svg(
-                &problem,
-                &solution.trajectory,
-                closest_approach(&problem.obstacles, &solution.trajectory),
-                None,
-                None,
-            )
-            .unwrap(),
-        )
-        .unwrap();
-    }
 }
