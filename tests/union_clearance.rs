@@ -1,12 +1,13 @@
 //! Clearance to the union of the obstacles through the real binary (issue 8, A2): touching or
 //! overlapping rectangles (and, in 3D, boxes) are one solid block, so a path along a shared face or through an
-//! overlap is reported at its true depth, and `--require-clearance` sees it.
+//! overlap is reported at its true depth, and `--require-clearance` sees it. The 2D figures are
+//! checked against an oracle written here (the signed distance to the union over a densely
+//! sampled exact path), not against plan's own clearance functions.
 
 mod common;
 use common::harness::*;
 use common::scenarios::touch;
 
-use plan::model::clearance::{Rect, Segment, segment_clearance};
 use serde_json::Value;
 
 fn num(v: &Value, key: &str) -> f64 {
@@ -39,20 +40,177 @@ fn per_obstacle(s: &Value) -> Vec<f64> {
     per
 }
 
-/// The old per-rectangle minimum over the written trajectory (knots of the CSV, exact segments).
-fn per_rectangle_minimum(sandbox: &Sandbox, obstacles: &[Rect], dt: f64) -> f64 {
-    let csv = Csv::parse(&sandbox.read("out.csv"));
-    let col = |name: &str| csv.column(name);
-    let (px, py, vx, vy, ax, ay) = (col("px"), col("py"), col("vx"), col("vy"), col("ax"), col("ay"));
-    let mut best = f64::INFINITY;
-    for k in 0..csv.rows.len() - 1 {
-        let r = csv.row(k);
-        let seg = Segment { p0: [r[px], r[py]], v0: [r[vx], r[vy]], accel: [r[ax], r[ay]], duration: dt };
-        for o in obstacles {
-            best = best.min(segment_clearance(&seg, o).distance);
+// ---- The oracle: written here, independent of plan::model::clearance --------------------------
+
+/// A closed axis-aligned rectangle [min, max].
+#[derive(Clone, Copy)]
+struct Box2 {
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+const fn b(min: [f64; 2], max: [f64; 2]) -> Box2 {
+    Box2 { min, max }
+}
+
+/// Euclidean distance from p to the closed box (0 inside or on it).
+fn outside_distance(p: [f64; 2], r: &Box2) -> f64 {
+    let dx = (r.min[0] - p[0]).max(p[0] - r.max[0]).max(0.0);
+    let dy = (r.min[1] - p[1]).max(p[1] - r.max[1]).max(0.0);
+    dx.hypot(dy)
+}
+
+/// Signed distance from p to one box alone: outside, the distance to it; inside, minus the
+/// distance to its nearest edge.
+fn box_signed_distance(p: [f64; 2], r: &Box2) -> f64 {
+    let out = outside_distance(p, r);
+    if out > 0.0 {
+        return out;
+    }
+    -[p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]].into_iter().fold(f64::INFINITY, f64::min)
+}
+
+/// The union's boundary as closed axis-aligned segments: each edge of each box, less the parts
+/// where the union goes on past it (a box B covers the points of an edge at a = c with outward
+/// normal +a whose tangential coordinate is in [B.min_t, B.max_t] when B.min_a <= c < B.max_a;
+/// -a: B.min_a < c <= B.max_a). What remains has free space right beyond it.
+fn union_boundary(boxes: &[Box2]) -> Vec<([f64; 2], [f64; 2])> {
+    let mut pieces = Vec::new();
+    for r in boxes {
+        for axis in 0..2 {
+            let t = 1 - axis;
+            for (c, outward_plus) in [(r.max[axis], true), (r.min[axis], false)] {
+                let mut covered: Vec<(f64, f64)> = boxes
+                    .iter()
+                    .filter(|o| {
+                        if outward_plus {
+                            o.min[axis] <= c && c < o.max[axis]
+                        } else {
+                            o.min[axis] < c && c <= o.max[axis]
+                        }
+                    })
+                    .map(|o| (o.min[t], o.max[t]))
+                    .collect();
+                covered.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let mut from = r.min[t];
+                for (lo, hi) in covered {
+                    if lo > from {
+                        pieces.push((axis, c, from, lo.min(r.max[t])));
+                    }
+                    from = from.max(hi);
+                    if from >= r.max[t] {
+                        break;
+                    }
+                }
+                if from < r.max[t] {
+                    pieces.push((axis, c, from, r.max[t]));
+                }
+            }
         }
     }
-    best
+    pieces
+        .into_iter()
+        .filter(|(_, _, lo, hi)| lo < hi)
+        .map(|(axis, c, lo, hi)| {
+            let point = |s: f64| if axis == 0 { [c, s] } else { [s, c] };
+            (point(lo), point(hi))
+        })
+        .collect()
+}
+
+fn segment_distance(p: [f64; 2], (a, e): ([f64; 2], [f64; 2])) -> f64 {
+    let (dx, dy) = (e[0] - a[0], e[1] - a[1]);
+    let s = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+    (p[0] - a[0] - s * dx).hypot(p[1] - a[1] - s * dy)
+}
+
+/// Signed distance from p to the union of the boxes as one solid: outside, the distance to the
+/// nearest box; inside (on a shared face too), minus the distance to the union's boundary.
+fn union_signed_distance(p: [f64; 2], boxes: &[Box2], boundary: &[([f64; 2], [f64; 2])]) -> f64 {
+    let out = boxes.iter().map(|r| outside_distance(p, r)).fold(f64::INFINITY, f64::min);
+    if out > 0.0 {
+        return out;
+    }
+    -boundary.iter().map(|&piece| segment_distance(p, piece)).fold(f64::INFINITY, f64::min)
+}
+
+/// The exact zero-order-hold path of the written trajectory, p_k + v_k τ + ½ a_k τ², sampled
+/// `per_step` + 1 times per interval, and how far from the nearest sample any point of the
+/// path can be: half the largest step, |v_k| + |a_k|·dt bounding the speed on interval k.
+fn path_samples(sandbox: &Sandbox, dt: f64, per_step: usize) -> (Vec<[f64; 2]>, f64) {
+    let (states, controls) = Csv::parse(&sandbox.read("out.csv")).trajectory();
+    let mut samples = Vec::new();
+    let mut speed = 0.0f64;
+    for (x, u) in states.iter().zip(&controls) {
+        speed = speed.max(x[2].hypot(x[3]) + u[0].hypot(u[1]) * dt);
+        for i in 0..=per_step {
+            let tau = dt * i as f64 / per_step as f64;
+            samples.push([x[0] + x[2] * tau + 0.5 * u[0] * tau * tau, x[1] + x[3] * tau + 0.5 * u[1] * tau * tau]);
+        }
+    }
+    (samples, 0.5 * speed * dt / per_step as f64)
+}
+
+/// The oracle's figures for the written path: the smallest signed distance over the sampled path
+/// to the union of `boxes` and the old per-rectangle minimum (each box alone), and the sampling
+/// gap. The signed distance changes at most 1 m per metre flown, so each sampled minimum lies
+/// between the exact one and the exact one plus the gap.
+struct Oracle {
+    union: f64,
+    per_box: f64,
+    gap: f64,
+}
+
+fn oracle(sandbox: &Sandbox, boxes: &[Box2], dt: f64) -> Oracle {
+    let boundary = union_boundary(boxes);
+    let (samples, gap) = path_samples(sandbox, dt, 2000);
+    let union = samples.iter().map(|&p| union_signed_distance(p, boxes, &boundary)).fold(f64::INFINITY, f64::min);
+    let per_box = samples
+        .iter()
+        .flat_map(|&p| boxes.iter().map(move |r| box_signed_distance(p, r)))
+        .fold(f64::INFINITY, f64::min);
+    Oracle { union, per_box, gap }
+}
+
+/// `reported` (plan's exact minimum) against the oracle's sampled one (measured differences:
+/// 4.5e-8 m for apart boxes, 1.8e-5 and 1.3e-4 m through the touching and overlapping blocks,
+/// each below its gap).
+fn assert_matches_oracle(what: &str, reported: f64, sampled: f64, gap: f64) {
+    assert!(
+        sampled >= reported - 1e-9 && sampled - reported <= gap + 1e-9,
+        "{what}: plan reports {reported}, the sampled oracle {sampled} (sampling gap {gap:e})"
+    );
+}
+
+/// The oracle on boxes the test knows the answer for (its negative control): a point on the
+/// face two touching boxes share is inside their union 1 m from free space, though on the
+/// edge of each; overlapping and apart boxes; a corner pocket.
+#[test]
+fn the_union_oracle_knows_shared_faces_overlaps_and_corners() {
+    let touching = [b([9.0, -4.0], [11.0, 0.0]), b([9.0, 0.0], [11.0, 4.0])];
+    let edge = union_boundary(&touching);
+    let at = |p: [f64; 2], boxes: &[Box2], edge: &[([f64; 2], [f64; 2])]| union_signed_distance(p, boxes, edge);
+    assert_eq!(at([10.0, 0.0], &touching, &edge), -1.0);
+    assert_eq!(at([9.5, 0.0], &touching, &edge), -0.5);
+    assert_eq!(at([10.0, 3.5], &touching, &edge), -0.5);
+    assert_eq!(at([12.0, 0.0], &touching, &edge), 1.0);
+    assert_eq!(at([11.0, 0.0], &touching, &edge), 0.0);
+    assert_eq!(
+        (box_signed_distance([10.0, 0.0], &touching[0]), box_signed_distance([10.0, 0.0], &touching[1])),
+        (0.0, 0.0)
+    );
+    let overlapping = [b([9.0, -4.0], [11.0, 0.4]), b([9.0, 0.0], [11.0, 4.0])];
+    let edge = union_boundary(&overlapping);
+    assert_eq!(at([10.0, 0.2], &overlapping, &edge), -1.0);
+    assert!((box_signed_distance([10.0, 0.2], &overlapping[0]) + 0.2).abs() < 1e-15);
+    // An L: the inner corner (1, 1) is on the boundary; (0.5, 1.5) is 0.5 from the left edge.
+    let l_shape = [b([0.0, 0.0], [2.0, 1.0]), b([0.0, 0.0], [1.0, 2.0])];
+    let edge = union_boundary(&l_shape);
+    assert_eq!(at([1.0, 1.0], &l_shape, &edge), 0.0);
+    assert_eq!(at([0.5, 1.5], &l_shape, &edge), -0.5);
+    assert_eq!(at([1.5, 1.5], &l_shape, &edge), 0.5);
+    assert_eq!(at([2.0, 2.0], &l_shape, &edge), 1.0);
+    assert_eq!(at([2.5, 1.5], &l_shape, &edge), 0.5f64.hypot(0.5));
 }
 
 #[test]
@@ -75,10 +233,12 @@ fn touching_boxes_path_along_the_shared_face_is_one_metre_deep() {
     let at = worst["position"].as_array().unwrap();
     let (x, y) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
     assert!((x - 10.0).abs() < 1e-3 && y.abs() < 1e-6, "deepest at ({x}, {y}), want (10, 0)");
-    // The holes this closes: per rectangle, the same trajectory is at ~0 clearance.
-    let boxes = [Rect { min: [9.0, -4.0], max: [11.0, 0.0] }, Rect { min: [9.0, 0.0], max: [11.0, 4.0] }];
-    let old = per_rectangle_minimum(&sandbox, &boxes, 0.25);
-    assert!(old.abs() < 1e-9, "the per-rectangle minimum of this path is {old}");
+    // The test's own union distance over the sampled path agrees; per rectangle (the hole this
+    // closes) the same path is at ~0 clearance.
+    let boxes = [b([9.0, -4.0], [11.0, 0.0]), b([9.0, 0.0], [11.0, 4.0])];
+    let o = oracle(&sandbox, &boxes, 0.25);
+    assert_matches_oracle("union", path, o.union, o.gap);
+    assert!(o.per_box.abs() < 1e-6, "the per-rectangle minimum of this path is {}", o.per_box);
 }
 
 #[test]
@@ -109,9 +269,10 @@ fn overlapping_boxes_point_one_metre_deep_is_reported_one_metre_deep() {
     assert!(per.iter().all(|&d| (d + 1.0).abs() < 1e-6), "both boxes cover (10, 0.2): {per:?}");
     let knots = num(&s, "knot_clearance");
     assert!(knots < -0.99, "a knot near x = 10 is ~1 m deep, got {knots}");
-    let boxes = [Rect { min: [9.0, -4.0], max: [11.0, 0.4] }, Rect { min: [9.0, 0.0], max: [11.0, 4.0] }];
-    let old = per_rectangle_minimum(&sandbox, &boxes, 0.25);
-    assert!((old + 0.2).abs() < 1e-6, "the per-rectangle minimum of this path is {old}");
+    let boxes = [b([9.0, -4.0], [11.0, 0.4]), b([9.0, 0.0], [11.0, 4.0])];
+    let o = oracle(&sandbox, &boxes, 0.25);
+    assert_matches_oracle("union", path, o.union, o.gap);
+    assert!((o.per_box + 0.2).abs() < 1e-6, "the per-rectangle minimum of this path is {}", o.per_box);
 }
 
 #[test]
@@ -130,11 +291,13 @@ fn apart_obstacles_keep_their_per_rectangle_path_clearance() {
     ]);
     run.expect_code(0);
     let s = json(&sandbox.read("summary.json"));
-    let boxes = [Rect { min: [3.5, 2.5], max: [6.2, 5.5] }, Rect { min: [6.8, 4.6], max: [8.6, 6.4] }];
-    let old = per_rectangle_minimum(&sandbox, &boxes, num(&s, "dt"));
-    assert_eq!(num(&s, "path_clearance"), old, "bit for bit the per-rectangle minimum");
-    // The figure main printed before this change.
-    assert!((old - 0.347_019_680_354_890_84).abs() < 1e-9, "{old}");
+    let boxes = [b([3.5, 2.5], [6.2, 5.5]), b([6.8, 4.6], [8.6, 6.4])];
+    let o = oracle(&sandbox, &boxes, num(&s, "dt"));
+    let path = num(&s, "path_clearance");
+    assert_eq!(o.union, o.per_box, "apart boxes: the union is each box alone");
+    assert_matches_oracle("per rectangle", path, o.per_box, o.gap);
+    // The figure main printed before the union (per rectangle, exact segments).
+    assert!((path - 0.347_019_680_354_890_84).abs() < 1e-9, "{path}");
     per_obstacle(&s);
 }
 
