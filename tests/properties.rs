@@ -36,7 +36,8 @@
 //!    either cost scale) through `strategy::spatial::plan_spatial`: named status; a converged plan
 //!    starts at the start state, keeps |a_i| ≤ max_accel_i exactly, meets the dynamics to 1e-9,
 //!    costs the README's J (written out in the test) to 1e-9, and its exact path clearance is a
-//!    minimum the path reaches (no dense sample closer, the reported point on the path).
+//!    minimum the path reaches (no dense sample closer, the reported point on the path) and the
+//!    one the test's own dense sampling finds, within the sampling gap it bounds.
 //!    `random_3d_problems_with_limits_keep_them_on_the_exact_path`: the same with random 3D
 //!    `max_velocity`, `max_speed` and `max_accel_norm` (80 cases): each held on the exact path
 //!    (knots and 50 samples per interval) and each active in at least a tenth of the cases.
@@ -1044,7 +1045,6 @@ fn random_3d_problems_solve_cleanly() {
         prop_assert!(close(best.cost, reference, 1e-9), "cost {} vs the README's J {reference}", best.cost);
         if let Some((distance, time, point)) = p.exact_path_clearance(z) {
             *with_boxes.borrow_mut() += 1;
-            prop_assert!((distance - best.clearance).abs() <= 0.0, "clearance {} vs {distance}", best.clearance);
             let at = |t: f64| -> [f64; 3] {
                 let k = ((t / dt).floor() as usize).min(p.steps - 1);
                 let tau = t - k as f64 * dt;
@@ -1061,10 +1061,27 @@ fn random_3d_problems_solve_cleanly() {
                 "distance at the point {} vs {distance}",
                 nearest(point)
             );
+            // The oracle, the test's own: the smallest distance over 200 samples per interval of
+            // the exact path. It lies between the exact minimum and that plus the sampling gap
+            // (the distance changes at most 1 m per metre flown; |v_k| + |a_k|·dt bounds the
+            // speed on interval k), so both figures plan reports must lie in that band.
             let samples = 200 * p.steps;
+            let mut sampled = f64::INFINITY;
             for s in 0..=samples {
                 let d = nearest(at(s as f64 * p.steps as f64 * dt / samples as f64));
                 prop_assert!(d >= distance - 1e-9, "a sample at {} m is closer than the exact minimum {distance}", d);
+                sampled = sampled.min(d);
+            }
+            let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let speed = (0..p.steps)
+                .map(|k| norm(&z[9 * k + 3..9 * k + 6]) + norm(&z[9 * k + 6..9 * k + 9]) * dt)
+                .fold(0.0, f64::max);
+            let gap = 0.5 * speed * p.steps as f64 * dt / samples as f64;
+            for (what, reported) in [("the plan's clearance", best.clearance), ("the exact path clearance", distance)] {
+                prop_assert!(
+                    reported <= sampled + 1e-9 && reported >= sampled - gap - 1e-9,
+                    "{what} {reported} vs the sampled {sampled} (gap {gap:e})"
+                );
             }
         }
         Ok(())
