@@ -1172,11 +1172,11 @@ fn forest_around_the_seed_route() -> Vec<([f64; 2], [f64; 2])> {
 }
 
 /// Runs `plan ARGS` under `/usr/bin/time -v` when available, else polls `/proc/PID/status`;
-/// returns the run and the peak RSS in KiB.
-fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
+/// returns the run and the peak RSS in KiB. A run outliving `timeout` fails the test (a hang).
+fn plan_measured(dir: &Path, args: &[&str], timeout: Duration) -> (Run, Option<u64>) {
     let time = Path::new("/usr/bin/time");
     if time.exists() {
-        let mut run = invocation(dir, args).wrapped(&["/usr/bin/time", "-v"]).run();
+        let mut run = invocation(dir, args).timeout(timeout).wrapped(&["/usr/bin/time", "-v"]).run();
         let marker = "Maximum resident set size (kbytes):";
         let rss = run.stderr.lines().find_map(|l| l.trim().strip_prefix(marker)).and_then(|v| v.trim().parse().ok());
         // Keep plan's own stderr only.
@@ -1186,7 +1186,7 @@ fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
         return (run, rss);
     }
     let started = Instant::now();
-    let run_of = invocation(dir, args);
+    let run_of = invocation(dir, args).timeout(timeout);
     let mut child = run_of.spawn();
     let status_file = format!("/proc/{}/status", child.id());
     let mut peak = None;
@@ -1226,8 +1226,11 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
     fs::write(dir.path().join("forest.toml"), seed_text() + &forest_text).unwrap();
     let far = config_with_far_obstacles(9999 - forest.len());
     fs::write(dir.path().join("many.toml"), far.replacen(&seed_text(), &(seed_text() + &forest_text), 1)).unwrap();
-    let (run, rss) =
-        plan_measured(dir.path(), &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    let (run, rss) = plan_measured(
+        dir.path(),
+        &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"],
+        RUN_TIMEOUT,
+    );
     note!(
         "10000 obstacles ({} near the route, N = 20): exit {:?} in {:.2} s, peak RSS {}",
         forest.len(),
@@ -1315,13 +1318,16 @@ fn steps_above_the_limit_are_refused_with_the_limit() {
     assert_eq!(entries(dir.path()), BTreeSet::new());
 }
 
-/// How far the full N = 100 000 solve's last knot may be from the goal: MEASURED m measured.
-const TERMINAL_100000: f64 = 1.0;
+/// How far the full N = 100 000 solve's last knot may be from the goal (measured 0.00287 m; the
+/// seed at N = 20: 0.00203 m).
+const TERMINAL_100000: f64 = 0.0035;
 
 /// N = 100 000 is accepted and Ipopt iterates on it with bounded memory. A full solve takes
 /// ~100 s (debug and release alike: the time is in MUMPS), beyond this suite's 60 s budget, so
 /// the run stops after 2 iterations (status max_iterations); set PLAN_RELIABILITY_FULL=1 for
-/// the complete solve.
+/// the complete solve (measured in a debug build: 17 iterations, a 644 MiB peak, 0.00287 m
+/// from the goal, path clearance 0.17565 m, the dynamics residual 0), whose trajectory the
+/// test checks with its own code.
 #[test]
 #[ignore = "slow: ~20 s (debug) for 2 Ipopt iterations at N = 100000"]
 fn horizon_of_100000_steps_runs_with_bounded_memory() {
@@ -1329,12 +1335,26 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
     let dir = tempdir();
     let seed = seed_config();
     let full = std::env::var_os("PLAN_RELIABILITY_FULL").is_some();
-    let mut args = vec!["--config", seed.as_str(), "--set", "horizon.steps=100000", "--set", "horizon.dt=5e-5"];
+    // Per-second weights make it the seed's problem over the same 5 s (with per-step weights the
+    // 100 000 control terms outweigh the terminal one: measured 2.93 m short of the goal).
+    let mut args = vec![
+        "--config",
+        seed.as_str(),
+        "--set",
+        "horizon.steps=100000",
+        "--set",
+        "horizon.dt=5e-5",
+        "--set",
+        "weights.scale=\"per-second\"",
+    ];
     if !full {
         args.extend_from_slice(&["--set", "solver.max_iter=2"]);
     }
     args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "-q"]);
-    let (run, rss) = plan_measured(dir.path(), &args);
+    // The full solve took 38–114 s in release builds and 7 min in a debug build at load 13: its
+    // hang guard is longer than a single run's.
+    let timeout = if full { Duration::from_secs(900) } else { RUN_TIMEOUT };
+    let (run, rss) = plan_measured(dir.path(), &args, timeout);
     let summary = read_json(&dir.path().join("sum.json"));
     note!(
         "N = 100000 ({}): exit {:?}, status {}, {} iterations, {:.1} s wall (solve {:.1} s), peak RSS {}",
@@ -1351,12 +1371,13 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
     if full {
         run.expect_code(0);
         assert_eq!(summary["status"], "optimal");
+        assert_eq!(summary["goal_reached"], true);
         let csv = fs::read(dir.path().join("out.csv")).unwrap();
         let f = flight(&csv, 5e-5, [0.0; 4], [10.0, 8.0]);
         assert_eq!(f.states.len(), 100_001);
-        // The trajectory, checked by the test's own code (MEASURED below is this machine's run):
-        // the dynamics rolled out, the goal reached, the exact path (sampled 4 times per
-        // interval) clear of the seed's box by the margin the summary reports.
+        // The trajectory, checked by the test's own code: the dynamics rolled out, the goal
+        // reached, the exact path (sampled 4 times per interval) clear of the seed's box by the
+        // margin the summary reports (measured: the sampled minimum 5.7e-10 m above it).
         let clearance = plain_sampled_clearance(&f.states, &f.controls, 5e-5, &[rect(SEED_BOX)], 4);
         let reported = summary["path_clearance"].as_f64().unwrap();
         note!(
