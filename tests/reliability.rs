@@ -1351,9 +1351,10 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
         args.extend_from_slice(&["--set", "solver.max_iter=2"]);
     }
     args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "-q"]);
-    // The full solve took 38–114 s in release builds and 7 min in a debug build at load 13: its
-    // hang guard is longer than a single run's.
-    let timeout = if full { Duration::from_secs(900) } else { RUN_TIMEOUT };
+    // The full solve took 38–114 s in release builds and 7 min in a debug build at load 13, the
+    // two iterations over 120 s in a debug build at load 16: a hang guard longer than a single
+    // run's.
+    let timeout = Duration::from_secs(900);
     let (run, rss) = plan_measured(dir.path(), &args, timeout);
     let summary = read_json(&dir.path().join("sum.json"));
     note!(
