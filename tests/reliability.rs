@@ -27,8 +27,10 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-use common::harness::{Invocation, NOBODY, Run, can_run_as_nobody, json, plan_binary, running_as_root, send_signal};
+use common::harness::{Invocation, OtherUser, Run, json, running_as_root, send_signal};
 use common::scenarios::{config, seed_config, seed_text};
+use common::{plain_sampled_clearance, plain_step};
+use plan::model::clearance::Rect;
 
 /// Timing-sensitive tests (the interrupt latency) take this exclusively, every other test that
 /// runs the solver takes it shared: the latency is then measured without this suite's own
@@ -670,8 +672,9 @@ struct ReadOnlyDir {
 }
 
 impl ReadOnlyDir {
-    fn new() -> ReadOnlyDir {
-        let base = tempdir();
+    /// In a directory `other` can reach when given (the config is a copy inside it).
+    fn new(other: Option<&OtherUser>) -> ReadOnlyDir {
+        let base = other.map_or_else(tempdir, |o| o.tempdir(0o755));
         fs::set_permissions(base.path(), fs::Permissions::from_mode(0o755)).unwrap();
         let ro = base.path().join("ro");
         fs::create_dir(&ro).unwrap();
@@ -735,46 +738,60 @@ fn check_read_only_refusal(run: &Run, ro: &ReadOnlyDir, trace: &Path) {
     ro.check_untouched(run);
 }
 
-/// Runs `plan ARGS` in `dir`, as `nobody` via setpriv when `as_nobody`.
-fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, as_nobody: bool) -> Run {
-    let trace = trace.to_str().unwrap();
-    if !as_nobody {
-        return plan_env(dir, args, &[("PLAN_TRACE_SOLVES", trace)]);
+/// Runs `plan ARGS` in `dir`, as `nobody` via setpriv when `other` is given.
+fn run_maybe_as_nobody(dir: &Path, args: &[&str], trace: &Path, other: Option<&OtherUser>) -> Run {
+    let env = [("PLAN_TRACE_SOLVES", trace.to_str().unwrap())];
+    match other {
+        None => plan_env(dir, args, &env),
+        Some(other) => other.invocation(args).dir(dir).timeout(RUN_TIMEOUT).envs(&env).run(),
     }
-    invocation(dir, args).wrapped(&NOBODY).envs(&[("PLAN_TRACE_SOLVES", trace)]).run()
 }
 
+/// As root (who ignores the mode) the run drops to `nobody`, on a copy of the binary and the
+/// config it can reach ([`OtherUser`]: the checkout may be in a 0700 directory).
 #[test]
 fn read_only_output_directory_exits_2_before_solving() {
     let _machine = machine_shared();
-    let ro = ReadOnlyDir::new();
+    // As root, chmod 555 does not stop our writes: drop to nobody with setpriv so that the
+    // permission check is real.
+    let other = if running_as_root() {
+        match OtherUser::new() {
+            Ok(other) => Some(other),
+            Err(reason) => {
+                note!("skipped: read_only_output_directory (running as root and {reason})");
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    let ro = ReadOnlyDir::new(other.as_ref());
+    if ro.writable_by_us() && other.is_none() {
+        note!("skipped: read_only_output_directory (a mode-555 directory is writable here though not root)");
+        return;
+    }
+    if other.is_some() {
+        note!("read-only directory checked as nobody via setpriv");
+    }
     let out = ro.ro().join("out.csv").to_str().unwrap().to_string();
     let summary = ro.ro().join("sum.json").to_str().unwrap().to_string();
     let args = ["--config", &ro.config(), "--out", &out, "--summary", &summary];
     let trace = solve_trace(ro.base.path());
-    // As root, chmod 555 does not stop our writes: drop to nobody with setpriv so that the
-    // permission check is real.
-    let as_nobody = running_as_root() || ro.writable_by_us();
-    if as_nobody {
-        let usable = can_run_as_nobody();
-        if !usable {
-            note!(
-                "skipped: read_only_output_directory (running as root and `setpriv --reuid=nobody` cannot run {})",
-                plan_binary().display()
-            );
-            return;
-        }
-        note!("read-only directory checked as nobody via setpriv");
-    }
-    check_read_only_refusal(&run_maybe_as_nobody(ro.base.path(), &args, &trace, as_nobody), &ro, &trace);
+    let run = run_maybe_as_nobody(ro.base.path(), &args, &trace, other.as_ref());
+    run.expect_stderr_lacks(&ro.config());
+    check_read_only_refusal(&run, &ro, &trace);
     // The positive control: the same run with a writable output solves, and the trace shows it
     // (so an empty trace above means "refused before solving", not "trace not written").
     let writable = ro.base.path().join("w");
     fs::create_dir(&writable).unwrap();
     fs::set_permissions(&writable, fs::Permissions::from_mode(0o777)).unwrap();
     let out_ok = writable.join("out.csv").to_str().unwrap().to_string();
-    let run =
-        run_maybe_as_nobody(ro.base.path(), &["--config", &ro.config(), "--out", &out_ok, "-q"], &trace, as_nobody);
+    let run = run_maybe_as_nobody(
+        ro.base.path(),
+        &["--config", &ro.config(), "--out", &out_ok, "-q"],
+        &trace,
+        other.as_ref(),
+    );
     run.expect_code(0);
     if FAULTS_COMPILED_IN {
         assert_eq!(solves_started(&trace), 1, "a successful run left no solve in the trace{run:?}");
@@ -1094,12 +1111,72 @@ fn config_with_far_obstacles(extra: usize) -> String {
     text
 }
 
+/// What a written 2D trajectory does, measured by the test's own code (the README's A and B in
+/// `plain_step`, not plan's dynamics): the states and controls, the largest one-step residual
+/// |x_{k+1} − (A x_k + B u_k)| (relative to 1 + |x|), and how far the last knot is from `goal`.
+/// Fails the test when the grid (t = k·dt) or the start state is not the one asked for.
+struct Flight {
+    states: Vec<[f64; 4]>,
+    controls: Vec<[f64; 2]>,
+    dynamics_residual: f64,
+    terminal_error: f64,
+}
+
+fn flight(csv: &[u8], dt: f64, start: [f64; 4], goal: [f64; 2]) -> Flight {
+    let csv = common::harness::Csv::trajectory_csv(csv);
+    let (states, controls) = csv.trajectory();
+    for (k, t) in csv.numbers("t").iter().enumerate() {
+        let t = t.unwrap_or_else(|| panic!("row {k} has no t"));
+        assert!((t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t), "row {k}: t = {t}, not k·dt");
+    }
+    for (i, (x, x0)) in states[0].iter().zip(start).enumerate() {
+        assert!((x - x0).abs() <= 1e-12, "x_0[{i}] = {x}, the start is {x0}");
+    }
+    let dynamics_residual = controls
+        .iter()
+        .enumerate()
+        .map(|(k, &u)| {
+            let next = plain_step(dt, states[k], u);
+            (0..4).map(|i| (states[k + 1][i] - next[i]).abs() / (1.0 + next[i].abs())).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    let last = states[states.len() - 1];
+    let terminal_error = (last[0] - goal[0]).hypot(last[1] - goal[1]);
+    Flight { states, controls, dynamics_residual, terminal_error }
+}
+
+/// The seed config's obstacle, written out (configs/default.toml).
+const SEED_BOX: ([f64; 2], [f64; 2]) = ([3.5, 2.5], [6.2, 5.5]);
+
+fn rect((min, max): ([f64; 2], [f64; 2])) -> Rect {
+    Rect { min, max }
+}
+
+/// A forest around the seed's route: 0.25 m boxes on a 0.75 m grid over the scene, each at
+/// least 0.5 m from the seed's reference path (tests/reference/seed_default.csv, sampled 50
+/// times per interval by the test), so the optimum threads between them.
+fn forest_around_the_seed_route() -> Vec<([f64; 2], [f64; 2])> {
+    let reference = fs::read(common::harness::repo_file("tests/reference/seed_default.csv")).unwrap();
+    let (states, controls) = common::harness::Csv::trajectory_csv(&reference).trajectory();
+    let mut boxes = Vec::new();
+    for i in 0..23 {
+        for j in 0..17 {
+            let min = [-2.0 + 0.75 * i as f64, -2.0 + 0.75 * j as f64];
+            let b = (min, [min[0] + 0.25, min[1] + 0.25]);
+            if plain_sampled_clearance(&states, &controls, 0.25, &[rect(b)], 50) >= 0.5 {
+                boxes.push(b);
+            }
+        }
+    }
+    boxes
+}
+
 /// Runs `plan ARGS` under `/usr/bin/time -v` when available, else polls `/proc/PID/status`;
-/// returns the run and the peak RSS in KiB.
-fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
+/// returns the run and the peak RSS in KiB. A run outliving `timeout` fails the test (a hang).
+fn plan_measured(dir: &Path, args: &[&str], timeout: Duration) -> (Run, Option<u64>) {
     let time = Path::new("/usr/bin/time");
     if time.exists() {
-        let mut run = invocation(dir, args).wrapped(&["/usr/bin/time", "-v"]).run();
+        let mut run = invocation(dir, args).timeout(timeout).wrapped(&["/usr/bin/time", "-v"]).run();
         let marker = "Maximum resident set size (kbytes):";
         let rss = run.stderr.lines().find_map(|l| l.trim().strip_prefix(marker)).and_then(|v| v.trim().parse().ok());
         // Keep plan's own stderr only.
@@ -1109,7 +1186,7 @@ fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
         return (run, rss);
     }
     let started = Instant::now();
-    let run_of = invocation(dir, args);
+    let run_of = invocation(dir, args).timeout(timeout);
     let mut child = run_of.spawn();
     let status_file = format!("/proc/{}/status", child.id());
     let mut peak = None;
@@ -1124,16 +1201,39 @@ fn plan_measured(dir: &Path, args: &[&str]) -> (Run, Option<u64>) {
     (run_of.wait(child, started), peak)
 }
 
+/// 10 000 obstacles: the seed's box, a forest of small boxes around its route (none on it) and
+/// far ones. The trajectory is checked by the test's own code: the dynamics rolled out, the
+/// goal reached, the exact path (sampled 200 times per interval) clear of the seed's box by the
+/// margin the summary reports and of the forest by at least 0.5 m, nowhere near a far box; the
+/// far boxes change nothing (the same bytes as without them).
 #[test]
 #[ignore = "slow: ~5 s in a debug build (10000 obstacles × 20 steps = 200 000 penalty terms per evaluation)"]
 fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
     let _machine = machine_shared();
     let dir = tempdir();
-    fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
-    let (run, rss) =
-        plan_measured(dir.path(), &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"]);
+    let forest = forest_around_the_seed_route();
+    let with_boxes = |boxes: &[([f64; 2], [f64; 2])]| {
+        let mut text = String::new();
+        for (min, max) in boxes {
+            text.push_str(&format!(
+                "[[obstacles]]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]\n",
+                min[0], min[1], max[0], max[1]
+            ));
+        }
+        text
+    };
+    let forest_text = with_boxes(&forest);
+    fs::write(dir.path().join("forest.toml"), seed_text() + &forest_text).unwrap();
+    let far = config_with_far_obstacles(9999 - forest.len());
+    fs::write(dir.path().join("many.toml"), far.replacen(&seed_text(), &(seed_text() + &forest_text), 1)).unwrap();
+    let (run, rss) = plan_measured(
+        dir.path(),
+        &["--config", "many.toml", "--out", "out.csv", "--summary", "sum.json", "-q"],
+        RUN_TIMEOUT,
+    );
     note!(
-        "10000 obstacles (N = 20): exit {:?} in {:.2} s, peak RSS {}",
+        "10000 obstacles ({} near the route, N = 20): exit {:?} in {:.2} s, peak RSS {}",
+        forest.len(),
         run.code,
         run.elapsed.as_secs_f64(),
         rss.map_or("unknown".into(), |k| format!("{:.1} MiB", k as f64 / 1024.0))
@@ -1142,8 +1242,32 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
     let summary = read_json(&dir.path().join("sum.json"));
     assert_eq!(summary["status"], "optimal");
     assert_eq!(summary["obstacle_clearance"].as_array().unwrap().len(), 10000);
-    // Far rectangles contribute exactly 0 to J and its derivatives: the seed's optimum, bit for bit.
-    assert!(fs::read(dir.path().join("out.csv")).unwrap() == seed_csv(), "far-away obstacles changed the trajectory");
+    let out = fs::read(dir.path().join("out.csv")).unwrap();
+    // Far rectangles contribute exactly 0 to J and its derivatives: the forest's optimum, bit for bit.
+    plan(dir.path(), &["--config", "forest.toml", "--out", "forest.csv", "-q"]).expect_code(0);
+    assert!(out == fs::read(dir.path().join("forest.csv")).unwrap(), "far-away obstacles changed the trajectory");
+
+    let f = flight(&out, 0.25, [0.0; 4], [10.0, 8.0]);
+    // Measured: residual 0, 0.002076 m from the goal (the seed alone: 0.00203 m).
+    assert!(f.dynamics_residual < 1e-12, "x_(k+1) = A x_k + B u_k off by {:e}", f.dynamics_residual);
+    assert!(f.terminal_error < 0.0025, "the last knot is {} m from the goal", f.terminal_error);
+    let seed_box = plain_sampled_clearance(&f.states, &f.controls, 0.25, &[rect(SEED_BOX)], 200);
+    let forest_rects: Vec<Rect> = forest.iter().copied().map(rect).collect();
+    let in_forest = plain_sampled_clearance(&f.states, &f.controls, 0.25, &forest_rects, 200);
+    // Measured: 0.352409 m from the seed's box (the summary: 0.352405 m), 0.50203 m from the
+    // nearest forest box.
+    let reported = summary["path_clearance"].as_f64().unwrap();
+    note!(
+        "10000 obstacles: dynamics residual {:e}, {} m from the goal, {seed_box} m from the seed's box (summary {reported} m), {in_forest} m from the forest",
+        f.dynamics_residual,
+        f.terminal_error
+    );
+    assert!((seed_box - 0.3524).abs() < 1e-3, "{seed_box} m from the seed's box");
+    assert!(seed_box >= reported && seed_box - reported < 1e-5, "sampled {seed_box} m, the summary {reported} m");
+    assert!(in_forest >= 0.5, "the path comes within {in_forest} m of a forest box");
+    // The far boxes start at 1000 m: the whole path stays within 20 m of the origin.
+    let reach = f.states.iter().map(|x| x[0].abs().max(x[1].abs())).fold(0.0, f64::max);
+    assert!(reach < 20.0, "a knot {reach} m out");
     assert!(run.elapsed < Duration::from_secs(60), "took {:?}", run.elapsed);
     if let Some(kib) = rss {
         assert!(kib < 1024 * 1024, "peak RSS {kib} KiB for 10000 obstacles");
@@ -1194,10 +1318,16 @@ fn steps_above_the_limit_are_refused_with_the_limit() {
     assert_eq!(entries(dir.path()), BTreeSet::new());
 }
 
+/// How far the full N = 100 000 solve's last knot may be from the goal (measured 0.00287 m; the
+/// seed at N = 20: 0.00203 m).
+const TERMINAL_100000: f64 = 0.0035;
+
 /// N = 100 000 is accepted and Ipopt iterates on it with bounded memory. A full solve takes
 /// ~100 s (debug and release alike: the time is in MUMPS), beyond this suite's 60 s budget, so
 /// the run stops after 2 iterations (status max_iterations); set PLAN_RELIABILITY_FULL=1 for
-/// the complete solve.
+/// the complete solve (measured in a debug build: 17 iterations, a 644 MiB peak, 0.00287 m
+/// from the goal, path clearance 0.17565 m, the dynamics residual 0), whose trajectory the
+/// test checks with its own code.
 #[test]
 #[ignore = "slow: ~20 s (debug) for 2 Ipopt iterations at N = 100000"]
 fn horizon_of_100000_steps_runs_with_bounded_memory() {
@@ -1205,12 +1335,27 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
     let dir = tempdir();
     let seed = seed_config();
     let full = std::env::var_os("PLAN_RELIABILITY_FULL").is_some();
-    let mut args = vec!["--config", seed.as_str(), "--set", "horizon.steps=100000", "--set", "horizon.dt=5e-5"];
+    // Per-second weights make it the seed's problem over the same 5 s (with per-step weights the
+    // 100 000 control terms outweigh the terminal one: measured 2.93 m short of the goal).
+    let mut args = vec![
+        "--config",
+        seed.as_str(),
+        "--set",
+        "horizon.steps=100000",
+        "--set",
+        "horizon.dt=5e-5",
+        "--set",
+        "weights.scale=\"per-second\"",
+    ];
     if !full {
         args.extend_from_slice(&["--set", "solver.max_iter=2"]);
     }
     args.extend_from_slice(&["--out", "out.csv", "--summary", "sum.json", "-q"]);
-    let (run, rss) = plan_measured(dir.path(), &args);
+    // The full solve took 38–114 s in release builds and 7 min in a debug build at load 13, the
+    // two iterations over 120 s in a debug build at load 16: a hang guard longer than a single
+    // run's.
+    let timeout = Duration::from_secs(900);
+    let (run, rss) = plan_measured(dir.path(), &args, timeout);
     let summary = read_json(&dir.path().join("sum.json"));
     note!(
         "N = 100000 ({}): exit {:?}, status {}, {} iterations, {:.1} s wall (solve {:.1} s), peak RSS {}",
@@ -1227,8 +1372,26 @@ fn horizon_of_100000_steps_runs_with_bounded_memory() {
     if full {
         run.expect_code(0);
         assert_eq!(summary["status"], "optimal");
-        let csv = fs::read_to_string(dir.path().join("out.csv")).unwrap();
-        assert_eq!(csv.lines().count(), 100_002);
+        assert_eq!(summary["goal_reached"], true);
+        let csv = fs::read(dir.path().join("out.csv")).unwrap();
+        let f = flight(&csv, 5e-5, [0.0; 4], [10.0, 8.0]);
+        assert_eq!(f.states.len(), 100_001);
+        // The trajectory, checked by the test's own code: the dynamics rolled out, the goal
+        // reached, the exact path (sampled 4 times per interval) clear of the seed's box by the
+        // margin the summary reports (measured: the sampled minimum 5.7e-10 m above it).
+        let clearance = plain_sampled_clearance(&f.states, &f.controls, 5e-5, &[rect(SEED_BOX)], 4);
+        let reported = summary["path_clearance"].as_f64().unwrap();
+        note!(
+            "N = 100000: dynamics residual {:e}, {} m from the goal, path clearance {clearance} m (summary {reported} m)",
+            f.dynamics_residual,
+            f.terminal_error
+        );
+        assert!(f.dynamics_residual < 1e-12, "x_(k+1) = A x_k + B u_k off by {:e}", f.dynamics_residual);
+        assert!(f.terminal_error < TERMINAL_100000, "the last knot is {} m from the goal", f.terminal_error);
+        assert!(
+            clearance > 0.0 && clearance >= reported && clearance - reported < 1e-6,
+            "sampled {clearance} m, the summary {reported} m"
+        );
     } else {
         run.expect_code(1);
         assert_eq!(summary["status"], "max_iterations");
