@@ -31,7 +31,11 @@ static RECORD_CLOSED_STANDARD_FDS: extern "C" fn(i32, *const *const u8, *const *
 };
 
 fn main() -> ExitCode {
-    match cli::run::run(std::env::args_os()) {
+    let result = cli::run::run(std::env::args_os());
+    // From here the run ends with its own code and a signal no longer ends it; if a signal is
+    // ending the process already (cli::signals), this waits for that instead.
+    plan::io::output::settle();
+    match result {
         Ok(code) => code,
         Err(err) if err.is_broken_pipe() => cli::error::end_by_broken_pipe(),
         Err(err) => {

@@ -466,9 +466,9 @@ fn interrupt_long_solve(signal: i32, expected_code: i32, name: &str) -> Duration
     assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string()]));
     // Exit 130/143 already says the signal, not the end of the solve, ended the run (a run
     // that ignored it would finish and exit 0). How fast it stops is a measurement (the note
-    // above; release 0.3–0.5 s, a debug build on a loaded 2-core machine 1–2.4 s: one Ipopt
-    // iteration at N = 20000), not a check, which would fail with the machine's load; the bound
-    // here only catches a stop that hangs.
+    // above; BENCHMARKS.md (xiii), bench/signal_latency.py: the signal thread ends the process
+    // without waiting for Ipopt), not a check, which would fail with the machine's load; the
+    // bound here only catches a stop that hangs.
     assert!(latency < Duration::from_secs(60), "{name}: the run went on for {latency:?} after the signal{run:?}");
     latency
 }
@@ -545,6 +545,206 @@ fn signal_right_after_temp_files_is_still_handled_and_cleans_up() {
         interrupted >= MIN_EARLY_INTERRUPTS,
         "only {interrupted} of {attempts} early signals arrived before the run ended (need {MIN_EARLY_INTERRUPTS})"
     );
+}
+
+/// When, in a long run, a test sends its signal.
+#[derive(Debug, Clone, Copy)]
+enum Moment {
+    /// As soon as the temporary output files exist: inputs checked, before the first solve.
+    BeforeTheSolve,
+    /// As soon as Ipopt's solve of the N = 20000 problem has begun (PLAN_TRACE_SOLVES): its
+    /// first factorization, seconds in a debug build, with no iteration callback meanwhile.
+    FirstFactorization,
+    /// Once Ipopt has printed iteration 2 (`--verbose`): between iterations or inside one.
+    MidIterations,
+}
+
+/// Live processes of the binary under test whose working directory is `dir` (the run and any
+/// worker it started, which inherit it).
+fn plan_processes_in(dir: &Path) -> Vec<String> {
+    let binary = fs::canonicalize(plan_binary()).unwrap();
+    let mut found = Vec::new();
+    for entry in fs::read_dir("/proc").unwrap().flatten() {
+        let exe = fs::read_link(entry.path().join("exe")).ok();
+        let cwd = fs::read_link(entry.path().join("cwd")).ok();
+        let zombie = fs::read_to_string(entry.path().join("stat")).is_ok_and(|s| s.contains(") Z "));
+        if exe.as_deref() == Some(&binary) && cwd.as_deref() == Some(dir) && !zombie {
+            found.push(entry.file_name().to_string_lossy().into_owned());
+        }
+    }
+    found
+}
+
+/// Waits (at most 30 s: a hang bound, not a timing) until no process of the run in `dir` is left.
+fn assert_no_process_left(dir: &Path, what: &str) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !plan_processes_in(dir).is_empty() {
+        assert!(Instant::now() < deadline, "{what}: processes left: {:?}", plan_processes_in(dir));
+        thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Runs the N = 20000 problem (with `extra` arguments) in a fresh directory holding an old
+/// out.csv and s.json, sends `signal` at `moment`, and checks that the run ended with 128 + the
+/// signal's number, said so, left both files byte for byte and nothing else, and no process.
+fn signal_a_long_run_at(moment: Moment, signal: i32, extra: &[&str]) {
+    use std::io::{BufRead, BufReader};
+    let name = if signal == libc::SIGINT { "SIGINT" } else { "SIGTERM" };
+    let what = format!("{name} at {moment:?} {extra:?}");
+    let dir = tempdir();
+    let (out, sum, trace) = (dir.path().join("out.csv"), dir.path().join("s.json"), dir.path().join("trace"));
+    fs::write(&out, SENTINEL).unwrap();
+    fs::write(&sum, SENTINEL).unwrap();
+    let seed = seed_config();
+    let mut args = vec!["--config", seed.as_str()];
+    args.extend_from_slice(&LONG);
+    args.extend_from_slice(&["--out", "out.csv", "--summary", "s.json", "-v"]);
+    args.extend_from_slice(extra);
+    let trace_env = trace.to_string_lossy().into_owned();
+    let run_of = invocation(dir.path(), &args).envs(&[("PLAN_TRACE_SOLVES", &trace_env)]);
+    let started = Instant::now();
+    let mut child = run_of.spawn();
+    // Ipopt's iteration lines, as they come (the whole of stderr is kept for the checks).
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let lines = thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines() {
+            let line = line.unwrap_or_default();
+            if line.trim_start().starts_with("2 ") {
+                let _ = tx.send(());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let deadline = started + RUN_TIMEOUT;
+    let reached = |ready: &dyn Fn() -> bool| loop {
+        if ready() {
+            break true;
+        }
+        if Instant::now() > deadline {
+            break false;
+        }
+        thread::sleep(Duration::from_millis(2));
+    };
+    let ok = match moment {
+        Moment::BeforeTheSolve => reached(&|| temp_files(dir.path()).iter().any(|n| n.starts_with(".out.csv."))),
+        Moment::FirstFactorization => reached(&|| fs::read_to_string(&trace).is_ok_and(|t| !t.is_empty())),
+        Moment::MidIterations => rx.recv_timeout(RUN_TIMEOUT).is_ok(),
+    };
+    if ok {
+        send_signal(&child, signal);
+    } else {
+        let _ = child.kill();
+    }
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what}: the run went on for {RUN_TIMEOUT:?}");
+        }
+        thread::sleep(Duration::from_millis(2));
+    };
+    assert!(ok, "{what}: the moment never came");
+    assert_no_process_left(dir.path(), &what);
+    let stderr = lines.join().unwrap();
+    let expected = 128 + signal;
+    assert_eq!(status.code(), Some(expected), "{what}: {status:?}\n{stderr}");
+    assert!(stderr.contains(&format!("interrupted by {name}; nothing was written")), "{what}\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{what}\n{stderr}");
+    assert_eq!(fs::read(&out).unwrap(), SENTINEL, "{what}: --out changed");
+    assert_eq!(fs::read(&sum).unwrap(), SENTINEL, "{what}: --summary changed");
+    let mut left = entries(dir.path());
+    left.remove("trace");
+    assert_eq!(left, BTreeSet::from(["out.csv".to_string(), "s.json".to_string()]), "{what}");
+}
+
+/// SIGINT and SIGTERM end the N = 20000 run at every moment of it: before the solve, inside
+/// Ipopt's first factorization (where no callback runs for seconds), between iterations. How fast
+/// is measured (BENCHMARKS.md, bench/signal_latency.py), not asserted.
+#[test]
+fn a_signal_at_any_moment_of_a_long_run_ends_it_with_nothing_written() {
+    let _machine = machine_shared();
+    for (moment, signal) in [
+        (Moment::BeforeTheSolve, libc::SIGTERM),
+        (Moment::FirstFactorization, libc::SIGINT),
+        (Moment::FirstFactorization, libc::SIGTERM),
+        (Moment::MidIterations, libc::SIGINT),
+    ] {
+        signal_a_long_run_at(moment, signal, &[]);
+    }
+}
+
+/// The same with `--jobs 2` and a multi-start: the workers, each in its first factorization of
+/// its start, end with the run.
+#[test]
+fn a_signal_to_a_jobs_run_in_its_workers_first_factorization_ends_them_all() {
+    let _machine = machine_shared();
+    let multi = ["--set", "initial_guess.strategy=\"multi-start\"", "--jobs", "2"];
+    signal_a_long_run_at(Moment::FirstFactorization, libc::SIGINT, &multi);
+}
+
+/// A signal while the outputs are being renamed into place (one renamed, the others not yet:
+/// `PLAN_PAUSE=mid-publish`) waits for the renames: every output is the new one, whole, the run
+/// ends as it would have (exit 0), and no temporary file is left.
+#[test]
+fn a_signal_while_publishing_leaves_every_output_published_whole() {
+    use std::io::{BufRead, BufReader};
+    if !FAULTS_COMPILED_IN {
+        note!("skipped: PLAN_PAUSE is compiled into debug builds only");
+        return;
+    }
+    let _machine = machine_shared();
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        let dir = tempdir();
+        for name in ["out.csv", "s.json", "p.svg"] {
+            fs::write(dir.path().join(name), SENTINEL).unwrap();
+        }
+        let seed = seed_config();
+        let args = ["--config", seed.as_str(), "--out", "out.csv", "--summary", "s.json", "--plot", "p.svg", "-q"];
+        let run_of = invocation(dir.path(), &args).envs(&[("PLAN_PAUSE", "mid-publish")]);
+        let mut child = run_of.spawn();
+        let stderr = child.stderr.take().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let lines = thread::spawn(move || {
+            let mut all = String::new();
+            for line in BufReader::new(stderr).lines() {
+                let line = line.unwrap_or_default();
+                if line.contains("paused at PLAN_PAUSE=mid-publish") {
+                    let _ = tx.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        let paused = rx.recv_timeout(RUN_TIMEOUT).is_ok();
+        // One output renamed already: the mixture a signal must never leave behind.
+        let renamed = ["out.csv", "s.json", "p.svg"]
+            .iter()
+            .filter(|n| fs::read(dir.path().join(n)).is_ok_and(|b| b != SENTINEL))
+            .count();
+        if paused {
+            send_signal(&child, signal);
+        } else {
+            let _ = child.kill();
+        }
+        let status = child.wait().unwrap();
+        let stderr = lines.join().unwrap();
+        assert!(paused, "the run never reached PLAN_PAUSE=mid-publish\n{stderr}");
+        assert_eq!(renamed, 1, "at the pause exactly one output is renamed\n{stderr}");
+        assert_eq!(status.code(), Some(0), "signal {signal} while publishing: {status:?}\n{stderr}");
+        assert!(!stderr.contains("interrupted"), "{stderr}");
+        assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), seed_csv(), "the trajectory is not the new one");
+        assert_eq!(read_json(&dir.path().join("s.json"))["status"], "optimal");
+        assert!(fs::read_to_string(dir.path().join("p.svg")).unwrap().contains("<svg"), "the plot is not the new one");
+        assert_eq!(temp_files(dir.path()), Vec::<String>::new(), "temporary files left");
+        assert_no_process_left(dir.path(), "mid-publish");
+    }
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -783,3 +783,42 @@ fn merge_refuses_shards_whose_problem_changed_since_they_were_solved() {
     run.expect_code(2).expect_stderr_contains("point 0's problem changed since shard 0 solved it");
     assert!(!sandbox.exists("out/results.csv"));
 }
+
+/// SIGTERM while a worker is inside Ipopt's first factorization of an N = 20000 point (seconds
+/// without an iteration callback) ends the sweep at once: exit 143 with the counts, the
+/// journal holding only its header (the points in flight are not recorded, so --resume solves
+/// them), no results, no temporary file, no worker left.
+#[test]
+fn sigterm_during_the_workers_first_factorization_records_nothing_and_leaves_no_worker() {
+    let sandbox = Sandbox::new();
+    let base = repo_file("configs/default.toml");
+    let spec = sandbox.write(
+        "big.toml",
+        format!(
+            "config = {:?}\n[grid]\n\"horizon.steps\" = [20000, 20002]\n\"horizon.dt\" = [0.00025]\n",
+            base.display().to_string()
+        ),
+    );
+    let trace = sandbox.file("trace");
+    let invocation = Invocation::new(&["sweep", &spec, "--out-dir", "out", "--jobs", "2"])
+        .dir(sandbox.path())
+        .envs(&[("PLAN_TRACE_SOLVES", &trace)]);
+    let child = invocation.spawn();
+    let started = Instant::now();
+    while std::fs::read_to_string(&trace).map_or(0, |t| t.lines().count()) < 1 {
+        assert!(started.elapsed() < Duration::from_secs(120), "the workers did not start solving");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    send_signal(&child, 15);
+    let run = invocation.wait(child, started);
+    run.expect_code(143).expect_no_panic();
+    run.expect_stderr_contains("interrupted by SIGTERM: 0 of 2 points done, 2 left; the same command with --resume");
+    assert!(!sandbox.exists("out/results.csv") && !sandbox.exists("out/sweep.json"), "{:?}", sandbox.entries_below());
+    assert_eq!(journal_lines(&sandbox, "out/journal"), 1, "a point in flight was recorded");
+    assert!(!sandbox.entries_below().iter().any(|e| e.ends_with(".tmp")), "{:?}", sandbox.entries_below());
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !workers_in(&sandbox).is_empty() {
+        assert!(Instant::now() < deadline, "workers outlived the sweep: {:?}", workers_in(&sandbox));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -37,7 +37,8 @@ Exit codes:
      exceeded on the exact path, or initial_guess.strategy = \"global\" found no route (the
      summary's `requirements` says which, with the numbers); the outputs are still written
   When several of 1, 3, 4 apply, the first wins; the summary's `exit_code` is the code.
-  130, 143  stopped by SIGINT / SIGTERM: nothing written, existing files untouched
+  130, 143  stopped by SIGINT / SIGTERM, at once at any moment: nothing written, existing
+            files untouched, worker processes ended
   141  (in the shell) killed by SIGPIPE, quietly: the reader of the pipe went away
 
 Examples:

@@ -21,6 +21,7 @@ pub(crate) fn spawn(
 ) -> std::io::Result<(Child, Option<ChildStdin>)> {
     command.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
     let mut child = command.spawn()?;
+    crate::cli::signals::adopt(&child);
     let stdout = child.stdout.take().expect("piped");
     let events = events.clone();
     std::thread::spawn(move || {

@@ -273,6 +273,7 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
         return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
     }
     let signals = Signals::install()?;
+    signals.farewell(""); // the run says what a signal did
     let mut input = BufReader::new(std::io::stdin().lock());
     let mut line = String::new();
     input.read_line(&mut line).map_err(|e| worker_error(format!("start worker: {e}")))?;

@@ -131,6 +131,77 @@ pub fn terminate(pid: u32) -> io::Result<()> {
     Ok(())
 }
 
+/// Ends the process at once with `code` after writing `message` to standard error (write(2) on
+/// descriptor 2, not Rust's locked `stderr`, which a blocked thread may hold): `_exit(2)` runs no
+/// destructors, no `atexit` handlers and flushes no buffers, so it is safe while another thread
+/// is inside Ipopt (whose C++ and Fortran static destructors must not run under it). For the
+/// signal thread, once every staged temporary file is removed.
+pub fn exit_now(code: u8, message: &[u8]) -> ! {
+    let mut rest = message;
+    while !rest.is_empty() {
+        // SAFETY: the pointer and length describe the live slice `rest`; write(2) only reads it.
+        let written = unsafe { libc::write(2, rest.as_ptr().cast(), rest.len()) };
+        if written <= 0 {
+            break; // standard error is closed or full: the exit code still says it
+        }
+        rest = &rest[written as usize..];
+    }
+    // SAFETY: _exit has no preconditions; it ends every thread of the process at once.
+    unsafe { libc::_exit(i32::from(code)) }
+}
+
+/// A descriptor that refers to process `pid` itself (pidfd_open(2)), not to its number: a
+/// signal sent through it can never reach another process that reused the number, and it
+/// becomes readable when the process ends (whether or not it has been waited for).
+pub fn pidfd_open(pid: u32) -> io::Result<std::os::fd::OwnedFd> {
+    use std::os::fd::FromRawFd;
+    // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor (close-on-exec) or -1.
+    let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0 as libc::c_uint) };
+    if fd < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: the descriptor was just created by pidfd_open and is owned by nobody else.
+    Ok(unsafe { std::os::fd::OwnedFd::from_raw_fd(fd as i32) })
+}
+
+/// Sends `signal` to the process `pidfd` refers to (pidfd_send_signal(2)); a process that has
+/// ended already is not an error.
+pub fn pidfd_signal(pidfd: &std::os::fd::OwnedFd, signal: i32) -> io::Result<()> {
+    use std::os::fd::AsRawFd;
+    // SAFETY: the descriptor is open for the lifetime of the borrow; a null siginfo asks the
+    // kernel to fill it in as kill(2) would.
+    let r = unsafe {
+        libc::syscall(libc::SYS_pidfd_send_signal, pidfd.as_raw_fd(), signal, std::ptr::null::<libc::siginfo_t>(), 0)
+    };
+    if r != 0 {
+        let e = io::Error::last_os_error();
+        return if e.raw_os_error() == Some(libc::ESRCH) { Ok(()) } else { Err(e) };
+    }
+    Ok(())
+}
+
+/// Waits until every process of `pidfds` has ended or `timeout` has passed (poll(2) on each
+/// pidfd); `true`: all have ended.
+pub fn wait_ended(pidfds: &[std::os::fd::OwnedFd], timeout: std::time::Duration) -> bool {
+    use std::os::fd::AsRawFd;
+    let deadline = std::time::Instant::now() + timeout;
+    for pidfd in pidfds {
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let mut entry = libc::pollfd { fd: pidfd.as_raw_fd(), events: libc::POLLIN, revents: 0 };
+            // SAFETY: one pollfd we own, for the duration of the call.
+            let r = unsafe { libc::poll(&mut entry, 1, left.as_millis().min(i32::MAX as u128) as i32) };
+            if r > 0 {
+                break;
+            }
+            if r == 0 || io::Error::last_os_error().kind() != io::ErrorKind::Interrupted {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 /// syncfs(2): writes every dirty page of the file system holding `file` to disk (a sweep's
 /// thousands of trajectory files at once, before its results are published).
 pub fn sync_file_system(file: &File) -> io::Result<()> {

@@ -3,6 +3,11 @@
 //! Writers take `impl Write` so their bytes are unit-testable; files are written to a temporary
 //! file in the target directory, synced, and renamed over the target only when complete; streams
 //! (standard output, `/dev/stderr`, `/dev/fd/N`) are written through their open descriptor.
+//!
+//! A signal may end the process at any moment (the binary's signal thread, through
+//! [`end_now`]): every temporary file staged here is registered so that it can be removed
+//! first, and the renames that publish the outputs are one [`whole`] step, which the end waits
+//! for. So a signal leaves either every output published or none, and no temporary file.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -10,6 +15,7 @@ use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex, MutexGuard};
 
 use serde::Serialize;
 
@@ -178,7 +184,7 @@ pub enum OutputError {
 pub enum PendingOutput {
     Stdout { what: &'static str },
     Descriptor { what: &'static str, fd: i32, path: PathBuf },
-    File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile, replaces: bool },
+    File { what: &'static str, target: PathBuf, temp: StagedTemp, replaces: bool },
     Special { what: &'static str, target: PathBuf },
 }
 
@@ -263,12 +269,7 @@ impl PendingOutput {
         prefix.push(target.file_name().unwrap_or_default());
         prefix.push(".");
         // Mode 0666 at creation: the kernel applies the umask, as for `touch`.
-        let temp = tempfile::Builder::new()
-            .prefix(&prefix)
-            .suffix(".tmp")
-            .permissions(std::fs::Permissions::from_mode(0o666))
-            .tempfile_in(&dir)
-            .map_err(|e| temp_file_error(what, &target, &dir, e))?;
+        let temp = StagedTemp::create(&dir, &prefix).map_err(|e| temp_file_error(what, &target, &dir, e))?;
         Ok(PendingOutput::File { what, target, temp, replaces })
     }
 
@@ -286,14 +287,14 @@ impl PendingOutput {
             PendingOutput::File { what, target, temp, replaces } => {
                 let fail = |source| OutputError::Write { what, path: target.clone(), source };
                 {
-                    let mut w = BufWriter::new(temp.as_file());
+                    let mut w = BufWriter::new(temp.file());
                     write(&mut w).map_err(fail)?;
                     w.flush().map_err(fail)?;
                 }
                 if replaces {
-                    keep_mode(temp.as_file(), &target).map_err(fail)?;
+                    keep_mode(temp.file(), &target).map_err(fail)?;
                 }
-                temp.as_file().sync_all().map_err(fail)?;
+                temp.file().sync_all().map_err(fail)?;
                 return Ok(StagedOutput::File { what, target, temp });
             }
         };
@@ -332,7 +333,7 @@ pub enum Sink {
 /// ready to be written), but not yet visible at the target.
 pub enum StagedOutput<'a> {
     Stream { what: &'static str, sink: Sink, write: ContentWriter<'a> },
-    File { what: &'static str, target: PathBuf, temp: tempfile::NamedTempFile },
+    File { what: &'static str, target: PathBuf, temp: StagedTemp },
 }
 
 /// Makes staged outputs visible: streams first (the only writes that can still fail for want of
@@ -340,8 +341,10 @@ pub enum StagedOutput<'a> {
 /// outputs not reached are removed on drop.
 ///
 /// `stop` is checked at the last moment before the first visible write: when SIGINT or SIGTERM
-/// has set it, nothing is written and the result is [`OutputError::Interrupted`]. After that
-/// point a signal no longer stops the run: its outputs are complete.
+/// has set it, nothing is written and the result is [`OutputError::Interrupted`]. A signal that
+/// ends the process ([`end_now`]) while a stream is written cuts that stream short (and says so)
+/// with no file renamed; the renames are one [`whole`] step, after which the outputs are
+/// published and a signal no longer ends the run: its outputs are complete.
 pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Result<(), OutputError> {
     #[cfg(debug_assertions)]
     crate::solver::fault::pause("before-publish", stop);
@@ -356,6 +359,7 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
         };
         match sink {
             Sink::Stdout => {
+                EXITS.streaming(what);
                 let stdout = io::stdout();
                 let mut lock = stdout.lock();
                 write(&mut lock)
@@ -364,6 +368,7 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
             }
             Sink::Descriptor { fd, path } => {
                 // `prepare` checked that `fd` is open for writing; nothing closes it in between.
+                EXITS.streaming(what);
                 crate::io::os::with_descriptor(fd, |file| {
                     let mut w = BufWriter::new(file);
                     write(&mut w).and_then(|()| w.flush())
@@ -377,17 +382,28 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
                 } else {
                     std::fs::OpenOptions::new().write(true).open(&path).map_err(fail)?
                 };
+                EXITS.streaming(what);
                 let mut w = BufWriter::new(file);
                 write(&mut w).and_then(|()| w.flush()).map_err(|e| pipe(e, &fail))?;
             }
         }
     }
-    let mut renamed: Vec<(&'static str, PathBuf)> = Vec::new();
-    for file in files {
-        let StagedOutput::File { what, target, temp } = file else { unreachable!("partitioned") };
-        temp.persist(&target).map_err(|e| OutputError::Write { what, path: target.clone(), source: e.error })?;
-        renamed.push((what, target));
-    }
+    // Every rename, or (a failure) those before it: a signal waits until they are done.
+    let renamed = whole(|| -> Result<Vec<(&'static str, PathBuf)>, OutputError> {
+        let mut renamed = Vec::new();
+        for file in files {
+            let StagedOutput::File { what, target, temp } = file else { unreachable!("partitioned") };
+            temp.persist(&target).map_err(|source| OutputError::Write { what, path: target.clone(), source })?;
+            renamed.push((what, target));
+            // Test hook: one output renamed, the others not yet; a signal now must wait.
+            #[cfg(debug_assertions)]
+            if renamed.len() == 1 {
+                crate::solver::fault::pause("mid-publish", Some(&EXITS.waiting));
+            }
+        }
+        EXITS.published();
+        Ok(renamed)
+    })?;
     // The renames are durable only once their directory entries are on disk.
     let mut synced: Vec<PathBuf> = Vec::new();
     for (what, target) in renamed {
@@ -399,6 +415,208 @@ pub fn publish(staged: Vec<StagedOutput<'_>>, stop: Option<&AtomicBool>) -> Resu
         synced.push(dir);
     }
     Ok(())
+}
+
+/// A temporary file staged for an output, registered so that a signal ending the process
+/// removes it ([`end_now`]); dropping it removes it too.
+#[derive(Debug)]
+pub struct StagedTemp {
+    /// `None` once persisted.
+    temp: Option<tempfile::NamedTempFile>,
+    id: u64,
+}
+
+impl StagedTemp {
+    /// Creates `dir/PREFIX…tmp` (mode 0666 minus the umask) and registers it, in one step: a
+    /// signal ending the process meanwhile finds it registered, or it is never created.
+    fn create(dir: &Path, prefix: &std::ffi::OsStr) -> io::Result<StagedTemp> {
+        let mut state = EXITS.open();
+        let temp = tempfile::Builder::new()
+            .prefix(prefix)
+            .suffix(".tmp")
+            .permissions(std::fs::Permissions::from_mode(0o666))
+            .tempfile_in(dir)?;
+        let id = Exits::register(&mut state, temp.path().to_path_buf());
+        Ok(StagedTemp { temp: Some(temp), id })
+    }
+
+    fn file(&self) -> &File {
+        self.temp.as_ref().expect("present until persisted").as_file()
+    }
+
+    /// Renames the file over `target` (inside a [`whole`] step, which a signal waits for).
+    fn persist(mut self, target: &Path) -> io::Result<()> {
+        let temp = self.temp.take().expect("present until persisted");
+        match temp.persist(target) {
+            Ok(_) => Ok(()),
+            Err(e) => {
+                self.temp = Some(e.file); // removed on drop
+                Err(e.error)
+            }
+        }
+    }
+}
+
+impl Drop for StagedTemp {
+    fn drop(&mut self) {
+        // Removed and unregistered in one step, so that a signal never misses it.
+        let mut state = EXITS.lock();
+        drop(self.temp.take());
+        state.staged.retain(|(id, _)| *id != self.id);
+    }
+}
+
+/// Where the outputs of this process stand, for a signal that ends it (see the module note).
+/// One per process ([`EXITS`]); the unit tests make their own.
+struct Exits {
+    state: Mutex<ExitState>,
+    /// Signalled when a [`whole`] step ends.
+    changed: Condvar,
+    /// Raised while [`Exits::end`] waits for a step (a debug pause point inside one waits for it).
+    waiting: AtomicBool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// Outputs may be staged; a signal ends the process with nothing published.
+    Open,
+    /// The outputs are published: a signal no longer ends the run, which finishes by itself.
+    Published,
+    /// The run is returning its own exit code ([`settle`]): a signal no longer ends it.
+    Settled,
+    /// A signal is ending the process ([`end_now`]): nothing more is staged or published.
+    Ending,
+}
+
+struct ExitState {
+    /// The temporary files staged and not yet renamed or removed, by id.
+    staged: Vec<(u64, PathBuf)>,
+    next: u64,
+    /// How many [`whole`] steps are under way.
+    busy: usize,
+    phase: Phase,
+    /// The stream output being written, if publishing has begun writing one.
+    stream: Option<&'static str>,
+}
+
+static EXITS: Exits = Exits::new();
+
+/// What [`end_now`] found: the process may end now.
+#[derive(Debug)]
+pub struct Ending {
+    /// The stream output that was being written (it may be cut short), if any.
+    pub stream: Option<&'static str>,
+}
+
+impl Exits {
+    const fn new() -> Exits {
+        Exits {
+            state: Mutex::new(ExitState { staged: Vec::new(), next: 0, busy: 0, phase: Phase::Open, stream: None }),
+            changed: Condvar::new(),
+            waiting: AtomicBool::new(false),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, ExitState> {
+        self.state.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// The state, unless the process is ending: then this thread waits for the end.
+    fn open(&self) -> MutexGuard<'_, ExitState> {
+        let state = self.lock();
+        if state.phase == Phase::Ending {
+            drop(state);
+            wait_for_the_end();
+        }
+        state
+    }
+
+    /// Registers a staged file (called with the state held while the file is created).
+    fn register(state: &mut ExitState, path: PathBuf) -> u64 {
+        let id = state.next;
+        state.next += 1;
+        state.staged.push((id, path));
+        id
+    }
+
+    fn streaming(&self, what: &'static str) {
+        self.open().stream = Some(what);
+    }
+
+    fn published(&self) {
+        let mut state = self.open();
+        state.stream = None;
+        state.phase = Phase::Published;
+    }
+
+    /// See [`whole`].
+    fn step<T>(&self, step: impl FnOnce() -> T) -> T {
+        self.open().busy += 1;
+        struct Done<'a>(&'a Exits);
+        impl Drop for Done<'_> {
+            fn drop(&mut self) {
+                self.0.lock().busy -= 1;
+                self.0.changed.notify_all();
+            }
+        }
+        let _done = Done(self);
+        step()
+    }
+
+    /// See [`end_now`].
+    fn end(&self) -> Option<Ending> {
+        let mut state = self.lock();
+        while state.busy > 0 {
+            self.waiting.store(true, Ordering::SeqCst);
+            state = self.changed.wait(state).unwrap_or_else(|poisoned| poisoned.into_inner());
+        }
+        self.waiting.store(false, Ordering::SeqCst);
+        if state.phase != Phase::Open {
+            return None;
+        }
+        state.phase = Phase::Ending;
+        for (_, path) in state.staged.drain(..) {
+            let _ = std::fs::remove_file(path);
+        }
+        Some(Ending { stream: state.stream })
+    }
+
+    /// See [`settle`].
+    fn settle(&self) {
+        let mut state = self.open();
+        if state.phase == Phase::Open {
+            state.phase = Phase::Settled;
+        }
+    }
+}
+
+/// The process is ending (a signal thread is removing the staged files and will exit it): this
+/// thread does nothing more.
+fn wait_for_the_end() -> ! {
+    loop {
+        std::thread::park();
+    }
+}
+
+/// Runs `step` so that a signal never ends the process in its middle: [`end_now`] waits until
+/// it is done (a journal record appended, a set of files renamed). Once the process is ending,
+/// a step no longer starts: this thread waits for the end instead.
+pub fn whole<T>(step: impl FnOnce() -> T) -> T {
+    EXITS.step(step)
+}
+
+/// For the thread that handles SIGINT and SIGTERM: waits until no [`whole`] step is under way,
+/// then, unless the outputs are published or the run is returning its own exit code (`None`:
+/// the run ends by itself), removes every staged temporary file and marks the process as ending,
+/// so that nothing more is staged or published. The caller then ends the process.
+pub fn end_now() -> Option<Ending> {
+    EXITS.end()
+}
+
+/// For the end of `main`: the run returns its own exit code, and a signal no longer ends it; if
+/// one is ending the process already, this thread waits for that instead.
+pub fn settle() {
+    EXITS.settle()
 }
 
 /// How often a FIFO without a reader is tried again while publishing waits for one.
@@ -549,6 +767,68 @@ mod tests {
         assert!(matches!(publish(staged, Some(&stop)), Err(OutputError::Interrupted)));
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "old");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "temporary files left behind");
+    }
+
+    #[test]
+    fn a_staged_file_is_registered_until_it_is_renamed_or_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let staged = |path: &Path| EXITS.lock().staged.iter().any(|(_, p)| p == path);
+        let pending = PendingOutput::prepare("the trajectory", &Destination::File(dir.path().join("a.csv"))).unwrap();
+        let PendingOutput::File { temp, .. } = &pending else { panic!("a file output") };
+        let path = temp.temp.as_ref().unwrap().path().to_path_buf();
+        assert!(staged(&path), "the temporary file is not registered");
+        drop(pending);
+        assert!(!staged(&path) && !path.exists(), "dropped: still registered or still there");
+        let pending = PendingOutput::prepare("the trajectory", &Destination::File(dir.path().join("b.csv"))).unwrap();
+        let PendingOutput::File { temp, .. } = &pending else { panic!("a file output") };
+        let path = temp.temp.as_ref().unwrap().path().to_path_buf();
+        pending.commit(|w| w.write_all(b"new")).unwrap();
+        assert!(!staged(&path), "renamed: still registered");
+    }
+
+    #[test]
+    fn the_end_removes_the_staged_files_after_the_step_under_way_and_then_nothing_starts() {
+        let exits = Exits::new();
+        let dir = tempfile::tempdir().unwrap();
+        let staged = dir.path().join(".out.csv.x.tmp");
+        std::fs::write(&staged, "half").unwrap();
+        Exits::register(&mut exits.lock(), staged.clone());
+        let step_done = AtomicBool::new(false);
+        let ending = std::thread::scope(|scope| {
+            scope.spawn(|| {
+                exits.step(|| {
+                    // The end waits for this step: it is still waiting when the step ends.
+                    while !exits.waiting.load(Ordering::SeqCst) {
+                        std::thread::yield_now();
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                    step_done.store(true, Ordering::SeqCst);
+                })
+            });
+            while exits.lock().busy == 0 {
+                std::thread::yield_now();
+            }
+            let ending = exits.end();
+            assert!(step_done.load(Ordering::SeqCst), "the end did not wait for the step");
+            ending
+        });
+        assert!(ending.is_some_and(|e| e.stream.is_none()));
+        assert!(!staged.exists(), "the staged file was not removed");
+        assert_eq!(exits.lock().phase, Phase::Ending);
+    }
+
+    #[test]
+    fn once_published_or_settled_a_signal_no_longer_ends_the_run() {
+        let published = Exits::new();
+        published.streaming("the trajectory");
+        published.published();
+        assert!(published.end().is_none());
+        let settled = Exits::new();
+        settled.settle();
+        assert!(settled.end().is_none());
+        let streaming = Exits::new();
+        streaming.streaming("the trajectory");
+        assert_eq!(streaming.end().and_then(|e| e.stream), Some("the trajectory"));
     }
 
     #[test]

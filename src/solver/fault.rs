@@ -107,7 +107,9 @@ impl<P: Nlp> Nlp for Faulty<'_, P> {
 /// A test-only pause point: with `PLAN_PAUSE=<point>` a debug build stops here, says
 /// `plan: paused at PLAN_PAUSE=<point>` on stderr and waits until `until` is set (SIGINT or
 /// SIGTERM) or 60 s have passed, so a test can act in a window too short to hit by timing.
-/// Points: `before-publish` (the solve is over, every output staged, nothing visible yet).
+/// Points: `before-publish` (the solve is over, every output staged, nothing visible yet),
+/// `mid-publish` (the first output renamed into place, the others not yet; it waits until a
+/// signal is waiting for the renames to finish).
 pub fn pause(point: &str, until: Option<&std::sync::atomic::AtomicBool>) {
     use std::time::{Duration, Instant};
     if std::env::var_os("PLAN_PAUSE").is_none_or(|v| v != point) {

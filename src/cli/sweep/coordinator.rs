@@ -51,6 +51,7 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
     let started = Instant::now();
     // Handlers first: a signal while validating ends the run with nothing written.
     let signals = Signals::install()?;
+    signals.farewell("plan: error: interrupted by {signal} before any point was solved; nothing was written");
     // 1. Everything is checked before anything is solved or written (a shard checks its own points).
     let unit = |total: usize| shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
     let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, unit)?;
@@ -69,8 +70,12 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         max_seconds: cli.max_seconds,
     };
     let header = Header { plan_sweep_journal: FORMAT, manifest, shard: shard.map(|(i, n)| [i, n]) };
+    signals.farewell(
+        "plan sweep: interrupted by {signal} before any point was solved; the same command with --resume starts or continues the sweep",
+    );
     let (mut journal, mut done, notes, _lock) =
         open_journal(cli, &layout, &header, &hashes, mine.clone(), shard_from_slurm)?;
+    signals.farewell(stopped_message(done.len(), mine.len()));
     if !cli.quiet {
         for note in &notes {
             eprintln!("plan sweep: {note}");
@@ -94,15 +99,8 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
     progress.finish();
     let solved_now = done.len() - (mine.len() - to_solve);
     let rate = solved_now as f64 / solve_started.elapsed().as_secs_f64().max(1e-9);
-    if let Some(code) = stopped {
-        let name = if code == crate::cli::verdict::EXIT_INTERRUPTED { "SIGINT" } else { "SIGTERM" };
-        let left = mine.len() - done.len();
-        eprintln!(
-            "plan sweep: interrupted by {name}: {} of {} points done, {left} left; the same command with --resume solves only those",
-            done.len(),
-            mine.len()
-        );
-        return Ok(ExitCode::from(code));
+    if stopped.is_some() {
+        return Ok(signals.report()); // the signal thread says how far the sweep got
     }
     // A point whose worker kept dying has no result: nothing is published, --resume retries it.
     let died: Vec<usize> =
@@ -151,6 +149,25 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         eprintln!("{}", summary_line(&tallies, shard, &layout.results, started.elapsed(), Some(rate)));
     }
     Ok(ExitCode::from(code))
+}
+
+/// What a signal says once `done` of the unit's `unit` points are journaled.
+fn stopped_message(done: usize, unit: usize) -> String {
+    format!(
+        "plan sweep: interrupted by {{signal}}: {done} of {unit} points done, {} left; the same command with --resume solves only those",
+        unit - done
+    )
+}
+
+/// Journals `r` and counts it in what a signal says, in one whole step: a signal ends the sweep
+/// before the record or after it, never inside it.
+fn record(journal: &mut Journal, signals: &Signals, r: &PointResult, done: &Done, unit: usize) -> Result<(), AppError> {
+    let counted = done.len() + usize::from(!done.contains_key(&r.point));
+    plan::io::output::whole(|| {
+        journal.append(r).map_err(io_error(journal.path().display()))?;
+        signals.farewell(stopped_message(counted, unit));
+        Ok(())
+    })
 }
 
 /// What the counts of a sweep need of each row (from a result, or a shard's CSV row).
@@ -734,6 +751,7 @@ impl Pool<'_> {
         if queue.is_empty() {
             return Ok(None);
         }
+        let unit = done.len() + queue.iter().map(Vec::len).sum::<usize>();
         let (tx, rx) = mpsc::channel();
         let mut workers = Vec::new();
         for i in 0..jobs {
@@ -816,7 +834,7 @@ impl Pool<'_> {
                             w.in_flight.pop_front();
                         }
                         w.current = None;
-                        journal.append(&r).map_err(io_error(journal.path().display()))?;
+                        record(journal, signals, &r, done, unit)?;
                         progress.record(&r);
                         done.insert(r.point, r);
                     }
@@ -872,7 +890,7 @@ impl Pool<'_> {
                                 message,
                                 self.hashes.of(p).to_string(),
                             );
-                            journal.append(&r).map_err(io_error(journal.path().display()))?;
+                            record(journal, signals, &r, done, unit)?;
                             progress.record(&r);
                             done.insert(p, r);
                         } else if !self.cli.quiet {

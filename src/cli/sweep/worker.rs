@@ -51,6 +51,7 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
         return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
     }
     let signals = Signals::install()?;
+    signals.farewell(""); // the coordinator says what a signal did
     let spec = Spec::load(&cli.spec)?;
     let base = Base::load(&spec.config)?;
     if plan::io::sweep::spec::spec_hash(&spec.canonical(), &base.canonical()) != hash {
@@ -99,7 +100,8 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
             }
             let mut result = solved.result;
             if let (Some(dir), Some(csv)) = (&context.trajectories, &solved.csv) {
-                if let Err(e) = write_trajectory(dir, p, csv) {
+                // Whole or not at all: a signal waits for it.
+                if let Err(e) = output::whole(|| write_trajectory(dir, p, csv)) {
                     // Said once, by the coordinator, which stops the sweep; the point is not recorded.
                     let _ = say(
                         &mut stdout,

@@ -71,8 +71,12 @@ impl Manifest {
     }
 
     /// Writes the manifest into `dir` unless one is there already, which is then returned
-    /// (another shard may have written it first).
+    /// (another shard may have written it first). A signal waits until it is done.
     pub fn create(&self, dir: &Path) -> Result<Option<Manifest>, ManifestError> {
+        crate::io::output::whole(|| self.create_now(dir))
+    }
+
+    fn create_now(&self, dir: &Path) -> Result<Option<Manifest>, ManifestError> {
         let path = dir.join(MANIFEST);
         let write = |source| ManifestError::Write { path: path.clone(), source };
         // Written whole to a temporary file, then linked to its name (link(2) never replaces):
@@ -208,8 +212,13 @@ fn checked(text: &str) -> Option<&str> {
 }
 
 impl Journal {
-    /// Starts a new journal (the file must not exist) and syncs its header to disk.
+    /// Starts a new journal (the file must not exist) and syncs its header to disk; a signal
+    /// waits until it is done, so a journal never lacks its header.
     pub fn create(path: &Path, header: &Header) -> io::Result<Journal> {
+        crate::io::output::whole(|| Journal::create_now(path, header))
+    }
+
+    fn create_now(path: &Path, header: &Header) -> io::Result<Journal> {
         let mut file = OpenOptions::new().append(true).create_new(true).open(path)?;
         let json = serde_json::to_string(header).map_err(io::Error::other)?;
         file.write_all(line(&json).as_bytes())?;
@@ -264,18 +273,18 @@ impl Journal {
     pub fn reopen(path: &Path, valid_bytes: u64) -> io::Result<Journal> {
         let file = OpenOptions::new().write(true).open(path)?;
         if file.metadata()?.len() != valid_bytes {
-            file.set_len(valid_bytes)?;
-            file.sync_all()?;
+            crate::io::output::whole(|| file.set_len(valid_bytes).and_then(|()| file.sync_all()))?;
         }
         drop(file);
         let file = OpenOptions::new().append(true).open(path)?;
         Ok(Journal { file, path: path.to_path_buf(), last_sync: Instant::now(), dirty: false })
     }
 
-    /// Appends one record; synced to disk at most a second later (or by [`Journal::sync`]).
+    /// Appends one record; synced to disk at most a second later (or by [`Journal::sync`]). A
+    /// signal waits until the line is written whole.
     pub fn append(&mut self, record: &PointResult) -> io::Result<()> {
         let json = serde_json::to_string(record).map_err(io::Error::other)?;
-        self.file.write_all(line(&json).as_bytes())?;
+        crate::io::output::whole(|| self.file.write_all(line(&json).as_bytes()))?;
         self.dirty = true;
         if self.last_sync.elapsed() >= SYNC_EVERY {
             self.sync()?;
