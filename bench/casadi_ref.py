@@ -334,7 +334,7 @@ def finish(opti, cfg, X, U, J):
         ui[:N // 2, :] = guess
         ui[N // 2:, :] = [-guess[0], -guess[1]]
     else:
-        # plan's 3D guess (SpatialProblem::bang_bang_guess): X_k = x_0 at every knot, U_k = s * accel
+        # plan's 3D guess (guess::bang_bang_guess for D = 3): X_k = x_0 at every knot, U_k = s * accel
         # for k < N/2 and -s * accel after, s_i = +1 if goal_i >= start_i, -1 otherwise.
         s = np.where(cfg["xg"][:D] >= cfg["x0"][:D], 1.0, -1.0)
         ui[:N // 2, :] = s * np.array(guess)

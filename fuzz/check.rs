@@ -17,7 +17,7 @@
 //!   the start velocity within them, obstacles min < max and
 //!   within the limits, weights >= 0, alpha > 0, tol > 0, print_level <= 12, Ipopt pass-through
 //!   options well formed), warnings are single non-empty lines, and parsing is deterministic;
-//! - every accepted 3D config is a `SpatialProblem<3>` with the same invariants on its
+//! - every accepted 3D config is a `Problem<3>` with the same invariants on its
 //!   3-vectors and boxes (`check_spatial`), which `config::parse` (2D only) refuses naming
 //!   `start.position`.
 
@@ -130,10 +130,10 @@ pub fn check_spatial(loaded: &LoadedSpatial) {
     assert!((1..=MAX_STEPS).contains(&p.steps), "steps {} outside 1..={MAX_STEPS}", p.steps);
     assert!(p.dt.is_finite() && p.dt > 0.0, "dt {} is not a finite number > 0", p.dt);
     for (what, v) in [
-        ("start.position", &p.start_position),
-        ("start.velocity", &p.start_velocity),
-        ("goal.position", &p.goal_position),
-        ("goal.velocity", &p.goal_velocity),
+        ("start.position", &p.start[0]),
+        ("start.velocity", &p.start[1]),
+        ("goal.position", &p.goal[0]),
+        ("goal.velocity", &p.goal[1]),
         ("initial_guess.accel", &p.guess_accel),
     ] {
         finite(v, what);
@@ -145,7 +145,7 @@ pub fn check_spatial(loaded: &LoadedSpatial) {
     for v in l.max_velocity.iter().flatten().chain(&l.max_speed).chain(&l.max_accel_norm) {
         assert!(v.is_finite() && *v > 0.0, "a limit {v} is not a finite number > 0: {l:?}");
     }
-    assert_eq!(l.velocity_violation(&p.start_velocity), None, "accepted a 3D start velocity beyond a limit");
+    assert_eq!(l.velocity_violation(&p.start[1]), None, "accepted a 3D start velocity beyond a limit");
     let w = &p.weights;
     for (name, v) in
         [("control", w.control), ("smoothness", w.smoothness), ("terminal", w.terminal), ("obstacle", w.obstacle)]
@@ -293,8 +293,8 @@ pub fn check_loaded(loaded: &Loaded) {
 pub fn check_problem(p: &Problem) {
     assert!((1..=MAX_STEPS).contains(&p.steps), "steps {} outside 1..={MAX_STEPS}", p.steps);
     assert!(p.dt.is_finite() && p.dt > 0.0, "dt {} is not a finite number > 0", p.dt);
-    finite(&p.start, "start");
-    finite(&p.goal, "goal");
+    finite(p.start.as_flattened(), "start");
+    finite(p.goal.as_flattened(), "goal");
     for a in p.max_accel {
         assert!(a.is_finite() && a > 0.0, "max_accel {a} is not a finite number > 0");
     }
@@ -325,9 +325,9 @@ pub fn check_problem(p: &Problem) {
     for v in l.max_velocity.iter().flatten().chain(&l.max_speed).chain(&l.max_accel_norm) {
         assert!(v.is_finite() && *v > 0.0, "a limit {v} is not a finite number > 0: {l:?}");
     }
-    assert_eq!(l.velocity_violation(&[p.start[2], p.start[3]]), None, "accepted a start velocity beyond a limit");
+    assert_eq!(l.velocity_violation(&p.start[1]), None, "accepted a start velocity beyond a limit");
     if let Some(z) = &p.initial_trajectory {
-        assert_eq!(z.len(), variable_count(p.steps), "initial_trajectory length");
+        assert_eq!(z.len(), variable_count::<2>(p.steps), "initial_trajectory length");
         finite(z, "initial_trajectory");
     }
     for (i, r) in p.obstacles.iter().enumerate() {

@@ -61,7 +61,7 @@ fn summary_numbers_match_the_readme_formulas_on_the_csv() {
         assert!(close(number(&s, "/cost"), j), "{name}: cost {} but J on the CSV is {j}", s["cost"]);
 
         let last = states[problem.steps];
-        let goal = problem.goal;
+        let goal = problem.goal.as_flattened();
         let position = ((last[0] - goal[0]).powi(2) + (last[1] - goal[1]).powi(2)).sqrt();
         let velocity = ((last[2] - goal[2]).powi(2) + (last[3] - goal[3]).powi(2)).sqrt();
         assert!(

@@ -140,8 +140,8 @@ fn problem(max_steps: usize) -> impl Strategy<Value = Problem> {
         .prop_map(|(steps, horizon, (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| Problem {
             steps,
             dt: horizon / steps as f64,
-            start: [p0[0], p0[1], v0[0], v0[1]],
-            goal: [p1[0], p1[1], v1[0], v1[1]],
+            start: [p0, v0],
+            goal: [p1, v1],
             max_accel,
             weights,
             obstacles,
@@ -165,7 +165,8 @@ fn reference_cost(p: &Problem, z: &[f64]) -> [f64; 4] {
     let control: f64 = (0..n).map(|k| sq(u(k))).sum();
     let smoothness: f64 = (1..n).map(|k| sq(&[u(k)[0] - u(k - 1)[0], u(k)[1] - u(k - 1)[1]])).sum();
     let xn = x(n);
-    let terminal = sq(&[xn[0] - p.goal[0], xn[1] - p.goal[1], xn[2] - p.goal[2], xn[3] - p.goal[3]]);
+    let g = p.goal.as_flattened();
+    let terminal = sq(&[xn[0] - g[0], xn[1] - g[1], xn[2] - g[2], xn[3] - g[3]]);
     let mut obstacle = 0.0;
     for k in 1..=n {
         let q = x(k);
@@ -211,7 +212,7 @@ fn reference_gradient(p: &Problem, z: &[f64]) -> Vec<f64> {
         }
     }
     for c in 0..4 {
-        g[6 * n + c] += 2.0 * w.terminal * (z[6 * n + c] - p.goal[c]);
+        g[6 * n + c] += 2.0 * w.terminal * (z[6 * n + c] - p.goal.as_flattened()[c]);
     }
     let a = p.alpha;
     for k in 1..=n {
@@ -353,10 +354,17 @@ fn check_solution(
     for (i, v) in z.iter().enumerate() {
         prop_assert!(v.is_finite(), "z[{}] = {} in a converged trajectory", i, v);
     }
-    let stages = solution.trajectory.stages();
+    let stages = solution.trajectory.stages::<2>();
     let x0 = stages.state(0);
+    let x0 = x0.as_flattened();
     for c in 0..4 {
-        prop_assert!((x0[c] - p.start[c]).abs() <= 1e-9, "x_0[{}] = {} but start is {}", c, x0[c], p.start[c]);
+        prop_assert!(
+            (x0[c] - p.start.as_flattened()[c]).abs() <= 1e-9,
+            "x_0[{}] = {} but start is {}",
+            c,
+            x0[c],
+            p.start.as_flattened()[c]
+        );
     }
     let mut any_active = false;
     let mut worst = 0.0f64;
@@ -374,8 +382,9 @@ fn check_solution(
             }
             _ => 1e-9,
         };
-        let predicted = plain_step(p.dt, &stages.state(k), &u);
+        let predicted = plain_step(p.dt, &stages.state(k).as_flattened().try_into().unwrap(), &u);
         let next = stages.state(k + 1);
+        let next = next.as_flattened();
         for c in 0..4 {
             let r = (next[c] - predicted[c]).abs();
             worst = worst.max(r);
@@ -551,7 +560,7 @@ fn limited_problem(max_steps: usize) -> impl Strategy<Value = Problem> {
             if single_shooting {
                 p.formulation = plan::model::problem::Formulation::SingleShooting;
             }
-            let v = [p.start[2], p.start[3]];
+            let v = p.start[1];
             let mut scale = 1.0f64;
             if let Some(b) = max_velocity {
                 scale = scale.min(b[0] / v[0].abs().max(1e-300)).min(b[1] / v[1].abs().max(1e-300));
@@ -560,8 +569,8 @@ fn limited_problem(max_steps: usize) -> impl Strategy<Value = Problem> {
                 scale = scale.min(s / v[0].hypot(v[1]).max(1e-300));
             }
             if scale < 1.0 {
-                p.start[2] *= 0.99 * scale;
-                p.start[3] *= 0.99 * scale;
+                p.start[1][0] *= 0.99 * scale;
+                p.start[1][1] *= 0.99 * scale;
             }
             p
         },
@@ -584,7 +593,7 @@ fn random_problems_with_limits_keep_them_on_the_exact_path() {
         }
         let z = &solution.trajectory.z;
         let (state, control) = (|k: usize| &z[6 * k..6 * k + 4], |k: usize| &z[6 * k + 4..6 * k + 6]);
-        prop_assert_eq!(state(0), &p.start[..]);
+        prop_assert_eq!(state(0), p.start.as_flattened());
         let l = p.limits;
         let over = |value: f64, bound: f64| value > bound * (1.0 + 1e-6);
         for k in 0..=p.steps {
@@ -649,8 +658,8 @@ fn clipped_problem() -> Problem {
     Problem {
         steps: 23,
         dt: 1.0 / 23.0,
-        start: [0.0; 4],
-        goal: [0.0, 0.0, -1.8563447896518592, 0.0],
+        start: [[0.0; 2]; 2],
+        goal: [[0.0, 0.0], [-1.8563447896518592, 0.0]],
         max_accel: [3.3816272946465737, 0.5],
         weights: Weights {
             control: 0.0,
@@ -913,8 +922,8 @@ fn mutated_configs_are_accepted_or_rejected_with_typed_errors() {
 /// A random 3D problem: start and goal in a 20 m cube with velocities up to 2 m/s, 0–4 boxes,
 /// weights including 0, either cost scale, per-axis |a| bounds 0.5..5, α in 1..30, N from 2,
 /// T = N·dt in 1..10 s.
-fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spatial::SpatialProblem<3>> {
-    use plan::model::spatial::{Aabb, SpatialProblem};
+fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::problem::Problem<3>> {
+    use plan::model::aabb::Aabb;
     let cube = || prop::array::uniform3(-10.0..10.0f64);
     let velocity = || prop::array::uniform3(-2.0..2.0f64);
     let boxes = prop::collection::vec(
@@ -940,27 +949,23 @@ fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spati
         boxes,
         1.0..30.0f64,
     )
-        .prop_map(|((steps, horizon), (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| SpatialProblem {
-            steps,
-            dt: horizon / steps as f64,
-            start_position: p0,
-            start_velocity: v0,
-            goal_position: p1,
-            goal_velocity: v1,
-            max_accel,
-            limits: Default::default(),
-            weights,
-            obstacles,
-            alpha,
-            guess_accel: max_accel.map(|a| a.min(1.5)),
-            initial_trajectory: None,
-            solver: Problem::seed().solver,
+        .prop_map(|((steps, horizon), (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| {
+            plan::model::problem::Problem {
+                start: [p0, v0],
+                goal: [p1, v1],
+                max_accel,
+                weights,
+                obstacles,
+                alpha,
+                guess_accel: max_accel.map(|a| a.min(1.5)),
+                ..plan::model::problem::Problem::<3>::at_rest(steps, horizon / steps as f64, p0, p1, 1.0)
+            }
         })
 }
 
 /// J of a 3D problem from the README's formula (3-vectors, the box penalty the product of six
 /// softplus factors, `weights.scale` as written there), independent of `model::spatial`.
-fn reference_spatial_cost(p: &plan::model::spatial::SpatialProblem<3>, z: &[f64]) -> f64 {
+fn reference_spatial_cost(p: &plan::model::problem::Problem<3>, z: &[f64]) -> f64 {
     let n = p.steps;
     let pos = |k: usize| &z[9 * k..9 * k + 3];
     let vel = |k: usize| &z[9 * k + 3..9 * k + 6];
@@ -969,7 +974,7 @@ fn reference_spatial_cost(p: &plan::model::spatial::SpatialProblem<3>, z: &[f64]
     let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
     let control: f64 = (0..n).map(|k| sq(u(k))).sum();
     let smoothness: f64 = (1..n).map(|k| sq(&diff(u(k), u(k - 1)))).sum();
-    let terminal = sq(&diff(pos(n), &p.goal_position)) + sq(&diff(vel(n), &p.goal_velocity));
+    let terminal = sq(&diff(pos(n), &p.goal[0])) + sq(&diff(vel(n), &p.goal[1]));
     let mut obstacle = 0.0;
     for k in 1..=n {
         let q = pos(k);
@@ -989,7 +994,7 @@ fn reference_spatial_cost(p: &plan::model::spatial::SpatialProblem<3>, z: &[f64]
 
 /// The signed distance of `q` to box `b` (Euclidean outside, minus the depth inside), written
 /// out independently of `Aabb::signed_distance`.
-fn box_distance(b: &plan::model::spatial::Aabb<3>, q: [f64; 3]) -> f64 {
+fn box_distance(b: &plan::model::aabb::Aabb<3>, q: [f64; 3]) -> f64 {
     let gaps: Vec<f64> = (0..3).map(|i| (b.min[i] - q[i]).max(q[i] - b.max[i])).collect();
     if gaps.iter().any(|&g| g > 0.0) {
         gaps.iter().map(|g| g.max(0.0).powi(2)).sum::<f64>().sqrt()
@@ -1024,7 +1029,7 @@ fn random_3d_problems_solve_cleanly() {
         *converged.borrow_mut() += 1;
         let z = &best.z;
         prop_assert!(z.iter().all(|v| v.is_finite()), "a non-finite value");
-        let start: Vec<f64> = p.start_position.iter().chain(&p.start_velocity).copied().collect();
+        let start: Vec<f64> = p.start.as_flattened().iter().copied().collect();
         prop_assert_eq!(&z[..6], &start[..], "x_0 is not the start state");
         let (dt, h) = (p.dt, 0.5 * p.dt * p.dt);
         let on_bound = (0..p.steps).any(|k| (0..3).any(|i| z[9 * k + 6 + i].abs() >= p.max_accel[i] * (1.0 - 1e-9)));
@@ -1083,12 +1088,12 @@ fn random_3d_problems_solve_cleanly() {
 
 /// `spatial_problem` with random `limits.max_velocity` (per axis), `max_speed` and
 /// `max_accel_norm`, each present half the time, the start velocity scaled inside them.
-fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::spatial::SpatialProblem<3>> {
+fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::problem::Problem<3>> {
     let limit = || prop::option::of(0.5..5.0f64);
     let limits = (prop::option::of(prop::array::uniform3(0.5..5.0f64)), limit(), limit());
     (spatial_problem(max_steps), limits).prop_map(|(mut p, (max_velocity, max_speed, max_accel_norm))| {
         p.limits = Limits { max_velocity, max_speed, max_accel_norm };
-        let v = p.start_velocity;
+        let v = p.start[1];
         let mut scale = 1.0f64;
         if let Some(b) = max_velocity {
             scale = (0..3).fold(scale, |s, i| s.min(b[i] / v[i].abs().max(1e-300)));
@@ -1097,7 +1102,7 @@ fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::mode
             scale = scale.min(s / v.iter().map(|c| c * c).sum::<f64>().sqrt().max(1e-300));
         }
         if scale < 1.0 {
-            p.start_velocity = v.map(|c| c * 0.99 * scale);
+            p.start[1] = v.map(|c| c * 0.99 * scale);
         }
         p
     })

@@ -73,7 +73,7 @@ fn written_csv_satisfies_dynamics_and_bounds() {
     let rows = read_csv(&csv);
     let problem = Problem::seed();
     let state = |r: &[Option<f64>]| [r[2].unwrap(), r[3].unwrap(), r[4].unwrap(), r[5].unwrap()];
-    assert_eq!(state(&rows[0]), problem.start.map(|v| v + 0.0));
+    assert_eq!(state(&rows[0]), <[f64; 4]>::try_from(problem.start.as_flattened()).unwrap().map(|v| v + 0.0));
     for k in 0..problem.steps {
         let u = [rows[k][6].unwrap(), rows[k][7].unwrap()];
         for (c, &a) in u.iter().enumerate() {

@@ -48,10 +48,10 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec
         Place::Inside => ([(r.min[0] + r.max[0]) / 2.0, (r.min[1] + r.max[1]) / 2.0], 0.1),
         Place::OnEdge => ([r.min[0], rng.uniform(r.min[1] + 0.5, r.max[1] - 0.5)], 0.02),
         Place::AtCorner => (r.max, 0.02),
-        Place::Through | Place::Anywhere => ([p.start[0], p.start[1]], p.max_accel[0]),
+        Place::Through | Place::Anywhere => (p.start[0], p.max_accel[0]),
         Place::FarAway => ([1000.0, -1000.0], p.max_accel[0]),
     };
-    p.start = [start[0], start[1], 0.0, 0.0];
+    p.start = [start, [0.0, 0.0]];
     let mut u: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-amplitude, amplitude)).collect();
     if let Place::Through = place {
         let guess = SingleShooting::new(&p).unwrap().initial_guess();
@@ -100,8 +100,8 @@ fn derivatives_hold_for_short_horizons_and_moving_starts() {
             for place in [Place::Inside, Place::OnEdge, Place::Anywhere] {
                 let (mut p, u) = random_point(&mut rng, &problem, place);
                 // A nonzero initial velocity exercises the A^k x_0 part of the rollout.
-                p.start[2] = rng.uniform(-0.2, 0.2);
-                p.start[3] = rng.uniform(-0.2, 0.2);
+                p.start[1][0] = rng.uniform(-0.2, 0.2);
+                p.start[1][1] = rng.uniform(-0.2, 0.2);
                 check_point(&p, &u, &format!("steps = {steps}, samples = {samples}, {place:?}"));
             }
         }
@@ -164,23 +164,24 @@ fn expand_satisfies_the_dynamics() {
         problem.steps = 57;
         problem.dt = 0.13;
         problem.start =
-            [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
+            [[rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)], [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)]];
         let nlp = SingleShooting::new(&problem).unwrap();
         let u: Vec<f64> = (0..nlp.variables()).map(|_| rng.uniform(-3.0, 3.0)).collect();
         let z = nlp.expand(&u);
-        assert_eq!(z.len(), variable_count(problem.steps));
-        let stages = Stages::new(problem.steps, &z);
+        assert_eq!(z.len(), variable_count::<2>(problem.steps));
+        let stages = Stages::<2>::new(problem.steps, &z);
         assert_eq!(stages.state(0), problem.start);
         for k in 0..problem.steps {
             assert_eq!(stages.control(k), [u[2 * k], u[2 * k + 1]], "u_{k}");
         }
         // The dynamics rolled out here with the README's A and B.
-        let mut x = problem.start;
+        let mut x: [f64; 4] = problem.start.as_flattened().try_into().unwrap();
         let mut states = vec![x];
         for k in 0..problem.steps {
             x = plain_step(problem.dt, x, [u[2 * k], u[2 * k + 1]]);
             states.push(x);
             let got = stages.state(k + 1);
+            let got = got.as_flattened();
             for c in 0..4 {
                 assert!(
                     (got[c] - x[c]).abs() <= 1e-12 * (1.0 + x[c].abs()),
@@ -216,16 +217,17 @@ fn rollout_sensitivities_match_the_closed_form() {
         let mut problem = Problem::seed();
         problem.steps = steps;
         problem.dt = dt;
-        problem.start = [0.0; 4]; // then z(U) is linear in U
+        problem.start = [[0.0; 2]; 2]; // then z(U) is linear in U
         let nlp = SingleShooting::new(&problem).unwrap();
         for j in 0..steps {
             for axis in 0..2 {
                 let mut u = vec![0.0; nlp.variables()];
                 u[2 * j + axis] = 1.0;
                 let z = nlp.expand(&u);
-                let stages = Stages::new(steps, &z);
+                let stages = Stages::<2>::new(steps, &z);
                 for k in 0..=steps {
                     let x = stages.state(k);
+                    let x = x.as_flattened();
                     let (p, v) = if k > j { (dt * dt * (k as f64 - j as f64 - 0.5), dt) } else { (0.0, 0.0) };
                     let other = 1 - axis;
                     let tol = 1e-12 * (1.0 + p.abs());
@@ -246,7 +248,7 @@ fn initial_guess_is_the_bang_bang_controls() {
         let nlp = SingleShooting::new(&problem).unwrap();
         let u = nlp.initial_guess();
         let z = plan::model::guess::bang_bang_guess(&problem);
-        let stages = Stages::new(steps, &z);
+        let stages = Stages::<2>::new(steps, &z);
         assert_eq!(u.len(), 2 * steps);
         for k in 0..steps {
             assert_eq!([u[2 * k], u[2 * k + 1]], stages.control(k));
@@ -283,7 +285,7 @@ fn solve_single(problem: &Problem) -> (Vec<f64>, SolveOutcome) {
 }
 
 fn max_position_difference(steps: usize, a: &[f64], b: &[f64]) -> f64 {
-    let (a, b) = (Stages::new(steps, a), Stages::new(steps, b));
+    let (a, b) = (Stages::<2>::new(steps, a), Stages::<2>::new(steps, b));
     (0..=steps)
         .flat_map(|k| {
             let (p, q) = (a.position(k), b.position(k));
@@ -428,7 +430,7 @@ fn limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() {
     let mut rng = Rng(20261216);
     let mut short = Problem::seed();
     short.steps = 3;
-    short.start[2] = 0.5;
+    short.start[1][0] = 0.5;
     for base in [Problem::seed(), short, with_samples(two_obstacles(), 3)] {
         let problem = with_limits(base);
         let n = problem.steps;
@@ -454,7 +456,7 @@ fn limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() {
 #[test]
 fn limit_rows_are_the_rolled_out_velocities_and_the_squared_norms() {
     let mut problem = with_limits(Problem::seed());
-    problem.start[2] = 0.3;
+    problem.start[1][0] = 0.3;
     let n = problem.steps;
     let nlp = SingleShooting::new(&problem).unwrap();
     let mut rng = Rng(5);
@@ -487,8 +489,8 @@ fn limit_rows_are_the_rolled_out_velocities_and_the_squared_norms() {
 fn ipopt_derivative_checker_reports_no_errors_with_the_limits() {
     let mut problem = derivative_checker_problem();
     problem.limits = with_limits(Problem::seed()).limits;
-    problem.start[2] = 0.2;
-    problem.start[3] = -0.1;
+    problem.start[1][0] = 0.2;
+    problem.start[1][1] = -0.1;
     problem.guess_accel = [0.02, 0.01];
     let nlp = SingleShooting::new(&problem).unwrap();
     let mut rng = Rng(31);

@@ -1,4 +1,4 @@
-//! The model in 3D (`model::spatial`, `transcription::spatial`): exact derivatives (finite
+//! The model in 3D (`Problem<3>`, `MultipleShooting<3>`): exact derivatives (finite
 //! differences and Ipopt's checker), and a solve around a pillar whose states follow the exact
 //! zero-order-hold double integrator and whose path, sampled independently, stays clear; the hard
 //! limits in 3D (their rows' derivatives, and through the binary: each active, kept by the exact
@@ -6,40 +6,36 @@
 
 mod common;
 use common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem};
+use plan::model::aabb::Aabb;
+use plan::model::guess::bang_bang_guess;
 use plan::model::limits::Limits;
+use plan::model::problem::Problem;
 use plan::model::problem::{CostScale, SolverSettings, Weights};
-use plan::model::spatial::{Aabb, SpatialProblem};
+use plan::model::trajectory::{control_index, state_index};
 use plan::solver::options::settings_options;
+use plan::transcription::nlp::MultipleShooting;
 use plan::transcription::nlp::Nlp;
-use plan::transcription::spatial::SpatialShooting;
 
 /// From (0, 0, 1) to (10, 1, 1.5) at rest in 5 s past a pillar 2 m × 2 m × 6 m in the way.
-fn pillar(scale: CostScale) -> SpatialProblem<3> {
-    SpatialProblem {
-        steps: 20,
-        dt: 0.25,
-        start_position: [0.0, 0.0, 1.0],
-        start_velocity: [0.0; 3],
-        goal_position: [10.0, 1.0, 1.5],
-        goal_velocity: [0.0; 3],
+fn pillar(scale: CostScale) -> Problem<3> {
+    Problem {
         max_accel: [3.0, 3.0, 2.0],
-        limits: Default::default(),
         weights: Weights { control: 0.1, smoothness: 0.5, terminal: 600.0, obstacle: 500.0, scale },
         obstacles: vec![Aabb { min: [4.0, -1.0, 0.0], max: [6.0, 1.0, 6.0] }],
         alpha: 10.0,
         guess_accel: [1.5, 1.5, 1.5],
-        initial_trajectory: None,
         solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+        ..Problem::at_rest(20, 0.25, [0.0, 0.0, 1.0], [10.0, 1.0, 1.5], 3.0)
     }
 }
 
 /// A random z whose positions are inside the pillar (`inside`) or anywhere around it.
-fn random_point(rng: &mut Rng, p: &SpatialProblem<3>, inside: bool) -> Vec<f64> {
+fn random_point(rng: &mut Rng, p: &Problem<3>, inside: bool) -> Vec<f64> {
     let mut z: Vec<f64> = (0..p.variables()).map(|_| rng.uniform(-2.0, 2.0)).collect();
     let b = p.obstacles[0];
     for k in 0..=p.steps {
         for i in 0..3 {
-            z[SpatialProblem::<3>::state_index(k) + i] =
+            z[state_index::<3>(k) + i] =
                 if inside { rng.uniform(b.min[i] + 0.05, b.max[i] - 0.05) } else { rng.uniform(-1.0, 11.0) };
         }
     }
@@ -51,7 +47,7 @@ fn the_3d_gradient_and_hessian_match_central_finite_differences() {
     let mut rng = Rng(11);
     for scale in [CostScale::PerStep, CostScale::PerSecond] {
         let p = pillar(scale);
-        let nlp = SpatialShooting::new(&p);
+        let nlp = MultipleShooting::new(&p);
         for inside in [true, false] {
             for _ in 0..3 {
                 let z = random_point(&mut rng, &p, inside);
@@ -68,16 +64,16 @@ fn the_3d_gradient_and_hessian_match_central_finite_differences() {
 fn ipopts_derivative_checker_finds_no_error_in_3d() {
     for scale in [CostScale::PerStep, CostScale::PerSecond] {
         let mut p = pillar(scale);
-        p.start_position = [0.0; 3];
-        p.goal_position = [1.0, 0.5, 0.3];
+        p.start[0] = [0.0; 3];
+        p.goal[0] = [1.0, 0.5, 0.3];
         p.obstacles = vec![
             Aabb { min: [-0.08, -0.05, -0.06], max: [0.9, 0.7, 0.8] },
             Aabb { min: [-1.0, 0.03, -0.5], max: [-0.02, 1.0, 0.5] },
         ];
         p.weights.obstacle = 5.0;
         p.weights.terminal = 6.0;
-        let nlp = SpatialShooting::new(&p);
-        let mut z = p.bang_bang_guess();
+        let nlp = MultipleShooting::new(&p);
+        let mut z = bang_bang_guess(&p);
         assert_ipopt_derivative_checker_passes(&derivative_checker_problem(), &nlp, &mut z);
     }
 }
@@ -85,15 +81,15 @@ fn ipopts_derivative_checker_finds_no_error_in_3d() {
 #[test]
 fn the_3d_pillar_solves_on_the_exact_double_integrator_and_its_path_stays_clear() {
     let p = pillar(CostScale::PerStep);
-    let nlp = SpatialShooting::new(&p);
-    let mut z = p.bang_bang_guess();
+    let nlp = MultipleShooting::new(&p);
+    let mut z = bang_bang_guess(&p);
     let outcome = plan::solver::solve_nlp(&nlp, &settings_options(&p.solver, false, &[], None), &mut z, None, None)
         .expect("Ipopt runs");
     assert!(outcome.status.converged(), "{outcome:?}");
     // The states are the exact ZOH roll-out of the controls from the start (to the solver's
     // feasibility tolerance), written out here independently of the model.
     let (n, dt) = (p.steps, p.dt);
-    let (state, control) = (SpatialProblem::<3>::state_index, SpatialProblem::<3>::control_index);
+    let (state, control) = (state_index::<3>, control_index::<3>);
     let mut x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
     for k in 0..n {
         for c in 0..6 {
@@ -417,7 +413,7 @@ fn the_3d_plot_is_staged_with_the_csv_and_refuses_to_overwrite_an_input() {
 // ---------------------------------------------------------------------------------------------
 
 /// The pillar with every limit configured.
-fn pillar_with_limits() -> SpatialProblem<3> {
+fn pillar_with_limits() -> Problem<3> {
     let mut p = pillar(CostScale::PerStep);
     p.limits = Limits { max_velocity: Some([2.5, 1.5, 0.75]), max_speed: Some(1.75), max_accel_norm: Some(2.25) };
     p
@@ -429,17 +425,18 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     let mut short = pillar_with_limits();
     short.steps = 2;
     for p in [pillar_with_limits(), short] {
-        let nlp = SpatialShooting::new(&p);
+        let nlp = MultipleShooting::new(&p);
         let (n, dynamics) = (p.steps, 6 * (p.steps + 1));
         assert_eq!(nlp.constraints(), dynamics + 2 * n, "a speed row per knot 1..N, an accel row per control");
         // The limits add only the diagonals of v_1..v_{N−1} to the cost's pattern (every u_k and
         // x_N have theirs), after it, with no duplicate entry.
-        assert_eq!(nlp.hessian_nonzeros(), p.hessian_structure().len() + 3 * (n - 1));
+        let layout = plan::model::cost::HessianLayout::new::<3>(p.steps, p.samples_per_step);
+        assert_eq!(nlp.hessian_nonzeros(), layout.rows.len() + 3 * (n - 1));
         let nnz = nlp.hessian_nonzeros();
         let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
         nlp.hessian_structure(&mut rows, &mut cols);
         let mut entries: Vec<(i32, i32)> = rows.into_iter().zip(cols).collect();
-        let cost: Vec<(i32, i32)> = p.hessian_structure().iter().map(|&(r, c)| (r as i32, c as i32)).collect();
+        let cost: Vec<(i32, i32)> = layout.rows.iter().copied().zip(layout.cols.iter().copied()).collect();
         assert_eq!(entries[..cost.len()], cost[..]);
         entries.sort_unstable();
         entries.dedup();
@@ -459,11 +456,11 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
             let g = common::nlp_constraints(&nlp, &z);
             let sq = |at: usize| (0..3).map(|i| z[at + i] * z[at + i]).sum::<f64>();
             for k in 1..=n {
-                let want = sq(SpatialProblem::<3>::state_index(k) + 3) / (1.75 * 1.75);
+                let want = sq(state_index::<3>(k) + 3) / (1.75 * 1.75);
                 assert!((g[dynamics + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
             }
             for k in 0..n {
-                let want = sq(SpatialProblem::<3>::control_index(k)) / (2.25 * 2.25);
+                let want = sq(control_index::<3>(k)) / (2.25 * 2.25);
                 assert!((g[dynamics + n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
             }
         }
@@ -471,7 +468,7 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
         let (mut lower, mut upper) = (vec![0.0; p.variables()], vec![0.0; p.variables()]);
         nlp.variable_bounds(&mut lower, &mut upper);
         for k in 0..=n {
-            let x = SpatialProblem::<3>::state_index(k);
+            let x = state_index::<3>(k);
             for i in 0..3 {
                 assert_eq!((lower[x + i], upper[x + i]), (-1e19, 1e19), "positions stay free");
                 let want = if k == 0 { 1e19 } else { [2.5, 1.5, 0.75][i] };
@@ -487,7 +484,7 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     // λ·2/a² on that of u_k (the dynamics rows' multipliers add nothing: they are linear), so the
     // checks above are not passing on a Hessian that ignores λ.
     let p = pillar_with_limits();
-    let nlp = SpatialShooting::new(&p);
+    let nlp = MultipleShooting::new(&p);
     let z = random_point(&mut rng, &p, false);
     let lambda: Vec<f64> = (0..nlp.constraints()).map(|_| rng.uniform(-3.0, 3.0)).collect();
     let (with, without) = (
@@ -498,12 +495,12 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     let mut want = vec![0.0; p.variables()];
     for k in 1..=n {
         for i in 0..3 {
-            want[SpatialProblem::<3>::state_index(k) + 3 + i] = lambda[dynamics + k - 1] * 2.0 / (1.75 * 1.75);
+            want[state_index::<3>(k) + 3 + i] = lambda[dynamics + k - 1] * 2.0 / (1.75 * 1.75);
         }
     }
     for k in 0..n {
         for i in 0..3 {
-            want[SpatialProblem::<3>::control_index(k) + i] = lambda[dynamics + n + k] * 2.0 / (2.25 * 2.25);
+            want[control_index::<3>(k) + i] = lambda[dynamics + n + k] * 2.0 / (2.25 * 2.25);
         }
     }
     for r in 0..p.variables() {
@@ -515,8 +512,11 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     }
     // Without limits the NLP is the one 3D solved before: no rows, the cost's Hessian pattern.
     let plain = pillar(CostScale::PerStep);
-    let nlp = SpatialShooting::new(&plain);
-    assert_eq!((nlp.constraints(), nlp.hessian_nonzeros()), (6 * 21, plain.hessian_structure().len()));
+    let nlp = MultipleShooting::new(&plain);
+    assert_eq!(
+        (nlp.constraints(), nlp.hessian_nonzeros()),
+        (6 * 21, plan::model::cost::HessianLayout::new::<3>(20, 1).rows.len())
+    );
 }
 
 #[test]
@@ -524,24 +524,24 @@ fn ipopts_derivative_checker_finds_no_error_in_3d_with_the_limits() {
     // The checker's scene of `ipopts_derivative_checker_finds_no_error_in_3d`, from a point near
     // the origin with moderate, nonzero velocities and controls, so no limit row is flat.
     let mut p = pillar_with_limits();
-    p.start_position = [0.0; 3];
-    p.goal_position = [1.0, 0.5, 0.3];
+    p.start[0] = [0.0; 3];
+    p.goal[0] = [1.0, 0.5, 0.3];
     p.obstacles = vec![
         Aabb { min: [-0.08, -0.05, -0.06], max: [0.9, 0.7, 0.8] },
         Aabb { min: [-1.0, 0.03, -0.5], max: [-0.02, 1.0, 0.5] },
     ];
     p.weights.obstacle = 5.0;
     p.weights.terminal = 6.0;
-    let nlp = SpatialShooting::new(&p);
+    let nlp = MultipleShooting::new(&p);
     let mut rng = Rng(29);
     let mut z = vec![0.0; p.variables()];
     for k in 0..=p.steps {
-        let x = SpatialProblem::<3>::state_index(k);
+        let x = state_index::<3>(k);
         for i in 0..3 {
             z[x + i] = rng.uniform(-0.1, 0.1);
             z[x + 3 + i] = rng.uniform(-1.0, 1.0);
             if k < p.steps {
-                z[SpatialProblem::<3>::control_index(k) + i] = rng.uniform(-1.0, 1.0);
+                z[control_index::<3>(k) + i] = rng.uniform(-1.0, 1.0);
             }
         }
     }
@@ -766,4 +766,121 @@ fn the_3d_plot_draws_the_speed_limit() {
     let args = ["--config", config.to_str().unwrap(), "-q", "--set", "limits.max_speed=2.8", "--out", "p.csv"];
     sandbox.plan(&[&args[..], &["--plot", "p.svg"]].concat()).expect_code(0);
     assert!(sandbox.read_string("p.svg").contains("max_speed = 2.800 m/s"), "the limit in the speed panel's legend");
+}
+
+/// The 3D CSV's rows as numbers (NaN for the last row's empty controls).
+fn rows_3d(text: &str) -> Vec<Vec<f64>> {
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("k,t,px,py,pz,vx,vy,vz,ax,ay,az"));
+    lines.map(|l| l.split(',').map(|c| if c.is_empty() { f64::NAN } else { c.parse().unwrap() }).collect()).collect()
+}
+
+/// J of the pillar (configs/pillar_3d.toml) on 3D CSV rows with S penalty samples per interval,
+/// from the README's formula: the knots p_1..p_N and, between them, the exact motion at
+/// τ = j·dt/S (j = 1..S−1), each sample weighted w_o/S; σ(z) = ln(1 + e^{αz})/α.
+fn pillar_cost(rows: &[Vec<f64>], samples: usize) -> f64 {
+    let (dt, alpha, n) = (0.25, 10.0, rows.len() - 1);
+    let (lo, hi) = ([4.0, -1.0, 0.0], [6.0, 1.0, 6.0]);
+    let sigma = |z: f64| (alpha * z).exp().ln_1p() / alpha;
+    let penalty = |q: [f64; 3]| (0..3).map(|i| sigma(q[i] - lo[i]) * sigma(hi[i] - q[i])).product::<f64>();
+    let u = |k: usize| [rows[k][8], rows[k][9], rows[k][10]];
+    let control: f64 = (0..n).map(|k| u(k).iter().map(|a| a * a).sum::<f64>()).sum();
+    let smoothness: f64 = (1..n).map(|k| (0..3).map(|i| (u(k)[i] - u(k - 1)[i]).powi(2)).sum::<f64>()).sum();
+    let goal = [10.0, 1.0, 1.5, 0.0, 0.0, 0.0];
+    let terminal: f64 = (0..6).map(|c| (rows[n][2 + c] - goal[c]).powi(2)).sum();
+    let mut obstacle = 0.0;
+    for k in 0..n {
+        for j in 1..=samples {
+            let tau = j as f64 * dt / samples as f64;
+            let r = &rows[k];
+            obstacle += penalty(std::array::from_fn(|i| r[2 + i] + r[5 + i] * tau + 0.5 * r[8 + i] * tau * tau));
+        }
+    }
+    0.1 * control + 0.5 * smoothness + 600.0 * terminal + 500.0 / samples as f64 * obstacle
+}
+
+/// Each row's state is the exact motion of the previous row's under its control, within the bounds.
+fn assert_exact_3d_motion(rows: &[Vec<f64>], dt: f64) {
+    for k in 0..rows.len() - 1 {
+        let (x, next) = (&rows[k], &rows[k + 1]);
+        for i in 0..3 {
+            let (p, v, a) = (x[2 + i], x[5 + i], x[8 + i]);
+            assert!((next[2 + i] - (p + v * dt + 0.5 * a * dt * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!((next[5 + i] - (v + a * dt)).abs() < 1e-12, "row {k} axis {i}");
+            assert!(a.abs() <= [3.0, 3.0, 2.0][i] + 1e-9, "row {k} axis {i}: |a| = {a}");
+        }
+    }
+}
+
+#[test]
+fn penalty_samples_between_knots_work_in_3d_through_the_binary() {
+    // penalty.samples_per_step = 4 on the pillar: the plan converges, its motion is exact, and the
+    // summary's cost is J with the in-between samples (independent formula above), not the
+    // knot-only J.
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let (out, summary) = (sandbox.file("p.csv"), sandbox.file("p.json"));
+    let args = ["--config", config.to_str().unwrap(), "--out", &out, "--summary", &summary];
+    let run = sandbox.plan(&[&args[..], &["--set", "penalty.samples_per_step=4"]].concat());
+    run.expect_code(0).expect_no_panic();
+    let rows = rows_3d(&sandbox.read_string("p.csv"));
+    assert_eq!(rows.len(), 21);
+    assert_exact_3d_motion(&rows, 0.25);
+    let s = sandbox.json("p.json");
+    assert_eq!((s["dimension"].as_u64(), s["converged"].as_bool()), (Some(3), Some(true)), "{s:#}");
+    let cost = s["cost"].as_f64().unwrap();
+    let (sampled, knots) = (pillar_cost(&rows, 4), pillar_cost(&rows, 1));
+    assert!((cost - sampled).abs() <= 1e-9 * sampled, "cost {cost}, J with 4 samples {sampled}");
+    assert!((sampled - knots).abs() > 1e-6 * sampled, "the samples change J here: {sampled} vs {knots}");
+    // S = 1 is the configured plan, bit for bit.
+    let plain = sandbox.plan(&[&args[..], &["--set", "penalty.samples_per_step=1"]].concat());
+    plain.expect_code(0);
+    let again = sandbox.plan(&["--config", config.to_str().unwrap(), "--out", &sandbox.file("q.csv")]);
+    again.expect_code(0);
+    assert_eq!(sandbox.read("p.csv"), sandbox.read("q.csv"));
+}
+
+#[test]
+fn single_shooting_works_in_3d_through_the_binary_and_finds_multiple_shootings_optimum() {
+    let sandbox = Sandbox::new();
+    let config = repo_file("configs/pillar_3d.toml");
+    let base = ["--config", config.to_str().unwrap()];
+    let (ms, ss) = (sandbox.file("ms.csv"), sandbox.file("ss.csv"));
+    sandbox.plan(&[&base[..], &["--out", &ms]].concat()).expect_code(0);
+    let run = sandbox.plan(
+        &[
+            &base[..],
+            &["--out", &ss, "--summary", &sandbox.file("ss.json"), "--set", "solver.formulation=\"single-shooting\""],
+        ]
+        .concat(),
+    );
+    run.expect_code(0).expect_no_panic();
+    let (a, b) = (rows_3d(&sandbox.read_string("ms.csv")), rows_3d(&sandbox.read_string("ss.csv")));
+    assert_exact_3d_motion(&b, 0.25);
+    let gap = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x[2..8].iter().zip(&y[2..8]).map(|(p, q)| (p - q).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(gap < 1e-5, "single and multiple shooting differ by {gap} m (or m/s)");
+    let s = sandbox.json("ss.json");
+    let cost = s["cost"].as_f64().unwrap();
+    assert!((cost - pillar_cost(&b, 1)).abs() <= 1e-9 * cost, "{s:#}");
+    // More steps than single shooting's dense Hessian allows: exit 2 naming the key, as in 2D.
+    let long = sandbox.plan(
+        &[
+            &base[..],
+            &[
+                "--out",
+                &sandbox.file("l.csv"),
+                "--set",
+                "horizon.steps=501",
+                "--set",
+                "solver.formulation=\"single-shooting\"",
+            ],
+        ]
+        .concat(),
+    );
+    long.expect_code(2).expect_stderr_contains("solver.formulation");
+    assert!(!sandbox.exists("l.csv"));
 }

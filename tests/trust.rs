@@ -96,8 +96,8 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
     let block = &plan::io::config::load(Path::new(&config("corner_cut")), &[]).unwrap().problem.obstacles[0];
     assert!((plain_signed_distance(at, block) - path).abs() < 1e-9);
     // The knots on either side are outside the block: the cut happens strictly between them.
-    assert!(plain_signed_distance(traj.stages().position(k), block) > 0.0);
-    assert!(plain_signed_distance(traj.stages().position(k + 1), block) > 0.0);
+    assert!(plain_signed_distance(traj.stages::<2>().position(k), block) > 0.0);
+    assert!(plain_signed_distance(traj.stages::<2>().position(k + 1), block) > 0.0);
 
     // And the human summary says so.
     let run = sandbox.plan(&["--config", &config("corner_cut"), "--out", "again.csv"]);
@@ -108,8 +108,11 @@ fn corner_cut_seed_formulation_is_clear_at_knots_but_cuts_through_between_them()
 
 /// A trajectory's states x_0..x_N and controls u_0..u_{N−1}, for the plain oracles.
 fn states_and_controls(traj: &Trajectory, steps: usize) -> (Vec<[f64; 4]>, Vec<[f64; 2]>) {
-    let st = traj.stages();
-    ((0..=steps).map(|k| st.state(k)).collect(), (0..steps).map(|k| st.control(k)).collect())
+    let st = traj.stages::<2>();
+    (
+        (0..=steps).map(|k| st.state(k).as_flattened().try_into().unwrap()).collect(),
+        (0..steps).map(|k| st.control(k)).collect(),
+    )
 }
 
 /// The CasADi reference of the same formulation has the same weakness: it is the formulation's,
@@ -381,7 +384,7 @@ fn multi_start_on_homotopy_finds_the_cheaper_class() {
     // The written trajectory is the chosen one: its cost in the configured problem is `cost`.
     let loaded = plan::io::config::load(Path::new(&config("homotopy")), &[]).unwrap();
     let traj = sandbox.csv("out.csv").plan_trajectory(loaded.problem.dt);
-    let j = plan::model::cost::cost_terms(&loaded.problem, traj.stages()).total();
+    let j = plan::model::cost::cost_terms(&loaded.problem, traj.stages::<2>()).total();
     assert!((j - cost).abs() < 1e-9 * cost, "CSV cost {j} vs summary {cost}");
 
     // The human summary names the chosen start.

@@ -16,7 +16,7 @@ use plan::io::output::{self, OutputError};
 use plan::io::spatial::{
     SPATIAL_CSV_HEADER, SpatialStartJson, SpatialSummary, spatial_dense_rows, spatial_rows, write_spatial_rows,
 };
-use plan::model::spatial::SpatialProblem;
+use plan::model::trajectory::state_index;
 use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
@@ -78,11 +78,10 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         deadline.map(|d| d.saturating_duration_since(Instant::now())),
     );
     let goal_reached = |z: &[f64]| {
-        let x = SpatialProblem::<3>::state_index(problem.steps);
+        let x = state_index::<3>(problem.steps);
         let error =
             |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
-        error(0, &problem.goal_position) <= goal_tolerance
-            && error(3, &problem.goal_velocity) <= goal_velocity_tolerance
+        error(0, &problem.goal[0]) <= goal_tolerance && error(3, &problem.goal[1]) <= goal_velocity_tolerance
     };
     let plan = plan_spatial(&problem, strategy, goal_reached, &options, Some(interrupt.flag()), deadline)?;
     if interrupt.received().is_some() {

@@ -16,8 +16,9 @@ use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
 use crate::model::kinematics::{DIM, position_of, velocity_of};
-use crate::model::spatial::SpatialProblem;
+use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
+use crate::model::trajectory::{control_index, state_index};
 
 /// Coefficients per axis and piece (degree 7 polynomials).
 pub const COEFFICIENTS: usize = 8;
@@ -77,7 +78,7 @@ pub struct Piece<const D: usize> {
 
 /// The pieces of a 2D trajectory, one per interval.
 pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
-    let z = trajectory.stages();
+    let z = trajectory.stages::<2>();
     (0..trajectory.steps).map(move |k| {
         let x = z.state(k);
         Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
@@ -85,10 +86,10 @@ pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>
 }
 
 /// The pieces of a 3D plan's variables z (states rolled out from the start), one per interval.
-pub fn spatial_pieces<'a>(problem: &SpatialProblem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
+pub fn spatial_pieces<'a>(problem: &Problem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
     let axes = |at: usize| -> [f64; 3] { std::array::from_fn(|i| z[at + i]) };
     (0..problem.steps).map(move |k| {
-        let (x, u) = (SpatialProblem::<3>::state_index(k), SpatialProblem::<3>::control_index(k));
+        let (x, u) = (state_index::<3>(k), control_index::<3>(k));
         Piece { position: axes(x), velocity: axes(x + 3), accel: axes(u) }
     })
 }
@@ -189,7 +190,7 @@ mod tests {
     #[test]
     fn a_piece_is_the_intervals_motion() {
         // One step: x_0 = (1, 2, 3, 4), u_0 = (−2, 6); x_1 is not used by the piece.
-        let mut z = vec![0.0; variable_count(1)];
+        let mut z = vec![0.0; variable_count::<2>(1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
         let e: Export = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();

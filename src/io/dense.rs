@@ -43,7 +43,7 @@ pub enum DenseError {
 /// control.
 pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
     let n = trajectory.steps;
-    let stages = trajectory.stages();
+    let stages = trajectory.stages::<2>();
     let Some((k, tau)) = interval_at(n, trajectory.dt, t) else {
         return (stages.state(n), None);
     };
@@ -133,15 +133,15 @@ mod tests {
     /// A dynamically consistent trajectory (knots from the exact step) with varied controls.
     fn rollout(steps: usize, dt: f64) -> Trajectory {
         let dynamics = Dynamics::new(dt);
-        let mut z = Vec::with_capacity(variable_count(steps));
-        let mut x = [0.5, -1.0, 2.0, -0.5];
+        let mut z = Vec::with_capacity(variable_count::<2>(steps));
+        let mut x = [[0.5, -1.0], [2.0, -0.5]];
         for k in 0..steps {
             let u = [3.0 * (0.7 * k as f64).sin(), -2.0 + 0.3 * k as f64];
-            z.extend_from_slice(&x);
+            z.extend_from_slice(x.as_flattened());
             z.extend_from_slice(&u);
             x = dynamics.step(&x, &u);
         }
-        z.extend_from_slice(&x);
+        z.extend_from_slice(x.as_flattened());
         Trajectory { steps, dt, z }
     }
 
@@ -159,12 +159,12 @@ mod tests {
         let traj = rollout(20, 0.25);
         let rows = dense_rows(&traj, 0.05).unwrap();
         assert_eq!(rows.len(), 101);
-        let stages = traj.stages();
+        let stages = traj.stages::<2>();
         for k in 0..=traj.steps {
             let row = &rows[5 * k];
             assert!((get(row, 1) - traj.time(k)).abs() < 1e-12);
             let x = stages.state(k);
-            for (a, b) in state_of(row).iter().zip(x) {
+            for (a, b) in state_of(row).iter().zip(x.as_flattened()) {
                 assert!((a - b).abs() <= 1e-12, "knot {k}: {a} vs {b}");
             }
             if k < traj.steps {
@@ -178,8 +178,8 @@ mod tests {
         }
         let rows = dense_rows(&perturbed, 0.05).unwrap();
         for k in 0..=perturbed.steps {
-            let x = perturbed.stages().state(k);
-            for (a, b) in state_of(&rows[5 * k]).iter().zip(x) {
+            let x = perturbed.stages::<2>().state(k);
+            for (a, b) in state_of(&rows[5 * k]).iter().zip(x.as_flattened()) {
                 assert!((a - b).abs() <= 1e-12, "perturbed knot {k}: {a} vs {b}");
             }
         }
@@ -188,17 +188,17 @@ mod tests {
     #[test]
     fn a_sample_strictly_before_a_knot_keeps_the_control_in_force() {
         let traj = rollout(4, 0.25);
-        let stages = traj.stages();
+        let stages = traj.stages::<2>();
         for k in 1..traj.steps {
             let knot = traj.time(k);
             for t in [knot - 1e-10, knot - 1e-9 * 0.25, knot * (1.0 - 1e-12)] {
                 let (x, u) = sample(&traj, t);
                 assert_eq!(u, Some(stages.control(k - 1)), "t = {t:e} before t_{k} = {knot}");
                 // Evaluated from knot k − 1: the exact motion of u_{k−1} up to t.
-                let [px, _, vx, _] = stages.state(k - 1);
+                let [[px, _], [vx, _]] = stages.state(k - 1);
                 let tau = t - traj.time(k - 1);
                 let expected = px + tau * (vx + 0.5 * stages.control(k - 1)[0] * tau);
-                assert!((x[0] - expected).abs() <= 1e-12, "t = {t:e}: {} vs {expected}", x[0]);
+                assert!((x[0][0] - expected).abs() <= 1e-12, "t = {t:e}: {} vs {expected}", x[0][0]);
             }
             // Rounding of a knot (one ulp either side, i·sample_dt products) snaps to it.
             for t in
@@ -213,13 +213,13 @@ mod tests {
     fn samples_follow_the_exact_dynamics_between_knots() {
         let traj = rollout(12, 0.4);
         let rows = dense_rows(&traj, 0.013).unwrap();
-        let stages = traj.stages();
+        let stages = traj.stages::<2>();
         for row in &rows[..rows.len() - 1] {
             let t = get(row, 1);
             let k = ((t / traj.dt).floor() as usize).min(traj.steps - 1);
             let tau = t - traj.time(k);
             let expected = Dynamics::new(tau).step(&stages.state(k), &stages.control(k));
-            for (a, b) in state_of(row).iter().zip(expected) {
+            for (a, b) in state_of(row).iter().zip(expected.as_flattened()) {
                 assert!((a - b).abs() <= 1e-12, "t = {t}: {a} vs {b}");
             }
             assert_eq!([get(row, 6), get(row, 7)], stages.control(k), "t = {t}");
@@ -231,7 +231,7 @@ mod tests {
         let traj = rollout(16, 0.25);
         let h = 1e-3;
         let rows = dense_rows(&traj, h).unwrap();
-        let max_accel = (0..traj.steps).flat_map(|k| traj.stages().control(k)).fold(0.0f64, |m, a| m.max(a.abs()));
+        let max_accel = (0..traj.steps).flat_map(|k| traj.stages::<2>().control(k)).fold(0.0f64, |m, a| m.max(a.abs()));
         for w in rows.windows(2) {
             let (a, b) = (state_of(&w[0]), state_of(&w[1]));
             let step = get(&w[1], 1) - get(&w[0], 1);
@@ -254,7 +254,7 @@ mod tests {
             let rows = dense_rows(&traj, sample_dt).unwrap();
             let last = rows.last().unwrap();
             assert_eq!(get(last, 1), 5.0, "sample_dt {sample_dt}");
-            assert_eq!(state_of(last), traj.stages().state(20));
+            assert_eq!(&state_of(last)[..], traj.stages::<2>().state(20).as_flattened());
             assert_eq!((last[6], last[7]), (None, None));
             assert_eq!(get(last, 0), (rows.len() - 1) as f64);
             // Strictly increasing times, none after T, exactly one row at T.

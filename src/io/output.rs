@@ -35,8 +35,8 @@ pub fn row(k: usize, t: f64, x: State, u: Option<Control>) -> Row {
     let mut row = [None; CSV_COLUMNS];
     row[0] = Some(k as f64);
     row[1] = Some(t);
-    for (cell, value) in row[STATE_COLUMN..CONTROL_COLUMN].iter_mut().zip(x) {
-        *cell = Some(value);
+    for (cell, value) in row[STATE_COLUMN..CONTROL_COLUMN].iter_mut().zip(x.as_flattened()) {
+        *cell = Some(*value);
     }
     if let Some(u) = u {
         for (cell, value) in row[CONTROL_COLUMN..].iter_mut().zip(u) {
@@ -48,7 +48,7 @@ pub fn row(k: usize, t: f64, x: State, u: Option<Control>) -> Row {
 
 /// The trajectory as CSV rows: row k holds x_k and the control applied on [t_k, t_{k+1}).
 pub fn csv_rows(trajectory: &Trajectory) -> Vec<Row> {
-    let z = trajectory.stages();
+    let z = trajectory.stages::<2>();
     (0..=trajectory.steps)
         .map(|k| row(k, trajectory.time(k), z.state(k), (k < trajectory.steps).then(|| z.control(k))))
         .collect()

@@ -103,7 +103,7 @@ pub(crate) fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f
             points.push((p[0], p[1]));
         }
     }
-    let p = trajectory.stages().position(trajectory.steps);
+    let p = trajectory.stages::<2>().position(trajectory.steps);
     points.push((p[0], p[1]));
     points
 }
@@ -259,7 +259,7 @@ pub fn render_svg(
     }
     let view = plane_view(problem, trajectory, closest.as_ref(), routes);
     let title = title(
-        cost_terms(problem, trajectory.stages()).total(),
+        cost_terms(problem, trajectory.stages::<2>()).total(),
         closest.map(|c| c.distance),
         trajectory.terminal_position_error(&problem.goal),
     );
@@ -378,7 +378,7 @@ fn plane_view(
     clearance: Option<&ObstacleClearance>,
     routes: Option<&RouteSearch>,
 ) -> View {
-    let stages = trajectory.stages();
+    let stages = trajectory.stages::<2>();
     let footprint = |r: &crate::model::clearance::Rect| (r.min, r.max);
     let closest = clearance.map(|c| {
         let p = c.position;
@@ -393,7 +393,7 @@ fn plane_view(
             label_up: false,
         }
     });
-    let (start, goal) = ([problem.start[0], problem.start[1]], [problem.goal[0], problem.goal[1]]);
+    let (start, goal) = (problem.start[0], problem.goal[0]);
     let routes = routes.map(|search| RouteLayer {
         grown: grown_obstacles(&problem.obstacles, start, goal, search.margin).iter().map(footprint).collect(),
         routes: search.routes.iter().map(|r| r.waypoints.iter().map(|w| (w[0], w[1])).collect()).collect(),
@@ -648,7 +648,7 @@ fn draw_controls<DB: DrawingBackend>(
     problem: &Problem,
     trajectory: &Trajectory,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let stages = trajectory.stages();
+    let stages = trajectory.stages::<2>();
     let n = trajectory.steps;
     let horizon = trajectory.time(n).max(f64::MIN_POSITIVE);
     let [bx, by] = problem.max_accel;
@@ -698,16 +698,16 @@ mod tests {
     /// A straight-ish trajectory from the seed start towards the goal, bang-bang controls.
     fn rollout(problem: &Problem) -> Trajectory {
         let dynamics = Dynamics::new(problem.dt);
-        let mut z = Vec::with_capacity(variable_count(problem.steps));
+        let mut z = Vec::with_capacity(variable_count::<2>(problem.steps));
         let mut x = problem.start;
         for k in 0..problem.steps {
             let s = if 2 * k < problem.steps { 1.0 } else { -1.0 };
             let u = [s * 3.0, s * 2.4];
-            z.extend_from_slice(&x);
+            z.extend_from_slice(x.as_flattened());
             z.extend_from_slice(&u);
             x = dynamics.step(&x, &u);
         }
-        z.extend_from_slice(&x);
+        z.extend_from_slice(x.as_flattened());
         Trajectory { steps: problem.steps, dt: problem.dt, z }
     }
 
@@ -805,7 +805,7 @@ mod tests {
         let pts = path_points(&traj, PATH_SAMPLES_PER_SEGMENT);
         assert_eq!(pts.len(), traj.steps * PATH_SAMPLES_PER_SEGMENT + 1);
         for k in 0..=traj.steps {
-            let p = traj.stages().position(k);
+            let p = traj.stages::<2>().position(k);
             let q = pts[k * PATH_SAMPLES_PER_SEGMENT];
             assert!((p[0] - q.0).abs() < 1e-12 && (p[1] - q.1).abs() < 1e-12, "knot {k}");
         }

@@ -13,7 +13,8 @@ use crate::io::json::{lossy_path, number, numbers};
 use crate::io::output::format_float;
 use crate::io::summary::{LimitReports, RouteGeometry, RouteJson, RouteOutcome, RouteSearchJson, routes_json};
 use crate::model::limits::limit_reports_of;
-use crate::model::spatial::SpatialProblem;
+use crate::model::problem::Problem;
+use crate::model::trajectory::{control_index, state_index, variable_count};
 use crate::solver::ipopt::IPOPT_VERSION;
 use crate::strategy::spatial::SpatialPlan;
 
@@ -39,11 +40,11 @@ fn spatial_row(k: usize, t: f64, p: &[f64], v: &[f64], u: Option<&[f64]>) -> Spa
 
 /// z as the rows of the 3D trajectory CSV: row k holds t_k = k·dt, x_k and the control applied
 /// on [t_k, t_{k+1}) (empty on the last row).
-pub fn spatial_rows(problem: &SpatialProblem<3>, z: &[f64]) -> Vec<SpatialRow> {
+pub fn spatial_rows(problem: &Problem<3>, z: &[f64]) -> Vec<SpatialRow> {
     (0..=problem.steps)
         .map(|k| {
-            let x = SpatialProblem::<3>::state_index(k);
-            let u = SpatialProblem::<3>::control_index(k);
+            let x = state_index::<3>(k);
+            let u = control_index::<3>(k);
             let control = (k < problem.steps).then(|| &z[u..u + 3]);
             spatial_row(k, k as f64 * problem.dt, &z[x..x + 3], &z[x + 3..x + 6], control)
         })
@@ -55,7 +56,7 @@ pub fn spatial_rows(problem: &SpatialProblem<3>, z: &[f64]) -> Vec<SpatialRow> {
 /// state at t and the control in force on the interval holding t, the row at T x_N with empty
 /// controls.
 pub fn spatial_dense_rows(
-    problem: &SpatialProblem<3>,
+    problem: &Problem<3>,
     z: &[f64],
     sample_dt: f64,
 ) -> Result<Vec<SpatialRow>, crate::io::dense::DenseError> {
@@ -68,11 +69,11 @@ pub fn spatial_dense_rows(
             match crate::io::dense::interval_at(n, problem.dt, t) {
                 Some((k, tau)) => {
                     let (p, v) = problem.motion_at(z, k, tau);
-                    let u = SpatialProblem::<3>::control_index(k);
+                    let u = control_index::<3>(k);
                     spatial_row(i, t, &p, &v, Some(&z[u..u + 3]))
                 }
                 None => {
-                    let x = SpatialProblem::<3>::state_index(n);
+                    let x = state_index::<3>(n);
                     spatial_row(i, t, &z[x..x + 3], &z[x + 3..x + 6], None)
                 }
             }
@@ -105,7 +106,7 @@ pub fn read_spatial_trajectory(path: &std::path::Path, steps: usize, dt: f64) ->
             SPATIAL_CSV_HEADER.join(",")
         ));
     }
-    let mut z = vec![0.0; SpatialProblem::<3>::STAGE * steps + 6];
+    let mut z = vec![0.0; variable_count::<3>(steps)];
     let mut rows = 0;
     for (k, record) in reader.records().enumerate() {
         let record = record.map_err(|e| format!("{shown}: {e}"))?;
@@ -135,13 +136,13 @@ pub fn read_spatial_trajectory(path: &std::path::Path, steps: usize, dt: f64) ->
             ));
         }
         for c in 0..6 {
-            z[SpatialProblem::<3>::state_index(k) + c] = cell(2 + c)?.ok_or_else(|| {
+            z[state_index::<3>(k) + c] = cell(2 + c)?.ok_or_else(|| {
                 format!("{shown}, line {line} (k = {k}): column {} is empty", SPATIAL_CSV_HEADER[2 + c])
             })?;
         }
         if k < steps {
             for c in 0..3 {
-                z[SpatialProblem::<3>::control_index(k) + c] = cell(8 + c)?.ok_or_else(|| {
+                z[control_index::<3>(k) + c] = cell(8 + c)?.ok_or_else(|| {
                     format!(
                         "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
                         SPATIAL_CSV_HEADER[8 + c]
@@ -204,7 +205,7 @@ pub struct SpatialSummary {
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
     /// Smallest signed distance of the exact continuous path to an obstacle (m), reached at
-    /// `path_clearance_time` (`model::spatial::SpatialProblem::exact_path_clearance`).
+    /// `path_clearance_time` (`Problem::exact_path_clearance`).
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
     #[serde(serialize_with = "number")]
@@ -238,7 +239,7 @@ impl SpatialSummary {
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         config: std::path::PathBuf,
-        problem: &SpatialProblem<3>,
+        problem: &Problem<3>,
         goal_tolerances: (f64, f64),
         z: &[f64],
         status: &'static str,
@@ -247,14 +248,14 @@ impl SpatialSummary {
         solve_seconds: f64,
     ) -> SpatialSummary {
         let n = problem.steps;
-        let x = SpatialProblem::<3>::state_index(n);
+        let x = state_index::<3>(n);
         let error =
             |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
-        let terminal_position_error = error(0, &problem.goal_position);
-        let terminal_velocity_error = error(3, &problem.goal_velocity);
+        let terminal_position_error = error(0, &problem.goal[0]);
+        let terminal_velocity_error = error(3, &problem.goal[1]);
         let knot_clearance = (0..=n)
             .filter_map(|k| {
-                let s = SpatialProblem::<3>::state_index(k);
+                let s = state_index::<3>(k);
                 problem.knot_distance([z[s], z[s + 1], z[s + 2]])
             })
             .fold(f64::INFINITY, f64::min);
@@ -267,8 +268,8 @@ impl SpatialSummary {
             &problem.limits,
             n,
             problem.dt,
-            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::state_index(k) + 3 + i]),
-            |k| std::array::from_fn(|i| z[SpatialProblem::<3>::control_index(k) + i]),
+            |k| std::array::from_fn(|i| z[state_index::<3>(k) + 3 + i]),
+            |k| std::array::from_fn(|i| z[control_index::<3>(k) + i]),
         ));
         SpatialSummary {
             schema_version: 1,

@@ -52,48 +52,13 @@
 //! The method is planar (four edge lines, four corners): [`Point`] names a position of the
 //! plane, but the algorithm itself is written for `DIM` = 2.
 
-use crate::model::kinematics::{Control, Point, Vector, position_after};
+use crate::model::aabb::Aabb;
+pub use crate::model::aabb::Segment;
+use crate::model::kinematics::{Point, Vector};
 
-/// Axis-aligned rectangle `[min[0], max[0]] x [min[1], max[1]]`; requires `min < max` per axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rect {
-    pub min: Point,
-    pub max: Point,
-}
-
-impl Rect {
-    /// The centre, (min + max)/2 per axis.
-    pub fn centre(&self) -> Point {
-        std::array::from_fn(|i| 0.5 * (self.min[i] + self.max[i]))
-    }
-
-    /// The rectangle grown by `by` on every side (shrunk for a negative `by`).
-    pub fn grown(&self, by: f64) -> Rect {
-        Rect { min: [self.min[0] - by, self.min[1] - by], max: [self.max[0] + by, self.max[1] + by] }
-    }
-
-    /// Half the extent per axis, (max − min)/2.
-    pub(crate) fn half_extent(&self) -> Vector {
-        std::array::from_fn(|i| 0.5 * (self.max[i] - self.min[i]))
-    }
-}
-
-/// Constant-acceleration path piece: `p(tau) = p0 + v0*tau + accel*tau^2/2` for
-/// `tau in [0, duration]`. A non-positive or NaN duration is treated as 0 (a single point).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Segment {
-    pub p0: Point,
-    pub v0: Vector,
-    pub accel: Control,
-    pub duration: f64,
-}
-
-impl Segment {
-    /// Position at local time `tau` (not clamped to `[0, duration]`).
-    pub fn position(&self, tau: f64) -> Point {
-        position_after(self.p0, self.v0, self.accel, tau)
-    }
-}
+/// Axis-aligned rectangle `[min[0], max[0]] x [min[1], max[1]]`; requires `min < max` per axis:
+/// the box of the plane.
+pub type Rect = Aabb<2>;
 
 /// Signed distance of a point to a rectangle (negative inside = minus penetration depth).
 ///

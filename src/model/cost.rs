@@ -2,24 +2,19 @@
 //! the softplus obstacle penalty.
 //!
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
-//! P_o(p) = σ(px−xmin)·σ(xmax−px)·σ(py−ymin)·σ(ymax−py), σ(z) = ln(1+e^{αz})/α.
+//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i) over the D axes, σ(z) = ln(1+e^{αz})/α; every
+//! function is generic over the dimension D (the plane: 4 softplus factors, space: 6).
 //!
 //! With `weights.scale = "per-second"` the sums become integrals over time: w_u and w_o are
 //! multiplied by dt and w_s divided by it (∫|Δu/dt|² dt over each step is |Δu|²/dt); every
 //! function here reads the weights through [`Weights::on_grid`], so the derivatives follow.
 
-use crate::model::clearance::Rect;
+use crate::model::aabb::Aabb;
 use crate::model::kinematics::{
-    CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY, Vector, basis_position, position_basis, position_of,
-    velocity_of,
+    ORDER, Point, basis_position, link, position_basis, position_of, stage_dim, state_dim, velocity_of,
 };
 use crate::model::problem::{Problem, Weights};
-use crate::model::trajectory::{STAGE_DIM, Stages, control_index, state_index};
-
-/// An interval's local variables (px, py, vx, vy, ax, ay) are p, v and a, `DIM` each, in the
-/// order of [`position_basis`]'s coefficients: local variable `a` is coefficient `a / DIM` of
-/// axis `a % DIM`.
-const _: () = assert!(STAGE_DIM == 3 * DIM && VELOCITY == DIM && POSITION == 0);
+use crate::model::trajectory::{Stages, control_index, state_index};
 
 /// Entries in the lower triangle of an n×n symmetric matrix.
 const fn triangle(n: usize) -> usize {
@@ -49,13 +44,13 @@ pub fn softplus(alpha: f64, z: f64) -> Softplus {
     Softplus { value, slope, curvature }
 }
 
-/// The obstacle penalty P at a point, with its gradient and Hessian in (px, py).
+/// The obstacle penalty P at a point, with its gradient and Hessian in p.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Penalty {
+pub struct Penalty<const D: usize = 2> {
     pub value: f64,
-    pub gradient: Vector,
-    /// Symmetric: [[∂²/∂px², ∂²/∂px∂py], [∂²/∂py∂px, ∂²/∂py²]].
-    pub hessian: [[f64; DIM]; DIM],
+    pub gradient: [f64; D],
+    /// Symmetric: hessian[i][j] = ∂²P/∂p_i∂p_j.
+    pub hessian: [[f64; D]; D],
 }
 
 /// One axis's factor σ(s−lo)·σ(hi−s) with its first two derivatives in s.
@@ -69,14 +64,56 @@ pub(crate) fn axis_factor(alpha: f64, s: f64, lo: f64, hi: f64) -> (f64, f64, f6
     (value, d1, d2)
 }
 
-/// P(p) = X(px)·Y(py) for one rectangle, with exact first and second derivatives (written out
-/// for the plane, `DIM` = 2).
+/// P(p) = Π_i F_i(p_i), F_i(s) = σ(s − min_i)·σ(max_i − s), for one box, with exact
+/// derivatives: ∂_i P = F_i' Π_{j≠i} F_j, ∂_ii P = F_i'' Π_{j≠i} F_j, ∂_ij P = F_i' F_j' Π_{k≠i,j} F_k.
+/// The products run in axis order from 1.0, so in the plane this is X·Y, (X'·Y, X·Y'),
+/// [[X''·Y, X'·Y'], [X'·Y', X·Y'']] bit for bit.
 #[inline]
-pub fn penalty(alpha: f64, rect: &Rect, p: Point) -> Penalty {
-    let (x, dx, ddx) = axis_factor(alpha, p[0], rect.min[0], rect.max[0]);
-    let (y, dy, ddy) = axis_factor(alpha, p[1], rect.min[1], rect.max[1]);
-    let cross = dx * dy;
-    Penalty { value: x * y, gradient: [dx * y, x * dy], hessian: [[ddx * y, cross], [cross, x * ddy]] }
+pub fn penalty<const D: usize>(alpha: f64, b: &Aabb<D>, p: Point<D>) -> Penalty<D> {
+    // Plain index loops (no closures or iterator adapters): this runs for every obstacle at
+    // every sample of every evaluation, also in the unoptimised test builds.
+    let mut f = [(0.0, 0.0, 0.0); D];
+    let mut value = 1.0;
+    for i in 0..D {
+        f[i] = axis_factor(alpha, p[i], b.min[i], b.max[i]);
+        value *= f[i].0;
+    }
+    let mut out = Penalty { value, gradient: [0.0; D], hessian: [[0.0; D]; D] };
+    for i in 0..D {
+        let mut others = 1.0;
+        for k in 0..D {
+            if k != i {
+                others *= f[k].0;
+            }
+        }
+        out.gradient[i] = f[i].1 * others;
+        out.hessian[i][i] = f[i].2 * others;
+        for j in 0..i {
+            let mut rest = 1.0;
+            for k in 0..D {
+                if k != i && k != j {
+                    rest *= f[k].0;
+                }
+            }
+            let h = f[i].1 * f[j].1 * rest;
+            out.hessian[i][j] = h;
+            out.hessian[j][i] = h;
+        }
+    }
+    out
+}
+
+/// J of `problem` at the stage vector `z` (`cost_terms`, summed), and the length of that vector.
+impl<const D: usize> Problem<D> {
+    /// Number of variables of this problem's stage vector, `variable_count::<D>(steps)`.
+    pub fn variables(&self) -> usize {
+        crate::model::trajectory::variable_count::<D>(self.steps)
+    }
+
+    /// J at the stage vector `z`.
+    pub fn cost(&self, z: &[f64]) -> f64 {
+        cost_terms(self, Stages::<D>::new(self.steps, z)).total()
+    }
 }
 
 /// The four weighted terms of J.
@@ -97,7 +134,7 @@ impl CostTerms {
 
 /// The weights the sums over the grid are multiplied by (`weights.scale` applied).
 #[inline]
-fn grid_weights(problem: &Problem) -> Weights {
+fn grid_weights<const D: usize>(problem: &Problem<D>) -> Weights {
     problem.weights.on_grid(problem.dt)
 }
 
@@ -108,14 +145,14 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
 
 /// Sum of every obstacle's penalty at point p (unweighted).
 #[inline]
-fn penalty_sum(problem: &Problem, p: Point) -> Penalty {
-    let mut total = Penalty { value: 0.0, gradient: [0.0; DIM], hessian: [[0.0; DIM]; DIM] };
+fn penalty_sum<const D: usize>(problem: &Problem<D>, p: Point<D>) -> Penalty<D> {
+    let mut total = Penalty { value: 0.0, gradient: [0.0; D], hessian: [[0.0; D]; D] };
     for rect in &problem.obstacles {
         let one = penalty(problem.alpha, rect, p);
         total.value += one.value;
-        for i in 0..DIM {
+        for i in 0..D {
             total.gradient[i] += one.gradient[i];
-            for j in 0..DIM {
+            for j in 0..D {
                 total.hessian[i][j] += one.hessian[i][j];
             }
         }
@@ -128,34 +165,33 @@ fn penalty_sum(problem: &Problem, p: Point) -> Penalty {
 /// With S = `samples_per_step`, interval k contributes samples at τ_j = j·dt/S, j = 1..S: the
 /// last is the knot p_{k+1} itself (the seed's term when S = 1); the others are the exact
 /// position p_k + v_k τ + ½ u_k τ² between knots, linear in interval k's own variables
-/// (px_k, py_k, vx_k, vy_k, ax_k, ay_k) with the coefficients of [`position_basis`]. Every
-/// sample has weight w_o/S.
+/// (p_k, v_k, u_k) with the coefficients of [`position_basis`]. Every sample has weight w_o/S.
 #[inline]
-fn sample_coefficients(dt: f64, samples: usize, j: usize) -> [f64; 3] {
+fn sample_coefficients(dt: f64, samples: usize, j: usize) -> [f64; ORDER + 1] {
     position_basis(j as f64 * dt / samples as f64)
 }
 
 /// Position of an in-between sample from interval k's variables.
 #[inline]
-fn sample_position(z: &Stages<'_>, k: usize, c: &[f64; 3]) -> Point {
+fn sample_position<const D: usize>(z: &Stages<'_, D>, k: usize, c: &[f64; ORDER + 1]) -> Point<D> {
     let x = z.state(k);
     basis_position(c, position_of(&x), velocity_of(&x), z.control(k))
 }
 
 /// Evaluates the four cost terms at a stage vector.
-pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
+pub fn cost_terms<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>) -> CostTerms {
     let n = z.steps();
     let w = &grid_weights(problem);
     let control: f64 = (0..n).map(|k| squared_norm(z.control(k))).sum();
     let smoothness: f64 = (1..n)
         .map(|k| {
             let (a, b) = (z.control(k), z.control(k - 1));
-            squared_norm::<CONTROL_DIM>(std::array::from_fn(|c| a[c] - b[c]))
+            squared_norm::<D>(std::array::from_fn(|c| a[c] - b[c]))
         })
         .sum();
     let x_n = z.state(n);
-    let g = &problem.goal;
-    let terminal = squared_norm::<STATE_DIM>(std::array::from_fn(|c| x_n[c] - g[c]));
+    let (x_n, g) = (x_n.as_flattened(), problem.goal.as_flattened());
+    let terminal: f64 = x_n.iter().zip(g).map(|(x, g)| (x - g) * (x - g)).sum();
     let mut obstacle = 0.0;
     if !problem.obstacles.is_empty() {
         obstacle = (1..=n).map(|k| penalty_sum(problem, z.position(k)).value).sum();
@@ -178,20 +214,20 @@ pub fn cost_terms(problem: &Problem, z: Stages<'_>) -> CostTerms {
 }
 
 /// Writes ∇J at `z` into `grad` (every entry is overwritten).
-pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
+pub fn gradient<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>, grad: &mut [f64]) {
     let n = z.steps();
     let w = &grid_weights(problem);
     grad.fill(0.0);
     for k in 0..n {
         let u = z.control(k);
-        let i = control_index(k);
-        for c in 0..CONTROL_DIM {
+        let i = control_index::<D>(k);
+        for c in 0..D {
             grad[i + c] += 2.0 * w.control * u[c];
         }
         if k + 1 < n {
             let next = z.control(k + 1);
-            let j = control_index(k + 1);
-            for c in 0..CONTROL_DIM {
+            let j = control_index::<D>(k + 1);
+            for c in 0..D {
                 let d = 2.0 * w.smoothness * (next[c] - u[c]);
                 grad[j + c] += d;
                 grad[i + c] -= d;
@@ -199,17 +235,18 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
         }
     }
     let x_n = z.state(n);
-    let i = state_index(n);
-    for c in 0..STATE_DIM {
-        grad[i + c] += 2.0 * w.terminal * (x_n[c] - problem.goal[c]);
+    let (x_n, goal) = (x_n.as_flattened(), problem.goal.as_flattened());
+    let i = state_index::<D>(n);
+    for c in 0..state_dim(D) {
+        grad[i + c] += 2.0 * w.terminal * (x_n[c] - goal[c]);
     }
     if !problem.obstacles.is_empty() {
         let s = problem.samples_per_step;
         let wo = w.obstacle / s as f64;
         for k in 1..=n {
             let p = penalty_sum(problem, z.position(k));
-            let i = state_index(k) + POSITION;
-            for c in 0..DIM {
+            let i = state_index::<D>(k) + link(D, 0);
+            for c in 0..D {
                 grad[i + c] += wo * p.gradient[c];
             }
         }
@@ -217,10 +254,10 @@ pub fn gradient(problem: &Problem, z: Stages<'_>, grad: &mut [f64]) {
             let c = sample_coefficients(problem.dt, s, j);
             for k in 0..n {
                 let p = penalty_sum(problem, sample_position(&z, k, &c));
-                let i = state_index(k);
-                // Local variables (px, py, vx, vy, ax, ay) of interval k are contiguous.
-                for a in 0..STAGE_DIM {
-                    grad[i + a] += wo * c[a / DIM] * p.gradient[a % DIM];
+                let i = state_index::<D>(k);
+                // Local variables (p, v, u) of interval k are contiguous.
+                for a in 0..stage_dim(D) {
+                    grad[i + a] += wo * c[a / D] * p.gradient[a % D];
                 }
             }
         }
@@ -232,31 +269,35 @@ const fn packed(a: usize, b: usize) -> usize {
     triangle(a) + b
 }
 
-/// The sparsity pattern of ∇²J (lower triangle, row ≥ column) and where each term's entries go.
-/// The constraints are linear, so this is also the pattern of the Lagrangian's Hessian.
+/// The sparsity pattern of ∇²J (lower triangle, row ≥ column) and where each term's entries go,
+/// for a problem in `dim` dimensions. The constraints are linear, so this is also the pattern
+/// of the Lagrangian's Hessian.
 ///
-/// Entries, for N steps (7N in all with S = 1):
-/// - k = 1..N: (px_k,px_k), (py_k,px_k), (py_k,py_k) — knot penalty, plus terminal at k = N;
-/// - (vx_N,vx_N), (vy_N,vy_N) — terminal;
-/// - k = 0..N−1: (ax_k,ax_k), (ay_k,ay_k) — control and smoothness;
-/// - k = 1..N−1: (ax_k,ax_{k−1}), (ay_k,ay_{k−1}) — smoothness coupling;
-/// - with S > 1, the rest of each interval's 6×6 lower triangle — in-between penalty samples.
+/// Entries, for N steps (7N in all in the plane with S = 1, 12N in space):
+/// - k = 1..N: the packed position block of p_k — knot penalty, plus terminal at k = N;
+/// - the diagonal of x_N's other links (v_N) — terminal;
+/// - k = 0..N−1: u_k's diagonal — control and smoothness;
+/// - k = 1..N−1: (u_k,i, u_{k−1},i) — smoothness coupling;
+/// - with S > 1, the rest of each interval's stage-block lower triangle — in-between samples.
 #[derive(Debug, Clone)]
 pub struct HessianLayout {
     pub rows: Vec<i32>,
     pub cols: Vec<i32>,
-    /// Slots of the packed position block (px_k,px_k), (py_k,px_k), (py_k,py_k), index k − 1.
-    knot: Vec<[usize; triangle(DIM)]>,
-    terminal_velocity: [usize; DIM],
-    control_diagonal: Vec<[usize; CONTROL_DIM]>,
-    /// Slots of (ax_k,ax_{k−1}), (ay_k,ay_{k−1}), index k − 1.
-    smoothness: Vec<[usize; CONTROL_DIM]>,
-    /// Per interval k, the slot of each packed `STAGE_DIM`² lower-triangle entry; empty when S = 1.
-    interval: Vec<[usize; triangle(STAGE_DIM)]>,
+    dim: usize,
+    /// Slots of the packed position block of p_k, `triangle(dim)` per knot, knot k at k − 1.
+    knot: Vec<usize>,
+    /// Slots of the diagonal of x_N's links after the position.
+    terminal_velocity: Vec<usize>,
+    /// Slots of u_k's diagonal, `dim` per step.
+    control_diagonal: Vec<usize>,
+    /// Slots of (u_k,i, u_{k−1},i), `dim` per step k = 1..N−1, at k − 1.
+    smoothness: Vec<usize>,
+    /// Per interval k, the slot of each packed stage-block lower-triangle entry; empty when S = 1.
+    interval: Vec<usize>,
 }
 
 impl HessianLayout {
-    pub fn new(steps: usize, samples_per_step: usize) -> HessianLayout {
+    pub fn new<const D: usize>(steps: usize, samples_per_step: usize) -> HessianLayout {
         let mut rows = Vec::new();
         let mut cols = Vec::new();
         let mut slots = std::collections::HashMap::new();
@@ -269,49 +310,39 @@ impl HessianLayout {
             })
         };
         // The order of the `slot` calls is the order of the pattern Ipopt sees: keep it.
-        let knot = (1..=steps)
-            .map(|k| {
-                let i = state_index(k) + POSITION;
-                let mut block = [0; triangle(DIM)];
-                for a in 0..DIM {
+        let mut knot = Vec::with_capacity(triangle(D) * steps);
+        for k in 1..=steps {
+            let i = state_index::<D>(k) + link(D, 0);
+            for a in 0..D {
+                for b in 0..=a {
+                    knot.push(slot(i + a, i + b));
+                }
+            }
+        }
+        let i = state_index::<D>(steps) + link(D, 1);
+        let terminal_velocity = (0..state_dim(D) - D).map(|c| slot(i + c, i + c)).collect();
+        let mut control_diagonal = Vec::with_capacity(D * steps);
+        for k in 0..steps {
+            let i = control_index::<D>(k);
+            control_diagonal.extend((0..D).map(|c| slot(i + c, i + c)));
+        }
+        let mut smoothness = Vec::new();
+        for k in 1..steps {
+            let (i, j) = (control_index::<D>(k), control_index::<D>(k - 1));
+            smoothness.extend((0..D).map(|c| slot(i + c, j + c)));
+        }
+        let mut interval = Vec::new();
+        if samples_per_step > 1 {
+            for k in 0..steps {
+                let base = state_index::<D>(k);
+                for a in 0..stage_dim(D) {
                     for b in 0..=a {
-                        block[packed(a, b)] = slot(i + a, i + b);
+                        interval.push(slot(base + a, base + b));
                     }
                 }
-                block
-            })
-            .collect();
-        let i = state_index(steps) + VELOCITY;
-        let terminal_velocity = std::array::from_fn(|c| slot(i + c, i + c));
-        let control_diagonal = (0..steps)
-            .map(|k| {
-                let i = control_index(k);
-                std::array::from_fn(|c| slot(i + c, i + c))
-            })
-            .collect();
-        let smoothness = (1..steps)
-            .map(|k| {
-                let (i, j) = (control_index(k), control_index(k - 1));
-                std::array::from_fn(|c| slot(i + c, j + c))
-            })
-            .collect();
-        let interval = if samples_per_step > 1 {
-            (0..steps)
-                .map(|k| {
-                    let base = state_index(k);
-                    let mut block = [0; triangle(STAGE_DIM)];
-                    for a in 0..STAGE_DIM {
-                        for b in 0..=a {
-                            block[packed(a, b)] = slot(base + a, base + b);
-                        }
-                    }
-                    block
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        HessianLayout { rows, cols, knot, terminal_velocity, control_diagonal, smoothness, interval }
+            }
+        }
+        HessianLayout { rows, cols, dim: D, knot, terminal_velocity, control_diagonal, smoothness, interval }
     }
 
     pub(crate) fn nonzeros(&self) -> usize {
@@ -320,7 +351,14 @@ impl HessianLayout {
 }
 
 /// Writes `scale`·∇²J at `z` into `values`, in the order of `layout`.
-pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, scale: f64, values: &mut [f64]) {
+pub fn hessian_values<const D: usize>(
+    problem: &Problem<D>,
+    layout: &HessianLayout,
+    z: Stages<'_, D>,
+    scale: f64,
+    values: &mut [f64],
+) {
+    assert_eq!(layout.dim, D, "a Hessian layout of the problem's dimension");
     let n = z.steps();
     let w = &grid_weights(problem);
     let s = problem.samples_per_step;
@@ -329,17 +367,17 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
     let wo = w.obstacle / s as f64 * scale;
     let has_obstacles = !problem.obstacles.is_empty();
     for k in 1..=n {
-        let slots = layout.knot[k - 1];
+        let slots = &layout.knot[triangle(D) * (k - 1)..triangle(D) * k];
         if has_obstacles {
             let h = penalty_sum(problem, z.position(k)).hessian;
-            for a in 0..DIM {
+            for a in 0..D {
                 for b in 0..=a {
                     values[slots[packed(a, b)]] += wo * h[a][b];
                 }
             }
         }
         if k == n {
-            for a in 0..DIM {
+            for a in 0..D {
                 values[slots[packed(a, a)]] += terminal;
             }
         }
@@ -347,7 +385,7 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
     for &slot in &layout.terminal_velocity {
         values[slot] += terminal;
     }
-    for (k, slots) in layout.control_diagonal.iter().enumerate() {
+    for (k, slots) in layout.control_diagonal.chunks(D).enumerate() {
         let neighbours = usize::from(k > 0) + usize::from(k + 1 < n);
         let d = (2.0 * w.control + 2.0 * w.smoothness * neighbours as f64) * scale;
         for &slot in slots {
@@ -355,19 +393,18 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
         }
     }
     let off = -2.0 * w.smoothness * scale;
-    for slots in &layout.smoothness {
-        for &slot in slots {
-            values[slot] += off;
-        }
+    for &slot in &layout.smoothness {
+        values[slot] += off;
     }
-    if has_obstacles {
+    if has_obstacles && s > 1 {
+        let block = triangle(stage_dim(D));
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
-            for (k, block) in layout.interval.iter().enumerate() {
+            for (k, slots) in layout.interval.chunks(block).enumerate() {
                 let h = penalty_sum(problem, sample_position(&z, k, &c)).hessian;
-                for a in 0..STAGE_DIM {
+                for a in 0..stage_dim(D) {
                     for b in 0..=a {
-                        values[block[packed(a, b)]] += wo * c[a / DIM] * c[b / DIM] * h[a % DIM][b % DIM];
+                        values[slots[packed(a, b)]] += wo * c[a / D] * c[b / D] * h[a % D][b % D];
                     }
                 }
             }
@@ -378,6 +415,7 @@ pub fn hessian_values(problem: &Problem, layout: &HessianLayout, z: Stages<'_>, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::clearance::Rect;
     use crate::model::trajectory::variable_count;
 
     /// σ(z) = ln(1 + e^{αz})/α written plainly (no overflow guard: the tests keep αz small).
@@ -395,8 +433,8 @@ mod tests {
         let mut problem = Problem::seed();
         problem.steps = 1;
         problem.dt = 1.0;
-        problem.start = [0.0; 4];
-        problem.goal = [1.0, 1.0, 0.0, 0.0];
+        problem.start = [[0.0; 2]; 2];
+        problem.goal = [[1.0, 1.0], [0.0, 0.0]];
         problem.weights.control = 2.0;
         problem.weights.smoothness = 3.0;
         problem.weights.terminal = 4.0;
@@ -404,7 +442,7 @@ mod tests {
         problem.alpha = 2.0;
         problem.obstacles = vec![Rect { min: [0.0, 0.5], max: [1.0, 1.5] }];
         let z = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.5, 1.0, 1.0, 2.0];
-        assert_eq!(z.len(), variable_count(1));
+        assert_eq!(z.len(), variable_count::<2>(1));
         (problem, z)
     }
 
@@ -462,11 +500,11 @@ mod tests {
     #[test]
     fn hessian_layout_at_s_1_has_7n_entries_and_at_s_2_every_interval_block() {
         for n in 1..6 {
-            assert_eq!(HessianLayout::new(n, 1).nonzeros(), 7 * n, "N = {n}");
+            assert_eq!(HessianLayout::new::<2>(n, 1).nonzeros(), 7 * n, "N = {n}");
             // S > 1: each interval's 21-entry block (stage k's 6 variables; blocks share none),
             // plus what couples or lies outside them: p_N's 3 and v_N's 2 entries and the
             // 2(N − 1) smoothness entries between u_k and u_{k−1}.
-            assert_eq!(HessianLayout::new(n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
+            assert_eq!(HessianLayout::new::<2>(n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
         }
     }
 }

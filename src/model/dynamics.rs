@@ -1,40 +1,74 @@
-//! The double-integrator dynamics: exact discretisation x_{k+1} = A x_k + B u_k for a step dt.
+//! The integrator-chain dynamics in `D` dimensions: the exact zero-order-hold discretisation
+//! x_{k+1} = A x_k + B u_k of p^(ORDER) = u over a step dt (today `ORDER` = 2, the double
+//! integrator p'' = u). The one place the order enters the discrete dynamics: A's entries are
+//! dt^m/m! from each link to the links below it, B's dt^(ORDER−r)/(ORDER−r)! into link r.
+//!
+//! The flat state layout is link-major (p_0..p_{D−1}, v_0..v_{D−1}, …), so A is
+//! (`ORDER`·D)² and B (`ORDER`·D)×D; [`Dynamics::step`] evaluates the dense products column by
+//! column, zeros included, in the order nalgebra's matrix–vector product does, so a planar step
+//! is bit for bit what the 4×4 nalgebra matrices gave.
 
-use nalgebra::{Matrix4, Matrix4x2, Vector2, Vector4};
+use crate::model::kinematics::{Control, ORDER, State};
 
-use crate::model::kinematics::{Control, State};
-
-/// The exact zero-order-hold discretisation of p'' = u over one interval of length dt.
+/// The exact zero-order-hold discretisation of p^(ORDER) = u over one interval of length dt.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dynamics {
-    pub a: Matrix4<f64>,
-    pub b: Matrix4x2<f64>,
+pub struct Dynamics<const D: usize = 2> {
+    /// taylor[m] = dt^m / m!, m = 0..=ORDER.
+    taylor: [f64; ORDER + 1],
+    /// block[r][c]: A's coefficient from link c to link r of one axis (taylor[c − r], 0 below).
+    block: [[f64; ORDER]; ORDER],
 }
 
-impl Dynamics {
-    pub fn new(dt: f64) -> Dynamics {
-        let h = 0.5 * dt * dt;
-        #[rustfmt::skip]
-        let a = Matrix4::new(
-            1.0, 0.0, dt,  0.0,
-            0.0, 1.0, 0.0, dt,
-            0.0, 0.0, 1.0, 0.0,
-            0.0, 0.0, 0.0, 1.0,
-        );
-        #[rustfmt::skip]
-        let b = Matrix4x2::new(
-            h,   0.0,
-            0.0, h,
-            dt,  0.0,
-            0.0, dt,
-        );
-        Dynamics { a, b }
+impl<const D: usize> Dynamics<D> {
+    pub fn new(dt: f64) -> Dynamics<D> {
+        let mut taylor = [1.0; ORDER + 1];
+        for m in 1..=ORDER {
+            taylor[m] = taylor[m - 1] * dt / m as f64;
+        }
+        let block = std::array::from_fn(|r| std::array::from_fn(|c| if c >= r { taylor[c - r] } else { 0.0 }));
+        Dynamics { taylor, block }
     }
 
-    /// x_{k+1} = A x_k + B u_k.
-    pub fn step(&self, x: &State, u: &Control) -> State {
-        let next = self.a * Vector4::from(*x) + self.b * Vector2::from(*u);
-        next.into()
+    /// Entry (row, col) of A in the flat layout: dt^m/m! from link c to link r = c − m of the
+    /// same axis (m ≥ 0), else 0.
+    #[inline]
+    pub fn a(&self, row: usize, col: usize) -> f64 {
+        let ((r, i), (c, j)) = ((row / D, row % D), (col / D, col % D));
+        if i == j { self.block[r][c] } else { 0.0 }
+    }
+
+    /// Entry (row, col) of B: dt^(ORDER−r)/(ORDER−r)! from axis `col` of the input into link r
+    /// of the same axis, else 0.
+    #[inline]
+    pub fn b(&self, row: usize, col: usize) -> f64 {
+        let (r, i) = (row / D, row % D);
+        if i == col { self.taylor[ORDER - r] } else { 0.0 }
+    }
+
+    /// x_{k+1} = A x_k + B u_k, each product summed over the columns in order from the first
+    /// (as nalgebra's gemv: `y = a_0·x_0`, then `y = a_j·x_j + y`, zeros included), then the
+    /// two added.
+    pub fn step(&self, x: &State<D>, u: &Control<D>) -> State<D> {
+        let mut next = [[0.0; D]; ORDER];
+        for (r, link) in next.iter_mut().enumerate() {
+            let into = self.taylor[ORDER - r];
+            for (i, out) in link.iter_mut().enumerate() {
+                let mut ax = f64::NAN;
+                for (c, xc) in x.iter().enumerate() {
+                    for (j, &v) in xc.iter().enumerate() {
+                        let a = if i == j { self.block[r][c] } else { 0.0 };
+                        ax = if c == 0 && j == 0 { a * v } else { a * v + ax };
+                    }
+                }
+                let mut bu = f64::NAN;
+                for (j, &v) in u.iter().enumerate() {
+                    let b = if i == j { into } else { 0.0 };
+                    bu = if j == 0 { b * v } else { b * v + bu };
+                }
+                *out = ax + bu;
+            }
+        }
+        next
     }
 }
 
@@ -45,14 +79,43 @@ mod tests {
     #[test]
     fn step_matches_constant_acceleration_kinematics() {
         let dt = 0.4;
-        let dynamics = Dynamics::new(dt);
-        let x = [1.0, -2.0, 0.5, 3.0];
+        let dynamics = Dynamics::<2>::new(dt);
+        let x = [[1.0, -2.0], [0.5, 3.0]];
         let u = [2.0, -1.0];
         let next = dynamics.step(&x, &u);
         let expected =
             [1.0 + 0.5 * dt + 0.5 * 2.0 * dt * dt, -2.0 + 3.0 * dt - 0.5 * dt * dt, 0.5 + 2.0 * dt, 3.0 - dt];
         for i in 0..4 {
-            assert!((next[i] - expected[i]).abs() < 1e-15, "component {i}");
+            assert!((next.as_flattened()[i] - expected[i]).abs() < 1e-15, "component {i}");
         }
+    }
+
+    #[test]
+    fn the_matrices_are_the_double_integrators_in_any_dimension() {
+        let dt = 0.5;
+        let d = Dynamics::<3>::new(dt);
+        // A = [[I, dt·I], [0, I]], B = [½dt²·I; dt·I], written out by hand.
+        for row in 0..6 {
+            for col in 0..6 {
+                let want = match (row / 3, col / 3, row % 3 == col % 3) {
+                    (_, _, false) | (1, 0, _) => 0.0,
+                    (0, 1, true) => dt,
+                    _ => 1.0,
+                };
+                assert_eq!(d.a(row, col), want, "A[{row}][{col}]");
+            }
+            for col in 0..3 {
+                let want = if row % 3 != col {
+                    0.0
+                } else if row < 3 {
+                    0.125
+                } else {
+                    dt
+                };
+                assert_eq!(d.b(row, col), want, "B[{row}][{col}]");
+            }
+        }
+        let next = d.step(&[[1.0, 2.0, 3.0], [0.0, 1.0, -2.0]], &[4.0, 0.0, 8.0]);
+        assert_eq!(next, [[1.5, 2.5, 3.0], [2.0, 1.0, 2.0]]);
     }
 }

@@ -3,7 +3,7 @@
 //! follows a route of the global front-end (`route_guess`).
 
 use crate::model::dynamics::Dynamics;
-use crate::model::kinematics::{CONTROL_DIM, DIM, POSITION, Point, STATE_DIM, VELOCITY};
+use crate::model::kinematics::{Point, distance, state_dim};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 
@@ -13,23 +13,31 @@ use crate::model::trajectory::{control_index, state_index, variable_count};
 /// It depends only on the start state and the direction of the goal, so translating the problem
 /// or mirroring an axis transforms the guess (and hence the solution) the same way. For a start
 /// at the origin at rest with the goal in the positive quadrant it is the seed's X = 0, +accel.
-pub fn bang_bang_guess(problem: &Problem) -> Vec<f64> {
+pub fn bang_bang_guess<const D: usize>(problem: &Problem<D>) -> Vec<f64> {
     let n = problem.steps;
-    let mut z = vec![0.0; variable_count(n)];
+    let mut z = vec![0.0; variable_count::<D>(n)];
     for k in 0..=n {
-        z[state_index(k)..state_index(k) + STATE_DIM].copy_from_slice(&problem.start);
+        z[state_index::<D>(k)..state_index::<D>(k) + state_dim(D)].copy_from_slice(problem.start.as_flattened());
     }
     let g = problem.guess_accel;
-    let towards = |i: usize| if problem.goal[POSITION + i] >= problem.start[POSITION + i] { 1.0 } else { -1.0 };
-    let s: [f64; CONTROL_DIM] = std::array::from_fn(towards);
+    let towards = |i: usize| if problem.goal[0][i] >= problem.start[0][i] { 1.0 } else { -1.0 };
+    let s: [f64; D] = std::array::from_fn(towards);
     for k in 0..n {
         let sign = if k < n / 2 { 1.0 } else { -1.0 };
-        let i = control_index(k);
-        for c in 0..CONTROL_DIM {
+        let i = control_index::<D>(k);
+        for c in 0..D {
             z[i + c] = sign * s[c] * g[c];
         }
     }
     z
+}
+
+impl<const D: usize> Problem<D> {
+    /// Rolls the controls of `z` out from the x_0 already in `z` (`trajectory::roll_out`).
+    pub fn roll_out(&self, z: &mut [f64]) {
+        let x0 = crate::model::kinematics::state_from_flat::<D>(&z[..state_dim(D)]);
+        crate::model::trajectory::roll_out(&Dynamics::<D>::new(self.dt), &x0, self.steps, z);
+    }
 }
 
 /// Of the acceleration limit, the share a route's speed profile plans with (the rest is left for
@@ -61,10 +69,10 @@ pub(crate) fn trapezoid(length: f64, horizon: f64, accel_limit: f64) -> impl Fn(
 }
 
 /// The point at arc length `s` along the polyline `points`.
-fn along(points: &[Point], s: f64) -> Point {
+fn along<const D: usize>(points: &[Point<D>], s: f64) -> Point<D> {
     let mut s = s.max(0.0);
     for w in points.windows(2) {
-        let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let l = distance(w[1], w[0]);
         if s <= l && l > 0.0 {
             let f = s / l;
             return std::array::from_fn(|i| w[0][i] + f * (w[1][i] - w[0][i]));
@@ -83,32 +91,33 @@ fn along(points: &[Point], s: f64) -> Point {
 /// tracking error then decays by 0.6 per step), clipped to `limits.max_accel` and
 /// `limits.max_accel_norm`; the states are the exact roll-out of those controls from the start
 /// state, so the multiple-shooting defects are zero and single shooting sees the same path.
-pub fn route_guess(problem: &Problem, waypoints: &[Point]) -> Vec<f64> {
+pub fn route_guess<const D: usize>(problem: &Problem<D>, waypoints: &[Point<D>]) -> Vec<f64> {
     let n = problem.steps;
     let dt = problem.dt;
     let horizon = n as f64 * dt;
-    let length: f64 = waypoints.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+    let length: f64 = waypoints.windows(2).map(|w| distance(w[1], w[0])).sum();
     let mut accel_limit = problem.max_accel.iter().copied().fold(f64::INFINITY, f64::min);
     if let Some(a) = problem.limits.max_accel_norm {
         accel_limit = accel_limit.min(a);
     }
     let s = trapezoid(length, horizon, accel_limit);
-    let q: Vec<Point> = (0..=n).map(|k| along(waypoints, s(k as f64 * dt))).collect();
-    let w = |k: usize| -> [f64; DIM] {
+    let q: Vec<Point<D>> = (0..=n).map(|k| along(waypoints, s(k as f64 * dt))).collect();
+    let w = |k: usize| -> [f64; D] {
         if k >= n {
-            return std::array::from_fn(|i| problem.goal[VELOCITY + i]);
+            return problem.goal[1];
         }
         std::array::from_fn(|i| (q[k + 1][i] - q[k - 1][i]) / (2.0 * dt))
     };
-    let dynamics = Dynamics::new(dt);
-    let mut z = vec![0.0; variable_count(n)];
+    let dynamics = Dynamics::<D>::new(dt);
+    let mut z = vec![0.0; variable_count::<D>(n)];
     let mut x = problem.start;
-    z[state_index(0)..state_index(0) + STATE_DIM].copy_from_slice(&x);
+    let sd = state_dim(D);
+    z[state_index::<D>(0)..state_index::<D>(0) + sd].copy_from_slice(x.as_flattened());
     for k in 0..n {
         let target = w(k + 1);
-        let mut u: [f64; CONTROL_DIM] = std::array::from_fn(|i| {
-            let a = x[POSITION + i] + x[VELOCITY + i] * dt - q[k + 1][i];
-            let b = x[VELOCITY + i] - target[i];
+        let mut u: [f64; D] = std::array::from_fn(|i| {
+            let a = x[0][i] + x[1][i] * dt - q[k + 1][i];
+            let b = x[1][i] - target[i];
             (-(2.0 * a + 4.0 * dt * b) / (5.0 * dt * dt)).clamp(-problem.max_accel[i], problem.max_accel[i])
         });
         if let Some(limit) = problem.limits.max_accel_norm {
@@ -117,9 +126,9 @@ pub fn route_guess(problem: &Problem, waypoints: &[Point]) -> Vec<f64> {
                 u = u.map(|c| c * limit / norm);
             }
         }
-        z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(&u);
+        z[control_index::<D>(k)..control_index::<D>(k) + D].copy_from_slice(&u);
         x = dynamics.step(&x, &u);
-        z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+        z[state_index::<D>(k + 1)..state_index::<D>(k + 1) + sd].copy_from_slice(x.as_flattened());
     }
     z
 }
@@ -134,7 +143,7 @@ pub(crate) mod tests {
     /// The problem seen through x ↦ m ⊙ x + offset (m_i = ±1).
     pub(crate) fn transformed(p: &Problem, m: [f64; 2], offset: [f64; 2]) -> Problem {
         let point = |x: f64, i: usize| m[i] * x + offset[i];
-        let state = |x: &[f64; 4]| [point(x[0], 0), point(x[1], 1), m[0] * x[2], m[1] * x[3]];
+        let state = |x: &State| [[point(x[0][0], 0), point(x[0][1], 1)], [m[0] * x[1][0], m[1] * x[1][1]]];
         let mut q = p.clone();
         q.start = state(&p.start);
         q.goal = state(&p.goal);
@@ -153,13 +162,13 @@ pub(crate) mod tests {
     pub(crate) fn transform_z(z: &[f64], n: usize, m: [f64; 2], offset: [f64; 2]) -> Vec<f64> {
         let mut out = z.to_vec();
         for k in 0..=n {
-            let i = state_index(k);
+            let i = state_index::<2>(k);
             for c in 0..2 {
                 out[i + c] = m[c] * z[i + c] + offset[c];
                 out[i + 2 + c] = m[c] * z[i + 2 + c];
             }
             if k < n {
-                let j = control_index(k);
+                let j = control_index::<2>(k);
                 for c in 0..2 {
                     out[j + c] = m[c] * z[j + c];
                 }
@@ -184,19 +193,25 @@ pub(crate) mod tests {
         let z = route_guess(&p, &route);
         let d = Dynamics::new(p.dt);
         for k in 0..p.steps {
-            let x: State = std::array::from_fn(|i| z[state_index(k) + i]);
-            let u: [f64; 2] = std::array::from_fn(|i| z[control_index(k) + i]);
-            let next: State = std::array::from_fn(|i| z[state_index(k + 1) + i]);
-            assert_close(&next, &d.step(&x, &u), 1e-12, &format!("the dynamics at step {k}"));
+            let x: State = crate::model::kinematics::state_from_flat(&z[state_index::<2>(k)..state_index::<2>(k) + 4]);
+            let u: [f64; 2] = std::array::from_fn(|i| z[control_index::<2>(k) + i]);
+            let next: State =
+                crate::model::kinematics::state_from_flat(&z[state_index::<2>(k + 1)..state_index::<2>(k + 1) + 4]);
+            assert_close(
+                next.as_flattened(),
+                d.step(&x, &u).as_flattened(),
+                1e-12,
+                &format!("the dynamics at step {k}"),
+            );
             assert!(u.iter().all(|c| c.abs() <= 3.0) && u[0].hypot(u[1]) <= 2.5 + 1e-12, "u_{k} = {u:?}");
         }
-        assert_eq!(&z[0..4], &p.start);
+        assert_eq!(&z[0..4], p.start.as_flattened());
         // It ends near the goal and at rest, having passed close to the corner (6.5, 2.2).
-        let end = state_index(p.steps);
+        let end = state_index::<2>(p.steps);
         assert!((z[end] - 10.0).hypot(z[end + 1] - 8.0) < 0.3, "{:?}", &z[end..end + 4]);
         assert!(z[end + 2].hypot(z[end + 3]) < 0.3, "{:?}", &z[end..end + 4]);
         let corner = (0..=p.steps)
-            .map(|k| (z[state_index(k)] - 6.5).hypot(z[state_index(k) + 1] - 2.2))
+            .map(|k| (z[state_index::<2>(k)] - 6.5).hypot(z[state_index::<2>(k) + 1] - 2.2))
             .fold(f64::INFINITY, f64::min);
         assert!(corner < 0.5, "closest to the corner: {corner}");
     }
@@ -218,18 +233,18 @@ pub(crate) mod tests {
         let p = Problem::seed();
         let z = bang_bang_guess(&p);
         for k in 0..=p.steps {
-            assert_eq!(&z[state_index(k)..state_index(k) + 4], &[0.0; 4], "x_{k}");
+            assert_eq!(&z[state_index::<2>(k)..state_index::<2>(k) + 4], &[0.0; 4], "x_{k}");
         }
         for k in 0..p.steps {
             let want = if k < 10 { [1.5, 1.5] } else { [-1.5, -1.5] };
-            assert_eq!(&z[control_index(k)..control_index(k) + 2], &want, "u_{k}");
+            assert_eq!(&z[control_index::<2>(k)..control_index::<2>(k) + 2], &want, "u_{k}");
         }
     }
 
     #[test]
     fn bang_bang_guess_is_invariant_under_translation_and_mirroring() {
         let mut p = Problem::seed();
-        p.start = [1.0, -2.0, 0.5, -0.25];
+        p.start = [[1.0, -2.0], [0.5, -0.25]];
         for (m, offset) in [
             ([1.0, 1.0], [100.0, -37.5]),
             ([-1.0, 1.0], [0.0, 0.0]),
@@ -242,6 +257,6 @@ pub(crate) mod tests {
         }
         // Every state of the guess is the start state (velocity included).
         let z = bang_bang_guess(&p);
-        assert_eq!(&z[state_index(p.steps)..state_index(p.steps) + 4], &p.start);
+        assert_eq!(&z[state_index::<2>(p.steps)..state_index::<2>(p.steps) + 4], p.start.as_flattened());
     }
 }

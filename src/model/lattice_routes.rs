@@ -24,10 +24,8 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::time::Instant;
 
+use crate::model::aabb::Aabb;
 use crate::model::free_space::{Budget, Extent, Found, grown, inside_union, segment_crosses_union, tolerance};
-use crate::model::guess::trapezoid;
-use crate::model::limits::clip_control;
-use crate::model::spatial::{Aabb, SpatialProblem};
 
 /// Most cells of the search lattice; the cell size grows to keep within it.
 pub const MAX_LATTICE_CELLS: usize = 1_500_000;
@@ -494,64 +492,6 @@ pub fn find_lattice_routes<const D: usize>(
     }
     routes.sort_by(|a, b| a.length.total_cmp(&b.length));
     Found { routes, cut_short: budget.was_spent() }
-}
-
-/// The point at arc length `s` along the polyline `points`.
-fn along(points: &[[f64; 3]], s: f64) -> [f64; 3] {
-    let mut s = s.max(0.0);
-    for w in points.windows(2) {
-        let l = distance(w[0], w[1]);
-        if s <= l && l > 0.0 {
-            let f = s / l;
-            return std::array::from_fn(|i| w[0][i] + f * (w[1][i] - w[0][i]));
-        }
-        s -= l;
-    }
-    points[points.len() - 1]
-}
-
-/// A starting trajectory along `waypoints` for a 3D problem, made as the planar
-/// `guess::route_guess` makes it: targets on the polyline at the arc length of the trapezoidal
-/// speed profile (`guess::trapezoid`), controls tracking them step by step (the minimiser of
-/// |p_{k+1} − q_{k+1}|² + dt²·|v_{k+1} − w_{k+1}|² per axis, clipped to `limits.max_accel` and
-/// `limits.max_accel_norm`, `limits::clip_control`), and
-/// the states the exact roll-out of those controls from the start.
-pub fn spatial_route_guess(problem: &SpatialProblem<3>, waypoints: &[[f64; 3]]) -> Vec<f64> {
-    type P = SpatialProblem<3>;
-    let (n, dt) = (problem.steps, problem.dt);
-    let horizon = n as f64 * dt;
-    let length: f64 = waypoints.windows(2).map(|w| distance(w[0], w[1])).sum();
-    let mut accel_limit = problem.max_accel.iter().copied().fold(f64::INFINITY, f64::min);
-    if let Some(a) = problem.limits.max_accel_norm {
-        accel_limit = accel_limit.min(a);
-    }
-    let s = trapezoid(length, horizon, accel_limit);
-    let q: Vec<[f64; 3]> = (0..=n).map(|k| along(waypoints, s(k as f64 * dt))).collect();
-    let w = |k: usize| -> [f64; 3] {
-        if k >= n {
-            return problem.goal_velocity;
-        }
-        std::array::from_fn(|i| (q[k + 1][i] - q[k - 1][i]) / (2.0 * dt))
-    };
-    let mut z = vec![0.0; problem.variables()];
-    z[..6].copy_from_slice(&problem.start_state());
-    let (mut p, mut v) = (problem.start_position, problem.start_velocity);
-    for k in 0..n {
-        let target = w(k + 1);
-        let mut u: [f64; 3] = std::array::from_fn(|i| {
-            let a = p[i] + v[i] * dt - q[k + 1][i];
-            let b = v[i] - target[i];
-            -(2.0 * a + 4.0 * dt * b) / (5.0 * dt * dt)
-        });
-        clip_control(&mut u, &problem.max_accel, problem.limits.max_accel_norm);
-        z[P::control_index(k)..P::control_index(k) + 3].copy_from_slice(&u);
-        for i in 0..3 {
-            p[i] += dt * (v[i] + 0.5 * u[i] * dt);
-            v[i] += u[i] * dt;
-        }
-    }
-    problem.roll_out(&mut z);
-    z
 }
 
 #[cfg(test)]

@@ -13,10 +13,10 @@
 //! transcription's constraints at the knots (`transcription::limit_rows`) bound the whole path.
 //!
 //! Everything here is generic over the dimension `D` (2 by default: the planar `Problem`; 3 for a
-//! `SpatialProblem<3>`), so both paths share one definition of each limit, its measurement and
+//! `Problem<3>`), so both dimensions share one definition of each limit, its measurement and
 //! the projection of a control onto the acceleration limits.
 
-use crate::model::kinematics::{CONTROL_DIM, Control, DIM, VELOCITY};
+use crate::model::kinematics::{Control, DIM};
 use crate::model::trajectory::Trajectory;
 
 /// Relative tolerance up to which a limit counts as held: reached ≤ limit·(1 + 1e-6). Ipopt
@@ -150,15 +150,14 @@ fn largest_norm<const D: usize>(values: impl Iterator<Item = [f64; D]>) -> (f64,
 
 /// One report per configured limit (`Problem::max_accel` and `Problem::limits`), in the order
 /// `max_accel`, `max_velocity`, `max_speed`, `max_accel_norm`: velocities over the knots
-/// x_0..x_N, accelerations over u_0..u_{N−1} ([`limit_reports_of`] for a planar trajectory).
-pub fn limit_reports(max_accel: Control, limits: &Limits, trajectory: &Trajectory) -> Vec<LimitReport> {
-    let stages = trajectory.stages();
-    let velocity = |k: usize| -> [f64; DIM] {
-        let x = stages.state(k);
-        std::array::from_fn(|i| x[VELOCITY + i])
-    };
-    const { assert!(CONTROL_DIM == DIM, "a control has one component per axis") };
-    limit_reports_of(max_accel, limits, trajectory.steps, trajectory.dt, velocity, |k| stages.control(k))
+/// x_0..x_N, accelerations over u_0..u_{N−1} (through [`limit_reports_of`]).
+pub fn limit_reports<const D: usize>(
+    max_accel: Control<D>,
+    limits: &Limits<D>,
+    trajectory: &Trajectory,
+) -> Vec<LimitReport<D>> {
+    let stages = trajectory.stages::<D>();
+    limit_reports_of(max_accel, limits, trajectory.steps, trajectory.dt, |k| stages.velocity(k), |k| stages.control(k))
 }
 
 /// [`limit_reports`] in any dimension: a trajectory of `steps` intervals of `dt` seconds given by
@@ -229,12 +228,12 @@ mod tests {
     /// A hand-made trajectory of 3 steps: velocities (0,0), (1,−2), (−3,0.5), (0.5,0.5) and
     /// controls (1,1), (−2,0.5), (0.1,−0.1) (not dynamically consistent: only the maxima matter).
     fn trajectory() -> Trajectory {
-        let mut z = vec![0.0; variable_count(3)];
+        let mut z = vec![0.0; variable_count::<2>(3)];
         for (k, v) in [[0.0, 0.0], [1.0, -2.0], [-3.0, 0.5], [0.5, 0.5]].iter().enumerate() {
-            z[state_index(k) + VELOCITY..state_index(k) + VELOCITY + 2].copy_from_slice(v);
+            z[state_index::<2>(k) + 2..state_index::<2>(k) + 4].copy_from_slice(v);
         }
         for (k, u) in [[1.0, 1.0], [-2.0, 0.5], [0.1, -0.1]].iter().enumerate() {
-            z[control_index(k)..control_index(k) + 2].copy_from_slice(u);
+            z[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(u);
         }
         Trajectory { steps: 3, dt: 0.5, z }
     }

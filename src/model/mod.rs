@@ -1,6 +1,7 @@
 //! The domain model: the validated problem, the dynamics, trajectories and what is measured on
 //! them (clearance, cost, requirements). Knows nothing of Ipopt, files or the command line.
 
+pub mod aabb;
 pub mod clearance;
 pub mod cost;
 pub mod dynamics;

@@ -3,8 +3,8 @@
 //! A `Problem` is only ever built by `config::load` (or directly in tests), after every check
 //! has passed; nothing downstream re-validates.
 
-use crate::model::clearance::Rect;
-use crate::model::kinematics::Control;
+use crate::model::aabb::Aabb;
+use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
@@ -88,26 +88,27 @@ pub enum Formulation {
     SingleShooting,
 }
 
-/// A fully validated planning problem.
+/// A fully validated planning problem in `D` dimensions (the plane by default, 3 for space):
+/// every field means the same in both, a per-axis field has one entry per axis.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Problem {
+pub struct Problem<const D: usize = DIM> {
     /// N, the number of control intervals.
     pub steps: usize,
     /// Interval length in seconds.
     pub dt: f64,
-    pub start: State,
-    pub goal: State,
-    /// Box bound on |a_x| and |a_y|.
-    pub max_accel: Control,
+    pub start: State<D>,
+    pub goal: State<D>,
+    /// Box bound on |a_i| per axis (`limits.max_accel`).
+    pub max_accel: Control<D>,
     /// The other hard limits (`limits.max_velocity`, `max_speed`, `max_accel_norm`).
-    pub limits: Limits,
+    pub limits: Limits<D>,
     pub weights: Weights,
-    pub obstacles: Vec<Rect>,
+    pub obstacles: Vec<Aabb<D>>,
     /// Softplus sharpness α.
     pub alpha: f64,
     /// The bang-bang guess magnitude: s ⊙ accel for k < N/2, −s ⊙ accel after (s: towards the goal).
-    pub guess_accel: Control,
-    /// A full starting trajectory (stage-major, `variable_count(steps)` long) replacing the
+    pub guess_accel: Control<D>,
+    /// A full starting trajectory (stage-major, `variable_count::<2>(steps)` long) replacing the
     /// bang-bang guess, from `initial_guess.from_csv` or `--init`.
     pub initial_trajectory: Option<Vec<f64>>,
     pub strategy: Strategy,
@@ -125,7 +126,7 @@ pub struct Problem {
     pub solver: SolverSettings,
 }
 
-impl Problem {
+impl<const D: usize> Problem<D> {
     /// Whether a trajectory ending this far from the goal reaches it: position error within
     /// `goal.tolerance` and velocity error within `goal.velocity_tolerance` (the one definition
     /// the strategy, the summary and `--require-goal` share).
@@ -133,13 +134,43 @@ impl Problem {
         position_error <= self.goal_tolerance && velocity_error <= self.goal_velocity_tolerance
     }
 
+    /// A problem of `steps` intervals of `dt` seconds from rest at `start` to rest at `goal`, with
+    /// the seed's weights, α, tolerances and solver settings, the acceleration box `max_accel` on
+    /// every axis and the seed guess at half of it, no obstacles and no further limits: a base
+    /// for tests and benchmarks in any dimension (`Problem { obstacles, ..Problem::at_rest(…) }`).
+    pub fn at_rest(steps: usize, dt: f64, start: [f64; D], goal: [f64; D], max_accel: f64) -> Problem<D> {
+        let seed = Problem::seed();
+        Problem {
+            steps,
+            dt,
+            start: [start, [0.0; D]],
+            goal: [goal, [0.0; D]],
+            max_accel: [max_accel; D],
+            limits: Limits::default(),
+            weights: seed.weights,
+            obstacles: Vec::new(),
+            alpha: seed.alpha,
+            guess_accel: [0.5 * max_accel; D],
+            initial_trajectory: None,
+            strategy: seed.strategy,
+            samples_per_step: seed.samples_per_step,
+            ensure_clearance: seed.ensure_clearance,
+            goal_tolerance: seed.goal_tolerance,
+            goal_velocity_tolerance: seed.goal_velocity_tolerance,
+            formulation: seed.formulation,
+            solver: seed.solver,
+        }
+    }
+}
+
+impl Problem<2> {
     /// The seed setup (`configs/default.toml`), for tests and benchmarks.
     pub fn seed() -> Problem {
         Problem {
             steps: 20,
             dt: 0.25,
-            start: [0.0; 4],
-            goal: [10.0, 8.0, 0.0, 0.0],
+            start: [[0.0; 2]; 2],
+            goal: [[10.0, 8.0], [0.0, 0.0]],
             max_accel: [3.0, 3.0],
             limits: Limits::default(),
             weights: Weights {
@@ -149,7 +180,7 @@ impl Problem {
                 obstacle: 500.0,
                 scale: CostScale::PerStep,
             },
-            obstacles: vec![Rect { min: [3.5, 2.5], max: [6.2, 5.5] }],
+            obstacles: vec![Aabb { min: [3.5, 2.5], max: [6.2, 5.5] }],
             alpha: 10.0,
             guess_accel: [1.5, 1.5],
             initial_trajectory: None,

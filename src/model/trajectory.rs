@@ -1,46 +1,47 @@
-//! The trajectory: N+1 states and N controls stored stage by stage, and the metrics read off it.
+//! The trajectory in `D` dimensions: N+1 states and N controls stored stage by stage, and the
+//! metrics read off it.
 //!
 //! Layout (shared with the NLP's variable vector, so a solution *is* a trajectory):
-//! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (px, py, vx, vy), u = (ax, ay).
-//! Each stage's variables are contiguous, which keeps the KKT matrix block-banded.
+//! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (p, v) (`state_dim(D)` numbers, link by
+//! link), u the input (D numbers). Each stage's variables are contiguous, which keeps the KKT
+//! matrix block-banded. A [`Trajectory`] holds plain numbers; its readers take the dimension as a
+//! parameter (inferred from what they are compared with).
 
 use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, Segment, SegmentClearance};
 use crate::model::dynamics::Dynamics;
 pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
-use crate::model::kinematics::{Control, POSITION, Point, State, position_of, velocity_of};
+use crate::model::kinematics::{Control, Point, State, distance, position_of, stage_dim, state_dim, velocity_of};
 
-/// Variables of one stage: x_k then u_k.
-pub(crate) const STAGE_DIM: usize = STATE_DIM + CONTROL_DIM;
-
-/// Index of x_k's first component (px_k).
+/// Index of x_k's first component (its position's first axis).
 #[inline]
-pub const fn state_index(k: usize) -> usize {
-    STAGE_DIM * k
+pub const fn state_index<const D: usize>(k: usize) -> usize {
+    stage_dim(D) * k
 }
 
-/// Index of u_k's first component (ax_k).
+/// Index of u_k's first component.
 #[inline]
-pub const fn control_index(k: usize) -> usize {
-    STAGE_DIM * k + STATE_DIM
+pub const fn control_index<const D: usize>(k: usize) -> usize {
+    stage_dim(D) * k + state_dim(D)
 }
 
-/// Number of variables for a horizon of `steps` intervals: 6N + 4 (`STAGE_DIM`·N + `STATE_DIM`).
+/// Number of variables for a horizon of `steps` intervals: `stage_dim(D)`·N + `state_dim(D)`
+/// (6N + 4 in the plane, 9N + 6 in space).
 #[inline]
-pub const fn variable_count(steps: usize) -> usize {
-    STAGE_DIM * steps + STATE_DIM
+pub const fn variable_count<const D: usize>(steps: usize) -> usize {
+    stage_dim(D) * steps + state_dim(D)
 }
 
 /// A borrowed stage-major vector of states and controls (the solver's iterate, or a trajectory).
 #[derive(Debug, Clone, Copy)]
-pub struct Stages<'a> {
+pub struct Stages<'a, const D: usize = DIM> {
     steps: usize,
     z: &'a [f64],
 }
 
-impl<'a> Stages<'a> {
-    /// `z` must hold exactly `variable_count(steps)` numbers.
-    pub fn new(steps: usize, z: &'a [f64]) -> Stages<'a> {
-        assert_eq!(z.len(), variable_count(steps), "stage vector length");
+impl<'a, const D: usize> Stages<'a, D> {
+    /// `z` must hold exactly `variable_count::<D>(steps)` numbers.
+    pub fn new(steps: usize, z: &'a [f64]) -> Stages<'a, D> {
+        assert_eq!(z.len(), variable_count::<D>(steps), "stage vector length");
         Stages { steps, z }
     }
 
@@ -49,20 +50,26 @@ impl<'a> Stages<'a> {
     }
 
     #[inline]
-    pub fn state(&self, k: usize) -> State {
-        let i = state_index(k);
+    pub fn state(&self, k: usize) -> State<D> {
+        let i = state_index::<D>(k);
+        std::array::from_fn(|r| std::array::from_fn(|c| self.z[i + r * D + c]))
+    }
+
+    #[inline]
+    pub fn position(&self, k: usize) -> Point<D> {
+        let i = state_index::<D>(k);
         std::array::from_fn(|c| self.z[i + c])
     }
 
     #[inline]
-    pub fn position(&self, k: usize) -> Point {
-        let i = state_index(k) + POSITION;
+    pub fn velocity(&self, k: usize) -> Point<D> {
+        let i = state_index::<D>(k) + D;
         std::array::from_fn(|c| self.z[i + c])
     }
 
     #[inline]
-    pub fn control(&self, k: usize) -> Control {
-        let i = control_index(k);
+    pub fn control(&self, k: usize) -> Control<D> {
+        let i = control_index::<D>(k);
         std::array::from_fn(|c| self.z[i + c])
     }
 }
@@ -72,12 +79,12 @@ impl<'a> Stages<'a> {
 pub struct Trajectory {
     pub steps: usize,
     pub dt: f64,
-    /// Stage-major values, `variable_count(steps)` long.
+    /// Stage-major values, `variable_count::<D>(steps)` long for a D-dimensional problem.
     pub z: Vec<f64>,
 }
 
 impl Trajectory {
-    pub fn stages(&self) -> Stages<'_> {
+    pub fn stages<const D: usize>(&self) -> Stages<'_, D> {
         Stages::new(self.steps, &self.z)
     }
 
@@ -87,15 +94,13 @@ impl Trajectory {
     }
 
     /// |p_N − p_goal| in metres.
-    pub fn terminal_position_error(&self, goal: &State) -> f64 {
-        let (p, g) = (position_of(&self.stages().state(self.steps)), position_of(goal));
-        (p[0] - g[0]).hypot(p[1] - g[1])
+    pub fn terminal_position_error<const D: usize>(&self, goal: &State<D>) -> f64 {
+        distance(position_of(&self.stages::<D>().state(self.steps)), position_of(goal))
     }
 
     /// |v_N − v_goal| in metres per second.
-    pub fn terminal_velocity_error(&self, goal: &State) -> f64 {
-        let (v, g) = (velocity_of(&self.stages().state(self.steps)), velocity_of(goal));
-        (v[0] - g[0]).hypot(v[1] - g[1])
+    pub fn terminal_velocity_error<const D: usize>(&self, goal: &State<D>) -> f64 {
+        distance(velocity_of(&self.stages::<D>().state(self.steps)), velocity_of(goal))
     }
 
     /// Smallest signed distance from any knot p_0..p_N to the union of the obstacles (negative =
@@ -109,7 +114,7 @@ impl Trajectory {
         if obstacles.is_empty() {
             return None;
         }
-        let stages = self.stages();
+        let stages = self.stages::<DIM>();
         (0..=self.steps).map(|k| obstacles.signed_distance(stages.position(k))).reduce(f64::min)
     }
 }
@@ -142,7 +147,7 @@ impl ObstacleClearance {
 impl Trajectory {
     /// Interval k as an exact constant-acceleration segment.
     pub fn segment(&self, k: usize) -> Segment {
-        let z = self.stages();
+        let z = self.stages::<DIM>();
         let x = z.state(k);
         Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.dt }
     }
@@ -189,20 +194,21 @@ impl Trajectory {
     }
 }
 
-/// The roll-out: overwrites the states of the stage-major `z` (`variable_count(steps)` long) with
-/// x_0 = `start` and x_{k+1} = A x_k + B u_k (`dynamics`) under the controls u_k already in `z`,
-/// which it leaves as they are. The one definition of a dynamically feasible trajectory from its
-/// controls (single shooting's objective, the re-roll of a converged multiple-shooting
-/// solution); allocates nothing, so Ipopt's callbacks may call it.
-pub fn roll_out(dynamics: &Dynamics, start: &State, steps: usize, z: &mut [f64]) {
-    assert_eq!(z.len(), variable_count(steps), "stage vector length");
+/// The roll-out: overwrites the states of the stage-major `z` (`variable_count::<D>(steps)`
+/// long) with x_0 = `start` and x_{k+1} = A x_k + B u_k (`dynamics`) under the controls u_k
+/// already in `z`, which it leaves as they are. The one definition of a dynamically feasible
+/// trajectory from its controls (single shooting's objective, the re-roll of a converged
+/// multiple-shooting solution); allocates nothing, so Ipopt's callbacks may call it.
+pub fn roll_out<const D: usize>(dynamics: &Dynamics<D>, start: &State<D>, steps: usize, z: &mut [f64]) {
+    assert_eq!(z.len(), variable_count::<D>(steps), "stage vector length");
+    let n = state_dim(D);
     let mut x = *start;
-    z[state_index(0)..state_index(0) + STATE_DIM].copy_from_slice(&x);
+    z[state_index::<D>(0)..state_index::<D>(0) + n].copy_from_slice(x.as_flattened());
     for k in 0..steps {
-        let j = control_index(k);
-        let u: Control = std::array::from_fn(|c| z[j + c]);
+        let j = control_index::<D>(k);
+        let u: Control<D> = std::array::from_fn(|c| z[j + c]);
         x = dynamics.step(&x, &u);
-        z[state_index(k + 1)..state_index(k + 1) + STATE_DIM].copy_from_slice(&x);
+        z[state_index::<D>(k + 1)..state_index::<D>(k + 1) + n].copy_from_slice(x.as_flattened());
     }
 }
 
@@ -214,18 +220,24 @@ mod tests {
     fn index_helpers_lay_out_x0_u0_x1_u1_and_end_with_x_n() {
         // Hand-written layout for N = 2: x_0 = 0..4, u_0 = 4..6, x_1 = 6..10, u_1 = 10..12, x_2 = 12..16.
         assert_eq!(
-            [state_index(0), control_index(0), state_index(1), control_index(1), state_index(2)],
+            [
+                state_index::<2>(0),
+                control_index::<2>(0),
+                state_index::<2>(1),
+                control_index::<2>(1),
+                state_index::<2>(2)
+            ],
             [0, 4, 6, 10, 12]
         );
-        assert_eq!([variable_count(0), variable_count(1), variable_count(2)], [4, 10, 16]);
+        assert_eq!([variable_count::<2>(0), variable_count::<2>(1), variable_count::<2>(2)], [4, 10, 16]);
         // Every variable belongs to exactly one state or control, for several horizons.
         for n in 0..5 {
-            let mut owner = vec![0; variable_count(n)];
+            let mut owner = vec![0; variable_count::<2>(n)];
             for k in 0..=n {
-                (0..STATE_DIM).for_each(|c| owner[state_index(k) + c] += 1);
+                (0..STATE_DIM).for_each(|c| owner[state_index::<2>(k) + c] += 1);
             }
             for k in 0..n {
-                (0..CONTROL_DIM).for_each(|c| owner[control_index(k) + c] += 1);
+                (0..CONTROL_DIM).for_each(|c| owner[control_index::<2>(k) + c] += 1);
             }
             assert!(owner.iter().all(|&o| o == 1), "N = {n}: {owner:?}");
         }
@@ -233,10 +245,10 @@ mod tests {
 
     #[test]
     fn stages_read_states_positions_and_controls() {
-        let z: Vec<f64> = (0..variable_count(2)).map(|i| i as f64).collect();
-        let stages = Stages::new(2, &z);
+        let z: Vec<f64> = (0..variable_count::<2>(2)).map(|i| i as f64).collect();
+        let stages = Stages::<2>::new(2, &z);
         assert_eq!(stages.steps(), 2);
-        assert_eq!(stages.state(1), [6.0, 7.0, 8.0, 9.0]);
+        assert_eq!(stages.state(1), [[6.0, 7.0], [8.0, 9.0]]);
         assert_eq!(stages.position(2), [12.0, 13.0]);
         assert_eq!(stages.control(1), [10.0, 11.0]);
         assert_eq!(stages.control(0), [4.0, 5.0]);
@@ -245,17 +257,17 @@ mod tests {
     #[test]
     #[should_panic(expected = "stage vector length")]
     fn stages_refuse_a_vector_of_the_wrong_length() {
-        Stages::new(2, &[0.0; 15]);
+        Stages::<2>::new(2, &[0.0; 15]);
     }
 
     #[test]
     fn terminal_errors_are_distances_of_position_and_velocity() {
         // x_1 = (3, 4, 6, 8) against the goal (0, 0, 0, 0): 3-4-5 and 6-8-10 triangles.
         let t = Trajectory { steps: 1, dt: 0.5, z: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 4.0, 6.0, 8.0] };
-        assert_eq!(t.terminal_position_error(&[0.0; 4]), 5.0);
-        assert_eq!(t.terminal_velocity_error(&[0.0; 4]), 10.0);
-        assert_eq!(t.terminal_position_error(&[3.0, 4.0, 0.0, 0.0]), 0.0);
-        assert_eq!(t.terminal_velocity_error(&[9.0, 9.0, 6.0, 8.0]), 0.0);
+        assert_eq!(t.terminal_position_error(&[[0.0; 2]; 2]), 5.0);
+        assert_eq!(t.terminal_velocity_error(&[[0.0; 2]; 2]), 10.0);
+        assert_eq!(t.terminal_position_error(&[[3.0, 4.0], [0.0, 0.0]]), 0.0);
+        assert_eq!(t.terminal_velocity_error(&[[9.0, 9.0], [6.0, 8.0]]), 0.0);
         assert_eq!(t.time(1), 0.5);
     }
 
@@ -263,14 +275,14 @@ mod tests {
     fn a_segment_ends_at_the_next_knot_of_an_exact_rollout() {
         let dt = 0.3;
         let dynamics = Dynamics::new(dt);
-        let (x0, u0) = ([1.0, -2.0, 0.5, 3.0], [2.0, -1.0]);
+        let (x0, u0) = ([[1.0, -2.0], [0.5, 3.0]], [2.0, -1.0]);
         let x1 = dynamics.step(&x0, &u0);
-        let z: Vec<f64> = x0.iter().chain(&u0).chain(&x1).copied().collect();
+        let z: Vec<f64> = x0.as_flattened().iter().chain(&u0).chain(x1.as_flattened()).copied().collect();
         let t = Trajectory { steps: 1, dt, z };
         let seg = t.segment(0);
         assert_eq!((seg.p0, seg.v0, seg.accel, seg.duration), ([1.0, -2.0], [0.5, 3.0], u0, dt));
         let end = seg.position(dt);
-        assert!((end[0] - x1[0]).abs() < 1e-15 && (end[1] - x1[1]).abs() < 1e-15, "{end:?} vs {x1:?}");
+        assert!((end[0] - x1[0][0]).abs() < 1e-15 && (end[1] - x1[0][1]).abs() < 1e-15, "{end:?} vs {x1:?}");
     }
 
     #[test]
@@ -310,21 +322,29 @@ mod tests {
     #[test]
     fn roll_out_follows_the_kinematics_from_the_start_and_keeps_the_controls() {
         let (dt, steps) = (0.3, 7);
-        let start = [1.0, -2.0, 0.5, 3.0];
-        let mut z = vec![f64::NAN; variable_count(steps)];
+        let start = [[1.0, -2.0], [0.5, 3.0]];
+        let mut z = vec![f64::NAN; variable_count::<2>(steps)];
         let controls: Vec<Control> = (0..steps).map(|k| [k as f64 - 3.0, 0.5 * (k % 3) as f64 - 0.4]).collect();
         for (k, u) in controls.iter().enumerate() {
-            z[control_index(k)..control_index(k) + CONTROL_DIM].copy_from_slice(u);
+            z[control_index::<2>(k)..control_index::<2>(k) + CONTROL_DIM].copy_from_slice(u);
         }
         roll_out(&Dynamics::new(dt), &start, steps, &mut z);
-        let (mut p, mut v) = ([start[0], start[1]], [start[2], start[3]]);
+        let (mut p, mut v) = (start[0], start[1]);
         for k in 0..=steps {
             let want = [p[0], p[1], v[0], v[1]];
             for (i, w) in want.iter().enumerate() {
-                assert!((z[state_index(k) + i] - w).abs() < 1e-12, "x_{k}[{i}]: {} vs {w}", z[state_index(k) + i]);
+                assert!(
+                    (z[state_index::<2>(k) + i] - w).abs() < 1e-12,
+                    "x_{k}[{i}]: {} vs {w}",
+                    z[state_index::<2>(k) + i]
+                );
             }
             if k < steps {
-                assert_eq!(&z[control_index(k)..control_index(k) + CONTROL_DIM], &controls[k], "u_{k} unchanged");
+                assert_eq!(
+                    &z[control_index::<2>(k)..control_index::<2>(k) + CONTROL_DIM],
+                    &controls[k],
+                    "u_{k} unchanged"
+                );
                 for c in 0..2 {
                     p[c] += v[c] * dt + 0.5 * controls[k][c] * dt * dt;
                     v[c] += controls[k][c] * dt;

@@ -39,7 +39,7 @@ pub fn solve_nlp<P: Nlp>(
 /// type, a value out of range), `OptionNul`, and `OptionUnusable` through
 /// [`options::check_options_usable`] (accepted by name, unusable in this build, e.g.
 /// `linear_solver = "ma27"`). Takes a few milliseconds; in debug builds it is not traced as a solve.
-pub fn probe_options(problem: &Problem) -> Result<(), IpoptError> {
+pub fn probe_options<const D: usize>(problem: &Problem<D>) -> Result<(), IpoptError> {
     probe_settings(&problem.solver)
 }
 

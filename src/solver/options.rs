@@ -34,8 +34,8 @@ pub const DEFAULT_IPOPT_OPTIONS: [(&str, i32); 5] = [
 /// The Ipopt options plan sets for a problem (after the shim's fixed `sb` and `option_file_name`).
 /// Later entries win, so `[solver.ipopt]` overrides the defaults, and `extra` (a caller's own)
 /// overrides both; with `remaining` time, `max_cpu_time` is at most that.
-pub fn ipopt_options(
-    problem: &Problem,
+pub fn ipopt_options<const D: usize>(
+    problem: &Problem<D>,
     verbose: bool,
     extra: &[(String, OptionValue)],
     remaining: Option<Duration>,
@@ -85,7 +85,10 @@ pub(crate) const SOLVE_TIME_CHECKED_OPTIONS: [&str; 4] =
 
 /// Turns Ipopt's `invalid_option` status (options accepted by name, unusable at solve time) into
 /// an error naming the `[solver.ipopt]` options that can cause it: it is bad input, not a result.
-pub(crate) fn check_options_usable(problem: &Problem, outcome: &SolveOutcome) -> Result<(), IpoptError> {
+pub(crate) fn check_options_usable<const D: usize>(
+    problem: &Problem<D>,
+    outcome: &SolveOutcome,
+) -> Result<(), IpoptError> {
     check_settings_usable(&problem.solver, outcome)
 }
 

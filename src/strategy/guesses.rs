@@ -13,9 +13,9 @@ pub(crate) const DETOUR_MARGIN: f64 = 0.5;
 /// A starting trajectory that follows the polyline start → waypoints → goal at constant speed.
 fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
     let n = problem.steps;
-    let mut points = vec![[problem.start[0], problem.start[1]]];
+    let mut points = vec![problem.start[0]];
     points.extend_from_slice(waypoints);
-    points.push([problem.goal[0], problem.goal[1]]);
+    points.push(problem.goal[0]);
     let lengths: Vec<f64> = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).collect();
     let total: f64 = lengths.iter().sum();
     let at = |s: f64| -> [f64; 2] {
@@ -33,7 +33,7 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
         points[points.len() - 1]
     };
     let positions: Vec<[f64; 2]> = (0..=n).map(|k| at(total * k as f64 / n as f64)).collect();
-    let mut z = vec![0.0; variable_count(n)];
+    let mut z = vec![0.0; variable_count::<2>(n)];
     let velocity = |k: usize| -> [f64; 2] {
         if k == 0 || k == n {
             return [0.0; 2];
@@ -42,7 +42,7 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
         [(b[0] - a[0]) / (2.0 * problem.dt), (b[1] - a[1]) / (2.0 * problem.dt)]
     };
     for (k, p) in positions.iter().enumerate() {
-        let i = state_index(k);
+        let i = state_index::<2>(k);
         let v = velocity(k);
         z[i] = p[0];
         z[i + 1] = p[1];
@@ -50,7 +50,7 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
         z[i + 3] = v[1];
         if k < n {
             let next = velocity(k + 1);
-            let j = control_index(k);
+            let j = control_index::<2>(k);
             for c in 0..2 {
                 let a = problem.max_accel[c];
                 z[j + c] = ((next[c] - v[c]) / problem.dt).clamp(-a, a);
@@ -73,8 +73,8 @@ fn polyline_guess(problem: &Problem, waypoints: &[[f64; 2]]) -> Vec<f64> {
 /// swap geometrically too). Only for an obstacle centred on the line (both sides equally near)
 /// can the order of a pair of guesses differ between a problem and its mirror image.
 pub(crate) fn detour_guesses(problem: &Problem) -> Vec<(String, Vec<f64>)> {
-    let s = [problem.start[0], problem.start[1]];
-    let g = [problem.goal[0], problem.goal[1]];
+    let s = problem.start[0];
+    let g = problem.goal[0];
     let length = (g[0] - s[0]).hypot(g[1] - s[1]);
     let d = if length > 0.0 { [(g[0] - s[0]) / length, (g[1] - s[1]) / length] } else { [1.0, 0.0] };
     let left = [-d[1], d[0]];

@@ -243,7 +243,7 @@ pub fn plan_with<R: StartRunner>(
 fn route_search(problem: &Problem, wanted: usize, first_start: usize, deadline: Option<Instant>) -> RouteSearch {
     let margin = route_margin(problem.ensure_clearance);
     let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
-    let (s, g) = ([problem.start[0], problem.start[1]], [problem.goal[0], problem.goal[1]]);
+    let (s, g) = (problem.start[0], problem.goal[0]);
     let found = find_routes(&problem.obstacles, s, g, margin, wanted, deadline);
     RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
 }

@@ -21,7 +21,7 @@ pub(crate) const INFLATION_SLACK: f64 = 0.02;
 fn margin_unreachable(problem: &Problem, obstacles: &Obstacles, margin: f64) -> Option<RefinementStop> {
     for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
         for obstacle in 0..problem.obstacles.len() {
-            let distance = obstacles.obstacle_distance([x[0], x[1]], obstacle);
+            let distance = obstacles.obstacle_distance(x[0], obstacle);
             if distance < margin {
                 return Some(RefinementStop::Unreachable { endpoint, obstacle, distance });
             }
@@ -68,7 +68,7 @@ pub(crate) fn next_inflation(
             let wanted = if first { margin.max(current[i]) } else { current[i] + step };
             let room = [&problem.start, &problem.goal]
                 .iter()
-                .map(|x| obstacles.obstacle_distance([x[0], x[1]], i))
+                .map(|x| obstacles.obstacle_distance(x[0], i))
                 .fold(f64::INFINITY, f64::min);
             wanted.min(room.max(current[i]))
         })
@@ -141,7 +141,7 @@ pub(crate) fn refine_start(
         };
         if let Some(refinement) = stop {
             let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
-            let cost = cost_terms(problem, solution.trajectory.stages());
+            let cost = cost_terms(problem, solution.trajectory.stages::<2>());
             let t = &solution.trajectory;
             let goal_reached = problem
                 .goal_reached(t.terminal_position_error(&problem.goal), t.terminal_velocity_error(&problem.goal));
@@ -178,8 +178,8 @@ mod tests {
     #[test]
     fn next_inflation_grows_only_violated_obstacles_by_their_shortfall() {
         let mut p = Problem::seed();
-        p.start = [0.0, 0.0, 0.0, 0.0];
-        p.goal = [20.0, 0.0, 0.0, 0.0];
+        p.start = [[0.0, 0.0], [0.0, 0.0]];
+        p.goal = [[20.0, 0.0], [0.0, 0.0]];
         p.obstacles = vec![
             Rect { min: [0.0, 3.0], max: [20.0, 4.0] }, // 0: a wall 3 m from start and goal
             Rect { min: [5.0, -3.0], max: [6.0, 1.0] }, // 1: a post 5 m from the start
@@ -218,7 +218,7 @@ mod tests {
         let mut p = Problem::seed();
         let union = Obstacles::new(&p.obstacles);
         assert_eq!(margin_unreachable(&p, &union, 0.5), None);
-        p.goal = [5.0, 5.75, 0.0, 0.0]; // 0.25 m above the block's top edge y = 5.5
+        p.goal = [[5.0, 5.75], [0.0, 0.0]]; // 0.25 m above the block's top edge y = 5.5
         match margin_unreachable(&p, &union, 0.5) {
             Some(RefinementStop::Unreachable { endpoint: Endpoint::Goal, obstacle: 0, distance }) => {
                 assert_eq!(distance, 0.25)

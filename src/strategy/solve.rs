@@ -6,7 +6,7 @@ use crate::model::dynamics::Dynamics;
 use crate::model::guess::bang_bang_guess;
 use crate::model::limits::clip_control;
 use crate::model::problem::{Formulation, Problem};
-use crate::model::trajectory::{CONTROL_DIM, Trajectory, control_index, roll_out};
+use crate::model::trajectory::{Trajectory, control_index, roll_out};
 use crate::solver::options::{check_options_usable, ipopt_options};
 use crate::strategy::result::Solution;
 use crate::strategy::{PlanError, SolveRequest};
@@ -15,13 +15,33 @@ use crate::transcription::single_shooting::SingleShooting;
 
 /// Solves `problem` once from the starting point `z` (stage-major), with the configured
 /// transcription. Single shooting uses only the controls of `z`; its states are rolled out.
-pub fn solve_once_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
+pub fn solve_once_from<const D: usize>(
+    problem: &Problem<D>,
+    z: Vec<f64>,
+    request: &SolveRequest<'_>,
+) -> Result<Solution, PlanError> {
     let options = ipopt_options(problem, request.verbose, request.extra_options, request.remaining());
-    let (z, outcome) = match problem.formulation {
+    let (z, outcome) = solve_with(problem, z, &options, request.stop, request.deadline)?;
+    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
+    let cost_terms = cost_terms(problem, trajectory.stages::<D>());
+    Ok(Solution { trajectory, outcome, cost_terms })
+}
+
+/// One solve of `problem` from `z` with the Ipopt `options`, in the configured transcription:
+/// the returned stage vector, made exactly feasible when multiple shooting converged (single
+/// shooting's is rolled out from its controls), and Ipopt's outcome.
+pub fn solve_with<const D: usize>(
+    problem: &Problem<D>,
+    z: Vec<f64>,
+    options: &[(String, crate::model::problem::OptionValue)],
+    stop: Option<&std::sync::atomic::AtomicBool>,
+    deadline: Option<std::time::Instant>,
+) -> Result<(Vec<f64>, crate::solver::ipopt::SolveOutcome), PlanError> {
+    Ok(match problem.formulation {
         Formulation::MultipleShooting => {
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
-            let outcome = crate::solver::solve_nlp(&nlp, &options, &mut z, request.stop, request.deadline)?;
+            let outcome = crate::solver::solve_nlp(&nlp, options, &mut z, stop, deadline)?;
             check_options_usable(problem, &outcome)?;
             if outcome.status.converged() {
                 make_exactly_feasible(problem, &mut z);
@@ -31,19 +51,16 @@ pub fn solve_once_from(problem: &Problem, z: Vec<f64>, request: &SolveRequest<'_
         Formulation::SingleShooting => {
             let nlp = SingleShooting::new(problem)?;
             let mut u = nlp.controls(&z);
-            let outcome = crate::solver::solve_nlp(&nlp, &options, &mut u, request.stop, request.deadline)?;
+            let outcome = crate::solver::solve_nlp(&nlp, options, &mut u, stop, deadline)?;
             check_options_usable(problem, &outcome)?;
             (nlp.expand(&u), outcome)
         }
-    };
-    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
-    let cost_terms = cost_terms(problem, trajectory.stages());
-    Ok(Solution { trajectory, outcome, cost_terms })
+    })
 }
 
 /// Solves `problem` once from its configured starting point (`initial_guess.from_csv`, else the
 /// seed guess), without refinement or further starts.
-pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
+pub fn solve_once<const D: usize>(problem: &Problem<D>, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
     let z = problem.initial_trajectory.clone().unwrap_or_else(|| bang_bang_guess(problem));
     solve_once_from(problem, z, request)
 }
@@ -55,13 +72,13 @@ pub fn solve_once(problem: &Problem, request: &SolveRequest<'_>) -> Result<Solut
 /// Ipopt relaxes bounds by `bound_relax_factor` (1e-8) while iterating and clips the final
 /// controls back onto them, which leaves the states of a control on its bound inconsistent with
 /// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
-fn make_exactly_feasible(problem: &Problem, z: &mut [f64]) {
+pub(crate) fn make_exactly_feasible<const D: usize>(problem: &Problem<D>, z: &mut [f64]) {
     for k in 0..problem.steps {
         // Onto the box and the acceleration-norm ball, which Ipopt meets only to its tolerance.
-        let j = control_index(k);
-        clip_control(&mut z[j..j + CONTROL_DIM], &problem.max_accel, problem.limits.max_accel_norm);
+        let j = control_index::<D>(k);
+        clip_control(&mut z[j..j + D], &problem.max_accel, problem.limits.max_accel_norm);
     }
-    roll_out(&Dynamics::new(problem.dt), &problem.start, problem.steps, z);
+    roll_out(&Dynamics::<D>::new(problem.dt), &problem.start, problem.steps, z);
 }
 
 #[cfg(test)]
@@ -76,7 +93,7 @@ mod tests {
         let mut problem = Problem::seed();
         problem.formulation = Formulation::SingleShooting;
         problem.steps = MAX_SINGLE_SHOOTING_STEPS + 1;
-        let z = vec![0.0; variable_count(problem.steps)];
+        let z = vec![0.0; variable_count::<2>(problem.steps)];
         match solve_once_from(&problem, z, &SolveRequest::default()) {
             Err(PlanError::SingleShooting(SingleShootingError::TooManySteps { steps, .. })) => {
                 assert_eq!(steps, MAX_SINGLE_SHOOTING_STEPS + 1)
@@ -90,14 +107,14 @@ mod tests {
         let mut problem = Problem::seed();
         problem.steps = 2;
         problem.limits.max_accel_norm = Some(2.0);
-        let mut z = vec![0.0; variable_count(2)];
-        z[control_index(0)..control_index(0) + 2].copy_from_slice(&[1.6 * (1.0 + 1e-8), 1.2 * (1.0 + 1e-8)]);
-        z[control_index(1)..control_index(1) + 2].copy_from_slice(&[1.0, -1.0]);
+        let mut z = vec![0.0; variable_count::<2>(2)];
+        z[control_index::<2>(0)..control_index::<2>(0) + 2].copy_from_slice(&[1.6 * (1.0 + 1e-8), 1.2 * (1.0 + 1e-8)]);
+        z[control_index::<2>(1)..control_index::<2>(1) + 2].copy_from_slice(&[1.0, -1.0]);
         make_exactly_feasible(&problem, &mut z);
-        let u0 = &z[control_index(0)..control_index(0) + 2];
+        let u0 = &z[control_index::<2>(0)..control_index::<2>(0) + 2];
         assert!((u0[0] - 1.6).abs() < 1e-15 && (u0[1] - 1.2).abs() < 1e-15, "{u0:?}");
         assert!(norm(u0) <= 2.0 * (1.0 + f64::EPSILON));
-        assert_eq!(&z[control_index(1)..control_index(1) + 2], &[1.0, -1.0], "inside the limit: untouched");
+        assert_eq!(&z[control_index::<2>(1)..control_index::<2>(1) + 2], &[1.0, -1.0], "inside the limit: untouched");
     }
 
     /// Against the kinematics summed by hand from the clipped controls.
@@ -105,22 +122,22 @@ mod tests {
     fn make_exactly_feasible_clips_the_controls_and_re_rolls_every_state_from_the_start() {
         let mut problem = Problem::seed();
         problem.steps = 5;
-        problem.start = [1.0, 2.0, -0.5, 0.25];
+        problem.start = [[1.0, 2.0], [-0.5, 0.25]];
         let a = problem.max_accel;
-        let mut z = vec![7.0; variable_count(problem.steps)];
+        let mut z = vec![7.0; variable_count::<2>(problem.steps)];
         let raw = [[a[0] + 1e-8, -a[1] - 1e-8], [0.3, 0.1], [-a[0] * 2.0, a[1]], [0.0, -0.2], [a[0], 9.0]];
         for (k, u) in raw.iter().enumerate() {
-            z[control_index(k)..control_index(k) + 2].copy_from_slice(u);
+            z[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(u);
         }
         make_exactly_feasible(&problem, &mut z);
         let (dt, mut p, mut v) = (problem.dt, [1.0, 2.0], [-0.5, 0.25]);
         for k in 0..=problem.steps {
-            let x = &z[state_index(k)..state_index(k) + 4];
+            let x = &z[state_index::<2>(k)..state_index::<2>(k) + 4];
             for (i, want) in [p[0], p[1], v[0], v[1]].iter().enumerate() {
                 assert!((x[i] - want).abs() < 1e-12, "x_{k}[{i}] = {} vs {want}", x[i]);
             }
             if k < problem.steps {
-                let u = &z[control_index(k)..control_index(k) + 2];
+                let u = &z[control_index::<2>(k)..control_index::<2>(k) + 2];
                 for c in 0..2 {
                     assert_eq!(u[c], raw[k][c].clamp(-a[c], a[c]), "u_{k}[{c}] clipped onto its bound");
                     p[c] += v[c] * dt + 0.5 * u[c] * dt * dt;

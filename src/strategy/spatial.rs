@@ -8,12 +8,16 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::model::aabb::Aabb;
+use crate::model::cost::cost_terms;
 use crate::model::free_space::route_margin;
-use crate::model::lattice_routes::{LatticeRoute, find_lattice_routes, spatial_route_guess};
-use crate::model::problem::Strategy;
-use crate::model::spatial::{Aabb, SpatialProblem};
-use crate::solver::ipopt::{IpoptError, SolveOutcome};
-use crate::transcription::spatial::SpatialShooting;
+use crate::model::guess::{bang_bang_guess, route_guess};
+use crate::model::lattice_routes::{LatticeRoute, find_lattice_routes};
+use crate::model::problem::{Problem, Strategy};
+use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
+use crate::solver::ipopt::SolveOutcome;
+use crate::strategy::PlanError;
+use crate::strategy::solve::{make_exactly_feasible, solve_with};
 
 /// Most boxes combined in 3D detours (4 sides each: at most 4² = 16 detours).
 pub const MAX_SPATIAL_DETOUR_OBSTACLES: usize = 2;
@@ -78,42 +82,45 @@ impl SpatialPlan {
 
 /// Solves `problem` as its strategy asks, each start with `options`, until `stop` or `deadline`.
 pub fn plan_spatial(
-    problem: &SpatialProblem<3>,
+    problem: &Problem<3>,
     strategy: Strategy,
     goal_reached: impl Fn(&[f64]) -> bool,
     options: &[(String, crate::model::problem::OptionValue)],
     stop: Option<&AtomicBool>,
     deadline: Option<Instant>,
-) -> Result<SpatialPlan, IpoptError> {
-    let mut guesses = vec![("seed guess".to_string(), problem.initial_guess())];
+) -> Result<SpatialPlan, PlanError> {
+    let seed = problem.initial_trajectory.clone().unwrap_or_else(|| bang_bang_guess(problem));
+    let mut guesses = vec![("seed guess".to_string(), seed)];
     let mut routes = None;
     match strategy {
         Strategy::MultiStart => guesses.extend(detour_guesses(problem)),
         Strategy::Global { routes: wanted } => {
             let margin = route_margin(None);
-            let (s, g) = (problem.start_position, problem.goal_position);
+            let (s, g) = (problem.start[0], problem.goal[0]);
             let found = find_lattice_routes(&problem.obstacles, s, g, margin, wanted, deadline);
             for (i, r) in found.routes.iter().enumerate() {
-                guesses.push((format!("route {i} ({:.3} m)", r.length), spatial_route_guess(problem, &r.waypoints)));
+                guesses.push((format!("route {i} ({:.3} m)", r.length), route_guess(problem, &r.waypoints)));
             }
             routes =
                 Some(SpatialRouteSearch { margin, routes: found.routes, first_start: 1, cut_short: found.cut_short });
         }
         Strategy::BangBang => {}
     }
-    let nlp = SpatialShooting::new(problem);
     let mut starts: Vec<SpatialStart> = Vec::new();
     let mut stopped = false;
-    for (guess, mut z) in guesses {
+    for (guess, z) in guesses {
         if stopped || deadline.is_some_and(|d| Instant::now() >= d) && !starts.is_empty() {
             break;
         }
-        let outcome = crate::solver::solve_nlp(&nlp, options, &mut z, stop, deadline)?;
+        // In the configured transcription (`strategy::solve`); converged or not, the states
+        // are rolled out from the start under the projected controls.
+        let (mut z, outcome) = solve_with(problem, z, options, stop, deadline)?;
         stopped = outcome.stopped;
-        problem.make_exactly_feasible(&mut z);
+        make_exactly_feasible(problem, &mut z);
         let clearance = problem.exact_path_clearance(&z).map_or(f64::INFINITY, |c| c.0);
         let reached = goal_reached(&z);
-        starts.push(SpatialStart { guess, cost: problem.cost(&z), z, outcome, clearance, goal_reached: reached });
+        let cost = cost_terms(problem, Stages::<3>::new(problem.steps, &z)).total();
+        starts.push(SpatialStart { guess, cost, z, outcome, clearance, goal_reached: reached });
     }
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
@@ -162,11 +169,11 @@ fn segment_distance(s: [f64; 3], g: [f64; 3], b: &Aabb<3>) -> f64 {
 
 /// A starting trajectory along the polyline start → waypoints → goal at constant speed, at rest
 /// at both ends, velocities by central differences, controls the clamped velocity differences.
-fn polyline_guess(problem: &SpatialProblem<3>, waypoints: &[[f64; 3]]) -> Vec<f64> {
+fn polyline_guess(problem: &Problem<3>, waypoints: &[[f64; 3]]) -> Vec<f64> {
     let n = problem.steps;
-    let mut points = vec![problem.start_position];
+    let mut points = vec![problem.start[0]];
     points.extend_from_slice(waypoints);
-    points.push(problem.goal_position);
+    points.push(problem.goal[0]);
     let lengths: Vec<f64> = points.windows(2).map(|w| dot(sub(w[1], w[0]), sub(w[1], w[0])).sqrt()).collect();
     let total: f64 = lengths.iter().sum();
     let at = |s: f64| -> [f64; 3] {
@@ -187,15 +194,15 @@ fn polyline_guess(problem: &SpatialProblem<3>, waypoints: &[[f64; 3]]) -> Vec<f6
         }
         std::array::from_fn(|c| (positions[k + 1][c] - positions[k - 1][c]) / (2.0 * problem.dt))
     };
-    let mut z = vec![0.0; problem.variables()];
+    let mut z = vec![0.0; variable_count::<3>(n)];
     for (k, p) in positions.iter().enumerate() {
-        let x = SpatialProblem::<3>::state_index(k);
+        let x = state_index::<3>(k);
         let v = velocity(k);
         z[x..x + 3].copy_from_slice(p);
         z[x + 3..x + 6].copy_from_slice(&v);
         if k < n {
             let next = velocity(k + 1);
-            let u = SpatialProblem::<3>::control_index(k);
+            let u = control_index::<3>(k);
             for c in 0..3 {
                 let a = problem.max_accel[c];
                 z[u + c] = ((next[c] - v[c]) / problem.dt).clamp(-a, a);
@@ -212,8 +219,8 @@ fn polyline_guess(problem: &SpatialProblem<3>, waypoints: &[[f64; 3]]) -> Vec<f6
 /// on that side. "Under" is offered only where the box leaves room: its bottom is above the lower
 /// of the start and goal heights. Deterministic: boxes ranked by distance, then index;
 /// assignments enumerated left, right, over, under per box, the first box slowest.
-pub fn detour_guesses(problem: &SpatialProblem<3>) -> Vec<(String, Vec<f64>)> {
-    let (s, g) = (problem.start_position, problem.goal_position);
+pub fn detour_guesses(problem: &Problem<3>) -> Vec<(String, Vec<f64>)> {
+    let (s, g) = (problem.start[0], problem.goal[0]);
     let line = sub(g, s);
     let d = if dot(line, line) > 0.0 { unit(line) } else { [1.0, 0.0, 0.0] };
     // Across the line and horizontal; for a vertical line, +y.
@@ -284,22 +291,13 @@ mod tests {
     use super::*;
     use crate::model::problem::{SolverSettings, Weights};
 
-    fn problem(obstacles: Vec<Aabb<3>>) -> SpatialProblem<3> {
-        SpatialProblem {
-            steps: 100,
-            dt: 0.05,
-            start_position: [0.0, 0.0, 1.0],
-            start_velocity: [0.0; 3],
-            goal_position: [10.0, 0.0, 1.0],
-            goal_velocity: [0.0; 3],
-            max_accel: [3.0; 3],
-            limits: Default::default(),
+    fn problem(obstacles: Vec<Aabb<3>>) -> Problem<3> {
+        Problem {
             weights: Weights { control: 1.0, smoothness: 1.0, terminal: 1.0, obstacle: 1.0, scale: Default::default() },
             obstacles,
-            alpha: 10.0,
             guess_accel: [1.5; 3],
-            initial_trajectory: None,
             solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+            ..Problem::at_rest(100, 0.05, [0.0, 0.0, 1.0], [10.0, 0.0, 1.0], 3.0)
         }
     }
 
@@ -321,10 +319,10 @@ mod tests {
         // "over the block": the knots near the waypoint (z = 3, the margin above its top) pass above
         // it; "left": at y = 1.5, the margin beyond both boxes' sides.
         let (_, over) = guesses.iter().find(|(n, _)| n == "detour: obstacle 1 over, obstacle 0 left").unwrap();
-        let top = (0..=p.steps).map(|k| over[SpatialProblem::<3>::state_index(k) + 2]).fold(f64::MIN, f64::max);
+        let top = (0..=p.steps).map(|k| over[state_index::<3>(k) + 2]).fold(f64::MIN, f64::max);
         assert!(top > 2.5 && top <= 3.0 + 1e-12, "{top}");
         let (_, left) = &guesses[0];
-        let widest = (0..=p.steps).map(|k| left[SpatialProblem::<3>::state_index(k) + 1]).fold(f64::MIN, f64::max);
+        let widest = (0..=p.steps).map(|k| left[state_index::<3>(k) + 1]).fold(f64::MIN, f64::max);
         assert!((widest - 1.5).abs() < 1e-9, "{widest}");
         for (_, z) in &guesses {
             assert_eq!(&z[..6], &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);

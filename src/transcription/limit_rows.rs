@@ -1,5 +1,5 @@
 //! The hard limits of `model::limits` as parts of a multiple-shooting NLP, in any dimension `D`
-//! (the planar `nlp::MultipleShooting` and the 3D `spatial::SpatialShooting` both use these):
+//! (`nlp::MultipleShooting<D>` uses these in either dimension):
 //! the `limits.max_velocity` box as variable bounds on the velocities of x_1..x_N, and the two
 //! norm limits as nonlinear rows after the dynamics rows, in this order:
 //! - `limits.max_speed` = s: one row per knot k = 1..N, c_k = |v_k|²/s² ≤ 1;

@@ -1,4 +1,5 @@
-//! The nonlinear program handed to Ipopt: multiple shooting over the stage-major variables.
+//! The nonlinear program handed to Ipopt, and multiple shooting over the stage-major variables
+//! of a problem in any dimension D.
 //!
 //! Variables z = [x_0, u_0, …, u_{N-1}, x_N] (see `trajectory`); constraints
 //! g_0 = x_0 − start = 0 and g_{k+1} = x_{k+1} − A x_k − B u_k = 0 (k = 0..N−1), all linear;
@@ -11,16 +12,18 @@
 
 use crate::model::cost;
 use crate::model::dynamics::Dynamics;
-use crate::model::kinematics::VELOCITY;
+use crate::model::kinematics::{link, state_dim};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{CONTROL_DIM, DIM, STATE_DIM, Stages, control_index, state_index, variable_count};
+use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
 
-/// Constraint-Jacobian entries per step: the identity on x_{k+1} (`STATE_DIM`), A's diagonal and
-/// its dt entries (`STATE_DIM` + `DIM`) and B's h and dt entries (`STATE_DIM`). The initial
-/// condition adds `STATE_DIM`, so 4 + 14N in all.
-pub(crate) const JACOBIAN_NONZEROS_PER_STEP: usize = 3 * STATE_DIM + DIM;
+/// Constraint-Jacobian entries per step of the double integrator in `d` dimensions: the identity
+/// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
+/// initial condition adds 2d, so 4 + 14N in the plane, 6 + 21N in space.
+pub(crate) const fn jacobian_nonzeros_per_step(d: usize) -> usize {
+    3 * state_dim(d) + d
+}
 
 /// A smooth NLP with exact first and second derivatives, evaluated in place.
 ///
@@ -42,48 +45,53 @@ pub trait Nlp {
     fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]);
 }
 
-/// The seed's multiple-shooting transcription of a `Problem`.
-pub struct MultipleShooting<'p> {
-    problem: &'p Problem,
-    dynamics: Dynamics,
+/// The multiple-shooting transcription of a `Problem<D>`.
+pub struct MultipleShooting<'p, const D: usize = 2> {
+    problem: &'p Problem<D>,
+    dynamics: Dynamics<D>,
     /// (row, column, value) of the constant constraint Jacobian (the dynamics rows).
     jacobian: Vec<(i32, i32, f64)>,
     hessian: cost::HessianLayout,
     /// The nonlinear limit rows after the dynamics rows (see `limit_rows`).
-    limits: LimitRows<DIM>,
+    limits: LimitRows<D>,
 }
 
-impl<'p> MultipleShooting<'p> {
-    pub fn new(problem: &'p Problem) -> MultipleShooting<'p> {
-        let dynamics = Dynamics::new(problem.dt);
-        let mut jacobian = Vec::with_capacity(STATE_DIM + JACOBIAN_NONZEROS_PER_STEP * problem.steps);
-        for i in 0..STATE_DIM {
+/// Offset of v_k in the stage-major vector.
+fn velocity_index<const D: usize>(k: usize) -> usize {
+    state_index::<D>(k) + link(D, 1)
+}
+
+impl<'p, const D: usize> MultipleShooting<'p, D> {
+    pub fn new(problem: &'p Problem<D>) -> MultipleShooting<'p, D> {
+        let dynamics = Dynamics::<D>::new(problem.dt);
+        let n = state_dim(D);
+        let mut jacobian = Vec::with_capacity(n + jacobian_nonzeros_per_step(D) * problem.steps);
+        for i in 0..n {
             jacobian.push((i as i32, i as i32, 1.0));
         }
         for k in 0..problem.steps {
-            let row0 = STATE_DIM * (k + 1);
-            for i in 0..STATE_DIM {
+            let row0 = n * (k + 1);
+            for i in 0..n {
                 let row = (row0 + i) as i32;
-                for j in 0..STATE_DIM {
-                    let a = dynamics.a[(i, j)];
+                for j in 0..n {
+                    let a = dynamics.a(i, j);
                     if a != 0.0 {
-                        jacobian.push((row, (state_index(k) + j) as i32, -a));
+                        jacobian.push((row, (state_index::<D>(k) + j) as i32, -a));
                     }
                 }
-                for j in 0..CONTROL_DIM {
-                    let b = dynamics.b[(i, j)];
+                for j in 0..D {
+                    let b = dynamics.b(i, j);
                     if b != 0.0 {
-                        jacobian.push((row, (control_index(k) + j) as i32, -b));
+                        jacobian.push((row, (control_index::<D>(k) + j) as i32, -b));
                     }
                 }
-                jacobian.push((row, (state_index(k + 1) + i) as i32, 1.0));
+                jacobian.push((row, (state_index::<D>(k + 1) + i) as i32, 1.0));
             }
         }
-        let hessian = cost::HessianLayout::new(problem.steps, problem.samples_per_step);
-        const { assert!(CONTROL_DIM == DIM, "a norm row's vector has DIM components") };
+        let hessian = cost::HessianLayout::new::<D>(problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
         let limits =
-            LimitRows::new(&problem.limits, problem.steps, |k| state_index(k) + VELOCITY, control_index, cost_pattern);
+            LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
         MultipleShooting { problem, dynamics, jacobian, hessian, limits }
     }
 
@@ -92,18 +100,23 @@ impl<'p> MultipleShooting<'p> {
         crate::model::guess::bang_bang_guess(self.problem)
     }
 
-    fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x> {
+    fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x, D> {
         Stages::new(self.problem.steps, x)
+    }
+
+    /// Rows of the initial condition and the dynamics, before the limits'.
+    fn dynamics_rows(&self) -> usize {
+        state_dim(D) * (self.problem.steps + 1)
     }
 }
 
-impl Nlp for MultipleShooting<'_> {
+impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variables(&self) -> usize {
-        variable_count(self.problem.steps)
+        variable_count::<D>(self.problem.steps)
     }
 
     fn constraints(&self) -> usize {
-        STATE_DIM * (self.problem.steps + 1) + self.limits.rows()
+        self.dynamics_rows() + self.limits.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
@@ -118,18 +131,17 @@ impl Nlp for MultipleShooting<'_> {
         lower.fill(-INFINITE_BOUND);
         upper.fill(INFINITE_BOUND);
         for k in 0..self.problem.steps {
-            let i = control_index(k);
-            for c in 0..CONTROL_DIM {
+            let i = control_index::<D>(k);
+            for c in 0..D {
                 lower[i + c] = -self.problem.max_accel[c];
                 upper[i + c] = self.problem.max_accel[c];
             }
         }
-        let velocity = |k| state_index(k) + VELOCITY;
-        limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity, lower, upper);
+        limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        let dynamics = STATE_DIM * (self.problem.steps + 1);
+        let dynamics = self.dynamics_rows();
         lower[..dynamics].fill(0.0);
         upper[..dynamics].fill(0.0);
         self.limits.bounds(&mut lower[dynamics..], &mut upper[dynamics..]);
@@ -145,19 +157,20 @@ impl Nlp for MultipleShooting<'_> {
 
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let z = self.stages(x);
-        let x0 = z.state(0);
-        for i in 0..STATE_DIM {
-            g[i] = x0[i] - self.problem.start[i];
+        let n = state_dim(D);
+        let (x0, start) = (z.state(0), self.problem.start);
+        for (g, (x, s)) in g.iter_mut().zip(x0.as_flattened().iter().zip(start.as_flattened())) {
+            *g = x - s;
         }
         for k in 0..self.problem.steps {
             let predicted = self.dynamics.step(&z.state(k), &z.control(k));
             let next = z.state(k + 1);
-            let row = STATE_DIM * (k + 1);
-            for i in 0..STATE_DIM {
-                g[row + i] = next[i] - predicted[i];
+            let row = n * (k + 1);
+            for (i, (x, p)) in next.as_flattened().iter().zip(predicted.as_flattened()).enumerate() {
+                g[row + i] = x - p;
             }
         }
-        self.limits.values(x, &mut g[STATE_DIM * (self.problem.steps + 1)..]);
+        self.limits.values(x, &mut g[self.dynamics_rows()..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -166,7 +179,7 @@ impl Nlp for MultipleShooting<'_> {
             cols[e] = c;
         }
         let e = self.jacobian.len();
-        self.limits.jacobian_structure(STATE_DIM * (self.problem.steps + 1), &mut rows[e..], &mut cols[e..]);
+        self.limits.jacobian_structure(self.dynamics_rows(), &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
@@ -186,7 +199,7 @@ impl Nlp for MultipleShooting<'_> {
         // The dynamics are linear: only the objective and the limits have curvature.
         let cost_part = &mut values[..self.hessian.nonzeros()];
         cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, cost_part);
-        self.limits.add_curvature(&lambda[STATE_DIM * (self.problem.steps + 1)..], values);
+        self.limits.add_curvature(&lambda[self.dynamics_rows()..], values);
     }
 }
 
@@ -222,9 +235,9 @@ mod tests {
             limited.limits = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
             let (a, b) = (MultipleShooting::new(&plain), MultipleShooting::new(&limited));
             assert_eq!(b.constraints(), a.constraints() + 2 * n, "N = {n}: a row per knot and per control");
-            assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * DIM * n);
+            assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * 2 * n);
             // S = 1 lacks the diagonals of v_1..v_{N−1} (v_N has the terminal term); S > 1 has all.
-            let missing = if s == 1 { DIM * (n - 1) } else { 0 };
+            let missing = if s == 1 { 2 * (n - 1) } else { 0 };
             assert_eq!(b.hessian_nonzeros(), a.hessian_nonzeros() + missing, "N = {n}, S = {s}");
             // The dynamics' Jacobian and the cost's Hessian pattern come first, unchanged.
             let structure = |nlp: &MultipleShooting<'_>, jacobian: bool| {
@@ -283,17 +296,17 @@ mod tests {
         let mut x = p.start;
         for k in 0..p.steps {
             let u = [1.0 - k as f64, 0.5 * k as f64];
-            z.extend_from_slice(&x);
+            z.extend_from_slice(x.as_flattened());
             z.extend_from_slice(&u);
             x = nlp.dynamics.step(&x, &u);
         }
-        z.extend_from_slice(&x);
+        z.extend_from_slice(x.as_flattened());
         let mut g = vec![1.0; nlp.constraints()];
         nlp.constraint_values(&z, &mut g);
         assert!(g.iter().all(|&v| v == 0.0), "{g:?}");
         let (mut lower, mut upper) = (vec![0.0; z.len()], vec![0.0; z.len()]);
         nlp.variable_bounds(&mut lower, &mut upper);
-        assert_eq!((lower[control_index(2)], upper[control_index(2) + 1]), (-p.max_accel[0], p.max_accel[1]));
-        assert_eq!((lower[state_index(2)], upper[state_index(2)]), (-INFINITE_BOUND, INFINITE_BOUND));
+        assert_eq!((lower[control_index::<2>(2)], upper[control_index::<2>(2) + 1]), (-p.max_accel[0], p.max_accel[1]));
+        assert_eq!((lower[state_index::<2>(2)], upper[state_index::<2>(2)]), (-INFINITE_BOUND, INFINITE_BOUND));
     }
 }

@@ -38,15 +38,11 @@
 
 use std::cell::RefCell;
 
-use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
-
 use crate::model::cost::{self, HessianLayout};
 use crate::model::dynamics::Dynamics;
-use crate::model::kinematics::{DIM, VELOCITY};
+use crate::model::kinematics::{link, stage_dim, state_dim};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{
-    CONTROL_DIM, STAGE_DIM, STATE_DIM, Stages, control_index, roll_out, state_index, variable_count,
-};
+use crate::model::trajectory::{Stages, control_index, roll_out, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::nlp::Nlp;
 
@@ -66,6 +62,69 @@ pub enum SingleShootingError {
     TooManySteps { steps: usize, entries: usize },
 }
 
+/// Largest state the small dense matrices below hold: (p, v) in three dimensions.
+const MAX_STATE: usize = 6;
+
+/// A small dense matrix (at most `MAX_STATE` × `MAX_STATE`) on the stack, so the callbacks
+/// allocate nothing in any dimension. Products are summed over the inner index in order from the
+/// first term, `out = a_0·b_0; out = a_k·b_k + out`, as nalgebra's matrix product sums them,
+/// so a planar solve is bit for bit what the 4×4 nalgebra matrices gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Mat {
+    rows: usize,
+    cols: usize,
+    data: [[f64; MAX_STATE]; MAX_STATE],
+}
+
+impl Mat {
+    fn zeros(rows: usize, cols: usize) -> Mat {
+        assert!(rows <= MAX_STATE && cols <= MAX_STATE, "a state of at most {MAX_STATE} numbers");
+        Mat { rows, cols, data: [[0.0; MAX_STATE]; MAX_STATE] }
+    }
+
+    fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Mat {
+        let mut m = Mat::zeros(rows, cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                m.data[r][c] = f(r, c);
+            }
+        }
+        m
+    }
+
+    fn at(&self, r: usize, c: usize) -> f64 {
+        self.data[r][c]
+    }
+
+    fn transpose(&self) -> Mat {
+        Mat::from_fn(self.cols, self.rows, |r, c| self.data[c][r])
+    }
+
+    fn mul(&self, other: &Mat) -> Mat {
+        debug_assert_eq!(self.cols, other.rows);
+        Mat::from_fn(self.rows, other.cols, |r, c| {
+            let mut sum = self.data[r][0] * other.data[0][c];
+            for k in 1..self.cols {
+                sum += self.data[r][k] * other.data[k][c];
+            }
+            sum
+        })
+    }
+
+    fn add(&self, other: &Mat) -> Mat {
+        Mat::from_fn(self.rows, self.cols, |r, c| self.data[r][c] + other.data[r][c])
+    }
+
+    fn sub(&self, other: &Mat) -> Mat {
+        Mat::from_fn(self.rows, self.cols, |r, c| self.data[r][c] - other.data[r][c])
+    }
+
+    /// The column vector of `v`.
+    fn column(v: &[f64]) -> Mat {
+        Mat::from_fn(v.len(), 1, |r, _| v[r])
+    }
+}
+
 /// Number of entries in the full lower triangle of an n×n matrix.
 const fn triangle(n: usize) -> usize {
     n * (n + 1) / 2
@@ -78,9 +137,9 @@ enum Var {
     Control { k: usize, c: usize },
 }
 
-fn locate(index: usize) -> Var {
-    let (k, offset) = (index / STAGE_DIM, index % STAGE_DIM);
-    if offset < STATE_DIM { Var::State { k, s: offset } } else { Var::Control { k, c: offset - STATE_DIM } }
+fn locate<const D: usize>(index: usize) -> Var {
+    let (k, offset) = (index / stage_dim(D), index % stage_dim(D));
+    if offset < state_dim(D) { Var::State { k, s: offset } } else { Var::Control { k, c: offset - state_dim(D) } }
 }
 
 /// Where one entry of the cost's Hessian (in z) goes in the chain rule.
@@ -104,56 +163,64 @@ struct Scratch {
     grad_z: Vec<f64>,
     /// ∇²_z J at z(U), in `HessianLayout` order.
     hess_z: Vec<f64>,
-    /// Q_k, k = 0..=N (index 0 unused).
-    q: Vec<Matrix4<f64>>,
-    /// C_k, k = 0..N (index 0 unused).
-    cross: Vec<Matrix4x2<f64>>,
+    /// Q_k (state × state), k = 0..=N (index 0 unused).
+    q: Vec<Mat>,
+    /// C_k (state × control), k = 0..N (index 0 unused).
+    cross: Vec<Mat>,
     /// Σ_{k ≥ m} λ_k of the speed rows (index m = 1..N, N + 1 holds 0).
     suffix: Vec<f64>,
 }
 
-/// The single-shooting transcription of a `Problem` (controls only; see the module docs).
-pub struct SingleShooting<'p> {
-    problem: &'p Problem,
-    dynamics: Dynamics,
-    /// D = (A − I) B: A^δ B = B + δ D for the double integrator.
-    d: Matrix4x2<f64>,
+/// The single-shooting transcription of a `Problem<D>` (controls only; see the module docs).
+pub struct SingleShooting<'p, const D: usize = 2> {
+    problem: &'p Problem<D>,
+    dynamics: Dynamics<D>,
+    /// A and B as dense matrices.
+    a: Mat,
+    b: Mat,
+    /// (A − I) B: A^δ B = B + δ·(A − I) B for the double integrator.
+    d: Mat,
     layout: HessianLayout,
     targets: Vec<Target>,
     /// Ipopt's callbacks are serialised on one thread, so one set of buffers suffices.
     scratch: RefCell<Scratch>,
 }
 
-impl<'p> SingleShooting<'p> {
+impl<'p, const D: usize> SingleShooting<'p, D> {
     /// Builds the NLP; refuses horizons above `MAX_SINGLE_SHOOTING_STEPS`.
-    pub fn new(problem: &'p Problem) -> Result<SingleShooting<'p>, SingleShootingError> {
+    pub fn new(problem: &'p Problem<D>) -> Result<SingleShooting<'p, D>, SingleShootingError> {
         let n = problem.steps;
         if n > MAX_SINGLE_SHOOTING_STEPS {
-            return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(CONTROL_DIM * n) });
+            return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(D * n) });
         }
-        let dynamics = Dynamics::new(problem.dt);
-        let d = (dynamics.a - Matrix4::identity()) * dynamics.b;
+        let dynamics = Dynamics::<D>::new(problem.dt);
+        let sd = state_dim(D);
+        let a = Mat::from_fn(sd, sd, |r, c| dynamics.a(r, c));
+        let b = Mat::from_fn(sd, D, |r, c| dynamics.b(r, c));
+        let identity = Mat::from_fn(sd, sd, |r, c| if r == c { 1.0 } else { 0.0 });
+        let d = a.sub(&identity).mul(&b);
         // A^δ B = B + δ D relies on (A − I)² B = 0 (exact: the products involve only zeros).
+        let square = a.sub(&identity).mul(&d);
         assert!(
-            ((dynamics.a - Matrix4::identity()) * d).iter().all(|&v| v == 0.0),
+            (0..sd).all(|r| (0..D).all(|c| square.at(r, c) == 0.0)),
             "single shooting assumes the double integrator's (A − I)²B = 0"
         );
-        let layout = HessianLayout::new(n, problem.samples_per_step);
+        let layout = HessianLayout::new::<D>(n, problem.samples_per_step);
         let targets = layout
             .rows
             .iter()
             .zip(&layout.cols)
-            .map(|(&r, &c)| target(locate(r as usize), locate(c as usize)))
+            .map(|(&r, &c)| target::<D>(locate::<D>(r as usize), locate::<D>(c as usize)))
             .collect();
         let scratch = Scratch {
-            z: vec![0.0; variable_count(n)],
-            grad_z: vec![0.0; variable_count(n)],
+            z: vec![0.0; variable_count::<D>(n)],
+            grad_z: vec![0.0; variable_count::<D>(n)],
             hess_z: vec![0.0; layout.nonzeros()],
-            q: vec![Matrix4::zeros(); n + 1],
-            cross: vec![Matrix4x2::zeros(); n + 1],
+            q: vec![Mat::zeros(sd, sd); n + 1],
+            cross: vec![Mat::zeros(sd, D); n + 1],
             suffix: vec![0.0; n + 2],
         };
-        Ok(SingleShooting { problem, dynamics, d, layout, targets, scratch: RefCell::new(scratch) })
+        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch: RefCell::new(scratch) })
     }
 
     /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
@@ -163,14 +230,14 @@ impl<'p> SingleShooting<'p> {
 
     /// The controls U of a stage-major vector z (`variable_count(N)` long), e.g. a warm start.
     pub fn controls(&self, z: &[f64]) -> Vec<f64> {
-        let stages = Stages::new(self.problem.steps, z);
+        let stages = Stages::<D>::new(self.problem.steps, z);
         (0..self.problem.steps).flat_map(|k| stages.control(k)).collect()
     }
 
     /// The stage-major trajectory [x_0, u_0, …, u_{N−1}, x_N] rolled out from `problem.start`
     /// under the controls `u` (2N long) — the vector the objective is evaluated on.
     pub fn expand(&self, u: &[f64]) -> Vec<f64> {
-        let mut z = vec![0.0; variable_count(self.problem.steps)];
+        let mut z = vec![0.0; variable_count::<D>(self.problem.steps)];
         self.rollout(u, &mut z);
         z
     }
@@ -178,17 +245,16 @@ impl<'p> SingleShooting<'p> {
     /// Puts `u` into the control slots of `z`, then rolls the states out (`trajectory::roll_out`).
     fn rollout(&self, u: &[f64], z: &mut [f64]) {
         let n = self.problem.steps;
-        assert_eq!(u.len(), CONTROL_DIM * n, "control vector length");
+        assert_eq!(u.len(), D * n, "control vector length");
         for k in 0..n {
-            z[control_index(k)..control_index(k) + CONTROL_DIM]
-                .copy_from_slice(&u[CONTROL_DIM * k..CONTROL_DIM * (k + 1)]);
+            z[control_index::<D>(k)..control_index::<D>(k) + D].copy_from_slice(&u[D * k..D * (k + 1)]);
         }
         roll_out(&self.dynamics, &self.problem.start, n, z);
     }
 }
 
 /// Classifies one (row, column) entry of the cost's Hessian in z.
-fn target(r: Var, c: Var) -> Target {
+fn target<const D: usize>(r: Var, c: Var) -> Target {
     match (r, c) {
         (Var::State { k, s: a }, Var::State { k: k2, s: b }) => {
             assert_eq!(k, k2, "single shooting assumes the cost couples no states of different stages");
@@ -199,23 +265,23 @@ fn target(r: Var, c: Var) -> Target {
             if k == 0 { Target::Ignore } else { Target::Cross { k, s, c } }
         }
         (Var::Control { k: k1, c: c1 }, Var::Control { k: k2, c: c2 }) => {
-            let (i, j) = (CONTROL_DIM * k1 + c1, CONTROL_DIM * k2 + c2);
+            let (i, j) = (D * k1 + c1, D * k2 + c2);
             let (row, col) = (i.max(j), i.min(j));
             Target::Control { slot: triangle(row) + col }
         }
     }
 }
 
-impl Nlp for SingleShooting<'_> {
+impl<const D: usize> Nlp for SingleShooting<'_, D> {
     fn variables(&self) -> usize {
-        CONTROL_DIM * self.problem.steps
+        D * self.problem.steps
     }
 
     fn constraints(&self) -> usize {
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut rows = 0;
         if l.max_velocity.is_some() {
-            rows += DIM * n;
+            rows += D * n;
         }
         if l.max_speed.is_some() {
             rows += n;
@@ -228,17 +294,17 @@ impl Nlp for SingleShooting<'_> {
 
     fn jacobian_nonzeros(&self) -> usize {
         // Row k (k = 1..N) of a velocity or speed limit depends on u_0..u_{k−1}: k entries per
-        // axis, N(N+1)/2 per axis in all; a control's norm row on its own DIM entries.
+        // axis, N(N+1)/2 per axis in all; a control's norm row on its own D entries.
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut entries = 0;
         if l.max_velocity.is_some() {
-            entries += DIM * triangle(n);
+            entries += D * triangle(n);
         }
         if l.max_speed.is_some() {
-            entries += DIM * triangle(n);
+            entries += D * triangle(n);
         }
         if l.max_accel_norm.is_some() {
-            entries += DIM * n;
+            entries += D * n;
         }
         entries
     }
@@ -249,9 +315,9 @@ impl Nlp for SingleShooting<'_> {
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         for k in 0..self.problem.steps {
-            for c in 0..CONTROL_DIM {
-                lower[CONTROL_DIM * k + c] = -self.problem.max_accel[c];
-                upper[CONTROL_DIM * k + c] = self.problem.max_accel[c];
+            for c in 0..D {
+                lower[D * k + c] = -self.problem.max_accel[c];
+                upper[D * k + c] = self.problem.max_accel[c];
             }
         }
     }
@@ -275,23 +341,24 @@ impl Nlp for SingleShooting<'_> {
     fn objective(&self, x: &[f64]) -> f64 {
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::cost_terms(self.problem, Stages::new(self.problem.steps, &scratch.z)).total()
+        cost::cost_terms(self.problem, Stages::<D>::new(self.problem.steps, &scratch.z)).total()
     }
 
     fn gradient(&self, x: &[f64], grad: &mut [f64]) {
         let n = self.problem.steps;
         let scratch = &mut *self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::gradient(self.problem, Stages::new(n, &scratch.z), &mut scratch.grad_z);
+        cost::gradient(self.problem, Stages::<D>::new(n, &scratch.z), &mut scratch.grad_z);
         let g = &scratch.grad_z;
-        let state = |k: usize| Vector4::from_column_slice(&g[state_index(k)..state_index(k) + STATE_DIM]);
-        let (a, b) = (&self.dynamics.a, &self.dynamics.b);
+        let state = |k: usize| Mat::column(&g[state_index::<D>(k)..state_index::<D>(k) + state_dim(D)]);
+        let (at, bt) = (self.a.transpose(), self.b.transpose());
         let mut lambda = state(n);
         for j in (0..n).rev() {
-            let du = Vector2::from_column_slice(&g[control_index(j)..control_index(j) + CONTROL_DIM])
-                + b.transpose() * lambda;
-            grad[CONTROL_DIM * j..CONTROL_DIM * (j + 1)].copy_from_slice(du.as_slice());
-            lambda = state(j) + a.transpose() * lambda;
+            let du = Mat::column(&g[control_index::<D>(j)..control_index::<D>(j) + D]).add(&bt.mul(&lambda));
+            for c in 0..D {
+                grad[D * j + c] = du.at(c, 0);
+            }
+            lambda = state(j).add(&at.mul(&lambda));
         }
     }
 
@@ -305,12 +372,12 @@ impl Nlp for SingleShooting<'_> {
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
         let z = &scratch.z;
-        let velocity = |k: usize| &z[state_index(k) + VELOCITY..state_index(k) + VELOCITY + DIM];
+        let velocity = |k: usize| &z[velocity_index::<D>(k)..velocity_index::<D>(k) + D];
         let mut row = 0;
         if l.max_velocity.is_some() {
             for k in 1..=n {
-                g[row..row + DIM].copy_from_slice(velocity(k));
-                row += DIM;
+                g[row..row + D].copy_from_slice(velocity(k));
+                row += D;
             }
         }
         if let Some(s) = l.max_speed {
@@ -321,7 +388,7 @@ impl Nlp for SingleShooting<'_> {
         }
         if let Some(a) = l.max_accel_norm {
             for k in 0..n {
-                g[row] = x[CONTROL_DIM * k..CONTROL_DIM * (k + 1)].iter().map(|u| u * u).sum::<f64>() / (a * a);
+                g[row] = x[D * k..D * (k + 1)].iter().map(|u| u * u).sum::<f64>() / (a * a);
                 row += 1;
             }
         }
@@ -339,9 +406,9 @@ impl Nlp for SingleShooting<'_> {
         };
         if l.max_velocity.is_some() {
             for k in 1..=n {
-                for i in 0..DIM {
+                for i in 0..D {
                     for j in 0..k {
-                        push(row, CONTROL_DIM * j + i);
+                        push(row, D * j + i);
                     }
                     row += 1;
                 }
@@ -349,9 +416,9 @@ impl Nlp for SingleShooting<'_> {
         }
         if l.max_speed.is_some() {
             for k in 1..=n {
-                for i in 0..DIM {
+                for i in 0..D {
                     for j in 0..k {
-                        push(row, CONTROL_DIM * j + i);
+                        push(row, D * j + i);
                     }
                 }
                 row += 1;
@@ -359,8 +426,8 @@ impl Nlp for SingleShooting<'_> {
         }
         if l.max_accel_norm.is_some() {
             for k in 0..n {
-                for i in 0..CONTROL_DIM {
-                    push(row, CONTROL_DIM * k + i);
+                for i in 0..D {
+                    push(row, D * k + i);
                 }
                 row += 1;
             }
@@ -375,7 +442,7 @@ impl Nlp for SingleShooting<'_> {
         }
         let mut e = 0;
         if l.max_velocity.is_some() {
-            let count = DIM * triangle(n);
+            let count = D * triangle(n);
             values[..count].fill(dt);
             e = count;
         }
@@ -384,8 +451,8 @@ impl Nlp for SingleShooting<'_> {
             self.rollout(x, &mut scratch.z);
             let z = &scratch.z;
             for k in 1..=n {
-                for i in 0..DIM {
-                    let d = 2.0 * z[state_index(k) + VELOCITY + i] * dt / (s * s);
+                for i in 0..D {
+                    let d = 2.0 * z[velocity_index::<D>(k) + i] * dt / (s * s);
                     values[e..e + k].fill(d);
                     e += k;
                 }
@@ -393,8 +460,8 @@ impl Nlp for SingleShooting<'_> {
         }
         if let Some(a) = l.max_accel_norm {
             for k in 0..n {
-                for i in 0..CONTROL_DIM {
-                    values[e] = 2.0 * x[CONTROL_DIM * k + i] / (a * a);
+                for i in 0..D {
+                    values[e] = 2.0 * x[D * k + i] / (a * a);
                     e += 1;
                 }
             }
@@ -418,50 +485,57 @@ impl Nlp for SingleShooting<'_> {
         let n = self.problem.steps;
         let scratch = &mut *self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::hessian_values(self.problem, &self.layout, Stages::new(n, &scratch.z), obj_factor, &mut scratch.hess_z);
+        cost::hessian_values(
+            self.problem,
+            &self.layout,
+            Stages::<D>::new(n, &scratch.z),
+            obj_factor,
+            &mut scratch.hess_z,
+        );
 
         // Sort the cost's curvature into Q_k and C_k (R goes straight into `values` below).
-        scratch.q.fill(Matrix4::zeros());
-        scratch.cross.fill(Matrix4x2::zeros());
+        let sd = state_dim(D);
+        scratch.q.fill(Mat::zeros(sd, sd));
+        scratch.cross.fill(Mat::zeros(sd, D));
         for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
             match t {
                 Target::State { k, a, b } => {
-                    scratch.q[k][(a, b)] += v;
+                    scratch.q[k].data[a][b] += v;
                     if a != b {
-                        scratch.q[k][(b, a)] += v;
+                        scratch.q[k].data[b][a] += v;
                     }
                 }
-                Target::Cross { k, s, c } => scratch.cross[k][(s, c)] += v,
+                Target::Cross { k, s, c } => scratch.cross[k].data[s][c] += v,
                 Target::Ignore | Target::Control { .. } => {}
             }
         }
 
         // Backward sweep over rows i = N−1..0 with M_i = Q_{i+1} + Aᵀ M_{i+1} A.
-        let (a, b, d) = (&self.dynamics.a, &self.dynamics.b, &self.d);
-        let b_minus_d = b - d;
-        let mut m = Matrix4::<f64>::zeros();
+        let (a, b, d) = (&self.a, &self.b, &self.d);
+        let (at, bt) = (a.transpose(), b.transpose());
+        let b_minus_d = b.sub(d);
+        let mut m = Mat::zeros(sd, sd);
         for i in (0..n).rev() {
-            m = scratch.q[i + 1] + a.transpose() * m * a;
-            let bt_m = b.transpose() * m;
-            let diagonal: Matrix2<f64> = bt_m * b;
+            m = scratch.q[i + 1].add(&at.mul(&m).mul(a));
+            let bt_m = bt.mul(&m);
+            let diagonal = bt_m.mul(b);
             let (alpha, beta) = if i > 0 {
-                let c = &scratch.cross[i];
-                (diagonal + c.transpose() * b_minus_d, bt_m * d + c.transpose() * d)
+                let ct = scratch.cross[i].transpose();
+                (diagonal.add(&ct.mul(&b_minus_d)), bt_m.mul(d).add(&ct.mul(d)))
             } else {
-                (diagonal, bt_m * d)
+                (diagonal, bt_m.mul(d))
             };
-            for row_axis in 0..CONTROL_DIM {
-                let r = CONTROL_DIM * i + row_axis;
+            for row_axis in 0..D {
+                let r = D * i + row_axis;
                 let row = &mut values[triangle(r)..triangle(r) + r + 1];
                 for j in 0..i {
                     let lag = (i - j) as f64;
-                    for col_axis in 0..CONTROL_DIM {
-                        row[CONTROL_DIM * j + col_axis] =
-                            alpha[(row_axis, col_axis)] + lag * beta[(row_axis, col_axis)];
+                    for col_axis in 0..D {
+                        row[D * j + col_axis] = alpha.at(row_axis, col_axis) + lag * beta.at(row_axis, col_axis);
                     }
                 }
                 for col_axis in 0..=row_axis {
-                    row[CONTROL_DIM * i + col_axis] = diagonal[(row_axis, col_axis)];
+                    row[D * i + col_axis] = diagonal.at(row_axis, col_axis);
                 }
             }
         }
@@ -475,14 +549,19 @@ impl Nlp for SingleShooting<'_> {
     }
 }
 
-impl SingleShooting<'_> {
+/// Offset of v_k in the stage-major vector.
+fn velocity_index<const D: usize>(k: usize) -> usize {
+    state_index::<D>(k) + link(D, 1)
+}
+
+impl<const D: usize> SingleShooting<'_, D> {
     /// The limits' λ-weighted curvature in the Hessian of the Lagrangian (the velocity rows are
     /// linear): a speed row k adds (2dt²/s²)·λ_k to every (u_j,i, u_l,i) with j, l < k, so entry
     /// (u_j,i, u_l,i), l ≤ j, gets (2dt²/s²)·Σ_{k>j} λ_k (a suffix sum: O(N²) in all); a norm row
     /// adds 2λ_k/a² to u_k's diagonal.
     fn add_limit_curvature(&self, lambda: &[f64], suffix: &mut [f64], values: &mut [f64]) {
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
-        let mut row = if l.max_velocity.is_some() { DIM * n } else { 0 };
+        let mut row = if l.max_velocity.is_some() { D * n } else { 0 };
         if let Some(s) = l.max_speed {
             // suffix[m] = Σ_{k=m..N} λ of knot k's row.
             suffix[n + 1] = 0.0;
@@ -492,10 +571,10 @@ impl SingleShooting<'_> {
             let scale = 2.0 * dt * dt / (s * s);
             for j in 0..n {
                 let w = scale * suffix[j + 1];
-                for i in 0..DIM {
-                    let r = CONTROL_DIM * j + i;
+                for i in 0..D {
+                    let r = D * j + i;
                     for m in 0..=j {
-                        values[triangle(r) + CONTROL_DIM * m + i] += w;
+                        values[triangle(r) + D * m + i] += w;
                     }
                 }
             }
@@ -503,8 +582,8 @@ impl SingleShooting<'_> {
         }
         if let Some(a) = l.max_accel_norm {
             for k in 0..n {
-                for i in 0..CONTROL_DIM {
-                    let r = CONTROL_DIM * k + i;
+                for i in 0..D {
+                    let r = D * k + i;
                     values[triangle(r) + r] += 2.0 * lambda[row + k] / (a * a);
                 }
             }
@@ -521,7 +600,7 @@ mod tests {
         assert_eq!(triangle(0), 0);
         assert_eq!(triangle(1), 1);
         assert_eq!(triangle(4), 10);
-        match target(Var::Control { k: 1, c: 0 }, Var::Control { k: 0, c: 1 }) {
+        match target::<2>(Var::Control { k: 1, c: 0 }, Var::Control { k: 0, c: 1 }) {
             Target::Control { slot } => assert_eq!(slot, triangle(2) + 1),
             other => panic!("{other:?}"),
         }

@@ -90,7 +90,7 @@ pub fn plain_cost(p: &Problem, states: &[[f64; 4]], controls: &[[f64; 2]]) -> [f
     let smoothness: f64 = (1..n)
         .map(|k| (controls[k][0] - controls[k - 1][0]).powi(2) + (controls[k][1] - controls[k - 1][1]).powi(2))
         .sum();
-    let terminal: f64 = (0..4).map(|c| (states[n][c] - p.goal[c]).powi(2)).sum();
+    let terminal: f64 = (0..4).map(|c| (states[n][c] - p.goal.as_flattened()[c]).powi(2)).sum();
     let s = p.samples_per_step;
     let mut obstacle = 0.0;
     for k in 0..n {
@@ -234,7 +234,7 @@ pub fn derivative_failures<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64])
 /// |f| and f'' are kept moderate to stay below its 1e-4 relative tolerance.
 pub fn derivative_checker_problem() -> Problem {
     let mut problem = Problem::seed();
-    problem.goal = [1.0, 0.5, 0.0, 0.0];
+    problem.goal = [[1.0, 0.5], [0.0, 0.0]];
     problem.obstacles =
         vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
     problem.weights.obstacle = 5.0;

@@ -45,7 +45,7 @@ pub struct Loaded {
 /// A validated 3D problem (`start.position = [x, y, z]`) and the warnings worth showing.
 #[derive(Debug)]
 pub struct LoadedSpatial {
-    pub problem: crate::model::spatial::SpatialProblem<3>,
+    pub problem: Problem<3>,
     /// `initial_guess.strategy`: the seed guess alone, or with the 3D detours.
     pub strategy: crate::model::problem::Strategy,
     /// `goal.tolerance` and `goal.velocity_tolerance` (defaults filled in).

@@ -9,20 +9,19 @@ use crate::solver::ipopt::OptionValue;
 
 use super::error::ConfigError;
 use super::{Loaded, LoadedSpatial};
-use crate::model::spatial::SpatialProblem;
 
 /// The fully resolved problem as config TOML (`--print-config`): every key written out with its
 /// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
 pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
-    render(&Resolved::planar(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
+    render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
 /// [`to_toml`] of a 3D problem: the same tables with three numbers to every vector; loading the
-/// text gives back the same `SpatialProblem`, strategy, goal tolerances and `[export]`.
+/// text gives back the same `Problem<3>`, strategy, goal tolerances and `[export]`.
 pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, ConfigError> {
-    render(&Resolved::spatial(loaded), loaded.from_csv.as_deref(), source, Some(&loaded.export))
+    render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
 /// A stable hash of the resolved problem (16 hex digits of SHA-256): of the `--print-config`
@@ -32,7 +31,7 @@ pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, 
 /// table is left out: it changes how a plan is written, not the problem solved.
 pub fn problem_hash(loaded: &Loaded) -> String {
     use sha2::{Digest, Sha256};
-    let text = render(&Resolved::planar(&loaded.problem), None, Path::new(""), None)
+    let text = render(&Resolved::of(&loaded.problem), None, Path::new(""), None)
         .expect("rendering without a path cannot fail");
     let mut hasher = Sha256::new();
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
@@ -73,7 +72,8 @@ struct Resolved<'a> {
 }
 
 impl<'a> Resolved<'a> {
-    fn planar(problem: &'a Problem) -> Resolved<'a> {
+    /// The problem of either dimension, every field by name.
+    fn of<const D: usize>(problem: &'a Problem<D>) -> Resolved<'a> {
         // Every field by name, so a new `Problem` field cannot be forgotten here.
         let Problem {
             steps,
@@ -96,11 +96,11 @@ impl<'a> Resolved<'a> {
             solver,
         } = problem;
         Resolved {
-            dimension: 2,
+            dimension: D,
             steps: *steps,
             dt: *dt,
-            start: (&start[..2], &start[2..]),
-            goal: (&goal[..2], &goal[2..]),
+            start: (&start[0], &start[1]),
+            goal: (&goal[0], &goal[1]),
             goal_tolerances: (*goal_tolerance, *goal_velocity_tolerance),
             max_accel,
             limits: (limits.max_velocity.as_ref().map(|v| &v[..]), limits.max_speed, limits.max_accel_norm),
@@ -112,46 +112,6 @@ impl<'a> Resolved<'a> {
             guess_accel,
             strategy,
             formulation,
-            solver,
-        }
-    }
-
-    fn spatial(loaded: &'a LoadedSpatial) -> Resolved<'a> {
-        // Every field by name, so a new `SpatialProblem` field cannot be forgotten here.
-        let SpatialProblem {
-            steps,
-            dt,
-            start_position,
-            start_velocity,
-            goal_position,
-            goal_velocity,
-            max_accel,
-            limits,
-            weights,
-            obstacles,
-            alpha,
-            guess_accel,
-            initial_trajectory: _, // written as `from_csv`, the file it was read from
-            solver,
-        } = &loaded.problem;
-        Resolved {
-            dimension: 3,
-            steps: *steps,
-            dt: *dt,
-            start: (start_position, start_velocity),
-            goal: (goal_position, goal_velocity),
-            goal_tolerances: (loaded.goal_tolerance, loaded.goal_velocity_tolerance),
-            max_accel,
-            limits: (limits.max_velocity.as_ref().map(|v| &v[..]), limits.max_speed, limits.max_accel_norm),
-            weights,
-            obstacles: obstacles.iter().map(|o| (&o.min[..], &o.max[..])).collect(),
-            alpha: *alpha,
-            // What a 3D problem always has (a 3D config may not ask for others).
-            samples_per_step: 1,
-            ensure_clearance: None,
-            guess_accel,
-            strategy: &loaded.strategy,
-            formulation: &Formulation::MultipleShooting,
             solver,
         }
     }

@@ -22,7 +22,8 @@ use super::raw::{
 };
 use super::warm_start::initial_trajectory;
 use super::{Loaded, LoadedSpatial, Validated};
-use crate::model::spatial::{Aabb, SpatialProblem};
+use crate::model::aabb::Aabb;
+use crate::model::kinematics::state_from_flat;
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -36,7 +37,7 @@ pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 enum Dimension {
     /// `start.position = [x, y]`: the planner's plane.
     Planar,
-    /// `start.position = [x, y, z]`: validated into a `SpatialProblem<3>` (see [`spatial`]).
+    /// `start.position = [x, y, z]`: validated into a `Problem<3>` (see [`spatial`]).
     Spatial,
 }
 
@@ -82,13 +83,13 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
     let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
     let weights = weights(loc, &raw.weights)?;
-    penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
+    let (samples_per_step, _) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
     let obstacles: Vec<Aabb<3>> =
         boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
-    formulation(loc, &raw.solver, steps)?;
+    let formulation = formulation(loc, &raw.solver, steps)?;
     let solver = solver_settings(loc, &raw.solver)?;
     let export = export_settings(loc, &raw.export)?;
     if export.altitude.is_some() {
@@ -124,13 +125,11 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
             }
         }
     }
-    let problem = SpatialProblem {
+    let problem = Problem::<3> {
         steps,
         dt,
-        start_position,
-        start_velocity,
-        goal_position,
-        goal_velocity,
+        start: [start_position, start_velocity],
+        goal: [goal_position, goal_velocity],
         max_accel,
         limits,
         weights,
@@ -138,6 +137,12 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         alpha,
         guess_accel,
         initial_trajectory,
+        strategy,
+        samples_per_step,
+        ensure_clearance: None,
+        goal_tolerance,
+        goal_velocity_tolerance,
+        formulation,
         solver,
     };
     Ok(Validated::Spatial(LoadedSpatial {
@@ -151,19 +156,12 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     }))
 }
 
-/// The keys a 3D config may not set yet, each refused by name (exit 2): more than one penalty
-/// sample per interval, `ensure_clearance`, the single shooting.
+/// The keys a 3D config may not set yet, each refused by name (exit 2): `ensure_clearance`.
 fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
-    let given = [
-        ("penalty.samples_per_step", raw.penalty.samples_per_step.is_some_and(|s| s != 1)),
-        ("penalty.ensure_clearance", raw.penalty.ensure_clearance.is_some()),
-        ("solver.formulation", raw.solver.formulation.as_deref().is_some_and(|f| f != "multiple-shooting")),
-    ];
-    match given.iter().find(|(_, set)| *set) {
-        Some((key, _)) => Err(loc.invalid(
-            key,
-            "is not supported for 3D problems yet (start.position has 3 numbers); 3D plans use one \
-             penalty sample per interval and multiple shooting: remove the key, or plan in 2D",
+    match raw.penalty.ensure_clearance {
+        Some(_) => Err(loc.invalid(
+            "penalty.ensure_clearance",
+            "is not supported for 3D problems yet (start.position has 3 numbers): remove the key, or plan in 2D",
         )),
         None => Ok(()),
     }
@@ -219,8 +217,8 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let problem = Problem {
         steps,
         dt,
-        start,
-        goal,
+        start: state_from_flat(&start),
+        goal: state_from_flat(&goal),
         max_accel,
         limits,
         weights,
@@ -768,7 +766,7 @@ mod tests {
     fn a_3d_config_becomes_a_spatial_problem_and_its_unsupported_keys_are_named() {
         let s = spatial_of(&spatial_text(&[])).unwrap();
         let p = &s.problem;
-        assert_eq!((p.start_position, p.start_velocity, p.goal_position), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
+        assert_eq!((p.start[0], p.start[1], p.goal[0]), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
         assert_eq!((p.max_accel, p.guess_accel, p.steps, p.dt), ([1.0, 2.0, 3.0], [1.0; 3], 10, 0.1));
         assert_eq!(p.obstacles, [Aabb { min: [0.0, 0.0, 1.0], max: [1.0, 1.0, 2.0] }]);
         assert_eq!((s.goal_tolerance, s.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
@@ -779,11 +777,7 @@ mod tests {
             "{:?}",
             inside.warnings
         );
-        for (line, key) in [
-            ("[penalty]\nsamples_per_step = 2", "penalty.samples_per_step"),
-            ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance"),
-            ("[solver]\nformulation = \"single-shooting\"", "solver.formulation"),
-        ] {
+        for (line, key) in [("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance")] {
             let (table, entry) = line.split_once('\n').unwrap();
             let text = if spatial_text(&[]).contains(table) {
                 spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
@@ -800,6 +794,13 @@ mod tests {
             spatial_text(&[])
         );
         assert!(spatial_of(&spelled).is_ok());
+        // Penalty samples between knots and single shooting are the generic model's, as in 2D.
+        let sampled = format!(
+            "{}[penalty]\nsamples_per_step = 4\n[solver]\nformulation = \"single-shooting\"\n",
+            spatial_text(&[])
+        );
+        let sampled = spatial_of(&sampled).unwrap().problem;
+        assert_eq!((sampled.samples_per_step, sampled.formulation), (4, Formulation::SingleShooting));
         let global = spatial_text(&[("[initial_guess]\n", "[initial_guess]\nstrategy = \"global\"\nroutes = 3\n")]);
         assert_eq!(spatial_of(&global).unwrap().strategy, Strategy::Global { routes: 3 });
         // The hard limits are 3D limits, a number meaning the same bound on all three axes.

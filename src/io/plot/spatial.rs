@@ -16,7 +16,8 @@ use super::{
     draw_legend, draw_mesh, draw_view, headed, padded_spans, panel_chart, short, title, view_bounds,
 };
 use crate::model::lattice_routes::grown_boxes;
-use crate::model::spatial::SpatialProblem;
+use crate::model::problem::Problem;
+use crate::model::trajectory::{control_index, state_index};
 use crate::strategy::spatial::SpatialRouteSearch;
 
 /// Panel titles (also what the tests look for).
@@ -40,10 +41,10 @@ const AXES: [&str; 3] = ["x [m]", "y [m]", "z [m]"];
 
 /// Renders the picture of `problem` and the trajectory `z` (its states rolled out from the
 /// start) as SVG text. The point marked as the minimum clearance is
-/// [`SpatialProblem::exact_path_clearance`], as in the summary. A `banner` heads the picture in
+/// [`Problem::exact_path_clearance`], as in the summary. A `banner` heads the picture in
 /// red as in 2D. The speed panel draws `limits.max_speed`, when configured, dashed.
 pub fn render_spatial_svg(
-    problem: &SpatialProblem<3>,
+    problem: &Problem<3>,
     z: &[f64],
     banner: Option<&str>,
     routes: Option<&SpatialRouteSearch>,
@@ -56,8 +57,8 @@ pub fn render_spatial_svg(
     let side = projection(problem, z, closest, [0, 2], routes);
     let speed = speed_points(problem, z, PATH_SAMPLES_PER_SEGMENT);
     let horizon = (problem.steps as f64 * problem.dt).max(f64::MIN_POSITIVE);
-    let x_n = SpatialProblem::<3>::state_index(problem.steps);
-    let terminal_error = (0..3).map(|i| (z[x_n + i] - problem.goal_position[i]).powi(2)).sum::<f64>().sqrt();
+    let x_n = state_index::<3>(problem.steps);
+    let terminal_error = (0..3).map(|i| (z[x_n + i] - problem.goal[0][i]).powi(2)).sum::<f64>().sqrt();
     let title = title(problem.cost(z), closest.map(|c| c.0), terminal_error);
     let heights = [view_height(&top), view_height(&side)];
     let mut svg = String::new();
@@ -97,7 +98,7 @@ fn view_height(view: &View) -> u32 {
 /// path sampled, the knots, start, goal, and the closest approach `closest` (distance, time,
 /// position) with the nearest boundary point of the box it is closest to.
 fn projection(
-    problem: &SpatialProblem<3>,
+    problem: &Problem<3>,
     z: &[f64],
     closest: Option<(f64, f64, [f64; 3])>,
     axes: [usize; 2],
@@ -112,7 +113,7 @@ fn projection(
         .map(|(k, tau)| project(problem.motion_at(z, k, tau).0))
         .collect();
     let knot = |k: usize| {
-        let x = SpatialProblem::<3>::state_index(k);
+        let x = state_index::<3>(k);
         project([z[x], z[x + 1], z[x + 2]])
     };
     path.push(knot(n));
@@ -132,11 +133,11 @@ fn projection(
         boxes: problem.obstacles.iter().map(|o| ([o.min[a], o.min[b]], [o.max[a], o.max[b]])).collect(),
         path,
         knots: (0..=n).map(knot).collect(),
-        start: project(problem.start_position),
-        goal: project(problem.goal_position),
+        start: project(problem.start[0]),
+        goal: project(problem.goal[0]),
         closest,
         routes: routes.map(|search| {
-            let grown = grown_boxes(&problem.obstacles, problem.start_position, problem.goal_position, search.margin);
+            let grown = grown_boxes(&problem.obstacles, problem.start[0], problem.goal[0], search.margin);
             RouteLayer {
                 grown: grown.iter().map(|o| ([o.min[a], o.min[b]], [o.max[a], o.max[b]])).collect(),
                 routes: search.routes.iter().map(|r| r.waypoints.iter().map(|&w| project(w)).collect()).collect(),
@@ -148,7 +149,7 @@ fn projection(
 
 /// (t, |v(t)|) along the exact motion: `per_segment` evenly spaced points per interval, each
 /// interval's interior minimum inserted where it falls, and the last knot.
-pub(crate) fn speed_points(problem: &SpatialProblem<3>, z: &[f64], per_segment: usize) -> Vec<(f64, f64)> {
+pub(crate) fn speed_points(problem: &Problem<3>, z: &[f64], per_segment: usize) -> Vec<(f64, f64)> {
     let per_segment = per_segment.max(1);
     let norm = |v: [f64; 3]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
     let dt = problem.dt;
@@ -156,7 +157,7 @@ pub(crate) fn speed_points(problem: &SpatialProblem<3>, z: &[f64], per_segment: 
     for k in 0..problem.steps {
         let t_k = k as f64 * dt;
         let (_, v) = problem.motion_at(z, k, 0.0);
-        let u = SpatialProblem::<3>::control_index(k);
+        let u = control_index::<3>(k);
         let a = [z[u], z[u + 1], z[u + 2]];
         let a2: f64 = a.iter().map(|c| c * c).sum();
         let vertex = -(0..3).map(|i| v[i] * a[i]).sum::<f64>() / a2;
@@ -170,7 +171,7 @@ pub(crate) fn speed_points(problem: &SpatialProblem<3>, z: &[f64], per_segment: 
             }
         }
     }
-    let x = SpatialProblem::<3>::state_index(problem.steps);
+    let x = state_index::<3>(problem.steps);
     points.push((problem.steps as f64 * dt, norm([z[x + 3], z[x + 4], z[x + 5]])));
     points
 }
@@ -202,18 +203,12 @@ fn draw_speed<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::aabb::Aabb;
     use crate::model::problem::{CostScale, SolverSettings, Weights};
-    use crate::model::spatial::Aabb;
 
     /// The pillar scene with a bang-bang trajectory rolled out from the start.
-    fn pillar() -> (SpatialProblem<3>, Vec<f64>) {
-        let problem = SpatialProblem {
-            steps: 8,
-            dt: 0.5,
-            start_position: [0.0, 0.0, 1.0],
-            start_velocity: [-1.0, 0.3, 0.0],
-            goal_position: [10.0, 1.0, 1.5],
-            goal_velocity: [0.0; 3],
+    fn pillar() -> (Problem<3>, Vec<f64>) {
+        let problem = Problem {
             max_accel: [3.0, 3.0, 2.0],
             limits: Default::default(),
             weights: Weights {
@@ -228,8 +223,11 @@ mod tests {
             guess_accel: [1.5, 1.2, 0.4],
             initial_trajectory: None,
             solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+            start: [[0.0, 0.0, 1.0], [-1.0, 0.3, 0.0]],
+            goal: [[10.0, 1.0, 1.5], [0.0; 3]],
+            ..Problem::at_rest(8, 0.5, [0.0; 3], [0.0; 3], 1.0)
         };
-        let mut z = problem.bang_bang_guess();
+        let mut z = crate::model::guess::bang_bang_guess(&problem);
         problem.roll_out(&mut z);
         (problem, z)
     }
@@ -240,7 +238,7 @@ mod tests {
         let points = speed_points(&problem, &z, 4);
         assert!(points.windows(2).all(|w| w[0].0 < w[1].0), "times increase");
         let speed_at = |k: usize| {
-            let x = SpatialProblem::<3>::state_index(k);
+            let x = state_index::<3>(k);
             (0..3).map(|i| z[x + 3 + i].powi(2)).sum::<f64>().sqrt()
         };
         for k in 0..=problem.steps {
