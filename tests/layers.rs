@@ -1,7 +1,8 @@
 //! The library's layers (see `src/lib.rs`) are folders, and imports only point downward:
 //! `human` ← `model` ← `transcription` ← `solver` ← `strategy` ← `io` (← the binary's `cli`).
 //! Every `crate::…` path in `src/` counts, in a `use` line or written inline, and the module
-//! graph has no cycle. The checker itself is tested on inputs that break each rule.
+//! graph has no cycle — the library's and the binary's `cli` modules alike. The checker itself
+//! is tested on inputs that break each rule.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -94,7 +95,13 @@ fn violations(graph: &BTreeMap<Module, Vec<(Module, usize)>>) -> Vec<String> {
             }
         }
     }
-    // Cycles between modules (a module naming its own submodules or itself is not one).
+    out.extend(cycles(graph));
+    out
+}
+
+/// The import cycles of a module graph (a module naming its own submodules or itself is not one).
+fn cycles(graph: &BTreeMap<Module, Vec<(Module, usize)>>) -> Vec<String> {
+    let mut out = Vec::new();
     let edges: BTreeMap<&str, BTreeSet<&str>> = graph
         .iter()
         .map(|(from, refs)| {
@@ -140,6 +147,24 @@ fn violations(graph: &BTreeMap<Module, Vec<(Module, usize)>>) -> Vec<String> {
     out
 }
 
+/// Every `.rs` file below `dir`, sorted.
+fn rust_files(dir: &Path) -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).expect("read a source folder") {
+            let path = entry.expect("a source folder entry").path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(dir, &mut files);
+    files.sort();
+    files
+}
+
 /// The library's source files (the binary's `main.rs` and `cli/` are above every layer).
 fn library_files(src: &Path) -> Vec<PathBuf> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -180,6 +205,33 @@ fn imports_point_only_downward_and_form_no_cycle() {
     assert!(graph.len() > 20, "only {} modules found under src/", graph.len());
     problems.extend(violations(&graph));
     assert!(problems.is_empty(), "the layering of src/ is broken:\n{}", problems.join("\n"));
+}
+
+/// The binary's `cli` modules (`src/cli/…`, which reach the library as `plan::…`) import each
+/// other without a cycle: `run` (the order of work), `spatial` and `starts` share `phases`
+/// below them instead of calling into each other.
+#[test]
+fn the_cli_modules_form_no_import_cycle() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut graph = BTreeMap::new();
+    for file in rust_files(&src.join("cli")) {
+        let module = module_of(file.strip_prefix(&src).unwrap());
+        let text = std::fs::read_to_string(&file).unwrap();
+        let refs = references(&text).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(
+            refs.iter().all(|(to, _)| to == "cli" || to.starts_with("cli::")),
+            "{}: the binary's modules name only crate::cli (the library is `plan::`): {refs:?}",
+            file.display()
+        );
+        graph.insert(module, refs);
+    }
+    assert!(graph.len() > 10, "only {} cli modules found", graph.len());
+    let found = cycles(&graph);
+    assert!(found.is_empty(), "the cli modules import each other in a circle:\n{}", found.join("\n"));
+    // The checker sees the circle this test was written against: run → spatial → run.
+    let circle = |m: &str, to: &str| (m.to_string(), vec![(to.to_string(), 1)]);
+    let old: BTreeMap<_, _> = [circle("cli::run", "cli::spatial"), circle("cli::spatial", "cli::run")].into();
+    assert!(!cycles(&old).is_empty());
 }
 
 #[test]

@@ -1,11 +1,13 @@
 //! The command line, private to the binary and the only place that chooses an exit code:
-//! `args` (the clap `Cli`), `run` (the order of work), `requirements` (what was asked and what
+//! `args` (the clap `Cli`), `run` (the order of work), `phases` (what every run path shares,
+//! below `run`, `spatial` and `starts`), `requirements` (what was asked and what
 //! was found), `verdict` (the exit code they imply), `report` (stderr after publishing),
 //! `spatial` (a 3D run), `starts` (`--jobs` worker processes for the starts), `error` (early ends and their codes), `signals` (SIGINT, SIGTERM), `lines` (worker processes that answer in lines) and `sweep` (`plan sweep`).
 
 mod args;
 pub(crate) mod error;
 pub(crate) mod lines;
+mod phases;
 mod report;
 mod requirements;
 pub(crate) mod run;

@@ -21,8 +21,8 @@ use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
+use crate::cli::phases;
 use crate::cli::requirements::{Asks, limit_excess, limit_key};
-use crate::cli::run;
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
 
@@ -43,10 +43,10 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     }
     let config_name = config::display_name(&cli.config);
     if cli.print_config {
-        return run::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
+        return phases::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
     }
     // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
-    let to = run::destinations(cli, loaded.from_csv.as_deref())?;
+    let to = phases::destinations(cli, loaded.from_csv.as_deref())?;
     let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
         loaded;
     let export = match cli.export_crazyflie {
@@ -59,16 +59,16 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let reference = run::reference(cli, &SPATIAL_CSV_HEADER)?;
+    let reference = phases::reference(cli, &SPATIAL_CSV_HEADER)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
     if cli.check {
-        run::check_outputs(&to)?;
+        phases::check_outputs(&to)?;
         plan::solver::probe_settings(&problem.solver)?;
-        return Ok(run::check_passed(cli, &warnings, problem.steps, problem.obstacles.len()));
+        return Ok(phases::check_passed(cli, &warnings, problem.steps, problem.obstacles.len()));
     }
     let interrupt = Signals::install()?;
-    let pending = run::prepare_outputs(&to)?;
-    run::print_warnings(cli, &warnings);
+    let pending = phases::prepare_outputs(&to)?;
+    phases::print_warnings(cli, &warnings);
 
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let options = plan::solver::options::settings_options(

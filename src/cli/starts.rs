@@ -281,7 +281,7 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
     input.read_exact(&mut text).map_err(|e| worker_error(format!("start worker: {e}")))?;
     let text = String::from_utf8(text).map_err(|_| worker_error("start worker: the config is not UTF-8".into()))?;
     let source = Source::of_text(&cli.config, text);
-    let config::Validated::Planar(loaded) = source.load(&crate::cli::run::overrides(cli)?)? else {
+    let config::Validated::Planar(loaded) = source.load(&crate::cli::phases::overrides(cli)?)? else {
         return Err(worker_error("start worker: not a 2D config".into()));
     };
     if config::problem_hash(&loaded) != hash {
@@ -291,7 +291,7 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
         )));
     }
     let mut problem = loaded.problem;
-    crate::cli::run::for_this_run(cli, &mut problem);
+    crate::cli::phases::for_this_run(cli, &mut problem);
     let starts = plan::strategy::starts(&problem);
     let obstacles = Obstacles::new(&problem.obstacles);
     let stdout = std::io::stdout();
