@@ -1029,7 +1029,7 @@ fn random_3d_problems_solve_cleanly() {
         *converged.borrow_mut() += 1;
         let z = &best.z;
         prop_assert!(z.iter().all(|v| v.is_finite()), "a non-finite value");
-        let start: Vec<f64> = p.start.as_flattened().iter().copied().collect();
+        let start: Vec<f64> = p.start.as_flattened().to_vec();
         prop_assert_eq!(&z[..6], &start[..], "x_0 is not the start state");
         let (dt, h) = (p.dt, 0.5 * p.dt * p.dt);
         let on_bound = (0..p.steps).any(|k| (0..3).any(|i| z[9 * k + 6 + i].abs() >= p.max_accel[i] * (1.0 - 1e-9)));

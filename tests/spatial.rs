@@ -789,10 +789,9 @@ fn pillar_cost(rows: &[Vec<f64>], samples: usize) -> f64 {
     let goal = [10.0, 1.0, 1.5, 0.0, 0.0, 0.0];
     let terminal: f64 = (0..6).map(|c| (rows[n][2 + c] - goal[c]).powi(2)).sum();
     let mut obstacle = 0.0;
-    for k in 0..n {
+    for r in &rows[..n] {
         for j in 1..=samples {
             let tau = j as f64 * dt / samples as f64;
-            let r = &rows[k];
             obstacle += penalty(std::array::from_fn(|i| r[2 + i] + r[5 + i] * tau + 0.5 * r[8 + i] * tau * tau));
         }
     }

@@ -69,6 +69,7 @@ pub(crate) fn axis_factor(alpha: f64, s: f64, lo: f64, hi: f64) -> (f64, f64, f6
 /// The products run in axis order from 1.0, so in the plane this is X·Y, (X'·Y, X·Y'),
 /// [[X''·Y, X'·Y'], [X'·Y', X·Y'']] bit for bit.
 #[inline]
+#[allow(clippy::needless_range_loop)] // index loops on purpose: see the first comment
 pub fn penalty<const D: usize>(alpha: f64, b: &Aabb<D>, p: Point<D>) -> Penalty<D> {
     // Plain index loops (no closures or iterator adapters): this runs for every obstacle at
     // every sample of every evaluation, also in the unoptimised test builds.

@@ -85,8 +85,8 @@ mod tests {
         let next = dynamics.step(&x, &u);
         let expected =
             [1.0 + 0.5 * dt + 0.5 * 2.0 * dt * dt, -2.0 + 3.0 * dt - 0.5 * dt * dt, 0.5 + 2.0 * dt, 3.0 - dt];
-        for i in 0..4 {
-            assert!((next.as_flattened()[i] - expected[i]).abs() < 1e-15, "component {i}");
+        for (i, (got, want)) in next.as_flattened().iter().zip(expected).enumerate() {
+            assert!((got - want).abs() < 1e-15, "component {i}");
         }
     }
 

@@ -267,8 +267,8 @@ mod tests {
             assert_eq!(value.to_bits(), new.value.to_bits(), "value at {i}");
             for a in 0..2 {
                 assert_eq!(gradient[a].to_bits(), new.gradient[a].to_bits(), "gradient at {i}");
-                for c in 0..2 {
-                    assert_eq!(hessian[a][c].to_bits(), new.hessian[a][c].to_bits(), "hessian at {i}");
+                for (want, got) in hessian[a].iter().zip(new.hessian[a]) {
+                    assert_eq!(want.to_bits(), got.to_bits(), "hessian at {i}");
                 }
             }
         }

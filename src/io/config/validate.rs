@@ -777,17 +777,17 @@ mod tests {
             "{:?}",
             inside.warnings
         );
-        for (line, key) in [("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance")] {
-            let (table, entry) = line.split_once('\n').unwrap();
-            let text = if spatial_text(&[]).contains(table) {
-                spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
-            } else {
-                format!("{}{line}\n", spatial_text(&[]))
-            };
-            let (got, message) = refused(spatial_of(&text));
-            assert_eq!(got, key, "{entry}");
-            assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
-        }
+        let (line, key) = ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance");
+        let (table, entry) = line.split_once('\n').unwrap();
+        let text = if spatial_text(&[]).contains(table) {
+            spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
+        } else {
+            format!("{}{line}\n", spatial_text(&[]))
+        };
+        let (got, message) = refused(spatial_of(&text));
+        assert_eq!(got, key, "{entry}");
+        assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
+
         // What is supported in 3D passes with its default spelled out, and the global strategy.
         let spelled = format!(
             "{}[penalty]\nsamples_per_step = 1\n[solver]\nformulation = \"multiple-shooting\"\n",
