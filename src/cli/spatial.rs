@@ -16,13 +16,13 @@ use plan::io::output::{self, OutputError};
 use plan::io::spatial::{
     SPATIAL_CSV_HEADER, SpatialStartJson, SpatialSummary, spatial_dense_rows, spatial_rows, write_spatial_rows,
 };
-use plan::model::spatial::SpatialProblem;
+use plan::model::trajectory::state_index;
 use plan::strategy::spatial::plan_spatial;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
+use crate::cli::phases;
 use crate::cli::requirements::{Asks, limit_excess, limit_key};
-use crate::cli::run;
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
 
@@ -43,10 +43,10 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     }
     let config_name = config::display_name(&cli.config);
     if cli.print_config {
-        return run::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
+        return phases::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
     }
     // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
-    let to = run::destinations(cli, loaded.from_csv.as_deref())?;
+    let to = phases::destinations(cli, loaded.from_csv.as_deref())?;
     let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
         loaded;
     let export = match cli.export_crazyflie {
@@ -59,16 +59,16 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let reference = run::reference(cli, &SPATIAL_CSV_HEADER)?;
+    let reference = phases::reference(cli, &SPATIAL_CSV_HEADER)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
     if cli.check {
-        run::check_outputs(&to)?;
+        phases::check_outputs(&to)?;
         plan::solver::probe_settings(&problem.solver)?;
-        return Ok(run::check_passed(cli, &warnings, problem.steps, problem.obstacles.len()));
+        return Ok(phases::check_passed(cli, &warnings, problem.steps, problem.obstacles.len()));
     }
     let interrupt = Signals::install()?;
-    let pending = run::prepare_outputs(&to)?;
-    run::print_warnings(cli, &warnings);
+    let pending = phases::prepare_outputs(&to)?;
+    phases::print_warnings(cli, &warnings);
 
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let options = plan::solver::options::settings_options(
@@ -78,11 +78,10 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         deadline.map(|d| d.saturating_duration_since(Instant::now())),
     );
     let goal_reached = |z: &[f64]| {
-        let x = SpatialProblem::<3>::state_index(problem.steps);
+        let x = state_index::<3>(problem.steps);
         let error =
             |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
-        error(0, &problem.goal_position) <= goal_tolerance
-            && error(3, &problem.goal_velocity) <= goal_velocity_tolerance
+        error(0, &problem.goal[0]) <= goal_tolerance && error(3, &problem.goal[1]) <= goal_velocity_tolerance
     };
     let plan = plan_spatial(&problem, strategy, goal_reached, &options, Some(interrupt.flag()), deadline)?;
     if interrupt.received().is_some() {
