@@ -116,8 +116,14 @@ fi
 mkdir -p target
 state=$(mktemp -d "$repo/target/slurm-ci.XXXXXX")
 chmod 0755 "$state"
-mkdir -p "$state"/{munge,spool/ctld,spool/d,log,run,jobs}
-chmod 0755 "$state"/{munge,spool,spool/ctld,spool/d,log,run,jobs}
+mkdir -p "$state"/{spool/ctld,spool/d,log,run,jobs}
+chmod 0755 "$state"/{spool,spool/ctld,spool/d,log,run,jobs}
+# munged runs as the munge user, who cannot reach a checkout inside a 0700 directory (root's home,
+# `mktemp -d`): its key, socket, log and pid file live in a directory of their own under /tmp,
+# linked into the state directory as munge/ and removed with it.
+munge_dir=$(mktemp -d "${TMPDIR:-/tmp}/plan-slurm-munge.XXXXXX")
+chmod 0755 "$munge_dir"
+ln -s "$munge_dir" "$state/munge"
 jobs_submitted=()
 waiters=() # the background `sbatch --wait` processes started here
 ok=0
@@ -160,10 +166,10 @@ teardown() {
     t_phase=$(now)
     # the Slurm daemons first, while munged can still sign their last messages
     stop "$state/run/slurmd.pid" "$state/run/slurmctld.pid"
-    stop "$state/munge/munged.pid"
+    stop "$munge_dir/munged.pid"
     phase "daemons stopped"
     if [ "$ok" -eq 1 ] && [ "$status" -eq 0 ] && [ -z "${PLAN_SLURM_KEEP:-}" ]; then
-        rm -rf "$state"
+        rm -rf "$state" "$munge_dir"
     elif [ "$ok" -eq 1 ] && [ "$status" -eq 0 ]; then
         echo ".ci/slurm.sh: state, logs and job outputs kept in $state (PLAN_SLURM_KEEP)"
     else
@@ -194,12 +200,12 @@ slurmd_port=$(pick_port "$ctld_port")
 
 # munge: key 0600 owned by munge, 0755 directories; munged runs as the munge user on a private socket.
 id munge >/dev/null 2>&1 || die "the munge package did not create the munge user"
-key="$state/munge/munge.key"
-socket="$state/munge/munge.socket"
+key="$munge_dir/munge.key"
+socket="$munge_dir/munge.socket"
 mungekey --create --keyfile="$key" --force
-chown -R munge:munge "$state/munge"
+chown -R munge:munge "$munge_dir"
 chmod 0600 "$key"
-chmod 0755 "$state/munge"
+chmod 0755 "$munge_dir"
 
 host=$(hostname -s)
 # slurmd -C prints this machine's node line (CPUs, sockets, cores, threads, memory); keep its first line.
@@ -252,9 +258,9 @@ phase "state directory and slurm.conf"
 
 # ---- 3. daemons ----------------------------------------------------------------------------------
 runuser -u munge -- munged --socket="$socket" --key-file="$key" \
-    --pid-file="$state/munge/munged.pid" --log-file="$state/munge/munged.log" \
-    --seed-file="$state/munge/munged.seed" ||
-    die "munged did not start (see $state/munge/munged.log)"
+    --pid-file="$munge_dir/munged.pid" --log-file="$munge_dir/munged.log" \
+    --seed-file="$munge_dir/munged.seed" ||
+    die "munged did not start (see $munge_dir/munged.log)"
 # slurmctld and slurmd daemonise and write their pid files (SlurmctldPidFile, SlurmdPidFile).
 slurmctld -i || die "slurmctld did not start (see $state/log/slurmctld.log)"
 slurmd || die "slurmd did not start (see $state/log/slurmd.log)"
@@ -264,7 +270,7 @@ for _ in $(seq 300); do
     sleep 0.1
 done
 [ "$node_state" = idle ] || die "node $node_name is '${node_state:-unreachable}', not idle, after 30 s"
-for pidfile in "$state/run/slurmd.pid" "$state/run/slurmctld.pid" "$state/munge/munged.pid"; do
+for pidfile in "$state/run/slurmd.pid" "$state/run/slurmctld.pid" "$munge_dir/munged.pid"; do
     [ -s "$pidfile" ] || die "no pid file $pidfile"
 done
 phase "munged, slurmctld, slurmd up; node idle"

@@ -142,3 +142,27 @@ fn every_test_run_as_another_user_is_run_by_ci_from_a_checkout_nobody_can_enter(
         ".ci/run does not run .ci/unreachable_checkout.sh"
     );
 }
+
+/// Issue 25: stage 5 runs munged as the munge user, who cannot reach a checkout inside a 0700
+/// directory (root's home, `mktemp -d`); .ci/slurm.sh keeps every file munged opens (key, socket,
+/// log, pid, seed) in a directory of its own under /tmp, never under the checkout's target/.
+/// (Measured: from a clone in a 0700 directory the old script failed with munged's "Failed to
+/// check logfile …: Permission denied"; the new one passes.)
+#[test]
+fn munged_never_needs_the_checkout() {
+    let script = std::fs::read_to_string(repo_file(".ci/slurm.sh")).expect("read .ci/slurm.sh");
+    let code: Vec<&str> = script.lines().filter(|l| !l.trim_start().starts_with('#')).collect();
+    assert!(
+        code.iter().any(|l| l.contains("munge_dir=$(mktemp -d \"${TMPDIR:-/tmp}/")),
+        ".ci/slurm.sh must make munged's directory under /tmp"
+    );
+    let munged: String = code.iter().skip_while(|l| !l.contains("munged --socket")).take(3).copied().collect();
+    for option in ["--socket=\"$socket\"", "--key-file=\"$key\"", "$munge_dir/munged.pid", "$munge_dir/munged.log"] {
+        assert!(munged.contains(option), "munged's {option} must be in $munge_dir: {munged}");
+    }
+    for line in &code {
+        if line.contains("key=") || line.contains("socket=") {
+            assert!(!line.contains("$state"), "munged's files must not be in the checkout: {line}");
+        }
+    }
+}
