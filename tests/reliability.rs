@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-use common::harness::{Invocation, OtherUser, Run, json, running_as_root, send_signal};
+use common::harness::{Invocation, OtherUser, Run, json, plan_binary, running_as_root, send_signal};
 use common::scenarios::{config, seed_config, seed_text};
 use common::{plain_sampled_clearance, plain_step};
 use plan::model::clearance::Rect;
