@@ -411,9 +411,10 @@ import csv, json, math, sys
 path, dtypes = sys.argv[1], json.loads(sys.argv[2])
 def boolean(s):
     return {"true": True, "false": False}[s]
-def int_or_empty(s):
-    return None if s == "" else int(s)
-convert = {"int": int, "float": float, "bool": boolean, "str": str, "int or empty": int_or_empty}
+def or_empty(f):
+    return lambda s: None if s == "" else f(s)
+convert = {"int": int, "float": float, "bool": boolean, "str": str, "int or empty": or_empty(int),
+           "float or empty": or_empty(float), "bool or empty": or_empty(boolean)}
 def plain(x):
     return x if not isinstance(x, float) or math.isfinite(x) else repr(x)
 with open(path, newline="") as f:
@@ -424,7 +425,7 @@ try:
 except ImportError:
     print("skipped: pandas check (pandas not installed; the csv module check ran)", file=sys.stderr)
 else:
-    frame = pandas.read_csv(path, dtype={"warm_from": "Int64"})
+    frame = pandas.read_csv(path, dtype={"warm_from": "Int64", "left_cold_optimum": "boolean"})
     out["pandas"] = {c: str(t) for c, t in frame.dtypes.items()}
 print(json.dumps(out))
 "#;
@@ -453,12 +454,13 @@ fn results_csv_loads_in_python_with_the_documented_dtypes() {
         "s.toml",
         format!(
             "config = {:?}\n[grid]\n\"initial_guess.strategy\" = [\"bang-bang\", \"multi-start\"]\n\
-             \"goal.position\" = [[10, 8]]\n\"solver.max_iter\" = [2, 1000]\n",
+             \"goal.position\" = [[10, 8]]\n\"solver.max_iter\" = [1000, 2]\n",
             base.display().to_string()
         ),
     );
-    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "o", "--warm-start", "neighbour", "-q"]);
-    run.expect_code(1); // max_iter = 2 does not converge
+    let run =
+        sandbox.plan(&["sweep", &spec, "--out-dir", "o", "--warm-start", "neighbour", "--warm-start-check", "1", "-q"]);
+    run.expect_code(1); // max_iter = 2 does not converge (and points 1 and 3 start warm, checked cold)
     let csv = sandbox.path().join("o/results.csv");
     let out = std::process::Command::new("python3")
         .args(["-c", READ_RESULTS_PY])
@@ -477,7 +479,7 @@ fn results_csv_loads_in_python_with_the_documented_dtypes() {
     let strategies: Vec<&str> = rows.iter().map(|r| r["initial_guess.strategy"].as_str().unwrap()).collect();
     assert_eq!(strategies, ["bang-bang", "bang-bang", "multi-start", "multi-start"], "strings bare, no TOML quotes");
     assert_eq!(rows[0]["goal.position"], "[10, 8]");
-    assert_eq!(rows.iter().map(|r| r["solver.max_iter"].as_i64().unwrap()).collect::<Vec<_>>(), [2, 1000, 2, 1000]);
+    assert_eq!(rows.iter().map(|r| r["solver.max_iter"].as_i64().unwrap()).collect::<Vec<_>>(), [1000, 2, 1000, 2]);
     for r in rows {
         let hash = r["problem_hash"].as_str().unwrap();
         assert!(hash.len() == 17 && hash.starts_with('h'), "{hash}");
@@ -485,7 +487,11 @@ fn results_csv_loads_in_python_with_the_documented_dtypes() {
         assert_eq!(r["converged"], r["solver.max_iter"] == 1000, "{r}");
         assert!(r["cost"].is_number() || r["cost"] == "nan", "{r}");
         assert!(r["warm_from"].is_null() || r["warm_from"].is_i64(), "{r}");
+        assert!(r["left_cold_optimum"].is_null() || r["left_cold_optimum"].is_boolean(), "{r}");
+        let warm = r["start"] == "warm";
+        assert_eq!(r["cold_check_cost"].is_null(), !warm, "{r}");
     }
+    assert!(rows.iter().any(|r| r["start"] == "warm"), "a warm start, checked cold: {rows:?}");
     // With pandas: the hash stays a string (object), the strings unquoted, the numbers numbers.
     if let Some(types) = read.get("pandas") {
         // (`object` before pandas 3, `str` since)

@@ -1,7 +1,8 @@
 //! `plan sweep` through the binary: points and columns, trajectories byte-identical to single
 //! runs, every point validated before any solve, failing points recorded, SIGKILL and SIGINT
 //! then `--resume`, a torn journal record, a changed spec refused, shards merged equal to one
-//! machine, a missing shard named, Slurm's array variables, `--warm-start neighbour`, and the
+//! machine, a missing shard named, Slurm's array variables, `--warm-start neighbour` and its
+//! cold check (`--warm-start-check`), and the
 //! single-run summary's `set` and `problem_hash`.
 
 mod common;
@@ -821,4 +822,172 @@ fn sigterm_during_the_workers_first_factorization_records_nothing_and_leaves_no_
         assert!(Instant::now() < deadline, "workers outlived the sweep: {:?}", workers_in(&sandbox));
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// A spec whose goal swings from the right of the seed config's obstacle over it to its top: a
+/// cold start goes round the side nearer the goal, a warm chain keeps the side it started on
+/// (measured: points 5–10 of these 11 leave the cold optimum, points 1–4 stay in it).
+fn swinging_goal(sandbox: &Sandbox) -> String {
+    let base = repo_file("configs/default.toml");
+    sandbox.write(
+        "swing.toml",
+        format!(
+            "config = {:?}\n[grid]\n\"goal.position\" = [[10, 0], [10, 2], [10, 4], [10, 6], [10, 8], [9, 9], [8, 10], \
+             [6, 10], [4, 10], [2, 10], [0, 10]]\n",
+            base.display().to_string()
+        ),
+    )
+}
+
+/// The knots' (px, py) of a trajectory file.
+fn knot_positions(sandbox: &Sandbox, file: &str) -> Vec<(f64, f64)> {
+    let table = rows(sandbox, file);
+    let (x, y) = (column(&table, "px"), column(&table, "py"));
+    x.iter().zip(&y).map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap())).collect()
+}
+
+#[test]
+fn warm_start_check_solves_points_cold_and_counts_those_that_left_the_cold_optimum() {
+    let sandbox = Sandbox::new();
+    let spec = swinging_goal(&sandbox);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "cold", "-q"]).expect_code(0);
+    let run =
+        sandbox.plan(&["sweep", &spec, "--out-dir", "warm", "--warm-start", "neighbour", "--warm-start-check", "1"]);
+    run.expect_code(0);
+    let cold = rows(&sandbox, "cold/results.csv");
+    let warm = rows(&sandbox, "warm/results.csv");
+    let cold_cost = column(&cold, "cost");
+    let (warm_cost, start) = (column(&warm, "cost"), column(&warm, "start"));
+    let (check_cost, check_distance, left) = (
+        column(&warm, "cold_check_cost"),
+        column(&warm, "cold_check_position_difference"),
+        column(&warm, "left_cold_optimum"),
+    );
+    // Point 0 starts cold: not checked. Every other point is, against the cold sweep's solve.
+    assert_eq!((start[0].as_str(), check_cost[0].as_str(), left[0].as_str()), ("cold", "", ""));
+    let mut expect_left = 0;
+    let mut increases = Vec::new();
+    for p in 1..11 {
+        assert_eq!(start[p], "warm");
+        assert_eq!(check_cost[p], cold_cost[p], "point {p}: the check is the cold sweep's solve");
+        // The largest knot distance, from the two sweeps' trajectory files.
+        let name = format!("trajectories/000/{p:06}.csv");
+        let (a, b) =
+            (knot_positions(&sandbox, &format!("warm/{name}")), knot_positions(&sandbox, &format!("cold/{name}")));
+        let distance = a.iter().zip(&b).map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1)).fold(0.0, f64::max);
+        let recorded: f64 = check_distance[p].parse().unwrap();
+        assert!((recorded - distance).abs() <= 1e-12 * (1.0 + distance), "point {p}: {recorded} vs {distance}");
+        let (w, c): (f64, f64) = (warm_cost[p].parse().unwrap(), cold_cost[p].parse().unwrap());
+        let changed = (w - c).abs() > 1e-6 * w.abs().max(c.abs()) || distance > 1e-6;
+        assert_eq!(left[p], changed.to_string(), "point {p}: warm {w}, cold {c}, {distance} m apart");
+        if changed {
+            expect_left += 1;
+            if w > c {
+                increases.push((w - c) / c.abs());
+            }
+        }
+    }
+    assert_eq!(left[1], "false", "a goal 2 m from the last one keeps the optimum");
+    assert!(left[5..].iter().all(|l| l == "true"), "the chain kept the right-hand side: {left:?}");
+    increases.sort_by(f64::total_cmp);
+    let median = if increases.len() % 2 == 1 {
+        increases[increases.len() / 2]
+    } else {
+        0.5 * (increases[increases.len() / 2 - 1] + increases[increases.len() / 2])
+    };
+    let check = &sandbox.json("warm/sweep.json")["warm_start_check"];
+    assert_eq!(check["every"], 1);
+    assert_eq!((check["warm_started"].as_u64(), check["checked"].as_u64()), (Some(10), Some(10)));
+    assert_eq!(check["compared"], 10);
+    assert_eq!(check["left_cold_optimum"], expect_left);
+    assert_eq!(check["costlier"], increases.len());
+    assert!((check["median_cost_increase"].as_f64().unwrap() - median).abs() <= 1e-12 * median);
+    run.expect_stderr_contains(&format!(
+        "warm starts: 10, 10 checked against a cold solve: warning: {expect_left} landed in another optimum than a \
+         cold start ({} costlier, median +{:.0} %); --warm-start none solves every point cold",
+        increases.len(),
+        100.0 * median
+    ));
+    // The check changes nothing else: the warm sweep without it has the same other columns and
+    // the same trajectories, and no check values.
+    let run = sandbox.plan(&[
+        "sweep",
+        &spec,
+        "--out-dir",
+        "unchecked",
+        "--warm-start",
+        "neighbour",
+        "--warm-start-check",
+        "0",
+    ]);
+    run.expect_code(0)
+        .expect_stderr_contains("warm starts: 10, none checked against a cold solve (--warm-start-check 0)");
+    run.expect_stderr_lacks("warning");
+    let unchecked = rows(&sandbox, "unchecked/results.csv");
+    assert_eq!(unchecked[0], warm[0], "the same columns");
+    let check_columns = ["cold_check_cost", "cold_check_position_difference", "left_cold_optimum", "solve_seconds"];
+    let others = |table: &[Vec<String>]| -> Vec<Vec<String>> {
+        let keep: Vec<usize> =
+            (0..table[0].len()).filter(|&i| !check_columns.contains(&table[0][i].as_str())).collect();
+        table.iter().map(|r| keep.iter().map(|&i| r[i].clone()).collect()).collect()
+    };
+    assert_eq!(others(&unchecked), others(&warm));
+    for c in &check_columns[..3] {
+        assert!(column(&unchecked, c).iter().all(String::is_empty), "{c} has values without checks");
+    }
+    assert_eq!(sandbox.tree_of("unchecked/trajectories"), sandbox.tree_of("warm/trajectories"));
+    let json = sandbox.json("unchecked/sweep.json");
+    assert_eq!(
+        (json["warm_start_check"]["every"].as_u64(), json["warm_start_check"]["checked"].as_u64()),
+        (Some(0), Some(0))
+    );
+    // No journal record of the unchecked sweep holds a check (no cold solve was made).
+    assert!(journal_records(&sandbox, "unchecked/journal").iter().all(|r| r.get("cold_check").is_none()));
+    // Shards check the same points, and --merge adds up their counts.
+    for shard in ["0/2", "1/2"] {
+        sandbox
+            .plan(&[
+                "sweep",
+                &spec,
+                "--out-dir",
+                "sharded",
+                "--warm-start",
+                "neighbour",
+                "--warm-start-check",
+                "1",
+                "--shard",
+                shard,
+                "-q",
+            ])
+            .expect_code(0);
+    }
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "sharded", "--merge"]);
+    run.expect_code(0).expect_stderr_contains(&format!("{expect_left} landed in another optimum"));
+    assert_same_results(&sandbox, "sharded", "warm");
+    assert_eq!(sandbox.json("sharded/sweep.json")["warm_start_check"], *check);
+    // --resume refuses another K; a check without warm starts is refused.
+    let before = sandbox.tree_of("warm");
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "warm", "--resume", "--warm-start", "neighbour"]);
+    run.expect_code(2).expect_stderr_contains("--warm-start-check was 1, now 10");
+    assert_eq!(sandbox.tree_of("warm"), before, "a refused resume changed the directory");
+    let run = sandbox.plan(&["sweep", &spec, "--out-dir", "none", "--warm-start-check", "3"]);
+    run.expect_code(2).expect_stderr_contains("add --warm-start neighbour");
+    assert!(!sandbox.exists("none"));
+}
+
+#[test]
+fn the_default_warm_start_check_solves_about_one_warm_point_in_ten_cold() {
+    let sandbox = Sandbox::new();
+    let spec = spec(&sandbox, "spec.toml", 30);
+    sandbox.plan(&["sweep", &spec, "--out-dir", "warm", "--warm-start", "neighbour", "-q"]).expect_code(0);
+    let table = rows(&sandbox, "warm/results.csv");
+    let (start, left) = (column(&table, "start"), column(&table, "left_cold_optimum"));
+    let checked: Vec<usize> = (0..start.len()).filter(|&p| !left[p].is_empty()).collect();
+    assert!(checked.iter().all(|&p| start[p] == "warm"), "only warm starts are checked: {checked:?}");
+    let warm = start.iter().filter(|s| *s == "warm").count();
+    assert!((1..=warm / 3).contains(&checked.len()), "{} of {warm} warm points checked", checked.len());
+    let json = sandbox.json("warm/sweep.json");
+    assert_eq!(json["warm_start_check"]["every"], 10);
+    assert_eq!(json["warm_start_check"]["checked"], checked.len());
+    assert_eq!(sandbox.json("warm/manifest.json")["warm_start_check"], 10);
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use plan::io::output::PendingOutput;
 use plan::io::paths::Destination;
 use plan::io::sweep::journal::{FORMAT, Header, Journal, MANIFEST, Manifest};
-use plan::io::sweep::record::{self, PointResult, status, trajectory_name};
+use plan::io::sweep::record::{self, ColdCheck, PointResult, Start, status, trajectory_name};
 use plan::io::sweep::spec::{cell, chunks, shard_points};
 
 use crate::cli::error::AppError;
@@ -53,6 +53,7 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
     let signals = Signals::install()?;
     signals.farewell("plan: error: interrupted by {signal} before any point was solved; nothing was written");
     // 1. Everything is checked before anything is solved or written (a shard checks its own points).
+    let warm_start_check = cli.warm_start_check()?;
     let unit = |total: usize| shard.map_or(0..total, |(i, n)| shard_points(total, i, n));
     let (checked, hashes) = check(&cli.spec, (cli.quiet, cli.progress_every), &signals, unit)?;
     let total = checked.spec.points();
@@ -66,6 +67,7 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         points: total,
         shards: shard.map(|(_, n)| n),
         warm_start: cli.warm_start.name().to_string(),
+        warm_start_check,
         trajectories: !cli.no_trajectories,
         max_seconds: cli.max_seconds,
     };
@@ -140,13 +142,14 @@ pub(super) fn run(cli: &SweepCli, shard: Option<(usize, usize)>, shard_from_slur
         "worker_restarts": pool.restarts,
     });
     let tallies: Vec<Tally> = rows.iter().map(Tally::from).collect();
-    let options = (cli.warm_start.name(), !cli.no_trajectories);
+    let check = (cli.warm_start == WarmStart::Neighbour).then_some(header.manifest.warm_start_check);
+    let options = (cli.warm_start.name(), check, !cli.no_trajectories);
     let summary = sweep_json(&checked, cli, options, shard.map(|s| (s, mine.clone())), &tallies, timing);
     let keys = checked.spec.keys();
     publish(&layout, |w| record::write_results(w, &keys, cli.warm_start == WarmStart::Neighbour, &rows), &summary)?;
     let code = exit_code(&tallies);
     if !cli.quiet {
-        eprintln!("{}", summary_line(&tallies, shard, &layout.results, started.elapsed(), Some(rate)));
+        eprintln!("{}", summary_line(&tallies, shard, check, &layout.results, started.elapsed(), Some(rate)));
     }
     Ok(ExitCode::from(code))
 }
@@ -179,6 +182,10 @@ pub(super) struct Tally {
     pub(super) collision_free: bool,
     pub(super) goal_reached: bool,
     pub(super) solve_seconds: f64,
+    /// Whether the point started warm, its cost and its cold check (`--warm-start-check`).
+    pub(super) warm: bool,
+    pub(super) cost: f64,
+    pub(super) cold_check: Option<ColdCheck>,
 }
 
 impl From<&PointResult> for Tally {
@@ -190,6 +197,9 @@ impl From<&PointResult> for Tally {
             collision_free: r.collision_free,
             goal_reached: r.goal_reached,
             solve_seconds: r.solve_seconds,
+            warm: matches!(r.start, Start::Warm { .. }),
+            cost: r.cost,
+            cold_check: r.cold_check,
         }
     }
 }
@@ -199,10 +209,88 @@ pub(super) fn exit_code(rows: &[Tally]) -> u8 {
     if rows.iter().all(|r| r.exit_code == 0) { EXIT_OK } else { EXIT_NOT_CONVERGED }
 }
 
-/// The one line on stderr at the end: counts, failures by status, collisions, where, how fast.
+/// What `--warm-start-check` found over a sweep's rows.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct WarmCheck {
+    /// K of `--warm-start-check` (0: no checks).
+    pub(super) every: usize,
+    pub(super) warm_started: usize,
+    /// Warm-started points also solved cold.
+    pub(super) checked: usize,
+    /// Checked points whose two solves both converged (the others are not compared).
+    pub(super) compared: usize,
+    pub(super) left_cold_optimum: usize,
+    /// Points that left the cold optimum for a costlier one.
+    pub(super) costlier: usize,
+    /// The median of (warm cost − cold cost) / |cold cost| over the costlier points.
+    pub(super) median_cost_increase: Option<f64>,
+}
+
+impl WarmCheck {
+    pub(super) fn of(rows: &[Tally], every: usize) -> WarmCheck {
+        let checks: Vec<(f64, ColdCheck)> = rows.iter().filter_map(|r| r.cold_check.map(|c| (r.cost, c))).collect();
+        let left: Vec<(f64, ColdCheck)> =
+            checks.iter().copied().filter(|(_, c)| c.left_cold_optimum == Some(true)).collect();
+        let mut increases: Vec<f64> =
+            left.iter().filter(|(warm, c)| *warm > c.cost).map(|(warm, c)| (warm - c.cost) / c.cost.abs()).collect();
+        increases.sort_by(f64::total_cmp);
+        let median = match increases.len() {
+            0 => None,
+            n if n % 2 == 1 => Some(increases[n / 2]),
+            n => Some(0.5 * (increases[n / 2 - 1] + increases[n / 2])),
+        };
+        WarmCheck {
+            every,
+            warm_started: rows.iter().filter(|r| r.warm).count(),
+            checked: checks.len(),
+            compared: checks.iter().filter(|(_, c)| c.left_cold_optimum.is_some()).count(),
+            left_cold_optimum: left.len(),
+            costlier: increases.len(),
+            median_cost_increase: median,
+        }
+    }
+
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "every": self.every,
+            "warm_started": self.warm_started,
+            "checked": self.checked,
+            "compared": self.compared,
+            "left_cold_optimum": self.left_cold_optimum,
+            "costlier": self.costlier,
+            "median_cost_increase": self.median_cost_increase,
+        })
+    }
+
+    /// The summary line's part: how many warm starts, how many checked, how many left.
+    fn text(&self) -> String {
+        let warm = format!("; warm starts: {}", self.warm_started);
+        if self.every == 0 {
+            return format!("{warm}, none checked against a cold solve (--warm-start-check 0)");
+        }
+        let uncompared = match self.checked - self.compared {
+            0 => String::new(),
+            n => format!(" ({n} not compared: a solve did not converge)"),
+        };
+        let checked = format!("{warm}, {} checked against a cold solve{uncompared}", self.checked);
+        if self.left_cold_optimum == 0 {
+            return format!("{checked}, none left the cold optimum");
+        }
+        let median = self.median_cost_increase.map_or_else(String::new, |m| format!(", median +{:.0} %", 100.0 * m));
+        format!(
+            "{checked}: warning: {} landed in another optimum than a cold start ({} costlier{median}); \
+             --warm-start none solves every point cold",
+            self.left_cold_optimum, self.costlier
+        )
+    }
+}
+
+/// The one line on stderr at the end: counts, failures by status, collisions, where, how fast,
+/// and with warm starts (`check`: `Some(K)` of `--warm-start-check`) what their check found.
 pub(super) fn summary_line(
     rows: &[Tally],
     shard: Option<(usize, usize)>,
+    check: Option<usize>,
     results: &Path,
     elapsed: Duration,
     rate: Option<f64>,
@@ -223,12 +311,13 @@ pub(super) fn summary_line(
     let unit = shard.map_or_else(String::new, |(i, n)| format!(" (shard {i}/{n})"));
     format!(
         "plan sweep: {} points{unit}: {converged} converged, {} not{failed}, {other} converged with a requirement unmet, \
-         {collisions} whose exact path enters an obstacle; {} in {:.1} s{}",
+         {collisions} whose exact path enters an obstacle; {} in {:.1} s{}{}",
         rows.len(),
         rows.len() - converged,
         results.display(),
         elapsed.as_secs_f64(),
-        rate.map_or_else(String::new, |r| format!(" ({r:.1} points/s solved)"))
+        rate.map_or_else(String::new, |r| format!(" ({r:.1} points/s solved)")),
+        check.map_or_else(String::new, |every| WarmCheck::of(rows, every).text())
     )
 }
 
@@ -521,7 +610,7 @@ pub(super) fn publish(
 pub(super) fn sweep_json(
     checked: &Checked,
     cli: &SweepCli,
-    (warm_start, trajectories): (&str, bool),
+    (warm_start, check, trajectories): (&str, Option<usize>, bool),
     shard: Option<((usize, usize), std::ops::Range<usize>)>,
     rows: &[Tally],
     timing: serde_json::Value,
@@ -558,6 +647,9 @@ pub(super) fn sweep_json(
         "ipopt_version": plan::solver::ipopt::IPOPT_VERSION,
         "timing": timing,
     });
+    if let Some(every) = check {
+        summary["warm_start_check"] = WarmCheck::of(rows, every).json();
+    }
     // Only a shard's own summary has `shard` (a whole sweep's and a merged one have none).
     if let Some(((i, n), range)) = shard {
         summary["shard"] =
@@ -725,6 +817,9 @@ impl Pool<'_> {
         command.arg("sweep").arg(&cli.spec).arg("--out-dir").arg(&cli.out_dir);
         command.arg("--worker").arg(format!("{}:{}", std::process::id(), self.hash));
         command.arg("--warm-start").arg(cli.warm_start.name());
+        if let Some(k) = cli.warm_start_check {
+            command.arg("--warm-start-check").arg(k.to_string());
+        }
         if cli.no_trajectories {
             command.arg("--no-trajectories");
         }

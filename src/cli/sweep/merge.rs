@@ -147,14 +147,15 @@ pub(super) fn run(cli: &SweepCli) -> Result<ExitCode, AppError> {
         "shards": count,
     });
     let checked = Checked { spec, canonical, spec_hash: hash, base_config };
-    let options = (manifest.warm_start.as_str(), manifest.trajectories);
+    let warm = manifest.warm_start == "neighbour";
+    let check = warm.then_some(manifest.warm_start_check);
+    let options = (manifest.warm_start.as_str(), check, manifest.trajectories);
     let summary = sweep_json(&checked, cli, options, None, &tallies, timing);
     let layout = Layout::new(dir, None);
     let keys = checked.spec.keys();
-    let warm = manifest.warm_start == "neighbour";
     publish(&layout, |w| record::write_results(w, &keys, warm, &rows), &summary)?;
     if !cli.quiet {
-        let line = summary_line(&tallies, None, &layout.results, started.elapsed(), None);
+        let line = summary_line(&tallies, None, check, &layout.results, started.elapsed(), None);
         eprintln!("{line} (merged from {count} shards)");
     }
     Ok(ExitCode::from(exit_code(&tallies)))

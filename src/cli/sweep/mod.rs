@@ -95,6 +95,16 @@ pub(crate) struct SweepCli {
     #[arg(long, value_name = "MODE", value_enum, default_value = "none", conflicts_with = "merge")]
     warm_start: WarmStart,
 
+    /// With `--warm-start neighbour`: solve about one warm-started point in K cold as well (a
+    /// separate solve that changes nothing of the point's result or trajectory; the points are
+    /// picked by a fixed hash of the point number, so shards and a single run pick the same)
+    /// and record whether the warm start left the cold optimum (results.csv's
+    /// `cold_check_cost`, `cold_check_position_difference`, `left_cold_optimum`; sweep.json's
+    /// `warm_start_check`; the summary line). Default 10 with `--warm-start neighbour`; 0: no
+    /// cold solves.
+    #[arg(long, value_name = "K", conflicts_with = "merge")]
+    warm_start_check: Option<usize>,
+
     /// Do not write trajectories/ (results.csv and sweep.json only).
     #[arg(long, conflicts_with = "merge")]
     no_trajectories: bool,
@@ -122,6 +132,39 @@ pub(crate) struct SweepCli {
 pub(crate) enum WarmStart {
     None,
     Neighbour,
+}
+
+/// `--warm-start-check`'s default with `--warm-start neighbour`.
+pub(crate) const WARM_START_CHECK_EVERY: usize = 10;
+
+impl SweepCli {
+    /// The effective `--warm-start-check`: K with `--warm-start neighbour` (default
+    /// [`WARM_START_CHECK_EVERY`]), 0 without warm starts.
+    pub(crate) fn warm_start_check(&self) -> Result<usize, AppError> {
+        match (self.warm_start, self.warm_start_check) {
+            (WarmStart::Neighbour, k) => Ok(k.unwrap_or(WARM_START_CHECK_EVERY)),
+            (WarmStart::None, None | Some(0)) => Ok(0),
+            (WarmStart::None, Some(k)) => Err(AppError::Usage(format!(
+                "--warm-start-check {k} checks warm starts, and there are none without --warm-start neighbour; \
+                 add --warm-start neighbour or drop --warm-start-check"
+            ))),
+        }
+    }
+}
+
+/// Whether `--warm-start-check K` solves warm-started point `p` cold as well: about one point in
+/// K, picked by a fixed mix of the point number (splitmix64) rather than `p % K`, which would
+/// line up with a grid's rows (a row of 10 values and K = 10 would pick only the rows' first
+/// points, which start cold).
+pub(crate) fn cold_checked(p: usize, every: usize) -> bool {
+    if every == 0 {
+        return false;
+    }
+    let mut z = (p as u64).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    z.is_multiple_of(every as u64)
 }
 
 impl WarmStart {
@@ -204,6 +247,7 @@ pub(crate) fn describe_difference(d: &plan::io::sweep::journal::Difference) -> S
         Difference::BaseConfig(config) => format!("the base config {config} changed since the sweep started"),
         Difference::ConfigPath { was, now } => format!("config: was {was}, now {now} (another base config file)"),
         Difference::WarmStart { was, now } => format!("--warm-start was {was}, now {now}"),
+        Difference::WarmStartCheck { was, now } => format!("--warm-start-check was {was}, now {now}"),
         Difference::Trajectories { was, now } => {
             let how = |t: bool| if t { "without --no-trajectories" } else { "with --no-trajectories" };
             format!("it was run {}, now {}", how(*was), how(*now))
@@ -352,6 +396,18 @@ fn parse(args: impl IntoIterator<Item = OsString>) -> Result<SweepCli, AppError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cold_check_picks_about_one_point_in_k_and_not_by_rows() {
+        assert!((0..1000).all(|p| cold_checked(p, 1)) && !(0..1000).any(|p| cold_checked(p, 0)));
+        let picked = (0..100_000).filter(|&p| cold_checked(p, 10)).count();
+        assert!((9_000..11_000).contains(&picked), "{picked} of 100000");
+        // Rows of 10 (a grid whose fastest key has 10 values): every position in a row is picked.
+        for column in 0..10 {
+            let n = (0..10_000).filter(|r| cold_checked(10 * r + column, 10)).count();
+            assert!((700..1300).contains(&n), "column {column}: {n} of 10000 rows");
+        }
+    }
 
     #[test]
     fn shards_parse_and_slurm_arrays_map_to_shards() {

@@ -1,6 +1,8 @@
 //! A sweep worker: a child process of the coordinator that solves the points it is sent, many
 //! in one process, each exactly as `plan --config BASE --set …` would (the same config path,
-//! validation, strategy and verdict), writes each converged trajectory, and reports each result.
+//! validation, strategy and verdict), writes each converged trajectory, and reports each result
+//! (with `--warm-start-check K`, a picked warm-started point is also solved cold, separately,
+//! and the comparison added to its result).
 //!
 //! Protocol, one line each way: the coordinator writes `solve P1 P2 … [failed=Q]` (points of
 //! one chunk, in order; Q, the point before P1, did not converge) or `quit` on the worker's
@@ -18,20 +20,22 @@ use std::time::{Duration, Instant};
 use plan::io::config::Base;
 use plan::io::output;
 use plan::io::summary::Summary;
-use plan::io::sweep::record::{FileCheck, PointResult, Start, status, trajectory_name};
+use plan::io::sweep::record::{ColdCheck, FileCheck, PointResult, Start, status, trajectory_name};
 use plan::io::sweep::spec::{Spec, cell};
 use plan::strategy::SolveRequest;
 
 use crate::cli::error::AppError;
 use crate::cli::requirements::Asks;
 use crate::cli::signals::Signals;
-use crate::cli::sweep::{SweepCli, WarmStart};
+use crate::cli::sweep::{SweepCli, WarmStart, cold_checked};
 
 /// What a worker needs for every point.
 struct Context<'a> {
     spec: Spec,
     base: Base,
     warm: bool,
+    /// `--warm-start-check K` (0: no cold checks).
+    check_every: usize,
     trajectories: Option<PathBuf>,
     max_seconds: Option<f64>,
     signals: &'a Signals,
@@ -41,6 +45,8 @@ struct Context<'a> {
 struct Solved {
     result: PointResult,
     solution: Option<Vec<f64>>,
+    /// The knots' positions when it converged (what a cold check compares).
+    positions: Option<Vec<[f64; 2]>>,
     csv: Option<Vec<u8>>,
 }
 
@@ -64,6 +70,7 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
         spec,
         base,
         warm: cli.warm_start == WarmStart::Neighbour,
+        check_every: cli.warm_start_check()?,
         trajectories: (!cli.no_trajectories).then(|| cli.out_dir.join("trajectories")),
         max_seconds: cli.max_seconds,
         signals: &signals,
@@ -93,7 +100,15 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
             if say(&mut stdout, &format!("begin {p}")).is_err() {
                 return Ok(ExitCode::from(crate::cli::verdict::EXIT_TERMINATED));
             }
-            let solved = solve_with_start(&context, p, &mut last)?;
+            let mut solved = solve_with_start(&context, p, &mut last)?;
+            if matches!(solved.result.start, Start::Warm { .. }) && cold_checked(p, context.check_every) {
+                // A separate cold solve of the same point: only the check's fields come of it.
+                let cold = solve(&context, p, None, false)?;
+                solved.result.cold_check = Some(ColdCheck::compare(
+                    (solved.result.cost, solved.positions.as_deref()),
+                    (cold.result.cost, cold.positions.as_deref()),
+                ));
+            }
             if let Some(code) = signals.received() {
                 // The point was cut short: it is not reported, so a resumed sweep solves it.
                 return Ok(ExitCode::from(code));
@@ -138,7 +153,7 @@ fn solve_with_start(
     last: &mut Option<(usize, Option<Vec<f64>>)>,
 ) -> Result<Solved, AppError> {
     let neighbour = if context.warm { context.spec.neighbour(p) } else { None };
-    let Some(q) = neighbour else { return solve(context, p, None) };
+    let Some(q) = neighbour else { return solve(context, p, None, true) };
     let guess = match last {
         Some((l, solution)) if *l == q => solution.clone(),
         _ => {
@@ -147,12 +162,13 @@ fn solve_with_start(
             solved.solution
         }
     };
-    solve(context, p, guess.map(|z| (q, z)))
+    solve(context, p, guess.map(|z| (q, z)), true)
 }
 
 /// Solves one point as `plan --config BASE --set …` (with `--init` of the neighbour's
-/// trajectory when `guess` is given) would.
-fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> Result<Solved, AppError> {
+/// trajectory when `guess` is given) would; `write` false makes no trajectory file's content
+/// (a cold check's solve).
+fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, write: bool) -> Result<Solved, AppError> {
     // Test hook, debug builds only: `PLAN_SWEEP_ABORT_AT=P` makes solving point P kill the
     // worker, as a crash in the solver or the OOM killer would.
     #[cfg(debug_assertions)]
@@ -179,7 +195,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> R
         Ok(plan) => plan,
         Err(e) => {
             let result = PointResult::failed(p, values, status::ERROR, e.to_string(), problem_hash);
-            return Ok(Solved { result: PointResult { start, ..result }, solution: None, csv: None });
+            return Ok(Solved { result: PointResult { start, ..result }, solution: None, positions: None, csv: None });
         }
     };
     let converged = crate::cli::run::converged(&plan);
@@ -188,7 +204,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> R
     summary.problem_hash = problem_hash;
     crate::cli::run::judge(&mut summary, &problem, Asks::default(), converged);
     let trajectory = &plan.best().solution.trajectory;
-    let csv = if converged && context.trajectories.is_some() {
+    let csv = if converged && write && context.trajectories.is_some() {
         let mut bytes = Vec::new();
         output::write_rows_csv(&mut bytes, &output::csv_rows(trajectory))
             .map_err(|e| AppError::Sweep(e.to_string()))?;
@@ -197,7 +213,11 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>) -> R
         None
     };
     let result = PointResult::from_summary(p, values, &summary, start);
-    Ok(Solved { result, solution: converged.then(|| trajectory.z.clone()), csv })
+    let positions = converged.then(|| {
+        let stages = trajectory.stages();
+        (0..=trajectory.steps).map(|k| stages.position(k)).collect()
+    });
+    Ok(Solved { result, solution: converged.then(|| trajectory.z.clone()), positions, csv })
 }
 
 /// Writes a trajectory file whole or not at all (a temporary file renamed over it). Not synced

@@ -40,6 +40,10 @@ pub struct Manifest {
     /// N of `--shard I/N` (or of the Slurm array); absent for a sweep run whole.
     pub shards: Option<usize>,
     pub warm_start: String,
+    /// `--warm-start-check K`: every warm-started point the check picks (about one in K) is also
+    /// solved cold; 0 without warm starts or checks. Absent in manifests of older sweeps (0).
+    #[serde(default)]
+    pub warm_start_check: usize,
     pub trajectories: bool,
     /// `--max-seconds`, the time budget of each point.
     pub max_seconds: Option<f64>,
@@ -114,6 +118,9 @@ impl Manifest {
         if self.warm_start != now.warm_start {
             out.push(Difference::WarmStart { was: self.warm_start.clone(), now: now.warm_start.clone() });
         }
+        if self.warm_start_check != now.warm_start_check {
+            out.push(Difference::WarmStartCheck { was: self.warm_start_check, now: now.warm_start_check });
+        }
         if self.trajectories != now.trajectories {
             out.push(Difference::Trajectories { was: self.trajectories, now: now.trajectories });
         }
@@ -142,6 +149,11 @@ pub enum Difference {
     WarmStart {
         was: String,
         now: String,
+    },
+    /// `--warm-start-check K` (0: none).
+    WarmStartCheck {
+        was: usize,
+        now: usize,
     },
     /// Whether trajectories are written.
     Trajectories {
@@ -326,6 +338,7 @@ mod tests {
             points: 3,
             shards: None,
             warm_start: "none".into(),
+            warm_start_check: 0,
             trajectories: true,
             max_seconds: None,
         }

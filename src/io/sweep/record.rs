@@ -2,6 +2,7 @@
 //! read) and the record a worker sends and the journal keeps (the same fields as JSON, plus the
 //! size and CRC-32 of the point's trajectory file, so that `--resume` can check it).
 
+use std::cmp::Ordering;
 use std::io::{self, Write};
 
 use serde::{Deserialize, Serialize};
@@ -85,6 +86,55 @@ pub struct PointResult {
     pub message: Option<String>,
     #[serde(with = "float_text")]
     pub solve_seconds: f64,
+    /// The cold solve of a warm-started point chosen by `--warm-start-check` (absent for the
+    /// others); it never changes the fields above.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cold_check: Option<ColdCheck>,
+}
+
+/// A warm-started point solved once more from a cold start, and how the two compare.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ColdCheck {
+    /// The cold solve's cost (NaN when it failed).
+    #[serde(with = "float_text")]
+    pub cost: f64,
+    /// The largest distance between the warm and the cold trajectory's positions at one knot, m
+    /// (NaN unless both converged).
+    #[serde(with = "float_text")]
+    pub position_difference: f64,
+    /// Whether the warm start landed in another optimum than the cold one: the costs differ by
+    /// more than [`CHANGED_COST`] relative or the positions by more than [`CHANGED_POSITION`] at
+    /// some knot. `None` unless both converged.
+    pub left_cold_optimum: Option<bool>,
+}
+
+/// Relative cost difference above which a warm and a cold solve are different optima.
+pub const CHANGED_COST: f64 = 1e-6;
+/// Position difference at one knot, m, above which a warm and a cold solve are different optima.
+pub const CHANGED_POSITION: f64 = 1e-6;
+
+impl ColdCheck {
+    /// Compares a warm solve (`warm_cost`, its knots' positions) with the cold solve of the same
+    /// point; positions are `None` for a solve that did not converge.
+    pub fn compare<const D: usize>(
+        (warm_cost, warm): (f64, Option<&[[f64; D]]>),
+        (cold_cost, cold): (f64, Option<&[[f64; D]]>),
+    ) -> ColdCheck {
+        let (position_difference, left_cold_optimum) = match (warm, cold) {
+            (Some(w), Some(c)) if w.len() == c.len() => {
+                let distance =
+                    |a: &[f64; D], b: &[f64; D]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+                let d = w.iter().zip(c).map(|(a, b)| distance(a, b)).fold(0.0, f64::max);
+                let scale = warm_cost.abs().max(cold_cost.abs()).max(f64::MIN_POSITIVE);
+                // NaN is beyond any limit.
+                let beyond =
+                    |x: f64, limit: f64| !matches!(x.partial_cmp(&limit), Some(Ordering::Less | Ordering::Equal));
+                (d, Some(beyond((warm_cost - cold_cost).abs(), CHANGED_COST * scale) || beyond(d, CHANGED_POSITION)))
+            }
+            _ => (f64::NAN, None),
+        };
+        ColdCheck { cost: cold_cost, position_difference, left_cold_optimum }
+    }
 }
 
 impl PointResult {
@@ -115,6 +165,7 @@ impl PointResult {
             trajectory: None,
             message: None,
             solve_seconds: summary.timing.solve_seconds,
+            cold_check: None,
         }
     }
 
@@ -151,6 +202,7 @@ impl PointResult {
             trajectory: None,
             message: Some(message),
             solve_seconds: 0.0,
+            cold_check: None,
         }
     }
 }
@@ -158,9 +210,10 @@ impl PointResult {
 /// The time columns: they differ between identical sweeps.
 pub const TIME_COLUMNS: [&str; 1] = ["solve_seconds"];
 
-/// The results.csv header: `point`, the swept keys, the result columns (`start` and
-/// `warm_from` with `--warm-start neighbour`), `message` (why a point has no solver result),
-/// `solve_seconds` last.
+/// The results.csv header: `point`, the swept keys, the result columns (`start`, `warm_from`
+/// and the cold check's `cold_check_cost`, `cold_check_position_difference`,
+/// `left_cold_optimum` with `--warm-start neighbour`), `message` (why a point has no solver
+/// result), `solve_seconds` last.
 pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
     let mut h = vec!["point".to_string()];
     h.extend(keys.iter().map(|k| k.to_string()));
@@ -186,7 +239,10 @@ pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
         .map(String::from),
     );
     if warm {
-        h.extend(["start", "warm_from"].map(String::from));
+        h.extend(
+            ["start", "warm_from", "cold_check_cost", "cold_check_position_difference", "left_cold_optimum"]
+                .map(String::from),
+        );
     }
     h.extend(["message", "problem_hash", "trajectory", "solve_seconds"].map(String::from));
     h
@@ -233,6 +289,14 @@ fn fields(r: &PointResult, warm: bool) -> Vec<String> {
         match r.start {
             Start::Cold => row.extend(["cold".to_string(), String::new()]),
             Start::Warm { from } => row.extend(["warm".to_string(), from.to_string()]),
+        }
+        match r.cold_check {
+            None => row.extend([String::new(), String::new(), String::new()]),
+            Some(c) => row.extend([
+                f(c.cost),
+                f(c.position_difference),
+                c.left_cold_optimum.map_or_else(String::new, |b| b.to_string()),
+            ]),
         }
     }
     let trajectory = r.trajectory.map_or_else(String::new, |_| format!("trajectories/{}", trajectory_name(r.point)));
@@ -285,6 +349,24 @@ mod tests {
         let back: PointResult = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
         assert_eq!(back.point, 3);
         assert!(back.cost.is_nan());
+    }
+
+    #[test]
+    fn a_cold_check_tells_another_optimum_from_the_same_one() {
+        let warm = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]];
+        let near = [[0.0, 0.0], [1.0, 1.0 + 9e-7], [2.0, 2.0]];
+        let far = [[0.0, 0.0], [1.0 + 3e-6, 1.0 - 4e-6], [2.0, 2.0]];
+        let same = ColdCheck::compare((10.0, Some(&warm[..])), (10.0 + 9e-6, Some(&near[..])));
+        assert_eq!(same.left_cold_optimum, Some(false));
+        assert!((same.position_difference - 9e-7).abs() < 1e-15);
+        let moved = ColdCheck::compare((10.0, Some(&warm[..])), (10.0, Some(&far[..])));
+        assert_eq!(moved.left_cold_optimum, Some(true));
+        assert!((moved.position_difference - 5e-6).abs() < 1e-15, "{}", moved.position_difference);
+        let costlier = ColdCheck::compare((10.0, Some(&warm[..])), (10.0 - 2e-5, Some(&warm[..])));
+        assert_eq!((costlier.left_cold_optimum, costlier.position_difference), (Some(true), 0.0));
+        let failed = ColdCheck::compare((10.0, Some(&warm[..])), (f64::NAN, None));
+        assert_eq!(failed.left_cold_optimum, None);
+        assert!(failed.cost.is_nan() && failed.position_difference.is_nan());
     }
 
     #[test]
