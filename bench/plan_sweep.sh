@@ -144,7 +144,9 @@ if want grid; then
             case "$mode" in
                 xargs) run_xargs "$work/xargs" ;;
                 cold) run_sweep "$work/cold" ;;
-                warm) run_sweep "$work/warm" --warm-start neighbour ;;
+                # (no cold checks: the throughput of warm starts alone, as measured before
+                # --warm-start-check existed; its default 10 adds about one solve in ten)
+                warm) run_sweep "$work/warm" --warm-start neighbour --warm-start-check 0 ;;
             esac
             t1=$(now)
             secs[$mode]=$(echo "$t1 - $t0" | bc -l)

@@ -882,7 +882,7 @@ fn warm_start_check_solves_points_cold_and_counts_those_that_left_the_cold_optim
         assert_eq!(left[p], changed.to_string(), "point {p}: warm {w}, cold {c}, {distance} m apart");
         if changed {
             expect_left += 1;
-            if w > c {
+            if w - c > 1e-6 * w.abs().max(c.abs()) {
                 increases.push((w - c) / c.abs());
             }
         }

@@ -209,6 +209,12 @@ pub(super) fn exit_code(rows: &[Tally]) -> u8 {
     if rows.iter().all(|r| r.exit_code == 0) { EXIT_OK } else { EXIT_NOT_CONVERGED }
 }
 
+/// Whether a warm solve's cost exceeds the cold one's by more than the relative tolerance that
+/// tells two optima apart (`record::CHANGED_COST`).
+fn costlier(warm: f64, cold: f64) -> bool {
+    warm - cold > record::CHANGED_COST * warm.abs().max(cold.abs())
+}
+
 /// What `--warm-start-check` found over a sweep's rows.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct WarmCheck {
@@ -220,7 +226,7 @@ pub(super) struct WarmCheck {
     /// Checked points whose two solves both converged (the others are not compared).
     pub(super) compared: usize,
     pub(super) left_cold_optimum: usize,
-    /// Points that left the cold optimum for a costlier one.
+    /// Points that left the cold optimum for one costlier by more than 1e-6 relative.
     pub(super) costlier: usize,
     /// The median of (warm cost − cold cost) / |cold cost| over the costlier points.
     pub(super) median_cost_increase: Option<f64>,
@@ -231,8 +237,11 @@ impl WarmCheck {
         let checks: Vec<(f64, ColdCheck)> = rows.iter().filter_map(|r| r.cold_check.map(|c| (r.cost, c))).collect();
         let left: Vec<(f64, ColdCheck)> =
             checks.iter().copied().filter(|(_, c)| c.left_cold_optimum == Some(true)).collect();
-        let mut increases: Vec<f64> =
-            left.iter().filter(|(warm, c)| *warm > c.cost).map(|(warm, c)| (warm - c.cost) / c.cost.abs()).collect();
+        let mut increases: Vec<f64> = left
+            .iter()
+            .filter(|(warm, c)| costlier(*warm, c.cost))
+            .map(|(warm, c)| (warm - c.cost) / c.cost.abs())
+            .collect();
         increases.sort_by(f64::total_cmp);
         let median = match increases.len() {
             0 => None,
