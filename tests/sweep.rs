@@ -878,7 +878,7 @@ fn warm_start_check_solves_points_cold_and_counts_those_that_left_the_cold_optim
         let recorded: f64 = check_distance[p].parse().unwrap();
         assert!((recorded - distance).abs() <= 1e-12 * (1.0 + distance), "point {p}: {recorded} vs {distance}");
         let (w, c): (f64, f64) = (warm_cost[p].parse().unwrap(), cold_cost[p].parse().unwrap());
-        let changed = (w - c).abs() > 1e-6 * w.abs().max(c.abs()) || distance > 1e-6;
+        let changed = (w - c).abs() > 1e-6 * w.abs().max(c.abs()) || distance > 1e-3;
         assert_eq!(left[p], changed.to_string(), "point {p}: warm {w}, cold {c}, {distance} m apart");
         if changed {
             expect_left += 1;

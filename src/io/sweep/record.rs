@@ -110,8 +110,10 @@ pub struct ColdCheck {
 
 /// Relative cost difference above which a warm and a cold solve are different optima.
 pub const CHANGED_COST: f64 = 1e-6;
-/// Position difference at one knot, m, above which a warm and a cold solve are different optima.
-pub const CHANGED_POSITION: f64 = 1e-6;
+/// Position difference at one knot, m, above which a warm and a cold solve are different optima:
+/// 1 mm. Two solves of one optimum differ by the solver's tolerance (measured on the goal-fastest
+/// grid: up to 3.2e-5 m, costs within 1.4e-7), another side of an obstacle by metres (4.3–5 m).
+pub const CHANGED_POSITION: f64 = 1e-3;
 
 impl ColdCheck {
     /// Compares a warm solve (`warm_cost`, its knots' positions) with the cold solve of the same
