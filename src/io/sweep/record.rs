@@ -356,14 +356,15 @@ mod tests {
     #[test]
     fn a_cold_check_tells_another_optimum_from_the_same_one() {
         let warm = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]];
-        let near = [[0.0, 0.0], [1.0, 1.0 + 9e-7], [2.0, 2.0]];
-        let far = [[0.0, 0.0], [1.0 + 3e-6, 1.0 - 4e-6], [2.0, 2.0]];
+        // 3.2e-5 m apart is one optimum solved twice (the largest such gap measured); 5 mm is not.
+        let near = [[0.0, 0.0], [1.0, 1.0 + 3.2e-5], [2.0, 2.0]];
+        let far = [[0.0, 0.0], [1.0 + 3e-3, 1.0 - 4e-3], [2.0, 2.0]];
         let same = ColdCheck::compare((10.0, Some(&warm[..])), (10.0 + 9e-6, Some(&near[..])));
         assert_eq!(same.left_cold_optimum, Some(false));
-        assert!((same.position_difference - 9e-7).abs() < 1e-15);
+        assert!((same.position_difference - 3.2e-5).abs() < 1e-15);
         let moved = ColdCheck::compare((10.0, Some(&warm[..])), (10.0, Some(&far[..])));
         assert_eq!(moved.left_cold_optimum, Some(true));
-        assert!((moved.position_difference - 5e-6).abs() < 1e-15, "{}", moved.position_difference);
+        assert!((moved.position_difference - 5e-3).abs() < 1e-15, "{}", moved.position_difference);
         let costlier = ColdCheck::compare((10.0, Some(&warm[..])), (10.0 - 2e-5, Some(&warm[..])));
         assert_eq!((costlier.left_cold_optimum, costlier.position_difference), (Some(true), 0.0));
         let failed = ColdCheck::compare((10.0, Some(&warm[..])), (f64::NAN, None));
