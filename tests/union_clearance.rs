@@ -335,3 +335,36 @@ fn a_3d_path_along_the_face_two_stacked_boxes_share_collides_one_metre_deep() {
     let z = s["path_clearance_position"][2].as_f64().unwrap();
     assert!((z - 1.0).abs() < 1e-6, "on the seam: {}", s["path_clearance_position"]);
 }
+
+/// Issue 19: 20 unit cubes making a 5 × 2 × 2 m block (a voxel map) and a straight path along
+/// its axis 1 m deep (y = z = 1). Before, a cluster of more than 16 boxes fell back to the
+/// deepest single box: clearance 0.0, collision-free, exit 0 under `--strict`. The truth is
+/// −1 m (the oracle: depth min(x, 5 − x, y, 2 − y, z, 2 − z) = 1 for x in [1, 4]).
+#[test]
+fn a_3d_path_through_a_block_of_twenty_unit_cubes_collides_one_metre_deep() {
+    let mut config = String::from(
+        "[horizon]\nsteps = 20\ndt = 0.5\n[start]\nposition = [-2.0, 1.0, 1.0]\nvelocity = [0.8, 0.0, 0.0]\n\
+         [goal]\nposition = [7.0, 1.0, 1.0]\nvelocity = [0.8, 0.0, 0.0]\n[limits]\nmax_accel = 3.0\n\
+         [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 0.0\n\
+         [initial_guess]\naccel = [0.0, 0.0, 0.0]\n",
+    );
+    for x in 0..5 {
+        for y in 0..2 {
+            for z in 0..2 {
+                config.push_str(&format!(
+                    "[[obstacles]]\nmin = [{x}.0, {y}.0, {z}.0]\nmax = [{}.0, {}.0, {}.0]\n",
+                    x + 1,
+                    y + 1,
+                    z + 1
+                ));
+            }
+        }
+    }
+    let (_, run, s) = run(&config, &["--strict"]);
+    run.expect_code(4).expect_no_panic().expect_stderr_contains("--strict");
+    assert_eq!(s["collision_free"], false, "{s:#}");
+    let path = num(&s, "path_clearance");
+    assert!((path + 1.0).abs() < 1e-9, "path clearance {path}, want -1");
+    let y = s["path_clearance_position"][1].as_f64().unwrap();
+    assert!((y - 1.0).abs() < 1e-9, "on the block's axis: {}", s["path_clearance_position"]);
+}

@@ -119,7 +119,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         .collect();
     summary.chosen_start = plan.chosen;
     (summary.route_search, summary.routes) = plan::io::spatial::spatial_routes_json(&plan);
-    summary.warnings = warnings;
+    summary.warnings = warnings.into_iter().chain(std::mem::take(&mut summary.warnings)).collect();
     let mut findings = summary.findings();
     // As in 2D: a configured hard limit beyond `max_accel` is a requirement of every run (exit 4
     // when the exact path exceeds it); `max_accel`, a bound Ipopt keeps, is a finding if broken.

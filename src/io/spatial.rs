@@ -253,16 +253,29 @@ impl SpatialSummary {
             |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
         let terminal_position_error = error(0, &problem.goal[0]);
         let terminal_velocity_error = error(3, &problem.goal[1]);
-        let knot_clearance = (0..=n)
-            .filter_map(|k| {
-                let s = state_index::<3>(k);
-                problem.knot_distance([z[s], z[s + 1], z[s + 2]])
-            })
-            .fold(f64::INFINITY, f64::min);
-        let (path_clearance, time, position) = match problem.exact_path_clearance(z) {
-            Some((distance, time, position)) => (distance, time, position.to_vec()),
+        let union = problem.union();
+        let knot_clearance = if problem.obstacles.is_empty() {
+            f64::INFINITY
+        } else {
+            (0..=n)
+                .map(|k| {
+                    let s = state_index::<3>(k);
+                    union.signed_distance([z[s], z[s + 1], z[s + 2]])
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let clearance = problem.path_clearance_in(&union, z);
+        let (path_clearance, time, position) = match clearance {
+            Some(c) => (c.distance, c.time, c.position.to_vec()),
             None => (f64::INFINITY, 0.0, Vec::new()),
         };
+        let mut warnings = Vec::new();
+        if let Some(c) = clearance.filter(|c| !c.exact) {
+            warnings.push(format!(
+                "path_clearance {} m is a certified lower bound, not the exact minimum (a point of the path is at {} m)",
+                c.distance, c.attained
+            ));
+        }
         let limits = LimitReports(limit_reports_of(
             problem.max_accel,
             &problem.limits,
@@ -298,7 +311,7 @@ impl SpatialSummary {
             chosen_start: 0,
             route_search: None,
             routes: None,
-            warnings: Vec::new(),
+            warnings,
             solve_seconds,
             plan_version: env!("CARGO_PKG_VERSION"),
             ipopt_version: IPOPT_VERSION,

@@ -30,20 +30,10 @@
 //!
 //! # Union of obstacles
 //!
-//! Outside the union `U` the signed distance is the distance to the nearest rectangle, so the
-//! per-rectangle minimum above is exact there. Inside, it is minus the distance to the union's
-//! boundary, which [`Obstacles::new`] cuts into straight [`BoundaryPiece`]s once per obstacle
-//! set (per edge line: the part in `U` but not in its interior; only the boxes of the point's
-//! cluster matter, since reaching another cluster means leaving `U` first). Along a segment the
-//! depth is the minimum over pieces of the distance to a piece, each continuously
-//! differentiable off its piece and, in a given region, either `|offset from its line|` or
-//! `|p - end|`. The maximum of that minimum over an interval where the path is inside a box
-//! is at an end of the interval, at a stationary point of one distance (`x' = 0`, `y' = 0`;
-//! the end cubic above), or where two distances are equal: two lines, `s1 = +-s2` (quadratics);
-//! two ends, a quadratic; a line and an end, `s^2 = |p - e|^2`, a quartic whose real roots are
-//! bracketed between the roots of its derivative (the cubic method again). A piece farther
-//! from the segment's bounding box than some piece's farthest corner distance is never the
-//! nearest and is skipped. Every candidate is evaluated exactly; extra ones are harmless.
+//! Outside the union of the obstacles the signed distance is the distance to the nearest
+//! rectangle, so the per-rectangle minimum above is exact there; inside, the depth below the
+//! union's boundary is [`crate::model::union`]'s, the one definition for every dimension
+//! ([`Obstacles`] is its planar instance), which uses [`segment_clearance`] as its one-box minimum.
 //!
 //! Accuracy: distances are exact up to rounding of the inputs, i.e. an absolute error of a few
 //! `f64::EPSILON * max|coordinate|` (about 1e-10 m at 1e6 m). Inputs must be finite;
@@ -54,7 +44,7 @@
 
 use crate::model::aabb::Aabb;
 pub use crate::model::aabb::Segment;
-use crate::model::kinematics::{Point, Vector};
+use crate::model::kinematics::Point;
 
 /// Axis-aligned rectangle `[min[0], max[0]] x [min[1], max[1]]`; requires `min < max` per axis:
 /// the box of the plane.
@@ -286,527 +276,9 @@ fn vertex_cubic(seg: &Segment, e: Point) -> [f64; 4] {
     [ex * vx + ey * vy, ex * ax + ey * ay + (vx * vx + vy * vy), 1.5 * (ax * vx + ay * vy), 0.5 * (ax * ax + ay * ay)]
 }
 
-/// Push every root in `[0, out.hi]` of the quartic with coefficients `c` (ascending powers) where
-/// it changes sign (roots of even multiplicity may be missed; they are not crossings). Same
-/// method as [`push_cubic_roots`]: the derivative's roots split `[0, hi]` into monotone pieces.
-fn push_quartic_roots<const N: usize>(out: &mut Times<N>, c: &[f64; 5]) {
-    if c[4] == 0.0 {
-        return push_cubic_roots(out, &[c[0], c[1], c[2], c[3]]);
-    }
-    let quartic = |t: f64| {
-        let f = (((c[4] * t + c[3]) * t + c[2]) * t + c[1]) * t + c[0];
-        let df = ((4.0 * c[4] * t + 3.0 * c[3]) * t + 2.0 * c[2]) * t + c[1];
-        (f, df)
-    };
-    let mut crit = Times::<8>::new(out.hi);
-    push_cubic_roots(&mut crit, &[c[1], 2.0 * c[2], 3.0 * c[3], 4.0 * c[4]]);
-    push_monotone_roots(out, crit.as_slice(), quartic);
-}
-
-/// One straight piece of the boundary of a union of rectangles: the closed segment of points
-/// `q` with `q[axis] == at` and `lo <= q[1 - axis] <= hi` (`axis` 1: horizontal, 0: vertical).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct BoundaryPiece {
-    pub axis: usize,
-    pub at: f64,
-    pub lo: f64,
-    pub hi: f64,
-}
-
-impl BoundaryPiece {
-    /// Euclidean distance from `p` to the piece.
-    pub fn distance(&self, p: Point) -> f64 {
-        let (a, b) = (self.axis, 1 - self.axis);
-        let along = (self.lo - p[b]).max(p[b] - self.hi).max(0.0);
-        (p[a] - self.at).hypot(along)
-    }
-
-    /// The point of the piece nearest to `p`.
-    pub fn nearest(&self, p: Point) -> Point {
-        let mut q = p;
-        q[self.axis] = self.at;
-        q[1 - self.axis] = p[1 - self.axis].clamp(self.lo, self.hi);
-        q
-    }
-
-    fn ends(&self) -> [Point; 2] {
-        let mut e = [[0.0; 2]; 2];
-        for (k, s) in [self.lo, self.hi].into_iter().enumerate() {
-            e[k][self.axis] = self.at;
-            e[k][1 - self.axis] = s;
-        }
-        e
-    }
-}
-
-/// Boxes that touch or overlap (transitively) and the boundary of their union.
-#[derive(Debug, Clone)]
-struct Cluster {
-    pieces: Vec<BoundaryPiece>,
-}
-
-/// Marks an obstacle that touches no other one (its union boundary is its own boundary).
-const ISOLATED: usize = usize::MAX;
-
-/// A set of rectangular obstacles prepared for clearance to their **union** `U`.
-///
-/// `sd_U(p)` is `dist(p, U)` outside `U` and minus the depth `dist(p, closure(complement U))`
-/// inside (on a face two boxes share, too); on the union's true boundary it is 0. Boxes that
-/// touch or overlap, transitively, form a cluster; only a cluster's own boxes shape the boundary
-/// near a point inside it. Built once per obstacle set: clusters by a sort-and-sweep over `x`
-/// (`O(B log B + pairs overlapping in x)`), then each cluster's boundary as straight pieces
-/// (per edge line, the part of the line that lies in `U` but not in its interior). An obstacle
-/// in no cluster (the common case) costs exactly what the per-rectangle computation costs.
-#[derive(Debug, Clone)]
-pub struct Obstacles {
-    rects: Vec<Rect>,
-    cluster: Vec<usize>,
-    clusters: Vec<Cluster>,
-}
-
-/// Reusable buffers for [`Obstacles::segment_clearances`], so the per-segment work allocates
-/// nothing once they have grown.
-#[derive(Debug, Default, Clone)]
-pub(crate) struct ClearanceScratch {
-    entered: Vec<usize>,
-    pieces: Vec<BoundaryPiece>,
-    lines: Vec<(usize, f64)>,
-    vertices: Vec<Point>,
-    times: Vec<f64>,
-}
-
-fn find(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    i
-}
-
-/// Sorts the closed intervals in `v` and merges them in place (touching ones merge:
-/// `[a, b] u [b, c] = [a, c]`).
-fn merge(v: &mut Vec<(f64, f64)>) {
-    v.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let mut n = 0;
-    for k in 0..v.len() {
-        let (lo, hi) = v[k];
-        if n > 0 && lo <= v[n - 1].1 {
-            v[n - 1].1 = v[n - 1].1.max(hi);
-        } else {
-            v[n] = (lo, hi);
-            n += 1;
-        }
-    }
-    v.truncate(n);
-}
-
-/// The boundary of the union of `rects[members]` as straight pieces.
-///
-/// On the line `q[axis] = c`, let `A` be the union of the `1 - axis` extents of the members that
-/// continue beyond `c` (min <= c < max) and `B` of those that continue below it
-/// (min < c <= max). A point of the line is in the union iff it is in `A u B`, and in its
-/// interior iff it is in `int A n int B`; the boundary on the line is the difference. Only
-/// lines carrying a member's edge can hold boundary. Zero-length pieces are dropped: such a
-/// point is an end of a piece on the perpendicular line through it.
-fn union_boundary(rects: &[Rect], members: &[usize]) -> Vec<BoundaryPiece> {
-    let mut pieces = Vec::new();
-    for axis in 0..2 {
-        let b = 1 - axis;
-        let mut values: Vec<f64> = members.iter().flat_map(|&i| [rects[i].min[axis], rects[i].max[axis]]).collect();
-        values.sort_by(f64::total_cmp);
-        values.dedup();
-        let mut by_min = members.to_vec();
-        by_min.sort_by(|&i, &j| rects[i].min[axis].total_cmp(&rects[j].min[axis]));
-        let (mut next, mut active) = (0, Vec::new());
-        let (mut above, mut below, mut all, mut inner) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for &c in &values {
-            while next < by_min.len() && rects[by_min[next]].min[axis] <= c {
-                active.push(by_min[next]);
-                next += 1;
-            }
-            active.retain(|&i| rects[i].max[axis] >= c);
-            let extent = |i: usize| (rects[i].min[b], rects[i].max[b]);
-            above.clear();
-            above.extend(active.iter().filter(|&&i| rects[i].max[axis] > c).map(|&i| extent(i)));
-            merge(&mut above);
-            below.clear();
-            below.extend(active.iter().filter(|&&i| rects[i].min[axis] < c).map(|&i| extent(i)));
-            merge(&mut below);
-            all.clear();
-            all.extend(above.iter().chain(below.iter()).copied());
-            merge(&mut all);
-            // Open intervals int A n int B, sorted and disjoint.
-            inner.clear();
-            let (mut i, mut j) = (0, 0);
-            while i < above.len() && j < below.len() {
-                let (lo, hi) = (above[i].0.max(below[j].0), above[i].1.min(below[j].1));
-                if lo < hi {
-                    inner.push((lo, hi));
-                }
-                if above[i].1 < below[j].1 {
-                    i += 1;
-                } else {
-                    j += 1;
-                }
-            }
-            let mut k = 0;
-            for &(lo, hi) in &all {
-                let mut s = lo;
-                while k < inner.len() && inner[k].1 <= hi {
-                    if inner[k].0 > s {
-                        pieces.push(BoundaryPiece { axis, at: c, lo: s, hi: inner[k].0 });
-                    }
-                    s = s.max(inner[k].1);
-                    k += 1;
-                }
-                if hi > s {
-                    pieces.push(BoundaryPiece { axis, at: c, lo: s, hi });
-                }
-            }
-        }
-    }
-    pieces
-}
-
-/// Lower and upper corner of the axis-aligned box holding the whole segment.
-fn segment_bounds(seg: &Segment, dt: f64) -> (Point, Point) {
-    let (a, b) = (seg.position(0.0), seg.position(dt));
-    let mut lo = [a[0].min(b[0]), a[1].min(b[1])];
-    let mut hi = [a[0].max(b[0]), a[1].max(b[1])];
-    for k in 0..2 {
-        if seg.accel[k] != 0.0 {
-            let t = -seg.v0[k] / seg.accel[k];
-            if t > 0.0 && t < dt {
-                let v = seg.position(t)[k];
-                lo[k] = lo[k].min(v);
-                hi[k] = hi[k].max(v);
-            }
-        }
-    }
-    (lo, hi)
-}
-
-/// Move the roots collected in `tmp` into `times` and empty `tmp`.
-fn drain<const N: usize>(tmp: &mut Times<N>, times: &mut Vec<f64>) {
-    times.extend_from_slice(tmp.as_slice());
-    tmp.n = 0;
-}
-
-impl Obstacles {
-    /// Prepares `rects` (each with `min < max`, finite): clusters and their union boundaries.
-    pub fn new(rects: &[Rect]) -> Obstacles {
-        let n = rects.len();
-        // Sweep along the axis where the boxes are spread most relative to their size, so the
-        // active set (boxes overlapping the sweep position) stays small.
-        let spread = |k: usize| {
-            let lo = rects.iter().map(|r| r.min[k]).fold(f64::INFINITY, f64::min);
-            let hi = rects.iter().map(|r| r.max[k]).fold(f64::NEG_INFINITY, f64::max);
-            let size: f64 = rects.iter().map(|r| r.max[k] - r.min[k]).sum();
-            (hi - lo) / size
-        };
-        let a = if spread(1) > spread(0) { 1 } else { 0 };
-        let b = 1 - a;
-        let mut parent: Vec<usize> = (0..n).collect();
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&i, &j| rects[i].min[a].total_cmp(&rects[j].min[a]).then(i.cmp(&j)));
-        let mut active: Vec<usize> = Vec::new();
-        for &i in &order {
-            let r = rects[i];
-            active.retain(|&j| rects[j].max[a] >= r.min[a]);
-            for &j in &active {
-                let q = rects[j];
-                if q.min[b] <= r.max[b] && r.min[b] <= q.max[b] {
-                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
-                    parent[ri.max(rj)] = ri.min(rj);
-                }
-            }
-            active.push(i);
-        }
-        let mut size = vec![0usize; n];
-        for i in 0..n {
-            let root = find(&mut parent, i);
-            size[root] += 1;
-        }
-        let mut cluster = vec![ISOLATED; n];
-        let mut members: Vec<Vec<usize>> = Vec::new();
-        let mut id_of_root = vec![ISOLATED; n];
-        for i in 0..n {
-            let root = find(&mut parent, i);
-            if size[root] < 2 {
-                continue;
-            }
-            if id_of_root[root] == ISOLATED {
-                id_of_root[root] = members.len();
-                members.push(Vec::new());
-            }
-            cluster[i] = id_of_root[root];
-            members[cluster[i]].push(i);
-        }
-        let clusters = members.iter().map(|m| Cluster { pieces: union_boundary(rects, m) }).collect();
-        Obstacles { rects: rects.to_vec(), cluster, clusters }
-    }
-
-    pub fn len(&self) -> usize {
-        self.rects.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.rects.is_empty()
-    }
-
-    /// The union boundary pieces near obstacle `i`: those of its cluster, or `None` for an
-    /// obstacle that touches no other one (its boundary is its own four edges).
-    pub(crate) fn cluster_boundary(&self, i: usize) -> Option<&[BoundaryPiece]> {
-        let c = self.cluster[i];
-        (c != ISOLATED).then(|| self.clusters[c].pieces.as_slice())
-    }
-
-    /// Depth of a point inside obstacle `i` below the union's boundary (`>= 0`).
-    fn depth_in(&self, p: Point, i: usize) -> f64 {
-        match self.cluster_boundary(i) {
-            None => -signed_distance(p, &self.rects[i]),
-            Some(pieces) => pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min),
-        }
-    }
-
-    /// Signed distance to the union (`+inf` without obstacles, NaN for a NaN point): the
-    /// distance to the nearest obstacle outside, minus the depth below the union's boundary
-    /// inside.
-    pub(crate) fn signed_distance(&self, p: Point) -> f64 {
-        let mut best = (f64::INFINITY, 0);
-        for (i, r) in self.rects.iter().enumerate() {
-            let d = signed_distance(p, r);
-            if d < best.0 {
-                best = (d, i);
-            }
-        }
-        if best.0 <= 0.0 {
-            best.0.min(-self.depth_in(p, best.1))
-        } else if best.0 == f64::INFINITY && !self.rects.is_empty() {
-            signed_distance(p, &self.rects[0]) // a non-finite point: NaN stays NaN
-        } else {
-            best.0
-        }
-    }
-
-    /// The per-obstacle clearance `c_i(p)`: `dist(p, R_i)` outside obstacle `i`, minus the
-    /// union depth inside it. The minimum over `i` is [`Obstacles::signed_distance`].
-    pub(crate) fn obstacle_distance(&self, p: Point, i: usize) -> f64 {
-        let d = signed_distance(p, &self.rects[i]);
-        if d <= 0.0 { d.min(-self.depth_in(p, i)) } else { d }
-    }
-
-    /// The nearest point of the union's boundary (outside: of the union) to `p`; `p` itself
-    /// without obstacles.
-    pub(crate) fn nearest_boundary_point(&self, p: Point) -> Point {
-        let mut best = (f64::INFINITY, 0);
-        for (i, r) in self.rects.iter().enumerate() {
-            let d = signed_distance(p, r);
-            if d < best.0 {
-                best = (d, i);
-            }
-        }
-        let Some(r) = self.rects.get(best.1) else {
-            return p;
-        };
-        if best.0 > 0.0 {
-            return [p[0].clamp(r.min[0], r.max[0]), p[1].clamp(r.min[1], r.max[1])];
-        }
-        match self.cluster_boundary(best.1) {
-            None => nearest_edge_point(p, r),
-            Some(pieces) => {
-                pieces.iter().min_by(|a, b| a.distance(p).total_cmp(&b.distance(p))).map_or(p, |q| q.nearest(p))
-            }
-        }
-    }
-
-    /// For every obstacle `i`, the exact minimum over the segment of `c_i(seg.position(tau))`
-    /// (see [`Obstacles::obstacle_distance`]) into `out[i]` (`out.len()` must be `len()`).
-    ///
-    /// An obstacle the segment does not enter, or an isolated one, gets exactly
-    /// [`segment_clearance`]. For the obstacles of a cluster that the segment enters, the
-    /// maximum depth is found among: the times it enters or leaves the obstacle (the
-    /// rectangle's own candidates), the stationary times of the distance to one boundary
-    /// line (`x' = 0`, `y' = 0`) or piece end (a cubic), and the times two of these distances
-    /// are equal (line-line and end-end: quadratics; line-end: a quartic). Pieces that cannot
-    /// be nearest anywhere on the segment's bounding box are skipped first.
-    pub(crate) fn segment_clearances(
-        &self,
-        seg: &Segment,
-        scratch: &mut ClearanceScratch,
-        out: &mut [SegmentClearance],
-    ) {
-        assert_eq!(out.len(), self.rects.len(), "one output per obstacle");
-        scratch.entered.clear();
-        for (i, r) in self.rects.iter().enumerate() {
-            out[i] = segment_clearance(seg, r);
-            if out[i].distance <= 0.0 && self.cluster[i] != ISOLATED {
-                scratch.entered.push(i);
-            }
-        }
-        if scratch.entered.is_empty() {
-            return;
-        }
-        let mut entered = std::mem::take(&mut scratch.entered);
-        entered.sort_by_key(|&i| (self.cluster[i], i));
-        for group in entered.chunk_by(|&a, &b| self.cluster[a] == self.cluster[b]) {
-            self.deepen(seg, &self.clusters[self.cluster[group[0]]].pieces, group, scratch, out);
-        }
-        scratch.entered = entered;
-    }
-
-    /// Lower `out[i]` for the cluster members `group` that the segment enters to the exact
-    /// minimum of `-depth_U` while inside them (see [`Obstacles::segment_clearances`]).
-    fn deepen(
-        &self,
-        seg: &Segment,
-        all: &[BoundaryPiece],
-        group: &[usize],
-        scratch: &mut ClearanceScratch,
-        out: &mut [SegmentClearance],
-    ) {
-        let dt = seg.duration.max(0.0);
-        let (lo, hi) = segment_bounds(seg, dt);
-        let scale = 1.0 + lo[0].abs().max(lo[1].abs()).max(hi[0].abs()).max(hi[1].abs());
-        let slack = 1e-9 * scale;
-        // Every point of the box is within `bound` of some piece, so a piece farther than that
-        // from the whole box is never the nearest one.
-        let corners = [lo, [hi[0], lo[1]], [lo[0], hi[1]], hi];
-        let bound = all
-            .iter()
-            .map(|q| corners.iter().map(|&c| q.distance(c)).fold(0.0, f64::max))
-            .fold(f64::INFINITY, f64::min);
-        let gap = |q: &BoundaryPiece| {
-            let (a, b) = (q.axis, 1 - q.axis);
-            let ga = (lo[a] - q.at).max(q.at - hi[a]).max(0.0);
-            let gb = (lo[b] - q.hi).max(q.lo - hi[b]).max(0.0);
-            ga.hypot(gb)
-        };
-        let ClearanceScratch { pieces, lines, vertices, times, .. } = scratch;
-        pieces.clear();
-        pieces.extend(all.iter().filter(|q| gap(q) <= bound + slack));
-        lines.clear();
-        lines.extend(pieces.iter().map(|q| (q.axis, q.at)));
-        lines.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
-        lines.dedup();
-        vertices.clear();
-        vertices.extend(pieces.iter().flat_map(|q| q.ends()));
-        vertices.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-        vertices.dedup();
-
-        times.clear();
-        times.push(0.0);
-        for &i in group {
-            times.extend_from_slice(candidate_times(seg, &self.rects[i], dt).as_slice());
-        }
-        let mut tmp = Times::<8>::new(dt);
-        // Distance to one line: stationary where the perpendicular coordinate is.
-        for k in 0..2 {
-            if seg.accel[k] != 0.0 {
-                tmp.push(-seg.v0[k] / seg.accel[k]);
-            }
-        }
-        drain(&mut tmp, times);
-        // Signed offset from a line as a quadratic (ascending).
-        let offset = |(axis, at): (usize, f64)| [seg.p0[axis] - at, seg.v0[axis], 0.5 * seg.accel[axis]];
-        for (n, &l1) in lines.iter().enumerate() {
-            let s1 = offset(l1);
-            for &l2 in &lines[n + 1..] {
-                let s2 = offset(l2);
-                push_quadratic_roots(&mut tmp, s1[2] - s2[2], s1[1] - s2[1], s1[0] - s2[0]);
-                push_quadratic_roots(&mut tmp, s1[2] + s2[2], s1[1] + s2[1], s1[0] + s2[0]);
-                drain(&mut tmp, times);
-            }
-            let (a, b) = (l1.0, 1 - l1.0);
-            for e in vertices.iter() {
-                let h = e[a] - l1.1;
-                if h == 0.0 {
-                    continue; // the line's distance never exceeds the end's: no crossing
-                }
-                let wa0 = seg.p0[a] - e[a];
-                let (b0, b1, b2) = (seg.p0[b] - e[b], seg.v0[b], 0.5 * seg.accel[b]);
-                let c = [
-                    2.0 * h * wa0 + h * h - b0 * b0,
-                    2.0 * h * seg.v0[a] - 2.0 * b0 * b1,
-                    h * seg.accel[a] - (b1 * b1 + 2.0 * b0 * b2),
-                    -2.0 * b1 * b2,
-                    -b2 * b2,
-                ];
-                push_quartic_roots(&mut tmp, &c);
-                drain(&mut tmp, times);
-            }
-        }
-        for (n, e1) in vertices.iter().enumerate() {
-            push_cubic_roots(&mut tmp, &vertex_cubic(seg, *e1));
-            drain(&mut tmp, times);
-            let w0 = [seg.p0[0] - e1[0], seg.p0[1] - e1[1]];
-            for e2 in &vertices[n + 1..] {
-                let d = [e2[0] - e1[0], e2[1] - e1[1]];
-                let dot = |u: Vector| u[0] * d[0] + u[1] * d[1];
-                push_quadratic_roots(&mut tmp, dot(seg.accel), 2.0 * dot(seg.v0), 2.0 * dot(w0) - dot(d));
-                drain(&mut tmp, times);
-            }
-        }
-
-        let depth = |p: Point| pieces.iter().map(|q| q.distance(p)).fold(f64::INFINITY, f64::min);
-        for &tau in times.iter() {
-            let p = seg.position(tau);
-            let mut depth_here: Option<(Point, f64)> = None;
-            for &i in group {
-                let r = &self.rects[i];
-                let d = signed_distance(p, r);
-                let (tau, p, d) = if d <= 0.0 {
-                    (tau, p, d)
-                } else if d <= slack {
-                    // A time where the path enters or leaves the rectangle, rounded to just
-                    // outside it: the nearest time inside, if the path really goes in there.
-                    match inside_near(seg, r, tau, dt) {
-                        Some(t) => (t, seg.position(t), signed_distance(seg.position(t), r)),
-                        None => continue,
-                    }
-                } else {
-                    continue;
-                };
-                let e = match depth_here {
-                    Some((q, e)) if q == p => e,
-                    _ => depth(p),
-                };
-                depth_here = Some((p, e));
-                let v = d.min(-e);
-                if v < out[i].distance || (v == out[i].distance && tau < out[i].tau) {
-                    out[i] = SegmentClearance { distance: v, tau };
-                }
-            }
-        }
-    }
-}
-
-/// The time nearest `tau` (within about `1e-7 dt`) at which the path is inside `r`, if any.
-fn inside_near(seg: &Segment, r: &Rect, tau: f64, dt: f64) -> Option<f64> {
-    let mut step = 4.0 * f64::EPSILON * dt.max(tau.abs());
-    for _ in 0..30 {
-        for t in [tau - step, tau + step] {
-            let t = t.clamp(0.0, dt);
-            if signed_distance(seg.position(t), r) <= 0.0 {
-                return Some(t);
-            }
-        }
-        step *= 2.0;
-    }
-    None
-}
-
-/// The nearest point of a rectangle's boundary to a point `p` inside it.
-fn nearest_edge_point(p: Point, r: &Rect) -> Point {
-    let d = [p[0] - r.min[0], r.max[0] - p[0], p[1] - r.min[1], r.max[1] - p[1]];
-    let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
-    match i {
-        0 => [r.min[0], p[1]],
-        1 => [r.max[0], p[1]],
-        2 => [p[0], r.min[1]],
-        _ => [p[0], r.max[1]],
-    }
-}
+/// The obstacles prepared for clearance to their union: the one definition in any dimension,
+/// [`crate::model::union::Union`], in the plane.
+pub type Obstacles = crate::model::union::Union<2>;
 
 #[cfg(test)]
 mod tests {
@@ -1208,6 +680,20 @@ mod tests {
         Obstacles::new(rs)
     }
 
+    /// Per obstacle, the union clearance's minimum over one segment (its certified bound) and
+    /// where its attained value is, through the generic union with this file's one-box minimum.
+    fn segment_clearances(u: &Obstacles, s: &Segment) -> Vec<(SegmentClearance, f64)> {
+        let piece = crate::model::union::Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration);
+        u.path_clearances(&[piece], |_, i| {
+            let (min, max) = u.bounds(i);
+            let c = segment_clearance(s, &Rect { min, max });
+            (c.distance, c.tau)
+        })
+        .into_iter()
+        .map(|c| (SegmentClearance { distance: c.distance, tau: c.tau }, c.attained))
+        .collect()
+    }
+
     #[test]
     fn union_point_depth_crafted_cases() {
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
@@ -1250,23 +736,6 @@ mod tests {
             assert!(((q[0] - p[0]).hypot(q[1] - p[1]) - want.abs()).abs() < 1e-12, "case {n}: {q:?}");
             assert!(u.signed_distance(q).abs() < 1e-12, "case {n}: {q:?} is not on the boundary");
         }
-    }
-
-    #[test]
-    fn union_boundary_of_crafted_clusters() {
-        // Two boxes sharing the edge y = 0: the union is [9, 11] x [-4, 4]; the shared face
-        // is no boundary and the sides are one piece each.
-        let u = union_of(&[rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)]);
-        let mut pieces = u.cluster_boundary(0).unwrap().to_vec();
-        pieces.sort_by(|a, b| (a.axis, a.at).partial_cmp(&(b.axis, b.at)).unwrap());
-        let want = [(0, 9.0, -4.0, 4.0), (0, 11.0, -4.0, 4.0), (1, -4.0, 9.0, 11.0), (1, 4.0, 9.0, 11.0)];
-        let got: Vec<_> = pieces.iter().map(|q| (q.axis, q.at, q.lo, q.hi)).collect();
-        assert_eq!(got, want);
-        // Apart boxes are isolated; a third box touching one of them joins it.
-        let u = union_of(&[rect(0.0, 0.0, 1.0, 1.0), rect(3.0, 0.0, 4.0, 1.0), rect(1.0, 1.0, 2.0, 2.0)]);
-        assert!(u.cluster_boundary(1).is_none());
-        assert_eq!(u.cluster_boundary(0).unwrap().len(), 6); // corner to corner: x = 1 and y = 1 are one piece each
-        assert_eq!(u.cluster_boundary(0), u.cluster_boundary(2));
     }
 
     #[test]
@@ -1348,11 +817,7 @@ mod tests {
             }
             for i in 0..n {
                 let alone = (0..n).all(|j| j == i || !touch(&rs[i], &rs[j]));
-                assert_eq!(u.cluster_boundary(i).is_none(), alone, "case {case}: box {i}");
-                for j in 0..n {
-                    let same = !alone && u.cluster[i] == u.cluster[j];
-                    assert_eq!(same, !alone && label[i] == label[j], "case {case}: boxes {i}, {j}");
-                }
+                assert_eq!(u.is_isolated(i), alone, "case {case}: box {i}");
             }
             for k in 0..200 {
                 let p = if k % 2 == 0 {
@@ -1391,7 +856,6 @@ mod tests {
     #[test]
     fn union_path_clearance_matches_sampled_oracle() {
         let mut rng = Rng(0x0B57_AC1E_5EED_0002);
-        let mut scratch = ClearanceScratch::default();
         let (mut worst, mut deep) = (0.0f64, 0);
         for case in 0..1000 {
             let rs = random_cluster(&mut rng);
@@ -1413,13 +877,12 @@ mod tests {
                 let r = rs[case % rs.len()];
                 (s.p0[1], s.v0[1], s.accel[1]) = (r.max[1], 0.0, 0.0);
             }
-            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
-            u.segment_clearances(&s, &mut scratch, &mut out);
+            let out = segment_clearances(&u, &s);
             let lip = s.v0[0].hypot(s.v0[1]) + s.accel[0].hypot(s.accel[1]) * s.duration;
             // The union: sd_U along the path is continuous (lip-Lipschitz in tau).
             let f = |t: f64| oracle_sd(&rs, s.position(t));
             let (sampled, refined) = sampled_min(&f, s.duration, lip, 400);
-            let exact = out.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
+            let exact = out.iter().map(|c| c.0.distance).fold(f64::INFINITY, f64::min);
             assert!(exact <= refined + 1e-8, "case {case}: exact {exact} above the oracle {refined}; {s:?} {rs:?}");
             assert!(exact >= sampled - lip * s.duration / 800.0 - 1e-8, "case {case}: {exact} vs {sampled}");
             assert!(
@@ -1428,10 +891,13 @@ mod tests {
             );
             worst = worst.max((exact - refined).abs());
             deep += usize::from(exact < -0.05);
-            for (i, c) in out.iter().enumerate() {
-                // Each per-obstacle value is attained where reported, and no sample beats it.
+            for (i, (c, attained)) in out.iter().enumerate() {
+                // Each per-obstacle value is attained where reported (to the union's tolerance),
+                // and no sample beats it.
                 assert!(c.tau >= 0.0 && c.tau <= s.duration);
-                assert_eq!(c.distance, u.obstacle_distance(s.position(c.tau), i), "case {case} obstacle {i}");
+                let there = u.obstacle_distance(s.position(c.tau), i);
+                assert!((attained - there).abs() <= 1e-12, "case {case} obstacle {i}: {attained} vs {there}");
+                assert!(c.distance <= *attained && attained - c.distance <= 1e-9, "case {case} obstacle {i}: {c:?}");
                 let fi = |t: f64| {
                     let p = s.position(t);
                     let d = oracle_sd(&[rs[i]], p);
@@ -1447,7 +913,6 @@ mod tests {
 
     #[test]
     fn union_path_clearance_crafted_segments() {
-        let mut scratch = ClearanceScratch::default();
         let touch = [rect(9.0, -4.0, 11.0, 0.0), rect(9.0, 0.0, 11.0, 4.0)];
         let overlap = [rect(9.0, -4.0, 11.0, 0.4), rect(9.0, 0.0, 11.0, 4.0)];
         let ell = [rect(0.0, 0.0, 3.0, 1.0), rect(0.0, 0.0, 1.0, 3.0)];
@@ -1468,12 +933,11 @@ mod tests {
         ];
         for (n, (rs, s, want, at)) in cases.iter().enumerate() {
             let u = union_of(rs);
-            let mut out = vec![SegmentClearance { distance: f64::NAN, tau: f64::NAN }; rs.len()];
-            u.segment_clearances(s, &mut scratch, &mut out);
+            let out: Vec<SegmentClearance> = segment_clearances(&u, s).into_iter().map(|c| c.0).collect();
             let best = out.iter().min_by(|a, b| a.distance.total_cmp(&b.distance)).unwrap();
-            assert!((best.distance - want).abs() < 1e-12, "case {n}: {out:?}, want {want}");
+            assert!((best.distance - want).abs() < 1e-9, "case {n}: {out:?}, want {want}");
             let p = s.position(best.tau);
-            assert!((u.signed_distance(p) - want).abs() < 1e-12, "case {n}: at {p:?}");
+            assert!((u.signed_distance(p) - want).abs() < 1e-9, "case {n}: at {p:?}");
             assert!((p[0] - at[0]).hypot(p[1] - at[1]) < 1e-3, "case {n}: at {p:?}, want {at:?}");
             // The old per-rectangle minimum is shallower: these are the holes being closed.
             let per_rect = rs.iter().map(|r| segment_clearance(s, r).distance).fold(f64::INFINITY, f64::min);
@@ -1486,14 +950,12 @@ mod tests {
         let mut rng = Rng(0x0B57_AC1E_5EED_0003);
         let rs = [rect(0.0, 0.0, 1.0, 1.0), rect(2.0, 0.0, 3.0, 2.0), rect(-2.0, 3.0, 4.0, 3.5)];
         let u = union_of(&rs);
-        let mut scratch = ClearanceScratch::default();
-        let mut out = vec![SegmentClearance { distance: 0.0, tau: 0.0 }; 3];
         for _ in 0..500 {
             let (s, _) = random_case(&mut rng, 0);
-            u.segment_clearances(&s, &mut scratch, &mut out);
+            let out = segment_clearances(&u, &s);
             for (i, r) in rs.iter().enumerate() {
-                assert_eq!(out[i], segment_clearance(&s, r));
-                assert!(u.cluster_boundary(i).is_none());
+                assert_eq!(out[i].0, segment_clearance(&s, r));
+                assert!(u.is_isolated(i));
                 let p = s.p0;
                 assert_eq!(u.obstacle_distance(p, i), signed_distance(p, r));
             }

@@ -16,3 +16,4 @@ pub mod requirement;
 pub mod routes;
 pub mod spatial;
 pub mod trajectory;
+pub mod union;

@@ -7,10 +7,11 @@
 //! matrix block-banded. A [`Trajectory`] holds plain numbers; its readers take the dimension as a
 //! parameter (inferred from what they are compared with).
 
-use crate::model::clearance::{ClearanceScratch, Obstacles, Rect, Segment, SegmentClearance};
+use crate::model::clearance::{Obstacles, Rect, Segment, segment_clearance};
 use crate::model::dynamics::Dynamics;
 pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
 use crate::model::kinematics::{Control, Point, State, distance, position_of, stage_dim, state_dim, velocity_of};
+use crate::model::union::Piece;
 
 /// Index of x_k's first component (its position's first axis).
 #[inline]
@@ -161,36 +162,25 @@ impl Trajectory {
         self.path_clearance_to(&Obstacles::new(obstacles))
     }
 
-    /// [`Trajectory::path_clearance`] for a prepared obstacle set.
+    /// [`Trajectory::path_clearance`] for a prepared obstacle set: `model::union`'s path
+    /// clearances with [`segment_clearance`] as the one-box minimum.
     pub(crate) fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
-        let n = obstacles.len();
-        let mut best: Vec<ObstacleClearance> = (0..n)
-            .map(|o| ObstacleClearance {
-                obstacle: o,
-                distance: f64::INFINITY,
-                segment: 0,
-                time: 0.0,
-                position: [0.0; DIM],
+        let segments: Vec<Segment> = (0..self.steps).map(|k| self.segment(k)).collect();
+        let pieces: Vec<Piece<DIM>> =
+            segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
+        let per = obstacles.path_clearances(&pieces, |k, i| {
+            let (min, max) = obstacles.bounds(i);
+            let c = segment_clearance(&segments[k], &Rect { min, max });
+            (c.distance, c.tau)
+        });
+        per.iter()
+            .enumerate()
+            .map(|(o, c)| {
+                let position = segments.get(c.piece).map_or([0.0; DIM], |s| s.position(c.tau));
+                let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
+                ObstacleClearance { obstacle: o, distance: c.distance, segment: c.piece, time, position }
             })
-            .collect();
-        let mut per_segment = vec![SegmentClearance { distance: f64::INFINITY, tau: 0.0 }; n];
-        let mut scratch = ClearanceScratch::default();
-        for k in 0..self.steps {
-            let seg = self.segment(k);
-            obstacles.segment_clearances(&seg, &mut scratch, &mut per_segment);
-            for (b, c) in best.iter_mut().zip(&per_segment) {
-                if c.distance < b.distance {
-                    *b = ObstacleClearance {
-                        obstacle: b.obstacle,
-                        distance: c.distance,
-                        segment: k,
-                        time: self.time(k) + c.tau,
-                        position: seg.position(c.tau),
-                    };
-                }
-            }
-        }
-        best
+            .collect()
     }
 }
 
