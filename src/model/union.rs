@@ -684,7 +684,9 @@ impl<const D: usize> Union<D> {
             }
             let Interval { ub, k, a, b } = heap.pop().expect("peeked");
             let m = 0.5 * (a + b);
-            if m <= a || m >= b || b - a <= 4.0 * f64::EPSILON * b.abs().max(a.abs()) {
+            let short = m <= a || m >= b || b - a <= 4.0 * f64::EPSILON * b.abs().max(a.abs());
+            if short || !ub.is_finite() {
+                // Too short to halve, or unbounded (a non-finite path): keep the bound as it is.
                 kept = kept.max(ub);
                 continue;
             }
