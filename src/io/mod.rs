@@ -7,6 +7,7 @@ pub mod config;
 pub mod crazyflie;
 pub mod dense;
 pub mod json;
+pub mod map;
 pub mod os;
 pub mod output;
 pub mod overrides;

@@ -17,3 +17,4 @@ pub mod routes;
 pub mod spatial;
 pub mod trajectory;
 pub mod union;
+pub mod voxels;

@@ -40,6 +40,8 @@ pub struct Loaded {
     pub from_csv: Option<PathBuf>,
     /// `[export]`: how `--export-crazyflie` writes the plan (not part of the problem solved).
     pub export: crate::io::crazyflie::ExportSettings,
+    /// `[map]`: what was read from the map file (its boxes are in `problem.obstacles`).
+    pub map: Option<crate::io::map::MapInfo>,
 }
 
 /// A validated 3D problem (`start.position = [x, y, z]`) and the warnings worth showing.
@@ -57,6 +59,8 @@ pub struct LoadedSpatial {
     /// `[export]`: `export.yaw` and `export.max_pieces` (a 3D config may not set `export.altitude`:
     /// the plan has its own z).
     pub export: crate::io::crazyflie::ExportSettings,
+    /// `[map]`: what was read from the map file (its boxes are in `problem.obstacles`).
+    pub map: Option<crate::io::map::MapInfo>,
 }
 
 /// A validated config of either dimension: what `start.position`'s length made it.

@@ -23,6 +23,8 @@ pub struct RawConfig {
     pub solver: RawSolver,
     #[serde(default)]
     pub export: RawExport,
+    /// `[map]`: obstacles from an occupancy grid or a point cloud (`io::map`).
+    pub map: Option<crate::io::map::RawMap>,
 }
 
 #[derive(Debug, Deserialize)]

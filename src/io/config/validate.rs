@@ -83,9 +83,11 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
     let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
     let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, _) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    let obstacles: Vec<Aabb<3>> =
+    let (map_boxes, map) = map::<3>(loc, raw)?;
+    let (samples_per_step, _) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len() + map_boxes.len(), steps)?;
+    let mut obstacles: Vec<Aabb<3>> =
         boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
+    obstacles.extend(map_boxes);
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
@@ -153,6 +155,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         warnings,
         from_csv,
         export,
+        map,
     }))
 }
 
@@ -175,8 +178,11 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let max_accel = max_accel(loc, &raw.limits.max_accel)?;
     let limits = limits(loc, &raw.limits, &start)?;
     let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    let obstacles = obstacles(loc, &raw.obstacles)?;
+    let (map_boxes, map) = map::<2>(loc, raw)?;
+    let (samples_per_step, ensure_clearance) =
+        penalty_sampling(loc, &raw.penalty, raw.obstacles.len() + map_boxes.len(), steps)?;
+    let mut obstacles = obstacles(loc, &raw.obstacles)?;
+    obstacles.extend(map_boxes);
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
@@ -234,7 +240,19 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         formulation,
         solver,
     };
-    Ok(Loaded { problem, warnings, from_csv, export })
+    Ok(Loaded { problem, warnings, from_csv, export, map })
+}
+
+/// `[map]` (`io::map`): the map's boxes, to append to `[[obstacles]]`, and what the summary
+/// reports of it; a bad map file is the error of the key it is wrong in (`map.file` mostly).
+fn map<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+) -> Result<(Vec<Aabb<D>>, Option<crate::io::map::MapInfo>), ConfigError> {
+    let Some(m) = &raw.map else { return Ok((Vec::new(), None)) };
+    let room = MAX_OBSTACLES.saturating_sub(raw.obstacles.len());
+    let map = crate::io::map::load::<D>(loc.base, m, room).map_err(|e| loc.invalid(&e.key, e.message))?;
+    Ok((map.boxes, Some(map.info)))
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
