@@ -91,6 +91,8 @@ struct Inputs {
     /// `--export-crazyflie`'s settings, checked against the plan's size.
     export: Option<Export>,
     to: Destinations,
+    /// `[map]`: what the summary reports of the map read.
+    map: Option<plan::io::map::MapInfo>,
 }
 
 /// The checks after the config: no output clashes with an input or another output, the
@@ -98,7 +100,7 @@ struct Inputs {
 fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     let to = destinations(cli, loaded.from_csv.as_deref())?;
     let problem_hash = config::problem_hash(&loaded);
-    let Loaded { mut problem, mut warnings, export, .. } = loaded;
+    let Loaded { mut problem, mut warnings, export, map, .. } = loaded;
     // A plan that cannot be flown as asked is refused before solving (exit 2).
     let export = match cli.export_crazyflie {
         Some(_) => Some(Export::new(&export, problem.steps, &config::display_name(&cli.config))?),
@@ -111,7 +113,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     }
     let reference = reference(cli, &plan::io::output::CSV_HEADER)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
-    Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
+    Ok(Inputs { problem, problem_hash, warnings, reference, export, to, map })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
@@ -185,6 +187,7 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     let converged = converged(plan);
     let mut summary = Summary::new(cli.config.clone(), &inputs.problem, plan, inputs.warnings.clone());
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.map = inputs.map.clone();
     summary.problem_hash = inputs.problem_hash.clone();
     summary.timing.jobs = cli.jobs;
     let write_trajectory = converged || cli.write_failed;

@@ -47,8 +47,9 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     }
     // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
     let to = phases::destinations(cli, loaded.from_csv.as_deref())?;
-    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
-        loaded;
+    let LoadedSpatial {
+        mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, map, ..
+    } = loaded;
     let export = match cli.export_crazyflie {
         Some(_) => Some(Export::<3>::new(&export, problem.steps, &config_name)?),
         None => None,
@@ -104,6 +105,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         outcome.solve_seconds,
     );
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.map = map;
     summary.starts = plan
         .starts
         .iter()

@@ -227,6 +227,9 @@ pub struct SpatialSummary {
     /// With `"global"` only: every route, shortest first, and what its start's solve made of it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub routes: Option<Vec<RouteJson>>,
+    /// With `[map]` only: the map file read and the boxes made of it (as in 2D).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<crate::io::map::MapInfo>,
     pub warnings: Vec<String>,
     #[serde(serialize_with = "number")]
     pub solve_seconds: f64,
@@ -311,6 +314,7 @@ impl SpatialSummary {
             chosen_start: 0,
             route_search: None,
             routes: None,
+            map: None,
             warnings,
             solve_seconds,
             plan_version: env!("CARGO_PKG_VERSION"),

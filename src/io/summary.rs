@@ -461,6 +461,9 @@ pub struct Summary {
     /// With `"global"` only: every route, shortest first (empty when there is none).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub routes: Option<Vec<RouteJson>>,
+    /// With `[map]` only: the map file read and the boxes made of it (`io::map::MapInfo`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub map: Option<crate::io::map::MapInfo>,
     pub steps: usize,
     #[serde(serialize_with = "number")]
     pub dt: f64,
@@ -578,6 +581,7 @@ impl Summary {
             starts,
             route_search,
             routes,
+            map: None,
             steps: problem.steps,
             dt: problem.dt,
             trajectory_written: false,

@@ -201,6 +201,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     let converged = crate::cli::run::converged(&plan);
     let mut summary = Summary::new(spec.config.clone(), &problem, &plan, loaded.warnings);
     summary.set = overrides.iter().map(|o| o.argument().to_string()).collect();
+    summary.map = loaded.map;
     summary.problem_hash = problem_hash;
     crate::cli::run::judge(&mut summary, &problem, Asks::default(), converged);
     let trajectory = &plan.best().solution.trajectory;
