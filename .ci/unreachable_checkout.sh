@@ -9,12 +9,12 @@
 #   bash .ci/unreachable_checkout.sh
 #
 # Cheap: the clone's target directory is seeded with hard links to this checkout's built
-# dependencies (never plan's own units), so only plan and the three test crates compile. Sharing
+# dependencies (never plan's own units), so only plan and the test crate compile. Sharing
 # this checkout's target directory instead (CARGO_TARGET_DIR) would not do: cargo gives the
 # clone's units the same names and judges freshness by mtime, so this checkout's test binaries
 # would be left pointing at the (removed) clone.
 #
-# AS_NOBODY lists every test that calls OtherUser::new (tests/repository.rs checks the list
+# AS_NOBODY lists every test that calls OtherUser::new (tests/suite/repository.rs checks the list
 # against tests/, so a new such test cannot be left out).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,12 +49,11 @@ for part in deps build .fingerprint; do
         xargs -r -d '\n' cp -al -t "$away/target/debug/$part"
 done
 
-tests=()
+# Each entry is a test's path in the one integration-test crate, tests/suite (module::name).
+tests=(--test suite)
 names=()
 for entry in $AS_NOBODY; do
-    crate=${entry%%::*}
-    [[ " ${tests[*]} " == *" --test $crate "* ]] || tests+=(--test "$crate")
-    names+=("${entry#*::}")
+    names+=("$entry")
 done
 log="$away/tests.log"
 status=0

@@ -1,5 +1,5 @@
 //! The checking logic shared by the libFuzzer target (`fuzz/fuzz_targets/config.rs`) and the
-//! stable corpus replay (`tests/fuzz_corpus.rs`); both take it in with `#[path] mod check;`.
+//! stable corpus replay (`tests/suite/fuzz_corpus.rs`); both take it in with `#[path] mod check;`.
 //!
 //! Input format: the bytes are split on 0xFF (a byte that never occurs in UTF-8). The first
 //! piece is the config text, every further piece one `--set` argument (at most

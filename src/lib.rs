@@ -4,7 +4,7 @@
 //! # Layers
 //!
 //! Each layer is a folder and imports only from the layers above it in this list (`human` from
-//! anywhere); `tests/layers.rs` fails on an upward import or a cycle.
+//! anywhere); `tests/suite/layers.rs` fails on an upward import or a cycle.
 //!
 //! | layer | owns | knows nothing of |
 //! |---|---|---|
@@ -17,7 +17,7 @@
 //! | `cli` (in the binary) | arguments, the order of work, verdicts and exit codes, signals | |
 //!
 //! A change to the cost function touches `model/cost.rs` (J, gradient, Hessian), its tests
-//! (`tests/derivatives.rs`, the plain J in `tests/common/mod.rs`) and the two independent
+//! (`tests/suite/derivatives.rs`, the plain J in `tests/suite/common/mod.rs`) and the two independent
 //! models: `bench/baseline.c` and `bench/casadi_ref.py` (see `bench/README.md`).
 
 pub mod human;

@@ -1,0 +1,40 @@
+//! The one integration-test crate (as ripgrep has): every module drives the real binary or
+//! the library's public API; `cargo test --test suite <module>::` runs one module.
+
+mod common;
+mod casadi_oracles;
+mod cli;
+mod compare_gate;
+mod conveniences;
+mod crazyflie_export;
+mod derivatives;
+mod determinism;
+mod docs;
+mod file_safety;
+mod fuzz_corpus;
+mod global_3d;
+mod global_invariance;
+mod global_routes;
+mod grid_refinement;
+mod harness_selftest;
+mod layers;
+mod limits;
+mod parallel_starts;
+mod penalty_alpha;
+mod planner_fixes;
+mod promises;
+mod properties;
+mod regression;
+mod reliability;
+mod repository;
+mod route_search;
+mod single_shooting;
+mod slurm_scripts;
+mod spatial;
+mod spatial_flags;
+mod spatial_oracles;
+mod sweep;
+mod trust;
+mod union_clearance;
+mod union_map_scale;
+mod verdicts;
