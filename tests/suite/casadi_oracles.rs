@@ -6,7 +6,6 @@
 //! against CasADi 3.8.2's Ipopt 3.14; the margin covers other Ipopt builds stopping elsewhere
 //! within tol), and its cost is checked against the cost CasADi printed.
 
-
 use crate::common::harness::*;
 use crate::common::scenarios::*;
 

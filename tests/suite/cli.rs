@@ -10,7 +10,6 @@
 //! must occur exactly once, so a change to the seed config fails loudly instead of silently
 //! testing nothing) or with `--set`.
 
-
 use std::fs;
 use std::path::Path;
 use std::time::Duration;

@@ -5,7 +5,6 @@
 //! written only with the trajectory, and its place among the other outputs; the same for a 3D
 //! plan, whose z is the plan's own (a 3D config may not set export.altitude).
 
-
 use crate::common::harness::{Csv, Sandbox};
 use crate::common::plain_position_at;
 use crate::common::scenarios::{config, seed_config};

@@ -4,7 +4,6 @@
 //! schema table lists exactly the JSON fields plan writes; docs/sweeps.md's tables list exactly
 //! the flags of `plan sweep --help` and the columns of results.csv.
 
-
 use std::collections::BTreeSet;
 
 use crate::common::harness::{Sandbox, json, repo_file};

@@ -12,9 +12,9 @@ use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use check::Verdict;
 use crate::common::harness::{Invocation, repo_file};
 use crate::common::scenarios::{seed_config, seed_text};
+use check::Verdict;
 
 fn files_in(dir: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };

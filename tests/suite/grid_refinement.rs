@@ -3,7 +3,6 @@
 //! exact continuous path, while the seed's per-step sums do not. The README's convergence table
 //! is printed by `cargo test --test suite grid_refinement:: -- --nocapture`.
 
-
 use crate::common::harness::{Csv, Sandbox, json};
 use crate::common::plain_position_at;
 use crate::common::scenarios::seed_config;

@@ -1,6 +1,5 @@
 //! Checks that the shared harness applies its environment policy and reads outputs.
 
-
 use std::time::Instant;
 
 use crate::common::harness::{Csv, Invocation, Sandbox, json, repo_file};

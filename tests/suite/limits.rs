@@ -5,7 +5,6 @@
 //! is exit 4, never silent; bad values and a start velocity beyond a limit are exit 2 with nothing
 //! written.
 
-
 use crate::common::harness::{Csv, Sandbox, repo};
 use crate::common::scenarios::{CONVERGE_AT_THE_START, config};
 

@@ -1,9 +1,9 @@
 //! The one integration-test crate (as ripgrep has): every module drives the real binary or
 //! the library's public API; `cargo test --test suite <module>::` runs one module.
 
-mod common;
 mod casadi_oracles;
 mod cli;
+mod common;
 mod compare_gate;
 mod conveniences;
 mod crazyflie_export;

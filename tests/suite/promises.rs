@@ -4,7 +4,6 @@
 //! (exit 2, nothing written, no solve started), `solver.print_level` output never on stdout, the
 //! `--tol` default, and the version fields (with the link `--version` names).
 
-
 use std::process::Command;
 
 use crate::common::harness::{Csv, Run, Sandbox, json, plan_binary};

@@ -1,7 +1,6 @@
 //! Regression against the independent CasADi reference, and the physics of the written CSV:
 //! dynamics x_{k+1} = A x_k + B u_k and the acceleration bounds to 1e-9.
 
-
 use crate::common::harness::{Csv, Invocation, Sandbox, repo};
 use crate::common::{plain_signed_distance, plain_step};
 use plan::model::problem::Problem;

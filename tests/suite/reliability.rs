@@ -15,7 +15,6 @@
 //! - Slow tests (more than ~5 s in a debug build) are `#[ignore]`d; each stays under ~60 s in a
 //!   debug build.
 
-
 use std::collections::BTreeSet;
 use std::fs;
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};

@@ -4,7 +4,6 @@
 //! (so the afterok merge runs); a requeued task resumes; bad arguments are exit 2. The real
 //! cluster run is .ci/slurm.sh.
 
-
 use crate::common::harness::{Invocation, Run, Sandbox, repo_file};
 
 const SWEEP: &str = "examples/slurm/sweep.sbatch";

@@ -346,7 +346,8 @@ fn the_3d_plot_has_a_top_view_a_side_view_and_the_speed_with_the_exact_path_proj
     // The pillar [4, 6] × [-1, 1] × [0, 6] is drawn twice as a filled rectangle: its footprint
     // and its x–z side. Each fixes its view's map from metres to pixels; the path's projection
     // passes through every knot of the CSV under that map.
-    let rects: Vec<_> = crate::common::svg_elements(&svg, "rect").into_iter().filter(|e| e.get("fill") == "#E8A27C").collect();
+    let rects: Vec<_> =
+        crate::common::svg_elements(&svg, "rect").into_iter().filter(|e| e.get("fill") == "#E8A27C").collect();
     assert_eq!(rects.len(), 2);
     for (view, (rect, path, (lo, hi), axis)) in
         [(&rects[0], &paths[0], (-1.0, 1.0), 1), (&rects[1], &paths[1], (0.0, 6.0), 2)].into_iter().enumerate()

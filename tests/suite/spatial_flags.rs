@@ -3,7 +3,6 @@
 //! written), `--compare` with the 3D columns (`--tol` per column, `--compare-report`, exit 3 on a
 //! mismatch, exit 2 for a reference without the 3D columns) and `--strict`.
 
-
 use crate::common::harness::{Sandbox, json};
 use crate::common::scenarios::config;
 

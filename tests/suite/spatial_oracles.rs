@@ -4,7 +4,6 @@
 //! they were made are the "3D" table of tests/reference/README.md, which these tests read. The
 //! CSVs are compared here, column by column, not by `--compare`.
 
-
 use std::collections::BTreeMap;
 
 use crate::common::harness::*;

@@ -5,7 +5,6 @@
 //! cold check (`--warm-start-check`), and the
 //! single-run summary's `set` and `problem_hash`.
 
-
 use std::time::{Duration, Instant};
 
 use crate::common::harness::{Invocation, Sandbox, repo_file, send_signal};

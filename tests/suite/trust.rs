@@ -8,7 +8,6 @@
 //! `plan::model::trajectory::Trajectory` to show that what the summaries report about the seed
 //! formulation is a property of the formulation, not of plan's solve.
 
-
 use std::fs;
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,6 @@
 //! object and `exit_code` in the summary, combined failures, the plot of a failed solve, and the
 //! JSON rules (no null, no non-finite number, one type per field name, timings under `timing`).
 
-
 use std::collections::BTreeMap;
 
 use crate::common::harness::{Run, Sandbox, json, repo_file};
