@@ -10,6 +10,7 @@
 //! function here reads the weights through [`Weights::on_grid`], so the derivatives follow.
 
 use crate::model::aabb::Aabb;
+use crate::model::box_index::{BoxIndex, penalty_reach};
 use crate::model::kinematics::{
     ORDER, Point, basis_position, link, position_basis, position_of, stage_dim, state_dim, velocity_of,
 };
@@ -144,17 +145,72 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
     v.iter().map(|c| c * c).sum()
 }
 
-/// Sum of every obstacle's penalty at point p (unweighted).
+/// The obstacles near each point, for the penalty sums: a [`BoxIndex`] over the problem's
+/// obstacles and the reach beyond which a box's penalty is exactly zero ([`penalty_reach`]).
+/// Built once per solve (the transcriptions hold one); a sum over the boxes it finds is the sum
+/// over every box bit for bit, since each box left out adds ±0.0.
+#[derive(Debug, Clone)]
+pub struct NearBoxes<const D: usize> {
+    index: BoxIndex<D>,
+    reach: f64,
+}
+
+/// Obstacles from which on an index is built for the penalty sums (below it the plain loop is
+/// as fast).
+const INDEX_FROM: usize = 16;
+
+impl<const D: usize> NearBoxes<D> {
+    /// The index of `problem.obstacles` at its α.
+    pub fn new(problem: &Problem<D>) -> NearBoxes<D> {
+        NearBoxes { index: BoxIndex::new(&problem.obstacles), reach: penalty_reach(problem.alpha) }
+    }
+
+    /// [`NearBoxes::new`] when the problem has enough obstacles for an index to pay.
+    pub fn when_worth(problem: &Problem<D>) -> Option<NearBoxes<D>> {
+        (problem.obstacles.len() >= INDEX_FROM).then(|| NearBoxes::new(problem))
+    }
+}
+
+/// What a penalty sum runs over: every obstacle, or those `near` finds (`scratch` holds them).
+struct Lookup<'a, const D: usize> {
+    near: Option<&'a NearBoxes<D>>,
+    scratch: Vec<usize>,
+}
+
+impl<'a, const D: usize> Lookup<'a, D> {
+    fn new(near: Option<&'a NearBoxes<D>>) -> Self {
+        Lookup { near, scratch: Vec::new() }
+    }
+}
+
+/// Adds one box's penalty at p to `total`.
 #[inline]
-fn penalty_sum<const D: usize>(problem: &Problem<D>, p: Point<D>) -> Penalty<D> {
+fn add_penalty<const D: usize>(total: &mut Penalty<D>, alpha: f64, rect: &Aabb<D>, p: Point<D>) {
+    let one = penalty(alpha, rect, p);
+    total.value += one.value;
+    for i in 0..D {
+        total.gradient[i] += one.gradient[i];
+        for j in 0..D {
+            total.hessian[i][j] += one.hessian[i][j];
+        }
+    }
+}
+
+/// Sum of every obstacle's penalty at point p (unweighted), in obstacle order; with an index,
+/// over the obstacles within its reach only, which is the same sum bit for bit.
+#[inline]
+fn penalty_sum<const D: usize>(problem: &Problem<D>, lookup: &mut Lookup<'_, D>, p: Point<D>) -> Penalty<D> {
     let mut total = Penalty { value: 0.0, gradient: [0.0; D], hessian: [[0.0; D]; D] };
-    for rect in &problem.obstacles {
-        let one = penalty(problem.alpha, rect, p);
-        total.value += one.value;
-        for i in 0..D {
-            total.gradient[i] += one.gradient[i];
-            for j in 0..D {
-                total.hessian[i][j] += one.hessian[i][j];
+    match lookup.near {
+        None => {
+            for rect in &problem.obstacles {
+                add_penalty(&mut total, problem.alpha, rect, p);
+            }
+        }
+        Some(near) => {
+            near.index.near(p, near.reach, &mut lookup.scratch);
+            for &i in &lookup.scratch {
+                add_penalty(&mut total, problem.alpha, &problem.obstacles[i], p);
             }
         }
     }
@@ -181,6 +237,17 @@ fn sample_position<const D: usize>(z: &Stages<'_, D>, k: usize, c: &[f64; ORDER 
 
 /// Evaluates the four cost terms at a stage vector.
 pub fn cost_terms<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>) -> CostTerms {
+    cost_terms_near(problem, NearBoxes::when_worth(problem).as_ref(), z)
+}
+
+/// [`cost_terms`] with the penalty sums over the obstacles `near` finds (`None`: every one);
+/// the same value bit for bit.
+pub fn cost_terms_near<const D: usize>(
+    problem: &Problem<D>,
+    near: Option<&NearBoxes<D>>,
+    z: Stages<'_, D>,
+) -> CostTerms {
+    let lookup = &mut Lookup::new(near);
     let n = z.steps();
     let w = &grid_weights(problem);
     let control: f64 = (0..n).map(|k| squared_norm(z.control(k))).sum();
@@ -195,12 +262,12 @@ pub fn cost_terms<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>) -> Cos
     let terminal: f64 = x_n.iter().zip(g).map(|(x, g)| (x - g) * (x - g)).sum();
     let mut obstacle = 0.0;
     if !problem.obstacles.is_empty() {
-        obstacle = (1..=n).map(|k| penalty_sum(problem, z.position(k)).value).sum();
+        obstacle = (1..=n).map(|k| penalty_sum(problem, lookup, z.position(k)).value).sum();
         let s = problem.samples_per_step;
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
             for k in 0..n {
-                obstacle += penalty_sum(problem, sample_position(&z, k, &c)).value;
+                obstacle += penalty_sum(problem, lookup, sample_position(&z, k, &c)).value;
             }
         }
     }
@@ -216,6 +283,17 @@ pub fn cost_terms<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>) -> Cos
 
 /// Writes ∇J at `z` into `grad` (every entry is overwritten).
 pub fn gradient<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>, grad: &mut [f64]) {
+    gradient_near(problem, NearBoxes::when_worth(problem).as_ref(), z, grad)
+}
+
+/// [`gradient`] with the penalty sums over the obstacles `near` finds; the same bit for bit.
+pub fn gradient_near<const D: usize>(
+    problem: &Problem<D>,
+    near: Option<&NearBoxes<D>>,
+    z: Stages<'_, D>,
+    grad: &mut [f64],
+) {
+    let lookup = &mut Lookup::new(near);
     let n = z.steps();
     let w = &grid_weights(problem);
     grad.fill(0.0);
@@ -245,7 +323,7 @@ pub fn gradient<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>, grad: &m
         let s = problem.samples_per_step;
         let wo = w.obstacle / s as f64;
         for k in 1..=n {
-            let p = penalty_sum(problem, z.position(k));
+            let p = penalty_sum(problem, lookup, z.position(k));
             let i = state_index::<D>(k) + link(D, 0);
             for c in 0..D {
                 grad[i + c] += wo * p.gradient[c];
@@ -254,7 +332,7 @@ pub fn gradient<const D: usize>(problem: &Problem<D>, z: Stages<'_, D>, grad: &m
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
             for k in 0..n {
-                let p = penalty_sum(problem, sample_position(&z, k, &c));
+                let p = penalty_sum(problem, lookup, sample_position(&z, k, &c));
                 let i = state_index::<D>(k);
                 // Local variables (p, v, u) of interval k are contiguous.
                 for a in 0..stage_dim(D) {
@@ -359,6 +437,19 @@ pub fn hessian_values<const D: usize>(
     scale: f64,
     values: &mut [f64],
 ) {
+    hessian_values_near(problem, NearBoxes::when_worth(problem).as_ref(), layout, z, scale, values)
+}
+
+/// [`hessian_values`] with the penalty sums over the obstacles `near` finds; the same bit for bit.
+pub fn hessian_values_near<const D: usize>(
+    problem: &Problem<D>,
+    near: Option<&NearBoxes<D>>,
+    layout: &HessianLayout,
+    z: Stages<'_, D>,
+    scale: f64,
+    values: &mut [f64],
+) {
+    let lookup = &mut Lookup::new(near);
     assert_eq!(layout.dim, D, "a Hessian layout of the problem's dimension");
     let n = z.steps();
     let w = &grid_weights(problem);
@@ -370,7 +461,7 @@ pub fn hessian_values<const D: usize>(
     for k in 1..=n {
         let slots = &layout.knot[triangle(D) * (k - 1)..triangle(D) * k];
         if has_obstacles {
-            let h = penalty_sum(problem, z.position(k)).hessian;
+            let h = penalty_sum(problem, lookup, z.position(k)).hessian;
             for a in 0..D {
                 for b in 0..=a {
                     values[slots[packed(a, b)]] += wo * h[a][b];
@@ -402,7 +493,7 @@ pub fn hessian_values<const D: usize>(
         for j in 1..s {
             let c = sample_coefficients(problem.dt, s, j);
             for (k, slots) in layout.interval.chunks(block).enumerate() {
-                let h = penalty_sum(problem, sample_position(&z, k, &c)).hessian;
+                let h = penalty_sum(problem, lookup, sample_position(&z, k, &c)).hessian;
                 for a in 0..stage_dim(D) {
                     for b in 0..=a {
                         values[slots[packed(a, b)]] += wo * c[a / D] * c[b / D] * h[a % D][b % D];

@@ -590,24 +590,36 @@ impl<const D: usize> Union<D> {
         let bounds: Vec<([f64; D], [f64; D])> = pieces.iter().map(|q| q.bounds(0.0, q.span())).collect();
         let mut out = Vec::with_capacity(self.len());
         let mut contacts: Vec<(usize, f64)> = Vec::new();
+        // The pieces by their bounding box's distance to box i, nearest first: the first exact
+        // minimum is then (nearly) the best, and the rest are cut off by their bound, so a box
+        // far from the path costs one or two exact minima, not one per piece.
+        let mut by_bound: Vec<(f64, usize)> = Vec::with_capacity(bounds.len());
         for i in 0..self.len() {
             let mut best =
                 Clearance { distance: f64::INFINITY, attained: f64::INFINITY, piece: 0, tau: 0.0, exact: true };
             contacts.clear();
-            for (k, (blo, bhi)) in bounds.iter().enumerate() {
-                // Farther than the best so far (or, once inside, not touching): cannot beat it
-                // and does not enter the box.
-                if box_box(blo, bhi, &self.lo[i], &self.hi[i]) > best.distance.max(0.0) {
-                    continue;
+            by_bound.clear();
+            by_bound.extend(
+                bounds.iter().enumerate().map(|(k, (blo, bhi))| (box_box(blo, bhi, &self.lo[i], &self.hi[i]), k)),
+            );
+            by_bound.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for &(bound, k) in &by_bound {
+                // Farther than the best so far (or, once inside, not touching): neither it nor
+                // any piece after it can beat it or enter the box.
+                if bound > best.distance.max(0.0) {
+                    break;
                 }
                 let (d, tau) = per_box(k, i);
-                if d < best.distance {
+                // The smallest distance, the earliest piece on ties: the same piece as visiting
+                // them in order, whatever the order.
+                if d < best.distance || (d == best.distance && k < best.piece) {
                     best = Clearance { distance: d, attained: d, piece: k, tau, exact: true };
                 }
                 if d <= 0.0 {
                     contacts.push((k, tau));
                 }
             }
+            contacts.sort_unstable_by_key(|c| c.0);
             if !contacts.is_empty() && !self.isolated[i] {
                 best = self.deepest_inside(pieces, i, &contacts, best);
             }

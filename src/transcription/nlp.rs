@@ -52,6 +52,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     /// (row, column, value) of the constant constraint Jacobian (the dynamics rows).
     jacobian: Vec<(i32, i32, f64)>,
     hessian: cost::HessianLayout,
+    /// The obstacles near each point, for the penalty sums (built once per solve).
+    near: Option<cost::NearBoxes<D>>,
     /// The nonlinear limit rows after the dynamics rows (see `limit_rows`).
     limits: LimitRows<D>,
 }
@@ -92,7 +94,8 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
         let limits =
             LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
-        MultipleShooting { problem, dynamics, jacobian, hessian, limits }
+        let near = cost::NearBoxes::when_worth(problem);
+        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -148,11 +151,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
-        cost::cost_terms(self.problem, self.stages(x)).total()
+        cost::cost_terms_near(self.problem, self.near.as_ref(), self.stages(x)).total()
     }
 
     fn gradient(&self, x: &[f64], grad: &mut [f64]) {
-        cost::gradient(self.problem, self.stages(x), grad);
+        cost::gradient_near(self.problem, self.near.as_ref(), self.stages(x), grad);
     }
 
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
@@ -198,7 +201,14 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
         // The dynamics are linear: only the objective and the limits have curvature.
         let cost_part = &mut values[..self.hessian.nonzeros()];
-        cost::hessian_values(self.problem, &self.hessian, self.stages(x), obj_factor, cost_part);
+        cost::hessian_values_near(
+            self.problem,
+            self.near.as_ref(),
+            &self.hessian,
+            self.stages(x),
+            obj_factor,
+            cost_part,
+        );
         self.limits.add_curvature(&lambda[self.dynamics_rows()..], values);
     }
 }

@@ -182,6 +182,8 @@ pub struct SingleShooting<'p, const D: usize = 2> {
     d: Mat,
     layout: HessianLayout,
     targets: Vec<Target>,
+    /// The obstacles near each point, for the penalty sums (built once per solve).
+    near: Option<cost::NearBoxes<D>>,
     /// Ipopt's callbacks are serialised on one thread, so one set of buffers suffices.
     scratch: RefCell<Scratch>,
 }
@@ -220,7 +222,8 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             cross: vec![Mat::zeros(sd, D); n + 1],
             suffix: vec![0.0; n + 2],
         };
-        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch: RefCell::new(scratch) })
+        let near = cost::NearBoxes::when_worth(problem);
+        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, near, scratch: RefCell::new(scratch) })
     }
 
     /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
@@ -341,14 +344,15 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     fn objective(&self, x: &[f64]) -> f64 {
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::cost_terms(self.problem, Stages::<D>::new(self.problem.steps, &scratch.z)).total()
+        cost::cost_terms_near(self.problem, self.near.as_ref(), Stages::<D>::new(self.problem.steps, &scratch.z))
+            .total()
     }
 
     fn gradient(&self, x: &[f64], grad: &mut [f64]) {
         let n = self.problem.steps;
         let scratch = &mut *self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::gradient(self.problem, Stages::<D>::new(n, &scratch.z), &mut scratch.grad_z);
+        cost::gradient_near(self.problem, self.near.as_ref(), Stages::<D>::new(n, &scratch.z), &mut scratch.grad_z);
         let g = &scratch.grad_z;
         let state = |k: usize| Mat::column(&g[state_index::<D>(k)..state_index::<D>(k) + state_dim(D)]);
         let (at, bt) = (self.a.transpose(), self.b.transpose());
@@ -485,8 +489,9 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         let n = self.problem.steps;
         let scratch = &mut *self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
-        cost::hessian_values(
+        cost::hessian_values_near(
             self.problem,
+            self.near.as_ref(),
             &self.layout,
             Stages::<D>::new(n, &scratch.z),
             obj_factor,

@@ -1,0 +1,199 @@
+//! A bounding-volume hierarchy over axis-aligned boxes in `D` dimensions: which boxes lie
+//! within a reach of a point on every axis, or within a distance of a region, in time that grows
+//! with the boxes found, not with the boxes indexed.
+//!
+//! The penalty uses it with the reach beyond which a box's penalty is exactly zero in floating
+//! point ([`penalty_reach`]): there the softplus factor of the axis the point is outside on is
+//! ln(1 + e^{αz})/α with e^{αz} below the smallest subnormal, so 0.0, its slope and curvature
+//! 0.0, and the box's value, gradient and Hessian are all ±0.0: leaving such a box out of a sum
+//! changes no bit of it. [`BoxIndex::near`] returns the others in ascending index order, so
+//! the sum over them is the sum over every box, bit for bit.
+
+use crate::model::aabb::Aabb;
+
+/// Boxes per leaf.
+const LEAF: usize = 4;
+
+/// α·z below which e^{αz} (as `f64::exp` computes it) is exactly 0: e^{−745.14} is below half the
+/// smallest subnormal 2^−1074 ≈ e^{−744.44}; 750 leaves room for the rounding of α·z.
+pub const ZERO_EXPONENT: f64 = 750.0;
+
+/// The distance beyond which (on one axis) a box's penalty σ(p − min)·σ(max − p)·… with
+/// sharpness `alpha` is exactly 0.0 with its derivatives: `ZERO_EXPONENT / alpha` (75 m at α = 10).
+pub fn penalty_reach(alpha: f64) -> f64 {
+    ZERO_EXPONENT / alpha
+}
+
+#[derive(Debug, Clone)]
+struct Node<const D: usize> {
+    lo: [f64; D],
+    hi: [f64; D],
+    /// A leaf: `order[start..end]`; an inner node: children `start` and `end` (node indices).
+    start: u32,
+    end: u32,
+    leaf: bool,
+}
+
+/// The hierarchy over a list of boxes; queries return indices into that list.
+#[derive(Debug, Clone)]
+pub struct BoxIndex<const D: usize> {
+    nodes: Vec<Node<D>>,
+    order: Vec<u32>,
+    boxes: Vec<([f64; D], [f64; D])>,
+}
+
+impl<const D: usize> BoxIndex<D> {
+    /// Builds the hierarchy: median splits along the longest axis of the boxes' centres.
+    pub fn new(boxes: &[Aabb<D>]) -> BoxIndex<D> {
+        let boxes: Vec<([f64; D], [f64; D])> = boxes.iter().map(|b| (b.min, b.max)).collect();
+        let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
+        let mut index = BoxIndex { nodes: Vec::with_capacity(2 * boxes.len() / LEAF + 1), order: Vec::new(), boxes };
+        if !index.boxes.is_empty() {
+            let n = order.len();
+            index.build(&mut order, 0, n);
+        }
+        index.order = order;
+        index
+    }
+
+    /// Boxes indexed.
+    pub fn len(&self) -> usize {
+        self.boxes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.boxes.is_empty()
+    }
+
+    fn bounds(&self, members: &[u32]) -> ([f64; D], [f64; D]) {
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for &i in members {
+            let (a, b) = &self.boxes[i as usize];
+            for d in 0..D {
+                lo[d] = lo[d].min(a[d]);
+                hi[d] = hi[d].max(b[d]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Builds the node of `order[start..end]` and returns its index.
+    fn build(&mut self, order: &mut [u32], start: usize, end: usize) -> u32 {
+        let (lo, hi) = self.bounds(&order[start..end]);
+        let at = self.nodes.len() as u32;
+        self.nodes.push(Node { lo, hi, start: start as u32, end: end as u32, leaf: true });
+        if end - start <= LEAF {
+            return at;
+        }
+        let centre = |i: u32, d: usize| {
+            let (a, b) = &self.boxes[i as usize];
+            a[d] + b[d]
+        };
+        let mut c_lo = [f64::INFINITY; D];
+        let mut c_hi = [f64::NEG_INFINITY; D];
+        for &i in &order[start..end] {
+            for d in 0..D {
+                c_lo[d] = c_lo[d].min(centre(i, d));
+                c_hi[d] = c_hi[d].max(centre(i, d));
+            }
+        }
+        let axis = (0..D).max_by(|&a, &b| (c_hi[a] - c_lo[a]).total_cmp(&(c_hi[b] - c_lo[b]))).unwrap_or(0);
+        let mid = start + (end - start) / 2;
+        order[start..end]
+            .select_nth_unstable_by(mid - start, |&a, &b| centre(a, axis).total_cmp(&centre(b, axis)).then(a.cmp(&b)));
+        let left = self.build(order, start, mid);
+        let right = self.build(order, mid, end);
+        let node = &mut self.nodes[at as usize];
+        node.leaf = false;
+        node.start = left;
+        node.end = right;
+        at
+    }
+
+    /// Into `out` (cleared first), in ascending order: every box `b` such that `p` lies within
+    /// `reach` of it on every axis, `b.min − reach ≤ p ≤ b.max + reach` (a non-finite `p` meets
+    /// every box). Every other box is more than `reach` from `p` along some axis.
+    pub fn near(&self, p: [f64; D], reach: f64, out: &mut Vec<usize>) {
+        if !p.iter().all(|x| x.is_finite()) {
+            // Every box's penalty at such a point is NaN (or ∞), whatever its distance on the
+            // other axes: the sum must see them all.
+            out.clear();
+            out.extend(0..self.boxes.len());
+            return;
+        }
+        let lo: [f64; D] = std::array::from_fn(|d| p[d] - reach);
+        let hi: [f64; D] = std::array::from_fn(|d| p[d] + reach);
+        self.overlapping(lo, hi, out);
+    }
+
+    /// Into `out` (cleared first), in ascending order: every box that meets the closed region
+    /// `lo..hi` (not provably apart from it: a NaN bound meets everything).
+    pub fn overlapping(&self, lo: [f64; D], hi: [f64; D], out: &mut Vec<usize>) {
+        out.clear();
+        if self.nodes.is_empty() {
+            return;
+        }
+        // Apart only when provably so: a comparison with NaN is false, so NaN meets everything.
+        let apart = |a: &[f64; D], b: &[f64; D]| (0..D).any(|d| hi[d] < a[d] || lo[d] > b[d]);
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if apart(&node.lo, &node.hi) {
+                continue;
+            }
+            if node.leaf {
+                for &i in &self.order[node.start as usize..node.end as usize] {
+                    let (a, b) = &self.boxes[i as usize];
+                    if !apart(a, b) {
+                        out.push(i as usize);
+                    }
+                }
+            } else {
+                stack.push(node.end);
+                stack.push(node.start);
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_finds_exactly_the_boxes_within_reach_in_ascending_order() {
+        let boxes: Vec<Aabb<2>> = (0..200)
+            .map(|i| {
+                let (x, y) = ((i % 20) as f64 * 1.5, (i / 20) as f64 * 2.0 - (i % 7) as f64 * 0.1);
+                Aabb { min: [x, y], max: [x + 0.5 + (i % 3) as f64 * 0.2, y + 0.7] }
+            })
+            .collect();
+        let index = BoxIndex::new(&boxes);
+        let mut out = Vec::new();
+        for (p, reach) in [([3.1, 4.2], 0.0), ([10.0, -3.0], 2.5), ([50.0, 50.0], 1.0), ([15.0, 9.0], 100.0)] {
+            index.near(p, reach, &mut out);
+            let brute: Vec<usize> = (0..boxes.len())
+                .filter(|&i| (0..2).all(|d| boxes[i].min[d] - reach <= p[d] && p[d] <= boxes[i].max[d] + reach))
+                .collect();
+            assert_eq!(out, brute, "{p:?} {reach}");
+        }
+        index.near([f64::NAN, 0.0], 1.0, &mut out);
+        assert_eq!(out.len(), boxes.len());
+    }
+
+    #[test]
+    fn the_penalty_of_a_box_beyond_its_reach_is_exactly_zero() {
+        use crate::model::cost::penalty;
+        let b = Aabb { min: [0.0, -1.0, 2.0], max: [1.0, 3.0, 2.5] };
+        for alpha in [0.5, 10.0, 37.0, 1e4] {
+            let r = penalty_reach(alpha);
+            for p in [[1.0 + r * 1.0000001, 0.0, 2.2], [0.5, -1.0 - r * 1.0000001, 1e3], [0.3, 0.0, -r * 2.0]] {
+                let q = penalty(alpha, &b, p);
+                assert_eq!(q.value, 0.0);
+                assert!(q.gradient.iter().chain(q.hessian.as_flattened()).all(|&x| x == 0.0), "{q:?}");
+            }
+        }
+    }
+}
