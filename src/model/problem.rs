@@ -9,10 +9,13 @@ use crate::model::limits::Limits;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
-/// Largest number of obstacles accepted.
-pub const MAX_OBSTACLES: usize = 10_000;
-/// Largest `steps × obstacles`: every objective evaluation costs that many penalty terms.
-pub const MAX_PENALTY_TERMS: usize = 10_000_000;
+/// Largest number of obstacles accepted (hand-written and from `[map]` together): about 0.2 GB
+/// of boxes and their indexes. The penalty sums only the boxes near each point
+/// (`model::box_index`), so a solve costs what the boxes near the path cost.
+pub const MAX_OBSTACLES: usize = 1_000_000;
+/// Largest `steps × obstacles × samples`: what the per-obstacle parts of a plan (the exact path
+/// clearance of every obstacle, the penalty where every box is near the path) cost at worst.
+pub const MAX_PENALTY_TERMS: usize = 1_000_000_000;
 
 pub use crate::model::kinematics::State;
 

@@ -1473,32 +1473,46 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
 }
 
 #[test]
-fn ten_thousand_and_one_obstacles_are_refused_with_the_limit() {
+fn more_obstacles_than_the_limit_are_refused_with_the_limit() {
     let _machine = machine_shared();
     let dir = tempdir();
-    fs::write(dir.path().join("toomany.toml"), config_with_far_obstacles(10000)).unwrap();
+    // An occupancy grid whose occupied cells touch only at corners (a checkerboard of 0.1 m
+    // cells): no two merge, so 1415² / 2 rounded up = 1 001 113 boxes, one more than the
+    // 10⁶ obstacles accepted once the seed's own box is counted.
+    let side = 1415usize;
+    let mut pgm = format!("P5 {side} {side} 255\n").into_bytes();
+    pgm.extend((0..side * side).map(|n| if (n / side + n % side) % 2 == 0 { 0u8 } else { 254 }));
+    fs::write(dir.path().join("board.pgm"), pgm).unwrap();
+    fs::write(dir.path().join("board.yaml"), "image: board.pgm\nresolution: 0.1\norigin: [100.0, 100.0, 0.0]\n")
+        .unwrap();
+    fs::write(dir.path().join("toomany.toml"), seed_text() + "\n[map]\nfile = \"board.yaml\"\n").unwrap();
     fs::write(dir.path().join("out.csv"), SENTINEL).unwrap();
     let run = plan(dir.path(), &["--config", "toomany.toml", "--out", "out.csv", "--summary", "sum.json"]);
     run.expect_code(2)
         .expect_no_panic()
-        .expect_stderr_contains("10001 obstacles")
-        .expect_stderr_contains("at most 10000");
+        .expect_stderr_contains("1001113 boxes")
+        .expect_stderr_contains("more than the 999999 the problem can still take");
     assert_eq!(fs::read(dir.path().join("out.csv")).unwrap(), SENTINEL);
-    assert_eq!(entries(dir.path()), BTreeSet::from(["out.csv".to_string(), "toomany.toml".to_string()]));
+    let names = ["board.pgm", "board.yaml", "out.csv", "toomany.toml"];
+    assert_eq!(entries(dir.path()), names.iter().map(|s| s.to_string()).collect::<BTreeSet<_>>());
 }
 
 #[test]
 fn penalty_term_limit_is_enforced_before_solving() {
     let _machine = machine_shared();
-    // 10000 obstacles × 1001 steps = 10 010 000 > MAX_PENALTY_TERMS = 10 000 000.
+    // 10000 obstacles × 100 000 steps × 2 samples = 2·10⁹ > MAX_PENALTY_TERMS = 10⁹.
     let dir = tempdir();
     fs::write(dir.path().join("many.toml"), config_with_far_obstacles(9999)).unwrap();
-    let run = plan(dir.path(), &["--config", "many.toml", "--set", "horizon.steps=1001", "--out", "out.csv"]);
-    run.expect_code(2).expect_no_panic().expect_stderr_contains("10000000");
+    let sets = ["--set", "horizon.steps=100000", "--set", "penalty.samples_per_step=2"];
+    let run = plan(dir.path(), &[&["--config", "many.toml", "--out", "out.csv"][..], &sets].concat());
+    run.expect_code(2)
+        .expect_no_panic()
+        .expect_stderr_contains("100000 × 10000 × 2")
+        .expect_stderr_contains("1000000000");
     assert!(run.elapsed < Duration::from_secs(30), "the refusal took {:?}", run.elapsed);
     assert!(!dir.path().join("out.csv").exists());
-    assert_eq!(plan::model::problem::MAX_PENALTY_TERMS, 10_000_000);
-    assert_eq!(plan::model::problem::MAX_OBSTACLES, 10_000);
+    assert_eq!(plan::model::problem::MAX_PENALTY_TERMS, 1_000_000_000);
+    assert_eq!(plan::model::problem::MAX_OBSTACLES, 1_000_000);
 }
 
 #[test]

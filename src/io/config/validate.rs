@@ -996,22 +996,24 @@ mod tests {
 
     #[test]
     fn the_penalty_term_count_and_obstacle_count_are_bounded() {
-        // 100000 steps × 100 obstacles × 1 sample is exactly the limit of 10 000 000 terms.
-        assert!(penalty_sampling(&no_file(), &penalty(None, None), 100, 100_000).is_ok());
+        // 100000 steps × 10000 obstacles × 1 sample is exactly the limit of 10⁹ terms.
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 10_000, 100_000).is_ok());
         assert_eq!(
-            refused(penalty_sampling(&no_file(), &penalty(None, None), 101, 100_000)),
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 10_001, 100_000)),
             (
                 "obstacles".into(),
-                "horizon.steps × obstacles × penalty.samples_per_step = 100000 × 101 × 1 exceeds the limit of 10000000 penalty terms".into()
+                "horizon.steps × obstacles × penalty.samples_per_step = 100000 × 10001 × 1 exceeds the limit of 1000000000 penalty terms".into()
             )
         );
         assert!(
-            refused(penalty_sampling(&no_file(), &penalty(Some(2), None), 50, 100_001)).1.contains("100001 × 50 × 2")
+            refused(penalty_sampling(&no_file(), &penalty(Some(2), None), 5000, 100_001))
+                .1
+                .contains("100001 × 5000 × 2")
         );
-        assert!(penalty_sampling(&no_file(), &penalty(None, None), 10_000, 1).is_ok());
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 1_000_000, 1).is_ok());
         assert_eq!(
-            refused(penalty_sampling(&no_file(), &penalty(None, None), 10_001, 1)),
-            ("obstacles".into(), "10001 obstacles given; at most 10000 are accepted".into())
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 1_000_001, 1)),
+            ("obstacles".into(), "1000001 obstacles given; at most 1000000 are accepted".into())
         );
     }
 
