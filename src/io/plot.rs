@@ -489,8 +489,13 @@ fn draw_view<DB: DrawingBackend>(
         let corners = [(min[0], min[1]), (max[0], max[1])];
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_FILL.filled())))?;
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_EDGE.stroke_width(1))))?;
-        let centre = (0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]));
-        chart.draw_series(std::iter::once(Text::new(format!("#{j}"), centre, label.clone())))?;
+        // At map scale (a map's boxes, a few pixels each) only the boxes the label fits in carry it.
+        let text = format!("#{j}");
+        let pixels = |a: usize, r: [f64; 2], size: u32| (max[a] - min[a]) / (r[1] - r[0]) * size as f64;
+        if pixels(0, xr, plot_dims.0) >= 12.0 * text.len() as f64 && pixels(1, yr, plot_dims.1) >= 22.0 {
+            let centre = (0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1]));
+            chart.draw_series(std::iter::once(Text::new(text, centre, label.clone())))?;
+        }
     }
     // The routes, behind the path: one faint polyline each.
     for route in view.routes.iter().flat_map(|r| &r.routes) {

@@ -7,7 +7,7 @@
 use std::collections::BTreeSet;
 
 use crate::common::harness::{Sandbox, json, repo_file};
-use crate::common::scenarios::config;
+use crate::common::scenarios::{config, seed_text};
 use serde_json::Value;
 
 /// A documentation file, by its path in the repository (`docs/cli.md`, `README.md`).
@@ -157,6 +157,9 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     let emptied = sandbox.path().join("emptied.csv");
     std::fs::write(&emptied, lines.join("\n") + "\n").unwrap();
     let emptied = emptied.to_str().unwrap().to_string();
+    sandbox.write("m.pgm", b"P5 2 2 255\n\x00\xfe\xcd\xfe");
+    sandbox.write("m.yaml", "image: m.pgm\nresolution: 0.5\norigin: [20.0, 20.0, 0.0]\n");
+    sandbox.write("map.toml", seed_text() + "\n[map]\nfile = \"m.yaml\"\n");
     let cases: Vec<Vec<String>> = vec![
         vec!["--config".into(), config("default"), "--compare".into(), emptied],
         vec![
@@ -190,6 +193,8 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
         vec!["--config".into(), config("homotopy"), "--set".into(), "initial_guess.strategy=\"global\"".into()],
         // A norm limit (limits.NAME.limit, .reached) besides the per-axis max_accel.
         vec!["--config".into(), config("speed_limit")],
+        // A map (the summary's map object): a 2 × 2 occupancy grid of one black and one grey cell.
+        vec!["--config".into(), sandbox.file("map.toml")],
         // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
         // because the goal is within the margin (refinement_stop's endpoint, obstacle, distance).
         vec!["--config".into(), config("default"), "--set".into(), "penalty.ensure_clearance=0.5".into()],
@@ -328,6 +333,17 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
     let run = sandbox.plan(&args);
     run.expect_code(0);
     let known = printed_keys(&run.stdout_string());
+    // `[map]` is read, not printed (--print-config writes its boxes as [[obstacles]]): its keys
+    // are those the program lists when refusing an unknown one.
+    let (map_documented, documented): (BTreeSet<String>, BTreeSet<String>) =
+        documented.into_iter().partition(|k| k.starts_with("map."));
+    let run =
+        sandbox.plan(&["--config", &config("default"), "--set", "map={file=\"m.yaml\",no_such_key=1}", "--check"]);
+    run.expect_code(2);
+    let stderr = &run.stderr;
+    let listed = stderr.split("expected one of").nth(1).unwrap_or_else(|| panic!("no key list: {stderr}"));
+    let map_known: BTreeSet<String> = listed.split('`').skip(1).step_by(2).map(|k| format!("map.{k}")).collect();
+    assert_eq!(map_documented, map_known, "docs/config.md [map] rows (left) vs the keys plan reads (right)");
     assert_eq!(documented, known, "docs/config.md key table (left) vs plan --print-config with every key set (right)");
     // A 3D config knows no key the table lacks.
     let run = sandbox.plan(&["--config", &config("pillar_3d"), "--set", "limits.max_speed=5", "--print-config"]);

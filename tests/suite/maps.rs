@@ -442,12 +442,12 @@ fn cover<const D: usize>(boxes: &[plan::model::voxels::CellBox<D>]) -> HashMap<[
         let mut c = b.lo;
         'cells: loop {
             *covered.entry(c).or_insert(0) += 1;
-            for a in 0..D {
-                c[a] += 1;
-                if c[a] < b.hi[a] {
+            for (a, x) in c.iter_mut().enumerate() {
+                *x += 1;
+                if *x < b.hi[a] {
                     continue 'cells;
                 }
-                c[a] = b.lo[a];
+                *x = b.lo[a];
             }
             break;
         }

@@ -1481,7 +1481,7 @@ fn more_obstacles_than_the_limit_are_refused_with_the_limit() {
     // 10⁶ obstacles accepted once the seed's own box is counted.
     let side = 1415usize;
     let mut pgm = format!("P5 {side} {side} 255\n").into_bytes();
-    pgm.extend((0..side * side).map(|n| if (n / side + n % side) % 2 == 0 { 0u8 } else { 254 }));
+    pgm.extend((0..side * side).map(|n| if (n / side + n % side).is_multiple_of(2) { 0u8 } else { 254 }));
     fs::write(dir.path().join("board.pgm"), pgm).unwrap();
     fs::write(dir.path().join("board.yaml"), "image: board.pgm\nresolution: 0.1\norigin: [100.0, 100.0, 0.0]\n")
         .unwrap();
