@@ -45,7 +45,15 @@ pub struct BoxIndex<const D: usize> {
 impl<const D: usize> BoxIndex<D> {
     /// Builds the hierarchy: median splits along the longest axis of the boxes' centres.
     pub fn new(boxes: &[Aabb<D>]) -> BoxIndex<D> {
-        let boxes: Vec<([f64; D], [f64; D])> = boxes.iter().map(|b| (b.min, b.max)).collect();
+        Self::of(boxes.iter().map(|b| (b.min, b.max)).collect())
+    }
+
+    /// [`BoxIndex::new`] of the boxes `lo[i]` to `hi[i]`.
+    pub fn from_corners(lo: &[[f64; D]], hi: &[[f64; D]]) -> BoxIndex<D> {
+        Self::of(lo.iter().copied().zip(hi.iter().copied()).collect())
+    }
+
+    fn of(boxes: Vec<([f64; D], [f64; D])>) -> BoxIndex<D> {
         let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
         let mut index = BoxIndex { nodes: Vec::with_capacity(2 * boxes.len() / LEAF + 1), order: Vec::new(), boxes };
         if !index.boxes.is_empty() {

@@ -780,20 +780,14 @@ impl<const D: usize> Union<D> {
 /// For each box, whether it touches (closed boxes intersect) no other: a sort and sweep along
 /// the first axis.
 fn isolated<const D: usize>(lo: &[[f64; D]], hi: &[[f64; D]]) -> Vec<bool> {
-    let n = lo.len();
-    let mut alone = vec![true; n];
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| lo[i][0].total_cmp(&lo[j][0]).then(i.cmp(&j)));
-    let mut active: Vec<usize> = Vec::new();
-    for &i in &order {
-        active.retain(|&j| hi[j][0] >= lo[i][0]);
-        for &j in &active {
-            if (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]) {
-                alone[i] = false;
-                alone[j] = false;
-            }
-        }
-        active.push(i);
-    }
-    alone
+    // The boxes each box may meet, from a hierarchy over them (a map's thousands of boxes in
+    // long rows and columns would make a sweep along one axis quadratic), then the exact test.
+    let index = crate::model::box_index::BoxIndex::from_corners(lo, hi);
+    let mut near = Vec::new();
+    (0..lo.len())
+        .map(|i| {
+            index.overlapping(lo[i], hi[i], &mut near);
+            !near.iter().any(|&j| j != i && (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]))
+        })
+        .collect()
 }
