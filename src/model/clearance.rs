@@ -427,6 +427,7 @@ mod tests {
     }
 
     #[test]
+    #[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
     fn matches_brute_force_on_random_segments() {
         let mut rng = Rng(0x5EED_C1EA_2A4C_E001);
         let mut worst = 0.0f64;
@@ -854,6 +855,7 @@ mod tests {
     /// Segments through random clusters: the exact per-obstacle minima of `c_i` against dense
     /// samples of the oracle.
     #[test]
+    #[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
     fn union_path_clearance_matches_sampled_oracle() {
         let mut rng = Rng(0x0B57_AC1E_5EED_0002);
         let (mut worst, mut deep) = (0.0f64, 0);

@@ -67,6 +67,7 @@ fn assert_reproducible(args: &[&str], runs: usize) {
 
 /// Issue 14 item 2: at N = 2000 four runs gave four CSV hashes under MUMPS's automatic ordering.
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn same_config_gives_same_bytes_at_n2000_in_separate_processes() {
     let config = repo_file("configs/default.toml");
     let config = config.to_str().unwrap();

@@ -102,6 +102,7 @@ fn assert_same_search(base: &Value, moved: &Value, mirrored: bool, what: &str) {
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn a_translated_or_mirrored_map_gives_the_same_routes_winner_and_cost() {
     let sandbox = Sandbox::new();
     let random12 = std::fs::read_to_string(repo_file("tests/fixtures/global/random12.toml")).unwrap();

@@ -70,6 +70,7 @@ fn assert_routes_listed(s: &Value, obstacles: usize) {
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn a_goal_inside_a_u_is_reached_through_the_opening_where_multi_start_fails() {
     let sandbox = Sandbox::new();
     let trap = sandbox.write("trap.toml", trap());
@@ -145,6 +146,7 @@ fn on_the_seed_global_returns_the_seed_result_byte_for_byte_and_is_deterministic
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn no_route_through_the_grown_free_space_is_exit_4_naming_the_margin() {
     let sandbox = Sandbox::new();
     let ring = sandbox.write("ring.toml", ring());
@@ -351,6 +353,7 @@ fn on_the_ring_global_misses_the_best_known_cost_as_the_readme_says() {
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn the_plot_of_a_global_run_draws_each_route_and_the_grown_obstacles_faintly_and_multi_start_none() {
     use plan::io::plot::{GROWN_OPACITY, OBSTACLE_FILL, ROUTE, ROUTE_OPACITY, ROUTE_WIDTH};
     let sandbox = Sandbox::new();

@@ -29,6 +29,7 @@ fn run_jobs(sandbox: &Sandbox, args: &[&str], jobs: u32, name: &str) -> Run {
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn the_plan_is_the_same_bytes_for_one_two_and_three_workers() {
     let sandbox = Sandbox::new();
     let trap = sandbox.write("trap.toml", trap());

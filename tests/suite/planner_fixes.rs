@@ -79,6 +79,7 @@ fn ensure_clearance_grows_only_violated_obstacles_and_never_trades_the_goal_for_
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn trap_multi_start_with_ensure_clearance_does_not_report_a_missed_goal_as_success() {
     let sandbox = Sandbox::new();
     let (run, s) = run_config(&sandbox, &trap(), &[&MARGIN[..], &MULTI_START[..]].concat());
@@ -88,6 +89,7 @@ fn trap_multi_start_with_ensure_clearance_does_not_report_a_missed_goal_as_succe
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn multi_start_prefers_the_start_that_reaches_goal_and_margin() {
     let sandbox = Sandbox::new();
     let (run, s) = run_config(&sandbox, &corridor(), &[&MARGIN[..], &MULTI_START[..]].concat());

@@ -200,6 +200,7 @@ fn maze() -> String {
 }
 
 #[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage (cargo test --release -- --ignored)"]
 fn every_route_through_a_maze_of_touching_wall_pieces_keeps_out_of_the_walls() {
     let sandbox = Sandbox::new();
     let text = maze();
