@@ -5,8 +5,7 @@
 //! reproducers in `fuzz/regressions/` (see fuzz/README.md, "Findings"); a bug still open would be
 //! an `#[ignore = "bug: …"]` case.
 
-#[path = "../../fuzz/check.rs"]
-mod check;
+use crate::check;
 
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -4,6 +4,9 @@
 mod casadi_oracles;
 mod cli;
 mod common;
+// The fuzz target's oracle (fuzz/check.rs), shared by `fuzz_corpus` and `properties`.
+#[path = "../../fuzz/check.rs"]
+mod check;
 mod compare_gate;
 mod conveniences;
 mod crazyflie_export;

@@ -44,8 +44,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-#[path = "../../fuzz/check.rs"]
-mod check;
+use crate::check;
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
