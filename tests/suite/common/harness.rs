@@ -39,9 +39,19 @@ pub fn repo_file(relative: &str) -> PathBuf {
     repo().join(relative)
 }
 
-/// The path of the `plan` binary cargo built for these tests.
+/// The path of the `plan` binary the tests run: the one cargo built for them, or the one
+/// `PLAN_TEST_BINARY` names (`.ci/run` stage 3b runs the references against the dynamically
+/// linked build that way, without compiling the tests a second time).
 pub fn plan_binary() -> &'static Path {
-    Path::new(env!("CARGO_BIN_EXE_plan"))
+    static BINARY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BINARY.get_or_init(|| match std::env::var_os("PLAN_TEST_BINARY") {
+        Some(path) if !path.is_empty() => {
+            let path = PathBuf::from(path);
+            assert!(path.is_file(), "PLAN_TEST_BINARY={} is not a file", path.display());
+            path
+        }
+        _ => PathBuf::from(env!("CARGO_BIN_EXE_plan")),
+    })
 }
 
 /// A temporary working directory for one test; removed on drop.
