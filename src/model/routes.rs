@@ -20,6 +20,7 @@ use std::collections::{BinaryHeap, HashMap};
 
 use std::time::Instant;
 
+use crate::model::box_index::BoxIndex;
 use crate::model::clearance::Rect;
 use crate::model::free_space::{Budget, Extent, Found, grown, inside_union, segment_crosses_union, tolerance};
 use crate::model::kinematics::Point;
@@ -119,6 +120,71 @@ fn ray_crossings(a: Point, b: Point, centres: &[Point], d: [f64; 2]) -> Vec<(usi
     out
 }
 
+/// The boxes of a free space by a hierarchy, for the tests that only boxes within `eps` meet.
+struct Near<'a> {
+    boxes: &'a [Extent<2>],
+    index: BoxIndex<2>,
+    eps: f64,
+}
+
+impl<'a> Near<'a> {
+    fn new(boxes: &'a [Extent<2>], eps: f64) -> Near<'a> {
+        let (lo, hi): (Vec<[f64; 2]>, Vec<[f64; 2]>) = boxes.iter().map(|b| (b[0], b[1])).unzip();
+        Near { boxes, index: BoxIndex::from_corners(&lo, &hi), eps }
+    }
+
+    /// The boxes that come within 2·eps of the region `lo..hi`, in index order.
+    fn around<'s>(
+        &'s self,
+        lo: Point,
+        hi: Point,
+        near: &'s mut Vec<usize>,
+    ) -> impl Iterator<Item = &'a Extent<2>> + 's {
+        let grow = 2.0 * self.eps;
+        self.index.overlapping(lo.map(|x| x - grow), hi.map(|x| x + grow), near);
+        near.iter().map(|&i| &self.boxes[i])
+    }
+}
+
+/// The obstacle centres sorted by their coordinate along start → goal, so the left rays a
+/// segment may cross (a centre whose projection lies between the segment's ends', widened by
+/// the rounding of [`ray_crossings`]'s differences) are found by bisection; the crossings are
+/// then [`ray_crossings`]'s own test on those, in obstacle order: the same list as over all.
+struct Rays {
+    d: [f64; 2],
+    /// (c·d, obstacle), ascending.
+    along: Vec<(f64, usize)>,
+    /// The widening: far above the rounding of (p − c)·d against p·d − c·d.
+    slack: f64,
+}
+
+impl Rays {
+    fn new(centres: &[Point], d: [f64; 2], points: &[Point]) -> Rays {
+        let mut along: Vec<(f64, usize)> =
+            centres.iter().enumerate().map(|(i, c)| (c[0] * d[0] + c[1] * d[1], i)).collect();
+        along.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let scale = centres.iter().chain(points).flatten().map(|x| x.abs()).fold(0.0, f64::max);
+        Rays { d, along, slack: 1e-9 * (1.0 + scale) }
+    }
+
+    fn crossings(&self, a: Point, b: Point, centres: &[Point], candidates: &mut Vec<usize>) -> Vec<(usize, i8)> {
+        let (pa, pb) = (a[0] * self.d[0] + a[1] * self.d[1], b[0] * self.d[0] + b[1] * self.d[1]);
+        let (lo, hi) = (pa.min(pb) - self.slack, pa.max(pb) + self.slack);
+        if !(lo.is_finite() && hi.is_finite()) {
+            return ray_crossings(a, b, centres, self.d);
+        }
+        let first = self.along.partition_point(|&(u, _)| u < lo);
+        candidates.clear();
+        candidates.extend(self.along[first..].iter().take_while(|&&(u, _)| u <= hi).map(|&(_, i)| i));
+        candidates.sort_unstable();
+        let mut out = Vec::new();
+        for &i in candidates.iter() {
+            out.extend(ray_crossings(a, b, &centres[i..=i], self.d).into_iter().map(|(_, s)| (i, s)));
+        }
+        out
+    }
+}
+
 /// The unit direction start → goal (+x when they coincide).
 fn direction(start: Point, goal: Point) -> [f64; 2] {
     let l = distance(start, goal);
@@ -151,17 +217,24 @@ impl FreeSpace {
     ) -> Option<FreeSpace> {
         let boxes = extents(grown);
         let eps = tolerance(&boxes, &[start, goal]);
+        // The boxes near a point or a segment, from a hierarchy: every test below meets only
+        // boxes within `eps` of what it tests, so the boxes farther than 2·eps are left out and
+        // the answers are those over every box.
+        let index = Near::new(&boxes, eps);
+        let mut near = Vec::new();
         let mut nodes: Vec<(Point, Option<Corner>)> = vec![(start, None), (goal, None)];
         for (b, r) in grown.iter().enumerate() {
             for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let p = [if sx > 0.0 { r.max[0] } else { r.min[0] }, if sy > 0.0 { r.max[1] } else { r.min[1] }];
-                if !inside_union(p, &boxes, eps) {
+                if !inside_union(p, index.around(p, p, &mut near), eps) {
                     nodes.push((p, Some((b, sx, sy))));
                 }
             }
         }
         let centres: Vec<Point> = obstacles.iter().map(Rect::centre).collect();
         let d = direction(start, goal);
+        let rays = Rays::new(&centres, d, &nodes.iter().map(|n| n.0).collect::<Vec<_>>());
+        let mut candidates = Vec::new();
         let tangent = |node: &(Point, Option<Corner>), e: [f64; 2]| match node.1 {
             None => true,
             Some((_, sx, sy)) => {
@@ -183,11 +256,12 @@ impl FreeSpace {
                 if !all_edges && !tangent_at_both {
                     continue;
                 }
-                if segment_crosses_union(a, b, &boxes, eps) {
+                let (lo, hi) = ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]);
+                if segment_crosses_union(a, b, index.around(lo, hi, &mut near), eps) {
                     continue;
                 }
                 let length = distance(a, b);
-                let forward = ray_crossings(a, b, &centres, d);
+                let forward = rays.crossings(a, b, &centres, &mut candidates);
                 let backward = forward.iter().map(|&(o, s)| (o, -s)).collect();
                 edges[i].push(Edge { to: j, length, crossings: forward });
                 edges[j].push(Edge { to: i, length, crossings: backward });
