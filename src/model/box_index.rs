@@ -190,18 +190,4 @@ mod tests {
         index.near([f64::NAN, 0.0], 1.0, &mut out);
         assert_eq!(out.len(), boxes.len());
     }
-
-    #[test]
-    fn the_penalty_of_a_box_beyond_its_reach_is_exactly_zero() {
-        use crate::model::cost::penalty;
-        let b = Aabb { min: [0.0, -1.0, 2.0], max: [1.0, 3.0, 2.5] };
-        for alpha in [0.5, 10.0, 37.0, 1e4] {
-            let r = penalty_reach(alpha);
-            for p in [[1.0 + r * 1.0000001, 0.0, 2.2], [0.5, -1.0 - r * 1.0000001, 1e3], [0.3, 0.0, -r * 2.0]] {
-                let q = penalty(alpha, &b, p);
-                assert_eq!(q.value, 0.0);
-                assert!(q.gradient.iter().chain(q.hessian.as_flattened()).all(|&x| x == 0.0), "{q:?}");
-            }
-        }
-    }
 }

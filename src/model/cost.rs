@@ -599,4 +599,47 @@ mod tests {
             assert_eq!(HessianLayout::new::<2>(n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
         }
     }
+
+    #[test]
+    fn the_penalty_of_a_box_beyond_its_reach_is_exactly_zero() {
+        let b = Aabb { min: [0.0, -1.0, 2.0], max: [1.0, 3.0, 2.5] };
+        for alpha in [0.5, 10.0, 37.0, 1e4] {
+            let r = crate::model::box_index::penalty_reach(alpha);
+            for p in [[1.0 + r * 1.0000001, 0.0, 2.2], [0.5, -1.0 - r * 1.0000001, 1e3], [0.3, 0.0, -r * 2.0]] {
+                let q = penalty(alpha, &b, p);
+                assert_eq!(q.value, 0.0);
+                assert!(q.gradient.iter().chain(q.hessian.as_flattened()).all(|&x| x == 0.0), "{q:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn sums_over_the_boxes_near_each_point_are_the_sums_over_every_box_bit_for_bit() {
+        let mut problem = Problem::seed();
+        problem.samples_per_step = 3;
+        // Boxes at every distance from the path, some just inside and some just outside the
+        // 75 m reach of α = 10, and one the path crosses.
+        for i in 0..40 {
+            let d = [0.5, 3.0, 20.0, 74.9, 75.1, 200.0][i % 6] + i as f64 * 0.01;
+            let (x, y) = if i % 2 == 0 { (5.0 + d, 4.0) } else { (5.0, -d) };
+            problem.obstacles.push(Rect { min: [x, y], max: [x + 0.3, y + 0.2] });
+        }
+        let n = problem.steps;
+        let z: Vec<f64> = (0..variable_count::<2>(n)).map(|i| ((i * 37 % 101) as f64 / 10.0) - 1.0).collect();
+        let near = NearBoxes::new(&problem);
+        let stages = || Stages::<2>::new(n, &z);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (all, indexed) =
+            (cost_terms_near(&problem, None, stages()), cost_terms_near(&problem, Some(&near), stages()));
+        assert_eq!(all.obstacle.to_bits(), indexed.obstacle.to_bits());
+        let (mut g1, mut g2) = (vec![0.0; z.len()], vec![0.0; z.len()]);
+        gradient_near(&problem, None, stages(), &mut g1);
+        gradient_near(&problem, Some(&near), stages(), &mut g2);
+        assert_eq!(bits(&g1), bits(&g2));
+        let layout = HessianLayout::new::<2>(n, problem.samples_per_step);
+        let (mut h1, mut h2) = (vec![0.0; layout.nonzeros()], vec![0.0; layout.nonzeros()]);
+        hessian_values_near(&problem, None, &layout, stages(), 1.0, &mut h1);
+        hessian_values_near(&problem, Some(&near), &layout, stages(), 1.0, &mut h2);
+        assert_eq!(bits(&h1), bits(&h2));
+    }
 }

@@ -203,9 +203,9 @@ mod tests {
     #[test]
     fn samples_stay_within_the_penalty_term_limit() {
         let mut p = Problem::seed();
-        p.steps = 2000;
-        p.obstacles = vec![Rect { min: [0.0, 0.0], max: [1.0, 1.0] }; 100];
-        // 2000 × 100 × S ≤ 10^7 allows S = 50, not 64.
+        p.steps = 100_000;
+        p.obstacles = vec![Rect { min: [0.0, 0.0], max: [1.0, 1.0] }; 200];
+        // 100 000 × 200 × S ≤ 10^9 allows S = 50, not 64.
         assert_eq!(samples_within_limit(&p, 32, 64), 50);
         assert!(p.steps * p.obstacles.len() * samples_within_limit(&p, 32, 64) <= MAX_PENALTY_TERMS);
         assert_eq!(samples_within_limit(&p, 8, 16), 16);
