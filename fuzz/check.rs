@@ -25,7 +25,7 @@
 
 use std::path::Path;
 
-use plan::io::config::{ConfigError, Loaded, LoadedSpatial, Origin, Validated, parse, parse_any};
+use plan::io::config::{ConfigError, Loaded, Origin, Validated, parse, parse_any};
 use plan::io::overrides::{Override, OverrideError};
 use plan::model::problem::{MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem};
 use plan::model::trajectory::variable_count;
@@ -98,7 +98,7 @@ pub fn check_case(text: &str, args: &[&str]) -> Verdict {
 pub fn check_parsed(text: &str, overrides: &[Override]) -> Verdict {
     let path = Path::new(PATH);
     match parse_any(path, text, overrides) {
-        Ok(Validated::Planar(loaded)) => {
+        Ok(Validated::Plane(loaded)) => {
             check_loaded(&loaded);
             // Deterministic: the same input gives the same problem and warnings.
             let again = parse(path, text, overrides).expect("the second parse of an accepted config failed");
@@ -106,9 +106,9 @@ pub fn check_parsed(text: &str, overrides: &[Override]) -> Verdict {
             assert_eq!(again.warnings, loaded.warnings, "parse warnings are not deterministic");
             Verdict::Accepted
         }
-        Ok(Validated::Spatial(loaded)) => {
+        Ok(Validated::Space(loaded)) => {
             check_spatial(&loaded);
-            let Ok(Validated::Spatial(again)) = parse_any(path, text, overrides) else {
+            let Ok(Validated::Space(again)) = parse_any(path, text, overrides) else {
                 panic!("the second parse of an accepted 3D config did not give a 3D problem");
             };
             assert_eq!(again.problem, loaded.problem, "parse_any is not deterministic");
@@ -124,8 +124,8 @@ pub fn check_parsed(text: &str, overrides: &[Override]) -> Verdict {
     }
 }
 
-/// The invariants of an accepted 3D config (`LoadedSpatial`).
-pub fn check_spatial(loaded: &LoadedSpatial) {
+/// The invariants of an accepted 3D config (`Loaded<3>`).
+pub fn check_spatial(loaded: &Loaded<3>) {
     let p = &loaded.problem;
     assert!((1..=MAX_STEPS).contains(&p.steps), "steps {} outside 1..={MAX_STEPS}", p.steps);
     assert!(p.dt.is_finite() && p.dt > 0.0, "dt {} is not a finite number > 0", p.dt);
@@ -160,9 +160,7 @@ pub fn check_spatial(loaded: &LoadedSpatial) {
         assert!((0..3).all(|a| b.min[a] < b.max[a]), "obstacle {i}: min {:?} not below max {:?}", b.min, b.max);
     }
     assert!(p.alpha.is_finite() && p.alpha > 0.0, "alpha {} is not a finite number > 0", p.alpha);
-    for (name, t) in
-        [("goal.tolerance", loaded.goal_tolerance), ("goal.velocity_tolerance", loaded.goal_velocity_tolerance)]
-    {
+    for (name, t) in [("goal.tolerance", p.goal_tolerance), ("goal.velocity_tolerance", p.goal_velocity_tolerance)] {
         assert!(t.is_finite() && t >= 0.0, "{name} = {t}");
     }
     if let Some(z) = &p.initial_trajectory {

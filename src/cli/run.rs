@@ -49,8 +49,8 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     plan::io::paths::one_stdin_reader(&stdin_readers).map_err(|e| AppError::Usage(e.to_string()))?;
     let source = config::Source::read(&cli.config)?;
     let loaded = match source.load(&overrides(&cli)?)? {
-        config::Validated::Planar(loaded) => loaded,
-        config::Validated::Spatial(spatial) => return crate::cli::spatial::run(&cli, spatial),
+        config::Validated::Plane(loaded) => loaded,
+        config::Validated::Space(spatial) => return crate::cli::spatial::run(&cli, spatial),
     };
     if cli.print_config {
         let text = config::to_toml(&loaded, &config::display_name(&cli.config))?;

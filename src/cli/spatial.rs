@@ -10,14 +10,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use plan::io::compare;
-use plan::io::config::{self, LoadedSpatial};
+use plan::io::config::{self, Loaded};
 use plan::io::crazyflie::{Export, spatial_pieces};
 use plan::io::output::{self, OutputError};
 use plan::io::spatial::{
     SPATIAL_CSV_HEADER, SpatialStartJson, SpatialSummary, spatial_dense_rows, spatial_rows, write_spatial_rows,
 };
-use plan::model::trajectory::state_index;
-use plan::strategy::spatial::plan_spatial;
+use plan::strategy::SolveRequest;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
@@ -33,7 +32,7 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
 
 /// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 3, 4, or
 /// the signal's code).
-pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError> {
+pub(crate) fn run(cli: &Cli, loaded: Loaded<3>) -> Result<ExitCode, AppError> {
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
@@ -43,12 +42,12 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     }
     let config_name = config::display_name(&cli.config);
     if cli.print_config {
-        return phases::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
+        return phases::print_config(cli, &config::to_toml(&loaded, &config_name)?, &loaded.warnings);
     }
     // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
     let to = phases::destinations(cli, loaded.from_csv.as_deref())?;
-    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
-        loaded;
+    let Loaded { mut problem, mut warnings, export, .. } = loaded;
+    let (goal_tolerance, goal_velocity_tolerance) = (problem.goal_tolerance, problem.goal_velocity_tolerance);
     let export = match cli.export_crazyflie {
         Some(_) => Some(Export::<3>::new(&export, problem.steps, &config_name)?),
         None => None,
@@ -71,28 +70,17 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     phases::print_warnings(cli, &warnings);
 
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
-    let options = plan::solver::options::settings_options(
-        &problem.solver,
-        cli.verbose,
-        &[],
-        deadline.map(|d| d.saturating_duration_since(Instant::now())),
-    );
-    let goal_reached = |z: &[f64]| {
-        let x = state_index::<3>(problem.steps);
-        let error =
-            |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
-        error(0, &problem.goal[0]) <= goal_tolerance && error(3, &problem.goal[1]) <= goal_velocity_tolerance
-    };
-    let plan = plan_spatial(&problem, strategy, goal_reached, &options, Some(interrupt.flag()), deadline)?;
+    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
+    let plan = plan::strategy::plan(&problem, &request)?;
     if interrupt.received().is_some() {
         return Ok(interrupt.report());
     }
     // What is reported and written is the exact motion of the returned controls from the start
     // (the strategy rolled every start out).
     let best = plan.best();
-    let (z, outcome) = (best.z.clone(), best.outcome);
+    let (z, outcome) = (best.solution.trajectory.z.clone(), best.solution.outcome);
 
-    let converged = outcome.status.converged();
+    let converged = outcome.status.converged() && !plan.timed_out;
     let mut summary = SpatialSummary::new(
         cli.config.clone(),
         &problem,
@@ -109,11 +97,11 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
         .iter()
         .map(|s| SpatialStartJson {
             guess: s.guess.clone(),
-            status: s.outcome.status.name(),
-            converged: s.outcome.status.converged(),
-            iterations: s.outcome.iterations,
-            cost: s.cost,
-            path_clearance: s.clearance,
+            status: s.solution.outcome.status.name(),
+            converged: s.converged(),
+            iterations: s.iterations(),
+            cost: s.cost.total(),
+            path_clearance: s.path_clearance.unwrap_or(f64::INFINITY),
             goal_reached: s.goal_reached,
         })
         .collect();

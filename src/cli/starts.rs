@@ -21,8 +21,9 @@ use std::time::{Duration, Instant};
 
 use plan::io::config::{self, Source};
 use plan::io::start_wire;
-use plan::model::clearance::Obstacles;
+use plan::model::dimension::{Dim, Geometry};
 use plan::model::problem::Problem;
+use plan::model::union::Union;
 use plan::strategy::{InProcess, SolveRequest, StartRun, StartRunner, Starts, is_last, run_start};
 
 use crate::cli::args::Cli;
@@ -96,16 +97,19 @@ fn shut_down(workers: &mut [Worker]) {
     }
 }
 
-impl StartRunner for Workers<'_> {
+impl<const D: usize> StartRunner<D> for Workers<'_>
+where
+    Dim<D>: Geometry<D>,
+{
     type Error = AppError;
 
     fn run(
         &mut self,
-        problem: &Problem,
-        obstacles: &Obstacles,
-        starts: &Starts,
+        problem: &Problem<D>,
+        obstacles: &Union<D>,
+        starts: &Starts<D>,
         request: &SolveRequest<'_>,
-    ) -> Result<Vec<Option<StartRun>>, AppError> {
+    ) -> Result<Vec<Option<StartRun<D>>>, AppError> {
         let n = starts.guesses.len();
         let jobs = self.jobs.min(n);
         if jobs <= 1 {
@@ -132,18 +136,21 @@ impl StartRunner for Workers<'_> {
 impl Workers<'_> {
     /// Hands out the starts in order to idle workers until each has an answer, one stopped or
     /// timed out, or a signal came; the answers in start order up to the first missing one.
-    fn drive(
+    fn drive<const D: usize>(
         &self,
         workers: &mut [Worker],
         received: &mpsc::Receiver<Event>,
-        problem: &Problem,
-        obstacles: &Obstacles,
-        starts: &Starts,
+        problem: &Problem<D>,
+        obstacles: &Union<D>,
+        starts: &Starts<D>,
         request: &SolveRequest<'_>,
-    ) -> Result<Vec<Option<StartRun>>, AppError> {
+    ) -> Result<Vec<Option<StartRun<D>>>, AppError>
+    where
+        Dim<D>: Geometry<D>,
+    {
         let n = starts.guesses.len();
         // Per start: what its worker answered (`Err(())`: its solve failed there).
-        let mut answers: Vec<Option<Result<Option<StartRun>, ()>>> = vec![None; n];
+        let mut answers: Vec<Option<Result<Option<StartRun<D>>, ()>>> = vec![None; n];
         let mut next = 0;
         let mut handing_out = true;
         let mut forwarded = false;
@@ -238,13 +245,13 @@ impl Workers<'_> {
     }
 }
 
-enum Answer {
-    Done(Box<StartRun>),
+enum Answer<const D: usize> {
+    Done(Box<StartRun<D>>),
     NotBegun,
     Failed,
 }
 
-fn parse_answer(line: &str) -> Result<(usize, Answer), AppError> {
+fn parse_answer<const D: usize>(line: &str) -> Result<(usize, Answer<D>), AppError> {
     let bad = || worker_error(format!("--jobs: a worker wrote `{}`", line.chars().take(80).collect::<String>()));
     let mut words = line.splitn(3, ' ');
     let (verb, index) = (words.next().unwrap_or(""), words.next().unwrap_or(""));
@@ -282,7 +289,7 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
     input.read_exact(&mut text).map_err(|e| worker_error(format!("start worker: {e}")))?;
     let text = String::from_utf8(text).map_err(|_| worker_error("start worker: the config is not UTF-8".into()))?;
     let source = Source::of_text(&cli.config, text);
-    let config::Validated::Planar(loaded) = source.load(&crate::cli::phases::overrides(cli)?)? else {
+    let config::Validated::Plane(loaded) = source.load(&crate::cli::phases::overrides(cli)?)? else {
         return Err(worker_error("start worker: not a 2D config".into()));
     };
     if config::problem_hash(&loaded) != hash {
@@ -294,7 +301,7 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
     let mut problem = loaded.problem;
     crate::cli::phases::for_this_run(cli, &mut problem);
     let starts = plan::strategy::starts(&problem);
-    let obstacles = Obstacles::new(&problem.obstacles);
+    let obstacles = Union::new(&problem.obstacles);
     let stdout = std::io::stdout();
     for line in input.lines() {
         let Ok(line) = line else { break };

@@ -97,7 +97,7 @@ pub(crate) fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f
     let per_segment = per_segment.max(1);
     let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
     for k in 0..trajectory.steps {
-        let seg = trajectory.segment(k);
+        let seg = trajectory.segment::<2>(k);
         for i in 0..per_segment {
             let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
             points.push((p[0], p[1]));
@@ -789,7 +789,7 @@ mod tests {
             .flat_map(|p| problem.obstacles.iter().map(move |r| crate::model::clearance::signed_distance(p, r)))
             .fold(f64::INFINITY, f64::min);
         assert!(c.distance <= sampled + 1e-12 && sampled - c.distance < 1e-3, "{c:?} vs {sampled}");
-        let p = traj.segment(c.segment).position(c.time - traj.time(c.segment));
+        let p = traj.segment::<2>(c.segment).position(c.time - traj.time(c.segment));
         assert!(
             (p[0] - c.position[0]).abs() < 1e-9 && (p[1] - c.position[1]).abs() < 1e-9,
             "{p:?} vs {:?}",

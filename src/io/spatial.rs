@@ -16,7 +16,7 @@ use crate::model::limits::limit_reports_of;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index, variable_count};
 use crate::solver::ipopt::IPOPT_VERSION;
-use crate::strategy::spatial::SpatialPlan;
+use crate::strategy::result::Plan;
 
 /// The 3D CSV header, fixed by the interface.
 pub const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
@@ -368,7 +368,7 @@ impl SpatialSummary {
 }
 
 /// The summary's `route_search` and `routes` of a 3D plan (both `None` without `"global"`).
-pub fn spatial_routes_json(plan: &SpatialPlan) -> (Option<RouteSearchJson>, Option<Vec<RouteJson>>) {
+pub fn spatial_routes_json(plan: &Plan<3>) -> (Option<RouteSearchJson>, Option<Vec<RouteJson>>) {
     let Some(search) = &plan.routes else { return (None, None) };
     let geometry = search.routes.iter().map(|r| RouteGeometry {
         length: r.length,
@@ -377,14 +377,21 @@ pub fn spatial_routes_json(plan: &SpatialPlan) -> (Option<RouteSearchJson>, Opti
     });
     let outcome = |index: usize| {
         plan.starts.get(index).map(|s| RouteOutcome {
-            status: s.outcome.status.name(),
-            converged: s.outcome.status.converged(),
-            cost: s.cost,
-            path_clearance: s.clearance,
+            status: s.solution.outcome.status.name(),
+            converged: s.converged(),
+            cost: s.cost.total(),
+            path_clearance: s.path_clearance.unwrap_or(f64::INFINITY),
             goal_reached: s.goal_reached,
         })
     };
-    let (json, list) =
-        routes_json(search.margin, "default", search.cut_short, search.first_start, plan.chosen, geometry, outcome);
+    let (json, list) = routes_json(
+        search.margin,
+        search.margin_from,
+        search.cut_short,
+        search.first_start,
+        plan.chosen,
+        geometry,
+        outcome,
+    );
     (Some(json), Some(list))
 }

@@ -28,7 +28,7 @@ pub enum WireError {
 }
 
 /// `run` as hex text, for one protocol line.
-pub fn encode(run: &StartRun) -> String {
+pub fn encode<const D: usize>(run: &StartRun<D>) -> String {
     let mut w = Writer(Vec::with_capacity(64 + 8 * run.start.solution.trajectory.z.len()));
     w.start_run(run);
     let mut text = String::with_capacity(2 * w.0.len());
@@ -40,7 +40,7 @@ pub fn encode(run: &StartRun) -> String {
 }
 
 /// The `StartRun` [`encode`] wrote, exactly.
-pub fn decode(text: &str) -> Result<StartRun, WireError> {
+pub fn decode<const D: usize>(text: &str) -> Result<StartRun<D>, WireError> {
     let hex = text.as_bytes();
     if !hex.len().is_multiple_of(2) {
         return Err(WireError::NotHex);
@@ -94,7 +94,7 @@ impl Writer {
         [control, smoothness, terminal, obstacle].into_iter().for_each(|x| self.f64(x));
     }
 
-    fn start_run(&mut self, run: &StartRun) {
+    fn start_run<const D: usize>(&mut self, run: &StartRun<D>) {
         let StartRun { start, timed_out } = run;
         let Start {
             guess,
@@ -126,12 +126,13 @@ impl Writer {
         self.terms(cost);
         self.usize(obstacle_clearance.len());
         for c in obstacle_clearance {
-            let ObstacleClearance { obstacle, distance, segment, time, position } = *c;
+            let ObstacleClearance { obstacle, distance, segment, time, position, exact } = *c;
             self.usize(obstacle);
             self.f64(distance);
             self.usize(segment);
             self.f64(time);
             position.iter().for_each(|&x| self.f64(x));
+            self.bool(exact);
         }
         self.opt_f64(*path_clearance);
         self.opt_f64(*knot_clearance);
@@ -249,7 +250,7 @@ impl Reader<'_> {
         Ok(CostTerms { control: self.f64()?, smoothness: self.f64()?, terminal: self.f64()?, obstacle: self.f64()? })
     }
 
-    fn start_run(&mut self) -> Result<StartRun, WireError> {
+    fn start_run<const D: usize>(&mut self) -> Result<StartRun<D>, WireError> {
         let timed_out = self.bool()?;
         let guess = self.string()?;
         let steps = self.usize()?;
@@ -274,7 +275,14 @@ impl Reader<'_> {
                     distance: self.f64()?,
                     segment: self.usize()?,
                     time: self.f64()?,
-                    position: [self.f64()?, self.f64()?],
+                    position: {
+                        let mut p = [0.0; D];
+                        for x in &mut p {
+                            *x = self.f64()?;
+                        }
+                        p
+                    },
+                    exact: self.bool()?,
                 })
             })
             .collect::<Result<Vec<_>, WireError>>()?;
@@ -360,6 +368,7 @@ mod tests {
                 segment: 9,
                 time: 2.25,
                 position: [1.5, -2.5],
+                exact: false,
             }],
             path_clearance: Some(-0.7),
             knot_clearance: None,
@@ -388,7 +397,7 @@ mod tests {
     #[test]
     fn every_field_comes_back_with_its_bits() {
         let run = sample();
-        let back = decode(&encode(&run)).expect("decodes");
+        let back = decode::<2>(&encode(&run)).expect("decodes");
         let (a, b) = (&run.start, &back.start);
         assert!(same_bits(&a.solution.trajectory.z, &b.solution.trajectory.z));
         assert!(b.solution.cost_terms.obstacle.is_nan() && b.solution.outcome.objective == f64::NEG_INFINITY);
@@ -405,20 +414,20 @@ mod tests {
         ] {
             let mut run = sample();
             run.start.refinement = stop;
-            assert_eq!(decode(&encode(&run)).unwrap().start.refinement, stop);
+            assert_eq!(decode::<2>(&encode(&run)).unwrap().start.refinement, stop);
         }
     }
 
     #[test]
     fn damaged_text_is_an_error_not_a_result() {
         let text = encode(&sample());
-        assert_eq!(decode(&text[..text.len() - 2]).unwrap_err(), WireError::Truncated);
-        assert_eq!(decode(&format!("{text}00")).unwrap_err(), WireError::Trailing(1));
-        assert_eq!(decode(&text[..text.len() - 1]).unwrap_err(), WireError::NotHex);
-        assert_eq!(decode(&text.to_uppercase()).unwrap_err(), WireError::NotHex);
+        assert_eq!(decode::<2>(&text[..text.len() - 2]).unwrap_err(), WireError::Truncated);
+        assert_eq!(decode::<2>(&format!("{text}00")).unwrap_err(), WireError::Trailing(1));
+        assert_eq!(decode::<2>(&text[..text.len() - 1]).unwrap_err(), WireError::NotHex);
+        assert_eq!(decode::<2>(&text.to_uppercase()).unwrap_err(), WireError::NotHex);
         // A length beyond what is left is refused before anything is allocated for it.
         let mut huge = text.clone();
         huge.replace_range(2..18, "ffffffffffffff7f");
-        assert_eq!(decode(&huge).unwrap_err(), WireError::Truncated);
+        assert_eq!(decode::<2>(&huge).unwrap_err(), WireError::Truncated);
     }
 }

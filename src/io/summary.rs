@@ -508,7 +508,7 @@ impl Summary {
                 let geometry = search.routes.iter().map(|r| RouteGeometry {
                     length: r.length,
                     waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                    sides: r.sides(),
+                    sides: r.sides.clone(),
                 });
                 let outcome = |index: usize| {
                     plan.starts.get(index).map(|s| RouteOutcome {

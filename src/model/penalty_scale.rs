@@ -15,9 +15,11 @@
 //!   path and refines until it is clear.
 
 use crate::human::{exact, fixed};
+use crate::model::aabb::Aabb;
+#[cfg(test)]
 use crate::model::clearance::Rect;
 use crate::model::cost::penalty;
-use crate::model::kinematics::Point;
+use crate::model::kinematics::{DIM, Point};
 
 /// Leak: P one smallest half-size outside, relative to P at the centre, above which α warns.
 pub(crate) const LEAK_FRACTION: f64 = 0.01;
@@ -26,19 +28,23 @@ pub(crate) const VANISH_PRODUCT: f64 = 10.0;
 /// The largest `penalty.samples_per_step` (as in config validation).
 const MAX_SAMPLES: usize = 64;
 
-/// P one half-size L outside the obstacle [−a, a] × [−b, b] (L = min(a, b), stepping out across
-/// the narrower extent), relative to P at its centre. Depends on α·L and the aspect ratio only.
-pub(crate) fn leak_ratio(alpha: f64, rect: &Rect) -> f64 {
+/// P one half-size L outside the obstacle [−a, a] × [−b, b] (× [−c, c] in space; L the smallest
+/// half-extent, stepping out across it, the first such axis on ties), relative to P at its
+/// centre. P is a product of one factor per axis and only the factor of the axis stepped along
+/// changes, so the ratio depends on α·L and the aspect ratio only, in any dimension.
+pub(crate) fn leak_ratio<const D: usize>(alpha: f64, rect: &Aabb<D>) -> f64 {
     let centre = rect.centre();
-    let [a, b] = rect.half_extent();
-    let outside = if a <= b { [rect.max[0] + a, centre[1]] } else { [centre[0], rect.max[1] + b] };
+    let half = rect.half_extent();
+    let axis = (1..D).fold(0, |m, i| if half[i] < half[m] { i } else { m });
+    let mut outside = centre;
+    outside[axis] = rect.max[axis] + half[axis];
     penalty(alpha, rect, outside).value / penalty(alpha, rect, centre).value
 }
 
 /// The α·L at which [`leak_ratio`] of a square obstacle equals [`LEAK_FRACTION`] (bisection;
 /// the ratio falls monotonically in α·L). About 4.24.
 pub(crate) fn leak_threshold() -> f64 {
-    let unit = Rect { min: [-1.0, -1.0], max: [1.0, 1.0] };
+    let unit = Aabb { min: [-1.0, -1.0], max: [1.0, 1.0] };
     let (mut lo, mut hi) = (0.0f64, 50.0f64);
     for _ in 0..100 {
         let mid = (lo + hi) / 2.0;
@@ -53,9 +59,9 @@ pub(crate) fn leak_threshold() -> f64 {
 
 /// What the config warning needs besides α and the obstacles.
 #[derive(Debug, Clone, Copy)]
-pub struct Sampling {
-    pub start: Point,
-    pub goal: Point,
+pub struct Sampling<const D: usize = DIM> {
+    pub start: Point<D>,
+    pub goal: Point<D>,
     pub steps: usize,
     pub samples_per_step: usize,
     pub ensure_clearance: bool,
@@ -63,9 +69,9 @@ pub struct Sampling {
 
 /// The warnings (without a file prefix) for this α; empty when it suits the obstacles and the
 /// sampling.
-pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Vec<String> {
+pub fn alpha_warnings<const D: usize>(alpha: f64, obstacles: &[Aabb<D>], sampling: &Sampling<D>) -> Vec<String> {
     let mut warnings = Vec::new();
-    let half_size = |r: &Rect| r.half_extent().into_iter().fold(f64::INFINITY, f64::min);
+    let half_size = |r: &Aabb<D>| r.half_extent().into_iter().fold(f64::INFINITY, f64::min);
     // Leak: the obstacle with the largest ratio (the smallest α·L for equal aspect ratios).
     let worst =
         obstacles.iter().enumerate().map(|(i, r)| (i, r, leak_ratio(alpha, r))).max_by(|x, y| x.2.total_cmp(&y.2));
@@ -126,9 +132,10 @@ pub fn alpha_warnings(alpha: f64, obstacles: &[Rect], sampling: &Sampling) -> Ve
 /// |goal − start| without overflow: hypot of the halved differences (halving is exact for
 /// normal numbers and `a/2 − b/2` cannot overflow), doubled, so `goal = [1e200, 0]` gives 1e200
 /// (squaring gave inf) and only a distance beyond f64::MAX is infinite.
-fn start_goal_distance(start: [f64; 2], goal: [f64; 2]) -> f64 {
+fn start_goal_distance<const D: usize>(start: [f64; D], goal: [f64; D]) -> f64 {
     let half = |i: usize| goal[i] / 2.0 - start[i] / 2.0;
-    2.0 * half(0).hypot(half(1))
+    // hypot axis by axis: in the plane exactly half(0).hypot(half(1)).
+    2.0 * (0..D).fold(0.0, |acc: f64, i| acc.hypot(half(i)))
 }
 
 #[cfg(test)]

@@ -7,11 +7,12 @@
 //! matrix block-banded. A [`Trajectory`] holds plain numbers; its readers take the dimension as a
 //! parameter (inferred from what they are compared with).
 
-use crate::model::clearance::{Obstacles, Rect, Segment, segment_clearance};
+use crate::model::aabb::{Aabb, Segment};
+use crate::model::dimension::{Dim, Geometry};
 use crate::model::dynamics::Dynamics;
 pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
 use crate::model::kinematics::{Control, Point, State, distance, position_of, stage_dim, state_dim, velocity_of};
-use crate::model::union::Piece;
+use crate::model::union::{Piece, Union};
 
 /// Index of x_k's first component (its position's first axis).
 #[inline]
@@ -106,23 +107,23 @@ impl Trajectory {
 
     /// Smallest signed distance from any knot p_0..p_N to the union of the obstacles (negative =
     /// depth inside it, also on a face two obstacles share); `None` without obstacles.
-    pub fn knot_clearance(&self, obstacles: &[Rect]) -> Option<f64> {
-        self.knot_clearance_to(&Obstacles::new(obstacles))
+    pub fn knot_clearance<const D: usize>(&self, obstacles: &[Aabb<D>]) -> Option<f64> {
+        self.knot_clearance_to(&Union::new(obstacles))
     }
 
     /// [`Trajectory::knot_clearance`] for a prepared obstacle set.
-    pub(crate) fn knot_clearance_to(&self, obstacles: &Obstacles) -> Option<f64> {
+    pub fn knot_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Option<f64> {
         if obstacles.is_empty() {
             return None;
         }
-        let stages = self.stages::<DIM>();
+        let stages = self.stages::<D>();
         (0..=self.steps).map(|k| obstacles.signed_distance(stages.position(k))).reduce(f64::min)
     }
 }
 
 /// The closest approach of the exact continuous path to one obstacle.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct ObstacleClearance {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleClearance<const D: usize = DIM> {
     pub obstacle: usize,
     /// Minimum signed distance over the whole path, m (negative = penetration depth).
     pub distance: f64,
@@ -131,13 +132,16 @@ pub struct ObstacleClearance {
     /// The time at which it occurs, s.
     pub time: f64,
     /// Where it occurs.
-    pub position: Point,
+    pub position: Point<D>,
+    /// `distance` is the minimum to the union's tolerance (`model::union::tolerance`), not only a
+    /// certified lower bound on it.
+    pub exact: bool,
 }
 
-impl ObstacleClearance {
+impl<const D: usize> ObstacleClearance<D> {
     /// The closest of a [`Trajectory::path_clearance`] list: the smallest distance (NaN never
     /// is), the first obstacle on ties; `None` for an empty list (no obstacles).
-    pub fn closest(per_obstacle: &[ObstacleClearance]) -> Option<ObstacleClearance> {
+    pub fn closest(per_obstacle: &[ObstacleClearance<D>]) -> Option<ObstacleClearance<D>> {
         per_obstacle
             .iter()
             .copied()
@@ -147,8 +151,8 @@ impl ObstacleClearance {
 
 impl Trajectory {
     /// Interval k as an exact constant-acceleration segment.
-    pub fn segment(&self, k: usize) -> Segment {
-        let z = self.stages::<DIM>();
+    pub fn segment<const D: usize>(&self, k: usize) -> Segment<D> {
+        let z = self.stages::<D>();
         let x = z.state(k);
         Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.dt }
     }
@@ -156,29 +160,41 @@ impl Trajectory {
     /// For every obstacle i, the exact minimum over all intervals of the continuous path
     /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² (not only at the knots) of its clearance c_i: the
     /// distance to obstacle i outside it, minus the depth below the boundary of the union of
-    /// all obstacles inside it (`Obstacles::obstacle_distance`). The smallest of these is the
+    /// all obstacles inside it (`Union::obstacle_distance`). The smallest of these is the
     /// exact signed distance of the path to the union.
-    pub fn path_clearance(&self, obstacles: &[Rect]) -> Vec<ObstacleClearance> {
-        self.path_clearance_to(&Obstacles::new(obstacles))
+    pub fn path_clearance<const D: usize>(&self, obstacles: &[Aabb<D>]) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        self.path_clearance_to(&Union::new(obstacles))
     }
 
     /// [`Trajectory::path_clearance`] for a prepared obstacle set: `model::union`'s path
-    /// clearances with [`segment_clearance`] as the one-box minimum.
-    pub(crate) fn path_clearance_to(&self, obstacles: &Obstacles) -> Vec<ObstacleClearance> {
-        let segments: Vec<Segment> = (0..self.steps).map(|k| self.segment(k)).collect();
-        let pieces: Vec<Piece<DIM>> =
+    /// clearances with the dimension's one-box minimum ([`Geometry::box_minimum`]).
+    pub fn path_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        let segments: Vec<Segment<D>> = (0..self.steps).map(|k| self.segment::<D>(k)).collect();
+        let pieces: Vec<Piece<D>> =
             segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
         let per = obstacles.path_clearances(&pieces, |k, i| {
             let (min, max) = obstacles.bounds(i);
-            let c = segment_clearance(&segments[k], &Rect { min, max });
-            (c.distance, c.tau)
+            <Dim<D> as Geometry<D>>::box_minimum(&segments[k], &Aabb { min, max })
         });
         per.iter()
             .enumerate()
             .map(|(o, c)| {
-                let position = segments.get(c.piece).map_or([0.0; DIM], |s| s.position(c.tau));
+                let position = segments.get(c.piece).map_or([0.0; D], |s| s.position(c.tau));
                 let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
-                ObstacleClearance { obstacle: o, distance: c.distance, segment: c.piece, time, position }
+                ObstacleClearance {
+                    obstacle: o,
+                    distance: c.distance,
+                    segment: c.piece,
+                    time,
+                    position,
+                    exact: c.exact,
+                }
             })
             .collect()
     }
@@ -283,8 +299,9 @@ mod tests {
             segment: obstacle,
             time: 0.0,
             position: [0.0; DIM],
+            exact: true,
         };
-        assert_eq!(ObstacleClearance::closest(&[]), None);
+        assert_eq!(ObstacleClearance::<2>::closest(&[]), None);
         assert_eq!(ObstacleClearance::closest(&[c(0, 2.0), c(1, -1.0), c(2, 0.5)]).unwrap().obstacle, 1);
         assert_eq!(ObstacleClearance::closest(&[c(0, 1.0), c(1, 0.5), c(2, 0.5)]).unwrap().obstacle, 1);
         assert_eq!(ObstacleClearance::closest(&[c(0, f64::NAN), c(1, 3.0), c(2, f64::NAN)]).unwrap().obstacle, 1);
@@ -295,7 +312,7 @@ mod tests {
     fn path_clearance_sees_between_knots_what_knot_clearance_misses() {
         // Knots at x = 0 and x = 2, the thin box straddles x = 1 between them: the path
         // x(τ) = ½·4·τ² (dt = 1) crosses its centre x = 1 at τ = √½.
-        let obstacles = [Rect { min: [0.9, -0.5], max: [1.1, 0.5] }];
+        let obstacles = [crate::model::clearance::Rect { min: [0.9, -0.5], max: [1.1, 0.5] }];
         let t = Trajectory { steps: 1, dt: 1.0, z: vec![0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 2.0, 0.0, 4.0, 0.0] };
         assert!((t.knot_clearance(&obstacles).unwrap() - 0.9).abs() < 1e-15);
         let per = t.path_clearance(&obstacles);
@@ -304,8 +321,8 @@ mod tests {
         assert!((per[0].distance + 0.1).abs() < 1e-12, "{per:?}");
         assert!((per[0].position[0] - 1.0).abs() < 1e-9 && per[0].position[1] == 0.0, "{per:?}");
         assert!((per[0].time - 0.5f64.sqrt()).abs() < 1e-9, "{per:?}");
-        assert_eq!(t.knot_clearance(&[]), None);
-        assert!(t.path_clearance(&[]).is_empty());
+        assert_eq!(t.knot_clearance::<2>(&[]), None);
+        assert!(t.path_clearance::<2>(&[]).is_empty());
     }
 
     /// Against the kinematics summed by hand (p += v dt + ½ u dt², v += u dt), not through A and B.

@@ -2,29 +2,31 @@
 //! `ensure_clearance` refinement, multi-start selection and the run budget. Never prints and
 //! never reads the environment: everything it needs comes in a `SolveRequest`.
 //!
+//! One code path in any dimension (`const D: usize`, D = 2 or 3): what differs between the plane
+//! and space (the detours, the route search, the one-box clearance) is the model's
+//! `Geometry` of `Dim<D>`.
+//!
 //! `plan` is the entry point; `solve::solve_once` is a single solve without refinement or
 //! further starts. The parts, lowest first: `result` (what a plan holds), `solve` (one solve:
-//! formulation dispatch and the feasibility repair), `guesses` (multi-start detours), `refine`
-//! (the `ensure_clearance` rounds of one start and why they stopped), `select` (which start wins).
+//! formulation dispatch and the feasibility repair), `refine` (the `ensure_clearance` rounds of
+//! one start and why they stopped), `select` (which start wins).
 
-pub(crate) mod guesses;
 pub mod refine;
 pub mod result;
 pub(crate) mod select;
 pub mod solve;
-pub mod spatial;
 
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use crate::model::clearance::Obstacles;
+use crate::model::dimension::{Dim, Geometry};
 use crate::model::free_space::route_margin;
 use crate::model::guess::{bang_bang_guess, route_guess};
+use crate::model::kinematics::DIM;
 use crate::model::problem::{OptionValue, Problem, Strategy};
-use crate::model::routes::find_routes;
+use crate::model::union::Union;
 use crate::solver::ipopt::IpoptError;
 use crate::solver::status::SolveStatus;
-use crate::strategy::guesses::detour_guesses;
 use crate::strategy::refine::refine_start;
 use crate::strategy::result::{Plan, RefinementStop, RouteSearch, Start};
 use crate::strategy::select::{choose, choose_collision_free};
@@ -73,24 +75,30 @@ impl SolveRequest<'_> {
 /// front-end found: `starts(problem)` is a pure function of the problem, so every process that
 /// computes it (a `plan --jobs` worker included) gets the same list.
 #[derive(Debug, Clone)]
-pub struct Starts {
+pub struct Starts<const D: usize = DIM> {
     /// Each start's description (the summary's `guess`) and starting point (stage-major).
     pub guesses: Vec<(String, Vec<f64>)>,
     /// With `initial_guess.strategy = "global"`: the routes, route i being start `first_start + i`.
-    pub routes: Option<RouteSearch>,
+    pub routes: Option<RouteSearch<D>>,
 }
 
 /// The starts of `problem`'s strategy: `initial_guess.from_csv` or the seed guess first, then
-/// with `"multi-start"` the detours (`guesses::detour_guesses`), with `"global"` one start per
-/// route of the front-end (`model::routes`), searched to the end.
-pub fn starts(problem: &Problem) -> Starts {
+/// with `"multi-start"` the detours (`Geometry::detours`), with `"global"` one start per
+/// route of the front-end (`Geometry::routes`), searched to the end.
+pub fn starts<const D: usize>(problem: &Problem<D>) -> Starts<D>
+where
+    Dim<D>: Geometry<D>,
+{
     starts_until(problem, None)
 }
 
 /// [`starts`] with the route search stopped at `deadline` (the run's `--max-seconds`): then the
 /// routes are the first of [`starts`]'s (the search finds them shortest first), so a `--jobs`
 /// worker that searches to the end has the same start i for every i the run asks of it.
-pub fn starts_until(problem: &Problem, deadline: Option<Instant>) -> Starts {
+pub fn starts_until<const D: usize>(problem: &Problem<D>, deadline: Option<Instant>) -> Starts<D>
+where
+    Dim<D>: Geometry<D>,
+{
     let first = match &problem.initial_trajectory {
         Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
         None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),
@@ -98,7 +106,9 @@ pub fn starts_until(problem: &Problem, deadline: Option<Instant>) -> Starts {
     let mut guesses = vec![first];
     let mut routes = None;
     match problem.strategy {
-        Strategy::MultiStart if !problem.obstacles.is_empty() => guesses.extend(detour_guesses(problem)),
+        Strategy::MultiStart if !problem.obstacles.is_empty() => {
+            guesses.extend(<Dim<D> as Geometry<D>>::detours(problem))
+        }
         Strategy::Global { routes: wanted } => {
             let search = route_search(problem, wanted, guesses.len(), deadline);
             for (i, r) in search.routes.iter().enumerate() {
@@ -115,8 +125,8 @@ pub fn starts_until(problem: &Problem, deadline: Option<Instant>) -> Starts {
 /// One start after its `ensure_clearance` rounds, and whether the run's time budget
 /// (`--max-seconds`) was spent by the time it ended.
 #[derive(Debug, Clone)]
-pub struct StartRun {
-    pub start: Start,
+pub struct StartRun<const D: usize = DIM> {
+    pub start: Start<D>,
     /// The budget ran out: a round was cut short by it or not begun, so no later start may count.
     pub timed_out: bool,
 }
@@ -124,13 +134,16 @@ pub struct StartRun {
 /// Runs start `index` of a plan from its guess `z` (`refine::refine_start`); `None` when the
 /// budget was spent before it began. Start 0 always gets its first solve, so that a plan has a
 /// trajectory to report. `obstacles` is the union of `problem.obstacles`.
-pub fn run_start(
-    problem: &Problem,
-    obstacles: &Obstacles,
+pub fn run_start<const D: usize>(
+    problem: &Problem<D>,
+    obstacles: &Union<D>,
     index: usize,
     guess: &(String, Vec<f64>),
     request: &SolveRequest<'_>,
-) -> Result<Option<StartRun>, PlanError> {
+) -> Result<Option<StartRun<D>>, PlanError>
+where
+    Dim<D>: Geometry<D>,
+{
     let (description, z) = guess;
     let Some(start) = refine_start(problem, obstacles, description.clone(), z.clone(), request, index == 0)? else {
         return Ok(None);
@@ -145,7 +158,7 @@ pub fn run_start(
 /// Who runs the starts of a plan: in this process one after another ([`InProcess`]), or elsewhere
 /// (the CLI's worker processes for `--jobs`). The strategy decides what the starts are and which
 /// wins; a runner only runs them, and must return what [`run_start`] returns for each.
-pub trait StartRunner {
+pub trait StartRunner<const D: usize> {
     /// The runner's own failures (a worker process that dies), besides the strategy's.
     type Error: From<PlanError>;
 
@@ -154,15 +167,15 @@ pub trait StartRunner {
     /// out start are never used) and may run later starts before earlier ones have ended.
     fn run(
         &mut self,
-        problem: &Problem,
-        obstacles: &Obstacles,
-        starts: &Starts,
+        problem: &Problem<D>,
+        obstacles: &Union<D>,
+        starts: &Starts<D>,
         request: &SolveRequest<'_>,
-    ) -> Result<Vec<Option<StartRun>>, Self::Error>;
+    ) -> Result<Vec<Option<StartRun<D>>>, Self::Error>;
 }
 
 /// Whether no start after this one counts: it was not begun, or it was stopped or timed out.
-pub fn is_last(run: &Option<StartRun>) -> bool {
+pub fn is_last<const D: usize>(run: &Option<StartRun<D>>) -> bool {
     run.as_ref().is_none_or(|r| r.timed_out || r.start.solution.outcome.stopped)
 }
 
@@ -170,16 +183,19 @@ pub fn is_last(run: &Option<StartRun>) -> bool {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InProcess;
 
-impl StartRunner for InProcess {
+impl<const D: usize> StartRunner<D> for InProcess
+where
+    Dim<D>: Geometry<D>,
+{
     type Error = PlanError;
 
     fn run(
         &mut self,
-        problem: &Problem,
-        obstacles: &Obstacles,
-        starts: &Starts,
+        problem: &Problem<D>,
+        obstacles: &Union<D>,
+        starts: &Starts<D>,
         request: &SolveRequest<'_>,
-    ) -> Result<Vec<Option<StartRun>>, PlanError> {
+    ) -> Result<Vec<Option<StartRun<D>>>, PlanError> {
         let mut runs = Vec::with_capacity(starts.guesses.len());
         for (index, guess) in starts.guesses.iter().enumerate() {
             let run = run_start(problem, obstacles, index, guess, request)?;
@@ -195,24 +211,30 @@ impl StartRunner for InProcess {
 
 /// Plans: every start of the configured strategy (with `ensure_clearance` rounds,
 /// `refine::refine_start`; with `"global"` the seed guess then one start per route,
-/// `model::routes`, chosen by `select::choose_collision_free`),
+/// `Geometry::routes`, chosen by `select::choose_collision_free`),
 /// then the best start (`select::choose`: converged; goal and margin
 /// reached; margin reached; within a rank the cheapest by the configured J, ties to the earlier
 /// start, so the seed guess wins when it is as good). With a deadline, no start or round begins
 /// once it has passed (`timed_out`). The union of the obstacles is built once, here.
-pub fn plan(problem: &Problem, request: &SolveRequest<'_>) -> Result<Plan, PlanError> {
+pub fn plan<const D: usize>(problem: &Problem<D>, request: &SolveRequest<'_>) -> Result<Plan<D>, PlanError>
+where
+    Dim<D>: Geometry<D>,
+{
     plan_with(problem, request, &mut InProcess)
 }
 
 /// [`plan`] with the starts run by `runner`: the same plan whoever runs them, as long as every
 /// start ends within the budget (the starts before the first stopped, timed-out or unbegun one
 /// count, in order).
-pub fn plan_with<R: StartRunner>(
-    problem: &Problem,
+pub fn plan_with<const D: usize, R: StartRunner<D>>(
+    problem: &Problem<D>,
     request: &SolveRequest<'_>,
     runner: &mut R,
-) -> Result<Plan, R::Error> {
-    let obstacles = Obstacles::new(&problem.obstacles);
+) -> Result<Plan<D>, R::Error>
+where
+    Dim<D>: Geometry<D>,
+{
+    let obstacles = Union::new(&problem.obstacles);
     let plan_starts = starts_until(problem, request.deadline);
     let runs = runner.run(problem, &obstacles, &plan_starts, request)?;
     let mut starts = Vec::with_capacity(runs.len());
@@ -237,13 +259,21 @@ pub fn plan_with<R: StartRunner>(
     Ok(Plan { starts, chosen, solve_seconds, timed_out, routes })
 }
 
-/// The global front-end's routes for `problem` (`model::routes::find_routes`: obstacles grown by
-/// what the path must keep clear, `model::free_space::route_margin`), the first of which
-/// becomes start `first_start`; the search stops at `deadline`.
-fn route_search(problem: &Problem, wanted: usize, first_start: usize, deadline: Option<Instant>) -> RouteSearch {
+/// The global front-end's routes for `problem` (`Geometry::routes`: obstacles grown by what the
+/// path must keep clear, `model::free_space::route_margin`), the first of which becomes start
+/// `first_start`; the search stops at `deadline`.
+fn route_search<const D: usize>(
+    problem: &Problem<D>,
+    wanted: usize,
+    first_start: usize,
+    deadline: Option<Instant>,
+) -> RouteSearch<D>
+where
+    Dim<D>: Geometry<D>,
+{
     let margin = route_margin(problem.ensure_clearance);
     let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
     let (s, g) = (problem.start[0], problem.goal[0]);
-    let found = find_routes(&problem.obstacles, s, g, margin, wanted, deadline);
+    let found = <Dim<D> as Geometry<D>>::routes(&problem.obstacles, s, g, margin, wanted, deadline);
     RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
 }

@@ -1,10 +1,11 @@
 //! The `ensure_clearance` refinement of one start: solve, measure the exact path's clearance,
 //! grow the violated obstacles and sample the penalty more finely, re-solve; and why it stopped.
 
-use crate::model::clearance::Obstacles;
 use crate::model::cost::cost_terms;
+use crate::model::dimension::{Dim, Geometry};
 use crate::model::problem::{MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem};
 use crate::model::trajectory::ObstacleClearance;
+use crate::model::union::Union;
 use crate::solver::status::SolveStatus;
 use crate::strategy::result::{Endpoint, Inflation, RefinementStop, Round, Start};
 use crate::strategy::solve::solve_once_from;
@@ -18,7 +19,11 @@ pub(crate) const INFLATION_SLACK: f64 = 0.02;
 /// The first obstacle (by index) that the start or goal position is closer than `margin` to,
 /// measured as the path's clearance is (to the union: a point on a face two obstacles share is
 /// inside both): then no path can keep the margin.
-fn margin_unreachable(problem: &Problem, obstacles: &Obstacles, margin: f64) -> Option<RefinementStop> {
+fn margin_unreachable<const D: usize>(
+    problem: &Problem<D>,
+    obstacles: &Union<D>,
+    margin: f64,
+) -> Option<RefinementStop> {
     for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
         for obstacle in 0..problem.obstacles.len() {
             let distance = obstacles.obstacle_distance(x[0], obstacle);
@@ -32,7 +37,7 @@ fn margin_unreachable(problem: &Problem, obstacles: &Obstacles, margin: f64) -> 
 
 /// The largest S ≤ `wanted` that keeps steps × obstacles × S within `MAX_PENALTY_TERMS` (and at
 /// least the current S, which validation already allowed).
-fn samples_within_limit(problem: &Problem, current: usize, wanted: usize) -> usize {
+fn samples_within_limit<const D: usize>(problem: &Problem<D>, current: usize, wanted: usize) -> usize {
     let per_sample = problem.steps.saturating_mul(problem.obstacles.len()).max(1);
     wanted.min(MAX_SAMPLES_PER_STEP).min(MAX_PENALTY_TERMS / per_sample).max(current)
 }
@@ -47,9 +52,9 @@ fn samples_within_limit(problem: &Problem, current: usize, wanted: usize) -> usi
 ///   basin, which growing the rectangle by its depth does not fix, while it closes gaps;
 /// - no rectangle grows so far that it contains the start or the goal position (the distance
 ///   from either to the obstacle caps its inflation), which would trade the goal for the margin.
-pub(crate) fn next_inflation(
-    problem: &Problem,
-    obstacles: &Obstacles,
+pub(crate) fn next_inflation<const D: usize>(
+    problem: &Problem<D>,
+    obstacles: &Union<D>,
     margin: f64,
     first: bool,
     current: &[f64],
@@ -87,14 +92,17 @@ pub(crate) fn next_inflation(
 ///
 /// `obstacles` is the union of `problem.obstacles` (built once per plan): every round's exact
 /// clearance is measured against it, and the final one is stored on the `Start`.
-pub(crate) fn refine_start(
-    problem: &Problem,
-    obstacles: &Obstacles,
+pub(crate) fn refine_start<const D: usize>(
+    problem: &Problem<D>,
+    obstacles: &Union<D>,
     guess: String,
     z: Vec<f64>,
     request: &SolveRequest<'_>,
     always: bool,
-) -> Result<Option<Start>, PlanError> {
+) -> Result<Option<Start<D>>, PlanError>
+where
+    Dim<D>: Geometry<D>,
+{
     if !always && request.out_of_time() {
         return Ok(None);
     }
@@ -106,7 +114,7 @@ pub(crate) fn refine_start(
     let unreachable = problem.ensure_clearance.and_then(|margin| margin_unreachable(problem, obstacles, margin));
     loop {
         let solution = solve_once_from(&refined, z, request)?;
-        let per_obstacle = solution.trajectory.path_clearance_to(obstacles);
+        let per_obstacle = solution.trajectory.path_clearance_to::<D>(obstacles);
         let clearance = ObstacleClearance::closest(&per_obstacle).map(|c| c.distance);
         let inflated: Vec<Inflation> = growth
             .iter()
@@ -141,11 +149,13 @@ pub(crate) fn refine_start(
         };
         if let Some(refinement) = stop {
             let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
-            let cost = cost_terms(problem, solution.trajectory.stages::<2>());
+            let cost = cost_terms(problem, solution.trajectory.stages::<D>());
             let t = &solution.trajectory;
-            let goal_reached = problem
-                .goal_reached(t.terminal_position_error(&problem.goal), t.terminal_velocity_error(&problem.goal));
-            let knot_clearance = solution.trajectory.knot_clearance_to(obstacles);
+            let goal_reached = problem.goal_reached(
+                t.terminal_position_error::<D>(&problem.goal),
+                t.terminal_velocity_error::<D>(&problem.goal),
+            );
+            let knot_clearance = solution.trajectory.knot_clearance_to::<D>(obstacles);
             return Ok(Some(Start {
                 guess,
                 solution,
@@ -172,7 +182,7 @@ pub(crate) fn refine_start(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::clearance::Rect;
+    use crate::model::clearance::{Obstacles, Rect};
     use crate::model::guess::tests::assert_close;
 
     #[test]

@@ -4,7 +4,8 @@
 use serde::Serialize;
 
 use crate::model::cost::CostTerms;
-use crate::model::routes::Route;
+use crate::model::dimension::Route;
+use crate::model::kinematics::DIM;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
 use crate::solver::ipopt::SolveOutcome;
 use crate::solver::status::SolveStatus;
@@ -78,14 +79,14 @@ pub enum RefinementStop {
 
 /// One start of the strategy, after all its rounds.
 #[derive(Debug, Clone)]
-pub struct Start {
+pub struct Start<const D: usize = DIM> {
     pub guess: String,
     pub solution: Solution,
     /// J of the configured problem at this start's final trajectory.
     pub cost: CostTerms,
     /// Per configured obstacle, the closest approach of the exact continuous path of this start's
     /// final trajectory (`Trajectory::path_clearance`), measured once: the summary reads it.
-    pub obstacle_clearance: Vec<ObstacleClearance>,
+    pub obstacle_clearance: Vec<ObstacleClearance<D>>,
     /// The distance of the closest of `obstacle_clearance` (`ObstacleClearance::closest`); `None`
     /// without obstacles.
     pub path_clearance: Option<f64>,
@@ -102,7 +103,7 @@ pub struct Start {
     pub refinement: RefinementStop,
 }
 
-impl Start {
+impl<const D: usize> Start<D> {
     pub fn converged(&self) -> bool {
         self.solution.outcome.status.converged()
     }
@@ -117,8 +118,8 @@ impl Start {
 
 /// Everything a run produced: every start, and which one was chosen.
 #[derive(Debug, Clone)]
-pub struct Plan {
-    pub starts: Vec<Start>,
+pub struct Plan<const D: usize = DIM> {
+    pub starts: Vec<Start<D>>,
     pub chosen: usize,
     /// Wall time spent inside Ipopt, over every solve.
     pub solve_seconds: f64,
@@ -126,25 +127,25 @@ pub struct Plan {
     /// round or start was not begun. The run is a timeout even if the chosen start converged.
     pub timed_out: bool,
     /// With `initial_guess.strategy = "global"`: what the front-end found.
-    pub routes: Option<RouteSearch>,
+    pub routes: Option<RouteSearch<D>>,
 }
 
 /// The global front-end's result: the margin the obstacles were grown by and the routes, route i
 /// being start `first_start + i` (when that start was run: a spent budget stops the starts).
 #[derive(Debug, Clone)]
-pub struct RouteSearch {
+pub struct RouteSearch<const D: usize = DIM> {
     pub margin: f64,
     /// `"penalty.ensure_clearance"` or `"default"` (`model::free_space::route_margin`).
     pub margin_from: &'static str,
     /// Empty when the grown free space does not connect start and goal (or `cut_short`).
-    pub routes: Vec<Route>,
+    pub routes: Vec<Route<D>>,
     pub first_start: usize,
     /// The run's deadline (`--max-seconds`) stopped the search: `routes` are those found by then.
     pub cut_short: bool,
 }
 
-impl Plan {
-    pub fn best(&self) -> &Start {
+impl<const D: usize> Plan<D> {
+    pub fn best(&self) -> &Start<D> {
         &self.starts[self.chosen]
     }
 

@@ -9,13 +9,13 @@ pub(crate) const SAME_OPTIMUM_RELATIVE_COST: f64 = 1e-6;
 
 /// Selection rank of a start: converged first, then converged with both the margin and the goal
 /// reached, then with the margin reached; the cost decides within a rank.
-fn rank(s: &Start) -> (bool, bool, bool) {
+fn rank<const D: usize>(s: &Start<D>) -> (bool, bool, bool) {
     (s.converged(), s.converged() && s.clear && s.goal_reached, s.converged() && s.clear)
 }
 
 /// `rank` for `"global"`: the exact path must also be collision-free (path clearance ≥ 0) to
 /// count as clear.
-fn rank_collision_free(s: &Start) -> (bool, bool, bool) {
+fn rank_collision_free<const D: usize>(s: &Start<D>) -> (bool, bool, bool) {
     let free = s.path_clearance.is_none_or(|d| d >= 0.0);
     (s.converged(), s.converged() && s.clear && free && s.goal_reached, s.converged() && s.clear && free)
 }
@@ -23,17 +23,17 @@ fn rank_collision_free(s: &Start) -> (bool, bool, bool) {
 /// The index of the best start by `rank` (converged; goal and margin reached; margin reached)
 /// and, within a rank, the cheapest by the configured J (`Start::cost`); ties, and costs within
 /// `SAME_OPTIMUM_RELATIVE_COST`, go to the earlier start. 0 for an empty list.
-pub(crate) fn choose(starts: &[Start]) -> usize {
+pub(crate) fn choose<const D: usize>(starts: &[Start<D>]) -> usize {
     choose_by(starts, rank)
 }
 
 /// `choose` with `rank_collision_free`: `"global"`'s winner is the cheapest converged start
 /// whose exact path is clear of every obstacle (and keeps the margin and reaches the goal).
-pub(crate) fn choose_collision_free(starts: &[Start]) -> usize {
+pub(crate) fn choose_collision_free<const D: usize>(starts: &[Start<D>]) -> usize {
     choose_by(starts, rank_collision_free)
 }
 
-fn choose_by(starts: &[Start], rank: fn(&Start) -> (bool, bool, bool)) -> usize {
+fn choose_by<const D: usize>(starts: &[Start<D>], rank: fn(&Start<D>) -> (bool, bool, bool)) -> usize {
     let mut chosen = 0;
     for (i, s) in starts.iter().enumerate().skip(1) {
         let best = &starts[chosen];
@@ -97,7 +97,7 @@ mod tests {
         assert_eq!(choose(&[start(true, true, true, 10.0), start(true, true, true, 10.0 * (1.0 - 2e-6))]), 1);
         // Among starts that all failed, the first is kept whatever the cost.
         assert_eq!(choose(&[start(false, false, false, 10.0), start(false, false, false, 1.0)]), 0);
-        assert_eq!(choose(&[]), 0);
+        assert_eq!(choose::<2>(&[]), 0);
     }
 
     #[test]

@@ -328,7 +328,7 @@ fn check(
                 );
             }
         }
-        match base.with(&spec.overrides(p)) {
+        match base.with_plane(&spec.overrides(p)) {
             Ok(loaded) => {
                 hashes.push(plan::io::config::problem_hash(&loaded));
                 // A single run would exit 2 for an option Ipopt rejects.

@@ -178,7 +178,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     let spec = &context.spec;
     let values: Vec<String> = spec.values(p).iter().map(cell).collect();
     let overrides = spec.overrides(p);
-    let loaded = context.base.with(&overrides)?;
+    let loaded = context.base.with_plane(&overrides)?;
     let problem_hash = plan::io::config::problem_hash(&loaded);
     let mut problem = loaded.problem;
     problem.solver.print_level = 0;

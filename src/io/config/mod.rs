@@ -15,11 +15,12 @@ mod warm_start;
 use std::path::{Path, PathBuf};
 
 use crate::io::overrides::{Override, printable};
+use crate::model::kinematics::DIM;
 use crate::model::problem::Problem;
 
 pub use error::{ConfigError, Origin};
 use locate::{Locator, dotted, line_column, readable};
-pub use print::{problem_hash, to_toml, to_toml_spatial};
+pub use print::{problem_hash, to_toml};
 pub use raw::{
     RawConfig, RawEndpoint, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty,
     RawSolver, RawWeights,
@@ -30,53 +31,55 @@ use validate::validate;
 /// Largest config file read (a planner config is a few hundred bytes; 10 000 obstacles ~ 0.5 MB).
 pub const MAX_CONFIG_BYTES: u64 = 16 * 1024 * 1024;
 
-/// A validated problem and the warnings worth showing the user.
+/// A validated problem in `D` dimensions (2 or 3: the length of `start.position`) and the
+/// warnings worth showing the user.
 #[derive(Debug)]
-pub struct Loaded {
-    pub problem: Problem,
+pub struct Loaded<const D: usize = DIM> {
+    pub problem: Problem<D>,
     pub warnings: Vec<String>,
     /// `initial_guess.from_csv` as the absolute path that was read (`problem.initial_trajectory`
     /// holds its contents).
     pub from_csv: Option<PathBuf>,
-    /// `[export]`: how `--export-crazyflie` writes the plan (not part of the problem solved).
-    pub export: crate::io::crazyflie::ExportSettings,
-}
-
-/// A validated 3D problem (`start.position = [x, y, z]`) and the warnings worth showing.
-#[derive(Debug)]
-pub struct LoadedSpatial {
-    pub problem: Problem<3>,
-    /// `initial_guess.strategy`: the seed guess alone, or with the 3D detours.
-    pub strategy: crate::model::problem::Strategy,
-    /// `goal.tolerance` and `goal.velocity_tolerance` (defaults filled in).
-    pub goal_tolerance: f64,
-    pub goal_velocity_tolerance: f64,
-    pub warnings: Vec<String>,
-    /// `initial_guess.from_csv` as the absolute path read (`problem.initial_trajectory` holds it).
-    pub from_csv: Option<PathBuf>,
-    /// `[export]`: `export.yaw` and `export.max_pieces` (a 3D config may not set `export.altitude`:
-    /// the plan has its own z).
+    /// `[export]`: how `--export-crazyflie` writes the plan (not part of the problem solved; a 3D
+    /// config has no `export.altitude`, the plan has its own z).
     pub export: crate::io::crazyflie::ExportSettings,
 }
 
 /// A validated config of either dimension: what `start.position`'s length made it.
 #[derive(Debug)]
 pub enum Validated {
-    Planar(Loaded),
-    Spatial(LoadedSpatial),
+    /// `start.position = [x, y]`.
+    Plane(Loaded<2>),
+    /// `start.position = [x, y, z]`.
+    Space(Loaded<3>),
 }
 
 impl Validated {
     /// The 2D problem, or, for a 3D config, the error of a caller that plans 2D problems only
-    /// (`plan sweep`, the library's `load`/`parse`), naming `start.position`.
+    /// (the library's `load`/`parse`), naming `start.position`.
     fn planar(self, path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, ConfigError> {
         match self {
-            Validated::Planar(loaded) => Ok(loaded),
-            Validated::Spatial(_) => Err(Locator { path, base: Path::new(""), text, overrides }.invalid(
+            Validated::Plane(loaded) => Ok(loaded),
+            Validated::Space(_) => Err(Locator { path, base: Path::new(""), text, overrides }.invalid(
                 "start.position",
-                "has 3 numbers, which makes this a 3D problem; only a plain `plan --config` run plans 3D \
-                 problems so far (plan sweep takes 2D configs)",
+                "has 3 numbers, which makes this a 3D problem; this caller plans 2D problems (use load_any)",
             )),
+        }
+    }
+
+    /// The config's warnings, whatever its dimension.
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            Validated::Plane(l) => &l.warnings,
+            Validated::Space(l) => &l.warnings,
+        }
+    }
+
+    /// `problem_hash` of the problem, whatever its dimension.
+    pub fn problem_hash(&self) -> String {
+        match self {
+            Validated::Plane(l) => problem_hash(l),
+            Validated::Space(l) => problem_hash(l),
         }
     }
 }
@@ -98,7 +101,7 @@ pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ConfigError> 
     parse_any_in(&name, base_of(path), &text, overrides)?.planar(&name, &text, overrides)
 }
 
-/// [`load`] for a config of either dimension (a 3D one is a [`Validated::Spatial`]).
+/// [`load`] for a config of either dimension (a 3D one is a [`Validated::Space`]).
 pub fn load_any(path: &Path, overrides: &[Override]) -> Result<Validated, ConfigError> {
     Source::read(path)?.load(overrides)
 }
@@ -184,7 +187,7 @@ pub fn parse(path: &Path, text: &str, overrides: &[Override]) -> Result<Loaded, 
     parse_any_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)?.planar(path, text, overrides)
 }
 
-/// [`parse`] for config text of either dimension (a 3D one is a [`Validated::Spatial`]).
+/// [`parse`] for config text of either dimension (a 3D one is a [`Validated::Space`]).
 pub fn parse_any(path: &Path, text: &str, overrides: &[Override]) -> Result<Validated, ConfigError> {
     parse_any_in(path, path.parent().unwrap_or(Path::new("")), text, overrides)
 }
@@ -233,12 +236,17 @@ impl Base {
         self.table.to_string()
     }
 
-    /// The config with these overrides applied, validated: exactly what `load(path, overrides)`
-    /// gives, without reading and parsing the file again.
-    pub fn with(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+    /// The config with these overrides applied, validated: exactly what `load_any(path,
+    /// overrides)` gives, without reading and parsing the file again.
+    pub fn with(&self, overrides: &[Override]) -> Result<Validated, ConfigError> {
         let base = self.path.parent().unwrap_or(Path::new(""));
-        finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())?
-            .planar(&self.path, &self.text, overrides)
+        finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())
+    }
+
+    /// [`Base::with`] for a caller that plans 2D problems only: a 3D config is an error naming
+    /// `start.position`.
+    pub fn with_plane(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {
+        self.with(overrides)?.planar(&self.path, &self.text, overrides)
     }
 }
 

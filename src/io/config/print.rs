@@ -7,20 +7,15 @@ use crate::io::overrides::printable;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
+use super::Loaded;
 use super::error::ConfigError;
-use super::{Loaded, LoadedSpatial};
 
 /// The fully resolved problem as config TOML (`--print-config`): every key written out with its
 /// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
-pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
-    render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
-}
-
-/// [`to_toml`] of a 3D problem: the same tables with three numbers to every vector; loading the
-/// text gives back the same `Problem<3>`, strategy, goal tolerances and `[export]`.
-pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, ConfigError> {
+/// In 3D the same tables with three numbers to every vector.
+pub fn to_toml<const D: usize>(loaded: &Loaded<D>, source: &Path) -> Result<String, ConfigError> {
     render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
@@ -29,7 +24,7 @@ pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, 
 /// trajectory that file gave. Two runs with the same hash solve the same problem, whatever the
 /// config's file name, key order, comments, or the spelling of its numbers. The `[export]`
 /// table is left out: it changes how a plan is written, not the problem solved.
-pub fn problem_hash(loaded: &Loaded) -> String {
+pub fn problem_hash<const D: usize>(loaded: &Loaded<D>) -> String {
     use sha2::{Digest, Sha256};
     let text = render(&Resolved::of(&loaded.problem), None, Path::new(""), None)
         .expect("rendering without a path cannot fail");
@@ -328,6 +323,7 @@ mod tests {
                 "penalty.ensure_clearance=0.05",
                 "initial_guess.accel=[-1,0.1]",
                 "initial_guess.strategy=multi-start",
+                "penalty.ensure_clearance=0.05",
                 "solver.max_iter=0",
                 "solver.tol=3e-7",
                 "solver.print_level=12",
@@ -362,8 +358,8 @@ mod tests {
         let spatial = |text: &str, sets: &[&str]| {
             let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
             match crate::io::config::parse_any_in(Path::new("p.toml"), Path::new(""), text, &overrides).unwrap() {
-                crate::io::config::Validated::Spatial(s) => s,
-                crate::io::config::Validated::Planar(_) => panic!("not 3D"),
+                crate::io::config::Validated::Space(s) => s,
+                crate::io::config::Validated::Plane(_) => panic!("not 3D"),
             }
         };
         for sets in [
@@ -381,16 +377,11 @@ mod tests {
             &["obstacles=[{min=[0,0,0],max=[1,1,1]},{min=[-3,2,1e-3],max=[5,2.5,0.5]}]", "horizon.dt=0.1"],
         ] {
             let original = spatial(PILLAR, sets);
-            let text = to_toml_spatial(&original, Path::new("configs/pillar_3d.toml")).unwrap();
+            let text = to_toml(&original, Path::new("configs/pillar_3d.toml")).unwrap();
             let again = spatial(&text, &[]);
             assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
-            assert_eq!(again.strategy, original.strategy, "{sets:?}");
-            assert_eq!(
-                (again.goal_tolerance, again.goal_velocity_tolerance, again.export),
-                (original.goal_tolerance, original.goal_velocity_tolerance, original.export),
-                "{sets:?}"
-            );
-            assert_eq!(to_toml_spatial(&again, Path::new("configs/pillar_3d.toml")).unwrap(), text, "{sets:?}");
+            assert_eq!(again.export, original.export, "{sets:?}");
+            assert_eq!(to_toml(&again, Path::new("configs/pillar_3d.toml")).unwrap(), text, "{sets:?}");
             assert!(text.contains("\nposition = [0.0, 0.0, 1.0]\n") && !text.contains("\naltitude"), "{text}");
         }
     }

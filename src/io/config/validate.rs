@@ -21,7 +21,7 @@ use super::raw::{
     RawWeights,
 };
 use super::warm_start::initial_trajectory;
-use super::{Loaded, LoadedSpatial, Validated};
+use super::{Loaded, Validated};
 use crate::model::aabb::Aabb;
 use crate::model::kinematics::state_from_flat;
 
@@ -68,22 +68,22 @@ fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigErr
 pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Validated, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
     match dimension(loc, &raw.start.position)? {
-        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Planar),
-        Dimension::Spatial => spatial(raw, loc, steps, dt),
+        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Plane),
+        Dimension::Spatial => spatial(raw, loc, steps, dt).map(Validated::Space),
     }
 }
 
 /// A 3D config: every key is checked as for a 2D one, with three components to every position,
-/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), then the
-/// keys 3D planning does not support yet are refused by name (see [`unsupported_in_3d`]).
-fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Validated, ConfigError> {
+/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), and warned
+/// about as a 2D one is (an endpoint inside an obstacle, `penalty.alpha`, `export.yaw`).
+fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded<3>, ConfigError> {
     let (start_position, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
     let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
     let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
     let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
     let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, _) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
+    let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
     let obstacles: Vec<Aabb<3>> =
         boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
@@ -99,7 +99,6 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
              own z; remove the key",
         ));
     }
-    unsupported_in_3d(loc, raw)?;
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
             const KEY: &str = "initial_guess.from_csv";
@@ -125,6 +124,16 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
             }
         }
     }
+    let sampling = crate::model::penalty_scale::Sampling {
+        start: start_position,
+        goal: goal_position,
+        steps,
+        samples_per_step,
+        ensure_clearance: ensure_clearance.is_some(),
+    };
+    for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
+        warnings.push(format!("{}: {w}", loc.path.display()));
+    }
     let problem = Problem::<3> {
         steps,
         dt,
@@ -139,32 +148,13 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         initial_trajectory,
         strategy,
         samples_per_step,
-        ensure_clearance: None,
+        ensure_clearance,
         goal_tolerance,
         goal_velocity_tolerance,
         formulation,
         solver,
     };
-    Ok(Validated::Spatial(LoadedSpatial {
-        problem,
-        strategy,
-        goal_tolerance,
-        goal_velocity_tolerance,
-        warnings,
-        from_csv,
-        export,
-    }))
-}
-
-/// The keys a 3D config may not set yet, each refused by name (exit 2): `ensure_clearance`.
-fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
-    match raw.penalty.ensure_clearance {
-        Some(_) => Err(loc.invalid(
-            "penalty.ensure_clearance",
-            "is not supported for 3D problems yet (start.position has 3 numbers): remove the key, or plan in 2D",
-        )),
-        None => Ok(()),
-    }
+    Ok(Loaded { problem, warnings, from_csv, export })
 }
 
 /// A 2D config: today's checks, in today's order, into a `Problem`.
@@ -752,24 +742,24 @@ mod tests {
         refused(crate::io::config::parse(Path::new("c.toml"), text, &[]))
     }
 
-    fn spatial_of(text: &str) -> Result<LoadedSpatial, ConfigError> {
+    fn spatial_of(text: &str) -> Result<Loaded<3>, ConfigError> {
         let table: toml::Table = text.parse().unwrap();
         let raw: RawConfig = toml::Value::Table(table).try_into().unwrap();
         let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text, overrides: &[] };
         match validate(&raw, &loc)? {
-            Validated::Spatial(s) => Ok(s),
-            Validated::Planar(_) => panic!("a 3D config validated as 2D"),
+            Validated::Space(s) => Ok(s),
+            Validated::Plane(_) => panic!("a 3D config validated as 2D"),
         }
     }
 
     #[test]
-    fn a_3d_config_becomes_a_spatial_problem_and_its_unsupported_keys_are_named() {
+    fn a_3d_config_becomes_a_3d_problem_with_every_key_of_a_2d_one() {
         let s = spatial_of(&spatial_text(&[])).unwrap();
         let p = &s.problem;
         assert_eq!((p.start[0], p.start[1], p.goal[0]), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
         assert_eq!((p.max_accel, p.guess_accel, p.steps, p.dt), ([1.0, 2.0, 3.0], [1.0; 3], 10, 0.1));
         assert_eq!(p.obstacles, [Aabb { min: [0.0, 0.0, 1.0], max: [1.0, 1.0, 2.0] }]);
-        assert_eq!((s.goal_tolerance, s.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
+        assert_eq!((p.goal_tolerance, p.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
         assert!(s.warnings.is_empty());
         let inside = spatial_of(&spatial_text(&[("position = [1, 2, 3]", "position = [0.5, 0.5, 1.5]")])).unwrap();
         assert!(
@@ -777,16 +767,12 @@ mod tests {
             "{:?}",
             inside.warnings
         );
-        let (line, key) = ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance");
-        let (table, entry) = line.split_once('\n').unwrap();
-        let text = if spatial_text(&[]).contains(table) {
-            spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
-        } else {
-            format!("{}{line}\n", spatial_text(&[]))
-        };
-        let (got, message) = refused(spatial_of(&text));
-        assert_eq!(got, key, "{entry}");
-        assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
+        // penalty.ensure_clearance is the 2D key, checked as in 2D.
+        let margin = format!("{}[penalty]\nensure_clearance = 0.1\n", spatial_text(&[]));
+        assert_eq!(spatial_of(&margin).unwrap().problem.ensure_clearance, Some(0.1));
+        let (got, message) = refused(spatial_of(&format!("{}[penalty]\nensure_clearance = -1\n", spatial_text(&[]))));
+        assert_eq!(got, "penalty.ensure_clearance");
+        assert!(message.contains("it must be a margin in metres >= 0"), "{message}");
 
         // What is supported in 3D passes with its default spelled out, and the global strategy.
         let spelled = format!(
@@ -802,7 +788,7 @@ mod tests {
         let sampled = spatial_of(&sampled).unwrap().problem;
         assert_eq!((sampled.samples_per_step, sampled.formulation), (4, Formulation::SingleShooting));
         let global = spatial_text(&[("[initial_guess]\n", "[initial_guess]\nstrategy = \"global\"\nroutes = 3\n")]);
-        assert_eq!(spatial_of(&global).unwrap().strategy, Strategy::Global { routes: 3 });
+        assert_eq!(spatial_of(&global).unwrap().problem.strategy, Strategy::Global { routes: 3 });
         // The hard limits are 3D limits, a number meaning the same bound on all three axes.
         let limited = spatial_of(&spatial_text(&[(
             "max_accel = [1, 2, 3]",
@@ -831,7 +817,7 @@ mod tests {
         // The library's 2D entry points name start.position for a 3D config.
         let (key, message) = parsed(&spatial_text(&[]));
         assert_eq!(key, "start.position");
-        assert!(message.contains("3D problem") && message.contains("only a plain `plan --config` run"), "{message}");
+        assert!(message.contains("3D problem") && message.contains("use load_any"), "{message}");
         let as_start = "as start.position has 3 (its length sets the dimension of the problem)";
         for (from, to, key, message) in [
             ("velocity = [0, 0, 0.5]", "velocity = [0, 0]", "start.velocity", "has 2 numbers"),

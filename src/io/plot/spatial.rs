@@ -18,7 +18,7 @@ use super::{
 use crate::model::lattice_routes::grown_boxes;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index};
-use crate::strategy::spatial::SpatialRouteSearch;
+use crate::strategy::result::RouteSearch;
 
 /// Panel titles (also what the tests look for).
 pub const TITLE_TOP: &str = "top view (x–y)";
@@ -47,7 +47,7 @@ pub fn render_spatial_svg(
     problem: &Problem<3>,
     z: &[f64],
     banner: Option<&str>,
-    routes: Option<&SpatialRouteSearch>,
+    routes: Option<&RouteSearch<3>>,
 ) -> Result<String, PlotError> {
     if z.len() != problem.variables() {
         return Err(PlotError::LengthMismatch { trajectory: z.len(), problem: problem.variables() });
@@ -102,7 +102,7 @@ fn projection(
     z: &[f64],
     closest: Option<(f64, f64, [f64; 3])>,
     axes: [usize; 2],
-    routes: Option<&SpatialRouteSearch>,
+    routes: Option<&RouteSearch<3>>,
 ) -> View {
     let [a, b] = axes;
     let project = |p: [f64; 3]| (p[a], p[b]);

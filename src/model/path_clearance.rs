@@ -1,8 +1,11 @@
-//! The exact clearance of a path to the union of axis-aligned boxes in any dimension `D` (what
-//! 3D problems are measured with): the signed distance of a point to the union and the certified
-//! minimum along the exact path, both through the generic union ([`crate::model::union`]) with
-//! [`Aabb::min_along`](crate::model::aabb::Aabb::min_along) as the one-box minimum.
+//! The exact clearance of a problem's path to the union of its boxes in any dimension `D`, as one
+//! number with where it is reached: the signed distance of a point to the union and the certified
+//! minimum along the exact path (the smallest of `Trajectory::path_clearance_to`'s per-box
+//! minima, with the dimension's one-box minimum), both through the generic union
+//! ([`crate::model::union`]).
 
+use crate::model::aabb::Segment;
+use crate::model::dimension::{Dim, Geometry};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{control_index, state_index};
 use crate::model::union::{Piece, Union};
@@ -39,7 +42,10 @@ pub struct PathClearance<const D: usize> {
     pub exact: bool,
 }
 
-impl<const D: usize> Problem<D> {
+impl<const D: usize> Problem<D>
+where
+    Dim<D>: Geometry<D>,
+{
     /// The smallest signed distance to the union of the boxes ([`Self::knot_distance`]) over the
     /// exact continuous path and where it is reached (time, position): [`Self::path_clearance`]'s
     /// certified `distance` and the point of its `attained` value. None without boxes.
@@ -49,8 +55,8 @@ impl<const D: usize> Problem<D> {
 
     /// The closest approach of the exact continuous path to the union of the boxes (None
     /// without boxes or steps): [`Union::path_clearances`] over the steps as constant-
-    /// acceleration pieces with [`Aabb::min_along`](crate::model::aabb::Aabb::min_along) as the one-box minimum, the smallest over
-    /// the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
+    /// acceleration pieces with the dimension's one-box minimum ([`Geometry::box_minimum`]), the
+    /// smallest over the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
     pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
         self.path_clearance_in(&self.union(), z)
     }
@@ -75,7 +81,10 @@ impl<const D: usize> Problem<D> {
             .collect();
         let per = union.path_clearances(&pieces, |k, i| {
             let (p, v, a) = motion(k);
-            self.obstacles[i].min_along(p, v, a, self.dt)
+            <Dim<D> as Geometry<D>>::box_minimum(
+                &Segment { p0: p, v0: v, accel: a, duration: self.dt },
+                &self.obstacles[i],
+            )
         });
         let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
         let at = per.iter().reduce(|best, c| if c.attained < best.attained { c } else { best })?;
@@ -90,7 +99,9 @@ impl<const D: usize> Problem<D> {
             exact,
         })
     }
+}
 
+impl<const D: usize> Problem<D> {
     /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
     /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`).
     pub fn motion_at(&self, z: &[f64], k: usize, tau: f64) -> ([f64; D], [f64; D]) {
