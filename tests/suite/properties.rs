@@ -33,7 +33,7 @@
 //!    `config::parse` returns Ok or a typed error and never panics; the checks are the fuzz
 //!    target's (`fuzz/check.rs`), which also covers 3D configs.
 //! 3. Random valid 3D problems (`random_3d_problems_solve_cleanly`: 80 cases, N ≤ 30, 0–4 boxes,
-//!    either cost scale) through `strategy::spatial::plan_spatial`: named status; a converged plan
+//!    either cost scale) through `strategy::plan`: named status; a converged plan
 //!    starts at the start state, keeps |a_i| ≤ max_accel_i exactly, meets the dynamics to 1e-9,
 //!    costs the README's J (written out in the test) to 1e-9, and its exact path clearance is a
 //!    minimum the path reaches (no dense sample closer, the reported point on the path) and the
@@ -983,7 +983,7 @@ fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::probl
 }
 
 /// J of a 3D problem from the README's formula (3-vectors, the box penalty the product of six
-/// softplus factors, `weights.scale` as written there), independent of `model::spatial`.
+/// softplus factors, `weights.scale` as written there), independent of `model::path_clearance`.
 fn reference_spatial_cost(p: &plan::model::problem::Problem<3>, z: &[f64]) -> f64 {
     let n = p.steps;
     let pos = |k: usize| &z[9 * k..9 * k + 3];
@@ -1022,7 +1022,7 @@ fn box_distance(b: &plan::model::aabb::Aabb<3>, q: [f64; 3]) -> f64 {
     }
 }
 
-/// Random 3D problems solved through `strategy::spatial::plan_spatial`: the solve ends with a
+/// Random 3D problems solved through `strategy::plan`: the solve ends with a
 /// named status; a converged plan starts at the start state, keeps |a_i| ≤ max_accel_i,
 /// satisfies the exact zero-order-hold dynamics to 1e-9, is finite, costs what the README's J
 /// gives (1e-9 relative), and its exact path clearance is a minimum the path reaches: no sample
@@ -1030,23 +1030,20 @@ fn box_distance(b: &plan::model::aabb::Aabb<3>, q: [f64; 3]) -> f64 {
 /// the path at the reported time, at the reported distance.
 #[test]
 fn random_3d_problems_solve_cleanly() {
-    use plan::model::problem::Strategy as PlanStrategy;
-    use plan::strategy::spatial::plan_spatial;
     let mut runner = runner(80, 13, regressions!("solve_cleanly_3d"));
     let converged = RefCell::new(0usize);
     // How many converged cases had a control on its bound, and an exact clearance to check.
     let (at_bound, with_boxes) = (RefCell::new(0usize), RefCell::new(0usize));
     let result = runner.run(&spatial_problem(30), |p| {
-        let options = plan::solver::options::settings_options(&p.solver, false, &[], None);
-        let plan = plan_spatial(&p, PlanStrategy::BangBang, |_| true, &options, None, None)
-            .map_err(|e| TestCaseError::fail(format!("plan_spatial returned an error: {e}")))?;
-        let best = plan.best();
+        let plan = plan::strategy::plan(&p, &plan::strategy::SolveRequest::default())
+            .map_err(|e| TestCaseError::fail(format!("strategy::plan returned an error: {e}")))?;
+        let best = &plan.best().solution;
         prop_assert!(!matches!(best.outcome.status, SolveStatus::Unknown(_)), "{:?}", best.outcome.status);
         if !best.outcome.status.converged() {
             return Ok(());
         }
         *converged.borrow_mut() += 1;
-        let z = &best.z;
+        let z = &best.trajectory.z;
         prop_assert!(z.iter().all(|v| v.is_finite()), "a non-finite value");
         let start: Vec<f64> = p.start.as_flattened().to_vec();
         prop_assert_eq!(&z[..6], &start[..], "x_0 is not the start state");
@@ -1065,7 +1062,8 @@ fn random_3d_problems_solve_cleanly() {
             }
         }
         let reference = reference_spatial_cost(&p, z);
-        prop_assert!(close(best.cost, reference, 1e-9), "cost {} vs the README's J {reference}", best.cost);
+        let cost = plan.best().cost.total();
+        prop_assert!(close(cost, reference, 1e-9), "cost {cost} vs the README's J {reference}");
         if let Some((distance, time, point)) = p.exact_path_clearance(z) {
             *with_boxes.borrow_mut() += 1;
             let at = |t: f64| -> [f64; 3] {
@@ -1143,7 +1141,7 @@ fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::mode
     })
 }
 
-/// Random 3D problems with the hard limits through `plan_spatial`: every converged plan keeps
+/// Random 3D problems with the hard limits through `strategy::plan`: every converged plan keeps
 /// each limit on its exact path (velocity per axis and speed at the knots, where they peak on
 /// each interval, and at 50 samples per interval; the acceleration norm per control, constant
 /// on its interval, to rounding; the others 1e-6 relative, Ipopt's constraint tolerance), meets
@@ -1151,22 +1149,19 @@ fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::mode
 /// and each limit is active (within 1e-4 of its bound) in at least a tenth of the cases.
 #[test]
 fn random_3d_problems_with_limits_keep_them_on_the_exact_path() {
-    use plan::model::problem::Strategy as PlanStrategy;
-    use plan::strategy::spatial::plan_spatial;
     let cases = 80;
     let mut runner = runner(cases, 17, regressions!("limits_3d"));
     let active: RefCell<BTreeMap<&'static str, usize>> = RefCell::new(BTreeMap::new());
     let converged = RefCell::new(0usize);
     let result = runner.run(&limited_spatial_problem(24), |p| {
-        let options = plan::solver::options::settings_options(&p.solver, false, &[], None);
-        let plan = plan_spatial(&p, PlanStrategy::BangBang, |_| true, &options, None, None)
-            .map_err(|e| TestCaseError::fail(format!("plan_spatial returned an error: {e}")))?;
-        let best = plan.best();
+        let plan = plan::strategy::plan(&p, &plan::strategy::SolveRequest::default())
+            .map_err(|e| TestCaseError::fail(format!("strategy::plan returned an error: {e}")))?;
+        let best = &plan.best().solution;
         if !best.outcome.status.converged() {
             return Ok(());
         }
         *converged.borrow_mut() += 1;
-        let (z, dt, n) = (&best.z, p.dt, p.steps);
+        let (z, dt, n) = (&best.trajectory.z, p.dt, p.steps);
         let norm = |v: &[f64]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
         let tol = |bound: f64| bound * (1.0 + 1e-6);
         let mut peak = (0.0f64, [0.0f64; 3], 0.0f64);

@@ -291,7 +291,7 @@ fn multi_start_in_3d_tries_every_side_deterministically_and_keeps_the_cheapest_c
     // The pillar stands on z = 0 below the start (z = 1): no room under it.
     assert_eq!(
         guesses,
-        ["seed guess", "detour: obstacle 0 left", "detour: obstacle 0 right", "detour: obstacle 0 over"]
+        ["bang-bang (the seed guess)", "detour: obstacle 0 left", "detour: obstacle 0 right", "detour: obstacle 0 over"]
     );
     let chosen = s["chosen_start"].as_u64().unwrap() as usize;
     let cost = |i: usize| starts[i]["cost"].as_f64().unwrap();
