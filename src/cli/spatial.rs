@@ -13,9 +13,8 @@ use plan::io::compare;
 use plan::io::config::{self, LoadedSpatial};
 use plan::io::crazyflie::{Export, spatial_pieces};
 use plan::io::output::{self, OutputError};
-use plan::io::spatial::{
-    SPATIAL_CSV_HEADER, SpatialStartJson, SpatialSummary, spatial_dense_rows, spatial_rows, write_spatial_rows,
-};
+use plan::io::spatial::{SPATIAL_CSV_HEADER, spatial_dense_rows, spatial_rows, write_spatial_rows};
+use plan::io::summary::Summary;
 use plan::model::trajectory::state_index;
 use plan::strategy::spatial::plan_spatial;
 
@@ -34,6 +33,7 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
 /// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 3, 4, or
 /// the signal's code).
 pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError> {
+    let started = Instant::now();
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
             "{flag} is not supported for 3D problems yet ({}: start.position has 3 numbers); \
@@ -93,33 +93,8 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     let (z, outcome) = (best.z.clone(), best.outcome);
 
     let converged = outcome.status.converged();
-    let mut summary = SpatialSummary::new(
-        cli.config.clone(),
-        &problem,
-        (goal_tolerance, goal_velocity_tolerance),
-        &z,
-        outcome.status.name(),
-        converged,
-        outcome.iterations,
-        outcome.solve_seconds,
-    );
+    let mut summary = Summary::<3>::of_spatial(cli.config.clone(), &problem, &plan, warnings);
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
-    summary.starts = plan
-        .starts
-        .iter()
-        .map(|s| SpatialStartJson {
-            guess: s.guess.clone(),
-            status: s.outcome.status.name(),
-            converged: s.outcome.status.converged(),
-            iterations: s.outcome.iterations,
-            cost: s.cost,
-            path_clearance: s.clearance,
-            goal_reached: s.goal_reached,
-        })
-        .collect();
-    summary.chosen_start = plan.chosen;
-    (summary.route_search, summary.routes) = plan::io::spatial::spatial_routes_json(&plan);
-    summary.warnings = warnings.into_iter().chain(std::mem::take(&mut summary.warnings)).collect();
     let mut findings = summary.findings();
     // As in 2D: a configured hard limit beyond `max_accel` is a requirement of every run (exit 4
     // when the exact path exceeds it); `max_accel`, a bound Ipopt keeps, is a finding if broken.
@@ -199,6 +174,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let (Some(pending), Some(c), Some((reference, _))) = (pending.report, &summary.compare, &reference) {
         staged.push(pending.stage(|w| c.write_report(w, &rows, reference))?);
     }
+    summary.timing.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending.summary {
         let json = &summary;
         staged.push(pending.stage(move |w| output::write_json(w, json))?);

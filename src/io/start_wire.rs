@@ -126,12 +126,13 @@ impl Writer {
         self.terms(cost);
         self.usize(obstacle_clearance.len());
         for c in obstacle_clearance {
-            let ObstacleClearance { obstacle, distance, segment, time, position } = *c;
+            let ObstacleClearance { obstacle, distance, segment, time, position, exact } = *c;
             self.usize(obstacle);
             self.f64(distance);
             self.usize(segment);
             self.f64(time);
             position.iter().for_each(|&x| self.f64(x));
+            self.bool(exact);
         }
         self.opt_f64(*path_clearance);
         self.opt_f64(*knot_clearance);
@@ -275,6 +276,7 @@ impl Reader<'_> {
                     segment: self.usize()?,
                     time: self.f64()?,
                     position: [self.f64()?, self.f64()?],
+                    exact: self.bool()?,
                 })
             })
             .collect::<Result<Vec<_>, WireError>>()?;
@@ -360,6 +362,7 @@ mod tests {
                 segment: 9,
                 time: 2.25,
                 position: [1.5, -2.5],
+                exact: false,
             }],
             path_clearance: Some(-0.7),
             knot_clearance: None,

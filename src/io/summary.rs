@@ -1,5 +1,6 @@
-//! The run summary: the JSON object written by `--summary` (its schema is documented in
-//! docs/output.md and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
+//! The run summary of either dimension: the JSON object written by `--summary` (one schema for
+//! 2D and 3D runs, documented in docs/output.md and versioned by `SCHEMA_VERSION`; a per-axis
+//! field has D numbers) and the short human report on stderr.
 //!
 //! JSON rules, so that jq and other scripts cannot misread a result (`io::json`): every number
 //! field is a JSON number (±∞ written as ±1.7976931348623157e308, the largest double; NaN, a
@@ -14,20 +15,26 @@ use crate::human::fixed;
 use crate::io::compare::Comparison;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
-use crate::model::kinematics::{DIM, Point};
-use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports};
+use crate::model::cost::cost_terms;
+use crate::model::kinematics::DIM;
+use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports, limit_reports_of};
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
-use crate::model::trajectory::ObstacleClearance;
+use crate::model::trajectory::{ObstacleClearance, Stages, control_index, state_index};
+use crate::model::union::Piece;
 use crate::solver::ipopt::IPOPT_VERSION;
 use crate::strategy::result::{Inflation, Plan, RefinementStop, Round};
+use crate::strategy::spatial::SpatialPlan;
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
 /// `compare` with one tolerance and a `worst` cell); 2 wrote ±∞ and NaN as the strings `"inf"`,
 /// `"-inf"`, `"nan"` and `compare.max_difference` as 0 on a grid mismatch; 3 writes them as
-/// numbers (±`f64::MAX`) and `null`, and leaves `max_difference` out when no cell was compared.
-pub const SCHEMA_VERSION: u32 = 3;
+/// numbers (±`f64::MAX`) and `null`, and leaves `max_difference` out when no cell was compared;
+/// 4 is one schema for both dimensions: `dimension`, `path_clearance_exact`,
+/// `path_clearance_time` and `path_clearance_position` added to the 2D summary, and the 3D
+/// summary (which said 1) given every field of the 2D one.
+pub const SCHEMA_VERSION: u32 = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostTermsJson {
@@ -49,7 +56,7 @@ impl From<CostTerms> for CostTermsJson {
 
 /// The closest approach of the exact path to one obstacle, as the summary lists it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ObstacleJson {
+pub struct ObstacleJson<const D: usize = DIM> {
     pub obstacle: usize,
     /// Minimum signed distance over the whole path, m (negative: inside, by that depth).
     #[serde(serialize_with = "number")]
@@ -58,10 +65,10 @@ pub struct ObstacleJson {
     #[serde(serialize_with = "number")]
     pub time: f64,
     #[serde(serialize_with = "numbers")]
-    pub position: Point,
+    pub position: [f64; D],
 }
 
-impl From<&ObstacleClearance> for ObstacleJson {
+impl From<&ObstacleClearance> for ObstacleJson<2> {
     fn from(c: &ObstacleClearance) -> Self {
         ObstacleJson {
             obstacle: c.obstacle,
@@ -396,10 +403,14 @@ pub(crate) fn starts_text(starts: usize, converged: usize, chosen: usize, guess:
     }
 }
 
-/// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
+/// Everything a sweep script or CI check needs about one run, in 2D (`D` = 2) or 3D: one
+/// schema, the same fields in both, a per-axis field with `D` numbers. Field order is the JSON
+/// order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct Summary<const D: usize = DIM> {
     pub schema_version: u32,
+    /// D: 2 for a plan in the plane, 3 in space.
+    pub dimension: usize,
     #[serde(serialize_with = "lossy_path")]
     pub config: std::path::PathBuf,
     /// The `--set` overrides as given (`KEY=VALUE`).
@@ -435,14 +446,22 @@ pub struct Summary {
     /// 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
-    /// Smallest signed distance of the exact continuous path to an obstacle (m);
-    /// 1.7976931348623157e308 (∞) without obstacles.
+    /// Smallest signed distance of the exact continuous path to the union of the obstacles (m),
+    /// a certified lower bound whose sign is exact; 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
+    /// Whether `path_clearance` is the minimum itself (to `model::union::tolerance`), not only a
+    /// lower bound on it (true without obstacles).
+    pub path_clearance_exact: bool,
+    /// When and where the path comes closest to the obstacles (absent without obstacles).
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub path_clearance_time: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+    pub path_clearance_position: Option<[f64; D]>,
     /// Per obstacle: the closest approach of the exact path and where it happens.
-    pub obstacle_clearance: Vec<ObstacleJson>,
+    pub obstacle_clearance: Vec<ObstacleJson<D>>,
     /// Each configured limit and the largest value the exact path reaches against it.
-    pub limits: LimitReports,
+    pub limits: LimitReports<D>,
     /// Every requirement the run was asked to meet, by name.
     pub requirements: Requirements,
     /// With `penalty.ensure_clearance`: whether the margin was reached (absent without it; the
@@ -474,7 +493,71 @@ pub struct Summary {
     pub timing: Timing,
 }
 
-impl Summary {
+/// The summary's name of a strategy.
+fn strategy_name(strategy: Strategy) -> &'static str {
+    match strategy {
+        Strategy::BangBang => "bang-bang",
+        Strategy::MultiStart => "multi-start",
+        Strategy::Global { .. } => "global",
+    }
+}
+
+/// What every summary holds whatever produced it: the problem's own fields, the rest empty
+/// (filled by the constructors and the caller).
+fn skeleton<const D: usize>(config: std::path::PathBuf, problem: &Problem<D>, warnings: Vec<String>) -> Summary<D> {
+    Summary {
+        schema_version: SCHEMA_VERSION,
+        dimension: D,
+        config,
+        set: Vec::new(),
+        problem_hash: String::new(),
+        exit_code: 0,
+        status: "",
+        converged: false,
+        ipopt_return_code: 0,
+        iterations: 0,
+        cost: 0.0,
+        cost_terms: CostTerms::default().into(),
+        terminal_position_error: 0.0,
+        terminal_velocity_error: 0.0,
+        goal_reached: false,
+        goal_tolerance: problem.goal_tolerance,
+        goal_velocity_tolerance: problem.goal_velocity_tolerance,
+        collision_free: true,
+        knot_clearance: f64::INFINITY,
+        path_clearance: f64::INFINITY,
+        path_clearance_exact: true,
+        path_clearance_time: None,
+        path_clearance_position: None,
+        obstacle_clearance: Vec::new(),
+        limits: LimitReports::default(),
+        requirements: Requirements::default(),
+        clearance_reached: None,
+        rounds: Vec::new(),
+        strategy: strategy_name(problem.strategy),
+        chosen_start: 0,
+        starts: Vec::new(),
+        route_search: None,
+        routes: None,
+        steps: problem.steps,
+        dt: problem.dt,
+        trajectory_written: false,
+        compare: None,
+        warnings,
+        plan_version: env!("CARGO_PKG_VERSION"),
+        ipopt_version: IPOPT_VERSION,
+        timing: Timing { solve_seconds: 0.0, total_seconds: 0.0, starts: Vec::new(), jobs: 1 },
+    }
+}
+
+/// The warning a path clearance that is only a bound gets (the summary's `path_clearance_exact`
+/// says so too).
+fn bound_warning(distance: f64, attained: Option<f64>) -> String {
+    let at = attained.map_or(String::new(), |a| format!(" (a point of the path is at {a} m)"));
+    format!("path_clearance {distance} m is a certified lower bound, not the exact minimum{at}")
+}
+
+impl Summary<2> {
     /// The summary of a solved run; `set`, `problem_hash`, `exit_code`, `requirements`, `compare`, `trajectory_written`
     /// and `timing.total_seconds` are filled in by the caller once they are decided.
     pub fn new(config: std::path::PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
@@ -544,12 +627,13 @@ impl Summary {
                 .collect(),
             jobs: 1,
         };
+        let closest = ObstacleClearance::closest(&best.obstacle_clearance);
+        let path_clearance_exact = best.obstacle_clearance.iter().all(|c| c.exact);
+        let mut warnings = warnings;
+        if closest.is_some() && !path_clearance_exact {
+            warnings.push(bound_warning(path_clearance, None));
+        }
         Summary {
-            schema_version: SCHEMA_VERSION,
-            config,
-            set: Vec::new(),
-            problem_hash: String::new(),
-            exit_code: 0,
             status: plan.status().name(),
             converged: plan.status().converged(),
             ipopt_return_code: plan.status().ipopt_code(),
@@ -559,44 +643,236 @@ impl Summary {
             terminal_position_error,
             terminal_velocity_error,
             goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
-            goal_tolerance: problem.goal_tolerance,
-            goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
+            path_clearance_exact,
+            path_clearance_time: closest.map(|c| c.time),
+            path_clearance_position: closest.map(|c| c.position),
             obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
             limits: LimitReports(limit_reports(problem.max_accel, &problem.limits, t)),
-            requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),
-            strategy: match problem.strategy {
-                Strategy::BangBang => "bang-bang",
-                Strategy::MultiStart => "multi-start",
-                Strategy::Global { .. } => "global",
-            },
             chosen_start: plan.chosen,
             starts,
             route_search,
             routes,
-            steps: problem.steps,
-            dt: problem.dt,
-            trajectory_written: false,
-            compare: None,
-            warnings,
-            plan_version: env!("CARGO_PKG_VERSION"),
-            ipopt_version: IPOPT_VERSION,
             timing,
+            ..skeleton(config, problem, warnings)
         }
     }
+}
 
+/// The exact path of `z` against every box of `problem`: per box, its closest approach (the
+/// distance to it outside, minus the union's depth inside, as `model::union` measures it), and
+/// their smallest, which is the signed distance to the union (None without boxes or steps).
+fn box_clearances<const D: usize>(problem: &Problem<D>, z: &[f64]) -> (Vec<ObstacleJson<D>>, Option<(f64, f64, bool)>) {
+    if problem.obstacles.is_empty() || problem.steps == 0 {
+        return (Vec::new(), None);
+    }
+    let motion = |k: usize| {
+        let (x, u) = (state_index::<D>(k), control_index::<D>(k));
+        let axes = |at: usize| -> [f64; D] { std::array::from_fn(|i| z[at + i]) };
+        (axes(x), axes(x + D), axes(u))
+    };
+    let pieces: Vec<Piece<D>> = (0..problem.steps)
+        .map(|k| {
+            let (p, v, a) = motion(k);
+            Piece::constant_acceleration(p, v, a, problem.dt)
+        })
+        .collect();
+    let per = problem.union().path_clearances(&pieces, |k, i| {
+        let (p, v, a) = motion(k);
+        problem.obstacles[i].min_along(p, v, a, problem.dt)
+    });
+    let list: Vec<ObstacleJson<D>> = per
+        .iter()
+        .enumerate()
+        .map(|(i, c)| ObstacleJson {
+            obstacle: i,
+            distance: c.distance,
+            segment: c.piece,
+            time: c.piece as f64 * problem.dt + c.tau,
+            position: problem.motion_at(z, c.piece, c.tau).0,
+        })
+        .collect();
+    let attained = per.iter().map(|c| c.attained).fold(f64::INFINITY, f64::min);
+    let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
+    (list, Some((distance, attained, per.iter().all(|c| c.exact))))
+}
+
+impl Summary<3> {
+    /// The summary of a 3D plan: the fields of a 2D run's summary (`Summary::new`) measured on
+    /// the chosen start's trajectory (its states rolled out from the start), one round per start
+    /// (3D has no `ensure_clearance` refinement). Filled in by the caller as in 2D.
+    pub fn of_spatial(
+        config: std::path::PathBuf,
+        problem: &Problem<3>,
+        plan: &SpatialPlan,
+        warnings: Vec<String>,
+    ) -> Summary<3> {
+        let best = plan.best();
+        let z = &best.z;
+        let stages = Stages::<3>::new(problem.steps, z);
+        let terms = cost_terms(problem, stages);
+        let last = stages.state(problem.steps);
+        let error = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+        let terminal_position_error = error(last[0], problem.goal[0]);
+        let terminal_velocity_error = error(last[1], problem.goal[1]);
+        let union = problem.union();
+        let knot_clearance = if problem.obstacles.is_empty() {
+            f64::INFINITY
+        } else {
+            (0..=problem.steps).map(|k| union.signed_distance(stages.position(k))).fold(f64::INFINITY, f64::min)
+        };
+        let (obstacle_clearance, union_clearance) = box_clearances(problem, z);
+        let closest = obstacle_clearance.iter().copied().reduce(|b, c| if c.distance < b.distance { c } else { b });
+        let path_clearance = union_clearance.map_or(f64::INFINITY, |c| c.0);
+        let path_clearance_exact = union_clearance.is_none_or(|c| c.2);
+        let mut warnings = warnings;
+        if let Some((distance, attained, false)) = union_clearance {
+            warnings.push(bound_warning(distance, Some(attained)));
+        }
+        let limits = LimitReports(limit_reports_of(
+            problem.max_accel,
+            &problem.limits,
+            problem.steps,
+            problem.dt,
+            |k| stages.velocity(k),
+            |k| stages.control(k),
+        ));
+        let round = |s: &crate::strategy::spatial::SpatialStart| RoundJson {
+            round: 0,
+            samples_per_step: problem.samples_per_step,
+            inflation: 0.0,
+            inflated: Vec::new(),
+            status: s.outcome.status.name(),
+            iterations: s.outcome.iterations,
+            objective: s.cost,
+            path_clearance: s.clearance,
+        };
+        let starts = plan
+            .starts
+            .iter()
+            .map(|s| StartJson {
+                guess: s.guess.clone(),
+                status: s.outcome.status.name(),
+                converged: s.outcome.status.converged(),
+                iterations: s.outcome.iterations,
+                cost: s.cost,
+                path_clearance: s.clearance,
+                clearance_reached: None,
+                goal_reached: s.goal_reached,
+                refinement_stop: RefinementStop::NotRequested,
+                rounds: vec![round(s)],
+            })
+            .collect();
+        let (route_search, routes) = match &plan.routes {
+            None => (None, None),
+            Some(search) => {
+                let geometry = search.routes.iter().map(|r| RouteGeometry {
+                    length: r.length,
+                    waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
+                    sides: r.sides.clone(),
+                });
+                let outcome = |index: usize| {
+                    plan.starts.get(index).map(|s| RouteOutcome {
+                        status: s.outcome.status.name(),
+                        converged: s.outcome.status.converged(),
+                        cost: s.cost,
+                        path_clearance: s.clearance,
+                        goal_reached: s.goal_reached,
+                    })
+                };
+                let (json, list) = routes_json(
+                    search.margin,
+                    "default",
+                    search.cut_short,
+                    search.first_start,
+                    plan.chosen,
+                    geometry,
+                    outcome,
+                );
+                (Some(json), Some(list))
+            }
+        };
+        let timing = Timing {
+            solve_seconds: plan.starts.iter().map(|s| s.outcome.solve_seconds).sum(),
+            total_seconds: 0.0,
+            starts: plan
+                .starts
+                .iter()
+                .map(|s| StartTiming { solve_seconds: s.outcome.solve_seconds, rounds: vec![s.outcome.solve_seconds] })
+                .collect(),
+            jobs: 1,
+        };
+        Summary {
+            status: best.outcome.status.name(),
+            converged: best.outcome.status.converged(),
+            ipopt_return_code: best.outcome.status.ipopt_code(),
+            iterations: best.outcome.iterations,
+            cost: terms.total(),
+            cost_terms: terms.into(),
+            terminal_position_error,
+            terminal_velocity_error,
+            goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
+            collision_free: path_clearance >= 0.0,
+            knot_clearance,
+            path_clearance,
+            path_clearance_exact,
+            path_clearance_time: closest.map(|c| c.time),
+            path_clearance_position: closest.map(|c| c.position),
+            obstacle_clearance,
+            limits,
+            rounds: vec![round(best)],
+            chosen_start: plan.chosen,
+            starts,
+            route_search,
+            routes,
+            timing,
+            ..skeleton(config, problem, warnings)
+        }
+    }
+}
+
+impl<const D: usize> Summary<D> {
     /// The obstacles the exact path enters (distance < 0), deepest first.
-    pub fn penetrations(&self) -> Vec<&ObstacleJson> {
-        let mut inside: Vec<&ObstacleJson> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
+    pub fn penetrations(&self) -> Vec<&ObstacleJson<D>> {
+        let mut inside: Vec<&ObstacleJson<D>> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
         inside.sort_by(|a, b| a.distance.total_cmp(&b.distance).then(a.obstacle.cmp(&b.obstacle)));
         inside
     }
 
-    /// The two-line human report for stderr.
+    /// The findings a converged result must not keep silent: a collision (with the obstacle it
+    /// enters deepest, its segment and where), a missed goal.
+    pub fn findings(&self) -> Vec<String> {
+        let mut findings = Vec::new();
+        if self.path_clearance < 0.0 {
+            let deepest = self
+                .penetrations()
+                .first()
+                .map_or(String::new(), |c| format!(" (obstacle {}, segment {})", c.obstacle, c.segment));
+            findings.push(format!(
+                "the exact path enters an obstacle: {} m at t = {} s, {:?}{deepest} (knots: {} m)",
+                fixed(self.path_clearance, 6),
+                fixed(self.path_clearance_time.unwrap_or(0.0), 4),
+                self.path_clearance_position.map_or(Vec::new(), |p| p.to_vec()),
+                fixed(self.knot_clearance, 6)
+            ));
+        }
+        if !self.goal_reached {
+            findings.push(format!(
+                "the goal is missed: terminal error {} m (goal.tolerance {} m), {} m/s (goal.velocity_tolerance {} m/s)",
+                fixed(self.terminal_position_error, 6),
+                fixed(self.goal_tolerance, 6),
+                fixed(self.terminal_velocity_error, 6),
+                fixed(self.goal_velocity_tolerance, 6)
+            ));
+        }
+        findings
+    }
+
+    /// The two-line human report for stderr (a 3D run's begins `plan: 3D, `).
     pub fn human(&self) -> String {
         let c = &self.cost_terms;
         let clearance = clearance_text(
@@ -610,8 +886,9 @@ impl Summary {
         let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         let routes = routes_text(self.route_search.as_ref(), self.routes.as_deref());
+        let dimension = if D == 2 { String::new() } else { format!("{D}D, ") };
         format!(
-            "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
+            "plan: {dimension}{} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
              plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms{routes}",
             self.status,
             self.iterations,

@@ -132,6 +132,9 @@ pub struct ObstacleClearance {
     pub time: f64,
     /// Where it occurs.
     pub position: Point,
+    /// `distance` is the minimum (to the union's tolerance), not only a certified lower bound on
+    /// it (`model::union::Clearance::exact`).
+    pub exact: bool,
 }
 
 impl ObstacleClearance {
@@ -178,7 +181,14 @@ impl Trajectory {
             .map(|(o, c)| {
                 let position = segments.get(c.piece).map_or([0.0; DIM], |s| s.position(c.tau));
                 let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
-                ObstacleClearance { obstacle: o, distance: c.distance, segment: c.piece, time, position }
+                ObstacleClearance {
+                    obstacle: o,
+                    distance: c.distance,
+                    segment: c.piece,
+                    time,
+                    position,
+                    exact: c.exact,
+                }
             })
             .collect()
     }
@@ -283,6 +293,7 @@ mod tests {
             segment: obstacle,
             time: 0.0,
             position: [0.0; DIM],
+            exact: true,
         };
         assert_eq!(ObstacleClearance::closest(&[]), None);
         assert_eq!(ObstacleClearance::closest(&[c(0, 2.0), c(1, -1.0), c(2, 0.5)]).unwrap().obstacle, 1);
