@@ -4,10 +4,10 @@
 //! minima, with the dimension's one-box minimum), both through the generic union
 //! ([`crate::model::union`]).
 
-use crate::model::aabb::Segment;
+use crate::model::aabb::{Aabb, Segment};
 use crate::model::dimension::{Dim, Geometry};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{control_index, state_index};
+use crate::model::trajectory::{ObstacleClearance, Trajectory, control_index, state_index};
 use crate::model::union::{Piece, Union};
 
 impl<const D: usize> Problem<D> {
@@ -109,6 +109,50 @@ impl<const D: usize> Problem<D> {
         let p = std::array::from_fn(|i| z[x + i] + tau * (z[x + D + i] + 0.5 * z[u + i] * tau));
         let v = std::array::from_fn(|i| z[x + D + i] + z[u + i] * tau);
         (p, v)
+    }
+}
+
+impl Trajectory {
+    /// For every obstacle i, the exact minimum over all intervals of the continuous path
+    /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² (not only at the knots) of its clearance c_i: the
+    /// distance to obstacle i outside it, minus the depth below the boundary of the union of
+    /// all obstacles inside it (`Union::obstacle_distance`). The smallest of these is the
+    /// exact signed distance of the path to the union.
+    pub fn path_clearance<const D: usize>(&self, obstacles: &[Aabb<D>]) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        self.path_clearance_to(&Union::new(obstacles))
+    }
+
+    /// [`Trajectory::path_clearance`] for a prepared obstacle set: `model::union`'s path
+    /// clearances with the dimension's one-box minimum ([`Geometry::box_minimum`]).
+    pub fn path_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        let segments: Vec<Segment<D>> = (0..self.steps).map(|k| self.segment::<D>(k)).collect();
+        let pieces: Vec<Piece<D>> =
+            segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
+        let per = obstacles.path_clearances(&pieces, |k, i| {
+            let (min, max) = obstacles.bounds(i);
+            <Dim<D> as Geometry<D>>::box_minimum(&segments[k], &Aabb { min, max })
+        });
+        per.iter()
+            .enumerate()
+            .map(|(o, c)| {
+                let position = segments.get(c.piece).map_or([0.0; D], |s| s.position(c.tau));
+                let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
+                ObstacleClearance {
+                    obstacle: o,
+                    distance: c.distance,
+                    segment: c.piece,
+                    time,
+                    position,
+                    exact: c.exact,
+                }
+            })
+            .collect()
     }
 }
 

@@ -534,9 +534,9 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
             Start("[[obstacles]]"),
             &["obstacles.0", "in all three coordinates"],
         ),
-        // A key 3D planning does not support yet is refused by name before solving.
+        // penalty.ensure_clearance is checked in 3D as in 2D: a bad margin refused by name.
         BadCase::edit(
-            "ensure_clearance_in_3d_not_supported_yet",
+            "negative_ensure_clearance_in_3d",
             &[
                 (
                     "position = [0.0, 0.0]\nvelocity = [0.0, 0.0]",
@@ -548,10 +548,10 @@ fn bad_config_files_exit_2_with_file_key_and_location() {
                 ),
                 ("min = [3.5, 2.5]\nmax = [6.2, 5.5]", "min = [3.5, 2.5, 0.0]\nmax = [6.2, 5.5, 3.0]"),
                 ("accel = [1.5, 1.5]", "accel = [1.5, 1.5, 0.5]"),
-                ("alpha = 10.0", "alpha = 10.0\nensure_clearance = 0.2"),
+                ("alpha = 10.0", "alpha = 10.0\nensure_clearance = -0.2"),
             ],
             After("ensure_clearance = "),
-            &["penalty.ensure_clearance", "is not supported for 3D problems yet"],
+            &["penalty.ensure_clearance", "it must be a margin in metres >= 0"],
         ),
         // The limits are 3D limits: a start beyond one is refused as in 2D, with |v| in 3D.
         BadCase::edit(
