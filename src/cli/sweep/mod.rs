@@ -328,15 +328,15 @@ fn check(
                 );
             }
         }
-        match base.with_plane(&spec.overrides(p)) {
+        match base.with(&spec.overrides(p)) {
             Ok(loaded) => {
-                hashes.push(plan::io::config::problem_hash(&loaded));
+                hashes.push(loaded.problem_hash());
                 // A single run would exit 2 for an option Ipopt rejects.
-                let options = format!("{:?}", loaded.problem.solver);
+                let options = format!("{:?}", loaded.solver());
                 let verdict = match option_verdicts.iter().find(|(o, _)| *o == options) {
                     Some((_, verdict)) => verdict.clone(),
                     None => {
-                        let verdict = plan::solver::probe_options(&loaded.problem).err().map(|e| e.to_string());
+                        let verdict = plan::solver::probe_settings(loaded.solver()).err().map(|e| e.to_string());
                         option_verdicts.push((options, verdict.clone()));
                         verdict
                     }

@@ -17,14 +17,17 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use plan::io::config::Base;
+use plan::io::config::{Base, Loaded, Validated};
 use plan::io::output;
 use plan::io::summary::Summary;
 use plan::io::sweep::record::{ColdCheck, FileCheck, PointResult, Start, status, trajectory_name};
 use plan::io::sweep::spec::{Spec, cell};
+use plan::model::dimension::Dim;
+use plan::model::trajectory::Stages;
 use plan::strategy::SolveRequest;
 
 use crate::cli::error::AppError;
+use crate::cli::outputs::Outputs;
 use crate::cli::requirements::Asks;
 use crate::cli::signals::Signals;
 use crate::cli::sweep::{SweepCli, WarmStart, cold_checked};
@@ -45,9 +48,28 @@ struct Context<'a> {
 struct Solved {
     result: PointResult,
     solution: Option<Vec<f64>>,
-    /// The knots' positions when it converged (what a cold check compares).
-    positions: Option<Vec<[f64; 2]>>,
+    /// The dimension of its plan and its steps (how `solution` is laid out).
+    dimension: usize,
+    steps: usize,
     csv: Option<Vec<u8>>,
+}
+
+impl Solved {
+    /// The knots' positions of a converged solve (what a cold check compares).
+    fn positions<const D: usize>(&self) -> Option<Vec<[f64; D]>> {
+        let z = self.solution.as_deref()?;
+        let stages = Stages::<D>::new(self.steps, z);
+        Some((0..=self.steps).map(|k| stages.position(k)).collect())
+    }
+
+    /// The cold check of this warm solve against `cold`, the cold solve of the same point.
+    fn cold_check(&self, cold: &Solved) -> ColdCheck {
+        fn of<const D: usize>(warm: &Solved, cold: &Solved) -> ColdCheck {
+            let (w, c) = (warm.positions::<D>(), cold.positions::<D>());
+            ColdCheck::compare((warm.result.cost, w.as_deref()), (cold.result.cost, c.as_deref()))
+        }
+        if self.dimension == 3 { of::<3>(self, cold) } else { of::<2>(self, cold) }
+    }
 }
 
 pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
@@ -104,10 +126,7 @@ pub(super) fn run(cli: &SweepCli, worker: &str) -> Result<ExitCode, AppError> {
             if matches!(solved.result.start, Start::Warm { .. }) && cold_checked(p, context.check_every) {
                 // A separate cold solve of the same point: only the check's fields come of it.
                 let cold = solve(&context, p, None, false)?;
-                solved.result.cold_check = Some(ColdCheck::compare(
-                    (solved.result.cost, solved.positions.as_deref()),
-                    (cold.result.cost, cold.positions.as_deref()),
-                ));
+                solved.result.cold_check = Some(solved.cold_check(&cold));
             }
             if let Some(code) = signals.received() {
                 // The point was cut short: it is not reported, so a resumed sweep solves it.
@@ -175,10 +194,27 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     if std::env::var("PLAN_SWEEP_ABORT_AT").ok().and_then(|v| v.parse::<usize>().ok()) == Some(p) {
         std::process::abort();
     }
+    let overrides = context.spec.overrides(p);
+    match context.base.with(&overrides)? {
+        Validated::Plane(loaded) => solve_loaded(context, p, loaded, guess, write),
+        Validated::Space(loaded) => solve_loaded(context, p, loaded, guess, write),
+    }
+}
+
+/// [`solve`] of the point's validated problem of `D` dimensions.
+fn solve_loaded<const D: usize>(
+    context: &Context<'_>,
+    p: usize,
+    loaded: Loaded<D>,
+    guess: Option<(usize, Vec<f64>)>,
+    write: bool,
+) -> Result<Solved, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     let spec = &context.spec;
     let values: Vec<String> = spec.values(p).iter().map(cell).collect();
     let overrides = spec.overrides(p);
-    let loaded = context.base.with_plane(&overrides)?;
     let problem_hash = plan::io::config::problem_hash(&loaded);
     let mut problem = loaded.problem;
     problem.solver.print_level = 0;
@@ -189,13 +225,15 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     if let Some((_, z)) = guess {
         problem.initial_trajectory = Some(z);
     }
+    let steps = problem.steps;
     let deadline = context.max_seconds.map(|t| Instant::now() + Duration::from_secs_f64(t));
     let request = SolveRequest { verbose: false, stop: Some(context.signals.flag()), extra_options: &[], deadline };
     let plan = match plan::strategy::plan(&problem, &request) {
         Ok(plan) => plan,
         Err(e) => {
             let result = PointResult::failed(p, values, status::ERROR, e.to_string(), problem_hash);
-            return Ok(Solved { result: PointResult { start, ..result }, solution: None, positions: None, csv: None });
+            let result = PointResult { start, ..result };
+            return Ok(Solved { result, solution: None, dimension: D, steps, csv: None });
         }
     };
     let converged = crate::cli::run::converged(&plan);
@@ -205,19 +243,16 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     crate::cli::run::judge(&mut summary, &problem, Asks::default(), converged);
     let trajectory = &plan.best().solution.trajectory;
     let csv = if converged && write && context.trajectories.is_some() {
+        // What `plan --out` writes for this point.
+        let rows = <Dim<D> as Outputs<D>>::rows(&problem, trajectory, None)?;
         let mut bytes = Vec::new();
-        output::write_rows_csv(&mut bytes, &output::csv_rows(trajectory))
-            .map_err(|e| AppError::Sweep(e.to_string()))?;
+        <Dim<D> as Outputs<D>>::write_rows(&mut bytes, &rows).map_err(|e| AppError::Sweep(e.to_string()))?;
         Some(bytes)
     } else {
         None
     };
     let result = PointResult::from_summary(p, values, &summary, start);
-    let positions = converged.then(|| {
-        let stages = trajectory.stages();
-        (0..=trajectory.steps).map(|k| stages.position(k)).collect()
-    });
-    Ok(Solved { result, solution: converged.then(|| trajectory.z.clone()), positions, csv })
+    Ok(Solved { result, solution: converged.then(|| trajectory.z.clone()), dimension: D, steps, csv })
 }
 
 /// Writes a trajectory file whole or not at all (a temporary file renamed over it). Not synced

@@ -75,6 +75,14 @@ impl Validated {
         }
     }
 
+    /// The problem's solver settings, whatever its dimension.
+    pub fn solver(&self) -> &crate::model::problem::SolverSettings {
+        match self {
+            Validated::Plane(l) => &l.problem.solver,
+            Validated::Space(l) => &l.problem.solver,
+        }
+    }
+
     /// `problem_hash` of the problem, whatever its dimension.
     pub fn problem_hash(&self) -> String {
         match self {
@@ -241,12 +249,6 @@ impl Base {
     pub fn with(&self, overrides: &[Override]) -> Result<Validated, ConfigError> {
         let base = self.path.parent().unwrap_or(Path::new(""));
         finish(&Locator { path: &self.path, base, text: &self.text, overrides }, self.table.clone())
-    }
-
-    /// [`Base::with`] for a caller that plans 2D problems only: a 3D config is an error naming
-    /// `start.position`.
-    pub fn with_plane(&self, overrides: &[Override]) -> Result<Loaded, ConfigError> {
-        self.with(overrides)?.planar(&self.path, &self.text, overrides)
     }
 }
 

@@ -141,7 +141,12 @@ impl ColdCheck {
 
 impl PointResult {
     /// The result of a solved point, from the summary a single run of it would write.
-    pub fn from_summary(point: usize, values: Vec<String>, summary: &Summary, start: Start) -> PointResult {
+    pub fn from_summary<const D: usize>(
+        point: usize,
+        values: Vec<String>,
+        summary: &Summary<D>,
+        start: Start,
+    ) -> PointResult {
         let t = &summary.cost_terms;
         PointResult {
             point,
