@@ -85,16 +85,13 @@ pub(crate) fn destinations(cli: &Cli, from_csv: Option<&std::path::Path>) -> Res
     })
 }
 
-/// `--compare`'s reference, read with the columns of `header` (the run's trajectory CSV header),
-/// and `--tol` for those columns. A reference on another grid is a mismatch found after solving
-/// (exit 3), not bad input.
-pub(crate) fn reference<const C: usize>(
-    cli: &Cli,
-    header: &'static [&'static str; C],
-) -> Result<Option<(Reference<C>, compare::Tolerances)>, AppError> {
+/// `--compare`'s reference, read with the columns of the run's trajectory CSV header (of
+/// dimension `D`), and `--tol` for those columns. A reference on another grid is a mismatch found
+/// after solving (exit 3), not bad input.
+pub(crate) fn reference<const D: usize>(cli: &Cli) -> Result<Option<(Reference<D>, compare::Tolerances)>, AppError> {
     let Some(path) = &cli.compare else { return Ok(None) };
-    let absolute = cli.tol.of_columns(&header[2..]).map_err(AppError::Usage)?;
-    let reference = compare::read_reference_of(path, header)?;
+    let absolute = cli.tol.of_columns(&plan::io::output::csv_header::<D>()[2..]).map_err(AppError::Usage)?;
+    let reference = compare::read_reference_of::<D>(path)?;
     Ok(Some((reference, compare::Tolerances { absolute, relative: cli.rtol })))
 }
 

@@ -109,7 +109,7 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let reference = reference(cli, &plan::io::output::CSV_HEADER)?;
+    let reference = reference::<2>(cli)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
     Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
 }

@@ -13,7 +13,7 @@ use plan::io::compare;
 use plan::io::config::{self, LoadedSpatial};
 use plan::io::crazyflie::{Export, spatial_pieces};
 use plan::io::output::{self, OutputError};
-use plan::io::spatial::{SPATIAL_CSV_HEADER, spatial_dense_rows, spatial_rows, write_spatial_rows};
+use plan::io::spatial::{spatial_dense_rows, spatial_rows, write_spatial_rows};
 use plan::io::summary::Summary;
 use plan::model::trajectory::state_index;
 use plan::strategy::spatial::plan_spatial;
@@ -59,7 +59,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let reference = phases::reference(cli, &SPATIAL_CSV_HEADER)?;
+    let reference = phases::reference::<3>(cli)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
     if cli.check {
         phases::check_outputs(&to)?;

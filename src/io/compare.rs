@@ -1,8 +1,9 @@
 //! Trajectory CSV files read back: the one reader shared by `--compare` and the warm start
 //! (`--init`, `initial_guess.from_csv`), and `--compare` itself: per-column and relative
 //! tolerances, the cell-by-cell comparison, its summary and its `--compare-report` CSV. Both
-//! work on rows of either dimension: `C` columns named by a header `k,t`, the state (positions,
-//! velocities), the control (the last (C − 2)/3 columns, empty on the final row).
+//! work on rows of either dimension `D` (`output::Row<D>`): the columns of its header
+//! (`output::csv_header`): `k,t`, the state (positions, velocities), the control (the last D
+//! columns, empty on the final row).
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -11,7 +12,9 @@ use serde::Serialize;
 use serde::ser::SerializeMap;
 
 use crate::human::exact;
-use crate::io::output::{CSV_COLUMNS, CSV_HEADER, format_float};
+use crate::io::output::{Row, csv_header, format_float};
+use crate::model::kinematics::DIM;
+use crate::model::trajectory::{control_index, state_index, variable_count};
 
 /// Largest trajectory CSV read (N = 100 000 at ~170 bytes a row is 17 MB).
 pub(crate) const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
@@ -19,9 +22,9 @@ pub(crate) const MAX_TRAJECTORY_CSV_BYTES: u64 = 256 * 1024 * 1024;
 /// Every data column `--tol` may name: those of a 2D or a 3D trajectory CSV.
 pub const TOLERANCE_COLUMNS: [&str; 9] = ["px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
-/// The first control column of a row of `C` columns: k, t, 2 × D state components, D controls.
-const fn first_control(columns: usize) -> usize {
-    2 + 2 * (columns - 2) / 3
+/// The first control column of a row in `D` dimensions: k, t, 2 × D state components, D controls.
+const fn first_control(d: usize) -> usize {
+    2 + 2 * d
 }
 
 /// The absolute tolerance of every column not named in `--tol`.
@@ -56,20 +59,20 @@ pub enum CsvError {
 
 /// A trajectory CSV as read: rows in plan's column order (`header`), whatever order the file had.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TrajectoryCsv<const C: usize = CSV_COLUMNS> {
+pub struct TrajectoryCsv<const D: usize = DIM> {
     pub path: PathBuf,
     /// The columns read, in the order of each row: plan's header of this dimension.
-    pub header: &'static [&'static str; C],
+    pub header: &'static [&'static str],
     /// `k` and `t` and the states are always numbers; the controls are `None` where the file
     /// has an empty field or `nan` (the last row's controls).
-    pub rows: Vec<[Option<f64>; C]>,
+    pub rows: Vec<Row<D>>,
     /// The file line of each row (1-based; the header is line 1).
     pub lines: Vec<u64>,
     /// Named columns the file has beyond plan's, in file order; they were not read.
     pub ignored_columns: Vec<String>,
 }
 
-impl<const C: usize> TrajectoryCsv<C> {
+impl<const D: usize> TrajectoryCsv<D> {
     /// The warning to show when columns were ignored; `role` names the file (`--compare`).
     pub fn ignored_warning(&self, role: &str) -> Option<String> {
         (!self.ignored_columns.is_empty()).then(|| {
@@ -86,25 +89,23 @@ impl<const C: usize> TrajectoryCsv<C> {
 }
 
 /// The `--compare` reference (a 2D one by default).
-pub type Reference<const C: usize = CSV_COLUMNS> = TrajectoryCsv<C>;
+pub type Reference<const D: usize = DIM> = TrajectoryCsv<D>;
 
 /// Reads a 2D `--compare` reference (any row count: a different grid is a mismatch, found later).
 pub fn read_reference(path: &Path) -> Result<Reference, CsvError> {
-    read_trajectory_csv(path)
+    read_reference_of::<2>(path)
 }
 
-/// Reads a `--compare` reference with the columns of `header` (plan's header of the run's
-/// dimension; a file lacking one of them is malformed, exit 2).
-pub fn read_reference_of<const C: usize>(
-    path: &Path,
-    header: &'static [&'static str; C],
-) -> Result<Reference<C>, CsvError> {
+/// Reads a trajectory CSV (a `--compare` reference, a warm start) with the columns of plan's
+/// header of dimension `D` (a file lacking one of them is malformed, exit 2), as
+/// [`read_trajectory_csv`] describes.
+pub fn read_reference_of<const D: usize>(path: &Path) -> Result<Reference<D>, CsvError> {
     // `-` is standard input, named `<stdin>` in messages (as `--config -` is).
     let shown = if path.as_os_str() == "-" { Path::new("<stdin>") } else { path };
     let bytes = crate::io::output::read_bounded(path, MAX_TRAJECTORY_CSV_BYTES)
         .map_err(|source| CsvError::Read { path: shown.into(), source })?
         .ok_or_else(|| CsvError::TooLarge { path: shown.into() })?;
-    parse_rows(shown, &bytes, header)
+    parse_rows(shown, &bytes)
 }
 
 /// Reads a trajectory CSV: plan's own output, and the same columns as written by other tools:
@@ -112,24 +113,75 @@ pub fn read_reference_of<const C: usize>(
 /// pandas' `to_csv` (a leading index column, unnamed or named), columns in any order (matched
 /// by name) and extra columns (ignored, listed in `ignored_columns`). Commas only.
 pub(crate) fn read_trajectory_csv(path: &Path) -> Result<TrajectoryCsv, CsvError> {
-    read_reference_of(path, &CSV_HEADER)
+    read_reference_of::<2>(path)
+}
+
+/// A starting trajectory (`initial_guess.from_csv`, `--init`) read from a trajectory CSV of
+/// dimension `D` (any file [`read_trajectory_csv`] takes) into the variable layout of a problem
+/// of `steps` × `dt`, with the warning about the columns it ignored (`role` names the file in
+/// it). It must have `steps + 1` rows on the grid (k = 0..N, t = k·dt within 1e-9·(1 + |t|)) and
+/// a control on every row but the last. The error names the file and, where one is meant, its
+/// line and k, for the caller to name its key.
+pub fn read_warm_start<const D: usize>(
+    path: &Path,
+    steps: usize,
+    dt: f64,
+    role: &str,
+) -> Result<(Vec<f64>, Option<String>), String> {
+    let csv = read_reference_of::<D>(path).map_err(|e| e.to_string())?;
+    let shown = path.display();
+    if csv.rows.len() != steps + 1 {
+        return Err(format!(
+            "{shown} has {} data rows; horizon.steps = {steps} needs {} (k = 0..{steps})",
+            csv.rows.len(),
+            steps + 1
+        ));
+    }
+    let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
+    let header = csv_header::<D>();
+    let mut z = vec![0.0; variable_count::<D>(steps)];
+    for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
+        let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
+        if row[0] != Some(k as f64) || !on_grid {
+            return Err(format!(
+                "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
+                show_k(row[0]),
+                show(row[1]),
+                format_float(k as f64 * dt)
+            ));
+        }
+        for c in 0..2 * D {
+            // The reader refuses empty states; kept as an error, not a panic.
+            z[state_index::<D>(k) + c] = row[2 + c]
+                .ok_or_else(|| format!("{shown}, line {line} (k = {k}): column {} is empty", header[2 + c]))?;
+        }
+        if k < steps {
+            for c in 0..D {
+                let column = first_control(D) + c;
+                z[control_index::<D>(k) + c] = row[column].ok_or_else(|| {
+                    format!(
+                        "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
+                        header[column]
+                    )
+                })?;
+            }
+        }
+    }
+    Ok((z, csv.ignored_warning(role)))
 }
 
 /// [`read_trajectory_csv`] on bytes already read (`path` is used in messages only).
 #[cfg(test)]
 pub(crate) fn parse_trajectory_csv(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv, CsvError> {
-    parse_rows(path, bytes, &CSV_HEADER)
+    parse_rows::<2>(path, bytes)
 }
 
 /// Reads the columns of `header` from a trajectory CSV's bytes, as [`read_trajectory_csv`]
 /// describes (`path` is used in messages only).
-fn parse_rows<const C: usize>(
-    path: &Path,
-    bytes: &[u8],
-    header_wanted: &'static [&'static str; C],
-) -> Result<TrajectoryCsv<C>, CsvError> {
+fn parse_rows<const D: usize>(path: &Path, bytes: &[u8]) -> Result<TrajectoryCsv<D>, CsvError> {
+    let header_wanted = csv_header::<D>();
     let expected = header_wanted.join(",");
-    let control_from = first_control(C);
+    let control_from = first_control(D);
     // "ax and ay", "ax, ay and az".
     let controls = match header_wanted[control_from..].split_last() {
         Some((last, [])) => last.to_string(),
@@ -176,10 +228,10 @@ fn parse_rows<const C: usize>(
     };
 
     // Fast path: plan's own header maps column c to field c.
-    let mut field_of: [Option<usize>; C] = [None; C];
+    let mut field_of: Vec<Option<usize>> = vec![None; header_wanted.len()];
     let mut ignored_columns = Vec::new();
     if header.iter().eq(header_wanted.iter().copied()) {
-        field_of = std::array::from_fn(Some);
+        field_of = (0..header_wanted.len()).map(Some).collect();
     } else {
         if header.len() == 1 && header[0].split_ascii_whitespace().count() > 1 {
             return Err(header_error("is not comma-separated (numpy: np.savetxt(..., delimiter=\",\"))".to_string()));
@@ -215,7 +267,7 @@ fn parse_rows<const C: usize>(
     while reader.read_record(&mut record).map_err(syntax)? {
         let line = record.position().map_or(0, line_of);
         let k = rows.len();
-        let mut row = [None; C];
+        let mut row = Row::<D>::empty();
         for (c, column) in header_wanted.iter().enumerate() {
             let field = field_of[c].expect("every column is mapped");
             let text = record.get(field).unwrap_or("");
@@ -429,7 +481,7 @@ struct Cell {
 
 /// Where the grids differ, if they do: the reference's k column (0, 1, 2, … row by row, so a
 /// repeated or skipped row is named by its line), then the row count, then t, row by row.
-fn grid_mismatch<const C: usize>(computed: &[[Option<f64>; C]], reference: &Reference<C>) -> Option<String> {
+fn grid_mismatch<const D: usize>(computed: &[Row<D>], reference: &Reference<D>) -> Option<String> {
     for (k, (b, line)) in reference.rows.iter().zip(&reference.lines).enumerate() {
         if b[0] != Some(k as f64) {
             return Some(format!("line {line} of the reference has k = {}; expected k = {k}", show_k(b[0])));
@@ -457,9 +509,9 @@ fn grid_mismatch<const C: usize>(computed: &[[Option<f64>; C]], reference: &Refe
 }
 
 /// Visits every data cell of two rows sets on the same grid, with its verdict.
-fn cells<const C: usize>(
-    computed: &[[Option<f64>; C]],
-    reference: &Reference<C>,
+fn cells<const D: usize>(
+    computed: &[Row<D>],
+    reference: &Reference<D>,
     tolerances: &Tolerances,
     mut visit: impl FnMut(Cell),
 ) {
@@ -499,11 +551,7 @@ fn cells<const C: usize>(
 
 /// Compares the rows written with the reference: the grid (row count, k, t) structurally,
 /// every data cell with `tolerances` (one per data column of the reference's header).
-pub fn compare<const C: usize>(
-    computed: &[[Option<f64>; C]],
-    reference: &Reference<C>,
-    tolerances: &Tolerances,
-) -> Comparison {
+pub fn compare<const D: usize>(computed: &[Row<D>], reference: &Reference<D>, tolerances: &Tolerances) -> Comparison {
     let mut comparison = Comparison {
         reference: reference.path.clone(),
         passed: false,
@@ -671,11 +719,11 @@ impl Comparison {
     /// Writes every failing cell as CSV (`k,t,column,computed,reference,difference,allowed`;
     /// empty fields for the missing side and its difference). `computed` and `reference` must be
     /// the rows this comparison was made from; a grid mismatch writes the header only.
-    pub fn write_report<const C: usize>(
+    pub fn write_report<const D: usize>(
         &self,
         out: impl Write,
-        computed: &[[Option<f64>; C]],
-        reference: &Reference<C>,
+        computed: &[Row<D>],
+        reference: &Reference<D>,
     ) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
         w.write_record(REPORT_HEADER).map_err(crate::io::output::csv_io_error)?;
@@ -706,11 +754,11 @@ impl Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::output::Row;
+    use crate::io::output::{CSV_HEADER, Row};
 
     /// The data columns of a 2D trajectory CSV (`k` and `t` are the grid).
     const DATA_COLUMNS: &[&str] = CSV_HEADER.split_at(2).1;
-    /// The 3D CSV header (`io::spatial`'s, spelled out: this module sits below it).
+    /// The 3D CSV header, spelled out (the test's own oracle of `csv_header::<3>()`).
     const SPATIAL_CSV_HEADER: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
     fn reference(rows: Vec<Row>) -> Reference {
@@ -725,8 +773,8 @@ mod tests {
     /// Two rows on the grid k = 0, 1 (t = 0, 0.25).
     fn two_rows() -> Vec<Row> {
         vec![
-            [Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0)],
-            [Some(1.0), Some(0.25), Some(1.0), Some(2.0), Some(0.0), Some(0.0), None, None],
+            Row::from_cells(&[Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0)]),
+            Row::from_cells(&[Some(1.0), Some(0.25), Some(1.0), Some(2.0), Some(0.0), Some(0.0), None, None]),
         ]
     }
 
@@ -942,13 +990,16 @@ mod tests {
 
     #[test]
     fn a_3d_reference_is_read_with_its_columns_and_a_2d_one_lacks_them() {
-        let parse3 = |text: &str| parse_rows(Path::new("r.csv"), text.as_bytes(), &SPATIAL_CSV_HEADER);
+        assert_eq!(csv_header::<3>(), &SPATIAL_CSV_HEADER[..]);
+        assert_eq!(csv_header::<2>(), &CSV_HEADER[..]);
+        let parse3 = |text: &str| parse_rows::<3>(Path::new("r.csv"), text.as_bytes());
         let plan = parse3("k,t,px,py,pz,vx,vy,vz,ax,ay,az\n0,0.0,1,2,3,4,5,6,7,8,9\n1,0.25,1,2,3,4,5,6,,,\n").unwrap();
         let pandas =
             parse3(",az,ay,ax,vz,vy,vx,pz,py,px,t,k\n0,9,8,7,6,5,4,3,2,1,0.0,0\n1,,,,6,5,4,3,2,1,0.25,1\n").unwrap();
         assert_eq!(plan.rows, pandas.rows);
-        assert_eq!(plan.rows[0].map(|x| x.unwrap()), [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
-        assert_eq!(plan.rows[1][8..], [None, None, None]);
+        let first: Vec<f64> = plan.rows[0].cells().map(|x| x.unwrap()).collect();
+        assert_eq!(first, [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
+        assert_eq!(plan.rows[1].cells().skip(8).collect::<Vec<_>>(), [None, None, None]);
         let e = parse3("k,t,px,py,vx,vy,ax,ay\n0,0,0,0,0,0,1,1\n").unwrap_err();
         let text = e.to_string();
         assert!(

@@ -18,7 +18,6 @@ use crate::io::output::{csv_io_error, format_float};
 use crate::model::kinematics::{DIM, position_of, velocity_of};
 use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
-use crate::model::trajectory::{control_index, state_index};
 
 /// Coefficients per axis and piece (degree 7 polynomials).
 pub const COEFFICIENTS: usize = 8;
@@ -76,22 +75,25 @@ pub struct Piece<const D: usize> {
     pub accel: [f64; D],
 }
 
-/// The pieces of a 2D trajectory, one per interval.
-pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
-    let z = trajectory.stages::<2>();
+/// The pieces of a trajectory of a plan in `D` dimensions (its states rolled out from the
+/// start), one per interval.
+pub fn pieces<const D: usize>(trajectory: &Trajectory) -> impl Iterator<Item = Piece<D>> + '_ {
+    let z = trajectory.stages::<D>();
     (0..trajectory.steps).map(move |k| {
         let x = z.state(k);
         Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
     })
 }
 
-/// The pieces of a 3D plan's variables z (states rolled out from the start), one per interval.
-pub fn spatial_pieces<'a>(problem: &Problem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
-    let axes = |at: usize| -> [f64; 3] { std::array::from_fn(|i| z[at + i]) };
-    (0..problem.steps).map(move |k| {
-        let (x, u) = (state_index::<3>(k), control_index::<3>(k));
-        Piece { position: axes(x), velocity: axes(x + 3), accel: axes(u) }
-    })
+/// The pieces of a 2D trajectory ([`pieces`] of `D` = 2).
+pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
+    pieces::<2>(trajectory)
+}
+
+/// The pieces of a 3D plan's variables z ([`pieces`] of `D` = 3).
+pub fn spatial_pieces(problem: &Problem<3>, z: &[f64]) -> impl Iterator<Item = Piece<3>> + use<> {
+    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z: z.to_vec() };
+    pieces::<3>(&trajectory).collect::<Vec<_>>().into_iter()
 }
 
 /// What an export of a plan of `D` axes needs to be written, checked before solving: the

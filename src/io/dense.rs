@@ -1,4 +1,5 @@
-//! Dense output: the trajectory sampled on a fine uniform time grid, for tracking controllers.
+//! Dense output: the trajectory of a plan in any dimension `D` sampled on a fine uniform time
+//! grid, for tracking controllers.
 //!
 //! Between knots the motion is exact (piecewise-constant acceleration), so a sample at
 //! `t = t_k + τ`, `τ ∈ [0, dt)`, is `p = p_k + v_k τ + ½ u_k τ²`, `v = v_k + u_k τ`, with the
@@ -36,14 +37,14 @@ pub enum DenseError {
     TooManyRows { sample_dt: f64, horizon: f64 },
 }
 
-/// The state (px, py, vx, vy) and the control in force at time `t ∈ [0, T]`.
+/// The state (positions, velocities) and the control in force at time `t ∈ [0, T]`.
 ///
 /// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within a few ulps
 /// (rounding) of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
 /// control.
-pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
+pub fn sample<const D: usize>(trajectory: &Trajectory, t: f64) -> (State<D>, Option<Control<D>>) {
     let n = trajectory.steps;
-    let stages = trajectory.stages::<2>();
+    let stages = trajectory.stages::<D>();
     let Some((k, tau)) = interval_at(n, trajectory.dt, t) else {
         return (stages.state(n), None);
     };
@@ -53,8 +54,7 @@ pub fn sample(trajectory: &Trajectory, t: f64) -> (State, Option<Control>) {
 }
 
 /// The interval k of a grid of `n` steps of `dt` and the time τ = t − k·dt into it for a time
-/// `t` before T = n·dt, as [`sample`] describes; `None` at or beyond T (or for n = 0). Shared by
-/// 2D and 3D dense output.
+/// `t` before T = n·dt, as [`sample`] describes; `None` at or beyond T (or for n = 0).
 pub fn interval_at(n: usize, dt: f64, t: f64) -> Option<(usize, f64)> {
     let horizon = n as f64 * dt;
     if n == 0 || t >= horizon {
@@ -111,13 +111,13 @@ pub fn dense_row_count(horizon: f64, sample_dt: f64) -> Result<usize, DenseError
 /// `sample_dt` must be positive and finite (the CLI validates it; here it is an error too).
 /// Fails with [`DenseError::TooManyRows`] when more than [`MAX_DENSE_ROWS`] rows would result,
 /// before allocating anything.
-pub fn dense_rows(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row>, DenseError> {
+pub fn dense_rows<const D: usize>(trajectory: &Trajectory, sample_dt: f64) -> Result<Vec<Row<D>>, DenseError> {
     let horizon = trajectory.time(trajectory.steps);
     let count = dense_row_count(horizon, sample_dt)?;
     let mut rows = Vec::with_capacity(count);
     for i in 0..count {
         let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
-        let (x, u) = sample(trajectory, t);
+        let (x, u) = sample::<D>(trajectory, t);
         rows.push(crate::io::output::row(i, t, x, u));
     }
     Ok(rows)
@@ -145,11 +145,11 @@ mod tests {
         Trajectory { steps, dt, z }
     }
 
-    fn get(row: &Row, i: usize) -> f64 {
+    fn get(row: &Row<2>, i: usize) -> f64 {
         row[i].unwrap()
     }
 
-    fn state_of(row: &Row) -> [f64; 4] {
+    fn state_of(row: &Row<2>) -> [f64; 4] {
         [get(row, 2), get(row, 3), get(row, 4), get(row, 5)]
     }
 
@@ -157,7 +157,7 @@ mod tests {
     fn samples_reproduce_knots_at_knot_times() {
         // dt = 0.25, sample_dt = 0.05: every fifth sample is a knot time (up to rounding).
         let traj = rollout(20, 0.25);
-        let rows = dense_rows(&traj, 0.05).unwrap();
+        let rows = dense_rows::<2>(&traj, 0.05).unwrap();
         assert_eq!(rows.len(), 101);
         let stages = traj.stages::<2>();
         for k in 0..=traj.steps {
@@ -176,7 +176,7 @@ mod tests {
         for v in perturbed.z.iter_mut().step_by(7) {
             *v += 1e-6;
         }
-        let rows = dense_rows(&perturbed, 0.05).unwrap();
+        let rows = dense_rows::<2>(&perturbed, 0.05).unwrap();
         for k in 0..=perturbed.steps {
             let x = perturbed.stages::<2>().state(k);
             for (a, b) in state_of(&rows[5 * k]).iter().zip(x.as_flattened()) {
@@ -192,7 +192,7 @@ mod tests {
         for k in 1..traj.steps {
             let knot = traj.time(k);
             for t in [knot - 1e-10, knot - 1e-9 * 0.25, knot * (1.0 - 1e-12)] {
-                let (x, u) = sample(&traj, t);
+                let (x, u) = sample::<2>(&traj, t);
                 assert_eq!(u, Some(stages.control(k - 1)), "t = {t:e} before t_{k} = {knot}");
                 // Evaluated from knot k − 1: the exact motion of u_{k−1} up to t.
                 let [[px, _], [vx, _]] = stages.state(k - 1);
@@ -204,7 +204,7 @@ mod tests {
             for t in
                 [knot, f64::from_bits(knot.to_bits() - 1), f64::from_bits(knot.to_bits() + 1), (5 * k) as f64 * 0.05]
             {
-                assert_eq!(sample(&traj, t).1, Some(stages.control(k)), "t = {t:e} at t_{k} = {knot}");
+                assert_eq!(sample::<2>(&traj, t).1, Some(stages.control(k)), "t = {t:e} at t_{k} = {knot}");
             }
         }
     }
@@ -212,7 +212,7 @@ mod tests {
     #[test]
     fn samples_follow_the_exact_dynamics_between_knots() {
         let traj = rollout(12, 0.4);
-        let rows = dense_rows(&traj, 0.013).unwrap();
+        let rows = dense_rows::<2>(&traj, 0.013).unwrap();
         let stages = traj.stages::<2>();
         for row in &rows[..rows.len() - 1] {
             let t = get(row, 1);
@@ -230,7 +230,7 @@ mod tests {
     fn velocity_is_continuous_and_position_is_its_integral() {
         let traj = rollout(16, 0.25);
         let h = 1e-3;
-        let rows = dense_rows(&traj, h).unwrap();
+        let rows = dense_rows::<2>(&traj, h).unwrap();
         let max_accel = (0..traj.steps).flat_map(|k| traj.stages::<2>().control(k)).fold(0.0f64, |m, a| m.max(a.abs()));
         for w in rows.windows(2) {
             let (a, b) = (state_of(&w[0]), state_of(&w[1]));
@@ -251,7 +251,7 @@ mod tests {
     fn last_row_is_the_final_knot_at_t_equal_t_final() {
         let traj = rollout(20, 0.25);
         for sample_dt in [0.05, 0.1, 0.25, 1.0 / 3.0, 5.0] {
-            let rows = dense_rows(&traj, sample_dt).unwrap();
+            let rows = dense_rows::<2>(&traj, sample_dt).unwrap();
             let last = rows.last().unwrap();
             assert_eq!(get(last, 1), 5.0, "sample_dt {sample_dt}");
             assert_eq!(&state_of(last)[..], traj.stages::<2>().state(20).as_flattened());
@@ -263,13 +263,13 @@ mod tests {
         }
         // 0.1 does not divide 5.0 exactly in floating point (50 · 0.1 = 5.000000000000001): the
         // grid point within tolerance is T itself, not an extra row.
-        assert_eq!(dense_rows(&traj, 0.1).unwrap().len(), 51);
+        assert_eq!(dense_rows::<2>(&traj, 0.1).unwrap().len(), 51);
     }
 
     #[test]
     fn sample_dt_that_does_not_divide_the_horizon() {
         let traj = rollout(20, 0.25); // T = 5
-        let rows = dense_rows(&traj, 0.3).unwrap();
+        let rows = dense_rows::<2>(&traj, 0.3).unwrap();
         // 0, 0.3, …, 4.8 (17 grid points), then T = 5.
         assert_eq!(rows.len(), 18);
         for (i, row) in rows[..17].iter().enumerate() {
@@ -279,43 +279,44 @@ mod tests {
         assert_eq!(get(&rows[17], 1), 5.0);
         assert_eq!(get(&rows[17], 0), 17.0);
         // A sample interval longer than the horizon: t = 0 and T.
-        let rows = dense_rows(&traj, 7.0).unwrap();
+        let rows = dense_rows::<2>(&traj, 7.0).unwrap();
         assert_eq!(rows.iter().map(|r| get(r, 1)).collect::<Vec<_>>(), vec![0.0, 5.0]);
     }
 
     #[test]
     fn row_cap_and_invalid_intervals_are_errors() {
         let traj = rollout(20, 0.25);
-        assert!(matches!(dense_rows(&traj, 1e-7), Err(DenseError::TooManyRows { .. })));
-        assert!(matches!(dense_rows(&traj, 5e-324), Err(DenseError::TooManyRows { .. })));
+        assert!(matches!(dense_rows::<2>(&traj, 1e-7), Err(DenseError::TooManyRows { .. })));
+        assert!(matches!(dense_rows::<2>(&traj, 5e-324), Err(DenseError::TooManyRows { .. })));
         // At the cap itself (counted without building the rows).
         let near_cap = dense_row_count(5.0, 5.0 / (MAX_DENSE_ROWS - 2) as f64).unwrap();
         assert!((MAX_DENSE_ROWS - 2..=MAX_DENSE_ROWS).contains(&near_cap), "{near_cap}");
         assert!(dense_row_count(5.0, 5.0 / MAX_DENSE_ROWS as f64).is_err());
         assert_eq!(dense_row_count(5.0, 0.3), Ok(18));
         for bad in [0.0, -0.1, f64::NAN, f64::INFINITY] {
-            assert!(matches!(dense_rows(&traj, bad), Err(DenseError::InvalidSampleDt(_))), "{bad}");
+            assert!(matches!(dense_rows::<2>(&traj, bad), Err(DenseError::InvalidSampleDt(_))), "{bad}");
         }
     }
 
     #[test]
     fn zero_step_trajectory_is_one_row() {
         let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0] };
-        let rows = dense_rows(&traj, 0.1).unwrap();
-        assert_eq!(rows, vec![[Some(0.0), Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(4.0), None, None]]);
+        let rows = dense_rows::<2>(&traj, 0.1).unwrap();
+        let only = [Some(0.0), Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(4.0), None, None];
+        assert_eq!(rows, vec![Row::from_cells(&only)]);
     }
 
     #[test]
     fn csv_matches_the_trajectory_csv_when_sampling_at_the_knots() {
         let traj =
             Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
-        let rows = dense_rows(&traj, 0.25).unwrap();
-        assert_eq!(rows, csv_rows(&traj));
+        let rows = dense_rows::<2>(&traj, 0.25).unwrap();
+        assert_eq!(rows, csv_rows::<2>(&traj));
         let (mut dense, mut knots) = (Vec::new(), Vec::new());
         crate::io::output::write_rows_csv(&mut dense, &rows).unwrap();
         write_csv(&mut knots, &traj).unwrap();
         assert_eq!(String::from_utf8(dense).unwrap(), String::from_utf8(knots).unwrap());
-        let rows = dense_rows(&traj, 0.125).unwrap();
+        let rows = dense_rows::<2>(&traj, 0.125).unwrap();
         let mut bytes = Vec::new();
         crate::io::output::write_rows_csv(&mut bytes, &rows).unwrap();
         assert_eq!(

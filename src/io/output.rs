@@ -20,41 +20,96 @@ use std::sync::{Condvar, Mutex, MutexGuard};
 use serde::Serialize;
 
 use crate::io::paths::{self, Destination};
-use crate::model::kinematics::{CONTROL_DIM, Control, STATE_DIM, State};
+use crate::model::kinematics::{CONTROL_DIM, Control, DIM, STATE_DIM, State};
 use crate::model::trajectory::Trajectory;
 
-/// Columns of a CSV row: k, t, the state, the control.
+/// Columns of a 2D CSV row: k, t, the state, the control.
 pub(crate) const CSV_COLUMNS: usize = 2 + STATE_DIM + CONTROL_DIM;
-/// Column of the state's first component (px).
-const STATE_COLUMN: usize = 2;
-/// Column of the control's first component (ax).
-const CONTROL_COLUMN: usize = STATE_COLUMN + STATE_DIM;
 
-/// The CSV header, fixed by the interface.
+/// The 2D CSV header, fixed by the interface ([`csv_header`] of `D` = 2).
 pub const CSV_HEADER: [&str; CSV_COLUMNS] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay"];
+/// The 3D CSV header: the 2D one with a z column per quantity ([`csv_header`] of `D` = 3).
+const CSV_HEADER_3D: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
-/// One CSV row as numbers; `None` is an empty field (the last row's controls).
-pub type Row = [Option<f64>; CSV_COLUMNS];
+/// The trajectory CSV header of a plan in `D` dimensions (D ∈ {2, 3}): `k,t`, the positions,
+/// the velocities, the controls, an axis each.
+pub fn csv_header<const D: usize>() -> &'static [&'static str] {
+    const { assert!(D == 2 || D == 3, "a trajectory CSV has 2 or 3 axes") };
+    if D == 2 { &CSV_HEADER } else { &CSV_HEADER_3D }
+}
+
+/// Cells of a row of the largest dimension a trajectory CSV has (3).
+const MAX_COLUMNS: usize = 2 + 3 * 3;
+
+/// One trajectory CSV row of a plan in `D` dimensions as numbers: `k`, `t`, then the position,
+/// velocity and control (the row's `2 + 3·D` cells, indexed as the header's columns: `row[0]`
+/// is k, `row[2]` px); `None` is an empty field (the last row's controls). The cells are kept in
+/// an array sized for the largest dimension, so a row of any `D` is one slice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row<const D: usize = DIM> {
+    cells: [Option<f64>; MAX_COLUMNS],
+}
+
+impl<const D: usize> Row<D> {
+    /// The row's number of cells, its header's length.
+    pub const COLUMNS: usize = 2 + 3 * D;
+
+    /// A row of empty cells.
+    pub fn empty() -> Row<D> {
+        const { assert!(D == 2 || D == 3, "a trajectory CSV has 2 or 3 axes") };
+        Row { cells: [None; MAX_COLUMNS] }
+    }
+
+    /// The row of `cells`, in the header's order (exactly [`Self::COLUMNS`] of them).
+    pub fn from_cells(cells: &[Option<f64>]) -> Row<D> {
+        assert_eq!(cells.len(), Self::COLUMNS, "a row of {} cells", Self::COLUMNS);
+        let mut row = Row::empty();
+        row.cells[..Self::COLUMNS].copy_from_slice(cells);
+        row
+    }
+
+    /// The cells in the header's order.
+    pub fn as_slice(&self) -> &[Option<f64>] {
+        &self.cells[..Self::COLUMNS]
+    }
+
+    /// The cells in the header's order.
+    pub fn cells(&self) -> impl Iterator<Item = Option<f64>> + '_ {
+        self.as_slice().iter().copied()
+    }
+}
+
+impl<const D: usize> std::ops::Index<usize> for Row<D> {
+    type Output = Option<f64>;
+    fn index(&self, c: usize) -> &Option<f64> {
+        &self.as_slice()[c]
+    }
+}
+
+impl<const D: usize> std::ops::IndexMut<usize> for Row<D> {
+    fn index_mut(&mut self, c: usize) -> &mut Option<f64> {
+        &mut self.cells[..Self::COLUMNS][c]
+    }
+}
 
 /// One CSV row: index k, time t, state x and the control in force (`None` on the last row).
-pub fn row(k: usize, t: f64, x: State, u: Option<Control>) -> Row {
-    let mut row = [None; CSV_COLUMNS];
+pub fn row<const D: usize>(k: usize, t: f64, x: State<D>, u: Option<Control<D>>) -> Row<D> {
+    let mut row = Row::empty();
     row[0] = Some(k as f64);
     row[1] = Some(t);
-    for (cell, value) in row[STATE_COLUMN..CONTROL_COLUMN].iter_mut().zip(x.as_flattened()) {
-        *cell = Some(*value);
+    for (c, &value) in x.as_flattened().iter().enumerate() {
+        row[2 + c] = Some(value);
     }
-    if let Some(u) = u {
-        for (cell, value) in row[CONTROL_COLUMN..].iter_mut().zip(u) {
-            *cell = Some(value);
-        }
+    for (c, value) in u.into_iter().flatten().enumerate() {
+        row[2 + 2 * D + c] = Some(value);
     }
     row
 }
 
-/// The trajectory as CSV rows: row k holds x_k and the control applied on [t_k, t_{k+1}).
-pub fn csv_rows(trajectory: &Trajectory) -> Vec<Row> {
-    let z = trajectory.stages::<2>();
+/// The trajectory of a plan in `D` dimensions as CSV rows: row k holds x_k and the control
+/// applied on [t_k, t_{k+1}).
+pub fn csv_rows<const D: usize>(trajectory: &Trajectory) -> Vec<Row<D>> {
+    let z = trajectory.stages::<D>();
     (0..=trajectory.steps)
         .map(|k| row(k, trajectory.time(k), z.state(k), (k < trajectory.steps).then(|| z.control(k))))
         .collect()
@@ -65,31 +120,23 @@ pub(crate) fn format_float(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// Writes the trajectory CSV. Deterministic: the same trajectory always gives the same bytes.
+/// Writes the trajectory CSV of a 2D plan. Deterministic: the same trajectory always gives the
+/// same bytes.
 pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
-    write_rows_csv(out, &csv_rows(trajectory))
+    write_rows_csv(out, &csv_rows::<2>(trajectory))
 }
 
-/// Writes rows in the trajectory CSV format: the header `k,t,px,py,vx,vy,ax,ay`, `k` as an
-/// integer, floats in their shortest round-trip form, empty fields for `None`.
-pub fn write_rows_csv(out: impl Write, rows: &[Row]) -> io::Result<()> {
-    write_rows_with_header(out, &CSV_HEADER, rows)
-}
-
-/// Writes rows of either dimension under `header` (a 2D or 3D trajectory CSV header): `k` as
-/// the row's index, floats in their shortest round-trip form, empty fields for `None`.
-pub fn write_rows_with_header<const C: usize>(
-    out: impl Write,
-    header: &[&str; C],
-    rows: &[[Option<f64>; C]],
-) -> io::Result<()> {
+/// Writes rows in the trajectory CSV format of their dimension: the header ([`csv_header`],
+/// `k,t,px,py,vx,vy,ax,ay` in 2D), `k` as the row's index, floats in their shortest round-trip
+/// form, empty fields for `None`.
+pub fn write_rows_csv<const D: usize>(out: impl Write, rows: &[Row<D>]) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(header).map_err(csv_io_error)?;
-    let mut fields: Vec<String> = Vec::with_capacity(C);
+    w.write_record(csv_header::<D>()).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(Row::<D>::COLUMNS);
     for (k, row) in rows.iter().enumerate() {
         fields.clear();
         fields.push(k.to_string());
-        fields.extend(row[1..].iter().map(|v| v.map_or_else(String::new, format_float)));
+        fields.extend(row.cells().skip(1).map(|v| v.map_or_else(String::new, format_float)));
         w.write_record(&fields).map_err(csv_io_error)?;
     }
     w.flush()?;

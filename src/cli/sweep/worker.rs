@@ -206,7 +206,7 @@ fn solve(context: &Context<'_>, p: usize, guess: Option<(usize, Vec<f64>)>, writ
     let trajectory = &plan.best().solution.trajectory;
     let csv = if converged && write && context.trajectories.is_some() {
         let mut bytes = Vec::new();
-        output::write_rows_csv(&mut bytes, &output::csv_rows(trajectory))
+        output::write_rows_csv(&mut bytes, &output::csv_rows::<2>(trajectory))
             .map_err(|e| AppError::Sweep(e.to_string()))?;
         Some(bytes)
     } else {
