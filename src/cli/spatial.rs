@@ -10,13 +10,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use plan::io::compare;
-use plan::io::config::{self, LoadedSpatial};
+use plan::io::config::{self, Loaded};
 use plan::io::crazyflie::{Export, spatial_pieces};
 use plan::io::output::{self, OutputError};
 use plan::io::spatial::{spatial_dense_rows, spatial_rows, write_spatial_rows};
 use plan::io::summary::Summary;
-use plan::model::trajectory::state_index;
-use plan::strategy::spatial::plan_spatial;
+use plan::strategy::SolveRequest;
 
 use crate::cli::args::Cli;
 use crate::cli::error::AppError;
@@ -32,7 +31,7 @@ fn unsupported(cli: &Cli) -> Option<&'static str> {
 
 /// Runs a validated 3D config; returns the exit code as a 2D run would choose it (0, 1, 3, 4, or
 /// the signal's code).
-pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError> {
+pub(crate) fn run(cli: &Cli, loaded: Loaded<3>) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     if let Some(flag) = unsupported(cli) {
         return Err(AppError::Usage(format!(
@@ -43,12 +42,11 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     }
     let config_name = config::display_name(&cli.config);
     if cli.print_config {
-        return phases::print_config(cli, &config::to_toml_spatial(&loaded, &config_name)?, &loaded.warnings);
+        return phases::print_config(cli, &config::to_toml(&loaded, &config_name)?, &loaded.warnings);
     }
     // Every input checked as a 2D run checks it, in the same order, before any Ipopt call.
     let to = phases::destinations(cli, loaded.from_csv.as_deref())?;
-    let LoadedSpatial { mut problem, strategy, goal_tolerance, goal_velocity_tolerance, mut warnings, export, .. } =
-        loaded;
+    let Loaded { mut problem, mut warnings, export, .. } = loaded;
     let export = match cli.export_crazyflie {
         Some(_) => Some(Export::<3>::new(&export, problem.steps, &config_name)?),
         None => None,
@@ -71,29 +69,18 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
     phases::print_warnings(cli, &warnings);
 
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
-    let options = plan::solver::options::settings_options(
-        &problem.solver,
-        cli.verbose,
-        &[],
-        deadline.map(|d| d.saturating_duration_since(Instant::now())),
-    );
-    let goal_reached = |z: &[f64]| {
-        let x = state_index::<3>(problem.steps);
-        let error =
-            |offset: usize, goal: &[f64; 3]| (0..3).map(|i| (z[x + offset + i] - goal[i]).powi(2)).sum::<f64>().sqrt();
-        error(0, &problem.goal[0]) <= goal_tolerance && error(3, &problem.goal[1]) <= goal_velocity_tolerance
-    };
-    let plan = plan_spatial(&problem, strategy, goal_reached, &options, Some(interrupt.flag()), deadline)?;
+    let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
+    let plan = plan::strategy::plan(&problem, &request)?;
     if interrupt.received().is_some() {
         return Ok(interrupt.report());
     }
     // What is reported and written is the exact motion of the returned controls from the start
     // (the strategy rolled every start out).
     let best = plan.best();
-    let (z, outcome) = (best.z.clone(), best.outcome);
+    let (z, outcome) = (best.solution.trajectory.z.clone(), best.solution.outcome);
 
-    let converged = outcome.status.converged();
-    let mut summary = Summary::<3>::of_spatial(cli.config.clone(), &problem, &plan, warnings);
+    let converged = outcome.status.converged() && !plan.timed_out;
+    let mut summary = Summary::new(cli.config.clone(), &problem, &plan, warnings);
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
     let mut findings = summary.findings();
     // As in 2D: a configured hard limit beyond `max_accel` is a requirement of every run (exit 4

@@ -15,16 +15,13 @@ use crate::human::fixed;
 use crate::io::compare::Comparison;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
-use crate::model::cost::cost_terms;
 use crate::model::kinematics::DIM;
-use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports, limit_reports_of};
+use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports};
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
-use crate::model::trajectory::{ObstacleClearance, Stages, control_index, state_index};
-use crate::model::union::Piece;
+use crate::model::trajectory::ObstacleClearance;
 use crate::solver::ipopt::IPOPT_VERSION;
 use crate::strategy::result::{Inflation, Plan, RefinementStop, Round};
-use crate::strategy::spatial::SpatialPlan;
 
 /// Version of the summary's JSON schema; raised whenever a field changes meaning or type.
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
@@ -68,8 +65,8 @@ pub struct ObstacleJson<const D: usize = DIM> {
     pub position: [f64; D],
 }
 
-impl From<&ObstacleClearance> for ObstacleJson<2> {
-    fn from(c: &ObstacleClearance) -> Self {
+impl<const D: usize> From<&ObstacleClearance<D>> for ObstacleJson<D> {
+    fn from(c: &ObstacleClearance<D>) -> Self {
         ObstacleJson {
             obstacle: c.obstacle,
             distance: c.distance,
@@ -557,10 +554,10 @@ fn bound_warning(distance: f64, attained: Option<f64>) -> String {
     format!("path_clearance {distance} m is a certified lower bound, not the exact minimum{at}")
 }
 
-impl Summary<2> {
+impl<const D: usize> Summary<D> {
     /// The summary of a solved run; `set`, `problem_hash`, `exit_code`, `requirements`, `compare`, `trajectory_written`
     /// and `timing.total_seconds` are filled in by the caller once they are decided.
-    pub fn new(config: std::path::PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
+    pub fn new(config: std::path::PathBuf, problem: &Problem<D>, plan: &Plan<D>, warnings: Vec<String>) -> Summary<D> {
         let best = plan.best();
         let solution = &best.solution;
         let t = &solution.trajectory;
@@ -591,7 +588,7 @@ impl Summary<2> {
                 let geometry = search.routes.iter().map(|r| RouteGeometry {
                     length: r.length,
                     waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                    sides: r.sides(),
+                    sides: r.sides.clone(),
                 });
                 let outcome = |index: usize| {
                     plan.starts.get(index).map(|s| RouteOutcome {
@@ -653,178 +650,6 @@ impl Summary<2> {
             limits: LimitReports(limit_reports(problem.max_accel, &problem.limits, t)),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),
-            chosen_start: plan.chosen,
-            starts,
-            route_search,
-            routes,
-            timing,
-            ..skeleton(config, problem, warnings)
-        }
-    }
-}
-
-/// The exact path of `z` against every box of `problem`: per box, its closest approach (the
-/// distance to it outside, minus the union's depth inside, as `model::union` measures it), and
-/// their smallest, which is the signed distance to the union (None without boxes or steps).
-fn box_clearances<const D: usize>(problem: &Problem<D>, z: &[f64]) -> (Vec<ObstacleJson<D>>, Option<(f64, f64, bool)>) {
-    if problem.obstacles.is_empty() || problem.steps == 0 {
-        return (Vec::new(), None);
-    }
-    let motion = |k: usize| {
-        let (x, u) = (state_index::<D>(k), control_index::<D>(k));
-        let axes = |at: usize| -> [f64; D] { std::array::from_fn(|i| z[at + i]) };
-        (axes(x), axes(x + D), axes(u))
-    };
-    let pieces: Vec<Piece<D>> = (0..problem.steps)
-        .map(|k| {
-            let (p, v, a) = motion(k);
-            Piece::constant_acceleration(p, v, a, problem.dt)
-        })
-        .collect();
-    let per = problem.union().path_clearances(&pieces, |k, i| {
-        let (p, v, a) = motion(k);
-        problem.obstacles[i].min_along(p, v, a, problem.dt)
-    });
-    let list: Vec<ObstacleJson<D>> = per
-        .iter()
-        .enumerate()
-        .map(|(i, c)| ObstacleJson {
-            obstacle: i,
-            distance: c.distance,
-            segment: c.piece,
-            time: c.piece as f64 * problem.dt + c.tau,
-            position: problem.motion_at(z, c.piece, c.tau).0,
-        })
-        .collect();
-    let attained = per.iter().map(|c| c.attained).fold(f64::INFINITY, f64::min);
-    let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
-    (list, Some((distance, attained, per.iter().all(|c| c.exact))))
-}
-
-impl Summary<3> {
-    /// The summary of a 3D plan: the fields of a 2D run's summary (`Summary::new`) measured on
-    /// the chosen start's trajectory (its states rolled out from the start), one round per start
-    /// (3D has no `ensure_clearance` refinement). Filled in by the caller as in 2D.
-    pub fn of_spatial(
-        config: std::path::PathBuf,
-        problem: &Problem<3>,
-        plan: &SpatialPlan,
-        warnings: Vec<String>,
-    ) -> Summary<3> {
-        let best = plan.best();
-        let z = &best.z;
-        let stages = Stages::<3>::new(problem.steps, z);
-        let terms = cost_terms(problem, stages);
-        let last = stages.state(problem.steps);
-        let error = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
-        let terminal_position_error = error(last[0], problem.goal[0]);
-        let terminal_velocity_error = error(last[1], problem.goal[1]);
-        let union = problem.union();
-        let knot_clearance = if problem.obstacles.is_empty() {
-            f64::INFINITY
-        } else {
-            (0..=problem.steps).map(|k| union.signed_distance(stages.position(k))).fold(f64::INFINITY, f64::min)
-        };
-        let (obstacle_clearance, union_clearance) = box_clearances(problem, z);
-        let closest = obstacle_clearance.iter().copied().reduce(|b, c| if c.distance < b.distance { c } else { b });
-        let path_clearance = union_clearance.map_or(f64::INFINITY, |c| c.0);
-        let path_clearance_exact = union_clearance.is_none_or(|c| c.2);
-        let mut warnings = warnings;
-        if let Some((distance, attained, false)) = union_clearance {
-            warnings.push(bound_warning(distance, Some(attained)));
-        }
-        let limits = LimitReports(limit_reports_of(
-            problem.max_accel,
-            &problem.limits,
-            problem.steps,
-            problem.dt,
-            |k| stages.velocity(k),
-            |k| stages.control(k),
-        ));
-        let round = |s: &crate::strategy::spatial::SpatialStart| RoundJson {
-            round: 0,
-            samples_per_step: problem.samples_per_step,
-            inflation: 0.0,
-            inflated: Vec::new(),
-            status: s.outcome.status.name(),
-            iterations: s.outcome.iterations,
-            objective: s.cost,
-            path_clearance: s.clearance,
-        };
-        let starts = plan
-            .starts
-            .iter()
-            .map(|s| StartJson {
-                guess: s.guess.clone(),
-                status: s.outcome.status.name(),
-                converged: s.outcome.status.converged(),
-                iterations: s.outcome.iterations,
-                cost: s.cost,
-                path_clearance: s.clearance,
-                clearance_reached: None,
-                goal_reached: s.goal_reached,
-                refinement_stop: RefinementStop::NotRequested,
-                rounds: vec![round(s)],
-            })
-            .collect();
-        let (route_search, routes) = match &plan.routes {
-            None => (None, None),
-            Some(search) => {
-                let geometry = search.routes.iter().map(|r| RouteGeometry {
-                    length: r.length,
-                    waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                    sides: r.sides.clone(),
-                });
-                let outcome = |index: usize| {
-                    plan.starts.get(index).map(|s| RouteOutcome {
-                        status: s.outcome.status.name(),
-                        converged: s.outcome.status.converged(),
-                        cost: s.cost,
-                        path_clearance: s.clearance,
-                        goal_reached: s.goal_reached,
-                    })
-                };
-                let (json, list) = routes_json(
-                    search.margin,
-                    "default",
-                    search.cut_short,
-                    search.first_start,
-                    plan.chosen,
-                    geometry,
-                    outcome,
-                );
-                (Some(json), Some(list))
-            }
-        };
-        let timing = Timing {
-            solve_seconds: plan.starts.iter().map(|s| s.outcome.solve_seconds).sum(),
-            total_seconds: 0.0,
-            starts: plan
-                .starts
-                .iter()
-                .map(|s| StartTiming { solve_seconds: s.outcome.solve_seconds, rounds: vec![s.outcome.solve_seconds] })
-                .collect(),
-            jobs: 1,
-        };
-        Summary {
-            status: best.outcome.status.name(),
-            converged: best.outcome.status.converged(),
-            ipopt_return_code: best.outcome.status.ipopt_code(),
-            iterations: best.outcome.iterations,
-            cost: terms.total(),
-            cost_terms: terms.into(),
-            terminal_position_error,
-            terminal_velocity_error,
-            goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
-            collision_free: path_clearance >= 0.0,
-            knot_clearance,
-            path_clearance,
-            path_clearance_exact,
-            path_clearance_time: closest.map(|c| c.time),
-            path_clearance_position: closest.map(|c| c.position),
-            obstacle_clearance,
-            limits,
-            rounds: vec![round(best)],
             chosen_start: plan.chosen,
             starts,
             route_search,
