@@ -146,7 +146,9 @@ pub(crate) fn run(cli: &Cli, loaded: Loaded<3>) -> Result<ExitCode, AppError> {
         // The plot shows what the CSV holds, and says so when that did not converge.
         if let Some(pending) = pending.plot {
             let banner = plan::io::plot::banner(converged, summary.status, summary.path_clearance);
-            let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref(), plan_routes)?;
+            let closest = plan::model::trajectory::ObstacleClearance::closest(&best.obstacle_clearance);
+            let trajectory = &best.solution.trajectory;
+            let svg = plan::io::plot::render_svg(problem, trajectory, closest, banner.as_deref(), plan_routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
         if let (Some(pending), Some(export)) = (pending.export, &export) {

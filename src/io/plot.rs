@@ -1,5 +1,7 @@
-//! SVG pictures of a problem and its trajectory: for a 2D run the x–y plane above and the
-//! controls below; for a 3D run (`spatial`) a top view, a side view and the speed against time.
+//! SVG pictures of a problem and its trajectory in any dimension `D`, one renderer
+//! ([`render_svg`]): the plane panels (the x–y plane for D = 2; for D = 3 its projections, a top
+//! view x–y and a side view x–z) and below them the controls against time (D = 2) or the speed
+//! against time (D = 3, [`speed`]).
 //!
 //! Drawn with `plotters`' SVG backend only (no font or bitmap features): text goes into the SVG
 //! as native `<text>` elements that the viewer lays out, so no system font library is needed.
@@ -12,7 +14,7 @@
 //! time as step functions with the bounds ±max_accel dashed. Legends are drawn in rows above
 //! each panel so that they never cover the data.
 
-pub mod spatial;
+pub mod speed;
 
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -22,10 +24,13 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 #[cfg(test)]
 use crate::model::clearance::Rect;
 use crate::model::cost::cost_terms;
+use crate::model::lattice_routes::grown_boxes;
 use crate::model::problem::Problem;
-use crate::model::routes::grown_obstacles;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
+use crate::model::union::Union;
 use crate::strategy::result::RouteSearch;
+
+pub use speed::{LEGEND_SPEED, TITLE_SIDE, TITLE_SPEED, TITLE_TOP};
 
 /// Picture size in pixels.
 pub(crate) const WIDTH: u32 = 1000;
@@ -44,6 +49,7 @@ const GOAL: RGBColor = RGBColor(0xD0, 0x20, 0x20);
 const CLEARANCE: RGBColor = RGBColor(0x90, 0x20, 0xB0);
 const AX: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
 const AY: RGBColor = RGBColor(0xE0, 0x7B, 0x00);
+const AZ: RGBColor = RGBColor(0x2E, 0x8B, 0x57);
 const BOUND_BOTH: RGBColor = RGBColor(0x60, 0x60, 0x60);
 /// Colour (`#3C8D7E`), opacity and width of the global front-end's routes: one `<polyline>`
 /// each, `opacity="0.45"`, `stroke-width="3"`.
@@ -64,6 +70,7 @@ pub const LEGEND_OBSTACLE: &str = "obstacle";
 pub const LEGEND_CLEARANCE: &str = "min clearance";
 pub const LEGEND_AX: &str = "a_x";
 pub const LEGEND_AY: &str = "a_y";
+pub const LEGEND_AZ: &str = "a_z";
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -92,19 +99,24 @@ pub(crate) fn closest_approach(obstacles: &[Rect], trajectory: &Trajectory) -> O
     ObstacleClearance::closest(&trajectory.path_clearance(obstacles))
 }
 
-/// The continuous path: `per_segment` points per interval from the exact quadratic, plus p_N.
-pub(crate) fn path_points(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
+/// The continuous path of a plan in `D` dimensions on the axes `[a, b]`: `per_segment` points
+/// per interval from the exact quadratic, plus p_N.
+pub(crate) fn path_points<const D: usize>(
+    trajectory: &Trajectory,
+    per_segment: usize,
+    [a, b]: [usize; 2],
+) -> Vec<(f64, f64)> {
     let per_segment = per_segment.max(1);
     let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
     for k in 0..trajectory.steps {
-        let seg = trajectory.segment::<2>(k);
+        let seg = trajectory.segment::<D>(k);
         for i in 0..per_segment {
             let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
-            points.push((p[0], p[1]));
+            points.push((p[a], p[b]));
         }
     }
-    let p = trajectory.stages::<2>().position(trajectory.steps);
-    points.push((p[0], p[1]));
+    let p = trajectory.stages::<D>().position(trajectory.steps);
+    points.push((p[a], p[b]));
     points
 }
 
@@ -241,33 +253,44 @@ fn short(x: f64) -> String {
     }
 }
 
-/// Renders the picture of `problem` and `trajectory` as SVG text. `closest` is the trajectory's
-/// closest approach as the strategy already measured it (`Start::obstacle_clearance`; the
-/// tests measure it with `closest_approach`). A `banner` (e.g. "not converged: max_iterations") heads the picture in red, so a
-/// failed result that is drawn anyway cannot pass for a good one. `routes` (the plan's
-/// `"global"` front-end, `Plan::routes`) adds the routes and the grown obstacles behind the
-/// path; without it the picture is what it was before routes existed, byte for byte.
-pub fn render_svg(
-    problem: &Problem,
+/// Renders the picture of `problem` and `trajectory` (a plan in `D` = 2 or 3 dimensions) as SVG
+/// text. `closest` is the trajectory's closest approach as the strategy already measured it
+/// (`Start::obstacle_clearance`; the tests measure it with `closest_approach`). A `banner` (e.g.
+/// "not converged: max_iterations") heads the picture in red, so a failed result that is drawn
+/// anyway cannot pass for a good one. `routes` (the plan's `"global"` front-end, `Plan::routes`)
+/// adds the routes and the grown obstacles behind the path; without it the picture is what it
+/// was before routes existed, byte for byte. In 2D the plane sits above the controls panel; in
+/// 3D the top and side views, each as high as its scene at equal scale, above the speed panel
+/// (which draws `limits.max_speed`, when configured, dashed).
+pub fn render_svg<const D: usize>(
+    problem: &Problem<D>,
     trajectory: &Trajectory,
-    closest: Option<ObstacleClearance>,
+    closest: Option<ObstacleClearance<D>>,
     banner: Option<&str>,
-    routes: Option<&RouteSearch>,
+    routes: Option<&RouteSearch<D>>,
 ) -> Result<String, PlotError> {
+    const { assert!(D == 2 || D == 3, "a picture has 2 or 3 axes") };
     if trajectory.steps != problem.steps {
         return Err(PlotError::StepMismatch { trajectory: trajectory.steps, problem: problem.steps });
     }
-    let view = plane_view(problem, trajectory, closest.as_ref(), routes);
+    if trajectory.z.len() != problem.variables() {
+        return Err(PlotError::LengthMismatch { trajectory: trajectory.z.len(), problem: problem.variables() });
+    }
     let title = title(
-        cost_terms(problem, trajectory.stages::<2>()).total(),
+        cost_terms(problem, trajectory.stages::<D>()).total(),
         closest.map(|c| c.distance),
         trajectory.terminal_position_error(&problem.goal),
     );
     let mut svg = String::new();
-    {
+    if D == 2 {
+        let view = projection(problem, trajectory, closest.as_ref(), [0, 1], routes);
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
         draw(&root, problem, trajectory, &view, &title, banner).map_err(draw_error)?;
         root.present().map_err(draw_error)?;
+    } else {
+        let top = projection(problem, trajectory, closest.as_ref(), [0, 1], routes);
+        let side = projection(problem, trajectory, closest.as_ref(), [0, 2], routes);
+        speed::render(&mut svg, problem, trajectory, [&top, &side], &title, banner)?;
     }
     Ok(svg)
 }
@@ -314,9 +337,9 @@ fn headed<DB: DrawingBackend>(
     below.titled(title, (FONT, 26).into_font().color(&BLACK))
 }
 
-fn draw<DB: DrawingBackend>(
+fn draw<DB: DrawingBackend, const D: usize>(
     root: &DrawingArea<DB, Shift>,
-    problem: &Problem,
+    problem: &Problem<D>,
     trajectory: &Trajectory,
     view: &View,
     title: &str,
@@ -371,41 +394,47 @@ struct View {
     routes: Option<RouteLayer>,
 }
 
-/// The 2D plane of `problem` and `trajectory`.
-fn plane_view(
-    problem: &Problem,
+/// The axis descriptions of the views.
+const AXES: [&str; 3] = ["x [m]", "y [m]", "z [m]"];
+
+/// The view of `problem` and `trajectory` on the axes `axes` (0 = x, 1 = y, 2 = z): the plane
+/// itself in 2D, a projection in 3D. The boxes as their projections, the exact path sampled, the
+/// knots, start, goal, and the closest approach `clearance` with the nearest point of the
+/// union's boundary to it; with `routes`, the routes and the grown boxes.
+fn projection<const D: usize>(
+    problem: &Problem<D>,
     trajectory: &Trajectory,
-    clearance: Option<&ObstacleClearance>,
-    routes: Option<&RouteSearch>,
+    clearance: Option<&ObstacleClearance<D>>,
+    axes: [usize; 2],
+    routes: Option<&RouteSearch<D>>,
 ) -> View {
-    let stages = trajectory.stages::<2>();
-    let footprint = |r: &crate::model::clearance::Rect| (r.min, r.max);
+    let [a, b] = axes;
+    let project = |p: [f64; D]| (p[a], p[b]);
+    let footprint = |r: &crate::model::aabb::Aabb<D>| ([r.min[a], r.min[b]], [r.max[a], r.max[b]]);
+    let stages = trajectory.stages::<D>();
     let closest = clearance.map(|c| {
         let p = c.position;
         // The nearest point of the union's boundary (outside: of the union).
-        let q = crate::model::clearance::Obstacles::new(&problem.obstacles).nearest_boundary_point(p);
-        Marker {
-            at: (p[0], p[1]),
-            nearest: (q[0], q[1]),
-            distance: c.distance,
-            time: c.time,
-            obstacle: c.obstacle,
-            label_up: false,
-        }
+        let q = Union::new(&problem.obstacles).nearest_boundary_point(p);
+        let (at, nearest) = (project(p), project(q));
+        // In a projection the leader may be mostly out of the plane: then the label goes above.
+        let leader = (at.0 - nearest.0).hypot(at.1 - nearest.1);
+        let label_up = D > 2 && leader < 0.5 * c.distance.abs();
+        Marker { at, nearest, distance: c.distance, time: c.time, obstacle: c.obstacle, label_up }
     });
     let (start, goal) = (problem.start[0], problem.goal[0]);
     let routes = routes.map(|search| RouteLayer {
-        grown: grown_obstacles(&problem.obstacles, start, goal, search.margin).iter().map(footprint).collect(),
-        routes: search.routes.iter().map(|r| r.waypoints.iter().map(|w| (w[0], w[1])).collect()).collect(),
+        grown: grown_boxes(&problem.obstacles, start, goal, search.margin).iter().map(footprint).collect(),
+        routes: search.routes.iter().map(|r| r.waypoints.iter().map(|&w| project(w)).collect()).collect(),
         margin: search.margin,
     });
     View {
-        axes: ["x [m]", "y [m]"],
+        axes: [AXES[a], AXES[b]],
         boxes: problem.obstacles.iter().map(footprint).collect(),
-        path: path_points(trajectory, PATH_SAMPLES_PER_SEGMENT),
-        knots: (0..=trajectory.steps).map(|k| stages.position(k)).map(|p| (p[0], p[1])).collect(),
-        start: (start[0], start[1]),
-        goal: (goal[0], goal[1]),
+        path: path_points::<D>(trajectory, PATH_SAMPLES_PER_SEGMENT, axes),
+        knots: (0..=trajectory.steps).map(|k| project(stages.position(k))).collect(),
+        start: project(start),
+        goal: project(goal),
         closest,
         routes,
     }
@@ -643,32 +672,40 @@ fn tag(color: &'static RGBColor, h: HPos, v: VPos) -> TextStyle<'static> {
     TextStyle::from((FONT, 18).into_font()).color(color).pos(Pos::new(h, v))
 }
 
-fn draw_controls<DB: DrawingBackend>(
+/// The controls panel: each axis's acceleration against time as a step function, with the
+/// bounds ±max_accel dashed (one grey pair when every axis has the same bound).
+fn draw_controls<DB: DrawingBackend, const D: usize>(
     area: &DrawingArea<DB, Shift>,
-    problem: &Problem,
+    problem: &Problem<D>,
     trajectory: &Trajectory,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let stages = trajectory.stages::<2>();
+    const COLORS: [RGBColor; 3] = [AX, AY, AZ];
+    const LABELS: [&str; 3] = [LEGEND_AX, LEGEND_AY, LEGEND_AZ];
+    const NAMES: [&str; 3] = ["x", "y", "z"];
+    let stages = trajectory.stages::<D>();
     let n = trajectory.steps;
     let horizon = trajectory.time(n).max(f64::MIN_POSITIVE);
-    let [bx, by] = problem.max_accel;
-    let same_bounds = bx == by;
-    let mut legend = vec![(Glyph::Line(AX, 2), LEGEND_AX.to_string()), (Glyph::Line(AY, 2), LEGEND_AY.to_string())];
+    let bounds = problem.max_accel;
+    let same_bounds = bounds.iter().all(|&b| b == bounds[0]);
+    let mut legend: Vec<(Glyph, String)> = (0..D).map(|i| (Glyph::Line(COLORS[i], 2), LABELS[i].to_string())).collect();
     if same_bounds {
-        legend.push((Glyph::Dashed(BOUND_BOTH), format!("±max_accel = {} m/s²", short(bx))));
+        legend.push((Glyph::Dashed(BOUND_BOTH), format!("±max_accel = {} m/s²", short(bounds[0]))));
     } else {
-        legend.push((Glyph::Dashed(AX), format!("±max_accel x = {} m/s²", short(bx))));
-        legend.push((Glyph::Dashed(AY), format!("±max_accel y = {} m/s²", short(by))));
+        for i in 0..D {
+            legend.push((Glyph::Dashed(COLORS[i]), format!("±max_accel {} = {} m/s²", NAMES[i], short(bounds[i]))));
+        }
     }
     draw_legend_row(area, LEGEND_ROW / 2 + 2, &legend)?;
     let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
 
-    let peak = (0..n).flat_map(|k| stages.control(k)).filter(|a| a.is_finite()).fold(bx.max(by), |m, a| m.max(a.abs()));
+    let widest = bounds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let peak = (0..n).flat_map(|k| stages.control(k)).filter(|a| a.is_finite()).fold(widest, |m, a| m.max(a.abs()));
     let peak = if peak > 0.0 && peak.is_finite() { peak } else { 1.0 };
     let mut chart = panel_chart(&chart_area).build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
     draw_mesh(&mut chart, "t [s]", "acceleration [m/s²]")?;
 
-    let bound_lines: Vec<(f64, RGBColor)> = if same_bounds { vec![(bx, BOUND_BOTH)] } else { vec![(bx, AX), (by, AY)] };
+    let bound_lines: Vec<(f64, RGBColor)> =
+        if same_bounds { vec![(bounds[0], BOUND_BOTH)] } else { (0..D).map(|i| (bounds[i], COLORS[i])).collect() };
     for (b, color) in bound_lines {
         for level in [b, -b] {
             chart.draw_series(DashedLineSeries::new(
@@ -679,7 +716,7 @@ fn draw_controls<DB: DrawingBackend>(
             ))?;
         }
     }
-    for (axis, color) in [(0, AX), (1, AY)] {
+    for (axis, color) in COLORS.iter().enumerate().take(D) {
         let steps = (0..n).flat_map(|k| {
             let a = stages.control(k)[axis];
             [(trajectory.time(k), a), (trajectory.time(k + 1), a)]
@@ -802,7 +839,7 @@ mod tests {
     fn path_points_start_and_end_at_the_knots() {
         let problem = Problem::seed();
         let traj = rollout(&problem);
-        let pts = path_points(&traj, PATH_SAMPLES_PER_SEGMENT);
+        let pts = path_points::<2>(&traj, PATH_SAMPLES_PER_SEGMENT, [0, 1]);
         assert_eq!(pts.len(), traj.steps * PATH_SAMPLES_PER_SEGMENT + 1);
         for k in 0..=traj.steps {
             let p = traj.stages::<2>().position(k);

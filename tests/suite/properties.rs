@@ -1098,7 +1098,10 @@ fn random_3d_problems_solve_cleanly() {
                 .map(|k| norm(&z[9 * k + 3..9 * k + 6]) + norm(&z[9 * k + 6..9 * k + 9]) * dt)
                 .fold(0.0, f64::max);
             let gap = 0.5 * speed * p.steps as f64 * dt / samples as f64;
-            for (what, reported) in [("the plan's clearance", plan.best().path_clearance.unwrap_or(f64::INFINITY)), ("the exact path clearance", distance)] {
+            for (what, reported) in [
+                ("the plan's clearance", plan.best().path_clearance.unwrap_or(f64::INFINITY)),
+                ("the exact path clearance", distance),
+            ] {
                 prop_assert!(
                     reported <= sampled + 1e-9 && reported >= sampled - gap - 1e-9,
                     "{what} {reported} vs the sampled {sampled} (gap {gap:e})"

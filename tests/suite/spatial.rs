@@ -325,7 +325,7 @@ fn path_polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
 
 #[test]
 fn the_3d_plot_has_a_top_view_a_side_view_and_the_speed_with_the_exact_path_projected() {
-    use plan::io::plot::spatial::{LEGEND_SPEED, TITLE_SIDE, TITLE_SPEED, TITLE_TOP};
+    use plan::io::plot::{LEGEND_SPEED, TITLE_SIDE, TITLE_SPEED, TITLE_TOP};
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
     let run = sandbox.plan(&["--config", config.to_str().unwrap(), "-q", "--out", "p.csv", "--plot", "p.svg"]);

@@ -1,7 +1,6 @@
-//! The SVG picture of a 3D run: a top view (x–y, the boxes' footprints), a side view (x–z, the
-//! boxes' x–z projections), each drawn as the 2D plane is ([`super::View`]: the exact path, the
-//! knots, start, goal and the point of minimum clearance projected), and the speed |v| against
-//! time over the exact continuous motion.
+//! The picture of a plan shown in projections (D = 3, `super::render_svg`): its plane panels
+//! stacked (a top view x–y and a side view x–z, each as high as its scene at equal scale) above
+//! the speed |v| against time over the exact continuous motion.
 //!
 //! The speed is the norm of a velocity linear in time on each interval, v(τ) = v_k + u_k·τ: a
 //! convex function whose maximum is at a knot and whose minimum is at τ* = −v_k·u_k/|u_k|²
@@ -12,13 +11,12 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    BOUND_BOTH, FONT, Glyph, Marker, PATH, PATH_SAMPLES_PER_SEGMENT, PlotError, RouteLayer, View, WIDTH, draw_error,
-    draw_legend, draw_mesh, draw_view, headed, padded_spans, panel_chart, short, title, view_bounds,
+    BOUND_BOTH, FONT, Glyph, PATH, PATH_SAMPLES_PER_SEGMENT, PlotError, View, WIDTH, draw_error, draw_legend,
+    draw_mesh, draw_view, headed, padded_spans, panel_chart, short, view_bounds,
 };
-use crate::model::lattice_routes::grown_boxes;
+use crate::model::kinematics::{velocity_after, velocity_of};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{control_index, state_index};
-use crate::strategy::result::RouteSearch;
+use crate::model::trajectory::Trajectory;
 
 /// Panel titles (also what the tests look for).
 pub const TITLE_TOP: &str = "top view (x–y)";
@@ -37,46 +35,32 @@ const PLOT_WIDTH: u32 = WIDTH - 10 - 32 - 64;
 /// aspect ratio where that lies between them), so that neither view takes the whole picture.
 const VIEW_ASPECT: [f64; 2] = [0.2, 1.0];
 
-const AXES: [&str; 3] = ["x [m]", "y [m]", "z [m]"];
-
-/// Renders the picture of `problem` and the trajectory `z` (its states rolled out from the
-/// start) as SVG text. The point marked as the minimum clearance is
-/// [`Problem::exact_path_clearance`], as in the summary. A `banner` heads the picture in
-/// red as in 2D. The speed panel draws `limits.max_speed`, when configured, dashed.
-pub fn render_spatial_svg(
-    problem: &Problem<3>,
-    z: &[f64],
+/// Draws into `svg` the two views `[top, side]` stacked under the heading (`title`, `banner`)
+/// and the speed panel of `trajectory` below them.
+pub(super) fn render<const D: usize>(
+    svg: &mut String,
+    problem: &Problem<D>,
+    trajectory: &Trajectory,
+    [top, side]: [&View; 2],
+    title: &str,
     banner: Option<&str>,
-    routes: Option<&RouteSearch<3>>,
-) -> Result<String, PlotError> {
-    if z.len() != problem.variables() {
-        return Err(PlotError::LengthMismatch { trajectory: z.len(), problem: problem.variables() });
-    }
-    let closest = problem.exact_path_clearance(z);
-    let top = projection(problem, z, closest, [0, 1], routes);
-    let side = projection(problem, z, closest, [0, 2], routes);
-    let speed = speed_points(problem, z, PATH_SAMPLES_PER_SEGMENT);
-    let horizon = (problem.steps as f64 * problem.dt).max(f64::MIN_POSITIVE);
-    let x_n = state_index::<3>(problem.steps);
-    let terminal_error = (0..3).map(|i| (z[x_n + i] - problem.goal[0][i]).powi(2)).sum::<f64>().sqrt();
-    let title = title(problem.cost(z), closest.map(|c| c.0), terminal_error);
-    let heights = [view_height(&top), view_height(&side)];
-    let mut svg = String::new();
-    {
-        let size = (WIDTH, HEADING + heights[0] + heights[1] + SPEED_PANEL);
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        let draw = || -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
-            let body = headed(&root, &title, banner)?;
-            let (top_area, rest) = body.split_vertically(heights[0]);
-            let (side_area, speed_area) = rest.split_vertically(heights[1]);
-            draw_view(&captioned(&top_area, TITLE_TOP)?, &top)?;
-            draw_view(&captioned(&side_area, TITLE_SIDE)?, &side)?;
-            draw_speed(&captioned(&speed_area, TITLE_SPEED)?, &speed, horizon, problem.limits.max_speed)
-        };
-        draw().map_err(draw_error)?;
-        root.present().map_err(draw_error)?;
-    }
-    Ok(svg)
+) -> Result<(), PlotError> {
+    let speed = speed_points::<D>(trajectory, PATH_SAMPLES_PER_SEGMENT);
+    let horizon = trajectory.time(trajectory.steps).max(f64::MIN_POSITIVE);
+    let heights = [view_height(top), view_height(side)];
+    let size = (WIDTH, HEADING + heights[0] + heights[1] + SPEED_PANEL);
+    let root = SVGBackend::with_string(svg, size).into_drawing_area();
+    let draw = || -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+        let body = headed(&root, title, banner)?;
+        let (top_area, rest) = body.split_vertically(heights[0]);
+        let (side_area, speed_area) = rest.split_vertically(heights[1]);
+        draw_view(&captioned(&top_area, TITLE_TOP)?, top)?;
+        draw_view(&captioned(&side_area, TITLE_SIDE)?, side)?;
+        draw_speed(&captioned(&speed_area, TITLE_SPEED)?, &speed, horizon, problem.limits.max_speed)
+    };
+    draw().map_err(draw_error)?;
+    root.present().map_err(draw_error)?;
+    Ok(())
 }
 
 /// A panel's caption at its top; the area below it.
@@ -94,85 +78,30 @@ fn view_height(view: &View) -> u32 {
     VIEW_OVERHEAD + (aspect * f64::from(PLOT_WIDTH)).round() as u32
 }
 
-/// The view of the axes `axes` (0 = x, 1 = y, 2 = z): boxes as their projections, the exact
-/// path sampled, the knots, start, goal, and the closest approach `closest` (distance, time,
-/// position) with the nearest boundary point of the box it is closest to.
-fn projection(
-    problem: &Problem<3>,
-    z: &[f64],
-    closest: Option<(f64, f64, [f64; 3])>,
-    axes: [usize; 2],
-    routes: Option<&RouteSearch<3>>,
-) -> View {
-    let [a, b] = axes;
-    let project = |p: [f64; 3]| (p[a], p[b]);
-    let n = problem.steps;
-    let per = PATH_SAMPLES_PER_SEGMENT;
-    let mut path: Vec<(f64, f64)> = (0..n)
-        .flat_map(|k| (0..per).map(move |i| (k, problem.dt * i as f64 / per as f64)))
-        .map(|(k, tau)| project(problem.motion_at(z, k, tau).0))
-        .collect();
-    let knot = |k: usize| {
-        let x = state_index::<3>(k);
-        project([z[x], z[x + 1], z[x + 2]])
-    };
-    path.push(knot(n));
-    let closest = closest.and_then(|(distance, time, position)| {
-        let (obstacle, _) = problem
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(j, b)| (j, b.signed_distance(position)))
-            .reduce(|best, c| if c.1 < best.1 { c } else { best })?;
-        let (at, nearest) = (project(position), project(problem.obstacles[obstacle].nearest_boundary_point(position)));
-        let leader = (at.0 - nearest.0).hypot(at.1 - nearest.1);
-        Some(Marker { at, nearest, distance, time, obstacle, label_up: leader < 0.5 * distance.abs() })
-    });
-    View {
-        axes: [AXES[a], AXES[b]],
-        boxes: problem.obstacles.iter().map(|o| ([o.min[a], o.min[b]], [o.max[a], o.max[b]])).collect(),
-        path,
-        knots: (0..=n).map(knot).collect(),
-        start: project(problem.start[0]),
-        goal: project(problem.goal[0]),
-        closest,
-        routes: routes.map(|search| {
-            let grown = grown_boxes(&problem.obstacles, problem.start[0], problem.goal[0], search.margin);
-            RouteLayer {
-                grown: grown.iter().map(|o| ([o.min[a], o.min[b]], [o.max[a], o.max[b]])).collect(),
-                routes: search.routes.iter().map(|r| r.waypoints.iter().map(|&w| project(w)).collect()).collect(),
-                margin: search.margin,
-            }
-        }),
-    }
-}
-
-/// (t, |v(t)|) along the exact motion: `per_segment` evenly spaced points per interval, each
-/// interval's interior minimum inserted where it falls, and the last knot.
-pub(crate) fn speed_points(problem: &Problem<3>, z: &[f64], per_segment: usize) -> Vec<(f64, f64)> {
+/// (t, |v(t)|) along the exact motion of a plan in `D` dimensions: `per_segment` evenly spaced
+/// points per interval, each interval's interior minimum inserted where it falls, and the last
+/// knot.
+pub(crate) fn speed_points<const D: usize>(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
     let per_segment = per_segment.max(1);
-    let norm = |v: [f64; 3]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
-    let dt = problem.dt;
-    let mut points = Vec::with_capacity(problem.steps * (per_segment + 1) + 1);
-    for k in 0..problem.steps {
-        let t_k = k as f64 * dt;
-        let (_, v) = problem.motion_at(z, k, 0.0);
-        let u = control_index::<3>(k);
-        let a = [z[u], z[u + 1], z[u + 2]];
+    let norm = |v: [f64; D]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let (dt, stages) = (trajectory.dt, trajectory.stages::<D>());
+    let mut points = Vec::with_capacity(trajectory.steps * (per_segment + 1) + 1);
+    for k in 0..trajectory.steps {
+        let t_k = trajectory.time(k);
+        let (v, a) = (velocity_of(&stages.state(k)), stages.control(k));
         let a2: f64 = a.iter().map(|c| c * c).sum();
-        let vertex = -(0..3).map(|i| v[i] * a[i]).sum::<f64>() / a2;
+        let vertex = -(0..D).map(|i| v[i] * a[i]).sum::<f64>() / a2;
         let vertex = (a2 > 0.0 && vertex > 0.0 && vertex < dt).then_some(vertex);
         for i in 0..per_segment {
             let tau = dt * i as f64 / per_segment as f64;
             let next = dt * (i + 1) as f64 / per_segment as f64;
-            points.push((t_k + tau, norm(problem.motion_at(z, k, tau).1)));
+            points.push((t_k + tau, norm(velocity_after(v, a, tau))));
             if let Some(m) = vertex.filter(|&m| m > tau && m < next) {
-                points.push((t_k + m, norm(problem.motion_at(z, k, m).1)));
+                points.push((t_k + m, norm(velocity_after(v, a, m))));
             }
         }
     }
-    let x = state_index::<3>(problem.steps);
-    points.push((problem.steps as f64 * dt, norm([z[x + 3], z[x + 4], z[x + 5]])));
+    points.push((trajectory.time(trajectory.steps), norm(stages.velocity(trajectory.steps))));
     points
 }
 
@@ -203,8 +132,10 @@ fn draw_speed<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::plot::render_svg;
     use crate::model::aabb::Aabb;
     use crate::model::problem::{CostScale, SolverSettings, Weights};
+    use crate::model::trajectory::state_index;
 
     /// The pillar scene with a bang-bang trajectory rolled out from the start.
     fn pillar() -> (Problem<3>, Vec<f64>) {
@@ -232,10 +163,14 @@ mod tests {
         (problem, z)
     }
 
+    fn trajectory(problem: &Problem<3>, z: &[f64]) -> Trajectory {
+        Trajectory { steps: problem.steps, dt: problem.dt, z: z.to_vec() }
+    }
+
     #[test]
     fn the_speed_curve_passes_through_the_knots_and_each_intervals_exact_minimum() {
         let (problem, z) = pillar();
-        let points = speed_points(&problem, &z, 4);
+        let points = speed_points::<3>(&trajectory(&problem, &z), 4);
         assert!(points.windows(2).all(|w| w[0].0 < w[1].0), "times increase");
         let speed_at = |k: usize| {
             let x = state_index::<3>(k);
@@ -266,7 +201,7 @@ mod tests {
     #[test]
     fn the_picture_has_three_panels_and_the_projections_of_the_path() {
         let (problem, z) = pillar();
-        let svg = render_spatial_svg(&problem, &z, None, None).unwrap();
+        let svg = render_svg(&problem, &trajectory(&problem, &z), None, None, None).unwrap();
         for text in [TITLE_TOP, TITLE_SIDE, TITLE_SPEED, LEGEND_SPEED, "x [m]", "y [m]", "z [m]", "speed [m/s]", "#0"] {
             assert!(svg.contains(text), "missing {text:?}");
         }
@@ -282,14 +217,14 @@ mod tests {
         assert_eq!(path_polylines.len(), 3, "and the speed");
         let fill = "fill=\"#E8A27C\"";
         assert_eq!(svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(fill)).count(), 2);
-        let short_z = &z[..z.len() - 1];
-        assert!(matches!(render_spatial_svg(&problem, short_z, None, None), Err(PlotError::LengthMismatch { .. })));
+        let short_z = trajectory(&problem, &z[..z.len() - 1]);
+        assert!(matches!(render_svg(&problem, &short_z, None, None, None), Err(PlotError::LengthMismatch { .. })));
     }
 
     #[test]
     fn a_speed_limit_is_drawn_dashed_with_its_value() {
         let (problem, z) = pillar();
-        let samples = speed_points(&problem, &z, 4);
+        let samples = speed_points::<3>(&trajectory(&problem, &z), 4);
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, (WIDTH, SPEED_PANEL)).into_drawing_area();
