@@ -49,7 +49,7 @@ impl Asks {
 }
 
 /// Every requirement the run was asked to meet, from the flags and the config.
-pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
+pub(crate) fn requirements<const D: usize>(cli: Asks, problem: &Problem<D>, summary: &Summary<D>) -> Vec<Requirement> {
     let mut out = Vec::new();
     if let Some((threshold, asked_by)) = cli.clearance() {
         out.push(Requirement {
@@ -157,20 +157,19 @@ pub(crate) struct Finding {
 /// Most penetrated obstacles named one by one; the rest are counted.
 const MAX_NAMED_PENETRATIONS: usize = 5;
 
-pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
+pub(crate) fn findings<const D: usize>(summary: &Summary<D>, requirements: &[Requirement]) -> Vec<Finding> {
     let covered = |name: &str| requirements.iter().any(|r| r.name == name && !r.held());
     let mut out = Vec::new();
     let inside = summary.penetrations();
     for c in inside.iter().take(MAX_NAMED_PENETRATIONS) {
         out.push(Finding {
             text: format!(
-                "the exact path enters obstacle {} by {} m (segment {}, t = {:.3} s, at ({}, {})); it collides",
+                "the exact path enters obstacle {} by {} m (segment {}, t = {:.3} s, at ({})); it collides",
                 c.obstacle,
                 fixed(-c.distance, 4),
                 c.segment,
                 c.time,
-                fixed(c.position[0], 4),
-                fixed(c.position[1], 4)
+                c.position.iter().map(|&x| fixed(x, 4)).collect::<Vec<_>>().join(", ")
             ),
         });
     }
@@ -196,7 +195,7 @@ pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<F
 }
 
 /// Why the chosen start's margin could never be reached, when that is why refinement stopped.
-fn unreachable_reason(summary: &Summary) -> String {
+fn unreachable_reason<const D: usize>(summary: &Summary<D>) -> String {
     let Some(start) = summary.starts.get(summary.chosen_start) else { return String::new() };
     match start.refinement_stop {
         RefinementStop::Unreachable { endpoint, obstacle, distance } => {
@@ -216,7 +215,7 @@ fn unreachable_reason(summary: &Summary) -> String {
 }
 
 /// The stderr line for a requirement that did not hold.
-pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
+pub(crate) fn requirement_failure<const D: usize>(r: &Requirement, summary: &Summary<D>) -> String {
     match r.name {
         "clearance" | "ensure_clearance" => {
             let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
@@ -266,7 +265,7 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
 }
 
 /// Which part of the goal a converged run missed (position, velocity or both), with the numbers.
-fn goal_missed_message(s: &Summary) -> String {
+fn goal_missed_message<const D: usize>(s: &Summary<D>) -> String {
     let position = (s.terminal_position_error > s.goal_tolerance).then(|| {
         format!("by {} m (goal.tolerance = {} m)", fixed(s.terminal_position_error, 6), exact(s.goal_tolerance))
     });

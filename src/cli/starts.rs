@@ -289,9 +289,24 @@ pub(crate) fn serve(cli: &Cli, worker: &str) -> Result<ExitCode, AppError> {
     input.read_exact(&mut text).map_err(|e| worker_error(format!("start worker: {e}")))?;
     let text = String::from_utf8(text).map_err(|_| worker_error("start worker: the config is not UTF-8".into()))?;
     let source = Source::of_text(&cli.config, text);
-    let config::Validated::Plane(loaded) = source.load(&crate::cli::phases::overrides(cli)?)? else {
-        return Err(worker_error("start worker: not a 2D config".into()));
-    };
+    match source.load(&crate::cli::phases::overrides(cli)?)? {
+        config::Validated::Plane(loaded) => serve_loaded(cli, hash, &signals, input, loaded),
+        config::Validated::Space(loaded) => serve_loaded(cli, hash, &signals, input, loaded),
+    }
+}
+
+/// The worker's loop for a validated problem of `D` dimensions: each `start I R` line solved and
+/// answered, until `quit` or the end of input.
+fn serve_loaded<const D: usize>(
+    cli: &Cli,
+    hash: &str,
+    signals: &Signals,
+    input: impl BufRead,
+    loaded: config::Loaded<D>,
+) -> Result<ExitCode, AppError>
+where
+    Dim<D>: Geometry<D>,
+{
     if config::problem_hash(&loaded) != hash {
         return Err(worker_error(format!(
             "--jobs: {} or a file it names changed while the run was starting; run it again",

@@ -16,7 +16,6 @@ use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
 use crate::model::kinematics::{DIM, position_of, velocity_of};
-use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
 
 /// Coefficients per axis and piece (degree 7 polynomials).
@@ -83,17 +82,6 @@ pub fn pieces<const D: usize>(trajectory: &Trajectory) -> impl Iterator<Item = P
         let x = z.state(k);
         Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
     })
-}
-
-/// The pieces of a 2D trajectory ([`pieces`] of `D` = 2).
-pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
-    pieces::<2>(trajectory)
-}
-
-/// The pieces of a 3D plan's variables z ([`pieces`] of `D` = 3).
-pub fn spatial_pieces(problem: &Problem<3>, z: &[f64]) -> impl Iterator<Item = Piece<3>> + use<> {
-    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z: z.to_vec() };
-    pieces::<3>(&trajectory).collect::<Vec<_>>().into_iter()
 }
 
 /// What an export of a plan of `D` axes needs to be written, checked before solving: the
@@ -196,7 +184,7 @@ mod tests {
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
         let e: Export = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
-        let row = e.rows(t.dt, planar_pieces(&t))[0];
+        let row = e.rows(t.dt, pieces::<2>(&t))[0];
         assert_eq!(row[0], 0.25);
         assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(&row[9..17], &[2.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);

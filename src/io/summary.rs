@@ -555,16 +555,17 @@ fn bound_warning(distance: f64, attained: Option<f64>) -> String {
 }
 
 impl<const D: usize> Summary<D> {
-    /// The summary of a solved run; `set`, `problem_hash`, `exit_code`, `requirements`, `compare`, `trajectory_written`
-    /// and `timing.total_seconds` are filled in by the caller once they are decided.
+    /// The summary of a solved run in either dimension; `set`, `problem_hash`, `exit_code`,
+    /// `requirements`, `compare`, `trajectory_written` and `timing.total_seconds` are filled in by
+    /// the caller once they are decided.
     pub fn new(config: std::path::PathBuf, problem: &Problem<D>, plan: &Plan<D>, warnings: Vec<String>) -> Summary<D> {
         let best = plan.best();
         let solution = &best.solution;
         let t = &solution.trajectory;
         // The clearances the strategy measured on this very trajectory (once per start).
         let path_clearance = best.path_clearance.unwrap_or(f64::INFINITY);
-        let terminal_position_error = t.terminal_position_error(&problem.goal);
-        let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
+        let terminal_position_error = t.terminal_position_error::<D>(&problem.goal);
+        let terminal_velocity_error = t.terminal_velocity_error::<D>(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
         let starts = plan
             .starts

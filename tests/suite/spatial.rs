@@ -187,14 +187,47 @@ fn the_pillar_config_plans_in_3d_and_writes_the_3d_csv_and_summary() {
     assert!(sampled >= path - 1e-12 && sampled - path < 1e-4, "sampled {sampled}, exact {path}");
 }
 
+/// `--jobs N` in 3D as in 2D: the starts of multi-start and global solved on worker processes,
+/// and every output byte for byte what `--jobs 1` writes (the summary but its `timing`).
 #[test]
-fn a_3d_run_refuses_the_flags_it_does_not_support_yet_and_writes_nothing() {
-    // --jobs N > 1 is the one left (tests/suite/spatial_flags.rs runs the others in 3D).
+fn jobs_in_3d_give_the_same_bytes_for_every_n() {
     let sandbox = Sandbox::new();
     let config = repo_file("configs/pillar_3d.toml");
-    let run = sandbox.plan(&["--config", config.to_str().unwrap(), "--out", "p.csv", "--jobs", "2"]);
-    run.expect_code(2).expect_stderr_contains("--jobs").expect_stderr_contains("not supported for 3D problems yet");
-    assert!(sandbox.entries().is_empty(), "--jobs 2 wrote {:?}", sandbox.entries());
+    let config = config.to_str().unwrap();
+    for strategy in ["multi-start", "global"] {
+        let set = format!("initial_guess.strategy=\"{strategy}\"");
+        let mut outputs = Vec::new();
+        for jobs in ["1", "2", "3"] {
+            let (csv, json, svg) = (format!("{jobs}.csv"), format!("{jobs}.json"), format!("{jobs}.svg"));
+            sandbox
+                .plan(&[
+                    "--config",
+                    config,
+                    "-q",
+                    "--set",
+                    &set,
+                    "--jobs",
+                    jobs,
+                    "--out",
+                    &csv,
+                    "--summary",
+                    &json,
+                    "--plot",
+                    &svg,
+                ])
+                .expect_code(0);
+            let mut summary = sandbox.json(&json);
+            assert_eq!(summary["timing"]["jobs"], jobs.parse::<u64>().unwrap());
+            summary.as_object_mut().unwrap().remove("timing");
+            outputs.push((sandbox.read(&csv), summary, sandbox.read(&svg)));
+        }
+        let starts = outputs[0].1["starts"].as_array().unwrap().len();
+        assert!(starts > 1, "{strategy}: {starts} starts");
+        assert!(
+            outputs[1] == outputs[0] && outputs[2] == outputs[0],
+            "{strategy}: --jobs 2 or 3 differs from --jobs 1"
+        );
+    }
 }
 
 #[test]
