@@ -261,6 +261,12 @@ fn field_types(value: &Value, path: &str, types: &mut BTreeMap<String, (String, 
                 let here = format!("{path}.{k}");
                 // A non-finite number is a number too (±f64::MAX): no string stands in for one.
                 let t = kind(v);
+                // `requirements` and `limits` are keyed by a name (docs/output.md's NAME), not a
+                // field: `requirements.route` is the route requirement, not a field `route`.
+                if path == ".requirements" || path == ".limits" {
+                    field_types(v, &here, types);
+                    continue;
+                }
                 if let Some((t0, p0)) = types.get(k) {
                     assert_eq!(t0, t, "field `{k}` is {t0} at {p0} but {t} at {here}");
                 } else {
@@ -289,12 +295,14 @@ fn summaries_have_no_null_and_one_type_per_field_name() {
         ("default", vec!["--set", "solver.max_iter=3"]),
         ("default", vec!["--set", "weights.terminal=1.7e308"]),
         ("default", vec!["--compare", reference.to_str().unwrap(), "--set", "weights.obstacle=250"]),
+        // A 3D run writes the same schema: each field name keeps its type in both dimensions.
+        ("pillar_3d", vec!["--set", "initial_guess.strategy=\"global\""]),
     ];
     let mut types = BTreeMap::new();
     for (cfg, extra) in &cases {
         let (run, summary) = run_with_summary(&sandbox, &config(cfg), extra);
         assert!(run.code.is_some_and(|c| c <= 4), "{run:?}");
-        assert_eq!(summary["schema_version"], 3);
+        assert_eq!(summary["schema_version"], 4);
         assert_eq!(summary["exit_code"].as_i64(), run.code.map(i64::from), "exit_code must be what plan exits with");
         field_types(&summary, "", &mut types);
     }

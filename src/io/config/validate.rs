@@ -99,18 +99,19 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
              own z; remove the key",
         ));
     }
-    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+    let (initial_trajectory, from_csv, ignored) = match &raw.initial_guess.from_csv {
         Some(file) => {
             const KEY: &str = "initial_guess.from_csv";
             let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
-            let z = crate::io::spatial::read_spatial_trajectory(&path, steps, dt).map_err(|e| loc.invalid(KEY, e))?;
+            let (z, ignored) =
+                crate::io::compare::read_warm_start::<3>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
             let absolute =
                 std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-            (Some(z), Some(absolute))
+            (Some(z), Some(absolute), ignored)
         }
-        None => (None, None),
+        None => (None, None, None),
     };
-    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().collect();
+    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().chain(ignored).collect();
     for (name, p) in [("start", start_position), ("goal", goal_position)] {
         for (i, b) in obstacles.iter().enumerate() {
             if b.signed_distance(p) < 0.0 {
