@@ -1,7 +1,7 @@
 //! The phases every run path shares before and after its solve: the config's overrides, the
 //! flags that change how a problem is solved, `--print-config`, where each output goes and its
 //! temporary file, `--compare`'s reference, the `--check` exit and the warnings. Below `run`
-//! (the order of work), `spatial` and `starts`, which all call it, so no two of them import
+//! (the order of work, in either dimension) and `starts`, which both call it, so neither imports
 //! each other.
 
 use std::process::ExitCode;
