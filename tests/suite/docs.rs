@@ -190,6 +190,14 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
         vec!["--config".into(), config("homotopy"), "--set".into(), "initial_guess.strategy=\"global\"".into()],
         // A norm limit (limits.NAME.limit, .reached) besides the per-axis max_accel.
         vec!["--config".into(), config("speed_limit")],
+        // A 3D run writes the same schema (every path it writes is in the table too).
+        vec![
+            "--config".into(),
+            config("pillar_3d"),
+            "--set".into(),
+            "initial_guess.strategy=\"global\"".into(),
+            "--strict".into(),
+        ],
         // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
         // because the goal is within the margin (refinement_stop's endpoint, obstacle, distance).
         vec!["--config".into(), config("default"), "--set".into(), "penalty.ensure_clearance=0.5".into()],

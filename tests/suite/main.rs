@@ -19,6 +19,7 @@ mod grid_refinement;
 mod harness_selftest;
 mod layers;
 mod limits;
+mod outputs;
 mod parallel_starts;
 mod penalty_alpha;
 mod planner_fixes;
