@@ -220,10 +220,9 @@ fn jobs_is_checked_like_every_flag() {
         run.expect_code(2).expect_stderr_contains("--jobs <N>");
         assert!(!sandbox.exists("out.csv"));
     }
-    // 3D plans their starts in this process only, and says so rather than ignoring the flag.
     let pillar = config("pillar_3d");
-    let run = sandbox.plan(&["--config", &pillar, "--jobs", "2", "--out", "out.csv"]);
-    run.expect_code(2).expect_stderr_contains("--jobs is not supported for 3D problems yet");
+    // A 3D run takes --jobs as a 2D one (tests/suite/spatial.rs compares the bytes).
+    sandbox.plan(&["--config", &pillar, "--jobs", "2", "--out", "out.csv", "-q"]).expect_code(0);
     sandbox.plan(&["--config", &pillar, "--jobs", "1", "--out", "out.csv", "-q"]).expect_code(0);
     // One start (the seed's bang-bang guess): no worker is started, the plan is as ever.
     let run = sandbox.plan_env(&["--config", &seed, "--jobs", "2", "--out", "two.csv", "-q"], &[]);
