@@ -21,8 +21,6 @@ pub const ORDER: usize = 2;
 pub const STATE_DIM: usize = state_dim(DIM);
 /// Numbers in a control of a `DIM`-dimensional problem.
 pub const CONTROL_DIM: usize = DIM;
-/// Offset of the velocity in a state's flat layout of a `DIM`-dimensional problem.
-pub(crate) const VELOCITY: usize = DIM;
 
 /// Numbers in a state in `d` dimensions: `ORDER`·d.
 #[inline]

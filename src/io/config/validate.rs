@@ -3,8 +3,6 @@
 
 use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
-use crate::model::clearance::Rect;
-use crate::model::kinematics::{DIM, VELOCITY};
 use crate::model::limits::{Limits, norm};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
@@ -20,10 +18,9 @@ use super::raw::{
     RawConfig, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty, RawSolver,
     RawWeights,
 };
-use super::warm_start::initial_trajectory;
+use super::warm_start;
 use super::{Loaded, Validated};
 use crate::model::aabb::Aabb;
-use crate::model::kinematics::state_from_flat;
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -36,9 +33,9 @@ pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Dimension {
     /// `start.position = [x, y]`: the planner's plane.
-    Planar,
-    /// `start.position = [x, y, z]`: validated into a `Problem<3>` (see [`spatial`]).
-    Spatial,
+    Plane,
+    /// `start.position = [x, y, z]`: validated into a `Problem<3>` (see [`validated`]).
+    Space,
 }
 
 /// "1 number", "3 numbers".
@@ -52,8 +49,8 @@ fn count(n: usize) -> String {
 /// The dimension `start.position` gives the problem: 2 or 3 numbers.
 fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigError> {
     match position.len() {
-        2 => Ok(Dimension::Planar),
-        3 => Ok(Dimension::Spatial),
+        2 => Ok(Dimension::Plane),
+        3 => Ok(Dimension::Space),
         n => Err(loc.invalid(
             "start.position",
             format!(
@@ -68,110 +65,36 @@ fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigErr
 pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Validated, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
     match dimension(loc, &raw.start.position)? {
-        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Plane),
-        Dimension::Spatial => spatial(raw, loc, steps, dt).map(Validated::Space),
+        Dimension::Plane => validated::<2>(raw, loc, steps, dt).map(Validated::Plane),
+        Dimension::Space => validated::<3>(raw, loc, steps, dt).map(Validated::Space),
     }
 }
 
-/// A 3D config: every key is checked as for a 2D one, with three components to every position,
-/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), and warned
-/// about as a 2D one is (an endpoint inside an obstacle, `penalty.alpha`, `export.yaw`).
-fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded<3>, ConfigError> {
-    let (start_position, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
-    let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+/// A config of `D` dimensions (the length of `start.position`): every key checked in one order
+/// for both, with `D` components to every position, velocity and per-axis vector (obstacles as
+/// boxes, `min < max` on each axis), and the same warnings (an endpoint inside an obstacle,
+/// `penalty.alpha`, `export.yaw`). What only one dimension has: the 2D route search's obstacle
+/// limit, and the refusal of `export.altitude` in 3D (a 3D plan flies its own z).
+fn validated<const D: usize>(
+    raw: &RawConfig,
+    loc: &Locator<'_>,
+    steps: usize,
+    dt: f64,
+) -> Result<Loaded<D>, ConfigError> {
+    let start = endpoint::<D>(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    let goal = endpoint::<D>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
-    let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
-    let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
+    let max_accel = per_axis_limit::<D>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
+    let limits = other_limits::<D>(loc, &raw.limits, &start.1)?;
     let weights = weights(loc, &raw.weights)?;
     let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    let obstacles: Vec<Aabb<3>> =
-        boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
+    let obstacles: Vec<Aabb<D>> =
+        boxes::<D>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
-    let formulation = formulation(loc, &raw.solver, steps)?;
-    let solver = solver_settings(loc, &raw.solver)?;
-    let export = export_settings(loc, &raw.export)?;
-    if export.altitude.is_some() {
-        return Err(loc.invalid(
-            "export.altitude",
-            "has no effect on a 3D plan (start.position has 3 numbers): --export-crazyflie flies the plan's \
-             own z; remove the key",
-        ));
-    }
-    let (initial_trajectory, from_csv, ignored) = match &raw.initial_guess.from_csv {
-        Some(file) => {
-            const KEY: &str = "initial_guess.from_csv";
-            let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
-            let (z, ignored) =
-                crate::io::compare::read_warm_start::<3>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
-            let absolute =
-                std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-            (Some(z), Some(absolute), ignored)
-        }
-        None => (None, None, None),
-    };
-    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().chain(ignored).collect();
-    for (name, p) in [("start", start_position), ("goal", goal_position)] {
-        for (i, b) in obstacles.iter().enumerate() {
-            if b.signed_distance(p) < 0.0 {
-                warnings.push(format!(
-                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
-                    loc.path.display(),
-                    b.min,
-                    b.max,
-                    endpoint_inside(name)
-                ));
-            }
-        }
-    }
-    let sampling = crate::model::penalty_scale::Sampling {
-        start: start_position,
-        goal: goal_position,
-        steps,
-        samples_per_step,
-        ensure_clearance: ensure_clearance.is_some(),
-    };
-    for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
-        warnings.push(format!("{}: {w}", loc.path.display()));
-    }
-    let problem = Problem::<3> {
-        steps,
-        dt,
-        start: [start_position, start_velocity],
-        goal: [goal_position, goal_velocity],
-        max_accel,
-        limits,
-        weights,
-        obstacles,
-        alpha,
-        guess_accel,
-        initial_trajectory,
-        strategy,
-        samples_per_step,
-        ensure_clearance,
-        goal_tolerance,
-        goal_velocity_tolerance,
-        formulation,
-        solver,
-    };
-    Ok(Loaded { problem, warnings, from_csv, export })
-}
-
-/// A 2D config: today's checks, in today's order, into a `Problem`.
-fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded, ConfigError> {
-    let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
-    let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
-    let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
-    let max_accel = max_accel(loc, &raw.limits.max_accel)?;
-    let limits = limits(loc, &raw.limits, &start)?;
-    let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    let obstacles = obstacles(loc, &raw.obstacles)?;
-    let alpha = raw.penalty.alpha.unwrap_or(10.0);
-    let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
-    if matches!(strategy, Strategy::Global { .. }) && obstacles.len() > MAX_ROUTE_OBSTACLES {
+    let (guess_accel, strategy) = initial_guess::<D>(loc, &raw.initial_guess)?;
+    // The plane's visibility graph grows with the square of the corners; the lattice does not.
+    if D == 2 && matches!(strategy, Strategy::Global { .. }) && obstacles.len() > MAX_ROUTE_OBSTACLES {
         return Err(loc.invalid(
             "initial_guess.strategy",
             format!(
@@ -184,19 +107,26 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let mut warnings = Vec::new();
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
-            let (z, path) = initial_trajectory(loc, file, steps, dt, &mut warnings)?;
+            let (z, path) = initial_trajectory::<D>(loc, file, steps, dt, &mut warnings)?;
             (Some(z), Some(path))
         }
         None => (None, None),
     };
     let solver = solver_settings(loc, &raw.solver)?;
     let export = export_settings(loc, &raw.export)?;
+    if D == 3 && export.altitude.is_some() {
+        return Err(loc.invalid(
+            "export.altitude",
+            "has no effect on a 3D plan (start.position has 3 numbers): --export-crazyflie flies the plan's \
+             own z; remove the key",
+        ));
+    }
     warnings.extend(yaw_warning(loc, &export));
 
-    warnings.extend(endpoints_in_obstacles(loc, &start, &goal, &obstacles));
+    warnings.extend(endpoints_in_obstacles(loc, start.0, goal.0, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
-        start: [start[0], start[1]],
-        goal: [goal[0], goal[1]],
+        start: start.0,
+        goal: goal.0,
         steps,
         samples_per_step,
         ensure_clearance: ensure_clearance.is_some(),
@@ -208,8 +138,8 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let problem = Problem {
         steps,
         dt,
-        start: state_from_flat(&start),
-        goal: state_from_flat(&goal),
+        start: [start.0, start.1],
+        goal: [goal.0, goal.1],
         max_accel,
         limits,
         weights,
@@ -226,6 +156,28 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         solver,
     };
     Ok(Loaded { problem, warnings, from_csv, export })
+}
+
+/// `initial_guess.from_csv` (or `--init`) of a `D`-dimensional plan: the trajectory and the
+/// absolute path it was read from; ignored columns are a warning. The plane's reader
+/// (`warm_start`) and the generic one (`compare::read_warm_start`, used in 3D) check the same.
+fn initial_trajectory<const D: usize>(
+    loc: &Locator<'_>,
+    file: &std::path::Path,
+    steps: usize,
+    dt: f64,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<f64>, std::path::PathBuf), ConfigError> {
+    if D == 2 {
+        return warm_start::initial_trajectory(loc, file, steps, dt, warnings);
+    }
+    const KEY: &str = "initial_guess.from_csv";
+    let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
+    let (z, ignored) =
+        crate::io::compare::read_warm_start::<D>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
+    warnings.extend(ignored);
+    let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
+    Ok((z, absolute))
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
@@ -333,11 +285,6 @@ fn penalty_sampling(
     Ok((samples_per_step, ensure_clearance))
 }
 
-/// `[[obstacles]]`: rectangles with `min` < `max` in both coordinates.
-fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
-    Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
-}
-
 /// An obstacle's `min` and `max` corners in `D` dimensions.
 type Corners<const D: usize> = ([f64; D], [f64; D]);
 
@@ -442,16 +389,20 @@ fn solver_settings(loc: &Locator<'_>, raw: &RawSolver) -> Result<SolverSettings,
 
 /// A warning for each obstacle the start or the goal lies in (a point on a face two obstacles
 /// share is inside both).
-fn endpoints_in_obstacles(loc: &Locator<'_>, start: &[f64; 4], goal: &[f64; 4], obstacles: &[Rect]) -> Vec<String> {
-    let union = crate::model::clearance::Obstacles::new(obstacles);
+fn endpoints_in_obstacles<const D: usize>(
+    loc: &Locator<'_>,
+    start: [f64; D],
+    goal: [f64; D],
+    obstacles: &[Aabb<D>],
+) -> Vec<String> {
+    let union = crate::model::union::Union::new(obstacles);
     let mut warnings = Vec::new();
-    for (name, s) in [("start", start), ("goal", goal)] {
+    for (name, p) in [("start", start), ("goal", goal)] {
         for (i, r) in obstacles.iter().enumerate() {
-            if union.obstacle_distance([s[0], s[1]], i) < 0.0 {
+            if union.obstacle_distance(p, i) < 0.0 {
                 warnings.push(format!(
-                    "{}: {name}.position {:?} is inside obstacle {i} ({:?} to {:?}); {}",
+                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
                     loc.path.display(),
-                    [s[0], s[1]],
                     r.min,
                     r.max,
                     endpoint_inside(name)
@@ -523,17 +474,6 @@ fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
-/// A 2D start or goal state (px, py, vx, vy).
-fn state(
-    loc: &Locator<'_>,
-    name: &str,
-    position: &[f64],
-    velocity: &Option<Vec<f64>>,
-) -> Result<[f64; 4], ConfigError> {
-    let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
-    Ok([p[0], p[1], v[0], v[1]])
-}
-
 /// `NAME.position` and `NAME.velocity` (default at rest) in `D` dimensions.
 fn endpoint<const D: usize>(
     loc: &Locator<'_>,
@@ -547,10 +487,6 @@ fn endpoint<const D: usize>(
         None => [0.0; D],
     };
     Ok((p, v))
-}
-
-fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], ConfigError> {
-    per_axis_limit(loc, "limits.max_accel", value, "a")
 }
 
 /// The number of axes in words, for messages.
@@ -601,13 +537,6 @@ fn per_axis_limit<const D: usize>(
     Ok(bound)
 }
 
-/// `limits.max_velocity`, `limits.max_speed` and `limits.max_accel_norm`, each > 0 when given,
-/// and a start velocity within them (no solve can change it).
-fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
-    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
-    other_limits(loc, raw, &v)
-}
-
 /// `limits.max_velocity` (per axis, `D` of them), `limits.max_speed` and
 /// `limits.max_accel_norm`, checked as [`limits`] describes against the start velocity `v`.
 fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]) -> Result<Limits<D>, ConfigError> {
@@ -643,6 +572,33 @@ fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]
 #[cfg(test)]
 mod tests {
     use std::path::Path;
+
+    use crate::model::clearance::Rect;
+
+    // The 2D checks as the tests below have always called them, through the generic ones.
+
+    /// A 2D start or goal state (px, py, vx, vy).
+    fn state(
+        loc: &Locator<'_>,
+        name: &str,
+        position: &[f64],
+        velocity: &Option<Vec<f64>>,
+    ) -> Result<[f64; 4], ConfigError> {
+        let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
+        Ok([p[0], p[1], v[0], v[1]])
+    }
+
+    fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigError> {
+        per_axis_limit(loc, "limits.max_accel", value, "a")
+    }
+
+    fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
+        other_limits(loc, raw, &[start[2], start[3]])
+    }
+
+    fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
+        Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
+    }
 
     use super::*;
 
@@ -1076,10 +1032,10 @@ mod tests {
 
     #[test]
     fn an_endpoint_inside_an_obstacle_is_a_warning_per_obstacle() {
-        let at = |x: f64, y: f64| [x, y, 0.0, 0.0];
+        let at = |x: f64, y: f64| [x, y];
         let two = [Rect { min: [0.0, 0.0], max: [1.0, 1.0] }, Rect { min: [1.0, 0.0], max: [2.0, 1.0] }];
-        assert!(endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(3.0, 0.5), &two).is_empty());
-        let inside = endpoints_in_obstacles(&no_file(), &at(0.5, 0.5), &at(3.0, 0.5), &two);
+        assert!(endpoints_in_obstacles(&no_file(), at(-1.0, 0.5), at(3.0, 0.5), &two).is_empty());
+        let inside = endpoints_in_obstacles(&no_file(), at(0.5, 0.5), at(3.0, 0.5), &two);
         assert_eq!(
             inside,
             [
@@ -1087,7 +1043,7 @@ mod tests {
             ]
         );
         // On the face the two share, the goal is inside both.
-        let shared = endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(1.0, 0.5), &two);
+        let shared = endpoints_in_obstacles(&no_file(), at(-1.0, 0.5), at(1.0, 0.5), &two);
         assert_eq!(shared.len(), 2, "{shared:?}");
         assert!(
             shared[0].contains("goal.position [1.0, 0.5] is inside obstacle 0")
