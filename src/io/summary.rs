@@ -499,54 +499,6 @@ fn strategy_name(strategy: Strategy) -> &'static str {
     }
 }
 
-/// What every summary holds whatever produced it: the problem's own fields, the rest empty
-/// (filled by the constructors and the caller).
-fn skeleton<const D: usize>(config: std::path::PathBuf, problem: &Problem<D>, warnings: Vec<String>) -> Summary<D> {
-    Summary {
-        schema_version: SCHEMA_VERSION,
-        dimension: D,
-        config,
-        set: Vec::new(),
-        problem_hash: String::new(),
-        exit_code: 0,
-        status: "",
-        converged: false,
-        ipopt_return_code: 0,
-        iterations: 0,
-        cost: 0.0,
-        cost_terms: CostTerms::default().into(),
-        terminal_position_error: 0.0,
-        terminal_velocity_error: 0.0,
-        goal_reached: false,
-        goal_tolerance: problem.goal_tolerance,
-        goal_velocity_tolerance: problem.goal_velocity_tolerance,
-        collision_free: true,
-        knot_clearance: f64::INFINITY,
-        path_clearance: f64::INFINITY,
-        path_clearance_exact: true,
-        path_clearance_time: None,
-        path_clearance_position: None,
-        obstacle_clearance: Vec::new(),
-        limits: LimitReports::default(),
-        requirements: Requirements::default(),
-        clearance_reached: None,
-        rounds: Vec::new(),
-        strategy: strategy_name(problem.strategy),
-        chosen_start: 0,
-        starts: Vec::new(),
-        route_search: None,
-        routes: None,
-        steps: problem.steps,
-        dt: problem.dt,
-        trajectory_written: false,
-        compare: None,
-        warnings,
-        plan_version: env!("CARGO_PKG_VERSION"),
-        ipopt_version: IPOPT_VERSION,
-        timing: Timing { solve_seconds: 0.0, total_seconds: 0.0, starts: Vec::new(), jobs: 1 },
-    }
-}
-
 /// The warning a path clearance that is only a bound gets (the summary's `path_clearance_exact`
 /// says so too).
 fn bound_warning(distance: f64, attained: Option<f64>) -> String {
@@ -632,6 +584,12 @@ impl<const D: usize> Summary<D> {
             warnings.push(bound_warning(path_clearance, None));
         }
         Summary {
+            schema_version: SCHEMA_VERSION,
+            dimension: D,
+            config,
+            set: Vec::new(),
+            problem_hash: String::new(),
+            exit_code: 0,
             status: plan.status().name(),
             converged: plan.status().converged(),
             ipopt_return_code: plan.status().ipopt_code(),
@@ -641,6 +599,8 @@ impl<const D: usize> Summary<D> {
             terminal_position_error,
             terminal_velocity_error,
             goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
+            goal_tolerance: problem.goal_tolerance,
+            goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
@@ -649,14 +609,22 @@ impl<const D: usize> Summary<D> {
             path_clearance_position: closest.map(|c| c.position),
             obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
             limits: LimitReports(limit_reports(problem.max_accel, &problem.limits, t)),
+            requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),
+            strategy: strategy_name(problem.strategy),
             chosen_start: plan.chosen,
             starts,
             route_search,
             routes,
+            steps: problem.steps,
+            dt: problem.dt,
+            trajectory_written: false,
+            compare: None,
+            warnings,
+            plan_version: env!("CARGO_PKG_VERSION"),
+            ipopt_version: IPOPT_VERSION,
             timing,
-            ..skeleton(config, problem, warnings)
         }
     }
 }
@@ -667,35 +635,6 @@ impl<const D: usize> Summary<D> {
         let mut inside: Vec<&ObstacleJson<D>> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
         inside.sort_by(|a, b| a.distance.total_cmp(&b.distance).then(a.obstacle.cmp(&b.obstacle)));
         inside
-    }
-
-    /// The findings a converged result must not keep silent: a collision (with the obstacle it
-    /// enters deepest, its segment and where), a missed goal.
-    pub fn findings(&self) -> Vec<String> {
-        let mut findings = Vec::new();
-        if self.path_clearance < 0.0 {
-            let deepest = self
-                .penetrations()
-                .first()
-                .map_or(String::new(), |c| format!(" (obstacle {}, segment {})", c.obstacle, c.segment));
-            findings.push(format!(
-                "the exact path enters an obstacle: {} m at t = {} s, {:?}{deepest} (knots: {} m)",
-                fixed(self.path_clearance, 6),
-                fixed(self.path_clearance_time.unwrap_or(0.0), 4),
-                self.path_clearance_position.map_or(Vec::new(), |p| p.to_vec()),
-                fixed(self.knot_clearance, 6)
-            ));
-        }
-        if !self.goal_reached {
-            findings.push(format!(
-                "the goal is missed: terminal error {} m (goal.tolerance {} m), {} m/s (goal.velocity_tolerance {} m/s)",
-                fixed(self.terminal_position_error, 6),
-                fixed(self.goal_tolerance, 6),
-                fixed(self.terminal_velocity_error, 6),
-                fixed(self.goal_velocity_tolerance, 6)
-            ));
-        }
-        findings
     }
 
     /// The two-line human report for stderr (a 3D run's begins `plan: 3D, `).
