@@ -220,11 +220,14 @@ fn jobs_is_checked_like_every_flag() {
         run.expect_code(2).expect_stderr_contains("--jobs <N>");
         assert!(!sandbox.exists("out.csv"));
     }
-    // 3D plans their starts in this process only, and says so rather than ignoring the flag.
+    // A 3D plan's starts are solved on the workers too, and give the bytes of one job.
     let pillar = config("pillar_3d");
-    let run = sandbox.plan(&["--config", &pillar, "--jobs", "2", "--out", "out.csv"]);
-    run.expect_code(2).expect_stderr_contains("--jobs is not supported for 3D problems yet");
-    sandbox.plan(&["--config", &pillar, "--jobs", "1", "--out", "out.csv", "-q"]).expect_code(0);
+    let multi = "initial_guess.strategy=\"multi-start\"";
+    for jobs in ["1", "2"] {
+        let out = format!("space{jobs}.csv");
+        sandbox.plan(&["--config", &pillar, "--set", multi, "--jobs", jobs, "--out", &out, "-q"]).expect_code(0);
+    }
+    assert!(sandbox.read("space1.csv") == sandbox.read("space2.csv"), "3D --jobs 2 wrote other bytes");
     // One start (the seed's bang-bang guess): no worker is started, the plan is as ever.
     let run = sandbox.plan_env(&["--config", &seed, "--jobs", "2", "--out", "two.csv", "-q"], &[]);
     run.expect_code(0);
