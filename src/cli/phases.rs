@@ -1,7 +1,7 @@
 //! The phases every run path shares before and after its solve: the config's overrides, the
 //! flags that change how a problem is solved, `--print-config`, where each output goes and its
 //! temporary file, `--compare`'s reference, the `--check` exit and the warnings. Below `run`
-//! (the order of work), `spatial` and `starts`, which all call it, so no two of them import
+//! (the order of work, in either dimension) and `starts`, which both call it, so neither imports
 //! each other.
 
 use std::process::ExitCode;
@@ -85,16 +85,13 @@ pub(crate) fn destinations(cli: &Cli, from_csv: Option<&std::path::Path>) -> Res
     })
 }
 
-/// `--compare`'s reference, read with the columns of `header` (the run's trajectory CSV header),
-/// and `--tol` for those columns. A reference on another grid is a mismatch found after solving
-/// (exit 3), not bad input.
-pub(crate) fn reference<const C: usize>(
-    cli: &Cli,
-    header: &'static [&'static str; C],
-) -> Result<Option<(Reference<C>, compare::Tolerances)>, AppError> {
+/// `--compare`'s reference, read with the columns of the run's trajectory CSV header (of
+/// dimension `D`), and `--tol` for those columns. A reference on another grid is a mismatch found
+/// after solving (exit 3), not bad input.
+pub(crate) fn reference<const D: usize>(cli: &Cli) -> Result<Option<(Reference<D>, compare::Tolerances)>, AppError> {
     let Some(path) = &cli.compare else { return Ok(None) };
-    let absolute = cli.tol.of_columns(&header[2..]).map_err(AppError::Usage)?;
-    let reference = compare::read_reference_of(path, header)?;
+    let absolute = cli.tol.of_columns(&plan::io::output::csv_header::<D>()[2..]).map_err(AppError::Usage)?;
+    let reference = compare::read_reference_of::<D>(path)?;
     Ok(Some((reference, compare::Tolerances { absolute, relative: cli.rtol })))
 }
 

@@ -6,30 +6,33 @@ use std::ffi::OsString;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use plan::io::compare::{self, Reference};
+use plan::io::compare;
 use plan::io::config::{self, Loaded};
 use plan::io::crazyflie::Export;
-use plan::io::output::{self, OutputError, Row};
+use plan::io::output::{self, OutputError};
 use plan::io::paths::Destination;
 use plan::io::summary::{self, Summary};
+use plan::model::dimension::Dim;
 use plan::model::problem::Problem;
 use plan::model::requirement::Requirement;
 use plan::model::trajectory::{ObstacleClearance, Trajectory};
 use plan::strategy::SolveRequest;
-use plan::strategy::result::Plan;
+use plan::strategy::result::{Plan, RouteSearch};
 
 use crate::cli::args::{self, Cli};
 use crate::cli::error::AppError;
+use crate::cli::outputs::Outputs;
 use crate::cli::phases::{
     Destinations, Pending, check_outputs, check_passed, destinations, for_this_run, overrides, prepare_outputs,
-    print_config, print_warnings, reference,
+    print_config, print_warnings,
 };
 use crate::cli::report::{self, Verdicts};
 use crate::cli::requirements::{self, Asks, Finding};
 use crate::cli::signals::Signals;
 use crate::cli::verdict::{self, Outcome};
 
-/// Runs the planner for the given command line and returns the process exit code.
+/// Runs the planner for the given command line and returns the process exit code: one run for a
+/// plan in either dimension (`run_loaded`, generic over it), from the config's validation on.
 pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -> Result<ExitCode, AppError> {
     let started = Instant::now();
     let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
@@ -48,54 +51,81 @@ pub(crate) fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>) -
     ];
     plan::io::paths::one_stdin_reader(&stdin_readers).map_err(|e| AppError::Usage(e.to_string()))?;
     let source = config::Source::read(&cli.config)?;
-    let loaded = match source.load(&overrides(&cli)?)? {
-        config::Validated::Planar(loaded) => loaded,
-        config::Validated::Spatial(spatial) => return crate::cli::spatial::run(&cli, spatial),
-    };
-    if cli.print_config {
-        let text = config::to_toml(&loaded, &config::display_name(&cli.config))?;
-        return print_config(&cli, &text, &loaded.warnings);
+    let run = Run { cli: &cli, args: &args[1..], source: &source, started };
+    match source.load(&overrides(&cli)?)? {
+        config::Validated::Plane(loaded) => run.loaded(loaded),
+        config::Validated::Space(loaded) => run.loaded(loaded),
     }
-    let inputs = check_inputs(&cli, loaded)?;
-    if cli.check {
-        return check(&cli, &inputs);
+}
+
+/// A run whose command line was parsed and whose config was read.
+struct Run<'a> {
+    cli: &'a Cli,
+    /// The command line after the program name (what `--jobs` workers are started with).
+    args: &'a [OsString],
+    source: &'a config::Source,
+    started: Instant,
+}
+
+impl Run<'_> {
+    /// The run of a validated config of `D` dimensions: `--print-config`, the input checks and
+    /// `--check`, the solve, the assessment, the outputs and the report.
+    fn loaded<const D: usize>(&self, loaded: Loaded<D>) -> Result<ExitCode, AppError>
+    where
+        Dim<D>: Outputs<D>,
+    {
+        let cli = self.cli;
+        if cli.print_config {
+            let text = config::to_toml(&loaded, &config::display_name(&cli.config))?;
+            return print_config(cli, &text, &loaded.warnings);
+        }
+        let inputs = check_inputs(cli, loaded)?;
+        if cli.check {
+            return check(cli, &inputs);
+        }
+        // Handlers first: a signal from here on ends the run through the normal path, which
+        // removes the temporary files created next.
+        let interrupt = Signals::install()?;
+        let pending = prepare_outputs(&inputs.to)?;
+        print_warnings(cli, &inputs.warnings);
+        // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
+        let jobs = Jobs { args: self.args, source: self.source, problem_hash: &inputs.problem_hash };
+        let Some(plan) = solve(cli, &inputs.problem, &interrupt, &jobs)? else {
+            // Dropping the pending outputs removes their temporary files; targets stay as they were.
+            return Ok(interrupt.report());
+        };
+        let mut assessed = assess(cli, &inputs, &plan)?;
+        // 3. Write.
+        if !stage_and_publish(&inputs, &mut assessed, pending, &interrupt, self.started)? {
+            return Ok(interrupt.report());
+        }
+        // 4. Report.
+        report::report(cli, &assessed.verdicts(&inputs.to.trajectory));
+        Ok(ExitCode::from(assessed.summary.exit_code))
     }
-    // Handlers first: a signal from here on ends the run through the normal path, which removes
-    // the temporary files created next.
-    let interrupt = Signals::install()?;
-    let pending = prepare_outputs(&inputs.to)?;
-    print_warnings(&cli, &inputs.warnings);
-    // 2. Solve; SIGINT and SIGTERM end it at the next iteration.
-    let jobs = Jobs { args: &args[1..], source: &source, problem_hash: &inputs.problem_hash };
-    let Some(plan) = solve(&cli, &inputs.problem, &interrupt, &jobs)? else {
-        // Dropping the pending outputs removes their temporary files; targets stay as they were.
-        return Ok(interrupt.report());
-    };
-    let mut assessed = assess(&cli, &inputs, &plan)?;
-    // 3. Write.
-    if !stage_and_publish(&inputs, &mut assessed, pending, &interrupt, started)? {
-        return Ok(interrupt.report());
-    }
-    // 4. Report.
-    report::report(&cli, &assessed.verdicts(&inputs.to.trajectory));
-    Ok(ExitCode::from(assessed.summary.exit_code))
 }
 
 /// Every input, checked: the problem, the warnings so far, the `--compare` reference and where
 /// each output goes.
-struct Inputs {
-    problem: Problem,
+struct Inputs<const D: usize>
+where
+    Dim<D>: Outputs<D>,
+{
+    problem: Problem<D>,
     problem_hash: String,
     warnings: Vec<String>,
-    reference: Option<(Reference, compare::Tolerances)>,
+    reference: Option<(<Dim<D> as Outputs<D>>::Reference, compare::Tolerances)>,
     /// `--export-crazyflie`'s settings, checked against the plan's size.
-    export: Option<Export>,
+    export: Option<Export<D>>,
     to: Destinations,
 }
 
 /// The checks after the config: no output clashes with an input or another output, the
 /// `--sample-dt` grid fits, the `--compare` reference reads.
-fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
+fn check_inputs<const D: usize>(cli: &Cli, loaded: Loaded<D>) -> Result<Inputs<D>, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     let to = destinations(cli, loaded.from_csv.as_deref())?;
     let problem_hash = config::problem_hash(&loaded);
     let Loaded { mut problem, mut warnings, export, .. } = loaded;
@@ -109,14 +139,17 @@ fn check_inputs(cli: &Cli, loaded: Loaded) -> Result<Inputs, AppError> {
     if let Some(sample_dt) = cli.sample_dt {
         plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
     }
-    let reference = reference(cli, &plan::io::output::CSV_HEADER)?;
-    warnings.extend(reference.as_ref().and_then(|(r, _)| r.ignored_warning("--compare")));
+    let reference = <Dim<D> as Outputs<D>>::reference(cli)?;
+    warnings.extend(reference.as_ref().and_then(|(r, _)| <Dim<D> as Outputs<D>>::ignored_warning(r)));
     Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
 /// drop); exit 0.
-fn check(cli: &Cli, inputs: &Inputs) -> Result<ExitCode, AppError> {
+fn check<const D: usize>(cli: &Cli, inputs: &Inputs<D>) -> Result<ExitCode, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     check_outputs(&inputs.to)?;
     // Last, the only check that calls Ipopt: the options a run would set, on a trivial problem
     // (Ipopt refuses the same ones).
@@ -133,7 +166,15 @@ struct Jobs<'a> {
 }
 
 /// The plan, or `None` when SIGINT or SIGTERM stopped it.
-fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals, jobs: &Jobs<'_>) -> Result<Option<Plan>, AppError> {
+fn solve<const D: usize>(
+    cli: &Cli,
+    problem: &Problem<D>,
+    interrupt: &Signals,
+    jobs: &Jobs<'_>,
+) -> Result<Option<Plan<D>>, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     // --max-seconds is one budget for the whole run: every start and round gets what is left.
     let deadline = cli.max_seconds.map(|t| Instant::now() + std::time::Duration::from_secs_f64(t));
     let request = SolveRequest { verbose: cli.verbose, stop: Some(interrupt.flag()), extra_options: &[], deadline };
@@ -153,21 +194,27 @@ fn solve(cli: &Cli, problem: &Problem, interrupt: &Signals, jobs: &Jobs<'_>) -> 
 }
 
 /// What the run found: the summary with its verdicts and exit code, the rows to write and compare.
-struct Assessed<'p> {
-    summary: Summary,
-    rows: Vec<Row>,
+struct Assessed<'p, const D: usize>
+where
+    Dim<D>: Outputs<D>,
+{
+    summary: Summary<D>,
+    rows: Vec<<Dim<D> as Outputs<D>>::Row>,
     findings: Vec<Finding>,
     converged: bool,
     write_trajectory: bool,
     trajectory: &'p Trajectory,
     /// The returned trajectory's closest approach, as the strategy measured it.
-    closest: Option<ObstacleClearance>,
+    closest: Option<ObstacleClearance<D>>,
     /// `"global"`'s routes, drawn behind the path in the plot.
-    routes: Option<&'p plan::strategy::result::RouteSearch>,
+    routes: Option<&'p RouteSearch<D>>,
 }
 
-impl Assessed<'_> {
-    fn verdicts<'a>(&'a self, trajectory_to: &'a Destination) -> Verdicts<'a> {
+impl<const D: usize> Assessed<'_, D>
+where
+    Dim<D>: Outputs<D>,
+{
+    fn verdicts<'a>(&'a self, trajectory_to: &'a Destination) -> Verdicts<'a, D> {
         Verdicts {
             summary: &self.summary,
             findings: &self.findings,
@@ -179,7 +226,10 @@ impl Assessed<'_> {
 }
 
 /// The summary, `--compare`, the requirements and the findings, and the exit code they imply.
-fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>, AppError> {
+fn assess<'p, const D: usize>(cli: &Cli, inputs: &Inputs<D>, plan: &'p Plan<D>) -> Result<Assessed<'p, D>, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     let best = plan.best();
     let trajectory = &best.solution.trajectory;
     let converged = converged(plan);
@@ -190,15 +240,13 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     let write_trajectory = converged || cli.write_failed;
     // The rows of the trajectory CSV (dense with --sample-dt): what is written is what is compared.
     let rows = if write_trajectory || inputs.reference.is_some() {
-        match cli.sample_dt {
-            Some(sample_dt) => plan::io::dense::dense_rows(trajectory, sample_dt)?,
-            None => output::csv_rows(trajectory),
-        }
+        <Dim<D> as Outputs<D>>::rows(&inputs.problem, trajectory, cli.sample_dt)?
     } else {
         Vec::new()
     };
     if let Some((reference, tolerances)) = &inputs.reference {
-        summary.compare = Some(compare::compare(&rows, reference, tolerances).of_trajectory_written(write_trajectory));
+        let comparison = <Dim<D> as Outputs<D>>::compare(&rows, reference, tolerances);
+        summary.compare = Some(comparison.of_trajectory_written(write_trajectory));
     }
     let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
     summary.trajectory_written = write_trajectory;
@@ -208,14 +256,19 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
 }
 
 /// Whether a run converged: its chosen start did, within the run's time budget.
-pub(crate) fn converged(plan: &Plan) -> bool {
+pub(crate) fn converged<const D: usize>(plan: &Plan<D>) -> bool {
     plan.best().converged() && !plan.timed_out
 }
 
 /// Judges a solved run whose summary is complete but for its verdicts (`compare` set when it
 /// ran): the requirements, the findings (added to its warnings), the exit code. The one
 /// definition of the exit code of a run, for `plan` and for every point of `plan sweep`.
-pub(crate) fn judge(summary: &mut Summary, problem: &Problem, asks: Asks, converged: bool) -> Vec<Finding> {
+pub(crate) fn judge<const D: usize>(
+    summary: &mut Summary<D>,
+    problem: &Problem<D>,
+    asks: Asks,
+    converged: bool,
+) -> Vec<Finding> {
     let requirements = requirements::requirements(asks, problem, summary);
     let findings = requirements::findings(summary, &requirements);
     summary.warnings.extend(findings.iter().map(|f| f.text.clone()));
@@ -231,24 +284,27 @@ pub(crate) fn judge(summary: &mut Summary, problem: &Problem, asks: Asks, conver
 /// Writes the trajectory and the plot only when they show a converged result (or are asked for
 /// anyway, and then the plot says so). Every output is staged in full before any becomes
 /// visible, so one failing write changes nothing. `false`: a signal stopped it before publishing.
-fn stage_and_publish(
-    inputs: &Inputs,
-    assessed: &mut Assessed<'_>,
+fn stage_and_publish<const D: usize>(
+    inputs: &Inputs<D>,
+    assessed: &mut Assessed<'_, D>,
     pending: Pending,
     interrupt: &Signals,
     started: Instant,
-) -> Result<bool, AppError> {
+) -> Result<bool, AppError>
+where
+    Dim<D>: Outputs<D>,
+{
     let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, routes, .. } = assessed;
     let mut staged = Vec::new();
     if *write_trajectory {
-        staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
+        staged.push(pending.trajectory.stage(|w| <Dim<D> as Outputs<D>>::write_rows(w, rows))?);
         if let Some(pending) = pending.plot {
             let banner = plan::io::plot::banner(*converged, summary.status, summary.path_clearance);
-            let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
+            let svg = <Dim<D> as Outputs<D>>::plot(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
         if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {
-            let pieces = plan::io::crazyflie::planar_pieces(trajectory);
+            let pieces = <Dim<D> as Outputs<D>>::pieces(&inputs.problem, trajectory);
             staged.push(pending.stage(|w| export.write(w, trajectory.dt, pieces))?);
         }
     } else {
@@ -258,7 +314,7 @@ fn stage_and_publish(
         drop(pending.export);
     }
     if let (Some(pending), Some(c), Some((reference, _))) = (pending.report, &summary.compare, &inputs.reference) {
-        staged.push(pending.stage(|w| c.write_report(w, rows, reference))?);
+        staged.push(pending.stage(|w| <Dim<D> as Outputs<D>>::write_report(c, w, rows, reference))?);
     }
     summary.timing.total_seconds = started.elapsed().as_secs_f64();
     if let Some(pending) = pending.summary {

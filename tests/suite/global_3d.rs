@@ -120,7 +120,8 @@ fn a_start_sealed_in_boxes_has_no_route_exit_4_naming_the_margin() {
     let r = sandbox.plan(&["--config", &file, "--out", "out.csv", "--summary", "s.json"]);
     r.expect_code(4).expect_no_panic().expect_stderr_contains(
         "initial_guess.strategy = \"global\": no route: with the obstacles grown by 0 m (the default: the clearance a \
-         collision-free path keeps, 0 m) the free space does not connect start.position and goal.position",
+         collision-free path keeps, 0 m; penalty.ensure_clearance sets it) the free space does not connect \
+         start.position and goal.position",
     );
     let s = sandbox.json("s.json");
     assert_eq!(s["route_search"]["connected"], false);
