@@ -42,6 +42,8 @@ const KNOT: RGBColor = RGBColor(0x10, 0x30, 0x70);
 const START: RGBColor = RGBColor(0x1A, 0x9E, 0x3A);
 const GOAL: RGBColor = RGBColor(0xD0, 0x20, 0x20);
 const CLEARANCE: RGBColor = RGBColor(0x90, 0x20, 0xB0);
+/// Colour of the waypoints (`#C07800`): an outlined diamond each, labelled `w0`, `w1`, …
+pub const WAYPOINT: RGBColor = RGBColor(0xC0, 0x78, 0x00);
 const AX: RGBColor = RGBColor(0x1F, 0x5F, 0xBF);
 const AY: RGBColor = RGBColor(0xE0, 0x7B, 0x00);
 const BOUND_BOTH: RGBColor = RGBColor(0x60, 0x60, 0x60);
@@ -60,6 +62,7 @@ pub const LEGEND_PATH: &str = "path (exact)";
 pub const LEGEND_KNOTS: &str = "knots";
 pub const LEGEND_START: &str = "start";
 pub const LEGEND_GOAL: &str = "goal";
+pub const LEGEND_WAYPOINTS: &str = "waypoints";
 pub const LEGEND_OBSTACLE: &str = "obstacle";
 pub const LEGEND_CLEARANCE: &str = "min clearance";
 pub const LEGEND_AX: &str = "a_x";
@@ -138,6 +141,8 @@ enum Glyph {
     Triangle(RGBColor),
     Cross(RGBColor),
     Ring(RGBColor),
+    /// An outlined diamond (the waypoints).
+    Diamond(RGBColor),
     /// A filled square drawn as a polygon, so that only obstacles are filled `<rect>`s.
     Swatch(RGBColor, RGBColor),
     /// A filled square at `opacity` with no outline (the grown obstacles).
@@ -166,6 +171,7 @@ fn draw_glyph<DB: DrawingBackend>(
         Glyph::Triangle(c) => area.draw(&TriangleMarker::new((x + 14, y), 7, c.filled())),
         Glyph::Cross(c) => area.draw(&Cross::new((x + 14, y), 6, c.stroke_width(3))),
         Glyph::Ring(c) => area.draw(&Circle::new((x + 14, y), 7, c.stroke_width(2))),
+        Glyph::Diamond(c) => area.draw(&PathElement::new(diamond((x + 14, y)), c.stroke_width(2))),
         Glyph::Swatch(fill, edge) => {
             area.draw(&Polygon::new(square.clone(), fill.filled()))?;
             let mut outline = square;
@@ -174,6 +180,11 @@ fn draw_glyph<DB: DrawingBackend>(
         }
         Glyph::Band(fill, opacity) => area.draw(&Polygon::new(square, fill.mix(opacity).filled())),
     }
+}
+
+/// A closed diamond outline of half-diagonal 7 px around `(x, y)`, in pixels.
+fn diamond((x, y): (i32, i32)) -> Vec<(i32, i32)> {
+    vec![(x, y - 7), (x + 7, y), (x, y + 7), (x - 7, y), (x, y - 7)]
 }
 
 /// Height of one legend row, pixels.
@@ -367,6 +378,8 @@ struct View {
     knots: Vec<(f64, f64)>,
     start: (f64, f64),
     goal: (f64, f64),
+    /// The `[[waypoints]]`, in order.
+    waypoints: Vec<(f64, f64)>,
     closest: Option<Marker>,
     routes: Option<RouteLayer>,
 }
@@ -406,6 +419,7 @@ fn plane_view(
         knots: (0..=trajectory.steps).map(|k| stages.position(k)).map(|p| (p[0], p[1])).collect(),
         start: (start[0], start[1]),
         goal: (goal[0], goal[1]),
+        waypoints: problem.waypoints.iter().map(|w| (w.position[0], w.position[1])).collect(),
         closest,
         routes,
     }
@@ -424,6 +438,7 @@ fn view_bounds(view: &View) -> [[f64; 2]; 2] {
     view.path.iter().for_each(|&(x, y)| include(x, y));
     include(view.start.0, view.start.1);
     include(view.goal.0, view.goal.1);
+    view.waypoints.iter().for_each(|&(x, y)| include(x, y));
     let grown = view.routes.iter().flat_map(|r| &r.grown);
     for (min, max) in view.boxes.iter().chain(grown) {
         include(min[0], min[1]);
@@ -453,6 +468,9 @@ fn draw_view<DB: DrawingBackend>(
         (Glyph::Triangle(START), LEGEND_START.to_string()),
         (Glyph::Cross(GOAL), LEGEND_GOAL.to_string()),
     ];
+    if !view.waypoints.is_empty() {
+        legend.push((Glyph::Diamond(WAYPOINT), LEGEND_WAYPOINTS.to_string()));
+    }
     if !view.boxes.is_empty() {
         legend.push((Glyph::Swatch(OBSTACLE_FILL, OBSTACLE_EDGE), LEGEND_OBSTACLE.to_string()));
     }
@@ -512,6 +530,15 @@ fn draw_view<DB: DrawingBackend>(
     draw_label(&mut chart, start, (start.0 - first.0, start.1 - first.1), 12.0, &[LEGEND_START], &START)?;
     chart.draw_series(std::iter::once(Cross::new(goal, 7, GOAL.stroke_width(3))))?;
     draw_label(&mut chart, goal, (goal.0 - before_last.0, goal.1 - before_last.1), 12.0, &[LEGEND_GOAL], &GOAL)?;
+
+    let tag_style = TextStyle::from((FONT, 14).into_font()).color(&WAYPOINT).pos(Pos::new(HPos::Left, VPos::Bottom));
+    for (i, &w) in view.waypoints.iter().enumerate() {
+        let mark = EmptyElement::at(w) + PathElement::new(diamond((0, 0)), WAYPOINT.stroke_width(2));
+        chart.draw_series(std::iter::once(mark))?;
+        chart.draw_series(std::iter::once(
+            EmptyElement::at(w) + Text::new(format!("w{i}"), (8, -6), tag_style.clone()),
+        ))?;
+    }
 
     if let Some(c) = &view.closest {
         let (p, q) = (c.at, c.nearest);

@@ -51,6 +51,59 @@ impl From<CostTerms> for CostTermsJson {
     }
 }
 
+/// How far a waypoint may be missed at its knot before the summary reports it, m (the equality
+/// rows hold to Ipopt's `tol`, 1e-8 by default).
+pub const WAYPOINT_TOLERANCE: f64 = 1e-6;
+
+/// One `[[waypoints]]` entry and how the trajectory passed it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WaypointJson<const D: usize = DIM> {
+    /// The knot it is passed at, and that knot's time (step × dt).
+    pub step: usize,
+    #[serde(serialize_with = "number")]
+    pub time: f64,
+    #[serde(serialize_with = "numbers")]
+    pub position: [f64; D],
+    /// The trajectory's position at the knot, and its distance from `position`, m.
+    #[serde(serialize_with = "numbers")]
+    pub reached: [f64; D],
+    #[serde(serialize_with = "number")]
+    pub error: f64,
+    /// With a `velocity`: it, the velocity at the knot and their distance, m/s.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+    pub velocity: Option<[f64; D]>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+    pub velocity_reached: Option<[f64; D]>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub velocity_error: Option<f64>,
+}
+
+/// The waypoints of `problem` as the trajectory `t` passes them.
+fn waypoints_json<const D: usize>(
+    problem: &Problem<D>,
+    t: &crate::model::trajectory::Trajectory,
+) -> Vec<WaypointJson<D>> {
+    use crate::model::kinematics::distance;
+    let stages = t.stages::<D>();
+    problem
+        .waypoints
+        .iter()
+        .map(|w| {
+            let (reached, velocity) = (stages.position(w.step), stages.velocity(w.step));
+            WaypointJson {
+                step: w.step,
+                time: w.step as f64 * problem.dt,
+                position: w.position,
+                reached,
+                error: distance(reached, w.position),
+                velocity: w.velocity,
+                velocity_reached: w.velocity.map(|_| velocity),
+                velocity_error: w.velocity.map(|v| distance(velocity, v)),
+            }
+        })
+        .collect()
+}
+
 /// The closest approach of the exact path to one obstacle, as the summary lists it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ObstacleJson<const D: usize = DIM> {
@@ -437,6 +490,12 @@ pub struct Summary<const D: usize = DIM> {
     pub goal_tolerance: f64,
     #[serde(serialize_with = "number")]
     pub goal_velocity_tolerance: f64,
+    /// `goal.hard` (written only when true): the terminal state was an equality constraint.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub goal_hard: bool,
+    /// `[[waypoints]]` in order, each with its knot and what was reached there (absent without).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub waypoints: Vec<WaypointJson<D>>,
     /// Whether the exact continuous path stays out of every obstacle (path_clearance ≥ 0).
     pub collision_free: bool,
     /// Smallest signed distance from the knots to an obstacle (m); negative = inside;
@@ -520,6 +579,8 @@ fn skeleton<const D: usize>(config: std::path::PathBuf, problem: &Problem<D>, wa
         goal_reached: false,
         goal_tolerance: problem.goal_tolerance,
         goal_velocity_tolerance: problem.goal_velocity_tolerance,
+        goal_hard: problem.goal_hard,
+        waypoints: Vec::new(),
         collision_free: true,
         knot_clearance: f64::INFINITY,
         path_clearance: f64::INFINITY,
@@ -641,6 +702,7 @@ impl<const D: usize> Summary<D> {
             terminal_position_error,
             terminal_velocity_error,
             goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
+            waypoints: waypoints_json(problem, t),
             collision_free: path_clearance >= 0.0,
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
@@ -685,6 +747,18 @@ impl<const D: usize> Summary<D> {
                 self.path_clearance_position.map_or(Vec::new(), |p| p.to_vec()),
                 fixed(self.knot_clearance, 6)
             ));
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            let speed = w.velocity_error.filter(|&e| e > WAYPOINT_TOLERANCE);
+            if w.error > WAYPOINT_TOLERANCE || speed.is_some() {
+                findings.push(format!(
+                    "waypoint {i} is missed at its knot {}: {} m from {:?}{}",
+                    w.step,
+                    fixed(w.error, 6),
+                    w.position.to_vec(),
+                    speed.map_or(String::new(), |e| format!(", {} m/s from its velocity", fixed(e, 6)))
+                ));
+            }
         }
         if !self.goal_reached {
             findings.push(format!(

@@ -108,6 +108,13 @@ pub fn route_guess<const D: usize>(problem: &Problem<D>, waypoints: &[Point<D>])
         }
         std::array::from_fn(|i| (q[k + 1][i] - q[k - 1][i]) / (2.0 * dt))
     };
+    track(problem, &q, w)
+}
+
+/// The controls of `route_guess` for given targets: step by step towards (q_{k+1}, w(k+1)),
+/// clipped to the limits, and the exact roll-out of those controls from the start state.
+pub(crate) fn track<const D: usize>(problem: &Problem<D>, q: &[Point<D>], w: impl Fn(usize) -> [f64; D]) -> Vec<f64> {
+    let (n, dt) = (problem.steps, problem.dt);
     let dynamics = Dynamics::<D>::new(dt);
     let mut z = vec![0.0; variable_count::<D>(n)];
     let mut x = problem.start;

@@ -17,5 +17,7 @@ pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
 pub mod routes;
+pub mod tour;
 pub mod trajectory;
 pub mod union;
+pub mod waypoints;

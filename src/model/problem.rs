@@ -6,6 +6,7 @@
 use crate::model::aabb::Aabb;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
+use crate::model::waypoints::Waypoint;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;
@@ -124,6 +125,11 @@ pub struct Problem<const D: usize = DIM> {
     pub goal_velocity_tolerance: f64,
     pub formulation: Formulation,
     pub solver: SolverSettings,
+    /// `[[waypoints]]`: passed exactly at their knots, in order (steps strictly increasing in
+    /// 1..N−1; `model::waypoints`).
+    pub waypoints: Vec<Waypoint<D>>,
+    /// `goal.hard`: x_N = goal as equality constraints; the terminal weight is then 0.
+    pub goal_hard: bool,
 }
 
 impl<const D: usize> Problem<D> {
@@ -159,6 +165,8 @@ impl<const D: usize> Problem<D> {
             goal_velocity_tolerance: seed.goal_velocity_tolerance,
             formulation: seed.formulation,
             solver: seed.solver,
+            waypoints: Vec::new(),
+            goal_hard: false,
         }
     }
 }
@@ -191,6 +199,8 @@ impl Problem<2> {
             goal_velocity_tolerance: 0.05,
             formulation: Formulation::MultipleShooting,
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+            waypoints: Vec::new(),
+            goal_hard: false,
         }
     }
 }

@@ -15,6 +15,7 @@ pub mod refine;
 pub mod result;
 pub(crate) mod select;
 pub mod solve;
+mod tour;
 
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -99,6 +100,9 @@ pub fn starts_until<const D: usize>(problem: &Problem<D>, deadline: Option<Insta
 where
     Dim<D>: Geometry<D>,
 {
+    if !problem.waypoints.is_empty() {
+        return tour::tour_starts(problem, deadline);
+    }
     let first = match &problem.initial_trajectory {
         Some(z) => ("initial_guess.from_csv".to_string(), z.clone()),
         None => ("bang-bang (the seed guess)".to_string(), bang_bang_guess(problem)),

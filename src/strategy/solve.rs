@@ -61,7 +61,13 @@ pub fn solve_with<const D: usize>(
 /// Solves `problem` once from its configured starting point (`initial_guess.from_csv`, else the
 /// seed guess), without refinement or further starts.
 pub fn solve_once<const D: usize>(problem: &Problem<D>, request: &SolveRequest<'_>) -> Result<Solution, PlanError> {
-    let z = problem.initial_trajectory.clone().unwrap_or_else(|| bang_bang_guess(problem));
+    let z = problem.initial_trajectory.clone().unwrap_or_else(|| {
+        if problem.waypoints.is_empty() {
+            bang_bang_guess(problem)
+        } else {
+            crate::model::tour::straight_tour_guess(problem)
+        }
+    });
     solve_once_from(problem, z, request)
 }
 

@@ -17,6 +17,7 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
+use crate::transcription::waypoint_rows::WaypointRows;
 
 /// Constraint-Jacobian entries per step of the double integrator in `d` dimensions: the identity
 /// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
@@ -54,6 +55,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     hessian: cost::HessianLayout,
     /// The nonlinear limit rows after the dynamics rows (see `limit_rows`).
     limits: LimitRows<D>,
+    /// The waypoints' and `goal.hard`'s rows after the limits' (see `waypoint_rows`).
+    tour: WaypointRows<D>,
 }
 
 /// Offset of v_k in the stage-major vector.
@@ -92,7 +95,8 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
         let limits =
             LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
-        MultipleShooting { problem, dynamics, jacobian, hessian, limits }
+        let tour = WaypointRows::new(problem);
+        MultipleShooting { problem, dynamics, jacobian, hessian, limits, tour }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -116,11 +120,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     }
 
     fn constraints(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows()
+        self.dynamics_rows() + self.limits.rows() + self.tour.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + self.limits.jacobian_nonzeros()
+        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.tour.rows()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -144,7 +148,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let dynamics = self.dynamics_rows();
         lower[..dynamics].fill(0.0);
         upper[..dynamics].fill(0.0);
-        self.limits.bounds(&mut lower[dynamics..], &mut upper[dynamics..]);
+        let tour = dynamics + self.limits.rows();
+        self.limits.bounds(&mut lower[dynamics..tour], &mut upper[dynamics..tour]);
+        lower[tour..].fill(0.0);
+        upper[tour..].fill(0.0);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -171,6 +178,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             }
         }
         self.limits.values(x, &mut g[self.dynamics_rows()..]);
+        self.tour.values(x, &mut g[self.dynamics_rows() + self.limits.rows()..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -180,6 +188,8 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         }
         let e = self.jacobian.len();
         self.limits.jacobian_structure(self.dynamics_rows(), &mut rows[e..], &mut cols[e..]);
+        let (e, first) = (e + self.limits.jacobian_nonzeros(), self.dynamics_rows() + self.limits.rows());
+        self.tour.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
@@ -187,6 +197,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             *v = value;
         }
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..]);
+        self.tour.jacobian_values(&mut values[self.jacobian.len() + self.limits.jacobian_nonzeros()..]);
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {

@@ -45,6 +45,7 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, roll_out, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::nlp::Nlp;
+use crate::transcription::waypoint_rows::{ControlRows, WaypointRows};
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
@@ -184,6 +185,9 @@ pub struct SingleShooting<'p, const D: usize = 2> {
     targets: Vec<Target>,
     /// Ipopt's callbacks are serialised on one thread, so one set of buffers suffices.
     scratch: RefCell<Scratch>,
+    /// The waypoints' and `goal.hard`'s rows after the limits' (affine in U: `waypoint_rows`).
+    tour: WaypointRows<D>,
+    tour_jacobian: ControlRows,
 }
 
 impl<'p, const D: usize> SingleShooting<'p, D> {
@@ -220,7 +224,10 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             cross: vec![Mat::zeros(sd, D); n + 1],
             suffix: vec![0.0; n + 2],
         };
-        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch: RefCell::new(scratch) })
+        let tour = WaypointRows::new(problem);
+        let tour_jacobian = tour.on_controls(&dynamics);
+        let scratch = RefCell::new(scratch);
+        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch, tour, tour_jacobian })
     }
 
     /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
@@ -289,7 +296,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             rows += n;
         }
-        rows
+        rows + self.tour.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
@@ -306,7 +313,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             entries += D * n;
         }
-        entries
+        entries + self.tour_jacobian.jacobian_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -333,9 +340,12 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                 }
             }
         }
-        // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1.
-        lower[row..].fill(-INFINITE_BOUND);
-        upper[row..].fill(1.0);
+        // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1, then the tour's equalities.
+        let tour = self.constraints() - self.tour.rows();
+        lower[row..tour].fill(-INFINITE_BOUND);
+        upper[row..tour].fill(1.0);
+        lower[tour..].fill(0.0);
+        upper[tour..].fill(0.0);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -366,12 +376,14 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     /// `max_velocity`, then |v_k|²/s², then |u_k|²/a².
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let (n, l) = (self.problem.steps, &self.problem.limits);
-        if !l.any() {
+        if !l.any() && self.tour.rows() == 0 {
             return;
         }
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
         let z = &scratch.z;
+        let tour = self.constraints() - self.tour.rows();
+        self.tour.values(z, &mut g[tour..]);
         let velocity = |k: usize| &z[velocity_index::<D>(k)..velocity_index::<D>(k) + D];
         let mut row = 0;
         if l.max_velocity.is_some() {
@@ -432,11 +444,14 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                 row += 1;
             }
         }
+        self.tour_jacobian.jacobian_structure(row, &mut rows[e..], &mut cols[e..]);
     }
 
     /// ∂v_k,i/∂u_j,i = dt for j < k; ∂(|v_k|²/s²)/∂u_j,i = 2 v_k,i dt/s²; ∂(|u_k|²/a²)/∂u_k,i = 2u_k,i/a².
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
+        let tour = self.jacobian_nonzeros() - self.tour_jacobian.jacobian_nonzeros();
+        self.tour_jacobian.jacobian_values(&mut values[tour..]);
         if !l.any() {
             return;
         }

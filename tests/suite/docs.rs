@@ -202,6 +202,15 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "penalty.ensure_clearance=0.5".into(),
         ],
     ];
+    // A tour with a hard goal (goal_hard, waypoints[] with a velocity).
+    let mut cases = cases;
+    cases.push(
+        ["--config", &config("default"), "--set", "goal.hard=true", "--set", "horizon.steps=40"]
+            .into_iter()
+            .map(String::from)
+            .chain(["--set".into(), "waypoints=[{position=[1,6]},{position=[8,1],velocity=[1,0]}]".into()])
+            .collect(),
+    );
     let mut written = BTreeSet::new();
     for extra in cases {
         let mut args: Vec<String> = vec!["--out".into(), "t.csv".into(), "--summary".into(), "s.json".into()];
@@ -320,6 +329,8 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
         "initial_guess.routes=4",
         "export.altitude=1",
         "solver.ipopt.mu_init=0.1",
+        "goal.hard=true",
+        "waypoints=[{position=[1,6],velocity=[1,0],step=5}]",
     ] {
         args.extend(["--set".to_string(), set.to_string()]);
     }

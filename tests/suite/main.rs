@@ -34,6 +34,7 @@ mod spatial;
 mod spatial_flags;
 mod spatial_oracles;
 mod sweep;
+mod tour;
 mod trust;
 mod union_clearance;
 mod union_map_scale;

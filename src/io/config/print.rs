@@ -42,6 +42,9 @@ pub fn problem_hash<const D: usize>(loaded: &Loaded<D>) -> String {
     hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
+/// A waypoint's `position`, its `velocity` when given, and its resolved `step`.
+type PrintedWaypoint<'a> = (&'a [f64], Option<&'a [f64]>, usize);
+
 /// What a config says, of either dimension: the problem's every key, vectors as slices.
 struct Resolved<'a> {
     /// 2 or 3: the length of every vector.
@@ -64,6 +67,9 @@ struct Resolved<'a> {
     strategy: &'a Strategy,
     formulation: &'a Formulation,
     solver: &'a SolverSettings,
+    /// Each waypoint's `position`, `velocity` when given, and its resolved `step`.
+    waypoints: Vec<PrintedWaypoint<'a>>,
+    goal_hard: bool,
 }
 
 impl<'a> Resolved<'a> {
@@ -89,6 +95,8 @@ impl<'a> Resolved<'a> {
             goal_velocity_tolerance,
             formulation,
             solver,
+            waypoints,
+            goal_hard,
         } = problem;
         Resolved {
             dimension: D,
@@ -108,6 +116,11 @@ impl<'a> Resolved<'a> {
             strategy,
             formulation,
             solver,
+            waypoints: waypoints
+                .iter()
+                .map(|w| (&w.position[..], w.velocity.as_ref().map(|v| &v[..]), w.step))
+                .collect(),
+            goal_hard: *goal_hard,
         }
     }
 }
@@ -129,11 +142,12 @@ fn render(
     line(format!("[horizon]\nsteps = {}\ndt = {}\n", r.steps, num(r.dt)));
     line(format!("[start]\nposition = {}\nvelocity = {}\n", vector(r.start.0), vector(r.start.1)));
     line(format!(
-        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}\n",
+        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}{}\n",
         vector(r.goal.0),
         vector(r.goal.1),
         num(r.goal_tolerances.0),
-        num(r.goal_tolerances.1)
+        num(r.goal_tolerances.1),
+        if r.goal_hard { "\nhard = true" } else { "" }
     ));
     line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
     limit_lines(&mut line, r.limits);
@@ -154,6 +168,10 @@ fn render(
     }
     for (min, max) in &r.obstacles {
         line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", vector(min), vector(max)));
+    }
+    for (position, velocity, step) in &r.waypoints {
+        let velocity = velocity.map_or(String::new(), |v| format!("velocity = {}\n", vector(v)));
+        line(format!("[[waypoints]]\nposition = {}\n{velocity}step = {step}\n", vector(position)));
     }
     line(format!("[penalty]\nalpha = {}\nsamples_per_step = {}", num(r.alpha), r.samples_per_step));
     line(match r.ensure_clearance {

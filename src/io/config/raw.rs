@@ -23,6 +23,18 @@ pub struct RawConfig {
     pub solver: RawSolver,
     #[serde(default)]
     pub export: RawExport,
+    #[serde(default)]
+    pub waypoints: Vec<RawWaypoint>,
+}
+
+/// `[[waypoints]]`: a point the trajectory passes exactly, in order.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWaypoint {
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    /// The knot it is passed at (1..N−1); spread by distance when absent.
+    pub step: Option<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -46,6 +58,8 @@ pub struct RawGoal {
     pub velocity: Option<Vec<f64>>,
     pub tolerance: Option<f64>,
     pub velocity_tolerance: Option<f64>,
+    /// `goal.hard`: the terminal state as equality constraints instead of the terminal cost.
+    pub hard: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]

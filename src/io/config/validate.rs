@@ -24,6 +24,7 @@ use super::warm_start::initial_trajectory;
 use super::{Loaded, Validated};
 use crate::model::aabb::Aabb;
 use crate::model::kinematics::state_from_flat;
+use crate::model::waypoints::{StepError, Waypoint, resolve_steps};
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -134,6 +135,8 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
     for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
+    let waypoints = waypoints::<3>(loc, raw, [start_position, goal_position], steps, &obstacles, &limits)?;
+    let (weights, goal_hard) = goal_hard(&raw.goal, weights);
     let problem = Problem::<3> {
         steps,
         dt,
@@ -153,6 +156,8 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         goal_velocity_tolerance,
         formulation,
         solver,
+        waypoints,
+        goal_hard,
     };
     Ok(Loaded { problem, warnings, from_csv, export })
 }
@@ -204,6 +209,8 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
 
+    let waypoints = waypoints::<2>(loc, raw, [[start[0], start[1]], [goal[0], goal[1]]], steps, &obstacles, &limits)?;
+    let (weights, goal_hard) = goal_hard(&raw.goal, weights);
     let problem = Problem {
         steps,
         dt,
@@ -223,8 +230,74 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         goal_velocity_tolerance,
         formulation,
         solver,
+        waypoints,
+        goal_hard,
     };
     Ok(Loaded { problem, warnings, from_csv, export })
+}
+
+/// `goal.hard` (default false), and the weights it leaves: with it the terminal state is held by
+/// equality constraints and the terminal term is dropped (its weight set to 0).
+fn goal_hard(goal: &RawGoal, weights: Weights) -> (Weights, bool) {
+    match goal.hard {
+        Some(true) => (Weights { terminal: 0.0, ..weights }, true),
+        _ => (weights, false),
+    }
+}
+
+/// `[[waypoints]]` in `D` dimensions: `position` (D numbers, outside every obstacle), `velocity`
+/// (D numbers within `limits.max_velocity` and `limits.max_speed`) and `step`, the knots laid
+/// out by `waypoints::resolve_steps` (strictly increasing in 1..N−1).
+fn waypoints<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+    [start, goal]: [[f64; D]; 2],
+    steps: usize,
+    obstacles: &[Aabb<D>],
+    limits: &Limits<D>,
+) -> Result<Vec<Waypoint<D>>, ConfigError> {
+    let (mut positions, mut velocities, mut given) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, w) in raw.waypoints.iter().enumerate() {
+        let key = |name: &str| format!("waypoints.{i}.{name}");
+        let p: [f64; D] = vector(loc, &key("position"), &w.position)?;
+        if let Some((o, b)) = obstacles.iter().enumerate().find(|(_, b)| b.signed_distance(p) < 0.0) {
+            return Err(loc.invalid(
+                &key("position"),
+                format!(
+                    "{p:?} is inside obstacle {o} ({:?} to {:?}); a waypoint is passed exactly, so it must be in                      free space",
+                    b.min, b.max
+                ),
+            ));
+        }
+        let v: Option<[f64; D]> = match &w.velocity {
+            Some(v) => Some(vector(loc, &key("velocity"), v)?),
+            None => None,
+        };
+        if let Some(v) = v {
+            let over_axis = limits.max_velocity.is_some_and(|m| (0..D).any(|c| v[c].abs() > m[c]));
+            let over_speed = limits.max_speed.is_some_and(|s| crate::model::kinematics::length(v) > s);
+            if over_axis || over_speed {
+                let limit = if over_axis { "limits.max_velocity" } else { "limits.max_speed" };
+                return Err(
+                    loc.invalid(&key("velocity"), format!("{v:?} exceeds {limit}; no trajectory could pass it"))
+                );
+            }
+        }
+        let step = w.step.map(|k| usize::try_from(k).unwrap_or(usize::MAX));
+        positions.push(p);
+        velocities.push(v);
+        given.push(step);
+    }
+    let knots = resolve_steps(start, goal, &positions, &given, steps).map_err(|e| {
+        let key = match e {
+            StepError::NoRoom { index, .. } => format!("waypoints.{index}"),
+            _ => format!("waypoints.{}.step", e.index()),
+        };
+        loc.invalid(&key, e.to_string())
+    })?;
+    Ok((0..positions.len())
+        .map(|i| Waypoint { position: positions[i], velocity: velocities[i], step: knots[i] })
+        .collect())
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
@@ -684,7 +757,7 @@ mod tests {
     }
 
     fn goal(tolerance: Option<f64>, velocity_tolerance: Option<f64>) -> RawGoal {
-        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance }
+        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance, hard: None }
     }
 
     #[test]

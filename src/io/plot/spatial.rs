@@ -135,6 +135,7 @@ fn projection(
         knots: (0..=n).map(knot).collect(),
         start: project(problem.start[0]),
         goal: project(problem.goal[0]),
+        waypoints: problem.waypoints.iter().map(|w| project(w.position)).collect(),
         closest,
         routes: routes.map(|search| {
             let grown = grown_boxes(&problem.obstacles, problem.start[0], problem.goal[0], search.margin);
