@@ -4,6 +4,9 @@
 mod casadi_oracles;
 mod cli;
 mod common;
+// The fuzz target's oracle (fuzz/check.rs), shared by `fuzz_corpus` and `properties`.
+#[path = "../../fuzz/check.rs"]
+mod check;
 mod compare_gate;
 mod conveniences;
 mod crazyflie_export;
@@ -19,6 +22,8 @@ mod grid_refinement;
 mod harness_selftest;
 mod layers;
 mod limits;
+mod one_planner;
+mod outputs;
 mod parallel_starts;
 mod penalty_alpha;
 mod planner_fixes;
