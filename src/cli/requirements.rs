@@ -3,7 +3,7 @@
 //! goal) and the message for each requirement that did not hold. Pure: no printing.
 
 use plan::human::{exact, fixed};
-use plan::io::summary::Summary;
+use plan::io::summary::{Summary, WAYPOINT_TOLERANCE};
 use plan::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue};
 use plan::model::problem::Problem;
 use plan::model::requirement::{Bound, Requirement};
@@ -186,6 +186,21 @@ pub(crate) fn findings<const D: usize>(summary: &Summary<D>, requirements: &[Req
     for r in summary.limits.0.iter().filter(|r| !r.held() && !covered(r.name)) {
         if summary.converged {
             out.push(Finding { text: format!("{}: {}", limit_key(r.name), limit_excess(r)) });
+        }
+    }
+    // A waypoint is an equality constraint: a converged result that misses one is a bug to hear about.
+    for (i, w) in summary.waypoints.iter().enumerate() {
+        let speed = w.velocity_error.filter(|&e| e > WAYPOINT_TOLERANCE);
+        if summary.converged && (w.error > WAYPOINT_TOLERANCE || speed.is_some()) {
+            out.push(Finding {
+                text: format!(
+                    "waypoint {i} is missed at its knot {}: {} m from {:?}{}",
+                    w.step,
+                    fixed(w.error, 6),
+                    w.position.to_vec(),
+                    speed.map_or(String::new(), |e| format!(", {} m/s from its velocity", fixed(e, 6)))
+                ),
+            });
         }
     }
     if summary.converged && !summary.goal_reached && !covered("goal") && !covered("goal_velocity") {
