@@ -104,6 +104,17 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
             unit: "m/s",
         });
     }
+    // `[workspace]` too: a hard constraint of every run, so a body that leaves the room is no success.
+    if let Some(distance) = summary.body.workspace_clearance {
+        out.push(Requirement {
+            name: "workspace",
+            asked_by: "workspace",
+            threshold: -plan::model::body::WORKSPACE_TOLERANCE,
+            measured: distance,
+            bound: Bound::AtLeast,
+            unit: "m",
+        });
+    }
     // A configured hard limit is a requirement of every run: the transcription enforces it, and a
     // converged result that still exceeds it must not pass as a success.
     for r in summary.limits.0.iter().filter(|r| r.name != "max_accel") {
@@ -249,6 +260,9 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
                 .as_ref()
                 .map_or((0.0, "default", false), |r| (r.margin, r.margin_from, r.cut_short));
             no_route_text(r.asked_by, margin, from, cut_short)
+        }
+        "workspace" => {
+            summary.body.outside_text().unwrap_or_else(|| format!("{}: the body leaves the workspace", r.asked_by))
         }
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",

@@ -159,6 +159,8 @@ struct Assessed<'p> {
     findings: Vec<Finding>,
     converged: bool,
     write_trajectory: bool,
+    /// The Crazyflie export is written (`io::body::BodyJson::gate_export`).
+    write_export: bool,
     trajectory: &'p Trajectory,
     /// The returned trajectory's closest approach, as the strategy measured it.
     closest: Option<ObstacleClearance>,
@@ -200,11 +202,22 @@ fn assess<'p>(cli: &Cli, inputs: &Inputs, plan: &'p Plan) -> Result<Assessed<'p>
     if let Some((reference, tolerances)) = &inputs.reference {
         summary.compare = Some(compare::compare(&rows, reference, tolerances).of_trajectory_written(write_trajectory));
     }
-    let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
+    let mut findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
     summary.trajectory_written = write_trajectory;
+    // The Crazyflie export only for a success, or with --write-failed (marked) (`io::body`).
+    let write_export = match &cli.export_crazyflie {
+        Some(path) if write_trajectory => {
+            let (write, warning) =
+                summary.body.gate_export(summary.exit_code, summary.collision_free, cli.write_failed, path);
+            summary.warnings.extend(warning.clone());
+            findings.extend(warning.map(|text| Finding { text }));
+            write
+        }
+        _ => false,
+    };
     let closest = ObstacleClearance::closest(&best.obstacle_clearance);
     let routes = plan.routes.as_ref();
-    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest, routes })
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, write_export, trajectory, closest, routes })
 }
 
 /// Whether a run converged: its chosen start did, within the run's time budget.
@@ -238,7 +251,8 @@ fn stage_and_publish(
     interrupt: &Signals,
     started: Instant,
 ) -> Result<bool, AppError> {
-    let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, routes, .. } = assessed;
+    let Assessed { summary, rows, converged, write_trajectory, write_export, trajectory, closest, routes, .. } =
+        assessed;
     let mut staged = Vec::new();
     if *write_trajectory {
         staged.push(pending.trajectory.stage(|w| output::write_rows_csv(w, rows))?);
@@ -247,7 +261,7 @@ fn stage_and_publish(
             let svg = plan::io::plot::render_svg(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
-        if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {
+        if let (Some(pending), Some(export), true) = (pending.export, &inputs.export, *write_export) {
             let pieces = plan::io::crazyflie::planar_pieces(trajectory);
             staged.push(pending.stage(|w| export.write(w, trajectory.dt, pieces))?);
         }

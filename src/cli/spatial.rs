@@ -170,12 +170,24 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
             plan::human::fixed(summary.path_clearance, 9)
         ));
     }
+    failed_requirements.extend(summary.body.outside_text());
     summary.exit_code = verdict::exit_code(Outcome {
         converged,
         compare_passed: summary.compare.as_ref().map(|c| c.passed()),
         requirements_held: failed_requirements.is_empty(),
     });
     summary.trajectory_written = write_trajectory;
+    // The Crazyflie export only for a success, or with --write-failed (marked) (`io::body`).
+    let write_export = match &cli.export_crazyflie {
+        Some(path) if write_trajectory => {
+            let (write, warning) =
+                summary.body.gate_export(summary.exit_code, summary.collision_free, cli.write_failed, path);
+            summary.warnings.extend(warning.clone());
+            findings.extend(warning);
+            write
+        }
+        _ => false,
+    };
 
     let mut staged = Vec::new();
     if write_trajectory {
@@ -187,7 +199,7 @@ pub(crate) fn run(cli: &Cli, loaded: LoadedSpatial) -> Result<ExitCode, AppError
             let svg = plan::io::plot::spatial::render_spatial_svg(problem, z, banner.as_deref(), plan_routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
-        if let (Some(pending), Some(export)) = (pending.export, &export) {
+        if let (Some(pending), Some(export), true) = (pending.export, &export, write_export) {
             staged.push(pending.stage(|w| export.write(w, problem.dt, spatial_pieces(problem, z)))?);
         }
     } else {

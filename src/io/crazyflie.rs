@@ -101,6 +101,8 @@ pub struct Export<const D: usize = DIM> {
     /// The value of each flight axis (x, y, z) the plan does not have.
     missing_axes: [f64; FLIGHT_DIM],
     yaw: f64,
+    /// A one-piece plan is written as two halves (`piece_timing`) when the memory holds two.
+    split_single: bool,
 }
 
 impl<const D: usize> Export<D> {
@@ -124,17 +126,18 @@ impl<const D: usize> Export<D> {
                 config: config.to_path_buf(),
             });
         }
-        Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw })
+        Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw, split_single: settings.max_pieces >= 2 })
     }
 
-    /// One row per piece (each lasting `dt`): the duration, then x, y, z, yaw, each 8
+    /// One row per piece (each lasting `dt`, the last adjusted so the durations sum to exactly
+    /// N·dt; one piece as two halves: `piece_timing`): the duration, then x, y, z, yaw, each 8
     /// coefficients in ascending powers of the time since the piece began.
     pub fn rows(&self, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
-        pieces
+        crate::io::piece_timing::timed_pieces(pieces.into_iter().collect(), dt, self.split_single)
             .into_iter()
-            .map(|Piece { position: p, velocity: v, accel: a }| {
+            .map(|(Piece { position: p, velocity: v, accel: a }, duration)| {
                 let mut row = [0.0; COLUMNS];
-                row[0] = dt;
+                row[0] = duration;
                 for axis in 0..FLIGHT_DIM {
                     let c = &mut row[1 + axis * COEFFICIENTS..1 + (axis + 1) * COEFFICIENTS];
                     if axis < D {
@@ -193,7 +196,8 @@ mod tests {
         let mut z = vec![0.0; variable_count::<2>(1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
-        let e: Export = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
+        // One piece of memory: written as one row (with room for two, as its two halves).
+        let e: Export = Export::new(&settings(Some(1.5), 1), 1, Path::new("c.toml")).unwrap();
         let row = e.rows(t.dt, planar_pieces(&t))[0];
         assert_eq!(row[0], 0.25);
         assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -224,7 +228,7 @@ mod tests {
 
     #[test]
     fn a_3d_piece_is_the_intervals_motion_on_every_axis() {
-        let e = Export::<3>::new(&settings(None, 31), 1, Path::new("c.toml")).unwrap();
+        let e = Export::<3>::new(&settings(None, 1), 1, Path::new("c.toml")).unwrap();
         let piece = Piece { position: [1.0, 2.0, 3.0], velocity: [4.0, 5.0, 6.0], accel: [-2.0, 6.0, 1.0] };
         let row = e.rows(0.5, [piece])[0];
         assert_eq!(row[0], 0.5);

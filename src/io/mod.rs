@@ -2,6 +2,7 @@
 //! JSON summary, SVG plot, dense samples, compare reports, the Crazyflie export) written atomically, the references
 //! read by `--compare`, paths and their identity, and the OS calls behind them (`os`).
 
+pub mod body;
 pub mod compare;
 pub mod config;
 pub mod crazyflie;
@@ -11,6 +12,7 @@ pub mod os;
 pub mod output;
 pub mod overrides;
 pub mod paths;
+pub mod piece_timing;
 pub mod plot;
 pub mod spatial;
 pub mod start_wire;

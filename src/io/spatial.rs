@@ -228,6 +228,9 @@ pub struct SpatialSummary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub routes: Option<Vec<RouteJson>>,
     pub warnings: Vec<String>,
+    /// `vehicle_radius`, `workspace_clearance`, `workspace`, `unsafe_export` (`io::body`).
+    #[serde(flatten)]
+    pub body: crate::io::body::BodyJson,
     #[serde(serialize_with = "number")]
     pub solve_seconds: f64,
     pub plan_version: &'static str,
@@ -260,7 +263,7 @@ impl SpatialSummary {
             (0..=n)
                 .map(|k| {
                     let s = state_index::<3>(k);
-                    union.signed_distance([z[s], z[s + 1], z[s + 2]])
+                    problem.body(union.signed_distance([z[s], z[s + 1], z[s + 2]]))
                 })
                 .fold(f64::INFINITY, f64::min)
         };
@@ -304,6 +307,7 @@ impl SpatialSummary {
             path_clearance,
             path_clearance_time: time,
             path_clearance_position: position,
+            body: crate::io::body::BodyJson::of(problem, z),
             limits,
             trajectory_written: false,
             compare: None,

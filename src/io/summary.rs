@@ -469,6 +469,9 @@ pub struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub compare: Option<Comparison>,
     pub warnings: Vec<String>,
+    /// `vehicle_radius`, `workspace_clearance`, `workspace`, `unsafe_export` (`io::body`).
+    #[serde(flatten)]
+    pub body: crate::io::body::BodyJson,
     pub plan_version: &'static str,
     pub ipopt_version: &'static str,
     pub timing: Timing,
@@ -583,6 +586,7 @@ impl Summary {
             trajectory_written: false,
             compare: None,
             warnings,
+            body: crate::io::body::BodyJson::of(problem, &t.z),
             plan_version: env!("CARGO_PKG_VERSION"),
             ipopt_version: IPOPT_VERSION,
             timing,

@@ -2,7 +2,8 @@
 //! the softplus obstacle penalty.
 //!
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
-//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i) over the D axes, σ(z) = ln(1+e^{αz})/α; every
+//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i) over the D axes, σ(z) = ln(1+e^{αz})/α (each box
+//! grown by `vehicle.radius` on every side: the penalty of the body, not of its centre); every
 //! function is generic over the dimension D (the plane: 4 softplus factors, space: 6).
 //!
 //! With `weights.scale = "per-second"` the sums become integrals over time: w_u and w_o are
@@ -149,7 +150,8 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
 fn penalty_sum<const D: usize>(problem: &Problem<D>, p: Point<D>) -> Penalty<D> {
     let mut total = Penalty { value: 0.0, gradient: [0.0; D], hessian: [[0.0; D]; D] };
     for rect in &problem.obstacles {
-        let one = penalty(problem.alpha, rect, p);
+        // The body's penalty: each box grown by `vehicle.radius` (`model::body`; by 0: as given).
+        let one = penalty(problem.alpha, &rect.grown(problem.vehicle_radius), p);
         total.value += one.value;
         for i in 0..D {
             total.gradient[i] += one.gradient[i];

@@ -2,6 +2,7 @@
 //! them (clearance, cost, requirements). Knows nothing of Ipopt, files or the command line.
 
 pub mod aabb;
+pub mod body;
 pub mod clearance;
 pub mod cost;
 pub mod dynamics;

@@ -4,6 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
+use crate::model::body::Workspace;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
 
@@ -124,6 +125,10 @@ pub struct Problem<const D: usize = DIM> {
     pub goal_velocity_tolerance: f64,
     pub formulation: Formulation,
     pub solver: SolverSettings,
+    /// `vehicle.radius`, m (≥ 0; 0: a point): every clearance is the body's (`model::body`).
+    pub vehicle_radius: f64,
+    /// `[workspace]`: the box the body stays inside, a hard constraint on the exact path.
+    pub workspace: Option<Workspace<D>>,
 }
 
 impl<const D: usize> Problem<D> {
@@ -159,6 +164,8 @@ impl<const D: usize> Problem<D> {
             goal_velocity_tolerance: seed.goal_velocity_tolerance,
             formulation: seed.formulation,
             solver: seed.solver,
+            vehicle_radius: 0.0,
+            workspace: None,
         }
     }
 }
@@ -191,6 +198,8 @@ impl Problem<2> {
             goal_velocity_tolerance: 0.05,
             formulation: Formulation::MultipleShooting,
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
+            vehicle_radius: 0.0,
+            workspace: None,
         }
     }
 }

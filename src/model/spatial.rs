@@ -47,8 +47,8 @@ impl<const D: usize> Problem<D> {
         self.path_clearance(z).map(|c| (c.distance, c.time, c.position))
     }
 
-    /// The closest approach of the exact continuous path to the union of the boxes (None
-    /// without boxes or steps): [`Union::path_clearances`] over the steps as constant-
+    /// The closest approach of the body (`vehicle.radius` around the exact continuous path) to
+    /// the union of the boxes (None without boxes or steps): [`Union::path_clearances`] over the steps as constant-
     /// acceleration pieces with [`Aabb::min_along`](crate::model::aabb::Aabb::min_along) as the one-box minimum, the smallest over
     /// the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
     pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
@@ -82,9 +82,10 @@ impl<const D: usize> Problem<D> {
         let time = at.piece as f64 * self.dt + at.tau;
         // Each box's bound is within the tolerance of its attained value, so the smallest are too.
         let exact = per.iter().all(|c| c.exact);
+        // The body's clearance: the centre's minus `vehicle.radius` (`model::body`).
         Some(PathClearance {
-            distance,
-            attained: at.attained,
+            distance: self.body(distance),
+            attained: self.body(at.attained),
             time,
             position: self.motion_at(z, at.piece, at.tau).0,
             exact,

@@ -109,6 +109,7 @@ pub fn starts_until(problem: &Problem, deadline: Option<Instant>) -> Starts {
         }
         _ => {}
     }
+    guesses.iter_mut().for_each(|(_, z)| problem.keep_inside(z));
     Starts { guesses, routes }
 }
 
@@ -241,9 +242,11 @@ pub fn plan_with<R: StartRunner>(
 /// what the path must keep clear, `model::free_space::route_margin`), the first of which
 /// becomes start `first_start`; the search stops at `deadline`.
 fn route_search(problem: &Problem, wanted: usize, first_start: usize, deadline: Option<Instant>) -> RouteSearch {
-    let margin = route_margin(problem.ensure_clearance);
+    // The body's margin (plus `vehicle.radius`), the workspace's walls as boxes (`model::body`).
+    let margin = problem.route_margin_for_body(route_margin(problem.ensure_clearance));
     let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
     let (s, g) = (problem.start[0], problem.goal[0]);
-    let found = find_routes(&problem.obstacles, s, g, margin, wanted, deadline);
+    let mut found = find_routes(&problem.route_boxes(), s, g, margin, wanted, deadline);
+    found.routes.iter_mut().for_each(|r| r.signature.truncate(problem.obstacles.len()));
     RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
 }

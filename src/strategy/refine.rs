@@ -21,7 +21,7 @@ pub(crate) const INFLATION_SLACK: f64 = 0.02;
 fn margin_unreachable(problem: &Problem, obstacles: &Obstacles, margin: f64) -> Option<RefinementStop> {
     for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
         for obstacle in 0..problem.obstacles.len() {
-            let distance = obstacles.obstacle_distance(x[0], obstacle);
+            let distance = problem.body(obstacles.obstacle_distance(x[0], obstacle));
             if distance < margin {
                 return Some(RefinementStop::Unreachable { endpoint, obstacle, distance });
             }
@@ -68,7 +68,7 @@ pub(crate) fn next_inflation(
             let wanted = if first { margin.max(current[i]) } else { current[i] + step };
             let room = [&problem.start, &problem.goal]
                 .iter()
-                .map(|x| obstacles.obstacle_distance(x[0], i))
+                .map(|x| problem.body(obstacles.obstacle_distance(x[0], i)))
                 .fold(f64::INFINITY, f64::min);
             wanted.min(room.max(current[i]))
         })
@@ -106,7 +106,9 @@ pub(crate) fn refine_start(
     let unreachable = problem.ensure_clearance.and_then(|margin| margin_unreachable(problem, obstacles, margin));
     loop {
         let solution = solve_once_from(&refined, z, request)?;
-        let per_obstacle = solution.trajectory.path_clearance_to(obstacles);
+        let mut per_obstacle = solution.trajectory.path_clearance_to(obstacles);
+        // The body's clearances (`model::body`): the centre's minus `vehicle.radius`.
+        per_obstacle.iter_mut().for_each(|c| c.distance = problem.body(c.distance));
         let clearance = ObstacleClearance::closest(&per_obstacle).map(|c| c.distance);
         let inflated: Vec<Inflation> = growth
             .iter()
@@ -145,7 +147,7 @@ pub(crate) fn refine_start(
             let t = &solution.trajectory;
             let goal_reached = problem
                 .goal_reached(t.terminal_position_error(&problem.goal), t.terminal_velocity_error(&problem.goal));
-            let knot_clearance = solution.trajectory.knot_clearance_to(obstacles);
+            let knot_clearance = solution.trajectory.knot_clearance_to(obstacles).map(|d| problem.body(d));
             return Ok(Some(Start {
                 guess,
                 solution,

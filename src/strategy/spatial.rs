@@ -95,9 +95,11 @@ pub fn plan_spatial(
     match strategy {
         Strategy::MultiStart => guesses.extend(detour_guesses(problem)),
         Strategy::Global { routes: wanted } => {
-            let margin = route_margin(None);
+            // The body's margin, the workspace's walls as boxes (`model::body`).
+            let margin = problem.route_margin_for_body(route_margin(None));
             let (s, g) = (problem.start[0], problem.goal[0]);
-            let found = find_lattice_routes(&problem.obstacles, s, g, margin, wanted, deadline);
+            let mut found = find_lattice_routes(&problem.route_boxes(), s, g, margin, wanted, deadline);
+            found.routes.iter_mut().for_each(|r| r.sides.truncate(problem.obstacles.len()));
             for (i, r) in found.routes.iter().enumerate() {
                 guesses.push((format!("route {i} ({:.3} m)", r.length), route_guess(problem, &r.waypoints)));
             }
@@ -106,6 +108,7 @@ pub fn plan_spatial(
         }
         Strategy::BangBang => {}
     }
+    guesses.iter_mut().for_each(|(_, z)| problem.keep_inside(z));
     let mut starts: Vec<SpatialStart> = Vec::new();
     let mut stopped = false;
     for (guess, z) in guesses {

@@ -1,7 +1,7 @@
 //! Transcriptions of a problem in any dimension into an NLP for the solver: the `Nlp` trait (in
 //! `nlp`) and its two implementations, multiple shooting (`nlp::MultipleShooting<D>`) and single
 //! shooting (`single_shooting::SingleShooting<D>`); the hard limits as bounds and rows of
-//! multiple shooting (`limit_rows`).
+//! multiple shooting (`limit_rows`); `[workspace]` as linear rows of both (`workspace_rows`).
 
 /// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
 pub(crate) const INFINITE_BOUND: f64 = 1e19;
@@ -9,3 +9,4 @@ pub(crate) const INFINITE_BOUND: f64 = 1e19;
 pub(crate) mod limit_rows;
 pub mod nlp;
 pub mod single_shooting;
+pub(crate) mod workspace_rows;

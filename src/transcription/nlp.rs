@@ -17,6 +17,7 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
+use crate::transcription::workspace_rows::WorkspaceRows;
 
 /// Constraint-Jacobian entries per step of the double integrator in `d` dimensions: the identity
 /// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
@@ -54,6 +55,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     hessian: cost::HessianLayout,
     /// The nonlinear limit rows after the dynamics rows (see `limit_rows`).
     limits: LimitRows<D>,
+    /// `[workspace]`: bounds on the knot positions and linear rows after the limits'.
+    workspace: WorkspaceRows<D>,
 }
 
 /// Offset of v_k in the stage-major vector.
@@ -92,7 +95,8 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
         let limits =
             LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
-        MultipleShooting { problem, dynamics, jacobian, hessian, limits }
+        let workspace = WorkspaceRows::new(problem);
+        MultipleShooting { problem, dynamics, jacobian, hessian, limits, workspace }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -116,11 +120,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     }
 
     fn constraints(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows()
+        self.dynamics_rows() + self.limits.rows() + self.workspace.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + self.limits.jacobian_nonzeros()
+        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.workspace.jacobian_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -138,13 +142,16 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             }
         }
         limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
+        self.workspace.position_bounds(lower, upper);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         let dynamics = self.dynamics_rows();
         lower[..dynamics].fill(0.0);
         upper[..dynamics].fill(0.0);
-        self.limits.bounds(&mut lower[dynamics..], &mut upper[dynamics..]);
+        let limits = dynamics + self.limits.rows();
+        self.limits.bounds(&mut lower[dynamics..limits], &mut upper[dynamics..limits]);
+        self.workspace.bounds(&mut lower[limits..], &mut upper[limits..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -170,7 +177,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
                 g[row + i] = x - p;
             }
         }
-        self.limits.values(x, &mut g[self.dynamics_rows()..]);
+        let limits = self.dynamics_rows() + self.limits.rows();
+        self.limits.values(x, &mut g[self.dynamics_rows()..limits]);
+        self.workspace.values(x, &mut g[limits..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -180,13 +189,17 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         }
         let e = self.jacobian.len();
         self.limits.jacobian_structure(self.dynamics_rows(), &mut rows[e..], &mut cols[e..]);
+        let (e, first) = (e + self.limits.jacobian_nonzeros(), self.dynamics_rows() + self.limits.rows());
+        self.workspace.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
             *v = value;
         }
-        self.limits.jacobian_values(x, &mut values[self.jacobian.len()..]);
+        let e = self.jacobian.len() + self.limits.jacobian_nonzeros();
+        self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
+        self.workspace.jacobian_values(&mut values[e..]);
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {

@@ -45,6 +45,7 @@ use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, roll_out, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::nlp::Nlp;
+use crate::transcription::workspace_rows::WorkspaceRows;
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
@@ -184,6 +185,8 @@ pub struct SingleShooting<'p, const D: usize = 2> {
     targets: Vec<Target>,
     /// Ipopt's callbacks are serialised on one thread, so one set of buffers suffices.
     scratch: RefCell<Scratch>,
+    /// `[workspace]`: linear rows after the limits' (`workspace_rows`).
+    workspace: WorkspaceRows<D>,
 }
 
 impl<'p, const D: usize> SingleShooting<'p, D> {
@@ -220,7 +223,8 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             cross: vec![Mat::zeros(sd, D); n + 1],
             suffix: vec![0.0; n + 2],
         };
-        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch: RefCell::new(scratch) })
+        let workspace = WorkspaceRows::new(problem);
+        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch: RefCell::new(scratch), workspace })
     }
 
     /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
@@ -289,7 +293,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             rows += n;
         }
-        rows
+        rows + self.workspace.single_shooting_rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
@@ -306,7 +310,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             entries += D * n;
         }
-        entries
+        entries + self.workspace.single_shooting_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -334,8 +338,10 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             }
         }
         // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1.
-        lower[row..].fill(-INFINITE_BOUND);
-        upper[row..].fill(1.0);
+        let limits = self.limit_rows();
+        lower[row..limits].fill(-INFINITE_BOUND);
+        upper[row..limits].fill(1.0);
+        self.workspace.single_shooting_bounds(&mut lower[limits..], &mut upper[limits..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -366,12 +372,14 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     /// `max_velocity`, then |v_k|²/s², then |u_k|²/a².
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let (n, l) = (self.problem.steps, &self.problem.limits);
-        if !l.any() {
+        if self.constraints() == 0 {
             return;
         }
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
         let z = &scratch.z;
+        let limits = self.limit_rows();
+        self.workspace.single_shooting_values(z, &mut g[limits..]);
         let velocity = |k: usize| &z[velocity_index::<D>(k)..velocity_index::<D>(k) + D];
         let mut row = 0;
         if l.max_velocity.is_some() {
@@ -432,11 +440,15 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                 row += 1;
             }
         }
+        let e = self.limit_nonzeros();
+        self.workspace.single_shooting_structure(row, &mut rows[e..], &mut cols[e..]);
     }
 
     /// ∂v_k,i/∂u_j,i = dt for j < k; ∂(|v_k|²/s²)/∂u_j,i = 2 v_k,i dt/s²; ∂(|u_k|²/a²)/∂u_k,i = 2u_k,i/a².
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
+        let limits = self.limit_nonzeros();
+        self.workspace.single_shooting_jacobian(&mut values[limits..]);
         if !l.any() {
             return;
         }
@@ -555,6 +567,16 @@ fn velocity_index<const D: usize>(k: usize) -> usize {
 }
 
 impl<const D: usize> SingleShooting<'_, D> {
+    /// Rows of the limits, before the workspace's.
+    fn limit_rows(&self) -> usize {
+        self.constraints() - self.workspace.single_shooting_rows()
+    }
+
+    /// Jacobian entries of the limits, before the workspace's.
+    fn limit_nonzeros(&self) -> usize {
+        self.jacobian_nonzeros() - self.workspace.single_shooting_nonzeros()
+    }
+
     /// The limits' λ-weighted curvature in the Hessian of the Lagrangian (the velocity rows are
     /// linear): a speed row k adds (2dt²/s²)·λ_k to every (u_j,i, u_l,i) with j, l < k, so entry
     /// (u_j,i, u_l,i), l ≤ j, gets (2dt²/s²)·Σ_{k>j} λ_k (a suffix sum: O(N²) in all); a norm row

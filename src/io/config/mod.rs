@@ -4,6 +4,7 @@
 //! (`locate`), the checks (`validate`, `pass_through` for `[solver.ipopt]`, `warm_start`) and
 //! `--print-config` (`print`) live in its submodules.
 
+mod body;
 mod error;
 mod locate;
 mod pass_through;

@@ -69,6 +69,9 @@ struct Resolved<'a> {
     strategy: &'a Strategy,
     formulation: &'a Formulation,
     solver: &'a SolverSettings,
+    /// `vehicle.radius` and the `[workspace]` corners.
+    vehicle_radius: f64,
+    workspace: Option<(&'a [f64], &'a [f64])>,
 }
 
 impl<'a> Resolved<'a> {
@@ -94,6 +97,8 @@ impl<'a> Resolved<'a> {
             goal_velocity_tolerance,
             formulation,
             solver,
+            vehicle_radius,
+            workspace,
         } = problem;
         Resolved {
             dimension: D,
@@ -113,6 +118,8 @@ impl<'a> Resolved<'a> {
             strategy,
             formulation,
             solver,
+            vehicle_radius: *vehicle_radius,
+            workspace: workspace.as_ref().map(|w| (&w.min[..], &w.max[..])),
         }
     }
 }
@@ -164,6 +171,15 @@ fn render(
     line(match r.ensure_clearance {
         Some(m) => format!("ensure_clearance = {}\n", num(m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
+    });
+    // Written only when set, so that a config without them keeps its problem_hash.
+    line(match r.vehicle_radius {
+        0.0 => "# [vehicle] radius: 0 (a point: every clearance is the centre's)\n".into(),
+        radius => format!("[vehicle]\nradius = {}\n", num(radius)),
+    });
+    line(match r.workspace {
+        Some((min, max)) => format!("[workspace]\nmin = {}\nmax = {}\n", vector(min), vector(max)),
+        None => "# [workspace]: not set (no walls, no floor)\n".into(),
     });
     initial_guess_table(&mut t, r.guess_accel, r.strategy, from_csv)?;
     if let Some(export) = export {

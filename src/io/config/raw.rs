@@ -23,6 +23,25 @@ pub struct RawConfig {
     pub solver: RawSolver,
     #[serde(default)]
     pub export: RawExport,
+    /// `[vehicle]` and `[workspace]`: the body and the room (`body`).
+    #[serde(default)]
+    pub vehicle: RawVehicle,
+    pub workspace: Option<RawWorkspace>,
+}
+
+/// `[vehicle]`: the body's size.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawVehicle {
+    pub radius: Option<f64>,
+}
+
+/// `[workspace]`: the box the body stays inside.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWorkspace {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -100,6 +100,8 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         ));
     }
     unsupported_in_3d(loc, raw)?;
+    let body =
+        super::body::body::<3>(loc, raw, &[start_position, start_velocity], &[goal_position, goal_velocity], dt)?;
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
             const KEY: &str = "initial_guess.from_csv";
@@ -111,7 +113,7 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         }
         None => (None, None),
     };
-    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().collect();
+    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().chain(body.warnings).collect();
     for (name, p) in [("start", start_position), ("goal", goal_position)] {
         for (i, b) in obstacles.iter().enumerate() {
             if b.signed_distance(p) < 0.0 {
@@ -144,6 +146,8 @@ fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<
         goal_velocity_tolerance,
         formulation,
         solver,
+        vehicle_radius: body.radius,
+        workspace: body.workspace,
     };
     Ok(Validated::Spatial(LoadedSpatial {
         problem,
@@ -201,6 +205,8 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let solver = solver_settings(loc, &raw.solver)?;
     let export = export_settings(loc, &raw.export)?;
     warnings.extend(yaw_warning(loc, &export));
+    let body = super::body::body::<2>(loc, raw, &state_from_flat(&start), &state_from_flat(&goal), dt)?;
+    warnings.extend(body.warnings);
 
     warnings.extend(endpoints_in_obstacles(loc, &start, &goal, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
@@ -233,6 +239,8 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         goal_velocity_tolerance,
         formulation,
         solver,
+        vehicle_radius: body.radius,
+        workspace: body.workspace,
     };
     Ok(Loaded { problem, warnings, from_csv, export })
 }
@@ -291,7 +299,14 @@ fn weights(loc: &Locator<'_>, w: &RawWeights) -> Result<Weights, ConfigError> {
 /// written is decided with `--export-crazyflie`, by `crazyflie::Export::new`).
 fn export_settings(loc: &Locator<'_>, raw: &RawExport) -> Result<ExportSettings, ConfigError> {
     let altitude = match raw.altitude {
-        Some(a) => Some(number(loc, "export.altitude", a, true, "it must be a height in metres")?),
+        // Below z = 0 is under the floor of a lab's frame: refused rather than flown.
+        Some(a) => Some(number(
+            loc,
+            "export.altitude",
+            a,
+            a >= 0.0,
+            "it must be a height in metres >= 0 (z = 0 is the floor)",
+        )?),
         None => None,
     };
     let yaw = raw.yaw.unwrap_or(0.0);
@@ -500,7 +515,7 @@ fn yaw_warning(loc: &Locator<'_>, export: &ExportSettings) -> Option<String> {
 }
 
 /// Checks one number: finite, and within what `allowed` describes.
-fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> Result<f64, ConfigError> {
+pub(super) fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> Result<f64, ConfigError> {
     if !value.is_finite() {
         return Err(loc.invalid(key, format!("{value} is not a finite number; {allowed}")));
     }
@@ -512,7 +527,7 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
 
 /// Checks a vector of `D` finite numbers, `D` the problem's dimension (the length of
 /// `start.position`, which the message names when the lengths disagree).
-fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
+pub(super) fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
     let names = ["x", "y", "z"].iter().take(D).copied().collect::<Vec<_>>().join(", ");
     let array: [f64; D] = values.try_into().map_err(|_| {
         loc.invalid(
@@ -950,9 +965,11 @@ mod tests {
         let export = |altitude, yaw, max_pieces| export_settings(&no_file(), &RawExport { altitude, yaw, max_pieces });
         assert_eq!(export(None, None, None).unwrap(), ExportSettings { altitude: None, yaw: 0.0, max_pieces: 31 });
         assert_eq!(
-            export(Some(-0.5), Some(1.5), Some(100)).unwrap(),
-            ExportSettings { altitude: Some(-0.5), yaw: 1.5, max_pieces: 100 }
+            export(Some(0.5), Some(1.5), Some(100)).unwrap(),
+            ExportSettings { altitude: Some(0.5), yaw: 1.5, max_pieces: 100 }
         );
+        // Below the floor is refused, not flown.
+        assert_eq!(refused(export(Some(-0.5), None, None)).0, "export.altitude");
         assert_eq!(
             refused(export(None, None, Some(0))),
             ("export.max_pieces".into(), "0 is out of range; it must be an integer >= 1".into())
