@@ -73,7 +73,8 @@ fn the_exported_polynomials_are_the_exact_trajectory() {
     let sandbox = Sandbox::new();
     for (name, args) in [
         ("default", vec!["--set", "export.altitude=1.25", "--set", "export.yaw=0.7"]),
-        ("corner_cut", vec!["--set", "export.altitude=0.5"]),
+        // corner_cut's exact path cuts the block's corner: only --write-failed exports it.
+        ("corner_cut", vec!["--set", "export.altitude=0.5", "--write-failed"]),
         ("other_goal", vec!["--set", "export.altitude=2", "--set", "weights.scale=per-second"]),
     ] {
         export(&sandbox, &config(name), &args, 0);
@@ -82,9 +83,11 @@ fn the_exported_polynomials_are_the_exact_trajectory() {
         let n = controls.len();
         assert_eq!(pieces.len(), n, "{name}: one piece per interval");
         let dt = pieces[0].duration;
-        assert!(pieces.iter().all(|p| p.duration == dt), "{name}: every piece lasts dt");
-        let horizon: f64 = pieces.iter().map(|p| p.duration).sum();
-        assert!((horizon - n as f64 * dt).abs() < 1e-12, "{name}: {horizon}");
+        assert!(pieces[..n - 1].iter().all(|p| p.duration == dt), "{name}: every piece but the last lasts dt");
+        assert!((pieces[n - 1].duration - dt).abs() <= 1e-12, "{name}: the last is dt up to the sum's rounding");
+        // Summed in file order, as a loader sums them: exactly N·dt.
+        let horizon: f64 = pieces.iter().fold(0.0, |s, p| s + p.duration);
+        assert_eq!(horizon, n as f64 * dt, "{name}");
         let (altitude, yaw) = if name == "default" {
             (1.25, 0.7)
         } else if name == "corner_cut" {
@@ -237,8 +240,9 @@ fn a_3d_plan_exports_its_own_z_exactly() {
         let n = rows.len() - 1;
         assert_eq!(pieces.len(), n, "one piece per interval");
         let dt = rows[1][1];
-        assert!(pieces.iter().all(|p| p.duration == dt), "every piece lasts dt");
-        let horizon: f64 = pieces.iter().map(|p| p.duration).sum();
+        assert!(pieces[..n - 1].iter().all(|p| p.duration == dt), "every piece but the last lasts dt");
+        let horizon: f64 = pieces.iter().fold(0.0, |s, p| s + p.duration);
+        assert_eq!(horizon, n as f64 * dt, "the durations sum to exactly N·dt");
         let mut times: Vec<f64> = (0..=20_000).map(|i| horizon * i as f64 / 20_001.0).collect();
         times.extend((0..n).map(|k| k as f64 * dt));
         let mut worst: f64 = 0.0;

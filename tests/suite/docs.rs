@@ -157,7 +157,7 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     let emptied = sandbox.path().join("emptied.csv");
     std::fs::write(&emptied, lines.join("\n") + "\n").unwrap();
     let emptied = emptied.to_str().unwrap().to_string();
-    let cases: Vec<Vec<String>> = vec![
+    let mut cases: Vec<Vec<String>> = vec![
         vec!["--config".into(), config("default"), "--compare".into(), emptied],
         vec![
             "--config".into(),
@@ -202,6 +202,27 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "penalty.ensure_clearance=0.5".into(),
         ],
     ];
+    // The body and the room (vehicle_radius, workspace_clearance, workspace.*), and an export
+    // of a colliding plan that only --write-failed writes (unsafe_export).
+    cases.push(
+        [
+            "--config",
+            &config("corner_cut"),
+            "--set",
+            "vehicle.radius=0.05",
+            "--set",
+            "workspace.min=[-5,-5]",
+            "--set",
+            "workspace.max=[65,20]",
+            "--set",
+            "export.altitude=1",
+            "--export-crazyflie",
+            "cf.csv",
+            "--write-failed",
+        ]
+        .map(String::from)
+        .to_vec(),
+    );
     let mut written = BTreeSet::new();
     for extra in cases {
         let mut args: Vec<String> = vec!["--out".into(), "t.csv".into(), "--summary".into(), "s.json".into()];
@@ -319,6 +340,9 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
         "initial_guess.strategy=\"global\"",
         "initial_guess.routes=4",
         "export.altitude=1",
+        "vehicle.radius=0.1",
+        "workspace.min=[-1,-1]",
+        "workspace.max=[11,9]",
         "solver.ipopt.mu_init=0.1",
     ] {
         args.extend(["--set".to_string(), set.to_string()]);
