@@ -24,6 +24,7 @@ mod penalty_alpha;
 mod planner_fixes;
 mod promises;
 mod properties;
+mod quad_lab;
 mod regression;
 mod reliability;
 mod repository;

@@ -1,0 +1,309 @@
+//! Lab scenes at Crazyflie scale (issue 21) with a room (`[workspace]`) and a body
+//! (`vehicle.radius`), through the binary: a doorway in a 0.2 m wall, a table on the floor and a
+//! 0.35 m gap under a low ceiling, in a 4.5 m × 4 m × 2.5 m room. Each is judged only from the
+//! exported 33-column Crazyflie file, read as crazyflie_py's `uav_trajectory` reads it (8
+//! coefficients per axis x, y, z, yaw in ascending powers and a duration; the piece of time t
+//! found by summing the durations in file order; Horner from the highest power): at dense
+//! samples the body keeps its radius off every box and stays inside the room, the durations sum
+//! to exactly N·dt and the goal is reached. A colliding plan writes no export; `--write-failed`
+//! writes it and marks it; bad radius and workspace values are exit 2 naming the key.
+
+use crate::common::harness::{Sandbox, json};
+
+const ROOM_MIN: [f64; 3] = [0.0, 0.0, 0.0];
+const ROOM_MAX: [f64; 3] = [4.5, 4.0, 2.5];
+/// What the exact path may reach past a hard bound: Ipopt's bound relaxation and the re-rolled
+/// states (the summary's `workspace.inside` uses the same 1e-6 m).
+const HARD: f64 = 1e-6;
+
+struct Scene {
+    name: &'static str,
+    radius: f64,
+    start: [f64; 3],
+    goal: [f64; 3],
+    boxes: Vec<([f64; 3], [f64; 3])>,
+}
+
+fn scenes() -> Vec<Scene> {
+    vec![
+        // A 0.2 m wall across the whole room with a 0.8 m × 2 m door: the only way through.
+        Scene {
+            name: "doorway",
+            radius: 0.1,
+            start: [0.6, 0.8, 1.0],
+            goal: [3.6, 3.2, 1.2],
+            boxes: vec![
+                ([1.9, 0.0, 0.0], [2.1, 1.6, 2.5]),
+                ([1.9, 2.4, 0.0], [2.1, 4.0, 2.5]),
+                ([1.9, 1.6, 2.0], [2.1, 2.4, 2.5]),
+            ],
+        },
+        // A table standing on the floor between start and goal, both below its top.
+        Scene {
+            name: "table",
+            radius: 0.1,
+            start: [0.5, 2.0, 0.4],
+            goal: [4.0, 2.0, 0.4],
+            boxes: vec![([1.5, 1.0, 0.0], [2.5, 3.0, 0.75])],
+        },
+        // A low ceiling from wall to wall leaving 0.35 m above the floor, a Crazyflie's radius.
+        Scene {
+            name: "gap",
+            radius: 0.065,
+            start: [0.5, 2.0, 0.2],
+            goal: [4.0, 2.0, 0.2],
+            boxes: vec![([1.8, 0.0, 0.35], [2.6, 4.0, 2.5])],
+        },
+    ]
+}
+
+fn vector(v: [f64; 3]) -> String {
+    format!("[{}, {}, {}]", v[0], v[1], v[2])
+}
+
+/// The scene's config: N = 30, dt = 0.2 s, the global strategy, with or without the room.
+fn config(scene: &Scene, room: bool) -> String {
+    let mut t = format!(
+        "[horizon]\nsteps = 30\ndt = 0.2\n[start]\nposition = {}\n[goal]\nposition = {}\n[limits]\nmax_accel = 2.0\n\
+         [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n[vehicle]\nradius = {}\n\
+         [initial_guess]\nstrategy = \"global\"\n",
+        vector(scene.start),
+        vector(scene.goal),
+        scene.radius
+    );
+    if room {
+        t += &format!("[workspace]\nmin = {}\nmax = {}\n", vector(ROOM_MIN), vector(ROOM_MAX));
+    }
+    for (min, max) in &scene.boxes {
+        t += &format!("[[obstacles]]\nmin = {}\nmax = {}\n", vector(*min), vector(*max));
+    }
+    t
+}
+
+/// One row of the Crazyflie file: its duration and 8 coefficients for each of x, y, z, yaw.
+struct Piece {
+    duration: f64,
+    coefficients: [[f64; 8]; 4],
+}
+
+/// The file as `uav_trajectory.Trajectory.loadcsv` reads it: a header, then 33 numbers a row.
+fn read_export(bytes: &[u8]) -> Vec<Piece> {
+    let text = String::from_utf8(bytes.to_vec()).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 33, "{header:?}");
+    assert_eq!((header[0], header[1], header[32]), ("Duration", "x^0", "yaw^7"));
+    lines
+        .map(|line| {
+            let row: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(row.len(), 33, "{line}");
+            Piece {
+                duration: row[0],
+                coefficients: std::array::from_fn(|a| std::array::from_fn(|i| row[1 + 8 * a + i])),
+            }
+        })
+        .collect()
+}
+
+/// Position at time t: the piece whose summed durations hold t, Horner from the highest power.
+fn position(pieces: &[Piece], t: f64) -> [f64; 3] {
+    let mut begin = 0.0;
+    for (k, p) in pieces.iter().enumerate() {
+        if t <= begin + p.duration || k + 1 == pieces.len() {
+            let tau = t - begin;
+            return std::array::from_fn(|a| p.coefficients[a].iter().rev().fold(0.0, |acc, &c| acc * tau + c));
+        }
+        begin += p.duration;
+    }
+    panic!("no pieces")
+}
+
+/// Signed distance from p to the box: Euclidean outside, minus the depth inside.
+fn box_distance(p: [f64; 3], min: [f64; 3], max: [f64; 3]) -> f64 {
+    let gaps: Vec<f64> = (0..3).map(|i| (min[i] - p[i]).max(p[i] - max[i])).collect();
+    let outside: f64 = gaps.iter().map(|g| g.max(0.0).powi(2)).sum::<f64>().sqrt();
+    if outside > 0.0 { outside } else { gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max) }
+}
+
+#[test]
+fn lab_scenes_keep_the_body_off_every_box_and_inside_the_room_in_the_exported_file() {
+    let sandbox = Sandbox::new();
+    for scene in scenes() {
+        let name = scene.name;
+        let file = sandbox.write(&format!("{name}.toml"), config(&scene, true));
+        let run = sandbox.plan(&[
+            "--config",
+            &file,
+            "--out",
+            "t.csv",
+            "--summary",
+            "s.json",
+            "--export-crazyflie",
+            "cf.csv",
+            "-q",
+        ]);
+        run.expect_code(0).expect_no_panic();
+        let pieces = read_export(&sandbox.read("cf.csv"));
+        assert_eq!(pieces.len(), 30, "{name}");
+        let total = pieces.iter().fold(0.0, |s, p| s + p.duration);
+        assert_eq!(total, 30.0 * 0.2, "{name}: the durations sum to exactly N·dt in file order");
+        let r = scene.radius;
+        let (mut closest_box, mut closest_wall) = (f64::INFINITY, f64::INFINITY);
+        let samples = 6000;
+        for i in 0..=samples {
+            let t = total * i as f64 / samples as f64;
+            let p = position(&pieces, t);
+            for (b, (min, max)) in scene.boxes.iter().enumerate() {
+                let d = box_distance(p, *min, *max) - r;
+                closest_box = closest_box.min(d);
+                assert!(d >= 0.0, "{name}: the body is {d} m into box {b} at t = {t} ({p:?})");
+            }
+            for a in 0..3 {
+                let wall = (p[a] - ROOM_MIN[a]).min(ROOM_MAX[a] - p[a]) - r;
+                closest_wall = closest_wall.min(wall);
+                assert!(wall >= -HARD, "{name}: the body is {} m through a wall on axis {a} at t = {t}", -wall);
+            }
+        }
+        let end = position(&pieces, total);
+        let miss = (0..3).map(|a| (end[a] - scene.goal[a]).powi(2)).sum::<f64>().sqrt();
+        assert!(miss <= 0.05, "{name}: ends {miss} m from the goal");
+        // The summary's exact minima are never above what the samples saw, and close to it.
+        let s = json(&sandbox.read("s.json"));
+        assert_eq!(s["vehicle_radius"].as_f64(), Some(r));
+        let (path, wall) = (s["path_clearance"].as_f64().unwrap(), s["workspace_clearance"].as_f64().unwrap());
+        assert!(path <= closest_box + 1e-9 && path >= closest_box - 1e-3, "{name}: {path} vs sampled {closest_box}");
+        assert!(wall <= closest_wall + 1e-9 && wall >= closest_wall - 1e-3, "{name}: {wall} vs sampled {closest_wall}");
+        assert_eq!(s["workspace"]["inside"].as_bool(), Some(true), "{name}");
+        assert!(s.get("unsafe_export").is_none(), "{name}");
+    }
+}
+
+#[test]
+fn without_the_room_the_gap_scene_flies_under_the_floor() {
+    // What the workspace is for: the same scene without it dives below z = 0 under the ceiling.
+    let sandbox = Sandbox::new();
+    let gap = scenes().into_iter().find(|s| s.name == "gap").unwrap();
+    let file = sandbox.write("gap.toml", config(&gap, false));
+    sandbox.plan(&["--config", &file, "--out", "t.csv", "-q"]).expect_code(0);
+    let csv = sandbox.csv("t.csv");
+    let lowest = csv.numbers("pz").into_iter().flatten().fold(f64::INFINITY, f64::min);
+    assert!(lowest < -0.1, "the unbounded plan stays above the floor ({lowest}): the scene tests nothing");
+}
+
+#[test]
+fn a_colliding_plan_writes_no_export_and_write_failed_writes_it_marked() {
+    // The doorway with a weak penalty and the straight guess to a goal behind the wall: through it.
+    let sandbox = Sandbox::new();
+    let door = scenes().into_iter().find(|s| s.name == "doorway").unwrap();
+    let file = sandbox.write("door.toml", config(&door, true));
+    let through = [
+        "--config",
+        &file,
+        "--set",
+        "weights.obstacle=1",
+        "--set",
+        "initial_guess.strategy=\"bang-bang\"",
+        "--set",
+        "goal.position=[3.5, 0.5, 1.0]",
+        "--out",
+        "t.csv",
+        "--summary",
+        "s.json",
+        "--export-crazyflie",
+        "cf.csv",
+    ];
+    let run = sandbox.plan(&through);
+    run.expect_code(0).expect_stderr_contains("the Crazyflie export cf.csv was not written");
+    assert!(!sandbox.exists("cf.csv"), "a colliding plan was exported");
+    let s = sandbox.json("s.json");
+    assert_eq!(s["collision_free"].as_bool(), Some(false));
+    assert!(s["path_clearance"].as_f64().unwrap() < 0.0 && s.get("unsafe_export").is_none());
+    // --strict: exit 4, still no export.
+    let strict: Vec<&str> = through.iter().copied().chain(["--strict"]).collect();
+    sandbox.plan(&strict).expect_code(4);
+    assert!(!sandbox.exists("cf.csv"));
+    // --write-failed: written, named in the summary, warned about.
+    let failed: Vec<&str> = through.iter().copied().chain(["--write-failed"]).collect();
+    sandbox.plan(&failed).expect_code(0).expect_stderr_contains("do not fly it");
+    assert_eq!(read_export(&sandbox.read("cf.csv")).len(), 30);
+    assert_eq!(sandbox.json("s.json")["unsafe_export"].as_str(), Some("cf.csv"));
+}
+
+#[test]
+fn bad_radius_and_workspace_values_are_exit_2_naming_the_key_and_write_nothing() {
+    let sandbox = Sandbox::new();
+    let door = scenes().into_iter().find(|s| s.name == "doorway").unwrap();
+    let file = sandbox.write("door.toml", config(&door, true));
+    for (set, key) in [
+        ("vehicle.radius=-0.1", "vehicle.radius"),
+        ("vehicle.radius=1.5", "vehicle.radius"), // the 2.5 m room's height holds no 3 m body
+        ("vehicle.radius=\"big\"", "vehicle.radius"),
+        ("workspace.min=[0, 0]", "workspace.min"),
+        ("workspace.max=[0, 4, 2.5]", "workspace"),
+        ("start.position=[0.05, 0.8, 1.0]", "start.position"), // the body would touch the wall
+        ("goal.position=[3.6, 3.2, -0.5]", "goal.position"),
+        ("start.velocity=[-6, 0, 0]", "start.velocity"), // out through x = 0 in the first step
+        ("export.altitude=-1", "export.altitude"),
+    ] {
+        let run = sandbox.plan(&["--config", &file, "--set", set, "--out", "t.csv", "--summary", "s.json"]);
+        run.expect_code(2).expect_stderr_contains(key);
+        assert!(!sandbox.exists("t.csv") && !sandbox.exists("s.json"), "{set}: something was written");
+    }
+    // 2D: the seed's goal (10, 8) is outside a 5 m square room.
+    let seed = crate::common::scenarios::config("default");
+    let run = sandbox.plan(&[
+        "--config",
+        &seed,
+        "--set",
+        "workspace.min=[0, 0]",
+        "--set",
+        "workspace.max=[5, 5]",
+        "--out",
+        "t.csv",
+    ]);
+    run.expect_code(2).expect_stderr_contains("goal.position").expect_stderr_contains("outside the workspace");
+}
+
+#[test]
+fn a_2d_room_holds_the_exact_path_between_the_knots_in_both_formulations() {
+    // The seed with a 0.3 m body in a room whose floor y = −0.3 puts the start's centre on its
+    // bound and whose far wall x = 10.3 the goal's: without the room the path dips to y = −0.006
+    // and overshoots to x = 10.0007, so both walls bind. The dense CSV (the exact motion every
+    // 5 ms) stays in the room shrunk by the radius, with either transcription.
+    let sandbox = Sandbox::new();
+    let seed = crate::common::scenarios::config("default");
+    for formulation in ["multiple-shooting", "single-shooting"] {
+        let run = sandbox.plan(&[
+            "--config",
+            &seed,
+            "--set",
+            "workspace.min=[-0.5, -0.3]",
+            "--set",
+            "workspace.max=[10.3, 8.5]",
+            "--set",
+            "vehicle.radius=0.3",
+            "--set",
+            &format!("solver.formulation=\"{formulation}\""),
+            "--sample-dt",
+            "0.005",
+            "--out",
+            "t.csv",
+            "--summary",
+            "s.json",
+            "-q",
+        ]);
+        run.expect_code(0);
+        let csv = sandbox.csv("t.csv");
+        let (xs, ys) = (csv.numbers("px"), csv.numbers("py"));
+        let mut closest = f64::INFINITY;
+        for (x, y) in xs.into_iter().flatten().zip(ys.into_iter().flatten()) {
+            let wall = (x + 0.5).min(10.3 - x).min(y + 0.3).min(8.5 - y) - 0.3;
+            closest = closest.min(wall);
+            assert!(wall >= -HARD, "{formulation}: the body crosses a wall at ({x}, {y}) by {}", -wall);
+        }
+        let s = sandbox.json("s.json");
+        let exact = s["workspace_clearance"].as_f64().unwrap();
+        assert!(exact <= closest + 1e-9 && exact >= closest - 1e-4, "{formulation}: {exact} vs sampled {closest}");
+        assert!(s["path_clearance"].as_f64().unwrap() >= 0.0, "{formulation}: the body touches the block");
+    }
+}
