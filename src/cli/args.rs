@@ -124,7 +124,8 @@ pub(crate) struct Cli {
     #[arg(long, value_name = "FILE.csv", requires = "compare")]
     pub(crate) compare_report: Option<PathBuf>,
 
-    /// Write the trajectory even when the solver did not converge (exit code stays 1).
+    /// Write the trajectory even when the solver did not converge (exit code stays 1), and the
+    /// Crazyflie export even of a run that did not succeed (named in the summary's unsafe_export).
     #[arg(long)]
     pub(crate) write_failed: bool,
 
@@ -162,7 +163,8 @@ pub(crate) struct Cli {
     /// Also write the plan as the Crazyswarm/Crazyflie piecewise-polynomial trajectory CSV that
     /// uploadTrajectory loads: one exact piece per interval (at most export.max_pieces, default
     /// 31), z = export.altitude (required for a 2D plan; a 3D plan flies its own z), yaw =
-    /// export.yaw; written only when the trajectory is.
+    /// export.yaw; written only for a run that succeeded (exit 0, the body clear of every
+    /// obstacle and inside the workspace), unless --write-failed (then marked in the summary).
     #[arg(long, value_name = "FILE.csv")]
     pub(crate) export_crazyflie: Option<PathBuf>,
 
