@@ -15,6 +15,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
+use crate::io::piece_timing;
 use crate::model::kinematics::{DIM, position_of, velocity_of};
 use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
@@ -133,7 +134,19 @@ impl<const D: usize> Export<D> {
     /// N·dt; one piece as two halves: `piece_timing`): the duration, then x, y, z, yaw, each 8
     /// coefficients in ascending powers of the time since the piece began.
     pub fn rows(&self, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
-        crate::io::piece_timing::timed_pieces(pieces.into_iter().collect(), dt, self.split_single)
+        let pieces: Vec<Piece<D>> = pieces.into_iter().collect();
+        let timed: Vec<(Piece<D>, f64)> = match pieces[..] {
+            [p] if self.split_single => {
+                let h = 0.5 * dt;
+                let (position, velocity) = piece_timing::advance(p.position, p.velocity, p.accel, h);
+                vec![(p, h), (Piece { position, velocity, accel: p.accel }, dt - h)]
+            }
+            _ => {
+                let durations = piece_timing::exact_durations(pieces.len(), dt);
+                pieces.into_iter().zip(durations).collect()
+            }
+        };
+        timed
             .into_iter()
             .map(|(Piece { position: p, velocity: v, accel: a }, duration)| {
                 let mut row = [0.0; COLUMNS];

@@ -2,24 +2,13 @@
 //! file order as a loader adds them, is exactly the plan's N·dt (so `eval(N·dt)` of
 //! crazyflie_py's `Trajectory` is inside it), and a one-piece plan split at dt/2 into two exact
 //! pieces (a one-row CSV reads as a 1-D array in `numpy.loadtxt`, which breaks loaders that
-//! iterate its rows).
+//! iterate its rows): `io::crazyflie` writes them.
 
-use crate::io::crazyflie::Piece;
-
-/// The pieces to write and their durations: `steps` pieces of `dt` (the last adjusted so the
-/// sum is exact), or, for one piece when `split_single`, its two halves.
-pub fn timed_pieces<const D: usize>(pieces: Vec<Piece<D>>, dt: f64, split_single: bool) -> Vec<(Piece<D>, f64)> {
-    if pieces.len() == 1 && split_single {
-        let (p, h) = (pieces[0], 0.5 * dt);
-        let second = Piece {
-            position: std::array::from_fn(|i| p.position[i] + h * (p.velocity[i] + 0.5 * p.accel[i] * h)),
-            velocity: std::array::from_fn(|i| p.velocity[i] + p.accel[i] * h),
-            accel: p.accel,
-        };
-        return vec![(p, h), (second, dt - h)];
-    }
-    let durations = exact_durations(pieces.len(), dt);
-    pieces.into_iter().zip(durations).collect()
+/// The state after `tau` seconds of a piece p + vτ + ½aτ² (its position by
+/// `kinematics::position_after`'s order of operations, so a piece that starts there continues
+/// the same motion): where the second half of a split piece begins.
+pub fn advance<const D: usize>(p: [f64; D], v: [f64; D], a: [f64; D], tau: f64) -> ([f64; D], [f64; D]) {
+    (crate::model::kinematics::position_after(p, v, a, tau), crate::model::kinematics::velocity_after(v, a, tau))
 }
 
 /// `n` durations of `dt` but the last, chosen so that their sum from the first is exactly
@@ -62,14 +51,9 @@ mod tests {
     }
 
     #[test]
-    fn one_piece_is_written_as_its_two_exact_halves() {
-        let p = Piece { position: [1.0, 2.0], velocity: [0.5, -1.0], accel: [2.0, 4.0] };
-        let out = timed_pieces(vec![p], 0.5, true);
-        assert_eq!(out.len(), 2);
-        assert_eq!((out[0].1, out[1].1), (0.25, 0.25));
-        // The second half starts where the motion is at τ = 0.25: p + vτ + ½aτ².
-        assert_eq!(out[1].0.position, [1.0 + 0.125 + 0.0625, 2.0 - 0.25 + 0.125]);
-        assert_eq!(out[1].0.velocity, [1.0, 0.0]);
-        assert_eq!(timed_pieces(vec![p], 0.5, false).len(), 1);
+    fn the_second_half_of_a_split_piece_starts_where_the_motion_is() {
+        let (p, v) = advance([1.0, 2.0], [0.5, -1.0], [2.0, 4.0], 0.25);
+        assert_eq!(p, [1.0 + 0.125 + 0.0625, 2.0 - 0.25 + 0.125]);
+        assert_eq!(v, [1.0, 0.0]);
     }
 }

@@ -15,50 +15,13 @@
 
 use crate::model::aabb::Aabb;
 use crate::model::problem::Problem;
+pub use crate::model::room::Workspace;
 use crate::model::trajectory::{control_index, state_index};
 
 /// How far outside the (shrunk) workspace a path may reach and still count as inside it, m:
 /// the transcriptions' bounds hold to Ipopt's bound relaxation (1e-8 relative) and the states
 /// are re-rolled from the returned controls, which moves them by about as much.
 pub const WORKSPACE_TOLERANCE: f64 = 1e-6;
-
-/// `[workspace]`: the box `min` ≤ p ≤ `max` the body stays inside, `min < max` on every axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Workspace<const D: usize> {
-    pub min: [f64; D],
-    pub max: [f64; D],
-}
-
-impl<const D: usize> Workspace<D> {
-    /// The box the centre of a body of radius `r` stays inside: the workspace shrunk by r on
-    /// every side (`None` when that leaves nothing: some side is shorter than 2r).
-    pub fn for_centre(&self, r: f64) -> Option<Aabb<D>> {
-        let b = Aabb { min: self.min.map(|c| c + r), max: self.max.map(|c| c - r) };
-        (0..D).all(|i| b.min[i] <= b.max[i]).then_some(b)
-    }
-
-    /// The distance from `p` to the nearest wall (the smallest of p_i − min_i and max_i − p_i
-    /// over the axes): positive inside, negative outside.
-    pub fn wall_distance(&self, p: [f64; D]) -> f64 {
-        (0..D).map(|i| (p[i] - self.min[i]).min(self.max[i] - p[i])).fold(f64::INFINITY, f64::min)
-    }
-
-    /// The walls as boxes around the workspace, `thickness` thick, overlapping at the edges (so
-    /// their union is a closed shell): what the route search treats as obstacles.
-    pub fn walls(&self, thickness: f64) -> Vec<Aabb<D>> {
-        let (outer_min, outer_max) = (self.min.map(|c| c - thickness), self.max.map(|c| c + thickness));
-        let mut out = Vec::with_capacity(2 * D);
-        for i in 0..D {
-            let mut low = Aabb { min: outer_min, max: outer_max };
-            low.max[i] = self.min[i];
-            let mut high = Aabb { min: outer_min, max: outer_max };
-            high.min[i] = self.max[i];
-            out.push(low);
-            out.push(high);
-        }
-        out
-    }
-}
 
 /// The smallest range of the quadratic x(τ) = p + vτ + ½aτ² over τ ∈ [0, dt]: (lowest value and
 /// where, highest value and where), the ends and the vertex τ = −v/a when it lies inside.

@@ -14,6 +14,7 @@ pub mod limits;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
+pub mod room;
 pub mod routes;
 pub mod spatial;
 pub mod trajectory;

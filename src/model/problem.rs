@@ -4,9 +4,9 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
-use crate::model::body::Workspace;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
+use crate::model::room::Workspace;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
 pub const MAX_STEPS: usize = 100_000;

@@ -307,3 +307,130 @@ fn a_2d_room_holds_the_exact_path_between_the_knots_in_both_formulations() {
         assert!(s["path_clearance"].as_f64().unwrap() >= 0.0, "{formulation}: the body touches the block");
     }
 }
+
+#[test]
+fn a_one_step_plan_is_exported_as_two_exact_halves() {
+    // One row reads as a 1-D array in numpy.loadtxt without ndmin=2: two rows load everywhere.
+    let sandbox = Sandbox::new();
+    let scene = Scene { name: "one step", radius: 0.1, start: [1.0, 1.0, 1.0], goal: [2.0, 1.5, 1.0], boxes: vec![] };
+    let file = sandbox.write("one.toml", config(&scene, true));
+    let run = sandbox.plan(&[
+        "--config",
+        &file,
+        "--set",
+        "horizon.steps=1",
+        "--set",
+        "horizon.dt=1.0",
+        "--set",
+        "initial_guess.strategy=\"bang-bang\"",
+        "--out",
+        "t.csv",
+        "--export-crazyflie",
+        "cf.csv",
+        "-q",
+    ]);
+    run.expect_code(0);
+    let pieces = read_export(&sandbox.read("cf.csv"));
+    assert_eq!(pieces.len(), 2);
+    assert_eq!((pieces[0].duration, pieces[1].duration), (0.5, 0.5));
+    // The halves are one motion: the CSV's p_0 + v_0 τ + ½ a_0 τ² at every sample.
+    let csv = sandbox.csv("t.csv");
+    let (row, a) = (csv.row(0), csv.row(0));
+    for i in 0..=100 {
+        let t = i as f64 / 100.0;
+        let p = position(&pieces, t);
+        for axis in 0..3 {
+            let exact = row[2 + axis] + row[5 + axis] * t + 0.5 * a[8 + axis] * t * t;
+            assert!((p[axis] - exact).abs() < 1e-12, "axis {axis} at t = {t}: {} vs {exact}", p[axis]);
+        }
+    }
+}
+
+// The workspace constraints of both transcriptions (`transcription::workspace_rows`), through the
+// library: affine rows whose Jacobian is exact, bounds that are the room less the radius.
+mod transcription {
+    use plan::model::body::Workspace;
+    use plan::model::problem::{Formulation, Problem};
+    use plan::transcription::nlp::{MultipleShooting, Nlp};
+    use plan::transcription::single_shooting::SingleShooting;
+
+    /// A 3D problem of `steps` with a room and a 0.2 m body.
+    fn problem(steps: usize) -> Problem<3> {
+        let mut p = Problem::at_rest(steps, 0.3, [1.0, 1.0, 1.0], [3.0, 2.0, 1.5], 2.0);
+        p.workspace = Some(Workspace { min: [0.0, 0.0, 0.0], max: [4.0, 3.0, 2.5] });
+        p.vehicle_radius = 0.2;
+        p
+    }
+
+    /// The rows after the first `skip` are affine in x: g(x) − g(0) = J x for every x, which
+    /// checks every entry and its place; and each (row, column) appears once.
+    fn check_affine(nlp: &impl Nlp, skip: usize, x: &[f64]) {
+        let (m, nnz) = (nlp.constraints(), nlp.jacobian_nonzeros());
+        let (mut rows, mut cols, mut values) = (vec![0; nnz], vec![0; nnz], vec![0.0; nnz]);
+        nlp.jacobian_structure(&mut rows, &mut cols);
+        nlp.jacobian_values(x, &mut values);
+        let (mut g, mut g0) = (vec![0.0; m], vec![0.0; m]);
+        nlp.constraint_values(x, &mut g);
+        nlp.constraint_values(&vec![0.0; x.len()], &mut g0);
+        let mut jx = vec![0.0; m];
+        for e in 0..nnz {
+            jx[rows[e] as usize] += values[e] * x[cols[e] as usize];
+        }
+        for i in skip..m {
+            assert!((g[i] - g0[i] - jx[i]).abs() < 1e-12, "row {i}: {} vs {}", g[i] - g0[i], jx[i]);
+        }
+        let mut seen: Vec<(i32, i32)> = rows.into_iter().zip(cols).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), nnz);
+    }
+
+    #[test]
+    fn multiple_shooting_bounds_the_knots_and_rows_the_middle_control_points() {
+        let p = problem(5);
+        let plain = Problem { workspace: None, ..p.clone() };
+        let (a, b) = (MultipleShooting::new(&plain), MultipleShooting::new(&p));
+        assert_eq!(b.constraints(), a.constraints() + 3 * 4, "q_1..q_4, three axes");
+        assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * 3 * 4);
+        let z: Vec<f64> = (0..b.variables()).map(|i| (0.37 * i as f64).sin() + 0.1 * i as f64).collect();
+        check_affine(&b, a.constraints(), &z);
+        // Row q_2,y is p_2,y + (dt/2)·v_2,y, bounded by the room less the radius.
+        let mut g = vec![0.0; b.constraints()];
+        b.constraint_values(&z, &mut g);
+        let x2 = plan::model::trajectory::state_index::<3>(2);
+        assert_eq!(g[a.constraints() + 3 + 1], z[x2 + 1] + 0.15 * z[x2 + 4]);
+        let (mut lower, mut upper) = (vec![0.0; b.constraints()], vec![0.0; b.constraints()]);
+        b.constraint_bounds(&mut lower, &mut upper);
+        assert_eq!((lower[a.constraints() + 5], upper[a.constraints() + 5]), (0.2, 2.3), "z of q_2");
+        let (mut lower, mut upper) = (vec![0.0; b.variables()], vec![0.0; b.variables()]);
+        b.variable_bounds(&mut lower, &mut upper);
+        assert_eq!((lower[x2], upper[x2], lower[x2 + 2], upper[x2 + 2]), (0.2, 3.8, 0.2, 2.3));
+        let x0 = plan::model::trajectory::state_index::<3>(0);
+        assert!(lower[x0] < -1e18, "p_0 is the start's, not bounded");
+    }
+
+    #[test]
+    fn single_shooting_rows_are_the_rolled_out_knots_and_middle_points() {
+        let mut p = problem(4);
+        p.formulation = Formulation::SingleShooting;
+        let plain = Problem { workspace: None, ..p.clone() };
+        let (a, b) = (SingleShooting::new(&plain).unwrap(), SingleShooting::new(&p).unwrap());
+        assert_eq!(b.constraints(), a.constraints() + 3 * (4 + 3));
+        let u: Vec<f64> = (0..b.variables()).map(|i| (0.7 * i as f64).cos()).collect();
+        check_affine(&b, a.constraints(), &u);
+        // The rows against the roll-out by hand.
+        let z = b.expand(&u);
+        let mut g = vec![0.0; b.constraints()];
+        b.constraint_values(&u, &mut g);
+        for k in 1..=4 {
+            let x = plan::model::trajectory::state_index::<3>(k);
+            for i in 0..3 {
+                assert!((g[3 * (k - 1) + i] - z[x + i]).abs() < 1e-14, "p_{k}");
+                if k < 4 {
+                    let q = z[x + i] + 0.15 * z[x + 3 + i];
+                    assert!((g[12 + 3 * (k - 1) + i] - q).abs() < 1e-14, "q_{k}");
+                }
+            }
+        }
+    }
+}
