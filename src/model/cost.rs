@@ -150,8 +150,11 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
 fn penalty_sum<const D: usize>(problem: &Problem<D>, p: Point<D>) -> Penalty<D> {
     let mut total = Penalty { value: 0.0, gradient: [0.0; D], hessian: [[0.0; D]; D] };
     for rect in &problem.obstacles {
-        // The body's penalty: each box grown by `vehicle.radius` (`model::body`; by 0: as given).
-        let one = penalty(problem.alpha, &rect.grown(problem.vehicle_radius), p);
+        // The body's penalty: each box grown by `vehicle.radius` (`model::body`); a point's as given.
+        let one = match problem.vehicle_radius {
+            0.0 => penalty(problem.alpha, rect, p),
+            r => penalty(problem.alpha, &rect.grown(r), p),
+        };
         total.value += one.value;
         for i in 0..D {
             total.gradient[i] += one.gradient[i];
