@@ -8,15 +8,15 @@ use crate::cli::args::Cli;
 use crate::cli::requirements::{self, Finding};
 
 /// What the report says about a run that solved.
-pub(crate) struct Verdicts<'a> {
-    pub(crate) summary: &'a Summary,
+pub(crate) struct Verdicts<'a, const D: usize> {
+    pub(crate) summary: &'a Summary<D>,
     pub(crate) findings: &'a [Finding],
     pub(crate) converged: bool,
     pub(crate) write_trajectory: bool,
     pub(crate) trajectory_to: &'a Destination,
 }
 
-pub(crate) fn report(cli: &Cli, v: &Verdicts<'_>) {
+pub(crate) fn report<const D: usize>(cli: &Cli, v: &Verdicts<'_, D>) {
     let summary = v.summary;
     if !cli.quiet {
         eprintln!("{}", summary.human());

@@ -17,9 +17,7 @@ use std::path::{Path, PathBuf};
 use crate::io::output::{csv_io_error, format_float};
 use crate::io::piece_timing;
 use crate::model::kinematics::{DIM, position_of, velocity_of};
-use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
-use crate::model::trajectory::{control_index, state_index};
 
 /// Coefficients per axis and piece (degree 7 polynomials).
 pub const COEFFICIENTS: usize = 8;
@@ -77,21 +75,13 @@ pub struct Piece<const D: usize> {
     pub accel: [f64; D],
 }
 
-/// The pieces of a 2D trajectory, one per interval.
-pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
-    let z = trajectory.stages::<2>();
+/// The pieces of a trajectory of a plan in `D` dimensions (its states rolled out from the
+/// start), one per interval.
+pub fn pieces<const D: usize>(trajectory: &Trajectory) -> impl Iterator<Item = Piece<D>> + '_ {
+    let z = trajectory.stages::<D>();
     (0..trajectory.steps).map(move |k| {
         let x = z.state(k);
         Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
-    })
-}
-
-/// The pieces of a 3D plan's variables z (states rolled out from the start), one per interval.
-pub fn spatial_pieces<'a>(problem: &Problem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
-    let axes = |at: usize| -> [f64; 3] { std::array::from_fn(|i| z[at + i]) };
-    (0..problem.steps).map(move |k| {
-        let (x, u) = (state_index::<3>(k), control_index::<3>(k));
-        Piece { position: axes(x), velocity: axes(x + 3), accel: axes(u) }
     })
 }
 
@@ -211,7 +201,7 @@ mod tests {
         let t = Trajectory { steps: 1, dt: 0.25, z };
         // One piece of memory: written as one row (with room for two, as its two halves).
         let e: Export = Export::new(&settings(Some(1.5), 1), 1, Path::new("c.toml")).unwrap();
-        let row = e.rows(t.dt, planar_pieces(&t))[0];
+        let row = e.rows(t.dt, pieces::<2>(&t))[0];
         assert_eq!(row[0], 0.25);
         assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(&row[9..17], &[2.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);

@@ -14,7 +14,6 @@ pub mod overrides;
 pub mod paths;
 pub mod piece_timing;
 pub mod plot;
-pub mod spatial;
 pub mod start_wire;
 pub mod summary;
 pub mod sweep;

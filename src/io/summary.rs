@@ -1,5 +1,6 @@
-//! The run summary: the JSON object written by `--summary` (its schema is documented in
-//! docs/output.md and versioned by `SCHEMA_VERSION`) and the short human report on stderr.
+//! The run summary of either dimension: the JSON object written by `--summary` (one schema for
+//! 2D and 3D runs, documented in docs/output.md and versioned by `SCHEMA_VERSION`; a per-axis
+//! field has D numbers) and the short human report on stderr.
 //!
 //! JSON rules, so that jq and other scripts cannot misread a result (`io::json`): every number
 //! field is a JSON number (±∞ written as ±1.7976931348623157e308, the largest double; NaN, a
@@ -14,7 +15,7 @@ use crate::human::fixed;
 use crate::io::compare::Comparison;
 use crate::io::json::{lossy_path, number, numbers};
 use crate::model::cost::CostTerms;
-use crate::model::kinematics::{DIM, Point};
+use crate::model::kinematics::DIM;
 use crate::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue, limit_reports};
 use crate::model::problem::{Problem, Strategy};
 use crate::model::requirement::Requirement;
@@ -26,8 +27,11 @@ use crate::strategy::result::{Inflation, Plan, RefinementStop, Round};
 /// 1 was the unversioned schema of plan 0.1 (no `timing`, `requirements`, `exit_code`, and a
 /// `compare` with one tolerance and a `worst` cell); 2 wrote ±∞ and NaN as the strings `"inf"`,
 /// `"-inf"`, `"nan"` and `compare.max_difference` as 0 on a grid mismatch; 3 writes them as
-/// numbers (±`f64::MAX`) and `null`, and leaves `max_difference` out when no cell was compared.
-pub const SCHEMA_VERSION: u32 = 3;
+/// numbers (±`f64::MAX`) and `null`, and leaves `max_difference` out when no cell was compared;
+/// 4 is one schema for both dimensions: `dimension`, `path_clearance_exact`,
+/// `path_clearance_time` and `path_clearance_position` added to the 2D summary, and the 3D
+/// summary (which said 1) given every field of the 2D one.
+pub const SCHEMA_VERSION: u32 = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CostTermsJson {
@@ -49,7 +53,7 @@ impl From<CostTerms> for CostTermsJson {
 
 /// The closest approach of the exact path to one obstacle, as the summary lists it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ObstacleJson {
+pub struct ObstacleJson<const D: usize = DIM> {
     pub obstacle: usize,
     /// Minimum signed distance over the whole path, m (negative: inside, by that depth).
     #[serde(serialize_with = "number")]
@@ -58,11 +62,11 @@ pub struct ObstacleJson {
     #[serde(serialize_with = "number")]
     pub time: f64,
     #[serde(serialize_with = "numbers")]
-    pub position: Point,
+    pub position: [f64; D],
 }
 
-impl From<&ObstacleClearance> for ObstacleJson {
-    fn from(c: &ObstacleClearance) -> Self {
+impl<const D: usize> From<&ObstacleClearance<D>> for ObstacleJson<D> {
+    fn from(c: &ObstacleClearance<D>) -> Self {
         ObstacleJson {
             obstacle: c.obstacle,
             distance: c.distance,
@@ -396,10 +400,14 @@ pub(crate) fn starts_text(starts: usize, converged: usize, chosen: usize, guess:
     }
 }
 
-/// Everything a sweep script or CI check needs about one run. Field order is the JSON order.
+/// Everything a sweep script or CI check needs about one run, in 2D (`D` = 2) or 3D: one
+/// schema, the same fields in both, a per-axis field with `D` numbers. Field order is the JSON
+/// order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct Summary<const D: usize = DIM> {
     pub schema_version: u32,
+    /// D: 2 for a plan in the plane, 3 in space.
+    pub dimension: usize,
     #[serde(serialize_with = "lossy_path")]
     pub config: std::path::PathBuf,
     /// The `--set` overrides as given (`KEY=VALUE`).
@@ -435,14 +443,22 @@ pub struct Summary {
     /// 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub knot_clearance: f64,
-    /// Smallest signed distance of the exact continuous path to an obstacle (m);
-    /// 1.7976931348623157e308 (∞) without obstacles.
+    /// Smallest signed distance of the exact continuous path to the union of the obstacles (m),
+    /// a certified lower bound whose sign is exact; 1.7976931348623157e308 (∞) without obstacles.
     #[serde(serialize_with = "number")]
     pub path_clearance: f64,
+    /// Whether `path_clearance` is the minimum itself (to `model::union::tolerance`), not only a
+    /// lower bound on it (true without obstacles).
+    pub path_clearance_exact: bool,
+    /// When and where the path comes closest to the obstacles (absent without obstacles).
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub path_clearance_time: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_numbers")]
+    pub path_clearance_position: Option<[f64; D]>,
     /// Per obstacle: the closest approach of the exact path and where it happens.
-    pub obstacle_clearance: Vec<ObstacleJson>,
+    pub obstacle_clearance: Vec<ObstacleJson<D>>,
     /// Each configured limit and the largest value the exact path reaches against it.
-    pub limits: LimitReports,
+    pub limits: LimitReports<D>,
     /// Every requirement the run was asked to meet, by name.
     pub requirements: Requirements,
     /// With `penalty.ensure_clearance`: whether the margin was reached (absent without it; the
@@ -477,17 +493,83 @@ pub struct Summary {
     pub timing: Timing,
 }
 
-impl Summary {
-    /// The summary of a solved run; `set`, `problem_hash`, `exit_code`, `requirements`, `compare`, `trajectory_written`
-    /// and `timing.total_seconds` are filled in by the caller once they are decided.
-    pub fn new(config: std::path::PathBuf, problem: &Problem, plan: &Plan, warnings: Vec<String>) -> Summary {
+/// The summary's name of a strategy.
+fn strategy_name(strategy: Strategy) -> &'static str {
+    match strategy {
+        Strategy::BangBang => "bang-bang",
+        Strategy::MultiStart => "multi-start",
+        Strategy::Global { .. } => "global",
+    }
+}
+
+/// What every summary holds whatever produced it: the problem's own fields, the rest empty
+/// (filled by the constructors and the caller).
+fn skeleton<const D: usize>(config: std::path::PathBuf, problem: &Problem<D>, warnings: Vec<String>) -> Summary<D> {
+    Summary {
+        schema_version: SCHEMA_VERSION,
+        dimension: D,
+        config,
+        set: Vec::new(),
+        problem_hash: String::new(),
+        exit_code: 0,
+        status: "",
+        converged: false,
+        ipopt_return_code: 0,
+        iterations: 0,
+        cost: 0.0,
+        cost_terms: CostTerms::default().into(),
+        terminal_position_error: 0.0,
+        terminal_velocity_error: 0.0,
+        goal_reached: false,
+        goal_tolerance: problem.goal_tolerance,
+        goal_velocity_tolerance: problem.goal_velocity_tolerance,
+        collision_free: true,
+        knot_clearance: f64::INFINITY,
+        path_clearance: f64::INFINITY,
+        path_clearance_exact: true,
+        path_clearance_time: None,
+        path_clearance_position: None,
+        obstacle_clearance: Vec::new(),
+        limits: LimitReports::default(),
+        requirements: Requirements::default(),
+        clearance_reached: None,
+        rounds: Vec::new(),
+        strategy: strategy_name(problem.strategy),
+        chosen_start: 0,
+        starts: Vec::new(),
+        route_search: None,
+        routes: None,
+        steps: problem.steps,
+        dt: problem.dt,
+        trajectory_written: false,
+        compare: None,
+        warnings,
+        body: crate::io::body::BodyJson { vehicle_radius: problem.vehicle_radius, ..Default::default() },
+        plan_version: env!("CARGO_PKG_VERSION"),
+        ipopt_version: IPOPT_VERSION,
+        timing: Timing { solve_seconds: 0.0, total_seconds: 0.0, starts: Vec::new(), jobs: 1 },
+    }
+}
+
+/// The warning a path clearance that is only a bound gets (the summary's `path_clearance_exact`
+/// says so too).
+fn bound_warning(distance: f64, attained: Option<f64>) -> String {
+    let at = attained.map_or(String::new(), |a| format!(" (a point of the path is at {a} m)"));
+    format!("path_clearance {distance} m is a certified lower bound, not the exact minimum{at}")
+}
+
+impl<const D: usize> Summary<D> {
+    /// The summary of a solved run in either dimension; `set`, `problem_hash`, `exit_code`,
+    /// `requirements`, `compare`, `trajectory_written` and `timing.total_seconds` are filled in by
+    /// the caller once they are decided.
+    pub fn new(config: std::path::PathBuf, problem: &Problem<D>, plan: &Plan<D>, warnings: Vec<String>) -> Summary<D> {
         let best = plan.best();
         let solution = &best.solution;
         let t = &solution.trajectory;
         // The clearances the strategy measured on this very trajectory (once per start).
         let path_clearance = best.path_clearance.unwrap_or(f64::INFINITY);
-        let terminal_position_error = t.terminal_position_error(&problem.goal);
-        let terminal_velocity_error = t.terminal_velocity_error(&problem.goal);
+        let terminal_position_error = t.terminal_position_error::<D>(&problem.goal);
+        let terminal_velocity_error = t.terminal_velocity_error::<D>(&problem.goal);
         let rounds = |rounds: &[Round]| rounds.iter().map(RoundJson::from).collect::<Vec<_>>();
         let starts = plan
             .starts
@@ -511,7 +593,7 @@ impl Summary {
                 let geometry = search.routes.iter().map(|r| RouteGeometry {
                     length: r.length,
                     waypoints: r.waypoints.iter().map(|w| w.to_vec()).collect(),
-                    sides: r.sides(),
+                    sides: r.sides.clone(),
                 });
                 let outcome = |index: usize| {
                     plan.starts.get(index).map(|s| RouteOutcome {
@@ -547,12 +629,13 @@ impl Summary {
                 .collect(),
             jobs: 1,
         };
+        let closest = ObstacleClearance::closest(&best.obstacle_clearance);
+        let path_clearance_exact = best.obstacle_clearance.iter().all(|c| c.exact);
+        let mut warnings = warnings;
+        if closest.is_some() && !path_clearance_exact {
+            warnings.push(bound_warning(path_clearance, None));
+        }
         Summary {
-            schema_version: SCHEMA_VERSION,
-            config,
-            set: Vec::new(),
-            problem_hash: String::new(),
-            exit_code: 0,
             status: plan.status().name(),
             converged: plan.status().converged(),
             ipopt_return_code: plan.status().ipopt_code(),
@@ -562,45 +645,65 @@ impl Summary {
             terminal_position_error,
             terminal_velocity_error,
             goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
-            goal_tolerance: problem.goal_tolerance,
-            goal_velocity_tolerance: problem.goal_velocity_tolerance,
             collision_free: path_clearance >= 0.0,
             knot_clearance: best.knot_clearance.unwrap_or(f64::INFINITY),
             path_clearance,
+            path_clearance_exact,
+            path_clearance_time: closest.map(|c| c.time),
+            path_clearance_position: closest.map(|c| c.position),
             obstacle_clearance: best.obstacle_clearance.iter().map(ObstacleJson::from).collect(),
             limits: LimitReports(limit_reports(problem.max_accel, &problem.limits, t)),
-            requirements: Requirements::default(),
             clearance_reached: problem.ensure_clearance.map(|_| best.clear),
             rounds: rounds(&best.rounds),
-            strategy: match problem.strategy {
-                Strategy::BangBang => "bang-bang",
-                Strategy::MultiStart => "multi-start",
-                Strategy::Global { .. } => "global",
-            },
             chosen_start: plan.chosen,
             starts,
             route_search,
             routes,
-            steps: problem.steps,
-            dt: problem.dt,
-            trajectory_written: false,
-            compare: None,
-            warnings,
-            body: crate::io::body::BodyJson::of(problem, &t.z),
-            plan_version: env!("CARGO_PKG_VERSION"),
-            ipopt_version: IPOPT_VERSION,
             timing,
+            body: crate::io::body::BodyJson::of(problem, &t.z),
+            ..skeleton(config, problem, warnings)
         }
     }
+}
 
+impl<const D: usize> Summary<D> {
     /// The obstacles the exact path enters (distance < 0), deepest first.
-    pub fn penetrations(&self) -> Vec<&ObstacleJson> {
-        let mut inside: Vec<&ObstacleJson> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
+    pub fn penetrations(&self) -> Vec<&ObstacleJson<D>> {
+        let mut inside: Vec<&ObstacleJson<D>> = self.obstacle_clearance.iter().filter(|c| c.distance < 0.0).collect();
         inside.sort_by(|a, b| a.distance.total_cmp(&b.distance).then(a.obstacle.cmp(&b.obstacle)));
         inside
     }
 
-    /// The two-line human report for stderr.
+    /// The findings a converged result must not keep silent: a collision (with the obstacle it
+    /// enters deepest, its segment and where), a missed goal.
+    pub fn findings(&self) -> Vec<String> {
+        let mut findings = Vec::new();
+        if self.path_clearance < 0.0 {
+            let deepest = self
+                .penetrations()
+                .first()
+                .map_or(String::new(), |c| format!(" (obstacle {}, segment {})", c.obstacle, c.segment));
+            findings.push(format!(
+                "the exact path enters an obstacle: {} m at t = {} s, {:?}{deepest} (knots: {} m)",
+                fixed(self.path_clearance, 6),
+                fixed(self.path_clearance_time.unwrap_or(0.0), 4),
+                self.path_clearance_position.map_or(Vec::new(), |p| p.to_vec()),
+                fixed(self.knot_clearance, 6)
+            ));
+        }
+        if !self.goal_reached {
+            findings.push(format!(
+                "the goal is missed: terminal error {} m (goal.tolerance {} m), {} m/s (goal.velocity_tolerance {} m/s)",
+                fixed(self.terminal_position_error, 6),
+                fixed(self.goal_tolerance, 6),
+                fixed(self.terminal_velocity_error, 6),
+                fixed(self.goal_velocity_tolerance, 6)
+            ));
+        }
+        findings
+    }
+
+    /// The two-line human report for stderr (a 3D run's begins `plan: 3D, `).
     pub fn human(&self) -> String {
         let c = &self.cost_terms;
         let clearance = clearance_text(
@@ -614,8 +717,9 @@ impl Summary {
         let starts = starts_text(self.starts.len(), converged, self.chosen_start, guess);
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         let routes = routes_text(self.route_search.as_ref(), self.routes.as_deref());
+        let dimension = if D == 2 { String::new() } else { format!("{D}D, ") };
         format!(
-            "plan: {} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
+            "plan: {dimension}{} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
              plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms{routes}",
             self.status,
             self.iterations,

@@ -22,6 +22,8 @@ mod grid_refinement;
 mod harness_selftest;
 mod layers;
 mod limits;
+mod one_planner;
+mod outputs;
 mod parallel_starts;
 mod penalty_alpha;
 mod planner_fixes;
