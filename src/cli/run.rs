@@ -203,6 +203,8 @@ where
     findings: Vec<Finding>,
     converged: bool,
     write_trajectory: bool,
+    /// The Crazyflie export is written (`io::body::BodyJson::gate_export`).
+    write_export: bool,
     trajectory: &'p Trajectory,
     /// The returned trajectory's closest approach, as the strategy measured it.
     closest: Option<ObstacleClearance<D>>,
@@ -248,11 +250,22 @@ where
         let comparison = <Dim<D> as Outputs<D>>::compare(&rows, reference, tolerances);
         summary.compare = Some(comparison.of_trajectory_written(write_trajectory));
     }
-    let findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
+    let mut findings = judge(&mut summary, &inputs.problem, Asks::of(cli), converged);
     summary.trajectory_written = write_trajectory;
+    // The Crazyflie export only for a success, or with --write-failed (marked) (`io::body`).
+    let write_export = match &cli.export_crazyflie {
+        Some(path) if write_trajectory => {
+            let (write, warning) =
+                summary.body.gate_export(summary.exit_code, summary.collision_free, cli.write_failed, path);
+            summary.warnings.extend(warning.clone());
+            findings.extend(warning.map(|text| Finding { text }));
+            write
+        }
+        _ => false,
+    };
     let closest = ObstacleClearance::closest(&best.obstacle_clearance);
     let routes = plan.routes.as_ref();
-    Ok(Assessed { summary, rows, findings, converged, write_trajectory, trajectory, closest, routes })
+    Ok(Assessed { summary, rows, findings, converged, write_trajectory, write_export, trajectory, closest, routes })
 }
 
 /// Whether a run converged: its chosen start did, within the run's time budget.
@@ -294,7 +307,8 @@ fn stage_and_publish<const D: usize>(
 where
     Dim<D>: Outputs<D>,
 {
-    let Assessed { summary, rows, converged, write_trajectory, trajectory, closest, routes, .. } = assessed;
+    let Assessed { summary, rows, converged, write_trajectory, write_export, trajectory, closest, routes, .. } =
+        assessed;
     let mut staged = Vec::new();
     if *write_trajectory {
         staged.push(pending.trajectory.stage(|w| <Dim<D> as Outputs<D>>::write_rows(w, rows))?);
@@ -303,7 +317,7 @@ where
             let svg = <Dim<D> as Outputs<D>>::plot(&inputs.problem, trajectory, *closest, banner.as_deref(), *routes)?;
             staged.push(pending.stage(move |w| w.write_all(svg.as_bytes()))?);
         }
-        if let (Some(pending), Some(export)) = (pending.export, &inputs.export) {
+        if let (Some(pending), Some(export), true) = (pending.export, &inputs.export, *write_export) {
             let pieces = <Dim<D> as Outputs<D>>::pieces(&inputs.problem, trajectory);
             staged.push(pending.stage(|w| export.write(w, trajectory.dt, pieces))?);
         }

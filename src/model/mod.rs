@@ -2,6 +2,7 @@
 //! them (clearance, cost, requirements). Knows nothing of Ipopt, files or the command line.
 
 pub mod aabb;
+pub mod body;
 pub mod clearance;
 pub mod cost;
 pub mod detours;
@@ -16,6 +17,7 @@ pub mod path_clearance;
 pub mod penalty_scale;
 pub mod problem;
 pub mod requirement;
+pub mod room;
 pub mod routes;
 pub mod tour;
 pub mod trajectory;

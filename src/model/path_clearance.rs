@@ -53,8 +53,8 @@ where
         self.path_clearance(z).map(|c| (c.distance, c.time, c.position))
     }
 
-    /// The closest approach of the exact continuous path to the union of the boxes (None
-    /// without boxes or steps): [`Union::path_clearances`] over the steps as constant-
+    /// The closest approach of the body (`vehicle.radius` around the exact continuous path) to
+    /// the union of the boxes (None without boxes or steps): [`Union::path_clearances`] over the steps as constant-
     /// acceleration pieces with the dimension's one-box minimum ([`Geometry::box_minimum`]), the
     /// smallest over the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
     pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
@@ -91,9 +91,10 @@ where
         let time = at.piece as f64 * self.dt + at.tau;
         // Each box's bound is within the tolerance of its attained value, so the smallest are too.
         let exact = per.iter().all(|c| c.exact);
+        // The body's clearance: the centre's minus `vehicle.radius` (`model::body`).
         Some(PathClearance {
-            distance,
-            attained: at.attained,
+            distance: self.body(distance),
+            attained: self.body(at.attained),
             time,
             position: self.motion_at(z, at.piece, at.tau).0,
             exact,

@@ -6,6 +6,7 @@
 use crate::model::aabb::Aabb;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
+use crate::model::room::Workspace;
 use crate::model::waypoints::Waypoint;
 
 /// Largest horizon accepted. Ipopt's memory grows linearly in N (about 6 N variables).
@@ -130,6 +131,10 @@ pub struct Problem<const D: usize = DIM> {
     pub waypoints: Vec<Waypoint<D>>,
     /// `goal.hard`: x_N = goal as equality constraints; the terminal weight is then 0.
     pub goal_hard: bool,
+    /// `vehicle.radius`, m (≥ 0; 0: a point): every clearance is the body's (`model::body`).
+    pub vehicle_radius: f64,
+    /// `[workspace]`: the box the body stays inside, a hard constraint on the exact path.
+    pub workspace: Option<Workspace<D>>,
 }
 
 impl<const D: usize> Problem<D> {
@@ -167,6 +172,8 @@ impl<const D: usize> Problem<D> {
             solver: seed.solver,
             waypoints: Vec::new(),
             goal_hard: false,
+            vehicle_radius: 0.0,
+            workspace: None,
         }
     }
 }
@@ -201,6 +208,8 @@ impl Problem<2> {
             solver: SolverSettings { max_iter: 1000, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
             waypoints: Vec::new(),
             goal_hard: false,
+            vehicle_radius: 0.0,
+            workspace: None,
         }
     }
 }

@@ -123,6 +123,7 @@ where
         }
         _ => {}
     }
+    guesses.iter_mut().for_each(|(_, z)| problem.keep_inside(z));
     Starts { guesses, routes }
 }
 
@@ -275,9 +276,11 @@ fn route_search<const D: usize>(
 where
     Dim<D>: Geometry<D>,
 {
-    let margin = route_margin(problem.ensure_clearance);
+    // The body's margin (plus `vehicle.radius`), the workspace's walls as boxes (`model::body`).
+    let margin = problem.route_margin_for_body(route_margin(problem.ensure_clearance));
     let margin_from = if problem.ensure_clearance.is_some() { "penalty.ensure_clearance" } else { "default" };
     let (s, g) = (problem.start[0], problem.goal[0]);
-    let found = <Dim<D> as Geometry<D>>::routes(&problem.obstacles, s, g, margin, wanted, deadline);
+    let mut found = <Dim<D> as Geometry<D>>::routes(&problem.route_boxes(), s, g, margin, wanted, deadline);
+    found.routes.iter_mut().for_each(|r| r.sides.truncate(problem.obstacles.len()));
     RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
 }

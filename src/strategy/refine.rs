@@ -26,7 +26,7 @@ fn margin_unreachable<const D: usize>(
 ) -> Option<RefinementStop> {
     for (endpoint, x) in [(Endpoint::Start, &problem.start), (Endpoint::Goal, &problem.goal)] {
         for obstacle in 0..problem.obstacles.len() {
-            let distance = obstacles.obstacle_distance(x[0], obstacle);
+            let distance = problem.body(obstacles.obstacle_distance(x[0], obstacle));
             if distance < margin {
                 return Some(RefinementStop::Unreachable { endpoint, obstacle, distance });
             }
@@ -73,7 +73,7 @@ pub(crate) fn next_inflation<const D: usize>(
             let wanted = if first { margin.max(current[i]) } else { current[i] + step };
             let room = [&problem.start, &problem.goal]
                 .iter()
-                .map(|x| obstacles.obstacle_distance(x[0], i))
+                .map(|x| problem.body(obstacles.obstacle_distance(x[0], i)))
                 .fold(f64::INFINITY, f64::min);
             wanted.min(room.max(current[i]))
         })
@@ -114,7 +114,9 @@ where
     let unreachable = problem.ensure_clearance.and_then(|margin| margin_unreachable(problem, obstacles, margin));
     loop {
         let solution = solve_once_from(&refined, z, request)?;
-        let per_obstacle = solution.trajectory.path_clearance_to::<D>(obstacles);
+        let mut per_obstacle = solution.trajectory.path_clearance_to::<D>(obstacles);
+        // The body's clearances (`model::body`): the centre's minus `vehicle.radius`.
+        per_obstacle.iter_mut().for_each(|c| c.distance = problem.body(c.distance));
         let clearance = ObstacleClearance::closest(&per_obstacle).map(|c| c.distance);
         let inflated: Vec<Inflation> = growth
             .iter()
@@ -155,7 +157,7 @@ where
                 t.terminal_position_error::<D>(&problem.goal),
                 t.terminal_velocity_error::<D>(&problem.goal),
             );
-            let knot_clearance = solution.trajectory.knot_clearance_to::<D>(obstacles);
+            let knot_clearance = solution.trajectory.knot_clearance_to::<D>(obstacles).map(|d| problem.body(d));
             return Ok(Some(Start {
                 guess,
                 solution,

@@ -18,6 +18,7 @@ use crate::model::trajectory::{Stages, control_index, state_index, variable_coun
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
 use crate::transcription::waypoint_rows::WaypointRows;
+use crate::transcription::workspace_rows::WorkspaceRows;
 
 /// Constraint-Jacobian entries per step of the double integrator in `d` dimensions: the identity
 /// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
@@ -57,6 +58,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     limits: LimitRows<D>,
     /// The waypoints' and `goal.hard`'s rows after the limits' (see `waypoint_rows`).
     tour: WaypointRows<D>,
+    /// `[workspace]`: bounds on the knot positions and linear rows after the waypoints'.
+    workspace: WorkspaceRows<D>,
 }
 
 /// Offset of v_k in the stage-major vector.
@@ -96,7 +99,8 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let limits =
             LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
         let tour = WaypointRows::new(problem);
-        MultipleShooting { problem, dynamics, jacobian, hessian, limits, tour }
+        let workspace = WorkspaceRows::new(problem);
+        MultipleShooting { problem, dynamics, jacobian, hessian, limits, tour, workspace }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -120,11 +124,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     }
 
     fn constraints(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows() + self.tour.rows()
+        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.tour.rows()
+        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.tour.rows() + self.workspace.jacobian_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -142,6 +146,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             }
         }
         limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
+        self.workspace.position_bounds(lower, upper);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -149,9 +154,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         lower[..dynamics].fill(0.0);
         upper[..dynamics].fill(0.0);
         let tour = dynamics + self.limits.rows();
+        let workspace = tour + self.tour.rows();
         self.limits.bounds(&mut lower[dynamics..tour], &mut upper[dynamics..tour]);
-        lower[tour..].fill(0.0);
-        upper[tour..].fill(0.0);
+        lower[tour..workspace].fill(0.0);
+        upper[tour..workspace].fill(0.0);
+        self.workspace.bounds(&mut lower[workspace..], &mut upper[workspace..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -177,8 +184,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
                 g[row + i] = x - p;
             }
         }
-        self.limits.values(x, &mut g[self.dynamics_rows()..]);
-        self.tour.values(x, &mut g[self.dynamics_rows() + self.limits.rows()..]);
+        let tour = self.dynamics_rows() + self.limits.rows();
+        let workspace = tour + self.tour.rows();
+        self.limits.values(x, &mut g[self.dynamics_rows()..tour]);
+        self.tour.values(x, &mut g[tour..workspace]);
+        self.workspace.values(x, &mut g[workspace..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -190,14 +200,18 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.jacobian_structure(self.dynamics_rows(), &mut rows[e..], &mut cols[e..]);
         let (e, first) = (e + self.limits.jacobian_nonzeros(), self.dynamics_rows() + self.limits.rows());
         self.tour.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
+        let (e, first) = (e + self.tour.rows(), first + self.tour.rows());
+        self.workspace.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
             *v = value;
         }
-        self.limits.jacobian_values(x, &mut values[self.jacobian.len()..]);
-        self.tour.jacobian_values(&mut values[self.jacobian.len() + self.limits.jacobian_nonzeros()..]);
+        let e = self.jacobian.len() + self.limits.jacobian_nonzeros();
+        self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
+        self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
+        self.workspace.jacobian_values(&mut values[e + self.tour.rows()..]);
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {

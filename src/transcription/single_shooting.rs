@@ -46,6 +46,7 @@ use crate::model::trajectory::{Stages, control_index, roll_out, state_index, var
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::nlp::Nlp;
 use crate::transcription::waypoint_rows::{ControlRows, WaypointRows};
+use crate::transcription::workspace_rows::WorkspaceRows;
 
 /// Largest horizon single shooting accepts: its Hessian is full, 2N(2N+1)/2 entries, and
 /// MUMPS factorises it as a dense matrix every iteration (measured: 0.58 s at N = 200 against
@@ -188,6 +189,8 @@ pub struct SingleShooting<'p, const D: usize = 2> {
     /// The waypoints' and `goal.hard`'s rows after the limits' (affine in U: `waypoint_rows`).
     tour: WaypointRows<D>,
     tour_jacobian: ControlRows,
+    /// `[workspace]`: linear rows after the waypoints' (`workspace_rows`).
+    workspace: WorkspaceRows<D>,
 }
 
 impl<'p, const D: usize> SingleShooting<'p, D> {
@@ -226,8 +229,9 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         };
         let tour = WaypointRows::new(problem);
         let tour_jacobian = tour.on_controls(&dynamics);
+        let workspace = WorkspaceRows::new(problem);
         let scratch = RefCell::new(scratch);
-        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch, tour, tour_jacobian })
+        Ok(SingleShooting { problem, dynamics, a, b, d, layout, targets, scratch, tour, tour_jacobian, workspace })
     }
 
     /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
@@ -296,7 +300,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             rows += n;
         }
-        rows + self.tour.rows()
+        rows + self.tour.rows() + self.workspace.single_shooting_rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
@@ -313,7 +317,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         if l.max_accel_norm.is_some() {
             entries += D * n;
         }
-        entries + self.tour_jacobian.jacobian_nonzeros()
+        entries + self.tour_jacobian.jacobian_nonzeros() + self.workspace.single_shooting_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -340,12 +344,15 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                 }
             }
         }
-        // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1, then the tour's equalities.
-        let tour = self.constraints() - self.tour.rows();
-        lower[row..tour].fill(-INFINITE_BOUND);
-        upper[row..tour].fill(1.0);
-        lower[tour..].fill(0.0);
-        upper[tour..].fill(0.0);
+        // The norm rows, |v_k|²/s² ≤ 1 and |u_k|²/a² ≤ 1, then the tour's equalities, then the
+        // workspace's rows.
+        let limits = self.limit_rows();
+        let tour = limits + self.tour.rows();
+        lower[row..limits].fill(-INFINITE_BOUND);
+        upper[row..limits].fill(1.0);
+        lower[limits..tour].fill(0.0);
+        upper[limits..tour].fill(0.0);
+        self.workspace.single_shooting_bounds(&mut lower[tour..], &mut upper[tour..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -376,14 +383,16 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     /// `max_velocity`, then |v_k|²/s², then |u_k|²/a².
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let (n, l) = (self.problem.steps, &self.problem.limits);
-        if !l.any() && self.tour.rows() == 0 {
+        if self.constraints() == 0 {
             return;
         }
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
         let z = &scratch.z;
-        let tour = self.constraints() - self.tour.rows();
-        self.tour.values(z, &mut g[tour..]);
+        let limits = self.limit_rows();
+        let tour = limits + self.tour.rows();
+        self.tour.values(z, &mut g[limits..tour]);
+        self.workspace.single_shooting_values(z, &mut g[tour..]);
         let velocity = |k: usize| &z[velocity_index::<D>(k)..velocity_index::<D>(k) + D];
         let mut row = 0;
         if l.max_velocity.is_some() {
@@ -444,14 +453,19 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                 row += 1;
             }
         }
+        let e = self.limit_nonzeros();
         self.tour_jacobian.jacobian_structure(row, &mut rows[e..], &mut cols[e..]);
+        let (e, row) = (e + self.tour_jacobian.jacobian_nonzeros(), row + self.tour.rows());
+        self.workspace.single_shooting_structure(row, &mut rows[e..], &mut cols[e..]);
     }
 
     /// ∂v_k,i/∂u_j,i = dt for j < k; ∂(|v_k|²/s²)/∂u_j,i = 2 v_k,i dt/s²; ∂(|u_k|²/a²)/∂u_k,i = 2u_k,i/a².
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
-        let tour = self.jacobian_nonzeros() - self.tour_jacobian.jacobian_nonzeros();
-        self.tour_jacobian.jacobian_values(&mut values[tour..]);
+        let limits = self.limit_nonzeros();
+        let tour = limits + self.tour_jacobian.jacobian_nonzeros();
+        self.tour_jacobian.jacobian_values(&mut values[limits..tour]);
+        self.workspace.single_shooting_jacobian(&mut values[tour..]);
         if !l.any() {
             return;
         }
@@ -570,6 +584,16 @@ fn velocity_index<const D: usize>(k: usize) -> usize {
 }
 
 impl<const D: usize> SingleShooting<'_, D> {
+    /// Rows of the limits, before the tour's and the workspace's.
+    fn limit_rows(&self) -> usize {
+        self.constraints() - self.tour.rows() - self.workspace.single_shooting_rows()
+    }
+
+    /// Jacobian entries of the limits, before the tour's and the workspace's.
+    fn limit_nonzeros(&self) -> usize {
+        self.jacobian_nonzeros() - self.tour_jacobian.jacobian_nonzeros() - self.workspace.single_shooting_nonzeros()
+    }
+
     /// The limits' λ-weighted curvature in the Hessian of the Lagrangian (the velocity rows are
     /// linear): a speed row k adds (2dt²/s²)·λ_k to every (u_j,i, u_l,i) with j, l < k, so entry
     /// (u_j,i, u_l,i), l ≤ j, gets (2dt²/s²)·Σ_{k>j} λ_k (a suffix sum: O(N²) in all); a norm row
