@@ -336,6 +336,10 @@ pub struct Clearance {
     pub exact: bool,
 }
 
+/// Most intervals one box's branch and bound halves before it reports its certified bound as a
+/// bound (`exact: false`) instead of the exact minimum (~0.1 s of work on a small union).
+pub const MAX_HALVINGS: usize = 50_000;
+
 /// The gap [`Union::path_clearances`] closes between its certified bound and a point of the path
 /// at coordinates of magnitude `scale`: 1e-10 m plus the rounding of such coordinates.
 pub fn tolerance(scale: f64) -> f64 {
@@ -678,8 +682,16 @@ impl<const D: usize> Union<D> {
         }
         // Intervals too short to halve keep their bound here.
         let mut kept = f64::NEG_INFINITY;
+        let mut halvings = 0usize;
         while let Some(top) = heap.peek() {
             if top.ub <= found.0 + tol {
+                break;
+            }
+            // A path along a seam of touching boxes can keep every interval's bound above the
+            // deepest point found down to machine precision (2^50 halvings): past the budget the
+            // heap's top is still a certified bound, reported with `exact: false`, never a hang.
+            halvings += 1;
+            if halvings > MAX_HALVINGS {
                 break;
             }
             let Interval { ub, k, a, b } = heap.pop().expect("peeked");

@@ -335,3 +335,32 @@ proptest! {
         }
     }
 }
+
+/// A path straight along the seam y = 2 of a 2 × 4 block of eight touching unit squares (found by
+/// a new user: the branch and bound halved every interval towards machine precision and the run
+/// never ended, `--max-seconds` or not). The true minimum is −1 (the point (1, 2), 1 m from every
+/// side of the block but y's); plan must end at once and report at most that, and at most 1e-6 m
+/// below it, saying whether the value is exact or a certified bound.
+#[test]
+fn a_path_along_the_seam_of_touching_squares_ends_with_the_depth_or_a_certified_bound() {
+    use crate::common::harness::{Sandbox, json};
+    let mut config = String::from(
+        "[horizon]\nsteps = 20\ndt = 0.5\n[start]\nposition = [-3.0, 2]\n[goal]\nposition = [5.0, 2]\n\
+         [limits]\nmax_accel = 30.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 0.0\n",
+    );
+    for x in 0..2 {
+        for y in 0..4 {
+            config += &format!("[[obstacles]]\nmin = [{x}, {y}]\nmax = [{}, {}]\n", x + 1, y + 1);
+        }
+    }
+    let sandbox = Sandbox::new();
+    let path = sandbox.write("seam.toml", &config);
+    sandbox.plan(&["--config", &path, "--out", "t.csv", "--summary", "s.json", "-q"]).expect_code(0);
+    let summary = json(&sandbox.read("s.json"));
+    let clearance = summary["path_clearance"].as_f64().unwrap();
+    assert!((-1.0 - 1e-6..=-1.0 + 1e-9).contains(&clearance), "path_clearance {clearance}, the truth is -1");
+    let exact = summary["path_clearance_exact"].as_bool().unwrap();
+    let said =
+        summary["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("certified lower bound"));
+    assert!(exact || said, "a bound must be said to be one: {summary}");
+}
