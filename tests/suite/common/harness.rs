@@ -434,12 +434,26 @@ impl OtherUser {
         let binary = dir.path().join("plan");
         fs::copy(plan_binary(), &binary).map_err(|e| format!("cannot copy the binary into {}: {e}", base.display()))?;
         fs::set_permissions(&binary, fs::Permissions::from_mode(0o755)).expect("chmod 0755 the binary's copy");
-        let probe = std::process::Command::new(NOBODY[0])
-            .args(&NOBODY[1..])
-            .arg(&binary)
-            .arg("--version")
-            .output()
-            .map_err(|e| format!("cannot run {}: {e}", NOBODY[0]))?;
+        // The tests share one process: a thread that forks a child while fs::copy still holds the
+        // copy open for writing lends the child that descriptor until the child execs, and an exec
+        // of the copy meanwhile fails with ETXTBSY ("Text file busy"). Wait for those children.
+        let mut tries = 0;
+        let probe = loop {
+            let probe = std::process::Command::new(NOBODY[0])
+                .args(&NOBODY[1..])
+                .arg(&binary)
+                .arg("--version")
+                .output()
+                .map_err(|e| format!("cannot run {}: {e}", NOBODY[0]))?;
+            tries += 1;
+            if probe.status.success()
+                || tries == 100
+                || !String::from_utf8_lossy(&probe.stderr).contains("Text file busy")
+            {
+                break probe;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
         if !probe.status.success() {
             return Err(format!(
                 "`{} {} --version` failed ({}): {}",
