@@ -3,7 +3,7 @@
 //! goal) and the message for each requirement that did not hold. Pure: no printing.
 
 use plan::human::{exact, fixed};
-use plan::io::summary::Summary;
+use plan::io::summary::{Summary, WAYPOINT_TOLERANCE};
 use plan::model::limits::{LIMIT_TOLERANCE, LimitReport, LimitValue};
 use plan::model::problem::Problem;
 use plan::model::requirement::{Bound, Requirement};
@@ -49,7 +49,7 @@ impl Asks {
 }
 
 /// Every requirement the run was asked to meet, from the flags and the config.
-pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> Vec<Requirement> {
+pub(crate) fn requirements<const D: usize>(cli: Asks, problem: &Problem<D>, summary: &Summary<D>) -> Vec<Requirement> {
     let mut out = Vec::new();
     if let Some((threshold, asked_by)) = cli.clearance() {
         out.push(Requirement {
@@ -102,6 +102,17 @@ pub(crate) fn requirements(cli: Asks, problem: &Problem, summary: &Summary) -> V
             measured: summary.terminal_velocity_error,
             bound: Bound::AtMost,
             unit: "m/s",
+        });
+    }
+    // `[workspace]` too: a hard constraint of every run, so a body that leaves the room is no success.
+    if let Some(distance) = summary.body.workspace_clearance {
+        out.push(Requirement {
+            name: "workspace",
+            asked_by: "workspace",
+            threshold: -plan::model::body::WORKSPACE_TOLERANCE,
+            measured: distance,
+            bound: Bound::AtLeast,
+            unit: "m",
         });
     }
     // A configured hard limit is a requirement of every run: the transcription enforces it, and a
@@ -157,20 +168,19 @@ pub(crate) struct Finding {
 /// Most penetrated obstacles named one by one; the rest are counted.
 const MAX_NAMED_PENETRATIONS: usize = 5;
 
-pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<Finding> {
+pub(crate) fn findings<const D: usize>(summary: &Summary<D>, requirements: &[Requirement]) -> Vec<Finding> {
     let covered = |name: &str| requirements.iter().any(|r| r.name == name && !r.held());
     let mut out = Vec::new();
     let inside = summary.penetrations();
     for c in inside.iter().take(MAX_NAMED_PENETRATIONS) {
         out.push(Finding {
             text: format!(
-                "the exact path enters obstacle {} by {} m (segment {}, t = {:.3} s, at ({}, {})); it collides",
+                "the exact path enters obstacle {} by {} m (segment {}, t = {:.3} s, at ({})); it collides",
                 c.obstacle,
                 fixed(-c.distance, 4),
                 c.segment,
                 c.time,
-                fixed(c.position[0], 4),
-                fixed(c.position[1], 4)
+                c.position.iter().map(|&x| fixed(x, 4)).collect::<Vec<_>>().join(", ")
             ),
         });
     }
@@ -189,6 +199,21 @@ pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<F
             out.push(Finding { text: format!("{}: {}", limit_key(r.name), limit_excess(r)) });
         }
     }
+    // A waypoint is an equality constraint: a converged result that misses one is a bug to hear about.
+    for (i, w) in summary.waypoints.iter().enumerate() {
+        let speed = w.velocity_error.filter(|&e| e > WAYPOINT_TOLERANCE);
+        if summary.converged && (w.error > WAYPOINT_TOLERANCE || speed.is_some()) {
+            out.push(Finding {
+                text: format!(
+                    "waypoint {i} is missed at its knot {}: {} m from {:?}{}",
+                    w.step,
+                    fixed(w.error, 6),
+                    w.position.to_vec(),
+                    speed.map_or(String::new(), |e| format!(", {} m/s from its velocity", fixed(e, 6)))
+                ),
+            });
+        }
+    }
     if summary.converged && !summary.goal_reached && !covered("goal") && !covered("goal_velocity") {
         out.push(Finding { text: goal_missed_message(summary) });
     }
@@ -196,7 +221,7 @@ pub(crate) fn findings(summary: &Summary, requirements: &[Requirement]) -> Vec<F
 }
 
 /// Why the chosen start's margin could never be reached, when that is why refinement stopped.
-fn unreachable_reason(summary: &Summary) -> String {
+fn unreachable_reason<const D: usize>(summary: &Summary<D>) -> String {
     let Some(start) = summary.starts.get(summary.chosen_start) else { return String::new() };
     match start.refinement_stop {
         RefinementStop::Unreachable { endpoint, obstacle, distance } => {
@@ -216,7 +241,7 @@ fn unreachable_reason(summary: &Summary) -> String {
 }
 
 /// The stderr line for a requirement that did not hold.
-pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String {
+pub(crate) fn requirement_failure<const D: usize>(r: &Requirement, summary: &Summary<D>) -> String {
     match r.name {
         "clearance" | "ensure_clearance" => {
             let worst = summary.obstacle_clearance.iter().min_by(|a, b| a.distance.total_cmp(&b.distance));
@@ -250,6 +275,9 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
                 .map_or((0.0, "default", false), |r| (r.margin, r.margin_from, r.cut_short));
             no_route_text(r.asked_by, margin, from, cut_short)
         }
+        "workspace" => {
+            summary.body.outside_text().unwrap_or_else(|| format!("{}: the body leaves the workspace", r.asked_by))
+        }
         "goal_velocity" => format!(
             "{}: the goal velocity was missed by {} m/s (goal.velocity_tolerance = {} m/s)",
             r.asked_by,
@@ -266,7 +294,7 @@ pub(crate) fn requirement_failure(r: &Requirement, summary: &Summary) -> String 
 }
 
 /// Which part of the goal a converged run missed (position, velocity or both), with the numbers.
-fn goal_missed_message(s: &Summary) -> String {
+fn goal_missed_message<const D: usize>(s: &Summary<D>) -> String {
     let position = (s.terminal_position_error > s.goal_tolerance).then(|| {
         format!("by {} m (goal.tolerance = {} m)", fixed(s.terminal_position_error, 6), exact(s.goal_tolerance))
     });

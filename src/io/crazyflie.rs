@@ -15,10 +15,9 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
+use crate::io::piece_timing;
 use crate::model::kinematics::{DIM, position_of, velocity_of};
-use crate::model::problem::Problem;
 use crate::model::trajectory::Trajectory;
-use crate::model::trajectory::{control_index, state_index};
 
 /// Coefficients per axis and piece (degree 7 polynomials).
 pub const COEFFICIENTS: usize = 8;
@@ -76,21 +75,13 @@ pub struct Piece<const D: usize> {
     pub accel: [f64; D],
 }
 
-/// The pieces of a 2D trajectory, one per interval.
-pub fn planar_pieces(trajectory: &Trajectory) -> impl Iterator<Item = Piece<DIM>> + '_ {
-    let z = trajectory.stages::<2>();
+/// The pieces of a trajectory of a plan in `D` dimensions (its states rolled out from the
+/// start), one per interval.
+pub fn pieces<const D: usize>(trajectory: &Trajectory) -> impl Iterator<Item = Piece<D>> + '_ {
+    let z = trajectory.stages::<D>();
     (0..trajectory.steps).map(move |k| {
         let x = z.state(k);
         Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
-    })
-}
-
-/// The pieces of a 3D plan's variables z (states rolled out from the start), one per interval.
-pub fn spatial_pieces<'a>(problem: &Problem<3>, z: &'a [f64]) -> impl Iterator<Item = Piece<3>> + 'a {
-    let axes = |at: usize| -> [f64; 3] { std::array::from_fn(|i| z[at + i]) };
-    (0..problem.steps).map(move |k| {
-        let (x, u) = (state_index::<3>(k), control_index::<3>(k));
-        Piece { position: axes(x), velocity: axes(x + 3), accel: axes(u) }
     })
 }
 
@@ -101,6 +92,8 @@ pub struct Export<const D: usize = DIM> {
     /// The value of each flight axis (x, y, z) the plan does not have.
     missing_axes: [f64; FLIGHT_DIM],
     yaw: f64,
+    /// A one-piece plan is written as two halves (`piece_timing`) when the memory holds two.
+    split_single: bool,
 }
 
 impl<const D: usize> Export<D> {
@@ -124,17 +117,30 @@ impl<const D: usize> Export<D> {
                 config: config.to_path_buf(),
             });
         }
-        Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw })
+        Ok(Export { missing_axes: [altitude; FLIGHT_DIM], yaw: settings.yaw, split_single: settings.max_pieces >= 2 })
     }
 
-    /// One row per piece (each lasting `dt`): the duration, then x, y, z, yaw, each 8
+    /// One row per piece (each lasting `dt`, the last adjusted so the durations sum to exactly
+    /// N·dt; one piece as two halves: `piece_timing`): the duration, then x, y, z, yaw, each 8
     /// coefficients in ascending powers of the time since the piece began.
     pub fn rows(&self, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
-        pieces
+        let pieces: Vec<Piece<D>> = pieces.into_iter().collect();
+        let timed: Vec<(Piece<D>, f64)> = match pieces[..] {
+            [p] if self.split_single => {
+                let h = 0.5 * dt;
+                let (position, velocity) = piece_timing::advance(p.position, p.velocity, p.accel, h);
+                vec![(p, h), (Piece { position, velocity, accel: p.accel }, dt - h)]
+            }
+            _ => {
+                let durations = piece_timing::exact_durations(pieces.len(), dt);
+                pieces.into_iter().zip(durations).collect()
+            }
+        };
+        timed
             .into_iter()
-            .map(|Piece { position: p, velocity: v, accel: a }| {
+            .map(|(Piece { position: p, velocity: v, accel: a }, duration)| {
                 let mut row = [0.0; COLUMNS];
-                row[0] = dt;
+                row[0] = duration;
                 for axis in 0..FLIGHT_DIM {
                     let c = &mut row[1 + axis * COEFFICIENTS..1 + (axis + 1) * COEFFICIENTS];
                     if axis < D {
@@ -193,8 +199,9 @@ mod tests {
         let mut z = vec![0.0; variable_count::<2>(1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
-        let e: Export = Export::new(&settings(Some(1.5), 31), 1, Path::new("c.toml")).unwrap();
-        let row = e.rows(t.dt, planar_pieces(&t))[0];
+        // One piece of memory: written as one row (with room for two, as its two halves).
+        let e: Export = Export::new(&settings(Some(1.5), 1), 1, Path::new("c.toml")).unwrap();
+        let row = e.rows(t.dt, pieces::<2>(&t))[0];
         assert_eq!(row[0], 0.25);
         assert_eq!(&row[1..9], &[1.0, 3.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(&row[9..17], &[2.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -224,7 +231,7 @@ mod tests {
 
     #[test]
     fn a_3d_piece_is_the_intervals_motion_on_every_axis() {
-        let e = Export::<3>::new(&settings(None, 31), 1, Path::new("c.toml")).unwrap();
+        let e = Export::<3>::new(&settings(None, 1), 1, Path::new("c.toml")).unwrap();
         let piece = Piece { position: [1.0, 2.0, 3.0], velocity: [4.0, 5.0, 6.0], accel: [-2.0, 6.0, 1.0] };
         let row = e.rows(0.5, [piece])[0];
         assert_eq!(row[0], 0.5);

@@ -2,7 +2,8 @@
 //! the softplus obstacle penalty.
 //!
 //! J = w_u Σ_{k<N} |u_k|² + w_s Σ_{k<N-1} |u_{k+1}−u_k|² + w_t |x_N − x*|² + w_o Σ_{k=1..N} Σ_o P_o(p_k),
-//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i) over the D axes, σ(z) = ln(1+e^{αz})/α; every
+//! P_o(p) = Π_i σ(p_i − min_i)·σ(max_i − p_i) over the D axes, σ(z) = ln(1+e^{αz})/α (each box
+//! grown by `vehicle.radius` on every side: the penalty of the body, not of its centre); every
 //! function is generic over the dimension D (the plane: 4 softplus factors, space: 6).
 //!
 //! With `weights.scale = "per-second"` the sums become integrals over time: w_u and w_o are
@@ -161,8 +162,10 @@ const INDEX_FROM: usize = 16;
 
 impl<const D: usize> NearBoxes<D> {
     /// The index of `problem.obstacles` at its α.
+    /// The boxes indexed are those the penalty sees: each grown by `vehicle.radius`.
     pub fn new(problem: &Problem<D>) -> NearBoxes<D> {
-        NearBoxes { index: BoxIndex::new(&problem.obstacles), reach: penalty_reach(problem.alpha) }
+        let boxes: Vec<Aabb<D>> = problem.obstacles.iter().map(|b| body_box(problem, b)).collect();
+        NearBoxes { index: BoxIndex::new(&boxes), reach: penalty_reach(problem.alpha) }
     }
 
     /// [`NearBoxes::new`] when the problem has enough obstacles for an index to pay.
@@ -180,6 +183,16 @@ struct Lookup<'a, const D: usize> {
 impl<'a, const D: usize> Lookup<'a, D> {
     fn new(near: Option<&'a NearBoxes<D>>) -> Self {
         Lookup { near, scratch: Vec::new() }
+    }
+}
+
+/// The box the body's penalty sees: `rect` grown by `vehicle.radius` (`model::body`); a point's
+/// (radius 0) as given.
+#[inline]
+fn body_box<const D: usize>(problem: &Problem<D>, rect: &Aabb<D>) -> Aabb<D> {
+    match problem.vehicle_radius {
+        0.0 => *rect,
+        r => rect.grown(r),
     }
 }
 
@@ -204,13 +217,13 @@ fn penalty_sum<const D: usize>(problem: &Problem<D>, lookup: &mut Lookup<'_, D>,
     match lookup.near {
         None => {
             for rect in &problem.obstacles {
-                add_penalty(&mut total, problem.alpha, rect, p);
+                add_penalty(&mut total, problem.alpha, &body_box(problem, rect), p);
             }
         }
         Some(near) => {
             near.index.near(p, near.reach, &mut lookup.scratch);
             for &i in &lookup.scratch {
-                add_penalty(&mut total, problem.alpha, &problem.obstacles[i], p);
+                add_penalty(&mut total, problem.alpha, &body_box(problem, &problem.obstacles[i]), p);
             }
         }
     }

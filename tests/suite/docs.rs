@@ -195,6 +195,14 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
         vec!["--config".into(), config("speed_limit")],
         // A map (the summary's map object): a 2 × 2 occupancy grid of one black and one grey cell.
         vec!["--config".into(), sandbox.file("map.toml")],
+        // A 3D run writes the same schema (every path it writes is in the table too).
+        vec![
+            "--config".into(),
+            config("pillar_3d"),
+            "--set".into(),
+            "initial_guess.strategy=\"global\"".into(),
+            "--strict".into(),
+        ],
         // A refinement that grows an obstacle (rounds[].inflated[]), and one that stops at once
         // because the goal is within the margin (refinement_stop's endpoint, obstacle, distance).
         vec!["--config".into(), config("default"), "--set".into(), "penalty.ensure_clearance=0.5".into()],
@@ -207,6 +215,36 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             "penalty.ensure_clearance=0.5".into(),
         ],
     ];
+    // A tour with a hard goal (goal_hard, waypoints[] with a velocity).
+    let mut cases = cases;
+    cases.push(
+        ["--config", &config("default"), "--set", "goal.hard=true", "--set", "horizon.steps=40"]
+            .into_iter()
+            .map(String::from)
+            .chain(["--set".into(), "waypoints=[{position=[1,6]},{position=[8,1],velocity=[1,0]}]".into()])
+            .collect(),
+    );
+    // The body and the room (vehicle_radius, workspace_clearance, workspace.*), and an export
+    // of a colliding plan that only --write-failed writes (unsafe_export).
+    cases.push(
+        [
+            "--config",
+            &config("corner_cut"),
+            "--set",
+            "vehicle.radius=0.05",
+            "--set",
+            "workspace.min=[-5,-5]",
+            "--set",
+            "workspace.max=[65,20]",
+            "--set",
+            "export.altitude=1",
+            "--export-crazyflie",
+            "cf.csv",
+            "--write-failed",
+        ]
+        .map(String::from)
+        .to_vec(),
+    );
     let mut written = BTreeSet::new();
     for extra in cases {
         let mut args: Vec<String> = vec!["--out".into(), "t.csv".into(), "--summary".into(), "s.json".into()];
@@ -324,7 +362,12 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
         "initial_guess.strategy=\"global\"",
         "initial_guess.routes=4",
         "export.altitude=1",
+        "vehicle.radius=0.1",
+        "workspace.min=[-1,-1]",
+        "workspace.max=[11,9]",
         "solver.ipopt.mu_init=0.1",
+        "goal.hard=true",
+        "waypoints=[{position=[1,6],velocity=[1,0],step=5}]",
     ] {
         args.extend(["--set".to_string(), set.to_string()]);
     }

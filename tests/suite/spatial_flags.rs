@@ -168,17 +168,26 @@ fn strict_in_3d_requires_a_clear_path_and_the_goal() {
     pillar(&sandbox, &["--strict", "-q", "--out", "t.csv"]).expect_code(0);
     // Without the obstacle weight the path goes through the pillar.
     let through = ["--set", "weights.obstacle=0", "--out", "t.csv", "--summary", "s.json"];
-    pillar(&sandbox, &through).expect_code(0).expect_stderr_contains("the exact path enters an obstacle");
+    // As in 2D: the collision is named with its obstacle, depth, segment, time and position.
+    pillar(&sandbox, &through)
+        .expect_code(0)
+        .expect_stderr_contains("the exact path enters obstacle 0 by 0.5455 m (segment 9, t = 2.352 s, at (4.5455, 0.4545, 1.2273)); it collides");
     let mut strict = through.to_vec();
     strict.push("--strict");
-    pillar(&sandbox, &strict).expect_code(4).expect_stderr_contains("--strict: the exact path's clearance is -");
+    pillar(&sandbox, &strict)
+        .expect_code(4)
+        .expect_stderr_contains("--strict: the exact path enters an obstacle by 0.5455 m (obstacle 0, t = 2.352 s)");
     assert_eq!(sandbox.json("s.json")["exit_code"], 4);
     assert!(sandbox.exists("t.csv"));
     strict.extend(["--require-clearance", "-100"]);
     pillar(&sandbox, &strict).expect_code(4).expect_stderr_contains("--strict:");
     // A tiny terminal weight leaves the goal missed.
     let missed = ["--set", "weights.terminal=0.01", "--strict", "-q", "--out", "t.csv", "--summary", "s.json"];
-    pillar(&sandbox, &missed).expect_code(4).expect_stderr_contains("--strict: the goal was missed");
+    // With the numbers, as in 2D.
+    pillar(&sandbox, &missed)
+        .expect_code(4)
+        .expect_stderr_contains("--strict: the goal was missed by 6.432530 m (goal.tolerance = 0.05 m)")
+        .expect_stderr_contains("--strict: the goal velocity was missed by 1.201297 m/s");
     let s = json(&sandbox.read("s.json"));
     assert_eq!((s["goal_reached"].as_bool(), s["exit_code"].as_u64()), (Some(false), Some(4)));
 }

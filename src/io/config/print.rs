@@ -7,20 +7,15 @@ use crate::io::overrides::printable;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
+use super::Loaded;
 use super::error::ConfigError;
-use super::{Loaded, LoadedSpatial};
 
 /// The fully resolved problem as config TOML (`--print-config`): every key written out with its
 /// effective value (defaults filled in, `--set`/`--init` applied, `initial_guess.from_csv` as an
 /// absolute path), so that `parse` of the text gives back the same `Problem`. plan's own Ipopt
 /// options are listed as comments in `[solver.ipopt]`, where uncommenting one pins it.
-pub fn to_toml(loaded: &Loaded, source: &Path) -> Result<String, ConfigError> {
-    render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
-}
-
-/// [`to_toml`] of a 3D problem: the same tables with three numbers to every vector; loading the
-/// text gives back the same `Problem<3>`, strategy, goal tolerances and `[export]`.
-pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, ConfigError> {
+/// In 3D the same tables with three numbers to every vector.
+pub fn to_toml<const D: usize>(loaded: &Loaded<D>, source: &Path) -> Result<String, ConfigError> {
     render(&Resolved::of(&loaded.problem), loaded.from_csv.as_deref(), source, Some(&loaded.export))
 }
 
@@ -29,7 +24,7 @@ pub fn to_toml_spatial(loaded: &LoadedSpatial, source: &Path) -> Result<String, 
 /// trajectory that file gave. Two runs with the same hash solve the same problem, whatever the
 /// config's file name, key order, comments, or the spelling of its numbers. The `[export]`
 /// table is left out: it changes how a plan is written, not the problem solved.
-pub fn problem_hash(loaded: &Loaded) -> String {
+pub fn problem_hash<const D: usize>(loaded: &Loaded<D>) -> String {
     use sha2::{Digest, Sha256};
     let text = render(&Resolved::of(&loaded.problem), None, Path::new(""), None)
         .expect("rendering without a path cannot fail");
@@ -46,6 +41,9 @@ pub fn problem_hash(loaded: &Loaded) -> String {
     }
     hasher.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
+
+/// A waypoint's `position`, its `velocity` when given, and its resolved `step`.
+type PrintedWaypoint<'a> = (&'a [f64], Option<&'a [f64]>, usize);
 
 /// What a config says, of either dimension: the problem's every key, vectors as slices.
 struct Resolved<'a> {
@@ -69,6 +67,12 @@ struct Resolved<'a> {
     strategy: &'a Strategy,
     formulation: &'a Formulation,
     solver: &'a SolverSettings,
+    /// Each waypoint's `position`, `velocity` when given, and its resolved `step`.
+    waypoints: Vec<PrintedWaypoint<'a>>,
+    goal_hard: bool,
+    /// `vehicle.radius` and the `[workspace]` corners.
+    vehicle_radius: f64,
+    workspace: Option<(&'a [f64], &'a [f64])>,
 }
 
 impl<'a> Resolved<'a> {
@@ -94,6 +98,10 @@ impl<'a> Resolved<'a> {
             goal_velocity_tolerance,
             formulation,
             solver,
+            waypoints,
+            goal_hard,
+            vehicle_radius,
+            workspace,
         } = problem;
         Resolved {
             dimension: D,
@@ -113,6 +121,13 @@ impl<'a> Resolved<'a> {
             strategy,
             formulation,
             solver,
+            waypoints: waypoints
+                .iter()
+                .map(|w| (&w.position[..], w.velocity.as_ref().map(|v| &v[..]), w.step))
+                .collect(),
+            goal_hard: *goal_hard,
+            vehicle_radius: *vehicle_radius,
+            workspace: workspace.as_ref().map(|w| (&w.min[..], &w.max[..])),
         }
     }
 }
@@ -134,11 +149,12 @@ fn render(
     line(format!("[horizon]\nsteps = {}\ndt = {}\n", r.steps, num(r.dt)));
     line(format!("[start]\nposition = {}\nvelocity = {}\n", vector(r.start.0), vector(r.start.1)));
     line(format!(
-        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}\n",
+        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}{}\n",
         vector(r.goal.0),
         vector(r.goal.1),
         num(r.goal_tolerances.0),
-        num(r.goal_tolerances.1)
+        num(r.goal_tolerances.1),
+        if r.goal_hard { "\nhard = true" } else { "" }
     ));
     line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
     limit_lines(&mut line, r.limits);
@@ -160,10 +176,23 @@ fn render(
     for (min, max) in &r.obstacles {
         line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", vector(min), vector(max)));
     }
+    for (position, velocity, step) in &r.waypoints {
+        let velocity = velocity.map_or(String::new(), |v| format!("velocity = {}\n", vector(v)));
+        line(format!("[[waypoints]]\nposition = {}\n{velocity}step = {step}\n", vector(position)));
+    }
     line(format!("[penalty]\nalpha = {}\nsamples_per_step = {}", num(r.alpha), r.samples_per_step));
     line(match r.ensure_clearance {
         Some(m) => format!("ensure_clearance = {}\n", num(m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
+    });
+    // Written only when set, so that a config without them keeps its problem_hash.
+    line(match r.vehicle_radius {
+        0.0 => "# [vehicle] radius: 0 (a point: every clearance is the centre's)\n".into(),
+        radius => format!("[vehicle]\nradius = {}\n", num(radius)),
+    });
+    line(match r.workspace {
+        Some((min, max)) => format!("[workspace]\nmin = {}\nmax = {}\n", vector(min), vector(max)),
+        None => "# [workspace]: not set (no walls, no floor)\n".into(),
     });
     initial_guess_table(&mut t, r.guess_accel, r.strategy, from_csv)?;
     if let Some(export) = export {
@@ -328,6 +357,7 @@ mod tests {
                 "penalty.ensure_clearance=0.05",
                 "initial_guess.accel=[-1,0.1]",
                 "initial_guess.strategy=multi-start",
+                "penalty.ensure_clearance=0.05",
                 "solver.max_iter=0",
                 "solver.tol=3e-7",
                 "solver.print_level=12",
@@ -362,8 +392,8 @@ mod tests {
         let spatial = |text: &str, sets: &[&str]| {
             let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
             match crate::io::config::parse_any_in(Path::new("p.toml"), Path::new(""), text, &overrides).unwrap() {
-                crate::io::config::Validated::Spatial(s) => s,
-                crate::io::config::Validated::Planar(_) => panic!("not 3D"),
+                crate::io::config::Validated::Space(s) => s,
+                crate::io::config::Validated::Plane(_) => panic!("not 3D"),
             }
         };
         for sets in [
@@ -381,16 +411,11 @@ mod tests {
             &["obstacles=[{min=[0,0,0],max=[1,1,1]},{min=[-3,2,1e-3],max=[5,2.5,0.5]}]", "horizon.dt=0.1"],
         ] {
             let original = spatial(PILLAR, sets);
-            let text = to_toml_spatial(&original, Path::new("configs/pillar_3d.toml")).unwrap();
+            let text = to_toml(&original, Path::new("configs/pillar_3d.toml")).unwrap();
             let again = spatial(&text, &[]);
             assert_eq!(again.problem, original.problem, "{sets:?}\n{text}");
-            assert_eq!(again.strategy, original.strategy, "{sets:?}");
-            assert_eq!(
-                (again.goal_tolerance, again.goal_velocity_tolerance, again.export),
-                (original.goal_tolerance, original.goal_velocity_tolerance, original.export),
-                "{sets:?}"
-            );
-            assert_eq!(to_toml_spatial(&again, Path::new("configs/pillar_3d.toml")).unwrap(), text, "{sets:?}");
+            assert_eq!(again.export, original.export, "{sets:?}");
+            assert_eq!(to_toml(&again, Path::new("configs/pillar_3d.toml")).unwrap(), text, "{sets:?}");
             assert!(text.contains("\nposition = [0.0, 0.0, 1.0]\n") && !text.contains("\naltitude"), "{text}");
         }
     }

@@ -25,6 +25,37 @@ pub struct RawConfig {
     pub export: RawExport,
     /// `[map]`: obstacles from an occupancy grid or a point cloud (`io::map`).
     pub map: Option<crate::io::map::RawMap>,
+    #[serde(default)]
+    pub waypoints: Vec<RawWaypoint>,
+    /// `[vehicle]` and `[workspace]`: the body and the room (`body`).
+    #[serde(default)]
+    pub vehicle: RawVehicle,
+    pub workspace: Option<RawWorkspace>,
+}
+
+/// `[[waypoints]]`: a point the trajectory passes exactly, in order.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWaypoint {
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    /// The knot it is passed at (1..N−1); spread by distance when absent.
+    pub step: Option<u64>,
+}
+
+/// `[vehicle]`: the body's size.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawVehicle {
+    pub radius: Option<f64>,
+}
+
+/// `[workspace]`: the box the body stays inside.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWorkspace {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -48,6 +79,8 @@ pub struct RawGoal {
     pub velocity: Option<Vec<f64>>,
     pub tolerance: Option<f64>,
     pub velocity_tolerance: Option<f64>,
+    /// `goal.hard`: the terminal state as equality constraints instead of the terminal cost.
+    pub hard: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]

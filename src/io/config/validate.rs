@@ -3,8 +3,6 @@
 
 use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
-use crate::model::clearance::Rect;
-use crate::model::kinematics::{DIM, VELOCITY};
 use crate::model::limits::{Limits, norm};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
@@ -20,10 +18,10 @@ use super::raw::{
     RawConfig, RawExport, RawGoal, RawHorizon, RawInitialGuess, RawLimits, RawObstacle, RawPenalty, RawSolver,
     RawWeights,
 };
-use super::warm_start::initial_trajectory;
-use super::{Loaded, LoadedSpatial, Validated};
+use super::warm_start;
+use super::{Loaded, Validated};
 use crate::model::aabb::Aabb;
-use crate::model::kinematics::state_from_flat;
+use crate::model::waypoints::{StepError, Waypoint, resolve_steps};
 
 /// `goal.velocity_tolerance` when the config does not set it, m/s. The terminal cost
 /// w_t·|x_N − x*|² weighs position and velocity errors alike, so a converged solve leaves them of
@@ -36,9 +34,9 @@ pub const DEFAULT_GOAL_VELOCITY_TOLERANCE: f64 = 0.05;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Dimension {
     /// `start.position = [x, y]`: the planner's plane.
-    Planar,
-    /// `start.position = [x, y, z]`: validated into a `Problem<3>` (see [`spatial`]).
-    Spatial,
+    Plane,
+    /// `start.position = [x, y, z]`: validated into a `Problem<3>` (see [`validated`]).
+    Space,
 }
 
 /// "1 number", "3 numbers".
@@ -52,8 +50,8 @@ fn count(n: usize) -> String {
 /// The dimension `start.position` gives the problem: 2 or 3 numbers.
 fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigError> {
     match position.len() {
-        2 => Ok(Dimension::Planar),
-        3 => Ok(Dimension::Spatial),
+        2 => Ok(Dimension::Plane),
+        3 => Ok(Dimension::Space),
         n => Err(loc.invalid(
             "start.position",
             format!(
@@ -68,125 +66,39 @@ fn dimension(loc: &Locator<'_>, position: &[f64]) -> Result<Dimension, ConfigErr
 pub(super) fn validate(raw: &RawConfig, loc: &Locator<'_>) -> Result<Validated, ConfigError> {
     let (steps, dt) = horizon(loc, &raw.horizon)?;
     match dimension(loc, &raw.start.position)? {
-        Dimension::Planar => planar(raw, loc, steps, dt).map(Validated::Planar),
-        Dimension::Spatial => spatial(raw, loc, steps, dt),
+        Dimension::Plane => validated::<2>(raw, loc, steps, dt).map(Validated::Plane),
+        Dimension::Space => validated::<3>(raw, loc, steps, dt).map(Validated::Space),
     }
 }
 
-/// A 3D config: every key is checked as for a 2D one, with three components to every position,
-/// velocity and per-axis vector (and obstacles as boxes, `min < max` on each axis), then the
-/// keys 3D planning does not support yet are refused by name (see [`unsupported_in_3d`]).
-fn spatial(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Validated, ConfigError> {
-    let (start_position, start_velocity) = endpoint::<3>(loc, "start", &raw.start.position, &raw.start.velocity)?;
-    let (goal_position, goal_velocity) = endpoint::<3>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
+/// A config of `D` dimensions (the length of `start.position`): every key checked in one order
+/// for both, with `D` components to every position, velocity and per-axis vector (obstacles as
+/// boxes, `min < max` on each axis), and the same warnings (an endpoint inside an obstacle,
+/// `penalty.alpha`, `export.yaw`). What only one dimension has: the 2D route search's obstacle
+/// limit, and the refusal of `export.altitude` in 3D (a 3D plan flies its own z).
+fn validated<const D: usize>(
+    raw: &RawConfig,
+    loc: &Locator<'_>,
+    steps: usize,
+    dt: f64,
+) -> Result<Loaded<D>, ConfigError> {
+    let start = endpoint::<D>(loc, "start", &raw.start.position, &raw.start.velocity)?;
+    let goal = endpoint::<D>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
-    let max_accel = per_axis_limit::<3>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
-    let limits = other_limits::<3>(loc, &raw.limits, &start_velocity)?;
+    let max_accel = per_axis_limit::<D>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
+    let limits = other_limits::<D>(loc, &raw.limits, &start.1)?;
     let weights = weights(loc, &raw.weights)?;
-    let (map_boxes, map) = map::<3>(loc, raw)?;
-    let (samples_per_step, _) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len() + map_boxes.len(), steps)?;
-    let mut obstacles: Vec<Aabb<3>> =
-        boxes::<3>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
-    obstacles.extend(map_boxes);
-    let alpha = raw.penalty.alpha.unwrap_or(10.0);
-    let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    let (guess_accel, strategy) = initial_guess::<3>(loc, &raw.initial_guess)?;
-    let formulation = formulation(loc, &raw.solver, steps)?;
-    let solver = solver_settings(loc, &raw.solver)?;
-    let export = export_settings(loc, &raw.export)?;
-    if export.altitude.is_some() {
-        return Err(loc.invalid(
-            "export.altitude",
-            "has no effect on a 3D plan (start.position has 3 numbers): --export-crazyflie flies the plan's \
-             own z; remove the key",
-        ));
-    }
-    unsupported_in_3d(loc, raw)?;
-    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
-        Some(file) => {
-            const KEY: &str = "initial_guess.from_csv";
-            let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
-            let z = crate::io::spatial::read_spatial_trajectory(&path, steps, dt).map_err(|e| loc.invalid(KEY, e))?;
-            let absolute =
-                std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-            (Some(z), Some(absolute))
-        }
-        None => (None, None),
-    };
-    let mut warnings: Vec<String> = yaw_warning(loc, &export).into_iter().collect();
-    for (name, p) in [("start", start_position), ("goal", goal_position)] {
-        for (i, b) in obstacles.iter().enumerate() {
-            if b.signed_distance(p) < 0.0 {
-                warnings.push(format!(
-                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
-                    loc.path.display(),
-                    b.min,
-                    b.max,
-                    endpoint_inside(name)
-                ));
-            }
-        }
-    }
-    let problem = Problem::<3> {
-        steps,
-        dt,
-        start: [start_position, start_velocity],
-        goal: [goal_position, goal_velocity],
-        max_accel,
-        limits,
-        weights,
-        obstacles,
-        alpha,
-        guess_accel,
-        initial_trajectory,
-        strategy,
-        samples_per_step,
-        ensure_clearance: None,
-        goal_tolerance,
-        goal_velocity_tolerance,
-        formulation,
-        solver,
-    };
-    Ok(Validated::Spatial(LoadedSpatial {
-        problem,
-        strategy,
-        goal_tolerance,
-        goal_velocity_tolerance,
-        warnings,
-        from_csv,
-        export,
-        map,
-    }))
-}
-
-/// The keys a 3D config may not set yet, each refused by name (exit 2): `ensure_clearance`.
-fn unsupported_in_3d(loc: &Locator<'_>, raw: &RawConfig) -> Result<(), ConfigError> {
-    match raw.penalty.ensure_clearance {
-        Some(_) => Err(loc.invalid(
-            "penalty.ensure_clearance",
-            "is not supported for 3D problems yet (start.position has 3 numbers): remove the key, or plan in 2D",
-        )),
-        None => Ok(()),
-    }
-}
-
-/// A 2D config: today's checks, in today's order, into a `Problem`.
-fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<Loaded, ConfigError> {
-    let start = state(loc, "start", &raw.start.position, &raw.start.velocity)?;
-    let goal = state(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
-    let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
-    let max_accel = max_accel(loc, &raw.limits.max_accel)?;
-    let limits = limits(loc, &raw.limits, &start)?;
-    let weights = weights(loc, &raw.weights)?;
-    let (map_boxes, map) = map::<2>(loc, raw)?;
+    let (map_boxes, map) = map::<D>(loc, raw)?;
     let (samples_per_step, ensure_clearance) =
         penalty_sampling(loc, &raw.penalty, raw.obstacles.len() + map_boxes.len(), steps)?;
-    let mut obstacles = obstacles(loc, &raw.obstacles)?;
+    let mut obstacles: Vec<Aabb<D>> =
+        boxes::<D>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
     obstacles.extend(map_boxes);
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
-    let (guess_accel, strategy) = initial_guess(loc, &raw.initial_guess)?;
-    if matches!(strategy, Strategy::Global { .. }) && obstacles.len() > MAX_ROUTE_OBSTACLES {
+    let (guess_accel, strategy) = initial_guess::<D>(loc, &raw.initial_guess)?;
+    // The plane's visibility graph grows with the square of the corners; the lattice does not.
+    if D == 2 && matches!(strategy, Strategy::Global { .. }) && obstacles.len() > MAX_ROUTE_OBSTACLES {
         return Err(loc.invalid(
             "initial_guess.strategy",
             format!(
@@ -199,19 +111,28 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     let mut warnings = Vec::new();
     let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
-            let (z, path) = initial_trajectory(loc, file, steps, dt, &mut warnings)?;
+            let (z, path) = initial_trajectory::<D>(loc, file, steps, dt, &mut warnings)?;
             (Some(z), Some(path))
         }
         None => (None, None),
     };
     let solver = solver_settings(loc, &raw.solver)?;
     let export = export_settings(loc, &raw.export)?;
+    if D == 3 && export.altitude.is_some() {
+        return Err(loc.invalid(
+            "export.altitude",
+            "has no effect on a 3D plan (start.position has 3 numbers): --export-crazyflie flies the plan's \
+             own z; remove the key",
+        ));
+    }
     warnings.extend(yaw_warning(loc, &export));
+    let body = super::body::body::<D>(loc, raw, &[start.0, start.1], &[goal.0, goal.1], dt)?;
+    warnings.extend(body.warnings);
 
-    warnings.extend(endpoints_in_obstacles(loc, &start, &goal, &obstacles));
+    warnings.extend(endpoints_in_obstacles(loc, start.0, goal.0, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
-        start: [start[0], start[1]],
-        goal: [goal[0], goal[1]],
+        start: start.0,
+        goal: goal.0,
         steps,
         samples_per_step,
         ensure_clearance: ensure_clearance.is_some(),
@@ -219,12 +140,14 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
     for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
+    let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits)?;
+    let (weights, goal_hard) = goal_hard(&raw.goal, weights);
 
     let problem = Problem {
         steps,
         dt,
-        start: state_from_flat(&start),
-        goal: state_from_flat(&goal),
+        start: [start.0, start.1],
+        goal: [goal.0, goal.1],
         max_accel,
         limits,
         weights,
@@ -239,6 +162,10 @@ fn planar(raw: &RawConfig, loc: &Locator<'_>, steps: usize, dt: f64) -> Result<L
         goal_velocity_tolerance,
         formulation,
         solver,
+        waypoints,
+        goal_hard,
+        vehicle_radius: body.radius,
+        workspace: body.workspace,
     };
     Ok(Loaded { problem, warnings, from_csv, export, map })
 }
@@ -253,6 +180,92 @@ fn map<const D: usize>(
     let room = MAX_OBSTACLES.saturating_sub(raw.obstacles.len());
     let map = crate::io::map::load::<D>(loc.base, m, room).map_err(|e| loc.invalid(&e.key, e.message))?;
     Ok((map.boxes, Some(map.info)))
+}
+
+/// `goal.hard` (default false), and the weights it leaves: with it the terminal state is held by
+/// equality constraints and the terminal term is dropped (its weight set to 0).
+fn goal_hard(goal: &RawGoal, weights: Weights) -> (Weights, bool) {
+    match goal.hard {
+        Some(true) => (Weights { terminal: 0.0, ..weights }, true),
+        _ => (weights, false),
+    }
+}
+
+/// `[[waypoints]]` in `D` dimensions: `position` (D numbers, outside every obstacle), `velocity`
+/// (D numbers within `limits.max_velocity` and `limits.max_speed`) and `step`, the knots laid
+/// out by `waypoints::resolve_steps` (strictly increasing in 1..N−1).
+fn waypoints<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+    [start, goal]: [[f64; D]; 2],
+    steps: usize,
+    obstacles: &[Aabb<D>],
+    limits: &Limits<D>,
+) -> Result<Vec<Waypoint<D>>, ConfigError> {
+    let (mut positions, mut velocities, mut given) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, w) in raw.waypoints.iter().enumerate() {
+        let key = |name: &str| format!("waypoints.{i}.{name}");
+        let p: [f64; D] = vector(loc, &key("position"), &w.position)?;
+        if let Some((o, b)) = obstacles.iter().enumerate().find(|(_, b)| b.signed_distance(p) < 0.0) {
+            return Err(loc.invalid(
+                &key("position"),
+                format!(
+                    "{p:?} is inside obstacle {o} ({:?} to {:?}); a waypoint is passed exactly, so it must be in                      free space",
+                    b.min, b.max
+                ),
+            ));
+        }
+        let v: Option<[f64; D]> = match &w.velocity {
+            Some(v) => Some(vector(loc, &key("velocity"), v)?),
+            None => None,
+        };
+        if let Some(v) = v {
+            let over_axis = limits.max_velocity.is_some_and(|m| (0..D).any(|c| v[c].abs() > m[c]));
+            let over_speed = limits.max_speed.is_some_and(|s| crate::model::kinematics::length(v) > s);
+            if over_axis || over_speed {
+                let limit = if over_axis { "limits.max_velocity" } else { "limits.max_speed" };
+                return Err(
+                    loc.invalid(&key("velocity"), format!("{v:?} exceeds {limit}; no trajectory could pass it"))
+                );
+            }
+        }
+        let step = w.step.map(|k| usize::try_from(k).unwrap_or(usize::MAX));
+        positions.push(p);
+        velocities.push(v);
+        given.push(step);
+    }
+    let knots = resolve_steps(start, goal, &positions, &given, steps).map_err(|e| {
+        let key = match e {
+            StepError::NoRoom { index, .. } => format!("waypoints.{index}"),
+            _ => format!("waypoints.{}.step", e.index()),
+        };
+        loc.invalid(&key, e.to_string())
+    })?;
+    Ok((0..positions.len())
+        .map(|i| Waypoint { position: positions[i], velocity: velocities[i], step: knots[i] })
+        .collect())
+}
+
+/// `initial_guess.from_csv` (or `--init`) of a `D`-dimensional plan: the trajectory and the
+/// absolute path it was read from; ignored columns are a warning. The plane's reader
+/// (`warm_start`) and the generic one (`compare::read_warm_start`, used in 3D) check the same.
+fn initial_trajectory<const D: usize>(
+    loc: &Locator<'_>,
+    file: &std::path::Path,
+    steps: usize,
+    dt: f64,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<f64>, std::path::PathBuf), ConfigError> {
+    if D == 2 {
+        return warm_start::initial_trajectory(loc, file, steps, dt, warnings);
+    }
+    const KEY: &str = "initial_guess.from_csv";
+    let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
+    let (z, ignored) =
+        crate::io::compare::read_warm_start::<D>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
+    warnings.extend(ignored);
+    let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
+    Ok((z, absolute))
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
@@ -309,7 +322,14 @@ fn weights(loc: &Locator<'_>, w: &RawWeights) -> Result<Weights, ConfigError> {
 /// written is decided with `--export-crazyflie`, by `crazyflie::Export::new`).
 fn export_settings(loc: &Locator<'_>, raw: &RawExport) -> Result<ExportSettings, ConfigError> {
     let altitude = match raw.altitude {
-        Some(a) => Some(number(loc, "export.altitude", a, true, "it must be a height in metres")?),
+        // Below z = 0 is under the floor of a lab's frame: refused rather than flown.
+        Some(a) => Some(number(
+            loc,
+            "export.altitude",
+            a,
+            a >= 0.0,
+            "it must be a height in metres >= 0 (z = 0 is the floor)",
+        )?),
         None => None,
     };
     let yaw = raw.yaw.unwrap_or(0.0);
@@ -358,11 +378,6 @@ fn penalty_sampling(
         None => None,
     };
     Ok((samples_per_step, ensure_clearance))
-}
-
-/// `[[obstacles]]`: rectangles with `min` < `max` in both coordinates.
-fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
-    Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
 }
 
 /// An obstacle's `min` and `max` corners in `D` dimensions.
@@ -469,16 +484,20 @@ fn solver_settings(loc: &Locator<'_>, raw: &RawSolver) -> Result<SolverSettings,
 
 /// A warning for each obstacle the start or the goal lies in (a point on a face two obstacles
 /// share is inside both).
-fn endpoints_in_obstacles(loc: &Locator<'_>, start: &[f64; 4], goal: &[f64; 4], obstacles: &[Rect]) -> Vec<String> {
-    let union = crate::model::clearance::Obstacles::new(obstacles);
+fn endpoints_in_obstacles<const D: usize>(
+    loc: &Locator<'_>,
+    start: [f64; D],
+    goal: [f64; D],
+    obstacles: &[Aabb<D>],
+) -> Vec<String> {
+    let union = crate::model::union::Union::new(obstacles);
     let mut warnings = Vec::new();
-    for (name, s) in [("start", start), ("goal", goal)] {
+    for (name, p) in [("start", start), ("goal", goal)] {
         for (i, r) in obstacles.iter().enumerate() {
-            if union.obstacle_distance([s[0], s[1]], i) < 0.0 {
+            if union.obstacle_distance(p, i) < 0.0 {
                 warnings.push(format!(
-                    "{}: {name}.position {:?} is inside obstacle {i} ({:?} to {:?}); {}",
+                    "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
                     loc.path.display(),
-                    [s[0], s[1]],
                     r.min,
                     r.max,
                     endpoint_inside(name)
@@ -518,7 +537,7 @@ fn yaw_warning(loc: &Locator<'_>, export: &ExportSettings) -> Option<String> {
 }
 
 /// Checks one number: finite, and within what `allowed` describes.
-fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> Result<f64, ConfigError> {
+pub(super) fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> Result<f64, ConfigError> {
     if !value.is_finite() {
         return Err(loc.invalid(key, format!("{value} is not a finite number; {allowed}")));
     }
@@ -530,7 +549,7 @@ fn number(loc: &Locator<'_>, key: &str, value: f64, ok: bool, allowed: &str) -> 
 
 /// Checks a vector of `D` finite numbers, `D` the problem's dimension (the length of
 /// `start.position`, which the message names when the lengths disagree).
-fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
+pub(super) fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Result<[f64; D], ConfigError> {
     let names = ["x", "y", "z"].iter().take(D).copied().collect::<Vec<_>>().join(", ");
     let array: [f64; D] = values.try_into().map_err(|_| {
         loc.invalid(
@@ -550,17 +569,6 @@ fn vector<const D: usize>(loc: &Locator<'_>, key: &str, values: &[f64]) -> Resul
     Ok(array)
 }
 
-/// A 2D start or goal state (px, py, vx, vy).
-fn state(
-    loc: &Locator<'_>,
-    name: &str,
-    position: &[f64],
-    velocity: &Option<Vec<f64>>,
-) -> Result<[f64; 4], ConfigError> {
-    let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
-    Ok([p[0], p[1], v[0], v[1]])
-}
-
 /// `NAME.position` and `NAME.velocity` (default at rest) in `D` dimensions.
 fn endpoint<const D: usize>(
     loc: &Locator<'_>,
@@ -574,10 +582,6 @@ fn endpoint<const D: usize>(
         None => [0.0; D],
     };
     Ok((p, v))
-}
-
-fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; DIM], ConfigError> {
-    per_axis_limit(loc, "limits.max_accel", value, "a")
 }
 
 /// The number of axes in words, for messages.
@@ -628,13 +632,6 @@ fn per_axis_limit<const D: usize>(
     Ok(bound)
 }
 
-/// `limits.max_velocity`, `limits.max_speed` and `limits.max_accel_norm`, each > 0 when given,
-/// and a start velocity within them (no solve can change it).
-fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
-    let v: [f64; DIM] = std::array::from_fn(|i| start[VELOCITY + i]);
-    other_limits(loc, raw, &v)
-}
-
 /// `limits.max_velocity` (per axis, `D` of them), `limits.max_speed` and
 /// `limits.max_accel_norm`, checked as [`limits`] describes against the start velocity `v`.
 fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]) -> Result<Limits<D>, ConfigError> {
@@ -670,6 +667,33 @@ fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]
 #[cfg(test)]
 mod tests {
     use std::path::Path;
+
+    use crate::model::clearance::Rect;
+
+    // The 2D checks as the tests below have always called them, through the generic ones.
+
+    /// A 2D start or goal state (px, py, vx, vy).
+    fn state(
+        loc: &Locator<'_>,
+        name: &str,
+        position: &[f64],
+        velocity: &Option<Vec<f64>>,
+    ) -> Result<[f64; 4], ConfigError> {
+        let (p, v) = endpoint::<2>(loc, name, position, velocity)?;
+        Ok([p[0], p[1], v[0], v[1]])
+    }
+
+    fn max_accel(loc: &Locator<'_>, value: &toml::Value) -> Result<[f64; 2], ConfigError> {
+        per_axis_limit(loc, "limits.max_accel", value, "a")
+    }
+
+    fn limits(loc: &Locator<'_>, raw: &RawLimits, start: &[f64; 4]) -> Result<Limits, ConfigError> {
+        other_limits(loc, raw, &[start[2], start[3]])
+    }
+
+    fn obstacles(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Rect>, ConfigError> {
+        Ok(boxes::<2>(loc, raw)?.into_iter().map(|(min, max)| Rect { min, max }).collect())
+    }
 
     use super::*;
 
@@ -712,7 +736,7 @@ mod tests {
     }
 
     fn goal(tolerance: Option<f64>, velocity_tolerance: Option<f64>) -> RawGoal {
-        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance }
+        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance, hard: None }
     }
 
     #[test]
@@ -770,24 +794,24 @@ mod tests {
         refused(crate::io::config::parse(Path::new("c.toml"), text, &[]))
     }
 
-    fn spatial_of(text: &str) -> Result<LoadedSpatial, ConfigError> {
+    fn spatial_of(text: &str) -> Result<Loaded<3>, ConfigError> {
         let table: toml::Table = text.parse().unwrap();
         let raw: RawConfig = toml::Value::Table(table).try_into().unwrap();
         let loc = Locator { path: Path::new("c.toml"), base: Path::new(""), text, overrides: &[] };
         match validate(&raw, &loc)? {
-            Validated::Spatial(s) => Ok(s),
-            Validated::Planar(_) => panic!("a 3D config validated as 2D"),
+            Validated::Space(s) => Ok(s),
+            Validated::Plane(_) => panic!("a 3D config validated as 2D"),
         }
     }
 
     #[test]
-    fn a_3d_config_becomes_a_spatial_problem_and_its_unsupported_keys_are_named() {
+    fn a_3d_config_becomes_a_3d_problem_with_every_key_of_a_2d_one() {
         let s = spatial_of(&spatial_text(&[])).unwrap();
         let p = &s.problem;
         assert_eq!((p.start[0], p.start[1], p.goal[0]), ([0.0; 3], [0.0, 0.0, 0.5], [1.0, 2.0, 3.0]));
         assert_eq!((p.max_accel, p.guess_accel, p.steps, p.dt), ([1.0, 2.0, 3.0], [1.0; 3], 10, 0.1));
         assert_eq!(p.obstacles, [Aabb { min: [0.0, 0.0, 1.0], max: [1.0, 1.0, 2.0] }]);
-        assert_eq!((s.goal_tolerance, s.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
+        assert_eq!((p.goal_tolerance, p.goal_velocity_tolerance), (0.05, DEFAULT_GOAL_VELOCITY_TOLERANCE));
         assert!(s.warnings.is_empty());
         let inside = spatial_of(&spatial_text(&[("position = [1, 2, 3]", "position = [0.5, 0.5, 1.5]")])).unwrap();
         assert!(
@@ -795,16 +819,12 @@ mod tests {
             "{:?}",
             inside.warnings
         );
-        let (line, key) = ("[penalty]\nensure_clearance = 0.1", "penalty.ensure_clearance");
-        let (table, entry) = line.split_once('\n').unwrap();
-        let text = if spatial_text(&[]).contains(table) {
-            spatial_text(&[(&format!("{table}\n"), &format!("{line}\n"))])
-        } else {
-            format!("{}{line}\n", spatial_text(&[]))
-        };
-        let (got, message) = refused(spatial_of(&text));
-        assert_eq!(got, key, "{entry}");
-        assert!(message.starts_with("is not supported for 3D problems yet"), "{message}");
+        // penalty.ensure_clearance is the 2D key, checked as in 2D.
+        let margin = format!("{}[penalty]\nensure_clearance = 0.1\n", spatial_text(&[]));
+        assert_eq!(spatial_of(&margin).unwrap().problem.ensure_clearance, Some(0.1));
+        let (got, message) = refused(spatial_of(&format!("{}[penalty]\nensure_clearance = -1\n", spatial_text(&[]))));
+        assert_eq!(got, "penalty.ensure_clearance");
+        assert!(message.contains("it must be a margin in metres >= 0"), "{message}");
 
         // What is supported in 3D passes with its default spelled out, and the global strategy.
         let spelled = format!(
@@ -820,7 +840,7 @@ mod tests {
         let sampled = spatial_of(&sampled).unwrap().problem;
         assert_eq!((sampled.samples_per_step, sampled.formulation), (4, Formulation::SingleShooting));
         let global = spatial_text(&[("[initial_guess]\n", "[initial_guess]\nstrategy = \"global\"\nroutes = 3\n")]);
-        assert_eq!(spatial_of(&global).unwrap().strategy, Strategy::Global { routes: 3 });
+        assert_eq!(spatial_of(&global).unwrap().problem.strategy, Strategy::Global { routes: 3 });
         // The hard limits are 3D limits, a number meaning the same bound on all three axes.
         let limited = spatial_of(&spatial_text(&[(
             "max_accel = [1, 2, 3]",
@@ -849,7 +869,7 @@ mod tests {
         // The library's 2D entry points name start.position for a 3D config.
         let (key, message) = parsed(&spatial_text(&[]));
         assert_eq!(key, "start.position");
-        assert!(message.contains("3D problem") && message.contains("only a plain `plan --config` run"), "{message}");
+        assert!(message.contains("3D problem") && message.contains("use load_any"), "{message}");
         let as_start = "as start.position has 3 (its length sets the dimension of the problem)";
         for (from, to, key, message) in [
             ("velocity = [0, 0, 0.5]", "velocity = [0, 0]", "start.velocity", "has 2 numbers"),
@@ -968,9 +988,11 @@ mod tests {
         let export = |altitude, yaw, max_pieces| export_settings(&no_file(), &RawExport { altitude, yaw, max_pieces });
         assert_eq!(export(None, None, None).unwrap(), ExportSettings { altitude: None, yaw: 0.0, max_pieces: 31 });
         assert_eq!(
-            export(Some(-0.5), Some(1.5), Some(100)).unwrap(),
-            ExportSettings { altitude: Some(-0.5), yaw: 1.5, max_pieces: 100 }
+            export(Some(0.5), Some(1.5), Some(100)).unwrap(),
+            ExportSettings { altitude: Some(0.5), yaw: 1.5, max_pieces: 100 }
         );
+        // Below the floor is refused, not flown.
+        assert_eq!(refused(export(Some(-0.5), None, None)).0, "export.altitude");
         assert_eq!(
             refused(export(None, None, Some(0))),
             ("export.max_pieces".into(), "0 is out of range; it must be an integer >= 1".into())
@@ -1109,10 +1131,10 @@ mod tests {
 
     #[test]
     fn an_endpoint_inside_an_obstacle_is_a_warning_per_obstacle() {
-        let at = |x: f64, y: f64| [x, y, 0.0, 0.0];
+        let at = |x: f64, y: f64| [x, y];
         let two = [Rect { min: [0.0, 0.0], max: [1.0, 1.0] }, Rect { min: [1.0, 0.0], max: [2.0, 1.0] }];
-        assert!(endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(3.0, 0.5), &two).is_empty());
-        let inside = endpoints_in_obstacles(&no_file(), &at(0.5, 0.5), &at(3.0, 0.5), &two);
+        assert!(endpoints_in_obstacles(&no_file(), at(-1.0, 0.5), at(3.0, 0.5), &two).is_empty());
+        let inside = endpoints_in_obstacles(&no_file(), at(0.5, 0.5), at(3.0, 0.5), &two);
         assert_eq!(
             inside,
             [
@@ -1120,7 +1142,7 @@ mod tests {
             ]
         );
         // On the face the two share, the goal is inside both.
-        let shared = endpoints_in_obstacles(&no_file(), &at(-1.0, 0.5), &at(1.0, 0.5), &two);
+        let shared = endpoints_in_obstacles(&no_file(), at(-1.0, 0.5), at(1.0, 0.5), &two);
         assert_eq!(shared.len(), 2, "{shared:?}");
         assert!(
             shared[0].contains("goal.position [1.0, 0.5] is inside obstacle 0")

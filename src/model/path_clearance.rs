@@ -1,10 +1,13 @@
-//! The exact clearance of a path to the union of axis-aligned boxes in any dimension `D` (what
-//! 3D problems are measured with): the signed distance of a point to the union and the certified
-//! minimum along the exact path, both through the generic union ([`crate::model::union`]) with
-//! [`Aabb::min_along`](crate::model::aabb::Aabb::min_along) as the one-box minimum.
+//! The exact clearance of a problem's path to the union of its boxes in any dimension `D`, as one
+//! number with where it is reached: the signed distance of a point to the union and the certified
+//! minimum along the exact path (the smallest of `Trajectory::path_clearance_to`'s per-box
+//! minima, with the dimension's one-box minimum), both through the generic union
+//! ([`crate::model::union`]).
 
+use crate::model::aabb::{Aabb, Segment};
+use crate::model::dimension::{Dim, Geometry};
 use crate::model::problem::Problem;
-use crate::model::trajectory::{control_index, state_index};
+use crate::model::trajectory::{ObstacleClearance, Trajectory, control_index, state_index};
 use crate::model::union::{Piece, Union};
 
 impl<const D: usize> Problem<D> {
@@ -39,7 +42,10 @@ pub struct PathClearance<const D: usize> {
     pub exact: bool,
 }
 
-impl<const D: usize> Problem<D> {
+impl<const D: usize> Problem<D>
+where
+    Dim<D>: Geometry<D>,
+{
     /// The smallest signed distance to the union of the boxes ([`Self::knot_distance`]) over the
     /// exact continuous path and where it is reached (time, position): [`Self::path_clearance`]'s
     /// certified `distance` and the point of its `attained` value. None without boxes.
@@ -47,10 +53,10 @@ impl<const D: usize> Problem<D> {
         self.path_clearance(z).map(|c| (c.distance, c.time, c.position))
     }
 
-    /// The closest approach of the exact continuous path to the union of the boxes (None
-    /// without boxes or steps): [`Union::path_clearances`] over the steps as constant-
-    /// acceleration pieces with [`Aabb::min_along`](crate::model::aabb::Aabb::min_along) as the one-box minimum, the smallest over
-    /// the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
+    /// The closest approach of the body (`vehicle.radius` around the exact continuous path) to
+    /// the union of the boxes (None without boxes or steps): [`Union::path_clearances`] over the steps as constant-
+    /// acceleration pieces with the dimension's one-box minimum ([`Geometry::box_minimum`]), the
+    /// smallest over the boxes. Exact (to the union's tolerance) unless `exact` says it is a bound.
     pub fn path_clearance(&self, z: &[f64]) -> Option<PathClearance<D>> {
         self.path_clearance_in(&self.union(), z)
     }
@@ -75,22 +81,28 @@ impl<const D: usize> Problem<D> {
             .collect();
         let per = union.path_clearances(&pieces, |k, i| {
             let (p, v, a) = motion(k);
-            self.obstacles[i].min_along(p, v, a, self.dt)
+            <Dim<D> as Geometry<D>>::box_minimum(
+                &Segment { p0: p, v0: v, accel: a, duration: self.dt },
+                &self.obstacles[i],
+            )
         });
         let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
         let at = per.iter().reduce(|best, c| if c.attained < best.attained { c } else { best })?;
         let time = at.piece as f64 * self.dt + at.tau;
         // Each box's bound is within the tolerance of its attained value, so the smallest are too.
         let exact = per.iter().all(|c| c.exact);
+        // The body's clearance: the centre's minus `vehicle.radius` (`model::body`).
         Some(PathClearance {
-            distance,
-            attained: at.attained,
+            distance: self.body(distance),
+            attained: self.body(at.attained),
             time,
             position: self.motion_at(z, at.piece, at.tau).0,
             exact,
         })
     }
+}
 
+impl<const D: usize> Problem<D> {
     /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
     /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`).
     pub fn motion_at(&self, z: &[f64], k: usize, tau: f64) -> ([f64; D], [f64; D]) {
@@ -98,6 +110,50 @@ impl<const D: usize> Problem<D> {
         let p = std::array::from_fn(|i| z[x + i] + tau * (z[x + D + i] + 0.5 * z[u + i] * tau));
         let v = std::array::from_fn(|i| z[x + D + i] + z[u + i] * tau);
         (p, v)
+    }
+}
+
+impl Trajectory {
+    /// For every obstacle i, the exact minimum over all intervals of the continuous path
+    /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² (not only at the knots) of its clearance c_i: the
+    /// distance to obstacle i outside it, minus the depth below the boundary of the union of
+    /// all obstacles inside it (`Union::obstacle_distance`). The smallest of these is the
+    /// exact signed distance of the path to the union.
+    pub fn path_clearance<const D: usize>(&self, obstacles: &[Aabb<D>]) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        self.path_clearance_to(&Union::new(obstacles))
+    }
+
+    /// [`Trajectory::path_clearance`] for a prepared obstacle set: `model::union`'s path
+    /// clearances with the dimension's one-box minimum ([`Geometry::box_minimum`]).
+    pub fn path_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>>
+    where
+        Dim<D>: Geometry<D>,
+    {
+        let segments: Vec<Segment<D>> = (0..self.steps).map(|k| self.segment::<D>(k)).collect();
+        let pieces: Vec<Piece<D>> =
+            segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
+        let per = obstacles.path_clearances(&pieces, |k, i| {
+            let (min, max) = obstacles.bounds(i);
+            <Dim<D> as Geometry<D>>::box_minimum(&segments[k], &Aabb { min, max })
+        });
+        per.iter()
+            .enumerate()
+            .map(|(o, c)| {
+                let position = segments.get(c.piece).map_or([0.0; D], |s| s.position(c.tau));
+                let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
+                ObstacleClearance {
+                    obstacle: o,
+                    distance: c.distance,
+                    segment: c.piece,
+                    time,
+                    position,
+                    exact: c.exact,
+                }
+            })
+            .collect()
     }
 }
 
