@@ -118,6 +118,8 @@ where
     /// `--export-crazyflie`'s settings, checked against the plan's size.
     export: Option<Export<D>>,
     to: Destinations,
+    /// `[map]`: what the summary reports of the map read.
+    map: Option<plan::io::map::MapInfo>,
 }
 
 /// The checks after the config: no output clashes with an input or another output, the
@@ -128,7 +130,7 @@ where
 {
     let to = destinations(cli, loaded.from_csv.as_deref())?;
     let problem_hash = config::problem_hash(&loaded);
-    let Loaded { mut problem, mut warnings, export, .. } = loaded;
+    let Loaded { mut problem, mut warnings, export, map, .. } = loaded;
     // A plan that cannot be flown as asked is refused before solving (exit 2).
     let export = match cli.export_crazyflie {
         Some(_) => Some(Export::new(&export, problem.steps, &config::display_name(&cli.config))?),
@@ -141,7 +143,7 @@ where
     }
     let reference = <Dim<D> as Outputs<D>>::reference(cli)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| <Dim<D> as Outputs<D>>::ignored_warning(r)));
-    Ok(Inputs { problem, problem_hash, warnings, reference, export, to })
+    Ok(Inputs { problem, problem_hash, warnings, reference, export, to, map })
 }
 
 /// `--check`: the same checks as a run up to the solve, temporary files included (removed on
@@ -237,6 +239,7 @@ where
     let converged = converged(plan);
     let mut summary = Summary::new(cli.config.clone(), &inputs.problem, plan, inputs.warnings.clone());
     summary.set = cli.set.iter().map(|o| o.argument().to_string()).collect();
+    summary.map = inputs.map.clone();
     summary.problem_hash = inputs.problem_hash.clone();
     summary.timing.jobs = cli.jobs;
     let write_trajectory = converged || cli.write_failed;

@@ -3,6 +3,7 @@
 
 pub mod aabb;
 pub mod body;
+pub mod box_index;
 pub mod clearance;
 pub mod cost;
 pub mod detours;
@@ -22,4 +23,5 @@ pub mod routes;
 pub mod tour;
 pub mod trajectory;
 pub mod union;
+pub mod voxels;
 pub mod waypoints;

@@ -594,24 +594,36 @@ impl<const D: usize> Union<D> {
         let bounds: Vec<([f64; D], [f64; D])> = pieces.iter().map(|q| q.bounds(0.0, q.span())).collect();
         let mut out = Vec::with_capacity(self.len());
         let mut contacts: Vec<(usize, f64)> = Vec::new();
+        // The pieces by their bounding box's distance to box i, nearest first: the first exact
+        // minimum is then (nearly) the best, and the rest are cut off by their bound, so a box
+        // far from the path costs one or two exact minima, not one per piece.
+        let mut by_bound: Vec<(f64, usize)> = Vec::with_capacity(bounds.len());
         for i in 0..self.len() {
             let mut best =
                 Clearance { distance: f64::INFINITY, attained: f64::INFINITY, piece: 0, tau: 0.0, exact: true };
             contacts.clear();
-            for (k, (blo, bhi)) in bounds.iter().enumerate() {
-                // Farther than the best so far (or, once inside, not touching): cannot beat it
-                // and does not enter the box.
-                if box_box(blo, bhi, &self.lo[i], &self.hi[i]) > best.distance.max(0.0) {
-                    continue;
+            by_bound.clear();
+            by_bound.extend(
+                bounds.iter().enumerate().map(|(k, (blo, bhi))| (box_box(blo, bhi, &self.lo[i], &self.hi[i]), k)),
+            );
+            by_bound.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for &(bound, k) in &by_bound {
+                // Farther than the best so far (or, once inside, not touching): neither it nor
+                // any piece after it can beat it or enter the box.
+                if bound > best.distance.max(0.0) {
+                    break;
                 }
                 let (d, tau) = per_box(k, i);
-                if d < best.distance {
+                // The smallest distance, the earliest piece on ties: the same piece as visiting
+                // them in order, whatever the order.
+                if d < best.distance || (d == best.distance && k < best.piece) {
                     best = Clearance { distance: d, attained: d, piece: k, tau, exact: true };
                 }
                 if d <= 0.0 {
                     contacts.push((k, tau));
                 }
             }
+            contacts.sort_unstable_by_key(|c| c.0);
             if !contacts.is_empty() && !self.isolated[i] {
                 best = self.deepest_inside(pieces, i, &contacts, best);
             }
@@ -780,20 +792,14 @@ impl<const D: usize> Union<D> {
 /// For each box, whether it touches (closed boxes intersect) no other: a sort and sweep along
 /// the first axis.
 fn isolated<const D: usize>(lo: &[[f64; D]], hi: &[[f64; D]]) -> Vec<bool> {
-    let n = lo.len();
-    let mut alone = vec![true; n];
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| lo[i][0].total_cmp(&lo[j][0]).then(i.cmp(&j)));
-    let mut active: Vec<usize> = Vec::new();
-    for &i in &order {
-        active.retain(|&j| hi[j][0] >= lo[i][0]);
-        for &j in &active {
-            if (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]) {
-                alone[i] = false;
-                alone[j] = false;
-            }
-        }
-        active.push(i);
-    }
-    alone
+    // The boxes each box may meet, from a hierarchy over them (a map's thousands of boxes in
+    // long rows and columns would make a sweep along one axis quadratic), then the exact test.
+    let index = crate::model::box_index::BoxIndex::from_corners(lo, hi);
+    let mut near = Vec::new();
+    (0..lo.len())
+        .map(|i| {
+            index.overlapping(lo[i], hi[i], &mut near);
+            !near.iter().any(|&j| j != i && (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]))
+        })
+        .collect()
 }

@@ -22,6 +22,7 @@ mod grid_refinement;
 mod harness_selftest;
 mod layers;
 mod limits;
+mod maps;
 mod one_planner;
 mod outputs;
 mod parallel_starts;

@@ -44,6 +44,8 @@ pub struct Loaded<const D: usize = DIM> {
     /// `[export]`: how `--export-crazyflie` writes the plan (not part of the problem solved; a 3D
     /// config has no `export.altitude`, the plan has its own z).
     pub export: crate::io::crazyflie::ExportSettings,
+    /// `[map]`: what was read from the map file (its boxes are in `problem.obstacles`).
+    pub map: Option<crate::io::map::MapInfo>,
 }
 
 /// A validated config of either dimension: what `start.position`'s length made it.

@@ -88,9 +88,12 @@ fn validated<const D: usize>(
     let max_accel = per_axis_limit::<D>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
     let limits = other_limits::<D>(loc, &raw.limits, &start.1)?;
     let weights = weights(loc, &raw.weights)?;
-    let (samples_per_step, ensure_clearance) = penalty_sampling(loc, &raw.penalty, raw.obstacles.len(), steps)?;
-    let obstacles: Vec<Aabb<D>> =
+    let (map_boxes, map) = map::<D>(loc, raw)?;
+    let (samples_per_step, ensure_clearance) =
+        penalty_sampling(loc, &raw.penalty, raw.obstacles.len() + map_boxes.len(), steps)?;
+    let mut obstacles: Vec<Aabb<D>> =
         boxes::<D>(loc, &raw.obstacles)?.into_iter().map(|(min, max)| Aabb { min, max }).collect();
+    obstacles.extend(map_boxes);
     let alpha = raw.penalty.alpha.unwrap_or(10.0);
     let alpha = number(loc, "penalty.alpha", alpha, alpha > 0.0, "it must be a number > 0")?;
     let (guess_accel, strategy) = initial_guess::<D>(loc, &raw.initial_guess)?;
@@ -164,7 +167,19 @@ fn validated<const D: usize>(
         vehicle_radius: body.radius,
         workspace: body.workspace,
     };
-    Ok(Loaded { problem, warnings, from_csv, export })
+    Ok(Loaded { problem, warnings, from_csv, export, map })
+}
+
+/// `[map]` (`io::map`): the map's boxes, to append to `[[obstacles]]`, and what the summary
+/// reports of it; a bad map file is the error of the key it is wrong in (`map.file` mostly).
+fn map<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+) -> Result<(Vec<Aabb<D>>, Option<crate::io::map::MapInfo>), ConfigError> {
+    let Some(m) = &raw.map else { return Ok((Vec::new(), None)) };
+    let room = MAX_OBSTACLES.saturating_sub(raw.obstacles.len());
+    let map = crate::io::map::load::<D>(loc.base, m, room).map_err(|e| loc.invalid(&e.key, e.message))?;
+    Ok((map.boxes, Some(map.info)))
 }
 
 /// `goal.hard` (default false), and the weights it leaves: with it the terminal state is held by
@@ -1003,22 +1018,24 @@ mod tests {
 
     #[test]
     fn the_penalty_term_count_and_obstacle_count_are_bounded() {
-        // 100000 steps × 100 obstacles × 1 sample is exactly the limit of 10 000 000 terms.
-        assert!(penalty_sampling(&no_file(), &penalty(None, None), 100, 100_000).is_ok());
+        // 100000 steps × 10000 obstacles × 1 sample is exactly the limit of 10⁹ terms.
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 10_000, 100_000).is_ok());
         assert_eq!(
-            refused(penalty_sampling(&no_file(), &penalty(None, None), 101, 100_000)),
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 10_001, 100_000)),
             (
                 "obstacles".into(),
-                "horizon.steps × obstacles × penalty.samples_per_step = 100000 × 101 × 1 exceeds the limit of 10000000 penalty terms".into()
+                "horizon.steps × obstacles × penalty.samples_per_step = 100000 × 10001 × 1 exceeds the limit of 1000000000 penalty terms".into()
             )
         );
         assert!(
-            refused(penalty_sampling(&no_file(), &penalty(Some(2), None), 50, 100_001)).1.contains("100001 × 50 × 2")
+            refused(penalty_sampling(&no_file(), &penalty(Some(2), None), 5000, 100_001))
+                .1
+                .contains("100001 × 5000 × 2")
         );
-        assert!(penalty_sampling(&no_file(), &penalty(None, None), 10_000, 1).is_ok());
+        assert!(penalty_sampling(&no_file(), &penalty(None, None), 1_000_000, 1).is_ok());
         assert_eq!(
-            refused(penalty_sampling(&no_file(), &penalty(None, None), 10_001, 1)),
-            ("obstacles".into(), "10001 obstacles given; at most 10000 are accepted".into())
+            refused(penalty_sampling(&no_file(), &penalty(None, None), 1_000_001, 1)),
+            ("obstacles".into(), "1000001 obstacles given; at most 1000000 are accepted".into())
         );
     }
 
