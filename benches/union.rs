@@ -65,7 +65,7 @@ fn bench(c: &mut Criterion) {
             Rect { min: [x, y], max: [x + 1.0, y + 1.0] }
         })
         .collect();
-    let mut t = Trajectory { steps: 200, dt: 0.2, z: vec![0.0; 6 * 200 + 4] };
+    let mut t = Trajectory { steps: 200, dt: 0.2, z: vec![0.0; 6 * 200 + 4], intervals: Vec::new() };
     for k in 0..=200 {
         let tk = k as f64 * 0.2;
         t.z[6 * k..6 * k + 4].copy_from_slice(&[
@@ -81,7 +81,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("squares_900_n200", |b| b.iter(|| black_box(t.path_clearance(black_box(&squares)))));
 
     let seed = Problem::seed();
-    let guess = Trajectory { steps: seed.steps, dt: seed.dt, z: bang_bang_guess(&seed) };
+    let guess = Trajectory { steps: seed.steps, dt: seed.dt, z: bang_bang_guess(&seed), intervals: Vec::new() };
     group.bench_function("seed", |b| b.iter(|| black_box(guess.path_clearance(black_box(&seed.obstacles)))));
     group.finish();
 }

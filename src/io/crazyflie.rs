@@ -198,7 +198,7 @@ mod tests {
         // One step: x_0 = (1, 2, 3, 4), u_0 = (−2, 6); x_1 is not used by the piece.
         let mut z = vec![0.0; variable_count::<2>(1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
-        let t = Trajectory { steps: 1, dt: 0.25, z };
+        let t = Trajectory { steps: 1, dt: 0.25, z, intervals: Vec::new() };
         // One piece of memory: written as one row (with room for two, as its two halves).
         let e: Export = Export::new(&settings(Some(1.5), 1), 1, Path::new("c.toml")).unwrap();
         let row = e.rows(t.dt, pieces::<2>(&t))[0];

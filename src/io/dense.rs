@@ -142,7 +142,7 @@ mod tests {
             x = dynamics.step(&x, &u);
         }
         z.extend_from_slice(x.as_flattened());
-        Trajectory { steps, dt, z }
+        Trajectory { steps, dt, z, intervals: Vec::new() }
     }
 
     fn get(row: &Row<2>, i: usize) -> f64 {
@@ -300,7 +300,7 @@ mod tests {
 
     #[test]
     fn zero_step_trajectory_is_one_row() {
-        let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0] };
+        let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0], intervals: Vec::new() };
         let rows = dense_rows::<2>(&traj, 0.1).unwrap();
         let only = [Some(0.0), Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(4.0), None, None];
         assert_eq!(rows, vec![Row::from_cells(&only)]);
@@ -308,8 +308,12 @@ mod tests {
 
     #[test]
     fn csv_matches_the_trajectory_csv_when_sampling_at_the_knots() {
-        let traj =
-            Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
+        let traj = Trajectory {
+            steps: 1,
+            dt: 0.25,
+            z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75],
+            intervals: Vec::new(),
+        };
         let rows = dense_rows::<2>(&traj, 0.25).unwrap();
         assert_eq!(rows, csv_rows::<2>(&traj));
         let (mut dense, mut knots) = (Vec::new(), Vec::new());

@@ -719,8 +719,12 @@ mod tests {
 
     #[test]
     fn csv_bytes_are_exact() {
-        let trajectory =
-            Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
+        let trajectory = Trajectory {
+            steps: 1,
+            dt: 0.25,
+            z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75],
+            intervals: Vec::new(),
+        };
         let mut bytes = Vec::new();
         write_csv(&mut bytes, &trajectory).unwrap();
         assert_eq!(

@@ -23,7 +23,6 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 #[cfg(test)]
 use crate::model::clearance::Rect;
-use crate::model::cost::cost_terms;
 use crate::model::lattice_routes::grown_boxes;
 use crate::model::problem::Problem;
 use crate::model::trajectory::{ObstacleClearance, Trajectory};
@@ -288,7 +287,7 @@ pub fn render_svg<const D: usize>(
         return Err(PlotError::LengthMismatch { trajectory: trajectory.z.len(), problem: problem.variables() });
     }
     let title = title(
-        cost_terms(problem, trajectory.stages::<D>()).total(),
+        crate::model::free_time::trajectory_cost_terms(problem, trajectory).total(),
         closest.map(|c| c.distance),
         trajectory.terminal_position_error(&problem.goal),
     );
@@ -777,7 +776,7 @@ mod tests {
             x = dynamics.step(&x, &u);
         }
         z.extend_from_slice(x.as_flattened());
-        Trajectory { steps: problem.steps, dt: problem.dt, z }
+        Trajectory { steps: problem.steps, dt: problem.dt, z, intervals: Vec::new() }
     }
 
     fn problem_with_two_obstacles() -> Problem {

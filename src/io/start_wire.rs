@@ -90,8 +90,8 @@ impl Writer {
         self.u64(i64::from(s.ipopt_code()) as u64);
     }
     fn terms(&mut self, c: &CostTerms) {
-        let CostTerms { control, smoothness, terminal, obstacle } = *c;
-        [control, smoothness, terminal, obstacle].into_iter().for_each(|x| self.f64(x));
+        let CostTerms { control, smoothness, terminal, obstacle, time } = *c;
+        [control, smoothness, terminal, obstacle, time].into_iter().for_each(|x| self.f64(x));
     }
 
     fn start_run<const D: usize>(&mut self, run: &StartRun<D>) {
@@ -111,11 +111,13 @@ impl Writer {
         self.bool(*timed_out);
         self.str(guess);
         let Solution { trajectory, outcome, cost_terms } = solution;
-        let Trajectory { steps, dt, z } = trajectory;
+        let Trajectory { steps, dt, z, intervals } = trajectory;
         self.usize(*steps);
         self.f64(*dt);
         self.usize(z.len());
         z.iter().for_each(|&x| self.f64(x));
+        self.usize(intervals.len());
+        intervals.iter().for_each(|&x| self.f64(x));
         let SolveOutcome { status, iterations, objective, solve_seconds, stopped } = *outcome;
         self.status(status);
         self.u64(u64::from(iterations));
@@ -247,7 +249,13 @@ impl Reader<'_> {
             .ok_or(WireError::Unknown { what: "status name", value: name.len() as u64 })
     }
     fn terms(&mut self) -> Result<CostTerms, WireError> {
-        Ok(CostTerms { control: self.f64()?, smoothness: self.f64()?, terminal: self.f64()?, obstacle: self.f64()? })
+        Ok(CostTerms {
+            control: self.f64()?,
+            smoothness: self.f64()?,
+            terminal: self.f64()?,
+            obstacle: self.f64()?,
+            time: self.f64()?,
+        })
     }
 
     fn start_run<const D: usize>(&mut self) -> Result<StartRun<D>, WireError> {
@@ -257,7 +265,9 @@ impl Reader<'_> {
         let dt = self.f64()?;
         let n = self.len(8)?;
         let z = (0..n).map(|_| self.f64()).collect::<Result<Vec<_>, _>>()?;
-        let trajectory = Trajectory { steps, dt, z };
+        let n = self.len(8)?;
+        let intervals = (0..n).map(|_| self.f64()).collect::<Result<Vec<_>, _>>()?;
+        let trajectory = Trajectory { steps, dt, z, intervals };
         let outcome = SolveOutcome {
             status: self.status()?,
             iterations: self.u32()?,
@@ -351,7 +361,7 @@ mod tests {
         let start = Start {
             guess: "route 2 (12.345 m) — ünïcode".to_string(),
             solution: Solution {
-                trajectory: Trajectory { steps: 1, dt: 0.25, z },
+                trajectory: Trajectory { steps: 1, dt: 0.25, z, intervals: Vec::new() },
                 outcome: SolveOutcome {
                     status: SolveStatus::Unknown(-7),
                     iterations: 41,
@@ -359,9 +369,9 @@ mod tests {
                     solve_seconds: 0.012,
                     stopped: true,
                 },
-                cost_terms: CostTerms { control: 1.0, smoothness: 2.0, terminal: 3.0, obstacle: f64::NAN },
+                cost_terms: CostTerms { control: 1.0, smoothness: 2.0, terminal: 3.0, obstacle: f64::NAN, time: 0.5 },
             },
-            cost: CostTerms { control: 0.5, smoothness: 0.25, terminal: 0.125, obstacle: 1e-300 },
+            cost: CostTerms { control: 0.5, smoothness: 0.25, terminal: 0.125, obstacle: 1e-300, time: 0.0 },
             obstacle_clearance: vec![ObstacleClearance {
                 obstacle: 3,
                 distance: -0.7,

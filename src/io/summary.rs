@@ -43,12 +43,53 @@ pub struct CostTermsJson {
     pub terminal: f64,
     #[serde(serialize_with = "number")]
     pub obstacle: f64,
+    /// w_T·T, with `horizon.free_time` only.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub time: Option<f64>,
 }
 
 impl From<CostTerms> for CostTermsJson {
     fn from(t: CostTerms) -> Self {
-        CostTermsJson { control: t.control, smoothness: t.smoothness, terminal: t.terminal, obstacle: t.obstacle }
+        CostTermsJson {
+            control: t.control,
+            smoothness: t.smoothness,
+            terminal: t.terminal,
+            obstacle: t.obstacle,
+            time: None,
+        }
     }
+}
+
+/// One segment of a free-time plan: its first and last knot, its steps, the interval length the
+/// solver chose for it and its duration (steps × interval), s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SegmentJson {
+    pub first: usize,
+    pub last: usize,
+    pub steps: usize,
+    #[serde(serialize_with = "number")]
+    pub interval: f64,
+    #[serde(serialize_with = "number")]
+    pub duration: f64,
+}
+
+/// The segments of a free-time plan as the trajectory `t` allocated them (None on a fixed grid).
+fn segments_json<const D: usize>(
+    problem: &Problem<D>,
+    t: &crate::model::trajectory::Trajectory,
+) -> Option<Vec<SegmentJson>> {
+    problem.free_time?;
+    let json = problem.time_segments().into_iter().map(|s| {
+        let interval = t.interval(s.first);
+        SegmentJson {
+            first: s.first,
+            last: s.last,
+            steps: s.steps(),
+            interval,
+            duration: t.time(s.last) - t.time(s.first),
+        }
+    });
+    Some(json.collect())
 }
 
 /// How far a waypoint may be missed at its knot before the summary reports it, m (the equality
@@ -92,7 +133,7 @@ fn waypoints_json<const D: usize>(
             let (reached, velocity) = (stages.position(w.step), stages.velocity(w.step));
             WaypointJson {
                 step: w.step,
-                time: w.step as f64 * problem.dt,
+                time: t.time(w.step),
                 position: w.position,
                 reached,
                 error: distance(reached, w.position),
@@ -542,6 +583,11 @@ pub struct Summary<const D: usize = DIM> {
     pub steps: usize,
     #[serde(serialize_with = "number")]
     pub dt: f64,
+    /// With `horizon.free_time` only: the total duration t_N, s, and each segment's allocation.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "optional_number")]
+    pub duration: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segments: Option<Vec<SegmentJson>>,
     /// Whether the trajectory CSV was written (not when the solve failed, unless --write-failed).
     pub trajectory_written: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -660,7 +706,7 @@ impl<const D: usize> Summary<D> {
             ipopt_return_code: plan.status().ipopt_code(),
             iterations: best.iterations(),
             cost: best.cost.total(),
-            cost_terms: best.cost.into(),
+            cost_terms: CostTermsJson { time: problem.free_time.map(|_| best.cost.time), ..best.cost.into() },
             terminal_position_error,
             terminal_velocity_error,
             goal_reached: problem.goal_reached(terminal_position_error, terminal_velocity_error),
@@ -687,6 +733,8 @@ impl<const D: usize> Summary<D> {
             map: None,
             steps: problem.steps,
             dt: problem.dt,
+            duration: problem.free_time.map(|_| t.duration()),
+            segments: segments_json(problem, t),
             trajectory_written: false,
             compare: None,
             warnings,

@@ -126,12 +126,15 @@ pub struct CostTerms {
     pub smoothness: f64,
     pub terminal: f64,
     pub obstacle: f64,
+    /// w_T·T (`weights.time` with `horizon.free_time`; 0 on a fixed grid).
+    pub time: f64,
 }
 
 impl CostTerms {
-    /// J, summed in a fixed order so the reported cost is reproducible to the last bit.
+    /// J, summed in a fixed order so the reported cost is reproducible to the last bit (the time
+    /// term, 0.0 on a fixed grid, adds nothing there: no other term is −0.0).
     pub fn total(&self) -> f64 {
-        self.control + self.smoothness + self.terminal + self.obstacle
+        self.control + self.smoothness + self.terminal + self.obstacle + self.time
     }
 }
 
@@ -230,6 +233,21 @@ fn penalty_sum<const D: usize>(problem: &Problem<D>, lookup: &mut Lookup<'_, D>,
     total
 }
 
+/// The penalty sums of one evaluation for the free-time cost (`model::free_time`): every
+/// obstacle's, or those `near` finds, at a point (the same sums as the cost's own).
+pub(crate) struct PenaltyProbe<'a, const D: usize>(Lookup<'a, D>);
+
+impl<'a, const D: usize> PenaltyProbe<'a, D> {
+    pub(crate) fn new(near: Option<&'a NearBoxes<D>>) -> Self {
+        PenaltyProbe(Lookup::new(near))
+    }
+
+    /// Σ_o P_o(p) with its gradient and Hessian in p.
+    pub(crate) fn at(&mut self, problem: &Problem<D>, p: Point<D>) -> Penalty<D> {
+        penalty_sum(problem, &mut self.0, p)
+    }
+}
+
 /// The positions at which the obstacle penalty is sampled, and their derivatives.
 ///
 /// With S = `samples_per_step`, interval k contributes samples at τ_j = j·dt/S, j = 1..S: the
@@ -291,6 +309,7 @@ pub fn cost_terms_near<const D: usize>(
         smoothness: w.smoothness * smoothness + 0.0,
         terminal: w.terminal * terminal + 0.0,
         obstacle: w.obstacle / problem.samples_per_step as f64 * obstacle + 0.0,
+        time: 0.0,
     }
 }
 

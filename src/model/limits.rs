@@ -157,7 +157,8 @@ pub fn limit_reports<const D: usize>(
     trajectory: &Trajectory,
 ) -> Vec<LimitReport<D>> {
     let stages = trajectory.stages::<D>();
-    limit_reports_of(max_accel, limits, trajectory.steps, trajectory.dt, |k| stages.velocity(k), |k| stages.control(k))
+    let time = |k| trajectory.time(k);
+    limit_reports_timed(max_accel, limits, trajectory.steps, time, |k| stages.velocity(k), |k| stages.control(k))
 }
 
 /// [`limit_reports`] in any dimension: a trajectory of `steps` intervals of `dt` seconds given by
@@ -171,7 +172,18 @@ pub fn limit_reports_of<const D: usize>(
     velocity: impl Fn(usize) -> [f64; D],
     control: impl Fn(usize) -> [f64; D],
 ) -> Vec<LimitReport<D>> {
-    let time = |k: usize| k as f64 * dt;
+    limit_reports_timed(max_accel, limits, steps, |k: usize| k as f64 * dt, velocity, control)
+}
+
+/// [`limit_reports_of`] with knot k at `time(k)` (a free-time plan's own knot times).
+pub fn limit_reports_timed<const D: usize>(
+    max_accel: [f64; D],
+    limits: &Limits<D>,
+    steps: usize,
+    time: impl Fn(usize) -> f64,
+    velocity: impl Fn(usize) -> [f64; D],
+    control: impl Fn(usize) -> [f64; D],
+) -> Vec<LimitReport<D>> {
     let controls = || (0..steps).map(&control);
     let velocities = || (0..=steps).map(&velocity);
     let mut out = Vec::new();
@@ -235,7 +247,7 @@ mod tests {
         for (k, u) in [[1.0, 1.0], [-2.0, 0.5], [0.1, -0.1]].iter().enumerate() {
             z[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(u);
         }
-        Trajectory { steps: 3, dt: 0.5, z }
+        Trajectory { steps: 3, dt: 0.5, z, intervals: Vec::new() }
     }
 
     #[test]

@@ -10,6 +10,7 @@ pub mod detours;
 pub mod dimension;
 pub mod dynamics;
 pub mod free_space;
+pub mod free_time;
 pub mod guess;
 pub mod kinematics;
 pub mod lattice_routes;

@@ -4,6 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
+use crate::model::free_time::FreeTime;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
 use crate::model::room::Workspace;
@@ -138,6 +139,9 @@ pub struct Problem<const D: usize = DIM> {
     pub vehicle_radius: f64,
     /// `[workspace]`: the box the body stays inside, a hard constraint on the exact path.
     pub workspace: Option<Workspace<D>>,
+    /// `horizon.free_time`: each segment's interval length a variable (`model::free_time`),
+    /// `dt` its first guess; None on the fixed grid.
+    pub free_time: Option<FreeTime>,
 }
 
 impl<const D: usize> Problem<D> {
@@ -177,6 +181,7 @@ impl<const D: usize> Problem<D> {
             goal_hard: false,
             vehicle_radius: 0.0,
             workspace: None,
+            free_time: None,
         }
     }
 }
@@ -213,6 +218,7 @@ impl Problem<2> {
             goal_hard: false,
             vehicle_radius: 0.0,
             workspace: None,
+            free_time: None,
         }
     }
 }

@@ -82,6 +82,9 @@ pub struct Trajectory {
     pub dt: f64,
     /// Stage-major values, `variable_count::<D>(steps)` long for a D-dimensional problem.
     pub z: Vec<f64>,
+    /// The length of each interval of a free-time plan (`horizon.free_time`, N numbers); empty
+    /// on the fixed grid, where every interval is `dt` long.
+    pub intervals: Vec<f64>,
 }
 
 impl Trajectory {
@@ -89,9 +92,21 @@ impl Trajectory {
         Stages::new(self.steps, &self.z)
     }
 
-    /// Time of knot k; k·dt exactly as the CSV's `t` column states it.
+    /// Time of knot k; k·dt exactly as the CSV's `t` column states it (on a free-time plan the
+    /// sum of the lengths of the intervals before it).
     pub fn time(&self, k: usize) -> f64 {
-        k as f64 * self.dt
+        if self.intervals.is_empty() { k as f64 * self.dt } else { self.intervals[..k].iter().sum() }
+    }
+
+    /// Length of interval k, s.
+    #[inline]
+    pub fn interval(&self, k: usize) -> f64 {
+        if self.intervals.is_empty() { self.dt } else { self.intervals[k] }
+    }
+
+    /// The total duration t_N, s.
+    pub fn duration(&self) -> f64 {
+        self.time(self.steps)
     }
 
     /// |p_N − p_goal| in metres.
@@ -153,7 +168,7 @@ impl Trajectory {
     pub fn segment<const D: usize>(&self, k: usize) -> Segment<D> {
         let z = self.stages::<D>();
         let x = z.state(k);
-        Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.dt }
+        Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.interval(k) }
     }
 }
 
@@ -226,7 +241,12 @@ mod tests {
     #[test]
     fn terminal_errors_are_distances_of_position_and_velocity() {
         // x_1 = (3, 4, 6, 8) against the goal (0, 0, 0, 0): 3-4-5 and 6-8-10 triangles.
-        let t = Trajectory { steps: 1, dt: 0.5, z: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 4.0, 6.0, 8.0] };
+        let t = Trajectory {
+            steps: 1,
+            dt: 0.5,
+            z: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 4.0, 6.0, 8.0],
+            intervals: Vec::new(),
+        };
         assert_eq!(t.terminal_position_error(&[[0.0; 2]; 2]), 5.0);
         assert_eq!(t.terminal_velocity_error(&[[0.0; 2]; 2]), 10.0);
         assert_eq!(t.terminal_position_error(&[[3.0, 4.0], [0.0, 0.0]]), 0.0);
@@ -241,7 +261,7 @@ mod tests {
         let (x0, u0) = ([[1.0, -2.0], [0.5, 3.0]], [2.0, -1.0]);
         let x1 = dynamics.step(&x0, &u0);
         let z: Vec<f64> = x0.as_flattened().iter().chain(&u0).chain(x1.as_flattened()).copied().collect();
-        let t = Trajectory { steps: 1, dt, z };
+        let t = Trajectory { steps: 1, dt, z, intervals: Vec::new() };
         let seg = t.segment(0);
         assert_eq!((seg.p0, seg.v0, seg.accel, seg.duration), ([1.0, -2.0], [0.5, 3.0], u0, dt));
         let end = seg.position(dt);
@@ -270,7 +290,12 @@ mod tests {
         // Knots at x = 0 and x = 2, the thin box straddles x = 1 between them: the path
         // x(τ) = ½·4·τ² (dt = 1) crosses its centre x = 1 at τ = √½.
         let obstacles = [crate::model::clearance::Rect { min: [0.9, -0.5], max: [1.1, 0.5] }];
-        let t = Trajectory { steps: 1, dt: 1.0, z: vec![0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 2.0, 0.0, 4.0, 0.0] };
+        let t = Trajectory {
+            steps: 1,
+            dt: 1.0,
+            z: vec![0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 2.0, 0.0, 4.0, 0.0],
+            intervals: Vec::new(),
+        };
         assert!((t.knot_clearance(&obstacles).unwrap() - 0.9).abs() < 1e-15);
         let per = t.path_clearance(&obstacles);
         assert_eq!(per.len(), 1);

@@ -1,7 +1,6 @@
 //! The `ensure_clearance` refinement of one start: solve, measure the exact path's clearance,
 //! grow the violated obstacles and sample the penalty more finely, re-solve; and why it stopped.
 
-use crate::model::cost::cost_terms;
 use crate::model::dimension::{Dim, Geometry};
 use crate::model::problem::{MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, Problem};
 use crate::model::trajectory::ObstacleClearance;
@@ -151,7 +150,7 @@ where
         };
         if let Some(refinement) = stop {
             let clear = matches!(refinement, RefinementStop::NotRequested | RefinementStop::MarginReached);
-            let cost = cost_terms(problem, solution.trajectory.stages::<D>());
+            let cost = crate::model::free_time::trajectory_cost_terms(problem, &solution.trajectory);
             let t = &solution.trajectory;
             let goal_reached = problem.goal_reached(
                 t.terminal_position_error::<D>(&problem.goal),

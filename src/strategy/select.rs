@@ -60,11 +60,11 @@ mod tests {
     fn start(converged: bool, clear: bool, goal_reached: bool, cost: f64) -> Start {
         let status = if converged { SolveStatus::Optimal } else { SolveStatus::MaxIterations };
         let outcome = SolveOutcome { status, iterations: 1, objective: cost, solve_seconds: 0.0, stopped: false };
-        let terms = CostTerms { control: cost, smoothness: 0.0, terminal: 0.0, obstacle: 0.0 };
+        let terms = CostTerms { control: cost, smoothness: 0.0, terminal: 0.0, obstacle: 0.0, time: 0.0 };
         Start {
             guess: String::new(),
             solution: Solution {
-                trajectory: Trajectory { steps: 0, dt: 0.1, z: vec![0.0; 4] },
+                trajectory: Trajectory { steps: 0, dt: 0.1, z: vec![0.0; 4], intervals: Vec::new() },
                 outcome,
                 cost_terms: terms,
             },

@@ -1,12 +1,12 @@
 //! One solve of a problem: the configured transcription (multiple or single shooting) from a
 //! starting point, and the exact-feasibility repair of a converged multiple-shooting solution.
 
-use crate::model::cost::cost_terms;
 use crate::model::dynamics::Dynamics;
+use crate::model::free_time::{trajectory_cost_terms, trajectory_of};
 use crate::model::guess::bang_bang_guess;
 use crate::model::limits::clip_control;
 use crate::model::problem::{Formulation, Problem};
-use crate::model::trajectory::{Trajectory, control_index, roll_out};
+use crate::model::trajectory::{control_index, roll_out, variable_count};
 use crate::solver::options::{check_options_usable, ipopt_options};
 use crate::strategy::result::Solution;
 use crate::strategy::{PlanError, SolveRequest};
@@ -22,14 +22,16 @@ pub fn solve_once_from<const D: usize>(
 ) -> Result<Solution, PlanError> {
     let options = ipopt_options(problem, request.verbose, request.extra_options, request.remaining());
     let (z, outcome) = solve_with(problem, z, &options, request.stop, request.deadline)?;
-    let trajectory = Trajectory { steps: problem.steps, dt: problem.dt, z };
-    let cost_terms = cost_terms(problem, trajectory.stages::<D>());
+    let trajectory = trajectory_of(problem, z);
+    let cost_terms = trajectory_cost_terms(problem, &trajectory);
     Ok(Solution { trajectory, outcome, cost_terms })
 }
 
 /// One solve of `problem` from `z` with the Ipopt `options`, in the configured transcription:
 /// the returned stage vector, made exactly feasible when multiple shooting converged (single
-/// shooting's is rolled out from its controls), and Ipopt's outcome.
+/// shooting's is rolled out from its controls), and Ipopt's outcome. With `horizon.free_time`
+/// the segments' lengths follow the trajectory's variables (a `z` without them starts them at
+/// `horizon.dt`; `free_time::trajectory_of` splits the result).
 pub fn solve_with<const D: usize>(
     problem: &Problem<D>,
     z: Vec<f64>,
@@ -41,6 +43,7 @@ pub fn solve_with<const D: usize>(
         Formulation::MultipleShooting => {
             let nlp = MultipleShooting::new(problem);
             let mut z = z;
+            nlp.extend_guess(&mut z);
             let outcome = crate::solver::solve_nlp(&nlp, options, &mut z, stop, deadline)?;
             check_options_usable(problem, &outcome)?;
             if outcome.status.converged() {
@@ -83,6 +86,14 @@ pub(crate) fn make_exactly_feasible<const D: usize>(problem: &Problem<D>, z: &mu
         // Onto the box and the acceleration-norm ball, which Ipopt meets only to its tolerance.
         let j = control_index::<D>(k);
         clip_control(&mut z[j..j + D], &problem.max_accel, problem.limits.max_accel_norm);
+    }
+    let n = variable_count::<D>(problem.steps);
+    if problem.free_time.is_some() && z.len() > n {
+        // Each segment rolled out at its own length (the lengths after the trajectory).
+        let (z, h) = z.split_at_mut(n);
+        let lengths = crate::model::free_time::interval_lengths(&problem.time_segments(), h);
+        crate::model::free_time::roll_out_timed(&lengths, &problem.start, z);
+        return;
     }
     roll_out(&Dynamics::<D>::new(problem.dt), &problem.start, problem.steps, z);
 }

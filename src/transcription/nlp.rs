@@ -12,11 +12,13 @@
 
 use crate::model::cost;
 use crate::model::dynamics::Dynamics;
+use crate::model::free_time;
 use crate::model::kinematics::{link, state_dim};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
 use crate::transcription::limit_rows::{self, LimitRows};
+use crate::transcription::time_rows::TimeRows;
 use crate::transcription::waypoint_rows::WaypointRows;
 use crate::transcription::workspace_rows::WorkspaceRows;
 
@@ -62,6 +64,42 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     tour: WaypointRows<D>,
     /// `[workspace]`: bounds on the knot positions and linear rows after the waypoints'.
     workspace: WorkspaceRows<D>,
+    /// `horizon.free_time`: the segments' lengths after the trajectory's variables, the duration
+    /// row after every other row (see `time_rows`); None on the fixed grid.
+    time: Option<TimeRows<D>>,
+}
+
+/// The constraint-Jacobian entries of the initial condition and the dynamics rows, in their
+/// order, with the dynamics of interval k from `dynamics_of(k)`.
+fn dynamics_jacobian<const D: usize>(
+    steps: usize,
+    dynamics_of: impl Fn(usize) -> Dynamics<D>,
+    mut push: impl FnMut(i32, i32, f64),
+) {
+    let n = state_dim(D);
+    for i in 0..n {
+        push(i as i32, i as i32, 1.0);
+    }
+    for k in 0..steps {
+        let dynamics = dynamics_of(k);
+        let row0 = n * (k + 1);
+        for i in 0..n {
+            let row = (row0 + i) as i32;
+            for j in 0..n {
+                let a = dynamics.a(i, j);
+                if a != 0.0 {
+                    push(row, (state_index::<D>(k) + j) as i32, -a);
+                }
+            }
+            for j in 0..D {
+                let b = dynamics.b(i, j);
+                if b != 0.0 {
+                    push(row, (control_index::<D>(k) + j) as i32, -b);
+                }
+            }
+            push(row, (state_index::<D>(k + 1) + i) as i32, 1.0);
+        }
+    }
 }
 
 /// Offset of v_k in the stage-major vector.
@@ -74,28 +112,7 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let dynamics = Dynamics::<D>::new(problem.dt);
         let n = state_dim(D);
         let mut jacobian = Vec::with_capacity(n + jacobian_nonzeros_per_step(D) * problem.steps);
-        for i in 0..n {
-            jacobian.push((i as i32, i as i32, 1.0));
-        }
-        for k in 0..problem.steps {
-            let row0 = n * (k + 1);
-            for i in 0..n {
-                let row = (row0 + i) as i32;
-                for j in 0..n {
-                    let a = dynamics.a(i, j);
-                    if a != 0.0 {
-                        jacobian.push((row, (state_index::<D>(k) + j) as i32, -a));
-                    }
-                }
-                for j in 0..D {
-                    let b = dynamics.b(i, j);
-                    if b != 0.0 {
-                        jacobian.push((row, (control_index::<D>(k) + j) as i32, -b));
-                    }
-                }
-                jacobian.push((row, (state_index::<D>(k + 1) + i) as i32, 1.0));
-            }
-        }
+        dynamics_jacobian(problem.steps, |_| dynamics, |r, c, v| jacobian.push((r, c, v)));
         let hessian = cost::HessianLayout::new::<D>(problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
         let limits =
@@ -103,7 +120,8 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
         let workspace = WorkspaceRows::new(problem);
-        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace }
+        let time = problem.free_time.map(|_| TimeRows::new(problem, limits.hessian_pattern()));
+        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace, time }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -112,7 +130,20 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
     }
 
     fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x, D> {
-        Stages::new(self.problem.steps, x)
+        Stages::new(self.problem.steps, &x[..variable_count::<D>(self.problem.steps)])
+    }
+
+    /// Extends a trajectory's stage vector with the first guess of the free-time lengths
+    /// (`horizon.dt` each); leaves it as it is on the fixed grid.
+    pub fn extend_guess(&self, z: &mut Vec<f64>) {
+        if let Some(time) = &self.time {
+            time.extend_guess(z);
+        }
+    }
+
+    /// The duration row's index (after every other row).
+    fn duration_row(&self) -> usize {
+        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
     }
 
     /// Rows of the initial condition and the dynamics, before the limits'.
@@ -123,19 +154,26 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
 
 impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variables(&self) -> usize {
-        variable_count::<D>(self.problem.steps)
+        variable_count::<D>(self.problem.steps) + self.time.as_ref().map_or(0, TimeRows::variables)
     }
 
     fn constraints(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
+        self.duration_row() + self.time.as_ref().map_or(0, TimeRows::rows)
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.tour.rows() + self.workspace.jacobian_nonzeros()
+        self.jacobian.len()
+            + self.limits.jacobian_nonzeros()
+            + self.tour.rows()
+            + self.workspace.jacobian_nonzeros()
+            + self.time.as_ref().map_or(0, TimeRows::jacobian_nonzeros)
     }
 
     fn hessian_nonzeros(&self) -> usize {
-        self.limits.hessian_pattern().0.len()
+        match &self.time {
+            Some(time) => time.hessian_pattern().0.len(),
+            None => self.limits.hessian_pattern().0.len(),
+        }
     }
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -150,6 +188,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         }
         limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
         self.workspace.position_bounds(lower, upper);
+        if let Some(time) = &self.time {
+            time.bounds(lower, upper);
+        }
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -161,15 +202,25 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.bounds(&mut lower[dynamics..tour], &mut upper[dynamics..tour]);
         lower[tour..workspace].fill(0.0);
         upper[tour..workspace].fill(0.0);
-        self.workspace.bounds(&mut lower[workspace..], &mut upper[workspace..]);
+        let last = self.duration_row();
+        self.workspace.bounds(&mut lower[workspace..last], &mut upper[workspace..last]);
+        if let Some(time) = &self.time {
+            time.row_bounds(&mut lower[last..], &mut upper[last..]);
+        }
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
-        cost::cost_terms_near(self.problem, self.near.as_ref(), self.stages(x)).total()
+        match &self.time {
+            Some(time) => free_time::timed_cost_terms(self.problem, self.near.as_ref(), time.point(x)).total(),
+            None => cost::cost_terms_near(self.problem, self.near.as_ref(), self.stages(x)).total(),
+        }
     }
 
     fn gradient(&self, x: &[f64], grad: &mut [f64]) {
-        cost::gradient_near(self.problem, self.near.as_ref(), self.stages(x), grad);
+        match &self.time {
+            Some(time) => free_time::timed_gradient(self.problem, self.near.as_ref(), time.point(x), grad),
+            None => cost::gradient_near(self.problem, self.near.as_ref(), self.stages(x), grad),
+        }
     }
 
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
@@ -180,7 +231,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             *g = x - s;
         }
         for k in 0..self.problem.steps {
-            let predicted = self.dynamics.step(&z.state(k), &z.control(k));
+            let predicted = match &self.time {
+                Some(time) => Dynamics::<D>::new(time.interval(x, k)).step(&z.state(k), &z.control(k)),
+                None => self.dynamics.step(&z.state(k), &z.control(k)),
+            };
             let next = z.state(k + 1);
             let row = n * (k + 1);
             for (i, (x, p)) in next.as_flattened().iter().zip(predicted.as_flattened()).enumerate() {
@@ -191,7 +245,11 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let workspace = tour + self.tour.rows();
         self.limits.values(x, &mut g[self.dynamics_rows()..tour]);
         self.tour.values(x, &mut g[tour..workspace]);
-        self.workspace.values(x, &mut g[workspace..]);
+        let last = self.duration_row();
+        self.workspace.values(x, &mut g[workspace..last]);
+        if let Some(time) = &self.time {
+            g[last] = time.row_value(x);
+        }
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -205,25 +263,57 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.tour.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
         let (e, first) = (e + self.tour.rows(), first + self.tour.rows());
         self.workspace.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
+        if let Some(time) = &self.time {
+            let e = e + self.workspace.jacobian_nonzeros();
+            time.jacobian_structure(self.duration_row(), &mut rows[e..], &mut cols[e..]);
+        }
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
-        for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
-            *v = value;
+        match &self.time {
+            Some(time) => {
+                let mut e = 0;
+                let dynamics_of = |k| Dynamics::<D>::new(time.interval(x, k));
+                dynamics_jacobian(self.problem.steps, dynamics_of, |_, _, v| {
+                    values[e] = v;
+                    e += 1;
+                });
+            }
+            None => {
+                for (v, &(_, _, value)) in values.iter_mut().zip(&self.jacobian) {
+                    *v = value;
+                }
+            }
         }
         let e = self.jacobian.len() + self.limits.jacobian_nonzeros();
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
         self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
-        self.workspace.jacobian_values(&mut values[e + self.tour.rows()..]);
+        let e = e + self.tour.rows();
+        let last = e + self.workspace.jacobian_nonzeros();
+        self.workspace.jacobian_values(&mut values[e..last]);
+        if let Some(time) = &self.time {
+            time.jacobian_values(x, &mut values[last..]);
+        }
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
-        let (r, c) = self.limits.hessian_pattern();
+        let (r, c) = match &self.time {
+            Some(time) => time.hessian_pattern(),
+            None => self.limits.hessian_pattern(),
+        };
         rows.copy_from_slice(r);
         cols.copy_from_slice(c);
     }
 
     fn hessian_values(&self, x: &[f64], obj_factor: f64, lambda: &[f64], values: &mut [f64]) {
+        if let Some(time) = &self.time {
+            // With free time the dynamics are bilinear in (x, u) and h: their curvature joins
+            // the objective's (the time's pattern holds both), then the limits' as on the grid.
+            let dynamics = &lambda[..self.dynamics_rows()];
+            time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values);
+            self.limits.add_curvature(&lambda[self.dynamics_rows()..], values);
+            return;
+        }
         // The dynamics are linear: only the objective and the limits have curvature.
         let cost_part = &mut values[..self.hessian.nonzeros()];
         cost::hessian_values_near(

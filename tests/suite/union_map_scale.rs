@@ -307,7 +307,7 @@ proptest! {
     #[test]
     fn random_2d_unions(boxes in boxes_strategy::<2>(14), path in path_strategy::<2>()) {
         let rects: Vec<Rect> = boxes.iter().map(|&(min, max)| Rect { min, max }).collect();
-        let trajectory = Trajectory { steps: path.steps.len(), dt: path.dt, z: path.z() };
+        let trajectory = Trajectory { steps: path.steps.len(), dt: path.dt, z: path.z(), intervals: Vec::new() };
         let per = trajectory.path_clearance(&rects);
         let got = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
         let oracle = Oracle::new(&boxes);

@@ -73,6 +73,7 @@ struct Resolved<'a> {
     /// `vehicle.radius` and the `[workspace]` corners.
     vehicle_radius: f64,
     workspace: Option<(&'a [f64], &'a [f64])>,
+    free_time: Option<crate::model::free_time::FreeTime>,
 }
 
 impl<'a> Resolved<'a> {
@@ -102,6 +103,7 @@ impl<'a> Resolved<'a> {
             goal_hard,
             vehicle_radius,
             workspace,
+            free_time,
         } = problem;
         Resolved {
             dimension: D,
@@ -128,6 +130,7 @@ impl<'a> Resolved<'a> {
             goal_hard: *goal_hard,
             vehicle_radius: *vehicle_radius,
             workspace: workspace.as_ref().map(|w| (&w.min[..], &w.max[..])),
+            free_time: *free_time,
         }
     }
 }
@@ -146,7 +149,16 @@ fn render(
     line("# the fully resolved problem, every default filled in, --set and --init applied;".into());
     line("# plan --config with this file solves the same problem.".into());
     line(String::new());
-    line(format!("[horizon]\nsteps = {}\ndt = {}\n", r.steps, num(r.dt)));
+    // The free-time keys only when set, so that a config without them keeps its problem_hash.
+    let free_time = r.free_time.map_or(String::new(), |f| {
+        let max = if f.max_duration.is_finite() {
+            format!("\nmax_duration = {}", num(f.max_duration))
+        } else {
+            String::new()
+        };
+        format!("free_time = true\nmin_duration = {}{max}\n", num(f.min_duration))
+    });
+    line(format!("[horizon]\nsteps = {}\ndt = {}\n{free_time}", r.steps, num(r.dt)));
     line(format!("[start]\nposition = {}\nvelocity = {}\n", vector(r.start.0), vector(r.start.1)));
     line(format!(
         "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}{}\n",
@@ -162,8 +174,9 @@ fn render(
         CostScale::PerStep => "per-step",
         CostScale::PerSecond => "per-second",
     };
+    let time = r.free_time.map_or(String::new(), |f| format!("time = {}\n", num(f.weight)));
     line(format!(
-        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\nscale = {}\n",
+        "[weights]\ncontrol = {}\nsmoothness = {}\nterminal = {}\nobstacle = {}\nscale = {}\n{time}",
         num(*control),
         num(*smoothness),
         num(*terminal),

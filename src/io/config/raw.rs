@@ -63,6 +63,11 @@ pub struct RawWorkspace {
 pub struct RawHorizon {
     pub steps: u64,
     pub dt: f64,
+    /// `horizon.free_time`: each segment's interval length a variable (`dt` the first guess).
+    pub free_time: Option<bool>,
+    /// Bounds on the total duration with `free_time`, s.
+    pub min_duration: Option<f64>,
+    pub max_duration: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -103,6 +108,8 @@ pub struct RawWeights {
     pub obstacle: f64,
     /// `"per-step"` (the default) or `"per-second"`; interpreted in `validate`.
     pub scale: Option<String>,
+    /// w_T, per second of the total duration (`horizon.free_time`).
+    pub time: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

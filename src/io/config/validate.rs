@@ -142,6 +142,7 @@ fn validated<const D: usize>(
     }
     let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
+    let free_time = free_time(loc, raw, steps, dt, formulation)?;
 
     let problem = Problem {
         steps,
@@ -166,6 +167,7 @@ fn validated<const D: usize>(
         goal_hard,
         vehicle_radius: body.radius,
         workspace: body.workspace,
+        free_time,
     };
     Ok(Loaded { problem, warnings, from_csv, export, map })
 }
@@ -180,6 +182,74 @@ fn map<const D: usize>(
     let room = MAX_OBSTACLES.saturating_sub(raw.obstacles.len());
     let map = crate::io::map::load::<D>(loc.base, m, room).map_err(|e| loc.invalid(&e.key, e.message))?;
     Ok((map.boxes, Some(map.info)))
+}
+
+/// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
+/// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
+/// without free time (they would do nothing), and free time with single shooting or a
+/// `[workspace]` (not built for them).
+fn free_time(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+    steps: usize,
+    dt: f64,
+    formulation: Formulation,
+) -> Result<Option<crate::model::free_time::FreeTime>, ConfigError> {
+    let h = &raw.horizon;
+    if h.free_time != Some(true) {
+        for (key, given) in [
+            ("horizon.min_duration", h.min_duration.is_some()),
+            ("horizon.max_duration", h.max_duration.is_some()),
+            ("weights.time", raw.weights.time.is_some_and(|w| w != 0.0)),
+        ] {
+            if given {
+                return Err(
+                    loc.invalid(key, "has no effect on a fixed grid: set horizon.free_time = true (or remove the key)")
+                );
+            }
+        }
+        return Ok(None);
+    }
+    if formulation == Formulation::SingleShooting {
+        return Err(loc.invalid(
+            "horizon.free_time",
+            "is built for the multiple-shooting transcription only: remove solver.formulation = \"single-shooting\"",
+        ));
+    }
+    if raw.workspace.is_some() {
+        return Err(loc.invalid(
+            "horizon.free_time",
+            "cannot be combined with [workspace] yet (its rows are written for a fixed dt): remove one of them",
+        ));
+    }
+    let weight = raw.weights.time.unwrap_or(0.0);
+    let weight = number(loc, "weights.time", weight, weight >= 0.0 && weight.is_finite(), "it must be a number >= 0")?;
+    let first = steps as f64 * dt;
+    let min = h.min_duration.unwrap_or(0.0);
+    let min = number(loc, "horizon.min_duration", min, min >= 0.0 && min.is_finite(), "it must be a number >= 0")?;
+    let max = match h.max_duration {
+        Some(max) => number(loc, "horizon.max_duration", max, max > 0.0, "it must be a number > 0")?,
+        None => f64::INFINITY,
+    };
+    if min > max {
+        return Err(loc.invalid(
+            "horizon.min_duration",
+            format!("{} is above horizon.max_duration = {}", exact(min), exact(max)),
+        ));
+    }
+    if first < min || first > max {
+        return Err(loc.invalid(
+            "horizon.dt",
+            format!(
+                "the first guess of the duration, horizon.steps × horizon.dt = {}, must lie within \
+                 [horizon.min_duration, horizon.max_duration] = [{}, {}]",
+                exact(first),
+                exact(min),
+                exact(max)
+            ),
+        ));
+    }
+    Ok(Some(crate::model::free_time::FreeTime { weight, min_duration: min, max_duration: max }))
 }
 
 /// `goal.hard` (default false), and the weights it leaves: with it the terminal state is held by
@@ -711,7 +781,7 @@ mod tests {
     }
 
     fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {
-        horizon(&no_file(), &RawHorizon { steps, dt })
+        horizon(&no_file(), &RawHorizon { steps, dt, free_time: None, min_duration: None, max_duration: None })
     }
 
     #[test]

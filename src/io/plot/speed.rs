@@ -164,7 +164,7 @@ mod tests {
     }
 
     fn trajectory(problem: &Problem<3>, z: &[f64]) -> Trajectory {
-        Trajectory { steps: problem.steps, dt: problem.dt, z: z.to_vec() }
+        Trajectory { steps: problem.steps, dt: problem.dt, z: z.to_vec(), intervals: Vec::new() }
     }
 
     #[test]

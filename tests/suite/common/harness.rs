@@ -734,7 +734,7 @@ pub fn trajectory_from_rows(rows: &[&[Option<f64>]], dt: f64) -> plan::model::tr
             assert_eq!((row[6], row[7]), (None, None), "the last row has no control");
         }
     }
-    Trajectory { steps, dt, z }
+    Trajectory { steps, dt, z, intervals: Vec::new() }
 }
 
 /// Parses a JSON document, showing it when it is not JSON.
