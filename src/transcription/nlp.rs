@@ -311,7 +311,8 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             // the objective's (the time's pattern holds both), then the limits' as on the grid.
             let dynamics = &lambda[..self.dynamics_rows()];
             time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values);
-            self.limits.add_curvature(&lambda[self.dynamics_rows()..], values);
+            let limits = self.limits.hessian_pattern().0.len();
+            self.limits.add_curvature(&lambda[self.dynamics_rows()..], &mut values[..limits]);
             return;
         }
         // The dynamics are linear: only the objective and the limits have curvature.

@@ -14,6 +14,7 @@ mod derivatives;
 mod determinism;
 mod docs;
 mod file_safety;
+mod free_time;
 mod fuzz_corpus;
 mod global_3d;
 mod global_invariance;

@@ -1,0 +1,217 @@
+//! Free time and minimum time (issue 22, points 3 and 4), through the binary: the minimum-time
+//! rest-to-rest move against the closed-form bang-coast-bang time of its slowest axis in 2D and
+//! 3D; with the duration pinned (min = max) the allocation never costs more than the uniform
+//! grid; the CSV's `t` is the real time of each knot and the summary's `duration` and `segments`
+//! agree with it; bad bounds refused with exit 2 naming the key and nothing written; and the
+//! free-time transcription's derivatives against central differences and Ipopt's checker.
+
+use crate::common::harness::Sandbox;
+use crate::common::{Rng, ipopt_derivative_checker, lagrangian_derivative_failures};
+use plan::model::free_time::FreeTime;
+use plan::model::problem::{CostScale, Problem};
+use plan::model::waypoints::Waypoint;
+use plan::transcription::nlp::{MultipleShooting, Nlp};
+
+/// The time-optimal rest-to-rest move of distance `d` on one axis under |v| ≤ `v`, |a| ≤ `a`,
+/// derived here: accelerate at a to v (if reached), coast, brake at a (bang-coast-bang);
+/// without the coast when d < v²/a (bang-bang, 2·√(d/a)).
+fn bang_coast_bang(d: f64, v: f64, a: f64) -> f64 {
+    let d = d.abs();
+    if d >= v * v / a { d / v + v / a } else { 2.0 * (d / a).sqrt() }
+}
+
+/// start, goal, max_velocity, max_accel.
+type Move = (&'static [f64], &'static [f64], &'static [f64], &'static [f64]);
+
+fn vector(v: &[f64]) -> String {
+    format!("{v:?}")
+}
+
+/// A minimum-time config: w_T = 1, every other weight 0, goal.hard, from `start` to `goal` at rest.
+fn minimum_time_config(start: &[f64], goal: &[f64], v: &[f64], a: &[f64], steps: usize, dt: f64) -> String {
+    format!(
+        "[horizon]\nsteps = {steps}\ndt = {dt}\nfree_time = true\n[start]\nposition = {}\n[goal]\nposition = {}\nhard = true\n\
+         [limits]\nmax_accel = {}\nmax_velocity = {}\n[weights]\ncontrol = 0.0\nsmoothness = 0.0\nterminal = 0.0\n\
+         obstacle = 0.0\ntime = 1.0\n",
+        vector(start),
+        vector(goal),
+        vector(a),
+        vector(v)
+    )
+}
+
+fn solve(sandbox: &Sandbox, config: &str) -> (crate::common::harness::Csv, serde_json::Value) {
+    let path = sandbox.write("ft.toml", config);
+    sandbox.plan(&["--config", &path, "--out", "t.csv", "--summary", "s.json", "-q"]).expect_code(0);
+    (sandbox.csv("t.csv"), sandbox.json("s.json"))
+}
+
+#[test]
+fn minimum_time_is_the_slowest_axis_bang_coast_bang_time_in_2d_and_3d() {
+    let sandbox = Sandbox::new();
+    // Moves not tuned to any grid: coasting and non-coasting axes, either axis the slowest.
+    let moves: [Move; 5] = [
+        (&[0.0, 0.0], &[10.0, 4.0], &[3.0, 3.0], &[2.0, 1.0]),
+        (&[1.0, -2.0], &[-3.5, 6.0], &[1.5, 2.5], &[3.0, 0.7]),
+        (&[0.0, 0.0], &[0.8, -0.3], &[2.0, 2.0], &[1.0, 1.0]),
+        (&[0.0, 0.0, 0.0], &[7.0, -3.0, 2.0], &[2.0, 2.5, 1.0], &[1.5, 2.0, 0.8]),
+        (&[2.0, 1.0, 0.5], &[-1.0, 4.0, 3.0], &[4.0, 1.2, 3.0], &[2.5, 3.0, 0.6]),
+    ];
+    for (i, (start, goal, v, a)) in moves.into_iter().enumerate() {
+        let oracle = (0..start.len()).map(|c| bang_coast_bang(goal[c] - start[c], v[c], a[c])).fold(0.0, f64::max);
+        let steps = 40;
+        let (csv, summary) = solve(&sandbox, &minimum_time_config(start, goal, v, a, steps, 0.3));
+        let duration = summary["duration"].as_f64().unwrap();
+        let h = duration / steps as f64;
+        assert!(duration >= oracle - 1e-6, "move {i}: {duration} s is below the closed form {oracle} s");
+        // Switching on the grid costs at most about one interval at each of the two switches.
+        assert!(duration <= oracle + 2.0 * h, "move {i}: {duration} s vs the closed form {oracle} s (h = {h})");
+        assert_eq!(summary["goal_reached"], true, "move {i}");
+        for limit in ["max_accel", "max_velocity"] {
+            assert_eq!(summary["limits"][limit]["held"], true, "move {i}: {limit}");
+        }
+        // The CSV's last t is the duration, and every knot's velocity within the limits.
+        let t = csv.column("t");
+        assert!((csv.get(steps, t) - duration).abs() < 1e-9, "move {i}");
+        let axes = &["x", "y", "z"][..start.len()];
+        for k in 0..=steps {
+            for (c, axis) in axes.iter().enumerate() {
+                let vk = csv.get(k, csv.column(&format!("v{axis}")));
+                assert!(vk.abs() <= v[c] * (1.0 + 1e-6), "move {i}: v{axis} at knot {k} = {vk}");
+            }
+        }
+    }
+}
+
+/// A tour through two waypoints with the per-second weights (so the cost depends on the lengths).
+fn tour_config(extra_horizon: &str) -> String {
+    format!(
+        "[horizon]\nsteps = 30\ndt = 0.2\n{extra_horizon}[start]\nposition = [0.0, 0.0]\n[goal]\nposition = [8.0, 2.0]\n\
+         hard = true\n[limits]\nmax_accel = 3.0\n[weights]\ncontrol = 1.0\nsmoothness = 0.1\nterminal = 0.0\n\
+         obstacle = 0.0\nscale = \"per-second\"\n[[waypoints]]\nposition = [1.0, 3.0]\nstep = 8\n\
+         [[waypoints]]\nposition = [6.0, 3.5]\nstep = 20\n"
+    )
+}
+
+#[test]
+fn with_the_duration_pinned_the_allocation_never_costs_more_than_the_uniform_grid() {
+    let sandbox = Sandbox::new();
+    let (_, uniform) = solve(&sandbox, &tour_config(""));
+    let (csv, free) = solve(&sandbox, &tour_config("free_time = true\nmin_duration = 6.0\nmax_duration = 6.0\n"));
+    let (u, f) = (uniform["cost"].as_f64().unwrap(), free["cost"].as_f64().unwrap());
+    assert!(f <= u * (1.0 + 1e-9), "allocated {f} vs uniform {u}");
+    assert!((free["duration"].as_f64().unwrap() - 6.0).abs() < 1e-7, "{}", free["duration"]);
+    // Three segments, each its knots, steps and one interval length; their durations sum to the
+    // total, and the CSV's t steps by each segment's interval.
+    let segments = free["segments"].as_array().unwrap();
+    let knots: Vec<(u64, u64)> =
+        segments.iter().map(|s| (s["first"].as_u64().unwrap(), s["last"].as_u64().unwrap())).collect();
+    assert_eq!(knots, [(0, 8), (8, 20), (20, 30)]);
+    let total: f64 = segments.iter().map(|s| s["duration"].as_f64().unwrap()).sum();
+    assert!((total - 6.0).abs() < 1e-7);
+    let t = csv.column("t");
+    for s in segments {
+        let (first, last, h) = (
+            s["first"].as_u64().unwrap() as usize,
+            s["last"].as_u64().unwrap() as usize,
+            s["interval"].as_f64().unwrap(),
+        );
+        assert_eq!(s["steps"].as_u64().unwrap() as usize, last - first);
+        for k in first..last {
+            let step = csv.get(k + 1, t) - csv.get(k, t);
+            assert!((step - h).abs() < 1e-12, "t_{} − t_{k} = {step}, the segment's interval {h}", k + 1);
+        }
+    }
+    // Not the uniform grid: the lengths moved (the legs are of different lengths).
+    let h: Vec<f64> = segments.iter().map(|s| s["interval"].as_f64().unwrap()).collect();
+    assert!((h[0] - h[1]).abs() > 1e-3 || (h[1] - h[2]).abs() > 1e-3, "{h:?}");
+    // The waypoints are still passed exactly, at their knots' real times.
+    for w in free["waypoints"].as_array().unwrap() {
+        assert!(w["error"].as_f64().unwrap() < 1e-6);
+        let k = w["step"].as_u64().unwrap() as usize;
+        assert_eq!(w["time"].as_f64().unwrap(), csv.get(k, t));
+    }
+    // A fixed-grid summary has none of the free-time fields.
+    assert!(uniform.get("duration").is_none() && uniform.get("segments").is_none());
+    assert!(uniform["cost_terms"].get("time").is_none());
+}
+
+#[test]
+fn bad_free_time_settings_exit_2_naming_the_key_and_write_nothing() {
+    let sandbox = Sandbox::new();
+    let cases = [
+        ("free_time = true\nmin_duration = 5.0\nmax_duration = 4.0\n", "", "horizon.min_duration"),
+        ("free_time = true\nmin_duration = 7.0\n", "", "horizon.dt"),
+        ("free_time = true\nmax_duration = 3.0\n", "", "horizon.dt"),
+        ("free_time = true\nmax_duration = -1.0\n", "", "horizon.max_duration"),
+        ("free_time = true\n", "[solver]\nformulation = \"single-shooting\"\n", "horizon.free_time"),
+        ("max_duration = 9.0\n", "", "horizon.max_duration"),
+    ];
+    for (horizon, extra, key) in cases {
+        let config = format!("{}{extra}", tour_config(horizon));
+        let path = sandbox.write("bad.toml", config);
+        let run = sandbox.plan(&["--config", &path, "--out", "never.csv", "--summary", "never.json"]);
+        run.expect_code(2).expect_stderr_contains(key);
+        assert!(!sandbox.exists("never.csv") && !sandbox.exists("never.json"), "{key}");
+    }
+    let negative = tour_config("free_time = true\n").replace("scale = ", "time = -0.5\nscale = ");
+    let path = sandbox.write("bad.toml", negative);
+    sandbox.plan(&["--config", &path, "--out", "never.csv"]).expect_code(2).expect_stderr_contains("weights.time");
+    assert!(!sandbox.exists("never.csv"));
+}
+
+/// A random iterate of `nlp` (the trajectory in [−1, 1], its `segments` lengths in
+/// [0.15, 0.45] s) and random multipliers, for the Lagrangian check.
+fn random_point(rng: &mut Rng, nlp: &impl Nlp, segments: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = nlp.variables();
+    let x = (0..n).map(|i| if i + segments < n { rng.uniform(-1.0, 1.0) } else { rng.uniform(0.15, 0.45) }).collect();
+    let lambda = (0..nlp.constraints()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    (x, lambda)
+}
+
+/// Three segments (two waypoints), in-between samples, the per-second weights and the nonlinear
+/// limits: every place the lengths enter the Lagrangian.
+fn free_time_problem() -> Problem {
+    let mut p = crate::common::derivative_checker_problem();
+    p.steps = 7;
+    p.dt = 0.3;
+    p.samples_per_step = 3;
+    p.weights.scale = CostScale::PerSecond;
+    p.weights.smoothness = 0.4;
+    p.waypoints = vec![
+        Waypoint { position: [0.3, 0.2], velocity: None, step: 2 },
+        Waypoint { position: [0.6, 0.1], velocity: Some([0.2, -0.1]), step: 5 },
+    ];
+    p.free_time = Some(FreeTime { weight: 0.7, min_duration: 0.5, max_duration: 4.0 });
+    // The nonlinear limits' rows and curvature beside the time's.
+    p.limits = plan::model::limits::Limits { max_velocity: None, max_speed: Some(1.5), max_accel_norm: Some(2.5) };
+    p
+}
+
+#[test]
+fn the_free_time_transcription_derivatives_match_finite_differences_and_ipopt_s_checker() {
+    let mut rng = Rng(0x22_f7ee);
+    let plane = free_time_problem();
+    let nlp = MultipleShooting::new(&plane);
+    // Three lengths after the trajectory, one duration row after every other row.
+    assert_eq!(nlp.variables(), 6 * plane.steps + 4 + 3);
+    let mut space = Problem::<3>::at_rest(6, 0.3, [0.0; 3], [1.0, 0.5, 0.25], 2.0);
+    space.obstacles = vec![plan::model::aabb::Aabb { min: [-0.1, -0.2, -0.3], max: [0.5, 0.4, 0.3] }];
+    space.weights.obstacle = 5.0;
+    space.samples_per_step = 2;
+    space.waypoints = vec![Waypoint { position: [0.2, 0.1, 0.3], velocity: None, step: 4 }];
+    space.free_time = Some(FreeTime { weight: 0.2, min_duration: 0.0, max_duration: f64::INFINITY });
+    let nlp3 = MultipleShooting::new(&space);
+    for trial in 0..3 {
+        let (x, lambda) = random_point(&mut rng, &nlp, 3);
+        let failures = lagrangian_derivative_failures(&nlp, &x, 0.7, &lambda);
+        assert!(failures.is_empty(), "2D #{trial}: {failures:?}");
+        let (x, lambda) = random_point(&mut rng, &nlp3, 2);
+        let failures = lagrangian_derivative_failures(&nlp3, &x, 1.3, &lambda);
+        assert!(failures.is_empty(), "3D #{trial}: {failures:?}");
+    }
+    let (mut x, _) = random_point(&mut rng, &nlp, 3);
+    if let Err(log) = ipopt_derivative_checker(&plane, &nlp, &mut x) {
+        panic!("Ipopt's derivative checker on the free-time NLP:\n{log}");
+    }
+}
