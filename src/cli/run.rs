@@ -139,7 +139,12 @@ where
     // -q promises nothing on stderr but errors: it wins over solver.print_level.
     for_this_run(cli, &mut problem);
     if let Some(sample_dt) = cli.sample_dt {
-        plan::io::dense::dense_row_count(problem.steps as f64 * problem.dt, sample_dt)?;
+        // A free-time plan's duration is known after the solve: checked against its longest.
+        let horizon = match problem.free_time {
+            Some(f) if f.max_duration.is_finite() => f.max_duration,
+            _ => problem.steps as f64 * problem.dt,
+        };
+        plan::io::dense::dense_row_count(horizon, sample_dt)?;
     }
     let reference = <Dim<D> as Outputs<D>>::reference(cli)?;
     warnings.extend(reference.as_ref().and_then(|(r, _)| <Dim<D> as Outputs<D>>::ignored_warning(r)));
@@ -322,7 +327,11 @@ where
         }
         if let (Some(pending), Some(export), true) = (pending.export, &inputs.export, *write_export) {
             let pieces = <Dim<D> as Outputs<D>>::pieces(&inputs.problem, trajectory);
-            staged.push(pending.stage(|w| export.write(w, trajectory.dt, pieces))?);
+            staged.push(pending.stage(|w| match trajectory.intervals.is_empty() {
+                true => export.write(w, trajectory.dt, pieces),
+                // A free-time plan's pieces last its allocated intervals.
+                false => export.write_lasting(w, &trajectory.intervals, pieces),
+            })?);
         }
     } else {
         // Dropping the pending outputs removes their temporary files; the targets stay as they were.

@@ -125,16 +125,22 @@ impl<const D: usize> Export<D> {
     /// coefficients in ascending powers of the time since the piece began.
     pub fn rows(&self, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
         let pieces: Vec<Piece<D>> = pieces.into_iter().collect();
+        let durations = piece_timing::exact_durations(pieces.len(), dt);
+        self.rows_lasting(&durations, pieces)
+    }
+
+    /// [`Export::rows`] with piece k lasting `durations[k]` (a free-time plan's own intervals,
+    /// whose sum in file order is the plan's duration `Trajectory::time(N)` exactly).
+    pub fn rows_lasting(&self, durations: &[f64], pieces: impl IntoIterator<Item = Piece<D>>) -> Vec<[f64; COLUMNS]> {
+        let pieces: Vec<Piece<D>> = pieces.into_iter().collect();
         let timed: Vec<(Piece<D>, f64)> = match pieces[..] {
             [p] if self.split_single => {
+                let dt = durations[0];
                 let h = 0.5 * dt;
                 let (position, velocity) = piece_timing::advance(p.position, p.velocity, p.accel, h);
                 vec![(p, h), (Piece { position, velocity, accel: p.accel }, dt - h)]
             }
-            _ => {
-                let durations = piece_timing::exact_durations(pieces.len(), dt);
-                pieces.into_iter().zip(durations).collect()
-            }
+            _ => pieces.into_iter().zip(durations.iter().copied()).collect(),
         };
         timed
             .into_iter()
@@ -158,9 +164,20 @@ impl<const D: usize> Export<D> {
 
     /// Writes the header and the rows, numbers in their shortest round-trip form.
     pub fn write(&self, out: impl Write, dt: f64, pieces: impl IntoIterator<Item = Piece<D>>) -> io::Result<()> {
+        let pieces: Vec<Piece<D>> = pieces.into_iter().collect();
+        self.write_lasting(out, &piece_timing::exact_durations(pieces.len(), dt), pieces)
+    }
+
+    /// [`Export::write`] with the durations of [`Export::rows_lasting`].
+    pub fn write_lasting(
+        &self,
+        out: impl Write,
+        durations: &[f64],
+        pieces: impl IntoIterator<Item = Piece<D>>,
+    ) -> io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
         w.write_record(header()).map_err(csv_io_error)?;
-        for row in self.rows(dt, pieces) {
+        for row in self.rows_lasting(durations, pieces) {
             w.write_record(row.iter().map(|&x| format_float(x))).map_err(csv_io_error)?;
         }
         w.flush()

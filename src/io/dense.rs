@@ -42,10 +42,31 @@ pub enum DenseError {
 /// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within a few ulps
 /// (rounding) of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
 /// control.
+/// On a free-time plan (`trajectory.intervals`) the interval is the last whose knot time is at
+/// or before t.
 pub fn sample<const D: usize>(trajectory: &Trajectory, t: f64) -> (State<D>, Option<Control<D>>) {
+    let knots = knot_times(trajectory);
+    sample_at(trajectory, knots.as_deref(), t)
+}
+
+/// The knot times t_0..t_N of a free-time plan (None on the uniform grid).
+fn knot_times(trajectory: &Trajectory) -> Option<Vec<f64>> {
+    (!trajectory.intervals.is_empty()).then(|| (0..=trajectory.steps).map(|k| trajectory.time(k)).collect())
+}
+
+/// [`sample`] with a free-time plan's knot times prepared.
+fn sample_at<const D: usize>(trajectory: &Trajectory, knots: Option<&[f64]>, t: f64) -> (State<D>, Option<Control<D>>) {
     let n = trajectory.steps;
     let stages = trajectory.stages::<D>();
-    let Some((k, tau)) = interval_at(n, trajectory.dt, t) else {
+    let at = match knots {
+        None => interval_at(n, trajectory.dt, t),
+        Some(knots) if n == 0 || t >= knots[n] => None,
+        Some(knots) => {
+            let k = knots.partition_point(|&tk| tk <= t).saturating_sub(1).min(n - 1);
+            Some((k, t - knots[k]))
+        }
+    };
+    let Some((k, tau)) = at else {
         return (stages.state(n), None);
     };
     let x = stages.state(k);
@@ -115,9 +136,10 @@ pub fn dense_rows<const D: usize>(trajectory: &Trajectory, sample_dt: f64) -> Re
     let horizon = trajectory.time(trajectory.steps);
     let count = dense_row_count(horizon, sample_dt)?;
     let mut rows = Vec::with_capacity(count);
+    let knots = knot_times(trajectory);
     for i in 0..count {
         let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
-        let (x, u) = sample::<D>(trajectory, t);
+        let (x, u) = sample_at::<D>(trajectory, knots.as_deref(), t);
         rows.push(crate::io::output::row(i, t, x, u));
     }
     Ok(rows)

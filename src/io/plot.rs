@@ -113,7 +113,7 @@ pub(crate) fn path_points<const D: usize>(
     for k in 0..trajectory.steps {
         let seg = trajectory.segment::<D>(k);
         for i in 0..per_segment {
-            let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
+            let p = seg.position(trajectory.interval(k) * i as f64 / per_segment as f64);
             points.push((p[a], p[b]));
         }
     }

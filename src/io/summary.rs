@@ -769,8 +769,12 @@ impl<const D: usize> Summary<D> {
         let rounds = if self.rounds.len() > 1 { format!(" in {} rounds", self.rounds.len()) } else { String::new() };
         let routes = routes_text(self.route_search.as_ref(), self.routes.as_deref());
         let dimension = if D == 2 { String::new() } else { format!("{D}D, ") };
+        let time = match (c.time, self.duration) {
+            (Some(t), Some(d)) => format!(", time {}; duration {} s", fixed(t, 4), fixed(d, 4)),
+            _ => String::new(),
+        };
         format!(
-            "plan: {dimension}{} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}){starts}\n\
+            "plan: {dimension}{} after {} iterations{rounds}; cost {} (control {}, smoothness {}, terminal {}, obstacle {}{time}){starts}\n\
              plan: terminal error {} m, {} m/s; {clearance}; solve {:.1} ms, total {:.1} ms{routes}",
             self.status,
             self.iterations,

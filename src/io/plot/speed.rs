@@ -84,10 +84,10 @@ fn view_height(view: &View) -> u32 {
 pub(crate) fn speed_points<const D: usize>(trajectory: &Trajectory, per_segment: usize) -> Vec<(f64, f64)> {
     let per_segment = per_segment.max(1);
     let norm = |v: [f64; D]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
-    let (dt, stages) = (trajectory.dt, trajectory.stages::<D>());
+    let stages = trajectory.stages::<D>();
     let mut points = Vec::with_capacity(trajectory.steps * (per_segment + 1) + 1);
     for k in 0..trajectory.steps {
-        let t_k = trajectory.time(k);
+        let (t_k, dt) = (trajectory.time(k), trajectory.interval(k));
         let (v, a) = (velocity_of(&stages.state(k)), stages.control(k));
         let a2: f64 = a.iter().map(|c| c * c).sum();
         let vertex = -(0..D).map(|i| v[i] * a[i]).sum::<f64>() / a2;
