@@ -215,3 +215,116 @@ fn the_free_time_transcription_derivatives_match_finite_differences_and_ipopt_s_
         panic!("Ipopt's derivative checker on the free-time NLP:\n{log}");
     }
 }
+
+/// A free-time tour around the seed's obstacle through one waypoint, w_T = 1, with a Crazyflie
+/// altitude; `strategy` is the initial_guess strategy.
+fn rest_of_plan_config(strategy: &str) -> String {
+    format!(
+        "[horizon]\nsteps = 24\ndt = 0.25\nfree_time = true\nmax_duration = 12.0\n[start]\nposition = [0.0, 0.0]\n\
+         [goal]\nposition = [10.0, 8.0]\nhard = true\n[limits]\nmax_accel = 3.0\nmax_velocity = 2.5\n[weights]\n\
+         control = 0.1\nsmoothness = 0.5\nterminal = 0.0\nobstacle = 500.0\ntime = 1.0\n[[obstacles]]\n\
+         min = [3.5, 2.5]\nmax = [6.2, 5.5]\n[[waypoints]]\nposition = [2.0, 6.0]\n[penalty]\nensure_clearance = 0.1\n\
+         [initial_guess]\nstrategy = \"{strategy}\"\n[export]\naltitude = 1.0\n"
+    )
+}
+
+/// The exact position at time t of the knot rows of a plan CSV (piecewise-constant
+/// acceleration between its own knot times), written out here.
+fn position_at(csv: &crate::common::harness::Csv, t: f64) -> [f64; 2] {
+    let (tc, n) = (csv.column("t"), csv.rows.len() - 1);
+    let k = (0..n).rev().find(|&k| csv.get(k, tc) <= t).unwrap_or(0);
+    let tau = t - csv.get(k, tc);
+    let g = |name: &str| csv.get(k, csv.column(name));
+    [g("px") + g("vx") * tau + 0.5 * g("ax") * tau * tau, g("py") + g("vy") * tau + 0.5 * g("ay") * tau * tau]
+}
+
+#[test]
+fn multi_start_global_clearance_plot_export_dense_compare_print_config_and_check_work_with_free_time() {
+    let sandbox = Sandbox::new();
+    for strategy in ["multi-start", "global"] {
+        let config = sandbox.write("tour.toml", rest_of_plan_config(strategy));
+        let args = [
+            "--config",
+            &config,
+            "--out",
+            "t.csv",
+            "--summary",
+            "s.json",
+            "--plot",
+            "p.svg",
+            "--export-crazyflie",
+            "cf.csv",
+            "-q",
+        ];
+        sandbox.plan(&args).expect_code(0);
+        let (csv, s) = (sandbox.csv("t.csv"), sandbox.json("s.json"));
+        assert!(s["starts"].as_array().unwrap().len() > 1, "{strategy}: several starts");
+        assert_eq!(s["clearance_reached"], true, "{strategy}");
+        assert!(s["path_clearance"].as_f64().unwrap() >= 0.1 - 1e-9, "{strategy}: {}", s["path_clearance"]);
+        assert!(s["waypoints"][0]["error"].as_f64().unwrap() < 1e-6, "{strategy}");
+        let duration = s["duration"].as_f64().unwrap();
+        assert_eq!(csv.get(24, csv.column("t")), duration, "{strategy}: t_N is the duration");
+        // The plot draws the waypoint (a diamond) and the path.
+        let svg = sandbox.read_string("p.svg");
+        assert!(svg.contains("<path") || svg.contains("<polyline"), "{strategy}: a path is drawn");
+        // Crazyflie: one piece per interval lasting the allocated length, summing to the duration
+        // exactly in file order, each piece's x polynomial the plan's motion.
+        let cf = sandbox.read_string("cf.csv");
+        let rows: Vec<Vec<f64>> =
+            cf.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+        assert_eq!(rows.len(), 24);
+        let tc = csv.column("t");
+        let mut sum = 0.0;
+        for (k, row) in rows.iter().enumerate() {
+            let h = csv.get(k + 1, tc) - csv.get(k, tc);
+            assert!((row[0] - h).abs() < 1e-12, "{strategy}: piece {k} lasts {} vs {h}", row[0]);
+            sum += row[0];
+        }
+        assert_eq!(sum, duration, "{strategy}: the durations sum to the duration exactly");
+        // Dense output at 50 ms: the exact motion between the plan's own knot times, ending at T.
+        sandbox.plan(&["--config", &config, "--out", "d.csv", "--sample-dt", "0.05", "-q"]).expect_code(0);
+        let dense = sandbox.csv("d.csv");
+        let last = dense.rows.len() - 1;
+        assert_eq!(dense.get(last, dense.column("t")), duration);
+        for i in (0..last).step_by(7) {
+            let t = dense.get(i, dense.column("t"));
+            let want = position_at(&csv, t);
+            let got = [dense.get(i, dense.column("px")), dense.get(i, dense.column("py"))];
+            assert!((got[0] - want[0]).abs() < 1e-9 && (got[1] - want[1]).abs() < 1e-9, "t = {t}: {got:?} {want:?}");
+        }
+        // --compare against its own CSV passes; --print-config solves the same problem; --check is 0.
+        sandbox.plan(&["--config", &config, "--out", "c.csv", "--compare", "t.csv", "-q"]).expect_code(0);
+        let printed = sandbox.plan(&["--config", &config, "--print-config"]);
+        printed.expect_code(0);
+        let text = printed.stdout_string();
+        for line in ["free_time = true", "max_duration = 12", "time = 1"] {
+            assert!(text.contains(line), "{strategy}: --print-config lacks {line}:\n{text}");
+        }
+        let again = sandbox.write("printed.toml", text);
+        sandbox.plan(&["--config", &again, "--out", "again.csv", "-q"]).expect_code(0);
+        assert_eq!(sandbox.read("again.csv"), sandbox.read("t.csv"), "{strategy}: the printed config's plan");
+        sandbox.plan(&["--config", &config, "--check", "-q"]).expect_code(0);
+    }
+}
+
+#[test]
+fn a_sweep_over_weights_time_and_the_waypoints_solves_each_point_with_free_time() {
+    let sandbox = Sandbox::new();
+    sandbox.write("tour.toml", rest_of_plan_config("bang-bang").replace("ensure_clearance = 0.1\n", ""));
+    let spec = sandbox.write(
+        "sweep.toml",
+        "config = \"tour.toml\"\n[grid]\n\"weights.time\" = [0.2, 5.0]\n\
+         waypoints = [[{position = [2.0, 6.0]}], [{position = [1.0, 5.0]}, {position = [8.0, 4.0]}]]\n",
+    );
+    let out = sandbox.file("out");
+    sandbox.plan(&["sweep", &spec, "--out-dir", &out, "-q"]).expect_code(0);
+    let results = sandbox.csv("out/results.csv");
+    assert_eq!(results.rows.len(), 4);
+    let mut durations = Vec::new();
+    for i in 0..4 {
+        let csv = sandbox.csv(&format!("out/{}", results.rows[i][results.column("trajectory")]));
+        durations.push(csv.get(24, csv.column("t")));
+    }
+    // A heavier time weight flies the same tour faster (points 0/1: w_T = 0.2, 2/3: w_T = 5).
+    assert!(durations[2] < durations[0] && durations[3] < durations[1], "{durations:?}");
+}
