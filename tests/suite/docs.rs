@@ -224,6 +224,14 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
             .chain(["--set".into(), "waypoints=[{position=[1,6]},{position=[8,1],velocity=[1,0]}]".into()])
             .collect(),
     );
+    // Free time through a waypoint (duration, segments[], cost_terms.time).
+    cases.push(
+        ["--config", &config("default"), "--set", "goal.hard=true", "--set", "horizon.free_time=true"]
+            .into_iter()
+            .map(String::from)
+            .chain(["--set".into(), "weights.time=1".into(), "--set".into(), "waypoints=[{position=[1,6]}]".into()])
+            .collect(),
+    );
     // The body and the room (vehicle_radius, workspace_clearance, workspace.*), and an export
     // of a colliding plan that only --write-failed writes (unsafe_export).
     cases.push(
@@ -375,7 +383,17 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
     args.push("--print-config".into());
     let run = sandbox.plan(&args);
     run.expect_code(0);
-    let known = printed_keys(&run.stdout_string());
+    let mut known = printed_keys(&run.stdout_string());
+    // Free time excludes [workspace]: its keys printed by a run of their own.
+    let sets = ["horizon.free_time=true", "horizon.max_duration=20", "weights.time=1"];
+    let mut free: Vec<&str> = vec!["--config", &args[1]];
+    for set in sets {
+        free.extend(["--set", set]);
+    }
+    free.push("--print-config");
+    let run = sandbox.plan(&free);
+    run.expect_code(0);
+    known.extend(printed_keys(&run.stdout_string()));
     // `[map]` is read, not printed (--print-config writes its boxes as [[obstacles]]): its keys
     // are those the program lists when refusing an unknown one.
     let (map_documented, documented): (BTreeSet<String>, BTreeSet<String>) =
