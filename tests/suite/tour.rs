@@ -197,6 +197,27 @@ fn bad_waypoints_are_refused_naming_the_key_and_nothing_is_written() {
             "no knot",
         ),
         (2, "[[waypoints]]\nposition = [1.0, 1.0]\nstpe = 2\n", "stpe", "unknown field"),
+        // The body at a waypoint: 0.1 m outside obstacle 0's face x = 3.5, with a 0.2 m radius.
+        (
+            2,
+            "[vehicle]\nradius = 0.2\n[[waypoints]]\nposition = [3.4, 4.0]\n",
+            "waypoints.0.position",
+            "closer than vehicle.radius = 0.2 m to obstacle 0",
+        ),
+        // Outside the room, and inside it but within the body's radius of its wall.
+        (
+            2,
+            "[workspace]\nmin = [-1.0, -1.0]\nmax = [12.0, 9.0]\n[[waypoints]]\nposition = [1.0, 9.5]\n",
+            "waypoints.0.position",
+            "is outside the workspace [-1.0, -1.0] to [12.0, 9.0]",
+        ),
+        (
+            3,
+            "[vehicle]\nradius = 0.3\n[workspace]\nmin = [-1.0, -1.0, -1.0]\nmax = [12.0, 9.0, 4.0]\n\
+             [[waypoints]]\nposition = [1.0, 1.0, 3.8]\n",
+            "waypoints.0.position",
+            "less vehicle.radius = 0.3 m: the centre must stay in [-0.7, -0.7, -0.7] to [11.7, 8.7, 3.7]",
+        ),
     ];
     for (dimension, extra, key, why) in cases {
         let path = sandbox.write("bad.toml", tour_config(dimension, 20, "multiple-shooting", extra));

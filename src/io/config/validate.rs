@@ -126,8 +126,8 @@ fn validated<const D: usize>(
         ));
     }
     warnings.extend(yaw_warning(loc, &export));
-    let body = super::body::body::<D>(loc, raw, &[start.0, start.1], &[goal.0, goal.1], dt)?;
-    warnings.extend(body.warnings);
+    let mut body = super::body::body::<D>(loc, raw, &[start.0, start.1], &[goal.0, goal.1], dt)?;
+    warnings.append(&mut body.warnings);
 
     warnings.extend(endpoints_in_obstacles(loc, start.0, goal.0, &obstacles));
     let sampling = crate::model::penalty_scale::Sampling {
@@ -140,7 +140,7 @@ fn validated<const D: usize>(
     for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
-    let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits)?;
+    let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
 
     let problem = Problem {
@@ -201,19 +201,48 @@ fn waypoints<const D: usize>(
     steps: usize,
     obstacles: &[Aabb<D>],
     limits: &Limits<D>,
+    body: &super::body::Body<D>,
 ) -> Result<Vec<Waypoint<D>>, ConfigError> {
     let (mut positions, mut velocities, mut given) = (Vec::new(), Vec::new(), Vec::new());
     for (i, w) in raw.waypoints.iter().enumerate() {
         let key = |name: &str| format!("waypoints.{i}.{name}");
         let p: [f64; D] = vector(loc, &key("position"), &w.position)?;
-        if let Some((o, b)) = obstacles.iter().enumerate().find(|(_, b)| b.signed_distance(p) < 0.0) {
+        let r = body.radius;
+        if let Some((o, b)) = obstacles.iter().enumerate().find(|(_, b)| b.signed_distance(p) < r) {
+            let what = if b.signed_distance(p) < 0.0 {
+                "is inside".to_string()
+            } else {
+                format!("is closer than vehicle.radius = {} m to", crate::human::exact(r))
+            };
             return Err(loc.invalid(
                 &key("position"),
                 format!(
-                    "{p:?} is inside obstacle {o} ({:?} to {:?}); a waypoint is passed exactly, so it must be in                      free space",
+                    "{p:?} {what} obstacle {o} ({:?} to {:?}); a waypoint is passed exactly, so the body there \
+                     must be in free space",
                     b.min, b.max
                 ),
             ));
+        }
+        if let Some(w) = &body.workspace {
+            // for_centre is Some: body::body refused a workspace with no room for the centre.
+            if let Some(room) = w.for_centre(r).filter(|c| (0..D).any(|i| p[i] < c.min[i] || p[i] > c.max[i])) {
+                return Err(loc.invalid(
+                    &key("position"),
+                    format!(
+                        "{p:?} is outside the workspace {:?} to {:?}{}: the centre must stay in {:?} to {:?}; \
+                         move the waypoint or widen [workspace]",
+                        w.min,
+                        w.max,
+                        if r > 0.0 {
+                            format!(" less vehicle.radius = {} m", crate::human::exact(r))
+                        } else {
+                            String::new()
+                        },
+                        room.min,
+                        room.max
+                    ),
+                ));
+            }
         }
         let v: Option<[f64; D]> = match &w.velocity {
             Some(v) => Some(vector(loc, &key("velocity"), v)?),
