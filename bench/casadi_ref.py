@@ -8,7 +8,8 @@ Usage: casadi_ref.py CONFIG.toml [--csv FILE.csv] [--json FILE.json] [--print-le
        (--out FILE.csv is the same as --csv)
 
 Reads a planner TOML config (horizon, start, goal, limits, weights, [[obstacles]],
-penalty.alpha, penalty.samples_per_step, initial_guess.accel, solver.max_iter, solver.tol) in
+penalty.alpha, penalty.samples_per_step, initial_guess.accel, solver.max_iter, solver.tol,
+vehicle.radius, [workspace]) in
 D = 2 or 3 dimensions, D the length of start.position as for plan (every other vector must have
 D numbers; a number means the same on every axis), and solves
 
@@ -16,14 +17,16 @@ D numbers; a number means the same on every axis), and solves
        + (w_o/S) sum_{k=0}^{N-1} sum_{j=1}^{S} sum_obstacles P(p_k + v_k tau_j + 1/2 u_k tau_j^2)
   s.t. x_0 = start, x_{k+1} = A x_k + B u_k, |a_i| <= a_max_i (i = x, y[, z]),
        and when configured |v_k,i| <= max_velocity_i, |v_k| <= max_speed (k = 1..N),
-       |u_k| <= max_accel_norm (k = 0..N-1),
+       |u_k| <= max_accel_norm (k = 0..N-1), and with a [workspace] every piece's Bezier points
+       p_k, p_k + v_k dt/2 inside the workspace less vehicle.radius,
 
 tau_j = j dt/S (S = penalty.samples_per_step, default 1; the sample j = S is the knot p_{k+1}
 itself, so S = 1 is the seed's sum over p_1..p_N), or with weights.scale = "per-second" the same
 terms as integrals over time: w_u sum |u_k|^2 dt + w_s sum |(u_{k+1} - u_k)/dt|^2 dt
 + w_t |x_N - x_goal|^2 + (w_o/S) sum ... P(...) dt,
 P(p) = sp(px - xmin) sp(xmax - px) sp(py - ymin) sp(ymax - py) [sp(pz - zmin) sp(zmax - pz)],
-sp(z) = ln(1 + e^(alpha z))/alpha, x = (p, v) with A, B the exact zero-order hold on each axis,
+sp(z) = ln(1 + e^(alpha z))/alpha (each box grown by vehicle.radius and, with a workspace, mirrored
+through the walls it reaches: penalty_boxes), x = (p, v) with A, B the exact zero-order hold on each axis,
 from the seed's guess (2D: X = 0, U = +accel for k < N/2, -accel after; 3D: plan's per-axis
 guess, X_k = x_0, U_k = +-accel towards the goal on each axis, switching sign at N/2), or with
 --init from the states and controls of a trajectory CSV (plan's own format, same N and dt; e.g. the start
@@ -120,6 +123,9 @@ SCHEMA = {
     "solver": {"max_iter", "tol", "print_level", "formulation", "ipopt"},
     # How --export-crazyflie writes a plan; not part of the problem: read and unused.
     "export": {"altitude", "yaw", "max_pieces"},
+    # The body and the room (src/model/body.rs, room.rs; the penalty's boxes in src/model/cost.rs).
+    "vehicle": {"radius"},
+    "workspace": {"min", "max"},
 }
 
 
@@ -173,6 +179,9 @@ def load_config(path):
             alpha=float(c.get("penalty", {}).get("alpha", 10.0)),
             samples=samples_per_step(path, c.get("penalty", {}).get("samples_per_step", 1)),
             guess=vector(c.get("initial_guess", {}).get("accel", 1.5), "initial_guess.accel", D),
+            radius=float(c.get("vehicle", {}).get("radius", 0.0)),
+            workspace=((vector(c["workspace"]["min"], "workspace.min", D),
+                        vector(c["workspace"]["max"], "workspace.max", D)) if "workspace" in c else None),
             max_iter=int(c.get("solver", {}).get("max_iter", 1000)),
             tol=float(c.get("solver", {}).get("tol", 1e-8)),
         )
@@ -231,6 +240,34 @@ def softplus(z, alpha):
     return (ca.fmax(az, 0) + ca.log1p(ca.exp(-ca.fabs(az)))) / alpha
 
 
+def centre_room(cfg):
+    """The workspace less vehicle.radius on every side: where the centre may be (or None)."""
+    if cfg["workspace"] is None:
+        return None
+    r = cfg["radius"]
+    lo, hi = cfg["workspace"]
+    return [x + r for x in lo], [x - r for x in hi]
+
+
+def penalty_boxes(cfg):
+    """The boxes the penalty sees: each obstacle grown by vehicle.radius, then, with a workspace,
+    mirrored through each wall of the centre's room it reaches on an axis (b.min <= room.min <
+    b.max: b.min = room.min - (b.max - room.min); the same for max), as src/model/cost.rs."""
+    r, room, out = cfg["radius"], centre_room(cfg), []
+    for lo, hi in cfg["obstacles"]:
+        lo, hi = [x - r for x in lo], [x + r for x in hi]
+        if room is not None:
+            new_lo, new_hi = list(lo), list(hi)
+            for i in range(cfg["D"]):
+                if lo[i] <= room[0][i] < hi[i]:
+                    new_lo[i] = room[0][i] - (hi[i] - room[0][i])
+                if lo[i] < room[1][i] <= hi[i]:
+                    new_hi[i] = room[1][i] + (room[1][i] - lo[i])
+            lo, hi = new_lo, new_hi
+        out.append((lo, hi))
+    return out
+
+
 def build(cfg):
     """The Opti problem; row k of X is x_k, row k of U is u_k."""
     N, dt, alpha, D = cfg["N"], cfg["dt"], cfg["alpha"], cfg["D"]
@@ -243,7 +280,7 @@ def build(cfg):
     def penalty(p):
         """Sum over the boxes of the product, in axis order, of sp(p_i - min_i) sp(max_i - p_i)."""
         s = 0
-        for lo, hi in cfg["obstacles"]:
+        for lo, hi in penalty_boxes(cfg):
             f = None
             for i in range(D):
                 for factor in (softplus(p[i] - lo[i], alpha), softplus(hi[i] - p[i], alpha)):
@@ -323,6 +360,14 @@ def finish(opti, cfg, X, U, J):
     if cfg["anorm"] is not None:
         for k in range(N):
             opti.subject_to(squares([U[k, i] for i in range(D)]) <= cfg["anorm"] ** 2)
+    room = centre_room(cfg)
+    if room is not None:
+        # The exact path's quadratic pieces inside the room: each piece's Bezier points p_k,
+        # p_k + v_k dt/2 and p_{k+1} (src/transcription/workspace_rows.rs).
+        dt = cfg["dt"]
+        for i in range(D):
+            opti.subject_to(opti.bounded(room[0][i], X[:, i], room[1][i]))
+            opti.subject_to(opti.bounded(room[0][i], X[:N, i] + 0.5 * dt * X[:N, D + i], room[1][i]))
 
     guess = cfg["guess"]
     ui = np.zeros((N, D))

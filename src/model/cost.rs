@@ -187,13 +187,41 @@ impl<'a, const D: usize> Lookup<'a, D> {
 }
 
 /// The box the body's penalty sees: `rect` grown by `vehicle.radius` (`model::body`); a point's
-/// (radius 0) as given.
+/// (radius 0) as given. With a `[workspace]`, a box that reaches the wall of the room left for
+/// the centre on an axis (no centre fits between it and the wall) is then mirrored through that
+/// wall on that axis ([`through_walls`]).
 #[inline]
 fn body_box<const D: usize>(problem: &Problem<D>, rect: &Aabb<D>) -> Aabb<D> {
-    match problem.vehicle_radius {
+    let grown = match problem.vehicle_radius {
         0.0 => *rect,
         r => rect.grown(r),
+    };
+    match problem.workspace.as_ref().and_then(|w| w.for_centre(problem.vehicle_radius)) {
+        None => grown,
+        Some(room) => through_walls(&grown, &room),
     }
+}
+
+/// `b` extended through each wall of `room` it reaches: on an axis where b.min ≤ room.min <
+/// b.max, b.min moves to room.min − (b.max − room.min), so the wall is in the middle of the box
+/// on that axis (and the same for max). The penalty's product of softplus factors vanishes at a
+/// box's faces, so a box standing on the floor or against a wall (a door's wall, a table leg)
+/// would push least exactly where the room confines the path: a plan slipped through the corner
+/// between the box and the floor. Inside the room (for the centre) the extended box covers the
+/// same points as `b`, so the obstacles the clearance, the routes and the reports see are
+/// unchanged; only the penalty, which is now large at the wall, differs.
+#[inline]
+fn through_walls<const D: usize>(b: &Aabb<D>, room: &Aabb<D>) -> Aabb<D> {
+    let mut out = *b;
+    for i in 0..D {
+        if b.min[i] <= room.min[i] && room.min[i] < b.max[i] {
+            out.min[i] = room.min[i] - (b.max[i] - room.min[i]);
+        }
+        if b.min[i] < room.max[i] && room.max[i] <= b.max[i] {
+            out.max[i] = room.max[i] + (room.max[i] - b.min[i]);
+        }
+    }
+    out
 }
 
 /// Adds one box's penalty at p to `total`.

@@ -231,7 +231,10 @@ fn a_3d_summary_has_every_field_of_a_2d_one() {
         "-q",
         "--out",
     ];
-    let (plane, space) = (repo_file("configs/default.toml"), repo_file("configs/pillar_3d.toml"));
+    // The pillar without its room, as the plane has none (and there the global route wins).
+    let text = std::fs::read_to_string(repo_file("configs/pillar_3d.toml")).unwrap();
+    let space = std::path::PathBuf::from(sandbox.write("pillar.toml", crate::common::scenarios::without_room(&text)));
+    let plane = repo_file("configs/default.toml");
     for (config, name) in [(&plane, "2d"), (&space, "3d")] {
         let csv = format!("{name}.csv");
         let json = format!("{name}.json");

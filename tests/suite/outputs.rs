@@ -73,7 +73,9 @@ fn run(sandbox: &Sandbox, name: &str, config: &str, extra: &[&str]) -> Value {
 #[test]
 fn a_2d_and_a_3d_summary_have_the_same_fields_with_d_numbers_per_axis() {
     let sandbox = Sandbox::new();
-    let pillar = repo_file("configs/pillar_3d.toml").to_str().unwrap().to_string();
+    // Without its room: the plane has none (and there the global strategy's route wins).
+    let text = std::fs::read_to_string(repo_file("configs/pillar_3d.toml")).unwrap();
+    let pillar = sandbox.write("pillar.toml", crate::common::scenarios::without_room(&text));
     for strategy in ["bang-bang", "multi-start", "global"] {
         let set = format!("initial_guess.strategy=\"{strategy}\"");
         let extra = ["--set", &set, "--set", "limits.max_speed=20", "--strict"];

@@ -1,6 +1,8 @@
 //! Lab scenes at Crazyflie scale (issue 21) with a room (`[workspace]`) and a body
-//! (`vehicle.radius`), through the binary: a doorway in a 0.2 m wall, a table on the floor and a
-//! 0.35 m gap under a low ceiling, in a 4.5 m × 4 m × 2.5 m room. Each is judged only from the
+//! (`vehicle.radius`), through the binary, flown with docs/hardware.md's recipe: a doorway in a
+//! 0.2 m wall, a table on the floor, a 0.35 m gap under a low ceiling, a window high and a window
+//! low in a 0.2 m wall, six pillars, a shelf's compartment and an S-shaped corridor, in a
+//! 4.5 m × 4 m × 2.5 m room. Each is judged only from the
 //! exported 33-column Crazyflie file, read as crazyflie_py's `uav_trajectory` reads it (8
 //! coefficients per axis x, y, z, yaw in ascending powers and a duration; the piece of time t
 //! found by summing the durations in file order; Horner from the highest power): at dense
@@ -54,6 +56,75 @@ fn scenes() -> Vec<Scene> {
             goal: [4.0, 2.0, 0.2],
             boxes: vec![([1.8, 0.0, 0.35], [2.6, 4.0, 2.5])],
         },
+        // A 0.6 m × 0.6 m window in a 0.2 m wall, 2 m to the side of the straight line, and the
+        // goal low behind the wall: the straight line crosses the wall near its floor corner.
+        Scene {
+            name: "window",
+            radius: 0.1,
+            start: [0.6, 0.5, 2.0],
+            goal: [3.9, 0.5, 0.3],
+            boxes: vec![
+                ([1.9, 0.0, 0.0], [2.1, 2.4, 2.5]),
+                ([1.9, 3.0, 0.0], [2.1, 4.0, 2.5]),
+                ([1.9, 2.4, 0.0], [2.1, 3.0, 1.2]),
+                ([1.9, 2.4, 1.8], [2.1, 3.0, 2.5]),
+            ],
+        },
+        // The same wall with its window low on the other side, flown from low to high.
+        Scene {
+            name: "low window",
+            radius: 0.1,
+            start: [0.6, 3.5, 0.4],
+            goal: [3.9, 0.5, 2.0],
+            boxes: vec![
+                ([1.9, 0.0, 0.0], [2.1, 1.5, 2.5]),
+                ([1.9, 2.1, 0.0], [2.1, 4.0, 2.5]),
+                ([1.9, 1.5, 0.0], [2.1, 2.1, 0.8]),
+                ([1.9, 1.5, 1.4], [2.1, 2.1, 2.5]),
+            ],
+        },
+        // Six 0.3 m pillars from floor to ceiling across the diagonal of the room.
+        Scene {
+            name: "pillars",
+            radius: 0.1,
+            start: [0.4, 0.4, 1.0],
+            goal: [4.1, 3.6, 1.0],
+            boxes: vec![
+                ([1.0, 0.8, 0.0], [1.3, 1.1, 2.5]),
+                ([1.8, 1.6, 0.0], [2.1, 1.9, 2.5]),
+                ([2.6, 2.4, 0.0], [2.9, 2.7, 2.5]),
+                ([1.4, 2.6, 0.0], [1.7, 2.9, 2.5]),
+                ([3.0, 1.0, 0.0], [3.3, 1.3, 2.5]),
+                ([2.2, 0.5, 0.0], [2.5, 0.8, 2.5]),
+            ],
+        },
+        // Into a shelf's compartment (boards 5 cm thick, 0.55 m apart, sides and back), past a
+        // cabinet standing in the way.
+        Scene {
+            name: "shelf",
+            radius: 0.065,
+            start: [0.5, 2.0, 1.2],
+            goal: [3.5, 2.0, 0.92],
+            boxes: vec![
+                ([3.3, 0.5, 0.0], [3.7, 3.5, 0.05]),
+                ([3.3, 0.5, 0.6], [3.7, 3.5, 0.65]),
+                ([3.3, 0.5, 1.2], [3.7, 3.5, 1.25]),
+                ([3.3, 0.5, 1.8], [3.7, 3.5, 1.85]),
+                ([3.3, 0.45, 0.0], [3.7, 0.5, 1.85]),
+                ([3.3, 3.5, 0.0], [3.7, 3.55, 1.85]),
+                ([3.7, 0.5, 0.0], [3.75, 3.5, 1.85]),
+                ([1.5, 1.4, 0.0], [1.8, 2.6, 1.6]),
+            ],
+        },
+        // An S-shaped corridor: two 0.2 m walls from opposite sides of the room, the goal behind
+        // both, the straight line through both.
+        Scene {
+            name: "corridor",
+            radius: 0.1,
+            start: [0.5, 0.5, 1.0],
+            goal: [0.5, 3.5, 1.0],
+            boxes: vec![([0.0, 1.6, 0.0], [3.2, 1.8, 2.5]), ([1.0, 2.8, 0.0], [4.5, 3.0, 2.5])],
+        },
     ]
 }
 
@@ -61,12 +132,13 @@ fn vector(v: [f64; 3]) -> String {
     format!("[{}, {}, {}]", v[0], v[1], v[2])
 }
 
-/// The scene's config: N = 30, dt = 0.2 s, the global strategy, with or without the room.
+/// The scene's config, docs/hardware.md's recipe: N = 30, dt = 0.2 s, α = 40 (the penalty
+/// falls off within a Crazyflie's size), the global strategy, with or without the room.
 fn config(scene: &Scene, room: bool) -> String {
     let mut t = format!(
         "[horizon]\nsteps = 30\ndt = 0.2\n[start]\nposition = {}\n[goal]\nposition = {}\n[limits]\nmax_accel = 2.0\n\
          [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n[vehicle]\nradius = {}\n\
-         [initial_guess]\nstrategy = \"global\"\n",
+         [penalty]\nalpha = 40.0\n[initial_guess]\nstrategy = \"global\"\n",
         vector(scene.start),
         vector(scene.goal),
         scene.radius
@@ -179,12 +251,38 @@ fn lab_scenes_keep_the_body_off_every_box_and_inside_the_room_in_the_exported_fi
 }
 
 #[test]
+fn boxes_standing_on_the_floor_push_at_the_floor_and_the_corridor_needs_the_global_start() {
+    // The penalty's product of softplus factors vanishes at a box's faces; a box standing on the
+    // floor is extended through it for the penalty (docs/formulation.md), so the straight
+    // bang-bang start to the low goal behind the window's wall no longer slips through the
+    // corner between the wall and the floor (it entered the wall by the body's whole 0.2 m;
+    // with the shipped α = 10, the sharper recipe's α = 40 still needs the global start).
+    let sandbox = Sandbox::new();
+    let scenes = scenes();
+    let clearance_with = |name: &str, strategy: &str| {
+        let scene = scenes.iter().find(|s| s.name == name).unwrap();
+        let file = sandbox.write("scene.toml", config(scene, true));
+        let set = format!("initial_guess.strategy=\"{strategy}\"");
+        let args =
+            ["--config", &file, "--set", &set, "--set", "penalty.alpha=10", "--summary", "s.json", "--out", "t.csv"];
+        sandbox.plan(&args).expect_code(0);
+        sandbox.json("s.json")["path_clearance"].as_f64().unwrap()
+    };
+    assert!(clearance_with("window", "bang-bang") > 0.0);
+    assert!(clearance_with("low window", "bang-bang") > 0.0);
+    // Two walls in an S: the straight start goes through both (reported, exit 0 without
+    // --strict); the global strategy's route is what the recipe is for.
+    assert!(clearance_with("corridor", "bang-bang") < 0.0);
+    assert!(clearance_with("corridor", "global") > 0.0);
+}
+
+#[test]
 fn without_the_room_the_gap_scene_flies_under_the_floor() {
     // What the workspace is for: the same scene without it dives below z = 0 under the ceiling.
     let sandbox = Sandbox::new();
     let gap = scenes().into_iter().find(|s| s.name == "gap").unwrap();
     let file = sandbox.write("gap.toml", config(&gap, false));
-    sandbox.plan(&["--config", &file, "--out", "t.csv", "-q"]).expect_code(0);
+    sandbox.plan(&["--config", &file, "--set", "penalty.alpha=10", "--out", "t.csv", "-q"]).expect_code(0);
     let csv = sandbox.csv("t.csv");
     let lowest = csv.numbers("pz").into_iter().flatten().fold(f64::INFINITY, f64::min);
     assert!(lowest < -0.1, "the unbounded plan stays above the floor ({lowest}): the scene tests nothing");
@@ -200,7 +298,7 @@ fn a_colliding_plan_writes_no_export_and_write_failed_writes_it_marked() {
         "--config",
         &file,
         "--set",
-        "weights.obstacle=1",
+        "weights.obstacle=0.1",
         "--set",
         "initial_guess.strategy=\"bang-bang\"",
         "--set",

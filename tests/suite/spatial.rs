@@ -666,17 +666,17 @@ fn pillar_run(sandbox: &Sandbox, sets: &[&str]) -> (Vec<Vec<f64>>, serde_json::V
 #[test]
 fn every_limit_is_active_in_3d_and_the_exact_path_keeps_it() {
     let dt = 0.25;
-    // Unlimited, the pillar's optimum peaks at 3.11 m/s (3.09, 1.08, 0.19 per axis) and 2.41 m/s².
+    // Unlimited, the pillar's optimum (in its room) peaks at 3.10, 1.21, 0.153 m/s per axis.
     let sandbox = Sandbox::new();
     let (rows, summary) = pillar_run(&sandbox, &[]);
     let free = path_maxima(&rows, dt);
     let names = |s: &serde_json::Value| s["limits"].as_object().unwrap().keys().cloned().collect::<Vec<_>>();
     assert_eq!(names(&summary), ["max_accel"], "only the configured limits are reported");
-    let (speed, velocity, accel_norm) = (2.8, [2.8, 0.9, 0.15], 2.0);
+    let (speed, velocity, accel_norm) = (2.8, [2.8, 0.9, 0.12], 2.0);
     assert!(free.knot_speed > speed * 1.05, "{}", free.knot_speed);
     assert!((0..3).all(|i| free.velocity[i] > velocity[i] * 1.05), "{:?}", free.velocity);
     assert!(free.accel_norm > accel_norm * 1.05, "{}", free.accel_norm);
-    let all = ["limits.max_speed=2.8", "limits.max_velocity=[2.8,0.9,0.15]", "limits.max_accel_norm=2"];
+    let all = ["limits.max_speed=2.8", "limits.max_velocity=[2.8,0.9,0.12]", "limits.max_accel_norm=2"];
     // All three at once, over 5.4 s (at 5 s the three together leave the goal 0.09 m off).
     let together = [all[0], all[1], all[2], "horizon.dt=0.27"];
     for sets in [&all[0..1], &all[1..2], &all[2..3], &together[..]] {
@@ -818,7 +818,10 @@ fn rows_3d(text: &str) -> Vec<Vec<f64>> {
 /// τ = j·dt/S (j = 1..S−1), each sample weighted w_o/S; σ(z) = ln(1 + e^{αz})/α.
 fn pillar_cost(rows: &[Vec<f64>], samples: usize) -> f64 {
     let (dt, alpha, n) = (0.25, 10.0, rows.len() - 1);
-    let (lo, hi) = ([4.0, -1.0, 0.0], [6.0, 1.0, 6.0]);
+    // The pillar [4, 6] × [−1, 1] × [0, 6] stands on the room's floor z = 0 and goes through its
+    // ceiling z = 4 (configs/pillar_3d.toml's [workspace]): the penalty sees it mirrored through
+    // both, z from 0 − (6 − 0) = −6 to 4 + (4 − 0) = 8 (docs/formulation.md).
+    let (lo, hi) = ([4.0, -1.0, -6.0], [6.0, 1.0, 8.0]);
     let sigma = |z: f64| (alpha * z).exp().ln_1p() / alpha;
     let penalty = |q: [f64; 3]| (0..3).map(|i| sigma(q[i] - lo[i]) * sigma(hi[i] - q[i])).product::<f64>();
     let u = |k: usize| [rows[k][8], rows[k][9], rows[k][10]];

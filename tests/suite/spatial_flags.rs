@@ -183,11 +183,13 @@ fn strict_in_3d_requires_a_clear_path_and_the_goal() {
     pillar(&sandbox, &strict).expect_code(4).expect_stderr_contains("--strict:");
     // A tiny terminal weight leaves the goal missed.
     let missed = ["--set", "weights.terminal=0.01", "--strict", "-q", "--out", "t.csv", "--summary", "s.json"];
-    // With the numbers, as in 2D.
-    pillar(&sandbox, &missed)
-        .expect_code(4)
-        .expect_stderr_contains("--strict: the goal was missed by 6.432530 m (goal.tolerance = 0.05 m)")
-        .expect_stderr_contains("--strict: the goal velocity was missed by 1.201297 m/s");
+    // With the numbers, as in 2D: the summary's terminal errors (over 6 m and 1 m/s).
+    let run = pillar(&sandbox, &missed);
     let s = json(&sandbox.read("s.json"));
+    let (p, v) = (s["terminal_position_error"].as_f64().unwrap(), s["terminal_velocity_error"].as_f64().unwrap());
+    assert!(p > 6.0 && v > 1.0, "{p} m, {v} m/s");
+    run.expect_code(4)
+        .expect_stderr_contains(&format!("--strict: the goal was missed by {p:.6} m (goal.tolerance = 0.05 m)"))
+        .expect_stderr_contains(&format!("--strict: the goal velocity was missed by {v:.6} m/s"));
     assert_eq!((s["goal_reached"].as_bool(), s["exit_code"].as_u64()), (Some(false), Some(4)));
 }

@@ -123,24 +123,24 @@ fn matches_its_reference(name: &str) {
     );
 }
 
-/// The pillar (configs/pillar_3d.toml): measured ax 1.5e-7, positions 8.4e-8 (px), velocities
-/// 7.4e-8; plan 14 iterations, cost 6.4609482658023 against CasADi's 6.460948265802267.
+/// The pillar (configs/pillar_3d.toml, in its room): measured 8.1e-8 (pz); plan 19 iterations,
+/// cost 7.076161551648446 against CasADi's 7.0761615516490375.
 #[test]
 fn the_pillar_matches_its_casadi_reference() {
     matches_its_reference("pillar_3d");
 }
 
-/// The wall with a window (configs/window_3d.toml, four boxes around the opening): measured px
-/// 1.1e-7, py and pz below 1e-8, ax 9.6e-8; plan 16 iterations, cost 9.724209655481872
-/// against CasADi's 9.724209655481872.
+/// The wall with a window (configs/window_3d.toml, four boxes around the opening, standing on
+/// the room's floor): measured 5.9e-7 (px); plan 28 iterations, cost 10.662136276403734 against
+/// CasADi's 10.662136276404.
 #[test]
 fn the_window_matches_its_casadi_reference() {
     matches_its_reference("window_3d");
 }
 
-/// The climb with speed limits (configs/climb_3d.toml, both active, tol 1e-10): measured ax
-/// 6.1e-8, positions 4.4e-8 (pz); plan 24 iterations, cost 9.141063129255302 against CasADi's
-/// 9.141062817131486 (3.4e-8 relative). At tol 1e-8 both stop where the barrier still holds the
+/// The climb with speed limits (configs/climb_3d.toml, both active, tol 1e-10): measured 4.5e-8
+/// (pz); plan 29 iterations, cost 9.99733032917915 against CasADi's 9.997329897096087 (4.3e-8
+/// relative). At tol 1e-8 both stop where the barrier still holds the
 /// path off the limits, differently: positions 8.8e-7 apart, ax 2.9e-6, cost 5.0e-7 relative.
 #[test]
 fn the_climb_with_speed_limits_matches_its_casadi_reference() {

@@ -134,3 +134,22 @@ pub const CONVERGE_AT_THE_START: [&str; 8] = [
     "--set",
     "solver.ipopt.compl_inf_tol=1e9",
 ];
+
+/// `text` without its `[workspace]` table (the lines from its header to the next table's): a
+/// shipped 3D config as a problem with no room, for tests whose oracle or comparison is about
+/// something else.
+pub fn without_room(text: &str) -> String {
+    let mut out = String::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        let header = line.trim_start().starts_with('[');
+        if header {
+            skipping = line.trim() == "[workspace]";
+        }
+        if !skipping {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
