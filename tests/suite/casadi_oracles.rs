@@ -189,3 +189,17 @@ fn single_shooting_with_limits_matches_the_casadi_references() {
     run.cost_agrees("/cost", 16.05079883938568, 1e-6);
     assert_eq!(run.summary["starts"][run.number("/chosen_start") as usize]["guess"], "detour: obstacle 0 left");
 }
+
+/// A free-time tour through two waypoints (issue 22; tests/reference/configs/free_time_tour.toml,
+/// solver.tol 1e-10): each segment's interval length a variable, w_T = 1, goal.hard, against
+/// `bench/casadi_free_time.py`, CasADi's own model of the same formulation (its h-dependent
+/// A(h), B(h) differentiated by CasADi). Measured max difference 2.4e-13 (ay) with the t column
+/// (the allocated knot times) on the same grid; at 1e-7 a wrong derivative of the dynamics in h,
+/// a misallocated segment or a wrong time weight cannot pass. Cost: plan 11.072856252007792,
+/// CasADi 11.07285625200779; duration 9.219674912979674 s vs 9.21967491298049 s.
+#[test]
+fn a_free_time_tour_matches_the_casadi_reference() {
+    let run = compare("tests/reference/configs/free_time_tour.toml", &[], "free_time_tour", 1e-7);
+    run.cost_agrees("/cost", 11.07285625200779, 1e-10);
+    run.cost_agrees("/duration", 9.21967491298049, 1e-10);
+}
