@@ -16,19 +16,9 @@
 
 use crate::model::cost::{CostTerms, NearBoxes, PenaltyProbe};
 use crate::model::kinematics::{ORDER, Point, link, stage_dim, state_dim};
+pub use crate::model::problem::FreeTime;
 use crate::model::problem::{CostScale, Problem};
 use crate::model::trajectory::{Stages, Trajectory, control_index, state_index};
-
-/// `horizon.free_time = true` with its bounds and weight.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FreeTime {
-    /// w_T ≥ 0 (`weights.time`), per second of the total duration.
-    pub weight: f64,
-    /// `horizon.min_duration`, s (0 when not given).
-    pub min_duration: f64,
-    /// `horizon.max_duration`, s (infinite when not given).
-    pub max_duration: f64,
-}
 
 /// One segment of a free-time plan: knots `first..=last` (between two consecutive waypoints, or
 /// the start, or the goal), all its `last − first` intervals of one length.

@@ -4,7 +4,6 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
-use crate::model::free_time::FreeTime;
 use crate::model::kinematics::{Control, DIM};
 use crate::model::limits::Limits;
 use crate::model::room::Workspace;
@@ -58,6 +57,17 @@ impl Weights {
             },
         }
     }
+}
+
+/// `horizon.free_time = true` with its bounds and weight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeTime {
+    /// w_T ≥ 0 (`weights.time`), per second of the total duration.
+    pub weight: f64,
+    /// `horizon.min_duration`, s (0 when not given).
+    pub min_duration: f64,
+    /// `horizon.max_duration`, s (infinite when not given).
+    pub max_duration: f64,
 }
 
 /// Ipopt settings.
