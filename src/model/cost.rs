@@ -642,6 +642,37 @@ mod tests {
     }
 
     #[test]
+    fn a_box_reaching_a_wall_of_the_room_is_mirrored_through_it_by_hand() {
+        let room = Aabb { min: [0.0, 0.0], max: [4.0, 3.0] };
+        let mirrored = |min: [f64; 2], max: [f64; 2]| {
+            let b = through_walls(&Aabb { min, max }, &room);
+            (b.min, b.max)
+        };
+        // Standing on the floor y = 0 (and below it): y from 0 − (1 − 0) = −1.
+        assert_eq!(mirrored([1.0, -0.5], [2.0, 1.0]), ([1.0, -1.0], [2.0, 1.0]));
+        // Exactly on the floor, too.
+        assert_eq!(mirrored([1.0, 0.0], [2.0, 1.0]), ([1.0, -1.0], [2.0, 1.0]));
+        // Against the wall x = 4: x to 4 + (4 − 3.5) = 4.5.
+        assert_eq!(mirrored([3.5, 1.0], [5.0, 2.0]), ([3.5, 1.0], [4.5, 2.0]));
+        // Floor to ceiling: y from 0 − (4 − 0) = −4 to 3 + (3 + 1) = 7.
+        assert_eq!(mirrored([1.0, -1.0], [2.0, 4.0]), ([1.0, -4.0], [2.0, 7.0]));
+        // Clear of the walls, or wholly outside the room: as it was.
+        assert_eq!(mirrored([1.0, 1.0], [2.0, 2.0]), ([1.0, 1.0], [2.0, 2.0]));
+        assert_eq!(mirrored([5.0, 1.0], [6.0, 2.0]), ([5.0, 1.0], [6.0, 2.0]));
+        // So the penalty at the foot of a wall standing on the floor is no longer ≈ 0.
+        let mut problem = Problem::seed();
+        problem.obstacles = vec![Aabb { min: [1.9, 0.0], max: [2.1, 2.4] }];
+        let foot = [2.0, 0.05];
+        let without = penalty_sum(&problem, &mut Lookup::new(None), foot).value;
+        problem.workspace = Some(crate::model::room::Workspace { min: [0.0, 0.0], max: [4.5, 4.0] });
+        let with = penalty_sum(&problem, &mut Lookup::new(None), foot).value;
+        let s = |z: f64| plain_softplus(problem.alpha, z);
+        assert!((with - s(0.1) * s(0.1) * s(2.45) * s(2.35)).abs() < 1e-12 * with);
+        assert!((without - s(0.1) * s(0.1) * s(0.05) * s(2.35)).abs() < 1e-12 * without);
+        assert!(with > 2.0 * without, "{with} vs {without}");
+    }
+
+    #[test]
     fn the_penalty_of_a_box_beyond_its_reach_is_exactly_zero() {
         let b = Aabb { min: [0.0, -1.0, 2.0], max: [1.0, 3.0, 2.5] };
         for alpha in [0.5, 10.0, 37.0, 1e4] {
