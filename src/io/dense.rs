@@ -42,10 +42,31 @@ pub enum DenseError {
 /// The interval is `k = floor(t/dt)` clamped to `N − 1`, except that a time within a few ulps
 /// (rounding) of a knot time is evaluated from that knot; `t = T` (or beyond) gives x_N and no
 /// control.
+/// On a free-time plan (`trajectory.intervals`) the interval is the last whose knot time is at
+/// or before t.
 pub fn sample<const D: usize>(trajectory: &Trajectory, t: f64) -> (State<D>, Option<Control<D>>) {
+    let knots = knot_times(trajectory);
+    sample_at(trajectory, knots.as_deref(), t)
+}
+
+/// The knot times t_0..t_N of a free-time plan (None on the uniform grid).
+fn knot_times(trajectory: &Trajectory) -> Option<Vec<f64>> {
+    (!trajectory.intervals.is_empty()).then(|| (0..=trajectory.steps).map(|k| trajectory.time(k)).collect())
+}
+
+/// [`sample`] with a free-time plan's knot times prepared.
+fn sample_at<const D: usize>(trajectory: &Trajectory, knots: Option<&[f64]>, t: f64) -> (State<D>, Option<Control<D>>) {
     let n = trajectory.steps;
     let stages = trajectory.stages::<D>();
-    let Some((k, tau)) = interval_at(n, trajectory.dt, t) else {
+    let at = match knots {
+        None => interval_at(n, trajectory.dt, t),
+        Some(knots) if n == 0 || t >= knots[n] => None,
+        Some(knots) => {
+            let k = knots.partition_point(|&tk| tk <= t).saturating_sub(1).min(n - 1);
+            Some((k, t - knots[k]))
+        }
+    };
+    let Some((k, tau)) = at else {
         return (stages.state(n), None);
     };
     let x = stages.state(k);
@@ -115,9 +136,10 @@ pub fn dense_rows<const D: usize>(trajectory: &Trajectory, sample_dt: f64) -> Re
     let horizon = trajectory.time(trajectory.steps);
     let count = dense_row_count(horizon, sample_dt)?;
     let mut rows = Vec::with_capacity(count);
+    let knots = knot_times(trajectory);
     for i in 0..count {
         let t = if i == count - 1 { horizon } else { i as f64 * sample_dt };
-        let (x, u) = sample::<D>(trajectory, t);
+        let (x, u) = sample_at::<D>(trajectory, knots.as_deref(), t);
         rows.push(crate::io::output::row(i, t, x, u));
     }
     Ok(rows)
@@ -142,7 +164,7 @@ mod tests {
             x = dynamics.step(&x, &u);
         }
         z.extend_from_slice(x.as_flattened());
-        Trajectory { steps, dt, z }
+        Trajectory { steps, dt, z, intervals: Vec::new() }
     }
 
     fn get(row: &Row<2>, i: usize) -> f64 {
@@ -300,7 +322,7 @@ mod tests {
 
     #[test]
     fn zero_step_trajectory_is_one_row() {
-        let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0] };
+        let traj = Trajectory { steps: 0, dt: 0.25, z: vec![1.0, 2.0, 3.0, 4.0], intervals: Vec::new() };
         let rows = dense_rows::<2>(&traj, 0.1).unwrap();
         let only = [Some(0.0), Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(4.0), None, None];
         assert_eq!(rows, vec![Row::from_cells(&only)]);
@@ -308,8 +330,12 @@ mod tests {
 
     #[test]
     fn csv_matches_the_trajectory_csv_when_sampling_at_the_knots() {
-        let traj =
-            Trajectory { steps: 1, dt: 0.25, z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75] };
+        let traj = Trajectory {
+            steps: 1,
+            dt: 0.25,
+            z: vec![0.0, 0.0, 0.0, 0.0, 1.5, -3.0, 0.046875, -0.09375, 0.375, -0.75],
+            intervals: Vec::new(),
+        };
         let rows = dense_rows::<2>(&traj, 0.25).unwrap();
         assert_eq!(rows, csv_rows::<2>(&traj));
         let (mut dense, mut knots) = (Vec::new(), Vec::new());

@@ -93,6 +93,18 @@ pub enum Formulation {
     SingleShooting,
 }
 
+/// `horizon.free_time = true` with its bounds and weight (`model::free_time` transcribes it;
+/// defined here, with the problem it is a setting of, so that module may read `Problem`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeTime {
+    /// w_T ≥ 0 (`weights.time`), per second of the total duration.
+    pub weight: f64,
+    /// `horizon.min_duration`, s (0 when not given).
+    pub min_duration: f64,
+    /// `horizon.max_duration`, s (infinite when not given).
+    pub max_duration: f64,
+}
+
 /// A fully validated planning problem in `D` dimensions (the plane by default, 3 for space):
 /// every field means the same in both, a per-axis field has one entry per axis.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,6 +150,9 @@ pub struct Problem<const D: usize = DIM> {
     pub vehicle_radius: f64,
     /// `[workspace]`: the box the body stays inside, a hard constraint on the exact path.
     pub workspace: Option<Workspace<D>>,
+    /// `horizon.free_time`: each segment's interval length a variable (`model::free_time`),
+    /// `dt` its first guess; None on the fixed grid.
+    pub free_time: Option<FreeTime>,
 }
 
 impl<const D: usize> Problem<D> {
@@ -177,6 +192,7 @@ impl<const D: usize> Problem<D> {
             goal_hard: false,
             vehicle_radius: 0.0,
             workspace: None,
+            free_time: None,
         }
     }
 }
@@ -213,6 +229,7 @@ impl Problem<2> {
             goal_hard: false,
             vehicle_radius: 0.0,
             workspace: None,
+            free_time: None,
         }
     }
 }
