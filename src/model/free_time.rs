@@ -16,9 +16,10 @@
 
 use crate::model::cost::{CostTerms, NearBoxes, PenaltyProbe};
 use crate::model::kinematics::{ORDER, Point, link, stage_dim, state_dim};
-pub use crate::model::problem::FreeTime;
 use crate::model::problem::{CostScale, Problem};
 use crate::model::trajectory::{Stages, Trajectory, control_index, state_index};
+
+pub use crate::model::problem::FreeTime;
 
 /// One segment of a free-time plan: knots `first..=last` (between two consecutive waypoints, or
 /// the start, or the goal), all its `last − first` intervals of one length.

@@ -59,17 +59,6 @@ impl Weights {
     }
 }
 
-/// `horizon.free_time = true` with its bounds and weight.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FreeTime {
-    /// w_T ≥ 0 (`weights.time`), per second of the total duration.
-    pub weight: f64,
-    /// `horizon.min_duration`, s (0 when not given).
-    pub min_duration: f64,
-    /// `horizon.max_duration`, s (infinite when not given).
-    pub max_duration: f64,
-}
-
 /// Ipopt settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverSettings {
@@ -102,6 +91,18 @@ pub enum Formulation {
     MultipleShooting,
     /// Controls only; states are rolled out from the start.
     SingleShooting,
+}
+
+/// `horizon.free_time = true` with its bounds and weight (`model::free_time` transcribes it;
+/// defined here, with the problem it is a setting of, so that module may read `Problem`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreeTime {
+    /// w_T ≥ 0 (`weights.time`), per second of the total duration.
+    pub weight: f64,
+    /// `horizon.min_duration`, s (0 when not given).
+    pub min_duration: f64,
+    /// `horizon.max_duration`, s (infinite when not given).
+    pub max_duration: f64,
 }
 
 /// A fully validated planning problem in `D` dimensions (the plane by default, 3 for space):
