@@ -34,7 +34,7 @@ fn spatial(
     z[..3].copy_from_slice(&p);
     z[3..6].copy_from_slice(&v);
     for k in 0..steps {
-        let u = control_index::<3>(k);
+        let u = control_index::<3>(2, k);
         z[u..u + 3].copy_from_slice(&a);
     }
     problem.roll_out(&mut z);

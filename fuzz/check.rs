@@ -325,7 +325,7 @@ pub fn check_problem(p: &Problem) {
     }
     assert_eq!(l.velocity_violation(&p.start[1]), None, "accepted a start velocity beyond a limit");
     if let Some(z) = &p.initial_trajectory {
-        assert_eq!(z.len(), variable_count::<2>(p.steps), "initial_trajectory length");
+        assert_eq!(z.len(), variable_count::<2>(2, p.steps), "initial_trajectory length");
         finite(z, "initial_trajectory");
     }
     for (i, r) in p.obstacles.iter().enumerate() {

@@ -80,7 +80,9 @@ where
         plan::io::output::write_rows_csv(out, rows)
     }
     fn compare(rows: &[Self::Row], reference: &Self::Reference, tolerances: &Tolerances) -> Comparison {
-        plan::io::compare::compare(rows, reference, tolerances)
+        // A jerk or snap model's rows compare their k, t, position, velocity and acceleration.
+        let rows: Vec<Row<D>> = rows.iter().map(Row::kinematic).collect();
+        plan::io::compare::compare(&rows, reference, tolerances)
     }
     fn write_report(
         c: &Comparison,
@@ -88,7 +90,8 @@ where
         rows: &[Self::Row],
         reference: &Self::Reference,
     ) -> io::Result<()> {
-        c.write_report(out, rows, reference)
+        let rows: Vec<Row<D>> = rows.iter().map(Row::kinematic).collect();
+        c.write_report(out, &rows, reference)
     }
     fn plot(
         problem: &Problem<D>,

@@ -139,7 +139,10 @@ pub fn read_warm_start<const D: usize>(
     }
     let show = |v: Option<f64>| v.map_or_else(String::new, format_float);
     let header = csv_header::<D>();
-    let mut z = vec![0.0; variable_count::<D>(steps)];
+    // Read as the double integrator's (p, v, a) stage vector: a higher-order problem lifts it
+    // (`guess::lift`).
+    let order = 2;
+    let mut z = vec![0.0; variable_count::<D>(order, steps)];
     for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
         let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
         if row[0] != Some(k as f64) || !on_grid {
@@ -152,13 +155,13 @@ pub fn read_warm_start<const D: usize>(
         }
         for c in 0..2 * D {
             // The reader refuses empty states; kept as an error, not a panic.
-            z[state_index::<D>(k) + c] = row[2 + c]
+            z[state_index::<D>(order, k) + c] = row[2 + c]
                 .ok_or_else(|| format!("{shown}, line {line} (k = {k}): column {} is empty", header[2 + c]))?;
         }
         if k < steps {
             for c in 0..D {
                 let column = first_control(D) + c;
-                z[control_index::<D>(k) + c] = row[column].ok_or_else(|| {
+                z[control_index::<D>(order, k) + c] = row[column].ok_or_else(|| {
                     format!(
                         "{shown}, line {line} (k = {k}): column {} is empty; every row but the last (k = {steps}) needs a control",
                         header[column]

@@ -6,7 +6,12 @@
 //! polynomial in ascending powers of the time since the piece began (the loader evaluates them by
 //! Horner's rule from the highest). plan's motion on interval k is exactly p_k + v_k τ + ½ u_k τ²
 //! (`kinematics::position_after`), so piece k is that motion and nothing is fitted:
-//! x^0 = p, x^1 = v, x^2 = a/2, x^3..x^7 = 0. Axes the plan does not have (z of a 2D plan) are
+//! x^0 = p, x^1 = v, x^2 = a/2, x^3..x^7 = 0. With `model.input = "jerk"` the motion is the
+//! cubic p + vτ + ½aτ² + ⅙jτ³ (x^3 = j/6) and with snap the quartic (x^3 = j/6, x^4 = s/24):
+//! still exact, degree ≤ 4 ≤ 7. Consecutive pieces then meet with equal position, velocity and
+//! acceleration (C²: the acceleration is a state, continuous by the dynamics), with snap also
+//! equal jerk (C³); the first starts at `start.acceleration` and the last ends at the solved
+//! x_N's (the goal's `goal.acceleration`, 0 by default, to the terminal tolerance). Axes the plan does not have (z of a 2D plan) are
 //! flown at the constant `export.altitude`; yaw is the constant `export.yaw`. A 3D plan has every
 //! flight axis, so its config may not set `export.altitude` (refused when validated: a key with
 //! no effect). The plan comes in as its [`Piece`]s, of 2 or 3 axes.
@@ -16,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use crate::io::output::{csv_io_error, format_float};
 use crate::io::piece_timing;
-use crate::model::kinematics::{DIM, position_of, velocity_of};
+use crate::model::kinematics::{DIM, State, link_after};
 use crate::model::trajectory::Trajectory;
 
 /// Coefficients per axis and piece (degree 7 polynomials).
@@ -67,22 +72,61 @@ pub enum ExportError {
     TooManyPieces { pieces: usize, max_pieces: usize, config: PathBuf },
 }
 
-/// One interval of a plan of `D` axes: its motion p + v τ + ½ a τ², τ the time since it began.
+/// One interval of a plan of `D` axes: its motion p + v τ + ½ a τ², τ the time since it began;
+/// with jerk or snap input also the state's acceleration and jerk and the input (`higher`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Piece<const D: usize> {
     pub position: [f64; D],
     pub velocity: [f64; D],
+    /// The acceleration: the input of the double integrator, the state's a_k otherwise.
     pub accel: [f64; D],
+    /// With jerk or snap input: the piece's state chain x_k (order 3 or 4) and input u_k.
+    pub higher: Option<(State<D>, [f64; D])>,
+}
+
+impl<const D: usize> Piece<D> {
+    /// The piece of the chain `x` under the input `u` (the double integrator's without `higher`).
+    pub fn of_chain(x: &State<D>, u: [f64; D]) -> Piece<D> {
+        if x.order() == 2 {
+            return Piece { position: x[0], velocity: x[1], accel: u, higher: None };
+        }
+        Piece { position: x[0], velocity: x[1], accel: x[2], higher: Some((*x, u)) }
+    }
+
+    /// The position coefficients 0..=4 on one axis, ascending: p, v, a/2 and, with jerk or snap
+    /// input, j/6 and s/24 (zero above the piece's degree).
+    fn coefficients(&self, axis: usize) -> [f64; 5] {
+        let mut c = [self.position[axis], self.velocity[axis], 0.5 * self.accel[axis], 0.0, 0.0];
+        if let Some((x, u)) = &self.higher {
+            let (order, third) = (x.order(), if x.order() == 3 { u[axis] } else { x[3][axis] });
+            c[3] = third / 6.0;
+            if order == 4 {
+                c[4] = u[axis] / 24.0;
+            }
+        }
+        c
+    }
+
+    /// The piece that continues this one after `tau` seconds (the second half of a split one).
+    fn advanced(&self, tau: f64) -> Piece<D> {
+        match &self.higher {
+            None => {
+                let (position, velocity) = piece_timing::advance(self.position, self.velocity, self.accel, tau);
+                Piece { position, velocity, higher: None, ..*self }
+            }
+            Some((x, u)) => {
+                let links: Vec<[f64; D]> = (0..x.order()).map(|r| link_after(x, u, r, tau)).collect();
+                Piece::of_chain(&State::from_links(&links), *u)
+            }
+        }
+    }
 }
 
 /// The pieces of a trajectory of a plan in `D` dimensions (its states rolled out from the
 /// start), one per interval.
 pub fn pieces<const D: usize>(trajectory: &Trajectory) -> impl Iterator<Item = Piece<D>> + '_ {
     let z = trajectory.stages::<D>();
-    (0..trajectory.steps).map(move |k| {
-        let x = z.state(k);
-        Piece { position: position_of(&x), velocity: velocity_of(&x), accel: z.control(k) }
-    })
+    (0..trajectory.steps).map(move |k| Piece::of_chain(&z.state(k), z.control(k)))
 }
 
 /// What an export of a plan of `D` axes needs to be written, checked before solving: the
@@ -128,8 +172,7 @@ impl<const D: usize> Export<D> {
         let timed: Vec<(Piece<D>, f64)> = match pieces[..] {
             [p] if self.split_single => {
                 let h = 0.5 * dt;
-                let (position, velocity) = piece_timing::advance(p.position, p.velocity, p.accel, h);
-                vec![(p, h), (Piece { position, velocity, accel: p.accel }, dt - h)]
+                vec![(p, h), (p.advanced(h), dt - h)]
             }
             _ => {
                 let durations = piece_timing::exact_durations(pieces.len(), dt);
@@ -138,14 +181,15 @@ impl<const D: usize> Export<D> {
         };
         timed
             .into_iter()
-            .map(|(Piece { position: p, velocity: v, accel: a }, duration)| {
+            .map(|(piece, duration)| {
                 let mut row = [0.0; COLUMNS];
                 row[0] = duration;
                 for axis in 0..FLIGHT_DIM {
                     let c = &mut row[1 + axis * COEFFICIENTS..1 + (axis + 1) * COEFFICIENTS];
                     if axis < D {
-                        // p + v τ + ½ a τ², the order of `position_after`: Horner gives it to the bit.
-                        (c[0], c[1], c[2]) = (p[axis], v[axis], 0.5 * a[axis]);
+                        // p + v τ + ½ a τ², the order of `position_after`: Horner gives it to the bit
+                        // (and j/6, s/24 of a jerk or snap piece above).
+                        c[..5].copy_from_slice(&piece.coefficients(axis));
                     } else {
                         c[0] = self.missing_axes[axis];
                     }
@@ -196,7 +240,7 @@ mod tests {
     #[test]
     fn a_piece_is_the_intervals_motion() {
         // One step: x_0 = (1, 2, 3, 4), u_0 = (−2, 6); x_1 is not used by the piece.
-        let mut z = vec![0.0; variable_count::<2>(1)];
+        let mut z = vec![0.0; variable_count::<2>(2, 1)];
         z[..6].copy_from_slice(&[1.0, 2.0, 3.0, 4.0, -2.0, 6.0]);
         let t = Trajectory { steps: 1, dt: 0.25, z };
         // One piece of memory: written as one row (with room for two, as its two halves).
@@ -232,7 +276,8 @@ mod tests {
     #[test]
     fn a_3d_piece_is_the_intervals_motion_on_every_axis() {
         let e = Export::<3>::new(&settings(None, 1), 1, Path::new("c.toml")).unwrap();
-        let piece = Piece { position: [1.0, 2.0, 3.0], velocity: [4.0, 5.0, 6.0], accel: [-2.0, 6.0, 1.0] };
+        let piece =
+            Piece { position: [1.0, 2.0, 3.0], velocity: [4.0, 5.0, 6.0], accel: [-2.0, 6.0, 1.0], higher: None };
         let row = e.rows(0.5, [piece])[0];
         assert_eq!(row[0], 0.5);
         assert_eq!(&row[1..4], &[1.0, 4.0, -1.0]);

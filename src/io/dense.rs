@@ -3,13 +3,16 @@
 //!
 //! Between knots the motion is exact (piecewise-constant acceleration), so a sample at
 //! `t = t_k + τ`, `τ ∈ [0, dt)`, is `p = p_k + v_k τ + ½ u_k τ²`, `v = v_k + u_k τ`, with the
-//! control `u_k` that is in force on `[t_k, t_{k+1})`. Rows have the trajectory CSV's columns
+//! control `u_k` that is in force on `[t_k, t_{k+1})`; with jerk or snap input every link of the
+//! state by the chain's Taylor series (`kinematics::link_after`). Rows have the trajectory CSV's columns
 //! (`k` is the sample index here) and are written by [`crate::io::output::write_rows_csv`] in the same format as
 //! [`crate::io::output::write_csv`].
 
 use crate::human::exact;
 use crate::io::output::Row;
-use crate::model::kinematics::{Control, State, position_after, position_of, state, velocity_after, velocity_of};
+use crate::model::kinematics::{
+    Control, State, link_after, position_after, position_of, state, velocity_after, velocity_of,
+};
 use crate::model::trajectory::Trajectory;
 
 /// Largest number of dense rows produced (about 1 GB of CSV).
@@ -49,7 +52,13 @@ pub fn sample<const D: usize>(trajectory: &Trajectory, t: f64) -> (State<D>, Opt
         return (stages.state(n), None);
     };
     let x = stages.state(k);
-    let (p, v, u) = (position_of(&x), velocity_of(&x), stages.control(k));
+    let u = stages.control(k);
+    if x.order() != 2 {
+        // Jerk or snap: every link of the chain by its exact motion (`kinematics::link_after`).
+        let links: Vec<[f64; D]> = (0..x.order()).map(|r| link_after(&x, &u, r, tau)).collect();
+        return (State::from_links(&links), Some(u));
+    }
+    let (p, v) = (position_of(&x), velocity_of(&x));
     (state(position_after(p, v, u, tau), velocity_after(v, u, tau)), Some(u))
 }
 
@@ -132,9 +141,9 @@ mod tests {
 
     /// A dynamically consistent trajectory (knots from the exact step) with varied controls.
     fn rollout(steps: usize, dt: f64) -> Trajectory {
-        let dynamics = Dynamics::new(dt);
-        let mut z = Vec::with_capacity(variable_count::<2>(steps));
-        let mut x = [[0.5, -1.0], [2.0, -0.5]];
+        let dynamics = Dynamics::new(2, dt);
+        let mut z = Vec::with_capacity(variable_count::<2>(2, steps));
+        let mut x: State = [[0.5, -1.0], [2.0, -0.5]].into();
         for k in 0..steps {
             let u = [3.0 * (0.7 * k as f64).sin(), -2.0 + 0.3 * k as f64];
             z.extend_from_slice(x.as_flattened());
@@ -195,7 +204,8 @@ mod tests {
                 let (x, u) = sample::<2>(&traj, t);
                 assert_eq!(u, Some(stages.control(k - 1)), "t = {t:e} before t_{k} = {knot}");
                 // Evaluated from knot k − 1: the exact motion of u_{k−1} up to t.
-                let [[px, _], [vx, _]] = stages.state(k - 1);
+                let before = stages.state(k - 1);
+                let (px, vx) = (before[0][0], before[1][0]);
                 let tau = t - traj.time(k - 1);
                 let expected = px + tau * (vx + 0.5 * stages.control(k - 1)[0] * tau);
                 assert!((x[0][0] - expected).abs() <= 1e-12, "t = {t:e}: {} vs {expected}", x[0][0]);
@@ -218,7 +228,7 @@ mod tests {
             let t = get(row, 1);
             let k = ((t / traj.dt).floor() as usize).min(traj.steps - 1);
             let tau = t - traj.time(k);
-            let expected = Dynamics::new(tau).step(&stages.state(k), &stages.control(k));
+            let expected = Dynamics::new(2, tau).step(&stages.state(k), &stages.control(k));
             for (a, b) in state_of(row).iter().zip(expected.as_flattened()) {
                 assert!((a - b).abs() <= 1e-12, "t = {t}: {a} vs {b}");
             }

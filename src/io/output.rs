@@ -32,14 +32,36 @@ pub const CSV_HEADER: [&str; CSV_COLUMNS] = ["k", "t", "px", "py", "vx", "vy", "
 const CSV_HEADER_3D: [&str; 11] = ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az"];
 
 /// The trajectory CSV header of a plan in `D` dimensions (D ∈ {2, 3}): `k,t`, the positions,
-/// the velocities, the controls, an axis each.
+/// the velocities, the controls, an axis each (the double integrator's, and the columns every
+/// reader reads).
 pub fn csv_header<const D: usize>() -> &'static [&'static str] {
     const { assert!(D == 2 || D == 3, "a trajectory CSV has 2 or 3 axes") };
     if D == 2 { &CSV_HEADER } else { &CSV_HEADER_3D }
 }
 
-/// Cells of a row of the largest dimension a trajectory CSV has (3).
-const MAX_COLUMNS: usize = 2 + 3 * 3;
+/// The jerk and snap models' headers: the acceleration's columns (now the state's acceleration,
+/// on every row), then `jx,jy[,jz]` and for snap `sx,sy[,sz]`; the input's columns are the last D.
+const CSV_HEADER_JERK: [&str; 10] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay", "jx", "jy"];
+const CSV_HEADER_JERK_3D: [&str; 14] =
+    ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz"];
+const CSV_HEADER_SNAP: [&str; 12] = ["k", "t", "px", "py", "vx", "vy", "ax", "ay", "jx", "jy", "sx", "sy"];
+const CSV_HEADER_SNAP_3D: [&str; 17] =
+    ["k", "t", "px", "py", "pz", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "sx", "sy", "sz"];
+
+/// The trajectory CSV header of a chain of `order` links in `D` dimensions: [`csv_header`] for
+/// the double integrator, with the jerk (and snap) columns after the acceleration's otherwise.
+pub fn csv_header_of<const D: usize>(order: usize) -> &'static [&'static str] {
+    match (order, D) {
+        (3, 2) => &CSV_HEADER_JERK,
+        (3, _) => &CSV_HEADER_JERK_3D,
+        (4, 2) => &CSV_HEADER_SNAP,
+        (4, _) => &CSV_HEADER_SNAP_3D,
+        _ => csv_header::<D>(),
+    }
+}
+
+/// Cells of a row of the largest dimension and order a trajectory CSV has (3, snap).
+const MAX_COLUMNS: usize = 2 + 5 * 3;
 
 /// One trajectory CSV row of a plan in `D` dimensions as numbers: `k`, `t`, then the position,
 /// velocity and control (the row's `2 + 3·D` cells, indexed as the header's columns: `row[0]`
@@ -48,29 +70,40 @@ const MAX_COLUMNS: usize = 2 + 3 * 3;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Row<const D: usize = DIM> {
     cells: [Option<f64>; MAX_COLUMNS],
+    /// Cells used: [`Self::COLUMNS`], or more with jerk or snap input (2 + (order + 1)·D).
+    len: usize,
 }
 
 impl<const D: usize> Row<D> {
-    /// The row's number of cells, its header's length.
+    /// The double integrator's number of cells, its header's length: the columns every reader
+    /// (`--compare`, the warm start) reads.
     pub const COLUMNS: usize = 2 + 3 * D;
 
     /// A row of empty cells.
     pub fn empty() -> Row<D> {
         const { assert!(D == 2 || D == 3, "a trajectory CSV has 2 or 3 axes") };
-        Row { cells: [None; MAX_COLUMNS] }
+        Row { cells: [None; MAX_COLUMNS], len: Self::COLUMNS }
     }
 
-    /// The row of `cells`, in the header's order (exactly [`Self::COLUMNS`] of them).
+    /// The row of `cells`, in the header's order ([`Self::COLUMNS`] of them, or a jerk or snap
+    /// model's 2 + 4·D or 2 + 5·D).
     pub fn from_cells(cells: &[Option<f64>]) -> Row<D> {
-        assert_eq!(cells.len(), Self::COLUMNS, "a row of {} cells", Self::COLUMNS);
+        assert!([3, 4, 5].iter().any(|l| cells.len() == 2 + l * D), "a row of {} cells", Self::COLUMNS);
         let mut row = Row::empty();
-        row.cells[..Self::COLUMNS].copy_from_slice(cells);
+        row.len = cells.len();
+        row.cells[..cells.len()].copy_from_slice(cells);
         row
+    }
+
+    /// The first [`Self::COLUMNS`] cells (k, t, position, velocity, acceleration): what
+    /// `--compare` compares of a jerk or snap model's row.
+    pub fn kinematic(&self) -> Row<D> {
+        Row::from_cells(&self.cells[..Self::COLUMNS])
     }
 
     /// The cells in the header's order.
     pub fn as_slice(&self) -> &[Option<f64>] {
-        &self.cells[..Self::COLUMNS]
+        &self.cells[..self.len]
     }
 
     /// The cells in the header's order.
@@ -88,20 +121,23 @@ impl<const D: usize> std::ops::Index<usize> for Row<D> {
 
 impl<const D: usize> std::ops::IndexMut<usize> for Row<D> {
     fn index_mut(&mut self, c: usize) -> &mut Option<f64> {
-        &mut self.cells[..Self::COLUMNS][c]
+        let len = self.len;
+        &mut self.cells[..len][c]
     }
 }
 
-/// One CSV row: index k, time t, state x and the control in force (`None` on the last row).
+/// One CSV row: index k, time t, state x and the control in force (`None` on the last row);
+/// the state's links and then the input, so a jerk model's row is p, v, a, j.
 pub fn row<const D: usize>(k: usize, t: f64, x: State<D>, u: Option<Control<D>>) -> Row<D> {
     let mut row = Row::empty();
+    row.len = 2 + (x.order() + 1) * D;
     row[0] = Some(k as f64);
     row[1] = Some(t);
     for (c, &value) in x.as_flattened().iter().enumerate() {
         row[2 + c] = Some(value);
     }
     for (c, value) in u.into_iter().flatten().enumerate() {
-        row[2 + 2 * D + c] = Some(value);
+        row[2 + x.order() * D + c] = Some(value);
     }
     row
 }
@@ -131,8 +167,9 @@ pub fn write_csv(out: impl Write, trajectory: &Trajectory) -> io::Result<()> {
 /// form, empty fields for `None`.
 pub fn write_rows_csv<const D: usize>(out: impl Write, rows: &[Row<D>]) -> io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(csv_header::<D>()).map_err(csv_io_error)?;
-    let mut fields: Vec<String> = Vec::with_capacity(Row::<D>::COLUMNS);
+    let len = rows.first().map_or(Row::<D>::COLUMNS, |r| r.as_slice().len());
+    w.write_record(csv_header_of::<D>((len - 2) / D - 1)).map_err(csv_io_error)?;
+    let mut fields: Vec<String> = Vec::with_capacity(len);
     for (k, row) in rows.iter().enumerate() {
         fields.clear();
         fields.push(k.to_string());

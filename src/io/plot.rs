@@ -112,9 +112,8 @@ pub(crate) fn path_points<const D: usize>(
     let per_segment = per_segment.max(1);
     let mut points = Vec::with_capacity(trajectory.steps * per_segment + 1);
     for k in 0..trajectory.steps {
-        let seg = trajectory.segment::<D>(k);
         for i in 0..per_segment {
-            let p = seg.position(trajectory.dt * i as f64 / per_segment as f64);
+            let p = trajectory.link_at::<D>(k, 0, trajectory.dt * i as f64 / per_segment as f64);
             points.push((p[a], p[b]));
         }
     }
@@ -731,7 +730,8 @@ fn draw_controls<DB: DrawingBackend, const D: usize>(
     let chart_area = area.margin(LEGEND_ROW, 0, 0, 0);
 
     let widest = bounds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let peak = (0..n).flat_map(|k| stages.control(k)).filter(|a| a.is_finite()).fold(widest, |m, a| m.max(a.abs()));
+    let accel = |k: usize| if stages.order() == 2 { stages.control(k) } else { stages.link(k, 2) };
+    let peak = (0..n).flat_map(accel).filter(|a| a.is_finite()).fold(widest, |m, a| m.max(a.abs()));
     let peak = if peak > 0.0 && peak.is_finite() { peak } else { 1.0 };
     let mut chart = panel_chart(&chart_area).build_cartesian_2d(0.0..horizon, -1.15 * peak..1.15 * peak)?;
     draw_mesh(&mut chart, "t [s]", "acceleration [m/s²]")?;
@@ -749,11 +749,20 @@ fn draw_controls<DB: DrawingBackend, const D: usize>(
         }
     }
     for (axis, color) in COLORS.iter().enumerate().take(D) {
-        let steps = (0..n).flat_map(|k| {
-            let a = stages.control(k)[axis];
-            [(trajectory.time(k), a), (trajectory.time(k + 1), a)]
-        });
-        chart.draw_series(LineSeries::new(steps, color.stroke_width(2)))?;
+        if stages.order() == 2 {
+            let steps = (0..n).flat_map(|k| {
+                let a = stages.control(k)[axis];
+                [(trajectory.time(k), a), (trajectory.time(k + 1), a)]
+            });
+            chart.draw_series(LineSeries::new(steps, color.stroke_width(2)))?;
+        } else {
+            // Jerk or snap input: the state's continuous acceleration, 8 points a step.
+            let curve = (0..n)
+                .flat_map(|k| (0..8).map(move |i| (k, trajectory.dt * i as f64 / 8.0)))
+                .map(|(k, tau)| (trajectory.time(k) + tau, trajectory.link_at::<D>(k, 2, tau)[axis]))
+                .chain(std::iter::once((trajectory.time(n), stages.link(n, 2)[axis])));
+            chart.draw_series(LineSeries::new(curve, color.stroke_width(2)))?;
+        }
     }
     Ok(())
 }
@@ -766,8 +775,8 @@ mod tests {
 
     /// A straight-ish trajectory from the seed start towards the goal, bang-bang controls.
     fn rollout(problem: &Problem) -> Trajectory {
-        let dynamics = Dynamics::new(problem.dt);
-        let mut z = Vec::with_capacity(variable_count::<2>(problem.steps));
+        let dynamics = Dynamics::new(2, problem.dt);
+        let mut z = Vec::with_capacity(variable_count::<2>(2, problem.steps));
         let mut x = problem.start;
         for k in 0..problem.steps {
             let s = if 2 * k < problem.steps { 1.0 } else { -1.0 };

@@ -461,6 +461,8 @@ pub struct Summary<const D: usize = DIM> {
     pub schema_version: u32,
     /// D: 2 for a plan in the plane, 3 in space.
     pub dimension: usize,
+    /// `model.input`: "acceleration", "jerk" or "snap".
+    pub model_input: &'static str,
     #[serde(serialize_with = "lossy_path")]
     pub config: std::path::PathBuf,
     /// The `--set` overrides as given (`KEY=VALUE`).
@@ -651,6 +653,7 @@ impl<const D: usize> Summary<D> {
         Summary {
             schema_version: SCHEMA_VERSION,
             dimension: D,
+            model_input: problem.input.name(),
             config,
             set: Vec::new(),
             problem_hash: String::new(),

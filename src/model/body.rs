@@ -86,10 +86,21 @@ impl<const D: usize> Problem<D> {
         if self.steps == 0 {
             consider(w.wall_distance(self.start[0]), 0, 0.0);
         }
+        let order = self.order();
+        let chain = (order != 2).then(|| crate::model::trajectory::Trajectory {
+            steps: self.steps,
+            dt: self.dt,
+            z: z.to_vec(),
+        });
         for k in 0..self.steps {
-            let (x, u) = (state_index::<D>(k), control_index::<D>(k));
+            let (x, u) = (state_index::<D>(order, k), control_index::<D>(order, k));
+            let piece = chain.as_ref().map(|t| t.polynomial::<D>(k));
             for i in 0..D {
-                let ((lo, t_lo), (hi, t_hi)) = quadratic_range(z[x + i], z[x + D + i], z[u + i], self.dt);
+                // The double integrator's closed form; a jerk or snap piece's exact extremes.
+                let ((lo, t_lo), (hi, t_hi)) = match &piece {
+                    None => quadratic_range(z[x + i], z[x + D + i], z[u + i], self.dt),
+                    Some(q) => q.axis_range(i),
+                };
                 consider(lo - w.min[i], k, t_lo);
                 consider(w.max[i] - hi, k, t_hi);
             }
@@ -101,8 +112,9 @@ impl<const D: usize> Problem<D> {
     /// that leaves the room — a detour around a box near a wall — starts the solver inside it).
     pub fn keep_inside(&self, z: &mut [f64]) {
         let Some(b) = self.centre_bounds() else { return };
+        let order = self.order();
         for k in 0..=self.steps {
-            let x = state_index::<D>(k);
+            let x = state_index::<D>(order, k);
             for i in 0..D {
                 z[x + i] = z[x + i].clamp(b.min[i], b.max[i]);
             }

@@ -12,9 +12,7 @@
 
 use crate::model::aabb::Aabb;
 use crate::model::box_index::{BoxIndex, penalty_reach};
-use crate::model::kinematics::{
-    ORDER, Point, basis_position, link, position_basis, position_of, stage_dim, state_dim, velocity_of,
-};
+use crate::model::kinematics::{MAX_ORDER, Point, basis_position, link, position_basis, stage_dim, state_dim};
 use crate::model::problem::{Problem, Weights};
 use crate::model::trajectory::{Stages, control_index, state_index};
 
@@ -108,9 +106,9 @@ pub fn penalty<const D: usize>(alpha: f64, b: &Aabb<D>, p: Point<D>) -> Penalty<
 
 /// J of `problem` at the stage vector `z` (`cost_terms`, summed), and the length of that vector.
 impl<const D: usize> Problem<D> {
-    /// Number of variables of this problem's stage vector, `variable_count::<D>(steps)`.
+    /// Number of variables of this problem's stage vector, `variable_count::<D>(order, steps)`.
     pub fn variables(&self) -> usize {
-        crate::model::trajectory::variable_count::<D>(self.steps)
+        crate::model::trajectory::variable_count::<D>(self.order(), self.steps)
     }
 
     /// J at the stage vector `z`.
@@ -234,18 +232,18 @@ fn penalty_sum<const D: usize>(problem: &Problem<D>, lookup: &mut Lookup<'_, D>,
 ///
 /// With S = `samples_per_step`, interval k contributes samples at τ_j = j·dt/S, j = 1..S: the
 /// last is the knot p_{k+1} itself (the seed's term when S = 1); the others are the exact
-/// position p_k + v_k τ + ½ u_k τ² between knots, linear in interval k's own variables
-/// (p_k, v_k, u_k) with the coefficients of [`position_basis`]. Every sample has weight w_o/S.
+/// position p_k + v_k τ + ½ u_k τ² between knots (with jerk or snap input the chain's Taylor
+/// series, `kinematics::position_basis`), linear in interval k's own variables (x_k, u_k) with
+/// the coefficients of [`position_basis`]. Every sample has weight w_o/S.
 #[inline]
-fn sample_coefficients(dt: f64, samples: usize, j: usize) -> [f64; ORDER + 1] {
-    position_basis(j as f64 * dt / samples as f64)
+fn sample_coefficients(order: usize, dt: f64, samples: usize, j: usize) -> [f64; MAX_ORDER + 1] {
+    position_basis(order, j as f64 * dt / samples as f64)
 }
 
 /// Position of an in-between sample from interval k's variables.
 #[inline]
-fn sample_position<const D: usize>(z: &Stages<'_, D>, k: usize, c: &[f64; ORDER + 1]) -> Point<D> {
-    let x = z.state(k);
-    basis_position(c, position_of(&x), velocity_of(&x), z.control(k))
+fn sample_position<const D: usize>(z: &Stages<'_, D>, k: usize, c: &[f64; MAX_ORDER + 1]) -> Point<D> {
+    basis_position(c, &z.state(k), z.control(k))
 }
 
 /// Evaluates the four cost terms at a stage vector.
@@ -278,7 +276,7 @@ pub fn cost_terms_near<const D: usize>(
         obstacle = (1..=n).map(|k| penalty_sum(problem, lookup, z.position(k)).value).sum();
         let s = problem.samples_per_step;
         for j in 1..s {
-            let c = sample_coefficients(problem.dt, s, j);
+            let c = sample_coefficients(z.order(), problem.dt, s, j);
             for k in 0..n {
                 obstacle += penalty_sum(problem, lookup, sample_position(&z, k, &c)).value;
             }
@@ -307,18 +305,18 @@ pub fn gradient_near<const D: usize>(
     grad: &mut [f64],
 ) {
     let lookup = &mut Lookup::new(near);
-    let n = z.steps();
+    let (n, order) = (z.steps(), z.order());
     let w = &grid_weights(problem);
     grad.fill(0.0);
     for k in 0..n {
         let u = z.control(k);
-        let i = control_index::<D>(k);
+        let i = control_index::<D>(order, k);
         for c in 0..D {
             grad[i + c] += 2.0 * w.control * u[c];
         }
         if k + 1 < n {
             let next = z.control(k + 1);
-            let j = control_index::<D>(k + 1);
+            let j = control_index::<D>(order, k + 1);
             for c in 0..D {
                 let d = 2.0 * w.smoothness * (next[c] - u[c]);
                 grad[j + c] += d;
@@ -328,8 +326,8 @@ pub fn gradient_near<const D: usize>(
     }
     let x_n = z.state(n);
     let (x_n, goal) = (x_n.as_flattened(), problem.goal.as_flattened());
-    let i = state_index::<D>(n);
-    for c in 0..state_dim(D) {
+    let i = state_index::<D>(order, n);
+    for c in 0..state_dim(order, D) {
         grad[i + c] += 2.0 * w.terminal * (x_n[c] - goal[c]);
     }
     if !problem.obstacles.is_empty() {
@@ -337,18 +335,18 @@ pub fn gradient_near<const D: usize>(
         let wo = w.obstacle / s as f64;
         for k in 1..=n {
             let p = penalty_sum(problem, lookup, z.position(k));
-            let i = state_index::<D>(k) + link(D, 0);
+            let i = state_index::<D>(order, k) + link(D, 0);
             for c in 0..D {
                 grad[i + c] += wo * p.gradient[c];
             }
         }
         for j in 1..s {
-            let c = sample_coefficients(problem.dt, s, j);
+            let c = sample_coefficients(z.order(), problem.dt, s, j);
             for k in 0..n {
                 let p = penalty_sum(problem, lookup, sample_position(&z, k, &c));
-                let i = state_index::<D>(k);
+                let i = state_index::<D>(order, k);
                 // Local variables (p, v, u) of interval k are contiguous.
-                for a in 0..stage_dim(D) {
+                for a in 0..stage_dim(order, D) {
                     grad[i + a] += wo * c[a / D] * p.gradient[a % D];
                 }
             }
@@ -389,7 +387,7 @@ pub struct HessianLayout {
 }
 
 impl HessianLayout {
-    pub fn new<const D: usize>(steps: usize, samples_per_step: usize) -> HessianLayout {
+    pub fn new<const D: usize>(order: usize, steps: usize, samples_per_step: usize) -> HessianLayout {
         let mut rows = Vec::new();
         let mut cols = Vec::new();
         let mut slots = std::collections::HashMap::new();
@@ -404,30 +402,30 @@ impl HessianLayout {
         // The order of the `slot` calls is the order of the pattern Ipopt sees: keep it.
         let mut knot = Vec::with_capacity(triangle(D) * steps);
         for k in 1..=steps {
-            let i = state_index::<D>(k) + link(D, 0);
+            let i = state_index::<D>(order, k) + link(D, 0);
             for a in 0..D {
                 for b in 0..=a {
                     knot.push(slot(i + a, i + b));
                 }
             }
         }
-        let i = state_index::<D>(steps) + link(D, 1);
-        let terminal_velocity = (0..state_dim(D) - D).map(|c| slot(i + c, i + c)).collect();
+        let i = state_index::<D>(order, steps) + link(D, 1);
+        let terminal_velocity = (0..state_dim(order, D) - D).map(|c| slot(i + c, i + c)).collect();
         let mut control_diagonal = Vec::with_capacity(D * steps);
         for k in 0..steps {
-            let i = control_index::<D>(k);
+            let i = control_index::<D>(order, k);
             control_diagonal.extend((0..D).map(|c| slot(i + c, i + c)));
         }
         let mut smoothness = Vec::new();
         for k in 1..steps {
-            let (i, j) = (control_index::<D>(k), control_index::<D>(k - 1));
+            let (i, j) = (control_index::<D>(order, k), control_index::<D>(order, k - 1));
             smoothness.extend((0..D).map(|c| slot(i + c, j + c)));
         }
         let mut interval = Vec::new();
         if samples_per_step > 1 {
             for k in 0..steps {
-                let base = state_index::<D>(k);
-                for a in 0..stage_dim(D) {
+                let base = state_index::<D>(order, k);
+                for a in 0..stage_dim(order, D) {
                     for b in 0..=a {
                         interval.push(slot(base + a, base + b));
                     }
@@ -464,7 +462,7 @@ pub fn hessian_values_near<const D: usize>(
 ) {
     let lookup = &mut Lookup::new(near);
     assert_eq!(layout.dim, D, "a Hessian layout of the problem's dimension");
-    let n = z.steps();
+    let (n, order) = (z.steps(), z.order());
     let w = &grid_weights(problem);
     let s = problem.samples_per_step;
     values.fill(0.0);
@@ -502,12 +500,12 @@ pub fn hessian_values_near<const D: usize>(
         values[slot] += off;
     }
     if has_obstacles && s > 1 {
-        let block = triangle(stage_dim(D));
+        let block = triangle(stage_dim(order, D));
         for j in 1..s {
-            let c = sample_coefficients(problem.dt, s, j);
+            let c = sample_coefficients(z.order(), problem.dt, s, j);
             for (k, slots) in layout.interval.chunks(block).enumerate() {
                 let h = penalty_sum(problem, lookup, sample_position(&z, k, &c)).hessian;
-                for a in 0..stage_dim(D) {
+                for a in 0..stage_dim(order, D) {
                     for b in 0..=a {
                         values[slots[packed(a, b)]] += wo * c[a / D] * c[b / D] * h[a % D][b % D];
                     }
@@ -538,8 +536,8 @@ mod tests {
         let mut problem = Problem::seed();
         problem.steps = 1;
         problem.dt = 1.0;
-        problem.start = [[0.0; 2]; 2];
-        problem.goal = [[1.0, 1.0], [0.0, 0.0]];
+        problem.start = [[0.0; 2]; 2].into();
+        problem.goal = [[1.0, 1.0], [0.0, 0.0]].into();
         problem.weights.control = 2.0;
         problem.weights.smoothness = 3.0;
         problem.weights.terminal = 4.0;
@@ -547,7 +545,7 @@ mod tests {
         problem.alpha = 2.0;
         problem.obstacles = vec![Rect { min: [0.0, 0.5], max: [1.0, 1.5] }];
         let z = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 0.5, 1.0, 1.0, 2.0];
-        assert_eq!(z.len(), variable_count::<2>(1));
+        assert_eq!(z.len(), variable_count::<2>(2, 1));
         (problem, z)
     }
 
@@ -605,11 +603,11 @@ mod tests {
     #[test]
     fn hessian_layout_at_s_1_has_7n_entries_and_at_s_2_every_interval_block() {
         for n in 1..6 {
-            assert_eq!(HessianLayout::new::<2>(n, 1).nonzeros(), 7 * n, "N = {n}");
+            assert_eq!(HessianLayout::new::<2>(2, n, 1).nonzeros(), 7 * n, "N = {n}");
             // S > 1: each interval's 21-entry block (stage k's 6 variables; blocks share none),
             // plus what couples or lies outside them: p_N's 3 and v_N's 2 entries and the
             // 2(N − 1) smoothness entries between u_k and u_{k−1}.
-            assert_eq!(HessianLayout::new::<2>(n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
+            assert_eq!(HessianLayout::new::<2>(2, n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
         }
     }
 
@@ -638,7 +636,7 @@ mod tests {
             problem.obstacles.push(Rect { min: [x, y], max: [x + 0.3, y + 0.2] });
         }
         let n = problem.steps;
-        let z: Vec<f64> = (0..variable_count::<2>(n)).map(|i| ((i * 37 % 101) as f64 / 10.0) - 1.0).collect();
+        let z: Vec<f64> = (0..variable_count::<2>(2, n)).map(|i| ((i * 37 % 101) as f64 / 10.0) - 1.0).collect();
         let near = NearBoxes::new(&problem);
         let stages = || Stages::<2>::new(n, &z);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -649,7 +647,7 @@ mod tests {
         gradient_near(&problem, None, stages(), &mut g1);
         gradient_near(&problem, Some(&near), stages(), &mut g2);
         assert_eq!(bits(&g1), bits(&g2));
-        let layout = HessianLayout::new::<2>(n, problem.samples_per_step);
+        let layout = HessianLayout::new::<2>(2, n, problem.samples_per_step);
         let (mut h1, mut h2) = (vec![0.0; layout.nonzeros()], vec![0.0; layout.nonzeros()]);
         hessian_values_near(&problem, None, &layout, stages(), 1.0, &mut h1);
         hessian_values_near(&problem, Some(&near), &layout, stages(), 1.0, &mut h2);

@@ -50,15 +50,17 @@ fn polyline_guess<const D: usize>(problem: &Problem<D>, waypoints: &[[f64; D]]) 
         }
         std::array::from_fn(|c| (positions[k + 1][c] - positions[k - 1][c]) / (2.0 * problem.dt))
     };
-    let mut z = vec![0.0; variable_count::<D>(n)];
+    // A guess in the double integrator's layout (`guess::lift` gives a higher order its own).
+    let order = 2;
+    let mut z = vec![0.0; variable_count::<D>(order, n)];
     for (k, p) in positions.iter().enumerate() {
-        let x = state_index::<D>(k);
+        let x = state_index::<D>(order, k);
         let v = velocity(k);
         z[x..x + D].copy_from_slice(p);
         z[x + D..x + 2 * D].copy_from_slice(&v);
         if k < n {
             let next = velocity(k + 1);
-            let u = control_index::<D>(k);
+            let u = control_index::<D>(order, k);
             for c in 0..D {
                 let a = problem.max_accel[c];
                 z[u + c] = ((next[c] - v[c]) / problem.dt).clamp(-a, a);
@@ -289,10 +291,10 @@ mod tests {
         // "over the block": the knots near the waypoint (z = 3, the margin above its top) pass above
         // it; "left": at y = 1.5, the margin beyond both boxes' sides.
         let (_, over) = guesses.iter().find(|(n, _)| n == "detour: obstacle 1 over, obstacle 0 left").unwrap();
-        let top = (0..=p.steps).map(|k| over[state_index::<3>(k) + 2]).fold(f64::MIN, f64::max);
+        let top = (0..=p.steps).map(|k| over[state_index::<3>(2, k) + 2]).fold(f64::MIN, f64::max);
         assert!(top > 2.5 && top <= 3.0 + 1e-12, "{top}");
         let (_, left) = &guesses[0];
-        let widest = (0..=p.steps).map(|k| left[state_index::<3>(k) + 1]).fold(f64::MIN, f64::max);
+        let widest = (0..=p.steps).map(|k| left[state_index::<3>(2, k) + 1]).fold(f64::MIN, f64::max);
         assert!((widest - 1.5).abs() < 1e-9, "{widest}");
         for (_, z) in &guesses {
             assert_eq!(&z[..6], &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);

@@ -14,17 +14,19 @@ use crate::model::trajectory::{control_index, state_index, variable_count};
 /// or mirroring an axis transforms the guess (and hence the solution) the same way. For a start
 /// at the origin at rest with the goal in the positive quadrant it is the seed's X = 0, +accel.
 pub fn bang_bang_guess<const D: usize>(problem: &Problem<D>) -> Vec<f64> {
-    let n = problem.steps;
-    let mut z = vec![0.0; variable_count::<D>(n)];
+    let (n, order) = (problem.steps, 2);
+    let start = problem.start.with_order(order);
+    let mut z = vec![0.0; variable_count::<D>(order, n)];
     for k in 0..=n {
-        z[state_index::<D>(k)..state_index::<D>(k) + state_dim(D)].copy_from_slice(problem.start.as_flattened());
+        z[state_index::<D>(order, k)..state_index::<D>(order, k) + state_dim(order, D)]
+            .copy_from_slice(start.as_flattened());
     }
     let g = problem.guess_accel;
     let towards = |i: usize| if problem.goal[0][i] >= problem.start[0][i] { 1.0 } else { -1.0 };
     let s: [f64; D] = std::array::from_fn(towards);
     for k in 0..n {
         let sign = if k < n / 2 { 1.0 } else { -1.0 };
-        let i = control_index::<D>(k);
+        let i = control_index::<D>(order, k);
         for c in 0..D {
             z[i + c] = sign * s[c] * g[c];
         }
@@ -32,11 +34,45 @@ pub fn bang_bang_guess<const D: usize>(problem: &Problem<D>) -> Vec<f64> {
     z
 }
 
+/// A starting point of the double integrator's layout (every guess here, the detours, the
+/// routes, `initial_guess.from_csv`) in the layout of `problem`'s chain: as it is when the
+/// problem is the double integrator or `z` already has the problem's order; else per knot the
+/// position and velocity, the acceleration u_k (the goal's at x_N), zero jerk, and as input the
+/// acceleration's change over the step (jerk: (a_{k+1} − a_k)/dt within `limits.max_jerk`; snap:
+/// 0). Multiple shooting starts from it with the dynamics' defects this leaves.
+pub fn lift<const D: usize>(problem: &Problem<D>, z: Vec<f64>) -> Vec<f64> {
+    let (n, order) = (problem.steps, problem.order());
+    if order == 2 || crate::model::trajectory::order_of::<D>(n, z.len()) == Some(order) {
+        return z;
+    }
+    let low = crate::model::trajectory::Stages::<D>::new(n, &z);
+    let accel = |k: usize| if k < n { low.control(k) } else { problem.goal[2] };
+    let mut out = vec![0.0; variable_count::<D>(order, n)];
+    for k in 0..=n {
+        let x = state_index::<D>(order, k);
+        out[x..x + D].copy_from_slice(&low.position(k));
+        out[x + D..x + 2 * D].copy_from_slice(&low.velocity(k));
+        let a = if k == 0 { problem.start[2] } else { accel(k) };
+        out[x + 2 * D..x + 3 * D].copy_from_slice(&a);
+        if k < n && order == 3 {
+            let next = accel(k + 1);
+            let u = control_index::<D>(order, k);
+            for c in 0..D {
+                let j = (next[c] - a[c]) / problem.dt;
+                let bound = problem.limits.max_jerk.map_or(f64::INFINITY, |b| b[c]);
+                out[u + c] = j.clamp(-bound, bound);
+            }
+        }
+    }
+    out
+}
+
 impl<const D: usize> Problem<D> {
     /// Rolls the controls of `z` out from the x_0 already in `z` (`trajectory::roll_out`).
     pub fn roll_out(&self, z: &mut [f64]) {
-        let x0 = crate::model::kinematics::state_from_flat::<D>(&z[..state_dim(D)]);
-        crate::model::trajectory::roll_out(&Dynamics::<D>::new(self.dt), &x0, self.steps, z);
+        let order = self.order();
+        let x0 = crate::model::kinematics::state_from_flat::<D>(&z[..state_dim(order, D)]);
+        crate::model::trajectory::roll_out(&Dynamics::<D>::new(order, self.dt), &x0, self.steps, z);
     }
 }
 
@@ -114,12 +150,12 @@ pub fn route_guess<const D: usize>(problem: &Problem<D>, waypoints: &[Point<D>])
 /// The controls of `route_guess` for given targets: step by step towards (q_{k+1}, w(k+1)),
 /// clipped to the limits, and the exact roll-out of those controls from the start state.
 pub(crate) fn track<const D: usize>(problem: &Problem<D>, q: &[Point<D>], w: impl Fn(usize) -> [f64; D]) -> Vec<f64> {
-    let (n, dt) = (problem.steps, problem.dt);
-    let dynamics = Dynamics::<D>::new(dt);
-    let mut z = vec![0.0; variable_count::<D>(n)];
-    let mut x = problem.start;
-    let sd = state_dim(D);
-    z[state_index::<D>(0)..state_index::<D>(0) + sd].copy_from_slice(x.as_flattened());
+    let (n, dt, order) = (problem.steps, problem.dt, 2);
+    let dynamics = Dynamics::<D>::new(order, dt);
+    let mut z = vec![0.0; variable_count::<D>(order, n)];
+    let mut x = problem.start.with_order(order);
+    let sd = state_dim(order, D);
+    z[state_index::<D>(order, 0)..state_index::<D>(order, 0) + sd].copy_from_slice(x.as_flattened());
     for k in 0..n {
         let target = w(k + 1);
         let mut u: [f64; D] = std::array::from_fn(|i| {
@@ -133,9 +169,9 @@ pub(crate) fn track<const D: usize>(problem: &Problem<D>, q: &[Point<D>], w: imp
                 u = u.map(|c| c * limit / norm);
             }
         }
-        z[control_index::<D>(k)..control_index::<D>(k) + D].copy_from_slice(&u);
+        z[control_index::<D>(order, k)..control_index::<D>(order, k) + D].copy_from_slice(&u);
         x = dynamics.step(&x, &u);
-        z[state_index::<D>(k + 1)..state_index::<D>(k + 1) + sd].copy_from_slice(x.as_flattened());
+        z[state_index::<D>(order, k + 1)..state_index::<D>(order, k + 1) + sd].copy_from_slice(x.as_flattened());
     }
     z
 }
@@ -152,8 +188,8 @@ pub(crate) mod tests {
         let point = |x: f64, i: usize| m[i] * x + offset[i];
         let state = |x: &State| [[point(x[0][0], 0), point(x[0][1], 1)], [m[0] * x[1][0], m[1] * x[1][1]]];
         let mut q = p.clone();
-        q.start = state(&p.start);
-        q.goal = state(&p.goal);
+        q.start = state(&p.start).into();
+        q.goal = state(&p.goal).into();
         q.obstacles = p
             .obstacles
             .iter()
@@ -169,13 +205,13 @@ pub(crate) mod tests {
     pub(crate) fn transform_z(z: &[f64], n: usize, m: [f64; 2], offset: [f64; 2]) -> Vec<f64> {
         let mut out = z.to_vec();
         for k in 0..=n {
-            let i = state_index::<2>(k);
+            let i = state_index::<2>(2, k);
             for c in 0..2 {
                 out[i + c] = m[c] * z[i + c] + offset[c];
                 out[i + 2 + c] = m[c] * z[i + 2 + c];
             }
             if k < n {
-                let j = control_index::<2>(k);
+                let j = control_index::<2>(2, k);
                 for c in 0..2 {
                     out[j + c] = m[c] * z[j + c];
                 }
@@ -198,12 +234,14 @@ pub(crate) mod tests {
         p.limits.max_accel_norm = Some(2.5);
         let route = [[0.0, 0.0], [6.5, 2.2], [10.0, 8.0]];
         let z = route_guess(&p, &route);
-        let d = Dynamics::new(p.dt);
+        let d = Dynamics::new(2, p.dt);
         for k in 0..p.steps {
-            let x: State = crate::model::kinematics::state_from_flat(&z[state_index::<2>(k)..state_index::<2>(k) + 4]);
-            let u: [f64; 2] = std::array::from_fn(|i| z[control_index::<2>(k) + i]);
-            let next: State =
-                crate::model::kinematics::state_from_flat(&z[state_index::<2>(k + 1)..state_index::<2>(k + 1) + 4]);
+            let x: State =
+                crate::model::kinematics::state_from_flat(&z[state_index::<2>(2, k)..state_index::<2>(2, k) + 4]);
+            let u: [f64; 2] = std::array::from_fn(|i| z[control_index::<2>(2, k) + i]);
+            let next: State = crate::model::kinematics::state_from_flat(
+                &z[state_index::<2>(2, k + 1)..state_index::<2>(2, k + 1) + 4],
+            );
             assert_close(
                 next.as_flattened(),
                 d.step(&x, &u).as_flattened(),
@@ -214,11 +252,11 @@ pub(crate) mod tests {
         }
         assert_eq!(&z[0..4], p.start.as_flattened());
         // It ends near the goal and at rest, having passed close to the corner (6.5, 2.2).
-        let end = state_index::<2>(p.steps);
+        let end = state_index::<2>(2, p.steps);
         assert!((z[end] - 10.0).hypot(z[end + 1] - 8.0) < 0.3, "{:?}", &z[end..end + 4]);
         assert!(z[end + 2].hypot(z[end + 3]) < 0.3, "{:?}", &z[end..end + 4]);
         let corner = (0..=p.steps)
-            .map(|k| (z[state_index::<2>(k)] - 6.5).hypot(z[state_index::<2>(k) + 1] - 2.2))
+            .map(|k| (z[state_index::<2>(2, k)] - 6.5).hypot(z[state_index::<2>(2, k) + 1] - 2.2))
             .fold(f64::INFINITY, f64::min);
         assert!(corner < 0.5, "closest to the corner: {corner}");
     }
@@ -240,18 +278,18 @@ pub(crate) mod tests {
         let p = Problem::seed();
         let z = bang_bang_guess(&p);
         for k in 0..=p.steps {
-            assert_eq!(&z[state_index::<2>(k)..state_index::<2>(k) + 4], &[0.0; 4], "x_{k}");
+            assert_eq!(&z[state_index::<2>(2, k)..state_index::<2>(2, k) + 4], &[0.0; 4], "x_{k}");
         }
         for k in 0..p.steps {
             let want = if k < 10 { [1.5, 1.5] } else { [-1.5, -1.5] };
-            assert_eq!(&z[control_index::<2>(k)..control_index::<2>(k) + 2], &want, "u_{k}");
+            assert_eq!(&z[control_index::<2>(2, k)..control_index::<2>(2, k) + 2], &want, "u_{k}");
         }
     }
 
     #[test]
     fn bang_bang_guess_is_invariant_under_translation_and_mirroring() {
         let mut p = Problem::seed();
-        p.start = [[1.0, -2.0], [0.5, -0.25]];
+        p.start = [[1.0, -2.0], [0.5, -0.25]].into();
         for (m, offset) in [
             ([1.0, 1.0], [100.0, -37.5]),
             ([-1.0, 1.0], [0.0, 0.0]),
@@ -264,6 +302,6 @@ pub(crate) mod tests {
         }
         // Every state of the guess is the start state (velocity included).
         let z = bang_bang_guess(&p);
-        assert_eq!(&z[state_index::<2>(p.steps)..state_index::<2>(p.steps) + 4], p.start.as_flattened());
+        assert_eq!(&z[state_index::<2>(2, p.steps)..state_index::<2>(2, p.steps) + 4], p.start.as_flattened());
     }
 }

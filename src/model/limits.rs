@@ -36,18 +36,24 @@ pub struct Limits<const D: usize = DIM> {
     pub max_speed: Option<f64>,
     /// `limits.max_accel_norm`: bound on the Euclidean norm |u_k|, k = 0..N−1, m/s².
     pub max_accel_norm: Option<f64>,
+    /// `limits.max_jerk`: box bound on |j_i| (the input with `model.input = "jerk"`, the state's
+    /// fourth link with snap), m/s³.
+    pub max_jerk: Option<[f64; D]>,
 }
 
 impl<const D: usize> Default for Limits<D> {
     fn default() -> Self {
-        Limits { max_velocity: None, max_speed: None, max_accel_norm: None }
+        Limits { max_velocity: None, max_speed: None, max_accel_norm: None, max_jerk: None }
     }
 }
 
 impl<const D: usize> Limits<D> {
     /// Whether any of these limits is configured.
     pub fn any(&self) -> bool {
-        self.max_velocity.is_some() || self.max_speed.is_some() || self.max_accel_norm.is_some()
+        self.max_velocity.is_some()
+            || self.max_speed.is_some()
+            || self.max_accel_norm.is_some()
+            || self.max_jerk.is_some()
     }
 
     /// The first limit a velocity breaks (config key, the value it reaches, the limit), if any:
@@ -67,6 +73,38 @@ impl<const D: usize> Limits<D> {
             }
         }
         None
+    }
+}
+
+impl<const D: usize> crate::model::problem::Problem<D> {
+    /// The per-axis boxes on links of the state chain, as (link, lower, upper): the centre's
+    /// room (`[workspace]` shrunk by the radius, link 0), `limits.max_velocity` (1),
+    /// `limits.max_accel` (2) and `limits.max_jerk` (3), those configured. A link equal to the
+    /// model's order is the input (bounded as a variable); below it, a state link (its knots and,
+    /// for a piece of degree ≥ 2, its interior Bézier points: `transcription::bezier_rows`).
+    pub fn link_boxes(&self) -> Vec<(usize, [f64; D], [f64; D])> {
+        let symmetric = |b: [f64; D]| (b.map(|x| -x), b);
+        let mut boxes = Vec::new();
+        if let Some(w) = self.centre_bounds() {
+            boxes.push((0, w.min, w.max));
+        }
+        for (r, bound) in [(1, self.limits.max_velocity), (2, Some(self.max_accel)), (3, self.limits.max_jerk)] {
+            if let Some(b) = bound {
+                let (lo, hi) = symmetric(b);
+                boxes.push((r, lo, hi));
+            }
+        }
+        boxes
+    }
+
+    /// The box on the input (`limits.max_accel` with acceleration input, `limits.max_jerk` with
+    /// jerk; snap has none).
+    pub fn input_bound(&self) -> Option<&[f64; D]> {
+        match self.order() {
+            2 => Some(&self.max_accel),
+            3 => self.limits.max_jerk.as_ref(),
+            _ => None,
+        }
     }
 }
 
@@ -157,7 +195,88 @@ pub fn limit_reports<const D: usize>(
     trajectory: &Trajectory,
 ) -> Vec<LimitReport<D>> {
     let stages = trajectory.stages::<D>();
+    if stages.order() != 2 {
+        return chain_limit_reports(max_accel, limits, trajectory);
+    }
     limit_reports_of(max_accel, limits, trajectory.steps, trajectory.dt, |k| stages.velocity(k), |k| stages.control(k))
+}
+
+/// The largest |link r| per axis over the exact continuous path of a jerk or snap trajectory:
+/// per step, the extremes of the link's polynomial (the input itself where r is the order),
+/// and the time of the largest fraction of `bound`.
+fn link_maxima<const D: usize>(trajectory: &Trajectory, r: usize, bound: [f64; D]) -> ([f64; D], f64, f64) {
+    let stages = trajectory.stages::<D>();
+    let (mut reached, mut fraction, mut time) = ([0.0; D], 0.0f64, 0.0);
+    for k in 0..trajectory.steps {
+        let (x, u) = (stages.state(k), stages.control(k));
+        let ranges: [((f64, f64), (f64, f64)); D] = if r == x.order() {
+            std::array::from_fn(|i| ((u[i], 0.0), (u[i], 0.0)))
+        } else {
+            let piece = link_piece(&x, &u, r, trajectory.dt);
+            std::array::from_fn(|i| piece.axis_range(i))
+        };
+        for i in 0..D {
+            for (v, tau) in [ranges[i].0, ranges[i].1] {
+                reached[i] = f64::max(reached[i], v.abs());
+                let f = v.abs() / bound[i];
+                if f > fraction || f.is_nan() {
+                    (fraction, time) = (f, trajectory.time(k) + tau);
+                }
+            }
+        }
+    }
+    (reached, fraction, time)
+}
+
+/// Link r of the chain `x` under `u` over one step as a polynomial piece (coefficients
+/// x_{r+m}/m!, u/(order − r)!).
+fn link_piece<const D: usize>(
+    x: &crate::model::kinematics::State<D>,
+    u: &[f64; D],
+    r: usize,
+    dt: f64,
+) -> crate::model::union::Piece<D, 5> {
+    let shifted = crate::model::kinematics::State::from_links(&x.links()[r..]);
+    crate::model::trajectory::polynomial_piece(&shifted, u, dt)
+}
+
+/// [`limit_reports`] of a jerk or snap trajectory: every per-axis limit by its exact maximum
+/// over the continuous path ([`link_maxima`]: the acceleration, the velocity and `max_jerk`'s
+/// jerk are polynomials between knots), `max_accel_norm` (jerk input only: the acceleration is
+/// linear between knots, its norm largest at one) over the knots.
+fn chain_limit_reports<const D: usize>(max_accel: [f64; D], limits: &Limits<D>, t: &Trajectory) -> Vec<LimitReport<D>> {
+    let mut out = Vec::new();
+    let mut per_axis_report = |name: &'static str, r: usize, bound: [f64; D], unit: &'static str| {
+        let (reached, fraction, time) = link_maxima(t, r, bound);
+        out.push(LimitReport {
+            name,
+            limit: LimitValue::PerAxis(bound),
+            reached: LimitValue::PerAxis(reached),
+            fraction,
+            time,
+            unit,
+        });
+    };
+    per_axis_report("max_accel", 2, max_accel, "m/s²");
+    if let Some(bound) = limits.max_velocity {
+        per_axis_report("max_velocity", 1, bound, "m/s");
+    }
+    if let Some(bound) = limits.max_jerk {
+        per_axis_report("max_jerk", 3, bound, "m/s³");
+    }
+    if let Some(a) = limits.max_accel_norm {
+        let stages = t.stages::<D>();
+        let (reached, k) = largest_norm((0..=t.steps).map(|k| stages.link(k, 2)));
+        out.push(LimitReport {
+            name: "max_accel_norm",
+            limit: LimitValue::Norm(a),
+            reached: LimitValue::Norm(reached),
+            fraction: reached / a,
+            time: t.time(k),
+            unit: "m/s²",
+        });
+    }
+    out
 }
 
 /// [`limit_reports`] in any dimension: a trajectory of `steps` intervals of `dt` seconds given by
@@ -228,12 +347,12 @@ mod tests {
     /// A hand-made trajectory of 3 steps: velocities (0,0), (1,−2), (−3,0.5), (0.5,0.5) and
     /// controls (1,1), (−2,0.5), (0.1,−0.1) (not dynamically consistent: only the maxima matter).
     fn trajectory() -> Trajectory {
-        let mut z = vec![0.0; variable_count::<2>(3)];
+        let mut z = vec![0.0; variable_count::<2>(2, 3)];
         for (k, v) in [[0.0, 0.0], [1.0, -2.0], [-3.0, 0.5], [0.5, 0.5]].iter().enumerate() {
-            z[state_index::<2>(k) + 2..state_index::<2>(k) + 4].copy_from_slice(v);
+            z[state_index::<2>(2, k) + 2..state_index::<2>(2, k) + 4].copy_from_slice(v);
         }
         for (k, u) in [[1.0, 1.0], [-2.0, 0.5], [0.1, -0.1]].iter().enumerate() {
-            z[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(u);
+            z[control_index::<2>(2, k)..control_index::<2>(2, k) + 2].copy_from_slice(u);
         }
         Trajectory { steps: 3, dt: 0.5, z }
     }
@@ -242,7 +361,8 @@ mod tests {
     fn reports_are_the_knot_and_control_maxima_for_each_configured_limit() {
         let max_accel = [2.5, 1.0];
         assert_eq!(limit_reports(max_accel, &Limits::default(), &trajectory()).len(), 1, "max_accel only");
-        let limits = Limits { max_velocity: Some([4.0, 1.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+        let limits =
+            Limits { max_velocity: Some([4.0, 1.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0), max_jerk: None };
         let r = limit_reports(max_accel, &limits, &trajectory());
         assert_eq!(
             r.iter().map(|r| r.name).collect::<Vec<_>>(),
@@ -281,7 +401,7 @@ mod tests {
 
     #[test]
     fn the_start_velocity_check_names_the_first_limit_broken() {
-        let l = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(2.0), max_accel_norm: None };
+        let l = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(2.0), max_accel_norm: None, max_jerk: None };
         assert_eq!(l.velocity_violation(&[1.0, 2.0]), Some(("limits.max_speed", 5f64.sqrt(), 2.0)));
         assert_eq!(l.velocity_violation(&[-1.5, 0.0]), Some(("limits.max_velocity", 1.5, 1.0)));
         assert_eq!(l.velocity_violation(&[1.0, 1.0]), None);
@@ -293,7 +413,12 @@ mod tests {
         // Knot velocities (0,0,0), (1,−2,2), (0.5,0,−2.5); controls (1,1,−1), (0,0,2.5).
         let v = [[0.0, 0.0, 0.0], [1.0, -2.0, 2.0], [0.5, 0.0, -2.5]];
         let u = [[1.0, 1.0, -1.0], [0.0, 0.0, 2.5]];
-        let limits = Limits { max_velocity: Some([2.0, 2.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+        let limits = Limits {
+            max_velocity: Some([2.0, 2.0, 2.0]),
+            max_speed: Some(3.0),
+            max_accel_norm: Some(2.0),
+            max_jerk: None,
+        };
         let r = limit_reports_of([3.0, 3.0, 2.0], &limits, 2, 0.5, |k| v[k], |k| u[k]);
         assert_eq!(
             r.iter().map(|r| r.name).collect::<Vec<_>>(),

@@ -66,26 +66,34 @@ where
         if self.obstacles.is_empty() || self.steps == 0 {
             return None;
         }
-        let motion = |k: usize| {
-            let (x, u) = (state_index::<D>(k), control_index::<D>(k));
-            let p: [f64; D] = std::array::from_fn(|i| z[x + i]);
-            let v: [f64; D] = std::array::from_fn(|i| z[x + D + i]);
-            let a: [f64; D] = std::array::from_fn(|i| z[u + i]);
-            (p, v, a)
-        };
-        let pieces: Vec<Piece<D>> = (0..self.steps)
-            .map(|k| {
+        let order = self.order();
+        let per = if order == 2 {
+            let motion = |k: usize| {
+                let (x, u) = (state_index::<D>(order, k), control_index::<D>(order, k));
+                let p: [f64; D] = std::array::from_fn(|i| z[x + i]);
+                let v: [f64; D] = std::array::from_fn(|i| z[x + D + i]);
+                let a: [f64; D] = std::array::from_fn(|i| z[u + i]);
+                (p, v, a)
+            };
+            let pieces: Vec<Piece<D>> = (0..self.steps)
+                .map(|k| {
+                    let (p, v, a) = motion(k);
+                    Piece::constant_acceleration(p, v, a, self.dt)
+                })
+                .collect();
+            union.path_clearances(&pieces, |k, i| {
                 let (p, v, a) = motion(k);
-                Piece::constant_acceleration(p, v, a, self.dt)
+                <Dim<D> as Geometry<D>>::box_minimum(
+                    &Segment { p0: p, v0: v, accel: a, duration: self.dt },
+                    &self.obstacles[i],
+                )
             })
-            .collect();
-        let per = union.path_clearances(&pieces, |k, i| {
-            let (p, v, a) = motion(k);
-            <Dim<D> as Geometry<D>>::box_minimum(
-                &Segment { p0: p, v0: v, accel: a, duration: self.dt },
-                &self.obstacles[i],
-            )
-        });
+        } else {
+            // Jerk or snap: the pieces of degree 3 or 4 with the any-degree one-box minimum.
+            let t = Trajectory { steps: self.steps, dt: self.dt, z: z.to_vec() };
+            let pieces: Vec<_> = (0..self.steps).map(|k| t.polynomial::<D>(k)).collect();
+            union.path_clearances(&pieces, |k, i| pieces[k].box_minimum(&self.obstacles[i].min, &self.obstacles[i].max))
+        };
         let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
         let at = per.iter().reduce(|best, c| if c.attained < best.attained { c } else { best })?;
         let time = at.piece as f64 * self.dt + at.tau;
@@ -104,9 +112,19 @@ where
 
 impl<const D: usize> Problem<D> {
     /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
-    /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`).
+    /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`; with jerk or snap input
+    /// the chain's motion, `kinematics::link_after`).
     pub fn motion_at(&self, z: &[f64], k: usize, tau: f64) -> ([f64; D], [f64; D]) {
-        let (x, u) = (state_index::<D>(k), control_index::<D>(k));
+        let order = self.order();
+        if order != 2 {
+            let stages = crate::model::trajectory::Stages::<D>::new(self.steps, z);
+            let (x, u) = (stages.state(k), stages.control(k));
+            return (
+                crate::model::kinematics::link_after(&x, &u, 0, tau),
+                crate::model::kinematics::link_after(&x, &u, 1, tau),
+            );
+        }
+        let (x, u) = (state_index::<D>(order, k), control_index::<D>(order, k));
         let p = std::array::from_fn(|i| z[x + i] + tau * (z[x + D + i] + 0.5 * z[u + i] * tau));
         let v = std::array::from_fn(|i| z[x + D + i] + z[u + i] * tau);
         (p, v)
@@ -132,6 +150,9 @@ impl Trajectory {
     where
         Dim<D>: Geometry<D>,
     {
+        if self.order::<D>() != 2 {
+            return self.polynomial_clearance_to(obstacles);
+        }
         let segments: Vec<Segment<D>> = (0..self.steps).map(|k| self.segment::<D>(k)).collect();
         let pieces: Vec<Piece<D>> =
             segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
@@ -152,6 +173,31 @@ impl Trajectory {
                     position,
                     exact: c.exact,
                 }
+            })
+            .collect()
+    }
+}
+
+impl Trajectory {
+    /// [`Trajectory::path_clearance_to`] for a chain of order 3 or 4: its pieces of degree 3 or 4
+    /// ([`Trajectory::polynomial`]) with the any-degree one-box minimum
+    /// ([`Piece::box_minimum`]), the union's certified depth inside clusters as for the double
+    /// integrator.
+    fn polynomial_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>> {
+        let pieces: Vec<_> = (0..self.steps).map(|k| self.polynomial::<D>(k)).collect();
+        let per = obstacles.path_clearances(&pieces, |k, i| {
+            let (min, max) = obstacles.bounds(i);
+            pieces[k].box_minimum(&min, &max)
+        });
+        per.iter()
+            .enumerate()
+            .map(|(o, c)| ObstacleClearance {
+                obstacle: o,
+                distance: c.distance,
+                segment: c.piece,
+                time: if pieces.is_empty() { 0.0 } else { self.time(c.piece) + c.tau },
+                position: pieces.get(c.piece).map_or([0.0; D], |q| q.position(c.tau)),
+                exact: c.exact,
             })
             .collect()
     }
@@ -201,8 +247,9 @@ mod tests {
             guess_accel: [1.0; 3],
             initial_trajectory: None,
             solver: p.solver,
-            start: [[0.0; 3], [0.0; 3]],
-            goal: [[0.0; 3], [0.0; 3]],
+            input: Default::default(),
+            start: [[0.0; 3], [0.0; 3]].into(),
+            goal: [[0.0; 3], [0.0; 3]].into(),
             ..Problem::at_rest(1, 1.0, [0.0; 3], [0.0; 3], 1.0)
         }
     }
@@ -305,8 +352,9 @@ mod tests {
             guess_accel: [1.0; 3],
             initial_trajectory: None,
             solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
-            start: [[0.0; 3], [0.0; 3]],
-            goal: [[0.0; 3], [0.0; 3]],
+            input: Default::default(),
+            start: [[0.0; 3], [0.0; 3]].into(),
+            goal: [[0.0; 3], [0.0; 3]].into(),
             ..Problem::at_rest(steps, dt, [0.0; 3], [0.0; 3], 1.0)
         }
     }

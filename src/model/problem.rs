@@ -4,7 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
-use crate::model::kinematics::{Control, DIM};
+use crate::model::kinematics::{Control, DIM, Input};
 use crate::model::limits::Limits;
 use crate::model::room::Workspace;
 use crate::model::waypoints::Waypoint;
@@ -101,6 +101,9 @@ pub struct Problem<const D: usize = DIM> {
     pub steps: usize,
     /// Interval length in seconds.
     pub dt: f64,
+    /// `model.input`: the chain's control (acceleration, jerk, snap); `start` and `goal` have its
+    /// order of links and every stage vector of the problem its layout.
+    pub input: Input,
     pub start: State<D>,
     pub goal: State<D>,
     /// Box bound on |a_i| per axis (`limits.max_accel`).
@@ -113,7 +116,7 @@ pub struct Problem<const D: usize = DIM> {
     pub alpha: f64,
     /// The bang-bang guess magnitude: s ⊙ accel for k < N/2, −s ⊙ accel after (s: towards the goal).
     pub guess_accel: Control<D>,
-    /// A full starting trajectory (stage-major, `variable_count::<2>(steps)` long) replacing the
+    /// A full starting trajectory (stage-major, `variable_count::<2>(order, steps)` long) replacing the
     /// bang-bang guess, from `initial_guess.from_csv` or `--init`.
     pub initial_trajectory: Option<Vec<f64>>,
     pub strategy: Strategy,
@@ -141,6 +144,12 @@ pub struct Problem<const D: usize = DIM> {
 }
 
 impl<const D: usize> Problem<D> {
+    /// Links of the state chain (`model.input`'s order: 2, 3 or 4).
+    #[inline]
+    pub fn order(&self) -> usize {
+        self.input.order()
+    }
+
     /// Whether a trajectory ending this far from the goal reaches it: position error within
     /// `goal.tolerance` and velocity error within `goal.velocity_tolerance` (the one definition
     /// the strategy, the summary and `--require-goal` share).
@@ -157,8 +166,9 @@ impl<const D: usize> Problem<D> {
         Problem {
             steps,
             dt,
-            start: [start, [0.0; D]],
-            goal: [goal, [0.0; D]],
+            input: Input::Acceleration,
+            start: [start, [0.0; D]].into(),
+            goal: [goal, [0.0; D]].into(),
             max_accel: [max_accel; D],
             limits: Limits::default(),
             weights: seed.weights,
@@ -187,8 +197,9 @@ impl Problem<2> {
         Problem {
             steps: 20,
             dt: 0.25,
-            start: [[0.0; 2]; 2],
-            goal: [[10.0, 8.0], [0.0, 0.0]],
+            input: Input::Acceleration,
+            start: [[0.0; 2]; 2].into(),
+            goal: [[10.0, 8.0], [0.0, 0.0]].into(),
             max_accel: [3.0, 3.0],
             limits: Limits::default(),
             weights: Weights {

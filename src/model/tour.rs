@@ -2,7 +2,7 @@
 //! and knots, each leg between two of them as a problem of its own, and the starting point that
 //! follows the legs in time (the seed guess routed through the waypoints in order).
 
-use crate::model::kinematics::{Point, Vector};
+use crate::model::kinematics::{Point, State, Vector};
 use crate::model::problem::Problem;
 
 impl<const D: usize> Problem<D> {
@@ -23,8 +23,8 @@ impl<const D: usize> Problem<D> {
         let ((k0, p0, v0), (k1, p1, v1)) = (points[i], points[i + 1]);
         Problem {
             steps: k1 - k0,
-            start: [p0, v0.unwrap_or([0.0; D])],
-            goal: [p1, v1.unwrap_or([0.0; D])],
+            start: State::from([p0, v0.unwrap_or([0.0; D])]).with_order(self.order()),
+            goal: State::from([p1, v1.unwrap_or([0.0; D])]).with_order(self.order()),
             waypoints: Vec::new(),
             initial_trajectory: None,
             ..self.clone()
@@ -66,17 +66,19 @@ pub fn tour_guess<const D: usize>(problem: &Problem<D>, legs: &[Vec<f64>]) -> Ve
 /// its points at constant speed (the seed guess routed through the waypoints in order).
 pub fn straight_tour_guess<const D: usize>(problem: &Problem<D>) -> Vec<f64> {
     use crate::model::trajectory::{state_index, variable_count};
+    // Guesses are in the double integrator's layout (`guess::lift` gives a higher order its own).
+    let order = 2;
     let points = problem.tour_points();
     let legs: Vec<Vec<f64>> = points
         .windows(2)
         .map(|pair| {
             let ((k0, a, _), (k1, b, _)) = (pair[0], pair[1]);
             let n = k1 - k0;
-            let mut z = vec![0.0; variable_count::<D>(n)];
+            let mut z = vec![0.0; variable_count::<D>(order, n)];
             let leg_time = n as f64 * problem.dt;
             for j in 0..=n {
                 let f = j as f64 / n as f64;
-                let i = state_index::<D>(j);
+                let i = state_index::<D>(order, j);
                 for c in 0..D {
                     z[i + c] = a[c] + f * (b[c] - a[c]);
                     z[i + D + c] = (b[c] - a[c]) / leg_time;

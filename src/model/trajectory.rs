@@ -2,75 +2,104 @@
 //! metrics read off it.
 //!
 //! Layout (shared with the NLP's variable vector, so a solution *is* a trajectory):
-//! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x = (p, v) (`state_dim(D)` numbers, link by
-//! link), u the input (D numbers). Each stage's variables are contiguous, which keeps the KKT
+//! `[x_0, u_0, x_1, u_1, …, x_{N-1}, u_{N-1}, x_N]`, x the state chain of `order` links ((p, v),
+//! (p, v, a) or (p, v, a, j): `state_dim(order, D)` numbers, link by link), u the input (D
+//! numbers). The vector's length is (order + 1)·D·N + order·D, so it tells its order
+//! ([`order_of`]): a [`Trajectory`] and a [`Stages`] carry no separate model field. Each stage's variables are contiguous, which keeps the KKT
 //! matrix block-banded. A [`Trajectory`] holds plain numbers; its readers take the dimension as a
 //! parameter (inferred from what they are compared with).
 
 use crate::model::aabb::{Aabb, Segment};
 use crate::model::dynamics::Dynamics;
 pub use crate::model::kinematics::{CONTROL_DIM, DIM, STATE_DIM};
-use crate::model::kinematics::{Control, Point, State, distance, position_of, stage_dim, state_dim, velocity_of};
+use crate::model::kinematics::{
+    Control, MAX_ORDER, Point, State, distance, position_of, stage_dim, state_dim, state_from_flat, velocity_of,
+};
 use crate::model::union::Union;
 
-/// Index of x_k's first component (its position's first axis).
+/// Index of x_k's first component (its position's first axis) for a chain of `order` links.
 #[inline]
-pub const fn state_index<const D: usize>(k: usize) -> usize {
-    stage_dim(D) * k
+pub const fn state_index<const D: usize>(order: usize, k: usize) -> usize {
+    stage_dim(order, D) * k
 }
 
 /// Index of u_k's first component.
 #[inline]
-pub const fn control_index<const D: usize>(k: usize) -> usize {
-    stage_dim(D) * k + state_dim(D)
+pub const fn control_index<const D: usize>(order: usize, k: usize) -> usize {
+    stage_dim(order, D) * k + state_dim(order, D)
 }
 
-/// Number of variables for a horizon of `steps` intervals: `stage_dim(D)`·N + `state_dim(D)`
-/// (6N + 4 in the plane, 9N + 6 in space).
+/// Number of variables for a horizon of `steps` intervals: `stage_dim`·N + `state_dim` (with
+/// the double integrator 6N + 4 in the plane, 9N + 6 in space).
 #[inline]
-pub const fn variable_count<const D: usize>(steps: usize) -> usize {
-    stage_dim(D) * steps + state_dim(D)
+pub const fn variable_count<const D: usize>(order: usize, steps: usize) -> usize {
+    stage_dim(order, D) * steps + state_dim(order, D)
+}
+
+/// The order of the chain a stage vector of `len` numbers over `steps` intervals lays out
+/// (None when no order from 1 to `MAX_ORDER` gives that length).
+pub const fn order_of<const D: usize>(steps: usize, len: usize) -> Option<usize> {
+    let mut order = 1;
+    while order <= MAX_ORDER {
+        if variable_count::<D>(order, steps) == len {
+            return Some(order);
+        }
+        order += 1;
+    }
+    None
 }
 
 /// A borrowed stage-major vector of states and controls (the solver's iterate, or a trajectory).
 #[derive(Debug, Clone, Copy)]
 pub struct Stages<'a, const D: usize = DIM> {
     steps: usize,
+    order: usize,
     z: &'a [f64],
 }
 
 impl<'a, const D: usize> Stages<'a, D> {
-    /// `z` must hold exactly `variable_count::<D>(steps)` numbers.
+    /// `z` must hold exactly `variable_count::<D>(order, steps)` numbers for some order.
     pub fn new(steps: usize, z: &'a [f64]) -> Stages<'a, D> {
-        assert_eq!(z.len(), variable_count::<D>(steps), "stage vector length");
-        Stages { steps, z }
+        let order = order_of::<D>(steps, z.len()).expect("stage vector length");
+        Stages { steps, order, z }
     }
 
     pub fn steps(&self) -> usize {
         self.steps
     }
 
+    /// Links of the state chain.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
     #[inline]
     pub fn state(&self, k: usize) -> State<D> {
-        let i = state_index::<D>(k);
-        std::array::from_fn(|r| std::array::from_fn(|c| self.z[i + r * D + c]))
+        let i = state_index::<D>(self.order, k);
+        state_from_flat(&self.z[i..i + state_dim(self.order, D)])
     }
 
     #[inline]
     pub fn position(&self, k: usize) -> Point<D> {
-        let i = state_index::<D>(k);
-        std::array::from_fn(|c| self.z[i + c])
+        self.link(k, 0)
     }
 
     #[inline]
     pub fn velocity(&self, k: usize) -> Point<D> {
-        let i = state_index::<D>(k) + D;
+        self.link(k, 1)
+    }
+
+    /// Link r of x_k (0: position, 1: velocity, 2: acceleration, 3: jerk).
+    #[inline]
+    pub fn link(&self, k: usize, r: usize) -> [f64; D] {
+        debug_assert!(r < self.order);
+        let i = state_index::<D>(self.order, k) + r * D;
         std::array::from_fn(|c| self.z[i + c])
     }
 
     #[inline]
     pub fn control(&self, k: usize) -> Control<D> {
-        let i = control_index::<D>(k);
+        let i = control_index::<D>(self.order, k);
         std::array::from_fn(|c| self.z[i + c])
     }
 }
@@ -80,13 +109,40 @@ impl<'a, const D: usize> Stages<'a, D> {
 pub struct Trajectory {
     pub steps: usize,
     pub dt: f64,
-    /// Stage-major values, `variable_count::<D>(steps)` long for a D-dimensional problem.
+    /// Stage-major values, `variable_count::<D>(order, steps)` long for a D-dimensional problem
+    /// (its length tells the order: [`order_of`]).
     pub z: Vec<f64>,
 }
 
 impl Trajectory {
     pub fn stages<const D: usize>(&self) -> Stages<'_, D> {
         Stages::new(self.steps, &self.z)
+    }
+
+    /// Links of the state chain (2: the double integrator).
+    pub fn order<const D: usize>(&self) -> usize {
+        self.stages::<D>().order()
+    }
+
+    /// Link r (0 position, 1 velocity, …) at time `tau` into interval k, by the chain's exact
+    /// motion (`kinematics::link_after`; the double integrator's closed forms for it).
+    pub fn link_at<const D: usize>(&self, k: usize, r: usize, tau: f64) -> [f64; D] {
+        let z = self.stages::<D>();
+        let (x, u) = (z.state(k), z.control(k));
+        match (x.order(), r) {
+            (2, 0) => crate::model::kinematics::position_after(x[0], x[1], u, tau),
+            (2, 1) => crate::model::kinematics::velocity_after(x[1], u, tau),
+            _ => crate::model::kinematics::link_after(&x, &u, r, tau),
+        }
+    }
+
+    /// Interval k as a polynomial piece of the union's path type: position coefficients
+    /// p_k, v_k, a_k/2, … (x_{k,r}/r! and u_k/order!) for τ ∈ [0, dt], in any order (the
+    /// double integrator's pieces are [`crate::model::union::Piece::constant_acceleration`]'s
+    /// with zero higher coefficients).
+    pub fn polynomial<const D: usize>(&self, k: usize) -> crate::model::union::Piece<D, { MAX_ORDER + 1 }> {
+        let z = self.stages::<D>();
+        polynomial_piece(&z.state(k), &z.control(k), self.dt)
     }
 
     /// Time of knot k; k·dt exactly as the CSV's `t` column states it.
@@ -153,25 +209,48 @@ impl Trajectory {
     pub fn segment<const D: usize>(&self, k: usize) -> Segment<D> {
         let z = self.stages::<D>();
         let x = z.state(k);
+        debug_assert_eq!(z.order(), 2, "a constant-acceleration segment of the double integrator");
         Segment { p0: position_of(&x), v0: velocity_of(&x), accel: z.control(k), duration: self.dt }
     }
 }
 
-/// The roll-out: overwrites the states of the stage-major `z` (`variable_count::<D>(steps)`
+/// The piece of the chain `x` under the constant input `u` for `dt` seconds: position
+/// coefficients x_r/r! (r < order), u/order!, zero above.
+pub fn polynomial_piece<const D: usize>(
+    x: &State<D>,
+    u: &Control<D>,
+    dt: f64,
+) -> crate::model::union::Piece<D, { MAX_ORDER + 1 }> {
+    let order = x.order();
+    let factorial = |m: usize| (1..=m).map(|i| i as f64).product::<f64>();
+    let coefficients = std::array::from_fn(|m| {
+        if m < order {
+            std::array::from_fn(|i| x[m][i] / factorial(m))
+        } else if m == order {
+            std::array::from_fn(|i| u[i] / factorial(m))
+        } else {
+            [0.0; D]
+        }
+    });
+    crate::model::union::Piece { coefficients, duration: dt }
+}
+
+/// The roll-out: overwrites the states of the stage-major `z` (`variable_count::<D>(order, steps)`
 /// long) with x_0 = `start` and x_{k+1} = A x_k + B u_k (`dynamics`) under the controls u_k
 /// already in `z`, which it leaves as they are. The one definition of a dynamically feasible
 /// trajectory from its controls (single shooting's objective, the re-roll of a converged
 /// multiple-shooting solution); allocates nothing, so Ipopt's callbacks may call it.
 pub fn roll_out<const D: usize>(dynamics: &Dynamics<D>, start: &State<D>, steps: usize, z: &mut [f64]) {
-    assert_eq!(z.len(), variable_count::<D>(steps), "stage vector length");
-    let n = state_dim(D);
-    let mut x = *start;
-    z[state_index::<D>(0)..state_index::<D>(0) + n].copy_from_slice(x.as_flattened());
+    let order = dynamics.order();
+    assert_eq!(z.len(), variable_count::<D>(order, steps), "stage vector length");
+    let n = state_dim(order, D);
+    let mut x = start.with_order(order);
+    z[state_index::<D>(order, 0)..state_index::<D>(order, 0) + n].copy_from_slice(x.as_flattened());
     for k in 0..steps {
-        let j = control_index::<D>(k);
+        let j = control_index::<D>(order, k);
         let u: Control<D> = std::array::from_fn(|c| z[j + c]);
         x = dynamics.step(&x, &u);
-        z[state_index::<D>(k + 1)..state_index::<D>(k + 1) + n].copy_from_slice(x.as_flattened());
+        z[state_index::<D>(order, k + 1)..state_index::<D>(order, k + 1) + n].copy_from_slice(x.as_flattened());
     }
 }
 
@@ -184,23 +263,23 @@ mod tests {
         // Hand-written layout for N = 2: x_0 = 0..4, u_0 = 4..6, x_1 = 6..10, u_1 = 10..12, x_2 = 12..16.
         assert_eq!(
             [
-                state_index::<2>(0),
-                control_index::<2>(0),
-                state_index::<2>(1),
-                control_index::<2>(1),
-                state_index::<2>(2)
+                state_index::<2>(2, 0),
+                control_index::<2>(2, 0),
+                state_index::<2>(2, 1),
+                control_index::<2>(2, 1),
+                state_index::<2>(2, 2)
             ],
             [0, 4, 6, 10, 12]
         );
-        assert_eq!([variable_count::<2>(0), variable_count::<2>(1), variable_count::<2>(2)], [4, 10, 16]);
+        assert_eq!([variable_count::<2>(2, 0), variable_count::<2>(2, 1), variable_count::<2>(2, 2)], [4, 10, 16]);
         // Every variable belongs to exactly one state or control, for several horizons.
         for n in 0..5 {
-            let mut owner = vec![0; variable_count::<2>(n)];
+            let mut owner = vec![0; variable_count::<2>(2, n)];
             for k in 0..=n {
-                (0..STATE_DIM).for_each(|c| owner[state_index::<2>(k) + c] += 1);
+                (0..STATE_DIM).for_each(|c| owner[state_index::<2>(2, k) + c] += 1);
             }
             for k in 0..n {
-                (0..CONTROL_DIM).for_each(|c| owner[control_index::<2>(k) + c] += 1);
+                (0..CONTROL_DIM).for_each(|c| owner[control_index::<2>(2, k) + c] += 1);
             }
             assert!(owner.iter().all(|&o| o == 1), "N = {n}: {owner:?}");
         }
@@ -208,10 +287,10 @@ mod tests {
 
     #[test]
     fn stages_read_states_positions_and_controls() {
-        let z: Vec<f64> = (0..variable_count::<2>(2)).map(|i| i as f64).collect();
+        let z: Vec<f64> = (0..variable_count::<2>(2, 2)).map(|i| i as f64).collect();
         let stages = Stages::<2>::new(2, &z);
         assert_eq!(stages.steps(), 2);
-        assert_eq!(stages.state(1), [[6.0, 7.0], [8.0, 9.0]]);
+        assert_eq!(stages.state(1), [[6.0, 7.0], [8.0, 9.0]].into());
         assert_eq!(stages.position(2), [12.0, 13.0]);
         assert_eq!(stages.control(1), [10.0, 11.0]);
         assert_eq!(stages.control(0), [4.0, 5.0]);
@@ -227,18 +306,18 @@ mod tests {
     fn terminal_errors_are_distances_of_position_and_velocity() {
         // x_1 = (3, 4, 6, 8) against the goal (0, 0, 0, 0): 3-4-5 and 6-8-10 triangles.
         let t = Trajectory { steps: 1, dt: 0.5, z: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 4.0, 6.0, 8.0] };
-        assert_eq!(t.terminal_position_error(&[[0.0; 2]; 2]), 5.0);
-        assert_eq!(t.terminal_velocity_error(&[[0.0; 2]; 2]), 10.0);
-        assert_eq!(t.terminal_position_error(&[[3.0, 4.0], [0.0, 0.0]]), 0.0);
-        assert_eq!(t.terminal_velocity_error(&[[9.0, 9.0], [6.0, 8.0]]), 0.0);
+        assert_eq!(t.terminal_position_error(&State::from([[0.0; 2]; 2])), 5.0);
+        assert_eq!(t.terminal_velocity_error(&State::from([[0.0; 2]; 2])), 10.0);
+        assert_eq!(t.terminal_position_error(&State::from([[3.0, 4.0], [0.0, 0.0]])), 0.0);
+        assert_eq!(t.terminal_velocity_error(&State::from([[9.0, 9.0], [6.0, 8.0]])), 0.0);
         assert_eq!(t.time(1), 0.5);
     }
 
     #[test]
     fn a_segment_ends_at_the_next_knot_of_an_exact_rollout() {
         let dt = 0.3;
-        let dynamics = Dynamics::new(dt);
-        let (x0, u0) = ([[1.0, -2.0], [0.5, 3.0]], [2.0, -1.0]);
+        let dynamics = Dynamics::new(2, dt);
+        let (x0, u0): (State, _) = ([[1.0, -2.0], [0.5, 3.0]].into(), [2.0, -1.0]);
         let x1 = dynamics.step(&x0, &u0);
         let z: Vec<f64> = x0.as_flattened().iter().chain(&u0).chain(x1.as_flattened()).copied().collect();
         let t = Trajectory { steps: 1, dt, z };
@@ -286,26 +365,26 @@ mod tests {
     #[test]
     fn roll_out_follows_the_kinematics_from_the_start_and_keeps_the_controls() {
         let (dt, steps) = (0.3, 7);
-        let start = [[1.0, -2.0], [0.5, 3.0]];
-        let mut z = vec![f64::NAN; variable_count::<2>(steps)];
+        let start: State = [[1.0, -2.0], [0.5, 3.0]].into();
+        let mut z = vec![f64::NAN; variable_count::<2>(2, steps)];
         let controls: Vec<Control> = (0..steps).map(|k| [k as f64 - 3.0, 0.5 * (k % 3) as f64 - 0.4]).collect();
         for (k, u) in controls.iter().enumerate() {
-            z[control_index::<2>(k)..control_index::<2>(k) + CONTROL_DIM].copy_from_slice(u);
+            z[control_index::<2>(2, k)..control_index::<2>(2, k) + CONTROL_DIM].copy_from_slice(u);
         }
-        roll_out(&Dynamics::new(dt), &start, steps, &mut z);
+        roll_out(&Dynamics::new(2, dt), &start, steps, &mut z);
         let (mut p, mut v) = (start[0], start[1]);
         for k in 0..=steps {
             let want = [p[0], p[1], v[0], v[1]];
             for (i, w) in want.iter().enumerate() {
                 assert!(
-                    (z[state_index::<2>(k) + i] - w).abs() < 1e-12,
+                    (z[state_index::<2>(2, k) + i] - w).abs() < 1e-12,
                     "x_{k}[{i}]: {} vs {w}",
-                    z[state_index::<2>(k) + i]
+                    z[state_index::<2>(2, k) + i]
                 );
             }
             if k < steps {
                 assert_eq!(
-                    &z[control_index::<2>(k)..control_index::<2>(k) + CONTROL_DIM],
+                    &z[control_index::<2>(2, k)..control_index::<2>(2, k) + CONTROL_DIM],
                     &controls[k],
                     "u_{k} unchanged"
                 );

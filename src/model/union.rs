@@ -130,6 +130,127 @@ impl<const D: usize, const K: usize> Piece<D, K> {
     }
 }
 
+impl<const D: usize, const K: usize> Piece<D, K> {
+    /// The exact minimum over τ ∈ [0, duration] of the signed distance to the closed box
+    /// `[lo, hi]` alone ([`box_signed_distance`]) and the τ where it is reached, for a piece of
+    /// any degree (the one-box minimum of the jerk and snap models' pieces, in any dimension).
+    ///
+    /// The times where an axis crosses one of the box's planes cut the piece into spans on which
+    /// every axis keeps its side. On a span outside, the squared distance is the polynomial
+    /// Σ gap_a(τ)² over the axes outside: its minimum is at an end or a root of its derivative.
+    /// On a span inside, the depth is the smallest of the 2D face gaps, polynomials in τ: its
+    /// maximum is at an end, a stationary point of one gap or where two gaps cross. Every
+    /// candidate is evaluated with the signed distance itself, so the result is the minimum up to
+    /// the rounding of the roots (bisected to the last bit).
+    pub fn box_minimum(&self, lo: &[f64; D], hi: &[f64; D]) -> (f64, f64) {
+        let span = self.span();
+        let axes: [Poly; D] = std::array::from_fn(|a| self.axis(a));
+        let mut cuts = vec![0.0, span];
+        let mut r = Roots::new();
+        for a in 0..D {
+            for c in [lo[a], hi[a]] {
+                let mut p = axes[a];
+                p.c[0] -= c;
+                r.n = 0;
+                p.roots(0.0, span, &mut r);
+                cuts.extend_from_slice(r.as_slice());
+            }
+        }
+        cuts.sort_unstable_by(f64::total_cmp);
+        cuts.dedup();
+        let mut candidates = cuts.clone();
+        for w in cuts.windows(2) {
+            let (a0, b0) = (w[0], w[1]);
+            if b0 <= a0 {
+                continue;
+            }
+            let mid = self.position(0.5 * (a0 + b0));
+            let outside: [Option<Poly>; D] = std::array::from_fn(|a| {
+                let mut g = axes[a];
+                if mid[a] < lo[a] {
+                    // lo − p
+                    for c in &mut g.c[..g.n] {
+                        *c = -*c;
+                    }
+                    g.c[0] += lo[a];
+                    Some(g)
+                } else if mid[a] > hi[a] {
+                    g.c[0] -= hi[a];
+                    Some(g)
+                } else {
+                    None
+                }
+            });
+            if outside.iter().any(Option::is_some) {
+                let mut squared = Poly::zero();
+                for g in outside.iter().flatten() {
+                    squared.add_square(g);
+                }
+                r.n = 0;
+                squared.derivative().roots(a0, b0, &mut r);
+                candidates.extend_from_slice(r.as_slice());
+            } else {
+                // The face gaps p_a − lo_a and hi_a − p_a.
+                let mut gaps = Vec::with_capacity(2 * D);
+                for (a, axis) in axes.iter().enumerate() {
+                    let mut below = *axis;
+                    below.c[0] -= lo[a];
+                    let mut above = *axis;
+                    for c in &mut above.c[..above.n] {
+                        *c = -*c;
+                    }
+                    above.c[0] += hi[a];
+                    gaps.extend([below, above]);
+                }
+                for (i, g) in gaps.iter().enumerate() {
+                    r.n = 0;
+                    g.derivative().roots(a0, b0, &mut r);
+                    candidates.extend_from_slice(r.as_slice());
+                    for h in &gaps[..i] {
+                        let mut d = *g;
+                        d.n = d.n.max(h.n);
+                        for m in 0..d.n {
+                            d.c[m] -= h.c[m];
+                        }
+                        r.n = 0;
+                        d.roots(a0, b0, &mut r);
+                        candidates.extend_from_slice(r.as_slice());
+                    }
+                }
+            }
+        }
+        let mut best = (f64::INFINITY, 0.0);
+        for &t in &candidates {
+            let d = box_signed_distance(self.position(t), lo, hi);
+            if d < best.0 || (d == best.0 && t < best.1) {
+                best = (d, t);
+            }
+        }
+        best
+    }
+
+    /// The lowest and highest value of axis `a` over τ ∈ [0, duration] and where: ((low, τ),
+    /// (high, τ)), at an end or a root of the derivative.
+    pub fn axis_range(&self, a: usize) -> ((f64, f64), (f64, f64)) {
+        let p = self.axis(a);
+        let span = self.span();
+        let mut r = Roots::new();
+        p.derivative().roots(0.0, span, &mut r);
+        let mut low = (p.eval(0.0), 0.0);
+        let mut high = low;
+        for &t in [span].iter().chain(r.as_slice()) {
+            let v = p.eval(t);
+            if v < low.0 {
+                low = (v, t);
+            }
+            if v > high.0 {
+                high = (v, t);
+            }
+        }
+        (low, high)
+    }
+}
+
 /// A polynomial with at most [`MAX_COEFFICIENTS`] coefficients (ascending), `n` of them used.
 #[derive(Debug, Clone, Copy)]
 struct Poly {

@@ -123,8 +123,16 @@ where
         }
         _ => {}
     }
+    lift_all(problem, &mut guesses);
     guesses.iter_mut().for_each(|(_, z)| problem.keep_inside(z));
     Starts { guesses, routes }
+}
+
+/// Every guess in the layout of the problem's chain (`guess::lift`).
+pub(crate) fn lift_all<const D: usize>(problem: &Problem<D>, guesses: &mut [(String, Vec<f64>)]) {
+    for (_, z) in guesses {
+        *z = crate::model::guess::lift(problem, std::mem::take(z));
+    }
 }
 
 /// One start after its `ensure_clearance` rounds, and whether the run's time budget

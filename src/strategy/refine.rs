@@ -190,8 +190,8 @@ mod tests {
     #[test]
     fn next_inflation_grows_only_violated_obstacles_by_their_shortfall() {
         let mut p = Problem::seed();
-        p.start = [[0.0, 0.0], [0.0, 0.0]];
-        p.goal = [[20.0, 0.0], [0.0, 0.0]];
+        p.start = [[0.0, 0.0], [0.0, 0.0]].into();
+        p.goal = [[20.0, 0.0], [0.0, 0.0]].into();
         p.obstacles = vec![
             Rect { min: [0.0, 3.0], max: [20.0, 4.0] }, // 0: a wall 3 m from start and goal
             Rect { min: [5.0, -3.0], max: [6.0, 1.0] }, // 1: a post 5 m from the start
@@ -230,7 +230,7 @@ mod tests {
         let mut p = Problem::seed();
         let union = Obstacles::new(&p.obstacles);
         assert_eq!(margin_unreachable(&p, &union, 0.5), None);
-        p.goal = [[5.0, 5.75], [0.0, 0.0]]; // 0.25 m above the block's top edge y = 5.5
+        p.goal = [[5.0, 5.75], [0.0, 0.0]].into(); // 0.25 m above the block's top edge y = 5.5
         match margin_unreachable(&p, &union, 0.5) {
             Some(RefinementStop::Unreachable { endpoint: Endpoint::Goal, obstacle: 0, distance }) => {
                 assert_eq!(distance, 0.25)

@@ -68,7 +68,7 @@ pub fn solve_once<const D: usize>(problem: &Problem<D>, request: &SolveRequest<'
             crate::model::tour::straight_tour_guess(problem)
         }
     });
-    solve_once_from(problem, z, request)
+    solve_once_from(problem, crate::model::guess::lift(problem, z), request)
 }
 
 /// Re-rolls the states of a converged multiple-shooting solution from the start with its
@@ -79,12 +79,18 @@ pub fn solve_once<const D: usize>(problem: &Problem<D>, request: &SolveRequest<'
 /// controls back onto them, which leaves the states of a control on its bound inconsistent with
 /// the dynamics by up to ~1e-8; the rollout moves the states by that much and no more.
 pub(crate) fn make_exactly_feasible<const D: usize>(problem: &Problem<D>, z: &mut [f64]) {
+    let order = problem.order();
     for k in 0..problem.steps {
-        // Onto the box and the acceleration-norm ball, which Ipopt meets only to its tolerance.
-        let j = control_index::<D>(k);
-        clip_control(&mut z[j..j + D], &problem.max_accel, problem.limits.max_accel_norm);
+        // Onto the box and the acceleration-norm ball, which Ipopt meets only to its tolerance
+        // (with jerk input onto `limits.max_jerk`, the bound on the input).
+        let j = control_index::<D>(order, k);
+        match problem.input_bound() {
+            Some(bound) if order == 2 => clip_control(&mut z[j..j + D], bound, problem.limits.max_accel_norm),
+            Some(bound) => clip_control(&mut z[j..j + D], bound, None),
+            None => {}
+        }
     }
-    roll_out(&Dynamics::<D>::new(problem.dt), &problem.start, problem.steps, z);
+    roll_out(&Dynamics::<D>::new(order, problem.dt), &problem.start, problem.steps, z);
 }
 
 #[cfg(test)]
@@ -99,7 +105,7 @@ mod tests {
         let mut problem = Problem::seed();
         problem.formulation = Formulation::SingleShooting;
         problem.steps = MAX_SINGLE_SHOOTING_STEPS + 1;
-        let z = vec![0.0; variable_count::<2>(problem.steps)];
+        let z = vec![0.0; variable_count::<2>(2, problem.steps)];
         match solve_once_from(&problem, z, &SolveRequest::default()) {
             Err(PlanError::SingleShooting(SingleShootingError::TooManySteps { steps, .. })) => {
                 assert_eq!(steps, MAX_SINGLE_SHOOTING_STEPS + 1)
@@ -113,14 +119,19 @@ mod tests {
         let mut problem = Problem::seed();
         problem.steps = 2;
         problem.limits.max_accel_norm = Some(2.0);
-        let mut z = vec![0.0; variable_count::<2>(2)];
-        z[control_index::<2>(0)..control_index::<2>(0) + 2].copy_from_slice(&[1.6 * (1.0 + 1e-8), 1.2 * (1.0 + 1e-8)]);
-        z[control_index::<2>(1)..control_index::<2>(1) + 2].copy_from_slice(&[1.0, -1.0]);
+        let mut z = vec![0.0; variable_count::<2>(2, 2)];
+        z[control_index::<2>(2, 0)..control_index::<2>(2, 0) + 2]
+            .copy_from_slice(&[1.6 * (1.0 + 1e-8), 1.2 * (1.0 + 1e-8)]);
+        z[control_index::<2>(2, 1)..control_index::<2>(2, 1) + 2].copy_from_slice(&[1.0, -1.0]);
         make_exactly_feasible(&problem, &mut z);
-        let u0 = &z[control_index::<2>(0)..control_index::<2>(0) + 2];
+        let u0 = &z[control_index::<2>(2, 0)..control_index::<2>(2, 0) + 2];
         assert!((u0[0] - 1.6).abs() < 1e-15 && (u0[1] - 1.2).abs() < 1e-15, "{u0:?}");
         assert!(norm(u0) <= 2.0 * (1.0 + f64::EPSILON));
-        assert_eq!(&z[control_index::<2>(1)..control_index::<2>(1) + 2], &[1.0, -1.0], "inside the limit: untouched");
+        assert_eq!(
+            &z[control_index::<2>(2, 1)..control_index::<2>(2, 1) + 2],
+            &[1.0, -1.0],
+            "inside the limit: untouched"
+        );
     }
 
     /// Against the kinematics summed by hand from the clipped controls.
@@ -128,22 +139,22 @@ mod tests {
     fn make_exactly_feasible_clips_the_controls_and_re_rolls_every_state_from_the_start() {
         let mut problem = Problem::seed();
         problem.steps = 5;
-        problem.start = [[1.0, 2.0], [-0.5, 0.25]];
+        problem.start = [[1.0, 2.0], [-0.5, 0.25]].into();
         let a = problem.max_accel;
-        let mut z = vec![7.0; variable_count::<2>(problem.steps)];
+        let mut z = vec![7.0; variable_count::<2>(2, problem.steps)];
         let raw = [[a[0] + 1e-8, -a[1] - 1e-8], [0.3, 0.1], [-a[0] * 2.0, a[1]], [0.0, -0.2], [a[0], 9.0]];
         for (k, u) in raw.iter().enumerate() {
-            z[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(u);
+            z[control_index::<2>(2, k)..control_index::<2>(2, k) + 2].copy_from_slice(u);
         }
         make_exactly_feasible(&problem, &mut z);
         let (dt, mut p, mut v) = (problem.dt, [1.0, 2.0], [-0.5, 0.25]);
         for k in 0..=problem.steps {
-            let x = &z[state_index::<2>(k)..state_index::<2>(k) + 4];
+            let x = &z[state_index::<2>(2, k)..state_index::<2>(2, k) + 4];
             for (i, want) in [p[0], p[1], v[0], v[1]].iter().enumerate() {
                 assert!((x[i] - want).abs() < 1e-12, "x_{k}[{i}] = {} vs {want}", x[i]);
             }
             if k < problem.steps {
-                let u = &z[control_index::<2>(k)..control_index::<2>(k) + 2];
+                let u = &z[control_index::<2>(2, k)..control_index::<2>(2, k) + 2];
                 for c in 0..2 {
                     assert_eq!(u[c], raw[k][c].clamp(-a[c], a[c]), "u_{k}[{c}] clipped onto its bound");
                     p[c] += v[c] * dt + 0.5 * u[c] * dt * dt;

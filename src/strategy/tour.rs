@@ -99,5 +99,6 @@ where
             routes = Some(RouteSearch { margin, margin_from, routes: joined, first_start: 1, cut_short });
         }
     }
+    crate::strategy::lift_all(problem, &mut guesses);
     Starts { guesses, routes }
 }

@@ -7,6 +7,7 @@
 /// Ipopt treats bounds at or beyond ±1e19 as infinite (its `nlp_*_bound_inf` default).
 pub(crate) const INFINITE_BOUND: f64 = 1e19;
 
+pub(crate) mod bezier_rows;
 pub(crate) mod limit_rows;
 pub mod nlp;
 pub mod single_shooting;

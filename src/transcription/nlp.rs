@@ -16,6 +16,7 @@ use crate::model::kinematics::{link, state_dim};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
+use crate::transcription::bezier_rows::BezierRows;
 use crate::transcription::limit_rows::{self, LimitRows};
 use crate::transcription::waypoint_rows::WaypointRows;
 use crate::transcription::workspace_rows::WorkspaceRows;
@@ -24,7 +25,7 @@ use crate::transcription::workspace_rows::WorkspaceRows;
 /// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
 /// initial condition adds 2d, so 4 + 14N in the plane, 6 + 21N in space.
 pub(crate) const fn jacobian_nonzeros_per_step(d: usize) -> usize {
-    3 * state_dim(d) + d
+    3 * state_dim(2, d) + d
 }
 
 /// A smooth NLP with exact first and second derivatives, evaluated in place.
@@ -62,17 +63,21 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     tour: WaypointRows<D>,
     /// `[workspace]`: bounds on the knot positions and linear rows after the waypoints'.
     workspace: WorkspaceRows<D>,
+    /// With jerk or snap input: the interior Bézier points of the box limits, after the
+    /// workspace's rows (`bezier_rows`; none for the double integrator).
+    bezier: BezierRows,
 }
 
-/// Offset of v_k in the stage-major vector.
-fn velocity_index<const D: usize>(k: usize) -> usize {
-    state_index::<D>(k) + link(D, 1)
+/// Offset of link r of x_k in the stage-major vector of a chain of `order` links.
+fn link_index<const D: usize>(order: usize, k: usize, r: usize) -> usize {
+    state_index::<D>(order, k) + link(D, r)
 }
 
 impl<'p, const D: usize> MultipleShooting<'p, D> {
     pub fn new(problem: &'p Problem<D>) -> MultipleShooting<'p, D> {
-        let dynamics = Dynamics::<D>::new(problem.dt);
-        let n = state_dim(D);
+        let order = problem.order();
+        let dynamics = Dynamics::<D>::new(order, problem.dt);
+        let n = state_dim(order, D);
         let mut jacobian = Vec::with_capacity(n + jacobian_nonzeros_per_step(D) * problem.steps);
         for i in 0..n {
             jacobian.push((i as i32, i as i32, 1.0));
@@ -84,26 +89,33 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
                 for j in 0..n {
                     let a = dynamics.a(i, j);
                     if a != 0.0 {
-                        jacobian.push((row, (state_index::<D>(k) + j) as i32, -a));
+                        jacobian.push((row, (state_index::<D>(order, k) + j) as i32, -a));
                     }
                 }
                 for j in 0..D {
                     let b = dynamics.b(i, j);
                     if b != 0.0 {
-                        jacobian.push((row, (control_index::<D>(k) + j) as i32, -b));
+                        jacobian.push((row, (control_index::<D>(order, k) + j) as i32, -b));
                     }
                 }
-                jacobian.push((row, (state_index::<D>(k + 1) + i) as i32, 1.0));
+                jacobian.push((row, (state_index::<D>(order, k + 1) + i) as i32, 1.0));
             }
         }
-        let hessian = cost::HessianLayout::new::<D>(problem.steps, problem.samples_per_step);
+        let hessian = cost::HessianLayout::new::<D>(problem.order(), problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
+        // With jerk input `limits.max_accel_norm` bounds the state's a_1..a_N (linear in time on
+        // each step, so largest at a knot); the norm limits of a higher-degree link are refused
+        // by the config.
+        let norm_link = move |k: usize| {
+            if order == 2 { control_index::<D>(order, k) } else { link_index::<D>(order, k + 1, 2) }
+        };
         let limits =
-            LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
+            LimitRows::new(&problem.limits, problem.steps, |k| link_index::<D>(order, k, 1), norm_link, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
         let workspace = WorkspaceRows::new(problem);
-        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace }
+        let bezier = BezierRows::new(problem);
+        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace, bezier }
     }
 
     /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
@@ -117,21 +129,30 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
 
     /// Rows of the initial condition and the dynamics, before the limits'.
     fn dynamics_rows(&self) -> usize {
-        state_dim(D) * (self.problem.steps + 1)
+        state_dim(self.problem.order(), D) * (self.problem.steps + 1)
+    }
+
+    /// The first of the Bézier rows (after the workspace's).
+    fn bezier_first_row(&self) -> usize {
+        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
     }
 }
 
 impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variables(&self) -> usize {
-        variable_count::<D>(self.problem.steps)
+        variable_count::<D>(self.problem.order(), self.problem.steps)
     }
 
     fn constraints(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
+        self.bezier_first_row() + self.bezier.rows()
     }
 
     fn jacobian_nonzeros(&self) -> usize {
-        self.jacobian.len() + self.limits.jacobian_nonzeros() + self.tour.rows() + self.workspace.jacobian_nonzeros()
+        self.jacobian.len()
+            + self.limits.jacobian_nonzeros()
+            + self.tour.rows()
+            + self.workspace.jacobian_nonzeros()
+            + self.bezier.jacobian_nonzeros()
     }
 
     fn hessian_nonzeros(&self) -> usize {
@@ -141,15 +162,36 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         lower.fill(-INFINITE_BOUND);
         upper.fill(INFINITE_BOUND);
-        for k in 0..self.problem.steps {
-            let i = control_index::<D>(k);
-            for c in 0..D {
-                lower[i + c] = -self.problem.max_accel[c];
-                upper[i + c] = self.problem.max_accel[c];
+        let order = self.problem.order();
+        if let Some(bound) = self.problem.input_bound() {
+            for k in 0..self.problem.steps {
+                let i = control_index::<D>(order, k);
+                for c in 0..D {
+                    lower[i + c] = -bound[c];
+                    upper[i + c] = bound[c];
+                }
             }
         }
-        limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
-        self.workspace.position_bounds(lower, upper);
+        limit_rows::velocity_bounds(
+            &self.problem.limits,
+            self.problem.steps,
+            |k| link_index::<D>(order, k, 1),
+            lower,
+            upper,
+        );
+        // The acceleration and jerk of the chain's state at x_1..x_N (their knot values; between
+        // the knots `bezier_rows`).
+        for (r, bound) in [(2, Some(self.problem.max_accel)), (3, self.problem.limits.max_jerk)] {
+            let Some(bound) = bound.filter(|_| r < order) else { continue };
+            for k in 1..=self.problem.steps {
+                let i = link_index::<D>(order, k, r);
+                for c in 0..D {
+                    lower[i + c] = -bound[c];
+                    upper[i + c] = bound[c];
+                }
+            }
+        }
+        self.workspace.position_bounds(order, lower, upper);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
@@ -161,7 +203,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.bounds(&mut lower[dynamics..tour], &mut upper[dynamics..tour]);
         lower[tour..workspace].fill(0.0);
         upper[tour..workspace].fill(0.0);
-        self.workspace.bounds(&mut lower[workspace..], &mut upper[workspace..]);
+        let bezier = self.bezier_first_row();
+        self.workspace.bounds(&mut lower[workspace..bezier], &mut upper[workspace..bezier]);
+        self.bezier.bounds(&mut lower[bezier..], &mut upper[bezier..]);
     }
 
     fn objective(&self, x: &[f64]) -> f64 {
@@ -174,7 +218,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
 
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let z = self.stages(x);
-        let n = state_dim(D);
+        let n = state_dim(self.problem.order(), D);
         let (x0, start) = (z.state(0), self.problem.start);
         for (g, (x, s)) in g.iter_mut().zip(x0.as_flattened().iter().zip(start.as_flattened())) {
             *g = x - s;
@@ -191,7 +235,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let workspace = tour + self.tour.rows();
         self.limits.values(x, &mut g[self.dynamics_rows()..tour]);
         self.tour.values(x, &mut g[tour..workspace]);
-        self.workspace.values(x, &mut g[workspace..]);
+        let bezier = self.bezier_first_row();
+        self.workspace.values(x, &mut g[workspace..bezier]);
+        self.bezier.values(x, &mut g[bezier..]);
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -205,6 +251,8 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.tour.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
         let (e, first) = (e + self.tour.rows(), first + self.tour.rows());
         self.workspace.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
+        let e = e + self.workspace.jacobian_nonzeros();
+        self.bezier.jacobian_structure(self.bezier_first_row(), &mut rows[e..], &mut cols[e..]);
     }
 
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
@@ -214,7 +262,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let e = self.jacobian.len() + self.limits.jacobian_nonzeros();
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
         self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
-        self.workspace.jacobian_values(&mut values[e + self.tour.rows()..]);
+        let (e, bezier) = (e + self.tour.rows(), e + self.tour.rows() + self.workspace.jacobian_nonzeros());
+        self.workspace.jacobian_values(&mut values[e..bezier]);
+        self.bezier.jacobian_values(&mut values[bezier..]);
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -267,7 +317,12 @@ mod tests {
         for (n, s) in [(1, 1), (5, 1), (20, 1), (5, 2)] {
             let plain = problem(n, s);
             let mut limited = plain.clone();
-            limited.limits = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+            limited.limits = Limits {
+                max_velocity: Some([1.0, 2.0]),
+                max_speed: Some(3.0),
+                max_accel_norm: Some(2.0),
+                max_jerk: None,
+            };
             let (a, b) = (MultipleShooting::new(&plain), MultipleShooting::new(&limited));
             assert_eq!(b.constraints(), a.constraints() + 2 * n, "N = {n}: a row per knot and per control");
             assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * 2 * n);
@@ -341,7 +396,10 @@ mod tests {
         assert!(g.iter().all(|&v| v == 0.0), "{g:?}");
         let (mut lower, mut upper) = (vec![0.0; z.len()], vec![0.0; z.len()]);
         nlp.variable_bounds(&mut lower, &mut upper);
-        assert_eq!((lower[control_index::<2>(2)], upper[control_index::<2>(2) + 1]), (-p.max_accel[0], p.max_accel[1]));
-        assert_eq!((lower[state_index::<2>(2)], upper[state_index::<2>(2)]), (-INFINITE_BOUND, INFINITE_BOUND));
+        assert_eq!(
+            (lower[control_index::<2>(2, 2)], upper[control_index::<2>(2, 2) + 1]),
+            (-p.max_accel[0], p.max_accel[1])
+        );
+        assert_eq!((lower[state_index::<2>(2, 2)], upper[state_index::<2>(2, 2)]), (-INFINITE_BOUND, INFINITE_BOUND));
     }
 }

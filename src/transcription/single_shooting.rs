@@ -64,6 +64,10 @@ pub enum SingleShootingError {
     TooManySteps { steps: usize, entries: usize },
 }
 
+/// The chain single shooting is written for: the double integrator (its lag-affine Hessian
+/// needs A^δ B = B + δ·D; the config refuses `model.input = "jerk" | "snap"` with it).
+const ORDER: usize = 2;
+
 /// Largest state the small dense matrices below hold: (p, v) in three dimensions.
 const MAX_STATE: usize = 6;
 
@@ -140,8 +144,12 @@ enum Var {
 }
 
 fn locate<const D: usize>(index: usize) -> Var {
-    let (k, offset) = (index / stage_dim(D), index % stage_dim(D));
-    if offset < state_dim(D) { Var::State { k, s: offset } } else { Var::Control { k, c: offset - state_dim(D) } }
+    let (k, offset) = (index / stage_dim(ORDER, D), index % stage_dim(ORDER, D));
+    if offset < state_dim(ORDER, D) {
+        Var::State { k, s: offset }
+    } else {
+        Var::Control { k, c: offset - state_dim(ORDER, D) }
+    }
 }
 
 /// Where one entry of the cost's Hessian (in z) goes in the chain rule.
@@ -202,8 +210,8 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         if n > MAX_SINGLE_SHOOTING_STEPS {
             return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(D * n) });
         }
-        let dynamics = Dynamics::<D>::new(problem.dt);
-        let sd = state_dim(D);
+        let dynamics = Dynamics::<D>::new(ORDER, problem.dt);
+        let sd = state_dim(ORDER, D);
         let a = Mat::from_fn(sd, sd, |r, c| dynamics.a(r, c));
         let b = Mat::from_fn(sd, D, |r, c| dynamics.b(r, c));
         let identity = Mat::from_fn(sd, sd, |r, c| if r == c { 1.0 } else { 0.0 });
@@ -214,7 +222,7 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             (0..sd).all(|r| (0..D).all(|c| square.at(r, c) == 0.0)),
             "single shooting assumes the double integrator's (A − I)²B = 0"
         );
-        let layout = HessianLayout::new::<D>(n, problem.samples_per_step);
+        let layout = HessianLayout::new::<D>(2, n, problem.samples_per_step);
         let targets = layout
             .rows
             .iter()
@@ -222,8 +230,8 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             .map(|(&r, &c)| target::<D>(locate::<D>(r as usize), locate::<D>(c as usize)))
             .collect();
         let scratch = Scratch {
-            z: vec![0.0; variable_count::<D>(n)],
-            grad_z: vec![0.0; variable_count::<D>(n)],
+            z: vec![0.0; variable_count::<D>(ORDER, n)],
+            grad_z: vec![0.0; variable_count::<D>(ORDER, n)],
             hess_z: vec![0.0; layout.nonzeros()],
             q: vec![Mat::zeros(sd, sd); n + 1],
             cross: vec![Mat::zeros(sd, D); n + 1],
@@ -264,7 +272,7 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
     /// The stage-major trajectory [x_0, u_0, …, u_{N−1}, x_N] rolled out from `problem.start`
     /// under the controls `u` (2N long) — the vector the objective is evaluated on.
     pub fn expand(&self, u: &[f64]) -> Vec<f64> {
-        let mut z = vec![0.0; variable_count::<D>(self.problem.steps)];
+        let mut z = vec![0.0; variable_count::<D>(ORDER, self.problem.steps)];
         self.rollout(u, &mut z);
         z
     }
@@ -274,7 +282,7 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         let n = self.problem.steps;
         assert_eq!(u.len(), D * n, "control vector length");
         for k in 0..n {
-            z[control_index::<D>(k)..control_index::<D>(k) + D].copy_from_slice(&u[D * k..D * (k + 1)]);
+            z[control_index::<D>(ORDER, k)..control_index::<D>(ORDER, k) + D].copy_from_slice(&u[D * k..D * (k + 1)]);
         }
         roll_out(&self.dynamics, &self.problem.start, n, z);
     }
@@ -384,11 +392,13 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         self.rollout(x, &mut scratch.z);
         cost::gradient_near(self.problem, self.near.as_ref(), Stages::<D>::new(n, &scratch.z), &mut scratch.grad_z);
         let g = &scratch.grad_z;
-        let state = |k: usize| Mat::column(&g[state_index::<D>(k)..state_index::<D>(k) + state_dim(D)]);
+        let state =
+            |k: usize| Mat::column(&g[state_index::<D>(ORDER, k)..state_index::<D>(ORDER, k) + state_dim(ORDER, D)]);
         let (at, bt) = (self.a.transpose(), self.b.transpose());
         let mut lambda = state(n);
         for j in (0..n).rev() {
-            let du = Mat::column(&g[control_index::<D>(j)..control_index::<D>(j) + D]).add(&bt.mul(&lambda));
+            let du =
+                Mat::column(&g[control_index::<D>(ORDER, j)..control_index::<D>(ORDER, j) + D]).add(&bt.mul(&lambda));
             for c in 0..D {
                 grad[D * j + c] = du.at(c, 0);
             }
@@ -541,7 +551,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         );
 
         // Sort the cost's curvature into Q_k and C_k (R goes straight into `values` below).
-        let sd = state_dim(D);
+        let sd = state_dim(ORDER, D);
         scratch.q.fill(Mat::zeros(sd, sd));
         scratch.cross.fill(Mat::zeros(sd, D));
         for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
@@ -598,7 +608,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
 
 /// Offset of v_k in the stage-major vector.
 fn velocity_index<const D: usize>(k: usize) -> usize {
-    state_index::<D>(k) + link(D, 1)
+    state_index::<D>(ORDER, k) + link(D, 1)
 }
 
 impl<const D: usize> SingleShooting<'_, D> {

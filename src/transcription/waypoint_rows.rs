@@ -10,7 +10,7 @@
 //! rows are affine: they add nothing to the Hessian of the Lagrangian.
 
 use crate::model::dynamics::Dynamics;
-use crate::model::kinematics::{ORDER, link, state_dim};
+use crate::model::kinematics::{link, state_dim};
 use crate::model::problem::Problem;
 use crate::model::trajectory::state_index;
 
@@ -25,6 +25,8 @@ struct Pin<const D: usize> {
 /// The tour's rows of a problem (none without waypoints and `goal.hard`).
 pub(crate) struct WaypointRows<const D: usize> {
     pins: Vec<Pin<D>>,
+    /// Links of the problem's state chain (its stage layout).
+    order: usize,
 }
 
 impl<const D: usize> WaypointRows<D> {
@@ -37,11 +39,11 @@ impl<const D: usize> WaypointRows<D> {
             }
         }
         if problem.goal_hard {
-            for (r, target) in problem.goal.iter().enumerate().take(ORDER) {
+            for (r, target) in problem.goal.links().iter().enumerate() {
                 pins.push(Pin { knot: problem.steps, link: r, target: *target });
             }
         }
-        WaypointRows { pins }
+        WaypointRows { pins, order: problem.order() }
     }
 
     /// Number of rows (D per pin).
@@ -52,7 +54,7 @@ impl<const D: usize> WaypointRows<D> {
     /// Index in the stage vector of row `row`'s state component, and its target.
     fn component(&self, row: usize) -> (usize, f64) {
         let (pin, i) = (&self.pins[row / D], row % D);
-        (state_index::<D>(pin.knot) + link(D, pin.link) + i, pin.target[i])
+        (state_index::<D>(self.order, pin.knot) + link(D, pin.link) + i, pin.target[i])
     }
 
     /// The rows' values at the stage vector `z` (the iterate of multiple shooting, the roll-out
@@ -79,7 +81,7 @@ impl<const D: usize> WaypointRows<D> {
 
     /// Single shooting's rows as functions of the controls (see the module docs).
     pub(crate) fn on_controls(&self, dynamics: &Dynamics<D>) -> ControlRows {
-        let n = state_dim(D);
+        let n = state_dim(self.order, D);
         let mut entries = Vec::new();
         for row in 0..self.rows() {
             let (pin, i) = (&self.pins[row / D], row % D);
@@ -142,12 +144,12 @@ mod tests {
         p.goal_hard = true;
         let rows = WaypointRows::new(&p);
         assert_eq!(rows.rows(), 3 * 4);
-        let dynamics = Dynamics::<3>::new(p.dt);
+        let dynamics = Dynamics::<3>::new(2, p.dt);
         let control = rows.on_controls(&dynamics);
         for (e, &(row, col, c)) in control.entries.iter().enumerate() {
-            let mut z = vec![0.0; variable_count::<3>(p.steps)];
-            z[control_index::<3>(col / 3) + col % 3] = 1.0;
-            roll_out(&dynamics, &[[0.0; 3]; 2], p.steps, &mut z);
+            let mut z = vec![0.0; variable_count::<3>(2, p.steps)];
+            z[control_index::<3>(2, col / 3) + col % 3] = 1.0;
+            roll_out(&dynamics, &[[0.0; 3]; 2].into(), p.steps, &mut z);
             let (index, _) = rows.component(row);
             assert!((z[index] - c).abs() < 1e-15, "entry {e}: {} vs {c}", z[index]);
         }

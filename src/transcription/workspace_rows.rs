@@ -22,16 +22,28 @@ pub(crate) struct WorkspaceRows<const D: usize> {
     bounds: Option<Aabb<D>>,
     steps: usize,
     dt: f64,
+    /// The double integrator's middle points are rows here; a chain of order 3 or 4 bounds its
+    /// knot positions here and its interior Bézier points in `bezier_rows`.
+    middle_rows: bool,
 }
+
+/// The stage layout these rows index: the double integrator's (a higher order only uses
+/// [`WorkspaceRows::position_bounds`], with its own order).
+const ORDER: usize = 2;
 
 impl<const D: usize> WorkspaceRows<D> {
     pub(crate) fn new(problem: &Problem<D>) -> WorkspaceRows<D> {
-        WorkspaceRows { bounds: problem.centre_bounds(), steps: problem.steps, dt: problem.dt }
+        WorkspaceRows {
+            bounds: problem.centre_bounds(),
+            steps: problem.steps,
+            dt: problem.dt,
+            middle_rows: problem.order() == ORDER,
+        }
     }
 
     /// Middle control points constrained: q_1..q_{N−1}.
     fn middles(&self) -> usize {
-        if self.bounds.is_some() { self.steps.saturating_sub(1) } else { 0 }
+        if self.bounds.is_some() && self.middle_rows { self.steps.saturating_sub(1) } else { 0 }
     }
 
     /// Multiple shooting's rows: one per axis of each q_k.
@@ -43,11 +55,12 @@ impl<const D: usize> WorkspaceRows<D> {
         2 * self.rows()
     }
 
-    /// Bounds on the knot positions p_1..p_N (multiple shooting's variables).
-    pub(crate) fn position_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+    /// Bounds on the knot positions p_1..p_N (multiple shooting's variables) of a stage vector
+    /// of `order` links.
+    pub(crate) fn position_bounds(&self, order: usize, lower: &mut [f64], upper: &mut [f64]) {
         let Some(b) = self.bounds else { return };
         for k in 1..=self.steps {
-            let i = state_index::<D>(k);
+            let i = state_index::<D>(order, k);
             for c in 0..D {
                 lower[i + c] = lower[i + c].max(b.min[c]);
                 upper[i + c] = upper[i + c].min(b.max[c]);
@@ -66,7 +79,7 @@ impl<const D: usize> WorkspaceRows<D> {
     /// q_k,i = p_k,i + (dt/2)·v_k,i at the stage vector z.
     pub(crate) fn values(&self, z: &[f64], g: &mut [f64]) {
         for k in 1..=self.middles() {
-            let x = state_index::<D>(k);
+            let x = state_index::<D>(ORDER, k);
             for c in 0..D {
                 g[D * (k - 1) + c] = z[x + c] + 0.5 * self.dt * z[x + D + c];
             }
@@ -77,7 +90,7 @@ impl<const D: usize> WorkspaceRows<D> {
     pub(crate) fn jacobian_structure(&self, first_row: usize, rows: &mut [i32], cols: &mut [i32]) {
         let mut e = 0;
         for k in 1..=self.middles() {
-            let x = state_index::<D>(k);
+            let x = state_index::<D>(ORDER, k);
             for c in 0..D {
                 let row = i32::try_from(first_row + D * (k - 1) + c).expect("the config bounds N");
                 for col in [x + c, x + D + c] {
@@ -121,7 +134,7 @@ impl<const D: usize> WorkspaceRows<D> {
             return;
         }
         for k in 1..=self.steps {
-            let x = state_index::<D>(k);
+            let x = state_index::<D>(ORDER, k);
             g[D * (k - 1)..D * k].copy_from_slice(&z[x..x + D]);
         }
         self.values(z, &mut g[D * self.steps..]);

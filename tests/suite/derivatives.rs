@@ -25,13 +25,13 @@ enum Place {
 
 fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> Vec<f64> {
     let n = problem.steps;
-    let mut z = vec![0.0; variable_count::<2>(n)];
+    let mut z = vec![0.0; variable_count::<2>(2, n)];
     let r = problem.obstacles[0];
     for v in z.iter_mut() {
         *v = rng.uniform(-2.0, 2.0);
     }
     for k in 0..=n {
-        let i = state_index::<2>(k);
+        let i = state_index::<2>(2, k);
         let (px, py) = match place {
             Place::Inside => {
                 (rng.uniform(r.min[0] + 0.05, r.max[0] - 0.05), rng.uniform(r.min[1] + 0.05, r.max[1] - 0.05))
@@ -101,7 +101,7 @@ fn gradient_and_hessian_match_finite_differences() {
 /// these are the true derivatives.
 fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = p.steps;
-    let nv = variable_count::<2>(n);
+    let nv = variable_count::<2>(2, n);
     let (mut wu, mut ws, wt) = (p.weights.control, p.weights.smoothness, p.weights.terminal);
     if p.weights.scale == CostScale::PerSecond {
         // ∫|u|² dt = Σ|u_k|² dt; ∫|Δu/dt|² dt = Σ|Δu_k|²/dt.
@@ -111,11 +111,11 @@ fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let mut h = vec![vec![0.0; nv]; nv];
     for k in 0..n {
         for c in 0..2 {
-            let i = control_index::<2>(k) + c;
+            let i = control_index::<2>(2, k) + c;
             g[i] += 2.0 * wu * z[i];
             h[i][i] += 2.0 * wu;
             if k + 1 < n {
-                let j = control_index::<2>(k + 1) + c;
+                let j = control_index::<2>(2, k + 1) + c;
                 let d = z[j] - z[i];
                 g[j] += 2.0 * ws * d;
                 g[i] -= 2.0 * ws * d;
@@ -127,7 +127,7 @@ fn quadratic_derivatives(p: &Problem, z: &[f64]) -> (Vec<f64>, Vec<Vec<f64>>) {
         }
     }
     for c in 0..4 {
-        let i = state_index::<2>(n) + c;
+        let i = state_index::<2>(2, n) + c;
         g[i] += 2.0 * wt * (z[i] - p.goal.as_flattened()[c]);
         h[i][i] += 2.0 * wt;
     }
@@ -160,7 +160,7 @@ fn far_from_obstacles_gradient_and_hessian_match_the_closed_form() {
             // The control coordinates, where the true gradient is O(1): exact to 1e-12 of it.
             for k in 0..problem.steps {
                 for c in 0..2 {
-                    let i = control_index::<2>(k) + c;
+                    let i = control_index::<2>(2, k) + c;
                     assert!(
                         (ours[i] - g[i]).abs() <= 1e-12 * (1.0 + g[i].abs()),
                         "{what}: gradient[{i}] = {} vs {}",
@@ -248,7 +248,7 @@ fn hessian_pattern_has_no_duplicates_and_covers_every_stage() {
         assert!(seen.insert((rows[e], cols[e])), "duplicate entry ({}, {})", rows[e], cols[e]);
     }
     for k in 0..problem.steps {
-        let i = control_index::<2>(k) as i32;
+        let i = control_index::<2>(2, k) as i32;
         assert!(seen.contains(&(i, i)) && seen.contains(&(i + 1, i + 1)), "u_{k} diagonal missing");
     }
 }
@@ -305,7 +305,7 @@ impl<'p> Broken<'p> {
         let nnz = inner.hessian_nonzeros();
         let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
         inner.hessian_structure(&mut rows, &mut cols);
-        let i = control_index::<2>(0) as i32;
+        let i = control_index::<2>(2, 0) as i32;
         let entry = (0..nnz).find(|&e| rows[e] == i && cols[e] == i).expect("u_0 a_x diagonal in the pattern");
         assert!(!(0..nnz).any(|e| rows[e] == i + 1 && cols[e] == i), "(a_y, a_x) must not be in the real pattern");
         Broken { inner, breakage, entry }
@@ -337,7 +337,7 @@ impl Nlp for Broken<'_> {
     fn gradient(&self, x: &[f64], grad: &mut [f64]) {
         self.inner.gradient(x, grad);
         if self.breakage == Breakage::Gradient {
-            let i = control_index::<2>(0);
+            let i = control_index::<2>(2, 0);
             grad[i] += 0.01 * (1.0 + grad[i].abs());
         }
     }
@@ -399,7 +399,7 @@ fn the_real_nlp_passes_both_derivative_checks_through_the_wrapper() {
 #[test]
 fn a_broken_gradient_entry_is_rejected_by_both_derivative_checks() {
     let (fd, ipopt) = both_checks(Breakage::Gradient);
-    let i = control_index::<2>(0);
+    let i = control_index::<2>(2, 0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("gradient[{i}] "))), "finite differences missed it: {fd:?}");
     assert!(
         ipopt_flagged(&ipopt, &format!("grad_f[{i}]")),
@@ -410,7 +410,7 @@ fn a_broken_gradient_entry_is_rejected_by_both_derivative_checks() {
 #[test]
 fn a_broken_hessian_value_is_rejected_by_both_derivative_checks() {
     let (fd, ipopt) = both_checks(Breakage::HessianValue);
-    let i = control_index::<2>(0);
+    let i = control_index::<2>(2, 0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "finite differences missed it: {fd:?}");
     assert!(
         ipopt_flagged(&ipopt, &format!("obj_hess[{i},{i}]")),
@@ -421,7 +421,7 @@ fn a_broken_hessian_value_is_rejected_by_both_derivative_checks() {
 #[test]
 fn a_broken_hessian_sparsity_entry_is_rejected_by_both_derivative_checks() {
     let (fd, ipopt) = both_checks(Breakage::HessianSparsity);
-    let i = control_index::<2>(0);
+    let i = control_index::<2>(2, 0);
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({i},{i}) "))), "missing diagonal not seen: {fd:?}");
     assert!(fd.iter().any(|f| f.starts_with(&format!("Hessian ({},{i}) ", i + 1))), "spurious entry not seen: {fd:?}");
     assert!(
@@ -441,6 +441,7 @@ fn with_limits(mut problem: Problem) -> Problem {
         max_velocity: Some([2.5, 1.5]),
         max_speed: Some(1.75),
         max_accel_norm: Some(2.25),
+        max_jerk: None,
     };
     problem
 }
@@ -487,12 +488,12 @@ fn limit_rows_are_the_squared_norms_over_the_squared_limits() {
     let n = problem.steps;
     let dynamics = 4 * (n + 1);
     for k in 1..=n {
-        let v = [z[state_index::<2>(k) + 2], z[state_index::<2>(k) + 3]];
+        let v = [z[state_index::<2>(2, k) + 2], z[state_index::<2>(2, k) + 3]];
         let want = (v[0] * v[0] + v[1] * v[1]) / (1.75 * 1.75);
         assert!((g[dynamics + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
     }
     for k in 0..n {
-        let u = [z[control_index::<2>(k)], z[control_index::<2>(k) + 1]];
+        let u = [z[control_index::<2>(2, k)], z[control_index::<2>(2, k) + 1]];
         let want = (u[0] * u[0] + u[1] * u[1]) / (2.25 * 2.25);
         assert!((g[dynamics + n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
     }
@@ -503,14 +504,14 @@ fn limit_rows_are_the_squared_norms_over_the_squared_limits() {
     let (mut xl, mut xu) = (vec![0.0; z.len()], vec![0.0; z.len()]);
     nlp.variable_bounds(&mut xl, &mut xu);
     assert_eq!(
-        (xl[state_index::<2>(0) + 2], xu[state_index::<2>(0) + 3]),
+        (xl[state_index::<2>(2, 0) + 2], xu[state_index::<2>(2, 0) + 3]),
         (-1e19, 1e19),
         "x_0 is fixed by g_0, not bounded"
     );
     for k in 1..=n {
-        assert_eq!((xl[state_index::<2>(k) + 2], xu[state_index::<2>(k) + 2]), (-2.5, 2.5));
-        assert_eq!((xl[state_index::<2>(k) + 3], xu[state_index::<2>(k) + 3]), (-1.5, 1.5));
-        assert_eq!((xl[state_index::<2>(k)], xu[state_index::<2>(k)]), (-1e19, 1e19), "positions stay free");
+        assert_eq!((xl[state_index::<2>(2, k) + 2], xu[state_index::<2>(2, k) + 2]), (-2.5, 2.5));
+        assert_eq!((xl[state_index::<2>(2, k) + 3], xu[state_index::<2>(2, k) + 3]), (-1.5, 1.5));
+        assert_eq!((xl[state_index::<2>(2, k)], xu[state_index::<2>(2, k)]), (-1e19, 1e19), "positions stay free");
     }
 }
 
@@ -599,16 +600,16 @@ fn the_limit_checks_reject_a_missing_curvature_and_a_wrong_jacobian_entry() {
 /// controls, so every limit row has a nonzero gradient.
 fn checker_point(problem: &Problem) -> Vec<f64> {
     let mut rng = Rng(29);
-    let mut z = vec![0.0; variable_count::<2>(problem.steps)];
+    let mut z = vec![0.0; variable_count::<2>(2, problem.steps)];
     for k in 0..=problem.steps {
-        let i = state_index::<2>(k);
+        let i = state_index::<2>(2, k);
         z[i] = rng.uniform(-0.1, 0.1);
         z[i + 1] = rng.uniform(-0.1, 0.1);
         z[i + 2] = rng.uniform(-1.0, 1.0);
         z[i + 3] = rng.uniform(-1.0, 1.0);
         if k < problem.steps {
-            z[control_index::<2>(k)] = rng.uniform(-1.0, 1.0);
-            z[control_index::<2>(k) + 1] = rng.uniform(-1.0, 1.0);
+            z[control_index::<2>(2, k)] = rng.uniform(-1.0, 1.0);
+            z[control_index::<2>(2, k) + 1] = rng.uniform(-1.0, 1.0);
         }
     }
     z

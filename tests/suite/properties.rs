@@ -139,8 +139,8 @@ fn problem(max_steps: usize) -> impl Strategy<Value = Problem> {
         .prop_map(|(steps, horizon, (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| Problem {
             steps,
             dt: horizon / steps as f64,
-            start: [p0, v0],
-            goal: [p1, v1],
+            start: [p0, v0].into(),
+            goal: [p1, v1].into(),
             max_accel,
             weights,
             obstacles,
@@ -573,7 +573,7 @@ fn limited_problem(max_steps: usize) -> impl Strategy<Value = Problem> {
     let limits = (prop::option::of(prop::array::uniform2(0.5..5.0f64)), limit(), limit());
     (problem(max_steps), limits, any::<bool>()).prop_map(
         |(mut p, (max_velocity, max_speed, max_accel_norm), single_shooting)| {
-            p.limits = Limits { max_velocity, max_speed, max_accel_norm };
+            p.limits = Limits { max_velocity, max_speed, max_accel_norm, max_jerk: None };
             if single_shooting {
                 p.formulation = plan::model::problem::Formulation::SingleShooting;
             }
@@ -675,8 +675,8 @@ fn clipped_problem() -> Problem {
     Problem {
         steps: 23,
         dt: 1.0 / 23.0,
-        start: [[0.0; 2]; 2],
-        goal: [[0.0, 0.0], [-1.8563447896518592, 0.0]],
+        start: [[0.0; 2]; 2].into(),
+        goal: [[0.0, 0.0], [-1.8563447896518592, 0.0]].into(),
         max_accel: [3.3816272946465737, 0.5],
         weights: Weights {
             control: 0.0,
@@ -969,8 +969,8 @@ fn spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::model::probl
     )
         .prop_map(|((steps, horizon), (p0, v0, p1, v1), max_accel, weights, obstacles, alpha)| {
             plan::model::problem::Problem {
-                start: [p0, v0],
-                goal: [p1, v1],
+                start: [p0, v0].into(),
+                goal: [p1, v1].into(),
                 max_accel,
                 weights,
                 obstacles,
@@ -1127,7 +1127,7 @@ fn limited_spatial_problem(max_steps: usize) -> impl Strategy<Value = plan::mode
     let limit = || prop::option::of(0.5..5.0f64);
     let limits = (prop::option::of(prop::array::uniform3(0.5..5.0f64)), limit(), limit());
     (spatial_problem(max_steps), limits).prop_map(|(mut p, (max_velocity, max_speed, max_accel_norm))| {
-        p.limits = Limits { max_velocity, max_speed, max_accel_norm };
+        p.limits = Limits { max_velocity, max_speed, max_accel_norm, max_jerk: None };
         let v = p.start[1];
         let mut scale = 1.0f64;
         if let Some(b) = max_velocity {

@@ -397,7 +397,7 @@ mod transcription {
         // Row q_2,y is p_2,y + (dt/2)·v_2,y, bounded by the room less the radius.
         let mut g = vec![0.0; b.constraints()];
         b.constraint_values(&z, &mut g);
-        let x2 = plan::model::trajectory::state_index::<3>(2);
+        let x2 = plan::model::trajectory::state_index::<3>(2, 2);
         assert_eq!(g[a.constraints() + 3 + 1], z[x2 + 1] + 0.15 * z[x2 + 4]);
         let (mut lower, mut upper) = (vec![0.0; b.constraints()], vec![0.0; b.constraints()]);
         b.constraint_bounds(&mut lower, &mut upper);
@@ -405,7 +405,7 @@ mod transcription {
         let (mut lower, mut upper) = (vec![0.0; b.variables()], vec![0.0; b.variables()]);
         b.variable_bounds(&mut lower, &mut upper);
         assert_eq!((lower[x2], upper[x2], lower[x2 + 2], upper[x2 + 2]), (0.2, 3.8, 0.2, 2.3));
-        let x0 = plan::model::trajectory::state_index::<3>(0);
+        let x0 = plan::model::trajectory::state_index::<3>(2, 0);
         assert!(lower[x0] < -1e18, "p_0 is the start's, not bounded");
     }
 
@@ -423,7 +423,7 @@ mod transcription {
         let mut g = vec![0.0; b.constraints()];
         b.constraint_values(&u, &mut g);
         for k in 1..=4 {
-            let x = plan::model::trajectory::state_index::<3>(k);
+            let x = plan::model::trajectory::state_index::<3>(2, k);
             for i in 0..3 {
                 assert!((g[3 * (k - 1) + i] - z[x + i]).abs() < 1e-14, "p_{k}");
                 if k < 4 {

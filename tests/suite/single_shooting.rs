@@ -51,7 +51,7 @@ fn random_point(rng: &mut Rng, problem: &Problem, place: Place) -> (Problem, Vec
         Place::Through | Place::Anywhere => (p.start[0], p.max_accel[0]),
         Place::FarAway => ([1000.0, -1000.0], p.max_accel[0]),
     };
-    p.start = [start, [0.0, 0.0]];
+    p.start = [start, [0.0, 0.0]].into();
     let mut u: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-amplitude, amplitude)).collect();
     if let Place::Through = place {
         let guess = SingleShooting::new(&p).unwrap().initial_guess();
@@ -164,11 +164,11 @@ fn expand_satisfies_the_dynamics() {
         problem.steps = 57;
         problem.dt = 0.13;
         problem.start =
-            [[rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)], [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)]];
+            [[rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)], [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)]].into();
         let nlp = SingleShooting::new(&problem).unwrap();
         let u: Vec<f64> = (0..nlp.variables()).map(|_| rng.uniform(-3.0, 3.0)).collect();
         let z = nlp.expand(&u);
-        assert_eq!(z.len(), variable_count::<2>(problem.steps));
+        assert_eq!(z.len(), variable_count::<2>(2, problem.steps));
         let stages = Stages::<2>::new(problem.steps, &z);
         assert_eq!(stages.state(0), problem.start);
         for k in 0..problem.steps {
@@ -217,7 +217,7 @@ fn rollout_sensitivities_match_the_closed_form() {
         let mut problem = Problem::seed();
         problem.steps = steps;
         problem.dt = dt;
-        problem.start = [[0.0; 2]; 2]; // then z(U) is linear in U
+        problem.start = [[0.0; 2]; 2].into(); // then z(U) is linear in U
         let nlp = SingleShooting::new(&problem).unwrap();
         for j in 0..steps {
             for axis in 0..2 {
@@ -440,6 +440,7 @@ fn with_limits(mut problem: Problem) -> Problem {
         max_velocity: Some([2.5, 1.5]),
         max_speed: Some(1.75),
         max_accel_norm: Some(2.25),
+        max_jerk: None,
     };
     problem
 }
@@ -535,8 +536,12 @@ fn limited_optima_are_shared_by_both_formulations() {
     };
     let mut all = Problem::seed();
     all.dt = 0.3;
-    all.limits =
-        plan::model::limits::Limits { max_velocity: Some([3.0, 2.5]), max_speed: Some(3.2), max_accel_norm: Some(2.0) };
+    all.limits = plan::model::limits::Limits {
+        max_velocity: Some([3.0, 2.5]),
+        max_speed: Some(3.2),
+        max_accel_norm: Some(2.0),
+        max_jerk: None,
+    };
     let all = tight(&all);
     let multiple = solve_once(&all, &SolveRequest::default()).unwrap();
     assert!(multiple.outcome.status.converged(), "{:?}", multiple.outcome);

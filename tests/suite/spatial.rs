@@ -34,7 +34,7 @@ fn random_point(rng: &mut Rng, p: &Problem<3>, inside: bool) -> Vec<f64> {
     let b = p.obstacles[0];
     for k in 0..=p.steps {
         for i in 0..3 {
-            z[state_index::<3>(k) + i] =
+            z[state_index::<3>(2, k) + i] =
                 if inside { rng.uniform(b.min[i] + 0.05, b.max[i] - 0.05) } else { rng.uniform(-1.0, 11.0) };
         }
     }
@@ -88,7 +88,7 @@ fn the_3d_pillar_solves_on_the_exact_double_integrator_and_its_path_stays_clear(
     // The states are the exact ZOH roll-out of the controls from the start (to the solver's
     // feasibility tolerance), written out here independently of the model.
     let (n, dt) = (p.steps, p.dt);
-    let (state, control) = (state_index::<3>, control_index::<3>);
+    let (state, control) = (|k| state_index::<3>(2, k), |k| control_index::<3>(2, k));
     let mut x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
     for k in 0..n {
         for c in 0..6 {
@@ -453,7 +453,12 @@ fn the_3d_plot_is_staged_with_the_csv_and_refuses_to_overwrite_an_input() {
 /// The pillar with every limit configured.
 fn pillar_with_limits() -> Problem<3> {
     let mut p = pillar(CostScale::PerStep);
-    p.limits = Limits { max_velocity: Some([2.5, 1.5, 0.75]), max_speed: Some(1.75), max_accel_norm: Some(2.25) };
+    p.limits = Limits {
+        max_velocity: Some([2.5, 1.5, 0.75]),
+        max_speed: Some(1.75),
+        max_accel_norm: Some(2.25),
+        max_jerk: None,
+    };
     p
 }
 
@@ -468,7 +473,7 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
         assert_eq!(nlp.constraints(), dynamics + 2 * n, "a speed row per knot 1..N, an accel row per control");
         // The limits add only the diagonals of v_1..v_{N−1} to the cost's pattern (every u_k and
         // x_N have theirs), after it, with no duplicate entry.
-        let layout = plan::model::cost::HessianLayout::new::<3>(p.steps, p.samples_per_step);
+        let layout = plan::model::cost::HessianLayout::new::<3>(2, p.steps, p.samples_per_step);
         assert_eq!(nlp.hessian_nonzeros(), layout.rows.len() + 3 * (n - 1));
         let nnz = nlp.hessian_nonzeros();
         let (mut rows, mut cols) = (vec![0; nnz], vec![0; nnz]);
@@ -494,11 +499,11 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
             let g = crate::common::nlp_constraints(&nlp, &z);
             let sq = |at: usize| (0..3).map(|i| z[at + i] * z[at + i]).sum::<f64>();
             for k in 1..=n {
-                let want = sq(state_index::<3>(k) + 3) / (1.75 * 1.75);
+                let want = sq(state_index::<3>(2, k) + 3) / (1.75 * 1.75);
                 assert!((g[dynamics + k - 1] - want).abs() <= 1e-14 * want.max(1.0), "speed row of knot {k}");
             }
             for k in 0..n {
-                let want = sq(control_index::<3>(k)) / (2.25 * 2.25);
+                let want = sq(control_index::<3>(2, k)) / (2.25 * 2.25);
                 assert!((g[dynamics + n + k] - want).abs() <= 1e-14 * want.max(1.0), "accel row of control {k}");
             }
         }
@@ -506,7 +511,7 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
         let (mut lower, mut upper) = (vec![0.0; p.variables()], vec![0.0; p.variables()]);
         nlp.variable_bounds(&mut lower, &mut upper);
         for k in 0..=n {
-            let x = state_index::<3>(k);
+            let x = state_index::<3>(2, k);
             for i in 0..3 {
                 assert_eq!((lower[x + i], upper[x + i]), (-1e19, 1e19), "positions stay free");
                 let want = if k == 0 { 1e19 } else { [2.5, 1.5, 0.75][i] };
@@ -533,12 +538,12 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     let mut want = vec![0.0; p.variables()];
     for k in 1..=n {
         for i in 0..3 {
-            want[state_index::<3>(k) + 3 + i] = lambda[dynamics + k - 1] * 2.0 / (1.75 * 1.75);
+            want[state_index::<3>(2, k) + 3 + i] = lambda[dynamics + k - 1] * 2.0 / (1.75 * 1.75);
         }
     }
     for k in 0..n {
         for i in 0..3 {
-            want[control_index::<3>(k) + i] = lambda[dynamics + n + k] * 2.0 / (2.25 * 2.25);
+            want[control_index::<3>(2, k) + i] = lambda[dynamics + n + k] * 2.0 / (2.25 * 2.25);
         }
     }
     for r in 0..p.variables() {
@@ -553,7 +558,7 @@ fn the_3d_limit_rows_jacobian_and_lagrangian_hessian_match_finite_differences() 
     let nlp = MultipleShooting::new(&plain);
     assert_eq!(
         (nlp.constraints(), nlp.hessian_nonzeros()),
-        (6 * 21, plan::model::cost::HessianLayout::new::<3>(20, 1).rows.len())
+        (6 * 21, plan::model::cost::HessianLayout::new::<3>(2, 20, 1).rows.len())
     );
 }
 
@@ -574,12 +579,12 @@ fn ipopts_derivative_checker_finds_no_error_in_3d_with_the_limits() {
     let mut rng = Rng(29);
     let mut z = vec![0.0; p.variables()];
     for k in 0..=p.steps {
-        let x = state_index::<3>(k);
+        let x = state_index::<3>(2, k);
         for i in 0..3 {
             z[x + i] = rng.uniform(-0.1, 0.1);
             z[x + 3 + i] = rng.uniform(-1.0, 1.0);
             if k < p.steps {
-                z[control_index::<3>(k) + i] = rng.uniform(-1.0, 1.0);
+                z[control_index::<3>(2, k) + i] = rng.uniform(-1.0, 1.0);
             }
         }
     }

@@ -319,7 +319,7 @@ fn the_tour_rows_derivatives_match_finite_differences_in_both_formulations() {
     let dt = plane.dt;
     let px2 = 0.5 * u[0] * dt * dt + (u[0] * dt) * dt + 0.5 * u[2] * dt * dt;
     assert!((g[0] - (px2 - 0.3)).abs() < 1e-14, "{} vs {}", g[0], px2 - 0.3);
-    assert_eq!(variable_count::<2>(plane.steps), ms.variables());
+    assert_eq!(variable_count::<2>(2, plane.steps), ms.variables());
 }
 
 #[test]

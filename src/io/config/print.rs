@@ -4,6 +4,7 @@ use std::path::Path;
 
 use crate::io::crazyflie::ExportSettings;
 use crate::io::overrides::printable;
+use crate::model::kinematics::Input;
 use crate::model::problem::{CostScale, Formulation, Problem, SolverSettings, Strategy, Weights};
 use crate::solver::ipopt::OptionValue;
 
@@ -73,6 +74,11 @@ struct Resolved<'a> {
     /// `vehicle.radius` and the `[workspace]` corners.
     vehicle_radius: f64,
     workspace: Option<(&'a [f64], &'a [f64])>,
+    /// `model.input`, and the start's and goal's links after the velocity (its order's).
+    input: Input,
+    start_links: Vec<&'a [f64]>,
+    goal_links: Vec<&'a [f64]>,
+    max_jerk: Option<&'a [f64]>,
 }
 
 impl<'a> Resolved<'a> {
@@ -82,6 +88,7 @@ impl<'a> Resolved<'a> {
         let Problem {
             steps,
             dt,
+            input,
             start,
             goal,
             max_accel,
@@ -128,8 +135,17 @@ impl<'a> Resolved<'a> {
             goal_hard: *goal_hard,
             vehicle_radius: *vehicle_radius,
             workspace: workspace.as_ref().map(|w| (&w.min[..], &w.max[..])),
+            input: *input,
+            start_links: start.links()[2..].iter().map(|l| &l[..]).collect(),
+            goal_links: goal.links()[2..].iter().map(|l| &l[..]).collect(),
+            max_jerk: limits.max_jerk.as_ref().map(|j| &j[..]),
         }
     }
+}
+
+/// `acceleration = …` (and `jerk = …`) of a start or goal of a jerk or snap model.
+fn higher_links(links: &[&[f64]]) -> String {
+    links.iter().zip(["acceleration", "jerk"]).map(|(l, key)| format!("\n{key} = {}", vector(l))).collect()
 }
 
 /// The problem as config TOML, `from_csv` naming this file, with the `[export]` table when given.
@@ -147,16 +163,29 @@ fn render(
     line("# plan --config with this file solves the same problem.".into());
     line(String::new());
     line(format!("[horizon]\nsteps = {}\ndt = {}\n", r.steps, num(r.dt)));
-    line(format!("[start]\nposition = {}\nvelocity = {}\n", vector(r.start.0), vector(r.start.1)));
+    // Written only for jerk and snap input, so that an acceleration config keeps its problem_hash.
+    if r.input != Input::Acceleration {
+        line(format!("[model]\ninput = {}\n", quoted(r.input.name())));
+    }
     line(format!(
-        "[goal]\nposition = {}\nvelocity = {}\ntolerance = {}\nvelocity_tolerance = {}{}\n",
+        "[start]\nposition = {}\nvelocity = {}{}\n",
+        vector(r.start.0),
+        vector(r.start.1),
+        higher_links(&r.start_links)
+    ));
+    line(format!(
+        "[goal]\nposition = {}\nvelocity = {}{}\ntolerance = {}\nvelocity_tolerance = {}{}\n",
         vector(r.goal.0),
         vector(r.goal.1),
+        higher_links(&r.goal_links),
         num(r.goal_tolerances.0),
         num(r.goal_tolerances.1),
         if r.goal_hard { "\nhard = true" } else { "" }
     ));
     line(format!("[limits]\nmax_accel = {}", vector(r.max_accel)));
+    if let Some(j) = r.max_jerk {
+        line(format!("max_jerk = {}", vector(j)));
+    }
     limit_lines(&mut line, r.limits);
     let scale = match scale {
         CostScale::PerStep => "per-step",

@@ -31,6 +31,16 @@ pub struct RawConfig {
     #[serde(default)]
     pub vehicle: RawVehicle,
     pub workspace: Option<RawWorkspace>,
+    /// `[model]`: the integrator chain's input.
+    #[serde(default)]
+    pub model: RawModel,
+}
+
+/// `[model]`: `input = "acceleration" | "jerk" | "snap"`.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawModel {
+    pub input: Option<String>,
 }
 
 /// `[[waypoints]]`: a point the trajectory passes exactly, in order.
@@ -70,6 +80,10 @@ pub struct RawHorizon {
 pub struct RawEndpoint {
     pub position: Vec<f64>,
     pub velocity: Option<Vec<f64>>,
+    /// With `model.input = "jerk" | "snap"`: the state's acceleration (default 0).
+    pub acceleration: Option<Vec<f64>>,
+    /// With `model.input = "snap"`: the state's jerk (default 0).
+    pub jerk: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -77,6 +91,10 @@ pub struct RawEndpoint {
 pub struct RawGoal {
     pub position: Vec<f64>,
     pub velocity: Option<Vec<f64>>,
+    /// As `start.acceleration`.
+    pub acceleration: Option<Vec<f64>>,
+    /// As `start.jerk`.
+    pub jerk: Option<Vec<f64>>,
     pub tolerance: Option<f64>,
     pub velocity_tolerance: Option<f64>,
     /// `goal.hard`: the terminal state as equality constraints instead of the terminal cost.
@@ -92,6 +110,8 @@ pub struct RawLimits {
     pub max_velocity: Option<toml::Value>,
     pub max_speed: Option<f64>,
     pub max_accel_norm: Option<f64>,
+    /// A number or an array [jx, jy]: needs `model.input = "jerk" | "snap"`.
+    pub max_jerk: Option<toml::Value>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -3,6 +3,7 @@
 
 use crate::human::exact;
 use crate::io::crazyflie::{DEFAULT_MAX_PIECES, ExportSettings};
+use crate::model::kinematics::{Input, State};
 use crate::model::limits::{Limits, norm};
 use crate::model::problem::{
     CostScale, Formulation, MAX_OBSTACLES, MAX_PENALTY_TERMS, MAX_SAMPLES_PER_STEP, MAX_STEPS, Problem, SolverSettings,
@@ -86,7 +87,14 @@ fn validated<const D: usize>(
     let goal = endpoint::<D>(loc, "goal", &raw.goal.position, &raw.goal.velocity)?;
     let (goal_tolerance, goal_velocity_tolerance) = goal_tolerances(loc, &raw.goal)?;
     let max_accel = per_axis_limit::<D>(loc, "limits.max_accel", &raw.limits.max_accel, "a")?;
-    let limits = other_limits::<D>(loc, &raw.limits, &start.1)?;
+    let mut limits = other_limits::<D>(loc, &raw.limits, &start.1)?;
+    let input = model_input(loc, raw)?;
+    limits.max_jerk = max_jerk::<D>(loc, &raw.limits, input)?;
+    let start_links = (&raw.start.acceleration, &raw.start.jerk, "start");
+    let start_chain = chain::<D>(loc, input, start_links, (start.0, start.1), &max_accel, &limits)?;
+    let goal_links = (&raw.goal.acceleration, &raw.goal.jerk, "goal");
+    let goal_chain = chain::<D>(loc, input, goal_links, (goal.0, goal.1), &max_accel, &limits)?;
+    input_combinations(loc, raw, input, &limits)?;
     let weights = weights(loc, &raw.weights)?;
     let (map_boxes, map) = map::<D>(loc, raw)?;
     let (samples_per_step, ensure_clearance) =
@@ -126,7 +134,7 @@ fn validated<const D: usize>(
         ));
     }
     warnings.extend(yaw_warning(loc, &export));
-    let body = super::body::body::<D>(loc, raw, &[start.0, start.1], &[goal.0, goal.1], dt)?;
+    let body = super::body::body::<D>(loc, raw, &start_chain, &goal_chain, dt)?;
     warnings.extend(body.warnings);
 
     warnings.extend(endpoints_in_obstacles(loc, start.0, goal.0, &obstacles));
@@ -146,8 +154,9 @@ fn validated<const D: usize>(
     let problem = Problem {
         steps,
         dt,
-        start: [start.0, start.1],
-        goal: [goal.0, goal.1],
+        input,
+        start: start_chain,
+        goal: goal_chain,
         max_accel,
         limits,
         weights,
@@ -584,6 +593,128 @@ fn endpoint<const D: usize>(
     Ok((p, v))
 }
 
+/// `model.input` (default `"acceleration"`, the seed's double integrator).
+fn model_input(loc: &Locator<'_>, raw: &RawConfig) -> Result<Input, ConfigError> {
+    match raw.model.input.as_deref() {
+        None | Some("acceleration") => Ok(Input::Acceleration),
+        Some("jerk") => Ok(Input::Jerk),
+        Some("snap") => Ok(Input::Snap),
+        Some(other) => Err(loc.invalid(
+            "model.input",
+            format!("\"{other}\" is not a model input; use \"acceleration\" (the default), \"jerk\" or \"snap\""),
+        )),
+    }
+}
+
+/// `limits.max_jerk` (a number or one per axis, > 0): the input's box with jerk input, the
+/// state's jerk with snap; refused with acceleration input (its jerk is not defined: the
+/// acceleration steps).
+fn max_jerk<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, input: Input) -> Result<Option<[f64; D]>, ConfigError> {
+    let Some(value) = &raw.max_jerk else { return Ok(None) };
+    if input == Input::Acceleration {
+        return Err(loc.invalid(
+            "limits.max_jerk",
+            "needs model.input = \"jerk\" or \"snap\": with acceleration input the acceleration steps between \
+             knots and has no jerk to bound",
+        ));
+    }
+    Ok(Some(per_axis_limit(loc, "limits.max_jerk", value, "j")?))
+}
+
+/// The full state chain of `start` or `goal` for `input`: position and velocity, then
+/// `<name>.acceleration` (jerk and snap, default 0) and `<name>.jerk` (snap, default 0), each D
+/// numbers within its limit; either key where the model has no such state is refused.
+fn chain<const D: usize>(
+    loc: &Locator<'_>,
+    input: Input,
+    (acceleration, jerk, name): (&Option<Vec<f64>>, &Option<Vec<f64>>, &str),
+    (p, v): ([f64; D], [f64; D]),
+    max_accel: &[f64; D],
+    limits: &Limits<D>,
+) -> Result<State<D>, ConfigError> {
+    let order = input.order();
+    let mut links = vec![p, v];
+    for (r, value, key, bound) in
+        [(2, acceleration, "acceleration", Some(*max_accel)), (3, jerk, "jerk", limits.max_jerk)]
+    {
+        let full = format!("{name}.{key}");
+        match value {
+            Some(_) if r >= order => {
+                let needs = if r == 2 { "\"jerk\" or \"snap\"" } else { "\"snap\"" };
+                return Err(loc.invalid(
+                    &full,
+                    format!(
+                        "is a state of the model only with model.input = {needs}; with \"{}\" input the {key} \
+                         is {}: remove the key",
+                        input.name(),
+                        if r == order { "the control the planner chooses" } else { "not defined" }
+                    ),
+                ));
+            }
+            None if r >= order => {}
+            _ => {
+                let x: [f64; D] = match value {
+                    Some(x) => vector(loc, &full, x)?,
+                    None => [0.0; D],
+                };
+                if let Some(b) = bound
+                    && let Some(i) = (0..D).find(|&i| x[i].abs() > b[i])
+                {
+                    let limit = if r == 2 { "limits.max_accel" } else { "limits.max_jerk" };
+                    return Err(loc.invalid(
+                        &full,
+                        format!(
+                            "{x:?} exceeds {limit} on axis {i} ({} > {}): no trajectory can keep it",
+                            exact(x[i].abs()),
+                            exact(b[i])
+                        ),
+                    ));
+                }
+                links.push(x);
+            }
+        }
+    }
+    Ok(State::from_links(&links))
+}
+
+/// What jerk and snap input do not have yet, refused naming the key: single shooting (its
+/// Hessian's lag-affine form is the double integrator's), `limits.max_speed` (the speed of a
+/// quadratic velocity is not bounded by its knots), `limits.max_accel_norm` with snap.
+fn input_combinations<const D: usize>(
+    loc: &Locator<'_>,
+    raw: &RawConfig,
+    input: Input,
+    limits: &Limits<D>,
+) -> Result<(), ConfigError> {
+    if input == Input::Acceleration {
+        return Ok(());
+    }
+    let name = input.name();
+    if raw.solver.formulation.as_deref() == Some("single-shooting") {
+        return Err(loc.invalid(
+            "solver.formulation",
+            format!("\"single-shooting\" supports model.input = \"acceleration\" only, not \"{name}\": use \"multiple-shooting\""),
+        ));
+    }
+    if limits.max_speed.is_some() {
+        return Err(loc.invalid(
+            "limits.max_speed",
+            format!(
+                "is not supported with model.input = \"{name}\" (the speed between knots is not bounded by the knots); \
+                 use limits.max_velocity, which is exact per axis"
+            ),
+        ));
+    }
+    if input == Input::Snap && limits.max_accel_norm.is_some() {
+        return Err(loc.invalid(
+            "limits.max_accel_norm",
+            "is not supported with model.input = \"snap\" (the acceleration between knots is not bounded by the \
+             knots); limits.max_accel bounds each axis exactly",
+        ));
+    }
+    Ok(())
+}
+
 /// The number of axes in words, for messages.
 fn axes_in_words(d: usize) -> &'static str {
     ["no", "one", "two", "three"].get(d).copied().unwrap_or("DIM")
@@ -647,7 +778,7 @@ fn other_limits<const D: usize>(loc: &Locator<'_>, raw: &RawLimits, v: &[f64; D]
     };
     let max_speed = positive("limits.max_speed", raw.max_speed, "m/s")?;
     let max_accel_norm = positive("limits.max_accel_norm", raw.max_accel_norm, "m/s²")?;
-    let limits = Limits { max_velocity, max_speed, max_accel_norm };
+    let limits = Limits { max_velocity, max_speed, max_accel_norm, max_jerk: None };
     if let Some((key, reached, limit)) = limits.velocity_violation(v) {
         let what = if key == "limits.max_speed" { "speed" } else { "largest velocity component" };
         return Err(loc.invalid(
@@ -736,7 +867,15 @@ mod tests {
     }
 
     fn goal(tolerance: Option<f64>, velocity_tolerance: Option<f64>) -> RawGoal {
-        RawGoal { position: vec![0.0, 0.0], velocity: None, tolerance, velocity_tolerance, hard: None }
+        RawGoal {
+            position: vec![0.0, 0.0],
+            velocity: None,
+            acceleration: None,
+            jerk: None,
+            tolerance,
+            velocity_tolerance,
+            hard: None,
+        }
     }
 
     #[test]
@@ -849,7 +988,7 @@ mod tests {
         .unwrap();
         assert_eq!(
             limited.problem.limits,
-            Limits { max_velocity: Some([2.0; 3]), max_speed: Some(2.5), max_accel_norm: Some(1.5) }
+            Limits { max_velocity: Some([2.0; 3]), max_speed: Some(2.5), max_accel_norm: Some(1.5), max_jerk: None }
         );
         assert_eq!(s.problem.limits, Limits::default());
     }
@@ -943,7 +1082,7 @@ mod tests {
         assert_eq!(l("").unwrap(), Limits::default());
         assert_eq!(
             l("max_velocity = 2\nmax_speed = 2.5\nmax_accel_norm = 1").unwrap(),
-            Limits { max_velocity: Some([2.0, 2.0]), max_speed: Some(2.5), max_accel_norm: Some(1.0) }
+            Limits { max_velocity: Some([2.0, 2.0]), max_speed: Some(2.5), max_accel_norm: Some(1.0), max_jerk: None }
         );
         assert_eq!(l("max_velocity = [1, 0.5]").unwrap().max_velocity, Some([1.0, 0.5]));
         let per_axis = "it must be a number > 0 or an array [vx, vy] of two numbers > 0";

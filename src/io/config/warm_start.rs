@@ -38,7 +38,9 @@ pub(super) fn initial_trajectory(
     }
     warnings.extend(csv.ignored_warning(KEY));
     let show = |v: Option<f64>| v.map_or_else(String::new, crate::io::output::format_float);
-    let mut z = vec![0.0; variable_count::<2>(steps)];
+    // The double integrator's (p, v, a) stage vector: a higher-order problem lifts it.
+    let order = 2;
+    let mut z = vec![0.0; variable_count::<2>(order, steps)];
     for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
         let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
         if row[0] != Some(k as f64) || !on_grid {
@@ -54,13 +56,13 @@ pub(super) fn initial_trajectory(
         }
         for c in 0..4 {
             // The reader refuses empty states; kept as an error, not a panic.
-            z[state_index::<2>(k) + c] = row[2 + c].ok_or_else(|| {
+            z[state_index::<2>(order, k) + c] = row[2 + c].ok_or_else(|| {
                 loc.invalid(KEY, format!("{shown}, line {line} (k = {k}): column {} is empty", CSV_HEADER[2 + c]))
             })?;
         }
         if k < steps {
             for c in 0..2 {
-                z[control_index::<2>(k) + c] = row[6 + c].ok_or_else(|| {
+                z[control_index::<2>(order, k) + c] = row[6 + c].ok_or_else(|| {
                     loc.invalid(
                         KEY,
                         format!(
@@ -105,12 +107,12 @@ mod tests {
         let (z, path) = got.unwrap();
         assert!(warnings.is_empty());
         assert!(path.is_absolute() && path.ends_with("guess.csv"), "{}", path.display());
-        let mut expected = vec![0.0; variable_count::<2>(2)];
+        let mut expected = vec![0.0; variable_count::<2>(2, 2)];
         for (k, row) in [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0, 8.0, 9.0, 10.0, 11.0, 12.0]].iter().enumerate() {
-            expected[state_index::<2>(k)..state_index::<2>(k) + 4].copy_from_slice(&row[..4]);
-            expected[control_index::<2>(k)..control_index::<2>(k) + 2].copy_from_slice(&row[4..]);
+            expected[state_index::<2>(2, k)..state_index::<2>(2, k) + 4].copy_from_slice(&row[..4]);
+            expected[control_index::<2>(2, k)..control_index::<2>(2, k) + 2].copy_from_slice(&row[4..]);
         }
-        expected[state_index::<2>(2)..state_index::<2>(2) + 4].copy_from_slice(&[13.0, 14.0, 15.0, 16.0]);
+        expected[state_index::<2>(2, 2)..state_index::<2>(2, 2) + 4].copy_from_slice(&[13.0, 14.0, 15.0, 16.0]);
         assert_eq!(z, expected);
     }
 

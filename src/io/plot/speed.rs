@@ -86,6 +86,17 @@ pub(crate) fn speed_points<const D: usize>(trajectory: &Trajectory, per_segment:
     let norm = |v: [f64; D]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
     let (dt, stages) = (trajectory.dt, trajectory.stages::<D>());
     let mut points = Vec::with_capacity(trajectory.steps * (per_segment + 1) + 1);
+    if stages.order() != 2 {
+        // Jerk or snap input: the speed of the chain's exact velocity, evenly sampled.
+        for k in 0..trajectory.steps {
+            for i in 0..per_segment {
+                let tau = dt * i as f64 / per_segment as f64;
+                points.push((trajectory.time(k) + tau, norm(trajectory.link_at::<D>(k, 1, tau))));
+            }
+        }
+        points.push((trajectory.time(trajectory.steps), norm(stages.velocity(trajectory.steps))));
+        return points;
+    }
     for k in 0..trajectory.steps {
         let t_k = trajectory.time(k);
         let (v, a) = (velocity_of(&stages.state(k)), stages.control(k));
@@ -154,8 +165,8 @@ mod tests {
             guess_accel: [1.5, 1.2, 0.4],
             initial_trajectory: None,
             solver: SolverSettings { max_iter: 10, tol: 1e-8, print_level: 0, ipopt: Vec::new() },
-            start: [[0.0, 0.0, 1.0], [-1.0, 0.3, 0.0]],
-            goal: [[10.0, 1.0, 1.5], [0.0; 3]],
+            start: [[0.0, 0.0, 1.0], [-1.0, 0.3, 0.0]].into(),
+            goal: [[10.0, 1.0, 1.5], [0.0; 3]].into(),
             ..Problem::at_rest(8, 0.5, [0.0; 3], [0.0; 3], 1.0)
         };
         let mut z = crate::model::guess::bang_bang_guess(&problem);
@@ -173,7 +184,7 @@ mod tests {
         let points = speed_points::<3>(&trajectory(&problem, &z), 4);
         assert!(points.windows(2).all(|w| w[0].0 < w[1].0), "times increase");
         let speed_at = |k: usize| {
-            let x = state_index::<3>(k);
+            let x = state_index::<3>(2, k);
             (0..3).map(|i| z[x + 3 + i].powi(2)).sum::<f64>().sqrt()
         };
         for k in 0..=problem.steps {

@@ -717,17 +717,17 @@ impl Csv {
 pub fn trajectory_from_rows(rows: &[&[Option<f64>]], dt: f64) -> plan::model::trajectory::Trajectory {
     use plan::model::trajectory::{Trajectory, control_index, state_index, variable_count};
     let steps = rows.len() - 1;
-    let mut z = vec![0.0; variable_count::<2>(steps)];
+    let mut z = vec![0.0; variable_count::<2>(2, steps)];
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0], Some(k as f64), "k column of row {k}");
         let t = row[1].unwrap_or_else(|| panic!("row {k} has no t"));
         assert!((t - k as f64 * dt).abs() < 1e-9, "t column of row {k}: {t}");
         for c in 0..4 {
-            z[state_index::<2>(k) + c] = row[2 + c].unwrap_or_else(|| panic!("row {k} column {} is empty", 2 + c));
+            z[state_index::<2>(2, k) + c] = row[2 + c].unwrap_or_else(|| panic!("row {k} column {} is empty", 2 + c));
         }
         if k < steps {
             for c in 0..2 {
-                z[control_index::<2>(k) + c] =
+                z[control_index::<2>(2, k) + c] =
                     row[6 + c].unwrap_or_else(|| panic!("row {k} column {} is empty", 6 + c));
             }
         } else {

@@ -234,7 +234,7 @@ pub fn derivative_failures<P: plan::transcription::nlp::Nlp>(nlp: &P, x: &[f64])
 /// |f| and f'' are kept moderate to stay below its 1e-4 relative tolerance.
 pub fn derivative_checker_problem() -> Problem {
     let mut problem = Problem::seed();
-    problem.goal = [[1.0, 0.5], [0.0, 0.0]];
+    problem.goal = [[1.0, 0.5], [0.0, 0.0]].into();
     problem.obstacles =
         vec![Rect { min: [-0.08, -0.05], max: [0.9, 0.7] }, Rect { min: [-1.0, 0.03], max: [-0.02, 1.0] }];
     problem.weights.obstacle = 5.0;
