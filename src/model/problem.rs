@@ -191,6 +191,38 @@ impl<const D: usize> Problem<D> {
     }
 }
 
+impl<const D: usize> Problem<D> {
+    /// The per-axis boxes on links of the state chain, as (link, lower, upper): the centre's
+    /// room (`[workspace]` shrunk by the radius, link 0), `limits.max_velocity` (1),
+    /// `limits.max_accel` (2) and `limits.max_jerk` (3), those configured. A link equal to the
+    /// model's order is the input (bounded as a variable); below it, a state link (its knots and,
+    /// for a piece of degree ≥ 2, its interior Bézier points: `transcription::bezier_rows`).
+    pub fn link_boxes(&self) -> Vec<(usize, [f64; D], [f64; D])> {
+        let symmetric = |b: [f64; D]| (b.map(|x| -x), b);
+        let mut boxes = Vec::new();
+        if let Some(w) = self.centre_bounds() {
+            boxes.push((0, w.min, w.max));
+        }
+        for (r, bound) in [(1, self.limits.max_velocity), (2, Some(self.max_accel)), (3, self.limits.max_jerk)] {
+            if let Some(b) = bound {
+                let (lo, hi) = symmetric(b);
+                boxes.push((r, lo, hi));
+            }
+        }
+        boxes
+    }
+
+    /// The box on the input (`limits.max_accel` with acceleration input, `limits.max_jerk` with
+    /// jerk; snap has none).
+    pub fn input_bound(&self) -> Option<&[f64; D]> {
+        match self.order() {
+            2 => Some(&self.max_accel),
+            3 => self.limits.max_jerk.as_ref(),
+            _ => None,
+        }
+    }
+}
+
 impl Problem<2> {
     /// The seed setup (`configs/default.toml`), for tests and benchmarks.
     pub fn seed() -> Problem {

@@ -11,9 +11,10 @@
 //! continuous path when the knot values (variable bounds, set by the transcription) and the
 //! interior points b_1..b_{n−1} (these rows, one per axis) are inside. The bound is
 //! **conservative**: sufficient, not necessary (a polynomial can stay inside while a control
-//! point lies outside; the gap shrinks as dt²). With the double integrator every link below the
-//! input has degree ≤ 1 and no interior points (its limits are exact at the knots), so it has no
-//! rows here. The rows are linear in the state: no curvature.
+//! point lies outside; the gap shrinks as dt²). With the double integrator every limited link
+//! below the input has degree ≤ 1 (its limits are exact at the knots) and the position's middle
+//! points are `workspace_rows`', so it has no rows here. The rows are linear in the state: no
+//! curvature.
 
 use crate::model::problem::Problem;
 use crate::model::trajectory::state_index;
@@ -49,6 +50,11 @@ impl BezierRows {
     pub(crate) fn new<const D: usize>(problem: &Problem<D>) -> BezierRows {
         let order = problem.order();
         let (mut bounds, mut entries) = (Vec::new(), Vec::new());
+        if order == 2 {
+            // The double integrator: its limits are exact at the knots, its workspace's middle
+            // points are `workspace_rows`' (which single shooting shares).
+            return BezierRows { bounds, entries };
+        }
         for (r, lo, hi) in problem.link_boxes() {
             if r >= order || order - r < 2 {
                 continue;

@@ -118,9 +118,10 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace, bezier }
     }
 
-    /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
+    /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel
+    /// (lifted to a jerk or snap chain: `model::guess::lift`).
     pub fn initial_guess(&self) -> Vec<f64> {
-        crate::model::guess::bang_bang_guess(self.problem)
+        crate::model::guess::lift(self.problem, crate::model::guess::bang_bang_guess(self.problem))
     }
 
     fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x, D> {

@@ -1,6 +1,8 @@
 //! The tour's equality rows in either transcription, in any dimension `D`: each waypoint's
 //! position (and its velocity when given) at its knot, then with `goal.hard` the whole terminal
-//! state x_N = goal, one row per component, in this order, bounds [0, 0].
+//! state x_N = goal, one row per component, in this order, bounds [0, 0]. With jerk or snap input
+//! and no `goal.hard`, the terminal acceleration (and jerk) a_N = `goal.acceleration` are such
+//! rows too (the position and velocity stay the terminal cost's).
 //!
 //! A row is c = x_k[r·D + i] − target_i for link r (0: position, 1: velocity) of knot k. In
 //! multiple shooting x_k is a variable: the row's Jacobian is one entry 1. In single shooting
@@ -40,6 +42,13 @@ impl<const D: usize> WaypointRows<D> {
         }
         if problem.goal_hard {
             for (r, target) in problem.goal.links().iter().enumerate() {
+                pins.push(Pin { knot: problem.steps, link: r, target: *target });
+            }
+        } else {
+            // With jerk or snap input the plan ends exactly at the goal's acceleration (and
+            // jerk): the vehicle hovers after the last piece, so its feed-forward acceleration
+            // ends at `goal.acceleration` (0 by default), not near it.
+            for (r, target) in problem.goal.links().iter().enumerate().skip(2) {
                 pins.push(Pin { knot: problem.steps, link: r, target: *target });
             }
         }

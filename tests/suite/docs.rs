@@ -375,7 +375,24 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
     args.push("--print-config".into());
     let run = sandbox.plan(&args);
     run.expect_code(0);
-    let known = printed_keys(&run.stdout_string());
+    let mut known = printed_keys(&run.stdout_string());
+    // The keys only a snap model has (written only when set, so an acceleration config keeps its
+    // problem_hash).
+    let mut snap_args = vec!["--config".to_string(), config("default")];
+    for set in [
+        "model.input=\"snap\"",
+        "start.acceleration=[0.1,0]",
+        "start.jerk=[0,0.1]",
+        "goal.acceleration=[0,0]",
+        "goal.jerk=[0,0]",
+        "limits.max_jerk=5",
+    ] {
+        snap_args.extend(["--set".to_string(), set.to_string()]);
+    }
+    snap_args.push("--print-config".into());
+    let run = sandbox.plan(&snap_args);
+    run.expect_code(0);
+    known.extend(printed_keys(&run.stdout_string()));
     // `[map]` is read, not printed (--print-config writes its boxes as [[obstacles]]): its keys
     // are those the program lists when refusing an unknown one.
     let (map_documented, documented): (BTreeSet<String>, BTreeSet<String>) =

@@ -2,6 +2,7 @@
 //! the library's public API; `cargo test --test suite <module>::` runs one module.
 
 mod casadi_oracles;
+mod chain_models;
 mod cli;
 mod common;
 // The fuzz target's oracle (fuzz/check.rs), shared by `fuzz_corpus` and `properties`.
