@@ -189,3 +189,47 @@ fn single_shooting_with_limits_matches_the_casadi_references() {
     run.cost_agrees("/cost", 16.05079883938568, 1e-6);
     assert_eq!(run.summary["starts"][run.number("/chosen_start") as usize]["guess"], "detour: obstacle 0 left");
 }
+
+/// `model.input = "jerk"` on the seed scene with a jerk bound (tests/reference/configs/
+/// jerk_seed.toml) against bench/casadi_jerk.py, an independent CasADi model of the triple
+/// integrator (its own ZOH, bounds and lifted guess): measured max difference 1.6e-11 over every
+/// column, the jerk included. `--compare` checks k, t, position, velocity and the state's
+/// acceleration at 1e-8; the jerk columns are read here. Cost: plan 56.27742276965777, CasADi
+/// 56.277422769645604.
+#[test]
+fn jerk_input_matches_the_casadi_triple_integrator() {
+    let sandbox = Sandbox::new();
+    let (out, summary) = (sandbox.file("traj.csv"), sandbox.file("summary.json"));
+    let args = [
+        "--config",
+        "tests/reference/configs/jerk_seed.toml",
+        "--quiet",
+        "--out",
+        &out,
+        "--summary",
+        &summary,
+        "--compare",
+        "tests/reference/jerk_seed.csv",
+        "--tol",
+        "1e-8",
+    ];
+    Invocation::new(&args).dir(repo()).run().expect_code(0);
+    let summary = sandbox.json("summary.json");
+    assert_eq!(summary["compare"]["passed"], true, "{}", summary["compare"]);
+    assert_eq!(summary["compare"]["failing_cells"], 0);
+    let cost = summary["cost"].as_f64().unwrap();
+    assert!((cost - 56.277422769645604).abs() <= 1e-9 * cost, "plan {cost} vs CasADi 56.277422769645604");
+    let ours = crate::common::harness::Csv::parse(&sandbox.read("traj.csv"));
+    let theirs =
+        crate::common::harness::Csv::parse(&std::fs::read(repo().join("tests/reference/jerk_seed.csv")).unwrap());
+    assert_eq!(ours.header, theirs.header);
+    for column in ["jx", "jy", "ax", "ay"] {
+        for (k, (a, b)) in ours.numbers(column).iter().zip(theirs.numbers(column)).enumerate() {
+            match (a, b) {
+                (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-8, "{column} at k = {k}: {a} vs {b}"),
+                (None, None) => {}
+                other => panic!("{column} at k = {k}: {other:?}"),
+            }
+        }
+    }
+}

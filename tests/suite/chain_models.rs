@@ -234,9 +234,14 @@ fn derivative_at(c: &[f64; 8], m: usize, t: f64) -> f64 {
 
 /// The largest jump of the m-th derivative of x or y at a join of the pieces.
 fn largest_jump(pieces: &[Piece], m: usize) -> f64 {
+    largest_jump_on(pieces, m, 2)
+}
+
+/// The largest jump of the m-th derivative of the first `axes` axes at a join of the pieces.
+fn largest_jump_on(pieces: &[Piece], m: usize, axes: usize) -> f64 {
     let mut worst = 0.0f64;
     for w in pieces.windows(2) {
-        for a in 0..2 {
+        for a in 0..axes {
             let end = derivative_at(&w[0].axes[a], m, w[0].duration);
             let start = derivative_at(&w[1].axes[a], m, 0.0);
             worst = worst.max((end - start).abs());
@@ -294,6 +299,30 @@ fn the_export_is_c2_with_jerk_and_c3_with_snap() {
                 }
             }
         }
+    }
+}
+
+/// A 3D plan (`configs/pillar_3d.toml`) with jerk input: its export is C² on x, y and z, starts
+/// at zero acceleration and is collision-free; with snap C³.
+#[test]
+fn a_3d_jerk_export_is_c2_on_every_axis() {
+    let sandbox = Sandbox::new();
+    let config = crate::common::scenarios::config("pillar_3d");
+    for (input, smooth) in [("jerk", 2), ("snap", 3)] {
+        let set = format!("model.input=\"{input}\"");
+        sandbox
+            .plan(&["--config", &config, "--set", &set, "--export-crazyflie", "cf.csv", "--summary", "s.json", "-q"])
+            .expect_code(0);
+        let pieces = pieces(&sandbox.read("cf.csv"));
+        for m in 0..=smooth {
+            let jump = largest_jump_on(&pieces, m, 3);
+            assert!(jump <= 1e-9, "{input}: derivative {m} jumps by {jump}");
+        }
+        for a in 0..3 {
+            assert_eq!(derivative_at(&pieces[0].axes[a], 2, 0.0), 0.0, "{input}: axis {a} starts at rest");
+        }
+        let s = sandbox.json("s.json");
+        assert_eq!((s["dimension"].as_u64(), s["collision_free"].as_bool()), (Some(3), Some(true)), "{input}");
     }
 }
 
