@@ -185,13 +185,41 @@ impl<'a, const D: usize> Lookup<'a, D> {
 }
 
 /// The box the body's penalty sees: `rect` grown by `vehicle.radius` (`model::body`); a point's
-/// (radius 0) as given.
+/// (radius 0) as given. With a `[workspace]`, a box that reaches the wall of the room left for
+/// the centre on an axis (no centre fits between it and the wall) is then mirrored through that
+/// wall on that axis ([`through_walls`]).
 #[inline]
 fn body_box<const D: usize>(problem: &Problem<D>, rect: &Aabb<D>) -> Aabb<D> {
-    match problem.vehicle_radius {
+    let grown = match problem.vehicle_radius {
         0.0 => *rect,
         r => rect.grown(r),
+    };
+    match problem.workspace.as_ref().and_then(|w| w.for_centre(problem.vehicle_radius)) {
+        None => grown,
+        Some(room) => through_walls(&grown, &room),
     }
+}
+
+/// `b` extended through each wall of `room` it reaches: on an axis where b.min ≤ room.min <
+/// b.max, b.min moves to room.min − (b.max − room.min), so the wall is in the middle of the box
+/// on that axis (and the same for max). The penalty's product of softplus factors vanishes at a
+/// box's faces, so a box standing on the floor or against a wall (a door's wall, a table leg)
+/// would push least exactly where the room confines the path: a plan slipped through the corner
+/// between the box and the floor. Inside the room (for the centre) the extended box covers the
+/// same points as `b`, so the obstacles the clearance, the routes and the reports see are
+/// unchanged; only the penalty, which is now large at the wall, differs.
+#[inline]
+fn through_walls<const D: usize>(b: &Aabb<D>, room: &Aabb<D>) -> Aabb<D> {
+    let mut out = *b;
+    for i in 0..D {
+        if b.min[i] <= room.min[i] && room.min[i] < b.max[i] {
+            out.min[i] = room.min[i] - (b.max[i] - room.min[i]);
+        }
+        if b.min[i] < room.max[i] && room.max[i] <= b.max[i] {
+            out.max[i] = room.max[i] + (room.max[i] - b.min[i]);
+        }
+    }
+    out
 }
 
 /// Adds one box's penalty at p to `total`.
@@ -609,6 +637,37 @@ mod tests {
             // 2(N − 1) smoothness entries between u_k and u_{k−1}.
             assert_eq!(HessianLayout::new::<2>(2, n, 2).nonzeros(), 21 * n + 5 + 2 * (n - 1), "N = {n}");
         }
+    }
+
+    #[test]
+    fn a_box_reaching_a_wall_of_the_room_is_mirrored_through_it_by_hand() {
+        let room = Aabb { min: [0.0, 0.0], max: [4.0, 3.0] };
+        let mirrored = |min: [f64; 2], max: [f64; 2]| {
+            let b = through_walls(&Aabb { min, max }, &room);
+            (b.min, b.max)
+        };
+        // Standing on the floor y = 0 (and below it): y from 0 − (1 − 0) = −1.
+        assert_eq!(mirrored([1.0, -0.5], [2.0, 1.0]), ([1.0, -1.0], [2.0, 1.0]));
+        // Exactly on the floor, too.
+        assert_eq!(mirrored([1.0, 0.0], [2.0, 1.0]), ([1.0, -1.0], [2.0, 1.0]));
+        // Against the wall x = 4: x to 4 + (4 − 3.5) = 4.5.
+        assert_eq!(mirrored([3.5, 1.0], [5.0, 2.0]), ([3.5, 1.0], [4.5, 2.0]));
+        // Floor to ceiling: y from 0 − (4 − 0) = −4 to 3 + (3 + 1) = 7.
+        assert_eq!(mirrored([1.0, -1.0], [2.0, 4.0]), ([1.0, -4.0], [2.0, 7.0]));
+        // Clear of the walls, or wholly outside the room: as it was.
+        assert_eq!(mirrored([1.0, 1.0], [2.0, 2.0]), ([1.0, 1.0], [2.0, 2.0]));
+        assert_eq!(mirrored([5.0, 1.0], [6.0, 2.0]), ([5.0, 1.0], [6.0, 2.0]));
+        // So the penalty at the foot of a wall standing on the floor is no longer ≈ 0.
+        let mut problem = Problem::seed();
+        problem.obstacles = vec![Aabb { min: [1.9, 0.0], max: [2.1, 2.4] }];
+        let foot = [2.0, 0.05];
+        let without = penalty_sum(&problem, &mut Lookup::new(None), foot).value;
+        problem.workspace = Some(crate::model::room::Workspace { min: [0.0, 0.0], max: [4.5, 4.0] });
+        let with = penalty_sum(&problem, &mut Lookup::new(None), foot).value;
+        let s = |z: f64| plain_softplus(problem.alpha, z);
+        assert!((with - s(0.1) * s(0.1) * s(2.45) * s(2.35)).abs() < 1e-12 * with);
+        assert!((without - s(0.1) * s(0.1) * s(0.05) * s(2.35)).abs() < 1e-12 * without);
+        assert!(with > 2.0 * without, "{with} vs {without}");
     }
 
     #[test]
