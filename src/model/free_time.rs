@@ -106,7 +106,7 @@ fn sample_chain(h: f64, j: usize, samples: usize) -> [[f64; ORDER + 1]; 3] {
 
 /// Σ_m c_m·y_m per axis over interval k's links and input (stage-major, contiguous).
 fn chain_position<const D: usize>(z: &[f64], k: usize, c: &[f64; ORDER + 1]) -> Point<D> {
-    let base = state_index::<D>(k);
+    let base = state_index::<D>(ORDER, k);
     std::array::from_fn(|i| (0..=ORDER).map(|m| c[m] * z[base + m * D + i]).sum())
 }
 
@@ -177,13 +177,13 @@ pub fn timed_gradient<const D: usize>(
         let hi = at.h_index + at.segment_of[k];
         let h = at.h[at.segment_of[k]];
         let [fu, fs, fo] = factors(problem, h);
-        let (u, i) = (z.control(k), control_index::<D>(k));
+        let (u, i) = (z.control(k), control_index::<D>(ORDER, k));
         for c in 0..D {
             grad[i + c] += 2.0 * fu.v * u[c];
             grad[hi] += fu.d1 * u[c] * u[c];
         }
         if k > 0 {
-            let (p, j) = (z.control(k - 1), control_index::<D>(k - 1));
+            let (p, j) = (z.control(k - 1), control_index::<D>(ORDER, k - 1));
             for c in 0..D {
                 let d = u[c] - p[c];
                 grad[i + c] += 2.0 * fs.v * d;
@@ -194,7 +194,7 @@ pub fn timed_gradient<const D: usize>(
         if !problem.obstacles.is_empty() {
             let (wo, wo1) = (fo.v / s as f64, fo.d1 / s as f64);
             let pen = probe.at(problem, z.position(k + 1));
-            let i = state_index::<D>(k + 1) + link(D, 0);
+            let i = state_index::<D>(ORDER, k + 1) + link(D, 0);
             for c in 0..D {
                 grad[i + c] += wo * pen.gradient[c];
             }
@@ -204,8 +204,8 @@ pub fn timed_gradient<const D: usize>(
                 let q = chain_position::<D>(at.flat, k, &c);
                 let qh = chain_position::<D>(at.flat, k, &c1);
                 let pen = probe.at(problem, q);
-                let base = state_index::<D>(k);
-                for a in 0..stage_dim(D) {
+                let base = state_index::<D>(ORDER, k);
+                for a in 0..stage_dim(ORDER, D) {
                     grad[base + a] += wo * c[a / D] * pen.gradient[a % D];
                 }
                 grad[hi] += wo1 * pen.value + wo * (0..D).map(|i| pen.gradient[i] * qh[i]).sum::<f64>();
@@ -214,7 +214,7 @@ pub fn timed_gradient<const D: usize>(
         grad[hi] += ft.weight;
     }
     let (x_n, g) = (z.state(n), problem.goal);
-    let i = state_index::<D>(n);
+    let i = state_index::<D>(ORDER, n);
     for (c, (x, g)) in x_n.as_flattened().iter().zip(g.as_flattened()).enumerate() {
         grad[i + c] += 2.0 * problem.weights.terminal * (x - g);
     }
@@ -234,13 +234,13 @@ pub fn timed_hessian<const D: usize>(
         let hi = at.h_index + at.segment_of[k];
         let h = at.h[at.segment_of[k]];
         let [fu, fs, fo] = factors(problem, h);
-        let (u, i) = (z.control(k), control_index::<D>(k));
+        let (u, i) = (z.control(k), control_index::<D>(ORDER, k));
         for c in 0..D {
             add(i + c, i + c, scale * 2.0 * fu.v);
             add(hi, i + c, scale * 2.0 * fu.d1 * u[c]);
         }
         if k > 0 {
-            let (p, j) = (z.control(k - 1), control_index::<D>(k - 1));
+            let (p, j) = (z.control(k - 1), control_index::<D>(ORDER, k - 1));
             for c in 0..D {
                 let d = u[c] - p[c];
                 add(i + c, i + c, scale * 2.0 * fs.v);
@@ -254,7 +254,7 @@ pub fn timed_hessian<const D: usize>(
         if !problem.obstacles.is_empty() {
             let (wo, wo1, wo2) = (scale * fo.v / s as f64, scale * fo.d1 / s as f64, scale * fo.d2 / s as f64);
             let pen = probe.at(problem, z.position(k + 1));
-            let i = state_index::<D>(k + 1) + link(D, 0);
+            let i = state_index::<D>(ORDER, k + 1) + link(D, 0);
             for a in 0..D {
                 for b in 0..=a {
                     add(i + a, i + b, wo * pen.hessian[a][b]);
@@ -268,9 +268,9 @@ pub fn timed_hessian<const D: usize>(
                 let qh = chain_position::<D>(at.flat, k, &c1);
                 let qhh = chain_position::<D>(at.flat, k, &c2);
                 let pen = probe.at(problem, q);
-                let base = state_index::<D>(k);
+                let base = state_index::<D>(ORDER, k);
                 let hq: [f64; D] = std::array::from_fn(|a| (0..D).map(|b| pen.hessian[a][b] * qh[b]).sum());
-                for a in 0..stage_dim(D) {
+                for a in 0..stage_dim(ORDER, D) {
                     let (m, ax) = (a / D, a % D);
                     for b in 0..=a {
                         add(base + a, base + b, wo * c[m] * c[b / D] * pen.hessian[ax][b % D]);
@@ -283,8 +283,8 @@ pub fn timed_hessian<const D: usize>(
         }
     }
     let terminal = scale * 2.0 * problem.weights.terminal;
-    let i = state_index::<D>(n);
-    for c in 0..state_dim(D) {
+    let i = state_index::<D>(ORDER, n);
+    for c in 0..state_dim(ORDER, D) {
         add(i + c, i + c, terminal);
     }
 }
@@ -293,15 +293,15 @@ pub fn timed_hessian<const D: usize>(
 /// A(h_k)x_k + B(h_k)u_k under the controls already in the stage vector `z`.
 pub fn roll_out_timed<const D: usize>(lengths: &[f64], start: &crate::model::kinematics::State<D>, z: &mut [f64]) {
     let steps = lengths.len();
-    assert_eq!(z.len(), crate::model::trajectory::variable_count::<D>(steps), "stage vector length");
-    let n = state_dim(D);
+    assert_eq!(z.len(), crate::model::trajectory::variable_count::<D>(ORDER, steps), "stage vector length");
+    let n = state_dim(ORDER, D);
     let mut x = *start;
     z[..n].copy_from_slice(x.as_flattened());
     for (k, &h) in lengths.iter().enumerate() {
-        let j = control_index::<D>(k);
+        let j = control_index::<D>(ORDER, k);
         let u: [f64; D] = std::array::from_fn(|c| z[j + c]);
-        x = crate::model::dynamics::Dynamics::<D>::new(h).step(&x, &u);
-        z[state_index::<D>(k + 1)..state_index::<D>(k + 1) + n].copy_from_slice(x.as_flattened());
+        x = crate::model::dynamics::Dynamics::<D>::new(ORDER, h).step(&x, &u);
+        z[state_index::<D>(ORDER, k + 1)..state_index::<D>(ORDER, k + 1) + n].copy_from_slice(x.as_flattened());
     }
 }
 
@@ -323,7 +323,7 @@ pub fn trajectory_cost_terms<const D: usize>(problem: &Problem<D>, trajectory: &
 /// The solved trajectory of a stage vector `z`: on a free-time plan the trajectory's variables
 /// with the segments' lengths after them (`z` as the transcription returns it), else `z` itself.
 pub fn trajectory_of<const D: usize>(problem: &Problem<D>, mut z: Vec<f64>) -> Trajectory {
-    let n = crate::model::trajectory::variable_count::<D>(problem.steps);
+    let n = crate::model::trajectory::variable_count::<D>(ORDER, problem.steps);
     if problem.free_time.is_none() || z.len() == n {
         return Trajectory { steps: problem.steps, dt: problem.dt, z, intervals: Vec::new() };
     }

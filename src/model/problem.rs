@@ -4,7 +4,7 @@
 //! has passed; nothing downstream re-validates.
 
 use crate::model::aabb::Aabb;
-use crate::model::kinematics::{Control, DIM};
+use crate::model::kinematics::{Control, DIM, Input};
 use crate::model::limits::Limits;
 use crate::model::room::Workspace;
 use crate::model::waypoints::Waypoint;
@@ -113,6 +113,9 @@ pub struct Problem<const D: usize = DIM> {
     pub steps: usize,
     /// Interval length in seconds.
     pub dt: f64,
+    /// `model.input`: the chain's control (acceleration, jerk, snap); `start` and `goal` have its
+    /// order of links and every stage vector of the problem its layout.
+    pub input: Input,
     pub start: State<D>,
     pub goal: State<D>,
     /// Box bound on |a_i| per axis (`limits.max_accel`).
@@ -125,7 +128,7 @@ pub struct Problem<const D: usize = DIM> {
     pub alpha: f64,
     /// The bang-bang guess magnitude: s ⊙ accel for k < N/2, −s ⊙ accel after (s: towards the goal).
     pub guess_accel: Control<D>,
-    /// A full starting trajectory (stage-major, `variable_count::<2>(steps)` long) replacing the
+    /// A full starting trajectory (stage-major, `variable_count::<2>(order, steps)` long) replacing the
     /// bang-bang guess, from `initial_guess.from_csv` or `--init`.
     pub initial_trajectory: Option<Vec<f64>>,
     pub strategy: Strategy,
@@ -156,6 +159,12 @@ pub struct Problem<const D: usize = DIM> {
 }
 
 impl<const D: usize> Problem<D> {
+    /// Links of the state chain (`model.input`'s order: 2, 3 or 4).
+    #[inline]
+    pub fn order(&self) -> usize {
+        self.input.order()
+    }
+
     /// Whether a trajectory ending this far from the goal reaches it: position error within
     /// `goal.tolerance` and velocity error within `goal.velocity_tolerance` (the one definition
     /// the strategy, the summary and `--require-goal` share).
@@ -172,8 +181,9 @@ impl<const D: usize> Problem<D> {
         Problem {
             steps,
             dt,
-            start: [start, [0.0; D]],
-            goal: [goal, [0.0; D]],
+            input: Input::Acceleration,
+            start: [start, [0.0; D]].into(),
+            goal: [goal, [0.0; D]].into(),
             max_accel: [max_accel; D],
             limits: Limits::default(),
             weights: seed.weights,
@@ -197,14 +207,47 @@ impl<const D: usize> Problem<D> {
     }
 }
 
+impl<const D: usize> Problem<D> {
+    /// The per-axis boxes on links of the state chain, as (link, lower, upper): the centre's
+    /// room (`[workspace]` shrunk by the radius, link 0), `limits.max_velocity` (1),
+    /// `limits.max_accel` (2) and `limits.max_jerk` (3), those configured. A link equal to the
+    /// model's order is the input (bounded as a variable); below it, a state link (its knots and,
+    /// for a piece of degree ≥ 2, its interior Bézier points: `transcription::bezier_rows`).
+    pub fn link_boxes(&self) -> Vec<(usize, [f64; D], [f64; D])> {
+        let symmetric = |b: [f64; D]| (b.map(|x| -x), b);
+        let mut boxes = Vec::new();
+        if let Some(w) = self.centre_bounds() {
+            boxes.push((0, w.min, w.max));
+        }
+        for (r, bound) in [(1, self.limits.max_velocity), (2, Some(self.max_accel)), (3, self.limits.max_jerk)] {
+            if let Some(b) = bound {
+                let (lo, hi) = symmetric(b);
+                boxes.push((r, lo, hi));
+            }
+        }
+        boxes
+    }
+
+    /// The box on the input (`limits.max_accel` with acceleration input, `limits.max_jerk` with
+    /// jerk; snap has none).
+    pub fn input_bound(&self) -> Option<&[f64; D]> {
+        match self.order() {
+            2 => Some(&self.max_accel),
+            3 => self.limits.max_jerk.as_ref(),
+            _ => None,
+        }
+    }
+}
+
 impl Problem<2> {
     /// The seed setup (`configs/default.toml`), for tests and benchmarks.
     pub fn seed() -> Problem {
         Problem {
             steps: 20,
             dt: 0.25,
-            start: [[0.0; 2]; 2],
-            goal: [[10.0, 8.0], [0.0, 0.0]],
+            input: Input::Acceleration,
+            start: [[0.0; 2]; 2].into(),
+            goal: [[10.0, 8.0], [0.0, 0.0]].into(),
             max_accel: [3.0, 3.0],
             limits: Limits::default(),
             weights: Weights {

@@ -17,6 +17,7 @@ use crate::model::kinematics::{link, state_dim};
 use crate::model::problem::Problem;
 use crate::model::trajectory::{Stages, control_index, state_index, variable_count};
 use crate::transcription::INFINITE_BOUND;
+use crate::transcription::bezier_rows::BezierRows;
 use crate::transcription::limit_rows::{self, LimitRows};
 use crate::transcription::time_rows::TimeRows;
 use crate::transcription::waypoint_rows::WaypointRows;
@@ -26,7 +27,7 @@ use crate::transcription::workspace_rows::WorkspaceRows;
 /// on x_{k+1} (2d), A's diagonal and its dt entries (2d + d) and B's h and dt entries (2d). The
 /// initial condition adds 2d, so 4 + 14N in the plane, 6 + 21N in space.
 pub(crate) const fn jacobian_nonzeros_per_step(d: usize) -> usize {
-    3 * state_dim(d) + d
+    3 * state_dim(2, d) + d
 }
 
 /// A smooth NLP with exact first and second derivatives, evaluated in place.
@@ -64,19 +65,24 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     tour: WaypointRows<D>,
     /// `[workspace]`: bounds on the knot positions and linear rows after the waypoints'.
     workspace: WorkspaceRows<D>,
+    /// With jerk or snap input: the interior Bézier points of the box limits, after the
+    /// workspace's rows (`bezier_rows`; none for the double integrator).
+    bezier: BezierRows,
     /// `horizon.free_time`: the segments' lengths after the trajectory's variables, the duration
-    /// row after every other row (see `time_rows`); None on the fixed grid.
+    /// row after every other row (see `time_rows`); None on the fixed grid. The config allows it
+    /// with the double integrator only (the Bézier rows of a longer chain are built for `dt`).
     time: Option<TimeRows<D>>,
 }
 
-/// The constraint-Jacobian entries of the initial condition and the dynamics rows, in their
-/// order, with the dynamics of interval k from `dynamics_of(k)`.
+/// The constraint-Jacobian entries of the initial condition and the dynamics rows of a chain of
+/// `order` links, in their order, with the dynamics of interval k from `dynamics_of(k)`.
 fn dynamics_jacobian<const D: usize>(
+    order: usize,
     steps: usize,
     dynamics_of: impl Fn(usize) -> Dynamics<D>,
     mut push: impl FnMut(i32, i32, f64),
 ) {
-    let n = state_dim(D);
+    let n = state_dim(order, D);
     for i in 0..n {
         push(i as i32, i as i32, 1.0);
     }
@@ -88,49 +94,58 @@ fn dynamics_jacobian<const D: usize>(
             for j in 0..n {
                 let a = dynamics.a(i, j);
                 if a != 0.0 {
-                    push(row, (state_index::<D>(k) + j) as i32, -a);
+                    push(row, (state_index::<D>(order, k) + j) as i32, -a);
                 }
             }
             for j in 0..D {
                 let b = dynamics.b(i, j);
                 if b != 0.0 {
-                    push(row, (control_index::<D>(k) + j) as i32, -b);
+                    push(row, (control_index::<D>(order, k) + j) as i32, -b);
                 }
             }
-            push(row, (state_index::<D>(k + 1) + i) as i32, 1.0);
+            push(row, (state_index::<D>(order, k + 1) + i) as i32, 1.0);
         }
     }
 }
 
-/// Offset of v_k in the stage-major vector.
-fn velocity_index<const D: usize>(k: usize) -> usize {
-    state_index::<D>(k) + link(D, 1)
+/// Offset of link r of x_k in the stage-major vector of a chain of `order` links.
+fn link_index<const D: usize>(order: usize, k: usize, r: usize) -> usize {
+    state_index::<D>(order, k) + link(D, r)
 }
 
 impl<'p, const D: usize> MultipleShooting<'p, D> {
     pub fn new(problem: &'p Problem<D>) -> MultipleShooting<'p, D> {
-        let dynamics = Dynamics::<D>::new(problem.dt);
-        let n = state_dim(D);
+        let order = problem.order();
+        let dynamics = Dynamics::<D>::new(order, problem.dt);
+        let n = state_dim(order, D);
         let mut jacobian = Vec::with_capacity(n + jacobian_nonzeros_per_step(D) * problem.steps);
-        dynamics_jacobian(problem.steps, |_| dynamics, |r, c, v| jacobian.push((r, c, v)));
-        let hessian = cost::HessianLayout::new::<D>(problem.steps, problem.samples_per_step);
+        dynamics_jacobian(order, problem.steps, |_| dynamics, |r, c, v| jacobian.push((r, c, v)));
+        let hessian = cost::HessianLayout::new::<D>(problem.order(), problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
+        // With jerk input `limits.max_accel_norm` bounds the state's a_1..a_N (linear in time on
+        // each step, so largest at a knot); the norm limits of a higher-degree link are refused
+        // by the config.
+        let norm_link = move |k: usize| {
+            if order == 2 { control_index::<D>(order, k) } else { link_index::<D>(order, k + 1, 2) }
+        };
         let limits =
-            LimitRows::new(&problem.limits, problem.steps, velocity_index::<D>, control_index::<D>, cost_pattern);
+            LimitRows::new(&problem.limits, problem.steps, |k| link_index::<D>(order, k, 1), norm_link, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
         let workspace = WorkspaceRows::new(problem);
+        let bezier = BezierRows::new(problem);
         let time = problem.free_time.map(|_| TimeRows::new(problem, limits.hessian_pattern()));
-        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace, time }
+        MultipleShooting { problem, dynamics, jacobian, hessian, near, limits, tour, workspace, bezier, time }
     }
 
-    /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel.
+    /// The bang-bang starting point (`model::guess::bang_bang_guess`): X_k = x_0, U = ±s ⊙ accel
+    /// (lifted to a jerk or snap chain: `model::guess::lift`).
     pub fn initial_guess(&self) -> Vec<f64> {
-        crate::model::guess::bang_bang_guess(self.problem)
+        crate::model::guess::lift(self.problem, crate::model::guess::bang_bang_guess(self.problem))
     }
 
     fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x, D> {
-        Stages::new(self.problem.steps, &x[..variable_count::<D>(self.problem.steps)])
+        Stages::new(self.problem.steps, &x[..variable_count::<D>(self.problem.order(), self.problem.steps)])
     }
 
     /// Extends a trajectory's stage vector with the first guess of the free-time lengths
@@ -143,18 +158,24 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
 
     /// The duration row's index (after every other row).
     fn duration_row(&self) -> usize {
-        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
+        self.bezier_first_row() + self.bezier.rows()
     }
 
     /// Rows of the initial condition and the dynamics, before the limits'.
     fn dynamics_rows(&self) -> usize {
-        state_dim(D) * (self.problem.steps + 1)
+        state_dim(self.problem.order(), D) * (self.problem.steps + 1)
+    }
+
+    /// The first of the Bézier rows (after the workspace's).
+    fn bezier_first_row(&self) -> usize {
+        self.dynamics_rows() + self.limits.rows() + self.tour.rows() + self.workspace.rows()
     }
 }
 
 impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variables(&self) -> usize {
-        variable_count::<D>(self.problem.steps) + self.time.as_ref().map_or(0, TimeRows::variables)
+        variable_count::<D>(self.problem.order(), self.problem.steps)
+            + self.time.as_ref().map_or(0, TimeRows::variables)
     }
 
     fn constraints(&self) -> usize {
@@ -166,6 +187,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             + self.limits.jacobian_nonzeros()
             + self.tour.rows()
             + self.workspace.jacobian_nonzeros()
+            + self.bezier.jacobian_nonzeros()
             + self.time.as_ref().map_or(0, TimeRows::jacobian_nonzeros)
     }
 
@@ -179,15 +201,36 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         lower.fill(-INFINITE_BOUND);
         upper.fill(INFINITE_BOUND);
-        for k in 0..self.problem.steps {
-            let i = control_index::<D>(k);
-            for c in 0..D {
-                lower[i + c] = -self.problem.max_accel[c];
-                upper[i + c] = self.problem.max_accel[c];
+        let order = self.problem.order();
+        if let Some(bound) = self.problem.input_bound() {
+            for k in 0..self.problem.steps {
+                let i = control_index::<D>(order, k);
+                for c in 0..D {
+                    lower[i + c] = -bound[c];
+                    upper[i + c] = bound[c];
+                }
             }
         }
-        limit_rows::velocity_bounds(&self.problem.limits, self.problem.steps, velocity_index::<D>, lower, upper);
-        self.workspace.position_bounds(lower, upper);
+        limit_rows::velocity_bounds(
+            &self.problem.limits,
+            self.problem.steps,
+            |k| link_index::<D>(order, k, 1),
+            lower,
+            upper,
+        );
+        // The acceleration and jerk of the chain's state at x_1..x_N (their knot values; between
+        // the knots `bezier_rows`).
+        for (r, bound) in [(2, Some(self.problem.max_accel)), (3, self.problem.limits.max_jerk)] {
+            let Some(bound) = bound.filter(|_| r < order) else { continue };
+            for k in 1..=self.problem.steps {
+                let i = link_index::<D>(order, k, r);
+                for c in 0..D {
+                    lower[i + c] = -bound[c];
+                    upper[i + c] = bound[c];
+                }
+            }
+        }
+        self.workspace.position_bounds(order, lower, upper);
         if let Some(time) = &self.time {
             time.bounds(lower, upper);
         }
@@ -202,8 +245,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.bounds(&mut lower[dynamics..tour], &mut upper[dynamics..tour]);
         lower[tour..workspace].fill(0.0);
         upper[tour..workspace].fill(0.0);
+        let bezier = self.bezier_first_row();
+        self.workspace.bounds(&mut lower[workspace..bezier], &mut upper[workspace..bezier]);
         let last = self.duration_row();
-        self.workspace.bounds(&mut lower[workspace..last], &mut upper[workspace..last]);
+        self.bezier.bounds(&mut lower[bezier..last], &mut upper[bezier..last]);
         if let Some(time) = &self.time {
             time.row_bounds(&mut lower[last..], &mut upper[last..]);
         }
@@ -225,14 +270,16 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
 
     fn constraint_values(&self, x: &[f64], g: &mut [f64]) {
         let z = self.stages(x);
-        let n = state_dim(D);
+        let n = state_dim(self.problem.order(), D);
         let (x0, start) = (z.state(0), self.problem.start);
         for (g, (x, s)) in g.iter_mut().zip(x0.as_flattened().iter().zip(start.as_flattened())) {
             *g = x - s;
         }
         for k in 0..self.problem.steps {
             let predicted = match &self.time {
-                Some(time) => Dynamics::<D>::new(time.interval(x, k)).step(&z.state(k), &z.control(k)),
+                Some(time) => {
+                    Dynamics::<D>::new(self.problem.order(), time.interval(x, k)).step(&z.state(k), &z.control(k))
+                }
                 None => self.dynamics.step(&z.state(k), &z.control(k)),
             };
             let next = z.state(k + 1);
@@ -245,8 +292,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let workspace = tour + self.tour.rows();
         self.limits.values(x, &mut g[self.dynamics_rows()..tour]);
         self.tour.values(x, &mut g[tour..workspace]);
+        let bezier = self.bezier_first_row();
+        self.workspace.values(x, &mut g[workspace..bezier]);
         let last = self.duration_row();
-        self.workspace.values(x, &mut g[workspace..last]);
+        self.bezier.values(x, &mut g[bezier..last]);
         if let Some(time) = &self.time {
             g[last] = time.row_value(x);
         }
@@ -263,8 +312,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.tour.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
         let (e, first) = (e + self.tour.rows(), first + self.tour.rows());
         self.workspace.jacobian_structure(first, &mut rows[e..], &mut cols[e..]);
+        let e = e + self.workspace.jacobian_nonzeros();
+        self.bezier.jacobian_structure(self.bezier_first_row(), &mut rows[e..], &mut cols[e..]);
         if let Some(time) = &self.time {
-            let e = e + self.workspace.jacobian_nonzeros();
+            let e = e + self.bezier.jacobian_nonzeros();
             time.jacobian_structure(self.duration_row(), &mut rows[e..], &mut cols[e..]);
         }
     }
@@ -272,9 +323,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         match &self.time {
             Some(time) => {
-                let mut e = 0;
-                let dynamics_of = |k| Dynamics::<D>::new(time.interval(x, k));
-                dynamics_jacobian(self.problem.steps, dynamics_of, |_, _, v| {
+                let (order, mut e) = (self.problem.order(), 0);
+                let dynamics_of = |k| Dynamics::<D>::new(order, time.interval(x, k));
+                dynamics_jacobian(order, self.problem.steps, dynamics_of, |_, _, v| {
                     values[e] = v;
                     e += 1;
                 });
@@ -288,9 +339,10 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         let e = self.jacobian.len() + self.limits.jacobian_nonzeros();
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
         self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
-        let e = e + self.tour.rows();
-        let last = e + self.workspace.jacobian_nonzeros();
-        self.workspace.jacobian_values(&mut values[e..last]);
+        let (e, bezier) = (e + self.tour.rows(), e + self.tour.rows() + self.workspace.jacobian_nonzeros());
+        self.workspace.jacobian_values(&mut values[e..bezier]);
+        let last = bezier + self.bezier.jacobian_nonzeros();
+        self.bezier.jacobian_values(&mut values[bezier..last]);
         if let Some(time) = &self.time {
             time.jacobian_values(x, &mut values[last..]);
         }
@@ -358,7 +410,12 @@ mod tests {
         for (n, s) in [(1, 1), (5, 1), (20, 1), (5, 2)] {
             let plain = problem(n, s);
             let mut limited = plain.clone();
-            limited.limits = Limits { max_velocity: Some([1.0, 2.0]), max_speed: Some(3.0), max_accel_norm: Some(2.0) };
+            limited.limits = Limits {
+                max_velocity: Some([1.0, 2.0]),
+                max_speed: Some(3.0),
+                max_accel_norm: Some(2.0),
+                max_jerk: None,
+            };
             let (a, b) = (MultipleShooting::new(&plain), MultipleShooting::new(&limited));
             assert_eq!(b.constraints(), a.constraints() + 2 * n, "N = {n}: a row per knot and per control");
             assert_eq!(b.jacobian_nonzeros(), a.jacobian_nonzeros() + 2 * 2 * n);
@@ -432,7 +489,10 @@ mod tests {
         assert!(g.iter().all(|&v| v == 0.0), "{g:?}");
         let (mut lower, mut upper) = (vec![0.0; z.len()], vec![0.0; z.len()]);
         nlp.variable_bounds(&mut lower, &mut upper);
-        assert_eq!((lower[control_index::<2>(2)], upper[control_index::<2>(2) + 1]), (-p.max_accel[0], p.max_accel[1]));
-        assert_eq!((lower[state_index::<2>(2)], upper[state_index::<2>(2)]), (-INFINITE_BOUND, INFINITE_BOUND));
+        assert_eq!(
+            (lower[control_index::<2>(2, 2)], upper[control_index::<2>(2, 2) + 1]),
+            (-p.max_accel[0], p.max_accel[1])
+        );
+        assert_eq!((lower[state_index::<2>(2, 2)], upper[state_index::<2>(2, 2)]), (-INFINITE_BOUND, INFINITE_BOUND));
     }
 }

@@ -62,7 +62,7 @@ impl<const D: usize> TimeRows<D> {
         let ft = problem.free_time.expect("a free-time problem");
         let segments = problem.time_segments();
         let segment_of = problem.segment_of_interval();
-        let h_index = variable_count::<D>(problem.steps);
+        let h_index = variable_count::<D>(ORDER, problem.steps);
         let (mut rows, mut cols) = (base.0.to_vec(), base.1.to_vec());
         let mut slot: HashMap<(usize, usize), usize> =
             rows.iter().zip(&cols).enumerate().map(|(e, (&r, &c))| ((r as usize, c as usize), e)).collect();
@@ -76,11 +76,11 @@ impl<const D: usize> TimeRows<D> {
         };
         for k in 0..problem.steps {
             let hi = h_index + segment_of[k];
-            let base = state_index::<D>(k);
-            (0..stage_dim(D)).for_each(|a| entry(hi, base + a));
-            (0..D).for_each(|a| entry(hi, state_index::<D>(k + 1) + a));
+            let base = state_index::<D>(ORDER, k);
+            (0..stage_dim(ORDER, D)).for_each(|a| entry(hi, base + a));
+            (0..D).for_each(|a| entry(hi, state_index::<D>(ORDER, k + 1) + a));
             if k > 0 {
-                (0..D).for_each(|a| entry(hi, control_index::<D>(k - 1) + a));
+                (0..D).for_each(|a| entry(hi, control_index::<D>(ORDER, k - 1) + a));
             }
             entry(hi, hi);
         }
@@ -151,15 +151,15 @@ impl<const D: usize> TimeRows<D> {
         self.segments.iter().zip(self.lengths(x)).map(|(s, h)| s.steps() as f64 * h).sum()
     }
 
-    /// Jacobian entries: the h-column of each dynamics row (state_dim(D) per step), then the
+    /// Jacobian entries: the h-column of each dynamics row (state_dim(ORDER, D) per step), then the
     /// duration row's one per segment.
     pub(crate) fn jacobian_nonzeros(&self) -> usize {
-        state_dim(D) * self.steps + self.segments.len()
+        state_dim(ORDER, D) * self.steps + self.segments.len()
     }
 
     /// The structure of [`TimeRows::jacobian_nonzeros`]' entries; `row` is the duration row.
     pub(crate) fn jacobian_structure(&self, row: usize, rows: &mut [i32], cols: &mut [i32]) {
-        let n = state_dim(D);
+        let n = state_dim(ORDER, D);
         let mut e = 0;
         for k in 0..self.steps {
             for i in 0..n {
@@ -176,7 +176,7 @@ impl<const D: usize> TimeRows<D> {
     }
 
     pub(crate) fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
-        let n = state_dim(D);
+        let n = state_dim(ORDER, D);
         let z = Stages::<D>::new(self.steps, &x[..self.h_index]);
         let mut e = 0;
         for k in 0..self.steps {
@@ -214,12 +214,12 @@ impl<const D: usize> TimeRows<D> {
             values[slot[&key]] += v;
         };
         timed_hessian(problem, near, self.point(x), obj_factor, &mut add);
-        let n = state_dim(D);
+        let n = state_dim(ORDER, D);
         let z = Stages::<D>::new(self.steps, &x[..self.h_index]);
         for k in 0..self.steps {
             let hi = self.h_index + self.segment_of[k];
             let [_, d1, d2] = coefficients(self.interval(x, k));
-            let (xs, us) = (state_index::<D>(k), control_index::<D>(k));
+            let (xs, us) = (state_index::<D>(ORDER, k), control_index::<D>(ORDER, k));
             for i in 0..n {
                 let lambda = dynamics_lambda[n * (k + 1) + i];
                 if lambda == 0.0 {

@@ -145,6 +145,7 @@ fn bad_free_time_settings_exit_2_naming_the_key_and_write_nothing() {
         ("free_time = true\nmax_duration = 3.0\n", "", "horizon.dt"),
         ("free_time = true\nmax_duration = -1.0\n", "", "horizon.max_duration"),
         ("free_time = true\n", "[solver]\nformulation = \"single-shooting\"\n", "horizon.free_time"),
+        ("free_time = true\n", "[model]\ninput = \"jerk\"\n", "horizon.free_time"),
         ("max_duration = 9.0\n", "", "horizon.max_duration"),
     ];
     for (horizon, extra, key) in cases {
@@ -184,7 +185,12 @@ fn free_time_problem() -> Problem {
     ];
     p.free_time = Some(FreeTime { weight: 0.7, min_duration: 0.5, max_duration: 4.0 });
     // The nonlinear limits' rows and curvature beside the time's.
-    p.limits = plan::model::limits::Limits { max_velocity: None, max_speed: Some(1.5), max_accel_norm: Some(2.5) };
+    p.limits = plan::model::limits::Limits {
+        max_velocity: None,
+        max_speed: Some(1.5),
+        max_accel_norm: Some(2.5),
+        max_jerk: None,
+    };
     p
 }
 

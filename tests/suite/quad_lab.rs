@@ -1,12 +1,14 @@
 //! Lab scenes at Crazyflie scale (issue 21) with a room (`[workspace]`) and a body
-//! (`vehicle.radius`), through the binary, flown with docs/hardware.md's recipe: a doorway in a
+//! (`vehicle.radius`), through the binary, flown with docs/hardware.md's recipe (jerk input): a doorway in a
 //! 0.2 m wall, a table on the floor, a 0.35 m gap under a low ceiling, a window high and a window
 //! low in a 0.2 m wall, six pillars, a shelf's compartment and an S-shaped corridor, in a
 //! 4.5 m × 4 m × 2.5 m room. Each is judged only from the
 //! exported 33-column Crazyflie file, read as crazyflie_py's `uav_trajectory` reads it (8
 //! coefficients per axis x, y, z, yaw in ascending powers and a duration; the piece of time t
 //! found by summing the durations in file order; Horner from the highest power): at dense
-//! samples the body keeps its radius off every box and stays inside the room, the durations sum
+//! samples the body keeps its radius off every box and stays inside the room, the acceleration
+//! and the jerk keep their limits, the acceleration is continuous at every join and zero at both
+//! ends, the durations sum
 //! to exactly N·dt and the goal is reached. A colliding plan writes no export; `--write-failed`
 //! writes it and marks it; bad radius and workspace values are exit 2 naming the key.
 
@@ -21,6 +23,8 @@ const HARD: f64 = 1e-6;
 struct Scene {
     name: &'static str,
     radius: f64,
+    /// The step, s (30 steps; the S-shaped corridor, 8 m of flight, gets 7.2 s).
+    dt: f64,
     start: [f64; 3],
     goal: [f64; 3],
     boxes: Vec<([f64; 3], [f64; 3])>,
@@ -32,6 +36,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "doorway",
             radius: 0.1,
+            dt: 0.2,
             start: [0.6, 0.8, 1.0],
             goal: [3.6, 3.2, 1.2],
             boxes: vec![
@@ -44,6 +49,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "table",
             radius: 0.1,
+            dt: 0.2,
             start: [0.5, 2.0, 0.4],
             goal: [4.0, 2.0, 0.4],
             boxes: vec![([1.5, 1.0, 0.0], [2.5, 3.0, 0.75])],
@@ -52,6 +58,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "gap",
             radius: 0.065,
+            dt: 0.2,
             start: [0.5, 2.0, 0.2],
             goal: [4.0, 2.0, 0.2],
             boxes: vec![([1.8, 0.0, 0.35], [2.6, 4.0, 2.5])],
@@ -61,6 +68,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "window",
             radius: 0.1,
+            dt: 0.2,
             start: [0.6, 0.5, 2.0],
             goal: [3.9, 0.5, 0.3],
             boxes: vec![
@@ -74,6 +82,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "low window",
             radius: 0.1,
+            dt: 0.2,
             start: [0.6, 3.5, 0.4],
             goal: [3.9, 0.5, 2.0],
             boxes: vec![
@@ -87,6 +96,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "pillars",
             radius: 0.1,
+            dt: 0.2,
             start: [0.4, 0.4, 1.0],
             goal: [4.1, 3.6, 1.0],
             boxes: vec![
@@ -103,6 +113,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "shelf",
             radius: 0.065,
+            dt: 0.2,
             start: [0.5, 2.0, 1.2],
             goal: [3.5, 2.0, 0.92],
             boxes: vec![
@@ -121,6 +132,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "corridor",
             radius: 0.1,
+            dt: 0.24,
             start: [0.5, 0.5, 1.0],
             goal: [0.5, 3.5, 1.0],
             boxes: vec![([0.0, 1.6, 0.0], [3.2, 1.8, 2.5]), ([1.0, 2.8, 0.0], [4.5, 3.0, 2.5])],
@@ -132,13 +144,25 @@ fn vector(v: [f64; 3]) -> String {
     format!("[{}, {}, {}]", v[0], v[1], v[2])
 }
 
-/// The scene's config, docs/hardware.md's recipe: N = 30, dt = 0.2 s, α = 40 (the penalty
-/// falls off within a Crazyflie's size), the global strategy, with or without the room.
+/// The scene's config, docs/hardware.md's recipe: jerk input (`max_jerk` = 8 m/s³), N = 30 steps of
+/// the scene's dt, α = 40 (the penalty falls off within a Crazyflie's size), the global strategy,
+/// with or without the room.
 fn config(scene: &Scene, room: bool) -> String {
+    config_with(scene, room, "[model]\ninput = \"jerk\"\n", "max_jerk = 8.0\n")
+}
+
+/// The same scene with the seed's double integrator (acceleration input): what the tests of the
+/// export gate and of the penalty at the walls were measured with.
+fn acceleration_config(scene: &Scene, room: bool) -> String {
+    config_with(scene, room, "", "")
+}
+
+fn config_with(scene: &Scene, room: bool, model: &str, limits: &str) -> String {
     let mut t = format!(
-        "[horizon]\nsteps = 30\ndt = 0.2\n[start]\nposition = {}\n[goal]\nposition = {}\n[limits]\nmax_accel = 2.0\n\
-         [weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n[vehicle]\nradius = {}\n\
-         [penalty]\nalpha = 40.0\n[initial_guess]\nstrategy = \"global\"\n",
+        "{model}[horizon]\nsteps = 30\ndt = {}\n[start]\nposition = {}\n[goal]\nposition = {}\n[limits]\n\
+         max_accel = 2.0\n{limits}[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+         [vehicle]\nradius = {}\n[penalty]\nalpha = 40.0\n[initial_guess]\nstrategy = \"global\"\n",
+        scene.dt,
         vector(scene.start),
         vector(scene.goal),
         scene.radius
@@ -190,6 +214,25 @@ fn position(pieces: &[Piece], t: f64) -> [f64; 3] {
     panic!("no pieces")
 }
 
+/// The m-th time derivative on every axis at time t (m = 0: the position), from the piece
+/// that holds t, or from `piece` itself at its own τ when given (the two sides of a join).
+fn derivative(pieces: &[Piece], piece: Option<(usize, f64)>, t: f64, m: usize) -> [f64; 3] {
+    let (k, tau) = piece.unwrap_or_else(|| {
+        let mut begin = 0.0;
+        for (k, p) in pieces.iter().enumerate() {
+            if t <= begin + p.duration || k + 1 == pieces.len() {
+                return (k, t - begin);
+            }
+            begin += p.duration;
+        }
+        panic!("no pieces")
+    });
+    std::array::from_fn(|a| {
+        let c = &pieces[k].coefficients[a];
+        (m..8).map(|i| c[i] * (i - m + 1..=i).map(|f| f as f64).product::<f64>() * tau.powi((i - m) as i32)).sum()
+    })
+}
+
 /// Signed distance from p to the box: Euclidean outside, minus the depth inside.
 fn box_distance(p: [f64; 3], min: [f64; 3], max: [f64; 3]) -> f64 {
     let gaps: Vec<f64> = (0..3).map(|i| (min[i] - p[i]).max(p[i] - max[i])).collect();
@@ -218,13 +261,32 @@ fn lab_scenes_keep_the_body_off_every_box_and_inside_the_room_in_the_exported_fi
         let pieces = read_export(&sandbox.read("cf.csv"));
         assert_eq!(pieces.len(), 30, "{name}");
         let total = pieces.iter().fold(0.0, |s, p| s + p.duration);
-        assert_eq!(total, 30.0 * 0.2, "{name}: the durations sum to exactly N·dt in file order");
+        assert_eq!(total, 30.0 * scene.dt, "{name}: the durations sum to exactly N·dt in file order");
+        // Jerk input: the acceleration (the thrust the firmware feeds forward) is continuous at
+        // every join and zero at both ends; it and the jerk keep their limits at every sample.
+        for end in [derivative(&pieces, Some((0, 0.0)), 0.0, 2), derivative(&pieces, None, total, 2)] {
+            assert!(end.iter().all(|a| a.abs() < 1e-9), "{name}: the acceleration at an end is {end:?}");
+        }
+        for k in 1..pieces.len() {
+            let before = derivative(&pieces, Some((k - 1, pieces[k - 1].duration)), 0.0, 2);
+            let after = derivative(&pieces, Some((k, 0.0)), 0.0, 2);
+            for a in 0..3 {
+                assert!(
+                    (before[a] - after[a]).abs() < 1e-9,
+                    "{name}: the acceleration steps at join {k}: {before:?} {after:?}"
+                );
+            }
+        }
         let r = scene.radius;
         let (mut closest_box, mut closest_wall) = (f64::INFINITY, f64::INFINITY);
         let samples = 6000;
         for i in 0..=samples {
             let t = total * i as f64 / samples as f64;
             let p = position(&pieces, t);
+            let (a, j) = (derivative(&pieces, None, t, 2), derivative(&pieces, None, t, 3));
+            for c in 0..3 {
+                assert!(a[c].abs() <= 2.0 + HARD && j[c].abs() <= 8.0 + HARD, "{name}: a {a:?}, jerk {j:?} at t = {t}");
+            }
             for (b, (min, max)) in scene.boxes.iter().enumerate() {
                 let d = box_distance(p, *min, *max) - r;
                 closest_box = closest_box.min(d);
@@ -261,7 +323,7 @@ fn boxes_standing_on_the_floor_push_at_the_floor_and_the_corridor_needs_the_glob
     let scenes = scenes();
     let clearance_with = |name: &str, strategy: &str| {
         let scene = scenes.iter().find(|s| s.name == name).unwrap();
-        let file = sandbox.write("scene.toml", config(scene, true));
+        let file = sandbox.write("scene.toml", acceleration_config(scene, true));
         let set = format!("initial_guess.strategy=\"{strategy}\"");
         let args =
             ["--config", &file, "--set", &set, "--set", "penalty.alpha=10", "--summary", "s.json", "--out", "t.csv"];
@@ -281,7 +343,7 @@ fn without_the_room_the_gap_scene_flies_under_the_floor() {
     // What the workspace is for: the same scene without it dives below z = 0 under the ceiling.
     let sandbox = Sandbox::new();
     let gap = scenes().into_iter().find(|s| s.name == "gap").unwrap();
-    let file = sandbox.write("gap.toml", config(&gap, false));
+    let file = sandbox.write("gap.toml", acceleration_config(&gap, false));
     sandbox.plan(&["--config", &file, "--set", "penalty.alpha=10", "--out", "t.csv", "-q"]).expect_code(0);
     let csv = sandbox.csv("t.csv");
     let lowest = csv.numbers("pz").into_iter().flatten().fold(f64::INFINITY, f64::min);
@@ -293,7 +355,7 @@ fn a_colliding_plan_writes_no_export_and_write_failed_writes_it_marked() {
     // The doorway with a weak penalty and the straight guess to a goal behind the wall: through it.
     let sandbox = Sandbox::new();
     let door = scenes().into_iter().find(|s| s.name == "doorway").unwrap();
-    let file = sandbox.write("door.toml", config(&door, true));
+    let file = sandbox.write("door.toml", acceleration_config(&door, true));
     let through = [
         "--config",
         &file,
@@ -410,8 +472,9 @@ fn a_2d_room_holds_the_exact_path_between_the_knots_in_both_formulations() {
 fn a_one_step_plan_is_exported_as_two_exact_halves() {
     // One row reads as a 1-D array in numpy.loadtxt without ndmin=2: two rows load everywhere.
     let sandbox = Sandbox::new();
-    let scene = Scene { name: "one step", radius: 0.1, start: [1.0, 1.0, 1.0], goal: [2.0, 1.5, 1.0], boxes: vec![] };
-    let file = sandbox.write("one.toml", config(&scene, true));
+    let scene =
+        Scene { name: "one step", radius: 0.1, dt: 0.2, start: [1.0, 1.0, 1.0], goal: [2.0, 1.5, 1.0], boxes: vec![] };
+    let file = sandbox.write("one.toml", acceleration_config(&scene, true));
     let run = sandbox.plan(&[
         "--config",
         &file,
@@ -495,7 +558,7 @@ mod transcription {
         // Row q_2,y is p_2,y + (dt/2)·v_2,y, bounded by the room less the radius.
         let mut g = vec![0.0; b.constraints()];
         b.constraint_values(&z, &mut g);
-        let x2 = plan::model::trajectory::state_index::<3>(2);
+        let x2 = plan::model::trajectory::state_index::<3>(2, 2);
         assert_eq!(g[a.constraints() + 3 + 1], z[x2 + 1] + 0.15 * z[x2 + 4]);
         let (mut lower, mut upper) = (vec![0.0; b.constraints()], vec![0.0; b.constraints()]);
         b.constraint_bounds(&mut lower, &mut upper);
@@ -503,7 +566,7 @@ mod transcription {
         let (mut lower, mut upper) = (vec![0.0; b.variables()], vec![0.0; b.variables()]);
         b.variable_bounds(&mut lower, &mut upper);
         assert_eq!((lower[x2], upper[x2], lower[x2 + 2], upper[x2 + 2]), (0.2, 3.8, 0.2, 2.3));
-        let x0 = plan::model::trajectory::state_index::<3>(0);
+        let x0 = plan::model::trajectory::state_index::<3>(2, 0);
         assert!(lower[x0] < -1e18, "p_0 is the start's, not bounded");
     }
 
@@ -521,7 +584,7 @@ mod transcription {
         let mut g = vec![0.0; b.constraints()];
         b.constraint_values(&u, &mut g);
         for k in 1..=4 {
-            let x = plan::model::trajectory::state_index::<3>(k);
+            let x = plan::model::trajectory::state_index::<3>(2, k);
             for i in 0..3 {
                 assert!((g[3 * (k - 1) + i] - z[x + i]).abs() < 1e-14, "p_{k}");
                 if k < 4 {
