@@ -87,13 +87,17 @@ impl<const D: usize> BoxIndex<D> {
     }
 
     /// Builds the node of `order[start..end]` and returns its index.
+    /// A leaf's bounds are its boxes'; an inner node's the union of its children's (the same
+    /// minima and maxima, met once per level instead of once per box and level).
     fn build(&mut self, order: &mut [u32], start: usize, end: usize) -> u32 {
-        let (lo, hi) = self.bounds(&order[start..end]);
         let at = self.nodes.len() as u32;
-        self.nodes.push(Node { lo, hi, start: start as u32, end: end as u32, leaf: true });
         if end - start <= LEAF {
+            let (lo, hi) = self.bounds(&order[start..end]);
+            self.nodes.push(Node { lo, hi, start: start as u32, end: end as u32, leaf: true });
             return at;
         }
+        let nan = [f64::NAN; D];
+        self.nodes.push(Node { lo: nan, hi: nan, start: start as u32, end: end as u32, leaf: true });
         let centre = |i: u32, d: usize| {
             let (a, b) = &self.boxes[i as usize];
             a[d] + b[d]
@@ -112,7 +116,12 @@ impl<const D: usize> BoxIndex<D> {
             .select_nth_unstable_by(mid - start, |&a, &b| centre(a, axis).total_cmp(&centre(b, axis)).then(a.cmp(&b)));
         let left = self.build(order, start, mid);
         let right = self.build(order, mid, end);
+        let (l, r) = (&self.nodes[left as usize], &self.nodes[right as usize]);
+        let lo = std::array::from_fn(|d| l.lo[d].min(r.lo[d]));
+        let hi = std::array::from_fn(|d| l.hi[d].max(r.hi[d]));
         let node = &mut self.nodes[at as usize];
+        node.lo = lo;
+        node.hi = hi;
         node.leaf = false;
         node.start = left;
         node.end = right;

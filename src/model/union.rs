@@ -6,7 +6,7 @@
 //! `sd_U(p)` is `dist(p, U)` outside the union `U` of the closed boxes and minus the depth
 //! `dist(p, closure(complement U))` inside it: a point on a face two touching boxes share is
 //! inside (its depth is the distance to the union's true boundary), and a path along such a seam
-//! is a collision. [`Union::new`] cuts space once per obstacle set into a k-d tree whose leaves
+//! is a collision. The first depth asked of a [`Union`] cuts space once into a k-d tree whose leaves
 //! are boxes either covered by the union or free of it: a region is split at a box coordinate
 //! (first peeling off the free slabs beyond all the boxes it meets, then at the median coordinate
 //! of its most-cut axis) until it meets no box (free) or lies in one (covered), and two sibling
@@ -295,6 +295,9 @@ fn box_box<const D: usize>(alo: &[f64; D], ahi: &[f64; D], blo: &[f64; D], bhi: 
     length::<D>(std::array::from_fn(|a| (blo[a] - ahi[a]).max(alo[a] - bhi[a]).max(0.0)))
 }
 
+/// Pieces visited in [`Union::path_clearances`] by selecting the nearest before the rest are sorted.
+const EARLY_PICKS: usize = 3;
+
 const FREE: u8 = 0;
 const COVERED: u8 = 1;
 const SPLIT: u8 = 2;
@@ -318,7 +321,9 @@ pub struct Union<const D: usize> {
     hi: Vec<[f64; D]>,
     /// Boxes touching no other box: inside them the union depth is their own depth.
     isolated: Vec<bool>,
-    nodes: Vec<Node<D>>,
+    /// The k-d tree, built on the first question that needs it (a union depth): a map's many
+    /// boxes far from the path are answered by their own distances, and never need it.
+    tree: std::sync::OnceLock<Vec<Node<D>>>,
     /// Largest magnitude of a finite box coordinate (for the tolerance).
     scale: f64,
 }
@@ -377,10 +382,18 @@ impl<const D: usize> Union<D> {
         let lo: Vec<[f64; D]> = boxes.iter().map(|b| b.lower()).collect();
         let hi: Vec<[f64; D]> = boxes.iter().map(|b| b.upper()).collect();
         let scale = lo.iter().chain(&hi).flatten().filter(|x| x.is_finite()).fold(0.0f64, |m, x| m.max(x.abs()));
-        let mut u = Union { isolated: isolated(&lo, &hi), lo, hi, nodes: Vec::new(), scale };
-        let all: Vec<usize> = (0..u.lo.len()).filter(|&i| (0..D).all(|a| u.lo[i][a] < u.hi[i][a])).collect();
-        u.build([f64::NEG_INFINITY; D], [f64::INFINITY; D], all);
-        u
+        Union { isolated: isolated(&lo, &hi), lo, hi, tree: std::sync::OnceLock::new(), scale }
+    }
+
+    /// The k-d tree's nodes (built on the first call).
+    fn nodes_built(&self) -> &[Node<D>] {
+        self.tree.get_or_init(|| {
+            let all: Vec<usize> =
+                (0..self.lo.len()).filter(|&i| (0..D).all(|a| self.lo[i][a] < self.hi[i][a])).collect();
+            let mut nodes = Vec::new();
+            self.build(&mut nodes, [f64::NEG_INFINITY; D], [f64::INFINITY; D], all);
+            nodes
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -403,20 +416,20 @@ impl<const D: usize> Union<D> {
 
     /// Number of k-d tree nodes (a measure of how the union was cut).
     pub fn nodes(&self) -> usize {
-        self.nodes.len()
+        self.nodes_built().len()
     }
 
     /// Builds the node for the region `[lo, hi]` meeting the boxes `items` (with positive
     /// volume); returns its index.
-    fn build(&mut self, lo: [f64; D], hi: [f64; D], items: Vec<usize>) -> u32 {
-        let me = self.nodes.len();
-        self.nodes.push(Node { lo, hi, kind: FREE, has_free: true, right: 0 });
+    fn build(&self, nodes: &mut Vec<Node<D>>, lo: [f64; D], hi: [f64; D], items: Vec<usize>) -> u32 {
+        let me = nodes.len();
+        nodes.push(Node { lo, hi, kind: FREE, has_free: true, right: 0 });
         if items.is_empty() {
             return me as u32;
         }
         if items.iter().any(|&i| (0..D).all(|a| self.lo[i][a] <= lo[a] && self.hi[i][a] >= hi[a])) {
-            self.nodes[me].kind = COVERED;
-            self.nodes[me].has_free = false;
+            nodes[me].kind = COVERED;
+            nodes[me].has_free = false;
             return me as u32;
         }
         let (axis, at) = self.split(&lo, &hi, &items);
@@ -428,18 +441,18 @@ impl<const D: usize> Union<D> {
         let left: Vec<usize> = items.iter().copied().filter(|&i| meets(self, i, &lo, &lhi)).collect();
         let right: Vec<usize> = items.iter().copied().filter(|&i| meets(self, i, &rlo, &hi)).collect();
         drop(items);
-        let l = self.build(lo, lhi, left) as usize;
-        let r = self.build(rlo, hi, right) as usize;
-        let (ln, rn) = (self.nodes[l], self.nodes[r]);
+        let l = self.build(nodes, lo, lhi, left) as usize;
+        let r = self.build(nodes, rlo, hi, right) as usize;
+        let (ln, rn) = (nodes[l], nodes[r]);
         if ln.kind != SPLIT && ln.kind == rn.kind {
             // Two leaves of one kind: the parent is one leaf of that kind.
-            self.nodes.truncate(me + 1);
-            self.nodes[me].kind = ln.kind;
-            self.nodes[me].has_free = ln.kind == FREE;
+            nodes.truncate(me + 1);
+            nodes[me].kind = ln.kind;
+            nodes[me].has_free = ln.kind == FREE;
         } else {
-            self.nodes[me].kind = SPLIT;
-            self.nodes[me].right = r as u32;
-            self.nodes[me].has_free = ln.has_free || rn.has_free;
+            nodes[me].kind = SPLIT;
+            nodes[me].right = r as u32;
+            nodes[me].has_free = ln.has_free || rn.has_free;
         }
         me as u32
     }
@@ -487,13 +500,14 @@ impl<const D: usize> Union<D> {
     /// free leaf in the node's subtree: a depth-first descent, nearer child first, that skips a
     /// subtree whose bound cannot beat the best so far.
     fn descend(&self, bound: impl Fn(&Node<D>) -> f64, value: impl Fn(&Node<D>) -> f64, best: &mut f64) {
-        if self.nodes.is_empty() {
+        let nodes = self.nodes_built();
+        if nodes.is_empty() {
             return;
         }
         let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
-        stack.push((0, bound(&self.nodes[0])));
+        stack.push((0, bound(&nodes[0])));
         while let Some((i, b)) = stack.pop() {
-            let n = &self.nodes[i as usize];
+            let n = &nodes[i as usize];
             if !n.has_free || b >= *best {
                 continue;
             }
@@ -501,7 +515,7 @@ impl<const D: usize> Union<D> {
                 FREE => *best = best.min(value(n)),
                 SPLIT => {
                     let (l, r) = (i + 1, n.right);
-                    let (bl, br) = (bound(&self.nodes[l as usize]), bound(&self.nodes[r as usize]));
+                    let (bl, br) = (bound(&nodes[l as usize]), bound(&nodes[r as usize]));
                     if bl <= br {
                         stack.push((r, br));
                         stack.push((l, bl));
@@ -565,7 +579,8 @@ impl<const D: usize> Union<D> {
         }
         // The nearest free leaf: the nearest point of the complement's closure.
         let mut nearest = (f64::INFINITY, 0usize);
-        for (j, n) in self.nodes.iter().enumerate() {
+        let nodes = self.nodes_built();
+        for (j, n) in nodes.iter().enumerate() {
             if n.kind == FREE {
                 let d = point_box(&p, &n.lo, &n.hi);
                 if d < nearest.0 {
@@ -573,7 +588,7 @@ impl<const D: usize> Union<D> {
                 }
             }
         }
-        let n = &self.nodes[nearest.1];
+        let n = &nodes[nearest.1];
         clamp(&n.lo, &n.hi)
     }
 
@@ -606,8 +621,17 @@ impl<const D: usize> Union<D> {
             by_bound.extend(
                 bounds.iter().enumerate().map(|(k, (blo, bhi))| (box_box(blo, bhi, &self.lo[i], &self.hi[i]), k)),
             );
-            by_bound.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            for &(bound, k) in &by_bound {
+            let order = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+            for next in 0..by_bound.len() {
+                // The nearest few by selection, the rest sorted once needed: a far box stops
+                // after one or two, and sorting every box's pieces was most of a map's report.
+                if next < EARLY_PICKS {
+                    let m = (next..by_bound.len()).min_by(|&a, &b| order(&by_bound[a], &by_bound[b])).unwrap_or(next);
+                    by_bound.swap(next, m);
+                } else if next == EARLY_PICKS {
+                    by_bound[next..].sort_unstable_by(order);
+                }
+                let (bound, k) = by_bound[next];
                 // Farther than the best so far (or, once inside, not touching): neither it nor
                 // any piece after it can beat it or enter the box.
                 if bound > best.distance.max(0.0) {

@@ -8,6 +8,7 @@ mod body;
 mod error;
 mod locate;
 mod pass_through;
+mod plain_obstacles;
 mod print;
 mod raw;
 mod validate;
@@ -206,8 +207,29 @@ pub fn parse_any(path: &Path, text: &str, overrides: &[Override]) -> Result<Vali
 /// Parses config text of either dimension whose relative paths are relative to `base` (`""`: the
 /// working directory).
 fn parse_any_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) -> Result<Validated, ConfigError> {
+    let locator = Locator { path, base, text, overrides };
+    // A map's thousands of plain `[[obstacles]]` tables are read by hand (`plain_obstacles`)
+    // unless an override reaches into them; the TOML parser then sees only their headers.
+    let plain = if overrides.iter().any(|o| o.key().starts_with("obstacles")) {
+        None
+    } else {
+        plain_obstacles::plain_obstacles(text)
+    };
+    if let Some(plain) = plain {
+        let mut table = parse_table(path, &plain.text)?;
+        // Each header must have become one empty table, in an array of them: otherwise (a
+        // header TOML reads otherwise than the scan did) the general path reads the file.
+        let headers = table.remove("obstacles");
+        let all_empty = |a: &toml::value::Array| a.iter().all(|t| t.as_table().is_some_and(|t| t.is_empty()));
+        if let Some(toml::Value::Array(a)) = &headers
+            && a.len() == plain.obstacles.len()
+            && all_empty(a)
+        {
+            return finish_with(&locator, table, Some(plain.obstacles));
+        }
+    }
     let table = parse_table(path, text)?;
-    finish(&Locator { path, base, text, overrides }, table)
+    finish(&locator, table)
 }
 
 /// The TOML table of config text, or its syntax error.
@@ -256,15 +278,28 @@ impl Base {
 }
 
 /// Applies the overrides to the parsed table, then deserialises and validates it.
-fn finish(locator: &Locator<'_>, mut table: toml::Table) -> Result<Validated, ConfigError> {
+fn finish(locator: &Locator<'_>, table: toml::Table) -> Result<Validated, ConfigError> {
+    finish_with(locator, table, None)
+}
+
+/// [`finish`] with `obstacles` (read by `plain_obstacles`, and not in `table`) as the config's
+/// `[[obstacles]]` when given.
+fn finish_with(
+    locator: &Locator<'_>,
+    mut table: toml::Table,
+    obstacles: Option<Vec<RawObstacle>>,
+) -> Result<Validated, ConfigError> {
     let overrides = locator.overrides;
     for o in overrides {
         o.apply(&mut table)?;
     }
-    let raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+    let mut raw: RawConfig = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let key = dotted(e.path());
         locator.schema(&key, readable(e.inner().message()))
     })?;
+    if let Some(obstacles) = obstacles {
+        raw.obstacles = obstacles;
+    }
     validate(&raw, locator)
 }
 

@@ -173,9 +173,15 @@ fn render(
     if r.obstacles.is_empty() {
         line("# no obstacles\n".into());
     }
+    // Written in place (a map's 10⁵ boxes): the text `vector` would give, without its strings.
     for (min, max) in &r.obstacles {
-        line(format!("[[obstacles]]\nmin = {}\nmax = {}\n", vector(min), vector(max)));
+        t.push_str("[[obstacles]]\nmin = ");
+        write_vector(&mut t, min);
+        t.push_str("\nmax = ");
+        write_vector(&mut t, max);
+        t.push_str("\n\n");
     }
+    let mut line = |text: String| push_line(&mut t, text);
     for (position, velocity, step) in &r.waypoints {
         let velocity = velocity.map_or(String::new(), |v| format!("velocity = {}\n", vector(v)));
         line(format!("[[waypoints]]\nposition = {}\n{velocity}step = {step}\n", vector(position)));
@@ -311,6 +317,19 @@ fn push_line(t: &mut String, text: String) {
 
 fn num(x: f64) -> String {
     crate::io::output::format_float(x)
+}
+
+/// [`vector`]'s text appended to `t`.
+fn write_vector(t: &mut String, v: &[f64]) {
+    use std::fmt::Write;
+    t.push('[');
+    for (i, x) in v.iter().enumerate() {
+        if i > 0 {
+            t.push_str(", ");
+        }
+        write!(t, "{x:?}").expect("writing to a String cannot fail");
+    }
+    t.push(']');
 }
 
 /// `[1.0, 2.5]`, `[1.0, 2.5, -3.0]`.

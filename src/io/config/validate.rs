@@ -490,11 +490,20 @@ fn endpoints_in_obstacles<const D: usize>(
     goal: [f64; D],
     obstacles: &[Aabb<D>],
 ) -> Vec<String> {
-    let union = crate::model::union::Union::new(obstacles);
+    use crate::model::union::{Union, box_signed_distance};
+    // Inside box i is distance < 0 to it, or on its face (distance 0) with the union's depth
+    // > 0 there: the union's k-d tree (linear in the map, and built again for the solve) is
+    // needed only for an endpoint on some face.
+    let on_a_face = |p: [f64; D]| obstacles.iter().any(|r| box_signed_distance(p, &r.min, &r.max) == 0.0);
+    let union = (on_a_face(start) || on_a_face(goal)).then(|| Union::new(obstacles));
+    let inside = |p: [f64; D], i: usize, r: &Aabb<D>| match &union {
+        Some(u) => u.obstacle_distance(p, i) < 0.0,
+        None => box_signed_distance(p, &r.min, &r.max) < 0.0,
+    };
     let mut warnings = Vec::new();
     for (name, p) in [("start", start), ("goal", goal)] {
         for (i, r) in obstacles.iter().enumerate() {
-            if union.obstacle_distance(p, i) < 0.0 {
+            if inside(p, i, r) {
                 warnings.push(format!(
                     "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
                     loc.path.display(),
