@@ -201,6 +201,11 @@ pub struct RouteSearchJson {
     /// The run's time budget (`--max-seconds`) stopped the search before it ended: the routes
     /// are those it had found by then.
     pub cut_short: bool,
+    /// The search stopped at its own limit of work (in 2D: 200 000 settled states of the class
+    /// search) with fewer routes than asked: the routes are the shortest ones, at least one when
+    /// start and goal are connected. Absent when false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub capped: bool,
     /// The route whose start was chosen (absent when the seed guess won or there is no route).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen_route: Option<usize>,
@@ -394,7 +399,7 @@ pub(crate) struct RouteOutcome {
 pub(crate) fn routes_json(
     margin: f64,
     margin_from: &'static str,
-    cut_short: bool,
+    (cut_short, capped): (bool, bool),
     first_start: usize,
     chosen: usize,
     geometry: impl Iterator<Item = RouteGeometry>,
@@ -420,19 +425,24 @@ pub(crate) fn routes_json(
         })
         .collect();
     let chosen_route = chosen.checked_sub(first_start).filter(|&r| r < list.len());
-    (RouteSearchJson { margin, margin_from, connected: !list.is_empty(), cut_short, chosen_route }, list)
+    (RouteSearchJson { margin, margin_from, connected: !list.is_empty(), cut_short, capped, chosen_route }, list)
 }
 
 /// The human report's `global` line (empty without `"global"`), in 2D and 3D alike.
 pub(crate) fn routes_text(search: Option<&RouteSearchJson>, routes: Option<&[RouteJson]>) -> String {
     match (search, routes) {
         (Some(r), Some(list)) => format!(
-            "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}{}",
+            "\nplan: global: {} route{} with the obstacles grown by {} m ({}){}{}{}",
             list.len(),
             if list.len() == 1 { "" } else { "s" },
             fixed(r.margin, 4),
             r.margin_from,
             if r.cut_short { " (the search was stopped by --max-seconds)" } else { "" },
+            if r.capped {
+                " (the search stopped at its limit of work: the shortest routes, not every class asked for)"
+            } else {
+                ""
+            },
             match r.chosen_route {
                 Some(i) => format!("; route {i} won"),
                 None if list.is_empty() && r.cut_short => "; no route found before then".to_string(),
@@ -620,7 +630,7 @@ impl<const D: usize> Summary<D> {
                 let (json, list) = routes_json(
                     search.margin,
                     search.margin_from,
-                    search.cut_short,
+                    (search.cut_short, search.capped),
                     search.first_start,
                     plan.chosen,
                     geometry,

@@ -144,6 +144,51 @@ impl<const D: usize> BoxIndex<D> {
         self.overlapping(lo, hi, out);
     }
 
+    /// Visits, in no set order, every box whose region grown by `grow` on every side the segment
+    /// `a → b` meets (closed; a slab test, so only the nodes the segment passes near are opened),
+    /// until `visit` returns true; returns whether it did. A NaN meets everything.
+    pub fn segment_any(&self, a: [f64; D], b: [f64; D], grow: f64, mut visit: impl FnMut(usize) -> bool) -> bool {
+        let meets = |lo: &[f64; D], hi: &[f64; D]| {
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for d in 0..D {
+                let (min, max) = (lo[d] - grow, hi[d] + grow);
+                let dir = b[d] - a[d];
+                if dir == 0.0 {
+                    if a[d] < min || a[d] > max {
+                        return false;
+                    }
+                } else {
+                    let (u, v) = ((min - a[d]) / dir, (max - a[d]) / dir);
+                    t0 = t0.max(u.min(v));
+                    t1 = t1.min(u.max(v));
+                }
+            }
+            t0.partial_cmp(&t1) != Some(std::cmp::Ordering::Greater)
+        };
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if !meets(&node.lo, &node.hi) {
+                continue;
+            }
+            if node.leaf {
+                for &i in &self.order[node.start as usize..node.end as usize] {
+                    let (lo, hi) = &self.boxes[i as usize];
+                    if meets(lo, hi) && visit(i as usize) {
+                        return true;
+                    }
+                }
+            } else {
+                stack.push(node.end);
+                stack.push(node.start);
+            }
+        }
+        false
+    }
+
     /// Into `out` (cleared first), in ascending order: every box that meets the closed region
     /// `lo..hi` (not provably apart from it: a NaN bound meets everything).
     pub fn overlapping(&self, lo: [f64; D], hi: [f64; D], out: &mut Vec<usize>) {
@@ -178,6 +223,45 @@ impl<const D: usize> BoxIndex<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn segment_any_visits_every_box_a_segment_passes_within_the_growth_and_stops_when_told() {
+        let boxes: Vec<Aabb<2>> = (0..300)
+            .map(|i| {
+                let (x, y) = ((i % 20) as f64 * 1.3 + (i % 7) as f64 * 0.05, (i / 20) as f64 * 1.1);
+                Aabb { min: [x, y], max: [x + 0.4, y + 0.3 + (i % 3) as f64 * 0.1] }
+            })
+            .collect();
+        let index = BoxIndex::new(&boxes);
+        for (a, b, grow) in
+            [([0.0, 0.0], [25.0, 16.0], 0.0), ([3.0, -1.0], [3.0, 20.0], 0.05), ([-1.0, 5.2], [30.0, 5.2], 0.2)]
+        {
+            let mut seen = Vec::new();
+            assert!(!index.segment_any(a, b, grow, |i| {
+                seen.push(i);
+                false
+            }));
+            // The oracle: 20 001 points along the segment, each tested against every grown box.
+            for (i, r) in boxes.iter().enumerate() {
+                let hit = (0..=20_000).any(|s| {
+                    let t = s as f64 / 20_000.0;
+                    (0..2).all(|d| {
+                        let x = a[d] + t * (b[d] - a[d]);
+                        r.min[d] - grow <= x && x <= r.max[d] + grow
+                    })
+                });
+                assert!(!hit || seen.contains(&i), "box {i} missed by {a:?} -> {b:?}");
+            }
+            if let Some(&first) = seen.first() {
+                let mut calls = 0;
+                assert!(index.segment_any(a, b, grow, |i| {
+                    calls += 1;
+                    i == first
+                }));
+                assert_eq!(calls, 1);
+            }
+        }
+    }
 
     #[test]
     fn near_finds_exactly_the_boxes_within_reach_in_ascending_order() {

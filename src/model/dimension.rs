@@ -62,7 +62,7 @@ impl Geometry<2> for Dim<2> {
             .into_iter()
             .map(|r| LatticeRoute { sides: r.sides(), waypoints: r.waypoints, length: r.length })
             .collect();
-        Found { routes, cut_short: found.cut_short }
+        Found { routes, cut_short: found.cut_short, capped: found.capped }
     }
 
     /// Left or right of the straight line (`detours::plane_detours`).

@@ -175,6 +175,10 @@ pub fn segment_crosses_union<'a, const D: usize>(
 pub struct Found<R> {
     pub routes: Vec<R>,
     pub cut_short: bool,
+    /// The search stopped at its own limit of work (the planar class search's
+    /// `routes::MAX_SEARCH_STATES`) with fewer routes than asked: those found are the shortest
+    /// ones, at least one when start and goal are connected.
+    pub capped: bool,
 }
 
 /// When the route search must stop: the run's deadline (`--max-seconds`), checked every

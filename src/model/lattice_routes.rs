@@ -458,7 +458,7 @@ pub fn find_lattice_routes<const D: usize>(
     let extents: Vec<Extent<D>> = boxes.iter().map(extent).collect();
     let grown = grown(&extents, start, goal, margin);
     let Some(mut lattice) = Lattice::new(&grown, start, goal, margin, &mut budget) else {
-        return Found { routes: Vec::new(), cut_short: true };
+        return Found { routes: Vec::new(), cut_short: true, capped: false };
     };
     let mut penalty = vec![0.0; lattice.cells];
     let mut routes: Vec<LatticeRoute<D>> = Vec::new();
@@ -491,7 +491,7 @@ pub fn find_lattice_routes<const D: usize>(
         }
     }
     routes.sort_by(|a, b| a.length.total_cmp(&b.length));
-    Found { routes, cut_short: budget.was_spent() }
+    Found { routes, cut_short: budget.was_spent(), capped: false }
 }
 
 #[cfg(test)]

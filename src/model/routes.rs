@@ -29,13 +29,19 @@ use crate::model::kinematics::Point;
 pub const DEFAULT_ROUTES: usize = 8;
 /// Largest `initial_guess.routes`.
 pub const MAX_ROUTES: usize = 64;
-/// Most obstacles the front-end accepts: building the visibility graph costs
-/// (4·obstacles)² × obstacles segment tests.
-pub const MAX_ROUTE_OBSTACLES: usize = 300;
+/// Most obstacles the front-end accepts: the visibility graph has (4·obstacles)² candidate
+/// edges, each tested against the boxes near it (the first trunk a blocked edge meets ends its
+/// test). Measured (BENCHMARKS.md (xvi)): a forest of 300 boxes 0.55 s, 1 000 boxes 5.5 s,
+/// 3 000 boxes 44 s for 8 routes; `--max-seconds` stops the build and the search.
+pub const MAX_ROUTE_OBSTACLES: usize = 5_000;
 /// Routes wind at most this many times around an obstacle (either way).
 const MAX_WINDING: i8 = 1;
-/// Most (node, signature) states the search settles before it gives up on further routes.
-const MAX_SEARCH_STATES: usize = 200_000;
+/// Most (node, signature) states the search settles before it gives up on further routes
+/// ([`Found::capped`] then says so; the shortest route is found whatever the cap).
+pub const MAX_SEARCH_STATES: usize = 200_000;
+/// Most edges the class search follows (each copies a signature) before it stops the same way:
+/// in a pocket packed with small boxes 200 000 states took 100 s, this stops it in about 5 s.
+pub const MAX_SEARCH_EDGES: usize = 1_000_000;
 
 /// Each obstacle grown by `margin`, but never so far that it contains the start or the goal
 /// (`free_space::grown`).
@@ -143,6 +149,25 @@ impl<'a> Near<'a> {
         let grow = 2.0 * self.eps;
         self.index.overlapping(lo.map(|x| x - grow), hi.map(|x| x + grow), near);
         near.iter().map(|&i| &self.boxes[i])
+    }
+}
+
+impl Near<'_> {
+    /// [`segment_crosses_union`] of a → b against every box, from the boxes within 2·eps of the
+    /// segment itself (not of its bounding box): a box whose interior it crosses ends the search
+    /// at once (a long edge through a forest is blocked by the first trunk the hierarchy finds);
+    /// otherwise the ones it touches go to the full test (seams), in index order.
+    fn segment_crosses(&self, a: Point, b: Point, touched: &mut Vec<usize>) -> bool {
+        touched.clear();
+        let through_one = self.index.segment_any(a, b, 2.0 * self.eps, |i| {
+            touched.push(i);
+            segment_crosses_union(a, b, std::iter::once(&self.boxes[i]), self.eps)
+        });
+        if through_one {
+            return true;
+        }
+        touched.sort_unstable();
+        segment_crosses_union(a, b, touched.iter().map(|&i| &self.boxes[i]), self.eps)
     }
 }
 
@@ -256,8 +281,7 @@ impl FreeSpace {
                 if !all_edges && !tangent_at_both {
                     continue;
                 }
-                let (lo, hi) = ([a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]);
-                if segment_crosses_union(a, b, index.around(lo, hi, &mut near), eps) {
+                if index.segment_crosses(a, b, &mut near) {
                     continue;
                 }
                 let length = distance(a, b);
@@ -274,8 +298,16 @@ impl FreeSpace {
     /// first (module note); empty when the free space does not connect them. The search is over
     /// walks; a class whose shortest walk passes a node twice (it loops around something) is
     /// left out, so every route is a simple path, the shortest of its class. When `budget` runs
-    /// out, the routes settled so far (the first of the full list).
-    pub fn routes(&self, k: usize, obstacles: usize, budget: &mut Budget) -> Vec<Route> {
+    /// out, the routes settled so far (the first of the full list). With the second value true
+    /// the search stopped at [`MAX_SEARCH_STATES`] or [`MAX_SEARCH_EDGES`] with fewer than `k`: the routes are then the
+    /// first of the full list, and at least the shortest route (a plain shortest path on the
+    /// graph when the class search had settled none).
+    ///
+    /// The search is A*: a state's key is its length plus the straight distance from its node to
+    /// the goal (shrunk by 1e-9 so that rounding keeps it below every walk's rest), so it settles
+    /// only states that may lie on a route shorter than the k-th, and the goal states still come
+    /// out shortest first.
+    pub fn routes(&self, k: usize, obstacles: usize, budget: &mut Budget) -> (Vec<Route>, bool) {
         #[derive(PartialEq)]
         struct Queued(f64, usize);
         impl Eq for Queued {}
@@ -311,14 +343,21 @@ impl FreeSpace {
         let mut states = vec![State { node: 0, signature: Vec::new(), length: 0.0, parent: None, settled: false }];
         let mut index: HashMap<(usize, Vec<(usize, i8)>), usize> = HashMap::new();
         index.insert((0, Vec::new()), 0);
-        let mut heap = BinaryHeap::from([Queued(0.0, 0)]);
+        let goal = self.nodes[1];
+        let rest: Vec<f64> = self.nodes.iter().map(|&p| distance(p, goal) * (1.0 - 1e-9)).collect();
+        let mut heap = BinaryHeap::from([Queued(rest[0], 0)]);
         let mut found = Vec::new();
-        let mut settled = 0;
-        while let Some(Queued(length, s)) = heap.pop() {
-            if found.len() >= k || settled >= MAX_SEARCH_STATES || budget.spent() {
+        let (mut settled, mut followed) = (0, 0);
+        let mut capped = false;
+        while let Some(Queued(_, s)) = heap.pop() {
+            if found.len() >= k || budget.spent() {
                 break;
             }
-            if states[s].settled || length > states[s].length {
+            if settled >= MAX_SEARCH_STATES || followed >= MAX_SEARCH_EDGES {
+                capped = true;
+                break;
+            }
+            if states[s].settled {
                 continue;
             }
             states[s].settled = true;
@@ -330,6 +369,7 @@ impl FreeSpace {
                 }
                 continue;
             }
+            followed += self.edges[states[s].node].len();
             for e in &self.edges[states[s].node] {
                 if e.to == 0 {
                     continue;
@@ -342,7 +382,7 @@ impl FreeSpace {
                     Some(&t) => {
                         states[t].length = length;
                         states[t].parent = Some(s);
-                        heap.push(Queued(length, t));
+                        heap.push(Queued(length + rest[e.to], t));
                     }
                     None => {
                         let t = states.len();
@@ -354,12 +394,15 @@ impl FreeSpace {
                             settled: false,
                         });
                         index.insert(key, t);
-                        heap.push(Queued(length, t));
+                        heap.push(Queued(length + rest[e.to], t));
                     }
                 }
             }
         }
-        found
+        if capped && found.is_empty() {
+            return (self.shortest_path(obstacles).into_iter().collect(), true);
+        }
+        let routes = found
             .into_iter()
             .map(|s| {
                 let mut waypoints = Vec::new();
@@ -375,7 +418,64 @@ impl FreeSpace {
                 }
                 Route { waypoints, length: states[s].length, signature }
             })
-            .collect()
+            .collect();
+        (routes, capped)
+    }
+
+    /// The shortest route on the graph whatever its class (Dijkstra over the nodes alone), with
+    /// its signature; `None` when start and goal are not connected.
+    fn shortest_path(&self, obstacles: usize) -> Option<Route> {
+        let n = self.nodes.len();
+        let mut dist = vec![f64::INFINITY; n];
+        let mut parent: Vec<Option<(usize, usize)>> = vec![None; n];
+        let mut done = vec![false; n];
+        dist[0] = 0.0;
+        let mut heap = BinaryHeap::from([std::cmp::Reverse((Length(0.0), 0usize))]);
+        while let Some(std::cmp::Reverse((Length(d), u))) = heap.pop() {
+            if std::mem::replace(&mut done[u], true) {
+                continue;
+            }
+            if u == 1 {
+                break;
+            }
+            for (j, e) in self.edges[u].iter().enumerate() {
+                let l = d + e.length;
+                if l < dist[e.to] {
+                    dist[e.to] = l;
+                    parent[e.to] = Some((u, j));
+                    heap.push(std::cmp::Reverse((Length(l), e.to)));
+                }
+            }
+        }
+        if !done[1] {
+            return None;
+        }
+        let (mut waypoints, mut signature) = (vec![self.nodes[1]], vec![0i8; obstacles]);
+        let mut at = 1;
+        while let Some((u, j)) = parent[at] {
+            for &(o, h) in &self.edges[u][j].crossings {
+                signature[o] += h;
+            }
+            waypoints.push(self.nodes[u]);
+            at = u;
+        }
+        waypoints.reverse();
+        Some(Route { waypoints, length: dist[1], signature })
+    }
+}
+
+/// A length ordered by `total_cmp` (for the heap of [`FreeSpace::shortest_path`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Length(f64);
+impl Eq for Length {}
+impl PartialOrd for Length {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Length {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.0.total_cmp(&other.0)
     }
 }
 
@@ -414,11 +514,11 @@ pub fn find_routes(
 ) -> Found<Route> {
     let mut budget = Budget::new(deadline);
     let grown = grown_obstacles(obstacles, start, goal, margin);
-    let routes = match FreeSpace::new(&grown, start, goal, obstacles, &mut budget) {
+    let (routes, capped) = match FreeSpace::new(&grown, start, goal, obstacles, &mut budget) {
         Some(space) => space.routes(k, obstacles.len(), &mut budget),
-        None => Vec::new(),
+        None => (Vec::new(), false),
     };
-    Found { routes, cut_short: budget.was_spent() }
+    Found { routes, cut_short: budget.was_spent(), capped }
 }
 
 #[cfg(test)]

@@ -282,5 +282,12 @@ where
     let (s, g) = (problem.start[0], problem.goal[0]);
     let mut found = <Dim<D> as Geometry<D>>::routes(&problem.route_boxes(), s, g, margin, wanted, deadline);
     found.routes.iter_mut().for_each(|r| r.sides.truncate(problem.obstacles.len()));
-    RouteSearch { margin, margin_from, routes: found.routes, first_start, cut_short: found.cut_short }
+    RouteSearch {
+        margin,
+        margin_from,
+        routes: found.routes,
+        first_start,
+        cut_short: found.cut_short,
+        capped: found.capped,
+    }
 }

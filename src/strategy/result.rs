@@ -142,6 +142,9 @@ pub struct RouteSearch<const D: usize = DIM> {
     pub first_start: usize,
     /// The run's deadline (`--max-seconds`) stopped the search: `routes` are those found by then.
     pub cut_short: bool,
+    /// The search stopped at its own limit of work with fewer routes than asked
+    /// (`model::free_space::Found::capped`): `routes` are the shortest, at least one.
+    pub capped: bool,
 }
 
 impl<const D: usize> Plan<D> {

@@ -96,7 +96,8 @@ where
                 joined.push(route);
             }
             let cut_short = found.iter().any(|f| f.cut_short);
-            routes = Some(RouteSearch { margin, margin_from, routes: joined, first_start: 1, cut_short });
+            let capped = found.iter().any(|f| f.capped);
+            routes = Some(RouteSearch { margin, margin_from, routes: joined, first_start: 1, cut_short, capped });
         }
     }
     Starts { guesses, routes }

@@ -162,6 +162,8 @@ fn summary_schema_table_lists_exactly_the_fields_plan_writes() {
     sandbox.write("map.toml", seed_text() + "\n[map]\nfile = \"m.yaml\"\n");
     let cases: Vec<Vec<String>> = vec![
         vec!["--config".into(), config("default"), "--compare".into(), emptied],
+        // route_search.capped: the class search stops at its limit of work.
+        vec!["--config".into(), crate::common::scenarios::fixture_path("pocket")],
         vec![
             "--config".into(),
             config("default"),

@@ -3,6 +3,9 @@
 //! cells themselves; point clouds of pillars and a wall in every PLY and PCD encoding giving the
 //! same boxes, which cover exactly the voxels of the points; bad map files refused with exit 2
 //! and nothing written; and the greedy box cover of random grids and clouds exact (proptest).
+//! Then "global" through maps: a corridor maze with a body, a grid forest of more boxes than its
+//! old cap of 300, a pocket where the class search stops at its limit and still gives the
+//! shortest route, and a forest from a point cloud in 3D, each checked against the cells.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 
@@ -485,5 +488,278 @@ proptest! {
         let covered = cover(&boxes);
         prop_assert!(covered.values().all(|&n| n == 1));
         prop_assert_eq!(covered.keys().copied().collect::<HashSet<_>>(), voxels);
+    }
+}
+
+/// The smallest distance over the exact path (constant acceleration per interval of `dt`,
+/// sampled `per` times each) from the knots and controls of a trajectory CSV, to the closed
+/// cubes of side `CELL` at `cells` (column, row, layer indices; `D` = 2 or 3).
+fn nearest_cell<const D: usize>(csv: &str, dt: f64, per: usize, cells: &[[i64; D]]) -> f64 {
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().unwrap() }).collect())
+        .collect();
+    let mut nearest = f64::INFINITY;
+    for row in rows.iter().filter(|r| !r[2 + 2 * D].is_nan()) {
+        let (p, v, a) = (&row[2..2 + D], &row[2 + D..2 + 2 * D], &row[2 + 2 * D..2 + 3 * D]);
+        for s in 0..=per {
+            let t = dt * s as f64 / per as f64;
+            let x: Vec<f64> = (0..D).map(|i| p[i] + v[i] * t + 0.5 * a[i] * t * t).collect();
+            for c in cells {
+                let gap: Vec<f64> =
+                    (0..D).map(|i| (c[i] as f64 * CELL - x[i]).max(x[i] - (c[i] + 1) as f64 * CELL).max(0.0)).collect();
+                nearest = nearest.min(gap.iter().map(|g| g * g).sum::<f64>().sqrt());
+            }
+        }
+    }
+    nearest
+}
+
+/// The terminal position of a trajectory CSV (its last row's).
+fn last_position<const D: usize>(csv: &str) -> Vec<f64> {
+    let last = csv.lines().last().unwrap();
+    last.split(',').skip(2).take(D).map(|f| f.parse().unwrap()).collect()
+}
+
+/// A serpentine of four inner walls in a 12 m × 9 m room of 0.1 m cells: the gaps alternate
+/// top and bottom, so the way from the lower left to the upper right runs through five
+/// corridors about 2 m wide.
+fn corridor_cells() -> Vec<[i64; 2]> {
+    let walls = [
+        ([0.0, 0.0], [12.0, 0.2]),
+        ([0.0, 8.8], [12.0, 9.0]),
+        ([0.0, 0.0], [0.2, 9.0]),
+        ([11.8, 0.0], [12.0, 9.0]),
+        ([2.3, 0.0], [2.6, 7.4]),
+        ([4.7, 1.6], [5.0, 9.0]),
+        ([7.1, 0.0], [7.4, 7.4]),
+        ([9.5, 1.6], [9.8, 9.0]),
+    ];
+    let mut cells = Vec::new();
+    for j in 0..90 {
+        for i in 0..120 {
+            let c = [(i as f64 + 0.5) * CELL, (j as f64 + 0.5) * CELL];
+            if walls.iter().any(|(lo, hi)| (0..2).all(|a| lo[a] < c[a] && c[a] < hi[a])) {
+                cells.push([i, j]);
+            }
+        }
+    }
+    cells
+}
+
+/// A map_server PGM + YAML of `cells` in a `width` × `height` grid, origin (0, 0).
+fn write_grid(sandbox: &Sandbox, name: &str, (width, height): (usize, usize), cells: &[[i64; 2]]) {
+    let set: HashSet<[i64; 2]> = cells.iter().copied().collect();
+    sandbox.write(
+        &format!("{name}.pgm"),
+        pgm(width, height, |i, j| if set.contains(&[i as i64, j as i64]) { 0 } else { 254 }),
+    );
+    sandbox.write(
+        &format!("{name}.yaml"),
+        format!("image: {name}.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
+    );
+}
+
+#[test]
+fn a_corridor_maze_is_flown_by_global_with_a_body_clear_of_every_occupied_cell() {
+    let sandbox = Sandbox::new();
+    let cells = corridor_cells();
+    write_grid(&sandbox, "corridors", (120, 90), &cells);
+    let radius = 0.15;
+    sandbox.write(
+        "corridors.toml",
+        format!(
+            "[horizon]\nsteps = 100\ndt = 0.2\n[start]\nposition = [1.2, 1.0]\n[goal]\nposition = [10.8, 8.0]\n\
+             [limits]\nmax_accel = 3.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+             [penalty]\nalpha = 50.0\nsamples_per_step = 4\n[initial_guess]\nstrategy = \"global\"\n\
+             [vehicle]\nradius = {radius}\n[map]\nfile = \"corridors.yaml\"\n"
+        ),
+    );
+    let run = sandbox.plan(&["--config", "corridors.toml", "--out", "c.csv", "--summary", "c.json", "--require-goal"]);
+    run.expect_no_panic().expect_code(0);
+    let summary = sandbox.json("c.json");
+    assert_eq!(summary["route_search"]["connected"], true);
+    assert_eq!(summary["map"]["occupied_cells"], cells.len() as u64);
+    let csv = sandbox.read_string("c.csv");
+    // The oracle: the body's centre against every occupied cell itself, on the exact path.
+    let nearest = nearest_cell::<2>(&csv, 0.2, 50, &cells);
+    assert!(nearest >= radius, "the body's centre comes within {nearest} m of an occupied cell (radius {radius} m)");
+    let reported = summary["path_clearance"].as_f64().unwrap();
+    assert!(
+        (nearest - radius - reported).abs() < 2e-3,
+        "cells {nearest} m − radius against the summary's {reported} m"
+    );
+    // Through every corridor, and at the goal.
+    let end = last_position::<2>(&csv);
+    assert!((end[0] - 10.8).hypot(end[1] - 8.0) < 0.05, "ends at {end:?}");
+    let (states, _) = flight(&csv);
+    for (x0, x1, above) in [(2.3, 2.6, true), (4.7, 5.0, false), (7.1, 7.4, true), (9.5, 9.8, false)] {
+        assert!(
+            states.iter().any(|x| x[0] > x0 && x[0] < x1 && if above { x[1] > 7.4 } else { x[1] < 1.6 }),
+            "the wall at x = {x0} m was not passed through its gap"
+        );
+    }
+}
+
+/// The smallest distance from the polyline `waypoints` (sampled every 2 mm) to the closed
+/// squares of side `CELL` at `cells`.
+fn polyline_to_cells(waypoints: &[[f64; 2]], cells: &[[i64; 2]]) -> f64 {
+    let mut nearest = f64::INFINITY;
+    for w in waypoints.windows(2) {
+        let n = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.002).ceil().max(1.0) as usize;
+        for s in 0..=n {
+            let t = s as f64 / n as f64;
+            let p = [w[0][0] + t * (w[1][0] - w[0][0]), w[0][1] + t * (w[1][1] - w[0][1])];
+            for c in cells {
+                let g = |a: usize| (c[a] as f64 * CELL - p[a]).max(p[a] - (c[a] + 1) as f64 * CELL).max(0.0);
+                nearest = nearest.min(g(0).hypot(g(1)));
+            }
+        }
+    }
+    nearest
+}
+
+#[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage"]
+fn global_finds_routes_through_a_grid_forest_of_more_boxes_than_its_old_cap_of_300() {
+    // 480 trunks of 2 × 2 cells on a jittered lattice, one box each: before issue 23 "global"
+    // refused more than 300 boxes, and its class search said "no route" on forests of 300.
+    // The routes are pure geometry (solver.max_iter = 0: the search is what is tested here;
+    // the solved paths through maps are the maze's and the 3D forest's tests).
+    let sandbox = Sandbox::new();
+    let mut cells = Vec::new();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = |n: u64| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % n) as i64
+    };
+    for gj in 0..20 {
+        for gi in 0..24 {
+            let (i, j) = (10 + gi * 10 + next(6), 10 + gj * 10 + next(6));
+            cells.extend([[i, j], [i + 1, j], [i, j + 1], [i + 1, j + 1]]);
+        }
+    }
+    write_grid(&sandbox, "trees", (260, 220), &cells);
+    sandbox.write(
+        "trees.toml",
+        "[horizon]\nsteps = 80\ndt = 0.2\n[start]\nposition = [0.5, 0.5]\n[goal]\nposition = [25.5, 21.5]\n\
+         [limits]\nmax_accel = 4.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+         [penalty]\nalpha = 60.0\n[initial_guess]\nstrategy = \"global\"\n[solver]\nmax_iter = 0\n\
+         [vehicle]\nradius = 0.1\n[map]\nfile = \"trees.yaml\"\n",
+    );
+    let run = sandbox.plan(&["--config", "trees.toml", "--out", "t.csv", "--summary", "t.json"]);
+    run.expect_no_panic();
+    assert!(!run.stderr.clone().contains("no route"), "{}", run.stderr.clone());
+    let summary = sandbox.json("t.json");
+    assert_eq!(summary["map"]["boxes"], 480);
+    assert_eq!(summary["route_search"]["connected"], true);
+    assert!(summary["route_search"].get("capped").is_none(), "{}", summary["route_search"]);
+    let routes = summary["routes"].as_array().unwrap();
+    assert_eq!(routes.len(), 8, "{}", summary["route_search"]);
+    let straight = (25.0f64).hypot(21.0);
+    let mut last = 0.0;
+    for r in routes {
+        let waypoints: Vec<[f64; 2]> = r["waypoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .collect();
+        assert_eq!((waypoints[0], *waypoints.last().unwrap()), ([0.5, 0.5], [25.5, 21.5]));
+        let length: f64 = waypoints.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+        let reported = r["length"].as_f64().unwrap();
+        assert!((length - reported).abs() < 1e-9 && reported >= last && reported >= straight, "{r}");
+        last = reported;
+        // Clear of every trunk's cells by the body's radius (the margin it was grown by), up to
+        // the sampling and a corner's rounding.
+        let nearest = polyline_to_cells(&waypoints, &cells);
+        assert!(nearest >= 0.1 - 1e-9, "route {} comes within {nearest} m of a trunk's cell", r["route"]);
+    }
+}
+
+#[test]
+fn a_forest_from_a_point_cloud_is_flown_by_global_in_3d_clear_of_every_voxel() {
+    let sandbox = Sandbox::new();
+    // Trunks 0.3 m square and 3 m high, two points per voxel; one stands on the straight line.
+    let trunks = [(30, -2), (49, 1), (52, -14), (70, 1), (40, 18), (63, -6), (82, 12), (22, 11)];
+    let mut voxels = Vec::new();
+    let mut points = Vec::new();
+    for (i0, j0) in trunks {
+        for i in i0..i0 + 3 {
+            for j in j0..j0 + 3 {
+                for k in 0..30 {
+                    voxels.push([i, j, k]);
+                    for (dx, dy) in [(-0.02, -0.02), (0.02, 0.01)] {
+                        let c = |n: i64, d: f64| ((n as f64 + 0.5) * CELL + d) as f32;
+                        points.push([c(i, dx), c(j, dy), c(k, 0.0)]);
+                    }
+                }
+            }
+        }
+    }
+    sandbox.write("forest.ply", ply("binary_little_endian", &points));
+    sandbox.write(
+        "forest.toml",
+        "[horizon]\nsteps = 40\ndt = 0.25\n[start]\nposition = [0.0, 0.0, 1.0]\n[goal]\nposition = [10.0, 0.5, 1.5]\n\
+         [limits]\nmax_accel = [3.0, 3.0, 2.0]\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\n\
+         obstacle = 500.0\n[penalty]\nalpha = 50.0\nsamples_per_step = 4\n[initial_guess]\nstrategy = \"global\"\n\
+         [vehicle]\nradius = 0.1\n[map]\nfile = \"forest.ply\"\nresolution = 0.1\n",
+    );
+    let run = sandbox.plan(&["--config", "forest.toml", "--out", "f.csv", "--summary", "f.json", "--require-goal"]);
+    run.expect_no_panic().expect_code(0);
+    let summary = sandbox.json("f.json");
+    assert_eq!(summary["map"]["occupied_cells"], voxels.len() as u64);
+    assert_eq!(summary["route_search"]["connected"], true);
+    assert!(!summary["routes"].as_array().unwrap().is_empty());
+    let csv = sandbox.read_string("f.csv");
+    let nearest = nearest_cell::<3>(&csv, 0.25, 25, &voxels);
+    assert!(nearest >= 0.1, "the body's centre comes within {nearest} m of an occupied voxel");
+    let end = last_position::<3>(&csv);
+    assert!((0..3).map(|a| (end[a] - [10.0, 0.5, 1.5][a]).powi(2)).sum::<f64>().sqrt() < 0.05, "ends at {end:?}");
+}
+
+#[test]
+fn a_class_search_stopped_at_its_limit_says_so_and_still_returns_the_shortest_route() {
+    // Before issue 23 the search stopped at 200 000 states here and said "no route".
+    let sandbox = Sandbox::new();
+    let run = sandbox.plan(&["--config", &crate::common::scenarios::fixture_path("pocket"), "--summary", "p.json"]);
+    run.expect_no_panic();
+    let stderr = run.stderr.clone();
+    assert!(!stderr.contains("no route") && stderr.contains("limit of work"), "{stderr}");
+    let summary = sandbox.json("p.json");
+    let search = &summary["route_search"];
+    assert_eq!((search["connected"].as_bool(), search["capped"].as_bool()), (Some(true), Some(true)), "{search}");
+    let route = &summary["routes"][0];
+    let waypoints: Vec<[f64; 2]> = route["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect();
+    // Out of the pocket's mouth (x < 0.0 .. the walls span x 0..11, y -1..11) and round to the goal.
+    assert!(waypoints.iter().any(|p| p[0] <= 0.0), "{waypoints:?}");
+    // Clear of every box of the fixture (sampled every 1 mm), which are plain [[obstacles]].
+    let text = crate::common::scenarios::fixture("pocket");
+    let boxes: Vec<([f64; 2], [f64; 2])> = obstacles_of(&text)
+        .iter()
+        .map(|b| {
+            let v: Vec<f64> = b.iter().map(|&x| f64::from_bits(x)).collect();
+            ([v[0], v[1]], [v[2], v[3]])
+        })
+        .collect();
+    assert_eq!(boxes.len(), 38);
+    for w in waypoints.windows(2) {
+        let n = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.001).ceil() as usize;
+        for s in 1..n {
+            let t = s as f64 / n as f64;
+            let p = [w[0][0] + t * (w[1][0] - w[0][0]), w[0][1] + t * (w[1][1] - w[0][1])];
+            for (lo, hi) in &boxes {
+                let inside = (0..2).all(|a| lo[a] + 1e-9 < p[a] && p[a] < hi[a] - 1e-9);
+                assert!(!inside, "route point {p:?} inside {lo:?}..{hi:?}");
+            }
+        }
     }
 }
