@@ -526,13 +526,27 @@ fn draw_view<DB: DrawingBackend>(
     draw_mesh(&mut chart, view.axes[0], view.axes[1])?;
 
     // The grown obstacles, under the obstacles: a faint band of the margin around each.
-    for (min, max) in view.routes.iter().flat_map(|r| &r.grown) {
-        let corners = vec![(min[0], min[1]), (max[0], min[1]), (max[0], max[1]), (min[0], max[1])];
-        chart.draw_series(std::iter::once(Polygon::new(corners, OBSTACLE_FILL.mix(GROWN_OPACITY).filled())))?;
+    if let Some(r) = &view.routes {
+        let grown: Vec<Footprint> = if r.grown.len() > MAP_SCALE_BOXES {
+            covered_pixels(&r.grown, [xr, yr], plot_dims).into_iter().map(|(a, b)| ([a.0, a.1], [b.0, b.1])).collect()
+        } else {
+            r.grown.clone()
+        };
+        for (min, max) in &grown {
+            let corners = vec![(min[0], min[1]), (max[0], min[1]), (max[0], max[1]), (min[0], max[1])];
+            chart.draw_series(std::iter::once(Polygon::new(corners, OBSTACLE_FILL.mix(GROWN_OPACITY).filled())))?;
+        }
     }
-    // Obstacles: one filled <rect> each, an outline, and the index at the centre.
+    // Obstacles: one filled <rect> each, an outline, and the index at the centre; a map's
+    // thousands of boxes as the pixels they cover instead (`covered_pixels`), unlabelled.
     let label = TextStyle::from((FONT, 20).into_font()).color(&OBSTACLE_EDGE).pos(Pos::new(HPos::Center, VPos::Center));
-    for (j, (min, max)) in view.boxes.iter().enumerate() {
+    let many = view.boxes.len() > MAP_SCALE_BOXES;
+    if many {
+        for (lo, hi) in covered_pixels(&view.boxes, [xr, yr], plot_dims) {
+            chart.draw_series(std::iter::once(Rectangle::new([lo, hi], OBSTACLE_FILL.filled())))?;
+        }
+    }
+    for (j, (min, max)) in view.boxes.iter().enumerate().filter(|_| !many) {
         let corners = [(min[0], min[1]), (max[0], max[1])];
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_FILL.filled())))?;
         chart.draw_series(std::iter::once(Rectangle::new(corners, OBSTACLE_EDGE.stroke_width(1))))?;
@@ -672,6 +686,75 @@ fn draw_label<DB: DrawingBackend>(
         ))?;
     }
     Ok(())
+}
+
+/// Obstacles from which a view draws the pixels its boxes cover rather than each box.
+pub const MAP_SCALE_BOXES: usize = 400;
+/// Most rectangles [`covered_pixels`] returns: it coarsens its grid until they fit.
+pub const MAX_MAP_RECTS: usize = 20_000;
+
+/// The boxes as the plot's pixels they touch (a box thinner than a pixel still shows), merged
+/// into rectangles (runs along x, then equal runs of consecutive rows): their number grows with
+/// the picture's detail, not with the map's boxes. The grid coarsens by 2 until at most
+/// [`MAX_MAP_RECTS`] remain.
+fn covered_pixels(boxes: &[Footprint], [xr, yr]: [[f64; 2]; 2], (w, h): (u32, u32)) -> Vec<((f64, f64), (f64, f64))> {
+    let mut scale = 1usize;
+    loop {
+        let (nx, ny) = ((w as usize).div_ceil(scale).max(1), (h as usize).div_ceil(scale).max(1));
+        let (cw, ch) = ((xr[1] - xr[0]) / nx as f64, (yr[1] - yr[0]) / ny as f64);
+        let mut grid = vec![false; nx * ny];
+        let span = |lo: f64, hi: f64, origin: f64, size: f64, n: usize| {
+            let a = ((lo - origin) / size).floor().clamp(0.0, n as f64) as usize;
+            let b = ((hi - origin) / size).ceil().clamp(0.0, n as f64) as usize;
+            (a, b.max(a + 1).min(n))
+        };
+        for (min, max) in boxes {
+            if max[0] < xr[0] || min[0] > xr[1] || max[1] < yr[0] || min[1] > yr[1] {
+                continue;
+            }
+            let (i0, i1) = span(min[0], max[0], xr[0], cw, nx);
+            let (j0, j1) = span(min[1], max[1], yr[0], ch, ny);
+            for j in j0..j1 {
+                grid[j * nx + i0..j * nx + i1].fill(true);
+            }
+        }
+        // Runs per row; a run equal to one open in the row below extends it upwards.
+        let mut open: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+        let mut rects = Vec::new();
+        let close = |(i0, i1): (usize, usize), j0: usize, j1: usize, rects: &mut Vec<_>| {
+            let x = |i: usize| xr[0] + i as f64 * cw;
+            let y = |j: usize| yr[0] + j as f64 * ch;
+            rects.push(((x(i0), y(j0)), (x(i1), y(j1))));
+        };
+        for j in 0..=ny {
+            let mut runs = Vec::new();
+            if j < ny {
+                let row = &grid[j * nx..(j + 1) * nx];
+                let mut i = 0;
+                while i < nx {
+                    if row[i] {
+                        let start = i;
+                        while i < nx && row[i] {
+                            i += 1;
+                        }
+                        runs.push((start, i));
+                    }
+                    i += 1;
+                }
+            }
+            let mut next = std::collections::BTreeMap::new();
+            for run in runs {
+                next.insert(run, open.remove(&run).unwrap_or(j));
+            }
+            for (run, from) in std::mem::replace(&mut open, next) {
+                close(run, from, j, &mut rects);
+            }
+        }
+        if rects.len() <= MAX_MAP_RECTS || scale >= w.max(h) as usize {
+            return rects;
+        }
+        scale *= 2;
+    }
 }
 
 /// Where to put a label `distance` pixels from its point in the data-space direction `dir`

@@ -763,3 +763,37 @@ fn a_class_search_stopped_at_its_limit_says_so_and_still_returns_the_shortest_ro
         }
     }
 }
+
+#[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage"]
+fn the_plot_draws_a_map_of_thousands_of_boxes_as_the_pixels_they_cover_without_labels() {
+    // 40 000 single cells, none touching another (a dotted grid), 2 m beyond the seed's goal.
+    let sandbox = Sandbox::new();
+    let cells: Vec<[i64; 2]> = (0..200).flat_map(|j| (0..200).map(move |i| [2 * i, 2 * j])).collect();
+    write_grid(&sandbox, "dots", (400, 400), &cells);
+    let yaml = sandbox.read_string("dots.yaml").replace("origin: [0.0, 0.0, 0.0]", "origin: [12.0, 0.0, 0.0]");
+    sandbox.write("dots.yaml", yaml);
+    sandbox.write("dots.toml", seed_text() + "\n[map]\nfile = \"dots.yaml\"\n");
+    let run = sandbox.plan(&["--config", "dots.toml", "--out", "d.csv", "--summary", "d.json", "--plot", "d.svg"]);
+    run.expect_no_panic().expect_code(0);
+    assert_eq!(sandbox.json("d.json")["map"]["boxes"], 40_000);
+    let svg = sandbox.read_string("d.svg");
+    assert!(svg.trim_end().ends_with("</svg>"));
+    assert!(svg.len() < 3_000_000, "the plot is {} bytes", svg.len());
+    let fill = plan::io::plot::OBSTACLE_FILL;
+    let fill = format!("fill=\"#{:02X}{:02X}{:02X}\"", fill.0, fill.1, fill.2);
+    let rects: Vec<&str> = svg.lines().filter(|l| l.trim_start().starts_with("<rect") && l.contains(&fill)).collect();
+    // The seed's own box is one of the map-scale rectangles too: at most MAX_MAP_RECTS (the
+    // grid coarsens until they fit), and at least one per pixel row the dots cover.
+    let most = plan::io::plot::MAX_MAP_RECTS;
+    assert!((100..=most).contains(&rects.len()), "{} obstacle rectangles", rects.len());
+    assert!(!svg.contains(">#39999<") && !svg.contains(">#0<"), "per-box labels at map scale");
+    // The filled area lies where the map is: right of x = 12 m, the seed box's pixels aside.
+    let x_of = |l: &str| -> f64 {
+        let at = l.find(" x=\"").unwrap() + 4;
+        l[at..].split('"').next().unwrap().parse().unwrap()
+    };
+    let leftmost = rects.iter().map(|l| x_of(l)).fold(f64::INFINITY, f64::min);
+    let far = rects.iter().filter(|l| x_of(l) > leftmost + 50.0).count();
+    assert!(far >= rects.len() - 10, "{far} of {} rectangles on the map", rects.len());
+}
