@@ -87,13 +87,17 @@ impl<const D: usize> BoxIndex<D> {
     }
 
     /// Builds the node of `order[start..end]` and returns its index.
+    /// A leaf's bounds are its boxes'; an inner node's the union of its children's (the same
+    /// minima and maxima, met once per level instead of once per box and level).
     fn build(&mut self, order: &mut [u32], start: usize, end: usize) -> u32 {
-        let (lo, hi) = self.bounds(&order[start..end]);
         let at = self.nodes.len() as u32;
-        self.nodes.push(Node { lo, hi, start: start as u32, end: end as u32, leaf: true });
         if end - start <= LEAF {
+            let (lo, hi) = self.bounds(&order[start..end]);
+            self.nodes.push(Node { lo, hi, start: start as u32, end: end as u32, leaf: true });
             return at;
         }
+        let nan = [f64::NAN; D];
+        self.nodes.push(Node { lo: nan, hi: nan, start: start as u32, end: end as u32, leaf: true });
         let centre = |i: u32, d: usize| {
             let (a, b) = &self.boxes[i as usize];
             a[d] + b[d]
@@ -112,7 +116,12 @@ impl<const D: usize> BoxIndex<D> {
             .select_nth_unstable_by(mid - start, |&a, &b| centre(a, axis).total_cmp(&centre(b, axis)).then(a.cmp(&b)));
         let left = self.build(order, start, mid);
         let right = self.build(order, mid, end);
+        let (l, r) = (&self.nodes[left as usize], &self.nodes[right as usize]);
+        let lo = std::array::from_fn(|d| l.lo[d].min(r.lo[d]));
+        let hi = std::array::from_fn(|d| l.hi[d].max(r.hi[d]));
         let node = &mut self.nodes[at as usize];
+        node.lo = lo;
+        node.hi = hi;
         node.leaf = false;
         node.start = left;
         node.end = right;
@@ -133,6 +142,51 @@ impl<const D: usize> BoxIndex<D> {
         let lo: [f64; D] = std::array::from_fn(|d| p[d] - reach);
         let hi: [f64; D] = std::array::from_fn(|d| p[d] + reach);
         self.overlapping(lo, hi, out);
+    }
+
+    /// Visits, in no set order, every box whose region grown by `grow` on every side the segment
+    /// `a → b` meets (closed; a slab test, so only the nodes the segment passes near are opened),
+    /// until `visit` returns true; returns whether it did. A NaN meets everything.
+    pub fn segment_any(&self, a: [f64; D], b: [f64; D], grow: f64, mut visit: impl FnMut(usize) -> bool) -> bool {
+        let meets = |lo: &[f64; D], hi: &[f64; D]| {
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for d in 0..D {
+                let (min, max) = (lo[d] - grow, hi[d] + grow);
+                let dir = b[d] - a[d];
+                if dir == 0.0 {
+                    if a[d] < min || a[d] > max {
+                        return false;
+                    }
+                } else {
+                    let (u, v) = ((min - a[d]) / dir, (max - a[d]) / dir);
+                    t0 = t0.max(u.min(v));
+                    t1 = t1.min(u.max(v));
+                }
+            }
+            t0.partial_cmp(&t1) != Some(std::cmp::Ordering::Greater)
+        };
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if !meets(&node.lo, &node.hi) {
+                continue;
+            }
+            if node.leaf {
+                for &i in &self.order[node.start as usize..node.end as usize] {
+                    let (lo, hi) = &self.boxes[i as usize];
+                    if meets(lo, hi) && visit(i as usize) {
+                        return true;
+                    }
+                }
+            } else {
+                stack.push(node.end);
+                stack.push(node.start);
+            }
+        }
+        false
     }
 
     /// Into `out` (cleared first), in ascending order: every box that meets the closed region
@@ -169,6 +223,45 @@ impl<const D: usize> BoxIndex<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn segment_any_visits_every_box_a_segment_passes_within_the_growth_and_stops_when_told() {
+        let boxes: Vec<Aabb<2>> = (0..300)
+            .map(|i| {
+                let (x, y) = ((i % 20) as f64 * 1.3 + (i % 7) as f64 * 0.05, (i / 20) as f64 * 1.1);
+                Aabb { min: [x, y], max: [x + 0.4, y + 0.3 + (i % 3) as f64 * 0.1] }
+            })
+            .collect();
+        let index = BoxIndex::new(&boxes);
+        for (a, b, grow) in
+            [([0.0, 0.0], [25.0, 16.0], 0.0), ([3.0, -1.0], [3.0, 20.0], 0.05), ([-1.0, 5.2], [30.0, 5.2], 0.2)]
+        {
+            let mut seen = Vec::new();
+            assert!(!index.segment_any(a, b, grow, |i| {
+                seen.push(i);
+                false
+            }));
+            // The oracle: 20 001 points along the segment, each tested against every grown box.
+            for (i, r) in boxes.iter().enumerate() {
+                let hit = (0..=20_000).any(|s| {
+                    let t = s as f64 / 20_000.0;
+                    (0..2).all(|d| {
+                        let x = a[d] + t * (b[d] - a[d]);
+                        r.min[d] - grow <= x && x <= r.max[d] + grow
+                    })
+                });
+                assert!(!hit || seen.contains(&i), "box {i} missed by {a:?} -> {b:?}");
+            }
+            if let Some(&first) = seen.first() {
+                let mut calls = 0;
+                assert!(index.segment_any(a, b, grow, |i| {
+                    calls += 1;
+                    i == first
+                }));
+                assert_eq!(calls, 1);
+            }
+        }
+    }
 
     #[test]
     fn near_finds_exactly_the_boxes_within_reach_in_ascending_order() {
