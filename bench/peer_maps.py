@@ -18,6 +18,7 @@ Usage: bench/.venv/bin/python bench/peer_maps.py PLAN_BINARY REPS [disjoint|over
 
 import json
 import os
+import shutil
 import statistics
 import struct
 import subprocess
@@ -162,7 +163,14 @@ def main():
     overlap = len(sys.argv) > 3 and sys.argv[3] == "overlap"
     import fastpathplanning as fpp
 
-    tmp = tempfile.mkdtemp()
+    tmp = tempfile.mkdtemp(prefix="peer_maps.")
+    try:
+        run(binary, reps, overlap, tmp, fpp)
+    finally:
+        shutil.rmtree(tmp)
+
+
+def run(binary, reps, overlap, tmp, fpp):
     common = "[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n"
     scenes = []
     cells = maze_cells()
