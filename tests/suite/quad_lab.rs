@@ -339,6 +339,37 @@ fn boxes_standing_on_the_floor_push_at_the_floor_and_the_corridor_needs_the_glob
 }
 
 #[test]
+fn in_the_plane_a_wall_on_the_floor_is_flown_over_and_a_gap_the_body_fits_is_kept_open() {
+    // 2D: a 0.2 m wall across the way standing on the room's floor y = 0 (or 0.15 m above it:
+    // no room for a 0.2 m body, so the penalty mirrors it through the floor as well), then 0.25 m
+    // above it (the body fits under it, the box is not mirrored, and the plan takes the gap).
+    let sandbox = Sandbox::new();
+    let plan_with = |bottom: f64| {
+        let config = format!(
+            "[horizon]\nsteps = 30\ndt = 0.2\n[start]\nposition = [0.6, 0.5]\n[goal]\nposition = [3.9, 0.5]\n\
+             [limits]\nmax_accel = 2.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+             [vehicle]\nradius = 0.1\n[workspace]\nmin = [0.0, 0.0]\nmax = [4.5, 4.0]\n\
+             [[obstacles]]\nmin = [1.9, {bottom}]\nmax = [2.1, 2.4]\n"
+        );
+        let file = sandbox.write("wall.toml", config);
+        let args = ["--config", &file, "--set", "initial_guess.strategy=\"bang-bang\"", "--summary", "s.json"];
+        sandbox.plan(&[&args[..], &["--out", "t.csv", "-q"]].concat()).expect_code(0);
+        let csv = sandbox.csv("t.csv");
+        let ys: Vec<f64> = csv.numbers("py").into_iter().flatten().collect();
+        (
+            sandbox.json("s.json")["path_clearance"].as_f64().unwrap(),
+            ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
+    };
+    for bottom in [0.0, 0.15] {
+        let (clearance, highest) = plan_with(bottom);
+        assert!(clearance > 0.0 && highest > 2.4 + 0.1, "bottom {bottom}: clearance {clearance}, highest y {highest}");
+    }
+    let (clearance, highest) = plan_with(0.25);
+    assert!(clearance > 0.0 && highest < 1.0, "the gap: clearance {clearance}, highest y {highest}");
+}
+
+#[test]
 fn without_the_room_the_gap_scene_flies_under_the_floor() {
     // What the workspace is for: the same scene without it dives below z = 0 under the ceiling.
     let sandbox = Sandbox::new();
