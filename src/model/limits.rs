@@ -211,8 +211,8 @@ fn link_piece<const D: usize>(
 
 /// [`limit_reports`] of a jerk or snap trajectory: every per-axis limit by its exact maximum
 /// over the continuous path ([`link_maxima`]: the acceleration, the velocity and `max_jerk`'s
-/// jerk are polynomials between knots), `max_accel_norm` (jerk input only: the acceleration is
-/// linear between knots, its norm largest at one) over the knots.
+/// jerk are polynomials between knots) and the norm limits `max_speed`, `max_accel_norm` by the
+/// exact maximum of the link's norm ([`norm_maximum`]).
 fn chain_limit_reports<const D: usize>(max_accel: [f64; D], limits: &Limits<D>, t: &Trajectory) -> Vec<LimitReport<D>> {
     let mut out = Vec::new();
     let mut per_axis_report = |name: &'static str, r: usize, bound: [f64; D], unit: &'static str| {
@@ -233,19 +233,38 @@ fn chain_limit_reports<const D: usize>(max_accel: [f64; D], limits: &Limits<D>, 
     if let Some(bound) = limits.max_jerk {
         per_axis_report("max_jerk", 3, bound, "m/s³");
     }
-    if let Some(a) = limits.max_accel_norm {
-        let stages = t.stages::<D>();
-        let (reached, k) = largest_norm((0..=t.steps).map(|k| stages.link(k, 2)));
+    let mut norm_report = |name: &'static str, r: usize, bound: f64, unit: &'static str| {
+        let (reached, time) = norm_maximum::<D>(t, r);
         out.push(LimitReport {
-            name: "max_accel_norm",
-            limit: LimitValue::Norm(a),
+            name,
+            limit: LimitValue::Norm(bound),
             reached: LimitValue::Norm(reached),
-            fraction: reached / a,
-            time: t.time(k),
-            unit: "m/s²",
+            fraction: reached / bound,
+            time,
+            unit,
         });
+    };
+    if let Some(s) = limits.max_speed {
+        norm_report("max_speed", 1, s, "m/s");
+    }
+    if let Some(a) = limits.max_accel_norm {
+        norm_report("max_accel_norm", 2, a, "m/s²");
     }
     out
+}
+
+/// The largest Euclidean norm of link r over the exact continuous path of a jerk or snap
+/// trajectory (per step, the maximum of the link's polynomial's norm) and when.
+fn norm_maximum<const D: usize>(trajectory: &Trajectory, r: usize) -> (f64, f64) {
+    let stages = trajectory.stages::<D>();
+    let (mut reached, mut time) = (0.0f64, 0.0);
+    for k in 0..trajectory.steps {
+        let (v, tau) = link_piece(&stages.state(k), &stages.control(k), r, trajectory.dt).norm_maximum();
+        if v > reached || v.is_nan() {
+            (reached, time) = (v, trajectory.time(k) + tau);
+        }
+    }
+    (reached, time)
 }
 
 /// [`limit_reports`] in any dimension: a trajectory of `steps` intervals of `dt` seconds given by

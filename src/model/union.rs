@@ -249,6 +249,27 @@ impl<const D: usize, const K: usize> Piece<D, K> {
         }
         (low, high)
     }
+
+    /// The largest Euclidean norm |p(τ)| over τ ∈ [0, duration] and where: the squared norm
+    /// Σ_a p_a(τ)² is a polynomial, so its maximum is at an end or a root of its derivative.
+    pub fn norm_maximum(&self) -> (f64, f64) {
+        let mut squared = Poly::zero();
+        for a in 0..D {
+            squared.add_square(&self.axis(a));
+        }
+        let span = self.span();
+        let mut r = Roots::new();
+        squared.derivative().roots(0.0, span, &mut r);
+        let norm = |t: f64| crate::model::kinematics::length(self.position(t));
+        let mut best = (norm(0.0), 0.0);
+        for &t in [span].iter().chain(r.as_slice()) {
+            let v = norm(t);
+            if v > best.0 || v.is_nan() {
+                best = (v, t);
+            }
+        }
+        best
+    }
 }
 
 /// A polynomial with at most [`MAX_COEFFICIENTS`] coefficients (ascending), `n` of them used.
@@ -947,4 +968,30 @@ fn isolated<const D: usize>(lo: &[[f64; D]], hi: &[[f64; D]]) -> Vec<bool> {
             !near.iter().any(|&j| j != i && (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// |p(τ)| of p = (4τ(1 − τ), ½) on [0, 1] is largest inside, at τ = ½ (√1.25); of
+    /// p = (1 − τ, τ) at both ends (1, the first one reported); of a cubic in space against a
+    /// dense sampling.
+    #[test]
+    fn the_norm_maximum_is_at_an_end_or_inside() {
+        let bump = Piece::<2> { coefficients: [[0.0, 0.5], [4.0, 0.0], [-4.0, 0.0]], duration: 1.0 };
+        let (v, t) = bump.norm_maximum();
+        assert!((v - 1.25f64.sqrt()).abs() < 1e-15 && (t - 0.5).abs() < 1e-7, "{v} at {t}");
+        let line = Piece::<2, 2> { coefficients: [[1.0, 0.0], [-1.0, 1.0]], duration: 1.0 };
+        assert_eq!(line.norm_maximum(), (1.0, 0.0));
+        let cubic = Piece::<3, 4> {
+            coefficients: [[0.3, -0.2, 0.1], [1.0, 0.5, -0.7], [-2.0, 0.4, 0.9], [0.8, -0.6, 0.2]],
+            duration: 1.7,
+        };
+        let sampled = (0..=100_000)
+            .map(|i| crate::model::kinematics::length(cubic.position(1.7 * i as f64 / 100_000.0)))
+            .fold(0.0f64, f64::max);
+        let (v, _) = cubic.norm_maximum();
+        assert!(v >= sampled && v - sampled < 1e-8, "{v} vs sampled {sampled}");
+    }
 }

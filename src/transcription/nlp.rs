@@ -6,8 +6,9 @@
 //! bounds |a_i| ≤ max_accel_i and, with `limits.max_velocity`, |v_{k,i}| ≤ max_velocity_i on the
 //! states x_1..x_N; objective J from `cost`.
 //!
-//! The nonlinear limits (`limits.max_speed`, `limits.max_accel_norm`) follow the dynamics rows,
-//! with their Jacobian after the dynamics' constant entries and their curvature after the cost's
+//! The nonlinear limits (`limits.max_speed`, `limits.max_accel_norm`, on the knots and, with jerk
+//! or snap input, on the interior Bézier points of each step) follow the dynamics rows, with
+//! their Jacobian after the dynamics' constant entries and their curvature after the cost's
 //! Hessian pattern, as `limit_rows` lays them out for any dimension.
 
 use crate::model::cost;
@@ -122,14 +123,20 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         dynamics_jacobian(order, problem.steps, |_| dynamics, |r, c, v| jacobian.push((r, c, v)));
         let hessian = cost::HessianLayout::new::<D>(problem.order(), problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
-        // With jerk input `limits.max_accel_norm` bounds the state's a_1..a_N (linear in time on
-        // each step, so largest at a knot); the norm limits of a higher-degree link are refused
-        // by the config.
-        let norm_link = move |k: usize| {
+        // With jerk or snap input `limits.max_accel_norm` bounds the state's a_1..a_N, and both
+        // norm limits the interior Bézier points of a link of degree ≥ 2 (`limit_rows`).
+        let accel = move |k: usize| {
             if order == 2 { control_index::<D>(order, k) } else { link_index::<D>(order, k + 1, 2) }
         };
-        let limits =
-            LimitRows::new(&problem.limits, problem.steps, |k| link_index::<D>(order, k, 1), norm_link, cost_pattern);
+        let layout = limit_rows::Layout {
+            order,
+            steps: problem.steps,
+            dt: problem.dt,
+            velocity: |k| link_index::<D>(order, k, 1),
+            accel,
+            link: |k, r| link_index::<D>(order, k, r),
+        };
+        let limits = LimitRows::new(&problem.limits, layout, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
         let workspace = WorkspaceRows::new(problem);

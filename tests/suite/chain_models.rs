@@ -371,8 +371,9 @@ fn dense_output_plot_compare_and_the_strategies_work_with_jerk() {
     assert!(s["path_clearance"].as_f64().unwrap() >= 0.3 - 1e-6, "ensure_clearance reached: {}", s["path_clearance"]);
 }
 
-/// Keys the model has no state for, an unknown input, a limit it cannot have and the
-/// combinations not supported yet: exit 2 naming the key, before solving.
+/// Keys the model has no state for, an unknown input, a limit it cannot have, an end state a
+/// norm limit cannot keep and the combinations not supported yet: exit 2 naming the key, before
+/// solving.
 #[test]
 fn bad_model_keys_exit_2_naming_the_key() {
     let sandbox = Sandbox::new();
@@ -388,8 +389,12 @@ fn bad_model_keys_exit_2_naming_the_key() {
         (vec!["model.input=\"snap\"", "limits.max_jerk=2.0", "start.jerk=[0.0, 3.0]"], "start.jerk"),
         (vec!["model.input=\"jerk\"", "start.acceleration=[1.0]"], "start.acceleration"),
         (vec!["model.input=\"jerk\"", "solver.formulation=\"single-shooting\""], "solver.formulation"),
-        (vec!["model.input=\"jerk\"", "limits.max_speed=2.0"], "limits.max_speed"),
-        (vec!["model.input=\"snap\"", "limits.max_accel_norm=2.0"], "limits.max_accel_norm"),
+        (vec!["model.input=\"jerk\"", "limits.max_speed=2.0", "horizon.free_time=true"], "limits.max_speed"),
+        (vec!["model.input=\"snap\"", "limits.max_accel_norm=2.0", "horizon.free_time=true"], "limits.max_accel_norm"),
+        (
+            vec!["model.input=\"snap\"", "limits.max_accel_norm=1.0", "goal.acceleration=[0.8, 0.8]"],
+            "goal.acceleration",
+        ),
         (vec!["model.input=\"jerk\"", "limits.max_jerk=-1.0"], "limits.max_jerk"),
     ] {
         let mut args = vec!["--config".to_string(), seed.clone(), "--out".into(), "t.csv".into()];
@@ -413,6 +418,10 @@ fn bad_model_keys_exit_2_naming_the_key() {
             "start.jerk=[0.0, 0.5]",
             "--set",
             "limits.max_jerk=4.0",
+            "--set",
+            "limits.max_speed=5.0",
+            "--set",
+            "limits.max_accel_norm=4.0",
             "--check",
         ])
         .expect_code(0);

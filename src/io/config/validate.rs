@@ -789,6 +789,20 @@ fn chain<const D: usize>(
                         ),
                     ));
                 }
+                let norm = crate::model::kinematics::length(x);
+                if r == 2
+                    && let Some(a) = limits.max_accel_norm
+                    && norm > a
+                {
+                    return Err(loc.invalid(
+                        &full,
+                        format!(
+                            "{x:?} exceeds limits.max_accel_norm (|a| = {} > {}): no trajectory can keep it",
+                            exact(norm),
+                            exact(a)
+                        ),
+                    ));
+                }
                 links.push(x);
             }
         }
@@ -797,8 +811,9 @@ fn chain<const D: usize>(
 }
 
 /// What jerk and snap input do not have yet, refused naming the key: single shooting (its
-/// Hessian's lag-affine form is the double integrator's), `limits.max_speed` (the speed of a
-/// quadratic velocity is not bounded by its knots), `limits.max_accel_norm` with snap.
+/// Hessian's lag-affine form is the double integrator's), and with `horizon.free_time` the norm
+/// limits whose rows between the knots (`limit_rows`' Bézier points) are built for the fixed dt:
+/// `limits.max_speed`, and `limits.max_accel_norm` with snap.
 fn input_combinations<const D: usize>(
     loc: &Locator<'_>,
     raw: &RawConfig,
@@ -815,20 +830,20 @@ fn input_combinations<const D: usize>(
             format!("\"single-shooting\" supports model.input = \"acceleration\" only, not \"{name}\": use \"multiple-shooting\""),
         ));
     }
-    if limits.max_speed.is_some() {
+    // The norm limits' rows between the knots (`limit_rows`) are built for the fixed dt.
+    let between_knots = [
+        ("limits.max_speed", limits.max_speed.is_some()),
+        ("limits.max_accel_norm", input == Input::Snap && limits.max_accel_norm.is_some()),
+    ];
+    if raw.horizon.free_time == Some(true)
+        && let Some((key, _)) = between_knots.iter().find(|(_, set)| *set)
+    {
         return Err(loc.invalid(
-            "limits.max_speed",
+            key,
             format!(
-                "is not supported with model.input = \"{name}\" (the speed between knots is not bounded by the knots); \
-                 use limits.max_velocity, which is exact per axis"
+                "is not supported with model.input = \"{name}\" and horizon.free_time = true (its rows between \
+                 the knots are written for a fixed dt): remove one of them"
             ),
-        ));
-    }
-    if input == Input::Snap && limits.max_accel_norm.is_some() {
-        return Err(loc.invalid(
-            "limits.max_accel_norm",
-            "is not supported with model.input = \"snap\" (the acceleration between knots is not bounded by the \
-             knots); limits.max_accel bounds each axis exactly",
         ));
     }
     Ok(())
