@@ -1,6 +1,13 @@
 //! The single-shooting transcription: the controls are the only variables and the states are
 //! rolled out from `problem.start`.
 //!
+//! With `model.input = "jerk" | "snap"` (a chain of order 3 or 4) the variables are the inputs,
+//! the rows are `ChainRows` (the box limits of the state's links and `[workspace]` at the knots
+//! and the interior Bézier points, linear in U, then the waypoints' and the pinned end state's)
+//! and the Hessian's sweep uses the stored powers A^δ B (`chain_sweep`); the norm limits are the
+//! double integrator's only (the config refuses them). The rest of this description is the
+//! double integrator's, whose NLP is unchanged.
+//!
 //! Variables U = [ax_0, ay_0, ax_1, ay_1, …, ax_{N−1}, ay_{N−1}] (2N), bounds |a| ≤ max_accel,
 //! no constraints (m = 0) unless the limits of `model::limits` are configured: then, in this
 //! order, `max_velocity`'s linear rows v_k,i (k = 1..N, bounds ±max_velocity_i), `max_speed`'s
@@ -64,12 +71,8 @@ pub enum SingleShootingError {
     TooManySteps { steps: usize, entries: usize },
 }
 
-/// The chain single shooting is written for: the double integrator (its lag-affine Hessian
-/// needs A^δ B = B + δ·D; the config refuses `model.input = "jerk" | "snap"` with it).
-const ORDER: usize = 2;
-
-/// Largest state the small dense matrices below hold: (p, v) in three dimensions.
-const MAX_STATE: usize = 6;
+/// Largest state the small dense matrices below hold: (p, v, a, j) in three dimensions.
+const MAX_STATE: usize = 12;
 
 /// A small dense matrix (at most `MAX_STATE` × `MAX_STATE`) on the stack, so the callbacks
 /// allocate nothing in any dimension. Products are summed over the inner index in order from the
@@ -143,12 +146,12 @@ enum Var {
     Control { k: usize, c: usize },
 }
 
-fn locate<const D: usize>(index: usize) -> Var {
-    let (k, offset) = (index / stage_dim(ORDER, D), index % stage_dim(ORDER, D));
-    if offset < state_dim(ORDER, D) {
+fn locate<const D: usize>(order: usize, index: usize) -> Var {
+    let (k, offset) = (index / stage_dim(order, D), index % stage_dim(order, D));
+    if offset < state_dim(order, D) {
         Var::State { k, s: offset }
     } else {
-        Var::Control { k, c: offset - state_dim(ORDER, D) }
+        Var::Control { k, c: offset - state_dim(order, D) }
     }
 }
 
@@ -184,6 +187,8 @@ struct Scratch {
 /// The single-shooting transcription of a `Problem<D>` (controls only; see the module docs).
 pub struct SingleShooting<'p, const D: usize = 2> {
     problem: &'p Problem<D>,
+    /// Links of the chain (`problem.order()`): 2 for the double integrator.
+    order: usize,
     dynamics: Dynamics<D>,
     /// A and B as dense matrices.
     a: Mat,
@@ -199,8 +204,81 @@ pub struct SingleShooting<'p, const D: usize = 2> {
     /// The waypoints' and `goal.hard`'s rows after the limits' (affine in U: `waypoint_rows`).
     tour: WaypointRows<D>,
     tour_jacobian: ControlRows,
-    /// `[workspace]`: linear rows after the waypoints' (`workspace_rows`).
+    /// `[workspace]`: linear rows after the waypoints' (`workspace_rows`; the double
+    /// integrator's only: a longer chain's workspace is one of `chain`'s boxes).
     workspace: WorkspaceRows<D>,
+    /// With jerk or snap input: A^δ B for δ = 0..N−1 (the chain's Hessian sweep and `chain`).
+    powers: Vec<Mat>,
+    /// With jerk or snap input: the box limits on the state's links as linear rows (before the
+    /// tour's); None for the double integrator.
+    chain: Option<ChainRows>,
+}
+
+/// The box limits of a chain of order 3 or 4 on the rolled-out states (`Problem::link_boxes`:
+/// `[workspace]`, `limits.max_velocity`, `limits.max_accel`, `limits.max_jerk` below the input):
+/// per link r and axis, the knot values x_1..x_N and the interior Bézier control points of each
+/// step (`bezier_rows::control_point_weights`), the rows multiple shooting holds as variable
+/// bounds and `bezier_rows`. Each row is linear in z, so affine in U with a constant Jacobian:
+/// a term w·x_{k,s} contributes w·(A^{k−1−j} B)_{s,i} to u_{j,i}, j < k (i the term's axis).
+struct ChainRows {
+    /// Per row: lower and upper bound.
+    bounds: Vec<(f64, f64)>,
+    /// (row, index in z, weight).
+    on_z: Vec<(usize, usize, f64)>,
+    /// (row, index in U, coefficient): the Jacobian, rows in order.
+    on_u: Vec<(usize, usize, f64)>,
+}
+
+impl ChainRows {
+    fn new<const D: usize>(problem: &Problem<D>, powers: &[Mat]) -> ChainRows {
+        let order = problem.order();
+        let (mut bounds, mut on_z, mut on_u) = (Vec::new(), Vec::new(), Vec::new());
+        let mut push = |k: usize, c: usize, (lo, hi): (f64, f64), terms: &[(usize, f64)]| {
+            // terms: (link, weight) of x_k's axis c.
+            let row = bounds.len();
+            bounds.push((lo, hi));
+            let mut coefficients = vec![0.0; k];
+            for &(r, w) in terms {
+                let s = link(D, r) + c;
+                on_z.push((row, state_index::<D>(order, k) + s, w));
+                for (j, coefficient) in coefficients.iter_mut().enumerate() {
+                    *coefficient += w * powers[k - 1 - j].at(s, c);
+                }
+            }
+            for (j, coefficient) in coefficients.into_iter().enumerate() {
+                on_u.push((row, D * j + c, coefficient));
+            }
+        };
+        for (r, lo, hi) in problem.link_boxes() {
+            if r >= order {
+                continue;
+            }
+            for k in 1..=problem.steps {
+                for c in 0..D {
+                    push(k, c, (lo[c], hi[c]), &[(r, 1.0)]);
+                }
+            }
+            let n = order - r;
+            for k in 0..problem.steps {
+                for i in 1..n {
+                    let terms: Vec<(usize, f64)> =
+                        crate::transcription::bezier_rows::control_point_weights(n, i, problem.dt)
+                            .into_iter()
+                            .enumerate()
+                            .map(|(m, w)| (r + m, w))
+                            .collect();
+                    for c in 0..D {
+                        push(k, c, (lo[c], hi[c]), &terms);
+                    }
+                }
+            }
+        }
+        ChainRows { bounds, on_z, on_u }
+    }
+
+    fn rows(&self) -> usize {
+        self.bounds.len()
+    }
 }
 
 impl<'p, const D: usize> SingleShooting<'p, D> {
@@ -210,28 +288,39 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         if n > MAX_SINGLE_SHOOTING_STEPS {
             return Err(SingleShootingError::TooManySteps { steps: n, entries: triangle(D * n) });
         }
-        let dynamics = Dynamics::<D>::new(ORDER, problem.dt);
-        let sd = state_dim(ORDER, D);
+        let order = problem.order();
+        let dynamics = Dynamics::<D>::new(order, problem.dt);
+        let sd = state_dim(order, D);
         let a = Mat::from_fn(sd, sd, |r, c| dynamics.a(r, c));
         let b = Mat::from_fn(sd, D, |r, c| dynamics.b(r, c));
         let identity = Mat::from_fn(sd, sd, |r, c| if r == c { 1.0 } else { 0.0 });
         let d = a.sub(&identity).mul(&b);
-        // A^δ B = B + δ D relies on (A − I)² B = 0 (exact: the products involve only zeros).
+        // The double integrator's A^δ B = B + δ D relies on (A − I)² B = 0 (exact: the products
+        // involve only zeros); a longer chain's sweep uses the powers A^δ B themselves.
         let square = a.sub(&identity).mul(&d);
         assert!(
-            (0..sd).all(|r| (0..D).all(|c| square.at(r, c) == 0.0)),
+            order > 2 || (0..sd).all(|r| (0..D).all(|c| square.at(r, c) == 0.0)),
             "single shooting assumes the double integrator's (A − I)²B = 0"
         );
-        let layout = HessianLayout::new::<D>(2, n, problem.samples_per_step);
+        let mut powers = Vec::new();
+        if order > 2 {
+            powers.push(b);
+            for _ in 1..n {
+                let next = a.mul(powers.last().expect("B first"));
+                powers.push(next);
+            }
+        }
+        let chain = (order > 2).then(|| ChainRows::new(problem, &powers));
+        let layout = HessianLayout::new::<D>(order, n, problem.samples_per_step);
         let targets = layout
             .rows
             .iter()
             .zip(&layout.cols)
-            .map(|(&r, &c)| target::<D>(locate::<D>(r as usize), locate::<D>(c as usize)))
+            .map(|(&r, &c)| target::<D>(locate::<D>(order, r as usize), locate::<D>(order, c as usize)))
             .collect();
         let scratch = Scratch {
-            z: vec![0.0; variable_count::<D>(ORDER, n)],
-            grad_z: vec![0.0; variable_count::<D>(ORDER, n)],
+            z: vec![0.0; variable_count::<D>(order, n)],
+            grad_z: vec![0.0; variable_count::<D>(order, n)],
             hess_z: vec![0.0; layout.nonzeros()],
             q: vec![Mat::zeros(sd, sd); n + 1],
             cross: vec![Mat::zeros(sd, D); n + 1],
@@ -244,6 +333,7 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         let scratch = RefCell::new(scratch);
         Ok(SingleShooting {
             problem,
+            order,
             dynamics,
             a,
             b,
@@ -255,12 +345,15 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
             tour,
             tour_jacobian,
             workspace,
+            powers,
+            chain,
         })
     }
 
-    /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states).
+    /// The controls of the seed guess (`model::guess::bang_bang_guess` without the states;
+    /// lifted to a jerk or snap chain by `model::guess::lift`).
     pub fn initial_guess(&self) -> Vec<f64> {
-        self.controls(&crate::model::guess::bang_bang_guess(self.problem))
+        self.controls(&crate::model::guess::lift(self.problem, crate::model::guess::bang_bang_guess(self.problem)))
     }
 
     /// The controls U of a stage-major vector z (`variable_count(N)` long), e.g. a warm start.
@@ -272,7 +365,7 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
     /// The stage-major trajectory [x_0, u_0, …, u_{N−1}, x_N] rolled out from `problem.start`
     /// under the controls `u` (2N long) — the vector the objective is evaluated on.
     pub fn expand(&self, u: &[f64]) -> Vec<f64> {
-        let mut z = vec![0.0; variable_count::<D>(ORDER, self.problem.steps)];
+        let mut z = vec![0.0; variable_count::<D>(self.order, self.problem.steps)];
         self.rollout(u, &mut z);
         z
     }
@@ -282,7 +375,8 @@ impl<'p, const D: usize> SingleShooting<'p, D> {
         let n = self.problem.steps;
         assert_eq!(u.len(), D * n, "control vector length");
         for k in 0..n {
-            z[control_index::<D>(ORDER, k)..control_index::<D>(ORDER, k) + D].copy_from_slice(&u[D * k..D * (k + 1)]);
+            let j = control_index::<D>(self.order, k);
+            z[j..j + D].copy_from_slice(&u[D * k..D * (k + 1)]);
         }
         roll_out(&self.dynamics, &self.problem.start, n, z);
     }
@@ -313,6 +407,9 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     }
 
     fn constraints(&self) -> usize {
+        if let Some(chain) = &self.chain {
+            return chain.rows() + self.tour.rows();
+        }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut rows = 0;
         if l.max_velocity.is_some() {
@@ -330,6 +427,9 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     fn jacobian_nonzeros(&self) -> usize {
         // Row k (k = 1..N) of a velocity or speed limit depends on u_0..u_{k−1}: k entries per
         // axis, N(N+1)/2 per axis in all; a control's norm row on its own D entries.
+        if let Some(chain) = &self.chain {
+            return chain.on_u.len() + self.tour_jacobian.jacobian_nonzeros();
+        }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut entries = 0;
         if l.max_velocity.is_some() {
@@ -349,15 +449,25 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     }
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        // The input's box: `max_accel` (acceleration), `max_jerk` (jerk), none (snap).
+        let bound = self.problem.input_bound().copied().unwrap_or([INFINITE_BOUND; D]);
         for k in 0..self.problem.steps {
             for c in 0..D {
-                lower[D * k + c] = -self.problem.max_accel[c];
-                upper[D * k + c] = self.problem.max_accel[c];
+                lower[D * k + c] = -bound[c];
+                upper[D * k + c] = bound[c];
             }
         }
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        if let Some(chain) = &self.chain {
+            for (row, &(lo, hi)) in chain.bounds.iter().enumerate() {
+                (lower[row], upper[row]) = (lo, hi);
+            }
+            lower[chain.rows()..].fill(0.0);
+            upper[chain.rows()..].fill(0.0);
+            return;
+        }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut row = 0;
         if let Some(bound) = l.max_velocity {
@@ -392,13 +502,14 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         self.rollout(x, &mut scratch.z);
         cost::gradient_near(self.problem, self.near.as_ref(), Stages::<D>::new(n, &scratch.z), &mut scratch.grad_z);
         let g = &scratch.grad_z;
+        let order = self.order;
         let state =
-            |k: usize| Mat::column(&g[state_index::<D>(ORDER, k)..state_index::<D>(ORDER, k) + state_dim(ORDER, D)]);
+            |k: usize| Mat::column(&g[state_index::<D>(order, k)..state_index::<D>(order, k) + state_dim(order, D)]);
         let (at, bt) = (self.a.transpose(), self.b.transpose());
         let mut lambda = state(n);
         for j in (0..n).rev() {
             let du =
-                Mat::column(&g[control_index::<D>(ORDER, j)..control_index::<D>(ORDER, j) + D]).add(&bt.mul(&lambda));
+                Mat::column(&g[control_index::<D>(order, j)..control_index::<D>(order, j) + D]).add(&bt.mul(&lambda));
             for c in 0..D {
                 grad[D * j + c] = du.at(c, 0);
             }
@@ -416,11 +527,20 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         let mut scratch = self.scratch.borrow_mut();
         self.rollout(x, &mut scratch.z);
         let z = &scratch.z;
+        if let Some(chain) = &self.chain {
+            let rows = chain.rows();
+            g[..rows].fill(0.0);
+            for &(row, i, w) in &chain.on_z {
+                g[row] += w * z[i];
+            }
+            self.tour.values(z, &mut g[rows..]);
+            return;
+        }
         let limits = self.limit_rows();
         let tour = limits + self.tour.rows();
         self.tour.values(z, &mut g[limits..tour]);
         self.workspace.single_shooting_values(z, &mut g[tour..]);
-        let velocity = |k: usize| &z[velocity_index::<D>(k)..velocity_index::<D>(k) + D];
+        let velocity = |k: usize| &z[velocity_index::<D>(2, k)..velocity_index::<D>(2, k) + D];
         let mut row = 0;
         if l.max_velocity.is_some() {
             for k in 1..=n {
@@ -445,6 +565,14 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     /// Velocity and speed rows k = 1..N: the entries (row, u_j,i) for j < k, axis by axis; norm
     /// rows: (row, u_k,i). `jacobian_values` walks the same order.
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        if let Some(chain) = &self.chain {
+            for (e, &(r, c, _)) in chain.on_u.iter().enumerate() {
+                (rows[e], cols[e]) = (r as i32, c as i32);
+            }
+            let e = chain.on_u.len();
+            self.tour_jacobian.jacobian_structure(chain.rows(), &mut rows[e..], &mut cols[e..]);
+            return;
+        }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let (mut e, mut row) = (0, 0);
         let mut push = |r: usize, c: usize| {
@@ -488,6 +616,13 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
 
     /// ∂v_k,i/∂u_j,i = dt for j < k; ∂(|v_k|²/s²)/∂u_j,i = 2 v_k,i dt/s²; ∂(|u_k|²/a²)/∂u_k,i = 2u_k,i/a².
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
+        if let Some(chain) = &self.chain {
+            for (v, &(_, _, c)) in values.iter_mut().zip(&chain.on_u) {
+                *v = c;
+            }
+            self.tour_jacobian.jacobian_values(&mut values[chain.on_u.len()..]);
+            return;
+        }
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
         let limits = self.limit_nonzeros();
         let tour = limits + self.tour_jacobian.jacobian_nonzeros();
@@ -508,7 +643,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             let z = &scratch.z;
             for k in 1..=n {
                 for i in 0..D {
-                    let d = 2.0 * z[velocity_index::<D>(k) + i] * dt / (s * s);
+                    let d = 2.0 * z[velocity_index::<D>(2, k) + i] * dt / (s * s);
                     values[e..e + k].fill(d);
                     e += k;
                 }
@@ -551,7 +686,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         );
 
         // Sort the cost's curvature into Q_k and C_k (R goes straight into `values` below).
-        let sd = state_dim(ORDER, D);
+        let sd = state_dim(self.order, D);
         scratch.q.fill(Mat::zeros(sd, sd));
         scratch.cross.fill(Mat::zeros(sd, D));
         for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
@@ -567,6 +702,15 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             }
         }
 
+        if self.order > 2 {
+            self.chain_sweep(scratch, values);
+            for (&t, &v) in self.targets.iter().zip(&scratch.hess_z) {
+                if let Target::Control { slot } = t {
+                    values[slot] += v;
+                }
+            }
+            return; // the chain's rows are linear: no curvature
+        }
         // Backward sweep over rows i = N−1..0 with M_i = Q_{i+1} + Aᵀ M_{i+1} A.
         let (a, b, d) = (&self.a, &self.b, &self.d);
         let (at, bt) = (a.transpose(), b.transpose());
@@ -606,12 +750,45 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
     }
 }
 
-/// Offset of v_k in the stage-major vector.
-fn velocity_index<const D: usize>(k: usize) -> usize {
-    state_index::<D>(ORDER, k) + link(D, 1)
+/// Offset of v_k in the stage-major vector of a chain of `order` links.
+fn velocity_index<const D: usize>(order: usize, k: usize) -> usize {
+    state_index::<D>(order, k) + link(D, 1)
 }
 
 impl<const D: usize> SingleShooting<'_, D> {
+    /// The Hessian's sweep for a chain of order 3 or 4, where A^δ B is a polynomial of degree
+    /// order − 1 in δ (not affine): with M_i as for the double integrator, block (i, j), j < i,
+    /// δ = i − j, is Bᵀ M_i (A^δ B) + C_iᵀ (A^{δ−1} B), the diagonal block Bᵀ M_i B, from the
+    /// stored powers (O(N²) blocks of O(D²·order·D) each). The controls' own R follows.
+    fn chain_sweep(&self, scratch: &Scratch, values: &mut [f64]) {
+        let (n, sd) = (self.problem.steps, state_dim(self.order, D));
+        let (a, b, powers) = (&self.a, &self.b, &self.powers);
+        let (at, bt) = (a.transpose(), b.transpose());
+        let mut m = Mat::zeros(sd, sd);
+        for i in (0..n).rev() {
+            m = scratch.q[i + 1].add(&at.mul(&m).mul(a));
+            let bt_m = bt.mul(&m);
+            let diagonal = bt_m.mul(b);
+            let ct = scratch.cross[i].transpose();
+            for j in 0..i {
+                let lag = i - j;
+                let block = bt_m.mul(&powers[lag]).add(&ct.mul(&powers[lag - 1]));
+                for row_axis in 0..D {
+                    let r = D * i + row_axis;
+                    for col_axis in 0..D {
+                        values[triangle(r) + D * j + col_axis] = block.at(row_axis, col_axis);
+                    }
+                }
+            }
+            for row_axis in 0..D {
+                let r = D * i + row_axis;
+                for col_axis in 0..=row_axis {
+                    values[triangle(r) + D * i + col_axis] = diagonal.at(row_axis, col_axis);
+                }
+            }
+        }
+    }
+
     /// Rows of the limits, before the tour's and the workspace's.
     fn limit_rows(&self) -> usize {
         self.constraints() - self.tour.rows() - self.workspace.single_shooting_rows()

@@ -4,6 +4,7 @@
 mod casadi_oracles;
 mod chain_models;
 mod chain_norm_limits;
+mod chain_single_shooting;
 mod cli;
 mod common;
 // The fuzz target's oracle (fuzz/check.rs), shared by `fuzz_corpus` and `properties`.
