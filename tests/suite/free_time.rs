@@ -329,7 +329,14 @@ fn a_sweep_over_weights_time_and_the_waypoints_solves_each_point_with_free_time(
     let mut durations = Vec::new();
     for i in 0..4 {
         let csv = sandbox.csv(&format!("out/{}", results.rows[i][results.column("trajectory")]));
-        durations.push(csv.get(24, csv.column("t")));
+        let t_n = csv.get(24, csv.column("t"));
+        // results.csv's duration is the trajectory's last time, and its cost_time w_T·T.
+        let duration: f64 = results.rows[i][results.column("duration")].parse().unwrap();
+        let w_t: f64 = results.rows[i][results.column("weights.time")].parse().unwrap();
+        let cost_time: f64 = results.rows[i][results.column("cost_time")].parse().unwrap();
+        assert!((duration - t_n).abs() < 1e-12, "point {i}: duration {duration}, t_N {t_n}");
+        assert!((cost_time - w_t * t_n).abs() < 1e-9 * cost_time.max(1.0), "point {i}: cost_time {cost_time}");
+        durations.push(t_n);
     }
     // A heavier time weight flies the same tour faster (points 0/1: w_T = 0.2, 2/3: w_T = 5).
     assert!(durations[2] < durations[0] && durations[3] < durations[1], "{durations:?}");

@@ -76,10 +76,12 @@ fn a_grid_sweep_writes_every_point_as_a_single_run_would() {
         "cost_smoothness",
         "cost_terminal",
         "cost_obstacle",
+        "cost_time",
         "terminal_position_error",
         "terminal_velocity_error",
         "knot_clearance",
         "path_clearance",
+        "duration",
         "goal_reached",
         "solve_seconds",
     ] {
@@ -89,6 +91,9 @@ fn a_grid_sweep_writes_every_point_as_a_single_run_would() {
     assert_eq!(column(&table, "goal.position")[3], "[9, 7]");
     assert_eq!(column(&table, "weights.obstacle")[..3], ["100", "110", "120"]);
     assert!(column(&table, "status").iter().all(|s| s == "optimal"));
+    // A fixed grid's duration is N·dt (20 × 0.25 s), and it has no time cost.
+    assert!(column(&table, "duration").iter().all(|d| d == "5.0"), "{:?}", column(&table, "duration"));
+    assert!(column(&table, "cost_time").iter().all(|c| c == "0.0"));
     // Each trajectory is byte for byte what `plan --config BASE --set …` writes; the summary
     // of that run has the same cost and problem hash as the row.
     for (p, goal, weight) in [(0, "[10, 8]", "100"), (5, "[9, 7]", "120")] {

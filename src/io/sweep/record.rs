@@ -64,6 +64,9 @@ pub struct PointResult {
     pub cost_terminal: f64,
     #[serde(with = "float_text")]
     pub cost_obstacle: f64,
+    /// `weights.time`'s w_T·T (0 on a fixed grid).
+    #[serde(with = "float_text", default)]
+    pub cost_time: f64,
     #[serde(with = "float_text")]
     pub terminal_position_error: f64,
     #[serde(with = "float_text")]
@@ -72,6 +75,10 @@ pub struct PointResult {
     pub knot_clearance: f64,
     #[serde(with = "float_text")]
     pub path_clearance: f64,
+    /// The plan's duration t_N, s: the solver's allocation with `horizon.free_time`, N·dt on a
+    /// fixed grid.
+    #[serde(with = "float_text", default)]
+    pub duration: f64,
     pub collision_free: bool,
     pub goal_reached: bool,
     /// How many warnings a single run of the point prints (collisions, a missed goal, config
@@ -160,10 +167,12 @@ impl PointResult {
             cost_smoothness: t.smoothness,
             cost_terminal: t.terminal,
             cost_obstacle: t.obstacle,
+            cost_time: t.time.unwrap_or(0.0),
             terminal_position_error: summary.terminal_position_error,
             terminal_velocity_error: summary.terminal_velocity_error,
             knot_clearance: summary.knot_clearance,
             path_clearance: summary.path_clearance,
+            duration: summary.duration.unwrap_or(summary.steps as f64 * summary.dt),
             collision_free: summary.collision_free,
             goal_reached: summary.goal_reached,
             warnings: summary.warnings.len(),
@@ -197,10 +206,12 @@ impl PointResult {
             cost_smoothness: nan,
             cost_terminal: nan,
             cost_obstacle: nan,
+            cost_time: nan,
             terminal_position_error: nan,
             terminal_velocity_error: nan,
             knot_clearance: nan,
             path_clearance: nan,
+            duration: nan,
             collision_free: false,
             goal_reached: false,
             warnings: 0,
@@ -235,10 +246,12 @@ pub fn header(keys: &[&str], warm: bool) -> Vec<String> {
             "cost_smoothness",
             "cost_terminal",
             "cost_obstacle",
+            "cost_time",
             "terminal_position_error",
             "terminal_velocity_error",
             "knot_clearance",
             "path_clearance",
+            "duration",
             "collision_free",
             "goal_reached",
             "warnings",
@@ -284,10 +297,12 @@ fn fields(r: &PointResult, warm: bool) -> Vec<String> {
         f(r.cost_smoothness),
         f(r.cost_terminal),
         f(r.cost_obstacle),
+        f(r.cost_time),
         f(r.terminal_position_error),
         f(r.terminal_velocity_error),
         f(r.knot_clearance),
         f(r.path_clearance),
+        f(r.duration),
         r.collision_free.to_string(),
         r.goal_reached.to_string(),
         r.warnings.to_string(),
