@@ -46,9 +46,10 @@ pub struct WorkspaceJson {
 }
 
 impl BodyJson {
-    /// The body's account of the trajectory `z` of `problem`.
-    pub fn of<const D: usize>(problem: &Problem<D>, z: &[f64]) -> BodyJson {
-        let clearance = problem.workspace_clearance(z);
+    /// The body's account of the trajectory `z` of `problem` (step k `intervals[k]` long on a
+    /// free-time plan; `intervals` empty on the fixed grid).
+    pub fn of<const D: usize>(problem: &Problem<D>, z: &[f64], intervals: &[f64]) -> BodyJson {
+        let clearance = problem.workspace_clearance_timed(z, intervals);
         BodyJson {
             vehicle_radius: problem.vehicle_radius,
             workspace_clearance: clearance.map(|c| c.distance),

@@ -840,7 +840,7 @@ fn draw_controls<DB: DrawingBackend, const D: usize>(
         } else {
             // Jerk or snap input: the state's continuous acceleration, 8 points a step.
             let curve = (0..n)
-                .flat_map(|k| (0..8).map(move |i| (k, trajectory.dt * i as f64 / 8.0)))
+                .flat_map(|k| (0..8).map(move |i| (k, trajectory.interval(k) * i as f64 / 8.0)))
                 .map(|(k, tau)| (trajectory.time(k) + tau, trajectory.link_at::<D>(k, 2, tau)[axis]))
                 .chain(std::iter::once((trajectory.time(n), stages.link(n, 2)[axis])));
             chart.draw_series(LineSeries::new(curve, color.stroke_width(2)))?;

@@ -751,7 +751,7 @@ impl<const D: usize> Summary<D> {
             trajectory_written: false,
             compare: None,
             warnings,
-            body: crate::io::body::BodyJson::of(problem, &t.z),
+            body: crate::io::body::BodyJson::of(problem, &t.z, &t.intervals),
             plan_version: env!("CARGO_PKG_VERSION"),
             ipopt_version: IPOPT_VERSION,
             timing,

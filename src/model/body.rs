@@ -71,16 +71,20 @@ impl<const D: usize> Problem<D> {
     /// The smallest distance from the body to the workspace's walls over the exact continuous
     /// path of the stage vector `z`, and where (None without a workspace).
     pub fn workspace_clearance(&self, z: &[f64]) -> Option<WallClearance<D>> {
+        self.workspace_clearance_timed(z, &[])
+    }
+
+    /// [`Self::workspace_clearance`] with step k lasting `intervals[k]` (a free-time plan's
+    /// allocated lengths; empty: every step `dt`).
+    pub fn workspace_clearance_timed(&self, z: &[f64], intervals: &[f64]) -> Option<WallClearance<D>> {
         let w = self.workspace?;
+        let length = |k: usize| if intervals.is_empty() { self.dt } else { intervals[k] };
+        let knot_time = |k: usize| if intervals.is_empty() { k as f64 * self.dt } else { intervals[..k].iter().sum() };
         let mut best = WallClearance { distance: f64::INFINITY, time: 0.0, position: self.start[0] };
         let mut consider = |d: f64, k: usize, tau: f64| {
             let d = d - self.vehicle_radius;
             if d < best.distance || d.is_nan() {
-                best = WallClearance {
-                    distance: d,
-                    time: k as f64 * self.dt + tau,
-                    position: self.motion_at(z, k, tau).0,
-                };
+                best = WallClearance { distance: d, time: knot_time(k) + tau, position: self.motion_at(z, k, tau).0 };
             }
         };
         if self.steps == 0 {
@@ -91,7 +95,7 @@ impl<const D: usize> Problem<D> {
             steps: self.steps,
             dt: self.dt,
             z: z.to_vec(),
-            intervals: Vec::new(),
+            intervals: intervals.to_vec(),
         });
         for k in 0..self.steps {
             let (x, u) = (state_index::<D>(order, k), control_index::<D>(order, k));
@@ -99,7 +103,7 @@ impl<const D: usize> Problem<D> {
             for i in 0..D {
                 // The double integrator's closed form; a jerk or snap piece's exact extremes.
                 let ((lo, t_lo), (hi, t_hi)) = match &piece {
-                    None => quadratic_range(z[x + i], z[x + D + i], z[u + i], self.dt),
+                    None => quadratic_range(z[x + i], z[x + D + i], z[u + i], length(k)),
                     Some(q) => q.axis_range(i),
                 };
                 consider(lo - w.min[i], k, t_lo);

@@ -8,14 +8,15 @@
 //! terminal term, the knot penalty of p_{k+1} at w_o(h_k)/S and the in-between samples at
 //! τ_j = j·h_k/S, plus w_T·Σ_k h_k. The per-second factors are `Weights::on_grid(h)` and the
 //! in-between positions are the Taylor chain Σ_m τ^m/m!·y_m over the links y_m of the state and
-//! the input (m = ORDER), so their derivatives in h are the same chain one and two orders down:
-//! nothing here is written for the double integrator only. At h_k = dt for every k, J(z, h) is
-//! the fixed-grid cost (up to the order of the sums).
+//! the input (m = 0..=order, the problem's runtime `Problem::order`: 2, 3 or 4), so their
+//! derivatives in h are the same chain one and two orders down: nothing here is written for the
+//! double integrator only (the tables are [`MAX_ORDER`] + 1 long, the loops run to the order).
+//! At h_k = dt for every k, J(z, h) is the fixed-grid cost (up to the order of the sums).
 
 #![allow(clippy::needless_range_loop)] // index loops over k, axes and links on purpose, as in `cost`
 
 use crate::model::cost::{CostTerms, NearBoxes, PenaltyProbe};
-use crate::model::kinematics::{ORDER, Point, link, stage_dim, state_dim};
+use crate::model::kinematics::{MAX_ORDER, Point, link, stage_dim, state_dim, taylor};
 use crate::model::problem::{CostScale, Problem};
 use crate::model::trajectory::{Stages, Trajectory, control_index, state_index};
 
@@ -85,18 +86,10 @@ fn factors<const D: usize>(problem: &Problem<D>, h: f64) -> [Factor; 3] {
     }
 }
 
-/// τ^m/m! for m = 0..=ORDER (0 for m < 0 in the shifted tables below).
-fn taylor(tau: f64) -> [f64; ORDER + 1] {
-    let mut t = [1.0; ORDER + 1];
-    for m in 1..=ORDER {
-        t[m] = t[m - 1] * tau / m as f64;
-    }
-    t
-}
-
 /// c, dc/dh and d²c/dh² of the in-between sample j of S at τ = j·h/S: c_m = τ^m/m!,
 /// dc_m/dh = (j/S)·c_{m−1}, d²c_m/dh² = (j/S)²·c_{m−2}.
-fn sample_chain(h: f64, j: usize, samples: usize) -> [[f64; ORDER + 1]; 3] {
+/// (m = 0..=MAX_ORDER; a chain of `order` links reads m ≤ order.)
+fn sample_chain(h: f64, j: usize, samples: usize) -> [[f64; MAX_ORDER + 1]; 3] {
     let r = j as f64 / samples as f64;
     let c = taylor(r * h);
     let d1 = std::array::from_fn(|m| if m >= 1 { r * c[m - 1] } else { 0.0 });
@@ -104,10 +97,11 @@ fn sample_chain(h: f64, j: usize, samples: usize) -> [[f64; ORDER + 1]; 3] {
     [c, d1, d2]
 }
 
-/// Σ_m c_m·y_m per axis over interval k's links and input (stage-major, contiguous).
-fn chain_position<const D: usize>(z: &[f64], k: usize, c: &[f64; ORDER + 1]) -> Point<D> {
-    let base = state_index::<D>(ORDER, k);
-    std::array::from_fn(|i| (0..=ORDER).map(|m| c[m] * z[base + m * D + i]).sum())
+/// Σ_m c_m·y_m (m = 0..=order) per axis over interval k's links and input (stage-major,
+/// contiguous) in a stage vector of `order` links.
+fn chain_position<const D: usize>(z: &[f64], order: usize, k: usize, c: &[f64; MAX_ORDER + 1]) -> Point<D> {
+    let base = state_index::<D>(order, k);
+    std::array::from_fn(|i| (0..=order).map(|m| c[m] * z[base + m * D + i]).sum())
 }
 
 /// What the free-time cost reads besides the problem: the trajectory, each interval's segment,
@@ -130,7 +124,7 @@ pub fn timed_cost_terms<const D: usize>(
     at: TimedPoint<'_, D>,
 ) -> CostTerms {
     let ft = problem.free_time.expect("a free-time problem");
-    let (z, n, s) = (at.z, at.z.steps(), problem.samples_per_step);
+    let (z, n, s, order) = (at.z, at.z.steps(), problem.samples_per_step, at.z.order());
     let mut probe = PenaltyProbe::new(near);
     let mut t = CostTerms::default();
     for k in 0..n {
@@ -147,7 +141,7 @@ pub fn timed_cost_terms<const D: usize>(
             t.obstacle += wo * probe.at(problem, z.position(k + 1)).value;
             for j in 1..s {
                 let [c, _, _] = sample_chain(h, j, s);
-                t.obstacle += wo * probe.at(problem, chain_position::<D>(at.flat, k, &c)).value;
+                t.obstacle += wo * probe.at(problem, chain_position::<D>(at.flat, order, k, &c)).value;
             }
         }
         t.time += ft.weight * h;
@@ -170,20 +164,20 @@ pub fn timed_gradient<const D: usize>(
     grad: &mut [f64],
 ) {
     let ft = problem.free_time.expect("a free-time problem");
-    let (z, n, s) = (at.z, at.z.steps(), problem.samples_per_step);
+    let (z, n, s, order) = (at.z, at.z.steps(), problem.samples_per_step, at.z.order());
     let mut probe = PenaltyProbe::new(near);
     grad.fill(0.0);
     for k in 0..n {
         let hi = at.h_index + at.segment_of[k];
         let h = at.h[at.segment_of[k]];
         let [fu, fs, fo] = factors(problem, h);
-        let (u, i) = (z.control(k), control_index::<D>(ORDER, k));
+        let (u, i) = (z.control(k), control_index::<D>(order, k));
         for c in 0..D {
             grad[i + c] += 2.0 * fu.v * u[c];
             grad[hi] += fu.d1 * u[c] * u[c];
         }
         if k > 0 {
-            let (p, j) = (z.control(k - 1), control_index::<D>(ORDER, k - 1));
+            let (p, j) = (z.control(k - 1), control_index::<D>(order, k - 1));
             for c in 0..D {
                 let d = u[c] - p[c];
                 grad[i + c] += 2.0 * fs.v * d;
@@ -194,18 +188,18 @@ pub fn timed_gradient<const D: usize>(
         if !problem.obstacles.is_empty() {
             let (wo, wo1) = (fo.v / s as f64, fo.d1 / s as f64);
             let pen = probe.at(problem, z.position(k + 1));
-            let i = state_index::<D>(ORDER, k + 1) + link(D, 0);
+            let i = state_index::<D>(order, k + 1) + link(D, 0);
             for c in 0..D {
                 grad[i + c] += wo * pen.gradient[c];
             }
             grad[hi] += wo1 * pen.value;
             for j in 1..s {
                 let [c, c1, _] = sample_chain(h, j, s);
-                let q = chain_position::<D>(at.flat, k, &c);
-                let qh = chain_position::<D>(at.flat, k, &c1);
+                let q = chain_position::<D>(at.flat, order, k, &c);
+                let qh = chain_position::<D>(at.flat, order, k, &c1);
                 let pen = probe.at(problem, q);
-                let base = state_index::<D>(ORDER, k);
-                for a in 0..stage_dim(ORDER, D) {
+                let base = state_index::<D>(order, k);
+                for a in 0..stage_dim(order, D) {
                     grad[base + a] += wo * c[a / D] * pen.gradient[a % D];
                 }
                 grad[hi] += wo1 * pen.value + wo * (0..D).map(|i| pen.gradient[i] * qh[i]).sum::<f64>();
@@ -214,7 +208,7 @@ pub fn timed_gradient<const D: usize>(
         grad[hi] += ft.weight;
     }
     let (x_n, g) = (z.state(n), problem.goal);
-    let i = state_index::<D>(ORDER, n);
+    let i = state_index::<D>(order, n);
     for (c, (x, g)) in x_n.as_flattened().iter().zip(g.as_flattened()).enumerate() {
         grad[i + c] += 2.0 * problem.weights.terminal * (x - g);
     }
@@ -228,19 +222,19 @@ pub fn timed_hessian<const D: usize>(
     scale: f64,
     mut add: impl FnMut(usize, usize, f64),
 ) {
-    let (z, n, s) = (at.z, at.z.steps(), problem.samples_per_step);
+    let (z, n, s, order) = (at.z, at.z.steps(), problem.samples_per_step, at.z.order());
     let mut probe = PenaltyProbe::new(near);
     for k in 0..n {
         let hi = at.h_index + at.segment_of[k];
         let h = at.h[at.segment_of[k]];
         let [fu, fs, fo] = factors(problem, h);
-        let (u, i) = (z.control(k), control_index::<D>(ORDER, k));
+        let (u, i) = (z.control(k), control_index::<D>(order, k));
         for c in 0..D {
             add(i + c, i + c, scale * 2.0 * fu.v);
             add(hi, i + c, scale * 2.0 * fu.d1 * u[c]);
         }
         if k > 0 {
-            let (p, j) = (z.control(k - 1), control_index::<D>(ORDER, k - 1));
+            let (p, j) = (z.control(k - 1), control_index::<D>(order, k - 1));
             for c in 0..D {
                 let d = u[c] - p[c];
                 add(i + c, i + c, scale * 2.0 * fs.v);
@@ -254,7 +248,7 @@ pub fn timed_hessian<const D: usize>(
         if !problem.obstacles.is_empty() {
             let (wo, wo1, wo2) = (scale * fo.v / s as f64, scale * fo.d1 / s as f64, scale * fo.d2 / s as f64);
             let pen = probe.at(problem, z.position(k + 1));
-            let i = state_index::<D>(ORDER, k + 1) + link(D, 0);
+            let i = state_index::<D>(order, k + 1) + link(D, 0);
             for a in 0..D {
                 for b in 0..=a {
                     add(i + a, i + b, wo * pen.hessian[a][b]);
@@ -264,13 +258,13 @@ pub fn timed_hessian<const D: usize>(
             add(hi, hi, wo2 * pen.value);
             for j in 1..s {
                 let [c, c1, c2] = sample_chain(h, j, s);
-                let q = chain_position::<D>(at.flat, k, &c);
-                let qh = chain_position::<D>(at.flat, k, &c1);
-                let qhh = chain_position::<D>(at.flat, k, &c2);
+                let q = chain_position::<D>(at.flat, order, k, &c);
+                let qh = chain_position::<D>(at.flat, order, k, &c1);
+                let qhh = chain_position::<D>(at.flat, order, k, &c2);
                 let pen = probe.at(problem, q);
-                let base = state_index::<D>(ORDER, k);
+                let base = state_index::<D>(order, k);
                 let hq: [f64; D] = std::array::from_fn(|a| (0..D).map(|b| pen.hessian[a][b] * qh[b]).sum());
-                for a in 0..stage_dim(ORDER, D) {
+                for a in 0..stage_dim(order, D) {
                     let (m, ax) = (a / D, a % D);
                     for b in 0..=a {
                         add(base + a, base + b, wo * c[m] * c[b / D] * pen.hessian[ax][b % D]);
@@ -283,8 +277,8 @@ pub fn timed_hessian<const D: usize>(
         }
     }
     let terminal = scale * 2.0 * problem.weights.terminal;
-    let i = state_index::<D>(ORDER, n);
-    for c in 0..state_dim(ORDER, D) {
+    let i = state_index::<D>(order, n);
+    for c in 0..state_dim(order, D) {
         add(i + c, i + c, terminal);
     }
 }
@@ -292,16 +286,16 @@ pub fn timed_hessian<const D: usize>(
 /// `trajectory::roll_out` with interval k of length `lengths[k]`: x_0 = `start`, x_{k+1} =
 /// A(h_k)x_k + B(h_k)u_k under the controls already in the stage vector `z`.
 pub fn roll_out_timed<const D: usize>(lengths: &[f64], start: &crate::model::kinematics::State<D>, z: &mut [f64]) {
-    let steps = lengths.len();
-    assert_eq!(z.len(), crate::model::trajectory::variable_count::<D>(ORDER, steps), "stage vector length");
-    let n = state_dim(ORDER, D);
+    let (steps, order) = (lengths.len(), start.order());
+    assert_eq!(z.len(), crate::model::trajectory::variable_count::<D>(order, steps), "stage vector length");
+    let n = state_dim(order, D);
     let mut x = *start;
     z[..n].copy_from_slice(x.as_flattened());
     for (k, &h) in lengths.iter().enumerate() {
-        let j = control_index::<D>(ORDER, k);
+        let j = control_index::<D>(order, k);
         let u: [f64; D] = std::array::from_fn(|c| z[j + c]);
-        x = crate::model::dynamics::Dynamics::<D>::new(ORDER, h).step(&x, &u);
-        z[state_index::<D>(ORDER, k + 1)..state_index::<D>(ORDER, k + 1) + n].copy_from_slice(x.as_flattened());
+        x = crate::model::dynamics::Dynamics::<D>::new(order, h).step(&x, &u);
+        z[state_index::<D>(order, k + 1)..state_index::<D>(order, k + 1) + n].copy_from_slice(x.as_flattened());
     }
 }
 
@@ -323,7 +317,7 @@ pub fn trajectory_cost_terms<const D: usize>(problem: &Problem<D>, trajectory: &
 /// The solved trajectory of a stage vector `z`: on a free-time plan the trajectory's variables
 /// with the segments' lengths after them (`z` as the transcription returns it), else `z` itself.
 pub fn trajectory_of<const D: usize>(problem: &Problem<D>, mut z: Vec<f64>) -> Trajectory {
-    let n = crate::model::trajectory::variable_count::<D>(ORDER, problem.steps);
+    let n = crate::model::trajectory::variable_count::<D>(problem.order(), problem.steps);
     if problem.free_time.is_none() || z.len() == n {
         return Trajectory { steps: problem.steps, dt: problem.dt, z, intervals: Vec::new() };
     }
@@ -343,12 +337,12 @@ mod tests {
             let [c, c1, c2] = sample_chain(h, j, 4);
             let [p, p1, _] = sample_chain(h + e, j, 4);
             let [m, m1, _] = sample_chain(h - e, j, 4);
-            for k in 0..=ORDER {
+            for k in 0..=MAX_ORDER {
                 assert!((c1[k] - (p[k] - m[k]) / (2.0 * e)).abs() < 1e-8, "dc_{k}");
                 assert!((c2[k] - (p1[k] - m1[k]) / (2.0 * e)).abs() < 1e-8, "d2c_{k}");
             }
-            let factorial: f64 = (1..=ORDER).map(|m| m as f64).product();
-            assert!((c[ORDER] - (j as f64 / 4.0 * h).powi(ORDER as i32) / factorial).abs() < 1e-15);
+            let factorial: f64 = (1..=MAX_ORDER).map(|m| m as f64).product();
+            assert!((c[MAX_ORDER] - (j as f64 / 4.0 * h).powi(MAX_ORDER as i32) / factorial).abs() < 1e-15);
         }
     }
 }

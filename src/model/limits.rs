@@ -181,7 +181,7 @@ fn link_maxima<const D: usize>(trajectory: &Trajectory, r: usize, bound: [f64; D
         let ranges: [((f64, f64), (f64, f64)); D] = if r == x.order() {
             std::array::from_fn(|i| ((u[i], 0.0), (u[i], 0.0)))
         } else {
-            let piece = link_piece(&x, &u, r, trajectory.dt);
+            let piece = link_piece(&x, &u, r, trajectory.interval(k));
             std::array::from_fn(|i| piece.axis_range(i))
         };
         for i in 0..D {

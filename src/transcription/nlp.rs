@@ -69,8 +69,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     /// workspace's rows (`bezier_rows`; none for the double integrator).
     bezier: BezierRows,
     /// `horizon.free_time`: the segments' lengths after the trajectory's variables, the duration
-    /// row after every other row (see `time_rows`); None on the fixed grid. The config allows it
-    /// with the double integrator only (the Bézier rows of a longer chain are built for `dt`).
+    /// row after every other row (see `time_rows`); None on the fixed grid. The workspace's and
+    /// the Bézier rows then read each step's length from the iterate.
     time: Option<TimeRows<D>>,
 }
 
@@ -340,9 +340,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
         self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
         let (e, bezier) = (e + self.tour.rows(), e + self.tour.rows() + self.workspace.jacobian_nonzeros());
-        self.workspace.jacobian_values(&mut values[e..bezier]);
+        self.workspace.jacobian_values(x, &mut values[e..bezier]);
         let last = bezier + self.bezier.jacobian_nonzeros();
-        self.bezier.jacobian_values(&mut values[bezier..last]);
+        self.bezier.jacobian_values(x, &mut values[bezier..last]);
         if let Some(time) = &self.time {
             time.jacobian_values(x, &mut values[last..]);
         }
@@ -361,8 +361,15 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         if let Some(time) = &self.time {
             // With free time the dynamics are bilinear in (x, u) and h: their curvature joins
             // the objective's (the time's pattern holds both), then the limits' as on the grid.
+            // The workspace's middle points and the Bézier points are bilinear in (x, h) too.
             let dynamics = &lambda[..self.dynamics_rows()];
-            time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values);
+            let workspace = self.dynamics_rows() + self.limits.rows() + self.tour.rows();
+            let (bezier, last) = (self.bezier_first_row(), self.duration_row());
+            let more = |add: &mut dyn FnMut(usize, usize, f64)| {
+                self.workspace.add_curvature(&lambda[workspace..bezier], add);
+                self.bezier.add_curvature(x, &lambda[bezier..last], add);
+            };
+            time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values, more);
             let limits = self.limits.hessian_pattern().0.len();
             self.limits.add_curvature(&lambda[self.dynamics_rows()..], &mut values[..limits]);
             return;

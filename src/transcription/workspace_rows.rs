@@ -5,13 +5,18 @@
 //! stays in the box when these three do. So the constraints are
 //! - every knot position p_1..p_N in the box (p_0 is the start, checked by the config);
 //! - every middle control point q_k = p_k + (dt/2)·v_k, k = 1..N−1, in the box (q_0 is fixed by
-//!   the start state, checked by the config: `start.velocity`).
+//!   the start state, checked by the config: `start.velocity`; under free time a row too).
 //!
 //! Multiple shooting bounds the knot positions as variables and adds the q_k as rows (two
 //! Jacobian entries each, 1 and dt/2). Single shooting has only the controls: its rows are p_k
 //! (k = 1..N) then q_k (k = 1..N−1) on the rolled-out states, with the constant Jacobian
 //! ∂p_k,i/∂u_j,i = dt²(k − j − ½) and ∂q_k,i/∂u_j,i = dt²(k − j) for j < k. All rows are linear:
 //! no curvature. Without a workspace there are no rows and no bounds (the problem is as before).
+//!
+//! Under free time (`horizon.free_time`, multiple shooting only) step k lasts its segment's
+//! variable length h, and q_k = p_k + (h/2)·v_k is bilinear: a third Jacobian entry per row,
+//! ∂q/∂h = v_k/2, and the curvature (h, v_k) = λ/2 ([`WorkspaceRows::add_curvature`], into the
+//! time's Hessian pattern).
 
 use crate::model::aabb::Aabb;
 use crate::model::problem::Problem;
@@ -25,6 +30,9 @@ pub(crate) struct WorkspaceRows<const D: usize> {
     /// The double integrator's middle points are rows here; a chain of order 3 or 4 bounds its
     /// knot positions here and its interior Bézier points in `bezier_rows`.
     middle_rows: bool,
+    /// Under free time: the index of step k's length in the iterate, k = 0..N−1 (empty on the
+    /// fixed grid, where every step is `dt` long).
+    lengths: Vec<usize>,
 }
 
 /// The stage layout these rows index: the double integrator's (a higher order only uses
@@ -33,17 +41,41 @@ const ORDER: usize = 2;
 
 impl<const D: usize> WorkspaceRows<D> {
     pub(crate) fn new(problem: &Problem<D>) -> WorkspaceRows<D> {
+        let lengths = match problem.free_time {
+            Some(_) => {
+                let h_index = crate::model::trajectory::variable_count::<D>(problem.order(), problem.steps);
+                problem.segment_of_interval().into_iter().map(|s| h_index + s).collect()
+            }
+            None => Vec::new(),
+        };
         WorkspaceRows {
             bounds: problem.centre_bounds(),
             steps: problem.steps,
             dt: problem.dt,
             middle_rows: problem.order() == ORDER,
+            lengths,
         }
     }
 
-    /// Middle control points constrained: q_1..q_{N−1}.
+    /// Length of step k in the iterate `x`: its variable under free time, else `dt`.
+    fn length(&self, x: &[f64], k: usize) -> f64 {
+        if self.lengths.is_empty() { self.dt } else { x[self.lengths[k]] }
+    }
+
+    /// The first step whose middle point is a row: 1 on the fixed grid (q_0 is the start's),
+    /// 0 under free time (q_0 = p_0 + v_0·h_0/2 moves with h_0).
+    fn first(&self) -> usize {
+        if self.lengths.is_empty() { 1 } else { 0 }
+    }
+
+    /// Middle control points constrained: q_1..q_{N−1} (q_0..q_{N−1} under free time).
     fn middles(&self) -> usize {
-        if self.bounds.is_some() && self.middle_rows { self.steps.saturating_sub(1) } else { 0 }
+        if self.bounds.is_some() && self.middle_rows { self.steps.saturating_sub(self.first()) } else { 0 }
+    }
+
+    /// The steps k with a middle-point row, in row order (row D·(k − first) + axis).
+    fn middle_steps(&self) -> std::ops::Range<usize> {
+        self.first()..self.first() + self.middles()
     }
 
     /// Multiple shooting's rows: one per axis of each q_k.
@@ -51,8 +83,9 @@ impl<const D: usize> WorkspaceRows<D> {
         D * self.middles()
     }
 
+    /// Two per row (p and v), three under free time (and h).
     pub(crate) fn jacobian_nonzeros(&self) -> usize {
-        2 * self.rows()
+        if self.lengths.is_empty() { 2 * self.rows() } else { 3 * self.rows() }
     }
 
     /// Bounds on the knot positions p_1..p_N (multiple shooting's variables) of a stage vector
@@ -76,23 +109,25 @@ impl<const D: usize> WorkspaceRows<D> {
         }
     }
 
-    /// q_k,i = p_k,i + (dt/2)·v_k,i at the stage vector z.
+    /// q_k,i = p_k,i + (h_k/2)·v_k,i at the stage vector z (h_k = dt on the fixed grid).
     pub(crate) fn values(&self, z: &[f64], g: &mut [f64]) {
-        for k in 1..=self.middles() {
-            let x = state_index::<D>(ORDER, k);
+        let first = self.first();
+        for k in self.middle_steps() {
+            let (x, h) = (state_index::<D>(ORDER, k), self.length(z, k));
             for c in 0..D {
-                g[D * (k - 1) + c] = z[x + c] + 0.5 * self.dt * z[x + D + c];
+                g[D * (k - first) + c] = z[x + c] + 0.5 * h * z[x + D + c];
             }
         }
     }
 
-    /// (row, p_k,i) then (row, v_k,i) per row, the first row numbered `first_row`.
+    /// (row, p_k,i) then (row, v_k,i) per row, the first row numbered `first_row`; under free
+    /// time then (row, h_k) per row.
     pub(crate) fn jacobian_structure(&self, first_row: usize, rows: &mut [i32], cols: &mut [i32]) {
-        let mut e = 0;
-        for k in 1..=self.middles() {
+        let (mut e, first) = (0, self.first());
+        for k in self.middle_steps() {
             let x = state_index::<D>(ORDER, k);
             for c in 0..D {
-                let row = i32::try_from(first_row + D * (k - 1) + c).expect("the config bounds N");
+                let row = i32::try_from(first_row + D * (k - first) + c).expect("the config bounds N");
                 for col in [x + c, x + D + c] {
                     rows[e] = row;
                     cols[e] = i32::try_from(col).expect("the config bounds N");
@@ -100,12 +135,41 @@ impl<const D: usize> WorkspaceRows<D> {
                 }
             }
         }
+        if !self.lengths.is_empty() {
+            for k in self.middle_steps() {
+                for c in 0..D {
+                    rows[e] = i32::try_from(first_row + D * (k - first) + c).expect("the config bounds N");
+                    cols[e] = i32::try_from(self.lengths[k]).expect("the config bounds N");
+                    e += 1;
+                }
+            }
+        }
     }
 
-    /// 1 and dt/2, in [`Self::jacobian_structure`]'s order.
-    pub(crate) fn jacobian_values(&self, values: &mut [f64]) {
-        for pair in values.chunks_exact_mut(2) {
-            (pair[0], pair[1]) = (1.0, 0.5 * self.dt);
+    /// 1 and h_k/2 (then v_k,i/2 under free time), in [`Self::jacobian_structure`]'s order.
+    pub(crate) fn jacobian_values(&self, z: &[f64], values: &mut [f64]) {
+        let (rows, first) = (self.rows(), self.first());
+        let (pairs, columns) = values[..self.jacobian_nonzeros()].split_at_mut(2 * rows);
+        for (row, pair) in pairs.chunks_exact_mut(2).enumerate() {
+            (pair[0], pair[1]) = (1.0, 0.5 * self.length(z, row / D + first));
+        }
+        for (row, v) in columns.iter_mut().enumerate() {
+            let (k, c) = (row / D + first, row % D);
+            *v = 0.5 * z[state_index::<D>(ORDER, k) + D + c];
+        }
+    }
+
+    /// Under free time, Σ λ_row ∇²q_row: (h_k, v_k,i) = λ/2, handed to `add`; nothing on the
+    /// fixed grid (the rows are linear).
+    pub(crate) fn add_curvature(&self, lambda: &[f64], add: &mut dyn FnMut(usize, usize, f64)) {
+        if self.lengths.is_empty() {
+            return;
+        }
+        for (row, &l) in lambda[..self.rows()].iter().enumerate() {
+            let (k, c) = (row / D + self.first(), row % D);
+            if l != 0.0 {
+                add(self.lengths[k], state_index::<D>(ORDER, k) + D + c, 0.5 * l);
+            }
         }
     }
 

@@ -145,7 +145,6 @@ fn bad_free_time_settings_exit_2_naming_the_key_and_write_nothing() {
         ("free_time = true\nmax_duration = 3.0\n", "", "horizon.dt"),
         ("free_time = true\nmax_duration = -1.0\n", "", "horizon.max_duration"),
         ("free_time = true\n", "[solver]\nformulation = \"single-shooting\"\n", "horizon.free_time"),
-        ("free_time = true\n", "[model]\ninput = \"jerk\"\n", "horizon.free_time"),
         ("max_duration = 9.0\n", "", "horizon.max_duration"),
     ];
     for (horizon, extra, key) in cases {
@@ -219,6 +218,56 @@ fn the_free_time_transcription_derivatives_match_finite_differences_and_ipopt_s_
     let (mut x, _) = random_point(&mut rng, &nlp, 3);
     if let Err(log) = ipopt_derivative_checker(&plane, &nlp, &mut x) {
         panic!("Ipopt's derivative checker on the free-time NLP:\n{log}");
+    }
+}
+
+/// `free_time_problem` with model.input = `input`, every box limit (velocity, acceleration, jerk)
+/// and a `[workspace]`: the Bézier points' and the workspace's middle points' rows then depend on
+/// the lengths too (the norm limits of a chain are refused with free time; with jerk input
+/// max_accel_norm bounds the knots and stays).
+fn chain_free_time_problem(input: plan::model::kinematics::Input) -> Problem {
+    use plan::model::kinematics::Input;
+    let mut p = free_time_problem();
+    p.input = input;
+    p.start = p.start.with_order(input.order());
+    p.goal = p.goal.with_order(input.order());
+    p.limits = plan::model::limits::Limits {
+        max_velocity: Some([1.2, 0.9]),
+        max_speed: None,
+        max_accel_norm: if input == Input::Jerk { Some(2.5) } else { None },
+        max_jerk: if input == Input::Acceleration { None } else { Some([4.0, 5.0]) },
+    };
+    p.workspace = Some(plan::model::room::Workspace { min: [-0.7, -0.6], max: [0.9, 0.8] });
+    p
+}
+
+#[test]
+fn with_jerk_snap_and_the_workspace_the_h_dependent_rows_have_exact_derivatives() {
+    use plan::model::kinematics::Input;
+    let mut rng = Rng(0x22_b3e2);
+    for input in [Input::Acceleration, Input::Jerk, Input::Snap] {
+        let p = chain_free_time_problem(input);
+        let nlp = MultipleShooting::new(&p);
+        let fixed = Problem { free_time: None, ..p.clone() };
+        let grid = MultipleShooting::new(&fixed);
+        // Three lengths; the duration row; under free time the workspace also bounds q_0.
+        assert_eq!(nlp.variables(), grid.variables() + 3, "{input:?}");
+        let extra_rows = if input == Input::Acceleration { 1 + 2 } else { 1 };
+        assert_eq!(nlp.constraints(), grid.constraints() + extra_rows, "{input:?}");
+        for trial in 0..2 {
+            let (x, lambda) = random_point(&mut rng, &nlp, 3);
+            let failures = lagrangian_derivative_failures(&nlp, &x, 0.9, &lambda);
+            assert!(
+                failures.is_empty(),
+                "{input:?} #{trial}: {} mismatches, e.g. {:?}",
+                failures.len(),
+                &failures[..failures.len().min(4)]
+            );
+        }
+        let (mut x, _) = random_point(&mut rng, &nlp, 3);
+        if let Err(log) = ipopt_derivative_checker(&p, &nlp, &mut x) {
+            panic!("Ipopt's derivative checker on the {input:?} free-time NLP:\n{log}");
+        }
     }
 }
 
@@ -333,4 +382,151 @@ fn a_sweep_over_weights_time_and_the_waypoints_solves_each_point_with_free_time(
     }
     // A heavier time weight flies the same tour faster (points 0/1: w_T = 0.2, 2/3: w_T = 5).
     assert!(durations[2] < durations[0] && durations[3] < durations[1], "{durations:?}");
+}
+
+/// Link r of one axis τ seconds into a step of the integrator chain whose knot links are `x`
+/// (position first) under the constant input `u`: Σ_{m < n−r} x_{r+m} τ^m/m! + u τ^(n−r)/(n−r)!.
+fn chain_link(x: &[f64], u: f64, r: usize, tau: f64) -> f64 {
+    let (mut sum, mut weight) = (0.0, 1.0);
+    for m in 0..x.len() - r {
+        sum += x[r + m] * weight;
+        weight *= tau / (m + 1) as f64;
+    }
+    sum + u * weight
+}
+
+/// A minimum-time tour (w_T = 1, every other weight 0, goal.hard) through one waypoint with
+/// `input` ("jerk" or "snap") and every box limit.
+fn chain_tour_config(input: &str, start: &[f64], waypoint: &[f64], goal: &[f64], limits: &str) -> String {
+    format!(
+        "[model]\ninput = \"{input}\"\n[horizon]\nsteps = 40\ndt = 0.3\nfree_time = true\n[start]\nposition = {}\n\
+         [goal]\nposition = {}\nhard = true\n[limits]\n{limits}[weights]\ncontrol = 0.0\nsmoothness = 0.0\n\
+         terminal = 0.0\nobstacle = 0.0\ntime = 1.0\n[[waypoints]]\nposition = {}\n",
+        vector(start),
+        vector(goal),
+        vector(waypoint)
+    )
+}
+
+/// A trajectory CSV's knots per axis: each row's time, its links (position first) per axis and
+/// each step's input per axis (the last row has none).
+struct ChainKnots {
+    times: Vec<f64>,
+    links: Vec<Vec<Vec<f64>>>,
+    inputs: Vec<Vec<f64>>,
+}
+
+fn chain_knots(csv: &crate::common::harness::Csv, axes: &[&str], order: usize) -> ChainKnots {
+    let prefix = ["p", "v", "a", "j", "s"];
+    let t = csv.column("t");
+    let times: Vec<f64> = (0..csv.rows.len()).map(|k| csv.get(k, t)).collect();
+    let links = (0..csv.rows.len())
+        .map(|k| {
+            axes.iter()
+                .map(|a| (0..order).map(|r| csv.get(k, csv.column(&format!("{}{a}", prefix[r])))).collect())
+                .collect()
+        })
+        .collect();
+    let inputs = (0..csv.rows.len() - 1)
+        .map(|k| axes.iter().map(|a| csv.get(k, csv.column(&format!("{}{a}", prefix[order])))).collect())
+        .collect();
+    ChainKnots { times, links, inputs }
+}
+
+/// Jerk input in 2D and snap input in 3D, free time, through the binary: the CSV's knots are the
+/// exact roll-out of its inputs over its own (non-uniform) intervals; the velocity, the
+/// acceleration and the jerk, evaluated here from those knots at 200 points a step and at every
+/// `--sample-dt` row, stay within max_velocity, max_accel and max_jerk (the Bézier rows under
+/// free time), and the velocity limit is active; the waypoint is passed within 1e-6 m.
+#[test]
+fn jerk_and_snap_free_time_plans_hold_every_limit_between_the_knots_and_pass_the_waypoint() {
+    let sandbox = Sandbox::new();
+    // input, order, start, waypoint, goal, [max_velocity, max_accel, max_jerk].
+    type Case = (&'static str, usize, &'static [f64], &'static [f64], &'static [f64], [&'static [f64]; 3]);
+    let cases: [Case; 2] = [
+        ("jerk", 3, &[0.0, 0.0], &[3.0, 3.0], &[6.0, 2.0], [&[1.5, 1.2], &[1.0, 0.8], &[2.0, 2.5]]),
+        (
+            "snap",
+            4,
+            &[0.0, 0.0, 0.0],
+            &[2.0, 2.5, 1.5],
+            &[5.0, 2.0, 1.0],
+            [&[1.5, 1.2, 1.0], &[1.0, 1.0, 0.8], &[2.0; 3]],
+        ),
+    ];
+    for (input, order, start, waypoint, goal, [v, a, j]) in cases {
+        let limits = format!("max_velocity = {}\nmax_accel = {}\nmax_jerk = {}\n", vector(v), vector(a), vector(j));
+        let path = sandbox.write("chain.toml", chain_tour_config(input, start, waypoint, goal, &limits));
+        sandbox.plan(&["--config", &path, "--out", "k.csv", "--summary", "s.json", "-q"]).expect_code(0);
+        sandbox.plan(&["--config", &path, "--out", "d.csv", "--sample-dt", "0.01", "-q"]).expect_code(0);
+        let (csv, dense, summary) = (sandbox.csv("k.csv"), sandbox.csv("d.csv"), sandbox.json("s.json"));
+        assert_eq!(summary["converged"], true, "{input}");
+        let axes = &["x", "y", "z"][..start.len()];
+        let ChainKnots { times, links, inputs } = chain_knots(&csv, axes, order);
+        let n = inputs.len();
+        assert!((times[n] - summary["duration"].as_f64().unwrap()).abs() < 1e-9, "{input}");
+        let bounds = [v, a, j];
+        let mut fastest = 0.0f64;
+        // (step, τ) of every check point: 200 a step, then each dense row's time.
+        let mut points: Vec<(usize, f64)> = Vec::new();
+        for k in 0..n {
+            let h = times[k + 1] - times[k];
+            assert!(h > 0.0, "{input}: interval {k} is {h}");
+            points.extend((0..=200).map(|i| (k, h * i as f64 / 200.0)));
+            for c in 0..axes.len() {
+                for r in 0..order {
+                    let (want, got) = (chain_link(&links[k][c], inputs[k][c], r, h), links[k + 1][c][r]);
+                    assert!(
+                        (want - got).abs() <= 1e-8 * (1.0 + want.abs()),
+                        "{input} x_{} link {r}: {got} vs {want}",
+                        k + 1
+                    );
+                }
+            }
+        }
+        for &(k, tau) in &points {
+            for c in 0..axes.len() {
+                for (r, bound) in bounds.iter().enumerate().map(|(i, b)| (i + 1, b)) {
+                    let value = if r < order { chain_link(&links[k][c], inputs[k][c], r, tau) } else { inputs[k][c] };
+                    assert!(
+                        value.abs() <= bound[c] * (1.0 + 1e-6),
+                        "{input}: link {r} axis {c} = {value} at t = {}",
+                        times[k] + tau
+                    );
+                    if r == 1 {
+                        fastest = fastest.max(value.abs() / bound[c]);
+                    }
+                }
+            }
+        }
+        assert!(fastest > 0.999, "{input}: the velocity limit is active ({fastest})");
+        // The dense rows are the same exact motion at their own times.
+        let t = dense.column("t");
+        for row in 0..dense.rows.len() {
+            let time = dense.get(row, t);
+            let k = times.partition_point(|&tk| tk <= time).saturating_sub(1).min(n - 1);
+            for (c, axis) in axes.iter().enumerate() {
+                for (r, link) in ["p", "v", "a"].iter().enumerate() {
+                    let want = chain_link(&links[k][c], inputs[k][c], r, time - times[k]);
+                    let got = dense.get(row, dense.column(&format!("{link}{axis}")));
+                    assert!((want - got).abs() <= 1e-9 * (1.0 + want.abs()), "{input} dense row {row} {link}{axis}");
+                    if r > 0 {
+                        assert!(
+                            got.abs() <= bounds[r - 1][c] * (1.0 + 1e-6),
+                            "{input} dense row {row} {link}{axis} = {got}"
+                        );
+                    }
+                }
+            }
+        }
+        let w = &summary["waypoints"][0];
+        let step = w["step"].as_u64().unwrap() as usize;
+        for c in 0..axes.len() {
+            assert!((links[step][c][0] - waypoint[c]).abs() <= 1e-6, "{input}: the waypoint's axis {c} at knot {step}");
+        }
+        assert_eq!(summary["goal_reached"], true, "{input}");
+        for c in 0..axes.len() {
+            assert!((links[n][c][0] - goal[c]).abs() <= 1e-6 && links[n][c][1].abs() <= 1e-6, "{input}: goal axis {c}");
+        }
+    }
 }

@@ -195,8 +195,8 @@ fn map<const D: usize>(
 
 /// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
 /// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
-/// without free time (they would do nothing), and free time with single shooting, a jerk or
-/// snap input or a `[workspace]` (not built for them).
+/// without free time (they would do nothing), and free time with single shooting or with the
+/// norm limits of a jerk or snap chain (not built for them).
 fn free_time(
     loc: &Locator<'_>,
     raw: &RawConfig,
@@ -226,20 +226,26 @@ fn free_time(
             "is built for the multiple-shooting transcription only: remove solver.formulation = \"single-shooting\"",
         ));
     }
-    if input != Input::Acceleration {
+    // The norm rows of a chain of order 3 or 4 (`limits.max_speed`, and `limits.max_accel_norm`
+    // with snap) bound Bézier points built for a fixed dt; with jerk input max_accel_norm bounds
+    // the knots' a_k (the acceleration is linear on each step), which no length changes.
+    let norm_rows = match input {
+        Input::Acceleration => None,
+        Input::Jerk => raw.limits.max_speed.map(|_| "limits.max_speed"),
+        Input::Snap => raw
+            .limits
+            .max_speed
+            .map(|_| "limits.max_speed")
+            .or(raw.limits.max_accel_norm.map(|_| "limits.max_accel_norm")),
+    };
+    if let Some(key) = norm_rows {
         return Err(loc.invalid(
             "horizon.free_time",
             format!(
-                "is built for model.input = \"acceleration\" only (with \"{}\" input the limits' rows between \
-                 the knots are written for a fixed dt): remove one of them",
+                "cannot be combined with {key} and model.input = \"{}\" yet (its rows between the knots are \
+                 written for a fixed dt): use limits.max_velocity (per axis), or remove one of them",
                 input.name()
             ),
-        ));
-    }
-    if raw.workspace.is_some() {
-        return Err(loc.invalid(
-            "horizon.free_time",
-            "cannot be combined with [workspace] yet (its rows are written for a fixed dt): remove one of them",
         ));
     }
     let weight = raw.weights.time.unwrap_or(0.0);
@@ -958,6 +964,36 @@ mod tests {
             Err(ConfigError::Invalid { key, message, .. }) => (key, message),
             other => panic!("not an Invalid error: {other:?}"),
         }
+    }
+
+    /// Free time with each model input: allowed with the box limits and `[workspace]`, refused
+    /// naming `horizon.free_time` with the norm rows of a jerk or snap chain (built for a fixed dt).
+    #[test]
+    fn free_time_takes_every_input_and_the_workspace_but_not_a_chain_s_norm_rows() {
+        let raw = |limits: &str| -> RawConfig {
+            toml::from_str(&format!(
+                "[horizon]\nsteps = 10\ndt = 0.2\nfree_time = true\n[start]\nposition = [0, 0]\n\
+                 [goal]\nposition = [1, 1]\n[weights]\ncontrol = 1\nsmoothness = 0\nterminal = 1\nobstacle = 0\n\
+                 [limits]\nmax_accel = 2\n{limits}[workspace]\nmin = [-1, -1]\nmax = [2, 2]\n"
+            ))
+            .unwrap()
+        };
+        let ms = Formulation::MultipleShooting;
+        for input in [Input::Acceleration, Input::Jerk, Input::Snap] {
+            let plain = free_time(&no_file(), &raw("max_velocity = 1\n"), 10, 0.2, ms, input);
+            assert!(plain.unwrap().is_some(), "{input:?}");
+        }
+        assert!(free_time(&no_file(), &raw("max_accel_norm = 1\n"), 10, 0.2, ms, Input::Jerk).unwrap().is_some());
+        for (limits, input, key) in [
+            ("max_speed = 1\n", Input::Jerk, "limits.max_speed"),
+            ("max_speed = 1\n", Input::Snap, "limits.max_speed"),
+            ("max_accel_norm = 1\n", Input::Snap, "limits.max_accel_norm"),
+        ] {
+            let (k, message) = refused(free_time(&no_file(), &raw(limits), 10, 0.2, ms, input));
+            assert_eq!(k, "horizon.free_time");
+            assert!(message.contains(key) && message.contains(input.name()), "{message}");
+        }
+        assert!(free_time(&no_file(), &raw("max_speed = 1\n"), 10, 0.2, ms, Input::Acceleration).unwrap().is_some());
     }
 
     fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {
