@@ -76,6 +76,11 @@ pub(crate) fn weights_and_derivatives(n: usize, i: usize, h: f64) -> [[f64; MAX_
     out
 }
 
+/// The weights w_0..w_i of b_i at a fixed step length `dt` (the norm rows of `limit_rows`).
+pub(crate) fn control_point_weights(n: usize, i: usize, dt: f64) -> Vec<f64> {
+    weights_and_derivatives(n, i, dt)[0][..=i].to_vec()
+}
+
 impl BezierRows {
     pub(crate) fn new<const D: usize>(problem: &Problem<D>) -> BezierRows {
         let order = problem.order();
@@ -205,11 +210,6 @@ impl BezierRows {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The weights w_0..w_i of b_i at step length `dt`.
-    fn control_point_weights(n: usize, i: usize, dt: f64) -> Vec<f64> {
-        weights_and_derivatives(n, i, dt)[0][..=i].to_vec()
-    }
 
     /// The control points of a cubic written out: for q(τ) = c0 + c1 τ + c2 τ² + c3 τ³ on [0, T],
     /// b1 = c0 + c1 T/3, b2 = c0 + 2 c1 T/3 + c2 T²/3 (with c_m = x_m/m!).
