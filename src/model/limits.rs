@@ -181,7 +181,7 @@ fn link_maxima<const D: usize>(trajectory: &Trajectory, r: usize, bound: [f64; D
         let ranges: [((f64, f64), (f64, f64)); D] = if r == x.order() {
             std::array::from_fn(|i| ((u[i], 0.0), (u[i], 0.0)))
         } else {
-            let piece = link_piece(&x, &u, r, trajectory.dt);
+            let piece = link_piece(&x, &u, r, trajectory.interval(k));
             std::array::from_fn(|i| piece.axis_range(i))
         };
         for i in 0..D {
@@ -259,7 +259,7 @@ fn norm_maximum<const D: usize>(trajectory: &Trajectory, r: usize) -> (f64, f64)
     let stages = trajectory.stages::<D>();
     let (mut reached, mut time) = (0.0f64, 0.0);
     for k in 0..trajectory.steps {
-        let (v, tau) = link_piece(&stages.state(k), &stages.control(k), r, trajectory.dt).norm_maximum();
+        let (v, tau) = link_piece(&stages.state(k), &stages.control(k), r, trajectory.interval(k)).norm_maximum();
         if v > reached || v.is_nan() {
             (reached, time) = (v, trajectory.time(k) + tau);
         }
