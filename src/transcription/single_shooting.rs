@@ -3,10 +3,10 @@
 //!
 //! With `model.input = "jerk" | "snap"` (a chain of order 3 or 4) the variables are the inputs,
 //! the rows are `ChainRows` (the box limits of the state's links and `[workspace]` at the knots
-//! and the interior Bézier points, linear in U, then the waypoints' and the pinned end state's)
-//! and the Hessian's sweep uses the stored powers A^δ B (`chain_sweep`); the norm limits are the
-//! double integrator's only (the config refuses them). The rest of this description is the
-//! double integrator's, whose NLP is unchanged.
+//! and the interior Bézier points, linear in U; the norm limits on the same points, quadratic:
+//! `ChainNormRow`; then the waypoints' and the pinned end state's) and the Hessian's sweep uses
+//! the stored powers A^δ B (`chain_sweep`). The rest of this description is the double
+//! integrator's, whose NLP is unchanged.
 //!
 //! Variables U = [ax_0, ay_0, ax_1, ay_1, …, ax_{N−1}, ay_{N−1}] (2N), bounds |a| ≤ max_accel,
 //! no constraints (m = 0) unless the limits of `model::limits` are configured: then, in this
@@ -227,6 +227,22 @@ struct ChainRows {
     on_z: Vec<(usize, usize, f64)>,
     /// (row, index in U, coefficient): the Jacobian, rows in order.
     on_u: Vec<(usize, usize, f64)>,
+    /// The norm limits' rows after these (`limits.max_speed`, then `limits.max_accel_norm`).
+    norms: Vec<ChainNormRow>,
+}
+
+/// One norm row of a chain, |b|²/bound² ≤ 1 with b = Σ_terms w·x_{k,r} (a knot's link or an
+/// interior Bézier point, as `limit_rows` has them). The dynamics act on every axis alike, so b's
+/// component c is Σ_{j<k} coefficient_j·u_{j,c} plus the start's share: one coefficient vector
+/// serves every axis. Jacobian 2 b_c coefficient_j/bound², Hessian 2 coefficient_j
+/// coefficient_l/bound² on (u_{j,c}, u_{l,c}).
+struct ChainNormRow {
+    scale: f64,
+    k: usize,
+    /// (link, weight) of x_k.
+    terms: Vec<(usize, f64)>,
+    /// coefficient_j, j < k.
+    coefficients: Vec<f64>,
 }
 
 impl ChainRows {
@@ -273,11 +289,53 @@ impl ChainRows {
                 }
             }
         }
-        ChainRows { bounds, on_z, on_u }
+        let mut norms = Vec::new();
+        let mut norm_rows = |r: usize, bound: f64| {
+            let mut add = |k: usize, terms: Vec<(usize, f64)>| {
+                let coefficients =
+                    (0..k).map(|j| terms.iter().map(|&(r, w)| w * powers[k - 1 - j].at(link(D, r), 0)).sum()).collect();
+                norms.push(ChainNormRow { scale: 1.0 / (bound * bound), k, terms, coefficients });
+            };
+            for k in 1..=problem.steps {
+                add(k, vec![(r, 1.0)]);
+            }
+            let n = order - r;
+            for k in 0..problem.steps {
+                for i in 1..n {
+                    let w = crate::transcription::bezier_rows::control_point_weights(n, i, problem.dt);
+                    add(k, w.into_iter().enumerate().map(|(m, w)| (r + m, w)).collect());
+                }
+            }
+        };
+        if let Some(s) = problem.limits.max_speed {
+            norm_rows(1, s);
+        }
+        if let Some(a) = problem.limits.max_accel_norm {
+            norm_rows(2, a);
+        }
+        ChainRows { bounds, on_z, on_u, norms }
     }
 
+    /// The linear rows (the norm rows follow them).
     fn rows(&self) -> usize {
         self.bounds.len()
+    }
+
+    /// All rows: the linear ones, then the norm rows.
+    fn all_rows(&self) -> usize {
+        self.bounds.len() + self.norms.len()
+    }
+
+    /// Jacobian entries: the linear rows', then D·k per norm row of knot k.
+    fn nonzeros<const D: usize>(&self) -> usize {
+        self.on_u.len() + self.norms.iter().map(|row| D * row.k).sum::<usize>()
+    }
+
+    /// A norm row's vector b at the rolled-out z.
+    fn vector<const D: usize>(row: &ChainNormRow, order: usize, z: &[f64]) -> [f64; D] {
+        std::array::from_fn(|c| {
+            row.terms.iter().map(|&(r, w)| w * z[state_index::<D>(order, row.k) + link(D, r) + c]).sum()
+        })
     }
 }
 
@@ -408,7 +466,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
 
     fn constraints(&self) -> usize {
         if let Some(chain) = &self.chain {
-            return chain.rows() + self.tour.rows();
+            return chain.all_rows() + self.tour.rows();
         }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut rows = 0;
@@ -428,7 +486,7 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
         // Row k (k = 1..N) of a velocity or speed limit depends on u_0..u_{k−1}: k entries per
         // axis, N(N+1)/2 per axis in all; a control's norm row on its own D entries.
         if let Some(chain) = &self.chain {
-            return chain.on_u.len() + self.tour_jacobian.jacobian_nonzeros();
+            return chain.nonzeros::<D>() + self.tour_jacobian.jacobian_nonzeros();
         }
         let (n, l) = (self.problem.steps, &self.problem.limits);
         let mut entries = 0;
@@ -464,8 +522,10 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             for (row, &(lo, hi)) in chain.bounds.iter().enumerate() {
                 (lower[row], upper[row]) = (lo, hi);
             }
-            lower[chain.rows()..].fill(0.0);
-            upper[chain.rows()..].fill(0.0);
+            lower[chain.rows()..chain.all_rows()].fill(-INFINITE_BOUND);
+            upper[chain.rows()..chain.all_rows()].fill(1.0);
+            lower[chain.all_rows()..].fill(0.0);
+            upper[chain.all_rows()..].fill(0.0);
             return;
         }
         let (n, l) = (self.problem.steps, &self.problem.limits);
@@ -533,7 +593,11 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             for &(row, i, w) in &chain.on_z {
                 g[row] += w * z[i];
             }
-            self.tour.values(z, &mut g[rows..]);
+            for (e, row) in chain.norms.iter().enumerate() {
+                let b = ChainRows::vector::<D>(row, self.order, z);
+                g[rows + e] = row.scale * b.iter().map(|b| b * b).sum::<f64>();
+            }
+            self.tour.values(z, &mut g[chain.all_rows()..]);
             return;
         }
         let limits = self.limit_rows();
@@ -569,8 +633,16 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             for (e, &(r, c, _)) in chain.on_u.iter().enumerate() {
                 (rows[e], cols[e]) = (r as i32, c as i32);
             }
-            let e = chain.on_u.len();
-            self.tour_jacobian.jacobian_structure(chain.rows(), &mut rows[e..], &mut cols[e..]);
+            let mut e = chain.on_u.len();
+            for (i, row) in chain.norms.iter().enumerate() {
+                for j in 0..row.k {
+                    for c in 0..D {
+                        (rows[e], cols[e]) = ((chain.rows() + i) as i32, (D * j + c) as i32);
+                        e += 1;
+                    }
+                }
+            }
+            self.tour_jacobian.jacobian_structure(chain.all_rows(), &mut rows[e..], &mut cols[e..]);
             return;
         }
         let (n, l) = (self.problem.steps, &self.problem.limits);
@@ -620,7 +692,21 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
             for (v, &(_, _, c)) in values.iter_mut().zip(&chain.on_u) {
                 *v = c;
             }
-            self.tour_jacobian.jacobian_values(&mut values[chain.on_u.len()..]);
+            let mut e = chain.on_u.len();
+            if !chain.norms.is_empty() {
+                let mut scratch = self.scratch.borrow_mut();
+                self.rollout(x, &mut scratch.z);
+                for row in &chain.norms {
+                    let b = ChainRows::vector::<D>(row, self.order, &scratch.z);
+                    for &coefficient in &row.coefficients {
+                        for bc in b {
+                            values[e] = 2.0 * row.scale * bc * coefficient;
+                            e += 1;
+                        }
+                    }
+                }
+            }
+            self.tour_jacobian.jacobian_values(&mut values[e..]);
             return;
         }
         let (n, l, dt) = (self.problem.steps, &self.problem.limits, self.problem.dt);
@@ -709,7 +795,20 @@ impl<const D: usize> Nlp for SingleShooting<'_, D> {
                     values[slot] += v;
                 }
             }
-            return; // the chain's rows are linear: no curvature
+            // The linear rows have no curvature; each norm row 2λ·c_j·c_l/bound² per axis.
+            if let Some(chain) = &self.chain {
+                for (i, row) in chain.norms.iter().enumerate() {
+                    let weight = 2.0 * row.scale * lambda[chain.rows() + i];
+                    for (j, &cj) in row.coefficients.iter().enumerate() {
+                        for (l, &cl) in row.coefficients[..=j].iter().enumerate() {
+                            for c in 0..D {
+                                values[triangle(D * j + c) + D * l + c] += weight * cj * cl;
+                            }
+                        }
+                    }
+                }
+            }
+            return;
         }
         // Backward sweep over rows i = N−1..0 with M_i = Q_{i+1} + Aᵀ M_{i+1} A.
         let (a, b, d) = (&self.a, &self.b, &self.d);

@@ -388,14 +388,6 @@ fn bad_model_keys_exit_2_naming_the_key() {
         (vec!["model.input=\"jerk\"", "start.acceleration=[5.0, 0.0]"], "start.acceleration"),
         (vec!["model.input=\"snap\"", "limits.max_jerk=2.0", "start.jerk=[0.0, 3.0]"], "start.jerk"),
         (vec!["model.input=\"jerk\"", "start.acceleration=[1.0]"], "start.acceleration"),
-        (
-            vec!["model.input=\"jerk\"", "solver.formulation=\"single-shooting\"", "limits.max_speed=2.0"],
-            "limits.max_speed",
-        ),
-        (
-            vec!["model.input=\"snap\"", "solver.formulation=\"single-shooting\"", "limits.max_accel_norm=2.0"],
-            "limits.max_accel_norm",
-        ),
         (vec!["model.input=\"jerk\"", "limits.max_speed=2.0", "horizon.free_time=true"], "limits.max_speed"),
         (vec!["model.input=\"snap\"", "limits.max_accel_norm=2.0", "horizon.free_time=true"], "limits.max_accel_norm"),
         (

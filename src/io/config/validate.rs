@@ -816,8 +816,7 @@ fn chain<const D: usize>(
     Ok(State::from_links(&links))
 }
 
-/// What jerk and snap input do not have yet, refused naming the key: the norm limits with single
-/// shooting (its norm rows are the double integrator's), and with `horizon.free_time` the norm
+/// What jerk and snap input do not have yet, refused naming the key: with `horizon.free_time` the norm
 /// limits whose rows between the knots (`limit_rows`' Bézier points) are built for the fixed dt:
 /// `limits.max_speed`, and `limits.max_accel_norm` with snap.
 fn input_combinations<const D: usize>(
@@ -830,21 +829,6 @@ fn input_combinations<const D: usize>(
         return Ok(());
     }
     let name = input.name();
-    // Single shooting holds a chain's box limits (linear in the controls); its norm rows are the
-    // double integrator's.
-    let norms =
-        [("limits.max_speed", limits.max_speed.is_some()), ("limits.max_accel_norm", limits.max_accel_norm.is_some())];
-    if raw.solver.formulation.as_deref() == Some("single-shooting")
-        && let Some((key, _)) = norms.iter().find(|(_, set)| *set)
-    {
-        return Err(loc.invalid(
-            key,
-            format!(
-                "is not supported with model.input = \"{name}\" and solver.formulation = \"single-shooting\": use \
-                 \"multiple-shooting\" (or limits.max_velocity / limits.max_accel, which both formulations hold)"
-            ),
-        ));
-    }
     // The norm limits' rows between the knots (`limit_rows`) are built for the fixed dt.
     let between_knots = [
         ("limits.max_speed", limits.max_speed.is_some()),
