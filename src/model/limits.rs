@@ -259,7 +259,7 @@ fn norm_maximum<const D: usize>(trajectory: &Trajectory, r: usize) -> (f64, f64)
     let stages = trajectory.stages::<D>();
     let (mut reached, mut time) = (0.0f64, 0.0);
     for k in 0..trajectory.steps {
-        let (v, tau) = link_piece(&stages.state(k), &stages.control(k), r, trajectory.dt).norm_maximum();
+        let (v, tau) = link_piece(&stages.state(k), &stages.control(k), r, trajectory.interval(k)).norm_maximum();
         if v > reached || v.is_nan() {
             (reached, time) = (v, trajectory.time(k) + tau);
         }

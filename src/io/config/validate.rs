@@ -150,7 +150,7 @@ fn validated<const D: usize>(
     }
     let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
-    let free_time = free_time(loc, raw, steps, dt, formulation, input)?;
+    let free_time = free_time(loc, raw, steps, dt, formulation)?;
 
     let problem = Problem {
         steps,
@@ -195,15 +195,14 @@ fn map<const D: usize>(
 
 /// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
 /// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
-/// without free time (they would do nothing), and free time with single shooting or with the
-/// norm limits of a jerk or snap chain (not built for them).
+/// without free time (they would do nothing), and free time with single shooting (not built
+/// for it; the norm limits of a jerk or snap chain under free time are `input_combinations`').
 fn free_time(
     loc: &Locator<'_>,
     raw: &RawConfig,
     steps: usize,
     dt: f64,
     formulation: Formulation,
-    input: Input,
 ) -> Result<Option<crate::model::free_time::FreeTime>, ConfigError> {
     let h = &raw.horizon;
     if h.free_time != Some(true) {
@@ -224,28 +223,6 @@ fn free_time(
         return Err(loc.invalid(
             "horizon.free_time",
             "is built for the multiple-shooting transcription only: remove solver.formulation = \"single-shooting\"",
-        ));
-    }
-    // The norm rows of a chain of order 3 or 4 (`limits.max_speed`, and `limits.max_accel_norm`
-    // with snap) bound Bézier points built for a fixed dt; with jerk input max_accel_norm bounds
-    // the knots' a_k (the acceleration is linear on each step), which no length changes.
-    let norm_rows = match input {
-        Input::Acceleration => None,
-        Input::Jerk => raw.limits.max_speed.map(|_| "limits.max_speed"),
-        Input::Snap => raw
-            .limits
-            .max_speed
-            .map(|_| "limits.max_speed")
-            .or(raw.limits.max_accel_norm.map(|_| "limits.max_accel_norm")),
-    };
-    if let Some(key) = norm_rows {
-        return Err(loc.invalid(
-            "horizon.free_time",
-            format!(
-                "cannot be combined with {key} and model.input = \"{}\" yet (its rows between the knots are \
-                 written for a fixed dt): use limits.max_velocity (per axis), or remove one of them",
-                input.name()
-            ),
         ));
     }
     let weight = raw.weights.time.unwrap_or(0.0);
@@ -981,10 +958,11 @@ mod tests {
         }
     }
 
-    /// Free time with each model input: allowed with the box limits and `[workspace]`, refused
-    /// naming `horizon.free_time` with the norm rows of a jerk or snap chain (built for a fixed dt).
+    /// Free time with each model input: allowed with the box limits and `[workspace]` (the norm
+    /// rows of a jerk or snap chain under free time are refused by `input_combinations`, naming
+    /// the limit: tests/suite/chain_models.rs).
     #[test]
-    fn free_time_takes_every_input_and_the_workspace_but_not_a_chain_s_norm_rows() {
+    fn free_time_takes_every_input_and_the_workspace() {
         let raw = |limits: &str| -> RawConfig {
             toml::from_str(&format!(
                 "[horizon]\nsteps = 10\ndt = 0.2\nfree_time = true\n[start]\nposition = [0, 0]\n\
@@ -994,21 +972,9 @@ mod tests {
             .unwrap()
         };
         let ms = Formulation::MultipleShooting;
-        for input in [Input::Acceleration, Input::Jerk, Input::Snap] {
-            let plain = free_time(&no_file(), &raw("max_velocity = 1\n"), 10, 0.2, ms, input);
-            assert!(plain.unwrap().is_some(), "{input:?}");
+        for limits in ["max_velocity = 1\n", "max_accel_norm = 1\n", "max_speed = 1\n"] {
+            assert!(free_time(&no_file(), &raw(limits), 10, 0.2, ms).unwrap().is_some(), "{limits}");
         }
-        assert!(free_time(&no_file(), &raw("max_accel_norm = 1\n"), 10, 0.2, ms, Input::Jerk).unwrap().is_some());
-        for (limits, input, key) in [
-            ("max_speed = 1\n", Input::Jerk, "limits.max_speed"),
-            ("max_speed = 1\n", Input::Snap, "limits.max_speed"),
-            ("max_accel_norm = 1\n", Input::Snap, "limits.max_accel_norm"),
-        ] {
-            let (k, message) = refused(free_time(&no_file(), &raw(limits), 10, 0.2, ms, input));
-            assert_eq!(k, "horizon.free_time");
-            assert!(message.contains(key) && message.contains(input.name()), "{message}");
-        }
-        assert!(free_time(&no_file(), &raw("max_speed = 1\n"), 10, 0.2, ms, Input::Acceleration).unwrap().is_some());
     }
 
     fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {

@@ -65,7 +65,7 @@ pub struct PointResult {
     #[serde(with = "float_text")]
     pub cost_obstacle: f64,
     /// `weights.time`'s w_T·T (0 on a fixed grid).
-    #[serde(with = "float_text", default)]
+    #[serde(with = "float_text", default = "not_recorded")]
     pub cost_time: f64,
     #[serde(with = "float_text")]
     pub terminal_position_error: f64,
@@ -77,7 +77,7 @@ pub struct PointResult {
     pub path_clearance: f64,
     /// The plan's duration t_N, s: the solver's allocation with `horizon.free_time`, N·dt on a
     /// fixed grid.
-    #[serde(with = "float_text", default)]
+    #[serde(with = "float_text", default = "not_recorded")]
     pub duration: f64,
     pub collision_free: bool,
     pub goal_reached: bool,
@@ -223,6 +223,11 @@ impl PointResult {
             cold_check: None,
         }
     }
+}
+
+/// A column an older journal's record lacks (`cost_time`, `duration`): NaN, never a made-up 0.
+fn not_recorded() -> f64 {
+    f64::NAN
 }
 
 /// The time columns: they differ between identical sweeps.
