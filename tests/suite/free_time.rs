@@ -530,3 +530,80 @@ fn jerk_and_snap_free_time_plans_hold_every_limit_between_the_knots_and_pass_the
         }
     }
 }
+
+/// A free-time tour (per-second control and smoothness, w_T = 1) through two waypoints near the
+/// ceiling y = 3.3 of a room: the smooth path bulges above them.
+fn room_tour_config(input: &str, dimension: usize, room: bool) -> String {
+    let point = |x: f64, y: f64, z: f64| vector(&[x, y, z][..dimension]);
+    let mut config = format!(
+        "[model]\ninput = \"{input}\"\n[horizon]\nsteps = 30\ndt = 0.2\nfree_time = true\n[start]\nposition = {}\n\
+         [goal]\nposition = {}\nhard = true\n[limits]\nmax_accel = 3.0\n{}[weights]\ncontrol = 1.0\nsmoothness = 0.1\n\
+         terminal = 0.0\nobstacle = 0.0\ntime = 1.0\nscale = \"per-second\"\n[[waypoints]]\nposition = {}\n\
+         [[waypoints]]\nposition = {}\n",
+        point(0.0, 0.0, 0.0),
+        point(8.0, 0.0, 0.0),
+        if input == "acceleration" { "" } else { "max_jerk = 6.0\n" },
+        point(1.0, 3.0, 1.0),
+        point(6.0, 3.0, 1.0)
+    );
+    if room {
+        config += &format!("[workspace]\nmin = {}\nmax = {}\n", point(-0.5, -0.5, -0.2), point(8.5, 3.3, 1.2));
+    }
+    config
+}
+
+/// `[workspace]` with free time, through the binary, for every model input (and in 3D with
+/// jerk): without the room the tour's exact path rises above its ceiling (so the check below can
+/// fail); with it the path evaluated here from the CSV's knots at 200 points of each allocated
+/// step, and every `--sample-dt` row, stays inside (the middle points p_k + v_k·h/2, and the
+/// Bézier points of the chains, at the allocated lengths), the summary says inside and the
+/// waypoints are passed.
+#[test]
+fn a_free_time_plan_in_a_room_stays_inside_on_the_exact_path() {
+    let sandbox = Sandbox::new();
+    let (lo, hi) = ([-0.5, -0.5, -0.2], [8.5, 3.3, 1.2]);
+    for (input, order, dimension) in [("acceleration", 2, 2), ("jerk", 3, 2), ("snap", 4, 2), ("jerk", 3, 3)] {
+        let axes = &["x", "y", "z"][..dimension];
+        // The highest point of the exact path from the knots, and whether it stays in the room.
+        let check = |csv: &crate::common::harness::Csv| -> (f64, bool) {
+            let ChainKnots { times, links, inputs } = chain_knots(csv, axes, order);
+            let (mut top, mut inside) = (f64::NEG_INFINITY, true);
+            for k in 0..inputs.len() {
+                let h = times[k + 1] - times[k];
+                for i in 0..=200 {
+                    for c in 0..dimension {
+                        let p = chain_link(&links[k][c], inputs[k][c], 0, h * i as f64 / 200.0);
+                        inside &= p >= lo[c] - 1e-7 && p <= hi[c] + 1e-7;
+                        if c == 1 {
+                            top = top.max(p);
+                        }
+                    }
+                }
+            }
+            (top, inside)
+        };
+        let free = sandbox.write("free.toml", room_tour_config(input, dimension, false));
+        sandbox.plan(&["--config", &free, "--out", "free.csv", "-q"]).expect_code(0);
+        let (top, inside) = check(&sandbox.csv("free.csv"));
+        assert!(!inside && top > hi[1] + 0.2, "{input} {dimension}D: without the room the tour rises to {top}");
+        let room = sandbox.write("room.toml", room_tour_config(input, dimension, true));
+        sandbox.plan(&["--config", &room, "--out", "room.csv", "--summary", "s.json", "-q"]).expect_code(0);
+        sandbox.plan(&["--config", &room, "--out", "dense.csv", "--sample-dt", "0.005", "-q"]).expect_code(0);
+        let (csv, summary, dense) = (sandbox.csv("room.csv"), sandbox.json("s.json"), sandbox.csv("dense.csv"));
+        let (top, inside) = check(&csv);
+        assert!(inside, "{input} {dimension}D: the exact path leaves the room (highest y {top})");
+        assert!(top > hi[1] - 0.05, "{input} {dimension}D: the ceiling is active ({top})");
+        for row in 0..dense.rows.len() {
+            for (c, axis) in axes.iter().enumerate() {
+                let p = dense.get(row, dense.column(&format!("p{axis}")));
+                assert!(p >= lo[c] - 1e-7 && p <= hi[c] + 1e-7, "{input} {dimension}D: dense row {row} p{axis} = {p}");
+            }
+        }
+        assert_eq!(summary["converged"], true, "{input} {dimension}D");
+        assert_eq!(summary["workspace"]["inside"], true, "{input} {dimension}D");
+        assert!(summary["workspace_clearance"].as_f64().unwrap() >= -1e-7, "{input} {dimension}D");
+        for w in summary["waypoints"].as_array().unwrap() {
+            assert!(w["error"].as_f64().unwrap() < 1e-6, "{input} {dimension}D: {w}");
+        }
+    }
+}
