@@ -15,11 +15,17 @@ For rest-to-rest moves in 2D and 3D (the table MOVES), plan solves the minimum-t
   Kroeger 2021: exact, synchronised over the axes, so its duration is the slowest axis's
   time-optimal one, with the same velocity, acceleration and jerk limits).
 
-Both peers are exact in continuous time; plan's controls are constant over each of its N equal
-steps, so its optimum is never below the peer's (that would break a limit) and approaches it as
-N grows. Printed: one row per move and N with plan's duration, the peer's, the ratio, plan's
-wall time and whether its summary says every limit held. Nothing is asserted here: the tests
-(tests/suite/free_time.rs) check the closed form through the binary; this is the benchmark.
+Both peers are exact in continuous time; plan's controls are constant over each of its N
+steps (of one allocated length h: a rest-to-rest move is one segment), so its optimum is never
+below the peer's (that would break a limit: with jerk input the limits between the knots are
+held through Bézier control points, which is sufficient, so conservative) and approaches it as
+N grows. ruckig's synchronised duration is checked against its slowest axis alone (for a
+rest-to-rest move every axis can be slowed to any longer time, so the two are equal). Printed:
+one row per move and N with plan's duration, the peer's, the ratio, plan's wall time, whether
+its summary says every limit held, and whether plan's duration is at or above the peer's to the
+solver's tolerance (1e-6 relative). The exit code is 1 when any run fails, breaks a limit or
+is below the peer. The tests (tests/suite/free_time.rs) check the closed forms (bang-coast-bang,
+and the jerk-limited move that reaches its velocity limit) through the binary without Python.
 """
 import argparse
 import json
@@ -39,6 +45,9 @@ MOVES = [
     ("2d long", [0.0, 0.0], [6.0, 2.0], [2.0, 1.5], [3.0, 2.0], [8.0, 8.0]),
     ("3d room", [0.5, 0.5, 0.3], [4.0, 3.2, 1.8], [1.5, 1.5, 1.0], [2.0, 2.0, 1.5], [6.0, 6.0, 6.0]),
     ("3d climb", [0.0, 0.0, 0.0], [1.0, -0.5, 2.5], [2.0, 2.0, 0.8], [2.5, 2.5, 1.0], [5.0, 5.0, 4.0]),
+    # Jerk-bound moves (v·j < a² on an axis: the acceleration limit is never reached).
+    ("2d soft jerk", [0.0, 0.0], [5.0, -3.0], [1.2, 1.0], [2.0, 2.0], [1.5, 2.5]),
+    ("3d soft jerk", [1.0, 0.0, 0.5], [-3.0, 2.5, 2.0], [1.5, 1.0, 0.6], [1.0, 1.2, 1.5], [0.8, 2.0, 1.0]),
 ]
 
 
@@ -71,6 +80,11 @@ def ruckig_time(start, goal, v, a, j):
     if result not in (Result.Working, Result.Finished):
         raise RuntimeError(f"ruckig: {result}")
     return trajectory.duration
+
+
+def slowest_axis(start, goal, v, a, j):
+    """The largest of ruckig's single-axis time-optimal durations."""
+    return max(ruckig_time([s], [g], [vi], [ai], [ji]) for s, g, vi, ai, ji in zip(start, goal, v, a, j))
 
 
 def vec(v):
@@ -118,8 +132,10 @@ def main():
     ap.add_argument("--models", nargs="+", default=["acceleration", "jerk"])
     args = ap.parse_args()
     ensure_ruckig()
-    print("| move | input | N | plan duration (s) | peer | peer duration (s) | plan / peer | plan wall (s) | exit | limits held |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| move | input | N | plan duration (s) | peer | peer duration (s) | plan / peer | plan wall (s) | exit "
+          "| limits held | plan ≥ peer |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    bad = 0
     with tempfile.TemporaryDirectory() as workdir:
         for move in MOVES:
             name, start, goal, v, a, j = move
@@ -130,15 +146,24 @@ def main():
                 else:
                     peer = "ruckig"
                     best = ruckig_time(start, goal, v, a, j)
+                    axis = slowest_axis(start, goal, v, a, j)
+                    if abs(best - axis) > 1e-9 * best:
+                        print(f"{name}: ruckig's synchronised {best} s is not its slowest axis's {axis} s", file=sys.stderr)
+                        bad += 1
                 for steps in args.steps:
                     s, wall, code, held = run_plan(args.plan, config(move, steps, model, 1.5 * best), workdir)
                     if s is None:
-                        print(f"| {name} | {model} | {steps} | failed: {held[0]} | {peer} | {best:.4f} | | {wall:.3f} | {code} | |")
+                        print(f"| {name} | {model} | {steps} | failed: {held[0]} | {peer} | {best:.4f} | | {wall:.3f} "
+                              f"| {code} | | |")
+                        bad += 1
                         continue
                     duration = s.get("duration")
                     ratio = duration / best if duration else float("nan")
+                    above = duration >= best * (1.0 - 1e-6)
+                    bad += (code != 0) + (not held) + (not above)
                     print(f"| {name} | {model} | {steps} | {duration:.4f} | {peer} | {best:.4f} | {ratio:.4f} | "
-                          f"{wall:.3f} | {code} | {held} |")
+                          f"{wall:.3f} | {code} | {held} | {above} |")
+    sys.exit(1 if bad else 0)
 
 
 if __name__ == "__main__":

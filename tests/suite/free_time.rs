@@ -607,3 +607,54 @@ fn a_free_time_plan_in_a_room_stays_inside_on_the_exact_path() {
         }
     }
 }
+
+/// The time-optimal rest-to-rest move of distance `d` on one axis under |v| ≤ `v`, |a| ≤ `a`,
+/// |j| ≤ `j` when the velocity limit is reached, derived here: the acceleration to v takes
+/// T_a = v/a + a/j when v·j ≥ a² (jerk up to a, hold, jerk down) else 2·√(v/j) (the
+/// acceleration peaks at √(v·j) < a); its velocity curve is point-symmetric about (T_a/2, v/2),
+/// so it covers v·T_a/2, as does the braking; the rest is coasting at v, so
+/// T = 2·T_a + (d − v·T_a)/v = d/v + T_a, valid when d ≥ v·T_a. None when d < v·T_a (the
+/// velocity limit is not reached and this formula does not apply).
+fn jerk_limited_cruise_time(d: f64, v: f64, a: f64, j: f64) -> Option<f64> {
+    let d = d.abs();
+    let to_v = if v * j >= a * a { v / a + a / j } else { 2.0 * (v / j).sqrt() };
+    (d >= v * to_v).then(|| d / v + to_v)
+}
+
+/// Minimum time with jerk input (w_T only, goal.hard) on rest-to-rest moves in 2D and 3D whose
+/// every axis reaches its velocity limit, against the slowest axis's closed-form jerk-limited
+/// time (the problem ruckig solves exactly, bench/min_time.py): never below it (that would break
+/// a limit), and within 1 % above it at N = 40 (the grid and the conservative control points;
+/// BENCHMARKS.md (xix) measures 0.01-0.26 % there against ruckig).
+#[test]
+fn jerk_minimum_time_is_the_slowest_axis_jerk_limited_time_in_2d_and_3d() {
+    let sandbox = Sandbox::new();
+    // start, goal, max_velocity, max_accel, max_jerk: the acceleration limit reached (v·j ≥ a²)
+    // or not on some axis, either axis the slowest.
+    type JerkMove = (&'static [f64], &'static [f64], &'static [f64], &'static [f64], &'static [f64]);
+    let moves: [JerkMove; 4] = [
+        (&[0.0, 0.0], &[6.0, -4.0], &[1.5, 1.2], &[1.0, 0.8], &[2.0, 2.5]),
+        (&[0.0, 0.0], &[-5.0, 3.0], &[1.0, 1.2], &[2.0, 1.0], &[1.5, 3.0]),
+        (&[0.0, 0.0, 0.0], &[7.0, -3.0, 2.0], &[2.0, 1.0, 0.8], &[1.5, 1.0, 1.0], &[3.0, 2.0, 1.0]),
+        (&[1.0, 2.0, 0.5], &[-5.5, 6.0, 3.5], &[1.5, 0.9, 1.0], &[1.0, 1.2, 0.7], &[0.6, 2.0, 2.0]),
+    ];
+    for (i, (start, goal, v, a, j)) in moves.into_iter().enumerate() {
+        let oracle = (0..start.len())
+            .map(|c| jerk_limited_cruise_time(goal[c] - start[c], v[c], a[c], j[c]).expect("every axis cruises"))
+            .fold(0.0, f64::max);
+        let steps = 40;
+        let config = minimum_time_config(start, goal, v, a, steps, 1.5 * oracle / steps as f64)
+            .replace("[horizon]\n", "[model]\ninput = \"jerk\"\n[horizon]\n")
+            .replace("[weights]", &format!("max_jerk = {}\n[weights]", vector(j)));
+        let (csv, summary) = solve(&sandbox, &config);
+        let duration = summary["duration"].as_f64().unwrap();
+        assert!(duration >= oracle * (1.0 - 1e-6), "move {i}: {duration} s is below the closed form {oracle} s");
+        assert!(duration <= oracle * 1.01, "move {i}: {duration} s vs the closed form {oracle} s");
+        assert_eq!(summary["goal_reached"], true, "move {i}");
+        for limit in ["max_accel", "max_velocity", "max_jerk"] {
+            assert_eq!(summary["limits"][limit]["held"], true, "move {i}: {limit}");
+        }
+        let t = csv.column("t");
+        assert!((csv.get(steps, t) - duration).abs() < 1e-9, "move {i}");
+    }
+}
