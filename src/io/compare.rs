@@ -126,8 +126,9 @@ pub fn read_warm_start<const D: usize>(
     path: &Path,
     steps: usize,
     dt: f64,
+    free_time: bool,
     role: &str,
-) -> Result<(Vec<f64>, Option<String>), String> {
+) -> Result<(WarmStart, Option<String>), String> {
     let csv = read_reference_of::<D>(path).map_err(|e| e.to_string())?;
     let shown = path.display();
     if csv.rows.len() != steps + 1 {
@@ -143,16 +144,12 @@ pub fn read_warm_start<const D: usize>(
     // (`guess::lift`).
     let order = 2;
     let mut z = vec![0.0; variable_count::<D>(order, steps)];
+    let mut times = Vec::with_capacity(steps + 1);
     for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
-        let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
-        if row[0] != Some(k as f64) || !on_grid {
-            return Err(format!(
-                "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
-                show_k(row[0]),
-                show(row[1]),
-                format_float(k as f64 * dt)
-            ));
+        if let Some(expected) = knot_time_expected(k, row[0], row[1], times.last().copied(), dt, free_time) {
+            return Err(format!("{shown}, line {line}: k = {}, t = {}; {expected}", show_k(row[0]), show(row[1])));
         }
+        times.push(row[1].unwrap_or_default());
         for c in 0..2 * D {
             // The reader refuses empty states; kept as an error, not a panic.
             z[state_index::<D>(order, k) + c] = row[2 + c]
@@ -170,7 +167,47 @@ pub fn read_warm_start<const D: usize>(
             }
         }
     }
-    Ok((z, csv.ignored_warning(role)))
+    Ok((WarmStart { z, times }, csv.ignored_warning(role)))
+}
+
+/// A starting trajectory read from a CSV: the double integrator's stage vector and each row's t.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WarmStart {
+    pub z: Vec<f64>,
+    pub times: Vec<f64>,
+}
+
+/// What row k of a starting trajectory should have said, or None when its `k` and `t` fit: on
+/// the fixed grid t = k·dt (to 1e-9 relative); with `horizon.free_time` (`free_time`) any
+/// strictly increasing t from 0, `previous` the row before's (the CSV of a free-time plan,
+/// whose t is non-uniform: read as the first guess of the intervals).
+pub(crate) fn knot_time_expected(
+    k: usize,
+    index: Option<f64>,
+    t: Option<f64>,
+    previous: Option<f64>,
+    dt: f64,
+    free_time: bool,
+) -> Option<String> {
+    let grid = k as f64 * dt;
+    let fits = match (t, previous) {
+        (Some(t), _) if !free_time => (t - grid).abs() <= 1e-9 * (1.0 + t.abs()),
+        (Some(t), None) => t == 0.0,
+        (Some(t), Some(before)) => t.is_finite() && t > before,
+        (None, _) => false,
+    };
+    if index == Some(k as f64) && fits {
+        return None;
+    }
+    Some(match (free_time, previous) {
+        (false, _) => format!("expected k = {k}, t = {} (horizon.dt = {dt})", format_float(grid)),
+        (true, None) => format!("expected k = {k}, t = 0"),
+        (true, Some(before)) => format!(
+            "expected k = {k} and t above the previous row's {} (with horizon.free_time t may step unevenly, \
+             but only forwards)",
+            format_float(before)
+        ),
+    })
 }
 
 /// [`read_trajectory_csv`] on bytes already read (`path` is used in messages only).

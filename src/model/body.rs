@@ -79,7 +79,9 @@ impl<const D: usize> Problem<D> {
     pub fn workspace_clearance_timed(&self, z: &[f64], intervals: &[f64]) -> Option<WallClearance<D>> {
         let w = self.workspace?;
         let length = |k: usize| if intervals.is_empty() { self.dt } else { intervals[k] };
-        let knot_time = |k: usize| if intervals.is_empty() { k as f64 * self.dt } else { intervals[..k].iter().sum() };
+        let knot_time = |k: usize| {
+            if intervals.is_empty() { k as f64 * self.dt } else { intervals[..k].iter().fold(0.0, |t, h| t + h) }
+        };
         let mut best = WallClearance { distance: f64::INFINITY, time: 0.0, position: self.start[0] };
         let mut consider = |d: f64, k: usize, tau: f64| {
             let d = d - self.vehicle_radius;

@@ -39,12 +39,28 @@ pub fn bang_bang_guess<const D: usize>(problem: &Problem<D>) -> Vec<f64> {
 /// problem is the double integrator or `z` already has the problem's order; else per knot the
 /// position and velocity, the acceleration u_k (the goal's at x_N), zero jerk, and as input the
 /// acceleration's change over the step (jerk: (a_{k+1} − a_k)/dt within `limits.max_jerk`; snap:
-/// 0). Multiple shooting starts from it with the dynamics' defects this leaves.
-pub fn lift<const D: usize>(problem: &Problem<D>, z: Vec<f64>) -> Vec<f64> {
+/// 0). Multiple shooting starts from it with the dynamics' defects this leaves. Under free time
+/// `z` may carry the segments' lengths after its stage vector (`initial_guess.from_csv`); they
+/// stay after the lifted one, and each step's jerk is taken over its own length.
+pub fn lift<const D: usize>(problem: &Problem<D>, mut z: Vec<f64>) -> Vec<f64> {
     let (n, order) = (problem.steps, problem.order());
-    if order == 2 || crate::model::trajectory::order_of::<D>(n, z.len()) == Some(order) {
+    // A free-time start may carry its segments' lengths after the stage vector
+    // (`initial_guess.from_csv` of a free-time plan): kept after it, and each step's jerk is
+    // the change of its acceleration over the step's own length.
+    let segments = problem.free_time.map_or(0, |_| problem.time_segments().len());
+    let lifted = variable_count::<D>(order, n);
+    if order == 2 || z.len() == lifted || (segments > 0 && z.len() == lifted + segments) {
         return z;
     }
+    let lengths = if segments > 0 && z.len() == variable_count::<D>(2, n) + segments {
+        z.split_off(variable_count::<D>(2, n))
+    } else {
+        Vec::new()
+    };
+    let step_length = match lengths.is_empty() {
+        true => vec![problem.dt; n],
+        false => crate::model::free_time::interval_lengths(&problem.time_segments(), &lengths),
+    };
     let low = crate::model::trajectory::Stages::<D>::new(n, &z);
     let accel = |k: usize| if k < n { low.control(k) } else { problem.goal[2] };
     let mut out = vec![0.0; variable_count::<D>(order, n)];
@@ -54,16 +70,17 @@ pub fn lift<const D: usize>(problem: &Problem<D>, z: Vec<f64>) -> Vec<f64> {
         out[x + D..x + 2 * D].copy_from_slice(&low.velocity(k));
         let a = if k == 0 { problem.start[2] } else { accel(k) };
         out[x + 2 * D..x + 3 * D].copy_from_slice(&a);
-        if k < n && order == 3 {
+        if let Some(h) = step_length.get(k).filter(|_| order == 3) {
             let next = accel(k + 1);
             let u = control_index::<D>(order, k);
             for c in 0..D {
-                let j = (next[c] - a[c]) / problem.dt;
+                let j = (next[c] - a[c]) / h;
                 let bound = problem.limits.max_jerk.map_or(f64::INFINITY, |b| b[c]);
                 out[u + c] = j.clamp(-bound, bound);
             }
         }
     }
+    out.extend(lengths);
     out
 }
 

@@ -149,9 +149,10 @@ impl Trajectory {
     }
 
     /// Time of knot k; k·dt exactly as the CSV's `t` column states it (on a free-time plan the
-    /// sum of the lengths of the intervals before it).
+    /// sum of the lengths of the intervals before it, from +0.0: an empty f64 sum is −0.0,
+    /// which the CSV would write as t = -0.0 at k = 0).
     pub fn time(&self, k: usize) -> f64 {
-        if self.intervals.is_empty() { k as f64 * self.dt } else { self.intervals[..k].iter().sum() }
+        if self.intervals.is_empty() { k as f64 * self.dt } else { self.intervals[..k].iter().fold(0.0, |t, h| t + h) }
     }
 
     /// Length of interval k, s.

@@ -132,8 +132,12 @@ impl<const D: usize> TimeRows<D> {
         }
     }
 
-    /// The first guess of the lengths: `horizon.dt` for every segment.
+    /// The first guess of the lengths: those `z` carries after its trajectory (a start read
+    /// from a free-time plan's CSV), else `horizon.dt` for every segment.
     pub(crate) fn extend_guess(&self, z: &mut Vec<f64>) {
+        if z.len() == self.h_index + self.segments.len() {
+            return;
+        }
         z.truncate(self.h_index);
         z.resize(self.h_index + self.segments.len(), self.first_guess);
     }

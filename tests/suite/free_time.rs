@@ -658,3 +658,79 @@ fn jerk_minimum_time_is_the_slowest_axis_jerk_limited_time_in_2d_and_3d() {
         assert!((csv.get(steps, t) - duration).abs() < 1e-9, "move {i}");
     }
 }
+
+/// `--init` from a free-time plan's CSV (its t non-uniform), through the binary, in 2D (the
+/// acceleration model, three segments) and 3D (jerk input, whose CSV has more columns): with
+/// `solver.max_iter = 0` the written trajectory is the starting point, whose t column is the
+/// CSV's (the intervals' first guess: each segment's own length), where the cold start's is
+/// k·dt (the negative control); solved from it, the plan has the cold solve's optimum. On the
+/// fixed grid the same file is refused naming --init, and with free time a t that goes back.
+#[test]
+fn init_from_a_free_time_csv_is_the_first_guess_of_the_trajectory_and_of_the_intervals() {
+    let sandbox = Sandbox::new();
+    let tour = tour_config("free_time = true\nmin_duration = 6.0\nmax_duration = 6.0\n");
+    let configs = [("tour", tour.clone(), 2), ("room", room_tour_config("jerk", 3, true), 3)];
+    for (name, config, dimension) in configs {
+        let path = sandbox.write(&format!("{name}.toml"), &config);
+        sandbox.plan(&["--config", &path, "--out", "cold.csv", "--summary", "cold.json", "-q"]).expect_code(0);
+        let (cold, cold_summary) = (sandbox.csv("cold.csv"), sandbox.json("cold.json"));
+        let t = cold.column("t");
+        let steps: Vec<f64> = (1..cold.rows.len()).map(|k| cold.get(k, t) - cold.get(k - 1, t)).collect();
+        let spread = steps.iter().fold(0.0f64, |m, &h| m.max(h)) - steps.iter().fold(f64::INFINITY, |m, &h| m.min(h));
+        assert!(spread > 1e-3, "{name}: the free-time CSV steps unevenly ({spread})");
+        // The starting point itself (no iteration), written with --write-failed.
+        let start = |init: bool| {
+            let mut args = vec!["--config", path.as_str(), "--set", "solver.max_iter=0", "--write-failed", "-q"];
+            args.extend(["--out", "start.csv"]);
+            if init {
+                args.extend(["--init", "cold.csv"]);
+            }
+            sandbox.plan(&args).expect_code(1);
+            sandbox.csv("start.csv")
+        };
+        let warm = start(true);
+        let axes = &["x", "y", "z"][..dimension];
+        for k in 0..cold.rows.len() {
+            let (want, got) = (cold.get(k, t), warm.get(k, t));
+            assert!((want - got).abs() <= 1e-9 * (1.0 + want), "{name}: t_{k} = {got}, the CSV's {want}");
+            // Ipopt pushes a start on a bound (a knot on the room's ceiling) inside by up to
+            // 1 % of the bound: the positions are the CSV's to that.
+            for axis in axes {
+                let c = cold.column(&format!("p{axis}"));
+                let (want, got) = (cold.get(k, c), warm.get(k, c));
+                assert!(
+                    (want - got).abs() <= 0.01 * (1.0 + want.abs()),
+                    "{name}: p{axis}_{k} = {got}, the CSV's {want}"
+                );
+            }
+        }
+        let seed = start(false);
+        let off = (0..cold.rows.len()).map(|k| (seed.get(k, t) - cold.get(k, t)).abs()).fold(0.0, f64::max);
+        assert!(off > 0.05, "{name}: the cold start's t is the grid's, not the plan's ({off})");
+        // Solved from it: the same optimum.
+        sandbox
+            .plan(&["--config", &path, "--init", "cold.csv", "--out", "w.csv", "--summary", "w.json", "-q"])
+            .expect_code(0);
+        let summary = sandbox.json("w.json");
+        let (a, b) = (cold_summary["duration"].as_f64().unwrap(), summary["duration"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-6 * a, "{name}: duration {b} from the CSV, {a} cold");
+        let (a, b) = (cold_summary["cost"].as_f64().unwrap(), summary["cost"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-6 * a.abs().max(1.0), "{name}: cost {b} from the CSV, {a} cold");
+    }
+    // The fixed grid reads t = k·dt only; free time only a t that moves forwards.
+    let fixed = sandbox.write("fixed.toml", tour_config(""));
+    sandbox.plan(&["--config", "tour.toml", "--out", "cold.csv", "-q"]).expect_code(0);
+    let run = sandbox.plan(&["--config", &fixed, "--init", "cold.csv", "--out", "never.csv"]);
+    run.expect_code(2)
+        .expect_stderr_contains("initial_guess.from_csv (from --init cold.csv)")
+        .expect_stderr_contains("line 3");
+    let text = String::from_utf8(sandbox.read("cold.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut fields: Vec<String> = lines[4].split(',').map(String::from).collect();
+    fields[1] = "0.01".into();
+    lines[4] = fields.join(",");
+    sandbox.write("back.csv", lines.join("\n") + "\n");
+    let run = sandbox.plan(&["--config", "tour.toml", "--init", "back.csv", "--out", "never.csv"]);
+    run.expect_code(2).expect_stderr_contains("line 5").expect_stderr_contains("only forwards");
+    assert!(!sandbox.exists("never.csv"));
+}

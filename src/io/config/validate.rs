@@ -117,10 +117,11 @@ fn validated<const D: usize>(
     }
     let formulation = formulation(loc, &raw.solver, steps)?;
     let mut warnings = Vec::new();
-    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+    let free = raw.horizon.free_time == Some(true);
+    let (warm_start, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
-            let (z, path) = initial_trajectory::<D>(loc, file, steps, dt, &mut warnings)?;
-            (Some(z), Some(path))
+            let (start, path) = initial_trajectory::<D>(loc, file, steps, dt, free, &mut warnings)?;
+            (Some(start), Some(path))
         }
         None => (None, None),
     };
@@ -151,6 +152,18 @@ fn validated<const D: usize>(
     let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
     let free_time = free_time(loc, raw, steps, dt, formulation, input)?;
+    // With free time a starting trajectory carries its segments' lengths after its stage vector
+    // (each segment's mean interval of the CSV's t): the first guess of the lengths.
+    let initial_trajectory = warm_start.map(|w| {
+        let mut z = w.z;
+        if free_time.is_some() {
+            let mut knots = vec![0];
+            knots.extend(waypoints.iter().map(|p| p.step));
+            knots.push(steps);
+            z.extend(knots.windows(2).map(|s| (w.times[s[1]] - w.times[s[0]]) / (s[1] - s[0]) as f64));
+        }
+        z
+    });
 
     let problem = Problem {
         steps,
@@ -379,18 +392,19 @@ fn initial_trajectory<const D: usize>(
     file: &std::path::Path,
     steps: usize,
     dt: f64,
+    free_time: bool,
     warnings: &mut Vec<String>,
-) -> Result<(Vec<f64>, std::path::PathBuf), ConfigError> {
+) -> Result<(crate::io::compare::WarmStart, std::path::PathBuf), ConfigError> {
     if D == 2 {
-        return warm_start::initial_trajectory(loc, file, steps, dt, warnings);
+        return warm_start::initial_trajectory(loc, file, steps, dt, free_time, warnings);
     }
     const KEY: &str = "initial_guess.from_csv";
     let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
-    let (z, ignored) =
-        crate::io::compare::read_warm_start::<D>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
+    let (start, ignored) =
+        crate::io::compare::read_warm_start::<D>(&path, steps, dt, free_time, KEY).map_err(|e| loc.invalid(KEY, e))?;
     warnings.extend(ignored);
     let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-    Ok((z, absolute))
+    Ok((start, absolute))
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.

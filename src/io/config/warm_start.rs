@@ -18,8 +18,9 @@ pub(super) fn initial_trajectory(
     file: &Path,
     steps: usize,
     dt: f64,
+    free_time: bool,
     warnings: &mut Vec<String>,
-) -> Result<(Vec<f64>, PathBuf), ConfigError> {
+) -> Result<(crate::io::compare::WarmStart, PathBuf), ConfigError> {
     const KEY: &str = "initial_guess.from_csv";
     // Relative to the config file (standard input: the working directory), unless it came from
     // --init (which makes it absolute).
@@ -41,19 +42,20 @@ pub(super) fn initial_trajectory(
     // The double integrator's (p, v, a) stage vector: a higher-order problem lifts it.
     let order = 2;
     let mut z = vec![0.0; variable_count::<2>(order, steps)];
+    let mut times = Vec::with_capacity(steps + 1);
     for (k, (row, line)) in csv.rows.iter().zip(&csv.lines).enumerate() {
-        let on_grid = row[1].is_some_and(|t| (t - k as f64 * dt).abs() <= 1e-9 * (1.0 + t.abs()));
-        if row[0] != Some(k as f64) || !on_grid {
+        let previous = times.last().copied();
+        if let Some(expected) = crate::io::compare::knot_time_expected(k, row[0], row[1], previous, dt, free_time) {
             return Err(loc.invalid(
                 KEY,
                 format!(
-                    "{shown}, line {line}: k = {}, t = {}; expected k = {k}, t = {} (horizon.dt = {dt})",
+                    "{shown}, line {line}: k = {}, t = {}; {expected}",
                     crate::io::compare::show_k(row[0]),
-                    show(row[1]),
-                    crate::io::output::format_float(k as f64 * dt)
+                    show(row[1])
                 ),
             ));
         }
+        times.push(row[1].unwrap_or_default());
         for c in 0..4 {
             // The reader refuses empty states; kept as an error, not a panic.
             z[state_index::<2>(order, k) + c] = row[2 + c].ok_or_else(|| {
@@ -75,7 +77,7 @@ pub(super) fn initial_trajectory(
         }
     }
     let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-    Ok((z, absolute))
+    Ok((crate::io::compare::WarmStart { z, times }, absolute))
 }
 
 #[cfg(test)]
@@ -92,10 +94,12 @@ mod tests {
         std::fs::write(dir.path().join("guess.csv"), csv).unwrap();
         let loc = Locator { path: Path::new("c.toml"), base: dir.path(), text: "", overrides: &[] };
         let mut warnings = Vec::new();
-        let got = initial_trajectory(&loc, Path::new("guess.csv"), steps, dt, &mut warnings).map_err(|e| match e {
-            ConfigError::Invalid { key, message, .. } => (key, message),
-            other => panic!("not Invalid: {other}"),
-        });
+        let got = initial_trajectory(&loc, Path::new("guess.csv"), steps, dt, false, &mut warnings)
+            .map(|(w, p)| (w.z, p))
+            .map_err(|e| match e {
+                ConfigError::Invalid { key, message, .. } => (key, message),
+                other => panic!("not Invalid: {other}"),
+            });
         (got, warnings)
     }
 
@@ -121,7 +125,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let loc = Locator { path: Path::new("c.toml"), base: dir.path(), text: "", overrides: &[] };
         let Err(ConfigError::Invalid { key, message, .. }) =
-            initial_trajectory(&loc, Path::new("missing.csv"), 2, 0.5, &mut Vec::new())
+            initial_trajectory(&loc, Path::new("missing.csv"), 2, 0.5, false, &mut Vec::new())
         else {
             panic!("a missing file was read")
         };
