@@ -537,3 +537,207 @@ fn jerk_and_snap_free_time_plans_hold_every_limit_between_the_knots_and_pass_the
         }
     }
 }
+
+/// A free-time tour (per-second control and smoothness, w_T = 1) through two waypoints near the
+/// ceiling y = 3.3 of a room: the smooth path bulges above them.
+fn room_tour_config(input: &str, dimension: usize, room: bool) -> String {
+    let point = |x: f64, y: f64, z: f64| vector(&[x, y, z][..dimension]);
+    let mut config = format!(
+        "[model]\ninput = \"{input}\"\n[horizon]\nsteps = 30\ndt = 0.2\nfree_time = true\n[start]\nposition = {}\n\
+         [goal]\nposition = {}\nhard = true\n[limits]\nmax_accel = 3.0\n{}[weights]\ncontrol = 1.0\nsmoothness = 0.1\n\
+         terminal = 0.0\nobstacle = 0.0\ntime = 1.0\nscale = \"per-second\"\n[[waypoints]]\nposition = {}\n\
+         [[waypoints]]\nposition = {}\n",
+        point(0.0, 0.0, 0.0),
+        point(8.0, 0.0, 0.0),
+        if input == "acceleration" { "" } else { "max_jerk = 6.0\n" },
+        point(1.0, 3.0, 1.0),
+        point(6.0, 3.0, 1.0)
+    );
+    if room {
+        config += &format!("[workspace]\nmin = {}\nmax = {}\n", point(-0.5, -0.5, -0.2), point(8.5, 3.3, 1.2));
+    }
+    config
+}
+
+/// `[workspace]` with free time, through the binary, for every model input (and in 3D with
+/// jerk): without the room the tour's exact path rises above its ceiling (so the check below can
+/// fail); with it the path evaluated here from the CSV's knots at 200 points of each allocated
+/// step, and every `--sample-dt` row, stays inside (the middle points p_k + v_k·h/2, and the
+/// Bézier points of the chains, at the allocated lengths), the summary says inside and the
+/// waypoints are passed.
+#[test]
+fn a_free_time_plan_in_a_room_stays_inside_on_the_exact_path() {
+    let sandbox = Sandbox::new();
+    let (lo, hi) = ([-0.5, -0.5, -0.2], [8.5, 3.3, 1.2]);
+    for (input, order, dimension) in [("acceleration", 2, 2), ("jerk", 3, 2), ("snap", 4, 2), ("jerk", 3, 3)] {
+        let axes = &["x", "y", "z"][..dimension];
+        // The highest point of the exact path from the knots, and whether it stays in the room.
+        let check = |csv: &crate::common::harness::Csv| -> (f64, bool) {
+            let ChainKnots { times, links, inputs } = chain_knots(csv, axes, order);
+            let (mut top, mut inside) = (f64::NEG_INFINITY, true);
+            for k in 0..inputs.len() {
+                let h = times[k + 1] - times[k];
+                for i in 0..=200 {
+                    for c in 0..dimension {
+                        let p = chain_link(&links[k][c], inputs[k][c], 0, h * i as f64 / 200.0);
+                        inside &= p >= lo[c] - 1e-7 && p <= hi[c] + 1e-7;
+                        if c == 1 {
+                            top = top.max(p);
+                        }
+                    }
+                }
+            }
+            (top, inside)
+        };
+        let free = sandbox.write("free.toml", room_tour_config(input, dimension, false));
+        sandbox.plan(&["--config", &free, "--out", "free.csv", "-q"]).expect_code(0);
+        let (top, inside) = check(&sandbox.csv("free.csv"));
+        assert!(!inside && top > hi[1] + 0.2, "{input} {dimension}D: without the room the tour rises to {top}");
+        let room = sandbox.write("room.toml", room_tour_config(input, dimension, true));
+        sandbox.plan(&["--config", &room, "--out", "room.csv", "--summary", "s.json", "-q"]).expect_code(0);
+        sandbox.plan(&["--config", &room, "--out", "dense.csv", "--sample-dt", "0.005", "-q"]).expect_code(0);
+        let (csv, summary, dense) = (sandbox.csv("room.csv"), sandbox.json("s.json"), sandbox.csv("dense.csv"));
+        let (top, inside) = check(&csv);
+        assert!(inside, "{input} {dimension}D: the exact path leaves the room (highest y {top})");
+        assert!(top > hi[1] - 0.05, "{input} {dimension}D: the ceiling is active ({top})");
+        for row in 0..dense.rows.len() {
+            for (c, axis) in axes.iter().enumerate() {
+                let p = dense.get(row, dense.column(&format!("p{axis}")));
+                assert!(p >= lo[c] - 1e-7 && p <= hi[c] + 1e-7, "{input} {dimension}D: dense row {row} p{axis} = {p}");
+            }
+        }
+        assert_eq!(summary["converged"], true, "{input} {dimension}D");
+        assert_eq!(summary["workspace"]["inside"], true, "{input} {dimension}D");
+        assert!(summary["workspace_clearance"].as_f64().unwrap() >= -1e-7, "{input} {dimension}D");
+        for w in summary["waypoints"].as_array().unwrap() {
+            assert!(w["error"].as_f64().unwrap() < 1e-6, "{input} {dimension}D: {w}");
+        }
+    }
+}
+
+/// The time-optimal rest-to-rest move of distance `d` on one axis under |v| ≤ `v`, |a| ≤ `a`,
+/// |j| ≤ `j` when the velocity limit is reached, derived here: the acceleration to v takes
+/// T_a = v/a + a/j when v·j ≥ a² (jerk up to a, hold, jerk down) else 2·√(v/j) (the
+/// acceleration peaks at √(v·j) < a); its velocity curve is point-symmetric about (T_a/2, v/2),
+/// so it covers v·T_a/2, as does the braking; the rest is coasting at v, so
+/// T = 2·T_a + (d − v·T_a)/v = d/v + T_a, valid when d ≥ v·T_a. None when d < v·T_a (the
+/// velocity limit is not reached and this formula does not apply).
+fn jerk_limited_cruise_time(d: f64, v: f64, a: f64, j: f64) -> Option<f64> {
+    let d = d.abs();
+    let to_v = if v * j >= a * a { v / a + a / j } else { 2.0 * (v / j).sqrt() };
+    (d >= v * to_v).then(|| d / v + to_v)
+}
+
+/// Minimum time with jerk input (w_T only, goal.hard) on rest-to-rest moves in 2D and 3D whose
+/// every axis reaches its velocity limit, against the slowest axis's closed-form jerk-limited
+/// time (the problem ruckig solves exactly, bench/min_time.py): never below it (that would break
+/// a limit), and within 1 % above it at N = 40 (the grid and the conservative control points;
+/// BENCHMARKS.md (xix) measures 0.01-0.26 % there against ruckig).
+#[test]
+fn jerk_minimum_time_is_the_slowest_axis_jerk_limited_time_in_2d_and_3d() {
+    let sandbox = Sandbox::new();
+    // start, goal, max_velocity, max_accel, max_jerk: the acceleration limit reached (v·j ≥ a²)
+    // or not on some axis, either axis the slowest.
+    type JerkMove = (&'static [f64], &'static [f64], &'static [f64], &'static [f64], &'static [f64]);
+    let moves: [JerkMove; 4] = [
+        (&[0.0, 0.0], &[6.0, -4.0], &[1.5, 1.2], &[1.0, 0.8], &[2.0, 2.5]),
+        (&[0.0, 0.0], &[-5.0, 3.0], &[1.0, 1.2], &[2.0, 1.0], &[1.5, 3.0]),
+        (&[0.0, 0.0, 0.0], &[7.0, -3.0, 2.0], &[2.0, 1.0, 0.8], &[1.5, 1.0, 1.0], &[3.0, 2.0, 1.0]),
+        (&[1.0, 2.0, 0.5], &[-5.5, 6.0, 3.5], &[1.5, 0.9, 1.0], &[1.0, 1.2, 0.7], &[0.6, 2.0, 2.0]),
+    ];
+    for (i, (start, goal, v, a, j)) in moves.into_iter().enumerate() {
+        let oracle = (0..start.len())
+            .map(|c| jerk_limited_cruise_time(goal[c] - start[c], v[c], a[c], j[c]).expect("every axis cruises"))
+            .fold(0.0, f64::max);
+        let steps = 40;
+        let config = minimum_time_config(start, goal, v, a, steps, 1.5 * oracle / steps as f64)
+            .replace("[horizon]\n", "[model]\ninput = \"jerk\"\n[horizon]\n")
+            .replace("[weights]", &format!("max_jerk = {}\n[weights]", vector(j)));
+        let (csv, summary) = solve(&sandbox, &config);
+        let duration = summary["duration"].as_f64().unwrap();
+        assert!(duration >= oracle * (1.0 - 1e-6), "move {i}: {duration} s is below the closed form {oracle} s");
+        assert!(duration <= oracle * 1.01, "move {i}: {duration} s vs the closed form {oracle} s");
+        assert_eq!(summary["goal_reached"], true, "move {i}");
+        for limit in ["max_accel", "max_velocity", "max_jerk"] {
+            assert_eq!(summary["limits"][limit]["held"], true, "move {i}: {limit}");
+        }
+        let t = csv.column("t");
+        assert!((csv.get(steps, t) - duration).abs() < 1e-9, "move {i}");
+    }
+}
+
+/// `--init` from a free-time plan's CSV (its t non-uniform), through the binary, in 2D (the
+/// acceleration model, three segments) and 3D (jerk input, whose CSV has more columns): with
+/// `solver.max_iter = 0` the written trajectory is the starting point, whose t column is the
+/// CSV's (the intervals' first guess: each segment's own length), where the cold start's is
+/// k·dt (the negative control); solved from it, the plan has the cold solve's optimum. On the
+/// fixed grid the same file is refused naming --init, and with free time a t that goes back.
+#[test]
+fn init_from_a_free_time_csv_is_the_first_guess_of_the_trajectory_and_of_the_intervals() {
+    let sandbox = Sandbox::new();
+    let tour = tour_config("free_time = true\nmin_duration = 6.0\nmax_duration = 6.0\n");
+    let configs = [("tour", tour.clone(), 2), ("room", room_tour_config("jerk", 3, true), 3)];
+    for (name, config, dimension) in configs {
+        let path = sandbox.write(&format!("{name}.toml"), &config);
+        sandbox.plan(&["--config", &path, "--out", "cold.csv", "--summary", "cold.json", "-q"]).expect_code(0);
+        let (cold, cold_summary) = (sandbox.csv("cold.csv"), sandbox.json("cold.json"));
+        let t = cold.column("t");
+        let steps: Vec<f64> = (1..cold.rows.len()).map(|k| cold.get(k, t) - cold.get(k - 1, t)).collect();
+        let spread = steps.iter().fold(0.0f64, |m, &h| m.max(h)) - steps.iter().fold(f64::INFINITY, |m, &h| m.min(h));
+        assert!(spread > 1e-3, "{name}: the free-time CSV steps unevenly ({spread})");
+        // The starting point itself (no iteration), written with --write-failed.
+        let start = |init: bool| {
+            let mut args = vec!["--config", path.as_str(), "--set", "solver.max_iter=0", "--write-failed", "-q"];
+            args.extend(["--out", "start.csv"]);
+            if init {
+                args.extend(["--init", "cold.csv"]);
+            }
+            sandbox.plan(&args).expect_code(1);
+            sandbox.csv("start.csv")
+        };
+        let warm = start(true);
+        let axes = &["x", "y", "z"][..dimension];
+        for k in 0..cold.rows.len() {
+            let (want, got) = (cold.get(k, t), warm.get(k, t));
+            assert!((want - got).abs() <= 1e-9 * (1.0 + want), "{name}: t_{k} = {got}, the CSV's {want}");
+            // Ipopt pushes a start on a bound (a knot on the room's ceiling) inside by up to
+            // 1 % of the bound: the positions are the CSV's to that.
+            for axis in axes {
+                let c = cold.column(&format!("p{axis}"));
+                let (want, got) = (cold.get(k, c), warm.get(k, c));
+                assert!(
+                    (want - got).abs() <= 0.01 * (1.0 + want.abs()),
+                    "{name}: p{axis}_{k} = {got}, the CSV's {want}"
+                );
+            }
+        }
+        let seed = start(false);
+        let off = (0..cold.rows.len()).map(|k| (seed.get(k, t) - cold.get(k, t)).abs()).fold(0.0, f64::max);
+        assert!(off > 0.05, "{name}: the cold start's t is the grid's, not the plan's ({off})");
+        // Solved from it: the same optimum.
+        sandbox
+            .plan(&["--config", &path, "--init", "cold.csv", "--out", "w.csv", "--summary", "w.json", "-q"])
+            .expect_code(0);
+        let summary = sandbox.json("w.json");
+        let (a, b) = (cold_summary["duration"].as_f64().unwrap(), summary["duration"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-6 * a, "{name}: duration {b} from the CSV, {a} cold");
+        let (a, b) = (cold_summary["cost"].as_f64().unwrap(), summary["cost"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-6 * a.abs().max(1.0), "{name}: cost {b} from the CSV, {a} cold");
+    }
+    // The fixed grid reads t = k·dt only; free time only a t that moves forwards.
+    let fixed = sandbox.write("fixed.toml", tour_config(""));
+    sandbox.plan(&["--config", "tour.toml", "--out", "cold.csv", "-q"]).expect_code(0);
+    let run = sandbox.plan(&["--config", &fixed, "--init", "cold.csv", "--out", "never.csv"]);
+    run.expect_code(2)
+        .expect_stderr_contains("initial_guess.from_csv (from --init cold.csv)")
+        .expect_stderr_contains("line 3");
+    let text = String::from_utf8(sandbox.read("cold.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut fields: Vec<String> = lines[4].split(',').map(String::from).collect();
+    fields[1] = "0.01".into();
+    lines[4] = fields.join(",");
+    sandbox.write("back.csv", lines.join("\n") + "\n");
+    let run = sandbox.plan(&["--config", "tour.toml", "--init", "back.csv", "--out", "never.csv"]);
+    run.expect_code(2).expect_stderr_contains("line 5").expect_stderr_contains("only forwards");
+    assert!(!sandbox.exists("never.csv"));
+}
