@@ -3,7 +3,8 @@
 # against another (OLD, e.g. the previous main's target/release/plan), runs interleaved
 # (new, old, new, old, ...) so that the machine's load falls on both alike; prints medians of the
 # wall time, the CPU time (user + sys of the process) and the summary's solve_seconds, and whether
-# the trajectory is byte-identical to the seed config's.
+# the trajectory is byte-identical to the seed config's (and then whether the summary is the
+# seed's, less `config`, `problem_hash`, `timing` and `map`).
 # Scenes (generated here):
 #   seed        configs/default.toml (one obstacle)
 #   far_10k     the seed + 9 999 boxes 0.5 m square, 100-298 m away ([[obstacles]] in the TOML)
@@ -53,6 +54,7 @@ import json, os, statistics, subprocess, time
 tmp, runs, old = os.environ["TMP"], int(os.environ["RUNS"]), os.environ["OLD"]
 builds = [("new", "target/release/plan")] + ([("old", old)] if old else [])
 seed_bytes = {}
+seed_summary = {}
 for scene in ["configs/default.toml", f"{tmp}/far_10k.toml", f"{tmp}/map_100k.toml", f"{tmp}/maze.toml"]:
     name = os.path.basename(scene).removesuffix(".toml")
     got = {b: {"wall": [], "cpu": [], "solve": []} for b, _ in builds}
@@ -76,9 +78,15 @@ for scene in ["configs/default.toml", f"{tmp}/far_10k.toml", f"{tmp}/map_100k.to
             got[build]["cpu"].append(usage.ru_utime + usage.ru_stime)
             got[build]["solve"].append(s["timing"]["solve_seconds"])
             data = open(out, "rb").read()
+            # The summary less what names the file, the map or the clock.
+            plain = {k: v for k, v in s.items() if k not in ("config", "problem_hash", "timing", "map")}
             if name == "default":
                 seed_bytes[build] = data
+                seed_summary[build] = plain
             same = " (trajectory = the seed's, byte for byte)" if data == seed_bytes.get(build) and name != "default" else ""
+            if same:
+                differ = sorted(k for k in set(plain) | set(seed_summary[build]) if plain.get(k) != seed_summary[build].get(k))
+                same += "; summary = the seed's" if not differ else f"; summary differs in {', '.join(differ)}"
             boxes = f", {s['map']['boxes']} map boxes" if "map" in s else ""
             note[build] = f"{s['status']}, path_clearance {s['path_clearance']:.6f}{boxes}{same}"
     for build, _ in builds:

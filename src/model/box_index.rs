@@ -9,6 +9,9 @@
 //! changes no bit of it. [`BoxIndex::near`] returns the others in ascending index order, so
 //! the sum over them is the sum over every box, bit for bit.
 
+use std::any::Any;
+use std::sync::{Arc, Mutex};
+
 use crate::model::aabb::Aabb;
 
 /// Boxes per leaf.
@@ -23,6 +26,13 @@ pub const ZERO_EXPONENT: f64 = 750.0;
 pub fn penalty_reach(alpha: f64) -> f64 {
     ZERO_EXPONENT / alpha
 }
+
+/// Indexes [`BoxIndex::shared`] keeps, most recent first (a plan's union and its penalty's
+/// boxes; a refinement round's grown boxes replace the previous round's).
+const SHARED: usize = 2;
+
+/// The kept indexes (of either dimension).
+static KEPT: Mutex<Vec<Arc<dyn Any + Send + Sync>>> = Mutex::new(Vec::new());
 
 #[derive(Debug, Clone)]
 struct Node<const D: usize> {
@@ -51,6 +61,29 @@ impl<const D: usize> BoxIndex<D> {
     /// [`BoxIndex::new`] of the boxes `lo[i]` to `hi[i]`.
     pub fn from_corners(lo: &[[f64; D]], hi: &[[f64; D]]) -> BoxIndex<D> {
         Self::of(lo.iter().copied().zip(hi.iter().copied()).collect())
+    }
+
+    /// [`BoxIndex::from_corners`], shared: the index of exactly these boxes (bit for bit) built
+    /// once per process while it is among the last [`SHARED`] asked for. One solve asks for the
+    /// same boxes several times (the transcription's penalty, the solved trajectory's cost terms,
+    /// the union's clearances), and a map's 10⁴–10⁶ boxes cost more to index than the solve.
+    pub fn shared(lo: &[[f64; D]], hi: &[[f64; D]]) -> Arc<BoxIndex<D>> {
+        let same = |index: &BoxIndex<D>| {
+            index.boxes.len() == lo.len()
+                && index.boxes.iter().zip(lo.iter().zip(hi)).all(|((a, b), (l, h))| {
+                    (0..D).all(|d| a[d].to_bits() == l[d].to_bits() && b[d].to_bits() == h[d].to_bits())
+                })
+        };
+        let mut kept = KEPT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(at) = kept.iter().position(|k| k.downcast_ref::<BoxIndex<D>>().is_some_and(same)) {
+            let hit = kept.remove(at);
+            kept.insert(0, hit.clone());
+            return hit.downcast::<BoxIndex<D>>().expect("checked above");
+        }
+        let built = Arc::new(Self::from_corners(lo, hi));
+        kept.insert(0, built.clone());
+        kept.truncate(SHARED);
+        built
     }
 
     fn of(boxes: Vec<([f64; D], [f64; D])>) -> BoxIndex<D> {
@@ -187,6 +220,57 @@ impl<const D: usize> BoxIndex<D> {
             }
         }
         false
+    }
+
+    /// The box nearest to `p` by `distance(p, i)` (the smallest value, the smallest index on
+    /// ties) and that value, where `distance` is never below the Euclidean distance from `p` to
+    /// box `i` (0 inside): a signed distance qualifies. None without boxes. Subtrees are skipped
+    /// only when their region is provably farther than the best so far, so the answer is the
+    /// linear scan's.
+    pub fn nearest(&self, p: [f64; D], distance: impl Fn(usize) -> f64) -> Option<(f64, usize)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let region = |n: &Node<D>| {
+            let g: [f64; D] = std::array::from_fn(|d| (n.lo[d] - p[d]).max(p[d] - n.hi[d]).max(0.0));
+            g.iter().map(|x| x * x).sum::<f64>().sqrt()
+        };
+        let mut best: Option<(f64, usize)> = None;
+        // A region is skipped when it is farther than the best by more than the rounding of the
+        // two ways of computing a distance (this one and the caller's).
+        let beaten =
+            |bound: f64, best: &Option<(f64, usize)>| best.is_some_and(|(b, _)| bound * (1.0 - 1e-9) > b.max(0.0));
+        let mut stack = vec![(0u32, region(&self.nodes[0]))];
+        while let Some((n, bound)) = stack.pop() {
+            if beaten(bound, &best) {
+                continue;
+            }
+            let node = &self.nodes[n as usize];
+            if node.leaf {
+                for &i in &self.order[node.start as usize..node.end as usize] {
+                    let d = distance(i as usize);
+                    let better = match best {
+                        None => !d.is_nan(),
+                        Some((b, j)) => d < b || (d == b && (i as usize) < j),
+                    };
+                    if better {
+                        best = Some((d, i as usize));
+                    }
+                }
+            } else {
+                let (l, r) = (node.start, node.end);
+                let (bl, br) = (region(&self.nodes[l as usize]), region(&self.nodes[r as usize]));
+                // Nearer child last, so it is taken first.
+                if bl <= br {
+                    stack.push((r, br));
+                    stack.push((l, bl));
+                } else {
+                    stack.push((l, bl));
+                    stack.push((r, br));
+                }
+            }
+        }
+        best
     }
 
     /// Into `out` (cleared first), in ascending order: every box that meets the closed region

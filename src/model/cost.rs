@@ -149,11 +149,12 @@ fn squared_norm<const D: usize>(v: [f64; D]) -> f64 {
 
 /// The obstacles near each point, for the penalty sums: a [`BoxIndex`] over the problem's
 /// obstacles and the reach beyond which a box's penalty is exactly zero ([`penalty_reach`]).
-/// Built once per solve (the transcriptions hold one); a sum over the boxes it finds is the sum
-/// over every box bit for bit, since each box left out adds ±0.0.
+/// The index is [`BoxIndex::shared`]: the transcription's, the solved trajectory's cost terms'
+/// and the union's (of the same boxes) are one, built once per plan. A sum over the boxes it
+/// finds is the sum over every box bit for bit, since each box left out adds ±0.0.
 #[derive(Debug, Clone)]
 pub struct NearBoxes<const D: usize> {
-    index: BoxIndex<D>,
+    index: std::sync::Arc<BoxIndex<D>>,
     reach: f64,
 }
 
@@ -165,8 +166,15 @@ impl<const D: usize> NearBoxes<D> {
     /// The index of `problem.obstacles` at its α.
     /// The boxes indexed are those the penalty sees: each grown by `vehicle.radius`.
     pub fn new(problem: &Problem<D>) -> NearBoxes<D> {
-        let boxes: Vec<Aabb<D>> = problem.obstacles.iter().map(|b| body_box(problem, b)).collect();
-        NearBoxes { index: BoxIndex::new(&boxes), reach: penalty_reach(problem.alpha) }
+        let (lo, hi): (Vec<[f64; D]>, Vec<[f64; D]>) = problem
+            .obstacles
+            .iter()
+            .map(|b| {
+                let b = body_box(problem, b);
+                (b.min, b.max)
+            })
+            .unzip();
+        NearBoxes { index: BoxIndex::shared(&lo, &hi), reach: penalty_reach(problem.alpha) }
     }
 
     /// [`NearBoxes::new`] when the problem has enough obstacles for an index to pay.

@@ -81,7 +81,7 @@ where
                     Piece::constant_acceleration(p, v, a, self.dt)
                 })
                 .collect();
-            union.path_clearances(&pieces, |k, i| {
+            union.path_clearances_near(&pieces, self.report_reach(), |k, i| {
                 let (p, v, a) = motion(k);
                 <Dim<D> as Geometry<D>>::box_minimum(
                     &Segment { p0: p, v0: v, accel: a, duration: self.dt },
@@ -92,8 +92,11 @@ where
             // Jerk or snap: the pieces of degree 3 or 4 with the any-degree one-box minimum.
             let t = Trajectory { steps: self.steps, dt: self.dt, z: z.to_vec(), intervals: Vec::new() };
             let pieces: Vec<_> = (0..self.steps).map(|k| t.polynomial::<D>(k)).collect();
-            union.path_clearances(&pieces, |k, i| pieces[k].box_minimum(&self.obstacles[i].min, &self.obstacles[i].max))
+            union.path_clearances_near(&pieces, self.report_reach(), |k, i| {
+                pieces[k].box_minimum(&self.obstacles[i].min, &self.obstacles[i].max)
+            })
         };
+        let per: Vec<_> = per.into_iter().map(|(_, c)| c).collect();
         let distance = per.iter().map(|c| c.distance).fold(f64::INFINITY, f64::min);
         let at = per.iter().reduce(|best, c| if c.attained < best.attained { c } else { best })?;
         let time = at.piece as f64 * self.dt + at.tau;
@@ -111,6 +114,17 @@ where
 }
 
 impl<const D: usize> Problem<D> {
+    /// The centre's clearance within which the exact path's per-obstacle report
+    /// ([`Trajectory::path_clearance_to`], the summary's `obstacle_clearance`) lists an obstacle:
+    /// the body's clearance at most the penalty's reach (`model::box_index::penalty_reach`,
+    /// 750/α: farther, a box adds exactly 0 to the cost and its derivatives) or the
+    /// `ensure_clearance` margin if that is larger, plus `vehicle.radius`. A map's boxes far
+    /// from the path are then neither measured nor reported; the closest obstacle always is.
+    pub fn report_reach(&self) -> f64 {
+        crate::model::box_index::penalty_reach(self.alpha).max(self.ensure_clearance.unwrap_or(0.0))
+            + self.vehicle_radius
+    }
+
     /// Position and velocity at time `tau` into step k of z (the exact quadratic motion,
     /// p + τ·(v + ½·a·τ) per axis as in `kinematics::position_after`; with jerk or snap input
     /// the chain's motion, `kinematics::link_after`).
@@ -132,7 +146,7 @@ impl<const D: usize> Problem<D> {
 }
 
 impl Trajectory {
-    /// For every obstacle i, the exact minimum over all intervals of the continuous path
+    /// For every obstacle i, in index order, the exact minimum over all intervals of the continuous path
     /// p(t_k + τ) = p_k + v_k τ + ½ u_k τ² (not only at the knots) of its clearance c_i: the
     /// distance to obstacle i outside it, minus the depth below the boundary of the union of
     /// all obstacles inside it (`Union::obstacle_distance`). The smallest of these is the
@@ -141,28 +155,30 @@ impl Trajectory {
     where
         Dim<D>: Geometry<D>,
     {
-        self.path_clearance_to(&Union::new(obstacles))
+        self.path_clearance_to(&Union::new(obstacles), f64::INFINITY)
     }
 
-    /// [`Trajectory::path_clearance`] for a prepared obstacle set: `model::union`'s path
-    /// clearances with the dimension's one-box minimum ([`Geometry::box_minimum`]).
-    pub fn path_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>>
+    /// [`Trajectory::path_clearance`] for a prepared obstacle set, of the obstacles whose
+    /// clearance is at most `reach` (or the nearest few when none is:
+    /// [`Union::path_clearances_near`]; +inf: every obstacle), in index order: `model::union`'s
+    /// path clearances with the dimension's one-box minimum ([`Geometry::box_minimum`]). The
+    /// closest obstacle is always among them.
+    pub fn path_clearance_to<const D: usize>(&self, obstacles: &Union<D>, reach: f64) -> Vec<ObstacleClearance<D>>
     where
         Dim<D>: Geometry<D>,
     {
         if self.order::<D>() != 2 {
-            return self.polynomial_clearance_to(obstacles);
+            return self.polynomial_clearance_to(obstacles, reach);
         }
         let segments: Vec<Segment<D>> = (0..self.steps).map(|k| self.segment::<D>(k)).collect();
         let pieces: Vec<Piece<D>> =
             segments.iter().map(|s| Piece::constant_acceleration(s.p0, s.v0, s.accel, s.duration)).collect();
-        let per = obstacles.path_clearances(&pieces, |k, i| {
+        let per = obstacles.path_clearances_near(&pieces, reach, |k, i| {
             let (min, max) = obstacles.bounds(i);
             <Dim<D> as Geometry<D>>::box_minimum(&segments[k], &Aabb { min, max })
         });
         per.iter()
-            .enumerate()
-            .map(|(o, c)| {
+            .map(|&(o, c)| {
                 let position = segments.get(c.piece).map_or([0.0; D], |s| s.position(c.tau));
                 let time = if segments.is_empty() { 0.0 } else { self.time(c.piece) + c.tau };
                 ObstacleClearance {
@@ -183,15 +199,14 @@ impl Trajectory {
     /// ([`Trajectory::polynomial`]) with the any-degree one-box minimum
     /// ([`Piece::box_minimum`]), the union's certified depth inside clusters as for the double
     /// integrator.
-    fn polynomial_clearance_to<const D: usize>(&self, obstacles: &Union<D>) -> Vec<ObstacleClearance<D>> {
+    fn polynomial_clearance_to<const D: usize>(&self, obstacles: &Union<D>, reach: f64) -> Vec<ObstacleClearance<D>> {
         let pieces: Vec<_> = (0..self.steps).map(|k| self.polynomial::<D>(k)).collect();
-        let per = obstacles.path_clearances(&pieces, |k, i| {
+        let per = obstacles.path_clearances_near(&pieces, reach, |k, i| {
             let (min, max) = obstacles.bounds(i);
             pieces[k].box_minimum(&min, &max)
         });
         per.iter()
-            .enumerate()
-            .map(|(o, c)| ObstacleClearance {
+            .map(|&(o, c)| ObstacleClearance {
                 obstacle: o,
                 distance: c.distance,
                 segment: c.piece,

@@ -68,13 +68,41 @@ pub struct Sampling<const D: usize = DIM> {
 }
 
 /// The warnings (without a file prefix) for this α; empty when it suits the obstacles and the
-/// sampling.
-pub fn alpha_warnings<const D: usize>(alpha: f64, obstacles: &[Aabb<D>], sampling: &Sampling<D>) -> Vec<String> {
+/// sampling. The leak is judged on the obstacles the penalty can reach from the box spanned by
+/// the start, the goal and the points `through` (the waypoints): within `penalty_reach(α)`
+/// (750/α m) of it on every axis. Farther, a box's penalty is exactly 0 near that box, so its
+/// leak cannot keep the path away; a map's other rooms do not warn.
+pub fn alpha_warnings<const D: usize>(
+    alpha: f64,
+    obstacles: &[Aabb<D>],
+    sampling: &Sampling<D>,
+    through: &[Point<D>],
+) -> Vec<String> {
     let mut warnings = Vec::new();
     let half_size = |r: &Aabb<D>| r.half_extent().into_iter().fold(f64::INFINITY, f64::min);
+    let reach = crate::model::box_index::penalty_reach(alpha);
+    let (mut lo, mut hi) = (sampling.start, sampling.start);
+    for p in through.iter().chain([&sampling.goal]) {
+        for a in 0..D {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let (lo, hi): ([f64; D], [f64; D]) =
+        (std::array::from_fn(|a| lo[a] - reach), std::array::from_fn(|a| hi[a] + reach));
+    let near: Vec<usize> = if obstacles.len() >= 64 {
+        let (min, max): (Vec<_>, Vec<_>) = obstacles.iter().map(|r| (r.min, r.max)).unzip();
+        let mut out = Vec::new();
+        crate::model::box_index::BoxIndex::shared(&min, &max).overlapping(lo, hi, &mut out);
+        out
+    } else {
+        // Apart only when provably so (as the index's test).
+        let apart = |r: &Aabb<D>| (0..D).any(|a| hi[a] < r.min[a] || lo[a] > r.max[a]);
+        (0..obstacles.len()).filter(|&i| !apart(&obstacles[i])).collect()
+    };
     // Leak: the obstacle with the largest ratio (the smallest α·L for equal aspect ratios).
     let worst =
-        obstacles.iter().enumerate().map(|(i, r)| (i, r, leak_ratio(alpha, r))).max_by(|x, y| x.2.total_cmp(&y.2));
+        near.iter().map(|&i| (i, &obstacles[i], leak_ratio(alpha, &obstacles[i]))).max_by(|x, y| x.2.total_cmp(&y.2));
     if let Some((i, r, ratio)) = worst
         && ratio > LEAK_FRACTION
     {
@@ -158,7 +186,7 @@ mod tests {
         let sampling =
             Sampling { start: [0.0, 0.0], goal: [1e200, 0.0], steps: 20, samples_per_step: 1, ensure_clearance: false };
         let rect = Rect { min: [3.5, 2.5], max: [6.2, 5.5] };
-        let warnings = alpha_warnings(10.0, &[rect], &sampling);
+        let warnings = alpha_warnings(10.0, &[rect], &sampling, &[]);
         assert!(warnings.iter().any(|w| w.contains("about 5.0000e198 m apart")), "{warnings:?}");
     }
 

@@ -40,6 +40,23 @@
 
 use std::collections::BinaryHeap;
 
+use crate::model::box_index::BoxIndex;
+
+/// The scratch of one path's per-box clearances: each piece's bounding box, and per box the
+/// pieces that enter it and the pieces by distance.
+struct Scan<const D: usize> {
+    bounds: Vec<([f64; D], [f64; D])>,
+    contacts: Vec<(usize, f64)>,
+    by_bound: Vec<(f64, usize)>,
+}
+
+impl<const D: usize> Scan<D> {
+    fn new<const K: usize>(pieces: &[Piece<D, K>]) -> Scan<D> {
+        let bounds: Vec<_> = pieces.iter().map(|q| q.bounds(0.0, q.span())).collect();
+        Scan { by_bound: Vec::with_capacity(bounds.len()), bounds, contacts: Vec::new() }
+    }
+}
+
 /// Something with a lower and an upper corner (a rectangle, a box): what [`Union::new`] reads.
 pub trait Bounds<const D: usize> {
     fn lower(&self) -> [f64; D];
@@ -440,8 +457,10 @@ struct Node<const D: usize> {
 pub struct Union<const D: usize> {
     lo: Vec<[f64; D]>,
     hi: Vec<[f64; D]>,
-    /// Boxes touching no other box: inside them the union depth is their own depth.
-    isolated: Vec<bool>,
+    /// The boxes' hierarchy (`model::box_index`), built on the first question that needs it
+    /// and shared with every other index of the same boxes: which boxes are near a point or the
+    /// path, and whether a box touches another.
+    index: std::sync::OnceLock<std::sync::Arc<BoxIndex<D>>>,
     /// The k-d tree, built on the first question that needs it (a union depth): a map's many
     /// boxes far from the path are answered by their own distances, and never need it.
     tree: std::sync::OnceLock<Vec<Node<D>>>,
@@ -503,7 +522,12 @@ impl<const D: usize> Union<D> {
         let lo: Vec<[f64; D]> = boxes.iter().map(|b| b.lower()).collect();
         let hi: Vec<[f64; D]> = boxes.iter().map(|b| b.upper()).collect();
         let scale = lo.iter().chain(&hi).flatten().filter(|x| x.is_finite()).fold(0.0f64, |m, x| m.max(x.abs()));
-        Union { isolated: isolated(&lo, &hi), lo, hi, tree: std::sync::OnceLock::new(), scale }
+        Union { lo, hi, index: std::sync::OnceLock::new(), tree: std::sync::OnceLock::new(), scale }
+    }
+
+    /// The boxes' hierarchy (built on the first call).
+    fn index(&self) -> &BoxIndex<D> {
+        self.index.get_or_init(|| BoxIndex::shared(&self.lo, &self.hi))
     }
 
     /// The k-d tree's nodes (built on the first call).
@@ -530,9 +554,31 @@ impl<const D: usize> Union<D> {
         (self.lo[i], self.hi[i])
     }
 
-    /// Whether box `i` touches no other box (then the union depth inside it is its own depth).
+    /// Whether box `i` touches no other box (closed boxes intersect; then the union depth inside
+    /// it is its own depth): the boxes the hierarchy finds meeting it, tested exactly.
     pub fn is_isolated(&self, i: usize) -> bool {
-        self.isolated[i]
+        let (lo, hi) = (&self.lo, &self.hi);
+        let mut near = Vec::new();
+        self.index().overlapping(lo[i], hi[i], &mut near);
+        !near.iter().any(|&j| j != i && (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]))
+    }
+
+    /// The box nearest to `p` by signed distance (the first on ties) and that distance; `(+inf,
+    /// 0)` without boxes or when no distance is below +inf (a non-finite `p`).
+    fn nearest_box(&self, p: [f64; D]) -> (f64, usize) {
+        let none = (f64::INFINITY, 0);
+        if !p.iter().all(|x| x.is_finite()) {
+            // Every distance is then NaN or infinite: the scan's answer, which the caller reads.
+            let mut best = none;
+            for i in 0..self.len() {
+                let d = self.box_distance(p, i);
+                if d < best.0 {
+                    best = (d, i);
+                }
+            }
+            return best;
+        }
+        self.index().nearest(p, |i| self.box_distance(p, i)).filter(|b| b.0 < f64::INFINITY).unwrap_or(none)
     }
 
     /// Number of k-d tree nodes (a measure of how the union was cut).
@@ -658,15 +704,9 @@ impl<const D: usize> Union<D> {
     /// Signed distance to the union (`+inf` without boxes, NaN for a NaN point): the distance to
     /// the nearest box outside, minus the union depth inside.
     pub fn signed_distance(&self, p: [f64; D]) -> f64 {
-        let mut best = (f64::INFINITY, 0);
-        for i in 0..self.len() {
-            let d = self.box_distance(p, i);
-            if d < best.0 {
-                best = (d, i);
-            }
-        }
+        let best = self.nearest_box(p);
         if best.0 <= 0.0 {
-            if self.isolated[best.1] { best.0 } else { best.0.min(-self.depth(p)) }
+            if self.is_isolated(best.1) { best.0 } else { best.0.min(-self.depth(p)) }
         } else if best.0 == f64::INFINITY && !self.is_empty() {
             self.box_distance(p, 0) // a non-finite point: NaN stays NaN
         } else {
@@ -678,19 +718,13 @@ impl<const D: usize> Union<D> {
     /// depth inside it. The minimum over `i` is [`Union::signed_distance`].
     pub fn obstacle_distance(&self, p: [f64; D], i: usize) -> f64 {
         let d = self.box_distance(p, i);
-        if d <= 0.0 && !self.isolated[i] { d.min(-self.depth(p)) } else { d }
+        if d <= 0.0 && !self.is_isolated(i) { d.min(-self.depth(p)) } else { d }
     }
 
     /// The nearest point of the union (outside) or of its boundary (inside) to `p`; `p` itself
     /// without boxes.
     pub fn nearest_boundary_point(&self, p: [f64; D]) -> [f64; D] {
-        let mut best = (f64::INFINITY, 0);
-        for i in 0..self.len() {
-            let d = self.box_distance(p, i);
-            if d < best.0 {
-                best = (d, i);
-            }
-        }
+        let best = self.nearest_box(p);
         if best.0 == f64::INFINITY {
             return p;
         }
@@ -727,54 +761,102 @@ impl<const D: usize> Union<D> {
         pieces: &[Piece<D, K>],
         mut per_box: impl FnMut(usize, usize) -> (f64, f64),
     ) -> Vec<Clearance> {
-        let bounds: Vec<([f64; D], [f64; D])> = pieces.iter().map(|q| q.bounds(0.0, q.span())).collect();
-        let mut out = Vec::with_capacity(self.len());
-        let mut contacts: Vec<(usize, f64)> = Vec::new();
+        let mut scan = Scan::new(pieces);
+        (0..self.len()).map(|i| self.box_clearance(&mut scan, pieces, i, &mut per_box)).collect()
+    }
+
+    /// [`Union::path_clearances`] of the boxes whose clearance is at most `reach` (each with its
+    /// index, in ascending order), or, when none is, of the boxes within the smallest of `reach`
+    /// × 4, × 16, … (then +inf) that holds one: the smallest clearance of all is always among
+    /// them. Each value is the one `path_clearances` gives for that box; the boxes asked about
+    /// are those the hierarchy finds within the reach of some piece's bounding box, so a map's
+    /// boxes far from the path cost nothing.
+    pub fn path_clearances_near<const K: usize>(
+        &self,
+        pieces: &[Piece<D, K>],
+        reach: f64,
+        mut per_box: impl FnMut(usize, usize) -> (f64, f64),
+    ) -> Vec<(usize, Clearance)> {
+        let mut scan = Scan::new(pieces);
+        let mut reach = reach.max(0.0);
+        let mut candidates = Vec::new();
+        let mut found = Vec::new();
+        // A non-finite path (or reach), or none, is asked about every box, and every answer kept.
+        let finite =
+            |bounds: &[([f64; D], [f64; D])]| bounds.iter().all(|(l, h)| l.iter().chain(h).all(|x| x.is_finite()));
+        if !reach.is_finite() || !finite(&scan.bounds) || pieces.is_empty() {
+            return (0..self.len()).map(|i| (i, self.box_clearance(&mut scan, pieces, i, &mut per_box))).collect();
+        }
+        loop {
+            candidates.clear();
+            for (lo, hi) in &scan.bounds {
+                let lo = std::array::from_fn(|a| lo[a] - reach);
+                let hi = std::array::from_fn(|a| hi[a] + reach);
+                self.index().overlapping(lo, hi, &mut found);
+                candidates.extend_from_slice(&found);
+            }
+            candidates.sort_unstable();
+            candidates.dedup();
+            let near: Vec<(usize, Clearance)> = candidates
+                .iter()
+                .map(|&i| (i, self.box_clearance(&mut scan, pieces, i, &mut per_box)))
+                .filter(|(_, c)| c.distance <= reach)
+                .collect();
+            if !near.is_empty() || candidates.len() == self.len() {
+                return near;
+            }
+            reach = if reach == 0.0 { 1.0 } else { reach * 4.0 };
+        }
+    }
+
+    /// Box `i`'s minimum over the path of `c_i` (one entry of [`Union::path_clearances`]).
+    fn box_clearance<const K: usize>(
+        &self,
+        scan: &mut Scan<D>,
+        pieces: &[Piece<D, K>],
+        i: usize,
+        per_box: &mut impl FnMut(usize, usize) -> (f64, f64),
+    ) -> Clearance {
+        let Scan { bounds, contacts, by_bound } = scan;
+        let mut best = Clearance { distance: f64::INFINITY, attained: f64::INFINITY, piece: 0, tau: 0.0, exact: true };
+        contacts.clear();
+        by_bound.clear();
         // The pieces by their bounding box's distance to box i, nearest first: the first exact
         // minimum is then (nearly) the best, and the rest are cut off by their bound, so a box
         // far from the path costs one or two exact minima, not one per piece.
-        let mut by_bound: Vec<(f64, usize)> = Vec::with_capacity(bounds.len());
-        for i in 0..self.len() {
-            let mut best =
-                Clearance { distance: f64::INFINITY, attained: f64::INFINITY, piece: 0, tau: 0.0, exact: true };
-            contacts.clear();
-            by_bound.clear();
-            by_bound.extend(
-                bounds.iter().enumerate().map(|(k, (blo, bhi))| (box_box(blo, bhi, &self.lo[i], &self.hi[i]), k)),
-            );
-            let order = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-            for next in 0..by_bound.len() {
-                // The nearest few by selection, the rest sorted once needed: a far box stops
-                // after one or two, and sorting every box's pieces was most of a map's report.
-                if next < EARLY_PICKS {
-                    let m = (next..by_bound.len()).min_by(|&a, &b| order(&by_bound[a], &by_bound[b])).unwrap_or(next);
-                    by_bound.swap(next, m);
-                } else if next == EARLY_PICKS {
-                    by_bound[next..].sort_unstable_by(order);
-                }
-                let (bound, k) = by_bound[next];
-                // Farther than the best so far (or, once inside, not touching): neither it nor
-                // any piece after it can beat it or enter the box.
-                if bound > best.distance.max(0.0) {
-                    break;
-                }
-                let (d, tau) = per_box(k, i);
-                // The smallest distance, the earliest piece on ties: the same piece as visiting
-                // them in order, whatever the order.
-                if d < best.distance || (d == best.distance && k < best.piece) {
-                    best = Clearance { distance: d, attained: d, piece: k, tau, exact: true };
-                }
-                if d <= 0.0 {
-                    contacts.push((k, tau));
-                }
+        by_bound
+            .extend(bounds.iter().enumerate().map(|(k, (blo, bhi))| (box_box(blo, bhi, &self.lo[i], &self.hi[i]), k)));
+        let order = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        for next in 0..by_bound.len() {
+            // The nearest few by selection, the rest sorted once needed: a far box stops
+            // after one or two, and sorting every box's pieces was most of a map's report.
+            if next < EARLY_PICKS {
+                let m = (next..by_bound.len()).min_by(|&a, &b| order(&by_bound[a], &by_bound[b])).unwrap_or(next);
+                by_bound.swap(next, m);
+            } else if next == EARLY_PICKS {
+                by_bound[next..].sort_unstable_by(order);
             }
-            contacts.sort_unstable_by_key(|c| c.0);
-            if !contacts.is_empty() && !self.isolated[i] {
-                best = self.deepest_inside(pieces, i, &contacts, best);
+            let (bound, k) = by_bound[next];
+            // Farther than the best so far (or, once inside, not touching): neither it nor
+            // any piece after it can beat it or enter the box.
+            if bound > best.distance.max(0.0) {
+                break;
             }
-            out.push(best);
+            let (d, tau) = per_box(k, i);
+            // The smallest distance, the earliest piece on ties: the same piece as visiting
+            // them in order, whatever the order.
+            if d < best.distance || (d == best.distance && k < best.piece) {
+                best = Clearance { distance: d, attained: d, piece: k, tau, exact: true };
+            }
+            if d <= 0.0 {
+                contacts.push((k, tau));
+            }
         }
-        out
+        contacts.sort_unstable_by_key(|c| c.0);
+        if !contacts.is_empty() && !self.is_isolated(i) {
+            best = self.deepest_inside(pieces, i, contacts, best);
+        }
+        best
     }
 
     /// The minimum of `−depth_U` over the times the path is in box `i`, given the pieces that
@@ -932,19 +1014,4 @@ impl<const D: usize> Union<D> {
         self.descend(|n| box_box(&xlo, &xhi, &n.lo, &n.hi), value, &mut best);
         Some(best)
     }
-}
-
-/// For each box, whether it touches (closed boxes intersect) no other: a sort and sweep along
-/// the first axis.
-fn isolated<const D: usize>(lo: &[[f64; D]], hi: &[[f64; D]]) -> Vec<bool> {
-    // The boxes each box may meet, from a hierarchy over them (a map's thousands of boxes in
-    // long rows and columns would make a sweep along one axis quadratic), then the exact test.
-    let index = crate::model::box_index::BoxIndex::from_corners(lo, hi);
-    let mut near = Vec::new();
-    (0..lo.len())
-        .map(|i| {
-            index.overlapping(lo[i], hi[i], &mut near);
-            !near.iter().any(|&j| j != i && (0..D).all(|a| lo[j][a] <= hi[i][a] && lo[i][a] <= hi[j][a]))
-        })
-        .collect()
 }

@@ -113,7 +113,8 @@ where
     let unreachable = problem.ensure_clearance.and_then(|margin| margin_unreachable(problem, obstacles, margin));
     loop {
         let solution = solve_once_from(&refined, z, request)?;
-        let mut per_obstacle = solution.trajectory.path_clearance_to::<D>(obstacles);
+        // The obstacles within the report's reach (the margin's too): the others keep it.
+        let mut per_obstacle = solution.trajectory.path_clearance_to::<D>(obstacles, problem.report_reach());
         // The body's clearances (`model::body`): the centre's minus `vehicle.radius`.
         per_obstacle.iter_mut().for_each(|c| c.distance = problem.body(c.distance));
         let clearance = ObstacleClearance::closest(&per_obstacle).map(|c| c.distance);
@@ -171,7 +172,10 @@ where
             }));
         }
         let margin = problem.ensure_clearance.unwrap_or(0.0);
-        let distances: Vec<f64> = per_obstacle.iter().map(|c| c.distance).collect();
+        let mut distances = vec![f64::INFINITY; problem.obstacles.len()];
+        for c in &per_obstacle {
+            distances[c.obstacle] = c.distance;
+        }
         growth = next_inflation(problem, obstacles, margin, rounds.len() == 1, &growth, &distances);
         let wanted = (refined.samples_per_step * 2).max(4);
         refined.samples_per_step = samples_within_limit(problem, refined.samples_per_step, wanted);

@@ -1439,7 +1439,12 @@ fn ten_thousand_obstacles_are_accepted_within_bounded_time_and_memory() {
     run.expect_code(0).expect_no_panic();
     let summary = read_json(&dir.path().join("sum.json"));
     assert_eq!(summary["status"], "optimal");
-    assert_eq!(summary["obstacle_clearance"].as_array().unwrap().len(), 10000);
+    // obstacle_clearance lists the obstacles the path comes within the penalty's reach of
+    // (750/α = 75 m at the seed's α = 10): the seed's box and the forest (within 20 m of the
+    // route, first in the file), none of the far boxes (1000 m away).
+    let listed: Vec<u64> =
+        summary["obstacle_clearance"].as_array().unwrap().iter().map(|c| c["obstacle"].as_u64().unwrap()).collect();
+    assert_eq!(listed, (0..=forest.len() as u64).collect::<Vec<_>>());
     let out = fs::read(dir.path().join("out.csv")).unwrap();
     // Far rectangles contribute exactly 0 to J and its derivatives: the forest's optimum, bit for bit.
     plan(dir.path(), &["--config", "forest.toml", "--out", "forest.csv", "-q"]).expect_code(0);

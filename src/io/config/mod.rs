@@ -217,12 +217,13 @@ fn parse_any_in(path: &Path, base: &Path, text: &str, overrides: &[Override]) ->
     };
     if let Some(plain) = plain {
         let mut table = parse_table(path, &plain.text)?;
-        // Each header must have become one empty table, in an array of them: otherwise (a
-        // header TOML reads otherwise than the scan did) the general path reads the file.
+        // Each run of plain tables must have become one empty table, in an array of them:
+        // otherwise (a header TOML reads otherwise than the scan did) the general path reads
+        // the file.
         let headers = table.remove("obstacles");
         let all_empty = |a: &toml::value::Array| a.iter().all(|t| t.as_table().is_some_and(|t| t.is_empty()));
         if let Some(toml::Value::Array(a)) = &headers
-            && a.len() == plain.obstacles.len()
+            && a.len() == plain.runs
             && all_empty(a)
         {
             return finish_with(&locator, table, Some(plain.obstacles));

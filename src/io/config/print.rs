@@ -363,15 +363,55 @@ fn num(x: f64) -> String {
 
 /// [`vector`]'s text appended to `t`.
 fn write_vector(t: &mut String, v: &[f64]) {
-    use std::fmt::Write;
     t.push('[');
     for (i, x) in v.iter().enumerate() {
         if i > 0 {
             t.push_str(", ");
         }
-        write!(t, "{x:?}").expect("writing to a String cannot fail");
+        write_debug_float(t, *x);
     }
     t.push(']');
+}
+
+/// `{x:?}` appended to `t`, with a fast path for the coordinates of a map (a few decimals):
+/// for 10⁻⁴ ≤ |x| < 2³² (where `{:?}` writes no exponent) and x = m / 10⁶ exactly for an
+/// integer m, the digits of m with the trailing zeros of its six decimals dropped (one kept).
+/// That is `{:?}`'s text: it writes the shortest decimal that reads back as x, and below 2³² an
+/// ulp is under 10⁻⁶, so no other decimal of at most six places reads back as x.
+fn write_debug_float(t: &mut String, x: f64) {
+    use std::fmt::Write;
+    let a = x.abs();
+    let m = (a * 1e6).round();
+    if (1e-4..4_294_967_296.0).contains(&a) && m / 1e6 == a {
+        let m = m as u64;
+        let (int, mut frac, mut places) = (m / 1_000_000, m % 1_000_000, 6);
+        while places > 1 && frac % 10 == 0 {
+            frac /= 10;
+            places -= 1;
+        }
+        // The digits written by hand: `write!` costs more than the rest of the hash per box.
+        let mut digits = [0u8; 32];
+        let mut at = digits.len();
+        let put = |digits: &mut [u8; 32], at: &mut usize, mut n: u64, mut width: usize| {
+            while n > 0 || width > 0 {
+                *at -= 1;
+                digits[*at] = b'0' + (n % 10) as u8;
+                n /= 10;
+                width = width.saturating_sub(1);
+            }
+        };
+        put(&mut digits, &mut at, frac, places);
+        at -= 1;
+        digits[at] = b'.';
+        put(&mut digits, &mut at, int, 1);
+        if x < 0.0 {
+            at -= 1;
+            digits[at] = b'-';
+        }
+        t.push_str(std::str::from_utf8(&digits[at..]).expect("ASCII digits"));
+    } else {
+        write!(t, "{x:?}").expect("writing to a String cannot fail");
+    }
 }
 
 /// `[1.0, 2.5]`, `[1.0, 2.5, -3.0]`.
@@ -522,5 +562,44 @@ mod tests {
         assert!(matches!(to_toml(&printed, Path::new("c")), Err(ConfigError::NotPrintable { path: p }) if p == path));
         printed.from_csv = Some("/tmp/guess \"1\".csv".into());
         assert!(to_toml(&printed, Path::new("c")).unwrap().contains("\nfrom_csv = '/tmp/guess \"1\".csv'\n"));
+    }
+
+    #[test]
+    fn the_fast_float_text_is_debugs() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1e-4,
+            0.0001,
+            0.00015,
+            1e-5,
+            4294967295.5,
+            4294967296.0,
+            100.0,
+            100.5,
+            -2.25,
+            0.1,
+            1.0 / 3.0,
+        ];
+        for _ in 0..300_000 {
+            let r = next();
+            let places = (r % 8) as i32;
+            let m = (next() >> (r % 40 + 11)) as f64;
+            let x = m / 10f64.powi(places);
+            values.push(if r >> 63 == 1 { -x } else { x });
+            values.push(f64::from_bits(next()));
+        }
+        for x in values {
+            let mut t = String::new();
+            write_debug_float(&mut t, x);
+            assert_eq!(t, format!("{x:?}"), "{x:e}");
+        }
     }
 }

@@ -138,6 +138,7 @@ fn validated<const D: usize>(
     warnings.append(&mut body.warnings);
 
     warnings.extend(endpoints_in_obstacles(loc, start.0, goal.0, &obstacles));
+    let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let sampling = crate::model::penalty_scale::Sampling {
         start: start.0,
         goal: goal.0,
@@ -145,10 +146,10 @@ fn validated<const D: usize>(
         samples_per_step,
         ensure_clearance: ensure_clearance.is_some(),
     };
-    for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling) {
+    let through: Vec<[f64; D]> = waypoints.iter().map(|w| w.position).collect();
+    for w in crate::model::penalty_scale::alpha_warnings(alpha, &obstacles, &sampling, &through) {
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
-    let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
     let free_time = free_time(loc, raw, steps, dt, formulation, input)?;
 
@@ -505,9 +506,19 @@ type Corners<const D: usize> = ([f64; D], [f64; D]);
 /// `[[obstacles]]` in `D` dimensions: axis-aligned boxes, `min` < `max` in every coordinate.
 fn boxes<const D: usize>(loc: &Locator<'_>, raw: &[RawObstacle]) -> Result<Vec<Corners<D>>, ConfigError> {
     let mut boxes = Vec::with_capacity(raw.len());
+    // D finite numbers each, checked without building the keys (a map's 10⁵ boxes); `vector`
+    // names what is wrong otherwise.
+    let plain =
+        |v: &[f64]| -> Option<[f64; D]> { v.try_into().ok().filter(|a: &[f64; D]| a.iter().all(|x| x.is_finite())) };
     for (i, o) in raw.iter().enumerate() {
-        let min: [f64; D] = vector(loc, &format!("obstacles.{i}.min"), &o.min)?;
-        let max: [f64; D] = vector(loc, &format!("obstacles.{i}.max"), &o.max)?;
+        let min: [f64; D] = match plain(&o.min) {
+            Some(min) => min,
+            None => vector(loc, &format!("obstacles.{i}.min"), &o.min)?,
+        };
+        let max: [f64; D] = match plain(&o.max) {
+            Some(max) => max,
+            None => vector(loc, &format!("obstacles.{i}.max"), &o.max)?,
+        };
         if !(0..D).all(|axis| min[axis] < max[axis]) {
             let every = if D == 2 { "both coordinates" } else { "all three coordinates" };
             return Err(loc.invalid(
@@ -610,18 +621,32 @@ fn endpoints_in_obstacles<const D: usize>(
     obstacles: &[Aabb<D>],
 ) -> Vec<String> {
     use crate::model::union::{Union, box_signed_distance};
+    // Only the boxes that hold the point (closed) can have it inside or on a face: those the
+    // boxes' hierarchy finds (shared with the solve's), or all of a few.
+    let holding = |p: [f64; D]| -> Vec<usize> {
+        if obstacles.len() < 64 {
+            return (0..obstacles.len()).collect();
+        }
+        let (lo, hi): (Vec<_>, Vec<_>) = obstacles.iter().map(|r| (r.min, r.max)).unzip();
+        let mut out = Vec::new();
+        crate::model::box_index::BoxIndex::shared(&lo, &hi).overlapping(p, p, &mut out);
+        out
+    };
+    let candidates = [holding(start), holding(goal)];
     // Inside box i is distance < 0 to it, or on its face (distance 0) with the union's depth
     // > 0 there: the union's k-d tree (linear in the map, and built again for the solve) is
     // needed only for an endpoint on some face.
-    let on_a_face = |p: [f64; D]| obstacles.iter().any(|r| box_signed_distance(p, &r.min, &r.max) == 0.0);
-    let union = (on_a_face(start) || on_a_face(goal)).then(|| Union::new(obstacles));
+    let on_a_face = |p: [f64; D], near: &[usize]| {
+        near.iter().any(|&i| box_signed_distance(p, &obstacles[i].min, &obstacles[i].max) == 0.0)
+    };
+    let union = (on_a_face(start, &candidates[0]) || on_a_face(goal, &candidates[1])).then(|| Union::new(obstacles));
     let inside = |p: [f64; D], i: usize, r: &Aabb<D>| match &union {
         Some(u) => u.obstacle_distance(p, i) < 0.0,
         None => box_signed_distance(p, &r.min, &r.max) < 0.0,
     };
     let mut warnings = Vec::new();
-    for (name, p) in [("start", start), ("goal", goal)] {
-        for (i, r) in obstacles.iter().enumerate() {
+    for ((name, p), near) in [("start", start), ("goal", goal)].into_iter().zip(&candidates) {
+        for (i, r) in near.iter().map(|&i| (i, &obstacles[i])) {
             if inside(p, i, r) {
                 warnings.push(format!(
                     "{}: {name}.position {p:?} is inside obstacle {i} ({:?} to {:?}); {}",
