@@ -6,8 +6,9 @@
 //! bounds |a_i| ≤ max_accel_i and, with `limits.max_velocity`, |v_{k,i}| ≤ max_velocity_i on the
 //! states x_1..x_N; objective J from `cost`.
 //!
-//! The nonlinear limits (`limits.max_speed`, `limits.max_accel_norm`) follow the dynamics rows,
-//! with their Jacobian after the dynamics' constant entries and their curvature after the cost's
+//! The nonlinear limits (`limits.max_speed`, `limits.max_accel_norm`, on the knots and, with jerk
+//! or snap input, on the interior Bézier points of each step) follow the dynamics rows, with
+//! their Jacobian after the dynamics' constant entries and their curvature after the cost's
 //! Hessian pattern, as `limit_rows` lays them out for any dimension.
 
 use crate::model::cost;
@@ -69,8 +70,8 @@ pub struct MultipleShooting<'p, const D: usize = 2> {
     /// workspace's rows (`bezier_rows`; none for the double integrator).
     bezier: BezierRows,
     /// `horizon.free_time`: the segments' lengths after the trajectory's variables, the duration
-    /// row after every other row (see `time_rows`); None on the fixed grid. The config allows it
-    /// with the double integrator only (the Bézier rows of a longer chain are built for `dt`).
+    /// row after every other row (see `time_rows`); None on the fixed grid. The workspace's and
+    /// the Bézier rows then read each step's length from the iterate.
     time: Option<TimeRows<D>>,
 }
 
@@ -122,14 +123,20 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
         dynamics_jacobian(order, problem.steps, |_| dynamics, |r, c, v| jacobian.push((r, c, v)));
         let hessian = cost::HessianLayout::new::<D>(problem.order(), problem.steps, problem.samples_per_step);
         let cost_pattern = hessian.rows.iter().copied().zip(hessian.cols.iter().copied());
-        // With jerk input `limits.max_accel_norm` bounds the state's a_1..a_N (linear in time on
-        // each step, so largest at a knot); the norm limits of a higher-degree link are refused
-        // by the config.
-        let norm_link = move |k: usize| {
+        // With jerk or snap input `limits.max_accel_norm` bounds the state's a_1..a_N, and both
+        // norm limits the interior Bézier points of a link of degree ≥ 2 (`limit_rows`).
+        let accel = move |k: usize| {
             if order == 2 { control_index::<D>(order, k) } else { link_index::<D>(order, k + 1, 2) }
         };
-        let limits =
-            LimitRows::new(&problem.limits, problem.steps, |k| link_index::<D>(order, k, 1), norm_link, cost_pattern);
+        let layout = limit_rows::Layout {
+            order,
+            steps: problem.steps,
+            dt: problem.dt,
+            velocity: |k| link_index::<D>(order, k, 1),
+            accel,
+            link: |k, r| link_index::<D>(order, k, r),
+        };
+        let limits = LimitRows::new(&problem.limits, layout, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
         let workspace = WorkspaceRows::new(problem);
@@ -340,9 +347,9 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         self.limits.jacobian_values(x, &mut values[self.jacobian.len()..e]);
         self.tour.jacobian_values(&mut values[e..e + self.tour.rows()]);
         let (e, bezier) = (e + self.tour.rows(), e + self.tour.rows() + self.workspace.jacobian_nonzeros());
-        self.workspace.jacobian_values(&mut values[e..bezier]);
+        self.workspace.jacobian_values(x, &mut values[e..bezier]);
         let last = bezier + self.bezier.jacobian_nonzeros();
-        self.bezier.jacobian_values(&mut values[bezier..last]);
+        self.bezier.jacobian_values(x, &mut values[bezier..last]);
         if let Some(time) = &self.time {
             time.jacobian_values(x, &mut values[last..]);
         }
@@ -361,8 +368,15 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
         if let Some(time) = &self.time {
             // With free time the dynamics are bilinear in (x, u) and h: their curvature joins
             // the objective's (the time's pattern holds both), then the limits' as on the grid.
+            // The workspace's middle points and the Bézier points are bilinear in (x, h) too.
             let dynamics = &lambda[..self.dynamics_rows()];
-            time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values);
+            let workspace = self.dynamics_rows() + self.limits.rows() + self.tour.rows();
+            let (bezier, last) = (self.bezier_first_row(), self.duration_row());
+            let more = |add: &mut dyn FnMut(usize, usize, f64)| {
+                self.workspace.add_curvature(&lambda[workspace..bezier], add);
+                self.bezier.add_curvature(x, &lambda[bezier..last], add);
+            };
+            time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values, more);
             let limits = self.limits.hessian_pattern().0.len();
             self.limits.add_curvature(&lambda[self.dynamics_rows()..], &mut values[..limits]);
             return;
