@@ -95,6 +95,8 @@ fn validated<const D: usize>(
     let goal_links = (&raw.goal.acceleration, &raw.goal.jerk, "goal");
     let goal_chain = chain::<D>(loc, input, goal_links, (goal.0, goal.1), &max_accel, &limits)?;
     input_combinations(loc, raw, input, &limits)?;
+    let hard = raw.goal.hard == Some(true);
+    fixed_control_points(loc, input, dt, (&start_chain, &goal_chain, hard), &max_accel, &limits)?;
     let weights = weights(loc, &raw.weights)?;
     let (map_boxes, map) = map::<D>(loc, raw)?;
     let (samples_per_step, ensure_clearance) =
@@ -821,6 +823,79 @@ fn input_combinations<const D: usize>(
                  the knots are written for a fixed dt): remove one of them"
             ),
         ));
+    }
+    Ok(())
+}
+
+/// The interior Bézier control points a jerk or snap chain's limits bound (`bezier_rows`,
+/// `limit_rows`) that the end states fix: every point of the first step's velocity (and with
+/// snap acceleration) polynomial is a combination of the start's links, and the last step's
+/// points near its end are combinations of the goal's links that are pinned (`goal.acceleration`,
+/// `goal.jerk`; all of them with `goal.hard`). A fixed point beyond `limits.max_velocity`,
+/// `limits.max_accel`, `limits.max_speed` or `limits.max_accel_norm` makes the NLP infeasible
+/// although the knots are within the limits: refused, naming the highest link the point uses.
+fn fixed_control_points<const D: usize>(
+    loc: &Locator<'_>,
+    input: Input,
+    dt: f64,
+    (start, goal, hard): (&State<D>, &State<D>, bool),
+    max_accel: &[f64; D],
+    limits: &Limits<D>,
+) -> Result<(), ConfigError> {
+    let order = input.order();
+    if order < 3 {
+        return Ok(());
+    }
+    // Per limited link r: the key, the per-axis box, the norm bound.
+    let links = [
+        (1, "limits.max_velocity", limits.max_velocity, limits.max_speed.map(|s| ("limits.max_speed", s))),
+        (2, "limits.max_accel", Some(*max_accel), limits.max_accel_norm.map(|a| ("limits.max_accel_norm", a))),
+    ];
+    for (r, box_key, bound, norm) in links {
+        let n = order - r;
+        for (end, x) in [("start", start), ("goal", goal)] {
+            for i in 1..n {
+                // From the start b_i = Σ_{m ≤ i} w_m x_{r+m}; from the end b_{n−i} the same with
+                // (−1)^m, fixed by the goal when its links r..r+i are pinned.
+                if end == "goal" && !hard && r < 2 {
+                    continue;
+                }
+                let weights = crate::transcription::bezier_rows::control_point_weights(n, i, dt);
+                let sign = |m: usize| if end == "goal" && m % 2 == 1 { -1.0 } else { 1.0 };
+                let b: [f64; D] =
+                    std::array::from_fn(|c| weights.iter().enumerate().map(|(m, w)| sign(m) * w * x[r + m][c]).sum());
+                let key = format!("{end}.{}", if r + i >= 3 { "jerk" } else { "acceleration" });
+                let step = if end == "start" { "first" } else { "last" };
+                let link_name = if r == 1 { "velocity" } else { "acceleration" };
+                let over =
+                    bound.and_then(|bound| (0..D).find(|&c| b[c].abs() > bound[c]).map(|c| (box_key, c, bound[c])));
+                if let Some((limit, c, value)) = over {
+                    return Err(loc.invalid(
+                        &key,
+                        format!(
+                            "fixes a Bézier control point of the {step} step's {link_name} at {b:?}, beyond {limit} on \
+                             axis {c} ({} > {}): the limit holds on those points, so no trajectory can keep it",
+                            exact(b[c].abs()),
+                            exact(value)
+                        ),
+                    ));
+                }
+                if let Some((limit, bound)) = norm {
+                    let length = crate::model::kinematics::length(b);
+                    if length > bound {
+                        return Err(loc.invalid(
+                            &key,
+                            format!(
+                                "fixes a Bézier control point of the {step} step's {link_name} at {b:?}, beyond {limit} \
+                                 (norm {} > {}): the limit holds on those points, so no trajectory can keep it",
+                                exact(length),
+                                exact(bound)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
     }
     Ok(())
 }
