@@ -151,7 +151,7 @@ fn validated<const D: usize>(
     }
     let waypoints = waypoints::<D>(loc, raw, [start.0, goal.0], steps, &obstacles, &limits, &body)?;
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
-    let free_time = free_time(loc, raw, steps, dt, formulation, input)?;
+    let free_time = free_time(loc, raw, steps, dt, formulation)?;
     // With free time a starting trajectory carries its segments' lengths after its stage vector
     // (each segment's mean interval of the CSV's t): the first guess of the lengths.
     let initial_trajectory = warm_start.map(|w| {
@@ -208,15 +208,14 @@ fn map<const D: usize>(
 
 /// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
 /// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
-/// without free time (they would do nothing), and free time with single shooting or with the
-/// norm limits of a jerk or snap chain (not built for them).
+/// without free time (they would do nothing), and free time with single shooting (not built
+/// for it; the norm limits of a jerk or snap chain under free time are `input_combinations`').
 fn free_time(
     loc: &Locator<'_>,
     raw: &RawConfig,
     steps: usize,
     dt: f64,
     formulation: Formulation,
-    input: Input,
 ) -> Result<Option<crate::model::free_time::FreeTime>, ConfigError> {
     let h = &raw.horizon;
     if h.free_time != Some(true) {
@@ -237,28 +236,6 @@ fn free_time(
         return Err(loc.invalid(
             "horizon.free_time",
             "is built for the multiple-shooting transcription only: remove solver.formulation = \"single-shooting\"",
-        ));
-    }
-    // The norm rows of a chain of order 3 or 4 (`limits.max_speed`, and `limits.max_accel_norm`
-    // with snap) bound Bézier points built for a fixed dt; with jerk input max_accel_norm bounds
-    // the knots' a_k (the acceleration is linear on each step), which no length changes.
-    let norm_rows = match input {
-        Input::Acceleration => None,
-        Input::Jerk => raw.limits.max_speed.map(|_| "limits.max_speed"),
-        Input::Snap => raw
-            .limits
-            .max_speed
-            .map(|_| "limits.max_speed")
-            .or(raw.limits.max_accel_norm.map(|_| "limits.max_accel_norm")),
-    };
-    if let Some(key) = norm_rows {
-        return Err(loc.invalid(
-            "horizon.free_time",
-            format!(
-                "cannot be combined with {key} and model.input = \"{}\" yet (its rows between the knots are \
-                 written for a fixed dt): use limits.max_velocity (per axis), or remove one of them",
-                input.name()
-            ),
         ));
     }
     let weight = raw.weights.time.unwrap_or(0.0);
@@ -809,6 +786,20 @@ fn chain<const D: usize>(
                         ),
                     ));
                 }
+                let norm = crate::model::kinematics::length(x);
+                if r == 2
+                    && let Some(a) = limits.max_accel_norm
+                    && norm > a
+                {
+                    return Err(loc.invalid(
+                        &full,
+                        format!(
+                            "{x:?} exceeds limits.max_accel_norm (|a| = {} > {}): no trajectory can keep it",
+                            exact(norm),
+                            exact(a)
+                        ),
+                    ));
+                }
                 links.push(x);
             }
         }
@@ -817,8 +808,9 @@ fn chain<const D: usize>(
 }
 
 /// What jerk and snap input do not have yet, refused naming the key: single shooting (its
-/// Hessian's lag-affine form is the double integrator's), `limits.max_speed` (the speed of a
-/// quadratic velocity is not bounded by its knots), `limits.max_accel_norm` with snap.
+/// Hessian's lag-affine form is the double integrator's), and with `horizon.free_time` the norm
+/// limits whose rows between the knots (`limit_rows`' Bézier points) are built for the fixed dt:
+/// `limits.max_speed`, and `limits.max_accel_norm` with snap.
 fn input_combinations<const D: usize>(
     loc: &Locator<'_>,
     raw: &RawConfig,
@@ -835,20 +827,20 @@ fn input_combinations<const D: usize>(
             format!("\"single-shooting\" supports model.input = \"acceleration\" only, not \"{name}\": use \"multiple-shooting\""),
         ));
     }
-    if limits.max_speed.is_some() {
+    // The norm limits' rows between the knots (`limit_rows`) are built for the fixed dt.
+    let between_knots = [
+        ("limits.max_speed", limits.max_speed.is_some()),
+        ("limits.max_accel_norm", input == Input::Snap && limits.max_accel_norm.is_some()),
+    ];
+    if raw.horizon.free_time == Some(true)
+        && let Some((key, _)) = between_knots.iter().find(|(_, set)| *set)
+    {
         return Err(loc.invalid(
-            "limits.max_speed",
+            key,
             format!(
-                "is not supported with model.input = \"{name}\" (the speed between knots is not bounded by the knots); \
-                 use limits.max_velocity, which is exact per axis"
+                "is not supported with model.input = \"{name}\" and horizon.free_time = true (its rows between \
+                 the knots are written for a fixed dt): remove one of them"
             ),
-        ));
-    }
-    if input == Input::Snap && limits.max_accel_norm.is_some() {
-        return Err(loc.invalid(
-            "limits.max_accel_norm",
-            "is not supported with model.input = \"snap\" (the acceleration between knots is not bounded by the \
-             knots); limits.max_accel bounds each axis exactly",
         ));
     }
     Ok(())
@@ -980,10 +972,11 @@ mod tests {
         }
     }
 
-    /// Free time with each model input: allowed with the box limits and `[workspace]`, refused
-    /// naming `horizon.free_time` with the norm rows of a jerk or snap chain (built for a fixed dt).
+    /// Free time with each model input: allowed with the box limits and `[workspace]` (the norm
+    /// rows of a jerk or snap chain under free time are refused by `input_combinations`, naming
+    /// the limit: tests/suite/chain_models.rs).
     #[test]
-    fn free_time_takes_every_input_and_the_workspace_but_not_a_chain_s_norm_rows() {
+    fn free_time_takes_every_input_and_the_workspace() {
         let raw = |limits: &str| -> RawConfig {
             toml::from_str(&format!(
                 "[horizon]\nsteps = 10\ndt = 0.2\nfree_time = true\n[start]\nposition = [0, 0]\n\
@@ -993,21 +986,9 @@ mod tests {
             .unwrap()
         };
         let ms = Formulation::MultipleShooting;
-        for input in [Input::Acceleration, Input::Jerk, Input::Snap] {
-            let plain = free_time(&no_file(), &raw("max_velocity = 1\n"), 10, 0.2, ms, input);
-            assert!(plain.unwrap().is_some(), "{input:?}");
+        for limits in ["max_velocity = 1\n", "max_accel_norm = 1\n", "max_speed = 1\n"] {
+            assert!(free_time(&no_file(), &raw(limits), 10, 0.2, ms).unwrap().is_some(), "{limits}");
         }
-        assert!(free_time(&no_file(), &raw("max_accel_norm = 1\n"), 10, 0.2, ms, Input::Jerk).unwrap().is_some());
-        for (limits, input, key) in [
-            ("max_speed = 1\n", Input::Jerk, "limits.max_speed"),
-            ("max_speed = 1\n", Input::Snap, "limits.max_speed"),
-            ("max_accel_norm = 1\n", Input::Snap, "limits.max_accel_norm"),
-        ] {
-            let (k, message) = refused(free_time(&no_file(), &raw(limits), 10, 0.2, ms, input));
-            assert_eq!(k, "horizon.free_time");
-            assert!(message.contains(key) && message.contains(input.name()), "{message}");
-        }
-        assert!(free_time(&no_file(), &raw("max_speed = 1\n"), 10, 0.2, ms, Input::Acceleration).unwrap().is_some());
     }
 
     fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {
