@@ -47,6 +47,21 @@ pub(crate) struct BezierRows {
     dimension: usize,
     /// `horizon.dt` on the fixed grid; None under free time (each row reads its step's h).
     dt: Option<f64>,
+    /// On the fixed grid the weights of b_i of a link of degree n, [n][i], computed once.
+    fixed: [[[f64; MAX_ORDER + 1]; MAX_ORDER + 1]; MAX_ORDER + 1],
+}
+
+/// The fixed grid's weights for every (n, i), 0 < i < n ≤ MAX_ORDER (zero elsewhere).
+fn fixed_weights(dt: Option<f64>) -> [[[f64; MAX_ORDER + 1]; MAX_ORDER + 1]; MAX_ORDER + 1] {
+    let mut table = [[[0.0; MAX_ORDER + 1]; MAX_ORDER + 1]; MAX_ORDER + 1];
+    if let Some(dt) = dt {
+        for (n, per_n) in table.iter_mut().enumerate().skip(2) {
+            for (i, w) in per_n.iter_mut().enumerate().take(n).skip(1) {
+                *w = weights_and_derivatives(n, i, dt)[0];
+            }
+        }
+    }
+    table
 }
 
 /// C(n, k).
@@ -89,7 +104,7 @@ impl BezierRows {
         if order == 2 {
             // The double integrator: its limits are exact at the knots, its workspace's middle
             // points are `workspace_rows`' (which single shooting shares).
-            return BezierRows { rows, dimension: D, dt };
+            return BezierRows { rows, dimension: D, dt, fixed: fixed_weights(dt) };
         }
         // Under free time the lengths follow the trajectory's variables, one per segment.
         let (h_index, segment_of) = (variable_count::<D>(order, problem.steps), problem.segment_of_interval());
@@ -114,7 +129,7 @@ impl BezierRows {
                 }
             }
         }
-        BezierRows { rows, dimension: D, dt }
+        BezierRows { rows, dimension: D, dt, fixed: fixed_weights(dt) }
     }
 
     pub(crate) fn rows(&self) -> usize {
@@ -133,9 +148,13 @@ impl BezierRows {
         }
     }
 
-    /// The step length a row's weights are taken at in the iterate `x`.
-    fn length(&self, row: &Row, x: &[f64]) -> f64 {
-        self.dt.unwrap_or_else(|| x[row.length])
+    /// A row's weights w_0..w_i at its step's length: the fixed grid's table, else at the h
+    /// of the iterate `x`.
+    fn weights(&self, row: &Row, x: &[f64]) -> [f64; MAX_ORDER + 1] {
+        match self.dt {
+            Some(_) => self.fixed[row.n][row.i],
+            None => weights_and_derivatives(row.n, row.i, x[row.length])[0],
+        }
     }
 
     /// x_{k,r+m}, m = 0..=i, of a row.
@@ -146,7 +165,7 @@ impl BezierRows {
 
     pub(crate) fn values(&self, x: &[f64], g: &mut [f64]) {
         for (e, row) in self.rows.iter().enumerate() {
-            let [w, _, _] = weights_and_derivatives(row.n, row.i, self.length(row, x));
+            let w = self.weights(row, x);
             g[e] = self.columns(row).enumerate().fold(0.0, |s, (m, col)| s + w[m] * x[col]);
         }
     }
@@ -171,7 +190,7 @@ impl BezierRows {
     pub(crate) fn jacobian_values(&self, x: &[f64], values: &mut [f64]) {
         let mut e = 0;
         for row in &self.rows {
-            let [w, _, _] = weights_and_derivatives(row.n, row.i, self.length(row, x));
+            let w = self.weights(row, x);
             values[e..=e + row.i].copy_from_slice(&w[..=row.i]);
             e += row.i + 1;
         }
