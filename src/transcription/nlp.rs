@@ -136,6 +136,14 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
             accel,
             link: |k, r| link_index::<D>(order, k, r),
         };
+        // The norm rows' interior Bézier points of a chain are built for a fixed dt (the config
+        // refuses them with free time, `input_combinations`): none may be under free time.
+        let chain_norm_rows =
+            order > 2 && (problem.limits.max_speed.is_some() || (order > 3 && problem.limits.max_accel_norm.is_some()));
+        assert!(
+            problem.free_time.is_none() || !chain_norm_rows,
+            "horizon.free_time with a chain's norm rows (limits.max_speed, or max_accel_norm with snap)"
+        );
         let limits = LimitRows::new(&problem.limits, layout, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);

@@ -741,3 +741,45 @@ fn init_from_a_free_time_csv_is_the_first_guess_of_the_trajectory_and_of_the_int
     run.expect_code(2).expect_stderr_contains("line 5").expect_stderr_contains("only forwards");
     assert!(!sandbox.exists("never.csv"));
 }
+
+/// The summary's limits of a free-time jerk plan with `limits.max_accel_norm` (allowed: a jerk
+/// chain's acceleration is linear on each step, so its norm is largest at a knot, whatever the
+/// step's length), checked against the CSV: the reported norm is the largest knot norm |a_k| and
+/// its time that knot's t, every norm on the path (200 points a step, evaluated here) is within
+/// the limit, which is active, and each per-axis maximum is the sampled one.
+#[test]
+fn a_free_time_jerk_plan_s_summary_limits_are_the_csv_s_maxima_with_max_accel_norm() {
+    let sandbox = Sandbox::new();
+    let limits = "max_velocity = [1.5, 1.2]\nmax_accel = [1.0, 0.8]\nmax_jerk = [2.0, 2.5]\nmax_accel_norm = 0.9\n";
+    let path = sandbox.write("norm.toml", chain_tour_config("jerk", &[0.0, 0.0], &[3.0, 3.0], &[6.0, 2.0], limits));
+    sandbox.plan(&["--config", &path, "--out", "k.csv", "--summary", "s.json", "-q"]).expect_code(0);
+    let (csv, summary) = (sandbox.csv("k.csv"), sandbox.json("s.json"));
+    let ChainKnots { times, links, inputs } = chain_knots(&csv, &["x", "y"], 3);
+    let norm = |a: [f64; 2]| a[0].hypot(a[1]);
+    let (mut largest, mut at) = (0.0f64, 0.0);
+    for (k, x) in links.iter().enumerate() {
+        let n = norm([x[0][2], x[1][2]]);
+        if n > largest {
+            (largest, at) = (n, times[k]);
+        }
+    }
+    let report = &summary["limits"]["max_accel_norm"];
+    assert!((report["reached"].as_f64().unwrap() - largest).abs() <= 1e-12, "{report} vs the knots' {largest}");
+    assert!((report["time"].as_f64().unwrap() - at).abs() <= 1e-12, "{report}: the largest knot is at t = {at}");
+    assert!(largest > 0.9 * (1.0 - 1e-4) && largest <= 0.9 * (1.0 + 1e-6), "active and held: {largest}");
+    assert_eq!(report["held"], true);
+    let mut per_axis = [0.0f64; 2];
+    for k in 0..inputs.len() {
+        let h = times[k + 1] - times[k];
+        for i in 0..=200 {
+            let a: [f64; 2] = std::array::from_fn(|c| chain_link(&links[k][c], inputs[k][c], 2, h * i as f64 / 200.0));
+            assert!(norm(a) <= 0.9 * (1.0 + 1e-6), "|a| = {} inside step {k}", norm(a));
+            (0..2).for_each(|c| per_axis[c] = per_axis[c].max(a[c].abs()));
+        }
+    }
+    let reached = &summary["limits"]["max_accel"]["reached_per_axis"];
+    for c in 0..2 {
+        let r = reached[c].as_f64().unwrap();
+        assert!((r - per_axis[c]).abs() <= 1e-9, "max_accel axis {c}: reported {r}, sampled {}", per_axis[c]);
+    }
+}

@@ -78,9 +78,12 @@ pub(super) fn body<const D: usize>(
         }
     }
     // The first step's middle control point p_0 + v_0·dt/2 is fixed by the start: outside the
-    // room, the constraint that keeps the first step inside cannot hold.
+    // room, the constraint that keeps the first step inside cannot hold. Under free time it
+    // moves with the first step's length h_0 (a row of `workspace_rows`, which a shorter step
+    // can meet): dt is only the first guess there, so nothing is refused.
     let first: [f64; D] = std::array::from_fn(|i| start[0][i] + 0.5 * dt * start[1][i]);
-    if (0..D).any(|i| first[i] < centre.min[i] || first[i] > centre.max[i]) {
+    let free_time = raw.horizon.free_time == Some(true);
+    if !free_time && (0..D).any(|i| first[i] < centre.min[i] || first[i] > centre.max[i]) {
         return Err(loc.invalid(
             "start.velocity",
             format!(
