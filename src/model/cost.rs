@@ -235,8 +235,27 @@ fn through_walls<const D: usize>(b: &Aabb<D>, room: &Aabb<D>) -> Aabb<D> {
 
 /// Adds one box's penalty at p to `total`.
 #[inline]
-fn add_penalty<const D: usize>(total: &mut Penalty<D>, alpha: f64, rect: &Aabb<D>, p: Point<D>) {
-    let one = penalty(alpha, rect, p);
+fn add_penalty<const D: usize>(total: &mut Penalty<D>, problem: &Problem<D>, rect: &Aabb<D>, p: Point<D>) {
+    let mut one = penalty(problem.alpha, rect, p);
+    if problem.normalize_penalty {
+        // `penalty.normalize`: near its centre the product of softplus factors is about
+        // Π_i h_i², so a box's push grows with its size^{2D}; dividing by that (up to
+        // `NORMALIZED_UP_TO`) gives a 0.2 m trunk the push of a 2 m block.
+        let scale: f64 = (0..D)
+            .map(|i| {
+                let h = (0.5 * (rect.max[i] - rect.min[i])).min(crate::model::problem::NORMALIZED_UP_TO);
+                h * h
+            })
+            .product();
+        let f = 1.0 / scale;
+        one.value *= f;
+        for i in 0..D {
+            one.gradient[i] *= f;
+            for j in 0..D {
+                one.hessian[i][j] *= f;
+            }
+        }
+    }
     total.value += one.value;
     for i in 0..D {
         total.gradient[i] += one.gradient[i];
@@ -254,13 +273,13 @@ fn penalty_sum<const D: usize>(problem: &Problem<D>, lookup: &mut Lookup<'_, D>,
     match lookup.near {
         None => {
             for rect in &problem.obstacles {
-                add_penalty(&mut total, problem.alpha, &body_box(problem, rect), p);
+                add_penalty(&mut total, problem, &body_box(problem, rect), p);
             }
         }
         Some(near) => {
             near.index.near(p, near.reach, &mut lookup.scratch);
             for &i in &lookup.scratch {
-                add_penalty(&mut total, problem.alpha, &body_box(problem, &problem.obstacles[i]), p);
+                add_penalty(&mut total, problem, &body_box(problem, &problem.obstacles[i]), p);
             }
         }
     }

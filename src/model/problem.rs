@@ -156,7 +156,15 @@ pub struct Problem<const D: usize = DIM> {
     /// `horizon.free_time`: each segment's interval length a variable (`model::free_time`),
     /// `dt` its first guess; None on the fixed grid.
     pub free_time: Option<FreeTime>,
+    /// `penalty.normalize` (default: with `[map]`): each box's penalty is divided by
+    /// Π_i min(h_i, [`NORMALIZED_UP_TO`])², h_i the half-extents of the box the penalty sees
+    /// (`model::cost`), so a small box pushes as hard as a 2 m one instead of ∝ its size^{2D}.
+    pub normalize_penalty: bool,
 }
+
+/// The half-extent (m) up to which `penalty.normalize` scales a box's penalty: boxes at least
+/// 2 m on every side keep theirs.
+pub const NORMALIZED_UP_TO: f64 = 1.0;
 
 impl<const D: usize> Problem<D> {
     /// Links of the state chain (`model.input`'s order: 2, 3 or 4).
@@ -203,6 +211,7 @@ impl<const D: usize> Problem<D> {
             vehicle_radius: 0.0,
             workspace: None,
             free_time: None,
+            normalize_penalty: false,
         }
     }
 }
@@ -273,6 +282,7 @@ impl Problem<2> {
             vehicle_radius: 0.0,
             workspace: None,
             free_time: None,
+            normalize_penalty: false,
         }
     }
 }

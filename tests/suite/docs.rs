@@ -369,6 +369,7 @@ fn config_key_table_lists_exactly_the_keys_plan_knows() {
         "limits.max_speed=5",
         "limits.max_accel_norm=5",
         "penalty.ensure_clearance=0.1",
+        "penalty.normalize=true",
         "initial_guess.strategy=\"global\"",
         "initial_guess.routes=4",
         "export.altitude=1",

@@ -620,14 +620,9 @@ fn polyline_to_cells(waypoints: &[[f64; 2]], cells: &[[i64; 2]]) -> f64 {
     nearest
 }
 
-#[test]
-#[ignore = "slow in a debug build: .ci/run runs it in its release stage"]
-fn global_finds_routes_through_a_grid_forest_of_more_boxes_than_its_old_cap_of_300() {
-    // 480 trunks of 2 × 2 cells on a jittered lattice, one box each: before issue 23 "global"
-    // refused more than 300 boxes, and its class search said "no route" on forests of 300.
-    // The routes are pure geometry (solver.max_iter = 0: the search is what is tested here;
-    // the solved paths through maps are the maze's and the 3D forest's tests).
-    let sandbox = Sandbox::new();
+/// 480 trunks of 2 × 2 cells (0.2 m square) on a jittered 1 m lattice over 26 m × 22 m
+/// (`bench/peer_maps.py`'s forest2d).
+fn grid_forest_cells() -> Vec<[i64; 2]> {
     let mut cells = Vec::new();
     let mut state = 0x2545_f491_4f6c_dd1du64;
     let mut next = |n: u64| {
@@ -642,6 +637,62 @@ fn global_finds_routes_through_a_grid_forest_of_more_boxes_than_its_old_cap_of_3
             cells.extend([[i, j], [i + 1, j], [i, j + 1], [i + 1, j + 1]]);
         }
     }
+    cells
+}
+
+#[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage"]
+fn global_flies_the_grid_forest_clear_of_every_trunk_for_the_body() {
+    // The forest of the next test, solved: before `penalty.normalize` (on with a map) each
+    // trunk's penalty was ~Π h² = 0.0016 of a unit box's, and every start's optimum cut 0.08 to
+    // 0.11 m into the trunks' margin for the 0.1 m body (exit 0 with "it collides").
+    let sandbox = Sandbox::new();
+    let cells = grid_forest_cells();
+    write_grid(&sandbox, "trees", (260, 220), &cells);
+    sandbox.write(
+        "trees.toml",
+        "[horizon]\nsteps = 80\ndt = 0.2\n[start]\nposition = [0.5, 0.5]\n[goal]\nposition = [25.5, 21.5]\n\
+         [limits]\nmax_accel = 4.0\n[weights]\ncontrol = 0.1\nsmoothness = 0.5\nterminal = 600.0\nobstacle = 500.0\n\
+         [penalty]\nalpha = 60.0\nsamples_per_step = 4\n[initial_guess]\nstrategy = \"global\"\n\
+         [vehicle]\nradius = 0.1\n[map]\nfile = \"trees.yaml\"\n",
+    );
+    let run = sandbox.plan(&["--config", "trees.toml", "--out", "t.csv", "--summary", "t.json", "--require-goal"]);
+    run.expect_no_panic().expect_code(0);
+    assert!(!run.stderr.contains("collides"), "{}", run.stderr);
+    let summary = sandbox.json("t.json");
+    assert_eq!(summary["collision_free"], true);
+    assert!(summary["warnings"].as_array().unwrap().is_empty(), "{}", summary["warnings"]);
+    // The exact path (x + v t + a t²/2 from the CSV's knots and controls), 100 points per
+    // interval, against every trunk's cells: the centre stays a body's radius away.
+    let (states, controls) = flight(&sandbox.read_string("t.csv"));
+    let dt = 0.2;
+    let mut nearest = f64::INFINITY;
+    for (k, u) in controls.iter().enumerate() {
+        let x = states[k];
+        for s in 0..=100 {
+            let t = dt * s as f64 / 100.0;
+            let p = [x[0] + x[2] * t + 0.5 * u[0] * t * t, x[1] + x[3] * t + 0.5 * u[1] * t * t];
+            for c in &cells {
+                nearest = nearest.min(cell_distance(p, (c[0] as usize, c[1] as usize)));
+            }
+        }
+    }
+    let reported = summary["path_clearance"].as_f64().unwrap();
+    assert!(nearest - 0.1 >= 0.0, "the body comes within {} m of a trunk (inside)", nearest - 0.1);
+    assert!(nearest - 0.1 >= reported - 1e-9, "cells {} m, summary {reported} m", nearest - 0.1);
+    let last = states.last().unwrap();
+    assert!((last[0] - 25.5).hypot(last[1] - 21.5) <= 0.05, "ends at {last:?}");
+}
+
+#[test]
+#[ignore = "slow in a debug build: .ci/run runs it in its release stage"]
+fn global_finds_routes_through_a_grid_forest_of_more_boxes_than_its_old_cap_of_300() {
+    // 480 trunks of 2 × 2 cells on a jittered lattice, one box each: before issue 23 "global"
+    // refused more than 300 boxes, and its class search said "no route" on forests of 300.
+    // The routes are pure geometry (solver.max_iter = 0: the search is what is tested here;
+    // the solved paths through maps are the maze's and the 3D forest's tests).
+    let sandbox = Sandbox::new();
+    let cells = grid_forest_cells();
     write_grid(&sandbox, "trees", (260, 220), &cells);
     sandbox.write(
         "trees.toml",

@@ -75,6 +75,7 @@ struct Resolved<'a> {
     vehicle_radius: f64,
     workspace: Option<(&'a [f64], &'a [f64])>,
     free_time: Option<crate::model::free_time::FreeTime>,
+    normalize_penalty: bool,
     /// `model.input`, and the start's and goal's links after the velocity (its order's).
     input: Input,
     start_links: Vec<&'a [f64]>,
@@ -111,6 +112,7 @@ impl<'a> Resolved<'a> {
             vehicle_radius,
             workspace,
             free_time,
+            normalize_penalty,
         } = problem;
         Resolved {
             dimension: D,
@@ -138,6 +140,7 @@ impl<'a> Resolved<'a> {
             vehicle_radius: *vehicle_radius,
             workspace: workspace.as_ref().map(|w| (&w.min[..], &w.max[..])),
             free_time: *free_time,
+            normalize_penalty: *normalize_penalty,
             input: *input,
             start_links: start.links()[2..].iter().map(|l| &l[..]).collect(),
             goal_links: goal.links()[2..].iter().map(|l| &l[..]).collect(),
@@ -229,10 +232,14 @@ fn render(
         line(format!("[[waypoints]]\nposition = {}\n{velocity}step = {step}\n", vector(position)));
     }
     line(format!("[penalty]\nalpha = {}\nsamples_per_step = {}", num(r.alpha), r.samples_per_step));
-    line(match r.ensure_clearance {
+    let ensure = match r.ensure_clearance {
         Some(m) => format!("ensure_clearance = {}\n", num(m)),
         None => "# ensure_clearance: not set (no refinement)\n".into(),
-    });
+    };
+    // Written only when on, so that a config without it keeps its problem_hash.
+    let normalize =
+        if r.normalize_penalty { "normalize = true" } else { "# normalize: false (each box's plain penalty)" };
+    line(format!("{ensure}{normalize}\n"));
     // Written only when set, so that a config without them keeps its problem_hash.
     line(match r.vehicle_radius {
         0.0 => "# [vehicle] radius: 0 (a point: every clearance is the centre's)\n".into(),

@@ -145,6 +145,8 @@ pub struct RawPenalty {
     pub alpha: Option<f64>,
     pub samples_per_step: Option<u64>,
     pub ensure_clearance: Option<f64>,
+    /// `penalty.normalize`: each box's penalty divided by its size's scale (default: with `[map]`).
+    pub normalize: Option<bool>,
 }
 
 #[derive(Debug, Deserialize, Default)]

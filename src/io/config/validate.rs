@@ -178,6 +178,8 @@ fn validated<const D: usize>(
         vehicle_radius: body.radius,
         workspace: body.workspace,
         free_time,
+        // A map's boxes are cells and their merges, small against the penalty's scale.
+        normalize_penalty: raw.penalty.normalize.unwrap_or(map.is_some()),
     };
     Ok(Loaded { problem, warnings, from_csv, export, map })
 }
@@ -1336,7 +1338,7 @@ mod tests {
     }
 
     fn penalty(samples_per_step: Option<u64>, ensure_clearance: Option<f64>) -> RawPenalty {
-        RawPenalty { alpha: None, samples_per_step, ensure_clearance }
+        RawPenalty { alpha: None, samples_per_step, ensure_clearance, normalize: None }
     }
 
     #[test]
