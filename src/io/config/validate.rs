@@ -117,10 +117,11 @@ fn validated<const D: usize>(
     }
     let formulation = formulation(loc, &raw.solver, steps)?;
     let mut warnings = Vec::new();
-    let (initial_trajectory, from_csv) = match &raw.initial_guess.from_csv {
+    let free = raw.horizon.free_time == Some(true);
+    let (warm_start, from_csv) = match &raw.initial_guess.from_csv {
         Some(file) => {
-            let (z, path) = initial_trajectory::<D>(loc, file, steps, dt, &mut warnings)?;
-            (Some(z), Some(path))
+            let (start, path) = initial_trajectory::<D>(loc, file, steps, dt, free, &mut warnings)?;
+            (Some(start), Some(path))
         }
         None => (None, None),
     };
@@ -151,7 +152,19 @@ fn validated<const D: usize>(
         warnings.push(format!("{}: {w}", loc.path.display()));
     }
     let (weights, goal_hard) = goal_hard(&raw.goal, weights);
-    let free_time = free_time(loc, raw, steps, dt, formulation, input)?;
+    let free_time = free_time(loc, raw, steps, dt, formulation)?;
+    // With free time a starting trajectory carries its segments' lengths after its stage vector
+    // (each segment's mean interval of the CSV's t): the first guess of the lengths.
+    let initial_trajectory = warm_start.map(|w| {
+        let mut z = w.z;
+        if free_time.is_some() {
+            let mut knots = vec![0];
+            knots.extend(waypoints.iter().map(|p| p.step));
+            knots.push(steps);
+            z.extend(knots.windows(2).map(|s| (w.times[s[1]] - w.times[s[0]]) / (s[1] - s[0]) as f64));
+        }
+        z
+    });
 
     let problem = Problem {
         steps,
@@ -198,15 +211,14 @@ fn map<const D: usize>(
 
 /// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
 /// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
-/// without free time (they would do nothing), and free time with single shooting or with the
-/// norm limits of a jerk or snap chain (not built for them).
+/// without free time (they would do nothing), and free time with single shooting (not built
+/// for it; the norm limits of a jerk or snap chain under free time are `input_combinations`').
 fn free_time(
     loc: &Locator<'_>,
     raw: &RawConfig,
     steps: usize,
     dt: f64,
     formulation: Formulation,
-    input: Input,
 ) -> Result<Option<crate::model::free_time::FreeTime>, ConfigError> {
     let h = &raw.horizon;
     if h.free_time != Some(true) {
@@ -227,28 +239,6 @@ fn free_time(
         return Err(loc.invalid(
             "horizon.free_time",
             "is built for the multiple-shooting transcription only: remove solver.formulation = \"single-shooting\"",
-        ));
-    }
-    // The norm rows of a chain of order 3 or 4 (`limits.max_speed`, and `limits.max_accel_norm`
-    // with snap) bound Bézier points built for a fixed dt; with jerk input max_accel_norm bounds
-    // the knots' a_k (the acceleration is linear on each step), which no length changes.
-    let norm_rows = match input {
-        Input::Acceleration => None,
-        Input::Jerk => raw.limits.max_speed.map(|_| "limits.max_speed"),
-        Input::Snap => raw
-            .limits
-            .max_speed
-            .map(|_| "limits.max_speed")
-            .or(raw.limits.max_accel_norm.map(|_| "limits.max_accel_norm")),
-    };
-    if let Some(key) = norm_rows {
-        return Err(loc.invalid(
-            "horizon.free_time",
-            format!(
-                "cannot be combined with {key} and model.input = \"{}\" yet (its rows between the knots are \
-                 written for a fixed dt): use limits.max_velocity (per axis), or remove one of them",
-                input.name()
-            ),
         ));
     }
     let weight = raw.weights.time.unwrap_or(0.0);
@@ -382,18 +372,19 @@ fn initial_trajectory<const D: usize>(
     file: &std::path::Path,
     steps: usize,
     dt: f64,
+    free_time: bool,
     warnings: &mut Vec<String>,
-) -> Result<(Vec<f64>, std::path::PathBuf), ConfigError> {
+) -> Result<(crate::io::compare::WarmStart, std::path::PathBuf), ConfigError> {
     if D == 2 {
-        return warm_start::initial_trajectory(loc, file, steps, dt, warnings);
+        return warm_start::initial_trajectory(loc, file, steps, dt, free_time, warnings);
     }
     const KEY: &str = "initial_guess.from_csv";
     let path = if file.is_relative() { loc.base.join(file) } else { file.to_path_buf() };
-    let (z, ignored) =
-        crate::io::compare::read_warm_start::<D>(&path, steps, dt, KEY).map_err(|e| loc.invalid(KEY, e))?;
+    let (start, ignored) =
+        crate::io::compare::read_warm_start::<D>(&path, steps, dt, free_time, KEY).map_err(|e| loc.invalid(KEY, e))?;
     warnings.extend(ignored);
     let absolute = std::path::absolute(&path).map_err(|e| loc.invalid(KEY, format!("{}: {e}", path.display())))?;
-    Ok((z, absolute))
+    Ok((start, absolute))
 }
 
 /// `[horizon]`: `steps` from 1 to `MAX_STEPS`, `dt` seconds > 0.
@@ -843,8 +834,7 @@ fn chain<const D: usize>(
     Ok(State::from_links(&links))
 }
 
-/// What jerk and snap input do not have yet, refused naming the key: single shooting (its
-/// Hessian's lag-affine form is the double integrator's), and with `horizon.free_time` the norm
+/// What jerk and snap input do not have yet, refused naming the key: with `horizon.free_time` the norm
 /// limits whose rows between the knots (`limit_rows`' Bézier points) are built for the fixed dt:
 /// `limits.max_speed`, and `limits.max_accel_norm` with snap.
 fn input_combinations<const D: usize>(
@@ -857,12 +847,6 @@ fn input_combinations<const D: usize>(
         return Ok(());
     }
     let name = input.name();
-    if raw.solver.formulation.as_deref() == Some("single-shooting") {
-        return Err(loc.invalid(
-            "solver.formulation",
-            format!("\"single-shooting\" supports model.input = \"acceleration\" only, not \"{name}\": use \"multiple-shooting\""),
-        ));
-    }
     // The norm limits' rows between the knots (`limit_rows`) are built for the fixed dt.
     let between_knots = [
         ("limits.max_speed", limits.max_speed.is_some()),
@@ -1008,10 +992,11 @@ mod tests {
         }
     }
 
-    /// Free time with each model input: allowed with the box limits and `[workspace]`, refused
-    /// naming `horizon.free_time` with the norm rows of a jerk or snap chain (built for a fixed dt).
+    /// Free time with each model input: allowed with the box limits and `[workspace]` (the norm
+    /// rows of a jerk or snap chain under free time are refused by `input_combinations`, naming
+    /// the limit: tests/suite/chain_models.rs).
     #[test]
-    fn free_time_takes_every_input_and_the_workspace_but_not_a_chain_s_norm_rows() {
+    fn free_time_takes_every_input_and_the_workspace() {
         let raw = |limits: &str| -> RawConfig {
             toml::from_str(&format!(
                 "[horizon]\nsteps = 10\ndt = 0.2\nfree_time = true\n[start]\nposition = [0, 0]\n\
@@ -1021,21 +1006,9 @@ mod tests {
             .unwrap()
         };
         let ms = Formulation::MultipleShooting;
-        for input in [Input::Acceleration, Input::Jerk, Input::Snap] {
-            let plain = free_time(&no_file(), &raw("max_velocity = 1\n"), 10, 0.2, ms, input);
-            assert!(plain.unwrap().is_some(), "{input:?}");
+        for limits in ["max_velocity = 1\n", "max_accel_norm = 1\n", "max_speed = 1\n"] {
+            assert!(free_time(&no_file(), &raw(limits), 10, 0.2, ms).unwrap().is_some(), "{limits}");
         }
-        assert!(free_time(&no_file(), &raw("max_accel_norm = 1\n"), 10, 0.2, ms, Input::Jerk).unwrap().is_some());
-        for (limits, input, key) in [
-            ("max_speed = 1\n", Input::Jerk, "limits.max_speed"),
-            ("max_speed = 1\n", Input::Snap, "limits.max_speed"),
-            ("max_accel_norm = 1\n", Input::Snap, "limits.max_accel_norm"),
-        ] {
-            let (k, message) = refused(free_time(&no_file(), &raw(limits), 10, 0.2, ms, input));
-            assert_eq!(k, "horizon.free_time");
-            assert!(message.contains(key) && message.contains(input.name()), "{message}");
-        }
-        assert!(free_time(&no_file(), &raw("max_speed = 1\n"), 10, 0.2, ms, Input::Acceleration).unwrap().is_some());
     }
 
     fn horizon_of(steps: u64, dt: f64) -> Result<(usize, f64), ConfigError> {
