@@ -135,15 +135,12 @@ impl<'p, const D: usize> MultipleShooting<'p, D> {
             velocity: |k| link_index::<D>(order, k, 1),
             accel,
             link: |k, r| link_index::<D>(order, k, r),
+            // Under free time the interior Bézier points' weights follow each step's length.
+            lengths: problem.free_time.map(|_| {
+                let h_index = variable_count::<D>(order, problem.steps);
+                problem.segment_of_interval().iter().map(|s| h_index + s).collect()
+            }),
         };
-        // The norm rows' interior Bézier points of a chain are built for a fixed dt (the config
-        // refuses them with free time, `input_combinations`): none may be under free time.
-        let chain_norm_rows =
-            order > 2 && (problem.limits.max_speed.is_some() || (order > 3 && problem.limits.max_accel_norm.is_some()));
-        assert!(
-            problem.free_time.is_none() || !chain_norm_rows,
-            "horizon.free_time with a chain's norm rows (limits.max_speed, or max_accel_norm with snap)"
-        );
         let limits = LimitRows::new(&problem.limits, layout, cost_pattern);
         let near = cost::NearBoxes::when_worth(problem);
         let tour = WaypointRows::new(problem);
@@ -380,13 +377,15 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             let dynamics = &lambda[..self.dynamics_rows()];
             let workspace = self.dynamics_rows() + self.limits.rows() + self.tour.rows();
             let (bezier, last) = (self.bezier_first_row(), self.duration_row());
+            let norms = &lambda[self.dynamics_rows()..self.dynamics_rows() + self.limits.rows()];
             let more = |add: &mut dyn FnMut(usize, usize, f64)| {
+                self.limits.add_time_curvature(x, norms, add);
                 self.workspace.add_curvature(&lambda[workspace..bezier], add);
                 self.bezier.add_curvature(x, &lambda[bezier..last], add);
             };
             time.curvature(self.problem, self.near.as_ref(), x, obj_factor, dynamics, values, more);
             let limits = self.limits.hessian_pattern().0.len();
-            self.limits.add_curvature(&lambda[self.dynamics_rows()..], &mut values[..limits]);
+            self.limits.add_curvature(x, &lambda[self.dynamics_rows()..], &mut values[..limits]);
             return;
         }
         // The dynamics are linear: only the objective and the limits have curvature.
@@ -399,7 +398,7 @@ impl<const D: usize> Nlp for MultipleShooting<'_, D> {
             obj_factor,
             cost_part,
         );
-        self.limits.add_curvature(&lambda[self.dynamics_rows()..], values);
+        self.limits.add_curvature(x, &lambda[self.dynamics_rows()..], values);
     }
 }
 

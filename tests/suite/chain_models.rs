@@ -372,8 +372,8 @@ fn dense_output_plot_compare_and_the_strategies_work_with_jerk() {
 }
 
 /// Keys the model has no state for, an unknown input, a limit it cannot have, an end state a
-/// norm limit cannot keep (at its knot or at a Bézier point it fixes) and the combinations not
-/// supported yet: exit 2 naming the key, before solving.
+/// norm limit cannot keep (at its knot or at a Bézier point it fixes): exit 2 naming the key,
+/// before solving.
 #[test]
 fn bad_model_keys_exit_2_naming_the_key() {
     let sandbox = Sandbox::new();
@@ -388,8 +388,6 @@ fn bad_model_keys_exit_2_naming_the_key() {
         (vec!["model.input=\"jerk\"", "start.acceleration=[5.0, 0.0]"], "start.acceleration"),
         (vec!["model.input=\"snap\"", "limits.max_jerk=2.0", "start.jerk=[0.0, 3.0]"], "start.jerk"),
         (vec!["model.input=\"jerk\"", "start.acceleration=[1.0]"], "start.acceleration"),
-        (vec!["model.input=\"jerk\"", "limits.max_speed=2.0", "horizon.free_time=true"], "limits.max_speed"),
-        (vec!["model.input=\"snap\"", "limits.max_accel_norm=2.0", "horizon.free_time=true"], "limits.max_accel_norm"),
         // A first-step Bézier point the start fixes beyond a limit its knots keep (dt = 0.25):
         // v0 + a0·dt/2 = 1.0125 > max_velocity; |v0 + a0·dt/3| = 1.07 > max_speed; and the last
         // step's a_N − j_N·dt/2 = 3.275 > max_accel, fixed by the goal's pinned links.

@@ -223,8 +223,8 @@ fn the_free_time_transcription_derivatives_match_finite_differences_and_ipopt_s_
 
 /// `free_time_problem` with model.input = `input`, every box limit (velocity, acceleration, jerk)
 /// and a `[workspace]`: the Bézier points' and the workspace's middle points' rows then depend on
-/// the lengths too (the norm limits of a chain are refused with free time; with jerk input
-/// max_accel_norm bounds the knots and stays).
+/// the lengths too, and so do the norm limits' rows on the interior Bézier points (max_speed
+/// with jerk and snap, max_accel_norm with snap; with jerk input max_accel_norm bounds the knots).
 fn chain_free_time_problem(input: plan::model::kinematics::Input) -> Problem {
     use plan::model::kinematics::Input;
     let mut p = free_time_problem();
@@ -233,8 +233,8 @@ fn chain_free_time_problem(input: plan::model::kinematics::Input) -> Problem {
     p.goal = p.goal.with_order(input.order());
     p.limits = plan::model::limits::Limits {
         max_velocity: Some([1.2, 0.9]),
-        max_speed: None,
-        max_accel_norm: if input == Input::Jerk { Some(2.5) } else { None },
+        max_speed: if input == Input::Acceleration { None } else { Some(1.4) },
+        max_accel_norm: if input == Input::Acceleration { None } else { Some(2.5) },
         max_jerk: if input == Input::Acceleration { None } else { Some([4.0, 5.0]) },
     };
     p.workspace = Some(plan::model::room::Workspace { min: [-0.7, -0.6], max: [0.9, 0.8] });
@@ -536,6 +536,47 @@ fn jerk_and_snap_free_time_plans_hold_every_limit_between_the_knots_and_pass_the
             assert!((links[n][c][0] - goal[c]).abs() <= 1e-6 && links[n][c][1].abs() <= 1e-6, "{input}: goal axis {c}");
         }
     }
+}
+
+/// Jerk input, free time, minimum time (w_T = 1, goal.hard) under limits.max_speed through the
+/// binary: the speed, evaluated here from the CSV's knots and inputs over each allocated
+/// interval at 200 points a step and read from every `--sample-dt` row, stays within max_speed
+/// (the norm rows on the velocity's interior Bézier point at each step's h) and reaches 95 % of
+/// it (the limit is active, not met by accident).
+#[test]
+fn a_jerk_free_time_plan_holds_max_speed_between_the_knots() {
+    let sandbox = Sandbox::new();
+    let (start, waypoint, goal, max_speed) = (&[0.0, 0.0][..], &[3.0, 2.5][..], &[6.0, 1.0][..], 1.3);
+    let limits = format!("max_accel = [1.0, 0.8]\nmax_jerk = 2.0\nmax_speed = {max_speed}\n");
+    let path = sandbox.write("speed.toml", chain_tour_config("jerk", start, waypoint, goal, &limits));
+    sandbox.plan(&["--config", &path, "--out", "k.csv", "--summary", "s.json", "-q"]).expect_code(0);
+    sandbox.plan(&["--config", &path, "--out", "d.csv", "--sample-dt", "0.01", "-q"]).expect_code(0);
+    let (csv, dense, summary) = (sandbox.csv("k.csv"), sandbox.csv("d.csv"), sandbox.json("s.json"));
+    assert_eq!(summary["converged"], true);
+    assert_eq!(summary["goal_reached"], true);
+    let ChainKnots { times, links, inputs } = chain_knots(&csv, &["x", "y"], 3);
+    let n = inputs.len();
+    let mut fastest = 0.0f64;
+    for k in 0..n {
+        let h = times[k + 1] - times[k];
+        assert!(h > 0.0, "interval {k} is {h}");
+        for i in 0..=200 {
+            let tau = h * i as f64 / 200.0;
+            let speed = (0..2).map(|c| chain_link(&links[k][c], inputs[k][c], 1, tau).powi(2)).sum::<f64>().sqrt();
+            assert!(speed <= max_speed + 1e-6, "|v| = {speed} at t = {}", times[k] + tau);
+            fastest = fastest.max(speed);
+        }
+    }
+    assert!(fastest >= 0.95 * max_speed, "max_speed is active: the fastest is {fastest}");
+    let (t, vx, vy) = (dense.column("t"), dense.column("vx"), dense.column("vy"));
+    assert!(dense.rows.len() > 10 * n, "dense rows");
+    let mut dense_fastest = 0.0f64;
+    for row in 0..dense.rows.len() {
+        let speed = dense.get(row, vx).hypot(dense.get(row, vy));
+        assert!(speed <= max_speed + 1e-6, "dense row {row} (t = {}): |v| = {speed}", dense.get(row, t));
+        dense_fastest = dense_fastest.max(speed);
+    }
+    assert!(dense_fastest >= 0.95 * max_speed, "dense: the fastest is {dense_fastest}");
 }
 
 /// A free-time tour (per-second control and smoothness, w_T = 1) through two waypoints near the

@@ -94,7 +94,6 @@ fn validated<const D: usize>(
     let start_chain = chain::<D>(loc, input, start_links, (start.0, start.1), &max_accel, &limits)?;
     let goal_links = (&raw.goal.acceleration, &raw.goal.jerk, "goal");
     let goal_chain = chain::<D>(loc, input, goal_links, (goal.0, goal.1), &max_accel, &limits)?;
-    input_combinations(loc, raw, input, &limits)?;
     let hard = raw.goal.hard == Some(true);
     fixed_control_points(loc, input, dt, (&start_chain, &goal_chain, hard), &max_accel, &limits)?;
     let weights = weights(loc, &raw.weights)?;
@@ -214,7 +213,7 @@ fn map<const D: usize>(
 /// `horizon.free_time` with `horizon.min_duration`, `horizon.max_duration` and `weights.time`:
 /// 0 ≤ min ≤ N·dt ≤ max (dt is the first guess), w_T ≥ 0; the bounds and the weight are refused
 /// without free time (they would do nothing), and free time with single shooting (not built
-/// for it; the norm limits of a jerk or snap chain under free time are `input_combinations`').
+/// for it).
 fn free_time(
     loc: &Locator<'_>,
     raw: &RawConfig,
@@ -836,38 +835,6 @@ fn chain<const D: usize>(
     Ok(State::from_links(&links))
 }
 
-/// What jerk and snap input do not have yet, refused naming the key: with `horizon.free_time` the norm
-/// limits whose rows between the knots (`limit_rows`' Bézier points) are built for the fixed dt:
-/// `limits.max_speed`, and `limits.max_accel_norm` with snap.
-fn input_combinations<const D: usize>(
-    loc: &Locator<'_>,
-    raw: &RawConfig,
-    input: Input,
-    limits: &Limits<D>,
-) -> Result<(), ConfigError> {
-    if input == Input::Acceleration {
-        return Ok(());
-    }
-    let name = input.name();
-    // The norm limits' rows between the knots (`limit_rows`) are built for the fixed dt.
-    let between_knots = [
-        ("limits.max_speed", limits.max_speed.is_some()),
-        ("limits.max_accel_norm", input == Input::Snap && limits.max_accel_norm.is_some()),
-    ];
-    if raw.horizon.free_time == Some(true)
-        && let Some((key, _)) = between_knots.iter().find(|(_, set)| *set)
-    {
-        return Err(loc.invalid(
-            key,
-            format!(
-                "is not supported with model.input = \"{name}\" and horizon.free_time = true (its rows between \
-                 the knots are written for a fixed dt): remove one of them"
-            ),
-        ));
-    }
-    Ok(())
-}
-
 /// The interior Bézier control points a jerk or snap chain's limits bound (`bezier_rows`,
 /// `limit_rows`) that the end states fix: every point of the first step's velocity (and with
 /// snap acceleration) polynomial is a combination of the start's links, and the last step's
@@ -1067,9 +1034,8 @@ mod tests {
         }
     }
 
-    /// Free time with each model input: allowed with the box limits and `[workspace]` (the norm
-    /// rows of a jerk or snap chain under free time are refused by `input_combinations`, naming
-    /// the limit: tests/suite/chain_models.rs).
+    /// Free time with each model input: allowed with the box limits, the norm limits and
+    /// `[workspace]`.
     #[test]
     fn free_time_takes_every_input_and_the_workspace() {
         let raw = |limits: &str| -> RawConfig {
