@@ -548,7 +548,10 @@ fn a_jerk_free_time_plan_holds_max_speed_between_the_knots() {
     let sandbox = Sandbox::new();
     let (start, waypoint, goal, max_speed) = (&[0.0, 0.0][..], &[3.0, 2.5][..], &[6.0, 1.0][..], 1.3);
     let limits = format!("max_accel = [1.0, 0.8]\nmax_jerk = 2.0\nmax_speed = {max_speed}\n");
-    let path = sandbox.write("speed.toml", chain_tour_config("jerk", start, waypoint, goal, &limits));
+    // A first guess of the lengths well below the allocated ones (≈ 0.2 s): rows left at the
+    // guess's weights would bound points nearer the knots than the real ones.
+    let config = chain_tour_config("jerk", start, waypoint, goal, &limits).replace("dt = 0.3", "dt = 0.05");
+    let path = sandbox.write("speed.toml", config);
     sandbox.plan(&["--config", &path, "--out", "k.csv", "--summary", "s.json", "-q"]).expect_code(0);
     sandbox.plan(&["--config", &path, "--out", "d.csv", "--sample-dt", "0.01", "-q"]).expect_code(0);
     let (csv, dense, summary) = (sandbox.csv("k.csv"), sandbox.csv("d.csv"), sandbox.json("s.json"));
