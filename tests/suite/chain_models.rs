@@ -9,50 +9,17 @@
 //! differences and Ipopt's derivative checker.
 
 use crate::common::harness::{Csv, Sandbox};
-use crate::common::scenarios::seed_config;
+use crate::common::scenarios::{CHAIN_LAB, seed_config};
 use crate::common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem};
 use plan::model::clearance::Rect;
 use plan::model::kinematics::{Input, State};
 use plan::model::problem::Problem;
 use plan::transcription::nlp::{MultipleShooting, Nlp};
 
-/// A 2D lab scene: one box beside the straight line, a room, every box limit.
-const LAB: &str = r#"
-[model]
-input = "jerk"
-
-[horizon]
-steps = 30
-dt = 0.25
-
-[start]
-position = [0.0, 0.0]
-
-[goal]
-position = [6.0, 3.0]
-
-[limits]
-max_accel = 0.9
-max_velocity = [1.6, 1.6]
-max_jerk = 1.5
-
-[weights]
-control = 0.1
-smoothness = 0.5
-terminal = 600.0
-obstacle = 500.0
-
-[[obstacles]]
-min = [2.4, 0.6]
-max = [3.4, 1.6]
-
-[workspace]
-min = [-0.5, -0.5]
-max = [6.5, 3.4]
-
-[export]
-altitude = 1.0
-"#;
+/// A 2D lab scene: one box beside the straight line, a room, every box limit, an export altitude.
+fn lab() -> String {
+    format!("{CHAIN_LAB}\n[export]\naltitude = 1.0\n")
+}
 
 const BOX: Rect = Rect { min: [2.4, 0.6], max: [3.4, 1.6] };
 const ROOM: ([f64; 2], [f64; 2]) = ([-0.5, -0.5], [6.5, 3.4]);
@@ -104,7 +71,7 @@ fn signed_distance(p: [f64; 2], r: &Rect) -> f64 {
 
 fn solve(sandbox: &Sandbox, input: &str, extra: &[&str]) -> (Csv, serde_json::Value) {
     // The double integrator has no jerk to bound.
-    let text = if input == "acceleration" { LAB.replace("max_jerk = 1.5\n", "") } else { LAB.to_string() };
+    let text = if input == "acceleration" { lab().replace("max_jerk = 1.5\n", "") } else { lab() };
     let config = sandbox.write("lab.toml", text);
     let set = format!("model.input=\"{input}\"");
     let mut args = vec!["--config", &config, "--set", &set, "--out", "t.csv", "--summary", "s.json", "-q"];

@@ -8,6 +8,7 @@
 //! Hessian of the Lagrangian against central differences and Ipopt's derivative checker.
 
 use crate::common::harness::{Csv, Sandbox};
+use crate::common::scenarios::CHAIN_LAB;
 use crate::common::{Rng, assert_ipopt_derivative_checker_passes, derivative_checker_problem};
 use plan::model::kinematics::Input;
 use plan::model::problem::Problem;
@@ -15,37 +16,10 @@ use plan::transcription::nlp::{MultipleShooting, Nlp};
 
 /// A 2D scene with jerk input: a box beside the straight line, no per-axis velocity limit (the
 /// unlimited plan reaches 1.72 m/s with jerk, 2.02 m/s with snap, and 0.96 m/s² with snap).
-const SCENE: &str = r#"
-[model]
-input = "jerk"
-
-[horizon]
-steps = 30
-dt = 0.25
-
-[start]
-position = [0.0, 0.0]
-
-[goal]
-position = [6.0, 3.0]
-
-[limits]
-max_accel = 0.9
-max_jerk = 1.5
-
-[weights]
-control = 0.1
-smoothness = 0.5
-terminal = 600.0
-obstacle = 500.0
-
-[[obstacles]]
-min = [2.4, 0.6]
-max = [3.4, 1.6]
-
-[export]
-altitude = 1.0
-"#;
+fn scene() -> String {
+    let room = CHAIN_LAB.find("[workspace]").expect("the lab scene's room");
+    format!("{}[export]\naltitude = 1.0\n", CHAIN_LAB[..room].replace("max_velocity = [1.6, 1.6]\n", ""))
+}
 
 const MAX_SPEED: f64 = 1.4;
 const MAX_ACCEL_NORM: f64 = 0.75;
@@ -87,7 +61,7 @@ fn sampled_maxima(csv: &Csv) -> (f64, f64) {
 /// Plans `SCENE` with `input` and the extra `--set`s, writing the export and 0.01 s samples;
 /// returns the export's maxima, the samples' maxima, the number of samples and the summary.
 fn plan(sandbox: &Sandbox, input: &str, sets: &[String]) -> ((f64, f64), (f64, f64), usize, serde_json::Value) {
-    let config = sandbox.write("scene.toml", SCENE);
+    let config = sandbox.write("scene.toml", scene());
     let mut args: Vec<String> =
         ["--config", &config, "--set", &format!("model.input=\"{input}\"")].iter().map(|s| s.to_string()).collect();
     for set in sets {

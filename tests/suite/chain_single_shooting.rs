@@ -7,6 +7,7 @@
 //! here by the chain's Taylor series (never plan's own functions).
 
 use crate::common::harness::{Csv, Sandbox};
+use crate::common::scenarios::CHAIN_LAB as LAB;
 use crate::common::{Rng, assert_ipopt_derivative_checker_passes, derivative_checker_problem};
 use plan::model::kinematics::Input;
 use plan::model::problem::Problem;
@@ -128,41 +129,6 @@ fn chain_single_shooting_norm_rows_match_finite_differences_and_ipopts_checker()
         assert_ipopt_derivative_checker_passes(&p, &nlp, &mut nlp.initial_guess());
     }
 }
-
-/// A 2D lab scene with jerk input, every box limit and a room; the velocity limit is active.
-const LAB: &str = r#"
-[model]
-input = "jerk"
-
-[horizon]
-steps = 30
-dt = 0.25
-
-[start]
-position = [0.0, 0.0]
-
-[goal]
-position = [6.0, 3.0]
-
-[limits]
-max_accel = 0.9
-max_velocity = [1.6, 1.6]
-max_jerk = 1.5
-
-[weights]
-control = 0.1
-smoothness = 0.5
-terminal = 600.0
-obstacle = 500.0
-
-[[obstacles]]
-min = [2.4, 0.6]
-max = [3.4, 1.6]
-
-[workspace]
-min = [-0.5, -0.5]
-max = [6.5, 3.4]
-"#;
 
 /// n!.
 fn factorial(n: usize) -> f64 {

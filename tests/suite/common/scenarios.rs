@@ -153,3 +153,40 @@ pub fn without_room(text: &str) -> String {
     }
     out
 }
+
+/// A 2D lab scene with jerk input, one box beside the straight line, every box limit and a room;
+/// the velocity limit is active (the chain tests: chain_models, chain_single_shooting,
+/// chain_norm_limits).
+pub const CHAIN_LAB: &str = r#"
+[model]
+input = "jerk"
+
+[horizon]
+steps = 30
+dt = 0.25
+
+[start]
+position = [0.0, 0.0]
+
+[goal]
+position = [6.0, 3.0]
+
+[limits]
+max_accel = 0.9
+max_velocity = [1.6, 1.6]
+max_jerk = 1.5
+
+[weights]
+control = 0.1
+smoothness = 0.5
+terminal = 600.0
+obstacle = 500.0
+
+[[obstacles]]
+min = [2.4, 0.6]
+max = [3.4, 1.6]
+
+[workspace]
+min = [-0.5, -0.5]
+max = [6.5, 3.4]
+"#;
