@@ -827,3 +827,42 @@ fn a_free_time_jerk_plan_s_summary_limits_are_the_csv_s_maxima_with_max_accel_no
         assert!((r - per_axis[c]).abs() <= 1e-9, "max_accel axis {c}: reported {r}, sampled {}", per_axis[c]);
     }
 }
+
+/// A start whose first step's velocity control point v0 + a0·dt/2 lies beyond max_velocity at
+/// `horizon.dt` (1.5 + 0.5·0.25 = 1.625 > 1.6) is refused on the fixed grid, which has no such
+/// trajectory; under free time the first step may be shorter (the point tends to v0 as h → 0),
+/// so the config runs and the limit holds. The continuous motion is feasible: braking the
+/// acceleration at the jerk limit peaks at v0 + a0²/(2j) = 1.583 m/s.
+#[test]
+fn a_start_fixing_a_control_point_beyond_a_limit_at_dt_is_refused_on_the_grid_and_runs_with_free_time() {
+    let sandbox = Sandbox::new();
+    let scene = crate::common::scenarios::CHAIN_LAB
+        .replacen(
+            "position = [0.0, 0.0]\n",
+            "position = [0.0, 0.0]\nvelocity = [1.5, 0.0]\nacceleration = [0.5, 0.0]\n",
+            1,
+        )
+        .replacen("dt = 0.25\n", "dt = 0.5\n", 1);
+    let config = sandbox.write("lab.toml", scene);
+    sandbox
+        .plan(&["--config", &config, "--out", "grid.csv"])
+        .expect_code(2)
+        .expect_stderr_contains("start.acceleration")
+        .expect_stderr_contains("1.625 > 1.6");
+    assert!(!sandbox.exists("grid.csv"));
+    sandbox
+        .plan(&[
+            "--config",
+            &config,
+            "--set",
+            "horizon.free_time=true",
+            "--out",
+            "free.csv",
+            "--summary",
+            "free.json",
+            "-q",
+        ])
+        .expect_code(0);
+    let summary = sandbox.json("free.json");
+    assert_eq!(summary["limits"]["max_velocity"]["held"], true, "{}", summary["limits"]);
+}

@@ -95,7 +95,14 @@ fn validated<const D: usize>(
     let goal_links = (&raw.goal.acceleration, &raw.goal.jerk, "goal");
     let goal_chain = chain::<D>(loc, input, goal_links, (goal.0, goal.1), &max_accel, &limits)?;
     let hard = raw.goal.hard == Some(true);
-    fixed_control_points(loc, input, dt, (&start_chain, &goal_chain, hard), &max_accel, &limits)?;
+    fixed_control_points(
+        loc,
+        input,
+        (raw.horizon.free_time != Some(true)).then_some(dt),
+        (&start_chain, &goal_chain, hard),
+        &max_accel,
+        &limits,
+    )?;
     let weights = weights(loc, &raw.weights)?;
     let (map_boxes, map) = map::<D>(loc, raw)?;
     let (samples_per_step, ensure_clearance) =
@@ -842,18 +849,20 @@ fn chain<const D: usize>(
 /// `goal.jerk`; all of them with `goal.hard`). A fixed point beyond `limits.max_velocity`,
 /// `limits.max_accel`, `limits.max_speed` or `limits.max_accel_norm` makes the NLP infeasible
 /// although the knots are within the limits: refused, naming the highest link the point uses.
+/// Not with `horizon.free_time`: there the points move with the first step's length h, and as h
+/// shrinks they tend to the knot values, which are within the limits, so a feasible h exists.
 fn fixed_control_points<const D: usize>(
     loc: &Locator<'_>,
     input: Input,
-    dt: f64,
+    dt: Option<f64>,
     (start, goal, hard): (&State<D>, &State<D>, bool),
     max_accel: &[f64; D],
     limits: &Limits<D>,
 ) -> Result<(), ConfigError> {
     let order = input.order();
-    if order < 3 {
+    let Some(dt) = dt.filter(|_| order >= 3) else {
         return Ok(());
-    }
+    };
     // Per limited link r: the key, the per-axis box, the norm bound.
     let links = [
         (1, "limits.max_velocity", limits.max_velocity, limits.max_speed.map(|s| ("limits.max_speed", s))),
