@@ -10,10 +10,9 @@
 
 use crate::common::harness::{Csv, Sandbox};
 use crate::common::scenarios::{CHAIN_LAB, seed_config};
-use crate::common::{Rng, assert_ipopt_derivative_checker_passes, check_derivatives, derivative_checker_problem};
+use crate::common::{Rng, assert_ipopt_derivative_checker_passes, chain_problem, check_derivatives};
 use plan::model::clearance::Rect;
 use plan::model::kinematics::{Input, State};
-use plan::model::problem::Problem;
 use plan::transcription::nlp::{MultipleShooting, Nlp};
 
 /// A 2D lab scene: one box beside the straight line, a room, every box limit, an export altitude.
@@ -419,20 +418,6 @@ fn bad_model_keys_exit_2_naming_the_key() {
             "--check",
         ])
         .expect_code(0);
-}
-
-/// The seed's derivative-checker problem with the given input and every box limit and a room
-/// (the rows of `bezier_rows` and the pinned terminal acceleration).
-fn chain_problem(input: Input, steps: usize) -> Problem {
-    let mut p = derivative_checker_problem();
-    p.input = input;
-    p.steps = steps;
-    p.start = p.start.with_order(input.order());
-    p.goal = p.goal.with_order(input.order());
-    p.limits.max_velocity = Some([2.0, 1.5]);
-    p.limits.max_jerk = Some([4.0, 5.0]);
-    p.workspace = Some(plan::model::room::Workspace { min: [-3.0, -3.0], max: [4.0, 4.0] });
-    p
 }
 
 /// ∇J and ∇²J of the jerk and snap NLPs against central differences at seeded random points

@@ -8,24 +8,10 @@
 
 use crate::common::harness::{Csv, Sandbox};
 use crate::common::scenarios::CHAIN_LAB as LAB;
-use crate::common::{Rng, assert_ipopt_derivative_checker_passes, derivative_checker_problem};
+use crate::common::{Rng, assert_ipopt_derivative_checker_passes, chain_problem};
 use plan::model::kinematics::Input;
-use plan::model::problem::Problem;
 use plan::transcription::nlp::Nlp;
 use plan::transcription::single_shooting::SingleShooting;
-
-/// The derivative-checker problem with `input`, a per-axis velocity and jerk limit and a room.
-fn chain_problem(input: Input, steps: usize) -> Problem {
-    let mut p = derivative_checker_problem();
-    p.input = input;
-    p.steps = steps;
-    p.start = p.start.with_order(input.order());
-    p.goal = p.goal.with_order(input.order());
-    p.limits.max_velocity = Some([2.0, 1.5]);
-    p.limits.max_jerk = Some([4.0, 5.0]);
-    p.workspace = Some(plan::model::room::Workspace { min: [-3.0, -3.0], max: [4.0, 4.0] });
-    p
-}
 
 /// Rows: per limited link (the room's position, v, a, and with snap j) N knot rows per axis and
 /// (order − r − 1)·N interior points per axis, then the goal's pinned acceleration (and jerk);

@@ -243,6 +243,20 @@ pub fn derivative_checker_problem() -> Problem {
     problem
 }
 
+/// The seed's derivative-checker problem with the given input and every box limit and a room
+/// (the rows of `bezier_rows` and the pinned terminal acceleration).
+pub fn chain_problem(input: plan::model::kinematics::Input, steps: usize) -> Problem {
+    let mut p = derivative_checker_problem();
+    p.input = input;
+    p.steps = steps;
+    p.start = p.start.with_order(input.order());
+    p.goal = p.goal.with_order(input.order());
+    p.limits.max_velocity = Some([2.0, 1.5]);
+    p.limits.max_jerk = Some([4.0, 5.0]);
+    p.workspace = Some(plan::model::room::Workspace { min: [-3.0, -3.0], max: [4.0, 4.0] });
+    p
+}
+
 /// Runs Ipopt's `derivative_test=second-order` on `nlp` from `x` and asserts it found no error.
 pub fn assert_ipopt_derivative_checker_passes<P: plan::transcription::nlp::Nlp>(
     problem: &Problem,
